@@ -1,0 +1,3 @@
+from famcli.cli.main import main
+
+main()

@@ -1,0 +1,118 @@
+"""``famcli`` entry point: global options and the single-line error contract."""
+
+from __future__ import annotations
+
+import sys
+import traceback
+
+import click
+
+import famcli
+from famcli.errors import FamcliError
+from famcli.progress import set_quiet
+
+__all__ = ["cli", "main"]
+
+# Command groups are registered lazily so that ``famcli --help`` stays fast.
+_COMMANDS = {
+    "extract": ("famcli.cli.extract", "extract"),
+    "datasets": ("famcli.cli.datasets", "datasets"),
+    "train-textons": ("famcli.cli.textons", "train_textons"),
+    "build-memory": ("famcli.cli.memory", "build_memory"),
+    "score": ("famcli.cli.memory", "score"),
+    "analyze": ("famcli.cli.analyze", "analyze"),
+    "simulate": ("famcli.cli.simulate", "simulate"),
+    "sweep": ("famcli.cli.sweep", "sweep"),
+}
+
+
+class _LazyGroup(click.Group):
+    def list_commands(self, ctx):
+        import importlib.util
+
+        return [n for n, (mod, _) in _COMMANDS.items() if importlib.util.find_spec(mod) is not None]
+
+    def get_command(self, ctx, name):
+        if name not in _COMMANDS:
+            return None
+        import importlib
+
+        mod, attr = _COMMANDS[name]
+        try:
+            return getattr(importlib.import_module(mod), attr)
+        except ModuleNotFoundError as exc:
+            if exc.name == mod:
+                return None
+            raise
+
+
+@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(famcli.__version__, prog_name="famcli")
+@click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bars or notes on stderr.")
+@click.pass_context
+def cli(ctx: click.Context, debug: bool, quiet: bool) -> None:
+    """Scene-familiarity visual homing on real imagery (van Dalen 2016; Baddeley et al. 2012).
+
+    \b
+    Typical session:
+      famcli extract video turns/*.mp4 -o arena --rotation --placements placements.csv
+      famcli train-textons arena -o textons.npz
+      famcli analyze rotation arena -o results/rotation --textons textons.npz
+    """
+    ctx.ensure_object(dict)
+    ctx.obj["debug"] = debug
+    set_quiet(quiet)
+
+
+def _wants_debug(argv: list[str]) -> bool:
+    for a in argv:
+        if a == "--debug":
+            return True
+        if not a.startswith("-"):
+            return False  # global options come before the first command name
+    return False
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the CLI; user errors become one ``Error: …`` line and exit status 1."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = _wants_debug(argv)
+    try:
+        rc = cli.main(args=argv, prog_name="famcli", standalone_mode=False)
+        if isinstance(rc, int) and rc:
+            sys.exit(rc)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:
+        click.echo("Error: aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        if debug:
+            raise
+        if isinstance(exc, click.UsageError) and exc.ctx is not None:
+            click.echo(exc.ctx.get_usage(), err=True)
+        click.echo(f"Error: {exc.format_message()}", err=True)
+        sys.exit(exc.exit_code)
+    except FamcliError as exc:
+        if debug:
+            raise
+        click.echo(f"Error: {exc}", err=True)
+        sys.exit(exc.exit_code)
+    except KeyboardInterrupt:
+        click.echo("Error: interrupted", err=True)
+        sys.exit(130)
+    except Exception as exc:  # an internal bug: still one line, with a pointer to --debug
+        if debug:
+            raise
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        click.echo(
+            f"Error: internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
+            "run with --debug for the traceback)",
+            err=True,
+        )
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

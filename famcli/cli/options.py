@@ -1,0 +1,53 @@
+"""Options shared between commands (defined once, like rasterio's ``rio``)."""
+
+from __future__ import annotations
+
+import click
+
+__all__ = ["overwrite_option", "size_option", "jobs_option", "seed_option", "parse_size", "parse_xy", "SIZE"]
+
+
+def parse_size(text: str | None) -> tuple[int, int] | None:
+    """Parse ``WxH`` (e.g. ``64x36``) into (width, height)."""
+    if text is None:
+        return None
+    try:
+        w, h = text.lower().split("x")
+        w, h = int(w), int(h)
+    except ValueError:
+        raise click.BadParameter(f"{text!r} is not WxH (e.g. 64x36)") from None
+    if w <= 0 or h <= 0:
+        raise click.BadParameter(f"{text!r}: width and height must be positive")
+    return w, h
+
+
+def parse_xy(text: str | None) -> tuple[float, float] | None:
+    """Parse ``X,Y`` in metres."""
+    if text is None:
+        return None
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise click.BadParameter(f"{text!r} is not X,Y (e.g. 1.0,2.0)") from None
+    return x, y
+
+
+class _SizeType(click.ParamType):
+    name = "WxH"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        try:
+            return parse_size(value)
+        except click.BadParameter as exc:
+            self.fail(str(exc.message), param, ctx)
+
+
+SIZE = _SizeType()
+
+overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+size_option = click.option("--size", type=SIZE, default=None, help="Resize frames to WxH pixels (INTER_AREA).")
+jobs_option = click.option("--jobs", "-j", type=click.IntRange(1, None), default=1, show_default=True,
+                           help="Parallel workers.")
+seed_option = click.option("--seed", type=int, default=0, show_default=True, help="Random seed (runs repeat exactly).")

@@ -1,0 +1,460 @@
+"""The famcli dataset format (DESIGN §3): read, validate, write atomically, merge.
+
+A dataset is a folder::
+
+    arena/
+      dataset.yaml   name, description, source, licence, created, camera, conventions
+      frames.csv     one row per frame (columns: FRAME_COLUMNS + any extras, kept)
+      frames/        the images (PNG by default), paths relative to the folder
+
+Images in the library are RGB ``uint8`` arrays of shape (h, w, 3), or (h, w)
+for greyscale; OpenCV's BGR order never leaves this module and ``sources/``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import shutil
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Mapping, Sequence
+
+import cv2
+import numpy as np
+import pandas as pd
+import yaml
+
+import famcli
+from famcli.angles import wrap_deg
+from famcli.atomic import atomic_dir
+from famcli.camera import Camera
+from famcli.errors import DatasetError, InputError
+from famcli.provenance import command_line
+
+__all__ = [
+    "FRAME_COLUMNS",
+    "NUMERIC_COLUMNS",
+    "CONVENTIONS",
+    "Dataset",
+    "DatasetWriter",
+    "read_image",
+    "write_image",
+    "merge_datasets",
+]
+
+FRAME_COLUMNS: tuple[str, ...] = (
+    "file", "sequence", "index", "t", "x", "y", "z", "heading_deg", "pitch_deg", "roll_deg", "place",
+)
+NUMERIC_COLUMNS: tuple[str, ...] = ("t", "x", "y", "z", "heading_deg", "pitch_deg", "roll_deg")
+STRING_COLUMNS: tuple[str, ...] = ("file", "sequence", "place")
+CONVENTIONS = {
+    "frame": "REP-103: x forward/east, y left/north, z up, metres",
+    "heading": "yaw counter-clockwise from +x, degrees, wrapped to [0, 360)",
+    "t": "seconds from the start of the sequence",
+    "images": "RGB (or greyscale), 8 bit",
+}
+
+
+def read_image(path: os.PathLike | str, gray: bool = False) -> np.ndarray:
+    """Read an image file as RGB uint8 (h, w, 3), or greyscale (h, w) with ``gray``.
+
+    Raises :class:`InputError` naming the file when it is missing or cannot be decoded.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"image not found: {path}")
+    data = np.fromfile(path, dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR)
+    if img is None:
+        raise InputError(f"cannot decode image {path}")
+    return img if gray else cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 95) -> None:
+    """Write an RGB or greyscale uint8 image; the format follows the suffix (.png, .jpg)."""
+    path = Path(path)
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        raise ValueError(f"images are written as uint8, got {img.dtype}")
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    suffix = path.suffix.lower()
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if suffix in (".jpg", ".jpeg") else []
+    ok, buf = cv2.imencode(suffix, img, params)
+    if not ok:
+        raise InputError(f"cannot encode image as {suffix}: {path}")
+    buf.tofile(path)
+
+
+def _is_inside(root: Path, rel: str) -> bool:
+    if not rel or os.path.isabs(rel):
+        return False
+    full = os.path.normpath(os.path.join(str(root), rel))
+    root_s = os.path.normpath(str(root))
+    return full == root_s or full.startswith(root_s + os.sep)
+
+
+class Dataset:
+    """A dataset folder: its metadata (``meta``) and its frame table (``frames``, a DataFrame).
+
+    Use :meth:`read` to open one. String columns hold ``""`` where empty;
+    numeric columns hold NaN where empty.
+    """
+
+    def __init__(self, root: os.PathLike | str, meta: dict, frames: pd.DataFrame):
+        self.root = Path(root)
+        self.meta = meta
+        self.frames = frames
+
+    # -- reading -----------------------------------------------------------------
+    @classmethod
+    def read(cls, path: os.PathLike | str, check_images: bool = True) -> "Dataset":
+        """Open and validate a dataset folder.
+
+        Raises :class:`DatasetError` naming the file, row (1-based data rows, as a
+        spreadsheet shows them after the header) and column of the first problem.
+        """
+        root = Path(path)
+        if not root.is_dir():
+            raise DatasetError(f"dataset not found: {root} is not a folder")
+        yaml_path, csv_path = root / "dataset.yaml", root / "frames.csv"
+        if not yaml_path.is_file():
+            raise DatasetError(f"{root} is not a famcli dataset: dataset.yaml is missing")
+        if not csv_path.is_file():
+            raise DatasetError(f"{root} is not a famcli dataset: frames.csv is missing")
+        try:
+            meta = yaml.safe_load(yaml_path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise DatasetError(f"{yaml_path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        if not isinstance(meta, dict):
+            raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
+        try:
+            frames = pd.read_csv(csv_path, dtype=str, keep_default_na=False)
+        except pd.errors.EmptyDataError:
+            raise DatasetError(f"{csv_path}: empty file (needs a header with {', '.join(FRAME_COLUMNS)})") from None
+        except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+            raise DatasetError(f"{csv_path}: cannot parse CSV ({str(exc).splitlines()[0]})") from None
+        frames = cls._validate_table(root, frames, check_images=check_images)
+        return cls(root, meta, frames)
+
+    @staticmethod
+    def _validate_table(root: Path, frames: pd.DataFrame, check_images: bool) -> pd.DataFrame:
+        csv_name = root / "frames.csv"
+        missing = [c for c in FRAME_COLUMNS if c not in frames.columns]
+        if missing:
+            raise DatasetError(
+                f"{csv_name}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                f"(needs {', '.join(FRAME_COLUMNS)})"
+            )
+        for col in NUMERIC_COLUMNS:
+            values = frames[col].str.strip()
+            numeric = pd.to_numeric(values.where(values != "", None), errors="coerce")
+            bad = numeric.isna() & (values != "")
+            if bad.any():
+                i = int(np.flatnonzero(bad.to_numpy())[0])
+                raise DatasetError(f"{csv_name}: row {i + 1}, column '{col}': {values.iloc[i]!r} is not a number")
+            frames[col] = numeric.astype(float)
+        idx = frames["index"].str.strip()
+        idx_num = pd.to_numeric(idx.where(idx != "", None), errors="coerce")
+        bad = idx_num.isna() & (idx != "")
+        if bad.any():
+            i = int(np.flatnonzero(bad.to_numpy())[0])
+            raise DatasetError(f"{csv_name}: row {i + 1}, column 'index': {idx.iloc[i]!r} is not a whole number")
+        frames["index"] = idx_num.fillna(-1).astype(np.int64)
+        files = frames["file"].to_numpy()
+        for i, rel in enumerate(files):
+            if not rel:
+                raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': empty")
+            if not _is_inside(root, rel):
+                raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} points outside the dataset folder")
+        dup = frames["file"].duplicated()
+        if dup.any():
+            i = int(np.flatnonzero(dup.to_numpy())[0])
+            raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {files[i]!r} is listed twice")
+        if check_images:
+            for i, rel in enumerate(files):
+                if not (root / rel).is_file():
+                    raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {rel!r} does not exist")
+        finite = frames["heading_deg"].notna()
+        frames.loc[finite, "heading_deg"] = wrap_deg(frames.loc[finite, "heading_deg"].to_numpy())
+        return frames.reset_index(drop=True)
+
+    # -- access ------------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def __repr__(self) -> str:
+        return f"Dataset({str(self.root)!r}, {len(self)} frames)"
+
+    @property
+    def name(self) -> str:
+        return str(self.meta.get("name") or self.root.name)
+
+    @property
+    def camera(self) -> Camera | None:
+        """The camera recorded in dataset.yaml, if any."""
+        cam = self.meta.get("camera")
+        if not cam or cam.get("width") in (None, "") or cam.get("height") in (None, ""):
+            return None
+        try:
+            return Camera(int(cam["width"]), int(cam["height"]), float(cam.get("hfov_deg") or 90.0))
+        except (TypeError, ValueError, KeyError):
+            raise DatasetError(f"{self.root / 'dataset.yaml'}: camera must have width, height and hfov_deg") from None
+
+    def image_path(self, i: int) -> Path:
+        return self.root / self.frames["file"].iat[i]
+
+    def read_image(self, i: int, gray: bool = False) -> np.ndarray:
+        """Frame ``i`` (positional) as RGB uint8, or greyscale with ``gray``."""
+        img = read_image(self.image_path(i), gray=gray)
+        return img
+
+    def iter_images(
+        self, indices: Sequence[int] | None = None, chunk_size: int = 256, gray: bool = False
+    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Yield ``(positions, images)`` chunks so large datasets never sit in memory at once.
+
+        ``images`` is an array (n, h, w[, 3]) when the chunk's frames share one size.
+        """
+        positions = np.arange(len(self)) if indices is None else np.asarray(indices, dtype=np.int64)
+        for start in range(0, len(positions), chunk_size):
+            pos = positions[start : start + chunk_size]
+            imgs = [self.read_image(int(i), gray=gray) for i in pos]
+            shapes = {im.shape for im in imgs}
+            if len(shapes) > 1:
+                raise DatasetError(f"{self.root}: frames differ in size ({sorted(shapes)[:3]}); use --size to resize on extraction")
+            yield pos, np.stack(imgs) if imgs else np.empty((0,))
+
+    def places(self) -> list[str]:
+        """Place names in order of first appearance (empty names left out)."""
+        p = self.frames["place"]
+        return list(dict.fromkeys(p[p != ""]))
+
+    def sequences(self) -> list[str]:
+        s = self.frames["sequence"]
+        return list(dict.fromkeys(s[s != ""]))
+
+    def select(self, mask: np.ndarray | pd.Series) -> np.ndarray:
+        """Positions of frames where ``mask`` holds."""
+        return np.flatnonzero(np.asarray(mask, dtype=bool))
+
+    def summary(self) -> dict:
+        """Counts, places, sequences, heading coverage per place and pose ranges (``datasets info``)."""
+        f = self.frames
+        out: dict[str, Any] = {
+            "name": self.name,
+            "path": str(self.root),
+            "frames": int(len(f)),
+            "sequences": {s: int((f["sequence"] == s).sum()) for s in self.sequences()},
+            "camera": self.meta.get("camera"),
+        }
+        places = {}
+        for p in self.places():
+            sel = f[f["place"] == p]
+            hd = np.sort(sel["heading_deg"].dropna().to_numpy())
+            gap = float(np.max(np.diff(np.concatenate([hd, hd[:1] + 360.0])))) if len(hd) > 1 else 360.0
+            places[p] = {
+                "frames": int(len(sel)),
+                "x": _nan_to_none(sel["x"].mean()),
+                "y": _nan_to_none(sel["y"].mean()),
+                "headings": int(len(hd)),
+                "largest_heading_gap_deg": gap if len(hd) else None,
+            }
+        out["places"] = places
+        ranges = {}
+        for col in ("t", "x", "y", "z", "heading_deg"):
+            v = f[col].dropna()
+            if len(v):
+                ranges[col] = [float(v.min()), float(v.max())]
+        out["ranges"] = ranges
+        return out
+
+
+def _nan_to_none(v: float) -> float | None:
+    return None if v is None or not np.isfinite(v) else float(v)
+
+
+class DatasetWriter:
+    """Write a dataset atomically: frames go into a temporary folder beside ``target``.
+
+    Use as a context manager; on success the folder is renamed into place, on any
+    error nothing is left behind::
+
+        with DatasetWriter(out, name="arena", source="video.mp4", overwrite=False) as w:
+            w.add(image, sequence="turn01", t=0.0, heading_deg=0.0, place="p00")
+    """
+
+    def __init__(
+        self,
+        target: os.PathLike | str,
+        name: str | None = None,
+        description: str = "",
+        source: str | Mapping | list = "",
+        licence: str = "",
+        camera: Camera | None = None,
+        overwrite: bool = False,
+        image_format: str = "png",
+        jpeg_quality: int = 95,
+        extra_meta: Mapping[str, Any] | None = None,
+    ):
+        self.target = Path(target)
+        fmt = image_format.lower().lstrip(".")
+        if fmt not in ("png", "jpg", "jpeg"):
+            raise InputError(f"unknown image format {image_format!r} (choose png or jpg)")
+        self.suffix = ".jpg" if fmt in ("jpg", "jpeg") else ".png"
+        self.jpeg_quality = jpeg_quality
+        self.meta: dict[str, Any] = {
+            "name": name or self.target.name,
+            "description": description,
+            "source": source,
+            "licence": licence,
+            "created": {
+                "famcli_version": famcli.__version__,
+                "command": command_line(),
+                "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            },
+            "camera": camera.to_dict() if camera else None,
+            "conventions": dict(CONVENTIONS),
+        }
+        if extra_meta:
+            self.meta.update(extra_meta)
+        self.overwrite = overwrite
+        self.rows: list[dict] = []
+        self._ctx = None
+        self.tmp: Path | None = None
+        self._names: set[str] = set()
+
+    def __enter__(self) -> "DatasetWriter":
+        self._ctx = atomic_dir(self.target, overwrite=self.overwrite)
+        self.tmp = self._ctx.__enter__()
+        (self.tmp / "frames").mkdir()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        assert self._ctx is not None
+        if exc_type is None:
+            try:
+                if not self.rows:
+                    raise InputError("no frames were selected: nothing to write")
+                self._finish()
+            except BaseException as err:
+                self._ctx.__exit__(type(err), err, err.__traceback__)
+                raise
+            self._ctx.__exit__(None, None, None)
+            return False
+        self._ctx.__exit__(exc_type, exc, tb)
+        return False
+
+    def _unique_name(self, stem: str, suffix: str | None = None) -> str:
+        suffix = suffix or self.suffix
+        name = f"frames/{stem}{suffix}"
+        k = 1
+        while name in self._names:
+            name = f"frames/{stem}_{k}{suffix}"
+            k += 1
+        self._names.add(name)
+        return name
+
+    def add(self, image: np.ndarray, stem: str | None = None, **fields: Any) -> str:
+        """Write one frame and record its row; returns its relative file name.
+
+        ``fields`` are frame columns (``sequence``, ``index``, ``t``, ``x``, …)
+        and any extra columns; ``heading_deg`` is wrapped to [0, 360).
+        """
+        assert self.tmp is not None, "use DatasetWriter as a context manager"
+        if self.meta.get("camera") is None and image is not None:
+            self.meta["camera"] = {"width": int(image.shape[1]), "height": int(image.shape[0]), "hfov_deg": None}
+        seq = str(fields.get("sequence", "") or "")
+        if stem is None:
+            stem = f"{_safe(seq) + '_' if seq else ''}{len(self.rows):06d}"
+        rel = self._unique_name(_safe(stem))
+        write_image(self.tmp / rel, image, self.jpeg_quality)
+        self.add_row(rel, **fields)
+        return rel
+
+    def add_existing(self, src: os.PathLike | str, stem: str | None = None, **fields: Any) -> str:
+        """Copy an already-encoded image file into the dataset unchanged."""
+        assert self.tmp is not None
+        src = Path(src)
+        rel = self._unique_name(_safe(stem or src.stem), src.suffix.lower())
+        shutil.copyfile(src, self.tmp / rel)
+        self.add_row(rel, **fields)
+        return rel
+
+    def add_row(self, rel: str, **fields: Any) -> None:
+        row = {c: "" for c in FRAME_COLUMNS}
+        row["file"] = rel
+        for key, value in fields.items():
+            if value is None or (isinstance(value, float) and not np.isfinite(value)):
+                value = ""
+            elif key == "heading_deg" and value != "":
+                value = wrap_deg(float(value))
+            row[key] = value
+        if row["index"] == "":
+            row["index"] = sum(1 for r in self.rows if r["sequence"] == row["sequence"])
+        self.rows.append(row)
+
+    def _finish(self) -> None:
+        assert self.tmp is not None
+        extras = []
+        for r in self.rows:
+            for k in r:
+                if k not in FRAME_COLUMNS and k not in extras:
+                    extras.append(k)
+        table = pd.DataFrame(self.rows, columns=list(FRAME_COLUMNS) + extras)
+        for col in NUMERIC_COLUMNS:
+            table[col] = [_fmt(v) for v in table[col]]
+        table.to_csv(self.tmp / "frames.csv", index=False)
+        (self.tmp / "dataset.yaml").write_text(yaml.safe_dump(_plain(self.meta), sort_keys=False, allow_unicode=True))
+
+
+def _fmt(v: Any) -> str:
+    if v == "" or v is None:
+        return ""
+    f = float(v)
+    if not np.isfinite(f):
+        return ""
+    if f == int(f) and abs(f) < 1e15:
+        return str(int(f))
+    return repr(round(f, 9))
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def _safe(stem: str) -> str:
+    keep = "".join(c if c.isalnum() or c in "-_.+" else "_" for c in stem)
+    return keep.strip("._") or "frame"
+
+
+def merge_datasets(
+    sources: Iterable[os.PathLike | str], target: os.PathLike | str, overwrite: bool = False, name: str | None = None
+) -> Path:
+    """Merge datasets into one (images copied; sequences prefixed by their dataset's name when they clash)."""
+    datasets = [Dataset.read(s) for s in sources]
+    if not datasets:
+        raise InputError("nothing to merge")
+    cameras = {tuple(sorted((d.meta.get("camera") or {}).items())) for d in datasets}
+    camera = datasets[0].camera if len(cameras) == 1 else None
+    seen: set[str] = set()
+    with DatasetWriter(target, name=name, camera=camera, overwrite=overwrite,
+                       source=[str(d.root) for d in datasets], description="merged by famcli") as w:
+        for d in datasets:
+            clash = bool(seen & set(d.sequences()))
+            for i in range(len(d)):
+                row = d.frames.iloc[i].to_dict()
+                rel = row.pop("file")
+                if clash and row.get("sequence"):
+                    row["sequence"] = f"{d.name}/{row['sequence']}"
+                w.add_existing(d.root / rel, stem=f"{_safe(d.name)}_{Path(rel).stem}", **row)
+            seen |= set(d.sequences())
+    return Path(target)

@@ -1,0 +1,34 @@
+"""Progress bars on stderr; silenced by ``famcli --quiet`` (or FAMCLI_QUIET=1)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Iterable, TypeVar
+
+from tqdm import tqdm
+
+__all__ = ["progress", "set_quiet", "is_quiet", "info"]
+
+T = TypeVar("T")
+_quiet = False
+
+
+def set_quiet(quiet: bool) -> None:
+    global _quiet
+    _quiet = bool(quiet)
+
+
+def is_quiet() -> bool:
+    return _quiet or os.environ.get("FAMCLI_QUIET", "") not in ("", "0")
+
+
+def progress(iterable: Iterable[T] | None = None, desc: str = "", total: int | None = None, unit: str = "it") -> tqdm:
+    """A tqdm bar on stderr, disabled when quiet."""
+    return tqdm(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, disable=is_quiet(), leave=False, dynamic_ncols=True)
+
+
+def info(message: str) -> None:
+    """A one-line note for the user on stderr (not shown when quiet)."""
+    if not is_quiet():
+        print(message, file=sys.stderr)

@@ -1,0 +1,96 @@
+"""Provenance: ``run.json`` beside every output (version, command line, inputs, parameters, timings)."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+from typing import Any, Mapping
+
+import famcli
+
+__all__ = ["sha256_file", "sha256_tree", "run_record", "write_run_json", "command_line"]
+
+
+def sha256_file(path: os.PathLike | str, chunk_bytes: int = 1 << 20) -> str:
+    """Hex SHA-256 of a file, read in chunks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(chunk_bytes), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def sha256_tree(path: os.PathLike | str, names: tuple[str, ...] = ("dataset.yaml", "frames.csv")) -> str:
+    """Checksum of a dataset's index files (its identity without hashing every image)."""
+    path = Path(path)
+    if path.is_file():
+        return sha256_file(path)
+    digest = hashlib.sha256()
+    for name in names:
+        p = path / name
+        if p.exists():
+            digest.update(name.encode())
+            digest.update(sha256_file(p).encode())
+    return digest.hexdigest()
+
+
+def command_line() -> str:
+    """The command line as the user typed it (program name shortened to ``famcli``)."""
+    argv = list(sys.argv)
+    if argv and Path(argv[0]).name in ("famcli", "__main__.py"):
+        argv[0] = "famcli"
+    return " ".join(argv)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, set)):
+        return [_jsonable(v) for v in value]
+    if hasattr(value, "item") and callable(value.item):  # numpy scalars
+        return value.item()
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    return value
+
+
+def run_record(
+    command: str | None = None,
+    inputs: Mapping[str, Any] | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    timings_s: Mapping[str, float] | None = None,
+    **extra: Any,
+) -> dict:
+    """A provenance record; ``inputs`` maps a role to a path (checksummed) or any JSON value."""
+    inputs_out = {}
+    for role, value in (inputs or {}).items():
+        if isinstance(value, (str, Path)) and Path(value).exists():
+            inputs_out[role] = {"path": str(value), "sha256": sha256_tree(value)}
+        else:
+            inputs_out[role] = _jsonable(value)
+    record = {
+        "famcli_version": famcli.__version__,
+        "command": command if command is not None else command_line(),
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "inputs": inputs_out,
+        "parameters": _jsonable(dict(parameters or {})),
+        "timings_s": _jsonable(dict(timings_s or {})),
+    }
+    record.update(_jsonable(extra))
+    return record
+
+
+def write_run_json(folder: os.PathLike | str, **kwargs: Any) -> Path:
+    """Write ``run.json`` into ``folder`` (see :func:`run_record` for the fields)."""
+    path = Path(folder) / "run.json"
+    path.write_text(json.dumps(run_record(**kwargs), indent=2) + "\n")
+    return path

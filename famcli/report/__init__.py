@@ -1,0 +1,1 @@
+"""famcli.report"""

@@ -1,0 +1,40 @@
+"""The World protocol (DESIGN §6): look into a world from any pose.
+
+``view(x, y, z, heading_deg, camera, pitch_deg=0)`` returns an RGB uint8 image
+(camera.height, camera.width, 3). Positions in metres (REP-103), headings in
+degrees counter-clockwise from +x.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import Any
+
+import numpy as np
+
+from famcli.camera import Camera
+
+__all__ = ["World"]
+
+
+class World(abc.ABC):
+    """A world that renders (or looks up) the view from a camera pose."""
+
+    name: str = ""
+
+    @abc.abstractmethod
+    def view(self, x: float, y: float, z: float, heading_deg: float, camera: Camera, pitch_deg: float = 0.0) -> np.ndarray:
+        """The RGB uint8 view (h, w, 3) from a pose."""
+
+    def views(self, poses: np.ndarray, camera: Camera) -> np.ndarray:
+        """Views for poses (n, 4) of x, y, z, heading_deg: (n, h, w, 3)."""
+        poses = np.asarray(poses, dtype=float)
+        return np.stack([self.view(*p[:4], camera=camera) for p in poses])
+
+    def bounds(self) -> tuple[float, float, float, float] | None:
+        """(xmin, xmax, ymin, ymax) of the free space, metres, if the world knows it."""
+        return None
+
+    def describe(self) -> dict[str, Any]:
+        """Parameters that identify this world (recorded in run.json)."""
+        return {"name": self.name}

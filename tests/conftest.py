@@ -1,0 +1,75 @@
+"""Shared fixtures: the real datasets in ../shared/datasets and an in-process CLI runner."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SHARED_DATASETS = Path(os.environ.get("FAMCLI_SHARED_DATASETS", ROOT.parent / "shared" / "datasets"))
+
+
+def _shared(name: str) -> Path:
+    path = SHARED_DATASETS / name
+    if not path.exists():
+        reason = f"real test data not found: {path} (the team's ../shared/datasets is absent)"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(reason + " — CI must have it")
+        pytest.skip(reason)
+    return path
+
+
+@pytest.fixture(scope="session")
+def shared_datasets() -> Path:
+    """The folder of real datasets; skips (fails under CI=true) when absent."""
+    return _shared("")
+
+
+@pytest.fixture(scope="session")
+def shared():
+    """``shared("polyhaven-hdri/lebombo_1k.hdr")`` → path, skipping (failing under CI) when absent."""
+    return _shared
+
+
+@dataclass
+class Result:
+    exit_code: int
+    stdout: str
+    stderr: str
+
+
+def run_cli(*args: str) -> Result:
+    """Run ``famcli ARGS`` in-process through the real entry point (error handling included)."""
+    from famcli.cli.main import main
+    from famcli.progress import set_quiet
+
+    out, err = io.StringIO(), io.StringIO()
+    code = 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        finally:
+            set_quiet(False)
+    return Result(code, out.getvalue(), err.getvalue())
+
+
+@pytest.fixture
+def cli():
+    return run_cli
+
+
+def assert_user_error(result: Result, *fragments: str) -> None:
+    """The error contract: non-zero exit, last stderr line 'Error: …', no traceback."""
+    assert result.exit_code != 0, result
+    lines = [l for l in result.stderr.strip().splitlines() if l.strip()]
+    assert lines and lines[-1].startswith("Error: "), result.stderr
+    assert "Traceback" not in result.stderr, result.stderr
+    for frag in fragments:
+        assert frag in lines[-1], (frag, lines[-1])

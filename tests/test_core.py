@@ -1,0 +1,123 @@
+"""The dataset format, atomic outputs, angles, the camera model and the CLI's error contract."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from famcli.angles import angle_diff_deg, wrap_deg
+from famcli.camera import Camera, PanoramaCutter, cut_view, direction_to_equirect, equirect_to_direction
+from famcli.dataset import Dataset, DatasetWriter
+from famcli.errors import DatasetError, OutputExistsError
+from conftest import assert_user_error
+
+
+def test_angles_wrap():
+    assert wrap_deg(-10.0) == 350.0
+    assert wrap_deg(720.0) == 0.0
+    assert wrap_deg(-1e-17) == 0.0
+    assert float(angle_diff_deg(350.0, 0.0)) == -10.0
+    assert float(angle_diff_deg(10.0, 350.0)) == 20.0
+    np.testing.assert_allclose(wrap_deg(np.array([-90.0, 450.0])), [270.0, 90.0])
+
+
+def _write(tmp_path, n=3, **kw):
+    out = tmp_path / "ds"
+    with DatasetWriter(out, name="t", **kw) as w:
+        for i in range(n):
+            img = np.full((4, 6, 3), 10 * i, np.uint8)
+            w.add(img, sequence="s", t=i * 0.5, heading_deg=-90.0 * i, place="p")
+    return out
+
+
+def test_dataset_roundtrip(tmp_path):
+    out = _write(tmp_path)
+    ds = Dataset.read(out)
+    assert len(ds) == 3
+    np.testing.assert_allclose(ds.frames["heading_deg"], [0.0, 270.0, 180.0])
+    np.testing.assert_allclose(ds.frames["t"], [0.0, 0.5, 1.0])
+    assert list(ds.frames["index"]) == [0, 1, 2]
+    assert ds.places() == ["p"]
+    assert ds.read_image(2)[0, 0].tolist() == [20, 20, 20]
+    assert np.isnan(ds.frames["x"]).all()
+    # no temporary folder is left beside it
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]
+
+
+def test_dataset_writer_failure_leaves_nothing(tmp_path):
+    with pytest.raises(RuntimeError):
+        with DatasetWriter(tmp_path / "ds") as w:
+            w.add(np.zeros((2, 2, 3), np.uint8))
+            raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_dataset_exists_needs_overwrite(tmp_path):
+    out = _write(tmp_path)
+    with pytest.raises(OutputExistsError):
+        _write(tmp_path)
+    _write(tmp_path, n=2, overwrite=True)
+    assert len(Dataset.read(out)) == 2
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda t: t.replace("frames/s_000000.png", "../../etc/passwd"), "row 1, column 'file'"),
+        (lambda t: t.replace(",heading_deg,", ",heading,"), "missing column heading_deg"),
+        (lambda t: t.replace("frames/s_000001.png", "frames/s_000000.png"), "row 2, column 'file'"),
+        (lambda t: t.replace("frames/s_000002.png", "frames/nope.png"), "does not exist"),
+        (lambda t: t.replace(",270,", ",east,"), "row 2, column 'heading_deg'"),
+    ],
+)
+def test_dataset_validation_names_row_and_column(tmp_path, edit, message):
+    out = _write(tmp_path)
+    csv = out / "frames.csv"
+    csv.write_text(edit(csv.read_text()))
+    with pytest.raises(DatasetError, match=message.replace("(", r"\(")):
+        Dataset.read(out)
+
+
+def test_camera_column_yaw_roundtrip():
+    cam = Camera(64, 36, 90.0)
+    assert cam.focal_px == pytest.approx(32.0)
+    # the left edge of the image (column -0.5) looks 45° to the left
+    assert cam.column_to_yaw_deg(-0.5) == pytest.approx(45.0)
+    assert cam.yaw_to_column(cam.column_to_yaw_deg(10.3)) == pytest.approx(10.3)
+
+
+def test_equirect_convention():
+    w, h = 360, 180
+    # heading 0 at the centre column, heading increasing towards smaller columns
+    col, row = direction_to_equirect(np.array([1.0, 0.0, 0.0]), w, h)
+    assert col == pytest.approx(179.5) and row == pytest.approx(89.5)
+    col, _ = direction_to_equirect(np.array([0.0, 1.0, 0.0]), w, h)  # 90° left
+    assert col == pytest.approx(89.5)
+    _, row = direction_to_equirect(np.array([0.0, 0.0, 1.0]), w, h)  # straight up: top edge
+    assert row == pytest.approx(-0.5)
+    d = equirect_to_direction(np.array(37.25), np.array(120.0), w, h)
+    c2, r2 = direction_to_equirect(d, w, h)
+    assert (c2, r2) == (pytest.approx(37.25), pytest.approx(120.0))
+
+
+def test_cut_view_feature_lands_in_centre():
+    w, h = 720, 360
+    pano = np.zeros((h, w, 3), np.uint8)
+    # a bright vertical stripe at azimuth 60° (counter-clockwise): column (w/2 - 0.5) - 60 * w/360
+    col = int(round(w / 2 - 0.5 - 60 * w / 360))
+    pano[:, col - 1 : col + 2] = 255
+    cam = Camera(65, 33, 60.0)
+    view = cut_view(pano, cam, heading_deg=60.0)
+    centre_col = int(np.argmax(view[16, :, 0]))
+    assert centre_col == 32
+    # turning the camera further left (larger heading) moves the stripe to the right of the image
+    view2 = PanoramaCutter(pano, cam).view(70.0)
+    assert int(np.argmax(view2[16, :, 0])) > 32
+    np.testing.assert_array_equal(PanoramaCutter(pano, cam).view(60.0), view)
+
+
+def test_cli_version_and_unknown_dataset(cli, tmp_path):
+    r = cli("--version")
+    assert r.exit_code == 0 and "0.1.0" in r.stdout
+    r = cli("--help")
+    assert r.exit_code == 0 and "famcli" in r.stdout
