@@ -448,6 +448,8 @@ def merge_datasets(
     seen: set[str] = set()
     with DatasetWriter(target, name=name, camera=camera, overwrite=overwrite,
                        source=[str(d.root) for d in datasets], description="merged by famcli") as w:
+        if len(cameras) == 1:  # keep the camera as recorded (an unknown hfov stays unknown)
+            w.meta["camera"] = datasets[0].meta.get("camera")
         for d in datasets:
             clash = bool(seen & set(d.sequences()))
             for i in range(len(d)):

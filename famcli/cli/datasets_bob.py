@@ -1,0 +1,62 @@
+"""``famcli datasets import-bob`` / ``export-bob`` (and ``famcli extract bob``): BoB robotics image databases."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import overwrite_option
+
+__all__ = ["import_bob", "export_bob", "extract_bob"]
+
+
+def _import(database: Path, output: Path, name: str | None, headings_from_positions: bool, overwrite: bool) -> None:
+    from famcli.progress import info
+    from famcli.sources.bob import import_bob as _do
+
+    stats = _do(database, output, overwrite=overwrite, name=name, headings_from_positions=headings_from_positions)
+    info(f"imported BoB {stats['type']} database {stats['name']}: {stats['frames']} frames → {output}")
+
+
+def _import_command(command_name: str, help_text: str) -> click.Command:
+    @click.command(command_name, help=help_text)
+    @click.argument("database", type=click.Path(path_type=Path))
+    @click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="Dataset folder to create.")
+    @click.option("--name", default=None, help="Dataset (and sequence) name [default: the database folder's name].")
+    @click.option("--headings-from-positions", is_flag=True,
+                  help="Recompute route headings from positions (as BoB does) instead of the CSV's.")
+    @overwrite_option
+    def command(database, output, name, headings_from_positions, overwrite):
+        _import(database, output, name, headings_from_positions, overwrite)
+
+    return command
+
+
+_HELP = """Import a BoB robotics image database (database_entries.csv + database_metadata.yaml + images).
+
+\b
+Positions mm → m; BoB's heading (clockwise from +y) → famcli's (counter-clockwise from +x):
+heading_deg = 90 − bob_heading. Grid cells become places "x_y_z".
+    famcli datasets import-bob example_grid -o grid
+"""
+
+import_bob = _import_command("import-bob", _HELP)
+extract_bob = _import_command("bob", _HELP)
+
+
+@click.command("export-bob")
+@click.argument("dataset", type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="BoB database folder to create.")
+@overwrite_option
+def export_bob(dataset, output, overwrite):
+    """Write a famcli DATASET as a BoB robotics image database, as BoB writes it.
+
+    \b
+    famcli datasets export-bob grid -o example_grid_again
+    """
+    from famcli.progress import info
+    from famcli.sources.bob import export_bob as _do
+
+    stats = _do(dataset, output, overwrite=overwrite)
+    info(f"wrote BoB {stats['type']} database with {stats['frames']} entries → {output}")

@@ -1,0 +1,87 @@
+"""``famcli datasets info`` and ``famcli datasets merge``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import overwrite_option
+
+__all__ = ["info", "merge", "format_summary"]
+
+
+def _num(v, digits: int = 3) -> str:
+    if v is None:
+        return "-"
+    return f"{v:.{digits}f}".rstrip("0").rstrip(".") if isinstance(v, float) else str(v)
+
+
+def format_summary(s: dict) -> str:
+    """The text ``famcli datasets info`` prints for a :meth:`Dataset.summary` dict."""
+    lines = [f"dataset    {s['name']}  ({s['path']})", f"frames     {s['frames']}"]
+    cam = s.get("camera") or {}
+    if cam:
+        hfov = cam.get("hfov_deg")
+        lines.append(f"camera     {cam.get('width')}x{cam.get('height')}"
+                     + (f", hfov {_num(float(hfov), 2)}°" if hfov not in (None, "") else ", hfov unknown"))
+    seqs = s.get("sequences") or {}
+    lines.append(f"sequences  {len(seqs)}")
+    w = max([8] + [len(k) for k in seqs])
+    for name, n in seqs.items():
+        lines.append(f"  {name:<{w}}  {n} frames")
+    places = s.get("places") or {}
+    lines.append(f"places     {len(places)}")
+    if places:
+        w = max([5] + [len(k) for k in places])
+        lines.append(f"  {'place':<{w}}  {'frames':>6}  {'x [m]':>8}  {'y [m]':>8}  {'headings':>8}  {'largest gap':>11}")
+        for name, p in places.items():
+            gap = p.get("largest_heading_gap_deg")
+            lines.append(f"  {name:<{w}}  {p['frames']:>6}  {_num(p.get('x')):>8}  {_num(p.get('y')):>8}  "
+                         f"{p['headings']:>8}  {(_num(gap, 2) + '°') if gap is not None else '-':>11}")
+    ranges = s.get("ranges") or {}
+    if ranges:
+        lines.append("ranges")
+        for col, (lo, hi) in ranges.items():
+            lines.append(f"  {col:<11}  {_num(lo)} … {_num(hi)}")
+    return "\n".join(lines)
+
+
+@click.command("info")
+@click.argument("dataset", type=click.Path(path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+def info(dataset, as_json):
+    """Counts, places, sequences, heading coverage per place and pose ranges of DATASET.
+
+    \b
+    famcli datasets info arena
+    famcli datasets info arena --json
+    """
+    from famcli.dataset import Dataset
+
+    summary = Dataset.read(dataset, check_images=False).summary()
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        click.echo(format_summary(summary))
+
+
+@click.command("merge")
+@click.argument("datasets", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="Dataset folder to create.")
+@click.option("--name", default=None, help="Name of the merged dataset [default: the output folder's name].")
+@overwrite_option
+def merge(datasets, output, name, overwrite):
+    """Merge DATASETS into one (images copied; clashing sequence names get their dataset's name as prefix).
+
+    \b
+    famcli datasets merge turns_a turns_b -o arena
+    """
+    from famcli.atomic import check_output
+    from famcli.dataset import Dataset, merge_datasets
+    from famcli.progress import info as note
+
+    check_output(output, overwrite)
+    merge_datasets(datasets, output, overwrite=overwrite, name=name)
+    note(f"merged {len(datasets)} datasets into {output}: {len(Dataset.read(output, check_images=False))} frames")

@@ -1,0 +1,68 @@
+"""``famcli extract bag``: an image topic of ROS 1/ROS 2 bags (with poses) → dataset."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import overwrite_option, size_option
+from famcli.errors import InputError
+
+__all__ = ["bag"]
+
+
+@click.command("bag")
+@click.argument("bags", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", "output", type=click.Path(path_type=Path), help="Dataset folder to create.")
+@click.option("--list", "list_only", is_flag=True, help="List the bag's topics, types and counts, and stop.")
+@click.option("--topic", help="Image topic (sensor_msgs/Image or CompressedImage).")
+@click.option("--pose-topic", help="Pose topic (PoseStamped, Odometry, TransformStamped or TFMessage).")
+@click.option("--child-frame", help="Child frame of the transform to use (TF topics).")
+@click.option("--every", type=click.IntRange(1, None), default=1, show_default=True, help="Keep every N-th image.")
+@size_option
+@click.option("--gray", is_flag=True, help="Store greyscale frames.")
+@click.option("--start", "start_s", type=float, default=None, help="Skip images before S seconds (from the topic's first image).")
+@click.option("--end", "end_s", type=float, default=None, help="Stop at S seconds (from the topic's first image).")
+@click.option("--format", "image_format", type=click.Choice(["png", "jpg"]), default="png", show_default=True,
+              help="Image format in the dataset.")
+@overwrite_option
+def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, image_format,
+        overwrite):
+    """Extract the images of TOPIC from ROS 1 .bag files or ROS 2 bag folders into a dataset.
+
+    \b
+    famcli extract bag --list run.bag
+    famcli extract bag run.bag -o route --topic /camera/image --pose-topic /odom
+    """
+    from famcli.sources import bag as src
+
+    if list_only:
+        for path in bags:
+            topics = src.list_topics(path)
+            click.echo(f"{path}")
+            width = max([len("topic")] + [len(t.topic) for t in topics])
+            twidth = max([len("type")] + [len(t.msgtype) for t in topics])
+            click.echo(f"  {'topic':<{width}}  {'type':<{twidth}}  {'count':>7}  kind")
+            for t in topics:
+                kind = "image" if t.is_image else "pose" if t.is_pose else ""
+                click.echo(f"  {t.topic:<{width}}  {t.msgtype:<{twidth}}  {t.count:>7}  {kind}".rstrip())
+        return
+    if output is None:
+        raise InputError("missing option -o/--output (or use --list)")
+    if not topic:
+        hints = []
+        for path in bags:
+            hints += [t.topic for t in src.list_topics(path) if t.is_image]
+        raise InputError(f"missing option --topic; image topics: {', '.join(sorted(set(hints))) or 'none'}")
+    if start_s is not None and end_s is not None and end_s <= start_s:
+        raise InputError(f"--end ({end_s}) must be after --start ({start_s})")
+    t0 = time.perf_counter()
+    stats = src.extract_bag(bags, output, topic, pose_topic=pose_topic, child_frame=child_frame, every=every,
+                            size=size, gray=gray, start_s=start_s, end_s=end_s, overwrite=overwrite,
+                            image_format=image_format)
+    from famcli.progress import info
+
+    info(f"wrote {stats['frames']} frames from {', '.join(stats['sequences'])} to {output} "
+         f"in {time.perf_counter() - t0:.1f} s")

@@ -1,0 +1,195 @@
+"""Parameter sweeps: run a famcli command over a grid of options, collect one table.
+
+Every grid point is an independent run of an ordinary famcli command (an
+analysis or a homing simulation) writing its own output folder; the sweep then
+stacks each run's ``table.csv`` with the point's parameters as leading columns.
+Points run locally in worker processes (joblib, ``jobs``) or on an existing Dask
+cluster (``scheduler`` address, dask.distributed). On a cluster the workers must
+see the same file system paths as the client (inputs and the output folder).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from famcli.atomic import atomic_dir
+from famcli.errors import FamcliError, InputError
+from famcli.progress import progress
+from famcli.provenance import write_run_json
+
+__all__ = ["SweepPoint", "parse_grid", "grid_points", "run_point", "run_sweep"]
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One grid point: its number, its option values, and the command line it runs."""
+
+    number: int
+    params: tuple[tuple[str, str], ...]
+    argv: tuple[str, ...]
+
+    @property
+    def label(self) -> str:
+        return ", ".join(f"{k}={v}" for k, v in self.params) or "(no parameters)"
+
+
+def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """Parse ``NAME=V1,V2,…`` specs into (option name, values); values keep their text.
+
+    A value that itself holds commas (``--smoothing-spans 0,10``) is written with
+    ``;`` between grid values: ``smoothing-spans=0,10;0,20``.
+    """
+    grid = []
+    for spec in specs:
+        name, sep, values = spec.partition("=")
+        name = name.strip().lstrip("-")
+        if not sep or not name or not values.strip():
+            raise InputError(f"--param {spec!r} is not NAME=V1,V2,… (e.g. raw-size=32x18,64x36)")
+        splitter = ";" if ";" in values else ","
+        vals = [v.strip() for v in values.split(splitter) if v.strip()]
+        if any(n == name for n, _ in grid):
+            raise InputError(f"--param {name} is given twice")
+        grid.append((name, vals))
+    return grid
+
+
+def grid_points(command: Sequence[str], grid: list[tuple[str, list[str]]]) -> list[SweepPoint]:
+    """The Cartesian product of the grid, each point as a command line (without ``-o``)."""
+    names = [n for n, _ in grid]
+    points = []
+    for k, values in enumerate(itertools.product(*[v for _, v in grid])):
+        argv = list(command)
+        for name, value in zip(names, values):
+            argv += [f"--{name}", value]
+        points.append(SweepPoint(k, tuple(zip(names, values)), tuple(argv)))
+    return points
+
+
+def run_point(argv: Sequence[str], out_dir: str) -> dict:
+    """Run one famcli command line writing to ``out_dir``; returns its table rows or its error.
+
+    Runs in a worker process (local or on a Dask worker), so it imports the CLI
+    itself and never raises for a user error: the message comes back instead.
+    """
+    from famcli.cli.main import cli
+    from famcli.progress import set_quiet
+
+    set_quiet(True)
+    t0 = time.perf_counter()
+    try:
+        cli.main(args=[*argv, "-o", out_dir], prog_name="famcli", standalone_mode=False)
+    except FamcliError as exc:
+        return {"error": str(exc)}
+    except Exception as exc:  # click usage errors and the like arrive here too
+        msg = getattr(exc, "format_message", lambda: str(exc))()
+        return {"error": f"{type(exc).__name__}: {msg}"}
+    table = Path(out_dir) / "table.csv"
+    if not table.is_file():
+        return {"error": f"the command wrote no table.csv in {out_dir}"}
+    with open(table, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return {"rows": rows, "seconds": time.perf_counter() - t0}
+
+
+def _run_local(points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict]:
+    from joblib import Parallel, delayed
+
+    calls = (delayed(run_point)(list(p.argv), str(runs_dir / f"{p.number:03d}")) for p in points)
+    bar = progress(total=len(points), desc="sweep", unit="run")
+    results = []
+    for res in Parallel(n_jobs=jobs, return_as="generator")(calls):
+        results.append(res)
+        bar.update(1)
+    bar.close()
+    return results
+
+
+def _run_dask(points: list[SweepPoint], runs_dir: Path, scheduler: str) -> list[dict]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError("--scheduler needs dask.distributed: pip install 'famcli[dask]'") from None
+    try:
+        client = Client(scheduler, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    try:
+        futures = [client.submit(run_point, list(p.argv), str(runs_dir / f"{p.number:03d}"), key=f"famcli-sweep-{os.getpid()}-{p.number}", pure=False)
+                   for p in points]
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[dict | None] = [None] * len(points)
+        bar = progress(total=len(points), desc="sweep (dask)", unit="run")
+        for fut in as_completed(futures):
+            results[index[fut.key]] = fut.result()
+            bar.update(1)
+        bar.close()
+        return [r if r is not None else {"error": "lost"} for r in results]
+    finally:
+        client.close()
+
+
+def run_sweep(
+    command: Sequence[str],
+    grid_specs: Sequence[str],
+    out: os.PathLike | str,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Run ``famcli COMMAND`` at every grid point and write OUT/table.csv, table.md, runs/, run.json."""
+    command = list(command)
+    if not command:
+        raise InputError("sweep needs a command after --, e.g. -- analyze rotation arena")
+    if "-o" in command or "--output" in command or "--out" in command:
+        raise InputError("give the sweep's -o before --; each run's output folder is chosen by the sweep")
+    grid = parse_grid(grid_specs)
+    points = grid_points(command, grid)
+    t0 = time.perf_counter()
+    with atomic_dir(out, overwrite=overwrite) as tmp:
+        runs_dir = (tmp / "runs").absolute()
+        runs_dir.mkdir()
+        results = _run_dask(points, runs_dir, scheduler) if scheduler else _run_local(points, runs_dir, jobs)
+        failed = [(p, r["error"]) for p, r in zip(points, results) if "error" in r]
+        if failed:
+            p, err = failed[0]
+            raise InputError(f"sweep point {p.number} ({p.label}) failed: {err}"
+                             + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""))
+        names = [n for n, _ in grid]
+        header: list[str] = ["point", *names]
+        rows = []
+        for p, r in zip(points, results):
+            for row in r["rows"]:
+                for key in row:
+                    if key not in header:
+                        header.append(key)
+                rows.append({"point": p.number, **dict(p.params), **row})
+        with open(tmp / "table.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=header, restval="")
+            writer.writeheader()
+            writer.writerows(rows)
+        (tmp / "table.md").write_text(_markdown(header, rows))
+        (tmp / "summary.json").write_text(json.dumps(
+            {"points": [{"point": p.number, "params": dict(p.params), "command": ["famcli", *p.argv],
+                         "seconds": r.get("seconds")} for p, r in zip(points, results)]}, indent=2) + "\n")
+        write_run_json(tmp, parameters={"command": command, "grid": dict(grid), "jobs": jobs, "scheduler": scheduler},
+                       timings_s={"total": time.perf_counter() - t0})
+        # Run folders hold absolute temporary paths nowhere; they move with the sweep folder.
+    return Path(out)
+
+
+def _markdown(header: list[str], rows: list[dict]) -> str:
+    buf = io.StringIO()
+    buf.write("| " + " | ".join(header) + " |\n")
+    buf.write("|" + "---|" * len(header) + "\n")
+    for row in rows:
+        buf.write("| " + " | ".join(str(row.get(h, "")) for h in header) + " |\n")
+    return buf.getvalue()
