@@ -1,0 +1,40 @@
+"""``famcli extract images``: a folder of images → dataset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import overwrite_option, size_option
+
+__all__ = ["images"]
+
+
+@click.command("images")
+@click.argument("directory", type=click.Path(path_type=Path))
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Dataset folder to write.")
+@click.option("--poses", type=click.Path(path_type=Path), default=None,
+              help="CSV joined by file name: column file + any of t, x, y, z, heading_deg, pitch_deg, roll_deg, place.")
+@size_option
+@click.option("--gray", is_flag=True, help="Write greyscale frames.")
+@click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@overwrite_option
+def images(directory, output, poses, size, gray, jpeg, overwrite):
+    """Turn the images in DIRECTORY (png, jpg, jpeg, bmp, tif; natural order: img2 before img10) into a dataset.
+
+    The sequence is the folder's name.
+    """
+    from famcli.sources.images import extract_images
+
+    extract_images(directory, output, poses=poses, size=size, gray=gray, image_format="jpg" if jpeg else "png",
+                   overwrite=overwrite)
+    _summary(output)
+
+
+def _summary(output: Path) -> None:
+    from famcli.dataset import Dataset
+
+    ds = Dataset.read(output, check_images=False)
+    n_seq, n_places = len(ds.sequences()), len(ds.places())
+    click.echo(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, {n_places} place{'s' * (n_places != 1)}")

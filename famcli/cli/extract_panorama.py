@@ -1,0 +1,57 @@
+"""``famcli extract panorama``: equirectangular panoramas → rotation-on-the-spot dataset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import overwrite_option, parse_xy, size_option
+
+__all__ = ["panorama"]
+
+
+@click.command("panorama")
+@click.argument("panoramas", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Dataset folder to write.")
+@click.option("--step", "step_deg", type=float, default=5.0, show_default=True, help="Heading step in degrees (headings 0, step, … < 360).")
+@click.option("--hfov", "hfov_deg", type=float, default=90.0, show_default=True, help="Horizontal field of view of the views, degrees.")
+@size_option
+@click.option("--pitch", "pitch_deg", type=float, default=0.0, show_default=True, help="Camera pitch in degrees (positive looks down).")
+@click.option("--at", "at", default=None, metavar="X,Y", help="Position of the (single) panorama in metres.")
+@click.option("--placements", type=click.Path(path_type=Path), default=None,
+              help="CSV: file (or stem), place, x, y[, z, heading_deg = capture heading].")
+@click.option("--capture-heading", "capture_heading_deg", type=float, default=0.0, show_default=True,
+              help="World heading the panorama's centre column faces (panoramas not in --placements).")
+@click.option("--gray", is_flag=True, help="Write greyscale frames.")
+@click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@overwrite_option
+def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placements, capture_heading_deg, gray, jpeg, overwrite):
+    """Cut pinhole views at headings 0, STEP, … < 360° out of each panorama (one place each).
+
+    Radiance .hdr files are tone-mapped (Reinhard global operator, key 0.18, sRGB);
+    JPEG/PNG are used as they are. The default view is 320x180 pixels with a 90° field of view.
+    """
+    from famcli.camera import Camera
+    from famcli.errors import InputError
+    from famcli.sources.panorama import extract_panoramas
+
+    width, height = size or (320, 180)
+    try:
+        camera = Camera(width, height, hfov_deg)
+    except ValueError as exc:
+        raise InputError(f"--hfov/--size: {exc}") from None
+    extract_panoramas(
+        panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=parse_xy(at),
+        placements=placements, capture_heading_deg=capture_heading_deg, gray=gray,
+        image_format="jpg" if jpeg else "png", overwrite=overwrite,
+    )
+    _summary(output)
+
+
+def _summary(output: Path) -> None:
+    from famcli.dataset import Dataset
+
+    ds = Dataset.read(output, check_images=False)
+    n_seq, n_places = len(ds.sequences()), len(ds.places())
+    click.echo(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, {n_places} place{'s' * (n_places != 1)}")

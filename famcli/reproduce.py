@@ -1,0 +1,407 @@
+"""``make reproduce``: the thesis's validation end to end, offline, on the embedded photo room.
+
+Steps (each an ordinary famcli command, so the data takes the same path a user's does):
+
+1. render the photo room as a Cyberzoo-style recording (rotation videos on a grid, a translation
+   grid, routes as ROS 2 bags): ``famcli datasets render photo-room --layout cyberzoo``;
+2. extract the rotation videos (``famcli extract video --rotation --placements``) and the route
+   bags (``famcli extract bag``);
+3. train textons (``famcli train-textons``);
+4. ``famcli analyze rotation`` and ``famcli analyze translation`` (thesis Table III, Figs. 16–17);
+5. ``famcli simulate homing`` on the thesis's routes plus a straight one, perfect memory and
+   Infomax (Figs. 18–20), and along the recorded (rendered-then-extracted) arena;
+6. measure each representation's encoding rate on this machine (the thesis's ~1 / 5 / 20 Hz);
+7. write ``results/REPORT.md`` and ``REPORT.html`` (figures inline) and check them: every table
+   has its rows, every figure is a non-blank PNG.
+
+``--data DIR`` (a folder holding the Poly Haven panoramas, e.g. ../shared/datasets or a
+``famcli datasets fetch`` cache) adds the 12-place real-imagery rotation table and an indoor
+panorama-room arena. ``--quick`` is the reduced form CI runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import csv
+import json
+import re
+import shutil
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main", "verify_results", "THESIS_TABLES"]
+
+THESIS_TABLES = {
+    "I-sports-hall": {
+        "title": "Thesis Table I — rotation, simulated sports hall (48×32)",
+        "rows": [("BoA average", "37.3%", "36.7%", "6.90%"), ("BoA std. dev.", "16.5%", "12.0%", "3.77%"),
+                 ("Peak ratio average", "0.57", "0.43", "0.53"), ("Peak ratio std. dev.", "0.10", "0.076", "0.13"),
+                 ("Correlation average", "0.98", "0.98", "0.80"), ("Correlation std. dev.", "0.051", "0.0091", "0.14")],
+    },
+    "I-photo-room": {
+        "title": "Thesis Table I — rotation, simulated photo room (48×32)",
+        "rows": [("BoA average", "21.6%", "22.0%", "9.02%"), ("BoA std. dev.", "7.51%", "8.89%", "4.21%"),
+                 ("Peak ratio average", "0.58", "0.49", "0.37"), ("Peak ratio std. dev.", "0.092", "0.12", "0.089"),
+                 ("Correlation average", "0.96", "0.94", "0.90"), ("Correlation std. dev.", "0.023", "0.026", "0.037")],
+    },
+    "II": {
+        "title": "Thesis Table II — translation, number of local optima",
+        "rows": [("Sports hall", "2", "5", "4"), ("Photo room", "3", "1", "2")],
+    },
+    "III": {
+        "title": "Thesis Table III — Cyberzoo (real imagery, 25 places, 64×36)",
+        "rows": [("BoA average", "9.13%", "12.7%", "11.7%"), ("BoA std. dev.", "3.38%", "6.57%", "4.24%"),
+                 ("Peak ratio average", "0.52", "0.41", "0.37"), ("Peak ratio std. dev.", "0.054", "0.095", "0.093"),
+                 ("Correlation average", "0.82", "0.92", "0.84"), ("Correlation std. dev.", "0.093", "0.025", "0.14"),
+                 ("Local optima (translation)", "1", "2", "2")],
+    },
+}
+
+THESIS_RATES_HZ = {"raw": "≈5 Hz", "textons": "≈1 Hz (all patches)", "hsv": "≈20 Hz"}
+
+ROUTES = ("straight", "turns", "alternating", "half-circle")
+
+
+@dataclass
+class Plan:
+    """Sizes of the reproduction: the full run, or the reduced one CI checks."""
+
+    grid: int = 5
+    translation_grid: int = 7
+    routes: tuple[str, ...] = ROUTES
+    route_length_m: float = 4.0
+    trials: int = 3
+    render_size: str = "160x90"
+    patches_per_image: int = 2000
+    homing_representations: str = "raw,textons,hsv"
+    memory: str = "both"
+    noise_deg: float = 5.0
+    polyhaven_step_deg: float = 5.0
+    extra: dict = field(default_factory=dict)
+
+
+FULL = Plan()
+QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), route_length_m=3.0, trials=1,
+             render_size="128x72", patches_per_image=500, memory="both")
+
+
+def _famcli(*args: object) -> None:
+    """Run one famcli command in-process; a user error stops the reproduction with its message."""
+    from famcli.cli.main import cli
+    from famcli.errors import FamcliError
+
+    argv = [str(a) for a in args]
+    print(f"$ famcli {' '.join(argv)}", file=sys.stderr, flush=True)
+    try:
+        cli.main(args=argv, prog_name="famcli", standalone_mode=False)
+    except FamcliError as exc:
+        raise SystemExit(f"Error: step `famcli {' '.join(argv)}` failed: {exc}") from None
+
+
+def _md_table(header: list[str], rows: list[tuple]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _thesis_table(key: str) -> str:
+    t = THESIS_TABLES[key]
+    return f"*{t['title']}*\n\n" + _md_table(["", "Raw pixels", "Textons", "HSV"], t["rows"])
+
+
+def _read_md(path: Path) -> str:
+    """A table.md without its own top-level title (the report gives one)."""
+    text = path.read_text()
+    return "\n".join(l for l in text.splitlines() if not l.startswith("# ")).strip() + "\n"
+
+
+def _figures(folder: Path) -> list[Path]:
+    return sorted(folder.glob("*.png"))
+
+
+def _figure_md(report_dir: Path, fig: Path, caption: str) -> str:
+    return f"![{caption}]({fig.relative_to(report_dir).as_posix()})\n\n*{caption}*\n"
+
+
+FIGURE_CAPTIONS = {
+    "fig16": "mirrors thesis Fig. 16 (Fig. 8/9 in simulation): mean familiarity curve, ±2σ band, example curves",
+    "fig06": "mirrors thesis Fig. 6: one place's curve with its BoA bounds and mean line",
+    "fig10": "mirrors thesis Figs. 10/12: BoA against smoothing span",
+    "fig11": "mirrors thesis Fig. 11: curves smoothed at chosen spans",
+    "fig17": "mirrors thesis Fig. 17 (Figs. 13/14 in simulation): familiarity map with steepest-ascent arrows",
+    "fig13": "mirrors thesis Figs. 13/14/17: familiarity map with steepest-ascent arrows",
+    "fig18": "mirrors thesis Figs. 18–20: trained route and homing paths",
+    "fig19": "mirrors thesis Figs. 18–20: trained route and homing paths",
+    "fig20": "mirrors thesis Figs. 18–20: perfect memory beside Infomax",
+}
+
+
+def _caption(fig: Path) -> str:
+    for key, text in FIGURE_CAPTIONS.items():
+        if fig.name.startswith(key):
+            return f"{fig.name} — {text}"
+    return fig.name
+
+
+def measure_rates(arena: Path, textons: Path, repeat: int = 5) -> list[tuple[str, str, str, str]]:
+    """Per-frame encoding time of each representation on this machine, beside the thesis's rates."""
+    from famcli.bench import median_seconds
+    from famcli.dataset import Dataset
+    from famcli.features import make_representation
+
+    ds = Dataset.read(arena)
+    frames = np.stack([ds.read_image(i) for i in range(min(8, len(ds)))])
+    reps = {
+        "raw": make_representation("raw", size=(64, 36)),
+        "textons": make_representation("textons", dictionary=str(textons)),
+        "textons (2000 patches)": make_representation("textons", dictionary=str(textons), patches_per_image=2000),
+        "hsv": make_representation("hsv"),
+    }
+    rows = []
+    for name, rep in reps.items():
+        t = median_seconds(lambda: rep.encode(frames), repeat=repeat) / len(frames)
+        rows.append((name, f"{frames.shape[2]}×{frames.shape[1]}", f"{t * 1e3:.3f} ms", f"{1 / t:,.0f} Hz",
+                     THESIS_RATES_HZ.get(name.split()[0], "") if name != "textons (2000 patches)" else "(thesis recommends subsampling)"))
+    return rows
+
+
+def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]]) -> str:
+    parts = []
+    for label, d in homing_dirs:
+        parts.append(f"### Homing: {label}\n\n" + _read_md(d / "table.md"))
+        for fig in _figures(d):
+            parts.append(_figure_md(report_dir, fig, _caption(fig)))
+    return "\n".join(parts)
+
+
+def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float], data_dir: Path | None) -> Path:
+    """Assemble REPORT.md (and REPORT.html with the figures inline)."""
+    rot, trans = out / "rotation", out / "translation"
+    lines = [
+        "# famcli — reproduction of van Dalen (2016)'s validation",
+        "",
+        "Everything below was computed by `make reproduce` on this machine from the embedded photo room "
+        "(real photographs from scikit-image's data on the walls of a 10×10×3 m room), rendered as a "
+        f"Cyberzoo-style recording ({plan.grid}×{plan.grid} rotation videos, 72 headings each, a "
+        f"{plan.translation_grid}×{plan.translation_grid} translation grid, routes as ROS 2 bags) and "
+        "read back through `famcli extract video` and `famcli extract bag`.",
+        "The thesis's Cyberzoo recordings are not public; its simulated sports hall and photo room (SmartUAV) "
+        "are not available either, so the numbers are set beside the thesis's, not expected to equal them.",
+        "",
+        "## Rotation (thesis Table III, Figs. 6, 10, 11, 16)",
+        "",
+        "*famcli, photo room (rendered, extracted from MP4)*",
+        "",
+        _read_md(rot / "table.md"),
+        _thesis_table("III"),
+        _thesis_table("I-photo-room"),
+    ]
+    for fig in _figures(rot):
+        lines.append(_figure_md(out, fig, _caption(fig)))
+    lines += ["## Translation (thesis Table II, last row of Table III, Fig. 17)", "",
+              "*famcli, photo room translation grid*", "", _read_md(trans / "table.md"), _thesis_table("II")]
+    for fig in _figures(trans):
+        lines.append(_figure_md(out, fig, _caption(fig)))
+    if "polyhaven" in sections:
+        ph = sections["polyhaven"]
+        lines += ["## Real imagery: rotation at the 12 Poly Haven places", "",
+                  f"Panoramas from `{data_dir}`, cut into 72 pinhole views each by `famcli extract panorama`.", "",
+                  _read_md(ph / "table.md"), _thesis_table("III")]
+        for fig in _figures(ph):
+            if fig.name.startswith("fig16"):
+                lines.append(_figure_md(out, fig, _caption(fig)))
+    if "panorama_room" in sections:
+        pr = sections["panorama_room"]
+        lines += [f"## Real imagery: rotation in a panorama-room arena ({sections.get('panorama_room_name', '')})", "",
+                  _read_md(pr / "table.md")]
+    lines += ["## Homing (thesis §VII, Figs. 18–20)", "", _homing_section(out, sections["homing"])]
+    lines += ["## Speed of each representation on this machine", "",
+              _md_table(["representation", "frame", "time per frame", "rate", "thesis (laptop, 2016)"], sections["rates"])]
+    lines += ["## Wall time", "", _md_table(["step", "seconds"], [(k, f"{v:.1f}") for k, v in timings.items()])]
+    report = out / "REPORT.md"
+    report.write_text("\n".join(lines) + "\n")
+    _write_html(report)
+    return report
+
+
+def _write_html(report_md: Path) -> Path:
+    import markdown
+
+    html_body = markdown.markdown(report_md.read_text(), extensions=["tables"])
+
+    def inline(match: re.Match) -> str:
+        src = match.group(1)
+        path = report_md.parent / src
+        if path.is_file():
+            data = base64.b64encode(path.read_bytes()).decode()
+            return f'src="data:image/png;base64,{data}"'
+        return match.group(0)
+
+    html_body = re.sub(r'src="([^"]+\.png)"', inline, html_body)
+    style = ("body{font-family:sans-serif;max-width:960px;margin:2em auto;line-height:1.4}"
+             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px}"
+             "img{max-width:100%}")
+    path = report_md.with_suffix(".html")
+    path.write_text(f"<!doctype html><html><head><meta charset='utf-8'><title>famcli reproduction</title>"
+                    f"<style>{style}</style></head><body>{html_body}</body></html>\n")
+    return path
+
+
+def verify_results(out: Path) -> list[str]:
+    """Check a results folder: the report exists, every table has rows, every figure is a non-blank PNG.
+
+    Returns the problems found (empty when all is well).
+    """
+    import cv2
+
+    problems = []
+    report = out / "REPORT.md"
+    if not report.is_file() or not (out / "REPORT.html").is_file():
+        return [f"{report} or REPORT.html is missing"]
+    text = report.read_text()
+    for table in re.findall(r"((?:^\|.*\|\n)+)", text, flags=re.M):
+        body = table.strip().splitlines()[2:]
+        if not body or all(not c.strip() for row in body for c in row.strip("|").split("|")[1:]):
+            problems.append(f"a table in REPORT.md has no rows: {table.splitlines()[0]}")
+        for row in body:
+            cells = [c.strip() for c in row.strip("|").split("|")]
+            if any(c in ("", "nan", "NaN") for c in cells[1:]):
+                problems.append(f"a table row in REPORT.md has empty cells: {row}")
+    figs = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
+    if not figs:
+        problems.append("REPORT.md shows no figures")
+    for rel in figs:
+        img = cv2.imread(str(out / rel))
+        if img is None:
+            problems.append(f"figure {rel} is not a readable PNG")
+        elif img.std() < 1.0 or len(np.unique(img.reshape(-1, 3), axis=0)) < 8:
+            problems.append(f"figure {rel} is blank")
+    return problems
+
+
+def _glob_one(folder: Path, pattern: str) -> Path:
+    found = sorted(folder.glob(pattern))
+    if not found:
+        raise SystemExit(f"Error: nothing matches {folder}/{pattern}")
+    return found[0]
+
+
+def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = True) -> Path:
+    plan = QUICK if quick else FULL
+    out = Path(out)
+    work = out / "work"
+    if out.exists():
+        shutil.rmtree(out)
+    work.mkdir(parents=True)
+    timings: dict[str, float] = {}
+    sections: dict = {}
+
+    def step(name: str):
+        class _Timer:
+            def __enter__(self_inner):
+                self_inner.t0 = time.perf_counter()
+                print(f"\n== {name}", file=sys.stderr, flush=True)
+
+            def __exit__(self_inner, *exc):
+                timings[name] = time.perf_counter() - self_inner.t0
+
+        return _Timer()
+
+    rec = work / "recording"
+    with step("render photo room (Cyberzoo layout)"):
+        _famcli("datasets", "render", "photo-room", "-o", rec, "--layout", "cyberzoo", "--grid", plan.grid,
+                "--translation-grid", plan.translation_grid, "--routes", ",".join(plan.routes),
+                "--route-length", plan.route_length_m, "--size", plan.render_size, "--seed", 0)
+    arena = work / "arena"
+    with step("extract rotation videos"):
+        videos = sorted((rec / "rotation").glob("*.mp4"))
+        _famcli("extract", "video", *videos, "-o", arena, "--rotation", "--placements", rec / "rotation" / "placements.csv",
+                "--hfov", 90)
+    route_sets = {}
+    with step("extract route bags"):
+        for kind in plan.routes:
+            bag_dir = rec / "routes" / kind
+            bag = next((p for p in sorted(bag_dir.iterdir()) if p.is_dir() or p.suffix == ".bag"), None)
+            if bag is None:
+                raise SystemExit(f"Error: no bag in {bag_dir}")
+            route_sets[kind] = work / "routes" / kind
+            route_sets[kind].parent.mkdir(exist_ok=True)
+            _famcli("extract", "bag", bag, "-o", route_sets[kind], "--topic", "/camera/image", "--pose-topic", "/pose")
+    textons = work / "textons.npz"
+    with step("train textons"):
+        _famcli("train-textons", arena, "-o", textons, "--seed", 0, "--patches-per-image", plan.patches_per_image)
+    with step("analyze rotation"):
+        _famcli("analyze", "rotation", arena, "-o", out / "rotation", "--textons", textons, "--jobs", 2)
+    with step("analyze translation"):
+        _famcli("analyze", "translation", rec / "translation", "-o", out / "translation", "--textons", textons,
+                "--raw-size", "64x48")
+    homing_dirs = []
+    with step("simulate homing (photo room)"):
+        for kind in plan.routes:
+            d = out / "homing" / f"photo-room-{kind}"
+            d.parent.mkdir(exist_ok=True)
+            _famcli("simulate", "homing", "photo-room", "--route", kind, "-o", d, "--memory", plan.memory,
+                    "--representations", plan.homing_representations, "--trials", plan.trials,
+                    "--noise-deg", plan.noise_deg, "--textons", textons, "--jobs", 2, "--seed", 0)
+            homing_dirs.append((f"photo room, {kind} route", d))
+    with step("simulate homing (recorded arena)"):
+        d = out / "homing" / "recorded-arena-straight"
+        _famcli("simulate", "homing", arena, "--route", route_sets[plan.routes[0]], "-o", d, "--memory", "perfect",
+                "--representations", plan.homing_representations, "--trials", plan.trials, "--textons", textons,
+                "--seed", 0)
+        homing_dirs.append(("along the recorded arena (rendered → MP4 → extracted), straight route", d))
+    sections["homing"] = homing_dirs
+    if data_dir is not None:
+        with step("real imagery: Poly Haven rotation"):
+            panos = sorted(Path(data_dir).glob("**/*_1k.hdr"))
+            if not panos:
+                raise SystemExit(f"Error: no Poly Haven panoramas (*_1k.hdr) under {data_dir}")
+            ph = work / "polyhaven"
+            _famcli("extract", "panorama", *panos, "-o", ph, "--size", "160x90", "--step", plan.polyhaven_step_deg)
+            _famcli("analyze", "rotation", ph, "-o", out / "polyhaven-rotation", "--textons", textons, "--jobs", 2)
+            sections["polyhaven"] = out / "polyhaven-rotation"
+        with step("real imagery: panorama-room arena"):
+            name = "empty_warehouse_01"
+            pano = next((p for p in panos if p.name.startswith(name)), panos[0])
+            prec = work / "panorama-room"
+            _famcli("datasets", "render", f"panorama-room:{pano}", "-o", prec, "--layout", "cyberzoo",
+                    "--grid", plan.grid, "--translation-grid", 3, "--routes", "none", "--size", plan.render_size)
+            parena = work / "panorama-arena"
+            _famcli("extract", "video", *sorted((prec / "rotation").glob("*.mp4")), "-o", parena, "--rotation",
+                    "--placements", prec / "rotation" / "placements.csv", "--hfov", 90)
+            _famcli("analyze", "rotation", parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
+            sections["panorama_room"] = out / "panorama-room-rotation"
+            sections["panorama_room_name"] = name
+    with step("measure representation speeds"):
+        sections["rates"] = measure_rates(arena, textons, repeat=3 if quick else 7)
+    report = write_report(out, plan, sections, timings, data_dir)
+    problems = verify_results(out)
+    (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": timings}, indent=2) + "\n")
+    if problems:
+        raise SystemExit("Error: the reproduction's results failed their checks:\n  " + "\n  ".join(problems))
+    if not keep_work:
+        shutil.rmtree(work, ignore_errors=True)
+    total = sum(timings.values())
+    print(f"\nwrote {report} and {report.with_suffix('.html')} in {total:.0f} s; all checks passed", file=sys.stderr)
+    return report
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m famcli.reproduce", description=__doc__.split("\n")[0])
+    p.add_argument("--out", type=Path, default=Path("results"))
+    p.add_argument("--quick", action="store_true", help="the reduced form CI runs (under 2 minutes)")
+    p.add_argument("--data", type=Path, default=None, help="a folder holding the Poly Haven panoramas")
+    args = p.parse_args(argv)
+    if args.data is not None and not args.data.is_dir():
+        raise SystemExit(f"Error: DATA={args.data} is not a folder")
+    run(args.out, quick=args.quick, data_dir=args.data)
+
+
+if __name__ == "__main__":
+    main()

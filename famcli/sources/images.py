@@ -1,0 +1,168 @@
+"""A folder of images → dataset, in natural sort order, with optional poses.
+
+Images (``.png``, ``.jpg``, ``.jpeg``, ``.bmp``, ``.tif``, ``.tiff``, any case)
+directly inside the folder are taken in natural order (``img2`` before
+``img10``), decoded (so a corrupt file is reported by name) and written as the
+dataset's frames. A poses CSV is joined by file name: its ``file`` column names
+an image in the folder, any frame column (``t``, ``x``, ``y``, ``z``,
+``heading_deg``, ``pitch_deg``, ``roll_deg``, ``place``, ``sequence``,
+``index``) fills that column, and any other column is kept as an extra column.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+import sys
+import time
+from pathlib import Path
+
+import cv2
+
+from famcli.dataset import NUMERIC_COLUMNS, DatasetWriter, read_image
+from famcli.errors import InputError
+from famcli.progress import progress
+from famcli.provenance import sha256_file, write_run_json
+
+__all__ = ["IMAGE_SUFFIXES", "natural_key", "list_images", "read_poses", "extract_images"]
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+_DIGITS = re.compile(r"(\d+)")
+
+
+def natural_key(name: str) -> tuple:
+    """Sort key that orders digit runs by value: ``img2`` < ``img10`` (case-insensitive)."""
+    parts = _DIGITS.split(name.lower())
+    # Alternate (text, number) pairs; the raw name breaks ties (img01 vs img1) deterministically.
+    return tuple((0, int(p)) if p.isdigit() else (1, p) for p in parts if p != "") + (name,)
+
+
+def list_images(directory: os.PathLike | str) -> list[Path]:
+    """Image files directly in ``directory``, in natural order.
+
+    Raises :class:`InputError` when the folder is missing or holds no image.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise InputError(f"image folder not found: {directory}")
+    files = [p for p in directory.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES]
+    if not files:
+        raise InputError(f"no images ({', '.join(s[1:] for s in IMAGE_SUFFIXES)}) in {directory}")
+    return sorted(files, key=lambda p: natural_key(p.name))
+
+
+def read_poses(path: os.PathLike | str) -> dict[str, dict]:
+    """Read a poses CSV keyed by its ``file`` column (file names, as in the folder).
+
+    Numeric frame columns are parsed as floats (empty → NaN), ``index`` as an
+    integer; other columns are kept as text.
+
+    Raises
+    ------
+    InputError
+        Missing file or ``file`` column, a value that is not a number (naming
+        row and column), a file named twice.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"poses file not found: {path}")
+    with open(path, newline="", encoding="utf-8-sig") as fh:
+        reader = csv.DictReader(fh)
+        header = [h.strip() for h in (reader.fieldnames or [])]
+        reader.fieldnames = header
+        if "file" not in header:
+            raise InputError(f"{path}: needs a column 'file' naming the images (has {', '.join(header) or 'no header'})")
+        out: dict[str, dict] = {}
+        for row_no, row in enumerate(reader, start=1):
+            name = Path((row.get("file") or "").strip()).name
+            if not name:
+                raise InputError(f"{path}: row {row_no}, column 'file': empty")
+            if name in out:
+                raise InputError(f"{path}: row {row_no}: {name!r} appears twice")
+            fields: dict = {}
+            for col in header:
+                if col == "file" or col == "":
+                    continue
+                text = (row.get(col) or "").strip()
+                if col in NUMERIC_COLUMNS:
+                    try:
+                        fields[col] = float(text) if text else float("nan")
+                    except ValueError:
+                        raise InputError(f"{path}: row {row_no}, column '{col}': {text!r} is not a number") from None
+                elif col == "index":
+                    if text:
+                        try:
+                            fields[col] = int(text)
+                        except ValueError:
+                            raise InputError(f"{path}: row {row_no}, column 'index': {text!r} is not a whole number") from None
+                else:
+                    fields[col] = text
+            out[name] = fields
+    return out
+
+
+def extract_images(
+    directory: os.PathLike | str,
+    out: os.PathLike | str,
+    poses: os.PathLike | str | None = None,
+    size: tuple[int, int] | None = None,
+    gray: bool = False,
+    image_format: str = "png",
+    overwrite: bool = False,
+    name: str | None = None,
+) -> Path:
+    """Write the images of a folder as a dataset (sequence = the folder's name).
+
+    Parameters
+    ----------
+    directory : folder of images (see :func:`list_images`).
+    out : dataset folder to write (atomically).
+    poses : optional CSV joined by file name (see :func:`read_poses`). Every
+        file it names must be in the folder; images it does not name get empty
+        poses (a warning says how many).
+    size : (width, height) to resize to with ``cv2.INTER_AREA``.
+    gray : write greyscale frames.
+    image_format : ``png`` or ``jpg``.
+
+    Returns
+    -------
+    Path of the dataset.
+    """
+    directory = Path(directory)
+    files = list_images(directory)
+    table = read_poses(poses) if poses is not None else {}
+    names = {p.name for p in files}
+    unknown = [n for n in table if n not in names]
+    if unknown:
+        raise InputError(
+            f"{poses} names {len(unknown)} file{'s' if len(unknown) > 1 else ''} not in {directory}: "
+            f"{', '.join(unknown[:5])}{', …' if len(unknown) > 5 else ''}"
+        )
+    missing = [n for n in names if n not in table] if poses is not None else []
+    if missing:
+        print(f"Warning: {len(missing)} of {len(files)} images have no row in {poses}; their poses are left empty",
+              file=sys.stderr)
+    sequence = directory.resolve().name
+    t0 = time.perf_counter()
+    with DatasetWriter(out, name=name, overwrite=overwrite, image_format=image_format, source=str(directory),
+                       description=f"images from the folder {directory.name}") as w:
+        shapes: set[tuple[int, int]] = set()
+        for k, path in enumerate(progress(files, desc="images", unit="image")):
+            img = read_image(path, gray=gray)
+            if size is not None and (img.shape[1], img.shape[0]) != tuple(size):
+                img = cv2.resize(img, tuple(int(v) for v in size), interpolation=cv2.INTER_AREA)
+            fields = {"sequence": sequence, "index": k}
+            fields.update(table.get(path.name, {}))
+            w.add(img, stem=path.stem, **fields)
+            shapes.add(img.shape[:2])
+        if len(shapes) > 1:
+            print(f"Warning: the images in {directory} differ in size ({len(shapes)} sizes); "
+                  "give --size WxH for a dataset with one camera", file=sys.stderr)
+        write_run_json(
+            w.tmp,
+            inputs={"images": str(directory), **({"poses": {"path": str(poses), "sha256": sha256_file(poses)}} if poses else {})},
+            parameters={"size": list(size) if size else None, "gray": gray, "image_format": image_format},
+            timings_s={"extract": time.perf_counter() - t0},
+        )
+    return Path(out)

@@ -1,0 +1,302 @@
+"""Equirectangular panoramas → rotation-on-the-spot sequences of pinhole views.
+
+A panorama is read as RGB ``uint8``: 8-bit JPEG/PNG as they are, 16-bit PNG
+scaled to 8 bit, and Radiance ``.hdr`` (float32, linear light) tone-mapped by
+:func:`tonemap_reinhard`. Each panorama becomes one sequence of views at
+headings 0, step, 2·step, … < 360° (DESIGN §3 convention: heading 0° at the
+panorama's centre column, heading increasing towards smaller columns), cut with
+:class:`famcli.camera.PanoramaCutter` (one remap table per camera and pitch).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import time
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import cv2
+import numpy as np
+
+from famcli.camera import Camera, PanoramaCutter
+from famcli.dataset import DatasetWriter
+from famcli.errors import InputError
+from famcli.progress import progress
+from famcli.provenance import sha256_file, write_run_json
+
+__all__ = [
+    "PANORAMA_SUFFIXES",
+    "REINHARD_KEY",
+    "read_panorama",
+    "tonemap_reinhard",
+    "srgb_encode",
+    "panorama_headings_deg",
+    "read_placements",
+    "lookup_placement",
+    "extract_panoramas",
+]
+
+PANORAMA_SUFFIXES = (".hdr", ".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".webp")  # what read_panorama decodes
+#: Reinhard's "key": the log-average luminance is mapped to this middle grey.
+REINHARD_KEY = 0.18
+_LOG_EPS = 1e-6  # keeps log(0) finite for black pixels in the log-average
+_REC709_LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float64)
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function (IEC 61966-2-1) on linear values in [0, 1].
+
+    ``12.92·c`` for ``c ≤ 0.0031308``, else ``1.055·c^(1/2.4) − 0.055``.
+    """
+    c = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+
+
+def tonemap_reinhard(rgb_linear: np.ndarray, key: float = REINHARD_KEY) -> np.ndarray:
+    """Tone-map linear-light RGB to 8-bit sRGB with Reinhard et al.'s (2002) global operator.
+
+    With luminance ``L = 0.2126 R + 0.7152 G + 0.0722 B`` (Rec. 709) and its
+    log-average ``L̄ = exp(mean(log(ε + L)))`` (ε = 1e-6), the scale
+    ``s = key / L̄`` maps the log-average to middle grey and each pixel's
+    luminance is compressed as ``L_d = s·L / (1 + s·L)``. Colours keep their
+    ratios: ``C_d = C · L_d / L = C · s / (1 + s·L)``. ``C_d`` is clipped to
+    [0, 1], sRGB-encoded (:func:`srgb_encode`) and rounded to ``uint8``.
+
+    The operator is global and has no free parameter besides ``key`` (0.18, as
+    Reinhard's paper), so the same file always gives the same image.
+
+    Parameters
+    ----------
+    rgb_linear : ndarray (h, w, 3), float
+        Linear-light RGB (a Radiance .hdr as read, converted from BGR).
+    key : float
+        Middle grey the log-average luminance maps to.
+
+    Returns
+    -------
+    ndarray (h, w, 3), uint8
+    """
+    rgb = np.asarray(rgb_linear, dtype=np.float64)
+    rgb = np.where(np.isfinite(rgb), np.maximum(rgb, 0.0), 0.0)
+    lum = rgb @ _REC709_LUMA
+    log_avg = float(np.exp(np.mean(np.log(_LOG_EPS + lum))))
+    s = key / log_avg
+    out = rgb * (s / (1.0 + s * lum))[..., None]
+    return np.rint(srgb_encode(out) * 255.0).astype(np.uint8)
+
+
+def read_panorama(path: os.PathLike | str, check_ratio: bool = True) -> np.ndarray:
+    """Read an equirectangular panorama as RGB ``uint8`` (h, w, 3).
+
+    Radiance ``.hdr`` (and other float images) are tone-mapped with
+    :func:`tonemap_reinhard`; 16-bit images are scaled by 255/65535; greyscale
+    images become three equal channels; alpha is dropped.
+
+    Raises
+    ------
+    InputError
+        The file is missing or cannot be decoded, or (``check_ratio``) its
+        width is not twice its height within one pixel.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"panorama not found: {path}")
+    data = np.fromfile(path, dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_COLOR) if data.size else None
+    if img is None:
+        raise InputError(f"cannot read panorama {path}: not an image OpenCV can decode")
+    rgb = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    if rgb.dtype == np.uint8:
+        pass
+    elif rgb.dtype == np.uint16:
+        rgb = np.rint(rgb.astype(np.float64) * (255.0 / 65535.0)).astype(np.uint8)
+    else:
+        rgb = tonemap_reinhard(rgb)
+    h, w = rgb.shape[:2]
+    if check_ratio and abs(w - 2 * h) > 1:
+        raise InputError(
+            f"{path} is {w}x{h} pixels: an equirectangular panorama must be twice as wide as it is high (2:1)"
+        )
+    return np.ascontiguousarray(rgb)
+
+
+def panorama_headings_deg(step_deg: float) -> np.ndarray:
+    """Headings 0, step, 2·step, … strictly below 360° (degrees)."""
+    if not (0 < step_deg <= 360):
+        raise InputError(f"--step must be in (0, 360] degrees, got {step_deg}")
+    n = int(np.ceil(360.0 / step_deg - 1e-9))
+    return np.arange(n, dtype=np.float64) * float(step_deg)
+
+
+def _float_or_nan(text: str, where: str) -> float:
+    text = (text or "").strip()
+    if text == "":
+        return float("nan")
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"{where}: {text!r} is not a number") from None
+
+
+def read_placements(
+    path: os.PathLike | str, key_columns: Sequence[str] = ("file", "stem"), heading_column: str = "heading_deg"
+) -> dict[str, dict]:
+    """Read a placements CSV: which recording was made where.
+
+    Columns: one of ``key_columns`` (a file name or its stem), ``place``, ``x``,
+    ``y``, optionally ``z`` and ``heading_column``. Returns
+    ``{key: {"place", "x", "y", "z", "heading_deg"}}`` keyed by the value as
+    written (look recordings up with :func:`lookup_placement`); missing numbers
+    are NaN, a missing place is ``""``.
+
+    Raises
+    ------
+    InputError
+        Missing file or columns, a number that is not one, a key given twice.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"placements file not found: {path}")
+    with open(path, newline="", encoding="utf-8-sig") as fh:
+        reader = csv.DictReader(fh)
+        header = [h.strip() for h in (reader.fieldnames or [])]
+        reader.fieldnames = header
+        key = next((k for k in key_columns if k in header), None)
+        if key is None:
+            raise InputError(f"{path}: needs a column {' or '.join(repr(k) for k in key_columns)} (has {', '.join(header) or 'no header'})")
+        missing = [c for c in ("x", "y") if c not in header]
+        if missing:
+            raise InputError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+        out: dict[str, dict] = {}
+        for row_no, row in enumerate(reader, start=1):
+            name = (row.get(key) or "").strip()
+            if not name:
+                raise InputError(f"{path}: row {row_no}, column '{key}': empty")
+            if name in out:
+                raise InputError(f"{path}: row {row_no}: {name!r} appears twice")
+            where = f"{path}: row {row_no}"
+            out[name] = {
+                "place": (row.get("place") or "").strip(),
+                "x": _float_or_nan(row.get("x", ""), where + ", column 'x'"),
+                "y": _float_or_nan(row.get("y", ""), where + ", column 'y'"),
+                "z": _float_or_nan(row.get("z", ""), where + ", column 'z'"),
+                "heading_deg": _float_or_nan(row.get(heading_column, ""), where + f", column '{heading_column}'"),
+            }
+    if not out:
+        raise InputError(f"{path}: no rows")
+    return out
+
+
+def lookup_placement(placements: Mapping[str, dict], path: Path, source: os.PathLike | str) -> dict:
+    """The placements row for a recording: matched by file name, then by stem, then by the path as given.
+
+    Raises :class:`InputError` naming the recording and what the file lists.
+    """
+    for k in (path.name, path.stem, str(path)):
+        if k in placements:
+            return placements[k]
+    raise InputError(
+        f"{path.name} is not in the placements file {source} "
+        f"(it lists {', '.join(sorted(placements)[:10])}{', …' if len(placements) > 10 else ''})"
+    )
+
+
+def extract_panoramas(
+    paths: Iterable[os.PathLike | str],
+    out: os.PathLike | str,
+    camera: Camera = Camera(320, 180, 90.0),
+    step_deg: float = 5.0,
+    pitch_deg: float = 0.0,
+    at: tuple[float, float] | None = None,
+    placements: os.PathLike | str | None = None,
+    capture_heading_deg: float = 0.0,
+    gray: bool = False,
+    image_format: str = "png",
+    overwrite: bool = False,
+    name: str | None = None,
+) -> Path:
+    """Cut every panorama into one rotation-on-the-spot sequence and write one dataset.
+
+    Frame ``k`` of a panorama is the pinhole view at world heading
+    ``ψ_k = k·step_deg``; since the panorama's centre column faces the capture
+    heading ``ψ_c``, that is the view at panorama heading ``ψ_k − ψ_c``.
+
+    Parameters
+    ----------
+    paths : panorama files (see :func:`read_panorama`).
+    out : the dataset folder to write (atomically).
+    camera : the pinhole camera of the views (recorded in dataset.yaml).
+    step_deg : heading step; headings are 0, step, … < 360.
+    pitch_deg : camera pitch (REP-103: positive looks down).
+    at : (x, y) in metres, for a single panorama.
+    placements : CSV with columns ``file`` (or ``stem``), ``place``, ``x``, ``y``
+        and optionally ``z`` and ``heading_deg`` (the capture heading, overriding
+        ``capture_heading_deg``).
+    capture_heading_deg : capture heading of panoramas without one in ``placements``.
+    gray : write greyscale frames.
+    image_format : ``"png"`` or ``"jpg"``.
+
+    Returns
+    -------
+    Path of the dataset.
+    """
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise InputError("no panoramas given")
+    if at is not None and placements is not None:
+        raise InputError("give either --at or --placements, not both")
+    if at is not None and len(paths) > 1:
+        raise InputError(f"--at places one panorama, but {len(paths)} were given: use --placements")
+    headings = panorama_headings_deg(step_deg)
+    table = read_placements(placements) if placements is not None else None
+    stems = [p.stem for p in paths]
+    dup = sorted({s for s in stems if stems.count(s) > 1})
+    if dup:
+        raise InputError(f"two panoramas share the name {dup[0]!r}: sequences are named by file stem")
+    # Check every input before writing anything (cheap compared with cutting).
+    jobs = []
+    for p in paths:
+        if not p.is_file():
+            raise InputError(f"panorama not found: {p}")
+        row = lookup_placement(table, p, placements) if table is not None else {}
+        cap = row.get("heading_deg", float("nan"))
+        jobs.append({
+            "path": p,
+            "place": row.get("place") or p.stem,
+            "x": at[0] if at is not None else row.get("x", float("nan")),
+            "y": at[1] if at is not None else row.get("y", float("nan")),
+            "z": row.get("z", float("nan")),
+            "capture_heading_deg": float(cap) if np.isfinite(cap) else float(capture_heading_deg),
+        })
+    t0 = time.perf_counter()
+    with DatasetWriter(
+        out, name=name, camera=camera, overwrite=overwrite, image_format=image_format,
+        source=[str(p) for p in paths], description="rotation-on-the-spot views cut from equirectangular panoramas",
+        extra_meta={"panorama": {"step_deg": float(step_deg), "pitch_deg": float(pitch_deg),
+                                 "tonemap": f"Reinhard global, key {REINHARD_KEY}, sRGB (HDR only)"}},
+    ) as w:
+        bar = progress(total=len(jobs) * len(headings), desc="panorama views", unit="view")
+        try:
+            for job in jobs:
+                pano = read_panorama(job["path"])
+                cutter = PanoramaCutter(pano, camera, pitch_deg=pitch_deg)
+                for k, heading in enumerate(headings):
+                    view = cutter.view(heading - job["capture_heading_deg"])
+                    if gray:
+                        view = cv2.cvtColor(view, cv2.COLOR_RGB2GRAY)
+                    w.add(view, stem=f"{job['path'].stem}_{k:04d}", sequence=job["path"].stem, index=k,
+                          x=job["x"], y=job["y"], z=job["z"], heading_deg=heading, pitch_deg=float(pitch_deg),
+                          roll_deg=0.0, place=job["place"])
+                    bar.update(1)
+        finally:
+            bar.close()
+        write_run_json(
+            w.tmp,
+            inputs={p.name: {"path": str(p), "sha256": sha256_file(p)} for p in paths},
+            parameters={"camera": camera.to_dict(), "step_deg": step_deg, "pitch_deg": pitch_deg,
+                        "at": list(at) if at else None, "placements": str(placements) if placements else None,
+                        "capture_heading_deg": capture_heading_deg, "gray": gray, "image_format": image_format},
+            timings_s={"extract": time.perf_counter() - t0},
+        )
+    return Path(out)
