@@ -1,0 +1,68 @@
+"""``famcli datasets list`` and ``famcli datasets fetch``: the dataset catalog."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+__all__ = ["list_datasets", "fetch"]
+
+_cache_option = click.option(
+    "--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None, envvar="FAMCLI_CACHE",
+    help="Cache folder (default: $FAMCLI_CACHE, else the OS cache folder for famcli).")
+
+
+def _size(n_bytes: int) -> str:
+    if not n_bytes:
+        return "-"
+    if n_bytes >= 1 << 20:
+        return f"{n_bytes / (1 << 20):.1f} MB"
+    return f"{n_bytes / 1024:.0f} kB"
+
+
+@click.command("list")
+@_cache_option
+def list_datasets(cache_dir: Path | None) -> None:
+    """List the datasets famcli knows: name, kind, licence, size, indoor, cached."""
+    from famcli import catalog
+
+    cache = cache_dir if cache_dir is not None else catalog.default_cache_dir()
+    rows = []
+    for e in catalog.entries():
+        if e["kind"] == "world":
+            cached = "built-in"
+        else:
+            cached = "yes" if catalog.cached_path(e, cache) is not None else "no"
+        rows.append((e["name"], e["kind"], e["licence"], _size(e.get("size_bytes", 0)),
+                     "yes" if e.get("indoor") else "no", cached))
+    head = ("name", "kind", "licence", "size", "indoor", "cached")
+    widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    click.echo(fmt.format(*head).rstrip())
+    for r in rows:
+        click.echo(fmt.format(*r).rstrip())
+    click.echo(f"\ncache: {cache}")
+
+
+@click.command("fetch")
+@click.argument("names", nargs=-1, required=True, metavar="NAME...")
+@_cache_option
+@click.option("--from", "from_dir", type=click.Path(path_type=Path), default=None,
+              help="Import from a local copy: look for each file in DIR and DIR/<collection>/ (checksums verified).")
+@click.option("--base-url", default=None, envvar="FAMCLI_CATALOG_BASE_URL",
+              help="Download BASE_URL/<file> instead of the catalog URL (a mirror; $FAMCLI_CATALOG_BASE_URL).")
+@click.option("--force", is_flag=True, help="Fetch again even if a verified copy is cached.")
+def fetch(names: tuple[str, ...], cache_dir: Path | None, from_dir: Path | None, base_url: str | None,
+          force: bool) -> None:
+    """Download catalog datasets into the cache (SHA-256 verified) and print their paths."""
+    from famcli import catalog
+    from famcli.progress import info, is_quiet
+
+    for name in names:
+        catalog.get_entry(name)  # unknown names fail before anything is fetched
+    for name in names:
+        path = catalog.fetch(name, cache_dir=cache_dir, from_dir=from_dir, base_url=base_url, force=force,
+                             show_progress=not is_quiet())
+        info(f"{name}: {path}")
+        click.echo(str(path))

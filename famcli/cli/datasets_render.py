@@ -1,0 +1,99 @@
+"""``famcli datasets render``: a world rendered as a Cyberzoo-style recording."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import SIZE, overwrite_option, seed_option
+
+__all__ = ["render"]
+
+
+def _routes(text: str) -> tuple[str, ...]:
+    from famcli.render import ROUTE_KINDS
+
+    if text.strip().lower() in ("", "none"):
+        return ()
+    kinds = tuple(k.strip() for k in text.split(",") if k.strip())
+    bad = [k for k in kinds if k not in ROUTE_KINDS]
+    if bad:
+        raise click.BadParameter(f"unknown route kind {bad[0]!r}; choose from {', '.join(ROUTE_KINDS)} (or none)",
+                                 param_hint="--routes")
+    return kinds
+
+
+@click.command("render")
+@click.argument("world_spec", metavar="WORLD")
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="Recording folder to create.")
+@click.option("--layout", type=click.Choice(["cyberzoo"]), default="cyberzoo", show_default=True,
+              help="What to record (the thesis's Cyberzoo validation layout).")
+@click.option("--grid", type=click.IntRange(1, None), default=5, show_default=True, help="Rotation places per side.")
+@click.option("--spacing", "spacing_m", type=float, default=None,
+              help="Metres between rotation places [default: 1, shrunk to fit a small world].")
+@click.option("--headings", type=click.IntRange(4, None), default=72, show_default=True,
+              help="Frames per full turn (72 = 5° steps).")
+@click.option("--size", type=SIZE, default="160x90", show_default=True, help="Rendered frame size WxH.")
+@click.option("--hfov", "hfov_deg", type=click.FloatRange(1, 179), default=90.0, show_default=True,
+              help="Horizontal field of view, degrees.")
+@click.option("--height", "height_m", type=float, default=None, help="Camera height (world z), metres.")
+@click.option("--start-heading", "start_heading_deg", type=float, default=0.0, show_default=True,
+              help="Heading of the first frame of every turn, degrees.")
+@click.option("--translation-grid", type=click.IntRange(1, None), default=7, show_default=True,
+              help="Still places per side of the translation grid.")
+@click.option("--translation-spacing", "translation_spacing_m", type=float, default=None,
+              help="Metres between stills [default: the rotation grid's extent].")
+@click.option("--heading", "translation_heading_deg", type=float, default=0.0, show_default=True,
+              help="Heading of the translation stills, degrees.")
+@click.option("--routes", "routes", default="straight,turns,alternating,half-circle", show_default=True,
+              help="Route kinds to record as bags (comma-separated, or none).")
+@click.option("--route-length", "route_length_m", type=float, default=None,
+              help="Route length, metres [default: 4, shrunk to fit a small world].")
+@click.option("--fps", type=float, default=10.0, show_default=True, help="Frame rate of videos and bags.")
+@click.option("--bag-format", type=click.Choice(["ros2", "ros1"]), default="ros2", show_default=True)
+@seed_option
+@click.option("--wobble-m", type=float, default=0.0, show_default=True, help="Camera height wobble amplitude, m.")
+@click.option("--yaw-jitter-deg", type=float, default=0.0, show_default=True,
+              help="σ of per-frame heading jitter, degrees.")
+@click.option("--exposure-drift", type=float, default=0.0, show_default=True,
+              help="Relative amplitude of a slow exposure drift (0.1 = ±10%).")
+@click.option("--noise-sigma", type=float, default=0.0, show_default=True, help="Sensor noise σ, 8-bit levels.")
+@click.option("--motion-blur", type=float, default=0.0, show_default=True,
+              help="Fraction (0–1) of each frame's image motion smeared.")
+@click.option("--quality", "jpeg_quality", type=int, default=None, help="JPEG round trip of every frame at Q (1–100).")
+@overwrite_option
+def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, headings: int, size, hfov_deg: float,
+           height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
+           translation_heading_deg: float, routes: str, route_length_m: float, fps: float, bag_format: str,
+           seed: int, wobble_m: float, yaw_jitter_deg: float, exposure_drift: float, noise_sigma: float,
+           motion_blur: float, jpeg_quality, overwrite: bool) -> None:
+    """Render WORLD (photo-room, sports-hall, panorama-room:NAME) as a recording.
+
+    \b
+    Writes OUT/rotation/*.mp4 + placements.csv, OUT/translation/ (a dataset),
+    OUT/routes/<kind>/ (ROS bags with image and PoseStamped topics), OUT/README.md
+    (how to extract it) and OUT/run.json.
+    """
+    from famcli.atomic import check_output
+    from famcli.camera import Camera
+    from famcli.progress import info
+    from famcli.render import CyberzooLayout, Realism, render_recording
+    from famcli.worlds import load_world
+
+    kinds = _routes(routes)
+    check_output(output, overwrite)  # fail before the (possibly slow) world is loaded
+    lay = CyberzooLayout(grid=grid, spacing_m=spacing_m, headings=headings, translation_grid=translation_grid,
+                         translation_spacing_m=translation_spacing_m, translation_heading_deg=translation_heading_deg,
+                         start_heading_deg=start_heading_deg, height_m=height_m, routes=kinds,
+                         route_length_m=route_length_m, fps=fps, bag_format=bag_format, seed=seed)
+    real = Realism(wobble_m=wobble_m, yaw_jitter_deg=yaw_jitter_deg, exposure_drift=exposure_drift,
+                   noise_sigma=noise_sigma, motion_blur=motion_blur, jpeg_quality=jpeg_quality, seed=seed)
+    camera = Camera(int(size[0]), int(size[1]), float(hfov_deg))
+    world = load_world(world_spec)
+    summary = render_recording(world, output, camera, lay, real, world_spec=world_spec, overwrite=overwrite)
+    for note in summary["notes"]:
+        info(f"note: {note}")
+    info(f"wrote {output}: {summary['places']} turns, {summary['translation_places']} stills, "
+         f"{len(summary['routes'])} route bags ({summary['frames']} frames); see {output / 'README.md'}")

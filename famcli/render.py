@@ -1,0 +1,654 @@
+"""Turn a World into a Cyberzoo-style *recording*: videos, a still grid and bags.
+
+The thesis validated its simulations in the TU Delft Cyberzoo with 25
+rotation-on-the-spot videos on a 5 × 5 m grid, a 7 × 7 grid of stills at one
+heading (49 places) and routes (van Dalen 2016, §VI, Table III, Figs. 16–20).
+:func:`render_recording` renders the same kinds of files from any
+:class:`~famcli.worlds.base.World`, so that everything downstream runs through
+the same ``famcli extract`` path a user's own recording takes:
+
+``OUT/rotation/<place>.mp4``
+    One full turn per place, ``n`` frames at headings
+    ``start + k · 360°/n`` (k = 0 … n−1, counter-clockwise), MPEG-4 (mp4v)
+    through ``cv2.VideoWriter``.
+``OUT/rotation/placements.csv``
+    ``video, place, x, y, z, start_heading_deg`` — the format of
+    ``famcli extract video --rotation --placements``.
+``OUT/rotation/truth.csv``
+    The pose of every rendered frame (with realism jitter, if any).
+``OUT/translation/``
+    A famcli dataset (DESIGN §3) of stills at one heading on a grid.
+``OUT/routes/<kind>/``
+    ROS 2 bags (``<kind>.bag`` for ROS 1) with ``sensor_msgs/Image`` on
+    ``/camera/image`` and ``geometry_msgs/PoseStamped`` on ``/pose``.
+``OUT/README.md``, ``OUT/run.json``
+
+Realism (all off by default; seeded per sequence so runs repeat exactly):
+camera height wobble ``z + a·sin(2π f t + φ)``; yaw-rate jitter (per-frame
+heading increments ``Δ + σ·N(0,1)`` rescaled to one full turn); exposure drift
+(gain ``1 + e·sin(2π t / T + φ)`` over a sequence); Gaussian sensor noise (σ in
+8-bit levels); horizontal motion blur over a fraction of the pixels swept per
+frame (``f_px · Δψ``); and a JPEG round trip at a given quality.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Sequence
+
+import numpy as np
+
+from famcli.camera import Camera
+from famcli.errors import InputError
+
+__all__ = [
+    "ROUTE_KINDS",
+    "CyberzooLayout",
+    "Realism",
+    "RoutePlan",
+    "RecordingPlan",
+    "grid_places",
+    "plan_recording",
+    "rotation_headings_deg",
+    "render_recording",
+]
+
+ROUTE_KINDS = ("straight", "turns", "alternating", "half-circle")
+_MARGIN_M = 0.25  # keep poses this far inside the world's walls
+
+
+@dataclass
+class CyberzooLayout:
+    """Parameters of a Cyberzoo-style recording (defaults follow the thesis).
+
+    Parameters
+    ----------
+    grid : int
+        Rotation places per side (thesis: 5 × 5).
+    spacing_m : float or None
+        Distance between rotation places (thesis: 1 m). None: 1 m, shrunk (with
+        a note) if the grid does not fit inside the world.
+    headings : int
+        Frames per full turn (≥ 72 gives ≤ 5° steps, as the thesis analyses).
+    translation_grid : int
+        Still places per side (thesis: 7 × 7 = 49).
+    translation_spacing_m : float or None
+        None: the translation grid covers the rotation grid's extent.
+    translation_heading_deg : float
+        Heading of every still.
+    start_heading_deg : float
+        Heading of the first frame of every turn.
+    height_m : float or None
+        Camera height (world z); None: the world's ``default_height_m``, else the
+        z of its ``capture_m`` (a panorama room's capture point), else 1 m.
+    routes : sequence of str
+        Route kinds to record (:data:`ROUTE_KINDS`).
+    route_length_m : float or None
+        Length of every route; None: 4 m, shrunk (with a note) to fit a small world.
+    route_speed_m_s : float
+        Flight speed along a route (thesis: 0.5 m/s).
+    fps : float
+        Frame rate of the videos and the bags.
+    turn_sigma_deg : float
+        σ of the random turns of the ``turns`` route (thesis: 15°).
+    bag_format : {'ros2', 'ros1'}
+    seed : int
+        Seeds the routes and the realism options.
+    """
+
+    grid: int = 5
+    spacing_m: float | None = None
+    headings: int = 72
+    translation_grid: int = 7
+    translation_spacing_m: float | None = None
+    translation_heading_deg: float = 0.0
+    start_heading_deg: float = 0.0
+    height_m: float | None = None
+    routes: Sequence[str] = ROUTE_KINDS
+    route_length_m: float | None = None
+    route_speed_m_s: float = 0.5
+    fps: float = 10.0
+    turn_sigma_deg: float = 15.0
+    bag_format: str = "ros2"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.grid < 1 or self.translation_grid < 1:
+            raise InputError("--grid and --translation-grid must be at least 1")
+        if self.headings < 4:
+            raise InputError(f"--headings must be at least 4 (got {self.headings}); the thesis uses 72 (5° steps)")
+        for name in ("spacing_m", "translation_spacing_m"):
+            v = getattr(self, name)
+            if v is not None and not v > 0:
+                raise InputError(f"--{name[:-2].replace('_', '-')} must be positive, got {v}")
+        if (self.route_length_m is not None and not self.route_length_m > 0) or not self.route_speed_m_s > 0 or not self.fps > 0:
+            raise InputError("--route-length, the route speed and --fps must be positive")
+        bad = [r for r in self.routes if r not in ROUTE_KINDS]
+        if bad:
+            raise InputError(f"unknown route kind {bad[0]!r} in --routes; choose from {', '.join(ROUTE_KINDS)}")
+        if self.bag_format not in ("ros2", "ros1"):
+            raise InputError(f"--bag-format must be ros2 or ros1, got {self.bag_format!r}")
+        self.routes = tuple(self.routes)
+
+
+@dataclass
+class Realism:
+    """Imperfections of a real recording, all off by default.
+
+    Parameters
+    ----------
+    wobble_m : float
+        Amplitude of the camera-height wobble (metres; sinusoid at 0.2–0.5 Hz,
+        random phase).
+    yaw_jitter_deg : float
+        σ of the per-frame heading increment of a turn (degrees); the turn
+        still closes at 360°. Routes get ``N(0, σ)`` heading noise per frame.
+    exposure_drift : float
+        Relative amplitude of a slow gain drift over each sequence (0.1 = ±10 %).
+    noise_sigma : float
+        σ of additive Gaussian sensor noise, 8-bit levels.
+    motion_blur : float
+        Fraction (0–1) of each frame's horizontal image motion smeared by a
+        box kernel (exposure time / frame interval).
+    jpeg_quality : int or None
+        JPEG round trip of every frame at this quality (1–100).
+    seed : int
+    """
+
+    wobble_m: float = 0.0
+    yaw_jitter_deg: float = 0.0
+    exposure_drift: float = 0.0
+    noise_sigma: float = 0.0
+    motion_blur: float = 0.0
+    jpeg_quality: int | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("wobble_m", "yaw_jitter_deg", "exposure_drift", "noise_sigma", "motion_blur"):
+            if getattr(self, name) < 0:
+                raise InputError(f"--{name.replace('_', '-')} must not be negative")
+        if self.motion_blur > 1:
+            raise InputError(f"--motion-blur is a fraction of the frame interval (0–1), got {self.motion_blur}")
+        if self.jpeg_quality is not None and not 1 <= self.jpeg_quality <= 100:
+            raise InputError(f"--quality must be within 1–100, got {self.jpeg_quality}")
+
+    @property
+    def active(self) -> bool:
+        return bool(self.wobble_m or self.yaw_jitter_deg or self.exposure_drift or self.noise_sigma
+                    or self.motion_blur or self.jpeg_quality)
+
+    def rng(self, stream: int) -> np.random.Generator:
+        """An independent generator per sequence, so sequences do not depend on each other's order."""
+        return np.random.default_rng([self.seed, 7919, stream])
+
+    def height_wobble_m(self, t_s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Height offsets at times ``t_s`` (zero when off)."""
+        if not self.wobble_m:
+            return np.zeros_like(t_s, dtype=float)
+        f_hz = rng.uniform(0.2, 0.5)
+        return self.wobble_m * np.sin(2 * np.pi * f_hz * t_s + rng.uniform(0, 2 * np.pi))
+
+    def gains(self, t_s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Exposure gain at times ``t_s`` (ones when off)."""
+        if not self.exposure_drift:
+            return np.ones_like(t_s, dtype=float)
+        period_s = max(float(t_s[-1] - t_s[0]) if len(t_s) > 1 else 1.0, 1e-6) * rng.uniform(1.0, 2.0)
+        return 1.0 + self.exposure_drift * np.sin(2 * np.pi * t_s / period_s + rng.uniform(0, 2 * np.pi))
+
+    def degrade(self, image: np.ndarray, gain: float, blur_px: float, rng: np.random.Generator) -> np.ndarray:
+        """Apply exposure gain, motion blur, noise and JPEG to one RGB uint8 frame."""
+        if gain == 1.0 and blur_px < 1.0 and not self.noise_sigma and not self.jpeg_quality:
+            return image
+        import cv2
+
+        img = image.astype(np.float32)
+        if gain != 1.0:
+            img *= gain
+        if blur_px >= 1.0:
+            k = int(round(blur_px))
+            img = cv2.blur(img, (k, 1), borderType=cv2.BORDER_REFLECT)
+        if self.noise_sigma:
+            img += rng.normal(0.0, self.noise_sigma, size=img.shape).astype(np.float32)
+        out = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        if self.jpeg_quality:
+            ok, buf = cv2.imencode(".jpg", out[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, int(self.jpeg_quality)])
+            out = np.ascontiguousarray(cv2.imdecode(buf, cv2.IMREAD_COLOR)[..., ::-1])
+        return out
+
+
+@dataclass
+class RoutePlan:
+    """A route's nominal poses (before realism): metres, degrees, seconds."""
+
+    kind: str
+    t_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    heading_deg: np.ndarray
+
+
+@dataclass
+class RecordingPlan:
+    """Where every sequence of a recording is taken (world frame)."""
+
+    centre_m: tuple[float, float]
+    height_m: float
+    places: list[tuple[str, float, float]]
+    spacing_m: float
+    translation: list[tuple[str, float, float]]
+    translation_spacing_m: float
+    routes: list[RoutePlan] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def grid_places(n: int, spacing_m: float, centre_m: tuple[float, float], prefix: str) -> list[tuple[str, float, float]]:
+    """An n × n grid centred on ``centre_m``: (name, x, y), row-major from the
+    smallest y, names ``{prefix}{row}{col}`` (two digits each)."""
+    offs = (np.arange(n) - (n - 1) / 2.0) * spacing_m
+    out = []
+    for r, dy in enumerate(offs):
+        for c, dx in enumerate(offs):
+            out.append((f"{prefix}{r:02d}{c:02d}", float(centre_m[0] + dx), float(centre_m[1] + dy)))
+    return out
+
+
+def rotation_headings_deg(n: int, start_deg: float = 0.0) -> np.ndarray:
+    """Headings of a full turn of ``n`` frames: ``start + k·360/n``, wrapped to [0, 360)."""
+    return np.mod(start_deg + np.arange(n) * (360.0 / n), 360.0)
+
+
+def _free_extent(world) -> tuple[tuple[float, float], float, float]:
+    """Centre of the layout and the free width along x and y around it (metres).
+
+    The centre is a panorama room's capture point (where its parallax is exact),
+    else the middle of ``world.bounds()``, else the origin (unbounded world)."""
+    b = world.bounds() if hasattr(world, "bounds") else None
+    cap = getattr(world, "capture_m", None)
+    if b is None:
+        c = (0.0, 0.0) if cap is None else tuple(float(v) for v in np.asarray(cap, dtype=float).reshape(3)[:2])
+        return c, np.inf, np.inf
+    xmin, xmax, ymin, ymax = (float(v) for v in b)
+    if cap is not None:
+        cx, cy = (float(v) for v in np.asarray(cap, dtype=float).reshape(3)[:2])
+    else:
+        cx, cy = (xmin + xmax) / 2, (ymin + ymax) / 2
+    wx = 2 * min(cx - xmin, xmax - cx) - 2 * _MARGIN_M
+    wy = 2 * min(cy - ymin, ymax - cy) - 2 * _MARGIN_M
+    return (cx, cy), wx, wy
+
+
+def _route(kind: str, layout: CyberzooLayout, centre: tuple[float, float], wx: float, wy: float,
+           stream: int, notes: list[str]) -> RoutePlan:
+    from famcli.routes import make_route
+
+    step_m = layout.route_speed_m_s / layout.fps
+    length_m = 4.0 if layout.route_length_m is None else float(layout.route_length_m)
+
+    def make(length: float):
+        # Turns every quarter of the route (at most every 2 m, routes.py's default), so a short
+        # arena-sized route still has three turns.
+        r = make_route(kind, length_m=length, spacing_m=step_m, start_m=(0.0, 0.0), heading_deg=0.0,
+                       turn_sigma_deg=layout.turn_sigma_deg, turn_every_m=min(2.0, length / 4),
+                       seed=int(layout.seed) * 1000 + stream)
+        return (np.asarray(r.x_m, float), np.asarray(r.y_m, float), np.asarray(r.heading_deg, float),
+                np.asarray(r.distance_m, float))
+
+    x, y, hd, s = make(length_m)
+    fit = max(np.ptp(x) / wx if wx > 0 else np.inf, np.ptp(y) / wy if wy > 0 else np.inf)
+    if fit > 1 and layout.route_length_m is None:
+        # The default length shrinks to fit a small world (the shape scales with the length).
+        length_m = float(np.floor(length_m / fit * 0.98 * 100) / 100)
+        if length_m <= step_m:
+            raise InputError(f"the world is too small for a {kind} route ({wx:.2f} × {wy:.2f} m free)")
+        notes.append(f"the default 4 m {kind} route does not fit this world: it is {length_m:.2f} m long")
+        x, y, hd, s = make(length_m)
+    elif fit > 1:
+        raise InputError(f"the {kind} route ({np.ptp(x):.1f} × {np.ptp(y):.1f} m) does not fit inside the world "
+                         f"({wx:.1f} × {wy:.1f} m free); use a shorter --route-length")
+    # Centre the route's bounding box on the arena, so every kind fits the same room.
+    x = x - (x.min() + x.max()) / 2 + centre[0]
+    y = y - (y.min() + y.max()) / 2 + centre[1]
+    t = (s - s[0]) / layout.route_speed_m_s  # time along the path (arc length for the half circle)
+    return RoutePlan(kind, t, x, y, np.mod(hd, 360.0))
+
+
+def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
+    """Place the rotation grid, the translation grid and the routes inside ``world``.
+
+    Grids and routes are centred on a panorama room's capture point, else on
+    the middle of ``world.bounds()`` (the origin if the world has no bounds),
+    and kept 0.25 m inside its walls.
+
+    Raises
+    ------
+    InputError
+        An explicit ``spacing_m`` (or a route) that does not fit the world.
+    """
+    centre, wx, wy = _free_extent(world)
+    free = min(wx, wy)
+    notes: list[str] = []
+    n = layout.grid
+    if layout.spacing_m is None:
+        spacing = 1.0
+        if n > 1 and (n - 1) * spacing > free:
+            spacing = float(np.floor(free / (n - 1) * 100) / 100)
+            if spacing <= 0:
+                raise InputError(f"the world is too small for a {n}×{n} grid ({free:.2f} m free)")
+            notes.append(f"the default 1 m spacing does not fit this world ({free:.2f} m free): "
+                         f"rotation places are {spacing:.2f} m apart")
+    else:
+        spacing = float(layout.spacing_m)
+        if n > 1 and (n - 1) * spacing > free:
+            raise InputError(f"--grid {n} --spacing {spacing:g} spans {(n - 1) * spacing:.2f} m but the world has "
+                             f"{free:.2f} m free; use a --spacing of at most {free / (n - 1):.2f}")
+    tn = layout.translation_grid
+    extent = (n - 1) * spacing
+    if layout.translation_spacing_m is None:
+        tspacing = extent / (tn - 1) if tn > 1 and extent > 0 else spacing
+    else:
+        tspacing = float(layout.translation_spacing_m)
+        if tn > 1 and (tn - 1) * tspacing > free:
+            raise InputError(f"--translation-grid {tn} at {tspacing:g} m spans {(tn - 1) * tspacing:.2f} m but the "
+                             f"world has {free:.2f} m free")
+    height = layout.height_m
+    if height is None:
+        height = getattr(world, "default_height_m", None)
+        if height is None and getattr(world, "capture_m", None) is not None:
+            height = float(np.asarray(world.capture_m, dtype=float).reshape(3)[2])  # exact at the capture height
+        height = 1.0 if height is None else float(height)
+    routes = [_route(kind, layout, centre, wx, wy, i, notes) for i, kind in enumerate(layout.routes)]
+    return RecordingPlan(
+        centre_m=(float(centre[0]), float(centre[1])), height_m=float(height),
+        places=grid_places(n, spacing, centre, "p"), spacing_m=spacing,
+        translation=grid_places(tn, tspacing, centre, "t"), translation_spacing_m=float(tspacing),
+        routes=routes, notes=notes,
+    )
+
+
+# -- writers ----------------------------------------------------------------------------
+
+
+class _VideoSink:
+    """An mp4v ``cv2.VideoWriter`` that fails loudly instead of writing nothing."""
+
+    def __init__(self, path: Path, fps: float, camera: Camera):
+        import cv2
+
+        self.path = path
+        self.writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps),
+                                      (camera.width, camera.height))
+        if not self.writer.isOpened():
+            raise InputError(f"OpenCV cannot write an mp4v video at {camera.width}x{camera.height}: {path}")
+
+    def write(self, rgb: np.ndarray) -> None:
+        self.writer.write(np.ascontiguousarray(rgb[..., ::-1]))
+
+    def close(self) -> None:
+        self.writer.release()
+
+
+def _blur_px(camera: Camera, heading_deg: np.ndarray, fraction: float) -> np.ndarray:
+    """Horizontal pixels swept during the exposure: fraction · f_px · |Δψ| (rad)."""
+    if not fraction or len(heading_deg) < 2:
+        return np.zeros(len(heading_deg))
+    d = np.abs((np.diff(heading_deg) + 180.0) % 360.0 - 180.0)
+    d = np.concatenate([d[:1], d])
+    return fraction * camera.focal_px * np.deg2rad(d)
+
+
+def _turn_headings(layout: CyberzooLayout, realism: Realism, rng: np.random.Generator) -> np.ndarray:
+    n = layout.headings
+    step = 360.0 / n
+    if not realism.yaw_jitter_deg:
+        return rotation_headings_deg(n, layout.start_heading_deg)
+    inc = np.maximum(step + realism.yaw_jitter_deg * rng.standard_normal(n), 0.1 * step)
+    inc *= 360.0 / inc.sum()  # the turn still closes: n increments make 360°
+    cum = np.concatenate([[0.0], np.cumsum(inc[:-1])])
+    return np.mod(layout.start_heading_deg + cum, 360.0)
+
+
+def _readme(world_spec: str, layout: CyberzooLayout, plan: RecordingPlan, camera: Camera, ros1: bool) -> str:
+    pose_opt = " --pose-topic /pose"
+    size = f"{camera.width}x{camera.height}"
+    lines = [
+        f"# Rendered recording of `{world_spec}`",
+        "",
+        "Written by `famcli datasets render` (a Cyberzoo-style layout after van Dalen 2016, §VI).",
+        f"Camera {size} px, {camera.hfov_deg:g}° horizontal field of view, height {plan.height_m:g} m.",
+        "Coordinates: REP-103 (x forward/east, y left/north, z up, metres); headings counter-clockwise from +x.",
+        "",
+        "## Contents",
+        "",
+        f"- `rotation/`: {len(plan.places)} MP4 videos (mp4v), one full counter-clockwise turn per place, "
+        f"{layout.headings} frames at headings start + k·360/{layout.headings}; places {plan.spacing_m:g} m apart; "
+        "`placements.csv` (video, place, x, y, z, start_heading_deg); `truth.csv` (the pose of every frame).",
+        f"- `translation/`: a famcli dataset of {len(plan.translation)} stills at heading "
+        f"{layout.translation_heading_deg:g}° on a {layout.translation_grid}×{layout.translation_grid} grid "
+        f"{plan.translation_spacing_m:g} m apart (usable as it is).",
+        f"- `routes/`: {'ROS 1 bags' if ros1 else 'ROS 2 bags'} "
+        f"({', '.join(r.kind for r in plan.routes) or 'none'}), `sensor_msgs/Image` rgb8 on `/camera/image` and "
+        "`geometry_msgs/PoseStamped` on `/pose`.",
+        "",
+        "## Extract it",
+        "",
+        "```",
+        f"famcli extract video rotation/*.mp4 -o arena --rotation --placements rotation/placements.csv "
+        f"--hfov {camera.hfov_deg:g}",
+        "famcli datasets info translation",
+    ]
+    for r in plan.routes:
+        bag = f"routes/{r.kind}.bag" if ros1 else f"routes/{r.kind}"
+        lines.append(f"famcli extract bag {bag} -o route-{r.kind} --topic /camera/image{pose_opt}")
+    lines += ["```", ""]
+    if plan.notes:
+        lines += ["## Notes", ""] + [f"- {n}" for n in plan.notes] + [""]
+    return "\n".join(lines)
+
+
+def render_recording(
+    world,
+    out: os.PathLike | str,
+    camera: Camera,
+    layout: CyberzooLayout | None = None,
+    realism: Realism | None = None,
+    world_spec: str = "",
+    overwrite: bool = False,
+    show_progress: bool = True,
+) -> dict[str, Any]:
+    """Render a Cyberzoo-style recording of ``world`` into the folder ``out``.
+
+    The folder is built beside ``out`` and renamed into place: on any error
+    nothing is left behind.
+
+    Parameters
+    ----------
+    world : World
+        Anything with ``view(x, y, z, heading_deg, camera)`` and ``bounds()``.
+    out : path
+        Output folder (must not exist unless ``overwrite``).
+    camera : Camera
+        Render size and field of view.
+    layout, realism : CyberzooLayout, Realism
+        Defaults: the thesis's layout, no realism.
+    world_spec : str
+        How the world was named (README, run.json).
+
+    Returns
+    -------
+    dict
+        Summary: counts, timings and the plan (also written to run.json).
+    """
+    from famcli.atomic import atomic_dir
+    from famcli.dataset import DatasetWriter
+    from famcli.progress import progress
+    from famcli.provenance import write_run_json
+
+    layout = layout or CyberzooLayout()
+    realism = realism or Realism(seed=layout.seed)
+    plan = plan_recording(world, layout)
+    ros1 = layout.bag_format == "ros1"
+    n_total = len(plan.places) * layout.headings + len(plan.translation) + sum(len(r.t_s) for r in plan.routes)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    bar = progress(total=n_total, desc="render", unit="frame") if show_progress else None
+
+    def tick() -> None:
+        if bar is not None:
+            bar.update(1)
+
+    with atomic_dir(out, overwrite=overwrite) as tmp:
+        # Rotation videos ------------------------------------------------------------
+        rot = tmp / "rotation"
+        rot.mkdir()
+        preview: list[tuple[str, str, np.ndarray]] = []
+        centre_i = len(plan.places) // 2
+        t_frame = np.arange(layout.headings) / layout.fps
+        truth_rows = ["video,frame,t,x,y,z,heading_deg"]
+        place_rows = ["video,place,x,y,z,start_heading_deg"]
+        for i, (name, x, y) in enumerate(plan.places):
+            rng = realism.rng(i)
+            hd = _turn_headings(layout, realism, rng)
+            z = plan.height_m + realism.height_wobble_m(t_frame, rng)
+            gains = realism.gains(t_frame, rng)
+            blur = _blur_px(camera, hd, realism.motion_blur)
+            video = f"{name}.mp4"
+            sink = _VideoSink(rot / video, layout.fps, camera)
+            show = set(np.linspace(0, layout.headings, 5, endpoint=False).astype(int)) if i == centre_i else set()
+            try:
+                for k in range(layout.headings):
+                    img = realism.degrade(world.view(x, y, float(z[k]), float(hd[k]), camera), float(gains[k]),
+                                          float(blur[k]), rng)
+                    sink.write(img)
+                    if k in show:
+                        preview.append(("rotation", f"{name} {hd[k]:.0f}°", img))
+                    truth_rows.append(f"{video},{k},{t_frame[k]:.6f},{x:.6f},{y:.6f},{z[k]:.6f},{hd[k]:.6f}")
+                    tick()
+            finally:
+                sink.close()
+            place_rows.append(f"{video},{name},{x:.6f},{y:.6f},{plan.height_m:.6f},{layout.start_heading_deg:g}")
+        (rot / "placements.csv").write_text("\n".join(place_rows) + "\n")
+        (rot / "truth.csv").write_text("\n".join(truth_rows) + "\n")
+        timings["rotation"] = time.perf_counter() - t0
+
+        # Translation stills, written directly as a dataset ------------------------------
+        t1 = time.perf_counter()
+        rng = realism.rng(10_000)
+        with DatasetWriter(tmp / "translation", name="translation", camera=camera,
+                           source={"rendered": world_spec, "layout": "cyberzoo"},
+                           description=f"translation grid rendered from {world_spec}") as w:
+            for j, (name, x, y) in enumerate(plan.translation):
+                z = plan.height_m + (realism.wobble_m * rng.uniform(-1, 1) if realism.wobble_m else 0.0)
+                gain = float(realism.gains(np.array([0.0, 1.0]), rng)[0]) if realism.exposure_drift else 1.0
+                img = realism.degrade(world.view(x, y, z, layout.translation_heading_deg, camera), gain, 0.0, rng)
+                if j in (0, len(plan.translation) // 2, len(plan.translation) - 1):
+                    preview.append(("translation", f"{name} ({x:.1f}, {y:.1f})", img))
+                w.add(img, stem=name, sequence="translation", index=j, t=0.0,
+                      x=x, y=y, z=z, heading_deg=layout.translation_heading_deg, pitch_deg=0.0, roll_deg=0.0,
+                      place=name)
+                tick()
+        timings["translation"] = time.perf_counter() - t1
+
+        # Routes as bags ---------------------------------------------------------------
+        t2 = time.perf_counter()
+        from famcli.sources.bag import write_image_bag
+
+        routes_dir = tmp / "routes"
+        routes_dir.mkdir()
+        route_truth = {}
+        for i, r in enumerate(plan.routes):
+            rng = realism.rng(20_000 + i)
+            hd = r.heading_deg
+            if realism.yaw_jitter_deg:
+                hd = np.mod(hd + realism.yaw_jitter_deg * rng.standard_normal(len(hd)), 360.0)
+            z = plan.height_m + realism.height_wobble_m(r.t_s, rng)
+            gains = realism.gains(r.t_s, rng)
+            blur = _blur_px(camera, hd, realism.motion_blur)
+            route_truth[r.kind] = (r.t_s, r.x_m, r.y_m, z, hd)
+
+            def frames(r=r, hd=hd, z=z, gains=gains, blur=blur, rng=rng) -> Iterator[tuple[float, np.ndarray]]:
+                n = len(r.t_s)
+                for k in range(n):
+                    img = realism.degrade(world.view(float(r.x_m[k]), float(r.y_m[k]), float(z[k]), float(hd[k]),
+                                                     camera), float(gains[k]), float(blur[k]), rng)
+                    if k == n // 2:
+                        preview.append(("routes", f"{r.kind} {r.t_s[k]:.1f} s", img))
+                    tick()
+                    yield float(r.t_s[k]), img
+
+            poses = [(float(r.t_s[k]), float(r.x_m[k]), float(r.y_m[k]), float(z[k]), float(np.deg2rad(hd[k])))
+                     for k in range(len(r.t_s))]
+            bag = routes_dir / (f"{r.kind}.bag" if ros1 else r.kind)
+            write_image_bag(bag, frames(), poses, image_topic="/camera/image", pose_topic="/pose",
+                            kind="ros1" if ros1 else "ros2-sqlite3")
+            with open(routes_dir / f"{r.kind}_truth.csv", "w") as fh:
+                fh.write("t,x,y,z,heading_deg\n")
+                for k in range(len(r.t_s)):
+                    fh.write(f"{r.t_s[k]:.6f},{r.x_m[k]:.6f},{r.y_m[k]:.6f},{z[k]:.6f},{hd[k]:.6f}\n")
+        timings["routes"] = time.perf_counter() - t2
+        if bar is not None:
+            bar.close()
+
+        (tmp / "README.md").write_text(_readme(world_spec, layout, plan, camera, ros1))
+        _write_preview(tmp / "preview.png", preview, world_spec)
+        timings["total"] = time.perf_counter() - t0
+        summary = {
+            "world": world_spec,
+            "frames": n_total,
+            "places": len(plan.places),
+            "spacing_m": plan.spacing_m,
+            "translation_places": len(plan.translation),
+            "translation_spacing_m": plan.translation_spacing_m,
+            "centre_m": list(plan.centre_m),
+            "height_m": plan.height_m,
+            "routes": {r.kind: len(r.t_s) for r in plan.routes},
+            "notes": plan.notes,
+        }
+        describe = world.describe() if hasattr(world, "describe") else {"name": world_spec}
+        inputs: dict[str, Any] = {"world_spec": world_spec, "world": describe}
+        src = describe.get("source") if isinstance(describe, dict) else None
+        if src and Path(str(src)).is_file():
+            from famcli.provenance import sha256_file
+
+            inputs["source_sha256"] = sha256_file(src)
+        write_run_json(
+            tmp,
+            inputs=inputs,
+            parameters={"camera": camera.to_dict(), "layout": _plain(dataclasses.asdict(layout)),
+                        "realism": _plain(dataclasses.asdict(realism))},
+            timings_s=timings,
+            summary=summary,
+        )
+    return summary
+
+
+def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: str) -> None:
+    """A contact sheet of rendered frames (one row per part of the recording), matplotlib Agg."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in ("rotation", "translation", "routes") if any(it[0] == r for it in items)]
+    ncol = max(sum(1 for it in items if it[0] == r) for r in rows)
+    h, w = items[0][2].shape[:2]
+    fig, axes = plt.subplots(len(rows), ncol, figsize=(ncol * 2.0, len(rows) * 2.0 * h / w + 0.4 * len(rows)),
+                             squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for ri, r in enumerate(rows):
+        for ci, (_, label, img) in enumerate(it for it in items if it[0] == r):
+            axes[ri, ci].imshow(img, interpolation="nearest")
+            axes[ri, ci].set_title(f"{r}: {label}", fontsize=6)
+    fig.suptitle(f"famcli datasets render {title}", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def _plain(d: Any) -> Any:
+    return json.loads(json.dumps(d, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))

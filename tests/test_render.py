@@ -1,0 +1,343 @@
+"""``famcli datasets render``: layout geometry, realism, and rendered recordings that extract back."""
+
+from __future__ import annotations
+
+import glob
+import shlex
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from famcli.camera import Camera, cut_view
+from famcli.dataset import Dataset
+from famcli.errors import InputError
+from famcli.render import CyberzooLayout, Realism, grid_places, plan_recording, render_recording, rotation_headings_deg
+from famcli.worlds import PhotoRoom
+from conftest import assert_user_error
+
+CAM = Camera(64, 36, 90.0)
+
+
+def _mad(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a.astype(np.float64) - b.astype(np.float64)).mean())
+
+
+def _video_frames(path: Path) -> list[np.ndarray]:
+    cap = cv2.VideoCapture(str(path))
+    out = []
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        out.append(frame[..., ::-1])
+    cap.release()
+    return out
+
+
+def _leftovers(folder: Path, name: str) -> list[str]:
+    return [p.name for p in folder.iterdir() if name in p.name]
+
+
+# -- geometry of the layout ----------------------------------------------------------------
+
+
+def test_grid_places_by_hand():
+    assert grid_places(2, 1.0, (0.0, 0.0), "p") == [
+        ("p0000", -0.5, -0.5), ("p0001", 0.5, -0.5), ("p0100", -0.5, 0.5), ("p0101", 0.5, 0.5)]
+    g = grid_places(5, 1.0, (1.0, 2.0), "p")
+    assert g[0] == ("p0000", -1.0, 0.0) and g[12] == ("p0202", 1.0, 2.0) and g[-1] == ("p0404", 3.0, 4.0)
+    np.testing.assert_allclose(rotation_headings_deg(72)[:3], [0.0, 5.0, 10.0])
+    np.testing.assert_allclose(rotation_headings_deg(4, 300.0), [300.0, 30.0, 120.0, 210.0])
+
+
+def test_plan_default_layout_in_the_photo_room():
+    plan = plan_recording(PhotoRoom(seed=0), CyberzooLayout())
+    xs = sorted({p[1] for p in plan.places})
+    assert xs == [-2.0, -1.0, 0.0, 1.0, 2.0] and len(plan.places) == 25  # thesis: 5 × 5, 1 m apart
+    assert len(plan.translation) == 49 and plan.translation_spacing_m == pytest.approx(4.0 / 6.0)
+    assert [r.kind for r in plan.routes] == ["straight", "turns", "alternating", "half-circle"]
+    for r in plan.routes:
+        # 4 m at 0.5 m/s sampled at 10 fps: a pose every 5 cm, 4 m of path in 8 s.
+        assert np.hypot(np.diff(r.x_m), np.diff(r.y_m)).sum() == pytest.approx(4.0, abs=1e-3)  # chords of an arc
+        assert r.t_s[-1] == pytest.approx(8.0, abs=1e-6)
+        assert np.all(np.abs(r.x_m) <= 4.75) and np.all(np.abs(r.y_m) <= 4.75)
+    assert plan.notes == [] and plan.height_m == 1.0
+
+
+def test_plan_shrinks_defaults_to_a_small_world_and_rejects_explicit_misfits():
+    room = PhotoRoom(size_m=(3.0, 3.0, 3.0), seed=0)  # 3 m - 2 × 0.25 m margin = 2.5 m free
+    plan = plan_recording(room, CyberzooLayout(routes=("straight",)))
+    assert plan.spacing_m == 0.62  # floor(2.5 / 4, 2 decimals)
+    assert any("0.62 m apart" in n for n in plan.notes)
+    straight = plan.routes[0]
+    assert np.ptp(straight.x_m) <= 2.5 and np.ptp(straight.x_m) == pytest.approx(2.45, abs=0.051)
+    with pytest.raises(InputError, match="at most 0.62"):
+        plan_recording(room, CyberzooLayout(spacing_m=1.0, routes=()))
+    with pytest.raises(InputError, match="shorter --route-length"):
+        plan_recording(room, CyberzooLayout(routes=("straight",), route_length_m=3.0))
+
+
+def test_yaw_jitter_keeps_one_full_turn():
+    from famcli.render import _turn_headings
+
+    lay = CyberzooLayout(headings=72, start_heading_deg=30.0)
+    real = Realism(yaw_jitter_deg=2.0, seed=1)
+    hd = _turn_headings(lay, real, real.rng(0))
+    unwrapped = np.unwrap(np.deg2rad(hd))
+    steps = np.rad2deg(np.diff(unwrapped))
+    assert hd[0] == 30.0 and np.all(steps > 0) and steps.std() > 1.0
+    # n increments make 360°: the last frame is one (jittered, positive) increment short of a full turn.
+    assert 360.0 - 5 * 0.1 > np.rad2deg(unwrapped[-1] - unwrapped[0]) > 360.0 - 5 - 4 * 2.0 * 2
+
+
+def test_realism_degrade_by_hand():
+    rng = np.random.default_rng(0)
+    flat = np.full((60, 80, 3), 100, np.uint8)
+    off = Realism()
+    assert off.degrade(flat, 1.0, 0.0, rng) is flat and not off.active
+    assert int(Realism().degrade(flat, 1.2, 0.0, rng)[0, 0, 0]) == 120
+    noisy = Realism(noise_sigma=5.0).degrade(flat, 1.0, 0.0, rng).astype(float) - 100.0
+    assert noisy.std() == pytest.approx(5.0, rel=0.05) and abs(noisy.mean()) < 0.2
+    edge = np.zeros((4, 6, 3), np.uint8)
+    edge[:, 3:] = 255
+    blurred = Realism(motion_blur=1.0).degrade(edge, 1.0, 3.0, rng)
+    # A 3-wide box across the step: (0 + 0 + 255) / 3 = 85 at column 2, (0 + 255 + 255) / 3 = 170 at column 3.
+    assert blurred[0, :, 0].tolist() == [0, 0, 85, 170, 255, 255]
+    ramp = np.tile(np.linspace(0, 255, 80, dtype=np.uint8)[None, :, None], (60, 1, 3))
+    mad_lo = _mad(Realism(jpeg_quality=5).degrade(ramp, 1.0, 0.0, rng), ramp)
+    mad_hi = _mad(Realism(jpeg_quality=95).degrade(ramp, 1.0, 0.0, rng), ramp)
+    assert 0 <= mad_hi < mad_lo and mad_lo > 1.0
+    t = np.linspace(0, 10, 11)
+    g = Realism(exposure_drift=0.1).gains(t, np.random.default_rng(2))
+    assert np.all(np.abs(g - 1) <= 0.1 + 1e-12) and np.ptp(g) > 0.02
+    assert np.all(Realism().gains(t, rng) == 1.0)
+    with pytest.raises(InputError, match="--quality"):
+        Realism(jpeg_quality=0)
+
+
+# -- a small rendered recording, extracted back ------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    from conftest import run_cli
+
+    out = tmp_path_factory.mktemp("render") / "rec"
+    r = run_cli("--quiet", "datasets", "render", "photo-room", "-o", out, "--grid", "2", "--headings", "72",
+                "--size", "64x36", "--translation-grid", "3", "--routes", "straight,half-circle",
+                "--route-length", "1.0")
+    assert r.exit_code == 0, r.stderr
+    return out
+
+
+def test_render_writes_the_layout(small):
+    assert sorted(p.name for p in (small / "rotation").glob("*.mp4")) == ["p0000.mp4", "p0001.mp4", "p0100.mp4",
+                                                                          "p0101.mp4"]
+    placements = pd.read_csv(small / "rotation" / "placements.csv")
+    assert list(placements.columns) == ["video", "place", "x", "y", "z", "start_heading_deg"]
+    assert placements[["x", "y"]].values.tolist() == [[-0.5, -0.5], [0.5, -0.5], [-0.5, 0.5], [0.5, 0.5]]
+    assert (placements["z"] == 1.0).all() and (placements["start_heading_deg"] == 0).all()
+    assert (small / "routes" / "straight" / "metadata.yaml").is_file()
+    assert (small / "run.json").is_file() and (small / "preview.png").is_file()
+    import json
+
+    run = json.loads((small / "run.json").read_text())
+    assert run["parameters"]["layout"]["grid"] == 2 and run["parameters"]["camera"]["width"] == 64
+
+
+def _readme_commands(folder: Path) -> list[list[str]]:
+    text = (folder / "README.md").read_text()
+    block = text.split("```")[1]
+    cmds = []
+    for line in block.strip().splitlines():
+        args = shlex.split(line)
+        assert args[0] == "famcli"
+        expanded = []
+        for a in args[1:]:
+            expanded += sorted(glob.glob(a)) if "*" in a else [a]
+        cmds.append(expanded)
+    return cmds
+
+
+def test_readme_commands_extract_the_rendered_poses_and_frames(small, cli, monkeypatch, tmp_path):
+    import shutil
+
+    rec = tmp_path / "rec"
+    shutil.copytree(small, rec)
+    monkeypatch.chdir(rec)
+    cmds = _readme_commands(rec)
+    assert any(c[:2] == ["extract", "video"] for c in cmds) and any(c[:2] == ["extract", "bag"] for c in cmds)
+    for c in cmds:
+        r = cli("--quiet", *c)
+        assert r.exit_code == 0, (c, r.stderr)
+    world = PhotoRoom(seed=0)  # what `photo-room` loads
+
+    # Rotation videos: headings 5 k, positions exact, frames within codec tolerance of direct renders.
+    arena = Dataset.read(rec / "arena")
+    f = arena.frames
+    assert len(f) == 4 * 72 and sorted(arena.places()) == ["p0000", "p0001", "p0100", "p0101"]
+    assert arena.camera.hfov_deg == 90.0
+    for place, x, y in (("p0000", -0.5, -0.5), ("p0101", 0.5, 0.5)):
+        sel = f[f["place"] == place].sort_values("index")
+        np.testing.assert_allclose(sel[["x", "y", "z"]].values, np.tile([x, y, 1.0], (72, 1)))
+        err = (sel["heading_deg"].to_numpy() - 5.0 * np.arange(72) + 180) % 360 - 180
+        assert np.abs(err).max() < 0.1 * 5.0  # within a tenth of a step
+        for k in (0, 13, 36, 71):
+            got = arena.read_image(int(sel.index[k]))
+            same = _mad(got, world.view(x, y, 1.0, 5.0 * k, CAM))
+            other = _mad(got, world.view(x, y, 1.0, 5.0 * k + 10.0, CAM))
+            assert same < 8.0 and same < other / 2, (place, k, same, other)
+
+    # Route bags: PoseStamped back exactly; rgb8 frames are lossless.
+    route = Dataset.read(rec / "route-straight")
+    truth = pd.read_csv(rec / "routes" / "straight_truth.csv")
+    rf = route.frames
+    assert len(rf) == len(truth) == 21  # 1 m at 5 cm steps
+    # By hand: a 1 m straight route heading 0, centred on the room's centre.
+    np.testing.assert_allclose(rf["x"], np.linspace(-0.5, 0.5, 21), atol=1e-6)
+    np.testing.assert_allclose(rf["y"], 0.0, atol=1e-9)
+    np.testing.assert_allclose(rf["heading_deg"], 0.0, atol=1e-6)
+    np.testing.assert_allclose(rf["t"], np.arange(21) * 0.1, atol=1e-6)
+    for k in (0, 10, 20):
+        assert _mad(route.read_image(k), world.view(rf["x"][k], rf["y"][k], 1.0, 0.0, CAM)) < 0.01
+    half = Dataset.read(rec / "route-half-circle").frames
+    # Half circle of length 1 m: radius 1/π, heading turning 0 → 180° (left), ends 2R away across.
+    assert half["heading_deg"].iloc[0] == pytest.approx(0.0, abs=1e-6)
+    assert half["heading_deg"].iloc[-1] == pytest.approx(180.0, abs=1e-6)
+    assert np.hypot(half["x"].iloc[-1] - half["x"].iloc[0], half["y"].iloc[-1] - half["y"].iloc[0]) == \
+        pytest.approx(2 / np.pi, abs=1e-6)
+
+    # Translation stills: a dataset already, on a 3 × 3 grid over the rotation grid's 1 m extent.
+    tr = Dataset.read(rec / "translation")
+    assert sorted(set(tr.frames["x"])) == [-0.5, 0.0, 0.5] and sorted(set(tr.frames["y"])) == [-0.5, 0.0, 0.5]
+    assert (tr.frames["heading_deg"] == 0).all() and tr.camera.width == 64
+    for i in (0, 4, 8):
+        x, y = tr.frames["x"].iat[i], tr.frames["y"].iat[i]
+        assert _mad(tr.read_image(i), world.view(x, y, 1.0, 0.0, CAM)) == 0.0
+
+
+def test_render_is_deterministic_for_a_seed(cli, tmp_path):
+    args = ["--quiet", "datasets", "render", "photo-room", "--grid", "1", "--headings", "8", "--size", "32x18",
+            "--translation-grid", "1", "--routes", "straight", "--route-length", "0.3", "--yaw-jitter-deg", "3",
+            "--wobble-m", "0.05", "--exposure-drift", "0.1", "--noise-sigma", "4", "--motion-blur", "0.5",
+            "--quality", "60"]
+    for name, seed in (("a", "3"), ("b", "3"), ("c", "4")):
+        r = cli(*args, "-o", tmp_path / name, "--seed", seed)
+        assert r.exit_code == 0, r.stderr
+    ta, tb, tc = (pd.read_csv(tmp_path / n / "rotation" / "truth.csv") for n in "abc")
+    pd.testing.assert_frame_equal(ta, tb)
+    assert not np.allclose(ta["heading_deg"], tc["heading_deg"])
+    assert not np.allclose(ta["heading_deg"], np.arange(8) * 45.0)  # jitter was applied
+    assert ta["z"].std() > 0
+    fa, fb, fc = (_video_frames(tmp_path / n / "rotation" / "p0000.mp4") for n in "abc")
+    assert len(fa) == 8 and all(np.array_equal(a, b) for a, b in zip(fa, fb))
+    assert not all(np.array_equal(a, c) for a, c in zip(fa, fc))
+    sa = cv2.imread(str(next((tmp_path / "a" / "translation" / "frames").iterdir())))
+    sb = cv2.imread(str(next((tmp_path / "b" / "translation" / "frames").iterdir())))
+    assert np.array_equal(sa, sb)
+
+
+def test_ros1_bags(cli, tmp_path):
+    out = tmp_path / "rec"
+    r = cli("--quiet", "datasets", "render", "photo-room", "-o", out, "--grid", "1", "--headings", "8",
+            "--size", "32x18", "--translation-grid", "1", "--routes", "turns", "--route-length", "1.0",
+            "--bag-format", "ros1")
+    assert r.exit_code == 0, r.stderr
+    bag = out / "routes" / "turns.bag"
+    assert bag.is_file() and f"famcli extract bag routes/turns.bag" in (out / "README.md").read_text()
+    r = cli("--quiet", "extract", "bag", bag, "-o", tmp_path / "ds", "--topic", "/camera/image", "--pose-topic", "/pose")
+    assert r.exit_code == 0, r.stderr
+    got = Dataset.read(tmp_path / "ds").frames
+    truth = pd.read_csv(out / "routes" / "turns_truth.csv")
+    np.testing.assert_allclose(got[["x", "y"]].values, truth[["x", "y"]].values, atol=2e-6)
+    err = (got["heading_deg"].values - truth["heading_deg"].values + 180) % 360 - 180
+    assert np.abs(err).max() < 1e-3
+    assert np.ptp(truth["heading_deg"]) > 0  # σ = 15° turns happened
+
+
+def test_panorama_room_recording_matches_the_panorama_cut_at_the_capture_point(cli, shared, tmp_path, monkeypatch):
+    from famcli.sources.panorama import read_panorama
+
+    pano_path = shared("polyhaven-hdri/lebombo_1k.hdr")
+    monkeypatch.setenv("FAMCLI_DATASETS_PATH", str(pano_path.parent.parent))
+    monkeypatch.setenv("FAMCLI_CACHE", str(tmp_path / "empty-cache"))
+    out = tmp_path / "rec"
+    r = cli("--quiet", "datasets", "render", "panorama-room:lebombo", "-o", out, "--grid", "1", "--headings", "8",
+            "--size", "64x36", "--translation-grid", "3", "--routes", "none", "--heading", "90")
+    assert r.exit_code == 0, r.stderr
+    tr = Dataset.read(out / "translation")
+    centre = tr.frames.index[(tr.frames["x"] == 0) & (tr.frames["y"] == 0)][0]
+    assert tr.frames["z"].iat[centre] == 1.5  # the catalog's capture height
+    # At the capture point the room box changes nothing: the view is the panorama's pinhole cut.
+    ref = cut_view(read_panorama(pano_path), CAM, 90.0, 0.0)
+    assert _mad(tr.read_image(int(centre)), ref) < 2.0
+    frames = _video_frames(out / "rotation" / "p0000.mp4")
+    assert len(frames) == 8
+    assert _mad(frames[2], ref) < 8.0  # frame 2 of 8 looks along 90°
+    import hashlib
+    import json
+
+    run = json.loads((out / "run.json").read_text())
+    assert run["inputs"]["source_sha256"] == hashlib.sha256(pano_path.read_bytes()).hexdigest()
+
+
+# -- bad input --------------------------------------------------------------------------------
+
+
+def test_bad_inputs_leave_nothing(cli, tmp_path):
+    base = ["--quiet", "datasets", "render"]
+    small = ["--grid", "1", "--headings", "8", "--size", "32x18", "--translation-grid", "1", "--routes", "none"]
+    out = tmp_path / "rec"
+    r = cli(*base, "photo-room", "-o", out, "--grid", "5", "--spacing", "5")
+    assert_user_error(r, "--spacing", "at most 2.38")  # (10 - 0.5) / 4
+    r = cli(*base, "no-such-world", "-o", out, *small)
+    assert_user_error(r, "unknown world 'no-such-world'")
+    r = cli(*base, "photo-room", "-o", out, *small[:-2], "--routes", "zigzag")
+    assert_user_error(r, "zigzag")
+    r = cli(*base, "photo-room", "-o", out, *small, "--quality", "0")
+    assert_user_error(r, "--quality")
+    r = cli(*base, "photo-room", "-o", out, *small, "--motion-blur", "2")
+    assert_user_error(r, "--motion-blur")
+    r = cli(*base, "photo-room", "-o", out, *small, "--noise-sigma", "-1")
+    assert_user_error(r, "--noise-sigma must not be negative")
+    r = cli(*base, "photo-room", "-o", out, *small[:-2], "--routes", "straight", "--route-length", "30")
+    assert_user_error(r, "shorter --route-length")
+    r = cli(*base, "photo-room", "-o", tmp_path / "missing" / "rec", *small)
+    assert_user_error(r, "does not exist")
+    assert _leftovers(tmp_path, "rec") == []
+    # An existing output is refused without --overwrite and kept as it was.
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    r = cli(*base, "photo-room", "-o", out, *small)
+    assert_user_error(r, "already exists", "--overwrite")
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    r = cli(*base, "photo-room", "-o", out, *small, "--overwrite")
+    assert r.exit_code == 0 and not (out / "keep.txt").exists() and (out / "README.md").is_file()
+
+
+def test_outdoor_panorama_without_a_room_box_is_refused(cli, shared, tmp_path, monkeypatch):
+    root = shared("polyhaven-hdri").parent
+    monkeypatch.setenv("FAMCLI_DATASETS_PATH", str(root))
+    r = cli("--quiet", "datasets", "render", "panorama-room:forest_slope", "-o", tmp_path / "rec", "--grid", "1")
+    assert_user_error(r, "no room box")
+    assert _leftovers(tmp_path, "rec") == []
+
+
+def test_a_failure_while_rendering_leaves_nothing(tmp_path):
+    class Failing(PhotoRoom):
+        calls = 0
+
+        def view(self, *a, **k):
+            Failing.calls += 1
+            if Failing.calls > 20:
+                raise InputError("simulated failure")
+            return super().view(*a, **k)
+
+    with pytest.raises(InputError, match="simulated"):
+        render_recording(Failing(seed=0), tmp_path / "rec", Camera(32, 18, 90),
+                         CyberzooLayout(grid=2, headings=8, translation_grid=2, routes=("straight",),
+                                        route_length_m=0.5), show_progress=False)
+    assert list(tmp_path.iterdir()) == []
