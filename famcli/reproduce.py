@@ -139,6 +139,11 @@ FIGURE_CAPTIONS = {
     "fig18": "mirrors thesis Figs. 18–20: trained route and homing paths",
     "fig19": "mirrors thesis Figs. 18–20: trained route and homing paths",
     "fig20": "mirrors thesis Figs. 18–20: perfect memory beside Infomax",
+    "homing": "mirrors thesis Figs. 18–20: trained route, homing paths per representation, perfect memory beside Infomax",
+    "open-loop": "heading error along the route (open loop)",
+    "textons-histogram": "mirrors thesis Fig. 5c: one frame and its texton histogram",
+    "textons": "mirrors thesis Fig. 5b: the texton dictionary",
+    "preview": "views of the rendered photo room (the embedded default arena)",
 }
 
 
@@ -194,6 +199,11 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
         "The thesis's Cyberzoo recordings are not public; its simulated sports hall and photo room (SmartUAV) "
         "are not available either, so the numbers are set beside the thesis's, not expected to equal them.",
         "",
+        _figure_md(out, out / "arena-preview.png", "views of the rendered photo room (the embedded default arena)"),
+        "## Textons (thesis Fig. 5)",
+        "",
+        _figure_md(out, out / "textons.png", "mirrors thesis Fig. 5b: the 50 textons (5×5) trained on the arena"),
+        _figure_md(out, out / "textons-histogram.png", "mirrors thesis Fig. 5c: one frame and its texton histogram"),
         "## Rotation (thesis Table III, Figs. 6, 10, 11, 16)",
         "",
         "*famcli, photo room (rendered, extracted from MP4)*",
@@ -326,10 +336,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     route_sets = {}
     with step("extract route bags"):
         for kind in plan.routes:
-            bag_dir = rec / "routes" / kind
-            bag = next((p for p in sorted(bag_dir.iterdir()) if p.is_dir() or p.suffix == ".bag"), None)
-            if bag is None:
-                raise SystemExit(f"Error: no bag in {bag_dir}")
+            bag = rec / "routes" / kind  # a ROS 2 bag is a folder
             route_sets[kind] = work / "routes" / kind
             route_sets[kind].parent.mkdir(exist_ok=True)
             _famcli("extract", "bag", bag, "-o", route_sets[kind], "--topic", "/camera/image", "--pose-topic", "/pose")
@@ -378,6 +385,10 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
             _famcli("analyze", "rotation", parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
             sections["panorama_room"] = out / "panorama-room-rotation"
             sections["panorama_room_name"] = name
+    for src, dst in ((rec / "preview.png", "arena-preview.png"), (work / "textons.png", "textons.png"),
+                     (work / "textons-histogram.png", "textons-histogram.png")):
+        if src.is_file():
+            shutil.copyfile(src, out / dst)
     with step("measure representation speeds"):
         sections["rates"] = measure_rates(arena, textons, repeat=3 if quick else 7)
     report = write_report(out, plan, sections, timings, data_dir)
