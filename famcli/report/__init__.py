@@ -1,1 +1,217 @@
-"""famcli.report"""
+"""famcli.report: the tables, CSV files, summaries and figures an evaluation writes (DESIGN §5).
+
+:func:`write_rotation_report` and :func:`write_translation_report` fill an output
+folder (built atomically by the caller) from the results of
+:mod:`famcli.analysis.rotation` and :mod:`famcli.analysis.translation`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["write_rotation_report", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
+
+ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-boa-vs-smoothing.png",
+                    "fig11-smoothed-curves.png")
+TRANSLATION_FIGURES = ("fig17-familiarity-maps.png",)
+
+
+def _clean(v: Any) -> Any:
+    """JSON-safe: NaN/inf → None, numpy → Python."""
+    if isinstance(v, Mapping):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _clean(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def _write_json(path: Path, data: Mapping) -> None:
+    path.write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
+
+
+def _fig11_spans(spans: Sequence[float], mean_boa: Mapping[str, float]) -> list[float]:
+    """No smoothing, the span of the best mean BoA, and the widest span (the thesis: 0, 30, 70)."""
+    def score(span: float) -> float:
+        v = mean_boa.get(f"{span:g}", float("nan"))
+        return v if math.isfinite(v) else -1.0
+
+    best = max(spans, key=lambda span: (score(span), -span))  # the smaller span on ties
+    chosen = [0.0, float(best), float(max(spans))]
+    return list(dict.fromkeys(chosen))
+
+
+def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
+                          memory: str = "perfect", example_place: str | None = None,
+                          extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
+    """Write table.csv/.md, curves.csv, summary.json and the four figures of a rotation analysis.
+
+    Parameters
+    ----------
+    folder : path
+        An existing (temporary) output folder.
+    dataset : famcli.dataset.Dataset
+        For the frame file names in curves.csv.
+    curves : famcli.analysis.rotation.RotationCurves
+    metrics : dict from :func:`famcli.analysis.rotation.rotation_metrics`
+    example_place : str, optional
+        The place drawn in Figs. 6 and 11 (default: the first analysed place).
+    """
+    from famcli.analysis.rotation import THESIS_TABLE_III, circular_moving_average
+    from famcli.report import figures
+    from famcli.report.tables import rotation_table_rows, write_table_csv, write_table_md
+
+    folder = Path(folder)
+    reps = curves.representations
+    header = ["metric"] + reps
+    rows = rotation_table_rows(metrics["table"], reps)
+    out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
+    notes = [
+        f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
+        f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
+        "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
+    ]
+    if curves.skipped:
+        notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
+    thesis = [r for r in reps if r in THESIS_TABLE_III]
+    if thesis:
+        notes.append("thesis Table III (Cyberzoo): " + "; ".join(
+            f"{r}: BoA {THESIS_TABLE_III[r]['boa_mean_pct']} ± {THESIS_TABLE_III[r]['boa_std_pct']} %, "
+            f"peak ratio {THESIS_TABLE_III[r]['peak_ratio_mean']}, correlation {THESIS_TABLE_III[r]['correlation_mean']}"
+            for r in thesis))
+    out["table.md"] = write_table_md(folder / "table.md", "Rotation: familiarity performance metrics", header, rows, notes)
+
+    # curves.csv: long format, one row per place × representation × span × heading
+    files = dataset.frames["file"].to_numpy()
+    spans = [0.0] + [s for s in metrics["spans_deg"] if s != 0]
+    parts = []
+    n = len(curves.headings_deg)
+    for rep in reps:
+        F = curves.curve_array(rep)
+        for span in spans:
+            S = F if span == 0 else circular_moving_average(F, span, curves.step_deg)
+            for i, pc in enumerate(curves.places):
+                parts.append(pd.DataFrame({
+                    "place": pc.place, "representation": rep, "smoothing_span_deg": span,
+                    "heading_deg": curves.headings_deg, "file": files[pc.frames], "familiarity": S[i],
+                    "trained": np.arange(n) == pc.trained_bin,
+                }))
+    pd.concat(parts, ignore_index=True).to_csv(folder / "curves.csv", index=False, float_format="%.9g")
+    out["curves.csv"] = folder / "curves.csv"
+
+    summary = {
+        "analysis": "rotation",
+        "dataset": str(dataset.root),
+        "memory": memory,
+        "representations": reps,
+        "step_deg": curves.step_deg,
+        "trained_heading_deg": curves.trained_heading_deg,
+        "places_analysed": [p.place for p in curves.places],
+        "places_skipped": curves.skipped,
+        "table": metrics["table"],
+        "per_place": metrics["per_place"],
+        "smoothing_spans_deg": metrics["spans_deg"],
+        "boa_mean_pct_by_span": metrics["smoothing"],
+        "boa_std_pct_by_span": metrics["smoothing_std"],
+        "thesis_table_iii_cyberzoo": {r: THESIS_TABLE_III[r] for r in thesis},
+    }
+    summary.update(extra_summary or {})
+    _write_json(folder / "summary.json", summary)
+    out["summary.json"] = folder / "summary.json"
+
+    # figures
+    curve_arrays = {r: curves.curve_array(r) for r in reps}
+    out["fig16-mean-curves.png"] = figures.plot_mean_curves(
+        folder / "fig16-mean-curves.png", curves.headings_deg, curve_arrays, trained_heading_deg=curves.trained_heading_deg)
+    names = [p.place for p in curves.places]
+    k = names.index(example_place) if example_place in names else 0
+    place = names[k]
+    bounds = {r: (metrics["per_place"][r][place]["boa_left_deg"], metrics["per_place"][r][place]["boa_right_deg"],
+                  metrics["per_place"][r][place]["boa_pct"]) for r in reps}
+    out["fig06-single-place.png"] = figures.plot_single_place(
+        folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
+    sp = metrics["spans_deg"]
+    out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
+        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps})
+    smoothed = {}
+    for r in reps:
+        chosen = _fig11_spans(sp, metrics["smoothing"][r])
+        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else circular_moving_average(curve_arrays[r][k], s, curves.step_deg))
+                       for s in chosen}
+    out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
+        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place)
+    return out
+
+
+def write_translation_report(folder: os.PathLike | str, dataset, result, memory: str = "perfect",
+                             extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
+    """Write map.csv, table.csv/.md, summary.json and the familiarity-map figure of a translation analysis.
+
+    ``result`` is a :class:`famcli.analysis.translation.TranslationResult`.
+    """
+    from famcli.analysis.rotation import THESIS_TABLE_III
+    from famcli.report import figures
+    from famcli.report.tables import translation_table_rows, write_table_csv, write_table_md
+
+    folder = Path(folder)
+    reps = list(result.familiarity)
+    n_opt = {r: result.n_optima(r) for r in reps}
+    header = ["metric"] + reps
+    rows = translation_table_rows(n_opt, reps)
+    out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
+    layout = "grid" if result.layout.is_grid else "scattered (Delaunay neighbours)"
+    notes = [f"{len(result.places)} places ({layout}), heading {result.heading_deg:g}°, reference place "
+             f"{result.reference}, memory {memory}",
+             "local optima: strict maxima over the 8-neighbourhood (grid) or Delaunay neighbours; the global maximum counts"]
+    thesis = [r for r in reps if r in THESIS_TABLE_III]
+    if thesis:
+        notes.append("thesis Table III (Cyberzoo): " + ", ".join(f"{r} {THESIS_TABLE_III[r]['local_optima']}" for r in thesis))
+    out["table.md"] = write_table_md(folder / "table.md", "Translation: familiarity performance metrics", header, rows, notes)
+    files = dataset.frames["file"].to_numpy()
+    parts = []
+    for r in reps:
+        parts.append(pd.DataFrame({
+            "place": result.places, "x": result.points_xy[:, 0], "y": result.points_xy[:, 1],
+            "heading_deg": result.headings_deg, "file": files[result.frames], "representation": r,
+            "familiarity": result.familiarity[r], "local_optimum": result.optima[r],
+            "ascent_dx_m": result.arrows[r][:, 0], "ascent_dy_m": result.arrows[r][:, 1],
+            "reference": np.asarray(result.places) == result.reference,
+        }))
+    pd.concat(parts, ignore_index=True).to_csv(folder / "map.csv", index=False, float_format="%.9g")
+    out["map.csv"] = folder / "map.csv"
+    summary = {
+        "analysis": "translation",
+        "dataset": str(dataset.root),
+        "memory": memory,
+        "representations": reps,
+        "heading_deg": result.heading_deg,
+        "reference": result.reference,
+        "layout": {"grid": result.layout.is_grid,
+                   "nx": int(len(result.layout.xs_m)) if result.layout.is_grid else None,
+                   "ny": int(len(result.layout.ys_m)) if result.layout.is_grid else None,
+                   "spacing_m": list(result.layout.spacing_m) if result.layout.spacing_m else None},
+        "places": len(result.places),
+        "local_optima": n_opt,
+        "local_optima_places": {r: [p for p, o in zip(result.places, result.optima[r]) if o] for r in reps},
+        "global_maximum_place": {r: result.places[int(np.nanargmax(result.familiarity[r]))] for r in reps},
+        "thesis_table_iii_cyberzoo": {r: {"local_optima": THESIS_TABLE_III[r]["local_optima"]} for r in thesis},
+    }
+    summary.update(extra_summary or {})
+    _write_json(folder / "summary.json", summary)
+    out["summary.json"] = folder / "summary.json"
+    out["fig17-familiarity-maps.png"] = figures.plot_familiarity_maps(folder / "fig17-familiarity-maps.png", result)
+    return out

@@ -1,0 +1,604 @@
+"""Rotation on the spot: familiarity curves and their metrics (thesis §IV, Table III; DESIGN §5).
+
+A *familiarity curve* ``F`` holds the familiarity of views taken at headings on a
+regular circular grid (``F[k]`` at ``k * step_deg``) against one trained view.
+All metrics treat the curve as circular: index ``n`` is index ``0`` again.
+
+Metrics (van Dalen 2016, §IV-A):
+
+- basin of attraction (:func:`basin_of_attraction`): the angular width between the
+  two local minima that enclose the maximum reached by climbing from the trained
+  heading, divided by 360°;
+- peak ratio (:func:`peak_ratio`, eq. 5): ``(max F − mean F) / (max F − min F)``;
+- correlation coefficient (:func:`circular_correlation`): Pearson's r between
+  ``F[i]`` and ``F[i+1]`` (wrapping);
+- smoothing (:func:`circular_moving_average`): a moving average whose span is given
+  in degrees, BoA as a function of span (Fig. 10).
+
+:func:`rotation_curves` builds the curves of a dataset (per place, per
+representation) and :func:`rotation_metrics` the per-place metrics and the
+smoothing sweep.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from famcli.angles import angle_diff_deg, wrap_deg
+from famcli.errors import DatasetError, InputError
+
+__all__ = [
+    "BoA",
+    "HeadingBins",
+    "PlaceCurves",
+    "RotationCurves",
+    "basin_of_attraction",
+    "peak_ratio",
+    "circular_correlation",
+    "circular_moving_average",
+    "moving_average_weights",
+    "bin_headings",
+    "check_step_deg",
+    "climb_to_maximum",
+    "rotation_curves",
+    "rotation_metrics",
+    "encode_frames",
+    "score_against",
+    "make_memory",
+    "THESIS_TABLE_III",
+]
+
+#: The thesis's Cyberzoo results (Table III), for side-by-side reports.
+THESIS_TABLE_III: dict[str, dict[str, float]] = {
+    "raw": {"boa_mean_pct": 9.13, "boa_std_pct": 3.38, "peak_ratio_mean": 0.52, "peak_ratio_std": 0.054,
+            "correlation_mean": 0.82, "correlation_std": 0.093, "local_optima": 1},
+    "textons": {"boa_mean_pct": 12.7, "boa_std_pct": 6.57, "peak_ratio_mean": 0.41, "peak_ratio_std": 0.095,
+                "correlation_mean": 0.92, "correlation_std": 0.025, "local_optima": 2},
+    "hsv": {"boa_mean_pct": 11.7, "boa_std_pct": 4.24, "peak_ratio_mean": 0.37, "peak_ratio_std": 0.093,
+            "correlation_mean": 0.84, "correlation_std": 0.14, "local_optima": 2},
+}
+
+
+# --------------------------------------------------------------------------- metrics
+
+@dataclass(frozen=True)
+class BoA:
+    """A basin of attraction on a circular curve of ``n`` samples.
+
+    Attributes
+    ----------
+    fraction : float
+        Width of the basin / 360°, in [0, 1]; 1.0 when the descent met itself.
+    left_index, right_index : int
+        Indices (0..n-1) of the minima that bound the basin: walking from
+        ``peak_index`` towards smaller indices ends at ``left_index``, towards
+        larger indices at ``right_index`` (both wrap).
+    peak_index : int
+        The local maximum reached by climbing from the trained index.
+    """
+
+    fraction: float
+    left_index: int
+    right_index: int
+    peak_index: int
+
+    @property
+    def percent(self) -> float:
+        return 100.0 * self.fraction
+
+
+def _as_curve(familiarity: np.ndarray) -> np.ndarray:
+    f = np.asarray(familiarity, dtype=float)
+    if f.ndim != 1 or f.size < 2:
+        raise ValueError(f"a familiarity curve is a 1-D array of at least 2 samples, got shape {f.shape}")
+    if not np.all(np.isfinite(f)):
+        raise ValueError("a familiarity curve must be finite (bin the headings first; gaps are not allowed)")
+    return f
+
+
+def _first_different(f: np.ndarray, i: int, direction: int) -> tuple[int, float]:
+    """Steps to, and value of, the first sample from ``i`` along ``direction`` that differs from ``f[i]``."""
+    n = f.size
+    for k in range(1, n):
+        v = f[(i + direction * k) % n]
+        if v != f[i]:
+            return k, v
+    return n, f[i]
+
+
+def climb_to_maximum(familiarity: np.ndarray, start_index: int) -> int:
+    """Hill-climb on a circular curve from ``start_index`` to a local maximum.
+
+    At each step the climber looks both ways; across a plateau (equal values) it
+    looks on to the first different value. It moves to the side whose first
+    different value is higher than the current one, the higher of the two when
+    both are (ties between the two sides go towards larger indices, i.e. larger
+    headings), and stops when neither side rises. On a plateau that is a local
+    maximum it stops at the plateau sample it reached first.
+
+    Parameters
+    ----------
+    familiarity : array (n,)
+    start_index : int
+
+    Returns
+    -------
+    int
+        Index of the local maximum.
+    """
+    f = _as_curve(familiarity)
+    n = f.size
+    i = int(start_index) % n
+    while True:
+        k_up, v_up = _first_different(f, i, +1)
+        k_dn, v_dn = _first_different(f, i, -1)
+        best = None
+        if v_up > f[i] and (v_up >= v_dn):
+            best = (i + k_up) % n
+        elif v_dn > f[i]:
+            best = (i - k_dn) % n
+        if best is None:
+            return i
+        i = best  # values strictly increase, so this terminates
+
+
+def _descend(f: np.ndarray, peak: int, direction: int) -> int:
+    """Steps walked from ``peak`` along ``direction`` until the next sample rises strictly (ties continue)."""
+    n = f.size
+    steps = 0
+    while steps < n:
+        cur = f[(peak + direction * steps) % n]
+        nxt = f[(peak + direction * (steps + 1)) % n]
+        if nxt > cur:
+            break
+        steps += 1
+    return steps
+
+
+def basin_of_attraction(familiarity: np.ndarray, trained_index: int) -> BoA:
+    """Basin of attraction of a circular familiarity curve (thesis §IV-A, Fig. 6).
+
+    From ``trained_index`` climb to the local maximum (:func:`climb_to_maximum`),
+    then walk down both sides until the curve first rises strictly; equal
+    neighbours do not stop the walk (ties continue), so a flat floor belongs to
+    the basin up to where the curve rises again. The basin is the angular width
+    between the two minima reached, divided by 360°. When the two walks together
+    cover the whole circle (a curve that falls all the way round meets itself, a
+    constant curve included) the basin is 100 %.
+
+    Parameters
+    ----------
+    familiarity : array (n,)
+        Familiarity at ``n`` headings equally spaced over 360° (higher = more familiar).
+    trained_index : int
+        Index of the trained heading.
+
+    Returns
+    -------
+    BoA
+        ``fraction`` = (steps left + steps right) / n, capped at 1.
+    """
+    f = _as_curve(familiarity)
+    n = f.size
+    peak = climb_to_maximum(f, trained_index)
+    right = _descend(f, peak, +1)
+    left = _descend(f, peak, -1)
+    if right + left >= n:
+        return BoA(1.0, (peak - left) % n if left < n else peak, (peak + right) % n if right < n else peak, peak)
+    return BoA((right + left) / n, (peak - left) % n, (peak + right) % n, peak)
+
+
+def peak_ratio(familiarity: np.ndarray) -> float:
+    """Peak ratio (thesis eq. 5): ``(max F − mean F) / (max F − min F)``.
+
+    A constant curve has no peak: NaN. The ratio does not change when the curve is
+    shifted or scaled by a positive factor. Accepts (..., n) arrays (one ratio per curve).
+    """
+    f = np.asarray(familiarity, dtype=float)
+    fmax, fmin, fmean = f.max(axis=-1), f.min(axis=-1), f.mean(axis=-1)
+    span = fmax - fmin
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(span > 0, (fmax - fmean) / np.where(span > 0, span, 1.0), np.nan)
+    return float(out) if out.ndim == 0 else out
+
+
+def circular_correlation(familiarity: np.ndarray) -> float:
+    """Pearson's r between neighbouring headings, circularly: ``corr(F[i], F[(i+1) mod n])``.
+
+    NaN for a constant curve. Accepts (..., n) arrays (one coefficient per curve).
+    """
+    f = np.asarray(familiarity, dtype=float)
+    g = np.roll(f, -1, axis=-1)
+    a = f - f.mean(axis=-1, keepdims=True)
+    b = g - g.mean(axis=-1, keepdims=True)
+    num = (a * b).sum(axis=-1)
+    den = np.sqrt((a * a).sum(axis=-1) * (b * b).sum(axis=-1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+    return float(out) if out.ndim == 0 else out
+
+
+def moving_average_weights(span_deg: float, step_deg: float) -> np.ndarray:
+    """Weights of the centred moving average of ``span_deg`` on a grid of ``step_deg``.
+
+    The window holds ``w = round(span_deg / step_deg)`` samples. An odd ``w`` is a
+    plain centred window of ``w`` equal weights. An even ``w`` cannot be centred on
+    a sample, so it becomes the centred "2×w" average of statistics: ``w + 1``
+    samples, the two end ones at half weight (total weight still ``w``), which keeps
+    the span and introduces no half-step shift. ``w <= 1`` is no smoothing.
+    (MATLAB's ``smooth`` instead reduces an even span by one sample.)
+    """
+    if span_deg < 0:
+        raise InputError(f"a smoothing span must not be negative, got {span_deg:g}°")
+    w = int(round(span_deg / step_deg))
+    if w <= 1:
+        return np.ones(1)
+    if w % 2:
+        return np.full(w, 1.0 / w)
+    weights = np.ones(w + 1)
+    weights[0] = weights[-1] = 0.5
+    return weights / w
+
+
+def circular_moving_average(familiarity: np.ndarray, span_deg: float, step_deg: float) -> np.ndarray:
+    """Moving average on a circle, span in degrees (see :func:`moving_average_weights`).
+
+    Parameters
+    ----------
+    familiarity : array (..., n)
+        Curves on a regular heading grid of ``step_deg`` covering 360°; the last
+        axis wraps.
+    span_deg, step_deg : float
+
+    Returns
+    -------
+    array (..., n)
+        The smoothed curves (same shape).
+    """
+    f = np.asarray(familiarity, dtype=float)
+    weights = moving_average_weights(span_deg, step_deg)
+    n = f.shape[-1]
+    if weights.size > n:
+        raise InputError(f"smoothing span {span_deg:g}° is wider than the full turn ({n} samples of {step_deg:g}°)")
+    half = weights.size // 2
+    out = np.zeros_like(f)
+    for k, w in enumerate(weights):  # loop over the few window taps, vectorised over curves and headings
+        out += w * np.roll(f, half - k, axis=-1)
+    return out
+
+
+# --------------------------------------------------------------------------- heading bins
+
+@dataclass(frozen=True)
+class HeadingBins:
+    """Frames assigned to a regular heading grid.
+
+    Attributes
+    ----------
+    headings_deg : array (n,)
+        The grid: ``k * step_deg``.
+    frame : array (n,) int
+        Position (into the input array) of the frame chosen for each bin, −1 for a gap.
+    offset_deg : array (n,)
+        Signed difference chosen frame − grid heading (NaN for a gap).
+    gaps_deg : list of float
+        Grid headings without a frame.
+    """
+
+    headings_deg: np.ndarray
+    frame: np.ndarray
+    offset_deg: np.ndarray
+    gaps_deg: list = field(default_factory=list)
+
+    @property
+    def complete(self) -> bool:
+        return not self.gaps_deg
+
+
+def check_step_deg(step_deg: float) -> int:
+    """Number of grid headings for ``step_deg``; :class:`InputError` unless it divides 360° (at least 2 steps)."""
+    if not step_deg > 0:
+        raise InputError(f"--step {step_deg:g}° must be positive")
+    n = int(round(360.0 / step_deg))
+    if abs(360.0 / step_deg - n) > 1e-9 or n < 2:
+        raise InputError(f"--step {step_deg:g}° must divide 360° into at least 2 equal steps")
+    return n
+
+
+def bin_headings(headings_deg: np.ndarray, step_deg: float = 5.0) -> HeadingBins:
+    """Match frames to the nearest heading of a regular grid of ``step_deg`` over 360°.
+
+    Each frame goes to the grid heading nearest its own (wrapping). When several
+    frames fall into one bin the one nearest the grid heading wins (the earlier
+    frame on an exact tie). Bins no frame falls into are gaps.
+
+    Parameters
+    ----------
+    headings_deg : array (m,)
+        Headings of the frames (any range; NaN frames are ignored).
+    step_deg : float
+        Grid step; ``360 / step_deg`` must be a whole number.
+    """
+    n = check_step_deg(step_deg)
+    h = np.asarray(headings_deg, dtype=float)
+    grid = np.arange(n) * step_deg
+    frame = np.full(n, -1, dtype=np.int64)
+    offset = np.full(n, np.nan)
+    ok = np.flatnonzero(np.isfinite(h))
+    if ok.size:
+        hw = wrap_deg(h[ok])
+        b = np.rint(hw / step_deg).astype(np.int64) % n
+        d = angle_diff_deg(hw, grid[b])
+        order = np.lexsort((ok, np.abs(d), b))  # by bin, then distance, then frame order
+        b_sorted = b[order]
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = b_sorted[1:] != b_sorted[:-1]
+        win = order[first]
+        frame[b[win]] = ok[win]
+        offset[b[win]] = d[win]
+    gaps = [float(g) for g in grid[frame < 0]]
+    return HeadingBins(grid, frame, offset, gaps)
+
+
+# --------------------------------------------------------------------------- curves of a dataset
+
+@dataclass
+class PlaceCurves:
+    """One place's binned frames and familiarity curves."""
+
+    place: str
+    frames: np.ndarray          # dataset positions, one per heading bin
+    trained_bin: int
+    curves: dict[str, np.ndarray] = field(default_factory=dict)  # representation → (n,)
+
+
+@dataclass
+class RotationCurves:
+    """Familiarity curves of every usable place (see :func:`rotation_curves`)."""
+
+    headings_deg: np.ndarray
+    step_deg: float
+    trained_heading_deg: float
+    representations: list[str]
+    places: list[PlaceCurves]
+    skipped: dict[str, str]
+    parameters: dict[str, Any] = field(default_factory=dict)
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    def curve_array(self, representation: str) -> np.ndarray:
+        """Curves of one representation stacked over places: (n_places, n_headings)."""
+        return np.stack([p.curves[representation] for p in self.places])
+
+
+def _usable_places(dataset, step_deg: float, min_frames: int = 2) -> tuple[list[tuple[str, HeadingBins]], dict[str, str]]:
+    f = dataset.frames
+    if (f["place"] == "").all():
+        raise DatasetError(
+            f"{dataset.root}: no frame has a place (rotation analysis needs the columns place and heading_deg filled "
+            "for the frames of each turn on the spot)"
+        )
+    if f["heading_deg"].isna().all():
+        raise DatasetError(
+            f"{dataset.root}: no frame has a heading (rotation analysis needs the columns place and heading_deg filled "
+            "for the frames of each turn on the spot)"
+        )
+    usable, skipped = [], {}
+    for place in dataset.places():
+        pos = np.flatnonzero((f["place"] == place).to_numpy())
+        h = f["heading_deg"].to_numpy()[pos]
+        known = np.isfinite(h)
+        if known.sum() < min_frames:
+            skipped[place] = f"{int(known.sum())} frame(s) with a heading: not a rotation sequence"
+            continue
+        bins = bin_headings(h, step_deg)
+        if not bins.complete:
+            cover = 360.0 - len(bins.gaps_deg) * step_deg
+            shown = ", ".join(f"{g:g}" for g in bins.gaps_deg[:6]) + (" …" if len(bins.gaps_deg) > 6 else "")
+            skipped[place] = (
+                f"the turn covers {cover:g}° of 360° at a {step_deg:g}° step: no frame near heading(s) {shown}°"
+            )
+            continue
+        usable.append((place, HeadingBins(bins.headings_deg, pos[bins.frame], bins.offset_deg, [])))
+    return usable, skipped
+
+
+def _place_job(ds, frames: np.ndarray, trained_bin: int, representations: Mapping[str, Any],
+               memory: str, memory_params: Mapping[str, Any], chunk_size: int) -> dict[str, np.ndarray]:
+    """Encode one place's frames once per representation and score them against its trained view."""
+    out = {}
+    vectors = encode_frames(ds, frames, representations, chunk_size)
+    for name in representations:
+        X = vectors[name]
+        out[name] = score_against(X, X[trained_bin : trained_bin + 1], memory, memory_params)
+    return out
+
+
+def encode_frames(dataset, frames: np.ndarray, representations: Mapping[str, Any],
+                  chunk_size: int = 128) -> dict[str, np.ndarray]:
+    """Read each frame once and encode it with every representation: name → (n, d) float32.
+
+    Frames are streamed in chunks (memory holds one chunk of images). Representations
+    that seed a patch subsample per image (textons) number the frames by their position
+    in ``frames``, as :func:`famcli.features.encode.encode_dataset` does.
+    """
+    import inspect
+
+    takes_index = {name: "first_index" in inspect.signature(rep.encode).parameters
+                   for name, rep in representations.items()}
+    parts: dict[str, list] = {name: [] for name in representations}
+    start = 0
+    for _, images in dataset.iter_images(np.asarray(frames, dtype=np.int64), chunk_size=chunk_size):
+        for name, rep in representations.items():
+            parts[name].append(rep.encode(images, first_index=start) if takes_index[name] else rep.encode(images))
+        start += len(images)
+    return {name: np.concatenate(v).astype(np.float32, copy=False) for name, v in parts.items()}
+
+
+def make_memory(memory: str, memory_params: Mapping[str, Any] | None = None):
+    """Build a memory by kind: ``perfect`` (thesis eq. 1) or ``infomax`` (eqs. 2–4)."""
+    memory_params = dict(memory_params or {})
+    if memory == "perfect":
+        from famcli.memory.perfect import PerfectMemory
+
+        return PerfectMemory(**memory_params)
+    if memory == "infomax":
+        from famcli.memory.infomax import Infomax
+
+        return Infomax(**memory_params)
+    raise InputError(f"unknown memory {memory!r} (known: infomax, perfect)")
+
+
+def score_against(X: np.ndarray, trained: np.ndarray, memory: str = "perfect",
+                  memory_params: Mapping[str, Any] | None = None) -> np.ndarray:
+    """Familiarity of each row of ``X`` for a memory fitted on ``trained`` (k, d)."""
+    mem = make_memory(memory, memory_params)
+    mem.fit(np.asarray(trained, dtype=np.float32))
+    return np.asarray(mem.score_samples(np.asarray(X, dtype=np.float32)), dtype=float)
+
+
+def rotation_curves(
+    dataset,
+    representations: Mapping[str, Any],
+    memory: str = "perfect",
+    memory_params: Mapping[str, Any] | None = None,
+    trained_heading_deg: float = 180.0,
+    step_deg: float = 5.0,
+    strict: bool = False,
+    n_jobs: int = 1,
+    chunk_size: int = 128,
+    progress_desc: str | None = "rotation",
+) -> RotationCurves:
+    """Familiarity curves of every rotation sequence in a dataset (DESIGN §5).
+
+    For each place, headings are binned onto a regular grid (:func:`bin_headings`);
+    the trained view is the frame in the bin nearest ``trained_heading_deg``; the
+    curve is the familiarity of every binned view against it, for each
+    representation. Each frame is encoded once per representation; places are
+    streamed from disk one at a time (``n_jobs`` places in parallel, joblib).
+
+    Parameters
+    ----------
+    dataset : famcli.dataset.Dataset
+    representations : mapping name → Representation
+    memory : {"perfect", "infomax"}
+    memory_params : dict, optional
+        Constructor parameters of the memory (e.g. ``random_state``).
+    trained_heading_deg, step_deg : float
+    strict : bool
+        Raise :class:`DatasetError` for the first place that has to be skipped.
+    n_jobs : int
+    chunk_size : int
+        Frames read and encoded at once.
+
+    Raises
+    ------
+    DatasetError
+        No place/heading columns, no usable place (the reasons are listed), or
+        (with ``strict``) any skipped place.
+    """
+    from famcli.progress import progress
+
+    t0 = time.perf_counter()
+    usable, skipped = _usable_places(dataset, step_deg)
+    if strict and skipped:
+        place, reason = next(iter(skipped.items()))
+        raise DatasetError(f"{dataset.root}: place {place!r} cannot be analysed: {reason} (--strict)")
+    if not usable:
+        reasons = "; ".join(f"{p}: {r}" for p, r in list(skipped.items())[:5])
+        raise DatasetError(f"{dataset.root}: no place has a complete turn on the spot to analyse ({reasons})")
+    n = int(round(360.0 / step_deg))
+    trained_bin = int(np.rint(wrap_deg(trained_heading_deg) / step_deg)) % n
+    jobs = [(place, bins.frame) for place, bins in usable]
+    args = (representations, memory, dict(memory_params or {}), chunk_size)
+    root = dataset
+    if n_jobs == 1:
+        results = [_place_job(root, fr, trained_bin, *args) for _, fr in progress(jobs, desc=progress_desc or "", unit="place")]
+    else:
+        from joblib import Parallel, delayed
+
+        # threads: the work is OpenCV/BLAS (GIL released) and nothing needs pickling
+        results = Parallel(n_jobs=n_jobs, prefer="threads")(delayed(_place_job)(root, fr, trained_bin, *args) for _, fr in jobs)
+    places = [PlaceCurves(place, fr, trained_bin, res) for (place, fr), res in zip(jobs, results)]
+    grid = np.arange(n) * step_deg
+    return RotationCurves(
+        headings_deg=grid,
+        step_deg=float(step_deg),
+        trained_heading_deg=float(grid[trained_bin]),
+        representations=list(representations),
+        places=places,
+        skipped=skipped,
+        timings_s={"curves": time.perf_counter() - t0},
+    )
+
+
+def rotation_metrics(curves: RotationCurves, smoothing_spans_deg: Sequence[float] = (0,)) -> dict[str, Any]:
+    """Per-place metrics and the smoothing sweep, and the Table III aggregates.
+
+    Returns
+    -------
+    dict
+        ``per_place[rep][place]`` = {boa_pct, boa_left_deg, boa_right_deg, peak_deg,
+        peak_ratio, correlation, boa_pct_by_span {span: pct}};
+        ``table[rep]`` = {boa_mean_pct, boa_std_pct, peak_ratio_mean, peak_ratio_std,
+        correlation_mean, correlation_std, n_places} (sample s.d., n − 1, as MATLAB's ``std``);
+        ``smoothing[rep]`` = {span: mean BoA %} and ``smoothing_std[rep]``.
+    """
+    step, grid = curves.step_deg, curves.headings_deg
+    per_place: dict[str, dict] = {}
+    table: dict[str, dict] = {}
+    smoothing: dict[str, dict] = {}
+    smoothing_std: dict[str, dict] = {}
+    spans = [float(s) for s in smoothing_spans_deg]
+    for rep in curves.representations:
+        F = curves.curve_array(rep)
+        pr = np.atleast_1d(peak_ratio(F))
+        cc = np.atleast_1d(circular_correlation(F))
+        smoothed = {s: circular_moving_average(F, s, step) for s in spans}
+        rows = {}
+        boas = []
+        by_span = {s: [] for s in spans}
+        for i, pc in enumerate(curves.places):
+            b = basin_of_attraction(F[i], pc.trained_bin)
+            boas.append(b.percent)
+            span_pct = {}
+            for s in spans:
+                pct = basin_of_attraction(smoothed[s][i], pc.trained_bin).percent
+                by_span[s].append(pct)
+                span_pct[f"{s:g}"] = pct
+            rows[pc.place] = {
+                "boa_pct": b.percent,
+                "boa_left_deg": float(grid[b.left_index]),
+                "boa_right_deg": float(grid[b.right_index]),
+                "peak_deg": float(grid[b.peak_index]),
+                "peak_ratio": float(pr[i]),
+                "correlation": float(cc[i]),
+                "boa_pct_by_span": span_pct,
+            }
+        per_place[rep] = rows
+        table[rep] = {
+            "boa_mean_pct": _mean(boas), "boa_std_pct": _std(boas),
+            "peak_ratio_mean": _mean(pr), "peak_ratio_std": _std(pr),
+            "correlation_mean": _mean(cc), "correlation_std": _std(cc),
+            "n_places": len(curves.places),
+        }
+        smoothing[rep] = {f"{s:g}": _mean(v) for s, v in by_span.items()}
+        smoothing_std[rep] = {f"{s:g}": _std(v) for s, v in by_span.items()}
+    return {"per_place": per_place, "table": table, "smoothing": smoothing, "smoothing_std": smoothing_std,
+            "spans_deg": spans}
+
+
+def _mean(v) -> float:
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else float("nan")
+
+
+def _std(v) -> float:
+    """Sample standard deviation (n − 1, as MATLAB's ``std``); NaN for fewer than two values."""
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.std(ddof=1)) if v.size > 1 else float("nan")

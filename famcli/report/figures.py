@@ -1,0 +1,200 @@
+"""Figures in the style of the thesis (matplotlib, Agg backend; PNG).
+
+- :func:`plot_mean_curves` — Figs. 8, 9, 16: average curve (blue), ±2σ (red dashed),
+  grey example curves, scaled so that the average lies in 0..1 (the thesis: "the
+  results are scaled such that the average line lies between 0 and 1").
+- :func:`plot_single_place` — Fig. 6: one place's curve, its BoA bounds (red dashed
+  verticals) and its mean (green dashed).
+- :func:`plot_boa_vs_smoothing` — Figs. 10, 12: mean BoA against the smoothing span.
+- :func:`plot_smoothed_curves` — Fig. 11: one curve at several smoothing spans.
+- :func:`plot_familiarity_maps` — Figs. 13, 14, 17: familiarity maps with arrows
+  along the steepest increase.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["scale_to_mean", "plot_mean_curves", "plot_single_place", "plot_boa_vs_smoothing",
+           "plot_smoothed_curves", "plot_familiarity_maps", "DPI"]
+
+DPI = 100
+_LABELS = {"raw": "Raw pixels", "textons": "Texton histograms", "hsv": "HSV histograms", "edges": "Edge histograms"}
+
+
+def _label(rep: str) -> str:
+    return _LABELS.get(rep, rep)
+
+
+def scale_to_mean(curves: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Scale curves (n_places, n) by one affine map so their mean over places spans 0..1.
+
+    Returns the scaled curves and the (offset, scale) used: ``(F − offset) / scale``.
+    A flat mean is left unscaled (scale 1).
+    """
+    F = np.asarray(curves, dtype=float)
+    mean = F.mean(axis=0)
+    lo, hi = float(mean.min()), float(mean.max())
+    scale = hi - lo if hi > lo else 1.0
+    return (F - lo) / scale, lo, scale
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _heading_axis(ax, step_deg: float | None = None):
+    ax.set_xlim(0, 360)
+    ax.set_xticks(np.arange(0, 361, 45))
+    ax.set_xlabel("heading [deg]")
+    ax.grid(True, alpha=0.3)
+
+
+def _bottom_label_only(axes) -> None:
+    """Stacked panels share the heading axis: label only the bottom one."""
+    if axes.shape[1] == 1:
+        for ax in axes[:-1, 0]:
+            ax.set_xlabel("")
+
+
+def plot_mean_curves(path: os.PathLike | str, headings_deg: np.ndarray, curves: Mapping[str, np.ndarray],
+                     n_examples: int = 5, trained_heading_deg: float | None = None, title: str = "") -> Path:
+    """Average familiarity curve per representation with ±2σ band and grey example curves (Fig. 16)."""
+    reps = list(curves)
+    fig, axes = plt.subplots(len(reps), 1, figsize=(7, 2.4 * len(reps)), squeeze=False, sharex=True)
+    h = np.append(headings_deg, 360.0)  # close the circle for drawing
+    for ax, rep in zip(axes[:, 0], reps):
+        S, _, _ = scale_to_mean(curves[rep])
+        S = np.concatenate([S, S[:, :1]], axis=1)
+        mean, sd = S.mean(axis=0), S.std(axis=0, ddof=1) if len(S) > 1 else np.zeros(S.shape[1])
+        idx = np.linspace(0, len(S) - 1, min(n_examples, len(S))).round().astype(int)
+        for k, i in enumerate(np.unique(idx)):
+            ax.plot(h, S[i], color="0.65", lw=0.8, label="example places" if k == 0 else None)
+        ax.plot(h, mean, color="tab:blue", lw=2, label="average")
+        ax.plot(h, mean + 2 * sd, "r--", lw=1, label="±2σ")
+        ax.plot(h, mean - 2 * sd, "r--", lw=1)
+        if trained_heading_deg is not None:
+            ax.axvline(trained_heading_deg, color="k", lw=0.5, alpha=0.5)
+        ax.set_ylabel("familiarity (scaled)")
+        ax.set_title(f"{_label(rep)} ({len(curves[rep])} places)", fontsize=10)
+        _heading_axis(ax)
+    axes[0, 0].legend(fontsize=7, loc="lower left", ncol=3)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    _bottom_label_only(axes)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_single_place(path: os.PathLike | str, headings_deg: np.ndarray, curves: Mapping[str, np.ndarray],
+                      bounds_deg: Mapping[str, tuple[float, float, float]], place: str) -> Path:
+    """One place's curve per representation, BoA bounds (red dashed) and mean (green dashed), as Fig. 6.
+
+    ``bounds_deg[rep]`` = (left_deg, right_deg, boa_pct). Each curve is scaled to 0..1.
+    """
+    reps = list(curves)
+    fig, axes = plt.subplots(len(reps), 1, figsize=(7, 2.2 * len(reps)), squeeze=False, sharex=True)
+    for ax, rep in zip(axes[:, 0], reps):
+        f = np.asarray(curves[rep], dtype=float)
+        span = f.max() - f.min()
+        s = (f - f.min()) / (span if span > 0 else 1.0)
+        ax.plot(np.append(headings_deg, 360.0), np.append(s, s[0]), color="tab:blue", marker=".", ms=3, lw=1.2)
+        left, right, pct = bounds_deg[rep]
+        if pct < 100:
+            ax.axvline(left, color="r", ls="--", lw=1.2)
+            ax.axvline(right, color="r", ls="--", lw=1.2)
+        ax.axhline(s.mean(), color="g", ls="--", lw=1.2)
+        ax.set_title(f"{_label(rep)} — place {place}: BoA {pct:.1f} %", fontsize=10)
+        ax.set_ylabel("familiarity (scaled)")
+        _heading_axis(ax)
+    _bottom_label_only(axes)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_boa_vs_smoothing(path: os.PathLike | str, spans_deg: Sequence[float],
+                          mean_boa_pct: Mapping[str, Sequence[float]]) -> Path:
+    """Mean BoA [%] against the moving-average span, one line per representation (Fig. 10)."""
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for rep, values in mean_boa_pct.items():
+        ax.plot(spans_deg, values, marker="o", ms=4, label=_label(rep))
+    ax.set_xlabel("smoothing span [deg]")
+    ax.set_ylabel("BoA average [%]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_smoothed_curves(path: os.PathLike | str, headings_deg: np.ndarray,
+                         smoothed: Mapping[str, Mapping[float, np.ndarray]], place: str) -> Path:
+    """One place's curves smoothed at several spans, one panel per representation (Fig. 11).
+
+    ``smoothed[rep][span_deg]`` = curve (n,); each is scaled to 0..1 for display.
+    """
+    reps = list(smoothed)
+    fig, axes = plt.subplots(len(reps), 1, figsize=(7, 2.2 * len(reps)), squeeze=False, sharex=True)
+    h = np.append(headings_deg, 360.0)
+    for ax, rep in zip(axes[:, 0], reps):
+        for span, f in smoothed[rep].items():
+            f = np.asarray(f, dtype=float)
+            rng = f.max() - f.min()
+            s = (f - f.min()) / (rng if rng > 0 else 1.0)
+            ax.plot(h, np.append(s, s[0]), lw=1.2, label="no smoothing" if span == 0 else f"span {span:g}°")
+        ax.set_title(f"{_label(rep)} — place {place}", fontsize=10)
+        ax.set_ylabel("familiarity (scaled)")
+        ax.legend(fontsize=7, loc="lower left")
+        _heading_axis(ax)
+    _bottom_label_only(axes)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_familiarity_maps(path: os.PathLike | str, result, title: str = "") -> Path:
+    """Familiarity maps with steepest-ascent arrows and local optima, one panel per representation.
+
+    ``result`` is a :class:`famcli.analysis.translation.TranslationResult`.
+    """
+    reps = list(result.familiarity)
+    fig, axes = plt.subplots(1, len(reps), figsize=(4.2 * len(reps), 4.0), squeeze=False)
+    pts = result.points_xy
+    ref = result.places.index(result.reference)
+    for ax, rep in zip(axes[0], reps):
+        F = result.familiarity[rep]
+        rng = np.nanmax(F) - np.nanmin(F)
+        S = (F - np.nanmin(F)) / (rng if rng > 0 else 1.0)
+        if result.layout.is_grid:
+            xs, ys = result.layout.xs_m, result.layout.ys_m
+            dx = (xs[1] - xs[0]) / 2 if len(xs) > 1 else 0.5
+            dy = (ys[1] - ys[0]) / 2 if len(ys) > 1 else 0.5
+            im = ax.imshow(result.grid(S), origin="lower", cmap="viridis", vmin=0, vmax=1,
+                           extent=(xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy), aspect="equal")
+        else:
+            im = ax.scatter(pts[:, 0], pts[:, 1], c=S, cmap="viridis", vmin=0, vmax=1, s=120)
+            ax.set_aspect("equal")
+        A = result.arrows[rep]
+        ax.quiver(pts[:, 0], pts[:, 1], A[:, 0], A[:, 1], angles="xy", scale_units="xy", scale=2.0,
+                  color="w", width=0.006)
+        opt = result.optima[rep]
+        ax.plot(pts[ref, 0], pts[ref, 1], "kx", ms=7, mew=2, label="reference", zorder=3)
+        ax.plot(pts[opt, 0], pts[opt, 1], "o", mfc="none", mec="r", ms=12, mew=2, label="local optimum", zorder=4)
+        ax.set_title(f"{_label(rep)}: {int(opt.sum())} local optim{'um' if opt.sum() == 1 else 'a'}", fontsize=10)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="familiarity (scaled)")
+    axes[0, 0].legend(fontsize=7, loc="upper left")
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)

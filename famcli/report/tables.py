@@ -1,0 +1,79 @@
+"""Result tables in the thesis's layout (Table III): one row per metric, one column per representation.
+
+Tables are written as CSV (numbers at full precision) and Markdown (rounded like the thesis).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+from typing import Mapping, Sequence
+
+__all__ = ["ROTATION_ROWS", "rotation_table_rows", "translation_table_rows", "write_table_csv", "write_table_md",
+           "format_value", "markdown_table"]
+
+#: (label, key in the per-representation aggregate dict) in the order of Table III.
+ROTATION_ROWS: tuple[tuple[str, str], ...] = (
+    ("BoA average [%]", "boa_mean_pct"),
+    ("BoA std. dev. [%]", "boa_std_pct"),
+    ("Peak ratio average", "peak_ratio_mean"),
+    ("Peak ratio std. dev.", "peak_ratio_std"),
+    ("Correlation coefficient average", "correlation_mean"),
+    ("Correlation coefficient std. dev.", "correlation_std"),
+)
+
+
+def rotation_table_rows(table: Mapping[str, Mapping[str, float]], representations: Sequence[str]) -> list[list]:
+    """Rows ``[label, value per representation…]`` of the rotation table, plus the place count."""
+    rows = [[label] + [table[r][key] for r in representations] for label, key in ROTATION_ROWS]
+    rows.append(["Places"] + [table[r]["n_places"] for r in representations])
+    return rows
+
+
+def translation_table_rows(n_optima: Mapping[str, int], representations: Sequence[str]) -> list[list]:
+    """The translation table: the number of local optima (Table II / last row of Table III)."""
+    return [["Number of local optima"] + [int(n_optima[r]) for r in representations]]
+
+
+def format_value(v) -> str:
+    """Three significant digits, as the thesis prints them (NaN as 'n/a')."""
+    if isinstance(v, (int,)) and not isinstance(v, bool):
+        return str(v)
+    v = float(v)
+    if not math.isfinite(v):
+        return "n/a"
+    if v == 0:
+        return "0"
+    return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
+    """A GitHub Markdown table; numbers formatted with :func:`format_value`."""
+    def cell(v):
+        return v if isinstance(v, str) else format_value(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] + ["---:"] * (len(header) - 1)) + "|"]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_table_csv(path: os.PathLike | str, header: Sequence[str], rows: Sequence[Sequence]) -> Path:
+    path = Path(path)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in rows:
+            w.writerow(["" if (isinstance(v, float) and not math.isfinite(v)) else v for v in row])
+    return path
+
+
+def write_table_md(path: os.PathLike | str, title: str, header: Sequence[str], rows: Sequence[Sequence],
+                   notes: Sequence[str] = ()) -> Path:
+    path = Path(path)
+    text = f"# {title}\n\n" + markdown_table(header, rows)
+    if notes:
+        text += "\n" + "\n".join(f"- {n}" for n in notes) + "\n"
+    path.write_text(text)
+    return path

@@ -1,0 +1,379 @@
+"""``famcli analyze rotation | translation`` end to end on views cut from real panoramas, and bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis_data import ROTATION_PANORAMAS, write_rotation_dataset, write_translation_dataset
+from conftest import assert_user_error
+from famcli.analysis.rotation import basin_of_attraction, circular_correlation, peak_ratio
+from famcli.analysis.translation import local_optima_grid
+from famcli.dataset import Dataset, DatasetWriter
+from famcli.features.base import make_representation, representation_names
+
+N_HEADINGS = 72
+TRAINED_BIN = 36  # 180° at 5° steps
+
+
+@pytest.fixture(scope="module")
+def panoramas(shared):
+    return [shared(f"polyhaven-hdri/{name}") for name in ROTATION_PANORAMAS]
+
+
+@pytest.fixture(scope="module")
+def rot_dataset(panoramas, tmp_path_factory):
+    return write_rotation_dataset(tmp_path_factory.mktemp("rot") / "rot", panoramas)
+
+
+@pytest.fixture(scope="module")
+def gappy_dataset(panoramas, tmp_path_factory):
+    # place p02's turn stops at 295°: 300..355° are missing (300° of 360°)
+    return write_rotation_dataset(tmp_path_factory.mktemp("gap") / "gap", panoramas, drop={"p02": (300, 355)})
+
+
+@pytest.fixture(scope="module")
+def textons_npz(rot_dataset, tmp_path_factory):
+    from famcli.features.textons import TextonDictionary
+
+    ds = Dataset.read(rot_dataset)
+    images = np.concatenate([im for _, im in ds.iter_images(range(0, len(ds), 12))])
+    path = tmp_path_factory.mktemp("tx") / "textons.npz"
+    TextonDictionary(patches_per_image=300, n_init=1, random_state=1).fit(images).save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def rot_run(rot_dataset, textons_npz, tmp_path_factory):
+    from conftest import run_cli
+
+    out = tmp_path_factory.mktemp("rotout") / "out"
+    res = run_cli("analyze", "rotation", rot_dataset, "-o", out, "--representations", "raw,textons,hsv",
+                  "--textons", textons_npz, "--smoothing-spans", "0,10,15,30,70")
+    assert res.exit_code == 0, res.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def tr_dataset(shared, tmp_path_factory):
+    return write_translation_dataset(tmp_path_factory.mktemp("tr") / "tr", shared("polyhaven-hdri/lebombo_1k.hdr"))
+
+
+def _independent_curves(dataset_path: Path, rep) -> dict[str, np.ndarray]:
+    """−SSD (thesis eq. 1) against the 180° frame, per place, in float64 straight from the frames."""
+    ds = Dataset.read(dataset_path)
+    out = {}
+    for place in ds.places():
+        sel = ds.frames[ds.frames["place"] == place].sort_values("heading_deg")
+        imgs = np.stack([ds.read_image(int(i)) for i in sel.index])
+        X = rep.encode(imgs).astype(np.float64)
+        out[place] = -((X - X[TRAINED_BIN]) ** 2).sum(axis=1)
+    return out
+
+
+def _png_ok(path: Path, size: tuple[int, int], red: bool = True) -> None:
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    assert (img.shape[1], img.shape[0]) == size
+    assert img.std() > 5
+    colours = np.unique(img.reshape(-1, 3).astype(np.int64) @ np.array([65536, 256, 1]))
+    assert len(colours) > 20
+    # the thesis's colours are drawn: some strongly red pixels (±2σ / BoA bounds / optima)
+    if red:
+        b, g, r = img[..., 0].astype(int), img[..., 1].astype(int), img[..., 2].astype(int)
+        assert np.count_nonzero((r > 200) & (g < 80) & (b < 80)) > 20
+
+
+# --------------------------------------------------------------------------- rotation end to end
+
+def test_rotation_table_matches_independent_perfect_memory_curves(rot_run, rot_dataset):
+    table = pd.read_csv(rot_run / "table.csv")
+    assert list(table.columns) == ["metric", "raw", "textons", "hsv"]
+    assert table["metric"].tolist() == [
+        "BoA average [%]", "BoA std. dev. [%]", "Peak ratio average", "Peak ratio std. dev.",
+        "Correlation coefficient average", "Correlation coefficient std. dev.", "Places"]
+    summary = json.loads((rot_run / "summary.json").read_text())
+    assert summary["places_analysed"] == ["p00", "p01", "p02"] and summary["places_skipped"] == {}
+    curves = _independent_curves(rot_dataset, make_representation("raw", size=(64, 36)))
+    boas, prs, ccs = [], [], []
+    for place, F in curves.items():
+        got = summary["per_place"]["raw"][place]
+        b = basin_of_attraction(F, TRAINED_BIN)
+        assert got["boa_pct"] == pytest.approx(100 * b.fraction)
+        assert got["boa_left_deg"] == 5 * b.left_index and got["boa_right_deg"] == 5 * b.right_index
+        assert got["peak_ratio"] == pytest.approx(peak_ratio(F), rel=1e-4)
+        assert got["correlation"] == pytest.approx(circular_correlation(F), rel=1e-4)
+        boas.append(100 * b.fraction); prs.append(peak_ratio(F)); ccs.append(circular_correlation(F))
+    raw = table.set_index("metric")["raw"]
+    assert raw["BoA average [%]"] == pytest.approx(np.mean(boas))
+    assert raw["BoA std. dev. [%]"] == pytest.approx(np.std(boas, ddof=1))  # MATLAB std: n − 1
+    assert raw["Peak ratio average"] == pytest.approx(np.mean(prs), rel=1e-4)
+    assert raw["Correlation coefficient std. dev."] == pytest.approx(np.std(ccs, ddof=1), rel=1e-3)
+    # every representation: values in their ranges, the trained heading itself is the peak
+    for rep in ("raw", "textons", "hsv"):
+        col = table.set_index("metric")[rep]
+        assert 0 < col["BoA average [%]"] <= 100
+        assert 0 <= col["Peak ratio average"] <= 1
+        assert -1 <= col["Correlation coefficient average"] <= 1
+        assert col["Places"] == 3
+        for place in curves:
+            assert summary["per_place"][rep][place]["peak_deg"] == 180.0
+
+
+def test_rotation_curves_csv_and_smoothing_sweep(rot_run, rot_dataset):
+    c = pd.read_csv(rot_run / "curves.csv")
+    assert len(c) == 3 * 3 * 5 * N_HEADINGS  # places × representations × spans × headings
+    assert set(c["smoothing_span_deg"]) == {0, 10, 15, 30, 70}
+    raw0 = c[(c.representation == "raw") & (c.smoothing_span_deg == 0)]
+    F = _independent_curves(rot_dataset, make_representation("raw", size=(64, 36)))
+    for place, sub in raw0.groupby("place"):
+        sub = sub.sort_values("heading_deg")
+        np.testing.assert_allclose(sub["heading_deg"], np.arange(72) * 5.0)
+        np.testing.assert_allclose(sub["familiarity"], F[place], rtol=1e-4, atol=1e-3)
+        assert sub["trained"].tolist() == [h == 180 for h in sub["heading_deg"]]
+        # the 15° (3-sample) moving average of the unsmoothed curve, by hand
+        f = sub["familiarity"].to_numpy()
+        s15 = c[(c.representation == "raw") & (c.smoothing_span_deg == 15) & (c.place == place)].sort_values("heading_deg")
+        np.testing.assert_allclose(s15["familiarity"], (np.roll(f, 1) + f + np.roll(f, -1)) / 3, rtol=1e-6)
+    summary = json.loads((rot_run / "summary.json").read_text())
+    # BoA at span 0 in the sweep is the table's BoA; the sweep's means are the per-place means
+    for rep in ("raw", "textons", "hsv"):
+        per = summary["per_place"][rep]
+        assert summary["boa_mean_pct_by_span"][rep]["0"] == pytest.approx(summary["table"][rep]["boa_mean_pct"])
+        for span in ("10", "30", "70"):
+            assert summary["boa_mean_pct_by_span"][rep][span] == pytest.approx(
+                np.mean([per[p]["boa_pct_by_span"][span] for p in per]))
+    assert summary["thesis_table_iii_cyberzoo"]["raw"]["boa_mean_pct"] == 9.13
+
+
+def test_rotation_figures_and_run_json(rot_run, rot_dataset, textons_npz):
+    _png_ok(rot_run / "fig16-mean-curves.png", (700, 720))
+    _png_ok(rot_run / "fig06-single-place.png", (700, 660))
+    _png_ok(rot_run / "fig11-smoothed-curves.png", (700, 660), red=False)
+    img = cv2.imread(str(rot_run / "fig10-boa-vs-smoothing.png"))
+    assert img.shape[:2] == (350, 600) and img.std() > 5
+    run = json.loads((rot_run / "run.json").read_text())
+    assert run["inputs"]["dataset"]["path"] == str(rot_dataset)
+    assert len(run["inputs"]["dataset"]["sha256"]) == 64
+    assert len(run["inputs"]["textons"]["sha256"]) == 64
+    assert run["parameters"]["representations"]["raw"]["size"] == [64, 36]
+    assert run["parameters"]["step_deg"] == 5.0 and run["parameters"]["memory"] == "perfect"
+    assert run["timings_s"]["total"] > 0
+    md = (rot_run / "table.md").read_text()
+    assert "| BoA average [%] |" in md and "9.13" in md
+
+
+def test_rotation_skips_a_short_turn_and_strict_refuses(gappy_dataset, tmp_path, cli):
+    out = tmp_path / "out"
+    res = cli("analyze", "rotation", gappy_dataset, "-o", out, "--representations", "raw")
+    assert res.exit_code == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["places_analysed"] == ["p00", "p01"]
+    assert "300° of 360°" in summary["places_skipped"]["p02"]
+    assert "p02" in res.stderr
+    assert pd.read_csv(out / "table.csv").set_index("metric")["raw"]["Places"] == 2
+    strict = tmp_path / "strict"
+    res = cli("analyze", "rotation", gappy_dataset, "-o", strict, "--representations", "raw", "--strict")
+    assert_user_error(res, "p02", "300° of 360°")
+    assert not strict.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".strict")]
+
+
+def test_rotation_trained_heading_option(rot_dataset, tmp_path, cli):
+    out = tmp_path / "out"
+    res = cli("analyze", "rotation", rot_dataset, "-o", out, "--representations", "hsv", "--trained-heading", "92")
+    assert res.exit_code == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["trained_heading_deg"] == 90.0  # the grid heading nearest 92°
+    c = pd.read_csv(out / "curves.csv")
+    assert c[c.trained]["heading_deg"].unique().tolist() == [90.0]
+    assert all(s["per_place"]["hsv"][p]["peak_deg"] == 90.0 for p in s["places_analysed"])
+
+
+def test_rotation_parallel_places_give_the_same_table(rot_dataset, tmp_path, cli):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert cli("analyze", "rotation", rot_dataset, "-o", a, "--representations", "raw").exit_code == 0
+    assert cli("analyze", "rotation", rot_dataset, "-o", b, "--representations", "raw", "--jobs", "2").exit_code == 0
+    assert (a / "table.csv").read_text() == (b / "table.csv").read_text()
+
+
+def test_rotation_trains_textons_when_none_given(rot_dataset, tmp_path, cli):
+    out = tmp_path / "out"
+    res = cli("analyze", "rotation", rot_dataset, "-o", out, "--representations", "textons", "--seed", "3",
+              "--patches-per-image", "400")
+    assert res.exit_code == 0, res.stderr
+    assert "trained a texton dictionary" in res.stderr and "seed 3" in res.stderr
+    run = json.loads((out / "run.json").read_text())
+    assert run["notes"]["textons"]["seed"] == 3
+    assert run["notes"]["textons"]["dictionary"] == "trained on this dataset"
+    assert run["parameters"]["representations"]["textons"]["patches_per_image"] == 400
+
+
+# --------------------------------------------------------------------------- rotation bad input
+
+def _no_leftovers(folder: Path, name: str) -> None:
+    assert not (folder / name).exists()
+    assert not [p for p in folder.iterdir() if p.name.startswith(f".{name}")]
+
+
+def test_rotation_dataset_without_places_or_headings(tmp_path, cli):
+    img = np.full((36, 64, 3), 100, np.uint8)
+    img[:, :32] = 30
+    noplace = tmp_path / "noplace"
+    with DatasetWriter(noplace) as w:
+        for h in range(0, 360, 5):
+            w.add(img, sequence="s", heading_deg=h)
+    res = cli("analyze", "rotation", noplace, "-o", tmp_path / "out", "--representations", "raw")
+    assert_user_error(res, "no frame has a place", "place and heading_deg")
+    _no_leftovers(tmp_path, "out")
+    nohead = tmp_path / "nohead"
+    with DatasetWriter(nohead) as w:
+        for k in range(10):
+            w.add(img, sequence="s", place="a")
+    res = cli("analyze", "rotation", nohead, "-o", tmp_path / "out", "--representations", "raw")
+    assert_user_error(res, "no frame has a heading", "place and heading_deg")
+    _no_leftovers(tmp_path, "out")
+
+
+def test_rotation_no_usable_place(panoramas, tmp_path, cli):
+    ds = write_rotation_dataset(tmp_path / "short", panoramas[:1], drop={"p00": (0, 90)})
+    res = cli("analyze", "rotation", ds, "-o", tmp_path / "out", "--representations", "raw")
+    assert_user_error(res, "no place has a complete turn", "p00", "265° of 360°")
+    _no_leftovers(tmp_path, "out")
+
+
+def test_unknown_representation_lists_known(rot_dataset, tmp_path, cli):
+    for command in ("rotation", "translation"):
+        res = cli("analyze", command, rot_dataset, "-o", tmp_path / "out", "--representations", "raw,sift")
+        assert_user_error(res, "'sift'", ", ".join(representation_names()))
+        _no_leftovers(tmp_path, "out")
+
+
+def test_existing_output_needs_overwrite(rot_dataset, tmp_path, cli):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    res = cli("analyze", "rotation", rot_dataset, "-o", out, "--representations", "hsv")
+    assert_user_error(res, "already exists", "--overwrite")
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    res = cli("analyze", "rotation", rot_dataset, "-o", out, "--representations", "hsv", "--overwrite")
+    assert res.exit_code == 0, res.stderr
+    assert (out / "table.csv").is_file() and not (out / "keep.txt").exists()
+
+
+def test_bad_options(rot_dataset, tmp_path, cli):
+    res = cli("analyze", "rotation", rot_dataset, "-o", tmp_path / "o1", "--representations", "textons",
+              "--textons", tmp_path / "missing.npz")
+    assert_user_error(res, "missing.npz")
+    res = cli("analyze", "rotation", rot_dataset, "-o", tmp_path / "o2", "--step", "7")
+    assert_user_error(res, "--step 7")
+    res = cli("analyze", "rotation", rot_dataset, "-o", tmp_path / "o3", "--smoothing-spans", "0,ten")
+    assert_user_error(res, "--smoothing-spans")
+    res = cli("analyze", "rotation", tmp_path / "nowhere", "-o", tmp_path / "o4")
+    assert_user_error(res, "nowhere")
+    for name in ("o1", "o2", "o3", "o4"):
+        _no_leftovers(tmp_path, name)
+
+
+# --------------------------------------------------------------------------- translation
+
+def test_translation_map_and_optima(tr_dataset, tmp_path, cli):
+    out = tmp_path / "out"
+    res = cli("analyze", "translation", tr_dataset, "-o", out, "--representations", "raw,hsv")
+    assert res.exit_code == 0, res.stderr
+    m = pd.read_csv(out / "map.csv")
+    assert len(m) == 49 * 2
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reference"] == "g33"  # the centre of the 7×7 grid
+    assert summary["layout"]["grid"] and summary["layout"]["nx"] == 7
+    assert summary["heading_deg"] == pytest.approx(90.0)
+    # independent: −SSD of raw 64×36 vectors against the centre view, on the 7×7 grid
+    ds = Dataset.read(tr_dataset)
+    X = make_representation("raw", size=(64, 36)).encode(np.stack([ds.read_image(i) for i in range(49)]))
+    F = -((X.astype(np.float64) - X[24]) ** 2).sum(axis=1)
+    raw = m[m.representation == "raw"].set_index("place").loc[ds.frames["place"]]
+    np.testing.assert_allclose(raw["familiarity"], F, rtol=1e-4, atol=1e-3)
+    grid = F.reshape(7, 7)  # rows = y, columns = x (the dataset was written row by row)
+    expect = int(local_optima_grid(grid).sum())
+    assert summary["local_optima"]["raw"] == expect
+    assert raw["local_optimum"].sum() == expect and bool(raw.loc["g33", "local_optimum"])
+    table = pd.read_csv(out / "table.csv")
+    assert table["metric"].tolist() == ["Number of local optima"]
+    assert table["raw"].tolist() == [expect]
+    # arrows point at a higher neighbour one grid step away (or are zero at optima)
+    for _, row in raw.iterrows():
+        d = np.array([row.ascent_dx_m, row.ascent_dy_m])
+        if row.local_optimum:
+            assert not d.any()
+        else:
+            assert np.isclose(np.abs(d).max(), 0.5) and np.all(np.isin(np.round(np.abs(d), 6), [0.0, 0.5]))
+            tgt = raw[np.isclose(raw.x, row.x + d[0]) & np.isclose(raw.y, row.y + d[1])]
+            assert tgt["familiarity"].iloc[0] > row.familiarity
+    _png_ok(out / "fig17-familiarity-maps.png", (840, 400))
+    run = json.loads((out / "run.json").read_text())
+    assert len(run["inputs"]["dataset"]["sha256"]) == 64
+
+
+def test_translation_scattered_places(panoramas, tmp_path, cli):
+    # rotation places lie on a line: scattered (not a 2-D grid); one view each at 90°
+    ds = write_rotation_dataset(tmp_path / "line", panoramas, step_deg=90.0)
+    out = tmp_path / "out"
+    res = cli("analyze", "translation", ds, "-o", out, "--representations", "raw", "--heading", "90",
+              "--reference", "p00")
+    assert res.exit_code == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["layout"]["grid"] is False and s["places"] == 3 and s["reference"] == "p00"
+    m = pd.read_csv(out / "map.csv").set_index("place")
+    f = m["familiarity"]
+    # neighbours along the line: p00–p01–p02
+    expect = [f["p00"] > f["p01"], f["p01"] > max(f["p00"], f["p02"]), f["p02"] > f["p01"]]
+    assert m["local_optimum"].tolist() == expect
+
+
+def test_translation_bad_reference_lists_places(tr_dataset, tmp_path, cli):
+    res = cli("analyze", "translation", tr_dataset, "-o", tmp_path / "out", "--representations", "raw",
+              "--reference", "g99")
+    assert_user_error(res, "'g99'", "g00, g01")
+    _no_leftovers(tmp_path, "out")
+
+
+def test_translation_needs_positions_and_one_heading(rot_dataset, tmp_path, cli):
+    img = np.full((36, 64, 3), 90, np.uint8)
+    nopos = tmp_path / "nopos"
+    with DatasetWriter(nopos) as w:
+        for k in range(4):
+            w.add(img, sequence="s", heading_deg=0, place=f"p{k}")
+    res = cli("analyze", "translation", nopos, "-o", tmp_path / "out", "--representations", "raw")
+    assert_user_error(res, "no frame has a position", "x and y")
+    _no_leftovers(tmp_path, "out")
+    # the rotation dataset faces every heading: --heading is needed
+    res = cli("analyze", "translation", rot_dataset, "-o", tmp_path / "out", "--representations", "raw")
+    assert_user_error(res, "several headings", "--heading")
+    _no_leftovers(tmp_path, "out")
+
+
+def test_rotation_with_infomax_memory(rot_dataset, tmp_path, cli):
+    from famcli.memory.infomax import Infomax
+
+    out = tmp_path / "out"
+    res = cli("analyze", "rotation", rot_dataset, "-o", out, "--representations", "raw", "--raw-size", "16x12",
+              "--memory", "infomax", "--seed", "4")
+    assert res.exit_code == 0, res.stderr
+    ds = Dataset.read(rot_dataset)
+    rep = make_representation("raw", size=(16, 12))  # the thesis's Infomax input: 192 values
+    c = pd.read_csv(out / "curves.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["memory"] == "infomax"
+    for place in ds.places():
+        sel = ds.frames[ds.frames["place"] == place].sort_values("heading_deg")
+        X = rep.encode(np.stack([ds.read_image(int(i)) for i in sel.index]))
+        F = Infomax(random_state=4).fit(X[TRAINED_BIN:TRAINED_BIN + 1]).score_samples(X)
+        got = c[(c.place == place) & (c.smoothing_span_deg == 0)].sort_values("heading_deg")["familiarity"]
+        np.testing.assert_allclose(got, F, rtol=1e-5, atol=1e-6)
+        assert summary["per_place"]["raw"][place]["boa_pct"] == pytest.approx(
+            100 * basin_of_attraction(np.asarray(F, float), TRAINED_BIN).fraction)

@@ -1,0 +1,96 @@
+"""``make reproduce QUICK=1`` end to end (offline, nothing from ../shared), and the README's commands."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import subprocess
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from famcli.reproduce import THESIS_TABLES, run, verify_results
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def quick_results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce") / "results"
+    run(out, quick=True)
+    return out
+
+
+def test_quick_reproduce_report_is_complete(quick_results):
+    out = quick_results
+    assert verify_results(out) == []
+    report = (out / "REPORT.md").read_text()
+    for heading in ("## Rotation", "## Translation", "## Homing", "## Speed of each representation", "## Wall time"):
+        assert heading in report
+    # the thesis's own tables are set beside ours, cell for cell
+    assert "| BoA average | 9.13% | 12.7% | 11.7% |" in report
+    assert "| Photo room | 3 | 1 | 2 |" in report
+    html = (out / "REPORT.html").read_text()
+    assert html.count("data:image/png;base64,") == len(re.findall(r"!\[[^\]]*\]\([^)]+\.png\)", report))
+
+
+def test_quick_reproduce_tables_match_their_runs(quick_results):
+    out = quick_results
+    summary = json.loads((out / "rotation" / "summary.json").read_text())
+    rows = {r[0]: r[1:] for r in csv.reader(open(out / "rotation" / "table.csv"))}
+    assert rows["metric"] == ["raw", "textons", "hsv"]
+    for k, rep in enumerate(rows["metric"]):
+        per_place = [p["boa_pct"] for p in summary["per_place"][rep].values()]
+        assert len(per_place) == 9  # QUICK renders a 3×3 grid
+        # the table's BoA is the mean and sample s.d. (n − 1) of the places' BoAs
+        assert float(rows["BoA average [%]"][k]) == pytest.approx(np.mean(per_place))
+        assert float(rows["BoA std. dev. [%]"][k]) == pytest.approx(np.std(per_place, ddof=1))
+        # a BoA is a whole number of 5° steps of the circle, between 2 steps and 100 %
+        for boa in per_place:
+            assert 2 * 5 / 360 * 100 - 1e-9 <= boa <= 100.0
+            assert (boa / 100 * 72) == pytest.approx(round(boa / 100 * 72))
+    # the report shows the analysis's own numbers
+    report = (out / "REPORT.md").read_text()
+    assert (out / "rotation" / "table.md").read_text().splitlines()[-1] in report or \
+        all(line in report for line in (out / "rotation" / "table.md").read_text().splitlines() if line.startswith("| BoA"))
+    for png in (out / "rotation").glob("*.png"):
+        img = cv2.imread(str(png))
+        assert img is not None and img.std() > 5 and img.shape[0] > 200
+
+
+def test_verify_results_finds_blank_figures_and_empty_tables(quick_results, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(quick_results, copy, ignore=shutil.ignore_patterns("work"))
+    fig = next((copy / "rotation").glob("*.png"))
+    cv2.imwrite(str(fig), np.full((300, 400, 3), 255, np.uint8))
+    report = copy / "REPORT.md"
+    report.write_text(report.read_text() + "\n| a | b |\n|---|---|\n| x |  |\n")
+    problems = verify_results(copy)
+    assert any("blank" in p and fig.name in p for p in problems)
+    assert any("empty cells" in p for p in problems)
+
+
+def test_readme_commands_are_makefile_targets():
+    readme = (ROOT / "README.md").read_text().splitlines()
+    # the README opens with the two commands, in a code block
+    block = []
+    in_block = False
+    for line in readme[:12]:
+        if line.startswith("```"):
+            if in_block:
+                break
+            in_block = True
+            continue
+        if in_block:
+            block.append(line.split("#")[0].strip())
+    assert block[:2] == ["make reproduce", "make test"]
+    targets = set(re.findall(r"^([a-z][\w-]*):", (ROOT / "Makefile").read_text(), flags=re.M))
+    for cmd in re.findall(r"`?make ([a-z][\w-]*)", "\n".join(readme)):
+        assert cmd in targets, f"README mentions make {cmd}, which the Makefile lacks"
+    dry = subprocess.run(["make", "-n", "reproduce", "QUICK=1"], cwd=ROOT, capture_output=True, text=True)
+    assert dry.returncode == 0 and "famcli.reproduce" in dry.stdout and "--quick" in dry.stdout
