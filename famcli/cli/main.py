@@ -8,12 +8,13 @@ import traceback
 import click
 
 import famcli
+from famcli.cli.lazy import LazyGroup
 from famcli.errors import FamcliError
 from famcli.progress import set_quiet
 
 __all__ = ["cli", "main"]
 
-# Command groups are registered lazily so that ``famcli --help`` stays fast.
+# Command modules are imported on use, so that ``famcli --help`` stays fast.
 _COMMANDS = {
     "extract": ("famcli.cli.extract", "extract"),
     "datasets": ("famcli.cli.datasets", "datasets"),
@@ -26,27 +27,7 @@ _COMMANDS = {
 }
 
 
-class _LazyGroup(click.Group):
-    def list_commands(self, ctx):
-        import importlib.util
-
-        return [n for n, (mod, _) in _COMMANDS.items() if importlib.util.find_spec(mod) is not None]
-
-    def get_command(self, ctx, name):
-        if name not in _COMMANDS:
-            return None
-        import importlib
-
-        mod, attr = _COMMANDS[name]
-        try:
-            return getattr(importlib.import_module(mod), attr)
-        except ModuleNotFoundError as exc:
-            if exc.name == mod:
-                return None
-            raise
-
-
-@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.group(cls=LazyGroup, subcommands=_COMMANDS, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(famcli.__version__, prog_name="famcli")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars or notes on stderr.")
