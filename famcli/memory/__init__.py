@@ -1,5 +1,21 @@
-"""Familiarity memories (DESIGN §4): perfect memory and Infomax."""
+"""Familiarity memories (DESIGN §4): perfect memory and Infomax, rotation scans, .npz files."""
 
 from famcli.memory.base import Memory
+from famcli.memory.infomax import Infomax
+from famcli.memory.io import check_compatible, load_memory, make_memory, memory_kinds, save_memory
+from famcli.memory.perfect import PerfectMemory
+from famcli.memory.rotation import RotationScanner, best_rotation, rotational_scan
 
-__all__ = ["Memory"]
+__all__ = [
+    "Memory",
+    "PerfectMemory",
+    "Infomax",
+    "save_memory",
+    "load_memory",
+    "check_compatible",
+    "make_memory",
+    "memory_kinds",
+    "RotationScanner",
+    "rotational_scan",
+    "best_rotation",
+]

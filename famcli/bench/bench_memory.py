@@ -1,0 +1,179 @@
+"""Benchmark: memories and rotation scans against straightforward references (one run, medians).
+
+``python -m famcli.bench --only memory [--quick]``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from famcli.bench import BenchTable, median_seconds
+from famcli.memory.infomax import Infomax, infomax_init_weights, infomax_update
+from famcli.memory.perfect import PerfectMemory, _one_blas_thread
+from famcli.memory.rotation import RotationScanner
+
+__all__ = ["run"]
+
+# BoB robotics' C++ PerfectMemory (mean absolute difference, TBB on 2 threads), as quoted in issue 3.
+_BOB_MS = {(180, 25, 1000): 36.4, (90, 17, 100): 1.61, (90, 17, 1000): 15.1}
+
+
+def _ms(t: float) -> str:
+    return f"{t * 1e3:.2f} ms"
+
+
+def _perfect(table: BenchTable, quick: bool) -> None:
+    rng = np.random.default_rng(0)
+    stored = rng.random((1000, 64 * 36), dtype=np.float32)
+    views = rng.random((72, 64 * 36), dtype=np.float32)
+    mem = PerfectMemory().fit(stored)
+
+    def loop():
+        out = np.empty(len(views))
+        for a, x in enumerate(views):
+            out[a] = -min(np.sum((x - v) ** 2) for v in stored)
+        return out
+
+    assert np.allclose(loop(), mem.score_samples(views), rtol=1e-4)
+    t = median_seconds(lambda: mem.nearest(views), repeat=7 if quick else 15, min_time_s=0.05)
+    t_ref = median_seconds(loop, repeat=1 if quick else 3, warmup=0)
+    t_floor = median_seconds(lambda: views @ stored.T, repeat=7 if quick else 15, min_time_s=0.05)
+    with _one_blas_thread():
+        t_floor1 = median_seconds(lambda: views @ stored.T, repeat=7 if quick else 15, min_time_s=0.05)
+    table.add("PerfectMemory: 72 views of 64×36 vs 1000 stored (nearest + score)", _ms(t),
+              f"{_ms(t_ref)} (Python loop over stored, np.sum((x-v)**2))", f"{t_ref / t:.0f}× faster", "≤ 5 ms", t <= 5e-3)
+    table.add("  … beside the matrix-product floor ((72×2304)·(2304×1000) float32), one BLAS thread as famcli uses "
+              "for a product this small", _ms(t), _ms(t_floor1), f"{t / t_floor1:.1f}× the floor", "", None)
+    table.add("  … the same product with the default BLAS threads", "", _ms(t_floor), "", "", None)
+
+
+def _rotation(table: BenchTable, quick: bool) -> None:
+    for w, h, n in ((180, 25, 1000), (90, 17, 100), (90, 17, 1000)):
+        rng = np.random.default_rng(1)
+        stored = rng.random((n, h, w), dtype=np.float32)
+        view = rng.random((h, w), dtype=np.float32)
+        scanner = RotationScanner(stored)
+        flat = stored.reshape(n, -1)
+
+        def naive():  # roll the view once per shift, compare with every stored panorama
+            out = np.empty((n, w), dtype=np.float32)
+            for k in range(w):
+                d = flat - np.roll(view, k, axis=1).reshape(1, -1)
+                out[:, k] = np.einsum("ij,ij->i", d, d)
+            return out
+
+        assert np.allclose(naive(), scanner.scan(view), rtol=1e-3, atol=1e-2)
+        t = median_seconds(lambda: scanner.scan(view), repeat=7 if quick else 15, min_time_s=0.05)
+        t_naive = median_seconds(naive, repeat=1 if quick else 3, warmup=0 if quick else 1)
+        bob = _BOB_MS[(w, h, n)]
+        target = "≤ 6 ms" if (w, h, n) == (180, 25, 1000) else ""
+        table.add(f"rotation scan SSD, {w}×{h} vs {n} stored, all {w} rotations (FFT, stored spectra kept)", _ms(t),
+                  f"{_ms(t_naive)} (np.roll loop); BoB C++ MAD 2 threads: {bob} ms",
+                  f"{t_naive / t:.0f}× the roll loop; {bob / (t * 1e3):.1f}× BoB", target,
+                  (t <= 6e-3) if target else None)
+        if (w, h, n) == (180, 25, 1000):
+            t_fit = median_seconds(lambda: RotationScanner(stored), repeat=3 if quick else 7)
+            table.add("  … storing 1000 panoramas of 180×25 (their spectra, once per memory)", _ms(t_fit), "", "", "", None)
+            t_mad = median_seconds(lambda: scanner.scan(view, "mad"), repeat=1 if quick else 3, warmup=0)
+            table.add("rotation scan MAD (BoB's metric; no FFT shortcut), 180×25 vs 1000", _ms(t_mad),
+                      f"BoB C++ 2 threads: {bob} ms", f"{t_mad * 1e3 / bob:.1f}× BoB's time", "", None)
+
+
+def _infomax(table: BenchTable, quick: bool) -> None:
+    rng = np.random.default_rng(2)
+    X = rng.random((200, 192))
+    epochs = 50 if quick else 500
+    mem = Infomax(n_novelty=200, epochs=epochs, learning_rate=1e-3)
+    t0 = time.perf_counter()
+    mem.fit(X)
+    t = time.perf_counter() - t0
+    # The reference: eq. 4 as written (allocating numpy), on the same standardised inputs.
+    Xs = (X - X.mean()) / X.std()
+    ref_epochs = 5 if quick else 20
+    W = infomax_init_weights(200, 192, 0)
+    t0 = time.perf_counter()
+    for x in Xs:
+        for _ in range(ref_epochs):
+            W = infomax_update(W, x, 1e-3)
+    t_ref = (time.perf_counter() - t0) * epochs / ref_epochs
+    full = t * 500 / epochs
+    table.add(f"Infomax training: 200 samples × {epochs} epochs, N=192, M=200", f"{t:.2f} s"
+              + ("" if epochs == 500 else f" (×{500 // epochs} → {full:.1f} s for 500)"),
+              f"{t_ref:.2f} s (eq. 4 in plain numpy; timed on {ref_epochs} epochs, scaled)",
+              f"{t_ref / t:.1f}× faster", "< 10 s for 500 epochs", full < 10)
+    Q = rng.random((10000, 192))
+    ts = median_seconds(lambda: mem.score_samples(Q), repeat=5 if quick else 11)
+    t_one = median_seconds(lambda: [mem.score_samples(q[None]) for q in Q[:200]], repeat=3) / 200
+    table.add("Infomax scoring, batches of 10,000 views (N=192, M=200)", f"{10000 / ts:,.0f} views/s",
+              f"{1 / t_one:,.0f} views/s (one call per view)", f"{t_one * 10000 / ts:.0f}×", "≥ 10,000 views/s",
+              10000 / ts >= 10000)
+
+
+_RSS_CHILD = r"""
+import json, resource, sys, numpy as np
+from famcli.features.raw import RawPixels
+from famcli.memory.perfect import PerfectMemory, _one_blas_thread
+n, chunk = int(sys.argv[1]), 256
+rep = RawPixels(size=(16, 12))
+rng = np.random.default_rng(0)
+base = rng.integers(0, 256, (chunk, 48, 64, 3), dtype=np.uint8)
+def frames():  # 48x64 RGB frames made on the fly, never all in memory
+    for i in range(n):
+        yield np.roll(base[i % chunk], i % 64, axis=1)
+mem, batch = PerfectMemory(), []
+def flush():
+    global batch
+    mem.partial_fit(rep.encode(np.stack(batch))) if batch else None
+    batch = []
+for f in frames():
+    batch.append(f)
+    if len(batch) == chunk:
+        flush()
+flush()
+print(json.dumps({"n": mem.n_stored, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+"""
+
+
+def _rss(table: BenchTable, quick: bool) -> None:
+    sizes = (1000, 10000) if quick else (10000, 100000)
+    rows = {}
+    for n in sizes:
+        out = subprocess.run([sys.executable, "-c", _RSS_CHILD, str(n)], capture_output=True, text=True, check=True)
+        rows[n] = json.loads(out.stdout)
+    base = rows[sizes[0]]["maxrss_kb"] / 1024
+    for n in sizes:
+        mb = rows[n]["maxrss_kb"] / 1024
+        frames_mb = n * 48 * 64 * 3 / 2**20
+        vec_mb = n * 192 * 4 / 2**20
+        table.add(f"streaming raw 16×12 encode of {n:,} frames of 64×48 into a PerfectMemory (chunks of 256)",
+                  f"peak RSS {mb:.0f} MB", f"all frames at once would hold {frames_mb:,.0f} MB of pixels",
+                  f"+{mb - base:.0f} MB vs {sizes[0]:,}; stored vectors {vec_mb:.0f} MB", "bounded", None)
+    table.notes.append("Peak RSS: resource.getrusage(RUSAGE_SELF).ru_maxrss of a fresh subprocess that generates the frames "
+                       "on the fly (no files), encodes them in chunks of 256 and appends the vectors to a PerfectMemory; "
+                       "growth beyond the baseline is the stored vectors (kept raw and centred, in buffers that grow "
+                       "geometrically); the frames themselves never accumulate.")
+
+
+def run(quick: bool = False) -> BenchTable:
+    """Measure every case; ``quick`` shortens the slow references and the Infomax epochs."""
+    table = BenchTable("memories and rotation scans (famcli/bench/bench_memory.py)")
+    load0 = os.getloadavg()[0]
+    _perfect(table, quick)
+    _rotation(table, quick)
+    _infomax(table, quick)
+    _rss(table, quick)
+    table.notes.append(f"1-minute load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end "
+                       f"({os.cpu_count()} CPUs): other work on the machine slows every column alike.")
+    table.notes.append("Medians of repeated runs in one process on this machine (shared 2-core VM); BoB figures are "
+                       "the issue's quoted C++ timings on a machine of this kind, not measured here.")
+    return table
+
+
+if __name__ == "__main__":
+    print(run(quick="--quick" in sys.argv).markdown())

@@ -1,0 +1,151 @@
+"""``famcli build-memory`` and ``famcli score``: familiarity memories from datasets, and scores."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import SIZE, overwrite_option, seed_option
+
+__all__ = ["build_memory", "score"]
+
+_REPRESENTATIONS = ("raw", "textons", "hsv", "edges")
+
+
+def _selection_options(fn):
+    fn = click.option("--every", type=click.IntRange(1, None), default=1, show_default=True,
+                      help="Keep every Nth selected frame.")(fn)
+    fn = click.option("--place", "places", multiple=True, metavar="P", help="Only frames of place P (repeatable).")(fn)
+    fn = click.option("--sequence", "sequences", multiple=True, metavar="S",
+                      help="Only frames of sequence S (repeatable).")(fn)
+    return fn
+
+
+def _textons_option(help_text):
+    return click.option("--textons", "textons", type=click.Path(path_type=Path, dir_okay=False), default=None,
+                        help=help_text)
+
+
+def _representation(name, size, textons, patches_per_image, seed):
+    from famcli.errors import InputError
+    from famcli.features import make_representation
+
+    if size is not None and name not in ("raw", "edges"):
+        raise InputError(f"--size applies to the raw and edges representations, not {name}")
+    if textons is not None and name != "textons":
+        raise InputError(f"--textons applies to --representation textons, not {name}")
+    if patches_per_image is not None and name != "textons":
+        raise InputError(f"--patches-per-image applies to --representation textons, not {name}")
+    if name == "textons":
+        return make_representation("textons", dictionary=textons, patches_per_image=patches_per_image, random_state=seed)
+    if name in ("raw", "edges") and size is not None:
+        return make_representation(name, size=size)
+    return make_representation(name)
+
+
+@click.command("build-memory")
+@click.argument("dataset", type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False),
+              help="The memory file to write (MEMORY.npz).")
+@click.option("--representation", "representation", required=True, type=click.Choice(_REPRESENTATIONS),
+              help="How frames become vectors.")
+@click.option("--size", type=SIZE, default=None, help="Frame size for raw/edges, WxH (default 64x36; Infomax: 16x12).")
+@_textons_option("Texton dictionary (from famcli train-textons); needed for --representation textons.")
+@click.option("--patches-per-image", type=click.IntRange(1, None), default=None,
+              help="Textons: a seeded random sample of N patches per frame (default: all patches).")
+@click.option("--kind", type=click.Choice(["perfect", "infomax"]), default="perfect", show_default=True,
+              help="Perfect memory (every view stored) or Infomax network.")
+@_selection_options
+@click.option("--crop", default=None, metavar="centre-third|X0,X1",
+              help="Keep a band of columns of each frame (the thesis stores the centre third).")
+@click.option("--novelty", type=click.IntRange(1, None), default=200, show_default=True,
+              help="Infomax: novelty units M.")
+@click.option("--epochs", type=click.IntRange(1, None), default=500, show_default=True,
+              help="Infomax: presentations of each training vector.")
+@click.option("--learning-rate", type=float, default=1e-3, show_default=True, help="Infomax: learning rate η.")
+@seed_option
+@overwrite_option
+def build_memory(dataset, output, representation, size, textons, patches_per_image, kind, sequences, places, every,
+                 crop, novelty, epochs, learning_rate, seed, overwrite):
+    """Encode the frames of DATASET and store them in a familiarity memory (MEMORY.npz).
+
+    \b
+    Examples:
+      famcli build-memory route -o route-raw.npz --representation raw --size 64x36
+      famcli build-memory route -o route-im.npz --representation raw --size 16x12 --kind infomax --crop centre-third
+    """
+    from famcli.atomic import check_output
+    from famcli.dataset import Dataset
+    from famcli.features.encode import parse_crop
+    from famcli.memory.io import save_memory
+    from famcli.memory.pipeline import build_memory as _build, select_frames
+    from famcli.progress import info
+    from famcli.provenance import run_record
+
+    t0 = time.perf_counter()
+    check_output(output, overwrite)
+    fr = parse_crop(crop)
+    ds = Dataset.read(dataset)
+    positions = select_frames(ds, sequences, places, every)
+    rep = _representation(representation, size, textons, patches_per_image, seed)
+    params = {"n_novelty": novelty, "epochs": epochs, "learning_rate": learning_rate, "random_state": seed} \
+        if kind == "infomax" else {}
+    mem = _build(ds, rep, kind=kind, indices=positions, crop=fr, memory_params=params,
+                 progress_desc=f"encoding ({rep.describe()})")
+    mem.metadata["provenance"] = run_record(
+        inputs={"dataset": str(dataset), **({"textons": str(textons)} if textons else {})},
+        parameters={"representation": rep.get_params(), "kind": kind, "memory": mem.get_params(),
+                    "sequences": list(sequences), "places": list(places), "every": every, "crop": fr},
+        timings_s={"total": time.perf_counter() - t0},
+    )
+    save_memory(mem, output, overwrite=overwrite)
+    article = "an Infomax" if kind == "infomax" else "a perfect"
+    info(f"stored {len(positions)} frames of {ds.name} as {article} memory of {rep.describe()} "
+         f"({mem.n_features_in_} values per view) in {output}")
+
+
+@click.command("score")
+@click.argument("memory", type=click.Path(path_type=Path))
+@click.argument("dataset", type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False),
+              help="The CSV to write (scores.csv).")
+@_textons_option("The texton dictionary the memory was built with (checked against its recorded checksum).")
+@_selection_options
+@click.option("--rotations", is_flag=True,
+              help="Panoramic datasets: scan every column rotation of each frame against the stored panoramas.")
+@click.option("--metric", type=click.Choice(["ssd", "mad"]), default="ssd", show_default=True,
+              help="With --rotations: sum of squared (FFT) or mean absolute differences.")
+@overwrite_option
+def score(memory, dataset, output, textons, sequences, places, every, rotations, metric, overwrite):
+    """Familiarity of the frames of DATASET against MEMORY.npz, one CSV row per frame.
+
+    \b
+    Examples:
+      famcli score route-raw.npz arena -o scores.csv
+      famcli score bob-route.npz bob-grid -o rotations.csv --rotations
+    """
+    from famcli.atomic import atomic_file, check_output
+    from famcli.dataset import Dataset
+    from famcli.features import representation_from_params
+    from famcli.memory.io import load_memory
+    from famcli.memory.pipeline import score_frames, score_rotations, select_frames
+    from famcli.progress import info
+
+    check_output(output, overwrite)
+    mem = load_memory(memory)
+    if not mem.representation:
+        from famcli.errors import InputError
+
+        raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")
+    rep = representation_from_params(mem.representation, dictionary=textons)
+    ds = Dataset.read(dataset)
+    positions = select_frames(ds, sequences, places, every)
+    if rotations:
+        table = score_rotations(mem, ds, rep, indices=positions, metric=metric, progress_desc="rotation scans")
+    else:
+        table = score_frames(mem, ds, rep, indices=positions, progress_desc=f"encoding ({rep.describe()})")
+    with atomic_file(output, overwrite=overwrite) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.10g")
+    info(f"scored {len(table)} frames of {ds.name} against {memory} → {output}")

@@ -1,0 +1,255 @@
+"""Perfect memory (Baddeley et al. 2012; thesis eq. 1): store every view, match by SSD.
+
+Familiarity of a view ``x`` against the stored views ``v_i``::
+
+    F(x) = -min_i sum_j (x_j - v_ij)^2
+
+computed for a batch of views at once as ``|x|^2 + |v|^2 - 2 x.v`` with one
+matrix product (BLAS) per chunk of views.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any
+
+import numpy as np
+
+from famcli.errors import InputError
+from famcli.memory.base import Memory
+
+__all__ = ["PerfectMemory", "pairwise_ssd"]
+
+_CONTROLLER = None
+# Products below this many multiply-adds run on one BLAS thread: a thread hand-off costs more than
+# they gain at best (2x on two cores), and on a loaded machine spinning BLAS threads lose 10-20x.
+_SMALL_PRODUCT = 1 << 29
+
+
+def _one_blas_thread():
+    """Context manager limiting BLAS to one thread (threadpoolctl; ~20 µs)."""
+    global _CONTROLLER
+    if _CONTROLLER is None:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER = ThreadpoolController()
+    return _CONTROLLER.limit(limits=1, user_api="blas")
+
+# Chunk the queries so that one chunk's (n_query x n_stored) distance block stays ~32 MB.
+_BLOCK_ELEMENTS = 1 << 23
+
+
+def _as_matrix(X: Any, name: str = "X") -> np.ndarray:
+    X = np.asarray(X)
+    if X.ndim == 1:
+        X = X[None]
+    if X.ndim != 2:
+        raise InputError(f"{name} must be vectors (n, d); got an array of shape {X.shape}")
+    if not np.issubdtype(X.dtype, np.number):
+        raise InputError(f"{name} must be numeric; got dtype {X.dtype}")
+    return X
+
+
+def pairwise_ssd(X: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Sum of squared differences between every row of ``X`` and every row of ``V``.
+
+    Parameters
+    ----------
+    X : ndarray (n, d)
+    V : ndarray (m, d)
+
+    Returns
+    -------
+    ndarray (n, m) float64
+        ``D[a, b] = sum_j (X[a, j] - V[b, j])**2``, exact to float64 rounding
+        (this is the plain float64 reference; :class:`PerfectMemory` uses a
+        centred float32 product for speed).
+    """
+    X = np.asarray(X, dtype=np.float64)
+    V = np.asarray(V, dtype=np.float64)
+    mu = V.mean(axis=0) if len(V) else 0.0
+    Xc, Vc = X - mu, V - mu
+    D = (Xc * Xc).sum(1)[:, None] + (Vc * Vc).sum(1)[None, :] - 2.0 * (Xc @ Vc.T)
+    np.maximum(D, 0.0, out=D)
+    return D
+
+
+class PerfectMemory(Memory):
+    """Store every training vector; familiarity = minus the smallest SSD (thesis eq. 1).
+
+    Parameters
+    ----------
+    representation : dict, optional
+        Parameters of the representation that produced the vectors (recorded,
+        checked when scoring; see :func:`famcli.memory.io.check_compatible`).
+
+    Attributes
+    ----------
+    vectors_ : ndarray (n_stored, d) float32
+        The stored vectors, in training order.
+    n_features_in_ : int
+
+    Notes
+    -----
+    Distances are computed as ``|x - mu|^2 + |v - mu|^2 - 2 (x - mu).(v - mu)``
+    with ``mu`` the mean stored vector: centring does not change any SSD but
+    keeps the float32 matrix product free of most of the cancellation that
+    raw magnitudes would cause; the norms are accumulated in float64 and tiny
+    negative results of rounding are clamped to 0. :meth:`nearest` and
+    :meth:`score_samples` then recompute the SSD to the winning stored vector
+    exactly in float64, so familiarity values are exact; only the ranking of
+    stored views closer than float32 rounding (~1e-7 of their squared norms)
+    can differ from an exact computation.
+    """
+
+    kind = "perfect"
+
+    def __init__(self, representation: dict[str, Any] | None = None):
+        super().__init__(representation)
+        self.metadata: dict[str, Any] = {}
+
+    def get_params(self) -> dict[str, Any]:
+        return {}
+
+    # -- fitting -------------------------------------------------------------
+    def fit(self, X: np.ndarray) -> "PerfectMemory":
+        """Store the vectors X (n, d), replacing any stored before."""
+        X = _as_matrix(X)
+        if len(X) == 0:
+            raise InputError("cannot fit a perfect memory on no vectors (the selection is empty)")
+        self.n_features_in_ = X.shape[1]
+        # The centring vector only conditions the float32 product, so later partial_fit calls
+        # keep it: appending never recomputes what is stored.
+        self.mean_ = np.asarray(X, dtype=np.float32).mean(axis=0, dtype=np.float64).astype(np.float32)
+        self._n = 0
+        self._raw = np.empty((0, X.shape[1]), dtype=np.float32)
+        self._centred = self._raw
+        self._sq_norms = np.empty(0)
+        self._append(X)
+        return self
+
+    def partial_fit(self, X: np.ndarray) -> "PerfectMemory":
+        """Append the vectors X (n, d) to those stored (amortised O(n): buffers grow geometrically)."""
+        if not hasattr(self, "n_features_in_"):
+            return self.fit(X)
+        self._append(self._check_X(X))
+        return self
+
+    def _append(self, X: np.ndarray) -> None:
+        n_new = self._n + len(X)
+        if n_new > len(self._raw):
+            cap = max(n_new, 2 * len(self._raw), 64)
+            for name in ("_raw", "_centred"):
+                grown = np.empty((cap, self.n_features_in_), dtype=np.float32)
+                grown[: self._n] = getattr(self, name)[: self._n]
+                setattr(self, name, grown)
+            sq = np.empty(cap)
+            sq[: self._n] = self._sq_norms[: self._n]
+            self._sq_norms = sq
+        rows = slice(self._n, n_new)
+        self._raw[rows] = X
+        np.subtract(self._raw[rows], self.mean_, out=self._centred[rows])
+        self._sq_norms[rows] = np.einsum("ij,ij->i", self._centred[rows], self._centred[rows], dtype=np.float64)
+        self._n = n_new
+
+    @property
+    def vectors_(self) -> np.ndarray:
+        """The stored vectors (n_stored, d) float32, in training order."""
+        if not hasattr(self, "_raw"):
+            raise AttributeError("vectors_")
+        return self._raw[: self._n]
+
+    def _check_X(self, X: np.ndarray) -> np.ndarray:
+        X = _as_matrix(X)
+        if not hasattr(self, "n_features_in_"):
+            raise InputError("the perfect memory has not been fitted")
+        if X.shape[1] != self.n_features_in_:
+            raise InputError(
+                f"vectors of length {X.shape[1]} cannot be scored by a memory of vectors of length "
+                f"{self.n_features_in_} (encode the views with the memory's representation)"
+            )
+        return X
+
+    @property
+    def n_stored(self) -> int:
+        return getattr(self, "_n", 0)
+
+    # -- scoring -------------------------------------------------------------
+    def ssd(self, X: np.ndarray) -> np.ndarray:
+        """SSD of every row of X against every stored vector, (n, n_stored) float64."""
+        X = self._check_X(X)
+        out = np.empty((len(X), self.n_stored))
+        for a, b, block in self._blocks(X):
+            out[a:b] = block
+        return out
+
+    def _blocks(self, X: np.ndarray):
+        step = max(1, _BLOCK_ELEMENTS // max(1, self.n_stored))
+        for a in range(0, len(X), step):
+            Xc = X[a : a + step].astype(np.float32) - self.mean_
+            x_sq = np.einsum("ij,ij->i", Xc, Xc, dtype=np.float64)
+            D = Xc @ self._centred[: self._n].T  # float32 BLAS
+            D = x_sq[:, None] + self._sq_norms[None, : self._n] - 2.0 * D  # → float64
+            np.maximum(D, 0.0, out=D)
+            yield a, a + len(Xc), D
+
+    def nearest(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Best stored view for every row of X.
+
+        Returns
+        -------
+        index : ndarray (n,) int64
+            Row of the stored vector with the smallest SSD (first one on ties).
+        score : ndarray (n,) float64
+            Familiarity, ``-SSD`` to that vector.
+        """
+        X = self._check_X(X)
+        index = np.empty(len(X), dtype=np.int64)
+        score = np.empty(len(X))
+        small = len(X) * self.n_stored * self.n_features_in_ < _SMALL_PRODUCT
+        step = max(1, _BLOCK_ELEMENTS // max(1, self.n_stored))
+        sq = self._sq_norms[: self._n].astype(np.float32)
+        stored = self._centred[: self._n]
+        with _one_blas_thread() if small else contextlib.nullcontext():
+            for a in range(0, len(X), step):
+                # Ranking only: |x - mu|^2 is the same for every stored view of a row, so
+                # argmin_i (|v_i - mu|^2 - 2 (x - mu).(v_i - mu)) needs no float64 temporaries.
+                G = (X[a : a + step].astype(np.float32) - self.mean_) @ stored.T
+                G *= np.float32(-2.0)
+                G += sq
+                index[a : a + len(G)] = G.argmin(axis=1)
+        # The float32 product ranks the stored views; the winning SSD is then recomputed exactly
+        # in float64 (n x d work), so scores carry no cancellation error.
+        diff = X.astype(np.float64) - self.vectors_[index]
+        score[:] = 0.0 - np.einsum("ij,ij->i", diff, diff)  # 0.0 − … : no "-0" for exact matches
+        return index, score
+
+    def score_samples(self, X: np.ndarray) -> np.ndarray:
+        """Familiarity ``-min_i SSD(x, v_i)`` of every row of X (n,), higher = more familiar."""
+        return self.nearest(X)[1]
+
+    # -- persistence ---------------------------------------------------------
+    def _arrays(self) -> dict[str, np.ndarray]:
+        return {"vectors": self.vectors_}
+
+    @classmethod
+    def _from_arrays(cls, params: dict, arrays: dict[str, np.ndarray], representation) -> "PerfectMemory":
+        mem = cls(representation=representation)
+        mem.fit(arrays["vectors"])
+        return mem
+
+    def save(self, path, overwrite: bool = False):
+        """Write to ``path`` (.npz, no pickle); see :func:`famcli.memory.io.save_memory`."""
+        from famcli.memory.io import save_memory
+
+        return save_memory(self, path, overwrite=overwrite)
+
+    @classmethod
+    def load(cls, path) -> "PerfectMemory":
+        """Read a memory file written by :meth:`save`; another kind is an InputError."""
+        from famcli.memory.io import load_memory
+
+        mem = load_memory(path)
+        if not isinstance(mem, cls):
+            raise InputError(f"{path} holds a {mem.kind} memory, not a {cls.kind} one")
+        return mem

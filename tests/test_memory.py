@@ -1,0 +1,307 @@
+"""Memories: perfect memory (eq. 1), Infomax (eqs. 2–4, thesis ch. 5), rotation scans, .npz files."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+from scipy import signal
+from sklearn.metrics import roc_auc_score
+
+from famcli.errors import InputError
+from famcli.memory import (
+    Infomax,
+    PerfectMemory,
+    RotationScanner,
+    best_rotation,
+    check_compatible,
+    load_memory,
+    rotational_scan,
+    save_memory,
+)
+from famcli.memory.infomax import infomax_init_weights, infomax_update
+from famcli.memory.rotation import shift_to_heading_offset_deg
+
+
+# -- perfect memory ------------------------------------------------------------------------------
+def _brute_ssd(X, V):
+    D = np.zeros((len(X), len(V)))
+    for a in range(len(X)):
+        for b in range(len(V)):
+            D[a, b] = sum((float(X[a, j]) - float(V[b, j])) ** 2 for j in range(X.shape[1]))
+    return D
+
+
+def test_perfect_memory_equals_brute_force_double_loop():
+    rng = np.random.default_rng(3)
+    V = rng.random((13, 7)).astype(np.float32)
+    X = rng.random((5, 7)).astype(np.float32)
+    D = _brute_ssd(X, V)
+    mem = PerfectMemory().fit(V)
+    np.testing.assert_allclose(mem.ssd(X), D, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(mem.score_samples(X), -D.min(axis=1), rtol=1e-5, atol=1e-6)
+    idx, score = mem.nearest(X)
+    np.testing.assert_array_equal(idx, D.argmin(axis=1))
+
+
+def test_perfect_memory_nearest_finds_noisy_copies_and_exact_zero():
+    rng = np.random.default_rng(0)
+    V = rng.random((200, 64)).astype(np.float32) * 255  # large magnitudes: centring must keep precision
+    order = rng.permutation(200)[:40]
+    X = V[order] + rng.normal(0, 0.5, (40, 64)).astype(np.float32)
+    idx, score = PerfectMemory().fit(V).nearest(X)
+    np.testing.assert_array_equal(idx, order)
+    # A stored vector itself: SSD exactly 0 (the winner is recomputed in float64).
+    np.testing.assert_array_equal(PerfectMemory().fit(V).score_samples(V[:10]), 0.0)
+    np.testing.assert_allclose(score, -_brute_ssd(X, V[order]).diagonal(), rtol=1e-12)
+
+
+def test_perfect_memory_partial_fit_appends_in_order():
+    rng = np.random.default_rng(1)
+    A, B = rng.random((4, 5)), rng.random((3, 5))
+    mem = PerfectMemory().fit(A).partial_fit(B)
+    assert mem.n_stored == 7
+    np.testing.assert_allclose(mem.vectors_, np.vstack([A, B]).astype(np.float32))
+    idx, _ = mem.nearest(B[2:3])
+    assert idx[0] == 6
+
+
+def test_perfect_memory_streamed_in_chunks_equals_one_fit():
+    rng = np.random.default_rng(6)
+    X, Q = rng.random((300, 12)), rng.random((20, 12))
+    streamed = PerfectMemory().fit(X[:50])
+    for a in range(50, 300, 37):  # buffers grow past their first capacity several times
+        streamed.partial_fit(X[a : a + 37])
+    whole = PerfectMemory().fit(X)
+    np.testing.assert_array_equal(streamed.vectors_, X.astype(np.float32))
+    np.testing.assert_array_equal(streamed.nearest(Q)[0], whole.nearest(Q)[0])
+    np.testing.assert_allclose(streamed.score_samples(Q), -_brute_ssd(Q, X.astype(np.float32)).min(axis=1), rtol=1e-9)
+
+
+def test_perfect_memory_chunks_agree(monkeypatch):
+    import famcli.memory.perfect as perfect
+
+    rng = np.random.default_rng(5)
+    V, X = rng.random((50, 9)), rng.random((37, 9))
+    full = PerfectMemory().fit(V).nearest(X)
+    monkeypatch.setattr(perfect, "_BLOCK_ELEMENTS", 120)  # 2 queries per chunk
+    chunked = PerfectMemory().fit(V).nearest(X)
+    np.testing.assert_array_equal(full[0], chunked[0])
+    np.testing.assert_allclose(full[1], chunked[1])
+
+
+def test_perfect_memory_refuses_other_length_and_empty():
+    mem = PerfectMemory().fit(np.zeros((3, 4)))
+    with pytest.raises(InputError, match="length 5.*length 4"):
+        mem.score_samples(np.zeros((2, 5)))
+    with pytest.raises(InputError, match="empty"):
+        PerfectMemory().fit(np.zeros((0, 4)))
+
+
+# -- Infomax -------------------------------------------------------------------------------------
+def _eq4_loops(W, x, eta):
+    """Eq. 4 transcribed with explicit loops over i, j, k."""
+    M, N = W.shape
+    h = [sum(W[i, j] * x[j] for j in range(N)) for i in range(M)]
+    y = [np.tanh(v) for v in h]
+    new = np.empty_like(W)
+    for i in range(M):
+        for j in range(N):
+            s = sum(h[k] * W[k, j] for k in range(M))
+            new[i, j] = W[i, j] + eta / M * (W[i, j] - (y[i] + h[i]) * s)
+    return new
+
+
+def test_infomax_update_step_equals_eq4_transcription():
+    rng = np.random.default_rng(2)
+    W = rng.uniform(-0.5, 0.5, (2, 3))
+    x = rng.normal(size=3)
+    np.testing.assert_allclose(infomax_update(W, x, 0.3), _eq4_loops(W, x, 0.3), rtol=1e-12)
+
+
+@pytest.mark.parametrize("order", ["sample", "cycle"])
+def test_infomax_training_loop_equals_repeated_eq4(order):
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(3, 3))
+    mem = Infomax(n_novelty=2, epochs=4, learning_rate=0.2, standardize=False, order=order, random_state=7).fit(X)
+    W = infomax_init_weights(2, 3, 7)
+    steps = [(i, e) for i in range(3) for e in range(4)] if order == "sample" else [(i, e) for e in range(4) for i in range(3)]
+    for i, _ in steps:
+        W = _eq4_loops(W, X[i], 0.2)
+    np.testing.assert_allclose(mem.weights_, W, rtol=1e-10, atol=1e-12)
+    # Familiarity, eq. 2: d(x) = −Σ_i |Σ_j w_ij x_j|.
+    expected = [-sum(abs(sum(W[i, j] * X[a, j] for j in range(3))) for i in range(2)) for a in range(3)]
+    np.testing.assert_allclose(mem.score_samples(X), expected, rtol=1e-10)
+
+
+def test_infomax_initialisation_normalises_unit_sums():
+    W = infomax_init_weights(200, 192, 0)
+    s = W.sum(axis=1)
+    assert abs(s.mean()) < 1e-12
+    assert s.std(ddof=1) == pytest.approx(1.0, rel=1e-12)
+    # Still a shifted and scaled uniform: the spread of the weights is that of U(−0.5, 0.5)/sd(s).
+    raw = np.random.default_rng(0).uniform(-0.5, 0.5, (200, 192))
+    np.testing.assert_allclose(W, (raw - raw.sum(1).mean() / 192) / raw.sum(1).std(ddof=1))
+
+
+def test_infomax_standardisation_is_learned_at_fit_and_kept_by_partial_fit():
+    rng = np.random.default_rng(0)
+    X = rng.random((5, 8)) * 4 + 3
+    mem = Infomax(n_novelty=4, epochs=2, random_state=1).fit(X)
+    assert mem.offset_ == pytest.approx(X.mean())
+    assert mem.scale_ == pytest.approx(X.std())
+    mem.partial_fit(X * 10)
+    assert mem.offset_ == pytest.approx(X.mean()) and mem.n_samples_seen_ == 10
+
+
+def test_infomax_thesis_ch5_random_vectors():
+    # Thesis ch. 5: 100 vectors of N = 500 values from N(0, 1), the first 50 trained, M = 200.
+    # With eq. 4 exactly as written (step η/M) the thesis's η = 1e-3 moves the weights too little
+    # for the contrast of its Fig. 5-2 (AUC ≈ 0.6 after 10 epochs; docs/memories.md); η = 2e-2
+    # reproduces both panels: a weak trend after 1 epoch, clear separation after 10.
+    X = np.random.default_rng(0).normal(size=(100, 500))
+    truth = np.r_[np.ones(50), np.zeros(50)]
+    auc = {}
+    for epochs in (1, 10):
+        mem = Infomax(n_novelty=200, epochs=epochs, learning_rate=2e-2, random_state=0).fit(X[:50])
+        auc[epochs] = roc_auc_score(truth, mem.score_samples(X))
+    assert auc[10] >= 0.95
+    assert 0.5 < auc[1] < 0.9  # "a trend is already visible, [but] hard to discriminate"
+
+
+def test_infomax_thesis_ch5_skyline_middle_window_most_familiar():
+    # Low-pass filtered white noise (cutoff 0.1 rad/s at 1 sample/s), 1000 wide; the middle 500-wide
+    # window trained; every 500-wide window scored.
+    b, a = signal.butter(4, 0.1 / np.pi)
+    sky = signal.filtfilt(b, a, np.random.default_rng(1).normal(size=1000))
+    windows = np.lib.stride_tricks.sliding_window_view(sky, 500)
+    mem = Infomax(n_novelty=200, epochs=500, learning_rate=1e-2, random_state=0).fit(windows[250:251])
+    scores = mem.score_samples(windows)
+    assert int(np.argmax(scores)) == 250
+    assert scores[250] - np.median(scores) > 50 * (scores[250] - np.delete(scores, 250).max()) > 0
+
+
+def test_infomax_divergence_names_learning_rate():
+    X = np.random.default_rng(0).normal(size=(5, 50))
+    mem = Infomax(n_novelty=20, epochs=5, learning_rate=50.0)
+    with pytest.raises(InputError, match=r"diverged at epoch \d+.*--learning-rate \(now 50\)"):
+        mem.fit(X)
+    assert not hasattr(mem, "weights_")
+
+
+def test_infomax_bad_params_and_lengths():
+    with pytest.raises(InputError, match="--epochs 0"):
+        Infomax(epochs=0).fit(np.ones((2, 3)))
+    mem = Infomax(n_novelty=3, epochs=1).fit(np.random.default_rng(0).random((2, 6)))
+    with pytest.raises(InputError, match="length 5.*6 inputs"):
+        mem.score_samples(np.zeros((1, 5)))
+
+
+# -- files ---------------------------------------------------------------------------------------
+REP = {"name": "raw", "size": [16, 12]}
+
+
+@pytest.mark.parametrize("kind", ["perfect", "infomax"])
+def test_save_load_round_trip_scores_identically(tmp_path, kind):
+    rng = np.random.default_rng(0)
+    X, Q = rng.random((30, 192)).astype(np.float32), rng.random((10, 192)).astype(np.float32)
+    mem = PerfectMemory(representation=REP) if kind == "perfect" else Infomax(20, 5, representation=REP)
+    mem.metadata = {"crop": "centre-third"}
+    mem.fit(X)
+    path = save_memory(mem, tmp_path / "m.npz")
+    back = load_memory(path)
+    assert type(back) is type(mem) and back.representation == REP and back.metadata == {"crop": "centre-third"}
+    np.testing.assert_array_equal(back.score_samples(Q), mem.score_samples(Q))
+    if kind == "infomax":
+        assert back.get_params() == mem.get_params()
+    with np.load(path, allow_pickle=False) as z:  # the header is plain JSON
+        assert json.loads(bytes(z["header"]))["kind"] == kind
+    np.testing.assert_array_equal(type(mem).load(path).score_samples(Q), mem.score_samples(Q))
+    other = Infomax if kind == "perfect" else PerfectMemory
+    with pytest.raises(InputError, match=f"holds a {kind} memory"):
+        other.load(path)
+    with pytest.raises(Exception, match="exists"):
+        save_memory(mem, path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
+
+
+def test_load_refuses_corrupt_and_foreign_files(tmp_path):
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(b"PK\x03\x04 this is not a zip")
+    with pytest.raises(InputError, match="corrupt.npz is not a readable famcli memory"):
+        load_memory(bad)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, a=np.arange(3))
+    with pytest.raises(InputError, match="not a famcli memory.*holds: a"):
+        load_memory(foreign)
+    other = tmp_path / "other.npz"
+    np.savez(other, header=np.frombuffer(json.dumps({"format": "famcli-textons"}).encode(), np.uint8))
+    with pytest.raises(InputError, match="format 'famcli-textons'"):
+        load_memory(other)
+    pickled = tmp_path / "pickled.npz"
+    np.savez(pickled, header=np.array([{"format": "famcli-memory"}], dtype=object))
+    with pytest.raises(InputError, match="pickled.npz"):
+        load_memory(pickled)
+    # A truncated real memory.
+    good = save_memory(PerfectMemory(REP).fit(np.ones((2, 3))), tmp_path / "good.npz")
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(good.read_bytes()[:100])
+    with pytest.raises(InputError, match="cut.npz"):
+        load_memory(cut)
+    with pytest.raises(InputError, match="not found"):
+        load_memory(tmp_path / "missing.npz")
+    assert zipfile.is_zipfile(good)
+
+
+def test_check_compatible_names_both_representations():
+    mem = PerfectMemory(representation={"name": "textons", "n_textons": 50, "dictionary_sha256": "abc"}).fit(np.ones((2, 50)))
+    check_compatible(mem, {"name": "textons", "n_textons": 50, "dictionary_sha256": "abc"}, 50)
+    with pytest.raises(InputError, match=r"textons\(dictionary_sha256=abc.*hsv\("):
+        check_compatible(mem, {"name": "hsv", "bins": 25}, 50)
+    with pytest.raises(InputError, match="dictionary_sha256=def"):
+        check_compatible(mem, {"name": "textons", "n_textons": 50, "dictionary_sha256": "def"}, 50)
+    with pytest.raises(InputError, match="length 50.*length 49"):
+        check_compatible(mem, None, 49)
+
+
+# -- rotation scans ------------------------------------------------------------------------------
+def _roll_loop(view, stored, metric):
+    out = np.empty((len(stored), view.shape[1]))
+    for i, s in enumerate(stored):
+        for k in range(view.shape[1]):
+            d = np.roll(view, k, axis=1) - s
+            out[i, k] = (d**2).sum() if metric == "ssd" else np.abs(d).mean()
+    return out
+
+
+@pytest.mark.parametrize("metric", ["ssd", "mad"])
+@pytest.mark.parametrize("width", [36, 37])  # even and odd widths (rfft/irfft lengths)
+def test_rotational_scan_equals_roll_loop(metric, width):
+    rng = np.random.default_rng(width)
+    stored = rng.random((6, 5, width))
+    view = rng.random((5, width))
+    np.testing.assert_allclose(rotational_scan(view, stored, metric), _roll_loop(view, stored, metric), rtol=1e-9, atol=1e-9)
+    scanner32 = RotationScanner(stored)  # float32 spectra
+    np.testing.assert_allclose(scanner32.scan(view, metric), _roll_loop(view, stored, metric), rtol=1e-4, atol=1e-3)
+
+
+def test_best_rotation_recovers_index_shift_and_heading_sign():
+    rng = np.random.default_rng(9)
+    stored = rng.random((20, 8, 90))
+    # The camera turned 20° counter-clockwise (5 columns of 4°): np.roll(stored, +5) (DESIGN §3:
+    # headings grow towards smaller columns, so what was 20° left of centre is now at the centre).
+    view = np.roll(stored[13], 5, axis=1) + rng.normal(0, 0.01, (8, 90))
+    i, k, off = best_rotation(view, stored)
+    assert (i, k) == (13, 85) and off == pytest.approx(20.0)
+    assert shift_to_heading_offset_deg(0, 90) == 0.0
+    assert shift_to_heading_offset_deg(45, 90) == -180.0
+
+
+def test_rotation_scanner_refuses_other_size():
+    scanner = RotationScanner(np.zeros((2, 4, 10)))
+    with pytest.raises(InputError, match="cannot be scanned.*10x4"):
+        scanner.scan(np.zeros((4, 11)))
+    with pytest.raises(InputError, match="metric 'l1'"):
+        scanner.scan(np.zeros((4, 10)), "l1")

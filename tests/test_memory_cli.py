@@ -1,0 +1,231 @@
+"""``famcli build-memory`` and ``famcli score`` on datasets made from the real panoramas and BoB databases."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import assert_user_error
+
+from famcli.dataset import DatasetWriter, read_image
+from famcli.memory import Infomax, PerfectMemory, load_memory, save_memory
+from famcli.sources.panorama import read_panorama
+
+PANOS = ("polyhaven-hdri/lebombo_1k.hdr", "polyhaven-hdri/studio_small_03_1k.hdr")
+
+
+@pytest.fixture(scope="module")
+def arena(tmp_path_factory, shared):
+    """Rotation at two real places: 64×36 views every 20° cut from two Poly Haven panoramas."""
+    from conftest import run_cli
+
+    out = tmp_path_factory.mktemp("arena") / "arena"
+    r = run_cli("--quiet", "extract", "panorama", *[shared(p) for p in PANOS], "-o", out, "--step", "20",
+                "--size", "64x36")
+    assert r.exit_code == 0, r.stderr
+    return out
+
+
+def _gray_vectors(root, files, crop_cols=None, size=None):
+    """Raw vectors worked out directly with OpenCV: grey, optional column band, INTER_AREA, /255."""
+    out = []
+    for f in files:
+        g = cv2.cvtColor(cv2.imread(str(root / f), cv2.IMREAD_COLOR), cv2.COLOR_BGR2GRAY)
+        if crop_cols is not None:
+            g = g[:, crop_cols[0] : crop_cols[1]]
+        if size is not None:
+            g = cv2.resize(g, size, interpolation=cv2.INTER_AREA)
+        out.append(g.astype(np.float64).ravel() / 255.0)
+    return np.array(out)
+
+
+def test_perfect_raw_memory_and_scores_match_direct_computation(arena, tmp_path, cli):
+    frames = pd.read_csv(arena / "frames.csv", keep_default_na=False)
+    place = frames["place"].iloc[0]
+    mem_path = tmp_path / "m.npz"
+    r = cli("--quiet", "build-memory", arena, "-o", mem_path, "--representation", "raw", "--size", "64x36",
+            "--place", place, "--every", "2")
+    assert r.exit_code == 0, r.stderr
+    stored_files = frames[frames["place"] == place]["file"].tolist()[::2]
+    mem = load_memory(mem_path)
+    assert isinstance(mem, PerfectMemory) and mem.representation == {"name": "raw", "size": [64, 36]}
+    V = _gray_vectors(arena, stored_files)
+    np.testing.assert_allclose(mem.vectors_, V, atol=1e-6)
+    assert mem.metadata["stored_frames"]["file"] == stored_files
+
+    out = tmp_path / "scores.csv"
+    r = cli("--quiet", "score", mem_path, arena, "-o", out)
+    assert r.exit_code == 0, r.stderr
+    s = pd.read_csv(out, keep_default_na=False)
+    assert list(s.columns[:6]) == ["file", "sequence", "index", "place", "heading_deg", "familiarity"]
+    assert s["file"].tolist() == frames["file"].tolist()
+    Q = _gray_vectors(arena, frames["file"])
+    D = ((Q[:, None, :] - V[None, :, :]) ** 2).sum(axis=2)  # brute force, float64
+    np.testing.assert_allclose(s["familiarity"], -D.min(axis=1), rtol=1e-6, atol=1e-6)
+    assert s["nearest_file"].tolist() == [stored_files[i] for i in D.argmin(axis=1)]
+    own = s["file"].isin(stored_files)
+    assert (s.loc[own, "familiarity"] == 0).all() and (s.loc[own, "nearest_file"] == s.loc[own, "file"]).all()
+    # The other place is less familiar on average than the trained place.
+    assert s.loc[s["place"] != place, "familiarity"].mean() < s.loc[s["place"] == place, "familiarity"].mean()
+
+
+def test_infomax_memory_with_centre_third_crop(arena, tmp_path, cli):
+    frames = pd.read_csv(arena / "frames.csv", keep_default_na=False)
+    seq = frames["sequence"].iloc[0]
+    mem_path = tmp_path / "im.npz"
+    r = cli("--quiet", "build-memory", arena, "-o", mem_path, "--representation", "raw", "--size", "16x12",
+            "--kind", "infomax", "--sequence", seq, "--crop", "centre-third", "--novelty", "40", "--epochs", "30",
+            "--learning-rate", "0.01", "--seed", "3")
+    assert r.exit_code == 0, r.stderr
+    mem = load_memory(mem_path)
+    assert isinstance(mem, Infomax) and mem.get_params()["n_novelty"] == 40 and mem.random_state == 3
+    train = frames[frames["sequence"] == seq]["file"].tolist()
+    # Centre third of 64 columns: columns 21..42 (nearest column edges of 64/3 and 128/3).
+    X = _gray_vectors(arena, train, crop_cols=(21, 43), size=(16, 12))
+    ref = Infomax(n_novelty=40, epochs=30, learning_rate=0.01, random_state=3).fit(X)
+    np.testing.assert_allclose(mem.weights_, ref.weights_, rtol=1e-6, atol=1e-8)
+
+    out = tmp_path / "scores.csv"
+    assert cli("--quiet", "score", mem_path, arena, "-o", out).exit_code == 0
+    s = pd.read_csv(out, keep_default_na=False)
+    Q = _gray_vectors(arena, frames["file"], crop_cols=(21, 43), size=(16, 12))
+    H = ((Q - ref.offset_) / ref.scale_) @ ref.weights_.T
+    np.testing.assert_allclose(s["familiarity"], -np.abs(H).sum(axis=1), rtol=1e-5)
+    assert "nearest_file" not in s.columns
+    # Trained views are more familiar than the other place's on average (d = −Σ|h|).
+    assert s.loc[s["sequence"] == seq, "familiarity"].mean() > s.loc[s["sequence"] != seq, "familiarity"].mean()
+
+
+def _write_panoramas(root, images, headings):
+    with DatasetWriter(root, name=root.name, source="test", licence="CC0") as w:
+        for i, (img, hd) in enumerate(zip(images, headings)):
+            w.add(img, sequence="panos", t=float(i), x=0.0, y=0.0, z=0.0, heading_deg=hd, place="p")
+
+
+def test_score_rotations_recovers_known_turns_of_real_panoramas(tmp_path, shared, cli):
+    names = ("lebombo_1k", "studio_small_03_1k", "empty_warehouse_01_1k")
+    panos = [cv2.resize(read_panorama(shared(f"polyhaven-hdri/{n}.hdr")), (180, 90), interpolation=cv2.INTER_AREA)
+             for n in names]
+    _write_panoramas(tmp_path / "route", panos, [0.0, 0.0, 0.0])
+    # Views at the same places, turned by k columns of 2°: np.roll(pano, k) is a turn of +2k° (CCW).
+    turns = [(0, 5), (1, -30), (2, 44), (1, 0)]
+    _write_panoramas(tmp_path / "test", [np.roll(panos[i], k, axis=1) for i, k in turns], [2.0 * k for _, k in turns])
+    mem = tmp_path / "route.npz"
+    assert cli("--quiet", "build-memory", tmp_path / "route", "-o", mem, "--representation", "raw",
+               "--size", "180x90").exit_code == 0
+    out = tmp_path / "rot.csv"
+    r = cli("--quiet", "score", mem, tmp_path / "test", "-o", out, "--rotations")
+    assert r.exit_code == 0, r.stderr
+    s = pd.read_csv(out, keep_default_na=False)
+    assert s["nearest_stored"].tolist() == [i for i, _ in turns]
+    assert s["best_shift_px"].tolist() == [(-k) % 180 for _, k in turns]
+    np.testing.assert_allclose(s["best_heading_offset_deg"], [2.0 * k for _, k in turns])
+    np.testing.assert_allclose(s["familiarity"], 0.0, atol=1e-9)  # exact copies after the roll
+
+
+def test_score_rotations_on_real_bob_databases_equals_roll_loop(tmp_path, shared, cli):
+    route, grid = tmp_path / "route", tmp_path / "grid"
+    for src, dst in (("example_route", route), ("example_grid", grid)):
+        assert cli("--quiet", "datasets", "import-bob", shared(f"bob-example-databases/{src}"), "-o", dst).exit_code == 0
+    mem = tmp_path / "route.npz"
+    assert cli("--quiet", "build-memory", route, "-o", mem, "--representation", "raw", "--size", "90x19").exit_code == 0
+    out = tmp_path / "rot.csv"
+    r = cli("--quiet", "score", mem, grid, "-o", out, "--rotations")
+    assert r.exit_code == 0, r.stderr
+    s = pd.read_csv(out, keep_default_na=False)
+    rf = pd.read_csv(route / "frames.csv", keep_default_na=False)["file"]
+    V = _gray_vectors(route, rf, size=(90, 19)).reshape(-1, 19, 90)
+    gf = pd.read_csv(grid / "frames.csv", keep_default_na=False)["file"]
+    Q = _gray_vectors(grid, gf, size=(90, 19)).reshape(-1, 19, 90)
+    for a, q in enumerate(Q):
+        D = np.array([[((np.roll(q, k, axis=1) - v) ** 2).sum() for k in range(90)] for v in V])
+        i, k = np.unravel_index(np.argmin(D), D.shape)
+        assert (s["nearest_stored"][a], s["best_shift_px"][a]) == (i, k)
+        assert s["familiarity"][a] == pytest.approx(-D[i, k], rel=1e-6)
+        assert s["best_heading_offset_deg"][a] == pytest.approx(((-k * 4.0) + 180) % 360 - 180)
+
+
+# -- bad input: one Error line, nothing left behind ----------------------------------------------
+def _only(tmp_path, *names):
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
+
+
+def test_build_memory_empty_selection(arena, tmp_path, cli):
+    r = cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "raw", "--sequence", "nowhere")
+    assert_user_error(r, "no sequence 'nowhere'", "lebombo_1k")
+    _only(tmp_path)
+
+
+def test_build_memory_textons_without_dictionary(arena, tmp_path, cli):
+    r = cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "textons")
+    assert_user_error(r, "--textons")
+    _only(tmp_path)
+
+
+def test_build_memory_infomax_divergence_names_learning_rate(arena, tmp_path, cli):
+    r = cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "raw", "--size", "16x12",
+            "--kind", "infomax", "--learning-rate", "100", "--epochs", "5", "--novelty", "20")
+    assert_user_error(r, "diverged", "--learning-rate (now 100)")
+    _only(tmp_path)
+
+
+def test_build_memory_bad_crop_and_existing_output(arena, tmp_path, cli):
+    assert_user_error(cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "raw",
+                          "--crop", "0.7,0.2"), "crop")
+    _only(tmp_path)
+    (tmp_path / "m.npz").write_bytes(b"keep")
+    assert_user_error(cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "raw"), "already exists")
+    assert (tmp_path / "m.npz").read_bytes() == b"keep"
+
+
+def test_score_corrupt_and_foreign_memory(arena, tmp_path, cli):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"\x00" * 64)
+    assert_user_error(cli("score", bad, arena, "-o", tmp_path / "s.csv"), "bad.npz", "not a readable famcli memory")
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, weights=np.ones(3))
+    assert_user_error(cli("score", foreign, arena, "-o", tmp_path / "s.csv"), "foreign.npz is not a famcli memory")
+    _only(tmp_path, "bad.npz", "foreign.npz")
+
+
+def test_score_memory_of_other_size(arena, tmp_path, cli):
+    mem = tmp_path / "m.npz"
+    save_memory(PerfectMemory(representation={"name": "raw", "size": [16, 12]}).fit(np.zeros((3, 100))), mem)
+    r = cli("score", mem, arena, "-o", tmp_path / "s.csv")
+    assert_user_error(r, "length 100", "length 192")
+    _only(tmp_path, "m.npz")
+
+
+def test_score_memory_of_other_dictionary(arena, tmp_path, cli):
+    from famcli.features.textons import TextonDictionary
+
+    imgs = [read_image(p) for p in sorted((arena / "frames").iterdir())[:6]]
+    d1 = TextonDictionary(n_textons=4, patches_per_image=200, n_init=1, random_state=0).fit(imgs)
+    d2 = TextonDictionary(n_textons=4, patches_per_image=200, n_init=1, random_state=1).fit(imgs)
+    d1.save(tmp_path / "d1.npz")
+    d2.save(tmp_path / "d2.npz")
+    mem = tmp_path / "m.npz"
+    r = cli("--quiet", "build-memory", arena, "-o", mem, "--representation", "textons", "--textons", tmp_path / "d1.npz",
+            "--patches-per-image", "300")
+    assert r.exit_code == 0, r.stderr
+    made = {p.name for p in tmp_path.iterdir()}
+    assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv"), "--textons")
+    assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv", "--textons", tmp_path / "d2.npz"),
+                      "not the one", "--textons")
+    assert {p.name for p in tmp_path.iterdir()} == made
+    # The right dictionary scores; its histograms sum to 1, so every SSD is at most 2.
+    assert cli("--quiet", "score", mem, arena, "-o", tmp_path / "s.csv", "--textons", tmp_path / "d1.npz").exit_code == 0
+    s = pd.read_csv(tmp_path / "s.csv")
+    assert (s["familiarity"] <= 0).all() and (s["familiarity"] >= -2).all()
+
+
+def test_score_rotations_refuses_infomax_and_cropped(arena, tmp_path, cli):
+    mem = tmp_path / "m.npz"
+    assert cli("--quiet", "build-memory", arena, "-o", mem, "--representation", "raw", "--crop", "centre-third").exit_code == 0
+    assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv", "--rotations"), "whole panoramas")
+    mem2 = tmp_path / "i.npz"
+    assert cli("--quiet", "build-memory", arena, "-o", mem2, "--representation", "hsv", "--kind", "infomax",
+               "--epochs", "2", "--novelty", "5").exit_code == 0
+    assert_user_error(cli("score", mem2, arena, "-o", tmp_path / "s.csv", "--rotations"), "perfect memory")
+    _only(tmp_path, "m.npz", "i.npz")
