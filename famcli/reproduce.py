@@ -290,16 +290,14 @@ def verify_results(out: Path) -> list[str]:
         img = cv2.imread(str(out / rel))
         if img is None:
             problems.append(f"figure {rel} is not a readable PNG")
-        elif img.std() < 1.0 or len(np.unique(img.reshape(-1, 3), axis=0)) < 8:
+        elif img.std() < 1.0 or _n_colours(img) < 8:
             problems.append(f"figure {rel} is blank")
     return problems
 
 
-def _glob_one(folder: Path, pattern: str) -> Path:
-    found = sorted(folder.glob(pattern))
-    if not found:
-        raise SystemExit(f"Error: nothing matches {folder}/{pattern}")
-    return found[0]
+def _n_colours(img: np.ndarray) -> int:
+    packed = (img[..., 0].astype(np.uint32) << 16) | (img[..., 1].astype(np.uint32) << 8) | img[..., 2]
+    return int(np.unique(packed).size)
 
 
 def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = True) -> Path:

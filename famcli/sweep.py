@@ -119,7 +119,7 @@ def _run_dask(points: list[SweepPoint], runs_dir: Path, scheduler: str) -> list[
     except ImportError:
         raise InputError("--scheduler needs dask.distributed: pip install 'famcli[dask]'") from None
     try:
-        client = Client(scheduler, timeout="10s")
+        client = Client(scheduler, timeout=os.environ.get("FAMCLI_DASK_TIMEOUT", "10s"))  # connection retries until then
     except (OSError, TimeoutError) as exc:
         raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     try:

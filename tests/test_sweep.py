@@ -67,7 +67,8 @@ def test_sweep_local_equals_single_runs_and_dask(cli, small_rotation, tmp_path):
     assert _table(remote / "table.csv") == rows
 
 
-def test_sweep_bad_input(cli, small_rotation, tmp_path):
+def test_sweep_bad_input(cli, small_rotation, tmp_path, monkeypatch):
+    monkeypatch.setenv("FAMCLI_DASK_TIMEOUT", "2s")
     out = tmp_path / "bad"
     r = cli("sweep", "-o", out, "--param", "raw-size", "--", "analyze", "rotation", str(small_rotation))
     assert_user_error(r, "NAME=V1,V2")
