@@ -1,0 +1,73 @@
+"""Vertical-edge histograms (thesis §5-2-2): Sobel x-derivative, summed over each column.
+
+The image is converted to greyscale (``cv2.COLOR_RGB2GRAY``), resized with
+INTER_AREA to ``size`` = (w, h), and differentiated horizontally with the 3×3
+Sobel kernel (``cv2.Sobel(dx=1, dy=0, ksize=3)``, OpenCV's default reflected
+border ``BORDER_REFLECT_101``)::
+
+    Gx = [-1 0 1; -2 0 2; -1 0 1] ⋆ gray
+
+Vertical edges give large |Gx|. The representation is the column profile
+
+    e[c] = Σ_r |Gx[r, c]|,   c < w
+
+normalised to sum to 1 (a histogram of where the vertical edges are across the
+view, independent of the overall contrast). An image without any vertical edge
+gives all zeros. With the reflected border the first and last columns see a
+mirrored neighbourhood, so their Gx is 0.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import cv2
+import numpy as np
+
+from famcli.features.base import Representation, register
+from famcli.features.raw import _check_size, gray_batch, resize_batch
+
+__all__ = ["VerticalEdges"]
+
+
+@register
+class VerticalEdges(Representation):
+    """Column profile of absolute Sobel x-derivatives, normalised to sum 1.
+
+    Parameters
+    ----------
+    size : (int, int) or None
+        (width, height) the greyscale image is resized to first (INTER_AREA);
+        None keeps the frame size. The vector has ``width`` values.
+    """
+
+    name = "edges"
+
+    def __init__(self, size: tuple[int, int] | None = (64, 36)):
+        self.size = _check_size(size)
+
+    def encode(self, images) -> np.ndarray:
+        small = resize_batch(gray_batch(images), self.size)
+        n, _, w = small.shape
+        out = np.empty((n, w), dtype=np.float32)
+        for i, img in enumerate(small):  # one OpenCV call per image
+            gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3)
+            np.abs(gx, out=gx)
+            out[i] = gx.sum(axis=0, dtype=np.float64)
+        total = out.sum(axis=1, keepdims=True)
+        np.divide(out, total, out=out, where=total > 0)
+        out[total[:, 0] <= 0] = 0.0
+        return out
+
+    def get_params(self) -> dict[str, Any]:
+        return {"name": self.name, "size": None if self.size is None else list(self.size), "normalise": "sum"}
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any], dictionary=None) -> "VerticalEdges":
+        return cls(size=params.get("size"))
+
+    def describe(self) -> str:
+        return "edges" if self.size is None else f"edges {self.size[0]}x{self.size[1]}"
+
+    def __repr__(self) -> str:
+        return f"VerticalEdges(size={self.size})"

@@ -1,0 +1,108 @@
+"""HSV colour histograms (thesis §6-2-3): hue and value histograms of the saturated pixels.
+
+Each RGB uint8 pixel is converted with ``cv2.COLOR_RGB2HSV_FULL``, which gives
+8-bit channels on the whole circle:
+
+    V = max(R, G, B)                         (0..255)
+    S = round(255 · (V − min(R, G, B)) / V)  (0..255; 0 where V = 0)
+    H = round(256 · h / 360) mod 256         (0..255, h the hue angle in degrees)
+
+A pixel is *selected* when its saturation on a 0–1 scale is at least
+``min_saturation`` (thesis: 0.2), i.e. ``S ≥ ceil(255 · min_saturation)``
+(S ≥ 51 for 0.2). With ``bins`` = B (thesis: 25) equal bins over each 8-bit
+channel, a selected pixel falls into
+
+    hue bin   floor(H · B / 256)     (bin k spans hue angles ≈ [k, k + 1) · 360°/B)
+    value bin floor(V · B / 256)
+
+The vector is the hue histogram followed by the value histogram (2B values),
+each divided by the number of selected pixels n_sel, so that each half sums to 1
+and the whole vector sums to 2 — the same rule as the thesis's texton
+histograms ("each cluster is divided by the total number of patches"). An image
+with no selected pixel (greyscale, or nothing saturated) gives all zeros.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import cv2
+import numpy as np
+
+from famcli.errors import InputError
+from famcli.features.base import Representation, as_batch, register
+
+__all__ = ["HsvHistogram", "saturation_threshold_u8"]
+
+
+def saturation_threshold_u8(min_saturation: float) -> int:
+    """The smallest 8-bit OpenCV saturation S with S / 255 ≥ ``min_saturation``."""
+    # The tiny slack keeps 0.2 · 255 = 51 (exact in decimal, 51.000000000000007 in binary) at 51.
+    return int(math.ceil(255.0 * float(min_saturation) - 1e-9))
+
+
+@register
+class HsvHistogram(Representation):
+    """Hue and value histograms of the pixels with saturation ≥ ``min_saturation``.
+
+    Parameters
+    ----------
+    bins : int
+        Bins per channel (thesis: 25); the vector has ``2 * bins`` values.
+    min_saturation : float
+        Saturation threshold on a 0–1 scale (thesis: 0.2).
+
+    ``encode`` needs RGB images (n, h, w, 3) uint8 and returns (n, 2·bins)
+    float32: hue half then value half, each normalised by the number of
+    selected pixels (each half sums to 1; zeros when no pixel is selected).
+    """
+
+    name = "hsv"
+
+    def __init__(self, bins: int = 25, min_saturation: float = 0.2):
+        bins = int(bins)
+        if not 1 <= bins <= 256:
+            raise ValueError(f"bins must be in 1..256, got {bins}")
+        if not 0.0 <= float(min_saturation) <= 1.0:
+            raise ValueError(f"min_saturation is on a 0-1 scale, got {min_saturation}")
+        self.bins = bins
+        self.min_saturation = float(min_saturation)
+
+    def encode(self, images) -> np.ndarray:
+        arr = as_batch(images)
+        if arr.ndim != 4 or arr.shape[-1] != 3:
+            raise InputError(f"the hsv representation needs colour (RGB) images, got an array of shape {arr.shape}")
+        if arr.dtype != np.uint8:
+            raise ValueError(f"images must be uint8, got {arr.dtype}")
+        b = self.bins
+        s_min = saturation_threshold_u8(self.min_saturation)
+        out = np.zeros((len(arr), 2 * b), dtype=np.float32)
+        ranges = [0, 256]
+        for i, img in enumerate(arr):  # one set of OpenCV calls per image, vectorised inside
+            hsv = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2HSV_FULL)
+            # S >= s_min  <=>  S > s_min - 1 (one channel: faster than inRange on three)
+            mask = cv2.threshold(cv2.extractChannel(hsv, 1), s_min - 1, 255, cv2.THRESH_BINARY)[1]
+            n_sel = cv2.countNonZero(mask)
+            if n_sel == 0:
+                continue
+            # One joint (hue, value) histogram; its margins are the two histograms. calcHist's
+            # uniform bins over [0, 256) are exactly floor(x · b / 256).
+            joint = cv2.calcHist([hsv], [0, 2], mask, [b, b], ranges * 2)
+            out[i, :b] = joint.sum(axis=1)
+            out[i, b:] = joint.sum(axis=0)
+            out[i] /= np.float32(n_sel)
+        return out
+
+    def get_params(self) -> dict[str, Any]:
+        return {"name": self.name, "bins": self.bins, "min_saturation": self.min_saturation}
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any], dictionary=None) -> "HsvHistogram":
+        return cls(bins=params.get("bins", 25), min_saturation=params.get("min_saturation", 0.2))
+
+    def describe(self) -> str:
+        return f"hsv {self.bins}+{self.bins} bins, S>={self.min_saturation:g}"
+
+    def __repr__(self) -> str:
+        return f"HsvHistogram(bins={self.bins}, min_saturation={self.min_saturation})"

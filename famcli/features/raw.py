@@ -1,0 +1,110 @@
+"""Raw pixels (thesis §6-2-1): greyscale, downscaled with INTER_AREA, scaled to [0, 1].
+
+For an image resized from (H, W) to (h, w) with ``cv2.INTER_AREA`` each output
+pixel is the area-weighted mean of the input pixels under it (for integer
+factors: the plain block mean), so the vector is
+
+    v[r·w + c] = mean(gray[block(r, c)]) / 255,   r < h, c < w   (row-major)
+
+with ``gray = cv2.cvtColor(rgb, COLOR_RGB2GRAY)`` (0.299 R + 0.587 G + 0.114 B,
+rounded to uint8). Thesis sizes: 48×32 (simulation), 64×36 (Cyberzoo rotation),
+64×48 (Cyberzoo translation), 16×12 (Infomax).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import cv2
+import numpy as np
+
+from famcli.features.base import Representation, as_batch, register
+
+__all__ = ["RawPixels", "gray_batch", "resize_batch"]
+
+
+def gray_batch(images) -> np.ndarray:
+    """A batch as greyscale uint8 (n, h, w).
+
+    (n, h, w, 3) RGB batches are converted with ``cv2.COLOR_RGB2GRAY`` in one
+    call; (n, h, w) batches are greyscale already; a 2-D array is one image.
+    """
+    arr = as_batch(images)
+    if arr.dtype != np.uint8:
+        raise ValueError(f"images must be uint8, got {arr.dtype}")
+    if arr.ndim == 3:
+        return arr
+    if arr.ndim == 4 and arr.shape[-1] == 3:
+        n, h, w, _ = arr.shape
+        if n == 0:
+            return np.empty((0, h, w), np.uint8)
+        # One cvtColor call over the whole batch: stack the images vertically.
+        flat = np.ascontiguousarray(arr).reshape(n * h, w, 3)
+        return cv2.cvtColor(flat, cv2.COLOR_RGB2GRAY).reshape(n, h, w)
+    raise ValueError(f"expected images (n, h, w) or (n, h, w, 3), got shape {arr.shape}")
+
+
+def resize_batch(gray: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
+    """Resize a greyscale batch (n, h, w) to ``size`` = (width, height) with INTER_AREA.
+
+    ``size`` None (or equal to the image size) returns the batch unchanged.
+    """
+    if size is None:
+        return gray
+    w, h = int(size[0]), int(size[1])
+    if gray.shape[1:] == (h, w):
+        return gray
+    out = np.empty((len(gray), h, w), dtype=gray.dtype)
+    for i, img in enumerate(gray):  # one OpenCV call per image, vectorised inside
+        out[i] = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+    return out
+
+
+def _check_size(size) -> tuple[int, int] | None:
+    if size is None:
+        return None
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"size must be (width, height), got {size!r}") from None
+    if w <= 0 or h <= 0:
+        raise ValueError(f"size must be positive, got {w}x{h}")
+    return w, h
+
+
+@register
+class RawPixels(Representation):
+    """Greyscale pixels resized to ``size`` = (width, height) with INTER_AREA, divided by 255.
+
+    Parameters
+    ----------
+    size : (int, int) or None
+        Output (width, height) in pixels; None keeps the frame size.
+
+    ``encode`` returns (n, width·height) float32 in [0, 1], rows of the image
+    concatenated (row-major).
+    """
+
+    name = "raw"
+
+    def __init__(self, size: tuple[int, int] | None = (64, 36)):
+        self.size = _check_size(size)
+
+    def encode(self, images) -> np.ndarray:
+        small = resize_batch(gray_batch(images), self.size)
+        out = small.reshape(len(small), -1).astype(np.float32)
+        out /= np.float32(255.0)
+        return out
+
+    def get_params(self) -> dict[str, Any]:
+        return {"name": self.name, "size": None if self.size is None else list(self.size)}
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any], dictionary=None) -> "RawPixels":
+        return cls(size=params.get("size"))
+
+    def describe(self) -> str:
+        return "raw" if self.size is None else f"raw {self.size[0]}x{self.size[1]}"
+
+    def __repr__(self) -> str:
+        return f"RawPixels(size={self.size})"

@@ -1,0 +1,771 @@
+"""Texton dictionaries and texton histograms (thesis §2 Fig. 5, §6-2-2).
+
+A *texton dictionary* is K cluster centres ("textons", thesis: K = 50) of
+p × p image patches (thesis: p = 5, greyscale), found by k-means on patches
+sampled from many images. Patches and textons are vectors on a 0–1 scale
+(pixel / 255), row-major over (dy, dx) — and the channel last for colour.
+
+A *texton histogram* assigns every patch x of an image (all
+(H − p + 1)(W − p + 1) of them, or a seeded random sample of n) to its nearest
+texton by squared Euclidean distance (the SSD),
+
+    k*(x) = argmin_k ‖x − t_k‖² = argmin_k (‖x‖² − 2 x·t_k + ‖t_k‖²),
+
+and counts them, normalised by the number of patches (thesis: "each cluster is
+divided by the total number of patches extracted"), so it sums to 1:
+
+    h_k = #{x : k*(x) = k} / #patches.
+
+For the assignment ‖x‖² is the same for every k and drops out, so the
+histogram is computed as argmax_k (x·t_k − ½‖t_k‖²): one float32 BLAS product
+of the textons (augmented with −½‖t_k‖²) with the patch matrix (augmented with
+a row of ones), in chunks of image rows that stay in cache; ties go to the
+lowest texton index, as ``argmin`` does.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import zipfile
+import zlib
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+import famcli
+from famcli.atomic import atomic_file
+from famcli.errors import InputError
+from famcli.features.base import Representation, as_batch, register
+from famcli.features.raw import gray_batch
+
+__all__ = [
+    "TextonDictionary",
+    "TextonHistogram",
+    "DICTIONARY_FORMAT",
+    "texton_mosaic",
+    "mosaic_shape_px",
+    "save_texton_mosaic",
+    "save_histogram_figure",
+]
+
+#: Value of the ``format`` field in a saved dictionary's JSON header.
+DICTIONARY_FORMAT = "famcli-texton-dictionary"
+_FORMAT_VERSION = 1
+#: Above this many patches ``fit`` uses MiniBatchKMeans (``minibatch=None``).
+_MINIBATCH_ABOVE = 100_000
+#: Patches per chunk in the full-patch histogram (working set ≈ 1 MB, in cache).
+_CHUNK_PATCHES = 8192
+
+
+def _prepare(image: np.ndarray, gray: bool) -> np.ndarray:
+    """One image as the array patches are cut from: (H, W) greyscale or (H, W, 3) RGB uint8."""
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        raise ValueError(f"images must be uint8, got {img.dtype}")
+    if gray:
+        if img.ndim == 3 and img.shape[-1] == 3:
+            return gray_batch(img[None])[0]
+        if img.ndim == 2:
+            return img
+    elif img.ndim == 3 and img.shape[-1] == 3:
+        return img
+    want = "greyscale or RGB" if gray else "RGB (this dictionary has colour textons)"
+    raise InputError(f"texton patches need {want} images, got an image of shape {img.shape}")
+
+
+def _patch_positions(n_rows: int, n_cols: int, n: int | None, rng: np.random.Generator | None) -> np.ndarray | None:
+    """Flat indices (into the (n_rows, n_cols) grid of patch corners) of n patches without replacement.
+
+    None means all patches (n is None or n ≥ the number of patches).
+    """
+    total = n_rows * n_cols
+    if n is None or n >= total:
+        return None
+    assert rng is not None
+    return np.sort(rng.choice(total, size=int(n), replace=False, shuffle=False))
+
+
+def _image_patches(img: np.ndarray, p: int, flat: np.ndarray | None) -> np.ndarray:
+    """Patches (n, p·p[·3]) uint8 at the given flat corner indices (None: all, row-major)."""
+    win = sliding_window_view(img, (p, p), axis=(0, 1))  # (Hp, Wp[, 3], p, p)
+    if img.ndim == 3:
+        win = np.moveaxis(win, 2, -1)  # (Hp, Wp, p, p, 3): channel last in each patch
+    hp, wp = win.shape[:2]
+    if flat is None:
+        return win.reshape(hp * wp, -1)
+    rows, cols = np.divmod(flat, wp)
+    if img.ndim == 2 and img.flags.c_contiguous:
+        # One gather from the flat image: corner offset + the p·p offsets of a patch (row-major).
+        w = img.shape[1]
+        offsets = (np.arange(p)[:, None] * w + np.arange(p)[None, :]).ravel()
+        return np.take(img.reshape(-1), (rows * w + cols)[:, None] + offsets[None, :])
+    return win[rows, cols].reshape(len(flat), -1)
+
+
+class TextonDictionary:
+    """K textons (p × p patches) found by k-means on patches sampled from images.
+
+    Parameters
+    ----------
+    n_textons : int
+        K, the number of clusters (thesis: 50).
+    patch_size : int
+        p, the side of the square patches in pixels (thesis: 5).
+    gray : bool
+        Greyscale patches (p·p values; thesis) or RGB patches (p·p·3 values).
+    patches_per_image : int or None
+        Patches sampled at random (without replacement, seeded) from each
+        training image; None takes every patch.
+    n_init : int
+        k-means++ restarts; the run with the lowest inertia is kept.
+    minibatch : bool or None
+        Use scikit-learn's MiniBatchKMeans; None chooses it when more than
+        100,000 patches are clustered, else KMeans (Lloyd).
+    max_patches : int or None
+        At most this many patches are kept for clustering (a uniform sample of
+        all sampled patches, drawn by bottom-k on seeded random keys while
+        images stream in, so memory stays bounded); None keeps all.
+    max_iter : int
+        k-means iterations per run.
+    random_state : int
+        Seed of the patch sampling and of k-means.
+
+    Attributes
+    ----------
+    textons_ : ndarray (K, p·p[·3]) float32
+        The textons on a 0–1 scale.
+    n_patches_, n_images_, inertia_, n_iter_, algorithm_
+        What the fit used and found.
+    """
+
+    def __init__(
+        self,
+        n_textons: int = 50,
+        patch_size: int = 5,
+        gray: bool = True,
+        patches_per_image: int | None = 2000,
+        n_init: int = 3,
+        minibatch: bool | None = None,
+        max_patches: int | None = 1_000_000,
+        max_iter: int = 300,
+        random_state: int = 0,
+    ):
+        self.n_textons = int(n_textons)
+        self.patch_size = int(patch_size)
+        self.gray = bool(gray)
+        self.patches_per_image = None if patches_per_image is None else int(patches_per_image)
+        self.n_init = int(n_init)
+        self.minibatch = minibatch
+        self.max_patches = None if max_patches is None else int(max_patches)
+        self.max_iter = int(max_iter)
+        self.random_state = int(random_state)
+        if self.n_textons < 1:
+            raise InputError(f"the number of textons must be at least 1, got {self.n_textons}")
+        if self.patch_size < 1:
+            raise InputError(f"the patch size must be at least 1 pixel, got {self.patch_size}")
+        if self.patches_per_image is not None and self.patches_per_image < 1:
+            raise InputError(f"patches per image must be at least 1, got {self.patches_per_image}")
+        if self.n_init < 1:
+            raise InputError(f"n_init must be at least 1, got {self.n_init}")
+        self.textons_: np.ndarray | None = None
+        self.n_patches_ = 0
+        self.n_images_ = 0
+        self.inertia_: float | None = None
+        self.n_iter_: int | None = None
+        self.algorithm_: str | None = None
+
+    @classmethod
+    def from_textons(cls, textons: np.ndarray, patch_size: int, gray: bool = True, **params: Any) -> "TextonDictionary":
+        """A dictionary with given textons (K, p·p[·3]) on a 0–1 scale (e.g. from another tool)."""
+        T = np.asarray(textons, dtype=np.float32)
+        T = T.reshape(len(T), -1) if T.ndim > 2 else T
+        obj = cls(n_textons=len(T), patch_size=patch_size, gray=gray, **params)
+        if T.ndim != 2 or T.shape[1] != obj.n_features:
+            raise ValueError(f"textons must be (K, {obj.n_features}) for {patch_size}x{patch_size} "
+                             f"{'greyscale' if gray else 'colour'} patches, got {np.shape(textons)}")
+        obj.textons_ = np.ascontiguousarray(T)
+        obj.algorithm_ = "given"
+        return obj
+
+    # -- parameters ----------------------------------------------------------
+    @property
+    def n_features(self) -> int:
+        """Values per patch: p·p (greyscale) or p·p·3 (colour)."""
+        return self.patch_size * self.patch_size * (1 if self.gray else 3)
+
+    @property
+    def patch_shape(self) -> tuple[int, ...]:
+        """Shape of one texton as an image: (p, p) or (p, p, 3)."""
+        p = self.patch_size
+        return (p, p) if self.gray else (p, p, 3)
+
+    def get_params(self) -> dict[str, Any]:
+        """Constructor parameters (JSON-serialisable)."""
+        return {
+            "n_textons": self.n_textons,
+            "patch_size": self.patch_size,
+            "gray": self.gray,
+            "patches_per_image": self.patches_per_image,
+            "n_init": self.n_init,
+            "minibatch": self.minibatch,
+            "max_patches": self.max_patches,
+            "max_iter": self.max_iter,
+            "random_state": self.random_state,
+        }
+
+    def _fitted(self) -> np.ndarray:
+        if self.textons_ is None:
+            raise ValueError("the texton dictionary is not fitted: call fit(images) or load(path) first")
+        return self.textons_
+
+    def checksum(self) -> str:
+        """Hex SHA-256 of the textons (float32 bytes) and the parameters that give them meaning.
+
+        Two dictionaries with equal checksums assign every patch alike.
+        """
+        t = np.ascontiguousarray(self._fitted(), dtype="<f4")
+        meaning = {"n_textons": int(t.shape[0]), "patch_size": self.patch_size, "gray": self.gray, "scale": "0-1"}
+        digest = hashlib.sha256(json.dumps(meaning, sort_keys=True).encode())
+        digest.update(t.tobytes())
+        return digest.hexdigest()
+
+    # -- fitting -------------------------------------------------------------
+    def sample_patches(self, image: np.ndarray, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
+        """``n`` random patches (default ``patches_per_image``) of one image, (n, d) float32 on 0–1."""
+        img = _prepare(image, self.gray)
+        p = self.patch_size
+        hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
+        if hp < 1 or wp < 1:
+            raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
+        flat = _patch_positions(hp, wp, self.patches_per_image if n is None else n, rng)
+        patches = _image_patches(img, p, flat).astype(np.float32)
+        patches /= np.float32(255.0)
+        return patches
+
+    def fit(self, images: Iterable[np.ndarray] | np.ndarray) -> "TextonDictionary":
+        """Sample patches from each image (streamed) and cluster them with k-means.
+
+        Parameters
+        ----------
+        images : iterable of uint8 images (h, w[, 3]) or an array (n, h, w[, 3])
+            Images may differ in size. Colour images are converted to greyscale
+            for a greyscale dictionary. Image i is sampled with the generator
+            seeded by (random_state, i), so runs repeat exactly.
+        """
+        if isinstance(images, np.ndarray):
+            images = as_batch(images)  # 2-D: one image; 3-D: greyscale batch; 4-D: colour batch
+        keep = self.max_patches
+        chunks: list[np.ndarray] = []
+        keys: list[np.ndarray] = []
+        buffered = 0
+        n_images = 0
+        key_rng = np.random.default_rng([self.random_state, 0x7E7])
+        for i, image in enumerate(images):
+            rng = np.random.default_rng([self.random_state, i])
+            patches = self.sample_patches(image, rng)
+            chunks.append(patches)
+            keys.append(key_rng.random(len(patches)))
+            buffered += len(patches)
+            n_images += 1
+            if keep is not None and buffered > 2 * keep:
+                chunks, keys = _bottom_k(chunks, keys, keep)
+                buffered = keep
+        if n_images == 0:
+            raise InputError("no images to train textons on (the selection is empty)")
+        if keep is not None and buffered > keep:
+            chunks, keys = _bottom_k(chunks, keys, keep)
+        self.fit_patches(np.concatenate(chunks))
+        self.n_images_ = n_images
+        return self
+
+    def fit_patches(self, patches: np.ndarray) -> "TextonDictionary":
+        """Cluster patches (n, d) on a 0–1 scale (uint8 patches are divided by 255)."""
+        X = self._as_patch_matrix(patches)
+        k = self.n_textons
+        if len(X) < k:
+            raise InputError(f"{len(X)} patches are too few for {k} textons (sample more patches or images)")
+        use_minibatch = self.minibatch if self.minibatch is not None else len(X) > _MINIBATCH_ABOVE
+        import warnings
+
+        from sklearn.cluster import KMeans, MiniBatchKMeans
+        from sklearn.exceptions import ConvergenceWarning
+
+        if use_minibatch:
+            km = MiniBatchKMeans(n_clusters=k, init="k-means++", n_init=self.n_init, max_iter=self.max_iter,
+                                 batch_size=4096, random_state=self.random_state)
+        else:
+            km = KMeans(n_clusters=k, init="k-means++", n_init=self.n_init, max_iter=self.max_iter,
+                        random_state=self.random_state)
+        with warnings.catch_warnings():
+            # Fewer distinct patches than K (flat images) leaves duplicate textons; that is legal.
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            km.fit(X)
+        self.textons_ = np.ascontiguousarray(km.cluster_centers_, dtype=np.float32)
+        self.n_patches_ = int(len(X))
+        self.n_images_ = 0
+        self.inertia_ = float(km.inertia_)
+        self.n_iter_ = int(km.n_iter_)
+        self.algorithm_ = "MiniBatchKMeans" if use_minibatch else "KMeans"
+        return self
+
+    def _as_patch_matrix(self, patches: np.ndarray) -> np.ndarray:
+        P = np.asarray(patches)
+        if P.ndim >= 2 and P.shape[1:] == self.patch_shape:
+            P = P.reshape(len(P), -1)
+        if P.ndim != 2 or P.shape[1] != self.n_features:
+            raise ValueError(f"patches must be (n, {self.n_features}) or (n, {', '.join(map(str, self.patch_shape))}), got {P.shape}")
+        if P.dtype == np.uint8:
+            return P.astype(np.float32) / np.float32(255.0)
+        return np.ascontiguousarray(P, dtype=np.float32)
+
+    # -- assignment ----------------------------------------------------------
+    def distances(self, patches: np.ndarray) -> np.ndarray:
+        """Squared Euclidean distances (n, K) = ‖x‖² − 2 x·t + ‖t‖² (float32, one BLAS product)."""
+        X = self._as_patch_matrix(patches)
+        T = self._fitted()
+        d = X @ (-2.0 * T).T
+        d += np.einsum("ij,ij->i", X, X)[:, None]
+        d += np.einsum("ij,ij->i", T, T)[None, :]
+        np.maximum(d, 0.0, out=d)
+        return d
+
+    def transform(self, patches: np.ndarray) -> np.ndarray:
+        """Index of the nearest texton (n,) int64 for patches (n, d) (or (n, p, p[, 3]))."""
+        X = self._as_patch_matrix(patches)
+        scores = X @ self._augmented()[:, :-1].T
+        scores += self._augmented()[:, -1]
+        return scores.argmax(axis=1).astype(np.int64)
+
+    def _augmented(self) -> np.ndarray:
+        """[t_k, −½‖t_k‖²] (K, d + 1) float32: argmax of x·t − ½‖t‖² is the nearest texton."""
+        T = self._fitted()
+        cached = getattr(self, "_aug_cache", None)
+        if cached is not None and cached[0] is T:
+            return cached[1]
+        aug = np.empty((T.shape[0], T.shape[1] + 1), dtype=np.float32)
+        aug[:, :-1] = T
+        aug[:, -1] = -0.5 * np.einsum("ij,ij->i", T.astype(np.float64), T.astype(np.float64))
+        self._aug_cache = (T, aug)
+        return aug
+
+    # -- files ---------------------------------------------------------------
+    def header(self) -> dict[str, Any]:
+        """The JSON header stored with the textons."""
+        return {
+            "format": DICTIONARY_FORMAT,
+            "format_version": _FORMAT_VERSION,
+            "famcli_version": famcli.__version__,
+            "params": self.get_params(),
+            "checksum": self.checksum(),
+            "textons_shape": list(self._fitted().shape),
+            "scale": "0-1 (pixel / 255)",
+            "layout": "row-major (dy, dx" + (")" if self.gray else ", channel RGB)"),
+            "training": {"n_patches": self.n_patches_, "n_images": self.n_images_, "inertia": self.inertia_,
+                         "n_iter": self.n_iter_, "algorithm": self.algorithm_},
+        }
+
+    def save(self, path: os.PathLike | str, overwrite: bool = False) -> Path:
+        """Write the dictionary as ``.npz`` (``textons`` float32 + ``header`` JSON), atomically."""
+        path = Path(path)
+        header = json.dumps(self.header(), sort_keys=True)
+        with atomic_file(path, overwrite=overwrite) as tmp:
+            self.write_npz(tmp, header)
+        return path
+
+    def write_npz(self, path: os.PathLike | str, header: str | None = None) -> None:
+        """Write the ``.npz`` to ``path`` as is (no atomic rename; :meth:`save` uses this)."""
+        header = header if header is not None else json.dumps(self.header(), sort_keys=True)
+        with open(path, "wb") as fh:  # a file object: np.savez must not append ".npz"
+            np.savez(fh, textons=self._fitted(), header=np.array(header))
+
+    @classmethod
+    def load(cls, path: os.PathLike | str) -> "TextonDictionary":
+        """Read a dictionary written by :meth:`save` (``allow_pickle=False``).
+
+        Raises :class:`InputError` naming the file when it is missing, not an
+        ``.npz``, or not a famcli texton dictionary, or when its checksum does
+        not match its contents.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"texton dictionary not found: {path}")
+        what = f"{path} is not a famcli texton dictionary"
+        try:
+            npz = np.load(path, allow_pickle=False)
+            if not isinstance(npz, np.lib.npyio.NpzFile):
+                raise InputError(f"{what} (a single .npy array, not an .npz with textons and a header)")
+            with npz:
+                names = sorted(npz.files)
+                if "header" not in names or "textons" not in names:
+                    raise InputError(f"{what} (it holds {', '.join(names) or 'nothing'}; expected textons and header)")
+                header_text = str(npz["header"][()])
+                textons = np.array(npz["textons"])
+        except InputError:
+            raise
+        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise InputError(f"{what} (cannot read it as .npz: {reason})") from None
+        try:
+            header = json.loads(header_text)
+        except json.JSONDecodeError:
+            raise InputError(f"{what} (its header is not JSON)") from None
+        if not isinstance(header, dict) or header.get("format") != DICTIONARY_FORMAT:
+            fmt = header.get("format") if isinstance(header, dict) else None
+            raise InputError(f"{what} (header format {fmt!r}, expected {DICTIONARY_FORMAT!r})")
+        if int(header.get("format_version", 0)) > _FORMAT_VERSION:
+            raise InputError(f"{path} was written by a newer famcli (dictionary format {header.get('format_version')})")
+        params = header.get("params") or {}
+        try:
+            obj = cls(**{k: v for k, v in params.items() if k in cls().get_params()})
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{path}: bad dictionary parameters ({exc})") from None
+        if textons.dtype != np.float32 or textons.ndim != 2 or textons.shape != (obj.n_textons, obj.n_features):
+            raise InputError(
+                f"{path}: textons of shape {textons.shape} ({textons.dtype}) do not match the header "
+                f"({obj.n_textons} textons of {obj.n_features} float32 values)"
+            )
+        obj.textons_ = np.ascontiguousarray(textons)
+        training = header.get("training") or {}
+        obj.n_patches_ = int(training.get("n_patches") or 0)
+        obj.n_images_ = int(training.get("n_images") or 0)
+        obj.inertia_ = training.get("inertia")
+        obj.n_iter_ = training.get("n_iter")
+        obj.algorithm_ = training.get("algorithm")
+        if header.get("checksum") and header["checksum"] != obj.checksum():
+            raise InputError(f"{path}: the textons do not match the checksum in its header (the file was altered)")
+        return obj
+
+    def __repr__(self) -> str:
+        state = "fitted" if self.textons_ is not None else "not fitted"
+        return (f"TextonDictionary(n_textons={self.n_textons}, patch_size={self.patch_size}, gray={self.gray}, "
+                f"{state})")
+
+
+def _bottom_k(chunks: list[np.ndarray], keys: list[np.ndarray], k: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Keep the k patches with the smallest random keys (a uniform sample without replacement)."""
+    all_keys = np.concatenate(keys)
+    if len(all_keys) <= k:
+        return chunks, keys
+    keep = np.sort(np.argpartition(all_keys, k - 1)[:k])
+    return [np.concatenate(chunks)[keep]], [all_keys[keep]]
+
+
+@register
+class TextonHistogram(Representation):
+    """Normalised histogram of nearest textons over the patches of each image.
+
+    Parameters
+    ----------
+    dictionary : TextonDictionary or path
+        A fitted dictionary, or the path of one saved by ``famcli train-textons``.
+    patches_per_image : int or None
+        None (thesis) uses all (H − p + 1)(W − p + 1) patches; n uses a random
+        sample of n patches without replacement (thesis §6-2-2 recommendation).
+    random_state : int
+        Seed of the subsample: image i of a batch uses the generator seeded by
+        (random_state, first_index + i), so repeated runs give equal vectors.
+
+    ``encode`` returns (n, K) float32 histograms that sum to 1.
+    """
+
+    name = "textons"
+
+    def __init__(self, dictionary: "TextonDictionary | os.PathLike | str | None" = None,
+                 patches_per_image: int | None = None, random_state: int = 0):
+        if dictionary is None:
+            raise InputError("the textons representation needs a texton dictionary: pass --textons DICT.npz "
+                             "(made by famcli train-textons)")
+        if isinstance(dictionary, (str, os.PathLike)):
+            dictionary = TextonDictionary.load(dictionary)
+        if not isinstance(dictionary, TextonDictionary):
+            raise TypeError(f"dictionary must be a TextonDictionary or a path, got {type(dictionary).__name__}")
+        dictionary._fitted()
+        if patches_per_image is not None and int(patches_per_image) < 1:
+            raise InputError(f"patches per image must be at least 1, got {patches_per_image}")
+        self.dictionary = dictionary
+        self.patches_per_image = None if patches_per_image is None else int(patches_per_image)
+        self.random_state = int(random_state)
+
+    @property
+    def n_textons(self) -> int:
+        return int(self.dictionary.textons_.shape[0])
+
+    def encode(self, images, first_index: int = 0) -> np.ndarray:
+        """Histograms (n, K) float32 of a batch (n, h, w[, 3]) uint8 (or a list of images).
+
+        ``first_index`` numbers the batch's first image for the subsample seeds
+        (:func:`famcli.features.encode.encode_dataset` passes the position in
+        the selection, so chunking does not change the vectors).
+        """
+        if isinstance(images, np.ndarray):
+            images = as_batch(images)
+        out = np.empty((len(images), self.n_textons), dtype=np.float32)
+        with _single_thread_blas():
+            for i, image in enumerate(images):
+                out[i] = self._histogram(image, first_index + i)
+        return out
+
+    def histogram(self, image: np.ndarray, image_index: int = 0) -> np.ndarray:
+        """The normalised texton histogram (K,) float32 of one image (``image_index`` seeds its subsample)."""
+        with _single_thread_blas():
+            return self._histogram(image, image_index)
+
+    def _histogram(self, image: np.ndarray, image_index: int) -> np.ndarray:
+        d = self.dictionary
+        img = _prepare(image, d.gray)
+        p = d.patch_size
+        hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
+        if hp < 1 or wp < 1:
+            raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
+        n = self.patches_per_image
+        if n is None or n >= hp * wp:
+            counts = _full_counts(img, p, self._scaled_augmented())
+            total = hp * wp
+        else:
+            rng = np.random.default_rng([self.random_state, int(image_index)])
+            flat = _patch_positions(hp, wp, n, rng)
+            patches = _image_patches(img, p, flat).astype(np.float32)
+            aug = self._scaled_augmented()
+            scores = patches @ aug[:, :-1].T
+            scores += aug[:, -1]
+            counts = np.bincount(scores.argmax(axis=1), minlength=aug.shape[0])
+            total = len(flat)
+        return (counts / float(total)).astype(np.float32)
+
+    def labels(self, image: np.ndarray) -> np.ndarray:
+        """Nearest-texton index of every patch (H − p + 1, W − p + 1) int64, as the full histogram counts them."""
+        d = self.dictionary
+        img = _prepare(image, d.gray)
+        p = d.patch_size
+        hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
+        if hp < 1 or wp < 1:
+            raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
+        with _single_thread_blas():
+            parts = [S.argmax(axis=0) for S in _chunk_scores(img, p, self._scaled_augmented())]
+        return np.concatenate(parts).astype(np.int64).reshape(hp, wp)
+
+    def _scaled_augmented(self) -> np.ndarray:
+        """[t_k / 255, −½‖t_k‖²]: patches stay in 0–255 and skip a scaling pass."""
+        aug = self.dictionary._augmented()
+        cached = getattr(self, "_scaled_cache", None)
+        if cached is not None and cached[0] is aug:
+            return cached[1]
+        scaled = aug.copy()
+        scaled[:, :-1] /= np.float32(255.0)
+        self._scaled_cache = (aug, scaled)
+        return scaled
+
+    def get_params(self) -> dict[str, Any]:
+        d = self.dictionary
+        return {
+            "name": self.name,
+            "dictionary_checksum": d.checksum(),
+            "n_textons": self.n_textons,
+            "patch_size": d.patch_size,
+            "gray": d.gray,
+            "patches_per_image": self.patches_per_image,
+            "random_state": self.random_state,
+        }
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any], dictionary=None) -> "TextonHistogram":
+        if dictionary is None:
+            raise InputError("vectors were encoded with texton histograms: pass the texton dictionary with "
+                             "--textons DICT.npz")
+        rep = cls(dictionary, patches_per_image=params.get("patches_per_image"),
+                  random_state=params.get("random_state", 0))
+        want = params.get("dictionary_checksum")
+        if want and want != rep.dictionary.checksum():
+            where = f" {dictionary}" if isinstance(dictionary, (str, os.PathLike)) else ""
+            raise InputError(f"the texton dictionary{where} (checksum {rep.dictionary.checksum()[:12]}…) is not the one "
+                             f"the vectors were encoded with (checksum {want[:12]}…): pass that one with --textons")
+        return rep
+
+    def describe(self) -> str:
+        n = "all" if self.patches_per_image is None else str(self.patches_per_image)
+        return f"textons K={self.n_textons} {self.dictionary.patch_size}x{self.dictionary.patch_size} ({n} patches)"
+
+    def __repr__(self) -> str:
+        return f"TextonHistogram({self.dictionary!r}, patches_per_image={self.patches_per_image})"
+
+
+_BLAS_CONTROLLER = None
+
+
+def _single_thread_blas():
+    """A context in which BLAS runs on one thread.
+
+    The histogram's products are small (K × (d + 1) by d + 1 × 8192) and many;
+    waking BLAS worker threads for each costs more than it gains, and on a
+    loaded machine it costs 10–50× (measured). Parallelism belongs one level up
+    (frames, places: ``--jobs``).
+    """
+    global _BLAS_CONTROLLER
+    try:
+        if _BLAS_CONTROLLER is None:
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS_CONTROLLER = ThreadpoolController()
+        return _BLAS_CONTROLLER.limit(limits=1, user_api="blas")
+    except Exception:  # threadpoolctl missing or unable to see BLAS: run as configured
+        import contextlib
+
+        return contextlib.nullcontext()
+
+
+def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray):
+    """Scores (K, n_chunk) = aug @ [patches; 1] for every p × p patch, in chunks of image rows.
+
+    The patch matrix is built transposed — one row per (dy, dx[, c]) offset, a
+    contiguous slice copy of the image, plus a row of ones — so each chunk's
+    scores come from one float32 product. Patches are in row-major corner order.
+    """
+    d1 = aug.shape[1]
+    f = img.astype(np.float32)
+    hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
+    rows_per_chunk = max(1, _CHUNK_PATCHES // wp)
+    buf = np.empty((d1, rows_per_chunk * wp), dtype=np.float32)
+    buf[-1] = 1.0
+    colour = img.ndim == 3
+    for r0 in range(0, hp, rows_per_chunk):
+        r1 = min(hp, r0 + rows_per_chunk)
+        n = (r1 - r0) * wp
+        if n == buf.shape[1]:
+            B = buf
+        else:  # the last, shorter chunk
+            B = np.empty((d1, n), dtype=np.float32)
+            B[-1] = 1.0
+        Bv = B[:-1].reshape(d1 - 1, r1 - r0, wp)
+        k = 0
+        for dy in range(p):
+            for dx in range(p):
+                if colour:
+                    for c in range(3):
+                        Bv[k] = f[r0 + dy : r1 + dy, dx : dx + wp, c]
+                        k += 1
+                else:
+                    Bv[k] = f[r0 + dy : r1 + dy, dx : dx + wp]
+                    k += 1
+        yield aug @ B
+
+
+def _full_counts(img: np.ndarray, p: int, aug: np.ndarray) -> np.ndarray:
+    """Texton counts (K,) over every p × p patch of one image (scores from :func:`_chunk_scores`).
+
+    Each patch's best texton is found with a column maximum and an equality
+    count per texton; patches with exact ties (rare but possible, e.g.
+    duplicate textons) are recounted with ``argmax``, which picks the lowest index.
+    """
+    K = aug.shape[0]
+    counts = np.zeros(K, dtype=np.int64)
+    for S in _chunk_scores(img, p, aug):
+        best = S.max(axis=0)
+        hits = S == best
+        # One 1-D count per texton row is several times faster than count_nonzero(axis=1).
+        c = np.array([np.count_nonzero(row) for row in hits], dtype=np.int64)
+        if int(c.sum()) != S.shape[1]:  # some patches tie between textons: give each the lowest index
+            tied = np.flatnonzero(hits.sum(axis=0, dtype=np.int32) > 1)
+            c -= hits[:, tied].sum(axis=1)
+            c += np.bincount(S[:, tied].argmax(axis=0), minlength=K)
+        counts += c
+    return counts
+
+
+# -- figures (thesis Fig. 5b, 5c) ------------------------------------------------
+#: Mosaic figure layout: textons per row, inches per texton cell, title band, dots per inch.
+MOSAIC_COLUMNS = 10
+MOSAIC_CELL_IN = 0.75
+MOSAIC_TITLE_IN = 0.5
+FIGURE_DPI = 100
+#: Example-histogram figure size in inches (width, height).
+HISTOGRAM_FIGSIZE_IN = (10.0, 3.5)
+
+
+def mosaic_shape_px(n_textons: int) -> tuple[int, int]:
+    """(width, height) in pixels of the PNG written by :func:`save_texton_mosaic` for K textons.
+
+    Columns = min(K, 10), rows = ⌈K / columns⌉; each texton cell is 0.75 in and
+    the title band 0.5 in, at 100 dpi: K = 50 gives 750 × 425 pixels.
+    """
+    cols = min(int(n_textons), MOSAIC_COLUMNS)
+    rows = -(-int(n_textons) // cols)
+    return int(round(cols * MOSAIC_CELL_IN * FIGURE_DPI)), int(round((rows * MOSAIC_CELL_IN + MOSAIC_TITLE_IN) * FIGURE_DPI))
+
+
+def texton_mosaic(dictionary: TextonDictionary, cell_px: int = 15, gap_px: int = 2) -> np.ndarray:
+    """The textons as one uint8 image (rows of up to 10), each enlarged to ``cell_px`` (nearest).
+
+    Values keep the dictionary's absolute 0–1 scale (0 black, 1 white); gaps are white.
+    """
+    T = dictionary._fitted()
+    k = T.shape[0]
+    cols = min(k, MOSAIC_COLUMNS)
+    rows = -(-k // cols)
+    p = dictionary.patch_size
+    rep = max(1, cell_px // p)
+    cell = p * rep
+    ch = 1 if dictionary.gray else 3
+    out = np.full((rows * (cell + gap_px) + gap_px, cols * (cell + gap_px) + gap_px, ch), 255, dtype=np.uint8)
+    tiles = np.clip(np.rint(T * 255.0), 0, 255).astype(np.uint8).reshape(k, p, p, ch)
+    tiles = tiles.repeat(rep, axis=1).repeat(rep, axis=2)
+    for i in range(k):  # K tiles (50), not pixels
+        r, c = divmod(i, cols)
+        y, x = gap_px + r * (cell + gap_px), gap_px + c * (cell + gap_px)
+        out[y : y + cell, x : x + cell] = tiles[i]
+    return out[..., 0] if dictionary.gray else out
+
+
+def save_texton_mosaic(dictionary: TextonDictionary, path: os.PathLike | str, title: str | None = None) -> None:
+    """Write the textons as a mosaic PNG (thesis Fig. 5b); size given by :func:`mosaic_shape_px`.
+
+    The grey levels are stretched from the darkest to the brightest texton value for display.
+    """
+    from matplotlib.figure import Figure  # no pyplot: Agg renders the PNG, no global backend change
+
+    k = dictionary._fitted().shape[0]
+    w_px, h_px = mosaic_shape_px(k)
+    fig = Figure(figsize=(w_px / FIGURE_DPI, h_px / FIGURE_DPI), dpi=FIGURE_DPI)
+    top = 1.0 - MOSAIC_TITLE_IN * FIGURE_DPI / h_px
+    ax = fig.add_axes((0.0, 0.0, 1.0, top))
+    img = texton_mosaic(dictionary)
+    # Stretch the textons' own range to black..white (they are means of patches: low contrast).
+    lo, hi = (float(dictionary.textons_.min()) * 255.0, float(dictionary.textons_.max()) * 255.0)
+    if hi - lo < 1.0:
+        lo, hi = 0.0, 255.0
+    shown = img.astype(np.float32) if dictionary.gray else np.clip((img.astype(np.float32) - lo) / (hi - lo), 0, 1)
+    ax.imshow(shown, cmap="gray" if dictionary.gray else None, vmin=lo if dictionary.gray else None,
+              vmax=hi if dictionary.gray else None, interpolation="nearest", aspect="auto")
+    ax.set_axis_off()
+    p = dictionary.patch_size
+    fig.suptitle(title or f"{k} textons of {p}x{p} pixels ({'greyscale' if dictionary.gray else 'colour'})",
+                 y=1.0 - 0.5 * (1.0 - top), va="center", fontsize=10)
+    fig.savefig(path, dpi=FIGURE_DPI, format="png")
+
+
+def save_histogram_figure(representation: TextonHistogram, image: np.ndarray, path: os.PathLike | str,
+                          title: str | None = None) -> np.ndarray:
+    """Write one image beside its texton histogram (thesis Fig. 5a, 5c); returns the histogram."""
+    from matplotlib.figure import Figure  # no pyplot: Agg renders the PNG, no global backend change
+
+    hist = representation.histogram(image)
+    d = representation.dictionary
+    shown = _prepare(image, d.gray)
+    fig = Figure(figsize=HISTOGRAM_FIGSIZE_IN, dpi=FIGURE_DPI)
+    ax_img = fig.add_axes((0.02, 0.12, 0.36, 0.76))
+    ax_img.imshow(shown, cmap="gray" if shown.ndim == 2 else None, vmin=0, vmax=255)
+    ax_img.set_axis_off()
+    ax = fig.add_axes((0.45, 0.16, 0.53, 0.72))
+    ax.bar(np.arange(1, len(hist) + 1), hist, width=0.8, color="0.3")
+    ax.set_xlim(0.3, len(hist) + 0.7)
+    ax.set_xlabel("texton")
+    ax.set_ylabel("fraction of patches")
+    p = d.patch_size
+    n = representation.patches_per_image
+    npatch = (shown.shape[0] - p + 1) * (shown.shape[1] - p + 1) if n is None else min(n, (shown.shape[0] - p + 1) * (shown.shape[1] - p + 1))
+    fig.suptitle(title or f"texton histogram ({npatch} patches of {p}x{p})", fontsize=10)
+    fig.savefig(path, dpi=FIGURE_DPI, format="png")
+    return hist

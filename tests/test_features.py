@@ -1,0 +1,366 @@
+"""Representations raw, hsv, edges, textons (histograms), the registry and dataset encoding.
+
+Every expected number below is worked out by hand from the definitions in
+docs/representations.md (and the thesis), not by running the code under test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from famcli.errors import InputError
+from famcli.features import (
+    HsvHistogram,
+    RawPixels,
+    TextonDictionary,
+    TextonHistogram,
+    VerticalEdges,
+    crop_images,
+    encode_dataset,
+    make_representation,
+    representation_from_params,
+    representation_names,
+)
+from famcli.features.encode import crop_bounds
+
+
+# -- raw -------------------------------------------------------------------------------------------
+def test_raw_inter_area_2x2_blocks_are_block_means():
+    # 4x4 -> 2x2: INTER_AREA averages each 2x2 block (means chosen to be whole numbers).
+    img = np.array(
+        [
+            [10, 20, 0, 0],
+            [30, 40, 0, 4],
+            [200, 200, 90, 110],
+            [200, 200, 100, 100],
+        ],
+        dtype=np.uint8,
+    )
+    v = RawPixels(size=(2, 2)).encode(img[None])
+    expected = np.array([[25, 1, 200, 100]], dtype=np.float64) / 255.0  # row-major blocks
+    assert v.dtype == np.float32 and v.shape == (1, 4)
+    np.testing.assert_allclose(v, expected, rtol=0, atol=1e-7)
+
+
+def test_raw_non_square_resize_and_row_major_order():
+    # 6 wide x 2 high -> 3x1: horizontal pairs averaged, the single output row is the mean of both rows.
+    img = np.array([[0, 10, 20, 30, 100, 100], [10, 20, 30, 40, 200, 200]], dtype=np.uint8)
+    v = RawPixels(size=(3, 1)).encode(img[None])[0]
+    np.testing.assert_allclose(v * 255.0, [(0 + 10 + 10 + 20) / 4, (20 + 30 + 30 + 40) / 4, 150.0], atol=1e-4)
+
+
+def test_raw_colour_to_grey_uses_rec601_weights():
+    # cv2 RGB2GRAY = 0.299 R + 0.587 G + 0.114 B, rounded: red 76.2 -> 76, green 149.7 -> 150, blue 29.1 -> 29.
+    img = np.array([[[255, 0, 0], [0, 255, 0], [0, 0, 255], [255, 255, 255]]], dtype=np.uint8)
+    v = RawPixels(size=None).encode(img[None])[0]
+    np.testing.assert_allclose(v * 255.0, [76, 150, 29, 255], atol=1e-4)
+    assert make_representation("raw", size=(64, 36)).encode(np.zeros((2, 72, 128, 3), np.uint8)).shape == (2, 64 * 36)
+
+
+# -- hsv -------------------------------------------------------------------------------------------
+def _hue_bin(hue_deg: float, bins: int = 25) -> int:
+    """The documented rule: H8 = round(256 h / 360) mod 256, bin = floor(H8 · bins / 256)."""
+    h8 = int(np.floor(256.0 * hue_deg / 360.0 + 0.5)) % 256
+    return h8 * bins // 256
+
+
+def test_hsv_histogram_of_known_colours_counts_by_hand():
+    colours = [  # (RGB, number of pixels, hue in degrees or None, value V, selected?)
+        ((255, 0, 0), 30, 0.0, 255, True),  # red
+        ((0, 255, 0), 20, 120.0, 255, True),  # green
+        ((0, 0, 100), 10, 240.0, 100, True),  # dark blue
+        ((255, 204, 204), 5, 0.0, 255, True),  # saturation exactly 51/255 = 0.2: kept
+        ((255, 0, 43), 5, 360.0 - 60.0 * 43 / 255, 255, True),  # hue 349.9 deg: last hue bin
+        ((250, 201, 201), 10, None, 250, False),  # saturation 49/250 = 0.196: dropped
+        ((128, 128, 128), 15, None, 128, False),  # grey
+        ((0, 0, 0), 5, None, 0, False),  # black
+    ]
+    pixels = [np.tile(np.array(rgb, np.uint8), (n, 1)) for rgb, n, *_ in colours]
+    img = np.concatenate(pixels).reshape(10, 10, 3)
+    assert _hue_bin(0.0) == 0 and _hue_bin(120.0) == 8 and _hue_bin(240.0) == 16 and _hue_bin(349.88) == 24
+    expected = np.zeros(50)
+    n_sel = 0
+    for rgb, n, hue, value, keep in colours:
+        if keep:
+            expected[_hue_bin(hue)] += n
+            expected[25 + value * 25 // 256] += n
+            n_sel += n
+    expected /= n_sel  # each half by the 70 selected pixels
+    assert n_sel == 70
+    v = HsvHistogram().encode(img[None])[0]
+    assert v.shape == (50,) and v.dtype == np.float32
+    np.testing.assert_allclose(v, expected, atol=1e-7)
+    # hue: red 35, green 20, blue 10, pink-red 5 in bin 24; value: 255 -> bin 24 (60), 100 -> bin 9 (10)
+    np.testing.assert_allclose(v[[0, 8, 16, 24]] * 70, [35, 20, 10, 5], atol=1e-5)
+    np.testing.assert_allclose(v[[25 + 9, 25 + 24]] * 70, [10, 60], atol=1e-5)
+    np.testing.assert_allclose([v[:25].sum(), v[25:].sum()], [1.0, 1.0], atol=1e-6)
+
+
+def test_hsv_unsaturated_image_gives_zeros_and_batch_matches_single():
+    grey = np.full((8, 8, 3), 128, np.uint8)
+    assert not HsvHistogram().encode(grey[None]).any()
+    rng = np.random.default_rng(3)
+    batch = rng.integers(0, 256, (3, 16, 20, 3), dtype=np.uint8)
+    rep = HsvHistogram(bins=10, min_saturation=0.5)
+    enc = rep.encode(batch)
+    assert enc.shape == (3, 20)
+    for i in range(3):
+        np.testing.assert_array_equal(enc[i], rep.encode_one(batch[i]))
+    # Independent float reference for the selection rule (S = (V - min) / V >= 0.5, rounded as OpenCV does).
+    img = batch[0].astype(np.int64)
+    vmax, vmin = img.max(-1), img.min(-1)
+    s8 = np.where(vmax > 0, np.floor(255.0 * (vmax - vmin) / np.maximum(vmax, 1) + 0.5), 0)
+    sel = s8 >= 128  # ceil(0.5 * 255) = 128
+    ref_value = np.bincount((vmax[sel] * 10) // 256, minlength=10) / sel.sum()
+    np.testing.assert_allclose(enc[0, 10:], ref_value, atol=1e-6)
+
+
+def test_hsv_needs_colour():
+    with pytest.raises(InputError, match="colour"):
+        HsvHistogram().encode(np.zeros((2, 8, 8), np.uint8))
+
+
+# -- edges -----------------------------------------------------------------------------------------
+def test_edges_vertical_step_is_split_between_the_two_step_columns():
+    # Columns 0..11 black, 12..29 at 200. Sobel x = [-1 0 1; -2 0 2; -1 0 1]: columns 11 and 12 see a
+    # left-right difference of 200 weighted 1+2+1 in every row (reflected border rows repeat the row),
+    # i.e. 800 per row; all other columns 0. Normalised to sum 1: 0.5 and 0.5.
+    img = np.zeros((20, 30), np.uint8)
+    img[:, 12:] = 200
+    v = VerticalEdges(size=None).encode(img[None])[0]
+    expected = np.zeros(30)
+    expected[[11, 12]] = 0.5
+    np.testing.assert_allclose(v, expected, atol=1e-7)
+    # Downscaled 2x with INTER_AREA the step sits between columns 5 and 6 (block means stay 0 / 200).
+    v2 = VerticalEdges(size=(15, 10)).encode(np.stack([img, img]))
+    expected2 = np.zeros(15)
+    expected2[[5, 6]] = 0.5
+    np.testing.assert_allclose(v2, [expected2, expected2], atol=1e-7)
+
+
+def test_edges_horizontal_edge_and_flat_image_give_zeros():
+    img = np.zeros((2, 12, 16), np.uint8)
+    img[0, 6:, :] = 255  # a horizontal edge: no x-derivative anywhere
+    v = VerticalEdges(size=None).encode(img)
+    assert v.shape == (2, 16) and not v.any()
+
+
+def test_edges_ramp_profile():
+    # A linear ramp of slope 10 per column: Sobel x = (10·2)·4 = 80 in interior columns; the border
+    # columns reflect (column -1 = column 1), so their derivative is 0.
+    img = np.tile((np.arange(8) * 10).astype(np.uint8), (5, 1))
+    v = VerticalEdges(size=None).encode(img[None])[0]
+    expected = np.array([0, 80, 80, 80, 80, 80, 80, 0], float)
+    np.testing.assert_allclose(v, expected / expected.sum(), atol=1e-7)
+
+
+# -- texton histograms -----------------------------------------------------------------------------
+def _three_textons() -> TextonDictionary:
+    black = np.zeros(4)
+    white = np.ones(4)
+    edge = np.array([0, 1, 0, 1.0])  # 2x2 row-major: left column black, right column white
+    return TextonDictionary.from_textons(np.stack([black, white, edge]), patch_size=2)
+
+
+def test_texton_histogram_of_a_step_image_counts_by_hand():
+    # 3x6 image, columns 0-2 black, 3-5 white; 2x2 patches at 2 rows x 5 columns = 10 patches:
+    # corner columns 0, 1 -> black (texton 0), 2 -> edge (texton 2), 3, 4 -> white (texton 1).
+    img = np.zeros((3, 6), np.uint8)
+    img[:, 3:] = 255
+    rep = TextonHistogram(_three_textons())
+    h = rep.encode(img[None])[0]
+    np.testing.assert_allclose(h, [4 / 10, 4 / 10, 2 / 10], atol=1e-7)
+    np.testing.assert_array_equal(rep.labels(img), [[0, 0, 2, 1, 1], [0, 0, 2, 1, 1]])
+
+
+def test_patches_equal_to_textons_are_assigned_to_themselves():
+    rng = np.random.default_rng(0)
+    d = TextonDictionary.from_textons(rng.random((50, 25)), patch_size=5)
+    np.testing.assert_array_equal(d.transform(d.textons_), np.arange(50))
+    np.testing.assert_array_equal(d.transform(d.textons_.reshape(50, 5, 5)[::-1]), np.arange(50)[::-1])
+    # distances = the SSD written out
+    P = rng.random((7, 25)).astype(np.float32)
+    ref = ((P[:, None, :].astype(np.float64) - d.textons_[None].astype(np.float64)) ** 2).sum(-1)
+    np.testing.assert_allclose(d.distances(P), ref, atol=1e-5)
+
+
+def test_image_tiled_from_textons_histogram_is_the_tile_counts():
+    # Textons: 3 distinct 2x2 patterns. An image made of non-overlapping tiles has its tile patches at
+    # even corners; take every patch, count by brute force in float64 (the reference).
+    rng = np.random.default_rng(1)
+    d = TextonDictionary.from_textons(rng.random((6, 9)), patch_size=3)
+    img = rng.integers(0, 256, (40, 50), dtype=np.uint8)
+    h = TextonHistogram(d).encode(img[None])[0]
+    win = np.lib.stride_tricks.sliding_window_view(img, (3, 3)).reshape(-1, 9) / 255.0
+    dist = ((win[:, None, :] - d.textons_[None].astype(np.float64)) ** 2).sum(-1)
+    ref = np.bincount(dist.argmin(1), minlength=6) / len(win)
+    np.testing.assert_allclose(h, ref, atol=1e-7)
+    assert len(win) == 38 * 48
+
+
+def test_duplicate_textons_tie_to_the_lowest_index():
+    t = np.array([[0.2] * 4, [0.2] * 4, [0.9] * 4])
+    d = TextonDictionary.from_textons(t, patch_size=2)
+    img = np.full((4, 4), 51, np.uint8)  # 51 / 255 = 0.2 exactly at every patch
+    np.testing.assert_allclose(TextonHistogram(d).encode(img[None])[0], [1.0, 0.0, 0.0])
+
+
+def test_texton_histograms_sum_to_one_full_and_subsampled():
+    rng = np.random.default_rng(2)
+    d = TextonDictionary.from_textons(rng.random((50, 25)), patch_size=5)
+    imgs = rng.integers(0, 256, (3, 30, 41, 3), dtype=np.uint8)
+    full = TextonHistogram(d).encode(imgs)
+    sub = TextonHistogram(d, patches_per_image=100).encode(imgs)
+    np.testing.assert_allclose(full.sum(1), 1.0, atol=1e-5)
+    np.testing.assert_allclose(sub.sum(1), 1.0, atol=1e-5)
+    # a histogram of 100 patches has multiples of 1/100; of all 26*37 patches multiples of 1/962
+    np.testing.assert_allclose(sub * 100, np.rint(sub * 100), atol=1e-4)
+    np.testing.assert_allclose(full * 962, np.rint(full * 962), atol=1e-3)
+
+
+def test_subsampling_is_deterministic_per_seed_and_image_index():
+    rng = np.random.default_rng(4)
+    d = TextonDictionary.from_textons(rng.random((20, 25)), patch_size=5)
+    img = rng.integers(0, 256, (60, 80), dtype=np.uint8)
+    batch = np.stack([img, img, img])
+    a = TextonHistogram(d, patches_per_image=200, random_state=7).encode(batch)
+    b = TextonHistogram(d, patches_per_image=200, random_state=7).encode(batch)
+    np.testing.assert_array_equal(a, b)
+    # Image i of a batch is sampled with seed (random_state, i): equal images get different samples …
+    assert not np.array_equal(a[0], a[1])
+    # … and the same image at the same index (or the same first_index) gets the same one.
+    one = TextonHistogram(d, patches_per_image=200, random_state=7)
+    np.testing.assert_array_equal(one.encode(img[None], first_index=2)[0], a[2])
+    c = TextonHistogram(d, patches_per_image=200, random_state=8).encode(batch)
+    assert not np.array_equal(a, c)
+    # The sample is a random choice of 200 distinct patches: reproduce it independently.
+    g = np.random.default_rng([7, 0])
+    flat = np.sort(g.choice(56 * 76, size=200, replace=False, shuffle=False))
+    assert len(np.unique(flat)) == 200
+    win = np.lib.stride_tricks.sliding_window_view(img, (5, 5)).reshape(-1, 25)[flat] / 255.0
+    dist = ((win[:, None, :] - d.textons_[None].astype(np.float64)) ** 2).sum(-1)
+    np.testing.assert_allclose(a[0], np.bincount(dist.argmin(1), minlength=20) / 200, atol=1e-7)
+    # n at least the number of patches means every patch
+    np.testing.assert_array_equal(TextonHistogram(d, patches_per_image=10**6).encode(img[None]),
+                                  TextonHistogram(d).encode(img[None]))
+
+
+def test_colour_textons_use_rgb_patches_channel_last():
+    # 1x1 colour textons: red, green, blue; the histogram is the fraction of each pure colour.
+    d = TextonDictionary.from_textons(np.eye(3), patch_size=1, gray=False)
+    img = np.zeros((2, 5, 3), np.uint8)
+    img[:, :2, 0] = 255
+    img[:, 2:, 2] = 255
+    np.testing.assert_allclose(TextonHistogram(d).encode(img[None])[0], [0.4, 0.0, 0.6], atol=1e-7)
+    with pytest.raises(InputError, match="RGB"):
+        TextonHistogram(d).encode(np.zeros((1, 5, 5), np.uint8))
+
+
+# -- registry and rebuilding ------------------------------------------------------------------------
+def test_registry_names_and_textons_without_dictionary_names_the_option():
+    assert set(representation_names()) >= {"raw", "textons", "hsv", "edges"}
+    with pytest.raises(InputError, match="--textons"):
+        make_representation("textons")
+    with pytest.raises(InputError, match="known: "):
+        make_representation("sift")
+
+
+def test_representation_from_params_round_trip(tmp_path):
+    rng = np.random.default_rng(5)
+    d = TextonDictionary.from_textons(rng.random((8, 25)), patch_size=5)
+    path = d.save(tmp_path / "d.npz")
+    imgs = rng.integers(0, 256, (2, 24, 32, 3), dtype=np.uint8)
+    reps = [
+        make_representation("raw", size=(16, 12)),
+        make_representation("hsv", bins=10),
+        make_representation("edges", size=(20, 10)),
+        make_representation("textons", dictionary=d, patches_per_image=50, random_state=3),
+    ]
+    for rep in reps:
+        params = rep.get_params()
+        again = representation_from_params(params, dictionary=path if rep.name == "textons" else None)
+        assert again.get_params() == params
+        np.testing.assert_array_equal(again.encode(imgs), rep.encode(imgs))
+    tparams = reps[-1].get_params()
+    assert tparams["dictionary_checksum"] == d.checksum() and tparams["n_textons"] == 8
+    with pytest.raises(InputError, match="--textons"):
+        representation_from_params(tparams)
+    other = TextonDictionary.from_textons(rng.random((8, 25)), patch_size=5)
+    with pytest.raises(InputError, match="not the one"):
+        representation_from_params(tparams, dictionary=other)
+
+
+# -- crops and dataset encoding ----------------------------------------------------------------------
+def test_crop_centre_third_and_fractions():
+    img = np.tile(np.arange(64, dtype=np.uint8), (3, 1))
+    out = crop_images(img[None], "centre-third")[0]
+    # 64 / 3 = 21.33 -> column 21, 128 / 3 = 42.67 -> 43: columns 21..42, 21 left out on each side
+    np.testing.assert_array_equal(out[0], np.arange(21, 43))
+    assert crop_bounds(90, "centre-third") == (30, 60)
+    assert crop_bounds(8, (0.25, 0.75)) == (2, 6)
+    assert crop_bounds(8, "0.5,1") == (4, 8)
+    assert crop_images(img[None], None).shape == (1, 3, 64)
+    for bad in ["left-half", (0.6, 0.4), (0.0, 1.5), "0.1"]:
+        with pytest.raises(InputError, match="crop"):
+            crop_images(img[None], bad)
+
+
+@pytest.fixture
+def small_dataset(tmp_path):
+    from famcli.dataset import DatasetWriter
+
+    rng = np.random.default_rng(6)
+    images = rng.integers(0, 256, (7, 18, 24, 3), dtype=np.uint8)
+    with DatasetWriter(tmp_path / "ds", name="ds") as w:
+        for i, img in enumerate(images):
+            w.add(img, sequence="s", t=0.1 * i, heading_deg=10.0 * i)
+    return tmp_path / "ds", images
+
+
+def test_encode_dataset_streams_chunks_equal_to_one_batch(small_dataset):
+    path, images = small_dataset
+    raw = RawPixels(size=(12, 9))
+    ref = raw.encode(images)
+    for chunk in (1, 3, 256):
+        np.testing.assert_array_equal(encode_dataset(path, raw, chunk_size=chunk), ref)
+    sel = [5, 0, 2]
+    np.testing.assert_array_equal(encode_dataset(path, raw, indices=sel, chunk_size=2), ref[sel])
+    cropped = encode_dataset(path, RawPixels(size=None), crop="centre-third", chunk_size=4)
+    np.testing.assert_array_equal(cropped, RawPixels(size=None).encode(images[:, :, 8:16]))
+    # subsampled textons: the seeds follow the position in the selection, not the chunk
+    d = TextonDictionary.from_textons(np.random.default_rng(0).random((10, 25)), patch_size=5)
+    tex = TextonHistogram(d, patches_per_image=30)
+    np.testing.assert_array_equal(encode_dataset(path, tex, chunk_size=2), tex.encode(images))
+
+
+def test_encode_dataset_empty_selection_is_a_user_error(small_dataset):
+    path, _ = small_dataset
+    with pytest.raises(InputError, match="no frames selected"):
+        encode_dataset(path, RawPixels(), indices=[])
+    with pytest.raises(InputError, match="0..6"):
+        encode_dataset(path, RawPixels(), indices=[7])
+
+
+def test_encode_dataset_holds_one_chunk_of_images_at_a_time():
+    # A stand-in dataset that records how many images each chunk brings and how many are alive.
+    class Streamed:
+        root = "streamed"
+
+        def __init__(self, n):
+            self.n, self.chunks = n, []
+
+        def __len__(self):
+            return self.n
+
+        def iter_images(self, positions, chunk_size=256, gray=False):
+            for s in range(0, len(positions), chunk_size):
+                pos = positions[s : s + chunk_size]
+                self.chunks.append(len(pos))
+                # frame i is filled with the value i % 256, so the encoded means identify the frames
+                yield pos, np.repeat((np.asarray(pos) % 256).astype(np.uint8)[:, None, None], 8, 1).repeat(8, 2)
+
+    ds = Streamed(1000)
+    X = encode_dataset(ds, RawPixels(size=(2, 2)), chunk_size=64)
+    assert ds.chunks == [64] * 15 + [40]
+    np.testing.assert_allclose(X[:, 0] * 255.0, np.arange(1000) % 256, atol=1e-4)

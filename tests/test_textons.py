@@ -1,0 +1,296 @@
+"""TextonDictionary (k-means, sampling, files) and ``famcli train-textons``, on made-up and real images."""
+
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import assert_user_error
+from famcli.errors import InputError, OutputExistsError
+from famcli.features import TextonDictionary, TextonHistogram, make_representation
+from famcli.features.textons import mosaic_shape_px
+
+POLYHAVEN = ["lebombo_1k.hdr", "empty_warehouse_01_1k.hdr", "forest_slope_1k.hdr"]
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    """(width, height) from the PNG signature and IHDR chunk."""
+    data = Path(path).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    assert data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def _leftovers(folder: Path) -> list[str]:
+    return sorted(p.name for p in Path(folder).iterdir())
+
+
+# -- k-means -------------------------------------------------------------------------------------
+def test_fit_patches_finds_the_centres_of_well_separated_clusters():
+    # Three blobs of 2x2 patches around known centres; k-means must return those centres.
+    rng = np.random.default_rng(0)
+    centres = np.array([[0.1, 0.1, 0.1, 0.1], [0.9, 0.9, 0.1, 0.1], [0.5, 0.2, 0.8, 0.6]])
+    labels = rng.integers(0, 3, 3000)
+    P = centres[labels] + rng.normal(0, 0.01, (3000, 4))
+    d = TextonDictionary(n_textons=3, patch_size=2, random_state=1).fit_patches(P)
+    order = np.argsort(d.textons_[:, 0] * 10 + d.textons_[:, 1])
+    found = d.textons_[order]
+    want = centres[np.argsort(centres[:, 0] * 10 + centres[:, 1])]
+    np.testing.assert_allclose(found, want, atol=0.003)
+    # Lloyd's fixed point: each texton is the mean of the patches nearest to it.
+    assign = d.transform(P)
+    for k in range(3):
+        np.testing.assert_allclose(d.textons_[k], P[assign == k].mean(0), atol=1e-5)
+    assert d.algorithm_ == "KMeans" and d.n_patches_ == 3000
+    mb = TextonDictionary(n_textons=3, patch_size=2, minibatch=True, random_state=1).fit_patches(P)
+    assert mb.algorithm_ == "MiniBatchKMeans"
+    np.testing.assert_allclose(mb.textons_[np.argsort(mb.textons_[:, 0] * 10 + mb.textons_[:, 1])], want, atol=0.01)
+
+
+def test_fit_samples_patches_per_image_seeded_and_bounded():
+    rng = np.random.default_rng(1)
+    imgs = rng.integers(0, 256, (5, 30, 40), dtype=np.uint8)
+    a = TextonDictionary(n_textons=4, patches_per_image=60, n_init=1, random_state=3).fit(imgs)
+    b = TextonDictionary(n_textons=4, patches_per_image=60, n_init=1, random_state=3).fit(list(imgs))
+    assert a.n_patches_ == 5 * 60 and a.n_images_ == 5
+    np.testing.assert_array_equal(a.textons_, b.textons_)
+    assert a.checksum() == b.checksum()
+    c = TextonDictionary(n_textons=4, patches_per_image=60, n_init=1, random_state=4).fit(imgs)
+    assert not np.array_equal(a.textons_, c.textons_)
+    # the patches of image i are a seeded sample without replacement (seed (random_state, i))
+    g = np.random.default_rng([3, 2])
+    flat = np.sort(g.choice(26 * 36, size=60, replace=False, shuffle=False))
+    ref = np.lib.stride_tricks.sliding_window_view(imgs[2], (5, 5)).reshape(-1, 25)[flat] / 255.0
+    got = a.sample_patches(imgs[2], np.random.default_rng([3, 2]))
+    np.testing.assert_allclose(got, ref, atol=1e-7)
+    # max_patches keeps a sample of exactly that many patches while images stream in
+    d = TextonDictionary(n_textons=4, patches_per_image=60, max_patches=70, n_init=1).fit(iter(imgs))
+    assert d.n_patches_ == 70 and d.n_images_ == 5
+    # colour images train a greyscale dictionary through RGB2GRAY
+    rgb = np.repeat(imgs[..., None], 3, axis=-1)
+    e = TextonDictionary(n_textons=4, patches_per_image=60, n_init=1, random_state=3).fit(rgb)
+    np.testing.assert_array_equal(e.textons_, a.textons_)
+
+
+def test_fit_bad_inputs():
+    with pytest.raises(InputError, match="no images"):
+        TextonDictionary().fit([])
+    with pytest.raises(InputError, match="too few"):
+        TextonDictionary(n_textons=50, patches_per_image=10).fit(np.zeros((2, 20, 20), np.uint8))
+    with pytest.raises(InputError, match="smaller than a 5x5 patch"):
+        TextonDictionary().fit([np.zeros((3, 40), np.uint8)])
+
+
+# -- files ---------------------------------------------------------------------------------------
+@pytest.fixture
+def fitted():
+    rng = np.random.default_rng(2)
+    imgs = rng.integers(0, 256, (4, 32, 32), dtype=np.uint8)
+    return TextonDictionary(n_textons=6, patches_per_image=100, n_init=1).fit(imgs), imgs
+
+
+def test_save_load_round_trip(tmp_path, fitted):
+    d, imgs = fitted
+    path = d.save(tmp_path / "dict.npz")
+    with np.load(path, allow_pickle=False) as npz:  # a plain .npz, no pickle inside
+        header = json.loads(str(npz["header"][()]))
+        np.testing.assert_array_equal(npz["textons"], d.textons_)
+    assert header["format"] == "famcli-texton-dictionary" and header["checksum"] == d.checksum()
+    assert header["params"]["n_textons"] == 6 and header["famcli_version"]
+    e = TextonDictionary.load(path)
+    np.testing.assert_array_equal(e.textons_, d.textons_)
+    assert e.checksum() == d.checksum() and e.get_params() == d.get_params()
+    np.testing.assert_array_equal(TextonHistogram(e).encode(imgs), TextonHistogram(d).encode(imgs))
+    with pytest.raises(OutputExistsError):
+        d.save(path)
+    d.save(path, overwrite=True)
+    assert _leftovers(tmp_path) == ["dict.npz"]
+    # a checksum depends on every texton value
+    e.textons_ = e.textons_.copy()
+    e.textons_[0, 0] += 1e-3
+    assert e.checksum() != d.checksum()
+
+
+def test_load_rejects_corrupt_and_foreign_files(tmp_path, fitted):
+    d, _ = fitted
+    good = d.save(tmp_path / "good.npz").read_bytes()
+    cases = {}
+    cases["random.npz"] = np.random.default_rng(0).bytes(300)
+    cases["truncated.npz"] = good[: len(good) // 2]
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, weights=np.zeros(3))
+    other_format = tmp_path / "other.npz"
+    np.savez(other_format, textons=d.textons_, header=np.array(json.dumps({"format": "famcli-memory"})))
+    bad_shape = tmp_path / "shape.npz"
+    hdr = d.header()
+    np.savez(bad_shape, textons=d.textons_[:3], header=np.array(json.dumps(hdr)))
+    altered = tmp_path / "altered.npz"
+    np.savez(altered, textons=d.textons_ + np.float32(0.01), header=np.array(json.dumps(hdr)))
+    npy = tmp_path / "array.npy"
+    np.save(npy, d.textons_)
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+    expect = {
+        "random.npz": "not a famcli texton dictionary",
+        "truncated.npz": "not a famcli texton dictionary",
+        "foreign.npz": "it holds weights",
+        "other.npz": "'famcli-memory'",
+        "shape.npz": "do not match the header",
+        "altered.npz": "checksum",
+        "array.npy": "single .npy array",
+        "missing.npz": "not found",
+    }
+    for name, fragment in expect.items():
+        with pytest.raises(InputError, match=fragment) as info:
+            TextonDictionary.load(tmp_path / name)
+        assert name in str(info.value)
+        with pytest.raises(InputError):
+            make_representation("textons", dictionary=tmp_path / name)
+
+
+# -- real images -------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def real_views(shared):
+    from famcli.camera import Camera, PanoramaCutter
+
+    try:
+        from famcli.sources.panorama import read_panorama
+    except ImportError:  # the panorama source is written in parallel; a plain tone map will do
+        import cv2
+
+        def read_panorama(path):
+            hdr = cv2.imread(str(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_COLOR)
+            return cv2.cvtColor(np.rint(np.clip(hdr, 0, 1) ** (1 / 2.2) * 255).astype(np.uint8), cv2.COLOR_BGR2RGB)
+
+    views = []
+    for name in POLYHAVEN:
+        pano = read_panorama(shared(f"polyhaven-hdri/{name}"))
+        views.append(PanoramaCutter(pano, Camera(160, 120, 90.0)).views(np.arange(0.0, 360.0, 60.0)))
+    return np.concatenate(views)  # 18 views, 120 x 160 RGB
+
+
+@pytest.fixture(scope="module")
+def real_dictionary(real_views):
+    return TextonDictionary(patches_per_image=600, random_state=0).fit(real_views[::2])
+
+
+def test_real_dictionary_has_50_textons_of_5x5(real_dictionary, real_views):
+    d = real_dictionary
+    assert d.textons_.shape == (50, 25) and d.textons_.dtype == np.float32
+    assert d.n_patches_ == 9 * 600 and d.algorithm_ == "KMeans"
+    assert d.textons_.min() >= 0.0 and d.textons_.max() <= 1.0
+    assert len(np.unique(d.textons_.round(4), axis=0)) == 50
+    # k-means beats a dictionary of 50 training patches picked at random (quantisation error)
+    P = np.concatenate([d.sample_patches(v, np.random.default_rng([0, i])) for i, v in enumerate(real_views[::2])])
+    err_trained = d.distances(P).min(1).mean()
+    rand = TextonDictionary.from_textons(P[np.random.default_rng(9).choice(len(P), 50, replace=False)], patch_size=5)
+    assert err_trained < 0.8 * rand.distances(P).min(1).mean()
+
+
+def test_real_histogram_matches_brute_force_and_survives_save_load(tmp_path, real_dictionary, real_views):
+    d = real_dictionary
+    view = real_views[1]  # not a training view
+    rep = TextonHistogram(d)
+    h = rep.encode(view[None])[0]
+    from famcli.features.raw import gray_batch
+
+    g = gray_batch(view[None])[0]
+    win = np.lib.stride_tricks.sliding_window_view(g, (5, 5)).reshape(-1, 25) / 255.0
+    dist = ((win[:, None, :] - d.textons_[None].astype(np.float64)) ** 2).sum(-1)
+    ref_labels = dist.argmin(1)
+    labels = rep.labels(view).ravel()
+    # float32 BLAS may only flip assignments that are float64 ties to within rounding
+    diff = np.flatnonzero(labels != ref_labels)
+    gaps = dist[diff, labels[diff]] - dist[diff, ref_labels[diff]]
+    assert len(diff) <= 5 and (gaps < 1e-5).all()
+    ref_h = np.bincount(labels, minlength=50) / len(labels)
+    np.testing.assert_allclose(h, ref_h, atol=1e-7)
+    assert len(labels) == 116 * 156
+    # save / load: identical histograms (full and subsampled) and checksum
+    e = TextonDictionary.load(d.save(tmp_path / "real.npz"))
+    assert e.checksum() == d.checksum()
+    for n in (None, 500):
+        np.testing.assert_array_equal(TextonHistogram(e, patches_per_image=n).encode(real_views),
+                                      TextonHistogram(d, patches_per_image=n).encode(real_views))
+
+
+# -- the command -----------------------------------------------------------------------------------
+@pytest.fixture
+def tiny_dataset(tmp_path):
+    import cv2
+
+    from famcli.dataset import DatasetWriter
+
+    rng = np.random.default_rng(5)
+    images = [cv2.GaussianBlur(rng.integers(0, 256, (36, 48, 3), dtype=np.uint8), (5, 5), 1.2) for _ in range(4)]
+    with DatasetWriter(tmp_path / "tiny", name="tiny") as w:
+        for i, img in enumerate(images):
+            w.add(img, sequence="turn", t=0.5 * i, heading_deg=90.0 * i, place="p0")
+    return tmp_path / "tiny", images
+
+
+def test_cli_train_textons_writes_dictionary_figures_and_provenance(tmp_path, cli, tiny_dataset):
+    path, images = tiny_dataset
+    out = tmp_path / "out"
+    out.mkdir()
+    r = cli("--quiet", "train-textons", path, "-o", out / "textons.npz", "--textons", "12", "--patches-per-image",
+            "150", "--seed", "2")
+    assert r.exit_code == 0, r.stderr
+    assert _leftovers(out) == ["textons-histogram.png", "textons.npz", "textons.png", "textons.run.json"]
+    d = TextonDictionary.load(out / "textons.npz")
+    # the same training through the library (images decoded from the dataset's lossless PNGs)
+    ref = TextonDictionary(n_textons=12, patches_per_image=150, random_state=2).fit(images)
+    np.testing.assert_array_equal(d.textons_, ref.textons_)
+    assert d.n_patches_ == 4 * 150 and d.patch_size == 5 and d.gray
+    assert _png_size(out / "textons.png") == mosaic_shape_px(12) == (750, 200)
+    assert _png_size(out / "textons-histogram.png") == (1000, 350)
+    run = json.loads((out / "textons.run.json").read_text())
+    assert run["dictionary"]["checksum"] == d.checksum()
+    assert run["parameters"]["n_textons"] == 12 and run["parameters"]["random_state"] == 2
+    assert run["inputs"]["dataset_0"]["path"] == str(path)
+    # a re-run is refused without --overwrite and repeats exactly with it
+    assert_user_error(cli("train-textons", path, "-o", out / "textons.npz"), "already exists")
+    r2 = cli("--quiet", "train-textons", path, "-o", out / "textons.npz", "--textons", "12", "--patches-per-image",
+             "150", "--seed", "2", "--overwrite")
+    assert r2.exit_code == 0, r2.stderr
+    np.testing.assert_array_equal(TextonDictionary.load(out / "textons.npz").textons_, d.textons_)
+    assert _leftovers(out) == ["textons-histogram.png", "textons.npz", "textons.png", "textons.run.json"]
+
+
+def test_cli_colour_two_datasets_every_and_minibatch(tmp_path, cli, tiny_dataset):
+    path, images = tiny_dataset
+    r = cli("--quiet", "train-textons", path, path, "-o", tmp_path / "c.npz", "--textons", "4", "--color",
+            "--patch-size", "3", "--patches-per-image", "40", "--every", "2", "--minibatch")
+    assert r.exit_code == 0, r.stderr
+    d = TextonDictionary.load(tmp_path / "c.npz")
+    assert d.textons_.shape == (4, 27) and not d.gray
+    assert d.n_images_ == 4 and d.n_patches_ == 160 and d.algorithm_ == "MiniBatchKMeans"  # frames 0, 2 twice
+    assert _png_size(tmp_path / "c.png") == mosaic_shape_px(4) == (300, 125)
+
+
+def test_cli_bad_inputs_leave_nothing(tmp_path, cli, tiny_dataset):
+    path, _ = tiny_dataset
+    out = tmp_path / "o"
+    out.mkdir()
+    assert_user_error(cli("train-textons", tmp_path / "nope", "-o", out / "d.npz"), "dataset not found")
+    assert_user_error(cli("train-textons", path, "-o", out / "d.npz", "--textons", "500", "--patches-per-image", "20"),
+                      "too few")
+    assert_user_error(cli("train-textons", path, "-o", out / "d.npz", "--patch-size", "40"), "smaller than")
+    assert_user_error(cli("train-textons", path, "-o", tmp_path / "missing" / "d.npz"), "does not exist")
+    assert_user_error(cli("train-textons", path, "-o", out / "d.npz", "--textons", "0"), "--textons")
+    assert_user_error(cli("train-textons", "-o", out / "d.npz"), "DATASET")
+    # an empty dataset (a header-only frames.csv): an empty selection
+    empty = tmp_path / "empty"
+    (empty / "frames").mkdir(parents=True)
+    (empty / "dataset.yaml").write_text("name: empty\n")
+    (empty / "frames.csv").write_text("file,sequence,index,t,x,y,z,heading_deg,pitch_deg,roll_deg,place\n")
+    assert_user_error(cli("train-textons", empty, "-o", out / "d.npz"), "no frames selected")
+    assert _leftovers(out) == []
+    # one existing output among the four is enough to refuse, and it stays untouched
+    (out / "d.png").write_bytes(b"mine")
+    assert_user_error(cli("train-textons", path, "-o", out / "d.npz"), "d.png already exists")
+    assert _leftovers(out) == ["d.png"] and (out / "d.png").read_bytes() == b"mine"
