@@ -27,7 +27,15 @@ def check_output(target: Path, overwrite: bool) -> None:
         raise InputError(f"the folder for the output {target} does not exist: {parent}")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _replace(tmp: Path, target: Path) -> None:
+    # mkstemp/mkdtemp create private (0600/0700) paths; give the output the usual permissions.
+    os.chmod(tmp, (0o777 if tmp.is_dir() else 0o666) & ~_umask())
     if target.exists() or target.is_symlink():
         # Move the old output aside first so that the rename itself is the only switch.
         old = target.with_name(f".{target.name}.old-{os.getpid()}")

@@ -323,6 +323,7 @@ class DatasetWriter:
         self._ctx = None
         self.tmp: Path | None = None
         self._names: set[str] = set()
+        self._count_by_sequence: dict[str, int] = {}
 
     def __enter__(self) -> "DatasetWriter":
         self._ctx = atomic_dir(self.target, overwrite=self.overwrite)
@@ -390,8 +391,10 @@ class DatasetWriter:
             elif key == "heading_deg" and value != "":
                 value = wrap_deg(float(value))
             row[key] = value
+        seq = str(row["sequence"])
         if row["index"] == "":
-            row["index"] = sum(1 for r in self.rows if r["sequence"] == row["sequence"])
+            row["index"] = self._count_by_sequence.get(seq, 0)
+        self._count_by_sequence[seq] = self._count_by_sequence.get(seq, 0) + 1
         self.rows.append(row)
 
     def _finish(self) -> None:

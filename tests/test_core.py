@@ -121,3 +121,26 @@ def test_cli_version_and_unknown_dataset(cli, tmp_path):
     assert r.exit_code == 0 and "0.1.0" in r.stdout
     r = cli("--help")
     assert r.exit_code == 0 and "famcli" in r.stdout
+
+
+def test_outputs_get_the_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    from famcli.atomic import atomic_file
+
+    out = _write(tmp_path)
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o777 & ~mask
+    with atomic_file(tmp_path / "x.csv") as tmp:
+        tmp.write_text("a\n")
+    assert stat.S_IMODE((tmp_path / "x.csv").stat().st_mode) == 0o666 & ~mask
+
+
+def test_writer_indexes_frames_per_sequence(tmp_path):
+    with DatasetWriter(tmp_path / "ds") as w:
+        for seq in ("a", "b", "a", "a", "b"):
+            w.add(np.zeros((2, 2, 3), np.uint8), sequence=seq)
+    ds = Dataset.read(tmp_path / "ds")
+    assert list(ds.frames["index"]) == [0, 0, 1, 2, 1]
