@@ -1,0 +1,287 @@
+"""``famcli simulate``: closed-loop homing (``homing``) and the open-loop route analysis (``route``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import SIZE, jobs_option, overwrite_option, parse_xy, seed_option
+from famcli.errors import InputError
+
+__all__ = ["simulate", "homing", "route"]
+
+@click.group()
+def simulate() -> None:
+    """Simulate homing by scene familiarity (thesis §VII; Baddeley et al. 2012)."""
+
+
+def _list(text: str, what: str) -> list[str]:
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise click.BadParameter(f"no {what} given")
+    return items
+
+
+def _crop(text: str):
+    if text in ("centre-third", "center-third", "full"):
+        return text
+    try:
+        f0, f1 = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--train-crop {text!r}: use centre-third, full, or two width fractions F0,F1") from None
+    if not 0 <= f0 < f1 <= 1:
+        raise InputError(f"--train-crop {text!r}: fractions must satisfy 0 <= F0 < F1 <= 1")
+    return (f0, f1)
+
+
+def _xy(text: str, option: str) -> tuple[float, float]:
+    try:
+        return parse_xy(text)
+    except click.BadParameter as exc:
+        raise InputError(f"{option}: {exc.message}") from None
+
+
+def _memories(text: str) -> list[str]:
+    return ["perfect", "infomax"] if text == "both" else [text]
+
+
+def _load_textons(path):
+    if path is None:
+        return None
+    from famcli.features.textons import TextonDictionary
+
+    return TextonDictionary.load(path)
+
+
+def _check_representations(names: list[str]) -> None:
+    from famcli.features.base import representation_names
+
+    known = representation_names()
+    for n in names:
+        if n not in known:
+            raise InputError(f"unknown representation {n!r} in --representations (known: {', '.join(known)})")
+
+
+def _load_world(spec: str):
+    from famcli.worlds import load_world
+
+    return load_world(spec)
+
+
+def _default_z_m(world) -> float:
+    capture = getattr(world, "capture_m", None)  # a panorama room: fly at the panorama's capture height
+    if capture is not None:
+        return float(capture[2])
+    return float(getattr(world, "default_z_m", 1.0))
+
+
+def _write_tables(out: Path, table, name: str = "table") -> None:
+    table.to_csv(out / f"{name}.csv", index=False, float_format="%.4g")
+    (out / f"{name}.md").write_text(_markdown(table))
+
+
+def _markdown(table) -> str:
+    # A plain pipe table (pandas' to_markdown needs the tabulate package).
+    def cell(v):
+        if isinstance(v, float):
+            return f"{v:.3g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(map(str, table.columns)) + " |", "|" + "---|" * len(table.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
+    return "\n".join(lines) + "\n"
+
+
+@simulate.command("homing")
+@click.argument("world_spec", metavar="WORLD")
+@click.option("--route", "route_spec", required=True,
+              help="A route kind (straight, turns, alternating, half-circle) generated in the world, a route CSV, "
+                   "or a dataset folder with poses.")
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Output folder.")
+@click.option("--representations", default="raw,textons,hsv", show_default=True, help="Comma-separated.")
+@click.option("--memory", type=click.Choice(["perfect", "infomax", "both"]), default="perfect", show_default=True)
+@click.option("--strategy", type=click.Choice(["window", "scan"]), default="window", show_default=True)
+@click.option("--speed", "speed_m_s", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True,
+              help="Forward speed, m/s (thesis: 0.5).")
+@click.option("--rate", default="5", show_default=True,
+              help="Control rate in Hz, or 'auto' (measured step time × --cpu-scale).")
+@click.option("--cpu-scale", type=click.FloatRange(min=0, min_open=True), default=1.0, show_default=True,
+              help="With --rate auto: how many times slower the on-board processor is than this machine.")
+@click.option("--max-rate", "max_rate_hz", type=click.FloatRange(min=0, min_open=True), default=20.0, show_default=True,
+              help="Upper limit of --rate auto, Hz.")
+@click.option("--max-turn-rate-deg-s", type=click.FloatRange(min=0, min_open=True), default=90.0, show_default=True)
+@click.option("--noise-deg", type=click.FloatRange(min=0), default=0.0, show_default=True,
+              help="Gaussian heading noise per step, s.d. in degrees (Baddeley: about 5).")
+@click.option("--stop-radius-m", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True)
+@click.option("--max-steps", type=click.IntRange(1, None), default=None,
+              help="Step budget (default: enough steps to fly --budget × the route length).")
+@click.option("--budget", type=click.FloatRange(min=0, min_open=True), default=2.0, show_default=True,
+              help="Distance budget as a multiple of the route length.")
+@click.option("--start-offset", default=None, help="DX,DY metres added to the start (the route's far end).")
+@click.option("--heading-offset-deg", type=float, default=0.0, show_default=True)
+@click.option("--max-lookup-m", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Recorded world: a trial fails once the nearest recorded place is farther than this "
+                   "(default: the median spacing of the places).")
+@click.option("--trials", type=click.IntRange(1, None), default=1, show_default=True)
+@jobs_option
+@seed_option
+@click.option("--size", type=SIZE, default=(64, 36), show_default=True, help="Camera image WxH (pixels).")
+@click.option("--hfov", "hfov_deg", type=click.FloatRange(0, 180, min_open=True, max_open=True), default=90.0,
+              show_default=True)
+@click.option("--z", "z_m", type=float, default=None, help="Flight height, m (default: the world's camera height).")
+@click.option("--train-crop", default="centre-third", show_default=True,
+              help="Stored part of each training view: centre-third, full, or F0,F1 width fractions.")
+@click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True)
+@click.option("--scan-width-deg", type=click.FloatRange(min=0), default=90.0, show_default=True)
+@click.option("--scan-step-deg", type=click.FloatRange(min=0, min_open=True), default=5.0, show_default=True)
+@click.option("--textons", "textons_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Texton dictionary (.npz); default: learned from the training views.")
+@click.option("--patches-per-image", type=click.IntRange(1, None), default=2000, show_default=True)
+@click.option("--raw-size", type=SIZE, default=None,
+              help="Resize the stored part for raw pixels (default: as is; 16x12 for Infomax).")
+@click.option("--infomax-units", type=click.IntRange(1, None), default=200, show_default=True)
+@click.option("--infomax-epochs", type=click.IntRange(1, None), default=500, show_default=True)
+@click.option("--route-length-m", type=click.FloatRange(min=0, min_open=True), default=None)
+@click.option("--route-spacing-m", type=click.FloatRange(min=0, min_open=True), default=0.25, show_default=True)
+@click.option("--home", default=None, help="X,Y of home (the route's start) for generated routes.")
+@click.option("--route-heading-deg", type=float, default=0.0, show_default=True)
+@click.option("--turn-sigma-deg", type=float, default=15.0, show_default=True)
+@overwrite_option
+def homing(world_spec, route_spec, output, representations, memory, strategy, speed_m_s, rate, cpu_scale, max_rate_hz,
+           max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg, max_lookup_m,
+           trials,
+           jobs, seed, size, hfov_deg, z_m, train_crop, window_step_px, scan_width_deg, scan_step_deg, textons_path,
+           patches_per_image, raw_size, infomax_units, infomax_epochs, route_length_m, route_spacing_m, home,
+           route_heading_deg, turn_sigma_deg, overwrite):
+    """Train a route memory in WORLD, then fly home from the route's far end.
+
+    WORLD is photo-room, sports-hall, panorama-room:NAME_OR_PATH, or a dataset
+    folder (the recorded world: the view from the nearest recorded place and heading).
+    """
+    import time
+
+    from famcli.atomic import atomic_dir, check_output
+    from famcli.camera import Camera
+    from famcli.homing.experiment import ModelSpec, resolve_route, simulate_homing
+    from famcli.homing.strategies import make_strategy
+    from famcli.homing.trial import HomingParams, recorded_area_limit_m
+    from famcli.progress import info
+    from famcli.provenance import write_run_json
+    from famcli.report.homing_figures import plot_homing_paths
+
+    t_start = time.perf_counter()
+    check_output(output, overwrite)
+    reps = _list(representations, "representations")
+    _check_representations(reps)
+    crop = _crop(train_crop)
+    if rate != "auto":
+        try:
+            rate = float(rate)
+        except ValueError:
+            raise InputError(f"--rate must be a number of Hz or 'auto', got {rate!r}") from None
+        if rate <= 0:
+            raise InputError(f"--rate must be positive, got {rate}")
+    offset = _xy(start_offset, "--start-offset") if start_offset else (0.0, 0.0)
+    home_xy = _xy(home, "--home") if home else None
+    textons = _load_textons(textons_path) if "textons" in reps else None
+    world = _load_world(world_spec)
+    camera = Camera(size[0], size[1], hfov_deg)
+    z = _default_z_m(world) if z_m is None else z_m
+    route_tr, route_source = resolve_route(route_spec, world, route_length_m, route_spacing_m, home_xy,
+                                           route_heading_deg, turn_sigma_deg, seed)
+    params = HomingParams(speed_m_s=speed_m_s, rate_hz=5.0, max_turn_rate_deg_s=max_turn_rate_deg_s,
+                          noise_deg=noise_deg, stop_radius_m=stop_radius_m, max_steps=max_steps, budget_factor=budget,
+                          start_offset_m=offset, heading_offset_deg=heading_offset_deg, z_m=z,
+                          max_lookup_m=max_lookup_m)
+    strat = make_strategy(strategy, crop=crop, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
+                          scan_step_deg=scan_step_deg)
+    specs = [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
+                       epochs=infomax_epochs, seed=seed) for m in _memories(memory) for r in reps]
+    run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
+                          max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
+    with atomic_dir(output, overwrite) as tmp:
+        run.trajectories.to_csv(tmp / "trajectories.csv", index=False, float_format="%.6g")
+        run.trials.to_csv(tmp / "trials.csv", index=False, float_format="%.6g")
+        route_tr.to_frame().to_csv(tmp / "route.csv", index=False, float_format="%.6g")
+        _write_tables(tmp, run.table)
+        plot_homing_paths(route_tr.x_m, route_tr.y_m, run.trajectories, tmp / "homing.png", stop_radius_m=stop_radius_m,
+                          bounds=world.bounds(), title=f"{world_spec}, route {route_spec}, {strategy} strategy")
+        lookups = run.trials["max_lookup_distance_m"].dropna()
+        write_run_json(
+            tmp,
+            inputs={"world": world_spec, "route": route_spec, **({"textons": str(textons_path)} if textons_path else {})},
+            parameters={"world": world.describe(), "route": route_source, "camera": camera.to_dict(),
+                        "strategy": strat.get_params(), "homing": {**params.__dict__, "rate": rate, "cpu_scale": cpu_scale,
+                                                                  "max_rate_hz": max_rate_hz},
+                        "trials": trials, "seed": seed, "jobs": jobs, "models": run.models,
+                        "route_length_m": route_tr.length_m},
+            timings_s={**run.timings_s, "total": time.perf_counter() - t_start},
+            rates_hz=run.rates_hz, step_time_s=run.step_times_s,
+            largest_lookup_distance_m=float(lookups.max()) if len(lookups) else None,
+            recorded_area_limit_m=params.max_lookup_m if params.max_lookup_m is not None else recorded_area_limit_m(world),
+        )
+    for _, r in run.table.iterrows():
+        info(f"{r['representation']:>8} {r['memory']:>8} {r['strategy']}: success {r['success_rate']:.0%}, "
+             f"final distance {r['final_distance_m']:.2f} m at {r['rate_hz']:.3g} Hz")
+    click.echo(str(output))
+
+
+@simulate.command("route")
+@click.argument("train", type=click.Path(path_type=Path))
+@click.option("--test", "test", type=click.Path(path_type=Path), default=None,
+              help="A second recording of the route (default: the frames of TRAIN not stored, see --every).")
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Output folder.")
+@click.option("--every", type=click.IntRange(2, None), default=2, show_default=True,
+              help="Without --test: store every N-th frame, walk the others.")
+@click.option("--representations", default="raw,textons,hsv", show_default=True)
+@click.option("--memory", type=click.Choice(["perfect", "infomax", "both"]), default="perfect", show_default=True)
+@click.option("--train-crop", default="centre-third", show_default=True)
+@click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True)
+@click.option("--textons", "textons_path", type=click.Path(dir_okay=False, path_type=Path), default=None)
+@click.option("--patches-per-image", type=click.IntRange(1, None), default=2000, show_default=True)
+@click.option("--raw-size", type=SIZE, default=None)
+@click.option("--infomax-units", type=click.IntRange(1, None), default=200, show_default=True)
+@click.option("--infomax-epochs", type=click.IntRange(1, None), default=500, show_default=True)
+@seed_option
+@overwrite_option
+def route(train, test, output, every, representations, memory, train_crop, window_step_px, textons_path,
+          patches_per_image, raw_size, infomax_units, infomax_epochs, seed, overwrite):
+    """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
+    import time
+
+    from famcli.atomic import atomic_dir, check_output
+    from famcli.dataset import Dataset
+    from famcli.homing.experiment import ModelSpec
+    from famcli.homing.openloop import route_analysis
+    from famcli.progress import info, progress
+    from famcli.provenance import write_run_json
+    from famcli.report.homing_figures import plot_open_loop_errors
+
+    t_start = time.perf_counter()
+    check_output(output, overwrite)
+    reps = _list(representations, "representations")
+    _check_representations(reps)
+    crop = _crop(train_crop)
+    for p, what in ((train, "TRAIN"), (test, "--test")):
+        if p is not None and not p.is_dir():
+            raise InputError(f"{what} dataset not found: {p}")
+    train_ds = Dataset.read(train)
+    test_ds = Dataset.read(test) if test is not None else None
+    textons = _load_textons(textons_path) if "textons" in reps else None
+    specs = [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
+                       epochs=infomax_epochs, seed=seed) for m in _memories(memory) for r in reps]
+    errors, table, details = route_analysis(
+        train_ds, test_ds, every=every, specs=specs, crop=crop, window_step_px=window_step_px, textons=textons,
+        seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))
+    with atomic_dir(output, overwrite) as tmp:
+        errors.to_csv(tmp / "errors.csv", index=False, float_format="%.6g")
+        _write_tables(tmp, table)
+        plot_open_loop_errors(errors, tmp / "heading_error.png", title=f"{train.name}: heading error along the route")
+        write_run_json(tmp, inputs={"train": train, **({"test": test} if test else {})},
+                       parameters={"every": every if test is None else None, "representations": reps,
+                                   "memory": memory, "crop": crop, "seed": seed, **details},
+                       timings_s={"total": time.perf_counter() - t_start})
+    for _, r in table.iterrows():
+        info(f"{r['representation']:>8} {r['memory']:>8}: median |error| {r['median_abs_error_deg']:.1f} deg")
+    click.echo(str(output))

@@ -1,0 +1,374 @@
+"""famcli.homing: kinematics, strategies, trials, open loop (thesis §VII, Baddeley §III)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from famcli.camera import Camera
+from famcli.homing.agent import AgentState, limit_turn_deg, step_agent
+from famcli.homing.strategies import (
+    FamiliarityModel, ScanStrategy, WindowStrategy, crop_bounds_px, stored_part,
+)
+from famcli.homing.trial import (
+    HomingParams, TrainingRoute, distance_to_polyline_m, rate_from_step_time_hz, run_trial, run_trials,
+    summarise_trials, train_model, training_views,
+)
+
+
+class GreyPixels:
+    """Independent reference representation: greyscale (mean of RGB) flattened, scaled to [0, 1]."""
+
+    name = "grey"
+
+    def encode(self, images):
+        a = np.asarray(images, dtype=np.float32)
+        if a.ndim == 4:
+            a = a.mean(axis=-1)
+        return (a.reshape(len(a), -1) / 255.0).astype(np.float32)
+
+    def get_params(self):
+        return {"name": self.name}
+
+
+def perfect():
+    from famcli.memory.perfect import PerfectMemory
+
+    return PerfectMemory()
+
+
+@pytest.fixture(scope="module")
+def lebombo_room(shared):
+    """A real Poly Haven panorama on its room box (approximate parallax)."""
+    import yaml
+    from famcli.sources.panorama import read_panorama
+    from famcli.worlds.panorama_room import PanoramaRoom
+
+    from conftest import ROOT
+
+    manifest = yaml.safe_load((ROOT / "datasets" / "lebombo.yaml").read_text())
+    pano = read_panorama(shared("polyhaven-hdri/lebombo_1k.hdr"))
+    return PanoramaRoom(pano, manifest["room_box_m"], (0.0, 0.0, 0.0))
+
+
+# --------------------------------------------------------------------------- kinematics
+def test_speed_times_time_is_distance():
+    s = AgentState(1.0, 2.0, 30.0)
+    for _ in range(40):
+        s = step_agent(s, 30.0, speed_m_s=0.5, dt_s=0.2)
+    # 40 steps × 0.2 s = 8 s at 0.5 m/s = 4 m along 30°.
+    assert s.t_s == pytest.approx(8.0)
+    assert s.x_m == pytest.approx(1.0 + 4.0 * math.cos(math.radians(30)))
+    assert s.y_m == pytest.approx(2.0 + 4.0 * math.sin(math.radians(30)))
+
+
+def test_turn_rate_limit_holds_and_goes_the_short_way():
+    # 30°/s at 0.5 s per step: at most 15° per step; target 90° → 15, 30, …, 90 then stays.
+    s = AgentState(0.0, 0.0, 0.0)
+    headings = []
+    for _ in range(8):
+        s = step_agent(s, 90.0, speed_m_s=1.0, dt_s=0.5, max_turn_rate_deg_s=30.0)
+        headings.append(s.heading_deg)
+    assert headings == pytest.approx([15, 30, 45, 60, 75, 90, 90, 90])
+    # Hand-worked positions: sum of 0.5 m steps along each heading.
+    expect_x = sum(0.5 * math.cos(math.radians(h)) for h in headings)
+    assert s.x_m == pytest.approx(expect_x)
+    assert limit_turn_deg(350.0, 10.0, 5.0) == pytest.approx(355.0)  # across 0°, the short way
+    assert limit_turn_deg(10.0, 350.0, 100.0) == pytest.approx(350.0)
+
+
+def test_heading_noise_has_the_requested_spread():
+    rng = np.random.default_rng(3)
+    s0 = AgentState(0.0, 0.0, 100.0)
+    turns = [step_agent(s0, 100.0, 0.5, 0.1, noise_deg=5.0, rng=rng).heading_deg - 100.0 for _ in range(4000)]
+    assert np.std(turns) == pytest.approx(5.0, rel=0.05)
+    assert abs(np.mean(turns)) < 0.3
+
+
+# --------------------------------------------------------------------------- strategies
+def test_centre_third_is_centred():
+    for w in (48, 60, 64, 90, 97):
+        x0, x1 = crop_bounds_px(w, "centre-third")
+        assert abs((x1 - x0) - w / 3) <= 1
+        assert (x0 + x1 - 1) / 2 == (w - 1) / 2  # centre column = image centre
+    assert crop_bounds_px(100, (0.25, 0.75)) == (25, 75)
+    assert crop_bounds_px(100, "full") == (0, 100)
+
+
+@pytest.mark.parametrize("shift_px", [-9, -1, 0, 3, 12])
+def test_window_angle_for_a_shifted_view_is_the_camera_models(shift_px):
+    rng = np.random.default_rng(0)
+    texture = rng.integers(0, 256, size=(24, 260, 3), dtype=np.uint8)
+    camera = Camera(96, 24, 90.0)
+    train = texture[None, :, 80:176]
+    model = FamiliarityModel(GreyPixels(), perfect()).fit(stored_part(train))
+    # The camera turned right by shift_px columns: the stored scene is now shift_px columns
+    # further left, so the agent must turn left (positive yaw) by atan(shift / f), f = 48 px.
+    view = texture[:, 80 + shift_px:176 + shift_px]
+    d = WindowStrategy(step_px=1).decide_image(view, camera, model)
+    assert d.yaw_deg == pytest.approx(math.degrees(math.atan(shift_px / 48.0)), abs=1e-9)
+    assert d.familiarity == pytest.approx(0.0, abs=1e-3)  # exact match: SSD 0
+
+
+def test_windows_are_symmetric_and_include_straight_on():
+    camera = Camera(64, 36, 90.0)
+    starts, yaw = WindowStrategy(step_px=2).windows(camera)
+    x0, x1 = crop_bounds_px(64)
+    assert x0 in starts
+    assert yaw[list(starts).index(x0)] == 0.0
+    assert starts.min() >= 0 and starts.max() + (x1 - x0) <= 64
+    assert np.all(np.diff(starts) == 2)
+
+
+def test_scan_recovers_a_heading_offset(lebombo_room):
+    camera = Camera(60, 20, 90.0)
+    route = TrainingRoute.from_travel([0.0, -0.5], [0.0, 0.0], [180.0, 180.0])
+    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    view_at = lambda offs: lebombo_room.views(
+        np.array([[-0.5, 0.0, 0.0, 20.0 + o] for o in offs]), camera)  # trained heading is 0°; we face 20°
+    d = ScanStrategy(width_deg=60, step_deg=5).decide(view_at, camera, model)
+    assert d.yaw_deg == -20.0
+    assert d.familiarity == pytest.approx(0.0, abs=1e-3)
+
+
+# --------------------------------------------------------------------------- trials
+def test_route_geometry_helpers():
+    d = distance_to_polyline_m([0.0, 1.0, 3.0, 2.0], [1.0, -2.0, 0.0, 0.5], np.array([0.0, 2.0, 2.0]), np.array([0.0, 0.0, 2.0]))
+    assert d == pytest.approx([1.0, 2.0, 1.0, 0.0])
+    r = TrainingRoute.from_travel([0, 3, 3], [0, 0, 4], [0, 90, 90])
+    assert r.length_m == pytest.approx(7.0)
+    assert r.view_heading_deg == pytest.approx([180, 270, 270])
+    # A recording whose camera faced the direction of travel: home is its last frame.
+    frames = pd.DataFrame({"x": [0.0, 1.0, 2.0], "y": [0.0, 0.0, 0.0], "heading_deg": [0.0, 0.0, 0.0]})
+    fwd = TrainingRoute.from_frames(frames)
+    assert fwd.home_m == (2.0, 0.0) and fwd.view_heading_deg == pytest.approx([0, 0, 0])
+    back = TrainingRoute.from_frames(frames.assign(heading_deg=180.0))
+    assert back.home_m == (0.0, 0.0)
+
+
+def test_rate_from_step_time():
+    assert rate_from_step_time_hz(0.1) == pytest.approx(10.0)
+    assert rate_from_step_time_hz(0.1, cpu_scale=4) == pytest.approx(2.5)
+    assert rate_from_step_time_hz(0.001) == 20.0  # clipped at the default 20 Hz
+
+
+def _straight(length_m=2.4, spacing_m=0.1):
+    # Home at (1.2, -0.8); flown outwards along -x (heading 180°), so views face +x (home).
+    n = int(round(length_m / spacing_m)) + 1
+    x = 1.2 - np.arange(n) * spacing_m
+    return TrainingRoute.from_travel(x, np.full(n, -0.8), np.full(n, 180.0))
+
+
+def test_straight_route_homes_from_an_offset_start(lebombo_room):
+    camera = Camera(60, 20, 90.0)
+    route = _straight()
+    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    params = HomingParams(rate_hz=5.0, stop_radius_m=0.25, start_offset_m=(0.0, 0.3), heading_offset_deg=10.0,
+                          z_m=0.0)
+    res = run_trial(lebombo_room, model, WindowStrategy(), route, camera, params, labels={"representation": "grey"})
+    row, traj = res.row, res.trajectory
+    assert row["success"] and row["failure"] == ""
+    assert row["final_distance_m"] <= 0.25
+    # Bookkeeping checked against the trajectory itself: path length = steps × v/rate.
+    assert row["path_length_m"] == pytest.approx(row["steps"] * 0.5 / 5.0)
+    assert len(traj) == row["steps"] + 1
+    assert traj["t"].iloc[-1] == pytest.approx(row["steps"] / 5.0)
+    assert row["min_distance_m"] == pytest.approx(np.hypot(traj.x - 1.2, traj.y + 0.8).min())
+    # Starting 0.3 m beside the route, the agent flies back towards it: it ends nearer than it began.
+    assert row["mean_route_distance_m"] < 0.3
+
+
+def test_noise_and_seeds_make_trials_differ_and_repeat(lebombo_room):
+    camera = Camera(48, 16, 90.0)
+    route = _straight(1.2, 0.1)
+    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    params = HomingParams(rate_hz=5.0, noise_deg=5.0, stop_radius_m=0.2, max_steps=8, z_m=0.0)
+    a, b = run_trials(lebombo_room, model, WindowStrategy(), route, camera, params, n_trials=2, seed=7)
+    again = run_trial(lebombo_room, model, WindowStrategy(), route, camera, params, seed=7, trial=0)
+    assert (a.row["seed"], b.row["seed"]) == (7, 8)
+    assert not np.allclose(a.trajectory[["x", "y"]], b.trajectory[["x", "y"]])
+    np.testing.assert_array_equal(a.trajectory[["x", "y", "heading_deg"]], again.trajectory[["x", "y", "heading_deg"]])
+
+
+def test_parallel_trials_equal_sequential_ones(lebombo_room):
+    camera = Camera(48, 16, 90.0)
+    route = _straight(1.2, 0.1)
+    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    params = HomingParams(rate_hz=5.0, noise_deg=5.0, stop_radius_m=0.2, max_steps=6, z_m=0.0)
+    seq = run_trials(lebombo_room, model, WindowStrategy(), route, camera, params, n_trials=2, seed=3, jobs=1)
+    par = run_trials(lebombo_room, model, WindowStrategy(), route, camera, params, n_trials=2, seed=3, jobs=2)
+    for a, b in zip(seq, par):
+        np.testing.assert_array_equal(a.trajectory[["x", "y", "heading_deg"]], b.trajectory[["x", "y", "heading_deg"]])
+        assert a.row["seed"] == b.row["seed"]
+
+
+def test_step_budget_and_leaving_the_world_end_trials_without_raising(lebombo_room):
+    camera = Camera(48, 16, 90.0)
+    route = _straight(1.2, 0.1)
+    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    r = run_trial(lebombo_room, model, WindowStrategy(), route, camera, HomingParams(max_steps=3, z_m=0.0))
+    assert not r.row["success"] and r.row["failure"] == "step budget" and r.row["steps"] == 3
+    far = HomingParams(start_offset_m=(0.0, 50.0), z_m=0.0)
+    r = run_trial(lebombo_room, model, WindowStrategy(), route, camera, far)
+    assert not r.row["success"] and r.row["failure"] == "left the world bounds" and r.row["steps"] == 0
+
+
+def test_infomax_and_perfect_memory_run_through_the_same_loop(lebombo_room):
+    from famcli.memory.infomax import Infomax
+
+    camera = Camera(48, 12, 90.0)  # stored part 16×12 = 192 inputs, as the thesis's Infomax
+    route = _straight(1.2, 0.2)
+    views = training_views(lebombo_room, route, camera, 0.0)
+    params = HomingParams(rate_hz=5.0, heading_offset_deg=20.0, max_steps=1, z_m=0.0, max_turn_rate_deg_s=np.inf)
+    strategy = ScanStrategy(width_deg=60, step_deg=5)
+    for memory in (perfect(), Infomax(n_novelty=200, epochs=50, random_state=0)):
+        model = train_model(FamiliarityModel(GreyPixels(), memory), views)
+        r = run_trial(lebombo_room, model, strategy, route, camera, params)
+        # Facing 20° off the trained view at its own place, both memories turn back by exactly 20°.
+        assert r.trajectory["heading_deg"].iloc[1] == pytest.approx((r.trajectory["heading_deg"].iloc[0] - 20.0) % 360)
+        assert r.row["encode_ms"] > 0 and r.row["score_ms"] > 0
+
+
+def test_summarise_trials_by_hand():
+    trials = pd.DataFrame({
+        "trial": [0, 1, 0], "representation": ["raw", "raw", "hsv"], "memory": "perfect", "strategy": "window",
+        "rate_hz": 5.0, "success": [True, False, True], "steps": [10, 20, 5],
+        "final_distance_m": [0.2, 1.0, 0.1], "min_distance_m": [0.2, 0.5, 0.1], "path_length_m": [1.0, 2.0, 0.5],
+        "mean_route_distance_m": [0.1, 0.3, 0.0], "encode_ms": [1.0, 3.0, 0.5], "score_ms": [1.0, 1.0, 0.5],
+        "decide_ms": [0.0, 0.0, 0.0],
+    })
+    t = summarise_trials(trials).set_index("representation")
+    assert t.loc["raw", "trials"] == 2 and t.loc["raw", "success_rate"] == 0.5
+    assert t.loc["raw", "final_distance_m"] == pytest.approx(0.6)
+    assert t.loc["raw", "final_distance_sd_m"] == pytest.approx(np.std([0.2, 1.0], ddof=1))
+    assert t.loc["raw", "step_ms"] == pytest.approx(3.0)
+    assert t.loc["hsv", "success_rate"] == 1.0
+
+
+# --------------------------------------------------------------------------- real representations
+@pytest.fixture(scope="module")
+def photo_room():
+    from famcli.worlds import PhotoRoom
+
+    return PhotoRoom(seed=0)
+
+
+@pytest.fixture(scope="module")
+def small_textons(photo_room):
+    from famcli.features.textons import TextonDictionary
+
+    cam = Camera(64, 36, 90.0)
+    views = photo_room.views(np.array([[x, y, 1.0, h] for x in (-2, 0, 2) for y in (-2, 2) for h in (0, 90, 180, 270)]), cam)
+    return TextonDictionary(n_textons=20, patch_size=5, patches_per_image=300, n_init=1, random_state=0).fit(views)
+
+
+def test_texton_windows_share_labels_exactly(photo_room, small_textons):
+    from famcli.features.base import make_representation
+    from famcli.homing.strategies import texton_window_histograms
+
+    rep = make_representation("textons", dictionary=small_textons)  # all patches
+    cam = Camera(64, 36, 90.0)
+    img = photo_room.view(0.5, -0.3, 1.0, 40.0, cam)
+    starts, _ = WindowStrategy(step_px=3).windows(cam)
+    fast = texton_window_histograms(rep, img, starts, 22)
+    crops = np.stack([img[:, x0:x0 + 22] for x0 in starts])
+    np.testing.assert_allclose(fast, rep.encode(crops), atol=1.5 / (32 * 18))  # ≤ one patch on a float tie
+
+
+def test_hsv_windows_equal_encoding_each_crop(photo_room):
+    from famcli.features.base import make_representation
+    from famcli.homing.strategies import hsv_window_histograms
+
+    rep = make_representation("hsv")
+    cam = Camera(64, 36, 90.0)
+    for pose in ((0.5, -0.3, 1.0, 40.0), (-3.0, 2.0, 1.0, 200.0)):
+        img = photo_room.view(*pose, cam)
+        starts, _ = WindowStrategy(step_px=1).windows(cam)
+        crops = np.stack([img[:, x0:x0 + 22] for x0 in starts])
+        np.testing.assert_allclose(hsv_window_histograms(rep, img, starts, 22), rep.encode(crops), rtol=1e-6, atol=1e-7)
+    grey = np.full((36, 64, 3), 128, np.uint8)  # nothing saturated: zeros, as the representation gives
+    assert not hsv_window_histograms(rep, grey, starts, 22).any()
+
+
+def test_texton_windows_subsample_only_their_own_patches(small_textons):
+    from famcli.features.base import make_representation
+    from famcli.homing.strategies import texton_window_histograms
+
+    # Left half flat black, right half noise: a sampled window wholly in the black half is pure "black texton".
+    rng = np.random.default_rng(1)
+    img = np.zeros((36, 96, 3), np.uint8)
+    img[:, 48:] = rng.integers(0, 256, size=(36, 48, 3), dtype=np.uint8)
+    rep = make_representation("textons", dictionary=small_textons, patches_per_image=100)
+    black = small_textons.transform(np.zeros((1, 25), np.uint8))[0]
+    h = texton_window_histograms(rep, img, np.array([0, 10, 60]), 32)
+    assert h[0, black] == 1.0 and h[1, black] == 1.0
+    assert h[2, black] < 0.5
+    assert np.allclose(h.sum(axis=1), 1.0) and np.allclose(h * 100, np.round(h * 100))  # counts of 100 samples
+    np.testing.assert_array_equal(h, texton_window_histograms(rep, img, np.array([0, 10, 60]), 32))  # repeats
+
+
+@pytest.mark.parametrize("representation", ["raw", "textons"])
+def test_photo_room_straight_route_is_homed_by_perfect_memory(photo_room, small_textons, representation):
+    from famcli.homing.experiment import ModelSpec, simulate_homing
+
+    cam = Camera(64, 36, 90.0)
+    n = 17  # 4 m at 0.25 m, flown outwards along +y from home (-1, -2)
+    route = TrainingRoute.from_travel(np.full(n, -1.0), -2.0 + 0.25 * np.arange(n), np.full(n, 90.0))
+    params = HomingParams(stop_radius_m=0.5, noise_deg=0.0, start_offset_m=(0.2, 0.0), heading_offset_deg=10.0, z_m=1.0)
+    run = simulate_homing(photo_room, route, cam, [ModelSpec(representation, "perfect")], WindowStrategy(), params,
+                          rate=5.0, textons=small_textons)
+    row = run.trials.iloc[0]
+    assert bool(row["success"]) and row["final_distance_m"] <= 0.5
+    assert row["mean_route_distance_m"] < 0.3
+    assert run.rates_hz == {f"{representation}/perfect/window": 5.0}
+
+
+# --------------------------------------------------------------------------- recorded world
+@pytest.fixture(scope="module")
+def recorded_grid(tmp_path_factory, photo_room):
+    """Rotations on the spot (10° steps) at a 3×3 grid of places 1 m apart, rendered in the photo room."""
+    from famcli.dataset import Dataset, DatasetWriter
+
+    cam = Camera(48, 16, 90.0)
+    out = tmp_path_factory.mktemp("rec") / "grid"
+    with DatasetWriter(out, name="grid", camera=cam) as w:
+        for x in (-1.0, 0.0, 1.0):
+            for y in (-1.0, 0.0, 1.0):
+                for h in range(0, 360, 10):
+                    w.add(photo_room.view(x, y, 1.0, h, cam), sequence=f"p{x:+.0f}{y:+.0f}", x=x, y=y, z=1.0,
+                          heading_deg=float(h), place=f"p{x:+.0f}{y:+.0f}")
+    return out
+
+
+def test_recorded_world_start_outside_ends_as_failed_trial(recorded_grid):
+    from famcli.dataset import Dataset
+    from famcli.homing.trial import recorded_area_limit_m
+    from famcli.worlds import RecordedWorld
+
+    world = RecordedWorld(Dataset.read(recorded_grid))
+    assert recorded_area_limit_m(world) == pytest.approx(1.0)  # the grid spacing
+    cam = Camera(48, 16, 90.0)
+    route = TrainingRoute.from_travel([1.0, 0.0, -1.0], [0.0, 0.0, 0.0], [180.0, 180.0, 180.0])
+    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(world, route, cam))
+    r = run_trial(world, model, WindowStrategy(), route, cam, HomingParams(start_offset_m=(0.0, 20.0)))
+    assert not r.row["success"] and r.row["steps"] == 0
+    assert r.row["failure"].startswith("left the recorded area")
+    assert r.row["max_lookup_distance_m"] == pytest.approx(19.0)  # (-1, 20) is 19 m from the nearest place (-1, 1)
+    ok = run_trial(world, model, WindowStrategy(), route, cam, HomingParams(stop_radius_m=0.3))
+    assert ok.row["success"] and ok.row["max_lookup_distance_m"] <= 0.5
+
+
+def test_open_loop_geometry_by_hand():
+    from famcli.homing.openloop import nearest_route_point, route_homing_heading_deg
+
+    # Home (0, 0); the route runs out along +x to (2, 0), then along +y to (2, 2).
+    route = TrainingRoute.from_travel([0, 1, 2, 2, 2], [0, 0, 0, 1, 2], [0, 0, 90, 90, 90])
+    # Towards home: -x on the first leg, -y on the second; at the corner the central difference
+    # of (1,0)→(2,1) points back along (-1, -1)/2: 225°.
+    assert route_homing_heading_deg(route) == pytest.approx([180, 180, 225, 270, 270])
+    i, d = nearest_route_point(route, np.array([0.9, 2.4, 3.0]), np.array([0.2, 1.9, 0.0]))
+    assert list(i) == [1, 4, 2] and d == pytest.approx([math.hypot(0.1, 0.2), math.hypot(0.4, 0.1), 1.0])
+    assert route.cumulative_m[i] == pytest.approx([1.0, 4.0, 2.0])

@@ -1,0 +1,264 @@
+"""``famcli simulate homing`` and ``famcli simulate route`` through the real entry point."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import assert_user_error
+from famcli.camera import Camera
+
+
+
+def homing_args(out, *extra, world="photo-room", route="straight", reps="raw,hsv"):
+    return ["--quiet", "simulate", "homing", world, "--route", route, "-o", out, "--size", "48x24",
+            "--route-length-m", "3", "--route-spacing-m", "0.25", "--home", "-2,0", "--representations", reps, *extra]
+
+
+def leftovers(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+def test_homing_writes_consistent_outputs(cli, tmp_path):
+    out = tmp_path / "run"
+    r = cli(*homing_args(out, "--trials", "2", "--noise-deg", "3", "--rate", "4", "--speed", "0.5"))
+    assert r.exit_code == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["trajectories.csv", "trials.csv", "table.csv", "table.md", "route.csv", "run.json", "homing.png"])
+    trials = pd.read_csv(out / "trials.csv")
+    traj = pd.read_csv(out / "trajectories.csv")
+    route = pd.read_csv(out / "route.csv")
+    assert list(traj.columns) == ["trial", "representation", "memory", "strategy", "step", "t", "x", "y",
+                                  "heading_deg", "familiarity"]
+    assert len(trials) == 4 and set(trials["seed"]) == {0, 1}
+    # The generated straight route: home at (-2, 0), 3 m along +x, views facing home (180°).
+    assert route["x"].iloc[0] == pytest.approx(-2.0) and route["x"].iloc[-1] == pytest.approx(1.0)
+    assert np.allclose(route["view_heading_deg"], 180.0)
+    for _, t in trials.iterrows():
+        tr = traj[(traj.trial == t.trial) & (traj.representation == t.representation)]
+        assert len(tr) == t.steps + 1
+        # 0.5 m/s at 4 Hz: every step is 0.125 m, so path length = steps × 0.125 (to the CSV's 6 digits).
+        assert t.path_length_m == pytest.approx(t.steps * 0.125, rel=1e-5)
+        assert tr["t"].iloc[-1] == pytest.approx(t.steps / 4.0, rel=1e-5)
+        d_home = np.hypot(tr.x - route.x.iloc[0], tr.y - route.y.iloc[0])
+        assert t.final_distance_m == pytest.approx(d_home.iloc[-1], abs=1e-5)
+        assert t.min_distance_m == pytest.approx(d_home.min(), abs=1e-5)
+        assert t.success == (d_home.iloc[-1] <= 0.5)
+        # The start is the route's far end.
+        assert (tr.x.iloc[0], tr.y.iloc[0]) == pytest.approx((1.0, 0.0), abs=1e-6)
+    table = pd.read_csv(out / "table.csv").set_index("representation")
+    for rep, g in trials.groupby("representation"):
+        assert table.loc[rep, "success_rate"] == pytest.approx(g.success.mean())
+        assert table.loc[rep, "final_distance_m"] == pytest.approx(g.final_distance_m.mean(), rel=1e-3)
+    md = (out / "table.md").read_text().splitlines()
+    assert md[0].startswith("| representation | memory | strategy |") and len(md) == 2 + 2
+    run = json.loads((out / "run.json").read_text())
+    assert run["rates_hz"] == {"raw/perfect/window": 4.0, "hsv/perfect/window": 4.0}
+    assert run["parameters"]["homing"]["noise_deg"] == 3.0
+    assert run["parameters"]["route_length_m"] == pytest.approx(3.0)
+
+
+def test_rate_auto_uses_the_measured_step_time_and_cpu_scale(cli, tmp_path):
+    out = tmp_path / "auto"
+    r = cli(*homing_args(out, "--rate", "auto", "--cpu-scale", "200", "--max-steps", "3", reps="raw"))
+    assert r.exit_code == 0, r.stderr
+    run = json.loads((out / "run.json").read_text())
+    step_s = run["step_time_s"]["raw/perfect/window"]
+    expect = float(np.clip(1.0 / (step_s * 200), 0.1, 20.0))
+    assert run["rates_hz"]["raw/perfect/window"] == pytest.approx(expect)
+    traj = pd.read_csv(out / "trajectories.csv")
+    assert traj["t"].iloc[-1] == pytest.approx(3 / expect, rel=1e-5)
+
+
+def test_scan_strategy_with_both_memories(cli, tmp_path):
+    out = tmp_path / "scan"
+    r = cli(*homing_args(out, "--strategy", "scan", "--scan-width-deg", "40", "--scan-step-deg", "10",
+                         "--memory", "both", "--infomax-epochs", "20", "--max-steps", "4", reps="hsv"))
+    assert r.exit_code == 0, r.stderr
+    trials = pd.read_csv(out / "trials.csv")
+    assert sorted(trials["memory"]) == ["infomax", "perfect"] and set(trials["strategy"]) == {"scan"}
+    run = json.loads((out / "run.json").read_text())
+    assert run["parameters"]["strategy"] == {"name": "scan", "width_deg": 40.0, "step_deg": 10.0, "crop": "centre-third"}
+    # 3 m at 0.25 m spacing: 13 stored views.
+    assert run["parameters"]["models"]["hsv/infomax/scan"]["stored_views"] == 13
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (dict(world="nowhere-world"), "unknown world"),
+    (dict(route="zigzag"), "zigzag"),
+    (dict(reps="raw,colours"), "colours"),
+])
+def test_bad_world_route_representation(cli, tmp_path, args, fragment):
+    out = tmp_path / "bad"
+    assert_user_error(cli(*homing_args(out, **args)), fragment)
+    assert leftovers(tmp_path) == []
+
+
+def test_bad_rate_and_a_route_outside_the_world(cli, tmp_path):
+    out = tmp_path / "bad"
+    assert_user_error(cli(*homing_args(out, "--rate", "fast")), "--rate")
+    assert_user_error(cli(*homing_args(out, "--train-crop", "0.5,0.2")), "--train-crop")
+    assert_user_error(cli(*homing_args(out, "--start-offset", "abc")), "--start-offset")
+    assert_user_error(cli(*homing_args(out, "--textons", tmp_path / "none.npz", reps="textons")), "none.npz")
+    assert leftovers(tmp_path) == []
+    r = cli("--quiet", "simulate", "homing", "photo-room", "--route", "straight", "-o", out, "--home", "40,0",
+            "--representations", "raw")
+    assert_user_error(r, "--home 40,0 is outside the world")  # the room is 10 m wide
+    assert leftovers(tmp_path) == []
+
+
+def test_existing_output_is_refused_and_untouched(cli, tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert_user_error(cli(*homing_args(out)), "already exists")
+    assert leftovers(out) == ["keep.txt"] and leftovers(tmp_path) == ["run"]
+
+
+# --------------------------------------------------------------------------- open loop
+@pytest.fixture(scope="module")
+def traversals(tmp_path_factory):
+    """Two rendered traversals of one straight route in the photo room (camera facing the travel direction).
+
+    ``a``: 21 frames 0.1 m apart along +x from (-1, 0.5); ``b``: the same places shifted 0.05 m along
+    the route, the camera yawed 10° to the left.
+    """
+    from famcli.dataset import DatasetWriter
+    from famcli.worlds import PhotoRoom
+
+    room = PhotoRoom(seed=0)
+    cam = Camera(48, 24, 90.0)
+    root = tmp_path_factory.mktemp("trav")
+    for name, dx, yaw in (("a", 0.0, 0.0), ("b", 0.05, 10.0)):
+        with DatasetWriter(root / name, name=name, camera=cam) as w:
+            for i in range(21):
+                x = -1.0 + 0.1 * i + dx
+                w.add(room.view(x, 0.5, 1.0, yaw, cam), sequence="route", t=0.2 * i, x=x, y=0.5, z=1.0,
+                      heading_deg=yaw)
+    return root
+
+
+def test_open_loop_on_the_unstored_frames(cli, tmp_path, traversals):
+    out = tmp_path / "ol"
+    r = cli("--quiet", "simulate", "route", traversals / "a", "-o", out, "--representations", "raw", "--every", "2")
+    assert r.exit_code == 0, r.stderr
+    e = pd.read_csv(out / "errors.csv")
+    assert list(e["frame"]) == list(range(1, 21, 2))  # the odd frames were not stored
+    # Camera along travel, so home is the last frame (x = 1.0) and the true heading everywhere is 0°.
+    assert np.allclose(e["true_heading_deg"] % 360, 0.0)
+    # Nearest stored frame of frame k (x = -1 + 0.1 k) is k - 1 or k + 1 (a tie at 0.1 m): distance from home.
+    assert np.all(np.isin(np.round(e["distance_m"], 6), np.round(2.0 - 0.1 * np.arange(0, 21, 2), 6)))
+    assert np.allclose(e["offset_m"], 0.1)
+    assert e["abs_error_deg"].max() <= 5.0
+    t = pd.read_csv(out / "table.csv")
+    assert t["frames"].iloc[0] == 10
+    assert t["median_abs_error_deg"].iloc[0] == pytest.approx(e["abs_error_deg"].median(), abs=1e-3)
+    assert (out / "heading_error.png").stat().st_size > 1000
+
+
+def test_open_loop_with_a_second_yawed_traversal(cli, tmp_path, traversals):
+    out = tmp_path / "ol2"
+    r = cli("--quiet", "simulate", "route", traversals / "a", "--test", traversals / "b", "-o", out,
+            "--representations", "raw")
+    assert r.exit_code == 0, r.stderr
+    e = pd.read_csv(out / "errors.csv")
+    assert len(e) == 21
+    # The frames face 10° off the route; the memory steers back: estimated error much smaller than 10°.
+    assert np.allclose(e["frame_heading_deg"], 10.0)
+    assert e["abs_error_deg"].median() < 4.0
+    assert np.all(e["estimated_heading_deg"] != e["frame_heading_deg"])
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    """A recorded world: rotations (15° steps) at a 3×3 grid of places 1 m apart in the photo room."""
+    from famcli.dataset import DatasetWriter
+    from famcli.worlds import PhotoRoom
+
+    room = PhotoRoom(seed=0)
+    cam = Camera(48, 24, 90.0)
+    out = tmp_path_factory.mktemp("grid") / "grid"
+    with DatasetWriter(out, name="grid", camera=cam) as w:
+        for x in (-1.0, 0.0, 1.0):
+            for y in (-1.0, 0.0, 1.0):
+                for h in range(0, 360, 15):
+                    w.add(room.view(x, y, 1.0, h, cam), sequence=f"{x}{y}", x=x, y=y, z=1.0, heading_deg=float(h),
+                          place=f"p{x:+.0f}{y:+.0f}")
+    return out
+
+
+def test_homing_in_a_recorded_world_reports_lookups_and_leaving(cli, tmp_path, grid):
+    out = tmp_path / "rec"
+    r = cli("--quiet", "simulate", "homing", grid, "--route", "straight", "-o", out, "--home", "-1,0",
+            "--route-length-m", "2", "--route-spacing-m", "1", "--representations", "raw", "--trials", "2",
+            "--start-offset", "0,15")
+    assert r.exit_code == 0, r.stderr  # a failed trial is a result, not an error
+    trials = pd.read_csv(out / "trials.csv")
+    assert not trials["success"].any()
+    assert all(f.startswith("left the recorded area") for f in trials["failure"])
+    # Start (1, 15): the nearest place is (1, 1), 14 m away.
+    assert np.allclose(trials["max_lookup_distance_m"], 14.0)
+    run = json.loads((out / "run.json").read_text())
+    assert run["largest_lookup_distance_m"] == pytest.approx(14.0)
+    assert run["recorded_area_limit_m"] == pytest.approx(1.0)
+
+
+def test_route_from_a_dataset_with_poses(cli, tmp_path, traversals):
+    out = tmp_path / "dsroute"
+    r = cli("--quiet", "simulate", "homing", "photo-room", "--route", traversals / "a", "-o", out,
+            "--representations", "raw", "--size", "48x24", "--stop-radius-m", "0.3")
+    assert r.exit_code == 0, r.stderr
+    route = pd.read_csv(out / "route.csv")
+    # The recording looked along its travel (+x), so home is its last frame and training views face +x.
+    assert (route.x.iloc[0], route.x.iloc[-1]) == pytest.approx((1.0, -1.0))
+    assert np.allclose(route.view_heading_deg, 0.0)
+    t = pd.read_csv(out / "trials.csv").iloc[0]
+    assert t.success and t.final_distance_m <= 0.3
+
+
+def test_open_loop_bad_inputs(cli, tmp_path, traversals):
+    assert_user_error(cli("simulate", "route", tmp_path / "missing", "-o", tmp_path / "x"), "not found")
+    # A dataset without poses.
+    from famcli.dataset import DatasetWriter
+
+    nopose = tmp_path / "nopose"
+    with DatasetWriter(nopose, name="nopose") as w:
+        for i in range(3):
+            w.add(np.full((8, 12, 3), 40 * i, np.uint8), sequence="s")
+    assert_user_error(cli("simulate", "route", nopose, "-o", tmp_path / "x"), "poses")
+    assert leftovers(tmp_path) == ["nopose"]
+
+
+def test_homing_in_a_real_panorama_room(cli, tmp_path, shared_datasets, monkeypatch):
+    monkeypatch.setenv("FAMCLI_DATASETS_PATH", str(shared_datasets))  # the catalog finds the Poly Haven copy here
+    out = tmp_path / "pano"
+    r = cli("--quiet", "simulate", "homing", "panorama-room:lebombo", "--route", "straight", "-o", out,
+            "--route-length-m", "2", "--home", "1.2,-1", "--route-heading-deg", "180", "--representations", "raw",
+            "--size", "48x24", "--stop-radius-m", "0.3")
+    assert r.exit_code == 0, r.stderr
+    run = json.loads((out / "run.json").read_text())
+    assert run["parameters"]["world"]["name"] == "panorama-room"
+    # Flown at the panorama's capture height (the lebombo manifest: 1.5 m above the floor).
+    assert run["parameters"]["homing"]["z_m"] == pytest.approx(1.5)
+    t = pd.read_csv(out / "trials.csv").iloc[0]
+    assert t.success and t.final_distance_m <= 0.3
+
+
+def test_route_from_a_csv(cli, tmp_path):
+    from famcli.routes import make_route
+
+    csv = tmp_path / "route.csv"
+    make_route("half-circle", length_m=3.0, spacing_m=0.25, start_m=(-1.0, -2.0), heading_deg=0.0).to_csv(csv)
+    out = tmp_path / "csvrun"
+    r = cli("--quiet", "simulate", "homing", "photo-room", "--route", csv, "-o", out, "--representations", "raw",
+            "--size", "48x24", "--max-steps", "2")
+    assert r.exit_code == 0, r.stderr
+    route = pd.read_csv(out / "route.csv")
+    # Home is the CSV's first point; a half circle of length 3 m has radius 3/π and ends 2R away, facing back.
+    assert (route.x.iloc[0], route.y.iloc[0]) == pytest.approx((-1.0, -2.0))
+    assert math.hypot(route.x.iloc[-1] + 1.0, route.y.iloc[-1] + 2.0) == pytest.approx(2 * 3.0 / math.pi, abs=1e-3)
+    assert route.distance_m.iloc[-1] == pytest.approx(3.0, abs=0.01)
