@@ -30,7 +30,7 @@ import shutil
 import statistics
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -83,12 +83,20 @@ class Plan:
     memory: str = "both"
     noise_deg: float = 5.0
     polyhaven_step_deg: float = 5.0
-    extra: dict = field(default_factory=dict)
+    hall_grid: int = 5
+    hall_spacing_m: float = 3.0
+    hall_translation_grid: int = 7
+    hall_translation_spacing_m: float = 2.0
+    hall_routes: tuple[str, ...] = ("turns", "alternating", "half-circle")
+    hall_route_length_m: float = 20.0
+    hall_trials: int = 3
 
 
-FULL = Plan()
+FULL = Plan(trials=5)
 QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), route_length_m=3.0, trials=1,
-             render_size="128x72", patches_per_image=500, memory="both")
+             render_size="128x72", patches_per_image=500, memory="both", hall_grid=2, hall_spacing_m=6.0,
+             hall_translation_grid=3, hall_translation_spacing_m=4.0, hall_routes=("turns",),
+             hall_route_length_m=10.0, hall_trials=1)
 
 
 def _famcli(*args: object) -> None:
@@ -200,6 +208,7 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
         "are not available either, so the numbers are set beside the thesis's, not expected to equal them.",
         "",
         _figure_md(out, out / "arena-preview.png", "views of the rendered photo room (the embedded default arena)"),
+        _figure_md(out, out / "sports-hall-preview.png", "views of the rendered sports hall (thesis's SmartUAV scene)"),
         "## Textons (thesis Fig. 5)",
         "",
         _figure_md(out, out / "textons.png", "mirrors thesis Fig. 5b: the 50 textons (5×5) trained on the arena"),
@@ -210,14 +219,25 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
         "",
         _read_md(rot / "table.md"),
         _thesis_table("III"),
-        _thesis_table("I-photo-room"),
     ]
     for fig in _figures(rot):
         lines.append(_figure_md(out, fig, _caption(fig)))
-    lines += ["## Translation (thesis Table II, last row of Table III, Fig. 17)", "",
-              "*famcli, photo room translation grid*", "", _read_md(trans / "table.md"), _thesis_table("II")]
-    for fig in _figures(trans):
-        lines.append(_figure_md(out, fig, _caption(fig)))
+    lines += ["## Rotation at the thesis's simulation size (Table I, 48×32)", "",
+              "*famcli, photo room, 48×32 raw pixels*", "", _read_md(out / "photo-room-48x32" / "rotation" / "table.md"),
+              _thesis_table("I-photo-room"),
+              "*famcli, sports hall (30×60 m, two orange poles; rendered, extracted from MP4), 48×32 raw pixels*", "",
+              _read_md(out / "sports-hall" / "rotation" / "table.md"), _thesis_table("I-sports-hall")]
+    for fig in _figures(out / "sports-hall" / "rotation"):
+        if fig.name.startswith("fig16"):
+            lines.append(_figure_md(out, fig, "sports hall — " + _caption(fig)))
+    lines += ["## Translation (thesis Table II, last row of Table III, Figs. 13, 14, 17)", "",
+              "*famcli, photo room translation grid, 64×48 (Cyberzoo size)*", "", _read_md(trans / "table.md"),
+              "*famcli, photo room, 48×32*", "", _read_md(out / "photo-room-48x32" / "translation" / "table.md"),
+              "*famcli, sports hall, 48×32*", "", _read_md(out / "sports-hall" / "translation" / "table.md"),
+              _thesis_table("II")]
+    for folder, label in ((trans, "photo room"), (out / "sports-hall" / "translation", "sports hall")):
+        for fig in _figures(folder):
+            lines.append(_figure_md(out, fig, f"{label} — " + _caption(fig)))
     if "polyhaven" in sections:
         ph = sections["polyhaven"]
         lines += ["## Real imagery: rotation at the 12 Poly Haven places", "",
@@ -346,7 +366,36 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     with step("analyze translation"):
         _famcli("analyze", "translation", rec / "translation", "-o", out / "translation", "--textons", textons,
                 "--raw-size", "64x48")
+    with step("analyze photo room at the simulation size (48×32)"):
+        (out / "photo-room-48x32").mkdir()
+        _famcli("analyze", "rotation", arena, "-o", out / "photo-room-48x32" / "rotation", "--textons", textons,
+                "--raw-size", "48x32", "--jobs", 2)
+        _famcli("analyze", "translation", rec / "translation", "-o", out / "photo-room-48x32" / "translation",
+                "--textons", textons, "--raw-size", "48x32")
+    hall = work / "sports-hall"
+    with step("render and analyze the sports hall"):
+        _famcli("datasets", "render", "sports-hall", "-o", hall, "--layout", "cyberzoo", "--grid", plan.hall_grid,
+                "--spacing", plan.hall_spacing_m, "--translation-grid", plan.hall_translation_grid,
+                "--translation-spacing", plan.hall_translation_spacing_m, "--routes", "none",
+                "--size", plan.render_size, "--seed", 0)
+        hall_arena = work / "sports-hall-arena"
+        (out / "sports-hall").mkdir()
+        _famcli("extract", "video", *sorted((hall / "rotation").glob("*.mp4")), "-o", hall_arena, "--rotation",
+                "--placements", hall / "rotation" / "placements.csv", "--hfov", 90)
+        _famcli("analyze", "rotation", hall_arena, "-o", out / "sports-hall" / "rotation", "--textons", textons,
+                "--raw-size", "48x32", "--jobs", 2)
+        _famcli("analyze", "translation", hall / "translation", "-o", out / "sports-hall" / "translation",
+                "--textons", textons, "--raw-size", "48x32")
     homing_dirs = []
+    with step("simulate homing (sports hall, thesis Figs. 18–20)"):
+        for kind in plan.hall_routes:
+            d = out / "homing" / f"sports-hall-{kind}"
+            d.parent.mkdir(exist_ok=True)
+            _famcli("simulate", "homing", "sports-hall", "--route", kind, "--route-length-m", plan.hall_route_length_m,
+                    "-o", d, "--memory", "both", "--representations", plan.homing_representations,
+                    "--trials", plan.hall_trials, "--textons", textons, "--jobs", 2, "--seed", 0)
+            homing_dirs.append((f"sports hall, {kind} route ({plan.hall_route_length_m:g} m; thesis Fig. "
+                                f"{ {'turns': 18, 'alternating': 19, 'half-circle': 20}.get(kind, '18–20') })", d))
     with step("simulate homing (photo room)"):
         for kind in plan.routes:
             d = out / "homing" / f"photo-room-{kind}"
@@ -354,13 +403,14 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
             _famcli("simulate", "homing", "photo-room", "--route", kind, "-o", d, "--memory", plan.memory,
                     "--representations", plan.homing_representations, "--trials", plan.trials,
                     "--noise-deg", plan.noise_deg, "--textons", textons, "--jobs", 2, "--seed", 0)
-            homing_dirs.append((f"photo room, {kind} route", d))
+            homing_dirs.append((f"photo room, {kind} route, heading noise σ = {plan.noise_deg:g}° (Baddeley)", d))
     with step("simulate homing (recorded arena)"):
         d = out / "homing" / "recorded-arena-straight"
         _famcli("simulate", "homing", arena, "--route", route_sets[plan.routes[0]], "-o", d, "--memory", "perfect",
                 "--representations", plan.homing_representations, "--trials", plan.trials, "--textons", textons,
-                "--seed", 0)
-        homing_dirs.append(("along the recorded arena (rendered → MP4 → extracted), straight route", d))
+                "--noise-deg", plan.noise_deg, "--seed", 0)
+        homing_dirs.append((f"along the recorded arena (rendered → MP4 → extracted), {plan.routes[0]} route from "
+                            f"its bag, heading noise σ = {plan.noise_deg:g}°", d))
     sections["homing"] = homing_dirs
     if data_dir is not None:
         with step("real imagery: Poly Haven rotation"):
@@ -383,7 +433,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
             _famcli("analyze", "rotation", parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
             sections["panorama_room"] = out / "panorama-room-rotation"
             sections["panorama_room_name"] = name
-    for src, dst in ((rec / "preview.png", "arena-preview.png"), (work / "textons.png", "textons.png"),
+    for src, dst in ((rec / "preview.png", "arena-preview.png"), (hall / "preview.png", "sports-hall-preview.png"), (work / "textons.png", "textons.png"),
                      (work / "textons-histogram.png", "textons-histogram.png")):
         if src.is_file():
             shutil.copyfile(src, out / dst)
