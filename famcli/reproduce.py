@@ -89,7 +89,7 @@ class Plan:
     hall_translation_spacing_m: float = 2.0
     hall_routes: tuple[str, ...] = ("turns", "alternating", "half-circle")
     hall_route_length_m: float = 20.0
-    hall_trials: int = 3
+    hall_trials: int = 1  # no heading noise (as in the thesis): every trial is the same
 
 
 FULL = Plan(trials=5)
