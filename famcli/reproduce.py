@@ -207,6 +207,13 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
         "The thesis's Cyberzoo recordings are not public; its simulated sports hall and photo room (SmartUAV) "
         "are not available either, so the numbers are set beside the thesis's, not expected to equal them.",
         "",
+        "How to read the comparison: the rendered arenas have no motion blur, rolling shutter, flicker or "
+        "drift (all off by default in `datasets render`), and their walls are flat boxes; real turns on the spot "
+        "add spikes that shrink BoAs (the thesis's own explanation of Table III against Table I). The photo room "
+        "here is a grey room with nine photographs, so HSV — which only counts pixels with saturation ≥ 0.2 — "
+        "sees few of them and does worst, as in the thesis's photo room (Table I). Metric definitions are "
+        "in docs/method.md; every number below is read from the commands' own table files.",
+        "",
         _figure_md(out, out / "arena-preview.png", "views of the rendered photo room (the embedded default arena)"),
         _figure_md(out, out / "sports-hall-preview.png", "views of the rendered sports hall (thesis's SmartUAV scene)"),
         "## Textons (thesis Fig. 5)",
