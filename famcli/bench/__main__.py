@@ -22,9 +22,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.only:
         names = [n for n in names if n.removeprefix("bench_") in args.only or n in args.only]
     try:
+        import numpy  # noqa: F401  (loads BLAS so threadpoolctl can see it)
         from threadpoolctl import threadpool_info
 
-        blas = ", ".join(f"{i.get('internal_api')} {i.get('version')} ({i.get('num_threads')} threads)" for i in threadpool_info())
+        blas = ", ".join(f"{i.get('internal_api')} {i.get('version')} ({i.get('num_threads')} threads)"
+                         for i in threadpool_info() if i.get("user_api") == "blas") or "not detected"
     except Exception:  # threadpoolctl is optional here
         blas = "unknown"
     parts = [
