@@ -389,18 +389,23 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
         (out / "sports-hall").mkdir()
         _famcli("extract", "video", *sorted((hall / "rotation").glob("*.mp4")), "-o", hall_arena, "--rotation",
                 "--placements", hall / "rotation" / "placements.csv", "--hfov", 90)
-        _famcli("analyze", "rotation", hall_arena, "-o", out / "sports-hall" / "rotation", "--textons", textons,
+        # Each environment gets its own dictionary, as the thesis trained textons on its scenes.
+        hall_textons = work / "textons-hall.npz"
+        _famcli("train-textons", hall_arena, "-o", hall_textons, "--seed", 0, "--patches-per-image",
+                plan.patches_per_image)
+        _famcli("analyze", "rotation", hall_arena, "-o", out / "sports-hall" / "rotation", "--textons", hall_textons,
                 "--raw-size", "48x32", "--jobs", 2)
         _famcli("analyze", "translation", hall / "translation", "-o", out / "sports-hall" / "translation",
-                "--textons", textons, "--raw-size", "48x32")
+                "--textons", hall_textons, "--raw-size", "48x32")
     homing_dirs = []
     with step("simulate homing (sports hall, thesis Figs. 18–20)"):
         for kind in plan.hall_routes:
             d = out / "homing" / f"sports-hall-{kind}"
             d.parent.mkdir(exist_ok=True)
+            # Home 8 m off the centre line keeps the route clear of the two poles standing on it.
             _famcli("simulate", "homing", "sports-hall", "--route", kind, "--route-length-m", plan.hall_route_length_m,
-                    "-o", d, "--memory", "both", "--representations", plan.homing_representations,
-                    "--trials", plan.hall_trials, "--textons", textons, "--jobs", 2, "--seed", 0)
+                    "--home=-9,8", "-o", d, "--memory", "both", "--representations", plan.homing_representations,
+                    "--trials", plan.hall_trials, "--textons", hall_textons, "--jobs", 2, "--seed", 0)
             homing_dirs.append((f"sports hall, {kind} route ({plan.hall_route_length_m:g} m; thesis Fig. "
                                 f"{ {'turns': 18, 'alternating': 19, 'half-circle': 20}.get(kind, '18–20') })", d))
     with step("simulate homing (photo room)"):
