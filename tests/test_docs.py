@@ -1,0 +1,575 @@
+"""The user guide's examples run, and its usage lines agree with the commands' --help.
+
+Convention (stated at the top of docs/commands.md):
+
+* a block fenced ```console is a terminal session that this test runs: each line starting with
+  ``$ `` is a command (a trailing ``\\`` continues it on the next line); every other line is pasted
+  output and is never run;
+* a page's commands run with bash, in order, in a fresh working folder prepared by
+  tests/docs_data.py (real data reachable as ``../shared/datasets`` and ``data/``; a tiny rendered
+  recording, ``arena/``, ``textons.npz``, ``route-*/`` …, except what the page itself creates);
+  ``cd DIR`` and ``export NAME=VALUE`` carry on to the page's later commands;
+* a command must exit 0, unless an output line pasted under it starts with ``Error:``: then it must
+  exit non-zero, without a traceback, and its last stderr line must be that line (``…`` in the
+  pasted line stands for anything);
+* in a block preceded by the line ``<!-- docs-test: exact -->`` (real data, deterministic output),
+  what each command other than famcli itself prints (``cat``, ``head`` …: file contents) must be the
+  pasted output, compared word by word (so column layout does not matter);
+* a page holding ``<!-- docs-test: after OTHER.md -->`` runs OTHER.md's commands first, in the same
+  folder (its example continues that page's);
+* plain ``` blocks (synopses, file contents, outputs of full-size runs) are never run.
+"""
+
+from __future__ import annotations
+
+import ast
+import glob
+import os
+import re
+import shlex
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import click
+import pytest
+
+from conftest import ROOT, run_cli
+from docs_data import build_docs_base, docs_env, prepare_page_folder
+
+DOCS = ROOT / "docs"
+FENCE = re.compile(r"^(\s*)```(\S*)")
+
+
+@dataclass
+class Command:
+    text: str
+    line: int
+    output: list[str] = field(default_factory=list)
+    exact: bool = False  # in a block marked <!-- docs-test: exact -->
+
+
+EXACT = re.compile(r"<!--\s*docs-test:\s*exact\s*-->")
+
+
+def console_commands(markdown: str) -> list[Command]:
+    """The commands of every ```console block of a page, in order, with their pasted output."""
+    commands: list[Command] = []
+    in_block, lang, indent, continuing, exact, previous, block_start = False, "", "", False, False, "", 0
+    for number, raw in enumerate(markdown.splitlines(), 1):
+        fence = FENCE.match(raw)
+        if fence:
+            if not in_block:
+                in_block, indent, lang = True, fence.group(1), fence.group(2)
+                exact = EXACT.fullmatch(previous.strip()) is not None
+                block_start = len(commands)
+            else:
+                in_block, continuing = False, False
+            previous = raw
+            continue
+        previous = raw
+        if not in_block or lang != "console":
+            continue
+        line = raw[len(indent):] if raw.startswith(indent) else raw.lstrip()
+        if continuing:
+            commands[-1].text += "\n" + line
+        elif line.startswith("$ "):
+            commands.append(Command(line[2:], number, exact=exact))
+        elif len(commands) > block_start:  # output of this block's latest command
+            commands[-1].output.append(line)
+        continuing = (continuing or line.startswith("$ ")) and line.rstrip().endswith("\\")
+    return commands
+
+
+def plain_blocks(markdown: str) -> list[list[str]]:
+    """The lines of every block fenced with a bare ```."""
+    blocks, current, in_block = [], None, False
+    for raw in markdown.splitlines():
+        fence = FENCE.match(raw)
+        if fence:
+            if not in_block:
+                in_block, current = True, ([] if fence.group(2) == "" else None)
+            else:
+                in_block = False
+                if current is not None:
+                    blocks.append(current)
+            continue
+        if in_block and current is not None:
+            current.append(raw.strip())
+    return blocks
+
+
+def _created_names(commands: list[Command]) -> set[str]:
+    """Paths (relative to the working folder) the page's commands write with -o/--output, following
+    its ``cd``s, so that the prepared copies of those are left out."""
+    names, cwd = set(), ""
+    for cmd in commands:
+        try:
+            words = shlex.split(cmd.text.replace("\\\n", " "), comments=True)
+        except ValueError:
+            continue
+        if words[:1] == ["cd"] and len(words) == 2:
+            cwd = os.path.normpath(os.path.join(cwd, words[1]))
+            continue
+        for flag, value in zip(words, words[1:]):
+            if flag in ("-o", "--output", "--out") and not value.startswith("/"):
+                rel = os.path.normpath(os.path.join(cwd, value))
+                if not rel.startswith(".."):
+                    names.add(rel)
+    return names
+
+
+def _error_pattern(line: str) -> re.Pattern:
+    return re.compile("".join(".*" if part == "…" else re.escape(part) for part in re.split("(…)", line.strip())) + "$")
+
+
+PAGES = sorted(p.name for p in DOCS.glob("*.md") if console_commands(p.read_text()))
+
+
+@pytest.fixture(scope="session")
+def docs_base(tmp_path_factory, shared_datasets) -> Path:
+    return build_docs_base(tmp_path_factory.mktemp("docs-base"), shared_datasets)
+
+
+AFTER = re.compile(r"<!--\s*docs-test:\s*after\s+([\w.-]+\.md)\s*-->")
+
+
+def page_commands(page: str, text: str | None = None, _seen: tuple[str, ...] = ()) -> list[Command]:
+    """A page's console commands, preceded by those of the pages it names in
+    ``<!-- docs-test: after OTHER.md -->`` (an example that continues another page's)."""
+    text = (DOCS / page).read_text() if text is None else text
+    commands: list[Command] = []
+    for other in AFTER.findall(text):
+        assert other not in _seen + (page,), f"{page}: circular docs-test: after {other}"
+        commands += page_commands(other, _seen=_seen + (page,))
+    return commands + console_commands(text)
+
+
+def _run_page(page: str, base: Path, root: Path, shared_datasets: Path, text: str | None = None) -> list[str]:
+    """Run a page's console commands; returns the problems found (empty when all is well)."""
+    commands = page_commands(page, text)
+    work = prepare_page_folder(base, root, shared_datasets, _created_names(commands))
+    cwd, env, problems = work, docs_env(root), []
+    for cmd in commands:
+        where = f"{page}:{cmd.line}: $ {cmd.text}"
+        if m := re.fullmatch(r"cd\s+(\S+)", cmd.text.strip()):
+            cwd = (cwd / m.group(1)).resolve()
+            if not cwd.is_dir():
+                return problems + [f"{where}: no folder {cwd}"]
+            continue
+        if m := re.fullmatch(r"export\s+(\w+)=(\S*)", cmd.text.strip()):
+            env[m.group(1)] = shlex.split(m.group(2))[0] if m.group(2) else ""
+            continue
+        code, stdout, stderr = _run(cmd.text, cwd, env)
+        if cmd.exact and not cmd.text.startswith("famcli ") and stdout.split() != "\n".join(cmd.output).split():
+            problems.append(f"{where}: the page shows\n" + "\n".join(cmd.output) + f"\nbut it printed\n{stdout}")
+        expected_errors = [l for l in cmd.output if l.startswith("Error: ")]
+        err_lines = [l for l in stderr.splitlines() if l.strip()]
+        if "Traceback" in stderr:
+            problems.append(f"{where}: traceback\n{stderr}")
+        elif expected_errors:
+            if code == 0:
+                problems.append(f"{where}: exited 0, the page shows {expected_errors[-1]!r}")
+            elif not err_lines or not _error_pattern(expected_errors[-1]).match(err_lines[-1]):
+                problems.append(f"{where}: the page shows {expected_errors[-1]!r}, famcli said "
+                                f"{err_lines[-1] if err_lines else '(nothing)'!r}")
+        elif code != 0:
+            problems.append(f"{where}: exit {code}\n{stderr[-2000:]}")
+    return problems
+
+
+_SHELL = re.compile(r"[|;&<>$`(){}\\\n]|^\w+=|^time\b")
+
+
+def _run(text: str, cwd: Path, env: dict[str, str]) -> tuple[int, str, str]:
+    """Run one command line: (exit status, stdout, stderr).
+
+    A plain ``famcli …`` line (no pipes, redirections, variables …) runs in-process through the real
+    entry point, as conftest's ``cli`` does, which saves a Python start-up per command; its globs
+    are expanded as bash would. Anything else runs with bash.
+    """
+    if text.startswith("famcli ") and not _SHELL.search(text):
+        words = shlex.split(text, comments=True)[1:]
+        argv = []
+        for word in words:
+            matches = sorted(glob.glob(word, root_dir=cwd)) if glob.has_magic(word) else []
+            argv += matches or [word]
+        saved_env, saved_cwd = dict(os.environ), os.getcwd()
+        os.environ.clear()
+        os.environ.update(env)
+        os.chdir(cwd)
+        try:
+            result = run_cli(*argv)
+        finally:
+            os.chdir(saved_cwd)
+            os.environ.clear()
+            os.environ.update(saved_env)
+        return result.exit_code, result.stdout, result.stderr
+    proc = subprocess.run(["bash", "-c", text], cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_console_examples_run(page, docs_base, tmp_path, shared_datasets):
+    problems = _run_page(page, docs_base, tmp_path, shared_datasets)
+    assert not problems, "\n".join(problems)
+
+
+def test_runner_reports_failures_and_wrong_errors(docs_base, tmp_path, shared_datasets):
+    page = """```console
+$ famcli -q extract images data/bob-example-databases/example_route -o r
+$ famcli extract images data/bob-example-databases/example_route -o r
+Error: r already exists (use --overwrite to replace it)
+$ famcli extract images data/bob-example-databases/example_route -o r
+Error: r is in the way
+$ famcli datasets info r | grep -q 'frames     3'
+$ famcli datasets info no-such-dataset
+$ cd r
+$ test -f frames.csv
+```
+
+<!-- docs-test: exact -->
+```console
+$ cut -d, -f1-3 frames.csv
+file,sequence,index
+frames/image_00000.png,example_route,0
+frames/image_00001.png,example_route,1
+frames/image_00002.png,example_route,2
+$ cut -d, -f1 frames.csv | tail -1
+frames/image_00009.png
+```
+"""
+    problems = _run_page("sample.md", docs_base, tmp_path, shared_datasets, text=page)
+    # the right error, the piped check and the right file content pass; the wrong error text, the
+    # failing command and the wrong content are reported
+    assert len(problems) == 3, problems
+    assert "the page shows 'Error: r is in the way', famcli said 'Error: r already exists" in problems[0]
+    assert "datasets info no-such-dataset: exit 1" in problems[1]
+    assert "tail -1: the page shows\nframes/image_00009.png\nbut it printed\nframes/image_00002.png" in problems[2]
+    assert (tmp_path / "work" / "r" / "frames.csv").is_file()
+
+
+# --- the parser itself, on a hand-made page --------------------------------------------------------
+
+SAMPLE = """\
+```
+famcli extract video VIDEO -o OUT
+```
+
+```console
+$ famcli extract images data/x -o r \\
+    --gray
+r: 3 frames
+$ famcli extract images data/y -o r
+Error: r already exists (use --overwrite to replace it)
+$ cat r/frames.csv
+file,sequence
+```
+
+```python
+$ not a command
+```
+"""
+
+
+def test_console_parser_finds_commands_outputs_and_continuations():
+    cmds = console_commands(SAMPLE)
+    assert [c.text for c in cmds] == ["famcli extract images data/x -o r \\\n    --gray",
+                                      "famcli extract images data/y -o r", "cat r/frames.csv"]
+    assert [c.output for c in cmds] == [["r: 3 frames"], ["Error: r already exists (use --overwrite to replace it)"],
+                                        ["file,sequence"]]
+    assert [c.line for c in cmds] == [6, 9, 11]
+    assert plain_blocks(SAMPLE) == [["famcli extract video VIDEO -o OUT"]]
+    assert not any(c.exact for c in cmds)
+    marked = console_commands("<!-- docs-test: exact -->\n```console\nstray\n$ cat a\nx\n```\n```console\n$ cat b\n```")
+    assert [(c.text, c.output, c.exact) for c in marked] == [("cat a", ["x"], True), ("cat b", [], False)]
+    assert _created_names(cmds) == {"r"}
+    assert _created_names([Command("cd rec", 1), Command("famcli extract bag b -o route -q", 2),
+                           Command("famcli x -o ../top.npz", 3)]) == {"rec/route", "top.npz"}
+
+
+def test_after_directive_prepends_the_other_page(tmp_path):
+    text = "<!-- docs-test: after extract-bag.md -->\n```console\n$ famcli datasets info walk_ds\n```\n"
+    cmds = page_commands("x.md", text)
+    assert [c.text for c in cmds] == [c.text for c in console_commands((DOCS / "extract-bag.md").read_text())] + \
+        ["famcli datasets info walk_ds"]
+
+
+def test_error_pattern_matches_placeholders():
+    pat = _error_pattern("Error: …/tractor-route1: 3 of 3 images are missing")
+    assert pat.match("Error: ../shared/datasets/bob/tractor-route1: 3 of 3 images are missing")
+    assert not pat.match("Error: x: 2 of 3 images are missing")
+
+
+# --- every command's --help, and the pages' usage lines --------------------------------------------
+
+def _command_tree() -> dict[tuple[str, ...], click.Command]:
+    from famcli.cli.main import cli
+
+    tree: dict[tuple[str, ...], click.Command] = {}
+
+    def walk(cmd: click.Command, path: tuple[str, ...]) -> None:
+        tree[path] = cmd
+        if isinstance(cmd, click.Group):
+            ctx = click.Context(cmd)
+            for name in cmd.list_commands(ctx):
+                walk(cmd.get_command(ctx, name), path + (name,))
+
+    walk(cli, ())
+    return tree
+
+
+TREE = _command_tree()
+LEAVES = sorted(p for p, c in TREE.items() if p and not isinstance(c, click.Group))
+OPTION = re.compile(r"(?:^|(?<=[\s\[|(]))(--?[A-Za-z][\w-]*)")
+
+
+@pytest.fixture(scope="module")
+def help_texts() -> dict[tuple[str, ...], str]:
+    texts = {}
+    for path in TREE:
+        result = run_cli(*path, "--help")
+        assert result.exit_code == 0, (path, result.stderr)
+        assert result.stdout.startswith(f"Usage: famcli {' '.join(path)}".rstrip()), (path, result.stdout[:200])
+        texts[path] = result.stdout
+    return texts
+
+
+def test_every_command_has_help(help_texts):
+    # the known surface of DESIGN §7 is there, and every group lists its subcommands in its help
+    for path in [("extract", "video"), ("extract", "bag"), ("extract", "panorama"), ("extract", "images"),
+                 ("datasets", "render"), ("datasets", "info"), ("train-textons",), ("build-memory",),
+                 ("score",), ("analyze", "rotation"), ("analyze", "translation"), ("simulate", "homing"),
+                 ("sweep",)]:
+        assert path in help_texts, path
+    for path, cmd in TREE.items():
+        if isinstance(cmd, click.Group):
+            for name in cmd.list_commands(click.Context(cmd)):
+                assert re.search(rf"^\s+{re.escape(name)}\b", help_texts[path], re.M), (path, name)
+
+
+def _usage_lines() -> list[tuple[str, tuple[str, ...], str]]:
+    """(page, command path, synopsis text) for each synopsis in a page's bare ``` blocks."""
+    found = []
+    for page in sorted(DOCS.glob("*.md")):
+        for block in plain_blocks(page.read_text()):
+            if not block or not block[0].startswith("famcli "):
+                continue
+            current = None
+            for line in block:
+                if line.startswith("famcli "):
+                    words = line.split()[1:]
+                    path: tuple[str, ...] = ()
+                    while words and path + (words[0],) in TREE:
+                        path, words = path + (words[0],), words[1:]
+                    current = [page.name, path, " ".join(words)]
+                    found.append(current)
+                elif current is not None and line:
+                    current[2] += " " + line
+            break  # the page's first synopsis block is its usage
+    return [tuple(f) for f in found]
+
+
+USAGES = _usage_lines()
+
+
+def test_usage_lines_found():
+    pages = {u[0] for u in USAGES}
+    for page in ("extract-video.md", "extract-bag.md", "render.md", "analyze-rotation.md", "sweep.md"):
+        assert page in pages
+
+
+@pytest.mark.parametrize("page,path,synopsis", USAGES, ids=[f"{u[0]}:{' '.join(u[1])}" for u in USAGES])
+def test_usage_line_options_exist(page, path, synopsis, help_texts):
+    assert path and path in help_texts, f"{page}: the usage line names no famcli command: {synopsis}"
+    listed = set(OPTION.findall(help_texts[path]))
+    named = set(OPTION.findall(synopsis))
+    assert named <= listed, f"{page}: `famcli {' '.join(path)}` --help does not list {sorted(named - listed)}"
+
+
+def test_commands_page_links_every_command():
+    text = (DOCS / "commands.md").read_text()
+    for path in LEAVES:
+        assert f"famcli {' '.join(path)}" in text, f"docs/commands.md does not list famcli {' '.join(path)}"
+    for link in re.findall(r"\]\(([\w.-]+\.md)(?:#[\w-]*)?\)", text):
+        assert (DOCS / link).is_file(), link
+
+
+def test_guide_links_resolve():
+    for page in ("index.md", "getting-started.md", "troubleshooting.md", "commands.md"):
+        for link in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", (DOCS / page).read_text()):
+            if "://" not in link:
+                assert (DOCS / link).exists() or link == "performance.md", (page, link)
+
+
+# --- docs/troubleshooting.md: every message in its tables is one famcli can print ------------------
+
+_KINDS = {"InputError", "DatasetError", "OutputExistsError", "FamcliError", "BadParameter", "UsageError"}
+
+
+def _placeholder(node) -> str:
+    return "<" + ast.unparse(node) + ">"
+
+
+def _render(node) -> str:
+    """A message expression as text, with ``<expr>`` where a value is filled in at run time."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, str):
+        return node.value
+    if isinstance(node, ast.JoinedStr):
+        return "".join(v.value if isinstance(v, ast.Constant) else _placeholder(v.value) for v in node.values)
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Add):
+        return _render(node.left) + _render(node.right)
+    return _placeholder(node)
+
+
+def famcli_messages() -> list[str]:
+    """Every ``Error: …`` / ``Warning: …`` template in famcli/, read from the source with ``ast``.
+
+    Errors: the first argument of every ``raise InputError/DatasetError/…(…)`` and click
+    ``BadParameter``/``UsageError``, prefixed as the entry point prints them; warnings: string
+    arguments starting ``Warning:`` and the messages passed to the video reader's ``_warn``.
+    """
+    messages = []
+    for path in sorted((ROOT / "famcli").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call):
+                func = node.exc.func
+                name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+                if name in _KINDS and node.exc.args:
+                    # click prefixes a BadParameter with the option it belongs to
+                    prefix = "Error: Invalid value<param>: " if name == "BadParameter" else "Error: "
+                    messages.append(prefix + _render(node.exc.args[0]))
+            elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], (ast.Constant, ast.JoinedStr)):
+                text = _render(node.args[0])
+                func = node.func
+                if getattr(func, "id", "") == "_warn":
+                    messages.append("Warning: " + text)
+                elif text.startswith(("Warning: ", "Error: ")):
+                    messages.append(text)
+    return messages
+
+
+def _wild(text: str, placeholder: str) -> re.Pattern:
+    parts = re.split(f"({placeholder}|…)", text)
+    return re.compile("".join(".*" if i % 2 else re.escape(p) for i, p in enumerate(parts)), re.S)
+
+
+def _documented(doc: str, templates: list[str]) -> bool:
+    """A documented message is an instance of a template, or a template an instance of it.
+
+    Placeholders (``<…>`` in the code's templates and in the page) and ``…`` stand for any text.
+    """
+    doc_re = _wild(doc, r"<[^<>`]*>")
+    return any(_wild(t, r"<[^<>]*>").fullmatch(doc) or doc_re.fullmatch(t) for t in templates)
+
+
+def test_troubleshooting_messages_exist_in_the_code():
+    templates = famcli_messages()
+    # the extraction itself: hand-checked templates from famcli/atomic.py and famcli/sources/video.py
+    assert "Error: <target> already exists (use --overwrite to replace it)" in templates
+    assert any(t.startswith("Warning: <p>: decoded <stats['decoded']> of the <stats['announced']> frames") for t in templates)
+    assert len(templates) > 250
+    rows = [l for l in (DOCS / "troubleshooting.md").read_text().splitlines() if l.startswith("| `")]  # table rows
+    code = r"``((?:Error|Warning): .+?)``|`((?:Error|Warning): [^`]+)`"  # ``…`` spans may hold a backtick
+    documented = [a or b for row in rows for a, b in re.findall(code, row.split(" | ")[0])]
+    assert "Error: step `famcli …` failed: <its error>" in documented
+    assert len(documented) > 200
+    unknown = [m for m in documented if not _documented(m, templates)]
+    assert not unknown, "docs/troubleshooting.md shows messages famcli does not print:\n" + "\n".join(unknown)
+
+
+def test_documented_message_matching():
+    templates = ["Error: <path>: row <row_no>, column '<col>': <text!r> is not a number", "Error: <what> dataset not found: <p>"]
+    assert _documented("Error: <path>: row <i>, column '<col>': <text> is not a number", templates)
+    assert _documented("Error: TRAIN dataset not found: <path>", templates)
+    assert not _documented("Error: <path>: column <i> is empty", templates)
+    assert not _documented("Error: dataset not found", templates)
+
+
+# --- every famcli command line anywhere in the docs names options the command has ------------------
+
+_GLOBAL = {"-q", "--quiet", "--debug", "--version", "-h", "--help"}
+
+
+def _example_lines() -> list[tuple[str, int, str]]:
+    """(page, line, text) of every ``famcli …`` line in the pages' fenced blocks (run or not), with
+    ``\\`` continuations joined and a leading ``$ ``, ``time`` or ``NAME=VALUE`` removed."""
+    found = []
+    for page in sorted(DOCS.glob("*.md")):
+        in_block, lang, pending = False, "", None
+        for number, raw in enumerate(page.read_text().splitlines(), 1):
+            fence = FENCE.match(raw)
+            if fence:
+                in_block, lang, pending = (not in_block), fence.group(2), None
+                continue
+            if not in_block or lang in ("python", "json", "yaml"):
+                continue
+            line = raw.strip()
+            if pending is not None:
+                pending[2] += " " + line.rstrip("\\")
+            else:
+                text = re.sub(r"^(\$ )?(time )?(\w+=\S+ )*", "", line)
+                if not text.startswith("famcli "):
+                    continue
+                pending = [page.name, number, text.rstrip("\\")]
+                found.append(pending)
+            if not line.endswith("\\"):
+                pending = None
+    return [tuple(f) for f in found]
+
+
+EXAMPLES = _example_lines()
+
+
+def _unknown_options(text: str, help_texts) -> tuple[tuple[str, ...], list[str]]:
+    words = text.split("#", 1)[0].split()
+    words = [w for w in words[1:] if w not in _GLOBAL] if words[:1] == ["famcli"] else words
+    path: tuple[str, ...] = ()
+    while words and path + (words[0],) in TREE:
+        path, words = path + (words[0],), words[1:]
+    rest = " ".join(words)
+    inner = None
+    if path == ("sweep",) and " -- " in f" {rest} ":
+        rest, inner = (f" {rest} ".split(" -- ", 1) + [""])[:2]
+    listed = set(OPTION.findall(help_texts[path])) if path in help_texts else set()
+    named = {o.split("=", 1)[0] for o in OPTION.findall(rest)}
+    unknown = sorted(named - listed)
+    if inner is not None:
+        inner_path, inner_unknown = _unknown_options(inner.strip(), help_texts)
+        unknown += [f"{' '.join(inner_path)} {o}" for o in inner_unknown]
+    return path, unknown
+
+
+def test_example_lines_found():
+    pages = {e[0] for e in EXAMPLES}
+    assert {"validation.md", "recording-your-arena.md", "sweep.md", "homing.md"} <= pages
+    # a continuation is joined, the leading prompt dropped
+    assert any(t.startswith("famcli sweep -o sweep-raw") and "-- analyze rotation arena" in t for _, _, t in EXAMPLES)
+
+
+def test_example_options_exist(help_texts):
+    problems = []
+    for page, line, text in EXAMPLES:
+        path, unknown = _unknown_options(text, help_texts)
+        if not path or isinstance(TREE[path], click.Group):
+            problems.append(f"{page}:{line}: no famcli command in: {text}")
+        elif unknown:
+            problems.append(f"{page}:{line}: `famcli {' '.join(path)}` has no option {unknown}: {text}")
+    assert not problems, "\n".join(problems)
+
+
+def test_unknown_option_is_caught(help_texts):
+    assert _unknown_options("famcli -q extract video v.mp4 -o a --every 2 --fsp 3", help_texts) == \
+        (("extract", "video"), ["--fsp"])
+    assert _unknown_options("famcli sweep -o s --param raw-size=16x12 -- analyze rotation a --raw-sise 1x1",
+                            help_texts) == (("sweep",), ["analyze rotation --raw-sise"])
+
+
+def test_every_page_is_reachable_from_the_readme():
+    readme = (ROOT / "README.md").read_text()
+    assert "docs/index.md" in readme
+    linked = set()
+    for page in ("index.md", "commands.md"):
+        linked |= set(re.findall(r"\]\(([\w.-]+\.md)(?:#[^)]*)?\)", (DOCS / page).read_text()))
+    orphans = sorted(p.name for p in DOCS.glob("*.md") if p.name not in linked | {"index.md"})
+    assert not orphans, f"pages linked neither from docs/index.md nor docs/commands.md: {orphans}"
