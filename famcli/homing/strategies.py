@@ -104,13 +104,7 @@ class FamiliarityModel:
         """Familiarity of each image (n,); adds the encode and score times to ``timings_s``."""
         t0 = time.perf_counter()
         X = self.representation.encode(np.ascontiguousarray(images))
-        t1 = time.perf_counter()
-        f = np.asarray(self.memory.score_samples(X), dtype=float)
-        t2 = time.perf_counter()
-        self.timings_s["encode"] += t1 - t0
-        self.timings_s["score"] += t2 - t1
-        self.calls += 1
-        return f
+        return self._score_vectors(X, t0)
 
     def score_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
         """Familiarity of the windows ``image[:, x0:x0 + width_px]`` for every x0 in ``starts``.
@@ -130,10 +124,14 @@ class FamiliarityModel:
             if image.ndim == 3:
                 win = np.moveaxis(win, -1, 2)  # (n, h, ww, 3)
             X = self.representation.encode(np.ascontiguousarray(win))
+        return self._score_vectors(X, t0)
+
+    def _score_vectors(self, X: np.ndarray, t_encode_start: float) -> np.ndarray:
+        """Score encoded vectors; book the encode time (since ``t_encode_start``) and the score time."""
         t1 = time.perf_counter()
         f = np.asarray(self.memory.score_samples(X), dtype=float)
         t2 = time.perf_counter()
-        self.timings_s["encode"] += t1 - t0
+        self.timings_s["encode"] += t1 - t_encode_start
         self.timings_s["score"] += t2 - t1
         self.calls += 1
         return f

@@ -32,8 +32,14 @@ class World(abc.ABC):
         return np.stack([self.view(*p[:4], camera=camera) for p in poses])
 
     def bounds(self) -> tuple[float, float, float, float] | None:
-        """(xmin, xmax, ymin, ymax) of the free space, metres, if the world knows it."""
-        return None
+        """(xmin, xmax, ymin, ymax) of the free space, metres, if the world knows it.
+
+        Worlds inside a room box (``room_box_m`` = xmin, xmax, ymin, ymax, zmin, zmax) report its floor plan.
+        """
+        box = getattr(self, "room_box_m", None)
+        if box is None:
+            return None
+        return float(box[0]), float(box[1]), float(box[2]), float(box[3])
 
     def describe(self) -> dict[str, Any]:
         """Parameters that identify this world (recorded in run.json)."""

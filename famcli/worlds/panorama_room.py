@@ -135,10 +135,6 @@ class PanoramaRoom(World):
         map_x, map_y = self.maps(x, y, z, heading_deg, camera, pitch_deg)
         return cv2.remap(self._padded, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
-    def bounds(self) -> tuple[float, float, float, float]:
-        b = self.room_box_m
-        return float(b[0]), float(b[1]), float(b[2]), float(b[3])
-
     def describe(self) -> dict[str, Any]:
         return {
             "name": self.name,
