@@ -45,6 +45,7 @@ import numpy as np
 
 from famcli.camera import Camera
 from famcli.errors import InputError
+from famcli.worlds.base import camera_height_m
 
 __all__ = [
     "ROUTE_KINDS",
@@ -84,8 +85,8 @@ class CyberzooLayout:
     start_heading_deg : float
         Heading of the first frame of every turn.
     height_m : float or None
-        Camera height (world z); None: the world's ``default_height_m``, else the
-        z of its ``capture_m`` (a panorama room's capture point), else 1 m.
+        Camera height (world z); None: :func:`famcli.worlds.base.camera_height_m`
+        (a panorama room's capture height, else the world's ``default_z_m``, else 1 m).
     routes : sequence of str
         Route kinds to record (:data:`ROUTE_KINDS`).
     route_length_m : float or None
@@ -355,12 +356,7 @@ def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
         if tn > 1 and (tn - 1) * tspacing > free:
             raise InputError(f"--translation-grid {tn} at {tspacing:g} m spans {(tn - 1) * tspacing:.2f} m but the "
                              f"world has {free:.2f} m free")
-    height = layout.height_m
-    if height is None:
-        height = getattr(world, "default_height_m", None)
-        if height is None and getattr(world, "capture_m", None) is not None:
-            height = float(np.asarray(world.capture_m, dtype=float).reshape(3)[2])  # exact at the capture height
-        height = 1.0 if height is None else float(height)
+    height = camera_height_m(world) if layout.height_m is None else float(layout.height_m)
     routes = [_route(kind, layout, centre, wx, wy, i, notes) for i, kind in enumerate(layout.routes)]
     return RecordingPlan(
         centre_m=(float(centre[0]), float(centre[1])), height_m=float(height),

@@ -64,7 +64,7 @@ def test_plan_default_layout_in_the_photo_room():
         assert np.hypot(np.diff(r.x_m), np.diff(r.y_m)).sum() == pytest.approx(4.0, abs=1e-3)  # chords of an arc
         assert r.t_s[-1] == pytest.approx(8.0, abs=1e-6)
         assert np.all(np.abs(r.x_m) <= 4.75) and np.all(np.abs(r.y_m) <= 4.75)
-    assert plan.notes == [] and plan.height_m == 1.0
+    assert plan.notes == [] and plan.height_m == 1.5  # the photo room's default camera height
 
 
 def test_plan_shrinks_defaults_to_a_small_world_and_rejects_explicit_misfits():
@@ -139,7 +139,7 @@ def test_render_writes_the_layout(small):
     placements = pd.read_csv(small / "rotation" / "placements.csv")
     assert list(placements.columns) == ["video", "place", "x", "y", "z", "start_heading_deg"]
     assert placements[["x", "y"]].values.tolist() == [[-0.5, -0.5], [0.5, -0.5], [-0.5, 0.5], [0.5, 0.5]]
-    assert (placements["z"] == 1.0).all() and (placements["start_heading_deg"] == 0).all()
+    assert (placements["z"] == 1.5).all() and (placements["start_heading_deg"] == 0).all()
     assert (small / "routes" / "straight" / "metadata.yaml").is_file()
     assert (small / "run.json").is_file() and (small / "preview.png").is_file()
     import json
@@ -182,13 +182,13 @@ def test_readme_commands_extract_the_rendered_poses_and_frames(small, cli, monke
     assert arena.camera.hfov_deg == 90.0
     for place, x, y in (("p0000", -0.5, -0.5), ("p0101", 0.5, 0.5)):
         sel = f[f["place"] == place].sort_values("index")
-        np.testing.assert_allclose(sel[["x", "y", "z"]].values, np.tile([x, y, 1.0], (72, 1)))
+        np.testing.assert_allclose(sel[["x", "y", "z"]].values, np.tile([x, y, 1.5], (72, 1)))
         err = (sel["heading_deg"].to_numpy() - 5.0 * np.arange(72) + 180) % 360 - 180
         assert np.abs(err).max() < 0.1 * 5.0  # within a tenth of a step
         for k in (0, 13, 36, 71):
             got = arena.read_image(int(sel.index[k]))
-            same = _mad(got, world.view(x, y, 1.0, 5.0 * k, CAM))
-            other = _mad(got, world.view(x, y, 1.0, 5.0 * k + 10.0, CAM))
+            same = _mad(got, world.view(x, y, 1.5, 5.0 * k, CAM))
+            other = _mad(got, world.view(x, y, 1.5, 5.0 * k + 10.0, CAM))
             assert same < 8.0 and same < other / 2, (place, k, same, other)
 
     # Route bags: PoseStamped back exactly; rgb8 frames are lossless.
@@ -202,7 +202,7 @@ def test_readme_commands_extract_the_rendered_poses_and_frames(small, cli, monke
     np.testing.assert_allclose(rf["heading_deg"], 0.0, atol=1e-6)
     np.testing.assert_allclose(rf["t"], np.arange(21) * 0.1, atol=1e-6)
     for k in (0, 10, 20):
-        assert _mad(route.read_image(k), world.view(rf["x"][k], rf["y"][k], 1.0, 0.0, CAM)) < 0.01
+        assert _mad(route.read_image(k), world.view(rf["x"][k], rf["y"][k], 1.5, 0.0, CAM)) < 0.01
     half = Dataset.read(rec / "route-half-circle").frames
     # Half circle of length 1 m: radius 1/π, heading turning 0 → 180° (left), ends 2R away across.
     assert half["heading_deg"].iloc[0] == pytest.approx(0.0, abs=1e-6)
@@ -216,7 +216,7 @@ def test_readme_commands_extract_the_rendered_poses_and_frames(small, cli, monke
     assert (tr.frames["heading_deg"] == 0).all() and tr.camera.width == 64
     for i in (0, 4, 8):
         x, y = tr.frames["x"].iat[i], tr.frames["y"].iat[i]
-        assert _mad(tr.read_image(i), world.view(x, y, 1.0, 0.0, CAM)) == 0.0
+        assert _mad(tr.read_image(i), world.view(x, y, 1.5, 0.0, CAM)) == 0.0
 
 
 def test_render_is_deterministic_for_a_seed(cli, tmp_path):

@@ -69,13 +69,6 @@ def _load_world(spec: str):
     return load_world(spec)
 
 
-def _default_z_m(world) -> float:
-    capture = getattr(world, "capture_m", None)  # a panorama room: fly at the panorama's capture height
-    if capture is not None:
-        return float(capture[2])
-    return float(getattr(world, "default_z_m", 1.0))
-
-
 def _write_tables(out: Path, table, name: str = "table") -> None:
     table.to_csv(out / f"{name}.csv", index=False, float_format="%.4g")
     (out / f"{name}.md").write_text(_markdown(table))
@@ -169,6 +162,7 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
     from famcli.progress import info
     from famcli.provenance import write_run_json
     from famcli.report.homing_figures import plot_homing_paths
+    from famcli.worlds.base import camera_height_m
 
     t_start = time.perf_counter()
     check_output(output, overwrite)
@@ -187,7 +181,7 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
     textons = _load_textons(textons_path) if "textons" in reps else None
     world = _load_world(world_spec)
     camera = Camera(size[0], size[1], hfov_deg)
-    z = _default_z_m(world) if z_m is None else z_m
+    z = camera_height_m(world) if z_m is None else z_m
     route_tr, route_source = resolve_route(route_spec, world, route_length_m, route_spacing_m, home_xy,
                                            route_heading_deg, turn_sigma_deg, seed)
     params = HomingParams(speed_m_s=speed_m_s, rate_hz=5.0, max_turn_rate_deg_s=max_turn_rate_deg_s,

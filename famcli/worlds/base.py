@@ -14,7 +14,7 @@ import numpy as np
 
 from famcli.camera import Camera
 
-__all__ = ["World"]
+__all__ = ["World", "camera_height_m"]
 
 
 class World(abc.ABC):
@@ -44,3 +44,15 @@ class World(abc.ABC):
     def describe(self) -> dict[str, Any]:
         """Parameters that identify this world (recorded in run.json)."""
         return {"name": self.name}
+
+
+def camera_height_m(world: World) -> float:
+    """The camera height (world z, metres) to record or fly at when none is given.
+
+    A panorama room's capture height (where its view is exact), else the world's
+    own ``default_z_m`` (the photo room's 1.5 m, a recorded dataset's mean z), else 1 m.
+    """
+    capture = getattr(world, "capture_m", None)
+    if capture is not None:
+        return float(np.asarray(capture, dtype=float).reshape(3)[2])
+    return float(getattr(world, "default_z_m", 1.0))
