@@ -39,7 +39,7 @@ def cli(ctx: click.Context, debug: bool, quiet: bool) -> None:
     Typical session:
       famcli extract video turns/*.mp4 -o arena --rotation --placements placements.csv
       famcli train-textons arena -o textons.npz
-      famcli analyze rotation arena -o results/rotation --textons textons.npz
+      famcli analyze rotation arena -o rotation --textons textons.npz
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
