@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
+import warnings
 import shutil
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping, Sequence
@@ -123,16 +124,25 @@ class Dataset:
         if not csv_path.is_file():
             raise DatasetError(f"{root} is not a famcli dataset: frames.csv is missing")
         try:
-            meta = yaml.safe_load(yaml_path.read_text()) or {}
+            meta = yaml.safe_load(yaml_path.read_text(encoding="utf-8")) or {}
+        except UnicodeDecodeError:
+            raise DatasetError(f"{yaml_path}: not a UTF-8 text file") from None
         except yaml.YAMLError as exc:
             raise DatasetError(f"{yaml_path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         if not isinstance(meta, dict):
             raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
+        if meta.get("camera") is not None and not isinstance(meta["camera"], dict):
+            raise DatasetError(f"{yaml_path}: camera must be a mapping with width, height and hfov_deg")
         try:
-            frames = pd.read_csv(csv_path, dtype=str, keep_default_na=False)
+            # index_col=False: a row with more fields than the header is an error, not a silent shift.
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", pd.errors.ParserWarning)
+                frames = pd.read_csv(csv_path, dtype=str, keep_default_na=False, index_col=False)
+        except pd.errors.ParserWarning:
+            raise DatasetError(f"{csv_path}: some rows have more fields than the header names") from None
         except pd.errors.EmptyDataError:
             raise DatasetError(f"{csv_path}: empty file (needs a header with {', '.join(FRAME_COLUMNS)})") from None
-        except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
             raise DatasetError(f"{csv_path}: cannot parse CSV ({str(exc).splitlines()[0]})") from None
         frames = cls._validate_table(root, frames, check_images=check_images)
         return cls(root, meta, frames)
@@ -156,7 +166,7 @@ class Dataset:
             frames[col] = numeric.astype(float)
         idx = frames["index"].str.strip()
         idx_num = pd.to_numeric(idx.where(idx != "", None), errors="coerce")
-        bad = idx_num.isna() & (idx != "")
+        bad = (idx_num.isna() & (idx != "")) | (idx_num.notna() & (idx_num != idx_num.round()))
         if bad.any():
             i = int(np.flatnonzero(bad.to_numpy())[0])
             raise DatasetError(f"{csv_name}: row {i + 1}, column 'index': {idx.iloc[i]!r} is not a whole number")

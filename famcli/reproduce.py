@@ -33,6 +33,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import click
 import numpy as np
 
 __all__ = ["main", "verify_results", "THESIS_TABLES"]
@@ -66,6 +67,7 @@ THESIS_TABLES = {
 THESIS_RATES_HZ = {"raw": "≈5 Hz", "textons": "≈1 Hz (all patches)", "hsv": "≈20 Hz"}
 
 ROUTES = ("straight", "turns", "alternating", "half-circle")
+MARKER = ".famcli-results"
 
 
 @dataclass
@@ -110,6 +112,8 @@ def _famcli(*args: object) -> None:
         cli.main(args=argv, prog_name="famcli", standalone_mode=False)
     except FamcliError as exc:
         raise SystemExit(f"Error: step `famcli {' '.join(argv)}` failed: {exc}") from None
+    except click.ClickException as exc:
+        raise SystemExit(f"Error: step `famcli {' '.join(argv)}` failed: {exc.format_message()}") from None
 
 
 def _md_table(header: list[str], rows: list[tuple]) -> str:
@@ -332,8 +336,14 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     out = Path(out)
     work = out / "work"
     if out.exists():
-        shutil.rmtree(out)
+        # Only a folder this command made is replaced: never delete what someone else put there.
+        if out.is_dir() and ((out / MARKER).is_file() or not any(out.iterdir())):
+            shutil.rmtree(out)
+        else:
+            raise SystemExit(f"Error: {out} exists and is not a famcli results folder (no {MARKER}): "
+                             "choose another --out (RESULTS=… with make)")
     work.mkdir(parents=True)
+    (out / MARKER).write_text("made by famcli.reproduce; the whole folder is replaced by the next run\n")
     timings: dict[str, float] = {}
     sections: dict = {}
 

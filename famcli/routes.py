@@ -164,8 +164,11 @@ class Route:
         if not os.path.isfile(path):
             raise InputError(f"route file not found: {path}")
         kind, params = "csv", {"file": path}
-        with open(path) as fh:
-            first = fh.readline()
+        try:
+            with open(path, encoding="utf-8") as fh:
+                first = fh.readline()
+        except UnicodeDecodeError:
+            raise InputError(f"{path}: not a UTF-8 text route CSV") from None
         if first.startswith("# famcli route "):
             try:
                 meta = json.loads(first[len("# famcli route "):])

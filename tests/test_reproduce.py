@@ -54,8 +54,8 @@ def test_quick_reproduce_tables_match_their_runs(quick_results):
             assert (boa / 100 * 72) == pytest.approx(round(boa / 100 * 72))
     # the report shows the analysis's own numbers
     report = (out / "REPORT.md").read_text()
-    assert (out / "rotation" / "table.md").read_text().splitlines()[-1] in report or \
-        all(line in report for line in (out / "rotation" / "table.md").read_text().splitlines() if line.startswith("| BoA"))
+    boa_rows = [line for line in (out / "rotation" / "table.md").read_text().splitlines() if line.startswith("| BoA")]
+    assert len(boa_rows) == 2 and all(line in report for line in boa_rows)
     for png in (out / "rotation").glob("*.png"):
         img = cv2.imread(str(png))
         assert img is not None and img.std() > 5 and img.shape[0] > 200
@@ -73,6 +73,15 @@ def test_verify_results_finds_blank_figures_and_empty_tables(quick_results, tmp_
     problems = verify_results(copy)
     assert any("blank" in p and fig.name in p for p in problems)
     assert any("empty cells" in p for p in problems)
+
+
+def test_reproduce_never_deletes_a_folder_it_did_not_make(tmp_path):
+    precious = tmp_path / "data"
+    precious.mkdir()
+    (precious / "flight.bag").write_text("keep me")
+    with pytest.raises(SystemExit, match="not a famcli results folder"):
+        run(precious, quick=True)
+    assert (precious / "flight.bag").read_text() == "keep me"
 
 
 def test_readme_commands_are_makefile_targets():

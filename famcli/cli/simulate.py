@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
@@ -169,13 +170,16 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
     reps = _list(representations, "representations")
     _check_representations(reps)
     crop = _crop(train_crop)
+    if size[0] < 6 or size[1] < 6:
+        raise InputError(f"--size {size[0]}x{size[1]} is too small: the stored third of a view needs at least "
+                         "2 columns (and textons 5×5 patches); use at least 6x6")
     if rate != "auto":
         try:
             rate = float(rate)
         except ValueError:
             raise InputError(f"--rate must be a number of Hz or 'auto', got {rate!r}") from None
-        if rate <= 0:
-            raise InputError(f"--rate must be positive, got {rate}")
+        if not (math.isfinite(rate) and rate > 0):
+            raise InputError(f"--rate must be a positive, finite number of Hz, got {rate}")
     offset = _xy(start_offset, "--start-offset") if start_offset else (0.0, 0.0)
     home_xy = _xy(home, "--home") if home else None
     textons = _load_textons(textons_path) if "textons" in reps else None

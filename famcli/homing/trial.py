@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from famcli.angles import wrap_deg
+from famcli.errors import InputError
 from famcli.camera import Camera
 from famcli.homing.agent import AgentState, step_agent
 from famcli.homing.strategies import FamiliarityModel, stored_part
@@ -49,6 +50,10 @@ TRIAL_COLUMNS = (
     "final_distance_m", "min_distance_m", "path_length_m", "mean_route_distance_m", "max_lookup_distance_m",
     "render_ms", "encode_ms", "score_ms", "decide_ms",
 )
+
+
+#: Largest step budget derived from speed, rate and route length (a typo in --speed must not hang).
+MAX_DERIVED_STEPS = 1_000_000
 
 
 @dataclass
@@ -165,9 +170,16 @@ class HomingParams:
     max_lookup_m: float | None = None
 
     def steps_for(self, route_length_m: float) -> int:
+        """The step budget; a derived budget over :data:`MAX_DERIVED_STEPS` is refused (give ``--max-steps``)."""
         if self.max_steps is not None:
             return int(self.max_steps)
-        return int(math.ceil(self.budget_factor * route_length_m / (self.speed_m_s / self.rate_hz)))
+        steps = math.ceil(self.budget_factor * route_length_m / (self.speed_m_s / self.rate_hz))
+        if steps > MAX_DERIVED_STEPS:
+            raise InputError(
+                f"flying {self.budget_factor:g} × the {route_length_m:.1f} m route at {self.speed_m_s:g} m/s and "
+                f"{self.rate_hz:g} Hz takes {steps:.3g} steps (more than {MAX_DERIVED_STEPS:,}): raise --speed, lower "
+                "--rate or give --max-steps")
+        return int(steps)
 
 
 @dataclass

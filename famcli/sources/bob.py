@@ -105,7 +105,7 @@ def read_bob_metadata(path: os.PathLike | str) -> dict:
         node = fs.getNode("metadata")
         meta = _node_to_python(node) if not node.empty() else None
         fs.release()
-    except cv2.error as exc:
+    except (cv2.error, SystemError) as exc:  # OpenCV's parser raises SystemError on some malformed files
         raise DatasetError(f"{path}: not a valid BoB metadata file ({str(exc).strip().splitlines()[-1]})") from None
     if not isinstance(meta, dict):
         raise DatasetError(f"{path}: no 'metadata' map (not a BoB database_metadata.yaml)")

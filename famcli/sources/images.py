@@ -20,6 +20,7 @@ from pathlib import Path
 
 import cv2
 
+from famcli.sources import open_text_csv
 from famcli.dataset import NUMERIC_COLUMNS, DatasetWriter, read_image
 from famcli.errors import InputError
 from famcli.progress import progress
@@ -67,7 +68,7 @@ def read_poses(path: os.PathLike | str) -> dict[str, dict]:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"poses file not found: {path}")
-    with open(path, newline="", encoding="utf-8-sig") as fh:
+    with open_text_csv(path) as fh:
         reader = csv.DictReader(fh)
         header = [h.strip() for h in (reader.fieldnames or [])]
         reader.fieldnames = header

@@ -19,6 +19,7 @@ from typing import Iterable, Mapping, Sequence
 import cv2
 import numpy as np
 
+from famcli.sources import open_text_csv
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
 from famcli.errors import InputError
@@ -158,7 +159,7 @@ def read_placements(
     path = Path(path)
     if not path.is_file():
         raise InputError(f"placements file not found: {path}")
-    with open(path, newline="", encoding="utf-8-sig") as fh:
+    with open_text_csv(path) as fh:
         reader = csv.DictReader(fh)
         header = [h.strip() for h in (reader.fieldnames or [])]
         reader.fieldnames = header
