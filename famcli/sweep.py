@@ -81,9 +81,10 @@ def run_point(argv: Sequence[str], out_dir: str) -> dict:
     itself and never raises for a user error: the message comes back instead.
     """
     from famcli.cli.main import cli
-    from famcli.progress import set_quiet
+    from famcli.progress import is_quiet, set_quiet
 
-    set_quiet(True)
+    was_quiet = is_quiet()
+    set_quiet(True)  # the sweep shows one bar for all points; restored below (joblib may run in-process)
     t0 = time.perf_counter()
     try:
         cli.main(args=[*argv, "-o", out_dir], prog_name="famcli", standalone_mode=False)
@@ -92,6 +93,8 @@ def run_point(argv: Sequence[str], out_dir: str) -> dict:
     except Exception as exc:  # click usage errors and the like arrive here too
         msg = getattr(exc, "format_message", lambda: str(exc))()
         return {"error": f"{type(exc).__name__}: {msg}"}
+    finally:
+        set_quiet(was_quiet)
     table = Path(out_dir) / "table.csv"
     if not table.is_file():
         return {"error": f"the command wrote no table.csv in {out_dir}"}

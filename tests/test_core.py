@@ -120,7 +120,8 @@ def test_cli_version_and_unknown_dataset(cli, tmp_path):
     r = cli("--version")
     assert r.exit_code == 0 and "0.1.0" in r.stdout
     r = cli("--help")
-    assert r.exit_code == 0 and "famcli" in r.stdout
+    assert r.exit_code == 0 and "analyze" in r.stdout and "train-textons" in r.stdout
+    assert_user_error(cli("datasets", "info", tmp_path / "nope"), "dataset not found", "nope")
 
 
 def test_outputs_get_the_usual_permissions(tmp_path):

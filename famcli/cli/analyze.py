@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from famcli.cli.options import SIZE, jobs_option, overwrite_option
+from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation"]
 
@@ -42,7 +43,6 @@ def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_s
     from famcli.analysis import build_representations, parse_representations
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
-    from famcli.errors import InputError
     from famcli.progress import info
 
     check_output(Path(output), overwrite)  # fail before any work
@@ -91,6 +91,9 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
     check_step_deg(step)  # before any texton training
     ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
                                       textons_path, patches_per_image, seed)
+    if example_place is not None and example_place not in ds.places():
+        raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
+                         f"(places: {', '.join(ds.places()[:20]) or 'none'})")
     t_prep = time.perf_counter() - t0
     curves = rotation_curves(ds, reps, memory=memory, memory_params=_memory_params(memory, seed),
                              trained_heading_deg=trained_heading, step_deg=step, strict=strict, n_jobs=jobs)
