@@ -23,11 +23,9 @@ from __future__ import annotations
 
 import argparse
 import base64
-import csv
 import json
 import re
 import shutil
-import statistics
 import sys
 import time
 from dataclasses import dataclass

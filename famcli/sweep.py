@@ -15,7 +15,6 @@ import io
 import itertools
 import json
 import os
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,7 +90,7 @@ def run_point(argv: Sequence[str], out_dir: str) -> dict:
     except FamcliError as exc:
         return {"error": str(exc)}
     except Exception as exc:  # click usage errors and the like arrive here too
-        msg = getattr(exc, "format_message", lambda: str(exc))()
+        msg = exc.format_message() if hasattr(exc, "format_message") else str(exc)
         return {"error": f"{type(exc).__name__}: {msg}"}
     finally:
         set_quiet(was_quiet)

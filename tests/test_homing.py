@@ -330,7 +330,7 @@ def test_photo_room_straight_route_is_homed_by_perfect_memory(photo_room, small_
 @pytest.fixture(scope="module")
 def recorded_grid(tmp_path_factory, photo_room):
     """Rotations on the spot (10° steps) at a 3×3 grid of places 1 m apart, rendered in the photo room."""
-    from famcli.dataset import Dataset, DatasetWriter
+    from famcli.dataset import DatasetWriter
 
     cam = Camera(48, 16, 90.0)
     out = tmp_path_factory.mktemp("rec") / "grid"

@@ -8,7 +8,7 @@ import pytest
 
 from conftest import assert_user_error
 from famcli.dataset import Dataset
-from famcli.sources.images import extract_images, list_images, natural_key
+from famcli.sources.images import list_images, natural_key
 
 
 def _grey(path, level, size=(12, 8)):

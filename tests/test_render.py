@@ -247,7 +247,7 @@ def test_ros1_bags(cli, tmp_path):
             "--bag-format", "ros1")
     assert r.exit_code == 0, r.stderr
     bag = out / "routes" / "turns.bag"
-    assert bag.is_file() and f"famcli extract bag routes/turns.bag" in (out / "README.md").read_text()
+    assert bag.is_file() and "famcli extract bag routes/turns.bag" in (out / "README.md").read_text()
     r = cli("--quiet", "extract", "bag", bag, "-o", tmp_path / "ds", "--topic", "/camera/image", "--pose-topic", "/pose")
     assert r.exit_code == 0, r.stderr
     got = Dataset.read(tmp_path / "ds").frames

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from famcli.reproduce import THESIS_TABLES, run, verify_results
+from famcli.reproduce import run, verify_results
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -241,7 +241,6 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
     dict
         ``frames``, ``type`` and ``name``.
     """
-    from famcli.camera import Camera
     from famcli.dataset import DatasetWriter
 
     from famcli.atomic import check_output
@@ -257,9 +256,7 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
         raise DatasetError(f"{folder}: {len(missing)} of {len(files)} images listed in {ENTRIES_FILE} are missing "
                            f"(first: {missing[0].name}); a metadata-only BoB database cannot be imported")
     db_name = name or folder.resolve().name
-    camera = None
     res = (meta.get("camera") or {}).get("resolution") if isinstance(meta.get("camera"), dict) else None
-    hfov = None
     is_grid = meta["type"] == "grid"
     bob_heading = entries["heading_deg"].to_numpy()
     if headings_from_positions and not is_grid:
@@ -294,7 +291,7 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
                 fields[col] = entries[col].iat[i]
             w.add_existing(src, stem=src.stem, **fields)
         if res and len(res) == 2:
-            w.meta["camera"] = {"width": int(res[0]), "height": int(res[1]), "hfov_deg": hfov}
+            w.meta["camera"] = {"width": int(res[0]), "height": int(res[1]), "hfov_deg": None}  # BoB records no field of view
         write_run_json(w.tmp, inputs={"database": {"path": str(folder),
                                                    "sha256": {n: sha256_file(folder / n) for n in (ENTRIES_FILE, METADATA_FILE)
                                                               if (folder / n).is_file()}}},

@@ -25,6 +25,7 @@ from famcli.camera import Camera, camera_rays, rotation_matrix
 from famcli.errors import InputError
 
 __all__ = [
+    "BoxRoomWorld",
     "FACE_NAMES",
     "as_box",
     "inside_box",
@@ -272,3 +273,27 @@ class RemapCache:
 
     def __len__(self) -> int:
         return len(self._data)
+
+
+class BoxRoomWorld:
+    """Mixin for worlds inside an axis-aligned room box (``room_box_m``, ``outside``, ``_maps``).
+
+    A subclass provides ``_compute_maps(position, heading_deg, pitch_deg, camera)``;
+    this gives it pose checking (error or clamp outside the box) and cached remap tables.
+    """
+
+    def _position(self, x: float, y: float, z: float) -> np.ndarray:
+        p = np.array([x, y, z], dtype=np.float64)
+        if inside_box(p, self.room_box_m):
+            return p
+        if self.outside == "clamp":
+            return np.clip(p, self.room_box_m[0::2], self.room_box_m[1::2])
+        check_inside(p, self.room_box_m)  # raises: the pose is outside the room
+        return p
+
+    def maps(self, x: float, y: float, z: float, heading_deg: float, camera, pitch_deg: float = 0.0):
+        """The ``cv2.remap`` tables (map_x, map_y float32, camera-sized) for a pose, cached."""
+        p = self._position(x, y, z)
+        key = RemapCache.key(camera, *p, heading_deg, pitch_deg)
+        return self._maps.get(key, lambda: self._compute_maps(p, heading_deg, pitch_deg, camera))
+

@@ -24,12 +24,12 @@ import numpy as np
 from famcli.camera import Camera
 from famcli.errors import InputError
 from famcli.worlds.base import World
-from famcli.worlds.box import RemapCache, as_box, check_inside, inside_box, pose_rays, ray_box_exit_planar
+from famcli.worlds.box import BoxRoomWorld, RemapCache, as_box, check_inside, pose_rays, ray_box_exit_planar
 
 __all__ = ["PanoramaRoom"]
 
 
-class PanoramaRoom(World):
+class PanoramaRoom(BoxRoomWorld, World):
     """Look into a panorama from any pose inside its room box.
 
     Parameters
@@ -93,21 +93,6 @@ class PanoramaRoom(World):
         self._maps = RemapCache(cache_size)
 
     # -- geometry ---------------------------------------------------------------------
-    def _position(self, x: float, y: float, z: float) -> np.ndarray:
-        p = np.array([x, y, z], dtype=np.float64)
-        if inside_box(p, self.room_box_m):
-            return p
-        if self.outside == "clamp":
-            return np.clip(p, self.room_box_m[0::2], self.room_box_m[1::2])
-        check_inside(p, self.room_box_m)
-        return p  # unreachable
-
-    def maps(self, x: float, y: float, z: float, heading_deg: float, camera: Camera, pitch_deg: float = 0.0):
-        """The ``cv2.remap`` tables (map_x, map_y float32, camera-sized) for a pose, cached."""
-        p = self._position(x, y, z)
-        key = RemapCache.key(camera, *p, heading_deg, pitch_deg)
-        return self._maps.get(key, lambda: self._compute_maps(p, heading_deg, pitch_deg, camera))
-
     def _compute_maps(self, p: np.ndarray, heading_deg: float, pitch_deg: float, camera: Camera):
         dx, dy, dz = pose_rays(camera, heading_deg, pitch_deg)
         _, _, hx, hy, hz = ray_box_exit_planar(p, dx, dy, dz, self.room_box_m, faces=False)

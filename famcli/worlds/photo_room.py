@@ -34,11 +34,10 @@ from famcli.camera import Camera
 from famcli.errors import InputError
 from famcli.worlds.base import World
 from famcli.worlds.box import (
+    BoxRoomWorld,
     FACE_NAMES,
     RemapCache,
     as_box,
-    check_inside,
-    inside_box,
     pose_rays,
     ray_box_exit_planar,
     ray_vertical_cylinder_planar,
@@ -104,7 +103,7 @@ def _smooth_noise(rng: np.random.Generator, h: int, w: int, cell_px: float) -> n
     return big[:h, :w]
 
 
-class PhotoRoom(World):
+class PhotoRoom(BoxRoomWorld, World):
     """A textured box room (or the sports hall) with framed photographs, rendered by one remap per view.
 
     Parameters
@@ -489,21 +488,6 @@ class PhotoRoom(World):
         self._seal_borders()
 
     # -- rendering ----------------------------------------------------------------------
-    def _position(self, x: float, y: float, z: float) -> np.ndarray:
-        p = np.array([x, y, z], dtype=np.float64)
-        if inside_box(p, self.room_box_m):
-            return p
-        if self.outside == "clamp":
-            return np.clip(p, self.room_box_m[0::2], self.room_box_m[1::2])
-        check_inside(p, self.room_box_m)
-        return p
-
-    def maps(self, x: float, y: float, z: float, heading_deg: float, camera: Camera, pitch_deg: float = 0.0):
-        """The ``cv2.remap`` tables (map_x, map_y) into :attr:`atlas` for a pose, cached."""
-        p = self._position(x, y, z)
-        key = RemapCache.key(camera, *p, heading_deg, pitch_deg)
-        return self._maps.get(key, lambda: self._compute_maps(p, heading_deg, pitch_deg, camera))
-
     def _compute_maps(self, p: np.ndarray, heading_deg: float, pitch_deg: float, camera: Camera):
         dx, dy, dz = pose_rays(camera, heading_deg, pitch_deg)
         t, face, hx, hy, hz = ray_box_exit_planar(p, dx, dy, dz, self.room_box_m, faces=True)
