@@ -11,24 +11,23 @@ import click
 __all__ = ["LazyGroup", "require_finite_floats"]
 
 
-class _FiniteFloat(click.ParamType):
-    """Wraps a float type (FLOAT, FloatRange): NaN and ±inf are no numbers a user means."""
+_FINITE_CLASSES: dict[type, type] = {}
 
-    def __init__(self, inner: click.ParamType):
-        self.inner = inner
-        self.name = inner.name
 
-    def convert(self, value, param, ctx):
-        out = self.inner.convert(value, param, ctx)
-        if isinstance(out, float) and not math.isfinite(out):
-            self.fail(f"{value!r} is not a finite number", param, ctx)
-        return out
+def _finite_class(cls: type) -> type:
+    """A subclass of a float type (FLOAT, FloatRange) whose values must be finite.
 
-    def get_metavar(self, *args, **kwargs):
-        return self.inner.get_metavar(*args, **kwargs)
+    Subclassing (not wrapping) keeps click's help for ranges (``x>0``) intact.
+    """
+    if cls not in _FINITE_CLASSES:
+        def convert(self, value, param, ctx):
+            out = cls.convert(self, value, param, ctx)
+            if isinstance(out, float) and not math.isfinite(out):
+                self.fail(f"{value!r} is not a finite number", param, ctx)
+            return out
 
-    def __getattr__(self, name):  # help rendering asks the inner type (ranges, …)
-        return getattr(self.inner, name)
+        _FINITE_CLASSES[cls] = type(f"Finite{cls.__name__}", (cls,), {"convert": convert, "_famcli_finite": True})
+    return _FINITE_CLASSES[cls]
 
 
 def require_finite_floats(command: click.Command) -> click.Command:
@@ -36,8 +35,8 @@ def require_finite_floats(command: click.Command) -> click.Command:
     if getattr(command, "_famcli_finite", False):
         return command
     for param in command.params:
-        if isinstance(param.type, (click.types.FloatParamType,)) and not isinstance(param.type, _FiniteFloat):
-            param.type = _FiniteFloat(param.type)
+        if isinstance(param.type, click.types.FloatParamType) and not getattr(param.type, "_famcli_finite", False):
+            param.type.__class__ = _finite_class(type(param.type))
     command._famcli_finite = True
     if isinstance(command, click.Group):
         for sub in command.commands.values():
