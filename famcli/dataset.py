@@ -13,7 +13,9 @@ for greyscale; OpenCV's BGR order never leaves this module and ``sources/``.
 
 from __future__ import annotations
 
+import csv
 import datetime as _dt
+import math
 import os
 import warnings
 import shutil
@@ -29,11 +31,12 @@ import famcli
 from famcli.angles import wrap_deg
 from famcli.atomic import atomic_dir
 from famcli.camera import Camera
-from famcli.errors import DatasetError, InputError
+from famcli.errors import DatasetError, InputError, ParameterError
 from famcli.provenance import command_line
 
 __all__ = [
     "FRAME_COLUMNS",
+    "MAX_INDEX",
     "NUMERIC_COLUMNS",
     "CONVENTIONS",
     "Dataset",
@@ -76,7 +79,7 @@ def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 
     path = Path(path)
     img = np.asarray(image)
     if img.dtype != np.uint8:
-        raise ValueError(f"images are written as uint8, got {img.dtype}")
+        raise ParameterError("image", f"image must be uint8 to be written, got {img.dtype}")
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
     suffix = path.suffix.lower()
@@ -93,6 +96,67 @@ def _is_inside(root: Path, rel: str) -> bool:
     full = os.path.normpath(os.path.join(str(root), rel))
     root_s = os.path.normpath(str(root))
     return full == root_s or full.startswith(root_s + os.sep)
+
+
+#: Largest frame ``index`` accepted (2**53 − 1: every index up to it is exact as a float too).
+MAX_INDEX = 2**53 - 1
+
+
+def _checked_header(csv_path: Path, parsed: list[str]) -> list[str]:
+    """frames.csv's column names as written (stripped); a name given twice is an error.
+
+    pandas renames a repeated column (``x``, ``x.1``) silently, so the header
+    line is read again here.
+    """
+    with open(csv_path, encoding="utf-8-sig", newline="") as fh:
+        names = [n.strip() for n in next(csv.reader(fh), [])]
+    if len(names) != len(parsed):
+        return [str(n).strip() for n in parsed]
+    seen: set[str] = set()
+    for k, n in enumerate(names, start=1):
+        if n in seen:
+            raise DatasetError(f"{csv_path}: header column {k}: {n!r} is named twice")
+        seen.add(n)
+    return names
+
+
+def _validated_camera(cam: Any, yaml_path: Path) -> dict | None:
+    """dataset.yaml's ``camera`` checked once on read: whole positive width and height, hfov in (0, 180) or unknown.
+
+    Returns the mapping with ``width``/``height`` as int and ``hfov_deg`` as
+    float or None (other keys kept), or None when the dataset records no camera.
+    """
+    if cam is None or cam == {}:
+        return None
+    if not isinstance(cam, dict):
+        raise DatasetError(f"{yaml_path}: camera must be a mapping with width, height and hfov_deg")
+    out = dict(cam)
+    for key in ("width", "height"):
+        v = cam.get(key)
+        if v is None or v == "":
+            raise DatasetError(f"{yaml_path}: camera.{key} is missing (a whole number of pixels)")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v != int(v) or v < 1:
+            raise DatasetError(f"{yaml_path}: camera.{key} must be a whole number of pixels of at least 1, "
+                               f"got {_show(v)}")
+        out[key] = int(v)
+    hfov = cam.get("hfov_deg")
+    if hfov is None or hfov == "":
+        out["hfov_deg"] = None
+    elif isinstance(hfov, bool) or not isinstance(hfov, (int, float)) or not 0 < hfov < 180:
+        raise DatasetError(f"{yaml_path}: camera.hfov_deg must be a number of degrees in (0, 180) or empty "
+                           f"(unknown), got {_show(hfov)}")
+    else:
+        out["hfov_deg"] = float(hfov)
+    return out
+
+
+def _show(v: Any) -> str:
+    """A value from a user's file, for a message: numbers as numbers (never ``np.float64(…)``), text quoted."""
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v)).lower()
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        return f"{float(v):g}" if isinstance(v, (float, np.floating)) else str(int(v))
+    return repr(v) if isinstance(v, str) else type(v).__name__
 
 
 class Dataset:
@@ -131,19 +195,19 @@ class Dataset:
             raise DatasetError(f"{yaml_path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         if not isinstance(meta, dict):
             raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
-        if meta.get("camera") is not None and not isinstance(meta["camera"], dict):
-            raise DatasetError(f"{yaml_path}: camera must be a mapping with width, height and hfov_deg")
+        meta["camera"] = _validated_camera(meta.get("camera"), yaml_path)
         try:
             # index_col=False: a row with more fields than the header is an error, not a silent shift.
             with warnings.catch_warnings():
                 warnings.simplefilter("error", pd.errors.ParserWarning)
-                frames = pd.read_csv(csv_path, dtype=str, keep_default_na=False, index_col=False)
+                frames = pd.read_csv(csv_path, dtype=str, keep_default_na=False, index_col=False, encoding="utf-8-sig")
         except pd.errors.ParserWarning:
             raise DatasetError(f"{csv_path}: some rows have more fields than the header names") from None
         except pd.errors.EmptyDataError:
             raise DatasetError(f"{csv_path}: empty file (needs a header with {', '.join(FRAME_COLUMNS)})") from None
         except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
             raise DatasetError(f"{csv_path}: cannot parse CSV ({str(exc).splitlines()[0]})") from None
+        frames.columns = _checked_header(csv_path, list(frames.columns))
         frames = cls._validate_table(root, frames, check_images=check_images)
         return cls(root, meta, frames)
 
@@ -158,19 +222,24 @@ class Dataset:
             )
         for col in NUMERIC_COLUMNS:
             values = frames[col].str.strip()
-            numeric = pd.to_numeric(values.where(values != "", None), errors="coerce")
-            bad = numeric.isna() & (values != "")
+            numeric = pd.to_numeric(values.where(values != "", None), errors="coerce").astype(float)
+            # nan, inf and 1e999 parse as numbers but are no position, time or angle: empty means unknown.
+            bad = ~np.isfinite(numeric.to_numpy()) & (values != "").to_numpy()
             if bad.any():
-                i = int(np.flatnonzero(bad.to_numpy())[0])
-                raise DatasetError(f"{csv_name}: row {i + 1}, column '{col}': {values.iloc[i]!r} is not a number")
-            frames[col] = numeric.astype(float)
+                i = int(np.flatnonzero(bad)[0])
+                raise DatasetError(f"{csv_name}: row {i + 1}, column '{col}': {values.iloc[i]!r} is not a finite "
+                                   "number (leave the cell empty when it is unknown)")
+            frames[col] = numeric
         idx = frames["index"].str.strip()
-        idx_num = pd.to_numeric(idx.where(idx != "", None), errors="coerce")
-        bad = (idx_num.isna() & (idx != "")) | (idx_num.notna() & (idx_num != idx_num.round()))
+        idx_num = pd.to_numeric(idx.where(idx != "", None), errors="coerce").astype(float).to_numpy()
+        given = (idx != "").to_numpy()
+        with np.errstate(invalid="ignore"):
+            bad = given & ~(np.isfinite(idx_num) & (idx_num == np.round(idx_num)) & (idx_num >= 0) & (idx_num <= MAX_INDEX))
         if bad.any():
-            i = int(np.flatnonzero(bad.to_numpy())[0])
-            raise DatasetError(f"{csv_name}: row {i + 1}, column 'index': {idx.iloc[i]!r} is not a whole number")
-        frames["index"] = idx_num.fillna(-1).astype(np.int64)
+            i = int(np.flatnonzero(bad)[0])
+            raise DatasetError(f"{csv_name}: row {i + 1}, column 'index': {idx.iloc[i]!r} is not a frame number "
+                               f"(a whole number from 0 to {MAX_INDEX})")
+        frames["index"] = np.where(given, np.nan_to_num(idx_num, nan=-1.0), -1.0).astype(np.int64)
         files = frames["file"].to_numpy()
         for i, rel in enumerate(files):
             if not rel:
@@ -182,9 +251,11 @@ class Dataset:
             i = int(np.flatnonzero(dup.to_numpy())[0])
             raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {files[i]!r} is listed twice")
         if check_images:
-            for i, rel in enumerate(files):
-                if not (root / rel).is_file():
-                    raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {rel!r} does not exist")
+            missing = [i for i, rel in enumerate(files) if not (root / rel).is_file()]
+            if missing:
+                i = missing[0]
+                more = f" ({len(missing) - 1} more of the {len(files)} frames are missing too)" if len(missing) > 1 else ""
+                raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} does not exist{more}")
         finite = frames["heading_deg"].notna()
         frames.loc[finite, "heading_deg"] = wrap_deg(frames.loc[finite, "heading_deg"].to_numpy())
         return frames.reset_index(drop=True)
@@ -203,13 +274,10 @@ class Dataset:
     @property
     def camera(self) -> Camera | None:
         """The camera recorded in dataset.yaml, if any."""
-        cam = self.meta.get("camera")
-        if not cam or cam.get("width") in (None, "") or cam.get("height") in (None, ""):
+        cam = _validated_camera(self.meta.get("camera"), self.root / "dataset.yaml")
+        if cam is None:
             return None
-        try:
-            return Camera(int(cam["width"]), int(cam["height"]), float(cam.get("hfov_deg") or 90.0))
-        except (TypeError, ValueError, KeyError):
-            raise DatasetError(f"{self.root / 'dataset.yaml'}: camera must have width, height and hfov_deg") from None
+        return Camera(cam["width"], cam["height"], cam["hfov_deg"] or 90.0)
 
     def image_path(self, i: int) -> Path:
         return self.root / self.frames["file"].iat[i]
@@ -232,7 +300,10 @@ class Dataset:
             imgs = [self.read_image(int(i), gray=gray) for i in pos]
             shapes = {im.shape for im in imgs}
             if len(shapes) > 1:
-                raise DatasetError(f"{self.root}: frames differ in size ({sorted(shapes)[:3]}); use --size to resize on extraction")
+                listed = ", ".join("x".join(str(v) for v in (s[1], s[0])) + (f"x{s[2]}" if len(s) > 2 else "")
+                                   for s in sorted(shapes)[:3])
+                raise DatasetError(f"{self.root}: frames differ in size ({listed} pixels); resize them to one size "
+                                   "when extracting")
             yield pos, np.stack(imgs) if imgs else np.empty((0,))
 
     def places(self) -> list[str]:

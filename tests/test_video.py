@@ -241,7 +241,7 @@ def test_empty_span_and_option_errors(videos, tmp_path, cli):
     assert_user_error(cli("extract", "video", v, videos["mp4"], "-o", tmp_path / "ds"), "share the name 'syn'")
     assert_user_error(cli("extract", "video", v, "-o", tmp_path / "ds", "--every", "2", "--fps", "3"), "--every or --fps")
     assert_user_error(cli("extract", "video", v, "-o", tmp_path / "ds", "--at", "zero"), "X,Y")
-    assert_user_error(cli("extract", "video", v, "-o", tmp_path / "ds", "--fps", "-2"), "--fps must be positive, got -2")
+    assert_user_error(cli("extract", "video", v, "-o", tmp_path / "ds", "--fps", "-2"), "--fps must be a positive", "got -2")
     assert_user_error(cli("extract", "video", v, "-o", tmp_path / "ds", "--rotation", "--hfov", "0"), "--hfov")
     assert _only(tmp_path)
 

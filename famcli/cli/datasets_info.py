@@ -60,7 +60,7 @@ def info(dataset, as_json):
     """
     from famcli.dataset import Dataset
 
-    summary = Dataset.read(dataset, check_images=False).summary()
+    summary = Dataset.read(dataset).summary()  # a missing frame file is reported
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:

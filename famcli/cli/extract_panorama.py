@@ -42,7 +42,7 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placeme
     except ValueError as exc:
         raise InputError(f"--hfov/--size: {exc}") from None
     extract_panoramas(
-        panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=parse_xy(at),
+        panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=parse_xy(at, "--at"),
         placements=placements, capture_heading_deg=capture_heading_deg, gray=gray,
         image_format="jpg" if jpeg else "png", overwrite=overwrite,
     )

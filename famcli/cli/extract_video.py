@@ -46,7 +46,7 @@ def video(videos, output, every, fps, start_s, end_s, size, gray, rotation, star
     extract_videos(
         videos, output, every=every, fps=fps, start_s=start_s, end_s=end_s, size=size, gray=gray,
         rotation=rotation, start_heading_deg=start_heading_deg, direction=direction, place=place,
-        at=parse_xy(at), placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
+        at=parse_xy(at, "--at"), placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
         overwrite=overwrite,
     )
     _summary(output)

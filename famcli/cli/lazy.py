@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 import math
+import re
 
 import click
 
-__all__ = ["LazyGroup", "require_finite_floats"]
+from famcli.errors import ParameterError
+
+__all__ = ["LazyGroup", "require_finite_floats", "map_parameter_errors"]
 
 
 _FINITE_CLASSES: dict[type, type] = {}
@@ -44,6 +48,58 @@ def require_finite_floats(command: click.Command) -> click.Command:
     return command
 
 
+def option_message(message: str, param: str, command: click.Command) -> str:
+    """``message`` with the library's parameter names replaced by ``command``'s options.
+
+    The library writes a parameter as ```name``` (backquotes; always replaced,
+    by the option or by the bare name when the command has none), or plainly
+    when the name has an underscore (``start_s``: replaced wherever it stands as
+    a word). A plain ``param`` without an underscore (``every``) is replaced at
+    its first occurrence only, so that ordinary words stay as written.
+    """
+    flags = {opt.name: max(opt.opts, key=len) for opt in command.params
+             if isinstance(opt, click.Option) and opt.name}
+    quoted = re.findall(r"`(\w+)`", message)
+    message = re.sub(r"`(\w+)`", lambda m: flags.get(m.group(1), m.group(1)), message)
+    for name, flag in flags.items():
+        if "_" in name:
+            message = re.sub(rf"(?<![\w-]){re.escape(name)}(?!\w)", flag, message)
+    if param in flags and "_" not in param and param not in quoted:
+        message = re.sub(rf"(?<![\w-]){re.escape(param)}(?!\w)", flags[param], message, count=1)
+    return message
+
+
+def map_parameter_errors(command: click.Command) -> click.Command:
+    """Report a library :class:`ParameterError` raised by ``command`` in the words of its options.
+
+    The library names its own parameters (``start_s``); the user typed
+    ``--start``. Applied to subcommands of groups as well.
+    """
+    if getattr(command, "_famcli_mapped", False):
+        return command
+    command._famcli_mapped = True
+    if isinstance(command, click.Group):
+        for sub in command.commands.values():
+            map_parameter_errors(sub)
+    if command.callback is None:
+        return command
+    callback = command.callback
+
+    @functools.wraps(callback)
+    def run(*args, **kwargs):
+        try:
+            return callback(*args, **kwargs)
+        except ParameterError as exc:
+            raise ParameterError(exc.param, option_message(str(exc), exc.param, command)) from exc
+
+    command.callback = run
+    return command
+
+
+def _prepared(command: click.Command) -> click.Command:
+    return map_parameter_errors(require_finite_floats(command))
+
+
 class LazyGroup(click.Group):
     """A click group with ``subcommands = {name: (module, attribute)}`` loaded lazily."""
 
@@ -59,9 +115,9 @@ class LazyGroup(click.Group):
         if name in self.subcommands:
             mod, attr = self.subcommands[name]
             try:
-                return require_finite_floats(getattr(importlib.import_module(mod), attr))
+                return _prepared(getattr(importlib.import_module(mod), attr))
             except ModuleNotFoundError as exc:
                 if exc.name != mod:
                     raise
         cmd = super().get_command(ctx, name)
-        return require_finite_floats(cmd) if cmd is not None else None
+        return _prepared(cmd) if cmd is not None else None

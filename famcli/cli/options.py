@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 __all__ = ["overwrite_option", "size_option", "jobs_option", "seed_option", "parse_size", "parse_xy", "SIZE"]
@@ -21,14 +23,17 @@ def parse_size(text: str | None) -> tuple[int, int] | None:
     return w, h
 
 
-def parse_xy(text: str | None) -> tuple[float, float] | None:
-    """Parse ``X,Y`` in metres."""
+def parse_xy(text: str | None, option: str | None = None) -> tuple[float, float] | None:
+    """Parse ``X,Y`` in metres (finite numbers); ``option`` names the flag in the error."""
     if text is None:
         return None
+    hint = f"'{option}'" if option else None
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
-        raise click.BadParameter(f"{text!r} is not X,Y (e.g. 1.0,2.0)") from None
+        raise click.BadParameter(f"{text!r} is not X,Y (e.g. 1.0,2.0)", param_hint=hint) from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise click.BadParameter(f"{text!r}: X and Y must be finite numbers of metres", param_hint=hint)
     return x, y
 
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import io
+import math
 import os
 
 from famcli.errors import InputError
 
-__all__ = ["open_text_csv"]
+__all__ = ["open_text_csv", "csv_number"]
 
 
 def open_text_csv(path: os.PathLike | str) -> io.StringIO:
@@ -19,3 +20,23 @@ def open_text_csv(path: os.PathLike | str) -> io.StringIO:
         raise InputError(f"{path}: not a UTF-8 text CSV file") from None
     except IsADirectoryError:
         raise InputError(f"{path} is a folder, not a CSV file") from None
+
+
+def csv_number(text: str | None, where: str, required: bool = False) -> float:
+    """A number from a user's CSV cell: finite, or an :class:`InputError` naming ``where`` (file, row, column).
+
+    An empty cell is NaN ("not given"), or an error when ``required``. The text
+    ``nan``, ``inf`` or ``1e999`` is an error: it is no position, time or angle.
+    """
+    text = (text or "").strip()
+    if text == "":
+        if required:
+            raise InputError(f"{where}: empty (a number is needed)")
+        return float("nan")
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{where}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise InputError(f"{where}: {text!r} is not a finite number")
+    return value

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import cv2
 
-from famcli.sources import open_text_csv
-from famcli.dataset import NUMERIC_COLUMNS, DatasetWriter, read_image
+from famcli.sources import csv_number, open_text_csv
+from famcli.dataset import MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, read_image
 from famcli.errors import InputError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
@@ -87,16 +87,16 @@ def read_poses(path: os.PathLike | str) -> dict[str, dict]:
                     continue
                 text = (row.get(col) or "").strip()
                 if col in NUMERIC_COLUMNS:
-                    try:
-                        fields[col] = float(text) if text else float("nan")
-                    except ValueError:
-                        raise InputError(f"{path}: row {row_no}, column '{col}': {text!r} is not a number") from None
+                    fields[col] = csv_number(text, f"{path}: row {row_no}, column '{col}'")
                 elif col == "index":
                     if text:
                         try:
                             fields[col] = int(text)
                         except ValueError:
                             raise InputError(f"{path}: row {row_no}, column 'index': {text!r} is not a whole number") from None
+                        if not 0 <= fields[col] <= MAX_INDEX:
+                            raise InputError(f"{path}: row {row_no}, column 'index': {text!r} is not a frame number "
+                                             f"(0 to {MAX_INDEX})")
                 else:
                     fields[col] = text
             out[name] = fields

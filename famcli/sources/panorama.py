@@ -19,7 +19,7 @@ from typing import Iterable, Mapping, Sequence
 import cv2
 import numpy as np
 
-from famcli.sources import open_text_csv
+from famcli.sources import csv_number, open_text_csv
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
 from famcli.errors import InputError
@@ -130,16 +130,6 @@ def panorama_headings_deg(step_deg: float) -> np.ndarray:
     return np.arange(n, dtype=np.float64) * float(step_deg)
 
 
-def _float_or_nan(text: str, where: str) -> float:
-    text = (text or "").strip()
-    if text == "":
-        return float("nan")
-    try:
-        return float(text)
-    except ValueError:
-        raise InputError(f"{where}: {text!r} is not a number") from None
-
-
 def read_placements(
     path: os.PathLike | str, key_columns: Sequence[str] = ("file", "stem"), heading_column: str = "heading_deg"
 ) -> dict[str, dict]:
@@ -148,13 +138,16 @@ def read_placements(
     Columns: one of ``key_columns`` (a file name or its stem), ``place``, ``x``,
     ``y``, optionally ``z`` and ``heading_column``. Returns
     ``{key: {"place", "x", "y", "z", "heading_deg"}}`` keyed by the value as
-    written (look recordings up with :func:`lookup_placement`); missing numbers
-    are NaN, a missing place is ``""``.
+    written (look recordings up with :func:`lookup_placement`). ``x`` and ``y``
+    must be given in every row; an empty ``z`` or heading is NaN (not given: the
+    caller's default applies); a missing place is ``""``.
 
     Raises
     ------
     InputError
-        Missing file or columns, a number that is not one, a key given twice.
+        Missing file or columns; an empty x or y; a number that is not a finite
+        one (``nan``, ``inf``); a row with more fields than the header; a key
+        given twice. Messages name row and column.
     """
     path = Path(path)
     if not path.is_file():
@@ -171,6 +164,8 @@ def read_placements(
             raise InputError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
         out: dict[str, dict] = {}
         for row_no, row in enumerate(reader, start=1):
+            if None in row:  # DictReader's key for fields beyond the header
+                raise InputError(f"{path}: row {row_no} has more fields than the header names")
             name = (row.get(key) or "").strip()
             if not name:
                 raise InputError(f"{path}: row {row_no}, column '{key}': empty")
@@ -179,10 +174,10 @@ def read_placements(
             where = f"{path}: row {row_no}"
             out[name] = {
                 "place": (row.get("place") or "").strip(),
-                "x": _float_or_nan(row.get("x", ""), where + ", column 'x'"),
-                "y": _float_or_nan(row.get("y", ""), where + ", column 'y'"),
-                "z": _float_or_nan(row.get("z", ""), where + ", column 'z'"),
-                "heading_deg": _float_or_nan(row.get(heading_column, ""), where + f", column '{heading_column}'"),
+                "x": csv_number(row.get("x"), where + ", column 'x'", required=True),
+                "y": csv_number(row.get("y"), where + ", column 'y'", required=True),
+                "z": csv_number(row.get("z"), where + ", column 'z'"),
+                "heading_deg": csv_number(row.get(heading_column), where + f", column '{heading_column}'"),
             }
     if not out:
         raise InputError(f"{path}: no rows")

@@ -13,23 +13,34 @@ Truncated or corrupt files: FFmpeg decodes what it can and then stops. A file
 from which no frame decodes is an error; a file that yields fewer frames than
 its container announces is extracted as far as it decodes, with a warning on
 stderr giving both counts.
+
+FFmpeg writes its own messages (``moov atom not found``) straight to file
+descriptor 2. They are captured while a video is opened and decoded, and the
+last one is quoted in famcli's error or warning instead of appearing above it.
+A still image (PNG, JPEG, … recognised by its first bytes, whatever its suffix)
+is refused: FFmpeg would read it as a one-frame video.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import sys
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
 from famcli.angles import wrap_deg
 from famcli.camera import Camera
 from famcli.dataset import DatasetWriter
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
 from famcli.sources.panorama import lookup_placement, read_placements
@@ -45,6 +56,13 @@ __all__ = [
 
 _STILL_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm", ".hdr", ".exr"}
 _TEXT_CODECS = {"ansi"}  # FFmpeg's tty demuxer shows .txt files as "video"
+#: First bytes of still-image formats FFmpeg would read as a one-frame "video".
+_STILL_MAGIC = (
+    (b"\x89PNG\r\n\x1a\n", "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"BM", "BMP"), (b"II*\x00", "TIFF"),
+    (b"MM\x00*", "TIFF"), (b"#?RADIANCE", "Radiance HDR"), (b"#?RGBE", "Radiance HDR"), (b"v/1\x01", "OpenEXR"),
+    (b"\x00\x00\x00\x0cjP  ", "JPEG 2000"), (b"qoif", "QOI"),
+)
+_FFMPEG_PREFIX = re.compile(r"^\[[^\]]*@ 0x[0-9a-f]+\]\s*")
 
 
 def _fourcc_text(value: float) -> str:
@@ -52,21 +70,90 @@ def _fourcc_text(value: float) -> str:
     return "".join(chr((v >> (8 * i)) & 0xFF) for i in range(4)).strip("\x00") if v else ""
 
 
-def _open(path: os.PathLike | str) -> cv2.VideoCapture:
+def _still_image_kind(path: Path) -> str | None:
+    """The still-image format a file's first bytes announce (``"PNG"``…), or None."""
+    with open(path, "rb") as fh:
+        head = fh.read(16)
+    if head[:4] == b"RIFF" and head[8:12] == b"WEBP":
+        return "WebP"
+    return next((kind for magic, kind in _STILL_MAGIC if head.startswith(magic)), None)
+
+
+class _FFmpegLog:
+    """Captures what FFmpeg writes to file descriptor 2 while OpenCV calls run.
+
+    FFmpeg's messages bypass Python's ``sys.stderr``; left alone they appear
+    above famcli's own ``Error:`` line. :meth:`last` gives the most recent one,
+    without FFmpeg's ``[demuxer @ 0x…]`` prefix, for famcli's messages.
+    """
+
+    _KEEP_BYTES = 1 << 20
+
+    def __init__(self) -> None:
+        self._file = tempfile.TemporaryFile()
+        self._last = ""
+
+    @contextlib.contextmanager
+    def capture(self) -> Iterator[None]:
+        with contextlib.suppress(Exception):
+            sys.stderr.flush()
+        try:
+            saved = os.dup(2)
+        except OSError:  # no fd 2 at all: nothing to protect
+            yield
+            return
+        os.dup2(self._file.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if self._file.tell() > self._KEEP_BYTES:
+                self._last = self.last()
+                self._file.seek(0)
+                self._file.truncate()
+
+    def last(self) -> str:
+        self._file.seek(0)
+        text = self._file.read().decode("utf-8", "replace")
+        lines = [_FFMPEG_PREFIX.sub("", line).strip() for line in text.splitlines()]
+        lines = [line for line in lines if line]
+        return lines[-1] if lines else self._last
+
+    def detail(self) -> str:
+        """`` (FFmpeg: …)`` for a message, or ``""`` when FFmpeg said nothing."""
+        last = self.last()
+        return f" (FFmpeg: {last})" if last else ""
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _open(path: os.PathLike | str, log: _FFmpegLog | None = None) -> cv2.VideoCapture:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"video not found: {path}")
     if path.suffix.lower() in _STILL_SUFFIXES:
         raise InputError(f"{path} is a still image, not a video (use 'famcli extract images' for image folders)")
+    kind = _still_image_kind(path)
+    if kind is not None:
+        raise InputError(f"{path} is a {kind} still image, not a video (whatever its suffix says); "
+                         "use 'famcli extract images' for image folders")
+    own_log = log is None
+    log = _FFmpegLog() if own_log else log
     # OpenCV logs a WARN line for files FFmpeg cannot open; the InputError below says it once.
     level = cv2.utils.logging.getLogLevel()
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
     try:
-        cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+        with log.capture():
+            cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+        if not cap.isOpened():
+            raise InputError(f"cannot open {path} as a video: not a container/codec OpenCV's FFmpeg reads"
+                             + log.detail())
     finally:
         cv2.utils.logging.setLogLevel(level)
-    if not cap.isOpened():
-        raise InputError(f"cannot open {path} as a video: not a container/codec OpenCV's FFmpeg reads")
+        if own_log:
+            log.close()
     if _fourcc_text(cap.get(cv2.CAP_PROP_FOURCC)).lower() in _TEXT_CODECS:
         cap.release()
         raise InputError(f"{path} is not a video (FFmpeg reads it as text)")
@@ -101,13 +188,18 @@ def video_info(path: os.PathLike | str) -> dict:
         cap.release()
 
 
-def _decode(cap: cv2.VideoCapture, fps: float, stats: dict, path: Path) -> Iterator[tuple[int, float, "_Frame"]]:
+def _decode(cap: cv2.VideoCapture, fps: float, stats: dict, path: Path,
+            log: _FFmpegLog) -> Iterator[tuple[int, float, "_Frame"]]:
     """Grab frames in order; yield (index, t_s, lazy frame). ``stats['decoded']`` counts them."""
     period_s = 1.0 / fps if fps > 0 else 0.0
     t_first = None
     t_prev = None
     index = 0
-    while cap.grab():
+    while True:
+        with log.capture():
+            grabbed = cap.grab()
+        if not grabbed:
+            break
         pos_ms = cap.get(cv2.CAP_PROP_POS_MSEC)
         t_abs = pos_ms / 1000.0 if np.isfinite(pos_ms) and pos_ms >= 0 else None
         if t_abs is not None and t_first is None:
@@ -118,23 +210,25 @@ def _decode(cap: cv2.VideoCapture, fps: float, stats: dict, path: Path) -> Itera
             t_s = index * period_s if t_prev is None else t_prev + period_s
         t_prev = t_s
         stats["decoded"] = index + 1
-        yield index, t_s, _Frame(cap, path, index)
+        yield index, t_s, _Frame(cap, path, index, log)
         index += 1
 
 
 class _Frame:
     """The frame just grabbed; converted to pixels (``retrieve``) only when selected."""
 
-    __slots__ = ("_cap", "_img", "_where")
+    __slots__ = ("_cap", "_img", "_where", "_log")
 
-    def __init__(self, cap: cv2.VideoCapture, path: Path, index: int):
-        self._cap, self._img, self._where = cap, None, (path, index)
+    def __init__(self, cap: cv2.VideoCapture, path: Path, index: int, log: _FFmpegLog):
+        self._cap, self._img, self._where, self._log = cap, None, (path, index), log
 
     def bgr(self) -> np.ndarray:
         if self._img is None:
-            ok, img = self._cap.retrieve()
+            with self._log.capture():
+                ok, img = self._cap.retrieve()
             if not ok or img is None:
-                raise InputError(f"{self._where[0]}: frame {self._where[1]} was read but could not be decoded")
+                raise InputError(f"{self._where[0]}: frame {self._where[1]} was read but could not be decoded"
+                                 + self._log.detail())
             self._img = img
         return self._img
 
@@ -160,14 +254,16 @@ def select_nearest_grid(times_s: np.ndarray, rate_hz: float, t0_s: float | None 
 
 
 def _check_selection(every: int, fps: float | None, start_s: float, end_s: float | None) -> None:
-    if every < 1:
-        raise InputError(f"--every must be at least 1, got {every}")
-    if fps is not None and not fps > 0:
-        raise InputError(f"--fps must be positive, got {fps:g}")
-    if start_s < 0:
-        raise InputError(f"--start must not be negative, got {start_s:g}")
+    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+        raise ParameterError("every", f"`every` must be a whole number of at least 1, got {every}")
+    if fps is not None and not (np.isfinite(fps) and fps > 0):
+        raise ParameterError("fps", f"`fps` must be a positive, finite number of frames per second, got {fps:g}")
+    if not np.isfinite(start_s) or start_s < 0:
+        raise ParameterError("start_s", f"start_s must be a finite, non-negative number of seconds, got {start_s:g}")
+    if end_s is not None and not np.isfinite(end_s):
+        raise ParameterError("end_s", f"end_s must be a finite number of seconds, got {end_s:g}")
     if end_s is not None and end_s < start_s:
-        raise InputError(f"--end ({end_s:g} s) is before --start ({start_s:g} s)")
+        raise ParameterError("end_s", f"end_s ({end_s:g} s) is before start_s ({start_s:g} s)")
 
 
 def iter_video_frames(
@@ -179,6 +275,7 @@ def iter_video_frames(
     gray: bool = False,
     size: tuple[int, int] | None = None,
     stats: dict | None = None,
+    _log: _FFmpegLog | None = None,
 ) -> Iterator[tuple[int, float, np.ndarray]]:
     """Decode a video sequentially and yield the selected frames.
 
@@ -198,7 +295,8 @@ def iter_video_frames(
     stats : if given, filled with ``decoded`` (frames decoded), ``announced``
         (the container's frame count), ``fps`` (container rate), ``t_first_s``
         and ``t_last_s`` (first and last time in the span, selected or not),
-        ``reached_end`` (decoding ran to the end of the file).
+        ``reached_end`` (decoding ran to the end of the file) and ``ffmpeg``
+        (FFmpeg's last message, ``""`` if none).
 
     Yields
     ------
@@ -207,7 +305,13 @@ def iter_video_frames(
     """
     _check_selection(every, fps, start_s, end_s)
     stats = {} if stats is None else stats
-    cap = _open(path)
+    log = _FFmpegLog() if _log is None else _log
+    try:
+        cap = _open(path, log)
+    except BaseException:
+        if _log is None:
+            log.close()
+        raise
     try:
         container_fps = float(cap.get(cv2.CAP_PROP_FPS))
         container_fps = container_fps if np.isfinite(container_fps) and container_fps > 0 else 0.0
@@ -226,7 +330,7 @@ def iter_video_frames(
         grid_j = 0
         prev = None  # fps mode: (index, t, bgr) of the previous frame in the span
         last_emitted = -1
-        for index, t_s, frame in _decode(cap, container_fps, stats, Path(path)):
+        for index, t_s, frame in _decode(cap, container_fps, stats, Path(path), log):
             if t_s < start_s - eps:
                 continue
             if end_s is not None and t_s > end_s + eps:
@@ -256,6 +360,9 @@ def iter_video_frames(
             prev = (index, t_s, bgr)
     finally:
         cap.release()
+        stats["ffmpeg"] = log.last()
+        if _log is None:
+            log.close()
 
 
 def rotation_headings_deg(
@@ -271,13 +378,17 @@ def rotation_headings_deg(
     that the last frame is not a second copy of the first: ``n`` frames at
     ``t_k = k·period`` get headings ``360·k/n``.
     """
-    if direction not in ("ccw", "cw"):
-        raise InputError(f"--direction must be ccw or cw, got {direction!r}")
+    _check_direction(direction)
     span_s = float(t_last_s) - float(t_first_s) + float(period_s)
     if not span_s > 0:
-        raise InputError("the selected span is too short to label a turn")
+        raise InputError(f"the selected span ({span_s:g} s) is too short to label a turn")
     sign = 1.0 if direction == "ccw" else -1.0
     return wrap_deg(start_heading_deg + sign * 360.0 * (np.asarray(times_s, dtype=np.float64) - t_first_s) / span_s)
+
+
+def _check_direction(direction: str) -> None:
+    if direction not in ("ccw", "cw"):
+        raise ParameterError("direction", f"`direction` must be ccw or cw, got {direction!r}")
 
 
 def read_video_placements(path: os.PathLike | str) -> dict[str, dict]:
@@ -291,7 +402,33 @@ def read_video_placements(path: os.PathLike | str) -> dict[str, dict]:
 
 def _warn(message: str) -> None:
     # A warning must reach the user even with --quiet: it says the output is incomplete.
-    print(f"Warning: {message}", file=sys.stderr)
+    # tqdm.write lifts an open progress bar off the line first.
+    tqdm.write(f"Warning: {message}", file=sys.stderr)
+
+
+@dataclass(frozen=True)
+class _Selection:
+    """Which frames of each video are kept, and how they are written (see :func:`iter_video_frames`)."""
+
+    every: int = 1
+    fps: float | None = None
+    start_s: float = 0.0
+    end_s: float | None = None
+    gray: bool = False
+    size: tuple[int, int] | None = None
+
+
+@dataclass
+class _VideoJob:
+    """One video of an extraction: where it was recorded, and what its container says."""
+
+    path: Path
+    info: dict
+    place: str
+    x: float
+    y: float
+    z: float
+    start_heading_deg: float
 
 
 def extract_videos(
@@ -333,102 +470,28 @@ def extract_videos(
     hfov_deg : horizontal field of view to record in dataset.yaml (if known).
     image_format : ``png`` (lossless) or ``jpg``.
 
+    Every video is opened (and the placements read) before anything is written,
+    so a bad input fails first.
+
     Returns
     -------
     Path of the dataset.
     """
     paths = [Path(p) for p in paths]
-    if not paths:
-        raise InputError("no videos given")
-    if place is not None and at is None:
-        raise InputError("--place needs --at X,Y (the position of that place)")
-    if (place is not None or at is not None) and placements is not None:
-        raise InputError("give either --place/--at or --placements, not both")
-    if (place is not None or at is not None) and len(paths) > 1:
-        raise InputError(f"--place/--at describe one video, but {len(paths)} were given: use --placements")
-    if fps is not None and every != 1:
-        raise InputError("give either --every or --fps, not both")
-    _check_selection(every, fps, start_s, end_s)
-    stems = [p.stem for p in paths]
-    dup = sorted({s for s in stems if stems.count(s) > 1})
-    if dup:
-        raise InputError(f"two videos share the name {dup[0]!r}: sequences are named by file stem")
-    table = read_video_placements(placements) if placements is not None else None
-    jobs = []
-    for p in paths:
-        info = video_info(p)  # opens each file now, so a bad one fails before anything is written
-        row = lookup_placement(table, p, placements) if table is not None else {}
-        sh = row.get("heading_deg", float("nan"))
-        jobs.append({
-            "path": p, "info": info,
-            "place": place or row.get("place") or (p.stem if rotation else ""),
-            "x": at[0] if at is not None else row.get("x", float("nan")),
-            "y": at[1] if at is not None else row.get("y", float("nan")),
-            "z": row.get("z", float("nan")),
-            "start_heading_deg": float(sh) if np.isfinite(sh) else float(start_heading_deg),
-        })
-    if rotation:
-        rotation_headings_deg([0.0], 0.0, 0.0, 1.0, direction=direction)  # validates direction early
-
-    camera = None
-    if size is not None:
-        camera_size = size
-    else:
-        sizes = {(j["info"]["width"], j["info"]["height"]) for j in jobs}
-        if len(sizes) > 1:
-            listed = ", ".join(f"{j['path'].name} {j['info']['width']}x{j['info']['height']}" for j in jobs[:4])
-            raise InputError(f"the videos differ in size ({listed}{', …' if len(jobs) > 4 else ''}): "
-                             "give --size WxH so that one dataset has one camera")
-        camera_size = sizes.pop()
-    if hfov_deg is not None:
-        try:
-            camera = Camera(int(camera_size[0]), int(camera_size[1]), float(hfov_deg))
-        except ValueError as exc:
-            raise InputError(f"--hfov: {exc}") from None
+    selection = _Selection(every, fps, start_s, end_s, gray, size)
+    _check_arguments(paths, selection, place, at, placements, start_heading_deg, direction, hfov_deg)
+    jobs = _plan(paths, rotation, start_heading_deg, place, at, placements)
+    camera = _camera(jobs, size, hfov_deg)
     t0 = time.perf_counter()
     per_video = {}
     with DatasetWriter(
         out, name=name, camera=camera, overwrite=overwrite, image_format=image_format,
         source=[str(p) for p in paths], description="frames extracted from video",
     ) as w:
-        total = sum(j["info"]["frame_count"] for j in jobs) or None
-        bar = progress(total=total, desc="video frames", unit="frame")
+        bar = progress(total=sum(j.info["frame_count"] for j in jobs) or None, desc="video frames", unit="frame")
         try:
             for job in jobs:
-                p = job["path"]
-                stats: dict = {}
-                first_row = len(w.rows)
-                times = []
-                decoded_before = 0
-                for index, t_s, img in iter_video_frames(p, every=every, fps=fps, start_s=start_s, end_s=end_s,
-                                                         gray=gray, size=size, stats=stats):
-                    w.add(img, stem=f"{p.stem}_{index:06d}", sequence=p.stem, index=index, t=t_s,
-                          x=job["x"], y=job["y"], z=job["z"], place=job["place"])
-                    times.append(t_s)
-                    bar.update(stats["decoded"] - decoded_before)
-                    decoded_before = stats["decoded"]
-                bar.update(stats.get("decoded", 0) - decoded_before)
-                if stats.get("decoded", 0) == 0:
-                    raise InputError(f"no frame of {p} could be decoded (corrupt or truncated file)")
-                if not times:
-                    dur = f"{stats['decoded'] / stats['fps']:.3f} s" if stats.get("fps") else f"{stats['decoded']} frames"
-                    raise InputError(
-                        f"{p}: no frames from --start {start_s:g} s to "
-                        f"{'the end' if end_s is None else f'--end {end_s:g} s'} (the video lasts {dur})"
-                    )
-                if stats["reached_end"] and stats["announced"] and stats["decoded"] < stats["announced"]:
-                    _warn(f"{p}: decoded {stats['decoded']} of the {stats['announced']} frames its container "
-                          "announces (truncated or corrupt file?); extracted what decodes")
-                if rotation:
-                    period_s = 1.0 / stats["fps"] if stats["fps"] else (
-                        float(np.median(np.diff(times))) if len(times) > 1 else 1.0)
-                    headings = rotation_headings_deg(np.array(times), stats["t_first_s"], stats["t_last_s"], period_s,
-                                                     job["start_heading_deg"], direction)
-                    # The span's end is known only after decoding it, so headings are filled in afterwards.
-                    for row, h in zip(w.rows[first_row:], headings):
-                        row["heading_deg"] = float(h)
-                per_video[p.name] = {"decoded": stats["decoded"], "announced": stats["announced"],
-                                     "selected": len(times), "fps": stats["fps"]}
+                per_video[job.path.name] = _extract_one(w, job, selection, rotation, direction, bar)
         finally:
             bar.close()
         write_run_json(
@@ -443,3 +506,103 @@ def extract_videos(
             videos=per_video,
         )
     return Path(out)
+
+
+def _check_arguments(paths: list[Path], selection: _Selection, place, at, placements, start_heading_deg,
+                     direction: str, hfov_deg) -> None:
+    """Refuse argument combinations and values that cannot work, before any video is opened."""
+    if not paths:
+        raise ParameterError("paths", "no videos given")
+    if place is not None and at is None:
+        raise ParameterError("place", "`place` needs `at` X,Y, the position of that place in metres")
+    if (place is not None or at is not None) and placements is not None:
+        raise ParameterError("placements", "give either `place`/`at` or `placements`, not both")
+    if (place is not None or at is not None) and len(paths) > 1:
+        raise ParameterError("placements", f"`place`/`at` describe one video, but {len(paths)} were given: "
+                                           "give `placements` instead")
+    if at is not None and not (len(at) == 2 and all(np.isfinite(v) for v in at)):
+        raise ParameterError("at", "`at` must be two finite numbers of metres (x, y), got "
+                                   + ", ".join(f"{float(v):g}" for v in at))
+    if selection.fps is not None and selection.every != 1:
+        raise ParameterError("fps", "give either `every` or `fps`, not both")
+    _check_selection(selection.every, selection.fps, selection.start_s, selection.end_s)
+    if not np.isfinite(start_heading_deg):
+        raise ParameterError("start_heading_deg", f"start_heading_deg must be finite, got {start_heading_deg:g}")
+    _check_direction(direction)
+    if hfov_deg is not None and not 0 < hfov_deg < 180:
+        raise ParameterError("hfov_deg", f"hfov_deg must be in (0, 180) degrees, got {hfov_deg:g}")
+    stems = [p.stem for p in paths]
+    dup = sorted({s for s in stems if stems.count(s) > 1})
+    if dup:
+        raise ParameterError("paths", f"two videos share the name {dup[0]!r}: sequences are named by file stem")
+
+
+def _plan(paths: list[Path], rotation: bool, start_heading_deg: float, place, at, placements) -> list[_VideoJob]:
+    """Open every video (so that a bad one fails before anything is written) and find its placement."""
+    table = read_video_placements(placements) if placements is not None else None
+    jobs = []
+    for p in paths:
+        info = video_info(p)
+        row = lookup_placement(table, p, placements) if table is not None else {}
+        heading = row.get("heading_deg", float("nan"))  # NaN: the placements file gives none for this video
+        jobs.append(_VideoJob(
+            path=p, info=info,
+            place=place or row.get("place") or (p.stem if rotation else ""),
+            x=at[0] if at is not None else row.get("x", float("nan")),
+            y=at[1] if at is not None else row.get("y", float("nan")),
+            z=row.get("z", float("nan")),
+            start_heading_deg=float(heading) if np.isfinite(heading) else float(start_heading_deg),
+        ))
+    return jobs
+
+
+def _camera(jobs: list[_VideoJob], size: tuple[int, int] | None, hfov_deg: float | None) -> Camera | None:
+    """The dataset's camera: one frame size for all videos (``size``, or theirs when they agree)."""
+    if size is None:
+        sizes = {(j.info["width"], j.info["height"]) for j in jobs}
+        if len(sizes) > 1:
+            listed = ", ".join(f"{j.path.name} {j.info['width']}x{j.info['height']}" for j in jobs[:4])
+            raise ParameterError("size", f"the videos differ in size ({listed}{', …' if len(jobs) > 4 else ''}): "
+                                         "give a `size` WxH so that one dataset has one camera")
+        size = sizes.pop()
+    return Camera(int(size[0]), int(size[1]), float(hfov_deg)) if hfov_deg is not None else None
+
+
+def _extract_one(w: DatasetWriter, job: _VideoJob, sel: _Selection, rotation: bool, direction: str, bar) -> dict:
+    """Write the selected frames of one video (and, with ``rotation``, their headings); return its counts."""
+    p = job.path
+    stats: dict = {}
+    first_row = len(w.rows)
+    times = []
+    decoded_before = 0
+    for index, t_s, img in iter_video_frames(p, every=sel.every, fps=sel.fps, start_s=sel.start_s, end_s=sel.end_s,
+                                             gray=sel.gray, size=sel.size, stats=stats):
+        w.add(img, stem=f"{p.stem}_{index:06d}", sequence=p.stem, index=index, t=t_s,
+              x=job.x, y=job.y, z=job.z, place=job.place)
+        times.append(t_s)
+        bar.update(stats["decoded"] - decoded_before)
+        decoded_before = stats["decoded"]
+    bar.update(stats.get("decoded", 0) - decoded_before)
+    ffmpeg = f" (FFmpeg: {stats['ffmpeg']})" if stats.get("ffmpeg") else ""
+    if stats.get("decoded", 0) == 0:
+        raise InputError(f"no frame of {p} could be decoded (corrupt or truncated file){ffmpeg}")
+    if not times:
+        dur = f"{stats['decoded'] / stats['fps']:.3f} s" if stats.get("fps") else f"{stats['decoded']} frames"
+        end = "the end" if sel.end_s is None else f"end_s {sel.end_s:g} s"
+        raise ParameterError("start_s", f"{p}: no frames from start_s {sel.start_s:g} s to {end} "
+                                        f"(the video lasts {dur})")
+    if stats["reached_end"] and stats["announced"] and stats["decoded"] < stats["announced"]:
+        _warn(f"{p}: decoded {stats['decoded']} of the {stats['announced']} frames its container "
+              f"announces (truncated or corrupt file?); extracted what decodes{ffmpeg}")
+    if rotation:
+        # The span's end is known only after decoding it, so headings are filled in afterwards.
+        for row, h in zip(w.rows[first_row:], _turn_headings_deg(times, stats, job.start_heading_deg, direction)):
+            row["heading_deg"] = float(h)
+    return {"decoded": stats["decoded"], "announced": stats["announced"], "selected": len(times), "fps": stats["fps"]}
+
+
+def _turn_headings_deg(times: list[float], stats: dict, start_heading_deg: float, direction: str) -> np.ndarray:
+    """Headings of one video's selected frames as one uniform turn (the frame period from the container)."""
+    period_s = 1.0 / stats["fps"] if stats["fps"] else (float(np.median(np.diff(times))) if len(times) > 1 else 1.0)
+    return rotation_headings_deg(np.array(times), stats["t_first_s"], stats["t_last_s"], period_s,
+                                 start_heading_deg, direction)
