@@ -253,11 +253,13 @@ def test_tf_child_frame_selection(tmp_path, cli):
     res = cli("extract", "bag", img_bag, "-o", tmp_path / "o", "--topic", "/camera/image", "--pose-topic", "/tf")
     assert_user_error(res, "pose topic '/tf' is not in the bag", "pose topics: none")
     from famcli.sources.bag import open_bag, read_poses
-    from famcli.errors import InputError
+    from famcli.errors import InputError, ParameterError
 
     with open_bag(path) as r:
-        with pytest.raises(InputError, match="several child frames .*base_link, camera.*--child-frame"):
+        # The library names its own parameter; the CLI says --child-frame (test_bad_input_numbers).
+        with pytest.raises(ParameterError, match="several child frames .*base_link, camera.*as child_frame") as err:
             read_poses(r, "/tf")
+        assert err.value.param == "child_frame"
         with pytest.raises(InputError, match="child frames: base_link, camera"):
             read_poses(r, "/tf", child_frame="gripper")
         p = read_poses(r, "/tf", child_frame="camera")

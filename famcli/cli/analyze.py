@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -39,7 +40,12 @@ def _common(f):
 
 
 def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_size, textons_path,
-             patches_per_image, seed):
+             patches_per_image, seed, check_dataset=None):
+    """Read the dataset and build the representations; ``check_dataset(ds)`` runs in between.
+
+    Anything that can be refused from the options and the dataset alone is
+    refused before a texton dictionary is trained or a frame is encoded.
+    """
     from famcli.analysis import build_representations, parse_representations
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
@@ -50,6 +56,8 @@ def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_s
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ds = Dataset.read(dataset_path)
+    if check_dataset is not None:
+        check_dataset(ds)
     reps, notes = build_representations(names, ds, raw_size=raw_size, edges_size=edges_size,
                                         textons=textons_path if "textons" in names else None,
                                         patches_per_image=patches_per_image, seed=seed)
@@ -80,7 +88,7 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
     from famcli.analysis import parse_spans
-    from famcli.analysis.rotation import check_step_deg, rotation_curves, rotation_metrics
+    from famcli.analysis.rotation import check_step_deg, moving_average_weights, rotation_curves, rotation_metrics
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
@@ -88,12 +96,21 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
 
     t0 = time.perf_counter()
     spans = parse_spans(smoothing_spans)
-    check_step_deg(step)  # before any texton training
+    n_steps = check_step_deg(step)  # before any texton training
+    for span in spans:
+        if not math.isfinite(span):
+            raise InputError(f"--smoothing-spans: {span} is not a finite number of degrees")
+        if moving_average_weights(span, step).size > n_steps:
+            raise InputError(f"--smoothing-spans: a span of {span:g}° is wider than the full turn "
+                             f"({n_steps} headings of {step:g}°)")
+
+    def check_example_place(ds):
+        if example_place is not None and example_place not in ds.places():
+            raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
+                             f"(places: {', '.join(ds.places()[:20]) or 'none'})")
+
     ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed)
-    if example_place is not None and example_place not in ds.places():
-        raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
-                         f"(places: {', '.join(ds.places()[:20]) or 'none'})")
+                                      textons_path, patches_per_image, seed, check_dataset=check_example_place)
     t_prep = time.perf_counter() - t0
     curves = rotation_curves(ds, reps, memory=memory, memory_params=_memory_params(memory, seed),
                              trained_heading_deg=trained_heading, step_deg=step, strict=strict, n_jobs=jobs)
@@ -136,15 +153,19 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
     Writes a familiarity map per representation with steepest-ascent arrows and
     the number of local optima (thesis Table II, Figs. 13, 14, 17).
     """
-    from famcli.analysis.translation import translation_maps
+    from famcli.analysis.translation import translation_maps, translation_views
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
     from famcli.report import write_translation_report
 
     t0 = time.perf_counter()
+    if not 0 <= heading_tolerance <= 180:
+        raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
+    # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
     ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed)
+                                      textons_path, patches_per_image, seed,
+                                      check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
     t_prep = time.perf_counter() - t0
     result = translation_maps(ds, reps, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
                               reference=reference, memory=memory, memory_params=_memory_params(memory, seed))

@@ -133,15 +133,19 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     from famcli.memory.pipeline import score_frames, score_rotations, select_frames
     from famcli.progress import info
 
+    from famcli.errors import InputError
+
     check_output(output, overwrite)
     mem = load_memory(memory)
     if not mem.representation:
-        from famcli.errors import InputError
-
         raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")
+    if textons is not None and mem.representation.get("name") != "textons":
+        raise InputError(f"--textons applies to a memory of texton vectors; {memory} holds "
+                         f"{mem.representation.get('name')} vectors (leave --textons out)")
     rep = representation_from_params(mem.representation, dictionary=textons)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
+    _check_views_match(mem, memory, ds, positions)
     if rotations:
         table = score_rotations(mem, ds, rep, indices=positions, metric=metric, progress_desc="rotation scans")
     else:
@@ -149,3 +153,32 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     with atomic_file(output, overwrite=overwrite) as tmp:
         table.to_csv(tmp, index=False, float_format="%.10g")
     info(f"scored {len(table)} frames of {ds.name} against {memory} → {output}")
+
+
+def _check_views_match(mem, memory_path, ds, positions) -> None:
+    """The views must be encoded from frames shaped as the memory's were (its ``image_size``, after its crop).
+
+    The representation is rebuilt from the memory, so it always agrees; what can
+    differ is the frames. Another aspect ratio means another camera geometry
+    (raw pixels resized to the same grid would compare different things): an
+    error. Another size at the same aspect ratio is a note.
+    """
+    from famcli.errors import InputError
+    from famcli.features.encode import crop_images
+    from famcli.progress import info
+
+    stored = (mem.metadata or {}).get("image_size")
+    if not stored or len(stored) != 2:
+        return
+    frame = crop_images(ds.read_image(int(positions[0]))[None], (mem.metadata or {}).get("crop"))
+    height, width = int(frame.shape[1]), int(frame.shape[2])
+    stored_w, stored_h = int(stored[0]), int(stored[1])
+    if (width, height) == (stored_w, stored_h):
+        return
+    crop = " after the memory's crop" if (mem.metadata or {}).get("crop") else ""
+    if abs(width * stored_h - height * stored_w) > 0.01 * stored_w * height:
+        raise InputError(f"{memory_path} was built from {stored_w}x{stored_h}-pixel frames, but the frames of "
+                         f"{ds.root} are {width}x{height}{crop}: another aspect ratio, so the views would be encoded "
+                         "from another camera geometry than the memory's")
+    info(f"note: {memory_path} was built from {stored_w}x{stored_h}-pixel frames, the frames of {ds.root} are "
+         f"{width}x{height}{crop} (same aspect ratio; resized by the representation)")

@@ -159,7 +159,8 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
     from famcli.camera import Camera
     from famcli.homing.experiment import ModelSpec, resolve_route, simulate_homing
     from famcli.homing.strategies import make_strategy
-    from famcli.homing.trial import HomingParams, recorded_area_limit_m
+    from famcli.homing.trial import HomingParams, check_start, recorded_area_limit_m
+    from famcli.worlds.recorded import RecordedWorld
     from famcli.progress import info
     from famcli.provenance import write_run_json
     from famcli.report.homing_figures import plot_homing_paths
@@ -192,6 +193,11 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
                           noise_deg=noise_deg, stop_radius_m=stop_radius_m, max_steps=max_steps, budget_factor=budget,
                           start_offset_m=offset, heading_offset_deg=heading_offset_deg, z_m=z,
                           max_lookup_m=max_lookup_m)
+    # Before any view is rendered or learned: a route no trial can fly is an error, not "success 1, steps 0".
+    check_start(route_tr, params)
+    if isinstance(world, RecordedWorld):
+        world.check_inside(route_tr.x_m, route_tr.y_m,
+                           max_lookup_m if max_lookup_m is not None else recorded_area_limit_m(world))
     strat = make_strategy(strategy, crop=crop, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
     specs = [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,

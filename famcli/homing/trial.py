@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from famcli.angles import wrap_deg
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.camera import Camera
 from famcli.homing.agent import AgentState, step_agent
 from famcli.homing.strategies import FamiliarityModel, stored_part
@@ -39,6 +39,7 @@ __all__ = [
     "measure_step_time_s",
     "rate_from_step_time_hz",
     "recorded_area_limit_m",
+    "check_start",
     "summarise_trials",
     "TRAJECTORY_COLUMNS",
     "TRIAL_COLUMNS",
@@ -223,6 +224,25 @@ def recorded_area_limit_m(world) -> float | None:
     d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
     np.fill_diagonal(d, np.inf)
     return float(np.median(d.min(axis=1)))
+
+
+def check_start(route: TrainingRoute, params: HomingParams) -> None:
+    """Refuse a trial that would succeed before its first step: the start lies within the stop radius.
+
+    The start is the route's far end moved by ``params.start_offset_m``; home is
+    the route's first point.
+    """
+    hx, hy = route.home_m
+    sx = float(route.x_m[-1] + params.start_offset_m[0])
+    sy = float(route.y_m[-1] + params.start_offset_m[1])
+    d = math.hypot(sx - hx, sy - hy)
+    if d <= params.stop_radius_m:
+        raise ParameterError(
+            "stop_radius_m",
+            f"the start ({sx:.2f}, {sy:.2f}) m (the route's far end, moved by the start offset) is {d:.2f} m from "
+            f"home ({hx:.2f}, {hy:.2f}) m, within stop_radius_m {params.stop_radius_m:g} m: every trial would "
+            f"succeed without a step (the route is {route.length_m:.2f} m long); use a longer route or a smaller "
+            "stop radius")
 
 
 def _outside(bounds, x_m: float, y_m: float) -> bool:

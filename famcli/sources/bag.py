@@ -43,7 +43,7 @@ from typing import Any, Iterable, Iterator, Sequence
 import cv2
 import numpy as np
 
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.progress import info, progress
 from famcli.provenance import sha256_file, write_run_json
 
@@ -258,8 +258,8 @@ def read_poses(reader: Any, topic: str, child_frame: str | None = None) -> dict[
     is_tf = msgtype not in ("geometry_msgs/msg/PoseStamped", "nav_msgs/msg/Odometry")
     if child_frame is not None and is_tf:
         if child_frame not in by_child:
-            raise InputError(f"pose topic {topic}: no transform with child frame {child_frame!r}; "
-                             f"child frames: {', '.join(sorted(by_child)) or 'none'}")
+            raise ParameterError("child_frame", f"pose topic {topic}: no transform with child_frame {child_frame!r}; "
+                                                f"child frames: {', '.join(sorted(by_child)) or 'none'}")
         rows = by_child[child_frame]
     elif len(by_child) == 1:
         rows = next(iter(by_child.values()))
@@ -269,11 +269,18 @@ def read_poses(reader: Any, topic: str, child_frame: str | None = None) -> dict[
         if not is_tf:  # Odometry with several child frames: they all describe the same body
             rows = [r for v in by_child.values() for r in v]
         else:
-            raise InputError(f"pose topic {topic} has several child frames ({', '.join(sorted(by_child))}); "
-                             "choose one with --child-frame")
+            raise ParameterError("child_frame", f"pose topic {topic} has several child frames "
+                                                f"({', '.join(sorted(by_child))}); choose one as child_frame")
     arr = np.array(sorted(rows, key=lambda r: r[0]), dtype=object)
     t_ns = arr[:, 0].astype(np.int64)
     vals = arr[:, 1:].astype(float)
+    norm = np.linalg.norm(np.where(np.isfinite(vals[:, 3:]), vals[:, 3:], 0.0), axis=1)
+    bad = ~np.isfinite(vals).all(axis=1) | (norm < 1e-9)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        what = "a non-finite position or orientation" if not np.isfinite(vals[k]).all() else "a zero quaternion"
+        raise InputError(f"pose topic {topic}: the pose stamped {int(t_ns[k])} ns has {what} "
+                         f"({int(bad.sum())} of {len(vals)} poses)")
     yaw, pitch, roll = quaternion_to_euler_rad(vals[:, 3], vals[:, 4], vals[:, 5], vals[:, 6])
     return {"t_ns": t_ns, "xyz": vals[:, :3], "yaw_rad": yaw, "pitch_rad": pitch, "roll_rad": roll}
 
@@ -339,8 +346,8 @@ def iter_bag_images(
     (inclusive start, exclusive end); ``every`` keeps every n-th image of that
     window, starting with its first.
     """
-    if every < 1:
-        raise InputError(f"--every must be at least 1, got {every}")
+    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+        raise ParameterError("every", f"`every` must be a whole number of at least 1, got {every}")
     conns = _image_connections(reader, topic, Path(path))
     first_ns: int | None = None
     k = 0
@@ -361,6 +368,14 @@ def iter_bag_images(
         k += 1
         if keep:
             yield stamp, decode_image_message(msg, topic)
+
+
+def _check_span(start_s: float | None, end_s: float | None) -> None:
+    for name, v in (("start_s", start_s), ("end_s", end_s)):
+        if v is not None and not np.isfinite(v):
+            raise ParameterError(name, f"{name} must be a finite number of seconds, got {v:g}")
+    if start_s is not None and end_s is not None and end_s <= start_s:
+        raise ParameterError("end_s", f"end_s ({end_s:g} s) must be after start_s ({start_s:g} s)")
 
 
 def extract_bag(
@@ -393,7 +408,8 @@ def extract_bag(
 
     bags = [Path(b) for b in bags]
     if not bags:
-        raise InputError("no bag given")
+        raise ParameterError("bags", "no bag given")
+    _check_span(start_s, end_s)
     t_start = time.perf_counter()
     stats = {"frames": 0, "clamped": 0, "sequences": []}
     extra_meta = {"bag": {"topic": topic, "pose_topic": pose_topic, "child_frame": child_frame}}
@@ -448,7 +464,10 @@ def _extract_one(w, reader, bag, topic, seq, poses, every, start_s, end_s, size,
         stats["frames"] += 1
         bar.update(1)
     if t0 is None:
-        raise InputError(f"no images selected from topic {topic} in {bag} (check --start/--end)")
+        span = "" if start_s is None and end_s is None else \
+            f" from start_s {start_s if start_s is not None else 0:g} s to " + \
+            ("the end" if end_s is None else f"end_s {end_s:g} s")
+        raise ParameterError("start_s", f"no images selected from topic {topic} in {bag}{span}")
 
 
 # -- writing (tests, rendered routes) ------------------------------------------------------------------
@@ -472,7 +491,7 @@ def _image_msg(typestore: Any, header: Any, img: np.ndarray, encoding: str, comp
         bgr = cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img
         ext = {"jpeg": ".jpg", "jpg": ".jpg", "png": ".png"}.get(compressed)
         if ext is None:
-            raise ValueError(f"compressed must be None, 'jpeg' or 'png', got {compressed!r}")
+            raise ParameterError("compressed", f"`compressed` must be None, 'jpeg' or 'png', got {compressed!r}")
         ok, buf = cv2.imencode(ext, bgr, [cv2.IMWRITE_JPEG_QUALITY, 95] if ext == ".jpg" else [])
         assert ok
         fmt = f"{encoding}; {'jpeg' if ext == '.jpg' else 'png'} compressed bgr8"
@@ -487,7 +506,7 @@ def _image_msg(typestore: Any, header: Any, img: np.ndarray, encoding: str, comp
             data = data.astype(np.uint16) * 257
         data = data.astype("<u2") if encoding == "mono16" else data.astype(np.uint8)
     else:
-        raise ValueError(f"encoding must be rgb8, bgr8, mono8 or mono16, got {encoding!r}")
+        raise ParameterError("encoding", f"`encoding` must be rgb8, bgr8, mono8 or mono16, got {encoding!r}")
     data = np.ascontiguousarray(data)
     h, w = data.shape[:2]
     step = data.strides[0]
@@ -522,7 +541,8 @@ def _pose_msg(typestore: Any, header: Any, x, y, z, yaw_rad, pose_type: str, chi
         return tf
     if pose_type == "TFMessage":
         return T["tf2_msgs/msg/TFMessage"](transforms=[tf])
-    raise ValueError(f"pose_type must be PoseStamped, Odometry, TransformStamped or TFMessage, got {pose_type!r}")
+    raise ParameterError("pose_type", f"pose_type must be PoseStamped, Odometry, TransformStamped or TFMessage, "
+                                      f"got {pose_type!r}")
 
 
 def write_image_bag(
@@ -573,7 +593,7 @@ def write_image_bag(
     path = Path(path)
     ros1 = kind == "ros1"
     if kind not in ("ros1", "ros2-sqlite3", "ros2-mcap"):
-        raise ValueError(f"kind must be ros1, ros2-sqlite3 or ros2-mcap, got {kind!r}")
+        raise ParameterError("kind", f"`kind` must be ros1, ros2-sqlite3 or ros2-mcap, got {kind!r}")
     if ros1:
         from rosbags.rosbag1 import Writer as W1
 
@@ -596,7 +616,8 @@ def write_image_bag(
                     "TransformStamped": "geometry_msgs/msg/TransformStamped",
                     "TFMessage": "tf2_msgs/msg/TFMessage"}.get(pose_type)
     if pose_msgtype is None:
-        raise ValueError(f"unknown pose_type {pose_type!r}")
+        raise ParameterError("pose_type", f"pose_type must be PoseStamped, Odometry, TransformStamped or TFMessage, "
+                                          f"got {pose_type!r}")
     with writer:
         img_conn = writer.add_connection(image_topic, img_type, typestore=typestore) if image_topic else None
         pose_conn = writer.add_connection(pose_topic, pose_msgtype, typestore=typestore) if poses is not None else None

@@ -22,7 +22,7 @@ import numpy as np
 from famcli.sources import csv_number, open_text_csv
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
 
@@ -30,6 +30,7 @@ __all__ = [
     "PANORAMA_SUFFIXES",
     "REINHARD_KEY",
     "read_panorama",
+    "panorama_size",
     "tonemap_reinhard",
     "srgb_encode",
     "panorama_headings_deg",
@@ -114,18 +115,61 @@ def read_panorama(path: os.PathLike | str, check_ratio: bool = True) -> np.ndarr
         rgb = np.rint(rgb.astype(np.float64) * (255.0 / 65535.0)).astype(np.uint8)
     else:
         rgb = tonemap_reinhard(rgb)
-    h, w = rgb.shape[:2]
-    if check_ratio and abs(w - 2 * h) > 1:
-        raise InputError(
-            f"{path} is {w}x{h} pixels: an equirectangular panorama must be twice as wide as it is high (2:1)"
-        )
+    if check_ratio:
+        _check_ratio(path, rgb.shape[1], rgb.shape[0])
     return np.ascontiguousarray(rgb)
+
+
+def _check_ratio(path: Path, width: int, height: int) -> None:
+    if abs(width - 2 * height) > 1:
+        raise InputError(
+            f"{path} is {width}x{height} pixels: an equirectangular panorama must be twice as wide as it is high (2:1)"
+        )
+
+
+def _hdr_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) from a Radiance header (``-Y h +X w`` after the blank line), or None."""
+    with open(path, "rb") as fh:
+        head = fh.read(65536)
+    _, sep, rest = head.partition(b"\n\n")
+    fields = rest.split(b"\n", 1)[0].split() if sep else []
+    if len(fields) == 4 and fields[0] in (b"-Y", b"+Y") and fields[2] in (b"+X", b"-X"):
+        try:
+            return int(fields[3]), int(fields[1])
+        except ValueError:
+            return None
+    return None
+
+
+def panorama_size(path: os.PathLike | str) -> tuple[int, int] | None:
+    """(width, height) in pixels of an image file from its header, without decoding it; None if unknown.
+
+    Radiance ``.hdr`` headers are parsed here; other formats through Pillow's
+    lazy open. None means the size shows only when the file is decoded.
+    """
+    import warnings
+
+    from PIL import Image
+
+    path = Path(path)
+    if path.suffix.lower() == ".hdr":
+        return _hdr_size(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a decompression-bomb warning: sizes are checked elsewhere
+            with Image.open(path) as im:
+                w, h = int(im.size[0]), int(im.size[1])
+                # OpenCV applies an EXIF rotation when decoding; orientations 5–8 swap width and height.
+                rotated = im.getexif().get(0x0112) in (5, 6, 7, 8)
+        return (h, w) if rotated else (w, h)
+    except Exception:  # not a format Pillow knows, or a damaged header: decoding will say
+        return None
 
 
 def panorama_headings_deg(step_deg: float) -> np.ndarray:
     """Headings 0, step, 2·step, … strictly below 360° (degrees)."""
     if not (0 < step_deg <= 360):
-        raise InputError(f"--step must be in (0, 360] degrees, got {step_deg}")
+        raise ParameterError("step_deg", f"step_deg must be in (0, 360] degrees, got {step_deg:g}")
     n = int(np.ceil(360.0 / step_deg - 1e-9))
     return np.arange(n, dtype=np.float64) * float(step_deg)
 
@@ -239,22 +283,34 @@ def extract_panoramas(
     """
     paths = [Path(p) for p in paths]
     if not paths:
-        raise InputError("no panoramas given")
+        raise ParameterError("paths", "no panoramas given")
     if at is not None and placements is not None:
-        raise InputError("give either --at or --placements, not both")
+        raise ParameterError("placements", "give either `at` or `placements`, not both")
     if at is not None and len(paths) > 1:
-        raise InputError(f"--at places one panorama, but {len(paths)} were given: use --placements")
+        raise ParameterError("placements", f"`at` places one panorama, but {len(paths)} were given: "
+                                           "give `placements` instead")
+    if at is not None and not (len(at) == 2 and all(np.isfinite(v) for v in at)):
+        raise ParameterError("at", "`at` must be two finite numbers of metres (x, y), got "
+                                   + ", ".join(f"{float(v):g}" for v in at))
+    if not -90.0 <= pitch_deg <= 90.0:  # also refuses NaN
+        raise ParameterError("pitch_deg", f"pitch_deg must be in [-90, 90] degrees (90 looks straight down), "
+                                          f"got {pitch_deg:g}")
+    if not np.isfinite(capture_heading_deg):
+        raise ParameterError("capture_heading_deg", f"capture_heading_deg must be finite, got {capture_heading_deg:g}")
     headings = panorama_headings_deg(step_deg)
     table = read_placements(placements) if placements is not None else None
     stems = [p.stem for p in paths]
     dup = sorted({s for s in stems if stems.count(s) > 1})
     if dup:
-        raise InputError(f"two panoramas share the name {dup[0]!r}: sequences are named by file stem")
-    # Check every input before writing anything (cheap compared with cutting).
+        raise ParameterError("paths", f"two panoramas share the name {dup[0]!r}: sequences are named by file stem")
+    # Check every input before writing anything (cheap compared with cutting): present, placed, 2:1.
     jobs = []
     for p in paths:
         if not p.is_file():
             raise InputError(f"panorama not found: {p}")
+        size = panorama_size(p)
+        if size is not None:
+            _check_ratio(p, *size)
         row = lookup_placement(table, p, placements) if table is not None else {}
         cap = row.get("heading_deg", float("nan"))
         jobs.append({

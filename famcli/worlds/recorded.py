@@ -23,7 +23,7 @@ import numpy as np
 from famcli.angles import angle_diff_deg
 from famcli.camera import Camera
 from famcli.dataset import Dataset
-from famcli.errors import DatasetError
+from famcli.errors import DatasetError, InputError
 from famcli.worlds.base import World
 
 __all__ = ["RecordedWorld"]
@@ -57,7 +57,8 @@ class RecordedWorld(World):
         if not usable.any():
             raise DatasetError(
                 f"{dataset.root}: no frames with a place, x, y and heading_deg: a recorded world needs "
-                "rotation sequences at places (extract with --rotation and --placements)"
+                "rotation sequences at places (turns extracted with 'famcli extract video' as rotations, "
+                "with a placements file)"
             )
         self.place_names: list[str] = []
         centres, self._positions, self._headings = [], [], []
@@ -110,6 +111,29 @@ class RecordedWorld(World):
         self.max_lookup_distance_m = max(self.max_lookup_distance_m, dist)
         self.max_heading_error_deg = max(self.max_heading_error_deg, abs(err_j))
         return int(self._positions[k][j]), dist, err_j
+
+    def check_inside(self, x_m: np.ndarray, y_m: np.ndarray, limit_m: float, what: str = "the route") -> None:
+        """Refuse points farther than ``limit_m`` from every recorded place (a view there would be a guess).
+
+        Raises :class:`InputError` naming the first such point, its distance,
+        the place nearest to it and the limit, all in metres.
+        """
+        x = np.asarray(x_m, dtype=np.float64)
+        y = np.asarray(y_m, dtype=np.float64)
+        d = np.hypot(x[:, None] - self.place_xy_m[None, :, 0], y[:, None] - self.place_xy_m[None, :, 1])
+        nearest = d.argmin(axis=1)
+        dist = d[np.arange(len(x)), nearest]
+        outside = np.flatnonzero(dist > limit_m)
+        if len(outside):
+            i = int(outside[0])
+            k = int(nearest[i])
+            px, py = self.place_xy_m[k]
+            raise InputError(
+                f"{what} leaves the recorded area: its point {i} at ({x[i]:.2f}, {y[i]:.2f}) m is {dist[i]:.2f} m "
+                f"from the nearest recorded place ({self.place_names[k]} at ({px:.2f}, {py:.2f}) m), farther than "
+                f"the {limit_m:.2f} m a view may be looked up from ({len(outside)} of its {len(x)} points are); "
+                f"the recorded places span x [{self.place_xy_m[:, 0].min():.2f}, {self.place_xy_m[:, 0].max():.2f}], "
+                f"y [{self.place_xy_m[:, 1].min():.2f}, {self.place_xy_m[:, 1].max():.2f}] m")
 
     def frame(self, position: int) -> np.ndarray:
         """Frame ``position`` as RGB uint8, through the LRU cache."""
