@@ -300,8 +300,7 @@ class Dataset:
             imgs = [self.read_image(int(i), gray=gray) for i in pos]
             shapes = {im.shape for im in imgs}
             if len(shapes) > 1:
-                listed = ", ".join("x".join(str(v) for v in (s[1], s[0])) + (f"x{s[2]}" if len(s) > 2 else "")
-                                   for s in sorted(shapes)[:3])
+                listed = ", ".join(f"{s[1]}x{s[0]}{'' if len(s) > 2 else ' grey'}" for s in sorted(shapes)[:3])
                 raise DatasetError(f"{self.root}: frames differ in size ({listed} pixels); resize them to one size "
                                    "when extracting")
             yield pos, np.stack(imgs) if imgs else np.empty((0,))

@@ -33,14 +33,10 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placeme
     JPEG/PNG are used as they are. The default view is 320x180 pixels with a 90° field of view.
     """
     from famcli.camera import Camera
-    from famcli.errors import InputError
     from famcli.sources.panorama import extract_panoramas
 
     width, height = size or (320, 180)
-    try:
-        camera = Camera(width, height, hfov_deg)
-    except ValueError as exc:
-        raise InputError(f"--hfov/--size: {exc}") from None
+    camera = Camera(width, height, hfov_deg)  # a ParameterError names hfov_deg, reported as --hfov
     extract_panoramas(
         panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=parse_xy(at, "--at"),
         placements=placements, capture_heading_deg=capture_heading_deg, gray=gray,

@@ -200,6 +200,9 @@ def read_placements(
         reader = csv.DictReader(fh)
         header = [h.strip() for h in (reader.fieldnames or [])]
         reader.fieldnames = header
+        twice = sorted({h for h in header if header.count(h) > 1 and h})
+        if twice:
+            raise InputError(f"{path}: the header names column {twice[0]!r} twice")
         key = next((k for k in key_columns if k in header), None)
         if key is None:
             raise InputError(f"{path}: needs a column {' or '.join(repr(k) for k in key_columns)} (has {', '.join(header) or 'no header'})")
@@ -229,13 +232,17 @@ def read_placements(
 
 
 def lookup_placement(placements: Mapping[str, dict], path: Path, source: os.PathLike | str) -> dict:
-    """The placements row for a recording: matched by file name, then by stem, then by the path as given.
+    """The placements row for a recording: matched by file name, by stem, or by the path as given.
 
-    Raises :class:`InputError` naming the recording and what the file lists.
+    Raises :class:`InputError` naming the recording and what the file lists
+    when no row matches, or when two rows match (one by name, one by stem).
     """
-    for k in (path.name, path.stem, str(path)):
-        if k in placements:
-            return placements[k]
+    keys = [k for k in dict.fromkeys((path.name, path.stem, str(path))) if k in placements]
+    if len(keys) > 1:
+        raise InputError(f"{path.name} is in the placements file {source} twice (as "
+                         f"{' and '.join(repr(k) for k in keys)}): keep one row")
+    if keys:
+        return placements[keys[0]]
     raise InputError(
         f"{path.name} is not in the placements file {source} "
         f"(it lists {', '.join(sorted(placements)[:10])}{', …' if len(placements) > 10 else ''})"
@@ -309,8 +316,9 @@ def extract_panoramas(
         if not p.is_file():
             raise InputError(f"panorama not found: {p}")
         size = panorama_size(p)
-        if size is not None:
-            _check_ratio(p, *size)
+        if size is None:  # no header famcli or Pillow can read: decode it now rather than fail half-way
+            size = read_panorama(p, check_ratio=False).shape[1::-1]
+        _check_ratio(p, *size)
         row = lookup_placement(table, p, placements) if table is not None else {}
         cap = row.get("heading_deg", float("nan"))
         jobs.append({

@@ -46,6 +46,7 @@ from famcli.provenance import sha256_file, write_run_json
 from famcli.sources.panorama import lookup_placement, read_placements
 
 __all__ = [
+    "MAX_FPS",
     "video_info",
     "iter_video_frames",
     "select_nearest_grid",
@@ -54,6 +55,9 @@ __all__ = [
     "extract_videos",
 ]
 
+#: Highest selection rate accepted (frames per second): far above any camera's, and low enough that grid
+#: indices stay exact in float arithmetic over any video's length.
+MAX_FPS = 1e6
 _STILL_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm", ".hdr", ".exr"}
 _TEXT_CODECS = {"ansi"}  # FFmpeg's tty demuxer shows .txt files as "video"
 #: First bytes of still-image formats FFmpeg would read as a one-frame "video".
@@ -256,14 +260,25 @@ def select_nearest_grid(times_s: np.ndarray, rate_hz: float, t0_s: float | None 
 def _check_selection(every: int, fps: float | None, start_s: float, end_s: float | None) -> None:
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
         raise ParameterError("every", f"`every` must be a whole number of at least 1, got {every}")
-    if fps is not None and not (np.isfinite(fps) and fps > 0):
-        raise ParameterError("fps", f"`fps` must be a positive, finite number of frames per second, got {fps:g}")
+    if fps is not None and not (np.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise ParameterError("fps", f"`fps` must be a positive number of frames per second up to {MAX_FPS:g}, "
+                                    f"got {fps:g}")
     if not np.isfinite(start_s) or start_s < 0:
         raise ParameterError("start_s", f"start_s must be a finite, non-negative number of seconds, got {start_s:g}")
     if end_s is not None and not np.isfinite(end_s):
         raise ParameterError("end_s", f"end_s must be a finite number of seconds, got {end_s:g}")
     if end_s is not None and end_s < start_s:
         raise ParameterError("end_s", f"end_s ({end_s:g} s) is before start_s ({start_s:g} s)")
+
+
+def _last_grid_index(t0_s: float, rate_hz: float, t_s: float, first: int) -> int:
+    """The largest j with ``t0 + j / rate ≤ t`` (at least ``first − 1``), as the grid's own arithmetic decides."""
+    j = max(first - 1, int(np.floor((t_s - t0_s) * rate_hz)))
+    while t0_s + (j + 1) / rate_hz <= t_s:
+        j += 1
+    while j >= first and t0_s + j / rate_hz > t_s:
+        j -= 1
+    return j
 
 
 def iter_video_frames(
@@ -347,16 +362,21 @@ def iter_video_frames(
             # Streaming nearest-to-grid: a grid point g is settled once a frame at t ≥ g arrives.
             bgr = frame.bgr()
             t_grid0 = stats["t_first_s"]
-            while t_grid0 + grid_j / fps <= t_s + eps:
-                g = t_grid0 + grid_j / fps
-                if prev is not None and abs(prev[1] - g) <= abs(t_s - g):
-                    choice = prev
-                else:
-                    choice = (index, t_s, bgr)
-                if choice[0] != last_emitted:
-                    last_emitted = choice[0]
-                    yield choice[0], choice[1], convert(choice[2])
-                grid_j += 1
+            j_last = _last_grid_index(t_grid0, fps, t_s + eps, grid_j)
+            if j_last >= grid_j:
+                # The points grid_j … j_last lie between the previous frame and this one. Each goes to
+                # the nearer frame (ties to the earlier), so their choices run prev…prev, this…this:
+                # the first and last point say which of the two frames are selected. (A loop over the
+                # points would take forever when fps is far above the video's rate.)
+                def nearer(j: int) -> tuple:
+                    g = t_grid0 + j / fps
+                    return prev if prev is not None and abs(prev[1] - g) <= abs(t_s - g) else (index, t_s, bgr)
+
+                for choice in (nearer(grid_j), nearer(j_last)):
+                    if choice[0] != last_emitted:
+                        last_emitted = choice[0]
+                        yield choice[0], choice[1], convert(choice[2])
+                grid_j = j_last + 1
             prev = (index, t_s, bgr)
     finally:
         cap.release()
