@@ -7,9 +7,12 @@ FAMCLI := $(VENV)/bin/famcli
 STAMP := $(VENV)/.famcli-installed
 RESULTS ?= results
 QUICK ?=
+# DATA: a folder holding the catalogue's panoramas, e.g. famcli's dataset cache after `make fetch-data`
 DATA ?=
+# FROM: fetch-data imports from this local copy instead of downloading
+FROM ?=
 
-.PHONY: install test reproduce bench clean
+.PHONY: install test reproduce fetch-data docs-timings bench clean
 
 install: $(STAMP)
 
@@ -24,6 +27,15 @@ test: $(STAMP)
 
 reproduce: $(STAMP)
 	$(PY) -m famcli.reproduce --out $(RESULTS) $(if $(QUICK),--quick,) $(if $(DATA),--data $(DATA),)
+
+# Every catalogue dataset (about 24 MB, SHA-256 verified) into famcli's cache, or into DATA if given.
+fetch-data: $(STAMP)
+	$(FAMCLI) datasets fetch --all $(if $(DATA),--cache $(DATA),) $(if $(FROM),--from $(FROM),)
+	@echo "fetched into: $(if $(DATA),$(DATA),$$($(FAMCLI) datasets list | sed -n 's/^cache: //p'))  (make reproduce DATA=that folder)"
+
+# Run make reproduce, then rewrite the timings and results tree in the guide from its results.
+docs-timings: reproduce
+	$(PY) docs/tools/generated.py --results $(RESULTS) docs/getting-started.md docs/index.md
 
 bench: $(STAMP)
 	$(PY) -m famcli.bench --out $(RESULTS)/bench.md

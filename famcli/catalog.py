@@ -7,9 +7,9 @@ point (used by the ``panorama-room`` world for approximate parallax).
 
 Manifest keys
 -------------
-name, kind (``panorama`` | ``bob-database`` | ``world``), title, licence,
-attribution, collection (the folder name under a shared/local copy and under
-the cache), file (a file name, or a folder name for multi-file datasets), url,
+name, kind (one of :data:`KINDS`), title, licence, attribution, collection
+(the folder name in the cache and in a local copy; ``famcli datasets fetch
+COLLECTION`` fetches every entry of it), file (a file name, or a folder name for multi-file datasets), url,
 sha256, size_bytes, indoor, and for multi-file datasets ``files``: a list of
 {file, url, sha256, size_bytes} with ``file`` relative to the collection folder.
 Indoor panoramas add ``room_box_m`` = [xmin, xmax, ymin, ymax, zmin, zmax],
@@ -45,6 +45,7 @@ __all__ = [
     "entries",
     "entry_names",
     "get_entry",
+    "expand_names",
     "default_cache_dir",
     "cached_path",
     "entry_files",
@@ -52,7 +53,7 @@ __all__ = [
     "resolve_panorama",
 ]
 
-KINDS = ("panorama", "bob-database", "world")
+KINDS = ("panorama", "bob-database", "bob-metadata", "video", "image", "bag", "world")
 _REQUIRED = ("name", "kind", "licence")
 
 
@@ -153,6 +154,33 @@ def get_entry(name: str) -> dict:
     if e is None:
         raise InputError(f"unknown dataset {name!r}; known datasets: {', '.join(entry_names())}")
     return _copy(e)
+
+
+def expand_names(names: list[str] | tuple[str, ...] = (), fetch_all: bool = False) -> list[str]:
+    """Entry names to fetch: each name as :func:`get_entry` reads it, or a collection
+    name (e.g. ``polyhaven-hdri``) standing for all its entries; ``fetch_all`` adds
+    every entry with files. Order kept, duplicates dropped.
+
+    Raises
+    ------
+    InputError
+        A name that is neither an entry nor a collection; the message lists both.
+    """
+    out: list[str] = []
+    if fetch_all:
+        out += [e["name"] for e in _load() if e["kind"] != "world"]
+    for name in names:
+        e = _find(name)
+        if e is not None:
+            out.append(e["name"])
+            continue
+        members = [x["name"] for x in _load() if x["kind"] != "world" and _norm(x["collection"]) == _norm(name)]
+        if not members:
+            collections = sorted({x["collection"] for x in _load() if x["kind"] != "world"})
+            raise InputError(f"unknown dataset {name!r}; known datasets: {', '.join(entry_names())}; "
+                             f"collections: {', '.join(collections)}")
+        out += members
+    return list(dict.fromkeys(out))
 
 
 def default_cache_dir() -> Path:

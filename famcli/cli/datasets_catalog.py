@@ -46,22 +46,28 @@ def list_datasets(cache_dir: Path | None) -> None:
 
 
 @click.command("fetch")
-@click.argument("names", nargs=-1, required=True, metavar="NAME...")
+@click.argument("names", nargs=-1, metavar="NAME...")
 @_cache_option
 @click.option("--from", "from_dir", type=click.Path(path_type=Path), default=None,
               help="Import from a local copy: look for each file in DIR and DIR/<collection>/ (checksums verified).")
 @click.option("--base-url", default=None, envvar="FAMCLI_CATALOG_BASE_URL",
               help="Download BASE_URL/<file> instead of the catalog URL (a mirror; $FAMCLI_CATALOG_BASE_URL).")
 @click.option("--force", is_flag=True, help="Fetch again even if a verified copy is cached.")
+@click.option("--all", "fetch_all", is_flag=True, help="Fetch every dataset of the catalog (about 24 MB).")
 def fetch(names: tuple[str, ...], cache_dir: Path | None, from_dir: Path | None, base_url: str | None,
-          force: bool) -> None:
-    """Download catalog datasets into the cache (SHA-256 verified) and print their paths."""
+          force: bool, fetch_all: bool) -> None:
+    """Download catalog datasets into the cache (SHA-256 verified) and print their paths.
+
+    NAME is a dataset (see famcli datasets list) or a collection, e.g. polyhaven-hdri for all
+    12 Poly Haven panoramas.
+    """
     from famcli import catalog
     from famcli.progress import info, is_quiet
 
-    for name in names:
-        catalog.get_entry(name)  # unknown names fail before anything is fetched
-    for name in names:
+    if not names and not fetch_all:
+        raise click.UsageError("name at least one dataset, or use --all")
+    # unknown names fail before anything is fetched
+    for name in catalog.expand_names(names, fetch_all=fetch_all):
         path = catalog.fetch(name, cache_dir=cache_dir, from_dir=from_dir, base_url=base_url, force=force,
                              show_progress=not is_quiet())
         info(f"{name}: {path}")
