@@ -14,8 +14,8 @@ Steps (each an ordinary famcli command, so the data takes the same path a user's
 7. write ``results/REPORT.md`` and ``REPORT.html`` (figures inline) and check them: every table
    has its rows, every figure is a non-blank PNG.
 
-``--data DIR`` (a folder holding the Poly Haven panoramas, e.g. ../shared/datasets or a
-``famcli datasets fetch`` cache) adds the 12-place real-imagery rotation table and an indoor
+``--data DIR`` (a folder holding the catalogue's panoramas, e.g. famcli's dataset cache after
+``famcli datasets fetch polyhaven-hdri`` or ``make fetch-data``) adds the 12-place real-imagery rotation table and an indoor
 panorama-room arena. ``--quick`` is the reduced form CI runs.
 """
 

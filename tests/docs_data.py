@@ -1,11 +1,15 @@
 """The small working folder the docs' runnable examples (```console blocks) run in.
 
-``build_docs_base(folder, shared_datasets)`` makes, once per test session::
+The pages are run as a user on a fresh clone would run them: with nothing beside the checkout,
+real data only through the dataset catalogue. ``build_docs_base(folder, shared_datasets)`` makes,
+once per test session::
 
     folder/
-      shared/datasets -> the real ../shared/datasets (so ``../shared/datasets/…`` resolves from work/)
+      cache/                every catalogue dataset, imported with ``famcli datasets fetch --all
+                            --from ../shared/datasets`` (checksums verified); each page gets a
+                            hard-linked copy as its ``$FAMCLI_CACHE``, so the page's own ``famcli
+                            datasets fetch NAME`` finds it there and nothing is downloaded
       work/
-        data -> the real ../shared/datasets (pages that say "linked as data/")
         rec/                  a tiny rendered photo-room recording (2×2 turns of 72 headings, 64×36,
                               a 3×3 translation grid, straight/turns/half-circle routes of 2 m), with
                               the arena, textons and route-* below also inside it
@@ -20,7 +24,7 @@
         rooms.csv             the placements file of docs/extract-panorama.md
 
 Everything is made here, in the test's temporary folder, by the same famcli commands the docs
-show; nothing from ../shared/datasets is copied (only linked).
+show. No page's folder has ../shared beside it: a page naming it fails.
 """
 
 from __future__ import annotations
@@ -85,22 +89,12 @@ def _write_walk_bag(path: Path) -> None:
     write_image_bag(str(path), frames, poses, kind="ros2-mcap", pose_topic="/odom", pose_type="Odometry")
 
 
-def _link_shared(root: Path, shared_datasets: Path) -> None:
-    (root / "shared").mkdir(parents=True, exist_ok=True)
-    link = root / "shared" / "datasets"
-    if not link.exists():
-        link.symlink_to(shared_datasets, target_is_directory=True)
-    (root / "work").mkdir(exist_ok=True)
-    data = root / "work" / "data"
-    if not data.exists():
-        data.symlink_to(shared_datasets, target_is_directory=True)
-
-
 def build_docs_base(root: Path, shared_datasets: Path) -> Path:
     """Build the prepared folder under ``root`` (see the module docstring); returns ``root/work``."""
     root = Path(root)
-    _link_shared(root, shared_datasets)
     work = root / "work"
+    work.mkdir(parents=True)
+    _famcli(root, "datasets", "fetch", "--all", "--from", shared_datasets, "--cache", root / "cache")
     _famcli(work, "datasets", "render", "photo-room", "-o", "rec", "--grid", 2, "--headings", 72,
             "--size", "64x36", "--translation-grid", 3, "--routes", ",".join(ROUTES), "--route-length", 2,
             "--seed", 0)
@@ -145,22 +139,25 @@ def _created(rel: str, creates: set[str]) -> bool:
     return any(rel.startswith(stem + ".") or rel.startswith(stem + "-") for stem in stems)
 
 
-def prepare_page_folder(base_work: Path, root: Path, shared_datasets: Path, creates: set[str]) -> Path:
-    """A fresh working folder for one page: copies of the prepared items, except those it creates.
+def prepare_page_folder(base_work: Path, root: Path, creates: set[str]) -> Path:
+    """A fresh working folder for one page (``root/work``): copies of the prepared items, except
+    those it creates, and ``root/cache``, the page's copy of the filled dataset cache.
 
     ``creates`` holds the paths (relative to the working folder, e.g. ``arena`` or ``rec/arena``)
     that the page's own commands write with ``-o``, so that a page which builds its own ``arena``
     does not meet an existing one.
     """
-    _link_shared(root, shared_datasets)
     work = root / "work"
+    work.mkdir(parents=True, exist_ok=True)
+    if not (root / "cache").exists():
+        _copy(base_work.parent / "cache", root / "cache")
 
     def ignore(folder: str, names: list[str]) -> set[str]:
         rel = Path(folder).relative_to(base_work).as_posix()
         return {n for n in names if _created(f"{rel}/{n}", creates)}
 
     for item in base_work.iterdir():
-        if _created(item.name, creates) or item.name == "data" or (work / item.name).exists():
+        if _created(item.name, creates) or (work / item.name).exists():
             continue
         _copy(item, work / item.name, ignore=ignore)
     return work

@@ -64,6 +64,71 @@ def test_other_manifests_match_the_shared_files(shared):
     assert world["kind"] == "world" and world["files"] == []
 
 
+# From ../shared/datasets/README.md's provenance paragraph and the licence files beside the data.
+_SINGLE_FILES = {
+    "bebop-movinghand": ("bebop-cyberzoo/Bebop_color_movinghand.avi", "video", "MIT",
+                         "Huizerd/AE4317_Autonomous_Flight_of_MAVs/", "/opencv_tryout/Bebop_color_movinghand.avi"),
+    "bebop-cyberzoo-frame": ("bebop-cyberzoo/cyberzoo.png", "image", "MIT",
+                             "Huizerd/AE4317_Autonomous_Flight_of_MAVs/", "/ground_color/cyberzoo.png"),
+    "ctu-spot-raw": ("ctu-spot-bags/raw.bag", "bag", "CC0-1.0", "ctu-vras/qoi_image_transport/", "/test/data/raw.bag"),
+    "ctu-spot-compressed": ("ctu-spot-bags/compressed.bag", "bag", "CC0-1.0", "ctu-vras/qoi_image_transport/",
+                            "/test/data/compressed.bag"),
+}
+
+
+def test_video_image_and_bag_manifests_match_the_shared_files(shared):
+    assert "MIT License" in shared("bebop-cyberzoo/LICENSE_MIT.txt").read_text()
+    assert "SPDX-License-Identifier: CC0-1.0" in shared("ctu-spot-bags/raw.bag.license").read_text()
+    for name, (rel, kind, licence, repo, tail) in _SINGLE_FILES.items():
+        f = shared(rel)
+        e = catalog.get_entry(name)
+        assert (e["kind"], e["licence"], e["collection"], e["file"]) == (kind, licence, *rel.split("/")), name
+        assert e["sha256"] == _sha(f) and e["size_bytes"] == f.stat().st_size, name
+        assert e["url"].startswith("https://raw.githubusercontent.com/" + repo) and e["url"].endswith(tail), name
+
+
+def test_gantry_metadata_manifest_matches_the_shared_files(shared):
+    folder = shared("bob-metadata-samples/gantry-2016-02-05_001")
+    e = catalog.get_entry("bob-gantry-metadata")
+    assert e["kind"] == "bob-metadata" and e["licence"] == "GPL-2.0" and e["collection"] == "bob-metadata-samples"
+    listed = {f["file"]: (f["sha256"], f["size_bytes"]) for f in e["files"]}
+    on_disk = {f"gantry-2016-02-05_001/{p.name}": (_sha(p), p.stat().st_size) for p in folder.iterdir()}
+    assert listed == on_disk
+    assert all("BrainsOnBoard/robot_gantry_matlab/" in f["url"] and "/imdb/2016-02-05_001/" in f["url"]
+               for f in e["files"])
+
+
+def test_every_collection_is_a_folder_of_the_shared_copy(shared_datasets):
+    # so that `fetch --from ../shared/datasets` (DIR/<collection>/<file>) finds every entry
+    for e in catalog.entries():
+        for f in e["files"]:
+            assert (shared_datasets / e["collection"] / f["file"]).is_file(), (e["name"], f["file"])
+
+
+def test_collection_names_expand_to_their_entries():
+    assert catalog.expand_names(["ctu-spot-bags"]) == ["ctu-spot-compressed", "ctu-spot-raw"]
+    assert len(catalog.expand_names(["polyhaven-hdri"])) == 12
+    assert catalog.expand_names(["lebombo", "polyhaven_hdri"])[0] == "lebombo"  # order kept, no duplicates
+    assert len(catalog.expand_names(["lebombo", "polyhaven-hdri"])) == 12
+    every = catalog.expand_names(fetch_all=True)
+    assert sorted(every) == sorted(n for n in catalog.entry_names() if n != "photo-room")
+    with pytest.raises(InputError, match="collections: .*ctu-spot-bags"):
+        catalog.expand_names(["spot-bags"])
+
+
+def test_fetch_all_from_the_shared_copy(cli, shared_datasets, tmp_path):
+    cache = tmp_path / "cache"
+    r = cli("-q", "datasets", "fetch", "--all", "--from", shared_datasets, "--cache", cache)
+    assert r.exit_code == 0, r.stderr
+    printed = [Path(p) for p in r.stdout.split()]
+    assert len(printed) == len(catalog.entry_names()) - 1  # every entry but the built-in world
+    for e in catalog.entries():
+        for f in e["files"]:
+            assert _sha(cache / e["collection"] / f["file"]) == f["sha256"], f["file"]
+    r = cli("datasets", "fetch", "--cache", cache)
+    assert_user_error(r, "name at least one dataset, or use --all")
+
+
 def test_indoor_room_boxes_are_consistent():
     for name in sorted(INDOOR):
         e = catalog.get_entry(name)

@@ -6,9 +6,12 @@ Convention (stated at the top of docs/commands.md):
   ``$ `` is a command (a trailing ``\\`` continues it on the next line); every other line is pasted
   output and is never run;
 * a page's commands run with bash, in order, in a fresh working folder prepared by
-  tests/docs_data.py (real data reachable as ``../shared/datasets`` and ``data/``; a tiny rendered
-  recording, ``arena/``, ``textons.npz``, ``route-*/`` …, except what the page itself creates);
-  ``cd DIR`` and ``export NAME=VALUE`` carry on to the page's later commands;
+  tests/docs_data.py (a tiny rendered recording, ``arena/``, ``textons.npz``, ``route-*/`` …,
+  except what the page itself creates) with nothing beside it: real data comes only from the
+  page's own ``famcli datasets fetch NAME``, which finds the catalogue's files in ``$FAMCLI_CACHE``
+  (filled once from the team's copy with ``--from``, so nothing is downloaded);
+  ``cd DIR`` and ``export NAME=VALUE`` (VALUE as bash expands it, e.g. ``$(famcli datasets fetch
+  NAME)``) carry on to the page's later commands;
 * a command must exit 0, unless an output line pasted under it starts with ``Error:``: then it must
   exit non-zero, without a traceback, and its last stderr line must be that line (``…`` in the
   pasted line stands for anything);
@@ -23,6 +26,7 @@ Convention (stated at the top of docs/commands.md):
 from __future__ import annotations
 
 import ast
+import json
 import glob
 import os
 import re
@@ -145,10 +149,10 @@ def page_commands(page: str, text: str | None = None, _seen: tuple[str, ...] = (
     return commands + console_commands(text)
 
 
-def _run_page(page: str, base: Path, root: Path, shared_datasets: Path, text: str | None = None) -> list[str]:
+def _run_page(page: str, base: Path, root: Path, text: str | None = None) -> list[str]:
     """Run a page's console commands; returns the problems found (empty when all is well)."""
     commands = page_commands(page, text)
-    work = prepare_page_folder(base, root, shared_datasets, _created_names(commands))
+    work = prepare_page_folder(base, root, _created_names(commands))
     cwd, env, problems = work, docs_env(root), []
     for cmd in commands:
         where = f"{page}:{cmd.line}: $ {cmd.text}"
@@ -157,8 +161,11 @@ def _run_page(page: str, base: Path, root: Path, shared_datasets: Path, text: st
             if not cwd.is_dir():
                 return problems + [f"{where}: no folder {cwd}"]
             continue
-        if m := re.fullmatch(r"export\s+(\w+)=(\S*)", cmd.text.strip()):
-            env[m.group(1)] = shlex.split(m.group(2))[0] if m.group(2) else ""
+        if m := re.fullmatch(r"export\s+(\w+)=(.*)", cmd.text.strip()):
+            code, value, stderr = _run(f"printf %s {m.group(2)}", cwd, env)
+            if code != 0 or "Traceback" in stderr:
+                problems.append(f"{where}: exit {code}\n{stderr[-2000:]}")
+            env[m.group(1)] = value
             continue
         code, stdout, stderr = _run(cmd.text, cwd, env)
         if cmd.exact and not cmd.text.startswith("famcli ") and stdout.split() != "\n".join(cmd.output).split():
@@ -179,15 +186,42 @@ def _run_page(page: str, base: Path, root: Path, shared_datasets: Path, text: st
 
 
 _SHELL = re.compile(r"[|;&<>$`(){}\\\n]|^\w+=|^time\b")
+_FAMCLI_SUBST = re.compile(r"\$\((famcli [^$`()|;&<>\\\n]*)\)")
+_VARIABLE = re.compile(r"\$(?:(\w+)|\{(\w+)\})")
+
+
+def _expand(text: str, cwd: Path, env: dict[str, str]) -> str | None:
+    """``text`` with ``$(famcli …)`` (run in-process) and ``$NAME``/``${NAME}`` replaced, as bash
+    would replace them unquoted; None where that takes a real shell (quotes, other commands …)."""
+    def famcli_output(m: re.Match) -> str:
+        code, stdout, _ = _run(m.group(1), cwd, env)
+        if code != 0:
+            raise LookupError
+        return " ".join(stdout.split())
+
+    if "'" in text or '"' in text:
+        return None
+    try:
+        text = _FAMCLI_SUBST.sub(famcli_output, text)
+    except LookupError:
+        return None
+    text = _VARIABLE.sub(lambda m: " ".join(env.get(m.group(1) or m.group(2), "").split()), text)
+    return None if _SHELL.search(text) else text
 
 
 def _run(text: str, cwd: Path, env: dict[str, str]) -> tuple[int, str, str]:
     """Run one command line: (exit status, stdout, stderr).
 
-    A plain ``famcli …`` line (no pipes, redirections, variables …) runs in-process through the real
-    entry point, as conftest's ``cli`` does, which saves a Python start-up per command; its globs
-    are expanded as bash would. Anything else runs with bash.
+    A plain ``famcli …`` line (no pipes, redirections …; ``$(famcli …)`` and ``$NAME`` are expanded
+    first) runs in-process through the real entry point, as conftest's ``cli`` does, which saves a
+    Python start-up per command; its globs are expanded as bash would. So does ``printf %s WORDS``
+    (how the runner evaluates ``export NAME=VALUE``). Anything else runs with bash.
     """
+    expanded = _expand(text, cwd, env) if "$" in text else text
+    if expanded is not None and expanded.startswith("printf %s "):
+        return 0, " ".join(expanded.split()[2:]), ""
+    if expanded is not None and expanded.startswith("famcli "):
+        text = expanded
     if text.startswith("famcli ") and not _SHELL.search(text):
         words = shlex.split(text, comments=True)[1:]
         argv = []
@@ -210,17 +244,18 @@ def _run(text: str, cwd: Path, env: dict[str, str]) -> tuple[int, str, str]:
 
 
 @pytest.mark.parametrize("page", PAGES)
-def test_console_examples_run(page, docs_base, tmp_path, shared_datasets):
-    problems = _run_page(page, docs_base, tmp_path, shared_datasets)
+def test_console_examples_run(page, docs_base, tmp_path):
+    problems = _run_page(page, docs_base, tmp_path)
     assert not problems, "\n".join(problems)
 
 
-def test_runner_reports_failures_and_wrong_errors(docs_base, tmp_path, shared_datasets):
+def test_runner_reports_failures_and_wrong_errors(docs_base, tmp_path):
     page = """```console
-$ famcli -q extract images data/bob-example-databases/example_route -o r
-$ famcli extract images data/bob-example-databases/example_route -o r
+$ export ROUTE=$(famcli datasets fetch bob-example-route)
+$ famcli -q extract images $ROUTE -o r
+$ famcli extract images ${ROUTE} -o r
 Error: r already exists (use --overwrite to replace it)
-$ famcli extract images data/bob-example-databases/example_route -o r
+$ famcli extract images "$ROUTE" -o r
 Error: r is in the way
 $ famcli datasets info r | grep -q 'frames     3'
 $ famcli datasets info no-such-dataset
@@ -239,7 +274,7 @@ $ cut -d, -f1 frames.csv | tail -1
 frames/image_00009.png
 ```
 """
-    problems = _run_page("sample.md", docs_base, tmp_path, shared_datasets, text=page)
+    problems = _run_page("sample.md", docs_base, tmp_path, text=page)
     # the right error, the piped check and the right file content pass; the wrong error text, the
     # failing command and the wrong content are reported
     assert len(problems) == 3, problems
@@ -383,7 +418,7 @@ def test_usage_lines_found():
 def test_usage_line_options_exist(page, path, synopsis, help_texts):
     assert path and path in help_texts, f"{page}: the usage line names no famcli command: {synopsis}"
     listed = set(OPTION.findall(help_texts[path]))
-    named = set(OPTION.findall(synopsis))
+    named = set(OPTION.findall(_INNER_FAMCLI.sub("PATHS", synopsis)))
     assert named <= listed, f"{page}: `famcli {' '.join(path)}` --help does not list {sorted(named - listed)}"
 
 
@@ -521,7 +556,15 @@ def _example_lines() -> list[tuple[str, int, str]]:
 EXAMPLES = _example_lines()
 
 
+_INNER_FAMCLI = re.compile(r"\$\((famcli [^()]*)\)")
+
+
 def _unknown_options(text: str, help_texts) -> tuple[tuple[str, ...], list[str]]:
+    inner_unknown = []
+    for inner_text in _INNER_FAMCLI.findall(text):  # $(famcli …) inside the line: a command of its own
+        inner_path, unknown = _unknown_options(inner_text, help_texts)
+        inner_unknown += [f"{' '.join(inner_path)} {o}" for o in unknown]
+    text = _INNER_FAMCLI.sub("PATHS", text)
     words = text.split("#", 1)[0].split()
     words = [w for w in words[1:] if w not in _GLOBAL] if words[:1] == ["famcli"] else words
     path: tuple[str, ...] = ()
@@ -533,7 +576,7 @@ def _unknown_options(text: str, help_texts) -> tuple[tuple[str, ...], list[str]]
         rest, inner = (f" {rest} ".split(" -- ", 1) + [""])[:2]
     listed = set(OPTION.findall(help_texts[path])) if path in help_texts else set()
     named = {o.split("=", 1)[0] for o in OPTION.findall(rest)}
-    unknown = sorted(named - listed)
+    unknown = sorted(named - listed) + inner_unknown
     if inner is not None:
         inner_path, inner_unknown = _unknown_options(inner.strip(), help_texts)
         unknown += [f"{' '.join(inner_path)} {o}" for o in inner_unknown]
@@ -563,6 +606,8 @@ def test_unknown_option_is_caught(help_texts):
         (("extract", "video"), ["--fsp"])
     assert _unknown_options("famcli sweep -o s --param raw-size=16x12 -- analyze rotation a --raw-sise 1x1",
                             help_texts) == (("sweep",), ["analyze rotation --raw-sise"])
+    assert _unknown_options("famcli score $(famcli -q datasets fetch --al x) d -o s.csv", help_texts) == \
+        (("score",), ["datasets fetch --al"])
 
 
 def test_every_page_is_reachable_from_the_readme():
@@ -573,3 +618,128 @@ def test_every_page_is_reachable_from_the_readme():
         linked |= set(re.findall(r"\]\(([\w.-]+\.md)(?:#[^)]*)?\)", (DOCS / page).read_text()))
     orphans = sorted(p.name for p in DOCS.glob("*.md") if p.name not in linked | {"index.md"})
     assert not orphans, f"pages linked neither from docs/index.md nor docs/commands.md: {orphans}"
+
+
+# --- the team's data folder is named only where developers read ------------------------------------
+
+# The one user-facing page allowed to name it: docs/developing.md (how the tests find real data).
+_TEAM_DATA = re.compile(r"\.\./shared\b|\bshared/(?:datasets|reference)\b")
+
+
+def _string_constants(path: Path) -> list[tuple[int, str]]:
+    """(line, text) of every string literal in a Python file: docstrings, messages, f-string parts."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            out.append((node.lineno, node.value))
+    return out
+
+
+def team_data_mentions() -> list[str]:
+    found = []
+    for page in sorted(DOCS.rglob("*.md")) + [ROOT / "README.md"]:
+        if page == DOCS / "developing.md":
+            continue
+        for number, line in enumerate(page.read_text().splitlines(), 1):
+            if _TEAM_DATA.search(line):
+                found.append(f"{page.relative_to(ROOT)}:{number}: {line.strip()}")
+    for path in sorted((ROOT / "famcli").rglob("*.py")):
+        for number, text in _string_constants(path):
+            if _TEAM_DATA.search(text):
+                found.append(f"{path.relative_to(ROOT)}:{number}: {text.strip()[:120]}")
+    return found
+
+
+# docs/troubleshooting.md is being rewritten by its owner; until then its two known mentions (and no
+# others) are tolerated. Delete this once that page names no ../shared.
+_PENDING = ("(e.g. `../shared/datasets`). |", "e.g. `DATA=../shared/datasets`. |")
+
+
+def test_no_user_facing_text_names_the_team_data_folder():
+    found = [f for f in team_data_mentions()
+             if not (f.startswith("docs/troubleshooting.md:") and f.endswith(_PENDING))]
+    assert not found, "../shared is named outside docs/developing.md:\n" + "\n".join(found)
+    assert _TEAM_DATA.search((DOCS / "developing.md").read_text())  # the page that explains it does
+
+
+def test_team_data_pattern():
+    for text in ("see ../shared/datasets", "`../shared`", "shared/reference/thesis.txt", "x/shared/datasets/y"):
+        assert _TEAM_DATA.search(text), text
+    for text in ("2 shared cores", "/shared/arena", "options shared between commands", "../sharedx"):
+        assert not _TEAM_DATA.search(text), text
+
+
+# --- the generated parts of the guide (docs/tools/generated.py) -----------------------------------
+
+def _generator():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("docs_generated", DOCS / "tools" / "generated.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _reproduce_steps() -> list[str]:
+    """The step names famcli/reproduce.py times: the string given to every ``step(…)`` call."""
+    tree = ast.parse((ROOT / "famcli" / "reproduce.py").read_text())
+    calls = [node for node in ast.walk(tree) if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "step"
+             and node.args and isinstance(node.args[0], ast.Constant)]
+    return [node.args[0].value for node in sorted(calls, key=lambda n: n.lineno)]
+
+
+def test_generated_parts_are_in_the_generated_format():
+    gen = _generator()
+    parts = {}
+    for page in ("getting-started.md", "index.md"):
+        for m in gen.MARKED.finditer((DOCS / page).read_text()):
+            parts[m.group("name")] = m.group("body")
+            assert gen.canonical(m.group("name"), m.group("body")) == m.group("body"), \
+                f"{page}: the generated part {m.group('name')} was edited by hand; run make docs-timings"
+    assert set(parts) == set(gen.RENDERERS)
+    timings, cpus, _, total = gen.parse_timings(parts["reproduce-timings"])
+    steps = _reproduce_steps()
+    assert len(steps) >= 10
+    # every step the run times is listed, and nothing else; the real-imagery steps only with DATA
+    assert set(timings) <= set(steps), sorted(set(timings) - set(steps))
+    assert {s for s in steps if not s.startswith(gen.DATA_PREFIX)} <= set(timings)
+    assert list(timings) == [s for s in steps if s in timings]  # in the order the run takes them
+    assert total == pytest.approx(sum(timings.values()), abs=0.05 * len(timings) + 0.5)
+    assert parts["reproduce-total"] == gen.render_total({"all": total}, cpus)
+    labels = [folder for folders, _ in gen.parse_tree(parts["results-tree"]) for folder in folders]
+    for folder in ("rotation/", "translation/", "work/", "homing/photo-room-straight/"):
+        assert folder in labels
+
+
+def test_generator_on_a_hand_made_results_folder(tmp_path):
+    gen = _generator()
+    results = tmp_path / "results"
+    for rel in ("REPORT.md", "checks.json", ".famcli-results", "rotation/table.md", "rotation/run.json",
+                "sports-hall/rotation/table.md", "sports-hall/rotation/run.json", "translation/map.csv",
+                "work/arena/frames.csv", "work/textons.npz"):
+        (results / rel).parent.mkdir(parents=True, exist_ok=True)
+        (results / rel).write_text("x")
+    (results / "checks.json").write_text(json.dumps({"problems": [], "timings_s": {"render": 2.04, "train textons": 123.4}}))
+    tree = gen.render_tree(gen.tree_of(results))
+    assert tree == ("\n```\nresults/\n    REPORT.md  checks.json\n  rotation/  sports-hall/rotation/\n"
+                    "      run.json  table.md\n  translation/\n      map.csv\n  work/\n      arena/  textons.npz\n```\n")
+    assert gen.canonical("results-tree", tree) == tree
+    table = gen.render_timings({"render": 2.04, "train textons": 123.4}, 2, "2026-01-02")
+    assert table == ("\n`make reproduce` on 2026-01-02, 2 cores:\n\n| step | wall time |\n|---|---:|\n"
+                     "| render | 2.0 s |\n| train textons | 123 s |\n| **total** | **125 s** |\n\n")
+    assert gen.parse_timings(table) == ({"render": 2.0, "train textons": 123.0}, 2, "2026-01-02", 125.0)
+    page = "a <!-- begin generated: reproduce-total -->old<!-- end generated: reproduce-total --> b"
+    assert gen.refresh(page, results) == \
+        f"a <!-- begin generated: reproduce-total -->125 s of steps on a {os.cpu_count()}-core machine" \
+        "<!-- end generated: reproduce-total --> b"
+    with pytest.raises(ValueError):
+        gen.canonical("reproduce-timings", "| render | 2.0 s |")
+
+
+def test_runner_expands_famcli_substitutions_and_variables(tmp_path):
+    env = {"A": "one two", "PATH": os.environ["PATH"]}
+    assert _expand("famcli x $A ${A}", tmp_path, env) == "famcli x one two one two"
+    assert _expand("famcli x $(famcli --version) y", tmp_path, env).startswith("famcli x famcli, version ")
+    assert _expand("famcli x $(dirname $A)", tmp_path, env) is None  # another program: bash
+    assert _expand('famcli x "$A"', tmp_path, env) is None  # quotes: bash
+    assert _run("printf %s $A", tmp_path, env) == (0, "one two", "")

@@ -53,7 +53,7 @@ def render_timings(timings: dict[str, float], cpus: int, date: str, total: float
     lines = ["", f"`{command}` on {date}, {cpus} cores:", "", "| step | wall time |", "|---|---:|"]
     lines += [f"| {name} | {_seconds(t)} |" for name, t in timings.items()]
     total = _total(timings) if total is None else total
-    lines += [f"| **total** | **{_seconds(total)}** |", ""]
+    lines += [f"| **total** | **{_seconds(total)}** |", "", ""]
     return "\n".join(lines)
 
 

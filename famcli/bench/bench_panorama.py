@@ -1,7 +1,7 @@
 """Panorama view cutting: PanoramaCutter (remap table once per camera) against cut_view per view.
 
 Views are cut from a 1024×512 panorama (the real Poly Haven ``lebombo_1k.hdr``
-when ../shared/datasets is present, else a seeded random one of that size) at
+when the team's real-data folder is present (docs/developing.md), else a seeded random one of that size) at
 72 headings. The reference recomputes the remap table for every view
 (:func:`famcli.camera.cut_view`). Target: ≥ 500 views/s at 64×36.
 """
