@@ -701,9 +701,10 @@ def test_generated_parts_are_in_the_generated_format():
     steps = _reproduce_steps()
     assert len(steps) >= 10
     # every step the run times is listed, and nothing else; the real-imagery steps only with DATA
-    assert set(timings) <= set(steps), sorted(set(timings) - set(steps))
-    assert {s for s in steps if not s.startswith(gen.DATA_PREFIX)} <= set(timings)
-    assert list(timings) == [s for s in steps if s in timings]  # in the order the run takes them
+    stale = "docs/getting-started.md's timings are not those of famcli/reproduce.py's steps; run make docs-timings"
+    assert set(timings) <= set(steps), (stale, sorted(set(timings) - set(steps)))
+    assert {s for s in steps if not s.startswith(gen.DATA_PREFIX)} <= set(timings), stale
+    assert list(timings) == [s for s in steps if s in timings], stale  # in the order the run takes them
     assert total == pytest.approx(sum(timings.values()), abs=0.05 * len(timings) + 0.5)
     assert parts["reproduce-total"] == gen.render_total({"all": total}, cpus)
     labels = [folder for folders, _ in gen.parse_tree(parts["results-tree"]) for folder in folders]
