@@ -256,7 +256,7 @@ def test_tf_child_frame_selection(tmp_path, cli):
     from famcli.errors import InputError, ParameterError
 
     with open_bag(path) as r:
-        # The library names its own parameter; the CLI says --child-frame (test_bad_input_numbers).
+        # The library names its own parameter; the CLI says --child-frame (tests/test_bad_input_files.py).
         with pytest.raises(ParameterError, match="several child frames .*base_link, camera.*as child_frame") as err:
             read_poses(r, "/tf")
         assert err.value.param == "child_frame"

@@ -23,17 +23,18 @@ def parse_size(text: str | None) -> tuple[int, int] | None:
     return w, h
 
 
-def parse_xy(text: str | None, option: str | None = None) -> tuple[float, float] | None:
-    """Parse ``X,Y`` in metres (finite numbers); ``option`` names the flag in the error."""
+def parse_xy(text: str | None, option: str = "X,Y") -> tuple[float, float] | None:
+    """Parse ``X,Y`` in metres (finite numbers); an error names ``option`` (``--at``) and exits 1."""
+    from famcli.errors import InputError
+
     if text is None:
         return None
-    hint = f"'{option}'" if option else None
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
-        raise click.BadParameter(f"{text!r} is not X,Y (e.g. 1.0,2.0)", param_hint=hint) from None
+        raise InputError(f"{option}: {text!r} is not X,Y (e.g. 1.0,2.0)") from None
     if not (math.isfinite(x) and math.isfinite(y)):
-        raise click.BadParameter(f"{text!r}: X and Y must be finite numbers of metres", param_hint=hint)
+        raise InputError(f"{option}: {text!r}: X and Y must be finite numbers of metres")
     return x, y
 
 

@@ -37,10 +37,7 @@ def _crop(text: str):
 
 
 def _xy(text: str, option: str) -> tuple[float, float]:
-    try:
-        return parse_xy(text)
-    except click.BadParameter as exc:
-        raise InputError(f"{option}: {exc.message}") from None
+    return parse_xy(text, option)
 
 
 def _memories(text: str) -> list[str]:
