@@ -1,0 +1,361 @@
+"""Route recognition across traversals: recall@k, precision–recall and SeqSLAM sequence matching.
+
+Two traversals of one route — a *reference* (what the memory learned) and a
+*query* (another day, season, lighting, height) — give a score matrix
+``scores[q, r]``: the familiarity of query frame ``q`` to reference frame ``r``
+(higher = more familiar). Everything here works on such arrays:
+
+- ground truth as a boolean matrix ``truth[q, r]``: by pose
+  (:func:`ground_truth_by_pose`, horizontal distance within a tolerance) or by
+  order (:func:`ground_truth_by_order`, ``|q − r| ≤ N``);
+- :func:`recall_at_k`: the fraction of queries (those with at least one true
+  reference frame) whose k best-scoring reference frames include a true one;
+  :func:`chance_recall_at_k` is its expectation for a random ranking;
+- :func:`precision_recall`: each query's best match, with its familiarity as
+  the confidence, accepted above a threshold; the curve, its area (average
+  precision) and the maximum F1;
+- :func:`local_contrast_normalise` and :func:`sequence_scores`: sequence
+  matching after SeqSLAM (Milford & Wyeth 2012): each difference is normalised
+  by the mean and standard deviation of its neighbours along the reference, then
+  each query is scored against each reference frame by the best straight line of
+  ``length`` query frames through the normalised matrix, over a set of relative
+  speeds.
+
+A query with no true reference frame (none within the tolerance) cannot be
+recalled: it is left out of recall@k and of the recall of the PR curve, but its
+best match still counts as a false positive whenever its confidence is above
+the threshold — a system should reject it (Schubert, Neubert, Garg, Milford &
+Fischer 2023, *Visual place recognition: a tutorial*).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from famcli.errors import ParameterError
+
+__all__ = [
+    "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "recall_at_k", "chance_recall_at_k",
+    "best_matches", "PrecisionRecall", "precision_recall", "local_contrast_normalise", "sequence_scores",
+    "SEQSLAM_SPEEDS", "SEQSLAM_CONTRAST_RADIUS",
+]
+
+#: Relative speeds (reference frames per query frame) SeqSLAM searches by default (v_min 0.8 … v_max 1.2).
+SEQSLAM_SPEEDS = (0.8, 0.9, 1.0, 1.1, 1.2)
+#: Half-width, in reference frames, of SeqSLAM's local contrast window (OpenSeqSLAM's R_window = 10: ±5 frames).
+SEQSLAM_CONTRAST_RADIUS = 5
+
+
+def _matrix(scores, name: str = "scores") -> np.ndarray:
+    S = np.asarray(scores, dtype=np.float64)
+    if S.ndim != 2 or S.shape[0] == 0 or S.shape[1] == 0:
+        raise ParameterError(name, f"{name} must be a non-empty (queries, reference) matrix, got shape {S.shape}")
+    if not np.isfinite(S).all():
+        raise ParameterError(name, f"{name} contains NaN or infinite values")
+    return S
+
+
+def _truth(truth, shape: tuple[int, int]) -> np.ndarray:
+    T = np.asarray(truth, dtype=bool)
+    if T.shape != shape:
+        raise ParameterError("ground_truth", f"ground_truth has shape {T.shape}, the scores {shape}")
+    return T
+
+
+def ground_truth_by_pose(query_xy_m, reference_xy_m, tolerance_m: float) -> np.ndarray:
+    """Which reference frames lie within ``tolerance_m`` of each query frame (horizontal distance).
+
+    Parameters
+    ----------
+    query_xy_m : array_like (n_queries, 2)
+        Query positions x, y in metres.
+    reference_xy_m : array_like (n_reference, 2)
+        Reference positions x, y in metres.
+    tolerance_m : float
+        Largest distance, metres, at which a reference frame is the same place (inclusive).
+
+    Returns
+    -------
+    ndarray (n_queries, n_reference) bool
+        ``truth[q, r] = ‖p_q − p_r‖ ≤ tolerance_m``. Heights are not compared: a
+        traversal flown higher is the same route.
+    """
+    tolerance_m = float(tolerance_m)
+    if not (np.isfinite(tolerance_m) and tolerance_m >= 0):
+        raise ParameterError("tolerance_m", f"tolerance_m must be a distance ≥ 0, got {tolerance_m}")
+    Q = np.asarray(query_xy_m, dtype=np.float64).reshape(-1, 2)
+    R = np.asarray(reference_xy_m, dtype=np.float64).reshape(-1, 2)
+    if not (np.isfinite(Q).all() and np.isfinite(R).all()):
+        raise ParameterError("positions", "every frame needs a finite position x, y")
+    d2 = ((Q[:, None, :] - R[None, :, :]) ** 2).sum(axis=2)
+    return d2 <= tolerance_m * tolerance_m
+
+
+def ground_truth_by_order(n_queries: int, n_reference: int, tolerance_frames: int) -> np.ndarray:
+    """Traversals that run in step: query frame ``q`` is reference frame ``r`` when ``|q − r| ≤ tolerance_frames``.
+
+    Returns
+    -------
+    ndarray (n_queries, n_reference) bool
+        Queries beyond the end of the reference by more than the tolerance have
+        no true reference frame.
+    """
+    if int(tolerance_frames) != tolerance_frames or tolerance_frames < 0:
+        raise ParameterError("tolerance_frames", f"tolerance_frames must be a whole number ≥ 0, got {tolerance_frames}")
+    q = np.arange(int(n_queries))[:, None]
+    r = np.arange(int(n_reference))[None, :]
+    return np.abs(q - r) <= int(tolerance_frames)
+
+
+def rank_references(scores) -> np.ndarray:
+    """Reference frames of each query from best to worst score (ties: the lower index first).
+
+    Returns
+    -------
+    ndarray (n_queries, n_reference) int64
+    """
+    S = _matrix(scores)
+    return np.argsort(-S, axis=1, kind="stable")
+
+
+def recall_at_k(scores, ground_truth, top_k: int) -> np.ndarray:
+    """recall@k for k = 1 … ``top_k``: share of queries with a true frame among their k best references.
+
+    Parameters
+    ----------
+    scores : array_like (n_queries, n_reference)
+        Familiarity, higher = more familiar.
+    ground_truth : array_like (n_queries, n_reference) bool
+        True reference frames of each query.
+    top_k : int
+        Largest k (capped at the number of reference frames: beyond it recall
+        stays at its value for k = n_reference).
+
+    Returns
+    -------
+    ndarray (top_k,) float64
+        ``recall[k − 1]``, over the queries that have at least one true
+        reference frame; NaN when no query has one. Ties rank the lower
+        reference index first (:func:`rank_references`).
+    """
+    S = _matrix(scores)
+    T = _truth(ground_truth, S.shape)
+    if int(top_k) != top_k or top_k < 1:
+        raise ParameterError("top_k", f"top_k must be a whole number ≥ 1, got {top_k}")
+    top_k = int(top_k)
+    has_truth = T.any(axis=1)
+    if not has_truth.any():
+        return np.full(top_k, np.nan)
+    order = rank_references(S[has_truth])
+    hits = np.take_along_axis(T[has_truth], order, axis=1)
+    first_hit = hits.argmax(axis=1)  # rank (0-based) of the best-ranked true frame; each row has one
+    k = np.arange(1, top_k + 1)
+    return (first_hit[None, :] < k[:, None]).mean(axis=1)
+
+
+def chance_recall_at_k(ground_truth, top_k: int) -> np.ndarray:
+    """Expected recall@k of a ranking drawn uniformly at random (the floor a memory must beat).
+
+    A query with g true frames among n misses all of them in k random picks with
+    probability C(n − g, k) / C(n, k) = ∏_{i<k} (n − g − i) / (n − i); with
+    g = 1 the chance of a hit is k / n.
+
+    Returns
+    -------
+    ndarray (top_k,) float64
+        Mean over the queries with at least one true frame (NaN when none has one).
+    """
+    T = np.asarray(ground_truth, dtype=bool)
+    if T.ndim != 2:
+        raise ParameterError("ground_truth", f"ground_truth must be a (queries, reference) matrix, got {T.shape}")
+    if int(top_k) != top_k or top_k < 1:
+        raise ParameterError("top_k", f"top_k must be a whole number ≥ 1, got {top_k}")
+    n = T.shape[1]
+    g = T.sum(axis=1)
+    g = g[g > 0].astype(np.float64)
+    if len(g) == 0:
+        return np.full(int(top_k), np.nan)
+    out = np.empty(int(top_k))
+    miss = np.ones_like(g)
+    for k in range(int(top_k)):
+        if k < n:
+            miss *= np.clip(n - g - k, 0, None) / (n - k)
+        out[k] = 1.0 - miss.mean()
+    return out
+
+
+def best_matches(scores) -> tuple[np.ndarray, np.ndarray]:
+    """Each query's best reference frame and its score (the confidence of the match).
+
+    Returns
+    -------
+    index : ndarray (n_queries,) int64
+        Best-scoring reference frame (the lowest index on ties).
+    confidence : ndarray (n_queries,) float64
+        Its score.
+    """
+    S = _matrix(scores)
+    index = S.argmax(axis=1)
+    return index, S[np.arange(len(S)), index]
+
+
+@dataclass(frozen=True)
+class PrecisionRecall:
+    """A precision–recall curve of best matches, one point per distinct confidence threshold.
+
+    Attributes
+    ----------
+    threshold : ndarray (n,)
+        Confidences, descending; point i accepts every match with confidence ≥ threshold[i].
+    precision, recall : ndarray (n,)
+        At each threshold: precision = TP / accepted; recall = TP / (queries with a true frame).
+    auc : float
+        Area under the curve as average precision, Σ (R_i − R_{i−1}) P_i with R_0 = 0 (no
+        interpolation; scikit-learn's ``average_precision_score`` when every query has a true frame).
+    f1_max : float
+        Largest 2PR / (P + R) over the thresholds (0 when no match is right).
+    n_positive : int
+        Queries with a true reference frame (recall's denominator).
+    """
+
+    threshold: np.ndarray
+    precision: np.ndarray
+    recall: np.ndarray
+    auc: float
+    f1_max: float
+    n_positive: int
+
+
+def precision_recall(scores, ground_truth) -> PrecisionRecall:
+    """Precision–recall of single best matches, with the best-match score as confidence.
+
+    Each query is matched to its best reference frame (:func:`best_matches`);
+    the match is right when that frame is true for the query. Lowering the
+    threshold accepts matches in order of decreasing confidence (tied
+    confidences together). A query without a true frame can only add false
+    positives.
+
+    Returns
+    -------
+    PrecisionRecall
+        With NaN area and F1 when no query has a true frame.
+    """
+    S = _matrix(scores)
+    T = _truth(ground_truth, S.shape)
+    index, confidence = best_matches(S)
+    correct = T[np.arange(len(S)), index]
+    n_positive = int(T.any(axis=1).sum())
+    order = np.argsort(-confidence, kind="stable")
+    conf, hit = confidence[order], correct[order]
+    tp = np.cumsum(hit)
+    accepted = np.arange(1, len(hit) + 1)
+    last = np.r_[np.flatnonzero(conf[1:] != conf[:-1]), len(conf) - 1]  # end of each run of ties
+    tp, accepted, threshold = tp[last].astype(np.float64), accepted[last], conf[last]
+    precision = tp / accepted
+    if n_positive == 0:
+        nan = float("nan")
+        return PrecisionRecall(threshold, precision, np.full_like(precision, nan), nan, nan, 0)
+    recall = tp / n_positive
+    auc = float(np.sum(np.diff(np.r_[0.0, recall]) * precision))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f1 = np.where(tp > 0, 2 * precision * recall / (precision + recall), 0.0)
+    return PrecisionRecall(threshold, precision, recall, auc, float(f1.max()), n_positive)
+
+
+def local_contrast_normalise(differences, radius: int = SEQSLAM_CONTRAST_RADIUS) -> np.ndarray:
+    """SeqSLAM's local contrast enhancement of a difference matrix, along each query's row.
+
+    Each difference ``D[q, r]`` becomes ``(D[q, r] − μ) / σ`` with μ and σ the
+    mean and sample standard deviation (n − 1, as MATLAB's ``std``) of
+    ``D[q, r − radius … r + radius]`` (clipped at the ends of the reference),
+    as OpenSeqSLAM does. A flat neighbourhood (σ = 0) gives 0.
+
+    Parameters
+    ----------
+    differences : array_like (n_queries, n_reference)
+        Lower = more alike (e.g. minus familiarity).
+    radius : int
+        Half-width of the neighbourhood in reference frames (≥ 1: 2·radius + 1 frames).
+
+    Returns
+    -------
+    ndarray (n_queries, n_reference) float64
+    """
+    D = _matrix(differences, "differences")
+    if int(radius) != radius or radius < 1:
+        raise ParameterError("radius", f"radius must be a whole number ≥ 1, got {radius}")
+    half = int(radius)
+    n = D.shape[1]
+    # Window sums from cumulative sums; values centred on the row mean keep the variance accurate.
+    Dc = D - D.mean(axis=1, keepdims=True)
+    c1 = np.concatenate([np.zeros((len(D), 1)), np.cumsum(Dc, axis=1)], axis=1)
+    c2 = np.concatenate([np.zeros((len(D), 1)), np.cumsum(Dc * Dc, axis=1)], axis=1)
+    lo = np.clip(np.arange(n) - half, 0, n)
+    hi = np.clip(np.arange(n) + half + 1, 0, n)
+    count = (hi - lo).astype(np.float64)
+    s1 = c1[:, hi] - c1[:, lo]
+    s2 = c2[:, hi] - c2[:, lo]
+    mean = s1 / count
+    with np.errstate(invalid="ignore", divide="ignore"):
+        var = np.where(count > 1, (s2 - s1 * mean) / (count - 1), 0.0)
+    sd = np.sqrt(np.clip(var, 0.0, None))
+    # Rounding leaves a flat window a σ of ~1e-8 of its level: treat that as flat.
+    flat = sd <= 1e-9 * (np.abs(D).max(axis=1, keepdims=True) + 1e-300)
+    return np.where(flat, 0.0, (Dc - mean) / np.where(flat, 1.0, sd))
+
+
+def sequence_scores(differences, length: int, speeds: Sequence[float] = SEQSLAM_SPEEDS) -> tuple[np.ndarray, np.ndarray]:
+    """Score every (query, reference) pair by the best straight line through a difference matrix.
+
+    For query ``q`` and reference frame ``r`` a line of relative speed ``v``
+    (reference frames per query frame) ends at ``(q, r)`` and runs back through
+    ``(q − t, r − ⌊v·t + ½⌋)`` for t = 0 … L − 1 (Milford & Wyeth 2012: the
+    most recent query frames). A line that leaves the reference stays on its
+    first or last frame (as OpenSeqSLAM clips it); the first queries have fewer
+    frames behind them, so their lines are shorter (t ≤ q): every line of one
+    query has the same number of points. Its value is the mean difference along
+    it; the score is minus the smallest value over the speeds, so higher =
+    better, as for familiarity.
+
+    Parameters
+    ----------
+    differences : array_like (n_queries, n_reference)
+        Lower = more alike; usually :func:`local_contrast_normalise` of minus the familiarity.
+    length : int
+        Query frames per line, L ≥ 1 (L = 1 gives minus ``differences``).
+    speeds : sequence of float
+        Relative speeds tried (negative for a traversal in the opposite direction).
+
+    Returns
+    -------
+    scores : ndarray (n_queries, n_reference) float64
+        Minus the best mean difference of a line ending at each pair.
+    speed_index : ndarray (n_queries, n_reference) int64
+        Position in ``speeds`` of the best line (the first one on ties).
+    """
+    D = _matrix(differences, "differences")
+    if int(length) != length or length < 1:
+        raise ParameterError("length", f"length must be a whole number ≥ 1, got {length}")
+    v_all = np.asarray(list(speeds), dtype=np.float64).ravel()
+    if len(v_all) == 0 or not np.isfinite(v_all).all():
+        raise ParameterError("speeds", f"speeds must be one or more finite numbers, got {list(speeds)}")
+    nq, nr = D.shape
+    steps = min(int(length), nq)
+    count = np.minimum(np.arange(nq) + 1, steps).astype(np.float64)[:, None]
+    reference = np.arange(nr)
+    best = np.full(D.shape, np.inf)
+    which = np.zeros(D.shape, dtype=np.int64)
+    for i, v in enumerate(v_all):
+        total = np.zeros(D.shape)
+        for t in range(steps):
+            # The point of the line ending at (q, r) t frames back is D[q − t, r − ⌊v t + ½⌋].
+            columns = np.clip(reference - int(np.floor(v * t + 0.5)), 0, nr - 1)
+            total[t:] += D[: nq - t][:, columns]
+        mean = total / count
+        better = mean < best
+        best[better] = mean[better]
+        which[better] = i
+    return 0.0 - best, which
