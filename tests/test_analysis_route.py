@@ -7,7 +7,7 @@ import pytest
 
 from famcli.analysis.route import (
     best_matches, chance_recall_at_k, ground_truth_by_order, ground_truth_by_pose, local_contrast_normalise,
-    precision_recall, recall_at_k, sequence_scores,
+    precision_recall, recall_at_k, sequence_match_scores, sequence_scores,
 )
 from famcli.errors import ParameterError
 
@@ -144,24 +144,25 @@ def test_local_contrast_normalise_flat_window_is_zero():
 
 
 def _straight_route(n_queries, n_reference, true_reference, distractor):
-    D = np.ones((n_queries, n_reference))
+    # contrast-normalised differences: 0 is the local mean, −1 on the true path, one −2.5 distractor
+    D = np.zeros((n_queries, n_reference))
     for q, r in enumerate(true_reference):
-        D[q, r] = 0.5
-    D[distractor] = 0.2
+        D[q, r] = -1.0
+    D[distractor] = -2.5
     return D
 
 
 def test_sequence_recovers_what_single_frames_miss():
-    # queries 0..3 ↔ reference 1..4 (0.5 on the path, 1 elsewhere); query 3's single best is frame 0 (0.2).
+    # queries 0..3 ↔ reference 1..4; query 3's single best is frame 0 (the distractor)
     D = _straight_route(4, 6, [1, 2, 3, 4], (3, 0))
-    truth = ground_truth_by_order(4, 6, 0)
-    truth = np.roll(truth, 1, axis=1)
+    truth = np.roll(ground_truth_by_order(4, 6, 0), 1, axis=1)
     assert best_matches(-D)[0].tolist() == [1, 2, 3, 0]
     S, _ = sequence_scores(D, length=3, speeds=[1.0])
-    # line ending at (3, 4): (3,4) (2,3) (1,2) → 0.5; at (3, 0): (3,0) 0.2, then clipped (2,0) (1,0) → 2.2/3
-    assert S[3, 4] == pytest.approx(-0.5)
-    assert S[3, 0] == pytest.approx(-2.2 / 3)
-    assert S[0, 1] == pytest.approx(-0.5)  # query 0 has no frames behind it: a one-point line
+    # line ending at (3, 4): (3,4) (2,3) (1,2) → mean −1; at (3, 0): −2.5 and two points left of the
+    # reference (0 each) → −2.5/3; query 0's line has one point inside: (−1 + 0 + 0)/3
+    assert S[3, 4] == pytest.approx(1.0)
+    assert S[3, 0] == pytest.approx(2.5 / 3)
+    assert S[0, 1] == pytest.approx(1 / 3)
     assert best_matches(S)[0].tolist() == [1, 2, 3, 4]
     assert recall_at_k(-D, truth, 1)[0] == 0.75 and recall_at_k(S, truth, 1)[0] == 1.0
 
@@ -170,28 +171,42 @@ def test_sequence_speed_two():
     # the reference moves 2 frames per query frame: truth (q, 2q); distractor (3, 1)
     D = _straight_route(4, 8, [0, 2, 4, 6], (3, 1))
     S1, _ = sequence_scores(D, length=3, speeds=[1.0])
-    # speed 1 only: (3,6),(2,5),(1,4) → 2.5/3 loses to (3,1),(2,0),(1,0) → 2.2/3
-    assert S1[3, 6] == pytest.approx(-2.5 / 3) and S1[3, 1] == pytest.approx(-2.2 / 3)
+    # speed 1 only: (3,6) (2,5) (1,4) → −1/3 loses to (3,1) (2,0) and one point outside → −2.5/3
+    assert S1[3, 6] == pytest.approx(1 / 3) and S1[3, 1] == pytest.approx(2.5 / 3)
     assert best_matches(S1)[0][3] == 1
     S2, which = sequence_scores(D, length=3, speeds=[1.0, 2.0])
-    # speed 2: (3,6),(2,4),(1,2) → 0.5
-    assert S2[3, 6] == pytest.approx(-0.5) and which[3, 6] == 1
+    # speed 2: (3,6) (2,4) (1,2) → −1
+    assert S2[3, 6] == pytest.approx(1.0) and which[3, 6] == 1
     assert best_matches(S2)[0].tolist() == [0, 2, 4, 6]
 
 
 def test_sequence_scores_against_a_loop():
     rng = np.random.default_rng(2)
-    D = rng.random((9, 12))
+    D = rng.normal(size=(9, 12))
     speeds = [0.5, 1.0, 1.5, -1.0]
-    S, which = sequence_scores(D, length=4, speeds=speeds)
+    S, which = sequence_scores(D, length=4, speeds=speeds, outside=0.25)
     for q in range(9):
         for r in range(12):
             values = []
             for v in speeds:
-                pts = [D[q - t, min(max(r - int(np.floor(v * t + 0.5)), 0), 11)] for t in range(4) if q - t >= 0]
+                pts = []
+                for t in range(4):
+                    rr = r - int(np.floor(v * t + 0.5))
+                    pts.append(D[q - t, rr] if q - t >= 0 and 0 <= rr < 12 else 0.25)
                 values.append(np.mean(pts))
             assert S[q, r] == pytest.approx(-min(values))
             assert which[q, r] == int(np.argmin(values))
+
+
+def test_sequence_matching_recovers_a_noisy_diagonal():
+    # a true frame only 1.5 σ more familiar than noise: single frames find it for few queries,
+    # lines of 20 for nearly all (the point of SeqSLAM)
+    rng = np.random.default_rng(0)
+    S = -(rng.normal(size=(200, 200)) + 5.0)
+    S[np.arange(200), np.arange(200)] += 1.5
+    truth = ground_truth_by_order(200, 200, 1)
+    assert recall_at_k(S, truth, 1)[0] < 0.2
+    assert recall_at_k(sequence_match_scores(S, 20)[0], truth, 1)[0] > 0.9
 
 
 def test_sequence_length_one_is_the_single_frame_matrix():

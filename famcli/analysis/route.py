@@ -30,17 +30,18 @@ Fischer 2023, *Visual place recognition: a tutorial*).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from famcli.errors import ParameterError
+from famcli.errors import InputError, ParameterError
 
 __all__ = [
     "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "recall_at_k", "chance_recall_at_k",
     "best_matches", "PrecisionRecall", "precision_recall", "local_contrast_normalise", "sequence_scores",
-    "SEQSLAM_SPEEDS", "SEQSLAM_CONTRAST_RADIUS",
+    "SEQSLAM_SPEEDS", "SEQSLAM_CONTRAST_RADIUS", "sequence_match_scores", "score_matrix", "RouteMetrics",
+    "route_metrics", "route_ground_truth", "RouteEvaluation", "evaluate_route", "MAX_SCORE_PAIRS",
 ]
 
 #: Relative speeds (reference frames per query frame) SeqSLAM searches by default (v_min 0.8 … v_max 1.2).
@@ -307,18 +308,21 @@ def local_contrast_normalise(differences, radius: int = SEQSLAM_CONTRAST_RADIUS)
     return np.where(flat, 0.0, (Dc - mean) / np.where(flat, 1.0, sd))
 
 
-def sequence_scores(differences, length: int, speeds: Sequence[float] = SEQSLAM_SPEEDS) -> tuple[np.ndarray, np.ndarray]:
+def sequence_scores(differences, length: int, speeds: Sequence[float] = SEQSLAM_SPEEDS,
+                    outside: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Score every (query, reference) pair by the best straight line through a difference matrix.
 
     For query ``q`` and reference frame ``r`` a line of relative speed ``v``
     (reference frames per query frame) ends at ``(q, r)`` and runs back through
     ``(q − t, r − ⌊v·t + ½⌋)`` for t = 0 … L − 1 (Milford & Wyeth 2012: the
-    most recent query frames). A line that leaves the reference stays on its
-    first or last frame (as OpenSeqSLAM clips it); the first queries have fewer
-    frames behind them, so their lines are shorter (t ≤ q): every line of one
-    query has the same number of points. Its value is the mean difference along
-    it; the score is minus the smallest value over the speeds, so higher =
-    better, as for familiarity.
+    most recent query frames). Its value is the mean of the L differences along
+    it, where a point outside the matrix (before the first query, beyond either
+    end of the reference) counts as ``outside``: after
+    :func:`local_contrast_normalise`, 0 is the local mean, so a line that leaves
+    the matrix is neither excluded nor helped, and the first queries, with fewer
+    frames behind them, get proportionally less confident scores. The score is
+    minus the smallest value over the speeds, so higher = better, as for
+    familiarity.
 
     Parameters
     ----------
@@ -328,6 +332,8 @@ def sequence_scores(differences, length: int, speeds: Sequence[float] = SEQSLAM_
         Query frames per line, L ≥ 1 (L = 1 gives minus ``differences``).
     speeds : sequence of float
         Relative speeds tried (negative for a traversal in the opposite direction).
+    outside : float
+        The difference a line point outside the matrix counts as.
 
     Returns
     -------
@@ -342,20 +348,264 @@ def sequence_scores(differences, length: int, speeds: Sequence[float] = SEQSLAM_
     v_all = np.asarray(list(speeds), dtype=np.float64).ravel()
     if len(v_all) == 0 or not np.isfinite(v_all).all():
         raise ParameterError("speeds", f"speeds must be one or more finite numbers, got {list(speeds)}")
+    if not np.isfinite(outside):
+        raise ParameterError("outside", f"outside must be a finite number, got {outside}")
     nq, nr = D.shape
-    steps = min(int(length), nq)
-    count = np.minimum(np.arange(nq) + 1, steps).astype(np.float64)[:, None]
-    reference = np.arange(nr)
+    L = int(length)
     best = np.full(D.shape, np.inf)
     which = np.zeros(D.shape, dtype=np.int64)
     for i, v in enumerate(v_all):
         total = np.zeros(D.shape)
-        for t in range(steps):
-            # The point of the line ending at (q, r) t frames back is D[q − t, r − ⌊v t + ½⌋].
-            columns = np.clip(reference - int(np.floor(v * t + 0.5)), 0, nr - 1)
-            total[t:] += D[: nq - t][:, columns]
-        mean = total / count
+        inside = np.zeros(D.shape)
+        for t in range(min(L, nq)):
+            # The point of the line ending at (q, r) t frames back is D[q − t, r − s]: the matrix shifted by (t, s).
+            s = int(np.floor(v * t + 0.5))
+            r0, r1 = max(0, s), min(nr, nr + s)
+            if r0 < r1:
+                total[t:, r0:r1] += D[: nq - t, r0 - s : r1 - s]
+                inside[t:, r0:r1] += 1.0
+        mean = (total + float(outside) * (L - inside)) / L
         better = mean < best
         best[better] = mean[better]
         which[better] = i
     return 0.0 - best, which
+
+
+def sequence_match_scores(scores, length: int, speeds: Sequence[float] = SEQSLAM_SPEEDS,
+                          radius: int = SEQSLAM_CONTRAST_RADIUS) -> tuple[np.ndarray, np.ndarray]:
+    """SeqSLAM on a familiarity matrix: :func:`local_contrast_normalise` of minus the scores, then :func:`sequence_scores`.
+
+    Returns the sequence scores (higher = better) and the index of each pair's best speed.
+    """
+    return sequence_scores(local_contrast_normalise(0.0 - _matrix(scores), radius), length, speeds)
+
+
+#: Largest queries × reference matrix :func:`evaluate_route` computes (float32: 100 MB per representation).
+MAX_SCORE_PAIRS = 25_000_000
+
+
+def score_matrix(memory, reference_vectors, query_vectors, progress_desc: str | None = None) -> np.ndarray:
+    """Familiarity of every query vector to every reference vector under a memory.
+
+    Parameters
+    ----------
+    memory : famcli.memory.base.Memory
+        An unfitted template. A perfect memory gives ``−SSD(query, reference)``
+        (thesis eq. 1) for every pair; any other memory is fitted on each
+        reference vector alone (a copy per frame, as ``analyze rotation`` fits
+        one per trained view) and scores every query.
+    reference_vectors : ndarray (n_reference, d)
+    query_vectors : ndarray (n_queries, d)
+    progress_desc : str, optional
+        Label of a progress bar over the reference frames (per-frame memories only).
+
+    Returns
+    -------
+    ndarray (n_queries, n_reference) float32
+    """
+    from famcli.memory.perfect import PerfectMemory
+    from famcli.progress import progress
+
+    R = np.asarray(reference_vectors, dtype=np.float32)
+    Q = np.asarray(query_vectors, dtype=np.float32)
+    if isinstance(memory, PerfectMemory):
+        mem = type(memory)(representation=memory.representation)
+        return (0.0 - mem.fit(R).ssd(Q)).astype(np.float32)
+    out = np.empty((len(Q), len(R)), dtype=np.float32)
+    frames = range(len(R))
+    for r in progress(frames, desc=progress_desc, unit="frame") if progress_desc else frames:
+        mem = type(memory)(representation=memory.representation, **memory.get_params())
+        out[:, r] = mem.fit(R[r : r + 1]).score_samples(Q)
+    return out
+
+
+@dataclass(frozen=True)
+class RouteMetrics:
+    """Recognition results of one score matrix.
+
+    Attributes
+    ----------
+    recall_at_k : ndarray (top_k,)
+    precision_recall : PrecisionRecall
+    match : ndarray (n_queries,) int64
+        Each query's best reference frame.
+    confidence : ndarray (n_queries,) float64
+        Its score.
+    correct : ndarray (n_queries,) bool
+        Whether the match is a true reference frame.
+    """
+
+    recall_at_k: np.ndarray
+    precision_recall: PrecisionRecall
+    match: np.ndarray
+    confidence: np.ndarray
+    correct: np.ndarray
+
+    def summary(self) -> dict[str, Any]:
+        """recall@k, PR area and maximum F1 as plain numbers."""
+        return {"recall_at_k": [float(v) for v in self.recall_at_k], "pr_auc": self.precision_recall.auc,
+                "f1_max": self.precision_recall.f1_max}
+
+
+def route_metrics(scores, ground_truth, top_k: int) -> RouteMetrics:
+    """recall@k, the precision–recall curve and the best matches of a score matrix."""
+    S = _matrix(scores)
+    T = _truth(ground_truth, S.shape)
+    match, confidence = best_matches(S)
+    return RouteMetrics(recall_at_k(S, T, top_k), precision_recall(S, T), match, confidence,
+                        T[np.arange(len(S)), match])
+
+
+def _positions_m(dataset, role: str) -> np.ndarray:
+    xy = dataset.frames[["x", "y"]].to_numpy(dtype=np.float64)
+    missing = ~np.isfinite(xy).all(axis=1)
+    if missing.any():
+        raise ParameterError("tolerance_m", f"ground truth by pose needs x and y for every frame; {missing.sum()} of "
+                                            f"{len(xy)} frames of the {role} {dataset.root} have none "
+                                            "(match by order instead)")
+    return xy
+
+
+def route_ground_truth(reference, query, tolerance_m: float | None = None,
+                       tolerance_frames: int | None = None) -> np.ndarray:
+    """The true reference frames of each query frame, by pose or by order (exactly one tolerance).
+
+    Parameters
+    ----------
+    reference, query : famcli.dataset.Dataset
+        Two traversals, frames in route order (the order of their frames.csv).
+    tolerance_m : float, optional
+        By pose: reference frames within this horizontal distance (:func:`ground_truth_by_pose`).
+    tolerance_frames : int, optional
+        By order: reference frames within this many positions (:func:`ground_truth_by_order`).
+
+    Returns
+    -------
+    ndarray (len(query), len(reference)) bool
+    """
+    if (tolerance_m is None) == (tolerance_frames is None):
+        raise ParameterError("tolerance_m", "give exactly one of tolerance_m (by pose) and tolerance_frames (by order)")
+    if tolerance_m is not None:
+        return ground_truth_by_pose(_positions_m(query, "query"), _positions_m(reference, "reference"), tolerance_m)
+    return ground_truth_by_order(len(query), len(reference), tolerance_frames)
+
+
+@dataclass
+class RouteEvaluation:
+    """Everything :func:`evaluate_route` found, per representation.
+
+    Attributes
+    ----------
+    ground_truth : ndarray (n_queries, n_reference) bool
+    scores : dict name → ndarray (n_queries, n_reference) float32
+        Familiarity of each query frame to each reference frame.
+    single : dict name → RouteMetrics
+        Single-frame matching.
+    sequence : dict name → RouteMetrics
+        After SeqSLAM sequence matching (empty without ``sequence_length``).
+    sequence_scores : dict name → ndarray (n_queries, n_reference) float32
+        The sequence scores (:func:`sequence_match_scores`).
+    sequence_speed : dict name → ndarray (n_queries,) float64
+        The relative speed of each query's chosen line.
+    chance_recall_at_k : ndarray (top_k,)
+        Expected recall@k of random rankings (:func:`chance_recall_at_k`).
+    timings_s : dict
+    """
+
+    ground_truth: np.ndarray
+    scores: dict[str, np.ndarray] = field(default_factory=dict)
+    single: dict[str, RouteMetrics] = field(default_factory=dict)
+    sequence: dict[str, RouteMetrics] = field(default_factory=dict)
+    sequence_scores: dict[str, np.ndarray] = field(default_factory=dict)
+    sequence_speed: dict[str, np.ndarray] = field(default_factory=dict)
+    chance_recall_at_k: np.ndarray | None = None
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_queries_with_truth(self) -> int:
+        return int(self.ground_truth.any(axis=1).sum())
+
+
+def _encode(dataset, model, chunk_size: int, progress_desc: str | None) -> np.ndarray:
+    from famcli.progress import progress
+
+    parts, done = [], 0
+    bar = progress(total=len(dataset), desc=progress_desc, unit="frame") if progress_desc else None
+    try:
+        for _, images in dataset.iter_images(np.arange(len(dataset)), chunk_size=chunk_size):
+            parts.append(np.asarray(model.encode(images, first_index=done), dtype=np.float32))
+            done += len(images)
+            if bar is not None:
+                bar.update(len(images))
+    finally:
+        if bar is not None:
+            bar.close()
+    return np.concatenate(parts)
+
+
+def evaluate_route(
+    reference,
+    query,
+    models: Mapping[str, Any],
+    ground_truth: np.ndarray,
+    top_k: int = 10,
+    sequence_length: int | None = None,
+    speeds: Sequence[float] = SEQSLAM_SPEEDS,
+    contrast_radius: int = SEQSLAM_CONTRAST_RADIUS,
+    chunk_size: int = 256,
+    progress: bool = True,
+) -> RouteEvaluation:
+    """Does a memory of the reference traversal recognise where each query frame is?
+
+    Parameters
+    ----------
+    reference, query : famcli.dataset.Dataset
+        Two traversals of one route, frames in route order.
+    models : mapping name → model
+        Each with ``encode(images, first_index)`` (vectors after its crop) and
+        ``memory`` (an unfitted memory template; see :func:`score_matrix`).
+    ground_truth : ndarray (len(query), len(reference)) bool
+        From :func:`route_ground_truth`.
+    top_k : int
+        recall@k for k = 1 … top_k.
+    sequence_length : int, optional
+        With a length L, SeqSLAM sequence matching as well (:func:`sequence_match_scores`).
+    speeds, contrast_radius
+        SeqSLAM's relative speeds and contrast half-width.
+
+    Raises
+    ------
+    InputError
+        An empty traversal, or a score matrix larger than :data:`MAX_SCORE_PAIRS`.
+    """
+    import time
+
+    for role, ds in (("reference", reference), ("query", query)):
+        if len(ds) == 0:
+            raise InputError(f"the {role} {ds.root} has no frames")
+    pairs = len(query) * len(reference)
+    if pairs > MAX_SCORE_PAIRS:
+        raise InputError(f"{len(query)} query × {len(reference)} reference frames = {pairs:,} scores per "
+                         f"representation, above the cap of {MAX_SCORE_PAIRS:,}: use fewer frames")
+    T = _truth(ground_truth, (len(query), len(reference)))
+    if sequence_length is not None:
+        sequence_scores(np.zeros((1, 1)), sequence_length, speeds)  # check the parameters before any work
+        local_contrast_normalise(np.zeros((1, 1)), contrast_radius)
+    v_all = np.asarray(list(speeds), dtype=np.float64)
+    result = RouteEvaluation(ground_truth=T, chance_recall_at_k=chance_recall_at_k(T, top_k))
+    t0 = time.perf_counter()
+    for name, model in models.items():
+        label = f"{name}: " if progress else None
+        R = _encode(reference, model, chunk_size, label and label + "encoding reference")
+        Q = _encode(query, model, chunk_size, label and label + "encoding query")
+        S = score_matrix(model.memory, R, Q, progress_desc=label and label + "memories")
+        result.scores[name] = S
+        result.single[name] = route_metrics(S, T, top_k)
+        if sequence_length is not None:
+            seq, which = sequence_match_scores(S, sequence_length, speeds, contrast_radius)
+            metrics = route_metrics(seq, T, top_k)
+            result.sequence[name] = metrics
+            result.sequence_scores[name] = seq.astype(np.float32)
+            result.sequence_speed[name] = v_all[which[np.arange(len(seq)), metrics.match]]
+    result.timings_s["evaluate"] = time.perf_counter() - t0
+    return result

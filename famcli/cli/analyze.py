@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -10,7 +11,7 @@ import click
 from famcli.cli.options import SIZE, jobs_option, overwrite_option
 from famcli.errors import InputError
 
-__all__ = ["analyze", "rotation", "translation"]
+__all__ = ["analyze", "rotation", "translation", "route"]
 
 _REPS_HELP = "Comma-separated representations (raw, textons, hsv, edges)."
 
@@ -164,3 +165,149 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
         )
     info(f"{len(result.places)} places, reference {result.reference}; local optima "
          + ", ".join(f"{n} {result.n_optima(n)}" for n in names) + f" → {output}")
+
+
+# --------------------------------------------------------------------------- analyze route
+
+def _speeds(ctx, param, text):
+    try:
+        speeds = [float(t) for t in str(text).split(",") if t.strip()]
+    except ValueError:
+        raise click.BadParameter(f"{text!r} is not a comma-separated list of relative speeds (e.g. 0.8,1,1.2)") from None
+    if not speeds or not all(math.isfinite(v) for v in speeds):
+        raise click.BadParameter(f"{text!r}: give one or more finite relative speeds")
+    return speeds
+
+
+class _RouteModel:
+    """Interim: a representation and an unfitted memory template (replaced by famcli.model.FamiliarityModel)."""
+
+    def __init__(self, representation, memory):
+        self.representation = representation
+        self.memory = memory
+
+    def encode(self, images, first_index=0):
+        import inspect
+
+        if "first_index" in inspect.signature(self.representation.encode).parameters:
+            return self.representation.encode(images, first_index=first_index)
+        return self.representation.encode(images)
+
+
+@analyze.command()
+@click.argument("reference", type=click.Path())
+@click.argument("query", type=click.Path())
+@click.option("-o", "--output", "output", required=True, type=click.Path(file_okay=False),
+              help="Output folder (built atomically).")
+@click.option("--representations", default="raw,textons,hsv", show_default=True, help=_REPS_HELP)
+@click.option("--raw-size", type=SIZE, default="64x36", show_default=True, help="Raw pixels: image size WxH.")
+@click.option("--edges-size", type=SIZE, default="64x36", show_default=True, help="Edges: image size WxH.")
+@click.option("--textons", "textons_path", type=click.Path(dir_okay=False), default=None,
+              help="Texton dictionary (.npz from train-textons); default: train one on REFERENCE.")
+@click.option("--patches-per-image", type=click.IntRange(1, None), default=None,
+              help="Textons: random patches per image (default: all patches).")
+@click.option("--memory", type=click.Choice(["perfect", "infomax"]), default="perfect", show_default=True,
+              help="Familiarity memory (perfect: −SSD to each reference frame; infomax: one network per frame).")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed for texton training / patch sampling / Infomax weights.")
+@click.option("--tolerance-m", type=click.FloatRange(0, None), default=None,
+              help="Ground truth by pose: a match is right within this horizontal distance [m].")
+@click.option("--tolerance-frames", type=click.IntRange(0, None), default=None,
+              help="Ground truth by order: query frame i is right at reference frames i ± N.")
+@click.option("--top-k", type=click.IntRange(1, None), default=10, show_default=True,
+              help="recall@k for k = 1 … K.")
+@click.option("--sequence-length", type=click.IntRange(1, None), default=None,
+              help="Also match sequences of L query frames, SeqSLAM-style (Milford & Wyeth 2012).")
+@click.option("--speeds", default="0.8,0.9,1,1.1,1.2", show_default=True, callback=_speeds,
+              help="Sequence matching: relative speeds tried (reference frames per query frame).")
+@click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
+              help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
+@overwrite_option
+def route(reference, query, output, representations, raw_size, edges_size, textons_path, patches_per_image, memory,
+          seed, tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, overwrite):
+    """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
+
+    \b
+    For every query frame, its familiarity to every reference frame; reports
+    recall@k, precision-recall of best matches (familiarity as confidence),
+    and with --sequence-length the same after SeqSLAM sequence matching.
+    Ground truth by pose (--tolerance-m) or by frame order (--tolerance-frames).
+
+    \b
+    Example:
+      famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
+    """
+    from famcli.analysis import build_representations, parse_representations
+    from famcli.analysis.route import evaluate_route, route_ground_truth
+    from famcli.atomic import atomic_dir, check_output
+    from famcli.dataset import Dataset
+    from famcli.errors import ParameterError
+    from famcli.progress import info, is_quiet
+    from famcli.provenance import write_run_json
+    from famcli.report.route_figures import write_route_report
+
+    t0 = time.perf_counter()
+    if (tolerance_m is None) == (tolerance_frames is None):
+        raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
+    check_output(Path(output), overwrite)
+    names = parse_representations(representations)
+    if textons_path is not None and not Path(textons_path).is_file():
+        raise InputError(f"--textons: dictionary not found: {textons_path}")
+    ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
+    for role, ds in (("REFERENCE", ref_ds), ("QUERY", query_ds)):
+        if len(ds) == 0:
+            raise InputError(f"{role} {ds.root} has no frames")
+    try:
+        truth = route_ground_truth(ref_ds, query_ds, tolerance_m=tolerance_m, tolerance_frames=tolerance_frames)
+    except ParameterError as exc:
+        raise InputError(f"--tolerance-m: {exc}; use --tolerance-frames N") from None
+    if tolerance_frames is not None and len(ref_ds) != len(query_ds):
+        info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
+             f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
+    reps, notes = build_representations(names, ref_ds, raw_size=raw_size, edges_size=edges_size,
+                                        textons=textons_path if "textons" in names else None,
+                                        patches_per_image=patches_per_image, seed=seed)
+    if "textons" in notes and textons_path is None:
+        info(f"note: no --textons given: trained a texton dictionary on {len(notes['textons']['frames'])} frames "
+             f"of {ref_ds.root} (seed {seed})")
+    from famcli.analysis.rotation import make_memory
+
+    memory_params = _memory_params(memory, seed)
+    models = {n: _RouteModel(r, make_memory(memory, {**memory_params, "representation": r.get_params()}))
+              for n, r in reps.items()}
+    t_prep = time.perf_counter() - t0
+    n_without = int((~truth.any(axis=1)).sum())
+    if n_without == len(query_ds):
+        raise InputError("no query frame has a reference frame within the tolerance: nothing to recognise "
+                         "(check the tolerance, or that the traversals cover one route)")
+    if n_without:
+        info(f"note: {n_without} of {len(query_ds)} query frames have no reference frame within the tolerance; "
+             "they are left out of recall@k")
+    result = evaluate_route(ref_ds, query_ds, models, truth, top_k=top_k, sequence_length=sequence_length,
+                            speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet())
+    ground_truth = ({"by": "pose", "tolerance_m": tolerance_m} if tolerance_m is not None
+                    else {"by": "order", "tolerance_frames": tolerance_frames})
+    sequence = (None if sequence_length is None else
+                {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
+    with atomic_dir(output, overwrite=overwrite) as tmp:
+        write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
+                           extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
+                                          "notes": notes})
+        write_run_json(
+            tmp,
+            inputs={"reference": ref_ds.root, "query": query_ds.root,
+                    **({"textons": textons_path} if textons_path else {})},
+            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
+                        "memory_params": memory_params, "ground_truth": ground_truth, "top_k": top_k,
+                        "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image},
+            timings_s={"prepare": t_prep, **result.timings_s, "total": time.perf_counter() - t0},
+            notes=notes,
+        )
+    parts = []
+    for n in names:
+        text = f"{n} {result.single[n].recall_at_k[0]:.2f}"
+        if n in result.sequence:
+            text += f" (sequences {result.sequence[n].recall_at_k[0]:.2f})"
+        parts.append(text)
+    info(f"{result.n_queries_with_truth} queries against {len(ref_ds)} reference frames; recall@1 "
+         + ", ".join(parts) + f" → {output}")
