@@ -391,9 +391,13 @@ def score_matrix(memory, reference_vectors, query_vectors, progress_desc: str | 
     ----------
     memory : famcli.memory.base.Memory
         An unfitted template. A perfect memory gives ``−SSD(query, reference)``
-        (thesis eq. 1) for every pair; any other memory is fitted on each
+        (thesis eq. 1) for every pair. Any other memory is fitted on each
         reference vector alone (a copy per frame, as ``analyze rotation`` fits
-        one per trained view) and scores every query.
+        one per trained view) and scores every query; the copies share their
+        parameters and seed (so their initial weights), and a memory that
+        standardises its inputs (Infomax) gets one standardisation for all of
+        them, learned from every reference vector, so that their familiarities
+        are on one scale and can be ranked against each other.
     reference_vectors : ndarray (n_reference, d)
     query_vectors : ndarray (n_queries, d)
     progress_desc : str, optional
@@ -411,10 +415,17 @@ def score_matrix(memory, reference_vectors, query_vectors, progress_desc: str | 
     if isinstance(memory, PerfectMemory):
         mem = type(memory)(representation=memory.representation)
         return (0.0 - mem.fit(R).ssd(Q)).astype(np.float32)
+    params = dict(memory.get_params())
+    if params.get("standardize"):
+        # Infomax's own rule (one mean and one s.d. over all values), over the whole reference traversal.
+        offset, sd = float(R.mean(dtype=np.float64)), float(R.std(dtype=np.float64))
+        scale = sd if sd > 0 else 1.0
+        R, Q = (R - offset) / scale, (Q - offset) / scale
+        params["standardize"] = False
     out = np.empty((len(Q), len(R)), dtype=np.float32)
     frames = range(len(R))
     for r in progress(frames, desc=progress_desc, unit="frame") if progress_desc else frames:
-        mem = type(memory)(representation=memory.representation, **memory.get_params())
+        mem = type(memory)(representation=memory.representation, **params)
         out[:, r] = mem.fit(R[r : r + 1]).score_samples(Q)
     return out
 
