@@ -7,7 +7,7 @@ import pytest
 
 from famcli.analysis.route import (
     best_matches, chance_recall_at_k, ground_truth_by_order, ground_truth_by_pose, local_contrast_normalise,
-    precision_recall, recall_at_k, sequence_match_scores, sequence_scores,
+    precision_recall, recall_at_k, top_matches, sequence_match_scores, sequence_scores,
 )
 from famcli.errors import ParameterError
 
@@ -78,6 +78,13 @@ def test_best_matches_first_on_ties():
     index, confidence = best_matches(HAND_SCORES)
     assert index.tolist() == [0, 1, 0, 0, 3]
     np.testing.assert_allclose(confidence, [0.9, 0.8, 0.4, 0.5, 1.0])
+
+
+def test_top_matches_hand_worked():
+    index, score = top_matches(HAND_SCORES[:4], 3)
+    assert index.tolist() == [[0, 2, 3], [1, 2, 0], [0, 1, 2], [0, 1, 2]]  # row 3: 0.5, 0.5 tie, then 0, 0
+    np.testing.assert_allclose(score, [[0.9, 0.5, 0.3], [0.8, 0.7, 0.2], [0.4, 0.3, 0.2], [0.5, 0.5, 0.0]])
+    assert top_matches(HAND_SCORES, 9)[0].shape == (5, 4)  # at most every reference frame
 
 
 # -- precision-recall -------------------------------------------------------------

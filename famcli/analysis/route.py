@@ -38,7 +38,7 @@ import numpy as np
 from famcli.errors import InputError, ParameterError
 
 __all__ = [
-    "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "recall_at_k", "chance_recall_at_k",
+    "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "top_matches", "recall_at_k", "chance_recall_at_k",
     "best_matches", "PrecisionRecall", "precision_recall", "local_contrast_normalise", "sequence_scores",
     "SEQSLAM_SPEEDS", "SEQSLAM_CONTRAST_RADIUS", "sequence_match_scores", "score_matrix", "RouteMetrics",
     "route_metrics", "route_ground_truth", "RouteEvaluation", "evaluate_route", "MAX_SCORE_PAIRS",
@@ -120,6 +120,22 @@ def rank_references(scores) -> np.ndarray:
     """
     S = _matrix(scores)
     return np.argsort(-S, axis=1, kind="stable")
+
+
+def top_matches(scores, top_k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``top_k`` best reference frames of each query and their scores, best first.
+
+    Returns
+    -------
+    index : ndarray (n_queries, min(top_k, n_reference)) int64
+        Ties rank the lower reference index first (:func:`rank_references`).
+    score : ndarray (n_queries, min(top_k, n_reference)) float64
+    """
+    S = _matrix(scores)
+    if int(top_k) != top_k or top_k < 1:
+        raise ParameterError("top_k", f"top_k must be a whole number ≥ 1, got {top_k}")
+    index = rank_references(S)[:, : int(top_k)]
+    return index, np.take_along_axis(S, index, axis=1)
 
 
 def recall_at_k(scores, ground_truth, top_k: int) -> np.ndarray:
