@@ -1,30 +1,182 @@
-"""Atomic outputs: build beside the target in a temporary path, rename into place.
+"""Safe outputs: built beside the target, renamed into place, never over an input or a rival's result.
 
-A command that fails leaves no half-written output behind.
+* :func:`atomic_dir` / :func:`atomic_file` build an output in a temporary path
+  beside the target (``.OUT.tmp-…``) and rename it into place only when
+  complete; on any error or signal the temporary path is removed. Without
+  ``overwrite`` the final rename never replaces anything that appeared in the
+  meantime (``renameat2(RENAME_NOREPLACE)``, or an exclusive ``link``): of two
+  concurrent runs to one output, the second fails with "already exists".
+  With ``overwrite`` a folder is swapped in atomically (``RENAME_EXCHANGE``),
+  so an older output stays whole until the new one is complete.
+* Each temporary path is ``flock``-ed by its owner while it is written; one
+  that nobody holds is the leftover of a killed run and is removed (with a
+  note) on the next run to the same output.
+* :func:`check_output` refuses an existing output (without ``overwrite``) and an
+  output that is, contains or lies inside one of the inputs.
+* A full disk, a read-only file system or a missing permission while writing
+  the output becomes an :class:`~famcli.errors.OutputError` naming the output
+  and the cause (:func:`os_error_cause`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import errno
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
-from typing import Iterator
+from typing import Iterable, Iterator
 
-from famcli.errors import InputError, OutputExistsError
+try:
+    import fcntl
+except ImportError:  # not POSIX: no stale-temporary detection
+    fcntl = None  # type: ignore[assignment]
 
-__all__ = ["atomic_dir", "atomic_file", "check_output"]
+from famcli.errors import InputError, OutputError, OutputExistsError
+
+__all__ = ["atomic_dir", "atomic_file", "check_output", "os_error_cause"]
+
+# Causes of an OSError that lie in the user's environment, not in famcli.
+_CAUSES = {
+    errno.ENOSPC: "no space left on the device",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EFBIG: "file too large for the file-size limit (ulimit -f) or the file system",
+    errno.EROFS: "read-only file system",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "operation not permitted",
+}
+# A temporary path younger than this is never taken for a leftover (its owner may not hold its lock yet).
+_STALE_AFTER_S = 2.0
 
 
-def check_output(target: Path, overwrite: bool) -> None:
-    """Refuse an existing output unless ``overwrite``; refuse a missing parent folder."""
+def os_error_cause(exc: BaseException) -> str | None:
+    """The user-environment cause of an OSError (no space, read-only, permission …), else None."""
+    return _CAUSES.get(getattr(exc, "errno", None)) if isinstance(exc, OSError) else None
+
+
+# -- checks ------------------------------------------------------------------------------------------
+
+
+def _relation(output: Path, source: Path) -> str | None:
+    """How an output path stands to an input path: 'is', 'contains', 'lies inside', or None."""
+    out, src = output.resolve(), source.resolve()  # after symlinks
+    if out == src or (out.exists() and src.exists() and os.path.samefile(out, src)):
+        return "is"
+    if out in src.parents:
+        return "contains"
+    if src in out.parents:
+        return "lies inside"
+    return None
+
+
+def check_output(target: os.PathLike | str, overwrite: bool,
+                 inputs: Iterable[os.PathLike | str | None] = ()) -> None:
+    """Refuse an output that cannot be written safely, before any work.
+
+    Parameters
+    ----------
+    target : the output file or folder.
+    overwrite : whether an existing ``target`` may be replaced.
+    inputs : the files and folders the run reads (``None`` entries and paths
+        that do not exist are skipped). The output must not be one of them,
+        contain one or lie inside one, whatever ``overwrite`` says.
+
+    Raises
+    ------
+    InputError
+        The output is, contains or lies inside an input; or its folder is missing.
+    OutputExistsError
+        ``target`` exists and ``overwrite`` is false.
+    """
     target = Path(target)
-    if target.exists() and not overwrite:
+    for source in inputs:
+        if source is None or not Path(source).exists():
+            continue
+        relation = _relation(target, Path(source))
+        if relation:
+            raise InputError(f"the output {target} {relation} the input {source}: "
+                             "write the output outside every input")
+    if (target.exists() or target.is_symlink()) and not overwrite:
         raise OutputExistsError(f"{target} already exists (use --overwrite to replace it)")
     parent = target.absolute().parent
     if not parent.is_dir():
         raise InputError(f"the folder for the output {target} does not exist: {parent}")
+
+
+def _check_kind(target: Path, is_dir: bool) -> None:
+    if target.exists() and target.is_dir() != is_dir:
+        have, want = ("a folder", "a file") if target.is_dir() else ("a file", "a folder")
+        raise OutputExistsError(f"{target} exists and is {have}, but the output is {want}: remove it or choose another output")
+
+
+# -- renames -----------------------------------------------------------------------------------------
+
+_RENAME_NOREPLACE, _RENAME_EXCHANGE, _AT_FDCWD = 1, 2, -100
+try:
+    _renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    _renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+except (AttributeError, OSError, TypeError):  # not Linux/glibc ≥ 2.28
+    _renameat2 = None
+
+
+def _rename2(src: Path, dst: Path, flags: int) -> bool:
+    """``renameat2(src, dst, flags)``; False where the system or file system lacks it."""
+    if _renameat2 is None:
+        return False
+    if _renameat2(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(dst))
+
+
+def _exists_error(target: Path) -> OutputExistsError:
+    return OutputExistsError(f"{target} already exists (use --overwrite to replace it)")
+
+
+def _rename_noreplace(tmp: Path, target: Path) -> None:
+    """Rename ``tmp`` to ``target`` unless something is there (then OutputExistsError)."""
+    try:
+        if _rename2(tmp, target, _RENAME_NOREPLACE):
+            return
+        if tmp.is_dir():
+            os.rename(tmp, target)  # fails on a non-empty folder or a file
+        else:
+            os.link(tmp, target)  # an exclusive create: fails if target exists
+            tmp.unlink()
+    except (FileExistsError, IsADirectoryError, NotADirectoryError) as exc:
+        raise _exists_error(target) from exc
+    except OSError as exc:
+        if exc.errno == errno.ENOTEMPTY:
+            raise _exists_error(target) from exc
+        raise
+
+
+def _replace(tmp: Path, target: Path, overwrite: bool) -> None:
+    # mkstemp/mkdtemp create private (0600/0700) paths; give the output the usual permissions.
+    os.chmod(tmp, (0o777 if tmp.is_dir() else 0o666) & ~_umask())
+    if not overwrite or not (target.exists() or target.is_symlink()):
+        _rename_noreplace(tmp, target)
+    elif not tmp.is_dir():
+        os.replace(tmp, target)  # atomic for files
+    elif _rename2(tmp, target, _RENAME_EXCHANGE):
+        shutil.rmtree(tmp, ignore_errors=True)  # tmp now holds the old output
+    else:  # no atomic swap here: move the old output aside, put the new one in, restore on failure
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        os.replace(target, old)
+        try:
+            os.replace(tmp, target)
+        except BaseException:
+            os.replace(old, target)
+            raise
+        if old.is_dir() and not old.is_symlink():
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            old.unlink(missing_ok=True)
 
 
 def _umask() -> int:
@@ -33,54 +185,127 @@ def _umask() -> int:
     return mask
 
 
-def _replace(tmp: Path, target: Path) -> None:
-    # mkstemp/mkdtemp create private (0600/0700) paths; give the output the usual permissions.
-    os.chmod(tmp, (0o777 if tmp.is_dir() else 0o666) & ~_umask())
-    if target.exists() or target.is_symlink():
-        # Move the old output aside first so that the rename itself is the only switch.
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        os.replace(target, old)
-        os.replace(tmp, target)
-        if old.is_dir() and not old.is_symlink():
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            old.unlink(missing_ok=True)
-    else:
-        os.replace(tmp, target)
+# -- temporary paths and their leftovers -------------------------------------------------------------
+
+
+def _lock(fd: int) -> bool:
+    """Take an exclusive lock on ``fd`` without waiting; False if another process holds it."""
+    if fcntl is None:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _remove_stale(target: Path) -> None:
+    """Remove ``.NAME.tmp-*`` / ``.NAME.old-*`` beside ``target`` that no running famcli holds."""
+    if fcntl is None:
+        return
+    from famcli.progress import info
+
+    parent = target.absolute().parent
+    removed, restored = [], []
+    for path in sorted([*parent.glob(f".{target.name}.tmp-*"), *parent.glob(f".{target.name}.old-*")]):
+        try:
+            if time.time() - path.lstat().st_mtime < _STALE_AFTER_S or path.is_symlink():
+                continue
+            fd = os.open(path, os.O_RDONLY)
+        except OSError:
+            continue
+        try:
+            if not _lock(fd):
+                continue  # a live run's
+            if ".old-" in path.name and not (target.exists() or target.is_symlink()):
+                os.replace(path, target)  # killed between moving the old output aside and renaming the new one in
+                restored.append(path.name)
+            elif path.is_dir():
+                shutil.rmtree(path, ignore_errors=True)
+                removed.append(path.name)
+            else:
+                path.unlink(missing_ok=True)
+                removed.append(path.name)
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+    if removed:
+        info(f"note: removed {len(removed)} temporary output{'s' * (len(removed) > 1)} left by an interrupted run: "
+             + ", ".join(str(parent / n) for n in removed))
+    if restored:
+        info(f"note: restored {target} from {restored[0]}, left by an interrupted run")
 
 
 @contextlib.contextmanager
-def atomic_dir(target: os.PathLike | str, overwrite: bool = False) -> Iterator[Path]:
+def _environment_errors(target: Path, tmp: Path | None) -> Iterator[None]:
+    """Turn a full disk / read-only / permission OSError about the output into an OutputError."""
+    try:
+        yield
+    except OSError as exc:
+        cause = os_error_cause(exc)
+        about = Path(exc.filename).absolute() if exc.filename else None
+        ours = about is None or about == target.absolute() or (
+            about.parent == target.absolute().parent and about.name.startswith(f".{target.name}.")) or (
+            tmp is not None and (about == tmp.absolute() or tmp.absolute() in about.parents))
+        if cause is None or not ours:
+            raise
+        raise OutputError(f"cannot write {target}: {cause}") from exc
+
+
+def _temporary(target: Path, overwrite: bool, is_dir: bool) -> tuple[Path, int]:
+    check_output(target, overwrite)
+    _check_kind(target, is_dir)
+    _remove_stale(target)
+    parent = target.absolute().parent
+    with _environment_errors(target, None):
+        if is_dir:
+            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=parent))
+            fd = os.open(tmp, os.O_RDONLY)
+        else:
+            # the suffix stays last, so writers that key on it (np.savez adds .npz, OpenCV picks a codec) behave
+            fd, name = tempfile.mkstemp(prefix=f".{target.name}.tmp-", suffix=target.suffix, dir=parent)
+            tmp = Path(name)
+    _lock(fd)
+    return tmp, fd
+
+
+def _discard(tmp: Path) -> None:
+    if tmp.is_dir() and not tmp.is_symlink():
+        shutil.rmtree(tmp, ignore_errors=True)
+    else:
+        tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def _atomic(target: os.PathLike | str, overwrite: bool, is_dir: bool) -> Iterator[Path]:
+    target = Path(target)
+    tmp, fd = _temporary(target, overwrite, is_dir)
+    try:
+        with _environment_errors(target, tmp):
+            yield tmp
+            _replace(tmp, target, overwrite)
+    except BaseException:
+        _discard(tmp)
+        raise
+    finally:
+        os.close(fd)
+
+
+def atomic_dir(target: os.PathLike | str, overwrite: bool = False) -> contextlib.AbstractContextManager[Path]:
     """Yield a temporary folder beside ``target``; rename it to ``target`` on success.
 
-    On any exception the temporary folder is removed and ``target`` is untouched.
+    On any exception (or signal) the temporary folder is removed and ``target``
+    is untouched. Raises :class:`OutputExistsError` when ``target`` exists
+    without ``overwrite`` — also when it appeared while the output was built —
+    and :class:`OutputError` when the disk is full, read-only or not writable.
     """
-    target = Path(target)
-    check_output(target, overwrite)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.absolute().parent))
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    _replace(tmp, target)
+    return _atomic(target, overwrite, is_dir=True)
 
 
-@contextlib.contextmanager
-def atomic_file(target: os.PathLike | str, overwrite: bool = False) -> Iterator[Path]:
+def atomic_file(target: os.PathLike | str, overwrite: bool = False) -> contextlib.AbstractContextManager[Path]:
     """Yield a temporary file path beside ``target``; rename it to ``target`` on success.
 
-    The temporary path keeps the target's suffix, so writers that key on it
-    (``np.savez`` adds ``.npz``, OpenCV picks a codec) behave.
+    The temporary path keeps the target's suffix. Errors as for :func:`atomic_dir`.
     """
-    target = Path(target)
-    check_output(target, overwrite)
-    fd, name = tempfile.mkstemp(prefix=f".{target.stem}.tmp-", suffix=target.suffix, dir=target.absolute().parent)
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    _replace(tmp, target)
+    return _atomic(target, overwrite, is_dir=False)

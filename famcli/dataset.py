@@ -27,7 +27,7 @@ import yaml
 
 import famcli
 from famcli.angles import wrap_deg
-from famcli.atomic import atomic_dir
+from famcli.atomic import atomic_dir, check_output
 from famcli.camera import Camera
 from famcli.errors import DatasetError, InputError
 from famcli.provenance import command_line
@@ -41,6 +41,8 @@ __all__ = [
     "read_image",
     "write_image",
     "merge_datasets",
+    "resolve_inside",
+    "resolve_image_file",
 ]
 
 FRAME_COLUMNS: tuple[str, ...] = (
@@ -93,6 +95,32 @@ def _is_inside(root: Path, rel: str) -> bool:
     full = os.path.normpath(os.path.join(str(root), rel))
     root_s = os.path.normpath(str(root))
     return full == root_s or full.startswith(root_s + os.sep)
+
+
+def resolve_inside(root: os.PathLike | str, rel: str) -> Path:
+    """The real path (after symlinks) of ``rel`` under ``root``; InputError if it lies outside ``root``.
+
+    An importer or ``merge`` copies only files that pass this check, so an edited
+    file list (``../../etc/passwd``, an absolute path) or a symlink out of the
+    folder cannot bring another file of the machine into a dataset.
+    """
+    root_real = Path(root).resolve()
+    if not rel or os.path.isabs(rel):
+        raise InputError(f"{root}: {rel!r} is not a path relative to the folder: refusing to read it")
+    real = (Path(root) / rel).resolve()
+    if root_real not in real.parents:
+        raise InputError(f"{root}: {rel!r} resolves to {real}, outside the folder: refusing to read it")
+    return real
+
+
+def resolve_image_file(root: os.PathLike | str, rel: str) -> Path:
+    """:func:`resolve_inside`, and the file must exist and decode as an image (InputError naming it)."""
+    real = resolve_inside(root, rel)
+    if not real.is_file():
+        raise InputError(f"image not found: {Path(root) / rel}")
+    if cv2.imdecode(np.fromfile(real, dtype=np.uint8), cv2.IMREAD_UNCHANGED) is None:
+        raise InputError(f"cannot decode image {Path(root) / rel}")
+    return real
 
 
 class Dataset:
@@ -453,6 +481,8 @@ def merge_datasets(
     sources: Iterable[os.PathLike | str], target: os.PathLike | str, overwrite: bool = False, name: str | None = None
 ) -> Path:
     """Merge datasets into one (images copied; sequences prefixed by their dataset's name when they clash)."""
+    sources = list(sources)
+    check_output(target, overwrite, inputs=sources)
     datasets = [Dataset.read(s) for s in sources]
     if not datasets:
         raise InputError("nothing to merge")
@@ -470,6 +500,6 @@ def merge_datasets(
                 rel = row.pop("file")
                 if clash and row.get("sequence"):
                     row["sequence"] = f"{d.name}/{row['sequence']}"
-                w.add_existing(d.root / rel, stem=f"{_safe(d.name)}_{Path(rel).stem}", **row)
+                w.add_existing(resolve_image_file(d.root, rel), stem=f"{_safe(d.name)}_{Path(rel).stem}", **row)
             seen |= set(d.sequences())
     return Path(target)

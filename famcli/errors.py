@@ -20,6 +20,7 @@ __all__ = [
     "ParameterError",
     "NotFittedError",
     "OutputExistsError",
+    "OutputError",
 ]
 
 
@@ -66,3 +67,7 @@ class DatasetError(FamcliError):
 
 class OutputExistsError(FamcliError):
     """The output exists and ``--overwrite`` was not given."""
+
+
+class OutputError(FamcliError):
+    """The output cannot be written: a full disk, a read-only file system, a missing permission."""

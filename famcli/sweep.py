@@ -20,8 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from famcli.atomic import atomic_dir
+from famcli.atomic import atomic_dir, check_output
 from famcli.errors import FamcliError, InputError
+from famcli.limits import worker_count
 from famcli.progress import progress
 from famcli.provenance import write_run_json
 
@@ -108,7 +109,7 @@ def _run_local(points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict
     calls = (delayed(run_point)(list(p.argv), str(runs_dir / f"{p.number:03d}")) for p in points)
     bar = progress(total=len(points), desc="sweep", unit="run")
     results = []
-    for res in Parallel(n_jobs=jobs, return_as="generator")(calls):
+    for res in Parallel(n_jobs=worker_count(jobs, len(points)), return_as="generator")(calls):
         results.append(res)
         bar.update(1)
     bar.close()
@@ -155,6 +156,9 @@ def run_sweep(
         raise InputError("give the sweep's -o before --; each run's output folder is chosen by the sweep")
     grid = parse_grid(grid_specs)
     points = grid_points(command, grid)
+    # Any argument or grid value naming an existing file or folder is an input the sweep must not replace.
+    words = [*command, *(v for _, values in grid for v in values)]
+    check_output(out, overwrite, inputs=[w for w in words if not w.startswith("-") and Path(w).exists()])
     t0 = time.perf_counter()
     with atomic_dir(out, overwrite=overwrite) as tmp:
         runs_dir = (tmp / "runs").absolute()

@@ -404,7 +404,7 @@ def test_guide_links_resolve():
 
 # --- docs/troubleshooting.md: every message in its tables is one famcli can print ------------------
 
-_KINDS = {"InputError", "DatasetError", "OutputExistsError", "FamcliError", "BadParameter", "UsageError"}
+_KINDS = {"InputError", "DatasetError", "OutputExistsError", "OutputError", "FamcliError", "BadParameter", "UsageError"}
 
 
 def _placeholder(node) -> str:

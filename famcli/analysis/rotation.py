@@ -520,8 +520,10 @@ def rotation_curves(
     else:
         from joblib import Parallel, delayed
 
+        from famcli.limits import worker_count
+
         # threads: the work is OpenCV/BLAS (GIL released) and nothing needs pickling
-        results = Parallel(n_jobs=n_jobs, prefer="threads")(delayed(_place_job)(root, fr, trained_bin, *args) for _, fr in jobs)
+        results = Parallel(n_jobs=worker_count(n_jobs, len(jobs)), prefer="threads")(delayed(_place_job)(root, fr, trained_bin, *args) for _, fr in jobs)
     places = [PlaceCurves(place, fr, trained_bin, res) for (place, fr), res in zip(jobs, results)]
     grid = np.arange(n) * step_deg
     return RotationCurves(

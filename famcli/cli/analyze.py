@@ -45,7 +45,7 @@ def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_s
     from famcli.dataset import Dataset
     from famcli.progress import info
 
-    check_output(Path(output), overwrite)  # fail before any work
+    check_output(Path(output), overwrite, inputs=[dataset_path, textons_path])  # fail before any work
     names = parse_representations(representations)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")

@@ -82,6 +82,6 @@ def merge(datasets, output, name, overwrite):
     from famcli.dataset import Dataset, merge_datasets
     from famcli.progress import info as note
 
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=datasets)
     merge_datasets(datasets, output, overwrite=overwrite, name=name)
     note(f"merged {len(datasets)} datasets into {output}: {len(Dataset.read(output, check_images=False))} frames")

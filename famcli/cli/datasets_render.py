@@ -83,7 +83,7 @@ def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, hea
     from famcli.worlds import load_world
 
     kinds = _routes(routes)
-    check_output(output, overwrite)  # fail before the (possibly slow) world is loaded
+    check_output(output, overwrite, inputs=[world_spec, world_spec.partition(":")[2] or None])  # fail before the (possibly slow) world is loaded
     lay = CyberzooLayout(grid=grid, spacing_m=spacing_m, headings=headings, translation_grid=translation_grid,
                          translation_spacing_m=translation_spacing_m, translation_heading_deg=translation_heading_deg,
                          start_heading_deg=start_heading_deg, height_m=height_m, routes=kinds,

@@ -51,6 +51,9 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
         return
     if output is None:
         raise InputError("missing option -o/--output (or use --list)")
+    from famcli.atomic import check_output
+
+    check_output(output, overwrite, inputs=bags)
     if not topic:
         hints = []
         for path in bags:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, size_option
+from famcli.cli.options import max_pixels_option, overwrite_option, size_option
 
 __all__ = ["images"]
 
@@ -19,8 +19,9 @@ __all__ = ["images"]
 @size_option
 @click.option("--gray", is_flag=True, help="Write greyscale frames.")
 @click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@max_pixels_option
 @overwrite_option
-def images(directory, output, poses, size, gray, jpeg, overwrite):
+def images(directory, output, poses, size, gray, jpeg, max_pixels, overwrite):
     """Turn the images in DIRECTORY (png, jpg, jpeg, bmp, tif; natural order: img2 before img10) into a dataset.
 
     The sequence is the folder's name.
@@ -28,7 +29,7 @@ def images(directory, output, poses, size, gray, jpeg, overwrite):
     from famcli.sources.images import extract_images
 
     extract_images(directory, output, poses=poses, size=size, gray=gray, image_format="jpg" if jpeg else "png",
-                   overwrite=overwrite)
+                   overwrite=overwrite, max_pixels=max_pixels)
     _summary(output)
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, parse_xy, size_option
+from famcli.cli.options import max_frames_option, max_pixels_option, overwrite_option, parse_xy, size_option
 
 __all__ = ["panorama"]
 
@@ -25,17 +25,22 @@ __all__ = ["panorama"]
               help="World heading the panorama's centre column faces (panoramas not in --placements).")
 @click.option("--gray", is_flag=True, help="Write greyscale frames.")
 @click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@max_pixels_option
+@max_frames_option
 @overwrite_option
-def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placements, capture_heading_deg, gray, jpeg, overwrite):
+def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placements, capture_heading_deg, gray, jpeg,
+             max_pixels, max_frames, overwrite):
     """Cut pinhole views at headings 0, STEP, … < 360° out of each panorama (one place each).
 
     Radiance .hdr files are tone-mapped (Reinhard global operator, key 0.18, sRGB);
     JPEG/PNG are used as they are. The default view is 320x180 pixels with a 90° field of view.
     """
+    from famcli.atomic import check_output
     from famcli.camera import Camera
     from famcli.errors import InputError
     from famcli.sources.panorama import extract_panoramas
 
+    check_output(output, overwrite, inputs=[*panoramas, placements])
     width, height = size or (320, 180)
     try:
         camera = Camera(width, height, hfov_deg)
@@ -44,7 +49,7 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placeme
     extract_panoramas(
         panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=parse_xy(at),
         placements=placements, capture_heading_deg=capture_heading_deg, gray=gray,
-        image_format="jpg" if jpeg else "png", overwrite=overwrite,
+        image_format="jpg" if jpeg else "png", overwrite=overwrite, max_pixels=max_pixels, max_frames=max_frames,
     )
     _summary(output)
 

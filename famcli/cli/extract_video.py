@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, parse_xy, size_option
+from famcli.cli.options import max_pixels_option, overwrite_option, parse_xy, size_option
 
 __all__ = ["video"]
 
@@ -31,15 +31,19 @@ __all__ = ["video"]
               help="CSV: video (file name or stem), place, x, y[, z, start_heading_deg].")
 @click.option("--hfov", "hfov_deg", type=float, default=None, help="Camera's horizontal field of view, degrees (recorded).")
 @click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@max_pixels_option
 @overwrite_option
 def video(videos, output, every, fps, start_s, end_s, size, gray, rotation, start_heading_deg, direction,
-          place, at, placements, hfov_deg, jpeg, overwrite):
+          place, at, placements, hfov_deg, jpeg, max_pixels, overwrite):
     """Extract frames from VIDEO files (any container/codec OpenCV's FFmpeg reads) into one dataset.
 
     Decoding is sequential; times come from the container. With --rotation,
     heading = start + d·360·(t − t_first)/(t_last − t_first + 1/fps).
     """
+    from famcli.atomic import check_output
     from famcli.sources.video import extract_videos
+
+    check_output(output, overwrite, inputs=[*videos, placements])
 
     if fps is not None and every != 1:
         raise click.UsageError("give either --every or --fps, not both")
@@ -47,7 +51,7 @@ def video(videos, output, every, fps, start_s, end_s, size, gray, rotation, star
         videos, output, every=every, fps=fps, start_s=start_s, end_s=end_s, size=size, gray=gray,
         rotation=rotation, start_heading_deg=start_heading_deg, direction=direction, place=place,
         at=parse_xy(at), placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
-        overwrite=overwrite,
+        overwrite=overwrite, max_pixels=max_pixels,
     )
     _summary(output)
 

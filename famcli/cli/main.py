@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 import traceback
 
@@ -55,10 +56,46 @@ def _wants_debug(argv: list[str]) -> bool:
     return False
 
 
+# -- signals and the user's environment: SIGTERM cleans up as Ctrl-C does; a full disk is not a bug ----------
+
+
+class _Terminated(BaseException):
+    """Raised in the main thread on SIGTERM; a BaseException, so only cleanup code (``finally``) sees it."""
+
+
+def _stop_on(exc_type: type[BaseException]):
+    def handler(signum, frame):
+        # A second signal must not cut the cleanup of temporary outputs short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise exc_type()
+    return handler
+
+
+def _install_signal_handlers() -> None:
+    try:
+        signal.signal(signal.SIGTERM, _stop_on(_Terminated))
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            signal.signal(signal.SIGINT, _stop_on(KeyboardInterrupt))
+    except ValueError:  # not the main thread (main() called from a library user's thread)
+        pass
+
+
+def _environment_message(exc: OSError) -> str | None:
+    """``<path>: <cause>`` for a full disk, read-only file system or missing permission, else None."""
+    from famcli.atomic import os_error_cause
+
+    cause = os_error_cause(exc)
+    if cause is None:
+        return None
+    return f"{exc.filename}: {cause}" if exc.filename else f"{cause} ({exc.strerror})"
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the CLI; user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = _wants_debug(argv)
+    _install_signal_handlers()
     try:
         rc = cli.main(args=argv, prog_name="famcli", standalone_mode=False)
         if isinstance(rc, int) and rc:
@@ -83,9 +120,15 @@ def main(argv: list[str] | None = None) -> None:
     except KeyboardInterrupt:
         click.echo("Error: interrupted", err=True)
         sys.exit(130)
+    except _Terminated:
+        click.echo("Error: aborted", err=True)
+        sys.exit(143)
     except Exception as exc:  # an internal bug: still one line, with a pointer to --debug
         if debug:
             raise
+        if isinstance(exc, OSError) and _environment_message(exc):  # the user's disk or permissions, not a bug
+            click.echo(f"Error: {_environment_message(exc)}", err=True)
+            sys.exit(1)
         where = traceback.extract_tb(exc.__traceback__)[-1]
         click.echo(
             f"Error: internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "

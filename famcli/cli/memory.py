@@ -85,7 +85,7 @@ def build_memory(dataset, output, representation, size, textons, patches_per_ima
     from famcli.provenance import run_record
 
     t0 = time.perf_counter()
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[dataset, textons])
     fr = parse_crop(crop)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
@@ -133,7 +133,7 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     from famcli.memory.pipeline import score_frames, score_rotations, select_frames
     from famcli.progress import info
 
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[memory, dataset, textons])
     mem = load_memory(memory)
     if not mem.representation:
         from famcli.errors import InputError

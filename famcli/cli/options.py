@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import click
 
-__all__ = ["overwrite_option", "size_option", "jobs_option", "seed_option", "parse_size", "parse_xy", "SIZE"]
+from famcli.limits import MAX_FRAME_PIXELS, MAX_FRAMES
+
+__all__ = ["overwrite_option", "size_option", "jobs_option", "seed_option", "max_pixels_option", "max_frames_option", "parse_size", "parse_xy", "SIZE"]
 
 
 def parse_size(text: str | None) -> tuple[int, int] | None:
@@ -51,3 +53,9 @@ size_option = click.option("--size", type=SIZE, default=None, help="Resize frame
 jobs_option = click.option("--jobs", "-j", type=click.IntRange(1, None), default=1, show_default=True,
                            help="Parallel workers.")
 seed_option = click.option("--seed", type=int, default=0, show_default=True, help="Random seed (runs repeat exactly).")
+
+# Caps for the rare real need (famcli/limits.py); one name in every command.
+max_pixels_option = click.option("--max-pixels", type=click.IntRange(1, None), default=MAX_FRAME_PIXELS, show_default=True,
+                                 help="Refuse frames of more pixels (width x height) than this.")
+max_frames_option = click.option("--max-frames", type=click.IntRange(1, None), default=MAX_FRAMES, show_default=True,
+                                 help="Refuse outputs of more frames than this.")

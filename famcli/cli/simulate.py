@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, jobs_option, overwrite_option, parse_xy, seed_option
+from famcli.cli.options import SIZE, jobs_option, max_pixels_option, overwrite_option, parse_xy, seed_option
 from famcli.errors import InputError
 
 __all__ = ["simulate", "homing", "route"]
@@ -141,13 +141,14 @@ def _markdown(table) -> str:
 @click.option("--home", default=None, help="X,Y of home (the route's start) for generated routes.")
 @click.option("--route-heading-deg", type=float, default=0.0, show_default=True)
 @click.option("--turn-sigma-deg", type=float, default=15.0, show_default=True)
+@max_pixels_option
 @overwrite_option
 def homing(world_spec, route_spec, output, representations, memory, strategy, speed_m_s, rate, cpu_scale, max_rate_hz,
            max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg, max_lookup_m,
            trials,
            jobs, seed, size, hfov_deg, z_m, train_crop, window_step_px, scan_width_deg, scan_step_deg, textons_path,
            patches_per_image, raw_size, infomax_units, infomax_epochs, route_length_m, route_spacing_m, home,
-           route_heading_deg, turn_sigma_deg, overwrite):
+           route_heading_deg, turn_sigma_deg, max_pixels, overwrite):
     """Train a route memory in WORLD, then fly home from the route's far end.
 
     WORLD is photo-room, sports-hall, panorama-room:NAME_OR_PATH, or a dataset
@@ -160,13 +161,16 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
     from famcli.homing.experiment import ModelSpec, resolve_route, simulate_homing
     from famcli.homing.strategies import make_strategy
     from famcli.homing.trial import HomingParams, recorded_area_limit_m
+    from famcli.limits import VIEW_BYTES_PER_PIXEL, check_frame_size, check_memory
     from famcli.progress import info
     from famcli.provenance import write_run_json
     from famcli.report.homing_figures import plot_homing_paths
     from famcli.worlds.base import camera_height_m
 
     t_start = time.perf_counter()
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[world_spec, world_spec.partition(":")[2] or None, route_spec, textons_path])
+    check_frame_size(size[0], size[1], max_pixels)
+    check_memory(size[0] * size[1] * VIEW_BYTES_PER_PIXEL, "rendering a view")
     reps = _list(representations, "representations")
     _check_representations(reps)
     crop = _crop(train_crop)
@@ -257,7 +261,7 @@ def route(train, test, output, every, representations, memory, train_crop, windo
     from famcli.report.homing_figures import plot_open_loop_errors
 
     t_start = time.perf_counter()
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[train, test, textons_path])
     reps = _list(representations, "representations")
     _check_representations(reps)
     crop = _crop(train_crop)

@@ -71,7 +71,7 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
 
     paths = output_paths(output)
     for p in paths.values():  # refuse before spending minutes on k-means
-        check_output(p, overwrite)
+        check_output(p, overwrite, inputs=datasets)
     opened = [Dataset.read(d) for d in datasets]
     selections = [list(range(0, len(ds), every)) for ds in opened]
     total = sum(len(s) for s in selections)

@@ -346,11 +346,14 @@ def _run_trial(world, model, strategy, route, camera, params, seed, trial, label
 def run_trials(world, model, strategy, route, camera, params, n_trials: int = 1, seed: int = 0,
                jobs: int = 1, labels: dict[str, str] | None = None) -> list[TrialResult]:
     """``n_trials`` trials; trial k uses noise seed ``seed + k``; ``jobs`` processes (joblib)."""
-    if jobs <= 1 or n_trials <= 1:
+    from famcli.limits import worker_count
+
+    jobs = worker_count(jobs, n_trials)
+    if jobs <= 1:
         return [run_trial(world, model, strategy, route, camera, params, seed + k, k, labels) for k in range(n_trials)]
     from joblib import Parallel, delayed
 
-    return Parallel(n_jobs=min(jobs, n_trials))(
+    return Parallel(n_jobs=jobs)(
         delayed(run_trial)(world, model, strategy, route, camera, params, seed + k, k, labels) for k in range(n_trials)
     )
 

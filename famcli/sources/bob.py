@@ -241,12 +241,12 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
     dict
         ``frames``, ``type`` and ``name``.
     """
-    from famcli.dataset import DatasetWriter
+    from famcli.dataset import DatasetWriter, resolve_image_file
 
     from famcli.atomic import check_output
 
     folder = Path(folder)
-    check_output(Path(target), overwrite)
+    check_output(Path(target), overwrite, inputs=[folder])
     meta, entries = read_bob(folder)
     if "filename" not in entries.columns:
         raise DatasetError(f"{folder / ENTRIES_FILE}: no Filename column (video-type BoB databases are not supported)")
@@ -289,7 +289,7 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
                 fields["frame"] = int(entries["frame"].iat[i])
             for col in extras:
                 fields[col] = entries[col].iat[i]
-            w.add_existing(src, stem=src.stem, **fields)
+            w.add_existing(resolve_image_file(folder, entries["filename"].iat[i]), stem=src.stem, **fields)
         if res and len(res) == 2:
             w.meta["camera"] = {"width": int(res[0]), "height": int(res[1]), "hfov_deg": None}  # BoB records no field of view
         write_run_json(w.tmp, inputs={"database": {"path": str(folder),
@@ -361,9 +361,9 @@ def export_bob(dataset: os.PathLike | str, target: os.PathLike | str, overwrite:
     without positions are an error (BoB needs X, Y, Z, Heading).
     """
     from famcli.atomic import check_output
-    from famcli.dataset import Dataset
+    from famcli.dataset import Dataset, resolve_image_file
 
-    check_output(Path(target), overwrite)  # before any work
+    check_output(Path(target), overwrite, inputs=[dataset])  # before any work
     ds = Dataset.read(dataset)
     f = ds.frames
     bob = ds.meta.get("bob") or {}
@@ -405,8 +405,8 @@ def export_bob(dataset: os.PathLike | str, target: os.PathLike | str, overwrite:
     names: list[str] = []
     with atomic_dir(target, overwrite=overwrite) as tmp:
         for i in range(len(f)):
-            src = ds.root / f["file"].iat[i]
-            suffix = src.suffix.lower()
+            src = resolve_image_file(ds.root, f["file"].iat[i])
+            suffix = Path(f["file"].iat[i]).suffix.lower()
             if bob:
                 name = Path(f["file"].iat[i]).name
             elif is_grid:

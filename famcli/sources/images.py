@@ -21,7 +21,9 @@ from pathlib import Path
 import cv2
 
 from famcli.sources import open_text_csv
-from famcli.dataset import NUMERIC_COLUMNS, DatasetWriter, read_image
+from famcli.atomic import check_output
+from famcli.dataset import NUMERIC_COLUMNS, DatasetWriter, read_image, resolve_inside
+from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.errors import InputError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
@@ -112,6 +114,7 @@ def extract_images(
     image_format: str = "png",
     overwrite: bool = False,
     name: str | None = None,
+    max_pixels: int = MAX_FRAME_PIXELS,
 ) -> Path:
     """Write the images of a folder as a dataset (sequence = the folder's name).
 
@@ -125,13 +128,22 @@ def extract_images(
     size : (width, height) to resize to with ``cv2.INTER_AREA``.
     gray : write greyscale frames.
     image_format : ``png`` or ``jpg``.
+    max_pixels : cap on a frame's pixels (:mod:`famcli.limits`), for ``size``
+        and for every image read.
+
+    Every image must lie inside ``directory`` after symlinks.
 
     Returns
     -------
     Path of the dataset.
     """
     directory = Path(directory)
+    check_output(out, overwrite, inputs=[directory, poses])
+    if size is not None:
+        check_frame_size(size[0], size[1], max_pixels)
     files = list_images(directory)
+    for path in files:
+        resolve_inside(directory, path.name)  # a symlink out of the folder is refused
     table = read_poses(poses) if poses is not None else {}
     names = {p.name for p in files}
     unknown = [n for n in table if n not in names]
@@ -151,6 +163,7 @@ def extract_images(
         shapes: set[tuple[int, int]] = set()
         for k, path in enumerate(progress(files, desc="images", unit="image")):
             img = read_image(path, gray=gray)
+            check_frame_size(img.shape[1], img.shape[0], max_pixels, param="directory")
             if size is not None and (img.shape[1], img.shape[0]) != tuple(size):
                 img = cv2.resize(img, tuple(int(v) for v in size), interpolation=cv2.INTER_AREA)
             fields = {"sequence": sequence, "index": k}

@@ -22,6 +22,8 @@ import numpy as np
 from famcli.sources import open_text_csv
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
+from famcli.limits import (MAX_FRAME_PIXELS, MAX_FRAMES, VIEW_BYTES_PER_PIXEL, check_disk_space, check_frame_count,
+                           check_frame_size, check_memory)
 from famcli.errors import InputError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
@@ -216,6 +218,8 @@ def extract_panoramas(
     image_format: str = "png",
     overwrite: bool = False,
     name: str | None = None,
+    max_pixels: int = MAX_FRAME_PIXELS,
+    max_frames: int = MAX_FRAMES,
 ) -> Path:
     """Cut every panorama into one rotation-on-the-spot sequence and write one dataset.
 
@@ -237,6 +241,9 @@ def extract_panoramas(
     capture_heading_deg : capture heading of panoramas without one in ``placements``.
     gray : write greyscale frames.
     image_format : ``"png"`` or ``"jpg"``.
+    max_pixels, max_frames : caps on a view's pixels and on the number of views
+        (:mod:`famcli.limits`), checked with the memory and disk space needed
+        before anything is read.
 
     Returns
     -------
@@ -245,6 +252,12 @@ def extract_panoramas(
     paths = [Path(p) for p in paths]
     if not paths:
         raise InputError("no panoramas given")
+    check_frame_size(camera.width, camera.height, max_pixels, param="camera")
+    n_views = len(paths) * int(np.ceil(360.0 / step_deg - 1e-9)) if 0 < step_deg <= 360 else 0
+    check_frame_count(n_views, max_frames, param="step_deg", what="views")
+    check_memory(camera.width * camera.height * VIEW_BYTES_PER_PIXEL, "cutting a view", param="camera")
+    check_disk_space(n_views * camera.width * camera.height * (1 if gray else 3), Path(out).absolute().parent,
+                     f"{n_views:,} views of {camera.width}x{camera.height} (uncompressed)", param="step_deg")
     if at is not None and placements is not None:
         raise InputError("give either --at or --placements, not both")
     if at is not None and len(paths) > 1:

@@ -29,6 +29,7 @@ import numpy as np
 from famcli.angles import wrap_deg
 from famcli.camera import Camera
 from famcli.dataset import DatasetWriter
+from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.errors import InputError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
@@ -313,6 +314,7 @@ def extract_videos(
     image_format: str = "png",
     overwrite: bool = False,
     name: str | None = None,
+    max_pixels: int = MAX_FRAME_PIXELS,
 ) -> Path:
     """Extract frames of one or more videos into one dataset (one sequence per video, named by its stem).
 
@@ -340,6 +342,8 @@ def extract_videos(
     paths = [Path(p) for p in paths]
     if not paths:
         raise InputError("no videos given")
+    if size is not None:
+        check_frame_size(size[0], size[1], max_pixels)  # famcli.limits: max_pixels caps a frame's pixels
     if place is not None and at is None:
         raise InputError("--place needs --at X,Y (the position of that place)")
     if (place is not None or at is not None) and placements is not None:
@@ -380,6 +384,7 @@ def extract_videos(
             raise InputError(f"the videos differ in size ({listed}{', …' if len(jobs) > 4 else ''}): "
                              "give --size WxH so that one dataset has one camera")
         camera_size = sizes.pop()
+        check_frame_size(camera_size[0], camera_size[1], max_pixels, param="paths")
     if hfov_deg is not None:
         try:
             camera = Camera(int(camera_size[0]), int(camera_size[1]), float(hfov_deg))
