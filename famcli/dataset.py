@@ -86,7 +86,8 @@ def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 
     ok, buf = cv2.imencode(suffix, img, params)
     if not ok:
         raise InputError(f"cannot encode image as {suffix}: {path}")
-    buf.tofile(path)
+    with open(path, "wb") as fh:  # not ndarray.tofile: a short write there is an OSError without errno
+        fh.write(buf.tobytes())
 
 
 def _is_inside(root: Path, rel: str) -> bool:

@@ -59,8 +59,8 @@ def check_frame_size(width: int, height: int, max_pixels: int = MAX_FRAME_PIXELS
 def check_frame_count(n_frames: int, max_frames: int = MAX_FRAMES, param: str = "step_deg", what: str = "frames") -> None:
     """Refuse more than ``max_frames`` frames in one output (raises :class:`ParameterError` for ``param``)."""
     if n_frames > max_frames:
-        raise ParameterError(param, f"{param} asks for {n_frames:,} {what}, above the limit of {max_frames:,} "
-                                    "(max_frames): choose fewer, or raise max_frames for a rare real need")
+        raise ParameterError(param, f"{n_frames:,} {what} are above the limit of {max_frames:,} frames in one output "
+                                    f"(max_frames): choose fewer ({param}), or raise max_frames for a rare real need")
 
 
 def available_memory_bytes() -> int | None:

@@ -105,8 +105,11 @@ def read_panorama(path: os.PathLike | str, check_ratio: bool = True) -> np.ndarr
     path = Path(path)
     if not path.is_file():
         raise InputError(f"panorama not found: {path}")
-    data = np.fromfile(path, dtype=np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_COLOR) if data.size else None
+    # imread, not imdecode: OpenCV decodes an HDR buffer through a temporary file, which fails on a full disk
+    try:
+        img = cv2.imread(os.fsdecode(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_COLOR) if path.stat().st_size else None
+    except cv2.error:
+        img = None
     if img is None:
         raise InputError(f"cannot read panorama {path}: not an image OpenCV can decode")
     rgb = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
@@ -254,7 +257,7 @@ def extract_panoramas(
         raise InputError("no panoramas given")
     check_frame_size(camera.width, camera.height, max_pixels, param="camera")
     n_views = len(paths) * int(np.ceil(360.0 / step_deg - 1e-9)) if 0 < step_deg <= 360 else 0
-    check_frame_count(n_views, max_frames, param="step_deg", what="views")
+    check_frame_count(n_views, max_frames, param="step_deg", what=f"views ({len(paths)} panorama(s) at a {step_deg:g}° step)")
     check_memory(camera.width * camera.height * VIEW_BYTES_PER_PIXEL, "cutting a view", param="camera")
     check_disk_space(n_views * camera.width * camera.height * (1 if gray else 3), Path(out).absolute().parent,
                      f"{n_views:,} views of {camera.width}x{camera.height} (uncompressed)", param="step_deg")
