@@ -164,7 +164,7 @@ def _replace(tmp: Path, target: Path, overwrite: bool) -> None:
     elif not tmp.is_dir():
         os.replace(tmp, target)  # atomic for files
     elif _rename2(tmp, target, _RENAME_EXCHANGE):
-        shutil.rmtree(tmp, ignore_errors=True)  # tmp now holds the old output
+        _discard(tmp)  # tmp now holds the old output
     else:  # no atomic swap here: move the old output aside, put the new one in, restore on failure
         old = target.with_name(f".{target.name}.old-{os.getpid()}")
         os.replace(target, old)
@@ -188,14 +188,17 @@ def _umask() -> int:
 # -- temporary paths and their leftovers -------------------------------------------------------------
 
 
-def _lock(fd: int) -> bool:
-    """Take an exclusive lock on ``fd`` without waiting; False if another process holds it."""
+def _lock(fd: int) -> bool | None:
+    """Take an exclusive lock on ``fd`` without waiting: True, False if another process holds it,
+    None where the file system has no locks (then nothing is ever taken for a leftover)."""
     if fcntl is None:
-        return True
+        return None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         return False
+    except OSError:  # e.g. ENOLCK on some network file systems
+        return None
     return True
 
 
@@ -216,7 +219,7 @@ def _remove_stale(target: Path) -> None:
             continue
         try:
             if not _lock(fd):
-                continue  # a live run's
+                continue  # a live run's (or no locks here to tell)
             if ".old-" in path.name and not (target.exists() or target.is_symlink()):
                 os.replace(path, target)  # killed between moving the old output aside and renaming the new one in
                 restored.append(path.name)

@@ -439,6 +439,8 @@ def famcli_messages() -> list[str]:
                     # click prefixes a BadParameter with the option it belongs to
                     prefix = "Error: Invalid value<param>: " if name == "BadParameter" else "Error: "
                     messages.append(prefix + _render(node.exc.args[0]))
+                elif name == "ParameterError" and len(node.exc.args) > 1:  # (param, message)
+                    messages.append("Error: " + _render(node.exc.args[1]))
             elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], (ast.Constant, ast.JoinedStr)):
                 text = _render(node.args[0])
                 func = node.func

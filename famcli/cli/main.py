@@ -72,13 +72,21 @@ def _stop_on(exc_type: type[BaseException]):
     return handler
 
 
-def _install_signal_handlers() -> None:
+def _install_signal_handlers() -> dict:
+    """SIGTERM raises _Terminated, SIGINT KeyboardInterrupt (unless ignored); returns the handlers replaced."""
+    previous = {}
     try:
-        signal.signal(signal.SIGTERM, _stop_on(_Terminated))
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _stop_on(_Terminated))
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            signal.signal(signal.SIGINT, _stop_on(KeyboardInterrupt))
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, _stop_on(KeyboardInterrupt))
     except ValueError:  # not the main thread (main() called from a library user's thread)
         pass
+    return previous
+
+
+def _restore_signal_handlers(previous: dict) -> None:
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
 
 
 def _environment_message(exc: OSError) -> str | None:
@@ -95,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     """Run the CLI; user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = _wants_debug(argv)
-    _install_signal_handlers()
+    previous_handlers = _install_signal_handlers()
     try:
         rc = cli.main(args=argv, prog_name="famcli", standalone_mode=False)
         if isinstance(rc, int) and rc:
@@ -136,6 +144,8 @@ def main(argv: list[str] | None = None) -> None:
             err=True,
         )
         sys.exit(2)
+    finally:
+        _restore_signal_handlers(previous_handlers)
 
 
 if __name__ == "__main__":
