@@ -140,6 +140,22 @@ def _run_dask(points: list[SweepPoint], runs_dir: Path, scheduler: str) -> list[
         client.close()
 
 
+def _command_name_length(command: Sequence[str]) -> int:
+    """How many leading words of ``command`` name the famcli (sub)command (``analyze rotation`` → 2)."""
+    import click
+
+    from famcli.cli.main import cli
+
+    group, n = cli, 0
+    ctx = click.Context(cli)
+    while isinstance(group, click.Group) and n < len(command):
+        group = group.get_command(ctx, command[n])
+        if group is None:
+            break
+        n += 1
+    return n
+
+
 def run_sweep(
     command: Sequence[str],
     grid_specs: Sequence[str],
@@ -157,7 +173,7 @@ def run_sweep(
     grid = parse_grid(grid_specs)
     points = grid_points(command, grid)
     # Any argument or grid value naming an existing file or folder is an input the sweep must not replace.
-    words = [*command, *(v for _, values in grid for v in values)]
+    words = [*command[_command_name_length(command):], *(v for _, values in grid for v in values)]
     check_output(out, overwrite, inputs=[w for w in words if not w.startswith("-") and Path(w).exists()])
     t0 = time.perf_counter()
     with atomic_dir(out, overwrite=overwrite) as tmp:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, overwrite_option, seed_option
+from famcli.cli.options import SIZE, max_pixels_option, overwrite_option, seed_option
 
 __all__ = ["render"]
 
@@ -63,12 +63,13 @@ def _routes(text: str) -> tuple[str, ...]:
 @click.option("--motion-blur", type=float, default=0.0, show_default=True,
               help="Fraction (0–1) of each frame's image motion smeared.")
 @click.option("--quality", "jpeg_quality", type=int, default=None, help="JPEG round trip of every frame at Q (1–100).")
+@max_pixels_option
 @overwrite_option
 def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, headings: int, size, hfov_deg: float,
            height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
            translation_heading_deg: float, routes: str, route_length_m: float, fps: float, bag_format: str,
            seed: int, wobble_m: float, yaw_jitter_deg: float, exposure_drift: float, noise_sigma: float,
-           motion_blur: float, jpeg_quality, overwrite: bool) -> None:
+           motion_blur: float, jpeg_quality, max_pixels: int, overwrite: bool) -> None:
     """Render WORLD (photo-room, sports-hall, panorama-room:NAME) as a recording.
 
     \b
@@ -78,11 +79,13 @@ def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, hea
     """
     from famcli.atomic import check_output
     from famcli.camera import Camera
+    from famcli.limits import check_frame_size
     from famcli.progress import info
     from famcli.render import CyberzooLayout, Realism, render_recording
     from famcli.worlds import load_world
 
     kinds = _routes(routes)
+    check_frame_size(size[0], size[1], max_pixels)
     check_output(output, overwrite, inputs=[world_spec, world_spec.partition(":")[2] or None])  # fail before the (possibly slow) world is loaded
     lay = CyberzooLayout(grid=grid, spacing_m=spacing_m, headings=headings, translation_grid=translation_grid,
                          translation_spacing_m=translation_spacing_m, translation_heading_deg=translation_heading_deg,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, size_option
+from famcli.cli.options import max_pixels_option, overwrite_option, size_option
 from famcli.errors import InputError
 
 __all__ = ["bag"]
@@ -27,9 +27,10 @@ __all__ = ["bag"]
 @click.option("--end", "end_s", type=float, default=None, help="Stop at S seconds (from the topic's first image).")
 @click.option("--format", "image_format", type=click.Choice(["png", "jpg"]), default="png", show_default=True,
               help="Image format in the dataset.")
+@max_pixels_option
 @overwrite_option
 def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, image_format,
-        overwrite):
+        max_pixels, overwrite):
     """Extract the images of TOPIC from ROS 1 .bag files or ROS 2 bag folders into a dataset.
 
     \b
@@ -54,6 +55,10 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
     from famcli.atomic import check_output
 
     check_output(output, overwrite, inputs=bags)
+    if size is not None:
+        from famcli.limits import check_frame_size
+
+        check_frame_size(size[0], size[1], max_pixels)
     if not topic:
         hints = []
         for path in bags:

@@ -360,3 +360,24 @@ def test_homing_trials_cap_workers(monkeypatch):
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     assert trial.run_trials(None, None, None, None, None, None, n_trials=2, jobs=5000) == [0, 1]
     assert seen["n_jobs"] == 2
+
+
+@pytest.mark.parametrize("args", [
+    ["datasets", "render", "photo-room", "-o", "OUT", "--size", "60000x40000"],
+    ["extract", "bag", "run.bag", "-o", "OUT", "--topic", "/cam", "--size", "60000x40000"],
+    ["extract", "images", "imgs", "-o", "OUT", "--size", "60000x40000"],
+], ids=["render", "bag", "images"])
+def test_frame_cap_in_every_extractor(cli, inputs, monkeypatch, args):
+    monkeypatch.chdir(inputs)
+    result = cli(*args)
+    assert_user_error(result, "a frame of 60000x40000 pixels (2,400,000,000 pixels, 7.2 GB as RGB)",
+                      "limit of 67,108,864 pixels")
+    assert result.exit_code == 1 and not (inputs / "OUT").exists()
+
+
+def test_sweep_command_words_are_not_inputs(cli, inputs, monkeypatch):
+    """A sweep output named like a subcommand (``rotation``) is an output, not an input of ``analyze rotation``."""
+    monkeypatch.chdir(inputs)
+    (inputs / "rotation").mkdir()
+    result = cli("sweep", "-o", "rotation", "--param", "step=30", "--", "analyze", "rotation", "DS")
+    assert_user_error(result, "rotation already exists (use --overwrite to replace it)")
