@@ -249,7 +249,7 @@ def route(reference, query, output, representations, raw_size, edges_size, texto
     t0 = time.perf_counter()
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
-    check_output(Path(output), overwrite)
+    check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
     names = parse_representations(representations)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")

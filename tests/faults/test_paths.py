@@ -149,6 +149,7 @@ CASES = [
     (["analyze", "rotation", "DS", "-o", "link", "--overwrite"], "link is the input DS"),
     (["analyze", "rotation", "DS", "-o", ".", "--overwrite"], ". contains the input DS"),
     (["analyze", "translation", "DS", "-o", "DS/sub"], "DS/sub lies inside the input DS"),
+    (["analyze", "route", "DS2", "DS", "-o", "DS", "--tolerance-frames", "1", "--overwrite"], "DS is the input DS"),
     (["build-memory", "DS", "-o", "DS/m.npz", "--representation", "raw"], "DS/m.npz lies inside the input DS"),
     (["score", "mem.npz", "DS", "-o", "mem.npz", "--overwrite"], "mem.npz is the input mem.npz"),
     (["score", "mem.npz", "DS", "-o", "DS/scores.csv"], "DS/scores.csv lies inside the input DS"),
