@@ -19,12 +19,12 @@ from typing import Iterable, Mapping, Sequence
 import cv2
 import numpy as np
 
-from famcli.sources import open_text_csv
+from famcli.sources import csv_number, open_text_csv
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
 from famcli.limits import (MAX_FRAME_PIXELS, MAX_FRAMES, VIEW_BYTES_PER_PIXEL, check_disk_space, check_frame_count,
                            check_frame_size, check_memory)
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
 
@@ -32,6 +32,7 @@ __all__ = [
     "PANORAMA_SUFFIXES",
     "REINHARD_KEY",
     "read_panorama",
+    "panorama_size",
     "tonemap_reinhard",
     "srgb_encode",
     "panorama_headings_deg",
@@ -119,30 +120,63 @@ def read_panorama(path: os.PathLike | str, check_ratio: bool = True) -> np.ndarr
         rgb = np.rint(rgb.astype(np.float64) * (255.0 / 65535.0)).astype(np.uint8)
     else:
         rgb = tonemap_reinhard(rgb)
-    h, w = rgb.shape[:2]
-    if check_ratio and abs(w - 2 * h) > 1:
-        raise InputError(
-            f"{path} is {w}x{h} pixels: an equirectangular panorama must be twice as wide as it is high (2:1)"
-        )
+    if check_ratio:
+        _check_ratio(path, rgb.shape[1], rgb.shape[0])
     return np.ascontiguousarray(rgb)
+
+
+def _check_ratio(path: Path, width: int, height: int) -> None:
+    if abs(width - 2 * height) > 1:
+        raise InputError(
+            f"{path} is {width}x{height} pixels: an equirectangular panorama must be twice as wide as it is high (2:1)"
+        )
+
+
+def _hdr_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) from a Radiance header (``-Y h +X w`` after the blank line), or None."""
+    with open(path, "rb") as fh:
+        head = fh.read(65536)
+    _, sep, rest = head.partition(b"\n\n")
+    fields = rest.split(b"\n", 1)[0].split() if sep else []
+    if len(fields) == 4 and fields[0] in (b"-Y", b"+Y") and fields[2] in (b"+X", b"-X"):
+        try:
+            return int(fields[3]), int(fields[1])
+        except ValueError:
+            return None
+    return None
+
+
+def panorama_size(path: os.PathLike | str) -> tuple[int, int] | None:
+    """(width, height) in pixels of an image file from its header, without decoding it; None if unknown.
+
+    Radiance ``.hdr`` headers are parsed here; other formats through Pillow's
+    lazy open. None means the size shows only when the file is decoded.
+    """
+    import warnings
+
+    from PIL import Image
+
+    path = Path(path)
+    if path.suffix.lower() == ".hdr":
+        return _hdr_size(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a decompression-bomb warning: sizes are checked elsewhere
+            with Image.open(path) as im:
+                w, h = int(im.size[0]), int(im.size[1])
+                # OpenCV applies an EXIF rotation when decoding; orientations 5–8 swap width and height.
+                rotated = im.getexif().get(0x0112) in (5, 6, 7, 8)
+        return (h, w) if rotated else (w, h)
+    except Exception:  # not a format Pillow knows, or a damaged header: decoding will say
+        return None
 
 
 def panorama_headings_deg(step_deg: float) -> np.ndarray:
     """Headings 0, step, 2·step, … strictly below 360° (degrees)."""
     if not (0 < step_deg <= 360):
-        raise InputError(f"--step must be in (0, 360] degrees, got {step_deg}")
+        raise ParameterError("step_deg", f"step_deg must be in (0, 360] degrees, got {step_deg:g}")
     n = int(np.ceil(360.0 / step_deg - 1e-9))
     return np.arange(n, dtype=np.float64) * float(step_deg)
-
-
-def _float_or_nan(text: str, where: str) -> float:
-    text = (text or "").strip()
-    if text == "":
-        return float("nan")
-    try:
-        return float(text)
-    except ValueError:
-        raise InputError(f"{where}: {text!r} is not a number") from None
 
 
 def read_placements(
@@ -153,13 +187,16 @@ def read_placements(
     Columns: one of ``key_columns`` (a file name or its stem), ``place``, ``x``,
     ``y``, optionally ``z`` and ``heading_column``. Returns
     ``{key: {"place", "x", "y", "z", "heading_deg"}}`` keyed by the value as
-    written (look recordings up with :func:`lookup_placement`); missing numbers
-    are NaN, a missing place is ``""``.
+    written (look recordings up with :func:`lookup_placement`). ``x`` and ``y``
+    must be given in every row; an empty ``z`` or heading is NaN (not given: the
+    caller's default applies); a missing place is ``""``.
 
     Raises
     ------
     InputError
-        Missing file or columns, a number that is not one, a key given twice.
+        Missing file or columns; an empty x or y; a number that is not a finite
+        one (``nan``, ``inf``); a row with more fields than the header; a key
+        given twice. Messages name row and column.
     """
     path = Path(path)
     if not path.is_file():
@@ -168,6 +205,9 @@ def read_placements(
         reader = csv.DictReader(fh)
         header = [h.strip() for h in (reader.fieldnames or [])]
         reader.fieldnames = header
+        twice = sorted({h for h in header if header.count(h) > 1 and h})
+        if twice:
+            raise InputError(f"{path}: the header names column {twice[0]!r} twice")
         key = next((k for k in key_columns if k in header), None)
         if key is None:
             raise InputError(f"{path}: needs a column {' or '.join(repr(k) for k in key_columns)} (has {', '.join(header) or 'no header'})")
@@ -176,6 +216,8 @@ def read_placements(
             raise InputError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
         out: dict[str, dict] = {}
         for row_no, row in enumerate(reader, start=1):
+            if None in row:  # DictReader's key for fields beyond the header
+                raise InputError(f"{path}: row {row_no} has more fields than the header names")
             name = (row.get(key) or "").strip()
             if not name:
                 raise InputError(f"{path}: row {row_no}, column '{key}': empty")
@@ -184,10 +226,10 @@ def read_placements(
             where = f"{path}: row {row_no}"
             out[name] = {
                 "place": (row.get("place") or "").strip(),
-                "x": _float_or_nan(row.get("x", ""), where + ", column 'x'"),
-                "y": _float_or_nan(row.get("y", ""), where + ", column 'y'"),
-                "z": _float_or_nan(row.get("z", ""), where + ", column 'z'"),
-                "heading_deg": _float_or_nan(row.get(heading_column, ""), where + f", column '{heading_column}'"),
+                "x": csv_number(row.get("x"), where + ", column 'x'", required=True),
+                "y": csv_number(row.get("y"), where + ", column 'y'", required=True),
+                "z": csv_number(row.get("z"), where + ", column 'z'"),
+                "heading_deg": csv_number(row.get(heading_column), where + f", column '{heading_column}'"),
             }
     if not out:
         raise InputError(f"{path}: no rows")
@@ -195,13 +237,17 @@ def read_placements(
 
 
 def lookup_placement(placements: Mapping[str, dict], path: Path, source: os.PathLike | str) -> dict:
-    """The placements row for a recording: matched by file name, then by stem, then by the path as given.
+    """The placements row for a recording: matched by file name, by stem, or by the path as given.
 
-    Raises :class:`InputError` naming the recording and what the file lists.
+    Raises :class:`InputError` naming the recording and what the file lists
+    when no row matches, or when two rows match (one by name, one by stem).
     """
-    for k in (path.name, path.stem, str(path)):
-        if k in placements:
-            return placements[k]
+    keys = [k for k in dict.fromkeys((path.name, path.stem, str(path))) if k in placements]
+    if len(keys) > 1:
+        raise InputError(f"{path.name} is in the placements file {source} twice (as "
+                         f"{' and '.join(repr(k) for k in keys)}): keep one row")
+    if keys:
+        return placements[keys[0]]
     raise InputError(
         f"{path.name} is not in the placements file {source} "
         f"(it lists {', '.join(sorted(placements)[:10])}{', …' if len(placements) > 10 else ''})"
@@ -254,7 +300,7 @@ def extract_panoramas(
     """
     paths = [Path(p) for p in paths]
     if not paths:
-        raise InputError("no panoramas given")
+        raise ParameterError("paths", "no panoramas given")
     check_frame_size(camera.width, camera.height, max_pixels, param="camera")
     n_views = len(paths) * int(np.ceil(360.0 / step_deg - 1e-9)) if 0 < step_deg <= 360 else 0
     check_frame_count(n_views, max_frames, param="step_deg", what=f"views ({len(paths)} panorama(s) at a {step_deg:g}° step)")
@@ -262,20 +308,33 @@ def extract_panoramas(
     check_disk_space(n_views * camera.width * camera.height * (1 if gray else 3), Path(out).absolute().parent,
                      f"{n_views:,} views of {camera.width}x{camera.height} (uncompressed)", param="step_deg")
     if at is not None and placements is not None:
-        raise InputError("give either --at or --placements, not both")
+        raise ParameterError("placements", "give either `at` or `placements`, not both")
     if at is not None and len(paths) > 1:
-        raise InputError(f"--at places one panorama, but {len(paths)} were given: use --placements")
+        raise ParameterError("placements", f"`at` places one panorama, but {len(paths)} were given: "
+                                           "give `placements` instead")
+    if at is not None and not (len(at) == 2 and all(np.isfinite(v) for v in at)):
+        raise ParameterError("at", "`at` must be two finite numbers of metres (x, y), got "
+                                   + ", ".join(f"{float(v):g}" for v in at))
+    if not -90.0 <= pitch_deg <= 90.0:  # also refuses NaN
+        raise ParameterError("pitch_deg", f"pitch_deg must be in [-90, 90] degrees (90 looks straight down), "
+                                          f"got {pitch_deg:g}")
+    if not np.isfinite(capture_heading_deg):
+        raise ParameterError("capture_heading_deg", f"capture_heading_deg must be finite, got {capture_heading_deg:g}")
     headings = panorama_headings_deg(step_deg)
     table = read_placements(placements) if placements is not None else None
     stems = [p.stem for p in paths]
     dup = sorted({s for s in stems if stems.count(s) > 1})
     if dup:
-        raise InputError(f"two panoramas share the name {dup[0]!r}: sequences are named by file stem")
-    # Check every input before writing anything (cheap compared with cutting).
+        raise ParameterError("paths", f"two panoramas share the name {dup[0]!r}: sequences are named by file stem")
+    # Check every input before writing anything (cheap compared with cutting): present, placed, 2:1.
     jobs = []
     for p in paths:
         if not p.is_file():
             raise InputError(f"panorama not found: {p}")
+        size = panorama_size(p)
+        if size is None:  # no header famcli or Pillow can read: decode it now rather than fail half-way
+            size = read_panorama(p, check_ratio=False).shape[1::-1]
+        _check_ratio(p, *size)
         row = lookup_placement(table, p, placements) if table is not None else {}
         cap = row.get("heading_deg", float("nan"))
         jobs.append({
