@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["wrap_deg", "angle_diff_deg", "wrap_rad", "angle_diff_rad"]
+__all__ = ["wrap_deg", "angle_diff_deg"]
 
 
 def wrap_deg(angle_deg):
@@ -18,13 +18,3 @@ def wrap_deg(angle_deg):
 def angle_diff_deg(a_deg, b_deg):
     """Signed difference ``a - b`` wrapped to [-180, 180) degrees (350° apart is -10°)."""
     return np.mod(np.asarray(a_deg) - np.asarray(b_deg) + 180.0, 360.0) - 180.0
-
-
-def wrap_rad(angle_rad):
-    """Wrap angles to [0, 2π) radians."""
-    return np.mod(angle_rad, 2 * np.pi)
-
-
-def angle_diff_rad(a_rad, b_rad):
-    """Signed difference ``a - b`` wrapped to [-π, π) radians."""
-    return np.mod(np.asarray(a_rad) - np.asarray(b_rad) + np.pi, 2 * np.pi) - np.pi

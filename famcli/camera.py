@@ -17,6 +17,8 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from famcli.errors import ParameterError
+
 __all__ = [
     "Camera",
     "rotation_matrix",
@@ -43,9 +45,10 @@ class Camera:
 
     def __post_init__(self) -> None:
         if self.width <= 0 or self.height <= 0:
-            raise ValueError(f"camera size must be positive, got {self.width}x{self.height}")
+            raise ParameterError("width", f"camera size must be positive, got {self.width}x{self.height}")
         if not 0 < self.hfov_deg < 180:
-            raise ValueError(f"horizontal field of view must be in (0, 180) degrees, got {self.hfov_deg}")
+            raise ParameterError("hfov_deg", f"horizontal field of view hfov_deg must be in (0, 180) degrees, "
+                                             f"got {self.hfov_deg}")
 
     @property
     def focal_px(self) -> float:

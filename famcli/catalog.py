@@ -47,7 +47,6 @@ __all__ = [
     "get_entry",
     "default_cache_dir",
     "cached_path",
-    "entry_files",
     "fetch",
     "resolve_panorama",
 ]
@@ -181,11 +180,6 @@ def cached_path(name_or_entry: str | dict, cache_dir: os.PathLike | str | None =
         if not p.is_file() or ("size_bytes" in f and p.stat().st_size != int(f["size_bytes"])):
             return None
     return _dest(entry, cache)
-
-
-def entry_files(entry: dict) -> list[dict]:
-    """The files of an entry: dicts with file (relative to the collection), url, sha256."""
-    return [dict(f) for f in entry["files"]]
 
 
 def _sha256(path: Path) -> str:

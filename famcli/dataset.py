@@ -30,7 +30,7 @@ from famcli.angles import wrap_deg
 from famcli.atomic import atomic_dir
 from famcli.camera import Camera
 from famcli.errors import DatasetError, InputError
-from famcli.provenance import command_line
+from famcli.provenance import command_line, jsonable
 
 __all__ = [
     "FRAME_COLUMNS",
@@ -418,7 +418,7 @@ class DatasetWriter:
         for col in NUMERIC_COLUMNS:
             table[col] = [_fmt(v) for v in table[col]]
         table.to_csv(self.tmp / "frames.csv", index=False)
-        (self.tmp / "dataset.yaml").write_text(yaml.safe_dump(_plain(self.meta), sort_keys=False, allow_unicode=True))
+        (self.tmp / "dataset.yaml").write_text(yaml.safe_dump(jsonable(self.meta), sort_keys=False, allow_unicode=True))
 
 
 def _fmt(v: Any) -> str:
@@ -430,18 +430,6 @@ def _fmt(v: Any) -> str:
     if f == int(f) and abs(f) < 1e15:
         return str(int(f))
     return repr(round(f, 9))
-
-
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, Path):
-        return str(obj)
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
 
 
 def _safe(stem: str) -> str:

@@ -5,15 +5,18 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
+import math
 import os
 import platform
 import sys
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 import famcli
 
-__all__ = ["sha256_file", "sha256_tree", "run_record", "write_run_json", "command_line"]
+__all__ = ["sha256_file", "sha256_tree", "run_record", "write_run_json", "command_line", "jsonable"]
 
 
 def sha256_file(path: os.PathLike | str, chunk_bytes: int = 1 << 20) -> str:
@@ -47,17 +50,27 @@ def command_line() -> str:
     return " ".join(argv)
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Path):
-        return str(value)
+def jsonable(value: Any, nan_as_none: bool = False) -> Any:
+    """``value`` as plain JSON types: mappings (string keys), lists, numbers, strings, None.
+
+    Paths become strings, tuples and sets lists, numpy scalars and arrays Python
+    numbers and lists. With ``nan_as_none`` NaN and ±inf become None (JSON has
+    no such numbers; ``json.dumps(..., allow_nan=False)`` then holds).
+    """
+    if isinstance(value, (str, bool)) or value is None:
+        return value
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, set)):
-        return [_jsonable(v) for v in value]
-    if hasattr(value, "item") and callable(value.item):  # numpy scalars
-        return value.item()
-    if hasattr(value, "tolist"):
-        return value.tolist()
+        return {str(k): jsonable(v, nan_as_none) for k, v in value.items()}
+    if isinstance(value, (list, tuple, set, frozenset)):
+        return [jsonable(v, nan_as_none) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist(), nan_as_none)
+    if isinstance(value, np.generic):
+        value = value.item()
+    if nan_as_none and isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 
@@ -74,7 +87,7 @@ def run_record(
         if isinstance(value, (str, Path)) and Path(value).exists():
             inputs_out[role] = {"path": str(value), "sha256": sha256_tree(value)}
         else:
-            inputs_out[role] = _jsonable(value)
+            inputs_out[role] = jsonable(value)
     record = {
         "famcli_version": famcli.__version__,
         "command": command if command is not None else command_line(),
@@ -82,10 +95,10 @@ def run_record(
         "python": platform.python_version(),
         "platform": platform.platform(),
         "inputs": inputs_out,
-        "parameters": _jsonable(dict(parameters or {})),
-        "timings_s": _jsonable(dict(timings_s or {})),
+        "parameters": jsonable(dict(parameters or {})),
+        "timings_s": jsonable(dict(timings_s or {})),
     }
-    record.update(_jsonable(extra))
+    record.update(jsonable(extra))
     return record
 
 

@@ -34,7 +34,6 @@ frame (``f_px · Δψ``); and a JPEG round trip at a given quality.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ import numpy as np
 
 from famcli.camera import Camera
 from famcli.errors import InputError
+from famcli.provenance import jsonable
 from famcli.worlds.base import camera_height_m
 
 __all__ = [
@@ -614,8 +614,8 @@ def render_recording(
         write_run_json(
             tmp,
             inputs=inputs,
-            parameters={"camera": camera.to_dict(), "layout": _plain(dataclasses.asdict(layout)),
-                        "realism": _plain(dataclasses.asdict(realism))},
+            parameters={"camera": camera.to_dict(), "layout": jsonable(dataclasses.asdict(layout)),
+                        "realism": jsonable(dataclasses.asdict(realism))},
             timings_s=timings,
             summary=summary,
         )
@@ -646,5 +646,3 @@ def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: 
     plt.close(fig)
 
 
-def _plain(d: Any) -> Any:
-    return json.loads(json.dumps(d, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))

@@ -34,6 +34,8 @@ from pathlib import Path
 import click
 import numpy as np
 
+from famcli.analysis.rotation import THESIS_TABLE_III
+
 __all__ = ["main", "verify_results", "THESIS_TABLES"]
 
 THESIS_TABLES = {
@@ -55,10 +57,12 @@ THESIS_TABLES = {
     },
     "III": {
         "title": "Thesis Table III — Cyberzoo (real imagery, 25 places, 64×36)",
-        "rows": [("BoA average", "9.13%", "12.7%", "11.7%"), ("BoA std. dev.", "3.38%", "6.57%", "4.24%"),
-                 ("Peak ratio average", "0.52", "0.41", "0.37"), ("Peak ratio std. dev.", "0.054", "0.095", "0.093"),
-                 ("Correlation average", "0.82", "0.92", "0.84"), ("Correlation std. dev.", "0.093", "0.025", "0.14"),
-                 ("Local optima (translation)", "1", "2", "2")],
+        "rows": [(label, *(f"{THESIS_TABLE_III[r][key]:g}{unit}" for r in ("raw", "textons", "hsv")))
+                 for label, key, unit in (
+                     ("BoA average", "boa_mean_pct", "%"), ("BoA std. dev.", "boa_std_pct", "%"),
+                     ("Peak ratio average", "peak_ratio_mean", ""), ("Peak ratio std. dev.", "peak_ratio_std", ""),
+                     ("Correlation average", "correlation_mean", ""), ("Correlation std. dev.", "correlation_std", ""),
+                     ("Local optima (translation)", "local_optima", ""))],
     },
 }
 

@@ -43,6 +43,7 @@ import pandas as pd
 from famcli.angles import angle_diff_deg, wrap_deg
 from famcli.atomic import atomic_file
 from famcli.errors import InputError
+from famcli.provenance import jsonable
 
 __all__ = ["ROUTE_KINDS", "Route", "make_route"]
 
@@ -147,7 +148,7 @@ class Route:
     def to_csv(self, path: os.PathLike | str, overwrite: bool = False) -> None:
         """Write ``distance_m, x_m, y_m, heading_deg`` (atomically), with the parameters in a ``#`` line."""
         df = pd.DataFrame({"distance_m": self.distance_m, "x_m": self.x_m, "y_m": self.y_m, "heading_deg": self.heading_deg})
-        header = "# famcli route " + json.dumps({"kind": self.kind, "params": _jsonable(self.params)}, sort_keys=True)
+        header = "# famcli route " + json.dumps({"kind": self.kind, "params": jsonable(self.params)}, sort_keys=True)
         with atomic_file(path, overwrite=overwrite) as tmp:
             with open(tmp, "w", newline="") as fh:
                 fh.write(header + "\n")
@@ -206,16 +207,6 @@ class Route:
         else:
             d = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
         return cls(x, y, h, d, kind, params)
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
 
 
 def _sample_polyline(

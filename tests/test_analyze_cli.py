@@ -210,7 +210,7 @@ def test_rotation_trains_textons_when_none_given(rot_dataset, tmp_path, cli):
     assert "trained a texton dictionary" in res.stderr and "seed 3" in res.stderr
     run = json.loads((out / "run.json").read_text())
     assert run["notes"]["textons"]["seed"] == 3
-    assert run["notes"]["textons"]["dictionary"] == "trained on this dataset"
+    assert run["notes"]["textons"]["dictionary"] == "fallback"
     assert run["parameters"]["representations"]["textons"]["patches_per_image"] == 400
 
 
@@ -271,7 +271,7 @@ def test_bad_options(rot_dataset, tmp_path, cli):
               "--textons", tmp_path / "missing.npz")
     assert_user_error(res, "missing.npz")
     res = cli("analyze", "rotation", rot_dataset, "-o", tmp_path / "o2", "--step", "7")
-    assert_user_error(res, "--step 7")
+    assert_user_error(res, "7°", "divide 360°")
     res = cli("analyze", "rotation", rot_dataset, "-o", tmp_path / "o3", "--smoothing-spans", "0,ten")
     assert_user_error(res, "--smoothing-spans")
     res = cli("analyze", "rotation", tmp_path / "nowhere", "-o", tmp_path / "o4")
@@ -353,7 +353,7 @@ def test_translation_needs_positions_and_one_heading(rot_dataset, tmp_path, cli)
     _no_leftovers(tmp_path, "out")
     # the rotation dataset faces every heading: --heading is needed
     res = cli("analyze", "translation", rot_dataset, "-o", tmp_path / "out", "--representations", "raw")
-    assert_user_error(res, "several headings", "--heading")
+    assert_user_error(res, "several headings", "choose one")
     _no_leftovers(tmp_path, "out")
 
 

@@ -9,20 +9,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.features import (
     HsvHistogram,
     RawPixels,
     TextonDictionary,
     TextonHistogram,
     VerticalEdges,
-    crop_images,
-    encode_dataset,
     make_representation,
     representation_from_params,
     representation_names,
 )
-from famcli.features.encode import crop_bounds
 
 
 # -- raw -------------------------------------------------------------------------------------------
@@ -258,12 +255,14 @@ def test_colour_textons_use_rgb_patches_channel_last():
 
 
 # -- registry and rebuilding ------------------------------------------------------------------------
-def test_registry_names_and_textons_without_dictionary_names_the_option():
+def test_registry_names_and_textons_without_dictionary_names_the_parameter():
     assert set(representation_names()) >= {"raw", "textons", "hsv", "edges"}
-    with pytest.raises(InputError, match="--textons"):
+    with pytest.raises(ParameterError, match="texton dictionary") as err:
         make_representation("textons")
-    with pytest.raises(InputError, match="known: "):
+    assert err.value.param == "dictionary" and "--" not in str(err.value)
+    with pytest.raises(ParameterError, match="known: ") as err:
         make_representation("sift")
+    assert err.value.param == "representation"
 
 
 def test_representation_from_params_round_trip(tmp_path):
@@ -284,83 +283,8 @@ def test_representation_from_params_round_trip(tmp_path):
         np.testing.assert_array_equal(again.encode(imgs), rep.encode(imgs))
     tparams = reps[-1].get_params()
     assert tparams["dictionary_checksum"] == d.checksum() and tparams["n_textons"] == 8
-    with pytest.raises(InputError, match="--textons"):
+    with pytest.raises(InputError, match="texton dictionary"):
         representation_from_params(tparams)
     other = TextonDictionary.from_textons(rng.random((8, 25)), patch_size=5)
     with pytest.raises(InputError, match="not the one"):
         representation_from_params(tparams, dictionary=other)
-
-
-# -- crops and dataset encoding ----------------------------------------------------------------------
-def test_crop_centre_third_and_fractions():
-    img = np.tile(np.arange(64, dtype=np.uint8), (3, 1))
-    out = crop_images(img[None], "centre-third")[0]
-    # 64 / 3 = 21.33 -> column 21, 128 / 3 = 42.67 -> 43: columns 21..42, 21 left out on each side
-    np.testing.assert_array_equal(out[0], np.arange(21, 43))
-    assert crop_bounds(90, "centre-third") == (30, 60)
-    assert crop_bounds(8, (0.25, 0.75)) == (2, 6)
-    assert crop_bounds(8, "0.5,1") == (4, 8)
-    assert crop_images(img[None], None).shape == (1, 3, 64)
-    for bad in ["left-half", (0.6, 0.4), (0.0, 1.5), "0.1"]:
-        with pytest.raises(InputError, match="crop"):
-            crop_images(img[None], bad)
-
-
-@pytest.fixture
-def small_dataset(tmp_path):
-    from famcli.dataset import DatasetWriter
-
-    rng = np.random.default_rng(6)
-    images = rng.integers(0, 256, (7, 18, 24, 3), dtype=np.uint8)
-    with DatasetWriter(tmp_path / "ds", name="ds") as w:
-        for i, img in enumerate(images):
-            w.add(img, sequence="s", t=0.1 * i, heading_deg=10.0 * i)
-    return tmp_path / "ds", images
-
-
-def test_encode_dataset_streams_chunks_equal_to_one_batch(small_dataset):
-    path, images = small_dataset
-    raw = RawPixels(size=(12, 9))
-    ref = raw.encode(images)
-    for chunk in (1, 3, 256):
-        np.testing.assert_array_equal(encode_dataset(path, raw, chunk_size=chunk), ref)
-    sel = [5, 0, 2]
-    np.testing.assert_array_equal(encode_dataset(path, raw, indices=sel, chunk_size=2), ref[sel])
-    cropped = encode_dataset(path, RawPixels(size=None), crop="centre-third", chunk_size=4)
-    np.testing.assert_array_equal(cropped, RawPixels(size=None).encode(images[:, :, 8:16]))
-    # subsampled textons: the seeds follow the position in the selection, not the chunk
-    d = TextonDictionary.from_textons(np.random.default_rng(0).random((10, 25)), patch_size=5)
-    tex = TextonHistogram(d, patches_per_image=30)
-    np.testing.assert_array_equal(encode_dataset(path, tex, chunk_size=2), tex.encode(images))
-
-
-def test_encode_dataset_empty_selection_is_a_user_error(small_dataset):
-    path, _ = small_dataset
-    with pytest.raises(InputError, match="no frames selected"):
-        encode_dataset(path, RawPixels(), indices=[])
-    with pytest.raises(InputError, match="0..6"):
-        encode_dataset(path, RawPixels(), indices=[7])
-
-
-def test_encode_dataset_holds_one_chunk_of_images_at_a_time():
-    # A stand-in dataset that records how many images each chunk brings and how many are alive.
-    class Streamed:
-        root = "streamed"
-
-        def __init__(self, n):
-            self.n, self.chunks = n, []
-
-        def __len__(self):
-            return self.n
-
-        def iter_images(self, positions, chunk_size=256, gray=False):
-            for s in range(0, len(positions), chunk_size):
-                pos = positions[s : s + chunk_size]
-                self.chunks.append(len(pos))
-                # frame i is filled with the value i % 256, so the encoded means identify the frames
-                yield pos, np.repeat((np.asarray(pos) % 256).astype(np.uint8)[:, None, None], 8, 1).repeat(8, 2)
-
-    ds = Streamed(1000)
-    X = encode_dataset(ds, RawPixels(size=(2, 2)), chunk_size=64)
-    assert ds.chunks == [64] * 15 + [40]
-    np.testing.assert_allclose(X[:, 0] * 255.0, np.arange(1000) % 256, atol=1e-4)

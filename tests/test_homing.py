@@ -10,21 +10,22 @@ import pytest
 
 from famcli.camera import Camera
 from famcli.homing.agent import AgentState, limit_turn_deg, step_agent
-from famcli.homing.strategies import (
-    FamiliarityModel, ScanStrategy, WindowStrategy, crop_bounds_px, stored_part,
-)
+from famcli.features import crop
+from famcli.features.base import Representation
+from famcli.homing.strategies import ScanStrategy, WindowStrategy
 from famcli.homing.trial import (
     HomingParams, TrainingRoute, distance_to_polyline_m, rate_from_step_time_hz, run_trial, run_trials,
-    summarise_trials, train_model, training_views,
+    summarise_trials, training_views,
 )
+from famcli.model import FamiliarityModel
 
 
-class GreyPixels:
+class GreyPixels(Representation):
     """Independent reference representation: greyscale (mean of RGB) flattened, scaled to [0, 1]."""
 
     name = "grey"
 
-    def encode(self, images):
+    def encode(self, images, first_index=0):
         a = np.asarray(images, dtype=np.float32)
         if a.ndim == 4:
             a = a.mean(axis=-1)
@@ -38,6 +39,11 @@ def perfect():
     from famcli.memory.perfect import PerfectMemory
 
     return PerfectMemory()
+
+
+def grey_model(memory=None):
+    """Grey pixels of the centre third (the thesis's stored part) and a memory (perfect by default)."""
+    return FamiliarityModel(GreyPixels(), memory if memory is not None else perfect(), crop="centre-third")
 
 
 @pytest.fixture(scope="module")
@@ -91,11 +97,11 @@ def test_heading_noise_has_the_requested_spread():
 # --------------------------------------------------------------------------- strategies
 def test_centre_third_is_centred():
     for w in (48, 60, 64, 90, 97):
-        x0, x1 = crop_bounds_px(w, "centre-third")
+        x0, x1 = crop.bounds(w, "centre-third")
         assert abs((x1 - x0) - w / 3) <= 1
         assert (x0 + x1 - 1) / 2 == (w - 1) / 2  # centre column = image centre
-    assert crop_bounds_px(100, (0.25, 0.75)) == (25, 75)
-    assert crop_bounds_px(100, "full") == (0, 100)
+    assert crop.bounds(100, (0.25, 0.75)) == (25, 75)
+    assert crop.bounds(100, "full") == (0, 100)
 
 
 @pytest.mark.parametrize("shift_px", [-9, -1, 0, 3, 12])
@@ -104,7 +110,7 @@ def test_window_angle_for_a_shifted_view_is_the_camera_models(shift_px):
     texture = rng.integers(0, 256, size=(24, 260, 3), dtype=np.uint8)
     camera = Camera(96, 24, 90.0)
     train = texture[None, :, 80:176]
-    model = FamiliarityModel(GreyPixels(), perfect()).fit(stored_part(train))
+    model = grey_model().fit(train)
     # The camera turned right by shift_px columns: the stored scene is now shift_px columns
     # further left, so the agent must turn left (positive yaw) by atan(shift / f), f = 48 px.
     view = texture[:, 80 + shift_px:176 + shift_px]
@@ -115,8 +121,8 @@ def test_window_angle_for_a_shifted_view_is_the_camera_models(shift_px):
 
 def test_windows_are_symmetric_and_include_straight_on():
     camera = Camera(64, 36, 90.0)
-    starts, yaw = WindowStrategy(step_px=2).windows(camera)
-    x0, x1 = crop_bounds_px(64)
+    x0, x1 = crop.bounds(64, "centre-third")
+    starts, yaw = WindowStrategy(step_px=2).windows(camera, (x0, x1))
     assert x0 in starts
     assert yaw[list(starts).index(x0)] == 0.0
     assert starts.min() >= 0 and starts.max() + (x1 - x0) <= 64
@@ -126,7 +132,7 @@ def test_windows_are_symmetric_and_include_straight_on():
 def test_scan_recovers_a_heading_offset(lebombo_room):
     camera = Camera(60, 20, 90.0)
     route = TrainingRoute.from_travel([0.0, -0.5], [0.0, 0.0], [180.0, 180.0])
-    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    model = grey_model().fit(training_views(lebombo_room, route, camera, 0.0))
     view_at = lambda offs: lebombo_room.views(
         np.array([[-0.5, 0.0, 0.0, 20.0 + o] for o in offs]), camera)  # trained heading is 0°; we face 20°
     d = ScanStrategy(width_deg=60, step_deg=5).decide(view_at, camera, model)
@@ -165,7 +171,7 @@ def _straight(length_m=2.4, spacing_m=0.1):
 def test_straight_route_homes_from_an_offset_start(lebombo_room):
     camera = Camera(60, 20, 90.0)
     route = _straight()
-    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    model = grey_model().fit(training_views(lebombo_room, route, camera, 0.0))
     params = HomingParams(rate_hz=5.0, stop_radius_m=0.25, start_offset_m=(0.0, 0.3), heading_offset_deg=10.0,
                           z_m=0.0)
     res = run_trial(lebombo_room, model, WindowStrategy(), route, camera, params, labels={"representation": "grey"})
@@ -184,7 +190,7 @@ def test_straight_route_homes_from_an_offset_start(lebombo_room):
 def test_noise_and_seeds_make_trials_differ_and_repeat(lebombo_room):
     camera = Camera(48, 16, 90.0)
     route = _straight(1.2, 0.1)
-    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    model = grey_model().fit(training_views(lebombo_room, route, camera, 0.0))
     params = HomingParams(rate_hz=5.0, noise_deg=5.0, stop_radius_m=0.2, max_steps=8, z_m=0.0)
     a, b = run_trials(lebombo_room, model, WindowStrategy(), route, camera, params, n_trials=2, seed=7)
     again = run_trial(lebombo_room, model, WindowStrategy(), route, camera, params, seed=7, trial=0)
@@ -196,7 +202,7 @@ def test_noise_and_seeds_make_trials_differ_and_repeat(lebombo_room):
 def test_parallel_trials_equal_sequential_ones(lebombo_room):
     camera = Camera(48, 16, 90.0)
     route = _straight(1.2, 0.1)
-    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    model = grey_model().fit(training_views(lebombo_room, route, camera, 0.0))
     params = HomingParams(rate_hz=5.0, noise_deg=5.0, stop_radius_m=0.2, max_steps=6, z_m=0.0)
     seq = run_trials(lebombo_room, model, WindowStrategy(), route, camera, params, n_trials=2, seed=3, jobs=1)
     par = run_trials(lebombo_room, model, WindowStrategy(), route, camera, params, n_trials=2, seed=3, jobs=2)
@@ -208,7 +214,7 @@ def test_parallel_trials_equal_sequential_ones(lebombo_room):
 def test_step_budget_and_leaving_the_world_end_trials_without_raising(lebombo_room):
     camera = Camera(48, 16, 90.0)
     route = _straight(1.2, 0.1)
-    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(lebombo_room, route, camera, 0.0))
+    model = grey_model().fit(training_views(lebombo_room, route, camera, 0.0))
     r = run_trial(lebombo_room, model, WindowStrategy(), route, camera, HomingParams(max_steps=3, z_m=0.0))
     assert not r.row["success"] and r.row["failure"] == "step budget" and r.row["steps"] == 3
     far = HomingParams(start_offset_m=(0.0, 50.0), z_m=0.0)
@@ -225,7 +231,7 @@ def test_infomax_and_perfect_memory_run_through_the_same_loop(lebombo_room):
     params = HomingParams(rate_hz=5.0, heading_offset_deg=20.0, max_steps=1, z_m=0.0, max_turn_rate_deg_s=np.inf)
     strategy = ScanStrategy(width_deg=60, step_deg=5)
     for memory in (perfect(), Infomax(n_novelty=200, epochs=50, random_state=0)):
-        model = train_model(FamiliarityModel(GreyPixels(), memory), views)
+        model = grey_model(memory).fit(views)
         r = run_trial(lebombo_room, model, strategy, route, camera, params)
         # Facing 20° off the trained view at its own place, both memories turn back by exactly 20°.
         assert r.trajectory["heading_deg"].iloc[1] == pytest.approx((r.trajectory["heading_deg"].iloc[0] - 20.0) % 360)
@@ -267,35 +273,32 @@ def small_textons(photo_room):
 
 def test_texton_windows_share_labels_exactly(photo_room, small_textons):
     from famcli.features.base import make_representation
-    from famcli.homing.strategies import texton_window_histograms
 
     rep = make_representation("textons", dictionary=small_textons)  # all patches
     cam = Camera(64, 36, 90.0)
     img = photo_room.view(0.5, -0.3, 1.0, 40.0, cam)
-    starts, _ = WindowStrategy(step_px=3).windows(cam)
-    fast = texton_window_histograms(rep, img, starts, 22)
+    starts, _ = WindowStrategy(step_px=3).windows(cam, crop.bounds(64, "centre-third"))
+    fast = rep.encode_windows(img, starts, 22)
     crops = np.stack([img[:, x0:x0 + 22] for x0 in starts])
     np.testing.assert_allclose(fast, rep.encode(crops), atol=1.5 / (32 * 18))  # ≤ one patch on a float tie
 
 
 def test_hsv_windows_equal_encoding_each_crop(photo_room):
     from famcli.features.base import make_representation
-    from famcli.homing.strategies import hsv_window_histograms
 
     rep = make_representation("hsv")
     cam = Camera(64, 36, 90.0)
     for pose in ((0.5, -0.3, 1.0, 40.0), (-3.0, 2.0, 1.0, 200.0)):
         img = photo_room.view(*pose, cam)
-        starts, _ = WindowStrategy(step_px=1).windows(cam)
+        starts, _ = WindowStrategy(step_px=1).windows(cam, crop.bounds(64, "centre-third"))
         crops = np.stack([img[:, x0:x0 + 22] for x0 in starts])
-        np.testing.assert_allclose(hsv_window_histograms(rep, img, starts, 22), rep.encode(crops), rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(rep.encode_windows(img, starts, 22), rep.encode(crops), rtol=1e-6, atol=1e-7)
     grey = np.full((36, 64, 3), 128, np.uint8)  # nothing saturated: zeros, as the representation gives
-    assert not hsv_window_histograms(rep, grey, starts, 22).any()
+    assert not rep.encode_windows(grey, starts, 22).any()
 
 
 def test_texton_windows_subsample_only_their_own_patches(small_textons):
     from famcli.features.base import make_representation
-    from famcli.homing.strategies import texton_window_histograms
 
     # Left half flat black, right half noise: a sampled window wholly in the black half is pure "black texton".
     rng = np.random.default_rng(1)
@@ -303,22 +306,23 @@ def test_texton_windows_subsample_only_their_own_patches(small_textons):
     img[:, 48:] = rng.integers(0, 256, size=(36, 48, 3), dtype=np.uint8)
     rep = make_representation("textons", dictionary=small_textons, patches_per_image=100)
     black = small_textons.transform(np.zeros((1, 25), np.uint8))[0]
-    h = texton_window_histograms(rep, img, np.array([0, 10, 60]), 32)
+    h = rep.encode_windows(img, np.array([0, 10, 60]), 32)
     assert h[0, black] == 1.0 and h[1, black] == 1.0
     assert h[2, black] < 0.5
     assert np.allclose(h.sum(axis=1), 1.0) and np.allclose(h * 100, np.round(h * 100))  # counts of 100 samples
-    np.testing.assert_array_equal(h, texton_window_histograms(rep, img, np.array([0, 10, 60]), 32))  # repeats
+    np.testing.assert_array_equal(h, rep.encode_windows(img, np.array([0, 10, 60]), 32))  # repeats
 
 
 @pytest.mark.parametrize("representation", ["raw", "textons"])
 def test_photo_room_straight_route_is_homed_by_perfect_memory(photo_room, small_textons, representation):
-    from famcli.homing.experiment import ModelSpec, simulate_homing
+    from famcli.homing.experiment import simulate_homing
+    from famcli.model import ModelSpec
 
     cam = Camera(64, 36, 90.0)
     n = 17  # 4 m at 0.25 m, flown outwards along +y from home (-1, -2)
     route = TrainingRoute.from_travel(np.full(n, -1.0), -2.0 + 0.25 * np.arange(n), np.full(n, 90.0))
     params = HomingParams(stop_radius_m=0.5, noise_deg=0.0, start_offset_m=(0.2, 0.0), heading_offset_deg=10.0, z_m=1.0)
-    run = simulate_homing(photo_room, route, cam, [ModelSpec(representation, "perfect")], WindowStrategy(), params,
+    run = simulate_homing(photo_room, route, cam, [ModelSpec(representation, "perfect", crop="centre-third")], WindowStrategy(), params,
                           rate=5.0, textons=small_textons)
     row = run.trials.iloc[0]
     assert bool(row["success"]) and row["final_distance_m"] <= 0.5
@@ -352,7 +356,7 @@ def test_recorded_world_start_outside_ends_as_failed_trial(recorded_grid):
     assert recorded_area_limit_m(world) == pytest.approx(1.0)  # the grid spacing
     cam = Camera(48, 16, 90.0)
     route = TrainingRoute.from_travel([1.0, 0.0, -1.0], [0.0, 0.0, 0.0], [180.0, 180.0, 180.0])
-    model = train_model(FamiliarityModel(GreyPixels(), perfect()), training_views(world, route, cam))
+    model = grey_model().fit(training_views(world, route, cam))
     r = run_trial(world, model, WindowStrategy(), route, cam, HomingParams(start_offset_m=(0.0, 20.0)))
     assert not r.row["success"] and r.row["steps"] == 0
     assert r.row["failure"].startswith("left the recorded area")

@@ -10,7 +10,7 @@ import pytest
 from scipy import signal
 from sklearn.metrics import roc_auc_score
 
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.memory import (
     Infomax,
     PerfectMemory,
@@ -186,16 +186,18 @@ def test_infomax_thesis_ch5_skyline_middle_window_most_familiar():
 def test_infomax_divergence_names_learning_rate():
     X = np.random.default_rng(0).normal(size=(5, 50))
     mem = Infomax(n_novelty=20, epochs=5, learning_rate=50.0)
-    with pytest.raises(InputError, match=r"diverged at epoch \d+.*--learning-rate \(now 50\)"):
+    with pytest.raises(ParameterError, match=r"diverged at epoch \d+.*learning_rate \(now 50\)") as err:
         mem.fit(X)
+    assert err.value.param == "learning_rate" and "--" not in str(err.value)
     assert not hasattr(mem, "weights_")
 
 
 def test_infomax_bad_params_and_lengths():
-    with pytest.raises(InputError, match="--epochs 0"):
+    with pytest.raises(ParameterError, match="epochs must be at least 1, got 0") as err:
         Infomax(epochs=0).fit(np.ones((2, 3)))
+    assert err.value.param == "epochs"
     mem = Infomax(n_novelty=3, epochs=1).fit(np.random.default_rng(0).random((2, 6)))
-    with pytest.raises(InputError, match="length 5.*6 inputs"):
+    with pytest.raises(InputError, match="length 5.*length 6"):
         mem.score_samples(np.zeros((1, 5)))
 
 
@@ -230,7 +232,7 @@ def test_save_load_round_trip_scores_identically(tmp_path, kind):
 def test_load_refuses_corrupt_and_foreign_files(tmp_path):
     bad = tmp_path / "corrupt.npz"
     bad.write_bytes(b"PK\x03\x04 this is not a zip")
-    with pytest.raises(InputError, match="corrupt.npz is not a readable famcli memory"):
+    with pytest.raises(InputError, match="corrupt.npz is not a famcli memory: not an .npz"):
         load_memory(bad)
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, a=np.arange(3))

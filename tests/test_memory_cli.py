@@ -166,7 +166,7 @@ def test_build_memory_textons_without_dictionary(arena, tmp_path, cli):
 def test_build_memory_infomax_divergence_names_learning_rate(arena, tmp_path, cli):
     r = cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "raw", "--size", "16x12",
             "--kind", "infomax", "--learning-rate", "100", "--epochs", "5", "--novelty", "20")
-    assert_user_error(r, "diverged", "--learning-rate (now 100)")
+    assert_user_error(r, "diverged", "(now 100)")
     _only(tmp_path)
 
 
@@ -182,7 +182,7 @@ def test_build_memory_bad_crop_and_existing_output(arena, tmp_path, cli):
 def test_score_corrupt_and_foreign_memory(arena, tmp_path, cli):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"\x00" * 64)
-    assert_user_error(cli("score", bad, arena, "-o", tmp_path / "s.csv"), "bad.npz", "not a readable famcli memory")
+    assert_user_error(cli("score", bad, arena, "-o", tmp_path / "s.csv"), "bad.npz", "not a famcli memory")
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, weights=np.ones(3))
     assert_user_error(cli("score", foreign, arena, "-o", tmp_path / "s.csv"), "foreign.npz is not a famcli memory")
@@ -210,9 +210,9 @@ def test_score_memory_of_other_dictionary(arena, tmp_path, cli):
             "--patches-per-image", "300")
     assert r.exit_code == 0, r.stderr
     made = {p.name for p in tmp_path.iterdir()}
-    assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv"), "--textons")
+    assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv"), "texton dictionary")
     assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv", "--textons", tmp_path / "d2.npz"),
-                      "not the one", "--textons")
+                      "not the one", "d2.npz")
     assert {p.name for p in tmp_path.iterdir()} == made
     # The right dictionary scores; its histograms sum to 1, so every SSD is at most 2.
     assert cli("--quiet", "score", mem, arena, "-o", tmp_path / "s.csv", "--textons", tmp_path / "d1.npz").exit_code == 0

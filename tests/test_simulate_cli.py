@@ -82,7 +82,8 @@ def test_scan_strategy_with_both_memories(cli, tmp_path):
     trials = pd.read_csv(out / "trials.csv")
     assert sorted(trials["memory"]) == ["infomax", "perfect"] and set(trials["strategy"]) == {"scan"}
     run = json.loads((out / "run.json").read_text())
-    assert run["parameters"]["strategy"] == {"name": "scan", "width_deg": 40.0, "step_deg": 10.0, "crop": "centre-third"}
+    assert run["parameters"]["strategy"] == {"name": "scan", "width_deg": 40.0, "step_deg": 10.0}
+    assert run["parameters"]["models"]["hsv/infomax/scan"]["crop"] == [1 / 3, 2 / 3]  # the centre third
     # 3 m at 0.25 m spacing: 13 stored views.
     assert run["parameters"]["models"]["hsv/infomax/scan"]["stored_views"] == 13
 
@@ -101,13 +102,13 @@ def test_bad_world_route_representation(cli, tmp_path, args, fragment):
 def test_bad_rate_and_a_route_outside_the_world(cli, tmp_path):
     out = tmp_path / "bad"
     assert_user_error(cli(*homing_args(out, "--rate", "fast")), "--rate")
-    assert_user_error(cli(*homing_args(out, "--train-crop", "0.5,0.2")), "--train-crop")
+    assert_user_error(cli(*homing_args(out, "--train-crop", "0.5,0.2")), "--train-crop", "0.5,0.2")
     assert_user_error(cli(*homing_args(out, "--start-offset", "abc")), "--start-offset")
     assert_user_error(cli(*homing_args(out, "--textons", tmp_path / "none.npz", reps="textons")), "none.npz")
     assert leftovers(tmp_path) == []
     r = cli("--quiet", "simulate", "homing", "photo-room", "--route", "straight", "-o", out, "--home", "40,0",
             "--representations", "raw")
-    assert_user_error(r, "--home 40,0 is outside the world")  # the room is 10 m wide
+    assert_user_error(r, "home 40,0 is outside the world")  # the room is 10 m wide
     assert leftovers(tmp_path) == []
 
 

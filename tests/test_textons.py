@@ -136,12 +136,12 @@ def test_load_rejects_corrupt_and_foreign_files(tmp_path, fitted):
         (tmp_path / name).write_bytes(data)
     expect = {
         "random.npz": "not a famcli texton dictionary",
-        "truncated.npz": "not a famcli texton dictionary",
-        "foreign.npz": "it holds weights",
-        "other.npz": "'famcli-memory'",
+        "truncated.npz": "not a (readable )?famcli texton dictionary",
+        "foreign.npz": "it holds: weights",
+        "other.npz": "is a famcli memory, not a famcli texton dictionary",
         "shape.npz": "do not match the header",
         "altered.npz": "checksum",
-        "array.npy": "single .npy array",
+        "array.npy": "not an .npz",
         "missing.npz": "not found",
     }
     for name, fragment in expect.items():

@@ -2,104 +2,53 @@
 
 :mod:`famcli.analysis.rotation` — familiarity curves, basin of attraction, peak ratio,
 circular correlation, smoothing; :mod:`famcli.analysis.translation` — familiarity
-maps, local optima, steepest-ascent arrows. :func:`build_representations` builds
-the representations an analysis compares from command-line style options.
+maps, local optima, steepest-ascent arrows. :func:`build_models` builds the models
+an analysis compares, one per representation, through :func:`famcli.model.build_model`.
 """
 
 from __future__ import annotations
 
-import os
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
-import numpy as np
+from famcli.analysis.rotation import THESIS_TABLE_III
 
-from famcli.errors import InputError
-
-__all__ = ["build_representations", "parse_representations", "parse_spans", "TEXTON_TRAINING_FRAMES",
-           "TEXTON_TRAINING"]
-
-#: Frames (evenly spaced over the dataset) a texton dictionary is trained on when none is given.
-TEXTON_TRAINING_FRAMES = 32
-#: k-means settings of that dictionary (K = 50 textons of 5×5 patches, the thesis's): 500 random
-#: patches per frame (16,000 in all) and one k-means++ run keep it to a few seconds.
-TEXTON_TRAINING = {"patches_per_image": 500, "n_init": 1}
+__all__ = ["build_models", "THESIS_TABLE_III"]
 
 
-def parse_representations(text: str) -> list[str]:
-    """``raw,textons,hsv`` → names, checked against the registry (unknown names list the known ones)."""
-    from famcli.features.base import representation_names
+def build_models(names: Sequence[str], dataset=None, memory: str = "perfect",
+                 representation_params: Mapping[str, Mapping[str, Any]] | None = None,
+                 memory_params: Mapping[str, Any] | None = None, crop=None, textons=None,
+                 seed: int = 0) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One model per representation name, sharing the memory kind, crop and seed.
 
-    names = [t.strip() for t in str(text).split(",") if t.strip()]
-    if not names:
-        raise InputError("--representations is empty (choose from: " + ", ".join(representation_names()) + ")")
-    known = representation_names()
-    bad = [n for n in names if n not in known]
-    if bad:
-        raise InputError(f"--representations: unknown representation {bad[0]!r} (known: {', '.join(known)})")
-    if len(set(names)) != len(names):
-        raise InputError(f"--representations lists a name twice: {text}")
-    return names
-
-
-def parse_spans(text: str) -> list[float]:
-    """``0,10,20`` → [0.0, 10.0, 20.0] (degrees, non-negative)."""
-    try:
-        spans = [float(t) for t in str(text).split(",") if t.strip()]
-    except ValueError:
-        raise InputError(f"--smoothing-spans {text!r} is not a comma-separated list of degrees (e.g. 0,10,20)") from None
-    if any(s < 0 for s in spans) or not spans:
-        raise InputError(f"--smoothing-spans {text!r}: spans must be degrees ≥ 0")
-    return spans
-
-
-def build_representations(
-    names: Sequence[str],
-    dataset=None,
-    raw_size: tuple[int, int] | None = (64, 36),
-    edges_size: tuple[int, int] | None = (64, 36),
-    textons: str | os.PathLike | Any | None = None,
-    patches_per_image: int | None = None,
-    seed: int = 0,
-) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Representations by name, with the options of ``famcli analyze``.
-
-    When ``textons`` is needed but not given, a dictionary is trained on
-    :data:`TEXTON_TRAINING_FRAMES` frames spread evenly over ``dataset``
-    (k-means with ``random_state=seed`` and :data:`TEXTON_TRAINING`); the
-    returned notes say so.
+    Parameters
+    ----------
+    names : representation names
+    dataset : famcli.dataset.Dataset, optional
+        Where the fallback texton dictionary is learned when ``textons`` is None
+        (:func:`famcli.model.texton_training_images`).
+    memory, memory_params, crop, seed
+        As :class:`famcli.model.ModelSpec`.
+    representation_params : mapping name → parameters, optional
+        Per representation (e.g. ``{"raw": {"size": (48, 32)}}``); missing ones take the defaults.
+    textons : TextonDictionary or path, optional
 
     Returns
     -------
-    representations : dict name → Representation
+    models : dict name → FamiliarityModel
     notes : dict
-        ``{"textons": {"dictionary": path | "trained", ...}}`` for run.json and stderr.
+        How defaults were filled in (``{"textons": {...}}``), for run.json and stderr.
     """
-    from famcli.features.base import make_representation
+    from famcli.model import ModelSpec, build_model, texton_training_images
 
-    reps: dict[str, Any] = {}
+    models: dict[str, Any] = {}
     notes: dict[str, Any] = {}
     for name in names:
-        if name == "raw":
-            reps[name] = make_representation("raw", size=raw_size)
-        elif name == "edges":
-            reps[name] = make_representation("edges", size=edges_size)
-        elif name == "textons":
-            dictionary = textons
-            if dictionary is None:
-                if dataset is None:
-                    raise InputError("textons need a dictionary (--textons DICT.npz)")
-                from famcli.features.textons import TextonDictionary
-
-                n = len(dataset)
-                pick = np.unique(np.linspace(0, n - 1, min(TEXTON_TRAINING_FRAMES, n)).round().astype(np.int64))
-                images = np.concatenate([imgs for _, imgs in dataset.iter_images(pick)])
-                dictionary = TextonDictionary(random_state=seed, **TEXTON_TRAINING).fit(images)
-                notes["textons"] = {"dictionary": "trained on this dataset", "frames": pick.tolist(), "seed": seed,
-                                    **TEXTON_TRAINING}
-            else:
-                notes["textons"] = {"dictionary": str(dictionary) if isinstance(dictionary, (str, os.PathLike)) else "given"}
-            reps[name] = make_representation("textons", dictionary=dictionary, patches_per_image=patches_per_image,
-                                             random_state=seed)
-        else:
-            reps[name] = make_representation(name)
-    return reps, notes
+        spec = ModelSpec(name, memory, representation_params=dict((representation_params or {}).get(name) or {}),
+                         memory_params=dict(memory_params or {}), crop=crop, seed=seed)
+        training = None
+        if name == "textons" and textons is None and dataset is not None:
+            training = texton_training_images(dataset)
+        models[name] = build_model(spec, textons=textons, training_images=training)
+        notes.update(models[name].notes)
+    return models, notes

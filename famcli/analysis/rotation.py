@@ -29,7 +29,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from famcli.angles import angle_diff_deg, wrap_deg
-from famcli.errors import DatasetError, InputError
+from famcli.errors import DatasetError, ParameterError
 
 __all__ = [
     "BoA",
@@ -46,9 +46,7 @@ __all__ = [
     "climb_to_maximum",
     "rotation_curves",
     "rotation_metrics",
-    "encode_frames",
     "score_against",
-    "make_memory",
     "THESIS_TABLE_III",
 ]
 
@@ -94,9 +92,11 @@ class BoA:
 def _as_curve(familiarity: np.ndarray) -> np.ndarray:
     f = np.asarray(familiarity, dtype=float)
     if f.ndim != 1 or f.size < 2:
-        raise ValueError(f"a familiarity curve is a 1-D array of at least 2 samples, got shape {f.shape}")
+        raise ParameterError("familiarity", f"a familiarity curve is a 1-D array of at least 2 samples, "
+                                            f"got shape {f.shape}")
     if not np.all(np.isfinite(f)):
-        raise ValueError("a familiarity curve must be finite (bin the headings first; gaps are not allowed)")
+        raise ParameterError("familiarity", "a familiarity curve must be finite (bin the headings first; "
+                                            "gaps are not allowed)")
     return f
 
 
@@ -233,7 +233,7 @@ def moving_average_weights(span_deg: float, step_deg: float) -> np.ndarray:
     (MATLAB's ``smooth`` instead reduces an even span by one sample.)
     """
     if span_deg < 0:
-        raise InputError(f"a smoothing span must not be negative, got {span_deg:g}°")
+        raise ParameterError("span_deg", f"a smoothing span must not be negative, got {span_deg:g}°")
     w = int(round(span_deg / step_deg))
     if w <= 1:
         return np.ones(1)
@@ -263,7 +263,8 @@ def circular_moving_average(familiarity: np.ndarray, span_deg: float, step_deg: 
     weights = moving_average_weights(span_deg, step_deg)
     n = f.shape[-1]
     if weights.size > n:
-        raise InputError(f"smoothing span {span_deg:g}° is wider than the full turn ({n} samples of {step_deg:g}°)")
+        raise ParameterError("span_deg", f"smoothing span {span_deg:g}° is wider than the full turn "
+                                         f"({n} samples of {step_deg:g}°)")
     half = weights.size // 2
     out = np.zeros_like(f)
     for k, w in enumerate(weights):  # loop over the few window taps, vectorised over curves and headings
@@ -302,10 +303,10 @@ class HeadingBins:
 def check_step_deg(step_deg: float) -> int:
     """Number of grid headings for ``step_deg``; :class:`InputError` unless it divides 360° (at least 2 steps)."""
     if not step_deg > 0:
-        raise InputError(f"--step {step_deg:g}° must be positive")
+        raise ParameterError("step_deg", f"step_deg {step_deg:g}° must be positive")
     n = int(round(360.0 / step_deg))
     if abs(360.0 / step_deg - n) > 1e-9 or n < 2:
-        raise InputError(f"--step {step_deg:g}° must divide 360° into at least 2 equal steps")
+        raise ParameterError("step_deg", f"step_deg {step_deg:g}° must divide 360° into at least 2 equal steps")
     return n
 
 
@@ -406,65 +407,25 @@ def _usable_places(dataset, step_deg: float, min_frames: int = 2) -> tuple[list[
     return usable, skipped
 
 
-def _place_job(ds, frames: np.ndarray, trained_bin: int, representations: Mapping[str, Any],
-               memory: str, memory_params: Mapping[str, Any], chunk_size: int) -> dict[str, np.ndarray]:
-    """Encode one place's frames once per representation and score them against its trained view."""
-    out = {}
-    vectors = encode_frames(ds, frames, representations, chunk_size)
-    for name in representations:
-        X = vectors[name]
-        out[name] = score_against(X, X[trained_bin : trained_bin + 1], memory, memory_params)
-    return out
+def _place_job(ds, frames: np.ndarray, trained_bin: int, models: Mapping[str, Any],
+               chunk_size: int) -> dict[str, np.ndarray]:
+    """Encode one place's frames once per model and score them against its trained view."""
+    from famcli.model import encode_frames
+
+    vectors = encode_frames(ds, frames, models, chunk_size)
+    return {name: score_against(X, X[trained_bin : trained_bin + 1], models[name]) for name, X in vectors.items()}
 
 
-def encode_frames(dataset, frames: np.ndarray, representations: Mapping[str, Any],
-                  chunk_size: int = 128) -> dict[str, np.ndarray]:
-    """Read each frame once and encode it with every representation: name → (n, d) float32.
-
-    Frames are streamed in chunks (memory holds one chunk of images). Representations
-    that seed a patch subsample per image (textons) number the frames by their position
-    in ``frames``, as :func:`famcli.features.encode.encode_dataset` does.
-    """
-    import inspect
-
-    takes_index = {name: "first_index" in inspect.signature(rep.encode).parameters
-                   for name, rep in representations.items()}
-    parts: dict[str, list] = {name: [] for name in representations}
-    start = 0
-    for _, images in dataset.iter_images(np.asarray(frames, dtype=np.int64), chunk_size=chunk_size):
-        for name, rep in representations.items():
-            parts[name].append(rep.encode(images, first_index=start) if takes_index[name] else rep.encode(images))
-        start += len(images)
-    return {name: np.concatenate(v).astype(np.float32, copy=False) for name, v in parts.items()}
-
-
-def make_memory(memory: str, memory_params: Mapping[str, Any] | None = None):
-    """Build a memory by kind: ``perfect`` (thesis eq. 1) or ``infomax`` (eqs. 2–4)."""
-    memory_params = dict(memory_params or {})
-    if memory == "perfect":
-        from famcli.memory.perfect import PerfectMemory
-
-        return PerfectMemory(**memory_params)
-    if memory == "infomax":
-        from famcli.memory.infomax import Infomax
-
-        return Infomax(**memory_params)
-    raise InputError(f"unknown memory {memory!r} (known: infomax, perfect)")
-
-
-def score_against(X: np.ndarray, trained: np.ndarray, memory: str = "perfect",
-                  memory_params: Mapping[str, Any] | None = None) -> np.ndarray:
-    """Familiarity of each row of ``X`` for a memory fitted on ``trained`` (k, d)."""
-    mem = make_memory(memory, memory_params)
+def score_against(X: np.ndarray, trained: np.ndarray, model) -> np.ndarray:
+    """Familiarity of each row of ``X`` for a fresh memory of ``model`` fitted on ``trained`` (k, d)."""
+    mem = model.new_memory()
     mem.fit(np.asarray(trained, dtype=np.float32))
     return np.asarray(mem.score_samples(np.asarray(X, dtype=np.float32)), dtype=float)
 
 
 def rotation_curves(
     dataset,
-    representations: Mapping[str, Any],
-    memory: str = "perfect",
-    memory_params: Mapping[str, Any] | None = None,
+    models: Mapping[str, Any],
     trained_heading_deg: float = 180.0,
     step_deg: float = 5.0,
     strict: bool = False,
@@ -476,17 +437,15 @@ def rotation_curves(
 
     For each place, headings are binned onto a regular grid (:func:`bin_headings`);
     the trained view is the frame in the bin nearest ``trained_heading_deg``; the
-    curve is the familiarity of every binned view against it, for each
-    representation. Each frame is encoded once per representation; places are
-    streamed from disk one at a time (``n_jobs`` places in parallel, joblib).
+    curve is the familiarity of every binned view against it, for each model
+    (a fresh memory of the model per place). Each frame is encoded once per
+    model; places are streamed from disk one at a time (``n_jobs`` places in
+    parallel, joblib).
 
     Parameters
     ----------
     dataset : famcli.dataset.Dataset
-    representations : mapping name → Representation
-    memory : {"perfect", "infomax"}
-    memory_params : dict, optional
-        Constructor parameters of the memory (e.g. ``random_state``).
+    models : mapping name → famcli.model.FamiliarityModel
     trained_heading_deg, step_deg : float
     strict : bool
         Raise :class:`DatasetError` for the first place that has to be skipped.
@@ -506,14 +465,14 @@ def rotation_curves(
     usable, skipped = _usable_places(dataset, step_deg)
     if strict and skipped:
         place, reason = next(iter(skipped.items()))
-        raise DatasetError(f"{dataset.root}: place {place!r} cannot be analysed: {reason} (--strict)")
+        raise DatasetError(f"{dataset.root}: place {place!r} cannot be analysed: {reason} (strict)")
     if not usable:
         reasons = "; ".join(f"{p}: {r}" for p, r in list(skipped.items())[:5])
         raise DatasetError(f"{dataset.root}: no place has a complete turn on the spot to analyse ({reasons})")
     n = int(round(360.0 / step_deg))
     trained_bin = int(np.rint(wrap_deg(trained_heading_deg) / step_deg)) % n
     jobs = [(place, bins.frame) for place, bins in usable]
-    args = (representations, memory, dict(memory_params or {}), chunk_size)
+    args = (models, chunk_size)
     root = dataset
     if n_jobs == 1:
         results = [_place_job(root, fr, trained_bin, *args) for _, fr in progress(jobs, desc=progress_desc or "", unit="place")]
@@ -528,7 +487,7 @@ def rotation_curves(
         headings_deg=grid,
         step_deg=float(step_deg),
         trained_heading_deg=float(grid[trained_bin]),
-        representations=list(representations),
+        representations=list(models),
         places=places,
         skipped=skipped,
         timings_s={"curves": time.perf_counter() - t0},

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from famcli.angles import angle_diff_deg
-from famcli.errors import DatasetError, InputError
+from famcli.errors import DatasetError, ParameterError
 
 __all__ = [
     "GridLayout",
@@ -54,7 +54,7 @@ def local_optima_grid(familiarity_2d: np.ndarray) -> np.ndarray:
     """
     f = np.asarray(familiarity_2d, dtype=float)
     if f.ndim != 2:
-        raise ValueError(f"expected a 2-D map, got shape {f.shape}")
+        raise ParameterError("familiarity_2d", f"expected a 2-D map, got shape {f.shape}")
     padded = np.pad(f, 1, constant_values=np.nan)
     ny, nx = f.shape
     is_max = np.isfinite(f)
@@ -289,7 +289,8 @@ def translation_views(dataset, heading_deg: float | None = None, heading_toleran
             spread = np.abs(angle_diff_deg(hk, hk[0]))
             if spread.max() > heading_tolerance_deg:
                 shown = ", ".join(f"{v:g}" for v in np.unique(np.round(hk))[:8])
-                raise InputError(f"{dataset.root}: frames face several headings ({shown}°…); choose one with --heading")
+                raise ParameterError("heading_deg", f"{dataset.root}: frames face several headings ({shown}°…); "
+                                                    "choose one (heading_deg)")
             heading_deg = float((hk[0] + np.mean(angle_diff_deg(hk, hk[0]))) % 360.0)
     if f["place"].ne("").any():
         keys = f["place"].to_numpy()
@@ -331,33 +332,30 @@ def centre_place(points_xy: np.ndarray) -> int:
 
 def translation_maps(
     dataset,
-    representations: Mapping[str, Any],
+    models: Mapping[str, Any],
     heading_deg: float | None = None,
     heading_tolerance_deg: float = 10.0,
     reference: str | None = None,
-    memory: str = "perfect",
-    memory_params: Mapping[str, Any] | None = None,
     chunk_size: int = 128,
 ) -> TranslationResult:
-    """Familiarity of each place's view against a reference view, per representation.
+    """Familiarity of each place's view against a reference view, per model.
 
     Parameters
     ----------
     dataset : famcli.dataset.Dataset
-    representations : mapping name → Representation
+    models : mapping name → famcli.model.FamiliarityModel
     heading_deg, heading_tolerance_deg : float
         See :func:`translation_views`.
     reference : str, optional
         Place name of the reference view (default: :func:`centre_place`).
-    memory, memory_params
-        As for :func:`famcli.analysis.rotation.score_against`.
 
     Raises
     ------
     InputError
         ``reference`` is not a place (the message lists those that are).
     """
-    from famcli.analysis.rotation import encode_frames, score_against
+    from famcli.analysis.rotation import score_against
+    from famcli.model import encode_frames
 
     t0 = time.perf_counter()
     places, frames, pts, heads, heading, _missing = translation_views(dataset, heading_deg, heading_tolerance_deg)
@@ -367,14 +365,14 @@ def translation_maps(
         ref = places.index(reference)
     else:
         shown = ", ".join(places[:30]) + (" …" if len(places) > 30 else "")
-        raise InputError(f"--reference {reference!r} is not a place with a view in {dataset.root} (places: {shown})")
+        raise ParameterError("reference", f"reference {reference!r} is not a place with a view in {dataset.root} (places: {shown})")
     layout = detect_grid(pts)
     nbrs = grid_neighbours(layout.ix, layout.iy) if layout.is_grid else delaunay_neighbours(pts)
-    vectors = encode_frames(dataset, frames, representations, chunk_size)
+    vectors = encode_frames(dataset, frames, models, chunk_size)
     result = TranslationResult(places, pts, frames, heads, heading, places[ref], layout)
-    for name in representations:
+    for name, model in models.items():
         X = vectors[name]
-        F = score_against(X, X[ref : ref + 1], memory, memory_params)
+        F = score_against(X, X[ref : ref + 1], model)
         result.familiarity[name] = F
         if layout.is_grid:
             result.optima[name] = local_optima_grid(result.grid(F))[layout.iy, layout.ix]

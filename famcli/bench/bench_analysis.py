@@ -72,11 +72,12 @@ def _write_translation(target: Path, camera, n: int = 7, spacing_m: float = 0.5)
                 w.add(img, sequence="grid", x=float(x), y=float(y), z=1.0, heading_deg=90.0, place=f"g{r}{c}")
 
 
-def _reference_curves(ds, reps) -> dict:
+def _reference_curves(ds, models) -> dict:
     """Straightforward: per representation, per place, read + encode each frame alone, −SSD in a loop."""
     out = {}
     f = ds.frames
-    for name, rep in reps.items():
+    for name, model in models.items():
+        rep = model.representation
         for place in ds.places():
             pos = np.flatnonzero((f["place"] == place).to_numpy())
             vecs = [rep.encode_one(ds.read_image(int(i))) for i in pos]
@@ -97,7 +98,7 @@ def _run_cli(*args) -> None:
 
 
 def run(quick: bool = False) -> BenchTable:
-    from famcli.analysis import build_representations
+    from famcli.analysis import build_models
     from famcli.analysis.rotation import rotation_curves, rotation_metrics
     from famcli.camera import Camera
     from famcli.dataset import Dataset
@@ -116,7 +117,7 @@ def run(quick: bool = False) -> BenchTable:
         sample = np.concatenate([im for _, im in ds.iter_images(range(0, len(ds), 60))])
         dict_path = tmp / "textons.npz"
         TextonDictionary(patches_per_image=500, n_init=1, random_state=0).fit(sample).save(dict_path)
-        reps, _ = build_representations(["raw", "textons", "hsv"], ds, raw_size=(64, 36), textons=dict_path)
+        reps, _ = build_models(["raw", "textons", "hsv"], ds, textons=dict_path)
 
         k = [0]
 

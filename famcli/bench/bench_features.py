@@ -82,7 +82,9 @@ def _skimage_raw(rgb: np.ndarray) -> np.ndarray:
 _RSS_CHILD = r"""
 import json, sys, time
 from famcli.dataset import Dataset
-from famcli.features import HsvHistogram, encode_dataset
+from famcli.features import HsvHistogram
+from famcli.model import FamiliarityModel, encode_dataset
+from famcli.memory import PerfectMemory
 
 def status(key):
     for line in open("/proc/self/status"):
@@ -98,7 +100,7 @@ try:  # reset the high-water mark so VmHWM is the peak while encoding (Linux >= 
 except OSError:
     reset = False
 t0 = time.perf_counter()
-X = encode_dataset(ds, HsvHistogram(), chunk_size=256)
+X = encode_dataset(ds, FamiliarityModel(HsvHistogram(), PerfectMemory()), chunk_size=256)
 dt = time.perf_counter() - t0
 print(json.dumps({"n": len(X), "before_kb": before, "peak_kb": status("VmHWM"), "reset": reset, "seconds": dt,
                   "out_bytes": X.nbytes}))
@@ -141,9 +143,9 @@ def run(quick: bool = False) -> BenchTable:
     P = np.ascontiguousarray(win.astype(np.float32) / 255.0)
     TT = np.ascontiguousarray(dictionary.textons_.T)
     t_floor_default = median_seconds(lambda: P @ TT, repeat=repeat, warmup=2)
-    from threadpoolctl import ThreadpoolController
+    from famcli._blas import one_blas_thread
 
-    with ThreadpoolController().limit(limits=1, user_api="blas"):
+    with one_blas_thread():
         t_floor_1 = median_seconds(lambda: P @ TT, repeat=repeat, warmup=2)
     # The floor is the fastest this machine did the product in this run, on one thread or on all.
     t_floor = min(t_floor_default, t_floor_1)

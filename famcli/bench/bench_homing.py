@@ -29,25 +29,25 @@ def _route(n: int = 200, spacing_m: float = 0.1):
 
 
 def _step_case(world, camera, rep_name, textons=None):
-    from famcli.homing.experiment import ModelSpec, build_model
-    from famcli.homing.strategies import WindowStrategy, crop_bounds_px, stored_part
+    from famcli.homing.strategies import WindowStrategy
     from famcli.homing.trial import training_views
+    from famcli.model import ModelSpec, build_model
 
     route = _route()
-    stored = np.ascontiguousarray(stored_part(training_views(world, route, camera, 1.0)))
-    model = build_model(ModelSpec(rep_name, "perfect", patches_per_image=2000), textons=textons).fit(stored)
+    params = {"patches_per_image": 2000} if rep_name == "textons" else {}
+    model = build_model(ModelSpec(rep_name, "perfect", representation_params=params, crop="centre-third"),
+                        textons=textons).fit(training_views(world, route, camera, 1.0))
     strategy = WindowStrategy()
     image = world.view(float(route.x_m[100]) + 0.1, float(route.y_m[100]) + 0.1, 1.0,
                        float(route.view_heading_deg[100]) + 8.0, camera)
-    starts, yaw = strategy.windows(camera)
-    x0, x1 = crop_bounds_px(camera.width)
+    x0, x1 = model.crop_bounds(camera.width)
+    starts, yaw = strategy.windows(camera, (x0, x1))
     crops = lambda: np.stack([image[:, s:s + (x1 - x0)] for s in starts])
     return model, strategy, image, crops, yaw
 
 
 def run(quick: bool = False) -> BenchTable:
-    from threadpoolctl import threadpool_limits
-
+    from famcli._blas import one_blas_thread
     from famcli.camera import Camera
     from famcli.features.textons import TextonDictionary
     from famcli.worlds import PhotoRoom
@@ -55,7 +55,7 @@ def run(quick: bool = False) -> BenchTable:
     table = BenchTable("homing (famcli/homing)")
     repeat = 5 if quick else 9
     hall = PhotoRoom(hall=True, seed=0)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         # --- one step, textons with 2000 sampled patches per window -----------------------------
         cam_t = Camera(128, 72, 90.0)  # windows 42×72 px: 38·68 = 2584 patches each, so 2000 are sampled
         sample_views = hall.views(np.array([[x, y, 1.0, h] for x in (-8, 0, 8) for y in (-10, 10) for h in (0, 120, 240)]), cam_t)
@@ -94,8 +94,9 @@ def run(quick: bool = False) -> BenchTable:
         table.add("one step: window, HSV histograms, 64×36 camera, perfect memory of 200 views",
                   f"{t_f * 1e3:.2f} ms", f"{t_r * 1e3:.1f} ms (encode every window crop)", f"{t_r / t_f:.1f}×")
     # --- whole simulation: 20 m route, 10 trials per representation ----------------------------
-    from famcli.homing.experiment import ModelSpec, simulate_homing
+    from famcli.homing.experiment import simulate_homing
     from famcli.homing.strategies import WindowStrategy
+    from famcli.model import ModelSpec
     from famcli.homing.trial import HomingParams, TrainingRoute
     from famcli.routes import make_route
 
@@ -104,7 +105,7 @@ def run(quick: bool = False) -> BenchTable:
                                                 heading_deg=90.0, seed=0, bounds=hall.bounds()))
     cam = Camera(64, 36, 90.0)
     t0 = time.perf_counter()
-    run_ = simulate_homing(hall, route, cam, [ModelSpec(r, "perfect") for r in ("raw", "textons", "hsv")],
+    run_ = simulate_homing(hall, route, cam, [ModelSpec(r, "perfect", crop="centre-third") for r in ("raw", "textons", "hsv")],
                            WindowStrategy(), HomingParams(noise_deg=5.0, stop_radius_m=1.0), rate=5.0,
                            n_trials=n_trials, seed=0, jobs=2)
     t_sim = time.perf_counter() - t0

@@ -29,8 +29,9 @@ def _common(f):
                      help="Textons: random patches per image (default: all patches).")(f)
     f = click.option("--textons", "textons_path", type=click.Path(dir_okay=False), default=None,
                      help="Texton dictionary (.npz from train-textons); default: train one on the dataset.")(f)
-    f = click.option("--edges-size", type=SIZE, default="64x36", show_default=True, help="Edges: image size WxH.")(f)
-    f = click.option("--raw-size", type=SIZE, default="64x36", show_default=True, help="Raw pixels: image size WxH.")(f)
+    f = click.option("--edges-size", type=SIZE, default=None, help="Edges: image size WxH (default 64x36).")(f)
+    f = click.option("--raw-size", type=SIZE, default=None,
+                     help="Raw pixels: image size WxH (default 64x36; Infomax: 16x12).")(f)
     f = click.option("--representations", default="raw,textons,hsv", show_default=True, help=_REPS_HELP)(f)
     f = click.option("-o", "--output", "output", required=True, type=click.Path(file_okay=False),
                      help="Output folder (built atomically).")(f)
@@ -39,9 +40,10 @@ def _common(f):
 
 
 def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_size, textons_path,
-             patches_per_image, seed):
-    from famcli.analysis import build_representations, parse_representations
+             patches_per_image, memory, seed):
+    from famcli.analysis import build_models
     from famcli.atomic import check_output
+    from famcli.cli.parsing import parse_representations
     from famcli.dataset import Dataset
     from famcli.progress import info
 
@@ -50,17 +52,18 @@ def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_s
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ds = Dataset.read(dataset_path)
-    reps, notes = build_representations(names, ds, raw_size=raw_size, edges_size=edges_size,
-                                        textons=textons_path if "textons" in names else None,
-                                        patches_per_image=patches_per_image, seed=seed)
-    if "textons" in notes and textons_path is None:
-        info(f"note: no --textons given: trained a texton dictionary on {len(notes['textons']['frames'])} frames "
+    models, notes = build_models(names, ds, memory=memory,
+                                 representation_params={"raw": {"size": raw_size}, "edges": {"size": edges_size},
+                                                        "textons": {"patches_per_image": patches_per_image}},
+                                 textons=textons_path if "textons" in names else None, seed=seed)
+    if notes.get("textons", {}).get("dictionary") == "fallback":
+        info(f"note: no --textons given: trained a texton dictionary on {notes['textons']['images']} frames "
              f"of {ds.root} (seed {seed})")
-    return ds, names, reps, notes
+    return ds, names, models, notes
 
 
-def _memory_params(memory: str, seed: int) -> dict:
-    return {"random_state": seed} if memory == "infomax" else {}
+def _rep_params(models) -> dict:
+    return {n: m.representation.get_params() for n, m in models.items()}
 
 
 @analyze.command()
@@ -79,8 +82,8 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis import parse_spans
     from famcli.analysis.rotation import check_step_deg, rotation_curves, rotation_metrics
+    from famcli.cli.parsing import parse_spans
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
@@ -89,27 +92,26 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
     t0 = time.perf_counter()
     spans = parse_spans(smoothing_spans)
     check_step_deg(step)  # before any texton training
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed)
+    ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+                                        textons_path, patches_per_image, memory, seed)
     if example_place is not None and example_place not in ds.places():
         raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
                          f"(places: {', '.join(ds.places()[:20]) or 'none'})")
     t_prep = time.perf_counter() - t0
-    curves = rotation_curves(ds, reps, memory=memory, memory_params=_memory_params(memory, seed),
-                             trained_heading_deg=trained_heading, step_deg=step, strict=strict, n_jobs=jobs)
+    curves = rotation_curves(ds, models, trained_heading_deg=trained_heading, step_deg=step, strict=strict,
+                             n_jobs=jobs)
     for place, reason in curves.skipped.items():
         info(f"note: skipped place {place}: {reason}")
     metrics = rotation_metrics(curves, spans)
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
-                              extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                             "notes": notes})
+                              extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": _memory_params(memory, seed), "trained_heading_deg": trained_heading,
+            parameters={"representations": _rep_params(models), "memory": memory,
+                        "models": {n: m.get_params() for n, m in models.items()}, "trained_heading_deg": trained_heading,
                         "step_deg": step, "smoothing_spans_deg": spans, "strict": strict, "jobs": jobs, "seed": seed,
                         "patches_per_image": patches_per_image, "example_place": example_place},
             timings_s={"prepare": t_prep, "curves": curves.timings_s["curves"], "metrics": t_metrics,
@@ -143,20 +145,19 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
     from famcli.report import write_translation_report
 
     t0 = time.perf_counter()
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed)
+    ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+                                        textons_path, patches_per_image, memory, seed)
     t_prep = time.perf_counter() - t0
-    result = translation_maps(ds, reps, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
-                              reference=reference, memory=memory, memory_params=_memory_params(memory, seed))
+    result = translation_maps(ds, models, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
+                              reference=reference)
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_translation_report(tmp, ds, result, memory=memory,
-                                 extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                                "notes": notes})
+                                 extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": _memory_params(memory, seed), "heading_deg": heading,
+            parameters={"representations": _rep_params(models), "memory": memory,
+                        "models": {n: m.get_params() for n, m in models.items()}, "heading_deg": heading,
                         "heading_tolerance_deg": heading_tolerance, "reference": reference, "seed": seed,
                         "patches_per_image": patches_per_image},
             timings_s={"prepare": t_prep, "maps": result.timings_s["maps"], "total": time.perf_counter() - t0},

@@ -28,21 +28,17 @@ def _textons_option(help_text):
                         help=help_text)
 
 
-def _representation(name, size, textons, patches_per_image, seed):
+def _spec(representation, kind, size, textons, patches_per_image, crop, novelty, epochs, learning_rate, seed):
     from famcli.errors import InputError
-    from famcli.features import make_representation
+    from famcli.model import ModelSpec
 
-    if size is not None and name not in ("raw", "edges"):
-        raise InputError(f"--size applies to the raw and edges representations, not {name}")
-    if textons is not None and name != "textons":
-        raise InputError(f"--textons applies to --representation textons, not {name}")
-    if patches_per_image is not None and name != "textons":
-        raise InputError(f"--patches-per-image applies to --representation textons, not {name}")
-    if name == "textons":
-        return make_representation("textons", dictionary=textons, patches_per_image=patches_per_image, random_state=seed)
-    if name in ("raw", "edges") and size is not None:
-        return make_representation(name, size=size)
-    return make_representation(name)
+    if textons is not None and representation != "textons":
+        raise InputError(f"--textons applies to --representation textons, not {representation}")
+    if textons is None and representation == "textons":
+        raise InputError("--representation textons needs --textons DICT.npz (made by famcli train-textons)")
+    infomax = {"n_novelty": novelty, "epochs": epochs, "learning_rate": learning_rate} if kind == "infomax" else {}
+    return ModelSpec(representation, kind, representation_params={"size": size, "patches_per_image": patches_per_image},
+                     memory_params=infomax, crop=crop, seed=seed)
 
 
 @click.command("build-memory")
@@ -78,29 +74,25 @@ def build_memory(dataset, output, representation, size, textons, patches_per_ima
     """
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
-    from famcli.features.encode import parse_crop
-    from famcli.memory.io import save_memory
-    from famcli.memory.pipeline import build_memory as _build, select_frames
+    from famcli.model import build_model, fit_dataset, select_frames
     from famcli.progress import info
     from famcli.provenance import run_record
 
     t0 = time.perf_counter()
     check_output(output, overwrite)
-    fr = parse_crop(crop)
+    spec = _spec(representation, kind, size, textons, patches_per_image, crop, novelty, epochs, learning_rate, seed)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
-    rep = _representation(representation, size, textons, patches_per_image, seed)
-    params = {"n_novelty": novelty, "epochs": epochs, "learning_rate": learning_rate, "random_state": seed} \
-        if kind == "infomax" else {}
-    mem = _build(ds, rep, kind=kind, indices=positions, crop=fr, memory_params=params,
-                 progress_desc=f"encoding ({rep.describe()})")
+    model = build_model(spec, textons=textons)
+    rep, mem = model.representation, model.memory
+    fit_dataset(model, ds, indices=positions, progress_desc=f"encoding ({rep.describe()})")
     mem.metadata["provenance"] = run_record(
         inputs={"dataset": str(dataset), **({"textons": str(textons)} if textons else {})},
-        parameters={"representation": rep.get_params(), "kind": kind, "memory": mem.get_params(),
-                    "sequences": list(sequences), "places": list(places), "every": every, "crop": fr},
+        parameters={**model.get_params(), "kind": kind, "sequences": list(sequences), "places": list(places),
+                    "every": every},
         timings_s={"total": time.perf_counter() - t0},
     )
-    save_memory(mem, output, overwrite=overwrite)
+    mem.save(output, overwrite=overwrite)
     article = "an Infomax" if kind == "infomax" else "a perfect"
     info(f"stored {len(positions)} frames of {ds.name} as {article} memory of {rep.describe()} "
          f"({mem.n_features_in_} values per view) in {output}")
@@ -128,24 +120,17 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     """
     from famcli.atomic import atomic_file, check_output
     from famcli.dataset import Dataset
-    from famcli.features import representation_from_params
-    from famcli.memory.io import load_memory
-    from famcli.memory.pipeline import score_frames, score_rotations, select_frames
+    from famcli.model import load_model, score_frames, score_rotations, select_frames
     from famcli.progress import info
 
     check_output(output, overwrite)
-    mem = load_memory(memory)
-    if not mem.representation:
-        from famcli.errors import InputError
-
-        raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")
-    rep = representation_from_params(mem.representation, dictionary=textons)
+    model = load_model(memory, textons=textons)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
     if rotations:
-        table = score_rotations(mem, ds, rep, indices=positions, metric=metric, progress_desc="rotation scans")
+        table = score_rotations(model, ds, indices=positions, metric=metric, progress_desc="rotation scans")
     else:
-        table = score_frames(mem, ds, rep, indices=positions, progress_desc=f"encoding ({rep.describe()})")
+        table = score_frames(model, ds, indices=positions, progress_desc=f"encoding ({model.representation.describe()})")
     with atomic_file(output, overwrite=overwrite) as tmp:
         table.to_csv(tmp, index=False, float_format="%.10g")
     info(f"scored {len(table)} frames of {ds.name} against {memory} → {output}")

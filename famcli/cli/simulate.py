@@ -17,23 +17,13 @@ def simulate() -> None:
     """Simulate homing by scene familiarity (thesis §VII; Baddeley et al. 2012)."""
 
 
-def _list(text: str, what: str) -> list[str]:
-    items = [t.strip() for t in text.split(",") if t.strip()]
-    if not items:
-        raise click.BadParameter(f"no {what} given")
-    return items
+def _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, crop, seed):
+    from famcli.model import ModelSpec
 
-
-def _crop(text: str):
-    if text in ("centre-third", "center-third", "full"):
-        return text
-    try:
-        f0, f1 = (float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"--train-crop {text!r}: use centre-third, full, or two width fractions F0,F1") from None
-    if not 0 <= f0 < f1 <= 1:
-        raise InputError(f"--train-crop {text!r}: fractions must satisfy 0 <= F0 < F1 <= 1")
-    return (f0, f1)
+    per_rep = {"raw": {"size": raw_size}, "textons": {"patches_per_image": patches_per_image}}
+    infomax = {"n_novelty": infomax_units, "epochs": infomax_epochs}
+    return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=infomax if m == "infomax" else {},
+                      crop=crop, seed=seed) for m in _memories(memory) for r in reps]
 
 
 def _xy(text: str, option: str) -> tuple[float, float]:
@@ -53,15 +43,6 @@ def _load_textons(path):
     from famcli.features.textons import TextonDictionary
 
     return TextonDictionary.load(path)
-
-
-def _check_representations(names: list[str]) -> None:
-    from famcli.features.base import representation_names
-
-    known = representation_names()
-    for n in names:
-        if n not in known:
-            raise InputError(f"unknown representation {n!r} in --representations (known: {', '.join(known)})")
 
 
 def _load_world(spec: str):
@@ -157,7 +138,8 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
 
     from famcli.atomic import atomic_dir, check_output
     from famcli.camera import Camera
-    from famcli.homing.experiment import ModelSpec, resolve_route, simulate_homing
+    from famcli.cli.parsing import parse_crop, parse_representations
+    from famcli.homing.experiment import resolve_route, simulate_homing
     from famcli.homing.strategies import make_strategy
     from famcli.homing.trial import HomingParams, recorded_area_limit_m
     from famcli.progress import info
@@ -167,9 +149,8 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
 
     t_start = time.perf_counter()
     check_output(output, overwrite)
-    reps = _list(representations, "representations")
-    _check_representations(reps)
-    crop = _crop(train_crop)
+    reps = parse_representations(representations)
+    crop = parse_crop(train_crop, "--train-crop")
     if size[0] < 6 or size[1] < 6:
         raise InputError(f"--size {size[0]}x{size[1]} is too small: the stored third of a view needs at least "
                          "2 columns (and textons 5×5 patches); use at least 6x6")
@@ -192,10 +173,9 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
                           noise_deg=noise_deg, stop_radius_m=stop_radius_m, max_steps=max_steps, budget_factor=budget,
                           start_offset_m=offset, heading_offset_deg=heading_offset_deg, z_m=z,
                           max_lookup_m=max_lookup_m)
-    strat = make_strategy(strategy, crop=crop, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
+    strat = make_strategy(strategy, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
-    specs = [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
-                       epochs=infomax_epochs, seed=seed) for m in _memories(memory) for r in reps]
+    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, crop, seed)
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -250,7 +230,7 @@ def route(train, test, output, every, representations, memory, train_crop, windo
 
     from famcli.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
-    from famcli.homing.experiment import ModelSpec
+    from famcli.cli.parsing import parse_crop, parse_representations
     from famcli.homing.openloop import route_analysis
     from famcli.progress import info, progress
     from famcli.provenance import write_run_json
@@ -258,19 +238,17 @@ def route(train, test, output, every, representations, memory, train_crop, windo
 
     t_start = time.perf_counter()
     check_output(output, overwrite)
-    reps = _list(representations, "representations")
-    _check_representations(reps)
-    crop = _crop(train_crop)
+    reps = parse_representations(representations)
+    crop = parse_crop(train_crop, "--train-crop")
     for p, what in ((train, "TRAIN"), (test, "--test")):
         if p is not None and not p.is_dir():
             raise InputError(f"{what} dataset not found: {p}")
     train_ds = Dataset.read(train)
     test_ds = Dataset.read(test) if test is not None else None
     textons = _load_textons(textons_path) if "textons" in reps else None
-    specs = [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
-                       epochs=infomax_epochs, seed=seed) for m in _memories(memory) for r in reps]
+    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, crop, seed)
     errors, table, details = route_analysis(
-        train_ds, test_ds, every=every, specs=specs, crop=crop, window_step_px=window_step_px, textons=textons,
+        train_ds, test_ds, every=every, specs=specs, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))
     with atomic_dir(output, overwrite) as tmp:
         errors.to_csv(tmp / "errors.csv", index=False, float_format="%.6g")
@@ -278,7 +256,8 @@ def route(train, test, output, every, representations, memory, train_crop, windo
         plot_open_loop_errors(errors, tmp / "heading_error.png", title=f"{train.name}: heading error along the route")
         write_run_json(tmp, inputs={"train": train, **({"test": test} if test else {})},
                        parameters={"every": every if test is None else None, "representations": reps,
-                                   "memory": memory, "crop": crop, "seed": seed, **details},
+                                   "memory": memory, "crop": None if crop is None else list(crop), "seed": seed,
+                                   **details},
                        timings_s={"total": time.perf_counter() - t_start})
     for _, r in table.iterrows():
         info(f"{r['representation']:>8} {r['memory']:>8}: median |error| {r['median_abs_error_deg']:.1f} deg")

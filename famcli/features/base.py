@@ -3,6 +3,12 @@
 A Representation turns a batch of images (n, h, w[, 3]) uint8 RGB into vectors
 (n, d) float32. Its parameters (``get_params()``) are recorded wherever its
 vectors are stored, so that a memory can refuse views encoded differently.
+
+Every representation declares the same interface: ``encode(images,
+first_index=0)`` (``first_index`` numbers the batch's first image for
+representations that seed a per-image subsample; the others ignore it) and
+``encode_windows(image, starts, width_px)`` (the vectors of many column windows
+of one image; representations with a shared-work fast path override it).
 """
 
 from __future__ import annotations
@@ -12,7 +18,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["Representation", "register", "REGISTRY", "make_representation", "representation_names", "as_batch"]
+from famcli.errors import InputError, ParameterError
+
+__all__ = [
+    "Representation", "register", "REGISTRY", "make_representation", "representation_names", "as_batch",
+    "representation_from_params", "window_batch",
+]
 
 REGISTRY: dict[str, type["Representation"]] = {}
 
@@ -32,10 +43,26 @@ def as_batch(images) -> np.ndarray:
     """
     arr = np.asarray(images)
     if arr.dtype == object:
-        raise ValueError("images in a batch must share one size")
+        raise ParameterError("images", "images in a batch must share one size")
     if arr.ndim == 2:
         arr = arr[None]
     return arr
+
+
+def check_uint8(arr: np.ndarray) -> np.ndarray:
+    """``arr`` unchanged if it is uint8, else a :class:`ParameterError` naming ``images``."""
+    if arr.dtype != np.uint8:
+        raise ParameterError("images", f"images must be uint8, got {arr.dtype}")
+    return arr
+
+
+def window_batch(image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
+    """The windows ``image[:, x0:x0 + width_px]`` for every x0 in ``starts`` as one batch (n, h, width_px[, 3])."""
+    win = np.lib.stride_tricks.sliding_window_view(image, width_px, axis=1)  # (h, w-ww+1, [3,] ww)
+    win = np.moveaxis(win, 1, 0)[np.asarray(starts, dtype=np.int64)]  # (n, h, [3,] ww)
+    if image.ndim == 3:
+        win = np.moveaxis(win, -1, 2)  # (n, h, ww, 3)
+    return np.ascontiguousarray(win)
 
 
 class Representation(abc.ABC):
@@ -44,16 +71,32 @@ class Representation(abc.ABC):
     name: ClassVar[str] = ""
 
     @abc.abstractmethod
-    def encode(self, images: np.ndarray) -> np.ndarray:
-        """Encode a batch of images (n, h, w[, 3]) uint8 into vectors (n, d) float32."""
+    def encode(self, images: np.ndarray, first_index: int = 0) -> np.ndarray:
+        """Encode a batch of images (n, h, w[, 3]) uint8 into vectors (n, d) float32.
+
+        ``first_index`` numbers the first image of the batch (seeds of per-image
+        subsamples); representations without such seeds ignore it.
+        """
 
     @abc.abstractmethod
     def get_params(self) -> dict[str, Any]:
         """JSON-serialisable parameters that determine the vectors (include the name)."""
 
+    @classmethod
+    def from_params(cls, params: dict[str, Any], dictionary=None) -> "Representation":
+        """Rebuild from recorded ``get_params()`` (``dictionary``: only textons use it)."""
+        return cls(**{k: v for k, v in params.items() if k != "name"})
+
     def encode_one(self, image: np.ndarray) -> np.ndarray:
         """Encode a single image (h, w[, 3]) into a vector (d,)."""
         return self.encode(np.asarray(image)[None])[0]
+
+    def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
+        """Vectors (n, d) of the windows ``image[:, x0:x0 + width_px]`` for every x0 in ``starts``.
+
+        Equal to ``encode`` of the window crops; this default encodes them as one batch.
+        """
+        return self.encode(window_batch(np.asarray(image), starts, width_px))
 
     def describe(self) -> str:
         """A short human-readable label, e.g. ``raw 64x36``."""
@@ -66,11 +109,30 @@ def representation_names() -> list[str]:
     return sorted(REGISTRY)
 
 
-def make_representation(name: str, **params: Any) -> Representation:
-    """Build a registered representation by name; unknown names list the known ones."""
-    from famcli import features  # noqa: F401
-    from famcli.errors import InputError
+def _lookup(name: str) -> type[Representation]:
+    from famcli import features  # noqa: F401  (importing registers the built-ins)
 
     if name not in REGISTRY:
-        raise InputError(f"unknown representation {name!r} (known: {', '.join(sorted(REGISTRY))})")
-    return REGISTRY[name](**params)
+        raise ParameterError("representation",
+                             f"unknown representation {name!r} (known: {', '.join(sorted(REGISTRY))})")
+    return REGISTRY[name]
+
+
+def make_representation(name: str, **params: Any) -> Representation:
+    """Build a registered representation by name; unknown names list the known ones."""
+    return _lookup(name)(**params)
+
+
+def representation_from_params(params: dict[str, Any], dictionary=None) -> Representation:
+    """Rebuild a representation from its recorded ``get_params()``.
+
+    Parameters
+    ----------
+    params : dict
+        As returned by ``Representation.get_params()`` (``name`` included).
+    dictionary : TextonDictionary or path, optional
+        Needed for ``textons``; its checksum must equal the recorded one.
+    """
+    if not isinstance(params, dict) or "name" not in params:
+        raise InputError(f"recorded representation parameters lack a name: {params!r}")
+    return _lookup(params["name"]).from_params(params, dictionary=dictionary)

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from famcli.features.base import Representation, register
-from famcli.features.raw import _check_size, gray_batch, resize_batch
+from famcli.features.raw import check_size, gray_batch, resize_batch
 
 __all__ = ["VerticalEdges"]
 
@@ -44,9 +44,9 @@ class VerticalEdges(Representation):
     name = "edges"
 
     def __init__(self, size: tuple[int, int] | None = (64, 36)):
-        self.size = _check_size(size)
+        self.size = check_size(size)
 
-    def encode(self, images) -> np.ndarray:
+    def encode(self, images, first_index: int = 0) -> np.ndarray:
         small = resize_batch(gray_batch(images), self.size)
         n, _, w = small.shape
         out = np.empty((n, w), dtype=np.float32)

@@ -30,8 +30,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from famcli.errors import InputError
-from famcli.features.base import Representation, as_batch, register
+from famcli.errors import InputError, ParameterError
+from famcli.features.base import Representation, as_batch, check_uint8, register
 
 __all__ = ["HsvHistogram", "saturation_threshold_u8"]
 
@@ -63,18 +63,17 @@ class HsvHistogram(Representation):
     def __init__(self, bins: int = 25, min_saturation: float = 0.2):
         bins = int(bins)
         if not 1 <= bins <= 256:
-            raise ValueError(f"bins must be in 1..256, got {bins}")
+            raise ParameterError("bins", f"bins must be in 1..256, got {bins}")
         if not 0.0 <= float(min_saturation) <= 1.0:
-            raise ValueError(f"min_saturation is on a 0-1 scale, got {min_saturation}")
+            raise ParameterError("min_saturation", f"min_saturation is on a 0-1 scale, got {min_saturation}")
         self.bins = bins
         self.min_saturation = float(min_saturation)
 
-    def encode(self, images) -> np.ndarray:
+    def encode(self, images, first_index: int = 0) -> np.ndarray:
         arr = as_batch(images)
         if arr.ndim != 4 or arr.shape[-1] != 3:
             raise InputError(f"the hsv representation needs colour (RGB) images, got an array of shape {arr.shape}")
-        if arr.dtype != np.uint8:
-            raise ValueError(f"images must be uint8, got {arr.dtype}")
+        check_uint8(arr)
         b = self.bins
         s_min = saturation_threshold_u8(self.min_saturation)
         out = np.zeros((len(arr), 2 * b), dtype=np.float32)
@@ -94,12 +93,37 @@ class HsvHistogram(Representation):
             out[i] /= np.float32(n_sel)
         return out
 
+    def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
+        """Histograms (n, 2B) of the windows ``image[:, x0:x0 + width_px]``, from one conversion.
+
+        The image is converted to HSV once; each selected pixel (S ≥ the
+        threshold) is counted in its column's hue and value bins, and a window's
+        histogram is a difference of column cumulative sums: equal to
+        :meth:`encode` of the crops.
+        """
+        image = np.asarray(image)
+        if image.ndim != 3:
+            return super().encode_windows(image, starts, width_px)  # greyscale: encode refuses it
+        b = self.bins
+        hsv = cv2.cvtColor(np.ascontiguousarray(check_uint8(image)), cv2.COLOR_RGB2HSV_FULL)
+        h, w = hsv.shape[:2]
+        sel = hsv[..., 1] >= saturation_threshold_u8(self.min_saturation)
+        cols = np.broadcast_to(np.arange(w), (h, w))[sel]
+        hue_bin = (hsv[..., 0][sel].astype(np.int64) * b) >> 8  # floor(H · B / 256)
+        val_bin = (hsv[..., 2][sel].astype(np.int64) * b) >> 8
+        per_col = np.zeros((w + 1, 2 * b), dtype=np.int64)  # row 0: the empty prefix
+        per_col[1:] += np.bincount(cols * (2 * b) + hue_bin, minlength=w * 2 * b).reshape(w, 2 * b)
+        per_col[1:] += np.bincount(cols * (2 * b) + b + val_bin, minlength=w * 2 * b).reshape(w, 2 * b)
+        cum = np.cumsum(per_col, axis=0)
+        starts = np.asarray(starts, dtype=np.int64)
+        counts = cum[starts + width_px] - cum[starts]
+        n_sel = counts[:, :b].sum(axis=1, keepdims=True)
+        out = np.zeros(counts.shape, dtype=np.float32)
+        np.divide(counts, n_sel, out=out, where=n_sel > 0, casting="unsafe")
+        return out
+
     def get_params(self) -> dict[str, Any]:
         return {"name": self.name, "bins": self.bins, "min_saturation": self.min_saturation}
-
-    @classmethod
-    def from_params(cls, params: dict[str, Any], dictionary=None) -> "HsvHistogram":
-        return cls(bins=params.get("bins", 25), min_saturation=params.get("min_saturation", 0.2))
 
     def describe(self) -> str:
         return f"hsv {self.bins}+{self.bins} bins, S>={self.min_saturation:g}"

@@ -18,9 +18,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from famcli.features.base import Representation, as_batch, register
+from famcli.errors import ParameterError
+from famcli.features.base import Representation, as_batch, check_uint8, register
 
-__all__ = ["RawPixels", "gray_batch", "resize_batch"]
+__all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size"]
 
 
 def gray_batch(images) -> np.ndarray:
@@ -29,9 +30,7 @@ def gray_batch(images) -> np.ndarray:
     (n, h, w, 3) RGB batches are converted with ``cv2.COLOR_RGB2GRAY`` in one
     call; (n, h, w) batches are greyscale already; a 2-D array is one image.
     """
-    arr = as_batch(images)
-    if arr.dtype != np.uint8:
-        raise ValueError(f"images must be uint8, got {arr.dtype}")
+    arr = check_uint8(as_batch(images))
     if arr.ndim == 3:
         return arr
     if arr.ndim == 4 and arr.shape[-1] == 3:
@@ -41,7 +40,7 @@ def gray_batch(images) -> np.ndarray:
         # One cvtColor call over the whole batch: stack the images vertically.
         flat = np.ascontiguousarray(arr).reshape(n * h, w, 3)
         return cv2.cvtColor(flat, cv2.COLOR_RGB2GRAY).reshape(n, h, w)
-    raise ValueError(f"expected images (n, h, w) or (n, h, w, 3), got shape {arr.shape}")
+    raise ParameterError("images", f"expected images (n, h, w) or (n, h, w, 3), got shape {arr.shape}")
 
 
 def resize_batch(gray: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
@@ -60,15 +59,16 @@ def resize_batch(gray: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
     return out
 
 
-def _check_size(size) -> tuple[int, int] | None:
+def check_size(size, param: str = "size") -> tuple[int, int] | None:
+    """``size`` as (width, height) positive ints, or None; else a :class:`ParameterError`."""
     if size is None:
         return None
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
-        raise ValueError(f"size must be (width, height), got {size!r}") from None
+        raise ParameterError(param, f"{param} must be (width, height), got {size!r}") from None
     if w <= 0 or h <= 0:
-        raise ValueError(f"size must be positive, got {w}x{h}")
+        raise ParameterError(param, f"{param} must be positive, got {w}x{h}")
     return w, h
 
 
@@ -88,9 +88,9 @@ class RawPixels(Representation):
     name = "raw"
 
     def __init__(self, size: tuple[int, int] | None = (64, 36)):
-        self.size = _check_size(size)
+        self.size = check_size(size)
 
-    def encode(self, images) -> np.ndarray:
+    def encode(self, images, first_index: int = 0) -> np.ndarray:
         small = resize_batch(gray_batch(images), self.size)
         out = small.reshape(len(small), -1).astype(np.float32)
         out /= np.float32(255.0)
@@ -98,10 +98,6 @@ class RawPixels(Representation):
 
     def get_params(self) -> dict[str, Any]:
         return {"name": self.name, "size": None if self.size is None else list(self.size)}
-
-    @classmethod
-    def from_params(cls, params: dict[str, Any], dictionary=None) -> "RawPixels":
-        return cls(size=params.get("size"))
 
     def describe(self) -> str:
         return "raw" if self.size is None else f"raw {self.size[0]}x{self.size[1]}"

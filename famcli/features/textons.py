@@ -28,8 +28,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import zipfile
-import zlib
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -37,9 +35,10 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 import famcli
+from famcli._blas import one_blas_thread
 from famcli.atomic import atomic_file
-from famcli.errors import InputError
-from famcli.features.base import Representation, as_batch, register
+from famcli.errors import InputError, NotFittedError, ParameterError
+from famcli.features.base import Representation, as_batch, check_uint8, register
 from famcli.features.raw import gray_batch
 
 __all__ = [
@@ -63,9 +62,7 @@ _CHUNK_PATCHES = 8192
 
 def _prepare(image: np.ndarray, gray: bool) -> np.ndarray:
     """One image as the array patches are cut from: (H, W) greyscale or (H, W, 3) RGB uint8."""
-    img = np.asarray(image)
-    if img.dtype != np.uint8:
-        raise ValueError(f"images must be uint8, got {img.dtype}")
+    img = check_uint8(np.asarray(image))
     if gray:
         if img.ndim == 3 and img.shape[-1] == 3:
             return gray_batch(img[None])[0]
@@ -164,13 +161,13 @@ class TextonDictionary:
         self.max_iter = int(max_iter)
         self.random_state = int(random_state)
         if self.n_textons < 1:
-            raise InputError(f"the number of textons must be at least 1, got {self.n_textons}")
+            raise ParameterError("n_textons", f"n_textons (the number of textons) must be at least 1, got {self.n_textons}")
         if self.patch_size < 1:
-            raise InputError(f"the patch size must be at least 1 pixel, got {self.patch_size}")
+            raise ParameterError("patch_size", f"patch_size must be at least 1 pixel, got {self.patch_size}")
         if self.patches_per_image is not None and self.patches_per_image < 1:
-            raise InputError(f"patches per image must be at least 1, got {self.patches_per_image}")
+            raise ParameterError("patches_per_image", f"patches_per_image must be at least 1, got {self.patches_per_image}")
         if self.n_init < 1:
-            raise InputError(f"n_init must be at least 1, got {self.n_init}")
+            raise ParameterError("n_init", f"n_init must be at least 1, got {self.n_init}")
         self.textons_: np.ndarray | None = None
         self.n_patches_ = 0
         self.n_images_ = 0
@@ -185,7 +182,7 @@ class TextonDictionary:
         T = T.reshape(len(T), -1) if T.ndim > 2 else T
         obj = cls(n_textons=len(T), patch_size=patch_size, gray=gray, **params)
         if T.ndim != 2 or T.shape[1] != obj.n_features:
-            raise ValueError(f"textons must be (K, {obj.n_features}) for {patch_size}x{patch_size} "
+            raise ParameterError("textons", f"textons must be (K, {obj.n_features}) for {patch_size}x{patch_size} "
                              f"{'greyscale' if gray else 'colour'} patches, got {np.shape(textons)}")
         obj.textons_ = np.ascontiguousarray(T)
         obj.algorithm_ = "given"
@@ -219,7 +216,7 @@ class TextonDictionary:
 
     def _fitted(self) -> np.ndarray:
         if self.textons_ is None:
-            raise ValueError("the texton dictionary is not fitted: call fit(images) or load(path) first")
+            raise NotFittedError("the texton dictionary is not fitted: call fit(images) or load(path) first")
         return self.textons_
 
     def checksum(self) -> str:
@@ -317,7 +314,7 @@ class TextonDictionary:
         if P.ndim >= 2 and P.shape[1:] == self.patch_shape:
             P = P.reshape(len(P), -1)
         if P.ndim != 2 or P.shape[1] != self.n_features:
-            raise ValueError(f"patches must be (n, {self.n_features}) or (n, {', '.join(map(str, self.patch_shape))}), got {P.shape}")
+            raise ParameterError("patches", f"patches must be (n, {self.n_features}) or (n, {', '.join(map(str, self.patch_shape))}), got {P.shape}")
         if P.dtype == np.uint8:
             return P.astype(np.float32) / np.float32(255.0)
         return np.ascontiguousarray(P, dtype=np.float32)
@@ -390,35 +387,16 @@ class TextonDictionary:
         ``.npz``, or not a famcli texton dictionary, or when its checksum does
         not match its contents.
         """
+        from famcli.npzfile import check_header, is_mapping, is_optional_mapping, read_npz
+
         path = Path(path)
-        if not path.is_file():
-            raise InputError(f"texton dictionary not found: {path}")
-        what = f"{path} is not a famcli texton dictionary"
-        try:
-            npz = np.load(path, allow_pickle=False)
-            if not isinstance(npz, np.lib.npyio.NpzFile):
-                raise InputError(f"{what} (a single .npy array, not an .npz with textons and a header)")
-            with npz:
-                names = sorted(npz.files)
-                if "header" not in names or "textons" not in names:
-                    raise InputError(f"{what} (it holds {', '.join(names) or 'nothing'}; expected textons and header)")
-                header_text = str(npz["header"][()])
-                textons = np.array(npz["textons"])
-        except InputError:
-            raise
-        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
-            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise InputError(f"{what} (cannot read it as .npz: {reason})") from None
-        try:
-            header = json.loads(header_text)
-        except json.JSONDecodeError:
-            raise InputError(f"{what} (its header is not JSON)") from None
-        if not isinstance(header, dict) or header.get("format") != DICTIONARY_FORMAT:
-            fmt = header.get("format") if isinstance(header, dict) else None
-            raise InputError(f"{what} (header format {fmt!r}, expected {DICTIONARY_FORMAT!r})")
-        if int(header.get("format_version", 0)) > _FORMAT_VERSION:
-            raise InputError(f"{path} was written by a newer famcli (dictionary format {header.get('format_version')})")
-        params = header.get("params") or {}
+        header, arrays = read_npz(path, DICTIONARY_FORMAT, _FORMAT_VERSION)
+        if "textons" not in arrays:
+            raise InputError(f"{path} is a damaged texton dictionary: it holds no textons array")
+        textons = arrays["textons"]
+        check_header(path, header, {"params": (is_mapping, "a mapping of dictionary parameters"),
+                                    "training": (is_optional_mapping, "a mapping (or null)")})
+        params = header["params"]
         try:
             obj = cls(**{k: v for k, v in params.items() if k in cls().get_params()})
         except (TypeError, ValueError) as exc:
@@ -430,8 +408,11 @@ class TextonDictionary:
             )
         obj.textons_ = np.ascontiguousarray(textons)
         training = header.get("training") or {}
-        obj.n_patches_ = int(training.get("n_patches") or 0)
-        obj.n_images_ = int(training.get("n_images") or 0)
+        try:
+            obj.n_patches_ = int(training.get("n_patches") or 0)
+            obj.n_images_ = int(training.get("n_images") or 0)
+        except (TypeError, ValueError):
+            raise InputError(f"{path}: header field training has non-numeric counts") from None
         obj.inertia_ = training.get("inertia")
         obj.n_iter_ = training.get("n_iter")
         obj.algorithm_ = training.get("algorithm")
@@ -477,15 +458,16 @@ class TextonHistogram(Representation):
     def __init__(self, dictionary: "TextonDictionary | os.PathLike | str | None" = None,
                  patches_per_image: int | None = None, random_state: int = 0):
         if dictionary is None:
-            raise InputError("the textons representation needs a texton dictionary: pass --textons DICT.npz "
-                             "(made by famcli train-textons)")
+            raise ParameterError("dictionary", "the textons representation needs a texton dictionary "
+                                               "(made by famcli train-textons)")
         if isinstance(dictionary, (str, os.PathLike)):
             dictionary = TextonDictionary.load(dictionary)
         if not isinstance(dictionary, TextonDictionary):
-            raise TypeError(f"dictionary must be a TextonDictionary or a path, got {type(dictionary).__name__}")
+            raise ParameterError("dictionary", f"dictionary must be a TextonDictionary or a path, "
+                                               f"got {type(dictionary).__name__}")
         dictionary._fitted()
         if patches_per_image is not None and int(patches_per_image) < 1:
-            raise InputError(f"patches per image must be at least 1, got {patches_per_image}")
+            raise ParameterError("patches_per_image", f"patches_per_image must be at least 1, got {patches_per_image}")
         self.dictionary = dictionary
         self.patches_per_image = None if patches_per_image is None else int(patches_per_image)
         self.random_state = int(random_state)
@@ -498,20 +480,20 @@ class TextonHistogram(Representation):
         """Histograms (n, K) float32 of a batch (n, h, w[, 3]) uint8 (or a list of images).
 
         ``first_index`` numbers the batch's first image for the subsample seeds
-        (:func:`famcli.features.encode.encode_dataset` passes the position in
+        (:func:`famcli.model.encode_frames` passes the position in
         the selection, so chunking does not change the vectors).
         """
         if isinstance(images, np.ndarray):
             images = as_batch(images)
         out = np.empty((len(images), self.n_textons), dtype=np.float32)
-        with _single_thread_blas():
+        with one_blas_thread():
             for i, image in enumerate(images):
                 out[i] = self._histogram(image, first_index + i)
         return out
 
     def histogram(self, image: np.ndarray, image_index: int = 0) -> np.ndarray:
         """The normalised texton histogram (K,) float32 of one image (``image_index`` seeds its subsample)."""
-        with _single_thread_blas():
+        with one_blas_thread():
             return self._histogram(image, image_index)
 
     def _histogram(self, image: np.ndarray, image_index: int) -> np.ndarray:
@@ -536,6 +518,46 @@ class TextonHistogram(Representation):
             total = len(flat)
         return (counts / float(total)).astype(np.float32)
 
+    def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
+        """Histograms (n, K) of the windows ``image[:, x0:x0 + width_px]``, sharing patch labels.
+
+        Every p × p patch of the image is labelled once (:meth:`labels`); a
+        window holds the patches whose corner column lies in
+        ``[x0, x0 + width_px − p]``. With all patches (``patches_per_image``
+        None or at least the patches of a window) the counts come from column
+        cumulative sums and equal :meth:`encode` of the window crops. With
+        fewer, one random pattern of ``patches_per_image`` positions (without
+        replacement, seeded by ``random_state`` and the image's content, so
+        runs repeat) is laid over every window: each window's histogram is then
+        a uniform random subsample of its own patches, as :meth:`encode` draws one.
+        """
+        labels = self.labels(image)  # (hp, wp) int
+        p = self.dictionary.patch_size
+        K = self.n_textons
+        hp, wp = labels.shape
+        wwp = width_px - p + 1
+        if wwp < 1:
+            raise ParameterError("width_px", f"a window {width_px} px wide is narrower than a {p}x{p} patch")
+        starts = np.asarray(starts, dtype=np.int64)
+        n = self.patches_per_image
+        if n is None or n >= hp * wwp:
+            # Per-column one-hot counts, cumulated over columns: window counts by one subtraction.
+            cols = np.broadcast_to(np.arange(1, wp + 1), (hp, wp))
+            col_counts = np.bincount((cols * K + labels).ravel(), minlength=(wp + 1) * K).reshape(wp + 1, K)
+            cum = np.cumsum(col_counts, axis=0)
+            counts = cum[starts + wwp] - cum[starts]
+            return (counts / float(hp * wwp)).astype(np.float32)
+        seed = int(np.asarray(image, dtype=np.uint64).sum() % (2 ** 32))
+        rng = np.random.default_rng([self.random_state, seed])
+        flat = rng.choice(hp * wwp, size=int(n), replace=False)
+        r, c = np.divmod(flat, wwp)
+        # One flat gather: the sample pattern (n,) shifted to every window's first column.
+        idx = (r * wp + c)[None, :] + starts[:, None]  # (n_windows, n)
+        lab = np.take(labels.ravel(), idx)
+        lab += (np.arange(len(starts)) * K)[:, None]
+        counts = np.bincount(lab.ravel(), minlength=len(starts) * K).reshape(len(starts), K)
+        return (counts / float(n)).astype(np.float32)
+
     def labels(self, image: np.ndarray) -> np.ndarray:
         """Nearest-texton index of every patch (H − p + 1, W − p + 1) int64, as the full histogram counts them."""
         d = self.dictionary
@@ -544,7 +566,7 @@ class TextonHistogram(Representation):
         hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
         if hp < 1 or wp < 1:
             raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
-        with _single_thread_blas():
+        with one_blas_thread():
             parts = [S.argmax(axis=0) for S in _chunk_scores(img, p, self._scaled_augmented())]
         return np.concatenate(parts).astype(np.int64).reshape(hp, wp)
 
@@ -574,15 +596,15 @@ class TextonHistogram(Representation):
     @classmethod
     def from_params(cls, params: dict[str, Any], dictionary=None) -> "TextonHistogram":
         if dictionary is None:
-            raise InputError("vectors were encoded with texton histograms: pass the texton dictionary with "
-                             "--textons DICT.npz")
+            raise ParameterError("dictionary", "the vectors were encoded with texton histograms: give the texton "
+                                               "dictionary they were encoded with")
         rep = cls(dictionary, patches_per_image=params.get("patches_per_image"),
                   random_state=params.get("random_state", 0))
         want = params.get("dictionary_checksum")
         if want and want != rep.dictionary.checksum():
             where = f" {dictionary}" if isinstance(dictionary, (str, os.PathLike)) else ""
-            raise InputError(f"the texton dictionary{where} (checksum {rep.dictionary.checksum()[:12]}…) is not the one "
-                             f"the vectors were encoded with (checksum {want[:12]}…): pass that one with --textons")
+            raise ParameterError("dictionary", f"the texton dictionary{where} (checksum {rep.dictionary.checksum()[:12]}…) "
+                                               f"is not the one the vectors were encoded with (checksum {want[:12]}…)")
         return rep
 
     def describe(self) -> str:
@@ -591,30 +613,6 @@ class TextonHistogram(Representation):
 
     def __repr__(self) -> str:
         return f"TextonHistogram({self.dictionary!r}, patches_per_image={self.patches_per_image})"
-
-
-_BLAS_CONTROLLER = None
-
-
-def _single_thread_blas():
-    """A context in which BLAS runs on one thread.
-
-    The histogram's products are small (K × (d + 1) by d + 1 × 8192) and many;
-    waking BLAS worker threads for each costs more than it gains, and on a
-    loaded machine it costs 10–50× (measured). Parallelism belongs one level up
-    (frames, places: ``--jobs``).
-    """
-    global _BLAS_CONTROLLER
-    try:
-        if _BLAS_CONTROLLER is None:
-            from threadpoolctl import ThreadpoolController
-
-            _BLAS_CONTROLLER = ThreadpoolController()
-        return _BLAS_CONTROLLER.limit(limits=1, user_api="blas")
-    except Exception:  # threadpoolctl missing or unable to see BLAS: run as configured
-        import contextlib
-
-        return contextlib.nullcontext()
 
 
 def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray):

@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from famcli.angles import angle_diff_deg, wrap_deg
+from famcli.errors import ParameterError
 
 __all__ = ["AgentState", "limit_turn_deg", "step_agent"]
 
@@ -73,7 +74,7 @@ def step_agent(
     heading_deg = limit_turn_deg(state.heading_deg, target_heading_deg, max_turn_rate_deg_s * dt_s)
     if noise_deg > 0:
         if rng is None:
-            raise ValueError("heading noise needs a random generator")
+            raise ParameterError("rng", "heading noise needs a random generator (rng)")
         heading_deg = wrap_deg(heading_deg + rng.normal(0.0, noise_deg))
     heading_rad = np.radians(heading_deg)
     step_m = speed_m_s * dt_s

@@ -1,15 +1,11 @@
-"""Homing experiments: one trained memory per representation × memory, trials per strategy.
+"""Homing experiments: one trained model per spec, trials per strategy.
 
-This is the library under ``famcli simulate homing`` and ``famcli simulate route``;
-it builds representations and memories by name (lazily, from
-:mod:`famcli.features` and :mod:`famcli.memory`), trains them on a route's
-stored views, chooses the control rate (fixed, or ``auto`` from the measured
-step time), and runs the trials.
-
-Defaults follow the thesis (§VII): stored part = centre third of a 90° view;
-Infomax with M = 200 novelty units and 500 epochs; raw pixels for Infomax
-downscaled to 16×12 (192 inputs); perfect-memory raw pixels at the stored
-part's own resolution.
+This is the library under ``famcli simulate homing``; models come from
+:func:`famcli.model.build_model` (the one default policy: Infomax raw 16×12,
+the fallback texton dictionary learned from the route's stored parts), are
+trained on a route's views, and fly trials at a control rate (fixed, or
+``auto`` from the measured step time). The stored part of each view is the
+spec's crop (the thesis: the centre third of a 90° view).
 """
 
 from __future__ import annotations
@@ -22,73 +18,24 @@ import numpy as np
 import pandas as pd
 
 from famcli.camera import Camera
-from famcli.errors import InputError
-from famcli.homing.strategies import FamiliarityModel, stored_part
+from famcli.errors import InputError, ParameterError
+from famcli.features import crop as crops
 from famcli.homing.trial import (
     HomingParams, TrainingRoute, measure_step_time_s, rate_from_step_time_hz, run_trials, summarise_trials,
     training_views,
 )
+from famcli.model import ModelSpec, build_model, fallback_textons
 
-__all__ = ["ModelSpec", "build_model", "HomingRun", "simulate_homing", "resolve_route", "INFOMAX_RAW_SIZE"]
-
-INFOMAX_RAW_SIZE = (16, 12)
-MEMORY_KINDS = ("perfect", "infomax")
+__all__ = ["HomingRun", "simulate_homing", "resolve_route", "shared_textons"]
 
 
-@dataclass
-class ModelSpec:
-    """How to build one familiarity model (all JSON-serialisable)."""
-
-    representation: str
-    memory: str = "perfect"
-    raw_size: tuple[int, int] | None = None
-    patches_per_image: int | None = 2000
-    n_novelty: int = 200
-    epochs: int = 500
-    learning_rate: float = 1e-3
-    seed: int = 0
-
-
-def _representation(spec: ModelSpec, textons=None, training_images=None):
-    from famcli.features.base import make_representation
-
-    name = spec.representation
-    if name == "raw":
-        size = spec.raw_size if spec.raw_size is not None else (INFOMAX_RAW_SIZE if spec.memory == "infomax" else None)
-        return make_representation("raw", size=tuple(size) if size else None)
-    if name == "textons":
-        if textons is None:
-            if training_images is None:
-                raise InputError("textons need a dictionary (--textons DICT.npz) or training views to learn one from")
-            from famcli.features.textons import TextonDictionary
-
-            textons = TextonDictionary(n_textons=50, patch_size=5, random_state=spec.seed).fit(training_images)
-        params = {"dictionary": textons}
-        if spec.patches_per_image is not None:
-            params["patches_per_image"] = spec.patches_per_image
-        try:
-            return make_representation("textons", random_state=spec.seed, **params)
-        except TypeError:  # a textons representation without a seed parameter
-            return make_representation("textons", **params)
-    return make_representation(name)
-
-
-def _memory(spec: ModelSpec):
-    if spec.memory == "perfect":
-        from famcli.memory.perfect import PerfectMemory
-
-        return PerfectMemory()
-    if spec.memory == "infomax":
-        from famcli.memory.infomax import Infomax
-
-        return Infomax(n_novelty=spec.n_novelty, epochs=spec.epochs, learning_rate=spec.learning_rate,
-                       random_state=spec.seed)
-    raise InputError(f"unknown memory {spec.memory!r} (known: {', '.join(MEMORY_KINDS)})")
-
-
-def build_model(spec: ModelSpec, textons=None, training_images=None) -> FamiliarityModel:
-    """An unfitted :class:`FamiliarityModel` for a spec (textons learned from ``training_images`` if no dictionary)."""
-    return FamiliarityModel(_representation(spec, textons, training_images), _memory(spec))
+def shared_textons(specs: Sequence[ModelSpec], images: np.ndarray, textons=None, seed: int = 0):
+    """The dictionary every texton spec shares: ``textons`` if given, else the fallback one learned from the
+    crop of ``images`` (the first texton spec's crop), else None when no spec needs one."""
+    wanted = [s for s in specs if s.representation == "textons"]
+    if textons is not None or not wanted:
+        return textons
+    return fallback_textons(crops.apply(images, wanted[0].crop), seed=seed)
 
 
 @dataclass
@@ -143,22 +90,15 @@ def simulate_homing(
     n_trials, seed, jobs : int
         Trial k uses noise seed ``seed + k``; ``jobs`` parallel processes.
     textons : TextonDictionary, optional
-        Shared dictionary for the textons representation (else learned from the
-        training views, seeded).
+        Shared dictionary for the textons representation (else the fallback one,
+        :func:`famcli.model.fallback_textons`, learned from the training views' stored parts).
     progress : callable, optional
         Called with a short message per model.
     """
     t0 = time.perf_counter()
     views = training_views(world, route, camera, params.z_m)
     t_render = time.perf_counter() - t0
-    crop = getattr(strategy, "crop", "centre-third")
-    stored = np.ascontiguousarray(stored_part(views, crop))
-    if textons is None and any(s.representation == "textons" for s in specs):
-        from famcli.features.textons import TextonDictionary
-
-        # A quick dictionary (one k-means start, 1000 patches per view); pass a trained one for real work.
-        textons = TextonDictionary(n_textons=50, patch_size=5, patches_per_image=1000, n_init=1,
-                                   random_state=seed).fit(stored)
+    textons = shared_textons(specs, views, textons, seed)
     trajectories, trials, rates, step_times, models = [], [], {}, {}, {}
     t_train = t_fly = 0.0
     for spec in specs:
@@ -166,7 +106,7 @@ def simulate_homing(
         if progress:
             progress(f"training {spec.representation} / {spec.memory}")
         t1 = time.perf_counter()
-        model = build_model(spec, textons=textons).fit(stored)
+        model = build_model(spec, textons=textons).fit(views)
         t2 = time.perf_counter()
         t_train += t2 - t1
         step_s = measure_step_time_s(world, model, strategy, route, camera, params.z_m)
@@ -182,8 +122,9 @@ def simulate_homing(
         t_fly += time.perf_counter() - t2
         trajectories += [r.trajectory for r in results]
         trials += [r.row for r in results]
-        models[key] = {"representation": model.representation.get_params() if hasattr(model.representation, "get_params") else {},
-                       "memory": spec.memory, "stored_views": int(len(stored)), "stored_part_px": list(stored.shape[1:3][::-1])}
+        c0, c1 = model.crop_bounds(views.shape[2])
+        models[key] = {**model.get_params(), "spec": spec.to_dict(), "stored_views": int(len(views)),
+                       "stored_part_px": [c1 - c0, int(views.shape[1])]}
     trials_df = pd.DataFrame(trials)
     traj_df = pd.concat(trajectories, ignore_index=True) if trajectories else pd.DataFrame()
     return HomingRun(route, traj_df, trials_df, summarise_trials(trials_df), rates, step_times,
@@ -216,11 +157,11 @@ def resolve_route(route_spec: str, world, length_m=None, spacing_m: float = 0.25
         if home is not None and bounds is not None:
             xmin, xmax, ymin, ymax = bounds
             if not (xmin <= home[0] <= xmax and ymin <= home[1] <= ymax):
-                raise InputError(f"--home {home[0]:g},{home[1]:g} is outside the world "
+                raise ParameterError("home", f"home {home[0]:g},{home[1]:g} is outside the world "
                                  f"(x [{xmin:g}, {xmax:g}], y [{ymin:g}, {ymax:g}] m)")
         if home is None or length_m is None:
             if bounds is None:
-                raise InputError(f"world {world.name!r} has no bounds: give --home X,Y and --route-length-m")
+                raise ParameterError("home", f"world {world.name!r} has no bounds: give home (X,Y) and length_m")
             xmin, xmax, ymin, ymax = bounds
             if length_m is None:
                 length_m = round(min(20.0, 0.6 * (xmax - xmin)), 2)
@@ -229,7 +170,7 @@ def resolve_route(route_spec: str, world, length_m=None, spacing_m: float = 0.25
         r = make_route(route_spec, length_m=length_m, spacing_m=spacing_m, start_m=home, heading_deg=heading_deg,
                        turn_sigma_deg=turn_sigma_deg, seed=seed, bounds=bounds,
                        # keep off walls; a recorded world's bounds are its outermost places, usable as they are
-                       margin_m=0.0 if hasattr(world, "lookup") else 0.5)
+                       margin_m=0.0 if world.is_recorded else 0.5)
         tr = TrainingRoute.from_route(r)
         source = {"kind": route_spec, "length_m": length_m, "spacing_m": spacing_m, "home_m": list(home),
                   "heading_deg": heading_deg, "turn_sigma_deg": turn_sigma_deg, "seed": seed,
@@ -242,7 +183,7 @@ def resolve_route(route_spec: str, world, length_m=None, spacing_m: float = 0.25
             ds = Dataset.read(path, check_images=False)
             try:
                 tr = TrainingRoute.from_frames(ds.frames)
-            except ValueError as exc:
+            except InputError as exc:
                 raise InputError(f"route dataset {path}: {exc}") from None
             source = {"dataset": str(path), "frames": int(len(ds))}
         elif path.is_file() and path.suffix.lower() == ".csv":
@@ -251,15 +192,15 @@ def resolve_route(route_spec: str, world, length_m=None, spacing_m: float = 0.25
             tr = TrainingRoute.from_route(Route.from_csv(path))
             source = {"csv": str(path)}
         else:
-            raise InputError(f"--route {route_spec!r} is neither a route kind ({', '.join(ROUTE_KINDS)}), "
+            raise ParameterError("route_spec", f"route {route_spec!r} is neither a route kind ({', '.join(ROUTE_KINDS)}), "
                              "a route CSV, nor a dataset folder")
     bounds = world.bounds()
-    if bounds is not None and not hasattr(world, "lookup"):
+    if bounds is not None and not world.is_recorded:
         xmin, xmax, ymin, ymax = bounds
         out = (tr.x_m < xmin) | (tr.x_m > xmax) | (tr.y_m < ymin) | (tr.y_m > ymax)
         if out.any():
             i = int(out.argmax())
-            raise InputError(f"the route leaves the world at ({tr.x_m[i]:.2f}, {tr.y_m[i]:.2f}) m "
+            raise ParameterError("home", f"the route leaves the world at ({tr.x_m[i]:.2f}, {tr.y_m[i]:.2f}) m "
                              f"(bounds x [{xmin:g}, {xmax:g}], y [{ymin:g}, {ymax:g}]); "
-                             "use --home, --route-length-m or --route-heading-deg")
+                             "move home, shorten length_m or change heading_deg")
     return tr, source

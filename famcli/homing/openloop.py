@@ -21,8 +21,9 @@ import pandas as pd
 
 from famcli.angles import angle_diff_deg, wrap_deg
 from famcli.camera import Camera
-from famcli.homing.strategies import FamiliarityModel, WindowStrategy
+from famcli.homing.strategies import WindowStrategy
 from famcli.homing.trial import TrainingRoute
+from famcli.model import FamiliarityModel
 
 __all__ = [
     "route_homing_heading_deg", "nearest_route_point", "open_loop", "summarise_open_loop", "route_analysis",
@@ -117,7 +118,7 @@ def summarise_open_loop(errors: pd.DataFrame, keys=("representation", "memory"))
     return out
 
 
-def route_analysis(train_ds, test_ds=None, every: int = 2, specs=(), crop="centre-third", window_step_px: int = 1,
+def route_analysis(train_ds, test_ds=None, every: int = 2, specs=(), window_step_px: int = 1,
                    textons=None, seed: int = 0, progress=None):
     """Open-loop analysis of datasets: train on ``train_ds``, walk ``test_ds`` (or the unstored frames).
 
@@ -128,10 +129,12 @@ def route_analysis(train_ds, test_ds=None, every: int = 2, specs=(), crop="centr
     test_ds : Dataset, optional
         A second traversal; None walks the frames of ``train_ds`` not stored
         (every ``every``-th frame is stored, starting with the first).
-    specs : sequence of famcli.homing.experiment.ModelSpec
-    crop, window_step_px : the stored part and the window step.
+    specs : sequence of famcli.model.ModelSpec
+        The models (their crop is the stored part of each training frame).
+    window_step_px : int
+        The window step.
     textons : TextonDictionary, optional
-        Else learned from the stored parts (seeded) when a spec needs it.
+        Else the fallback dictionary learned from the stored parts (seeded) when a spec needs it.
     progress : callable(iterable, desc, total) -> iterable, optional
 
     Returns
@@ -148,8 +151,8 @@ def route_analysis(train_ds, test_ds=None, every: int = 2, specs=(), crop="centr
         Fewer than two training frames or no test frame with a pose.
     """
     from famcli.errors import DatasetError, InputError
-    from famcli.homing.experiment import build_model
-    from famcli.homing.strategies import stored_part
+    from famcli.homing.experiment import shared_textons
+    from famcli.model import build_model
 
     same = test_ds is None
     test_ds = train_ds if same else test_ds
@@ -171,17 +174,12 @@ def route_analysis(train_ds, test_ds=None, every: int = 2, specs=(), crop="centr
     route = TrainingRoute.from_frames(train_ds.frames.iloc[train_idx])
     images = np.concatenate([imgs for _, imgs in train_ds.iter_images(train_idx)])
     camera = test_ds.camera or Camera(images.shape[2], images.shape[1], 90.0)
-    stored = np.ascontiguousarray(stored_part(images, crop))
-    if textons is None and any(s.representation == "textons" for s in specs):
-        from famcli.features.textons import TextonDictionary
-
-        textons = TextonDictionary(n_textons=50, patch_size=5, patches_per_image=1000, n_init=1,
-                                   random_state=seed).fit(stored)
-    strategy = WindowStrategy(crop=crop, step_px=window_step_px)
+    textons = shared_textons(specs, images, textons, seed)
+    strategy = WindowStrategy(step_px=window_step_px)
     f = test_ds.frames
     out = []
     for spec in specs:
-        model = build_model(spec, textons=textons).fit(stored)
+        model = build_model(spec, textons=textons).fit(images)
         chunks = test_ds.iter_images(test_idx, chunk_size=64)
         if progress is not None:
             chunks = progress(chunks, f"{spec.representation}/{spec.memory}", -(-len(test_idx) // 64))
@@ -192,5 +190,5 @@ def route_analysis(train_ds, test_ds=None, every: int = 2, specs=(), crop="centr
         out.append(e)
     errors = pd.concat(out, ignore_index=True)
     info = {"train_frames": int(len(train_idx)), "test_frames": int(len(test_idx)), "camera": camera.to_dict(),
-            "strategy": strategy.get_params()}
+            "strategy": strategy.get_params(), "models": [s.to_dict() for s in specs]}
     return errors, summarise_open_loop(errors), info

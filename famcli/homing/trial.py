@@ -21,11 +21,12 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
+from famcli._blas import one_blas_thread
 from famcli.angles import wrap_deg
-from famcli.errors import InputError
 from famcli.camera import Camera
+from famcli.errors import InputError, ParameterError
 from famcli.homing.agent import AgentState, step_agent
-from famcli.homing.strategies import FamiliarityModel, stored_part
+from famcli.model import FamiliarityModel
 
 __all__ = [
     "TrainingRoute",
@@ -33,7 +34,6 @@ __all__ = [
     "TrialResult",
     "distance_to_polyline_m",
     "training_views",
-    "train_model",
     "run_trial",
     "run_trials",
     "measure_step_time_s",
@@ -78,9 +78,9 @@ class TrainingRoute:
         self.y_m = np.asarray(self.y_m, dtype=float)
         self.view_heading_deg = wrap_deg(np.asarray(self.view_heading_deg, dtype=float))
         if not (self.x_m.shape == self.y_m.shape == self.view_heading_deg.shape) or self.x_m.ndim != 1:
-            raise ValueError("route x, y and heading must be 1-D arrays of one length")
+            raise ParameterError("x_m", "route x, y and heading must be 1-D arrays of one length")
         if len(self.x_m) < 2:
-            raise ValueError("a route needs at least two points")
+            raise ParameterError("x_m", "a route needs at least two points")
 
     @classmethod
     def from_travel(cls, x_m, y_m, travel_heading_deg) -> "TrainingRoute":
@@ -102,7 +102,7 @@ class TrainingRoute:
         """
         f = frames.dropna(subset=["x", "y", "heading_deg"])
         if len(f) < 2:
-            raise ValueError("the route needs at least two frames with x, y and heading_deg")
+            raise InputError("the route needs at least two frames with x, y and heading_deg")
         x, y, h = (f[c].to_numpy(float) for c in ("x", "y", "heading_deg"))
         travel_rad = np.arctan2(np.diff(y), np.diff(x))
         moved = np.hypot(np.diff(x), np.diff(y)) > 1e-9
@@ -175,10 +175,11 @@ class HomingParams:
             return int(self.max_steps)
         steps = math.ceil(self.budget_factor * route_length_m / (self.speed_m_s / self.rate_hz))
         if steps > MAX_DERIVED_STEPS:
-            raise InputError(
+            raise ParameterError(
+                "max_steps",
                 f"flying {self.budget_factor:g} × the {route_length_m:.1f} m route at {self.speed_m_s:g} m/s and "
-                f"{self.rate_hz:g} Hz takes {steps:.3g} steps (more than {MAX_DERIVED_STEPS:,}): raise --speed, lower "
-                "--rate or give --max-steps")
+                f"{self.rate_hz:g} Hz takes {steps:.3g} steps (more than {MAX_DERIVED_STEPS:,}): raise speed_m_s, "
+                "lower rate_hz or give max_steps")
         return int(steps)
 
 
@@ -196,16 +197,10 @@ def training_views(world, route: TrainingRoute, camera: Camera, z_m: float = 1.0
     return world.views(poses, camera)
 
 
-def train_model(model: FamiliarityModel, views: np.ndarray, crop="centre-third") -> FamiliarityModel:
-    """Fit a familiarity model on the stored parts of training views."""
-    return model.fit(stored_part(views, crop))
-
-
 def _lookup_distance_m(world, x_m: float, y_m: float, heading_deg: float) -> float | None:
-    lookup = getattr(world, "lookup", None)
-    if lookup is None:
+    if not world.is_recorded:
         return None
-    return float(lookup(x_m, y_m, heading_deg)[1])
+    return float(world.lookup(x_m, y_m, heading_deg)[1])
 
 
 def recorded_area_limit_m(world) -> float | None:
@@ -214,10 +209,9 @@ def recorded_area_limit_m(world) -> float | None:
     The median distance between neighbouring recorded places (the grid
     spacing; 1 m for a single place); None for worlds that render every pose.
     """
-    xy = getattr(world, "place_xy_m", None)
-    if xy is None or not hasattr(world, "lookup"):
+    if not world.is_recorded:
         return None
-    xy = np.asarray(xy, dtype=float)
+    xy = np.asarray(world.place_xy_m, dtype=float)
     if len(xy) < 2:
         return 1.0
     d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
@@ -253,7 +247,7 @@ def run_trial(
         ``params.max_lookup_m`` (default :func:`recorded_area_limit_m`); any
         other world with ``bounds()`` ends it when the agent leaves them.
     model : FamiliarityModel
-        Already trained (:func:`train_model`).
+        Already trained (``model.fit(training_views(...))``).
     strategy : WindowStrategy or ScanStrategy
     route : TrainingRoute
     camera : Camera
@@ -265,22 +259,20 @@ def run_trial(
     labels : dict
         ``representation``, ``memory``, ``strategy`` labels for the outputs.
     """
-    from threadpoolctl import threadpool_limits
-
     # Per-step matrices are small: one BLAS thread is fastest and leaves cores to parallel trials.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _run_trial(world, model, strategy, route, camera, params, seed, trial, labels)
 
 
 def _run_trial(world, model, strategy, route, camera, params, seed, trial, labels) -> TrialResult:
-    labels = {"representation": "", "memory": "", "strategy": getattr(strategy, "name", ""), **(labels or {})}
+    labels = {"representation": "", "memory": "", "strategy": strategy.name, **(labels or {})}
     rng = np.random.default_rng(seed)
     dt_s = 1.0 / params.rate_hz
     hx, hy = route.home_m
     state = AgentState(float(route.x_m[-1] + params.start_offset_m[0]), float(route.y_m[-1] + params.start_offset_m[1]),
                        wrap_deg(float(route.view_heading_deg[-1]) + params.heading_offset_deg))
     # A recorded world's bounds are its places' extent; its own limit is the lookup distance.
-    bounds = world.bounds() if hasattr(world, "bounds") and not hasattr(world, "lookup") else None
+    bounds = None if world.is_recorded else world.bounds()
     max_lookup_allowed = params.max_lookup_m if params.max_lookup_m is not None else recorded_area_limit_m(world)
     max_steps = params.steps_for(route.length_m)
     model.reset_timings()
@@ -361,15 +353,13 @@ def measure_step_time_s(world, model, strategy, route: TrainingRoute, camera: Ca
 
     Measured at the route's far end, after one warm-up step.
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _measure_step_time_s(world, model, strategy, route, camera, z_m, repeats)
 
 
 def _measure_step_time_s(world, model, strategy, route, camera, z_m, repeats) -> float:
     pose = (float(route.x_m[-1]), float(route.y_m[-1]), z_m, float(route.view_heading_deg[-1]))
-    offsets = getattr(strategy, "offsets_deg", lambda: np.array([0.0]))()
+    offsets = strategy.view_offsets_deg()
     views = world.views(np.array([[pose[0], pose[1], z_m, wrap_deg(pose[3] + o)] for o in offsets]), camera)
     samples = []
     for k in range(repeats + 1):

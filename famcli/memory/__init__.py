@@ -1,8 +1,9 @@
-"""Familiarity memories (DESIGN §4): perfect memory and Infomax, rotation scans, .npz files."""
+"""Familiarity memories (DESIGN §4): perfect memory and Infomax, rotation scans, .npz files — arrays only."""
 
-from famcli.memory.base import Memory
+from famcli.memory.base import (
+    Memory, check_compatible, describe_representation, load_memory, make_memory, memory_kinds, save_memory,
+)
 from famcli.memory.infomax import Infomax
-from famcli.memory.io import check_compatible, load_memory, make_memory, memory_kinds, save_memory
 from famcli.memory.perfect import PerfectMemory
 from famcli.memory.rotation import RotationScanner, best_rotation, rotational_scan
 
@@ -13,6 +14,7 @@ __all__ = [
     "save_memory",
     "load_memory",
     "check_compatible",
+    "describe_representation",
     "make_memory",
     "memory_kinds",
     "RotationScanner",

@@ -1,27 +1,107 @@
-"""The Memory interface (DESIGN §4), shaped like scikit-learn's novelty detectors.
+"""The Memory interface (DESIGN §4), shaped like scikit-learn's novelty detectors, and memory files.
 
 ``fit(X)`` stores/learns a route's vectors; ``score_samples(X)`` gives familiarity,
 higher = more familiar. A memory records the parameters of the representation
 that produced its vectors (``representation``) and refuses others.
+
+The base class owns what every kind shares: the registry of kinds (a subclass
+with a ``kind`` registers itself), ``get_params`` / ``set_params`` over the
+declared ``param_names``, the fitted check, and the ``.npz`` files
+(:meth:`Memory.save`, :meth:`Memory.load`)::
+
+    header        uint8 array: UTF-8 JSON {"format": "famcli-memory", "format_version": 1,
+                  "kind", "params", "representation", "metadata", "n_features",
+                  "famcli_version"}
+    <arrays>      per kind: perfect → vectors (n, d) float32;
+                  infomax → weights (M, N) float64, standardization [offset, scale],
+                  n_samples_seen
+
+``representation`` holds the parameters of the representation that encoded the
+vectors (its ``get_params()``, e.g. a texton dictionary's sha256); ``metadata``
+holds how frames were turned into vectors beyond that (crop, source dataset).
+Files load with ``allow_pickle=False`` and a header checked field by field.
 """
 
 from __future__ import annotations
 
 import abc
-from typing import Any
+import os
+from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["Memory"]
+import famcli
+from famcli.atomic import atomic_file
+from famcli.errors import InputError, NotFittedError, ParameterError
+
+__all__ = [
+    "Memory", "as_matrix", "make_memory", "memory_kinds", "save_memory", "load_memory", "check_compatible",
+    "describe_representation", "FORMAT", "FORMAT_VERSION",
+]
+
+FORMAT = "famcli-memory"
+FORMAT_VERSION = 1
+
+_REGISTRY: dict[str, type["Memory"]] = {}
+
+
+def as_matrix(X: Any, name: str = "X") -> np.ndarray:
+    """``X`` as vectors (n, d) (a single vector becomes one row); numeric, else a :class:`ParameterError`."""
+    X = np.asarray(X)
+    if X.ndim == 1:
+        X = X[None]
+    if X.ndim != 2:
+        raise ParameterError(name, f"{name} must be vectors (n, d); got an array of shape {X.shape}")
+    if not np.issubdtype(X.dtype, np.number):
+        raise ParameterError(name, f"{name} must be numeric; got dtype {X.dtype}")
+    return X
 
 
 class Memory(abc.ABC):
-    """Familiarity memory: ``fit`` / ``partial_fit`` / ``score_samples``; ``save`` / ``load`` as .npz."""
+    """Familiarity memory: ``fit`` / ``partial_fit`` / ``score_samples``; ``save`` / ``load`` as .npz.
 
-    kind: str = ""
+    Subclasses set ``kind`` (registering the class) and ``param_names`` (the
+    constructor parameters ``get_params`` reports), and implement the
+    fitting, scoring and ``_arrays`` / ``_from_arrays`` persistence hooks.
+    """
+
+    kind: ClassVar[str] = ""
+    param_names: ClassVar[tuple[str, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.kind:
+            _REGISTRY[cls.kind] = cls
 
     def __init__(self, representation: dict[str, Any] | None = None):
         self.representation = dict(representation) if representation else None
+        self.metadata: dict[str, Any] = {}
+
+    # -- parameters ----------------------------------------------------------
+    def get_params(self) -> dict[str, Any]:
+        """The constructor parameters (without ``representation``), JSON-serialisable."""
+        return {name: getattr(self, name) for name in self.param_names}
+
+    def set_params(self, **params: Any) -> "Memory":
+        """Set constructor parameters (unknown names are a :class:`ParameterError`); returns self."""
+        for name, value in params.items():
+            if name not in self.param_names:
+                raise ParameterError(name, f"{self.kind} memories have no parameter {name!r} "
+                                           f"(parameters: {', '.join(self.param_names) or 'none'})")
+            setattr(self, name, value)
+        return self
+
+    # -- the estimator -------------------------------------------------------
+    @property
+    @abc.abstractmethod
+    def is_fitted(self) -> bool:
+        """Whether ``fit`` (or ``load``) has given the memory something to score against."""
+
+    def check_fitted(self) -> None:
+        """A :class:`NotFittedError` unless fitted."""
+        if not self.is_fitted:
+            raise NotFittedError(f"the {self.kind} memory is not fitted: call fit(X) or load(path) first")
 
     @abc.abstractmethod
     def fit(self, X: np.ndarray) -> "Memory":
@@ -34,3 +114,160 @@ class Memory(abc.ABC):
     @abc.abstractmethod
     def score_samples(self, X: np.ndarray) -> np.ndarray:
         """Familiarity of each row of X (n,), higher = more familiar."""
+
+    def _check_X(self, X: np.ndarray) -> np.ndarray:
+        """X as a matrix of this memory's input length (the memory must be fitted)."""
+        X = as_matrix(X)
+        self.check_fitted()
+        if X.shape[1] != self.n_features_in_:
+            raise ParameterError("X", f"vectors of length {X.shape[1]} cannot be scored by a {self.kind} memory of "
+                                      f"vectors of length {self.n_features_in_} (encode the views with the "
+                                      "memory's representation)")
+        return X
+
+    # -- persistence ---------------------------------------------------------
+    @abc.abstractmethod
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The fitted state as named arrays (written beside the header)."""
+
+    @classmethod
+    @abc.abstractmethod
+    def _from_arrays(cls, params: dict, arrays: dict[str, np.ndarray], representation) -> "Memory":
+        """A fitted memory from its parameters and arrays; ``KeyError``/``ValueError`` when they do not fit."""
+
+    def header(self) -> dict[str, Any]:
+        """The JSON header stored with the arrays."""
+        from famcli.provenance import jsonable
+
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "kind": self.kind,
+            "params": jsonable(self.get_params()),
+            "representation": jsonable(self.representation),
+            "metadata": jsonable(self.metadata or {}),
+            "n_features": int(self.n_features_in_),
+            "famcli_version": famcli.__version__,
+        }
+
+    def save(self, path: os.PathLike | str, overwrite: bool = False) -> Path:
+        """Write the fitted memory to ``path`` (.npz, no pickle), atomically.
+
+        Raises
+        ------
+        NotFittedError
+            Nothing to save yet.
+        OutputExistsError
+            ``path`` exists and not ``overwrite``.
+        """
+        from famcli.npzfile import header_bytes
+
+        self.check_fitted()
+        path = Path(path)
+        blob = header_bytes(self.header())
+        arrays = self._arrays()
+        with atomic_file(path, overwrite=overwrite) as tmp:
+            with open(tmp, "wb") as fh:  # a file object: np.savez must not append another ".npz"
+                np.savez(fh, header=blob, **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: os.PathLike | str) -> "Memory":
+        """Read a memory file written by :meth:`save`; on a subclass, another kind is an :class:`InputError`."""
+        from famcli.npzfile import check_header, is_count, is_mapping, is_optional_mapping, is_string, read_npz
+
+        kinds = _kinds()
+        header, arrays = read_npz(path, FORMAT, FORMAT_VERSION)
+        check_header(path, header, {
+            "kind": (lambda v: is_string(v) and v in kinds, f"a memory kind ({', '.join(sorted(kinds))})"),
+            "params": (is_mapping, "a mapping of memory parameters"),
+            "representation": (is_optional_mapping, "a mapping of representation parameters (or null)"),
+            "metadata": (is_mapping, "a mapping"),
+            "n_features": (lambda v: is_count(v) and v > 0, "a positive whole number"),
+        })
+        kind = header["kind"]
+        klass = kinds[kind]
+        unknown = sorted(set(header["params"]) - set(klass.param_names))
+        if unknown:
+            raise InputError(f"{path}: header field params has unknown {kind} parameter(s) {', '.join(unknown)}")
+        try:
+            mem = klass._from_arrays(header["params"], arrays, header["representation"])
+        except (KeyError, TypeError, ValueError) as exc:
+            reason = f"array {exc} is missing" if isinstance(exc, KeyError) else str(exc)
+            raise InputError(f"{path} is a damaged {kind} memory: {reason}") from None
+        if mem.n_features_in_ != header["n_features"]:
+            raise InputError(f"{path} is a damaged {kind} memory: {mem.n_features_in_} features stored, "
+                             f"header field n_features says {header['n_features']}")
+        mem.metadata = header["metadata"]
+        if cls is not Memory and not isinstance(mem, cls):
+            raise InputError(f"{path} holds a {mem.kind} memory, not a {cls.kind} one")
+        return mem
+
+
+def _kinds() -> dict[str, type[Memory]]:
+    import famcli.memory  # noqa: F401  (importing the package registers the built-in kinds)
+
+    return dict(_REGISTRY)
+
+
+def memory_kinds() -> list[str]:
+    """Names of the memory kinds (``perfect``, ``infomax``)."""
+    return sorted(_kinds())
+
+
+def make_memory(kind: str, **params: Any) -> Memory:
+    """Build a memory by kind; unknown kinds list the known ones."""
+    kinds = _kinds()
+    if kind not in kinds:
+        raise ParameterError("memory", f"unknown memory kind {kind!r} (known: {', '.join(sorted(kinds))})")
+    return kinds[kind](**params)
+
+
+def save_memory(memory: Memory, path: os.PathLike | str, overwrite: bool = False) -> Path:
+    """Write a fitted memory to ``path`` (.npz), atomically (see :meth:`Memory.save`)."""
+    return memory.save(path, overwrite=overwrite)
+
+
+def load_memory(path: os.PathLike | str) -> Memory:
+    """Read a memory of any kind written by :func:`save_memory` (see :meth:`Memory.load`)."""
+    return Memory.load(path)
+
+
+def describe_representation(params: dict | None) -> str:
+    """A short label of representation parameters, e.g. ``raw(size=[16, 12])``."""
+    if not params:
+        return "an unrecorded representation"
+    rest = ", ".join(f"{k}={v}" for k, v in sorted(params.items()) if k != "name")
+    return f"{params.get('name', '?')}({rest})"
+
+
+def check_compatible(memory: Memory, representation_params: dict | None, n_features: int | None = None) -> None:
+    """Refuse to score vectors encoded differently from the memory's.
+
+    Parameters
+    ----------
+    memory : Memory
+    representation_params : dict
+        ``get_params()`` of the representation the views were encoded with.
+    n_features : int, optional
+        Length of the vectors to be scored.
+
+    Raises
+    ------
+    InputError
+        Naming both representations (or both lengths).
+    """
+    from famcli.provenance import jsonable
+
+    mine = jsonable(memory.representation) if memory.representation else None
+    theirs = jsonable(representation_params) if representation_params else None
+    if mine is not None and theirs is not None and mine != theirs:
+        raise InputError(
+            f"the memory was built from {describe_representation(mine)} vectors, but the views are encoded as "
+            f"{describe_representation(theirs)}; encode them the same way"
+        )
+    if n_features is not None and memory.is_fitted and n_features != memory.n_features_in_:
+        raise InputError(
+            f"the memory holds vectors of length {memory.n_features_in_} "
+            f"({describe_representation(mine)}), the views have length {n_features}"
+        )

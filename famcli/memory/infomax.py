@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 from scipy.linalg import blas as _blas
 
-from famcli.errors import InputError
-from famcli.memory.base import Memory
-from famcli.memory.perfect import _as_matrix, _one_blas_thread
+from famcli._blas import one_blas_thread
+from famcli.errors import InputError, ParameterError
+from famcli.memory.base import Memory, as_matrix
 
 __all__ = ["Infomax", "infomax_init_weights", "infomax_update"]
 
@@ -95,6 +95,7 @@ class Infomax(Memory):
     """
 
     kind = "infomax"
+    param_names = ("n_novelty", "epochs", "learning_rate", "standardize", "order", "random_state")
 
     def __init__(
         self,
@@ -113,33 +114,26 @@ class Infomax(Memory):
         self.standardize = bool(standardize)
         self.order = order
         self.random_state = random_state
-        self.metadata: dict[str, Any] = {}
 
-    def get_params(self) -> dict[str, Any]:
-        return {
-            "n_novelty": self.n_novelty,
-            "epochs": self.epochs,
-            "learning_rate": self.learning_rate,
-            "standardize": self.standardize,
-            "order": self.order,
-            "random_state": self.random_state,
-        }
+    @property
+    def is_fitted(self) -> bool:
+        return hasattr(self, "weights_")
 
     def _check_params(self) -> None:
         if self.n_novelty < 1:
-            raise InputError(f"the number of novelty units must be at least 1 (--novelty {self.n_novelty})")
+            raise ParameterError("n_novelty", f"n_novelty (novelty units) must be at least 1, got {self.n_novelty}")
         if self.epochs < 1:
-            raise InputError(f"the number of epochs must be at least 1 (--epochs {self.epochs})")
+            raise ParameterError("epochs", f"epochs must be at least 1, got {self.epochs}")
         if not (self.learning_rate > 0 and math.isfinite(self.learning_rate)):
-            raise InputError(f"the learning rate must be a positive number (--learning-rate {self.learning_rate})")
+            raise ParameterError("learning_rate", f"learning_rate must be a positive number, got {self.learning_rate}")
         if self.order not in _ORDERS:
-            raise InputError(f"unknown epoch order {self.order!r} (known: {', '.join(_ORDERS)})")
+            raise ParameterError("order", f"unknown epoch order {self.order!r} (known: {', '.join(_ORDERS)})")
 
     # -- fitting -------------------------------------------------------------
     def fit(self, X: np.ndarray) -> "Infomax":
         """Initialise the weights, learn the standardisation from X, train on X (route order)."""
         self._check_params()
-        X = _as_matrix(X)
+        X = as_matrix(X)
         if len(X) == 0:
             raise InputError("cannot fit an Infomax memory on no vectors (the selection is empty)")
         X = X.astype(np.float64)
@@ -159,7 +153,7 @@ class Infomax(Memory):
 
     def partial_fit(self, X: np.ndarray) -> "Infomax":
         """Train further on X with the current weights and standardisation (fits if unfitted)."""
-        if not hasattr(self, "weights_"):
+        if not self.is_fitted:
             return self.fit(X)
         self._check_params()
         X = self._check_X(X).astype(np.float64)
@@ -190,7 +184,7 @@ class Infomax(Memory):
         last = -1
         # One BLAS thread: these products are far too small to gain from threads, and the
         # hand-off costs several times the work itself.
-        with _one_blas_thread(), np.errstate(over="ignore", invalid="ignore"):
+        with one_blas_thread(), np.errstate(over="ignore", invalid="ignore"):
             for i, e in schedule:
                 x = Xs[i]
                 h = dgemv(s, VT, x, trans=1)  # h = W x
@@ -214,21 +208,11 @@ class Infomax(Memory):
 
     def _diverged(self, epoch: int, sample: int) -> None:
         del self.weights_
-        raise InputError(
+        raise ParameterError(
+            "learning_rate",
             f"Infomax weights diverged at epoch {epoch + 1} (training vector {sample + 1}): "
-            f"lower --learning-rate (now {self.learning_rate:g})"
+            f"lower learning_rate (now {self.learning_rate:g})"
         )
-
-    def _check_X(self, X: np.ndarray) -> np.ndarray:
-        X = _as_matrix(X)
-        if not hasattr(self, "weights_"):
-            raise InputError("the Infomax memory has not been fitted")
-        if X.shape[1] != self.n_features_in_:
-            raise InputError(
-                f"vectors of length {X.shape[1]} cannot be scored by an Infomax memory over "
-                f"{self.n_features_in_} inputs (encode the views with the memory's representation)"
-            )
-        return X
 
     # -- scoring -------------------------------------------------------------
     def decision_inputs(self, X: np.ndarray) -> np.ndarray:
@@ -265,20 +249,6 @@ class Infomax(Memory):
         mem.n_features_in_ = W.shape[1]
         mem.offset_, mem.scale_ = (float(v) for v in np.asarray(arrays["standardization"]).ravel()[:2])
         mem.n_samples_seen_ = int(arrays["n_samples_seen"])
-        return mem
-
-    def save(self, path, overwrite: bool = False):
-        """Write to ``path`` (.npz, no pickle); see :func:`famcli.memory.io.save_memory`."""
-        from famcli.memory.io import save_memory
-
-        return save_memory(self, path, overwrite=overwrite)
-
-    @classmethod
-    def load(cls, path) -> "Infomax":
-        """Read a memory file written by :meth:`save`; another kind is an InputError."""
-        from famcli.memory.io import load_memory
-
-        mem = load_memory(path)
-        if not isinstance(mem, cls):
-            raise InputError(f"{path} holds a {mem.kind} memory, not a {cls.kind} one")
+        if not mem.scale_ > 0:
+            raise ValueError(f"standardization scale {mem.scale_} is not positive")
         return mem

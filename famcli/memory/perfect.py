@@ -15,63 +15,17 @@ from typing import Any
 
 import numpy as np
 
+from famcli._blas import one_blas_thread
 from famcli.errors import InputError
-from famcli.memory.base import Memory
+from famcli.memory.base import Memory, as_matrix
 
-__all__ = ["PerfectMemory", "pairwise_ssd"]
+__all__ = ["PerfectMemory"]
 
-_CONTROLLER = None
 # Products below this many multiply-adds run on one BLAS thread: a thread hand-off costs more than
 # they gain at best (2x on two cores), and on a loaded machine spinning BLAS threads lose 10-20x.
 _SMALL_PRODUCT = 1 << 29
-
-
-def _one_blas_thread():
-    """Context manager limiting BLAS to one thread (threadpoolctl; ~20 µs)."""
-    global _CONTROLLER
-    if _CONTROLLER is None:
-        from threadpoolctl import ThreadpoolController
-
-        _CONTROLLER = ThreadpoolController()
-    return _CONTROLLER.limit(limits=1, user_api="blas")
-
 # Chunk the queries so that one chunk's (n_query x n_stored) distance block stays ~32 MB.
 _BLOCK_ELEMENTS = 1 << 23
-
-
-def _as_matrix(X: Any, name: str = "X") -> np.ndarray:
-    X = np.asarray(X)
-    if X.ndim == 1:
-        X = X[None]
-    if X.ndim != 2:
-        raise InputError(f"{name} must be vectors (n, d); got an array of shape {X.shape}")
-    if not np.issubdtype(X.dtype, np.number):
-        raise InputError(f"{name} must be numeric; got dtype {X.dtype}")
-    return X
-
-
-def pairwise_ssd(X: np.ndarray, V: np.ndarray) -> np.ndarray:
-    """Sum of squared differences between every row of ``X`` and every row of ``V``.
-
-    Parameters
-    ----------
-    X : ndarray (n, d)
-    V : ndarray (m, d)
-
-    Returns
-    -------
-    ndarray (n, m) float64
-        ``D[a, b] = sum_j (X[a, j] - V[b, j])**2``, exact to float64 rounding
-        (this is the plain float64 reference; :class:`PerfectMemory` uses a
-        centred float32 product for speed).
-    """
-    X = np.asarray(X, dtype=np.float64)
-    V = np.asarray(V, dtype=np.float64)
-    mu = V.mean(axis=0) if len(V) else 0.0
-    Xc, Vc = X - mu, V - mu
-    D = (Xc * Xc).sum(1)[:, None] + (Vc * Vc).sum(1)[None, :] - 2.0 * (Xc @ Vc.T)
-    np.maximum(D, 0.0, out=D)
-    return D
 
 
 class PerfectMemory(Memory):
@@ -81,7 +35,7 @@ class PerfectMemory(Memory):
     ----------
     representation : dict, optional
         Parameters of the representation that produced the vectors (recorded,
-        checked when scoring; see :func:`famcli.memory.io.check_compatible`).
+        checked when scoring; see :func:`famcli.memory.base.check_compatible`).
 
     Attributes
     ----------
@@ -103,18 +57,19 @@ class PerfectMemory(Memory):
     """
 
     kind = "perfect"
+    param_names = ()
 
     def __init__(self, representation: dict[str, Any] | None = None):
         super().__init__(representation)
-        self.metadata: dict[str, Any] = {}
 
-    def get_params(self) -> dict[str, Any]:
-        return {}
+    @property
+    def is_fitted(self) -> bool:
+        return hasattr(self, "_raw")
 
     # -- fitting -------------------------------------------------------------
     def fit(self, X: np.ndarray) -> "PerfectMemory":
         """Store the vectors X (n, d), replacing any stored before."""
-        X = _as_matrix(X)
+        X = as_matrix(X)
         if len(X) == 0:
             raise InputError("cannot fit a perfect memory on no vectors (the selection is empty)")
         self.n_features_in_ = X.shape[1]
@@ -130,7 +85,7 @@ class PerfectMemory(Memory):
 
     def partial_fit(self, X: np.ndarray) -> "PerfectMemory":
         """Append the vectors X (n, d) to those stored (amortised O(n): buffers grow geometrically)."""
-        if not hasattr(self, "n_features_in_"):
+        if not self.is_fitted:
             return self.fit(X)
         self._append(self._check_X(X))
         return self
@@ -155,20 +110,8 @@ class PerfectMemory(Memory):
     @property
     def vectors_(self) -> np.ndarray:
         """The stored vectors (n_stored, d) float32, in training order."""
-        if not hasattr(self, "_raw"):
-            raise AttributeError("vectors_")
+        self.check_fitted()
         return self._raw[: self._n]
-
-    def _check_X(self, X: np.ndarray) -> np.ndarray:
-        X = _as_matrix(X)
-        if not hasattr(self, "n_features_in_"):
-            raise InputError("the perfect memory has not been fitted")
-        if X.shape[1] != self.n_features_in_:
-            raise InputError(
-                f"vectors of length {X.shape[1]} cannot be scored by a memory of vectors of length "
-                f"{self.n_features_in_} (encode the views with the memory's representation)"
-            )
-        return X
 
     @property
     def n_stored(self) -> int:
@@ -210,7 +153,7 @@ class PerfectMemory(Memory):
         step = max(1, _BLOCK_ELEMENTS // max(1, self.n_stored))
         sq = self._sq_norms[: self._n].astype(np.float32)
         stored = self._centred[: self._n]
-        with _one_blas_thread() if small else contextlib.nullcontext():
+        with one_blas_thread() if small else contextlib.nullcontext():
             for a in range(0, len(X), step):
                 # Ranking only: |x - mu|^2 is the same for every stored view of a row, so
                 # argmin_i (|v_i - mu|^2 - 2 (x - mu).(v_i - mu)) needs no float64 temporaries.
@@ -236,20 +179,4 @@ class PerfectMemory(Memory):
     def _from_arrays(cls, params: dict, arrays: dict[str, np.ndarray], representation) -> "PerfectMemory":
         mem = cls(representation=representation)
         mem.fit(arrays["vectors"])
-        return mem
-
-    def save(self, path, overwrite: bool = False):
-        """Write to ``path`` (.npz, no pickle); see :func:`famcli.memory.io.save_memory`."""
-        from famcli.memory.io import save_memory
-
-        return save_memory(self, path, overwrite=overwrite)
-
-    @classmethod
-    def load(cls, path) -> "PerfectMemory":
-        """Read a memory file written by :meth:`save`; another kind is an InputError."""
-        from famcli.memory.io import load_memory
-
-        mem = load_memory(path)
-        if not isinstance(mem, cls):
-            raise InputError(f"{path} holds a {mem.kind} memory, not a {cls.kind} one")
         return mem

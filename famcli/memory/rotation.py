@@ -30,7 +30,7 @@ import numpy as np
 import scipy.fft
 
 from famcli.errors import InputError
-from famcli.memory.perfect import _one_blas_thread
+from famcli._blas import one_blas_thread
 
 __all__ = ["RotationScanner", "rotational_scan", "best_rotation", "shift_to_heading_offset_deg"]
 
@@ -94,7 +94,7 @@ class RotationScanner:
         if metric == "mad":
             return self._scan_mad(V)
         Vf = np.conj(scipy.fft.rfft(V, axis=1)).T[:, :, None]  # (f, h, 1)
-        with _one_blas_thread():  # many tiny products: threads only add hand-off cost
+        with one_blas_thread():  # many tiny products: threads only add hand-off cost
             prod = np.matmul(self._spec, Vf)[:, :, 0]  # (f, n): Σ_r S_i,r(f) conj(V_r(f))
         corr = scipy.fft.irfft(prod.T, n=self.width, axis=1)  # (n, w)
         v_sq = float(np.einsum("ij,ij->", V, V, dtype=np.float64))

@@ -16,6 +16,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from famcli.provenance import jsonable
+
 __all__ = ["write_rotation_report", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
 
 ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-boa-vs-smoothing.png",
@@ -23,25 +25,8 @@ ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-bo
 TRANSLATION_FIGURES = ("fig17-familiarity-maps.png",)
 
 
-def _clean(v: Any) -> Any:
-    """JSON-safe: NaN/inf → None, numpy → Python."""
-    if isinstance(v, Mapping):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _clean(v.tolist())
-    if isinstance(v, (np.floating, float)):
-        return float(v) if math.isfinite(v) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.bool_):
-        return bool(v)
-    return v
-
-
 def _write_json(path: Path, data: Mapping) -> None:
-    path.write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
+    path.write_text(json.dumps(jsonable(data, nan_as_none=True), indent=2, allow_nan=False) + "\n")
 
 
 def _fig11_spans(spans: Sequence[float], mean_boa: Mapping[str, float]) -> list[float]:

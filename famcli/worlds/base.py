@@ -8,7 +8,7 @@ degrees counter-clockwise from +x.
 from __future__ import annotations
 
 import abc
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -21,6 +21,15 @@ class World(abc.ABC):
     """A world that renders (or looks up) the view from a camera pose."""
 
     name: str = ""
+    #: A recorded world answers with the nearest recorded view (it has ``lookup`` and ``place_xy_m``);
+    #: the others render every pose.
+    is_recorded: ClassVar[bool] = False
+    #: (xmin, xmax, ymin, ymax, zmin, zmax) of the room box of worlds inside one, else None.
+    room_box_m: Any = None
+    #: Where a panorama world's panorama was taken (x, y, z), else None.
+    capture_m: Any = None
+    #: The camera height (world z, metres) to record or fly at when none is given.
+    default_z_m: float = 1.0
 
     @abc.abstractmethod
     def view(self, x: float, y: float, z: float, heading_deg: float, camera: Camera, pitch_deg: float = 0.0) -> np.ndarray:
@@ -36,7 +45,7 @@ class World(abc.ABC):
 
         Worlds inside a room box (``room_box_m`` = xmin, xmax, ymin, ymax, zmin, zmax) report its floor plan.
         """
-        box = getattr(self, "room_box_m", None)
+        box = self.room_box_m
         if box is None:
             return None
         return float(box[0]), float(box[1]), float(box[2]), float(box[3])
@@ -52,7 +61,6 @@ def camera_height_m(world: World) -> float:
     A panorama room's capture height (where its view is exact), else the world's
     own ``default_z_m`` (the photo room's 1.5 m, a recorded dataset's mean z), else 1 m.
     """
-    capture = getattr(world, "capture_m", None)
-    if capture is not None:
-        return float(np.asarray(capture, dtype=float).reshape(3)[2])
-    return float(getattr(world, "default_z_m", 1.0))
+    if world.capture_m is not None:
+        return float(np.asarray(world.capture_m, dtype=float).reshape(3)[2])
+    return float(world.default_z_m)

@@ -48,6 +48,8 @@ class RecordedWorld(World):
     are returned as RGB with three equal channels.
     """
 
+    is_recorded = True
+
     name = "recorded"
 
     def __init__(self, dataset: Dataset, cache_size: int = 256):

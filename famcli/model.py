@@ -1,0 +1,550 @@
+"""The familiarity model: a representation, a crop and a memory, built in one place (DESIGN §2).
+
+Every command and every analysis builds its model here, from a :class:`ModelSpec`
+through :func:`build_model`, so that ``build-memory``, ``score``, ``analyze``,
+``simulate`` and ``sweep`` cannot disagree about a default. The one default
+policy:
+
+- **raw pixels for Infomax: 16×12** (192 inputs, the thesis's closed loop, ch. 5);
+- **raw pixels and edges otherwise: the thesis's 64×36 frame** (the Cyberzoo
+  rotation size); a crop keeps its own columns of that frame
+  (:func:`famcli.features.crop.bounds` of 64: the centre third is 22×36);
+- **one fallback texton dictionary** when none is given: K = 50 textons of 5×5
+  patches, k-means (one k-means++ start) on 500 seeded random patches from each
+  of at most 32 training images spread evenly over them
+  (:func:`fallback_textons`);
+- **one crop rule**, :mod:`famcli.features.crop`;
+- Infomax: M = 200 units, 500 epochs, η = 10⁻³ (the memory's own defaults); the
+  spec's ``seed`` seeds the weights, the texton subsample and the fallback
+  dictionary.
+
+Reading datasets to encode, train and score also lives here: :mod:`famcli.features`
+and :mod:`famcli.memory` work on arrays only.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from famcli.errors import InputError, ParameterError
+from famcli.features import crop as crops
+from famcli.features.base import Representation, make_representation, representation_from_params, representation_names
+from famcli.memory.base import Memory, check_compatible, describe_representation, make_memory, memory_kinds
+
+__all__ = [
+    "ModelSpec", "FamiliarityModel", "build_model", "load_model", "fallback_textons", "texton_training_images",
+    "representation_params", "memory_params", "INFOMAX_RAW_SIZE", "FRAME_SIZE", "FALLBACK_TEXTONS",
+    "FALLBACK_TEXTON_IMAGES", "encode_dataset", "encode_frames", "select_frames", "fit_dataset", "score_frames",
+    "score_rotations", "SCORE_COLUMNS",
+]
+
+#: Raw-pixel size (width, height) for Infomax: 192 inputs (thesis ch. 5).
+INFOMAX_RAW_SIZE = (16, 12)
+#: Raw-pixel and edge size (width, height) of a whole frame otherwise (thesis Cyberzoo rotation).
+FRAME_SIZE = (64, 36)
+#: The fallback texton dictionary's parameters (K = 50, 5×5, thesis; sampling kept to seconds).
+FALLBACK_TEXTONS = {"n_textons": 50, "patch_size": 5, "patches_per_image": 500, "n_init": 1}
+#: At most this many training images (spread evenly) train the fallback dictionary.
+FALLBACK_TEXTON_IMAGES = 32
+
+#: The representation parameters each representation takes (``dictionary``/``random_state`` come from the spec).
+_REPRESENTATION_PARAMS = {
+    "raw": ("size",),
+    "edges": ("size",),
+    "hsv": ("bins", "min_saturation"),
+    "textons": ("patches_per_image",),
+}
+_SEEDED_MEMORIES = ("infomax",)
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """How to build one familiarity model (JSON-serialisable; see :meth:`to_dict`).
+
+    Parameters
+    ----------
+    representation : str
+        A registered representation (``raw``, ``textons``, ``hsv``, ``edges``).
+    memory : str
+        A memory kind (``perfect``, ``infomax``).
+    representation_params : mapping
+        Parameters of the representation beyond the defaults (e.g. ``size``,
+        ``patches_per_image``); the texton dictionary is given to :func:`build_model`.
+    memory_params : mapping
+        Constructor parameters of the memory (e.g. ``n_novelty``, ``epochs``, ``learning_rate``).
+    crop : None, str or (x0, x1)
+        Columns kept of every image before encoding (:mod:`famcli.features.crop`).
+    seed : int
+        Seeds the texton subsample, the Infomax weights and the fallback dictionary.
+    normalise : None
+        Reserved for a per-vector normalisation; only None (vectors as encoded) exists yet.
+    """
+
+    representation: str
+    memory: str = "perfect"
+    representation_params: Mapping[str, Any] = field(default_factory=dict)
+    memory_params: Mapping[str, Any] = field(default_factory=dict)
+    crop: Any = None
+    seed: int = 0
+    normalise: None = None
+
+    def __post_init__(self) -> None:
+        if self.representation not in representation_names():
+            raise ParameterError("representation", f"unknown representation {self.representation!r} "
+                                                   f"(known: {', '.join(representation_names())})")
+        if self.memory not in memory_kinds():
+            raise ParameterError("memory", f"unknown memory kind {self.memory!r} (known: {', '.join(memory_kinds())})")
+        object.__setattr__(self, "crop", crops.parse(self.crop))
+        object.__setattr__(self, "representation_params", dict(self.representation_params or {}))
+        object.__setattr__(self, "memory_params", dict(self.memory_params or {}))
+        if self.normalise is not None:
+            raise ParameterError("normalise", f"normalise {self.normalise!r} is not available yet (only none)")
+        representation_params(self)  # refuse parameters the representation does not take
+        memory_params(self)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec with every default resolved (what a model records about itself)."""
+        return {"representation": self.representation, "representation_params": representation_params(self),
+                "memory": self.memory, "memory_params": memory_params(self),
+                "crop": None if self.crop is None else list(self.crop), "seed": self.seed}
+
+
+def representation_params(spec: ModelSpec) -> dict[str, Any]:
+    """The representation parameters of a spec: the defaults of the policy, then the spec's own."""
+    name = spec.representation
+    allowed = _REPRESENTATION_PARAMS.get(name, ())
+    for key, value in spec.representation_params.items():
+        if key not in allowed and value is not None:
+            takers = sorted(r for r, ps in _REPRESENTATION_PARAMS.items() if key in ps)
+            where = f"the {' and '.join(takers)} representation{'s' if len(takers) > 1 else ''}" if takers else "no representation"
+            raise ParameterError(key, f"{key} applies to {where}, not {name}")
+    params = {k: v for k, v in spec.representation_params.items() if v is not None}
+    if "size" in allowed and "size" not in params:
+        params["size"] = _default_size(spec)
+    if name == "textons":
+        params.setdefault("patches_per_image", None)
+        params["random_state"] = spec.seed
+    return params
+
+
+def _default_size(spec: ModelSpec) -> tuple[int, int]:
+    if spec.representation == "raw" and spec.memory == "infomax":
+        return INFOMAX_RAW_SIZE
+    c0, c1 = crops.bounds(FRAME_SIZE[0], spec.crop)
+    return (c1 - c0, FRAME_SIZE[1])
+
+
+def memory_params(spec: ModelSpec) -> dict[str, Any]:
+    """The memory's constructor parameters for a spec (the memory's defaults, the spec's, the seed)."""
+    params = dict(spec.memory_params)
+    if spec.memory in _SEEDED_MEMORIES:
+        params.setdefault("random_state", spec.seed)
+    probe = make_memory(spec.memory)
+    unknown = [k for k in params if k not in probe.param_names]
+    if unknown:
+        takers = [k for k in memory_kinds() if unknown[0] in make_memory(k).param_names]
+        where = f"{' and '.join(takers)} memories" if takers else "no memory"
+        raise ParameterError(unknown[0], f"{unknown[0]} applies to {where}, not {spec.memory}")
+    return {**probe.get_params(), **params}
+
+
+def texton_training_images(dataset, n_images: int = FALLBACK_TEXTON_IMAGES) -> np.ndarray:
+    """At most ``n_images`` frames spread evenly over a dataset (the fallback dictionary's training set)."""
+    pick = _spread(len(dataset), n_images)
+    return np.concatenate([imgs for _, imgs in dataset.iter_images(pick)])
+
+
+def _spread(n: int, k: int) -> np.ndarray:
+    return np.unique(np.linspace(0, n - 1, min(k, n)).round().astype(np.int64))
+
+
+def fallback_textons(images, seed: int = 0):
+    """The one fallback texton dictionary: :data:`FALLBACK_TEXTONS` on at most 32 of ``images`` (evenly spread)."""
+    from famcli.features.textons import TextonDictionary
+
+    images = np.asarray(images)
+    chosen = images[_spread(len(images), FALLBACK_TEXTON_IMAGES)] if len(images) else images
+    return TextonDictionary(random_state=seed, **FALLBACK_TEXTONS).fit(chosen)
+
+
+def build_model(spec: ModelSpec, textons=None, training_images=None) -> "FamiliarityModel":
+    """An unfitted :class:`FamiliarityModel` for a spec.
+
+    Parameters
+    ----------
+    spec : ModelSpec
+    textons : TextonDictionary or path, optional
+        The dictionary of a ``textons`` spec; without one, :func:`fallback_textons`
+        learns one from ``training_images`` (after the spec's crop) and the
+        model's ``notes`` say so.
+    training_images : array (n, h, w[, 3]), optional
+        Images to learn the fallback dictionary from.
+    """
+    params = representation_params(spec)
+    notes: dict[str, Any] = {}
+    if spec.representation == "textons":
+        if textons is None:
+            if training_images is None:
+                raise ParameterError("textons", "the textons representation needs a texton dictionary "
+                                                "(made by famcli train-textons)")
+            textons = fallback_textons(crops.apply(training_images, spec.crop), seed=spec.seed)
+            notes["textons"] = {"dictionary": "fallback", "images": int(min(len(training_images),
+                                                                             FALLBACK_TEXTON_IMAGES)),
+                                "seed": spec.seed, **FALLBACK_TEXTONS}
+        else:
+            notes["textons"] = {"dictionary": str(textons) if isinstance(textons, (str, os.PathLike)) else "given"}
+        params["dictionary"] = textons
+    representation = make_representation(spec.representation, **params)
+    memory = make_memory(spec.memory, representation=representation.get_params(), **memory_params(spec))
+    return FamiliarityModel(representation, memory, crop=spec.crop, spec=spec, notes=notes)
+
+
+def load_model(path: os.PathLike | str, textons=None) -> "FamiliarityModel":
+    """A fitted model from a memory file: its memory, the representation it records, its crop.
+
+    ``textons`` (dictionary or path) is needed for a texton memory and must be the recorded one.
+    """
+    memory = Memory.load(path)
+    if not memory.representation:
+        raise InputError(f"{path} does not record its representation; rebuild it with famcli build-memory")
+    if textons is not None and memory.representation.get("name") != "textons":
+        raise ParameterError("textons", f"{path} is a memory of {describe_representation(memory.representation)} "
+                                        "vectors: a texton dictionary does not apply to it")
+    try:
+        representation = representation_from_params(memory.representation, dictionary=textons)
+    except ParameterError as exc:
+        if exc.param == "dictionary":
+            raise ParameterError("textons", str(exc)) from None
+        raise InputError(f"{path}: header field representation cannot be used: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{path}: header field representation cannot be used: {exc}") from None
+    try:
+        crop = crops.parse((memory.metadata or {}).get("crop"))
+    except ParameterError as exc:
+        raise InputError(f"{path}: header field metadata.crop: {exc}") from None
+    return FamiliarityModel(representation, memory, crop=crop)
+
+
+class FamiliarityModel:
+    """A representation, a crop and a memory: ``fit(images)`` then ``score(images)`` (higher = more familiar).
+
+    Parameters
+    ----------
+    representation : famcli.features.base.Representation
+    memory : famcli.memory.base.Memory
+        Fitted or not; :meth:`new_memory` makes unfitted copies (one per place in the analyses).
+    crop : None, str or (x0, x1)
+        Columns kept of every image before encoding (not of :meth:`score_windows`' windows).
+    spec : ModelSpec, optional
+        The spec the model was built from (recorded by :meth:`get_params`).
+    notes : dict, optional
+        How defaults were filled in (e.g. the fallback dictionary).
+
+    ``timings_s`` accumulates the encode and score times of the scoring calls.
+    """
+
+    def __init__(self, representation: Representation, memory: Memory, crop=None, spec: ModelSpec | None = None,
+                 notes: dict[str, Any] | None = None):
+        self.representation = representation
+        self.memory = memory
+        self.crop = crops.parse(crop)
+        self.spec = spec
+        self.notes = dict(notes or {})
+        if self.memory.representation is None:
+            self.memory.representation = representation.get_params()
+        self.reset_timings()
+
+    # -- description ---------------------------------------------------------
+    def get_params(self) -> dict[str, Any]:
+        """What determines the model's scores: representation and memory parameters, the crop."""
+        return {"representation": self.representation.get_params(),
+                "memory": {"kind": self.memory.kind, **self.memory.get_params()},
+                "crop": None if self.crop is None else list(self.crop)}
+
+    def describe(self) -> str:
+        return f"{self.representation.describe()} / {self.memory.kind}"
+
+    def crop_bounds(self, width_px: int) -> tuple[int, int]:
+        """Columns ``[c0, c1)`` the model keeps of an image ``width_px`` wide."""
+        return crops.bounds(width_px, self.crop)
+
+    def new_memory(self) -> Memory:
+        """An unfitted memory of the same kind and parameters (scikit-learn's ``clone``)."""
+        return type(self.memory)(representation=self.representation.get_params(), **self.memory.get_params())
+
+    # -- arrays --------------------------------------------------------------
+    def encode(self, images: np.ndarray, first_index: int = 0) -> np.ndarray:
+        """Vectors (n, d) float32 of a batch (n, h, w[, 3]) after the crop."""
+        batch = np.ascontiguousarray(crops.apply(images, self.crop))
+        return np.asarray(self.representation.encode(batch, first_index=first_index), dtype=np.float32)
+
+    def fit(self, images: np.ndarray) -> "FamiliarityModel":
+        """Crop, encode and learn a batch of training images (route order)."""
+        self.memory.fit(self.encode(images))
+        return self
+
+    def score(self, images: np.ndarray) -> np.ndarray:
+        """Familiarity of each image (n,) after the crop; adds the encode and score times to ``timings_s``."""
+        t0 = time.perf_counter()
+        return self._score_vectors(self.encode(images), t0)
+
+    def score_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
+        """Familiarity of the windows ``image[:, x0:x0 + width_px]`` for every x0 in ``starts`` (no crop).
+
+        Uses the representation's ``encode_windows`` (shared-work fast paths for textons and HSV).
+        """
+        t0 = time.perf_counter()
+        X = self.representation.encode_windows(np.asarray(image), np.asarray(starts, dtype=np.int64), int(width_px))
+        return self._score_vectors(np.asarray(X, dtype=np.float32), t0)
+
+    def _score_vectors(self, X: np.ndarray, t_encode_start: float) -> np.ndarray:
+        t1 = time.perf_counter()
+        f = np.asarray(self.memory.score_samples(X), dtype=float)
+        t2 = time.perf_counter()
+        self.timings_s["encode"] += t1 - t_encode_start
+        self.timings_s["score"] += t2 - t1
+        self.calls += 1
+        return f
+
+    def reset_timings(self) -> None:
+        self.timings_s = {"encode": 0.0, "score": 0.0}
+        self.calls = 0
+
+    def __repr__(self) -> str:
+        return f"FamiliarityModel({self.representation!r}, {type(self.memory).__name__}, crop={self.crop})"
+
+
+# --------------------------------------------------------------------------- datasets
+
+def _positions(dataset, indices) -> np.ndarray:
+    positions = np.arange(len(dataset)) if indices is None else np.asarray(indices, dtype=np.int64).ravel()
+    if len(positions) == 0:
+        raise InputError(f"no frames selected in {dataset.root}: nothing to encode")
+    if positions.min() < 0 or positions.max() >= len(dataset):
+        raise InputError(f"frame positions must be in 0..{len(dataset) - 1} for {dataset.root}")
+    return positions
+
+
+def encode_frames(dataset, frames: Sequence[int] | None, models: Mapping[str, FamiliarityModel],
+                  chunk_size: int = 256, progress_desc: str | None = None) -> dict[str, np.ndarray]:
+    """Read each selected frame once and encode it with every model: name → (n, d) float32.
+
+    Frames are streamed in chunks (memory holds one chunk of images plus the
+    results); representations that seed a per-image subsample number the frames
+    by their position in ``frames``, so the vectors do not depend on ``chunk_size``.
+    """
+    from famcli.progress import progress
+
+    if chunk_size < 1:
+        raise ParameterError("chunk_size", f"chunk_size must be at least 1, got {chunk_size}")
+    positions = _positions(dataset, frames)
+    out: dict[str, np.ndarray | None] = {name: None for name in models}
+    done = 0
+    bar = progress(total=len(positions), desc=progress_desc, unit="frame") if progress_desc else None
+    try:
+        for _, images in dataset.iter_images(positions, chunk_size=chunk_size):
+            for name, model in models.items():
+                vecs = model.encode(images, first_index=done)
+                if out[name] is None:
+                    out[name] = np.empty((len(positions), vecs.shape[1]), dtype=np.float32)
+                out[name][done : done + len(vecs)] = vecs
+            done += len(images)
+            if bar is not None:
+                bar.update(len(images))
+    finally:
+        if bar is not None:
+            bar.close()
+    return out  # type: ignore[return-value]
+
+
+def encode_dataset(dataset, model: FamiliarityModel, indices: Sequence[int] | None = None, chunk_size: int = 256,
+                   progress_desc: str | None = None) -> np.ndarray:
+    """Encode a dataset's frames (streamed in chunks, after the model's crop) into vectors (n, d) float32.
+
+    Parameters
+    ----------
+    dataset : famcli.dataset.Dataset or path
+    model : FamiliarityModel
+    indices : sequence of int, optional
+        Frame positions (rows of ``frames.csv``) in the order wanted; all by default.
+    chunk_size : int
+        Frames decoded at a time.
+    progress_desc : str, optional
+        Label of a progress bar on stderr (none when None).
+    """
+    from famcli.dataset import Dataset
+
+    if isinstance(dataset, (str, os.PathLike)):
+        dataset = Dataset.read(dataset)
+    return encode_frames(dataset, indices, {"model": model}, chunk_size, progress_desc)["model"]
+
+
+SCORE_COLUMNS = ["file", "sequence", "index", "place", "heading_deg", "familiarity"]
+
+
+def select_frames(dataset, sequences=(), places=(), every: int = 1) -> np.ndarray:
+    """Positions (rows of frames.csv) of the frames in ``sequences`` and ``places``, every Nth of them.
+
+    Empty ``sequences`` / ``places`` mean no restriction. Every-Nth applies to
+    the selected frames in table order (the first one kept).
+
+    Raises
+    ------
+    InputError
+        A named sequence or place does not exist (the message lists those that
+        do), or nothing is selected.
+    """
+    f = dataset.frames
+    mask = np.ones(len(f), dtype=bool)
+    for column, wanted, known in (("sequence", list(sequences), dataset.sequences()),
+                                  ("place", list(places), dataset.places())):
+        if not wanted:
+            continue
+        missing = [w for w in wanted if w not in set(known)]
+        if missing:
+            listed = ", ".join(known[:20]) + (" …" if len(known) > 20 else "") if known else "none"
+            raise InputError(f"{dataset.root} has no {column} {', '.join(repr(m) for m in missing)} "
+                             f"({column}s: {listed})")
+        mask &= f[column].isin(wanted).to_numpy()
+    if every < 1:
+        raise ParameterError("every", f"every must be at least 1, got {every}")
+    positions = np.flatnonzero(mask)[::every]
+    if len(positions) == 0:
+        raise InputError(f"no frames selected in {dataset.root}: the selection is empty")
+    return positions
+
+
+def _num(v):
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return None
+    if not np.isfinite(v):
+        return None
+    return int(v) if v.is_integer() else v
+
+
+def fit_dataset(model: FamiliarityModel, dataset, indices: Sequence[int] | None = None, chunk_size: int = 256,
+                progress_desc: str | None = None) -> FamiliarityModel:
+    """Encode the selected frames and fit the model's memory on them, in table (route) order.
+
+    ``model.memory.metadata`` then records the crop, the cropped frame size,
+    the dataset and the stored frames (file, index) in order.
+    """
+    positions = _positions(dataset, indices)
+    X = encode_dataset(dataset, model, indices=positions, chunk_size=chunk_size, progress_desc=progress_desc)
+    model.memory.fit(X)
+    f = dataset.frames.iloc[positions]
+    first = crops.apply(dataset.read_image(int(positions[0]))[None], model.crop)
+    model.memory.metadata = {
+        "crop": None if model.crop is None else list(model.crop),
+        "image_size": [int(first.shape[2]), int(first.shape[1])],
+        "dataset": dataset.name,
+        "stored_frames": {"file": f["file"].tolist(), "index": [_num(v) for v in f["index"]]},
+        **({"model": model.spec.to_dict()} if model.spec is not None else {}),
+    }
+    return model
+
+
+def _table(dataset, positions: np.ndarray) -> pd.DataFrame:
+    f = dataset.frames.iloc[positions]
+    return pd.DataFrame({c: f[c].to_numpy() for c in SCORE_COLUMNS[:-1]})
+
+
+def _stored(memory: Memory, rows: np.ndarray) -> dict[str, list]:
+    frames = (memory.metadata or {}).get("stored_frames") or {}
+    files, idx = frames.get("file"), frames.get("index")
+    if not files or len(files) != memory.n_stored:
+        return {"nearest_file": [""] * len(rows), "nearest_index": [None] * len(rows)}
+    return {"nearest_file": [files[r] for r in rows], "nearest_index": [idx[r] for r in rows]}
+
+
+def score_frames(model: FamiliarityModel, dataset, indices: Sequence[int] | None = None, chunk_size: int = 256,
+                 progress_desc: str | None = None) -> pd.DataFrame:
+    """Familiarity of the selected frames against a fitted model (one row each, in table order).
+
+    Columns: ``file, sequence, index, place, heading_deg, familiarity``; a
+    perfect memory adds ``nearest_stored`` (the row of the best stored vector,
+    0-based, in training order), ``nearest_file`` and ``nearest_index`` (that
+    stored frame's file and ``index`` in the training dataset).
+    """
+    from famcli.memory.perfect import PerfectMemory
+
+    memory = model.memory
+    positions = _positions(dataset, indices)
+    X = encode_dataset(dataset, model, indices=positions, chunk_size=chunk_size, progress_desc=progress_desc)
+    check_compatible(memory, None, X.shape[1])
+    table = _table(dataset, positions)
+    if isinstance(memory, PerfectMemory):
+        rows, score = memory.nearest(X)
+        table["familiarity"] = score
+        table["nearest_stored"] = rows
+        for k, v in _stored(memory, rows).items():
+            table[k] = v
+    else:
+        table["familiarity"] = memory.score_samples(X)
+    return table
+
+
+def score_rotations(model: FamiliarityModel, dataset, indices: Sequence[int] | None = None, metric: str = "ssd",
+                    chunk_size: int = 256, progress_desc: str | None = None) -> pd.DataFrame:
+    """Best stored panorama and column rotation of every selected frame (unwrapped panoramas).
+
+    Needs a perfect memory of ``raw`` vectors stored without a crop (full 360°
+    panoramas). Columns as :func:`score_frames` (familiarity = minus the
+    smallest difference over stored panoramas and rotations) plus
+    ``best_shift_px`` (the roll of the frame's columns that matches best) and
+    ``best_heading_offset_deg`` (the frame's heading relative to that stored
+    panorama, counter-clockwise positive, in [−180, 180); DESIGN §3).
+    """
+    from famcli.memory.perfect import PerfectMemory
+    from famcli.memory.rotation import RotationScanner, shift_to_heading_offset_deg
+    from famcli.progress import progress
+
+    memory = model.memory
+    if not isinstance(memory, PerfectMemory):
+        raise ParameterError("memory", f"rotation scans need a perfect memory (this one is {memory.kind})")
+    params = memory.representation or {}
+    if params.get("name") != "raw":
+        raise ParameterError("representation", f"rotation scans compare raw pixels; the memory holds "
+                                               f"{describe_representation(params)} vectors")
+    if model.crop is not None:
+        raise ParameterError("crop", f"rotation scans need whole panoramas; the memory was built with crop "
+                                     f"{crops.describe(model.crop)}")
+    meta = memory.metadata or {}
+    size = params.get("size") or meta.get("image_size")
+    if not size:
+        raise InputError("the memory does not record its panorama size; rebuild it with famcli build-memory")
+    w, h = (int(v) for v in size)
+    if w * h != memory.n_features_in_:
+        raise InputError(f"the memory's vectors ({memory.n_features_in_} values) are not {w}x{h} panoramas")
+    positions = _positions(dataset, indices)
+    X = encode_dataset(dataset, model, indices=positions, chunk_size=chunk_size)
+    check_compatible(memory, None, X.shape[1])
+    scanner = RotationScanner(memory.vectors_.reshape(-1, h, w))
+    rows = np.empty(len(X), dtype=np.int64)
+    shifts = np.empty(len(X), dtype=np.int64)
+    diffs = np.empty(len(X))
+    for a, x in enumerate(progress(X, desc=progress_desc or "", unit="frame") if progress_desc else X):
+        D = scanner.scan(x.reshape(h, w), metric)
+        i, k = np.unravel_index(int(np.argmin(D)), D.shape)
+        rows[a], shifts[a], diffs[a] = i, k, D[i, k]
+    if metric == "ssd":
+        # Exact float64 SSD at the winning rotation (the float32 spectra only rank).
+        for a, x in enumerate(X):
+            d = np.roll(x.reshape(h, w).astype(np.float64), shifts[a], axis=1) - memory.vectors_[rows[a]].reshape(h, w)
+            diffs[a] = float(np.einsum("ij,ij->", d, d))
+    table = _table(dataset, positions)
+    table["familiarity"] = 0.0 - diffs
+    table["nearest_stored"] = rows
+    for k, v in _stored(memory, rows).items():
+        table[k] = v
+    table["best_shift_px"] = shifts
+    table["best_heading_offset_deg"] = shift_to_heading_offset_deg(shifts, w)
+    return table

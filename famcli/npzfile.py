@@ -1,0 +1,134 @@
+"""famcli's own ``.npz`` files (memories, texton dictionaries): a JSON header beside the arrays.
+
+Every such file holds an array ``header`` (UTF-8 JSON, stored as uint8 bytes or a
+0-d string array) whose ``format`` names the kind of file and whose
+``format_version`` the layout. :func:`read_npz` opens a file of one expected
+kind (``allow_pickle=False``) and refuses, in one line naming the file and the
+field, anything else: not a zip, no header, a header that is not a JSON
+mapping, another famcli kind ("… is a texton dictionary, not a memory"), an
+unknown ``format_version``, non-finite numbers in the stored arrays.
+:func:`check_header` validates the remaining fields against a small schema.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import zipfile
+import zlib
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from famcli.errors import InputError
+
+__all__ = ["FILE_KINDS", "read_npz", "check_header", "header_bytes", "is_count", "is_mapping", "is_optional_mapping",
+           "is_number", "is_string"]
+
+#: ``format`` value → what the file is, in words.
+FILE_KINDS: dict[str, str] = {
+    "famcli-memory": "a famcli memory",
+    "famcli-texton-dictionary": "a famcli texton dictionary",
+}
+
+
+def header_bytes(header: Mapping[str, Any]) -> np.ndarray:
+    """A header as the uint8 array stored in the file (sorted-key JSON)."""
+    return np.frombuffer(json.dumps(header, sort_keys=True).encode("utf-8"), dtype=np.uint8)
+
+
+def _header_text(arr: np.ndarray) -> str:
+    if arr.dtype == np.uint8:
+        return bytes(arr.ravel()).decode("utf-8")
+    if arr.dtype.kind == "U" and arr.ndim == 0:
+        return str(arr[()])
+    raise ValueError(f"a header array of dtype {arr.dtype}")
+
+
+def read_npz(path: os.PathLike | str, fmt: str, version: int) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Header and arrays of a famcli file of kind ``fmt`` whose layout is ``version``.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    kind = FILE_KINDS[fmt]
+    bare = kind.removeprefix("a ")  # "famcli memory"
+    if not path.is_file():
+        raise InputError(f"{bare.removeprefix('famcli ')} file not found: {path}")
+    if not zipfile.is_zipfile(path):
+        raise InputError(f"{path} is not {kind}: not an .npz (zip) file")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            files = set(z.files)
+            if "header" not in files:
+                raise InputError(f"{path} is not {kind} (an .npz without a famcli header; it holds: "
+                                 f"{', '.join(sorted(files)) or 'nothing'})")
+            text = _header_text(z["header"])
+            arrays = {k: np.array(z[k]) for k in sorted(files - {"header"})}
+    except InputError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, zlib.error, EOFError, KeyError, UnicodeDecodeError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"{path} is not a readable {bare} (.npz): {reason}") from None
+    try:
+        header = json.loads(text)
+    except json.JSONDecodeError:
+        raise InputError(f"{path} is not {kind}: its header is not JSON") from None
+    if not isinstance(header, dict):
+        raise InputError(f"{path} is not {kind}: its header is a JSON {type(header).__name__}, not a mapping")
+    found = header.get("format")
+    if found != fmt:
+        if isinstance(found, str) and found in FILE_KINDS:
+            raise InputError(f"{path} is {FILE_KINDS[found]}, not {kind}")
+        raise InputError(f"{path} is not {kind} (its header says format {found!r})")
+    v = header.get("format_version")
+    if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= version):
+        newer = isinstance(v, int) and not isinstance(v, bool) and v > version
+        raise InputError(f"{path}: header field format_version {v!r} is not a version this famcli reads "
+                         f"(1..{version})" + ("; upgrade famcli" if newer else ""))
+    for name, arr in arrays.items():
+        if arr.dtype.kind not in "biuf":
+            raise InputError(f"{path}: stored array {name!r} is not numeric (dtype {arr.dtype})")
+        if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+            raise InputError(f"{path}: stored array {name!r} holds NaN or infinite values (the file is damaged)")
+    return header, arrays
+
+
+def is_count(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def is_mapping(v: Any) -> bool:
+    return isinstance(v, dict)
+
+
+def is_optional_mapping(v: Any) -> bool:
+    return v is None or isinstance(v, dict)
+
+
+def is_string(v: Any) -> bool:
+    return isinstance(v, str)
+
+
+def check_header(path: os.PathLike | str, header: Mapping[str, Any],
+                 schema: Mapping[str, tuple[Callable[[Any], bool], str]]) -> None:
+    """Each ``field: (check, wanted)`` of ``schema`` must be present and pass ``check``.
+
+    Raises :class:`InputError` "PATH: header field F is …, not WANTED" for the first that does not.
+    """
+    for field, (check, wanted) in schema.items():
+        if field not in header:
+            raise InputError(f"{path}: header field {field} is missing (expected {wanted})")
+        if not check(header[field]):
+            shown = json.dumps(header[field])
+            shown = shown if len(shown) <= 40 else shown[:37] + "…"
+            raise InputError(f"{path}: header field {field} is {shown}, not {wanted}")
