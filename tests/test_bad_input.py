@@ -65,7 +65,7 @@ def test_placements_csv_in_another_encoding(cli, tmp_path):
     (["analyze", "rotation", "DS", "--trained-heading", "nan"], "not a finite number"),
     (["analyze", "translation", "DS", "--heading", "inf"], "not a finite number"),
     (["analyze", "rotation", "DS", "--representations", "hsv", "--example-place", "nowhere"], "not a place"),
-    (["simulate", "homing", "photo-room", "--route", "straight", "--speed", "1e-300"], "give --max-steps"),
+    (["simulate", "homing", "photo-room", "--route", "straight", "--speed", "1e-300"], "steps (more than 1,000,000)"),
     (["simulate", "homing", "photo-room", "--route", "straight", "--rate", "inf"], "positive, finite"),
     (["simulate", "homing", "photo-room", "--route", "straight", "--size", "2x2"], "too small"),
 ])

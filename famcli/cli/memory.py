@@ -35,7 +35,8 @@ def _spec(representation, kind, size, textons, patches_per_image, crop, novelty,
     if textons is not None and representation != "textons":
         raise InputError(f"--textons applies to --representation textons, not {representation}")
     if textons is None and representation == "textons":
-        raise InputError("--representation textons needs --textons DICT.npz (made by famcli train-textons)")
+        raise InputError("the textons representation needs a texton dictionary: pass --textons DICT.npz "
+                         "(made by famcli train-textons)")
     infomax = {"n_novelty": novelty, "epochs": epochs, "learning_rate": learning_rate} if kind == "infomax" else {}
     return ModelSpec(representation, kind, representation_params={"size": size, "patches_per_image": patches_per_image},
                      memory_params=infomax, crop=crop, seed=seed)
