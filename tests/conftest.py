@@ -66,10 +66,16 @@ def cli():
 
 
 def assert_user_error(result: Result, *fragments: str) -> None:
-    """The error contract: non-zero exit, last stderr line 'Error: …', no traceback."""
-    assert result.exit_code != 0, result
+    """The error contract for a user's mistake: exit status 1, last stderr line 'Error: …' holding every
+    fragment, no traceback, and not famcli's own "internal error" (exit 2).
+
+    At least one fragment is required: an error test must say which error it expects.
+    """
+    assert fragments, "assert_user_error needs the words the error line must contain"
     lines = [l for l in result.stderr.strip().splitlines() if l.strip()]
     assert lines and lines[-1].startswith("Error: "), result.stderr
+    assert "internal error" not in lines[-1], lines[-1]
     assert "Traceback" not in result.stderr, result.stderr
+    assert result.exit_code == 1, (result.exit_code, lines[-1])
     for frag in fragments:
         assert frag in lines[-1], (frag, lines[-1])

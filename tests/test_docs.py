@@ -209,6 +209,7 @@ def _run(text: str, cwd: Path, env: dict[str, str]) -> tuple[int, str, str]:
     return proc.returncode, proc.stdout, proc.stderr
 
 
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 @pytest.mark.parametrize("page", PAGES)
 def test_console_examples_run(page, docs_base, tmp_path, shared_datasets):
     problems = _run_page(page, docs_base, tmp_path, shared_datasets)

@@ -80,3 +80,130 @@ def test_encode_dataset_holds_one_chunk_of_images_at_a_time():
     X = encode_dataset(ds, _model(RawPixels(size=(2, 2))), chunk_size=64)
     assert ds.chunks == [64] * 15 + [40]
     np.testing.assert_allclose(X[:, 0] * 255.0, np.arange(1000) % 256, atol=1e-4)
+
+
+# -- the one default policy -------------------------------------------------------------------------
+def test_default_policy_by_hand():
+    # Infomax raw pixels: 16×12 = 192 inputs (thesis ch. 5), crop or not.
+    for crop in (None, "centre-third"):
+        m = build_model(ModelSpec("raw", "infomax", crop=crop))
+        assert m.representation.get_params() == {"name": "raw", "size": [16, 12]}
+        assert m.memory.get_params() == {"n_novelty": 200, "epochs": 500, "learning_rate": 1e-3, "standardize": True,
+                                         "order": "sample", "random_state": 0}
+    # Otherwise the thesis's 64×36 frame; the centre third keeps 22 of its 64 columns (21 on either side).
+    assert build_model(ModelSpec("raw")).representation.size == (64, 36)
+    assert build_model(ModelSpec("raw", crop="centre-third")).representation.size == (22, 36)
+    assert build_model(ModelSpec("edges", crop=(0.25, 0.75))).representation.size == (32, 36)
+    assert build_model(ModelSpec("raw", representation_params={"size": (8, 4)})).representation.size == (8, 4)
+    assert build_model(ModelSpec("raw", "infomax", memory_params={"n_novelty": 7}, seed=5)).memory.random_state == 5
+
+
+def test_spec_refuses_what_does_not_apply():
+    with pytest.raises(ParameterError, match="size applies to the edges and raw representations, not hsv") as err:
+        ModelSpec("hsv", representation_params={"size": (8, 8)})
+    assert err.value.param == "size"
+    with pytest.raises(ParameterError, match="n_novelty applies to infomax memories, not perfect"):
+        ModelSpec("raw", "perfect", memory_params={"n_novelty": 3})
+    with pytest.raises(ParameterError, match="unknown representation 'sift'"):
+        ModelSpec("sift")
+    with pytest.raises(ParameterError, match="unknown memory kind 'hopfield'"):
+        ModelSpec("raw", "hopfield")
+    with pytest.raises(ParameterError, match="texton dictionary") as err:
+        build_model(ModelSpec("textons"))
+    assert err.value.param == "textons"
+    for e in (err.value,):
+        assert "--" not in str(e)
+
+
+def test_fallback_textons_recipe_is_the_same_everywhere():
+    from famcli.model import FALLBACK_TEXTONS, fallback_textons
+
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 256, (40, 20, 30, 3), dtype=np.uint8)
+    m = build_model(ModelSpec("textons", crop="centre-third", seed=4), training_images=images)
+    d = m.representation.dictionary
+    assert (d.n_textons, d.patch_size, d.patches_per_image, d.n_init, d.random_state) == (50, 5, 500, 1, 4)
+    assert d.n_images_ == 32  # at most 32 images, spread evenly over the 40
+    assert m.notes["textons"]["dictionary"] == "fallback" and FALLBACK_TEXTONS["n_textons"] == 50
+    # the same images, cropped as the spec crops them, give the same dictionary
+    again = fallback_textons(images[:, :, 10:20], seed=4)
+    assert again.checksum() == d.checksum()
+
+
+# -- the same spec through every command that builds a model ---------------------------------------------
+def _write(root, rows, size=(96, 54)):
+    from famcli.dataset import DatasetWriter
+
+    rng = np.random.default_rng(7)
+    with DatasetWriter(root, name=root.name) as w:
+        for row in rows:
+            w.add(rng.integers(0, 256, (size[1], size[0], 3), dtype=np.uint8), **row)
+    return root
+
+
+@pytest.fixture(scope="module")
+def seam_data(tmp_path_factory):
+    base = tmp_path_factory.mktemp("seam")
+    rot = _write(base / "rot", [dict(sequence=f"p{k}", place=f"p{k}", x=float(k), y=0.0, z=1.0, heading_deg=float(h))
+                                for k in range(2) for h in range(0, 360, 30)])
+    grid = _write(base / "grid", [dict(sequence="g", place=f"g{i}{j}", x=float(i), y=float(j), z=1.0, heading_deg=90.0)
+                                  for i in range(3) for j in range(3)])
+    route = _write(base / "route", [dict(sequence="r", x=0.25 * i, y=0.0, z=1.0, heading_deg=180.0) for i in range(8)])
+    return base, rot, grid, route
+
+
+def test_build_memory_raw_infomax_stores_16x12_by_default(seam_data, cli):
+    base, rot, _, _ = seam_data
+    out = base / "im.npz"
+    r = cli("--quiet", "build-memory", rot, "-o", out, "--representation", "raw", "--kind", "infomax",
+            "--epochs", "2", "--novelty", "5")
+    assert r.exit_code == 0, r.stderr
+    with np.load(out, allow_pickle=False) as z:
+        header = json.loads(bytes(z["header"]))
+        assert z["weights"].shape == (5, 192)
+    assert header["representation"] == {"name": "raw", "size": [16, 12]} and header["n_features"] == 192
+
+
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
+def test_every_command_builds_the_same_model_from_the_same_options(seam_data, cli):
+    """raw pixels + Infomax with the defaults: the stored header, the analyses' and the simulations'
+    run.json all record the same representation and memory parameters (famcli.model's policy)."""
+    base, rot, grid, route = seam_data
+    want_rep = {"name": "raw", "size": [16, 12]}
+    want_mem = {"kind": "infomax", "n_novelty": 200, "epochs": 500, "learning_rate": 1e-3, "standardize": True,
+                "order": "sample", "random_state": 0}
+    seen = {}
+    assert cli("--quiet", "build-memory", rot, "-o", base / "m.npz", "--representation", "raw", "--kind", "infomax",
+               "--place", "p0").exit_code == 0
+    with np.load(base / "m.npz", allow_pickle=False) as z:
+        h = json.loads(bytes(z["header"]))
+    seen["build-memory"] = (h["representation"], {"kind": h["kind"], **h["params"]})
+    for cmd, data in (("rotation", rot), ("translation", grid)):
+        out = base / cmd
+        r = cli("--quiet", "analyze", cmd, data, "-o", out, "--representations", "raw", "--memory", "infomax",
+                *(["--step", "30"] if cmd == "rotation" else []))
+        assert r.exit_code == 0, r.stderr
+        m = json.loads((out / "run.json").read_text())["parameters"]["models"]["raw"]
+        seen[f"analyze {cmd}"] = (m["representation"], m["memory"])
+    out = base / "homing"
+    r = cli("--quiet", "simulate", "homing", "photo-room", "--route", "straight", "-o", out, "--size", "48x24",
+            "--route-length-m", "1", "--home", "-2,0", "--representations", "raw", "--memory", "infomax",
+            "--max-steps", "1")
+    assert r.exit_code == 0, r.stderr
+    m = json.loads((out / "run.json").read_text())["parameters"]["models"]["raw/infomax/window"]
+    seen["simulate homing"] = (m["representation"], m["memory"])
+    out = base / "open-loop"
+    r = cli("--quiet", "simulate", "route", route, "-o", out, "--representations", "raw", "--memory", "infomax")
+    assert r.exit_code == 0, r.stderr
+    spec = json.loads((out / "run.json").read_text())["parameters"]["models"][0]
+    seen["simulate route"] = ({"name": "raw", **spec["representation_params"]},
+                              {"kind": spec["memory"], **spec["memory_params"]})
+    out = base / "sweep"
+    r = cli("--quiet", "sweep", "-o", out, "--param", "seed=0", "--", "analyze", "rotation", rot,
+            "--representations", "raw", "--memory", "infomax", "--step", "30")
+    assert r.exit_code == 0, r.stderr
+    m = json.loads((out / "runs" / "000" / "run.json").read_text())["parameters"]["models"]["raw"]
+    seen["sweep"] = (m["representation"], m["memory"])
+    for command, (rep, mem) in seen.items():
+        assert rep == want_rep, command
+        assert mem == want_mem, command

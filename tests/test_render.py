@@ -162,6 +162,7 @@ def _readme_commands(folder: Path) -> list[list[str]]:
     return cmds
 
 
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 def test_readme_commands_extract_the_rendered_poses_and_frames(small, cli, monkeypatch, tmp_path):
     import shutil
 

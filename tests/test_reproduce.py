@@ -24,6 +24,7 @@ def quick_results(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 def test_quick_reproduce_report_is_complete(quick_results):
     out = quick_results
     assert verify_results(out) == []
@@ -37,6 +38,7 @@ def test_quick_reproduce_report_is_complete(quick_results):
     assert html.count("data:image/png;base64,") == len(re.findall(r"!\[[^\]]*\]\([^)]+\.png\)", report))
 
 
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 def test_quick_reproduce_tables_match_their_runs(quick_results):
     out = quick_results
     summary = json.loads((out / "rotation" / "summary.json").read_text())
@@ -61,6 +63,7 @@ def test_quick_reproduce_tables_match_their_runs(quick_results):
         assert img is not None and img.std() > 5 and img.shape[0] > 200
 
 
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 def test_verify_results_finds_blank_figures_and_empty_tables(quick_results, tmp_path):
     import shutil
 

@@ -37,6 +37,7 @@ def _run_table(run_dir: Path) -> list[dict]:
     return _table(run_dir / "table.csv")
 
 
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 def test_sweep_local_equals_single_runs_and_dask(cli, small_rotation, tmp_path):
     command = ["analyze", "rotation", str(small_rotation), "--representations", "raw,hsv"]
     local = tmp_path / "local"
