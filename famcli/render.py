@@ -268,8 +268,8 @@ def _free_extent(world) -> tuple[tuple[float, float], float, float]:
 
     The centre is a panorama room's capture point (where its parallax is exact),
     else the middle of ``world.bounds()``, else the origin (unbounded world)."""
-    b = world.bounds() if hasattr(world, "bounds") else None
-    cap = getattr(world, "capture_m", None)
+    b = world.bounds()
+    cap = world.capture_m
     if b is None:
         c = (0.0, 0.0) if cap is None else tuple(float(v) for v in np.asarray(cap, dtype=float).reshape(3)[:2])
         return c, np.inf, np.inf
@@ -604,7 +604,7 @@ def render_recording(
             "routes": {r.kind: len(r.t_s) for r in plan.routes},
             "notes": plan.notes,
         }
-        describe = world.describe() if hasattr(world, "describe") else {"name": world_spec}
+        describe = world.describe()
         inputs: dict[str, Any] = {"world_spec": world_spec, "world": describe}
         src = describe.get("source") if isinstance(describe, dict) else None
         if src and Path(str(src)).is_file():

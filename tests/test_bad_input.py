@@ -83,5 +83,5 @@ def test_corrupt_bob_metadata(cli, shared, tmp_path):
     shutil.copytree(src, db)
     (db / "database_metadata.yaml").write_text("garbage: [\n")
     out = tmp_path / "out"
-    assert_user_error(cli("datasets", "import-bob", db, "-o", out))
+    assert_user_error(cli("datasets", "import-bob", db, "-o", out), "database_metadata.yaml", "not a valid BoB metadata file")
     assert not out.exists()

@@ -15,7 +15,8 @@ import numpy as np
 
 from famcli.bench import BenchTable, median_seconds
 from famcli.memory.infomax import Infomax, infomax_init_weights, infomax_update
-from famcli.memory.perfect import PerfectMemory, _one_blas_thread
+from famcli._blas import one_blas_thread as _one_blas_thread
+from famcli.memory.perfect import PerfectMemory
 from famcli.memory.rotation import RotationScanner
 
 __all__ = ["run"]
@@ -118,7 +119,8 @@ def _infomax(table: BenchTable, quick: bool) -> None:
 _RSS_CHILD = r"""
 import json, resource, sys, numpy as np
 from famcli.features.raw import RawPixels
-from famcli.memory.perfect import PerfectMemory, _one_blas_thread
+from famcli._blas import one_blas_thread as _one_blas_thread
+from famcli.memory.perfect import PerfectMemory
 n, chunk = int(sys.argv[1]), 256
 rep = RawPixels(size=(16, 12))
 rng = np.random.default_rng(0)

@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> None:
         if isinstance(exc, click.UsageError) and exc.ctx is not None:
             click.echo(exc.ctx.get_usage(), err=True)
         click.echo(f"Error: {exc.format_message()}", err=True)
-        sys.exit(exc.exit_code)
+        sys.exit(1)  # a usage error is the user's, like every FamcliError; status 2 means famcli's own bug
     except FamcliError as exc:
         if debug:
             raise

@@ -74,6 +74,14 @@ def _prepare(image: np.ndarray, gray: bool) -> np.ndarray:
     raise InputError(f"texton patches need {want} images, got an image of shape {img.shape}")
 
 
+def _patch_grid(img: np.ndarray, p: int) -> tuple[int, int]:
+    """Rows and columns of p × p patch corners in an image; an image smaller than a patch is an InputError."""
+    hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
+    if hp < 1 or wp < 1:
+        raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
+    return hp, wp
+
+
 def _patch_positions(n_rows: int, n_cols: int, n: int | None, rng: np.random.Generator | None) -> np.ndarray | None:
     """Flat indices (into the (n_rows, n_cols) grid of patch corners) of n patches without replacement.
 
@@ -169,6 +177,7 @@ class TextonDictionary:
         if self.n_init < 1:
             raise ParameterError("n_init", f"n_init must be at least 1, got {self.n_init}")
         self.textons_: np.ndarray | None = None
+        self._aug_cache: tuple[np.ndarray, np.ndarray] | None = None  # (textons_, [t, −½‖t‖²]) once computed
         self.n_patches_ = 0
         self.n_images_ = 0
         self.inertia_: float | None = None
@@ -235,9 +244,7 @@ class TextonDictionary:
         """``n`` random patches (default ``patches_per_image``) of one image, (n, d) float32 on 0–1."""
         img = _prepare(image, self.gray)
         p = self.patch_size
-        hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
-        if hp < 1 or wp < 1:
-            raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
+        hp, wp = _patch_grid(img, p)
         flat = _patch_positions(hp, wp, self.patches_per_image if n is None else n, rng)
         patches = _image_patches(img, p, flat).astype(np.float32)
         patches /= np.float32(255.0)
@@ -340,7 +347,7 @@ class TextonDictionary:
     def _augmented(self) -> np.ndarray:
         """[t_k, −½‖t_k‖²] (K, d + 1) float32: argmax of x·t − ½‖t‖² is the nearest texton."""
         T = self._fitted()
-        cached = getattr(self, "_aug_cache", None)
+        cached = self._aug_cache
         if cached is not None and cached[0] is T:
             return cached[1]
         aug = np.empty((T.shape[0], T.shape[1] + 1), dtype=np.float32)
@@ -471,6 +478,7 @@ class TextonHistogram(Representation):
         self.dictionary = dictionary
         self.patches_per_image = None if patches_per_image is None else int(patches_per_image)
         self.random_state = int(random_state)
+        self._scaled_cache: tuple[np.ndarray, np.ndarray] | None = None  # (augmented, scaled copy)
 
     @property
     def n_textons(self) -> int:
@@ -500,9 +508,7 @@ class TextonHistogram(Representation):
         d = self.dictionary
         img = _prepare(image, d.gray)
         p = d.patch_size
-        hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
-        if hp < 1 or wp < 1:
-            raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
+        hp, wp = _patch_grid(img, p)
         n = self.patches_per_image
         if n is None or n >= hp * wp:
             counts = _full_counts(img, p, self._scaled_augmented())
@@ -563,9 +569,7 @@ class TextonHistogram(Representation):
         d = self.dictionary
         img = _prepare(image, d.gray)
         p = d.patch_size
-        hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
-        if hp < 1 or wp < 1:
-            raise InputError(f"an image of {img.shape[1]}x{img.shape[0]} pixels is smaller than a {p}x{p} patch")
+        hp, wp = _patch_grid(img, p)
         with one_blas_thread():
             parts = [S.argmax(axis=0) for S in _chunk_scores(img, p, self._scaled_augmented())]
         return np.concatenate(parts).astype(np.int64).reshape(hp, wp)
@@ -573,7 +577,7 @@ class TextonHistogram(Representation):
     def _scaled_augmented(self) -> np.ndarray:
         """[t_k / 255, −½‖t_k‖²]: patches stay in 0–255 and skip a scaling pass."""
         aug = self.dictionary._augmented()
-        cached = getattr(self, "_scaled_cache", None)
+        cached = self._scaled_cache
         if cached is not None and cached[0] is aug:
             return cached[1]
         scaled = aug.copy()

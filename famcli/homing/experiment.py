@@ -174,7 +174,7 @@ def resolve_route(route_spec: str, world, length_m=None, spacing_m: float = 0.25
         tr = TrainingRoute.from_route(r)
         source = {"kind": route_spec, "length_m": length_m, "spacing_m": spacing_m, "home_m": list(home),
                   "heading_deg": heading_deg, "turn_sigma_deg": turn_sigma_deg, "seed": seed,
-                  "params": getattr(r, "params", {})}
+                  "params": r.params}
     else:
         path = Path(route_spec)
         if path.is_dir():
