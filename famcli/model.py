@@ -205,12 +205,15 @@ def build_model(spec: ModelSpec, textons=None, training_images=None) -> "Familia
     return FamiliarityModel(representation, memory, crop=spec.crop, spec=spec, notes=notes)
 
 
-def load_model(path: os.PathLike | str, textons=None) -> "FamiliarityModel":
-    """A fitted model from a memory file: its memory, the representation it records, its crop.
+def load_model(memory: "Memory | os.PathLike | str", textons=None, path=None) -> "FamiliarityModel":
+    """A fitted model from a memory (or its file): the memory, the representation it records, its crop.
 
-    ``textons`` (dictionary or path) is needed for a texton memory and must be the recorded one.
+    ``textons`` (dictionary or path) is needed for a texton memory and must be the recorded one;
+    ``path`` names the file in errors when ``memory`` is already loaded.
     """
-    memory = Memory.load(path)
+    if not isinstance(memory, Memory):
+        path = memory if path is None else path
+        memory = Memory.load(memory)
     if not memory.representation:
         raise InputError(f"{path} does not record its representation; rebuild it with famcli build-memory")
     if textons is not None and memory.representation.get("name") != "textons":

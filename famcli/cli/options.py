@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 __all__ = ["overwrite_option", "size_option", "jobs_option", "seed_option", "parse_size", "parse_xy", "SIZE"]
@@ -21,14 +23,18 @@ def parse_size(text: str | None) -> tuple[int, int] | None:
     return w, h
 
 
-def parse_xy(text: str | None) -> tuple[float, float] | None:
-    """Parse ``X,Y`` in metres."""
+def parse_xy(text: str | None, option: str = "X,Y") -> tuple[float, float] | None:
+    """Parse ``X,Y`` in metres (finite numbers); an error names ``option`` (``--at``) and exits 1."""
+    from famcli.errors import InputError
+
     if text is None:
         return None
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
-        raise click.BadParameter(f"{text!r} is not X,Y (e.g. 1.0,2.0)") from None
+        raise InputError(f"{option}: {text!r} is not X,Y (e.g. 1.0,2.0)") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError(f"{option}: {text!r}: X and Y must be finite numbers of metres")
     return x, y
 
 
