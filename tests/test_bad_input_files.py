@@ -460,7 +460,7 @@ def no_encoding(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("representations were built before the options were checked")
 
-    monkeypatch.setattr("famcli.analysis.build_representations", boom)
+    monkeypatch.setattr("famcli.analysis.build_models", boom)
 
 
 @pytest.mark.parametrize("args, words", [

@@ -5,6 +5,8 @@ They belong to the CLI, so their errors name the option the text came from.
 
 from __future__ import annotations
 
+import math
+
 from famcli.errors import InputError, ParameterError
 
 __all__ = ["parse_representations", "parse_spans", "parse_crop"]
@@ -32,8 +34,11 @@ def parse_spans(text: str, option: str = "--smoothing-spans") -> list[float]:
         spans = [float(t) for t in str(text).split(",") if t.strip()]
     except ValueError:
         raise InputError(f"{option} {text!r} is not a comma-separated list of degrees (e.g. 0,10,20)") from None
-    if not spans or any(not 0 <= s < float("inf") for s in spans):
-        raise InputError(f"{option} {text!r}: spans must be finite degrees ≥ 0")
+    for s in spans:
+        if not math.isfinite(s):
+            raise InputError(f"{option}: {s} is not a finite number of degrees")
+    if not spans or any(s < 0 for s in spans):
+        raise InputError(f"{option} {text!r}: spans must be degrees ≥ 0")
     return spans
 
 
