@@ -440,7 +440,7 @@ def test_guide_links_resolve():
 
 # --- docs/troubleshooting.md: every message in its tables is one famcli can print ------------------
 
-_KINDS = {"InputError", "DatasetError", "OutputExistsError", "FamcliError", "BadParameter", "UsageError"}
+_KINDS = {"InputError", "DatasetError", "OutputExistsError", "OutputError", "FamcliError", "BadParameter", "UsageError"}
 
 
 def _placeholder(node) -> str:
@@ -475,6 +475,8 @@ def famcli_messages() -> list[str]:
                     # click prefixes a BadParameter with the option it belongs to
                     prefix = "Error: Invalid value<param>: " if name == "BadParameter" else "Error: "
                     messages.append(prefix + _render(node.exc.args[0]))
+                elif name == "ParameterError" and len(node.exc.args) > 1:  # (param, message)
+                    messages.append("Error: " + _render(node.exc.args[1]))
             elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], (ast.Constant, ast.JoinedStr)):
                 text = _render(node.args[0])
                 func = node.func

@@ -80,7 +80,7 @@ def build_memory(dataset, output, representation, size, textons, patches_per_ima
     from famcli.provenance import run_record
 
     t0 = time.perf_counter()
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[dataset, textons])
     spec = _spec(representation, kind, size, textons, patches_per_image, crop, novelty, epochs, learning_rate, seed)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
@@ -126,7 +126,7 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     from famcli.model import load_model, score_frames, score_rotations, select_frames
     from famcli.progress import info
 
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[memory, dataset, textons])
     mem = load_memory(memory)
     if not mem.representation:
         raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")

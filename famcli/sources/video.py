@@ -40,6 +40,7 @@ from tqdm import tqdm
 from famcli.angles import wrap_deg
 from famcli.camera import Camera
 from famcli.dataset import DatasetWriter
+from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.errors import InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
@@ -470,6 +471,7 @@ def extract_videos(
     image_format: str = "png",
     overwrite: bool = False,
     name: str | None = None,
+    max_pixels: int = MAX_FRAME_PIXELS,
 ) -> Path:
     """Extract frames of one or more videos into one dataset (one sequence per video, named by its stem).
 
@@ -498,9 +500,14 @@ def extract_videos(
     Path of the dataset.
     """
     paths = [Path(p) for p in paths]
+    if size is not None:
+        check_frame_size(size[0], size[1], max_pixels)  # famcli.limits: max_pixels caps a frame's pixels
     selection = _Selection(every, fps, start_s, end_s, gray, size)
     _check_arguments(paths, selection, place, at, placements, start_heading_deg, direction, hfov_deg)
     jobs = _plan(paths, rotation, start_heading_deg, place, at, placements)
+    if size is None:
+        for job in jobs:
+            check_frame_size(job.info["width"], job.info["height"], max_pixels, param="paths")
     camera = _camera(jobs, size, hfov_deg)
     t0 = time.perf_counter()
     per_video = {}
