@@ -47,6 +47,8 @@ _CAUSES = {
     errno.EROFS: "read-only file system",
     errno.EACCES: "permission denied",
     errno.EPERM: "operation not permitted",
+    errno.ENAMETOOLONG: "file name too long",
+    errno.ELOOP: "too many levels of symbolic links",
 }
 # A temporary path younger than this is never taken for a leftover (its owner may not hold its lock yet).
 _STALE_AFTER_S = 2.0
@@ -90,6 +92,8 @@ def check_output(target: os.PathLike | str, overwrite: bool,
         The output is, contains or lies inside an input; or its folder is missing.
     OutputExistsError
         ``target`` exists and ``overwrite`` is false.
+    OutputError
+        The output's folder is on a read-only file system or not writable.
     """
     target = Path(target)
     for source in inputs:
@@ -101,9 +105,18 @@ def check_output(target: os.PathLike | str, overwrite: bool,
                              "write the output outside every input")
     if (target.exists() or target.is_symlink()) and not overwrite:
         raise OutputExistsError(f"{target} already exists (use --overwrite to replace it)")
+    if target.exists() and not (target.is_file() or target.is_dir()):
+        # --overwrite must never turn /dev/null (or a FIFO, a socket) into a regular file
+        raise InputError(f"{target} is a device or special file, not an output famcli can write or replace")
     parent = target.absolute().parent
     if not parent.is_dir():
         raise InputError(f"the folder for the output {target} does not exist: {parent}")
+    # Fail before the work where the folder plainly cannot take the output (writes are checked again later).
+    with contextlib.suppress(OSError, AttributeError):
+        if os.statvfs(parent).f_flag & os.ST_RDONLY:
+            raise OutputError(f"cannot write {target}: read-only file system")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write {target}: permission denied")
 
 
 def _check_kind(target: Path, is_dir: bool) -> None:

@@ -382,3 +382,21 @@ def test_sweep_command_words_are_not_inputs(cli, inputs, monkeypatch):
     (inputs / "rotation").mkdir()
     result = cli("sweep", "-o", "rotation", "--param", "step=30", "--", "analyze", "rotation", "DS")
     assert_user_error(result, "rotation already exists (use --overwrite to replace it)")
+
+
+def test_overwrite_never_replaces_a_device(cli, inputs, monkeypatch):
+    """``-o /dev/null --overwrite`` (as root, a rename there would replace the device with a file)."""
+    monkeypatch.chdir(inputs)
+    result = cli("extract", "images", "imgs", "-o", "/dev/null", "--overwrite")
+    assert_user_error(result, "/dev/null is a device or special file, not an output famcli can write or replace")
+    assert Path("/dev/null").is_char_device() and temporaries(Path("/dev")) == []
+    os.mkfifo(inputs / "pipe")
+    result = cli("extract", "images", "imgs", "-o", inputs / "pipe", "--overwrite")
+    assert_user_error(result, "pipe is a device or special file")
+
+
+def test_a_file_name_too_long_is_the_users(cli, inputs, monkeypatch):
+    monkeypatch.chdir(inputs)
+    result = cli("extract", "images", "imgs", "-o", "a" * 300)
+    assert_user_error(result, "file name too long")
+    assert result.exit_code == 1
