@@ -30,8 +30,9 @@ def _common(f):
                      help="Textons: random patches per image (default: all patches).")(f)
     f = click.option("--textons", "textons_path", type=click.Path(dir_okay=False), default=None,
                      help="Texton dictionary (.npz from train-textons); default: train one on the dataset.")(f)
-    f = click.option("--edges-size", type=SIZE, default="64x36", show_default=True, help="Edges: image size WxH.")(f)
-    f = click.option("--raw-size", type=SIZE, default="64x36", show_default=True, help="Raw pixels: image size WxH.")(f)
+    f = click.option("--edges-size", type=SIZE, default=None, help="Edges: image size WxH (default 64x36).")(f)
+    f = click.option("--raw-size", type=SIZE, default=None,
+                     help="Raw pixels: image size WxH (default 64x36; Infomax: 16x12).")(f)
     f = click.option("--representations", default="raw,textons,hsv", show_default=True, help=_REPS_HELP)(f)
     f = click.option("-o", "--output", "output", required=True, type=click.Path(file_okay=False),
                      help="Output folder (built atomically).")(f)
@@ -40,16 +41,15 @@ def _common(f):
 
 
 def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_size, textons_path,
-             patches_per_image, seed, check_dataset=None):
-    """Read the dataset and build the representations; ``check_dataset(ds)`` runs in between.
+             patches_per_image, memory, seed, check_dataset=None):
+    """Read the dataset and build the models (famcli.model); ``check_dataset(ds)`` runs in between.
 
     Anything that can be refused from the options and the dataset alone is
     refused before a texton dictionary is trained or a frame is encoded.
     """
-    from famcli.analysis import build_representations, parse_representations
     from famcli.atomic import check_output
+    from famcli.cli.parsing import parse_representations
     from famcli.dataset import Dataset
-    from famcli.progress import info
 
     check_output(Path(output), overwrite, inputs=[dataset_path, textons_path])  # fail before any work
     names = parse_representations(representations)
@@ -58,17 +58,31 @@ def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_s
     ds = Dataset.read(dataset_path)
     if check_dataset is not None:
         check_dataset(ds)
-    reps, notes = build_representations(names, ds, raw_size=raw_size, edges_size=edges_size,
-                                        textons=textons_path if "textons" in names else None,
-                                        patches_per_image=patches_per_image, seed=seed)
-    if "textons" in notes and textons_path is None:
-        info(f"note: no --textons given: trained a texton dictionary on {len(notes['textons']['frames'])} frames "
+    models, notes = _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, seed)
+    return ds, names, models, notes
+
+
+def _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, seed):
+    """One model per representation through famcli.model (the fallback dictionary learned on ``ds``)."""
+    from famcli.analysis import build_models
+    from famcli.progress import info
+
+    models, notes = build_models(names, ds, memory=memory,
+                                 representation_params={"raw": {"size": raw_size}, "edges": {"size": edges_size},
+                                                        "textons": {"patches_per_image": patches_per_image}},
+                                 textons=textons_path if "textons" in names else None, seed=seed)
+    if notes.get("textons", {}).get("dictionary") == "fallback":
+        info(f"note: no --textons given: trained a texton dictionary on {notes['textons']['images']} frames "
              f"of {ds.root} (seed {seed})")
-    return ds, names, reps, notes
+    return models, notes
 
 
-def _memory_params(memory: str, seed: int) -> dict:
-    return {"random_state": seed} if memory == "infomax" else {}
+def _rep_params(models) -> dict:
+    return {n: m.representation.get_params() for n, m in models.items()}
+
+
+def _model_params(models) -> dict:
+    return {n: m.get_params() for n, m in models.items()}
 
 
 @analyze.command()
@@ -87,8 +101,8 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis import parse_spans
     from famcli.analysis.rotation import check_step_deg, moving_average_weights, rotation_curves, rotation_metrics
+    from famcli.cli.parsing import parse_spans
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
@@ -109,24 +123,23 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
             raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
                              f"(places: {', '.join(ds.places()[:20]) or 'none'})")
 
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed, check_dataset=check_example_place)
+    ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+                                        textons_path, patches_per_image, memory, seed, check_dataset=check_example_place)
     t_prep = time.perf_counter() - t0
-    curves = rotation_curves(ds, reps, memory=memory, memory_params=_memory_params(memory, seed),
-                             trained_heading_deg=trained_heading, step_deg=step, strict=strict, n_jobs=jobs)
+    curves = rotation_curves(ds, models, trained_heading_deg=trained_heading, step_deg=step, strict=strict,
+                             n_jobs=jobs)
     for place, reason in curves.skipped.items():
         info(f"note: skipped place {place}: {reason}")
     metrics = rotation_metrics(curves, spans)
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
-                              extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                             "notes": notes})
+                              extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": _memory_params(memory, seed), "trained_heading_deg": trained_heading,
+            parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
+                        "trained_heading_deg": trained_heading,
                         "step_deg": step, "smoothing_spans_deg": spans, "strict": strict, "jobs": jobs, "seed": seed,
                         "patches_per_image": patches_per_image, "example_place": example_place},
             timings_s={"prepare": t_prep, "curves": curves.timings_s["curves"], "metrics": t_metrics,
@@ -163,21 +176,20 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
     if not 0 <= heading_tolerance <= 180:
         raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
     # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed,
-                                      check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
+    ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+                                        textons_path, patches_per_image, memory, seed,
+                                        check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
     t_prep = time.perf_counter() - t0
-    result = translation_maps(ds, reps, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
-                              reference=reference, memory=memory, memory_params=_memory_params(memory, seed))
+    result = translation_maps(ds, models, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
+                              reference=reference)
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_translation_report(tmp, ds, result, memory=memory,
-                                 extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                                "notes": notes})
+                                 extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": _memory_params(memory, seed), "heading_deg": heading,
+            parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
+                        "heading_deg": heading,
                         "heading_tolerance_deg": heading_tolerance, "reference": reference, "seed": seed,
                         "patches_per_image": patches_per_image},
             timings_s={"prepare": t_prep, "maps": result.timings_s["maps"], "total": time.perf_counter() - t0},
@@ -199,29 +211,14 @@ def _speeds(ctx, param, text):
     return speeds
 
 
-class _RouteModel:
-    """Interim: a representation and an unfitted memory template (replaced by famcli.model.FamiliarityModel)."""
-
-    def __init__(self, representation, memory):
-        self.representation = representation
-        self.memory = memory
-
-    def encode(self, images, first_index=0):
-        import inspect
-
-        if "first_index" in inspect.signature(self.representation.encode).parameters:
-            return self.representation.encode(images, first_index=first_index)
-        return self.representation.encode(images)
-
-
 @analyze.command()
 @click.argument("reference", type=click.Path())
 @click.argument("query", type=click.Path())
 @click.option("-o", "--output", "output", required=True, type=click.Path(file_okay=False),
               help="Output folder (built atomically).")
 @click.option("--representations", default="raw,textons,hsv", show_default=True, help=_REPS_HELP)
-@click.option("--raw-size", type=SIZE, default="64x36", show_default=True, help="Raw pixels: image size WxH.")
-@click.option("--edges-size", type=SIZE, default="64x36", show_default=True, help="Edges: image size WxH.")
+@click.option("--raw-size", type=SIZE, default=None, help="Raw pixels: image size WxH (default 64x36; Infomax: 16x12).")
+@click.option("--edges-size", type=SIZE, default=None, help="Edges: image size WxH (default 64x36).")
 @click.option("--textons", "textons_path", type=click.Path(dir_okay=False), default=None,
               help="Texton dictionary (.npz from train-textons); default: train one on REFERENCE.")
 @click.option("--patches-per-image", type=click.IntRange(1, None), default=None,
@@ -257,8 +254,8 @@ def route(reference, query, output, representations, raw_size, edges_size, texto
     Example:
       famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
     """
-    from famcli.analysis import build_representations, parse_representations
     from famcli.analysis.route import evaluate_route, route_ground_truth
+    from famcli.cli.parsing import parse_representations
     from famcli.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
     from famcli.errors import ParameterError
@@ -284,17 +281,7 @@ def route(reference, query, output, representations, raw_size, edges_size, texto
     if tolerance_frames is not None and len(ref_ds) != len(query_ds):
         info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
              f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
-    reps, notes = build_representations(names, ref_ds, raw_size=raw_size, edges_size=edges_size,
-                                        textons=textons_path if "textons" in names else None,
-                                        patches_per_image=patches_per_image, seed=seed)
-    if "textons" in notes and textons_path is None:
-        info(f"note: no --textons given: trained a texton dictionary on {len(notes['textons']['frames'])} frames "
-             f"of {ref_ds.root} (seed {seed})")
-    from famcli.analysis.rotation import make_memory
-
-    memory_params = _memory_params(memory, seed)
-    models = {n: _RouteModel(r, make_memory(memory, {**memory_params, "representation": r.get_params()}))
-              for n, r in reps.items()}
+    models, notes = _models(names, ref_ds, raw_size, edges_size, textons_path, patches_per_image, memory, seed)
     t_prep = time.perf_counter() - t0
     n_without = int((~truth.any(axis=1)).sum())
     if n_without == len(query_ds):
@@ -311,14 +298,13 @@ def route(reference, query, output, representations, raw_size, edges_size, texto
                 {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
-                           extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                          "notes": notes})
+                           extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"reference": ref_ds.root, "query": query_ds.root,
                     **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": memory_params, "ground_truth": ground_truth, "top_k": top_k,
+            parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
+                        "ground_truth": ground_truth, "top_k": top_k,
                         "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image},
             timings_s={"prepare": t_prep, **result.timings_s, "total": time.perf_counter() - t0},
             notes=notes,
