@@ -31,7 +31,7 @@ Fischer 2023, *Visual place recognition: a tutorial*).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -400,20 +400,22 @@ def sequence_match_scores(scores, length: int, speeds: Sequence[float] = SEQSLAM
 MAX_SCORE_PAIRS = 25_000_000
 
 
-def score_matrix(memory, reference_vectors, query_vectors, progress_desc: str | None = None) -> np.ndarray:
+def score_matrix(new_memory: Callable[[], Any], reference_vectors, query_vectors,
+                 progress_desc: str | None = None) -> np.ndarray:
     """Familiarity of every query vector to every reference vector under a memory.
 
     Parameters
     ----------
-    memory : famcli.memory.base.Memory
-        An unfitted template. A perfect memory gives ``−SSD(query, reference)``
-        (thesis eq. 1) for every pair. Any other memory is fitted on each
-        reference vector alone (a copy per frame, as ``analyze rotation`` fits
-        one per trained view) and scores every query; the copies share their
-        parameters and seed (so their initial weights), and a memory that
-        standardises its inputs (Infomax) gets one standardisation for all of
-        them, learned from every reference vector, so that their familiarities
-        are on one scale and can be ranked against each other.
+    new_memory : callable
+        Returns an unfitted memory (e.g. :meth:`famcli.model.FamiliarityModel.new_memory`).
+        A perfect memory gives ``−SSD(query, reference)`` (thesis eq. 1) for
+        every pair. Any other memory is fitted on each reference vector alone (a
+        fresh one per frame, as ``analyze rotation`` fits one per trained view)
+        and scores every query; the copies share their parameters and seed (so
+        their initial weights), and a memory that standardises its inputs
+        (Infomax) gets one standardisation for all of them, learned from every
+        reference vector, so that their familiarities are on one scale and can
+        be ranked against each other.
     reference_vectors : ndarray (n_reference, d)
     query_vectors : ndarray (n_queries, d)
     progress_desc : str, optional
@@ -428,20 +430,21 @@ def score_matrix(memory, reference_vectors, query_vectors, progress_desc: str | 
 
     R = np.asarray(reference_vectors, dtype=np.float32)
     Q = np.asarray(query_vectors, dtype=np.float32)
+    memory = new_memory()
     if isinstance(memory, PerfectMemory):
-        mem = type(memory)(representation=memory.representation)
-        return (0.0 - mem.fit(R).ssd(Q)).astype(np.float32)
-    params = dict(memory.get_params())
-    if params.get("standardize"):
+        return (0.0 - memory.fit(R).ssd(Q)).astype(np.float32)
+    shared = memory.get_params().get("standardize", False)
+    if shared:
         # Infomax's own rule (one mean and one s.d. over all values), over the whole reference traversal.
         offset, sd = float(R.mean(dtype=np.float64)), float(R.std(dtype=np.float64))
         scale = sd if sd > 0 else 1.0
         R, Q = (R - offset) / scale, (Q - offset) / scale
-        params["standardize"] = False
     out = np.empty((len(Q), len(R)), dtype=np.float32)
     frames = range(len(R))
     for r in progress(frames, desc=progress_desc, unit="frame") if progress_desc else frames:
-        mem = type(memory)(representation=memory.representation, **params)
+        mem = new_memory()
+        if shared:
+            mem.set_params(standardize=False)
         out[:, r] = mem.fit(R[r : r + 1]).score_samples(Q)
     return out
 
@@ -553,23 +556,6 @@ class RouteEvaluation:
         return int(self.ground_truth.any(axis=1).sum())
 
 
-def _encode(dataset, model, chunk_size: int, progress_desc: str | None) -> np.ndarray:
-    from famcli.progress import progress
-
-    parts, done = [], 0
-    bar = progress(total=len(dataset), desc=progress_desc, unit="frame") if progress_desc else None
-    try:
-        for _, images in dataset.iter_images(np.arange(len(dataset)), chunk_size=chunk_size):
-            parts.append(np.asarray(model.encode(images, first_index=done), dtype=np.float32))
-            done += len(images)
-            if bar is not None:
-                bar.update(len(images))
-    finally:
-        if bar is not None:
-            bar.close()
-    return np.concatenate(parts)
-
-
 def evaluate_route(
     reference,
     query,
@@ -588,9 +574,8 @@ def evaluate_route(
     ----------
     reference, query : famcli.dataset.Dataset
         Two traversals of one route, frames in route order.
-    models : mapping name → model
-        Each with ``encode(images, first_index)`` (vectors after its crop) and
-        ``memory`` (an unfitted memory template; see :func:`score_matrix`).
+    models : mapping name → famcli.model.FamiliarityModel
+        Unfitted; their memories are made with ``new_memory`` (see :func:`score_matrix`).
     ground_truth : ndarray (len(query), len(reference)) bool
         From :func:`route_ground_truth`.
     top_k : int
@@ -621,11 +606,13 @@ def evaluate_route(
     v_all = np.asarray(list(speeds), dtype=np.float64)
     result = RouteEvaluation(ground_truth=T, chance_recall_at_k=chance_recall_at_k(T, top_k))
     t0 = time.perf_counter()
+    from famcli.model import encode_frames
+
+    reference_vectors = encode_frames(reference, None, models, chunk_size, "encoding reference" if progress else None)
+    query_vectors = encode_frames(query, None, models, chunk_size, "encoding query" if progress else None)
     for name, model in models.items():
-        label = f"{name}: " if progress else None
-        R = _encode(reference, model, chunk_size, label and label + "encoding reference")
-        Q = _encode(query, model, chunk_size, label and label + "encoding query")
-        S = score_matrix(model.memory, R, Q, progress_desc=label and label + "memories")
+        S = score_matrix(model.new_memory, reference_vectors[name], query_vectors[name],
+                         progress_desc=f"{name}: one memory per reference frame" if progress else None)
         result.scores[name] = S
         result.single[name] = route_metrics(S, T, top_k)
         if sequence_length is not None:
