@@ -10,10 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import reference as ref
 from analysis_data import ROTATION_PANORAMAS, write_rotation_dataset, write_translation_dataset
 from conftest import assert_user_error
 from famcli.analysis.rotation import basin_of_attraction, circular_correlation, peak_ratio
-from famcli.analysis.translation import local_optima_grid
+from famcli.camera import Camera
 from famcli.dataset import Dataset, DatasetWriter
 from famcli.features.base import make_representation, representation_names
 
@@ -60,6 +61,15 @@ def rot_run(rot_dataset, textons_npz, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def rot_reference_curves(rot_dataset, textons_npz):
+    """Per representation, per place: −SSD (eq. 1) curves computed here from the frames."""
+    reps = {"raw": make_representation("raw", size=(64, 36)),
+            "textons": make_representation("textons", dictionary=textons_npz),
+            "hsv": make_representation("hsv")}
+    return {name: _independent_curves(rot_dataset, rep) for name, rep in reps.items()}
+
+
+@pytest.fixture(scope="module")
 def tr_dataset(shared, tmp_path_factory):
     return write_translation_dataset(tmp_path_factory.mktemp("tr") / "tr", shared("polyhaven-hdri/lebombo_1k.hdr"))
 
@@ -71,8 +81,7 @@ def _independent_curves(dataset_path: Path, rep) -> dict[str, np.ndarray]:
     for place in ds.places():
         sel = ds.frames[ds.frames["place"] == place].sort_values("heading_deg")
         imgs = np.stack([ds.read_image(int(i)) for i in sel.index])
-        X = rep.encode(imgs).astype(np.float64)
-        out[place] = -((X - X[TRAINED_BIN]) ** 2).sum(axis=1)
+        out[place] = ref.neg_ssd(rep.encode(imgs), rep.encode(imgs[TRAINED_BIN:TRAINED_BIN + 1]))
     return out
 
 
@@ -91,7 +100,31 @@ def _png_ok(path: Path, size: tuple[int, int], red: bool = True) -> None:
 
 # --------------------------------------------------------------------------- rotation end to end
 
-def test_rotation_table_matches_independent_perfect_memory_curves(rot_run, rot_dataset):
+def _check_table_against_reference(table: pd.DataFrame, summary: dict, curves_by_rep: dict) -> None:
+    """Every per-place metric and every table cell against tests/reference.py (no famcli metric code)."""
+    table = table.set_index("metric")
+    for rep, curves in curves_by_rep.items():
+        boas, prs, ccs = [], [], []
+        for place, F in curves.items():
+            got = summary["per_place"][rep][place]
+            frac, left, right, peak = ref.boa_walk(F, TRAINED_BIN)
+            assert got["boa_pct"] == pytest.approx(100 * frac), (rep, place)
+            assert (got["boa_left_deg"], got["boa_right_deg"], got["peak_deg"]) == (5 * left, 5 * right, 5 * peak)
+            assert got["peak_ratio"] == pytest.approx(ref.peak_ratio(F), rel=1e-4)
+            assert got["correlation"] == pytest.approx(ref.neighbour_correlation(F), rel=1e-4)
+            boas.append(100 * frac); prs.append(ref.peak_ratio(F)); ccs.append(ref.neighbour_correlation(F))
+        col = table[rep]
+        assert col["BoA average [%]"] == pytest.approx(ref.mean(boas))
+        assert col["BoA std. dev. [%]"] == pytest.approx(ref.sample_sd(boas))  # MATLAB std: n − 1
+        assert col["Peak ratio average"] == pytest.approx(ref.mean(prs), rel=1e-4)
+        assert col["Peak ratio std. dev."] == pytest.approx(ref.sample_sd(prs), rel=1e-3)
+        assert col["Correlation coefficient average"] == pytest.approx(ref.mean(ccs), rel=1e-4)
+        assert col["Correlation coefficient std. dev."] == pytest.approx(ref.sample_sd(ccs), rel=1e-3)
+        assert col["Places"] == len(curves)
+        assert summary["table"][rep]["boa_std_pct"] == pytest.approx(ref.sample_sd(boas))
+
+
+def test_rotation_table_matches_independent_perfect_memory_curves(rot_run, rot_dataset, rot_reference_curves):
     table = pd.read_csv(rot_run / "table.csv")
     assert list(table.columns) == ["metric", "raw", "textons", "hsv"]
     assert table["metric"].tolist() == [
@@ -99,55 +132,41 @@ def test_rotation_table_matches_independent_perfect_memory_curves(rot_run, rot_d
         "Correlation coefficient average", "Correlation coefficient std. dev.", "Places"]
     summary = json.loads((rot_run / "summary.json").read_text())
     assert summary["places_analysed"] == ["p00", "p01", "p02"] and summary["places_skipped"] == {}
-    curves = _independent_curves(rot_dataset, make_representation("raw", size=(64, 36)))
-    boas, prs, ccs = [], [], []
-    for place, F in curves.items():
-        got = summary["per_place"]["raw"][place]
-        b = basin_of_attraction(F, TRAINED_BIN)
-        assert got["boa_pct"] == pytest.approx(100 * b.fraction)
-        assert got["boa_left_deg"] == 5 * b.left_index and got["boa_right_deg"] == 5 * b.right_index
-        assert got["peak_ratio"] == pytest.approx(peak_ratio(F), rel=1e-4)
-        assert got["correlation"] == pytest.approx(circular_correlation(F), rel=1e-4)
-        boas.append(100 * b.fraction); prs.append(peak_ratio(F)); ccs.append(circular_correlation(F))
-    raw = table.set_index("metric")["raw"]
-    assert raw["BoA average [%]"] == pytest.approx(np.mean(boas))
-    assert raw["BoA std. dev. [%]"] == pytest.approx(np.std(boas, ddof=1))  # MATLAB std: n − 1
-    assert raw["Peak ratio average"] == pytest.approx(np.mean(prs), rel=1e-4)
-    assert raw["Correlation coefficient std. dev."] == pytest.approx(np.std(ccs, ddof=1), rel=1e-3)
-    # every representation: values in their ranges, the trained heading itself is the peak
-    for rep in ("raw", "textons", "hsv"):
-        col = table.set_index("metric")[rep]
-        assert 0 < col["BoA average [%]"] <= 100
-        assert 0 <= col["Peak ratio average"] <= 1
-        assert -1 <= col["Correlation coefficient average"] <= 1
-        assert col["Places"] == 3
-        for place in curves:
+    _check_table_against_reference(table, summary, rot_reference_curves)
+    # the fixture tells the statistics apart (by more than the tolerances above): mean ≠ median,
+    # n − 1 ≠ n, so either slip would show
+    for rep, curves in rot_reference_curves.items():
+        ccs = [ref.neighbour_correlation(F) for F in curves.values()]
+        prs = [ref.peak_ratio(F) for F in curves.values()]
+        assert abs(ref.mean(ccs) - float(np.median(ccs))) > 2e-4 * abs(ref.mean(ccs)), rep
+        assert abs(ref.sample_sd(prs) - float(np.std(prs))) > 2e-3 * ref.sample_sd(prs), rep
+        for place in curves:  # the trained heading itself is the peak
             assert summary["per_place"][rep][place]["peak_deg"] == 180.0
 
 
-def test_rotation_curves_csv_and_smoothing_sweep(rot_run, rot_dataset):
+def test_rotation_curves_csv_and_smoothing_sweep(rot_run, rot_reference_curves):
     c = pd.read_csv(rot_run / "curves.csv")
     assert len(c) == 3 * 3 * 5 * N_HEADINGS  # places × representations × spans × headings
     assert set(c["smoothing_span_deg"]) == {0, 10, 15, 30, 70}
-    raw0 = c[(c.representation == "raw") & (c.smoothing_span_deg == 0)]
-    F = _independent_curves(rot_dataset, make_representation("raw", size=(64, 36)))
-    for place, sub in raw0.groupby("place"):
-        sub = sub.sort_values("heading_deg")
-        np.testing.assert_allclose(sub["heading_deg"], np.arange(72) * 5.0)
-        np.testing.assert_allclose(sub["familiarity"], F[place], rtol=1e-4, atol=1e-3)
-        assert sub["trained"].tolist() == [h == 180 for h in sub["heading_deg"]]
-        # the 15° (3-sample) moving average of the unsmoothed curve, by hand
-        f = sub["familiarity"].to_numpy()
-        s15 = c[(c.representation == "raw") & (c.smoothing_span_deg == 15) & (c.place == place)].sort_values("heading_deg")
-        np.testing.assert_allclose(s15["familiarity"], (np.roll(f, 1) + f + np.roll(f, -1)) / 3, rtol=1e-6)
     summary = json.loads((rot_run / "summary.json").read_text())
-    # BoA at span 0 in the sweep is the table's BoA; the sweep's means are the per-place means
-    for rep in ("raw", "textons", "hsv"):
-        per = summary["per_place"][rep]
-        assert summary["boa_mean_pct_by_span"][rep]["0"] == pytest.approx(summary["table"][rep]["boa_mean_pct"])
-        for span in ("10", "30", "70"):
-            assert summary["boa_mean_pct_by_span"][rep][span] == pytest.approx(
-                np.mean([per[p]["boa_pct_by_span"][span] for p in per]))
+    differs = 0
+    for rep, curves in rot_reference_curves.items():
+        for place, F in curves.items():
+            for span in (0, 10, 15, 30, 70):
+                sub = c[(c.representation == rep) & (c.smoothing_span_deg == span) & (c.place == place)]
+                sub = sub.sort_values("heading_deg")
+                np.testing.assert_allclose(sub["heading_deg"], np.arange(72) * 5.0)
+                assert sub["trained"].tolist() == [h == 180 for h in sub["heading_deg"]]
+                smooth = ref.moving_average(F, span, 5.0)
+                np.testing.assert_allclose(sub["familiarity"], smooth, rtol=1e-4, atol=1e-4 * np.abs(F).max())
+                # the sweep's BoA is the walk on the smoothed curve (not on the unsmoothed one)
+                expect = 100 * ref.boa_walk(smooth, TRAINED_BIN)[0]
+                assert summary["per_place"][rep][place]["boa_pct_by_span"][f"{span:g}"] == pytest.approx(expect)
+                differs += expect != pytest.approx(100 * ref.boa_walk(F, TRAINED_BIN)[0])
+        for span in (0, 10, 15, 30, 70):
+            by_place = [100 * ref.boa_walk(ref.moving_average(F, span, 5.0), TRAINED_BIN)[0] for F in curves.values()]
+            assert summary["boa_mean_pct_by_span"][rep][f"{span:g}"] == pytest.approx(ref.mean(by_place))
+    assert differs >= 10  # smoothing widens the basins: using the unsmoothed curve would show
     assert summary["thesis_table_iii_cyberzoo"]["raw"]["boa_mean_pct"] == 9.13
 
 
@@ -295,28 +314,63 @@ def test_translation_map_and_optima(tr_dataset, tmp_path, cli):
     # independent: −SSD of raw 64×36 vectors against the centre view, on the 7×7 grid
     ds = Dataset.read(tr_dataset)
     X = make_representation("raw", size=(64, 36)).encode(np.stack([ds.read_image(i) for i in range(49)]))
-    F = -((X.astype(np.float64) - X[24]) ** 2).sum(axis=1)
+    F = ref.neg_ssd(X, X[24])
     raw = m[m.representation == "raw"].set_index("place").loc[ds.frames["place"]]
     np.testing.assert_allclose(raw["familiarity"], F, rtol=1e-4, atol=1e-3)
-    grid = F.reshape(7, 7)  # rows = y, columns = x (the dataset was written row by row)
-    expect = int(local_optima_grid(grid).sum())
+    ix = np.round((ds.frames["x"].to_numpy() + 1.5) / 0.5).astype(int)
+    iy = np.round((ds.frames["y"].to_numpy() + 1.5) / 0.5).astype(int)
+    expect = sum(ref.local_optima(F, ref.grid_neighbour_lists(ix, iy)))
     assert summary["local_optima"]["raw"] == expect
     assert raw["local_optimum"].sum() == expect and bool(raw.loc["g33", "local_optimum"])
     table = pd.read_csv(out / "table.csv")
     assert table["metric"].tolist() == ["Number of local optima"]
     assert table["raw"].tolist() == [expect]
-    # arrows point at a higher neighbour one grid step away (or are zero at optima)
-    for _, row in raw.iterrows():
-        d = np.array([row.ascent_dx_m, row.ascent_dy_m])
-        if row.local_optimum:
-            assert not d.any()
-        else:
-            assert np.isclose(np.abs(d).max(), 0.5) and np.all(np.isin(np.round(np.abs(d), 6), [0.0, 0.5]))
-            tgt = raw[np.isclose(raw.x, row.x + d[0]) & np.isclose(raw.y, row.y + d[1])]
-            assert tgt["familiarity"].iloc[0] > row.familiarity
+    # arrows: the steepest slope over the 8-neighbourhood, by the reference loop
+    nbrs = ref.grid_neighbour_lists(ix, iy)
+    expect_arrows = ref.steepest_ascent(ds.frames[["x", "y"]].to_numpy(float), F, nbrs)
+    np.testing.assert_allclose(raw[["ascent_dx_m", "ascent_dy_m"]].to_numpy(), expect_arrows, atol=1e-9)
+    assert raw["local_optimum"].tolist() == ref.local_optima(F, nbrs)
     _png_ok(out / "fig17-familiarity-maps.png", (840, 400))
     run = json.loads((out / "run.json").read_text())
     assert len(run["inputs"]["dataset"]["sha256"]) == 64
+
+
+def _grey(level: int) -> np.ndarray:
+    return np.full((36, 64, 3), level, np.uint8)
+
+
+def test_translation_arrows_follow_slope_not_rise(tmp_path, cli):
+    """Uniform grey views: raw −SSD is −64·36·((v − v_ref)/255)², so the map is known by hand.
+
+    The grid is 1 m along x and 1 m along y; the reference (centre, grey 128) is the diagonal
+    neighbour of the corner (0, 0). From (0, 0) the rise to the centre is 2500 units (grey 78:
+    50² → 0) over √2 m = 1768 per metre; the rise to (1, 0) (grey 106: 50² → 22²) is only 2016 but
+    over 1 m: the steepest ascent is (1, 0) although the diagonal rises more.
+    """
+    greys = {(0, 0): 78, (1, 0): 106, (2, 0): 60, (0, 1): 60, (1, 1): 128, (2, 1): 100,
+             (0, 2): 30, (1, 2): 90, (2, 2): 120}
+    ds = tmp_path / "grey"
+    with DatasetWriter(ds, camera=Camera(64, 36, 90.0)) as w:
+        for (cx, cy), g in greys.items():
+            w.add(_grey(g), sequence="grid", x=float(cx), y=float(cy), z=1.0, heading_deg=0.0, place=f"c{cx}{cy}")
+    out = tmp_path / "out"
+    res = cli("analyze", "translation", ds, "-o", out, "--representations", "raw")
+    assert res.exit_code == 0, res.stderr
+    m = pd.read_csv(out / "map.csv").set_index("place")
+    unit = 64 * 36 / 255**2
+    for (cx, cy), g in greys.items():
+        assert m.loc[f"c{cx}{cy}", "familiarity"] == pytest.approx(-unit * (g - 128) ** 2, rel=1e-5, abs=1e-9)
+    corner = m.loc["c00"]
+    assert (corner.ascent_dx_m, corner.ascent_dy_m) == (1.0, 0.0)  # slope wins; the rise would pick (1, 1)
+    # the whole field against the reference loop
+    cells = list(greys)
+    F = [-unit * (greys[c] - 128) ** 2 for c in cells]
+    nbrs = ref.grid_neighbour_lists([c[0] for c in cells], [c[1] for c in cells])
+    arrows = ref.steepest_ascent(np.array(cells, float), F, nbrs)
+    got = m.loc[[f"c{cx}{cy}" for cx, cy in cells], ["ascent_dx_m", "ascent_dy_m"]].to_numpy()
+    np.testing.assert_allclose(got, arrows, atol=1e-12)
+    assert m.loc[[f"c{cx}{cy}" for cx, cy in cells], "local_optimum"].tolist() == ref.local_optima(F, nbrs)
+    assert json.loads((out / "summary.json").read_text())["local_optima"]["raw"] == 1  # only the centre
 
 
 def test_translation_scattered_places(panoramas, tmp_path, cli):
@@ -358,8 +412,6 @@ def test_translation_needs_positions_and_one_heading(rot_dataset, tmp_path, cli)
 
 
 def test_rotation_with_infomax_memory(rot_dataset, tmp_path, cli):
-    from famcli.memory.infomax import Infomax
-
     out = tmp_path / "out"
     res = cli("analyze", "rotation", rot_dataset, "-o", out, "--representations", "raw", "--raw-size", "16x12",
               "--memory", "infomax", "--seed", "4")
@@ -372,8 +424,8 @@ def test_rotation_with_infomax_memory(rot_dataset, tmp_path, cli):
     for place in ds.places():
         sel = ds.frames[ds.frames["place"] == place].sort_values("heading_deg")
         X = rep.encode(np.stack([ds.read_image(int(i)) for i in sel.index]))
-        F = Infomax(random_state=4).fit(X[TRAINED_BIN:TRAINED_BIN + 1]).score_samples(X)
+        # the thesis's eq. 4 loop (M = 200, 500 epochs, η = 1e-3), written out in tests/reference.py
+        F = ref.infomax_scores(X[TRAINED_BIN:TRAINED_BIN + 1], X, seed=4)
         got = c[(c.place == place) & (c.smoothing_span_deg == 0)].sort_values("heading_deg")["familiarity"]
         np.testing.assert_allclose(got, F, rtol=1e-5, atol=1e-6)
-        assert summary["per_place"]["raw"][place]["boa_pct"] == pytest.approx(
-            100 * basin_of_attraction(np.asarray(F, float), TRAINED_BIN).fraction)
+        assert summary["per_place"]["raw"][place]["boa_pct"] == pytest.approx(100 * ref.boa_walk(F, TRAINED_BIN)[0])

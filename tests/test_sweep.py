@@ -57,7 +57,8 @@ def test_sweep_local_equals_single_runs_and_dask(cli, small_rotation, tmp_path):
     hsv_col = next(k for k in first[0] if k.lower().startswith("hsv"))
     assert [r[hsv_col] for r in first] == [r[hsv_col] for r in second]
 
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a declared test dependency (the test extra): missing is a failure, not a skip
+
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True,
                                   dashboard_address=None) as cluster:
         remote = tmp_path / "dask"

@@ -156,15 +156,7 @@ def test_load_rejects_corrupt_and_foreign_files(tmp_path, fitted):
 @pytest.fixture(scope="module")
 def real_views(shared):
     from famcli.camera import Camera, PanoramaCutter
-
-    try:
-        from famcli.sources.panorama import read_panorama
-    except ImportError:  # the panorama source is written in parallel; a plain tone map will do
-        import cv2
-
-        def read_panorama(path):
-            hdr = cv2.imread(str(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_COLOR)
-            return cv2.cvtColor(np.rint(np.clip(hdr, 0, 1) ** (1 / 2.2) * 255).astype(np.uint8), cv2.COLOR_BGR2RGB)
+    from famcli.sources.panorama import read_panorama
 
     views = []
     for name in POLYHAVEN:
