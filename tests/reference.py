@@ -130,12 +130,13 @@ def perfect_memory_score(X, stored) -> np.ndarray:
 
 
 def infomax_scores(train, X, n_units: int = 200, epochs: int = 500, learning_rate: float = 1e-3,
-                   seed: int = 0) -> np.ndarray:
+                   seed: int = 0, order: str = "sample") -> np.ndarray:
     """Infomax (thesis eqs. 2–4) trained by the plain loop and scored, from the thesis's recipe.
 
     Inputs standardised by one mean and s.d. over all training values; W ~ U(−0.5, 0.5) drawn
     from ``numpy.random.default_rng(seed)``, shifted and scaled so the per-unit sums have mean 0
-    and sample s.d. 1; each training vector presented ``epochs`` times in a row:
+    and sample s.d. 1; each training vector presented ``epochs`` times in a row (``order="cycle"``:
+    the whole set, ``epochs`` times over):
     h = Wx, y = tanh(h), W ← W + (η/M)(W − (y + h)(hᵀW)); familiarity −Σ|Wx|.
     """
     T = np.asarray(train, dtype=np.float64)
@@ -146,11 +147,13 @@ def infomax_scores(train, X, n_units: int = 200, epochs: int = 500, learning_rat
     W = np.random.default_rng(seed).uniform(-0.5, 0.5, size=(n_units, n_inputs))
     sums = W.sum(axis=1)
     W = (W - sums.mean() / n_inputs) / np.std(sums, ddof=1)
-    for x in (T - offset) / scale:
-        for _ in range(epochs):
-            h = W @ x
-            y = np.tanh(h)
-            W = W + (learning_rate / n_units) * (W - np.outer(y + h, h @ W))
+    Ts = (T - offset) / scale
+    schedule = ([x for x in Ts for _ in range(epochs)] if order == "sample"
+                else [x for _ in range(epochs) for x in Ts])
+    for x in schedule:
+        h = W @ x
+        y = np.tanh(h)
+        W = W + (learning_rate / n_units) * (W - np.outer(y + h, h @ W))
     return np.array([-np.abs(W @ ((x - offset) / scale)).sum() for x in X])
 
 
@@ -159,7 +162,8 @@ def infomax_scores(train, X, n_units: int = 200, epochs: int = 500, learning_rat
 def steepest_ascent(points_xy, familiarity, neighbours) -> np.ndarray:
     """Arrow per place to the neighbour of largest positive slope (rise / distance), zero if none rises.
 
-    ``neighbours[i]`` lists the neighbour indices of place ``i``.
+    ``neighbours[i]`` lists the neighbour indices of place ``i``; of equally steep neighbours the
+    one listed first wins.
     """
     p = np.asarray(points_xy, dtype=float)
     f = [float(v) for v in familiarity]
@@ -176,10 +180,10 @@ def steepest_ascent(points_xy, familiarity, neighbours) -> np.ndarray:
 
 
 def grid_neighbour_lists(ix, iy) -> list[list[int]]:
-    """8-neighbourhood of places at integer cells (ix, iy)."""
+    """8-neighbourhood of places at integer cells (ix, iy), each list in increasing place order."""
     cells = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(ix, iy))}
-    return [[cells[(a + dx, b + dy)] for dx in (-1, 0, 1) for dy in (-1, 0, 1)
-             if (dx, dy) != (0, 0) and (a + dx, b + dy) in cells] for a, b in zip(ix, iy)]
+    return [sorted(cells[(a + dx, b + dy)] for dx in (-1, 0, 1) for dy in (-1, 0, 1)
+                   if (dx, dy) != (0, 0) and (a + dx, b + dy) in cells) for a, b in zip(ix, iy)]
 
 
 def local_optima(familiarity, neighbours) -> list[bool]:
