@@ -62,6 +62,50 @@ def test_homing_writes_consistent_outputs(cli, tmp_path):
     assert run["parameters"]["route_length_m"] == pytest.approx(3.0)
 
 
+def _scan_args(out, *extra):
+    return homing_args(out, "--strategy", "scan", "--scan-width-deg", "80", "--scan-step-deg", "10",
+                       "--heading-offset-deg", "30", "--rate", "4", "--speed", "0.5", "--max-steps", "3", *extra,
+                       reps="raw")
+
+
+def test_scan_turns_back_by_the_heading_offset_on_the_first_step(cli, tmp_path):
+    """Start at the far end (1, 0) facing 180° + 30°: the −30° candidate of the fan (±40° by 10°) is the
+    stored view itself (familiarity 0), so with no turn limit the first step flies due −x, 0.125 m."""
+    out = tmp_path / "free"
+    r = cli(*_scan_args(out, "--max-turn-rate-deg-s", "100000"))
+    assert r.exit_code == 0, r.stderr
+    traj = pd.read_csv(out / "trajectories.csv")
+    assert traj.heading_deg.iloc[0] == pytest.approx(210.0)
+    first = traj.iloc[1]
+    assert first.heading_deg == pytest.approx(180.0, abs=1e-9) and first.familiarity == 0.0
+    assert (first.x, first.y) == pytest.approx((0.875, 0.0), abs=1e-6)
+
+
+def test_turn_rate_limit_and_step_budget_by_hand(cli, tmp_path):
+    """40°/s at 4 Hz allows 10° per step: the first step turns 210° → 200° (towards the exact match at
+    180°) and flies 0.125 m along 200°. Three steps of 0.125 m cannot cover 3 m − 0.5 m: the budget
+    must end the trial."""
+    out = tmp_path / "limited"
+    r = cli(*_scan_args(out, "--max-turn-rate-deg-s", "40"))
+    assert r.exit_code == 0, r.stderr
+    traj = pd.read_csv(out / "trajectories.csv")
+    t = pd.read_csv(out / "trials.csv").iloc[0]
+    assert traj.heading_deg.iloc[1] == pytest.approx(200.0, abs=1e-9) and traj.familiarity.iloc[1] == 0.0
+    h = np.radians(200.0)
+    assert (traj.x.iloc[1], traj.y.iloc[1]) == pytest.approx((1 + 0.125 * math.cos(h), 0.125 * math.sin(h)), abs=1e-6)
+    # every step: at most 10° of turn, then 0.125 m along the new heading, 0.25 s later
+    turn = np.abs((np.diff(traj.heading_deg) + 180) % 360 - 180)
+    assert np.all(turn <= 10 + 1e-6)
+    hr = np.radians(traj.heading_deg.to_numpy()[1:])
+    np.testing.assert_allclose(np.diff(traj.x), 0.125 * np.cos(hr), atol=2e-6)
+    np.testing.assert_allclose(np.diff(traj.y), 0.125 * np.sin(hr), atol=2e-6)
+    np.testing.assert_allclose(traj.t, 0.25 * np.arange(4), atol=1e-9)
+    assert not t.success and t.failure == "step budget" and t.steps == 3
+    assert t.path_length_m == pytest.approx(3 * 0.5 / 4)  # speed × steps / rate
+    assert t.final_distance_m == pytest.approx(math.hypot(traj.x.iloc[-1] + 2, traj.y.iloc[-1]), abs=1e-5)
+    assert t.final_distance_m >= 3 - 0.375 - 1e-6
+
+
 def test_rate_auto_uses_the_measured_step_time_and_cpu_scale(cli, tmp_path):
     out = tmp_path / "auto"
     r = cli(*homing_args(out, "--rate", "auto", "--cpu-scale", "200", "--max-steps", "3", reps="raw"))
@@ -167,10 +211,14 @@ def test_open_loop_with_a_second_yawed_traversal(cli, tmp_path, traversals):
     assert r.exit_code == 0, r.stderr
     e = pd.read_csv(out / "errors.csv")
     assert len(e) == 21
-    # The frames face 10° off the route; the memory steers back: estimated error much smaller than 10°.
+    # The frames face 10° left of the route. The stored centre third (columns 16..31 of 48, f = 24 px)
+    # reappears 10° to the right: its centre column 23.5 + 24·tan 10° = 27.7, so the window starting
+    # at column 20 (centre 27.5, yaw −atan(4/24) = −9.46°) wins and the estimate is 10° − 9.46° = 0.54°.
     assert np.allclose(e["frame_heading_deg"], 10.0)
-    assert e["abs_error_deg"].median() < 4.0
-    assert np.all(e["estimated_heading_deg"] != e["frame_heading_deg"])
+    expect_deg = 10.0 - math.degrees(math.atan(4 / 24))
+    assert e["estimated_heading_deg"].median() == pytest.approx(expect_deg, abs=1e-4)
+    assert (np.abs(e["estimated_heading_deg"] - expect_deg) < 1e-4).sum() >= 11  # most frames decide so
+    np.testing.assert_allclose(e["error_deg"], e["estimated_heading_deg"] - e["true_heading_deg"], atol=1e-4)
 
 
 @pytest.fixture(scope="module")
@@ -218,6 +266,13 @@ def test_route_from_a_dataset_with_poses(cli, tmp_path, traversals):
     assert np.allclose(route.view_heading_deg, 0.0)
     t = pd.read_csv(out / "trials.csv").iloc[0]
     assert t.success and t.final_distance_m <= 0.3
+    # The start is the stored far end, facing like its stored view: the centre window matches exactly
+    # (familiarity 0), so the first step goes straight on, 0.5 m/s / 5 Hz = 0.1 m along +x.
+    traj = pd.read_csv(out / "trajectories.csv")
+    first = traj.iloc[1]
+    assert first.heading_deg == pytest.approx(0.0, abs=1e-9) and first.familiarity == 0.0
+    assert (first.x, first.y) == pytest.approx((-0.9, 0.5), abs=1e-6)
+    assert t.path_length_m == pytest.approx(0.1 * t.steps, rel=1e-5)
 
 
 def test_open_loop_bad_inputs(cli, tmp_path, traversals):
