@@ -9,7 +9,7 @@ RESULTS ?= results
 QUICK ?=
 DATA ?=
 
-.PHONY: install test reproduce bench clean
+.PHONY: install test reproduce bench clean mutants
 
 install: $(STAMP)
 
@@ -28,5 +28,23 @@ reproduce: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m famcli.bench --out $(RESULTS)/bench.md
 
+# Mutation testing of the science core (docs/testing.md; not in CI). mutmut mutates the files listed in
+# pyproject.toml [tool.mutmut] and runs only the tests that reach each mutant. MUTANTS narrows the run
+# to some modules (mutant-name globs, e.g. MUTANTS='famcli.analysis.*'); real data must be present
+# (CI=true turns a missing dataset into a failure, never a skip that would let mutants survive).
+MUTANTS ?=
+MUTANT_JOBS ?= 2
+SHARED_DATASETS ?= $(abspath $(CURDIR)/../shared/datasets)
+mutants: $(STAMP)
+	CI=true FAMCLI_SHARED_DATASETS=$(SHARED_DATASETS) $(VENV)/bin/mutmut run --max-children $(MUTANT_JOBS) $(MUTANTS) \
+		> mutants.log 2>&1 || (tail -n 20 mutants.log; exit 1)
+	@printf "%-28s %7s %7s %8s %7s\n" module killed timeout survived score
+	@$(VENV)/bin/mutmut results --all true 2>/dev/null | awk -F': ' \
+		'{ gsub(/^ +/, "", $$1); split($$1, p, "."); m = p[1] "." p[2] "." p[3]; sub(/\.x.*/, "", m); \
+		   n[m, $$2]++; mods[m] = 1 } \
+		 END { for (m in mods) { k = n[m, "killed"]; t = n[m, "timeout"]; s = n[m, "survived"] + n[m, "no tests"]; \
+		   if (k + t + s) printf "%-28s %7d %7d %8d %6.1f%%\n", m, k, t, s, 100 * (k + t) / (k + t + s) } }' | sort
+	@echo "survivors: $(VENV)/bin/mutmut results; one mutant's diff: $(VENV)/bin/mutmut show NAME"
+
 clean:
-	rm -rf $(RESULTS) .pytest_cache
+	rm -rf $(RESULTS) .pytest_cache mutants mutants.log
