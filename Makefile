@@ -36,7 +36,7 @@ MUTANTS ?=
 MUTANT_JOBS ?= 2
 SHARED_DATASETS ?= $(abspath $(CURDIR)/../shared/datasets)
 mutants: $(STAMP)
-	CI=true FAMCLI_SHARED_DATASETS=$(SHARED_DATASETS) $(VENV)/bin/mutmut run --max-children $(MUTANT_JOBS) $(MUTANTS) \
+	CI=true FAMCLI_MUTANTS=1 FAMCLI_SHARED_DATASETS=$(SHARED_DATASETS) $(VENV)/bin/mutmut run --max-children $(MUTANT_JOBS) $(MUTANTS) \
 		> mutants.log 2>&1 || (tail -n 20 mutants.log; exit 1)
 	@printf "%-28s %7s %7s %8s %7s\n" module killed timeout survived score
 	@$(VENV)/bin/mutmut results --all true 2>/dev/null | awk -F': ' \

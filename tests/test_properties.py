@@ -8,11 +8,12 @@ it is checked against the plain loops of tests/reference.py. Example counts are 
 from __future__ import annotations
 
 import math
+import os
 
 import cv2
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -29,7 +30,10 @@ from famcli.memory.infomax import Infomax
 from famcli.memory.perfect import PerfectMemory, pairwise_ssd
 from famcli.memory.rotation import RotationScanner, best_rotation, rotational_scan
 
-PROFILE = settings(max_examples=50, deadline=None, derandomize=True, database=None,
+# Under `make mutants` (FAMCLI_MUTANTS set) a failure only has to be found, not shrunk: shrinking
+# costs minutes per mutant and changes no verdict.
+_PHASES = (Phase.explicit, Phase.reuse, Phase.generate) if os.environ.get("FAMCLI_MUTANTS") else tuple(Phase)
+PROFILE = settings(max_examples=50, deadline=None, derandomize=True, database=None, phases=_PHASES,
                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 #: heading grids that divide 360° (step in degrees)

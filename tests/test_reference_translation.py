@@ -1,0 +1,148 @@
+"""Translation maps by hand: grid detection, neighbourhoods and arrows on cases small enough to work
+out on paper (issue 17: mutants that survived in famcli/analysis/translation.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import reference as ref
+from famcli.analysis.translation import (
+    centre_place, delaunay_neighbours, detect_grid, grid_neighbours, local_optima_grid, local_optima_scattered,
+    steepest_ascent_vectors,
+)
+
+
+def _lists(csr):
+    indptr, indices = csr
+    return [sorted(indices[indptr[i]:indptr[i + 1]].tolist()) for i in range(len(indptr) - 1)]
+
+
+def test_a_rectangular_grid_with_its_own_spacings():
+    # 3 columns 2 m apart, 2 rows 0.5 m apart, the node (0, 0.5) missing: x = 0 occurs once
+    pts = np.array([[0, 0], [2, 0], [4, 0], [2, 0.5], [4, 0.5]], dtype=float)
+    g = detect_grid(pts)
+    assert g.is_grid is True
+    np.testing.assert_allclose(g.xs_m, [0, 2, 4])
+    np.testing.assert_allclose(g.ys_m, [0, 0.5])
+    assert g.ix.tolist() == [0, 1, 2, 1, 2] and g.iy.tolist() == [0, 0, 0, 1, 1]
+    assert g.spacing_m == pytest.approx((2.0, 0.5))
+
+
+def test_two_by_two_grid_spacing():
+    g = detect_grid(np.array([[0, 0], [3, 0], [0, 1], [3, 1]], dtype=float))
+    assert g.is_grid and g.spacing_m == pytest.approx((3.0, 1.0))
+
+
+@pytest.mark.parametrize("pts, why", [
+    ([[0, 0], [1, 0], [2.5, 0], [0, 1], [1, 1], [2.5, 1]], "x steps 1 and 1.5: not uniform to 5 %"),
+    ([[0, 0], [2, 2], [4, 4]], "3×3 nodes for 3 places"),
+    ([[0, 0], [2, 2], [4, 4], [0, 4]], "3×3 nodes for 4 places: more than twice as many"),
+    ([[0, 0], [1, 0], [2, 0]], "one row only"),
+    ([[0, 0], [0, 0], [1, 0], [0, 1], [1, 1]], "two places on one node"),
+    ([[0, 0], [1, 0], [2.5, 0], [0, 1]], "x irregular, y regular"),
+])
+def test_scattered_layouts(pts, why):
+    p = np.array(pts, dtype=float)
+    g = detect_grid(p)
+    assert g.is_grid is False, why
+    np.testing.assert_array_equal(g.xs_m, np.unique(p[:, 0]))
+    np.testing.assert_array_equal(g.ys_m, np.unique(p[:, 1]))
+    assert g.ix.tolist() == [0] * len(p) and g.iy.tolist() == [0] * len(p)
+    assert g.ix.dtype.kind == "i" and g.iy.dtype.kind == "i"
+
+
+def test_a_lattice_with_missing_nodes_is_a_grid():
+    # 6 of 9 nodes: 9 ≤ 2 × 6
+    g = detect_grid(np.array([[0, 0], [2, 0], [4, 0], [0, 2], [2, 2], [0, 4]], dtype=float))
+    assert g.is_grid and g.ix.tolist() == [0, 1, 2, 0, 1, 0] and g.iy.tolist() == [0, 0, 0, 1, 1, 2]
+
+
+def test_grid_tolerances():
+    # two places 1 mm apart are one level (the tolerance is 1 mm, inclusive)
+    g = detect_grid(np.array([[0, 0], [0.001, 1], [1, 0], [1, 1]], dtype=float))
+    assert g.is_grid and len(g.xs_m) == 2
+    # spacing within 5 % of the mean step (2, 2.15: mean 2.075, 3.6 % off) is still a grid
+    g = detect_grid(np.array([[0, 0], [2, 0], [4.15, 0], [0, 1], [2, 1], [4.15, 1]], dtype=float))
+    assert g.is_grid and g.spacing_m[0] == pytest.approx(2.075)
+    # the diagonal pair: 2×2 nodes for 2 places is exactly twice as many: still a grid
+    assert detect_grid(np.array([[0, 0], [1, 1]], dtype=float)).is_grid
+
+
+def test_grid_neighbours_are_the_8_neighbourhood_in_csr():
+    # an L of three cells and one far away
+    ix, iy = np.array([0, 1, 0, 5]), np.array([0, 0, 1, 5])
+    indptr, indices = grid_neighbours(ix, iy)
+    assert indptr.tolist() == [0, 2, 4, 6, 6] and indptr.dtype == np.int64 and indices.dtype == np.int64
+    assert _lists((indptr, indices)) == [[1, 2], [0, 2], [0, 1], []]
+    # cells without any neighbour: an empty CSR of the right length
+    indptr, indices = grid_neighbours(np.array([0, 3, 6]), np.array([0, 0, 0]))
+    assert indptr.tolist() == [0, 0, 0, 0] and indices.size == 0
+
+
+def test_delaunay_neighbours_small_cases():
+    # a triangle: everyone neighbours everyone
+    assert _lists(delaunay_neighbours(np.array([[0, 0], [1, 0], [0, 1]], dtype=float))) == [[1, 2], [0, 2], [0, 1]]
+    # two places neighbour each other; one place has none
+    assert _lists(delaunay_neighbours(np.array([[0, 0], [5, 5]], dtype=float))) == [[1], [0]]
+    indptr, indices = delaunay_neighbours(np.array([[1.0, 2.0]]))
+    assert indptr.tolist() == [0, 0] and indices.size == 0
+    # collinear places (no triangulation): neighbours along the line, in line order
+    pts = np.array([[3, 6], [0, 0], [2, 4], [1, 2], [4, 8]], dtype=float)  # on y = 2x, shuffled
+    assert _lists(delaunay_neighbours(pts)) == [[2, 4], [3], [0, 3], [1, 2], [0]]
+
+
+def test_arrows_and_optima_with_nan_places():
+    xs, ys = np.meshgrid([0.0, 1.0, 2.0], [0.0, 1.0])
+    pts = np.column_stack([xs.ravel(), ys.ravel()])
+    f = np.array([0.0, np.nan, 5.0, 1.0, 2.0, 3.0])
+    nb = grid_neighbours(np.tile([0, 1, 2], 2), np.repeat([0, 1], 3))
+    v = steepest_ascent_vectors(pts, f, nb)
+    # (0,0): the NaN neighbour is ignored; (1,1) rises 2 over √2 (1.41/m), (0,1) rises 1 over 1 m
+    np.testing.assert_allclose(v[0], [1, 1])
+    np.testing.assert_allclose(v[1], [0, 0])  # NaN place: no arrow
+    np.testing.assert_allclose(v[2], [0, 0])  # the maximum
+    np.testing.assert_allclose(v[4], [1, -1])  # (1,1) → (2,0): 3 over √2 = 2.12 beats 1 over 1 m
+    grid = f.reshape(2, 3)
+    assert local_optima_grid(grid).ravel().tolist() == [False, False, True, False, False, False]
+    assert local_optima_scattered(pts, f, nb).tolist() == [False, False, True, False, False, False]
+    # coincident places (distance 0) give no arrow between them
+    same = steepest_ascent_vectors(np.array([[0.0, 0.0], [0.0, 0.0]]), np.array([0.0, 1.0]),
+                                   (np.array([0, 1, 2]), np.array([1, 0])))
+    np.testing.assert_allclose(same, 0.0)
+
+
+def test_scattered_optima_against_the_reference():
+    pts = np.array([[0, 0], [4, 0], [0, 4], [4, 4], [2, 2], [6, 2]], dtype=float)
+    f = np.array([3.0, 1.0, 2.0, 0.0, 2.5, 1.5])
+    csr = delaunay_neighbours(pts)
+    nbrs = [list(l) for l in _lists(csr)]
+    assert local_optima_scattered(pts, f, csr).tolist() == ref.local_optima(f, nbrs)
+    assert local_optima_scattered(pts, f).tolist() == ref.local_optima(f, nbrs)
+    assert local_optima_scattered(pts, f)[0] and sum(ref.local_optima(f, nbrs)) >= 1
+    np.testing.assert_allclose(steepest_ascent_vectors(pts, f), ref.steepest_ascent(pts, f, nbrs))
+
+
+def test_centre_place_is_nearest_the_bounding_box_centre():
+    pts = np.array([[100, 0], [110, 0], [100, 2], [104, 1.2], [106, 0.9]], dtype=float)  # box centre (105, 1)
+    assert centre_place(pts) == 4  # (106, 0.9) is 1.005 m away, (104, 1.2) 1.02 m
+    assert centre_place(np.array([[2, 0], [0, 0]], dtype=float)) == 0  # a tie: the first
+
+
+def test_negative_maps_have_optima_on_the_border():
+    # −SSD maps are ≤ 0: the border is compared with the neighbours that exist, never with a pad value
+    f = np.array([[-1, -2, -5], [-3, -4, -6]])  # integers are accepted too
+    assert local_optima_grid(f).tolist() == [[True, False, False], [False, False, False]]
+    assert local_optima_grid(f.astype(float) - 100).tolist() == [[True, False, False], [False, False, False]]
+
+
+def test_given_neighbours_are_used_and_isolated_places_count():
+    # 0 — 2 neighbour each other, 1 has no neighbour: it is an optimum of its own
+    pts = np.array([[0, 0], [1, 0], [2, 0]], dtype=float)
+    csr = (np.array([0, 1, 1, 2]), np.array([2, 0]))
+    f = np.array([1.0, 0.0, 2.0])
+    assert local_optima_scattered(pts, f, csr).tolist() == [False, True, True]
+    assert local_optima_scattered(np.array([[3.0, 4.0]]), np.array([-7.0])).tolist() == [True]
+    # one directed pair: 0 sees 1 (higher) and points at it; 1 sees nobody
+    v = steepest_ascent_vectors(pts[:2], np.array([0.0, 1.0]), (np.array([0, 1, 1]), np.array([1])))
+    np.testing.assert_allclose(v, [[1, 0], [0, 0]])
