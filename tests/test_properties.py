@@ -27,7 +27,7 @@ from famcli.analysis.translation import (
 )
 from famcli.camera import Camera, PanoramaCutter, cut_view
 from famcli.memory.infomax import Infomax
-from famcli.memory.perfect import PerfectMemory, pairwise_ssd
+from famcli.memory.perfect import PerfectMemory
 from famcli.memory.rotation import RotationScanner, best_rotation, rotational_scan
 
 # Under `make mutants` (FAMCLI_MUTANTS set) a failure only has to be found, not shrunk: shrinking
@@ -300,7 +300,9 @@ def test_perfect_memory_is_minus_the_brute_force_min_ssd(dtype, n_stored, n_quer
     if n_stored > 1:
         half = PerfectMemory().fit(V[: n_stored // 2]).partial_fit(V[n_stored // 2:])
         np.testing.assert_array_equal(half.score_samples(X), got)
-    np.testing.assert_allclose(pairwise_ssd(X, V).min(axis=1), -ref.perfect_memory_score(X, V), rtol=1e-9, atol=1e-6)
+    # every pair: the memory's SSD matrix against the brute force
+    brute = np.array([[((x.astype(np.float64) - v) ** 2).sum() for v in stored32.astype(np.float64)] for x in X])
+    assert np.all(np.abs(mem.ssd(X) - brute) <= scale[:, None])
 
 
 @PROFILE
@@ -312,3 +314,36 @@ def test_infomax_training_equals_the_eq4_loop(m, n_inputs, n_train, epochs, seed
     got = Infomax(n_novelty=m, epochs=epochs, learning_rate=1e-2, order=order, random_state=seed).fit(T).score_samples(X)
     expect = ref.infomax_scores(T, X, n_units=m, epochs=epochs, learning_rate=1e-2, seed=seed, order=order)
     np.testing.assert_allclose(got, expect, rtol=1e-9, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- crop
+
+def _ceil_div(num: int, den: int) -> int:
+    return -((-num) // den)
+
+
+@PROFILE
+@given(width=st.integers(1, 4000), q=st.integers(1, 1000), data=st.data())
+def test_a_crop_keeps_the_columns_of_its_one_rule_at_every_width(width, q, data):
+    from famcli.errors import ParameterError
+    from famcli.features import crop as crop_rule
+
+    p0 = data.draw(st.integers(0, q - 1))
+    p1 = data.draw(st.integers(p0 + 1, q))
+    # each edge to the nearest column boundary from its own border, halves outwards, in integers:
+    # c0 = ⌈p0·w/q − ½⌉, c1 = w − ⌈(q − p1)·w/q − ½⌉
+    c0 = _ceil_div(2 * p0 * width - q, 2 * q)
+    c1 = width - _ceil_div(2 * (q - p1) * width - q, 2 * q)
+    fractions = (p0 / q, p1 / q)
+    if c1 <= c0:
+        with pytest.raises(ParameterError):
+            crop_rule.bounds(width, fractions)
+        return
+    assert crop_rule.bounds(width, fractions) == (c0, c1)
+    assert 0 <= c0 < c1 <= width
+    assert abs((c1 - c0) - (p1 - p0) * width / q) <= 1  # each edge moves at most half a column
+    # a mirror-symmetric crop keeps mirror-symmetric columns
+    m0, m1 = crop_rule.bounds(width, (p0 / q, 1 - p0 / q)) if 2 * p0 < q and c0 < width - c0 else (0, width)
+    assert m0 == width - m1
+    images = np.arange(2 * 3 * width).reshape(2, 3, width)
+    np.testing.assert_array_equal(crop_rule.apply(images, fractions), images[:, :, c0:c1])
