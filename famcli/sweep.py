@@ -109,10 +109,12 @@ def _run_local(points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict
     calls = (delayed(run_point)(list(p.argv), str(runs_dir / f"{p.number:03d}")) for p in points)
     bar = progress(total=len(points), desc="sweep", unit="run")
     results = []
-    for res in Parallel(n_jobs=worker_count(jobs, len(points)), return_as="generator")(calls):
-        results.append(res)
-        bar.update(1)
-    bar.close()
+    try:
+        for res in Parallel(n_jobs=worker_count(jobs, len(points)), return_as="generator")(calls):
+            results.append(res)
+            bar.update(1)
+    finally:
+        bar.close()  # also on a signal, so that "Error: …" starts a line of its own
     return results
 
 
@@ -131,10 +133,12 @@ def _run_dask(points: list[SweepPoint], runs_dir: Path, scheduler: str) -> list[
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[dict | None] = [None] * len(points)
         bar = progress(total=len(points), desc="sweep (dask)", unit="run")
-        for fut in as_completed(futures):
-            results[index[fut.key]] = fut.result()
-            bar.update(1)
-        bar.close()
+        try:
+            for fut in as_completed(futures):
+                results[index[fut.key]] = fut.result()
+                bar.update(1)
+        finally:
+            bar.close()
         return [r if r is not None else {"error": "lost"} for r in results]
     finally:
         client.close()

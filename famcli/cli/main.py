@@ -63,13 +63,24 @@ class _Terminated(BaseException):
     """Raised in the main thread on SIGTERM; a BaseException, so only cleanup code (``finally``) sees it."""
 
 
+_signalled: list[int] = []  # the signal that stopped this run, if any
+
+
 def _stop_on(exc_type: type[BaseException]):
     def handler(signum, frame):
         # A second signal must not cut the cleanup of temporary outputs short.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _signalled.append(signum)
         raise exc_type()
     return handler
+
+
+def _exit_if_signalled() -> None:
+    """A signal raised inside library code may surface as another exception (joblib, threads): still 'aborted'."""
+    if _signalled:
+        click.echo("Error: aborted", err=True)
+        sys.exit(128 + _signalled[0])
 
 
 def _install_signal_handlers() -> dict:
@@ -103,6 +114,7 @@ def main(argv: list[str] | None = None) -> None:
     """Run the CLI; user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = _wants_debug(argv)
+    _signalled.clear()
     previous_handlers = _install_signal_handlers()
     try:
         rc = cli.main(args=argv, prog_name="famcli", standalone_mode=False)
@@ -111,9 +123,11 @@ def main(argv: list[str] | None = None) -> None:
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except click.exceptions.Abort:
+        _exit_if_signalled()
         click.echo("Error: aborted", err=True)
         sys.exit(130)
     except click.ClickException as exc:
+        _exit_if_signalled()
         if debug:
             raise
         if isinstance(exc, click.UsageError) and exc.ctx is not None:
@@ -121,6 +135,7 @@ def main(argv: list[str] | None = None) -> None:
         click.echo(f"Error: {exc.format_message()}", err=True)
         sys.exit(exc.exit_code)
     except FamcliError as exc:
+        _exit_if_signalled()
         if debug:
             raise
         click.echo(f"Error: {exc}", err=True)
@@ -132,6 +147,7 @@ def main(argv: list[str] | None = None) -> None:
         click.echo("Error: aborted", err=True)
         sys.exit(143)
     except Exception as exc:  # an internal bug: still one line, with a pointer to --debug
+        _exit_if_signalled()
         if debug:
             raise
         if isinstance(exc, OSError) and _environment_message(exc):  # the user's disk or permissions, not a bug

@@ -78,6 +78,35 @@ def test_signal_mid_run_cleans_up(case, name, overwrite):
         assert not (case / "X").exists()
 
 
+def _children(pid: int) -> list[int]:
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError, IndexError, ValueError):
+            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                found.append(int(stat.parent.name))
+    return found
+
+
+def test_sigterm_stops_a_parallel_sweep_and_its_workers(case):
+    from harness import wait_for
+
+    before = hashes(*inputs(case))
+    proc = start(["sweep", "-o", "S", "--param", "step=30,60,90,120", "--jobs", "2", "--",
+                  "analyze", "rotation", "DS", "--representations", "raw"], case)
+    wait_for(lambda: any((p / "runs").is_dir() for p in case.glob(".S.tmp-*")) and len(_children(proc.pid)) >= 2, proc)
+    workers = _children(proc.pid)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    check_failure(subprocess.CompletedProcess(proc.args, proc.returncode, out, err), 143, ["aborted"], case, before,
+                  inputs(case))
+    assert not (case / "S").exists()
+    deadline = time.monotonic() + 20
+    while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [w for w in workers if Path(f"/proc/{w}/stat").exists()
+                and Path(f"/proc/{w}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"], "workers outlived the sweep"
+
+
 def test_killed_run_leaves_a_temporary_that_the_next_run_removes(case):
     before = hashes(*inputs(case))
     result = signal_mid_run(["extract", "panorama", "pano.png", "-o", "X", *LONG_EXTRACT], case, "X", signal.SIGKILL)

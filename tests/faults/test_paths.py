@@ -400,3 +400,18 @@ def test_a_file_name_too_long_is_the_users(cli, inputs, monkeypatch):
     result = cli("extract", "images", "imgs", "-o", "a" * 300)
     assert_user_error(result, "file name too long")
     assert result.exit_code == 1
+
+
+def test_a_signal_that_surfaces_as_another_exception_is_still_aborted(cli, tmp_path, monkeypatch):
+    """SIGTERM can land inside library code (joblib starting its threads) and come out as a RuntimeError."""
+    import famcli.cli.main as main_module
+    import famcli.dataset
+
+    def interrupted(*args, **kwargs):
+        main_module._signalled.append(15)  # what the SIGTERM handler records before raising
+        raise RuntimeError("cannot join thread before it is started")
+
+    monkeypatch.setattr(famcli.dataset.Dataset, "read", interrupted)
+    result = cli("datasets", "info", tmp_path)
+    assert_user_error(result, "Error: aborted")
+    assert result.exit_code == 143 and "internal error" not in result.stderr
