@@ -413,5 +413,4 @@ def test_a_signal_that_surfaces_as_another_exception_is_still_aborted(cli, tmp_p
 
     monkeypatch.setattr(famcli.dataset.Dataset, "read", interrupted)
     result = cli("datasets", "info", tmp_path)
-    assert_user_error(result, "Error: aborted")
-    assert result.exit_code == 143 and "internal error" not in result.stderr
+    assert result.exit_code == 143 and result.stderr.splitlines() == ["Error: aborted"]
