@@ -606,3 +606,36 @@ def test_unreadable_panorama_fails_before_the_first_view(cli, tmp_path, monkeypa
     refused(cli("extract", "panorama", good, tmp_path / "empty.hdr", "-o", tmp_path / "out"),
             "cannot read panorama", "empty.hdr")
     assert only(tmp_path, "good.png", "empty.hdr")
+
+
+def test_bag_topic_that_changes_image_size_needs_a_size(cli, tmp_path):
+    from famcli.sources.bag import write_image_bag
+
+    frames = [(0.0, _image(0, (16, 12))), (0.1, _image(1, (16, 12))), (0.2, _image(2, (8, 6)))]
+    bag = write_image_bag(tmp_path / "b", frames)
+    refused(cli("extract", "bag", bag, "-o", tmp_path / "out", "--topic", "/camera/image"),
+            "has a 8x6 image", "after 16x12 ones", "give a --size WxH")
+    assert only(tmp_path, "b")
+    r = cli("--quiet", "extract", "bag", bag, "-o", tmp_path / "out", "--topic", "/camera/image", "--size", "8x6")
+    assert r.exit_code == 0, r.stderr
+    assert {Dataset.read(tmp_path / "out").read_image(i).shape for i in range(3)} == {(6, 8, 3)}
+
+
+def test_resize_that_stretches_the_frames_warns(cli, tmp_path):
+    video = write_video(tmp_path / "v.avi", n=3, size=(32, 24))
+    r = cli("--quiet", "extract", "video", video, "-o", tmp_path / "a", "--size", "16x16")
+    assert r.exit_code == 0, r.stderr
+    # 32/24 = 1.33 → 16/16 = 1: one warning, even with --quiet (it says the output is distorted).
+    assert _lines(r.stderr) == ["Warning: v.avi: resizing 32x24 frames to 16x16 changes the aspect ratio "
+                                "(1.33 to 1): the frames are stretched"]
+    r = cli("--quiet", "extract", "video", video, "-o", tmp_path / "b", "--size", "16x12")
+    assert r.exit_code == 0 and r.stderr == ""
+
+
+def test_aspect_change_tolerance():
+    from famcli.sources import aspect_change
+
+    assert aspect_change((640, 480), (64, 48)) is None
+    assert aspect_change((640, 480), (64, 36)) is not None  # 4:3 → 16:9
+    assert aspect_change((1920, 1080), (64, 36)) is None
+    assert aspect_change((1000, 1000), (1005, 1000)) is None and aspect_change((1000, 1000), (1011, 1000))

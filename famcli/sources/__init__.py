@@ -8,7 +8,7 @@ import os
 
 from famcli.errors import InputError
 
-__all__ = ["open_text_csv", "csv_number"]
+__all__ = ["open_text_csv", "csv_number", "aspect_change"]
 
 
 def open_text_csv(path: os.PathLike | str) -> io.StringIO:
@@ -40,3 +40,16 @@ def csv_number(text: str | None, where: str, required: bool = False) -> float:
     if not math.isfinite(value):
         raise InputError(f"{where}: {text!r} is not a finite number")
     return value
+
+
+def aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], tolerance: float = 0.01) -> str | None:
+    """A warning's words when resizing ``source_wh`` to ``target_wh`` (pixels) stretches the image, else None.
+
+    The aspect ratios (width / height) must agree within ``tolerance`` (relative).
+    """
+    (sw, sh), (tw, th) = source_wh, target_wh
+    ratio = (tw / th) / (sw / sh)
+    if abs(ratio - 1.0) <= tolerance:
+        return None
+    return (f"resizing {sw}x{sh} frames to {tw}x{th} changes the aspect ratio ({sw / sh:.3g} to {tw / th:.3g}): "
+            "the frames are stretched")

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,9 +43,11 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
 from famcli.errors import InputError, ParameterError
 from famcli.progress import info, progress
+from famcli.sources import aspect_change
 from famcli.provenance import sha256_file, write_run_json
 
 __all__ = [
@@ -435,6 +438,7 @@ def extract_bag(
     if stats["clamped"]:
         info(f"note: {stats['clamped']} image(s) lie outside the pose time range and got the nearest pose "
              "(see the pose_gap_s column)")
+    stats.pop("first_image", None)
     return stats
 
 
@@ -448,6 +452,16 @@ def _extract_one(w, reader, bag, topic, seq, poses, every, start_s, end_s, size,
     t0: int | None = None
     for stamp, rgb in iter_bag_images(reader, topic, bag, every, start_s, end_s):
         t0 = stamp if t0 is None else t0
+        if "first_image" not in stats and size is not None:
+            stretch = aspect_change((rgb.shape[1], rgb.shape[0]), size)
+            if stretch:
+                tqdm.write(f"Warning: topic {topic} in {bag}: {stretch}", file=sys.stderr)
+        first = stats.setdefault("first_image", (rgb.shape, bag))
+        if size is None and rgb.shape[:2] != first[0][:2]:
+            # One dataset has one camera: frames of several sizes would fail every later command.
+            raise ParameterError("size", f"topic {topic} in {bag} has a {rgb.shape[1]}x{rgb.shape[0]} image "
+                                         f"(stamp {stamp} ns) after {first[0][1]}x{first[0][0]} ones (in {first[1]}): "
+                                         "give a `size` WxH to resize every image to")
         img = rgb
         if size is not None and (img.shape[1], img.shape[0]) != tuple(size):
             img = cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA)

@@ -43,6 +43,7 @@ from famcli.dataset import DatasetWriter
 from famcli.errors import InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
+from famcli.sources import aspect_change
 from famcli.sources.panorama import lookup_placement, read_placements
 
 __all__ = [
@@ -578,6 +579,10 @@ def _plan(paths: list[Path], rotation: bool, start_heading_deg: float, place, at
 
 def _camera(jobs: list[_VideoJob], size: tuple[int, int] | None, hfov_deg: float | None) -> Camera | None:
     """The dataset's camera: one frame size for all videos (``size``, or theirs when they agree)."""
+    for j in jobs if size is not None else ():
+        stretch = aspect_change((j.info["width"], j.info["height"]), size)
+        if stretch:
+            _warn(f"{j.path.name}: {stretch}")
     if size is None:
         sizes = {(j.info["width"], j.info["height"]) for j in jobs}
         if len(sizes) > 1:
