@@ -639,3 +639,15 @@ def test_aspect_change_tolerance():
     assert aspect_change((640, 480), (64, 36)) is not None  # 4:3 → 16:9
     assert aspect_change((1920, 1080), (64, 36)) is None
     assert aspect_change((1000, 1000), (1005, 1000)) is None and aspect_change((1000, 1000), (1011, 1000))
+
+
+def test_huge_start_heading_keeps_the_turn(cli, tmp_path):
+    # 10,000 turns + 90°: the first frame faces 90°, four frames of one ccw turn 90° apart. 1e308 wraps exactly
+    # too (fmod), instead of swallowing the 90° steps in rounding.
+    video = write_video(tmp_path / "v.avi", n=4)
+    for start, first in (("3600090", 90.0), ("1e308", math.fmod(1e308, 360.0))):
+        out = tmp_path / f"out{first:.0f}"
+        r = cli("--quiet", "extract", "video", video, "-o", out, "--rotation", "--start-heading", start)
+        assert r.exit_code == 0, r.stderr
+        got = Dataset.read(out).frames["heading_deg"].to_numpy()
+        np.testing.assert_allclose(got, [(first + 90.0 * k) % 360.0 for k in range(4)], atol=1e-9)

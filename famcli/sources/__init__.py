@@ -6,9 +6,9 @@ import io
 import math
 import os
 
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 
-__all__ = ["open_text_csv", "csv_number", "aspect_change"]
+__all__ = ["open_text_csv", "csv_number", "aspect_change", "check_position_m", "check_unique_stems"]
 
 
 def open_text_csv(path: os.PathLike | str) -> io.StringIO:
@@ -53,3 +53,18 @@ def aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], tolera
         return None
     return (f"resizing {sw}x{sh} frames to {tw}x{th} changes the aspect ratio ({sw / sh:.3g} to {tw / th:.3g}): "
             "the frames are stretched")
+
+
+def check_position_m(xy, param: str = "at") -> None:
+    """Refuse a position that is not two finite numbers of metres (library parameter ``param``)."""
+    if xy is not None and not (len(xy) == 2 and all(math.isfinite(float(v)) for v in xy)):
+        raise ParameterError(param, f"`{param}` must be two finite numbers of metres (x, y), got "
+                                    + ", ".join(f"{float(v):g}" for v in xy))
+
+
+def check_unique_stems(paths, what: str) -> None:
+    """Sequences are named by file stem: two inputs with one stem would merge (``what``: "videos"…)."""
+    stems = [p.stem for p in paths]
+    dup = sorted({s for s in stems if stems.count(s) > 1})
+    if dup:
+        raise ParameterError("paths", f"two {what} share the name {dup[0]!r}: sequences are named by file stem")

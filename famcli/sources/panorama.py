@@ -19,7 +19,8 @@ from typing import Iterable, Mapping, Sequence
 import cv2
 import numpy as np
 
-from famcli.sources import csv_number, open_text_csv
+from famcli.angles import wrap_deg
+from famcli.sources import check_position_m, check_unique_stems, csv_number, open_text_csv
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
 from famcli.errors import InputError, ParameterError
@@ -289,46 +290,9 @@ def extract_panoramas(
     Path of the dataset.
     """
     paths = [Path(p) for p in paths]
-    if not paths:
-        raise ParameterError("paths", "no panoramas given")
-    if at is not None and placements is not None:
-        raise ParameterError("placements", "give either `at` or `placements`, not both")
-    if at is not None and len(paths) > 1:
-        raise ParameterError("placements", f"`at` places one panorama, but {len(paths)} were given: "
-                                           "give `placements` instead")
-    if at is not None and not (len(at) == 2 and all(np.isfinite(v) for v in at)):
-        raise ParameterError("at", "`at` must be two finite numbers of metres (x, y), got "
-                                   + ", ".join(f"{float(v):g}" for v in at))
-    if not -90.0 <= pitch_deg <= 90.0:  # also refuses NaN
-        raise ParameterError("pitch_deg", f"pitch_deg must be in [-90, 90] degrees (90 looks straight down), "
-                                          f"got {pitch_deg:g}")
-    if not np.isfinite(capture_heading_deg):
-        raise ParameterError("capture_heading_deg", f"capture_heading_deg must be finite, got {capture_heading_deg:g}")
+    _check_panorama_arguments(paths, at, placements, pitch_deg, capture_heading_deg)
     headings = panorama_headings_deg(step_deg)
-    table = read_placements(placements) if placements is not None else None
-    stems = [p.stem for p in paths]
-    dup = sorted({s for s in stems if stems.count(s) > 1})
-    if dup:
-        raise ParameterError("paths", f"two panoramas share the name {dup[0]!r}: sequences are named by file stem")
-    # Check every input before writing anything (cheap compared with cutting): present, placed, 2:1.
-    jobs = []
-    for p in paths:
-        if not p.is_file():
-            raise InputError(f"panorama not found: {p}")
-        size = panorama_size(p)
-        if size is None:  # no header famcli or Pillow can read: decode it now rather than fail half-way
-            size = read_panorama(p, check_ratio=False).shape[1::-1]
-        _check_ratio(p, *size)
-        row = lookup_placement(table, p, placements) if table is not None else {}
-        cap = row.get("heading_deg", float("nan"))
-        jobs.append({
-            "path": p,
-            "place": row.get("place") or p.stem,
-            "x": at[0] if at is not None else row.get("x", float("nan")),
-            "y": at[1] if at is not None else row.get("y", float("nan")),
-            "z": row.get("z", float("nan")),
-            "capture_heading_deg": float(cap) if np.isfinite(cap) else float(capture_heading_deg),
-        })
+    jobs = _plan_panoramas(paths, at, placements, capture_heading_deg)
     t0 = time.perf_counter()
     with DatasetWriter(
         out, name=name, camera=camera, overwrite=overwrite, image_format=image_format,
@@ -360,3 +324,46 @@ def extract_panoramas(
             timings_s={"extract": time.perf_counter() - t0},
         )
     return Path(out)
+
+
+def _check_panorama_arguments(paths: list[Path], at, placements, pitch_deg: float, capture_heading_deg: float) -> None:
+    """Refuse argument combinations and values that cannot work, before any file is read."""
+    if not paths:
+        raise ParameterError("paths", "no panoramas given")
+    if at is not None and placements is not None:
+        raise ParameterError("placements", "give either `at` or `placements`, not both")
+    if at is not None and len(paths) > 1:
+        raise ParameterError("placements", f"`at` places one panorama, but {len(paths)} were given: "
+                                           "give `placements` instead")
+    check_position_m(at)
+    if not -90.0 <= pitch_deg <= 90.0:  # also refuses NaN
+        raise ParameterError("pitch_deg", f"pitch_deg must be in [-90, 90] degrees (90 looks straight down), "
+                                          f"got {pitch_deg:g}")
+    if not np.isfinite(capture_heading_deg):
+        raise ParameterError("capture_heading_deg", f"capture_heading_deg must be finite, got {capture_heading_deg:g}")
+    check_unique_stems(paths, "panoramas")
+
+
+def _plan_panoramas(paths: list[Path], at, placements, capture_heading_deg: float) -> list[dict]:
+    """Every panorama checked before anything is written (cheap compared with cutting): present, placed, 2:1."""
+    table = read_placements(placements) if placements is not None else None
+    jobs = []
+    for p in paths:
+        if not p.is_file():
+            raise InputError(f"panorama not found: {p}")
+        size = panorama_size(p)
+        if size is None:  # no header famcli or Pillow can read: decode it now rather than fail half-way
+            size = read_panorama(p, check_ratio=False).shape[1::-1]
+        _check_ratio(p, *size)
+        row = lookup_placement(table, p, placements) if table is not None else {}
+        cap = row.get("heading_deg", float("nan"))  # NaN: the placements file gives none for this panorama
+        jobs.append({
+            "path": p,
+            "place": row.get("place") or p.stem,
+            "x": at[0] if at is not None else row.get("x", float("nan")),
+            "y": at[1] if at is not None else row.get("y", float("nan")),
+            "z": row.get("z", float("nan")),
+            # Wrapped first (exactly, by fmod), so that a huge heading keeps the views' own headings.
+            "capture_heading_deg": float(wrap_deg(cap if np.isfinite(cap) else capture_heading_deg)),
+        })
+    return jobs

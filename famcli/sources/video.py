@@ -43,7 +43,7 @@ from famcli.dataset import DatasetWriter
 from famcli.errors import InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
-from famcli.sources import aspect_change
+from famcli.sources import aspect_change, check_position_m, check_unique_stems
 from famcli.sources.panorama import lookup_placement, read_placements
 
 __all__ = [
@@ -541,9 +541,7 @@ def _check_arguments(paths: list[Path], selection: _Selection, place, at, placem
     if (place is not None or at is not None) and len(paths) > 1:
         raise ParameterError("placements", f"`place`/`at` describe one video, but {len(paths)} were given: "
                                            "give `placements` instead")
-    if at is not None and not (len(at) == 2 and all(np.isfinite(v) for v in at)):
-        raise ParameterError("at", "`at` must be two finite numbers of metres (x, y), got "
-                                   + ", ".join(f"{float(v):g}" for v in at))
+    check_position_m(at)
     if selection.fps is not None and selection.every != 1:
         raise ParameterError("fps", "give either `every` or `fps`, not both")
     _check_selection(selection.every, selection.fps, selection.start_s, selection.end_s)
@@ -552,10 +550,7 @@ def _check_arguments(paths: list[Path], selection: _Selection, place, at, placem
     _check_direction(direction)
     if hfov_deg is not None and not 0 < hfov_deg < 180:
         raise ParameterError("hfov_deg", f"hfov_deg must be in (0, 180) degrees, got {hfov_deg:g}")
-    stems = [p.stem for p in paths]
-    dup = sorted({s for s in stems if stems.count(s) > 1})
-    if dup:
-        raise ParameterError("paths", f"two videos share the name {dup[0]!r}: sequences are named by file stem")
+    check_unique_stems(paths, "videos")
 
 
 def _plan(paths: list[Path], rotation: bool, start_heading_deg: float, place, at, placements) -> list[_VideoJob]:
@@ -572,7 +567,8 @@ def _plan(paths: list[Path], rotation: bool, start_heading_deg: float, place, at
             x=at[0] if at is not None else row.get("x", float("nan")),
             y=at[1] if at is not None else row.get("y", float("nan")),
             z=row.get("z", float("nan")),
-            start_heading_deg=float(heading) if np.isfinite(heading) else float(start_heading_deg),
+            # Wrapped first (exactly, by fmod): 1e308 + a turn would lose the turn to rounding.
+            start_heading_deg=float(wrap_deg(heading if np.isfinite(heading) else start_heading_deg)),
         ))
     return jobs
 
