@@ -34,7 +34,6 @@ frame (``f_px · Δψ``); and a JPEG round trip at a given quality.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ import numpy as np
 
 from famcli.camera import Camera
 from famcli.errors import InputError
+from famcli.provenance import jsonable
 from famcli.worlds.base import camera_height_m
 
 __all__ = [
@@ -268,8 +268,8 @@ def _free_extent(world) -> tuple[tuple[float, float], float, float]:
 
     The centre is a panorama room's capture point (where its parallax is exact),
     else the middle of ``world.bounds()``, else the origin (unbounded world)."""
-    b = world.bounds() if hasattr(world, "bounds") else None
-    cap = getattr(world, "capture_m", None)
+    b = world.bounds()
+    cap = world.capture_m
     if b is None:
         c = (0.0, 0.0) if cap is None else tuple(float(v) for v in np.asarray(cap, dtype=float).reshape(3)[:2])
         return c, np.inf, np.inf
@@ -604,7 +604,7 @@ def render_recording(
             "routes": {r.kind: len(r.t_s) for r in plan.routes},
             "notes": plan.notes,
         }
-        describe = world.describe() if hasattr(world, "describe") else {"name": world_spec}
+        describe = world.describe()
         inputs: dict[str, Any] = {"world_spec": world_spec, "world": describe}
         src = describe.get("source") if isinstance(describe, dict) else None
         if src and Path(str(src)).is_file():
@@ -614,8 +614,8 @@ def render_recording(
         write_run_json(
             tmp,
             inputs=inputs,
-            parameters={"camera": camera.to_dict(), "layout": _plain(dataclasses.asdict(layout)),
-                        "realism": _plain(dataclasses.asdict(realism))},
+            parameters={"camera": camera.to_dict(), "layout": jsonable(dataclasses.asdict(layout)),
+                        "realism": jsonable(dataclasses.asdict(realism))},
             timings_s=timings,
             summary=summary,
         )
@@ -646,5 +646,3 @@ def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: 
     plt.close(fig)
 
 
-def _plain(d: Any) -> Any:
-    return json.loads(json.dumps(d, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
