@@ -6,9 +6,9 @@ import io
 import math
 import os
 
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 
-__all__ = ["open_text_csv", "csv_number"]
+__all__ = ["open_text_csv", "csv_number", "aspect_change", "check_position_m", "check_unique_stems"]
 
 
 def open_text_csv(path: os.PathLike | str) -> io.StringIO:
@@ -40,3 +40,31 @@ def csv_number(text: str | None, where: str, required: bool = False) -> float:
     if not math.isfinite(value):
         raise InputError(f"{where}: {text!r} is not a finite number")
     return value
+
+
+def aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], tolerance: float = 0.01) -> str | None:
+    """A warning's words when resizing ``source_wh`` to ``target_wh`` (pixels) stretches the image, else None.
+
+    The aspect ratios (width / height) must agree within ``tolerance`` (relative).
+    """
+    (sw, sh), (tw, th) = source_wh, target_wh
+    ratio = (tw / th) / (sw / sh)
+    if abs(ratio - 1.0) <= tolerance:
+        return None
+    return (f"resizing {sw}x{sh} frames to {tw}x{th} changes the aspect ratio ({sw / sh:.3g} to {tw / th:.3g}): "
+            "the frames are stretched")
+
+
+def check_position_m(xy, param: str = "at") -> None:
+    """Refuse a position that is not two finite numbers of metres (library parameter ``param``)."""
+    if xy is not None and not (len(xy) == 2 and all(math.isfinite(float(v)) for v in xy)):
+        raise ParameterError(param, f"`{param}` must be two finite numbers of metres (x, y), got "
+                                    + ", ".join(f"{float(v):g}" for v in xy))
+
+
+def check_unique_stems(paths, what: str) -> None:
+    """Sequences are named by file stem: two inputs with one stem would merge (``what``: "videos"…)."""
+    stems = [p.stem for p in paths]
+    dup = sorted({s for s in stems if stems.count(s) > 1})
+    if dup:
+        raise ParameterError("paths", f"two {what} share the name {dup[0]!r}: sequences are named by file stem")
