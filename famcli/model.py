@@ -469,19 +469,25 @@ def _stored(memory: Memory, rows: np.ndarray) -> dict[str, list]:
 
 
 def score_frames(model: FamiliarityModel, dataset, indices: Sequence[int] | None = None, chunk_size: int = 256,
-                 progress_desc: str | None = None) -> pd.DataFrame:
+                 progress_desc: str | None = None, vectors: np.ndarray | None = None) -> pd.DataFrame:
     """Familiarity of the selected frames against a fitted model (one row each, in table order).
 
     Columns: ``file, sequence, index, place, heading_deg, familiarity``; a
     perfect memory adds ``nearest_stored`` (the row of the best stored vector,
     0-based, in training order), ``nearest_file`` and ``nearest_index`` (that
     stored frame's file and ``index`` in the training dataset).
+
+    ``vectors``: the selected frames already encoded by :func:`encode_dataset`
+    (not encoded again).
     """
     from famcli.memory.perfect import PerfectMemory
 
     memory = model.memory
     positions = _positions(dataset, indices)
-    X = encode_dataset(dataset, model, indices=positions, chunk_size=chunk_size, progress_desc=progress_desc)
+    X = (encode_dataset(dataset, model, indices=positions, chunk_size=chunk_size, progress_desc=progress_desc)
+         if vectors is None else np.asarray(vectors, dtype=np.float32))
+    if len(X) != len(positions):
+        raise ParameterError("vectors", f"vectors has {len(X)} rows for {len(positions)} selected frames")
     check_compatible(memory, None, X.shape[1])
     table = _table(dataset, positions)
     if isinstance(memory, PerfectMemory):

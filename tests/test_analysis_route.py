@@ -236,3 +236,20 @@ def test_bad_arguments_name_the_parameter(call, param):
     with pytest.raises(ParameterError) as err:
         call()
     assert err.value.param == param
+
+
+def test_stored_top_matches_hand_worked():
+    from famcli.analysis.route import stored_score_matrix, stored_top_matches
+    from famcli.memory.infomax import Infomax
+    from famcli.memory.perfect import PerfectMemory
+
+    memory = PerfectMemory().fit(np.array([[0.0, 0.0], [1.0, 0.0], [3.0, 0.0]], dtype=np.float32))
+    query = np.array([[0.9, 0.0], [3.0, 1.0]], dtype=np.float32)
+    # SSDs: [0.81, 0.01, 4.41] and [10, 5, 1]
+    np.testing.assert_allclose(stored_score_matrix(memory, query), [[-0.81, -0.01, -4.41], [-10, -5, -1]], rtol=1e-6)
+    index, familiarity = stored_top_matches(memory, query, 2)
+    assert index.tolist() == [[1, 0], [2, 1]]
+    np.testing.assert_allclose(familiarity, [[-0.01, -0.81], [-1.0, -5.0]], rtol=1e-6)
+    with pytest.raises(ParameterError) as err:
+        stored_score_matrix(Infomax(n_novelty=2, epochs=1).fit(query), query)
+    assert err.value.param == "memory"

@@ -178,3 +178,65 @@ def test_existing_output_is_kept_without_overwrite(traversals, tmp_path):
     r = _run(traversals, "ref", "same", out, "--tolerance-frames", "0", "--representations", "raw")
     assert r.exit_code == 1 and r.stderr.startswith("Error:")
     assert (out / "keep.txt").read_text() == "mine"
+
+
+# -- famcli score --top-k / --matrix: the same matrix, for your own recall curves --------------------
+
+@pytest.fixture(scope="module")
+def route_memory(traversals) -> Path:
+    path = traversals / "ref-raw.npz"
+    r = run_cli("-q", "build-memory", traversals / "ref", "-o", path, "--representation", "raw", "--size", "32x18")
+    assert r.exit_code == 0, r.stderr
+    return path
+
+
+def test_score_top_k_and_matrix(traversals, route_memory, tmp_path):
+    import pandas as pd
+
+    from famcli.features.base import make_representation
+
+    r = run_cli("-q", "score", route_memory, traversals / "shuffled", "-o", tmp_path / "s.csv", "--top-k", "3",
+                "--matrix", tmp_path / "m.npy")
+    assert r.exit_code == 0, r.stderr
+    rep = make_representation("raw", size=(32, 18))
+
+    def vectors(name):
+        ds = Dataset.read(traversals / name)
+        return rep.encode(np.stack([ds.read_image(i) for i in range(len(ds))])).astype(np.float64)
+
+    R, Q = vectors("ref"), vectors("shuffled")
+    expected = -((Q[:, None, :] - R[None, :, :]) ** 2).sum(axis=2)
+    matrix = np.load(tmp_path / "m.npy")
+    assert matrix.dtype == np.float32 and matrix.shape == (N_FRAMES, N_FRAMES)
+    np.testing.assert_allclose(matrix, expected, rtol=1e-4, atol=1e-3)
+    table = pd.read_csv(tmp_path / "s.csv")
+    order = np.argsort(-expected, axis=1, kind="stable")[:, :3]
+    for j in range(3):
+        assert table[f"match_{j + 1}_stored"].tolist() == order[:, j].tolist()
+        np.testing.assert_allclose(table[f"match_{j + 1}_familiarity"], expected[np.arange(N_FRAMES), order[:, j]],
+                                   rtol=1e-9, atol=1e-9)
+    perm = np.random.default_rng(0).permutation(N_FRAMES)
+    assert table["match_1_stored"].tolist() == perm.tolist()  # each shuffled frame is its own reference view
+    assert table["match_1_file"].tolist() == [f"frames/route_{i:06d}.png" for i in perm]
+    assert table["match_1_index"].tolist() == perm.tolist()
+    assert (table["match_1_stored"] == table["nearest_stored"]).all()
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--rotations", "--top-k", "2"], "do not combine with --rotations"),
+    (["--matrix", "m.txt"], "must end in .npy"),
+])
+def test_score_top_k_bad_input(traversals, route_memory, tmp_path, options, message):
+    r = run_cli("score", route_memory, traversals / "same", "-o", tmp_path / "s.csv",
+                *[str(tmp_path / o) if o.endswith(".txt") else o for o in options])
+    assert r.exit_code == 1 and r.stderr.splitlines()[-1].startswith("Error:") and message in r.stderr
+    assert not (tmp_path / "s.csv").exists()
+
+
+def test_score_top_k_needs_a_perfect_memory(traversals, tmp_path):
+    memory = tmp_path / "im.npz"
+    assert run_cli("-q", "build-memory", traversals / "ref", "-o", memory, "--representation", "raw",
+                   "--kind", "infomax", "--epochs", "2").exit_code == 0
+    r = run_cli("score", memory, traversals / "same", "-o", tmp_path / "s.csv", "--top-k", "2")
+    assert r.exit_code == 1 and "need a perfect memory" in r.stderr.splitlines()[-1]
+    assert not (tmp_path / "s.csv").exists()

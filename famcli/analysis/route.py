@@ -42,6 +42,7 @@ __all__ = [
     "best_matches", "PrecisionRecall", "precision_recall", "local_contrast_normalise", "sequence_scores",
     "SEQSLAM_SPEEDS", "SEQSLAM_CONTRAST_RADIUS", "sequence_match_scores", "score_matrix", "RouteMetrics",
     "route_metrics", "route_ground_truth", "RouteEvaluation", "evaluate_route", "MAX_SCORE_PAIRS",
+    "stored_score_matrix", "stored_top_matches",
 ]
 
 #: Relative speeds (reference frames per query frame) SeqSLAM searches by default (v_min 0.8 … v_max 1.2).
@@ -447,6 +448,48 @@ def score_matrix(new_memory: Callable[[], Any], reference_vectors, query_vectors
             mem.set_params(standardize=False)
         out[:, r] = mem.fit(R[r : r + 1]).score_samples(Q)
     return out
+
+
+def stored_score_matrix(memory, vectors) -> np.ndarray:
+    """Familiarity of every vector to every view a fitted perfect memory stores: ``−SSD``, (n, n_stored) float64.
+
+    Raises
+    ------
+    ParameterError
+        (``memory``) for any other memory: an Infomax network gives one
+        familiarity per view, not one per stored view.
+    """
+    from famcli.memory.perfect import PerfectMemory
+
+    if not isinstance(memory, PerfectMemory):
+        raise ParameterError("memory", f"a familiarity per stored view needs a perfect memory; this one is "
+                                       f"{getattr(memory, 'kind', type(memory).__name__)}, which gives one "
+                                       "familiarity per view")
+    return 0.0 - memory.ssd(vectors)
+
+
+def stored_top_matches(memory, vectors, top_k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``top_k`` stored views of a perfect memory that each vector matches best, and their familiarity.
+
+    Ranked on :func:`stored_score_matrix` (ties: the earlier stored view
+    first); the familiarities are then recomputed exactly in float64, as
+    ``PerfectMemory.nearest`` does for the best one.
+
+    Returns
+    -------
+    index : ndarray (n, min(top_k, n_stored)) int64
+        Rows of the stored views, in training order.
+    familiarity : ndarray (n, min(top_k, n_stored)) float64
+    """
+    X = np.asarray(vectors)
+    index, _ = top_matches(stored_score_matrix(memory, X), top_k)
+    stored = memory.vectors_
+    familiarity = np.empty(index.shape)
+    X64 = X.astype(np.float64)
+    for j in range(index.shape[1]):
+        diff = X64 - stored[index[:, j]]
+        familiarity[:, j] = 0.0 - np.einsum("ij,ij->i", diff, diff)
+    return index, familiarity
 
 
 @dataclass(frozen=True)

@@ -110,8 +110,15 @@ def build_memory(dataset, output, representation, size, textons, patches_per_ima
               help="Panoramic datasets: scan every column rotation of each frame against the stored panoramas.")
 @click.option("--metric", type=click.Choice(["ssd", "mad"]), default="ssd", show_default=True,
               help="With --rotations: sum of squared (FFT) or mean absolute differences.")
+@click.option("--top-k", type=click.IntRange(1, None), default=None,
+              help="Perfect memory: also the K best-matching stored views of each frame (stored row, file, "
+                   "index, familiarity).")
+@click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
+              help="Perfect memory: also write every frame's familiarity to every stored view (FILE.npy, "
+                   "frames × stored, float32).")
 @overwrite_option
-def score(memory, dataset, output, textons, sequences, places, every, rotations, metric, overwrite):
+def score(memory, dataset, output, textons, sequences, places, every, rotations, metric, top_k, matrix_path,
+          overwrite):
     """Familiarity of the frames of DATASET against MEMORY.npz, one CSV row per frame.
 
     \b
@@ -127,6 +134,14 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     from famcli.progress import info
 
     check_output(output, overwrite, inputs=[memory, dataset, textons])
+    if matrix_path is not None:
+        if not matrix_path.name.endswith(".npy"):
+            raise InputError(f"--matrix {matrix_path}: the file name must end in .npy (numpy adds it otherwise)")
+        if matrix_path.resolve() == Path(output).resolve():
+            raise InputError(f"--matrix {matrix_path} is also the -o CSV")
+        check_output(matrix_path, overwrite, inputs=[memory, dataset, textons])
+    if rotations and (top_k is not None or matrix_path is not None):
+        raise InputError("--top-k and --matrix score views as they are; they do not combine with --rotations")
     mem = load_memory(memory)
     if not mem.representation:
         raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")
@@ -137,13 +152,53 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
     _check_views_match(mem, memory, ds, positions)
+    import numpy as np
+
+    matrix = None
     if rotations:
         table = score_rotations(model, ds, indices=positions, metric=metric, progress_desc="rotation scans")
-    else:
+    elif top_k is None and matrix_path is None:
         table = score_frames(model, ds, indices=positions, progress_desc=f"encoding ({model.representation.describe()})")
+    else:
+        table, matrix = _score_with_matches(model, ds, positions, top_k, matrix_path is not None)
     with atomic_file(output, overwrite=overwrite) as tmp:
         table.to_csv(tmp, index=False, float_format="%.10g")
-    info(f"scored {len(table)} frames of {ds.name} against {memory} → {output}")
+        if matrix is not None:
+            with atomic_file(matrix_path, overwrite=overwrite) as tmp_matrix, open(tmp_matrix, "wb") as fh:
+                np.save(fh, matrix)
+    info(f"scored {len(table)} frames of {ds.name} against {memory} → {output}"
+         + (f" (familiarity matrix {matrix.shape[0]} × {matrix.shape[1]} → {matrix_path})" if matrix is not None else ""))
+
+
+def _score_with_matches(model, ds, positions, top_k, want_matrix):
+    """score_frames' table plus the top-K stored views per frame and/or the frames × stored familiarity matrix."""
+    import numpy as np
+
+    from famcli.analysis.route import stored_score_matrix, stored_top_matches
+    from famcli.errors import InputError, ParameterError
+    from famcli.model import encode_dataset, score_frames
+
+    mem = model.memory
+    if mem.kind != "perfect":
+        raise InputError(f"--top-k and --matrix need a perfect memory: this {mem.kind} memory gives one familiarity "
+                         "per view, not one per stored view")
+    X = encode_dataset(ds, model, indices=positions, progress_desc=f"encoding ({model.representation.describe()})")
+    table = score_frames(model, ds, indices=positions, vectors=X)
+    try:
+        matrix = stored_score_matrix(mem, X).astype(np.float32) if want_matrix else None
+        if top_k is not None:
+            frames = (mem.metadata or {}).get("stored_frames") or {}
+            files, index = frames.get("file") or [], frames.get("index") or []
+            known = len(files) == mem.n_stored and len(index) == mem.n_stored
+            rows, familiarity = stored_top_matches(mem, X, top_k)
+            for j in range(rows.shape[1]):
+                table[f"match_{j + 1}_stored"] = rows[:, j]
+                table[f"match_{j + 1}_file"] = [files[r] for r in rows[:, j]] if known else ""
+                table[f"match_{j + 1}_index"] = [index[r] for r in rows[:, j]] if known else None
+                table[f"match_{j + 1}_familiarity"] = familiarity[:, j]
+    except ParameterError as exc:
+        raise InputError(str(exc)) from None
+    return table, matrix
 
 
 def _check_views_match(mem, memory_path, ds, positions) -> None:
