@@ -26,7 +26,7 @@ reproduce: $(STAMP)
 	$(PY) -m famcli.reproduce --out $(RESULTS) $(if $(QUICK),--quick,) $(if $(DATA),--data $(DATA),)
 
 bench: $(STAMP)
-	$(PY) -m famcli.bench --out $(RESULTS)/bench.md
+	$(PY) -m famcli.bench --out $(RESULTS)/bench.md $(if $(DATA),--data $(DATA),$(if $(wildcard ../shared/datasets),--data ../shared/datasets,))
 
 clean:
 	rm -rf $(RESULTS) .pytest_cache

@@ -1,4 +1,8 @@
-"""Progress bars on stderr; silenced by ``famcli --quiet`` (or FAMCLI_QUIET=1)."""
+"""Progress bars, notes and warnings on stderr.
+
+Bars and notes are silenced by ``famcli --quiet`` (or FAMCLI_QUIET=1); warnings are not: a warning
+says that a result is degenerate or incomplete, which a quiet run needs to know too.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ from typing import Iterable, TypeVar
 
 from tqdm import tqdm
 
-__all__ = ["progress", "set_quiet", "is_quiet", "info"]
+__all__ = ["progress", "set_quiet", "is_quiet", "info", "warn"]
 
 T = TypeVar("T")
 _quiet = False
@@ -32,3 +36,8 @@ def info(message: str) -> None:
     """A one-line note for the user on stderr (not shown when quiet)."""
     if not is_quiet():
         print(message, file=sys.stderr)
+
+
+def warn(message: str) -> None:
+    """A ``Warning: …`` line on stderr, shown even when quiet."""
+    tqdm.write(f"Warning: {message}", file=sys.stderr)  # above any progress bar, not through it

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -44,11 +45,11 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 
 from famcli.camera import Camera
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
+from famcli.routes import ROUTE_KINDS
 from famcli.worlds.base import camera_height_m
 
 __all__ = [
-    "ROUTE_KINDS",
     "CyberzooLayout",
     "Realism",
     "RoutePlan",
@@ -59,7 +60,6 @@ __all__ = [
     "render_recording",
 ]
 
-ROUTE_KINDS = ("straight", "turns", "alternating", "half-circle")
 _MARGIN_M = 0.25  # keep poses this far inside the world's walls
 
 
@@ -119,21 +119,25 @@ class CyberzooLayout:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.grid < 1 or self.translation_grid < 1:
-            raise InputError("--grid and --translation-grid must be at least 1")
+        for name in ("grid", "translation_grid"):
+            if getattr(self, name) < 1:
+                raise ParameterError(name, f"{name} must be at least 1, got {getattr(self, name)}")
         if self.headings < 4:
-            raise InputError(f"--headings must be at least 4 (got {self.headings}); the thesis uses 72 (5° steps)")
-        for name in ("spacing_m", "translation_spacing_m"):
+            raise ParameterError("headings", f"headings must be at least 4 (got {self.headings}); the thesis uses 72 "
+                                             "(5° steps)")
+        for name in ("spacing_m", "translation_spacing_m", "route_length_m"):
             v = getattr(self, name)
-            if v is not None and not v > 0:
-                raise InputError(f"--{name[:-2].replace('_', '-')} must be positive, got {v}")
-        if (self.route_length_m is not None and not self.route_length_m > 0) or not self.route_speed_m_s > 0 or not self.fps > 0:
-            raise InputError("--route-length, the route speed and --fps must be positive")
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise ParameterError(name, f"{name} must be positive, got {v}")
+        for name in ("route_speed_m_s", "fps"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ParameterError(name, f"{name} must be positive, got {v}")
         bad = [r for r in self.routes if r not in ROUTE_KINDS]
         if bad:
-            raise InputError(f"unknown route kind {bad[0]!r} in --routes; choose from {', '.join(ROUTE_KINDS)}")
+            raise ParameterError("routes", f"unknown route kind {bad[0]!r} in routes; choose from {', '.join(ROUTE_KINDS)}")
         if self.bag_format not in ("ros2", "ros1"):
-            raise InputError(f"--bag-format must be ros2 or ros1, got {self.bag_format!r}")
+            raise ParameterError("bag_format", f"bag_format must be ros2 or ros1, got {self.bag_format!r}")
         self.routes = tuple(self.routes)
 
 
@@ -171,12 +175,14 @@ class Realism:
 
     def __post_init__(self) -> None:
         for name in ("wobble_m", "yaw_jitter_deg", "exposure_drift", "noise_sigma", "motion_blur"):
-            if getattr(self, name) < 0:
-                raise InputError(f"--{name.replace('_', '-')} must not be negative")
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ParameterError(name, f"{name} must not be negative, got {v}")
         if self.motion_blur > 1:
-            raise InputError(f"--motion-blur is a fraction of the frame interval (0–1), got {self.motion_blur}")
+            raise ParameterError("motion_blur", f"motion_blur is a fraction of the frame interval (0–1), "
+                                                f"got {self.motion_blur}")
         if self.jpeg_quality is not None and not 1 <= self.jpeg_quality <= 100:
-            raise InputError(f"--quality must be within 1–100, got {self.jpeg_quality}")
+            raise ParameterError("jpeg_quality", f"jpeg_quality must be within 1–100, got {self.jpeg_quality}")
 
     @property
     def active(self) -> bool:
@@ -309,8 +315,9 @@ def _route(kind: str, layout: CyberzooLayout, centre: tuple[float, float], wx: f
         notes.append(f"the default 4 m {kind} route does not fit this world: it is {length_m:.2f} m long")
         x, y, hd, s = make(length_m)
     elif fit > 1:
-        raise InputError(f"the {kind} route ({np.ptp(x):.1f} × {np.ptp(y):.1f} m) does not fit inside the world "
-                         f"({wx:.1f} × {wy:.1f} m free); use a shorter --route-length")
+        raise ParameterError("route_length_m", f"the {kind} route ({np.ptp(x):.1f} × {np.ptp(y):.1f} m) does not fit "
+                                               f"inside the world ({wx:.1f} × {wy:.1f} m free); use a shorter "
+                                               "route_length_m")
     # Centre the route's bounding box on the arena, so every kind fits the same room.
     x = x - (x.min() + x.max()) / 2 + centre[0]
     y = y - (y.min() + y.max()) / 2 + centre[1]
@@ -345,8 +352,9 @@ def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
     else:
         spacing = float(layout.spacing_m)
         if n > 1 and (n - 1) * spacing > free:
-            raise InputError(f"--grid {n} --spacing {spacing:g} spans {(n - 1) * spacing:.2f} m but the world has "
-                             f"{free:.2f} m free; use a --spacing of at most {free / (n - 1):.2f}")
+            raise ParameterError("spacing_m", f"a {n}×{n} grid at spacing_m {spacing:g} spans {(n - 1) * spacing:.2f} m "
+                                              f"but the world has {free:.2f} m free; use a spacing_m of at most "
+                                              f"{free / (n - 1):.2f}")
     tn = layout.translation_grid
     extent = (n - 1) * spacing
     if layout.translation_spacing_m is None:
@@ -354,8 +362,9 @@ def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
     else:
         tspacing = float(layout.translation_spacing_m)
         if tn > 1 and (tn - 1) * tspacing > free:
-            raise InputError(f"--translation-grid {tn} at {tspacing:g} m spans {(tn - 1) * tspacing:.2f} m but the "
-                             f"world has {free:.2f} m free")
+            raise ParameterError("translation_spacing_m", f"a {tn}×{tn} translation grid at translation_spacing_m "
+                                                          f"{tspacing:g} spans {(tn - 1) * tspacing:.2f} m but the "
+                                                          f"world has {free:.2f} m free")
     height = camera_height_m(world) if layout.height_m is None else float(layout.height_m)
     routes = [_route(kind, layout, centre, wx, wy, i, notes) for i, kind in enumerate(layout.routes)]
     return RecordingPlan(
@@ -446,6 +455,112 @@ def _readme(world_spec: str, layout: CyberzooLayout, plan: RecordingPlan, camera
     return "\n".join(lines)
 
 
+#: (part of the recording, label, frame) of the frames shown in preview.png.
+_Preview = list[tuple[str, str, np.ndarray]]
+
+
+def _render_rotation(folder: Path, world, camera: Camera, layout: CyberzooLayout, realism: Realism,
+                     plan: RecordingPlan, tick, preview: _Preview) -> None:
+    """One MP4 turn per place, with placements.csv (as extract video reads it) and truth.csv."""
+    folder.mkdir()
+    centre_i = len(plan.places) // 2
+    t_frame = np.arange(layout.headings) / layout.fps
+    truth_rows = ["video,frame,t,x,y,z,heading_deg"]
+    place_rows = ["video,place,x,y,z,start_heading_deg"]
+    for i, (name, x, y) in enumerate(plan.places):
+        rng = realism.rng(i)
+        hd = _turn_headings(layout, realism, rng)
+        z = plan.height_m + realism.height_wobble_m(t_frame, rng)
+        gains = realism.gains(t_frame, rng)
+        blur = _blur_px(camera, hd, realism.motion_blur)
+        video = f"{name}.mp4"
+        sink = _VideoSink(folder / video, layout.fps, camera)
+        show = set(np.linspace(0, layout.headings, 5, endpoint=False).astype(int)) if i == centre_i else set()
+        try:
+            for k in range(layout.headings):
+                img = realism.degrade(world.view(x, y, float(z[k]), float(hd[k]), camera), float(gains[k]),
+                                      float(blur[k]), rng)
+                sink.write(img)
+                if k in show:
+                    preview.append(("rotation", f"{name} {hd[k]:.0f}°", img))
+                truth_rows.append(f"{video},{k},{t_frame[k]:.6f},{x:.6f},{y:.6f},{z[k]:.6f},{hd[k]:.6f}")
+                tick()
+        finally:
+            sink.close()
+        place_rows.append(f"{video},{name},{x:.6f},{y:.6f},{plan.height_m:.6f},{layout.start_heading_deg:g}")
+    (folder / "placements.csv").write_text("\n".join(place_rows) + "\n")
+    (folder / "truth.csv").write_text("\n".join(truth_rows) + "\n")
+
+
+def _render_translation(folder: Path, world, camera: Camera, layout: CyberzooLayout, realism: Realism,
+                        plan: RecordingPlan, world_spec: str, tick, preview: _Preview) -> None:
+    """The translation stills, written directly as a dataset."""
+    from famcli.dataset import DatasetWriter
+
+    rng = realism.rng(10_000)
+    with DatasetWriter(folder, name="translation", camera=camera, source={"rendered": world_spec, "layout": "cyberzoo"},
+                       description=f"translation grid rendered from {world_spec}") as w:
+        for j, (name, x, y) in enumerate(plan.translation):
+            z = plan.height_m + (realism.wobble_m * rng.uniform(-1, 1) if realism.wobble_m else 0.0)
+            gain = float(realism.gains(np.array([0.0, 1.0]), rng)[0]) if realism.exposure_drift else 1.0
+            img = realism.degrade(world.view(x, y, z, layout.translation_heading_deg, camera), gain, 0.0, rng)
+            if j in (0, len(plan.translation) // 2, len(plan.translation) - 1):
+                preview.append(("translation", f"{name} ({x:.1f}, {y:.1f})", img))
+            w.add(img, stem=name, sequence="translation", index=j, t=0.0, x=x, y=y, z=z,
+                  heading_deg=layout.translation_heading_deg, pitch_deg=0.0, roll_deg=0.0, place=name)
+            tick()
+
+
+def _render_route(routes_dir: Path, r: RoutePlan, stream: int, world, camera: Camera, realism: Realism,
+                  plan: RecordingPlan, ros1: bool, tick, preview: _Preview) -> None:
+    """One route as a bag (image and pose topics) and its ``<kind>_truth.csv``."""
+    from famcli.sources.bag import write_image_bag
+
+    rng = realism.rng(20_000 + stream)
+    hd = r.heading_deg
+    if realism.yaw_jitter_deg:
+        hd = np.mod(hd + realism.yaw_jitter_deg * rng.standard_normal(len(hd)), 360.0)
+    z = plan.height_m + realism.height_wobble_m(r.t_s, rng)
+    gains = realism.gains(r.t_s, rng)
+    blur = _blur_px(camera, hd, realism.motion_blur)
+    n = len(r.t_s)
+
+    def frames() -> Iterator[tuple[float, np.ndarray]]:
+        for k in range(n):
+            img = realism.degrade(world.view(float(r.x_m[k]), float(r.y_m[k]), float(z[k]), float(hd[k]), camera),
+                                  float(gains[k]), float(blur[k]), rng)
+            if k == n // 2:
+                preview.append(("routes", f"{r.kind} {r.t_s[k]:.1f} s", img))
+            tick()
+            yield float(r.t_s[k]), img
+
+    poses = [(float(r.t_s[k]), float(r.x_m[k]), float(r.y_m[k]), float(z[k]), float(np.deg2rad(hd[k])))
+             for k in range(n)]
+    bag = routes_dir / (f"{r.kind}.bag" if ros1 else r.kind)
+    write_image_bag(bag, frames(), poses, image_topic="/camera/image", pose_topic="/pose",
+                    kind="ros1" if ros1 else "ros2-sqlite3")
+    with open(routes_dir / f"{r.kind}_truth.csv", "w") as fh:
+        fh.write("t,x,y,z,heading_deg\n")
+        for k in range(n):
+            fh.write(f"{r.t_s[k]:.6f},{r.x_m[k]:.6f},{r.y_m[k]:.6f},{z[k]:.6f},{hd[k]:.6f}\n")
+
+
+def _write_record(folder: Path, world, world_spec: str, camera: Camera, layout: CyberzooLayout, realism: Realism,
+                  summary: dict[str, Any], timings: dict[str, float]) -> None:
+    """run.json: the world (and its source file's checksum), the camera, layout, realism and timings."""
+    from famcli.provenance import sha256_file, write_run_json
+
+    describe = world.describe() if hasattr(world, "describe") else {"name": world_spec}
+    inputs: dict[str, Any] = {"world_spec": world_spec, "world": describe}
+    src = describe.get("source") if isinstance(describe, dict) else None
+    if src and Path(str(src)).is_file():
+        inputs["source_sha256"] = sha256_file(src)
+    write_run_json(folder, inputs=inputs,
+                   parameters={"camera": camera.to_dict(), "layout": _plain(dataclasses.asdict(layout)),
+                               "realism": _plain(dataclasses.asdict(realism))},
+                   timings_s=timings, summary=summary)
+
+
 def render_recording(
     world,
     out: os.PathLike | str,
@@ -480,9 +595,7 @@ def render_recording(
         Summary: counts, timings and the plan (also written to run.json).
     """
     from famcli.atomic import atomic_dir
-    from famcli.dataset import DatasetWriter
     from famcli.progress import progress
-    from famcli.provenance import write_run_json
 
     layout = layout or CyberzooLayout()
     realism = realism or Realism(seed=layout.seed)
@@ -490,6 +603,7 @@ def render_recording(
     ros1 = layout.bag_format == "ros1"
     n_total = len(plan.places) * layout.headings + len(plan.translation) + sum(len(r.t_s) for r in plan.routes)
     timings: dict[str, float] = {}
+    preview: _Preview = []
     t0 = time.perf_counter()
     bar = progress(total=n_total, desc="render", unit="frame") if show_progress else None
 
@@ -498,97 +612,20 @@ def render_recording(
             bar.update(1)
 
     with atomic_dir(out, overwrite=overwrite) as tmp:
-        # Rotation videos ------------------------------------------------------------
-        rot = tmp / "rotation"
-        rot.mkdir()
-        preview: list[tuple[str, str, np.ndarray]] = []
-        centre_i = len(plan.places) // 2
-        t_frame = np.arange(layout.headings) / layout.fps
-        truth_rows = ["video,frame,t,x,y,z,heading_deg"]
-        place_rows = ["video,place,x,y,z,start_heading_deg"]
-        for i, (name, x, y) in enumerate(plan.places):
-            rng = realism.rng(i)
-            hd = _turn_headings(layout, realism, rng)
-            z = plan.height_m + realism.height_wobble_m(t_frame, rng)
-            gains = realism.gains(t_frame, rng)
-            blur = _blur_px(camera, hd, realism.motion_blur)
-            video = f"{name}.mp4"
-            sink = _VideoSink(rot / video, layout.fps, camera)
-            show = set(np.linspace(0, layout.headings, 5, endpoint=False).astype(int)) if i == centre_i else set()
-            try:
-                for k in range(layout.headings):
-                    img = realism.degrade(world.view(x, y, float(z[k]), float(hd[k]), camera), float(gains[k]),
-                                          float(blur[k]), rng)
-                    sink.write(img)
-                    if k in show:
-                        preview.append(("rotation", f"{name} {hd[k]:.0f}°", img))
-                    truth_rows.append(f"{video},{k},{t_frame[k]:.6f},{x:.6f},{y:.6f},{z[k]:.6f},{hd[k]:.6f}")
-                    tick()
-            finally:
-                sink.close()
-            place_rows.append(f"{video},{name},{x:.6f},{y:.6f},{plan.height_m:.6f},{layout.start_heading_deg:g}")
-        (rot / "placements.csv").write_text("\n".join(place_rows) + "\n")
-        (rot / "truth.csv").write_text("\n".join(truth_rows) + "\n")
-        timings["rotation"] = time.perf_counter() - t0
-
-        # Translation stills, written directly as a dataset ------------------------------
-        t1 = time.perf_counter()
-        rng = realism.rng(10_000)
-        with DatasetWriter(tmp / "translation", name="translation", camera=camera,
-                           source={"rendered": world_spec, "layout": "cyberzoo"},
-                           description=f"translation grid rendered from {world_spec}") as w:
-            for j, (name, x, y) in enumerate(plan.translation):
-                z = plan.height_m + (realism.wobble_m * rng.uniform(-1, 1) if realism.wobble_m else 0.0)
-                gain = float(realism.gains(np.array([0.0, 1.0]), rng)[0]) if realism.exposure_drift else 1.0
-                img = realism.degrade(world.view(x, y, z, layout.translation_heading_deg, camera), gain, 0.0, rng)
-                if j in (0, len(plan.translation) // 2, len(plan.translation) - 1):
-                    preview.append(("translation", f"{name} ({x:.1f}, {y:.1f})", img))
-                w.add(img, stem=name, sequence="translation", index=j, t=0.0,
-                      x=x, y=y, z=z, heading_deg=layout.translation_heading_deg, pitch_deg=0.0, roll_deg=0.0,
-                      place=name)
-                tick()
-        timings["translation"] = time.perf_counter() - t1
-
-        # Routes as bags ---------------------------------------------------------------
-        t2 = time.perf_counter()
-        from famcli.sources.bag import write_image_bag
-
-        routes_dir = tmp / "routes"
-        routes_dir.mkdir()
-        route_truth = {}
-        for i, r in enumerate(plan.routes):
-            rng = realism.rng(20_000 + i)
-            hd = r.heading_deg
-            if realism.yaw_jitter_deg:
-                hd = np.mod(hd + realism.yaw_jitter_deg * rng.standard_normal(len(hd)), 360.0)
-            z = plan.height_m + realism.height_wobble_m(r.t_s, rng)
-            gains = realism.gains(r.t_s, rng)
-            blur = _blur_px(camera, hd, realism.motion_blur)
-            route_truth[r.kind] = (r.t_s, r.x_m, r.y_m, z, hd)
-
-            def frames(r=r, hd=hd, z=z, gains=gains, blur=blur, rng=rng) -> Iterator[tuple[float, np.ndarray]]:
-                n = len(r.t_s)
-                for k in range(n):
-                    img = realism.degrade(world.view(float(r.x_m[k]), float(r.y_m[k]), float(z[k]), float(hd[k]),
-                                                     camera), float(gains[k]), float(blur[k]), rng)
-                    if k == n // 2:
-                        preview.append(("routes", f"{r.kind} {r.t_s[k]:.1f} s", img))
-                    tick()
-                    yield float(r.t_s[k]), img
-
-            poses = [(float(r.t_s[k]), float(r.x_m[k]), float(r.y_m[k]), float(z[k]), float(np.deg2rad(hd[k])))
-                     for k in range(len(r.t_s))]
-            bag = routes_dir / (f"{r.kind}.bag" if ros1 else r.kind)
-            write_image_bag(bag, frames(), poses, image_topic="/camera/image", pose_topic="/pose",
-                            kind="ros1" if ros1 else "ros2-sqlite3")
-            with open(routes_dir / f"{r.kind}_truth.csv", "w") as fh:
-                fh.write("t,x,y,z,heading_deg\n")
-                for k in range(len(r.t_s)):
-                    fh.write(f"{r.t_s[k]:.6f},{r.x_m[k]:.6f},{r.y_m[k]:.6f},{z[k]:.6f},{hd[k]:.6f}\n")
-        timings["routes"] = time.perf_counter() - t2
-        if bar is not None:
-            bar.close()
-
+        try:
+            _render_rotation(tmp / "rotation", world, camera, layout, realism, plan, tick, preview)
+            timings["rotation"] = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            _render_translation(tmp / "translation", world, camera, layout, realism, plan, world_spec, tick, preview)
+            timings["translation"] = time.perf_counter() - t1
+            t2 = time.perf_counter()
+            (tmp / "routes").mkdir()
+            for i, r in enumerate(plan.routes):
+                _render_route(tmp / "routes", r, i, world, camera, realism, plan, ros1, tick, preview)
+            timings["routes"] = time.perf_counter() - t2
+        finally:
+            if bar is not None:
+                bar.close()
         (tmp / "README.md").write_text(_readme(world_spec, layout, plan, camera, ros1))
         _write_preview(tmp / "preview.png", preview, world_spec)
         timings["total"] = time.perf_counter() - t0
@@ -604,21 +641,7 @@ def render_recording(
             "routes": {r.kind: len(r.t_s) for r in plan.routes},
             "notes": plan.notes,
         }
-        describe = world.describe() if hasattr(world, "describe") else {"name": world_spec}
-        inputs: dict[str, Any] = {"world_spec": world_spec, "world": describe}
-        src = describe.get("source") if isinstance(describe, dict) else None
-        if src and Path(str(src)).is_file():
-            from famcli.provenance import sha256_file
-
-            inputs["source_sha256"] = sha256_file(src)
-        write_run_json(
-            tmp,
-            inputs=inputs,
-            parameters={"camera": camera.to_dict(), "layout": _plain(dataclasses.asdict(layout)),
-                        "realism": _plain(dataclasses.asdict(realism))},
-            timings_s=timings,
-            summary=summary,
-        )
+        _write_record(tmp, world, world_spec, camera, layout, realism, summary, timings)
     return summary
 
 

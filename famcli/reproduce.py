@@ -21,20 +21,31 @@ panorama-room arena. ``--quick`` is the reduced form CI runs.
 
 from __future__ import annotations
 
-import argparse
 import base64
 import json
 import re
 import shutil
-import sys
 import time
-from dataclasses import dataclass
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterator
 
 import click
 import numpy as np
 
-__all__ = ["main", "verify_results", "THESIS_TABLES"]
+from famcli.analysis.rotation import THESIS_TABLE_III
+from famcli.errors import FamcliError, InputError, ParameterError
+from famcli.progress import info
+from famcli.report.tables import markdown_table
+
+__all__ = ["main", "run", "verify_results", "THESIS_TABLES"]
+
+# Table III's rows as the thesis prints them, from the one copy of its numbers.
+_TABLE_III_ROWS = (("BoA average", "boa_mean_pct", "%"), ("BoA std. dev.", "boa_std_pct", "%"),
+                   ("Peak ratio average", "peak_ratio_mean", ""), ("Peak ratio std. dev.", "peak_ratio_std", ""),
+                   ("Correlation average", "correlation_mean", ""), ("Correlation std. dev.", "correlation_std", ""),
+                   ("Local optima (translation)", "local_optima", ""))
 
 THESIS_TABLES = {
     "I-sports-hall": {
@@ -55,10 +66,8 @@ THESIS_TABLES = {
     },
     "III": {
         "title": "Thesis Table III — Cyberzoo (real imagery, 25 places, 64×36)",
-        "rows": [("BoA average", "9.13%", "12.7%", "11.7%"), ("BoA std. dev.", "3.38%", "6.57%", "4.24%"),
-                 ("Peak ratio average", "0.52", "0.41", "0.37"), ("Peak ratio std. dev.", "0.054", "0.095", "0.093"),
-                 ("Correlation average", "0.82", "0.92", "0.84"), ("Correlation std. dev.", "0.093", "0.025", "0.14"),
-                 ("Local optima (translation)", "1", "2", "2")],
+        "rows": [(label, *(f"{THESIS_TABLE_III[r][key]:g}{unit}" for r in ("raw", "textons", "hsv")))
+                 for label, key, unit in _TABLE_III_ROWS],
     },
 }
 
@@ -101,28 +110,19 @@ QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), rou
 
 def _famcli(*args: object) -> None:
     """Run one famcli command in-process; a user error stops the reproduction with its message."""
-    from famcli.cli.main import cli
-    from famcli.errors import FamcliError
+    from famcli.cli.runner import CommandError, run_command
 
     argv = [str(a) for a in args]
-    print(f"$ famcli {' '.join(argv)}", file=sys.stderr, flush=True)
+    info(f"$ famcli {' '.join(argv)}")
     try:
-        cli.main(args=argv, prog_name="famcli", standalone_mode=False)
-    except FamcliError as exc:
-        raise SystemExit(f"Error: step `famcli {' '.join(argv)}` failed: {exc}") from None
-    except click.ClickException as exc:
-        raise SystemExit(f"Error: step `famcli {' '.join(argv)}` failed: {exc.format_message()}") from None
-
-
-def _md_table(header: list[str], rows: list[tuple]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
+        run_command(argv)
+    except CommandError as exc:
+        raise FamcliError(f"step `famcli {' '.join(argv)}` failed: {exc}") from None
 
 
 def _thesis_table(key: str) -> str:
     t = THESIS_TABLES[key]
-    return f"*{t['title']}*\n\n" + _md_table(["", "Raw pixels", "Textons", "HSV"], t["rows"])
+    return f"*{t['title']}*\n\n" + markdown_table(["", "Raw pixels", "Textons", "HSV"], t["rows"])
 
 
 def _read_md(path: Path) -> str:
@@ -261,8 +261,9 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
                   _read_md(pr / "table.md")]
     lines += ["## Homing (thesis §VII, Figs. 18–20)", "", _homing_section(out, sections["homing"])]
     lines += ["## Speed of each representation on this machine", "",
-              _md_table(["representation", "frame", "time per frame", "rate", "thesis (laptop, 2016)"], sections["rates"])]
-    lines += ["## Wall time", "", _md_table(["step", "seconds"], [(k, f"{v:.1f}") for k, v in timings.items()])]
+              markdown_table(["representation", "frame", "time per frame", "rate", "thesis (laptop, 2016)"],
+                             sections["rates"])]
+    lines += ["## Wall time", "", markdown_table(["step", "seconds"], [(k, f"{v:.1f}") for k, v in timings.items()])]
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")
     _write_html(report)
@@ -329,157 +330,216 @@ def _n_colours(img: np.ndarray) -> int:
     return int(np.unique(packed).size)
 
 
-def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = True) -> Path:
-    plan = QUICK if quick else FULL
-    out = Path(out)
-    work = out / "work"
+@dataclass
+class _Run:
+    """One reproduction in progress: where it writes, what it has made, how long each step took."""
+
+    out: Path
+    plan: Plan
+    timings: dict[str, float] = field(default_factory=dict)
+    sections: dict = field(default_factory=dict)
+    homing_dirs: list[tuple[str, Path]] = field(default_factory=list)
+
+    @property
+    def work(self) -> Path:
+        return self.out / "work"
+
+    @contextmanager
+    def step(self, name: str) -> Iterator[None]:
+        info(f"\n== {name}")
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timings[name] = time.perf_counter() - t0
+
+
+def _start(out: Path) -> None:
+    """Make ``out`` empty, replacing only a folder an earlier reproduction made."""
     if out.exists():
         # Only a folder this command made is replaced: never delete what someone else put there.
         if out.is_dir() and ((out / MARKER).is_file() or not any(out.iterdir())):
             shutil.rmtree(out)
         else:
-            raise SystemExit(f"Error: {out} exists and is not a famcli results folder (no {MARKER}): "
-                             "choose another --out (RESULTS=… with make)")
-    work.mkdir(parents=True)
+            raise ParameterError("out", f"{out} exists and is not a famcli results folder (no {MARKER}): "
+                                        "choose another out (RESULTS=… with make)")
+    (out / "work").mkdir(parents=True)
     (out / MARKER).write_text("made by famcli.reproduce; the whole folder is replaced by the next run\n")
-    timings: dict[str, float] = {}
-    sections: dict = {}
 
-    def step(name: str):
-        class _Timer:
-            def __enter__(self_inner):
-                self_inner.t0 = time.perf_counter()
-                print(f"\n== {name}", file=sys.stderr, flush=True)
 
-            def __exit__(self_inner, *exc):
-                timings[name] = time.perf_counter() - self_inner.t0
+def _extract_rotation(recording: Path, arena: Path) -> None:
+    """The rendered turns as a dataset, through ``famcli extract video`` as a user's videos go."""
+    _famcli("extract", "video", *sorted((recording / "rotation").glob("*.mp4")), "-o", arena, "--rotation",
+            "--placements", recording / "rotation" / "placements.csv", "--hfov", 90)
 
-        return _Timer()
 
-    rec = work / "recording"
-    with step("render photo room (Cyberzoo layout)"):
+def _photo_room(r: _Run) -> dict[str, Path]:
+    """Render the photo room, extract it, train textons, analyse rotation and translation."""
+    plan, work, out = r.plan, r.work, r.out
+    rec, arena, textons = work / "recording", work / "arena", work / "textons.npz"
+    with r.step("render photo room (Cyberzoo layout)"):
         _famcli("datasets", "render", "photo-room", "-o", rec, "--layout", "cyberzoo", "--grid", plan.grid,
                 "--translation-grid", plan.translation_grid, "--routes", ",".join(plan.routes),
-                "--route-length", plan.route_length_m, "--size", plan.render_size, "--seed", 0)
-    arena = work / "arena"
-    with step("extract rotation videos"):
-        videos = sorted((rec / "rotation").glob("*.mp4"))
-        _famcli("extract", "video", *videos, "-o", arena, "--rotation", "--placements", rec / "rotation" / "placements.csv",
-                "--hfov", 90)
-    route_sets = {}
-    with step("extract route bags"):
+                "--route-length-m", plan.route_length_m, "--size", plan.render_size, "--seed", 0)
+    with r.step("extract rotation videos"):
+        _extract_rotation(rec, arena)
+    routes = {}
+    with r.step("extract route bags"):
         for kind in plan.routes:
-            bag = rec / "routes" / kind  # a ROS 2 bag is a folder
-            route_sets[kind] = work / "routes" / kind
-            route_sets[kind].parent.mkdir(exist_ok=True)
-            _famcli("extract", "bag", bag, "-o", route_sets[kind], "--topic", "/camera/image", "--pose-topic", "/pose")
-    textons = work / "textons.npz"
-    with step("train textons"):
+            routes[kind] = work / "routes" / kind
+            routes[kind].parent.mkdir(exist_ok=True)
+            # a ROS 2 bag is a folder
+            _famcli("extract", "bag", rec / "routes" / kind, "-o", routes[kind], "--topic", "/camera/image",
+                    "--pose-topic", "/pose")
+    with r.step("train textons"):
         _famcli("train-textons", arena, "-o", textons, "--seed", 0, "--patches-per-image", plan.patches_per_image)
-    with step("analyze rotation"):
+    with r.step("analyze rotation"):
         _famcli("analyze", "rotation", arena, "-o", out / "rotation", "--textons", textons, "--jobs", 2)
-    with step("analyze translation"):
+    with r.step("analyze translation"):
         _famcli("analyze", "translation", rec / "translation", "-o", out / "translation", "--textons", textons,
                 "--raw-size", "64x48")
-    with step("analyze photo room at the simulation size (48×32)"):
+    with r.step("analyze photo room at the simulation size (48×32)"):
         (out / "photo-room-48x32").mkdir()
         _famcli("analyze", "rotation", arena, "-o", out / "photo-room-48x32" / "rotation", "--textons", textons,
                 "--raw-size", "48x32", "--jobs", 2)
         _famcli("analyze", "translation", rec / "translation", "-o", out / "photo-room-48x32" / "translation",
                 "--textons", textons, "--raw-size", "48x32")
-    hall = work / "sports-hall"
-    with step("render and analyze the sports hall"):
+    return {"recording": rec, "arena": arena, "textons": textons, **{f"route:{k}": v for k, v in routes.items()}}
+
+
+def _sports_hall(r: _Run) -> dict[str, Path]:
+    """Render the sports hall (thesis Table I's other scene), extract it, train its textons, analyse it."""
+    plan, work, out = r.plan, r.work, r.out
+    hall, hall_arena, hall_textons = work / "sports-hall", work / "sports-hall-arena", work / "textons-hall.npz"
+    with r.step("render and analyze the sports hall"):
         _famcli("datasets", "render", "sports-hall", "-o", hall, "--layout", "cyberzoo", "--grid", plan.hall_grid,
                 "--spacing", plan.hall_spacing_m, "--translation-grid", plan.hall_translation_grid,
                 "--translation-spacing", plan.hall_translation_spacing_m, "--routes", "none",
                 "--size", plan.render_size, "--seed", 0)
-        hall_arena = work / "sports-hall-arena"
         (out / "sports-hall").mkdir()
-        _famcli("extract", "video", *sorted((hall / "rotation").glob("*.mp4")), "-o", hall_arena, "--rotation",
-                "--placements", hall / "rotation" / "placements.csv", "--hfov", 90)
+        _extract_rotation(hall, hall_arena)
         # Each environment gets its own dictionary, as the thesis trained textons on its scenes.
-        hall_textons = work / "textons-hall.npz"
         _famcli("train-textons", hall_arena, "-o", hall_textons, "--seed", 0, "--patches-per-image",
                 plan.patches_per_image)
         _famcli("analyze", "rotation", hall_arena, "-o", out / "sports-hall" / "rotation", "--textons", hall_textons,
                 "--raw-size", "48x32", "--jobs", 2)
         _famcli("analyze", "translation", hall / "translation", "-o", out / "sports-hall" / "translation",
                 "--textons", hall_textons, "--raw-size", "48x32")
-    homing_dirs = []
-    with step("simulate homing (sports hall, thesis Figs. 18–20)"):
+    return {"recording": hall, "textons": hall_textons}
+
+
+_HALL_FIGURES = {"turns": 18, "alternating": 19, "half-circle": 20}
+
+
+def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
+    """Closed-loop homing in the sports hall, the photo room and along the recorded arena (Figs. 18–20)."""
+    plan, out = r.plan, r.out
+    (out / "homing").mkdir()
+    with r.step("simulate homing (sports hall, thesis Figs. 18–20)"):
         for kind in plan.hall_routes:
             d = out / "homing" / f"sports-hall-{kind}"
-            d.parent.mkdir(exist_ok=True)
             # Home 8 m off the centre line keeps the route clear of the two poles standing on it.
             _famcli("simulate", "homing", "sports-hall", "--route", kind, "--route-length-m", plan.hall_route_length_m,
                     "--home=-9,8", "-o", d, "--memory", "both", "--representations", plan.homing_representations,
-                    "--trials", plan.hall_trials, "--textons", hall_textons, "--jobs", 2, "--seed", 0)
-            homing_dirs.append((f"sports hall, {kind} route ({plan.hall_route_length_m:g} m; thesis Fig. "
-                                f"{ {'turns': 18, 'alternating': 19, 'half-circle': 20}.get(kind, '18–20') })", d))
-    with step("simulate homing (photo room)"):
+                    "--trials", plan.hall_trials, "--textons", hall["textons"], "--jobs", 2, "--seed", 0)
+            r.homing_dirs.append((f"sports hall, {kind} route ({plan.hall_route_length_m:g} m; thesis Fig. "
+                                  f"{_HALL_FIGURES.get(kind, '18–20')})", d))
+    with r.step("simulate homing (photo room)"):
         for kind in plan.routes:
             d = out / "homing" / f"photo-room-{kind}"
-            d.parent.mkdir(exist_ok=True)
             _famcli("simulate", "homing", "photo-room", "--route", kind, "-o", d, "--memory", plan.memory,
                     "--representations", plan.homing_representations, "--trials", plan.trials,
-                    "--noise-deg", plan.noise_deg, "--textons", textons, "--jobs", 2, "--seed", 0)
-            homing_dirs.append((f"photo room, {kind} route, heading noise σ = {plan.noise_deg:g}° (Baddeley)", d))
-    with step("simulate homing (recorded arena)"):
+                    "--noise-deg", plan.noise_deg, "--textons", room["textons"], "--jobs", 2, "--seed", 0)
+            r.homing_dirs.append((f"photo room, {kind} route, heading noise σ = {plan.noise_deg:g}° (Baddeley)", d))
+    with r.step("simulate homing (recorded arena)"):
         d = out / "homing" / "recorded-arena-straight"
-        _famcli("simulate", "homing", arena, "--route", route_sets[plan.routes[0]], "-o", d, "--memory", "perfect",
-                "--representations", plan.homing_representations, "--trials", plan.trials, "--textons", textons,
-                "--noise-deg", plan.noise_deg, "--seed", 0)
-        homing_dirs.append((f"along the recorded arena (rendered → MP4 → extracted), {plan.routes[0]} route from "
-                            f"its bag, heading noise σ = {plan.noise_deg:g}°", d))
-    sections["homing"] = homing_dirs
+        first = plan.routes[0]
+        _famcli("simulate", "homing", room["arena"], "--route", room[f"route:{first}"], "-o", d, "--memory",
+                "perfect", "--representations", plan.homing_representations, "--trials", plan.trials,
+                "--textons", room["textons"], "--noise-deg", plan.noise_deg, "--seed", 0)
+        r.homing_dirs.append((f"along the recorded arena (rendered → MP4 → extracted), {first} route from "
+                              f"its bag, heading noise σ = {plan.noise_deg:g}°", d))
+    r.sections["homing"] = r.homing_dirs
+
+
+def _real_imagery(r: _Run, data_dir: Path, textons: Path) -> None:
+    """Rotation at the Poly Haven places, and in a panorama-room arena made from one of them."""
+    plan, work, out = r.plan, r.work, r.out
+    with r.step("real imagery: Poly Haven rotation"):
+        panos = sorted(Path(data_dir).glob("**/*_1k.hdr"))
+        if not panos:
+            raise InputError(f"no Poly Haven panoramas (*_1k.hdr) under {data_dir}")
+        ph = work / "polyhaven"
+        _famcli("extract", "panorama", *panos, "-o", ph, "--size", "160x90", "--step", plan.polyhaven_step_deg)
+        _famcli("analyze", "rotation", ph, "-o", out / "polyhaven-rotation", "--textons", textons, "--jobs", 2)
+        r.sections["polyhaven"] = out / "polyhaven-rotation"
+    with r.step("real imagery: panorama-room arena"):
+        name = "empty_warehouse_01"
+        pano = next((p for p in panos if p.name.startswith(name)), panos[0])
+        prec, parena = work / "panorama-room", work / "panorama-arena"
+        _famcli("datasets", "render", f"panorama-room:{pano}", "-o", prec, "--layout", "cyberzoo",
+                "--grid", plan.grid, "--translation-grid", 3, "--routes", "none", "--size", plan.render_size)
+        _extract_rotation(prec, parena)
+        _famcli("analyze", "rotation", parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
+        r.sections["panorama_room"] = out / "panorama-room-rotation"
+        r.sections["panorama_room_name"] = name
+
+
+def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = True) -> Path:
+    """Run the whole reproduction into ``out``; returns REPORT.md.
+
+    Raises
+    ------
+    ParameterError
+        ``out`` holds something this command did not make.
+    InputError
+        ``data_dir`` has no panoramas.
+    FamcliError
+        A step failed, or the results failed their checks.
+    """
+    out = Path(out)
+    _start(out)
+    r = _Run(out, QUICK if quick else FULL)
+    room = _photo_room(r)
+    hall = _sports_hall(r)
+    _homing(r, room, hall)
     if data_dir is not None:
-        with step("real imagery: Poly Haven rotation"):
-            panos = sorted(Path(data_dir).glob("**/*_1k.hdr"))
-            if not panos:
-                raise SystemExit(f"Error: no Poly Haven panoramas (*_1k.hdr) under {data_dir}")
-            ph = work / "polyhaven"
-            _famcli("extract", "panorama", *panos, "-o", ph, "--size", "160x90", "--step", plan.polyhaven_step_deg)
-            _famcli("analyze", "rotation", ph, "-o", out / "polyhaven-rotation", "--textons", textons, "--jobs", 2)
-            sections["polyhaven"] = out / "polyhaven-rotation"
-        with step("real imagery: panorama-room arena"):
-            name = "empty_warehouse_01"
-            pano = next((p for p in panos if p.name.startswith(name)), panos[0])
-            prec = work / "panorama-room"
-            _famcli("datasets", "render", f"panorama-room:{pano}", "-o", prec, "--layout", "cyberzoo",
-                    "--grid", plan.grid, "--translation-grid", 3, "--routes", "none", "--size", plan.render_size)
-            parena = work / "panorama-arena"
-            _famcli("extract", "video", *sorted((prec / "rotation").glob("*.mp4")), "-o", parena, "--rotation",
-                    "--placements", prec / "rotation" / "placements.csv", "--hfov", 90)
-            _famcli("analyze", "rotation", parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
-            sections["panorama_room"] = out / "panorama-room-rotation"
-            sections["panorama_room_name"] = name
-    for src, dst in ((rec / "preview.png", "arena-preview.png"), (hall / "preview.png", "sports-hall-preview.png"), (work / "textons.png", "textons.png"),
-                     (work / "textons-histogram.png", "textons-histogram.png")):
+        _real_imagery(r, data_dir, room["textons"])
+    for src, dst in ((room["recording"] / "preview.png", "arena-preview.png"),
+                     (hall["recording"] / "preview.png", "sports-hall-preview.png"),
+                     (r.work / "textons.png", "textons.png"), (r.work / "textons-histogram.png", "textons-histogram.png")):
         if src.is_file():
             shutil.copyfile(src, out / dst)
-    with step("measure representation speeds"):
-        sections["rates"] = measure_rates(arena, textons, repeat=3 if quick else 7)
-    report = write_report(out, plan, sections, timings, data_dir)
+    with r.step("measure representation speeds"):
+        r.sections["rates"] = measure_rates(room["arena"], room["textons"], repeat=3 if quick else 7)
+    report = write_report(out, r.plan, r.sections, r.timings, data_dir)
     problems = verify_results(out)
-    (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": timings}, indent=2) + "\n")
+    (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": r.timings}, indent=2) + "\n")
     if problems:
-        raise SystemExit("Error: the reproduction's results failed their checks:\n  " + "\n  ".join(problems))
+        raise FamcliError("the reproduction's results failed their checks: " + "; ".join(problems))
     if not keep_work:
-        shutil.rmtree(work, ignore_errors=True)
-    total = sum(timings.values())
-    print(f"\nwrote {report} and {report.with_suffix('.html')} in {total:.0f} s; all checks passed", file=sys.stderr)
+        shutil.rmtree(r.work, ignore_errors=True)
+    info(f"\nwrote {report} and {report.with_suffix('.html')} in {sum(r.timings.values()):.0f} s; all checks passed")
     return report
 
 
+@click.command("reproduce", context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"), show_default=True,
+              help="Results folder (replaced if an earlier reproduction made it).")
+@click.option("--quick", is_flag=True, help="The reduced form CI runs (a few minutes).")
+@click.option("--data", "data_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
+              help="A folder holding the Poly Haven panoramas (adds the real-imagery tables).")
+@click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+def reproduce(out: Path, quick: bool, data_dir: Path | None, debug: bool) -> None:
+    """The thesis's validation end to end, offline, on the embedded photo room (``make reproduce``)."""
+    run(out, quick=quick, data_dir=data_dir)
+
+
 def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(prog="python -m famcli.reproduce", description=__doc__.split("\n")[0])
-    p.add_argument("--out", type=Path, default=Path("results"))
-    p.add_argument("--quick", action="store_true", help="the reduced form CI runs (under 2 minutes)")
-    p.add_argument("--data", type=Path, default=None, help="a folder holding the Poly Haven panoramas")
-    args = p.parse_args(argv)
-    if args.data is not None and not args.data.is_dir():
-        raise SystemExit(f"Error: DATA={args.data} is not a folder")
-    run(args.out, quick=args.quick, data_dir=args.data)
+    """``python -m famcli.reproduce``, with famcli's error contract (one ``Error:`` line, exit 1)."""
+    from famcli.cli.main import main as famcli_main
+
+    famcli_main(argv, command=reproduce, prog_name="python -m famcli.reproduce")
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ import pandas as pd
 
 from famcli.angles import angle_diff_deg, wrap_deg
 from famcli.atomic import atomic_file
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 
 __all__ = ["ROUTE_KINDS", "Route", "make_route"]
 
@@ -82,7 +82,7 @@ class Route:
         self.distance_m = np.asarray(self.distance_m, dtype=np.float64)
         n = len(self.x_m)
         if not (len(self.y_m) == len(self.heading_deg) == len(self.distance_m) == n):
-            raise ValueError("route arrays must have one length")
+            raise ParameterError("distance_m", "a route's x_m, y_m, heading_deg and distance_m must have one length")
 
     def __len__(self) -> int:
         return len(self.x_m)

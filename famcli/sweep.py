@@ -6,24 +6,30 @@ stacks each run's ``table.csv`` with the point's parameters as leading columns.
 Points run locally in worker processes (joblib, ``jobs``) or on an existing Dask
 cluster (``scheduler`` address, dask.distributed). On a cluster the workers must
 see the same file system paths as the client (inputs and the output folder).
+
+What runs one command line is handed in (``runner``: the CLI's
+:func:`famcli.cli.runner.run_command`), so this module does not depend on the CLI.
 """
 
 from __future__ import annotations
 
 import csv
-import io
 import itertools
 import json
 import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from famcli.atomic import atomic_dir
-from famcli.errors import FamcliError, InputError
+from famcli.errors import FamcliError, InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import write_run_json
+from famcli.report.tables import markdown_table
+
+#: Runs one famcli command line (``["analyze", "rotation", DS, "-o", OUT]``); raises FamcliError on a user error.
+Runner = Callable[[Sequence[str]], None]
 
 __all__ = ["SweepPoint", "parse_grid", "grid_points", "run_point", "run_sweep"]
 
@@ -52,11 +58,11 @@ def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:
         name, sep, values = spec.partition("=")
         name = name.strip().lstrip("-")
         if not sep or not name or not values.strip():
-            raise InputError(f"--param {spec!r} is not NAME=V1,V2,… (e.g. raw-size=32x18,64x36)")
+            raise ParameterError("params", f"params {spec!r} is not NAME=V1,V2,… (e.g. raw-size=32x18,64x36)")
         splitter = ";" if ";" in values else ","
         vals = [v.strip() for v in values.split(splitter) if v.strip()]
         if any(n == name for n, _ in grid):
-            raise InputError(f"--param {name} is given twice")
+            raise ParameterError("params", f"params {name} is given twice")
         grid.append((name, vals))
     return grid
 
@@ -73,25 +79,23 @@ def grid_points(command: Sequence[str], grid: list[tuple[str, list[str]]]) -> li
     return points
 
 
-def run_point(argv: Sequence[str], out_dir: str) -> dict:
+def run_point(runner: Runner, argv: Sequence[str], out_dir: str) -> dict:
     """Run one famcli command line writing to ``out_dir``; returns its table rows or its error.
 
-    Runs in a worker process (local or on a Dask worker), so it imports the CLI
-    itself and never raises for a user error: the message comes back instead.
+    Runs in a worker process (local or on a Dask worker) and never raises for a
+    user error: the message comes back instead.
     """
-    from famcli.cli.main import cli
     from famcli.progress import is_quiet, set_quiet
 
     was_quiet = is_quiet()
     set_quiet(True)  # the sweep shows one bar for all points; restored below (joblib may run in-process)
     t0 = time.perf_counter()
     try:
-        cli.main(args=[*argv, "-o", out_dir], prog_name="famcli", standalone_mode=False)
+        runner([*argv, "-o", out_dir])
     except FamcliError as exc:
         return {"error": str(exc)}
-    except Exception as exc:  # click usage errors and the like arrive here too
-        msg = exc.format_message() if hasattr(exc, "format_message") else str(exc)
-        return {"error": f"{type(exc).__name__}: {msg}"}
+    except Exception as exc:  # famcli's own bug in one point: reported with the others
+        return {"error": f"internal error {type(exc).__name__}: {exc}"}
     finally:
         set_quiet(was_quiet)
     table = Path(out_dir) / "table.csv"
@@ -102,10 +106,10 @@ def run_point(argv: Sequence[str], out_dir: str) -> dict:
     return {"rows": rows, "seconds": time.perf_counter() - t0}
 
 
-def _run_local(points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict]:
+def _run_local(runner: Runner, points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict]:
     from joblib import Parallel, delayed
 
-    calls = (delayed(run_point)(list(p.argv), str(runs_dir / f"{p.number:03d}")) for p in points)
+    calls = (delayed(run_point)(runner, list(p.argv), str(runs_dir / f"{p.number:03d}")) for p in points)
     bar = progress(total=len(points), desc="sweep", unit="run")
     results = []
     for res in Parallel(n_jobs=jobs, return_as="generator")(calls):
@@ -115,17 +119,18 @@ def _run_local(points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict
     return results
 
 
-def _run_dask(points: list[SweepPoint], runs_dir: Path, scheduler: str) -> list[dict]:
+def _run_dask(runner: Runner, points: list[SweepPoint], runs_dir: Path, scheduler: str) -> list[dict]:
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise InputError("--scheduler needs dask.distributed: pip install 'famcli[dask]'") from None
+        raise ParameterError("scheduler", "scheduler: a Dask cluster needs dask.distributed: "
+                                          "pip install 'famcli[dask]'") from None
     try:
         client = Client(scheduler, timeout=os.environ.get("FAMCLI_DASK_TIMEOUT", "10s"))  # connection retries until then
     except (OSError, TimeoutError) as exc:
         raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     try:
-        futures = [client.submit(run_point, list(p.argv), str(runs_dir / f"{p.number:03d}"), key=f"famcli-sweep-{os.getpid()}-{p.number}", pure=False)
+        futures = [client.submit(run_point, runner, list(p.argv), str(runs_dir / f"{p.number:03d}"), key=f"famcli-sweep-{os.getpid()}-{p.number}", pure=False)
                    for p in points]
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[dict | None] = [None] * len(points)
@@ -143,11 +148,16 @@ def run_sweep(
     command: Sequence[str],
     grid_specs: Sequence[str],
     out: os.PathLike | str,
+    runner: Runner,
     jobs: int = 1,
     scheduler: str | None = None,
     overwrite: bool = False,
 ) -> Path:
-    """Run ``famcli COMMAND`` at every grid point and write OUT/table.csv, table.md, runs/, run.json."""
+    """Run ``famcli COMMAND`` at every grid point and write OUT/table.csv, table.md, runs/, run.json.
+
+    ``runner`` runs one command line (the CLI's :func:`famcli.cli.runner.run_command`); on a Dask
+    cluster it is sent to the workers, so it must be a module-level function.
+    """
     command = list(command)
     if not command:
         raise InputError("sweep needs a command after --, e.g. -- analyze rotation arena")
@@ -159,7 +169,8 @@ def run_sweep(
     with atomic_dir(out, overwrite=overwrite) as tmp:
         runs_dir = (tmp / "runs").absolute()
         runs_dir.mkdir()
-        results = _run_dask(points, runs_dir, scheduler) if scheduler else _run_local(points, runs_dir, jobs)
+        results = (_run_dask(runner, points, runs_dir, scheduler) if scheduler
+                   else _run_local(runner, points, runs_dir, jobs))
         failed = [(p, r["error"]) for p, r in zip(points, results) if "error" in r]
         if failed:
             p, err = failed[0]
@@ -178,7 +189,7 @@ def run_sweep(
             writer = csv.DictWriter(fh, fieldnames=header, restval="")
             writer.writeheader()
             writer.writerows(rows)
-        (tmp / "table.md").write_text(_markdown(header, rows))
+        (tmp / "table.md").write_text(markdown_table(header, [[row.get(h, "") for h in header] for row in rows]))
         (tmp / "summary.json").write_text(json.dumps(
             {"points": [{"point": p.number, "params": dict(p.params), "command": ["famcli", *p.argv],
                          "seconds": r.get("seconds")} for p, r in zip(points, results)]}, indent=2) + "\n")
@@ -186,12 +197,3 @@ def run_sweep(
                        timings_s={"total": time.perf_counter() - t0})
         # Run folders hold absolute temporary paths nowhere; they move with the sweep folder.
     return Path(out)
-
-
-def _markdown(header: list[str], rows: list[dict]) -> str:
-    buf = io.StringIO()
-    buf.write("| " + " | ".join(header) + " |\n")
-    buf.write("|" + "---|" * len(header) + "\n")
-    for row in rows:
-        buf.write("| " + " | ".join(str(row.get(h, "")) for h in header) + " |\n")
-    return buf.getvalue()

@@ -13,7 +13,7 @@ import pytest
 
 from famcli.camera import Camera, cut_view
 from famcli.dataset import Dataset
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.render import CyberzooLayout, Realism, grid_places, plan_recording, render_recording, rotation_headings_deg
 from famcli.worlds import PhotoRoom
 from conftest import assert_user_error
@@ -76,7 +76,7 @@ def test_plan_shrinks_defaults_to_a_small_world_and_rejects_explicit_misfits():
     assert np.ptp(straight.x_m) <= 2.5 and np.ptp(straight.x_m) == pytest.approx(2.45, abs=0.051)
     with pytest.raises(InputError, match="at most 0.62"):
         plan_recording(room, CyberzooLayout(spacing_m=1.0, routes=()))
-    with pytest.raises(InputError, match="shorter --route-length"):
+    with pytest.raises(ParameterError, match="shorter route_length_m"):
         plan_recording(room, CyberzooLayout(routes=("straight",), route_length_m=3.0))
 
 
@@ -114,7 +114,7 @@ def test_realism_degrade_by_hand():
     g = Realism(exposure_drift=0.1).gains(t, np.random.default_rng(2))
     assert np.all(np.abs(g - 1) <= 0.1 + 1e-12) and np.ptp(g) > 0.02
     assert np.all(Realism().gains(t, rng) == 1.0)
-    with pytest.raises(InputError, match="--quality"):
+    with pytest.raises(ParameterError, match="jpeg_quality must be within 1–100"):
         Realism(jpeg_quality=0)
 
 

@@ -12,7 +12,8 @@ import cv2
 import numpy as np
 import pytest
 
-from famcli.reproduce import run, verify_results
+from famcli.errors import InputError
+from famcli.reproduce import main, run, verify_results
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -79,9 +80,24 @@ def test_reproduce_never_deletes_a_folder_it_did_not_make(tmp_path):
     precious = tmp_path / "data"
     precious.mkdir()
     (precious / "flight.bag").write_text("keep me")
-    with pytest.raises(SystemExit, match="not a famcli results folder"):
+    with pytest.raises(InputError, match="not a famcli results folder"):
         run(precious, quick=True)
     assert (precious / "flight.bag").read_text() == "keep me"
+
+
+def test_reproduce_command_line_errors_are_one_line(tmp_path, capsys):
+    # `python -m famcli.reproduce` keeps famcli's error contract: one Error: line, exit 1, no traceback
+    precious = tmp_path / "data"
+    precious.mkdir()
+    (precious / "flight.bag").write_text("keep me")
+    for argv, expected in ((["--out", str(precious), "--quick"], "is not a famcli results folder"),
+                           (["--out", str(tmp_path / "r"), "--data", str(tmp_path / "missing")], "'--data'")):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 1
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert lines[-1].startswith("Error: ") and expected in lines[-1], lines
+    assert (precious / "flight.bag").read_text() == "keep me" and not (tmp_path / "r").exists()
 
 
 def test_readme_commands_are_makefile_targets():

@@ -1,7 +1,9 @@
 """Benchmarks: tables of ratios measured side by side in one run (medians).
 
-Each ``famcli/bench/bench_*.py`` module exposes ``run(quick: bool) -> BenchTable``.
-``python -m famcli.bench`` runs them all and writes one Markdown table.
+Each ``famcli/bench/bench_*.py`` module exposes ``run(quick: bool, data_dir: Path | None) -> BenchTable``;
+``data_dir`` is a folder of real datasets laid out as ``../shared/datasets`` (``python -m famcli.bench
+--data DIR``, default ``$FAMCLI_SHARED_DATASETS``), or None: a benchmark that needs real imagery then
+says so in its table. ``python -m famcli.bench`` runs them all and writes one Markdown report.
 """
 
 from __future__ import annotations
@@ -9,9 +11,18 @@ from __future__ import annotations
 import statistics
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
-__all__ = ["median_seconds", "BenchTable", "BenchRow"]
+__all__ = ["median_seconds", "BenchTable", "BenchRow", "real_data"]
+
+
+def real_data(data_dir: Path | None, relative: str) -> Path | None:
+    """``data_dir/relative`` if the datasets folder has it, else None."""
+    if data_dir is None:
+        return None
+    path = Path(data_dir) / relative
+    return path if path.exists() else None
 
 
 def median_seconds(fn: Callable[[], object], repeat: int = 7, warmup: int = 1, min_time_s: float = 0.0) -> float:
@@ -55,9 +66,12 @@ class BenchTable:
         self.rows.append(BenchRow(case, famcli, reference, ratio, target, met))
 
     def markdown(self) -> str:
-        lines = [f"### {self.title}", "", "| case | famcli | reference | ratio | target | met |", "|---|---|---|---|---|---|"]
-        for r in self.rows:
-            met = "" if r.met is None else ("yes" if r.met else "**no**")
-            lines.append(f"| {r.case} | {r.famcli} | {r.reference} | {r.ratio} | {r.target} | {met} |")
-        lines += [""] + [f"- {n}" for n in self.notes]
+        from famcli.report.tables import markdown_table
+
+        rows = [(r.case, r.famcli, r.reference, r.ratio, r.target, "" if r.met is None else ("yes" if r.met else "**no**"))
+                for r in self.rows]
+        lines = [f"### {self.title}", ""]
+        if rows:
+            lines.append(markdown_table(["case", "famcli", "reference", "ratio", "target", "met"], rows))
+        lines += [f"- {n}" for n in self.notes]
         return "\n".join(lines).rstrip() + "\n"

@@ -1,52 +1,68 @@
-"""``python -m famcli.bench [--quick] [--only NAME] [--out FILE]``: run every benchmark, print one report."""
+"""``python -m famcli.bench [--quick] [--only NAME] [--out FILE] [--data DIR]``: run every benchmark, print one report."""
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import pkgutil
 import platform
-import sys
 from pathlib import Path
 
+import click
+
 import famcli.bench as bench_pkg
+from famcli.progress import info
 
 
-def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(prog="python -m famcli.bench")
-    p.add_argument("--quick", action="store_true", help="fewer repeats and smaller cases")
-    p.add_argument("--only", action="append", default=[], help="run only bench_NAME (repeatable)")
-    p.add_argument("--out", type=Path, default=None, help="also write the report to this Markdown file")
-    args = p.parse_args(argv)
-    names = sorted(m.name for m in pkgutil.iter_modules(bench_pkg.__path__) if m.name.startswith("bench_"))
-    if args.only:
-        names = [n for n in names if n.removeprefix("bench_") in args.only or n in args.only]
+def _blas() -> str:
     try:
         import numpy  # noqa: F401  (loads BLAS so threadpoolctl can see it)
         from threadpoolctl import threadpool_info
+    except ImportError:  # threadpoolctl is optional here
+        return "unknown"
+    return ", ".join(f"{i.get('internal_api')} {i.get('version')} ({i.get('num_threads')} threads)"
+                     for i in threadpool_info() if i.get("user_api") == "blas") or "not detected"
 
-        blas = ", ".join(f"{i.get('internal_api')} {i.get('version')} ({i.get('num_threads')} threads)"
-                         for i in threadpool_info() if i.get("user_api") == "blas") or "not detected"
-    except Exception:  # threadpoolctl is optional here
-        blas = "unknown"
+
+@click.command("bench", context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("--quick", is_flag=True, help="Fewer repeats and smaller cases.")
+@click.option("--only", multiple=True, metavar="NAME", help="Run only bench_NAME (repeatable).")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write the report to this Markdown file.")
+@click.option("--data", "data_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
+              envvar="FAMCLI_SHARED_DATASETS",
+              help="Folder of real datasets (as ../shared/datasets; default: $FAMCLI_SHARED_DATASETS); "
+                   "benchmarks that need real imagery say so without it.")
+@click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+def bench(quick: bool, only: tuple[str, ...], out: Path | None, data_dir: Path | None, debug: bool) -> None:
+    """Run famcli's benchmarks and print one Markdown report."""
+    names = sorted(m.name for m in pkgutil.iter_modules(bench_pkg.__path__) if m.name.startswith("bench_"))
+    if only:
+        names = [n for n in names if n.removeprefix("bench_") in only or n in only]
     parts = [
         "# famcli benchmarks",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, BLAS: {blas}. "
+        f"Machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, BLAS: {_blas()}. "
         "Times are medians of repeated runs measured side by side in one run.",
         "",
     ]
     for name in names:
-        print(f"running {name} …", file=sys.stderr)
-        table = importlib.import_module(f"famcli.bench.{name}").run(quick=args.quick)
-        text = table.markdown()
-        print(text)
+        info(f"running {name} …")
+        text = importlib.import_module(f"famcli.bench.{name}").run(quick=quick, data_dir=data_dir).markdown()
+        click.echo(text)
         parts.append(text)
-    report = "\n".join(parts)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(report)
-        print(f"wrote {args.out}", file=sys.stderr)
+    if out:
+        from famcli.atomic import atomic_file
+
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_file(out, overwrite=True) as tmp:
+            tmp.write_text("\n".join(parts))
+        info(f"wrote {out}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    from famcli.cli.main import main as famcli_main
+
+    famcli_main(argv, command=bench, prog_name="python -m famcli.bench")
 
 
 if __name__ == "__main__":

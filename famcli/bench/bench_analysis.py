@@ -1,7 +1,7 @@
 """Benchmark: ``famcli analyze rotation`` (25 places × 72 views × raw/textons/HSV) and ``analyze translation`` (7×7).
 
 Datasets are generated in a temporary folder from the real Poly Haven panoramas
-(``../shared/datasets/polyhaven-hdri``): rotation places cut with PanoramaCutter
+(``DATA/polyhaven-hdri``, ``python -m famcli.bench --data DATA``): rotation places cut with PanoramaCutter
 (panorama k mod 12, turned by 37°·k so that no two places coincide); the
 translation grid by projecting one panorama onto a 8 × 8 × 3 m box room. Frames
 are 160×90 px PNG. The texton dictionary is given (trained once, not timed).
@@ -14,8 +14,6 @@ frame one at a time, −SSD in a Python loop per view).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import tempfile
 import time
@@ -24,19 +22,17 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from famcli.bench import BenchTable, median_seconds
+from famcli.bench import BenchTable, median_seconds, real_data
 
 __all__ = ["run"]
 
-_PANOS = Path(os.environ.get("FAMCLI_SHARED_DATASETS", Path(__file__).resolve().parents[2].parent / "shared" / "datasets")) / "polyhaven-hdri"
 
-
-def _write_rotation(target: Path, n_places: int, camera) -> None:
+def _write_rotation(target: Path, panos_dir: Path, n_places: int, camera) -> None:
     from famcli.camera import PanoramaCutter
     from famcli.dataset import DatasetWriter
     from famcli.sources.panorama import read_panorama
 
-    panos = sorted(_PANOS.glob("*.hdr"))
+    panos = sorted(panos_dir.glob("*.hdr"))
     cache = {}
     with DatasetWriter(target, name="bench-rotation", camera=camera) as w:
         for k in range(n_places):
@@ -48,12 +44,12 @@ def _write_rotation(target: Path, n_places: int, camera) -> None:
                       heading_deg=h, place=f"p{k:02d}")
 
 
-def _write_translation(target: Path, camera, n: int = 7, spacing_m: float = 0.5) -> None:
+def _write_translation(target: Path, panos_dir: Path, camera, n: int = 7, spacing_m: float = 0.5) -> None:
     from famcli.camera import direction_to_equirect, world_rays
     from famcli.dataset import DatasetWriter
     from famcli.sources.panorama import read_panorama
 
-    pano = read_panorama(_PANOS / "lebombo_1k.hdr")
+    pano = read_panorama(panos_dir / "lebombo_1k.hdr")
     padded = np.concatenate([pano, pano[:, :1]], axis=1)
     d = world_rays(camera, 90.0)
     coords = (np.arange(n) - (n - 1) / 2) * spacing_m
@@ -86,17 +82,12 @@ def _reference_curves(ds, reps) -> dict:
 
 
 def _run_cli(*args) -> None:
-    from famcli.cli.main import main
+    from famcli.cli.runner import run_command
 
-    with contextlib.redirect_stderr(io.StringIO()):
-        try:
-            main(["--quiet", *map(str, args)])
-        except SystemExit as exc:
-            if exc.code:
-                raise RuntimeError(f"famcli {' '.join(map(str, args))} failed") from None
+    run_command(["--quiet", *args])
 
 
-def run(quick: bool = False) -> BenchTable:
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     from famcli.analysis import build_representations
     from famcli.analysis.rotation import rotation_curves, rotation_metrics
     from famcli.camera import Camera
@@ -104,13 +95,18 @@ def run(quick: bool = False) -> BenchTable:
     from famcli.features.textons import TextonDictionary
 
     table = BenchTable("analyze rotation / translation")
+    panos_dir = real_data(data_dir, "polyhaven-hdri")
+    if panos_dir is None:
+        table.notes.append("not run: needs the Poly Haven panoramas (python -m famcli.bench --data DIR, "
+                           "DIR/polyhaven-hdri)")
+        return table
     repeat = 1 if quick else 3
     camera = Camera(160, 90, 90.0)
     with tempfile.TemporaryDirectory(prefix="famcli-bench-analysis-") as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
-        _write_rotation(tmp / "rot", 25, camera)
-        _write_translation(tmp / "tr", camera)
+        _write_rotation(tmp / "rot", panos_dir, 25, camera)
+        _write_translation(tmp / "tr", panos_dir, camera)
         t_gen = time.perf_counter() - t0
         ds = Dataset.read(tmp / "rot")
         sample = np.concatenate([im for _, im in ds.iter_images(range(0, len(ds), 60))])
@@ -151,4 +147,4 @@ def run(quick: bool = False) -> BenchTable:
 
 
 if __name__ == "__main__":
-    print(run(quick=False).markdown())
+    print(run(quick=False, data_dir=Path(os.environ["FAMCLI_SHARED_DATASETS"])).markdown())

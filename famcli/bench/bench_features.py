@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -120,7 +121,7 @@ def _rss_case(n_frames: int, folder: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def run(quick: bool = False) -> BenchTable:
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     table = BenchTable("Image representations (issue 3): 480x320 frames, K = 50 textons of 5x5")
     repeat = 5 if quick else 9
     rgb = _frame()

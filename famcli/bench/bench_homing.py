@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -45,7 +46,7 @@ def _step_case(world, camera, rep_name, textons=None):
     return model, strategy, image, crops, yaw
 
 
-def run(quick: bool = False) -> BenchTable:
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     from threadpoolctl import threadpool_limits
 
     from famcli.camera import Camera

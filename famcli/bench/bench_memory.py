@@ -10,6 +10,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -160,7 +161,7 @@ def _rss(table: BenchTable, quick: bool) -> None:
                        "geometrically); the frames themselves never accumulate.")
 
 
-def run(quick: bool = False) -> BenchTable:
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     """Measure every case; ``quick`` shortens the slow references and the Infomax epochs."""
     table = BenchTable("memories and rotation scans (famcli/bench/bench_memory.py)")
     load0 = os.getloadavg()[0]

@@ -1,7 +1,7 @@
 """Panorama view cutting: PanoramaCutter (remap table once per camera) against cut_view per view.
 
 Views are cut from a 1024×512 panorama (the real Poly Haven ``lebombo_1k.hdr``
-when ../shared/datasets is present, else a seeded random one of that size) at
+when the datasets folder has it, else a seeded random one of that size) at
 72 headings. The reference recomputes the remap table for every view
 (:func:`famcli.camera.cut_view`). Target: ≥ 500 views/s at 64×36.
 """
@@ -14,27 +14,24 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from famcli.bench import BenchTable, median_seconds
+from famcli.bench import BenchTable, median_seconds, real_data
 from famcli.camera import Camera, PanoramaCutter, cut_view
 
 __all__ = ["load_panorama", "run"]
 
-# ../shared/datasets beside the project root (famcli/bench/ → famcli/ → root → its parent)
-_SHARED = Path(__file__).resolve().parents[3] / "shared" / "datasets"
 
-
-def load_panorama() -> tuple[np.ndarray, str]:
+def load_panorama(data_dir: Path | None = None) -> tuple[np.ndarray, str]:
     """The benchmark panorama (1024×512 RGB uint8) and where it came from."""
-    path = Path(os.environ.get("FAMCLI_SHARED_DATASETS", _SHARED)) / "polyhaven-hdri" / "lebombo_1k.hdr"
-    if path.is_file():
+    path = real_data(data_dir, "polyhaven-hdri/lebombo_1k.hdr")
+    if path is not None:
         from famcli.sources.panorama import read_panorama
 
         return read_panorama(path), path.name
     return np.random.default_rng(0).integers(0, 256, (512, 1024, 3), dtype=np.uint8), "random 1024×512"
 
 
-def run(quick: bool = False) -> BenchTable:
-    pano, origin = load_panorama()
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
+    pano, origin = load_panorama(data_dir)
     headings = np.arange(72) * 5.0
     repeat = 3 if quick else 7
     table = BenchTable(f"Panorama view cutting (72 headings from {origin})")

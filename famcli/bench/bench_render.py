@@ -36,7 +36,7 @@ def _poses(plan, layout) -> list[tuple[float, float, float, float]]:
     return out
 
 
-def run(quick: bool = False) -> BenchTable:
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     import cv2
 
     from famcli.camera import Camera

@@ -53,7 +53,7 @@ def _reference(video: Path, out: Path) -> int:
     return n
 
 
-def run(quick: bool = False) -> BenchTable:
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     from famcli.progress import set_quiet
     from famcli.sources.video import extract_videos
 

@@ -17,6 +17,7 @@ References, measured side by side on the same poses:
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -139,7 +140,7 @@ def _case(table: BenchTable, label: str, world, ref_factory, quick: bool, poles:
     world._maps.maxsize = 64
 
 
-def run(quick: bool = False) -> BenchTable:
+def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     table = BenchTable("Worlds: rendering views (panorama room, photo room, sports hall)")
     rng = np.random.default_rng(0)
     pano = cv2.resize(rng.integers(0, 256, (32, 64, 3), dtype=np.uint8), (1024, 512), interpolation=cv2.INTER_CUBIC)

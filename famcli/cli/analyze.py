@@ -7,12 +7,24 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, jobs_option, overwrite_option
+from famcli.cli.options import (
+    SPANS,
+    edges_size_option,
+    infomax_options,
+    jobs_option,
+    memory_option,
+    output_option,
+    overwrite_option,
+    patches_per_image_option,
+    raw_size_option,
+    representations_option,
+    seed_option,
+    step_option,
+    textons_option,
+)
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation"]
-
-_REPS_HELP = "Comma-separated representations (raw, textons, hsv, edges)."
 
 
 @click.group()
@@ -21,32 +33,36 @@ def analyze() -> None:
 
 
 def _common(f):
-    f = click.option("--seed", type=int, default=0, show_default=True,
-                     help="Seed for texton training / patch sampling / Infomax weights.")(f)
-    f = click.option("--memory", type=click.Choice(["perfect", "infomax"]), default="perfect", show_default=True,
-                     help="Familiarity memory (perfect: −SSD, thesis eq. 1; infomax: eqs. 2–4).")(f)
-    f = click.option("--patches-per-image", type=click.IntRange(1, None), default=None,
-                     help="Textons: random patches per image (default: all patches).")(f)
-    f = click.option("--textons", "textons_path", type=click.Path(dir_okay=False), default=None,
-                     help="Texton dictionary (.npz from train-textons); default: train one on the dataset.")(f)
-    f = click.option("--edges-size", type=SIZE, default="64x36", show_default=True, help="Edges: image size WxH.")(f)
-    f = click.option("--raw-size", type=SIZE, default="64x36", show_default=True, help="Raw pixels: image size WxH.")(f)
-    f = click.option("--representations", default="raw,textons,hsv", show_default=True, help=_REPS_HELP)(f)
-    f = click.option("-o", "--output", "output", required=True, type=click.Path(file_okay=False),
-                     help="Output folder (built atomically).")(f)
-    f = click.argument("dataset", type=click.Path())(f)
-    return overwrite_option(f)
+    """The arguments and model options both analyses take."""
+    for option in reversed((
+        click.argument("dataset", type=click.Path()),
+        output_option("Output folder (built atomically)."),
+        representations_option(),
+        memory_option(),
+        raw_size_option(),
+        edges_size_option,
+        textons_option(),
+        patches_per_image_option,
+        infomax_options,
+        seed_option,
+        overwrite_option,
+    )):
+        f = option(f)
+    return f
 
 
-def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_size, textons_path,
+def _prepare(dataset_path, output, overwrite, names, memory, raw_size, edges_size, textons_path,
              patches_per_image, seed):
-    from famcli.analysis import build_representations, parse_representations
+    from famcli.analysis import build_representations
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
     from famcli.progress import info
 
     check_output(Path(output), overwrite)  # fail before any work
-    names = parse_representations(representations)
+    if raw_size is None:
+        raw_size = (16, 12) if memory == "infomax" else (64, 36)
+    if edges_size is None:
+        edges_size = (64, 36)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ds = Dataset.read(dataset_path)
@@ -59,27 +75,29 @@ def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_s
     return ds, names, reps, notes
 
 
-def _memory_params(memory: str, seed: int) -> dict:
-    return {"random_state": seed} if memory == "infomax" else {}
+def _memory_params(memory: str, seed: int, infomax_units: int, infomax_epochs: int, learning_rate: float) -> dict:
+    if memory != "infomax":
+        return {}
+    return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate, "random_state": seed}
 
 
 @analyze.command()
 @_common
 @click.option("--trained-heading", type=float, default=180.0, show_default=True,
               help="Heading [deg] of the trained view (the binned frame nearest to it).")
-@click.option("--step", type=float, default=5.0, show_default=True, help="Heading grid step [deg].")
-@click.option("--smoothing-spans", default="0,10,20,30,40,50,60,70,80,90", show_default=True,
+@step_option()
+@click.option("--smoothing-spans", type=SPANS, default="0,10,20,30,40,50,60,70,80,90", show_default=True,
               help="Moving-average spans [deg] for the smoothing sweep (Fig. 10).")
 @click.option("--example-place", default=None, help="Place drawn in Figs. 6 and 11 (default: the first).")
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
-def rotation(dataset, output, overwrite, representations, raw_size, edges_size, textons_path, patches_per_image,
-             memory, seed, trained_heading, step, smoothing_spans, example_place, strict, jobs):
+def rotation(dataset, output, representations, memory, raw_size, edges_size, textons, patches_per_image,
+             infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading, step_deg, smoothing_spans,
+             example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis import parse_spans
     from famcli.analysis.rotation import check_step_deg, rotation_curves, rotation_metrics
     from famcli.atomic import atomic_dir
     from famcli.progress import info
@@ -87,15 +105,16 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
     from famcli.report import write_rotation_report
 
     t0 = time.perf_counter()
-    spans = parse_spans(smoothing_spans)
+    spans, step, textons_path = smoothing_spans, step_deg, textons
+    memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
     check_step_deg(step)  # before any texton training
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, memory, raw_size, edges_size,
                                       textons_path, patches_per_image, seed)
     if example_place is not None and example_place not in ds.places():
         raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
                          f"(places: {', '.join(ds.places()[:20]) or 'none'})")
     t_prep = time.perf_counter() - t0
-    curves = rotation_curves(ds, reps, memory=memory, memory_params=_memory_params(memory, seed),
+    curves = rotation_curves(ds, reps, memory=memory, memory_params=memory_params,
                              trained_heading_deg=trained_heading, step_deg=step, strict=strict, n_jobs=jobs)
     for place, reason in curves.skipped.items():
         info(f"note: skipped place {place}: {reason}")
@@ -109,7 +128,7 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
             parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": _memory_params(memory, seed), "trained_heading_deg": trained_heading,
+                        "memory_params": memory_params, "trained_heading_deg": trained_heading,
                         "step_deg": step, "smoothing_spans_deg": spans, "strict": strict, "jobs": jobs, "seed": seed,
                         "patches_per_image": patches_per_image, "example_place": example_place},
             timings_s={"prepare": t_prep, "curves": curves.timings_s["curves"], "metrics": t_metrics,
@@ -129,8 +148,8 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
 @click.option("--heading-tolerance", type=float, default=10.0, show_default=True,
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
-def translation(dataset, output, overwrite, representations, raw_size, edges_size, textons_path, patches_per_image,
-                memory, seed, heading, heading_tolerance, reference):
+def translation(dataset, output, representations, memory, raw_size, edges_size, textons, patches_per_image,
+                infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading, heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
     Writes a familiarity map per representation with steepest-ascent arrows and
@@ -143,11 +162,13 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
     from famcli.report import write_translation_report
 
     t0 = time.perf_counter()
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+    textons_path = textons
+    memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
+    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, memory, raw_size, edges_size,
                                       textons_path, patches_per_image, seed)
     t_prep = time.perf_counter() - t0
     result = translation_maps(ds, reps, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
-                              reference=reference, memory=memory, memory_params=_memory_params(memory, seed))
+                              reference=reference, memory=memory, memory_params=memory_params)
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_translation_report(tmp, ds, result, memory=memory,
                                  extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
@@ -156,7 +177,7 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
             parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": _memory_params(memory, seed), "heading_deg": heading,
+                        "memory_params": memory_params, "heading_deg": heading,
                         "heading_tolerance_deg": heading_tolerance, "reference": reference, "seed": seed,
                         "patches_per_image": patches_per_image},
             timings_s={"prepare": t_prep, "maps": result.timings_s["maps"], "total": time.perf_counter() - t0},

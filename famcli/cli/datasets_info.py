@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option
+from famcli.cli.options import output_option, overwrite_option
 
 __all__ = ["info", "merge", "format_summary"]
 
@@ -69,7 +69,7 @@ def info(dataset, as_json):
 
 @click.command("merge")
 @click.argument("datasets", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="Dataset folder to create.")
+@output_option("Dataset folder to write.")
 @click.option("--name", default=None, help="Name of the merged dataset [default: the output folder's name].")
 @overwrite_option
 def merge(datasets, output, name, overwrite):

@@ -6,28 +6,25 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, overwrite_option, seed_option
+from famcli.cli.options import (
+    ROUTE_KINDS_TYPE,
+    deprecated,
+    height_option,
+    hfov_option,
+    output_option,
+    overwrite_option,
+    route_length_option,
+    seed_option,
+    size_option,
+    start_heading_option,
+)
 
 __all__ = ["render"]
 
 
-def _routes(text: str) -> tuple[str, ...]:
-    from famcli.render import ROUTE_KINDS
-
-    if text.strip().lower() in ("", "none"):
-        return ()
-    kinds = tuple(k.strip() for k in text.split(",") if k.strip())
-    bad = [k for k in kinds if k not in ROUTE_KINDS]
-    if bad:
-        raise click.BadParameter(f"unknown route kind {bad[0]!r}; choose from {', '.join(ROUTE_KINDS)} (or none)",
-                                 param_hint="--routes")
-    return kinds
-
-
 @click.command("render")
 @click.argument("world_spec", metavar="WORLD")
-@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
-              help="Recording folder to create.")
+@output_option("Recording folder to create.")
 @click.option("--layout", type=click.Choice(["cyberzoo"]), default="cyberzoo", show_default=True,
               help="What to record (the thesis's Cyberzoo validation layout).")
 @click.option("--grid", type=click.IntRange(1, None), default=5, show_default=True, help="Rotation places per side.")
@@ -35,22 +32,19 @@ def _routes(text: str) -> tuple[str, ...]:
               help="Metres between rotation places [default: 1, shrunk to fit a small world].")
 @click.option("--headings", type=click.IntRange(4, None), default=72, show_default=True,
               help="Frames per full turn (72 = 5° steps).")
-@click.option("--size", type=SIZE, default="160x90", show_default=True, help="Rendered frame size WxH.")
-@click.option("--hfov", "hfov_deg", type=click.FloatRange(1, 179), default=90.0, show_default=True,
-              help="Horizontal field of view, degrees.")
-@click.option("--height", "height_m", type=float, default=None, help="Camera height (world z), metres.")
-@click.option("--start-heading", "start_heading_deg", type=float, default=0.0, show_default=True,
-              help="Heading of the first frame of every turn, degrees.")
+@size_option("160x90", help="Rendered frame size WxH in pixels.")
+@hfov_option()
+@height_option()
+@start_heading_option
 @click.option("--translation-grid", type=click.IntRange(1, None), default=7, show_default=True,
               help="Still places per side of the translation grid.")
 @click.option("--translation-spacing", "translation_spacing_m", type=float, default=None,
               help="Metres between stills [default: the rotation grid's extent].")
 @click.option("--heading", "translation_heading_deg", type=float, default=0.0, show_default=True,
               help="Heading of the translation stills, degrees.")
-@click.option("--routes", "routes", default="straight,turns,alternating,half-circle", show_default=True,
-              help="Route kinds to record as bags (comma-separated, or none).")
-@click.option("--route-length", "route_length_m", type=float, default=None,
-              help="Route length, metres [default: 4, shrunk to fit a small world].")
+@click.option("--routes", "routes", type=ROUTE_KINDS_TYPE, default="straight,turns,alternating,half-circle",
+              show_default=True, help="Route kinds to record as bags (comma-separated, or none).")
+@route_length_option("4, shrunk to fit a small world")
 @click.option("--fps", type=float, default=10.0, show_default=True, help="Frame rate of videos and bags.")
 @click.option("--bag-format", type=click.Choice(["ros2", "ros1"]), default="ros2", show_default=True)
 @seed_option
@@ -64,9 +58,10 @@ def _routes(text: str) -> tuple[str, ...]:
               help="Fraction (0–1) of each frame's image motion smeared.")
 @click.option("--quality", "jpeg_quality", type=int, default=None, help="JPEG round trip of every frame at Q (1–100).")
 @overwrite_option
+@deprecated("--route-length", "--route-length-m", "route_length_m", "datasets render")
 def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, headings: int, size, hfov_deg: float,
            height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
-           translation_heading_deg: float, routes: str, route_length_m: float, fps: float, bag_format: str,
+           translation_heading_deg: float, routes: tuple[str, ...], route_length_m: float, fps: float, bag_format: str,
            seed: int, wobble_m: float, yaw_jitter_deg: float, exposure_drift: float, noise_sigma: float,
            motion_blur: float, jpeg_quality, overwrite: bool) -> None:
     """Render WORLD (photo-room, sports-hall, panorama-room:NAME) as a recording.
@@ -82,7 +77,7 @@ def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, hea
     from famcli.render import CyberzooLayout, Realism, render_recording
     from famcli.worlds import load_world
 
-    kinds = _routes(routes)
+    kinds = routes
     check_output(output, overwrite)  # fail before the (possibly slow) world is loaded
     lay = CyberzooLayout(grid=grid, spacing_m=spacing_m, headings=headings, translation_grid=translation_grid,
                          translation_spacing_m=translation_spacing_m, translation_heading_deg=translation_heading_deg,

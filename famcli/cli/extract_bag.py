@@ -7,7 +7,16 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, size_option
+from famcli.cli.options import (
+    deprecated,
+    every_option,
+    gray_option,
+    jpeg_option,
+    overwrite_option,
+    end_option,
+    size_option,
+    start_option,
+)
 from famcli.errors import InputError
 
 __all__ = ["bag"]
@@ -15,20 +24,22 @@ __all__ = ["bag"]
 
 @click.command("bag")
 @click.argument("bags", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("-o", "--output", "output", type=click.Path(path_type=Path), help="Dataset folder to create.")
+@click.option("-o", "--output", "output", type=click.Path(path_type=Path, file_okay=False),
+              help="Dataset folder to write.")
 @click.option("--list", "list_only", is_flag=True, help="List the bag's topics, types and counts, and stop.")
 @click.option("--topic", help="Image topic (sensor_msgs/Image or CompressedImage).")
 @click.option("--pose-topic", help="Pose topic (PoseStamped, Odometry, TransformStamped or TFMessage).")
 @click.option("--child-frame", help="Child frame of the transform to use (TF topics).")
-@click.option("--every", type=click.IntRange(1, None), default=1, show_default=True, help="Keep every N-th image.")
-@size_option
-@click.option("--gray", is_flag=True, help="Store greyscale frames.")
-@click.option("--start", "start_s", type=float, default=None, help="Skip images before S seconds (from the topic's first image).")
-@click.option("--end", "end_s", type=float, default=None, help="Stop at S seconds (from the topic's first image).")
-@click.option("--format", "image_format", type=click.Choice(["png", "jpg"]), default="png", show_default=True,
-              help="Image format in the dataset.")
+@every_option
+@size_option()
+@gray_option
+@start_option
+@end_option
+@jpeg_option
 @overwrite_option
-def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, image_format,
+@deprecated("--format", "--jpeg", "jpeg", "extract bag", convert=lambda fmt: fmt == "jpg",
+            type=click.Choice(["png", "jpg"]))
+def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, jpeg,
         overwrite):
     """Extract the images of TOPIC from ROS 1 .bag files or ROS 2 bag folders into a dataset.
 
@@ -61,7 +72,7 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
     t0 = time.perf_counter()
     stats = src.extract_bag(bags, output, topic, pose_topic=pose_topic, child_frame=child_frame, every=every,
                             size=size, gray=gray, start_s=start_s, end_s=end_s, overwrite=overwrite,
-                            image_format=image_format)
+                            image_format="jpg" if jpeg else "png")
     from famcli.progress import info
 
     info(f"wrote {stats['frames']} frames from {', '.join(stats['sequences'])} to {output} "

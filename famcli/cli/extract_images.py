@@ -6,19 +6,19 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, size_option
+from famcli.cli.options import gray_option, jpeg_option, output_option, overwrite_option, size_option
 
 __all__ = ["images"]
 
 
 @click.command("images")
 @click.argument("directory", type=click.Path(path_type=Path))
-@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Dataset folder to write.")
+@output_option("Dataset folder to write.")
 @click.option("--poses", type=click.Path(path_type=Path), default=None,
               help="CSV joined by file name: column file + any of t, x, y, z, heading_deg, pitch_deg, roll_deg, place.")
-@size_option
-@click.option("--gray", is_flag=True, help="Write greyscale frames.")
-@click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@size_option()
+@gray_option
+@jpeg_option
 @overwrite_option
 def images(directory, output, poses, size, gray, jpeg, overwrite):
     """Turn the images in DIRECTORY (png, jpg, jpeg, bmp, tif; natural order: img2 before img10) into a dataset.

@@ -6,25 +6,34 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, parse_xy, size_option
+from famcli.cli.options import (
+    at_option,
+    gray_option,
+    hfov_option,
+    jpeg_option,
+    output_option,
+    overwrite_option,
+    size_option,
+    step_option,
+)
 
 __all__ = ["panorama"]
 
 
 @click.command("panorama")
 @click.argument("panoramas", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Dataset folder to write.")
-@click.option("--step", "step_deg", type=float, default=5.0, show_default=True, help="Heading step in degrees (headings 0, step, … < 360).")
-@click.option("--hfov", "hfov_deg", type=float, default=90.0, show_default=True, help="Horizontal field of view of the views, degrees.")
-@size_option
+@output_option("Dataset folder to write.")
+@step_option()
+@hfov_option()
+@size_option(help="View size WxH in pixels [default: 320x180].")
 @click.option("--pitch", "pitch_deg", type=float, default=0.0, show_default=True, help="Camera pitch in degrees (positive looks down).")
-@click.option("--at", "at", default=None, metavar="X,Y", help="Position of the (single) panorama in metres.")
+@at_option
 @click.option("--placements", type=click.Path(path_type=Path), default=None,
               help="CSV: file (or stem), place, x, y[, z, heading_deg = capture heading].")
 @click.option("--capture-heading", "capture_heading_deg", type=float, default=0.0, show_default=True,
               help="World heading the panorama's centre column faces (panoramas not in --placements).")
-@click.option("--gray", is_flag=True, help="Write greyscale frames.")
-@click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@gray_option
+@jpeg_option
 @overwrite_option
 def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placements, capture_heading_deg, gray, jpeg, overwrite):
     """Cut pinhole views at headings 0, STEP, … < 360° out of each panorama (one place each).
@@ -42,7 +51,7 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placeme
     except ValueError as exc:
         raise InputError(f"--hfov/--size: {exc}") from None
     extract_panoramas(
-        panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=parse_xy(at),
+        panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=at,
         placements=placements, capture_heading_deg=capture_heading_deg, gray=gray,
         image_format="jpg" if jpeg else "png", overwrite=overwrite,
     )

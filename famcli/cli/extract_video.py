@@ -6,31 +6,42 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, parse_xy, size_option
+from famcli.cli.options import (
+    at_option,
+    every_option,
+    gray_option,
+    hfov_option,
+    jpeg_option,
+    output_option,
+    overwrite_option,
+    end_option,
+    size_option,
+    start_heading_option,
+    start_option,
+)
 
 __all__ = ["video"]
 
 
 @click.command("video")
 @click.argument("videos", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Dataset folder to write.")
-@click.option("--every", type=click.IntRange(1, None), default=1, show_default=True, help="Keep every N-th frame.")
+@output_option("Dataset folder to write.")
+@every_option
 @click.option("--fps", type=float, default=None, help="Keep the frames nearest to a 1/F grid instead of --every.")
-@click.option("--start", "start_s", type=float, default=0.0, show_default=True, help="Start of the span, seconds.")
-@click.option("--end", "end_s", type=float, default=None, help="End of the span, seconds (default: the end).")
-@size_option
-@click.option("--gray", is_flag=True, help="Write greyscale frames.")
+@start_option
+@end_option
+@size_option()
+@gray_option
 @click.option("--rotation", is_flag=True, help="Label each video's span as one uniform 360° turn on the spot.")
-@click.option("--start-heading", "start_heading_deg", type=float, default=0.0, show_default=True,
-              help="Heading of the first frame of a --rotation, degrees.")
+@start_heading_option
 @click.option("--direction", type=click.Choice(["ccw", "cw"]), default="ccw", show_default=True,
               help="Turn direction of a --rotation (ccw = turning left, heading increasing).")
 @click.option("--place", default=None, help="Place name of the (single) video; needs --at.")
-@click.option("--at", "at", default=None, metavar="X,Y", help="Position of the (single) video in metres.")
+@at_option
 @click.option("--placements", type=click.Path(path_type=Path), default=None,
               help="CSV: video (file name or stem), place, x, y[, z, start_heading_deg].")
-@click.option("--hfov", "hfov_deg", type=float, default=None, help="Camera's horizontal field of view, degrees (recorded).")
-@click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+@hfov_option(default=None)
+@jpeg_option
 @overwrite_option
 def video(videos, output, every, fps, start_s, end_s, size, gray, rotation, start_heading_deg, direction,
           place, at, placements, hfov_deg, jpeg, overwrite):
@@ -44,9 +55,9 @@ def video(videos, output, every, fps, start_s, end_s, size, gray, rotation, star
     if fps is not None and every != 1:
         raise click.UsageError("give either --every or --fps, not both")
     extract_videos(
-        videos, output, every=every, fps=fps, start_s=start_s, end_s=end_s, size=size, gray=gray,
+        videos, output, every=every, fps=fps, start_s=0.0 if start_s is None else start_s, end_s=end_s, size=size, gray=gray,
         rotation=rotation, start_heading_deg=start_heading_deg, direction=direction, place=place,
-        at=parse_xy(at), placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
+        at=at, placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
         overwrite=overwrite,
     )
     _summary(output)

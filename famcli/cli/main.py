@@ -9,10 +9,10 @@ import click
 
 import famcli
 from famcli.cli.lazy import LazyGroup
-from famcli.errors import FamcliError
+from famcli.errors import FamcliError, ParameterError
 from famcli.progress import set_quiet
 
-__all__ = ["cli", "main"]
+__all__ = ["cli", "main", "command_for", "error_message"]
 
 # Command modules are imported on use, so that ``famcli --help`` stays fast.
 _COMMANDS = {
@@ -46,7 +46,9 @@ def cli(ctx: click.Context, debug: bool, quiet: bool) -> None:
     set_quiet(quiet)
 
 
-def _wants_debug(argv: list[str]) -> bool:
+def _wants_debug(argv: list[str], command: click.Command) -> bool:
+    if not isinstance(command, click.Group):
+        return "--debug" in argv
     for a in argv:
         if a == "--debug":
             return True
@@ -55,12 +57,38 @@ def _wants_debug(argv: list[str]) -> bool:
     return False
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Run the CLI; user errors become one ``Error: …`` line and exit status 1."""
+def command_for(argv: list[str], root: click.Command | None = None) -> click.Command | None:
+    """The (sub)command an argument list runs, e.g. ``analyze rotation`` for ``-q analyze rotation DS …``."""
+    command: click.Command = cli if root is None else root
+    ctx = click.Context(command)
+    for word in argv:
+        if not isinstance(command, click.Group):
+            return command
+        if word.startswith("-"):
+            continue  # groups take flags only (--debug, --quiet)
+        sub = command.get_command(ctx, word)
+        if sub is None:
+            return None
+        command = sub
+    return None if isinstance(command, click.Group) else command
+
+
+def error_message(exc: FamcliError, argv: list[str], root: click.Command | None = None) -> str:
+    """The user's words for an error: a :class:`ParameterError` names the command's option for its parameter."""
+    if isinstance(exc, ParameterError):
+        from famcli.cli.options import map_parameter_message
+
+        return map_parameter_message(command_for(argv, root), exc.param, str(exc))
+    return str(exc)
+
+
+def main(argv: list[str] | None = None, command: click.Command | None = None, prog_name: str = "famcli") -> None:
+    """Run the CLI (or another click ``command``); user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = _wants_debug(argv)
+    command = cli if command is None else command
+    debug = _wants_debug(argv, command)
     try:
-        rc = cli.main(args=argv, prog_name="famcli", standalone_mode=False)
+        rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
         if isinstance(rc, int) and rc:
             sys.exit(rc)
     except click.exceptions.Exit as exc:
@@ -74,11 +102,11 @@ def main(argv: list[str] | None = None) -> None:
         if isinstance(exc, click.UsageError) and exc.ctx is not None:
             click.echo(exc.ctx.get_usage(), err=True)
         click.echo(f"Error: {exc.format_message()}", err=True)
-        sys.exit(exc.exit_code)
+        sys.exit(1)  # a usage error is the user's, like any other (2 means famcli's own bug)
     except FamcliError as exc:
         if debug:
             raise
-        click.echo(f"Error: {exc}", err=True)
+        click.echo(f"Error: {error_message(exc, argv, command)}", err=True)
         sys.exit(exc.exit_code)
     except KeyboardInterrupt:
         click.echo("Error: interrupted", err=True)

@@ -7,74 +7,86 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, overwrite_option, seed_option
+from famcli.cli.options import (
+    crop_option,
+    deprecated,
+    edges_size_option,
+    every_option,
+    infomax_options,
+    memory_option,
+    output_option,
+    overwrite_option,
+    patches_per_image_option,
+    raw_size_option,
+    representation_option,
+    seed_option,
+    textons_option,
+)
 
 __all__ = ["build_memory", "score"]
 
-_REPRESENTATIONS = ("raw", "textons", "hsv", "edges")
-
-
 def _selection_options(fn):
-    fn = click.option("--every", type=click.IntRange(1, None), default=1, show_default=True,
-                      help="Keep every Nth selected frame.")(fn)
+    fn = every_option(fn)
     fn = click.option("--place", "places", multiple=True, metavar="P", help="Only frames of place P (repeatable).")(fn)
     fn = click.option("--sequence", "sequences", multiple=True, metavar="S",
                       help="Only frames of sequence S (repeatable).")(fn)
     return fn
 
 
-def _textons_option(help_text):
-    return click.option("--textons", "textons", type=click.Path(path_type=Path, dir_okay=False), default=None,
-                        help=help_text)
-
-
-def _representation(name, size, textons, patches_per_image, seed):
+def _representation(name, raw_size, edges_size, textons, patches_per_image, seed):
     from famcli.errors import InputError
     from famcli.features import make_representation
 
-    if size is not None and name not in ("raw", "edges"):
-        raise InputError(f"--size applies to the raw and edges representations, not {name}")
+    if raw_size is not None and name != "raw":
+        raise InputError(f"--raw-size applies to --representation raw, not {name}")
+    if edges_size is not None and name != "edges":
+        raise InputError(f"--edges-size applies to --representation edges, not {name}")
     if textons is not None and name != "textons":
         raise InputError(f"--textons applies to --representation textons, not {name}")
     if patches_per_image is not None and name != "textons":
         raise InputError(f"--patches-per-image applies to --representation textons, not {name}")
     if name == "textons":
         return make_representation("textons", dictionary=textons, patches_per_image=patches_per_image, random_state=seed)
-    if name in ("raw", "edges") and size is not None:
+    size = raw_size if name == "raw" else edges_size
+    if size is not None:
         return make_representation(name, size=size)
     return make_representation(name)
 
 
+def _size_alias(raw_size, edges_size, representation):
+    """The deprecated ``--size`` stood for the raw or the edges size: give it to the one in use."""
+    aliased = click.get_current_context().meta.get("famcli.aliased", {})
+    if aliased.get("raw_size") == "--size" and representation == "edges" and edges_size is None:
+        return None, raw_size
+    return raw_size, edges_size
+
+
 @click.command("build-memory")
 @click.argument("dataset", type=click.Path(path_type=Path))
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False),
-              help="The memory file to write (MEMORY.npz).")
-@click.option("--representation", "representation", required=True, type=click.Choice(_REPRESENTATIONS),
-              help="How frames become vectors.")
-@click.option("--size", type=SIZE, default=None, help="Frame size for raw/edges, WxH (default 64x36; Infomax: 16x12).")
-@_textons_option("Texton dictionary (from famcli train-textons); needed for --representation textons.")
-@click.option("--patches-per-image", type=click.IntRange(1, None), default=None,
-              help="Textons: a seeded random sample of N patches per frame (default: all patches).")
-@click.option("--kind", type=click.Choice(["perfect", "infomax"]), default="perfect", show_default=True,
-              help="Perfect memory (every view stored) or Infomax network.")
+@output_option("The memory file to write (MEMORY.npz).", folder=False)
+@representation_option()
+@memory_option()
+@raw_size_option()
+@edges_size_option
+@textons_option("needed for --representation textons")
+@patches_per_image_option
+@crop_option()
+@infomax_options
 @_selection_options
-@click.option("--crop", default=None, metavar="centre-third|X0,X1",
-              help="Keep a band of columns of each frame (the thesis stores the centre third).")
-@click.option("--novelty", type=click.IntRange(1, None), default=200, show_default=True,
-              help="Infomax: novelty units M.")
-@click.option("--epochs", type=click.IntRange(1, None), default=500, show_default=True,
-              help="Infomax: presentations of each training vector.")
-@click.option("--learning-rate", type=float, default=1e-3, show_default=True, help="Infomax: learning rate η.")
 @seed_option
 @overwrite_option
-def build_memory(dataset, output, representation, size, textons, patches_per_image, kind, sequences, places, every,
-                 crop, novelty, epochs, learning_rate, seed, overwrite):
+@deprecated("--kind", "--memory", "memory", "build-memory")
+@deprecated("--novelty", "--infomax-units", "infomax_units", "build-memory")
+@deprecated("--epochs", "--infomax-epochs", "infomax_epochs", "build-memory")
+@deprecated("--size", "--raw-size", "raw_size", "build-memory")
+def build_memory(dataset, output, representation, memory, raw_size, edges_size, textons, patches_per_image, crop,
+                 infomax_units, infomax_epochs, learning_rate, sequences, places, every, seed, overwrite):
     """Encode the frames of DATASET and store them in a familiarity memory (MEMORY.npz).
 
     \b
     Examples:
-      famcli build-memory route -o route-raw.npz --representation raw --size 64x36
-      famcli build-memory route -o route-im.npz --representation raw --size 16x12 --kind infomax --crop centre-third
+      famcli build-memory route -o route-raw.npz --representation raw --raw-size 64x36
+      famcli build-memory route -o route-im.npz --representation raw --memory infomax --crop centre-third
     """
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
@@ -86,12 +98,16 @@ def build_memory(dataset, output, representation, size, textons, patches_per_ima
 
     t0 = time.perf_counter()
     check_output(output, overwrite)
+    kind = memory
+    raw_size, edges_size = _size_alias(raw_size, edges_size, representation)
+    if raw_size is None and representation == "raw" and kind == "infomax":
+        raw_size = (16, 12)  # the thesis's Infomax input (192 values), as --raw-size says
     fr = parse_crop(crop)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
-    rep = _representation(representation, size, textons, patches_per_image, seed)
-    params = {"n_novelty": novelty, "epochs": epochs, "learning_rate": learning_rate, "random_state": seed} \
-        if kind == "infomax" else {}
+    rep = _representation(representation, raw_size, edges_size, textons, patches_per_image, seed)
+    params = {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate,
+              "random_state": seed} if kind == "infomax" else {}
     mem = _build(ds, rep, kind=kind, indices=positions, crop=fr, memory_params=params,
                  progress_desc=f"encoding ({rep.describe()})")
     mem.metadata["provenance"] = run_record(
@@ -109,9 +125,8 @@ def build_memory(dataset, output, representation, size, textons, patches_per_ima
 @click.command("score")
 @click.argument("memory", type=click.Path(path_type=Path))
 @click.argument("dataset", type=click.Path(path_type=Path))
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False),
-              help="The CSV to write (scores.csv).")
-@_textons_option("The texton dictionary the memory was built with (checked against its recorded checksum).")
+@output_option("The CSV to write (scores.csv).", folder=False)
+@textons_option("the one the memory was built with (checked against its recorded checksum)")
 @_selection_options
 @click.option("--rotations", is_flag=True,
               help="Panoramic datasets: scan every column rotation of each frame against the stored panoramas.")

@@ -1,10 +1,129 @@
-"""Options shared between commands (defined once, like rasterio's ``rio``)."""
+"""The option vocabulary: every concept has one name, one type and one help text in every command.
+
+Like rasterio's ``rio/options.py``, options that more than one command takes are defined once here
+and applied as decorators. String parsing (sizes, X,Y positions, crops, representation lists,
+smoothing spans, control rates) happens in the click parameter types below, so a malformed value
+is a click usage error naming the option, before any work starts.
+
+Renamed options keep their old spelling for one release as a hidden alias (:func:`deprecated`)
+that prints one line, ``Warning: --kind is deprecated; use --memory``, and then behaves as the new
+option. :data:`RENAMES` lists them.
+
+Library errors name the library's parameters (:class:`famcli.errors.ParameterError`);
+:func:`option_for_parameter` finds the option of a command that stands for such a parameter: the
+click parameter of that name, or one declaring it in ``library_names``.
+"""
 
 from __future__ import annotations
 
-import click
+import math
+import re
+from pathlib import Path
+from typing import Any, Callable, Sequence
 
-__all__ = ["overwrite_option", "size_option", "jobs_option", "seed_option", "parse_size", "parse_xy", "SIZE"]
+import click
+from click.core import ParameterSource
+
+__all__ = [
+    "Option", "deprecated", "RENAMES", "option_for_parameter", "flag_of", "map_parameter_message",
+    "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "RATE", "ROUTE_KINDS_TYPE",
+    "parse_size", "parse_xy",
+    "output_option", "overwrite_option", "jobs_option", "seed_option", "size_option", "every_option",
+    "hfov_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
+    "route_length_option", "step_option",
+    "representation_option", "representations_option", "memory_option", "raw_size_option",
+    "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
+    "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options",
+    "MEMORIES", "REPRESENTATION_NAMES",
+]
+
+# -- options that know their library names, and hidden deprecated aliases ----------------------------
+
+
+class Option(click.Option):
+    """A click option that also answers to library parameter names (``library_names``).
+
+    A :class:`~famcli.errors.ParameterError` naming one of them is reported with this option's flag.
+    """
+
+    def __init__(self, *args, library_names: Sequence[str] = (), **kwargs):
+        super().__init__(*args, **kwargs)
+        self.library_names = tuple(library_names)
+
+
+#: (command, old spelling, new spelling) of every renamed option; the old ones work for one release.
+RENAMES: list[tuple[str, str, str]] = []
+
+
+def deprecated(old: str, new: str, target: str, command: str, convert: Callable[[Any], Any] | None = None,
+               **kwargs) -> Callable:
+    """A hidden option ``old`` standing in for the option ``new`` (parameter ``target``) for one release.
+
+    Given on the command line, it prints ``Warning: OLD is deprecated; use NEW`` on stderr and sets
+    ``target`` as ``new`` would (the value is converted by the new option's type, after ``convert``
+    for an alias whose values are spelled differently). Given together with ``new``, the later wins,
+    as a repeated option does.
+    """
+    RENAMES.append((command, old, new))
+    name = "_deprecated_" + old.lstrip("-").replace("-", "_")
+
+    def callback(ctx: click.Context, param: click.Parameter, value: Any) -> None:
+        if ctx.get_parameter_source(param.name) not in (ParameterSource.COMMANDLINE, ParameterSource.ENVIRONMENT):
+            return
+        from famcli.progress import warn
+
+        warn(f"{old} is deprecated; use {new}")
+        if convert is not None:
+            value = convert(value)
+        canonical = next(p for p in ctx.command.params if p.name == target)
+        try:
+            ctx.params[target] = canonical.type_cast_value(ctx, value)
+        except click.BadParameter as exc:
+            exc.param = param  # name the spelling the user typed
+            raise
+        ctx.set_parameter_source(target, ParameterSource.COMMANDLINE)
+        ctx.meta.setdefault("famcli.aliased", {})[target] = old
+
+    return click.option(old, name, hidden=True, expose_value=False, callback=callback, **kwargs)
+
+
+def option_for_parameter(command: click.Command, name: str) -> click.Parameter | None:
+    """The visible option of ``command`` standing for the library parameter ``name``, if any.
+
+    An option of that name comes first; then one that declares it among its ``library_names``.
+    """
+    options = [p for p in command.params if isinstance(p, click.Option) and not p.hidden]
+    for param in options:
+        if param.name == name:
+            return param
+    for param in options:
+        if name in getattr(param, "library_names", ()):
+            return param
+    return None
+
+
+def flag_of(param: click.Parameter) -> str:
+    """The long spelling of an option (``--learning-rate``)."""
+    longs = [o for o in param.opts if o.startswith("--")]
+    return longs[0] if longs else param.opts[0]
+
+
+def map_parameter_message(command: click.Command | None, name: str, message: str) -> str:
+    """``message`` with the library parameter ``name`` replaced by the option of ``command`` for it.
+
+    Where the command has no such option, the message stays in the library's words.
+    """
+    param = option_for_parameter(command, name) if command is not None else None
+    if param is None:
+        return message
+    flag = flag_of(param)
+    # The name as a word of its own, not inside a path or a file name (``out/x``, ``size.csv``).
+    pattern = r"(?<![\w./\\-])" + re.escape(name) + r"(?![\w/\\-]|\.\w)"
+    mapped, n = re.subn(pattern, flag, message)
+    return mapped if n else f"{flag}: {message}"
+
+
+# -- parameter types --------------------------------------------------------------------------------
 
 
 def parse_size(text: str | None) -> tuple[int, int] | None:
@@ -22,32 +141,306 @@ def parse_size(text: str | None) -> tuple[int, int] | None:
 
 
 def parse_xy(text: str | None) -> tuple[float, float] | None:
-    """Parse ``X,Y`` in metres."""
+    """Parse ``X,Y`` in metres (finite numbers)."""
     if text is None:
         return None
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
         raise click.BadParameter(f"{text!r} is not X,Y (e.g. 1.0,2.0)") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise click.BadParameter(f"{text!r}: X and Y must be finite numbers")
     return x, y
 
 
-class _SizeType(click.ParamType):
-    name = "WxH"
+class _ParsedType(click.ParamType):
+    """A click type around a parser that raises :class:`click.BadParameter`; tuples/lists pass through."""
+
+    passthrough: tuple[type, ...] = (tuple, list)
+
+    def get_metavar(self, param, ctx=None):
+        return self.name  # as written (click would upper-case it: WXH)
+
+    def parse(self, text: str):  # pragma: no cover - overridden
+        raise NotImplementedError
 
     def convert(self, value, param, ctx):
-        if isinstance(value, tuple):
+        if value is None or isinstance(value, self.passthrough):
             return value
         try:
-            return parse_size(value)
+            return self.parse(str(value))
         except click.BadParameter as exc:
             self.fail(str(exc.message), param, ctx)
 
 
+class _SizeType(_ParsedType):
+    name = "WxH"
+
+    def parse(self, text):
+        return parse_size(text)
+
+
+class _XYType(_ParsedType):
+    name = "X,Y"
+
+    def parse(self, text):
+        return parse_xy(text)
+
+
+class _CropType(_ParsedType):
+    """``centre-third``, ``full`` or width fractions ``X0,X1`` (0 ≤ X0 < X1 ≤ 1)."""
+
+    name = "centre-third|full|X0,X1"
+
+    def parse(self, text):
+        t = text.strip().lower()
+        if t in ("centre-third", "center-third"):
+            return "centre-third"
+        if t in ("", "full", "none"):
+            return None
+        try:
+            x0, x1 = (float(v) for v in t.split(","))
+        except ValueError:
+            raise click.BadParameter(f"{text!r} is not centre-third, full or two width fractions X0,X1 "
+                                     "(e.g. 0.25,0.75)") from None
+        if not (math.isfinite(x0) and math.isfinite(x1) and 0.0 <= x0 < x1 <= 1.0):
+            raise click.BadParameter(f"{text!r}: the fractions must satisfy 0 <= X0 < X1 <= 1")
+        return (x0, x1)
+
+
+#: The representations a command can name (checked against the registry when a value is parsed).
+REPRESENTATION_NAMES = ("raw", "textons", "hsv", "edges")
+
+
+def _known_representations() -> list[str]:
+    from famcli.features.base import representation_names
+
+    return representation_names()
+
+
+def _check_representation(name: str) -> str:
+    known = _known_representations()
+    if name not in known:
+        raise click.BadParameter(f"unknown representation {name!r} (known: {', '.join(known)})")
+    return name
+
+
+class _RepresentationType(_ParsedType):
+    name = "|".join(REPRESENTATION_NAMES)
+
+    def parse(self, text):
+        return _check_representation(text.strip())
+
+
+class _RepresentationsType(_ParsedType):
+    """A comma-separated list of representation names, each once."""
+
+    name = "NAME[,NAME…]"
+
+    def parse(self, text):
+        names = [t.strip() for t in text.split(",") if t.strip()]
+        if not names:
+            raise click.BadParameter(f"no representation given (known: {', '.join(_known_representations())})")
+        for n in names:
+            _check_representation(n)
+        if len(set(names)) != len(names):
+            raise click.BadParameter(f"{text!r} lists a representation twice")
+        return names
+
+
+class _SpansType(_ParsedType):
+    """A comma-separated list of degrees ≥ 0 (smoothing spans)."""
+
+    name = "DEG[,DEG…]"
+
+    def parse(self, text):
+        try:
+            spans = [float(t) for t in text.split(",") if t.strip()]
+        except ValueError:
+            raise click.BadParameter(f"{text!r} is not a comma-separated list of degrees (e.g. 0,10,20)") from None
+        if not spans or any(not (math.isfinite(s) and s >= 0) for s in spans):
+            raise click.BadParameter(f"{text!r}: spans must be finite degrees >= 0")
+        return spans
+
+
+class _RateType(_ParsedType):
+    """A control rate in Hz (positive, finite) or ``auto``."""
+
+    name = "HZ|auto"
+    passthrough = (float, int)
+
+    def parse(self, text):
+        if text.strip().lower() == "auto":
+            return "auto"
+        try:
+            rate = float(text)
+        except ValueError:
+            raise click.BadParameter(f"{text!r} is not a number of Hz or 'auto'") from None
+        if not (math.isfinite(rate) and rate > 0):
+            raise click.BadParameter(f"{text!r}: the rate must be a positive, finite number of Hz")
+        return rate
+
+
+class _RouteKindsType(_ParsedType):
+    """Route kinds, comma-separated, or ``none``."""
+
+    name = "KIND[,KIND…]|none"
+
+    def parse(self, text):
+        from famcli.routes import ROUTE_KINDS
+
+        if text.strip().lower() in ("", "none"):
+            return ()
+        kinds = tuple(k.strip() for k in text.split(",") if k.strip())
+        bad = [k for k in kinds if k not in ROUTE_KINDS]
+        if bad:
+            raise click.BadParameter(f"unknown route kind {bad[0]!r}; choose from {', '.join(ROUTE_KINDS)} (or none)")
+        return kinds
+
+
 SIZE = _SizeType()
+XY = _XYType()
+CROP = _CropType()
+REPRESENTATION = _RepresentationType()
+REPRESENTATIONS = _RepresentationsType()
+SPANS = _SpansType()
+RATE = _RateType()
+ROUTE_KINDS_TYPE = _RouteKindsType()
+MEMORIES = ("perfect", "infomax")
+
+# -- general options -----------------------------------------------------------------------------------
+
+
+def output_option(help: str, folder: bool = True, **kwargs) -> Callable:
+    """``-o/--output``: what the command writes (a folder, or a file with ``folder=False``)."""
+    kind = {"file_okay": False} if folder else {"dir_okay": False}
+    return click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path, **kind),
+                        help=help, cls=Option, **kwargs)
+
 
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
-size_option = click.option("--size", type=SIZE, default=None, help="Resize frames to WxH pixels (INTER_AREA).")
 jobs_option = click.option("--jobs", "-j", type=click.IntRange(1, None), default=1, show_default=True,
-                           help="Parallel workers.")
-seed_option = click.option("--seed", type=int, default=0, show_default=True, help="Random seed (runs repeat exactly).")
+                           help="Parallel workers.", cls=Option, library_names=("n_jobs",))
+seed_option = click.option("--seed", type=int, default=0, show_default=True, cls=Option,
+                           library_names=("random_state",),
+                           help="Random seed (texton sampling, Infomax weights, routes; runs repeat exactly).")
+
+
+_RESIZE_HELP = "Resize frames to WxH pixels (INTER_AREA) [default: as they are]."
+
+
+def size_option(default: str | None = None, help: str = _RESIZE_HELP) -> Callable:
+    """``--size WxH``: the size of the frames a command writes or sees (``None``: as they are)."""
+    return click.option("--size", type=SIZE, default=default, show_default=default is not None, help=help,
+                        cls=Option, library_names=("image_size",))
+
+
+every_option = click.option("--every", type=click.IntRange(1, None), default=1, show_default=True,
+                            help="Keep every N-th frame.")
+gray_option = click.option("--gray", is_flag=True, help="Write greyscale frames.")
+jpeg_option = click.option("--jpeg", is_flag=True, help="Write JPEG frames instead of PNG.")
+at_option = click.option("--at", "at", type=XY, default=None, help="Position X,Y of the (single) recording, metres.")
+start_heading_option = click.option("--start-heading", "start_heading_deg", type=float, default=0.0, show_default=True,
+                                    cls=Option, help="Heading of the first frame of every turn, degrees.")
+
+
+start_option = click.option("--start", "start_s", type=float, default=None,
+                            help="Skip frames before S seconds from the first frame [default: none skipped].")
+end_option = click.option("--end", "end_s", type=float, default=None,
+                          help="Stop at S seconds from the first frame [default: the end].")
+
+
+def hfov_option(default: float | None = 90.0) -> Callable:
+    """``--hfov DEG``: the camera's horizontal field of view."""
+    return click.option("--hfov", "hfov_deg", type=click.FloatRange(0, 180, min_open=True, max_open=True),
+                        default=default, show_default=default is not None, cls=Option,
+                        help="Horizontal field of view of the camera, degrees.")
+
+
+def height_option(help_default: str = "the world's camera height") -> Callable:
+    """``--height M``: the camera's height above the floor (world z)."""
+    return click.option("--height", "height_m", type=float, default=None, cls=Option, library_names=("z_m",),
+                        help=f"Camera height (world z), metres [default: {help_default}].")
+
+
+def route_length_option(help_default: str) -> Callable:
+    return click.option("--route-length-m", "route_length_m", type=click.FloatRange(min=0, min_open=True),
+                        default=None, cls=Option, library_names=("length_m",),
+                        help=f"Route length, metres [default: {help_default}].")
+
+
+def step_option(default: float = 5.0) -> Callable:
+    """``--step DEG``: the heading step of a turn on the spot."""
+    return click.option("--step", "step_deg", type=click.FloatRange(0, 360, min_open=True), default=default,
+                        show_default=True, cls=Option, help="Heading step, degrees (headings 0, step, … < 360).")
+
+
+# -- the familiarity model: representation, crop, memory ---------------------------------------------
+
+_REPRESENTATIONS_HELP = "Representations to compare, comma-separated (raw, textons, hsv, edges)."
+
+
+def representation_option(**kwargs) -> Callable:
+    return click.option("--representation", "representation", type=REPRESENTATION, required=True, cls=Option,
+                        help="How frames become vectors (raw, textons, hsv, edges).", **kwargs)
+
+
+def representations_option(default: str = "raw,textons,hsv") -> Callable:
+    return click.option("--representations", "representations", type=REPRESENTATIONS, default=default,
+                        show_default=True, cls=Option, help=_REPRESENTATIONS_HELP)
+
+
+def memory_option(both: bool = False) -> Callable:
+    """``--memory``: perfect memory or Infomax (``both``: run each, where a command compares them)."""
+    choices = MEMORIES + (("both",) if both else ())
+    return click.option("--memory", "memory", type=click.Choice(choices), default="perfect", show_default=True,
+                        cls=Option,
+                        help="Familiarity memory: perfect (every view stored, −SSD, thesis eq. 1) or infomax "
+                             "(thesis eqs. 2–4)" + ("; both runs each." if both else "."))
+
+
+_RAW_SIZE_HELP = "Raw pixels: resize each view to WxH [default: 16x12 with Infomax, else {}]."
+
+
+def raw_size_option(perfect_default: str = "64x36") -> Callable:
+    """``--raw-size WxH``; ``perfect_default`` says what the command does without it for perfect memory."""
+    return click.option("--raw-size", "raw_size", type=SIZE, default=None, cls=Option, library_names=("size",),
+                        help=_RAW_SIZE_HELP.format(perfect_default))
+
+
+edges_size_option = click.option("--edges-size", "edges_size", type=SIZE, default=None, cls=Option,
+                                 help="Edges: resize each view to WxH [default: 64x36].")
+
+
+def textons_option(role: str = "default: train one on the dataset") -> Callable:
+    """``--textons DICT.npz``: a texton dictionary file (``role`` says what happens without one)."""
+    return click.option("--textons", "textons", type=click.Path(dir_okay=False, path_type=Path), default=None,
+                        cls=Option, library_names=("dictionary",),
+                        help=f"Texton dictionary (.npz from famcli train-textons); {role}.")
+
+
+n_textons_option = click.option("--n-textons", "n_textons", type=click.IntRange(1, None), default=50,
+                                show_default=True, cls=Option, help="Number of textons K (k-means clusters).")
+patches_per_image_option = click.option(
+    "--patches-per-image", "patches_per_image", type=click.IntRange(1, None), default=None, cls=Option,
+    help="Textons: encode a seeded random sample of N patches per frame [default: all patches].")
+
+
+def crop_option(default: str | None = None) -> Callable:
+    return click.option("--crop", "crop", type=CROP, default=default, show_default=default is not None, cls=Option,
+                        help="Stored part of each view: centre-third (thesis), full, or width fractions X0,X1.")
+
+
+infomax_units_option = click.option("--infomax-units", "infomax_units", type=click.IntRange(1, None), default=200,
+                                    show_default=True, cls=Option, library_names=("n_novelty", "n_units"),
+                                    help="Infomax: novelty units M.")
+infomax_epochs_option = click.option("--infomax-epochs", "infomax_epochs", type=click.IntRange(1, None), default=500,
+                                     show_default=True, cls=Option, library_names=("epochs",),
+                                     help="Infomax: presentations of each training vector.")
+learning_rate_option = click.option("--learning-rate", "learning_rate", type=click.FloatRange(min=0, min_open=True),
+                                    default=1e-3, show_default=True, cls=Option, help="Infomax: learning rate η.")
+
+
+def infomax_options(f: Callable) -> Callable:
+    """``--infomax-units``, ``--infomax-epochs`` and ``--learning-rate``."""
+    return infomax_units_option(infomax_epochs_option(learning_rate_option(f)))

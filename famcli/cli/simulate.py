@@ -2,12 +2,30 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, jobs_option, overwrite_option, parse_xy, seed_option
+from famcli.cli.options import (
+    RATE,
+    XY,
+    crop_option,
+    deprecated,
+    height_option,
+    hfov_option,
+    infomax_options,
+    jobs_option,
+    memory_option,
+    output_option,
+    overwrite_option,
+    patches_per_image_option,
+    raw_size_option,
+    representations_option,
+    route_length_option,
+    seed_option,
+    size_option,
+    textons_option,
+)
 from famcli.errors import InputError
 
 __all__ = ["simulate", "homing", "route"]
@@ -15,32 +33,6 @@ __all__ = ["simulate", "homing", "route"]
 @click.group()
 def simulate() -> None:
     """Simulate homing by scene familiarity (thesis §VII; Baddeley et al. 2012)."""
-
-
-def _list(text: str, what: str) -> list[str]:
-    items = [t.strip() for t in text.split(",") if t.strip()]
-    if not items:
-        raise click.BadParameter(f"no {what} given")
-    return items
-
-
-def _crop(text: str):
-    if text in ("centre-third", "center-third", "full"):
-        return text
-    try:
-        f0, f1 = (float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"--train-crop {text!r}: use centre-third, full, or two width fractions F0,F1") from None
-    if not 0 <= f0 < f1 <= 1:
-        raise InputError(f"--train-crop {text!r}: fractions must satisfy 0 <= F0 < F1 <= 1")
-    return (f0, f1)
-
-
-def _xy(text: str, option: str) -> tuple[float, float]:
-    try:
-        return parse_xy(text)
-    except click.BadParameter as exc:
-        raise InputError(f"{option}: {exc.message}") from None
 
 
 def _memories(text: str) -> list[str]:
@@ -53,15 +45,6 @@ def _load_textons(path):
     from famcli.features.textons import TextonDictionary
 
     return TextonDictionary.load(path)
-
-
-def _check_representations(names: list[str]) -> None:
-    from famcli.features.base import representation_names
-
-    known = representation_names()
-    for n in names:
-        if n not in known:
-            raise InputError(f"unknown representation {n!r} in --representations (known: {', '.join(known)})")
 
 
 def _load_world(spec: str):
@@ -87,67 +70,95 @@ def _markdown(table) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _model_options(command: str):
+    """The model options both simulations take (the crop is the stored part of each training view)."""
+    return lambda f: _apply(f, (
+        representations_option(),
+        memory_option(both=True),
+        crop_option("centre-third"),
+        raw_size_option("the stored part as it is"),
+        textons_option("default: learned from the training views"),
+        patches_per_image_option,
+        infomax_options,
+        seed_option,
+        deprecated("--train-crop", "--crop", "crop", command),
+    ))
+
+
+def _apply(f, options):
+    for option in reversed(options):
+        f = option(f)
+    return f
+
+
+def _specs(representations, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, seed):
+    from famcli.homing.experiment import ModelSpec
+
+    return [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
+                      epochs=infomax_epochs, learning_rate=learning_rate, seed=seed)
+            for m in _memories(memory) for r in representations]
+
+
 @simulate.command("homing")
 @click.argument("world_spec", metavar="WORLD")
 @click.option("--route", "route_spec", required=True,
               help="A route kind (straight, turns, alternating, half-circle) generated in the world, a route CSV, "
                    "or a dataset folder with poses.")
-@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Output folder.")
-@click.option("--representations", default="raw,textons,hsv", show_default=True, help="Comma-separated.")
-@click.option("--memory", type=click.Choice(["perfect", "infomax", "both"]), default="perfect", show_default=True)
-@click.option("--strategy", type=click.Choice(["window", "scan"]), default="window", show_default=True)
+@output_option("Output folder.")
+@_model_options("simulate homing")
+@click.option("--strategy", type=click.Choice(["window", "scan"]), default="window", show_default=True,
+              help="Heading from the best-matching window of the forward view (thesis) or a scan of headings "
+                   "(Baddeley).")
 @click.option("--speed", "speed_m_s", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True,
               help="Forward speed, m/s (thesis: 0.5).")
-@click.option("--rate", default="5", show_default=True,
+@click.option("--rate", type=RATE, default="5", show_default=True,
               help="Control rate in Hz, or 'auto' (measured step time × --cpu-scale).")
 @click.option("--cpu-scale", type=click.FloatRange(min=0, min_open=True), default=1.0, show_default=True,
               help="With --rate auto: how many times slower the on-board processor is than this machine.")
 @click.option("--max-rate", "max_rate_hz", type=click.FloatRange(min=0, min_open=True), default=20.0, show_default=True,
               help="Upper limit of --rate auto, Hz.")
-@click.option("--max-turn-rate-deg-s", type=click.FloatRange(min=0, min_open=True), default=90.0, show_default=True)
+@click.option("--max-turn-rate-deg-s", type=click.FloatRange(min=0, min_open=True), default=90.0, show_default=True,
+              help="Largest turn rate, degrees per second.")
 @click.option("--noise-deg", type=click.FloatRange(min=0), default=0.0, show_default=True,
               help="Gaussian heading noise per step, s.d. in degrees (Baddeley: about 5).")
-@click.option("--stop-radius-m", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True)
+@click.option("--stop-radius-m", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True,
+              help="A trial succeeds within this distance of home, metres.")
 @click.option("--max-steps", type=click.IntRange(1, None), default=None,
               help="Step budget (default: enough steps to fly --budget × the route length).")
 @click.option("--budget", type=click.FloatRange(min=0, min_open=True), default=2.0, show_default=True,
               help="Distance budget as a multiple of the route length.")
-@click.option("--start-offset", default=None, help="DX,DY metres added to the start (the route's far end).")
-@click.option("--heading-offset-deg", type=float, default=0.0, show_default=True)
+@click.option("--start-offset", type=XY, default=None, help="DX,DY metres added to the start (the route's far end).")
+@click.option("--heading-offset-deg", type=float, default=0.0, show_default=True,
+              help="Added to the start heading, degrees.")
 @click.option("--max-lookup-m", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Recorded world: a trial fails once the nearest recorded place is farther than this "
                    "(default: the median spacing of the places).")
-@click.option("--trials", type=click.IntRange(1, None), default=1, show_default=True)
+@click.option("--trials", type=click.IntRange(1, None), default=1, show_default=True, help="Trials per model.")
 @jobs_option
-@seed_option
-@click.option("--size", type=SIZE, default=(64, 36), show_default=True, help="Camera image WxH (pixels).")
-@click.option("--hfov", "hfov_deg", type=click.FloatRange(0, 180, min_open=True, max_open=True), default=90.0,
-              show_default=True)
-@click.option("--z", "z_m", type=float, default=None, help="Flight height, m (default: the world's camera height).")
-@click.option("--train-crop", default="centre-third", show_default=True,
-              help="Stored part of each training view: centre-third, full, or F0,F1 width fractions.")
-@click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True)
-@click.option("--scan-width-deg", type=click.FloatRange(min=0), default=90.0, show_default=True)
-@click.option("--scan-step-deg", type=click.FloatRange(min=0, min_open=True), default=5.0, show_default=True)
-@click.option("--textons", "textons_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Texton dictionary (.npz); default: learned from the training views.")
-@click.option("--patches-per-image", type=click.IntRange(1, None), default=2000, show_default=True)
-@click.option("--raw-size", type=SIZE, default=None,
-              help="Resize the stored part for raw pixels (default: as is; 16x12 for Infomax).")
-@click.option("--infomax-units", type=click.IntRange(1, None), default=200, show_default=True)
-@click.option("--infomax-epochs", type=click.IntRange(1, None), default=500, show_default=True)
-@click.option("--route-length-m", type=click.FloatRange(min=0, min_open=True), default=None)
-@click.option("--route-spacing-m", type=click.FloatRange(min=0, min_open=True), default=0.25, show_default=True)
-@click.option("--home", default=None, help="X,Y of home (the route's start) for generated routes.")
-@click.option("--route-heading-deg", type=float, default=0.0, show_default=True)
-@click.option("--turn-sigma-deg", type=float, default=15.0, show_default=True)
+@size_option("64x36", help="Camera image WxH in pixels.")
+@hfov_option()
+@height_option()
+@click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True,
+              help="Window strategy: step between windows, pixels.")
+@click.option("--scan-width-deg", type=click.FloatRange(min=0), default=90.0, show_default=True,
+              help="Scan strategy: width of the fan of headings, degrees.")
+@click.option("--scan-step-deg", type=click.FloatRange(min=0, min_open=True), default=5.0, show_default=True,
+              help="Scan strategy: step between headings, degrees.")
+@route_length_option("min(20, 0.6 × the world's x extent)")
+@click.option("--route-spacing-m", type=click.FloatRange(min=0, min_open=True), default=0.25, show_default=True,
+              help="Generated routes: distance between training views, metres.")
+@click.option("--home", type=XY, default=None, help="X,Y of home (the route's start) for generated routes.")
+@click.option("--route-heading-deg", type=float, default=0.0, show_default=True,
+              help="Generated routes: initial heading, degrees.")
+@click.option("--turn-sigma-deg", type=float, default=15.0, show_default=True,
+              help="The turns route: s.d. of its random turns, degrees (thesis: 15).")
 @overwrite_option
-def homing(world_spec, route_spec, output, representations, memory, strategy, speed_m_s, rate, cpu_scale, max_rate_hz,
-           max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg, max_lookup_m,
-           trials,
-           jobs, seed, size, hfov_deg, z_m, train_crop, window_step_px, scan_width_deg, scan_step_deg, textons_path,
-           patches_per_image, raw_size, infomax_units, infomax_epochs, route_length_m, route_spacing_m, home,
-           route_heading_deg, turn_sigma_deg, overwrite):
+@deprecated("--z", "--height", "height_m", "simulate homing")
+def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, textons, patches_per_image,
+           infomax_units, infomax_epochs, learning_rate, seed, strategy, speed_m_s, rate, cpu_scale, max_rate_hz,
+           max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
+           max_lookup_m, trials, jobs, size, hfov_deg, height_m, window_step_px, scan_width_deg, scan_step_deg,
+           route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, overwrite):
     """Train a route memory in WORLD, then fly home from the route's far end.
 
     WORLD is photo-room, sports-hall, panorama-room:NAME_OR_PATH, or a dataset
@@ -157,7 +168,7 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
 
     from famcli.atomic import atomic_dir, check_output
     from famcli.camera import Camera
-    from famcli.homing.experiment import ModelSpec, resolve_route, simulate_homing
+    from famcli.homing.experiment import resolve_route, simulate_homing
     from famcli.homing.strategies import make_strategy
     from famcli.homing.trial import HomingParams, recorded_area_limit_m
     from famcli.progress import info
@@ -167,21 +178,12 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
 
     t_start = time.perf_counter()
     check_output(output, overwrite)
-    reps = _list(representations, "representations")
-    _check_representations(reps)
-    crop = _crop(train_crop)
+    reps, textons_path, z_m = representations, textons, height_m
     if size[0] < 6 or size[1] < 6:
         raise InputError(f"--size {size[0]}x{size[1]} is too small: the stored third of a view needs at least "
                          "2 columns (and textons 5×5 patches); use at least 6x6")
-    if rate != "auto":
-        try:
-            rate = float(rate)
-        except ValueError:
-            raise InputError(f"--rate must be a number of Hz or 'auto', got {rate!r}") from None
-        if not (math.isfinite(rate) and rate > 0):
-            raise InputError(f"--rate must be a positive, finite number of Hz, got {rate}")
-    offset = _xy(start_offset, "--start-offset") if start_offset else (0.0, 0.0)
-    home_xy = _xy(home, "--home") if home else None
+    offset = start_offset if start_offset else (0.0, 0.0)
+    home_xy = home
     textons = _load_textons(textons_path) if "textons" in reps else None
     world = _load_world(world_spec)
     camera = Camera(size[0], size[1], hfov_deg)
@@ -194,8 +196,7 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
                           max_lookup_m=max_lookup_m)
     strat = make_strategy(strategy, crop=crop, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
-    specs = [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
-                       epochs=infomax_epochs, seed=seed) for m in _memories(memory) for r in reps]
+    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, seed)
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -229,28 +230,20 @@ def homing(world_spec, route_spec, output, representations, memory, strategy, sp
 @click.argument("train", type=click.Path(path_type=Path))
 @click.option("--test", "test", type=click.Path(path_type=Path), default=None,
               help="A second recording of the route (default: the frames of TRAIN not stored, see --every).")
-@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path), help="Output folder.")
+@output_option("Output folder.")
 @click.option("--every", type=click.IntRange(2, None), default=2, show_default=True,
               help="Without --test: store every N-th frame, walk the others.")
-@click.option("--representations", default="raw,textons,hsv", show_default=True)
-@click.option("--memory", type=click.Choice(["perfect", "infomax", "both"]), default="perfect", show_default=True)
-@click.option("--train-crop", default="centre-third", show_default=True)
-@click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True)
-@click.option("--textons", "textons_path", type=click.Path(dir_okay=False, path_type=Path), default=None)
-@click.option("--patches-per-image", type=click.IntRange(1, None), default=2000, show_default=True)
-@click.option("--raw-size", type=SIZE, default=None)
-@click.option("--infomax-units", type=click.IntRange(1, None), default=200, show_default=True)
-@click.option("--infomax-epochs", type=click.IntRange(1, None), default=500, show_default=True)
-@seed_option
+@_model_options("simulate route")
+@click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True,
+              help="Window strategy: step between windows, pixels.")
 @overwrite_option
-def route(train, test, output, every, representations, memory, train_crop, window_step_px, textons_path,
-          patches_per_image, raw_size, infomax_units, infomax_epochs, seed, overwrite):
+def route(train, test, output, every, representations, memory, crop, raw_size, textons, patches_per_image,
+          infomax_units, infomax_epochs, learning_rate, seed, window_step_px, overwrite):
     """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
     import time
 
     from famcli.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
-    from famcli.homing.experiment import ModelSpec
     from famcli.homing.openloop import route_analysis
     from famcli.progress import info, progress
     from famcli.provenance import write_run_json
@@ -258,17 +251,14 @@ def route(train, test, output, every, representations, memory, train_crop, windo
 
     t_start = time.perf_counter()
     check_output(output, overwrite)
-    reps = _list(representations, "representations")
-    _check_representations(reps)
-    crop = _crop(train_crop)
+    reps, textons_path = representations, textons
     for p, what in ((train, "TRAIN"), (test, "--test")):
         if p is not None and not p.is_dir():
             raise InputError(f"{what} dataset not found: {p}")
     train_ds = Dataset.read(train)
     test_ds = Dataset.read(test) if test is not None else None
     textons = _load_textons(textons_path) if "textons" in reps else None
-    specs = [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
-                       epochs=infomax_epochs, seed=seed) for m in _memories(memory) for r in reps]
+    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, seed)
     errors, table, details = route_analysis(
         train_ds, test_ds, every=every, specs=specs, crop=crop, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))

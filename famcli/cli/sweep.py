@@ -6,13 +6,13 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import jobs_option, overwrite_option
+from famcli.cli.options import jobs_option, output_option, overwrite_option
 
 __all__ = ["sweep"]
 
 
 @click.command(context_settings={"ignore_unknown_options": True})
-@click.option("-o", "--output", "out", type=click.Path(path_type=Path), required=True, help="Output folder of the sweep.")
+@output_option("Output folder of the sweep.")
 @click.option("--param", "params", multiple=True, metavar="NAME=V1,V2,…",
               help="An option of the command and its values (repeatable; the grid is their product). "
                    "Use ';' between values that contain commas.")
@@ -21,7 +21,7 @@ __all__ = ["sweep"]
               help="Run on an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local processes.")
 @overwrite_option
 @click.argument("command", nargs=-1, type=click.UNPROCESSED, required=True)
-def sweep(out: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, overwrite: bool, command: tuple[str, ...]) -> None:
+def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, overwrite: bool, command: tuple[str, ...]) -> None:
     """Run a famcli COMMAND at every point of a parameter grid and collect one table.
 
     \b
@@ -31,7 +31,8 @@ def sweep(out: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, 
     Writes OUT/table.csv and table.md (each run's table.csv with the grid values in front),
     OUT/runs/NNN/ (every run's own outputs), summary.json and run.json.
     """
+    from famcli.cli.runner import run_command
     from famcli.sweep import run_sweep
 
-    run_sweep(command, params, out, jobs=jobs, scheduler=scheduler, overwrite=overwrite)
-    click.echo(f"wrote {out}/table.csv ({len(list(Path(out, 'runs').iterdir()))} runs)")
+    run_sweep(command, params, output, run_command, jobs=jobs, scheduler=scheduler, overwrite=overwrite)
+    click.echo(f"wrote {output}/table.csv ({len(list(Path(output, 'runs').iterdir()))} runs)")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import overwrite_option, seed_option
+from famcli.cli.options import deprecated, every_option, n_textons_option, output_option, overwrite_option, seed_option
 
 __all__ = ["train_textons", "output_paths"]
 
@@ -34,16 +34,14 @@ def output_paths(output: Path) -> dict[str, Path]:
 
 @click.command("train-textons")
 @click.argument("datasets", nargs=-1, required=True, metavar="DATASET...", type=click.Path(path_type=Path))
-@click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False),
-              help="The dictionary to write (DICT.npz); DICT.png, DICT-histogram.png and DICT.run.json go beside it.")
+@output_option("The dictionary to write (DICT.npz); DICT.png, DICT-histogram.png and DICT.run.json go beside it.",
+               folder=False)
 @click.option("--patch-size", type=click.IntRange(1, None), default=5, show_default=True,
               help="Side of the square patches in pixels.")
-@click.option("--textons", "n_textons", type=click.IntRange(1, None), default=50, show_default=True,
-              help="Number of textons K (k-means clusters).")
+@n_textons_option
 @click.option("--patches-per-image", type=click.IntRange(1, None), default=2000, show_default=True,
-              help="Random patches sampled from each frame.")
-@click.option("--every", type=click.IntRange(1, None), default=1, show_default=True,
-              help="Use every Nth frame of each dataset.")
+              help="k-means: random patches sampled from each frame.")
+@every_option
 @click.option("--max-patches", type=click.IntRange(1, None), default=1_000_000, show_default=True,
               help="Cluster at most this many patches (a uniform sample of all sampled patches).")
 @click.option("--n-init", type=click.IntRange(1, None), default=3, show_default=True,
@@ -54,13 +52,14 @@ def output_paths(output: Path) -> dict[str, Path]:
 @click.option("--minibatch/--no-minibatch", default=None,
               help="Force MiniBatchKMeans (or full KMeans); default: MiniBatchKMeans above 100,000 patches.")
 @overwrite_option
+@deprecated("--textons", "--n-textons", "n_textons", "train-textons")
 def train_textons(datasets, output, patch_size, n_textons, patches_per_image, every, max_patches, n_init, seed,
                   gray, minibatch, overwrite):
     """Train a texton dictionary (k-means on patches sampled from every frame of DATASETs).
 
     \b
     Example:
-      famcli train-textons arena -o textons.npz --textons 50 --patch-size 5
+      famcli train-textons arena -o textons.npz --n-textons 50 --patch-size 5
     """
     from famcli.atomic import atomic_file, check_output
     from famcli.dataset import Dataset

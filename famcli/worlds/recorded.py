@@ -57,7 +57,7 @@ class RecordedWorld(World):
         if not usable.any():
             raise DatasetError(
                 f"{dataset.root}: no frames with a place, x, y and heading_deg: a recorded world needs "
-                "rotation sequences at places (extract with --rotation and --placements)"
+                "rotation sequences at places (extract turns on the spot with their placements)"
             )
         self.place_names: list[str] = []
         centres, self._positions, self._headings = [], [], []
