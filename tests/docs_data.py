@@ -102,7 +102,7 @@ def build_docs_base(root: Path, shared_datasets: Path) -> Path:
     _link_shared(root, shared_datasets)
     work = root / "work"
     _famcli(work, "datasets", "render", "photo-room", "-o", "rec", "--grid", 2, "--headings", 72,
-            "--size", "64x36", "--translation-grid", 3, "--routes", ",".join(ROUTES), "--route-length", 2,
+            "--size", "64x36", "--translation-grid", 3, "--routes", ",".join(ROUTES), "--route-length-m", 2,
             "--seed", 0)
     rec = work / "rec"
     for name in ("rotation", "translation", "routes", "README.md"):

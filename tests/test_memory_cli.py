@@ -44,7 +44,7 @@ def test_perfect_raw_memory_and_scores_match_direct_computation(arena, tmp_path,
     frames = pd.read_csv(arena / "frames.csv", keep_default_na=False)
     place = frames["place"].iloc[0]
     mem_path = tmp_path / "m.npz"
-    r = cli("--quiet", "build-memory", arena, "-o", mem_path, "--representation", "raw", "--size", "64x36",
+    r = cli("--quiet", "build-memory", arena, "-o", mem_path, "--representation", "raw", "--raw-size", "64x36",
             "--place", place, "--every", "2")
     assert r.exit_code == 0, r.stderr
     stored_files = frames[frames["place"] == place]["file"].tolist()[::2]
@@ -74,11 +74,13 @@ def test_infomax_memory_with_centre_third_crop(arena, tmp_path, cli):
     frames = pd.read_csv(arena / "frames.csv", keep_default_na=False)
     seq = frames["sequence"].iloc[0]
     mem_path = tmp_path / "im.npz"
-    r = cli("--quiet", "build-memory", arena, "-o", mem_path, "--representation", "raw", "--size", "16x12",
-            "--kind", "infomax", "--sequence", seq, "--crop", "centre-third", "--novelty", "40", "--epochs", "30",
-            "--learning-rate", "0.01", "--seed", "3")
+    # no --raw-size: Infomax gets the thesis's 16x12 (192 inputs), as --help says
+    r = cli("--quiet", "build-memory", arena, "-o", mem_path, "--representation", "raw",
+            "--memory", "infomax", "--sequence", seq, "--crop", "centre-third", "--infomax-units", "40",
+            "--infomax-epochs", "30", "--learning-rate", "0.01", "--seed", "3")
     assert r.exit_code == 0, r.stderr
     mem = load_memory(mem_path)
+    assert mem.representation == {"name": "raw", "size": [16, 12]} and mem.n_features_in_ == 192
     assert isinstance(mem, Infomax) and mem.get_params()["n_novelty"] == 40 and mem.random_state == 3
     train = frames[frames["sequence"] == seq]["file"].tolist()
     # Centre third of 64 columns: columns 21..42 (nearest column edges of 64/3 and 128/3).
@@ -164,8 +166,8 @@ def test_build_memory_textons_without_dictionary(arena, tmp_path, cli):
 
 
 def test_build_memory_infomax_divergence_names_learning_rate(arena, tmp_path, cli):
-    r = cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "raw", "--size", "16x12",
-            "--kind", "infomax", "--learning-rate", "100", "--epochs", "5", "--novelty", "20")
+    r = cli("build-memory", arena, "-o", tmp_path / "m.npz", "--representation", "raw", "--raw-size", "16x12",
+            "--memory", "infomax", "--learning-rate", "100", "--infomax-epochs", "5", "--infomax-units", "20")
     assert_user_error(r, "diverged", "--learning-rate (now 100)")
     _only(tmp_path)
 
@@ -225,7 +227,30 @@ def test_score_rotations_refuses_infomax_and_cropped(arena, tmp_path, cli):
     assert cli("--quiet", "build-memory", arena, "-o", mem, "--representation", "raw", "--crop", "centre-third").exit_code == 0
     assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv", "--rotations"), "whole panoramas")
     mem2 = tmp_path / "i.npz"
-    assert cli("--quiet", "build-memory", arena, "-o", mem2, "--representation", "hsv", "--kind", "infomax",
-               "--epochs", "2", "--novelty", "5").exit_code == 0
+    assert cli("--quiet", "build-memory", arena, "-o", mem2, "--representation", "hsv", "--memory", "infomax",
+               "--infomax-epochs", "2", "--infomax-units", "5").exit_code == 0
     assert_user_error(cli("score", mem2, arena, "-o", tmp_path / "s.csv", "--rotations"), "perfect memory")
     _only(tmp_path, "m.npz", "i.npz")
+
+
+def test_old_option_spellings_build_the_same_memory(arena, tmp_path, cli):
+    new, old = tmp_path / "new.npz", tmp_path / "old.npz"
+    r = cli("build-memory", arena, "-o", new, "--representation", "raw", "--raw-size", "8x6", "--memory", "infomax",
+            "--infomax-units", "6", "--infomax-epochs", "3", "--seed", "1")
+    assert r.exit_code == 0 and "deprecated" not in r.stderr, r.stderr
+    r = cli("build-memory", arena, "-o", old, "--representation", "raw", "--size", "8x6", "--kind", "infomax",
+            "--novelty", "6", "--epochs", "3", "--seed", "1")
+    assert r.exit_code == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if "deprecated" in line]
+    assert warnings == ["Warning: --size is deprecated; use --raw-size", "Warning: --kind is deprecated; use --memory",
+                        "Warning: --novelty is deprecated; use --infomax-units",
+                        "Warning: --epochs is deprecated; use --infomax-epochs"]
+    a, b = load_memory(new), load_memory(old)
+    assert a.get_params() == b.get_params() and a.get_params()["n_novelty"] == 6 and a.representation == b.representation
+    np.testing.assert_array_equal(a.weights_, b.weights_)
+    # the old --size was the edges size too
+    edges = tmp_path / "edges.npz"
+    assert cli("--quiet", "build-memory", arena, "-o", edges, "--representation", "edges", "--size", "32x18").exit_code == 0
+    assert load_memory(edges).representation["size"] == [32, 18]
+    assert_user_error(cli("build-memory", arena, "-o", tmp_path / "x.npz", "--representation", "edges",
+                          "--raw-size", "32x18"), "--raw-size applies to --representation raw")

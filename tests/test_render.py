@@ -128,7 +128,7 @@ def small(tmp_path_factory):
     out = tmp_path_factory.mktemp("render") / "rec"
     r = run_cli("--quiet", "datasets", "render", "photo-room", "-o", out, "--grid", "2", "--headings", "72",
                 "--size", "64x36", "--translation-grid", "3", "--routes", "straight,half-circle",
-                "--route-length", "1.0")
+                "--route-length-m", "1.0")
     assert r.exit_code == 0, r.stderr
     return out
 
@@ -221,7 +221,7 @@ def test_readme_commands_extract_the_rendered_poses_and_frames(small, cli, monke
 
 def test_render_is_deterministic_for_a_seed(cli, tmp_path):
     args = ["--quiet", "datasets", "render", "photo-room", "--grid", "1", "--headings", "8", "--size", "32x18",
-            "--translation-grid", "1", "--routes", "straight", "--route-length", "0.3", "--yaw-jitter-deg", "3",
+            "--translation-grid", "1", "--routes", "straight", "--route-length-m", "0.3", "--yaw-jitter-deg", "3",
             "--wobble-m", "0.05", "--exposure-drift", "0.1", "--noise-sigma", "4", "--motion-blur", "0.5",
             "--quality", "60"]
     for name, seed in (("a", "3"), ("b", "3"), ("c", "4")):
@@ -243,7 +243,7 @@ def test_render_is_deterministic_for_a_seed(cli, tmp_path):
 def test_ros1_bags(cli, tmp_path):
     out = tmp_path / "rec"
     r = cli("--quiet", "datasets", "render", "photo-room", "-o", out, "--grid", "1", "--headings", "8",
-            "--size", "32x18", "--translation-grid", "1", "--routes", "turns", "--route-length", "1.0",
+            "--size", "32x18", "--translation-grid", "1", "--routes", "turns", "--route-length-m", "1.0",
             "--bag-format", "ros1")
     assert r.exit_code == 0, r.stderr
     bag = out / "routes" / "turns.bag"
@@ -303,8 +303,8 @@ def test_bad_inputs_leave_nothing(cli, tmp_path):
     assert_user_error(r, "--motion-blur")
     r = cli(*base, "photo-room", "-o", out, *small, "--noise-sigma", "-1")
     assert_user_error(r, "--noise-sigma must not be negative")
-    r = cli(*base, "photo-room", "-o", out, *small[:-2], "--routes", "straight", "--route-length", "30")
-    assert_user_error(r, "shorter --route-length")
+    r = cli(*base, "photo-room", "-o", out, *small[:-2], "--routes", "straight", "--route-length-m", "30")
+    assert_user_error(r, "shorter --route-length-m")
     r = cli(*base, "photo-room", "-o", tmp_path / "missing" / "rec", *small)
     assert_user_error(r, "does not exist")
     assert _leftovers(tmp_path, "rec") == []

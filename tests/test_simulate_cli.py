@@ -101,7 +101,7 @@ def test_bad_world_route_representation(cli, tmp_path, args, fragment):
 def test_bad_rate_and_a_route_outside_the_world(cli, tmp_path):
     out = tmp_path / "bad"
     assert_user_error(cli(*homing_args(out, "--rate", "fast")), "--rate")
-    assert_user_error(cli(*homing_args(out, "--train-crop", "0.5,0.2")), "--train-crop")
+    assert_user_error(cli(*homing_args(out, "--crop", "0.5,0.2")), "--crop")
     assert_user_error(cli(*homing_args(out, "--start-offset", "abc")), "--start-offset")
     assert_user_error(cli(*homing_args(out, "--textons", tmp_path / "none.npz", reps="textons")), "none.npz")
     assert leftovers(tmp_path) == []

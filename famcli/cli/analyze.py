@@ -7,21 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (
-    SPANS,
-    edges_size_option,
-    infomax_options,
-    jobs_option,
-    memory_option,
-    output_option,
-    overwrite_option,
-    patches_per_image_option,
-    raw_size_option,
-    representations_option,
-    seed_option,
-    step_option,
-    textons_option,
-)
+from famcli.cli.options import SPANS, jobs_option, model_options, output_option, overwrite_option, step_option
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation"]
@@ -34,21 +20,10 @@ def analyze() -> None:
 
 def _common(f):
     """The arguments and model options both analyses take."""
-    for option in reversed((
-        click.argument("dataset", type=click.Path()),
-        output_option("Output folder (built atomically)."),
-        representations_option(),
-        memory_option(),
-        raw_size_option(),
-        edges_size_option,
-        textons_option(),
-        patches_per_image_option,
-        infomax_options,
-        seed_option,
-        overwrite_option,
-    )):
-        f = option(f)
-    return f
+    f = overwrite_option(f)
+    f = model_options()(f)
+    f = output_option("Output folder (built atomically).")(f)
+    return click.argument("dataset", type=click.Path())(f)
 
 
 def _prepare(dataset_path, output, overwrite, names, memory, raw_size, edges_size, textons_path,

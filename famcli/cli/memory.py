@@ -7,21 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (
-    crop_option,
-    deprecated,
-    edges_size_option,
-    every_option,
-    infomax_options,
-    memory_option,
-    output_option,
-    overwrite_option,
-    patches_per_image_option,
-    raw_size_option,
-    representation_option,
-    seed_option,
-    textons_option,
-)
+from famcli.cli.options import deprecated, every_option, model_options, output_option, overwrite_option, textons_option
 
 __all__ = ["build_memory", "score"]
 
@@ -64,16 +50,8 @@ def _size_alias(raw_size, edges_size, representation):
 @click.command("build-memory")
 @click.argument("dataset", type=click.Path(path_type=Path))
 @output_option("The memory file to write (MEMORY.npz).", folder=False)
-@representation_option()
-@memory_option()
-@raw_size_option()
-@edges_size_option
-@textons_option("needed for --representation textons")
-@patches_per_image_option
-@crop_option()
-@infomax_options
+@model_options(many=False, crop=None, textons_role="needed for --representation textons")
 @_selection_options
-@seed_option
 @overwrite_option
 @deprecated("--kind", "--memory", "memory", "build-memory")
 @deprecated("--novelty", "--infomax-units", "infomax_units", "build-memory")

@@ -33,7 +33,7 @@ __all__ = [
     "route_length_option", "step_option",
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
-    "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options",
+    "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options",
     "MEMORIES", "REPRESENTATION_NAMES",
 ]
 
@@ -444,3 +444,39 @@ learning_rate_option = click.option("--learning-rate", "learning_rate", type=cli
 def infomax_options(f: Callable) -> Callable:
     """``--infomax-units``, ``--infomax-epochs`` and ``--learning-rate``."""
     return infomax_units_option(infomax_epochs_option(learning_rate_option(f)))
+
+
+_NO_CROP = object()
+
+
+def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, edges: bool = True,
+                  raw_size_default: str = "64x36", textons_role: str = "default: train one on the dataset") -> Callable:
+    """The options of a familiarity model (representation, crop, memory), for every command that builds one.
+
+    Parameters
+    ----------
+    many : bool
+        ``--representations`` (a list to compare) rather than ``--representation`` (one).
+    both : bool
+        ``--memory both`` runs each memory.
+    crop : str or None
+        The default of ``--crop`` (the stored part of each view); left out, the command has no crop.
+    edges : bool
+        Whether the command takes ``--edges-size``.
+    raw_size_default, textons_role : str
+        What the command does without ``--raw-size`` for perfect memory, and without ``--textons``.
+    """
+    options = [representations_option() if many else representation_option(), memory_option(both)]
+    if crop is not _NO_CROP:
+        options.append(crop_option(crop))
+    options.append(raw_size_option(raw_size_default))
+    if edges:
+        options.append(edges_size_option)
+    options += [textons_option(textons_role), patches_per_image_option, infomax_options, seed_option]
+
+    def decorate(f: Callable) -> Callable:
+        for option in reversed(options):
+            f = option(f)
+        return f
+
+    return decorate

@@ -9,22 +9,15 @@ import click
 from famcli.cli.options import (
     RATE,
     XY,
-    crop_option,
     deprecated,
     height_option,
     hfov_option,
-    infomax_options,
     jobs_option,
-    memory_option,
+    model_options,
     output_option,
     overwrite_option,
-    patches_per_image_option,
-    raw_size_option,
-    representations_option,
     route_length_option,
-    seed_option,
     size_option,
-    textons_option,
 )
 from famcli.errors import InputError
 
@@ -54,41 +47,18 @@ def _load_world(spec: str):
 
 
 def _write_tables(out: Path, table, name: str = "table") -> None:
+    from famcli.report.tables import markdown_table
+
     table.to_csv(out / f"{name}.csv", index=False, float_format="%.4g")
-    (out / f"{name}.md").write_text(_markdown(table))
-
-
-def _markdown(table) -> str:
-    # A plain pipe table (pandas' to_markdown needs the tabulate package).
-    def cell(v):
-        if isinstance(v, float):
-            return f"{v:.3g}"
-        return str(v)
-
-    lines = ["| " + " | ".join(map(str, table.columns)) + " |", "|" + "---|" * len(table.columns)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
-    return "\n".join(lines) + "\n"
+    (out / f"{name}.md").write_text(markdown_table([str(c) for c in table.columns], list(table.itertuples(index=False))))
 
 
 def _model_options(command: str):
     """The model options both simulations take (the crop is the stored part of each training view)."""
-    return lambda f: _apply(f, (
-        representations_option(),
-        memory_option(both=True),
-        crop_option("centre-third"),
-        raw_size_option("the stored part as it is"),
-        textons_option("default: learned from the training views"),
-        patches_per_image_option,
-        infomax_options,
-        seed_option,
-        deprecated("--train-crop", "--crop", "crop", command),
-    ))
-
-
-def _apply(f, options):
-    for option in reversed(options):
-        f = option(f)
-    return f
+    options = model_options(both=True, crop="centre-third", edges=False, raw_size_default="the stored part as it is",
+                            textons_role="default: learned from the training views")
+    alias = deprecated("--train-crop", "--crop", "crop", command)
+    return lambda f: options(alias(f))
 
 
 def _specs(representations, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, seed):
