@@ -7,9 +7,12 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 import os
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
 
 __all__ = ["ROTATION_ROWS", "rotation_table_rows", "translation_table_rows", "write_table_csv", "write_table_md",
            "format_value", "markdown_table"]
@@ -39,8 +42,8 @@ def translation_table_rows(n_optima: Mapping[str, int], representations: Sequenc
 
 def format_value(v) -> str:
     """Three significant digits, as the thesis prints them (NaN as 'n/a')."""
-    if isinstance(v, (int,)) and not isinstance(v, bool):
-        return str(v)
+    if isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_)):
+        return str(int(v))
     v = float(v)
     if not math.isfinite(v):
         return "n/a"
@@ -49,12 +52,24 @@ def format_value(v) -> str:
     return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
 
 
-def markdown_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
-    """A GitHub Markdown table; numbers formatted with :func:`format_value`."""
-    def cell(v):
-        return v if isinstance(v, str) else format_value(v)
+def _is_number(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
 
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] + ["---:"] * (len(header) - 1)) + "|"]
+
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence]) -> str:
+    """A GitHub Markdown table: numbers formatted with :func:`format_value`, text as it is.
+
+    A column whose cells are all numbers is right-aligned; any other column is left as Markdown
+    sets it. This is the one Markdown table writer (analyses, homing, sweeps, the reproduction
+    report and the benchmarks use it).
+    """
+    rows = [list(r) for r in rows]
+
+    def cell(v):
+        return format_value(v) if _is_number(v) else str(v)
+
+    numeric = [bool(rows) and all(_is_number(r[k]) for r in rows) for k in range(len(header))]
+    lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "|".join("---:" if n else "---" for n in numeric) + "|"]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
