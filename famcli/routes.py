@@ -260,6 +260,36 @@ def _generate(kind: str, length_m: float, spacing_m: float, start: np.ndarray, h
     return _sample_polyline(start, headings, every_m, length_m, spacing_m)
 
 
+def _inner_box(bounds: Sequence[float], margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The lower and upper corners (x, y) of ``bounds`` shrunk by ``margin_m``."""
+    b = np.asarray(bounds, dtype=np.float64).reshape(4)
+    lo = np.array([b[0], b[2]]) + margin_m
+    hi = np.array([b[1], b[3]]) - margin_m
+    if np.any(hi <= lo):
+        raise ParameterError("bounds", f"bounds {b.tolist()} minus a margin of {margin_m:g} m leave no room for a route")
+    return lo, hi
+
+
+def _fit_scale(x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray, fit: str, what: str,
+               margin_m: float) -> float:
+    """How much a route must shrink to fit [lo, hi] (1: it fits, or only needs a shift)."""
+    pmin, pmax = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
+    if np.all(pmin >= lo - 1e-9) and np.all(pmax <= hi + 1e-9):
+        return 1.0
+    extent = pmax - pmin
+    too_big = np.any(extent > (hi - lo) + 1e-9)
+    if fit == "error" or (fit == "shift" and too_big):
+        raise InputError(
+            f"{what} spans x [{pmin[0]:.2f}, {pmax[0]:.2f}], y [{pmin[1]:.2f}, {pmax[1]:.2f}] m, outside the bounds "
+            f"x [{lo[0]:g}, {hi[0]:g}], y [{lo[1]:g}, {hi[1]:g}] m (margin {margin_m:g} m); use a shorter route or "
+            "fit='shift-scale'"
+        )
+    if not too_big:
+        return 1.0
+    with np.errstate(divide="ignore"):
+        return float(np.min(np.where(extent > 0, (hi - lo) / extent, np.inf)))
+
+
 def make_route(
     kind: str,
     length_m: float = 20.0,
@@ -304,44 +334,33 @@ def make_route(
     Route
     """
     if kind not in ROUTE_KINDS:
-        raise InputError(f"unknown route kind {kind!r} (choose {', '.join(ROUTE_KINDS)})")
+        raise ParameterError("kind", f"unknown route kind {kind!r} (choose {', '.join(ROUTE_KINDS)})")
     if fit not in ("shift-scale", "shift", "error"):
-        raise InputError(f"unknown fit {fit!r} (choose shift-scale, shift or error)")
+        raise ParameterError("fit", f"unknown fit {fit!r} (choose shift-scale, shift or error)")
     for name, v in (("length_m", length_m), ("spacing_m", spacing_m), ("turn_every_m", turn_every_m)):
         if not (np.isfinite(v) and v > 0):
-            raise InputError(f"route {name} must be positive, got {v}")
+            raise ParameterError(name, f"route {name} must be positive, got {v}")
     start = np.asarray(start_m, dtype=np.float64).reshape(2)
     rng = np.random.default_rng(seed)
     n_seg = max(1, int(np.ceil(length_m / turn_every_m - 1e-9)))
     deltas = rng.normal(0.0, turn_sigma_deg, size=n_seg) if kind == "turns" else np.zeros(n_seg)
-    x, y, h, s = _generate(kind, length_m, spacing_m, start, float(heading_deg), turn_every_m, deltas, float(turn_deg), bool(turn_left))
+
+    def generate(scale: float):
+        return _generate(kind, length_m * scale, spacing_m, start, float(heading_deg), turn_every_m * scale, deltas,
+                         float(turn_deg), bool(turn_left))
+
+    x, y, h, s = generate(1.0)
     scale, shift = 1.0, np.zeros(2)
     if bounds is not None:
-        b = np.asarray(bounds, dtype=np.float64).reshape(4)
-        lo = np.array([b[0], b[2]]) + margin_m
-        hi = np.array([b[1], b[3]]) - margin_m
-        if np.any(hi <= lo):
-            raise InputError(f"bounds {b.tolist()} minus a margin of {margin_m:g} m leave no room for a route")
+        lo, hi = _inner_box(bounds, margin_m)
+        scale = _fit_scale(x, y, lo, hi, fit, f"a {kind} route of {length_m:g} m from ({start[0]:g}, {start[1]:g})",
+                           margin_m)
+        if scale != 1.0:
+            x, y, h, s = generate(scale)
+        # Smallest shift bringing [pmin, pmax] into [lo, hi]: 0 where it already is.
         pmin, pmax = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
-        inside = np.all(pmin >= lo - 1e-9) and np.all(pmax <= hi + 1e-9)
-        if not inside:
-            extent = pmax - pmin
-            too_big = np.any(extent > (hi - lo) + 1e-9)
-            if fit == "error" or (fit == "shift" and too_big):
-                raise InputError(
-                    f"a {kind} route of {length_m:g} m from ({start[0]:g}, {start[1]:g}) spans x [{pmin[0]:.2f}, {pmax[0]:.2f}], "
-                    f"y [{pmin[1]:.2f}, {pmax[1]:.2f}] m, outside the bounds x [{lo[0]:g}, {hi[0]:g}], y [{lo[1]:g}, {hi[1]:g}] m "
-                    f"(margin {margin_m:g} m); use a shorter route or fit='shift-scale'"
-                )
-            if too_big:
-                with np.errstate(divide="ignore"):
-                    scale = float(np.min(np.where(extent > 0, (hi - lo) / extent, np.inf)))
-                x, y, h, s = _generate(kind, length_m * scale, spacing_m, start, float(heading_deg), turn_every_m * scale,
-                                       deltas, float(turn_deg), bool(turn_left))
-                pmin, pmax = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
-            # Smallest shift bringing [pmin, pmax] into [lo, hi]: 0 where it already is.
-            shift = np.clip(0.0, lo - pmin, np.maximum(lo - pmin, hi - pmax))
-            x, y = x + shift[0], y + shift[1]
+        shift = np.clip(0.0, lo - pmin, np.maximum(lo - pmin, hi - pmax))
+        x, y = x + shift[0], y + shift[1]
     params = {
         "kind": kind, "length_m": float(length_m), "spacing_m": float(spacing_m), "start_m": [float(v) for v in start],
         "heading_deg": float(heading_deg), "seed": int(seed),

@@ -262,7 +262,7 @@ def test_bad_placements_and_options(shared, tmp_path, cli):
     r = cli("extract", "panorama", src, other, "-o", tmp_path / "ds", "--at", "0,0")
     assert_user_error(r, "--at", "--placements")
     r = cli("extract", "panorama", src, "-o", tmp_path / "ds", "--hfov", "200")
-    assert_user_error(r, "field of view")
+    assert_user_error(r, "'--hfov'", "0<x<180")
     (tmp_path / "q.csv").write_text("file,place,x,y\nlebombo_1k.hdr,a,east,0\n")
     r = cli("extract", "panorama", src, "-o", tmp_path / "ds", "--placements", tmp_path / "q.csv")
     assert_user_error(r, "row 1, column 'x'")

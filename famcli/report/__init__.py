@@ -55,6 +55,79 @@ def _fig11_spans(spans: Sequence[float], mean_boa: Mapping[str, float]) -> list[
     return list(dict.fromkeys(chosen))
 
 
+def _rotation_notes(curves, metrics: Mapping[str, Any], memory: str, thesis: Sequence[str]) -> list[str]:
+    """The lines under the rotation table: what was analysed, and the thesis's Table III beside it."""
+    from famcli.analysis.rotation import THESIS_TABLE_III
+
+    reps = curves.representations
+    notes = [
+        f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
+        f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
+        "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
+    ]
+    if curves.skipped:
+        notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
+    if thesis:
+        notes.append("thesis Table III (Cyberzoo): " + "; ".join(
+            f"{r}: BoA {THESIS_TABLE_III[r]['boa_mean_pct']} ± {THESIS_TABLE_III[r]['boa_std_pct']} %, "
+            f"peak ratio {THESIS_TABLE_III[r]['peak_ratio_mean']}, correlation {THESIS_TABLE_III[r]['correlation_mean']}"
+            for r in thesis))
+    return notes
+
+
+def _write_curves_csv(path: Path, dataset, curves, spans_deg: Sequence[float]) -> Path:
+    """curves.csv: long format, one row per place × representation × span × heading."""
+    from famcli.analysis.rotation import circular_moving_average
+
+    files = dataset.frames["file"].to_numpy()
+    spans = [0.0] + [s for s in spans_deg if s != 0]
+    parts = []
+    n = len(curves.headings_deg)
+    for rep in curves.representations:
+        F = curves.curve_array(rep)
+        for span in spans:
+            S = F if span == 0 else circular_moving_average(F, span, curves.step_deg)
+            for i, pc in enumerate(curves.places):
+                parts.append(pd.DataFrame({
+                    "place": pc.place, "representation": rep, "smoothing_span_deg": span,
+                    "heading_deg": curves.headings_deg, "file": files[pc.frames], "familiarity": S[i],
+                    "trained": np.arange(n) == pc.trained_bin,
+                }))
+    pd.concat(parts, ignore_index=True).to_csv(path, index=False, float_format="%.9g")
+    return path
+
+
+def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_place: str | None) -> dict[str, Path]:
+    """Figs. 16, 6, 10 and 11 of a rotation analysis (6 and 11 for ``example_place``, default the first)."""
+    from famcli.analysis.rotation import circular_moving_average
+    from famcli.report import figures
+
+    reps = curves.representations
+    out = {}
+    curve_arrays = {r: curves.curve_array(r) for r in reps}
+    out["fig16-mean-curves.png"] = figures.plot_mean_curves(
+        folder / "fig16-mean-curves.png", curves.headings_deg, curve_arrays, trained_heading_deg=curves.trained_heading_deg)
+    names = [p.place for p in curves.places]
+    k = names.index(example_place) if example_place in names else 0
+    place = names[k]
+    per_place = metrics["per_place"]
+    bounds = {r: (per_place[r][place]["boa_left_deg"], per_place[r][place]["boa_right_deg"],
+                  per_place[r][place]["boa_pct"]) for r in reps}
+    out["fig06-single-place.png"] = figures.plot_single_place(
+        folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
+    sp = metrics["spans_deg"]
+    out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
+        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps})
+    smoothed = {}
+    for r in reps:
+        chosen = _fig11_spans(sp, metrics["smoothing"][r])
+        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else circular_moving_average(curve_arrays[r][k], s, curves.step_deg))
+                       for s in chosen}
+    out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
+        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place)
+    return out
+
+
 def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
                           memory: str = "perfect", example_place: str | None = None,
                           extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
@@ -71,48 +144,18 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     example_place : str, optional
         The place drawn in Figs. 6 and 11 (default: the first analysed place).
     """
-    from famcli.analysis.rotation import THESIS_TABLE_III, circular_moving_average
-    from famcli.report import figures
+    from famcli.analysis.rotation import THESIS_TABLE_III
     from famcli.report.tables import rotation_table_rows, write_table_csv, write_table_md
 
     folder = Path(folder)
     reps = curves.representations
     header = ["metric"] + reps
     rows = rotation_table_rows(metrics["table"], reps)
-    out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
-    notes = [
-        f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
-        f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
-        "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
-    ]
-    if curves.skipped:
-        notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
     thesis = [r for r in reps if r in THESIS_TABLE_III]
-    if thesis:
-        notes.append("thesis Table III (Cyberzoo): " + "; ".join(
-            f"{r}: BoA {THESIS_TABLE_III[r]['boa_mean_pct']} ± {THESIS_TABLE_III[r]['boa_std_pct']} %, "
-            f"peak ratio {THESIS_TABLE_III[r]['peak_ratio_mean']}, correlation {THESIS_TABLE_III[r]['correlation_mean']}"
-            for r in thesis))
-    out["table.md"] = write_table_md(folder / "table.md", "Rotation: familiarity performance metrics", header, rows, notes)
-
-    # curves.csv: long format, one row per place × representation × span × heading
-    files = dataset.frames["file"].to_numpy()
-    spans = [0.0] + [s for s in metrics["spans_deg"] if s != 0]
-    parts = []
-    n = len(curves.headings_deg)
-    for rep in reps:
-        F = curves.curve_array(rep)
-        for span in spans:
-            S = F if span == 0 else circular_moving_average(F, span, curves.step_deg)
-            for i, pc in enumerate(curves.places):
-                parts.append(pd.DataFrame({
-                    "place": pc.place, "representation": rep, "smoothing_span_deg": span,
-                    "heading_deg": curves.headings_deg, "file": files[pc.frames], "familiarity": S[i],
-                    "trained": np.arange(n) == pc.trained_bin,
-                }))
-    pd.concat(parts, ignore_index=True).to_csv(folder / "curves.csv", index=False, float_format="%.9g")
-    out["curves.csv"] = folder / "curves.csv"
-
+    out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
+    out["table.md"] = write_table_md(folder / "table.md", "Rotation: familiarity performance metrics", header, rows,
+                                     _rotation_notes(curves, metrics, memory, thesis))
+    out["curves.csv"] = _write_curves_csv(folder / "curves.csv", dataset, curves, metrics["spans_deg"])
     summary = {
         "analysis": "rotation",
         "dataset": str(dataset.root),
@@ -132,28 +175,7 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     summary.update(extra_summary or {})
     _write_json(folder / "summary.json", summary)
     out["summary.json"] = folder / "summary.json"
-
-    # figures
-    curve_arrays = {r: curves.curve_array(r) for r in reps}
-    out["fig16-mean-curves.png"] = figures.plot_mean_curves(
-        folder / "fig16-mean-curves.png", curves.headings_deg, curve_arrays, trained_heading_deg=curves.trained_heading_deg)
-    names = [p.place for p in curves.places]
-    k = names.index(example_place) if example_place in names else 0
-    place = names[k]
-    bounds = {r: (metrics["per_place"][r][place]["boa_left_deg"], metrics["per_place"][r][place]["boa_right_deg"],
-                  metrics["per_place"][r][place]["boa_pct"]) for r in reps}
-    out["fig06-single-place.png"] = figures.plot_single_place(
-        folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
-    sp = metrics["spans_deg"]
-    out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
-        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps})
-    smoothed = {}
-    for r in reps:
-        chosen = _fig11_spans(sp, metrics["smoothing"][r])
-        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else circular_moving_average(curve_arrays[r][k], s, curves.step_deg))
-                       for s in chosen}
-    out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
-        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place)
+    out.update(_rotation_figures(folder, curves, metrics, example_place))
     return out
 
 
