@@ -1,9 +1,9 @@
 """Benchmarks: tables of ratios measured side by side in one run (medians).
 
 Each ``famcli/bench/bench_*.py`` module exposes ``run(quick: bool, data_dir: Path | None) -> BenchTable``;
-``data_dir`` is a folder of real datasets laid out as ``../shared/datasets`` (``python -m famcli.bench
---data DIR``, default ``$FAMCLI_SHARED_DATASETS``), or None: a benchmark that needs real imagery then
-says so in its table. ``python -m famcli.bench`` runs them all and writes one Markdown report.
+``data_dir`` is a folder holding real datasets — famcli's dataset cache after ``make fetch-data``, or the
+team's ``../shared/datasets`` (``python -m famcli.bench --data DIR``, default ``$FAMCLI_SHARED_DATASETS``) —
+searched by file name, or None: a benchmark that needs real imagery then says so in its table. ``python -m famcli.bench`` runs them all and writes one Markdown report.
 """
 
 from __future__ import annotations
@@ -17,12 +17,11 @@ from typing import Callable
 __all__ = ["median_seconds", "BenchTable", "BenchRow", "real_data"]
 
 
-def real_data(data_dir: Path | None, relative: str) -> Path | None:
-    """``data_dir/relative`` if the datasets folder has it, else None."""
+def real_data(data_dir: Path | None, pattern: str) -> list[Path]:
+    """The files named ``pattern`` (a glob) anywhere below ``data_dir``, sorted by name; [] without one."""
     if data_dir is None:
-        return None
-    path = Path(data_dir) / relative
-    return path if path.exists() else None
+        return []
+    return sorted(Path(data_dir).glob(f"**/{pattern}"), key=lambda p: (p.name, str(p)))
 
 
 def median_seconds(fn: Callable[[], object], repeat: int = 7, warmup: int = 1, min_time_s: float = 0.0) -> float:

@@ -1,7 +1,11 @@
 """Benchmark: ``famcli analyze rotation`` (25 places × 72 views × raw/textons/HSV) and ``analyze translation`` (7×7).
 
 Datasets are generated in a temporary folder from the real Poly Haven panoramas
-(``DATA/polyhaven-hdri``, ``python -m famcli.bench --data DATA``): rotation places cut with PanoramaCutter
+<<<<<<< HEAD
+(``*_1k.hdr`` below ``python -m famcli.bench --data DATA``): rotation places cut with PanoramaCutter
+=======
+(the team's real-data folder, docs/developing.md): rotation places cut with PanoramaCutter
+>>>>>>> main
 (panorama k mod 12, turned by 37°·k so that no two places coincide); the
 translation grid by projecting one panorama onto a 8 × 8 × 3 m box room. Frames
 are 160×90 px PNG. The texton dictionary is given (trained once, not timed).
@@ -27,12 +31,11 @@ from famcli.bench import BenchTable, median_seconds, real_data
 __all__ = ["run"]
 
 
-def _write_rotation(target: Path, panos_dir: Path, n_places: int, camera) -> None:
+def _write_rotation(target: Path, panos: list[Path], n_places: int, camera) -> None:
     from famcli.camera import PanoramaCutter
     from famcli.dataset import DatasetWriter
     from famcli.sources.panorama import read_panorama
 
-    panos = sorted(panos_dir.glob("*.hdr"))
     cache = {}
     with DatasetWriter(target, name="bench-rotation", camera=camera) as w:
         for k in range(n_places):
@@ -44,12 +47,12 @@ def _write_rotation(target: Path, panos_dir: Path, n_places: int, camera) -> Non
                       heading_deg=h, place=f"p{k:02d}")
 
 
-def _write_translation(target: Path, panos_dir: Path, camera, n: int = 7, spacing_m: float = 0.5) -> None:
+def _write_translation(target: Path, panorama: Path, camera, n: int = 7, spacing_m: float = 0.5) -> None:
     from famcli.camera import direction_to_equirect, world_rays
     from famcli.dataset import DatasetWriter
     from famcli.sources.panorama import read_panorama
 
-    pano = read_panorama(panos_dir / "lebombo_1k.hdr")
+    pano = read_panorama(panorama)
     padded = np.concatenate([pano, pano[:, :1]], axis=1)
     d = world_rays(camera, 90.0)
     coords = (np.arange(n) - (n - 1) / 2) * spacing_m
@@ -95,18 +98,18 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     from famcli.features.textons import TextonDictionary
 
     table = BenchTable("analyze rotation / translation")
-    panos_dir = real_data(data_dir, "polyhaven-hdri")
-    if panos_dir is None:
+    panos, lebombo = real_data(data_dir, "*_1k.hdr"), real_data(data_dir, "lebombo_1k.hdr")
+    if not panos or not lebombo:
         table.notes.append("not run: needs the Poly Haven panoramas (python -m famcli.bench --data DIR, "
-                           "DIR/polyhaven-hdri)")
+                           "with DIR holding *_1k.hdr, e.g. after make fetch-data)")
         return table
     repeat = 1 if quick else 3
     camera = Camera(160, 90, 90.0)
     with tempfile.TemporaryDirectory(prefix="famcli-bench-analysis-") as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
-        _write_rotation(tmp / "rot", panos_dir, 25, camera)
-        _write_translation(tmp / "tr", panos_dir, camera)
+        _write_rotation(tmp / "rot", panos, 25, camera)
+        _write_translation(tmp / "tr", lebombo[0], camera)
         t_gen = time.perf_counter() - t0
         ds = Dataset.read(tmp / "rot")
         sample = np.concatenate([im for _, im in ds.iter_images(range(0, len(ds), 60))])

@@ -1,7 +1,7 @@
 """Panorama view cutting: PanoramaCutter (remap table once per camera) against cut_view per view.
 
 Views are cut from a 1024×512 panorama (the real Poly Haven ``lebombo_1k.hdr``
-when the datasets folder has it, else a seeded random one of that size) at
+when the team's real-data folder is present (docs/developing.md), else a seeded random one of that size) at
 72 headings. The reference recomputes the remap table for every view
 (:func:`famcli.camera.cut_view`). Target: ≥ 500 views/s at 64×36.
 """
@@ -22,8 +22,9 @@ __all__ = ["load_panorama", "run"]
 
 def load_panorama(data_dir: Path | None = None) -> tuple[np.ndarray, str]:
     """The benchmark panorama (1024×512 RGB uint8) and where it came from."""
-    path = real_data(data_dir, "polyhaven-hdri/lebombo_1k.hdr")
-    if path is not None:
+    found = real_data(data_dir, "lebombo_1k.hdr")
+    if found:
+        path = found[0]
         from famcli.sources.panorama import read_panorama
 
         return read_panorama(path), path.name
