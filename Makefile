@@ -38,7 +38,7 @@ docs-timings: reproduce
 	$(PY) docs/tools/generated.py --results $(RESULTS) docs/getting-started.md docs/index.md
 
 bench: $(STAMP)
-	$(PY) -m famcli.bench --out $(RESULTS)/bench.md $(if $(DATA),--data $(DATA),$(if $(wildcard ../shared/datasets),--data ../shared/datasets,))
+	$(PY) -m famcli.bench --out $(RESULTS)/bench.md $(if $(DATA),--data $(DATA),)
 
 clean:
 	rm -rf $(RESULTS) .pytest_cache

@@ -12,7 +12,7 @@ from typing import Iterable, TypeVar
 
 from tqdm import tqdm
 
-__all__ = ["progress", "set_quiet", "is_quiet", "info", "warn"]
+__all__ = ["progress", "set_quiet", "is_quiet", "info", "warn", "close_bars"]
 
 T = TypeVar("T")
 _quiet = False
@@ -41,3 +41,9 @@ def info(message: str) -> None:
 def warn(message: str) -> None:
     """A ``Warning: …`` line on stderr, shown even when quiet."""
     tqdm.write(f"Warning: {message}", file=sys.stderr)  # above any progress bar, not through it
+
+
+def close_bars() -> None:
+    """Close every open progress bar, so that a message after it starts a line of its own."""
+    for bar in list(getattr(tqdm, "_instances", ())):
+        bar.close()

@@ -683,7 +683,8 @@ def _generator():
 def _reproduce_steps() -> list[str]:
     """The step names famcli/reproduce.py times: the string given to every ``step(…)`` call."""
     tree = ast.parse((ROOT / "famcli" / "reproduce.py").read_text())
-    calls = [node for node in ast.walk(tree) if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "step"
+    calls = [node for node in ast.walk(tree) if isinstance(node, ast.Call)
+             and "step" in (getattr(node.func, "id", ""), getattr(node.func, "attr", ""))  # step(…) or run.step(…)
              and node.args and isinstance(node.args[0], ast.Constant)]
     return [node.args[0].value for node in sorted(calls, key=lambda n: n.lineno)]
 

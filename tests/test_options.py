@@ -263,3 +263,37 @@ def test_library_errors_reach_the_user_as_options(cli, tmp_path):
     r = cli("sweep", "-o", tmp_path / "s", "--param", "step=5", "--param", "step=10", "--", "analyze", "rotation", "ds")
     assert_user_error(r, "--param step is given twice")
     assert not (tmp_path / "rec").exists() and not (tmp_path / "s").exists()
+
+
+# --- the model options reach the model ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def small_turn(tmp_path_factory, shared):
+    """One real place: 12 views 32×18, every 30°, cut from a Poly Haven panorama."""
+    from conftest import run_cli
+
+    out = tmp_path_factory.mktemp("turn") / "turn"
+    r = run_cli("--quiet", "extract", "panorama", shared("polyhaven-hdri/lebombo_1k.hdr"), "-o", out, "--step", "30",
+                "--size", "32x18")
+    assert r.exit_code == 0, r.stderr
+    return out
+
+
+def test_analyze_passes_the_infomax_options_to_the_memory(cli, small_turn, tmp_path):
+    import json
+
+    out = tmp_path / "rot"
+    r = cli("--quiet", "analyze", "rotation", small_turn, "-o", out, "--representations", "raw", "--step", "30",
+            "--smoothing-spans", "0", "--memory", "infomax", "--infomax-units", "7", "--infomax-epochs", "3",
+            "--learning-rate", "0.002", "--seed", "4")
+    assert r.exit_code == 0, r.stderr
+    run = json.loads((out / "run.json").read_text())
+    assert run["parameters"]["memory_params"] == {"n_novelty": 7, "epochs": 3, "learning_rate": 0.002, "random_state": 4}
+    # Infomax without --raw-size sees the thesis's 16x12
+    assert run["parameters"]["representations"]["raw"]["size"] == [16, 12]
+    # an η that makes the weights overflow is reported with this command's option
+    r = cli("analyze", "rotation", small_turn, "-o", tmp_path / "bad", "--representations", "raw", "--step", "30",
+            "--smoothing-spans", "0", "--memory", "infomax", "--learning-rate", "1e12", "--infomax-epochs", "50")
+    assert_user_error(r, "diverged", "--learning-rate")
+    assert r.exit_code == 1 and not (tmp_path / "bad").exists()

@@ -2,8 +2,9 @@
 
 Each ``famcli/bench/bench_*.py`` module exposes ``run(quick: bool, data_dir: Path | None) -> BenchTable``;
 ``data_dir`` is a folder holding real datasets — famcli's dataset cache after ``make fetch-data``, or the
-team's ``../shared/datasets`` (``python -m famcli.bench --data DIR``, default ``$FAMCLI_SHARED_DATASETS``) —
-searched by file name, or None: a benchmark that needs real imagery then says so in its table. ``python -m famcli.bench`` runs them all and writes one Markdown report.
+team's real-data folder (docs/developing.md) — given as ``python -m famcli.bench --data DIR`` (default
+``$FAMCLI_SHARED_DATASETS``) and searched by file name, or None: a benchmark that needs real imagery then
+says so in its table. ``python -m famcli.bench`` runs them all and writes one Markdown report.
 """
 
 from __future__ import annotations

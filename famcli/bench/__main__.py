@@ -30,8 +30,8 @@ def _blas() -> str:
               help="Also write the report to this Markdown file.")
 @click.option("--data", "data_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
               envvar="FAMCLI_SHARED_DATASETS",
-              help="Folder of real datasets (as ../shared/datasets; default: $FAMCLI_SHARED_DATASETS); "
-                   "benchmarks that need real imagery say so without it.")
+              help="Folder holding real datasets, e.g. famcli's cache after make fetch-data (default: "
+                   "$FAMCLI_SHARED_DATASETS); benchmarks that need real imagery say so without it.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 def bench(quick: bool, only: tuple[str, ...], out: Path | None, data_dir: Path | None, debug: bool) -> None:
     """Run famcli's benchmarks and print one Markdown report."""

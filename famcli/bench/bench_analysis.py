@@ -1,11 +1,7 @@
 """Benchmark: ``famcli analyze rotation`` (25 places × 72 views × raw/textons/HSV) and ``analyze translation`` (7×7).
 
 Datasets are generated in a temporary folder from the real Poly Haven panoramas
-<<<<<<< HEAD
 (``*_1k.hdr`` below ``python -m famcli.bench --data DATA``): rotation places cut with PanoramaCutter
-=======
-(the team's real-data folder, docs/developing.md): rotation places cut with PanoramaCutter
->>>>>>> main
 (panorama k mod 12, turned by 37°·k so that no two places coincide); the
 translation grid by projecting one panorama onto a 8 × 8 × 3 m box room. Frames
 are 160×90 px PNG. The texton dictionary is given (trained once, not timed).

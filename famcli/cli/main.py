@@ -10,7 +10,7 @@ import click
 import famcli
 from famcli.cli.lazy import LazyGroup
 from famcli.errors import FamcliError, ParameterError
-from famcli.progress import set_quiet
+from famcli.progress import close_bars, set_quiet
 
 __all__ = ["cli", "main", "command_for", "error_message"]
 
@@ -82,6 +82,11 @@ def error_message(exc: FamcliError, argv: list[str], root: click.Command | None 
     return str(exc)
 
 
+def _echo_error(message: str) -> None:
+    close_bars()  # a bar left open by the failed step would share the error's line
+    click.echo(f"Error: {message}", err=True)
+
+
 def main(argv: list[str] | None = None, command: click.Command | None = None, prog_name: str = "famcli") -> None:
     """Run the CLI (or another click ``command``); user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -94,32 +99,29 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except click.exceptions.Abort:
-        click.echo("Error: aborted", err=True)
+        _echo_error("aborted")
         sys.exit(130)
     except click.ClickException as exc:
         if debug:
             raise
         if isinstance(exc, click.UsageError) and exc.ctx is not None:
             click.echo(exc.ctx.get_usage(), err=True)
-        click.echo(f"Error: {exc.format_message()}", err=True)
+        _echo_error(exc.format_message())
         sys.exit(1)  # a usage error is the user's, like any other (2 means famcli's own bug)
     except FamcliError as exc:
         if debug:
             raise
-        click.echo(f"Error: {error_message(exc, argv, command)}", err=True)
+        _echo_error(error_message(exc, argv, command))
         sys.exit(exc.exit_code)
     except KeyboardInterrupt:
-        click.echo("Error: interrupted", err=True)
+        _echo_error("interrupted")
         sys.exit(130)
     except Exception as exc:  # an internal bug: still one line, with a pointer to --debug
         if debug:
             raise
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        click.echo(
-            f"Error: internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
-            "run with --debug for the traceback)",
-            err=True,
-        )
+        _echo_error(f"internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
+                    "run with --debug for the traceback)")
         sys.exit(2)
 
 
