@@ -11,9 +11,9 @@ import click
 import pytest
 from conftest import assert_user_error
 
-from famcli.cli.main import cli, command_for, error_message
-from famcli.cli.options import RENAMES, map_parameter_message
-from famcli.errors import ParameterError
+from famcli.cli.lazy import option_message
+from famcli.cli.main import cli
+from famcli.cli.options import RENAMES
 
 # --- the command tree ------------------------------------------------------------------------------
 
@@ -185,7 +185,8 @@ def test_textons_is_a_file_everywhere_and_n_textons_a_count():
     (["--representations", "raw,colour"], "unknown representation 'colour'"),
     (["--representations", ","], "no representation given"),
     (["--smoothing-spans", "0,ten"], "not a comma-separated list of degrees"),
-    (["--smoothing-spans", "0,-10"], "finite degrees >= 0"),
+    (["--smoothing-spans", "0,-10"], "degrees must be >= 0, got -10"),
+    (["--smoothing-spans", "0,inf"], "inf is not a finite number"),
     (["--raw-size", "64by36"], "'64by36' is not WxH"),
     (["--step", "0"], "'--step'"),
 ])
@@ -227,28 +228,23 @@ def test_parsed_values():
 def test_parameter_names_become_the_commands_options():
     rotation, score, build = LEAVES["analyze rotation"], LEAVES["score"], LEAVES["build-memory"]
     diverged = "Infomax weights diverged at epoch 3: lower learning_rate (now 100)"
-    assert map_parameter_message(rotation, "learning_rate", diverged) == \
+    assert option_message(diverged, "learning_rate", rotation) == \
         "Infomax weights diverged at epoch 3: lower --learning-rate (now 100)"
     # a command without the option keeps the library's words (no flag the user cannot give)
-    assert map_parameter_message(score, "learning_rate", diverged) == diverged
-    # names declared by an option: n_novelty is --infomax-units, size is --raw-size in build-memory
-    assert map_parameter_message(build, "n_novelty", "n_novelty must be at least 1") == "--infomax-units must be at least 1"
-    assert map_parameter_message(build, "size", "size 0x3 must be positive") == "--raw-size 0x3 must be positive"
+    assert option_message(diverged, "learning_rate", score) == diverged
+    # names an option declares: n_novelty is --infomax-units, size is --raw-size in build-memory
+    assert option_message("n_novelty must be at least 1", "n_novelty", build) == "--infomax-units must be at least 1"
+    assert option_message("size 0x3 must be positive", "size", build) == "--raw-size 0x3 must be positive"
     # an option of that very name comes first (simulate homing has --size and --raw-size)
-    assert map_parameter_message(LEAVES["simulate homing"], "size", "size too small") == "--size too small"
+    assert option_message("size too small", "size", LEAVES["simulate homing"]) == "--size too small"
     # inside a path or a file name the word is not a parameter
-    assert map_parameter_message(build, "size", "/data/size/a.png: size.csv is not size") == \
+    assert option_message("/data/size/a.png: size.csv is not size", "size", build) == \
         "/data/size/a.png: size.csv is not --raw-size"
-    # a message that does not name its parameter gets the option in front
-    assert map_parameter_message(rotation, "learning_rate", "too large") == "--learning-rate: too large"
-
-
-def test_command_for_finds_the_running_command():
-    assert command_for(["-q", "analyze", "rotation", "ds", "-o", "x"]) is LEAVES["analyze rotation"]
-    assert command_for(["--debug", "sweep", "-o", "s", "--", "analyze", "rotation"]) is LEAVES["sweep"]
-    assert command_for(["analyze"]) is None and command_for(["nope"]) is None
-    exc = ParameterError("jpeg_quality", "jpeg_quality must be within 1–100, got 0")
-    assert error_message(exc, ["datasets", "render", "photo-room"]) == "--quality must be within 1–100, got 0"
+    assert option_message("out/learning_rate.npz: learning_rate too large", "learning_rate", rotation) == \
+        "out/learning_rate.npz: --learning-rate too large"
+    # hidden (deprecated) spellings are never what an error names
+    assert option_message("`n_textons` must be at least 1", "n_textons", LEAVES["train-textons"]) == \
+        "--n-textons must be at least 1"
 
 
 def test_library_errors_reach_the_user_as_options(cli, tmp_path):

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SPANS, jobs_option, model_options, output_option, overwrite_option, step_option
+from famcli.cli.options import SPANS, SPEEDS, jobs_option, model_options, output_option, overwrite_option, step_option
 from famcli.errors import InputError
 
-__all__ = ["analyze", "rotation", "translation"]
+__all__ = ["analyze", "rotation", "translation", "route"]
 
 
 @click.group()
@@ -26,21 +26,32 @@ def _common(f):
     return click.argument("dataset", type=click.Path())(f)
 
 
+def _sizes(memory: str, raw_size, edges_size):
+    """The raw and edges sizes, with the defaults --raw-size and --edges-size state (Infomax: 16x12 raw)."""
+    if raw_size is None:
+        raw_size = (16, 12) if memory == "infomax" else (64, 36)
+    return raw_size, (64, 36) if edges_size is None else edges_size
+
+
 def _prepare(dataset_path, output, overwrite, names, memory, raw_size, edges_size, textons_path,
-             patches_per_image, seed):
+             patches_per_image, seed, check_dataset=None):
+    """Read the dataset and build the representations; ``check_dataset(ds)`` runs in between.
+
+    Anything that can be refused from the options and the dataset alone is
+    refused before a texton dictionary is trained or a frame is encoded.
+    """
     from famcli.analysis import build_representations
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
     from famcli.progress import info
 
     check_output(Path(output), overwrite)  # fail before any work
-    if raw_size is None:
-        raw_size = (16, 12) if memory == "infomax" else (64, 36)
-    if edges_size is None:
-        edges_size = (64, 36)
+    raw_size, edges_size = _sizes(memory, raw_size, edges_size)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ds = Dataset.read(dataset_path)
+    if check_dataset is not None:
+        check_dataset(ds)
     reps, notes = build_representations(names, ds, raw_size=raw_size, edges_size=edges_size,
                                         textons=textons_path if "textons" in names else None,
                                         patches_per_image=patches_per_image, seed=seed)
@@ -73,7 +84,7 @@ def rotation(dataset, output, representations, memory, raw_size, edges_size, tex
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis.rotation import check_step_deg, rotation_curves, rotation_metrics
+    from famcli.analysis.rotation import check_step_deg, moving_average_weights, rotation_curves, rotation_metrics
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
@@ -82,12 +93,19 @@ def rotation(dataset, output, representations, memory, raw_size, edges_size, tex
     t0 = time.perf_counter()
     spans, step, textons_path = smoothing_spans, step_deg, textons
     memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
-    check_step_deg(step)  # before any texton training
+    n_steps = check_step_deg(step)  # before any texton training
+    for span in spans:
+        if moving_average_weights(span, step).size > n_steps:
+            raise InputError(f"--smoothing-spans: a span of {span:g}° is wider than the full turn "
+                             f"({n_steps} headings of {step:g}°)")
+
+    def check_example_place(ds):
+        if example_place is not None and example_place not in ds.places():
+            raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
+                             f"(places: {', '.join(ds.places()[:20]) or 'none'})")
+
     ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, memory, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed)
-    if example_place is not None and example_place not in ds.places():
-        raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
-                         f"(places: {', '.join(ds.places()[:20]) or 'none'})")
+                                      textons_path, patches_per_image, seed, check_dataset=check_example_place)
     t_prep = time.perf_counter() - t0
     curves = rotation_curves(ds, reps, memory=memory, memory_params=memory_params,
                              trained_heading_deg=trained_heading, step_deg=step, strict=strict, n_jobs=jobs)
@@ -130,7 +148,7 @@ def translation(dataset, output, representations, memory, raw_size, edges_size, 
     Writes a familiarity map per representation with steepest-ascent arrows and
     the number of local optima (thesis Table II, Figs. 13, 14, 17).
     """
-    from famcli.analysis.translation import translation_maps
+    from famcli.analysis.translation import translation_maps, translation_views
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
@@ -139,8 +157,12 @@ def translation(dataset, output, representations, memory, raw_size, edges_size, 
     t0 = time.perf_counter()
     textons_path = textons
     memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
+    if not 0 <= heading_tolerance <= 180:
+        raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
+    # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
     ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, memory, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed)
+                                      textons_path, patches_per_image, seed,
+                                      check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
     t_prep = time.perf_counter() - t0
     result = translation_maps(ds, reps, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
                               reference=reference, memory=memory, memory_params=memory_params)
@@ -160,3 +182,130 @@ def translation(dataset, output, representations, memory, raw_size, edges_size, 
         )
     info(f"{len(result.places)} places, reference {result.reference}; local optima "
          + ", ".join(f"{n} {result.n_optima(n)}" for n in names) + f" → {output}")
+
+
+# --------------------------------------------------------------------------- analyze route
+
+class _RouteModel:
+    """Interim: a representation and an unfitted memory template (replaced by famcli.model.FamiliarityModel)."""
+
+    def __init__(self, representation, memory):
+        self.representation = representation
+        self.memory = memory
+
+    def encode(self, images, first_index=0):
+        import inspect
+
+        if "first_index" in inspect.signature(self.representation.encode).parameters:
+            return self.representation.encode(images, first_index=first_index)
+        return self.representation.encode(images)
+
+
+@analyze.command()
+@click.argument("reference", type=click.Path())
+@click.argument("query", type=click.Path())
+@output_option("Output folder (built atomically).")
+@model_options(textons_role="default: train one on REFERENCE")
+@click.option("--tolerance-m", type=click.FloatRange(0, None), default=None,
+              help="Ground truth by pose: a match is right within this horizontal distance [m].")
+@click.option("--tolerance-frames", type=click.IntRange(0, None), default=None,
+              help="Ground truth by order: query frame i is right at reference frames i ± N.")
+@click.option("--top-k", type=click.IntRange(1, None), default=10, show_default=True,
+              help="recall@k for k = 1 … K.")
+@click.option("--sequence-length", type=click.IntRange(1, None), default=None,
+              help="Also match sequences of L query frames, SeqSLAM-style (Milford & Wyeth 2012).")
+@click.option("--speeds", type=SPEEDS, default="0.8,0.9,1,1.1,1.2", show_default=True,
+              help="Sequence matching: relative speeds tried (reference frames per query frame).")
+@click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
+              help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
+@overwrite_option
+def route(reference, query, output, representations, memory, raw_size, edges_size, textons, patches_per_image,
+          infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k, sequence_length,
+          speeds, contrast_radius, overwrite):
+    """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
+
+    \b
+    For every query frame, its familiarity to every reference frame; reports
+    recall@k, precision-recall of best matches (familiarity as confidence),
+    and with --sequence-length the same after SeqSLAM sequence matching.
+    Ground truth by pose (--tolerance-m) or by frame order (--tolerance-frames).
+
+    \b
+    Example:
+      famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
+    """
+    from famcli.analysis import build_representations
+    from famcli.analysis.route import evaluate_route, route_ground_truth
+    from famcli.atomic import atomic_dir, check_output
+    from famcli.dataset import Dataset
+    from famcli.errors import ParameterError
+    from famcli.progress import info, is_quiet
+    from famcli.provenance import write_run_json
+    from famcli.report.route_figures import write_route_report
+
+    t0 = time.perf_counter()
+    if (tolerance_m is None) == (tolerance_frames is None):
+        raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
+    check_output(Path(output), overwrite)
+    names, textons_path = representations, textons
+    raw_size, edges_size = _sizes(memory, raw_size, edges_size)
+    if textons_path is not None and not Path(textons_path).is_file():
+        raise InputError(f"--textons: dictionary not found: {textons_path}")
+    ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
+    for role, ds in (("REFERENCE", ref_ds), ("QUERY", query_ds)):
+        if len(ds) == 0:
+            raise InputError(f"{role} {ds.root} has no frames")
+    try:
+        truth = route_ground_truth(ref_ds, query_ds, tolerance_m=tolerance_m, tolerance_frames=tolerance_frames)
+    except ParameterError as exc:
+        raise InputError(f"--tolerance-m: {exc}; use --tolerance-frames N") from None
+    if tolerance_frames is not None and len(ref_ds) != len(query_ds):
+        info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
+             f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
+    reps, notes = build_representations(names, ref_ds, raw_size=raw_size, edges_size=edges_size,
+                                        textons=textons_path if "textons" in names else None,
+                                        patches_per_image=patches_per_image, seed=seed)
+    if "textons" in notes and textons_path is None:
+        info(f"note: no --textons given: trained a texton dictionary on {len(notes['textons']['frames'])} frames "
+             f"of {ref_ds.root} (seed {seed})")
+    from famcli.analysis.rotation import make_memory
+
+    memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
+    models = {n: _RouteModel(r, make_memory(memory, {**memory_params, "representation": r.get_params()}))
+              for n, r in reps.items()}
+    t_prep = time.perf_counter() - t0
+    n_without = int((~truth.any(axis=1)).sum())
+    if n_without == len(query_ds):
+        raise InputError("no query frame has a reference frame within the tolerance: nothing to recognise "
+                         "(check the tolerance, or that the traversals cover one route)")
+    if n_without:
+        info(f"note: {n_without} of {len(query_ds)} query frames have no reference frame within the tolerance; "
+             "they are left out of recall@k")
+    result = evaluate_route(ref_ds, query_ds, models, truth, top_k=top_k, sequence_length=sequence_length,
+                            speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet())
+    ground_truth = ({"by": "pose", "tolerance_m": tolerance_m} if tolerance_m is not None
+                    else {"by": "order", "tolerance_frames": tolerance_frames})
+    sequence = (None if sequence_length is None else
+                {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
+    with atomic_dir(output, overwrite=overwrite) as tmp:
+        write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
+                           extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
+                                          "notes": notes})
+        write_run_json(
+            tmp,
+            inputs={"reference": ref_ds.root, "query": query_ds.root,
+                    **({"textons": textons_path} if textons_path else {})},
+            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
+                        "memory_params": memory_params, "ground_truth": ground_truth, "top_k": top_k,
+                        "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image},
+            timings_s={"prepare": t_prep, **result.timings_s, "total": time.perf_counter() - t0},
+            notes=notes,
+        )
+    parts = []
+    for n in names:
+        text = f"{n} {result.single[n].recall_at_k[0]:.2f}"
+        if n in result.sequence:
+            text += f" (sequences {result.sequence[n].recall_at_k[0]:.2f})"
+        parts.append(text)
+    info(f"{result.n_queries_with_truth} queries against {len(ref_ds)} reference frames; recall@1 "
+         + ", ".join(parts) + f" → {output}")

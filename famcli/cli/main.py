@@ -8,11 +8,11 @@ import traceback
 import click
 
 import famcli
-from famcli.cli.lazy import LazyGroup
-from famcli.errors import FamcliError, ParameterError
+from famcli.cli.lazy import LazyGroup, map_parameter_errors, require_finite_floats
+from famcli.errors import FamcliError
 from famcli.progress import close_bars, set_quiet
 
-__all__ = ["cli", "main", "command_for", "error_message"]
+__all__ = ["cli", "main"]
 
 # Command modules are imported on use, so that ``famcli --help`` stays fast.
 _COMMANDS = {
@@ -57,31 +57,6 @@ def _wants_debug(argv: list[str], command: click.Command) -> bool:
     return False
 
 
-def command_for(argv: list[str], root: click.Command | None = None) -> click.Command | None:
-    """The (sub)command an argument list runs, e.g. ``analyze rotation`` for ``-q analyze rotation DS …``."""
-    command: click.Command = cli if root is None else root
-    ctx = click.Context(command)
-    for word in argv:
-        if not isinstance(command, click.Group):
-            return command
-        if word.startswith("-"):
-            continue  # groups take flags only (--debug, --quiet)
-        sub = command.get_command(ctx, word)
-        if sub is None:
-            return None
-        command = sub
-    return None if isinstance(command, click.Group) else command
-
-
-def error_message(exc: FamcliError, argv: list[str], root: click.Command | None = None) -> str:
-    """The user's words for an error: a :class:`ParameterError` names the command's option for its parameter."""
-    if isinstance(exc, ParameterError):
-        from famcli.cli.options import map_parameter_message
-
-        return map_parameter_message(command_for(argv, root), exc.param, str(exc))
-    return str(exc)
-
-
 def _echo_error(message: str) -> None:
     close_bars()  # a bar left open by the failed step would share the error's line
     click.echo(f"Error: {message}", err=True)
@@ -90,7 +65,8 @@ def _echo_error(message: str) -> None:
 def main(argv: list[str] | None = None, command: click.Command | None = None, prog_name: str = "famcli") -> None:
     """Run the CLI (or another click ``command``); user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    command = cli if command is None else command
+    # A command outside the group (python -m famcli.reproduce) gets what the group gives its own.
+    command = cli if command is None else map_parameter_errors(require_finite_floats(command))
     debug = _wants_debug(argv, command)
     try:
         rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
@@ -111,7 +87,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     except FamcliError as exc:
         if debug:
             raise
-        _echo_error(error_message(exc, argv, command))
+        _echo_error(str(exc))
         sys.exit(exc.exit_code)
     except KeyboardInterrupt:
         _echo_error("interrupted")

@@ -9,15 +9,14 @@ Renamed options keep their old spelling for one release as a hidden alias (:func
 that prints one line, ``Warning: --kind is deprecated; use --memory``, and then behaves as the new
 option. :data:`RENAMES` lists them.
 
-Library errors name the library's parameters (:class:`famcli.errors.ParameterError`);
-:func:`option_for_parameter` finds the option of a command that stands for such a parameter: the
-click parameter of that name, or one declaring it in ``library_names``.
+Library errors name the library's parameters (:class:`famcli.errors.ParameterError`); the CLI reports
+them with the option that stands for the parameter (:func:`famcli.cli.lazy.option_message`): the
+option of that name, or one declaring it in its ``library_names`` (:class:`Option`).
 """
 
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -25,8 +24,8 @@ import click
 from click.core import ParameterSource
 
 __all__ = [
-    "Option", "deprecated", "RENAMES", "option_for_parameter", "flag_of", "map_parameter_message",
-    "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "RATE", "ROUTE_KINDS_TYPE",
+    "Option", "deprecated", "RENAMES",
+    "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
     "parse_size", "parse_xy",
     "output_option", "overwrite_option", "jobs_option", "seed_option", "size_option", "every_option",
     "hfov_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
@@ -87,42 +86,6 @@ def deprecated(old: str, new: str, target: str, command: str, convert: Callable[
     return click.option(old, name, hidden=True, expose_value=False, callback=callback, **kwargs)
 
 
-def option_for_parameter(command: click.Command, name: str) -> click.Parameter | None:
-    """The visible option of ``command`` standing for the library parameter ``name``, if any.
-
-    An option of that name comes first; then one that declares it among its ``library_names``.
-    """
-    options = [p for p in command.params if isinstance(p, click.Option) and not p.hidden]
-    for param in options:
-        if param.name == name:
-            return param
-    for param in options:
-        if name in getattr(param, "library_names", ()):
-            return param
-    return None
-
-
-def flag_of(param: click.Parameter) -> str:
-    """The long spelling of an option (``--learning-rate``)."""
-    longs = [o for o in param.opts if o.startswith("--")]
-    return longs[0] if longs else param.opts[0]
-
-
-def map_parameter_message(command: click.Command | None, name: str, message: str) -> str:
-    """``message`` with the library parameter ``name`` replaced by the option of ``command`` for it.
-
-    Where the command has no such option, the message stays in the library's words.
-    """
-    param = option_for_parameter(command, name) if command is not None else None
-    if param is None:
-        return message
-    flag = flag_of(param)
-    # The name as a word of its own, not inside a path or a file name (``out/x``, ``size.csv``).
-    pattern = r"(?<![\w./\\-])" + re.escape(name) + r"(?![\w/\\-]|\.\w)"
-    mapped, n = re.subn(pattern, flag, message)
-    return mapped if n else f"{flag}: {message}"
-
-
 # -- parameter types --------------------------------------------------------------------------------
 
 
@@ -149,7 +112,7 @@ def parse_xy(text: str | None) -> tuple[float, float] | None:
     except ValueError:
         raise click.BadParameter(f"{text!r} is not X,Y (e.g. 1.0,2.0)") from None
     if not (math.isfinite(x) and math.isfinite(y)):
-        raise click.BadParameter(f"{text!r}: X and Y must be finite numbers")
+        raise click.BadParameter(f"{text!r}: X and Y must be finite numbers of metres")
     return x, y
 
 
@@ -248,19 +211,27 @@ class _RepresentationsType(_ParsedType):
         return names
 
 
-class _SpansType(_ParsedType):
-    """A comma-separated list of degrees ≥ 0 (smoothing spans)."""
+class _FloatsType(_ParsedType):
+    """A comma-separated list of finite numbers, each at least ``minimum`` when given."""
 
-    name = "DEG[,DEG…]"
+    name = "X[,X…]"
+
+    def __init__(self, what: str, example: str, minimum: float | None = None, metavar: str = "X[,X…]"):
+        self.what, self.example, self.minimum, self.name = what, example, minimum, metavar
 
     def parse(self, text):
         try:
-            spans = [float(t) for t in text.split(",") if t.strip()]
+            values = [float(t) for t in text.split(",") if t.strip()]
         except ValueError:
-            raise click.BadParameter(f"{text!r} is not a comma-separated list of degrees (e.g. 0,10,20)") from None
-        if not spans or any(not (math.isfinite(s) and s >= 0) for s in spans):
-            raise click.BadParameter(f"{text!r}: spans must be finite degrees >= 0")
-        return spans
+            raise click.BadParameter(f"{text!r} is not a comma-separated list of {self.what} (e.g. {self.example})") from None
+        if not values:
+            raise click.BadParameter(f"no {self.what} given (e.g. {self.example})")
+        for v in values:
+            if not math.isfinite(v):
+                raise click.BadParameter(f"{text!r}: {v} is not a finite number")
+            if self.minimum is not None and v < self.minimum:
+                raise click.BadParameter(f"{text!r}: {self.what} must be >= {self.minimum:g}, got {v:g}")
+        return values
 
 
 class _RateType(_ParsedType):
@@ -303,7 +274,8 @@ XY = _XYType()
 CROP = _CropType()
 REPRESENTATION = _RepresentationType()
 REPRESENTATIONS = _RepresentationsType()
-SPANS = _SpansType()
+SPANS = _FloatsType("degrees", "0,10,20", minimum=0.0, metavar="DEG[,DEG…]")
+SPEEDS = _FloatsType("relative speeds", "0.8,1,1.2", metavar="X[,X…]")
 RATE = _RateType()
 ROUTE_KINDS_TYPE = _RouteKindsType()
 MEMORIES = ("perfect", "infomax")

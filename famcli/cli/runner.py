@@ -28,13 +28,13 @@ def run_command(argv: Sequence[object]) -> None:
         The command stopped on a user error (a bad option, a missing input …), with the message
         ``famcli`` prints after ``Error:`` (library parameter names mapped to the command's options).
     """
-    from famcli.cli.main import cli, error_message
+    from famcli.cli.main import cli
 
     args = [str(a) for a in argv]
     try:
         rc = cli.main(args=args, prog_name="famcli", standalone_mode=False)
     except FamcliError as exc:
-        raise CommandError(error_message(exc, args)) from exc
+        raise CommandError(str(exc)) from exc
     except click.exceptions.Exit as exc:  # --help, --version
         if exc.exit_code:
             raise CommandError(f"exit status {exc.exit_code}") from exc
