@@ -151,7 +151,8 @@ def test_same_option_same_type_and_help_in_every_command():
 
 
 def test_memory_choices_share_the_two_memories():
-    for path in ("build-memory", "analyze rotation", "analyze translation", "simulate homing", "simulate route"):
+    for path in ("build-memory", "analyze rotation", "analyze translation", "analyze route", "simulate homing",
+                 "simulate route"):
         choices = set(_visible_options(LEAVES[path])["--memory"].type.choices)
         assert {"perfect", "infomax"} <= choices <= {"perfect", "infomax", "both"}, path
 
@@ -160,8 +161,8 @@ MODEL_OPTIONS = {"--memory", "--raw-size", "--textons", "--patches-per-image", "
                  "--infomax-epochs", "--learning-rate", "--seed"}
 
 
-@pytest.mark.parametrize("path", ["build-memory", "analyze rotation", "analyze translation", "simulate homing",
-                                  "simulate route"])
+@pytest.mark.parametrize("path", ["build-memory", "analyze rotation", "analyze translation", "analyze route",
+                                  "simulate homing", "simulate route"])
 def test_every_command_that_builds_a_model_takes_the_model_options(path):
     options = set(_visible_options(LEAVES[path]))
     assert MODEL_OPTIONS <= options, sorted(MODEL_OPTIONS - options)
