@@ -45,7 +45,7 @@ def _prepare(dataset_path, output, overwrite, names, memory, raw_size, edges_siz
     from famcli.dataset import Dataset
     from famcli.progress import info
 
-    check_output(Path(output), overwrite)  # fail before any work
+    check_output(Path(output), overwrite, inputs=[dataset_path, textons_path])  # fail before any work
     raw_size, edges_size = _sizes(memory, raw_size, edges_size)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
@@ -246,7 +246,7 @@ def route(reference, query, output, representations, memory, raw_size, edges_siz
     t0 = time.perf_counter()
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
-    check_output(Path(output), overwrite)
+    check_output(Path(output), overwrite, inputs=[reference, query, textons])
     names, textons_path = representations, textons
     raw_size, edges_size = _sizes(memory, raw_size, edges_size)
     if textons_path is not None and not Path(textons_path).is_file():

@@ -9,11 +9,12 @@ import click
 
 from famcli.cli.options import (
     deprecated,
+    end_option,
     every_option,
     gray_option,
     jpeg_option,
+    max_pixels_option,
     overwrite_option,
-    end_option,
     size_option,
     start_option,
 )
@@ -36,11 +37,12 @@ __all__ = ["bag"]
 @start_option
 @end_option
 @jpeg_option
+@max_pixels_option
 @overwrite_option
 @deprecated("--format", "--jpeg", "jpeg", "extract bag", convert=lambda fmt: fmt == "jpg",
             type=click.Choice(["png", "jpg"]))
 def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, jpeg,
-        overwrite):
+        max_pixels, overwrite):
     """Extract the images of TOPIC from ROS 1 .bag files or ROS 2 bag folders into a dataset.
 
     \b
@@ -62,6 +64,13 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
         return
     if output is None:
         raise InputError("missing option -o/--output (or use --list)")
+    from famcli.atomic import check_output
+
+    check_output(output, overwrite, inputs=bags)
+    if size is not None:
+        from famcli.limits import check_frame_size
+
+        check_frame_size(size[0], size[1], max_pixels)
     if not topic:
         hints = []
         for path in bags:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 import traceback
 
@@ -57,6 +58,49 @@ def _wants_debug(argv: list[str], command: click.Command) -> bool:
     return False
 
 
+# -- signals and the user's environment: SIGTERM cleans up as Ctrl-C does; a full disk is not a bug ----------
+
+
+class _Terminated(BaseException):
+    """Raised in the main thread on SIGTERM; a BaseException, so only cleanup code (``finally``) sees it."""
+
+
+def _stop_on(exc_type: type[BaseException]):
+    def handler(signum, frame):
+        # A second signal must not cut the cleanup of temporary outputs short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise exc_type()
+    return handler
+
+
+def _install_signal_handlers() -> dict:
+    """SIGTERM raises _Terminated, SIGINT KeyboardInterrupt (unless ignored); returns the handlers replaced."""
+    previous = {}
+    try:
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _stop_on(_Terminated))
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, _stop_on(KeyboardInterrupt))
+    except ValueError:  # not the main thread (main() called from a library user's thread)
+        pass
+    return previous
+
+
+def _restore_signal_handlers(previous: dict) -> None:
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
+
+
+def _environment_message(exc: OSError) -> str | None:
+    """``<path>: <cause>`` for a full disk, read-only file system or missing permission, else None."""
+    from famcli.atomic import os_error_cause
+
+    cause = os_error_cause(exc)
+    if cause is None:
+        return None
+    return f"{exc.filename}: {cause}" if exc.filename else f"{cause} ({exc.strerror})"
+
+
 def _echo_error(message: str) -> None:
     close_bars()  # a bar left open by the failed step would share the error's line
     click.echo(f"Error: {message}", err=True)
@@ -68,6 +112,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     # A command outside the group (python -m famcli.reproduce) gets what the group gives its own.
     command = cli if command is None else map_parameter_errors(require_finite_floats(command))
     debug = _wants_debug(argv, command)
+    previous_handlers = _install_signal_handlers()
     try:
         rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
         if isinstance(rc, int) and rc:
@@ -92,13 +137,21 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     except KeyboardInterrupt:
         _echo_error("interrupted")
         sys.exit(130)
+    except _Terminated:
+        _echo_error("aborted")
+        sys.exit(143)
     except Exception as exc:  # an internal bug: still one line, with a pointer to --debug
         if debug:
             raise
+        if isinstance(exc, OSError) and _environment_message(exc):  # the user's disk or permissions, not a bug
+            _echo_error(_environment_message(exc))
+            sys.exit(1)
         where = traceback.extract_tb(exc.__traceback__)[-1]
         _echo_error(f"internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
                     "run with --debug for the traceback)")
         sys.exit(2)
+    finally:
+        _restore_signal_handlers(previous_handlers)
 
 
 if __name__ == "__main__":

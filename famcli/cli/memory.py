@@ -75,7 +75,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
     from famcli.provenance import run_record
 
     t0 = time.perf_counter()
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[dataset, textons])
     kind = memory
     raw_size, edges_size = _size_alias(raw_size, edges_size, representation)
     if raw_size is None and representation == "raw" and kind == "infomax":
@@ -128,7 +128,7 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
 
     from famcli.errors import InputError
 
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[memory, dataset, textons])
     mem = load_memory(memory)
     if not mem.representation:
         raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")

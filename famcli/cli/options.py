@@ -23,6 +23,8 @@ from typing import Any, Callable, Sequence
 import click
 from click.core import ParameterSource
 
+from famcli.limits import MAX_FRAME_PIXELS, MAX_FRAMES
+
 __all__ = [
     "Option", "deprecated", "RENAMES",
     "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
@@ -33,7 +35,7 @@ __all__ = [
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options",
-    "MEMORIES", "REPRESENTATION_NAMES",
+    "max_pixels_option", "max_frames_option", "MEMORIES", "REPRESENTATION_NAMES",
 ]
 
 # -- options that know their library names, and hidden deprecated aliases ----------------------------
@@ -296,6 +298,12 @@ jobs_option = click.option("--jobs", "-j", type=click.IntRange(1, None), default
 seed_option = click.option("--seed", type=int, default=0, show_default=True, cls=Option,
                            library_names=("random_state",),
                            help="Random seed (texton sampling, Infomax weights, routes; runs repeat exactly).")
+
+# Caps for the rare real need (famcli/limits.py); one name in every command.
+max_pixels_option = click.option("--max-pixels", type=click.IntRange(1, None), default=MAX_FRAME_PIXELS, show_default=True,
+                                 help="Refuse frames of more pixels (width x height) than this.")
+max_frames_option = click.option("--max-frames", type=click.IntRange(1, None), default=MAX_FRAMES, show_default=True,
+                                 help="Refuse outputs of more frames than this.")
 
 
 _RESIZE_HELP = "Resize frames to WxH pixels (INTER_AREA) [default: as they are]."

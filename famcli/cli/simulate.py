@@ -13,6 +13,7 @@ from famcli.cli.options import (
     height_option,
     hfov_option,
     jobs_option,
+    max_pixels_option,
     model_options,
     output_option,
     overwrite_option,
@@ -122,13 +123,14 @@ def _specs(representations, memory, raw_size, patches_per_image, infomax_units, 
               help="Generated routes: initial heading, degrees.")
 @click.option("--turn-sigma-deg", type=float, default=15.0, show_default=True,
               help="The turns route: s.d. of its random turns, degrees (thesis: 15).")
+@max_pixels_option
 @overwrite_option
 @deprecated("--z", "--height", "height_m", "simulate homing")
 def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, textons, patches_per_image,
            infomax_units, infomax_epochs, learning_rate, seed, strategy, speed_m_s, rate, cpu_scale, max_rate_hz,
            max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
            max_lookup_m, trials, jobs, size, hfov_deg, height_m, window_step_px, scan_width_deg, scan_step_deg,
-           route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, overwrite):
+           route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, max_pixels, overwrite):
     """Train a route memory in WORLD, then fly home from the route's far end.
 
     WORLD is photo-room, sports-hall, panorama-room:NAME_OR_PATH, or a dataset
@@ -141,6 +143,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     from famcli.homing.experiment import resolve_route, simulate_homing
     from famcli.homing.strategies import make_strategy
     from famcli.homing.trial import HomingParams, check_start, recorded_area_limit_m
+    from famcli.limits import VIEW_BYTES_PER_PIXEL, check_frame_size, check_memory
     from famcli.worlds.recorded import RecordedWorld
     from famcli.progress import info
     from famcli.provenance import write_run_json
@@ -148,7 +151,9 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     from famcli.worlds.base import camera_height_m
 
     t_start = time.perf_counter()
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[world_spec, world_spec.partition(":")[2] or None, route_spec, textons])
+    check_frame_size(size[0], size[1], max_pixels)
+    check_memory(size[0] * size[1] * VIEW_BYTES_PER_PIXEL, "rendering a view")
     reps, textons_path, z_m = representations, textons, height_m
     if size[0] < 6 or size[1] < 6:
         raise InputError(f"--size {size[0]}x{size[1]} is too small: the stored third of a view needs at least "
@@ -226,7 +231,7 @@ def route(train, test, output, every, representations, memory, crop, raw_size, t
     from famcli.report.homing_figures import plot_open_loop_errors
 
     t_start = time.perf_counter()
-    check_output(output, overwrite)
+    check_output(output, overwrite, inputs=[train, test, textons])
     reps, textons_path = representations, textons
     for p, what in ((train, "TRAIN"), (test, "--test")):
         if p is not None and not p.is_dir():
