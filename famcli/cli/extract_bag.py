@@ -25,8 +25,8 @@ __all__ = ["bag"]
 
 @click.command("bag")
 @click.argument("bags", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("-o", "--output", "output", type=click.Path(path_type=Path, file_okay=False),
-              help="Dataset folder to write.")
+@click.option("-o", "--output", "output", type=click.Path(path_type=Path), metavar="DIR",
+              help="Dataset folder to write.")  # not output_option: optional with --list
 @click.option("--list", "list_only", is_flag=True, help="List the bag's topics, types and counts, and stop.")
 @click.option("--topic", help="Image topic (sensor_msgs/Image or CompressedImage).")
 @click.option("--pose-topic", help="Pose topic (PoseStamped, Odometry, TransformStamped or TFMessage).")

@@ -286,10 +286,13 @@ MEMORIES = ("perfect", "infomax")
 
 
 def output_option(help: str, folder: bool = True, **kwargs) -> Callable:
-    """``-o/--output``: what the command writes (a folder, or a file with ``folder=False``)."""
-    kind = {"file_okay": False} if folder else {"dir_okay": False}
-    return click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path, **kind),
-                        help=help, cls=Option, **kwargs)
+    """``-o/--output``: what the command writes (a folder, or a file with ``folder=False``).
+
+    The path is not checked here: the command's own check names what is wrong with it (it exists, it
+    is an input, its folder is missing).
+    """
+    return click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+                        metavar="DIR" if folder else "FILE", help=help, cls=Option, **kwargs)
 
 
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
