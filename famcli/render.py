@@ -34,7 +34,6 @@ frame (``f_px · Δψ``); and a JPEG round trip at a given quality.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import time
@@ -46,6 +45,7 @@ import numpy as np
 
 from famcli.camera import Camera
 from famcli.errors import InputError, ParameterError
+from famcli.provenance import jsonable
 from famcli.routes import ROUTE_KINDS
 from famcli.worlds.base import camera_height_m
 
@@ -274,8 +274,8 @@ def _free_extent(world) -> tuple[tuple[float, float], float, float]:
 
     The centre is a panorama room's capture point (where its parallax is exact),
     else the middle of ``world.bounds()``, else the origin (unbounded world)."""
-    b = world.bounds() if hasattr(world, "bounds") else None
-    cap = getattr(world, "capture_m", None)
+    b = world.bounds()
+    cap = world.capture_m
     if b is None:
         c = (0.0, 0.0) if cap is None else tuple(float(v) for v in np.asarray(cap, dtype=float).reshape(3)[:2])
         return c, np.inf, np.inf
@@ -550,14 +550,14 @@ def _write_record(folder: Path, world, world_spec: str, camera: Camera, layout: 
     """run.json: the world (and its source file's checksum), the camera, layout, realism and timings."""
     from famcli.provenance import sha256_file, write_run_json
 
-    describe = world.describe() if hasattr(world, "describe") else {"name": world_spec}
+    describe = world.describe()
     inputs: dict[str, Any] = {"world_spec": world_spec, "world": describe}
     src = describe.get("source") if isinstance(describe, dict) else None
     if src and Path(str(src)).is_file():
         inputs["source_sha256"] = sha256_file(src)
     write_run_json(folder, inputs=inputs,
-                   parameters={"camera": camera.to_dict(), "layout": _plain(dataclasses.asdict(layout)),
-                               "realism": _plain(dataclasses.asdict(realism))},
+                   parameters={"camera": camera.to_dict(), "layout": jsonable(dataclasses.asdict(layout)),
+                               "realism": jsonable(dataclasses.asdict(realism))},
                    timings_s=timings, summary=summary)
 
 
@@ -669,5 +669,3 @@ def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: 
     plt.close(fig)
 
 
-def _plain(d: Any) -> Any:
-    return json.loads(json.dumps(d, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))

@@ -21,50 +21,60 @@ def analyze() -> None:
 def _common(f):
     """The arguments and model options both analyses take."""
     f = overwrite_option(f)
-    f = model_options()(f)
+    f = model_options(crop=None)(f)
     f = output_option("Output folder (built atomically).")(f)
     return click.argument("dataset", type=click.Path())(f)
 
 
-def _sizes(memory: str, raw_size, edges_size):
-    """The raw and edges sizes, with the defaults --raw-size and --edges-size state (Infomax: 16x12 raw)."""
-    if raw_size is None:
-        raw_size = (16, 12) if memory == "infomax" else (64, 36)
-    return raw_size, (64, 36) if edges_size is None else edges_size
+def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float) -> dict:
+    if memory != "infomax":
+        return {}
+    return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
 
 
-def _prepare(dataset_path, output, overwrite, names, memory, raw_size, edges_size, textons_path,
-             patches_per_image, seed, check_dataset=None):
-    """Read the dataset and build the representations; ``check_dataset(ds)`` runs in between.
+def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, textons_path,
+             patches_per_image, memory, memory_params, crop, seed, check_dataset=None):
+    """Read the dataset and build the models (famcli.model); ``check_dataset(ds)`` runs in between.
 
     Anything that can be refused from the options and the dataset alone is
     refused before a texton dictionary is trained or a frame is encoded.
     """
-    from famcli.analysis import build_representations
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
-    from famcli.progress import info
 
     check_output(Path(output), overwrite, inputs=[dataset_path, textons_path])  # fail before any work
-    raw_size, edges_size = _sizes(memory, raw_size, edges_size)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ds = Dataset.read(dataset_path)
     if check_dataset is not None:
         check_dataset(ds)
-    reps, notes = build_representations(names, ds, raw_size=raw_size, edges_size=edges_size,
-                                        textons=textons_path if "textons" in names else None,
-                                        patches_per_image=patches_per_image, seed=seed)
-    if "textons" in notes and textons_path is None:
-        info(f"note: no --textons given: trained a texton dictionary on {len(notes['textons']['frames'])} frames "
+    models, notes = _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, memory_params,
+                            crop, seed)
+    return ds, names, models, notes
+
+
+def _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, memory_params, crop, seed):
+    """One model per representation through famcli.model (the fallback dictionary learned on ``ds``)."""
+    from famcli.analysis import build_models
+    from famcli.progress import info
+
+    models, notes = build_models(names, ds, memory=memory,
+                                 representation_params={"raw": {"size": raw_size}, "edges": {"size": edges_size},
+                                                        "textons": {"patches_per_image": patches_per_image}},
+                                 memory_params=memory_params, crop=crop,
+                                 textons=textons_path if "textons" in names else None, seed=seed)
+    if notes.get("textons", {}).get("dictionary") == "fallback":
+        info(f"note: no --textons given: trained a texton dictionary on {notes['textons']['images']} frames "
              f"of {ds.root} (seed {seed})")
-    return ds, names, reps, notes
+    return models, notes
 
 
-def _memory_params(memory: str, seed: int, infomax_units: int, infomax_epochs: int, learning_rate: float) -> dict:
-    if memory != "infomax":
-        return {}
-    return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate, "random_state": seed}
+def _rep_params(models) -> dict:
+    return {n: m.representation.get_params() for n, m in models.items()}
+
+
+def _model_params(models) -> dict:
+    return {n: m.get_params() for n, m in models.items()}
 
 
 @analyze.command()
@@ -77,7 +87,7 @@ def _memory_params(memory: str, seed: int, infomax_units: int, infomax_epochs: i
 @click.option("--example-place", default=None, help="Place drawn in Figs. 6 and 11 (default: the first).")
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
-def rotation(dataset, output, representations, memory, raw_size, edges_size, textons, patches_per_image,
+def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
              infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading, step_deg, smoothing_spans,
              example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
@@ -92,7 +102,7 @@ def rotation(dataset, output, representations, memory, raw_size, edges_size, tex
 
     t0 = time.perf_counter()
     spans, step, textons_path = smoothing_spans, step_deg, textons
-    memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
     n_steps = check_step_deg(step)  # before any texton training
     for span in spans:
         if moving_average_weights(span, step).size > n_steps:
@@ -104,24 +114,24 @@ def rotation(dataset, output, representations, memory, raw_size, edges_size, tex
             raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
                              f"(places: {', '.join(ds.places()[:20]) or 'none'})")
 
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, memory, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed, check_dataset=check_example_place)
+    ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+                                        textons_path, patches_per_image, memory, memory_params, crop, seed,
+                                        check_dataset=check_example_place)
     t_prep = time.perf_counter() - t0
-    curves = rotation_curves(ds, reps, memory=memory, memory_params=memory_params,
-                             trained_heading_deg=trained_heading, step_deg=step, strict=strict, n_jobs=jobs)
+    curves = rotation_curves(ds, models, trained_heading_deg=trained_heading, step_deg=step, strict=strict,
+                             n_jobs=jobs)
     for place, reason in curves.skipped.items():
         info(f"note: skipped place {place}: {reason}")
     metrics = rotation_metrics(curves, spans)
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
-                              extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                             "notes": notes})
+                              extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": memory_params, "trained_heading_deg": trained_heading,
+            parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
+                        "trained_heading_deg": trained_heading,
                         "step_deg": step, "smoothing_spans_deg": spans, "strict": strict, "jobs": jobs, "seed": seed,
                         "patches_per_image": patches_per_image, "example_place": example_place},
             timings_s={"prepare": t_prep, "curves": curves.timings_s["curves"], "metrics": t_metrics,
@@ -141,7 +151,7 @@ def rotation(dataset, output, representations, memory, raw_size, edges_size, tex
 @click.option("--heading-tolerance", type=float, default=10.0, show_default=True,
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
-def translation(dataset, output, representations, memory, raw_size, edges_size, textons, patches_per_image,
+def translation(dataset, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
                 infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading, heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
@@ -156,25 +166,24 @@ def translation(dataset, output, representations, memory, raw_size, edges_size, 
 
     t0 = time.perf_counter()
     textons_path = textons
-    memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
     if not 0 <= heading_tolerance <= 180:
         raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
     # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
-    ds, names, reps, notes = _prepare(dataset, output, overwrite, representations, memory, raw_size, edges_size,
-                                      textons_path, patches_per_image, seed,
-                                      check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
+    ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
+                                        textons_path, patches_per_image, memory, memory_params, crop, seed,
+                                        check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
     t_prep = time.perf_counter() - t0
-    result = translation_maps(ds, reps, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
-                              reference=reference, memory=memory, memory_params=memory_params)
+    result = translation_maps(ds, models, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
+                              reference=reference)
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_translation_report(tmp, ds, result, memory=memory,
-                                 extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                                "notes": notes})
+                                 extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": memory_params, "heading_deg": heading,
+            parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
+                        "heading_deg": heading,
                         "heading_tolerance_deg": heading_tolerance, "reference": reference, "seed": seed,
                         "patches_per_image": patches_per_image},
             timings_s={"prepare": t_prep, "maps": result.timings_s["maps"], "total": time.perf_counter() - t0},
@@ -186,26 +195,11 @@ def translation(dataset, output, representations, memory, raw_size, edges_size, 
 
 # --------------------------------------------------------------------------- analyze route
 
-class _RouteModel:
-    """Interim: a representation and an unfitted memory template (replaced by famcli.model.FamiliarityModel)."""
-
-    def __init__(self, representation, memory):
-        self.representation = representation
-        self.memory = memory
-
-    def encode(self, images, first_index=0):
-        import inspect
-
-        if "first_index" in inspect.signature(self.representation.encode).parameters:
-            return self.representation.encode(images, first_index=first_index)
-        return self.representation.encode(images)
-
-
 @analyze.command()
 @click.argument("reference", type=click.Path())
 @click.argument("query", type=click.Path())
 @output_option("Output folder (built atomically).")
-@model_options(textons_role="default: train one on REFERENCE")
+@model_options(crop=None, textons_role="default: train one on REFERENCE")
 @click.option("--tolerance-m", type=click.FloatRange(0, None), default=None,
               help="Ground truth by pose: a match is right within this horizontal distance [m].")
 @click.option("--tolerance-frames", type=click.IntRange(0, None), default=None,
@@ -219,7 +213,7 @@ class _RouteModel:
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
 @overwrite_option
-def route(reference, query, output, representations, memory, raw_size, edges_size, textons, patches_per_image,
+def route(reference, query, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
           infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k, sequence_length,
           speeds, contrast_radius, overwrite):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
@@ -234,7 +228,6 @@ def route(reference, query, output, representations, memory, raw_size, edges_siz
     Example:
       famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
     """
-    from famcli.analysis import build_representations
     from famcli.analysis.route import evaluate_route, route_ground_truth
     from famcli.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
@@ -246,9 +239,8 @@ def route(reference, query, output, representations, memory, raw_size, edges_siz
     t0 = time.perf_counter()
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
-    check_output(Path(output), overwrite, inputs=[reference, query, textons])
     names, textons_path = representations, textons
-    raw_size, edges_size = _sizes(memory, raw_size, edges_size)
+    check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
@@ -262,17 +254,8 @@ def route(reference, query, output, representations, memory, raw_size, edges_siz
     if tolerance_frames is not None and len(ref_ds) != len(query_ds):
         info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
              f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
-    reps, notes = build_representations(names, ref_ds, raw_size=raw_size, edges_size=edges_size,
-                                        textons=textons_path if "textons" in names else None,
-                                        patches_per_image=patches_per_image, seed=seed)
-    if "textons" in notes and textons_path is None:
-        info(f"note: no --textons given: trained a texton dictionary on {len(notes['textons']['frames'])} frames "
-             f"of {ref_ds.root} (seed {seed})")
-    from famcli.analysis.rotation import make_memory
-
-    memory_params = _memory_params(memory, seed, infomax_units, infomax_epochs, learning_rate)
-    models = {n: _RouteModel(r, make_memory(memory, {**memory_params, "representation": r.get_params()}))
-              for n, r in reps.items()}
+    models, notes = _models(names, ref_ds, raw_size, edges_size, textons_path, patches_per_image, memory,
+                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate), crop, seed)
     t_prep = time.perf_counter() - t0
     n_without = int((~truth.any(axis=1)).sum())
     if n_without == len(query_ds):
@@ -289,14 +272,13 @@ def route(reference, query, output, representations, memory, raw_size, edges_siz
                 {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
-                           extra_summary={"representation_params": {n: r.get_params() for n, r in reps.items()},
-                                          "notes": notes})
+                           extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"reference": ref_ds.root, "query": query_ds.root,
                     **({"textons": textons_path} if textons_path else {})},
-            parameters={"representations": {n: r.get_params() for n, r in reps.items()}, "memory": memory,
-                        "memory_params": memory_params, "ground_truth": ground_truth, "top_k": top_k,
+            parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
+                        "ground_truth": ground_truth, "top_k": top_k,
                         "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image},
             timings_s={"prepare": t_prep, **result.timings_s, "total": time.perf_counter() - t0},
             notes=notes,

@@ -153,24 +153,18 @@ class _XYType(_ParsedType):
 
 
 class _CropType(_ParsedType):
-    """``centre-third``, ``full`` or width fractions ``X0,X1`` (0 ≤ X0 < X1 ≤ 1)."""
+    """``centre-third``, ``full`` or width fractions ``X0,X1`` (0 ≤ X0 < X1 ≤ 1): :func:`famcli.features.crop.parse`."""
 
     name = "centre-third|full|X0,X1"
 
     def parse(self, text):
-        t = text.strip().lower()
-        if t in ("centre-third", "center-third"):
-            return "centre-third"
-        if t in ("", "full", "none"):
-            return None
+        from famcli.errors import ParameterError
+        from famcli.features import crop
+
         try:
-            x0, x1 = (float(v) for v in t.split(","))
-        except ValueError:
-            raise click.BadParameter(f"{text!r} is not centre-third, full or two width fractions X0,X1 "
-                                     "(e.g. 0.25,0.75)") from None
-        if not (math.isfinite(x0) and math.isfinite(x1) and 0.0 <= x0 < x1 <= 1.0):
-            raise click.BadParameter(f"{text!r}: the fractions must satisfy 0 <= X0 < X1 <= 1")
-        return (x0, x1)
+            return crop.parse(text, param="crop")
+        except ParameterError as exc:
+            raise click.BadParameter(str(exc).removeprefix("crop ")) from None
 
 
 #: The representations a command can name (checked against the registry when a value is parsed).

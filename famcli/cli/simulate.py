@@ -62,12 +62,13 @@ def _model_options(command: str):
     return lambda f: options(alias(f))
 
 
-def _specs(representations, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, seed):
-    from famcli.homing.experiment import ModelSpec
+def _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, crop, seed):
+    from famcli.model import ModelSpec
 
-    return [ModelSpec(r, m, raw_size=raw_size, patches_per_image=patches_per_image, n_novelty=infomax_units,
-                      epochs=infomax_epochs, learning_rate=learning_rate, seed=seed)
-            for m in _memories(memory) for r in representations]
+    per_rep = {"raw": {"size": raw_size}, "textons": {"patches_per_image": patches_per_image}}
+    infomax = {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
+    return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=infomax if m == "infomax" else {},
+                      crop=crop, seed=seed) for m in _memories(memory) for r in reps]
 
 
 @simulate.command("homing")
@@ -175,9 +176,9 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     if isinstance(world, RecordedWorld):
         world.check_inside(route_tr.x_m, route_tr.y_m,
                            max_lookup_m if max_lookup_m is not None else recorded_area_limit_m(world))
-    strat = make_strategy(strategy, crop=crop, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
+    strat = make_strategy(strategy, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
-    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, seed)
+    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, crop, seed)
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -239,9 +240,9 @@ def route(train, test, output, every, representations, memory, crop, raw_size, t
     train_ds = Dataset.read(train)
     test_ds = Dataset.read(test) if test is not None else None
     textons = _load_textons(textons_path) if "textons" in reps else None
-    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, seed)
+    specs = _specs(reps, memory, raw_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, crop, seed)
     errors, table, details = route_analysis(
-        train_ds, test_ds, every=every, specs=specs, crop=crop, window_step_px=window_step_px, textons=textons,
+        train_ds, test_ds, every=every, specs=specs, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))
     with atomic_dir(output, overwrite) as tmp:
         errors.to_csv(tmp / "errors.csv", index=False, float_format="%.6g")
@@ -249,7 +250,8 @@ def route(train, test, output, every, representations, memory, crop, raw_size, t
         plot_open_loop_errors(errors, tmp / "heading_error.png", title=f"{train.name}: heading error along the route")
         write_run_json(tmp, inputs={"train": train, **({"test": test} if test else {})},
                        parameters={"every": every if test is None else None, "representations": reps,
-                                   "memory": memory, "crop": crop, "seed": seed, **details},
+                                   "memory": memory, "crop": None if crop is None else list(crop), "seed": seed,
+                                   **details},
                        timings_s={"total": time.perf_counter() - t_start})
     for _, r in table.iterrows():
         info(f"{r['representation']:>8} {r['memory']:>8}: median |error| {r['median_abs_error_deg']:.1f} deg")

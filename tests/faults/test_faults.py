@@ -246,7 +246,7 @@ def test_two_concurrent_writers(case, command, output):
 
         assert len(Dataset.read(case / "C")) == 360
     else:
-        from famcli.memory.io import load_memory
+        from famcli.memory import load_memory
 
         assert load_memory(case / "c.npz").n_features_in_ == 64 * 36
 
