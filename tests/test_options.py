@@ -95,7 +95,7 @@ def test_old_spelling_works_and_warns(command, old, new):
 
 def test_old_spelling_with_a_bad_value_names_what_the_user_typed(cli):
     r = cli("simulate", "homing", "photo-room", "--route", "straight", "-o", "x", "--train-crop", "0.5,0.2")
-    assert_user_error(r, "'--train-crop'", "0 <= X0 < X1 <= 1")
+    assert_user_error(r, "'--train-crop'", "0 <= x0 < x1 <= 1, got 0.5,0.2")
     assert r.exit_code == 1
 
 
@@ -204,7 +204,7 @@ def test_analyze_rejects_malformed_values_before_reading_anything(cli, tmp_path,
     (["--rate", "nan"], "positive, finite"),
     (["--home", "1,inf"], "finite"),
     (["--start-offset", "1"], "is not X,Y"),
-    (["--crop", "0.5"], "centre-third, full or two width fractions"),
+    (["--crop", "0.5"], "'0.5' is not 'centre-third', 'full' or two width fractions X0,X1"),
 ])
 def test_simulate_rejects_malformed_values(cli, tmp_path, args, expected):
     r = cli("simulate", "homing", "photo-room", "--route", "straight", "-o", tmp_path / "out", *args)
@@ -215,7 +215,7 @@ def test_simulate_rejects_malformed_values(cli, tmp_path, args, expected):
 def test_parsed_values():
     params, _ = _parse("simulate homing", ["--rate", "auto", "--home", "1.5,-2", "--crop", "centre-third",
                                             "--representations", " raw , hsv "])
-    assert params["rate"] == "auto" and params["home"] == (1.5, -2.0) and params["crop"] == "centre-third"
+    assert params["rate"] == "auto" and params["home"] == (1.5, -2.0) and params["crop"] == (1 / 3, 2 / 3)
     assert params["representations"] == ["raw", "hsv"]
     params, _ = _parse("simulate homing", ["--rate", "2.5", "--crop", "0.25,0.75"])
     assert params["rate"] == 2.5 and params["crop"] == (0.25, 0.75)
@@ -285,10 +285,11 @@ def test_analyze_passes_the_infomax_options_to_the_memory(cli, small_turn, tmp_p
             "--smoothing-spans", "0", "--memory", "infomax", "--infomax-units", "7", "--infomax-epochs", "3",
             "--learning-rate", "0.002", "--seed", "4")
     assert r.exit_code == 0, r.stderr
-    run = json.loads((out / "run.json").read_text())
-    assert run["parameters"]["memory_params"] == {"n_novelty": 7, "epochs": 3, "learning_rate": 0.002, "random_state": 4}
+    model = json.loads((out / "run.json").read_text())["parameters"]["models"]["raw"]
+    memory = {k: model["memory"][k] for k in ("kind", "n_novelty", "epochs", "learning_rate", "random_state")}
+    assert memory == {"kind": "infomax", "n_novelty": 7, "epochs": 3, "learning_rate": 0.002, "random_state": 4}
     # Infomax without --raw-size sees the thesis's 16x12
-    assert run["parameters"]["representations"]["raw"]["size"] == [16, 12]
+    assert model["representation"]["size"] == [16, 12]
     # an η that makes the weights overflow is reported with this command's option
     r = cli("analyze", "rotation", small_turn, "-o", tmp_path / "bad", "--representations", "raw", "--step", "30",
             "--smoothing-spans", "0", "--memory", "infomax", "--learning-rate", "1e12", "--infomax-epochs", "50")
