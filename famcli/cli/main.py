@@ -65,13 +65,24 @@ class _Terminated(BaseException):
     """Raised in the main thread on SIGTERM; a BaseException, so only cleanup code (``finally``) sees it."""
 
 
+_signalled: list[int] = []  # the signal that stopped this run, if any
+
+
 def _stop_on(exc_type: type[BaseException]):
     def handler(signum, frame):
         # A second signal must not cut the cleanup of temporary outputs short.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _signalled.append(signum)
         raise exc_type()
     return handler
+
+
+def _exit_if_signalled() -> None:
+    """A signal raised inside library code may surface as another exception (joblib, threads): still 'aborted'."""
+    if _signalled:
+        _echo_error("aborted")
+        sys.exit(128 + _signalled[0])
 
 
 def _install_signal_handlers() -> dict:
@@ -112,6 +123,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     # A command outside the group (python -m famcli.reproduce) gets what the group gives its own.
     command = cli if command is None else map_parameter_errors(require_finite_floats(command))
     debug = _wants_debug(argv, command)
+    _signalled.clear()
     previous_handlers = _install_signal_handlers()
     try:
         rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
@@ -120,9 +132,11 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except click.exceptions.Abort:
+        _exit_if_signalled()
         _echo_error("aborted")
         sys.exit(130)
     except click.ClickException as exc:
+        _exit_if_signalled()
         if debug:
             raise
         if isinstance(exc, click.UsageError) and exc.ctx is not None:
@@ -130,6 +144,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
         _echo_error(exc.format_message())
         sys.exit(1)  # a usage error is the user's, like any other (2 means famcli's own bug)
     except FamcliError as exc:
+        _exit_if_signalled()
         if debug:
             raise
         _echo_error(str(exc))
@@ -141,6 +156,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
         _echo_error("aborted")
         sys.exit(143)
     except Exception as exc:  # an internal bug: still one line, with a pointer to --debug
+        _exit_if_signalled()
         if debug:
             raise
         if isinstance(exc, OSError) and _environment_message(exc):  # the user's disk or permissions, not a bug
