@@ -325,6 +325,14 @@ def _route(kind: str, layout: CyberzooLayout, centre: tuple[float, float], wx: f
     return RoutePlan(kind, t, x, y, np.mod(hd, 360.0))
 
 
+def _check_grid_fits(param: str, n: int, spacing_m: float, free_m: float) -> None:
+    """Refuse an explicit spacing whose n × n grid is wider than the free space (``param`` names it)."""
+    if n > 1 and (n - 1) * spacing_m > free_m:
+        raise ParameterError(param, f"a {n}×{n} grid at {param} {spacing_m:g} spans {(n - 1) * spacing_m:.2f} m but "
+                                    f"the world has {free_m:.2f} m free; use a {param} of at most "
+                                    f"{free_m / (n - 1):.2f}")
+
+
 def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
     """Place the rotation grid, the translation grid and the routes inside ``world``.
 
@@ -351,20 +359,14 @@ def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
                          f"rotation places are {spacing:.2f} m apart")
     else:
         spacing = float(layout.spacing_m)
-        if n > 1 and (n - 1) * spacing > free:
-            raise ParameterError("spacing_m", f"a {n}×{n} grid at spacing_m {spacing:g} spans {(n - 1) * spacing:.2f} m "
-                                              f"but the world has {free:.2f} m free; use a spacing_m of at most "
-                                              f"{free / (n - 1):.2f}")
+        _check_grid_fits("spacing_m", n, spacing, free)
     tn = layout.translation_grid
     extent = (n - 1) * spacing
     if layout.translation_spacing_m is None:
         tspacing = extent / (tn - 1) if tn > 1 and extent > 0 else spacing
     else:
         tspacing = float(layout.translation_spacing_m)
-        if tn > 1 and (tn - 1) * tspacing > free:
-            raise ParameterError("translation_spacing_m", f"a {tn}×{tn} translation grid at translation_spacing_m "
-                                                          f"{tspacing:g} spans {(tn - 1) * tspacing:.2f} m but the "
-                                                          f"world has {free:.2f} m free")
+        _check_grid_fits("translation_spacing_m", tn, tspacing, free)
     height = camera_height_m(world) if layout.height_m is None else float(layout.height_m)
     routes = [_route(kind, layout, centre, wx, wy, i, notes) for i, kind in enumerate(layout.routes)]
     return RecordingPlan(
