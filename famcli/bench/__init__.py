@@ -1,7 +1,10 @@
 """Benchmarks: tables of ratios measured side by side in one run (medians).
 
-Each ``famcli/bench/bench_*.py`` module exposes ``run(quick: bool) -> BenchTable``.
-``python -m famcli.bench`` runs them all and writes one Markdown table.
+Each ``famcli/bench/bench_*.py`` module exposes ``run(quick: bool, data_dir: Path | None) -> BenchTable``;
+``data_dir`` is a folder holding real datasets — famcli's dataset cache after ``make fetch-data``, or the
+team's real-data folder (docs/developing.md) — given as ``python -m famcli.bench --data DIR`` (default
+``$FAMCLI_SHARED_DATASETS``) and searched by file name, or None: a benchmark that needs real imagery then
+says so in its table. ``python -m famcli.bench`` runs them all and writes one Markdown report.
 """
 
 from __future__ import annotations
@@ -9,9 +12,17 @@ from __future__ import annotations
 import statistics
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
-__all__ = ["median_seconds", "BenchTable", "BenchRow"]
+__all__ = ["median_seconds", "BenchTable", "BenchRow", "real_data"]
+
+
+def real_data(data_dir: Path | None, pattern: str) -> list[Path]:
+    """The files named ``pattern`` (a glob) anywhere below ``data_dir``, sorted by name; [] without one."""
+    if data_dir is None:
+        return []
+    return sorted(Path(data_dir).glob(f"**/{pattern}"), key=lambda p: (p.name, str(p)))
 
 
 def median_seconds(fn: Callable[[], object], repeat: int = 7, warmup: int = 1, min_time_s: float = 0.0) -> float:
@@ -55,9 +66,12 @@ class BenchTable:
         self.rows.append(BenchRow(case, famcli, reference, ratio, target, met))
 
     def markdown(self) -> str:
-        lines = [f"### {self.title}", "", "| case | famcli | reference | ratio | target | met |", "|---|---|---|---|---|---|"]
-        for r in self.rows:
-            met = "" if r.met is None else ("yes" if r.met else "**no**")
-            lines.append(f"| {r.case} | {r.famcli} | {r.reference} | {r.ratio} | {r.target} | {met} |")
-        lines += [""] + [f"- {n}" for n in self.notes]
+        from famcli.report.tables import markdown_table
+
+        rows = [(r.case, r.famcli, r.reference, r.ratio, r.target, "" if r.met is None else ("yes" if r.met else "**no**"))
+                for r in self.rows]
+        lines = [f"### {self.title}", ""]
+        if rows:
+            lines.append(markdown_table(["case", "famcli", "reference", "ratio", "target", "met"], rows))
+        lines += [f"- {n}" for n in self.notes]
         return "\n".join(lines).rstrip() + "\n"

@@ -9,9 +9,9 @@ import traceback
 import click
 
 import famcli
-from famcli.cli.lazy import LazyGroup
+from famcli.cli.lazy import LazyGroup, map_parameter_errors, require_finite_floats
 from famcli.errors import FamcliError
-from famcli.progress import set_quiet
+from famcli.progress import close_bars, set_quiet
 
 __all__ = ["cli", "main"]
 
@@ -47,7 +47,9 @@ def cli(ctx: click.Context, debug: bool, quiet: bool) -> None:
     set_quiet(quiet)
 
 
-def _wants_debug(argv: list[str]) -> bool:
+def _wants_debug(argv: list[str], command: click.Command) -> bool:
+    if not isinstance(command, click.Group):
+        return "--debug" in argv
     for a in argv:
         if a == "--debug":
             return True
@@ -79,7 +81,7 @@ def _stop_on(exc_type: type[BaseException]):
 def _exit_if_signalled() -> None:
     """A signal raised inside library code may surface as another exception (joblib, threads): still 'aborted'."""
     if _signalled:
-        click.echo("Error: aborted", err=True)
+        _echo_error("aborted")
         sys.exit(128 + _signalled[0])
 
 
@@ -110,21 +112,28 @@ def _environment_message(exc: OSError) -> str | None:
     return f"{exc.filename}: {cause}" if exc.filename else f"{cause} ({exc.strerror})"
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Run the CLI; user errors become one ``Error: …`` line and exit status 1."""
+def _echo_error(message: str) -> None:
+    close_bars()  # a bar left open by the failed step would share the error's line
+    click.echo(f"Error: {message}", err=True)
+
+
+def main(argv: list[str] | None = None, command: click.Command | None = None, prog_name: str = "famcli") -> None:
+    """Run the CLI (or another click ``command``); user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = _wants_debug(argv)
+    # A command outside the group (python -m famcli.reproduce) gets what the group gives its own.
+    command = cli if command is None else map_parameter_errors(require_finite_floats(command))
+    debug = _wants_debug(argv, command)
     _signalled.clear()
     previous_handlers = _install_signal_handlers()
     try:
-        rc = cli.main(args=argv, prog_name="famcli", standalone_mode=False)
+        rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
         if isinstance(rc, int) and rc:
             sys.exit(rc)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except click.exceptions.Abort:
         _exit_if_signalled()
-        click.echo("Error: aborted", err=True)
+        _echo_error("aborted")
         sys.exit(130)
     except click.ClickException as exc:
         _exit_if_signalled()
@@ -132,33 +141,30 @@ def main(argv: list[str] | None = None) -> None:
             raise
         if isinstance(exc, click.UsageError) and exc.ctx is not None:
             click.echo(exc.ctx.get_usage(), err=True)
-        click.echo(f"Error: {exc.format_message()}", err=True)
-        sys.exit(1)  # a usage error is the user's, like every FamcliError; status 2 means famcli's own bug
+        _echo_error(exc.format_message())
+        sys.exit(1)  # a usage error is the user's, like any other (2 means famcli's own bug)
     except FamcliError as exc:
         _exit_if_signalled()
         if debug:
             raise
-        click.echo(f"Error: {exc}", err=True)
+        _echo_error(str(exc))
         sys.exit(exc.exit_code)
     except KeyboardInterrupt:
-        click.echo("Error: interrupted", err=True)
+        _echo_error("interrupted")
         sys.exit(130)
     except _Terminated:
-        click.echo("Error: aborted", err=True)
+        _echo_error("aborted")
         sys.exit(143)
     except Exception as exc:  # an internal bug: still one line, with a pointer to --debug
         _exit_if_signalled()
         if debug:
             raise
         if isinstance(exc, OSError) and _environment_message(exc):  # the user's disk or permissions, not a bug
-            click.echo(f"Error: {_environment_message(exc)}", err=True)
+            _echo_error(_environment_message(exc))
             sys.exit(1)
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        click.echo(
-            f"Error: internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
-            "run with --debug for the traceback)",
-            err=True,
-        )
+        _echo_error(f"internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
+                    "run with --debug for the traceback)")
         sys.exit(2)
     finally:
         _restore_signal_handlers(previous_handlers)
