@@ -185,7 +185,7 @@ def test_existing_output_is_kept_without_overwrite(traversals, tmp_path):
 @pytest.fixture(scope="module")
 def route_memory(traversals) -> Path:
     path = traversals / "ref-raw.npz"
-    r = run_cli("-q", "build-memory", traversals / "ref", "-o", path, "--representation", "raw", "--size", "32x18")
+    r = run_cli("-q", "build-memory", traversals / "ref", "-o", path, "--representation", "raw", "--raw-size", "32x18")
     assert r.exit_code == 0, r.stderr
     return path
 
@@ -236,7 +236,7 @@ def test_score_top_k_bad_input(traversals, route_memory, tmp_path, options, mess
 def test_score_top_k_needs_a_perfect_memory(traversals, tmp_path):
     memory = tmp_path / "im.npz"
     assert run_cli("-q", "build-memory", traversals / "ref", "-o", memory, "--representation", "raw",
-                   "--kind", "infomax", "--epochs", "2").exit_code == 0
+                   "--memory", "infomax", "--infomax-epochs", "2").exit_code == 0
     r = run_cli("score", memory, traversals / "same", "-o", tmp_path / "s.csv", "--top-k", "2")
     assert r.exit_code == 1 and "need a perfect memory" in r.stderr.splitlines()[-1]
     assert not (tmp_path / "s.csv").exists()

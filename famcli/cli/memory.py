@@ -127,6 +127,8 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     from famcli.dataset import Dataset
     from famcli.errors import InputError
     from famcli.memory import load_memory
+    import numpy as np
+
     from famcli.model import load_model, score_frames, score_rotations, select_frames
     from famcli.progress import info
 
@@ -149,8 +151,6 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
     _check_views_match(mem, memory, ds, positions)
-    import numpy as np
-
     matrix = None
     if rotations:
         table = score_rotations(model, ds, indices=positions, metric=metric, progress_desc="rotation scans")
