@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SPANS, SPEEDS, jobs_option, model_options, output_option, overwrite_option, step_option
+from famcli.cli.options import (SPANS, SPEEDS, jobs_option, model_options, output_option, overwrite_option, step_option,
+                                top_k_option)
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
@@ -204,8 +205,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
               help="Ground truth by pose: a match is right within this horizontal distance [m].")
 @click.option("--tolerance-frames", type=click.IntRange(0, None), default=None,
               help="Ground truth by order: query frame i is right at reference frames i ± N.")
-@click.option("--top-k", type=click.IntRange(1, None), default=10, show_default=True,
-              help="recall@k for k = 1 … K.")
+@top_k_option(10, "recall@k for k = 1 … K (a stored view is a REFERENCE frame)")
 @click.option("--sequence-length", type=click.IntRange(1, None), default=None,
               help="Also match sequences of L query frames, SeqSLAM-style (Milford & Wyeth 2012).")
 @click.option("--speeds", type=SPEEDS, default="0.8,0.9,1,1.1,1.2", show_default=True,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import deprecated, every_option, model_options, output_option, overwrite_option, textons_option
+from famcli.cli.options import deprecated, every_option, model_options, output_option, overwrite_option, textons_option, top_k_option
 
 __all__ = ["build_memory", "score"]
 
@@ -107,9 +107,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
               help="Panoramic datasets: scan every column rotation of each frame against the stored panoramas.")
 @click.option("--metric", type=click.Choice(["ssd", "mad"]), default="ssd", show_default=True,
               help="With --rotations: sum of squared (FFT) or mean absolute differences.")
-@click.option("--top-k", type=click.IntRange(1, None), default=None,
-              help="Perfect memory: also the K best-matching stored views of each frame (stored row, file, "
-                   "index, familiarity).")
+@top_k_option(None, "perfect memory: listed in the CSV (stored row, file, index, familiarity)")
 @click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
               help="Perfect memory: also write every frame's familiarity to every stored view (FILE.npy, "
                    "frames × stored, float32).")

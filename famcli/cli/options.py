@@ -35,7 +35,7 @@ __all__ = [
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options",
-    "max_pixels_option", "max_frames_option", "MEMORIES", "REPRESENTATION_NAMES",
+    "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
 ]
 
 # -- options that know their library names, and hidden deprecated aliases ----------------------------
@@ -344,6 +344,13 @@ def route_length_option(help_default: str) -> Callable:
     return click.option("--route-length-m", "route_length_m", type=click.FloatRange(min=0, min_open=True),
                         default=None, cls=Option, library_names=("length_m",),
                         help=f"Route length, metres [default: {help_default}].")
+
+
+def top_k_option(default: int | None, use: str) -> Callable:
+    """``--top-k K``: the K best-matching stored views of each frame; ``use`` says what the command does with them."""
+    return click.option("--top-k", "top_k", type=click.IntRange(1, None), default=default,
+                        show_default=default is not None, cls=Option, library_names=("top_k",),
+                        help=f"The K best-matching stored views of each frame; {use}.")
 
 
 def step_option(default: float = 5.0) -> Callable:
