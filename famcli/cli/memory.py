@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import deprecated, every_option, model_options, output_option, overwrite_option, textons_option, top_k_option
+from famcli.cli.options import (deprecated, every_option, model_options, output_option, overwrite_option, textons_option,
+                                top_k_option)
 
 __all__ = ["build_memory", "score"]
 
