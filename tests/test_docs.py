@@ -655,12 +655,8 @@ def team_data_mentions() -> list[str]:
 
 # docs/troubleshooting.md is being rewritten by its owner; until then its two known mentions (and no
 # others) are tolerated. Delete this once that page names no ../shared.
-_PENDING = ("(e.g. `../shared/datasets`). |", "e.g. `DATA=../shared/datasets`. |")
-
-
 def test_no_user_facing_text_names_the_team_data_folder():
-    found = [f for f in team_data_mentions()
-             if not (f.startswith("docs/troubleshooting.md:") and f.endswith(_PENDING))]
+    found = team_data_mentions()
     assert not found, "../shared is named outside docs/developing.md:\n" + "\n".join(found)
     assert _TEAM_DATA.search((DOCS / "developing.md").read_text())  # the page that explains it does
 
