@@ -157,8 +157,8 @@ def test_memory_choices_share_the_two_memories():
         assert {"perfect", "infomax"} <= choices <= {"perfect", "infomax", "both"}, path
 
 
-MODEL_OPTIONS = {"--memory", "--raw-size", "--textons", "--patches-per-image", "--infomax-units",
-                 "--infomax-epochs", "--learning-rate", "--seed"}
+MODEL_OPTIONS = {"--memory", "--crop", "--raw-size", "--edges-size", "--textons", "--patches-per-image",
+                 "--infomax-units", "--infomax-epochs", "--learning-rate", "--seed"}
 
 
 @pytest.mark.parametrize("path", ["build-memory", "analyze rotation", "analyze translation", "analyze route",
@@ -295,3 +295,15 @@ def test_analyze_passes_the_infomax_options_to_the_memory(cli, small_turn, tmp_p
             "--smoothing-spans", "0", "--memory", "infomax", "--learning-rate", "1e12", "--infomax-epochs", "50")
     assert_user_error(r, "diverged", "--learning-rate")
     assert r.exit_code == 1 and not (tmp_path / "bad").exists()
+
+
+def test_simulate_passes_the_edges_size_and_crop_to_the_model(cli, tmp_path):
+    import json
+
+    out = tmp_path / "h"
+    r = cli("--quiet", "simulate", "homing", "photo-room", "--route", "straight", "-o", out, "--size", "48x24",
+            "--route-length-m", "3", "--home", "-2,0", "--representations", "edges", "--edges-size", "20x10",
+            "--crop", "0.25,0.75")
+    assert r.exit_code == 0, r.stderr
+    (model,) = json.loads((out / "run.json").read_text())["parameters"]["models"].values()
+    assert model["representation"]["size"] == [20, 10] and model["crop"] == [0.25, 0.75]

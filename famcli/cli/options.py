@@ -376,17 +376,13 @@ def memory_option(both: bool = False) -> Callable:
                              "(thesis eqs. 2–4)" + ("; both runs each." if both else "."))
 
 
-_RAW_SIZE_HELP = "Raw pixels: resize each view to WxH [default: 16x12 with Infomax, else {}]."
-
-
-def raw_size_option(perfect_default: str = "64x36") -> Callable:
-    """``--raw-size WxH``; ``perfect_default`` says what the command does without it for perfect memory."""
-    return click.option("--raw-size", "raw_size", type=SIZE, default=None, cls=Option, library_names=("size",),
-                        help=_RAW_SIZE_HELP.format(perfect_default))
-
-
-edges_size_option = click.option("--edges-size", "edges_size", type=SIZE, default=None, cls=Option,
-                                 help="Edges: resize each view to WxH [default: 64x36].")
+# The defaults are famcli.model's policy (INFOMAX_RAW_SIZE, FRAME_SIZE and the crop rule).
+raw_size_option = click.option(
+    "--raw-size", "raw_size", type=SIZE, default=None, cls=Option, library_names=("size",),
+    help="Raw pixels: resize each view to WxH [default: 16x12 with Infomax, else 64x36 (cropped: its columns of it)].")
+edges_size_option = click.option(
+    "--edges-size", "edges_size", type=SIZE, default=None, cls=Option,
+    help="Edges: resize each view to WxH [default: 64x36 (cropped: its columns of it)].")
 
 
 def textons_option(role: str = "default: train one on the dataset") -> Callable:
@@ -427,7 +423,7 @@ _NO_CROP = object()
 
 
 def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, edges: bool = True,
-                  raw_size_default: str = "64x36", textons_role: str = "default: train one on the dataset") -> Callable:
+                  textons_role: str = "default: train one on the dataset") -> Callable:
     """The options of a familiarity model (representation, crop, memory), for every command that builds one.
 
     Parameters
@@ -440,13 +436,13 @@ def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, e
         The default of ``--crop`` (the stored part of each view); left out, the command has no crop.
     edges : bool
         Whether the command takes ``--edges-size``.
-    raw_size_default, textons_role : str
-        What the command does without ``--raw-size`` for perfect memory, and without ``--textons``.
+    textons_role : str
+        What the command does without ``--textons``.
     """
     options = [representations_option() if many else representation_option(), memory_option(both)]
     if crop is not _NO_CROP:
         options.append(crop_option(crop))
-    options.append(raw_size_option(raw_size_default))
+    options.append(raw_size_option)
     if edges:
         options.append(edges_size_option)
     options += [textons_option(textons_role), patches_per_image_option, infomax_options, seed_option]
