@@ -104,7 +104,7 @@ def check_output(target: os.PathLike | str, overwrite: bool,
             raise InputError(f"the output {target} {relation} the input {source}: "
                              "write the output outside every input")
     if (target.exists() or target.is_symlink()) and not overwrite:
-        raise OutputExistsError(f"{target} already exists (use --overwrite to replace it)")
+        raise OutputExistsError(f"{target} already exists (use `overwrite` to replace it)")
     if target.exists() and not (target.is_file() or target.is_dir()):
         # --overwrite must never turn /dev/null (or a FIFO, a socket) into a regular file
         raise InputError(f"{target} is a device or special file, not an output famcli can write or replace")
@@ -148,7 +148,7 @@ def _rename2(src: Path, dst: Path, flags: int) -> bool:
 
 
 def _exists_error(target: Path) -> OutputExistsError:
-    return OutputExistsError(f"{target} already exists (use --overwrite to replace it)")
+    return OutputExistsError(f"{target} already exists (use `overwrite` to replace it)")
 
 
 def _rename_noreplace(tmp: Path, target: Path) -> None:

@@ -37,7 +37,7 @@ from typing import Any
 
 import yaml
 
-from famcli.errors import DatasetError, InputError
+from famcli.errors import DatasetError, InputError, ParameterError
 
 __all__ = [
     "KINDS",
@@ -309,7 +309,7 @@ def fetch(
     if from_dir is not None:
         from_dir = Path(from_dir)
         if not from_dir.is_dir():
-            raise InputError(f"--from folder does not exist: {from_dir}")
+            raise ParameterError("from_dir", f"the `from_dir` folder does not exist: {from_dir}")
         sources = []
         for f in entry["files"]:
             src = _find_local(from_dir, entry, f["file"])
@@ -394,4 +394,4 @@ def resolve_panorama(name_or_path: os.PathLike | str, cache_dir: os.PathLike | s
         if hit is not None:
             return hit, entry
     raise InputError(f"panorama {entry['name']!r} is not in the cache {cache}; fetch it first: "
-                     f"famcli datasets fetch {entry['name']} (add --from DIR to import a local copy)")
+                     f"famcli datasets fetch {entry['name']} (which can also import a local copy)")

@@ -66,7 +66,12 @@ class DatasetError(FamcliError):
 
 
 class OutputExistsError(FamcliError):
-    """The output exists and ``--overwrite`` was not given."""
+    """The output exists and the ``overwrite`` parameter was not set.
+
+    Its message names the parameter as ```overwrite```; the CLI shows the option.
+    """
+
+    param = "overwrite"
 
 
 class OutputError(FamcliError):

@@ -216,7 +216,7 @@ def test_fetch_errors_keep_nothing(cli, tmp_path):
     assert_user_error(r, "lebombo_1k.hdr not found in", str(empty / "polyhaven-hdri" / "lebombo_1k.hdr"))
     assert _leftovers(cache) == []
     r = cli("datasets", "fetch", "lebombo", "--from", tmp_path / "missing", "--cache", cache)
-    assert_user_error(r, "--from folder does not exist")
+    assert_user_error(r, "the --from folder does not exist")
     r = cli("datasets", "fetch", "nope", "--cache", cache)
     assert_user_error(r, "unknown dataset 'nope'", "lebombo")
     r = cli("datasets", "fetch", "photo-room", "--cache", cache)

@@ -484,7 +484,8 @@ def famcli_messages() -> list[str]:
                     messages.append("Warning: " + text)
                 elif text.startswith(("Warning: ", "Error: ")):
                     messages.append(text)
-    return messages
+    # a library parameter written `name` is shown as its option by the CLI: any text here
+    return [re.sub(r"`(\w+)`", r"<\1>", m) for m in messages]
 
 
 def _wild(text: str, placeholder: str) -> re.Pattern:
@@ -504,7 +505,7 @@ def _documented(doc: str, templates: list[str]) -> bool:
 def test_troubleshooting_messages_exist_in_the_code():
     templates = famcli_messages()
     # the extraction itself: hand-checked templates from famcli/atomic.py and famcli/sources/video.py
-    assert "Error: <target> already exists (use --overwrite to replace it)" in templates
+    assert "Error: <target> already exists (use <overwrite> to replace it)" in templates
     assert any(t.startswith("Warning: <p>: decoded <stats['decoded']> of the <stats['announced']> frames") for t in templates)
     assert len(templates) > 250
     rows = [l for l in (DOCS / "troubleshooting.md").read_text().splitlines() if l.startswith("| `")]  # table rows

@@ -10,7 +10,7 @@ import re
 
 import click
 
-from famcli.errors import ParameterError
+from famcli.errors import FamcliError
 
 __all__ = ["LazyGroup", "require_finite_floats", "map_parameter_errors"]
 
@@ -100,8 +100,12 @@ def map_parameter_errors(command: click.Command) -> click.Command:
     def run(*args, **kwargs):
         try:
             return callback(*args, **kwargs)
-        except ParameterError as exc:
-            raise ParameterError(exc.param, option_message(str(exc), exc.param, command)) from exc
+        except FamcliError as exc:
+            # ParameterError, and any famcli error that names the parameter it is about
+            param = getattr(exc, "param", None)
+            if param is not None:
+                exc.args = (option_message(str(exc), param, command),)
+            raise
 
     command.callback = run
     return command
