@@ -144,9 +144,9 @@ def test_rotation_curves_csv_and_smoothing_sweep(rot_run, rot_dataset):
     # BoA at span 0 in the sweep is the table's BoA; the sweep's means are the per-place means
     for rep in ("raw", "textons", "hsv"):
         per = summary["per_place"][rep]
-        assert summary["boa_mean_pct_by_span"][rep]["0"] == pytest.approx(summary["table"][rep]["boa_mean_pct"])
+        assert summary["boa_mean_pct_by_span_deg"][rep]["0"] == pytest.approx(summary["table"][rep]["boa_mean_pct"])
         for span in ("10", "30", "70"):
-            assert summary["boa_mean_pct_by_span"][rep][span] == pytest.approx(
+            assert summary["boa_mean_pct_by_span_deg"][rep][span] == pytest.approx(
                 np.mean([per[p]["boa_pct_by_span"][span] for p in per]))
     assert summary["thesis_table_iii_cyberzoo"]["raw"]["boa_mean_pct"] == 9.13
 

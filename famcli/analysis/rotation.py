@@ -12,8 +12,11 @@ Metrics (van Dalen 2016, §IV-A):
 - peak ratio (:func:`peak_ratio`, eq. 5): ``(max F − mean F) / (max F − min F)``;
 - correlation coefficient (:func:`circular_correlation`): Pearson's r between
   ``F[i]`` and ``F[i+1]`` (wrapping);
-- smoothing (:func:`circular_moving_average`): a moving average whose span is given
-  in degrees, BoA as a function of span (Fig. 10).
+- smoothing (:func:`smooth_curves`), BoA as a function of span (Fig. 10), under two
+  readings: ``"circular"`` (:func:`circular_moving_average`, the curve wraps, span in
+  degrees) and ``"matlab"`` (:func:`matlab_smooth`, MATLAB's ``smooth(y, span)`` on the
+  0…355° array as it stands, span in samples). The thesis's Figs. 10–12 fit the MATLAB
+  reading (docs/analyze-rotation.md).
 
 :func:`rotation_curves` builds the curves of a dataset (per place, per
 representation) and :func:`rotation_metrics` the per-place metrics and the
@@ -22,6 +25,7 @@ smoothing sweep.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
@@ -41,6 +45,12 @@ __all__ = [
     "circular_correlation",
     "circular_moving_average",
     "moving_average_weights",
+    "matlab_smooth",
+    "smooth_curves",
+    "check_smoothing_span",
+    "check_tie_tolerance",
+    "SMOOTHING_METHODS",
+    "SPAN_UNITS",
     "bin_headings",
     "check_step_deg",
     "climb_to_maximum",
@@ -146,20 +156,35 @@ def climb_to_maximum(familiarity: np.ndarray, start_index: int) -> int:
         i = best  # values strictly increase, so this terminates
 
 
-def _descend(f: np.ndarray, peak: int, direction: int) -> int:
-    """Steps walked from ``peak`` along ``direction`` until the next sample rises strictly (ties continue)."""
+def _descend(f: np.ndarray, peak: int, direction: int, tolerance: float = 0.0) -> int:
+    """Steps from ``peak`` along ``direction`` to the bound of the basin on that side.
+
+    The walk goes on while the next sample is at most ``tolerance`` above the lowest
+    value reached so far on this side; the bound is the last sample at that lowest
+    value. With ``tolerance`` 0 this is "walk until the next sample rises strictly".
+    """
     n = f.size
-    steps = 0
+    steps = low_steps = 0
+    low = f[peak]
     while steps < n:
-        cur = f[(peak + direction * steps) % n]
         nxt = f[(peak + direction * (steps + 1)) % n]
-        if nxt > cur:
+        if nxt - low > tolerance:
             break
         steps += 1
-    return steps
+        if nxt <= low:
+            low, low_steps = nxt, steps
+    return low_steps
 
 
-def basin_of_attraction(familiarity: np.ndarray, trained_index: int) -> BoA:
+def check_tie_tolerance(tie_tolerance: float) -> float:
+    """``tie_tolerance`` as a float; :class:`ParameterError` unless finite and ≥ 0."""
+    t = float(tie_tolerance)
+    if not (math.isfinite(t) and t >= 0):
+        raise ParameterError("tie_tolerance", f"a tie tolerance is a finite fraction ≥ 0 of the curve's range, got {t:g}")
+    return t
+
+
+def basin_of_attraction(familiarity: np.ndarray, trained_index: int, tie_tolerance: float = 0.0) -> BoA:
     """Basin of attraction of a circular familiarity curve (thesis §IV-A, Fig. 6).
 
     From ``trained_index`` climb to the local maximum (:func:`climb_to_maximum`),
@@ -170,12 +195,20 @@ def basin_of_attraction(familiarity: np.ndarray, trained_index: int) -> BoA:
     cover the whole circle (a curve that falls all the way round meets itself, a
     constant curve included) the basin is 100 %.
 
+    ``tie_tolerance`` ``T`` lets a near-tie not end a basin: with
+    ``tol = T · (max F − min F)``, the walk down one side goes on while the next
+    sample is at most ``tol`` above the lowest value reached so far on that side,
+    and the bound is the last sample at that lowest value. ``T = 0`` (the thesis)
+    is the rule above. The climb to the maximum is not affected.
+
     Parameters
     ----------
     familiarity : array (n,)
         Familiarity at ``n`` headings equally spaced over 360° (higher = more familiar).
     trained_index : int
         Index of the trained heading.
+    tie_tolerance : float
+        ``T`` ≥ 0, a fraction of the curve's range (default 0).
 
     Returns
     -------
@@ -184,9 +217,10 @@ def basin_of_attraction(familiarity: np.ndarray, trained_index: int) -> BoA:
     """
     f = _as_curve(familiarity)
     n = f.size
+    tol = check_tie_tolerance(tie_tolerance) * float(f.max() - f.min())
     peak = climb_to_maximum(f, trained_index)
-    right = _descend(f, peak, +1)
-    left = _descend(f, peak, -1)
+    right = _descend(f, peak, +1, tol)
+    left = _descend(f, peak, -1, tol)
     if right + left >= n:
         return BoA(1.0, (peak - left) % n if left < n else peak, (peak + right) % n if right < n else peak, peak)
     return BoA((right + left) / n, (peak - left) % n, (peak + right) % n, peak)
@@ -270,6 +304,86 @@ def circular_moving_average(familiarity: np.ndarray, span_deg: float, step_deg: 
     for k, w in enumerate(weights):  # loop over the few window taps, vectorised over curves and headings
         out += w * np.roll(f, half - k, axis=-1)
     return out
+
+
+#: Smoothing readings and the unit each counts its span in.
+SMOOTHING_METHODS = ("circular", "matlab")
+SPAN_UNITS = {"circular": "deg", "matlab": "samples"}
+
+
+def matlab_smooth(y: np.ndarray, span_samples: int) -> np.ndarray:
+    """MATLAB's ``smooth(y, span)`` (moving average) along the last axis, not circular.
+
+    As MathWorks documents it: a span larger than ``n = len(y)`` is reduced to
+    ``n``; an even span is reduced by 1; each output is the mean of the ``span``
+    samples centred on it, and near the two ends the window shrinks symmetrically
+    to the samples that exist, so ``yy[0] = y[0]``,
+    ``yy[1] = (y[0] + y[1] + y[2]) / 3``, … and ``yy[-1] = y[-1]``. A span of 0 or
+    1 (or 2) leaves ``y`` as it is (famcli's "no smoothing" is span 0).
+
+    Parameters
+    ----------
+    y : array (..., n)
+        Samples; the last axis is smoothed (its two ends are ends, it does not wrap).
+    span_samples : int
+        Window length in samples, a whole number ≥ 0.
+
+    Returns
+    -------
+    array (..., n)
+        The smoothed samples (float).
+
+    Examples
+    --------
+    >>> matlab_smooth([3, 8, 2, 1, 5, 5], 5).round(4).tolist()
+    [3.0, 4.3333, 3.8, 4.2, 3.6667, 5.0]
+    """
+    f = np.asarray(y, dtype=float)
+    span = float(span_samples)
+    if not (math.isfinite(span) and span >= 0 and span == int(span)):
+        raise ParameterError("span_samples", f"a MATLAB smoothing span is a whole number of samples ≥ 0, "
+                                             f"got {span_samples!r}")
+    n = f.shape[-1]
+    width = min(int(span), n)
+    width -= 1 - width % 2  # an even span loses one sample
+    if width <= 1:
+        return f.copy()
+    i = np.arange(n)
+    half = np.minimum((width - 1) // 2, np.minimum(i, n - 1 - i))
+    csum = np.concatenate([np.zeros(f.shape[:-1] + (1,)), np.cumsum(f, axis=-1)], axis=-1)
+    return (csum[..., i + half + 1] - csum[..., i - half]) / (2 * half + 1)
+
+
+def check_smoothing_span(span: float, n_samples: int, step_deg: float, method: str = "circular") -> None:
+    """:class:`ParameterError` unless ``span`` can smooth a curve of ``n_samples`` under ``method``.
+
+    ``"circular"``: degrees ≥ 0 whose window fits in the full turn; ``"matlab"``:
+    a whole number of samples ≥ 0 (a span ≥ n is MATLAB's documented reduction to n).
+    """
+    if method not in SMOOTHING_METHODS:
+        raise ParameterError("method", f"smoothing method {method!r} is not one of {', '.join(SMOOTHING_METHODS)}")
+    s = float(span)
+    if method == "matlab":
+        if not (math.isfinite(s) and s >= 0 and s == int(s)):
+            raise ParameterError("span_samples", f"a MATLAB smoothing span is a whole number of samples ≥ 0, got {s:g}")
+        return
+    if not math.isfinite(s):
+        raise ParameterError("span_deg", f"{s} is not a finite number of degrees")
+    if moving_average_weights(s, step_deg).size > n_samples:
+        raise ParameterError("span_deg", f"a span of {s:g}° is wider than the full turn "
+                                         f"({n_samples} headings of {step_deg:g}°)")
+
+
+def smooth_curves(familiarity: np.ndarray, span: float, step_deg: float, method: str = "circular") -> np.ndarray:
+    """Smooth curves (..., n) under one reading; ``span`` is in :data:`SPAN_UNITS` ``[method]``.
+
+    ``"circular"``: :func:`circular_moving_average` (span in degrees, wraps);
+    ``"matlab"``: :func:`matlab_smooth` (span in samples, the 0…360° array's ends are ends).
+    """
+    check_smoothing_span(span, np.shape(familiarity)[-1], step_deg, method)
+    if method == "matlab":
+        return matlab_smooth(familiarity, int(span))
+    return circular_moving_average(familiarity, span, step_deg)
 
 
 # --------------------------------------------------------------------------- heading bins
@@ -496,40 +610,66 @@ def rotation_curves(
     )
 
 
-def rotation_metrics(curves: RotationCurves, smoothing_spans_deg: Sequence[float] = (0,)) -> dict[str, Any]:
+def rotation_metrics(curves: RotationCurves, smoothing_spans: Sequence[float] = (0,), smoothing: str = "circular",
+                     tie_tolerance: float = 0.0) -> dict[str, Any]:
     """Per-place metrics and the smoothing sweep, and the Table III aggregates.
+
+    Parameters
+    ----------
+    curves : RotationCurves
+    smoothing_spans : sequence of float
+        Spans of the sweep, in ``SPAN_UNITS[smoothing]`` (degrees for ``"circular"``,
+        samples for ``"matlab"``); 0 is no smoothing.
+    smoothing : {"circular", "matlab"}
+        The reading (:func:`smooth_curves`).
+    tie_tolerance : float
+        Of :func:`basin_of_attraction`, for every BoA here.
 
     Returns
     -------
     dict
         ``per_place[rep][place]`` = {boa_pct, boa_left_deg, boa_right_deg, peak_deg,
-        peak_ratio, correlation, boa_pct_by_span {span: pct}};
+        peak_ratio, correlation, boa_pct_by_span {span: pct},
+        peak_offset_deg_by_span {span: signed offset of the smoothed curve's peak the
+        BoA climbed to, from the trained heading}};
         ``table[rep]`` = {boa_mean_pct, boa_std_pct, peak_ratio_mean, peak_ratio_std,
         correlation_mean, correlation_std, n_places} (sample s.d., n − 1, as MATLAB's ``std``);
-        ``smoothing[rep]`` = {span: mean BoA %} and ``smoothing_std[rep]``.
+        ``smoothing[rep]`` = {span: mean BoA %}, ``smoothing_std[rep]``;
+        ``peak_offset[rep]`` / ``peak_offset_std[rep]`` = {span: mean / s.d. of the
+        absolute peak offset [deg]}; ``spans``, ``span_unit``, ``smoothing_method``,
+        ``tie_tolerance``.
     """
     step, grid = curves.step_deg, curves.headings_deg
+    tie_tolerance = check_tie_tolerance(tie_tolerance)
     per_place: dict[str, dict] = {}
     table: dict[str, dict] = {}
-    smoothing: dict[str, dict] = {}
-    smoothing_std: dict[str, dict] = {}
-    spans = [float(s) for s in smoothing_spans_deg]
+    smoothed_mean: dict[str, dict] = {}
+    smoothed_std: dict[str, dict] = {}
+    offset_mean: dict[str, dict] = {}
+    offset_std: dict[str, dict] = {}
+    spans = [float(s) for s in smoothing_spans]
+    for span in spans:
+        check_smoothing_span(span, grid.size, step, smoothing)
     for rep in curves.representations:
         F = curves.curve_array(rep)
         pr = np.atleast_1d(peak_ratio(F))
         cc = np.atleast_1d(circular_correlation(F))
-        smoothed = {s: circular_moving_average(F, s, step) for s in spans}
+        smoothed = {s: smooth_curves(F, s, step, smoothing) for s in spans}
         rows = {}
         boas = []
         by_span = {s: [] for s in spans}
+        offsets = {s: [] for s in spans}
         for i, pc in enumerate(curves.places):
-            b = basin_of_attraction(F[i], pc.trained_bin)
+            b = basin_of_attraction(F[i], pc.trained_bin, tie_tolerance)
             boas.append(b.percent)
-            span_pct = {}
+            span_pct, span_offset = {}, {}
             for s in spans:
-                pct = basin_of_attraction(smoothed[s][i], pc.trained_bin).percent
-                by_span[s].append(pct)
-                span_pct[f"{s:g}"] = pct
+                bs = basin_of_attraction(smoothed[s][i], pc.trained_bin, tie_tolerance)
+                offset = float(angle_diff_deg(grid[bs.peak_index], grid[pc.trained_bin]))
+                by_span[s].append(bs.percent)
+                offsets[s].append(abs(offset))
+                span_pct[f"{s:g}"] = bs.percent
+                span_offset[f"{s:g}"] = offset
             rows[pc.place] = {
                 "boa_pct": b.percent,
                 "boa_left_deg": float(grid[b.left_index]),
@@ -538,6 +678,7 @@ def rotation_metrics(curves: RotationCurves, smoothing_spans_deg: Sequence[float
                 "peak_ratio": float(pr[i]),
                 "correlation": float(cc[i]),
                 "boa_pct_by_span": span_pct,
+                "peak_offset_deg_by_span": span_offset,
             }
         per_place[rep] = rows
         table[rep] = {
@@ -546,10 +687,13 @@ def rotation_metrics(curves: RotationCurves, smoothing_spans_deg: Sequence[float
             "correlation_mean": _mean(cc), "correlation_std": _std(cc),
             "n_places": len(curves.places),
         }
-        smoothing[rep] = {f"{s:g}": _mean(v) for s, v in by_span.items()}
-        smoothing_std[rep] = {f"{s:g}": _std(v) for s, v in by_span.items()}
-    return {"per_place": per_place, "table": table, "smoothing": smoothing, "smoothing_std": smoothing_std,
-            "spans_deg": spans}
+        smoothed_mean[rep] = {f"{s:g}": _mean(v) for s, v in by_span.items()}
+        smoothed_std[rep] = {f"{s:g}": _std(v) for s, v in by_span.items()}
+        offset_mean[rep] = {f"{s:g}": _mean(v) for s, v in offsets.items()}
+        offset_std[rep] = {f"{s:g}": _std(v) for s, v in offsets.items()}
+    return {"per_place": per_place, "table": table, "smoothing": smoothed_mean, "smoothing_std": smoothed_std,
+            "peak_offset": offset_mean, "peak_offset_std": offset_std, "spans": spans,
+            "span_unit": SPAN_UNITS[smoothing], "smoothing_method": smoothing, "tie_tolerance": tie_tolerance}
 
 
 def _mean(v) -> float:

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, jobs_option, overwrite_option
+from famcli.cli.options import (SIZE, jobs_option, overwrite_option, smoothing_option, smoothing_spans_option,
+                                tie_tolerance_option)
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
@@ -90,18 +91,20 @@ def _model_params(models) -> dict:
 @click.option("--trained-heading", type=float, default=180.0, show_default=True,
               help="Heading [deg] of the trained view (the binned frame nearest to it).")
 @click.option("--step", type=float, default=5.0, show_default=True, help="Heading grid step [deg].")
-@click.option("--smoothing-spans", default="0,10,20,30,40,50,60,70,80,90", show_default=True,
-              help="Moving-average spans [deg] for the smoothing sweep (Fig. 10).")
+@smoothing_option
+@smoothing_spans_option
+@tie_tolerance_option
 @click.option("--example-place", default=None, help="Place drawn in Figs. 6 and 11 (default: the first).")
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
 def rotation(dataset, output, overwrite, representations, raw_size, edges_size, textons_path, patches_per_image,
-             memory, seed, trained_heading, step, smoothing_spans, example_place, strict, jobs):
+             memory, seed, trained_heading, step, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis.rotation import check_step_deg, moving_average_weights, rotation_curves, rotation_metrics
+    from famcli.analysis.rotation import check_smoothing_span, check_step_deg, rotation_curves, rotation_metrics
+    from famcli.errors import ParameterError
     from famcli.cli.parsing import parse_spans
     from famcli.atomic import atomic_dir
     from famcli.progress import info
@@ -109,14 +112,13 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
     from famcli.report import write_rotation_report
 
     t0 = time.perf_counter()
-    spans = parse_spans(smoothing_spans)
+    spans = parse_spans(smoothing_spans, unit="degrees" if smoothing == "circular" else "samples")
     n_steps = check_step_deg(step)  # before any texton training
     for span in spans:
-        if not math.isfinite(span):
-            raise InputError(f"--smoothing-spans: {span} is not a finite number of degrees")
-        if moving_average_weights(span, step).size > n_steps:
-            raise InputError(f"--smoothing-spans: a span of {span:g}° is wider than the full turn "
-                             f"({n_steps} headings of {step:g}°)")
+        try:
+            check_smoothing_span(span, n_steps, step, smoothing)
+        except ParameterError as exc:
+            raise InputError(f"--smoothing-spans: {exc}") from None
 
     def check_example_place(ds):
         if example_place is not None and example_place not in ds.places():
@@ -130,7 +132,7 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
                              n_jobs=jobs)
     for place, reason in curves.skipped.items():
         info(f"note: skipped place {place}: {reason}")
-    metrics = rotation_metrics(curves, spans)
+    metrics = rotation_metrics(curves, spans, smoothing=smoothing, tie_tolerance=tie_tolerance)
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
@@ -140,7 +142,8 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
             parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
                         "trained_heading_deg": trained_heading,
-                        "step_deg": step, "smoothing_spans_deg": spans, "strict": strict, "jobs": jobs, "seed": seed,
+                        "step_deg": step, "smoothing": smoothing,
+                        f"smoothing_spans_{metrics['span_unit']}": spans, "tie_tolerance": tie_tolerance, "strict": strict, "jobs": jobs, "seed": seed,
                         "patches_per_image": patches_per_image, "example_place": example_place},
             timings_s={"prepare": t_prep, "curves": curves.timings_s["curves"], "metrics": t_metrics,
                        "total": time.perf_counter() - t0},

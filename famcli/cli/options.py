@@ -8,7 +8,7 @@ import click
 
 from famcli.limits import MAX_FRAME_PIXELS, MAX_FRAMES
 
-__all__ = ["overwrite_option", "size_option", "jobs_option", "seed_option", "max_pixels_option", "max_frames_option", "parse_size", "parse_xy", "SIZE"]
+__all__ = ["smoothing_option", "smoothing_spans_option", "tie_tolerance_option", "overwrite_option", "size_option", "jobs_option", "seed_option", "max_pixels_option", "max_frames_option", "parse_size", "parse_xy", "SIZE"]
 
 
 def parse_size(text: str | None) -> tuple[int, int] | None:
@@ -65,3 +65,17 @@ max_pixels_option = click.option("--max-pixels", type=click.IntRange(1, None), d
                                  help="Refuse frames of more pixels (width x height) than this.")
 max_frames_option = click.option("--max-frames", type=click.IntRange(1, None), default=MAX_FRAMES, show_default=True,
                                  help="Refuse outputs of more frames than this.")
+
+# Smoothing of familiarity curves (famcli.analysis.rotation.smooth_curves): the span's unit follows the reading.
+smoothing_option = click.option(
+    "--smoothing", type=click.Choice(["circular", "matlab"]), default="circular", show_default=True,
+    help="Smoothing reading: circular (moving average that wraps round the turn, span in degrees) or matlab "
+         "(MATLAB smooth(y, span) on the 0…360° array, span in samples; the thesis's Figs. 10–12).")
+smoothing_spans_option = click.option(
+    "--smoothing-spans", default="0,10,20,30,40,50,60,70,80,90", show_default=True,
+    help="Moving-average spans for the smoothing sweep (Fig. 10), in the unit of --smoothing: degrees for "
+         "circular, samples (headings) for matlab; 0 is no smoothing.")
+tie_tolerance_option = click.option(
+    "--tie-tolerance", type=click.FloatRange(0, None), default=0.0, show_default=True,
+    help="A rise smaller than T x (max - min of the curve) above the lowest value reached does not end a basin "
+         "of attraction (0: the thesis's rule).")

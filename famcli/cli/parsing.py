@@ -28,17 +28,17 @@ def parse_representations(text: str, option: str = "--representations") -> list[
     return names
 
 
-def parse_spans(text: str, option: str = "--smoothing-spans") -> list[float]:
-    """``0,10,20`` → [0.0, 10.0, 20.0] (degrees, finite, non-negative)."""
+def parse_spans(text: str, option: str = "--smoothing-spans", unit: str = "degrees") -> list[float]:
+    """``0,10,20`` → [0.0, 10.0, 20.0] (finite, non-negative, in ``unit``: degrees or samples)."""
     try:
         spans = [float(t) for t in str(text).split(",") if t.strip()]
     except ValueError:
-        raise InputError(f"{option} {text!r} is not a comma-separated list of degrees (e.g. 0,10,20)") from None
+        raise InputError(f"{option} {text!r} is not a comma-separated list of {unit} (e.g. 0,10,20)") from None
     for s in spans:
         if not math.isfinite(s):
-            raise InputError(f"{option}: {s} is not a finite number of degrees")
+            raise InputError(f"{option}: {s} is not a finite number of {unit}")
     if not spans or any(s < 0 for s in spans):
-        raise InputError(f"{option} {text!r}: spans must be degrees ≥ 0")
+        raise InputError(f"{option} {text!r}: spans must be {unit} ≥ 0")
     return spans
 
 

@@ -18,7 +18,7 @@ import pandas as pd
 
 from famcli.provenance import jsonable
 
-__all__ = ["write_rotation_report", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
+__all__ = ["write_rotation_report", "span_axis_label", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
 
 ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-boa-vs-smoothing.png",
                     "fig11-smoothed-curves.png")
@@ -40,6 +40,23 @@ def _fig11_spans(spans: Sequence[float], mean_boa: Mapping[str, float]) -> list[
     return list(dict.fromkeys(chosen))
 
 
+_UNIT_WORDS = {"deg": "°", "samples": " samples"}
+
+
+def _smoothing_words(method: str, step_deg: float) -> str:
+    if method == "matlab":
+        return (f"MATLAB smooth(y, span) on the 0…360° array (not circular), span in samples of {step_deg:g}°, "
+                "an even span reduced by 1")
+    return "circular moving average, span in degrees"
+
+
+def span_axis_label(method: str, step_deg: float) -> str:
+    """Axis label of a smoothing span under ``method`` (its unit named)."""
+    if method == "matlab":
+        return f"smoothing span [samples of {step_deg:g}°] (MATLAB smooth)"
+    return "smoothing span [deg] (circular moving average)"
+
+
 def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
                           memory: str = "perfect", example_place: str | None = None,
                           extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
@@ -56,20 +73,26 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     example_place : str, optional
         The place drawn in Figs. 6 and 11 (default: the first analysed place).
     """
-    from famcli.analysis.rotation import THESIS_TABLE_III, circular_moving_average
+    from famcli.analysis.rotation import THESIS_TABLE_III, smooth_curves
     from famcli.report import figures
-    from famcli.report.tables import rotation_table_rows, write_table_csv, write_table_md
+    from famcli.report.tables import rotation_table_rows, smoothing_table_rows, write_table_csv, write_table_md
 
     folder = Path(folder)
     reps = curves.representations
+    method, unit = metrics["smoothing_method"], metrics["span_unit"]
     header = ["metric"] + reps
-    rows = rotation_table_rows(metrics["table"], reps)
+    rows = rotation_table_rows(metrics["table"], reps) + smoothing_table_rows(metrics, reps)
     out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
     notes = [
         f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
         f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
         "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
+        f"smoothing: {_smoothing_words(method, curves.step_deg)}; peak offset: |heading of the smoothed curve's "
+        "peak the BoA climbs to − trained heading|",
     ]
+    if metrics["tie_tolerance"]:
+        notes.append(f"tie tolerance {metrics['tie_tolerance']:g}: a rise below {metrics['tie_tolerance']:g} × the "
+                     "curve's range does not end a basin")
     if curves.skipped:
         notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
     thesis = [r for r in reps if r in THESIS_TABLE_III]
@@ -82,16 +105,16 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
 
     # curves.csv: long format, one row per place × representation × span × heading
     files = dataset.frames["file"].to_numpy()
-    spans = [0.0] + [s for s in metrics["spans_deg"] if s != 0]
+    spans = [0.0] + [s for s in metrics["spans"] if s != 0]
     parts = []
     n = len(curves.headings_deg)
     for rep in reps:
         F = curves.curve_array(rep)
         for span in spans:
-            S = F if span == 0 else circular_moving_average(F, span, curves.step_deg)
+            S = F if span == 0 else smooth_curves(F, span, curves.step_deg, method)
             for i, pc in enumerate(curves.places):
                 parts.append(pd.DataFrame({
-                    "place": pc.place, "representation": rep, "smoothing_span_deg": span,
+                    "place": pc.place, "representation": rep, "smoothing": method, f"smoothing_span_{unit}": span,
                     "heading_deg": curves.headings_deg, "file": files[pc.frames], "familiarity": S[i],
                     "trained": np.arange(n) == pc.trained_bin,
                 }))
@@ -109,9 +132,13 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
         "places_skipped": curves.skipped,
         "table": metrics["table"],
         "per_place": metrics["per_place"],
-        "smoothing_spans_deg": metrics["spans_deg"],
-        "boa_mean_pct_by_span": metrics["smoothing"],
-        "boa_std_pct_by_span": metrics["smoothing_std"],
+        "smoothing": method,
+        "tie_tolerance": metrics["tie_tolerance"],
+        f"smoothing_spans_{unit}": metrics["spans"],
+        f"boa_mean_pct_by_span_{unit}": metrics["smoothing"],
+        f"boa_std_pct_by_span_{unit}": metrics["smoothing_std"],
+        f"peak_offset_mean_deg_by_span_{unit}": metrics["peak_offset"],
+        f"peak_offset_std_deg_by_span_{unit}": metrics["peak_offset_std"],
         "thesis_table_iii_cyberzoo": {r: THESIS_TABLE_III[r] for r in thesis},
     }
     summary.update(extra_summary or {})
@@ -129,16 +156,18 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
                   metrics["per_place"][r][place]["boa_pct"]) for r in reps}
     out["fig06-single-place.png"] = figures.plot_single_place(
         folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
-    sp = metrics["spans_deg"]
+    sp = metrics["spans"]
+    span_label = span_axis_label(method, curves.step_deg)
     out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
-        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps})
+        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps},
+        span_label=span_label)
     smoothed = {}
     for r in reps:
         chosen = _fig11_spans(sp, metrics["smoothing"][r])
-        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else circular_moving_average(curve_arrays[r][k], s, curves.step_deg))
+        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else smooth_curves(curve_arrays[r][k], s, curves.step_deg, method))
                        for s in chosen}
     out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
-        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place)
+        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place, span_unit=_UNIT_WORDS[unit])
     return out
 
 

@@ -123,13 +123,19 @@ def plot_single_place(path: os.PathLike | str, headings_deg: np.ndarray, curves:
     return _save(fig, path)
 
 
-def plot_boa_vs_smoothing(path: os.PathLike | str, spans_deg: Sequence[float],
-                          mean_boa_pct: Mapping[str, Sequence[float]]) -> Path:
-    """Mean BoA [%] against the moving-average span, one line per representation (Fig. 10)."""
+def plot_boa_vs_smoothing(path: os.PathLike | str, spans: Sequence[float],
+                          mean_boa_pct: Mapping[str, Sequence[float]], span_label: str = "smoothing span [deg]",
+                          title: str | None = None) -> Path:
+    """Mean BoA [%] against the moving-average span, one line per representation (Fig. 10).
+
+    ``span_label`` names the spans' unit (degrees or samples, by smoothing reading).
+    """
     fig, ax = plt.subplots(figsize=(6, 3.5))
     for rep, values in mean_boa_pct.items():
-        ax.plot(spans_deg, values, marker="o", ms=4, label=_label(rep))
-    ax.set_xlabel("smoothing span [deg]")
+        ax.plot(spans, values, marker="o", ms=4, label=_label(rep))
+    ax.set_xlabel(span_label)
+    if title:
+        ax.set_title(title, fontsize=10)
     ax.set_ylabel("BoA average [%]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
@@ -138,10 +144,11 @@ def plot_boa_vs_smoothing(path: os.PathLike | str, spans_deg: Sequence[float],
 
 
 def plot_smoothed_curves(path: os.PathLike | str, headings_deg: np.ndarray,
-                         smoothed: Mapping[str, Mapping[float, np.ndarray]], place: str) -> Path:
+                         smoothed: Mapping[str, Mapping[float, np.ndarray]], place: str, span_unit: str = "°") -> Path:
     """One place's curves smoothed at several spans, one panel per representation (Fig. 11).
 
-    ``smoothed[rep][span_deg]`` = curve (n,); each is scaled to 0..1 for display.
+    ``smoothed[rep][span]`` = curve (n,); each is scaled to 0..1 for display; the
+    legend reads ``span {span}{span_unit}`` (``"°"`` or ``" samples"``).
     """
     reps = list(smoothed)
     fig, axes = plt.subplots(len(reps), 1, figsize=(7, 2.2 * len(reps)), squeeze=False, sharex=True)
@@ -151,7 +158,7 @@ def plot_smoothed_curves(path: os.PathLike | str, headings_deg: np.ndarray,
             f = np.asarray(f, dtype=float)
             rng = f.max() - f.min()
             s = (f - f.min()) / (rng if rng > 0 else 1.0)
-            ax.plot(h, np.append(s, s[0]), lw=1.2, label="no smoothing" if span == 0 else f"span {span:g}°")
+            ax.plot(h, np.append(s, s[0]), lw=1.2, label="no smoothing" if span == 0 else f"span {span:g}{span_unit}")
         ax.set_title(f"{_label(rep)} — place {place}", fontsize=10)
         ax.set_ylabel("familiarity (scaled)")
         ax.legend(fontsize=7, loc="lower left")

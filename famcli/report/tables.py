@@ -9,9 +9,9 @@ import csv
 import math
 import os
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
-__all__ = ["ROTATION_ROWS", "rotation_table_rows", "translation_table_rows", "write_table_csv", "write_table_md",
+__all__ = ["ROTATION_ROWS", "rotation_table_rows", "smoothing_table_rows", "translation_table_rows", "write_table_csv", "write_table_md",
            "format_value", "markdown_table"]
 
 #: (label, key in the per-representation aggregate dict) in the order of Table III.
@@ -29,6 +29,22 @@ def rotation_table_rows(table: Mapping[str, Mapping[str, float]], representation
     """Rows ``[label, value per representation…]`` of the rotation table, plus the place count."""
     rows = [[label] + [table[r][key] for r in representations] for label, key in ROTATION_ROWS]
     rows.append(["Places"] + [table[r]["n_places"] for r in representations])
+    return rows
+
+
+def smoothing_table_rows(metrics: Mapping[str, Any], representations: Sequence[str]) -> list[list]:
+    """Rows of the smoothing sweep: BoA and |peak offset| (mean, s.d.) per non-zero span, unit in each label."""
+    method, unit = metrics["smoothing_method"], metrics["span_unit"]
+    words = {"deg": "°", "samples": " samples"}[unit]
+    rows = []
+    for span in metrics["spans"]:
+        if span == 0:
+            continue
+        key, at = f"{span:g}", f"({method}, span {span:g}{words})"
+        rows += [[f"BoA {at} average [%]"] + [metrics["smoothing"][r][key] for r in representations],
+                 [f"BoA {at} std. dev. [%]"] + [metrics["smoothing_std"][r][key] for r in representations],
+                 [f"Peak offset {at} average [deg]"] + [metrics["peak_offset"][r][key] for r in representations],
+                 [f"Peak offset {at} std. dev. [deg]"] + [metrics["peak_offset_std"][r][key] for r in representations]]
     return rows
 
 
