@@ -103,6 +103,42 @@ QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), rou
              hall_route_length_m=10.0, hall_trials=1)
 
 
+#: The smoothing reading that reproduces the shape of the thesis's Figs. 10–12 (docs/analyze-rotation.md).
+THESIS_SMOOTHING = ("--smoothing", "matlab")
+
+
+def _smoothing_paragraph(readings: dict) -> str:
+    """Which reading reproduces Fig. 10's rise and fall, from this run's own BoA-vs-span numbers."""
+    from famcli.report import OVER_SMOOTHED_SPAN
+
+    def rises_and_falls(method: str) -> bool:
+        over = f"{OVER_SMOOTHED_SPAN:g}"
+        return all(max(by_span.values()) > max(by_span["0"], by_span[over]) for by_span in readings[method].values())
+
+    def shape(method: str, unit: str) -> str:
+        parts = []
+        for rep, by_span in readings[method].items():
+            best = max(by_span, key=lambda k: (by_span[k], -float(k)))
+            parts.append(f"{rep} {by_span['0']:.1f} % → {by_span[best]:.1f} % at {best}{unit} → "
+                         f"{by_span[f'{OVER_SMOOTHED_SPAN:g}']:.1f} % at {OVER_SMOOTHED_SPAN:g}{unit}")
+        return "; ".join(parts)
+
+    matlab, circular = rises_and_falls("matlab"), rises_and_falls("circular")
+    if matlab and not circular:
+        verdict = ("Only the span counted in samples (MATLAB's reading) rises and falls as the thesis's figures do, "
+                   "which makes the thesis's \"≈30°\" a unit slip: 30 samples of 5° are 150°.")
+    else:
+        verdict = (f"In this run the MATLAB reading {'rises and falls' if matlab else 'does not rise and fall'} for "
+                   f"every representation and the circular reading {'does' if circular else 'does not'}: this run "
+                   "alone does not single out one reading.")
+    return ("**Which smoothing reproduces Fig. 10.** The thesis's Figs. 10–12 rise to a best span of about 30 and "
+            "fall by 70. Recomputed from this run's own unsmoothed sports-hall curves (BoA without smoothing → at the "
+            f"best span → at {OVER_SMOOTHED_SPAN:g}): MATLAB `smooth(y, span)`, span in samples of 5°: "
+            f"{shape('matlab', ' samples')}; circular moving average, span in degrees: {shape('circular', '°')}. "
+            + verdict + " The rotation tables and figures here use the MATLAB reading (`--smoothing matlab`); "
+            "docs/analyze-rotation.md has the measurements.\n")
+
+
 def _famcli(*args: object) -> None:
     """Run one famcli command in-process; a user error stops the reproduction with its message."""
     from famcli.cli.main import cli
@@ -241,8 +277,10 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
               "*famcli, sports hall (30×60 m, two orange poles; rendered, extracted from MP4), 48×32 raw pixels*", "",
               _read_md(out / "sports-hall" / "rotation" / "table.md"), _thesis_table("I-sports-hall")]
     for fig in _figures(out / "sports-hall" / "rotation"):
-        if fig.name.startswith("fig16"):
+        if fig.name.startswith(("fig16", "fig10-both", "fig11")):
             lines.append(_figure_md(out, fig, "sports hall — " + _caption(fig)))
+    if "smoothing_readings" in sections:
+        lines += [_smoothing_paragraph(sections["smoothing_readings"])]
     lines += ["## Translation (thesis Table II, last row of Table III, Figs. 13, 14, 17)", "",
               "*famcli, photo room translation grid, 64×48 (Cyberzoo size)*", "", _read_md(trans / "table.md"),
               "*famcli, photo room, 48×32*", "", _read_md(out / "photo-room-48x32" / "translation" / "table.md"),
@@ -381,13 +419,13 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     with step("train textons"):
         _famcli("train-textons", arena, "-o", textons, "--seed", 0, "--patches-per-image", plan.patches_per_image)
     with step("analyze rotation"):
-        _famcli("analyze", "rotation", arena, "-o", out / "rotation", "--textons", textons, "--jobs", 2)
+        _famcli("analyze", "rotation", *THESIS_SMOOTHING, arena, "-o", out / "rotation", "--textons", textons, "--jobs", 2)
     with step("analyze translation"):
         _famcli("analyze", "translation", rec / "translation", "-o", out / "translation", "--textons", textons,
                 "--raw-size", "64x48")
     with step("analyze photo room at the simulation size (48×32)"):
         (out / "photo-room-48x32").mkdir()
-        _famcli("analyze", "rotation", arena, "-o", out / "photo-room-48x32" / "rotation", "--textons", textons,
+        _famcli("analyze", "rotation", *THESIS_SMOOTHING, arena, "-o", out / "photo-room-48x32" / "rotation", "--textons", textons,
                 "--raw-size", "48x32", "--jobs", 2)
         _famcli("analyze", "translation", rec / "translation", "-o", out / "photo-room-48x32" / "translation",
                 "--textons", textons, "--raw-size", "48x32")
@@ -405,8 +443,12 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
         hall_textons = work / "textons-hall.npz"
         _famcli("train-textons", hall_arena, "-o", hall_textons, "--seed", 0, "--patches-per-image",
                 plan.patches_per_image)
-        _famcli("analyze", "rotation", hall_arena, "-o", out / "sports-hall" / "rotation", "--textons", hall_textons,
+        _famcli("analyze", "rotation", *THESIS_SMOOTHING, hall_arena, "-o", out / "sports-hall" / "rotation", "--textons", hall_textons,
                 "--raw-size", "48x32", "--jobs", 2)
+        from famcli.report import write_smoothing_readings
+
+        sections["smoothing_readings"] = write_smoothing_readings(
+            out / "sports-hall" / "rotation", out / "sports-hall" / "rotation" / "fig10-both-readings.png")
         _famcli("analyze", "translation", hall / "translation", "-o", out / "sports-hall" / "translation",
                 "--textons", hall_textons, "--raw-size", "48x32")
     homing_dirs = []
@@ -443,7 +485,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
                 raise SystemExit(f"Error: no Poly Haven panoramas (*_1k.hdr) under {data_dir}")
             ph = work / "polyhaven"
             _famcli("extract", "panorama", *panos, "-o", ph, "--size", "160x90", "--step", plan.polyhaven_step_deg)
-            _famcli("analyze", "rotation", ph, "-o", out / "polyhaven-rotation", "--textons", textons, "--jobs", 2)
+            _famcli("analyze", "rotation", *THESIS_SMOOTHING, ph, "-o", out / "polyhaven-rotation", "--textons", textons, "--jobs", 2)
             sections["polyhaven"] = out / "polyhaven-rotation"
         with step("real imagery: panorama-room arena"):
             name = "empty_warehouse_01"
@@ -454,7 +496,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
             parena = work / "panorama-arena"
             _famcli("extract", "video", *sorted((prec / "rotation").glob("*.mp4")), "-o", parena, "--rotation",
                     "--placements", prec / "rotation" / "placements.csv", "--hfov", 90)
-            _famcli("analyze", "rotation", parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
+            _famcli("analyze", "rotation", *THESIS_SMOOTHING, parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
             sections["panorama_room"] = out / "panorama-room-rotation"
             sections["panorama_room_name"] = name
     for src, dst in ((rec / "preview.png", "arena-preview.png"), (hall / "preview.png", "sports-hall-preview.png"), (work / "textons.png", "textons.png"),

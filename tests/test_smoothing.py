@@ -144,10 +144,15 @@ def test_matlab_boas_match_an_independent_recomputation_from_curves_csv(matlab_r
                 boas[span].append(pct)
         for span in (30, 70):
             assert summary["boa_mean_pct_by_span_samples"][rep][str(span)] == pytest.approx(np.mean(boas[span]))
-    table = (matlab_run / "table.md").read_text()
-    assert "BoA (matlab, span 30 samples) average [%]" in table
-    assert "Peak offset (matlab, span 70 samples) average [deg]" in table
-    assert "span in samples of 5°" in table
+    table = pd.read_csv(matlab_run / "smoothing.csv")
+    assert list(table.columns) == ["representation", "span [samples of 5°] (matlab)", "BoA average [%]",
+                                   "BoA std. dev. [%]", "Peak offset average [deg]", "Peak offset std. dev. [deg]"]
+    for rep in ("raw", "hsv"):
+        row = table[(table.representation == rep) & (table.iloc[:, 1] == 30)].iloc[0]
+        assert row["BoA average [%]"] == pytest.approx(summary["boa_mean_pct_by_span_samples"][rep]["30"])
+        offsets = [abs(summary["per_place"][rep][p]["peak_offset_deg_by_span"]["30"]) for p in summary["per_place"][rep]]
+        assert row["Peak offset average [deg]"] == pytest.approx(np.mean(offsets))
+    assert "span in samples of 5°" in (matlab_run / "smoothing.md").read_text()
 
 
 def test_matlab_span_that_is_not_whole_is_refused(shared, tmp_path, cli):

@@ -18,7 +18,7 @@ import pandas as pd
 
 from famcli.provenance import jsonable
 
-__all__ = ["write_rotation_report", "span_axis_label", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
+__all__ = ["write_rotation_report", "span_axis_label", "read_rotation_curves", "write_smoothing_readings", "OVER_SMOOTHED_SPAN", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
 
 ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-boa-vs-smoothing.png",
                     "fig11-smoothed-curves.png")
@@ -29,15 +29,61 @@ def _write_json(path: Path, data: Mapping) -> None:
     path.write_text(json.dumps(jsonable(data, nan_as_none=True), indent=2, allow_nan=False) + "\n")
 
 
+#: The thesis's over-smoothed span (Fig. 11: "over smoothing (smoothing span of 70)").
+OVER_SMOOTHED_SPAN = 70.0
+
+
 def _fig11_spans(spans: Sequence[float], mean_boa: Mapping[str, float]) -> list[float]:
-    """No smoothing, the span of the best mean BoA, and the widest span (the thesis: 0, 30, 70)."""
+    """No smoothing, the span of the best mean BoA, and an over-smoothed span (the thesis: 0, 30, 70).
+
+    The over-smoothed span is 70 when the sweep has it and it is not the best, else the widest span.
+    """
     def score(span: float) -> float:
         v = mean_boa.get(f"{span:g}", float("nan"))
         return v if math.isfinite(v) else -1.0
 
     best = max(spans, key=lambda span: (score(span), -span))  # the smaller span on ties
-    chosen = [0.0, float(best), float(max(spans))]
+    over = OVER_SMOOTHED_SPAN if OVER_SMOOTHED_SPAN in spans and OVER_SMOOTHED_SPAN != best else max(spans)
+    chosen = [0.0, float(best), float(over)]
     return list(dict.fromkeys(chosen))
+
+
+def read_rotation_curves(folder: os.PathLike | str):
+    """The unsmoothed curves a rotation analysis wrote (``curves.csv``, span 0) as a RotationCurves."""
+    from famcli.analysis.rotation import PlaceCurves, RotationCurves
+
+    c = pd.read_csv(Path(folder) / "curves.csv")
+    span_col = next(col for col in c.columns if col.startswith("smoothing_span_"))
+    c = c[c[span_col] == 0]
+    reps = list(dict.fromkeys(c["representation"]))
+    headings = np.sort(c["heading_deg"].unique())
+    places = []
+    for place, sub in c.groupby("place", sort=False):
+        curves = {}
+        for rep, one in sub.groupby("representation", sort=False):
+            one = one.sort_values("heading_deg")
+            curves[rep] = one["familiarity"].to_numpy(dtype=float)
+            trained = int(np.flatnonzero(one["trained"].to_numpy())[0])
+        places.append(PlaceCurves(str(place), np.arange(headings.size), trained, curves))
+    step = float(headings[1] - headings[0])
+    return RotationCurves(headings, step, float(headings[places[0].trained_bin]), reps, places, {})
+
+
+def write_smoothing_readings(folder: os.PathLike | str, path: os.PathLike | str,
+                             spans: Sequence[float] = (0, 10, 20, 30, 40, 50, 60, 70, 80, 90)) -> dict[str, dict]:
+    """Fig. 10 under both readings from a rotation analysis's own curves.csv: one panel per reading.
+
+    Returns ``{method: {rep: {span: mean BoA %}}}`` (spans as ``f"{s:g}"``).
+    """
+    from famcli.analysis.rotation import SMOOTHING_METHODS, rotation_metrics
+    from famcli.report.figures import plot_boa_vs_smoothing_readings
+
+    curves = read_rotation_curves(folder)
+    out = {method: rotation_metrics(curves, spans, smoothing=method)["smoothing"] for method in SMOOTHING_METHODS}
+    plot_boa_vs_smoothing_readings(
+        path, spans, {span_axis_label(m, curves.step_deg): {r: [out[m][r][f"{s:g}"] for s in spans]
+                                                              for r in curves.representations} for m in out})
+    return out
 
 
 _UNIT_WORDS = {"deg": "°", "samples": " samples"}
@@ -60,7 +106,7 @@ def span_axis_label(method: str, step_deg: float) -> str:
 def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
                           memory: str = "perfect", example_place: str | None = None,
                           extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
-    """Write table.csv/.md, curves.csv, summary.json and the four figures of a rotation analysis.
+    """Write table.csv/.md, smoothing.csv/.md, curves.csv, summary.json and the four figures of a rotation analysis.
 
     Parameters
     ----------
@@ -75,24 +121,22 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     """
     from famcli.analysis.rotation import THESIS_TABLE_III, smooth_curves
     from famcli.report import figures
-    from famcli.report.tables import rotation_table_rows, smoothing_table_rows, write_table_csv, write_table_md
+    from famcli.report.tables import rotation_table_rows, smoothing_table, write_table_csv, write_table_md
 
     folder = Path(folder)
     reps = curves.representations
     method, unit = metrics["smoothing_method"], metrics["span_unit"]
     header = ["metric"] + reps
-    rows = rotation_table_rows(metrics["table"], reps) + smoothing_table_rows(metrics, reps)
+    rows = rotation_table_rows(metrics["table"], reps)
     out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
     notes = [
         f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
         f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
         "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
-        f"smoothing: {_smoothing_words(method, curves.step_deg)}; peak offset: |heading of the smoothed curve's "
-        "peak the BoA climbs to − trained heading|",
     ]
-    if metrics["tie_tolerance"]:
-        notes.append(f"tie tolerance {metrics['tie_tolerance']:g}: a rise below {metrics['tie_tolerance']:g} × the "
-                     "curve's range does not end a basin")
+    tie_notes = ([f"tie tolerance {metrics['tie_tolerance']:g}: a rise below {metrics['tie_tolerance']:g} × the "
+                  "curve's range does not end a basin"] if metrics["tie_tolerance"] else [])
+    notes += tie_notes
     if curves.skipped:
         notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
     thesis = [r for r in reps if r in THESIS_TABLE_III]
@@ -102,6 +146,14 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
             f"peak ratio {THESIS_TABLE_III[r]['peak_ratio_mean']}, correlation {THESIS_TABLE_III[r]['correlation_mean']}"
             for r in thesis))
     out["table.md"] = write_table_md(folder / "table.md", "Rotation: familiarity performance metrics", header, rows, notes)
+    s_header, s_rows = smoothing_table(metrics, reps, curves.step_deg)
+    out["smoothing.csv"] = write_table_csv(folder / "smoothing.csv", s_header, s_rows)
+    s_notes = [f"smoothing: {_smoothing_words(method, curves.step_deg)}; span 0 is no smoothing",
+               "peak offset: |heading of the smoothed curve's peak the BoA climbs to − trained heading|; a displaced "
+               "peak means the BoA is credited to a basin whose optimum is not the trained view",
+               "std. dev. is the sample standard deviation (n − 1)"] + tie_notes
+    out["smoothing.md"] = write_table_md(folder / "smoothing.md", "Rotation: BoA against smoothing span (Fig. 10)",
+                                         s_header, s_rows, s_notes)
 
     # curves.csv: long format, one row per place × representation × span × heading
     files = dataset.frames["file"].to_numpy()

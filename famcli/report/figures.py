@@ -24,7 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 __all__ = ["scale_to_mean", "plot_mean_curves", "plot_single_place", "plot_boa_vs_smoothing",
-           "plot_smoothed_curves", "plot_familiarity_maps", "DPI"]
+           "plot_boa_vs_smoothing_readings", "plot_smoothed_curves", "plot_familiarity_maps", "DPI"]
 
 DPI = 100
 _LABELS = {"raw": "Raw pixels", "textons": "Texton histograms", "hsv": "HSV histograms", "edges": "Edge histograms"}
@@ -139,6 +139,21 @@ def plot_boa_vs_smoothing(path: os.PathLike | str, spans: Sequence[float],
     ax.set_ylabel("BoA average [%]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_boa_vs_smoothing_readings(path: os.PathLike | str, spans: Sequence[float],
+                                   by_reading: Mapping[str, Mapping[str, Sequence[float]]]) -> Path:
+    """Fig. 10 under several smoothing readings side by side: ``by_reading[axis label][rep]`` = mean BoA per span."""
+    fig, axes = plt.subplots(1, len(by_reading), figsize=(5.5 * len(by_reading), 3.6), squeeze=False, sharey=True)
+    for ax, (label, mean_boa_pct) in zip(axes[0], by_reading.items()):
+        for rep, values in mean_boa_pct.items():
+            ax.plot(spans, values, marker="o", ms=4, label=_label(rep))
+        ax.set_xlabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].set_ylabel("BoA average [%]")
+    axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
 

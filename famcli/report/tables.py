@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-__all__ = ["ROTATION_ROWS", "rotation_table_rows", "smoothing_table_rows", "translation_table_rows", "write_table_csv", "write_table_md",
+__all__ = ["ROTATION_ROWS", "rotation_table_rows", "smoothing_table", "translation_table_rows", "write_table_csv", "write_table_md",
            "format_value", "markdown_table"]
 
 #: (label, key in the per-representation aggregate dict) in the order of Table III.
@@ -32,20 +32,22 @@ def rotation_table_rows(table: Mapping[str, Mapping[str, float]], representation
     return rows
 
 
-def smoothing_table_rows(metrics: Mapping[str, Any], representations: Sequence[str]) -> list[list]:
-    """Rows of the smoothing sweep: BoA and |peak offset| (mean, s.d.) per non-zero span, unit in each label."""
-    method, unit = metrics["smoothing_method"], metrics["span_unit"]
-    words = {"deg": "°", "samples": " samples"}[unit]
+def smoothing_table(metrics: Mapping[str, Any], representations: Sequence[str],
+                    step_deg: float) -> tuple[list[str], list[list]]:
+    """Header and rows of the smoothing sweep: per representation and span, BoA and |peak offset| (mean, s.d.).
+
+    The span column names its unit (degrees, or samples of ``step_deg``), as the reading counts it.
+    """
+    unit = "deg" if metrics["span_unit"] == "deg" else f"samples of {step_deg:g}°"
+    header = ["representation", f"span [{unit}] ({metrics['smoothing_method']})", "BoA average [%]",
+              "BoA std. dev. [%]", "Peak offset average [deg]", "Peak offset std. dev. [deg]"]
     rows = []
-    for span in metrics["spans"]:
-        if span == 0:
-            continue
-        key, at = f"{span:g}", f"({method}, span {span:g}{words})"
-        rows += [[f"BoA {at} average [%]"] + [metrics["smoothing"][r][key] for r in representations],
-                 [f"BoA {at} std. dev. [%]"] + [metrics["smoothing_std"][r][key] for r in representations],
-                 [f"Peak offset {at} average [deg]"] + [metrics["peak_offset"][r][key] for r in representations],
-                 [f"Peak offset {at} std. dev. [deg]"] + [metrics["peak_offset_std"][r][key] for r in representations]]
-    return rows
+    for r in representations:
+        for span in metrics["spans"]:
+            key = f"{span:g}"
+            rows.append([r, key, metrics["smoothing"][r][key], metrics["smoothing_std"][r][key],
+                         metrics["peak_offset"][r][key], metrics["peak_offset_std"][r][key]])
+    return header, rows
 
 
 def translation_table_rows(n_optima: Mapping[str, int], representations: Sequence[str]) -> list[list]:
