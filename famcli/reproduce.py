@@ -113,7 +113,9 @@ def _smoothing_paragraph(readings: dict) -> str:
 
     def rises_and_falls(method: str) -> bool:
         over = f"{OVER_SMOOTHED_SPAN:g}"
-        return all(max(by_span.values()) > max(by_span["0"], by_span[over]) for by_span in readings[method].values())
+        # the best span lies below 70 and the curve has fallen from it by 70
+        return all(float(max(b, key=lambda k: (b[k], -float(k)))) < OVER_SMOOTHED_SPAN and b[over] < max(b.values())
+                   for b in readings[method].values())
 
     def shape(method: str, unit: str) -> str:
         parts = []

@@ -34,6 +34,8 @@ def test_quick_reproduce_report_is_complete(quick_results):
     # the thesis's own tables are set beside ours, cell for cell
     assert "| BoA average | 9.13% | 12.7% | 11.7% |" in report
     assert "| Photo room | 3 | 1 | 2 |" in report
+    # Fig. 10 under both smoothing readings, and the paragraph that says which one rises and falls
+    assert "fig10-both-readings.png" in report and "**Which smoothing reproduces Fig. 10.**" in report
     html = (out / "REPORT.html").read_text()
     assert html.count("data:image/png;base64,") == len(re.findall(r"!\[[^\]]*\]\([^)]+\.png\)", report))
 

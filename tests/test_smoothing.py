@@ -160,3 +160,46 @@ def test_matlab_span_that_is_not_whole_is_refused(shared, tmp_path, cli):
               "--smoothing", "matlab", "--smoothing-spans", "0,2.5")
     assert_user_error(res, "--smoothing-spans", "whole number of samples")
     assert not (tmp_path / "out").exists()
+
+
+def test_both_readings_recomputed_from_the_runs_curves_csv(matlab_run, tmp_path):
+    from famcli.report import write_smoothing_readings
+
+    summary = json.loads((matlab_run / "summary.json").read_text())
+    got = write_smoothing_readings(matlab_run, tmp_path / "fig10.png", spans=(0, 30, 70))
+    for rep in ("raw", "hsv"):
+        assert got["matlab"][rep] == pytest.approx(summary["boa_mean_pct_by_span_samples"][rep])
+    # the circular reading's span 0 is no smoothing: the table's BoA
+    for rep in ("raw", "hsv"):
+        assert got["circular"][rep]["0"] == pytest.approx(summary["table"][rep]["boa_mean_pct"])
+    assert (tmp_path / "fig10.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_fig11_shows_no_smoothing_the_best_span_and_an_over_smoothed_70():
+    from famcli.report import _fig11_spans
+
+    spans = [0, 10, 30, 70, 90]
+    assert _fig11_spans(spans, {"0": 10, "10": 20, "30": 70, "70": 30, "90": 25}) == [0, 30, 70]
+    # when 70 is itself the best, the over-smoothed curve is the widest span
+    assert _fig11_spans(spans, {"0": 10, "10": 20, "30": 40, "70": 60, "90": 50}) == [0, 70, 90]
+
+
+def test_reproduce_paragraph_names_the_reading_that_rises_and_falls():
+    from famcli.reproduce import _smoothing_paragraph
+
+    rise_fall = {"raw": {"0": 10.0, "30": 70.0, "70": 28.0}}
+    rising = {"raw": {"0": 10.0, "30": 30.0, "70": 60.0}}
+    text = _smoothing_paragraph({"matlab": rise_fall, "circular": rising})
+    assert "raw 10.0 % → 70.0 % at 30 samples → 28.0 % at 70 samples" in text
+    assert "raw 10.0 % → 60.0 % at 70° → 60.0 % at 70°" in text
+    assert "Only the span counted in samples" in text and "150°" in text
+    text = _smoothing_paragraph({"matlab": rising, "circular": rising})
+    assert "does not single out one reading" in text
+
+
+def test_a_sweep_still_rising_past_70_does_not_rise_and_fall():
+    from famcli.reproduce import _smoothing_paragraph
+
+    rise_fall = {"raw": {"0": 10.0, "30": 70.0, "70": 28.0, "90": 20.0}}
+    best_at_90 = {"raw": {"0": 10.0, "30": 50.0, "70": 60.0, "90": 80.0}}  # falls nowhere before 90
+    assert "Only the span counted in samples" in _smoothing_paragraph({"matlab": rise_fall, "circular": best_at_90})
