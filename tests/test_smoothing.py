@@ -155,10 +155,15 @@ def test_matlab_boas_match_an_independent_recomputation_from_curves_csv(matlab_r
     assert "span in samples of 5°" in (matlab_run / "smoothing.md").read_text()
 
 
-def test_matlab_span_that_is_not_whole_is_refused(shared, tmp_path, cli):
-    res = cli("analyze", "rotation", tmp_path / "nothing", "-o", tmp_path / "out",
-              "--smoothing", "matlab", "--smoothing-spans", "0,2.5")
-    assert_user_error(res, "--smoothing-spans", "whole number of samples")
+@pytest.mark.parametrize("args, words", [
+    (["--smoothing", "matlab", "--smoothing-spans", "0,2.5"], ["--smoothing-spans", "whole number of samples"]),
+    (["--smoothing", "matlab", "--smoothing-spans", "0,-3"], ["--smoothing-spans", "spans must be samples ≥ 0"]),
+    (["--tie-tolerance", "inf"], ["--tie-tolerance", "not a finite number"]),
+    (["--tie-tolerance", "-0.1"], ["--tie-tolerance"]),
+])
+def test_bad_smoothing_options_are_refused(tmp_path, cli, args, words):
+    res = cli("analyze", "rotation", tmp_path / "nothing", "-o", tmp_path / "out", *args)
+    assert_user_error(res, *words)
     assert not (tmp_path / "out").exists()
 
 
