@@ -157,7 +157,7 @@ def test_matlab_boas_match_an_independent_recomputation_from_curves_csv(matlab_r
 
 @pytest.mark.parametrize("args, words", [
     (["--smoothing", "matlab", "--smoothing-spans", "0,2.5"], ["--smoothing-spans", "whole number of samples"]),
-    (["--smoothing", "matlab", "--smoothing-spans", "0,-3"], ["--smoothing-spans", "spans must be samples ≥ 0"]),
+    (["--smoothing", "matlab", "--smoothing-spans", "0,-3"], ["--smoothing-spans", "must be >= 0"]),
     (["--tie-tolerance", "inf"], ["--tie-tolerance", "not a finite number"]),
     (["--tie-tolerance", "-0.1"], ["--tie-tolerance"]),
 ])

@@ -18,7 +18,8 @@ import pandas as pd
 
 from famcli.provenance import jsonable
 
-__all__ = ["write_rotation_report", "span_axis_label", "read_rotation_curves", "write_smoothing_readings", "OVER_SMOOTHED_SPAN", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
+__all__ = ["write_rotation_report", "span_axis_label", "read_rotation_curves", "write_smoothing_readings",
+           "OVER_SMOOTHED_SPAN", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
 
 ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-boa-vs-smoothing.png",
                     "fig11-smoothed-curves.png")
@@ -103,6 +104,87 @@ def span_axis_label(method: str, step_deg: float) -> str:
     return "smoothing span [deg] (circular moving average)"
 
 
+def _tie_notes(metrics: Mapping[str, Any]) -> list[str]:
+    t = metrics["tie_tolerance"]
+    return [f"tie tolerance {t:g}: a rise below {t:g} × the curve's range does not end a basin"] if t else []
+
+
+def _rotation_notes(curves, metrics: Mapping[str, Any], memory: str, thesis: Sequence[str]) -> list[str]:
+    """The lines under the rotation table: what was analysed, and the thesis's Table III beside it."""
+    from famcli.analysis.rotation import THESIS_TABLE_III
+
+    reps = curves.representations
+    notes = [
+        f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
+        f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
+        "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
+    ] + _tie_notes(metrics)
+    if curves.skipped:
+        notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
+    if thesis:
+        notes.append("thesis Table III (Cyberzoo): " + "; ".join(
+            f"{r}: BoA {THESIS_TABLE_III[r]['boa_mean_pct']} ± {THESIS_TABLE_III[r]['boa_std_pct']} %, "
+            f"peak ratio {THESIS_TABLE_III[r]['peak_ratio_mean']}, correlation {THESIS_TABLE_III[r]['correlation_mean']}"
+            for r in thesis))
+    return notes
+
+
+def _write_curves_csv(path: Path, dataset, curves, metrics: Mapping[str, Any]) -> Path:
+    """curves.csv: long format, one row per place × representation × span × heading (span column with its unit)."""
+    from famcli.analysis.rotation import smooth_curves
+
+    method, unit = metrics["smoothing_method"], metrics["span_unit"]
+    files = dataset.frames["file"].to_numpy()
+    spans = [0.0] + [s for s in metrics["spans"] if s != 0]
+    parts = []
+    n = len(curves.headings_deg)
+    for rep in curves.representations:
+        F = curves.curve_array(rep)
+        for span in spans:
+            S = F if span == 0 else smooth_curves(F, span, curves.step_deg, method)
+            for i, pc in enumerate(curves.places):
+                parts.append(pd.DataFrame({
+                    "place": pc.place, "representation": rep, "smoothing": method, f"smoothing_span_{unit}": span,
+                    "heading_deg": curves.headings_deg, "file": files[pc.frames], "familiarity": S[i],
+                    "trained": np.arange(n) == pc.trained_bin,
+                }))
+    pd.concat(parts, ignore_index=True).to_csv(path, index=False, float_format="%.9g")
+    return path
+
+
+def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_place: str | None) -> dict[str, Path]:
+    """Figs. 16, 6, 10 and 11 of a rotation analysis (6 and 11 for ``example_place``, default the first)."""
+    from famcli.analysis.rotation import smooth_curves
+    from famcli.report import figures
+
+    reps = curves.representations
+    method, unit = metrics["smoothing_method"], metrics["span_unit"]
+    out = {}
+    curve_arrays = {r: curves.curve_array(r) for r in reps}
+    out["fig16-mean-curves.png"] = figures.plot_mean_curves(
+        folder / "fig16-mean-curves.png", curves.headings_deg, curve_arrays, trained_heading_deg=curves.trained_heading_deg)
+    names = [p.place for p in curves.places]
+    k = names.index(example_place) if example_place in names else 0
+    place = names[k]
+    per_place = metrics["per_place"]
+    bounds = {r: (per_place[r][place]["boa_left_deg"], per_place[r][place]["boa_right_deg"],
+                  per_place[r][place]["boa_pct"]) for r in reps}
+    out["fig06-single-place.png"] = figures.plot_single_place(
+        folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
+    sp = metrics["spans"]
+    out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
+        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps},
+        span_label=span_axis_label(method, curves.step_deg))
+    smoothed = {}
+    for r in reps:
+        chosen = _fig11_spans(sp, metrics["smoothing"][r])
+        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else smooth_curves(curve_arrays[r][k], s, curves.step_deg, method))
+                       for s in chosen}
+    out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
+        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place, span_unit=_UNIT_WORDS[unit])
+    return out
+
+
 def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
                           memory: str = "perfect", example_place: str | None = None,
                           extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
@@ -119,60 +201,26 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     example_place : str, optional
         The place drawn in Figs. 6 and 11 (default: the first analysed place).
     """
-    from famcli.analysis.rotation import THESIS_TABLE_III, smooth_curves
-    from famcli.report import figures
+    from famcli.analysis.rotation import THESIS_TABLE_III
     from famcli.report.tables import rotation_table_rows, smoothing_table, write_table_csv, write_table_md
 
     folder = Path(folder)
     reps = curves.representations
-    method, unit = metrics["smoothing_method"], metrics["span_unit"]
     header = ["metric"] + reps
     rows = rotation_table_rows(metrics["table"], reps)
-    out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
-    notes = [
-        f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
-        f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
-        "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
-    ]
-    tie_notes = ([f"tie tolerance {metrics['tie_tolerance']:g}: a rise below {metrics['tie_tolerance']:g} × the "
-                  "curve's range does not end a basin"] if metrics["tie_tolerance"] else [])
-    notes += tie_notes
-    if curves.skipped:
-        notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
     thesis = [r for r in reps if r in THESIS_TABLE_III]
-    if thesis:
-        notes.append("thesis Table III (Cyberzoo): " + "; ".join(
-            f"{r}: BoA {THESIS_TABLE_III[r]['boa_mean_pct']} ± {THESIS_TABLE_III[r]['boa_std_pct']} %, "
-            f"peak ratio {THESIS_TABLE_III[r]['peak_ratio_mean']}, correlation {THESIS_TABLE_III[r]['correlation_mean']}"
-            for r in thesis))
-    out["table.md"] = write_table_md(folder / "table.md", "Rotation: familiarity performance metrics", header, rows, notes)
+    out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
+    out["table.md"] = write_table_md(folder / "table.md", "Rotation: familiarity performance metrics", header, rows,
+                                     _rotation_notes(curves, metrics, memory, thesis))
     s_header, s_rows = smoothing_table(metrics, reps, curves.step_deg)
     out["smoothing.csv"] = write_table_csv(folder / "smoothing.csv", s_header, s_rows)
-    s_notes = [f"smoothing: {_smoothing_words(method, curves.step_deg)}; span 0 is no smoothing",
-               "peak offset: |heading of the smoothed curve's peak the BoA climbs to − trained heading|; a displaced "
-               "peak means the BoA is credited to a basin whose optimum is not the trained view",
-               "std. dev. is the sample standard deviation (n − 1)"] + tie_notes
-    out["smoothing.md"] = write_table_md(folder / "smoothing.md", "Rotation: BoA against smoothing span (Fig. 10)",
-                                         s_header, s_rows, s_notes)
-
-    # curves.csv: long format, one row per place × representation × span × heading
-    files = dataset.frames["file"].to_numpy()
-    spans = [0.0] + [s for s in metrics["spans"] if s != 0]
-    parts = []
-    n = len(curves.headings_deg)
-    for rep in reps:
-        F = curves.curve_array(rep)
-        for span in spans:
-            S = F if span == 0 else smooth_curves(F, span, curves.step_deg, method)
-            for i, pc in enumerate(curves.places):
-                parts.append(pd.DataFrame({
-                    "place": pc.place, "representation": rep, "smoothing": method, f"smoothing_span_{unit}": span,
-                    "heading_deg": curves.headings_deg, "file": files[pc.frames], "familiarity": S[i],
-                    "trained": np.arange(n) == pc.trained_bin,
-                }))
-    pd.concat(parts, ignore_index=True).to_csv(folder / "curves.csv", index=False, float_format="%.9g")
-    out["curves.csv"] = folder / "curves.csv"
-
+    out["smoothing.md"] = write_table_md(
+        folder / "smoothing.md", "Rotation: BoA against smoothing span (Fig. 10)", s_header, s_rows,
+        [f"smoothing: {_smoothing_words(metrics['smoothing_method'], curves.step_deg)}; span 0 is no smoothing",
+         "peak offset: |heading of the smoothed curve's peak the BoA climbs to − trained heading|; a displaced "
+         "peak means the BoA is credited to a basin whose optimum is not the trained view",
+         "std. dev. is the sample standard deviation (n − 1)"] + _tie_notes(metrics))
+    out["curves.csv"] = _write_curves_csv(folder / "curves.csv", dataset, curves, metrics)
     summary = {
         "analysis": "rotation",
         "dataset": str(dataset.root),
@@ -184,42 +232,19 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
         "places_skipped": curves.skipped,
         "table": metrics["table"],
         "per_place": metrics["per_place"],
-        "smoothing": method,
+        "smoothing": metrics["smoothing_method"],
         "tie_tolerance": metrics["tie_tolerance"],
-        f"smoothing_spans_{unit}": metrics["spans"],
-        f"boa_mean_pct_by_span_{unit}": metrics["smoothing"],
-        f"boa_std_pct_by_span_{unit}": metrics["smoothing_std"],
-        f"peak_offset_mean_deg_by_span_{unit}": metrics["peak_offset"],
-        f"peak_offset_std_deg_by_span_{unit}": metrics["peak_offset_std"],
+        f"smoothing_spans_{metrics['span_unit']}": metrics["spans"],
+        f"boa_mean_pct_by_span_{metrics['span_unit']}": metrics["smoothing"],
+        f"boa_std_pct_by_span_{metrics['span_unit']}": metrics["smoothing_std"],
+        f"peak_offset_mean_deg_by_span_{metrics['span_unit']}": metrics["peak_offset"],
+        f"peak_offset_std_deg_by_span_{metrics['span_unit']}": metrics["peak_offset_std"],
         "thesis_table_iii_cyberzoo": {r: THESIS_TABLE_III[r] for r in thesis},
     }
     summary.update(extra_summary or {})
     _write_json(folder / "summary.json", summary)
     out["summary.json"] = folder / "summary.json"
-
-    # figures
-    curve_arrays = {r: curves.curve_array(r) for r in reps}
-    out["fig16-mean-curves.png"] = figures.plot_mean_curves(
-        folder / "fig16-mean-curves.png", curves.headings_deg, curve_arrays, trained_heading_deg=curves.trained_heading_deg)
-    names = [p.place for p in curves.places]
-    k = names.index(example_place) if example_place in names else 0
-    place = names[k]
-    bounds = {r: (metrics["per_place"][r][place]["boa_left_deg"], metrics["per_place"][r][place]["boa_right_deg"],
-                  metrics["per_place"][r][place]["boa_pct"]) for r in reps}
-    out["fig06-single-place.png"] = figures.plot_single_place(
-        folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
-    sp = metrics["spans"]
-    span_label = span_axis_label(method, curves.step_deg)
-    out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
-        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps},
-        span_label=span_label)
-    smoothed = {}
-    for r in reps:
-        chosen = _fig11_spans(sp, metrics["smoothing"][r])
-        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else smooth_curves(curve_arrays[r][k], s, curves.step_deg, method))
-                       for s in chosen}
-    out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
-        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place, span_unit=_UNIT_WORDS[unit])
+    out.update(_rotation_figures(folder, curves, metrics, example_place))
     return out
 
 
