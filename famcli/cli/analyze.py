@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import SPANS, SPEEDS, jobs_option, model_options, output_option, overwrite_option, step_option
+from famcli.cli.options import (SPEEDS, jobs_option, model_options, output_option, overwrite_option, smoothing_option,
+                                smoothing_spans_option, step_option, tie_tolerance_option)
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
@@ -82,19 +83,21 @@ def _model_params(models) -> dict:
 @click.option("--trained-heading", type=float, default=180.0, show_default=True,
               help="Heading [deg] of the trained view (the binned frame nearest to it).")
 @step_option()
-@click.option("--smoothing-spans", type=SPANS, default="0,10,20,30,40,50,60,70,80,90", show_default=True,
-              help="Moving-average spans [deg] for the smoothing sweep (Fig. 10).")
+@smoothing_option
+@smoothing_spans_option
+@tie_tolerance_option
 @click.option("--example-place", default=None, help="Place drawn in Figs. 6 and 11 (default: the first).")
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
 def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
-             infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading, step_deg, smoothing_spans,
-             example_place, strict, jobs):
+             infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading, step_deg, smoothing,
+             smoothing_spans, tie_tolerance, example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis.rotation import check_step_deg, moving_average_weights, rotation_curves, rotation_metrics
+    from famcli.analysis.rotation import check_smoothing_span, check_step_deg, rotation_curves, rotation_metrics
+    from famcli.errors import ParameterError
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
@@ -105,9 +108,10 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
     n_steps = check_step_deg(step)  # before any texton training
     for span in spans:
-        if moving_average_weights(span, step).size > n_steps:
-            raise InputError(f"--smoothing-spans: a span of {span:g}° is wider than the full turn "
-                             f"({n_steps} headings of {step:g}°)")
+        try:
+            check_smoothing_span(span, n_steps, step, smoothing)
+        except ParameterError as exc:
+            raise InputError(f"--smoothing-spans: {exc}") from None
 
     def check_example_place(ds):
         if example_place is not None and example_place not in ds.places():
@@ -122,7 +126,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
                              n_jobs=jobs)
     for place, reason in curves.skipped.items():
         info(f"note: skipped place {place}: {reason}")
-    metrics = rotation_metrics(curves, spans)
+    metrics = rotation_metrics(curves, spans, smoothing=smoothing, tie_tolerance=tie_tolerance)
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
@@ -132,7 +136,8 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
             parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
                         "trained_heading_deg": trained_heading,
-                        "step_deg": step, "smoothing_spans_deg": spans, "strict": strict, "jobs": jobs, "seed": seed,
+                        "step_deg": step, "smoothing": smoothing,
+                        f"smoothing_spans_{metrics['span_unit']}": spans, "tie_tolerance": tie_tolerance, "strict": strict, "jobs": jobs, "seed": seed,
                         "patches_per_image": patches_per_image, "example_place": example_place},
             timings_s={"prepare": t_prep, "curves": curves.timings_s["curves"], "metrics": t_metrics,
                        "total": time.perf_counter() - t0},

@@ -18,7 +18,8 @@ import pandas as pd
 
 from famcli.provenance import jsonable
 
-__all__ = ["write_rotation_report", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
+__all__ = ["write_rotation_report", "span_axis_label", "read_rotation_curves", "write_smoothing_readings",
+           "OVER_SMOOTHED_SPAN", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
 
 ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-boa-vs-smoothing.png",
                     "fig11-smoothed-curves.png")
@@ -29,15 +30,83 @@ def _write_json(path: Path, data: Mapping) -> None:
     path.write_text(json.dumps(jsonable(data, nan_as_none=True), indent=2, allow_nan=False) + "\n")
 
 
+#: The thesis's over-smoothed span (Fig. 11: "over smoothing (smoothing span of 70)").
+OVER_SMOOTHED_SPAN = 70.0
+
+
 def _fig11_spans(spans: Sequence[float], mean_boa: Mapping[str, float]) -> list[float]:
-    """No smoothing, the span of the best mean BoA, and the widest span (the thesis: 0, 30, 70)."""
+    """No smoothing, the span of the best mean BoA, and an over-smoothed span (the thesis: 0, 30, 70).
+
+    The over-smoothed span is 70 when the sweep has it and it is not the best, else the widest span.
+    """
     def score(span: float) -> float:
         v = mean_boa.get(f"{span:g}", float("nan"))
         return v if math.isfinite(v) else -1.0
 
     best = max(spans, key=lambda span: (score(span), -span))  # the smaller span on ties
-    chosen = [0.0, float(best), float(max(spans))]
+    over = OVER_SMOOTHED_SPAN if OVER_SMOOTHED_SPAN in spans and OVER_SMOOTHED_SPAN != best else max(spans)
+    chosen = [0.0, float(best), float(over)]
     return list(dict.fromkeys(chosen))
+
+
+def read_rotation_curves(folder: os.PathLike | str):
+    """The unsmoothed curves a rotation analysis wrote (``curves.csv``, span 0) as a RotationCurves."""
+    from famcli.analysis.rotation import PlaceCurves, RotationCurves
+
+    c = pd.read_csv(Path(folder) / "curves.csv")
+    span_col = next(col for col in c.columns if col.startswith("smoothing_span_"))
+    c = c[c[span_col] == 0]
+    reps = list(dict.fromkeys(c["representation"]))
+    headings = np.sort(c["heading_deg"].unique())
+    places = []
+    for place, sub in c.groupby("place", sort=False):
+        curves = {}
+        for rep, one in sub.groupby("representation", sort=False):
+            one = one.sort_values("heading_deg")
+            curves[rep] = one["familiarity"].to_numpy(dtype=float)
+            trained = int(np.flatnonzero(one["trained"].to_numpy())[0])
+        places.append(PlaceCurves(str(place), np.arange(headings.size), trained, curves))
+    step = float(headings[1] - headings[0])
+    return RotationCurves(headings, step, float(headings[places[0].trained_bin]), reps, places, {})
+
+
+def write_smoothing_readings(folder: os.PathLike | str, path: os.PathLike | str,
+                             spans: Sequence[float] = (0, 10, 20, 30, 40, 50, 60, 70, 80, 90)) -> dict[str, dict]:
+    """Fig. 10 under both readings from a rotation analysis's own curves.csv: one panel per reading.
+
+    Returns ``{method: {rep: {span: mean BoA %}}}`` (spans as ``f"{s:g}"``).
+    """
+    from famcli.analysis.rotation import SMOOTHING_METHODS, rotation_metrics
+    from famcli.report.figures import plot_boa_vs_smoothing_readings
+
+    curves = read_rotation_curves(folder)
+    out = {method: rotation_metrics(curves, spans, smoothing=method)["smoothing"] for method in SMOOTHING_METHODS}
+    plot_boa_vs_smoothing_readings(
+        path, spans, {span_axis_label(m, curves.step_deg): {r: [out[m][r][f"{s:g}"] for s in spans]
+                                                              for r in curves.representations} for m in out})
+    return out
+
+
+_UNIT_WORDS = {"deg": "°", "samples": " samples"}
+
+
+def _smoothing_words(method: str, step_deg: float) -> str:
+    if method == "matlab":
+        return (f"MATLAB smooth(y, span) on the 0…360° array (not circular), span in samples of {step_deg:g}°, "
+                "an even span reduced by 1")
+    return "circular moving average, span in degrees"
+
+
+def span_axis_label(method: str, step_deg: float) -> str:
+    """Axis label of a smoothing span under ``method`` (its unit named)."""
+    if method == "matlab":
+        return f"smoothing span [samples of {step_deg:g}°] (MATLAB smooth)"
+    return "smoothing span [deg] (circular moving average)"
+
+
+def _tie_notes(metrics: Mapping[str, Any]) -> list[str]:
+    t = metrics["tie_tolerance"]
+    return [f"tie tolerance {t:g}: a rise below {t:g} × the curve's range does not end a basin"] if t else []
 
 
 def _rotation_notes(curves, metrics: Mapping[str, Any], memory: str, thesis: Sequence[str]) -> list[str]:
@@ -49,7 +118,7 @@ def _rotation_notes(curves, metrics: Mapping[str, Any], memory: str, thesis: Seq
         f"{metrics['table'][reps[0]]['n_places']} places, memory {memory}, trained view nearest "
         f"{curves.trained_heading_deg:g}°, headings every {curves.step_deg:g}°",
         "std. dev. is the sample standard deviation (n − 1), as MATLAB's std",
-    ]
+    ] + _tie_notes(metrics)
     if curves.skipped:
         notes.append(f"{len(curves.skipped)} place(s) skipped (reasons in summary.json)")
     if thesis:
@@ -60,21 +129,22 @@ def _rotation_notes(curves, metrics: Mapping[str, Any], memory: str, thesis: Seq
     return notes
 
 
-def _write_curves_csv(path: Path, dataset, curves, spans_deg: Sequence[float]) -> Path:
-    """curves.csv: long format, one row per place × representation × span × heading."""
-    from famcli.analysis.rotation import circular_moving_average
+def _write_curves_csv(path: Path, dataset, curves, metrics: Mapping[str, Any]) -> Path:
+    """curves.csv: long format, one row per place × representation × span × heading (span column with its unit)."""
+    from famcli.analysis.rotation import smooth_curves
 
+    method, unit = metrics["smoothing_method"], metrics["span_unit"]
     files = dataset.frames["file"].to_numpy()
-    spans = [0.0] + [s for s in spans_deg if s != 0]
+    spans = [0.0] + [s for s in metrics["spans"] if s != 0]
     parts = []
     n = len(curves.headings_deg)
     for rep in curves.representations:
         F = curves.curve_array(rep)
         for span in spans:
-            S = F if span == 0 else circular_moving_average(F, span, curves.step_deg)
+            S = F if span == 0 else smooth_curves(F, span, curves.step_deg, method)
             for i, pc in enumerate(curves.places):
                 parts.append(pd.DataFrame({
-                    "place": pc.place, "representation": rep, "smoothing_span_deg": span,
+                    "place": pc.place, "representation": rep, "smoothing": method, f"smoothing_span_{unit}": span,
                     "heading_deg": curves.headings_deg, "file": files[pc.frames], "familiarity": S[i],
                     "trained": np.arange(n) == pc.trained_bin,
                 }))
@@ -84,10 +154,11 @@ def _write_curves_csv(path: Path, dataset, curves, spans_deg: Sequence[float]) -
 
 def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_place: str | None) -> dict[str, Path]:
     """Figs. 16, 6, 10 and 11 of a rotation analysis (6 and 11 for ``example_place``, default the first)."""
-    from famcli.analysis.rotation import circular_moving_average
+    from famcli.analysis.rotation import smooth_curves
     from famcli.report import figures
 
     reps = curves.representations
+    method, unit = metrics["smoothing_method"], metrics["span_unit"]
     out = {}
     curve_arrays = {r: curves.curve_array(r) for r in reps}
     out["fig16-mean-curves.png"] = figures.plot_mean_curves(
@@ -100,23 +171,24 @@ def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_
                   per_place[r][place]["boa_pct"]) for r in reps}
     out["fig06-single-place.png"] = figures.plot_single_place(
         folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
-    sp = metrics["spans_deg"]
+    sp = metrics["spans"]
     out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
-        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps})
+        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps},
+        span_label=span_axis_label(method, curves.step_deg))
     smoothed = {}
     for r in reps:
         chosen = _fig11_spans(sp, metrics["smoothing"][r])
-        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else circular_moving_average(curve_arrays[r][k], s, curves.step_deg))
+        smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else smooth_curves(curve_arrays[r][k], s, curves.step_deg, method))
                        for s in chosen}
     out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
-        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place)
+        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place, span_unit=_UNIT_WORDS[unit])
     return out
 
 
 def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
                           memory: str = "perfect", example_place: str | None = None,
                           extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
-    """Write table.csv/.md, curves.csv, summary.json and the four figures of a rotation analysis.
+    """Write table.csv/.md, smoothing.csv/.md, curves.csv, summary.json and the four figures of a rotation analysis.
 
     Parameters
     ----------
@@ -130,7 +202,7 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
         The place drawn in Figs. 6 and 11 (default: the first analysed place).
     """
     from famcli.analysis.rotation import THESIS_TABLE_III
-    from famcli.report.tables import rotation_table_rows, write_table_csv, write_table_md
+    from famcli.report.tables import rotation_table_rows, smoothing_table, write_table_csv, write_table_md
 
     folder = Path(folder)
     reps = curves.representations
@@ -140,7 +212,15 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     out = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
     out["table.md"] = write_table_md(folder / "table.md", "Rotation: familiarity performance metrics", header, rows,
                                      _rotation_notes(curves, metrics, memory, thesis))
-    out["curves.csv"] = _write_curves_csv(folder / "curves.csv", dataset, curves, metrics["spans_deg"])
+    s_header, s_rows = smoothing_table(metrics, reps, curves.step_deg)
+    out["smoothing.csv"] = write_table_csv(folder / "smoothing.csv", s_header, s_rows)
+    out["smoothing.md"] = write_table_md(
+        folder / "smoothing.md", "Rotation: BoA against smoothing span (Fig. 10)", s_header, s_rows,
+        [f"smoothing: {_smoothing_words(metrics['smoothing_method'], curves.step_deg)}; span 0 is no smoothing",
+         "peak offset: |heading of the smoothed curve's peak the BoA climbs to − trained heading|; a displaced "
+         "peak means the BoA is credited to a basin whose optimum is not the trained view",
+         "std. dev. is the sample standard deviation (n − 1)"] + _tie_notes(metrics))
+    out["curves.csv"] = _write_curves_csv(folder / "curves.csv", dataset, curves, metrics)
     summary = {
         "analysis": "rotation",
         "dataset": str(dataset.root),
@@ -152,9 +232,13 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
         "places_skipped": curves.skipped,
         "table": metrics["table"],
         "per_place": metrics["per_place"],
-        "smoothing_spans_deg": metrics["spans_deg"],
-        "boa_mean_pct_by_span": metrics["smoothing"],
-        "boa_std_pct_by_span": metrics["smoothing_std"],
+        "smoothing": metrics["smoothing_method"],
+        "tie_tolerance": metrics["tie_tolerance"],
+        f"smoothing_spans_{metrics['span_unit']}": metrics["spans"],
+        f"boa_mean_pct_by_span_{metrics['span_unit']}": metrics["smoothing"],
+        f"boa_std_pct_by_span_{metrics['span_unit']}": metrics["smoothing_std"],
+        f"peak_offset_mean_deg_by_span_{metrics['span_unit']}": metrics["peak_offset"],
+        f"peak_offset_std_deg_by_span_{metrics['span_unit']}": metrics["peak_offset_std"],
         "thesis_table_iii_cyberzoo": {r: THESIS_TABLE_III[r] for r in thesis},
     }
     summary.update(extra_summary or {})
