@@ -36,6 +36,7 @@ __all__ = [
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options",
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
+    "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
 ]
 
 # -- options that know their library names, and hidden deprecated aliases ----------------------------
@@ -383,17 +384,13 @@ def memory_option(both: bool = False) -> Callable:
                              "(thesis eqs. 2–4)" + ("; both runs each." if both else "."))
 
 
-_RAW_SIZE_HELP = "Raw pixels: resize each view to WxH [default: 16x12 with Infomax, else {}]."
-
-
-def raw_size_option(perfect_default: str = "64x36") -> Callable:
-    """``--raw-size WxH``; ``perfect_default`` says what the command does without it for perfect memory."""
-    return click.option("--raw-size", "raw_size", type=SIZE, default=None, cls=Option, library_names=("size",),
-                        help=_RAW_SIZE_HELP.format(perfect_default))
-
-
-edges_size_option = click.option("--edges-size", "edges_size", type=SIZE, default=None, cls=Option,
-                                 help="Edges: resize each view to WxH [default: 64x36].")
+# The defaults are famcli.model's policy (INFOMAX_RAW_SIZE, FRAME_SIZE and the crop rule).
+raw_size_option = click.option(
+    "--raw-size", "raw_size", type=SIZE, default=None, cls=Option, library_names=("size",),
+    help="Raw pixels: resize each view to WxH [default: 16x12 with Infomax, else 64x36 (cropped: its columns of it)].")
+edges_size_option = click.option(
+    "--edges-size", "edges_size", type=SIZE, default=None, cls=Option,
+    help="Edges: resize each view to WxH [default: 64x36 (cropped: its columns of it)].")
 
 
 def textons_option(role: str = "default: train one on the dataset") -> Callable:
@@ -434,7 +431,7 @@ _NO_CROP = object()
 
 
 def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, edges: bool = True,
-                  raw_size_default: str = "64x36", textons_role: str = "default: train one on the dataset") -> Callable:
+                  textons_role: str = "default: train one on the dataset") -> Callable:
     """The options of a familiarity model (representation, crop, memory), for every command that builds one.
 
     Parameters
@@ -447,13 +444,13 @@ def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, e
         The default of ``--crop`` (the stored part of each view); left out, the command has no crop.
     edges : bool
         Whether the command takes ``--edges-size``.
-    raw_size_default, textons_role : str
-        What the command does without ``--raw-size`` for perfect memory, and without ``--textons``.
+    textons_role : str
+        What the command does without ``--textons``.
     """
     options = [representations_option() if many else representation_option(), memory_option(both)]
     if crop is not _NO_CROP:
         options.append(crop_option(crop))
-    options.append(raw_size_option(raw_size_default))
+    options.append(raw_size_option)
     if edges:
         options.append(edges_size_option)
     options += [textons_option(textons_role), patches_per_image_option, infomax_options, seed_option]
@@ -464,3 +461,22 @@ def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, e
         return f
 
     return decorate
+
+
+# -- smoothing of familiarity curves (famcli.analysis.rotation.smooth_curves) ------------------------
+# The span's unit follows the reading: degrees for circular, samples (headings) for matlab.
+
+smoothing_option = click.option(
+    "--smoothing", type=click.Choice(["circular", "matlab"]), default="circular", show_default=True, cls=Option,
+    help="Smoothing reading: circular (moving average that wraps round the turn, span in degrees) or matlab "
+         "(MATLAB smooth(y, span) on the 0…360° array, span in samples; the thesis's Figs. 10–12).")
+smoothing_spans_option = click.option(
+    "--smoothing-spans", type=SPANS, default="0,10,20,30,40,50,60,70,80,90", show_default=True, cls=Option,
+    library_names=("span_deg", "span_samples", "smoothing_spans"),
+    help="Moving-average spans for the smoothing sweep (Fig. 10), in the unit of --smoothing: degrees for "
+         "circular, samples (headings) for matlab; 0 is no smoothing.")
+tie_tolerance_option = click.option(
+    "--tie-tolerance", type=click.FloatRange(0, None), default=0.0, show_default=True, cls=Option,
+    library_names=("tie_tolerance",),
+    help="A rise smaller than T x (max - min of the curve) above the lowest value reached does not end a basin "
+         "of attraction (0: the thesis's rule).")
