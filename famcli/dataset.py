@@ -82,6 +82,9 @@ def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 
     img = np.asarray(image)
     if img.dtype != np.uint8:
         raise ParameterError("image", f"image must be uint8 to be written, got {img.dtype}")
+    if img.ndim not in (2, 3) or img.size == 0 or (img.ndim == 3 and img.shape[2] not in (3, 4)):
+        raise ParameterError("image", f"image must be (h, w) or (h, w, 3) with pixels, got "
+                                      f"{'x'.join(str(v) for v in img.shape)} for {path.name}")
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
     suffix = path.suffix.lower()
@@ -275,7 +278,8 @@ class Dataset:
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': empty")
             if not _is_inside(root, rel):
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} points outside the dataset folder")
-        dup = frames["file"].duplicated()
+        # frames/a.png and frames/./a.png name one image: compare normalised paths.
+        dup = pd.Series([os.path.normpath(rel) for rel in files]).duplicated()
         if dup.any():
             i = int(np.flatnonzero(dup.to_numpy())[0])
             raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {files[i]!r} is listed twice")

@@ -651,3 +651,26 @@ def test_huge_start_heading_keeps_the_turn(cli, tmp_path):
         assert r.exit_code == 0, r.stderr
         got = Dataset.read(out).frames["heading_deg"].to_numpy()
         np.testing.assert_allclose(got, [(first + 90.0 * k) % 360.0 for k in range(4)], atol=1e-9)
+
+
+def test_bag_image_without_pixels(cli, tmp_path):
+    # A 0x0 sensor_msgs/Image crashed OpenCV's colour conversion (an internal error) before.
+    from famcli.sources.bag import write_image_bag
+
+    bag = write_image_bag(tmp_path / "b", [(0.0, np.zeros((0, 0, 3), np.uint8))])
+    refused(cli("extract", "bag", bag, "-o", tmp_path / "out", "--topic", "/camera/image"),
+            "topic /camera/image: an Image of 0x0 pixels has no pixels to extract")
+    assert only(tmp_path, "b")
+
+
+def test_writer_refuses_an_image_without_pixels(tmp_path):
+    with pytest.raises(ParameterError, match="image must be .* with pixels, got 0x5x3"):
+        with DatasetWriter(tmp_path / "ds") as w:
+            w.add(np.zeros((0, 5, 3), np.uint8), sequence="s")
+    assert only(tmp_path)
+
+
+def test_one_image_under_two_spellings_is_listed_twice(ds):
+    edit_cell(ds, 2, "file", "frames/./s0_000000.png")  # row 1 names frames/s0_000000.png
+    with pytest.raises(DatasetError, match=r"row 2, column 'file': 'frames/./s0_000000.png' is listed twice"):
+        Dataset.read(ds)

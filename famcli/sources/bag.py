@@ -184,6 +184,8 @@ def decode_image_message(msg: Any, topic: str = "", msgtype: str | None = None) 
     from rosbags.image.image import to_cvtype
 
     enc = str(msg.encoding)
+    if int(msg.width) < 1 or int(msg.height) < 1:
+        raise InputError(f"{where}an Image of {int(msg.width)}x{int(msg.height)} pixels has no pixels to extract")
     try:
         depth, _, _, _ = to_cvtype(enc)
         if len(msg.data) < int(msg.height) * int(msg.step) or int(msg.step) < int(msg.width):
