@@ -5,10 +5,11 @@ from __future__ import annotations
 import io
 import math
 import os
+from typing import Iterator
 
 from famcli.errors import InputError, ParameterError
 
-__all__ = ["open_text_csv", "csv_number", "aspect_change", "check_position_m", "check_unique_stems"]
+__all__ = ["open_text_csv", "csv_header", "csv_rows", "csv_number", "aspect_change", "check_position_m", "check_unique_stems"]
 
 
 def open_text_csv(path: os.PathLike | str) -> io.StringIO:
@@ -68,3 +69,21 @@ def check_unique_stems(paths, what: str) -> None:
     dup = sorted({s for s in stems if stems.count(s) > 1})
     if dup:
         raise ParameterError("paths", f"two {what} share the name {dup[0]!r}: sequences are named by file stem")
+
+
+def csv_header(reader, path: os.PathLike | str) -> list[str]:
+    """A :class:`csv.DictReader`'s column names, stripped and set back on it; a name given twice is an error."""
+    header = [h.strip() for h in (reader.fieldnames or [])]
+    reader.fieldnames = header
+    twice = sorted({h for h in header if h and header.count(h) > 1})
+    if twice:
+        raise InputError(f"{path}: the header names column {twice[0]!r} twice")
+    return header
+
+
+def csv_rows(reader, path: os.PathLike | str) -> Iterator[tuple[int, dict]]:
+    """``(row number, row)`` of a :class:`csv.DictReader` (1 = first data row); a row longer than the header is an error."""
+    for row_no, row in enumerate(reader, start=1):
+        if None in row:  # DictReader's key for the fields beyond the header
+            raise InputError(f"{path}: row {row_no} has more fields than the header names")
+        yield row_no, row

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import cv2
 
-from famcli.sources import csv_number, open_text_csv
+from famcli.sources import csv_header, csv_number, csv_rows, open_text_csv
 from famcli.atomic import check_output
 from famcli.dataset import MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, read_image, resolve_inside
 from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
@@ -72,12 +72,11 @@ def read_poses(path: os.PathLike | str) -> dict[str, dict]:
         raise InputError(f"poses file not found: {path}")
     with open_text_csv(path) as fh:
         reader = csv.DictReader(fh)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        reader.fieldnames = header
+        header = csv_header(reader, path)
         if "file" not in header:
             raise InputError(f"{path}: needs a column 'file' naming the images (has {', '.join(header) or 'no header'})")
         out: dict[str, dict] = {}
-        for row_no, row in enumerate(reader, start=1):
+        for row_no, row in csv_rows(reader, path):
             name = Path((row.get("file") or "").strip()).name
             if not name:
                 raise InputError(f"{path}: row {row_no}, column 'file': empty")

@@ -20,7 +20,8 @@ import cv2
 import numpy as np
 
 from famcli.angles import wrap_deg
-from famcli.sources import check_position_m, check_unique_stems, csv_number, open_text_csv
+from famcli.sources import (check_position_m, check_unique_stems, csv_header, csv_number, csv_rows,
+                            open_text_csv)
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
 from famcli.limits import (MAX_FRAME_PIXELS, MAX_FRAMES, VIEW_BYTES_PER_PIXEL, check_disk_space, check_frame_count,
@@ -204,11 +205,7 @@ def read_placements(
         raise InputError(f"placements file not found: {path}")
     with open_text_csv(path) as fh:
         reader = csv.DictReader(fh)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        reader.fieldnames = header
-        twice = sorted({h for h in header if header.count(h) > 1 and h})
-        if twice:
-            raise InputError(f"{path}: the header names column {twice[0]!r} twice")
+        header = csv_header(reader, path)
         key = next((k for k in key_columns if k in header), None)
         if key is None:
             raise InputError(f"{path}: needs a column {' or '.join(repr(k) for k in key_columns)} (has {', '.join(header) or 'no header'})")
@@ -216,9 +213,7 @@ def read_placements(
         if missing:
             raise InputError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
         out: dict[str, dict] = {}
-        for row_no, row in enumerate(reader, start=1):
-            if None in row:  # DictReader's key for fields beyond the header
-                raise InputError(f"{path}: row {row_no} has more fields than the header names")
+        for row_no, row in csv_rows(reader, path):
             name = (row.get(key) or "").strip()
             if not name:
                 raise InputError(f"{path}: row {row_no}, column '{key}': empty")
