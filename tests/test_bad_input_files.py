@@ -676,21 +676,14 @@ def test_one_image_under_two_spellings_is_listed_twice(ds):
         Dataset.read(ds)
 
 
-def test_poses_csv_column_named_twice(cli, tmp_path):
+@pytest.mark.parametrize("text, fragment", [
+    ("file,x,y,x\nim0.png,0,0,5\n", "poses.csv: the header names column 'x' twice"),
+    ("file,x,y\nim0.png,0,0,5\n", "poses.csv: row 1 has more fields than the header names"),
+])
+def test_poses_csv_header_and_rows(cli, tmp_path, text, fragment):
     folder = tmp_path / "imgs"
     folder.mkdir()
     cv2.imwrite(str(folder / "im0.png"), _image(0))
-    (tmp_path / "poses.csv").write_text("file,x,y,x\nim0.png,0,0,5\n")
-    refused(cli("extract", "images", folder, "-o", tmp_path / "out", "--poses", tmp_path / "poses.csv"),
-            "poses.csv: the header names column 'x' twice")
-    assert only(tmp_path, "imgs", "poses.csv")
-
-
-def test_poses_csv_row_longer_than_its_header(cli, tmp_path):
-    folder = tmp_path / "imgs"
-    folder.mkdir()
-    cv2.imwrite(str(folder / "im0.png"), _image(0))
-    (tmp_path / "poses.csv").write_text("file,x,y\nim0.png,0,0,5\n")
-    refused(cli("extract", "images", folder, "-o", tmp_path / "out", "--poses", tmp_path / "poses.csv"),
-            "poses.csv: row 1 has more fields than the header names")
+    (tmp_path / "poses.csv").write_text(text)
+    refused(cli("extract", "images", folder, "-o", tmp_path / "out", "--poses", tmp_path / "poses.csv"), fragment)
     assert only(tmp_path, "imgs", "poses.csv")
