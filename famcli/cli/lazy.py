@@ -55,17 +55,28 @@ def option_message(message: str, param: str, command: click.Command) -> str:
     by the option or by the bare name when the command has none), or plainly
     when the name has an underscore (``start_s``: replaced wherever it stands as
     a word). A plain ``param`` without an underscore (``every``) is replaced at
-    its first occurrence only, so that ordinary words stay as written.
+    its first occurrence only, so that ordinary words stay as written. An option
+    stands for the parameter of its own name and for those it declares as
+    ``library_names`` (``--infomax-units`` for ``n_novelty``,
+    :class:`famcli.cli.options.Option`). A name inside a path or a file name
+    (``out/size.png``) is not a parameter.
     """
-    flags = {opt.name: max(opt.opts, key=len) for opt in command.params
-             if isinstance(opt, click.Option) and opt.name}
+    options = [opt for opt in command.params if isinstance(opt, click.Option) and opt.name and not opt.hidden]
+    flags = {opt.name: max(opt.opts, key=len) for opt in options}
+    for opt in options:
+        for name in getattr(opt, "library_names", ()):
+            flags.setdefault(name, max(opt.opts, key=len))
+
+    def word(name: str) -> str:
+        return rf"(?<![\w./\\-]){re.escape(name)}(?![\w/\\-]|\.\w)"
+
     quoted = re.findall(r"`(\w+)`", message)
     message = re.sub(r"`(\w+)`", lambda m: flags.get(m.group(1), m.group(1)), message)
     for name, flag in flags.items():
         if "_" in name:
-            message = re.sub(rf"(?<![\w-]){re.escape(name)}(?!\w)", flag, message)
+            message = re.sub(word(name), flag, message)
     if param in flags and "_" not in param and param not in quoted:
-        message = re.sub(rf"(?<![\w-]){re.escape(param)}(?!\w)", flags[param], message, count=1)
+        message = re.sub(word(param), flags[param], message, count=1)
     return message
 
 
