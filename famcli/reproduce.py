@@ -172,19 +172,20 @@ def measure_rates(arena: Path, textons: Path, repeat: int = 5) -> list[tuple[str
     """Per-frame encoding time of each representation on this machine, beside the thesis's rates."""
     from famcli.bench import median_seconds
     from famcli.dataset import Dataset
-    from famcli.features import make_representation
+    from famcli.model import ModelSpec, build_model
 
     ds = Dataset.read(arena)
     frames = np.stack([ds.read_image(i) for i in range(min(8, len(ds)))])
-    reps = {
-        "raw": make_representation("raw", size=(64, 36)),
-        "textons": make_representation("textons", dictionary=str(textons)),
-        "textons (2000 patches)": make_representation("textons", dictionary=str(textons), patches_per_image=2000),
-        "hsv": make_representation("hsv"),
+    specs = {
+        "raw": ModelSpec("raw"),
+        "textons": ModelSpec("textons"),
+        "textons (2000 patches)": ModelSpec("textons", representation_params={"patches_per_image": 2000}),
+        "hsv": ModelSpec("hsv"),
     }
     rows = []
-    for name, rep in reps.items():
-        t = median_seconds(lambda: rep.encode(frames), repeat=repeat) / len(frames)
+    for name, spec in specs.items():
+        model = build_model(spec, textons=str(textons))
+        t = median_seconds(lambda: model.encode(frames), repeat=repeat) / len(frames)
         rows.append((name, f"{frames.shape[2]}×{frames.shape[1]}", f"{t * 1e3:.3f} ms", f"{1 / t:,.0f} Hz",
                      THESIS_RATES_HZ.get(name.split()[0], "") if name != "textons (2000 patches)" else "(thesis recommends subsampling)"))
     return rows

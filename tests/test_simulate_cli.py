@@ -84,6 +84,8 @@ def test_scan_strategy_with_both_memories(cli, tmp_path):
     run = json.loads((out / "run.json").read_text())
     assert run["parameters"]["strategy"] == {"name": "scan", "width_deg": 40.0, "step_deg": 10.0}
     assert run["parameters"]["models"]["hsv/infomax/scan"]["crop"] == [1 / 3, 2 / 3]  # the centre third
+    # of a 48-pixel view: ⌈16 − ½⌉ = 16 columns on either side, 16 kept (famcli.features.crop's rule)
+    assert run["parameters"]["models"]["hsv/infomax/scan"]["stored_part_px"] == [16, 24]
     # 3 m at 0.25 m spacing: 13 stored views.
     assert run["parameters"]["models"]["hsv/infomax/scan"]["stored_views"] == 13
 

@@ -120,7 +120,8 @@ class Memory(abc.ABC):
         X = as_matrix(X)
         self.check_fitted()
         if X.shape[1] != self.n_features_in_:
-            raise ParameterError("X", f"vectors of length {X.shape[1]} cannot be scored by a {self.kind} memory of "
+            article = "an" if self.kind[:1] in "aeiou" else "a"
+            raise ParameterError("X", f"vectors of length {X.shape[1]} cannot be scored by {article} {self.kind} memory of "
                                       f"vectors of length {self.n_features_in_} (encode the views with the "
                                       "memory's representation)")
         return X
