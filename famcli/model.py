@@ -330,7 +330,7 @@ def _positions(dataset, indices) -> np.ndarray:
     if len(positions) == 0:
         raise InputError(f"no frames selected in {dataset.root}: nothing to encode")
     if positions.min() < 0 or positions.max() >= len(dataset):
-        raise InputError(f"frame positions must be in 0..{len(dataset) - 1} for {dataset.root}")
+        raise ParameterError("indices", f"frame positions must be in 0..{len(dataset) - 1} for {dataset.root}")
     return positions
 
 

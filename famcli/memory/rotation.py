@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft
 
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli._blas import one_blas_thread
 
 __all__ = ["RotationScanner", "rotational_scan", "best_rotation", "shift_to_heading_offset_deg"]
@@ -48,7 +48,7 @@ def _as_panoramas(stored) -> np.ndarray:
     if S.ndim == 2:
         S = S[None]
     if S.ndim != 3:
-        raise InputError(f"stored panoramas must be (n, h, w) greyscale; got shape {S.shape}")
+        raise ParameterError("stored", f"stored panoramas must be (n, h, w) greyscale; got shape {S.shape}")
     return S
 
 
@@ -89,7 +89,7 @@ class RotationScanner:
     def scan(self, view, metric: str = "ssd") -> np.ndarray:
         """Differences (n_stored, w) of every rotation of ``view`` against every stored panorama."""
         if metric not in _METRICS:
-            raise InputError(f"unknown rotation-scan metric {metric!r} (known: {', '.join(_METRICS)})")
+            raise ParameterError("metric", f"unknown rotation-scan metric {metric!r} (known: {', '.join(_METRICS)})")
         V = self._check_view(view)
         if metric == "mad":
             return self._scan_mad(V)
