@@ -553,23 +553,6 @@ class RouteEvaluation:
         return int(self.ground_truth.any(axis=1).sum())
 
 
-def _encode(dataset, model, chunk_size: int, progress_desc: str | None) -> np.ndarray:
-    from famcli.progress import progress
-
-    parts, done = [], 0
-    bar = progress(total=len(dataset), desc=progress_desc, unit="frame") if progress_desc else None
-    try:
-        for _, images in dataset.iter_images(np.arange(len(dataset)), chunk_size=chunk_size):
-            parts.append(np.asarray(model.encode(images, first_index=done), dtype=np.float32))
-            done += len(images)
-            if bar is not None:
-                bar.update(len(images))
-    finally:
-        if bar is not None:
-            bar.close()
-    return np.concatenate(parts)
-
-
 def evaluate_route(
     reference,
     query,
@@ -607,6 +590,8 @@ def evaluate_route(
     """
     import time
 
+    from famcli.model import encode_dataset
+
     for role, ds in (("reference", reference), ("query", query)):
         if len(ds) == 0:
             raise InputError(f"the {role} {ds.root} has no frames")
@@ -623,8 +608,8 @@ def evaluate_route(
     t0 = time.perf_counter()
     for name, model in models.items():
         label = f"{name}: " if progress else None
-        R = _encode(reference, model, chunk_size, label and label + "encoding reference")
-        Q = _encode(query, model, chunk_size, label and label + "encoding query")
+        R = encode_dataset(reference, model, chunk_size=chunk_size, progress_desc=label and label + "encoding reference")
+        Q = encode_dataset(query, model, chunk_size=chunk_size, progress_desc=label and label + "encoding query")
         S = score_matrix(model.memory, R, Q, progress_desc=label and label + "memories")
         result.scores[name] = S
         result.single[name] = route_metrics(S, T, top_k)
