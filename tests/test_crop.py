@@ -82,7 +82,7 @@ def test_every_caller_keeps_the_same_columns(tmp_path):
     """The model (encoding), the window strategy (window width and position), build-memory's
     record of the stored size and the simulate CLI's parser all give the reference's columns."""
     from famcli.camera import Camera
-    from famcli.cli.parsing import parse_crop
+    from famcli.cli.options import CROP
     from famcli.dataset import Dataset, DatasetWriter
     from famcli.homing.strategies import WindowStrategy
     from famcli.model import ModelSpec, build_model, encode_dataset, fit_dataset
@@ -99,7 +99,7 @@ def test_every_caller_keeps_the_same_columns(tmp_path):
         for x0, x1 in [CROPS[0], CROPS[1], CROPS[3]]:
             fr = (float(x0), float(x1))
             c0, c1 = reference_bounds(width, x0, x1)
-            assert parse_crop(f"{fr[0]!r},{fr[1]!r}") == fr
+            assert CROP.convert(f"{fr[0]!r},{fr[1]!r}", None, None) == fr
             model = build_model(ModelSpec("raw", "perfect", representation_params={"size": (c1 - c0, 4)}, crop=fr))
             assert model.crop_bounds(width) == (c0, c1)
             X = encode_dataset(ds, model)

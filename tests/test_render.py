@@ -13,7 +13,7 @@ import pytest
 
 from famcli.camera import Camera, cut_view
 from famcli.dataset import Dataset
-from famcli.errors import InputError
+from famcli.errors import InputError, ParameterError
 from famcli.render import CyberzooLayout, Realism, grid_places, plan_recording, render_recording, rotation_headings_deg
 from famcli.worlds import PhotoRoom
 from conftest import assert_user_error
@@ -76,7 +76,7 @@ def test_plan_shrinks_defaults_to_a_small_world_and_rejects_explicit_misfits():
     assert np.ptp(straight.x_m) <= 2.5 and np.ptp(straight.x_m) == pytest.approx(2.45, abs=0.051)
     with pytest.raises(InputError, match="at most 0.62"):
         plan_recording(room, CyberzooLayout(spacing_m=1.0, routes=()))
-    with pytest.raises(InputError, match="shorter --route-length"):
+    with pytest.raises(ParameterError, match="shorter route_length_m"):
         plan_recording(room, CyberzooLayout(routes=("straight",), route_length_m=3.0))
 
 
@@ -114,7 +114,7 @@ def test_realism_degrade_by_hand():
     g = Realism(exposure_drift=0.1).gains(t, np.random.default_rng(2))
     assert np.all(np.abs(g - 1) <= 0.1 + 1e-12) and np.ptp(g) > 0.02
     assert np.all(Realism().gains(t, rng) == 1.0)
-    with pytest.raises(InputError, match="--quality"):
+    with pytest.raises(ParameterError, match="jpeg_quality must be within 1–100"):
         Realism(jpeg_quality=0)
 
 
@@ -128,7 +128,7 @@ def small(tmp_path_factory):
     out = tmp_path_factory.mktemp("render") / "rec"
     r = run_cli("--quiet", "datasets", "render", "photo-room", "-o", out, "--grid", "2", "--headings", "72",
                 "--size", "64x36", "--translation-grid", "3", "--routes", "straight,half-circle",
-                "--route-length", "1.0")
+                "--route-length-m", "1.0")
     assert r.exit_code == 0, r.stderr
     return out
 
@@ -222,7 +222,7 @@ def test_readme_commands_extract_the_rendered_poses_and_frames(small, cli, monke
 
 def test_render_is_deterministic_for_a_seed(cli, tmp_path):
     args = ["--quiet", "datasets", "render", "photo-room", "--grid", "1", "--headings", "8", "--size", "32x18",
-            "--translation-grid", "1", "--routes", "straight", "--route-length", "0.3", "--yaw-jitter-deg", "3",
+            "--translation-grid", "1", "--routes", "straight", "--route-length-m", "0.3", "--yaw-jitter-deg", "3",
             "--wobble-m", "0.05", "--exposure-drift", "0.1", "--noise-sigma", "4", "--motion-blur", "0.5",
             "--quality", "60"]
     for name, seed in (("a", "3"), ("b", "3"), ("c", "4")):
@@ -244,7 +244,7 @@ def test_render_is_deterministic_for_a_seed(cli, tmp_path):
 def test_ros1_bags(cli, tmp_path):
     out = tmp_path / "rec"
     r = cli("--quiet", "datasets", "render", "photo-room", "-o", out, "--grid", "1", "--headings", "8",
-            "--size", "32x18", "--translation-grid", "1", "--routes", "turns", "--route-length", "1.0",
+            "--size", "32x18", "--translation-grid", "1", "--routes", "turns", "--route-length-m", "1.0",
             "--bag-format", "ros1")
     assert r.exit_code == 0, r.stderr
     bag = out / "routes" / "turns.bag"
@@ -304,8 +304,8 @@ def test_bad_inputs_leave_nothing(cli, tmp_path):
     assert_user_error(r, "--motion-blur")
     r = cli(*base, "photo-room", "-o", out, *small, "--noise-sigma", "-1")
     assert_user_error(r, "--noise-sigma must not be negative")
-    r = cli(*base, "photo-room", "-o", out, *small[:-2], "--routes", "straight", "--route-length", "30")
-    assert_user_error(r, "shorter --route-length")
+    r = cli(*base, "photo-room", "-o", out, *small[:-2], "--routes", "straight", "--route-length-m", "30")
+    assert_user_error(r, "shorter --route-length-m")
     r = cli(*base, "photo-room", "-o", tmp_path / "missing" / "rec", *small)
     assert_user_error(r, "does not exist")
     assert _leftovers(tmp_path, "rec") == []
