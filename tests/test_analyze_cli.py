@@ -165,7 +165,7 @@ def test_rotation_curves_csv_and_smoothing_sweep(rot_run, rot_reference_curves):
                 differs += expect != pytest.approx(100 * ref.boa_walk(F, TRAINED_BIN)[0])
         for span in (0, 10, 15, 30, 70):
             by_place = [100 * ref.boa_walk(ref.moving_average(F, span, 5.0), TRAINED_BIN)[0] for F in curves.values()]
-            assert summary["boa_mean_pct_by_span"][rep][f"{span:g}"] == pytest.approx(ref.mean(by_place))
+            assert summary["boa_mean_pct_by_span_deg"][rep][f"{span:g}"] == pytest.approx(ref.mean(by_place))
     assert differs >= 10  # smoothing widens the basins: using the unsmoothed curve would show
     assert summary["thesis_table_iii_cyberzoo"]["raw"]["boa_mean_pct"] == 9.13
 

@@ -36,6 +36,7 @@ __all__ = [
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options",
     "max_pixels_option", "max_frames_option", "MEMORIES", "REPRESENTATION_NAMES",
+    "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
 ]
 
 # -- options that know their library names, and hidden deprecated aliases ----------------------------
@@ -453,3 +454,22 @@ def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, e
         return f
 
     return decorate
+
+
+# -- smoothing of familiarity curves (famcli.analysis.rotation.smooth_curves) ------------------------
+# The span's unit follows the reading: degrees for circular, samples (headings) for matlab.
+
+smoothing_option = click.option(
+    "--smoothing", type=click.Choice(["circular", "matlab"]), default="circular", show_default=True, cls=Option,
+    help="Smoothing reading: circular (moving average that wraps round the turn, span in degrees) or matlab "
+         "(MATLAB smooth(y, span) on the 0…360° array, span in samples; the thesis's Figs. 10–12).")
+smoothing_spans_option = click.option(
+    "--smoothing-spans", type=SPANS, default="0,10,20,30,40,50,60,70,80,90", show_default=True, cls=Option,
+    library_names=("span_deg", "span_samples", "smoothing_spans"),
+    help="Moving-average spans for the smoothing sweep (Fig. 10), in the unit of --smoothing: degrees for "
+         "circular, samples (headings) for matlab; 0 is no smoothing.")
+tie_tolerance_option = click.option(
+    "--tie-tolerance", type=click.FloatRange(0, None), default=0.0, show_default=True, cls=Option,
+    library_names=("tie_tolerance",),
+    help="A rise smaller than T x (max - min of the curve) above the lowest value reached does not end a basin "
+         "of attraction (0: the thesis's rule).")
