@@ -59,7 +59,9 @@ def check_frame_size(width: int, height: int, max_pixels: int = MAX_FRAME_PIXELS
 def check_frame_count(n_frames: int, max_frames: int = MAX_FRAMES, param: str = "step_deg", what: str = "frames") -> None:
     """Refuse more than ``max_frames`` frames in one output (raises :class:`ParameterError` for ``param``)."""
     if n_frames > max_frames:
-        raise ParameterError(param, f"{n_frames:,} {what} are above the limit of {max_frames:,} frames in one output "
+        # past a trillion the digits say nothing: 1e-300° steps would print 300 of them
+        count = f"{n_frames:,}" if n_frames < 10**12 else f"{float(n_frames):.3g}"
+        raise ParameterError(param, f"{count} {what} are above the limit of {max_frames:,} frames in one output "
                                     f"(max_frames): choose fewer ({param}), or raise max_frames for a rare real need")
 
 

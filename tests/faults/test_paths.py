@@ -333,6 +333,9 @@ def test_frame_count_cap_boundary():
     check_frame_count(1_000_000)
     with pytest.raises(InputError, match="1,000,001 frames are above the limit of 1,000,000"):
         check_frame_count(1_000_001, what="frames")
+    # 360° at a 1e-300° step: a count of 303 digits is written as 3.6e+302, not digit by digit
+    with pytest.raises(InputError, match=r"^3\.6e\+302 views are above"):
+        check_frame_count(int(np.ceil(360.0 / 1e-300)), what="views")
 
 
 def test_worker_count():
