@@ -146,3 +146,52 @@ def test_given_neighbours_are_used_and_isolated_places_count():
     # one directed pair: 0 sees 1 (higher) and points at it; 1 sees nobody
     v = steepest_ascent_vectors(pts[:2], np.array([0.0, 1.0]), (np.array([0, 1, 1]), np.array([1])))
     np.testing.assert_allclose(v, [[1, 0], [0, 0]])
+
+
+def _tiny_dataset(path, rows):
+    from famcli.camera import Camera
+    from famcli.dataset import Dataset, DatasetWriter
+
+    with DatasetWriter(path, camera=Camera(8, 6, 90.0)) as w:
+        for k, (x, y, h) in enumerate(rows):
+            w.add(np.full((6, 8, 3), 10 * k, np.uint8), sequence="s", x=x, y=y, z=1.0, heading_deg=h, place=f"p{k}")
+    return Dataset.read(path)
+
+
+def test_translation_views_takes_the_circular_mean_heading(tmp_path):
+    from famcli.analysis.translation import translation_views
+
+    # headings 358°, 2°, 4°, 0°: differences from 358° are 0, 4, 6, 2 → mean 3 → 1°; a frame without a
+    # position (facing 180°) is not a view and does not count
+    ds = _tiny_dataset(tmp_path / "a", [(0, 0, 358.0), (1, 0, 2.0), (0, 1, 4.0), (1, 1, 0.0), (np.nan, 0, 180.0)])
+    places, frames, pts, heads, heading, missing = translation_views(ds)
+    assert heading == pytest.approx(1.0)
+    assert places == ["p0", "p1", "p2", "p3"] and frames.tolist() == [0, 1, 2, 3] and missing == []
+    np.testing.assert_allclose(pts, [[0, 0], [1, 0], [0, 1], [1, 1]])
+    # a spread of exactly the tolerance is still one heading
+    ds = _tiny_dataset(tmp_path / "b", [(0, 0, 0.0), (1, 0, 10.0)])
+    assert translation_views(ds)[4] == pytest.approx(5.0)
+    # with --heading given, the frame nearest it within the tolerance; farther places are missing
+    ds = _tiny_dataset(tmp_path / "c", [(0, 0, 90.0), (1, 0, 95.0), (2, 0, 130.0)])
+    places, frames, _, heads, heading, missing = translation_views(ds, heading_deg=92.0)
+    assert places == ["p0", "p1"] and missing == ["p2"] and heading == 92.0
+
+
+def test_translation_views_needs_x_and_y(tmp_path):
+    from famcli.analysis.translation import translation_views
+    from famcli.errors import DatasetError
+
+    ds = _tiny_dataset(tmp_path / "nox", [(np.nan, 0, 0.0), (np.nan, 1, 0.0)])
+    with pytest.raises(DatasetError, match="no frame has a position .*x and y filled"):
+        translation_views(ds)
+
+
+def test_translation_result_grid_and_optima_count():
+    from famcli.analysis.translation import GridLayout, TranslationResult
+
+    layout = GridLayout(True, np.array([0.0, 1.0]), np.array([0.0, 1.0, 2.0]), np.array([0, 1, 1]), np.array([0, 0, 2]))
+    result = TranslationResult(["a", "b", "c"], np.zeros((3, 2)), np.arange(3), np.zeros(3), 0.0, "a", layout,
+                               optima={"raw": np.array([True, False, True])})
+    g = result.grid(np.array([1.0, 2.0, 3.0]))
+    assert g.shape == (3, 2) and g[0, 0] == 1 and g[0, 1] == 2 and g[2, 1] == 3 and np.isnan(g[1]).all()
+    assert result.n_optima("raw") == 2
