@@ -171,6 +171,14 @@ def test_translation_views_takes_the_circular_mean_heading(tmp_path):
     # a spread of exactly the tolerance is still one heading
     ds = _tiny_dataset(tmp_path / "b", [(0, 0, 0.0), (1, 0, 10.0)])
     assert translation_views(ds)[4] == pytest.approx(5.0)
+    # the spread is measured from the first view's heading: 0°, 10°, 20° spans 20° > 10°
+    from famcli.errors import InputError
+
+    ds = _tiny_dataset(tmp_path / "d", [(0, 0, 10.0), (1, 0, 0.0), (2, 0, 20.0)])
+    assert translation_views(ds)[4] == pytest.approx(10.0)
+    ds = _tiny_dataset(tmp_path / "e", [(0, 0, 0.0), (1, 0, 10.0), (2, 0, 20.0)])
+    with pytest.raises(InputError, match="several headings"):
+        translation_views(ds)
     # with --heading given, the frame nearest it within the tolerance; farther places are missing
     ds = _tiny_dataset(tmp_path / "c", [(0, 0, 90.0), (1, 0, 95.0), (2, 0, 130.0)])
     places, frames, _, heads, heading, missing = translation_views(ds, heading_deg=92.0)
