@@ -38,7 +38,7 @@ docs-timings: reproduce
 	$(PY) docs/tools/generated.py --results $(RESULTS) docs/getting-started.md docs/index.md
 
 bench: $(STAMP)
-	$(PY) -m famcli.bench --out $(RESULTS)/bench.md
+	$(PY) -m famcli.bench --out $(RESULTS)/bench.md $(if $(DATA),--data $(DATA),)
 
 # Mutation testing of the science core (docs/testing.md; not in CI). mutmut mutates the files listed in
 # pyproject.toml [tool.mutmut] and runs only the tests that reach each mutant. MUTANTS narrows the run

@@ -484,7 +484,8 @@ def famcli_messages() -> list[str]:
                     messages.append("Warning: " + text)
                 elif text.startswith(("Warning: ", "Error: ")):
                     messages.append(text)
-    return messages
+    # a library parameter written `name` is shown as its option by the CLI: any text here
+    return [re.sub(r"`(\w+)`", r"<\1>", m) for m in messages]
 
 
 def _wild(text: str, placeholder: str) -> re.Pattern:
@@ -504,7 +505,7 @@ def _documented(doc: str, templates: list[str]) -> bool:
 def test_troubleshooting_messages_exist_in_the_code():
     templates = famcli_messages()
     # the extraction itself: hand-checked templates from famcli/atomic.py and famcli/sources/video.py
-    assert "Error: <target> already exists (use --overwrite to replace it)" in templates
+    assert "Error: <target> already exists (use <overwrite> to replace it)" in templates
     assert any(t.startswith("Warning: <p>: decoded <stats['decoded']> of the <stats['announced']> frames") for t in templates)
     assert len(templates) > 250
     rows = [l for l in (DOCS / "troubleshooting.md").read_text().splitlines() if l.startswith("| `")]  # table rows
@@ -655,12 +656,8 @@ def team_data_mentions() -> list[str]:
 
 # docs/troubleshooting.md is being rewritten by its owner; until then its two known mentions (and no
 # others) are tolerated. Delete this once that page names no ../shared.
-_PENDING = ("(e.g. `../shared/datasets`). |", "e.g. `DATA=../shared/datasets`. |")
-
-
 def test_no_user_facing_text_names_the_team_data_folder():
-    found = [f for f in team_data_mentions()
-             if not (f.startswith("docs/troubleshooting.md:") and f.endswith(_PENDING))]
+    found = team_data_mentions()
     assert not found, "../shared is named outside docs/developing.md:\n" + "\n".join(found)
     assert _TEAM_DATA.search((DOCS / "developing.md").read_text())  # the page that explains it does
 
@@ -686,7 +683,8 @@ def _generator():
 def _reproduce_steps() -> list[str]:
     """The step names famcli/reproduce.py times: the string given to every ``step(…)`` call."""
     tree = ast.parse((ROOT / "famcli" / "reproduce.py").read_text())
-    calls = [node for node in ast.walk(tree) if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "step"
+    calls = [node for node in ast.walk(tree) if isinstance(node, ast.Call)
+             and "step" in (getattr(node.func, "id", ""), getattr(node.func, "attr", ""))  # step(…) or run.step(…)
              and node.args and isinstance(node.args[0], ast.Constant)]
     return [node.args[0].value for node in sorted(calls, key=lambda n: n.lineno)]
 

@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
 import click
 
-from famcli.cli.options import SIZE, jobs_option, overwrite_option
+from famcli.cli.options import (SPEEDS, jobs_option, model_options, output_option, overwrite_option, smoothing_option,
+                                smoothing_spans_option, step_option, tie_tolerance_option)
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
-
-_REPS_HELP = "Comma-separated representations (raw, textons, hsv, edges)."
 
 
 @click.group()
@@ -22,47 +20,41 @@ def analyze() -> None:
 
 
 def _common(f):
-    f = click.option("--seed", type=int, default=0, show_default=True,
-                     help="Seed for texton training / patch sampling / Infomax weights.")(f)
-    f = click.option("--memory", type=click.Choice(["perfect", "infomax"]), default="perfect", show_default=True,
-                     help="Familiarity memory (perfect: −SSD, thesis eq. 1; infomax: eqs. 2–4).")(f)
-    f = click.option("--patches-per-image", type=click.IntRange(1, None), default=None,
-                     help="Textons: random patches per image (default: all patches).")(f)
-    f = click.option("--textons", "textons_path", type=click.Path(dir_okay=False), default=None,
-                     help="Texton dictionary (.npz from train-textons); default: train one on the dataset.")(f)
-    f = click.option("--edges-size", type=SIZE, default=None, help="Edges: image size WxH (default 64x36).")(f)
-    f = click.option("--raw-size", type=SIZE, default=None,
-                     help="Raw pixels: image size WxH (default 64x36; Infomax: 16x12).")(f)
-    f = click.option("--representations", default="raw,textons,hsv", show_default=True, help=_REPS_HELP)(f)
-    f = click.option("-o", "--output", "output", required=True, type=click.Path(file_okay=False),
-                     help="Output folder (built atomically).")(f)
-    f = click.argument("dataset", type=click.Path())(f)
-    return overwrite_option(f)
+    """The arguments and model options both analyses take."""
+    f = overwrite_option(f)
+    f = model_options(crop=None)(f)
+    f = output_option("Output folder (built atomically).")(f)
+    return click.argument("dataset", type=click.Path())(f)
 
 
-def _prepare(dataset_path, output, overwrite, representations, raw_size, edges_size, textons_path,
-             patches_per_image, memory, seed, check_dataset=None):
+def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float) -> dict:
+    if memory != "infomax":
+        return {}
+    return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
+
+
+def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, textons_path,
+             patches_per_image, memory, memory_params, crop, seed, check_dataset=None):
     """Read the dataset and build the models (famcli.model); ``check_dataset(ds)`` runs in between.
 
     Anything that can be refused from the options and the dataset alone is
     refused before a texton dictionary is trained or a frame is encoded.
     """
     from famcli.atomic import check_output
-    from famcli.cli.parsing import parse_representations
     from famcli.dataset import Dataset
 
     check_output(Path(output), overwrite, inputs=[dataset_path, textons_path])  # fail before any work
-    names = parse_representations(representations)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ds = Dataset.read(dataset_path)
     if check_dataset is not None:
         check_dataset(ds)
-    models, notes = _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, seed)
+    models, notes = _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, memory_params,
+                            crop, seed)
     return ds, names, models, notes
 
 
-def _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, seed):
+def _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, memory_params, crop, seed):
     """One model per representation through famcli.model (the fallback dictionary learned on ``ds``)."""
     from famcli.analysis import build_models
     from famcli.progress import info
@@ -70,6 +62,7 @@ def _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, me
     models, notes = build_models(names, ds, memory=memory,
                                  representation_params={"raw": {"size": raw_size}, "edges": {"size": edges_size},
                                                         "textons": {"patches_per_image": patches_per_image}},
+                                 memory_params=memory_params, crop=crop,
                                  textons=textons_path if "textons" in names else None, seed=seed)
     if notes.get("textons", {}).get("dictionary") == "fallback":
         info(f"note: no --textons given: trained a texton dictionary on {notes['textons']['images']} frames "
@@ -89,34 +82,36 @@ def _model_params(models) -> dict:
 @_common
 @click.option("--trained-heading", type=float, default=180.0, show_default=True,
               help="Heading [deg] of the trained view (the binned frame nearest to it).")
-@click.option("--step", type=float, default=5.0, show_default=True, help="Heading grid step [deg].")
-@click.option("--smoothing-spans", default="0,10,20,30,40,50,60,70,80,90", show_default=True,
-              help="Moving-average spans [deg] for the smoothing sweep (Fig. 10).")
+@step_option()
+@smoothing_option
+@smoothing_spans_option
+@tie_tolerance_option
 @click.option("--example-place", default=None, help="Place drawn in Figs. 6 and 11 (default: the first).")
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
-def rotation(dataset, output, overwrite, representations, raw_size, edges_size, textons_path, patches_per_image,
-             memory, seed, trained_heading, step, smoothing_spans, example_place, strict, jobs):
+def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
+             infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading, step_deg, smoothing,
+             smoothing_spans, tie_tolerance, example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis.rotation import check_step_deg, moving_average_weights, rotation_curves, rotation_metrics
-    from famcli.cli.parsing import parse_spans
+    from famcli.analysis.rotation import check_smoothing_span, check_step_deg, rotation_curves, rotation_metrics
+    from famcli.errors import ParameterError
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
     from famcli.report import write_rotation_report
 
     t0 = time.perf_counter()
-    spans = parse_spans(smoothing_spans)
+    spans, step, textons_path = smoothing_spans, step_deg, textons
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
     n_steps = check_step_deg(step)  # before any texton training
     for span in spans:
-        if not math.isfinite(span):
-            raise InputError(f"--smoothing-spans: {span} is not a finite number of degrees")
-        if moving_average_weights(span, step).size > n_steps:
-            raise InputError(f"--smoothing-spans: a span of {span:g}° is wider than the full turn "
-                             f"({n_steps} headings of {step:g}°)")
+        try:
+            check_smoothing_span(span, n_steps, step, smoothing)
+        except ParameterError as exc:
+            raise InputError(f"--smoothing-spans: {exc}") from None
 
     def check_example_place(ds):
         if example_place is not None and example_place not in ds.places():
@@ -124,13 +119,14 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
                              f"(places: {', '.join(ds.places()[:20]) or 'none'})")
 
     ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                        textons_path, patches_per_image, memory, seed, check_dataset=check_example_place)
+                                        textons_path, patches_per_image, memory, memory_params, crop, seed,
+                                        check_dataset=check_example_place)
     t_prep = time.perf_counter() - t0
     curves = rotation_curves(ds, models, trained_heading_deg=trained_heading, step_deg=step, strict=strict,
                              n_jobs=jobs)
     for place, reason in curves.skipped.items():
         info(f"note: skipped place {place}: {reason}")
-    metrics = rotation_metrics(curves, spans)
+    metrics = rotation_metrics(curves, spans, smoothing=smoothing, tie_tolerance=tie_tolerance)
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
@@ -140,7 +136,8 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
             parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
                         "trained_heading_deg": trained_heading,
-                        "step_deg": step, "smoothing_spans_deg": spans, "strict": strict, "jobs": jobs, "seed": seed,
+                        "step_deg": step, "smoothing": smoothing,
+                        f"smoothing_spans_{metrics['span_unit']}": spans, "tie_tolerance": tie_tolerance, "strict": strict, "jobs": jobs, "seed": seed,
                         "patches_per_image": patches_per_image, "example_place": example_place},
             timings_s={"prepare": t_prep, "curves": curves.timings_s["curves"], "metrics": t_metrics,
                        "total": time.perf_counter() - t0},
@@ -159,8 +156,8 @@ def rotation(dataset, output, overwrite, representations, raw_size, edges_size, 
 @click.option("--heading-tolerance", type=float, default=10.0, show_default=True,
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
-def translation(dataset, output, overwrite, representations, raw_size, edges_size, textons_path, patches_per_image,
-                memory, seed, heading, heading_tolerance, reference):
+def translation(dataset, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
+                infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading, heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
     Writes a familiarity map per representation with steepest-ascent arrows and
@@ -173,11 +170,13 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
     from famcli.report import write_translation_report
 
     t0 = time.perf_counter()
+    textons_path = textons
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
     if not 0 <= heading_tolerance <= 180:
         raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
     # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
     ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                        textons_path, patches_per_image, memory, seed,
+                                        textons_path, patches_per_image, memory, memory_params, crop, seed,
                                         check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
     t_prep = time.perf_counter() - t0
     result = translation_maps(ds, models, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
@@ -201,32 +200,11 @@ def translation(dataset, output, overwrite, representations, raw_size, edges_siz
 
 # --------------------------------------------------------------------------- analyze route
 
-def _speeds(ctx, param, text):
-    try:
-        speeds = [float(t) for t in str(text).split(",") if t.strip()]
-    except ValueError:
-        raise click.BadParameter(f"{text!r} is not a comma-separated list of relative speeds (e.g. 0.8,1,1.2)") from None
-    if not speeds or not all(math.isfinite(v) for v in speeds):
-        raise click.BadParameter(f"{text!r}: give one or more finite relative speeds")
-    return speeds
-
-
 @analyze.command()
 @click.argument("reference", type=click.Path())
 @click.argument("query", type=click.Path())
-@click.option("-o", "--output", "output", required=True, type=click.Path(file_okay=False),
-              help="Output folder (built atomically).")
-@click.option("--representations", default="raw,textons,hsv", show_default=True, help=_REPS_HELP)
-@click.option("--raw-size", type=SIZE, default=None, help="Raw pixels: image size WxH (default 64x36; Infomax: 16x12).")
-@click.option("--edges-size", type=SIZE, default=None, help="Edges: image size WxH (default 64x36).")
-@click.option("--textons", "textons_path", type=click.Path(dir_okay=False), default=None,
-              help="Texton dictionary (.npz from train-textons); default: train one on REFERENCE.")
-@click.option("--patches-per-image", type=click.IntRange(1, None), default=None,
-              help="Textons: random patches per image (default: all patches).")
-@click.option("--memory", type=click.Choice(["perfect", "infomax"]), default="perfect", show_default=True,
-              help="Familiarity memory (perfect: −SSD to each reference frame; infomax: one network per frame).")
-@click.option("--seed", type=int, default=0, show_default=True,
-              help="Seed for texton training / patch sampling / Infomax weights.")
+@output_option("Output folder (built atomically).")
+@model_options(crop=None, textons_role="default: train one on REFERENCE")
 @click.option("--tolerance-m", type=click.FloatRange(0, None), default=None,
               help="Ground truth by pose: a match is right within this horizontal distance [m].")
 @click.option("--tolerance-frames", type=click.IntRange(0, None), default=None,
@@ -235,13 +213,14 @@ def _speeds(ctx, param, text):
               help="recall@k for k = 1 … K.")
 @click.option("--sequence-length", type=click.IntRange(1, None), default=None,
               help="Also match sequences of L query frames, SeqSLAM-style (Milford & Wyeth 2012).")
-@click.option("--speeds", default="0.8,0.9,1,1.1,1.2", show_default=True, callback=_speeds,
+@click.option("--speeds", type=SPEEDS, default="0.8,0.9,1,1.1,1.2", show_default=True,
               help="Sequence matching: relative speeds tried (reference frames per query frame).")
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
 @overwrite_option
-def route(reference, query, output, representations, raw_size, edges_size, textons_path, patches_per_image, memory,
-          seed, tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, overwrite):
+def route(reference, query, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
+          infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k, sequence_length,
+          speeds, contrast_radius, overwrite):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -255,7 +234,6 @@ def route(reference, query, output, representations, raw_size, edges_size, texto
       famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
     """
     from famcli.analysis.route import evaluate_route, route_ground_truth
-    from famcli.cli.parsing import parse_representations
     from famcli.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
     from famcli.errors import ParameterError
@@ -266,8 +244,8 @@ def route(reference, query, output, representations, raw_size, edges_size, texto
     t0 = time.perf_counter()
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
+    names, textons_path = representations, textons
     check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
-    names = parse_representations(representations)
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
@@ -281,7 +259,8 @@ def route(reference, query, output, representations, raw_size, edges_size, texto
     if tolerance_frames is not None and len(ref_ds) != len(query_ds):
         info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
              f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
-    models, notes = _models(names, ref_ds, raw_size, edges_size, textons_path, patches_per_image, memory, seed)
+    models, notes = _models(names, ref_ds, raw_size, edges_size, textons_path, patches_per_image, memory,
+                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate), crop, seed)
     t_prep = time.perf_counter() - t0
     n_without = int((~truth.any(axis=1)).sum())
     if n_without == len(query_ds):
