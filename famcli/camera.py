@@ -21,6 +21,10 @@ from famcli.errors import ParameterError
 
 __all__ = [
     "Camera",
+    "ASPECT_TOLERANCE",
+    "aspect_change",
+    "warn_aspect_change",
+    "size_keeping_aspect",
     "rotation_matrix",
     "camera_rays",
     "world_rays",
@@ -30,6 +34,43 @@ __all__ = [
     "cut_view",
     "PanoramaCutter",
 ]
+
+#: A resize may change the aspect ratio (width / height) by this much (relative) without a warning.
+ASPECT_TOLERANCE = 0.02
+_aspect_warned: set[tuple[int, int, int, int]] = set()
+
+
+def aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], tolerance: float = ASPECT_TOLERANCE) -> str | None:
+    """A warning's words when resizing ``source_wh`` to ``target_wh`` (pixels) stretches the image, else None.
+
+    The aspect ratios (width / height) must agree within ``tolerance`` (relative).
+    """
+    (sw, sh), (tw, th) = source_wh, target_wh
+    ratio = (tw / th) / (sw / sh)
+    if abs(ratio - 1.0) <= tolerance:
+        return None
+    return (f"resizing {sw}x{sh} frames to {tw}x{th} changes the aspect ratio ({sw / sh:.3g} to {tw / th:.3g}): "
+            "the frames are stretched")
+
+
+def warn_aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], where: str = "") -> None:
+    """Warn (once per pair of shapes in a run) when resizing ``source_wh`` to ``target_wh`` stretches the image."""
+    key = (*(int(v) for v in source_wh), *(int(v) for v in target_wh))
+    stretch = aspect_change(source_wh, target_wh)
+    if stretch and key not in _aspect_warned:
+        from famcli.progress import warn
+
+        _aspect_warned.add(key)
+        warn(f"{where}: {stretch}" if where else stretch)
+
+
+def size_keeping_aspect(size: tuple[int, int | None], source_wh: tuple[int, int]) -> tuple[int, int]:
+    """``size`` (width, height) with a height of None filled in to keep ``source_wh``'s aspect ratio (≥ 1 pixel)."""
+    w, h = int(size[0]), size[1]
+    if h is None:
+        h = max(1, int(round(w * source_wh[1] / source_wh[0])))
+    return w, int(h)
+
 
 
 @dataclass(frozen=True)

@@ -363,6 +363,13 @@ def encode_frames(dataset, frames: Sequence[int] | None, models: Mapping[str, Fa
     finally:
         if bar is not None:
             bar.close()
+    for name, vecs in out.items():
+        if vecs is not None and len(vecs) and not vecs.any():
+            # Every frame would score alike and match the first: nothing to learn or analyse.
+            raise InputError(f"every {models[name].representation.name} vector of the {len(vecs)} frames of "
+                             f"{dataset.root} is empty (all zeros): "
+                             + ("the frames have no saturated colour" if models[name].representation.name == "hsv"
+                                else "the frames carry nothing this representation sees"))
     return out  # type: ignore[return-value]
 
 

@@ -638,7 +638,10 @@ def test_aspect_change_tolerance():
     assert aspect_change((640, 480), (64, 48)) is None
     assert aspect_change((640, 480), (64, 36)) is not None  # 4:3 → 16:9
     assert aspect_change((1920, 1080), (64, 36)) is None
-    assert aspect_change((1000, 1000), (1005, 1000)) is None and aspect_change((1000, 1000), (1011, 1000))
+    # The rule is 2 %: 1.9 % passes, 2.1 % does not; 64x32 (2:1) to 64x36 (16:9) is 11 % off.
+    assert aspect_change((1000, 1000), (1019, 1000)) is None and aspect_change((1000, 1000), (1021, 1000))
+    assert "64x32" in aspect_change((64, 32), (64, 36)) and "64x36" in aspect_change((64, 32), (64, 36))
+    assert aspect_change((128, 72), (64, 36)) is None
 
 
 def test_huge_start_heading_keeps_the_turn(cli, tmp_path):

@@ -463,7 +463,7 @@ def famcli_messages() -> list[str]:
 
     Errors: the first argument of every ``raise InputError/DatasetError/…(…)`` and click
     ``BadParameter``/``UsageError``, prefixed as the entry point prints them; warnings: string
-    arguments starting ``Warning:`` and the messages passed to the video reader's ``_warn``.
+    arguments starting ``Warning:`` and the messages passed to ``famcli.progress.warn`` or the video reader's ``_warn``.
     """
     messages = []
     for path in sorted((ROOT / "famcli").rglob("*.py")):
@@ -480,7 +480,7 @@ def famcli_messages() -> list[str]:
             elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], (ast.Constant, ast.JoinedStr)):
                 text = _render(node.args[0])
                 func = node.func
-                if getattr(func, "id", "") == "_warn":
+                if getattr(func, "id", "") in ("_warn", "warn"):  # the video reader's and famcli.progress.warn
                     messages.append("Warning: " + text)
                 elif text.startswith(("Warning: ", "Error: ")):
                     messages.append(text)

@@ -67,7 +67,7 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
     from famcli.atomic import check_output
 
     check_output(output, overwrite, inputs=bags)
-    if size is not None:
+    if size is not None and size[1] is not None:
         from famcli.limits import check_frame_size
 
         check_frame_size(size[0], size[1], max_pixels)

@@ -92,15 +92,19 @@ def deprecated(old: str, new: str, target: str, command: str, convert: Callable[
 # -- parameter types --------------------------------------------------------------------------------
 
 
-def parse_size(text: str | None) -> tuple[int, int] | None:
-    """Parse ``WxH`` (e.g. ``64x36``) into (width, height)."""
+def parse_size(text: str | None, width_only: bool = False) -> tuple[int, int] | None:
+    """Parse ``WxH`` (e.g. ``64x36``) into (width, height); with ``width_only``, ``Wx`` gives (width, None)."""
     if text is None:
         return None
     try:
         w, h = text.lower().split("x")
+        if width_only and h.strip() == "":
+            if int(w) <= 0:
+                raise click.BadParameter(f"{text!r}: the width must be positive")
+            return int(w), None
         w, h = int(w), int(h)
     except ValueError:
-        raise click.BadParameter(f"{text!r} is not WxH (e.g. 64x36)") from None
+        raise click.BadParameter(f"{text!r} is not WxH (e.g. 64x36)" + (" or Wx (e.g. 64x)" if width_only else "")) from None
     if w <= 0 or h <= 0:
         raise click.BadParameter(f"{text!r}: width and height must be positive")
     return w, h
@@ -144,6 +148,13 @@ class _SizeType(_ParsedType):
 
     def parse(self, text):
         return parse_size(text)
+
+
+class _ResizeType(_ParsedType):
+    name = "WxH|Wx"
+
+    def parse(self, text):
+        return parse_size(text, width_only=True)
 
 
 class _XYType(_ParsedType):
@@ -267,6 +278,7 @@ class _RouteKindsType(_ParsedType):
 
 
 SIZE = _SizeType()
+RESIZE = _ResizeType()  # WxH, or Wx: that width, the height keeping the frames' aspect ratio
 XY = _XYType()
 CROP = _CropType()
 REPRESENTATION = _RepresentationType()
@@ -304,12 +316,17 @@ max_frames_option = click.option("--max-frames", type=click.IntRange(1, None), d
                                  help="Refuse outputs of more frames than this.")
 
 
-_RESIZE_HELP = "Resize frames to WxH pixels (INTER_AREA) [default: as they are]."
+_RESIZE_HELP = ("Resize frames to WxH pixels, or to width W keeping their aspect ratio (Wx, e.g. 64x) "
+                "(INTER_AREA) [default: as they are].")
 
 
-def size_option(default: str | None = None, help: str = _RESIZE_HELP) -> Callable:
-    """``--size WxH``: the size of the frames a command writes or sees (``None``: as they are)."""
-    return click.option("--size", type=SIZE, default=default, show_default=default is not None, help=help,
+def size_option(default: str | None = None, help: str = _RESIZE_HELP, width_only: bool | None = None) -> Callable:
+    """``--size WxH``: the size of the frames a command writes or sees (``None``: as they are).
+
+    A command that resizes frames it reads (``help`` the default) also takes ``Wx``: (width, None).
+    """
+    width_only = help is _RESIZE_HELP if width_only is None else width_only
+    return click.option("--size", type=RESIZE if width_only else SIZE, default=default, show_default=default is not None, help=help,
                         cls=Option, library_names=("image_size",))
 
 

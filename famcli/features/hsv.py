@@ -20,6 +20,10 @@ each divided by the number of selected pixels n_sel, so that each half sums to 1
 and the whole vector sums to 2 — the same rule as the thesis's texton
 histograms ("each cluster is divided by the total number of patches"). An image
 with no selected pixel (greyscale, or nothing saturated) gives all zeros.
+
+A frame that keeps fewer than :data:`MIN_KEPT_FRACTION` (5 %) of its pixels
+is a warning, once per run: its histogram is made of a handful of pixels, or
+is empty (grey images stored as RGB keep none).
 """
 
 from __future__ import annotations
@@ -33,7 +37,25 @@ import numpy as np
 from famcli.errors import InputError, ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
 
-__all__ = ["HsvHistogram", "saturation_threshold_u8"]
+__all__ = ["HsvHistogram", "saturation_threshold_u8", "MIN_KEPT_FRACTION"]
+
+#: A frame keeping fewer of its pixels than this (saturation ≥ the threshold) is a warning.
+MIN_KEPT_FRACTION = 0.05
+_warned_few_kept = False
+
+
+def _check_kept(n_kept: np.ndarray, n_pixels: int, min_saturation: float) -> None:
+    """Warn (once per run) when a frame keeps fewer than MIN_KEPT_FRACTION of its ``n_pixels``."""
+    global _warned_few_kept
+    if _warned_few_kept or n_pixels == 0 or len(n_kept) == 0:
+        return
+    fewest = float(np.min(n_kept)) / n_pixels
+    if fewest < MIN_KEPT_FRACTION:
+        from famcli.progress import warn
+
+        _warned_few_kept = True
+        warn(f"hsv: a frame keeps only {100 * fewest:.3g} % of its pixels (saturation >= {min_saturation:g}; "
+             f"under {100 * MIN_KEPT_FRACTION:g} %): colourless frames give empty or near-empty histograms")
 
 
 def saturation_threshold_u8(min_saturation: float) -> int:
@@ -78,11 +100,12 @@ class HsvHistogram(Representation):
         s_min = saturation_threshold_u8(self.min_saturation)
         out = np.zeros((len(arr), 2 * b), dtype=np.float32)
         ranges = [0, 256]
+        n_kept = np.zeros(len(arr), dtype=np.int64)
         for i, img in enumerate(arr):  # one set of OpenCV calls per image, vectorised inside
             hsv = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2HSV_FULL)
             # S >= s_min  <=>  S > s_min - 1 (one channel: faster than inRange on three)
             mask = cv2.threshold(cv2.extractChannel(hsv, 1), s_min - 1, 255, cv2.THRESH_BINARY)[1]
-            n_sel = cv2.countNonZero(mask)
+            n_sel = n_kept[i] = cv2.countNonZero(mask)
             if n_sel == 0:
                 continue
             # One joint (hue, value) histogram; its margins are the two histograms. calcHist's
@@ -91,6 +114,7 @@ class HsvHistogram(Representation):
             out[i, :b] = joint.sum(axis=1)
             out[i, b:] = joint.sum(axis=0)
             out[i] /= np.float32(n_sel)
+        _check_kept(n_kept, arr.shape[1] * arr.shape[2], self.min_saturation)
         return out
 
     def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
@@ -118,6 +142,7 @@ class HsvHistogram(Representation):
         starts = np.asarray(starts, dtype=np.int64)
         counts = cum[starts + width_px] - cum[starts]
         n_sel = counts[:, :b].sum(axis=1, keepdims=True)
+        _check_kept(n_sel[:, 0], h * int(width_px), self.min_saturation)
         out = np.zeros(counts.shape, dtype=np.float32)
         np.divide(counts, n_sel, out=out, where=n_sel > 0, casting="unsafe")
         return out

@@ -18,6 +18,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.errors import ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
 
@@ -46,13 +47,16 @@ def gray_batch(images) -> np.ndarray:
 def resize_batch(gray: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
     """Resize a greyscale batch (n, h, w) to ``size`` = (width, height) with INTER_AREA.
 
-    ``size`` None (or equal to the image size) returns the batch unchanged.
+    ``size`` None (or equal to the image size) returns the batch unchanged; a
+    height of None keeps the images' aspect ratio. A resize that changes the
+    aspect ratio by more than 2 % is a warning (once per pair of shapes).
     """
     if size is None:
         return gray
-    w, h = int(size[0]), int(size[1])
+    w, h = size_keeping_aspect(size, (gray.shape[2], gray.shape[1]))
     if gray.shape[1:] == (h, w):
         return gray
+    warn_aspect_change((gray.shape[2], gray.shape[1]), (w, h), "representation")
     out = np.empty((len(gray), h, w), dtype=gray.dtype)
     for i, img in enumerate(gray):  # one OpenCV call per image, vectorised inside
         out[i] = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)

@@ -8,8 +8,11 @@ import os
 from typing import Iterator
 
 from famcli.errors import InputError, ParameterError
+from famcli.camera import aspect_change
+from famcli.progress import warn
 
-__all__ = ["open_text_csv", "csv_header", "csv_rows", "csv_number", "aspect_change", "check_position_m", "check_unique_stems"]
+__all__ = ["open_text_csv", "csv_header", "csv_rows", "csv_number", "aspect_change", "warn_unknown_columns",
+           "check_position_m", "check_unique_stems"]
 
 
 def open_text_csv(path: os.PathLike | str) -> io.StringIO:
@@ -43,17 +46,14 @@ def csv_number(text: str | None, where: str, required: bool = False) -> float:
     return value
 
 
-def aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], tolerance: float = 0.01) -> str | None:
-    """A warning's words when resizing ``source_wh`` to ``target_wh`` (pixels) stretches the image, else None.
-
-    The aspect ratios (width / height) must agree within ``tolerance`` (relative).
-    """
-    (sw, sh), (tw, th) = source_wh, target_wh
-    ratio = (tw / th) / (sw / sh)
-    if abs(ratio - 1.0) <= tolerance:
-        return None
-    return (f"resizing {sw}x{sh} frames to {tw}x{th} changes the aspect ratio ({sw / sh:.3g} to {tw / th:.3g}): "
-            "the frames are stretched")
+def warn_unknown_columns(path: os.PathLike | str, header: list[str], known, effect: str = "ignored") -> list[str]:
+    """Warn, listing them, about the columns of a user's CSV that famcli does not read (a misspelt
+    ``heading_deg`` would otherwise vanish); return them."""
+    unknown = [h for h in header if h and h not in set(known)]
+    if unknown:
+        warn(f"{path}: unknown column{'s' if len(unknown) > 1 else ''} {', '.join(repr(u) for u in unknown)} "
+             f"({effect}; known: {', '.join(known)})")
+    return unknown
 
 
 def check_position_m(xy, param: str = "at") -> None:

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,11 +42,10 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import cv2
 import numpy as np
-from tqdm import tqdm
 
 from famcli.errors import InputError, ParameterError
 from famcli.progress import info, progress
-from famcli.sources import aspect_change
+from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.provenance import sha256_file, write_run_json
 
 __all__ = [
@@ -454,10 +452,9 @@ def _extract_one(w, reader, bag, topic, seq, poses, every, start_s, end_s, size,
     t0: int | None = None
     for stamp, rgb in iter_bag_images(reader, topic, bag, every, start_s, end_s):
         t0 = stamp if t0 is None else t0
-        if "first_image" not in stats and size is not None:
-            stretch = aspect_change((rgb.shape[1], rgb.shape[0]), size)
-            if stretch:
-                tqdm.write(f"Warning: topic {topic} in {bag}: {stretch}", file=sys.stderr)
+        if size is not None:
+            size = size_keeping_aspect(size, (rgb.shape[1], rgb.shape[0]))
+            warn_aspect_change((rgb.shape[1], rgb.shape[0]), size, f"topic {topic} in {bag}")
         first = stats.setdefault("first_image", (rgb.shape, bag))
         if size is None and rgb.shape[:2] != first[0][:2]:
             # One dataset has one camera: frames of several sizes would fail every later command.

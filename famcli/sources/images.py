@@ -20,9 +20,10 @@ from pathlib import Path
 
 import cv2
 
-from famcli.sources import csv_header, csv_number, csv_rows, open_text_csv
+from famcli.camera import size_keeping_aspect, warn_aspect_change
+from famcli.sources import warn_unknown_columns, csv_header, csv_number, csv_rows, open_text_csv
 from famcli.atomic import check_output
-from famcli.dataset import MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, read_image, resolve_inside
+from famcli.dataset import FRAME_COLUMNS, MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, read_image, resolve_inside
 from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.errors import InputError
 from famcli.progress import progress
@@ -75,6 +76,7 @@ def read_poses(path: os.PathLike | str) -> dict[str, dict]:
         header = csv_header(reader, path)
         if "file" not in header:
             raise InputError(f"{path}: needs a column 'file' naming the images (has {', '.join(header) or 'no header'})")
+        warn_unknown_columns(path, header, FRAME_COLUMNS, effect="kept as text columns, not read as a pose")
         out: dict[str, dict] = {}
         for row_no, row in csv_rows(reader, path):
             name = Path((row.get("file") or "").strip()).name
@@ -138,7 +140,7 @@ def extract_images(
     """
     directory = Path(directory)
     check_output(out, overwrite, inputs=[directory, poses])
-    if size is not None:
+    if size is not None and size[1] is not None:
         check_frame_size(size[0], size[1], max_pixels)
     files = list_images(directory)
     for path in files:
@@ -163,8 +165,11 @@ def extract_images(
         for k, path in enumerate(progress(files, desc="images", unit="image")):
             img = read_image(path, gray=gray)
             check_frame_size(img.shape[1], img.shape[0], max_pixels, param="directory")
-            if size is not None and (img.shape[1], img.shape[0]) != tuple(size):
-                img = cv2.resize(img, tuple(int(v) for v in size), interpolation=cv2.INTER_AREA)
+            target = None if size is None else size_keeping_aspect(size, (img.shape[1], img.shape[0]))
+            if target is not None and (img.shape[1], img.shape[0]) != target:
+                warn_aspect_change((img.shape[1], img.shape[0]), target, str(directory))
+                check_frame_size(target[0], target[1], max_pixels)
+                img = cv2.resize(img, target, interpolation=cv2.INTER_AREA)
             fields = {"sequence": sequence, "index": k}
             fields.update(table.get(path.name, {}))
             w.add(img, stem=path.stem, **fields)

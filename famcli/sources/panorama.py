@@ -20,8 +20,8 @@ import cv2
 import numpy as np
 
 from famcli.angles import wrap_deg
-from famcli.sources import (check_position_m, check_unique_stems, csv_header, csv_number, csv_rows,
-                            open_text_csv)
+from famcli.sources import (check_position_m, check_unique_stems, csv_header, csv_number, csv_rows, open_text_csv,
+                            warn_unknown_columns)
 from famcli.camera import Camera, PanoramaCutter
 from famcli.dataset import DatasetWriter
 from famcli.limits import (MAX_FRAME_PIXELS, MAX_FRAMES, VIEW_BYTES_PER_PIXEL, check_disk_space, check_frame_count,
@@ -212,6 +212,7 @@ def read_placements(
         missing = [c for c in ("x", "y") if c not in header]
         if missing:
             raise InputError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+        warn_unknown_columns(path, header, [key, "place", "x", "y", "z", heading_column])
         out: dict[str, dict] = {}
         for row_no, row in csv_rows(reader, path):
             name = (row.get(key) or "").strip()

@@ -38,13 +38,13 @@ import numpy as np
 from tqdm import tqdm
 
 from famcli.angles import wrap_deg
-from famcli.camera import Camera
+from famcli.camera import Camera, size_keeping_aspect, warn_aspect_change
 from famcli.dataset import DatasetWriter
 from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.errors import InputError, ParameterError
 from famcli.progress import progress
 from famcli.provenance import sha256_file, write_run_json
-from famcli.sources import aspect_change, check_position_m, check_unique_stems
+from famcli.sources import check_position_m, check_unique_stems
 from famcli.sources.panorama import lookup_placement, read_placements
 
 __all__ = [
@@ -54,6 +54,7 @@ __all__ = [
     "select_nearest_grid",
     "rotation_headings_deg",
     "read_video_placements",
+    "turn_change",
     "extract_videos",
 ]
 
@@ -501,11 +502,15 @@ def extract_videos(
     Path of the dataset.
     """
     paths = [Path(p) for p in paths]
-    if size is not None:
+    if size is not None and size[1] is not None:
         check_frame_size(size[0], size[1], max_pixels)  # famcli.limits: max_pixels caps a frame's pixels
     selection = _Selection(every, fps, start_s, end_s, gray, size)
     _check_arguments(paths, selection, place, at, placements, start_heading_deg, direction, hfov_deg)
     jobs = _plan(paths, rotation, start_heading_deg, place, at, placements)
+    if size is not None and size[1] is None:  # a width: the height keeps the (first) video's aspect ratio
+        size = size_keeping_aspect(size, (jobs[0].info["width"], jobs[0].info["height"]))
+        check_frame_size(size[0], size[1], max_pixels)
+        selection = _Selection(every, fps, start_s, end_s, gray, size)
     if size is None:
         for job in jobs:
             check_frame_size(job.info["width"], job.info["height"], max_pixels, param="paths")
@@ -583,9 +588,7 @@ def _plan(paths: list[Path], rotation: bool, start_heading_deg: float, place, at
 def _camera(jobs: list[_VideoJob], size: tuple[int, int] | None, hfov_deg: float | None) -> Camera | None:
     """The dataset's camera: one frame size for all videos (``size``, or theirs when they agree)."""
     for j in jobs if size is not None else ():
-        stretch = aspect_change((j.info["width"], j.info["height"]), size)
-        if stretch:
-            _warn(f"{j.path.name}: {stretch}")
+        warn_aspect_change((j.info["width"], j.info["height"]), size, j.path.name)
     if size is None:
         sizes = {(j.info["width"], j.info["height"]) for j in jobs}
         if len(sizes) > 1:
@@ -602,12 +605,15 @@ def _extract_one(w: DatasetWriter, job: _VideoJob, sel: _Selection, rotation: bo
     stats: dict = {}
     first_row = len(w.rows)
     times = []
+    thumbs = []  # small grey copies, to check that a labelled turn turns
     decoded_before = 0
     for index, t_s, img in iter_video_frames(p, every=sel.every, fps=sel.fps, start_s=sel.start_s, end_s=sel.end_s,
                                              gray=sel.gray, size=sel.size, stats=stats):
         w.add(img, stem=f"{p.stem}_{index:06d}", sequence=p.stem, index=index, t=t_s,
               x=job.x, y=job.y, z=job.z, place=job.place)
         times.append(t_s)
+        if rotation:
+            thumbs.append(_thumbnail(img))
         bar.update(stats["decoded"] - decoded_before)
         decoded_before = stats["decoded"]
     bar.update(stats.get("decoded", 0) - decoded_before)
@@ -624,9 +630,71 @@ def _extract_one(w: DatasetWriter, job: _VideoJob, sel: _Selection, rotation: bo
               f"announces (truncated or corrupt file?); extracted what decodes{ffmpeg}")
     if rotation:
         # The span's end is known only after decoding it, so headings are filled in afterwards.
-        for row, h in zip(w.rows[first_row:], _turn_headings_deg(times, stats, job.start_heading_deg, direction)):
+        headings = _turn_headings_deg(times, stats, job.start_heading_deg, direction)
+        for row, h in zip(w.rows[first_row:], headings):
             row["heading_deg"] = float(h)
+        change = turn_change(np.stack(thumbs), headings)
+        if change is not None and change < MIN_TURN_CHANGE:
+            _warn(f"{p}: labelled as a turn, but frames {QUARTER_TURN_DEG:g}° apart differ by only {change:.2g} of "
+                  f"a frame's contrast (under {MIN_TURN_CHANGE:g}): does the camera turn?")
     return {"decoded": stats["decoded"], "announced": stats["announced"], "selected": len(times), "fps": stats["fps"]}
+
+
+#: The heading step over which a turning camera's view has changed (a quarter turn).
+QUARTER_TURN_DEG = 90.0
+#: Percentile of the quarter-turn pair differences that :func:`turn_change` uses.
+TURN_PERCENTILE = 10.0
+#: Below this :func:`turn_change`, a video labelled as a turn is a warning. Measured (64-px-wide grey
+#: views, hfov 60°, 5° steps): the Bebop video (static camera, a hand passing) 0.28; turns cut from the
+#: 13 shared panoramas 0.40 (a small studio) to 1.14, most near 1.
+MIN_TURN_CHANGE = 0.33
+
+
+def _thumbnail(img: np.ndarray, width_px: int = 64) -> np.ndarray:
+    gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
+    h = max(1, round(gray.shape[0] * width_px / gray.shape[1]))
+    return cv2.resize(gray, (width_px, h), interpolation=cv2.INTER_AREA).astype(np.float32)
+
+
+def turn_change(frames: np.ndarray, headings_deg: np.ndarray) -> float | None:
+    """How much a labelled turn's view changes: frames a quarter turn apart, relative to a frame's contrast.
+
+    A turn shifts the view sideways, so each frame is summed to its column
+    profile (the mean of each column, less the frame's mean: a sky-to-ground
+    gradient, which no turn changes, drops out). For each pair of frames whose
+    headings differ by the step closest to :data:`QUARTER_TURN_DEG` (or the
+    whole span, if shorter), the mean absolute difference of their profiles;
+    its 10th percentile over pairs (in a real turn *every* such pair differs; in
+    a static scene the pairs a passing hand does not touch are alike), divided
+    by the median mean absolute profile (what two unrelated views differ by).
+    About 0 for a camera that does not turn, of order 1 for one that does.
+
+    Parameters
+    ----------
+    frames : (n, h, w) float
+        Grey frames (any one scale).
+    headings_deg : (n,) float
+        Their labelled headings, a uniform turn.
+
+    Returns
+    -------
+    The ratio, or None when it cannot be judged (fewer than 4 frames per
+    quarter turn, or frames without contrast).
+    """
+    n = len(frames)
+    step_deg = abs(float(np.median(np.diff(headings_deg)))) if n > 1 else 0.0
+    if step_deg == 0.0:
+        return None
+    lag = min(int(round(QUARTER_TURN_DEG / step_deg)), n - 1)
+    if lag < 4:
+        return None
+    profiles = frames.mean(axis=1)
+    profiles = profiles - profiles.mean(axis=1, keepdims=True)
+    contrast = float(np.median(np.abs(profiles).mean(axis=1)))
+    if contrast <= 0.0:
+        return None
+    diff = np.percentile(np.abs(profiles[lag:] - profiles[:-lag]).mean(axis=1), TURN_PERCENTILE)
+    return float(diff) / contrast
 
 
 def _turn_headings_deg(times: list[float], stats: dict, start_heading_deg: float, direction: str) -> np.ndarray:

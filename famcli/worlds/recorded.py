@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from famcli.angles import angle_diff_deg
-from famcli.camera import Camera
+from famcli.camera import Camera, warn_aspect_change
 from famcli.dataset import Dataset
 from famcli.errors import DatasetError, InputError
 from famcli.worlds.base import World
@@ -159,6 +159,7 @@ class RecordedWorld(World):
             img = np.repeat(img[..., None], 3, axis=2)
         h, w = img.shape[:2]
         if (w, h) != (camera.width, camera.height):
+            warn_aspect_change((w, h), (camera.width, camera.height), f"recorded frames of {self.dataset.root}")
             shrink = camera.width < w or camera.height < h
             img = cv2.resize(img, (camera.width, camera.height), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
         return img
