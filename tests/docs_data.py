@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["build_docs_base", "prepare_page_folder", "docs_env", "FAMCLI"]
+__all__ = ["build_docs_base", "prepare_page_folder", "docs_env", "FAMCLI", "GRID", "HEADINGS"]
 
 FAMCLI = str(Path(sys.executable).with_name("famcli"))
 
@@ -52,6 +52,7 @@ empty_warehouse_01_1k.hdr,warehouse,10,0,1.5,90
 """
 
 ROUTES = ("straight", "turns", "half-circle")
+GRID, HEADINGS = 2, 72  # the rendered recording: GRID × GRID turning places, HEADINGS views each
 
 
 def docs_env(root: Path) -> dict[str, str]:
@@ -95,7 +96,7 @@ def build_docs_base(root: Path, shared_datasets: Path) -> Path:
     work = root / "work"
     work.mkdir(parents=True)
     _famcli(root, "datasets", "fetch", "--all", "--from", shared_datasets, "--cache", root / "cache")
-    _famcli(work, "datasets", "render", "photo-room", "-o", "rec", "--grid", 2, "--headings", 72,
+    _famcli(work, "datasets", "render", "photo-room", "-o", "rec", "--grid", GRID, "--headings", HEADINGS,
             "--size", "64x36", "--translation-grid", 3, "--routes", ",".join(ROUTES), "--route-length-m", 2,
             "--seed", 0)
     rec = work / "rec"

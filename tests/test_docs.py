@@ -21,6 +21,9 @@ Convention (stated at the top of docs/commands.md):
 * a page holding ``<!-- docs-test: after OTHER.md -->`` runs OTHER.md's commands first, in the same
   folder (its example continues that page's);
 * plain ``` blocks (synopses, file contents, outputs of full-size runs) are never run.
+
+Beyond the exit status, a page listed in ``PAGE_NUMBERS`` has one number of its run's output checked
+against a value worked out without famcli (grid arithmetic, tests/reference.py, numpy on the file).
 """
 
 from __future__ import annotations
@@ -36,10 +39,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import click
+import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from docs_data import build_docs_base, docs_env, prepare_page_folder
+from docs_data import GRID, HEADINGS, build_docs_base, docs_env, prepare_page_folder
+import reference as ref
 
 DOCS = ROOT / "docs"
 FENCE = re.compile(r"^(\s*)```(\S*)")
@@ -245,9 +250,156 @@ def _run(text: str, cwd: Path, env: dict[str, str]) -> tuple[int, str, str]:
 
 @pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 @pytest.mark.parametrize("page", PAGES)
-def test_console_examples_run(page, docs_base, tmp_path):
+def test_console_examples_run(page, docs_base, tmp_path, shared_datasets):
     problems = _run_page(page, docs_base, tmp_path)
     assert not problems, "\n".join(problems)
+    if page in PAGE_NUMBERS:  # the run's outputs, not only its exit status
+        PAGE_NUMBERS[page](tmp_path / "work", page_commands(page), shared_datasets)
+
+
+# --- one number per page, against a value worked out without famcli ------------------------------
+# Each check reads the page's own example (the command it names must still be there, with the
+# options it reads) and the files that run wrote, so a changed example cannot silently stop checking.
+
+def _example(commands: list[Command], prefix: str) -> list[str]:
+    """The words of the page's first command starting with ``prefix``."""
+    for cmd in commands:
+        if cmd.text.startswith(prefix):
+            return shlex.split(cmd.text.replace("\\\n", " "), comments=True)
+    raise AssertionError(f"the page has no `{prefix} …` example any more: update PAGE_NUMBERS")
+
+
+def _option(words: list[str], name: str) -> str:
+    assert name in words, f"the example `{' '.join(words)}` has no {name}: update PAGE_NUMBERS"
+    return words[words.index(name) + 1]
+
+
+def _csv_rows(path: Path) -> list[dict[str, str]]:
+    import csv
+
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _metric(table_csv: Path, metric: str, column: str) -> float:
+    return float(next(r[column] for r in _csv_rows(table_csv) if r["metric"] == metric))
+
+
+def _rotation_boa(work, commands, _data):
+    # BoA average of the raw images: the thesis's walk (tests/reference.py) on the run's own curves
+    out = work / _option(_example(commands, "famcli analyze rotation"), "-o")
+    rows = [r for r in _csv_rows(out / "curves.csv") if r["representation"] == "raw" and r["smoothing_span_deg"] == "0"]
+    boas = []
+    for place in sorted({r["place"] for r in rows}):
+        curve = sorted((float(r["heading_deg"]), float(r["familiarity"]), r["trained"] == "True")
+                       for r in rows if r["place"] == place)
+        trained = [i for i, (_, _, t) in enumerate(curve) if t]
+        assert len(trained) == 1, (place, trained)
+        boas.append(100 * ref.boa_walk([f for _, f, _ in curve], trained[0])[0])
+    assert len(boas) == GRID * GRID
+    assert _metric(out / "table.csv", "BoA average [%]", "raw") == pytest.approx(ref.mean(boas), abs=1e-9)
+
+
+def _translation_optima(work, commands, _data):
+    # local optima of the raw map: strict maxima over the 8-neighbourhood, counted from map.csv
+    out = work / _option(_example(commands, "famcli analyze translation"), "-o")
+    rows = [r for r in _csv_rows(out / "map.csv") if r["representation"] == "raw"]
+    xs, ys = sorted({float(r["x"]) for r in rows}), sorted({float(r["y"]) for r in rows})
+    assert len(rows) == len(xs) * len(ys) == 9  # the prepared 3×3 translation grid
+    neighbours = ref.grid_neighbour_lists([xs.index(float(r["x"])) for r in rows], [ys.index(float(r["y"])) for r in rows])
+    optima = ref.local_optima([float(r["familiarity"]) for r in rows], neighbours)
+    assert _metric(out / "table.csv", "Number of local optima", "raw") == sum(optima)
+
+
+def _memory_size(work, commands, _data):
+    # a perfect memory stores one w·h vector per kept frame: (360°/step / every) views of one place
+    pano = _example(commands, "famcli extract panorama")
+    words = _example(commands, "famcli build-memory")
+    width, height = map(int, _option(words, "--raw-size").split("x"))
+    views = 360 // int(_option(pano, "--step")) // int(_option(words, "--every"))
+    with np.load(work / _option(words, "-o")) as npz:
+        assert npz["vectors"].shape == (views, width * height)
+
+
+def _info_frames(work, commands, data):
+    # the merged dataset holds every image of the two BoB example databases, counted on disk
+    images = sum(len(list((data / "bob-example-databases" / name).glob("*.png")))
+                 for name in ("example_grid", "example_route"))
+    merged = _option(_example(commands, "famcli datasets merge"), "-o")
+    assert len(_csv_rows(work / merged / "frames.csv")) == images == 7
+
+
+def _fetched_bytes(work, commands, data):
+    # importing with --from copies the team's file byte for byte
+    import hashlib
+
+    cache = _option(_example(commands, "famcli -q datasets fetch lebombo --from"), "--cache")
+    copied = (work / cache).rglob("lebombo_1k.hdr")
+    originals = list(data.rglob("lebombo_1k.hdr"))
+    assert len(originals) == 1
+    digest = [hashlib.sha256(p.read_bytes()).hexdigest() for p in [*copied, originals[0]]]
+    assert len(digest) == 2 and digest[0] == digest[1]
+
+
+def _homing_path(work, commands, _data):
+    # an agent moving at speed v, deciding at rate f, covers v·steps/f: measured on its own trajectory
+    out = work / _option(_example(commands, "famcli simulate homing"), "-o")
+    homing = json.loads((out / "run.json").read_text())["parameters"]["homing"]
+    trials = _csv_rows(out / "trials.csv")
+    trajectory = _csv_rows(out / "trajectories.csv")
+    assert len(trials) == 6  # three representations × both memories
+    for trial in trials:
+        key = (trial["trial"], trial["representation"], trial["memory"])
+        xy = [(float(r["x"]), float(r["y"])) for r in trajectory if (r["trial"], r["representation"], r["memory"]) == key]
+        walked = sum(float(np.hypot(b[0] - a[0], b[1] - a[1])) for a, b in zip(xy, xy[1:]))
+        expected = homing["speed_m_s"] * (len(xy) - 1) / homing["rate_hz"]
+        assert walked == pytest.approx(expected, abs=1e-3), key
+        assert float(trial["path_length_m"]) == pytest.approx(expected, abs=0.01), key
+
+
+def _arena_frames(work, commands, _data):
+    # a rotation recording of GRID × GRID places turned through HEADINGS views each
+    out = work / "rec" / _option(_example(commands, "famcli -q extract video"), "-o")
+    rows = _csv_rows(out / "frames.csv")
+    assert len(rows) == GRID * GRID * HEADINGS
+    assert len({r["place"] for r in rows}) == GRID * GRID
+
+
+def _sweep_rows(work, commands, _data):
+    # one table row per point of the grid and metric of the rotation table (7 of them)
+    words = _example(commands, "famcli sweep")
+    name, values = _option(words, "--param").split("=", 1)
+    values = values.split(",")
+    rows = _csv_rows(work / _option(words, "-o") / "table.csv")
+    assert [r[name] for r in rows] == [v for v in values for _ in range(7)]
+    assert sorted({int(r["point"]) for r in rows}) == list(range(len(values)))
+
+
+def _texton_shape(work, commands, _data):
+    # K textons of patch² gray values; K and the patch as the page's own output states them
+    words = _example(commands, "famcli train-textons")
+    stated = next(line for cmd in commands if cmd.text.startswith("famcli train-textons") for line in cmd.output
+                  if line.startswith("wrote "))
+    k, patch = map(int, re.search(r"\((\d+) textons of (\d+)x\2", stated).groups())
+    with np.load(work / _option(words, "-o")) as npz:
+        assert npz["textons"].shape == (k, patch * patch)
+
+
+PAGE_NUMBERS = {
+    "analyze-rotation.md": _rotation_boa,
+    "analyze-translation.md": _translation_optima,
+    "build-memory.md": _memory_size,
+    "datasets-info.md": _info_frames,
+    "datasets.md": _fetched_bytes,
+    "homing.md": _homing_path,
+    "render.md": _arena_frames,
+    "sweep.md": _sweep_rows,
+    "train-textons.md": _texton_shape,
+}
+
+
+def test_page_numbers_are_for_run_pages():
+    assert set(PAGE_NUMBERS) <= set(PAGES)
 
 
 def test_runner_reports_failures_and_wrong_errors(docs_base, tmp_path):
@@ -421,6 +573,25 @@ def test_usage_line_options_exist(page, path, synopsis, help_texts):
     listed = set(OPTION.findall(help_texts[path]))
     named = set(OPTION.findall(_INNER_FAMCLI.sub("PATHS", synopsis)))
     assert named <= listed, f"{page}: `famcli {' '.join(path)}` --help does not list {sorted(named - listed)}"
+
+
+# the model-building commands' pages list every option --help lists (the shared model options grew
+# with DESIGN §7; a synopsis that misses one hides it from the reader)
+COMPLETE_SYNOPSES = ("analyze-rotation.md", "analyze-translation.md", "analyze-route.md", "build-memory.md", "score.md")
+
+
+@pytest.mark.parametrize("page", COMPLETE_SYNOPSES)
+def test_model_command_synopsis_lists_every_option(page, help_texts):
+    usages = [(path, synopsis) for p, path, synopsis in USAGES if p == page]
+    assert len(usages) == 1, f"{page}: expected one synopsis, found {len(usages)}"
+    path, synopsis = usages[0]
+    named = set(OPTION.findall(synopsis))
+    for pair in re.findall(r"(-\w), (--[\w-]+)", help_texts[path]):  # -o or --output: either spelling
+        if named & set(pair):
+            named |= set(pair)
+    listed = set(OPTION.findall(help_texts[path])) - {"-h", "--help"}
+    missing = sorted(listed - named)
+    assert not missing, f"{page}: the synopsis of famcli {' '.join(path)} does not list {missing}"
 
 
 def test_commands_page_links_every_command():
