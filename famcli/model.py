@@ -34,14 +34,14 @@ import pandas as pd
 
 from famcli.errors import InputError, ParameterError
 from famcli.features import crop as crops
-from famcli.features.base import Representation, make_representation, representation_from_params, representation_names
+from famcli.features.base import Representation, check_normalise, make_representation, representation_from_params, representation_names
 from famcli.memory.base import Memory, check_compatible, describe_representation, make_memory, memory_kinds
 
 __all__ = [
     "ModelSpec", "FamiliarityModel", "build_model", "load_model", "fallback_textons", "texton_training_images",
     "representation_params", "memory_params", "INFOMAX_RAW_SIZE", "FRAME_SIZE", "FALLBACK_TEXTONS",
     "FALLBACK_TEXTON_IMAGES", "encode_dataset", "encode_frames", "select_frames", "fit_dataset", "score_frames",
-    "score_rotations", "SCORE_COLUMNS",
+    "score_rotations", "SCORE_COLUMNS", "NORMALISED_REPRESENTATIONS", "check_normalise_applies",
 ]
 
 #: Raw-pixel size (width, height) for Infomax: 192 inputs (thesis ch. 5).
@@ -55,12 +55,22 @@ FALLBACK_TEXTON_IMAGES = 32
 
 #: The representation parameters each representation takes (``dictionary``/``random_state`` come from the spec).
 _REPRESENTATION_PARAMS = {
-    "raw": ("size",),
-    "edges": ("size",),
+    "raw": ("size", "normalise"),
+    "edges": ("size", "normalise"),
     "hsv": ("bins", "min_saturation"),
     "textons": ("patches_per_image",),
 }
 _SEEDED_MEMORIES = ("infomax",)
+#: The representations ``normalise`` applies to (texton and HSV histograms are counts, not intensities).
+NORMALISED_REPRESENTATIONS = tuple(n for n, ps in _REPRESENTATION_PARAMS.items() if "normalise" in ps)
+
+
+def check_normalise_applies(names: Sequence[str], normalise) -> None:
+    """Refuse a normalisation none of ``names`` takes (in a list, it applies to the raw and edges ones only)."""
+    if check_normalise(normalise) != "none" and not any(n in NORMALISED_REPRESENTATIONS for n in names):
+        raise ParameterError("normalise", f"normalise {normalise} applies to the "
+                                          f"{' and '.join(NORMALISED_REPRESENTATIONS)} representations, "
+                                          f"not {', '.join(names)}")
 
 
 @dataclass(frozen=True)
@@ -82,8 +92,10 @@ class ModelSpec:
         Columns kept of every image before encoding (:mod:`famcli.features.crop`).
     seed : int
         Seeds the texton subsample, the Infomax weights and the fallback dictionary.
-    normalise : None
-        Reserved for a per-vector normalisation; only None (vectors as encoded) exists yet.
+    normalise : None, "none" or "zscore"
+        Per-image normalisation of the raw and edges vectors (after resize and
+        crop, inside the representation, so the memory's header records it);
+        ``zscore`` for another representation is a :class:`ParameterError`.
     """
 
     representation: str
@@ -92,7 +104,7 @@ class ModelSpec:
     memory_params: Mapping[str, Any] = field(default_factory=dict)
     crop: Any = None
     seed: int = 0
-    normalise: None = None
+    normalise: str | None = None
 
     def __post_init__(self) -> None:
         if self.representation not in representation_names():
@@ -103,8 +115,10 @@ class ModelSpec:
         object.__setattr__(self, "crop", crops.parse(self.crop))
         object.__setattr__(self, "representation_params", dict(self.representation_params or {}))
         object.__setattr__(self, "memory_params", dict(self.memory_params or {}))
-        if self.normalise is not None:
-            raise ParameterError("normalise", f"normalise {self.normalise!r} is not available yet (only none)")
+        # One spelling for "as encoded" (None), whether given here or in representation_params.
+        normalise = check_normalise(self.representation_params.get("normalise") or self.normalise)
+        object.__setattr__(self, "normalise", None if normalise == "none" else normalise)
+        self.representation_params["normalise"] = self.normalise
         representation_params(self)  # refuse parameters the representation does not take
         memory_params(self)
 

@@ -33,7 +33,7 @@ def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learnin
     return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
 
 
-def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, textons_path,
+def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, normalise, textons_path,
              patches_per_image, memory, memory_params, crop, seed, check_dataset=None):
     """Read the dataset and build the models (famcli.model); ``check_dataset(ds)`` runs in between.
 
@@ -42,25 +42,29 @@ def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, texto
     """
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
-
     check_output(Path(output), overwrite, inputs=[dataset_path, textons_path])  # fail before any work
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ds = Dataset.read(dataset_path)
     if check_dataset is not None:
         check_dataset(ds)
-    models, notes = _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, memory_params,
-                            crop, seed)
+    models, notes = _models(names, ds, raw_size, edges_size, normalise, textons_path, patches_per_image, memory,
+                            memory_params, crop, seed)
     return ds, names, models, notes
 
 
-def _models(names, ds, raw_size, edges_size, textons_path, patches_per_image, memory, memory_params, crop, seed):
+def _models(names, ds, raw_size, edges_size, normalise, textons_path, patches_per_image, memory, memory_params, crop,
+            seed):
     """One model per representation through famcli.model (the fallback dictionary learned on ``ds``)."""
     from famcli.analysis import build_models
+    from famcli.model import check_normalise_applies
     from famcli.progress import info
 
+    check_normalise_applies(names, normalise)
+
     models, notes = build_models(names, ds, memory=memory,
-                                 representation_params={"raw": {"size": raw_size}, "edges": {"size": edges_size},
+                                 representation_params={"raw": {"size": raw_size, "normalise": normalise},
+                                                        "edges": {"size": edges_size, "normalise": normalise},
                                                         "textons": {"patches_per_image": patches_per_image}},
                                  memory_params=memory_params, crop=crop,
                                  textons=textons_path if "textons" in names else None, seed=seed)
@@ -89,9 +93,9 @@ def _model_params(models) -> dict:
 @click.option("--example-place", default=None, help="Place drawn in Figs. 6 and 11 (default: the first).")
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
-def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
-             infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading, step_deg, smoothing,
-             smoothing_spans, tie_tolerance, example_place, strict, jobs):
+def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
+             patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading,
+             step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
@@ -119,7 +123,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
                              f"(places: {', '.join(ds.places()[:20]) or 'none'})")
 
     ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                        textons_path, patches_per_image, memory, memory_params, crop, seed,
+                                        normalise, textons_path, patches_per_image, memory, memory_params, crop, seed,
                                         check_dataset=check_example_place)
     t_prep = time.perf_counter() - t0
     curves = rotation_curves(ds, models, trained_heading_deg=trained_heading, step_deg=step, strict=strict,
@@ -156,8 +160,9 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
 @click.option("--heading-tolerance", type=float, default=10.0, show_default=True,
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
-def translation(dataset, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
-                infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading, heading_tolerance, reference):
+def translation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
+                patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading,
+                heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
     Writes a familiarity map per representation with steepest-ascent arrows and
@@ -176,7 +181,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
         raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
     # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
     ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
-                                        textons_path, patches_per_image, memory, memory_params, crop, seed,
+                                        normalise, textons_path, patches_per_image, memory, memory_params, crop, seed,
                                         check_dataset=lambda ds: translation_views(ds, heading, heading_tolerance))
     t_prep = time.perf_counter() - t0
     result = translation_maps(ds, models, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
@@ -217,9 +222,9 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
 @overwrite_option
-def route(reference, query, output, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
-          infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k, sequence_length,
-          speeds, contrast_radius, overwrite):
+def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k,
+          sequence_length, speeds, contrast_radius, overwrite):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -258,7 +263,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     if tolerance_frames is not None and len(ref_ds) != len(query_ds):
         info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
              f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
-    models, notes = _models(names, ref_ds, raw_size, edges_size, textons_path, patches_per_image, memory,
+    models, notes = _models(names, ref_ds, raw_size, edges_size, normalise, textons_path, patches_per_image, memory,
                             _memory_params(memory, infomax_units, infomax_epochs, learning_rate), crop, seed)
     t_prep = time.perf_counter() - t0
     n_without = int((~truth.any(axis=1)).sum())

@@ -21,7 +21,7 @@ def _selection_options(fn):
     return fn
 
 
-def _spec(representation, memory, raw_size, edges_size, textons, patches_per_image, crop, infomax_units,
+def _spec(representation, memory, raw_size, edges_size, normalise, textons, patches_per_image, crop, infomax_units,
           infomax_epochs, learning_rate, seed):
     from famcli.errors import InputError
     from famcli.model import ModelSpec
@@ -39,7 +39,7 @@ def _spec(representation, memory, raw_size, edges_size, textons, patches_per_ima
                if memory == "infomax" else {})
     size = raw_size if representation == "raw" else edges_size
     return ModelSpec(representation, memory, representation_params={"size": size, "patches_per_image": patches_per_image},
-                     memory_params=infomax, crop=crop, seed=seed)
+                     memory_params=infomax, crop=crop, seed=seed, normalise=normalise)
 
 
 def _size_alias(raw_size, edges_size, representation):
@@ -60,8 +60,8 @@ def _size_alias(raw_size, edges_size, representation):
 @deprecated("--novelty", "--infomax-units", "infomax_units", "build-memory")
 @deprecated("--epochs", "--infomax-epochs", "infomax_epochs", "build-memory")
 @deprecated("--size", "--raw-size", "raw_size", "build-memory")
-def build_memory(dataset, output, representation, memory, raw_size, edges_size, textons, patches_per_image, crop,
-                 infomax_units, infomax_epochs, learning_rate, sequences, places, every, seed, overwrite):
+def build_memory(dataset, output, representation, memory, raw_size, edges_size, normalise, textons, patches_per_image,
+                 crop, infomax_units, infomax_epochs, learning_rate, sequences, places, every, seed, overwrite):
     """Encode the frames of DATASET and store them in a familiarity memory (MEMORY.npz).
 
     \b
@@ -79,7 +79,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
     check_output(output, overwrite, inputs=[dataset, textons])
     kind = memory
     raw_size, edges_size = _size_alias(raw_size, edges_size, representation)
-    spec = _spec(representation, memory, raw_size, edges_size, textons, patches_per_image, crop, infomax_units,
+    spec = _spec(representation, memory, raw_size, edges_size, normalise, textons, patches_per_image, crop, infomax_units,
                  infomax_epochs, learning_rate, seed)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)

@@ -34,7 +34,7 @@ __all__ = [
     "route_length_option", "step_option",
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
-    "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options",
+    "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options", "normalise_option",
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
     "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
 ]
@@ -393,6 +393,12 @@ edges_size_option = click.option(
     help="Edges: resize each view to WxH [default: 64x36 (cropped: its columns of it)].")
 
 
+normalise_option = click.option(
+    "--normalise", "normalise", type=click.Choice(["none", "zscore"]), default="none", show_default=True, cls=Option,
+    help="Raw and edges: per-image normalisation of each vector after resize and crop; zscore subtracts the mean and "
+         "divides by the s.d. (invariant to brightness a*I+b; a constant image gives zeros). Recorded in the memory.")
+
+
 def textons_option(role: str = "default: train one on the dataset") -> Callable:
     """``--textons DICT.npz``: a texton dictionary file (``role`` says what happens without one)."""
     return click.option("--textons", "textons", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -453,6 +459,7 @@ def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, e
     options.append(raw_size_option)
     if edges:
         options.append(edges_size_option)
+    options.append(normalise_option)
     options += [textons_option(textons_role), patches_per_image_option, infomax_options, seed_option]
 
     def decorate(f: Callable) -> Callable:

@@ -61,11 +61,13 @@ def _model_options(command: str):
     return lambda f: options(alias(f))
 
 
-def _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, crop,
-           seed):
-    from famcli.model import ModelSpec
+def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
+           learning_rate, crop, seed):
+    from famcli.model import ModelSpec, check_normalise_applies
 
-    per_rep = {"raw": {"size": raw_size}, "edges": {"size": edges_size}, "textons": {"patches_per_image": patches_per_image}}
+    check_normalise_applies(reps, normalise)
+    per_rep = {"raw": {"size": raw_size, "normalise": normalise}, "edges": {"size": edges_size, "normalise": normalise},
+               "textons": {"patches_per_image": patches_per_image}}
     infomax = {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
     return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=infomax if m == "infomax" else {},
                       crop=crop, seed=seed) for m in _memories(memory) for r in reps]
@@ -127,7 +129,7 @@ def _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units,
 @max_pixels_option
 @overwrite_option
 @deprecated("--z", "--height", "height_m", "simulate homing")
-def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, textons,
+def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
            patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, strategy, speed_m_s, rate, cpu_scale,
            max_rate_hz, max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
            max_lookup_m, trials, jobs, size, hfov_deg, height_m, window_step_px, scan_width_deg, scan_step_deg,
@@ -178,8 +180,8 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
                            max_lookup_m if max_lookup_m is not None else recorded_area_limit_m(world))
     strat = make_strategy(strategy, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
-    specs = _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units, infomax_epochs, learning_rate,
-                   crop, seed)
+    specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
+                   learning_rate, crop, seed)
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -220,8 +222,8 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
 @click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True,
               help="Window strategy: step between windows, pixels.")
 @overwrite_option
-def route(train, test, output, every, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
-          infomax_units, infomax_epochs, learning_rate, seed, window_step_px, overwrite):
+def route(train, test, output, every, representations, memory, crop, raw_size, edges_size, normalise, textons,
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, window_step_px, overwrite):
     """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
     import time
 
@@ -241,8 +243,8 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
     train_ds = Dataset.read(train)
     test_ds = Dataset.read(test) if test is not None else None
     textons = _load_textons(textons_path) if "textons" in reps else None
-    specs = _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units, infomax_epochs, learning_rate,
-                   crop, seed)
+    specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
+                   learning_rate, crop, seed)
     errors, table, details = route_analysis(
         train_ds, test_ds, every=every, specs=specs, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))

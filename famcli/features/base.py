@@ -22,7 +22,7 @@ from famcli.errors import InputError, ParameterError
 
 __all__ = [
     "Representation", "register", "REGISTRY", "make_representation", "representation_names", "as_batch",
-    "representation_from_params", "window_batch",
+    "representation_from_params", "window_batch", "NORMALISATIONS", "check_normalise", "zscore_rows",
 ]
 
 REGISTRY: dict[str, type["Representation"]] = {}
@@ -63,6 +63,42 @@ def window_batch(image: np.ndarray, starts: np.ndarray, width_px: int) -> np.nda
     if image.ndim == 3:
         win = np.moveaxis(win, -1, 2)  # (n, h, ww, 3)
     return np.ascontiguousarray(win)
+
+
+#: Per-image normalisations of the raw and edges vectors: ``none`` (as encoded), ``zscore``.
+NORMALISATIONS = ("none", "zscore")
+
+
+def check_normalise(normalise) -> str:
+    """``normalise`` as one of :data:`NORMALISATIONS` (None is ``none``), else a :class:`ParameterError`."""
+    value = "none" if normalise is None else normalise
+    if value not in NORMALISATIONS:
+        raise ParameterError("normalise", f"normalise must be one of {', '.join(NORMALISATIONS)}, got {normalise!r}")
+    return value
+
+
+def zscore_rows(vectors: np.ndarray) -> np.ndarray:
+    """Each row minus its mean, divided by its standard deviation (population, ddof 0), in place.
+
+    Parameters
+    ----------
+    vectors : array (n, d) float32
+        One vector per image (its pixels after resize and crop).
+
+    Returns
+    -------
+    array (n, d) float32
+        ``(v - mean(v)) / sd(v)`` per row: mean 0, s.d. 1, and exactly the same for
+        ``a·v + b`` (a > 0). A constant row (s.d. 0) has nothing to scale: it
+        becomes all zeros (mean removed), never NaN.
+    """
+    rows = np.asarray(vectors, dtype=np.float64)
+    centred = rows - rows.mean(axis=1, keepdims=True)
+    sd = np.sqrt((centred * centred).mean(axis=1, keepdims=True))
+    # A constant image's centred row is exactly 0; dividing it by 1 keeps it 0.
+    centred /= np.where(sd > 0, sd, 1.0)
+    vectors[...] = centred
+    return vectors
 
 
 class Representation(abc.ABC):

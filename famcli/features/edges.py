@@ -13,7 +13,9 @@ Vertical edges give large |Gx|. The representation is the column profile
 
 normalised to sum to 1 (a histogram of where the vertical edges are across the
 view, independent of the overall contrast). An image without any vertical edge
-gives all zeros. With the reflected border the first and last columns see a
+gives all zeros. With ``normalise="zscore"`` the profile is z-scored instead
+(minus its mean, over its s.d.; :func:`famcli.features.base.zscore_rows`), which
+also centres it; a profile without edges stays all zeros. With the reflected border the first and last columns see a
 mirrored neighbourhood, so their Gx is 0.
 """
 
@@ -24,7 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from famcli.features.base import Representation, register
+from famcli.features.base import Representation, check_normalise, register, zscore_rows
 from famcli.features.raw import check_size, gray_batch, resize_batch
 
 __all__ = ["VerticalEdges"]
@@ -39,12 +41,15 @@ class VerticalEdges(Representation):
     size : (int, int) or None
         (width, height) the greyscale image is resized to first (INTER_AREA);
         None keeps the frame size. The vector has ``width`` values.
+    normalise : {"none", "zscore"}
+        ``none``: the profile sums to 1 (recorded as ``sum``); ``zscore``: mean 0, s.d. 1.
     """
 
     name = "edges"
 
-    def __init__(self, size: tuple[int, int] | None = (64, 36)):
+    def __init__(self, size: tuple[int, int] | None = (64, 36), normalise: str = "none"):
         self.size = check_size(size)
+        self.normalise = check_normalise(normalise)
 
     def encode(self, images, first_index: int = 0) -> np.ndarray:
         small = resize_batch(gray_batch(images), self.size)
@@ -54,20 +59,24 @@ class VerticalEdges(Representation):
             gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3)
             np.abs(gx, out=gx)
             out[i] = gx.sum(axis=0, dtype=np.float64)
+        if self.normalise == "zscore":
+            return zscore_rows(out)
         total = out.sum(axis=1, keepdims=True)
         np.divide(out, total, out=out, where=total > 0)
         out[total[:, 0] <= 0] = 0.0
         return out
 
     def get_params(self) -> dict[str, Any]:
-        return {"name": self.name, "size": None if self.size is None else list(self.size), "normalise": "sum"}
+        return {"name": self.name, "size": None if self.size is None else list(self.size), "normalise": "sum" if self.normalise == "none" else self.normalise}
 
     @classmethod
     def from_params(cls, params: dict[str, Any], dictionary=None) -> "VerticalEdges":
-        return cls(size=params.get("size"))
+        recorded = params.get("normalise")
+        return cls(size=params.get("size"), normalise="none" if recorded in (None, "sum") else recorded)
 
     def describe(self) -> str:
-        return "edges" if self.size is None else f"edges {self.size[0]}x{self.size[1]}"
+        label = "edges" if self.size is None else f"edges {self.size[0]}x{self.size[1]}"
+        return label if self.normalise == "none" else f"{label} {self.normalise}"
 
     def __repr__(self) -> str:
-        return f"VerticalEdges(size={self.size})"
+        return f"VerticalEdges(size={self.size}, normalise={self.normalise!r})"

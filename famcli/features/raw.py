@@ -7,7 +7,9 @@ factors: the plain block mean), so the vector is
     v[r·w + c] = mean(gray[block(r, c)]) / 255,   r < h, c < w   (row-major)
 
 with ``gray = cv2.cvtColor(rgb, COLOR_RGB2GRAY)`` (0.299 R + 0.587 G + 0.114 B,
-rounded to uint8). Thesis sizes: 48×32 (simulation), 64×36 (Cyberzoo rotation),
+rounded to uint8). With ``normalise="zscore"`` each vector then becomes
+``(v - mean(v)) / sd(v)`` (:func:`famcli.features.base.zscore_rows`), invariant
+to a brightness change a·I + b (a > 0). Thesis sizes: 48×32 (simulation), 64×36 (Cyberzoo rotation),
 64×48 (Cyberzoo translation), 16×12 (Infomax).
 """
 
@@ -19,7 +21,7 @@ import cv2
 import numpy as np
 
 from famcli.errors import ParameterError
-from famcli.features.base import Representation, as_batch, check_uint8, register
+from famcli.features.base import Representation, as_batch, check_normalise, check_uint8, register, zscore_rows
 
 __all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size"]
 
@@ -80,27 +82,35 @@ class RawPixels(Representation):
     ----------
     size : (int, int) or None
         Output (width, height) in pixels; None keeps the frame size.
+    normalise : {"none", "zscore"}
+        ``zscore``: each vector minus its mean, divided by its s.d. (a constant image gives zeros).
 
-    ``encode`` returns (n, width·height) float32 in [0, 1], rows of the image
-    concatenated (row-major).
+    ``encode`` returns (n, width·height) float32 in [0, 1] (z-scored: mean 0,
+    s.d. 1), rows of the image concatenated (row-major).
     """
 
     name = "raw"
 
-    def __init__(self, size: tuple[int, int] | None = (64, 36)):
+    def __init__(self, size: tuple[int, int] | None = (64, 36), normalise: str = "none"):
         self.size = check_size(size)
+        self.normalise = check_normalise(normalise)
 
     def encode(self, images, first_index: int = 0) -> np.ndarray:
         small = resize_batch(gray_batch(images), self.size)
         out = small.reshape(len(small), -1).astype(np.float32)
         out /= np.float32(255.0)
-        return out
+        return zscore_rows(out) if self.normalise == "zscore" else out
 
     def get_params(self) -> dict[str, Any]:
-        return {"name": self.name, "size": None if self.size is None else list(self.size)}
+        # "normalise" is recorded only when set, so memories built before it existed still match.
+        params = {"name": self.name, "size": None if self.size is None else list(self.size)}
+        if self.normalise != "none":
+            params["normalise"] = self.normalise
+        return params
 
     def describe(self) -> str:
-        return "raw" if self.size is None else f"raw {self.size[0]}x{self.size[1]}"
+        label = "raw" if self.size is None else f"raw {self.size[0]}x{self.size[1]}"
+        return label if self.normalise == "none" else f"{label} {self.normalise}"
 
     def __repr__(self) -> str:
-        return f"RawPixels(size={self.size})"
+        return f"RawPixels(size={self.size}, normalise={self.normalise!r})"
