@@ -282,3 +282,72 @@ def test_videos_of_different_sizes_need_size(videos, tmp_path, cli):
     assert len(ds) == 35 and ds.sequences() == ["syn", "small"]
     assert {ds.read_image(i).shape for i in (0, 34)} == {(30, 40, 3)}
     assert _frame_number(np.pad(ds.read_image(34), ((0, 0), (130, 0), (0, 0)), mode="edge")) == 4
+
+
+# -- turning a sideways camera: --rotate (clockwise) and --flip -----------------------------------
+
+
+def test_orient_frame_by_hand():
+    from famcli.sources.video import orient_frame
+
+    # 2 rows × 3 columns; clockwise by 90° the left column (1, 4) becomes the top row read right to left.
+    a = np.array([[1, 2, 3], [4, 5, 6]], np.uint8)
+    np.testing.assert_array_equal(orient_frame(a, 90), [[4, 1], [5, 2], [6, 3]])
+    np.testing.assert_array_equal(orient_frame(a, 180), [[6, 5, 4], [3, 2, 1]])
+    np.testing.assert_array_equal(orient_frame(a, 270), [[3, 6], [2, 5], [1, 4]])
+    np.testing.assert_array_equal(orient_frame(a, 0, flip=True), [[3, 2, 1], [6, 5, 4]])
+    np.testing.assert_array_equal(orient_frame(a, 90), np.rot90(a, k=-1))  # numpy's k=-1 is clockwise
+
+
+def _corner_video(path: Path, n: int = 4) -> Path:
+    """Asymmetric frames (160×120): a white 20×10 block at the top left, a grey bar down the left edge."""
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (W_SYN, H_SYN))
+    for k in range(n):
+        f = np.full((H_SYN, W_SYN, 3), 30 + 20 * k, np.uint8)
+        f[:10, :20] = 255
+        f[:, :4] = 128
+        w.write(f)
+    w.release()
+    return path
+
+
+def test_rotate_and_flip_extract(tmp_path, cli):
+    video = _corner_video(tmp_path / "side.avi")
+    r = cli("--quiet", "extract", "video", video, "-o", tmp_path / "plain", "--hfov", "60")
+    assert r.exit_code == 0, r.stderr
+    plain = Dataset.read(tmp_path / "plain")
+    for args, name in ((["--rotate", "90"], "r90"), (["--rotate", "270"], "r270"), (["--flip"], "flip"),
+                       (["--rotate", "90", "--flip"], "r90f")):
+        r = cli("--quiet", "extract", "video", video, "-o", tmp_path / name, "--hfov", "60", *args)
+        assert r.exit_code == 0, r.stderr
+    turned = {n: Dataset.read(tmp_path / n) for n in ("r90", "r270", "flip", "r90f")}
+    for i in range(len(plain)):
+        img = plain.read_image(i)
+        np.testing.assert_array_equal(turned["r90"].read_image(i), np.rot90(img, k=-1))
+        np.testing.assert_array_equal(turned["r270"].read_image(i), np.rot90(img, k=1))
+        np.testing.assert_array_equal(turned["flip"].read_image(i), np.fliplr(img))
+        np.testing.assert_array_equal(turned["r90f"].read_image(i), np.fliplr(np.rot90(img, k=-1)))
+    # Clockwise, checked by hand: the block at the top left is at the top right, the left edge's bar on top.
+    r90 = turned["r90"].read_image(0).astype(int)
+    assert r90.shape == (160, 120, 3)
+    assert r90[6:16, -8:-2].min() > 230 and r90[6:16, 2:8].max() < 100
+    assert abs(r90[1:3, 40:100].mean() - 128) < 10
+    # The camera is the turned frame's: 120 wide, 160 high, the given hfov across that width.
+    assert turned["r90"].meta["camera"] == {**turned["r90"].meta["camera"], "width": 120, "height": 160, "hfov_deg": 60.0}
+    assert plain.meta["camera"]["width"] == 160
+    run = json.loads((tmp_path / "r90f" / "run.json").read_text())
+    assert run["parameters"]["rotate_deg"] == 90 and run["parameters"]["flip"] is True
+
+
+def test_rotate_before_size(tmp_path, cli):
+    video = _corner_video(tmp_path / "side.avi")
+    r = cli("extract", "video", video, "-o", tmp_path / "small", "--rotate", "90", "--size", "60x80", "--hfov", "60")
+    assert r.exit_code == 0, r.stderr
+    assert "Warning" not in r.stderr  # 120×160 turned → 60×80 keeps the aspect ratio
+    ds = Dataset.read(tmp_path / "small")
+    assert ds.read_image(0).shape == (80, 60, 3)
+    assert (ds.meta["camera"]["width"], ds.meta["camera"]["height"]) == (60, 80)
+    assert ds.read_image(0)[4:8, -4:].astype(int).min() > 200  # the block went to the top right before shrinking
+    res = cli("extract", "video", video, "-o", tmp_path / "bad", "--rotate", "45")
+    assert_user_error(res, "--rotate", "45")
+    assert not (tmp_path / "bad").exists()

@@ -72,10 +72,7 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
 
         check_frame_size(size[0], size[1], max_pixels)
     if not topic:
-        hints = []
-        for path in bags:
-            hints += [t.topic for t in src.list_topics(path) if t.is_image]
-        raise InputError(f"missing option --topic; image topics: {', '.join(sorted(set(hints))) or 'none'}")
+        topic = _only_image_topic(src, bags)
     if start_s is not None and end_s is not None and end_s <= start_s:
         raise InputError(f"--end ({end_s}) must be after --start ({start_s})")
     t0 = time.perf_counter()
@@ -86,3 +83,14 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
 
     info(f"wrote {stats['frames']} frames from {', '.join(stats['sequences'])} to {output} "
          f"in {time.perf_counter() - t0:.1f} s")
+
+
+def _only_image_topic(src, bags) -> str:
+    """The image topic of BAGS when they have exactly one (said in a note); otherwise an error listing them."""
+    from famcli.progress import info
+
+    topics = sorted({t.topic for path in bags for t in src.list_topics(path) if t.is_image})
+    if len(topics) != 1:
+        raise InputError(f"missing option --topic; image topics: {', '.join(topics) or 'none'}")
+    info(f"using image topic {topics[0]}, the only one in the bag{'s' * (len(bags) > 1)}")
+    return topics[0]

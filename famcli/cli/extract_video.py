@@ -10,12 +10,14 @@ from famcli.cli.options import (
     at_option,
     end_option,
     every_option,
+    flip_option,
     gray_option,
     hfov_option,
     jpeg_option,
     max_pixels_option,
     output_option,
     overwrite_option,
+    rotate_option,
     size_option,
     start_heading_option,
     start_option,
@@ -32,6 +34,8 @@ __all__ = ["video"]
 @start_option
 @end_option
 @size_option()
+@rotate_option
+@flip_option
 @gray_option
 @click.option("--rotation", is_flag=True, help="Label each video's span as one uniform 360° turn on the spot.")
 @start_heading_option
@@ -45,7 +49,7 @@ __all__ = ["video"]
 @jpeg_option
 @max_pixels_option
 @overwrite_option
-def video(videos, output, every, fps, start_s, end_s, size, gray, rotation, start_heading_deg, direction,
+def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gray, rotation, start_heading_deg, direction,
           place, at, placements, hfov_deg, jpeg, max_pixels, overwrite):
     """Extract frames from VIDEO files (any container/codec OpenCV's FFmpeg reads) into one dataset.
 
@@ -63,7 +67,7 @@ def video(videos, output, every, fps, start_s, end_s, size, gray, rotation, star
         videos, output, every=every, fps=fps, start_s=0.0 if start_s is None else start_s, end_s=end_s, size=size, gray=gray,
         rotation=rotation, start_heading_deg=start_heading_deg, direction=direction, place=place,
         at=at, placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
-        overwrite=overwrite, max_pixels=max_pixels,
+        overwrite=overwrite, max_pixels=max_pixels, rotate_deg=rotate_deg, flip=flip,
     )
     _summary(output)
 

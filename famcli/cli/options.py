@@ -30,7 +30,7 @@ __all__ = [
     "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
     "parse_size", "parse_xy",
     "output_option", "overwrite_option", "jobs_option", "seed_option", "size_option", "every_option",
-    "hfov_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
+    "hfov_option", "rotate_option", "flip_option", "room_box_option", "capture_height_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
     "route_length_option", "step_option",
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
@@ -213,8 +213,9 @@ class _FloatsType(_ParsedType):
 
     name = "X[,X…]"
 
-    def __init__(self, what: str, example: str, minimum: float | None = None, metavar: str = "X[,X…]"):
-        self.what, self.example, self.minimum, self.name = what, example, minimum, metavar
+    def __init__(self, what: str, example: str, minimum: float | None = None, metavar: str = "X[,X…]",
+                 count: int | None = None):
+        self.what, self.example, self.minimum, self.name, self.count = what, example, minimum, metavar, count
 
     def parse(self, text):
         try:
@@ -223,6 +224,8 @@ class _FloatsType(_ParsedType):
             raise click.BadParameter(f"{text!r} is not a comma-separated list of {self.what} (e.g. {self.example})") from None
         if not values:
             raise click.BadParameter(f"no {self.what} given (e.g. {self.example})")
+        if self.count is not None and len(values) != self.count:
+            raise click.BadParameter(f"{text!r}: needs {self.count} {self.what} {self.name}, got {len(values)}")
         for v in values:
             if not math.isfinite(v):
                 raise click.BadParameter(f"{text!r}: {v} is not a finite number")
@@ -274,6 +277,7 @@ REPRESENTATIONS = _RepresentationsType()
 SPANS = _FloatsType("degrees", "0,10,20", minimum=0.0, metavar="DEG[,DEG…]")
 SPEEDS = _FloatsType("relative speeds", "0.8,1,1.2", metavar="X[,X…]")
 RATE = _RateType()
+ROOM_BOX = _FloatsType("numbers of metres", "-3,3,-2,2,-1.5,1.2", metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX", count=6)
 ROUTE_KINDS_TYPE = _RouteKindsType()
 MEMORIES = ("perfect", "infomax")
 
@@ -333,6 +337,28 @@ def hfov_option(default: float | None = 90.0) -> Callable:
     return click.option("--hfov", "hfov_deg", type=click.FloatRange(0, 180, min_open=True, max_open=True),
                         default=default, show_default=default is not None, cls=Option,
                         help="Horizontal field of view of the camera, degrees.")
+
+
+rotate_option = click.option(
+    "--rotate", "rotate_deg", type=click.Choice(["0", "90", "180", "270"]), default="0", show_default=True,
+    callback=lambda ctx, param, value: int(value), cls=Option,
+    help="Turn every frame clockwise by this many degrees (as it is shown), before --size: for a camera "
+         "mounted sideways or upside down.")
+flip_option = click.option(
+    "--flip", is_flag=True, cls=Option,
+    help="Mirror every frame left-right (after --rotate, before --size); for an upside-down mirror use "
+         "--rotate 180 --flip.")
+
+
+room_box_option = click.option(
+    "--room-box", "room_box_m", type=ROOM_BOX, default=None, cls=Option, library_names=("room_box_m",),
+    help="panorama-room: the room around the panorama's capture point, metres (x ahead of its centre "
+         "column, z up; ZMIN is minus the capture height) [default: the catalog entry's].")
+capture_height_option = click.option(
+    "--capture-height", "capture_height_m", type=click.FloatRange(min=0, min_open=True), default=None, cls=Option,
+    library_names=("capture_height_m",),
+    help="panorama-room: height of the capture point above the floor, metres [default: the catalog entry's, "
+         "or minus ZMIN of --room-box].")
 
 
 def height_option(help_default: str = "the world's camera height") -> Callable:

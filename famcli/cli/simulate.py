@@ -17,6 +17,8 @@ from famcli.cli.options import (
     model_options,
     output_option,
     overwrite_option,
+    capture_height_option,
+    room_box_option,
     route_length_option,
     size_option,
 )
@@ -41,10 +43,16 @@ def _load_textons(path):
     return TextonDictionary.load(path)
 
 
-def _load_world(spec: str):
+def _load_world(spec: str, room_box_m=None, capture_height_m=None):
+    """The world of a WORLD argument; ``room_box_m``/``capture_height_m`` are for panorama-room only."""
     from famcli.worlds import load_world
 
-    return load_world(spec)
+    options = {k: v for k, v in (("room_box_m", room_box_m), ("capture_height_m", capture_height_m)) if v is not None}
+    if options and not spec.strip().lower().startswith("panorama-room"):
+        flags = " and ".join(f for f, v in (("--room-box", room_box_m), ("--capture-height", capture_height_m))
+                             if v is not None)
+        raise InputError(f"{flags} describe a panorama-room world; {spec!r} is not one")
+    return load_world(spec, **options)
 
 
 def _write_tables(out: Path, table, name: str = "table") -> None:
@@ -110,6 +118,8 @@ def _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units,
 @size_option("64x36", help="Camera image WxH in pixels.")
 @hfov_option()
 @height_option()
+@room_box_option
+@capture_height_option
 @click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True,
               help="Window strategy: step between windows, pixels.")
 @click.option("--scan-width-deg", type=click.FloatRange(min=0), default=90.0, show_default=True,
@@ -130,7 +140,7 @@ def _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units,
 def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, textons,
            patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, strategy, speed_m_s, rate, cpu_scale,
            max_rate_hz, max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
-           max_lookup_m, trials, jobs, size, hfov_deg, height_m, window_step_px, scan_width_deg, scan_step_deg,
+           max_lookup_m, trials, jobs, size, hfov_deg, height_m, room_box_m, capture_height_m, window_step_px, scan_width_deg, scan_step_deg,
            route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, max_pixels, overwrite):
     """Train a route memory in WORLD, then fly home from the route's far end.
 
@@ -162,7 +172,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     offset = start_offset if start_offset else (0.0, 0.0)
     home_xy = home
     textons = _load_textons(textons_path) if "textons" in reps else None
-    world = _load_world(world_spec)
+    world = _load_world(world_spec, room_box_m, capture_height_m)
     camera = Camera(size[0], size[1], hfov_deg)
     z = camera_height_m(world) if z_m is None else z_m
     route_tr, route_source = resolve_route(route_spec, world, route_length_m, route_spacing_m, home_xy,

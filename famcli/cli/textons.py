@@ -84,6 +84,7 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
             for i in sel:
                 yield ds.read_image(i)
                 bar.update(1)
+        bar.close()  # sampling is done: k-means shows its own bar
 
     dictionary = TextonDictionary(n_textons=n_textons, patch_size=patch_size, gray=gray,
                                   patches_per_image=patches_per_image, n_init=n_init, minibatch=minibatch,

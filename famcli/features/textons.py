@@ -25,9 +25,12 @@ lowest texton index, as ``argmin`` does.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import io
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -40,6 +43,7 @@ from famcli.atomic import atomic_file
 from famcli.errors import InputError, NotFittedError, ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
 from famcli.features.raw import gray_batch
+from famcli.progress import is_quiet, progress
 
 __all__ = [
     "TextonDictionary",
@@ -58,6 +62,58 @@ _FORMAT_VERSION = 1
 _MINIBATCH_ABOVE = 100_000
 #: Patches per chunk in the full-patch histogram (working set ≈ 1 MB, in cache).
 _CHUNK_PATCHES = 8192
+
+
+class _KMeansProgress(io.TextIOBase):
+    """A progress bar for a scikit-learn k-means fit, fed by its verbose log.
+
+    KMeans and MiniBatchKMeans have no callback; with ``verbose=1`` they print one line per
+    iteration (``Iteration i, inertia …``; ``Minibatch step i/n: …``) from Python, which this
+    reads from stdout while ``fit`` runs. The fit computes what it would without the log, so
+    the textons are the same; when famcli is quiet, no log is asked for at all.
+    """
+
+    _STEP = re.compile(r"(?:Iteration \d+,|Minibatch step \d+/(\d+):)")
+
+    def __init__(self, estimator, n_init: int):
+        self.estimator, self.n_init = estimator, int(n_init)
+        self.bar = None
+        self.run = 0
+        self._line = ""
+        self._redirect = contextlib.redirect_stdout(self)
+
+    def __enter__(self) -> "_KMeansProgress":
+        if not is_quiet():
+            self.estimator.set_params(verbose=1)
+            self.bar = progress(desc="k-means iterations", unit="it")
+            self._redirect.__enter__()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self._redirect.__exit__(*exc)
+            self.bar.close()
+            self.estimator.set_params(verbose=0)
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        self._line += text
+        *lines, self._line = self._line.split("\n")
+        for line in lines:
+            self._read(line)
+        return len(text)
+
+    def _read(self, line: str) -> None:
+        if line.startswith("Initialization complete"):  # KMeans: one per restart
+            self.run += 1
+            self.bar.set_description_str(f"k-means iterations, run {self.run}/{self.n_init}")
+        step = self._STEP.match(line)
+        if step:
+            if step.group(1) and self.bar.total is None:  # MiniBatchKMeans: one run of a known number of steps
+                self.bar.total = int(step.group(1))
+            self.bar.update(1)
 
 
 def _prepare(image: np.ndarray, gray: bool) -> np.ndarray:
@@ -304,7 +360,7 @@ class TextonDictionary:
         else:
             km = KMeans(n_clusters=k, init="k-means++", n_init=self.n_init, max_iter=self.max_iter,
                         random_state=self.random_state)
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _KMeansProgress(km, self.n_init):
             # Fewer distinct patches than K (flat images) leaves duplicate textons; that is legal.
             warnings.simplefilter("ignore", ConvergenceWarning)
             km.fit(X)

@@ -150,6 +150,12 @@ def resolve_route(route_spec: str, world, length_m=None, spacing_m: float = 0.25
 
     from famcli.routes import ROUTE_KINDS
 
+    if world.is_recorded and len(np.unique(np.round(world.place_xy_m, 9), axis=0)) < 2:
+        # One place gives a route of length 0, which make_route would report as a bad length_m.
+        x, y = world.place_xy_m[0] if len(world.place_xy_m) else (float("nan"), float("nan"))
+        raise InputError(f"world {world.dataset.root} has a single recorded place "
+                         f"({x:g}, {y:g}) m: homing needs a route over several places (a recording with poses at "
+                         "several positions)")
     if route_spec in ROUTE_KINDS:
         from famcli.routes import make_route
 

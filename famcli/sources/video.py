@@ -52,6 +52,8 @@ __all__ = [
     "video_info",
     "iter_video_frames",
     "select_nearest_grid",
+    "ROTATIONS_DEG",
+    "orient_frame",
     "rotation_headings_deg",
     "read_video_placements",
     "extract_videos",
@@ -60,6 +62,9 @@ __all__ = [
 #: Highest selection rate accepted (frames per second): far above any camera's, and low enough that grid
 #: indices stay exact in float arithmetic over any video's length.
 MAX_FPS = 1e6
+#: Clockwise frame rotations ``rotate_deg`` accepts (cv2.rotate's codes).
+ROTATIONS_DEG = {0: None, 90: cv2.ROTATE_90_CLOCKWISE, 180: cv2.ROTATE_180, 270: cv2.ROTATE_90_COUNTERCLOCKWISE}
+
 _STILL_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm", ".hdr", ".exr"}
 _TEXT_CODECS = {"ansi"}  # FFmpeg's tty demuxer shows .txt files as "video"
 #: First bytes of still-image formats FFmpeg would read as a one-frame "video".
@@ -239,6 +244,31 @@ class _Frame:
         return self._img
 
 
+def orient_frame(image: np.ndarray, rotate_deg: int = 0, flip: bool = False) -> np.ndarray:
+    """Turn a frame clockwise (as displayed, row 0 on top) by ``rotate_deg``, then mirror it left-right.
+
+    Parameters
+    ----------
+    image : (h, w[, c]) ndarray.
+    rotate_deg : 0, 90, 180 or 270, clockwise (90: the top row becomes the right column).
+    flip : mirror horizontally (column order reversed) after the rotation.
+
+    Returns
+    -------
+    ndarray, (w, h[, c]) for 90 and 270, else (h, w[, c]).
+    """
+    if rotate_deg not in ROTATIONS_DEG:
+        raise ParameterError("rotate_deg", f"rotate_deg must be 0, 90, 180 or 270 (clockwise), got {rotate_deg!r}")
+    if ROTATIONS_DEG[rotate_deg] is not None:
+        image = cv2.rotate(image, ROTATIONS_DEG[rotate_deg])
+    return cv2.flip(image, 1) if flip else image
+
+
+def _oriented_size(width: int, height: int, rotate_deg: int) -> tuple[int, int]:
+    """(width, height) of a frame after :func:`orient_frame` turns it by ``rotate_deg``."""
+    return (height, width) if rotate_deg in (90, 270) else (width, height)
+
+
 def select_nearest_grid(times_s: np.ndarray, rate_hz: float, t0_s: float | None = None) -> np.ndarray:
     """Indices of the frames nearest to the grid ``t0 + j / rate_hz`` (j = 0, 1, …), each once.
 
@@ -292,6 +322,8 @@ def iter_video_frames(
     gray: bool = False,
     size: tuple[int, int] | None = None,
     stats: dict | None = None,
+    rotate_deg: int = 0,
+    flip: bool = False,
     _log: _FFmpegLog | None = None,
 ) -> Iterator[tuple[int, float, np.ndarray]]:
     """Decode a video sequentially and yield the selected frames.
@@ -308,7 +340,8 @@ def iter_video_frames(
     fps : keep the frames nearest to a 1/fps grid instead (> 0).
     start_s, end_s : the time span in seconds (inclusive).
     gray : yield greyscale (h, w) frames.
-    size : (width, height) to resize to with ``cv2.INTER_AREA``.
+    size : (width, height) to resize to with ``cv2.INTER_AREA`` (after turning).
+    rotate_deg, flip : turn each frame clockwise, then mirror it (:func:`orient_frame`).
     stats : if given, filled with ``decoded`` (frames decoded), ``announced``
         (the container's frame count), ``fps`` (container rate), ``t_first_s``
         and ``t_last_s`` (first and last time in the span, selected or not),
@@ -321,6 +354,7 @@ def iter_video_frames(
         seconds, RGB uint8 (h, w, 3) or greyscale (h, w).
     """
     _check_selection(every, fps, start_s, end_s)
+    orient_frame(np.zeros((1, 1), np.uint8), rotate_deg)  # refuses a bad rotate_deg before decoding
     stats = {} if stats is None else stats
     log = _FFmpegLog() if _log is None else _log
     try:
@@ -337,7 +371,7 @@ def iter_video_frames(
                      fps=container_fps, t_first_s=None, t_last_s=None, reached_end=True)
 
         def convert(bgr: np.ndarray) -> np.ndarray:
-            img = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY if gray else cv2.COLOR_BGR2RGB)
+            img = orient_frame(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY if gray else cv2.COLOR_BGR2RGB), rotate_deg, flip)
             if size is not None and (img.shape[1], img.shape[0]) != tuple(size):
                 img = cv2.resize(img, tuple(int(v) for v in size), interpolation=cv2.INTER_AREA)
             return img
@@ -438,6 +472,8 @@ class _Selection:
     end_s: float | None = None
     gray: bool = False
     size: tuple[int, int] | None = None
+    rotate_deg: int = 0
+    flip: bool = False
 
 
 @dataclass
@@ -472,6 +508,8 @@ def extract_videos(
     image_format: str = "png",
     overwrite: bool = False,
     name: str | None = None,
+    rotate_deg: int = 0,
+    flip: bool = False,
     max_pixels: int = MAX_FRAME_PIXELS,
 ) -> Path:
     """Extract frames of one or more videos into one dataset (one sequence per video, named by its stem).
@@ -490,8 +528,12 @@ def extract_videos(
     place, at : place name and (x, y) in metres of a single video.
     placements : CSV with ``video``, ``place``, ``x``, ``y``[, ``z``,
         ``start_heading_deg``] for several videos.
-    hfov_deg : horizontal field of view to record in dataset.yaml (if known).
+    hfov_deg : horizontal field of view to record in dataset.yaml (if known), across
+        the width of the frames as written, i.e. after ``rotate_deg``.
     image_format : ``png`` (lossless) or ``jpg``.
+    rotate_deg, flip : turn every frame clockwise by 0, 90, 180 or 270 degrees,
+        then mirror it left-right (:func:`orient_frame`), before resizing to
+        ``size``; the recorded camera has the turned frame's width and height.
 
     Every video is opened (and the placements read) before anything is written,
     so a bad input fails first.
@@ -503,13 +545,13 @@ def extract_videos(
     paths = [Path(p) for p in paths]
     if size is not None:
         check_frame_size(size[0], size[1], max_pixels)  # famcli.limits: max_pixels caps a frame's pixels
-    selection = _Selection(every, fps, start_s, end_s, gray, size)
+    selection = _Selection(every, fps, start_s, end_s, gray, size, rotate_deg, flip)
     _check_arguments(paths, selection, place, at, placements, start_heading_deg, direction, hfov_deg)
     jobs = _plan(paths, rotation, start_heading_deg, place, at, placements)
     if size is None:
         for job in jobs:
             check_frame_size(job.info["width"], job.info["height"], max_pixels, param="paths")
-    camera = _camera(jobs, size, hfov_deg)
+    camera = _camera(jobs, size, hfov_deg, rotate_deg)
     t0 = time.perf_counter()
     per_video = {}
     with DatasetWriter(
@@ -529,7 +571,7 @@ def extract_videos(
                         "size": list(size) if size else None, "gray": gray, "rotation": rotation,
                         "start_heading_deg": start_heading_deg, "direction": direction, "place": place,
                         "at": list(at) if at else None, "placements": str(placements) if placements else None,
-                        "image_format": image_format},
+                        "image_format": image_format, "rotate_deg": rotate_deg, "flip": flip},
             timings_s={"extract": time.perf_counter() - t0},
             videos=per_video,
         )
@@ -552,6 +594,7 @@ def _check_arguments(paths: list[Path], selection: _Selection, place, at, placem
     if selection.fps is not None and selection.every != 1:
         raise ParameterError("fps", "give either `every` or `fps`, not both")
     _check_selection(selection.every, selection.fps, selection.start_s, selection.end_s)
+    orient_frame(np.zeros((1, 1), np.uint8), selection.rotate_deg)  # refuses a bad rotate_deg
     if not np.isfinite(start_heading_deg):
         raise ParameterError("start_heading_deg", f"start_heading_deg must be finite, got {start_heading_deg:g}")
     _check_direction(direction)
@@ -580,16 +623,18 @@ def _plan(paths: list[Path], rotation: bool, start_heading_deg: float, place, at
     return jobs
 
 
-def _camera(jobs: list[_VideoJob], size: tuple[int, int] | None, hfov_deg: float | None) -> Camera | None:
-    """The dataset's camera: one frame size for all videos (``size``, or theirs when they agree)."""
+def _camera(jobs: list[_VideoJob], size: tuple[int, int] | None, hfov_deg: float | None,
+            rotate_deg: int = 0) -> Camera | None:
+    """The dataset's camera: one frame size for all (turned) videos (``size``, or theirs when they agree)."""
+    turned = {j.path: _oriented_size(j.info["width"], j.info["height"], rotate_deg) for j in jobs}
     for j in jobs if size is not None else ():
-        stretch = aspect_change((j.info["width"], j.info["height"]), size)
+        stretch = aspect_change(turned[j.path], size)
         if stretch:
             _warn(f"{j.path.name}: {stretch}")
     if size is None:
-        sizes = {(j.info["width"], j.info["height"]) for j in jobs}
+        sizes = set(turned.values())
         if len(sizes) > 1:
-            listed = ", ".join(f"{j.path.name} {j.info['width']}x{j.info['height']}" for j in jobs[:4])
+            listed = ", ".join(f"{j.path.name} {turned[j.path][0]}x{turned[j.path][1]}" for j in jobs[:4])
             raise ParameterError("size", f"the videos differ in size ({listed}{', …' if len(jobs) > 4 else ''}): "
                                          "give a `size` WxH so that one dataset has one camera")
         size = sizes.pop()
@@ -604,7 +649,8 @@ def _extract_one(w: DatasetWriter, job: _VideoJob, sel: _Selection, rotation: bo
     times = []
     decoded_before = 0
     for index, t_s, img in iter_video_frames(p, every=sel.every, fps=sel.fps, start_s=sel.start_s, end_s=sel.end_s,
-                                             gray=sel.gray, size=sel.size, stats=stats):
+                                             gray=sel.gray, size=sel.size, stats=stats,
+                                             rotate_deg=sel.rotate_deg, flip=sel.flip):
         w.add(img, stem=f"{p.stem}_{index:06d}", sequence=p.stem, index=index, t=t_s,
               x=job.x, y=job.y, z=job.z, place=job.place)
         times.append(t_s)
