@@ -370,3 +370,35 @@ def test_missing_topic_option_lists_image_topics(tmp_path, cli):
     res = cli("extract", "bag", "--list", tmp_path / "nothing.bag")
     assert_user_error(res, "bag not found")
     assert _left(tmp_path, {"m.bag"}) == []
+
+
+def test_the_only_image_topic_is_taken_and_named(tmp_path, cli):
+    bag = _moving_bag(tmp_path / "m.bag", "ros1")  # images on /camera/image, poses on /odom
+    res = cli("extract", "bag", bag, "-o", tmp_path / "out", "--pose-topic", "/odom")
+    assert res.exit_code == 0, res.stderr
+    assert "using image topic /camera/image, the only one in the bag" in res.stderr
+    ds = Dataset.read(tmp_path / "out")
+    assert len(ds) == 10
+    np.testing.assert_array_equal(ds.read_image(3), _pattern(3))
+
+
+def test_several_image_topics_need_topic(tmp_path, cli):
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    path = tmp_path / "two"
+    with Writer(path, version=9) as w:
+        for topic in ("/left/image", "/right/image"):
+            conn = w.add_connection(topic, "sensor_msgs/msg/Image", typestore=ts)
+            img = _pattern(0)
+            msg = T["sensor_msgs/msg/Image"](
+                header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=0),
+                                                frame_id="camera"),
+                height=img.shape[0], width=img.shape[1], encoding="rgb8", is_bigendian=0,
+                step=img.shape[1] * 3, data=img.reshape(-1))
+            w.write(conn, 10**9, ts.serialize_cdr(msg, "sensor_msgs/msg/Image"))
+    res = cli("extract", "bag", path, "-o", tmp_path / "out")
+    assert_user_error(res, "missing option --topic", "image topics: /left/image, /right/image")
+    assert _left(tmp_path, {"two"}) == []

@@ -320,3 +320,43 @@ def test_route_from_a_csv(cli, tmp_path):
     assert (route.x.iloc[0], route.y.iloc[0]) == pytest.approx((-1.0, -2.0))
     assert math.hypot(route.x.iloc[-1] + 1.0, route.y.iloc[-1] + 2.0) == pytest.approx(2 * 3.0 / math.pi, abs=1e-3)
     assert route.distance_m.iloc[-1] == pytest.approx(3.0, abs=0.01)
+
+
+def test_panorama_file_with_room_box_and_capture_height(cli, tmp_path):
+    import cv2
+
+    pano = tmp_path / "pano.png"
+    rng = np.random.default_rng(3)
+    cv2.imwrite(str(pano), cv2.resize(rng.integers(0, 256, (12, 24, 3), dtype=np.uint8), (96, 48),
+                                      interpolation=cv2.INTER_NEAREST))
+    args = ("--route", "straight", "--route-length-m", "1", "--home", "0,0", "--representations", "raw",
+            "--size", "24x12", "--max-steps", "2")
+    # A plain image file has no catalog room box: the CLI can now give one.
+    assert_user_error(cli("simulate", "homing", f"panorama-room:{pano}", "-o", tmp_path / "x", *args), "no room box")
+    out = tmp_path / "run"
+    r = cli("--quiet", "simulate", "homing", f"panorama-room:{pano}", "-o", out, *args,
+            "--room-box", "-3,3,-2,2,-1,1.5", "--capture-height", "1.2")
+    assert r.exit_code == 0, r.stderr
+    world = json.loads((out / "run.json").read_text())["parameters"]["world"]
+    # The box is given around the capture point; the world's origin is the floor below it (z + 1.2 m).
+    assert world["room_box_m"] == pytest.approx([-3, 3, -2, 2, 0.2, 2.7])
+    assert world["capture_m"] == pytest.approx([0, 0, 1.2])
+    assert json.loads((out / "run.json").read_text())["parameters"]["homing"]["z_m"] == pytest.approx(1.2)
+    assert_user_error(cli("simulate", "homing", f"panorama-room:{pano}", "-o", tmp_path / "y", *args,
+                          "--room-box", "-3,3,-2,2"), "--room-box", "needs 6")
+    assert_user_error(cli("simulate", "homing", "photo-room", "-o", tmp_path / "z", *args, "--capture-height", "1"),
+                      "--capture-height", "panorama-room")
+    assert leftovers(tmp_path) == ["pano.png", "run"]
+
+
+def test_homing_in_a_one_place_world_needs_a_route(cli, tmp_path):
+    from famcli.dataset import DatasetWriter
+
+    one = tmp_path / "one"
+    with DatasetWriter(one, name="one") as w:
+        for i in range(4):
+            w.add(np.full((12, 24, 3), 50 * i, np.uint8), sequence="s", x=1.0, y=2.0, heading_deg=90.0 * i, place="p")
+    res = cli("simulate", "homing", one, "--route", "straight", "-o", tmp_path / "out", "--representations", "raw",
+              "--size", "24x12")
+    assert_user_error(res, "single recorded place (1, 2) m", "homing needs a route over several places")
+    assert leftovers(tmp_path) == ["one"]

@@ -286,3 +286,30 @@ def test_cli_bad_inputs_leave_nothing(tmp_path, cli, tiny_dataset):
     (out / "d.png").write_bytes(b"mine")
     assert_user_error(cli("train-textons", path, "-o", out / "d.npz"), "d.png already exists")
     assert _leftovers(out) == ["d.png"] and (out / "d.png").read_bytes() == b"mine"
+
+
+def test_kmeans_progress_counts_iterations_and_changes_nothing(monkeypatch, capsys):
+    import famcli.features.textons as textons_module
+    import famcli.progress as progress_module
+    from famcli.features.textons import TextonDictionary
+
+    bars = []
+
+    def recording_progress(**kw):
+        bar = progress_module.progress(**kw)
+        bars.append(bar)
+        return bar
+
+    monkeypatch.setattr(textons_module, "progress", recording_progress)
+    X = np.random.default_rng(0).random((3000, 25)).astype(np.float32)
+    shown = TextonDictionary(n_textons=8, n_init=1).fit_patches(X)
+    # One bar step per Lloyd iteration of the single run: its count is scikit-learn's n_iter_.
+    assert len(bars) == 1 and bars[0].n == shown.n_iter_ > 1
+    assert capsys.readouterr().out == ""  # the verbose log fed the bar, none of it reached stdout
+    progress_module.set_quiet(True)
+    try:
+        quiet = TextonDictionary(n_textons=8, n_init=1).fit_patches(X)
+    finally:
+        progress_module.set_quiet(False)
+    assert len(bars) == 1  # quiet: no bar, no log asked for
+    np.testing.assert_array_equal(shown.textons_, quiet.textons_)
