@@ -363,13 +363,14 @@ def test_several_bags_are_several_sequences(tmp_path, cli):
     np.testing.assert_array_equal(ds.read_image(4), _pattern(4))
 
 
-def test_missing_topic_option_lists_image_topics(tmp_path, cli):
-    bag = _moving_bag(tmp_path / "m.bag", "ros1")
+def test_missing_topic_option_without_image_topics(tmp_path, cli):
+    # (One image topic is taken without --topic, several are listed: the two tests below.)
+    bag = write_image_bag(tmp_path / "p", [], [(0.0, 0.0, 0.0, 0.0, 0.0)], image_topic=None, kind="ros2-mcap")
     res = cli("extract", "bag", bag, "-o", tmp_path / "out")
-    assert_user_error(res, "missing option --topic", "image topics: /camera/image")
+    assert_user_error(res, "missing option --topic", "image topics: none")
     res = cli("extract", "bag", "--list", tmp_path / "nothing.bag")
     assert_user_error(res, "bag not found")
-    assert _left(tmp_path, {"m.bag"}) == []
+    assert _left(tmp_path, {"p"}) == []
 
 
 def test_the_only_image_topic_is_taken_and_named(tmp_path, cli):
