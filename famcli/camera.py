@@ -37,7 +37,6 @@ __all__ = [
 
 #: A resize may change the aspect ratio (width / height) by this much (relative) without a warning.
 ASPECT_TOLERANCE = 0.02
-_aspect_warned: set[tuple[int, int, int, int]] = set()
 
 
 def aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], tolerance: float = ASPECT_TOLERANCE) -> str | None:
@@ -55,13 +54,12 @@ def aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], tolera
 
 def warn_aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], where: str = "") -> None:
     """Warn (once per pair of shapes in a run) when resizing ``source_wh`` to ``target_wh`` stretches the image."""
-    key = (*(int(v) for v in source_wh), *(int(v) for v in target_wh))
     stretch = aspect_change(source_wh, target_wh)
-    if stretch and key not in _aspect_warned:
-        from famcli.progress import warn
+    if stretch:
+        from famcli.progress import warn_once
 
-        _aspect_warned.add(key)
-        warn(f"{where}: {stretch}" if where else stretch)
+        key = ("aspect", *(int(v) for v in source_wh), *(int(v) for v in target_wh))
+        warn_once(key, f"{where}: {stretch}" if where else stretch)
 
 
 def size_keeping_aspect(size: tuple[int, int | None], source_wh: tuple[int, int]) -> tuple[int, int]:

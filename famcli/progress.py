@@ -12,15 +12,18 @@ from typing import Iterable, TypeVar
 
 from tqdm import tqdm
 
-__all__ = ["progress", "set_quiet", "is_quiet", "info", "warn", "close_bars"]
+__all__ = ["progress", "set_quiet", "is_quiet", "info", "warn", "warn_once", "close_bars"]
 
 T = TypeVar("T")
 _quiet = False
+_warned: set = set()
 
 
 def set_quiet(quiet: bool) -> None:
+    """Set the run's quietness (the CLI calls it once per command: a new run, whose warnings start afresh)."""
     global _quiet
     _quiet = bool(quiet)
+    _warned.clear()
 
 
 def is_quiet() -> bool:
@@ -41,6 +44,13 @@ def info(message: str) -> None:
 def warn(message: str) -> None:
     """A ``Warning: …`` line on stderr, shown even when quiet."""
     tqdm.write(f"Warning: {message}", file=sys.stderr)  # above any progress bar, not through it
+
+
+def warn_once(key, message: str) -> None:
+    """:func:`warn`, once per ``key`` in a run (a degenerate case met by every frame is said once)."""
+    if key not in _warned:
+        _warned.add(key)
+        warn(message)
 
 
 def close_bars() -> None:

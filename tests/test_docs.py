@@ -648,6 +648,9 @@ def famcli_messages() -> list[str]:
                     messages.append(prefix + _render(node.exc.args[0]))
                 elif name == "ParameterError" and len(node.exc.args) > 1:  # (param, message)
                     messages.append("Error: " + _render(node.exc.args[1]))
+            elif (isinstance(node, ast.Call) and getattr(node.func, "id", "") == "warn_once" and len(node.args) > 1
+                  and isinstance(node.args[1], (ast.Constant, ast.JoinedStr))):  # famcli.progress.warn_once(key, message)
+                messages.append("Warning: " + _render(node.args[1]))
             elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], (ast.Constant, ast.JoinedStr)):
                 text = _render(node.args[0])
                 func = node.func

@@ -30,11 +30,11 @@ __all__ = [
     "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
     "parse_size", "parse_xy",
     "output_option", "overwrite_option", "jobs_option", "seed_option", "size_option", "every_option",
-    "hfov_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
+    "hfov_option", "rotate_option", "flip_option", "room_box_option", "capture_height_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
     "route_length_option", "step_option",
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
-    "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options",
+    "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options", "normalise_option",
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
     "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
 ]
@@ -224,8 +224,9 @@ class _FloatsType(_ParsedType):
 
     name = "X[,X…]"
 
-    def __init__(self, what: str, example: str, minimum: float | None = None, metavar: str = "X[,X…]"):
-        self.what, self.example, self.minimum, self.name = what, example, minimum, metavar
+    def __init__(self, what: str, example: str, minimum: float | None = None, metavar: str = "X[,X…]",
+                 count: int | None = None):
+        self.what, self.example, self.minimum, self.name, self.count = what, example, minimum, metavar, count
 
     def parse(self, text):
         try:
@@ -234,6 +235,8 @@ class _FloatsType(_ParsedType):
             raise click.BadParameter(f"{text!r} is not a comma-separated list of {self.what} (e.g. {self.example})") from None
         if not values:
             raise click.BadParameter(f"no {self.what} given (e.g. {self.example})")
+        if self.count is not None and len(values) != self.count:
+            raise click.BadParameter(f"{text!r}: needs {self.count} {self.what} {self.name}, got {len(values)}")
         for v in values:
             if not math.isfinite(v):
                 raise click.BadParameter(f"{text!r}: {v} is not a finite number")
@@ -286,6 +289,7 @@ REPRESENTATIONS = _RepresentationsType()
 SPANS = _FloatsType("degrees", "0,10,20", minimum=0.0, metavar="DEG[,DEG…]")
 SPEEDS = _FloatsType("relative speeds", "0.8,1,1.2", metavar="X[,X…]")
 RATE = _RateType()
+ROOM_BOX = _FloatsType("numbers of metres", "-3,3,-2,2,-1.5,1.2", metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX", count=6)
 ROUTE_KINDS_TYPE = _RouteKindsType()
 MEMORIES = ("perfect", "infomax")
 
@@ -352,6 +356,28 @@ def hfov_option(default: float | None = 90.0) -> Callable:
                         help="Horizontal field of view of the camera, degrees.")
 
 
+rotate_option = click.option(
+    "--rotate", "rotate_deg", type=click.Choice(["0", "90", "180", "270"]), default="0", show_default=True,
+    callback=lambda ctx, param, value: int(value), cls=Option,
+    help="Turn every frame clockwise by this many degrees (as it is shown), before --size: for a camera "
+         "mounted sideways or upside down.")
+flip_option = click.option(
+    "--flip", is_flag=True, cls=Option,
+    help="Mirror every frame left-right (after --rotate, before --size); for an upside-down mirror use "
+         "--rotate 180 --flip.")
+
+
+room_box_option = click.option(
+    "--room-box", "room_box_m", type=ROOM_BOX, default=None, cls=Option, library_names=("room_box_m",),
+    help="panorama-room: the room around the panorama's capture point, metres (x ahead of its centre "
+         "column, z up; ZMIN is minus the capture height) [default: the catalog entry's].")
+capture_height_option = click.option(
+    "--capture-height", "capture_height_m", type=click.FloatRange(min=0, min_open=True), default=None, cls=Option,
+    library_names=("capture_height_m",),
+    help="panorama-room: height of the capture point above the floor, metres [default: the catalog entry's, "
+         "or minus ZMIN of --room-box].")
+
+
 def height_option(help_default: str = "the world's camera height") -> Callable:
     """``--height M``: the camera's height above the floor (world z)."""
     return click.option("--height", "height_m", type=float, default=None, cls=Option, library_names=("z_m",),
@@ -408,6 +434,12 @@ raw_size_option = click.option(
 edges_size_option = click.option(
     "--edges-size", "edges_size", type=SIZE, default=None, cls=Option,
     help="Edges: resize each view to WxH [default: 64x36 (cropped: its columns of it)].")
+
+
+normalise_option = click.option(
+    "--normalise", "normalise", type=click.Choice(["none", "zscore"]), default="none", show_default=True, cls=Option,
+    help="Raw and edges: per-image normalisation of each vector after resize and crop; zscore subtracts the mean and "
+         "divides by the s.d. (invariant to brightness a*I+b; a constant image gives zeros). Recorded in the memory.")
 
 
 def textons_option(role: str = "default: train one on the dataset") -> Callable:
@@ -470,6 +502,7 @@ def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, e
     options.append(raw_size_option)
     if edges:
         options.append(edges_size_option)
+    options.append(normalise_option)
     options += [textons_option(textons_role), patches_per_image_option, infomax_options, seed_option]
 
     def decorate(f: Callable) -> Callable:

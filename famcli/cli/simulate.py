@@ -17,6 +17,8 @@ from famcli.cli.options import (
     model_options,
     output_option,
     overwrite_option,
+    capture_height_option,
+    room_box_option,
     route_length_option,
     size_option,
 )
@@ -41,10 +43,16 @@ def _load_textons(path):
     return TextonDictionary.load(path)
 
 
-def _load_world(spec: str):
+def _load_world(spec: str, room_box_m=None, capture_height_m=None):
+    """The world of a WORLD argument; ``room_box_m``/``capture_height_m`` are for panorama-room only."""
     from famcli.worlds import load_world
 
-    return load_world(spec)
+    options = {k: v for k, v in (("room_box_m", room_box_m), ("capture_height_m", capture_height_m)) if v is not None}
+    if options and not spec.strip().lower().startswith("panorama-room"):
+        flags = " and ".join(f for f, v in (("--room-box", room_box_m), ("--capture-height", capture_height_m))
+                             if v is not None)
+        raise InputError(f"{flags} describe a panorama-room world; {spec!r} is not one")
+    return load_world(spec, **options)
 
 
 def _write_tables(out: Path, table, name: str = "table") -> None:
@@ -61,11 +69,13 @@ def _model_options(command: str):
     return lambda f: options(alias(f))
 
 
-def _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units, infomax_epochs, learning_rate, crop,
-           seed):
-    from famcli.model import ModelSpec
+def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
+           learning_rate, crop, seed):
+    from famcli.model import ModelSpec, check_normalise_applies
 
-    per_rep = {"raw": {"size": raw_size}, "edges": {"size": edges_size}, "textons": {"patches_per_image": patches_per_image}}
+    check_normalise_applies(reps, normalise)
+    per_rep = {"raw": {"size": raw_size, "normalise": normalise}, "edges": {"size": edges_size, "normalise": normalise},
+               "textons": {"patches_per_image": patches_per_image}}
     infomax = {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
     return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=infomax if m == "infomax" else {},
                       crop=crop, seed=seed) for m in _memories(memory) for r in reps]
@@ -110,6 +120,8 @@ def _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units,
 @size_option("64x36", help="Camera image WxH in pixels.")
 @hfov_option()
 @height_option()
+@room_box_option
+@capture_height_option
 @click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True,
               help="Window strategy: step between windows, pixels.")
 @click.option("--scan-width-deg", type=click.FloatRange(min=0), default=90.0, show_default=True,
@@ -127,10 +139,10 @@ def _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units,
 @max_pixels_option
 @overwrite_option
 @deprecated("--z", "--height", "height_m", "simulate homing")
-def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, textons,
+def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
            patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, strategy, speed_m_s, rate, cpu_scale,
            max_rate_hz, max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
-           max_lookup_m, trials, jobs, size, hfov_deg, height_m, window_step_px, scan_width_deg, scan_step_deg,
+           max_lookup_m, trials, jobs, size, hfov_deg, height_m, room_box_m, capture_height_m, window_step_px, scan_width_deg, scan_step_deg,
            route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, max_pixels, overwrite):
     """Train a route memory in WORLD, then fly home from the route's far end.
 
@@ -162,7 +174,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     offset = start_offset if start_offset else (0.0, 0.0)
     home_xy = home
     textons = _load_textons(textons_path) if "textons" in reps else None
-    world = _load_world(world_spec)
+    world = _load_world(world_spec, room_box_m, capture_height_m)
     camera = Camera(size[0], size[1], hfov_deg)
     z = camera_height_m(world) if z_m is None else z_m
     route_tr, route_source = resolve_route(route_spec, world, route_length_m, route_spacing_m, home_xy,
@@ -178,8 +190,8 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
                            max_lookup_m if max_lookup_m is not None else recorded_area_limit_m(world))
     strat = make_strategy(strategy, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
-    specs = _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units, infomax_epochs, learning_rate,
-                   crop, seed)
+    specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
+                   learning_rate, crop, seed)
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -220,8 +232,8 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
 @click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True,
               help="Window strategy: step between windows, pixels.")
 @overwrite_option
-def route(train, test, output, every, representations, memory, crop, raw_size, edges_size, textons, patches_per_image,
-          infomax_units, infomax_epochs, learning_rate, seed, window_step_px, overwrite):
+def route(train, test, output, every, representations, memory, crop, raw_size, edges_size, normalise, textons,
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, window_step_px, overwrite):
     """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
     import time
 
@@ -241,8 +253,8 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
     train_ds = Dataset.read(train)
     test_ds = Dataset.read(test) if test is not None else None
     textons = _load_textons(textons_path) if "textons" in reps else None
-    specs = _specs(reps, memory, raw_size, edges_size, patches_per_image, infomax_units, infomax_epochs, learning_rate,
-                   crop, seed)
+    specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
+                   learning_rate, crop, seed)
     errors, table, details = route_analysis(
         train_ds, test_ds, every=every, specs=specs, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))

@@ -41,20 +41,17 @@ __all__ = ["HsvHistogram", "saturation_threshold_u8", "MIN_KEPT_FRACTION"]
 
 #: A frame keeping fewer of its pixels than this (saturation ≥ the threshold) is a warning.
 MIN_KEPT_FRACTION = 0.05
-_warned_few_kept = False
 
 
 def _check_kept(n_kept: np.ndarray, n_pixels: int, min_saturation: float) -> None:
     """Warn (once per run) when a frame keeps fewer than MIN_KEPT_FRACTION of its ``n_pixels``."""
-    global _warned_few_kept
-    if _warned_few_kept or n_pixels == 0 or len(n_kept) == 0:
+    if n_pixels == 0 or len(n_kept) == 0:
         return
     fewest = float(np.min(n_kept)) / n_pixels
     if fewest < MIN_KEPT_FRACTION:
-        from famcli.progress import warn
+        from famcli.progress import warn_once
 
-        _warned_few_kept = True
-        warn(f"hsv: a frame keeps only {100 * fewest:.3g} % of its pixels (saturation >= {min_saturation:g}; "
+        warn_once("hsv few kept", f"hsv: a frame keeps only {100 * fewest:.3g} % of its pixels (saturation >= {min_saturation:g}; "
              f"under {100 * MIN_KEPT_FRACTION:g} %): colourless frames give empty or near-empty histograms")
 
 
