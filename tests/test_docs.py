@@ -575,17 +575,23 @@ def test_usage_line_options_exist(page, path, synopsis, help_texts):
     assert named <= listed, f"{page}: `famcli {' '.join(path)}` --help does not list {sorted(named - listed)}"
 
 
-# the model-building commands' pages list every option --help lists (the shared model options grew
-# with DESIGN §7; a synopsis that misses one hides it from the reader)
-COMPLETE_SYNOPSES = ("analyze-rotation.md", "analyze-translation.md", "analyze-route.md", "build-memory.md", "score.md")
+# these pages' synopses list every option --help lists (the shared model options grew with DESIGN §7;
+# a synopsis that misses one hides it from the reader). A page may give a command in several forms
+# (extract bag's --list), so the options of all its synopses of that command count together.
+COMPLETE_SYNOPSES = (
+    ("analyze-rotation.md", ("analyze", "rotation")), ("analyze-translation.md", ("analyze", "translation")),
+    ("analyze-route.md", ("analyze", "route")), ("build-memory.md", ("build-memory",)), ("score.md", ("score",)),
+    ("extract-bag.md", ("extract", "bag")), ("extract-video.md", ("extract", "video")),
+    ("extract-panorama.md", ("extract", "panorama")), ("extract-images.md", ("extract", "images")),
+    ("homing.md", ("simulate", "route")), ("train-textons.md", ("train-textons",)),
+)
 
 
-@pytest.mark.parametrize("page", COMPLETE_SYNOPSES)
-def test_model_command_synopsis_lists_every_option(page, help_texts):
-    usages = [(path, synopsis) for p, path, synopsis in USAGES if p == page]
-    assert len(usages) == 1, f"{page}: expected one synopsis, found {len(usages)}"
-    path, synopsis = usages[0]
-    named = set(OPTION.findall(synopsis))
+@pytest.mark.parametrize("page,path", COMPLETE_SYNOPSES, ids=[f"{p}:{' '.join(c)}" for p, c in COMPLETE_SYNOPSES])
+def test_model_command_synopsis_lists_every_option(page, path, help_texts):
+    synopses = [synopsis for p, c, synopsis in USAGES if (p, c) == (page, path)]
+    assert synopses, f"{page}: no synopsis of famcli {' '.join(path)}"
+    named = set(OPTION.findall(" ".join(synopses)))
     for pair in re.findall(r"(-\w), (--[\w-]+)", help_texts[path]):  # -o or --output: either spelling
         if named & set(pair):
             named |= set(pair)
