@@ -84,27 +84,40 @@ def run_point(runner: Runner, argv: Sequence[str], out_dir: str) -> dict:
     """Run one famcli command line writing to ``out_dir``; returns its table rows or its error.
 
     Runs in a worker process (local or on a Dask worker) and never raises for a
-    user error: the message comes back instead.
+    user error: the message comes back instead. A command that wrote no
+    ``table.csv`` comes back as ``{"no_table": what it wrote instead}``.
     """
     from famcli.progress import is_quiet, set_quiet
 
     was_quiet = is_quiet()
-    set_quiet(True)  # the sweep shows one bar for all points; restored below (joblib may run in-process)
     t0 = time.perf_counter()
     try:
-        runner([*argv, "-o", out_dir])
+        # --quiet: the sweep shows one bar for all points, and a point's notes would name its temporary folder
+        runner(["--quiet", *argv, "-o", out_dir])
     except FamcliError as exc:
         return {"error": str(exc)}
     except Exception as exc:  # famcli's own bug in one point: reported with the others
         return {"error": f"internal error {type(exc).__name__}: {exc}"}
     finally:
-        set_quiet(was_quiet)
+        set_quiet(was_quiet)  # joblib may run points in this process
     table = Path(out_dir) / "table.csv"
     if not table.is_file():
-        return {"error": f"the command wrote no table.csv in {out_dir}"}
+        return {"no_table": _what_was_written(Path(out_dir))}
     with open(table, newline="") as fh:
         rows = list(csv.DictReader(fh))
     return {"rows": rows, "seconds": time.perf_counter() - t0}
+
+
+def _what_was_written(out: Path) -> str:
+    """What a point wrote instead of a folder with table.csv, in words that name no temporary path."""
+    if out.is_dir():
+        names = sorted(p.name for p in out.iterdir())
+        shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+        return f"a folder holding {shown}" if names else "an empty folder"
+    if out.exists():
+        return "a file, not a folder"
+    siblings = sorted(p.name for p in out.parent.glob(out.name + ".*"))  # e.g. a memory file 000.npz
+    return f"the file {siblings[0]}" if siblings else "nothing"
 
 
 def _run_local(runner: Runner, points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict]:
@@ -193,9 +206,18 @@ def run_sweep(
     with atomic_dir(out, overwrite=overwrite) as tmp:
         runs_dir = (tmp / "runs").absolute()
         runs_dir.mkdir()
-        results = (_run_dask(runner, points, runs_dir, scheduler) if scheduler
-                   else _run_local(runner, points, runs_dir, jobs))
-        failed = [(p, r["error"]) for p, r in zip(points, results) if "error" in r]
+        run = ((lambda pts: _run_dask(runner, pts, runs_dir, scheduler)) if scheduler
+               else (lambda pts: _run_local(runner, pts, runs_dir, jobs)))
+        # The first point runs alone: a command that writes no table (build-memory, datasets render …)
+        # is told after one run, not after the whole grid. Which commands write a table.csv is not
+        # declared anywhere, so this checks what the command does rather than guessing from its name.
+        results = run(points[:1])
+        if "no_table" in results[0]:
+            name = " ".join(command[:_command_name_length(command)]) or command[0]
+            raise InputError(f"sweep: famcli {name} writes no table.csv (point 0 wrote {results[0]['no_table']}); "
+                             "sweep a command that writes a folder with a table.csv, e.g. analyze rotation")
+        results += run(points[1:]) if points[1:] else []
+        failed = [(p, r.get("error", "the command wrote no table.csv")) for p, r in zip(points, results) if "rows" not in r]
         if failed:
             p, err = failed[0]
             raise InputError(f"sweep point {p.number} ({p.label}) failed: {err}"

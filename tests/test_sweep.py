@@ -80,3 +80,35 @@ def test_sweep_bad_input(cli, small_rotation, tmp_path, monkeypatch):
     assert_user_error(r, "Dask scheduler")
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir()] == []
+
+
+def test_quiet_sweep_prints_nothing_and_no_temporary_path(cli, small_rotation, tmp_path):
+    out = tmp_path / "quiet"
+    # 16x9 and 32x18 keep the frames' 16:9 aspect, so no point has a warning to give
+    r = cli("--quiet", "sweep", "-o", out, "--param", "raw-size=16x9,32x18", "--",
+            "analyze", "rotation", str(small_rotation), "--representations", "raw")
+    assert r.exit_code == 0, r.stderr
+    assert r.stderr == ""
+    assert r.stdout == f"wrote {out}/table.csv (2 runs)\n"
+    assert ".tmp-" not in r.stdout + r.stderr
+    # without --quiet the points' own notes (which would name the temporary run folders) stay silent too
+    r = cli("sweep", "-o", tmp_path / "loud", "--param", "raw-size=16x9,32x18", "--",
+            "analyze", "rotation", str(small_rotation), "--representations", "raw")
+    assert r.exit_code == 0, r.stderr
+    assert ".tmp-" not in r.stdout + r.stderr
+
+
+def test_sweep_over_a_command_without_table_stops_after_first_point(cli, small_rotation, tmp_path, monkeypatch):
+    import famcli.cli.runner as runner
+
+    ran = []
+    real = runner.run_command
+    monkeypatch.setattr(runner, "run_command", lambda argv: (ran.append(list(argv)), real(argv))[1])
+    out = tmp_path / "mem"
+    r = cli("sweep", "-o", out, "--param", "raw-size=16x9,32x18,64x36", "--",
+            "build-memory", str(small_rotation), "--representation", "raw")
+    assert_user_error(r, "famcli build-memory writes no table.csv", "point 0 wrote a file, not a folder")
+    assert ".tmp-" not in r.stdout + r.stderr
+    assert r.stderr.count("Error:") == 1
+    assert [a[a.index("--raw-size") + 1] for a in ran] == ["16x9"]  # the 2nd and 3rd points never ran
+    assert not out.exists() and not list(tmp_path.glob(".mem.tmp-*"))
