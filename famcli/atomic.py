@@ -301,6 +301,9 @@ def _atomic(target: os.PathLike | str, overwrite: bool, is_dir: bool) -> Iterato
         with _environment_errors(target, tmp):
             yield tmp
             _replace(tmp, target, overwrite)
+        from famcli.progress import debug
+
+        debug(f"wrote {target} (renamed into place from {tmp.name})")
     except BaseException:
         _discard(tmp)
         raise

@@ -3,7 +3,7 @@
 Every exception derived from :class:`FamcliError` is reported by the CLI as a
 single ``Error: …`` line on stderr with a non-zero exit status and no traceback
 (``famcli --debug`` shows it). Anything else reaching the CLI is famcli's own
-bug and is reported as an internal error (exit 2).
+bug and is reported as an internal error (exit 3).
 
 The library never names a command-line flag. An error about one argument of a
 library function is a :class:`ParameterError` that names the library's own

@@ -1,22 +1,68 @@
-"""Progress bars, notes and warnings on stderr.
+"""Progress, notes and warnings on stderr, through Python's :mod:`logging` (logger ``famcli``).
 
-Bars and notes are silenced by ``famcli --quiet`` (or FAMCLI_QUIET=1); warnings are not: a warning
-says that a result is degenerate or incomplete, which a quiet run needs to know too.
+* :func:`progress` — a tqdm bar on stderr when stderr is a terminal. When it is not (a log file, a
+  pipe, a notebook's captured stream, CI) no bar is drawn, so no ``\\r`` redraws land in the log:
+  each finished stage writes one line instead (``rotation: 25 places in 3.2 s``).
+* :func:`info` — a note (level INFO); :func:`debug` — detail shown by ``famcli -v`` (DEBUG);
+  :func:`warn` / :func:`warn_once` — a ``Warning: …`` line (WARNING), printed above any bar.
+
+Bars, stage lines and notes are silenced by ``famcli --quiet`` (or ``FAMCLI_QUIET=1``); warnings are
+not: a warning says that a result is degenerate or incomplete, which a quiet run needs to know too.
+
+Every message goes to the logger ``famcli``. By default its own handler writes it to stderr (as
+``Warning: …`` for a warning, the bare message otherwise) and does not pass it on to the root logger;
+an application that wants famcli's messages in its own logging calls :func:`use_logging`.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 from typing import Iterable, TypeVar
 
 from tqdm import tqdm
 
-__all__ = ["progress", "set_quiet", "is_quiet", "info", "warn", "warn_once", "close_bars"]
+__all__ = ["progress", "set_quiet", "set_verbosity", "is_quiet", "info", "debug", "warn", "warn_once", "close_bars",
+           "logger", "use_logging", "bars_enabled"]
 
 T = TypeVar("T")
 _quiet = False
 _warned: set = set()
+
+#: The logger every famcli message goes through.
+logger = logging.getLogger("famcli")
+
+
+class _StderrHandler(logging.Handler):
+    """famcli's own handler: stderr of the moment (tests and the CLI redirect it), above any progress bar."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            message = self.format(record)
+            if record.levelno >= logging.WARNING:
+                message = f"Warning: {message}"
+            elif record.levelno < logging.INFO:
+                message = f"debug: {message}"
+            tqdm.write(message, file=sys.stderr)  # above any progress bar, not through it
+        except Exception:  # pragma: no cover - as logging.StreamHandler
+            self.handleError(record)
+
+
+_handler = _StderrHandler()
+logger.addHandler(_handler)
+logger.setLevel(logging.INFO)
+logger.propagate = False
+
+
+def use_logging() -> None:
+    """Send famcli's messages to the application's logging (the root logger's handlers) instead of stderr.
+
+    ``famcli.progress.logger`` keeps its level (INFO: notes and warnings; :func:`set_verbosity` changes it);
+    warnings arrive as records of level WARNING without the ``Warning:`` prefix.
+    """
+    logger.removeHandler(_handler)
+    logger.propagate = True
 
 
 def set_quiet(quiet: bool) -> None:
@@ -26,24 +72,85 @@ def set_quiet(quiet: bool) -> None:
     _warned.clear()
 
 
+def set_verbosity(verbose: int) -> None:
+    """``famcli -v``: 0 notes and warnings (INFO), 1 also famcli's debug lines, 2 also other libraries' (DEBUG)."""
+    logger.setLevel(logging.DEBUG if verbose >= 1 else logging.INFO)
+    if verbose >= 2:
+        logging.basicConfig(level=logging.DEBUG, stream=sys.stderr, format="debug: %(name)s: %(message)s")
+        logging.getLogger().setLevel(logging.DEBUG)
+
+
 def is_quiet() -> bool:
-    return _quiet or os.environ.get("FAMCLI_QUIET", "") not in ("", "0")
+    return _quiet or os.environ.get("FAMCLI_QUIET", "").strip().lower() not in ("", "0", "false", "no", "off")
+
+
+def bars_enabled() -> bool:
+    """Whether progress bars are drawn: not quiet, and stderr is a terminal."""
+    isatty = getattr(sys.stderr, "isatty", None)
+    return not is_quiet() and bool(isatty and isatty())
+
+
+class _NullStream:
+    """Where an undrawn bar writes: nothing (the bar still counts, for its stage line)."""
+
+    def write(self, text: str) -> int:
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+class _Bar(tqdm):
+    """A tqdm bar that, where it is not drawn, says in one line what its stage did when it is closed."""
+
+    def __init__(self, *args, stage_line: bool = False, **kwargs):
+        self._stage_line = stage_line
+        super().__init__(*args, **kwargs)
+
+    def close(self) -> None:
+        # no stage line for a stage that stops on an exception (closed in a finally, or by close_bars)
+        if getattr(self, "_stage_line", False) and not self.disable and sys.exc_info()[0] is None:
+            self._stage_line = False
+            d = self.format_dict
+            total = f"/{d['total']:,}" if d.get("total") and d["total"] != d["n"] else ""
+            desc = (self.desc or "").rstrip(": ") or "done"
+            unit = d.get("unit") or "it"
+            if d["n"] != 1 and unit != "it" and not unit.endswith("s"):
+                unit += "s"
+            info(f"{desc}: {d['n']:,}{total} {unit} in {d['elapsed']:.1f} s")
+        super().close()
+
+    def abandon(self) -> None:
+        """Close without a stage line (the stage stopped on an error)."""
+        self._stage_line = False
+        self.close()
 
 
 def progress(iterable: Iterable[T] | None = None, desc: str = "", total: int | None = None, unit: str = "it") -> tqdm:
-    """A tqdm bar on stderr, disabled when quiet."""
-    return tqdm(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, disable=is_quiet(), leave=False, dynamic_ncols=True)
+    """A tqdm bar on stderr: drawn on a terminal, one line when its stage ends elsewhere, nothing when quiet."""
+    if is_quiet():
+        return _Bar(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, disable=True, leave=False)
+    if bars_enabled():
+        return _Bar(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, leave=False, dynamic_ncols=True)
+    # not a terminal: count without drawing (mininterval: a refresh costs nothing, but need not happen)
+    return _Bar(iterable, desc=desc, total=total, unit=unit, file=_NullStream(), leave=False, mininterval=3600,
+                stage_line=True)
 
 
 def info(message: str) -> None:
     """A one-line note for the user on stderr (not shown when quiet)."""
     if not is_quiet():
-        print(message, file=sys.stderr)
+        logger.info(message)
+
+
+def debug(message: str) -> None:
+    """A detail for ``famcli -v`` (logging level DEBUG)."""
+    logger.debug(message)
 
 
 def warn(message: str) -> None:
     """A ``Warning: …`` line on stderr, shown even when quiet."""
-    tqdm.write(f"Warning: {message}", file=sys.stderr)  # above any progress bar, not through it
+    logger.warning(message)
 
 
 def warn_once(key, message: str) -> None:
@@ -54,6 +161,9 @@ def warn_once(key, message: str) -> None:
 
 
 def close_bars() -> None:
-    """Close every open progress bar, so that a message after it starts a line of its own."""
+    """Close every open progress bar (without its stage line), so that a message after it starts a line of its own."""
     for bar in list(getattr(tqdm, "_instances", ())):
-        bar.close()
+        if isinstance(bar, _Bar):
+            bar.abandon()
+        else:
+            bar.close()

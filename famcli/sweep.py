@@ -48,6 +48,9 @@ class SweepPoint:
         return ", ".join(f"{k}={v}" for k, v in self.params) or "(no parameters)"
 
 
+#: How long a sweep keeps trying to reach a Dask scheduler (``$FAMCLI_DASK_TIMEOUT`` overrides it).
+DASK_TIMEOUT = "10s"
+
 def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:
     """Parse ``NAME=V1,V2,…`` specs into (option name, values); values keep their text.
 
@@ -135,14 +138,16 @@ def _run_local(runner: Runner, points: list[SweepPoint], runs_dir: Path, jobs: i
     return results
 
 
-def _run_dask(runner: Runner, points: list[SweepPoint], runs_dir: Path, scheduler: str) -> list[dict]:
+def _run_dask(runner: Runner, points: list[SweepPoint], runs_dir: Path, scheduler: str,
+              timeout: str | None = None) -> list[dict]:
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise ParameterError("scheduler", "scheduler: a Dask cluster needs dask.distributed: "
                                           "pip install 'famcli[dask]'") from None
     try:
-        client = Client(scheduler, timeout=os.environ.get("FAMCLI_DASK_TIMEOUT", "10s"))  # connection retries until then
+        timeout = timeout or os.environ.get("FAMCLI_DASK_TIMEOUT") or DASK_TIMEOUT
+        client = Client(scheduler, timeout=timeout)  # connection retries until then
     except (OSError, TimeoutError) as exc:
         raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     try:
@@ -186,8 +191,12 @@ def run_sweep(
     jobs: int = 1,
     scheduler: str | None = None,
     overwrite: bool = False,
+    dask_timeout: str | None = None,
 ) -> Path:
     """Run ``famcli COMMAND`` at every grid point and write OUT/table.csv, table.md, runs/, run.json.
+
+    ``dask_timeout`` (with ``scheduler``): how long to keep trying to reach it, as Dask writes times
+    (``10s``, ``1min``); default ``$FAMCLI_DASK_TIMEOUT``, else :data:`DASK_TIMEOUT`.
 
     ``runner`` runs one command line (the CLI's :func:`famcli.cli.runner.run_command`); on a Dask
     cluster it is sent to the workers, so it must be a module-level function.
@@ -206,7 +215,7 @@ def run_sweep(
     with atomic_dir(out, overwrite=overwrite) as tmp:
         runs_dir = (tmp / "runs").absolute()
         runs_dir.mkdir()
-        run = ((lambda pts: _run_dask(runner, pts, runs_dir, scheduler)) if scheduler
+        run = ((lambda pts: _run_dask(runner, pts, runs_dir, scheduler, dask_timeout)) if scheduler
                else (lambda pts: _run_local(runner, pts, runs_dir, jobs)))
         # The first point runs alone: a command that writes no table (build-memory, datasets render …)
         # is told after one run, not after the whole grid. Which commands write a table.csv is not

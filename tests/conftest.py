@@ -66,8 +66,9 @@ def cli():
 
 
 def assert_user_error(result: Result, *fragments: str) -> None:
-    """The error contract for a user's mistake: exit status 1, last stderr line 'Error: …' holding every
-    fragment, no traceback, and not famcli's own "internal error" (exit 2).
+    """The error contract for a user's mistake: exit status 1 (2 for a command-line mistake, which prints the
+    command's usage line first), last stderr line 'Error: …' holding every fragment, no traceback, and not
+    famcli's own "internal error" (exit 3).
 
     At least one fragment is required: an error test must say which error it expects.
     """
@@ -76,6 +77,7 @@ def assert_user_error(result: Result, *fragments: str) -> None:
     assert lines and lines[-1].startswith("Error: "), result.stderr
     assert "internal error" not in lines[-1], lines[-1]
     assert "Traceback" not in result.stderr, result.stderr
-    assert result.exit_code == 1, (result.exit_code, lines[-1])
+    usage = any(l.startswith("Usage: ") for l in lines)
+    assert result.exit_code == (2 if usage else 1), (result.exit_code, lines[-1])
     for frag in fragments:
         assert frag in lines[-1], (frag, lines[-1])

@@ -42,7 +42,8 @@ def refused(result, *words: str) -> str:
     """The error contract, strictly; returns the Error line."""
     lines = _lines(result.stderr)
     errors = [line for line in lines if line.startswith("Error:")]
-    assert result.exit_code == 1, result
+    usage = any(line.startswith("Usage: ") for line in lines)  # a command-line mistake exits 2
+    assert result.exit_code == (2 if usage else 1), result
     assert len(errors) == 1 and lines[-1] == errors[0], result.stderr
     assert "Traceback" not in result.stderr and "internal error" not in result.stderr, result.stderr
     for w in words:

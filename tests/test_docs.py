@@ -595,7 +595,8 @@ def test_model_command_synopsis_lists_every_option(page, path, help_texts):
     for pair in re.findall(r"(-\w), (--[\w-]+)", help_texts[path]):  # -o or --output: either spelling
         if named & set(pair):
             named |= set(pair)
-    listed = set(OPTION.findall(help_texts[path])) - {"-h", "--help"}
+    # the run options every command takes are documented once (docs/terminal.md), not in each synopsis
+    listed = set(OPTION.findall(help_texts[path])) - {"-h", "--help", "-q", "--quiet", "-v", "--verbose"}
     missing = sorted(listed - named)
     assert not missing, f"{page}: the synopsis of famcli {' '.join(path)} does not list {missing}"
 

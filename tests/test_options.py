@@ -96,7 +96,7 @@ def test_old_spelling_works_and_warns(command, old, new):
 def test_old_spelling_with_a_bad_value_names_what_the_user_typed(cli):
     r = cli("simulate", "homing", "photo-room", "--route", "straight", "-o", "x", "--train-crop", "0.5,0.2")
     assert_user_error(r, "'--train-crop'", "0 <= x0 < x1 <= 1, got 0.5,0.2")
-    assert r.exit_code == 1
+    assert r.exit_code == 2  # a value the option parser refuses: a command-line mistake
 
 
 # --- one concept, one name, type and help ----------------------------------------------------------
@@ -195,7 +195,7 @@ def test_analyze_rejects_malformed_values_before_reading_anything(cli, tmp_path,
     # the dataset does not exist: a usage error must come first, naming the option
     r = cli("analyze", "rotation", tmp_path / "no-such-dataset", "-o", tmp_path / "out", *args)
     assert_user_error(r, expected)
-    assert r.exit_code == 1 and not (tmp_path / "out").exists()
+    assert r.exit_code == 2 and not (tmp_path / "out").exists()  # the parser's: before the dataset is read
 
 
 @pytest.mark.parametrize("args,expected", [

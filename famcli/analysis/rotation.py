@@ -48,6 +48,8 @@ __all__ = [
     "matlab_smooth",
     "smooth_curves",
     "check_smoothing_span",
+    "infer_step_deg",
+    "check_turns",
     "check_tie_tolerance",
     "SMOOTHING_METHODS",
     "SPAN_UNITS",
@@ -537,6 +539,79 @@ def score_against(X: np.ndarray, trained: np.ndarray, model) -> np.ndarray:
     return np.asarray(mem.score_samples(np.asarray(X, dtype=np.float32)), dtype=float)
 
 
+#: Heading steps :func:`infer_step_deg` chooses from: the whole degrees that divide 360° into ≥ 2 steps.
+STEP_CHOICES_DEG = tuple(d for d in range(1, 181) if 360 % d == 0)
+
+
+def infer_step_deg(dataset, minimum_deg: float = 5.0) -> float:
+    """The heading step to analyse the turns of ``dataset`` at: ``minimum_deg``, or coarser where its frames are.
+
+    The frames of a turn are spaced by the median difference between its neighbouring
+    headings (wrapping; the median over places), rounded to 360°/n for whole n
+    (72 frames in a turn: 5°). The step is the smallest of :data:`STEP_CHOICES_DEG`
+    that is at least that spacing and at least ``minimum_deg`` (5°, the thesis's
+    grid): a dataset cut from panoramas at 10° is analysed at 10°, any denser
+    turn at ``minimum_deg``. Reads headings only (no image).
+
+    Parameters
+    ----------
+    dataset : famcli.dataset.Dataset
+    minimum_deg : float
+        The finest step chosen (the analysis's default).
+
+    Returns
+    -------
+    float
+        The step in degrees; ``minimum_deg`` when no place has two frames with a heading.
+    """
+    f = dataset.frames
+    headings = f["heading_deg"].to_numpy(dtype=float)
+    places = f["place"].to_numpy()
+    spacings = []
+    for place in dataset.places():
+        h = headings[places == place]
+        h = np.unique(np.round(wrap_deg(h[np.isfinite(h)]), 6) % 360.0)
+        if h.size < 2:
+            continue
+        spacings.append(float(np.median(np.diff(np.append(h, h[0] + 360.0)))))
+    if not spacings:
+        return float(minimum_deg)
+    n = max(int(round(360.0 / float(np.median(spacings)))), 1)
+    spacing = 360.0 / n
+    for d in STEP_CHOICES_DEG:
+        if d >= max(spacing, minimum_deg) - 1e-6:
+            return float(d)
+    return float(STEP_CHOICES_DEG[-1])
+
+
+def check_turns(dataset, step_deg: float = 5.0, strict: bool = False) -> tuple[list[tuple[str, HeadingBins]], dict[str, str]]:
+    """The places of ``dataset`` that have a complete turn at ``step_deg``, and why the others are skipped.
+
+    Reads headings only, so that a dataset that cannot be analysed is refused
+    before any texton is trained or frame encoded.
+
+    Returns
+    -------
+    usable : list of (place, HeadingBins)
+    skipped : dict place → reason
+
+    Raises
+    ------
+    DatasetError
+        No place/heading columns, no usable place (the reasons are listed), or
+        (with ``strict``) any skipped place.
+    """
+    check_step_deg(step_deg)
+    usable, skipped = _usable_places(dataset, step_deg)
+    if strict and skipped:
+        place, reason = next(iter(skipped.items()))
+        raise DatasetError(f"{dataset.root}: place {place!r} cannot be analysed: {reason} (strict)")
+    if not usable:
+        reasons = "; ".join(f"{p}: {r}" for p, r in list(skipped.items())[:5])
+        raise DatasetError(f"{dataset.root}: no place has a complete turn on the spot to analyse ({reasons})")
+    return usable, skipped
+
+
 def rotation_curves(
     dataset,
     models: Mapping[str, Any],
@@ -576,13 +651,7 @@ def rotation_curves(
     from famcli.progress import progress
 
     t0 = time.perf_counter()
-    usable, skipped = _usable_places(dataset, step_deg)
-    if strict and skipped:
-        place, reason = next(iter(skipped.items()))
-        raise DatasetError(f"{dataset.root}: place {place!r} cannot be analysed: {reason} (strict)")
-    if not usable:
-        reasons = "; ".join(f"{p}: {r}" for p, r in list(skipped.items())[:5])
-        raise DatasetError(f"{dataset.root}: no place has a complete turn on the spot to analyse ({reasons})")
+    usable, skipped = check_turns(dataset, step_deg, strict)
     n = int(round(360.0 / step_deg))
     trained_bin = int(np.rint(wrap_deg(trained_heading_deg) / step_deg)) % n
     jobs = [(place, bins.frame) for place, bins in usable]

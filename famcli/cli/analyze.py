@@ -86,7 +86,7 @@ def _model_params(models) -> dict:
 @_common
 @click.option("--trained-heading", type=float, default=180.0, show_default=True,
               help="Heading [deg] of the trained view (the binned frame nearest to it).")
-@step_option()
+@step_option(default=None)
 @smoothing_option
 @smoothing_spans_option
 @tie_tolerance_option
@@ -100,31 +100,49 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis.rotation import check_smoothing_span, check_step_deg, rotation_curves, rotation_metrics
-    from famcli.errors import ParameterError
+    from famcli.analysis.rotation import (check_smoothing_span, check_step_deg, check_turns, infer_step_deg,
+                                          rotation_curves, rotation_metrics)
+    from famcli.errors import DatasetError, ParameterError
     from famcli.atomic import atomic_dir
     from famcli.progress import info
     from famcli.provenance import write_run_json
     from famcli.report import write_rotation_report
 
     t0 = time.perf_counter()
-    spans, step, textons_path = smoothing_spans, step_deg, textons
+    spans, textons_path = smoothing_spans, textons
     memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
-    n_steps = check_step_deg(step)  # before any texton training
-    for span in spans:
-        try:
-            check_smoothing_span(span, n_steps, step, smoothing)
-        except ParameterError as exc:
-            raise InputError(f"--smoothing-spans: {exc}") from None
+    if step_deg is not None:
+        check_step_deg(step_deg)  # before the dataset is read
+    step = step_deg
 
-    def check_example_place(ds):
+    def check_dataset(ds):
+        """Everything the options and the dataset's headings can refuse, before any texton training."""
+        nonlocal step
         if example_place is not None and example_place not in ds.places():
             raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
                              f"(places: {', '.join(ds.places()[:20]) or 'none'})")
+        if step is None:
+            step = infer_step_deg(ds)
+            if step != 5.0:
+                info(f"note: analysing at --step {step:g}, inferred from the spacing of the frames in the turns of "
+                     f"{ds.root}")
+        n_steps = check_step_deg(step)
+        for span in spans:
+            try:
+                check_smoothing_span(span, n_steps, step, smoothing)
+            except ParameterError as exc:
+                raise InputError(f"--smoothing-spans: {exc}") from None
+        try:
+            check_turns(ds, step, strict)
+        except DatasetError as exc:
+            fitting = infer_step_deg(ds)
+            if step_deg is not None and fitting > step:  # a step finer than the frames: say which one fits
+                raise DatasetError(f"{exc}; the frames of its turns fit --step {fitting:g} (or leave --step out)") from None
+            raise
 
     ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
                                         normalise, textons_path, patches_per_image, memory, memory_params, crop, seed,
-                                        check_dataset=check_example_place)
+                                        check_dataset=check_dataset)
     t_prep = time.perf_counter() - t0
     curves = rotation_curves(ds, models, trained_heading_deg=trained_heading, step_deg=step, strict=strict,
                              n_jobs=jobs)

@@ -9,7 +9,7 @@ import click
 __all__ = ["list_datasets", "fetch"]
 
 _cache_option = click.option(
-    "--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None, envvar="FAMCLI_CACHE",
+    "--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None, envvar="FAMCLI_CACHE", show_envvar=True,
     help="Cache folder (default: $FAMCLI_CACHE, else the OS cache folder for famcli).")
 
 
@@ -50,7 +50,7 @@ def list_datasets(cache_dir: Path | None) -> None:
 @_cache_option
 @click.option("--from", "from_dir", type=click.Path(path_type=Path), default=None,
               help="Import from a local copy: look for each file in DIR and DIR/<collection>/ (checksums verified).")
-@click.option("--base-url", default=None, envvar="FAMCLI_CATALOG_BASE_URL",
+@click.option("--base-url", default=None, envvar="FAMCLI_CATALOG_BASE_URL", show_envvar=True,
               help="Download BASE_URL/<file> instead of the catalog URL (a mirror; $FAMCLI_CATALOG_BASE_URL).")
 @click.option("--force", is_flag=True, help="Fetch again even if a verified copy is cached.")
 @click.option("--all", "fetch_all", is_flag=True, help="Fetch every dataset of the catalog (about 24 MB).")
@@ -65,7 +65,7 @@ def fetch(names: tuple[str, ...], cache_dir: Path | None, from_dir: Path | None,
     from famcli.progress import info, is_quiet
 
     if not names and not fetch_all:
-        raise click.UsageError("name at least one dataset, or use --all")
+        raise click.UsageError("name at least one dataset, or use --all", ctx=click.get_current_context())
     # unknown names fail before anything is fetched
     for name in catalog.expand_names(names, fetch_all=fetch_all):
         path = catalog.fetch(name, cache_dir=cache_dir, from_dir=from_dir, base_url=base_url, force=force,

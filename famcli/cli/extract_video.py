@@ -62,7 +62,7 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
     check_output(output, overwrite, inputs=[*videos, placements])
 
     if fps is not None and every != 1:
-        raise click.UsageError("give either --every or --fps, not both")
+        raise click.UsageError("give either --every or --fps, not both", ctx=click.get_current_context())
     extract_videos(
         videos, output, every=every, fps=fps, start_s=0.0 if start_s is None else start_s, end_s=end_s, size=size, gray=gray,
         rotation=rotation, start_heading_deg=start_heading_deg, direction=direction, place=place,

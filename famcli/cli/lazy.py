@@ -111,8 +111,23 @@ def map_parameter_errors(command: click.Command) -> click.Command:
     return command
 
 
+def _with_run_options(command: click.Command) -> click.Command:
+    """``-q``/``-v`` after the subcommand as before it, on every leaf command (famcli.cli.options)."""
+    if getattr(command, "_famcli_run_options", False):
+        return command
+    command._famcli_run_options = True
+    if isinstance(command, click.Group):
+        for sub in command.commands.values():
+            _with_run_options(sub)
+    else:
+        from famcli.cli.options import add_run_options
+
+        add_run_options(command)
+    return command
+
+
 def _prepared(command: click.Command) -> click.Command:
-    return map_parameter_errors(require_finite_floats(command))
+    return _with_run_options(map_parameter_errors(require_finite_floats(command)))
 
 
 class LazyGroup(click.Group):

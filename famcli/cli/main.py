@@ -11,9 +11,29 @@ import click
 import famcli
 from famcli.cli.lazy import LazyGroup, map_parameter_errors, require_finite_floats
 from famcli.errors import FamcliError
-from famcli.progress import close_bars, set_quiet
+from famcli.cli.options import QUIET_HELP, VERBOSE_HELP
+from famcli.progress import close_bars, set_quiet, set_verbosity
 
-__all__ = ["cli", "main"]
+__all__ = ["cli", "main", "EXIT_USER", "EXIT_USAGE", "EXIT_INTERNAL", "report_where"]
+
+#: Exit statuses (docs/troubleshooting.md): 0 done; 1 the user's data, files or disk; 2 a command-line
+#: mistake caught by the option parser; 3 a bug in famcli; 130 / 143 after SIGINT / SIGTERM.
+EXIT_USER, EXIT_USAGE, EXIT_INTERNAL = 1, 2, 3
+
+
+def report_where() -> str:
+    """Where to report a bug: the package's issue-tracker URL when its metadata has one."""
+    from importlib import metadata
+
+    try:
+        urls = metadata.metadata("famcli").get_all("Project-URL") or []
+    except metadata.PackageNotFoundError:
+        urls = []
+    for entry in urls:
+        label, _, url = entry.partition(",")
+        if any(word in label.lower() for word in ("issue", "bug", "tracker")):
+            return url.strip()
+    return "the famcli maintainers (docs/troubleshooting.md, \"Reporting a bug\")"
 
 # Command modules are imported on use, so that ``famcli --help`` stays fast.
 _COMMANDS = {
@@ -31,9 +51,10 @@ _COMMANDS = {
 @click.group(cls=LazyGroup, subcommands=_COMMANDS, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(famcli.__version__, prog_name="famcli")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
-@click.option("--quiet", "-q", is_flag=True, help="No progress bars or notes on stderr.")
+@click.option("--quiet", "-q", is_flag=True, envvar="FAMCLI_QUIET", show_envvar=True, help=QUIET_HELP)
+@click.option("--verbose", "-v", count=True, help=VERBOSE_HELP)
 @click.pass_context
-def cli(ctx: click.Context, debug: bool, quiet: bool) -> None:
+def cli(ctx: click.Context, debug: bool, quiet: bool, verbose: int) -> None:
     """Scene-familiarity visual homing on real imagery (van Dalen 2016; Baddeley et al. 2012).
 
     \b
@@ -45,6 +66,7 @@ def cli(ctx: click.Context, debug: bool, quiet: bool) -> None:
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
     set_quiet(quiet)
+    set_verbosity(verbose)
 
 
 def _wants_debug(argv: list[str], command: click.Command) -> bool:
@@ -131,6 +153,9 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
             sys.exit(rc)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
+    except click.exceptions.NoArgsIsHelpError as exc:  # a bare group (famcli, famcli datasets): its help, as --help
+        click.echo(exc.ctx.get_help())
+        sys.exit(0)
     except click.exceptions.Abort:
         _exit_if_signalled()
         _echo_error("aborted")
@@ -142,7 +167,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
         if isinstance(exc, click.UsageError) and exc.ctx is not None:
             click.echo(exc.ctx.get_usage(), err=True)
         _echo_error(exc.format_message())
-        sys.exit(1)  # a usage error is the user's, like any other (2 means famcli's own bug)
+        sys.exit(EXIT_USAGE if isinstance(exc, click.UsageError) else EXIT_USER)
     except FamcliError as exc:
         _exit_if_signalled()
         if debug:
@@ -161,11 +186,13 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
             raise
         if isinstance(exc, OSError) and _environment_message(exc):  # the user's disk or permissions, not a bug
             _echo_error(_environment_message(exc))
-            sys.exit(1)
+            sys.exit(EXIT_USER)
         where = traceback.extract_tb(exc.__traceback__)[-1]
         _echo_error(f"internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
                     "run with --debug for the traceback)")
-        sys.exit(2)
+        click.echo(f"This is a bug in famcli {famcli.__version__}. Please report it to {report_where()} with the "
+                   f"command line, `famcli doctor` and the traceback that `{prog_name} --debug …` prints.", err=True)
+        sys.exit(EXIT_INTERNAL)
     finally:
         _restore_signal_handlers(previous_handlers)
 

@@ -37,6 +37,7 @@ __all__ = [
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options", "normalise_option",
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
     "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
+    "run_options", "add_run_options", "QUIET_HELP", "VERBOSE_HELP",
 ]
 
 # -- options that know their library names, and hidden deprecated aliases ----------------------------
@@ -307,6 +308,43 @@ def output_option(help: str, folder: bool = True, **kwargs) -> Callable:
 
 
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+
+# -- run options: famcli's own (-q, -v, --debug), before the command or after it ------------------------
+
+QUIET_HELP = "No progress bars, stage lines or notes on stderr (warnings and errors stay)."
+VERBOSE_HELP = "More on stderr: famcli's debug lines; given twice, also other libraries' (Python logging)."
+
+
+def _quiet_given(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+    if value:
+        from famcli.progress import set_quiet
+
+        set_quiet(True)
+
+
+def _verbose_given(ctx: click.Context, param: click.Parameter, value: int) -> None:
+    if value:
+        from famcli.progress import set_verbosity
+
+        set_verbosity(value)
+
+
+def run_options() -> list[click.Option]:
+    """``-q/--quiet`` and ``-v/--verbose`` for a subcommand: the same as before it (``famcli -q COMMAND``)."""
+    return [
+        click.Option(["--quiet", "-q"], is_flag=True, envvar="FAMCLI_QUIET", show_envvar=True, expose_value=False,
+                     callback=_quiet_given, help=QUIET_HELP),
+        click.Option(["--verbose", "-v"], count=True, expose_value=False, callback=_verbose_given, help=VERBOSE_HELP),
+    ]
+
+
+def add_run_options(command: click.Command) -> click.Command:
+    """Give ``command`` (a leaf, not a group) the run options, unless it has its own of those names."""
+    taken = {opt for p in command.params for opt in getattr(p, "opts", ())}
+    for option in run_options():
+        if not taken & set(option.opts):
+            command.params.append(option)
+    return command
 jobs_option = click.option("--jobs", "-j", type=click.IntRange(1, None), default=1, show_default=True,
                            help="Parallel workers.", cls=Option, library_names=("n_jobs",))
 seed_option = click.option("--seed", type=int, default=0, show_default=True, cls=Option,
@@ -397,10 +435,14 @@ def top_k_option(default: int | None, use: str) -> Callable:
                         help=f"The K best-matching stored views of each frame; {use}.")
 
 
-def step_option(default: float = 5.0) -> Callable:
-    """``--step DEG``: the heading step of a turn on the spot."""
+def step_option(default: float | None = 5.0) -> Callable:
+    """``--step DEG``: the heading step of a turn on the spot (``None``: inferred from the dataset read)."""
+    help = "Heading step, degrees (headings 0, step, … < 360)."
+    if default is None:
+        help += (" [default: inferred from the dataset: 5, or the spacing of its turns' frames where coarser, "
+                 "e.g. 10 for views cut at 10°]")
     return click.option("--step", "step_deg", type=click.FloatRange(0, 360, min_open=True), default=default,
-                        show_default=True, cls=Option, help="Heading step, degrees (headings 0, step, … < 360).")
+                        show_default=default is not None, cls=Option, help=help)
 
 
 # -- the familiarity model: representation, crop, memory ---------------------------------------------

@@ -19,9 +19,12 @@ __all__ = ["sweep"]
 @jobs_option
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run on an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local processes.")
+@click.option("--dask-timeout", default="10s", show_default=True, envvar="FAMCLI_DASK_TIMEOUT", show_envvar=True,
+              metavar="TIME", help="With --scheduler: how long to keep trying to reach it (Dask's times: 10s, 1min).")
 @overwrite_option
 @click.argument("command", nargs=-1, type=click.UNPROCESSED, required=True)
-def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, overwrite: bool, command: tuple[str, ...]) -> None:
+def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, dask_timeout: str, overwrite: bool,
+          command: tuple[str, ...]) -> None:
     """Run a famcli COMMAND at every point of a parameter grid and collect one table.
 
     \b
@@ -34,5 +37,6 @@ def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | Non
     from famcli.cli.runner import run_command
     from famcli.sweep import run_sweep
 
-    run_sweep(command, params, output, run_command, jobs=jobs, scheduler=scheduler, overwrite=overwrite)
+    run_sweep(command, params, output, run_command, jobs=jobs, scheduler=scheduler, overwrite=overwrite,
+              dask_timeout=dask_timeout)
     click.echo(f"wrote {output}/table.csv ({len(list(Path(output, 'runs').iterdir()))} runs)")

@@ -14,7 +14,6 @@ from __future__ import annotations
 import csv
 import os
 import re
-import sys
 import time
 from pathlib import Path
 
@@ -26,7 +25,7 @@ from famcli.atomic import check_output
 from famcli.dataset import FRAME_COLUMNS, MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, read_image, resolve_inside
 from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.errors import InputError
-from famcli.progress import progress
+from famcli.progress import progress, warn
 from famcli.provenance import sha256_file, write_run_json
 
 __all__ = ["IMAGE_SUFFIXES", "natural_key", "list_images", "read_poses", "extract_images"]
@@ -155,8 +154,7 @@ def extract_images(
         )
     missing = [n for n in names if n not in table] if poses is not None else []
     if missing:
-        print(f"Warning: {len(missing)} of {len(files)} images have no row in {poses}; their poses are left empty",
-              file=sys.stderr)
+        warn(f"{len(missing)} of {len(files)} images have no row in {poses}; their poses are left empty")
     sequence = directory.resolve().name
     t0 = time.perf_counter()
     with DatasetWriter(out, name=name, overwrite=overwrite, image_format=image_format, source=str(directory),
@@ -175,8 +173,8 @@ def extract_images(
             w.add(img, stem=path.stem, **fields)
             shapes.add(img.shape[:2])
         if len(shapes) > 1:
-            print(f"Warning: the images in {directory} differ in size ({len(shapes)} sizes); "
-                  "give --size WxH for a dataset with one camera", file=sys.stderr)
+            warn(f"the images in {directory} differ in size ({len(shapes)} sizes); "
+                 "give --size WxH for a dataset with one camera")
         write_run_json(
             w.tmp,
             inputs={"images": str(directory), **({"poses": {"path": str(poses), "sha256": sha256_file(poses)}} if poses else {})},

@@ -1,0 +1,303 @@
+"""famcli in a terminal and a script (issue 16, items 1–6): help, exit statuses, progress, streams, doctor."""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import subprocess
+import sys
+
+import click
+import pytest
+
+from famcli.cli.main import EXIT_INTERNAL, EXIT_USAGE, EXIT_USER, cli as famcli_group, main
+
+from conftest import run_cli
+
+
+def famcli_process(*args, env=None, **kwargs) -> subprocess.CompletedProcess:
+    """``famcli ARGS`` as a separate process (stderr not a terminal, as in a log or a pipe)."""
+    return subprocess.run([sys.executable, "-m", "famcli", *map(str, args)], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})}, timeout=120, **kwargs)
+
+
+# -- 1. a bare group shows its help ---------------------------------------------------------------------------
+
+def _groups(group: click.Group, path=()):
+    ctx = click.Context(group)
+    for name in group.list_commands(ctx):
+        sub = group.get_command(ctx, name)
+        if isinstance(sub, click.Group):
+            yield (*path, name)
+            yield from _groups(sub, (*path, name))
+
+
+GROUPS = [(), *_groups(famcli_group)]
+
+
+@pytest.mark.parametrize("path", GROUPS, ids=lambda p: " ".join(p) or "famcli")
+def test_a_bare_group_prints_its_help_and_exits_0(path):
+    r = run_cli(*path)
+    assert r.exit_code == 0, r
+    assert "Error" not in r.stderr and r.stderr == ""
+    assert r.stdout == run_cli(*path, "--help").stdout  # exactly what --help prints
+    assert r.stdout.startswith(f"Usage: famcli {' '.join(path)}".rstrip() + " [OPTIONS] COMMAND")
+
+
+def test_every_group_is_covered():
+    # the groups this test knows from the source: a new group must show up in GROUPS by itself
+    assert {("datasets",), ("extract",), ("analyze",), ("simulate",)} <= set(GROUPS)
+
+
+def test_bare_famcli_as_a_process():
+    p = famcli_process()
+    assert p.returncode == 0 and p.stderr == "" and "Commands:" in p.stdout
+
+
+# -- 2. exit statuses: usage 2, user 1, internal 3 ----------------------------------------------------------
+
+def test_exit_status_of_a_usage_error_is_2():
+    r = run_cli("analyze", "rotation", "--no-such-option")
+    assert r.exit_code == EXIT_USAGE == 2
+    assert r.stderr.splitlines() == ["Usage: famcli analyze rotation [OPTIONS] DATASET",
+                                     "Error: No such option '--no-such-option'."]
+
+
+def test_exit_status_of_a_user_error_is_1(tmp_path):
+    r = run_cli("datasets", "info", tmp_path / "missing")
+    assert r.exit_code == EXIT_USER == 1
+    assert r.stderr.splitlines()[-1].startswith("Error: ") and "Usage:" not in r.stderr
+
+
+def test_a_usage_error_raised_by_a_command_prints_its_usage_and_exits_2():
+    r = run_cli("datasets", "fetch")
+    assert r.exit_code == 2
+    assert r.stderr.splitlines() == ["Usage: famcli datasets fetch [OPTIONS] NAME...",
+                                     "Error: name at least one dataset, or use --all"]
+
+
+@click.command()
+@click.option("--debug", is_flag=True)
+def _buggy(debug):
+    {}["key"]  # famcli's own bug: a KeyError nobody handles
+
+
+def _run(command, *args):
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main(list(args), command=command)
+        except SystemExit as exc:
+            return exc.code, err.getvalue()
+    return 0, err.getvalue()
+
+
+def test_an_internal_error_exits_3_and_says_where_to_report_it():
+    code, err = _run(_buggy)
+    assert code == EXIT_INTERNAL == 3
+    lines = err.splitlines()
+    assert len(lines) == 2, err
+    assert lines[0].startswith("Error: internal error KeyError: 'key' (at test_terminal.py:")
+    assert lines[0].endswith("run with --debug for the traceback)")
+    assert lines[1].startswith("This is a bug in famcli ") and "Please report it to " in lines[1]
+    assert "--debug" in lines[1] and "Traceback" not in err
+
+
+def test_an_internal_error_with_debug_raises_the_original_exception():
+    with pytest.raises(KeyError):
+        main(["--debug"], command=_buggy)
+
+
+def test_exit_statuses_are_distinct_from_each_other_and_from_signals():
+    assert len({EXIT_USER, EXIT_USAGE, EXIT_INTERNAL, 130, 143}) == 5
+
+
+# -- 3. progress: no bars off a terminal, -q anywhere, -v and logging, the environment ---------------------
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def _stage_run(monkeypatch, stream):
+    """progress() over 3 items with stderr = ``stream``; returns what reached it."""
+    from famcli import progress as p
+
+    monkeypatch.setattr(sys, "stderr", stream)
+    p.set_quiet(False)
+    for _ in p.progress(range(3), desc="places", unit="place"):
+        pass
+    return stream.getvalue()
+
+
+def test_no_bar_off_a_terminal_but_one_line_per_stage(monkeypatch):
+    err = _stage_run(monkeypatch, io.StringIO())
+    assert "\r" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1 and re.fullmatch(r"places: 3 places in \d+\.\d s", lines[0]), err
+
+
+def test_a_bar_on_a_terminal_redraws_and_leaves_no_stage_line(monkeypatch):
+    err = _stage_run(monkeypatch, _Terminal())
+    assert "\r" in err and "0/3" in err and "places in" not in err
+
+
+def test_a_stage_stopped_by_an_error_writes_no_stage_line(monkeypatch):
+    from famcli import progress as p
+
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    p.set_quiet(False)
+    bar = p.progress(total=5, desc="views", unit="view")
+    with pytest.raises(ValueError):
+        try:
+            bar.update(2)
+            raise ValueError("bad input")
+        finally:
+            bar.close()
+    assert sys.stderr.getvalue() == ""
+
+
+def test_a_stage_with_a_total_says_how_far_it_got(monkeypatch):
+    from famcli import progress as p
+
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    p.set_quiet(False)
+    with p.progress(total=10, desc="frames", unit="frame") as bar:
+        bar.update(4)
+    assert re.fullmatch(r"frames: 4/10 frames in \d+\.\d s\n", sys.stderr.getvalue())
+
+
+@pytest.fixture(scope="module")
+def coarse_turns(tmp_path_factory):
+    from test_rotation_step import _turns
+
+    h = list(range(0, 360, 30))
+    return _turns(tmp_path_factory.mktemp("turns") / "turns", {"p0": h, "p1": h})
+
+
+def _rotation(ds, out, *extra):
+    return run_cli(*extra[:1], "analyze", "rotation", ds, "-o", out, "--representations", "raw", "--raw-size", "32x18",
+                   "--smoothing-spans", "0", *extra[1:])
+
+
+def test_quiet_after_the_subcommand_is_the_same_as_before_it(coarse_turns, tmp_path):
+    loud = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "a", "--representations", "raw",
+                   "--raw-size", "32x18", "--smoothing-spans", "0")
+    assert loud.exit_code == 0 and "note: analysing at --step 30" in loud.stderr
+    assert re.search(r"^rotation: 2 places in \d+\.\d s$", loud.stderr, re.M), loud.stderr
+    for where, args in (("before", ["-q", "analyze", "rotation"]), ("after", ["analyze", "rotation", "-q"]),
+                        ("long", ["analyze", "rotation", "--quiet"])):
+        r = run_cli(*args, coarse_turns, "-o", tmp_path / where, "--representations", "raw", "--raw-size", "32x18",
+                    "--smoothing-spans", "0")
+        assert r.exit_code == 0 and r.stderr == "", (where, r.stderr)
+        assert r.stdout == loud.stdout.replace(str(tmp_path / "a"), str(tmp_path / where))
+
+
+def test_famcli_quiet_in_the_environment(coarse_turns, tmp_path, monkeypatch):
+    monkeypatch.setenv("FAMCLI_QUIET", "1")
+    r = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "q", "--representations", "raw",
+                "--raw-size", "32x18", "--smoothing-spans", "0")
+    assert r.exit_code == 0 and r.stderr == ""
+
+
+def test_simulate_homing_takes_quiet_after_the_subcommand():
+    # the issue's example: "No such option: -q" before; --help parses every option, -q among them
+    r = run_cli("simulate", "homing", "-q", "--help")
+    assert r.exit_code == 0 and "-q, --quiet" in r.stdout and "-v, --verbose" in r.stdout
+
+
+def test_verbose_shows_debug_lines_and_quiet_hides_notes_not_warnings(coarse_turns, tmp_path):
+    r = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "v", "--representations", "raw",
+                "--raw-size", "32x18", "--smoothing-spans", "0", "-v")
+    assert r.exit_code == 0
+    assert f"debug: read dataset {coarse_turns}: 24 frames" in r.stderr.splitlines()
+    assert any(l.startswith(f"debug: wrote {tmp_path / 'v'} (renamed into place from .v.tmp-") for l in r.stderr.splitlines())
+    plain = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "p", "--representations", "raw",
+                    "--raw-size", "32x18", "--smoothing-spans", "0")
+    assert "debug:" not in plain.stderr
+
+
+def test_messages_go_through_the_famcli_logger(monkeypatch):
+    import logging
+
+    from famcli import progress as p
+
+    records = []
+
+    class Keep(logging.Handler):
+        def emit(self, record):
+            records.append((record.levelno, record.getMessage()))
+
+    handler = Keep()
+    p.logger.addHandler(handler)
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    try:
+        p.set_quiet(False)
+        p.info("note: a note")
+        p.warn("a warning")
+        p.debug("a detail")  # below the logger's level (INFO) unless -v
+        p.set_verbosity(1)
+        p.debug("another detail")
+        p.set_quiet(True)
+        p.info("note: silenced")
+        p.warn("still said")
+    finally:
+        p.logger.removeHandler(handler)
+        p.set_verbosity(0)
+        p.set_quiet(False)
+    assert records == [(logging.INFO, "note: a note"), (logging.WARNING, "a warning"),
+                       (logging.DEBUG, "another detail"), (logging.WARNING, "still said")]
+    assert sys.stderr.getvalue().splitlines() == ["note: a note", "Warning: a warning", "debug: another detail",
+                                                  "Warning: still said"]
+
+
+def test_use_logging_hands_the_messages_to_the_application(monkeypatch, caplog):
+    import logging
+
+    from famcli import progress as p
+
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    p.use_logging()
+    try:
+        with caplog.at_level(logging.INFO, logger="famcli"):
+            p.warn("for the application")
+    finally:
+        p.logger.propagate = False
+        p.logger.addHandler(p._handler)
+    assert {(r.name, r.levelno, r.getMessage()) for r in caplog.records} == {("famcli", logging.WARNING, "for the application")}
+    assert sys.stderr.getvalue() == ""
+
+
+def test_environment_variables_are_shown_in_help():
+    def help_of(*path):
+        return " ".join(run_cli(*path, "--help").stdout.split())  # unwrapped
+
+    assert "[env var: FAMCLI_QUIET]" in help_of()
+    assert "[env var: FAMCLI_DASK_TIMEOUT; default: 10s]" in help_of("sweep")
+    assert "[env var: FAMCLI_CACHE]" in help_of("datasets", "fetch")
+
+
+def test_dask_timeout_reaches_the_client(monkeypatch, tmp_path):
+    import distributed
+
+    import famcli.sweep as sweep_module
+
+    seen = []
+
+    def client(address, timeout):
+        seen.append((address, timeout))
+        raise OSError("refused")
+
+    monkeypatch.setattr(distributed, "Client", client)
+    for env, option, want in ((None, [], "10s"), ("3s", [], "3s"), ("3s", ["--dask-timeout", "1min"], "1min")):
+        if env:
+            monkeypatch.setenv("FAMCLI_DASK_TIMEOUT", env)
+        r = run_cli("sweep", "-o", tmp_path / "s", "--scheduler", "tcp://127.0.0.1:9", *option, "--",
+                    "analyze", "rotation", "ds")
+        assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9: refused" in r.stderr
+        assert seen[-1] == ("tcp://127.0.0.1:9", want)
+    assert sweep_module.DASK_TIMEOUT == "10s"
