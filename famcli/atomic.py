@@ -37,7 +37,47 @@ except ImportError:  # not POSIX: no stale-temporary detection
 
 from famcli.errors import InputError, OutputError, OutputExistsError
 
-__all__ = ["atomic_dir", "atomic_file", "check_output", "os_error_cause"]
+__all__ = ["atomic_dir", "atomic_file", "check_output", "os_error_cause", "is_stream", "STDOUT"]
+
+#: The output path that means standard output (``-o -``).
+STDOUT = "-"
+_STDOUT_PATHS = ("/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
+_STDERR_PATHS = ("/dev/stderr", "/dev/fd/2", "/proc/self/fd/2")
+
+
+def is_stream(target: os.PathLike | str) -> bool:
+    """Whether ``target`` names a stream a file output is written through, never renamed over.
+
+    ``-`` and ``/dev/stdout`` (standard output), ``/dev/stderr``, ``/dev/fd/N``, ``/proc/self/fd/N``
+    and ``/dev/null``. Any other device, FIFO or socket is no output at all (:func:`check_output`).
+    """
+    text = os.fspath(target)
+    if text == STDOUT:
+        return True
+    path = os.path.abspath(text)
+    return path in (*_STDOUT_PATHS, *_STDERR_PATHS, "/dev/null") or path.startswith(("/dev/fd/", "/proc/self/fd/"))
+
+
+def _write_through(tmp: Path, target: Path) -> None:
+    """Copy the finished temporary file into the stream ``target`` (standard output, a pipe, /dev/null)."""
+    import sys
+
+    data = tmp.read_bytes()
+    text = os.fspath(target)
+    path = os.path.abspath(text)
+    stream = sys.stdout if text == STDOUT or path in _STDOUT_PATHS else sys.stderr if path in _STDERR_PATHS else None
+    if stream is not None:
+        stream.flush()
+        buffer = getattr(stream, "buffer", None)
+        if buffer is not None:
+            buffer.write(data)
+            buffer.flush()
+        else:  # a text stream without bytes (a notebook's, a test's): the output is text (CSV, JSON)
+            stream.write(data.decode("utf-8"))
+            stream.flush()
+        return
+    with open(target, "ab") as fh:  # a pipe, /dev/null: appending is writing; never truncate what the shell opened
+        fh.write(data)
 
 # Causes of an OSError that lie in the user's environment, not in famcli.
 _CAUSES = {
@@ -75,7 +115,7 @@ def _relation(output: Path, source: Path) -> str | None:
 
 
 def check_output(target: os.PathLike | str, overwrite: bool,
-                 inputs: Iterable[os.PathLike | str | None] = ()) -> None:
+                 inputs: Iterable[os.PathLike | str | None] = (), streams: bool = False) -> None:
     """Refuse an output that cannot be written safely, before any work.
 
     Parameters
@@ -85,6 +125,12 @@ def check_output(target: os.PathLike | str, overwrite: bool,
     inputs : the files and folders the run reads (``None`` entries and paths
         that do not exist are skipped). The output must not be one of them,
         contain one or lie inside one, whatever ``overwrite`` says.
+    streams : whether ``target`` may be a stream (:func:`is_stream`: ``-`` for
+        standard output, ``/dev/stdout``, ``/dev/null`` …) that a single file
+        is written through (``atomic_file(..., streams=True)``). Otherwise a
+        device is refused and ``-`` is a file name.
+
+    A symbolic link is never replaced: with ``overwrite`` it is refused.
 
     Raises
     ------
@@ -95,7 +141,12 @@ def check_output(target: os.PathLike | str, overwrite: bool,
     OutputError
         The output's folder is on a read-only file system or not writable.
     """
+    if streams and is_stream(target):
+        return  # written through, never renamed over (atomic_file)
     target = Path(target)
+    if target.is_symlink() and overwrite:
+        raise InputError(f"{target} is a symbolic link (to {os.readlink(target)}); famcli replaces files and "
+                         "folders, never links: give the path it points to, or remove the link")
     for source in inputs:
         if source is None or not Path(source).exists():
             continue
@@ -172,6 +223,8 @@ def _rename_noreplace(tmp: Path, target: Path) -> None:
 def _replace(tmp: Path, target: Path, overwrite: bool) -> None:
     # mkstemp/mkdtemp create private (0600/0700) paths; give the output the usual permissions.
     os.chmod(tmp, (0o777 if tmp.is_dir() else 0o666) & ~_umask())
+    if target.is_symlink() and overwrite:  # appeared since check_output: a rename would replace the link itself
+        raise InputError(f"{target} is a symbolic link; famcli replaces files and folders, never links")
     if not overwrite or not (target.exists() or target.is_symlink()):
         _rename_noreplace(tmp, target)
     elif not tmp.is_dir():
@@ -270,7 +323,7 @@ def _environment_errors(target: Path, tmp: Path | None) -> Iterator[None]:
 
 
 def _temporary(target: Path, overwrite: bool, is_dir: bool) -> tuple[Path, int]:
-    check_output(target, overwrite)
+    check_output(target, overwrite)  # (streams are handled before: _through_stream)
     _check_kind(target, is_dir)
     _remove_stale(target)
     parent = target.absolute().parent
@@ -294,7 +347,24 @@ def _discard(tmp: Path) -> None:
 
 
 @contextlib.contextmanager
-def _atomic(target: os.PathLike | str, overwrite: bool, is_dir: bool) -> Iterator[Path]:
+def _through_stream(target: Path) -> Iterator[Path]:
+    """A temporary file (in the system's temporary folder) copied into the stream ``target`` when complete."""
+    fd, name = tempfile.mkstemp(prefix=".famcli-stream-", suffix=target.suffix if target.name != STDOUT else "")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        _write_through(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def _atomic(target: os.PathLike | str, overwrite: bool, is_dir: bool, streams: bool = False) -> Iterator[Path]:
+    if streams and not is_dir and is_stream(target):
+        with _through_stream(Path(target)) as tmp:
+            yield tmp
+        return
     target = Path(target)
     tmp, fd = _temporary(target, overwrite, is_dir)
     try:
@@ -322,9 +392,13 @@ def atomic_dir(target: os.PathLike | str, overwrite: bool = False) -> contextlib
     return _atomic(target, overwrite, is_dir=True)
 
 
-def atomic_file(target: os.PathLike | str, overwrite: bool = False) -> contextlib.AbstractContextManager[Path]:
+def atomic_file(target: os.PathLike | str, overwrite: bool = False,
+                streams: bool = False) -> contextlib.AbstractContextManager[Path]:
     """Yield a temporary file path beside ``target``; rename it to ``target`` on success.
 
     The temporary path keeps the target's suffix. Errors as for :func:`atomic_dir`.
+    With ``streams``, a ``target`` that is a stream (:func:`is_stream`: ``-``,
+    ``/dev/stdout``, ``/dev/null`` …) gets the finished file's bytes written
+    through it instead (the temporary file is then in the system's temporary folder).
     """
-    return _atomic(target, overwrite, is_dir=False)
+    return _atomic(target, overwrite, is_dir=False, streams=streams)

@@ -13,7 +13,7 @@ import pytest
 
 from famcli.cli.main import EXIT_INTERNAL, EXIT_USAGE, EXIT_USER, cli as famcli_group, main
 
-from conftest import run_cli
+from conftest import assert_user_error, run_cli
 
 
 def famcli_process(*args, env=None, **kwargs) -> subprocess.CompletedProcess:
@@ -301,3 +301,175 @@ def test_dask_timeout_reaches_the_client(monkeypatch, tmp_path):
         assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9: refused" in r.stderr
         assert seen[-1] == ("tcp://127.0.0.1:9", want)
     assert sweep_module.DASK_TIMEOUT == "10s"
+
+
+# -- 4. outputs and streams: never rename over a link or a device; -o -; --json ------------------------------
+
+@pytest.fixture(scope="module")
+def scored(coarse_turns, tmp_path_factory):
+    """A raw perfect memory of the turns, and the CSV famcli score writes to a file."""
+    folder = tmp_path_factory.mktemp("scored")
+    memory = folder / "m.npz"
+    assert run_cli("-q", "build-memory", coarse_turns, "-o", memory, "--representation", "raw",
+                   "--raw-size", "32x18").exit_code == 0
+    csv = folder / "scores.csv"
+    r = run_cli("-q", "score", memory, coarse_turns, "-o", csv)
+    assert r.exit_code == 0, r.stderr
+    return memory, csv
+
+
+def test_score_to_stdout_is_the_csv_it_writes_to_a_file(coarse_turns, scored, tmp_path, monkeypatch):
+    memory, csv = scored
+    monkeypatch.chdir(tmp_path)
+    r = run_cli("-q", "score", memory, coarse_turns, "-o", "-")
+    assert r.exit_code == 0, r.stderr
+    assert r.stdout == csv.read_text()
+    assert list(tmp_path.iterdir()) == []  # no file named "-", no temporary left
+
+
+def test_score_json_is_the_csv_as_records(coarse_turns, scored, tmp_path):
+    import json
+
+    import pandas as pd
+
+    memory, csv = scored
+    r = run_cli("-q", "score", memory, coarse_turns, "-o", "-", "--json")
+    assert r.exit_code == 0, r.stderr
+    records = json.loads(r.stdout)
+    table = pd.read_csv(csv, keep_default_na=False)
+    assert len(records) == len(table) == 24 and list(records[0]) == list(table.columns)
+    for record, (_, row) in zip(records, table.iterrows()):
+        for column in table.columns:
+            want, got = row[column], record[column]
+            if isinstance(want, str):
+                assert got == (want or None), column
+            else:
+                assert got == pytest.approx(float(want), rel=1e-9), column
+    # and the same JSON in a file
+    r = run_cli("-q", "score", memory, coarse_turns, "-o", tmp_path / "s.json", "--json")
+    assert r.exit_code == 0 and json.loads((tmp_path / "s.json").read_text()) == records
+
+
+def test_overwrite_never_replaces_a_symbolic_link(coarse_turns, scored, tmp_path):
+    memory, _ = scored
+    real = tmp_path / "real.csv"
+    real.write_text("mine\n")
+    link = tmp_path / "link.csv"
+    link.symlink_to(real)
+    r = run_cli("score", memory, coarse_turns, "-o", link, "--overwrite")
+    assert_user_error(r, f"{link} is a symbolic link (to {real})", "never links")
+    assert link.is_symlink() and real.read_text() == "mine\n"
+    assert_user_error(run_cli("score", memory, coarse_turns, "-o", link), f"{link} already exists")
+    # a dangling link too
+    dangling = tmp_path / "dangling.csv"
+    dangling.symlink_to(tmp_path / "nowhere.csv")
+    assert_user_error(run_cli("score", memory, coarse_turns, "-o", dangling, "--overwrite"), "is a symbolic link")
+    assert dangling.is_symlink() and not (tmp_path / "nowhere.csv").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling.csv", "link.csv", "real.csv"]
+
+
+def test_a_folder_output_never_replaces_a_symbolic_link(coarse_turns, tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / "keep.txt").write_text("mine")
+    (tmp_path / "link").symlink_to(real)
+    r = _rotation(coarse_turns, tmp_path / "link", "-q", "--overwrite")
+    assert_user_error(r, "is a symbolic link")
+    assert (tmp_path / "link").is_symlink() and (real / "keep.txt").read_text() == "mine"
+
+
+def test_atomic_file_refuses_a_link_that_appears_while_the_output_is_built(tmp_path):
+    from famcli.atomic import atomic_file
+    from famcli.errors import InputError
+
+    (tmp_path / "real").write_text("mine")
+    target = tmp_path / "out.csv"
+    with pytest.raises(InputError, match="is a symbolic link"):
+        with atomic_file(target, overwrite=True) as tmp:
+            tmp.write_text("new")
+            target.symlink_to(tmp_path / "real")  # a rival puts a link there meanwhile
+    assert target.is_symlink() and (tmp_path / "real").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv", "real"]
+
+
+def test_dev_stdout_and_dev_null_are_written_through_not_replaced(coarse_turns, scored):
+    memory, csv = scored
+    # a real process: fd 1 is a pipe, /dev/stdout a link to it
+    p = famcli_process("-q", "score", memory, coarse_turns, "-o", "/dev/stdout", "--overwrite")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == csv.read_text()
+    p = famcli_process("-q", "score", memory, coarse_turns, "-o", "/dev/null", "--overwrite")
+    assert p.returncode == 0 and p.stdout == "" and p.stderr == ""
+    assert os.path.islink("/dev/stdout") and os.path.exists("/dev/null") and not os.path.isfile("/dev/null")
+
+
+def test_stdout_is_refused_where_the_output_is_a_folder(coarse_turns, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = _rotation(coarse_turns, "-")
+    assert_user_error(r, "'-' (standard output) takes a single table; this command writes a folder")
+    assert r.exit_code == 2 and list(tmp_path.iterdir()) == []
+    r = run_cli("build-memory", coarse_turns, "-o", "-", "--representation", "raw")
+    assert_user_error(r, "this command writes a file that is not a table")
+
+
+def test_analyze_json_is_its_table_csv(coarse_turns, tmp_path):
+    import json
+
+    import pandas as pd
+
+    r = _rotation(coarse_turns, tmp_path / "out", "-q", "--json")
+    assert r.exit_code == 0, r.stderr
+    records = json.loads(r.stdout)
+    table = pd.read_csv(tmp_path / "out" / "table.csv")
+    assert [rec["metric"] for rec in records] == list(table["metric"])
+    assert [rec["raw"] for rec in records] == pytest.approx(list(table["raw"]), rel=1e-12)
+    assert records[-1] == {"metric": "Places", "raw": 2}
+
+
+def _text_columns(stdout: str) -> list[list[str]]:
+    """The cells of a fixed-width text table, cut where its header's words start."""
+    lines = [line for line in stdout.splitlines() if line.strip()]
+    starts = [m.start() for m in re.finditer(r"\S+", lines[0])]
+    return [[line[a:b].strip() for a, b in zip(starts, [*starts[1:], None])] for line in lines]
+
+
+def test_datasets_list_json_is_the_table(tmp_path):
+    import json
+
+    text = run_cli("datasets", "list", "--cache", tmp_path).stdout
+    records = json.loads(run_cli("datasets", "list", "--cache", tmp_path, "--json").stdout)
+    rows = _text_columns(text.split("\ncache:")[0])[1:]
+    assert len(records) == len(rows) > 10
+    for record, row in zip(records, rows):
+        assert [record["name"], record["kind"], record["licence"]] == row[:3]
+        assert ("yes" if record["indoor"] else "no") == row[-2]
+        assert row[-1] == ("built-in" if record["kind"] == "world" else "yes" if record["cached"] else "no")
+        assert record["path"] is None  # an empty cache
+    from famcli import catalog
+
+    sizes = {e["name"]: int(e.get("size_bytes", 0) or 0) for e in catalog.entries()}
+    assert {r["name"]: r["size_bytes"] for r in records} == sizes
+
+
+def test_extract_bag_list_json_is_the_table(shared):
+    import json
+
+    bags = [shared("ctu-spot-bags/raw.bag"), shared("ctu-spot-bags/compressed.bag")]
+    text = run_cli("extract", "bag", "--list", *bags).stdout
+    records = json.loads(run_cli("extract", "bag", "--list", "--json", *bags).stdout)
+    rows, bag = [], None
+    for line in text.splitlines():
+        if not line.startswith(" "):
+            bag = line
+        elif line.split()[0] != "topic":
+            words = line.split()
+            rows.append({"bag": bag, "topic": words[0], "type": words[1], "count": int(words[2]),
+                         "kind": words[3] if len(words) > 3 else None})
+    assert records == rows and len(rows) >= 2
+    assert {"bag": str(bags[0]), "topic": "/spot/camera/hand_color/image", "type": "sensor_msgs/msg/Image",
+            "count": 1, "kind": "image"} in records
+
+
+def test_extract_bag_json_needs_list(tmp_path):
+    r = run_cli("extract", "bag", tmp_path / "b.bag", "-o", tmp_path / "o", "--json")
+    assert_user_error(r, "--json goes with --list")

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (SPEEDS, jobs_option, model_options, output_option, overwrite_option, smoothing_option,
-                                smoothing_spans_option, step_option, tie_tolerance_option, top_k_option)
+from famcli.cli.options import (SPEEDS, jobs_option, json_option, model_options, output_option, overwrite_option,
+                                smoothing_option, smoothing_spans_option, step_option, tie_tolerance_option, top_k_option)
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
@@ -19,8 +19,21 @@ def analyze() -> None:
     """Evaluate familiarity: rotation on the spot (Table III, Figs. 6, 10, 11, 16) and translation (Figs. 13, 14, 17)."""
 
 
+_JSON = json_option("the table (table.csv) once the output folder is written")
+
+
+def _echo_table(output) -> None:
+    """``--json``: the table the run wrote (OUTDIR/table.csv), as JSON records on stdout."""
+    import pandas as pd
+
+    from famcli.cli.output import echo_table_json
+
+    echo_table_json(pd.read_csv(Path(output) / "table.csv", keep_default_na=False, na_values=[""]))
+
+
 def _common(f):
     """The arguments and model options both analyses take."""
+    f = _JSON(f)
     f = overwrite_option(f)
     f = model_options(crop=None)(f)
     f = output_option("Output folder (built atomically).")(f)
@@ -95,7 +108,7 @@ def _model_params(models) -> dict:
 @jobs_option
 def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
              patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading,
-             step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs):
+             step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs, as_json):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
@@ -169,6 +182,8 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     t = metrics["table"]
     info(f"{len(curves.places)} places analysed, {len(curves.skipped)} skipped; BoA "
          + ", ".join(f"{n} {t[n]['boa_mean_pct']:.1f}%" for n in names) + f" → {output}")
+    if as_json:
+        _echo_table(output)
 
 
 @analyze.command()
@@ -179,7 +194,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
 def translation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-                patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading,
+                patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, as_json, heading,
                 heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
@@ -219,6 +234,8 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
         )
     info(f"{len(result.places)} places, reference {result.reference}; local optima "
          + ", ".join(f"{n} {result.n_optima(n)}" for n in names) + f" → {output}")
+    if as_json:
+        _echo_table(output)
 
 
 # --------------------------------------------------------------------------- analyze route
@@ -240,9 +257,10 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
 @overwrite_option
+@_JSON
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
           patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k,
-          sequence_length, speeds, contrast_radius, overwrite):
+          sequence_length, speeds, contrast_radius, overwrite, as_json):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -318,3 +336,5 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         parts.append(text)
     info(f"{result.n_queries_with_truth} queries against {len(ref_ds)} reference frames; recall@1 "
          + ", ".join(parts) + f" → {output}")
+    if as_json:
+        _echo_table(output)

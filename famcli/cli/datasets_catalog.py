@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from famcli.cli.options import json_option
+
 __all__ = ["list_datasets", "fetch"]
 
 _cache_option = click.option(
@@ -23,19 +25,30 @@ def _size(n_bytes: int) -> str:
 
 @click.command("list")
 @_cache_option
-def list_datasets(cache_dir: Path | None) -> None:
+@json_option("the list (name, kind, licence, size_bytes, indoor, cached, path)")
+def list_datasets(cache_dir: Path | None, as_json: bool) -> None:
     """List the datasets famcli knows: name, kind, licence, size, indoor, cached."""
     from famcli import catalog
 
     cache = cache_dir if cache_dir is not None else catalog.default_cache_dir()
-    rows = []
+    rows, records = [], []
     for e in catalog.entries():
+        path = None
         if e["kind"] == "world":
             cached = "built-in"
         else:
-            cached = "yes" if catalog.cached_path(e, cache) is not None else "no"
+            path = catalog.cached_path(e, cache)
+            cached = "yes" if path is not None else "no"
         rows.append((e["name"], e["kind"], e["licence"], _size(e.get("size_bytes", 0)),
                      "yes" if e.get("indoor") else "no", cached))
+        records.append({"name": e["name"], "kind": e["kind"], "licence": e["licence"],
+                        "size_bytes": int(e.get("size_bytes", 0) or 0), "indoor": bool(e.get("indoor")),
+                        "cached": cached != "no", "path": None if path is None else str(path)})
+    if as_json:
+        from famcli.cli.output import echo_json
+
+        echo_json(records)
+        return
     head = ("name", "kind", "licence", "size", "indoor", "cached")
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)

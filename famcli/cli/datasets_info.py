@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import output_option, overwrite_option
+from famcli.cli.options import json_option, output_option, overwrite_option
 
 __all__ = ["info", "merge", "format_summary"]
 
@@ -50,7 +50,7 @@ def format_summary(s: dict) -> str:
 
 @click.command("info")
 @click.argument("dataset", type=click.Path(path_type=Path))
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@json_option("the summary")
 def info(dataset, as_json):
     """Counts, places, sequences, heading coverage per place and pose ranges of DATASET.
 

@@ -12,6 +12,7 @@ from famcli.cli.options import (
     end_option,
     every_option,
     gray_option,
+    json_option,
     jpeg_option,
     max_pixels_option,
     overwrite_option,
@@ -28,6 +29,7 @@ __all__ = ["bag"]
 @click.option("-o", "--output", "output", type=click.Path(path_type=Path), metavar="DIR",
               help="Dataset folder to write.")  # not output_option: optional with --list
 @click.option("--list", "list_only", is_flag=True, help="List the bag's topics, types and counts, and stop.")
+@json_option("the --list table (bag, topic, type, count, kind)")
 @click.option("--topic", help="Image topic (sensor_msgs/Image or CompressedImage).")
 @click.option("--pose-topic", help="Pose topic (PoseStamped, Odometry, TransformStamped or TFMessage).")
 @click.option("--child-frame", help="Child frame of the transform to use (TF topics).")
@@ -41,7 +43,7 @@ __all__ = ["bag"]
 @overwrite_option
 @deprecated("--format", "--jpeg", "jpeg", "extract bag", convert=lambda fmt: fmt == "jpg",
             type=click.Choice(["png", "jpg"]))
-def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, jpeg,
+def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, jpeg,
         max_pixels, overwrite):
     """Extract the images of TOPIC from ROS 1 .bag files or ROS 2 bag folders into a dataset.
 
@@ -51,6 +53,15 @@ def bag(bags, output, list_only, topic, pose_topic, child_frame, every, size, gr
     """
     from famcli.sources import bag as src
 
+    if as_json and not list_only:
+        raise click.UsageError("--json goes with --list (the topics table)", ctx=click.get_current_context())
+    if list_only and as_json:
+        from famcli.cli.output import echo_json
+
+        echo_json([{"bag": str(path), "topic": t.topic, "type": t.msgtype, "count": t.count,
+                    "kind": "image" if t.is_image else "pose" if t.is_pose else None}
+                   for path in bags for t in src.list_topics(path)])
+        return
     if list_only:
         for path in bags:
             topics = src.list_topics(path)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (deprecated, every_option, model_options, output_option, overwrite_option, textons_option,
-                                top_k_option)
+from famcli.cli.options import (deprecated, every_option, json_option, model_options, output_option, overwrite_option,
+                                textons_option, top_k_option)
 
 __all__ = ["build_memory", "score"]
 
@@ -101,7 +101,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
 @click.command("score")
 @click.argument("memory", type=click.Path(path_type=Path))
 @click.argument("dataset", type=click.Path(path_type=Path))
-@output_option("The CSV to write (scores.csv).", folder=False)
+@output_option("The CSV to write (scores.csv); with --json, a JSON list of rows.", folder=False, stdout=True)
 @textons_option("the one the memory was built with (checked against its recorded checksum)")
 @_selection_options
 @click.option("--rotations", is_flag=True,
@@ -112,9 +112,10 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
 @click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
               help="Perfect memory: also write every frame's familiarity to every stored view (FILE.npy, "
                    "frames × stored, float32).")
+@json_option("the table (written to -o: a file, or - for standard output)")
 @overwrite_option
 def score(memory, dataset, output, textons, sequences, places, every, rotations, metric, top_k, matrix_path,
-          overwrite):
+          as_json, overwrite):
     """Familiarity of the frames of DATASET against MEMORY.npz, one CSV row per frame.
 
     \b
@@ -131,7 +132,7 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     from famcli.model import load_model, score_frames, score_rotations, select_frames
     from famcli.progress import info
 
-    check_output(output, overwrite, inputs=[memory, dataset, textons])
+    check_output(output, overwrite, inputs=[memory, dataset, textons], streams=True)
     if matrix_path is not None:
         if not matrix_path.name.endswith(".npy"):
             raise InputError(f"--matrix {matrix_path}: the file name must end in .npy (numpy adds it otherwise)")
@@ -157,8 +158,10 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
         table = score_frames(model, ds, indices=positions, progress_desc=f"encoding ({model.representation.describe()})")
     else:
         table, matrix = _score_with_matches(model, ds, positions, top_k, matrix_path is not None)
-    with atomic_file(output, overwrite=overwrite) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.10g")
+    from famcli.cli.output import write_table_file
+
+    with atomic_file(output, overwrite=overwrite, streams=True) as tmp:  # -o -: standard output
+        write_table_file(table, tmp, as_json)
         if matrix is not None:
             with atomic_file(matrix_path, overwrite=overwrite) as tmp_matrix, open(tmp_matrix, "wb") as fh:
                 np.save(fh, matrix)

@@ -37,7 +37,7 @@ __all__ = [
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options", "normalise_option",
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
     "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
-    "run_options", "add_run_options", "QUIET_HELP", "VERBOSE_HELP",
+    "run_options", "add_run_options", "QUIET_HELP", "VERBOSE_HELP", "json_option",
 ]
 
 # -- options that know their library names, and hidden deprecated aliases ----------------------------
@@ -297,14 +297,32 @@ MEMORIES = ("perfect", "infomax")
 # -- general options -----------------------------------------------------------------------------------
 
 
-def output_option(help: str, folder: bool = True, **kwargs) -> Callable:
+def output_option(help: str, folder: bool = True, stdout: bool = False, **kwargs) -> Callable:
     """``-o/--output``: what the command writes (a folder, or a file with ``folder=False``).
 
-    The path is not checked here: the command's own check names what is wrong with it (it exists, it
-    is an input, its folder is missing).
+    ``stdout``: the output is a single table, which ``-o -`` writes to standard output (and
+    ``/dev/stdout``, ``/dev/null`` … are written through: :func:`famcli.atomic.is_stream`). Elsewhere
+    ``-o -`` is refused here, before any work. Otherwise the path is not checked here: the command's
+    own check names what is wrong with it (it exists, it is an input, its folder is missing).
     """
-    return click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
-                        metavar="DIR" if folder else "FILE", help=help, cls=Option, **kwargs)
+    def no_stdout(ctx, param, value):
+        if value is not None and str(value) == "-":
+            what = "a folder" if folder else "a file that is not a table"
+            raise click.BadParameter(f"'-' (standard output) takes a single table; this command writes {what}: "
+                                     "give a path", ctx, param)
+        return value
+
+    if stdout:
+        help = f"{help} '-' writes it to standard output."
+    return click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path, allow_dash=stdout),
+                        metavar="DIR" if folder else "FILE", help=help, cls=Option,
+                        **({} if stdout else {"callback": no_stdout}), **kwargs)
+
+
+def json_option(what: str) -> Callable:
+    """``--json``: print ``what`` as JSON on stdout instead of text (a table: a list of records, its CSV's columns)."""
+    return click.option("--json", "as_json", is_flag=True, cls=Option,
+                        help=f"Print {what} as JSON on stdout (a table: one object per row, the CSV's columns).")
 
 
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")

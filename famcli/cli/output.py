@@ -1,0 +1,60 @@
+"""Tables on stdout: ``--json`` and ``-o -`` (one shape in every command).
+
+A table printed as JSON is a list of records: one object per row, with the CSV's columns in order,
+numbers as numbers (whole numbers without a fraction, others to full precision) and missing values as
+``null``.
+Any other document (``datasets info --json``) is one object, indented by 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import click
+
+__all__ = ["table_json", "echo_json", "echo_table_json", "write_table_file"]
+
+
+def _plain(value: Any) -> Any:
+    """A cell as JSON has it: numpy scalars as Python numbers, NaN/empty as null, 2.0 as 2."""
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return None
+    if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
+        return int(value)
+    if isinstance(value, str) and value == "":
+        return None
+    return value
+
+
+def table_json(table) -> str:
+    """A pandas DataFrame as a JSON list of records (see the module docstring)."""
+    columns = [str(c) for c in table.columns]
+    records = [{c: _plain(v) for c, v in zip(columns, row)} for row in table.itertuples(index=False, name=None)]
+    return json.dumps(records, indent=2, ensure_ascii=False)
+
+
+def echo_json(document: Any) -> None:
+    """Print a JSON document on stdout."""
+    click.echo(json.dumps(document, indent=2, ensure_ascii=False))
+
+
+def echo_table_json(table) -> None:
+    """Print a DataFrame as a JSON list of records on stdout."""
+    click.echo(table_json(table))
+
+
+def write_table_file(table, path: Path, as_json: bool = False) -> None:
+    """Write ``table`` to ``path`` as CSV (``%.10g``) or, ``as_json``, a JSON list of records.
+
+    ``path`` is the temporary file of :func:`famcli.atomic.atomic_file` (``streams=True``: ``-o -``
+    reaches standard output through it).
+    """
+    if as_json:
+        Path(path).write_text(table_json(table) + "\n", encoding="utf-8")
+    else:
+        table.to_csv(path, index=False, float_format="%.10g")
