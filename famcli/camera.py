@@ -59,7 +59,10 @@ def warn_aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], w
         from famcli.progress import warn_once
 
         key = ("aspect", *(int(v) for v in source_wh), *(int(v) for v in target_wh))
-        warn_once(key, f"{where}: {stretch}" if where else stretch)
+        if where:
+            warn_once(key, f"{where}: {stretch}")
+        else:
+            warn_once(key, stretch)
 
 
 def size_keeping_aspect(size: tuple[int, int | None], source_wh: tuple[int, int]) -> tuple[int, int]:

@@ -473,3 +473,191 @@ def test_extract_bag_list_json_is_the_table(shared):
 def test_extract_bag_json_needs_list(tmp_path):
     r = run_cli("extract", "bag", tmp_path / "b.bag", "-o", tmp_path / "o", "--json")
     assert_user_error(r, "--json goes with --list")
+
+
+# -- 5. help: every option explained, one default display; shell completion ---------------------------------
+
+def _leaves(group=famcli_group, path=()):
+    ctx = click.Context(group)
+    for name in group.list_commands(ctx):
+        sub = group.get_command(ctx, name)
+        if isinstance(sub, click.Group):
+            yield from _leaves(sub, (*path, name))
+        else:
+            yield (*path, name), sub
+
+
+LEAVES = list(_leaves())
+
+
+def test_every_option_of_every_command_has_help():
+    missing = [f"famcli {' '.join(path)} {p.opts[-1]}" for path, cmd in LEAVES for p in cmd.params
+               if isinstance(p, click.Option) and not p.hidden and not (p.help or "").strip()]
+    assert len(LEAVES) > 20 and missing == []
+
+
+def test_defaults_show_as_they_are_typed():
+    # a size is WxH (64x36) everywhere, never a Python tuple (64, 36); a list is what the option takes
+    from famcli.cli.options import RESIZE, SIZE
+
+    shown = 0
+    for path, cmd in LEAVES:
+        ctx = click.Context(cmd, info_name=path[-1])
+        for p in cmd.params:
+            if not isinstance(p, click.Option) or p.hidden:
+                continue
+            record = p.get_help_record(ctx)
+            default = re.search(r"default: ([^\]]*)\]", record[1]) if record else None
+            if default is None:
+                continue
+            shown += 1
+            text = default.group(1)
+            # click shows a tuple default (64, 36) as "64, 36"; "min(20, 0.6 × …)" is prose
+            assert not re.match(r"\(?-?\d+(\.\d+)?, -?\d", text), (path, p.opts, text)
+            if p.type in (SIZE, RESIZE) and re.match(r"\d", text):
+                assert re.match(r"\d+x\d+\b", text), (path, p.opts, text)
+                assert p.type.convert(text.split(";")[0].split()[0], p, ctx)  # the shown default parses
+    assert shown > 100
+
+
+def _complete_process(words: str, shell: str = "bash") -> str:
+    """What a ``famcli`` process answers a shell's completion request for ``words`` (the env var, as a shell asks)."""
+    cword = len(words.split()) - (0 if words.endswith(" ") else 1)
+    p = subprocess.run([sys.executable, "-c", "from famcli.cli.main import main; main()"], capture_output=True,
+                       text=True, timeout=60, env={**os.environ, "_FAMCLI_COMPLETE": f"{shell}_complete",
+                                                   "COMP_WORDS": words, "COMP_CWORD": str(cword)})
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    return p.stdout
+
+
+def _complete(words: str) -> list[tuple[str, str]]:
+    """The same answer in this process (click's ShellComplete, as the env var runs it), as (type, value)."""
+    from click.shell_completion import ShellComplete
+
+    args = words.split()[1:]
+    incomplete = "" if words.endswith(" ") else args.pop()
+    items = ShellComplete(famcli_group, {}, "famcli", "_FAMCLI_COMPLETE").get_completions(args, incomplete)
+    return [(item.type, item.value) for item in items]
+
+
+def test_completion_script_and_answers_of_a_process():
+    p = subprocess.run([sys.executable, "-c", "from famcli.cli.main import main; main()"], capture_output=True,
+                       text=True, timeout=60, env={**os.environ, "_FAMCLI_COMPLETE": "bash_source"})
+    assert p.returncode == 0 and "_famcli_completion()" in p.stdout and "complete -o nosort -F" in p.stdout
+    answer = _complete_process("famcli simulate homing ")
+    assert answer.splitlines() == ["plain,photo-room", "plain,sports-hall", "plain,panorama-room:", "dir,"]
+    assert answer.splitlines() == [f"{t},{v}" for t, v in _complete("famcli simulate homing ")]
+    assert _complete_process("famcli datasets fetch le", "zsh").split("\n")[:3] == ["plain", "lebombo", "_"]
+
+
+def test_completion_of_commands_worlds_representations_and_catalogue_names():
+    from famcli import catalog
+    from famcli.features.base import representation_names
+    from famcli.worlds import WORLD_FORMS
+
+    assert _complete("famcli ana") == [("plain", "analyze")]
+    assert ("plain", "rotation") in _complete("famcli analyze ")
+    # worlds: the built-in ones (those famcli.worlds documents), panorama-room:, or a dataset folder
+    worlds = _complete("famcli datasets render ")
+    assert worlds == [("plain", "photo-room"), ("plain", "sports-hall"), ("plain", "panorama-room:"), ("dir", "")]
+    assert {w for _, w in worlds[:2]} <= set(WORLD_FORMS)
+    panoramas = sorted(e["name"] for e in catalog.entries() if e["kind"] == "panorama" and e["name"].startswith("st"))
+    assert _complete("famcli datasets render panorama-room:st") == [("plain", f"panorama-room:{n}") for n in panoramas]
+    assert len(panoramas) == 2
+    # representations: one name, or the next of a list (each once)
+    assert _complete("famcli build-memory arena --representation ") == [("plain", n) for n in representation_names()]
+    assert _complete("famcli analyze rotation arena --representations raw,") == [
+        ("plain", f"raw,{n}") for n in representation_names() if n != "raw"]
+    assert _complete("famcli analyze rotation arena --representations raw,te") == [("plain", "raw,textons")]
+    # catalogue datasets and collections
+    assert _complete("famcli datasets fetch le") == [("plain", "lebombo")]
+    assert ("plain", "polyhaven-hdri") in _complete("famcli datasets fetch poly")
+
+
+# -- 6. famcli doctor -----------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def doctor_json(tmp_path_factory, shared_datasets):
+    """``famcli doctor --json`` in a process whose cache holds one catalogue dataset (lebombo)."""
+    import json
+
+    cache = tmp_path_factory.mktemp("cache")
+    from famcli import catalog
+
+    catalog.fetch("lebombo", cache_dir=cache, from_dir=shared_datasets)
+    p = famcli_process("doctor", "--json", env={"FAMCLI_CACHE": str(cache), "FAMCLI_DATASETS_PATH": ""})
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout), cache
+
+
+def test_doctor_reports_the_versions_importlib_metadata_has(doctor_json):
+    import platform
+    from importlib import metadata
+
+    from packaging.requirements import Requirement
+
+    import famcli
+
+    report, _ = doctor_json
+    assert report["famcli"]["version"] == metadata.version("famcli") == famcli.__version__
+    assert report["python"]["version"] == platform.python_version()
+    requirements = [Requirement(r) for r in metadata.requires("famcli")]
+    required = [r.name for r in requirements if r.marker is None]
+    assert list(report["dependencies"]) == required and len(required) > 10
+    assert report["dependencies"] == {name: metadata.version(name) for name in required}
+    optional = {r.name for r in requirements if r.marker is not None} - set(required)
+    assert set(report["optional_dependencies"]) == optional
+
+
+def test_doctor_reports_opencv_blas_cache_and_compiler(doctor_json):
+    import shutil
+    import tempfile
+
+    import cv2
+    import numpy as np
+    from threadpoolctl import threadpool_info
+
+    report, cache = doctor_json
+    cv = report["opencv"]
+    assert cv["version"] == cv2.__version__
+    assert cv["ffmpeg"] == ("FFMPEG" in cv["video_backends"])
+    # the check's verdict for MJPG in AVI, against a write and read-back here
+    with tempfile.TemporaryDirectory() as tmp:
+        path = f"{tmp}/x.avi"
+        w = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (32, 24))
+        for k in range(4):
+            w.write(np.full((24, 32, 3), 40 * k, np.uint8))
+        w.release()
+        c, n = cv2.VideoCapture(path), 0
+        while c.read()[0]:
+            n += 1
+    mjpg = next(c for c in cv["video_codecs"] if c["fourcc"] == "MJPG")
+    assert mjpg["works"] == (n == 4) and mjpg["frames_read"] == n
+    # BLAS: threadpoolctl's libraries with their threads (numpy's among them)
+    numpy_here = {(b["filepath"], b["num_threads"], b["version"]) for b in threadpool_info()
+                  if b["user_api"] == "blas" and "numpy" in b["filepath"]}
+    reported = {(b["filepath"], b["num_threads"], b["version"]) for b in report["blas"]}
+    assert numpy_here and numpy_here <= reported
+    # the cache: the folder of FAMCLI_CACHE, holding exactly the dataset put there
+    assert report["cache"]["folder"] == str(cache) and report["cache"]["from"] == "FAMCLI_CACHE"
+    assert report["cache"]["cached"] == ["lebombo"] and report["cache"]["exists"]
+    cc = report["c_compiler"]
+    assert cc["found"] == any(shutil.which(n) for n in ("cc", "gcc", "clang"))
+    if cc["found"]:
+        assert cc["path"] == shutil.which(cc["command"])
+
+
+def test_doctor_text_says_the_same(doctor_json, monkeypatch):
+    report, cache = doctor_json
+    monkeypatch.setenv("FAMCLI_CACHE", str(cache))
+    monkeypatch.setenv("FAMCLI_DATASETS_PATH", "")
+    r = run_cli("doctor")
+    assert r.exit_code == 0 and r.stderr == ""  # FFmpeg's own lines are kept off stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith(f"famcli      {report['famcli']['version']}  (")
+    for name, version in report["dependencies"].items():
+        assert re.search(rf"^  {re.escape(name)} +{re.escape(version)}$", r.stdout, re.M), name
+    assert f"opencv      {report['opencv']['version']}, FFmpeg " in r.stdout
+    assert re.search(r"^  MJPG \.avi  works$", r.stdout, re.M)
+    assert f"cache       {cache}  (FAMCLI_CACHE; exists" in r.stdout
+    assert "  data      1 of " in r.stdout and "catalogue datasets cached: lebombo" in r.stdout

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import json_option
+from famcli.cli.options import complete_catalog, json_option
 
 __all__ = ["list_datasets", "fetch"]
 
@@ -59,7 +59,7 @@ def list_datasets(cache_dir: Path | None, as_json: bool) -> None:
 
 
 @click.command("fetch")
-@click.argument("names", nargs=-1, metavar="NAME...")
+@click.argument("names", nargs=-1, metavar="NAME...", shell_complete=complete_catalog)
 @_cache_option
 @click.option("--from", "from_dir", type=click.Path(path_type=Path), default=None,
               help="Import from a local copy: look for each file in DIR and DIR/<collection>/ (checksums verified).")

@@ -8,6 +8,7 @@ import click
 
 from famcli.cli.options import (
     ROUTE_KINDS_TYPE,
+    complete_world,
     deprecated,
     height_option,
     hfov_option,
@@ -24,7 +25,7 @@ __all__ = ["render"]
 
 
 @click.command("render")
-@click.argument("world_spec", metavar="WORLD")
+@click.argument("world_spec", metavar="WORLD", shell_complete=complete_world)
 @output_option("Recording folder to create.")
 @click.option("--layout", type=click.Choice(["cyberzoo"]), default="cyberzoo", show_default=True,
               help="What to record (the thesis's Cyberzoo validation layout).")
@@ -47,7 +48,8 @@ __all__ = ["render"]
               show_default=True, help="Route kinds to record as bags (comma-separated, or none).")
 @route_length_option("4, shrunk to fit a small world")
 @click.option("--fps", type=float, default=10.0, show_default=True, help="Frame rate of videos and bags.")
-@click.option("--bag-format", type=click.Choice(["ros2", "ros1"]), default="ros2", show_default=True)
+@click.option("--bag-format", type=click.Choice(["ros2", "ros1"]), default="ros2", show_default=True,
+              help="Route bags as ROS 2 bag folders (SQLite) or ROS 1 .bag files.")
 @seed_option
 @click.option("--wobble-m", type=float, default=0.0, show_default=True, help="Camera height wobble amplitude, m.")
 @click.option("--yaw-jitter-deg", type=float, default=0.0, show_default=True,

@@ -45,6 +45,7 @@ _COMMANDS = {
     "analyze": ("famcli.cli.analyze", "analyze"),
     "simulate": ("famcli.cli.simulate", "simulate"),
     "sweep": ("famcli.cli.sweep", "sweep"),
+    "doctor": ("famcli.cli.doctor", "doctor"),
 }
 
 

@@ -38,6 +38,7 @@ __all__ = [
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
     "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
     "run_options", "add_run_options", "QUIET_HELP", "VERBOSE_HELP", "json_option",
+    "BUILT_IN_WORLDS", "catalog_names", "complete_catalog", "complete_world",
 ]
 
 # -- options that know their library names, and hidden deprecated aliases ----------------------------
@@ -203,11 +204,25 @@ class _RepresentationType(_ParsedType):
     def parse(self, text):
         return _check_representation(text.strip())
 
+    def shell_complete(self, ctx, param, incomplete):
+        from click.shell_completion import CompletionItem
+
+        return [CompletionItem(n) for n in _known_representations() if n.startswith(incomplete)]
+
 
 class _RepresentationsType(_ParsedType):
     """A comma-separated list of representation names, each once."""
 
     name = "NAME[,NAME…]"
+
+    def shell_complete(self, ctx, param, incomplete):
+        """The next name of the list: ``raw,te`` → ``raw,textons`` (names already given are not offered)."""
+        from click.shell_completion import CompletionItem
+
+        head, _, last = incomplete.rpartition(",")
+        given = set(head.split(",")) if head else set()
+        prefix = f"{head}," if head else ""
+        return [CompletionItem(prefix + n) for n in _known_representations() if n.startswith(last) and n not in given]
 
     def parse(self, text):
         names = [t.strip() for t in text.split(",") if t.strip()]
@@ -279,6 +294,43 @@ class _RouteKindsType(_ParsedType):
         if bad:
             raise click.BadParameter(f"unknown route kind {bad[0]!r}; choose from {', '.join(ROUTE_KINDS)} (or none)")
         return kinds
+
+
+# -- shell completion of names (click's shell_complete; docs/terminal.md) --------------------------------
+
+#: The worlds a WORLD argument names besides a dataset folder and panorama-room:NAME (famcli.worlds.WORLD_FORMS).
+BUILT_IN_WORLDS = ("photo-room", "sports-hall")
+
+
+def catalog_names(kinds: Sequence[str] | None = None) -> list[str]:
+    """Names of the catalogue's entries (of ``kinds``), then of its collections when ``kinds`` is None."""
+    from famcli import catalog
+
+    entries = catalog.entries()
+    names = [e["name"] for e in entries if kinds is None or e["kind"] in kinds]
+    if kinds is None:
+        names += sorted({str(e["collection"]) for e in entries if e.get("collection")} - set(names))
+    return names
+
+
+def complete_catalog(ctx, param, incomplete: str):
+    """Catalogue datasets and collections (``datasets fetch NAME``)."""
+    from click.shell_completion import CompletionItem
+
+    return [CompletionItem(n) for n in catalog_names() if n.lower().startswith(incomplete.lower())]
+
+
+def complete_world(ctx, param, incomplete: str):
+    """``photo-room``, ``sports-hall``, ``panorama-room:NAME`` of every catalogue panorama, or a dataset folder."""
+    from click.shell_completion import CompletionItem
+
+    low = incomplete.lower()
+    if low.startswith("panorama-room:"):
+        stem = incomplete.partition(":")[2].lower()
+        return [CompletionItem(f"panorama-room:{n}") for n in catalog_names(("panorama",)) if n.lower().startswith(stem)]
+    words = [*BUILT_IN_WORLDS, "panorama-room:"]
+    items = [CompletionItem(w) for w in words if w.startswith(low)]
+    return items + [CompletionItem(incomplete, type="dir")]  # or a dataset folder (a recorded world): the shell's
 
 
 SIZE = _SizeType()

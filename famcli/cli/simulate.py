@@ -9,6 +9,7 @@ import click
 from famcli.cli.options import (
     RATE,
     XY,
+    complete_world,
     deprecated,
     height_option,
     hfov_option,
@@ -82,7 +83,7 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
 
 
 @simulate.command("homing")
-@click.argument("world_spec", metavar="WORLD")
+@click.argument("world_spec", metavar="WORLD", shell_complete=complete_world)
 @click.option("--route", "route_spec", required=True,
               help="A route kind (straight, turns, alternating, half-circle) generated in the world, a route CSV, "
                    "or a dataset folder with poses.")

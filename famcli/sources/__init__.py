@@ -51,8 +51,8 @@ def warn_unknown_columns(path: os.PathLike | str, header: list[str], known, effe
     ``heading_deg`` would otherwise vanish); return them."""
     unknown = [h for h in header if h and h not in set(known)]
     if unknown:
-        warn(f"{path}: unknown column{'s' if len(unknown) > 1 else ''} {', '.join(repr(u) for u in unknown)} "
-             f"({effect}; known: {', '.join(known)})")
+        s, names, listed = "s" * (len(unknown) > 1), ", ".join(repr(u) for u in unknown), ", ".join(known)
+        warn(f"{path}: unknown column{s} {names} ({effect}; known: {listed})")
     return unknown
 
 

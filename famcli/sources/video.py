@@ -35,7 +35,6 @@ from typing import Iterable, Iterator
 
 import cv2
 import numpy as np
-from tqdm import tqdm
 
 from famcli.angles import wrap_deg
 from famcli.camera import Camera, size_keeping_aspect, warn_aspect_change
@@ -458,9 +457,11 @@ def read_video_placements(path: os.PathLike | str) -> dict[str, dict]:
 
 
 def _warn(message: str) -> None:
-    # A warning must reach the user even with --quiet: it says the output is incomplete.
-    # tqdm.write lifts an open progress bar off the line first.
-    tqdm.write(f"Warning: {message}", file=sys.stderr)
+    # A warning must reach the user even with --quiet: it says the output is incomplete (famcli.progress.warn:
+    # the logger "famcli", above an open progress bar).
+    from famcli.progress import warn
+
+    warn(message)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,30 @@
+"""``famcli doctor``: what famcli runs on (famcli.doctor)."""
+
+from __future__ import annotations
+
+import click
+
+from famcli.cli.options import json_option
+
+__all__ = ["doctor"]
+
+
+@click.command("doctor")
+@json_option("the report")
+def doctor(as_json: bool) -> None:
+    """Versions of famcli, Python and its libraries; OpenCV's video support; BLAS; the cache; a C compiler.
+
+    \b
+    For a bug report or a new machine: which video codecs OpenCV writes and reads back here (it
+    writes 4 frames of each in a temporary folder), which BLAS numpy uses and on how many threads,
+    where the dataset cache is and what it holds, whether a C compiler is on the PATH.
+    """
+    from famcli.doctor import environment_report, format_report
+
+    report = environment_report()
+    if as_json:
+        from famcli.cli.output import echo_json
+
+        echo_json(report)
+    else:
+        click.echo(format_report(report))
