@@ -581,7 +581,7 @@ def reproduce(out: Path, quick: bool, data_dir: Path | None, debug: bool) -> Non
 
 
 def main(argv: list[str] | None = None) -> None:
-    """``python -m famcli.reproduce``, with famcli's error contract (one ``Error:`` line, exit 1)."""
+    """``python -m famcli.reproduce``, with famcli's error contract (one ``Error:`` line, exit 1; 2 for a command-line mistake)."""
     from famcli.cli.main import main as famcli_main
 
     famcli_main(argv, command=reproduce, prog_name="python -m famcli.reproduce")

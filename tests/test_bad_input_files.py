@@ -465,7 +465,8 @@ def no_encoding(monkeypatch):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["rotation", "--smoothing-spans", "0,400"], ["a span of 400° is wider than the full turn (72 headings of 5°)"]),
+    # (the step is inferred from the dataset: its turns have a frame every 90°)
+    (["rotation", "--smoothing-spans", "0,400"], ["a span of 400° is wider than the full turn (4 headings of 90°)"]),
     # 360° on a 90° grid: a window of 4 samples, even, so 5 taps (half-weight ends) > 4 headings.
     (["rotation", "--step", "90", "--smoothing-spans", "360"], ["360° is wider than the full turn (4 headings"]),
     (["rotation", "--smoothing-spans", "nan"], ["--smoothing-spans", "not a finite number"]),

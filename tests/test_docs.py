@@ -750,7 +750,7 @@ def _unknown_options(text: str, help_texts) -> tuple[tuple[str, ...], list[str]]
         inner_path, unknown = _unknown_options(inner_text, help_texts)
         inner_unknown += [f"{' '.join(inner_path)} {o}" for o in unknown]
     text = _INNER_FAMCLI.sub("PATHS", text)
-    words = text.split("#", 1)[0].split()
+    words = re.split(r"\s\|\s", text.split("#", 1)[0], maxsplit=1)[0].split()  # the famcli part of a pipeline
     words = [w for w in words[1:] if w not in _GLOBAL] if words[:1] == ["famcli"] else words
     path: tuple[str, ...] = ()
     while words and path + (words[0],) in TREE:
@@ -793,6 +793,8 @@ def test_unknown_option_is_caught(help_texts):
                             help_texts) == (("sweep",), ["analyze rotation --raw-sise"])
     assert _unknown_options("famcli score $(famcli -q datasets fetch --al x) d -o s.csv", help_texts) == \
         (("score",), ["datasets fetch --al"])
+    # a pipeline's other programs have their own options; famcli's still count
+    assert _unknown_options("famcli score m d -o - --jsn | sort -t, -k6 -g", help_texts) == (("score",), ["--jsn"])
 
 
 def test_every_page_is_reachable_from_the_readme():

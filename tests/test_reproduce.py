@@ -91,15 +91,16 @@ def test_reproduce_never_deletes_a_folder_it_did_not_make(tmp_path):
 
 
 def test_reproduce_command_line_errors_are_one_line(tmp_path, capsys):
-    # `python -m famcli.reproduce` keeps famcli's error contract: one Error: line, exit 1, no traceback
+    # `python -m famcli.reproduce` keeps famcli's error contract: one Error: line, exit 1 (2 for a
+    # command-line mistake the option parser catches), no traceback
     precious = tmp_path / "data"
     precious.mkdir()
     (precious / "flight.bag").write_text("keep me")
-    for argv, expected in ((["--out", str(precious), "--quick"], "is not a famcli results folder"),
-                           (["--out", str(tmp_path / "r"), "--data", str(tmp_path / "missing")], "'--data'")):
+    for argv, expected, code in ((["--out", str(precious), "--quick"], "is not a famcli results folder", 1),
+                                 (["--out", str(tmp_path / "r"), "--data", str(tmp_path / "missing")], "'--data'", 2)):
         with pytest.raises(SystemExit) as exc:
             main(argv)
-        assert exc.value.code == 1
+        assert exc.value.code == code
         lines = capsys.readouterr().err.strip().splitlines()
         assert lines[-1].startswith("Error: ") and expected in lines[-1], lines
     assert (precious / "flight.bag").read_text() == "keep me" and not (tmp_path / "r").exists()

@@ -124,9 +124,22 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     t0 = time.perf_counter()
     spans, textons_path = smoothing_spans, textons
     memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
-    if step_deg is not None:
-        check_step_deg(step_deg)  # before the dataset is read
     step = step_deg
+
+    def check_spans(step_deg, n_steps=None):
+        n_steps = check_step_deg(step_deg) if n_steps is None else n_steps
+        for span in spans:
+            try:
+                check_smoothing_span(span, n_steps, step_deg, smoothing)
+            except ParameterError as exc:
+                raise InputError(f"--smoothing-spans: {exc}") from None
+
+    # before the dataset is read: with the step given; or, the step inferred later, what no step allows
+    # (a MATLAB span that is not whole, a span that is not a number): the turn's width is not known yet
+    if step_deg is None:
+        check_spans(1.0, n_steps=2**31)
+    else:
+        check_spans(step_deg)
 
     def check_dataset(ds):
         """Everything the options and the dataset's headings can refuse, before any texton training."""
@@ -139,12 +152,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
             if step != 5.0:
                 info(f"note: analysing at --step {step:g}, inferred from the spacing of the frames in the turns of "
                      f"{ds.root}")
-        n_steps = check_step_deg(step)
-        for span in spans:
-            try:
-                check_smoothing_span(span, n_steps, step, smoothing)
-            except ParameterError as exc:
-                raise InputError(f"--smoothing-spans: {exc}") from None
+            check_spans(step)
         try:
             check_turns(ds, step, strict)
         except DatasetError as exc:
