@@ -145,3 +145,19 @@ def test_writer_indexes_frames_per_sequence(tmp_path):
             w.add(np.zeros((2, 2, 3), np.uint8), sequence=seq)
     ds = Dataset.read(tmp_path / "ds")
     assert list(ds.frames["index"]) == [0, 0, 1, 2, 1]
+
+
+def test_numbers_a_hair_below_a_whole_number_are_written_whole(tmp_path):
+    # an interpolated pose can give the float just below 201°: frames.csv says 201, as for 201.0 (it said 201.0)
+    import math
+
+    heading = math.nextafter(201.0, 0.0)
+    assert heading != 201.0 and round(heading, 9) == 201.0
+    with DatasetWriter(tmp_path / "ds") as w:
+        w.add(np.zeros((2, 2, 3), np.uint8), sequence="a", heading_deg=heading, x=0.30000000000000004)
+        w.add(np.zeros((2, 2, 3), np.uint8), sequence="a", heading_deg=201.0, x=1.25)
+    rows = (tmp_path / "ds" / "frames.csv").read_text().splitlines()[1:]
+    header = (tmp_path / "ds" / "frames.csv").read_text().splitlines()[0].split(",")
+    cells = [dict(zip(header, r.split(","))) for r in rows]
+    assert [c["heading_deg"] for c in cells] == ["201", "201"]
+    assert [c["x"] for c in cells] == ["0.3", "1.25"]
