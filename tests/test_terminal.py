@@ -184,24 +184,28 @@ def _rotation(ds, out, *extra):
                    "--smoothing-spans", "0", *extra[1:])
 
 
+def _memory(ds, out, *extra):
+    """build-memory of the turns; ``extra[0]`` (None: nothing) goes before the command, the rest after it."""
+    return run_cli(*[e for e in extra[:1] if e], "build-memory", ds, "-o", out, "--representation", "raw", "--raw-size", "32x18",
+                   *extra[1:])
+
+
 def test_quiet_after_the_subcommand_is_the_same_as_before_it(coarse_turns, tmp_path):
-    loud = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "a", "--representations", "raw",
-                   "--raw-size", "32x18", "--smoothing-spans", "0")
-    assert loud.exit_code == 0 and "note: analysing at --step 30" in loud.stderr
-    assert re.search(r"^rotation: 2 places in \d+\.\d s$", loud.stderr, re.M), loud.stderr
-    for where, args in (("before", ["-q", "analyze", "rotation"]), ("after", ["analyze", "rotation", "-q"]),
-                        ("long", ["analyze", "rotation", "--quiet"])):
-        r = run_cli(*args, coarse_turns, "-o", tmp_path / where, "--representations", "raw", "--raw-size", "32x18",
-                    "--smoothing-spans", "0")
+    loud = _memory(coarse_turns, tmp_path / "a.npz", None)
+    assert loud.exit_code == 0
+    assert re.fullmatch(r"encoding \(raw 32x18\): 24 frames in \d+\.\d s", loud.stderr.splitlines()[0]), loud.stderr
+    for where, args in (("before", ("-q",)), ("after", (None, "-q")), ("long", (None, "--quiet"))):
+        r = _memory(coarse_turns, tmp_path / f"{where}.npz", *args)
         assert r.exit_code == 0 and r.stderr == "", (where, r.stderr)
-        assert r.stdout == loud.stdout.replace(str(tmp_path / "a"), str(tmp_path / where))
+        assert r.stdout == loud.stdout.replace(str(tmp_path / "a.npz"), str(tmp_path / f"{where}.npz"))
 
 
 def test_famcli_quiet_in_the_environment(coarse_turns, tmp_path, monkeypatch):
     monkeypatch.setenv("FAMCLI_QUIET", "1")
-    r = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "q", "--representations", "raw",
-                "--raw-size", "32x18", "--smoothing-spans", "0")
+    r = _memory(coarse_turns, tmp_path / "q.npz", None)
     assert r.exit_code == 0 and r.stderr == ""
+    monkeypatch.setenv("FAMCLI_QUIET", "0")
+    assert "encoding (raw 32x18): 24 frames" in _memory(coarse_turns, tmp_path / "l.npz", None).stderr
 
 
 def test_simulate_homing_takes_quiet_after_the_subcommand():
@@ -210,15 +214,14 @@ def test_simulate_homing_takes_quiet_after_the_subcommand():
     assert r.exit_code == 0 and "-q, --quiet" in r.stdout and "-v, --verbose" in r.stdout
 
 
-def test_verbose_shows_debug_lines_and_quiet_hides_notes_not_warnings(coarse_turns, tmp_path):
-    r = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "v", "--representations", "raw",
-                "--raw-size", "32x18", "--smoothing-spans", "0", "-v")
+def test_verbose_shows_debug_lines(coarse_turns, tmp_path):
+    r = _memory(coarse_turns, tmp_path / "v.npz", None, "-v")
     assert r.exit_code == 0
-    assert f"debug: read dataset {coarse_turns}: 24 frames" in r.stderr.splitlines()
-    assert any(l.startswith(f"debug: wrote {tmp_path / 'v'} (renamed into place from .v.tmp-") for l in r.stderr.splitlines())
-    plain = run_cli("analyze", "rotation", coarse_turns, "-o", tmp_path / "p", "--representations", "raw",
-                    "--raw-size", "32x18", "--smoothing-spans", "0")
-    assert "debug:" not in plain.stderr
+    lines = r.stderr.splitlines()
+    assert lines[0] == f"debug: read dataset {coarse_turns}: 24 frames"
+    assert lines[-2].startswith(f"debug: wrote {tmp_path / 'v.npz'} (renamed into place from .v.npz.tmp-")
+    assert lines[-1].startswith("stored 24 frames of turns")  # the note after it
+    assert "debug:" not in _memory(coarse_turns, tmp_path / "p.npz", None).stderr
 
 
 def test_messages_go_through_the_famcli_logger(monkeypatch):
