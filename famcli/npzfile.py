@@ -8,6 +8,8 @@ field, anything else: not a zip, no header, a header that is not a JSON
 mapping, another famcli kind ("… is a texton dictionary, not a memory"), an
 unknown ``format_version``, non-finite numbers in the stored arrays.
 :func:`check_header` validates the remaining fields against a small schema.
+Every header also records what made the file (:func:`provenance_fields`): famcli's
+version and the versions of the dependencies that can change its numbers.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 
 from famcli.errors import InputError
 
-__all__ = ["FILE_KINDS", "read_npz", "check_header", "header_bytes", "is_count", "is_mapping", "is_optional_mapping",
+__all__ = ["FILE_KINDS", "read_npz", "check_header", "header_bytes", "provenance_fields", "is_count", "is_mapping", "is_optional_mapping",
            "is_number", "is_string"]
 
 #: ``format`` value → what the file is, in words.
@@ -32,6 +34,20 @@ FILE_KINDS: dict[str, str] = {
     "famcli-memory": "a famcli memory",
     "famcli-texton-dictionary": "a famcli texton dictionary",
 }
+
+
+def provenance_fields() -> dict[str, Any]:
+    """The header fields every famcli file records: ``famcli_version`` and ``dependencies``.
+
+    ``dependencies`` is :func:`famcli.provenance.dependency_versions` (numpy, OpenCV,
+    scikit-learn, … and the BLAS): a memory or dictionary trained under other versions
+    can hold other numbers, and its header says which versions made it. Not checked on
+    load (a file stays readable under any versions).
+    """
+    import famcli
+    from famcli.provenance import dependency_versions
+
+    return {"famcli_version": famcli.__version__, "dependencies": dependency_versions()}
 
 
 def header_bytes(header: Mapping[str, Any]) -> np.ndarray:

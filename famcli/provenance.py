@@ -16,7 +16,18 @@ import numpy as np
 
 import famcli
 
-__all__ = ["sha256_file", "sha256_tree", "run_record", "write_run_json", "command_line", "jsonable"]
+__all__ = ["sha256_file", "sha256_tree", "run_record", "write_run_json", "command_line", "jsonable",
+           "dependency_versions", "NUMERIC_DEPENDENCIES"]
+
+#: The installed distributions whose version can change a number famcli writes: numpy (RNG, reductions),
+#: SciPy (Delaunay, BLAS wrappers), OpenCV (INTER_AREA resizing, colour conversion, video decoding),
+#: scikit-learn (k-means), scikit-image (the photo room's photographs), Pillow, qoi and rosbags-image
+#: (image decoding), pandas (CSV number formatting). One name per line; alternatives after a "|"
+#: (OpenCV ships under several distribution names).
+NUMERIC_DEPENDENCIES: tuple[str, ...] = (
+    "numpy", "scipy", "opencv-python-headless|opencv-python|opencv-contrib-python-headless|opencv-contrib-python",
+    "scikit-learn", "scikit-image", "pillow", "pandas", "rosbags", "rosbags-image", "qoi",
+)
 
 
 def sha256_file(path: os.PathLike | str, chunk_bytes: int = 1 << 20) -> str:
@@ -74,6 +85,39 @@ def jsonable(value: Any, nan_as_none: bool = False) -> Any:
     return value
 
 
+def _installed_version(names: str) -> tuple[str, str | None]:
+    from importlib import metadata
+
+    for name in names.split("|"):
+        try:
+            return name, metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return names.split("|")[0], None
+
+
+def dependency_versions() -> dict[str, Any]:
+    """Versions of the dependencies that can change a number (:data:`NUMERIC_DEPENDENCIES`) and the BLAS.
+
+    Returns
+    -------
+    dict
+        ``{distribution name: version or None (not installed), ..., "blas": [...]}``; ``blas`` lists
+        each BLAS library numpy has loaded as threadpoolctl sees it (``internal_api``, ``version``,
+        ``num_threads``, ``architecture``): float sums in BLAS differ between builds and thread counts.
+        Read from the installed packages' metadata, without importing them.
+    """
+    out: dict[str, Any] = dict(_installed_version(names) for names in NUMERIC_DEPENDENCIES)
+    try:
+        from threadpoolctl import threadpool_info
+
+        out["blas"] = [{k: lib.get(k) for k in ("internal_api", "version", "num_threads", "architecture")}
+                       for lib in threadpool_info() if lib.get("user_api") == "blas"]
+    except Exception:  # noqa: BLE001 — provenance must never fail a run; an unreadable BLAS is recorded as such
+        out["blas"] = None
+    return out
+
+
 def run_record(
     command: str | None = None,
     inputs: Mapping[str, Any] | None = None,
@@ -94,6 +138,7 @@ def run_record(
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "python": platform.python_version(),
         "platform": platform.platform(),
+        "dependencies": dependency_versions(),
         "inputs": inputs_out,
         "parameters": jsonable(dict(parameters or {})),
         "timings_s": jsonable(dict(timings_s or {})),

@@ -37,7 +37,6 @@ from typing import Any, Iterable
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-import famcli
 from famcli._blas import one_blas_thread
 from famcli.atomic import atomic_file
 from famcli.errors import InputError, NotFittedError, ParameterError
@@ -415,10 +414,12 @@ class TextonDictionary:
     # -- files ---------------------------------------------------------------
     def header(self) -> dict[str, Any]:
         """The JSON header stored with the textons."""
+        from famcli.npzfile import provenance_fields
+
         return {
             "format": DICTIONARY_FORMAT,
             "format_version": _FORMAT_VERSION,
-            "famcli_version": famcli.__version__,
+            **provenance_fields(),
             "params": self.get_params(),
             "checksum": self.checksum(),
             "textons_shape": list(self._fitted().shape),

@@ -11,7 +11,7 @@ declared ``param_names``, the fitted check, and the ``.npz`` files
 
     header        uint8 array: UTF-8 JSON {"format": "famcli-memory", "format_version": 1,
                   "kind", "params", "representation", "metadata", "n_features",
-                  "famcli_version"}
+                  "famcli_version", "dependencies"}
     <arrays>      per kind: perfect → vectors (n, d) float32;
                   infomax → weights (M, N) float64, standardization [offset, scale],
                   n_samples_seen
@@ -31,7 +31,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-import famcli
 from famcli.atomic import atomic_file
 from famcli.errors import InputError, NotFittedError, ParameterError
 
@@ -138,6 +137,7 @@ class Memory(abc.ABC):
 
     def header(self) -> dict[str, Any]:
         """The JSON header stored with the arrays."""
+        from famcli.npzfile import provenance_fields
         from famcli.provenance import jsonable
 
         return {
@@ -148,7 +148,7 @@ class Memory(abc.ABC):
             "representation": jsonable(self.representation),
             "metadata": jsonable(self.metadata or {}),
             "n_features": int(self.n_features_in_),
-            "famcli_version": famcli.__version__,
+            **provenance_fields(),
         }
 
     def save(self, path: os.PathLike | str, overwrite: bool = False) -> Path:

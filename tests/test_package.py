@@ -1,0 +1,176 @@
+"""The package as an index sees it (issue 16, items 10–12): licence, metadata, one version, types, pins.
+
+- The installed metadata has an SPDX licence with its file, classifiers, keywords, authors and a URL,
+  and its version is ``famcli.__version__`` (pyproject.toml declares the version dynamic, no second copy).
+- ``py.typed`` ships: mypy run on a small user script sees famcli's own annotations (revealed types
+  name famcli's classes; a wrong assignment is an error, not ``Any``).
+- ``run.json`` and the memory and dictionary headers record the versions of the dependencies that can
+  change a number, checked against each module's own ``__version__`` (not the metadata famcli reads).
+- ``constraints.txt`` pins every declared dependency to a version inside its declared bound, and the
+  Makefile's install uses it.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import textwrap
+import tomllib
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+from packaging.requirements import Requirement
+from packaging.version import Version
+
+import famcli
+
+ROOT = Path(__file__).resolve().parents[1]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def test_metadata_licence_version_and_classifiers():
+    md = metadata.metadata("famcli")
+    assert md["License-Expression"] == "MIT" and md.get_all("License-File") == ["LICENSE"]
+    licence = (ROOT / "LICENSE").read_text()
+    assert licence.startswith("MIT License\n") and "Permission is hereby granted, free of charge" in licence
+    assert md["Version"] == famcli.__version__
+    assert "version" not in PYPROJECT["project"] and PYPROJECT["project"]["dynamic"] == ["version"]
+    assert PYPROJECT["tool"]["hatch"]["version"]["path"] == "famcli/__init__.py"
+    classifiers = md.get_all("Classifier")
+    assert "Typing :: Typed" in classifiers and "Intended Audience :: Science/Research" in classifiers
+    # The Python version classifiers name what CI runs, and the running interpreter is one of them.
+    here = f"Programming Language :: Python :: {sys.version_info.major}.{sys.version_info.minor}"
+    assert here in classifiers
+    assert md["Author"] and "visual homing" in md["Keywords"].split(",")
+    assert any(url.split(", ")[1].startswith("https://") for url in md.get_all("Project-URL"))
+
+
+def test_version_option_prints_the_one_version(cli):
+    result = cli("--version")
+    assert result.exit_code == 0 and result.stdout.strip().endswith(famcli.__version__)
+
+
+def test_mypy_sees_famcli_types(tmp_path):
+    """A user's script type-checked against the installed famcli: types come through, not Any."""
+    assert (ROOT / "famcli" / "py.typed").is_file()
+    script = tmp_path / "user_script.py"
+    script.write_text(textwrap.dedent("""\
+        import numpy as np
+        from famcli.memory import PerfectMemory, load_memory
+        from famcli.analysis.rotation import peak_ratio
+
+        memory = PerfectMemory().fit(np.zeros((3, 4), dtype=np.float32))
+        reveal_type(memory)
+        reveal_type(load_memory("memory.npz"))
+        reveal_type(peak_ratio(np.zeros(72)))
+        familiarity: str = memory.score_samples(np.zeros((1, 4)))
+    """))
+    proc = subprocess.run([sys.executable, "-m", "mypy", "--no-incremental", "--cache-dir", str(tmp_path / "cache"),
+                           "--no-error-summary", "--hide-error-context", script.name],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    lines = proc.stdout.splitlines()
+    revealed = [re.search(r'Revealed type is "(.*)"', line).group(1) for line in lines if "Revealed type" in line]
+    assert revealed == ["famcli.memory.perfect.PerfectMemory", "famcli.memory.base.Memory", "float"], proc.stdout
+    errors = [line for line in lines if ": error:" in line]
+    assert len(errors) == 1 and "user_script.py:9:" in errors[0] and "[assignment]" in errors[0], proc.stdout
+    assert proc.returncode == 1
+
+
+#: Distribution → the module whose own ``__version__`` says which version is imported.
+MODULES = {"numpy": "numpy", "scipy": "scipy", "opencv-python-headless": "cv2", "scikit-learn": "sklearn",
+           "scikit-image": "skimage", "pillow": "PIL", "pandas": "pandas", "qoi": None, "rosbags": None,
+           "rosbags-image": None}
+
+
+def _check_dependencies(deps: dict) -> None:
+    import importlib
+
+    for dist, module in MODULES.items():
+        assert dist in deps, f"{dist} not recorded"
+        if module is None:
+            assert deps[dist] == metadata.version(dist)
+            continue
+        imported = importlib.import_module(module).__version__
+        # OpenCV's wheel adds a build number to the library's version (5.1.0.95 for cv2 5.1.0).
+        assert deps[dist] == imported or deps[dist].startswith(imported + "."), (dist, deps[dist], imported)
+    from threadpoolctl import threadpool_info
+
+    blas = [lib for lib in threadpool_info() if lib["user_api"] == "blas"]
+    # Each BLAS loaded when the record was made (importing more packages since may load more).
+    loaded = {(b["internal_api"], b["version"]) for b in blas}
+    assert deps["blas"] and {(b["internal_api"], b["version"]) for b in deps["blas"]} <= loaded
+    assert all(isinstance(b["num_threads"], int) and b["num_threads"] >= 1 and b["version"] for b in deps["blas"])
+
+
+def test_run_json_records_dependency_versions(tmp_path):
+    from famcli.provenance import write_run_json
+
+    run = json.loads(write_run_json(tmp_path, command="famcli test", parameters={"a": 1}).read_text())
+    _check_dependencies(run["dependencies"])
+    assert run["famcli_version"] == famcli.__version__
+
+
+def test_memory_and_dictionary_headers_record_dependency_versions(tmp_path):
+    from famcli.features import TextonDictionary
+    from famcli.memory import Infomax, PerfectMemory
+
+    rng = np.random.default_rng(0)
+    for mem in (PerfectMemory().fit(rng.random((4, 6))), Infomax(n_novelty=3, epochs=2).fit(rng.random((4, 6)))):
+        path = mem.save(tmp_path / f"{mem.kind}.npz")
+        with np.load(path, allow_pickle=False) as z:
+            header = json.loads(bytes(z["header"]).decode())
+        _check_dependencies(header["dependencies"])
+        assert header["famcli_version"] == famcli.__version__
+        type(mem).load(path)  # still loads
+    images = rng.integers(0, 256, (2, 12, 12), dtype=np.uint8)
+    d = TextonDictionary(n_textons=3, patch_size=3, patches_per_image=20, n_init=1).fit(images)
+    with np.load(d.save(tmp_path / "d.npz"), allow_pickle=False) as z:
+        header = json.loads(str(z["header"][()]))
+    _check_dependencies(header["dependencies"])
+    TextonDictionary.load(tmp_path / "d.npz")
+
+
+def _pins() -> dict[str, Version]:
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            name, _, version = line.partition("==")
+            assert version, f"constraints.txt line {line!r} is not NAME==VERSION"
+            pins[_norm(name)] = Version(version)
+    return pins
+
+
+def _norm(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def test_constraints_pin_every_dependency_within_its_declared_bound():
+    pins = _pins()
+    declared = PYPROJECT["project"]["dependencies"] + PYPROJECT["project"]["optional-dependencies"]["test"]
+    for text in declared:
+        req = Requirement(text)
+        name = _norm(req.name)
+        assert name in pins, f"constraints.txt does not pin {req.name}"
+        assert req.specifier.contains(pins[name]), f"{req.name} pinned to {pins[name]}, outside {req.specifier}"
+    # Every dependency whose version run.json records is pinned.
+    from famcli.provenance import NUMERIC_DEPENDENCIES
+
+    for names in NUMERIC_DEPENDENCIES:
+        assert any(_norm(n) in pins for n in names.split("|")), names
+    assert "famcli" not in pins
+
+
+def test_constraints_match_this_environment_and_make_install_uses_them():
+    """The pins are the installed versions (make install installed under them) and the Makefile passes them."""
+    pins = _pins()
+    for name in ("numpy", "opencv-python-headless", "scikit-learn", "scipy", "pandas"):
+        assert Version(metadata.version(name)) == pins[name], name
+    makefile = (ROOT / "Makefile").read_text()
+    install = [line for line in makefile.splitlines() if "pip install" in line and "-e '.[test]'" in line]
+    assert install and all("-c constraints.txt" in line for line in install)
+    assert re.search(r"^\$\(STAMP\):.*\bconstraints\.txt\b", makefile, re.M)
