@@ -429,3 +429,49 @@ def test_rotation_with_infomax_memory(rot_dataset, tmp_path, cli):
         got = c[(c.place == place) & (c.smoothing_span_deg == 0)].sort_values("heading_deg")["familiarity"]
         np.testing.assert_allclose(got, F, rtol=1e-5, atol=1e-6)
         assert summary["per_place"]["raw"][place]["boa_pct"] == pytest.approx(100 * ref.boa_walk(F, TRAINED_BIN)[0])
+
+
+# --------------------------------------------------------------------------- results as DataFrames (issue 16, item 8)
+
+def test_rotation_metrics_to_frame_equals_places_csv(rot_run, rot_reference_curves):
+    """A notebook's metrics (from the run's own curves.csv) as a DataFrame equal the places.csv the CLI wrote,
+    and every BoA, bound, peak ratio and correlation in it equals tests/reference.py on independent curves."""
+    from famcli.analysis.rotation import rotation_metrics
+    from famcli.report import read_rotation_curves
+
+    written = pd.read_csv(rot_run / "places.csv")
+    frame = rotation_metrics(read_rotation_curves(rot_run), [0, 10, 15, 30, 70]).to_frame()
+    assert list(frame.columns) == list(written.columns) == [
+        "place", "representation", "boa_pct", "boa_left_deg", "boa_right_deg", "peak_deg", "peak_ratio", "correlation",
+        "boa_pct_span_0_deg", "boa_pct_span_10_deg", "boa_pct_span_15_deg", "boa_pct_span_30_deg", "boa_pct_span_70_deg"]
+    pd.testing.assert_frame_equal(frame, written, check_dtype=False, rtol=1e-6)
+    assert len(frame) == 3 * 3
+    for row in frame.itertuples():
+        F = rot_reference_curves[row.representation][row.place]
+        frac, left, right, peak = ref.boa_walk(F, TRAINED_BIN)
+        assert row.boa_pct == pytest.approx(100 * frac) and row.boa_pct_span_0_deg == row.boa_pct
+        assert (row.boa_left_deg, row.boa_right_deg, row.peak_deg) == (5 * left, 5 * right, 5 * peak)
+        assert row.peak_ratio == pytest.approx(ref.peak_ratio(F), rel=1e-4)
+        assert row.correlation == pytest.approx(ref.neighbour_correlation(F), rel=1e-4)
+        smoothed = ref.moving_average(F, 30, 5)
+        assert row.boa_pct_span_30_deg == pytest.approx(100 * ref.boa_walk(smoothed, TRAINED_BIN)[0])
+
+
+def test_translation_result_to_frame_equals_map_csv(tr_dataset, tmp_path, cli):
+    from famcli.analysis import build_models
+    from famcli.analysis.translation import translation_maps
+
+    out = tmp_path / "out"
+    assert cli("analyze", "translation", tr_dataset, "-o", out, "--representations", "raw").exit_code == 0
+    ds = Dataset.read(tr_dataset)
+    models, _ = build_models(["raw"], ds)
+    result = translation_maps(ds, models)
+    written = pd.read_csv(out / "map.csv")
+    pd.testing.assert_frame_equal(result.to_frame(ds), written, check_dtype=False, rtol=1e-6)
+    bare = result.to_frame()  # without the dataset: the same, less the file names
+    assert list(bare.columns) == [c for c in written.columns if c != "file"]
+    # familiarity by hand: −SSD of raw 64×36 vectors against the centre place g33 (index 24)
+    X = make_representation("raw", size=(64, 36)).encode(np.stack([ds.read_image(i) for i in range(49)]))
+    by_place = bare.set_index("place").loc[ds.frames["place"]]
+    np.testing.assert_allclose(by_place["familiarity"], ref.neg_ssd(X, X[24]), rtol=1e-4, atol=1e-3)
+    assert by_place["reference"].sum() == 1 and bool(by_place.loc["g33", "reference"])

@@ -240,3 +240,32 @@ def test_score_top_k_needs_a_perfect_memory(traversals, tmp_path):
     r = run_cli("score", memory, traversals / "same", "-o", tmp_path / "s.csv", "--top-k", "2")
     assert r.exit_code == 1 and "need a perfect memory" in r.stderr.splitlines()[-1]
     assert not (tmp_path / "s.csv").exists()
+
+
+def test_route_evaluation_to_frame_equals_table_csv(traversals, tmp_path):
+    """Issue 16, item 8: the library's RouteEvaluation as a DataFrame is the table.csv the CLI writes; on the
+    shifted-down camera (low) its numbers are the matches.csv the same run wrote, counted here."""
+    import pandas as pd
+
+    from famcli.analysis import build_models
+    from famcli.analysis.route import evaluate_route, route_ground_truth
+
+    out = tmp_path / "out"
+    r = _run(traversals, "ref", "low", out, "--tolerance-m", "0.25", "--representations", "raw", "--top-k", "3",
+             "--sequence-length", "5")
+    assert r.exit_code == 0, r.stderr
+    ref_ds, low = Dataset.read(traversals / "ref"), Dataset.read(traversals / "low")
+    models, _ = build_models(["raw"], ref_ds)
+    truth = route_ground_truth(ref_ds, low, tolerance_m=0.25)
+    frame = evaluate_route(ref_ds, low, models, truth, top_k=3, sequence_length=5, progress=False).to_frame()
+    written = pd.read_csv(out / "table.csv", keep_default_na=False, na_values=[""])
+    written["matching"] = written["matching"].fillna("")
+    pd.testing.assert_frame_equal(frame, written, check_dtype=False, rtol=1e-9)
+    assert list(frame.columns) == ["representation", "matching", "n_queries", "recall_at_1", "recall_at_2",
+                                   "recall_at_3", "pr_auc", "f1_max"]
+    assert frame["matching"].tolist() == ["single", "sequences of 5", ""]
+    # recall@1 by hand from the run's own matches: the share of queries whose best match is a true one
+    matches = pd.read_csv(out / "matches.csv")
+    assert frame.loc[0, "recall_at_1"] == pytest.approx(matches["raw_correct"].mean())
+    assert frame.loc[1, "recall_at_1"] == pytest.approx(matches["raw_sequence_correct"].mean())
+    assert frame.loc[2, "representation"] == "random ranking" and np.isnan(frame.loc[2, "pr_auc"])

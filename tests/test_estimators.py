@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from famcli.errors import InputError, NotFittedError
+from famcli.errors import InputError, NotFittedError, ParameterError
 from famcli.features import REGISTRY, TextonDictionary, make_representation, representation_from_params
-from famcli.memory import Memory, load_memory, make_memory, memory_kinds
+from famcli.memory import Infomax, Memory, load_memory, make_memory, memory_kinds
 
 RNG = np.random.default_rng(42)
 IMAGES = RNG.integers(0, 256, (5, 24, 40, 3), dtype=np.uint8)
@@ -144,3 +144,90 @@ def test_memory_is_deterministic_under_its_seed(kind):
     a = make_memory(kind, **MEMORIES[kind]).fit(X).score_samples(Q)
     b = make_memory(kind, **MEMORIES[kind]).fit(X).score_samples(Q)
     np.testing.assert_array_equal(a, b)
+
+
+# --------------------------------------------------------------------------- scikit-learn's protocol
+# (issue 16, item 9): clone, get_params(deep), set_params, and use inside Pipeline / GridSearchCV.
+
+def _estimators():
+    yield from ((kind, make_memory(kind, **params)) for kind, params in sorted(MEMORIES.items()))
+    yield "textons", TextonDictionary(n_textons=6, patch_size=3, patches_per_image=200, n_init=1, random_state=0)
+
+
+@pytest.mark.parametrize("name", [n for n, _ in _estimators()])
+def test_sklearn_clone_gives_an_unfitted_copy_with_equal_params(name):
+    from sklearn.base import clone
+
+    est = dict(_estimators())[name]
+    train, queries = _vectors()
+    est.fit(IMAGES if name == "textons" else train)
+    copy = clone(est)
+    assert type(copy) is type(est) and copy is not est
+    assert copy.get_params(deep=False) == est.get_params(deep=True) == est.get_params()
+    with pytest.raises(NotFittedError):
+        copy.transform(np.zeros((1, 9), np.float32)) if name == "textons" else copy.score_samples(queries)
+    # The clone refits to the same numbers (its seed came along).
+    if name == "textons":
+        np.testing.assert_array_equal(copy.fit(IMAGES).textons_, est.textons_)
+    else:
+        np.testing.assert_array_equal(copy.fit(train).score_samples(queries), est.score_samples(queries))
+
+
+@pytest.mark.parametrize("name", [n for n, _ in _estimators()])
+def test_sklearn_set_params_checks_names_and_values(name):
+    est = dict(_estimators())[name]
+    param = {"perfect": None, "infomax": "epochs", "textons": "n_textons"}[name]
+    if param is not None:
+        assert est.set_params(**{param: 4}) is est and est.get_params()[param] == 4
+        if name == "textons":
+            with pytest.raises(ParameterError, match="n_textons"):
+                est.set_params(n_textons=0)
+    with pytest.raises(ParameterError, match="no parameter 'n_clusters'"):
+        est.set_params(n_clusters=3)
+
+
+def test_grid_search_over_a_pipeline_picks_the_brute_force_best():
+    """GridSearchCV(Pipeline(MinMaxScaler, Infomax)) over η and epochs, scored by how much more familiar the
+    held-out route vectors are than off-route distractors; the brute force re-does every fold with the plain
+    eq. 4 loop of tests/reference.py on hand-scaled vectors and must select the same parameters and score."""
+    from sklearn.model_selection import GridSearchCV, KFold
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import MinMaxScaler
+
+    from reference import infomax_scores
+
+    rng = np.random.default_rng(7)
+    route = np.cumsum(rng.normal(0, 0.3, (24, 10)), axis=0) + 5.0  # a smooth "route" of vectors
+    distractors = rng.uniform(route.min(), route.max(), (12, 10))
+
+    def scorer(estimator, X, y=None):
+        return float(estimator.score_samples(X).mean() - estimator.score_samples(distractors).mean())
+
+    grid = {"infomax__learning_rate": [1e-3, 2e-2, 1e-1], "infomax__epochs": [1, 6]}
+    units = 5
+    pipe = Pipeline([("scale", MinMaxScaler()), ("infomax", Infomax(n_novelty=units, random_state=3))])
+    cv = KFold(n_splits=3)
+    search = GridSearchCV(pipe, grid, scoring=scorer, cv=cv).fit(route)
+
+    brute = {}
+    for lr in grid["infomax__learning_rate"]:
+        for epochs in grid["infomax__epochs"]:
+            fold_scores = []
+            for train, test in cv.split(route):
+                lo, hi = route[train].min(axis=0), route[train].max(axis=0)
+                scaled = lambda A: (A - lo) / (hi - lo)  # noqa: E731  (MinMaxScaler by hand)
+                kw = dict(n_units=units, epochs=epochs, learning_rate=lr, seed=3)
+                held = infomax_scores(scaled(route[train]), scaled(route[test]), **kw)
+                novel = infomax_scores(scaled(route[train]), scaled(distractors), **kw)
+                fold_scores.append(held.mean() - novel.mean())
+            brute[(lr, epochs)] = float(np.mean(fold_scores))
+    best = max(brute, key=brute.get)
+    assert sorted(brute.values())[-1] - sorted(brute.values())[-2] > 1e-6  # one clear winner
+    assert search.best_params_ == {"infomax__learning_rate": best[0], "infomax__epochs": best[1]}
+    assert search.best_score_ == pytest.approx(brute[best], rel=1e-9)
+    np.testing.assert_allclose(search.cv_results_["mean_test_score"],
+                               [brute[(p["infomax__learning_rate"], p["infomax__epochs"])]
+                                for p in search.cv_results_["params"]], rtol=1e-9)
+    # The refitted best pipeline is a clone with the chosen parameters, fitted on the whole route.
+    assert search.best_estimator_.named_steps["infomax"].get_params()["learning_rate"] == best[0]
+    assert search.best_estimator_.named_steps["infomax"].n_samples_seen_ == len(route)

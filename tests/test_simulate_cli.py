@@ -360,3 +360,29 @@ def test_homing_in_a_one_place_world_needs_a_route(cli, tmp_path):
               "--size", "24x12")
     assert_user_error(res, "single recorded place (1, 2) m", "homing needs a route over several places")
     assert leftovers(tmp_path) == ["one"]
+
+
+def test_homing_run_to_frame_equals_trials_csv(cli, tmp_path):
+    """Issue 16, item 8: the library's HomingRun.to_frame() (built here from the library, as a notebook would)
+    is the trials.csv the CLI writes for the same run; path length = steps × speed / rate by hand."""
+    from famcli.homing.experiment import resolve_route, simulate_homing
+    from famcli.homing.strategies import make_strategy
+    from famcli.homing.trial import HomingParams
+    from famcli.model import ModelSpec
+    from famcli.worlds import load_world
+    from famcli.worlds.base import camera_height_m
+
+    out = tmp_path / "run"
+    assert cli(*homing_args(out, "--rate", "4", reps="raw")).exit_code == 0
+    world = load_world("photo-room")
+    route, _ = resolve_route("straight", world, 3.0, 0.25, (-2.0, 0.0), 0.0, 15.0, 0)
+    params = HomingParams(speed_m_s=0.5, z_m=camera_height_m(world))
+    run = simulate_homing(world, route, Camera(48, 24, 90.0), [ModelSpec("raw", representation_params={"size": None})],
+                          make_strategy("window"), params, rate=4.0)
+    frame = run.to_frame()
+    written = pd.read_csv(out / "trials.csv")
+    written["failure"] = written["failure"].fillna("")  # an empty CSV cell is the empty reason
+    assert list(frame.columns) == list(written.columns)
+    timing = [c for c in frame.columns if c.endswith("_ms")]  # measured times differ between runs
+    pd.testing.assert_frame_equal(frame.drop(columns=timing), written.drop(columns=timing), check_dtype=False, rtol=1e-5)
+    assert frame.loc[0, "path_length_m"] == pytest.approx(frame.loc[0, "steps"] * 0.5 / 4.0)

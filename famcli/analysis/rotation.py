@@ -40,6 +40,8 @@ __all__ = [
     "HeadingBins",
     "PlaceCurves",
     "RotationCurves",
+    "RotationMetrics",
+    "PLACE_COLUMNS",
     "basin_of_attraction",
     "peak_ratio",
     "circular_correlation",
@@ -610,8 +612,41 @@ def rotation_curves(
     )
 
 
+#: The per-place columns of :meth:`RotationMetrics.to_frame` (and ``places.csv``), after ``place, representation``.
+PLACE_COLUMNS = ("boa_pct", "boa_left_deg", "boa_right_deg", "peak_deg", "peak_ratio", "correlation")
+
+
+class RotationMetrics(dict):
+    """What :func:`rotation_metrics` returns: a dict (its keys documented there) with a tidy view.
+
+    :meth:`to_frame` gives the per-place metrics as a :class:`pandas.DataFrame`, one row per
+    place × representation — the rows of ``places.csv`` that ``famcli analyze rotation`` writes.
+    """
+
+    def to_frame(self):
+        """Per-place metrics: ``place, representation, boa_pct, boa_left_deg, boa_right_deg, peak_deg,
+        peak_ratio, correlation`` (units in the names; peak ratio and correlation have none),
+        then ``boa_pct_span_<s>_<unit>`` for every span of the sweep.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Rows in the order of the representations, then of the places.
+        """
+        import pandas as pd
+
+        unit = self["span_unit"]
+        rows = []
+        for rep, places in self["per_place"].items():
+            for place, m in places.items():
+                row = {"place": place, "representation": rep, **{k: m[k] for k in PLACE_COLUMNS}}
+                row.update({f"boa_pct_span_{span}_{unit}": pct for span, pct in m["boa_pct_by_span"].items()})
+                rows.append(row)
+        return pd.DataFrame(rows)
+
+
 def rotation_metrics(curves: RotationCurves, smoothing_spans: Sequence[float] = (0,), smoothing: str = "circular",
-                     tie_tolerance: float = 0.0) -> dict[str, Any]:
+                     tie_tolerance: float = 0.0) -> RotationMetrics:
     """Per-place metrics and the smoothing sweep, and the Table III aggregates.
 
     Parameters
@@ -627,7 +662,8 @@ def rotation_metrics(curves: RotationCurves, smoothing_spans: Sequence[float] = 
 
     Returns
     -------
-    dict
+    RotationMetrics
+        A dict (:meth:`RotationMetrics.to_frame`: the per-place rows as a DataFrame):
         ``per_place[rep][place]`` = {boa_pct, boa_left_deg, boa_right_deg, peak_deg,
         peak_ratio, correlation, boa_pct_by_span {span: pct},
         peak_offset_deg_by_span {span: signed offset of the smoothed curve's peak the
@@ -691,9 +727,10 @@ def rotation_metrics(curves: RotationCurves, smoothing_spans: Sequence[float] = 
         smoothed_std[rep] = {f"{s:g}": _std(v) for s, v in by_span.items()}
         offset_mean[rep] = {f"{s:g}": _mean(v) for s, v in offsets.items()}
         offset_std[rep] = {f"{s:g}": _std(v) for s, v in offsets.items()}
-    return {"per_place": per_place, "table": table, "smoothing": smoothed_mean, "smoothing_std": smoothed_std,
-            "peak_offset": offset_mean, "peak_offset_std": offset_std, "spans": spans,
-            "span_unit": SPAN_UNITS[smoothing], "smoothing_method": smoothing, "tie_tolerance": tie_tolerance}
+    return RotationMetrics(
+        per_place=per_place, table=table, smoothing=smoothed_mean, smoothing_std=smoothed_std, peak_offset=offset_mean,
+        peak_offset_std=offset_std, spans=spans, span_unit=SPAN_UNITS[smoothing], smoothing_method=smoothing,
+        tie_tolerance=tie_tolerance)
 
 
 def _mean(v) -> float:

@@ -583,6 +583,8 @@ class RouteEvaluation:
     chance_recall_at_k : ndarray (top_k,)
         Expected recall@k of random rankings (:func:`chance_recall_at_k`).
     timings_s : dict
+    sequence_length : int or None
+        The SeqSLAM sequence length, when sequence matching ran.
     """
 
     ground_truth: np.ndarray
@@ -593,10 +595,39 @@ class RouteEvaluation:
     sequence_speed: dict[str, np.ndarray] = field(default_factory=dict)
     chance_recall_at_k: np.ndarray | None = None
     timings_s: dict[str, float] = field(default_factory=dict)
+    sequence_length: int | None = None
 
     @property
     def n_queries_with_truth(self) -> int:
         return int(self.ground_truth.any(axis=1).sum())
+
+    def to_frame(self):
+        """recall@k, PR area and maximum F1 as a tidy :class:`pandas.DataFrame` (the rows of ``table.csv``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``representation, matching`` (``single``, or ``sequences of L``), ``n_queries``
+            (queries with a true reference frame), ``recall_at_1`` … ``recall_at_K`` (fractions),
+            ``pr_auc``, ``f1_max``; one row per representation and matching, then a ``random
+            ranking`` row (expected recall@k of random rankings; no PR area or F1: NaN).
+        """
+        import pandas as pd
+
+        top_k = len(self.chance_recall_at_k)
+        recall = [f"recall_at_{k}" for k in range(1, top_k + 1)]
+        seq_label = f"sequences of {self.sequence_length}" if self.sequence_length else ""
+        n_truth = self.n_queries_with_truth
+        rows = []
+        for name in self.scores:
+            for label, metrics in (("single", self.single), (seq_label, self.sequence)):
+                if name in metrics:
+                    m = metrics[name]
+                    rows.append([name, label, n_truth, *[float(v) for v in m.recall_at_k],
+                                 m.precision_recall.auc, m.precision_recall.f1_max])
+        rows.append(["random ranking", "", n_truth, *[float(v) for v in self.chance_recall_at_k], float("nan"),
+                     float("nan")])
+        return pd.DataFrame(rows, columns=["representation", "matching", "n_queries", *recall, "pr_auc", "f1_max"])
 
 
 def evaluate_route(
@@ -647,7 +678,8 @@ def evaluate_route(
         sequence_scores(np.zeros((1, 1)), sequence_length, speeds)  # check the parameters before any work
         local_contrast_normalise(np.zeros((1, 1)), contrast_radius)
     v_all = np.asarray(list(speeds), dtype=np.float64)
-    result = RouteEvaluation(ground_truth=T, chance_recall_at_k=chance_recall_at_k(T, top_k))
+    result = RouteEvaluation(ground_truth=T, chance_recall_at_k=chance_recall_at_k(T, top_k),
+                             sequence_length=sequence_length)
     t0 = time.perf_counter()
     from famcli.model import encode_frames
 

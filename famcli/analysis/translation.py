@@ -256,6 +256,35 @@ class TranslationResult:
     def n_optima(self, representation: str) -> int:
         return int(np.count_nonzero(self.optima[representation]))
 
+    def to_frame(self, dataset=None):
+        """The maps as a tidy :class:`pandas.DataFrame`: one row per representation × place.
+
+        Parameters
+        ----------
+        dataset : famcli.dataset.Dataset, optional
+            The analysed dataset: adds its frame file names (``file``), as ``map.csv`` has them.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``place, x, y`` (metres, the dataset's frame convention), ``heading_deg``,
+            [``file``,] ``representation, familiarity, local_optimum, ascent_dx_m, ascent_dy_m,
+            reference``: with ``dataset``, the columns and rows of ``map.csv``.
+        """
+        import pandas as pd
+
+        parts = []
+        for r in self.familiarity:
+            part = {"place": self.places, "x": self.points_xy[:, 0], "y": self.points_xy[:, 1],
+                    "heading_deg": self.headings_deg}
+            if dataset is not None:
+                part["file"] = dataset.frames["file"].to_numpy()[self.frames]
+            part.update({"representation": r, "familiarity": self.familiarity[r], "local_optimum": self.optima[r],
+                         "ascent_dx_m": self.arrows[r][:, 0], "ascent_dy_m": self.arrows[r][:, 1],
+                         "reference": np.asarray(self.places) == self.reference})
+            parts.append(pd.DataFrame(part))
+        return pd.concat(parts, ignore_index=True)
+
 
 def translation_views(dataset, heading_deg: float | None = None, heading_tolerance_deg: float = 10.0):
     """One view per place at (nearest) one heading.

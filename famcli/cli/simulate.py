@@ -196,7 +196,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
         run.trajectories.to_csv(tmp / "trajectories.csv", index=False, float_format="%.6g")
-        run.trials.to_csv(tmp / "trials.csv", index=False, float_format="%.6g")
+        run.to_frame().to_csv(tmp / "trials.csv", index=False, float_format="%.6g")
         route_tr.to_frame().to_csv(tmp / "route.csv", index=False, float_format="%.6g")
         _write_tables(tmp, run.table)
         plot_homing_paths(route_tr.x_m, route_tr.y_m, run.trajectories, tmp / "homing.png", stop_radius_m=stop_radius_m,

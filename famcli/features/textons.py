@@ -264,8 +264,8 @@ class TextonDictionary:
         p = self.patch_size
         return (p, p) if self.gray else (p, p, 3)
 
-    def get_params(self) -> dict[str, Any]:
-        """Constructor parameters (JSON-serialisable)."""
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """Constructor parameters (JSON-serialisable); ``deep`` as scikit-learn's (no sub-estimators)."""
         return {
             "n_textons": self.n_textons,
             "patch_size": self.patch_size,
@@ -277,6 +277,28 @@ class TextonDictionary:
             "max_iter": self.max_iter,
             "random_state": self.random_state,
         }
+
+    def set_params(self, **params: Any) -> "TextonDictionary":
+        """Set constructor parameters (checked as the constructor checks them); returns self.
+
+        Unknown names are a :class:`ParameterError`. The fitted textons are kept: refit to use the new values.
+        """
+        known = self.get_params()
+        for name in params:
+            if name not in known:
+                raise ParameterError(name, f"texton dictionaries have no parameter {name!r} "
+                                           f"(parameters: {', '.join(known)})")
+        checked = type(self)(**{**known, **params})  # the constructor's checks and conversions
+        for name in params:
+            setattr(self, name, getattr(checked, name))
+        return self
+
+    def __sklearn_tags__(self):
+        """scikit-learn's estimator tags: an unsupervised transformer of patches."""
+        from sklearn.utils import Tags, TargetTags, TransformerTags
+
+        return Tags(estimator_type=None, target_tags=TargetTags(required=False),
+                    transformer_tags=TransformerTags(), requires_fit=True)
 
     def _fitted(self) -> np.ndarray:
         if self.textons_ is None:
@@ -305,7 +327,7 @@ class TextonDictionary:
         patches /= np.float32(255.0)
         return patches
 
-    def fit(self, images: Iterable[np.ndarray] | np.ndarray) -> "TextonDictionary":
+    def fit(self, images: Iterable[np.ndarray] | np.ndarray, y: None = None) -> "TextonDictionary":
         """Sample patches from each image (streamed) and cluster them with k-means.
 
         Parameters
@@ -314,6 +336,8 @@ class TextonDictionary:
             Images may differ in size. Colour images are converted to greyscale
             for a greyscale dictionary. Image i is sampled with the generator
             seeded by (random_state, i), so runs repeat exactly.
+        y : None
+            Ignored (scikit-learn's signature).
         """
         if isinstance(images, np.ndarray):
             images = as_batch(images)  # 2-D: one image; 3-D: greyscale batch; 4-D: colour batch

@@ -51,6 +51,14 @@ class HomingRun:
     timings_s: dict[str, float] = field(default_factory=dict)
     models: dict[str, dict[str, Any]] = field(default_factory=dict)
 
+    def to_frame(self) -> pd.DataFrame:
+        """The trials as a tidy DataFrame, one row per trial (a copy of :attr:`trials`: ``trials.csv``'s rows).
+
+        Columns: the model (``representation``, ``memory``, ``strategy``), ``trial``, and its metrics
+        with units in the names (``final_distance_m``, ``min_distance_m``, ``path_length_m``, …).
+        """
+        return self.trials.copy()
+
 
 def _key(spec: ModelSpec, strategy_name: str) -> str:
     return f"{spec.representation}/{spec.memory}/{strategy_name}"

@@ -78,8 +78,14 @@ class Memory(abc.ABC):
         self.metadata: dict[str, Any] = {}
 
     # -- parameters ----------------------------------------------------------
-    def get_params(self) -> dict[str, Any]:
-        """The constructor parameters (without ``representation``), JSON-serialisable."""
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """The constructor parameters (without ``representation``), JSON-serialisable.
+
+        ``deep`` is scikit-learn's argument: a memory holds no sub-estimators, so it changes
+        nothing. ``representation`` is a record of how the vectors were encoded, not a
+        hyper-parameter: :func:`sklearn.base.clone` gives an unfitted memory with the same
+        parameters and no record (set ``representation`` on the clone to keep one).
+        """
         return {name: getattr(self, name) for name in self.param_names}
 
     def set_params(self, **params: Any) -> "Memory":
@@ -103,16 +109,25 @@ class Memory(abc.ABC):
             raise NotFittedError(f"the {self.kind} memory is not fitted: call fit(X) or load(path) first")
 
     @abc.abstractmethod
-    def fit(self, X: np.ndarray) -> "Memory":
-        """Learn the vectors X (n, d) float32, replacing what was learned."""
+    def fit(self, X: np.ndarray, y: None = None) -> "Memory":
+        """Learn the vectors X (n, d) float32, replacing what was learned (``y`` is ignored, as scikit-learn's)."""
 
     @abc.abstractmethod
-    def partial_fit(self, X: np.ndarray) -> "Memory":
-        """Learn X in addition to what was learned."""
+    def partial_fit(self, X: np.ndarray, y: None = None) -> "Memory":
+        """Learn X in addition to what was learned (``y`` is ignored)."""
 
     @abc.abstractmethod
     def score_samples(self, X: np.ndarray) -> np.ndarray:
         """Familiarity of each row of X (n,), higher = more familiar."""
+
+    def __sklearn_tags__(self):
+        """scikit-learn's estimator tags (needed by its meta-estimators): an unsupervised novelty model."""
+        from sklearn.utils import Tags, TargetTags
+
+        return Tags(estimator_type=None, target_tags=TargetTags(required=False), requires_fit=True)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(f'{k}={v!r}' for k, v in self.get_params().items())})"
 
     def _check_X(self, X: np.ndarray) -> np.ndarray:
         """X as a matrix of this memory's input length (the memory must be fitted)."""

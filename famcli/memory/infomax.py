@@ -130,7 +130,7 @@ class Infomax(Memory):
             raise ParameterError("order", f"unknown epoch order {self.order!r} (known: {', '.join(_ORDERS)})")
 
     # -- fitting -------------------------------------------------------------
-    def fit(self, X: np.ndarray) -> "Infomax":
+    def fit(self, X: np.ndarray, y: None = None) -> "Infomax":
         """Initialise the weights, learn the standardisation from X, train on X (route order)."""
         self._check_params()
         X = as_matrix(X)
@@ -151,7 +151,7 @@ class Infomax(Memory):
         self._train(self._standardized(X))
         return self
 
-    def partial_fit(self, X: np.ndarray) -> "Infomax":
+    def partial_fit(self, X: np.ndarray, y: None = None) -> "Infomax":
         """Train further on X with the current weights and standardisation (fits if unfitted)."""
         if not self.is_fitted:
             return self.fit(X)

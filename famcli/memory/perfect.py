@@ -67,7 +67,7 @@ class PerfectMemory(Memory):
         return hasattr(self, "_raw")
 
     # -- fitting -------------------------------------------------------------
-    def fit(self, X: np.ndarray) -> "PerfectMemory":
+    def fit(self, X: np.ndarray, y: None = None) -> "PerfectMemory":
         """Store the vectors X (n, d), replacing any stored before."""
         X = as_matrix(X)
         if len(X) == 0:
@@ -83,7 +83,7 @@ class PerfectMemory(Memory):
         self._append(X)
         return self
 
-    def partial_fit(self, X: np.ndarray) -> "PerfectMemory":
+    def partial_fit(self, X: np.ndarray, y: None = None) -> "PerfectMemory":
         """Append the vectors X (n, d) to those stored (amortised O(n): buffers grow geometrically)."""
         if not self.is_fitted:
             return self.fit(X)

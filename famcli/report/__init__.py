@@ -188,7 +188,7 @@ def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_
 def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
                           memory: str = "perfect", example_place: str | None = None,
                           extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
-    """Write table.csv/.md, smoothing.csv/.md, curves.csv, summary.json and the four figures of a rotation analysis.
+    """Write table.csv/.md, smoothing.csv/.md, curves.csv, places.csv, summary.json and the four figures of a rotation analysis.
 
     Parameters
     ----------
@@ -221,6 +221,10 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
          "peak means the BoA is credited to a basin whose optimum is not the trained view",
          "std. dev. is the sample standard deviation (n − 1)"] + _tie_notes(metrics))
     out["curves.csv"] = _write_curves_csv(folder / "curves.csv", dataset, curves, metrics)
+    metrics_frame = getattr(metrics, "to_frame", None)
+    if metrics_frame is not None:  # a RotationMetrics (a plain dict carries no per-place table)
+        metrics_frame().to_csv(folder / "places.csv", index=False, float_format="%.9g")
+        out["places.csv"] = folder / "places.csv"
     summary = {
         "analysis": "rotation",
         "dataset": str(dataset.root),
@@ -272,17 +276,7 @@ def write_translation_report(folder: os.PathLike | str, dataset, result, memory:
     if thesis:
         notes.append("thesis Table III (Cyberzoo): " + ", ".join(f"{r} {THESIS_TABLE_III[r]['local_optima']}" for r in thesis))
     out["table.md"] = write_table_md(folder / "table.md", "Translation: familiarity performance metrics", header, rows, notes)
-    files = dataset.frames["file"].to_numpy()
-    parts = []
-    for r in reps:
-        parts.append(pd.DataFrame({
-            "place": result.places, "x": result.points_xy[:, 0], "y": result.points_xy[:, 1],
-            "heading_deg": result.headings_deg, "file": files[result.frames], "representation": r,
-            "familiarity": result.familiarity[r], "local_optimum": result.optima[r],
-            "ascent_dx_m": result.arrows[r][:, 0], "ascent_dy_m": result.arrows[r][:, 1],
-            "reference": np.asarray(result.places) == result.reference,
-        }))
-    pd.concat(parts, ignore_index=True).to_csv(folder / "map.csv", index=False, float_format="%.9g")
+    result.to_frame(dataset).to_csv(folder / "map.csv", index=False, float_format="%.9g")
     out["map.csv"] = folder / "map.csv"
     summary = {
         "analysis": "translation",

@@ -137,17 +137,9 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
     top_k = len(result.chance_recall_at_k)
     n_truth = result.n_queries_with_truth
     seq_label = f"sequences of {sequence['length']}" if sequence else ""
-    header = ["representation", "matching", "n_queries"] + [f"recall_at_{k}" for k in range(1, top_k + 1)] \
-        + ["pr_auc", "f1_max"]
-    rows = []
-    for name in names:
-        for label, metrics in (("single", result.single), (seq_label, result.sequence)):
-            if name in metrics:
-                m = metrics[name]
-                rows.append([name, label, n_truth, *[float(v) for v in m.recall_at_k],
-                             m.precision_recall.auc, m.precision_recall.f1_max])
-    rows.append(["random ranking", "", n_truth, *[float(v) for v in result.chance_recall_at_k], float("nan"),
-                 float("nan")])
+    frame = result.to_frame()
+    header = list(frame.columns)
+    rows = frame.astype(object).values.tolist()
     paths = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
     shown = [0, 1, 4, 9] if top_k >= 10 else list(range(top_k))
     md_header = ["representation", "matching"] + [f"R@{k + 1}" for k in shown if k < top_k] + ["PR area", "max F1"]
