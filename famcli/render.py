@@ -648,17 +648,17 @@ def render_recording(
 
 
 def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: str) -> None:
-    """A contact sheet of rendered frames (one row per part of the recording), matplotlib Agg."""
-    import matplotlib
+    """A contact sheet of rendered frames (one row per part of the recording).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Drawn on a bare :class:`matplotlib.figure.Figure` (no pyplot): the caller's backend is left alone.
+    """
+    from matplotlib.figure import Figure
 
     rows = [r for r in ("rotation", "translation", "routes") if any(it[0] == r for it in items)]
     ncol = max(sum(1 for it in items if it[0] == r) for r in rows)
     h, w = items[0][2].shape[:2]
-    fig, axes = plt.subplots(len(rows), ncol, figsize=(ncol * 2.0, len(rows) * 2.0 * h / w + 0.4 * len(rows)),
-                             squeeze=False)
+    fig = Figure(figsize=(ncol * 2.0, len(rows) * 2.0 * h / w + 0.4 * len(rows)))
+    axes = fig.subplots(len(rows), ncol, squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
     for ri, r in enumerate(rows):
@@ -668,6 +668,5 @@ def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: 
     fig.suptitle(f"famcli datasets render {title}", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
-    plt.close(fig)
 
 

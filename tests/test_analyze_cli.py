@@ -475,3 +475,55 @@ def test_translation_result_to_frame_equals_map_csv(tr_dataset, tmp_path, cli):
     by_place = bare.set_index("place").loc[ds.frames["place"]]
     np.testing.assert_allclose(by_place["familiarity"], ref.neg_ssd(X, X[24]), rtol=1e-4, atol=1e-3)
     assert by_place["reference"].sum() == 1 and bool(by_place.loc["g33", "reference"])
+
+
+# --------------------------------------------------------------------------- figures (issue 16, item 7)
+
+def _grey_grid(root: Path) -> Path:
+    with DatasetWriter(root, camera=Camera(64, 36, 90.0)) as w:
+        for cx in range(3):
+            for cy in range(3):
+                w.add(_grey(40 + 20 * (cx + 3 * cy)), sequence="grid", x=float(cx), y=float(cy), z=1.0,
+                      heading_deg=0.0, place=f"c{cx}{cy}")
+    return root
+
+
+def test_figure_format_and_dpi(tmp_path, cli):
+    """--figure-format writes SVG or PDF files (names end in the format, no PNG left); --dpi sets the pixels:
+    the map is 4.2 × 4.0 inches per representation, so 50 dpi gives 210 × 200 pixels."""
+    ds = _grey_grid(tmp_path / "grey")
+    for fmt, magic in (("svg", b"<?xml"), ("pdf", b"%PDF-")):
+        out = tmp_path / fmt
+        res = cli("analyze", "translation", ds, "-o", out, "--representations", "raw", "--figure-format", fmt)
+        assert res.exit_code == 0, res.stderr
+        assert not list(out.glob("*.png"))
+        assert (out / f"fig17-familiarity-maps.{fmt}").read_bytes().startswith(magic)
+    svg = (tmp_path / "svg" / "fig17-familiarity-maps.svg").read_text()
+    assert "<svg" in svg and "local optimum" in svg.replace("_", " ")  # text drawn as text (svg.fonttype none) or paths
+    out = tmp_path / "dpi"
+    assert cli("analyze", "translation", ds, "-o", out, "--representations", "raw", "--dpi", "50").exit_code == 0
+    img = cv2.imread(str(out / "fig17-familiarity-maps.png"))
+    assert (img.shape[1], img.shape[0]) == (210, 200)
+    assert_user_error(cli("analyze", "translation", ds, "-o", tmp_path / "bad", "--figure-format", "jpg"),
+                      "--figure-format", "jpg")
+
+
+def test_plot_functions_draw_into_given_axes():
+    """A notebook passes its own axes: the curve drawn is the data given, and the figure returned is the axes'."""
+    from matplotlib.figure import Figure
+
+    from famcli.report.figures import plot_boa_vs_smoothing, plot_mean_curves
+
+    fig = Figure()
+    ax = fig.subplots()
+    assert plot_boa_vs_smoothing([0, 10, 30], {"raw": [40.0, 55.0, 50.0]}, ax=ax) is fig
+    np.testing.assert_array_equal(ax.lines[0].get_xydata(), [[0, 40.0], [10, 55.0], [30, 50.0]])
+    # Fig. 16 scales the mean over places to 0..1: places (0, 2) and (2, 4) at two headings → mean (1, 3) → (0, 1)
+    fig2 = Figure()
+    axes = fig2.subplots(2, 1)
+    curves = {"raw": np.array([[0.0, 2.0], [2.0, 4.0]]), "hsv": np.array([[1.0, 1.0], [1.0, 1.0]])}
+    assert plot_mean_curves(np.array([0.0, 180.0]), curves, ax=axes) is fig2
+    average = [l for l in axes[0].lines if l.get_label() == "average"][0]
+    np.testing.assert_allclose(average.get_ydata(), [0.0, 1.0, 0.0])  # the circle closed at 360°
+    with pytest.raises(ValueError, match="2 panel"):
+        plot_mean_curves(np.array([0.0, 180.0]), curves, ax=axes[0])

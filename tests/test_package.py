@@ -174,3 +174,19 @@ def test_constraints_match_this_environment_and_make_install_uses_them():
     install = [line for line in makefile.splitlines() if "pip install" in line and "-e '.[test]'" in line]
     assert install and all("-c constraints.txt" in line for line in install)
     assert re.search(r"^\$\(STAMP\):.*\bconstraints\.txt\b", makefile, re.M)
+@pytest.mark.parametrize("module", ["famcli.report.figures", "famcli.report.route_figures",
+                                    "famcli.report.homing_figures", "famcli.render", "famcli.report"])
+def test_importing_the_library_leaves_the_matplotlib_backend_alone(module):
+    """Item 7: a notebook's backend survives importing famcli's figure modules (run in a fresh interpreter)."""
+    code = ("import matplotlib; matplotlib.use('svg'); import importlib; "
+            f"importlib.import_module({module!r}); print(matplotlib.get_backend())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "svg"
+
+
+def test_figure_formats_are_declared_once_for_the_cli_and_the_library():
+    from famcli.cli.options import FIGURE_FORMATS as CLI_FORMATS
+    from famcli.report.figures import FIGURE_FORMATS
+
+    assert CLI_FORMATS == FIGURE_FORMATS == ("png", "svg", "pdf")

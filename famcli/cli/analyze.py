@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (SPEEDS, jobs_option, model_options, output_option, overwrite_option, smoothing_option,
+from famcli.cli.options import (SPEEDS, figure_options, jobs_option, model_options, output_option, overwrite_option, smoothing_option,
                                 smoothing_spans_option, step_option, tie_tolerance_option, top_k_option)
 from famcli.errors import InputError
 
@@ -22,6 +22,7 @@ def analyze() -> None:
 def _common(f):
     """The arguments and model options both analyses take."""
     f = overwrite_option(f)
+    f = figure_options()(f)
     f = model_options(crop=None)(f)
     f = output_option("Output folder (built atomically).")(f)
     return click.argument("dataset", type=click.Path())(f)
@@ -94,7 +95,8 @@ def _model_params(models) -> dict:
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
 def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-             patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading,
+             patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, figure_format, dpi, overwrite,
+             trained_heading,
              step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
@@ -134,7 +136,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
-                              extra_summary={"representation_params": _rep_params(models), "notes": notes})
+                              figure_format=figure_format, dpi=dpi, extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
@@ -161,7 +163,8 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
 def translation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-                patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading,
+                patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, figure_format, dpi, overwrite,
+                heading,
                 heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
@@ -187,7 +190,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
     result = translation_maps(ds, models, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
                               reference=reference)
     with atomic_dir(output, overwrite=overwrite) as tmp:
-        write_translation_report(tmp, ds, result, memory=memory,
+        write_translation_report(tmp, ds, result, memory=memory, figure_format=figure_format, dpi=dpi,
                                  extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
@@ -221,10 +224,11 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
               help="Sequence matching: relative speeds tried (reference frames per query frame).")
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
+@figure_options()
 @overwrite_option
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
           patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k,
-          sequence_length, speeds, contrast_radius, overwrite):
+          sequence_length, speeds, contrast_radius, figure_format, dpi, overwrite):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -281,7 +285,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
                 {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
-                           extra_summary={"representation_params": _rep_params(models), "notes": notes})
+                           figure_format=figure_format, dpi=dpi, extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"reference": ref_ds.root, "query": query_ds.root,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import traceback
@@ -117,9 +118,20 @@ def _echo_error(message: str) -> None:
     click.echo(f"Error: {message}", err=True)
 
 
+def _use_agg_backend() -> None:
+    """The CLI only writes figures to files: matplotlib's Agg backend, chosen here (the library never chooses one)."""
+    if "matplotlib" in sys.modules:
+        import matplotlib
+
+        matplotlib.use("Agg")
+    else:  # cheaper than importing matplotlib for a command that draws nothing
+        os.environ["MPLBACKEND"] = "Agg"
+
+
 def main(argv: list[str] | None = None, command: click.Command | None = None, prog_name: str = "famcli") -> None:
     """Run the CLI (or another click ``command``); user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    _use_agg_backend()
     # A command outside the group (python -m famcli.reproduce) gets what the group gives its own.
     command = cli if command is None else map_parameter_errors(require_finite_floats(command))
     debug = _wants_debug(argv, command)

@@ -307,6 +307,22 @@ def output_option(help: str, folder: bool = True, **kwargs) -> Callable:
 
 
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+
+#: The file formats of figures (famcli.report.figures.FIGURE_FORMATS; a test keeps the two equal).
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+def figure_options(default_dpi: float = 100) -> Callable:
+    """``--figure-format png|svg|pdf`` and ``--dpi N``: how a command writes its figures."""
+    def apply(f):
+        f = click.option("--dpi", "dpi", type=click.FloatRange(10, 1200), default=default_dpi, show_default=True,
+                         cls=Option, help="Resolution of the figures, dots per inch (raster formats; "
+                                          "SVG and PDF use it for embedded images).")(f)
+        return click.option("--figure-format", "figure_format", type=click.Choice(FIGURE_FORMATS),
+                            default="png", show_default=True, cls=Option, library_names=("figure_format",),
+                            help="File format of the figures (their names end in it).")(f)
+    return apply
+
 jobs_option = click.option("--jobs", "-j", type=click.IntRange(1, None), default=1, show_default=True,
                            help="Parallel workers.", cls=Option, library_names=("n_jobs",))
 seed_option = click.option("--seed", type=int, default=0, show_default=True, cls=Option,

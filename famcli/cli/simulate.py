@@ -10,6 +10,7 @@ from famcli.cli.options import (
     RATE,
     XY,
     deprecated,
+    figure_options,
     height_option,
     hfov_option,
     jobs_option,
@@ -137,13 +138,15 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
 @click.option("--turn-sigma-deg", type=float, default=15.0, show_default=True,
               help="The turns route: s.d. of its random turns, degrees (thesis: 15).")
 @max_pixels_option
+@figure_options(110)
 @overwrite_option
 @deprecated("--z", "--height", "height_m", "simulate homing")
 def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
            patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, strategy, speed_m_s, rate, cpu_scale,
            max_rate_hz, max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
            max_lookup_m, trials, jobs, size, hfov_deg, height_m, room_box_m, capture_height_m, window_step_px, scan_width_deg, scan_step_deg,
-           route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, max_pixels, overwrite):
+           route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, max_pixels, figure_format, dpi,
+           overwrite):
     """Train a route memory in WORLD, then fly home from the route's far end.
 
     WORLD is photo-room, sports-hall, panorama-room:NAME_OR_PATH, or a dataset
@@ -199,8 +202,9 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
         run.to_frame().to_csv(tmp / "trials.csv", index=False, float_format="%.6g")
         route_tr.to_frame().to_csv(tmp / "route.csv", index=False, float_format="%.6g")
         _write_tables(tmp, run.table)
-        plot_homing_paths(route_tr.x_m, route_tr.y_m, run.trajectories, tmp / "homing.png", stop_radius_m=stop_radius_m,
-                          bounds=world.bounds(), title=f"{world_spec}, route {route_spec}, {strategy} strategy")
+        plot_homing_paths(route_tr.x_m, route_tr.y_m, run.trajectories, tmp / f"homing.{figure_format}",
+                          stop_radius_m=stop_radius_m, bounds=world.bounds(), dpi=dpi,
+                          title=f"{world_spec}, route {route_spec}, {strategy} strategy")
         lookups = run.trials["max_lookup_distance_m"].dropna()
         write_run_json(
             tmp,
@@ -231,9 +235,11 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
 @_model_options("simulate route")
 @click.option("--window-step-px", type=click.IntRange(1, None), default=1, show_default=True,
               help="Window strategy: step between windows, pixels.")
+@figure_options(110)
 @overwrite_option
 def route(train, test, output, every, representations, memory, crop, raw_size, edges_size, normalise, textons,
-          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, window_step_px, overwrite):
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, window_step_px, figure_format, dpi,
+          overwrite):
     """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
     import time
 
@@ -261,7 +267,8 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
     with atomic_dir(output, overwrite) as tmp:
         errors.to_csv(tmp / "errors.csv", index=False, float_format="%.6g")
         _write_tables(tmp, table)
-        plot_open_loop_errors(errors, tmp / "heading_error.png", title=f"{train.name}: heading error along the route")
+        plot_open_loop_errors(errors, tmp / f"heading_error.{figure_format}", dpi=dpi,
+                              title=f"{train.name}: heading error along the route")
         write_run_json(tmp, inputs={"train": train, **({"test": test} if test else {})},
                        parameters={"every": every if test is None else None, "representations": reps,
                                    "memory": memory, "crop": None if crop is None else list(crop), "seed": seed,

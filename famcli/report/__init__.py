@@ -77,13 +77,13 @@ def write_smoothing_readings(folder: os.PathLike | str, path: os.PathLike | str,
     Returns ``{method: {rep: {span: mean BoA %}}}`` (spans as ``f"{s:g}"``).
     """
     from famcli.analysis.rotation import SMOOTHING_METHODS, rotation_metrics
-    from famcli.report.figures import plot_boa_vs_smoothing_readings
+    from famcli.report.figures import plot_boa_vs_smoothing_readings, save_figure
 
     curves = read_rotation_curves(folder)
     out = {method: rotation_metrics(curves, spans, smoothing=method)["smoothing"] for method in SMOOTHING_METHODS}
-    plot_boa_vs_smoothing_readings(
-        path, spans, {span_axis_label(m, curves.step_deg): {r: [out[m][r][f"{s:g}"] for s in spans]
-                                                              for r in curves.representations} for m in out})
+    save_figure(plot_boa_vs_smoothing_readings(
+        spans, {span_axis_label(m, curves.step_deg): {r: [out[m][r][f"{s:g}"] for s in spans]
+                                                      for r in curves.representations} for m in out}), path)
     return out
 
 
@@ -152,7 +152,8 @@ def _write_curves_csv(path: Path, dataset, curves, metrics: Mapping[str, Any]) -
     return path
 
 
-def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_place: str | None) -> dict[str, Path]:
+def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_place: str | None,
+                      figure_format: str = "png", dpi: float | None = None) -> dict[str, Path]:
     """Figs. 16, 6, 10 and 11 of a rotation analysis (6 and 11 for ``example_place``, default the first)."""
     from famcli.analysis.rotation import smooth_curves
     from famcli.report import figures
@@ -160,34 +161,40 @@ def _rotation_figures(folder: Path, curves, metrics: Mapping[str, Any], example_
     reps = curves.representations
     method, unit = metrics["smoothing_method"], metrics["span_unit"]
     out = {}
+
+    def save(name: str, fig) -> None:
+        name = figures.figure_name(name, figure_format)
+        out[name] = figures.save_figure(fig, folder / name, dpi=dpi, figure_format=figure_format)
+
     curve_arrays = {r: curves.curve_array(r) for r in reps}
-    out["fig16-mean-curves.png"] = figures.plot_mean_curves(
-        folder / "fig16-mean-curves.png", curves.headings_deg, curve_arrays, trained_heading_deg=curves.trained_heading_deg)
+    save("fig16-mean-curves.png", figures.plot_mean_curves(curves.headings_deg, curve_arrays,
+                                                           trained_heading_deg=curves.trained_heading_deg))
     names = [p.place for p in curves.places]
     k = names.index(example_place) if example_place in names else 0
     place = names[k]
     per_place = metrics["per_place"]
     bounds = {r: (per_place[r][place]["boa_left_deg"], per_place[r][place]["boa_right_deg"],
                   per_place[r][place]["boa_pct"]) for r in reps}
-    out["fig06-single-place.png"] = figures.plot_single_place(
-        folder / "fig06-single-place.png", curves.headings_deg, {r: curve_arrays[r][k] for r in reps}, bounds, place)
+    save("fig06-single-place.png", figures.plot_single_place(curves.headings_deg, {r: curve_arrays[r][k] for r in reps},
+                                                             bounds, place))
     sp = metrics["spans"]
-    out["fig10-boa-vs-smoothing.png"] = figures.plot_boa_vs_smoothing(
-        folder / "fig10-boa-vs-smoothing.png", sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps},
-        span_label=span_axis_label(method, curves.step_deg))
+    save("fig10-boa-vs-smoothing.png", figures.plot_boa_vs_smoothing(
+        sp, {r: [metrics["smoothing"][r][f"{s:g}"] for s in sp] for r in reps},
+        span_label=span_axis_label(method, curves.step_deg)))
     smoothed = {}
     for r in reps:
         chosen = _fig11_spans(sp, metrics["smoothing"][r])
         smoothed[r] = {s: (curve_arrays[r][k] if s == 0 else smooth_curves(curve_arrays[r][k], s, curves.step_deg, method))
                        for s in chosen}
-    out["fig11-smoothed-curves.png"] = figures.plot_smoothed_curves(
-        folder / "fig11-smoothed-curves.png", curves.headings_deg, smoothed, place, span_unit=_UNIT_WORDS[unit])
+    save("fig11-smoothed-curves.png", figures.plot_smoothed_curves(curves.headings_deg, smoothed, place,
+                                                                   span_unit=_UNIT_WORDS[unit]))
     return out
 
 
 def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: Mapping[str, Any],
                           memory: str = "perfect", example_place: str | None = None,
-                          extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
+                          extra_summary: Mapping[str, Any] | None = None, figure_format: str = "png",
+                          dpi: float | None = None) -> dict[str, Path]:
     """Write table.csv/.md, smoothing.csv/.md, curves.csv, places.csv, summary.json and the four figures of a rotation analysis.
 
     Parameters
@@ -200,6 +207,10 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     metrics : dict from :func:`famcli.analysis.rotation.rotation_metrics`
     example_place : str, optional
         The place drawn in Figs. 6 and 11 (default: the first analysed place).
+    figure_format : {"png", "svg", "pdf"}
+        The figures' file format (their names end in it).
+    dpi : float, optional
+        Resolution of the figures (default :data:`famcli.report.figures.DPI`).
     """
     from famcli.analysis.rotation import THESIS_TABLE_III
     from famcli.report.tables import rotation_table_rows, smoothing_table, write_table_csv, write_table_md
@@ -248,15 +259,17 @@ def write_rotation_report(folder: os.PathLike | str, dataset, curves, metrics: M
     summary.update(extra_summary or {})
     _write_json(folder / "summary.json", summary)
     out["summary.json"] = folder / "summary.json"
-    out.update(_rotation_figures(folder, curves, metrics, example_place))
+    out.update(_rotation_figures(folder, curves, metrics, example_place, figure_format, dpi))
     return out
 
 
 def write_translation_report(folder: os.PathLike | str, dataset, result, memory: str = "perfect",
-                             extra_summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
+                             extra_summary: Mapping[str, Any] | None = None, figure_format: str = "png",
+                             dpi: float | None = None) -> dict[str, Path]:
     """Write map.csv, table.csv/.md, summary.json and the familiarity-map figure of a translation analysis.
 
-    ``result`` is a :class:`famcli.analysis.translation.TranslationResult`.
+    ``result`` is a :class:`famcli.analysis.translation.TranslationResult`; ``figure_format`` and
+    ``dpi`` as :func:`write_rotation_report`'s.
     """
     from famcli.analysis.rotation import THESIS_TABLE_III
     from famcli.report import figures
@@ -298,5 +311,7 @@ def write_translation_report(folder: os.PathLike | str, dataset, result, memory:
     summary.update(extra_summary or {})
     _write_json(folder / "summary.json", summary)
     out["summary.json"] = folder / "summary.json"
-    out["fig17-familiarity-maps.png"] = figures.plot_familiarity_maps(folder / "fig17-familiarity-maps.png", result)
+    name = figures.figure_name("fig17-familiarity-maps.png", figure_format)
+    out[name] = figures.save_figure(figures.plot_familiarity_maps(result), folder / name, dpi=dpi,
+                                    figure_format=figure_format)
     return out

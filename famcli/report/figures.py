@@ -1,4 +1,11 @@
-"""Figures in the style of the thesis (matplotlib, Agg backend; PNG).
+"""Figures in the style of the thesis (matplotlib).
+
+Every ``plot_*`` function draws into axes a caller gives (``ax=``: one Axes, or one per
+panel) or, without them, into a new pyplot figure, and returns the
+:class:`~matplotlib.figure.Figure`: in a notebook the figure shows inline, on the
+notebook's own backend (importing this module never changes the backend; the CLI sets
+Agg for itself). :func:`save_figure` writes a figure to PNG, SVG or PDF (by the path's
+suffix or ``figure_format``) and closes it; the report writers use it.
 
 - :func:`plot_mean_curves` — Figs. 8, 9, 16: average curve (blue), ±2σ (red dashed),
   grey example curves, scaled so that the average lies in 0..1 (the thesis: "the
@@ -17,16 +24,16 @@ import os
 from pathlib import Path
 from typing import Mapping, Sequence
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
 __all__ = ["scale_to_mean", "plot_mean_curves", "plot_single_place", "plot_boa_vs_smoothing",
-           "plot_boa_vs_smoothing_readings", "plot_smoothed_curves", "plot_familiarity_maps", "DPI"]
+           "plot_boa_vs_smoothing_readings", "plot_smoothed_curves", "plot_familiarity_maps", "DPI",
+           "FIGURE_FORMATS", "save_figure", "figure_name"]
 
+#: Resolution of the figures the CLI writes (``--dpi``), dots per inch.
 DPI = 100
+#: The file formats a figure can be written in (``--figure-format``).
+FIGURE_FORMATS = ("png", "svg", "pdf")
 _LABELS = {"raw": "Raw pixels", "textons": "Texton histograms", "hsv": "HSV histograms", "edges": "Edge histograms"}
 
 
@@ -47,11 +54,31 @@ def scale_to_mean(curves: np.ndarray) -> tuple[np.ndarray, float, float]:
     return (F - lo) / scale, lo, scale
 
 
-def _save(fig, path) -> Path:
+def figure_name(name: str, figure_format: str = "png") -> str:
+    """A figure's file name in ``figure_format``: ``figure_name("fig16-mean-curves.png", "svg")`` → ``…svg``."""
+    return f"{Path(name).stem}.{figure_format}"
+
+
+def save_figure(fig, path: os.PathLike | str, dpi: float | None = None, figure_format: str | None = None) -> Path:
+    """Write ``fig`` to ``path`` (format from ``figure_format`` or the suffix; ``dpi`` default :data:`DPI`) and close it."""
+    import matplotlib.pyplot as plt
+
     path = Path(path)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI if dpi is None else dpi, format=figure_format or path.suffix.lstrip(".") or "png")
     plt.close(fig)
     return path
+
+
+def _panels(ax, nrows: int, ncols: int, figsize: tuple[float, float], **kwargs):
+    """(figure, 2-D array of axes): the caller's ``ax`` (one Axes, or one per panel) or a new pyplot figure."""
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        return plt.subplots(nrows, ncols, figsize=figsize, squeeze=False, **kwargs)
+    axes = np.asarray(ax, dtype=object).reshape(-1)
+    if axes.size != nrows * ncols:
+        raise ValueError(f"ax: this figure draws {nrows * ncols} panel(s), got {axes.size} axes")
+    return axes[0].figure, axes.reshape(nrows, ncols)
 
 
 def _heading_axis(ax, step_deg: float | None = None):
@@ -68,11 +95,35 @@ def _bottom_label_only(axes) -> None:
             ax.set_xlabel("")
 
 
-def plot_mean_curves(path: os.PathLike | str, headings_deg: np.ndarray, curves: Mapping[str, np.ndarray],
-                     n_examples: int = 5, trained_heading_deg: float | None = None, title: str = "") -> Path:
-    """Average familiarity curve per representation with ±2σ band and grey example curves (Fig. 16)."""
+def plot_mean_curves(headings_deg: np.ndarray, curves: Mapping[str, np.ndarray], n_examples: int = 5,
+                     trained_heading_deg: float | None = None, title: str = "", ax=None):
+    """Average familiarity curve per representation with ±2σ band and grey example curves (Fig. 16).
+
+    Parameters
+    ----------
+    headings_deg : array (n,)
+    curves : mapping representation → array (n_places, n) of familiarity
+    ax : Axes or sequence of Axes, optional
+        One per representation (stacked panels); default a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from matplotlib.figure import Figure
+    >>> headings = np.arange(0, 360, 5.0)
+    >>> curves = {"raw": -np.abs(np.sin(np.radians(headings - 180) / 2))[None].repeat(3, axis=0)}
+    >>> fig = Figure()
+    >>> plot_mean_curves(headings, curves, ax=fig.subplots()) is fig
+    True
+    >>> fig.axes[0].get_title()
+    'Raw pixels (3 places)'
+    """
     reps = list(curves)
-    fig, axes = plt.subplots(len(reps), 1, figsize=(7, 2.4 * len(reps)), squeeze=False, sharex=True)
+    fig, axes = _panels(ax, len(reps), 1, (7, 2.4 * len(reps)), sharex=True)
     h = np.append(headings_deg, 360.0)  # close the circle for drawing
     for ax, rep in zip(axes[:, 0], reps):
         S, _, _ = scale_to_mean(curves[rep])
@@ -94,17 +145,18 @@ def plot_mean_curves(path: os.PathLike | str, headings_deg: np.ndarray, curves: 
         fig.suptitle(title, fontsize=11)
     _bottom_label_only(axes)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_single_place(path: os.PathLike | str, headings_deg: np.ndarray, curves: Mapping[str, np.ndarray],
-                      bounds_deg: Mapping[str, tuple[float, float, float]], place: str) -> Path:
+def plot_single_place(headings_deg: np.ndarray, curves: Mapping[str, np.ndarray],
+                      bounds_deg: Mapping[str, tuple[float, float, float]], place: str, ax=None):
     """One place's curve per representation, BoA bounds (red dashed) and mean (green dashed), as Fig. 6.
 
-    ``bounds_deg[rep]`` = (left_deg, right_deg, boa_pct). Each curve is scaled to 0..1.
+    ``bounds_deg[rep]`` = (left_deg, right_deg, boa_pct). Each curve is scaled to 0..1. ``ax``: one
+    Axes per representation (default a new figure). Returns the figure.
     """
     reps = list(curves)
-    fig, axes = plt.subplots(len(reps), 1, figsize=(7, 2.2 * len(reps)), squeeze=False, sharex=True)
+    fig, axes = _panels(ax, len(reps), 1, (7, 2.2 * len(reps)), sharex=True)
     for ax, rep in zip(axes[:, 0], reps):
         f = np.asarray(curves[rep], dtype=float)
         span = f.max() - f.min()
@@ -120,17 +172,18 @@ def plot_single_place(path: os.PathLike | str, headings_deg: np.ndarray, curves:
         _heading_axis(ax)
     _bottom_label_only(axes)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_boa_vs_smoothing(path: os.PathLike | str, spans: Sequence[float],
-                          mean_boa_pct: Mapping[str, Sequence[float]], span_label: str = "smoothing span [deg]",
-                          title: str | None = None) -> Path:
+def plot_boa_vs_smoothing(spans: Sequence[float], mean_boa_pct: Mapping[str, Sequence[float]],
+                          span_label: str = "smoothing span [deg]", title: str | None = None, ax=None):
     """Mean BoA [%] against the moving-average span, one line per representation (Fig. 10).
 
-    ``span_label`` names the spans' unit (degrees or samples, by smoothing reading).
+    ``span_label`` names the spans' unit (degrees or samples, by smoothing reading). ``ax``: the
+    Axes to draw in (default a new figure). Returns the figure.
     """
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, axes = _panels(ax, 1, 1, (6, 3.5))
+    ax = axes[0, 0]
     for rep, values in mean_boa_pct.items():
         ax.plot(spans, values, marker="o", ms=4, label=_label(rep))
     ax.set_xlabel(span_label)
@@ -140,13 +193,16 @@ def plot_boa_vs_smoothing(path: os.PathLike | str, spans: Sequence[float],
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_boa_vs_smoothing_readings(path: os.PathLike | str, spans: Sequence[float],
-                                   by_reading: Mapping[str, Mapping[str, Sequence[float]]]) -> Path:
-    """Fig. 10 under several smoothing readings side by side: ``by_reading[axis label][rep]`` = mean BoA per span."""
-    fig, axes = plt.subplots(1, len(by_reading), figsize=(5.5 * len(by_reading), 3.6), squeeze=False, sharey=True)
+def plot_boa_vs_smoothing_readings(spans: Sequence[float], by_reading: Mapping[str, Mapping[str, Sequence[float]]],
+                                   ax=None):
+    """Fig. 10 under several smoothing readings side by side: ``by_reading[axis label][rep]`` = mean BoA per span.
+
+    ``ax``: one Axes per reading (default a new figure). Returns the figure.
+    """
+    fig, axes = _panels(ax, 1, len(by_reading), (5.5 * len(by_reading), 3.6), sharey=True)
     for ax, (label, mean_boa_pct) in zip(axes[0], by_reading.items()):
         for rep, values in mean_boa_pct.items():
             ax.plot(spans, values, marker="o", ms=4, label=_label(rep))
@@ -155,18 +211,19 @@ def plot_boa_vs_smoothing_readings(path: os.PathLike | str, spans: Sequence[floa
     axes[0, 0].set_ylabel("BoA average [%]")
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_smoothed_curves(path: os.PathLike | str, headings_deg: np.ndarray,
-                         smoothed: Mapping[str, Mapping[float, np.ndarray]], place: str, span_unit: str = "°") -> Path:
+def plot_smoothed_curves(headings_deg: np.ndarray, smoothed: Mapping[str, Mapping[float, np.ndarray]], place: str,
+                         span_unit: str = "°", ax=None):
     """One place's curves smoothed at several spans, one panel per representation (Fig. 11).
 
     ``smoothed[rep][span]`` = curve (n,); each is scaled to 0..1 for display; the
-    legend reads ``span {span}{span_unit}`` (``"°"`` or ``" samples"``).
+    legend reads ``span {span}{span_unit}`` (``"°"`` or ``" samples"``). ``ax``: one Axes per
+    representation (default a new figure). Returns the figure.
     """
     reps = list(smoothed)
-    fig, axes = plt.subplots(len(reps), 1, figsize=(7, 2.2 * len(reps)), squeeze=False, sharex=True)
+    fig, axes = _panels(ax, len(reps), 1, (7, 2.2 * len(reps)), sharex=True)
     h = np.append(headings_deg, 360.0)
     for ax, rep in zip(axes[:, 0], reps):
         for span, f in smoothed[rep].items():
@@ -180,16 +237,17 @@ def plot_smoothed_curves(path: os.PathLike | str, headings_deg: np.ndarray,
         _heading_axis(ax)
     _bottom_label_only(axes)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_familiarity_maps(path: os.PathLike | str, result, title: str = "") -> Path:
+def plot_familiarity_maps(result, title: str = "", ax=None):
     """Familiarity maps with steepest-ascent arrows and local optima, one panel per representation.
 
-    ``result`` is a :class:`famcli.analysis.translation.TranslationResult`.
+    ``result`` is a :class:`famcli.analysis.translation.TranslationResult`; ``ax``: one Axes per
+    representation (default a new figure). Returns the figure.
     """
     reps = list(result.familiarity)
-    fig, axes = plt.subplots(1, len(reps), figsize=(4.2 * len(reps), 4.0), squeeze=False)
+    fig, axes = _panels(ax, 1, len(reps), (4.2 * len(reps), 4.0))
     pts = result.points_xy
     ref = result.places.index(result.reference)
     for ax, rep in zip(axes[0], reps):
@@ -219,4 +277,4 @@ def plot_familiarity_maps(path: os.PathLike | str, result, title: str = "") -> P
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig

@@ -1,4 +1,8 @@
-"""Figures of homing runs (thesis Figs. 18–20) and of the open-loop route analysis (matplotlib, Agg)."""
+"""Figures of homing runs (thesis Figs. 18–20) and of the open-loop route analysis (matplotlib).
+
+As :mod:`famcli.report.figures`: each function draws into ``ax`` (or a new figure) and returns the
+figure; with ``path`` it also writes it (PNG, SVG or PDF by the suffix) and closes it.
+"""
 
 from __future__ import annotations
 
@@ -24,25 +28,27 @@ def plot_homing_paths(
     route_x_m: Sequence[float],
     route_y_m: Sequence[float],
     trajectories: pd.DataFrame,
-    path: os.PathLike | str,
+    path: os.PathLike | str | None = None,
     stop_radius_m: float | None = None,
     bounds: tuple[float, float, float, float] | None = None,
     title: str = "",
-    dpi: int = 110,
-) -> None:
+    dpi: float = 110,
+    ax=None,
+):
     """Top view: trained route (blue), homing paths per representation, start and home marked.
 
     One panel per memory present in ``trajectories`` (perfect left, Infomax
     right, as in the thesis's Figs. 18–20). Every trial is drawn (thin lines).
+    ``ax``: one Axes per memory (default a new figure); ``path``: also write the
+    figure there at ``dpi`` and close it. Returns the figure.
     """
-    import matplotlib
+    import matplotlib.patches as mpatches
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from famcli.report.figures import _panels, save_figure
 
     memories = [m for m in ("perfect", "infomax") if m in set(trajectories["memory"])] or sorted(set(trajectories["memory"]))
     reps = list(dict.fromkeys(trajectories["representation"]))
-    fig, axes = plt.subplots(1, len(memories), figsize=(4.6 * len(memories), 4.4), squeeze=False, sharex=True, sharey=True)
+    fig, axes = _panels(ax, 1, len(memories), (4.6 * len(memories), 4.4), sharex=True, sharey=True)
     rx, ry = np.asarray(route_x_m, float), np.asarray(route_y_m, float)
     for ax, mem in zip(axes[0], memories):
         ax.plot(rx, ry, "-", color="tab:blue", lw=2.2, label="trained route", zorder=1)
@@ -57,10 +63,10 @@ def plot_homing_paths(
         ax.plot(rx[-1], ry[-1], "o", ms=8, mfc="white", mec="k", label="start", zorder=3)
         ax.plot(rx[0], ry[0], "*", ms=13, color="gold", mec="k", label="home", zorder=3)
         if stop_radius_m:
-            ax.add_patch(plt.Circle((rx[0], ry[0]), stop_radius_m, fill=False, ls="--", color="k", lw=0.8))
+            ax.add_patch(mpatches.Circle((rx[0], ry[0]), stop_radius_m, fill=False, ls="--", color="k", lw=0.8))
         if bounds is not None:
             xmin, xmax, ymin, ymax = bounds
-            ax.add_patch(plt.Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, color="0.5", lw=1))
+            ax.add_patch(mpatches.Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, color="0.5", lw=1))
         ax.set_title({"perfect": "perfect memory", "infomax": "Infomax"}.get(mem, mem))
         ax.set_xlabel("x (m)")
         ax.set_aspect("equal", adjustable="box")
@@ -77,18 +83,22 @@ def plot_homing_paths(
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    if path is not None:
+        save_figure(fig, path, dpi=dpi)
+    return fig
 
 
-def plot_open_loop_errors(errors: pd.DataFrame, path: os.PathLike | str, title: str = "", dpi: int = 110) -> None:
-    """Heading error (estimated − true, degrees) against distance along the route, per representation × memory."""
-    import matplotlib
+def plot_open_loop_errors(errors: pd.DataFrame, path: os.PathLike | str | None = None, title: str = "",
+                          dpi: float = 110, ax=None):
+    """Heading error (estimated − true, degrees) against distance along the route, per representation × memory.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    ``ax``: the Axes to draw in (default a new figure); ``path``: also write the figure and close it.
+    Returns the figure.
+    """
+    from famcli.report.figures import _panels, save_figure
 
-    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    fig, axes = _panels(ax, 1, 1, (7.0, 3.6))
+    ax = axes[0, 0]
     groups = errors.groupby(["representation", "memory"], sort=False) if "memory" in errors else errors.groupby("representation")
     for i, (key, g) in enumerate(groups):
         rep, mem = key if isinstance(key, tuple) else (key, "")
@@ -103,5 +113,6 @@ def plot_open_loop_errors(errors: pd.DataFrame, path: os.PathLike | str, title: 
     if title:
         ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    if path is not None:
+        save_figure(fig, path, dpi=dpi)
+    return fig

@@ -1,4 +1,4 @@
-"""The report of ``famcli analyze route``: tables, summary, score matrices and figures (matplotlib, Agg; PNG).
+"""The report of ``famcli analyze route``: tables, summary, score matrices and figures (matplotlib).
 
 - :func:`write_route_report` — fills an output folder (built atomically by the
   caller) from :func:`famcli.analysis.route.evaluate_route`.
@@ -17,13 +17,9 @@ import os
 from pathlib import Path
 from typing import Mapping, Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from famcli.report.figures import DPI, _label  # noqa: E402
+from famcli.report.figures import _label, _panels, figure_name, save_figure
 
 __all__ = ["write_route_report", "plot_score_matrices", "plot_recall_at_k", "ROUTE_FIGURES", "QUERIES_WITHOUT_TRUTH"]
 
@@ -56,11 +52,11 @@ def _panel(ax, scores: np.ndarray, truth: np.ndarray, match: np.ndarray, correct
     ax.set_ylabel("query frame")
 
 
-def plot_score_matrices(path: os.PathLike | str, scores: Mapping[str, np.ndarray], truth: np.ndarray,
+def plot_score_matrices(scores: Mapping[str, np.ndarray], truth: np.ndarray,
                         matches: Mapping[str, tuple[np.ndarray, np.ndarray]],
                         sequence_scores: Mapping[str, np.ndarray] | None = None,
                         sequence_matches: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
-                        sequence_label: str = "sequence") -> Path:
+                        sequence_label: str = "sequence", ax=None):
     """Score matrices with the ground-truth band (white dashed outline) and each query's match.
 
     Parameters
@@ -69,10 +65,16 @@ def plot_score_matrices(path: os.PathLike | str, scores: Mapping[str, np.ndarray
     truth : (n_queries, n_reference) bool
     matches : name → (match index per query, whether it is right)
     sequence_scores, sequence_matches : optional second row, the same for sequence matching
+    ax : Axes or sequence of Axes, optional
+        One per panel (rows × representations); default a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     names = list(scores)
     rows = 2 if sequence_scores else 1
-    fig, axes = plt.subplots(rows, len(names), figsize=(3.6 * len(names) + 0.4, 3.4 * rows + 0.4), squeeze=False)
+    fig, axes = _panels(ax, rows, len(names), (3.6 * len(names) + 0.4, 3.4 * rows + 0.4))
     for j, name in enumerate(names):
         _panel(axes[0, j], np.asarray(scores[name], dtype=float), truth, *matches[name], f"{_label(name)}: single frames")
         if rows == 2:
@@ -81,17 +83,20 @@ def plot_score_matrices(path: os.PathLike | str, scores: Mapping[str, np.ndarray
     axes[0, 0].legend(loc="lower left", fontsize=7, markerscale=2)
     fig.suptitle("Familiarity of query to reference frames (each row scaled to 0–1; band: ground truth)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(Path(path), dpi=DPI)
-    plt.close(fig)
-    return Path(path)
+    return fig
 
 
-def plot_recall_at_k(path: os.PathLike | str, recall: Mapping[str, Sequence[float]],
-                     sequence_recall: Mapping[str, Sequence[float]] | None = None,
-                     chance: Sequence[float] | None = None, sequence_label: str = "sequence") -> Path:
-    """recall@k against k: one colour per representation; dashed after sequence matching; chance dotted."""
-    fig, ax = plt.subplots(figsize=(5.5, 4.0))
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+def plot_recall_at_k(recall: Mapping[str, Sequence[float]], sequence_recall: Mapping[str, Sequence[float]] | None = None,
+                     chance: Sequence[float] | None = None, sequence_label: str = "sequence", ax=None):
+    """recall@k against k: one colour per representation; dashed after sequence matching; chance dotted.
+
+    ``ax``: the Axes to draw in (default a new figure). Returns the figure.
+    """
+    import matplotlib
+
+    fig, axes = _panels(ax, 1, 1, (5.5, 4.0))
+    ax = axes[0, 0]
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (name, r) in enumerate(recall.items()):
         k = np.arange(1, len(r) + 1)
         ax.plot(k, r, "-o", ms=3, color=colours[i % len(colours)], label=f"{_label(name)}")
@@ -106,14 +111,13 @@ def plot_recall_at_k(path: os.PathLike | str, recall: Mapping[str, Sequence[floa
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(Path(path), dpi=DPI)
-    plt.close(fig)
-    return Path(path)
+    return fig
 
 
 def write_route_report(folder: os.PathLike | str, result, reference, query, memory: str,
                        ground_truth: Mapping, sequence: Mapping | None = None,
-                       extra_summary: Mapping | None = None) -> dict[str, Path]:
+                       extra_summary: Mapping | None = None, figure_format: str = "png",
+                       dpi: float | None = None) -> dict[str, Path]:
     """Write ``table.csv``, ``table.md``, ``summary.json``, ``scores-<name>.npy``, ``matches.csv`` and the figures.
 
     Parameters
@@ -126,6 +130,8 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
         How the ground truth was made, e.g. ``{"by": "pose", "tolerance_m": 1.0}``.
     sequence : mapping, optional
         The sequence-matching parameters (``length``, ``speeds``, ``contrast_radius``) when it ran.
+    figure_format : {"png", "svg", "pdf"}, dpi : float, optional
+        The figures' file format and resolution.
     """
     import pandas as pd
 
@@ -206,10 +212,12 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
     seq_matches = None
     if result.sequence:
         seq_matches = {n: (result.sequence[n].match, result.sequence[n].correct) for n in names}
-    paths[ROUTE_FIGURES[0]] = plot_score_matrices(folder / ROUTE_FIGURES[0], result.scores, result.ground_truth,
-                                                  single, result.sequence_scores or None, seq_matches, seq_label)
-    paths[ROUTE_FIGURES[1]] = plot_recall_at_k(folder / ROUTE_FIGURES[1],
-                                               {n: result.single[n].recall_at_k for n in names},
-                                               {n: result.sequence[n].recall_at_k for n in result.sequence},
-                                               result.chance_recall_at_k, seq_label)
+    figs = (plot_score_matrices(result.scores, result.ground_truth, single, result.sequence_scores or None,
+                                seq_matches, seq_label),
+            plot_recall_at_k({n: result.single[n].recall_at_k for n in names},
+                             {n: result.sequence[n].recall_at_k for n in result.sequence},
+                             result.chance_recall_at_k, seq_label))
+    for name, fig in zip(ROUTE_FIGURES, figs):
+        name = figure_name(name, figure_format)
+        paths[name] = save_figure(fig, folder / name, dpi=dpi, figure_format=figure_format)
     return paths
