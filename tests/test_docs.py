@@ -132,7 +132,21 @@ def _error_pattern(line: str) -> re.Pattern:
     return re.compile("".join(".*" if part == "…" else re.escape(part) for part in re.split("(…)", line.strip())) + "$")
 
 
-PAGES = sorted(p.name for p in DOCS.glob("*.md") if console_commands(p.read_text()))
+def python_blocks(markdown: str) -> list[tuple[int, str]]:
+    """The ```python blocks of a page, in order: (line of the opening fence, code)."""
+    blocks, current, start = [], None, 0
+    for number, raw in enumerate(markdown.splitlines(), 1):
+        if current is None and raw.strip() == "```python":
+            current, start = [], number
+        elif current is not None and raw.strip() == "```":
+            blocks.append((start, "\n".join(current) + "\n"))
+            current = None
+        elif current is not None:
+            current.append(raw)
+    return blocks
+
+
+PAGES = sorted(p.name for p in DOCS.glob("*.md") if console_commands(p.read_text()) or python_blocks(p.read_text()))
 
 
 @pytest.fixture(scope="session")
@@ -154,12 +168,54 @@ def page_commands(page: str, text: str | None = None, _seen: tuple[str, ...] = (
     return commands + console_commands(text)
 
 
+#: ``<!-- docs-test: creates NAME -->``: a python block of the page writes NAME (left out of the copies).
+CREATES = re.compile(r"<!--\s*docs-test:\s*creates\s+([\w./-]+)\s*-->")
+
+
+def _run_python(page: str, line: int, code: str, cwd: Path, env: dict[str, str], namespace: dict) -> str | None:
+    """Run one python block in ``cwd`` with the docs' environment, in the page's namespace (one session per
+    page, as a notebook runs its cells); returns the problem (a traceback) or None."""
+    saved_cwd, saved_env = os.getcwd(), dict(os.environ)
+    try:
+        os.chdir(cwd)
+        os.environ.update(env)
+        exec(compile(code, f"{page}:{line}", "exec"), namespace)
+    except Exception:  # noqa: BLE001 — the page's problem, reported with its traceback
+        import traceback
+
+        return f"{page}:{line}: python block failed\n{traceback.format_exc()[-3000:]}"
+    finally:
+        os.chdir(saved_cwd)
+        os.environ.clear()
+        os.environ.update(saved_env)
+        import matplotlib.pyplot as plt
+
+        plt.close("all")
+    return None
+
+
 def _run_page(page: str, base: Path, root: Path, text: str | None = None) -> list[str]:
-    """Run a page's console commands; returns the problems found (empty when all is well)."""
+    """Run a page's console commands and its python blocks, in the page's order; returns the problems found
+    (empty when all is well)."""
+    own_text = (DOCS / page).read_text() if text is None else text
     commands = page_commands(page, text)
-    work = prepare_page_folder(base, root, _created_names(commands))
+    own_from = len(commands) - len(console_commands(own_text))  # commands before are other pages' (after …)
+    blocks = python_blocks(own_text)
+    work = prepare_page_folder(base, root, _created_names(commands) | set(CREATES.findall(own_text)))
     cwd, env, problems = work, docs_env(root), []
-    for cmd in commands:
+    namespace: dict = {"__name__": "__docs__"}
+
+    def run_python_before(line: float) -> bool:
+        while blocks and blocks[0][0] < line:
+            problem = _run_python(page, *blocks.pop(0), cwd, env, namespace)
+            if problem:
+                problems.append(problem)
+                return False
+        return True
+
+    for k, cmd in enumerate(commands):
+        if k >= own_from and not run_python_before(cmd.line):
+            return problems
         where = f"{page}:{cmd.line}: $ {cmd.text}"
         if m := re.fullmatch(r"cd\s+(\S+)", cmd.text.strip()):
             cwd = (cwd / m.group(1)).resolve()
@@ -187,6 +243,7 @@ def _run_page(page: str, base: Path, root: Path, text: str | None = None) -> lis
                                 f"{err_lines[-1] if err_lines else '(nothing)'!r}")
         elif code != 0:
             problems.append(f"{where}: exit {code}\n{stderr[-2000:]}")
+    run_python_before(float("inf"))
     return problems
 
 

@@ -190,3 +190,16 @@ def test_figure_formats_are_declared_once_for_the_cli_and_the_library():
     from famcli.report.figures import FIGURE_FORMATS
 
     assert CLI_FORMATS == FIGURE_FORMATS == ("png", "svg", "pdf")
+
+
+#: The public entry points whose docstrings carry an Examples section (run here as doctests).
+DOCTEST_MODULES = ("famcli.analysis.rotation", "famcli.features.base", "famcli.memory.perfect", "famcli.report.figures")
+
+
+@pytest.mark.parametrize("name", DOCTEST_MODULES)
+def test_docstring_examples_run(name):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
+    assert result.attempted > 0 and result.failed == 0, result

@@ -216,6 +216,17 @@ def basin_of_attraction(familiarity: np.ndarray, trained_index: int, tie_toleran
     -------
     BoA
         ``fraction`` = (steps left + steps right) / n, capped at 1.
+
+    Examples
+    --------
+    Twelve headings 30° apart, the trained view at index 6 (180°): the curve falls to minima at
+    indices 3 and 9 and rises beyond them, so the basin spans 6 of 12 steps, 180° of 360°:
+
+    >>> import numpy as np
+    >>> f = np.array([-1, -2, -3, -4, -2, -1, 0, -1, -2, -4, -3, -2], dtype=float)
+    >>> b = basin_of_attraction(f, trained_index=6)
+    >>> b.percent, b.left_index, b.right_index, b.peak_index
+    (50.0, 3, 9, 6)
     """
     f = _as_curve(familiarity)
     n = f.size
@@ -233,6 +244,13 @@ def peak_ratio(familiarity: np.ndarray) -> float:
 
     A constant curve has no peak: NaN. The ratio does not change when the curve is
     shifted or scaled by a positive factor. Accepts (..., n) arrays (one ratio per curve).
+
+    Examples
+    --------
+    >>> peak_ratio([0.0, 1.0, 2.0, 3.0])   # (3 − 1.5) / (3 − 0)
+    0.5
+    >>> peak_ratio([[0.0, 1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 4.0]])
+    array([0.5 , 0.75])
     """
     f = np.asarray(familiarity, dtype=float)
     fmax, fmin, fmean = f.max(axis=-1), f.min(axis=-1), f.mean(axis=-1)

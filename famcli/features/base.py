@@ -155,7 +155,19 @@ def _lookup(name: str) -> type[Representation]:
 
 
 def make_representation(name: str, **params: Any) -> Representation:
-    """Build a registered representation by name; unknown names list the known ones."""
+    """Build a registered representation by name; unknown names list the known ones.
+
+    Examples
+    --------
+    A white 8×4 image, resized (INTER_AREA) to 2×1 pixels and scaled to 0..1:
+
+    >>> import numpy as np
+    >>> rep = make_representation("raw", size=(2, 1))
+    >>> rep.encode(np.full((1, 4, 8), 255, np.uint8))
+    array([[1., 1.]], dtype=float32)
+    >>> rep.get_params()
+    {'name': 'raw', 'size': [2, 1]}
+    """
     return _lookup(name)(**params)
 
 

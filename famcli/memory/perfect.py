@@ -54,6 +54,18 @@ class PerfectMemory(Memory):
     exactly in float64, so familiarity values are exact; only the ranking of
     stored views closer than float32 rounding (~1e-7 of their squared norms)
     can differ from an exact computation.
+
+    Examples
+    --------
+    Two stored views; a view at (1, 0) is 1 away (squared) from both, (0.9, 1) nearest the second:
+
+    >>> import numpy as np
+    >>> memory = PerfectMemory().fit(np.array([[0.0, 0.0], [1.0, 1.0]], dtype=np.float32))
+    >>> memory.score_samples(np.array([[1.0, 0.0]]))
+    array([-1.])
+    >>> index, familiarity = memory.nearest(np.array([[0.9, 1.0]]))
+    >>> int(index[0]), round(float(familiarity[0]), 6)
+    (1, -0.01)
     """
 
     kind = "perfect"
