@@ -517,6 +517,17 @@ $ not a command
 """
 
 
+def test_runner_runs_python_blocks_in_page_order(docs_base, tmp_path):
+    """A python block runs before the console commands below it (the file it writes is there for `cat`),
+    the page's blocks share one namespace, and a failing block is a problem with its page and traceback."""
+    text = ("```python\nword = 'familiar'\nopen('made.txt', 'w').write(word)\n```\n\n"
+            "<!-- docs-test: exact -->\n```console\n$ cat made.txt\nfamiliar\n```\n\n"
+            "```python\nassert word == 'familiar'\nraise ValueError('boom')\n```\n")
+    problems = _run_page("x.md", docs_base, tmp_path, text=text)
+    assert len(problems) == 1, problems
+    assert problems[0].startswith("x.md:12: python block failed") and "ValueError: boom" in problems[0]
+
+
 def test_console_parser_finds_commands_outputs_and_continuations():
     cmds = console_commands(SAMPLE)
     assert [c.text for c in cmds] == ["famcli extract images data/x -o r \\\n    --gray",
