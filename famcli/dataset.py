@@ -241,9 +241,6 @@ class Dataset:
             raise DatasetError(f"{csv_path}: cannot parse CSV ({str(exc).splitlines()[0]})") from None
         frames.columns = _checked_header(csv_path, list(frames.columns))
         frames = cls._validate_table(root, frames, check_images=check_images)
-        from famcli.progress import debug
-
-        debug(f"read dataset {root}: {len(frames)} frames")
         return cls(root, meta, frames)
 
     @staticmethod
@@ -533,7 +530,7 @@ def _fmt(v: Any) -> str:
     f = float(v)
     if not np.isfinite(f):
         return ""
-    f = round(f, 9)  # first: 200.99999999999997 is written 201, as 201.0 would be
+    f = round(f, 9)  # before the integer test: 200.99999999999997 is written 201, as 201.0 would be
     if f == int(f) and abs(f) < 1e15:
         return str(int(f))
     return repr(f)

@@ -429,3 +429,101 @@ def test_rotation_with_infomax_memory(rot_dataset, tmp_path, cli):
         got = c[(c.place == place) & (c.smoothing_span_deg == 0)].sort_values("heading_deg")["familiarity"]
         np.testing.assert_allclose(got, F, rtol=1e-5, atol=1e-6)
         assert summary["per_place"]["raw"][place]["boa_pct"] == pytest.approx(100 * ref.boa_walk(F, TRAINED_BIN)[0])
+
+
+# --------------------------------------------------------------------------- results as DataFrames (issue 16, item 8)
+
+def test_rotation_metrics_to_frame_equals_places_csv(rot_run, rot_reference_curves):
+    """A notebook's metrics (from the run's own curves.csv) as a DataFrame equal the places.csv the CLI wrote,
+    and every BoA, bound, peak ratio and correlation in it equals tests/reference.py on independent curves."""
+    from famcli.analysis.rotation import rotation_metrics
+    from famcli.report import read_rotation_curves
+
+    written = pd.read_csv(rot_run / "places.csv")
+    frame = rotation_metrics(read_rotation_curves(rot_run), [0, 10, 15, 30, 70]).to_frame()
+    assert list(frame.columns) == list(written.columns) == [
+        "place", "representation", "boa_pct", "boa_left_deg", "boa_right_deg", "peak_deg", "peak_ratio", "correlation",
+        "boa_pct_span_0_deg", "boa_pct_span_10_deg", "boa_pct_span_15_deg", "boa_pct_span_30_deg", "boa_pct_span_70_deg"]
+    pd.testing.assert_frame_equal(frame, written, check_dtype=False, rtol=1e-6)
+    assert len(frame) == 3 * 3
+    for row in frame.itertuples():
+        F = rot_reference_curves[row.representation][row.place]
+        frac, left, right, peak = ref.boa_walk(F, TRAINED_BIN)
+        assert row.boa_pct == pytest.approx(100 * frac) and row.boa_pct_span_0_deg == row.boa_pct
+        assert (row.boa_left_deg, row.boa_right_deg, row.peak_deg) == (5 * left, 5 * right, 5 * peak)
+        assert row.peak_ratio == pytest.approx(ref.peak_ratio(F), rel=1e-4)
+        assert row.correlation == pytest.approx(ref.neighbour_correlation(F), rel=1e-4)
+        smoothed = ref.moving_average(F, 30, 5)
+        assert row.boa_pct_span_30_deg == pytest.approx(100 * ref.boa_walk(smoothed, TRAINED_BIN)[0])
+
+
+def test_translation_result_to_frame_equals_map_csv(tr_dataset, tmp_path, cli):
+    from famcli.analysis import build_models
+    from famcli.analysis.translation import translation_maps
+
+    out = tmp_path / "out"
+    assert cli("analyze", "translation", tr_dataset, "-o", out, "--representations", "raw").exit_code == 0
+    ds = Dataset.read(tr_dataset)
+    models, _ = build_models(["raw"], ds)
+    result = translation_maps(ds, models)
+    written = pd.read_csv(out / "map.csv")
+    pd.testing.assert_frame_equal(result.to_frame(ds), written, check_dtype=False, rtol=1e-6)
+    bare = result.to_frame()  # without the dataset: the same, less the file names
+    assert list(bare.columns) == [c for c in written.columns if c != "file"]
+    # familiarity by hand: −SSD of raw 64×36 vectors against the centre place g33 (index 24)
+    X = make_representation("raw", size=(64, 36)).encode(np.stack([ds.read_image(i) for i in range(49)]))
+    by_place = bare.set_index("place").loc[ds.frames["place"]]
+    np.testing.assert_allclose(by_place["familiarity"], ref.neg_ssd(X, X[24]), rtol=1e-4, atol=1e-3)
+    assert by_place["reference"].sum() == 1 and bool(by_place.loc["g33", "reference"])
+
+
+# --------------------------------------------------------------------------- figures (issue 16, item 7)
+
+def _grey_grid(root: Path) -> Path:
+    with DatasetWriter(root, camera=Camera(64, 36, 90.0)) as w:
+        for cx in range(3):
+            for cy in range(3):
+                w.add(_grey(40 + 20 * (cx + 3 * cy)), sequence="grid", x=float(cx), y=float(cy), z=1.0,
+                      heading_deg=0.0, place=f"c{cx}{cy}")
+    return root
+
+
+def test_figure_format_and_dpi(tmp_path, cli):
+    """--figure-format writes SVG or PDF files (names end in the format, no PNG left); --dpi sets the pixels:
+    the map is 4.2 × 4.0 inches per representation, so 50 dpi gives 210 × 200 pixels."""
+    ds = _grey_grid(tmp_path / "grey")
+    for fmt, magic in (("svg", b"<?xml"), ("pdf", b"%PDF-")):
+        out = tmp_path / fmt
+        res = cli("analyze", "translation", ds, "-o", out, "--representations", "raw", "--figure-format", fmt)
+        assert res.exit_code == 0, res.stderr
+        assert not list(out.glob("*.png"))
+        assert (out / f"fig17-familiarity-maps.{fmt}").read_bytes().startswith(magic)
+    svg = (tmp_path / "svg" / "fig17-familiarity-maps.svg").read_text()
+    assert "<svg" in svg and "local optimum" in svg.replace("_", " ")  # text drawn as text (svg.fonttype none) or paths
+    out = tmp_path / "dpi"
+    assert cli("analyze", "translation", ds, "-o", out, "--representations", "raw", "--dpi", "50").exit_code == 0
+    img = cv2.imread(str(out / "fig17-familiarity-maps.png"))
+    assert (img.shape[1], img.shape[0]) == (210, 200)
+    assert_user_error(cli("analyze", "translation", ds, "-o", tmp_path / "bad", "--figure-format", "jpg"),
+                      "--figure-format", "jpg")
+
+
+def test_plot_functions_draw_into_given_axes():
+    """A notebook passes its own axes: the curve drawn is the data given, and the figure returned is the axes'."""
+    from matplotlib.figure import Figure
+
+    from famcli.report.figures import plot_boa_vs_smoothing, plot_mean_curves
+
+    fig = Figure()
+    ax = fig.subplots()
+    assert plot_boa_vs_smoothing([0, 10, 30], {"raw": [40.0, 55.0, 50.0]}, ax=ax) is fig
+    np.testing.assert_array_equal(ax.lines[0].get_xydata(), [[0, 40.0], [10, 55.0], [30, 50.0]])
+    # Fig. 16 scales the mean over places to 0..1: places (0, 2) and (2, 4) at two headings → mean (1, 3) → (0, 1)
+    fig2 = Figure()
+    axes = fig2.subplots(2, 1)
+    curves = {"raw": np.array([[0.0, 2.0], [2.0, 4.0]]), "hsv": np.array([[1.0, 1.0], [1.0, 1.0]])}
+    assert plot_mean_curves(np.array([0.0, 180.0]), curves, ax=axes) is fig2
+    average = [l for l in axes[0].lines if l.get_label() == "average"][0]
+    np.testing.assert_allclose(average.get_ydata(), [0.0, 1.0, 0.0])  # the circle closed at 360°
+    with pytest.raises(ValueError, match="2 panel"):
+        plot_mean_curves(np.array([0.0, 180.0]), curves, ax=axes[0])

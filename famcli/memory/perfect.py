@@ -54,6 +54,18 @@ class PerfectMemory(Memory):
     exactly in float64, so familiarity values are exact; only the ranking of
     stored views closer than float32 rounding (~1e-7 of their squared norms)
     can differ from an exact computation.
+
+    Examples
+    --------
+    Two stored views; a view at (1, 0) is 1 away (squared) from both, (0.9, 1) nearest the second:
+
+    >>> import numpy as np
+    >>> memory = PerfectMemory().fit(np.array([[0.0, 0.0], [1.0, 1.0]], dtype=np.float32))
+    >>> memory.score_samples(np.array([[1.0, 0.0]]))
+    array([-1.])
+    >>> index, familiarity = memory.nearest(np.array([[0.9, 1.0]]))
+    >>> int(index[0]), round(float(familiarity[0]), 6)
+    (1, -0.01)
     """
 
     kind = "perfect"
@@ -67,7 +79,7 @@ class PerfectMemory(Memory):
         return hasattr(self, "_raw")
 
     # -- fitting -------------------------------------------------------------
-    def fit(self, X: np.ndarray) -> "PerfectMemory":
+    def fit(self, X: np.ndarray, y: None = None) -> "PerfectMemory":
         """Store the vectors X (n, d), replacing any stored before."""
         X = as_matrix(X)
         if len(X) == 0:
@@ -83,7 +95,7 @@ class PerfectMemory(Memory):
         self._append(X)
         return self
 
-    def partial_fit(self, X: np.ndarray) -> "PerfectMemory":
+    def partial_fit(self, X: np.ndarray, y: None = None) -> "PerfectMemory":
         """Append the vectors X (n, d) to those stored (amortised O(n): buffers grow geometrically)."""
         if not self.is_fitted:
             return self.fit(X)
