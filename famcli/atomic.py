@@ -144,9 +144,6 @@ def check_output(target: os.PathLike | str, overwrite: bool,
     if streams and is_stream(target):
         return  # written through, never renamed over (atomic_file)
     target = Path(target)
-    if target.is_symlink() and overwrite:
-        raise InputError(f"{target} is a symbolic link (to {os.readlink(target)}); famcli replaces files and "
-                         "folders, never links: give the path it points to, or remove the link")
     for source in inputs:
         if source is None or not Path(source).exists():
             continue
@@ -154,6 +151,9 @@ def check_output(target: os.PathLike | str, overwrite: bool,
         if relation:
             raise InputError(f"the output {target} {relation} the input {source}: "
                              "write the output outside every input")
+    if target.is_symlink() and overwrite:
+        raise InputError(f"{target} is a symbolic link (to {os.readlink(target)}); famcli replaces files and "
+                         "folders, never links: give the path it points to, or remove the link")
     if (target.exists() or target.is_symlink()) and not overwrite:
         raise OutputExistsError(f"{target} already exists (use `overwrite` to replace it)")
     if target.exists() and not (target.is_file() or target.is_dir()):
