@@ -20,7 +20,7 @@ def analyze() -> None:
     """Evaluate familiarity: rotation on the spot (Table III, Figs. 6, 10, 11, 16) and translation (Figs. 13, 14, 17)."""
 
 
-_JSON = json_option("the table (table.csv) once the output folder is written")
+_JSON = json_option
 
 
 def _echo_table(output) -> None:

@@ -25,7 +25,7 @@ def _size(n_bytes: int) -> str:
 
 @click.command("list")
 @_cache_option
-@json_option("the list (name, kind, licence, size_bytes, indoor, cached, path)")
+@json_option
 def list_datasets(cache_dir: Path | None, as_json: bool) -> None:
     """List the datasets famcli knows: name, kind, licence, size, indoor, cached."""
     from famcli import catalog

@@ -50,7 +50,7 @@ def format_summary(s: dict) -> str:
 
 @click.command("info")
 @click.argument("dataset", type=click.Path(path_type=Path))
-@json_option("the summary")
+@json_option
 def info(dataset, as_json):
     """Counts, places, sequences, heading coverage per place and pose ranges of DATASET.
 

@@ -10,7 +10,7 @@ __all__ = ["doctor"]
 
 
 @click.command("doctor")
-@json_option("the report")
+@json_option
 def doctor(as_json: bool) -> None:
     """Versions of famcli, Python and its libraries; OpenCV's video support; BLAS; the cache; a C compiler.
 

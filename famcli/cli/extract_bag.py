@@ -29,7 +29,7 @@ __all__ = ["bag"]
 @click.option("-o", "--output", "output", type=click.Path(path_type=Path), metavar="DIR",
               help="Dataset folder to write.")  # not output_option: optional with --list
 @click.option("--list", "list_only", is_flag=True, help="List the bag's topics, types and counts, and stop.")
-@json_option("the --list table (bag, topic, type, count, kind)")
+@json_option
 @click.option("--topic", help="Image topic (sensor_msgs/Image or CompressedImage).")
 @click.option("--pose-topic", help="Pose topic (PoseStamped, Odometry, TransformStamped or TFMessage).")
 @click.option("--child-frame", help="Child frame of the transform to use (TF topics).")

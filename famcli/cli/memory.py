@@ -112,7 +112,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
 @click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
               help="Perfect memory: also write every frame's familiarity to every stored view (FILE.npy, "
                    "frames × stored, float32).")
-@json_option("the table (written to -o: a file, or - for standard output)")
+@json_option
 @overwrite_option
 def score(memory, dataset, output, textons, sequences, places, every, rotations, metric, top_k, matrix_path,
           as_json, overwrite):

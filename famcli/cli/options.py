@@ -371,10 +371,11 @@ def output_option(help: str, folder: bool = True, stdout: bool = False, **kwargs
                         **({} if stdout else {"callback": no_stdout}), **kwargs)
 
 
-def json_option(what: str) -> Callable:
-    """``--json``: print ``what`` as JSON on stdout instead of text (a table: a list of records, its CSV's columns)."""
-    return click.option("--json", "as_json", is_flag=True, cls=Option,
-                        help=f"Print {what} as JSON on stdout (a table: one object per row, the CSV's columns).")
+#: ``--json``: the command's table (or summary) as JSON instead of text; one help text in every command.
+json_option = click.option(
+    "--json", "as_json", is_flag=True, cls=Option,
+    help="Give the table or summary as JSON (a table: one object per row, with its CSV's columns): on stdout, "
+         "or in -o where the command writes a table.")
 
 
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
