@@ -572,6 +572,8 @@ def render_recording(
     world_spec: str = "",
     overwrite: bool = False,
     show_progress: bool = True,
+    figure_format: str = "png",
+    dpi: float = 150,
 ) -> dict[str, Any]:
     """Render a Cyberzoo-style recording of ``world`` into the folder ``out``.
 
@@ -590,6 +592,8 @@ def render_recording(
         Defaults: the thesis's layout, no realism.
     world_spec : str
         How the world was named (README, run.json).
+    figure_format : {"png", "svg", "pdf"}, dpi : float
+        The contact sheet ``preview.<format>``'s file format and resolution.
 
     Returns
     -------
@@ -629,7 +633,7 @@ def render_recording(
             if bar is not None:
                 bar.close()
         (tmp / "README.md").write_text(_readme(world_spec, layout, plan, camera, ros1))
-        _write_preview(tmp / "preview.png", preview, world_spec)
+        _write_preview(tmp / f"preview.{figure_format}", preview, world_spec, dpi)
         timings["total"] = time.perf_counter() - t0
         summary = {
             "world": world_spec,
@@ -647,7 +651,7 @@ def render_recording(
     return summary
 
 
-def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: str) -> None:
+def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: str, dpi: float = 150) -> None:
     """A contact sheet of rendered frames (one row per part of the recording).
 
     Drawn on a bare :class:`matplotlib.figure.Figure` (no pyplot): the caller's backend is left alone.
@@ -667,6 +671,6 @@ def _write_preview(path: Path, items: list[tuple[str, str, np.ndarray]], title: 
             axes[ri, ci].set_title(f"{r}: {label}", fontsize=6)
     fig.suptitle(f"famcli datasets render {title}", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    fig.savefig(path, dpi=dpi, format=path.suffix.lstrip("."))
 
 

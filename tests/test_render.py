@@ -342,3 +342,19 @@ def test_a_failure_while_rendering_leaves_nothing(tmp_path):
                          CyberzooLayout(grid=2, headings=8, translation_grid=2, routes=("straight",),
                                         route_length_m=0.5), show_progress=False)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_render_preview_figure_format_and_dpi(tmp_path, cli):
+    """The contact sheet follows --figure-format (preview.svg, no PNG) and --dpi (pixels ∝ dpi: 2× at 2× the dpi)."""
+    base = ["--quiet", "datasets", "render", "photo-room", "--grid", "1", "--headings", "4", "--size", "32x18",
+            "--translation-grid", "1", "--routes", "none"]
+    r = cli(*base, "-o", tmp_path / "svg", "--figure-format", "svg")
+    assert r.exit_code == 0, r.stderr
+    assert (tmp_path / "svg" / "preview.svg").read_text().lstrip().startswith("<?xml")
+    assert not (tmp_path / "svg" / "preview.png").exists()
+    sizes = []
+    for dpi in (40, 80):
+        assert cli(*base, "-o", tmp_path / f"d{dpi}", "--dpi", str(dpi)).exit_code == 0
+        img = cv2.imread(str(tmp_path / f"d{dpi}" / "preview.png"))
+        sizes.append(np.array(img.shape[:2]))
+    assert np.abs(sizes[1] - 2 * sizes[0]).max() <= 1, sizes

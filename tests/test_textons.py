@@ -253,6 +253,23 @@ def test_cli_train_textons_writes_dictionary_figures_and_provenance(tmp_path, cl
     assert _leftovers(out) == ["textons-histogram.png", "textons.npz", "textons.png", "textons.run.json"]
 
 
+def test_cli_train_textons_figure_format_and_dpi(tmp_path, cli, tiny_dataset):
+    """--figure-format svg names and writes both figures as SVG; --dpi 40 scales the 12-texton mosaic
+    (7.5 × 2.0 inches) to 300 × 80 pixels and the 10 × 3.5-inch histogram to 400 × 140."""
+    path, _ = tiny_dataset
+    args = ["--quiet", "train-textons", path, "--textons", "12", "--patches-per-image", "50", "--n-init", "1"]
+    (tmp_path / "svg").mkdir()
+    r = cli(*args, "-o", tmp_path / "svg" / "t.npz", "--figure-format", "svg")
+    assert r.exit_code == 0, r.stderr
+    assert _leftovers(tmp_path / "svg") == ["t-histogram.svg", "t.npz", "t.run.json", "t.svg"]
+    assert all((tmp_path / "svg" / n).read_text().lstrip().startswith("<?xml") for n in ("t.svg", "t-histogram.svg"))
+    assert "t.svg, t-histogram.svg" in r.stdout
+    (tmp_path / "dpi").mkdir()
+    assert cli(*args, "-o", tmp_path / "dpi" / "t.npz", "--dpi", "40").exit_code == 0
+    assert _png_size(tmp_path / "dpi" / "t.png") == (300, 80)
+    assert _png_size(tmp_path / "dpi" / "t-histogram.png") == (400, 140)
+
+
 def test_cli_colour_two_datasets_every_and_minibatch(tmp_path, cli, tiny_dataset):
     path, images = tiny_dataset
     r = cli("--quiet", "train-textons", path, path, "-o", tmp_path / "c.npz", "--textons", "4", "--color",

@@ -9,6 +9,7 @@ import click
 from famcli.cli.options import (
     ROUTE_KINDS_TYPE,
     deprecated,
+    figure_options,
     height_option,
     hfov_option,
     max_pixels_option,
@@ -59,13 +60,14 @@ __all__ = ["render"]
               help="Fraction (0–1) of each frame's image motion smeared.")
 @click.option("--quality", "jpeg_quality", type=int, default=None, help="JPEG round trip of every frame at Q (1–100).")
 @max_pixels_option
+@figure_options(150)
 @overwrite_option
 @deprecated("--route-length", "--route-length-m", "route_length_m", "datasets render")
 def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, headings: int, size, hfov_deg: float,
            height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
            translation_heading_deg: float, routes: tuple[str, ...], route_length_m: float, fps: float, bag_format: str,
            seed: int, wobble_m: float, yaw_jitter_deg: float, exposure_drift: float, noise_sigma: float,
-           motion_blur: float, jpeg_quality, max_pixels: int, overwrite: bool) -> None:
+           motion_blur: float, jpeg_quality, max_pixels: int, figure_format: str, dpi: float, overwrite: bool) -> None:
     """Render WORLD (photo-room, sports-hall, panorama-room:NAME) as a recording.
 
     \b
@@ -91,7 +93,8 @@ def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, hea
                    noise_sigma=noise_sigma, motion_blur=motion_blur, jpeg_quality=jpeg_quality, seed=seed)
     camera = Camera(int(size[0]), int(size[1]), float(hfov_deg))
     world = load_world(world_spec)
-    summary = render_recording(world, output, camera, lay, real, world_spec=world_spec, overwrite=overwrite)
+    summary = render_recording(world, output, camera, lay, real, world_spec=world_spec, overwrite=overwrite,
+                               figure_format=figure_format, dpi=dpi)
     for note in summary["notes"]:
         info(f"note: {note}")
     info(f"wrote {output}: {summary['places']} turns, {summary['translation_places']} stills, "

@@ -15,19 +15,20 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import deprecated, every_option, n_textons_option, output_option, overwrite_option, seed_option
+from famcli.cli.options import (deprecated, every_option, figure_options, n_textons_option, output_option,
+                                overwrite_option, seed_option)
 
 __all__ = ["train_textons", "output_paths"]
 
 
-def output_paths(output: Path) -> dict[str, Path]:
-    """The files ``train-textons -o OUTPUT`` writes: npz, mosaic, histogram, run."""
+def output_paths(output: Path, figure_format: str = "png") -> dict[str, Path]:
+    """The files ``train-textons -o OUTPUT`` writes: npz, mosaic, histogram (in ``figure_format``), run."""
     output = Path(output)
     stem = output.name[: -len(output.suffix)] if output.suffix else output.name
     return {
         "npz": output,
-        "mosaic": output.with_name(f"{stem}.png"),
-        "histogram": output.with_name(f"{stem}-histogram.png"),
+        "mosaic": output.with_name(f"{stem}.{figure_format}"),
+        "histogram": output.with_name(f"{stem}-histogram.{figure_format}"),
         "run": output.with_name(f"{stem}.run.json"),
     }
 
@@ -51,10 +52,11 @@ def output_paths(output: Path) -> dict[str, Path]:
               help="Greyscale patches (thesis) or RGB patches.")
 @click.option("--minibatch/--no-minibatch", default=None,
               help="Force MiniBatchKMeans (or full KMeans); default: MiniBatchKMeans above 100,000 patches.")
+@figure_options()
 @overwrite_option
 @deprecated("--textons", "--n-textons", "n_textons", "train-textons")
 def train_textons(datasets, output, patch_size, n_textons, patches_per_image, every, max_patches, n_init, seed,
-                  gray, minibatch, overwrite):
+                  gray, minibatch, figure_format, dpi, overwrite):
     """Train a texton dictionary (k-means on patches sampled from every frame of DATASETs).
 
     \b
@@ -68,7 +70,7 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
     from famcli.progress import info, progress
     from famcli.provenance import run_record
 
-    paths = output_paths(output)
+    paths = output_paths(output, figure_format)
     for p in paths.values():  # refuse before spending minutes on k-means
         check_output(p, overwrite, inputs=datasets)
     opened = [Dataset.read(d) for d in datasets]
@@ -105,8 +107,8 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
     with contextlib.ExitStack() as stack:
         tmp = {k: stack.enter_context(atomic_file(p, overwrite=overwrite)) for k, p in paths.items()}
         dictionary.write_npz(tmp["npz"])
-        save_texton_mosaic(dictionary, tmp["mosaic"])
-        save_histogram_figure(TextonHistogram(dictionary), example, tmp["histogram"],
+        save_texton_mosaic(dictionary, tmp["mosaic"], dpi=dpi, figure_format=figure_format)
+        save_histogram_figure(TextonHistogram(dictionary), example, tmp["histogram"], dpi=dpi, figure_format=figure_format,
                               title=f"texton histogram of {example_ds.name}/{example_ds.frames['file'].iat[example_i]}")
         record = run_record(
             inputs={f"dataset_{k}": str(d) for k, d in enumerate(datasets)},

@@ -802,8 +802,12 @@ def texton_mosaic(dictionary: TextonDictionary, cell_px: int = 15, gap_px: int =
     return out[..., 0] if dictionary.gray else out
 
 
-def save_texton_mosaic(dictionary: TextonDictionary, path: os.PathLike | str, title: str | None = None) -> None:
-    """Write the textons as a mosaic PNG (thesis Fig. 5b); size given by :func:`mosaic_shape_px`.
+def save_texton_mosaic(dictionary: TextonDictionary, path: os.PathLike | str, title: str | None = None,
+                       dpi: float | None = None, figure_format: str = "png") -> None:
+    """Write the textons as a mosaic (thesis Fig. 5b): PNG by default, else ``figure_format`` (svg, pdf).
+
+    At the default ``dpi`` (:data:`FIGURE_DPI`) the PNG's size is :func:`mosaic_shape_px`; other
+    resolutions scale it.
 
     The grey levels are stretched from the darkest to the brightest texton value for display.
     """
@@ -826,12 +830,15 @@ def save_texton_mosaic(dictionary: TextonDictionary, path: os.PathLike | str, ti
     p = dictionary.patch_size
     fig.suptitle(title or f"{k} textons of {p}x{p} pixels ({'greyscale' if dictionary.gray else 'colour'})",
                  y=1.0 - 0.5 * (1.0 - top), va="center", fontsize=10)
-    fig.savefig(path, dpi=FIGURE_DPI, format="png")
+    fig.savefig(path, dpi=FIGURE_DPI if dpi is None else dpi, format=figure_format)
 
 
 def save_histogram_figure(representation: TextonHistogram, image: np.ndarray, path: os.PathLike | str,
-                          title: str | None = None) -> np.ndarray:
-    """Write one image beside its texton histogram (thesis Fig. 5a, 5c); returns the histogram."""
+                          title: str | None = None, dpi: float | None = None, figure_format: str = "png") -> np.ndarray:
+    """Write one image beside its texton histogram (thesis Fig. 5a, 5c); returns the histogram.
+
+    PNG at :data:`FIGURE_DPI` by default (``dpi``, ``figure_format`` as :func:`save_texton_mosaic`'s).
+    """
     from matplotlib.figure import Figure  # no pyplot: Agg renders the PNG, no global backend change
 
     hist = representation.histogram(image)
@@ -850,5 +857,5 @@ def save_histogram_figure(representation: TextonHistogram, image: np.ndarray, pa
     n = representation.patches_per_image
     npatch = (shown.shape[0] - p + 1) * (shown.shape[1] - p + 1) if n is None else min(n, (shown.shape[0] - p + 1) * (shown.shape[1] - p + 1))
     fig.suptitle(title or f"texton histogram ({npatch} patches of {p}x{p})", fontsize=10)
-    fig.savefig(path, dpi=FIGURE_DPI, format="png")
+    fig.savefig(path, dpi=FIGURE_DPI if dpi is None else dpi, format=figure_format)
     return hist
