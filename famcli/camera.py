@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from famcli.errors import ParameterError
+from famcli.limits import DEFAULT_SUPERSAMPLE, MAX_SUPERSAMPLE
 
 __all__ = [
     "Camera",
@@ -33,7 +34,13 @@ __all__ = [
     "equirect_maps",
     "cut_view",
     "PanoramaCutter",
+    "DEFAULT_SUPERSAMPLE",
+    "MAX_SUPERSAMPLE",
+    "check_supersample",
+    "supersampled",
 ]
+
+# DEFAULT_SUPERSAMPLE and MAX_SUPERSAMPLE live in famcli.limits (the CLI reads them without OpenCV).
 
 #: A resize may change the aspect ratio (width / height) by this much (relative) without a warning.
 ASPECT_TOLERANCE = 0.02
@@ -196,11 +203,43 @@ def remap_wrapped(padded: np.ndarray, map_x: np.ndarray, map_y: np.ndarray, inte
     return cv2.remap(padded, map_x, map_y, interpolation, borderMode=cv2.BORDER_REPLICATE)
 
 
-def cut_view(panorama: np.ndarray, camera: Camera, heading_deg: float, pitch_deg: float = 0.0) -> np.ndarray:
-    """Cut one pinhole view at a heading out of an equirectangular panorama (bilinear)."""
+def check_supersample(supersample: int) -> int:
+    """``supersample`` as an int in [1, :data:`MAX_SUPERSAMPLE`], else a :class:`ParameterError`."""
+    if isinstance(supersample, bool) or not float(supersample).is_integer() or not 1 <= supersample <= MAX_SUPERSAMPLE:
+        raise ParameterError("supersample", f"supersample must be a whole number in 1..{MAX_SUPERSAMPLE}, "
+                                            f"got {supersample!r}")
+    return int(supersample)
+
+
+def supersampled(camera: Camera, supersample: int) -> Camera:
+    """The camera ``supersample`` times as large in each direction, with the same field of view.
+
+    Its focal length is ``supersample`` times as long, so the block of N×N of its pixels under one
+    pixel of ``camera`` looks at that pixel's square: sub-pixel centres at offsets (k − (N−1)/2)/N,
+    k = 0…N−1, of a view pixel, symmetric about the pixel's centre.
+    """
+    n = check_supersample(supersample)
+    return camera if n == 1 else Camera(camera.width * n, camera.height * n, camera.hfov_deg)
+
+
+def _shrink(view: np.ndarray, camera: Camera) -> np.ndarray:
+    # INTER_AREA by a whole factor is the plain N×N block mean (rounded for uint8).
+    if view.shape[:2] == (camera.height, camera.width):
+        return view
+    return cv2.resize(view, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
+
+
+def cut_view(panorama: np.ndarray, camera: Camera, heading_deg: float, pitch_deg: float = 0.0,
+             supersample: int = 1) -> np.ndarray:
+    """Cut one pinhole view at a heading out of an equirectangular panorama.
+
+    ``supersample`` 1 looks each pixel up bilinearly; N > 1 cuts the view at N× its size
+    (:func:`supersampled`) and shrinks it with ``cv2.INTER_AREA`` (each pixel the mean of N×N samples).
+    """
     h, w = panorama.shape[:2]
-    map_x, map_y = equirect_maps(camera, w, h, heading_deg, pitch_deg)
-    return remap_wrapped(_wrap_pad(panorama), map_x, map_y)
+    big = supersampled(camera, supersample)
+    map_x, map_y = equirect_maps(big, w, h, heading_deg, pitch_deg)
+    return _shrink(remap_wrapped(_wrap_pad(panorama), map_x, map_y), camera)
 
 
 class PanoramaCutter:
@@ -208,23 +247,26 @@ class PanoramaCutter:
 
     A change of heading only shifts panorama columns (the azimuth of every ray
     moves by the heading, its elevation stays), so the table for heading 0 serves
-    every heading at a given pitch.
+    every heading at a given pitch. ``supersample`` as :func:`cut_view` (the table
+    is the supersampled camera's).
     """
 
-    def __init__(self, panorama: np.ndarray, camera: Camera, pitch_deg: float = 0.0):
+    def __init__(self, panorama: np.ndarray, camera: Camera, pitch_deg: float = 0.0, supersample: int = 1):
         self.panorama = panorama
         self.camera = camera
         self.pitch_deg = float(pitch_deg)
+        self.supersample = check_supersample(supersample)
         self._h, self._w = panorama.shape[:2]
         self._padded = _wrap_pad(panorama)
-        self._base_x, self._map_y = equirect_maps(camera, self._w, self._h, 0.0, pitch_deg)
+        big = supersampled(camera, self.supersample)
+        self._base_x, self._map_y = equirect_maps(big, self._w, self._h, 0.0, pitch_deg)
         self._base_x = self._base_x.astype(np.float64)
 
     def view(self, heading_deg: float) -> np.ndarray:
         """The pinhole view at ``heading_deg``."""
         shift = heading_deg * self._w / 360.0
         map_x = np.mod(self._base_x - shift, self._w).astype(np.float32)
-        return remap_wrapped(self._padded, map_x, self._map_y)
+        return _shrink(remap_wrapped(self._padded, map_x, self._map_y), self.camera)
 
     def views(self, headings_deg) -> np.ndarray:
         """Views at many headings, shape (n, height, width[, 3])."""

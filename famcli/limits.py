@@ -25,6 +25,8 @@ __all__ = [
     "MAX_FRAME_PIXELS",
     "MAX_FRAMES",
     "VIEW_BYTES_PER_PIXEL",
+    "DEFAULT_SUPERSAMPLE",
+    "MAX_SUPERSAMPLE",
     "check_frame_size",
     "check_frame_count",
     "check_memory",
@@ -38,6 +40,17 @@ MAX_FRAMES = 1_000_000
 # Peak working memory per pixel of a view cut by remap (rays, tables, image):
 # 89 bytes measured with tracemalloc for a 2000×1000 view of a panorama, rounded up.
 VIEW_BYTES_PER_PIXEL = 96
+
+#: Views cut from panoramas are cut at this many times their size and shrunk with ``INTER_AREA``
+#: (``famcli extract panorama --supersample``): each view pixel then averages N×N bilinear samples,
+#: spaced 1/N of a view pixel, as a camera pixel integrates the light falling on it. Each bilinear
+#: sample reaches one panorama pixel either side, so samples up to 2 panorama pixels apart leave none
+#: out: N = 4 integrates every panorama pixel under a view pixel up to 8 panorama pixels wide — the
+#: thesis's 64x36 views (90°) span about 5 pixels of a catalogue 1k panorama at their centre (fewer
+#: towards their edges).
+DEFAULT_SUPERSAMPLE = 4
+#: Larger factors are refused (a 320x180 view at 16x is already 14.7 million samples).
+MAX_SUPERSAMPLE = 16
 
 
 def _bytes(n: float) -> str:

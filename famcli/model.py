@@ -24,6 +24,7 @@ and :mod:`famcli.memory` work on arrays only.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
@@ -39,7 +40,7 @@ from famcli.memory.base import Memory, check_compatible, describe_representation
 
 __all__ = [
     "ModelSpec", "FamiliarityModel", "build_model", "load_model", "fallback_textons", "texton_training_images",
-    "representation_params", "memory_params", "INFOMAX_RAW_SIZE", "FRAME_SIZE", "FALLBACK_TEXTONS",
+    "representation_params", "memory_params", "frame_size", "INFOMAX_RAW_SIZE", "FRAME_SIZE", "FALLBACK_TEXTONS",
     "FALLBACK_TEXTON_IMAGES", "encode_dataset", "encode_frames", "select_frames", "fit_dataset", "score_frames",
     "score_rotations", "SCORE_COLUMNS", "NORMALISED_REPRESENTATIONS", "check_normalise_applies",
 ]
@@ -122,6 +123,21 @@ class ModelSpec:
         representation_params(self)  # refuse parameters the representation does not take
         memory_params(self)
 
+    def for_frames(self, width_px: int, height_px: int) -> "ModelSpec":
+        """The spec with a width-only ``size`` (``(w, None)``) given the height that keeps the aspect ratio.
+
+        The ratio is that of the images the representation resizes: frames ``width_px`` × ``height_px``
+        after the crop (:func:`famcli.features.crop.bounds`). A spec with a whole size (or none) is returned as it is.
+        """
+        size = self.representation_params.get("size")
+        if size is None or size[1] is not None:
+            return self
+        from famcli.camera import size_keeping_aspect
+
+        c0, c1 = crops.bounds(int(width_px), self.crop)
+        resolved = size_keeping_aspect((int(size[0]), None), (c1 - c0, int(height_px)))
+        return dataclasses.replace(self, representation_params={**self.representation_params, "size": resolved})
+
     def to_dict(self) -> dict[str, Any]:
         """The spec with every default resolved (what a model records about itself)."""
         return {"representation": self.representation, "representation_params": representation_params(self),
@@ -168,6 +184,15 @@ def memory_params(spec: ModelSpec) -> dict[str, Any]:
     return {**probe.get_params(), **params}
 
 
+def frame_size(dataset) -> tuple[int, int]:
+    """(width, height) in pixels of a dataset's frames: the camera its dataset.yaml records, else its first frame."""
+    camera = dataset.camera
+    if camera is not None:
+        return int(camera.width), int(camera.height)
+    first = dataset.read_image(0)
+    return int(first.shape[1]), int(first.shape[0])
+
+
 def texton_training_images(dataset, n_images: int = FALLBACK_TEXTON_IMAGES) -> np.ndarray:
     """At most ``n_images`` frames spread evenly over a dataset (the fallback dictionary's training set)."""
     pick = _spread(len(dataset), n_images)
@@ -201,6 +226,10 @@ def build_model(spec: ModelSpec, textons=None, training_images=None) -> "Familia
         Images to learn the fallback dictionary from.
     """
     params = representation_params(spec)
+    size = params.get("size")
+    if size is not None and len(size) == 2 and size[1] is None:
+        raise ParameterError("size", f"a size of width {size[0]} only ({size[0]}x) takes its height from the frames' "
+                                     "aspect ratio: resolve it first (ModelSpec.for_frames)")
     notes: dict[str, Any] = {}
     if spec.representation == "textons":
         if textons is None:

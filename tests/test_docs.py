@@ -584,6 +584,8 @@ COMPLETE_SYNOPSES = (
     ("extract-bag.md", ("extract", "bag")), ("extract-video.md", ("extract", "video")),
     ("extract-panorama.md", ("extract", "panorama")), ("extract-images.md", ("extract", "images")),
     ("homing.md", ("simulate", "route")), ("train-textons.md", ("train-textons",)),
+    ("homing.md", ("simulate", "homing")), ("bob.md", ("extract", "bob")), ("bob.md", ("datasets", "import-bob")),
+    ("sweep.md", ("sweep",)), ("render.md", ("datasets", "render")),
 )
 
 
@@ -595,7 +597,10 @@ def test_model_command_synopsis_lists_every_option(page, path, help_texts):
     for pair in re.findall(r"(-\w), (--[\w-]+)", help_texts[path]):  # -o or --output: either spelling
         if named & set(pair):
             named |= set(pair)
-    listed = set(OPTION.findall(help_texts[path])) - {"-h", "--help"}
+    # the command's own options (its Options section), not flags its description's examples pass on
+    # (sweep's example names analyze's --representations)
+    own = help_texts[path].split("\nOptions:\n", 1)[-1]
+    listed = set(OPTION.findall(own)) - {"-h", "--help"}
     missing = sorted(listed - named)
     assert not missing, f"{page}: the synopsis of famcli {' '.join(path)} does not list {missing}"
 

@@ -99,7 +99,15 @@ def test_headings_grid():
 
 # -- extraction on every real panorama ------------------------------------------------------------
 
+def _block_mean(image: np.ndarray, n: int) -> np.ndarray:
+    """Mean of each n×n block (float64): area averaging by a whole factor, written here without OpenCV."""
+    h, w = image.shape[0] // n, image.shape[1] // n
+    return image.astype(np.float64).reshape(h, n, w, n, -1).mean(axis=(1, 3)).reshape((h, w) + image.shape[2:])
+
+
 def test_every_real_panorama_gives_72_views_equal_to_cut_view(shared, tmp_path):
+    # The default cut path is the supersampled one: each 64x36 view is the 4x4 block mean of the
+    # 256x144 view cut with the same field of view (DEFAULT_SUPERSAMPLE = 4).
     paths = [shared(f"polyhaven-hdri/{p.name}") for p in HDRS] + [shared(JPEG_PANO)]
     assert len(paths) == 13
     placements = tmp_path / "placements.csv"
@@ -109,7 +117,9 @@ def test_every_real_panorama_gives_72_views_equal_to_cut_view(shared, tmp_path):
     ds = Dataset.read(out)
     assert len(ds) == 13 * 72
     assert Camera.from_dict(ds.meta["camera"]) == camera
+    assert ds.meta["panorama"]["supersample"] == 4
     headings = np.arange(72) * 5.0
+    direct_gap = 0
     for k, p in enumerate(paths):
         rows = ds.frames[ds.frames["sequence"] == p.stem]
         assert len(rows) == 72
@@ -117,12 +127,16 @@ def test_every_real_panorama_gives_72_views_equal_to_cut_view(shared, tmp_path):
         assert set(rows["place"]) == {f"P{k:02d}"}
         np.testing.assert_allclose(rows[["x", "y", "z"]].to_numpy(), np.tile([k, -k / 2, 1.5], (72, 1)))
         pano = read_panorama(p)
-        for pos, h in zip(rows.index, headings):
+        for pos, h in list(zip(rows.index, headings))[k % 6::6]:  # 12 views each, all 72 headings over the 13
             got = ds.read_image(int(pos)).astype(int)
-            ref = cut_view(pano, camera, float(h)).astype(int)
-            # PanoramaCutter shifts a float64 table; cut_view recomputes it: bilinear weights may differ by 1 level
-            assert np.abs(got - ref).max() <= 1, (p.name, h)
-            assert np.mean(got != ref) < 0.05
+            ref = _block_mean(cut_view(pano, Camera(256, 144, 90.0), float(h)), 4)
+            # PanoramaCutter shifts a float64 table; cut_view recomputes it: a bilinear sample may differ by
+            # 1 level, so the block mean by up to 1, and the written view is rounded (0.5 more)
+            assert np.abs(got - ref).max() <= 1.5, (p.name, h)
+            assert np.mean(np.abs(got - ref) > 0.5) < 0.05
+            direct_gap = max(direct_gap, np.abs(cut_view(pano, camera, float(h)).astype(int) - ref).max())
+    # The direct (bilinear) cut is a different image: the supersampled default is the one written.
+    assert direct_gap > 20
     assert sorted(x.name for x in tmp_path.iterdir()) == ["ds", "placements.csv"]
 
 
@@ -213,7 +227,7 @@ def test_cli_placements_heading_rotates_into_the_dataset_frame(shared, tmp_path,
     cam = Camera(32, 18, 90.0)
     # world heading 45 looks along the panorama's centre column (panorama heading 0)
     got = ds.read_image(int(np.flatnonzero(np.isclose(ds.frames["heading_deg"], 45.0))[0])).astype(int)
-    assert np.abs(got - cut_view(pano, cam, 0.0).astype(int)).max() <= 1
+    assert np.abs(got - cut_view(pano, cam, 0.0, supersample=4).astype(int)).max() <= 1
     assert set(ds.frames["place"]) == {"room"}
 
 

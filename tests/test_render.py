@@ -342,3 +342,39 @@ def test_a_failure_while_rendering_leaves_nothing(tmp_path):
                          CyberzooLayout(grid=2, headings=8, translation_grid=2, routes=("straight",),
                                         route_length_m=0.5), show_progress=False)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_panorama_file_rendered_with_room_box_and_capture_height(cli, tmp_path):
+    import json
+
+    import cv2
+
+    from famcli.worlds.panorama_room import PanoramaRoom
+
+    rng = np.random.default_rng(4)
+    pano = cv2.resize(rng.integers(0, 256, (16, 32, 3), dtype=np.uint8), (256, 128), interpolation=cv2.INTER_NEAREST)
+    path = tmp_path / "pano.png"
+    cv2.imwrite(str(path), cv2.cvtColor(pano, cv2.COLOR_RGB2BGR))
+    args = ("--grid", "1", "--headings", "8", "--size", "32x18", "--translation-grid", "3", "--translation-spacing",
+            "0.5", "--routes", "none")
+    # An image file has no catalog room box: simulate homing's options give one, here too.
+    assert_user_error(cli("datasets", "render", f"panorama-room:{path}", "-o", tmp_path / "x", *args), "no room box")
+    out = tmp_path / "rec"
+    r = cli("--quiet", "datasets", "render", f"panorama-room:{path}", "-o", out, *args,
+            "--room-box", "-3,3,-2,2,-1,1.5", "--capture-height", "1.2")
+    assert r.exit_code == 0, r.stderr
+    world = json.loads((out / "run.json").read_text())["inputs"]["world"]
+    # The box is given around the capture point; the world's origin is the floor below it (z + 1.2 m).
+    assert world["room_box_m"] == pytest.approx([-3, 3, -2, 2, 0.2, 2.7])
+    assert world["capture_m"] == pytest.approx([0, 0, 1.2])
+    tr = Dataset.read(out / "translation")
+    assert np.allclose(tr.frames["z"], 1.2)  # recorded at the capture height
+    room = PanoramaRoom(pano, (-3, 3, -2, 2, 0.2, 2.7), capture_m=(0, 0, 1.2))
+    cam = Camera(32, 18, 90.0)
+    for i in range(len(tr)):
+        f = tr.frames.iloc[i]
+        want = room.view(f["x"], f["y"], 1.2, f["heading_deg"], cam)
+        assert _mad(tr.read_image(i), want) < 1.0, (f["x"], f["y"])
+    assert_user_error(cli("datasets", "render", "photo-room", "-o", tmp_path / "y", *args, "--room-box",
+                          "-3,3,-2,2,-1,1.5"), "--room-box", "panorama-room")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pano.png", "rec"]

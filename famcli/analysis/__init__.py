@@ -26,7 +26,8 @@ def build_models(names: Sequence[str], dataset=None, memory: str = "perfect",
     names : representation names
     dataset : famcli.dataset.Dataset, optional
         Where the fallback texton dictionary is learned when ``textons`` is None
-        (:func:`famcli.model.texton_training_images`).
+        (:func:`famcli.model.texton_training_images`), and whose frames give a
+        width-only size its height (:meth:`famcli.model.ModelSpec.for_frames`).
     memory, memory_params, crop, seed
         As :class:`famcli.model.ModelSpec`.
     representation_params : mapping name → parameters, optional
@@ -39,13 +40,15 @@ def build_models(names: Sequence[str], dataset=None, memory: str = "perfect",
     notes : dict
         How defaults were filled in (``{"textons": {...}}``), for run.json and stderr.
     """
-    from famcli.model import ModelSpec, build_model, texton_training_images
+    from famcli.model import ModelSpec, build_model, frame_size, texton_training_images
 
     models: dict[str, Any] = {}
     notes: dict[str, Any] = {}
     for name in names:
         spec = ModelSpec(name, memory, representation_params=dict((representation_params or {}).get(name) or {}),
                          memory_params=dict(memory_params or {}), crop=crop, seed=seed)
+        if dataset is not None:
+            spec = spec.for_frames(*frame_size(dataset))  # a width-only size keeps the frames' aspect
         training = None
         if name == "textons" and textons is None and dataset is not None:
             training = texton_training_images(dataset)

@@ -7,6 +7,9 @@ from pathlib import Path
 import click
 
 from famcli.cli.options import (
+    capture_height_option,
+    load_world_with_room,
+    room_box_option,
     ROUTE_KINDS_TYPE,
     deprecated,
     height_option,
@@ -36,6 +39,8 @@ __all__ = ["render"]
 @size_option("160x90", help="Rendered frame size WxH in pixels.")
 @hfov_option()
 @height_option()
+@room_box_option
+@capture_height_option
 @start_heading_option
 @click.option("--translation-grid", type=click.IntRange(1, None), default=7, show_default=True,
               help="Still places per side of the translation grid.")
@@ -62,7 +67,7 @@ __all__ = ["render"]
 @overwrite_option
 @deprecated("--route-length", "--route-length-m", "route_length_m", "datasets render")
 def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, headings: int, size, hfov_deg: float,
-           height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
+           height_m, room_box_m, capture_height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
            translation_heading_deg: float, routes: tuple[str, ...], route_length_m: float, fps: float, bag_format: str,
            seed: int, wobble_m: float, yaw_jitter_deg: float, exposure_drift: float, noise_sigma: float,
            motion_blur: float, jpeg_quality, max_pixels: int, overwrite: bool) -> None:
@@ -78,8 +83,6 @@ def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, hea
     from famcli.limits import check_frame_size
     from famcli.progress import info
     from famcli.render import CyberzooLayout, Realism, render_recording
-    from famcli.worlds import load_world
-
     kinds = routes
     check_frame_size(size[0], size[1], max_pixels)
     check_output(output, overwrite, inputs=[world_spec, world_spec.partition(":")[2] or None])  # fail before the (possibly slow) world is loaded
@@ -90,7 +93,7 @@ def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, hea
     real = Realism(wobble_m=wobble_m, yaw_jitter_deg=yaw_jitter_deg, exposure_drift=exposure_drift,
                    noise_sigma=noise_sigma, motion_blur=motion_blur, jpeg_quality=jpeg_quality, seed=seed)
     camera = Camera(int(size[0]), int(size[1]), float(hfov_deg))
-    world = load_world(world_spec)
+    world = load_world_with_room(world_spec, room_box_m, capture_height_m)
     summary = render_recording(world, output, camera, lay, real, world_spec=world_spec, overwrite=overwrite)
     for note in summary["notes"]:
         info(f"note: {note}")

@@ -17,6 +17,7 @@ from famcli.cli.options import (
     overwrite_option,
     size_option,
     step_option,
+    supersample_option,
 )
 
 __all__ = ["panorama"]
@@ -28,6 +29,7 @@ __all__ = ["panorama"]
 @step_option()
 @hfov_option()
 @size_option(help="View size WxH in pixels [default: 320x180].")
+@supersample_option
 @click.option("--pitch", "pitch_deg", type=float, default=0.0, show_default=True, help="Camera pitch in degrees (positive looks down).")
 @at_option
 @click.option("--placements", type=click.Path(path_type=Path), default=None,
@@ -39,12 +41,13 @@ __all__ = ["panorama"]
 @max_pixels_option
 @max_frames_option
 @overwrite_option
-def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placements, capture_heading_deg, gray, jpeg,
+def panorama(panoramas, output, step_deg, hfov_deg, size, supersample, pitch_deg, at, placements, capture_heading_deg, gray, jpeg,
              max_pixels, max_frames, overwrite):
     """Cut pinhole views at headings 0, STEP, … < 360° out of each panorama (one place each).
 
     Radiance .hdr files are tone-mapped (Reinhard global operator, key 0.18, sRGB);
-    JPEG/PNG are used as they are. The default view is 320x180 pixels with a 90° field of view.
+    JPEG/PNG are used as they are. The default view is 320x180 pixels with a 90° field of view,
+    cut at 4x its size and shrunk by area averaging (--supersample).
     """
     from famcli.atomic import check_output
     from famcli.camera import Camera
@@ -57,6 +60,7 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, pitch_deg, at, placeme
         panoramas, output, camera=camera, step_deg=step_deg, pitch_deg=pitch_deg, at=at,
         placements=placements, capture_heading_deg=capture_heading_deg, gray=gray,
         image_format="jpg" if jpeg else "png", overwrite=overwrite, max_pixels=max_pixels, max_frames=max_frames,
+        supersample=supersample,
     )
     _summary(output)
 

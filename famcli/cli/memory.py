@@ -71,7 +71,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
     """
     from famcli.atomic import check_output
     from famcli.dataset import Dataset
-    from famcli.model import build_model, fit_dataset, select_frames
+    from famcli.model import build_model, fit_dataset, frame_size, select_frames
     from famcli.progress import info
     from famcli.provenance import run_record
 
@@ -83,7 +83,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
                  infomax_epochs, learning_rate, seed)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
-    model = build_model(spec, textons=textons)
+    model = build_model(spec.for_frames(*frame_size(ds)), textons=textons)
     rep, mem = model.representation, model.memory
     fit_dataset(model, ds, indices=positions, progress_desc=f"encoding ({rep.describe()})")
     mem.metadata["provenance"] = run_record(

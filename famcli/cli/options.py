@@ -23,14 +23,14 @@ from typing import Any, Callable, Sequence
 import click
 from click.core import ParameterSource
 
-from famcli.limits import MAX_FRAME_PIXELS, MAX_FRAMES
+from famcli.limits import DEFAULT_SUPERSAMPLE, MAX_FRAME_PIXELS, MAX_FRAMES, MAX_SUPERSAMPLE
 
 __all__ = [
     "Option", "deprecated", "RENAMES",
     "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
     "parse_size", "parse_xy",
     "output_option", "overwrite_option", "jobs_option", "seed_option", "size_option", "every_option",
-    "hfov_option", "rotate_option", "flip_option", "room_box_option", "capture_height_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
+    "hfov_option", "rotate_option", "flip_option", "room_box_option", "capture_height_option", "load_world_with_room", "supersample_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
     "route_length_option", "step_option",
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
@@ -375,7 +375,34 @@ capture_height_option = click.option(
     "--capture-height", "capture_height_m", type=click.FloatRange(min=0, min_open=True), default=None, cls=Option,
     library_names=("capture_height_m",),
     help="panorama-room: height of the capture point above the floor, metres [default: the catalog entry's, "
-         "or minus ZMIN of --room-box].")
+         "or minus the room box's ZMIN].")
+
+
+def load_world_with_room(spec: str, room_box_m=None, capture_height_m=None):
+    """The world of a WORLD argument, with :data:`room_box_option` and :data:`capture_height_option` applied.
+
+    They describe a panorama-room world only: given with another world they are an error naming them.
+    """
+    from famcli.errors import InputError
+    from famcli.worlds import load_world
+
+    options = {k: v for k, v in (("room_box_m", room_box_m), ("capture_height_m", capture_height_m)) if v is not None}
+    if options and not spec.strip().lower().startswith("panorama-room"):
+        flags = " and ".join(f for f, v in (("--room-box", room_box_m), ("--capture-height", capture_height_m))
+                             if v is not None)
+        raise InputError(f"{flags} describe a panorama-room world; {spec!r} is not one")
+    return load_world(spec, **options)
+
+
+def _supersample_option():
+    return click.option(
+        "--supersample", "supersample", type=click.IntRange(1, MAX_SUPERSAMPLE), default=DEFAULT_SUPERSAMPLE,
+        show_default=True, cls=Option,
+        help="Cut each view from the panorama at N times its width and height and shrink it with area averaging "
+             "(INTER_AREA), as a camera pixel integrates light; 1 looks each pixel up directly (bilinear).")
+
+
+supersample_option = _supersample_option()
 
 
 def height_option(help_default: str = "the world's camera height") -> Callable:
@@ -429,11 +456,13 @@ def memory_option(both: bool = False) -> Callable:
 
 # The defaults are famcli.model's policy (INFOMAX_RAW_SIZE, FRAME_SIZE and the crop rule).
 raw_size_option = click.option(
-    "--raw-size", "raw_size", type=SIZE, default=None, cls=Option, library_names=("size",),
-    help="Raw pixels: resize each view to WxH [default: 16x12 with Infomax, else 64x36 (cropped: its columns of it)].")
+    "--raw-size", "raw_size", type=RESIZE, default=None, cls=Option, library_names=("size",),
+    help="Raw pixels: resize each view to WxH, or to width W keeping its aspect ratio (Wx) [default: 16x12 with "
+         "Infomax, else 64x36 (cropped: its columns of it)].")
 edges_size_option = click.option(
-    "--edges-size", "edges_size", type=SIZE, default=None, cls=Option,
-    help="Edges: resize each view to WxH [default: 64x36 (cropped: its columns of it)].")
+    "--edges-size", "edges_size", type=RESIZE, default=None, cls=Option,
+    help="Edges: resize each view to WxH, or to width W keeping its aspect ratio (Wx) [default: 64x36 (cropped: its "
+         "columns of it)].")
 
 
 normalise_option = click.option(

@@ -45,14 +45,9 @@ def _load_textons(path):
 
 def _load_world(spec: str, room_box_m=None, capture_height_m=None):
     """The world of a WORLD argument; ``room_box_m``/``capture_height_m`` are for panorama-room only."""
-    from famcli.worlds import load_world
+    from famcli.cli.options import load_world_with_room
 
-    options = {k: v for k, v in (("room_box_m", room_box_m), ("capture_height_m", capture_height_m)) if v is not None}
-    if options and not spec.strip().lower().startswith("panorama-room"):
-        flags = " and ".join(f for f, v in (("--room-box", room_box_m), ("--capture-height", capture_height_m))
-                             if v is not None)
-        raise InputError(f"{flags} describe a panorama-room world; {spec!r} is not one")
-    return load_world(spec, **options)
+    return load_world_with_room(spec, room_box_m, capture_height_m)
 
 
 def _write_tables(out: Path, table, name: str = "table") -> None:
@@ -70,7 +65,8 @@ def _model_options(command: str):
 
 
 def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-           learning_rate, crop, seed):
+           learning_rate, crop, seed, frame_wh):
+    """One spec per memory and representation; ``frame_wh`` gives a width-only size its height (the views' aspect)."""
     from famcli.model import ModelSpec, check_normalise_applies
 
     check_normalise_applies(reps, normalise)
@@ -78,7 +74,7 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
                "textons": {"patches_per_image": patches_per_image}}
     infomax = {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
     return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=infomax if m == "infomax" else {},
-                      crop=crop, seed=seed) for m in _memories(memory) for r in reps]
+                      crop=crop, seed=seed).for_frames(*frame_wh) for m in _memories(memory) for r in reps]
 
 
 @simulate.command("homing")
@@ -191,7 +187,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     strat = make_strategy(strategy, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
     specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-                   learning_rate, crop, seed)
+                   learning_rate, crop, seed, (camera.width, camera.height))
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -253,8 +249,10 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
     train_ds = Dataset.read(train)
     test_ds = Dataset.read(test) if test is not None else None
     textons = _load_textons(textons_path) if "textons" in reps else None
+    from famcli.model import frame_size
+
     specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-                   learning_rate, crop, seed)
+                   learning_rate, crop, seed, frame_size(train_ds))
     errors, table, details = route_analysis(
         train_ds, test_ds, every=every, specs=specs, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))

@@ -5,7 +5,8 @@ scaled to 8 bit, and Radiance ``.hdr`` (float32, linear light) tone-mapped by
 :func:`tonemap_reinhard`. Each panorama becomes one sequence of views at
 headings 0, step, 2·step, … < 360° (DESIGN §3 convention: heading 0° at the
 panorama's centre column, heading increasing towards smaller columns), cut with
-:class:`famcli.camera.PanoramaCutter` (one remap table per camera and pitch).
+:class:`famcli.camera.PanoramaCutter` (one remap table per camera and pitch) at
+``supersample`` times their size and shrunk with ``INTER_AREA``.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from famcli.angles import wrap_deg
 from famcli.sources import (check_position_m, check_unique_stems, csv_header, csv_number, csv_rows, open_text_csv,
                             warn_unknown_columns)
-from famcli.camera import Camera, PanoramaCutter
+from famcli.camera import DEFAULT_SUPERSAMPLE, Camera, PanoramaCutter, check_supersample
 from famcli.dataset import DatasetWriter
 from famcli.limits import (MAX_FRAME_PIXELS, MAX_FRAMES, VIEW_BYTES_PER_PIXEL, check_disk_space, check_frame_count,
                            check_frame_size, check_memory)
@@ -266,6 +267,7 @@ def extract_panoramas(
     name: str | None = None,
     max_pixels: int = MAX_FRAME_PIXELS,
     max_frames: int = MAX_FRAMES,
+    supersample: int = DEFAULT_SUPERSAMPLE,
 ) -> Path:
     """Cut every panorama into one rotation-on-the-spot sequence and write one dataset.
 
@@ -290,6 +292,9 @@ def extract_panoramas(
     max_pixels, max_frames : caps on a view's pixels and on the number of views
         (:mod:`famcli.limits`), checked with the memory and disk space needed
         before anything is read.
+    supersample : each view is cut at this many times its width and height and
+        shrunk with ``cv2.INTER_AREA`` (:data:`famcli.camera.DEFAULT_SUPERSAMPLE`);
+        1 looks each view pixel up directly (bilinear).
 
     Returns
     -------
@@ -298,9 +303,11 @@ def extract_panoramas(
     paths = [Path(p) for p in paths]
     _check_panorama_arguments(paths, at, placements, pitch_deg, capture_heading_deg)
     check_frame_size(camera.width, camera.height, max_pixels, param="camera")
+    supersample = check_supersample(supersample)
     n_views = len(paths) * int(np.ceil(360.0 / step_deg - 1e-9)) if 0 < step_deg <= 360 else 0
     check_frame_count(n_views, max_frames, param="step_deg", what=f"views ({len(paths)} panorama(s) at a {step_deg:g}° step)")
-    check_memory(camera.width * camera.height * VIEW_BYTES_PER_PIXEL, "cutting a view", param="camera")
+    check_memory(camera.width * camera.height * supersample ** 2 * VIEW_BYTES_PER_PIXEL,
+                 f"cutting a view ({supersample}x supersampled)", param="camera")
     check_disk_space(n_views * camera.width * camera.height * (1 if gray else 3), Path(out).absolute().parent,
                      f"{n_views:,} views of {camera.width}x{camera.height} (uncompressed)", param="step_deg")
     headings = panorama_headings_deg(step_deg)
@@ -309,14 +316,14 @@ def extract_panoramas(
     with DatasetWriter(
         out, name=name, camera=camera, overwrite=overwrite, image_format=image_format,
         source=[str(p) for p in paths], description="rotation-on-the-spot views cut from equirectangular panoramas",
-        extra_meta={"panorama": {"step_deg": float(step_deg), "pitch_deg": float(pitch_deg),
+        extra_meta={"panorama": {"step_deg": float(step_deg), "pitch_deg": float(pitch_deg), "supersample": supersample,
                                  "tonemap": f"Reinhard global, key {REINHARD_KEY}, sRGB (HDR only)"}},
     ) as w:
         bar = progress(total=len(jobs) * len(headings), desc="panorama views", unit="view")
         try:
             for job in jobs:
                 pano = read_panorama(job["path"])
-                cutter = PanoramaCutter(pano, camera, pitch_deg=pitch_deg)
+                cutter = PanoramaCutter(pano, camera, pitch_deg=pitch_deg, supersample=supersample)
                 for k, heading in enumerate(headings):
                     view = cutter.view(heading - job["capture_heading_deg"])
                     if gray:
@@ -332,7 +339,8 @@ def extract_panoramas(
             inputs={p.name: {"path": str(p), "sha256": sha256_file(p)} for p in paths},
             parameters={"camera": camera.to_dict(), "step_deg": step_deg, "pitch_deg": pitch_deg,
                         "at": list(at) if at else None, "placements": str(placements) if placements else None,
-                        "capture_heading_deg": capture_heading_deg, "gray": gray, "image_format": image_format},
+                        "capture_heading_deg": capture_heading_deg, "gray": gray, "image_format": image_format,
+                        "supersample": supersample},
             timings_s={"extract": time.perf_counter() - t0},
         )
     return Path(out)
