@@ -530,9 +530,10 @@ def _fmt(v: Any) -> str:
     f = float(v)
     if not np.isfinite(f):
         return ""
+    f = round(f, 9)  # first: 200.99999999999997 is written 201, not 201.0
     if f == int(f) and abs(f) < 1e15:
         return str(int(f))
-    return repr(round(f, 9))
+    return repr(f)
 
 
 def _safe(stem: str) -> str:
