@@ -585,7 +585,7 @@ COMPLETE_SYNOPSES = (
     ("extract-panorama.md", ("extract", "panorama")), ("extract-images.md", ("extract", "images")),
     ("homing.md", ("simulate", "route")), ("train-textons.md", ("train-textons",)),
     ("homing.md", ("simulate", "homing")), ("bob.md", ("extract", "bob")), ("bob.md", ("datasets", "import-bob")),
-    ("sweep.md", ("sweep",)), ("render.md", ("datasets", "render")),
+    ("sweep.md", ("sweep",)), ("render.md", ("datasets", "render")), ("export-c.md", ("export", "c")),
 )
 
 

@@ -25,6 +25,7 @@ _COMMANDS = {
     "analyze": ("famcli.cli.analyze", "analyze"),
     "simulate": ("famcli.cli.simulate", "simulate"),
     "sweep": ("famcli.cli.sweep", "sweep"),
+    "export": ("famcli.cli.export", "export"),
 }
 
 

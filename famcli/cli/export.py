@@ -1,0 +1,60 @@
+"""``famcli export c``: a trained familiarity model as dependency-free C99 for an autopilot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from famcli.cli.options import output_option, overwrite_option, textons_option
+
+__all__ = ["export"]
+
+
+@click.group()
+def export() -> None:
+    """Export a trained model for an autopilot (docs/export-c.md)."""
+
+
+@export.command("c")
+@click.argument("memory", type=click.Path(path_type=Path))
+@output_option("Folder to write NAME_model.h, NAME_model.c and NAME_main.c into (built atomically).")
+@textons_option("the one the memory was built with (a texton memory needs it)")
+@click.option("--name", "name", default="famcli", show_default=True, metavar="PREFIX",
+              help="Prefix of the files and of every public C identifier.")
+@overwrite_option
+def c(memory: Path, output: Path, textons, name: str, overwrite: bool) -> None:
+    """Write MEMORY (from famcli build-memory) as C99 needing only the C standard library.
+
+    \b
+    The C encodes a frame as the memory's representation does, scores it as the memory does,
+    and takes one step of the window strategy (famcli simulate homing --strategy window):
+    the same windows, familiarities and heading as Python.
+      famcli export c route-raw.npz -o route-c --name route
+      cc -std=c99 -O2 route-c/route_main.c route-c/route_model.c -lm -o route-homing
+    """
+    import famcli
+    from famcli.atomic import check_output
+    from famcli.errors import InputError
+    from famcli.export import check_prefix, write_c_model
+    from famcli.features import crop as crops
+    from famcli.model import load_model
+    from famcli.progress import info
+    from famcli.provenance import sha256_file
+
+    check_prefix(name)
+    check_output(output, overwrite, inputs=[memory, textons])
+    if not memory.is_file():
+        raise InputError(f"memory not found: {memory}")
+    model = load_model(memory, textons=textons)
+    provenance = {
+        "famcli": famcli.__version__,
+        "memory file": f"{memory.name} (sha256 {sha256_file(memory)})",
+        **({"texton dictionary": f"{Path(textons).name} (sha256 {sha256_file(textons)})"} if textons else {}),
+        "representation": model.representation.describe(),
+        "memory": model.memory.kind,
+        "crop": crops.describe(model.crop),
+    }
+    files = write_c_model(model, output, name=name, provenance=provenance, overwrite=overwrite)
+    info(f"wrote {', '.join(p.name for p in files)} into {output} ({model.describe()})")
+    click.echo(str(output))

@@ -1,0 +1,156 @@
+"""A fitted familiarity model as dependency-free C99: ``PREFIX_model.h``, ``PREFIX_model.c``, ``PREFIX_main.c``.
+
+The C does what :class:`famcli.model.FamiliarityModel` and
+:class:`famcli.homing.strategies.WindowStrategy` do, step by step:
+
+- **raw**: greyscale as OpenCV's ``COLOR_RGB2GRAY`` for uint8 (``(9798 R + 19235 G + 3735 B + 2¹⁴) >> 15``),
+  ``INTER_AREA`` resize as OpenCV computes it for uint8 (its three paths: 2×2 sums rounded half up,
+  other whole factors averaged in float, other factors weighed by overlap in float), ÷ 255 in
+  float32, optional z-score in double;
+- **perfect memory**: −min SSD over the stored float32 vectors, in double;
+- **window step**: the crop's columns by the crop rule in exact rationals, windows every
+  ``step_px`` columns placed symmetrically about them, yaw by the pinhole model, ties to the
+  smallest turn then the leftmost.
+
+Templates are text files in ``templates/`` (``string.Template``: ``${P}`` is the prefix); the
+model's arrays are written as ``static const`` data.
+"""
+
+from __future__ import annotations
+
+import os
+import string
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from famcli.errors import ParameterError
+
+__all__ = ["SUPPORTED", "c_sources", "write_c_model", "check_prefix"]
+
+_TEMPLATES = Path(__file__).with_name("templates")
+#: The representations and memories an export covers.
+SUPPORTED = {"representation": ("raw",), "memory": ("perfect",)}
+_REPRESENTATION_IDS = {"raw": 1, "textons": 2, "hsv": 3}
+_MEMORY_IDS = {"perfect": 1, "infomax": 2}
+_MAX_DENOMINATOR = 1_000_000  # as famcli.features.crop
+
+
+def _template(name: str) -> string.Template:
+    return string.Template((_TEMPLATES / name).read_text())
+
+
+def check_prefix(name: str) -> str:
+    """``name`` if it is a C identifier prefix (letters, digits, underscores; not starting with a digit)."""
+    if not name or not (name[0].isalpha() or name[0] == "_") or not all(c.isalnum() or c == "_" for c in name) \
+            or not name.isascii():
+        raise ParameterError("name", f"name {name!r} is not a C identifier prefix (letters, digits and _, "
+                                     "not starting with a digit)")
+    return name
+
+
+def _floats(values: np.ndarray, per_line: int = 8) -> str:
+    """float32 values as C literals that read back exactly (9 significant digits)."""
+    flat = np.asarray(values, dtype=np.float32).ravel()
+    items = [f"{float(v):.9g}f" for v in flat]
+    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return "    " + ",\n    ".join(lines) if lines else "    0.0f"
+
+
+def _doubles(values: np.ndarray, per_line: int = 4) -> str:
+    flat = np.asarray(values, dtype=np.float64).ravel()
+    items = [repr(float(v)) for v in flat]
+    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return "    " + ",\n    ".join(lines)
+
+
+def _crop_fractions(crop) -> tuple[int, int, int, int]:
+    if crop is None:
+        return 0, 1, 1, 1
+    x0, x1 = (Fraction(v).limit_denominator(_MAX_DENOMINATOR) for v in crop)
+    return x0.numerator, x0.denominator, x1.numerator, x1.denominator
+
+
+def _comment(lines: list[str]) -> str:
+    return "\n".join(f" * {line}".rstrip() for line in lines)
+
+
+def _raw_parts(model, P: str) -> dict[str, Any]:
+    params = model.representation.get_params()
+    size = params.get("size") or (model.memory.metadata or {}).get("image_size")
+    if not size:
+        raise ParameterError("memory", "the raw memory records no image size; rebuild it with famcli build-memory")
+    vw, vh = (int(v) for v in size)
+    zscore = params.get("normalise") == "zscore"
+    code = _template("raw.c").substitute(P=P, P_UP=P.upper(), VW=vw, VH=vh, zscore=int(zscore),
+                                         zscore_note=", z-scored (mean 0, s.d. 1, in double)" if zscore else "")
+    # gray + small + tables (2 entries per source column and row, 12 bytes each, 16 allowed) + sums + vector
+    work = (f"(((size_t)(width) * (size_t)(height) + 7u) + ({vw * vh}u + 7u) + 32u * ((size_t)(width) + (size_t)(height)) "
+            f"+ 16u + {8 * vw}u + 8u + {4 * vw * vh}u + 8u)")
+    return {"code": code, "vector_len": vw * vh, "work": work,
+            "describe": f"raw {vw}x{vh}" + (" z-scored" if zscore else ""), "defines": [f"#define {P.upper()}_RAW_WIDTH {vw}",
+                                                                                       f"#define {P.upper()}_RAW_HEIGHT {vh}"]}
+
+
+def _perfect_parts(model, P: str) -> dict[str, Any]:
+    vectors = np.asarray(model.memory.vectors_, dtype=np.float32)
+    n, d = vectors.shape
+    data = (f"/* the {n} stored views, float32, row-major ({n} x {d}) */\n"
+            f"static const float STORED_[{n * d}] = {{\n{_floats(vectors)}\n}};\n"
+            f"#define STORED(i, j) ((double)STORED_[(size_t)(i) * {P.upper()}_VECTOR_LEN + (size_t)(j)])\n")
+    code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
+    return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": 4 * n * d,
+            "describe": f"perfect memory of {n} views"}
+
+
+def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None = None) -> dict[str, str]:
+    """The C sources of a fitted model: file name → text (``NAME_model.h``, ``NAME_model.c``, ``NAME_main.c``).
+
+    Parameters
+    ----------
+    model : famcli.model.FamiliarityModel
+        Fitted (a memory loaded with :func:`famcli.model.load_model`).
+    name : str
+        The prefix of every public identifier and file.
+    provenance : mapping, optional
+        Lines for the header comment (famcli version, source checksums …), ``key: value``.
+    """
+    P = check_prefix(name)
+    rep = model.representation.name
+    kind = model.memory.kind
+    if rep not in SUPPORTED["representation"]:
+        raise ParameterError("representation", f"famcli export c covers the {', '.join(SUPPORTED['representation'])} "
+                                               f"representation{'s' * (len(SUPPORTED['representation']) > 1)}, not {rep}")
+    if kind not in SUPPORTED["memory"]:
+        raise ParameterError("memory", f"famcli export c covers {' and '.join(SUPPORTED['memory'])} memories, not {kind}")
+    r = {"raw": _raw_parts}[rep](model, P)
+    m = {"perfect": _perfect_parts}[kind](model, P)
+    p0, q0, p1, q1 = _crop_fractions(model.crop)
+    lines = [f"{k}: {v}" for k, v in (provenance or {}).items()]
+    lines += [f"model: {r['describe']}, {m['describe']}, crop {model.crop and list(model.crop)}",
+              f"model data: {m['bytes']:,} bytes of static const arrays"]
+    prov = _comment(lines)
+    defines = "\n".join(r["defines"] + m["defines"]) + "\n"
+    common = dict(P=P, P_UP=P.upper(), provenance=prov)
+    header = _template("model.h").substitute(
+        **common, representation_id=_REPRESENTATION_IDS[rep], representation_name=rep, memory_id=_MEMORY_IDS[kind],
+        memory_name=kind, vector_len=r["vector_len"], header_defines=defines, work_bytes_expr=r["work"])
+    source = _template("model.c").substitute(
+        **common, data=m["data"], crop_p0=p0, crop_q0=q0, crop_p1=p1, crop_q1=q1,
+        representation_code=r["code"], memory_code=m["code"])
+    driver = _template("main.c").substitute(P=P, P_UP=P.upper())
+    return {f"{P}_model.h": header, f"{P}_model.c": source, f"{P}_main.c": driver}
+
+
+def write_c_model(model, out: os.PathLike | str, name: str = "famcli", provenance: Mapping[str, Any] | None = None,
+                  overwrite: bool = False) -> list[Path]:
+    """Write :func:`c_sources` into the folder ``out`` (built atomically); returns the files written."""
+    from famcli.atomic import atomic_dir
+
+    sources = c_sources(model, name=name, provenance=provenance)
+    with atomic_dir(out, overwrite) as tmp:
+        for fname, text in sources.items():
+            (tmp / fname).write_text(text)
+    return [Path(out) / f for f in sources]

@@ -1,0 +1,125 @@
+/* ${P}_model.c: a famcli familiarity model as dependency-free C99 (written by famcli export c).
+ *
+${provenance}
+ *
+ * Every number below comes from the model's files; every step is the one famcli's Python takes,
+ * in the same arithmetic where the result could otherwise differ by a rounding (greyscale and
+ * area-averaging resize as OpenCV computes them for uint8 images, float32 vectors, float64 sums).
+ * Compile with the C standard library only: cc -std=c99 -O2 -c ${P}_model.c (link with -lm).
+ * On targets with fused multiply-add keep -ffp-contract=off (GCC's default under -std=c99) so
+ * that the resize rounds as OpenCV's does.
+ */
+#include "${P}_model.h"
+
+#include <math.h>
+#include <string.h>
+
+#define ALIGN8(n) (((size_t)(n) + 7u) & ~(size_t)7u)
+
+static const double PI_ = 3.14159265358979323846;
+
+/* ---- the model's data ----------------------------------------------------------------------- */
+${data}
+/* ---- the crop: fractions x0 = P0/Q0, x1 = P1/Q1 (exact rationals) ---------------------------- */
+/* c0 = ceil(x0 w - 1/2), c1 = w - ceil((1 - x1) w - 1/2): each edge to the nearest column boundary
+ * from its own side, an exact half outwards (famcli.features.crop). */
+static const long long CROP_P0 = ${crop_p0}, CROP_Q0 = ${crop_q0}, CROP_P1 = ${crop_p1}, CROP_Q1 = ${crop_q1};
+
+static long long ceil_div(long long a, long long b) /* b > 0 */
+{
+    return a >= 0 ? (a + b - 1) / b : -((-a) / b);
+}
+
+int ${P}_crop_bounds(int width, int *c0, int *c1)
+{
+    long long w = width, a, b;
+    if (c0 == NULL || c1 == NULL) return ${P_UP}_ERR_ARGUMENT;
+    if (width < 1) return ${P_UP}_ERR_SIZE;
+    a = ceil_div(2 * CROP_P0 * w - CROP_Q0, 2 * CROP_Q0);
+    b = w - ceil_div(2 * (CROP_Q1 - CROP_P1) * w - CROP_Q1, 2 * CROP_Q1);
+    if (b <= a) return ${P_UP}_ERR_SIZE;
+    *c0 = (int)a;
+    *c1 = (int)b;
+    return 0;
+}
+
+/* ---- the representation ---------------------------------------------------------------------- */
+${representation_code}
+/* ---- the memory ------------------------------------------------------------------------------ */
+${memory_code}
+/* ---- the public functions -------------------------------------------------------------------- */
+
+int ${P}_encode_window(const unsigned char *pixels, int width, int height, int channels, int x0,
+                       int window_width, float *vector, void *work)
+{
+    int err;
+    if (pixels == NULL || vector == NULL || work == NULL) return ${P_UP}_ERR_ARGUMENT;
+    if (width < 1 || height < 1 || x0 < 0 || window_width < 1 || x0 + window_width > width) return ${P_UP}_ERR_SIZE;
+    err = prepare_frame(pixels, width, height, channels, work);
+    if (err) return err;
+    return encode_prepared(work, width, height, x0, window_width, vector);
+}
+
+int ${P}_encode(const unsigned char *pixels, int width, int height, int channels, float *vector, void *work)
+{
+    return ${P}_encode_window(pixels, width, height, channels, 0, width, vector, work);
+}
+
+int ${P}_window_count(int width, int step_px)
+{
+    int c0, c1, err;
+    if (step_px < 1) return ${P_UP}_ERR_ARGUMENT;
+    err = ${P}_crop_bounds(width, &c0, &c1);
+    if (err) return err;
+    /* windows at c0 + k step for every k keeping them inside: k from -(c0 / step) to (width - c1) / step */
+    return (width - c1) / step_px + c0 / step_px + 1;
+}
+
+static double column_yaw_deg(double column, double cx, double focal_px)
+{
+    return atan2(cx - column, focal_px) * (180.0 / PI_);
+}
+
+int ${P}_window_step(const unsigned char *pixels, int width, int height, int channels, double hfov_deg,
+                     int step_px, ${P}_decision *decision, double *candidates, void *work)
+{
+    int c0, c1, ww, k, k_lo, k_hi, err, best = -1;
+    double focal_px, cx, yaw_stored, best_f = 0.0, best_yaw = 0.0;
+    float *vector;
+    if (pixels == NULL || decision == NULL || work == NULL || step_px < 1) return ${P_UP}_ERR_ARGUMENT;
+    if (!(hfov_deg > 0.0 && hfov_deg < 180.0)) return ${P_UP}_ERR_ARGUMENT;
+    err = ${P}_crop_bounds(width, &c0, &c1);
+    if (err) return err;
+    if (height < 1) return ${P_UP}_ERR_SIZE;
+    ww = c1 - c0;
+    err = prepare_frame(pixels, width, height, channels, work);
+    if (err) return err;
+    vector = work_vector(work, width, height);
+    focal_px = (width / 2.0) / tan(hfov_deg * (PI_ / 180.0) / 2.0);
+    cx = (width - 1) / 2.0;
+    yaw_stored = column_yaw_deg(c0 + (ww - 1) / 2.0, cx, focal_px);
+    k_lo = -(c0 / step_px);
+    k_hi = (width - ww - c0) / step_px;
+    for (k = k_lo; k <= k_hi; k++) {
+        int start = c0 + step_px * k;
+        double f, yaw;
+        err = encode_prepared(work, width, height, start, ww, vector);
+        if (err) return err;
+        f = ${P}_familiarity(vector);
+        yaw = column_yaw_deg(start + (ww - 1) / 2.0, cx, focal_px) - yaw_stored;
+        if (candidates != NULL) candidates[k - k_lo] = f;
+        /* the most familiar; among equals the smallest turn, then the leftmost (famcli's tie rule) */
+        if (best < 0 || f > best_f || (f == best_f && (fabs(yaw) < fabs(best_yaw) ||
+                                                         (fabs(yaw) == fabs(best_yaw) && yaw < best_yaw)))) {
+            best = start;
+            best_f = f;
+            best_yaw = yaw;
+        }
+    }
+    decision->window_start = best;
+    decision->window_width = ww;
+    decision->n_windows = k_hi - k_lo + 1;
+    decision->yaw_deg = best_yaw;
+    decision->familiarity = best_f;
+    return 0;
+}

@@ -1,0 +1,15 @@
+/* perfect memory: familiarity = -min_i SSD(x, v_i) over the ${n_stored} stored views (thesis eq. 1), in double. */
+double ${P}_familiarity(const float *vector)
+{
+    double best = HUGE_VAL;
+    int i, j;
+    for (i = 0; i < ${P_UP}_N_STORED; i++) {
+        double ssd = 0.0;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) {
+            double d = (double)vector[j] - STORED(i, j);
+            ssd += d * d;
+        }
+        if (ssd < best) best = ssd;
+    }
+    return 0.0 - best;
+}

@@ -1,0 +1,208 @@
+"""``famcli export c``: the exported C gives the vectors, familiarities and windows Python gives.
+
+Each case builds a memory with ``famcli build-memory``, exports it with ``famcli export c``,
+compiles the model with the reference driver (``cc -std=c99 -O2 -Wall -Wextra -Werror``; one
+case also with ``-fsanitize=address,undefined``) and runs it on camera frames written as PPM:
+frames rendered in the embedded photo room, and views of a real panorama from the team's data.
+Python's answers come from :class:`famcli.homing.strategies.WindowStrategy` and the model's
+representation, the code ``simulate homing`` runs.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import assert_user_error
+from famcli.camera import Camera
+from famcli.dataset import DatasetWriter
+
+CC = shutil.which("cc")
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror"]
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g"]
+CAM = Camera(64, 36, 90.0)
+
+
+@pytest.fixture(scope="module")
+def cc():
+    if CC is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("no C compiler (cc) on PATH: CI must have one to check famcli export c")
+        pytest.skip("no C compiler (cc) on PATH: the exported C cannot be compiled here")
+    return CC
+
+
+@pytest.fixture(scope="module")
+def photo_room_frames():
+    """Training views along a route in the photo room and query frames near it, turned off its heading."""
+    from famcli.worlds.photo_room import PhotoRoom
+
+    room = PhotoRoom()
+    train = np.stack([room.view(-2.0 + 0.25 * i, 0.5, 1.5, 0.0, CAM) for i in range(16)])
+    rng = np.random.default_rng(7)
+    poses = [(-2.0 + 4.0 * rng.random(), 0.5 + 0.3 * rng.standard_normal(), 1.5, 25.0 * rng.standard_normal())
+             for _ in range(12)]
+    query = np.stack([room.view(x, y, z, h, CAM) for x, y, z, h in poses])
+    return train, query
+
+
+@pytest.fixture(scope="module")
+def panorama_frames(shared):
+    """Real imagery: views of a Poly Haven panorama (training every 10°, queries in between)."""
+    from famcli.camera import PanoramaCutter
+    from famcli.sources.panorama import read_panorama
+
+    cutter = PanoramaCutter(read_panorama(shared("polyhaven-hdri/lebombo_1k.hdr")), CAM, supersample=4)
+    train = cutter.views(np.arange(0.0, 360.0, 10.0))
+    query = cutter.views(np.arange(3.0, 360.0, 23.0))
+    return train, query
+
+
+def _dataset(root: Path, frames: np.ndarray) -> Path:
+    with DatasetWriter(root, name=root.name) as w:
+        for i, img in enumerate(frames):
+            w.add(img, sequence="route", index=i, x=0.1 * i, y=0.0, heading_deg=0.0)
+    return root
+
+
+def _write_ppm(path: Path, img: np.ndarray) -> Path:
+    if img.ndim == 2:
+        path.write_bytes(b"P5\n%d %d\n255\n" % (img.shape[1], img.shape[0]) + img.tobytes())
+    else:
+        path.write_bytes(b"P6\n%d %d\n255\n" % (img.shape[1], img.shape[0]) + np.ascontiguousarray(img).tobytes())
+    return path
+
+
+def _compile(folder: Path, name: str, cc: str, extra=()) -> Path:
+    exe = folder / f"{name}_homing"
+    cmd = [cc, *CFLAGS, *extra, f"{name}_main.c", f"{name}_model.c", "-lm", "-o", exe.name]
+    r = subprocess.run(cmd, cwd=folder, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return exe
+
+
+def _run(exe: Path, files, step_px: int = 1, hfov: float = 90.0) -> dict[str, dict]:
+    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "halt_on_error=1"}
+    r = subprocess.run([str(exe), "--hfov", str(hfov), "--step", str(step_px), "--vectors", "--candidates",
+                        *map(str, files)], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and not r.stderr, r.stderr
+    out: dict[str, dict] = {}
+    for line in r.stdout.splitlines():
+        t = line.split()
+        if t[0] == "#":
+            continue
+        if t[0] == "vector":
+            out[t[1]]["vector"] = np.array(t[2:-2], dtype=float)
+            out[t[1]]["vector_familiarity"] = float(t[-1])
+        elif t[0] == "candidates":
+            out[t[1]]["candidates"] = np.array(t[2:], dtype=float)
+        else:
+            out[t[0]] = {"start": int(t[1]), "yaw_deg": float(t[2]), "familiarity": float(t[3])}
+    return out
+
+
+def _export(cli, tmp_path: Path, train: np.ndarray, name: str, *build_args: str) -> tuple[Path, Path]:
+    ds = _dataset(tmp_path / f"{name}-route", train)
+    mem = tmp_path / f"{name}.npz"
+    r = cli("--quiet", "build-memory", ds, "-o", mem, *build_args)
+    assert r.exit_code == 0, r.stderr
+    out = tmp_path / f"{name}-c"
+    r = cli("--quiet", "export", "c", mem, "-o", out, "--name", name)
+    assert r.exit_code == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == [f"{name}_main.c", f"{name}_model.c", f"{name}_model.h"]
+    return mem, out
+
+
+def _check_equivalent(mem: Path, out: Path, name: str, query: np.ndarray, cc: str, tmp_path: Path,
+                      step_px: int = 1, extra=()) -> None:
+    from famcli.homing.strategies import WindowStrategy
+    from famcli.model import load_model
+
+    model = load_model(mem)
+    exe = _compile(out, name, cc, extra)
+    files = [_write_ppm(tmp_path / f"{name}-q{i:02d}.ppm", img) for i, img in enumerate(query)]
+    got = _run(exe, files, step_px)
+    strategy = WindowStrategy(step_px)
+    x0, x1 = model.crop_bounds(CAM.width)
+    starts, _ = strategy.windows(CAM, (x0, x1))
+    moved = 0
+    for f, img in zip(files, query):
+        c = got[str(f)]
+        want = strategy.decide_image(img, CAM, model)
+        # the chosen window, identical; its heading to rounding
+        assert c["start"] == starts[list(want.candidates_yaw_deg).index(want.yaw_deg)], f.name
+        assert c["yaw_deg"] == pytest.approx(want.yaw_deg, abs=1e-9)
+        moved += c["start"] != x0
+        # every window's familiarity within 1e-4 relative
+        np.testing.assert_allclose(c["candidates"], want.candidates_familiarity, rtol=1e-4, atol=1e-12)
+        assert c["familiarity"] == pytest.approx(want.familiarity, rel=1e-4)
+        # the whole frame's vector within 1e-5 relative (printed to 9 digits), and its familiarity
+        v = model.representation.encode(img[None])[0]
+        np.testing.assert_allclose(c["vector"], v, rtol=1e-5, atol=1e-7)
+        assert c["vector_familiarity"] == pytest.approx(float(model.memory.score_samples(v[None])[0]), rel=1e-4)
+    # The frames test the search, not only "straight on": most choose another window.
+    assert moved >= len(query) // 2
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_raw_perfect_photo_room_with_sanitizers(cli, tmp_path, cc, photo_room_frames):
+    # 16x12 raw of the 22-column stored third: the generic area path (weights by overlap)
+    train, query = photo_room_frames
+    mem, out = _export(cli, tmp_path, train, "room", "--representation", "raw", "--raw-size", "16x12",
+                       "--crop", "centre-third")
+    _check_equivalent(mem, out, "room", query, cc, tmp_path, extra=SANITIZE)
+    header = (out / "room_model.h").read_text()
+    assert "#define ROOM_VECTOR_LEN 192" in header and "#define ROOM_N_STORED 16" in header
+    assert "sha256" in header and "raw 16x12" in header
+
+
+@pytest.mark.parametrize("size,step", [("22x36", 1), ("11x18", 2), ("22x12", 3)])
+def test_raw_perfect_real_panorama(cli, tmp_path, cc, panorama_frames, size, step):
+    # 22x36: no resize; 11x18: the 2x2 path (sums rounded half up); 22x12: a whole 3x factor (float mean)
+    train, query = panorama_frames
+    mem, out = _export(cli, tmp_path, train, "pano", "--representation", "raw", "--raw-size", size,
+                       "--crop", "centre-third")
+    _check_equivalent(mem, out, "pano", query, cc, tmp_path, step_px=step)
+
+
+def test_raw_zscore_on_grey_frames(cli, tmp_path, cc, panorama_frames):
+    import cv2
+
+    train, query = panorama_frames
+    gray_train = np.stack([cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in train])
+    gray_query = np.stack([cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in query])
+    mem, out = _export(cli, tmp_path, gray_train, "z", "--representation", "raw", "--raw-size", "16x12",
+                       "--crop", "centre-third", "--normalise", "zscore")
+    _check_equivalent(mem, out, "z", gray_query, cc, tmp_path)
+
+
+def test_greyscale_matches_opencv_on_every_colour():
+    # All 2^24 RGB triples through the exported greyscale rule against cv2.cvtColor (COLOR_RGB2GRAY).
+    import cv2
+
+    v = np.arange(256, dtype=np.uint8)
+    rgb = np.stack(np.meshgrid(v, v, v, indexing="ij"), axis=-1).reshape(4096, 4096, 3)
+    want = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).reshape(256, 256, 256)
+    c = np.arange(256, dtype=np.int32)
+    # the rule as written in famcli/export/templates/raw.c, for R, G, B on the three axes
+    got = (9798 * c[:, None, None] + 19235 * c[None, :, None] + 3735 * c[None, None, :] + (1 << 14)) >> 15
+    np.testing.assert_array_equal(got, want)
+
+
+def test_bad_exports(cli, tmp_path):
+    ds = _dataset(tmp_path / "route", np.random.default_rng(2).integers(0, 256, (3, 12, 24, 3), dtype=np.uint8))
+    edges = tmp_path / "edges.npz"
+    assert cli("--quiet", "build-memory", ds, "-o", edges, "--representation", "edges", "--edges-size", "24x12").exit_code == 0
+    assert_user_error(cli("export", "c", tmp_path / "none.npz", "-o", tmp_path / "a"), "memory not found")
+    assert_user_error(cli("export", "c", edges, "-o", tmp_path / "b"), "export c covers", "not edges")
+    raw = tmp_path / "raw.npz"
+    assert cli("--quiet", "build-memory", ds, "-o", raw, "--representation", "raw", "--raw-size", "8x4").exit_code == 0
+    assert_user_error(cli("export", "c", raw, "-o", tmp_path / "c", "--name", "2fast"), "--name", "C identifier")
+    assert cli("--quiet", "export", "c", raw, "-o", tmp_path / "d").exit_code == 0
+    assert_user_error(cli("export", "c", raw, "-o", tmp_path / "d"), "exists")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "edges.npz", "raw.npz", "route"]
