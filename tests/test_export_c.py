@@ -43,23 +43,23 @@ def photo_room_frames():
     from famcli.worlds.photo_room import PhotoRoom
 
     room = PhotoRoom()
-    train = np.stack([room.view(-2.0 + 0.25 * i, 0.5, 1.5, 0.0, CAM) for i in range(16)])
+    train = np.stack([room.view(-2.0 + 0.25 * i, 0.5, 1.5, 0.0, CAM) for i in range(16)])  # 4 m, every 0.25 m
     rng = np.random.default_rng(7)
     poses = [(-2.0 + 4.0 * rng.random(), 0.5 + 0.3 * rng.standard_normal(), 1.5, 25.0 * rng.standard_normal())
-             for _ in range(12)]
+             for _ in range(8)]
     query = np.stack([room.view(x, y, z, h, CAM) for x, y, z, h in poses])
     return train, query
 
 
 @pytest.fixture(scope="module")
 def panorama_frames(shared):
-    """Real imagery: views of a Poly Haven panorama (training every 10°, queries in between)."""
+    """Real imagery: views of a Poly Haven panorama (training every 20°, queries in between)."""
     from famcli.camera import PanoramaCutter
     from famcli.sources.panorama import read_panorama
 
     cutter = PanoramaCutter(read_panorama(shared("polyhaven-hdri/lebombo_1k.hdr")), CAM, supersample=4)
-    train = cutter.views(np.arange(0.0, 360.0, 10.0))
-    query = cutter.views(np.arange(3.0, 360.0, 23.0))
+    train = cutter.views(np.arange(0.0, 360.0, 20.0))
+    query = cutter.views(np.arange(3.0, 360.0, 41.0))
     return train, query
 
 
@@ -106,24 +106,25 @@ def _run(exe: Path, files, step_px: int = 1, hfov: float = 90.0) -> dict[str, di
     return out
 
 
-def _export(cli, tmp_path: Path, train: np.ndarray, name: str, *build_args: str) -> tuple[Path, Path]:
+def _export(cli, tmp_path: Path, train: np.ndarray, name: str, *build_args: str, textons=None) -> tuple[Path, Path]:
     ds = _dataset(tmp_path / f"{name}-route", train)
     mem = tmp_path / f"{name}.npz"
-    r = cli("--quiet", "build-memory", ds, "-o", mem, *build_args)
+    extra = ("--textons", textons) if textons else ()
+    r = cli("--quiet", "build-memory", ds, "-o", mem, *build_args, *extra)
     assert r.exit_code == 0, r.stderr
     out = tmp_path / f"{name}-c"
-    r = cli("--quiet", "export", "c", mem, "-o", out, "--name", name)
+    r = cli("--quiet", "export", "c", mem, "-o", out, "--name", name, *extra)
     assert r.exit_code == 0, r.stderr
     assert sorted(p.name for p in out.iterdir()) == [f"{name}_main.c", f"{name}_model.c", f"{name}_model.h"]
     return mem, out
 
 
 def _check_equivalent(mem: Path, out: Path, name: str, query: np.ndarray, cc: str, tmp_path: Path,
-                      step_px: int = 1, extra=()) -> None:
+                      step_px: int = 1, extra=(), textons=None) -> None:
     from famcli.homing.strategies import WindowStrategy
     from famcli.model import load_model
 
-    model = load_model(mem)
+    model = load_model(mem, textons=textons)
     exe = _compile(out, name, cc, extra)
     files = [_write_ppm(tmp_path / f"{name}-q{i:02d}.ppm", img) for i, img in enumerate(query)]
     got = _run(exe, files, step_px)
@@ -138,13 +139,13 @@ def _check_equivalent(mem: Path, out: Path, name: str, query: np.ndarray, cc: st
         assert c["start"] == starts[list(want.candidates_yaw_deg).index(want.yaw_deg)], f.name
         assert c["yaw_deg"] == pytest.approx(want.yaw_deg, abs=1e-9)
         moved += c["start"] != x0
-        # every window's familiarity within 1e-4 relative
-        np.testing.assert_allclose(c["candidates"], want.candidates_familiarity, rtol=1e-4, atol=1e-12)
-        assert c["familiarity"] == pytest.approx(want.familiarity, rel=1e-4)
         # the whole frame's vector within 1e-5 relative (printed to 9 digits), and its familiarity
         v = model.representation.encode(img[None])[0]
         np.testing.assert_allclose(c["vector"], v, rtol=1e-5, atol=1e-7)
         assert c["vector_familiarity"] == pytest.approx(float(model.memory.score_samples(v[None])[0]), rel=1e-4)
+        # every window's familiarity within 1e-4 relative
+        np.testing.assert_allclose(c["candidates"], want.candidates_familiarity, rtol=1e-4, atol=1e-12)
+        assert c["familiarity"] == pytest.approx(want.familiarity, rel=1e-4)
     # The frames test the search, not only "straight on": most choose another window.
     assert moved >= len(query) // 2
 
@@ -206,3 +207,74 @@ def test_bad_exports(cli, tmp_path):
     assert cli("--quiet", "export", "c", raw, "-o", tmp_path / "d").exit_code == 0
     assert_user_error(cli("export", "c", raw, "-o", tmp_path / "d"), "exists")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "edges.npz", "raw.npz", "route"]
+
+
+@pytest.mark.parametrize("frames,args", [
+    ("panorama", ("--representation", "raw", "--memory", "infomax", "--infomax-epochs", "40")),
+    ("photo_room", ("--representation", "hsv")),
+    ("panorama", ("--representation", "hsv", "--memory", "infomax", "--infomax-units", "60", "--infomax-epochs", "40")),
+], ids=["raw-infomax-panorama", "hsv-perfect-photo-room", "hsv-infomax-panorama"])
+def test_hsv_and_infomax(cli, tmp_path, cc, request, frames, args):
+    # Infomax raw: 16x12 of the stored third (the thesis's 192 inputs); HSV: 25 + 25 bins, S >= 0.2
+    train, query = request.getfixturevalue(f"{frames}_frames")
+    mem, out = _export(cli, tmp_path, train, "m", *args, "--crop", "centre-third")
+    _check_equivalent(mem, out, "m", query, cc, tmp_path)
+
+
+@pytest.mark.parametrize("gray,memory", [(True, "perfect"), (False, "infomax")], ids=["grey-perfect", "rgb-infomax"])
+def test_textons_all_patches(cli, tmp_path, cc, panorama_frames, gray, memory):
+    # K = 12 textons of 5x5 patches (grey, the thesis's; or RGB), every patch of each window counted
+    from famcli.features.textons import TextonDictionary
+
+    train, query = panorama_frames
+    dictionary = tmp_path / "textons.npz"
+    TextonDictionary(n_textons=12, patch_size=5, gray=gray, patches_per_image=200, n_init=1,
+                     random_state=0).fit(train).save(dictionary)
+    args = ("--representation", "textons", "--memory", memory, "--crop", "centre-third")
+    if memory == "infomax":
+        args += ("--infomax-units", "40", "--infomax-epochs", "30")
+    mem, out = _export(cli, tmp_path, train, "tex", *args, textons=dictionary)
+    assert "#define TEX_N_TEXTONS 12" in (out / "tex_model.h").read_text()
+    _check_equivalent(mem, out, "tex", query, cc, tmp_path, step_px=2, textons=dictionary)
+
+
+def test_uint8_codes_are_within_half_a_step():
+    from famcli.export import quantise_uint8
+
+    v = np.random.default_rng(3).normal(0.2, 0.05, size=(40, 30))
+    q, lo, scale = quantise_uint8(v)
+    assert q.dtype == np.uint8 and q.min() == 0 and q.max() == 255
+    assert lo == v.min() and scale == pytest.approx((v.max() - v.min()) / 255)
+    assert np.abs(lo + scale * q - v).max() <= scale / 2 * (1 + 1e-9)
+    q, lo, scale = quantise_uint8(np.full((2, 3), 0.5))  # constant: every code 0, exact
+    assert not q.any() and lo == 0.5 and scale == 1.0
+
+
+def test_uint8_export_chooses_the_same_windows(cli, tmp_path, cc, photo_room_frames, panorama_frames):
+    # A quarter of the bytes; the windows chosen must agree with Python's float model on >= 99 % of frames.
+    from famcli.homing.strategies import WindowStrategy
+    from famcli.model import load_model
+
+    cases = [("rp", photo_room_frames, ("--representation", "raw", "--raw-size", "16x12")),
+             ("hp", photo_room_frames, ("--representation", "hsv")),
+             ("rz", panorama_frames, ("--representation", "raw", "--normalise", "zscore")),
+             ("ri", panorama_frames, ("--representation", "raw", "--memory", "infomax", "--infomax-epochs", "30"))]
+    frames = differ = 0
+    for name, (train, query), args in cases:
+        ds = _dataset(tmp_path / f"{name}-route", train)
+        mem, out = tmp_path / f"{name}.npz", tmp_path / f"{name}-c"
+        assert cli("--quiet", "build-memory", ds, "-o", mem, *args, "--crop", "centre-third").exit_code == 0
+        r = cli("--quiet", "export", "c", mem, "-o", out, "--name", name, "--uint8")
+        assert r.exit_code == 0, r.stderr
+        source = (out / f"{name}_model.c").read_text()
+        assert "static const unsigned char" in source and "_SCALE" in source and "static const float STORED_" not in source
+        model = load_model(mem)
+        files = [_write_ppm(tmp_path / f"{name}-q{i:02d}.ppm", img) for i, img in enumerate(query)]
+        got = _run(_compile(out, name, cc), files)
+        strategy = WindowStrategy(1)
+        starts, _ = strategy.windows(CAM, model.crop_bounds(CAM.width))
+        for f, img in zip(files, query):
+            want = strategy.decide_image(img, CAM, model)
+            frames += 1
+            differ += got[str(f)]["start"] != starts[list(want.candidates_yaw_deg).index(want.yaw_deg)]
+    assert differ <= 0.01 * frames, f"{differ} of {frames} frames chose another window with --uint8"

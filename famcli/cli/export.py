@@ -22,8 +22,11 @@ def export() -> None:
 @textons_option("the one the memory was built with (a texton memory needs it)")
 @click.option("--name", "name", default="famcli", show_default=True, metavar="PREFIX",
               help="Prefix of the files and of every public C identifier.")
+@click.option("--uint8", "uint8", is_flag=True,
+              help="Store the memory's views (perfect) or weights (Infomax) as uint8 codes with one offset and scale "
+                   "(a quarter of the bytes; the header states the scale) instead of float32.")
 @overwrite_option
-def c(memory: Path, output: Path, textons, name: str, overwrite: bool) -> None:
+def c(memory: Path, output: Path, textons, name: str, uint8: bool, overwrite: bool) -> None:
     """Write MEMORY (from famcli build-memory) as C99 needing only the C standard library.
 
     \b
@@ -55,6 +58,6 @@ def c(memory: Path, output: Path, textons, name: str, overwrite: bool) -> None:
         "memory": model.memory.kind,
         "crop": crops.describe(model.crop),
     }
-    files = write_c_model(model, output, name=name, provenance=provenance, overwrite=overwrite)
+    files = write_c_model(model, output, name=name, provenance=provenance, uint8=uint8, overwrite=overwrite)
     info(f"wrote {', '.join(p.name for p in files)} into {output} ({model.describe()})")
     click.echo(str(output))

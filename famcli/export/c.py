@@ -28,11 +28,11 @@ import numpy as np
 
 from famcli.errors import ParameterError
 
-__all__ = ["SUPPORTED", "c_sources", "write_c_model", "check_prefix"]
+__all__ = ["SUPPORTED", "c_sources", "write_c_model", "check_prefix", "quantise_uint8"]
 
 _TEMPLATES = Path(__file__).with_name("templates")
 #: The representations and memories an export covers.
-SUPPORTED = {"representation": ("raw",), "memory": ("perfect",)}
+SUPPORTED = {"representation": ("raw", "textons", "hsv"), "memory": ("perfect", "infomax")}
 _REPRESENTATION_IDS = {"raw": 1, "textons": 2, "hsv": 3}
 _MEMORY_IDS = {"perfect": 1, "infomax": 2}
 _MAX_DENOMINATOR = 1_000_000  # as famcli.features.crop
@@ -51,10 +51,15 @@ def check_prefix(name: str) -> str:
     return name
 
 
+def _c_float(text: str) -> str:
+    # "0" and "1" need a point to take the f suffix
+    return (text if any(c in text for c in ".e") else text + ".0") + "f"
+
+
 def _floats(values: np.ndarray, per_line: int = 8) -> str:
     """float32 values as C literals that read back exactly (9 significant digits)."""
     flat = np.asarray(values, dtype=np.float32).ravel()
-    items = [f"{float(v):.9g}f" for v in flat]
+    items = [_c_float(f"{float(v):.9g}") for v in flat]
     lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
     return "    " + ",\n    ".join(lines) if lines else "    0.0f"
 
@@ -94,18 +99,95 @@ def _raw_parts(model, P: str) -> dict[str, Any]:
                                                                                        f"#define {P.upper()}_RAW_HEIGHT {vh}"]}
 
 
-def _perfect_parts(model, P: str) -> dict[str, Any]:
+def _ints(values, per_line: int = 12) -> str:
+    items = [str(int(v)) for v in values]
+    return "    " + ",\n    ".join(", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line))
+
+
+def _hsv_parts(model, P: str) -> dict[str, Any]:
+    from famcli.features.hsv import saturation_threshold_u8
+
+    rep = model.representation
+    i = np.arange(1, 256, dtype=np.float64)
+    # OpenCV's tables (saturate_cast<int> of a double: round half to even, as np.rint)
+    sdiv = np.concatenate([[0], np.rint((255 << 12) / i)]).astype(np.int64)
+    hdiv = np.concatenate([[0], np.rint((256 << 12) / (6.0 * i))]).astype(np.int64)
+    code = _template("hsv.c").substitute(P=P, P_UP=P.upper(), bins=rep.bins, s_min=saturation_threshold_u8(rep.min_saturation),
+                                         min_saturation=f"{rep.min_saturation:g}", sdiv=_ints(sdiv), hdiv=_ints(hdiv))
+    work = f"(((size_t)(width) + 1u) * {8 * rep.bins}u + 8u + {8 * rep.bins}u + 8u)"
+    return {"code": code, "vector_len": 2 * rep.bins, "work": work, "describe": rep.describe(),
+            "defines": [f"#define {P.upper()}_HSV_BINS {rep.bins}"]}
+
+
+def _textons_parts(model, P: str) -> dict[str, Any]:
+    rep = model.representation
+    if rep.patches_per_image is not None:
+        raise ParameterError("memory", f"famcli export c exports texton memories of all patches; this one samples "
+                                       f"{rep.patches_per_image} patches per view (--patches-per-image)")
+    d = rep.dictionary
+    aug = rep._scaled_augmented()  # [t / 255, -|t|^2 / 2] float32: the scores Python takes the argmax of
+    K, n = aug.shape[0], aug.shape[1] - 1
+    channels = 1 if d.gray else 3
+    code = _template("textons.c").substitute(P=P, P_UP=P.upper(), p=d.patch_size, K=K, channels=channels,
+                                             patch_kind="greyscale" if d.gray else "RGB",
+                                             textons=_floats(aug[:, :-1]), offsets=_floats(aug[:, -1]))
+    work = (f"((size_t)(width) * (size_t)(height) * {channels}u + 8u + ((size_t)(width) + 1u) * {4 * K}u + 8u "
+            f"+ {4 * K}u + 8u)")
+    return {"code": code, "vector_len": K, "work": work, "describe": rep.describe(), "data_bytes": 4 * K * (n + 1),
+            "defines": [f"#define {P.upper()}_N_TEXTONS {K}", f"#define {P.upper()}_PATCH_SIZE {d.patch_size}"]}
+
+
+def quantise_uint8(values: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """``values`` as uint8 codes q with one offset and scale: v ≈ offset + scale · q, |error| ≤ scale / 2.
+
+    offset = min(v), scale = (max(v) − min(v)) / 255 (1 when all values are equal, every code 0).
+    """
+    v = np.asarray(values, dtype=np.float64)
+    lo, hi = float(v.min()), float(v.max())
+    scale = (hi - lo) / 255.0 if hi > lo else 1.0
+    q = np.clip(np.rint((v - lo) / scale), 0, 255).astype(np.uint8)
+    return q, lo, scale
+
+
+def _array(name: str, what: str, values: np.ndarray, P: str, macro: str, uint8: bool) -> tuple[str, int, str]:
+    """C data of a (rows, VECTOR_LEN) array read through ``macro(i, j)``: float32, or uint8 with a scale."""
+    rows, cols = values.shape
+    index = f"(size_t)(i) * {P.upper()}_VECTOR_LEN + (size_t)(j)"
+    if not uint8:
+        return (f"/* {what}, float32, row-major ({rows} x {cols}) */\n"
+                f"static const float {name}[{rows * cols}] = {{\n{_floats(values)}\n}};\n"
+                f"#define {macro}(i, j) ((double){name}[{index}])\n"), 4 * rows * cols, "float32"
+    q, lo, scale = quantise_uint8(values)
+    return (f"/* {what}, quantised to uint8: value = {name}_OFFSET + {name}_SCALE * code (|error| <= scale / 2) */\n"
+            f"static const unsigned char {name}[{rows * cols}] = {{\n{_ints(q.ravel(), per_line=20)}\n}};\n"
+            f"static const double {name}_OFFSET = {lo!r}, {name}_SCALE = {scale!r};\n"
+            f"#define {macro}(i, j) ({name}_OFFSET + {name}_SCALE * (double){name}[{index}])\n"), rows * cols, \
+        f"uint8 (offset {lo:.6g}, scale {scale:.6g})"
+
+
+def _infomax_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
+    mem = model.memory
+    W = np.asarray(mem.weights_, dtype=np.float64)
+    m, d = W.shape
+    data, nbytes, kind = _array("WEIGHTS_", f"the Infomax weights ({m} units x {d} inputs)", W, P, "WEIGHT", uint8)
+    data += f"static const double INFOMAX_OFFSET = {float(mem.offset_)!r}, INFOMAX_SCALE = {float(mem.scale_)!r};\n"
+    code = _template("infomax.c").substitute(P=P, P_UP=P.upper(), n_units=m, offset=f"{mem.offset_:.6g}",
+                                             scale=f"{mem.scale_:.6g}")
+    return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_UNITS {m}"], "bytes": nbytes,
+            "describe": f"Infomax of {m} units ({mem.n_samples_seen_} views learned), weights {kind}"}
+
+
+def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     vectors = np.asarray(model.memory.vectors_, dtype=np.float32)
     n, d = vectors.shape
-    data = (f"/* the {n} stored views, float32, row-major ({n} x {d}) */\n"
-            f"static const float STORED_[{n * d}] = {{\n{_floats(vectors)}\n}};\n"
-            f"#define STORED(i, j) ((double)STORED_[(size_t)(i) * {P.upper()}_VECTOR_LEN + (size_t)(j)])\n")
+    data, nbytes, kind = _array("STORED_", f"the {n} stored views", vectors, P, "STORED", uint8)
     code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
-    return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": 4 * n * d,
-            "describe": f"perfect memory of {n} views"}
+    return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": nbytes,
+            "describe": f"perfect memory of {n} views, {kind}"}
 
 
-def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None = None) -> dict[str, str]:
+def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None = None,
+              uint8: bool = False) -> dict[str, str]:
     """The C sources of a fitted model: file name → text (``NAME_model.h``, ``NAME_model.c``, ``NAME_main.c``).
 
     Parameters
@@ -116,6 +198,9 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
         The prefix of every public identifier and file.
     provenance : mapping, optional
         Lines for the header comment (famcli version, source checksums …), ``key: value``.
+    uint8 : bool
+        Store the perfect memory's views (or the Infomax weights) as uint8 codes with one offset
+        and scale (:func:`quantise_uint8`) instead of float32: a quarter of the bytes.
     """
     P = check_prefix(name)
     rep = model.representation.name
@@ -125,12 +210,12 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
                                                f"representation{'s' * (len(SUPPORTED['representation']) > 1)}, not {rep}")
     if kind not in SUPPORTED["memory"]:
         raise ParameterError("memory", f"famcli export c covers {' and '.join(SUPPORTED['memory'])} memories, not {kind}")
-    r = {"raw": _raw_parts}[rep](model, P)
-    m = {"perfect": _perfect_parts}[kind](model, P)
+    r = {"raw": _raw_parts, "textons": _textons_parts, "hsv": _hsv_parts}[rep](model, P)
+    m = {"perfect": _perfect_parts, "infomax": _infomax_parts}[kind](model, P, uint8=uint8)
     p0, q0, p1, q1 = _crop_fractions(model.crop)
     lines = [f"{k}: {v}" for k, v in (provenance or {}).items()]
-    lines += [f"model: {r['describe']}, {m['describe']}, crop {model.crop and list(model.crop)}",
-              f"model data: {m['bytes']:,} bytes of static const arrays"]
+    lines += [f"model: {r['describe']}, {m['describe']}",
+              f"model data: {m['bytes'] + r.get('data_bytes', 0):,} bytes of static const arrays"]
     prov = _comment(lines)
     defines = "\n".join(r["defines"] + m["defines"]) + "\n"
     common = dict(P=P, P_UP=P.upper(), provenance=prov)
@@ -145,11 +230,11 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
 
 
 def write_c_model(model, out: os.PathLike | str, name: str = "famcli", provenance: Mapping[str, Any] | None = None,
-                  overwrite: bool = False) -> list[Path]:
+                  uint8: bool = False, overwrite: bool = False) -> list[Path]:
     """Write :func:`c_sources` into the folder ``out`` (built atomically); returns the files written."""
     from famcli.atomic import atomic_dir
 
-    sources = c_sources(model, name=name, provenance=provenance)
+    sources = c_sources(model, name=name, provenance=provenance, uint8=uint8)
     with atomic_dir(out, overwrite) as tmp:
         for fname, text in sources.items():
             (tmp / fname).write_text(text)

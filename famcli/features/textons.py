@@ -576,7 +576,8 @@ class TextonHistogram(Representation):
             aug = self._scaled_augmented()
             scores = patches @ aug[:, :-1].T
             scores += aug[:, -1]
-            counts = np.bincount(scores.argmax(axis=1), minlength=aug.shape[0])
+            B = np.vstack([patches.T, np.ones((1, len(patches)), np.float32)])
+            counts = np.bincount(_best_textons(scores.T, B, aug), minlength=aug.shape[0])
             total = len(flat)
         return (counts / float(total)).astype(np.float32)
 
@@ -627,7 +628,8 @@ class TextonHistogram(Representation):
         p = d.patch_size
         hp, wp = _patch_grid(img, p)
         with one_blas_thread():
-            parts = [S.argmax(axis=0) for S in _chunk_scores(img, p, self._scaled_augmented())]
+            aug = self._scaled_augmented()
+            parts = [_best_textons(S, B, aug) for S, B in _chunk_scores(img, p, aug)]
         return np.concatenate(parts).astype(np.int64).reshape(hp, wp)
 
     def _scaled_augmented(self) -> np.ndarray:
@@ -675,12 +677,46 @@ class TextonHistogram(Representation):
         return f"TextonHistogram({self.dictionary!r}, patches_per_image={self.patches_per_image})"
 
 
-def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray):
-    """Scores (K, n_chunk) = aug @ [patches; 1] for every p × p patch, in chunks of image rows.
+def _tie_gap(aug: np.ndarray) -> float:
+    """A bound on how far a float32 score difference can be from the exact one (patches 0–255).
 
-    The patch matrix is built transposed — one row per (dy, dx[, c]) offset, a
+    A dot product of n = d + 1 terms rounds by at most n·2⁻²⁴·Σ|terms| (Higham's γₙ); with
+    patch values ≤ 255 a texton's Σ|terms| ≤ 255·Σ|t/255| + |−½‖t‖²|. Twice that (two scores)
+    is the bound, doubled again for safety.
+    """
+    n = aug.shape[1]
+    terms = 255.0 * np.abs(aug[:, :-1].astype(np.float64)).sum(axis=1) + np.abs(aug[:, -1].astype(np.float64))
+    return 4.0 * n * 2.0 ** -24 * float(terms.max()) if len(terms) else 0.0
+
+
+def _best_textons(S: np.ndarray, B: np.ndarray, aug: np.ndarray) -> np.ndarray:
+    """The nearest texton of each patch: the argmax (first on ties) of the scores S (K, n) = aug @ B.
+
+    ``B`` (d + 1, n) holds the patches (0–255, float32) and a row of ones; ``S`` is overwritten. Where the
+    two best float32
+    scores lie within :func:`_tie_gap` of each other the float32 rounding could decide, so those
+    patches are scored again in float64: every label is the float64 argmax, which the exported C
+    (famcli export c) computes too.
+    """
+    best = S.argmax(axis=0)
+    K, n = S.shape
+    if K > 1 and n:
+        cols = np.arange(n)
+        first = S[best, cols]
+        S[best, cols] = -np.inf  # S is scratch: the runner-up is the next maximum
+        close = np.flatnonzero(first - S.max(axis=0) <= _tie_gap(aug))
+        if len(close):
+            best[close] = (aug.astype(np.float64) @ B[:, close].astype(np.float64)).argmax(axis=0)
+    return best
+
+
+def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray):
+    """Scores (K, n_chunk) = aug @ [patches; 1] for every p × p patch, in chunks of image rows, with the patches.
+
+    The patch matrix B is built transposed — one row per (dy, dx[, c]) offset, a
     contiguous slice copy of the image, plus a row of ones — so each chunk's
     scores come from one float32 product. Patches are in row-major corner order.
+    Yields (scores, B).
     """
     d1 = aug.shape[1]
     f = img.astype(np.float32)
@@ -708,28 +744,15 @@ def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray):
                 else:
                     Bv[k] = f[r0 + dy : r1 + dy, dx : dx + wp]
                     k += 1
-        yield aug @ B
+        yield aug @ B, B
 
 
 def _full_counts(img: np.ndarray, p: int, aug: np.ndarray) -> np.ndarray:
-    """Texton counts (K,) over every p × p patch of one image (scores from :func:`_chunk_scores`).
-
-    Each patch's best texton is found with a column maximum and an equality
-    count per texton; patches with exact ties (rare but possible, e.g.
-    duplicate textons) are recounted with ``argmax``, which picks the lowest index.
-    """
+    """Texton counts (K,) over every p × p patch of one image (labels by :func:`_best_textons`)."""
     K = aug.shape[0]
     counts = np.zeros(K, dtype=np.int64)
-    for S in _chunk_scores(img, p, aug):
-        best = S.max(axis=0)
-        hits = S == best
-        # One 1-D count per texton row is several times faster than count_nonzero(axis=1).
-        c = np.array([np.count_nonzero(row) for row in hits], dtype=np.int64)
-        if int(c.sum()) != S.shape[1]:  # some patches tie between textons: give each the lowest index
-            tied = np.flatnonzero(hits.sum(axis=0, dtype=np.int32) > 1)
-            c -= hits[:, tied].sum(axis=1)
-            c += np.bincount(S[:, tied].argmax(axis=0), minlength=K)
-        counts += c
+    for S, B in _chunk_scores(img, p, aug):
+        counts += np.bincount(_best_textons(S, B, aug), minlength=K)
     return counts
 
 

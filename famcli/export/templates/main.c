@@ -6,15 +6,17 @@
  * runs (Paparazzi, PX4): frame in, ${P}_window_step, turn by yaw_deg.
  *
  *   cc -std=c99 -O2 ${P}_main.c ${P}_model.c -lm -o ${P}_homing
- *   ./${P}_homing [--hfov DEG] [--step PX] [--vectors] [--candidates] FRAME.ppm...
+ *   ./${P}_homing [--hfov DEG] [--step PX] [--vectors] [--candidates] [--repeat N] FRAME.ppm...
  *
- * --vectors also prints each whole frame's encoded vector, --candidates every window's familiarity.
+ * --vectors also prints each whole frame's encoded vector, --candidates every window's familiarity;
+ * --repeat N takes each step N times and prints its processor time per step (clock()).
  */
 #include "${P}_model.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 static int read_token(FILE *f, char *buf, int size)
 {
@@ -71,14 +73,16 @@ static unsigned char *read_pnm(const char *path, int *width, int *height, int *c
 int main(int argc, char **argv)
 {
     double hfov_deg = 90.0;
-    int step_px = 1, vectors = 0, candidates = 0, a, status = 0;
+    int step_px = 1, vectors = 0, candidates = 0, repeat = 0, a, status = 0;
     for (a = 1; a < argc && strncmp(argv[a], "--", 2) == 0; a++) {
         if (strcmp(argv[a], "--hfov") == 0 && a + 1 < argc) hfov_deg = atof(argv[++a]);
         else if (strcmp(argv[a], "--step") == 0 && a + 1 < argc) step_px = atoi(argv[++a]);
         else if (strcmp(argv[a], "--vectors") == 0) vectors = 1;
         else if (strcmp(argv[a], "--candidates") == 0) candidates = 1;
+        else if (strcmp(argv[a], "--repeat") == 0 && a + 1 < argc) repeat = atoi(argv[++a]);
         else {
-            fprintf(stderr, "usage: %s [--hfov DEG] [--step PX] [--vectors] [--candidates] FRAME...\n", argv[0]);
+            fprintf(stderr, "usage: %s [--hfov DEG] [--step PX] [--vectors] [--candidates] [--repeat N] FRAME...\n",
+                    argv[0]);
             return 2;
         }
     }
@@ -103,6 +107,13 @@ int main(int argc, char **argv)
             status = 1;
         } else {
             printf("%s %d %.17g %.17g\n", argv[a], d.window_start, d.yaw_deg, d.familiarity);
+            if (repeat > 0) {
+                clock_t t0 = clock();
+                for (i = 0; i < repeat && !err; i++)
+                    err = ${P}_window_step(pixels, width, height, channels, hfov_deg, step_px, &d, NULL, work);
+                printf("time %s %.6g ms per step (%d steps, processor time)\n", argv[a],
+                       1e3 * (double)(clock() - t0) / CLOCKS_PER_SEC / repeat, repeat);
+            }
             if (cand != NULL) {
                 printf("candidates %s", argv[a]);
                 for (i = 0; i < d.n_windows; i++) printf(" %.17g", cand[i]);
