@@ -7,7 +7,13 @@ The C does what :class:`famcli.model.FamiliarityModel` and
   ``INTER_AREA`` resize as OpenCV computes it for uint8 (its three paths: 2×2 sums rounded half up,
   other whole factors averaged in float, other factors weighed by overlap in float), ÷ 255 in
   float32, optional z-score in double;
-- **perfect memory**: −min SSD over the stored float32 vectors, in double;
+- **textons** (all patches): each patch labelled by the float64 argmax of famcli's float32 scores
+  (as :func:`famcli.features.textons._best_textons` labels it), per-column cumulative counts;
+- **hsv**: OpenCV's integer ``COLOR_RGB2HSV_FULL`` (its division tables), the saturation threshold
+  and bins of :class:`famcli.features.hsv.HsvHistogram`;
+- **perfect memory**: −min SSD over the stored vectors, in double; **Infomax**: −Σ|W x'| of the
+  standardised input, in double; the stored views / weights float32, or uint8 codes with one
+  offset and scale (``uint8=True``);
 - **window step**: the crop's columns by the crop rule in exact rationals, windows every
   ``step_px`` columns placed symmetrically about them, yaw by the pinhole model, ties to the
   smallest turn then the leftmost.
