@@ -378,3 +378,19 @@ def test_panorama_file_rendered_with_room_box_and_capture_height(cli, tmp_path):
     assert_user_error(cli("datasets", "render", "photo-room", "-o", tmp_path / "y", *args, "--room-box",
                           "-3,3,-2,2,-1,1.5"), "--room-box", "panorama-room")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pano.png", "rec"]
+
+
+def test_render_preview_figure_format_and_dpi(tmp_path, cli):
+    """The contact sheet follows --figure-format (preview.svg, no PNG) and --dpi (pixels ∝ dpi: 2× at 2× the dpi)."""
+    base = ["--quiet", "datasets", "render", "photo-room", "--grid", "1", "--headings", "4", "--size", "32x18",
+            "--translation-grid", "1", "--routes", "none"]
+    r = cli(*base, "-o", tmp_path / "svg", "--figure-format", "svg")
+    assert r.exit_code == 0, r.stderr
+    assert (tmp_path / "svg" / "preview.svg").read_text().lstrip().startswith("<?xml")
+    assert not (tmp_path / "svg" / "preview.png").exists()
+    sizes = []
+    for dpi in (40, 80):
+        assert cli(*base, "-o", tmp_path / f"d{dpi}", "--dpi", str(dpi)).exit_code == 0
+        img = cv2.imread(str(tmp_path / f"d{dpi}" / "preview.png"))
+        sizes.append(np.array(img.shape[:2]))
+    assert np.abs(sizes[1] - 2 * sizes[0]).max() <= 1, sizes
