@@ -47,6 +47,7 @@ _COMMANDS = {
     "simulate": ("famcli.cli.simulate", "simulate"),
     "sweep": ("famcli.cli.sweep", "sweep"),
     "doctor": ("famcli.cli.doctor", "doctor"),
+    "export": ("famcli.cli.export", "export"),
 }
 
 

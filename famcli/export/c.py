@@ -1,0 +1,247 @@
+"""A fitted familiarity model as dependency-free C99: ``PREFIX_model.h``, ``PREFIX_model.c``, ``PREFIX_main.c``.
+
+The C does what :class:`famcli.model.FamiliarityModel` and
+:class:`famcli.homing.strategies.WindowStrategy` do, step by step:
+
+- **raw**: greyscale as OpenCV's ``COLOR_RGB2GRAY`` for uint8 (``(9798 R + 19235 G + 3735 B + 2¹⁴) >> 15``),
+  ``INTER_AREA`` resize as OpenCV computes it for uint8 (its three paths: 2×2 sums rounded half up,
+  other whole factors averaged in float, other factors weighed by overlap in float), ÷ 255 in
+  float32, optional z-score in double;
+- **textons** (all patches): each patch labelled by the float64 argmax of famcli's float32 scores
+  (as :func:`famcli.features.textons._best_textons` labels it), per-column cumulative counts;
+- **hsv**: OpenCV's integer ``COLOR_RGB2HSV_FULL`` (its division tables), the saturation threshold
+  and bins of :class:`famcli.features.hsv.HsvHistogram`;
+- **perfect memory**: −min SSD over the stored vectors, in double; **Infomax**: −Σ|W x'| of the
+  standardised input, in double; the stored views / weights float32, or uint8 codes with one
+  offset and scale (``uint8=True``);
+- **window step**: the crop's columns by the crop rule in exact rationals, windows every
+  ``step_px`` columns placed symmetrically about them, yaw by the pinhole model, ties to the
+  smallest turn then the leftmost.
+
+Templates are text files in ``templates/`` (``string.Template``: ``${P}`` is the prefix); the
+model's arrays are written as ``static const`` data.
+"""
+
+from __future__ import annotations
+
+import os
+import string
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from famcli.errors import ParameterError
+
+__all__ = ["SUPPORTED", "c_sources", "write_c_model", "check_prefix", "quantise_uint8"]
+
+_TEMPLATES = Path(__file__).with_name("templates")
+#: The representations and memories an export covers.
+SUPPORTED = {"representation": ("raw", "textons", "hsv"), "memory": ("perfect", "infomax")}
+_REPRESENTATION_IDS = {"raw": 1, "textons": 2, "hsv": 3}
+_MEMORY_IDS = {"perfect": 1, "infomax": 2}
+_MAX_DENOMINATOR = 1_000_000  # as famcli.features.crop
+
+
+def _template(name: str) -> string.Template:
+    return string.Template((_TEMPLATES / name).read_text())
+
+
+def check_prefix(name: str) -> str:
+    """``name`` if it is a C identifier prefix (letters, digits, underscores; not starting with a digit)."""
+    if not name or not (name[0].isalpha() or name[0] == "_") or not all(c.isalnum() or c == "_" for c in name) \
+            or not name.isascii():
+        raise ParameterError("name", f"name {name!r} is not a C identifier prefix (letters, digits and _, "
+                                     "not starting with a digit)")
+    return name
+
+
+def _c_float(text: str) -> str:
+    # "0" and "1" need a point to take the f suffix
+    return (text if any(c in text for c in ".e") else text + ".0") + "f"
+
+
+def _floats(values: np.ndarray, per_line: int = 8) -> str:
+    """float32 values as C literals that read back exactly (9 significant digits)."""
+    flat = np.asarray(values, dtype=np.float32).ravel()
+    items = [_c_float(f"{float(v):.9g}") for v in flat]
+    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return "    " + ",\n    ".join(lines) if lines else "    0.0f"
+
+
+def _doubles(values: np.ndarray, per_line: int = 4) -> str:
+    flat = np.asarray(values, dtype=np.float64).ravel()
+    items = [repr(float(v)) for v in flat]
+    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return "    " + ",\n    ".join(lines)
+
+
+def _crop_fractions(crop) -> tuple[int, int, int, int]:
+    if crop is None:
+        return 0, 1, 1, 1
+    x0, x1 = (Fraction(v).limit_denominator(_MAX_DENOMINATOR) for v in crop)
+    return x0.numerator, x0.denominator, x1.numerator, x1.denominator
+
+
+def _comment(lines: list[str]) -> str:
+    return "\n".join(f" * {line}".rstrip() for line in lines)
+
+
+def _raw_parts(model, P: str) -> dict[str, Any]:
+    params = model.representation.get_params()
+    size = params.get("size") or (model.memory.metadata or {}).get("image_size")
+    if not size:
+        raise ParameterError("memory", "the raw memory records no image size; rebuild it with famcli build-memory")
+    vw, vh = (int(v) for v in size)
+    zscore = params.get("normalise") == "zscore"
+    code = _template("raw.c").substitute(P=P, P_UP=P.upper(), VW=vw, VH=vh, zscore=int(zscore),
+                                         zscore_note=", z-scored (mean 0, s.d. 1, in double)" if zscore else "")
+    # gray + small + tables (2 entries per source column and row, 12 bytes each, 16 allowed) + sums + vector
+    work = (f"(((size_t)(width) * (size_t)(height) + 7u) + ({vw * vh}u + 7u) + 32u * ((size_t)(width) + (size_t)(height)) "
+            f"+ 16u + {8 * vw}u + 8u + {4 * vw * vh}u + 8u)")
+    return {"code": code, "vector_len": vw * vh, "work": work,
+            "describe": f"raw {vw}x{vh}" + (" z-scored" if zscore else ""), "defines": [f"#define {P.upper()}_RAW_WIDTH {vw}",
+                                                                                       f"#define {P.upper()}_RAW_HEIGHT {vh}"]}
+
+
+def _ints(values, per_line: int = 12) -> str:
+    items = [str(int(v)) for v in values]
+    return "    " + ",\n    ".join(", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line))
+
+
+def _hsv_parts(model, P: str) -> dict[str, Any]:
+    from famcli.features.hsv import saturation_threshold_u8
+
+    rep = model.representation
+    i = np.arange(1, 256, dtype=np.float64)
+    # OpenCV's tables (saturate_cast<int> of a double: round half to even, as np.rint)
+    sdiv = np.concatenate([[0], np.rint((255 << 12) / i)]).astype(np.int64)
+    hdiv = np.concatenate([[0], np.rint((256 << 12) / (6.0 * i))]).astype(np.int64)
+    code = _template("hsv.c").substitute(P=P, P_UP=P.upper(), bins=rep.bins, s_min=saturation_threshold_u8(rep.min_saturation),
+                                         min_saturation=f"{rep.min_saturation:g}", sdiv=_ints(sdiv), hdiv=_ints(hdiv))
+    work = f"(((size_t)(width) + 1u) * {8 * rep.bins}u + 8u + {8 * rep.bins}u + 8u)"
+    return {"code": code, "vector_len": 2 * rep.bins, "work": work, "describe": rep.describe(),
+            "defines": [f"#define {P.upper()}_HSV_BINS {rep.bins}"]}
+
+
+def _textons_parts(model, P: str) -> dict[str, Any]:
+    rep = model.representation
+    if rep.patches_per_image is not None:
+        raise ParameterError("memory", f"famcli export c exports texton memories of all patches; this one samples "
+                                       f"{rep.patches_per_image} patches per view (--patches-per-image)")
+    d = rep.dictionary
+    aug = rep._scaled_augmented()  # [t / 255, -|t|^2 / 2] float32: the scores Python takes the argmax of
+    K, n = aug.shape[0], aug.shape[1] - 1
+    channels = 1 if d.gray else 3
+    code = _template("textons.c").substitute(P=P, P_UP=P.upper(), p=d.patch_size, K=K, channels=channels,
+                                             patch_kind="greyscale" if d.gray else "RGB",
+                                             textons=_floats(aug[:, :-1]), offsets=_floats(aug[:, -1]))
+    work = (f"((size_t)(width) * (size_t)(height) * {channels}u + 8u + ((size_t)(width) + 1u) * {4 * K}u + 8u "
+            f"+ {4 * K}u + 8u)")
+    return {"code": code, "vector_len": K, "work": work, "describe": rep.describe(), "data_bytes": 4 * K * (n + 1),
+            "defines": [f"#define {P.upper()}_N_TEXTONS {K}", f"#define {P.upper()}_PATCH_SIZE {d.patch_size}"]}
+
+
+def quantise_uint8(values: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """``values`` as uint8 codes q with one offset and scale: v ≈ offset + scale · q, |error| ≤ scale / 2.
+
+    offset = min(v), scale = (max(v) − min(v)) / 255 (1 when all values are equal, every code 0).
+    """
+    v = np.asarray(values, dtype=np.float64)
+    lo, hi = float(v.min()), float(v.max())
+    scale = (hi - lo) / 255.0 if hi > lo else 1.0
+    q = np.clip(np.rint((v - lo) / scale), 0, 255).astype(np.uint8)
+    return q, lo, scale
+
+
+def _array(name: str, what: str, values: np.ndarray, P: str, macro: str, uint8: bool) -> tuple[str, int, str]:
+    """C data of a (rows, VECTOR_LEN) array read through ``macro(i, j)``: float32, or uint8 with a scale."""
+    rows, cols = values.shape
+    index = f"(size_t)(i) * {P.upper()}_VECTOR_LEN + (size_t)(j)"
+    if not uint8:
+        return (f"/* {what}, float32, row-major ({rows} x {cols}) */\n"
+                f"static const float {name}[{rows * cols}] = {{\n{_floats(values)}\n}};\n"
+                f"#define {macro}(i, j) ((double){name}[{index}])\n"), 4 * rows * cols, "float32"
+    q, lo, scale = quantise_uint8(values)
+    return (f"/* {what}, quantised to uint8: value = {name}_OFFSET + {name}_SCALE * code (|error| <= scale / 2) */\n"
+            f"static const unsigned char {name}[{rows * cols}] = {{\n{_ints(q.ravel(), per_line=20)}\n}};\n"
+            f"static const double {name}_OFFSET = {lo!r}, {name}_SCALE = {scale!r};\n"
+            f"#define {macro}(i, j) ({name}_OFFSET + {name}_SCALE * (double){name}[{index}])\n"), rows * cols, \
+        f"uint8 (offset {lo:.6g}, scale {scale:.6g})"
+
+
+def _infomax_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
+    mem = model.memory
+    W = np.asarray(mem.weights_, dtype=np.float64)
+    m, d = W.shape
+    data, nbytes, kind = _array("WEIGHTS_", f"the Infomax weights ({m} units x {d} inputs)", W, P, "WEIGHT", uint8)
+    data += f"static const double INFOMAX_OFFSET = {float(mem.offset_)!r}, INFOMAX_SCALE = {float(mem.scale_)!r};\n"
+    code = _template("infomax.c").substitute(P=P, P_UP=P.upper(), n_units=m, offset=f"{mem.offset_:.6g}",
+                                             scale=f"{mem.scale_:.6g}")
+    return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_UNITS {m}"], "bytes": nbytes,
+            "describe": f"Infomax of {m} units ({mem.n_samples_seen_} views learned), weights {kind}"}
+
+
+def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
+    vectors = np.asarray(model.memory.vectors_, dtype=np.float32)
+    n, d = vectors.shape
+    data, nbytes, kind = _array("STORED_", f"the {n} stored views", vectors, P, "STORED", uint8)
+    code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
+    return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": nbytes,
+            "describe": f"perfect memory of {n} views, {kind}"}
+
+
+def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None = None,
+              uint8: bool = False) -> dict[str, str]:
+    """The C sources of a fitted model: file name → text (``NAME_model.h``, ``NAME_model.c``, ``NAME_main.c``).
+
+    Parameters
+    ----------
+    model : famcli.model.FamiliarityModel
+        Fitted (a memory loaded with :func:`famcli.model.load_model`).
+    name : str
+        The prefix of every public identifier and file.
+    provenance : mapping, optional
+        Lines for the header comment (famcli version, source checksums …), ``key: value``.
+    uint8 : bool
+        Store the perfect memory's views (or the Infomax weights) as uint8 codes with one offset
+        and scale (:func:`quantise_uint8`) instead of float32: a quarter of the bytes.
+    """
+    P = check_prefix(name)
+    rep = model.representation.name
+    kind = model.memory.kind
+    if rep not in SUPPORTED["representation"]:
+        raise ParameterError("representation", f"famcli export c covers the {', '.join(SUPPORTED['representation'])} "
+                                               f"representation{'s' * (len(SUPPORTED['representation']) > 1)}, not {rep}")
+    if kind not in SUPPORTED["memory"]:
+        raise ParameterError("memory", f"famcli export c covers {' and '.join(SUPPORTED['memory'])} memories, not {kind}")
+    r = {"raw": _raw_parts, "textons": _textons_parts, "hsv": _hsv_parts}[rep](model, P)
+    m = {"perfect": _perfect_parts, "infomax": _infomax_parts}[kind](model, P, uint8=uint8)
+    p0, q0, p1, q1 = _crop_fractions(model.crop)
+    lines = [f"{k}: {v}" for k, v in (provenance or {}).items()]
+    lines += [f"model: {r['describe']}, {m['describe']}",
+              f"model data: {m['bytes'] + r.get('data_bytes', 0):,} bytes of static const arrays"]
+    prov = _comment(lines)
+    defines = "\n".join(r["defines"] + m["defines"]) + "\n"
+    common = dict(P=P, P_UP=P.upper(), provenance=prov)
+    header = _template("model.h").substitute(
+        **common, representation_id=_REPRESENTATION_IDS[rep], representation_name=rep, memory_id=_MEMORY_IDS[kind],
+        memory_name=kind, vector_len=r["vector_len"], header_defines=defines, work_bytes_expr=r["work"])
+    source = _template("model.c").substitute(
+        **common, data=m["data"], crop_p0=p0, crop_q0=q0, crop_p1=p1, crop_q1=q1,
+        representation_code=r["code"], memory_code=m["code"])
+    driver = _template("main.c").substitute(P=P, P_UP=P.upper())
+    return {f"{P}_model.h": header, f"{P}_model.c": source, f"{P}_main.c": driver}
+
+
+def write_c_model(model, out: os.PathLike | str, name: str = "famcli", provenance: Mapping[str, Any] | None = None,
+                  uint8: bool = False, overwrite: bool = False) -> list[Path]:
+    """Write :func:`c_sources` into the folder ``out`` (built atomically); returns the files written."""
+    from famcli.atomic import atomic_dir
+
+    sources = c_sources(model, name=name, provenance=provenance, uint8=uint8)
+    with atomic_dir(out, overwrite) as tmp:
+        for fname, text in sources.items():
+            (tmp / fname).write_text(text)
+    return [Path(out) / f for f in sources]
