@@ -8,9 +8,10 @@ Steps (each an ordinary famcli command, so the data takes the same path a user's
    bags (``famcli extract bag``);
 3. train textons (``famcli train-textons``);
 4. ``famcli analyze rotation`` and ``famcli analyze translation`` (thesis Table III, Figs. 16–17);
-5. ``famcli simulate homing`` on the thesis's routes plus a straight one, perfect memory and
-   Infomax (Figs. 18–20), and along the recorded (rendered-then-extracted) arena;
-6. measure each representation's encoding rate on this machine (the thesis's ~1 / 5 / 20 Hz);
+5. ``famcli simulate homing`` on the thesis's routes (Figs. 18–20: home at (4, 12), ≈ 20 m, N noisy trials
+   per model at the thesis's rates, success rates with Wilson intervals), perfect memory and Infomax,
+   in the photo room, and along the recorded (rendered-then-extracted) arena;
+6. the control-loop step rate of each model on this machine, beside the thesis's ~1 / 5 / 20 Hz;
 7. write ``results/REPORT.md`` and ``REPORT.html`` (figures inline) and check them: every table
    has its rows, every figure is a non-blank PNG.
 
@@ -39,7 +40,7 @@ from famcli.errors import FamcliError, InputError, ParameterError
 from famcli.progress import info
 from famcli.report.tables import markdown_table
 
-__all__ = ["main", "run", "verify_results", "THESIS_TABLES"]
+__all__ = ["main", "run", "verify_results", "THESIS_TABLES", "THESIS_HOMING"]
 
 # Table III's rows as the thesis prints them, from the one copy of its numbers.
 _TABLE_III_ROWS = (("BoA average", "boa_mean_pct", "%"), ("BoA std. dev.", "boa_std_pct", "%"),
@@ -71,7 +72,6 @@ THESIS_TABLES = {
     },
 }
 
-THESIS_RATES_HZ = {"raw": "≈5 Hz", "textons": "≈1 Hz (all patches)", "hsv": "≈20 Hz"}
 
 ROUTES = ("straight", "turns", "alternating", "half-circle")
 MARKER = ".famcli-results"
@@ -98,14 +98,20 @@ class Plan:
     hall_translation_spacing_m: float = 2.0
     hall_routes: tuple[str, ...] = ("turns", "alternating", "half-circle")
     hall_route_length_m: float = 20.0
-    hall_trials: int = 1  # no heading noise (as in the thesis): every trial is the same
+    hall_trials: int = 10  # trials per model and route, each with its own heading noise (success rate ± Wilson CI)
+    # The thesis's closed loop (§VII): home at x = 4 m, y = 12 m, routes of ≈ 20 m; famcli's hall has its origin at
+    # its centre, and heading 270° (along −y) is the one direction a 20 m route from there stays inside it.
+    hall_home_m: tuple[float, float] = (4.0, 12.0)
+    hall_route_heading_deg: float = 270.0
+    homing_rate: str = "thesis"  # --rate: the thesis's 1 / 5 / 20 Hz for textons / raw / HSV
+    homing_stop_radius_m: float = 1.0
 
 
 FULL = Plan(trials=5)
 QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), route_length_m=3.0, trials=1,
              render_size="128x72", patches_per_image=500, memory="both", hall_grid=2, hall_spacing_m=6.0,
              hall_translation_grid=3, hall_translation_spacing_m=4.0, hall_routes=("turns",),
-             hall_route_length_m=10.0, hall_trials=1)
+             hall_route_length_m=10.0, hall_trials=2)
 
 
 #: The smoothing reading that reproduces the shape of the thesis's Figs. 10–12 (docs/analyze-rotation.md).
@@ -202,31 +208,151 @@ def _caption(fig: Path) -> str:
     return fig.name
 
 
-def measure_rates(arena: Path, textons: Path, repeat: int = 5) -> list[tuple[str, str, str, str]]:
-    """Per-frame encoding time of each representation on this machine, beside the thesis's rates."""
-    from famcli.bench import median_seconds
-    from famcli.dataset import Dataset
-    from famcli.model import ModelSpec, build_model
+def measure_rates(homing_dir: Path) -> list[tuple[str, ...]]:
+    """Control-loop step rates of each model of one homing run, beside the thesis's rates (like with like).
 
-    ds = Dataset.read(arena)
-    frames = np.stack([ds.read_image(i) for i in range(min(8, len(ds)))])
-    specs = {
-        "raw": ModelSpec("raw"),
-        "textons": ModelSpec("textons"),
-        "textons (2000 patches)": ModelSpec("textons", representation_params={"patches_per_image": 2000}),
-        "hsv": ModelSpec("hsv"),
-    }
+    A step is what the agent computes once per control period: one window-strategy decision, the encoding and
+    familiarity of every window of the forward view (rendering excluded), as ``simulate homing`` measures it
+    (``run.json`` ``step_time_s``: median of 5 after a warm-up, one BLAS thread).
+    """
+    from famcli.homing.experiment import THESIS_RATES_HZ
+
+    run_json = json.loads((homing_dir / "run.json").read_text())
+    params = run_json["parameters"]
+    cam = params["camera"]
     rows = []
-    for name, spec in specs.items():
-        model = build_model(spec, textons=str(textons))
-        t = median_seconds(lambda: model.encode(frames), repeat=repeat) / len(frames)
-        rows.append((name, f"{frames.shape[2]}×{frames.shape[1]}", f"{t * 1e3:.3f} ms", f"{1 / t:,.0f} Hz",
-                     THESIS_RATES_HZ.get(name.split()[0], "") if name != "textons (2000 patches)" else "(thesis recommends subsampling)"))
+    for key, step_s in run_json["step_time_s"].items():
+        rep, memory, _strategy = key.split("/")
+        model = params["models"][key]
+        size = model["representation"].get("size")
+        what = {"raw": f"{size[0]}×{size[1]} px" if size else "raw",
+                "textons": "all 5×5 patches" if model["representation"].get("patches_per_image") is None
+                else f"{model['representation']['patches_per_image']} patches",
+                "hsv": "25 + 25 bins"}.get(rep, rep)
+        thesis = THESIS_RATES_HZ.get(rep)
+        rate = 1.0 / step_s
+        rows.append((rep, memory, what, f"{cam['width']}×{cam['height']}, {model['stored_views']} views",
+                     f"{step_s * 1e3:.2f} ms", f"{rate:,.0f} Hz", f"≈{thesis:g} Hz" if thesis else "—",
+                     f"{rate / thesis:,.0f}×" if thesis else "—"))
     return rows
 
 
-def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]]) -> str:
+#: What the thesis reports for each closed-loop route (§VII and the captions of Figs. 18–20), per
+#: representation and memory, and whether it got home ("home", "not home") or is only relative ("rel").
+THESIS_HOMING = {
+    "turns": {
+        "figure": 18,
+        ("raw", "perfect"): ("not home", "diverges from the route, following its curvature (≈5 Hz)"),
+        ("textons", "perfect"): ("home", "approximately reaches home, turns a little late (≈1 Hz)"),
+        ("hsv", "perfect"): ("home", "approximately reaches home, turns too early, cuts the path (≈20 Hz)"),
+        "infomax": ("rel", "slightly worse than the perfect memory, quite similar"),
+    },
+    "alternating": {
+        "figure": 19,
+        ("raw", "perfect"): ("rel", "as Fig. 18: less well than textons and HSV"),
+        ("textons", "perfect"): ("rel", "as Fig. 18; slightly worse than HSV"),
+        ("hsv", "perfect"): ("rel", "as Fig. 18; slightly better than textons"),
+        ("textons", "infomax"): ("rel", "better than textons with a perfect memory"),
+        "infomax": ("rel", "similar to the perfect memory"),
+    },
+    "half-circle": {
+        "figure": 20,
+        "perfect": ("not home", "no method reaches home; all get about halfway"),
+        "infomax": ("not home", "no method reaches home; all get about halfway"),
+    },
+}
+
+
+def _thesis_homing(kind: str, rep: str, memory: str) -> tuple[str, str]:
+    t = THESIS_HOMING.get(kind, {})
+    return t.get((rep, memory)) or t.get(memory) or ("", "not flown in the thesis")
+
+
+def _agrees(outcome: str, rate: float, low: float, high: float) -> str:
+    """A thesis outcome (home / not home) against a success rate and its 95 % interval.
+
+    yes: the rate is on the thesis's side of 50 %; no: the whole interval is on the other side; unclear: the
+    rate is on the other side but the interval reaches the thesis's; — where the thesis only compares methods.
+    """
+    if outcome not in ("home", "not home"):
+        return "—"
+    home = outcome == "home"
+    if (rate >= 0.5) == home:
+        return "yes"
+    return "unclear" if (high >= 0.5 if home else low < 0.5) else "no"
+
+
+def _homing_rates_table(kind: str, d: Path) -> str:
+    """One route's outcome per representation × memory: success with its Wilson interval, beside the thesis."""
+    import pandas as pd
+
+    t = pd.read_csv(d / "table.csv")
+    trials = pd.read_csv(d / "trials.csv")
+    rows = []
+    order = {"perfect": 0, "infomax": 1}
+    t = t.sort_values(["representation", "memory"], key=lambda c: c.map(order) if c.name == "memory" else
+                      c.map({"raw": 0, "textons": 1, "hsv": 2}).fillna(3))
+    for r in t.itertuples():
+        g = trials[(trials.representation == r.representation) & (trials.memory == r.memory)]
+        k, n = int(g.success.sum()), int(len(g))
+        outcome, text = _thesis_homing(kind, r.representation, r.memory)
+        rows.append((r.representation, r.memory, f"{r.rate_hz:g}", f"{k}/{n} ({k / n:.0%})",
+                     f"{r.success_ci95_low:.0%}–{r.success_ci95_high:.0%}", f"{g.final_distance_m.median():.2f}",
+                     f"{g.min_distance_m.median():.2f}", text, _agrees(outcome, k / n, r.success_ci95_low,
+                                                                               r.success_ci95_high)))
+    return markdown_table(["representation", "memory", "rate [Hz]", "home (trials)", "95 % CI (Wilson)",
+                           "final distance [m], median", "closest to home [m], median",
+                           f"thesis (Fig. {THESIS_HOMING.get(kind, {}).get('figure', '—')})", "agrees?"], rows)
+
+
+def _infomax_note(hall_dirs: list[tuple[str, Path]]) -> str:
+    """The closing note on Infomax: this run's success counts beside the perfect memory's, and why."""
+    import pandas as pd
+
+    counts: dict[tuple[str, str], list[int]] = {}
+    for _, d in hall_dirs:
+        trials = pd.read_csv(d / "trials.csv")
+        for (rep, mem), g in trials.groupby(["representation", "memory"]):
+            c = counts.setdefault((rep, mem), [0, 0])
+            c[0] += int(g.success.sum())
+            c[1] += int(len(g))
+    reps = [r for r in ("raw", "textons", "hsv") if (r, "perfect") in counts and (r, "infomax") in counts]
+    parts = [f"{r} {counts[(r, 'infomax')][0]}/{counts[(r, 'infomax')][1]} against "
+             f"{counts[(r, 'perfect')][0]}/{counts[(r, 'perfect')][1]}" for r in reps]
+    return ("**Infomax beside the perfect memory.** Over the routes above, Infomax (M = 200, 500 epochs, η = 10⁻³, "
+            "the thesis's initialisation, raw pixels at 16×12) got home in " + "; ".join(parts) +
+            " trials (Infomax against perfect memory, per representation). In earlier versions of this report "
+            "Infomax failed almost everywhere: those runs flew one noise-free trial per route across the hall's "
+            "short axis (home at (−9, 8), towards a wall 6 m away), where a perfect memory of 16×12 views fails "
+            "as well — the 16×12 inputs, not the learning, lose the route there. On the thesis's own start and "
+            "axis, with trials under noise, the measurements in docs/homing.md (section “Infomax that learns”) find "
+            "the thesis's initialisation with famcli's input standardisation (`--infomax-standardise global`, "
+            "the default) about as good as the perfect memory, as the thesis reports (“slightly worse”); "
+            "without a standardisation — what the thesis's text describes — it homes far less often; Baddeley's "
+            "per-unit initialisation (`--infomax-init baddeley`) is no better at η = 10⁻³ and diverges at 10⁻².\n")
+
+
+def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], hall_dirs=(), plan=None) -> str:
     parts = []
+    if hall_dirs:
+        parts.append(
+            "### Sports hall: the thesis's routes at the thesis's rates\n\n"
+            f"Each model flies {plan.hall_trials} trials per route, each with its own heading noise (σ = "
+            f"{plan.noise_deg:g}° per step, Baddeley), at the thesis's control rates (`--rate {plan.homing_rate}`: "
+            "raw 5 Hz, textons 1 Hz, HSV 20 Hz), home at "
+            f"({plan.hall_home_m[0]:g}, {plan.hall_home_m[1]:g}) m as in the thesis, routes of "
+            f"{plan.hall_route_length_m:g} m along −y (famcli's hall, after the thesis's description, has its origin at "
+            "its centre: −y is the one direction such a route fits from there). A trial gets home when it comes within "
+            f"{plan.homing_stop_radius_m:g} m of it (the thesis’s runs “approximately reach the initial location”). "
+            "Success is a rate with its 95 % Wilson interval; the thesis column quotes §VII for that route. "
+            "“agrees?” sets a thesis outcome of home / not home against the rate: yes when the rate is on the "
+            "thesis's side of 50 %, no when the whole interval is on the other side, unclear when only the interval "
+            "reaches the thesis's side; — where the thesis only compares methods.\n")
+        for (label, d), kind in hall_dirs:
+            parts.append(f"#### {label}\n\n" + _homing_rates_table(kind, d))
+            for fig in _figures(d):
+                parts.append(_figure_md(report_dir, fig, _caption(fig)))
+        parts.append(_infomax_note([x for x, _ in hall_dirs]))
     for label, d in homing_dirs:
         parts.append(f"### Homing: {label}\n\n" + _read_md(d / "table.md"))
         for fig in _figures(d):
@@ -300,10 +426,17 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
         pr = sections["panorama_room"]
         lines += [f"## Real imagery: rotation in a panorama-room arena ({sections.get('panorama_room_name', '')})", "",
                   _read_md(pr / "table.md")]
-    lines += ["## Homing (thesis §VII, Figs. 18–20)", "", _homing_section(out, sections["homing"])]
-    lines += ["## Speed of each representation on this machine", "",
-              markdown_table(["representation", "frame", "time per frame", "rate", "thesis (laptop, 2016)"],
-                             sections["rates"])]
+    lines += ["## Homing (thesis §VII, Figs. 18–20)", "",
+              _homing_section(out, sections["homing"], sections.get("homing_hall", ()), plan)]
+    lines += ["## Speed of each representation: control-loop step rates on this machine", "",
+              "One control step of the window strategy: encode every window of the forward view and score it "
+              "against the memory (rendering excluded), as `simulate homing` measures it (`run.json` "
+              "`step_time_s`, sports hall, turns route), beside the rates the thesis's closed loop ran at in "
+              "SmartUAV on a 2016 laptop (§VII; those include its simulator). famcli's windows share one "
+              "encoding of the image (texton labels and HSV bins once per pixel), the thesis's textons "
+              "extracted all patches of every frame.", "",
+              markdown_table(["representation", "memory", "input", "camera, stored views", "time per step",
+                              "step rate", "thesis rate", "famcli / thesis"], sections["rates"])]
     lines += ["## Wall time", "", markdown_table(["step", "seconds"], [(k, f"{v:.1f}") for k, v in timings.items()])]
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")
@@ -480,31 +613,37 @@ def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
     """Closed-loop homing in the sports hall, the photo room and along the recorded arena (Figs. 18–20)."""
     plan, out = r.plan, r.out
     (out / "homing").mkdir()
-    with r.step("simulate homing (sports hall, thesis Figs. 18–20)"):
+    hall_dirs = []
+    with r.step("simulate homing (sports hall, thesis Figs. 18–20, thesis rates)"):
         for kind in plan.hall_routes:
             d = out / "homing" / f"sports-hall-{kind}"
-            # Home 8 m off the centre line keeps the route clear of the two poles standing on it.
             _famcli("simulate", "homing", "sports-hall", "--route", kind, "--route-length-m", plan.hall_route_length_m,
-                    "--home=-9,8", "-o", d, "--memory", "both", "--representations", plan.homing_representations,
-                    "--trials", plan.hall_trials, "--textons", hall["textons"], "--jobs", 2, "--seed", 0)
-            r.homing_dirs.append((f"sports hall, {kind} route ({plan.hall_route_length_m:g} m; thesis Fig. "
-                                  f"{_HALL_FIGURES.get(kind, '18–20')})", d))
+                    f"--home={plan.hall_home_m[0]:g},{plan.hall_home_m[1]:g}", "--route-heading-deg",
+                    plan.hall_route_heading_deg, "-o", d, "--memory", "both", "--representations",
+                    plan.homing_representations, "--rate", plan.homing_rate, "--noise-deg", plan.noise_deg,
+                    "--stop-radius-m", plan.homing_stop_radius_m, "--trials", plan.hall_trials,
+                    "--textons", hall["textons"], "--jobs", 2, "--seed", 0)
+            hall_dirs.append(((f"sports hall, {kind} route ({plan.hall_route_length_m:g} m; thesis Fig. "
+                               f"{THESIS_HOMING.get(kind, {}).get('figure', '18–20')})", d), kind))
     with r.step("simulate homing (photo room)"):
         for kind in plan.routes:
             d = out / "homing" / f"photo-room-{kind}"
             _famcli("simulate", "homing", "photo-room", "--route", kind, "-o", d, "--memory", plan.memory,
                     "--representations", plan.homing_representations, "--trials", plan.trials,
-                    "--noise-deg", plan.noise_deg, "--textons", room["textons"], "--jobs", 2, "--seed", 0)
-            r.homing_dirs.append((f"photo room, {kind} route, heading noise σ = {plan.noise_deg:g}° (Baddeley)", d))
+                    "--rate", plan.homing_rate, "--noise-deg", plan.noise_deg, "--textons", room["textons"],
+                    "--jobs", 2, "--seed", 0)
+            r.homing_dirs.append((f"photo room, {kind} route, heading noise σ = {plan.noise_deg:g}° (Baddeley), "
+                                  f"rates `--rate {plan.homing_rate}`", d))
     with r.step("simulate homing (recorded arena)"):
         d = out / "homing" / "recorded-arena-straight"
         first = plan.routes[0]
         _famcli("simulate", "homing", room["arena"], "--route", room[f"route:{first}"], "-o", d, "--memory",
                 "perfect", "--representations", plan.homing_representations, "--trials", plan.trials,
-                "--textons", room["textons"], "--noise-deg", plan.noise_deg, "--seed", 0)
+                "--rate", plan.homing_rate, "--textons", room["textons"], "--noise-deg", plan.noise_deg, "--seed", 0)
         r.homing_dirs.append((f"along the recorded arena (rendered → MP4 → extracted), {first} route from "
-                              f"its bag, heading noise σ = {plan.noise_deg:g}°", d))
+                              f"its bag, heading noise σ = {plan.noise_deg:g}°, rates `--rate {plan.homing_rate}`", d))
     r.sections["homing"] = r.homing_dirs
+    r.sections["homing_hall"] = hall_dirs
 
 
 def _real_imagery(r: _Run, data_dir: Path, textons: Path) -> None:
@@ -555,8 +694,8 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
                      (r.work / "textons.png", "textons.png"), (r.work / "textons-histogram.png", "textons-histogram.png")):
         if src.is_file():
             shutil.copyfile(src, out / dst)
-    with r.step("measure representation speeds"):
-        r.sections["rates"] = measure_rates(room["arena"], room["textons"], repeat=3 if quick else 7)
+    with r.step("measure control-loop step rates"):
+        r.sections["rates"] = measure_rates(r.sections["homing_hall"][0][0][1])
     report = write_report(out, r.plan, r.sections, r.timings, data_dir)
     problems = verify_results(out)
     (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": r.timings}, indent=2) + "\n")

@@ -130,23 +130,33 @@ def perfect_memory_score(X, stored) -> np.ndarray:
 
 
 def infomax_scores(train, X, n_units: int = 200, epochs: int = 500, learning_rate: float = 1e-3,
-                   seed: int = 0, order: str = "sample") -> np.ndarray:
+                   seed: int = 0, order: str = "sample", init: str = "thesis", standardize: bool = True) -> np.ndarray:
     """Infomax (thesis eqs. 2–4) trained by the plain loop and scored, from the thesis's recipe.
 
-    Inputs standardised by one mean and s.d. over all training values; W ~ U(−0.5, 0.5) drawn
-    from ``numpy.random.default_rng(seed)``, shifted and scaled so the per-unit sums have mean 0
-    and sample s.d. 1; each training vector presented ``epochs`` times in a row (``order="cycle"``:
-    the whole set, ``epochs`` times over):
+    Inputs standardised by one mean and s.d. over all training values (``standardize=False``: as
+    given); W ~ U(−0.5, 0.5) drawn from ``numpy.random.default_rng(seed)``, then, ``init="thesis"``,
+    shifted and scaled so the per-unit sums have mean 0 and sample s.d. 1, or, ``init="baddeley"``,
+    each unit's row z-scored on its own (MATLAB ``(w - mean(w, 2)) ./ std(w, 1, 2)``); each
+    training vector presented ``epochs`` times in a row (``order="cycle"``: the whole set,
+    ``epochs`` times over):
     h = Wx, y = tanh(h), W ← W + (η/M)(W − (y + h)(hᵀW)); familiarity −Σ|Wx|.
     """
     T = np.asarray(train, dtype=np.float64)
     X = np.asarray(X, dtype=np.float64)
-    offset, scale = T.mean(), T.std()
+    offset, scale = (T.mean(), T.std()) if standardize else (0.0, 1.0)
     scale = scale if scale > 0 else 1.0
     n_inputs = T.shape[1]
     W = np.random.default_rng(seed).uniform(-0.5, 0.5, size=(n_units, n_inputs))
-    sums = W.sum(axis=1)
-    W = (W - sums.mean() / n_inputs) / np.std(sums, ddof=1)
+    if init == "thesis":
+        sums = W.sum(axis=1)
+        W = (W - sums.mean() / n_inputs) / np.std(sums, ddof=1)
+    else:
+        rows = []
+        for w in W:
+            mu = math.fsum(w.tolist()) / n_inputs
+            sd = math.sqrt(math.fsum(((w - mu) ** 2).tolist()) / n_inputs)
+            rows.append((w - mu) / sd)
+        W = np.array(rows)
     Ts = (T - offset) / scale
     schedule = ([x for x in Ts for _ in range(epochs)] if order == "sample"
                 else [x for _ in range(epochs) for x in Ts])

@@ -15,7 +15,7 @@ from famcli.features.base import Representation
 from famcli.homing.strategies import ScanStrategy, WindowStrategy
 from famcli.homing.trial import (
     HomingParams, TrainingRoute, distance_to_polyline_m, rate_from_step_time_hz, run_trial, run_trials,
-    summarise_trials, training_views,
+    summarise_trials, training_views, wilson_interval,
 )
 from famcli.model import FamiliarityModel
 
@@ -252,6 +252,26 @@ def test_summarise_trials_by_hand():
     assert t.loc["raw", "final_distance_sd_m"] == pytest.approx(np.std([0.2, 1.0], ddof=1))
     assert t.loc["raw", "step_ms"] == pytest.approx(3.0)
     assert t.loc["hsv", "success_rate"] == 1.0
+    # Wilson 95 % intervals by hand (z = 1.959964), 1 of 2: p = 0.5, n = 2,
+    # (p + z²/2n ∓ z·√(p(1 − p)/n + z²/4n²)) / (1 + z²/n)
+    z2 = 1.959964 ** 2
+    half_lo = (0.5 + z2 / 4 - 1.959964 * np.sqrt(0.25 / 2 + z2 / 16)) / (1 + z2 / 2)
+    assert t.loc["raw", "success_ci95_low"] == pytest.approx(half_lo, abs=1e-6)
+    assert t.loc["raw", "success_ci95_high"] == pytest.approx(1 - half_lo, abs=1e-6)
+    # 1 of 1: the lower bound is n / (n + z²) = 1 / (1 + z²) = 0.2065, the upper 1
+    assert (t.loc["hsv", "success_ci95_low"], t.loc["hsv", "success_ci95_high"]) == (pytest.approx(1 / (1 + z2), abs=1e-6), 1.0)
+
+
+@pytest.mark.parametrize("k, n, low, high", [
+    # worked by hand: p = 0.8, z² = 3.8415, centre (0.8 + z²/20)/(1 + z²/10) = 0.71674,
+    # half-width z·√(0.016 + z²/400)/(1 + z²/10) = 0.22658 → 0.4902 … 0.9433
+    (8, 10, 0.4902, 0.9433),
+    (0, 10, 0.0, 3.8415 / 13.8415),  # k = 0: upper bound z²/(n + z²) = 0.2775
+    (10, 10, 10 / 13.8415, 1.0),
+])
+def test_wilson_interval_worked_values(k, n, low, high):
+    lo, hi = wilson_interval(k, n)
+    assert lo == pytest.approx(low, abs=1e-4) and hi == pytest.approx(high, abs=1e-4)
 
 
 # --------------------------------------------------------------------------- real representations

@@ -7,6 +7,7 @@ import zipfile
 
 import numpy as np
 import pytest
+import reference as ref
 from scipy import signal
 from sklearn.metrics import roc_auc_score
 
@@ -144,6 +145,37 @@ def test_infomax_initialisation_normalises_unit_sums():
     # Still a shifted and scaled uniform: the spread of the weights is that of U(−0.5, 0.5)/sd(s).
     raw = np.random.default_rng(0).uniform(-0.5, 0.5, (200, 192))
     np.testing.assert_allclose(W, (raw - raw.sum(1).mean() / 192) / raw.sum(1).std(ddof=1))
+
+
+def test_infomax_baddeley_initialisation_z_scores_each_unit():
+    M, N = 200, 192
+    W = infomax_init_weights(M, N, 0, init="baddeley")
+    # Each unit's N weights: mean 0 and population s.d. 1 (MATLAB std(w, 1, 2)), from the thesis's draw.
+    np.testing.assert_allclose(W.mean(axis=1), 0.0, atol=1e-12)
+    np.testing.assert_allclose(W.std(axis=1), 1.0, rtol=1e-12)
+    raw = np.random.default_rng(0).uniform(-0.5, 0.5, (M, N))
+    np.testing.assert_allclose(W, (raw - raw.mean(1, keepdims=True)) / raw.std(1, keepdims=True))
+    # The thesis's weights are √N times smaller: the sum of N U(−0.5, 0.5) has s.d. √(N/12), each weight
+    # 1/√12, so after dividing by the sums' s.d. a weight has s.d. 1/√N (here 0.0722); the s.d. of 200
+    # sums is itself known to about 1/√(2·200) = 5 %, hence the tolerance.
+    thesis = infomax_init_weights(M, N, 0)
+    assert thesis.std() == pytest.approx(1 / np.sqrt(N), rel=0.1)
+    assert W.std() / thesis.std() == pytest.approx(np.sqrt(N), rel=0.1)
+    with pytest.raises(ParameterError, match="unknown Infomax initialisation 'xavier'"):
+        infomax_init_weights(3, 4, 0, init="xavier")
+    with pytest.raises(ParameterError, match="init"):
+        Infomax(init="xavier").fit(np.ones((2, 3)))
+
+
+@pytest.mark.parametrize("init,standardize", [("thesis", False), ("baddeley", True), ("baddeley", False)])
+def test_infomax_init_and_standardisation_follow_the_eq4_reference_loop(init, standardize):
+    rng = np.random.default_rng(11)
+    T, X = rng.random((3, 12)) * 2, rng.random((4, 12)) * 2
+    mem = Infomax(n_novelty=5, epochs=6, learning_rate=1e-3, init=init, standardize=standardize, random_state=3)
+    got = mem.fit(T).score_samples(X)
+    expect = ref.infomax_scores(T, X, n_units=5, epochs=6, learning_rate=1e-3, seed=3, init=init, standardize=standardize)
+    np.testing.assert_allclose(got, expect, rtol=1e-10)
+    assert (mem.offset_, mem.scale_) == ((pytest.approx(T.mean()), pytest.approx(T.std())) if standardize else (0.0, 1.0))
 
 
 def test_infomax_standardisation_is_learned_at_fit_and_kept_by_partial_fit():

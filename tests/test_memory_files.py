@@ -74,6 +74,25 @@ def test_infomax_with_non_finite_weights_or_zero_scale_is_refused(tmp_path):
         load_memory(tamper(path, tmp_path / "scale.npz", standardization=np.array([0.0, 0.0])))
 
 
+def test_infomax_init_and_standardisation_are_kept_in_the_header(tmp_path):
+    X = np.random.default_rng(2).random((3, 6))
+    mem = Infomax(n_novelty=3, epochs=2, init="baddeley", standardize=False, representation=REP).fit(X)
+    path = mem.save(tmp_path / "im.npz")
+    with np.load(path, allow_pickle=False) as z:
+        params = json.loads(bytes(z["header"]).decode())["params"]
+    assert params["init"] == "baddeley" and params["standardize"] is False
+    back = load_memory(path)
+    assert (back.init, back.standardize, back.offset_, back.scale_) == ("baddeley", False, 0.0, 1.0)
+    np.testing.assert_array_equal(back.score_samples(X), mem.score_samples(X))
+    # a file written before init was recorded is the thesis's initialisation (the one famcli had)
+    old = load_memory(tamper(path, tmp_path / "old.npz", lambda h: h["params"].pop("init")))
+    assert old.init == "thesis"
+    with pytest.raises(InputError, match="damaged infomax memory: params.init 'xavier'"):
+        load_memory(tamper(path, tmp_path / "init.npz", lambda h: h["params"].update(init="xavier")))
+    with pytest.raises(InputError, match="params.standardize 'yes' is not true or false"):
+        load_memory(tamper(path, tmp_path / "std.npz", lambda h: h["params"].update(standardize="yes")))
+
+
 def test_other_famcli_files_are_recognised_by_their_header(good, tmp_path):
     d = TextonDictionary(n_textons=3, patch_size=3, n_init=1).fit(np.random.default_rng(0).integers(0, 256, (2, 12, 12), np.uint8))
     dict_path = d.save(tmp_path / "textons.npz")

@@ -89,13 +89,19 @@ def test_default_policy_by_hand():
         m = build_model(ModelSpec("raw", "infomax", crop=crop))
         assert m.representation.get_params() == {"name": "raw", "size": [16, 12]}
         assert m.memory.get_params() == {"n_novelty": 200, "epochs": 500, "learning_rate": 1e-3, "standardize": True,
-                                         "order": "sample", "random_state": 0}
+                                         "order": "sample", "random_state": 0, "init": "thesis"}
     # Otherwise the thesis's 64×36 frame; the centre third keeps 22 of its 64 columns (21 on either side).
     assert build_model(ModelSpec("raw")).representation.size == (64, 36)
     assert build_model(ModelSpec("raw", crop="centre-third")).representation.size == (22, 36)
     assert build_model(ModelSpec("edges", crop=(0.25, 0.75))).representation.size == (32, 36)
     assert build_model(ModelSpec("raw", representation_params={"size": (8, 4)})).representation.size == (8, 4)
     assert build_model(ModelSpec("raw", "infomax", memory_params={"n_novelty": 7}, seed=5)).memory.random_state == 5
+    # the Infomax initialisation and input standardisation are spec parameters, recorded in the spec's dict
+    spec = ModelSpec("raw", "infomax", memory_params={"init": "baddeley", "standardize": False})
+    assert (spec.to_dict()["memory_params"]["init"], spec.to_dict()["memory_params"]["standardize"]) == ("baddeley", False)
+    assert (build_model(spec).memory.init, build_model(spec).memory.standardize) == ("baddeley", False)
+    with pytest.raises(ParameterError, match="init applies to infomax memories, not perfect"):
+        ModelSpec("raw", "perfect", memory_params={"init": "baddeley"})
 
 
 def test_spec_refuses_what_does_not_apply():
@@ -171,7 +177,7 @@ def test_every_command_builds_the_same_model_from_the_same_options(seam_data, cl
     base, rot, grid, route = seam_data
     want_rep = {"name": "raw", "size": [16, 12]}
     want_mem = {"kind": "infomax", "n_novelty": 200, "epochs": 500, "learning_rate": 1e-3, "standardize": True,
-                "order": "sample", "random_state": 0}
+                "order": "sample", "random_state": 0, "init": "thesis"}
     seen = {}
     assert cli("--quiet", "build-memory", rot, "-o", base / "m.npz", "--representation", "raw", "--kind", "infomax",
                "--place", "p0").exit_code == 0

@@ -158,7 +158,8 @@ def test_memory_choices_share_the_two_memories():
 
 
 MODEL_OPTIONS = {"--memory", "--crop", "--raw-size", "--edges-size", "--textons", "--patches-per-image",
-                 "--infomax-units", "--infomax-epochs", "--learning-rate", "--seed"}
+                 "--infomax-units", "--infomax-epochs", "--learning-rate", "--infomax-init", "--infomax-standardise",
+                 "--seed"}
 
 
 @pytest.mark.parametrize("path", ["build-memory", "analyze rotation", "analyze translation", "analyze route",
@@ -199,7 +200,12 @@ def test_analyze_rejects_malformed_values_before_reading_anything(cli, tmp_path,
 
 
 @pytest.mark.parametrize("args,expected", [
-    (["--rate", "fast"], "'fast' is not a number of Hz or 'auto'"),
+    (["--rate", "fast"], "'fast' is not a number of Hz, 'auto', 'thesis' or REP=HZ"),
+    (["--rate", "raw=5,colour=2"], "unknown representation 'colour'"),
+    (["--rate", "raw=5,raw=2"], "gives raw twice"),
+    (["--rate", "raw=0"], "raw='0': the rate must be a positive"),
+    (["--rate", "raw"], "is not a number of Hz"),
+    (["--rate", "raw=5,=3"], "'=3' in 'raw=5,=3' is not REP=HZ"),
     (["--rate", "-5"], "positive, finite"),
     (["--rate", "nan"], "positive, finite"),
     (["--home", "1,inf"], "finite"),
@@ -219,6 +225,11 @@ def test_parsed_values():
     assert params["representations"] == ["raw", "hsv"]
     params, _ = _parse("simulate homing", ["--rate", "2.5", "--crop", "0.25,0.75"])
     assert params["rate"] == 2.5 and params["crop"] == (0.25, 0.75)
+    params, _ = _parse("simulate homing", ["--rate", "raw=5, textons=auto,hsv=20.5"])
+    assert params["rate"] == {"raw": 5.0, "textons": "auto", "hsv": 20.5}
+    # the thesis's SmartUAV rates (§VII): textons ≈ 1 Hz, raw ≈ 5 Hz, HSV ≈ 20 Hz
+    params, _ = _parse("simulate homing", ["--rate", "THESIS"])
+    assert params["rate"] == {"raw": 5.0, "textons": 1.0, "hsv": 20.0}
     params, _ = _parse("simulate route", ["--crop", "FULL"])
     assert params["crop"] is None
 

@@ -118,15 +118,38 @@ def test_rate_auto_uses_the_measured_step_time_and_cpu_scale(cli, tmp_path):
     assert traj["t"].iloc[-1] == pytest.approx(3 / expect, rel=1e-5)
 
 
+def test_rate_per_representation_sets_each_models_time_step(cli, tmp_path):
+    out = tmp_path / "per-rep"
+    r = cli(*homing_args(out, "--rate", "raw=4,hsv=2.5", "--max-steps", "3"))
+    assert r.exit_code == 0, r.stderr
+    run = json.loads((out / "run.json").read_text())
+    assert run["rates_hz"] == {"raw/perfect/window": 4.0, "hsv/perfect/window": 2.5}
+    traj = pd.read_csv(out / "trajectories.csv")
+    # three steps of 1/rate seconds each, per representation
+    last = traj.groupby("representation")["t"].max()
+    assert last["raw"] == pytest.approx(3 / 4) and last["hsv"] == pytest.approx(3 / 2.5)
+    # a rate for each flown representation is needed; one not flown is ignored
+    assert_user_error(cli(*homing_args(tmp_path / "bad", "--rate", "raw=4,textons=1")), "--rate", "no rate for hsv")
+    r = cli(*homing_args(tmp_path / "thesis", "--rate", "thesis", "--max-steps", "2"))
+    assert r.exit_code == 0, r.stderr
+    run = json.loads((tmp_path / "thesis" / "run.json").read_text())
+    assert run["rates_hz"] == {"raw/perfect/window": 5.0, "hsv/perfect/window": 20.0}
+    assert not (tmp_path / "bad").exists()
+
+
 def test_scan_strategy_with_both_memories(cli, tmp_path):
     out = tmp_path / "scan"
     r = cli(*homing_args(out, "--strategy", "scan", "--scan-width-deg", "40", "--scan-step-deg", "10",
-                         "--memory", "both", "--infomax-epochs", "20", "--max-steps", "4", reps="hsv"))
+                         "--memory", "both", "--infomax-epochs", "20", "--max-steps", "4", "--infomax-init", "baddeley",
+                         "--infomax-standardise", "none", reps="hsv"))
     assert r.exit_code == 0, r.stderr
     trials = pd.read_csv(out / "trials.csv")
     assert sorted(trials["memory"]) == ["infomax", "perfect"] and set(trials["strategy"]) == {"scan"}
     run = json.loads((out / "run.json").read_text())
     assert run["parameters"]["strategy"] == {"name": "scan", "width_deg": 40.0, "step_deg": 10.0}
+    infomax = run["parameters"]["models"]["hsv/infomax/scan"]
+    assert (infomax["memory"]["init"], infomax["memory"]["standardize"]) == ("baddeley", False)
+    assert (infomax["spec"]["memory_params"]["init"], infomax["spec"]["memory_params"]["standardize"]) == ("baddeley", False)
     assert run["parameters"]["models"]["hsv/infomax/scan"]["crop"] == [1 / 3, 2 / 3]  # the centre third
     # of a 48-pixel view: ⌈16 − ½⌉ = 16 columns on either side, 16 kept (famcli.features.crop's rule)
     assert run["parameters"]["models"]["hsv/infomax/scan"]["stored_part_px"] == [16, 24]

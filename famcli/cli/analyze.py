@@ -7,8 +7,9 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (SPEEDS, jobs_option, model_options, output_option, overwrite_option, smoothing_option,
-                                smoothing_spans_option, step_option, tie_tolerance_option, top_k_option)
+from famcli.cli.options import (SPEEDS, infomax_memory_params, jobs_option, model_options, output_option,
+                                overwrite_option, smoothing_option, smoothing_spans_option, step_option,
+                                tie_tolerance_option, top_k_option)
 from famcli.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
@@ -27,10 +28,11 @@ def _common(f):
     return click.argument("dataset", type=click.Path())(f)
 
 
-def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float) -> dict:
+def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float, infomax_init: str,
+                   infomax_standardise: bool) -> dict:
     if memory != "infomax":
         return {}
-    return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
+    return infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
 
 
 def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, normalise, textons_path,
@@ -94,7 +96,7 @@ def _model_params(models) -> dict:
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
 def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-             patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, trained_heading,
+             patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, overwrite, trained_heading,
              step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
@@ -109,7 +111,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
 
     t0 = time.perf_counter()
     spans, step, textons_path = smoothing_spans, step_deg, textons
-    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
     n_steps = check_step_deg(step)  # before any texton training
     for span in spans:
         try:
@@ -161,7 +163,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
 def translation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-                patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, overwrite, heading,
+                patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, overwrite, heading,
                 heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
@@ -176,7 +178,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 
     t0 = time.perf_counter()
     textons_path = textons
-    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
     if not 0 <= heading_tolerance <= 180:
         raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
     # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
@@ -223,7 +225,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
 @overwrite_option
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k,
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, tolerance_m, tolerance_frames, top_k,
           sequence_length, speeds, contrast_radius, overwrite):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
@@ -264,7 +266,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
              f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
     models, notes = _models(names, ref_ds, raw_size, edges_size, normalise, textons_path, patches_per_image, memory,
-                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate), crop, seed)
+                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise), crop, seed)
     t_prep = time.perf_counter() - t0
     n_without = int((~truth.any(axis=1)).sum())
     if n_without == len(query_ds):

@@ -22,7 +22,7 @@ def _selection_options(fn):
 
 
 def _spec(representation, memory, raw_size, edges_size, normalise, textons, patches_per_image, crop, infomax_units,
-          infomax_epochs, learning_rate, seed):
+          infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed):
     from famcli.errors import InputError
     from famcli.model import ModelSpec
 
@@ -35,7 +35,9 @@ def _spec(representation, memory, raw_size, edges_size, normalise, textons, patc
     if textons is None and representation == "textons":
         raise InputError("the textons representation needs a texton dictionary: pass --textons DICT.npz "
                          "(made by famcli train-textons)")
-    infomax = ({"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
+    from famcli.cli.options import infomax_memory_params
+
+    infomax = (infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
                if memory == "infomax" else {})
     size = raw_size if representation == "raw" else edges_size
     return ModelSpec(representation, memory, representation_params={"size": size, "patches_per_image": patches_per_image},
@@ -61,7 +63,8 @@ def _size_alias(raw_size, edges_size, representation):
 @deprecated("--epochs", "--infomax-epochs", "infomax_epochs", "build-memory")
 @deprecated("--size", "--raw-size", "raw_size", "build-memory")
 def build_memory(dataset, output, representation, memory, raw_size, edges_size, normalise, textons, patches_per_image,
-                 crop, infomax_units, infomax_epochs, learning_rate, sequences, places, every, seed, overwrite):
+                 crop, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, sequences, places,
+                 every, seed, overwrite):
     """Encode the frames of DATASET and store them in a familiarity memory (MEMORY.npz).
 
     \b
@@ -80,7 +83,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
     kind = memory
     raw_size, edges_size = _size_alias(raw_size, edges_size, representation)
     spec = _spec(representation, memory, raw_size, edges_size, normalise, textons, patches_per_image, crop, infomax_units,
-                 infomax_epochs, learning_rate, seed)
+                 infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
     model = build_model(spec, textons=textons)

@@ -35,6 +35,7 @@ __all__ = [
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options", "normalise_option",
+    "infomax_init_option", "infomax_standardise_option", "infomax_memory_params",
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
     "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
 ]
@@ -246,21 +247,51 @@ class _FloatsType(_ParsedType):
 
 
 class _RateType(_ParsedType):
-    """A control rate in Hz (positive, finite) or ``auto``."""
+    """A control rate: Hz (positive, finite), ``auto``, ``thesis``, or one per representation ``REP=HZ,…``.
 
-    name = "HZ|auto"
-    passthrough = (float, int)
+    ``thesis`` is the thesis's 1 / 5 / 20 Hz (:data:`famcli.homing.experiment.THESIS_RATES_HZ`); a
+    per-representation value is a mapping name → Hz or ``auto``, as the library takes it.
+    """
 
-    def parse(self, text):
+    name = "HZ|auto|thesis|REP=HZ[,REP=HZ…]"
+    passthrough = (float, int, dict)
+
+    @staticmethod
+    def _one(text: str, where: str = "") -> float | str:
         if text.strip().lower() == "auto":
             return "auto"
         try:
             rate = float(text)
         except ValueError:
-            raise click.BadParameter(f"{text!r} is not a number of Hz or 'auto'") from None
+            raise click.BadParameter(f"{where}{text!r} is not a number of Hz or 'auto'") from None
         if not (math.isfinite(rate) and rate > 0):
-            raise click.BadParameter(f"{text!r}: the rate must be a positive, finite number of Hz")
+            raise click.BadParameter(f"{where}{text!r}: the rate must be a positive, finite number of Hz")
         return rate
+
+    def parse(self, text):
+        if text.strip().lower() == "thesis":
+            from famcli.homing.experiment import THESIS_RATES_HZ
+
+            return dict(THESIS_RATES_HZ)
+        if "=" not in text:
+            try:
+                return self._one(text)
+            except click.BadParameter as exc:
+                if "is not a number" in str(exc.message):
+                    raise click.BadParameter(f"{text!r} is not a number of Hz, 'auto', 'thesis' or REP=HZ,… "
+                                             "(e.g. raw=5,textons=1,hsv=20)") from None
+                raise
+        rates: dict[str, float | str] = {}
+        for item in (t for t in text.split(",") if t.strip()):
+            name, sep, value = item.partition("=")
+            name = name.strip()
+            if not sep or not name:
+                raise click.BadParameter(f"{item.strip()!r} in {text!r} is not REP=HZ (e.g. raw=5,textons=1,hsv=20)")
+            _check_representation(name)
+            if name in rates:
+                raise click.BadParameter(f"{text!r} gives {name} twice")
+            rates[name] = self._one(value, f"{name}=")
+        return rates
 
 
 class _RouteKindsType(_ParsedType):
@@ -471,9 +502,35 @@ learning_rate_option = click.option("--learning-rate", "learning_rate", type=cli
                                     default=1e-3, show_default=True, cls=Option, help="Infomax: learning rate η.")
 
 
+infomax_init_option = click.option(
+    "--infomax-init", "infomax_init", type=click.Choice(["thesis", "baddeley"]), default="thesis", show_default=True,
+    cls=Option, library_names=("init",),
+    help="Infomax: weight initialisation, U(-0.5, 0.5) then normalised: thesis (per-unit weight sums of mean 0 and "
+         "s.d. 1 across the units, ch. 5) or baddeley (each unit's weights z-scored, Baddeley et al. 2012: "
+         "weights sqrt(N) times larger).")
+infomax_standardise_option = click.option(
+    "--infomax-standardise", "infomax_standardise", type=click.Choice(["global", "none"]), default="global",
+    show_default=True, cls=Option, library_names=("standardize",),
+    callback=lambda ctx, param, value: value == "global",
+    help="Infomax: input standardisation: global (one mean and one s.d. over all training values, kept for "
+         "scoring; with it Infomax homes about as well as the perfect memory, as the thesis reports) or none "
+         "(vectors as encoded; the thesis names no standardisation). Recorded in the memory.")
+
+
 def infomax_options(f: Callable) -> Callable:
-    """``--infomax-units``, ``--infomax-epochs`` and ``--learning-rate``."""
-    return infomax_units_option(infomax_epochs_option(learning_rate_option(f)))
+    """``--infomax-units``, ``--infomax-epochs``, ``--learning-rate``, ``--infomax-init`` and ``--infomax-standardise``.
+
+    ``--infomax-standardise`` arrives as the library's ``standardize`` (True for global).
+    """
+    return infomax_units_option(infomax_epochs_option(learning_rate_option(
+        infomax_init_option(infomax_standardise_option(f)))))
+
+
+def infomax_memory_params(infomax_units: int, infomax_epochs: int, learning_rate: float, infomax_init: str,
+                          infomax_standardise: bool) -> dict[str, Any]:
+    """The Infomax memory's library parameters from the values of :func:`infomax_options`."""
+    return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate,
+            "init": infomax_init, "standardize": bool(infomax_standardise)}
 
 
 _NO_CROP = object()

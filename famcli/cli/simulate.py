@@ -8,10 +8,12 @@ import click
 
 from famcli.cli.options import (
     RATE,
+    Option,
     XY,
     deprecated,
     height_option,
     hfov_option,
+    infomax_memory_params,
     jobs_option,
     max_pixels_option,
     model_options,
@@ -70,13 +72,13 @@ def _model_options(command: str):
 
 
 def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-           learning_rate, crop, seed):
+           learning_rate, infomax_init, infomax_standardise, crop, seed):
     from famcli.model import ModelSpec, check_normalise_applies
 
     check_normalise_applies(reps, normalise)
     per_rep = {"raw": {"size": raw_size, "normalise": normalise}, "edges": {"size": edges_size, "normalise": normalise},
                "textons": {"patches_per_image": patches_per_image}}
-    infomax = {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
+    infomax = infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
     return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=infomax if m == "infomax" else {},
                       crop=crop, seed=seed) for m in _memories(memory) for r in reps]
 
@@ -93,8 +95,10 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
                    "(Baddeley).")
 @click.option("--speed", "speed_m_s", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True,
               help="Forward speed, m/s (thesis: 0.5).")
-@click.option("--rate", type=RATE, default="5", show_default=True,
-              help="Control rate in Hz, or 'auto' (measured step time × --cpu-scale).")
+@click.option("--rate", type=RATE, default="5", show_default=True, cls=Option,
+              help="Control rate in Hz; 'auto' (measured step time × --cpu-scale); one per representation, "
+                   "REP=HZ,… (e.g. raw=5,textons=1,hsv=20; each HZ may be auto); or 'thesis' (raw 5, textons 1, "
+                   "hsv 20 Hz, the thesis's SmartUAV rates).")
 @click.option("--cpu-scale", type=click.FloatRange(min=0, min_open=True), default=1.0, show_default=True,
               help="With --rate auto: how many times slower the on-board processor is than this machine.")
 @click.option("--max-rate", "max_rate_hz", type=click.FloatRange(min=0, min_open=True), default=20.0, show_default=True,
@@ -140,7 +144,7 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
 @overwrite_option
 @deprecated("--z", "--height", "height_m", "simulate homing")
 def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-           patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, strategy, speed_m_s, rate, cpu_scale,
+           patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, strategy, speed_m_s, rate, cpu_scale,
            max_rate_hz, max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
            max_lookup_m, trials, jobs, size, hfov_deg, height_m, room_box_m, capture_height_m, window_step_px, scan_width_deg, scan_step_deg,
            route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, max_pixels, overwrite):
@@ -191,7 +195,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     strat = make_strategy(strategy, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
     specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-                   learning_rate, crop, seed)
+                   learning_rate, infomax_init, infomax_standardise, crop, seed)
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -233,7 +237,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
               help="Window strategy: step between windows, pixels.")
 @overwrite_option
 def route(train, test, output, every, representations, memory, crop, raw_size, edges_size, normalise, textons,
-          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, window_step_px, overwrite):
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, window_step_px, overwrite):
     """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
     import time
 
@@ -254,7 +258,7 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
     test_ds = Dataset.read(test) if test is not None else None
     textons = _load_textons(textons_path) if "textons" in reps else None
     specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-                   learning_rate, crop, seed)
+                   learning_rate, infomax_init, infomax_standardise, crop, seed)
     errors, table, details = route_analysis(
         train_ds, test_ds, every=every, specs=specs, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -26,7 +26,44 @@ from famcli.homing.trial import (
 )
 from famcli.model import ModelSpec, build_model, fallback_textons
 
-__all__ = ["HomingRun", "simulate_homing", "resolve_route", "shared_textons"]
+__all__ = ["HomingRun", "simulate_homing", "resolve_route", "shared_textons", "THESIS_RATES_HZ", "check_rates"]
+
+#: The control rates the thesis reports for its closed-loop runs in SmartUAV (§VII, Fig. 18's text): texton
+#: matching "at approximately 1Hz" (all patches of every frame), raw pixels "approximately 5Hz", HSV
+#: "approximately 20Hz". The thesis gives no rate for edges (it flies no edges).
+THESIS_RATES_HZ: dict[str, float] = {"raw": 5.0, "textons": 1.0, "hsv": 20.0}
+
+
+def _check_rate_value(value, where: str) -> float | str:
+    if isinstance(value, str) and value == "auto":
+        return value
+    try:
+        rate = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError("rate", f"rate {where}{value!r} is not a number of Hz or 'auto'") from None
+    if not (np.isfinite(rate) and rate > 0):
+        raise ParameterError("rate", f"rate {where}{value!r} must be a positive, finite number of Hz")
+    return rate
+
+
+def check_rates(rate, representations: Sequence[str]) -> dict[str, float | str]:
+    """The control rate of each representation: ``rate`` (Hz, ``"auto"``, or a mapping name → Hz or ``"auto"``).
+
+    Raises
+    ------
+    ParameterError
+        (``rate``) a rate that is not positive and finite, or a mapping that names no rate for one of
+        ``representations`` (rates of representations not flown are ignored).
+    """
+    if isinstance(rate, Mapping):
+        rates = {str(k): _check_rate_value(v, f"of {k} ") for k, v in rate.items()}
+        missing = [r for r in dict.fromkeys(representations) if r not in rates]
+        if missing:
+            raise ParameterError("rate", f"rate gives no rate for {', '.join(missing)} (it names "
+                                         f"{', '.join(rates) or 'none'}); add {missing[0]}=HZ")
+        return {r: rates[r] for r in dict.fromkeys(representations)}
+    value = _check_rate_value(rate, "")
+    return {r: value for r in dict.fromkeys(representations)}
 
 
 def shared_textons(specs: Sequence[ModelSpec], images: np.ndarray, textons=None, seed: int = 0):
@@ -63,7 +100,7 @@ def simulate_homing(
     specs: Sequence[ModelSpec],
     strategy,
     params: HomingParams,
-    rate: float | str = 5.0,
+    rate: float | str | Mapping[str, float | str] = 5.0,
     cpu_scale: float = 1.0,
     max_rate_hz: float = 20.0,
     n_trials: int = 1,
@@ -83,10 +120,12 @@ def simulate_homing(
     strategy : WindowStrategy or ScanStrategy
     params : HomingParams
         ``params.rate_hz`` is replaced per model by ``rate``.
-    rate : float or "auto"
+    rate : float, "auto", or mapping
         Control rate in Hz, or ``"auto"``: ``1 / (t_step · cpu_scale)`` with
         t_step the median measured compute time of a step of that model on this
-        machine, clipped to ``max_rate_hz``.
+        machine, clipped to ``max_rate_hz``; or a mapping representation name →
+        Hz or ``"auto"`` naming every representation of ``specs`` (e.g.
+        :data:`THESIS_RATES_HZ`, the thesis's 1 / 5 / 20 Hz).
     n_trials, seed, jobs : int
         Trial k uses noise seed ``seed + k``; ``jobs`` parallel processes.
     textons : TextonDictionary, optional
@@ -95,6 +134,7 @@ def simulate_homing(
     progress : callable, optional
         Called with a short message per model.
     """
+    rates_by_rep = check_rates(rate, [s.representation for s in specs])  # before any work
     t0 = time.perf_counter()
     views = training_views(world, route, camera, params.z_m)
     t_render = time.perf_counter() - t0
@@ -111,7 +151,8 @@ def simulate_homing(
         t_train += t2 - t1
         step_s = measure_step_time_s(world, model, strategy, route, camera, params.z_m)
         step_times[key] = step_s
-        rate_hz = rate_from_step_time_hz(step_s, cpu_scale, max_rate_hz) if rate == "auto" else float(rate)
+        wanted = rates_by_rep[spec.representation]
+        rate_hz = rate_from_step_time_hz(step_s, cpu_scale, max_rate_hz) if wanted == "auto" else float(wanted)
         rates[key] = rate_hz
         p = HomingParams(**{**params.__dict__, "rate_hz": rate_hz})
         if progress:

@@ -41,6 +41,7 @@ __all__ = [
     "recorded_area_limit_m",
     "check_start",
     "summarise_trials",
+    "wilson_interval",
     "TRAJECTORY_COLUMNS",
     "TRIAL_COLUMNS",
 ]
@@ -403,8 +404,21 @@ def rate_from_step_time_hz(step_time_s: float, cpu_scale: float = 1.0, max_rate_
     return float(np.clip(1.0 / max(step_time_s * cpu_scale, 1e-9), min_rate_hz, max_rate_hz))
 
 
+def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a success rate ``successes / trials`` (no continuity correction).
+
+    scipy's ``binomtest(...).proportion_ci(method="wilson")``; with no trials, (0, 1).
+    """
+    if trials <= 0:
+        return 0.0, 1.0
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(successes), int(trials)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
 def summarise_trials(trials: pd.DataFrame) -> pd.DataFrame:
-    """Success rate and distances per representation × memory × strategy (table.csv)."""
+    """Success rate (with its 95 % Wilson interval) and distances per representation × memory × strategy (table.csv)."""
     keys = ["representation", "memory", "strategy"]
     g = trials.groupby(keys, sort=False)
     out = g.agg(
@@ -420,4 +434,7 @@ def summarise_trials(trials: pd.DataFrame) -> pd.DataFrame:
         step_ms=("encode_ms", "mean"),
     ).reset_index()
     out["step_ms"] = (g["encode_ms"].mean() + g["score_ms"].mean() + g["decide_ms"].mean()).to_numpy()
+    ci = [wilson_interval(int(k), int(n)) for k, n in zip(g["success"].sum().to_numpy(), out["trials"])]
+    out.insert(out.columns.get_loc("success_rate") + 1, "success_ci95_low", [c[0] for c in ci])
+    out.insert(out.columns.get_loc("success_rate") + 2, "success_ci95_high", [c[1] for c in ci])
     return out

@@ -6,11 +6,19 @@ M novelty units over N inputs, weights W (M, N)::
     ΔW = (η / M) (W − (y + h)(hᵀ W))                         (eq. 4, Lee, Girolami & Sejnowski 1999)
     d(x) = −Σ_i |h_i|                                       (eq. 2; higher = more familiar)
 
-Initialisation (thesis ch. 5): W ~ U(−0.5, 0.5), then normalised so that the
-per-unit weight sums s_i = Σ_j w_ij have mean 0 and standard deviation 1 over
-the M units: ``W ← (W − mean(s)/N) / sd(s)`` (sd with n − 1, as MATLAB's
-``std``) — a shift of every weight by the same amount followed by one scale,
-which maps s_i to (s_i − mean(s)) / sd(s).
+Initialisation (``init``), both from the same draw W ~ U(−0.5, 0.5):
+
+- ``"thesis"`` (thesis ch. 5): normalised so that the per-unit weight sums
+  s_i = Σ_j w_ij have mean 0 and standard deviation 1 over the M units:
+  ``W ← (W − mean(s)/N) / sd(s)`` (sd with n − 1, as MATLAB's ``std``) — a
+  shift of every weight by the same amount followed by one scale, which maps
+  s_i to (s_i − mean(s)) / sd(s). Each weight then has s.d. ≈ 1/√N.
+- ``"baddeley"`` (Baddeley et al.'s MATLAB ``infomax_init2``; BoB robotics
+  normalises the same way, per input): each unit's N weights are z-scored on
+  their own, ``w_i ← (w_i − mean(w_i)) / sd(w_i)`` (population sd, MATLAB
+  ``std(w, 1, 2)``), so each weight has s.d. 1 — √N times the thesis's, and
+  h = Wx √N times larger. (Baddeley's code draws from N(0, 1); after the
+  z-score only the shape of the distribution differs.)
 
 Epochs (thesis ch. 5: "how many sequential times the weight is updated for each
 training sequence"): by default each training vector is presented ``epochs``
@@ -30,18 +38,32 @@ from famcli._blas import one_blas_thread
 from famcli.errors import InputError, ParameterError
 from famcli.memory.base import Memory, as_matrix
 
-__all__ = ["Infomax", "infomax_init_weights", "infomax_update"]
+__all__ = ["Infomax", "infomax_init_weights", "infomax_update", "INFOMAX_INITS"]
 
 _ORDERS = ("sample", "cycle")
 
 
-def infomax_init_weights(n_novelty: int, n_features: int, random_state: int | np.random.Generator | None = 0) -> np.ndarray:
-    """Initial weights (M, N) float64: U(−0.5, 0.5), per-unit sums normalised to mean 0, s.d. 1.
+#: The initialisations :func:`infomax_init_weights` knows (module docstring).
+INFOMAX_INITS = ("thesis", "baddeley")
 
-    With a single unit (M = 1) the s.d. is undefined and only the mean is removed.
+
+def infomax_init_weights(n_novelty: int, n_features: int, random_state: int | np.random.Generator | None = 0,
+                         init: str = "thesis") -> np.ndarray:
+    """Initial weights (M, N) float64 drawn from U(−0.5, 0.5), then normalised by ``init``.
+
+    ``"thesis"``: the per-unit sums Σ_j w_ij get mean 0 and s.d. 1 over the M units (with a single
+    unit, M = 1, the s.d. is undefined and only the mean is removed). ``"baddeley"``: each unit's
+    weights get mean 0 and (population) s.d. 1 over its N inputs (a unit of one input, N = 1, or of
+    equal weights keeps s.d. 0: only its mean is removed).
     """
+    if init not in INFOMAX_INITS:
+        raise ParameterError("init", f"unknown Infomax initialisation {init!r} (known: {', '.join(INFOMAX_INITS)})")
     rng = np.random.default_rng(random_state)
     W = rng.uniform(-0.5, 0.5, size=(n_novelty, n_features))
+    if init == "baddeley":
+        W -= W.mean(axis=1, keepdims=True)
+        sd = W.std(axis=1, keepdims=True)
+        return W / np.where(sd > 0, sd, 1.0)
     s = W.sum(axis=1)
     W -= s.mean() / n_features
     if n_novelty > 1:
@@ -77,7 +99,12 @@ class Infomax(Memory):
         values of the vectors given to :meth:`fit` (a scalar pair, so the
         pattern within each vector is kept and a single training vector is
         well defined); :meth:`partial_fit` keeps them fixed, so weights learned
-        earlier stay valid. False: vectors are used as they are.
+        earlier stay valid. False: vectors are used as they are (the thesis
+        mentions no standardisation).
+    init : {"thesis", "baddeley"}, default "thesis"
+        Weight initialisation (module docstring): the thesis's per-unit sums
+        of mean 0 and s.d. 1 over the units, or Baddeley et al.'s per-unit
+        z-score (weights √N times larger).
     order : {"sample", "cycle"}, default "sample"
         "sample": each vector ``epochs`` times in a row (thesis); "cycle": the
         whole set, ``epochs`` times over.
@@ -95,7 +122,7 @@ class Infomax(Memory):
     """
 
     kind = "infomax"
-    param_names = ("n_novelty", "epochs", "learning_rate", "standardize", "order", "random_state")
+    param_names = ("n_novelty", "epochs", "learning_rate", "standardize", "order", "random_state", "init")
 
     def __init__(
         self,
@@ -106,6 +133,7 @@ class Infomax(Memory):
         order: str = "sample",
         random_state: int | None = 0,
         representation: dict[str, Any] | None = None,
+        init: str = "thesis",
     ):
         super().__init__(representation)
         self.n_novelty = int(n_novelty)
@@ -114,6 +142,7 @@ class Infomax(Memory):
         self.standardize = bool(standardize)
         self.order = order
         self.random_state = random_state
+        self.init = init
 
     @property
     def is_fitted(self) -> bool:
@@ -128,6 +157,9 @@ class Infomax(Memory):
             raise ParameterError("learning_rate", f"learning_rate must be a positive number, got {self.learning_rate}")
         if self.order not in _ORDERS:
             raise ParameterError("order", f"unknown epoch order {self.order!r} (known: {', '.join(_ORDERS)})")
+        if self.init not in INFOMAX_INITS:
+            raise ParameterError("init", f"unknown Infomax initialisation {self.init!r} "
+                                         f"(known: {', '.join(INFOMAX_INITS)})")
 
     # -- fitting -------------------------------------------------------------
     def fit(self, X: np.ndarray) -> "Infomax":
@@ -146,7 +178,7 @@ class Infomax(Memory):
             self.scale_ = sd if sd > 0 else 1.0
         else:
             self.offset_, self.scale_ = 0.0, 1.0
-        self.weights_ = infomax_init_weights(self.n_novelty, self.n_features_in_, self.random_state)
+        self.weights_ = infomax_init_weights(self.n_novelty, self.n_features_in_, self.random_state, self.init)
         self.n_samples_seen_ = 0
         self._train(self._standardized(X))
         return self
@@ -242,6 +274,10 @@ class Infomax(Memory):
     @classmethod
     def _from_arrays(cls, params: dict, arrays: dict[str, np.ndarray], representation) -> "Infomax":
         mem = cls(**params, representation=representation)
+        if mem.init not in INFOMAX_INITS:  # files from before init was recorded are "thesis" (the default)
+            raise ValueError(f"params.init {mem.init!r} is not an Infomax initialisation ({', '.join(INFOMAX_INITS)})")
+        if not isinstance(mem.standardize, bool) or not isinstance(params.get("standardize", True), bool):
+            raise ValueError(f"params.standardize {params.get('standardize')!r} is not true or false")
         W = np.asarray(arrays["weights"], dtype=np.float64)
         if W.ndim != 2 or W.shape[0] != mem.n_novelty:
             raise ValueError(f"weights of shape {W.shape} do not match n_novelty={mem.n_novelty}")
