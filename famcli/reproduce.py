@@ -211,19 +211,26 @@ def _caption(fig: Path) -> str:
 def measure_rates(homing_dir: Path) -> list[tuple[str, ...]]:
     """Control-loop step rates of each model of one homing run, beside the thesis's rates (like with like).
 
-    A step is what the agent computes once per control period: one window-strategy decision, the encoding and
-    familiarity of every window of the forward view (rendering excluded), as ``simulate homing`` measures it
-    (``run.json`` ``step_time_s``: median of 5 after a warm-up, one BLAS thread).
+    A step is what the agent computes once per control period: one window-strategy decision, the encoding
+    and familiarity of every window of the forward view (rendering excluded). The rate is 1 / the step time
+    ``simulate homing`` times before flying (``run.json`` ``step_time_s``: median of 5 after a warm-up, what
+    ``--rate auto`` uses); beside it the mean time per step while flying (``trials.csv``: encode + score +
+    decide, median over trials), which also carries the load of the parallel trials and of the machine.
     """
+    import pandas as pd
+
     from famcli.homing.experiment import THESIS_RATES_HZ
 
     run_json = json.loads((homing_dir / "run.json").read_text())
     params = run_json["parameters"]
     cam = params["camera"]
+    trials = pd.read_csv(homing_dir / "trials.csv")
     rows = []
     for key, step_s in run_json["step_time_s"].items():
-        rep, memory, _strategy = key.split("/")
+        rep, memory, strategy = key.split("/")
         model = params["models"][key]
+        g = trials[(trials.representation == rep) & (trials.memory == memory) & (trials.strategy == strategy)]
+        flown_ms = float((g["encode_ms"] + g["score_ms"] + g["decide_ms"]).median())
         size = model["representation"].get("size")
         what = {"raw": f"{size[0]}×{size[1]} px" if size else "raw",
                 "textons": "all 5×5 patches" if model["representation"].get("patches_per_image") is None
@@ -232,7 +239,8 @@ def measure_rates(homing_dir: Path) -> list[tuple[str, ...]]:
         thesis = THESIS_RATES_HZ.get(rep)
         rate = 1.0 / step_s
         rows.append((rep, memory, what, f"{cam['width']}×{cam['height']}, {model['stored_views']} views",
-                     f"{step_s * 1e3:.2f} ms", f"{rate:,.0f} Hz", f"≈{thesis:g} Hz" if thesis else "—",
+                     f"{step_s * 1e3:.2f} ms", f"{flown_ms:.2f} ms ({int(g['steps'].sum()):,} steps)",
+                     f"{rate:,.0f} Hz", f"≈{thesis:g} Hz" if thesis else "—",
                      f"{rate / thesis:,.0f}×" if thesis else "—"))
     return rows
 
@@ -319,17 +327,22 @@ def _infomax_note(hall_dirs: list[tuple[str, Path]]) -> str:
     reps = [r for r in ("raw", "textons", "hsv") if (r, "perfect") in counts and (r, "infomax") in counts]
     parts = [f"{r} {counts[(r, 'infomax')][0]}/{counts[(r, 'infomax')][1]} against "
              f"{counts[(r, 'perfect')][0]}/{counts[(r, 'perfect')][1]}" for r in reps]
-    return ("**Infomax beside the perfect memory.** Over the routes above, Infomax (M = 200, 500 epochs, η = 10⁻³, "
-            "the thesis's initialisation, raw pixels at 16×12) got home in " + "; ".join(parts) +
-            " trials (Infomax against perfect memory, per representation). In earlier versions of this report "
-            "Infomax failed almost everywhere: those runs flew one noise-free trial per route across the hall's "
-            "short axis (home at (−9, 8), towards a wall 6 m away), where a perfect memory of 16×12 views fails "
-            "as well — the 16×12 inputs, not the learning, lose the route there. On the thesis's own start and "
-            "axis, with trials under noise, the measurements in docs/homing.md (section “Infomax that learns”) find "
-            "the thesis's initialisation with famcli's input standardisation (`--infomax-standardise global`, "
-            "the default) about as good as the perfect memory, as the thesis reports (“slightly worse”); "
-            "without a standardisation — what the thesis's text describes — it homes far less often; Baddeley's "
-            "per-unit initialisation (`--infomax-init baddeley`) is no better at η = 10⁻³ and diverges at 10⁻².\n")
+    return ("**Infomax beside the perfect memory.** Over the sports-hall routes above, Infomax (M = 200, 500 epochs, "
+            "η = 10⁻³, the thesis's initialisation, famcli's global input standardisation; raw pixels at 16×12) got "
+            "home in " + "; ".join(parts) + " trials (Infomax against the perfect memory, per representation). "
+            "Earlier versions of this report flew one noise-free trial per route across the hall's short axis "
+            "(home at (−9, 8), 6 m from the side wall the homing flight faces), where Infomax failed almost everywhere. "
+            "Measured in "
+            "docs/homing.md (section “Infomax that learns”, raw pixels, 5 noisy trials per route): on that axis "
+            "Infomax gets home in 0 of 15 trials against 10 of 15 for the perfect memory and 9 of 15 for a perfect "
+            "memory of the same 16×12 views — so not the resolution but the learning: at η = 10⁻³ a trained view "
+            "stands out little from views turned by 10–20° (open-loop heading error 9° against 1° for the perfect "
+            "memory); η = 10⁻² or Baddeley's per-unit initialisation (`--infomax-init baddeley`) cut that error to "
+            "2–3° and get home in 3 of 15. On the thesis's own start and axis, used here, the default Infomax homes "
+            "about as often as the perfect memory (7 of 15 against 8 of 15), the thesis's “slightly worse”; without "
+            "an input standardisation (`--infomax-standardise none`, what the thesis's text describes) only 2 of 15. "
+            "Why the cross-hall route is so much harder for Infomax than for a perfect memory is not settled by "
+            "these measurements.\n")
 
 
 def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], hall_dirs=(), plan=None) -> str:
@@ -430,13 +443,16 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
               _homing_section(out, sections["homing"], sections.get("homing_hall", ()), plan)]
     lines += ["## Speed of each representation: control-loop step rates on this machine", "",
               "One control step of the window strategy: encode every window of the forward view and score it "
-              "against the memory (rendering excluded), as `simulate homing` measures it (`run.json` "
-              "`step_time_s`, sports hall, turns route), beside the rates the thesis's closed loop ran at in "
+              "against the memory (rendering excluded), sports hall, turns route: timed before flying "
+              "(`run.json` `step_time_s`, median of 5; the step rate is its inverse) and per step while flying "
+              "(`trials.csv`, median over trials; it carries the load of parallel trials), beside the rates the "
+              "thesis's closed loop ran at in "
               "SmartUAV on a 2016 laptop (§VII; those include its simulator). famcli's windows share one "
               "encoding of the image (texton labels and HSV bins once per pixel), the thesis's textons "
               "extracted all patches of every frame.", "",
               markdown_table(["representation", "memory", "input", "camera, stored views", "time per step",
-                              "step rate", "thesis rate", "famcli / thesis"], sections["rates"])]
+                              "per step while flying", "step rate", "thesis rate", "famcli / thesis"],
+                             sections["rates"])]
     lines += ["## Wall time", "", markdown_table(["step", "seconds"], [(k, f"{v:.1f}") for k, v in timings.items()])]
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")

@@ -67,6 +67,32 @@ def test_quick_reproduce_tables_match_their_runs(quick_results):
 
 
 @pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
+def test_quick_reproduce_homing_rates_and_success_intervals(quick_results):
+    import pandas as pd
+
+    out = quick_results
+    report = (out / "REPORT.md").read_text()
+    d = out / "homing" / "sports-hall-turns"
+    trials = pd.read_csv(d / "trials.csv")
+    # the thesis's rates (§VII): raw 5 Hz, textons 1 Hz, HSV 20 Hz, for both memories
+    rates = trials.groupby("representation")["rate_hz"].unique()
+    assert {k: list(v) for k, v in rates.items()} == {"raw": [5.0], "textons": [1.0], "hsv": [20.0]}
+    run_json = json.loads((d / "run.json").read_text())
+    assert run_json["parameters"]["route"]["home_m"] == [4.0, 12.0]
+    z = 1.959964
+    for (rep, mem), g in trials.groupby(["representation", "memory"]):
+        k, n = int(g.success.sum()), len(g)
+        # Wilson score interval by hand: (p + z²/2n ± z·√(p(1 − p)/n + z²/4n²)) / (1 + z²/n)
+        p = k / n
+        centre, half = p + z * z / (2 * n), z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+        low, high = (centre - half) / (1 + z * z / n), (centre + half) / (1 + z * z / n)
+        row = f"| {rep} | {mem} | {g.rate_hz.iloc[0]:g} | {k}/{n} ({p:.0%}) | {low:.0%}–{high:.0%} |"
+        assert row in report, row
+    # the speed table: one control-loop step per model, its rate beside the thesis's
+    assert "| raw | perfect | 22×36 px |" in report and "| ≈5 Hz |" in report and "| ≈1 Hz |" in report
+
+
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 def test_verify_results_finds_blank_figures_and_empty_tables(quick_results, tmp_path):
     import shutil
 
