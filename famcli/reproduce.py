@@ -630,7 +630,7 @@ def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
     plan, out = r.plan, r.out
     (out / "homing").mkdir()
     hall_dirs = []
-    with r.step("simulate homing (sports hall, thesis Figs. 18–20, thesis rates)"):
+    with r.step("simulate homing (sports hall, thesis Figs. 18–20)"):
         for kind in plan.hall_routes:
             d = out / "homing" / f"sports-hall-{kind}"
             _famcli("simulate", "homing", "sports-hall", "--route", kind, "--route-length-m", plan.hall_route_length_m,
@@ -710,7 +710,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
                      (r.work / "textons.png", "textons.png"), (r.work / "textons-histogram.png", "textons-histogram.png")):
         if src.is_file():
             shutil.copyfile(src, out / dst)
-    with r.step("measure control-loop step rates"):
+    with r.step("measure representation speeds"):
         r.sections["rates"] = measure_rates(r.sections["homing_hall"][0][0][1])
     report = write_report(out, r.plan, r.sections, r.timings, data_dir)
     problems = verify_results(out)
