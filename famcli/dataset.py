@@ -530,9 +530,11 @@ def _fmt(v: Any) -> str:
     f = float(v)
     if not np.isfinite(f):
         return ""
-    if f == int(f) and abs(f) < 1e15:
-        return str(int(f))
-    return repr(round(f, 9))
+    if abs(f) < 1e15:
+        f = round(f, 9)  # before the whole-number test: 201.00000000000003 is written 201, not 201.0
+        if f == int(f):
+            return str(int(f))
+    return repr(f)
 
 
 def _safe(stem: str) -> str:

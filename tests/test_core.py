@@ -78,6 +78,15 @@ def test_dataset_validation_names_row_and_column(tmp_path, edit, message):
         Dataset.read(out)
 
 
+def test_frames_csv_numbers_are_rounded_to_nine_decimals_before_the_whole_number_test():
+    from famcli.dataset import _fmt
+
+    # a heading computed from a quaternion lands a few ulps off a whole degree
+    assert _fmt(201.00000000000003) == "201" and _fmt(-3.9999999999) == "-4"
+    assert _fmt(1.2) == "1.2" and _fmt(0.1 + 0.2) == "0.3" and _fmt(1e-10) == "0" and _fmt(7) == "7"
+    assert _fmt(float("nan")) == "" and _fmt("") == ""
+
+
 def test_camera_column_yaw_roundtrip():
     cam = Camera(64, 36, 90.0)
     assert cam.focal_px == pytest.approx(32.0)
