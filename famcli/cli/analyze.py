@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (SPEEDS, infomax_memory_params, jobs_option, model_options, output_option,
-                                overwrite_option, smoothing_option, smoothing_spans_option, step_option,
+from famcli.cli.options import (SPEEDS, figure_options, infomax_memory_params, jobs_option, model_options,
+                                output_option, overwrite_option, smoothing_option, smoothing_spans_option, step_option,
                                 tie_tolerance_option, top_k_option)
 from famcli.errors import InputError
 
@@ -23,6 +23,7 @@ def analyze() -> None:
 def _common(f):
     """The arguments and model options both analyses take."""
     f = overwrite_option(f)
+    f = figure_options()(f)
     f = model_options(crop=None)(f)
     f = output_option("Output folder (built atomically).")(f)
     return click.argument("dataset", type=click.Path())(f)
@@ -96,7 +97,8 @@ def _model_params(models) -> dict:
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
 def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-             patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, overwrite, trained_heading,
+             patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+             figure_format, dpi, overwrite, trained_heading,
              step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
@@ -136,7 +138,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     t_metrics = time.perf_counter() - t0 - t_prep - curves.timings_s["curves"]
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_rotation_report(tmp, ds, curves, metrics, memory=memory, example_place=example_place,
-                              extra_summary={"representation_params": _rep_params(models), "notes": notes})
+                              figure_format=figure_format, dpi=dpi, extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"dataset": ds.root, **({"textons": textons_path} if textons_path else {})},
@@ -163,7 +165,8 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
 def translation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-                patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, overwrite, heading,
+                patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise,
+                seed, figure_format, dpi, overwrite, heading,
                 heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
@@ -189,7 +192,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
     result = translation_maps(ds, models, heading_deg=heading, heading_tolerance_deg=heading_tolerance,
                               reference=reference)
     with atomic_dir(output, overwrite=overwrite) as tmp:
-        write_translation_report(tmp, ds, result, memory=memory,
+        write_translation_report(tmp, ds, result, memory=memory, figure_format=figure_format, dpi=dpi,
                                  extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
@@ -223,10 +226,11 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
               help="Sequence matching: relative speeds tried (reference frames per query frame).")
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
+@figure_options()
 @overwrite_option
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed, tolerance_m, tolerance_frames, top_k,
-          sequence_length, speeds, contrast_radius, overwrite):
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, figure_format, dpi, overwrite):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -283,7 +287,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
                 {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
     with atomic_dir(output, overwrite=overwrite) as tmp:
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
-                           extra_summary={"representation_params": _rep_params(models), "notes": notes})
+                           figure_format=figure_format, dpi=dpi, extra_summary={"representation_params": _rep_params(models), "notes": notes})
         write_run_json(
             tmp,
             inputs={"reference": ref_ds.root, "query": query_ds.root,
