@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (SPEEDS, figure_options, jobs_option, json_option, model_options, output_option,
-                                overwrite_option, smoothing_option, smoothing_spans_option, step_option,
+from famcli.cli.options import (SPEEDS, figure_options, infomax_memory_params, jobs_option, json_option, model_options,
+                                output_option, overwrite_option, smoothing_option, smoothing_spans_option, step_option,
                                 tie_tolerance_option, top_k_option)
 from famcli.errors import InputError
 
@@ -42,10 +42,11 @@ def _common(f):
     return click.argument("dataset", type=click.Path())(f)
 
 
-def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float) -> dict:
+def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float, infomax_init: str,
+                   infomax_standardise: bool) -> dict:
     if memory != "infomax":
         return {}
-    return {"n_novelty": infomax_units, "epochs": infomax_epochs, "learning_rate": learning_rate}
+    return infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
 
 
 def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, normalise, textons_path,
@@ -109,8 +110,8 @@ def _model_params(models) -> dict:
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
 def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-             patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, figure_format, dpi, overwrite,
-             trained_heading,
+             patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+             figure_format, dpi, overwrite, trained_heading,
              step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs, as_json):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
 
@@ -126,7 +127,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
 
     t0 = time.perf_counter()
     spans, textons_path = smoothing_spans, textons
-    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
     step = step_deg
 
     def check_spans(step_deg, n_steps=None):
@@ -205,8 +206,8 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
 def translation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-                patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, figure_format, dpi, overwrite,
-                as_json, heading,
+                patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise,
+                seed, figure_format, dpi, overwrite, as_json, heading,
                 heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
 
@@ -221,7 +222,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 
     t0 = time.perf_counter()
     textons_path = textons
-    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
     if not 0 <= heading_tolerance <= 180:
         raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
     # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
@@ -272,8 +273,9 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 @overwrite_option
 @_JSON
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-          patches_per_image, infomax_units, infomax_epochs, learning_rate, seed, tolerance_m, tolerance_frames, top_k,
-          sequence_length, speeds, contrast_radius, figure_format, dpi, overwrite, as_json):
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, figure_format, dpi, overwrite,
+          as_json):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -313,7 +315,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
              f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
     models, notes = _models(names, ref_ds, raw_size, edges_size, normalise, textons_path, patches_per_image, memory,
-                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate), crop, seed)
+                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise), crop, seed)
     t_prep = time.perf_counter() - t0
     n_without = int((~truth.any(axis=1)).sum())
     if n_without == len(query_ds):
