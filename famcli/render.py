@@ -69,8 +69,9 @@ class CyberzooLayout:
 
     Parameters
     ----------
-    grid : int
-        Rotation places per side (thesis: 5 × 5).
+    grid : int or (int, int)
+        Rotation places per side (thesis Cyberzoo: 5 × 5), or (along x, along y) for a
+        rectangular grid (thesis Table I's sports hall: 11 × 21 = 231 places).
     spacing_m : float or None
         Distance between rotation places (thesis: 1 m). None: 1 m, shrunk (with
         a note) if the grid does not fit inside the world.
@@ -102,7 +103,7 @@ class CyberzooLayout:
         Seeds the routes and the realism options.
     """
 
-    grid: int = 5
+    grid: int | tuple[int, int] = 5
     spacing_m: float | None = None
     headings: int = 72
     translation_grid: int = 7
@@ -119,9 +120,10 @@ class CyberzooLayout:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("grid", "translation_grid"):
-            if getattr(self, name) < 1:
-                raise ParameterError(name, f"{name} must be at least 1, got {getattr(self, name)}")
+        if min(self.grid_xy) < 1:
+            raise ParameterError("grid", f"grid must be at least 1, got {min(self.grid_xy)}")
+        if self.translation_grid < 1:
+            raise ParameterError("translation_grid", f"translation_grid must be at least 1, got {self.translation_grid}")
         if self.headings < 4:
             raise ParameterError("headings", f"headings must be at least 4 (got {self.headings}); the thesis uses 72 "
                                              "(5° steps)")
@@ -138,6 +140,12 @@ class CyberzooLayout:
             raise ParameterError("routes", f"unknown route kind {bad[0]!r} in routes; choose from {', '.join(ROUTE_KINDS)}")
         if self.bag_format not in ("ros2", "ros1"):
             raise ParameterError("bag_format", f"bag_format must be ros2 or ros1, got {self.bag_format!r}")
+
+    @property
+    def grid_xy(self) -> tuple[int, int]:
+        """Rotation places along x and along y."""
+        g = self.grid
+        return (int(g), int(g)) if np.ndim(g) == 0 else (int(g[0]), int(g[1]))
         self.routes = tuple(self.routes)
 
 
@@ -253,13 +261,16 @@ class RecordingPlan:
     notes: list[str] = field(default_factory=list)
 
 
-def grid_places(n: int, spacing_m: float, centre_m: tuple[float, float], prefix: str) -> list[tuple[str, float, float]]:
-    """An n × n grid centred on ``centre_m``: (name, x, y), row-major from the
-    smallest y, names ``{prefix}{row}{col}`` (two digits each)."""
-    offs = (np.arange(n) - (n - 1) / 2.0) * spacing_m
+def grid_places(n: int | tuple[int, int], spacing_m: float, centre_m: tuple[float, float],
+                prefix: str) -> list[tuple[str, float, float]]:
+    """An n × n grid (or nx × ny for ``n = (nx, ny)``) centred on ``centre_m``: (name, x, y),
+    row-major from the smallest y, names ``{prefix}{row}{col}`` (two digits each)."""
+    nx, ny = (n, n) if np.ndim(n) == 0 else n
+    offs_x = (np.arange(nx) - (nx - 1) / 2.0) * spacing_m
+    offs_y = (np.arange(ny) - (ny - 1) / 2.0) * spacing_m
     out = []
-    for r, dy in enumerate(offs):
-        for c, dx in enumerate(offs):
+    for r, dy in enumerate(offs_y):
+        for c, dx in enumerate(offs_x):
             out.append((f"{prefix}{r:02d}{c:02d}", float(centre_m[0] + dx), float(centre_m[1] + dy)))
     return out
 
@@ -325,12 +336,16 @@ def _route(kind: str, layout: CyberzooLayout, centre: tuple[float, float], wx: f
     return RoutePlan(kind, t, x, y, np.mod(hd, 360.0))
 
 
-def _check_grid_fits(param: str, n: int, spacing_m: float, free_m: float) -> None:
-    """Refuse an explicit spacing whose n × n grid is wider than the free space (``param`` names it)."""
-    if n > 1 and (n - 1) * spacing_m > free_m:
-        raise ParameterError(param, f"a {n}×{n} grid at {param} {spacing_m:g} spans {(n - 1) * spacing_m:.2f} m but "
-                                    f"the world has {free_m:.2f} m free; use a {param} of at most "
-                                    f"{free_m / (n - 1):.2f}")
+def _check_grid_fits(param: str, n: int | tuple[int, int], spacing_m: float, free_m: float | tuple[float, float]) -> None:
+    """Refuse an explicit spacing whose n × n (nx × ny) grid is wider than the free space (``param`` names it)."""
+    nx, ny = (n, n) if np.ndim(n) == 0 else n
+    fx, fy = (free_m, free_m) if np.ndim(free_m) == 0 else free_m
+    # the axis that allows the smaller spacing decides
+    most = min((f / (k - 1), k, f) for k, f in ((nx, fx), (ny, fy)) if k > 1) if max(nx, ny) > 1 else None
+    if most is not None and spacing_m > most[0]:
+        _, k, free = most
+        raise ParameterError(param, f"a {nx}×{ny} grid at {param} {spacing_m:g} spans {(k - 1) * spacing_m:.2f} m but "
+                                    f"the world has {free:.2f} m free; use a {param} of at most {most[0]:.2f}")
 
 
 def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
@@ -348,20 +363,24 @@ def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
     centre, wx, wy = _free_extent(world)
     free = min(wx, wy)
     notes: list[str] = []
-    n = layout.grid
+    nx, ny = n = layout.grid_xy
     if layout.spacing_m is None:
         spacing = 1.0
-        if n > 1 and (n - 1) * spacing > free:
-            spacing = float(np.floor(free / (n - 1) * 100) / 100)
+        # a square grid fits the smaller free width; a rectangular one each width along its own axis
+        fx, fy = (free, free) if nx == ny else (wx, wy)
+        fits = min([f / (k - 1) for k, f in ((nx, fx), (ny, fy)) if k > 1] or [np.inf])
+        if spacing > fits:
+            spacing = float(np.floor(fits * 100) / 100)
+            free_text = f"{free:.2f}" if nx == ny else f"{wx:.2f} × {wy:.2f}"
             if spacing <= 0:
-                raise InputError(f"the world is too small for a {n}×{n} grid ({free:.2f} m free)")
-            notes.append(f"the default 1 m spacing does not fit this world ({free:.2f} m free): "
+                raise InputError(f"the world is too small for a {nx}×{ny} grid ({free_text} m free)")
+            notes.append(f"the default 1 m spacing does not fit this world ({free_text} m free): "
                          f"rotation places are {spacing:.2f} m apart")
     else:
         spacing = float(layout.spacing_m)
-        _check_grid_fits("spacing_m", n, spacing, free)
+        _check_grid_fits("spacing_m", n, spacing, free if nx == ny else (wx, wy))
     tn = layout.translation_grid
-    extent = (n - 1) * spacing
+    extent = (min(nx, ny) - 1) * spacing
     if layout.translation_spacing_m is None:
         tspacing = extent / (tn - 1) if tn > 1 and extent > 0 else spacing
     else:

@@ -53,6 +53,23 @@ def test_grid_places_by_hand():
     np.testing.assert_allclose(rotation_headings_deg(4, 300.0), [300.0, 30.0, 120.0, 210.0])
 
 
+def test_rectangular_grid_of_the_thesis_sports_hall():
+    # nx along x, ny along y, row-major from the smallest y: worked by hand for 3 × 2 at 2 m
+    assert grid_places((3, 2), 2.0, (0.0, 0.0), "p") == [
+        ("p0000", -2.0, -1.0), ("p0001", 0.0, -1.0), ("p0002", 2.0, -1.0),
+        ("p0100", -2.0, 1.0), ("p0101", 0.0, 1.0), ("p0102", 2.0, 1.0)]
+    hall = PhotoRoom(hall=True, seed=0)  # 30 × 60 m: 29.5 × 59.5 m free inside the 0.25 m margin
+    plan = plan_recording(hall, CyberzooLayout(grid=(11, 21), spacing_m=2.9, routes=()))
+    xs, ys = sorted({p[1] for p in plan.places}), sorted({p[2] for p in plan.places})
+    assert len(plan.places) == 231 == len(xs) * len(ys) and (len(xs), len(ys)) == (11, 21)  # thesis Fig. 8
+    assert (xs[0], xs[-1], ys[0], ys[-1]) == pytest.approx((-14.5, 14.5, -29.0, 29.0))
+    # 3 m (231 places over the whole 30 m width) would stand on the walls: refused, naming the limit
+    with pytest.raises(ParameterError, match=r"11×21 grid .* 30.00 m .* 29.50 m free; use a spacing_m of at most 2.95"):
+        plan_recording(hall, CyberzooLayout(grid=(11, 21), spacing_m=3.0, routes=()))
+    with pytest.raises(ParameterError, match="grid must be at least 1"):
+        CyberzooLayout(grid=(0, 3))
+
+
 def test_plan_default_layout_in_the_photo_room():
     plan = plan_recording(PhotoRoom(seed=0), CyberzooLayout())
     xs = sorted({p[1] for p in plan.places})
@@ -294,6 +311,9 @@ def test_bad_inputs_leave_nothing(cli, tmp_path):
     out = tmp_path / "rec"
     r = cli(*base, "photo-room", "-o", out, "--grid", "5", "--spacing", "5")
     assert_user_error(r, "--spacing", "at most 2.38")  # (10 - 0.5) / 4
+    for bad in ("0x3", "11x", "3x4x5"):
+        r = cli(*base, "photo-room", "-o", out, *small[2:], "--grid", bad)
+        assert_user_error(r, "--grid")
     r = cli(*base, "no-such-world", "-o", out, *small)
     assert_user_error(r, "unknown world 'no-such-world'")
     r = cli(*base, "photo-room", "-o", out, *small[:-2], "--routes", "zigzag")

@@ -23,12 +23,36 @@ from famcli.cli.options import (
 __all__ = ["render"]
 
 
+class _GridType(click.ParamType):
+    """``N`` (an N × N grid) or ``NXxNY`` (NX places along x, NY along y; thesis Table I: 11x21)."""
+
+    name = "N|NXxNY"
+
+    def get_metavar(self, param, ctx=None):
+        return self.name
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (int, tuple)):
+            return value
+        text = str(value).strip().lower()
+        try:
+            parts = [int(v) for v in text.split("x")]
+        except ValueError:
+            self.fail(f"{value!r} is not N or NXxNY (e.g. 5 or 11x21)", param, ctx)
+        if len(parts) not in (1, 2):
+            self.fail(f"{value!r} is not N or NXxNY (e.g. 5 or 11x21)", param, ctx)
+        if min(parts) < 1:
+            self.fail(f"{value!r}: a grid needs at least 1 place per side", param, ctx)
+        return parts[0] if len(parts) == 1 else (parts[0], parts[1])
+
+
 @click.command("render")
 @click.argument("world_spec", metavar="WORLD")
 @output_option("Recording folder to create.")
 @click.option("--layout", type=click.Choice(["cyberzoo"]), default="cyberzoo", show_default=True,
               help="What to record (the thesis's Cyberzoo validation layout).")
-@click.option("--grid", type=click.IntRange(1, None), default=5, show_default=True, help="Rotation places per side.")
+@click.option("--grid", type=_GridType(), default="5", show_default=True,
+              help="Rotation places per side (N: N×N), or NXxNY: NX along x by NY along y.")
 @click.option("--spacing", "spacing_m", type=float, default=None,
               help="Metres between rotation places [default: 1, shrunk to fit a small world].")
 @click.option("--headings", type=click.IntRange(4, None), default=72, show_default=True,
@@ -61,7 +85,7 @@ __all__ = ["render"]
 @max_pixels_option
 @overwrite_option
 @deprecated("--route-length", "--route-length-m", "route_length_m", "datasets render")
-def render(world_spec: str, output: Path, layout: str, grid: int, spacing_m, headings: int, size, hfov_deg: float,
+def render(world_spec: str, output: Path, layout: str, grid, spacing_m, headings: int, size, hfov_deg: float,
            height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
            translation_heading_deg: float, routes: tuple[str, ...], route_length_m: float, fps: float, bag_format: str,
            seed: int, wobble_m: float, yaw_jitter_deg: float, exposure_drift: float, noise_sigma: float,
