@@ -92,10 +92,18 @@ class Plan:
     memory: str = "both"
     noise_deg: float = 5.0
     polyhaven_step_deg: float = 5.0
-    hall_grid: int = 5
-    hall_spacing_m: float = 3.0
+    # Thesis Table I/II scenes (famcli's hall and photo room after the thesis's description, §V):
+    # frames 3:2 as the thesis's 480×320, textons on 240×160 frames, raw 48×32 (docs/validation.md).
+    sim_render_size: str = "240x160"
+    sim_patches_per_image: int | None = None  # None: all 236×156 patches of a 240×160 frame (the thesis)
+    texton_train_frames: int = 1200  # frames of a scene its dictionary is trained on (every n-th)
+    hall_grid: str = "11x21"  # 231 places (thesis Fig. 8)
+    hall_spacing_m: float = 2.9  # 3 m would stand the outer ring on the walls (docs/validation.md)
     hall_translation_grid: int = 7
     hall_translation_spacing_m: float = 2.0
+    sim_room_grid: int = 9  # 81 places, 1 m apart (thesis Fig. 9)
+    ablation_grid: int = 3  # central places re-rendered for each ablation
+    ablations: str = "all"  # "all", or "blur": motion blur only (QUICK)
     hall_routes: tuple[str, ...] = ("turns", "alternating", "half-circle")
     hall_route_length_m: float = 20.0
     hall_trials: int = 1  # no heading noise (as in the thesis): every trial is the same
@@ -103,8 +111,9 @@ class Plan:
 
 FULL = Plan(trials=5)
 QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), route_length_m=3.0, trials=1,
-             render_size="128x72", patches_per_image=500, memory="both", hall_grid=2, hall_spacing_m=6.0,
-             hall_translation_grid=3, hall_translation_spacing_m=4.0, hall_routes=("turns",),
+             render_size="128x72", patches_per_image=500, memory="both", hall_grid="3x5", hall_spacing_m=6.0,
+             hall_translation_grid=3, hall_translation_spacing_m=4.0, sim_room_grid=3, sim_render_size="120x80",
+             sim_patches_per_image=None, texton_train_frames=300, ablations="blur", hall_routes=("turns",),
              hall_route_length_m=10.0, hall_trials=1)
 
 
@@ -156,11 +165,6 @@ def _famcli(*args: object) -> None:
         run_command(argv)
     except CommandError as exc:
         raise FamcliError(f"step `famcli {' '.join(argv)}` failed: {exc}") from None
-
-
-def _thesis_table(key: str) -> str:
-    t = THESIS_TABLES[key]
-    return f"*{t['title']}*\n\n" + markdown_table(["", "Raw pixels", "Textons", "HSV"], t["rows"])
 
 
 def _read_md(path: Path) -> str:
@@ -237,6 +241,7 @@ def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]]) -> st
 def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float], data_dir: Path | None) -> Path:
     """Assemble REPORT.md (and REPORT.html with the figures inline)."""
     rot, trans = out / "rotation", out / "translation"
+    ablations = sections.get("ablations", {})
     lines = [
         "# famcli — reproduction of van Dalen (2016)'s validation",
         "",
@@ -256,43 +261,48 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
         "in docs/method.md; every number below is read from the commands' own table files.",
         "",
         _figure_md(out, out / "arena-preview.png", "views of the rendered photo room (the embedded default arena)"),
-        _figure_md(out, out / "sports-hall-preview.png", "views of the rendered sports hall (thesis's SmartUAV scene)"),
+        _figure_md(out, out / "sports-hall-preview.png", "views of famcli's rendered sports hall (after the thesis's description of its SmartUAV hall)"),
         "## Textons (thesis Fig. 5)",
         "",
         _figure_md(out, out / "textons.png", "mirrors thesis Fig. 5b: the 50 textons (5×5) trained on the arena"),
         _figure_md(out, out / "textons-histogram.png", "mirrors thesis Fig. 5c: one frame and its texton histogram"),
-        "## Rotation (thesis Table III, Figs. 6, 10, 11, 16)",
+        "## Rotation in the Cyberzoo layout (thesis Table III, Figs. 6, 10, 11, 16)",
         "",
-        "*famcli, photo room (rendered, extracted from MP4)*",
-        "",
-        _read_md(rot / "table.md"),
-        _thesis_table("III"),
+        _comparison_block("III", rot, trans, "photo room in the Cyberzoo layout", _TABLE_III_OPTIMA,
+                          ablations.get("cyberzoo", []), _setup_notes("III", plan)),
     ]
     for fig in _figures(rot):
         lines.append(_figure_md(out, fig, _caption(fig)))
-    lines += ["## Rotation at the thesis's simulation size (Table I, 48×32)", "",
-              "*famcli, photo room, 48×32 raw pixels*", "", _read_md(out / "photo-room-48x32" / "rotation" / "table.md"),
-              _thesis_table("I-photo-room"),
-              "*famcli, sports hall (30×60 m, two orange poles; rendered, extracted from MP4), 48×32 raw pixels*", "",
-              _read_md(out / "sports-hall" / "rotation" / "table.md"), _thesis_table("I-sports-hall")]
+    lines += ["## Rotation in the simulated scenes (thesis Table I, Figs. 8–12)", "",
+              "famcli's sports hall and photo room are rendered after the thesis's description of its SmartUAV "
+              "scenes (§V: a 30×60 m hall with two orange poles on its centre line; a grey 10×10 m room with "
+              "framed photographs); the SmartUAV scenes themselves are not available.", "",
+              _comparison_block("I-sports-hall", out / "sports-hall" / "rotation", None, "sports hall", None,
+                                ablations.get("sports-hall", []), _setup_notes("I-sports-hall", plan))]
     for fig in _figures(out / "sports-hall" / "rotation"):
         if fig.name.startswith(("fig16", "fig10-both", "fig11")):
             lines.append(_figure_md(out, fig, "sports hall — " + _caption(fig)))
+    lines += [_comparison_block("I-photo-room", out / "photo-room-sim" / "rotation", None, "photo room", None,
+                                ablations.get("photo-room-sim", []), _setup_notes("I-photo-room", plan))]
+    for fig in _figures(out / "photo-room-sim" / "rotation"):
+        if fig.name.startswith("fig16"):
+            lines.append(_figure_md(out, fig, "photo room — " + _caption(fig)))
     if "smoothing_readings" in sections:
         lines += [_smoothing_paragraph(sections["smoothing_readings"])]
-    lines += ["## Translation (thesis Table II, last row of Table III, Figs. 13, 14, 17)", "",
-              "*famcli, photo room translation grid, 64×48 (Cyberzoo size)*", "", _read_md(trans / "table.md"),
-              "*famcli, photo room, 48×32*", "", _read_md(out / "photo-room-48x32" / "translation" / "table.md"),
-              "*famcli, sports hall, 48×32*", "", _read_md(out / "sports-hall" / "translation" / "table.md"),
-              _thesis_table("II")]
-    for folder, label in ((trans, "photo room"), (out / "sports-hall" / "translation", "sports hall")):
+    lines += ["## Translation (thesis Table II, Figs. 13, 14, 17)", "",
+              _table_ii_block(out, ablations, plan)]
+    for folder, label in ((out / "sports-hall" / "translation", "sports hall"),
+                          (out / "photo-room-sim" / "translation", "photo room"), (trans, "photo room, Cyberzoo layout")):
         for fig in _figures(folder):
             lines.append(_figure_md(out, fig, f"{label} — " + _caption(fig)))
     if "polyhaven" in sections:
         ph = sections["polyhaven"]
         lines += ["## Real imagery: rotation at the 12 Poly Haven places", "",
                   f"Panoramas from `{data_dir}`, cut into 72 pinhole views each by `famcli extract panorama`.", "",
-                  _read_md(ph / "table.md"), _thesis_table("III")]
+                  _comparison_block("III", ph, None, "12 Poly Haven places", None, [],
+                                    ["views 160×90 (hfov 90°) cut from still panoramas; raw 64×36, textons on all "
+                                     "patches, the photo room's dictionary (a still panorama has no motion blur or "
+                                     "noise to ablate)"])]
         for fig in _figures(ph):
             if fig.name.startswith("fig16"):
                 lines.append(_figure_md(out, fig, _caption(fig)))
@@ -304,7 +314,10 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
     lines += ["## Speed of each representation on this machine", "",
               markdown_table(["representation", "frame", "time per frame", "rate", "thesis (laptop, 2016)"],
                              sections["rates"])]
-    lines += ["## Wall time", "", markdown_table(["step", "seconds"], [(k, f"{v:.1f}") for k, v in timings.items()])]
+    cpu = sections.get("cpu_s", {})
+    lines += ["## Wall time", "", markdown_table(["step", "seconds", "CPU seconds"],
+                                                 [(k, f"{v:.1f}", f"{cpu.get(k, float('nan')):.1f}")
+                                                  for k, v in timings.items()])]
     report = out / "REPORT.md"
     report.write_text("\n".join(lines) + "\n")
     _write_html(report)
@@ -354,6 +367,7 @@ def verify_results(out: Path) -> list[str]:
             cells = [c.strip() for c in row.strip("|").split("|")]
             if any(c in ("", "nan", "NaN") for c in cells[1:]):
                 problems.append(f"a table row in REPORT.md has empty cells: {row}")
+    problems += _check_comparisons(text)
     figs = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
     if not figs:
         problems.append("REPORT.md shows no figures")
@@ -363,6 +377,32 @@ def verify_results(out: Path) -> list[str]:
             problems.append(f"figure {rel} is not a readable PNG")
         elif img.std() < 1.0 or _n_colours(img) < 8:
             problems.append(f"figure {rel} is blank")
+    return problems
+
+
+def _check_comparisons(text: str) -> list[str]:
+    """Every comparison table has the thesis, famcli with its interval and an agreement, and every "no" a line under it."""
+    from famcli.report.comparison import COMPARISON_HEADER
+
+    header = "| " + " | ".join(COMPARISON_HEADER) + " |"
+    problems = []
+    chunks = text.split(header)
+    if len(chunks) < 2:
+        return ["REPORT.md has no comparison table (" + header + ")"]
+    for chunk in chunks[1:]:
+        lines = chunk.strip().splitlines()[1:]  # past the |---| line
+        n_rows = next((i for i, l in enumerate(lines) if not l.startswith("|")), len(lines))
+        rows, after = lines[:n_rows], "\n".join(lines[n_rows:]).split("\n## ")[0]
+        if not rows:
+            problems.append("a comparison table has no rows")
+        for row in rows:
+            cells = [c.strip() for c in row.strip("|").split("|")]
+            if len(cells) != 4 or cells[3] not in ("yes", "no"):
+                problems.append(f"a comparison row is not metric | thesis | famcli (95 % CI) | agrees?: {row}")
+            elif not re.search(r"\(.+\)", cells[2]):
+                problems.append(f"a comparison row has no interval (nor says one map): {row}")
+            elif cells[3] == "no" and f"- **{cells[0]}** " not in after:
+                problems.append(f"a disagreement has no line saying why (or unexplained): {cells[0]}")
     return problems
 
 
@@ -378,6 +418,7 @@ class _Run:
     out: Path
     plan: Plan
     timings: dict[str, float] = field(default_factory=dict)
+    cpu: dict[str, float] = field(default_factory=dict)  # CPU seconds of each step (this process and its workers)
     sections: dict = field(default_factory=dict)
     homing_dirs: list[tuple[str, Path]] = field(default_factory=list)
 
@@ -388,11 +429,20 @@ class _Run:
     @contextmanager
     def step(self, name: str) -> Iterator[None]:
         info(f"\n== {name}")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu_seconds()
         try:
             yield
         finally:
             self.timings[name] = time.perf_counter() - t0
+            self.cpu[name] = _cpu_seconds() - c0
+
+
+def _cpu_seconds() -> float:
+    """CPU time of this process and of its finished worker processes (a loaded machine stretches wall time, not this)."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _start(out: Path) -> None:
@@ -439,38 +489,355 @@ def _photo_room(r: _Run) -> dict[str, Path]:
     with r.step("analyze translation"):
         _famcli("analyze", "translation", rec / "translation", "-o", out / "translation", "--textons", textons,
                 "--raw-size", "64x48")
-    with r.step("analyze photo room at the simulation size (48×32)"):
-        (out / "photo-room-48x32").mkdir()
-        _famcli("analyze", "rotation", *THESIS_SMOOTHING, arena, "-o", out / "photo-room-48x32" / "rotation", "--textons", textons,
-                "--raw-size", "48x32", "--jobs", 2)
-        _famcli("analyze", "translation", rec / "translation", "-o", out / "photo-room-48x32" / "translation",
-                "--textons", textons, "--raw-size", "48x32")
     return {"recording": rec, "arena": arena, "textons": textons, **{f"route:{k}": v for k, v in routes.items()}}
+
+
+@dataclass(frozen=True)
+class _Scene:
+    """One simulated scene of thesis Tables I and II, as ``datasets render`` lays it out."""
+
+    key: str  # results folder
+    world: str
+    grid: str
+    spacing_m: float
+    translation_grid: int
+    translation_spacing_m: float | None
+    label: str
+
+    def render_args(self, size: str) -> list:
+        args = ["--layout", "cyberzoo", "--grid", self.grid, "--spacing", self.spacing_m, "--translation-grid",
+                self.translation_grid, "--routes", "none", "--size", size, "--seed", 0]
+        if self.translation_spacing_m is not None:
+            args += ["--translation-spacing", self.translation_spacing_m]
+        return args
+
+
+def _scenes(plan: Plan) -> dict[str, _Scene]:
+    return {
+        "hall": _Scene("sports-hall", "sports-hall", plan.hall_grid, plan.hall_spacing_m, plan.hall_translation_grid,
+                       plan.hall_translation_spacing_m, "sports hall"),
+        "room": _Scene("photo-room-sim", "photo-room", str(plan.sim_room_grid), 1.0, plan.translation_grid, None,
+                       "photo room"),
+    }
+
+
+def _train_every(n_frames: int, target: int) -> int:
+    """Every how many frames the textons are trained on: about ``target`` frames of a scene."""
+    return max(1, n_frames // target)
+
+
+def _sim_analysis_args(plan: Plan) -> list:
+    """Thesis Table I's representations: raw 48×32 from the 3:2 frame, textons on the 240×160 frame."""
+    patches = [] if plan.sim_patches_per_image is None else ["--patches-per-image", plan.sim_patches_per_image]
+    return ["--raw-size", "48x32", *patches]
+
+
+def _simulated_scene(r: _Run, scene: _Scene) -> dict[str, Path]:
+    """Render one Table I scene, extract it, train its textons, analyse rotation and translation at 48×32."""
+    plan, work, out = r.plan, r.work, r.out
+    rec, arena, textons = work / scene.key, work / f"{scene.key}-arena", work / f"textons-{scene.key}.npz"
+    _famcli("datasets", "render", scene.world, "-o", rec, *scene.render_args(plan.sim_render_size))
+    (out / scene.key).mkdir()
+    _extract_rotation(rec, arena)
+    n_frames = sum(1 for _ in open(arena / "frames.csv")) - 1
+    # Each environment gets its own dictionary, as the thesis trained textons on its scenes.
+    _famcli("train-textons", arena, "-o", textons, "--seed", 0, "--patches-per-image", plan.patches_per_image,
+            "--every", _train_every(n_frames, plan.texton_train_frames))
+    _famcli("analyze", "rotation", *THESIS_SMOOTHING, arena, "-o", out / scene.key / "rotation", "--textons", textons,
+            *_sim_analysis_args(plan), "--jobs", 2)
+    _famcli("analyze", "translation", rec / "translation", "-o", out / scene.key / "translation",
+            "--textons", textons, *_sim_analysis_args(plan))
+    return {"recording": rec, "arena": arena, "textons": textons}
 
 
 def _sports_hall(r: _Run) -> dict[str, Path]:
     """Render the sports hall (thesis Table I's other scene), extract it, train its textons, analyse it."""
-    plan, work, out = r.plan, r.work, r.out
-    hall, hall_arena, hall_textons = work / "sports-hall", work / "sports-hall-arena", work / "textons-hall.npz"
+    out = r.out
     with r.step("render and analyze the sports hall"):
-        _famcli("datasets", "render", "sports-hall", "-o", hall, "--layout", "cyberzoo", "--grid", plan.hall_grid,
-                "--spacing", plan.hall_spacing_m, "--translation-grid", plan.hall_translation_grid,
-                "--translation-spacing", plan.hall_translation_spacing_m, "--routes", "none",
-                "--size", plan.render_size, "--seed", 0)
-        (out / "sports-hall").mkdir()
-        _extract_rotation(hall, hall_arena)
-        # Each environment gets its own dictionary, as the thesis trained textons on its scenes.
-        _famcli("train-textons", hall_arena, "-o", hall_textons, "--seed", 0, "--patches-per-image",
-                plan.patches_per_image)
-        _famcli("analyze", "rotation", *THESIS_SMOOTHING, hall_arena, "-o", out / "sports-hall" / "rotation", "--textons", hall_textons,
-                "--raw-size", "48x32", "--jobs", 2)
+        hall = _simulated_scene(r, _scenes(r.plan)["hall"])
         from famcli.report import write_smoothing_readings
 
         r.sections["smoothing_readings"] = write_smoothing_readings(
             out / "sports-hall" / "rotation", out / "sports-hall" / "rotation" / "fig10-both-readings.png")
-        _famcli("analyze", "translation", hall / "translation", "-o", out / "sports-hall" / "translation",
-                "--textons", hall_textons, "--raw-size", "48x32")
-    return {"recording": hall, "textons": hall_textons}
+    return hall
+
+
+def _photo_room_sim(r: _Run) -> dict[str, Path]:
+    """The photo room as thesis Table I simulates it: 81 places, 3:2 frames, 48×32 raw."""
+    with r.step("render and analyze the photo room at the simulation size (48×32)"):
+        return _simulated_scene(r, _scenes(r.plan)["room"])
+
+
+@dataclass(frozen=True)
+class _Ablation:
+    """One change to a scene, measured on its central places (or its whole translation grid)."""
+
+    name: str  # results folder
+    label: str  # as the report shows it
+    meaning: str  # one line for the report's legend
+    render: tuple = ()  # extra `datasets render` options
+    size: str | None = None  # render at this size (extracted back to the scene's)
+    all_patches: bool = False  # textons on every patch of the frame
+
+
+_BLUR = _Ablation("motion-blur", "`--motion-blur 0.5`", "half of each frame's image motion smeared, as a camera "
+                  "turning during its exposure", ("--motion-blur", 0.5))
+_CAMERA = _Ablation("noise-jitter", "`--noise-sigma 4 --yaw-jitter-deg 2`", "sensor noise of σ = 4 grey levels and "
+                    "a turn whose frames miss their 5° headings by σ = 2°", ("--noise-sigma", 4, "--yaw-jitter-deg", 2))
+_THESIS_FRAMES = _Ablation("480x320", "480×320 renders", "frames rendered at the thesis's 480×320 and extracted to "
+                           "the table's frame size", size="480x320")
+_THESIS_TEXTONS = _Ablation("480x320-all-patches", "480×320 renders and textons on all patches",
+                            "as the 480×320 renders, and textons on every patch of the frame (the thesis's setup)",
+                            size="480x320", all_patches=True)
+
+
+def _ablation_plan(plan: Plan) -> dict[str, list[_Ablation]]:
+    """Which ablations each table's scene gets (QUICK: motion blur only)."""
+    if plan.ablations == "blur":
+        return {"sports-hall": [_BLUR]}
+    full = [_BLUR, _CAMERA]
+    return {"sports-hall": full + [_THESIS_FRAMES] + ([_THESIS_TEXTONS] if plan.sim_patches_per_image else []),
+            "photo-room-sim": full, "cyberzoo": full}
+
+
+def _placements(recording: Path) -> dict[tuple[float, float], str]:
+    import csv
+
+    with open(recording / "rotation" / "placements.csv", newline="") as fh:
+        return {(round(float(row["x"]), 3), round(float(row["y"]), 3)): row["place"] for row in csv.DictReader(fh)}
+
+
+def _ablations(r: _Run, room: dict[str, Path], hall: dict[str, Path], room_sim: dict[str, Path]) -> None:
+    """Re-render each table's scene with one change at its central places and analyse it as the table did.
+
+    ``r.sections["ablations"][scene]`` holds, per ablation, its label, the main run's names of the
+    places it re-rendered, and its rotation and translation folders.
+    """
+    plan, out = r.plan, r.out
+    scenes = _scenes(plan)
+    n = plan.ablation_grid
+    cyberzoo = _Scene("cyberzoo", "photo-room", str(plan.grid), 1.0, plan.translation_grid,
+                      (plan.grid - 1) / max(1, plan.translation_grid - 1), "photo room (Cyberzoo layout)")
+    setups = {  # scene, its main recording and textons, its size, its analysis options
+        "sports-hall": (scenes["hall"], hall, plan.sim_render_size, _sim_analysis_args(plan), ["--raw-size", "48x32"]),
+        "photo-room-sim": (scenes["room"], room_sim, plan.sim_render_size, _sim_analysis_args(plan),
+                           ["--raw-size", "48x32"]),
+        "cyberzoo": (cyberzoo, room, plan.render_size, [], ["--raw-size", "64x48"]),
+    }
+    results: dict[str, list[dict]] = {}
+    with r.step("ablations: what moves the numbers toward the thesis"):
+        for key, ablations in _ablation_plan(plan).items():
+            scene, main, size, rot_args, tr_args = setups[key]
+            small = _Scene(scene.key, scene.world, str(n), scene.spacing_m, scene.translation_grid,
+                           scene.translation_spacing_m if scene.translation_spacing_m is not None else
+                           (_grid_extent(scene.grid) - 1) * scene.spacing_m / max(1, scene.translation_grid - 1),
+                           scene.label)
+            main_names = _placements(main["recording"])
+            rendered: dict[tuple, tuple[Path, Path]] = {}
+            results[key] = []
+            for ab in ablations:
+                base = r.work / "ablations" / key
+                base.mkdir(parents=True, exist_ok=True)
+                render_key = (ab.size, ab.render)
+                if render_key not in rendered:
+                    rec, arena = base / f"{ab.name}-recording", base / f"{ab.name}-arena"
+                    _famcli("datasets", "render", scene.world, "-o", rec, *small.render_args(ab.size or size), *ab.render)
+                    extract = ["--size", size] if ab.size else []
+                    _famcli("extract", "video", *sorted((rec / "rotation").glob("*.mp4")), "-o", arena, "--rotation",
+                            "--placements", rec / "rotation" / "placements.csv", "--hfov", 90, *extract)
+                    # a frame-size ablation is one of the turns only (its stills are not resized)
+                    tr = None if ab.size else rec / "translation"
+                    rendered[render_key] = (rec, arena, tr)
+                rec, arena, tr = rendered[render_key]
+                folder = out / "ablations" / key / ab.name
+                folder.mkdir(parents=True)
+                args = [a for a in rot_args] if not ab.all_patches else ["--raw-size", "48x32"]
+                _famcli("analyze", "rotation", arena, "-o", folder / "rotation", "--textons", main["textons"],
+                        *args, "--jobs", 2)
+                if tr is not None:
+                    _famcli("analyze", "translation", tr, "-o", folder / "translation", "--textons", main["textons"],
+                            *(rot_args or tr_args))
+                names = [main_names.get(xy) for xy in _placements(rec)]
+                if None in names:
+                    raise FamcliError(f"ablation {ab.name} of {key}: its places are not the main run's")
+                results[key].append({"label": ab.label, "meaning": ab.meaning, "places": names,
+                                     "rename": dict(zip(_placements(rec).values(), names)),
+                                     "rotation": folder / "rotation",
+                                     "translation": None if tr is None else folder / "translation"})
+    r.sections["ablations"] = results
+
+
+def _grid_extent(grid: str) -> int:
+    """Places along the shorter side of a grid given as N or NXxNY."""
+    return min(int(v) for v in str(grid).lower().split("x"))
+
+
+# -- comparison tables (thesis | famcli with its CI | agrees?) -------------------------------------------------
+
+#: Rows of thesis Tables I and III: (label, per-place key, statistic over places, unit).
+_ROTATION_METRICS = (("BoA average", "boa_pct", "mean", "%"), ("BoA std. dev.", "boa_pct", "std", "%"),
+                     ("Peak ratio average", "peak_ratio", "mean", ""), ("Peak ratio std. dev.", "peak_ratio", "std", ""),
+                     ("Correlation average", "correlation", "mean", ""),
+                     ("Correlation std. dev.", "correlation", "std", ""))
+_REPS = ("raw", "textons", "hsv")
+_REP_LABELS = {"raw": "raw pixels", "textons": "textons", "hsv": "HSV"}
+
+
+def _per_place(rotation_dir: Path) -> dict[str, dict[str, dict]]:
+    return json.loads((rotation_dir / "summary.json").read_text())["per_place"]
+
+
+def _stat(per_place: dict[str, dict], places, key: str, stat: str) -> float:
+    from famcli.report.comparison import STATISTICS
+
+    return float(STATISTICS[stat](np.array([per_place[p][key] for p in places], dtype=float)))
+
+
+def _comparison_block(thesis_key: str, rotation_dir: Path, translation_dir: Path | None, scene: str,
+                      thesis_optima: dict[str, str] | None, ablations: list[dict], notes: list[str]) -> str:
+    """One comparison table (thesis | famcli (95 % CI) | agrees?), its notes and a line under each disagreement."""
+    from famcli.report.comparison import COMPARISON_HEADER, Comparison, bootstrap_ci
+
+    thesis_rows = {row[0]: dict(zip(_REPS, row[1:])) for row in THESIS_TABLES[thesis_key]["rows"]}
+    per_place = _per_place(rotation_dir)
+    items = []  # (comparison, kind, rep, key, stat)
+    for label, key, stat, unit in _ROTATION_METRICS:
+        for rep in _REPS:
+            values = [v[key] for v in per_place[rep].values()]
+            value, lo, hi = bootstrap_ci(values, stat, seed=0)
+            items.append((Comparison(f"{label}, {_REP_LABELS[rep]}", thesis_rows[label][rep], value, lo, hi, unit),
+                          "rotation", rep, key, stat))
+    if translation_dir is not None and thesis_optima:
+        optima = json.loads((translation_dir / "summary.json").read_text())["local_optima"]
+        for rep in _REPS:
+            items.append((Comparison(f"Local optima (translation), {_REP_LABELS[rep]}", thesis_optima[rep],
+                                     float(optima[rep])), "translation", rep, None, None))
+    from famcli.report.tables import markdown_table
+
+    lines = [f"*{THESIS_TABLES[thesis_key]['title']} beside famcli's {scene}*", "",
+             markdown_table(list(COMPARISON_HEADER), [c.row() for c, *_ in items]), ""]
+    lines += [f"- {n}" for n in notes]
+    n_agree = sum(c.agrees for c, *_ in items)
+    lines.append(f"- {n_agree} of {len(items)} numbers agree. Agreement: the thesis's value, ± half a unit of its "
+                 "last printed digit, lies inside famcli's 95 % bootstrap interval over places (2,000 resamples, "
+                 "seed 0); a count from one map agrees only when equal (docs/validation.md).")
+    why = [_why_it_differs(c, kind, rep, key, stat, per_place[rep], translation_dir, ablations)
+           for c, kind, rep, key, stat in items if not c.agrees]
+    if why:
+        lines += ["", "Why they differ (each line measured in this run):", "", _legend(ablations)]
+        lines += [f"- {w}" for w in why]
+    return "\n".join(lines) + "\n"
+
+
+def _legend(ablations: list[dict]) -> str:
+    if not ablations:
+        return "No ablation of this scene was run (`make reproduce` without `QUICK=1` runs them)."
+    n = len(ablations[0]["places"])
+    return (f"Ablations: the {n} central places re-rendered with one change each and analysed as the table was "
+            "(and the whole translation grid, where the change is one of rendering): "
+            + "; ".join(f"{a['label']}: {a['meaning']}" for a in ablations) + ".\n")
+
+
+def _why_it_differs(c, kind: str, rep: str, key: str | None, stat: str | None, per_place: dict,
+                    translation_dir: Path | None, ablations: list[dict]) -> str:
+    """The measured ablations for one disagreeing number, and whether any closes half the gap to the thesis."""
+    from famcli.report.comparison import decimals_for
+
+    t = c.thesis_value
+    d = decimals_for((c.high - c.low) / 2, value=c.value) if c.low is not None else 0
+    if not ablations:
+        return f"**{c.metric}**: unexplained (no ablation measured for this scene)."
+    if kind == "rotation":
+        places = ablations[0]["places"]
+        base = _stat(per_place, places, key, stat)
+        where = f"famcli {base:.{d}f}{c.unit} on the {len(places)} central places"
+        measured = []
+        for ab in ablations:
+            pp = _per_place(ab["rotation"])[rep]
+            values = {ab["rename"][p]: v for p, v in pp.items()}
+            measured.append((ab["label"], _stat(values, ab["places"], key, stat)))
+    else:
+        base = c.value
+        where = f"famcli's map {base:g}"
+        measured = [(ab["label"], float(json.loads((ab["translation"] / "summary.json").read_text())
+                                        ["local_optima"][rep])) for ab in ablations if ab["translation"] is not None]
+    if not measured:
+        return f"**{c.metric}** (thesis {c.thesis}): {where}; unexplained (no ablation of it was measured)."
+    parts = [f"{label} {v:.{d}f}{c.unit}" for label, v in measured]
+    closing = [label for label, v in measured if abs(v - t) <= abs(base - t) / 2]
+    verdict = (f"{' and '.join(closing)} close{'s' if len(closing) == 1 else ''} at least half the gap to the thesis"
+               if closing else "Unexplained: no measured ablation closes half the gap")
+    return f"**{c.metric}** (thesis {c.thesis}): {where}; with " + ", ".join(parts) + f". {verdict}."
+
+
+_TABLE_III_OPTIMA = {r: f"{THESIS_TABLE_III[r]['local_optima']:g}" for r in ("raw", "textons", "hsv")}
+
+
+def _grid_text(grid) -> tuple[str, int]:
+    nx, ny = (int(v) for v in (str(grid).lower().split("x") * 2)[:2])
+    return f"{nx}×{ny}", nx * ny
+
+
+def _setup_notes(key: str, plan: Plan) -> list[str]:
+    """The setup under one comparison table, naming the thesis table it is compared with."""
+    w, h = (int(v) for v in plan.sim_render_size.split("x"))
+    patches = (f"all {(w - 4) * (h - 4):,} patches" if plan.sim_patches_per_image is None
+               else f"a seeded random {plan.sim_patches_per_image:,} of its {(w - 4) * (h - 4):,} patches")
+    measured = ", which the 480×320 ablation measures" if plan.ablations == "all" else ""
+    sim = (f"frames rendered at {w}×{h} (3:2, as the thesis's 480×320 SmartUAV frames; {480 / w:g}× smaller each "
+           f"way{measured}), written as MP4 and read back with `famcli extract video`; raw "
+           f"pixels 48×32 (area-averaged from the frame); textons on {patches} of the {w}×{h} frame (the thesis: all "
+           "236×156 = 36,816 patches of a 240×160 frame); HSV on the frame; MATLAB smoothing reading, BoA unsmoothed")
+    if key == "III":
+        cw, ch = (int(v) for v in plan.render_size.split("x"))
+        grid, n = _grid_text(plan.grid)
+        return [f"Table III setup: {grid} = {n} places 1 m apart (thesis: 25 places on a 5×5 m grid of the Cyberzoo); "
+                f"frames rendered at {cw}×{ch} (16:9), written as MP4 and extracted; raw pixels 64×36, textons on all "
+                f"{(cw - 4) * (ch - 4):,} patches of the frame, HSV on the frame; translation "
+                f"{plan.translation_grid}×{plan.translation_grid} stills at 64×48 (Table III's last rows)"]
+    if key == "I-sports-hall":
+        grid, n = _grid_text(plan.hall_grid)
+        return [f"Table I (sports hall) setup: {grid} = {n} places {plan.hall_spacing_m:g} m apart in the 30×60 m hall "
+                "(thesis Fig. 8: 231 places = 11×21, which is 3 m apart over the whole hall although the text says "
+                "\"1 meter\"; 3 m would stand the outer ring on the walls, so famcli keeps it 0.5 m inside); " + sim]
+    grid, n = _grid_text(plan.sim_room_grid)
+    return [f"Table I (photo room) setup: {grid} = {n} places 1 m apart in the 10×10 m room (thesis Fig. 9: 81 "
+            "places); " + sim]
+
+
+def _table_ii_block(out: Path, ablations: dict, plan: Plan) -> str:
+    """Thesis Table II (local optima of the translation maps) beside famcli's, one row per scene and representation."""
+    from famcli.report.comparison import COMPARISON_HEADER, Comparison
+    from famcli.report.tables import markdown_table
+
+    thesis = {row[0]: dict(zip(_REPS, row[1:])) for row in THESIS_TABLES["II"]["rows"]}
+    items = []
+    for scene, key in (("Sports hall", "sports-hall"), ("Photo room", "photo-room-sim")):
+        optima = json.loads((out / key / "translation" / "summary.json").read_text())["local_optima"]
+        for rep in _REPS:
+            items.append((Comparison(f"Local optima, {scene.lower()}, {_REP_LABELS[rep]}", thesis[scene][rep],
+                                     float(optima[rep])), key, rep))
+    hall_t, room_t = plan.hall_translation_grid, plan.translation_grid
+    room_extent = _grid_extent(str(plan.sim_room_grid)) - 1
+    lines = [f"*{THESIS_TABLES['II']['title']} beside famcli's sports hall and photo room*", "",
+             markdown_table(list(COMPARISON_HEADER), [c.row() for c, *_ in items]), "",
+             f"- Table II setup: stills at one heading on a {hall_t}×{hall_t} grid {plan.hall_translation_spacing_m:g} m "
+             f"apart in the hall and a {room_t}×{room_t} grid over the central {room_extent}×{room_extent} m of the "
+             "photo room, each against the view at its centre (thesis: grids over the whole room, the reference at "
+             "its centre); raw 48×32, textons and HSV as in Table I; local optima are strict maxima over the "
+             "8-neighbourhood, the global one included.",
+             f"- {sum(c.agrees for c, *_ in items)} of {len(items)} counts agree (a count from one map agrees only "
+             "when equal; there is no interval over places)."]
+    why = []
+    for c, key, rep in items:
+        if not c.agrees:
+            abl = [a for a in ablations.get(key, []) if a["translation"] is not None]
+            why.append(_why_it_differs(c, "translation", rep, None, None, {}, None, abl))
+    if why:
+        lines += ["", "Why they differ (each line measured in this run, on the whole translation grid):", "",
+                  _legend([a for a in ablations.get("sports-hall", []) if a["translation"] is not None])]
+        lines += [f"- {w}" for w in why]
+    return "\n".join(lines) + "\n"
 
 
 _HALL_FIGURES = {"turns": 18, "alternating": 19, "half-circle": 20}
@@ -547,6 +914,8 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     r = _Run(out, QUICK if quick else FULL)
     room = _photo_room(r)
     hall = _sports_hall(r)
+    room_sim = _photo_room_sim(r)
+    _ablations(r, room, hall, room_sim)
     _homing(r, room, hall)
     if data_dir is not None:
         _real_imagery(r, data_dir, room["textons"])
@@ -557,9 +926,10 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
             shutil.copyfile(src, out / dst)
     with r.step("measure representation speeds"):
         r.sections["rates"] = measure_rates(room["arena"], room["textons"], repeat=3 if quick else 7)
+    r.sections["cpu_s"] = r.cpu
     report = write_report(out, r.plan, r.sections, r.timings, data_dir)
     problems = verify_results(out)
-    (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": r.timings}, indent=2) + "\n")
+    (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": r.timings, "cpu_s": r.cpu}, indent=2) + "\n")
     if problems:
         raise FamcliError("the reproduction's results failed their checks: " + "; ".join(problems))
     if not keep_work:

@@ -32,9 +32,15 @@ def test_quick_reproduce_report_is_complete(quick_results):
     report = (out / "REPORT.md").read_text()
     for heading in ("## Rotation", "## Translation", "## Homing", "## Speed of each representation", "## Wall time"):
         assert heading in report
-    # the thesis's own tables are set beside ours, cell for cell
-    assert "| BoA average | 9.13% | 12.7% | 11.7% |" in report
-    assert "| Photo room | 3 | 1 | 2 |" in report
+    # every thesis number is set beside famcli's, one row each: Table III, Table I (both scenes), Table II
+    assert "| metric | thesis | famcli (95 % CI) | agrees? |" in report
+    for row in ("| BoA average, raw pixels | 9.13% | ", "| Local optima (translation), textons | 2 | ",
+                "| BoA average, textons | 36.7% | ", "| Correlation std. dev., HSV | 0.037 | ",
+                "| Local optima, photo room, raw pixels | 3 | ", "| Local optima, sports hall, textons | 5 | "):
+        assert row in report, row
+    # the setups under the tables name the table they describe, and the thesis's 231-vs-1 m slip
+    assert "Table I (sports hall) setup: 3×5 = 15 places" in report and "although the text says \"1 meter\"" in report
+    assert "thesis's SmartUAV scene" not in report
     # Fig. 10 under both smoothing readings, and the paragraph that says which one rises and falls
     assert "fig10-both-readings.png" in report and "**Which smoothing reproduces Fig. 10.**" in report
     html = (out / "REPORT.html").read_text()
@@ -57,10 +63,28 @@ def test_quick_reproduce_tables_match_their_runs(quick_results):
         for boa in per_place:
             assert 2 * 5 / 360 * 100 - 1e-9 <= boa <= 100.0
             assert (boa / 100 * 72) == pytest.approx(round(boa / 100 * 72))
-    # the report shows the analysis's own numbers
+    # the report's comparison shows the analysis's own per-place mean, inside its interval, at the
+    # precision of that interval, and "agrees?" follows the rule from the printed numbers
     report = (out / "REPORT.md").read_text()
-    boa_rows = [line for line in (out / "rotation" / "table.md").read_text().splitlines() if line.startswith("| BoA")]
-    assert len(boa_rows) == 2 and all(line in report for line in boa_rows)
+    thesis = {"raw": 9.13, "textons": 12.7, "hsv": 11.7}  # Table III, as printed
+    tolerance = {"raw": 0.005, "textons": 0.05, "hsv": 0.05}
+    for rep, label in (("raw", "raw pixels"), ("textons", "textons"), ("hsv", "HSV")):
+        row = re.search(rf"^\| BoA average, {label} \| [\d.]+% \| ([\d.]+)% \(([\d.]+)–([\d.]+)\) \| (yes|no) \|$",
+                        report, flags=re.M)
+        assert row, label
+        v, lo, hi = (float(x) for x in row.groups()[:3])
+        decimals = len(row.group(1).partition(".")[2])
+        mean = np.mean([p["boa_pct"] for p in summary["per_place"][rep].values()])
+        assert v == pytest.approx(round(mean, decimals)) and lo <= v <= hi
+        # the interval's half-width has its leading digit at the printed decimal (each bound rounded by ½ unit)
+        unit = 10.0 ** -decimals
+        assert (hi - lo) / 2 >= unit / 2 - 1e-9 and (decimals == 0 or (hi - lo) / 2 < 10.5 * unit)
+        # agrees? by the rule (thesis ± half its last digit inside the interval), where rounding cannot decide
+        t, tol, slack = thesis[rep], tolerance[rep], unit / 2
+        if lo + slack <= t <= hi - slack:
+            assert row.group(4) == "yes", label
+        elif t < lo - slack - tol or t > hi + slack + tol:
+            assert row.group(4) == "no", label
     for png in (out / "rotation").glob("*.png"):
         img = cv2.imread(str(png))
         assert img is not None and img.std() > 5 and img.shape[0] > 200
@@ -79,6 +103,12 @@ def test_verify_results_finds_blank_figures_and_empty_tables(quick_results, tmp_
     problems = verify_results(copy)
     assert any("blank" in p and fig.name in p for p in problems)
     assert any("empty cells" in p for p in problems)
+    # a disagreement whose "why" line is gone is reported by name
+    text = report.read_text()
+    why = re.search(r"^- \*\*(.+?)\*\* \(thesis.*$\n", text, flags=re.M)
+    assert why, "the quick report has a disagreement"
+    report.write_text(text.replace(why.group(0), "", 1))
+    assert f"a disagreement has no line saying why (or unexplained): {why.group(1)}" in verify_results(copy)
 
 
 def test_reproduce_never_deletes_a_folder_it_did_not_make(tmp_path):
