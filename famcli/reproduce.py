@@ -301,8 +301,8 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
                   f"Panoramas from `{data_dir}`, cut into 72 pinhole views each by `famcli extract panorama`.", "",
                   _comparison_block("III", ph, None, "12 Poly Haven places", None, [],
                                     ["views 160×90 (hfov 90°) cut from still panoramas; raw 64×36, textons on all "
-                                     "patches, the photo room's dictionary (a still panorama has no motion blur or "
-                                     "noise to ablate)"])]
+                                     "patches, the photo room's dictionary"],
+                                    why_none="views cut from a still panorama: nothing was rendered to ablate")]
         for fig in _figures(ph):
             if fig.name.startswith("fig16"):
                 lines.append(_figure_md(out, fig, _caption(fig)))
@@ -694,7 +694,8 @@ def _stat(per_place: dict[str, dict], places, key: str, stat: str) -> float:
 
 
 def _comparison_block(thesis_key: str, rotation_dir: Path, translation_dir: Path | None, scene: str,
-                      thesis_optima: dict[str, str] | None, ablations: list[dict], notes: list[str]) -> str:
+                      thesis_optima: dict[str, str] | None, ablations: list[dict], notes: list[str],
+                      why_none: str = "`make reproduce` without `QUICK=1` runs them") -> str:
     """One comparison table (thesis | famcli (95 % CI) | agrees?), its notes and a line under each disagreement."""
     from famcli.report.comparison import COMPARISON_HEADER, Comparison, bootstrap_ci
 
@@ -724,14 +725,14 @@ def _comparison_block(thesis_key: str, rotation_dir: Path, translation_dir: Path
     why = [_why_it_differs(c, kind, rep, key, stat, per_place[rep], translation_dir, ablations)
            for c, kind, rep, key, stat in items if not c.agrees]
     if why:
-        lines += ["", "Why they differ (each line measured in this run):", "", _legend(ablations)]
+        lines += ["", "Why they differ (each line measured in this run):", "", _legend(ablations, why_none)]
         lines += [f"- {w}" for w in why]
     return "\n".join(lines) + "\n"
 
 
-def _legend(ablations: list[dict]) -> str:
+def _legend(ablations: list[dict], why_none: str = "`make reproduce` without `QUICK=1` runs them") -> str:
     if not ablations:
-        return "No ablation of this scene was run (`make reproduce` without `QUICK=1` runs them)."
+        return f"No ablation of this scene was run ({why_none}).\n"
     n = len(ablations[0]["places"])
     return (f"Ablations: the {n} central places re-rendered with one change each and analysed as the table was "
             "(and the whole translation grid, where the change is one of rendering): "
@@ -746,7 +747,7 @@ def _why_it_differs(c, kind: str, rep: str, key: str | None, stat: str | None, p
     t = c.thesis_value
     d = decimals_for((c.high - c.low) / 2, value=c.value) if c.low is not None else 0
     if not ablations:
-        return f"**{c.metric}**: unexplained (no ablation measured for this scene)."
+        return f"**{c.metric}** (thesis {c.thesis}): unexplained (no ablation of this scene was run)."
     if kind == "rotation":
         places = ablations[0]["places"]
         base = _stat(per_place, places, key, stat)
