@@ -282,9 +282,9 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
     for fig in _figures(out / "sports-hall" / "rotation"):
         if fig.name.startswith(("fig16", "fig10-both", "fig11")):
             lines.append(_figure_md(out, fig, "sports hall — " + _caption(fig)))
-    lines += [_comparison_block("I-photo-room", out / "photo-room-sim" / "rotation", None, "photo room", None,
-                                ablations.get("photo-room-sim", []), _setup_notes("I-photo-room", plan))]
-    for fig in _figures(out / "photo-room-sim" / "rotation"):
+    lines += [_comparison_block("I-photo-room", out / "photo-room-48x32" / "rotation", None, "photo room", None,
+                                ablations.get("photo-room-48x32", []), _setup_notes("I-photo-room", plan))]
+    for fig in _figures(out / "photo-room-48x32" / "rotation"):
         if fig.name.startswith("fig16"):
             lines.append(_figure_md(out, fig, "photo room — " + _caption(fig)))
     if "smoothing_readings" in sections:
@@ -292,7 +292,7 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
     lines += ["## Translation (thesis Table II, Figs. 13, 14, 17)", "",
               _table_ii_block(out, ablations, plan)]
     for folder, label in ((out / "sports-hall" / "translation", "sports hall"),
-                          (out / "photo-room-sim" / "translation", "photo room"), (trans, "photo room, Cyberzoo layout")):
+                          (out / "photo-room-48x32" / "translation", "photo room"), (trans, "photo room, Cyberzoo layout")):
         for fig in _figures(folder):
             lines.append(_figure_md(out, fig, f"{label} — " + _caption(fig)))
     if "polyhaven" in sections:
@@ -489,6 +489,8 @@ def _photo_room(r: _Run) -> dict[str, Path]:
     with r.step("analyze translation"):
         _famcli("analyze", "translation", rec / "translation", "-o", out / "translation", "--textons", textons,
                 "--raw-size", "64x48")
+        # Table III's ablations (rotation and translation) run here, after both of its analyses.
+        _ablations(r, "cyberzoo", {"recording": rec, "textons": textons})
     return {"recording": rec, "arena": arena, "textons": textons, **{f"route:{k}": v for k, v in routes.items()}}
 
 
@@ -516,7 +518,7 @@ def _scenes(plan: Plan) -> dict[str, _Scene]:
     return {
         "hall": _Scene("sports-hall", "sports-hall", plan.hall_grid, plan.hall_spacing_m, plan.hall_translation_grid,
                        plan.hall_translation_spacing_m, "sports hall"),
-        "room": _Scene("photo-room-sim", "photo-room", str(plan.sim_room_grid), 1.0, plan.translation_grid, None,
+        "room": _Scene("photo-room-48x32", "photo-room", str(plan.sim_room_grid), 1.0, plan.translation_grid, None,
                        "photo room"),
     }
 
@@ -550,6 +552,14 @@ def _simulated_scene(r: _Run, scene: _Scene) -> dict[str, Path]:
     return {"recording": rec, "arena": arena, "textons": textons}
 
 
+def _photo_room_sim(r: _Run) -> dict[str, Path]:
+    """The photo room as thesis Table I simulates it: 81 places, 3:2 frames, 48×32 raw."""
+    with r.step("analyze photo room at the simulation size (48×32)"):  # now rendered at its own 81 places too
+        room_sim = _simulated_scene(r, _scenes(r.plan)["room"])
+        _ablations(r, "photo-room-48x32", room_sim)
+    return room_sim
+
+
 def _sports_hall(r: _Run) -> dict[str, Path]:
     """Render the sports hall (thesis Table I's other scene), extract it, train its textons, analyse it."""
     out = r.out
@@ -559,13 +569,8 @@ def _sports_hall(r: _Run) -> dict[str, Path]:
 
         r.sections["smoothing_readings"] = write_smoothing_readings(
             out / "sports-hall" / "rotation", out / "sports-hall" / "rotation" / "fig10-both-readings.png")
+        _ablations(r, "sports-hall", hall)
     return hall
-
-
-def _photo_room_sim(r: _Run) -> dict[str, Path]:
-    """The photo room as thesis Table I simulates it: 81 places, 3:2 frames, 48×32 raw."""
-    with r.step("render and analyze the photo room at the simulation size (48×32)"):
-        return _simulated_scene(r, _scenes(r.plan)["room"])
 
 
 @dataclass(frozen=True)
@@ -597,7 +602,7 @@ def _ablation_plan(plan: Plan) -> dict[str, list[_Ablation]]:
         return {"sports-hall": [_BLUR]}
     full = [_BLUR, _CAMERA]
     return {"sports-hall": full + [_THESIS_FRAMES] + ([_THESIS_TEXTONS] if plan.sim_patches_per_image else []),
-            "photo-room-sim": full, "cyberzoo": full}
+            "photo-room-48x32": full, "cyberzoo": full}
 
 
 def _placements(recording: Path) -> dict[tuple[float, float], str]:
@@ -607,10 +612,11 @@ def _placements(recording: Path) -> dict[tuple[float, float], str]:
         return {(round(float(row["x"]), 3), round(float(row["y"]), 3)): row["place"] for row in csv.DictReader(fh)}
 
 
-def _ablations(r: _Run, room: dict[str, Path], hall: dict[str, Path], room_sim: dict[str, Path]) -> None:
-    """Re-render each table's scene with one change at its central places and analyse it as the table did.
+def _ablations(r: _Run, key: str, main: dict[str, Path]) -> None:
+    """Re-render one table's scene (``key``) with one change at its central places and analyse it as the table did.
 
-    ``r.sections["ablations"][scene]`` holds, per ablation, its label, the main run's names of the
+    Runs inside the step of the scene it ablates (so each step's time includes its ablations).
+    ``r.sections["ablations"][key]`` holds, per ablation, its label, the main run's names of the
     places it re-rendered, and its rotation and translation folders.
     """
     plan, out = r.plan, r.out
@@ -618,53 +624,52 @@ def _ablations(r: _Run, room: dict[str, Path], hall: dict[str, Path], room_sim: 
     n = plan.ablation_grid
     cyberzoo = _Scene("cyberzoo", "photo-room", str(plan.grid), 1.0, plan.translation_grid,
                       (plan.grid - 1) / max(1, plan.translation_grid - 1), "photo room (Cyberzoo layout)")
-    setups = {  # scene, its main recording and textons, its size, its analysis options
-        "sports-hall": (scenes["hall"], hall, plan.sim_render_size, _sim_analysis_args(plan), ["--raw-size", "48x32"]),
-        "photo-room-sim": (scenes["room"], room_sim, plan.sim_render_size, _sim_analysis_args(plan),
-                           ["--raw-size", "48x32"]),
-        "cyberzoo": (cyberzoo, room, plan.render_size, [], ["--raw-size", "64x48"]),
+    setups = {  # scene, its size, its analysis options (rotation, translation)
+        "sports-hall": (scenes["hall"], plan.sim_render_size, _sim_analysis_args(plan), ["--raw-size", "48x32"]),
+        "photo-room-48x32": (scenes["room"], plan.sim_render_size, _sim_analysis_args(plan), ["--raw-size", "48x32"]),
+        "cyberzoo": (cyberzoo, plan.render_size, [], ["--raw-size", "64x48"]),
     }
-    results: dict[str, list[dict]] = {}
-    with r.step("ablations: what moves the numbers toward the thesis"):
-        for key, ablations in _ablation_plan(plan).items():
-            scene, main, size, rot_args, tr_args = setups[key]
-            small = _Scene(scene.key, scene.world, str(n), scene.spacing_m, scene.translation_grid,
-                           scene.translation_spacing_m if scene.translation_spacing_m is not None else
-                           (_grid_extent(scene.grid) - 1) * scene.spacing_m / max(1, scene.translation_grid - 1),
-                           scene.label)
-            main_names = _placements(main["recording"])
-            rendered: dict[tuple, tuple[Path, Path]] = {}
-            results[key] = []
-            for ab in ablations:
-                base = r.work / "ablations" / key
-                base.mkdir(parents=True, exist_ok=True)
-                render_key = (ab.size, ab.render)
-                if render_key not in rendered:
-                    rec, arena = base / f"{ab.name}-recording", base / f"{ab.name}-arena"
-                    _famcli("datasets", "render", scene.world, "-o", rec, *small.render_args(ab.size or size), *ab.render)
-                    extract = ["--size", size] if ab.size else []
-                    _famcli("extract", "video", *sorted((rec / "rotation").glob("*.mp4")), "-o", arena, "--rotation",
-                            "--placements", rec / "rotation" / "placements.csv", "--hfov", 90, *extract)
-                    # a frame-size ablation is one of the turns only (its stills are not resized)
-                    tr = None if ab.size else rec / "translation"
-                    rendered[render_key] = (rec, arena, tr)
-                rec, arena, tr = rendered[render_key]
-                folder = out / "ablations" / key / ab.name
-                folder.mkdir(parents=True)
-                args = [a for a in rot_args] if not ab.all_patches else ["--raw-size", "48x32"]
-                _famcli("analyze", "rotation", arena, "-o", folder / "rotation", "--textons", main["textons"],
-                        *args, "--jobs", 2)
-                if tr is not None:
-                    _famcli("analyze", "translation", tr, "-o", folder / "translation", "--textons", main["textons"],
-                            *(rot_args or tr_args))
-                names = [main_names.get(xy) for xy in _placements(rec)]
-                if None in names:
-                    raise FamcliError(f"ablation {ab.name} of {key}: its places are not the main run's")
-                results[key].append({"label": ab.label, "meaning": ab.meaning, "places": names,
-                                     "rename": dict(zip(_placements(rec).values(), names)),
-                                     "rotation": folder / "rotation",
-                                     "translation": None if tr is None else folder / "translation"})
-    r.sections["ablations"] = results
+    results: dict[str, list[dict]] = r.sections.setdefault("ablations", {})
+    ablations = _ablation_plan(plan).get(key, [])
+    if ablations:
+        info(f"ablations of the {key} scene (why its table differs from the thesis's)")
+    scene, size, rot_args, tr_args = setups[key]
+    small = _Scene(scene.key, scene.world, str(n), scene.spacing_m, scene.translation_grid,
+                   scene.translation_spacing_m if scene.translation_spacing_m is not None else
+                   (_grid_extent(scene.grid) - 1) * scene.spacing_m / max(1, scene.translation_grid - 1),
+                   scene.label)
+    main_names = _placements(main["recording"])
+    rendered: dict[tuple, tuple[Path, Path]] = {}
+    results[key] = []
+    for ab in ablations:
+        base = r.work / "ablations" / key
+        base.mkdir(parents=True, exist_ok=True)
+        render_key = (ab.size, ab.render)
+        if render_key not in rendered:
+            rec, arena = base / f"{ab.name}-recording", base / f"{ab.name}-arena"
+            _famcli("datasets", "render", scene.world, "-o", rec, *small.render_args(ab.size or size), *ab.render)
+            extract = ["--size", size] if ab.size else []
+            _famcli("extract", "video", *sorted((rec / "rotation").glob("*.mp4")), "-o", arena, "--rotation",
+                    "--placements", rec / "rotation" / "placements.csv", "--hfov", 90, *extract)
+            # a frame-size ablation is one of the turns only (its stills are not resized)
+            tr = None if ab.size else rec / "translation"
+            rendered[render_key] = (rec, arena, tr)
+        rec, arena, tr = rendered[render_key]
+        folder = out / "ablations" / key / ab.name
+        folder.mkdir(parents=True)
+        args = [a for a in rot_args] if not ab.all_patches else ["--raw-size", "48x32"]
+        _famcli("analyze", "rotation", arena, "-o", folder / "rotation", "--textons", main["textons"],
+                *args, "--jobs", 2)
+        if tr is not None:
+            _famcli("analyze", "translation", tr, "-o", folder / "translation", "--textons", main["textons"],
+                    *(rot_args or tr_args))
+        names = [main_names.get(xy) for xy in _placements(rec)]
+        if None in names:
+            raise FamcliError(f"ablation {ab.name} of {key}: its places are not the main run's")
+        results[key].append({"label": ab.label, "meaning": ab.meaning, "places": names,
+                             "rename": dict(zip(_placements(rec).values(), names)),
+                             "rotation": folder / "rotation",
+                             "translation": None if tr is None else folder / "translation"})
 
 
 def _grid_extent(grid: str) -> int:
@@ -813,7 +818,7 @@ def _table_ii_block(out: Path, ablations: dict, plan: Plan) -> str:
 
     thesis = {row[0]: dict(zip(_REPS, row[1:])) for row in THESIS_TABLES["II"]["rows"]}
     items = []
-    for scene, key in (("Sports hall", "sports-hall"), ("Photo room", "photo-room-sim")):
+    for scene, key in (("Sports hall", "sports-hall"), ("Photo room", "photo-room-48x32")):
         optima = json.loads((out / key / "translation" / "summary.json").read_text())["local_optima"]
         for rep in _REPS:
             items.append((Comparison(f"Local optima, {scene.lower()}, {_REP_LABELS[rep]}", thesis[scene][rep],
@@ -914,9 +919,8 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     _start(out)
     r = _Run(out, QUICK if quick else FULL)
     room = _photo_room(r)
+    _photo_room_sim(r)
     hall = _sports_hall(r)
-    room_sim = _photo_room_sim(r)
-    _ablations(r, room, hall, room_sim)
     _homing(r, room, hall)
     if data_dir is not None:
         _real_imagery(r, data_dir, room["textons"])
