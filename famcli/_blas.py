@@ -10,21 +10,53 @@ from __future__ import annotations
 
 import contextlib
 
-__all__ = ["one_blas_thread"]
+__all__ = ["one_blas_thread", "blas_threads_for", "SMALL_PRODUCT"]
 
-_CONTROLLER = None
+#: Products below this many multiply-adds run on one BLAS thread: a thread hand-off costs more than
+#: they gain at best (2× on two cores), and on a loaded machine spinning BLAS threads lose 10–20×.
+SMALL_PRODUCT = 1 << 29
+
+_LIBS = None
+
+
+class _OneThread:
+    """Set every BLAS library to one thread, restore each one's count on exit.
+
+    The lib controllers threadpoolctl found are kept, so entering costs two
+    ctypes calls per library instead of a ``ThreadpoolController.limit``
+    (which re-inspects the libraries: ~20 µs quiet, ~80 µs under load).
+    """
+
+    __slots__ = ("_saved",)
+
+    def __enter__(self) -> "_OneThread":
+        self._saved = [(lib, lib.get_num_threads()) for lib in _LIBS]
+        for lib, n in self._saved:
+            if n != 1:
+                lib.set_num_threads(1)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for lib, n in self._saved:
+            if n != 1:
+                lib.set_num_threads(n)
 
 
 def one_blas_thread():
-    """A context in which BLAS runs on one thread (~20 µs to enter once the controller exists).
+    """A context in which BLAS runs on one thread (a few µs to enter once the libraries are known).
 
     Runs as configured when threadpoolctl cannot see a BLAS library.
     """
-    global _CONTROLLER
-    if _CONTROLLER is None:
+    global _LIBS
+    if _LIBS is None:
         from threadpoolctl import ThreadpoolController
 
-        _CONTROLLER = ThreadpoolController()
-    if not _CONTROLLER.select(user_api="blas").lib_controllers:
+        _LIBS = list(ThreadpoolController().select(user_api="blas").lib_controllers)
+    if not _LIBS:
         return contextlib.nullcontext()
-    return _CONTROLLER.limit(limits=1, user_api="blas")
+    return _OneThread()
+
+
+def blas_threads_for(multiply_adds: int):
+    """One BLAS thread for a product of fewer than :data:`SMALL_PRODUCT` multiply-adds, else as configured."""
+    return one_blas_thread() if multiply_adds < SMALL_PRODUCT else contextlib.nullcontext()

@@ -524,22 +524,26 @@ def score_frames(model: FamiliarityModel, dataset, indices: Sequence[int] | None
 
 def score_rotations(model: FamiliarityModel, dataset, indices: Sequence[int] | None = None, metric: str = "ssd",
                     chunk_size: int = 256, progress_desc: str | None = None) -> pd.DataFrame:
-    """Best stored panorama and column rotation of every selected frame (unwrapped panoramas).
+    """Best column rotation of every selected frame (unwrapped panoramas), and for a perfect memory its best view.
 
-    Needs a perfect memory of ``raw`` vectors stored without a crop (full 360°
-    panoramas). Columns as :func:`score_frames` (familiarity = minus the
-    smallest difference over stored panoramas and rotations) plus
-    ``best_shift_px`` (the roll of the frame's columns that matches best) and
-    ``best_heading_offset_deg`` (the frame's heading relative to that stored
-    panorama, counter-clockwise positive, in [−180, 180); DESIGN §3).
+    Needs a memory of ``raw`` vectors stored without a crop (full 360°
+    panoramas). A perfect memory gives the columns of :func:`score_frames`
+    (familiarity = minus the smallest difference over stored panoramas and
+    rotations); an Infomax memory gives the highest familiarity over the
+    rotations (eq. 2; ``metric`` does not apply). Both add ``best_shift_px``
+    (the roll of the frame's columns that scores best) and
+    ``best_heading_offset_deg`` (the frame's heading relative to the stored
+    panorama, or to the heading the memory was trained facing,
+    counter-clockwise positive, in [−180, 180); DESIGN §3).
     """
+    from famcli.memory.infomax import Infomax
     from famcli.memory.perfect import PerfectMemory
     from famcli.memory.rotation import RotationScanner, shift_to_heading_offset_deg
     from famcli.progress import progress
 
     memory = model.memory
-    if not isinstance(memory, PerfectMemory):
-        raise ParameterError("memory", f"rotation scans need a perfect memory (this one is {memory.kind})")
+    if not isinstance(memory, (PerfectMemory, Infomax)):
+        raise ParameterError("memory", f"rotation scans need a perfect or Infomax memory (this one is {memory.kind})")
     params = memory.representation or {}
     if params.get("name") != "raw":
         raise ParameterError("representation", f"rotation scans compare raw pixels; the memory holds "
@@ -557,6 +561,18 @@ def score_rotations(model: FamiliarityModel, dataset, indices: Sequence[int] | N
     positions = _positions(dataset, indices)
     X = encode_dataset(dataset, model, indices=positions, chunk_size=chunk_size)
     check_compatible(memory, None, X.shape[1])
+    if isinstance(memory, Infomax):
+        F = np.empty((len(X), w))
+        step = max(1, chunk_size)
+        blocks = range(0, len(X), step)
+        for a in (progress(blocks, desc=progress_desc or "", unit="block") if progress_desc else blocks):
+            F[a : a + step] = memory.score_rotations(X[a : a + step], w)
+        shifts = F.argmax(axis=1)  # first on ties, as argmin for the perfect memory
+        table = _table(dataset, positions)
+        table["familiarity"] = F[np.arange(len(X)), shifts]
+        table["best_shift_px"] = shifts
+        table["best_heading_offset_deg"] = shift_to_heading_offset_deg(shifts, w)
+        return table
     scanner = RotationScanner(memory.vectors_.reshape(-1, h, w))
     rows = np.empty(len(X), dtype=np.int64)
     shifts = np.empty(len(X), dtype=np.int64)

@@ -22,7 +22,7 @@ from famcli.memory import (
     save_memory,
 )
 from famcli.memory.infomax import infomax_init_weights, infomax_update
-from famcli.memory.rotation import shift_to_heading_offset_deg
+from famcli.memory.rotation import roll_indices, shift_to_heading_offset_deg
 
 
 # -- perfect memory ------------------------------------------------------------------------------
@@ -299,6 +299,81 @@ def test_best_rotation_recovers_index_shift_and_heading_sign():
     assert (i, k) == (13, 85) and off == pytest.approx(20.0)
     assert shift_to_heading_offset_deg(0, 90) == 0.0
     assert shift_to_heading_offset_deg(45, 90) == -180.0
+
+
+def _sad_reference(view_u8, stored_u8):
+    """Integer sums of absolute differences in int64, one np.roll of the view per shift."""
+    stored = stored_u8.astype(np.int64)
+    view = view_u8.astype(np.int64)
+    return np.stack([np.abs(np.roll(view, k, axis=1) - stored).sum(axis=(1, 2)) for k in range(view.shape[1])], axis=1)
+
+
+def test_roll_indices_gather_every_rotation():
+    view = np.arange(4 * 7).reshape(4, 7)
+    idx = roll_indices(4, 7)
+    assert idx.shape == (7, 28)
+    for k in range(7):
+        np.testing.assert_array_equal(view.ravel()[idx[k]], np.roll(view, k, axis=1).ravel())
+
+
+# 130 stored panoramas of 90×17: 18 M byte differences, above the threshold where the blocks are
+# split over threads; 130 is not a multiple of the block of 16, so the last block is short.
+@pytest.mark.parametrize("n, w, h, threads", [(5, 12, 3, 1), (130, 90, 17, 2), (130, 90, 17, 1)])
+def test_mad_scan_of_8bit_panoramas_is_exact_in_integers(n, w, h, threads):
+    rng = np.random.default_rng(n + w)
+    stored = rng.integers(0, 256, (n, h, w), dtype=np.uint8)
+    view = rng.integers(0, 256, (h, w), dtype=np.uint8)
+    view[0, :3] = stored[n // 2, 0, -3:]  # not only random pixels
+    sad = _sad_reference(view, stored)
+    # Raw pixels as famcli encodes them (k / 255 in float32) are kept as uint8 levels.
+    scaled = RotationScanner(stored.astype(np.float32) / np.float32(255.0), n_threads=threads)
+    assert scaled.is_8bit
+    np.testing.assert_array_equal(scaled.sad_levels(view), sad)
+    D = scaled.scan(view.astype(np.float32) / np.float32(255.0), "mad")
+    np.testing.assert_array_equal(D, sad / (255.0 * h * w))
+    i, k = np.unravel_index(int(np.argmin(sad)), sad.shape)
+    assert scaled.best(view.astype(np.float32) / np.float32(255.0), "mad")[:2] == (i, k)
+    # uint8 images and integer-valued floats: levels on a 0–255 scale.
+    for as_given in (stored, stored.astype(np.float64)):
+        scanner = RotationScanner(as_given, n_threads=threads)
+        assert scanner.is_8bit
+        np.testing.assert_array_equal(scanner.scan(view, "mad"), sad / (h * w))
+
+
+def test_mad_scan_of_other_values_matches_float_reference_and_refuses_levels():
+    rng = np.random.default_rng(3)
+    stored = rng.integers(0, 256, (4, 3, 10)).astype(np.float64) / 255.0
+    stored[1, 2, 5] += 0.3 / 255.0  # a third of a level off: not 8-bit
+    view = rng.integers(0, 256, (3, 10)) / 255.0
+    scanner = RotationScanner(stored, dtype=np.float64)
+    assert not scanner.is_8bit
+    np.testing.assert_allclose(scanner.scan(view, "mad"), _roll_loop(view, stored, "mad"), rtol=1e-12, atol=1e-15)
+    with pytest.raises(InputError, match="not 8-bit"):
+        scanner.sad_levels(np.zeros((3, 10), np.uint8))
+    # 8-bit stored panoramas against a view between levels: the float path, same numbers.
+    eight = RotationScanner(np.rint(stored * 255.0) / 255.0, dtype=np.float64)
+    assert eight.is_8bit
+    off = view + 0.4 / 255.0
+    np.testing.assert_allclose(eight.scan(off, "mad"), _roll_loop(off, np.rint(stored * 255.0) / 255.0, "mad"),
+                               rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("w, h", [(16, 12), (15, 4)])  # even and odd widths
+def test_infomax_rotation_scores_equal_roll_and_score_samples(w, h):
+    rng = np.random.default_rng(w)
+    mem = Infomax(n_novelty=30, epochs=3, random_state=1).fit(rng.random((6, h * w)))
+    views = rng.random((5, h * w))
+    ref = np.array([[mem.score_samples(np.roll(v.reshape(h, w), k, axis=1).reshape(1, -1))[0] for k in range(w)]
+                    for v in views])
+    np.testing.assert_allclose(mem.score_rotations(views, w), ref, rtol=1e-5)
+    # New weights (partial_fit) are scanned with new spectra, not the ones kept from before.
+    mem.partial_fit(views[:2])
+    ref2 = np.array([[mem.score_samples(np.roll(v.reshape(h, w), k, axis=1).reshape(1, -1))[0] for k in range(w)]
+                     for v in views[:2]])
+    assert np.abs(ref2 - ref[:2]).max() > 1e-3
+    np.testing.assert_allclose(mem.score_rotations(views[:2], w), ref2, rtol=1e-5)
+    with pytest.raises(ParameterError, match="width_px 7 does not divide"):
+        mem.score_rotations(views, 7)
 
 
 def test_rotation_scanner_refuses_other_size():

@@ -148,6 +148,32 @@ def test_score_rotations_on_real_bob_databases_equals_roll_loop(tmp_path, shared
         assert s["best_heading_offset_deg"][a] == pytest.approx(((-k * 4.0) + 180) % 360 - 180)
 
 
+def test_score_rotations_of_an_infomax_memory_on_real_bob_databases_equals_roll_loop(tmp_path, shared, cli):
+    route, grid = tmp_path / "route", tmp_path / "grid"
+    for src, dst in (("example_route", route), ("example_grid", grid)):
+        assert cli("--quiet", "datasets", "import-bob", shared(f"bob-example-databases/{src}"), "-o", dst).exit_code == 0
+    mem = tmp_path / "route.npz"
+    assert cli("--quiet", "build-memory", route, "-o", mem, "--representation", "raw", "--size", "45x10",
+               "--memory", "infomax", "--infomax-units", "20", "--infomax-epochs", "3").exit_code == 0
+    out = tmp_path / "rot.csv"
+    r = cli("--quiet", "score", mem, grid, "-o", out, "--rotations")
+    assert r.exit_code == 0, r.stderr
+    s = pd.read_csv(out, keep_default_na=False)
+    assert "nearest_stored" not in s.columns
+    memory = load_memory(mem)
+    gf = pd.read_csv(grid / "frames.csv", keep_default_na=False)["file"]
+    Q = _gray_vectors(grid, gf, size=(45, 10)).reshape(-1, 10, 45)
+    for a, q in enumerate(Q):
+        # eq. 2 of every rotation, one np.roll and one score_samples (float64) per shift
+        F = np.array([memory.score_samples(np.roll(q, k, axis=1).reshape(1, -1))[0] for k in range(45)])
+        k = int(np.argmax(F))
+        assert s["best_shift_px"][a] == k and s["familiarity"][a] == pytest.approx(F[k], rel=1e-5)
+        assert s["best_heading_offset_deg"][a] == pytest.approx(((-k * 8.0) + 180) % 360 - 180)
+    r = cli("score", mem, grid, "-o", tmp_path / "mad.csv", "--rotations", "--metric", "mad")
+    assert_user_error(r, "--metric mad", "infomax memory")
+    assert not (tmp_path / "mad.csv").exists()
+
+
 # -- bad input: one Error line, nothing left behind ----------------------------------------------
 def _only(tmp_path, *names):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
@@ -222,14 +248,14 @@ def test_score_memory_of_other_dictionary(arena, tmp_path, cli):
     assert (s["familiarity"] <= 0).all() and (s["familiarity"] >= -2).all()
 
 
-def test_score_rotations_refuses_infomax_and_cropped(arena, tmp_path, cli):
+def test_score_rotations_refuses_non_raw_and_cropped(arena, tmp_path, cli):
     mem = tmp_path / "m.npz"
     assert cli("--quiet", "build-memory", arena, "-o", mem, "--representation", "raw", "--crop", "centre-third").exit_code == 0
     assert_user_error(cli("score", mem, arena, "-o", tmp_path / "s.csv", "--rotations"), "whole panoramas")
     mem2 = tmp_path / "i.npz"
     assert cli("--quiet", "build-memory", arena, "-o", mem2, "--representation", "hsv", "--memory", "infomax",
                "--infomax-epochs", "2", "--infomax-units", "5").exit_code == 0
-    assert_user_error(cli("score", mem2, arena, "-o", tmp_path / "s.csv", "--rotations"), "perfect memory")
+    assert_user_error(cli("score", mem2, arena, "-o", tmp_path / "s.csv", "--rotations"), "raw pixels", "hsv")
     _only(tmp_path, "m.npz", "i.npz")
 
 

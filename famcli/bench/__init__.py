@@ -13,9 +13,9 @@ import statistics
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
-__all__ = ["median_seconds", "BenchTable", "BenchRow", "real_data"]
+__all__ = ["median_seconds", "alternating_medians", "BenchTable", "BenchRow", "real_data"]
 
 
 def real_data(data_dir: Path | None, pattern: str) -> list[Path]:
@@ -44,6 +44,31 @@ def median_seconds(fn: Callable[[], object], repeat: int = 7, warmup: int = 1, m
                 break
         samples.append(elapsed / n)
     return statistics.median(samples)
+
+
+def alternating_medians(fns: Sequence[Callable[[], object]], repeat: int = 5, warmup: int = 1,
+                        min_time_s: float = 0.0) -> list[float]:
+    """Median wall time of each of ``fns``, timed in alternating rounds (fn0, fn1, … then again).
+
+    On a shared machine the load drifts; alternating exposes every function to the
+    same drift, so their ratio is fairer than timing one after the other.
+    ``min_time_s`` as in :func:`median_seconds`.
+    """
+    for fn in fns:
+        for _ in range(warmup):
+            fn()
+    samples: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeat):
+        for j, fn in enumerate(fns):
+            n, t0 = 0, time.perf_counter()
+            while True:
+                fn()
+                n += 1
+                elapsed = time.perf_counter() - t0
+                if elapsed >= min_time_s:
+                    break
+            samples[j].append(elapsed / n)
+    return [statistics.median(s) for s in samples]
 
 
 @dataclass

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from famcli.bench import BenchTable, median_seconds
+from famcli.bench import BenchTable, alternating_medians, median_seconds
 from famcli.memory.infomax import Infomax, infomax_init_weights, infomax_update
 from famcli._blas import one_blas_thread as _one_blas_thread
 from famcli.memory.perfect import PerfectMemory
@@ -22,8 +22,9 @@ from famcli.memory.rotation import RotationScanner
 
 __all__ = ["run"]
 
-# BoB robotics' C++ PerfectMemory (mean absolute difference, TBB on 2 threads), as quoted in issue 3.
-_BOB_MS = {(180, 25, 1000): 36.4, (90, 17, 100): 1.61, (90, 17, 1000): 15.1}
+# BoB robotics' C++ PerfectMemory (its default MAD, 2 threads), ms per test view, as measured by the filer of
+# issue 14 on a 2-core machine of this kind (BoB is not installed here; cited, never re-measured).
+_BOB_MAD_MS = {(180, 25, 1000): 60.6, (180, 25, 100): 5.33, (90, 17, 1000): 17.6}
 
 
 def _ms(t: float) -> str:
@@ -71,21 +72,69 @@ def _rotation(table: BenchTable, quick: bool) -> None:
             return out
 
         assert np.allclose(naive(), scanner.scan(view), rtol=1e-3, atol=1e-2)
-        t = median_seconds(lambda: scanner.scan(view), repeat=7 if quick else 15, min_time_s=0.05)
-        t_naive = median_seconds(naive, repeat=1 if quick else 3, warmup=0 if quick else 1)
-        bob = _BOB_MS[(w, h, n)]
+        t, t_naive = alternating_medians([lambda: scanner.scan(view), naive], repeat=1 if quick else 3,
+                                         min_time_s=0.05)
         target = "≤ 6 ms" if (w, h, n) == (180, 25, 1000) else ""
         table.add(f"rotation scan SSD, {w}×{h} vs {n} stored, all {w} rotations (FFT, stored spectra kept)", _ms(t),
-                  f"{_ms(t_naive)} (np.roll loop); BoB C++ MAD 2 threads: {bob} ms",
-                  f"{t_naive / t:.0f}× the roll loop; {bob / (t * 1e3):.1f}× BoB", target,
+                  f"{_ms(t_naive)} (np.roll loop)", f"{t_naive / t:.0f}× the roll loop", target,
                   (t <= 6e-3) if target else None)
         if (w, h, n) == (180, 25, 1000):
-            t_fit = median_seconds(lambda: RotationScanner(stored), repeat=3 if quick else 7)
-            table.add("  … storing 1000 panoramas of 180×25 (their spectra, once per memory)", _ms(t_fit), "", "", "", None)
-            t_mad = median_seconds(lambda: scanner.scan(view, "mad"), repeat=1 if quick else 3, warmup=0)
-            table.add("rotation scan MAD (BoB's metric; no FFT shortcut), 180×25 vs 1000", _ms(t_mad),
-                      f"BoB C++ 2 threads: {bob} ms", f"{t_mad * 1e3 / bob:.1f}× BoB's time", "", None)
+            t_fit = median_seconds(lambda: RotationScanner(stored).scan(view), repeat=3 if quick else 7)
+            table.add("  … storing 1000 panoramas of 180×25 and their spectra, then one scan (once per memory)",
+                      _ms(t_fit), "", "", "", None)
+    _mad(table, quick)
 
+
+def _mad(table: BenchTable, quick: bool) -> None:
+    """MAD rotation scans of 8-bit panoramas (raw pixels k/255) against today's and an integer reference."""
+    import cv2
+
+    targets = {(180, 25, 1000): ("≥ 15× the float reference", lambda t, ref: ref / t >= 15),
+               (90, 17, 100): ("≤ 6 ms", lambda t, ref: t <= 6e-3)}
+    cases = ((180, 25, 1000), (180, 25, 100), (90, 17, 100), (90, 17, 1000))
+    for w, h, n in cases:
+        rng = np.random.default_rng(5)
+        levels = rng.integers(0, 256, (n, h, w), dtype=np.uint8)
+        view_u8 = rng.integers(0, 256, (h, w), dtype=np.uint8)
+        stored = levels.astype(np.float32) / np.float32(255.0)  # as the raw representation encodes pixels
+        view = view_u8.astype(np.float32) / np.float32(255.0)
+        scanner = RotationScanner(stored)
+        one = RotationScanner(stored, n_threads=1)
+        flat = stored.reshape(n, -1)
+        flat16 = levels.reshape(n, -1).astype(np.int16)
+        n_px = h * w
+
+        def float_reference():  # famcli's MAD scan before issue 14: float32, one np.roll per shift
+            out = np.empty((n, w))
+            for k in range(w):
+                out[:, k] = np.abs(flat - np.roll(view, k, axis=1).reshape(1, n_px)).sum(axis=1) / n_px
+            return out
+
+        def int_reference():  # the same loop on int16 levels: exact integer sums
+            out = np.empty((n, w), dtype=np.int64)
+            for k in range(w):
+                out[:, k] = np.abs(flat16 - np.roll(view_u8, k, axis=1).reshape(1, n_px).astype(np.int16)).sum(axis=1)
+            return out
+
+        sad = int_reference()
+        fast = scanner.scan(view, "mad")
+        assert np.array_equal(scanner.sad_levels(view_u8), sad) and np.array_equal(fast, sad / (255.0 * n_px))
+        assert np.argmin(fast) == np.argmin(sad) == np.argmin(float_reference())
+        big = (w, h, n) == (180, 25, 1000)
+        repeat = 3 if quick or big else 5
+        t, t1, t_float, t_int = alternating_medians(
+            [lambda: scanner.scan(view, "mad"), lambda: one.scan(view, "mad"), float_reference, int_reference],
+            repeat=repeat, min_time_s=0.02)
+        target, met = targets.get((w, h, n), ("", None))
+        bob = _BOB_MAD_MS.get((w, h, n))
+        table.add(f"rotation scan MAD, {w}×{h} vs {n} stored, 8-bit (exact integer sums; "
+                  f"{cv2.getNumThreads()} threads)", _ms(t),
+                  f"{_ms(t_float)} (float32 np.roll loop, famcli before issue 14); {_ms(t_int)} (int16 np.roll loop)"
+                  + (f"; BoB C++ {bob} ms (cited)" if bob else ""),
+                  f"{t_float / t:.0f}× the float loop, {t_int / t:.0f}× the int16 loop"
+                  + (f"; {t * 1e3 / bob:.2f}× BoB's time" if bob else ""),
+                  target, met(t, t_float) if met else None)
+        table.add(f"  … the same on one thread", _ms(t1), "", f"{t1 / t:.2f}× the threaded time", "", None)
 
 def _infomax(table: BenchTable, quick: bool) -> None:
     rng = np.random.default_rng(2)
@@ -115,6 +164,46 @@ def _infomax(table: BenchTable, quick: bool) -> None:
     table.add("Infomax scoring, batches of 10,000 views (N=192, M=200)", f"{10000 / ts:,.0f} views/s",
               f"{1 / t_one:,.0f} views/s (one call per view)", f"{t_one * 10000 / ts:.0f}×", "≥ 10,000 views/s",
               10000 / ts >= 10000)
+
+
+_BOB_INFOMAX_SCAN_MS = {(16, 12): 0.041, (90, 17): 12.6}  # issue 14, cited (see _BOB_MAD_MS)
+
+
+def _infomax_rotation(table: BenchTable, quick: bool) -> None:
+    """Infomax rotation scans (every column rotation of a view) against np.roll + score_samples per shift."""
+    from famcli.memory.rotation import roll_indices
+
+    for w, h in ((16, 12), (90, 17)):
+        rng = np.random.default_rng(3)
+        n_px = w * h
+        mem = Infomax(n_novelty=200, epochs=2, learning_rate=1e-3).fit(rng.random((200, n_px)))  # M = 200
+        views = rng.random((100, n_px))
+        idx = roll_indices(h, w)
+        WT = np.ascontiguousarray(mem.weights_.T, dtype=np.float32)
+
+        def roll_reference(v=views[0]):  # np.roll + score_samples per shift (famcli before issue 14)
+            q = v.reshape(h, w)
+            return np.array([mem.score_samples(np.roll(q, k, axis=1).reshape(1, -1))[0] for k in range(w)])
+
+        def gather_reference():  # the issue's suggestion: one column-index gather + one float32 product
+            with _one_blas_thread():
+                R = np.take(mem._standardized(views).astype(np.float32), idx, axis=1).reshape(-1, n_px)
+                return -np.abs(R @ WT).sum(axis=1, dtype=np.float64).reshape(len(views), w)
+
+        F = mem.score_rotations(views, w)
+        assert np.allclose(F[0], roll_reference(), rtol=1e-5) and np.allclose(F, gather_reference(), rtol=1e-5)
+        t_batch, t_one, t_gather, t_roll = alternating_medians(
+            [lambda: mem.score_rotations(views, w), lambda: mem.score_rotations(views[:1], w), gather_reference,
+             roll_reference], repeat=3 if quick else 7, min_time_s=0.05)
+        per, per_gather = t_batch / len(views), t_gather / len(views)
+        limit = 0.05e-3 if (w, h) == (16, 12) else 3e-3
+        bob = _BOB_INFOMAX_SCAN_MS[(w, h)]
+        table.add(f"Infomax rotation scan, {w}×{h}, M=200, all {w} rotations (FFT; per view, batch of 100)",
+                  f"{per * 1e3:.4f} ms", f"{t_roll * 1e3:.3f} ms (np.roll + score_samples per shift); "
+                  f"{per_gather * 1e3:.4f} ms (gather + one float32 product, per view); BoB C++ {bob} ms (cited)",
+                  f"{t_roll / per:.0f}× the roll loop, {per_gather / per:.1f}× the gather; {per * 1e3 / bob:.2f}× BoB's time",
+                  f"≤ {limit * 1e3:g} ms", per <= limit)
+        table.add(f"  … one view per call", f"{t_one * 1e3:.4f} ms", "", f"{t_roll / t_one:.0f}× the roll loop", "", None)
 
 
 _RSS_CHILD = r"""
@@ -170,11 +259,13 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     _perfect(table, quick)
     _rotation(table, quick)
     _infomax(table, quick)
+    _infomax_rotation(table, quick)
     _rss(table, quick)
     table.notes.append(f"1-minute load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end "
                        f"({os.cpu_count()} CPUs): other work on the machine slows every column alike.")
-    table.notes.append("Medians of repeated runs in one process on this machine (shared 2-core VM); BoB figures are "
-                       "the issue's quoted C++ timings on a machine of this kind, not measured here.")
+    table.notes.append("Medians of alternating runs (famcli, reference, famcli, …) in one process on this machine "
+                       "(shared 2-core VM). BoB figures are cited from issue 14 (measured there by its filer with BoB "
+                       "built from source, 2 threads); BoB is not installed here.")
     return table
 
 

@@ -105,9 +105,10 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
 @textons_option("the one the memory was built with (checked against its recorded checksum)")
 @_selection_options
 @click.option("--rotations", is_flag=True,
-              help="Panoramic datasets: scan every column rotation of each frame against the stored panoramas.")
+              help="Panoramic datasets: score every column rotation of each frame (perfect: against every stored "
+                   "panorama; Infomax: by its familiarity).")
 @click.option("--metric", type=click.Choice(["ssd", "mad"]), default="ssd", show_default=True,
-              help="With --rotations: sum of squared (FFT) or mean absolute differences.")
+              help="With --rotations and a perfect memory: sum of squared (FFT) or mean absolute differences.")
 @top_k_option(None, "perfect memory: listed in the CSV (stored row, file, index, familiarity)")
 @click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
               help="Perfect memory: also write every frame's familiarity to every stored view (FILE.npy, "
@@ -146,6 +147,9 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     if textons is not None and mem.representation.get("name") != "textons":
         raise InputError(f"--textons applies to a memory of texton vectors; {memory} holds "
                          f"{mem.representation.get('name')} vectors (leave --textons out)")
+    if rotations and mem.kind != "perfect" and metric != "ssd":
+        raise InputError(f"--metric {metric} compares views with stored panoramas; an {mem.kind} memory scores "
+                         "each rotation by its own familiarity (leave --metric out)")
     model = load_model(mem, textons=textons, path=memory)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)

@@ -24,9 +24,10 @@ import math
 from typing import Any
 
 import numpy as np
+import scipy.fft
 from scipy.linalg import blas as _blas
 
-from famcli._blas import one_blas_thread
+from famcli._blas import blas_threads_for, one_blas_thread
 from famcli.errors import InputError, ParameterError
 from famcli.memory.base import Memory, as_matrix
 
@@ -226,9 +227,65 @@ class Infomax(Memory):
         out = np.empty(len(X))
         step = max(1, (1 << 22) // max(1, self.n_novelty))
         WT = self.weights_.T
-        for a in range(0, len(X), step):
-            H = self._standardized(X[a : a + step]) @ WT
-            out[a : a + len(H)] = -np.abs(H).sum(axis=1)
+        # Small products on one BLAS thread, as the perfect memory's (famcli/_blas.py).
+        with blas_threads_for(len(X) * self.n_features_in_ * self.n_novelty):
+            for a in range(0, len(X), step):
+                H = self._standardized(X[a : a + step]) @ WT
+                out[a : a + len(H)] = -np.abs(H).sum(axis=1)
+        return out
+
+    def score_rotations(self, X: np.ndarray, width_px: int) -> np.ndarray:
+        """Familiarity of every column rotation of every row of X, read as (h, w) panoramas.
+
+        Parameters
+        ----------
+        X : ndarray (n, h·w)
+            Unwrapped panoramas, flattened row-major (as the raw representation
+            encodes them); columns span 360°.
+        width_px : int
+            w, the panorama's width in columns.
+
+        Returns
+        -------
+        ndarray (n, w) float64
+            ``F[j, k]`` = ``score_samples`` of ``np.roll(X[j].reshape(h, w), k, axis=1)``.
+
+        Notes
+        -----
+        The unit inputs of all rotations, ``H[m, k] = Σ_{r,c} W[m, r, c] ·
+        x[r, (c − k) mod w]``, are a circular cross-correlation along the
+        columns summed over rows (as the SSD scan of
+        :class:`famcli.memory.rotation.RotationScanner`): with the weights'
+        row spectra kept, a scan is one real FFT of the view's rows, one
+        batched complex product per frequency (n × h by h × M) and one inverse
+        FFT per unit — ``(w/2 + 1)·h·M`` complex multiply-adds per view instead
+        of the ``w²·h·M`` of a gather of all rotations times W (measured
+        faster at every width from 16 up; ``famcli/bench/bench_memory.py``).
+        Spectra and products are float32 (relative error ~1e-7 of the float64
+        ``score_samples``).
+        """
+        X = self._check_X(X)
+        w = int(width_px)
+        N, M = self.n_features_in_, self.n_novelty
+        if w < 1 or N % w:
+            raise ParameterError("width_px", f"width_px {width_px} does not divide the {N} values of a view")
+        h = N // w
+        if getattr(self, "_rot_weights", None) is not self.weights_ or self._rot_spec.shape[1] != h:
+            # The weights' row spectra, kept until the weights change (fit and partial_fit replace them).
+            spec = scipy.fft.rfft(self.weights_.reshape(M, h, w).astype(np.float32), axis=2)  # (M, h, f)
+            self._rot_spec = np.ascontiguousarray(spec.transpose(2, 1, 0))  # (f, h, M)
+            self._rot_weights = self.weights_
+        spec = self._rot_spec
+        out = np.empty((len(X), w))
+        step = max(1, (1 << 22) // (M * w))  # views per block: their unit inputs stay ~16 MB
+        with blas_threads_for(len(X) * spec.shape[0] * M * h * 4):
+            for a in range(0, len(X), step):
+                Xs = self._standardized(X[a : a + step]).astype(np.float32).reshape(-1, h, w)
+                Xf = np.conj(scipy.fft.rfft(Xs, axis=2)).transpose(2, 0, 1)  # (f, b, h)
+                # (f, b, M) products, inverse FFT over f: (w, b, M), the units last for the sum.
+                H = scipy.fft.irfft(np.matmul(Xf, spec), n=w, axis=0)
+                np.abs(H, out=H)
+                out[a : a + len(Xs)] = -H.sum(axis=2, dtype=np.float64).T
         return out
 
     # -- persistence ---------------------------------------------------------

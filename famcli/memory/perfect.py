@@ -15,15 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from famcli._blas import one_blas_thread
+from famcli._blas import SMALL_PRODUCT, one_blas_thread
 from famcli.errors import InputError
 from famcli.memory.base import Memory, as_matrix
 
 __all__ = ["PerfectMemory"]
 
-# Products below this many multiply-adds run on one BLAS thread: a thread hand-off costs more than
-# they gain at best (2x on two cores), and on a loaded machine spinning BLAS threads lose 10-20x.
-_SMALL_PRODUCT = 1 << 29
+# Products below this many multiply-adds run on one BLAS thread (famcli/_blas.py).
+_SMALL_PRODUCT = SMALL_PRODUCT
 # Chunk the queries so that one chunk's (n_query x n_stored) distance block stays ~32 MB.
 _BLOCK_ELEMENTS = 1 << 23
 

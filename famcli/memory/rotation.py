@@ -13,8 +13,15 @@ summed over rows: ``C[i] = irfft(Σ_r conj(rfft(view_r)) · rfft(stored_i,r))``.
 small FFT, one batched complex product and one inverse FFT.
 
 The mean absolute difference (metric "mad", BoB's default) has no such
-shortcut; it is computed shift by shift, vectorised over the stored panoramas
-and pixels (about w times the work of one perfect-memory comparison).
+shortcut: it is w times the work of one perfect-memory comparison. When the
+panoramas are 8-bit (uint8 images, or raw pixels k/255 as famcli encodes them)
+the scanner keeps them as uint8 levels and computes the sums of absolute
+differences exactly in integers with OpenCV's SIMD L1 kernel
+(``cv2.batchDistance``, NORM_L1, int32): all w rolled views, built by one
+precomputed column-index gather into a preallocated buffer, against blocks of
+stored panoramas that stay in cache, the blocks split over the CPU threads
+(OpenCV releases the GIL). Other values take a blocked numpy path in the
+scanner's dtype.
 
 Sign convention (DESIGN §3: heading 0 at the centre column, increasing towards
 smaller columns): a view taken with the heading turned by θ counter-clockwise
@@ -26,15 +33,67 @@ heading relative to the stored one is ``−k·360/w`` degrees (wrapped to
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import scipy.fft
 
 from famcli.errors import InputError, ParameterError
 from famcli._blas import one_blas_thread
 
-__all__ = ["RotationScanner", "rotational_scan", "best_rotation", "shift_to_heading_offset_deg"]
+__all__ = ["RotationScanner", "rotational_scan", "best_rotation", "shift_to_heading_offset_deg", "roll_indices"]
 
 _METRICS = ("ssd", "mad")
+# Stored panoramas per cv2.batchDistance call. Its Python binding only offers the K-nearest form
+# (K = 0 trips an assertion in OpenCV 5.1), which keeps each row's K distances sorted: O(K²) per
+# rolled view, negligible at K = 16 against the K·h·w byte differences; the block (≤ 16·h·w bytes)
+# stays in cache while the rolled views stream past it.
+_MAD_BLOCK = 16
+# Byte differences per scan above which the stored blocks are split over threads (below, the
+# hand-off costs more than a second core gains; 90×17 vs 100 is 14 M).
+_THREADS_ABOVE = 1 << 24
+# A float value counts as the 8-bit level q / scale when within this many levels of it.
+_LEVEL_TOL = 1e-3
+_POOL: ThreadPoolExecutor | None = None
+
+
+def roll_indices(height_px: int, width_px: int) -> np.ndarray:
+    """Flat indices (w, h·w) of every column rotation of an (h, w) panorama.
+
+    ``view.ravel()[idx[k]]`` equals ``np.roll(view, k, axis=1).ravel()``: one
+    gather gives all w rotations at once.
+    """
+    h, w = int(height_px), int(width_px)
+    cols = (np.arange(w)[None, :] - np.arange(w)[:, None]) % w  # (k, c) → (c − k) mod w
+    return (np.arange(h)[None, :, None] * w + cols[:, None, :]).reshape(w, h * w)
+
+
+def _levels(A: np.ndarray, scale: float | None = None) -> tuple[np.ndarray, float] | None:
+    """8-bit levels of A: (uint8 array q, scale) with A = q / scale, or None if A is not 8-bit.
+
+    ``scale`` is 1 (values 0…255) or 255 (values k/255 on a 0–1 scale, as raw
+    pixels are); None picks it from A's largest value.
+    """
+    if A.dtype == np.uint8:
+        return (A, 1.0) if scale in (None, 1.0) else None
+    if A.size == 0 or not np.issubdtype(A.dtype, np.number) or np.issubdtype(A.dtype, np.complexfloating):
+        return None
+    if scale is None:
+        top = float(A.max())
+        scale = 255.0 if top <= 1.0 else 1.0
+    scaled = A * scale if scale != 1.0 else A
+    q = np.rint(scaled)
+    if not (q.min() >= 0 and q.max() <= 255) or float(np.abs(scaled - q).max()) > _LEVEL_TOL:
+        return None
+    return q.astype(np.uint8), scale
+
+
+def _pool(n_threads: int) -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None or _POOL._max_workers < n_threads:
+        _POOL = ThreadPoolExecutor(max_workers=n_threads, thread_name_prefix="famcli-mad")
+    return _POOL
 
 
 def shift_to_heading_offset_deg(shift_px, width_px: int) -> np.ndarray:
@@ -62,20 +121,49 @@ class RotationScanner:
         pixels scaled to [0, 1]); columns span 360°.
     dtype : numpy dtype, default float32
         Precision of the spectra and products (float64 for exact reference use).
+    n_threads : int, optional
+        Threads of large MAD scans (default: OpenCV's thread count,
+        ``cv2.getNumThreads()``, which ``cv2.setNumThreads`` lowers).
+
+    Notes
+    -----
+    8-bit panoramas (uint8, or values k/255 within 1e-3 of a level) are kept
+    as uint8 levels: the MAD scan is then exact (an integer sum of absolute
+    differences, divided by the pixel count and the scale once). The float
+    copy and the spectra for the SSD scan are made on its first use. A scanner
+    reuses its buffers from scan to scan: give each thread its own.
     """
 
-    def __init__(self, stored, dtype=np.float32):
+    def __init__(self, stored, dtype=np.float32, n_threads: int | None = None):
         S = _as_panoramas(stored)
         if S.shape[0] == 0:
             raise InputError("no stored panoramas to scan against")
         self.dtype = np.dtype(dtype)
-        self.stored = S.astype(self.dtype, copy=False)
         self.n_stored, self.height, self.width = S.shape
-        ctype = np.result_type(self.dtype, np.complex64)
-        # Spectra laid out (frequency, stored, row): one batched matrix-vector product per frequency.
-        spec = scipy.fft.rfft(self.stored, axis=2)
-        self._spec = np.ascontiguousarray(spec.transpose(2, 0, 1), dtype=ctype)
-        self._sq_norms = np.einsum("nij,nij->n", self.stored, self.stored, dtype=np.float64)
+        self.n_threads = n_threads
+        self._source = S
+        # int32 sums must not overflow: 255 · h · w < 2³¹ (panoramas under 8.4 megapixels).
+        levels = _levels(S) if 255 * self.height * self.width < 2**31 else None
+        self._levels, self._scale = (None, None) if levels is None else (np.ascontiguousarray(levels[0]), levels[1])
+        self._rolled_index = roll_indices(self.height, self.width)
+        self._rolled_u8 = None  # (w, h·w) uint8 buffer, made on the first 8-bit MAD scan
+        self._spec = None
+
+    @property
+    def stored(self) -> np.ndarray:
+        """The stored panoramas (n, h, w) in the scanner's dtype."""
+        if getattr(self, "_stored", None) is None:
+            self._stored = self._source.astype(self.dtype, copy=False)
+        return self._stored
+
+    def _spectra(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._spec is None:
+            ctype = np.result_type(self.dtype, np.complex64)
+            # Spectra laid out (frequency, stored, row): one batched matrix-vector product per frequency.
+            spec = scipy.fft.rfft(self.stored, axis=2)
+            self._spec = np.ascontiguousarray(spec.transpose(2, 0, 1), dtype=ctype)
+            self._sq_norms = np.einsum("nij,nij->n", self.stored, self.stored, dtype=np.float64)
+        return self._spec, self._sq_norms
 
     def _check_view(self, view) -> np.ndarray:
         V = np.asarray(view)
@@ -84,7 +172,7 @@ class RotationScanner:
                 f"a panorama of {V.shape[::-1] if V.ndim == 2 else V.shape} cannot be scanned against stored "
                 f"panoramas of {self.width}x{self.height} (width x height)"
             )
-        return V.astype(self.dtype, copy=False)
+        return V
 
     def scan(self, view, metric: str = "ssd") -> np.ndarray:
         """Differences (n_stored, w) of every rotation of ``view`` against every stored panorama."""
@@ -92,23 +180,79 @@ class RotationScanner:
             raise ParameterError("metric", f"unknown rotation-scan metric {metric!r} (known: {', '.join(_METRICS)})")
         V = self._check_view(view)
         if metric == "mad":
-            return self._scan_mad(V)
+            levels = None if self._levels is None else _levels(V, self._scale)
+            if levels is not None:
+                return self.sad_levels(levels[0]) / (self._scale * self.height * self.width)
+            return self._scan_mad_float(V.astype(self.dtype, copy=False))
+        V = V.astype(self.dtype, copy=False)
+        spec, sq_norms = self._spectra()
         Vf = np.conj(scipy.fft.rfft(V, axis=1)).T[:, :, None]  # (f, h, 1)
         with one_blas_thread():  # many tiny products: threads only add hand-off cost
-            prod = np.matmul(self._spec, Vf)[:, :, 0]  # (f, n): Σ_r S_i,r(f) conj(V_r(f))
+            prod = np.matmul(spec, Vf)[:, :, 0]  # (f, n): Σ_r S_i,r(f) conj(V_r(f))
         corr = scipy.fft.irfft(prod.T, n=self.width, axis=1)  # (n, w)
         v_sq = float(np.einsum("ij,ij->", V, V, dtype=np.float64))
-        D = (v_sq + self._sq_norms)[:, None] - 2.0 * corr
+        D = (v_sq + sq_norms)[:, None] - 2.0 * corr
         np.maximum(D, 0.0, out=D)
         return D
 
-    def _scan_mad(self, V: np.ndarray) -> np.ndarray:
-        out = np.empty((self.n_stored, self.width))
-        n_px = self.height * self.width
-        flat = self.stored.reshape(self.n_stored, n_px)
-        for k in range(self.width):
-            rolled = np.roll(V, k, axis=1).reshape(1, n_px)
-            out[:, k] = np.abs(flat - rolled).sum(axis=1) / n_px
+    @property
+    def is_8bit(self) -> bool:
+        """Whether the stored panoramas are kept as uint8 levels (exact integer MAD scans)."""
+        return self._levels is not None
+
+    def sad_levels(self, view_levels: np.ndarray) -> np.ndarray:
+        """Sums of absolute differences (n_stored, w) int64 of the 8-bit view's rotations, in levels.
+
+        ``view_levels`` (h, w) uint8 is on the stored panoramas' scale;
+        ``out[i, k] = Σ |np.roll(view, k, axis=1) − stored_i|`` exactly.
+        """
+        import cv2
+
+        if self._levels is None:
+            raise InputError("the stored panoramas are not 8-bit; integer sums of absolute differences need 8-bit levels")
+        n, w = self.n_stored, self.width
+        n_px = self.height * w
+        if self._rolled_u8 is None:
+            self._rolled_u8 = np.empty((w, n_px), dtype=np.uint8)
+            self._sad_t = np.empty((w, n), dtype=np.int32)
+        R, out = self._rolled_u8, self._sad_t
+        np.take(np.ascontiguousarray(view_levels, dtype=np.uint8).reshape(-1), self._rolled_index, out=R)
+        stored = self._levels.reshape(n, n_px)
+
+        def blocks(a0: int, a1: int) -> None:
+            for a in range(a0, a1, _MAD_BLOCK):
+                block = stored[a : min(a + _MAD_BLOCK, a1)]
+                dist, order = cv2.batchDistance(R, block, cv2.CV_32S, normType=cv2.NORM_L1, K=len(block))
+                np.put_along_axis(out[:, a : a + len(block)], order, dist, axis=1)
+
+        threads = self.n_threads if self.n_threads is not None else cv2.getNumThreads()
+        threads = max(1, min(int(threads), os.cpu_count() or 1, -(-n // _MAD_BLOCK)))
+        if threads == 1 or n * w * n_px < _THREADS_ABOVE:
+            blocks(0, n)
+        else:
+            per = -(-n // (threads * _MAD_BLOCK)) * _MAD_BLOCK  # whole blocks per thread
+            jobs = [_pool(threads).submit(blocks, a, min(a + per, n)) for a in range(0, n, per)]
+            for job in jobs:
+                job.result()
+        return out.T.astype(np.int64)
+
+    def _scan_mad_float(self, V: np.ndarray) -> np.ndarray:
+        """MAD of non-8-bit values: blocks of stored panoramas, preallocated buffers, numpy."""
+        n, w = self.n_stored, self.width
+        n_px = self.height * w
+        rolled = np.take(V.reshape(-1), self._rolled_index)  # (w, h·w)
+        flat = self.stored.reshape(n, n_px)
+        out = np.empty((n, w))
+        step = max(1, (1 << 18) // max(1, n_px * flat.itemsize))
+        buf = np.empty((min(step, n), n_px), dtype=np.result_type(flat, rolled))
+        for a in range(0, n, step):
+            block = flat[a : a + step]
+            d = buf[: len(block)]
+            for k in range(w):
+                np.subtract(block, rolled[k], out=d)
+                np.abs(d, out=d)
+                out[a : a + len(block), k] = d.sum(axis=1)
+        out /= n_px
         return out
 
     def best(self, view, metric: str = "ssd") -> tuple[int, int, float, float]:
