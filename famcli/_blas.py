@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import contextlib
 
-__all__ = ["one_blas_thread", "blas_threads_for", "SMALL_PRODUCT"]
+__all__ = ["one_blas_thread", "blas_threads_for", "blas_threads", "SMALL_PRODUCT"]
 
 #: Products below this many multiply-adds run on one BLAS thread: a thread hand-off costs more than
 #: they gain at best (2× on two cores), and on a loaded machine spinning BLAS threads lose 10–20×.
@@ -42,17 +42,30 @@ class _OneThread:
                 lib.set_num_threads(n)
 
 
-def one_blas_thread():
-    """A context in which BLAS runs on one thread (a few µs to enter once the libraries are known).
-
-    Runs as configured when threadpoolctl cannot see a BLAS library.
-    """
+def _libs() -> list:
     global _LIBS
     if _LIBS is None:
         from threadpoolctl import ThreadpoolController
 
         _LIBS = list(ThreadpoolController().select(user_api="blas").lib_controllers)
-    if not _LIBS:
+    return _LIBS
+
+
+def blas_threads() -> int:
+    """The most threads any BLAS library is set to use now (1 when none is visible).
+
+    Work that splits itself over threads (each on one BLAS thread) uses this
+    many, so a worker whose BLAS is limited to one thread stays on one core.
+    """
+    return max([lib.get_num_threads() for lib in _libs()] or [1])
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread (a few µs to enter once the libraries are known).
+
+    Runs as configured when threadpoolctl cannot see a BLAS library.
+    """
+    if not _libs():
         return contextlib.nullcontext()
     return _OneThread()
 

@@ -313,3 +313,27 @@ def test_kmeans_progress_counts_iterations_and_changes_nothing(monkeypatch, caps
         progress_module.set_quiet(False)
     assert len(bars) == 1  # quiet: no bar, no log asked for
     np.testing.assert_array_equal(shown.textons_, quiet.textons_)
+
+
+def test_all_patch_histogram_in_threads_equals_brute_force():
+    """A frame large enough for two bands of patch rows: the counts equal float64 brute force exactly."""
+    from famcli._blas import one_blas_thread
+    from famcli.features.textons import _full_counts
+
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 256, (210, 190), dtype=np.uint8)  # 206 × 186 = 38,316 patches: 2 bands
+    win = np.lib.stride_tricks.sliding_window_view(img, (5, 5)).reshape(-1, 25).astype(np.float64) / 255.0
+    d = TextonDictionary.from_textons(rng.random((12, 25)), patch_size=5)  # a seed without near-ties
+    T = d.textons_.astype(np.float64)
+    dist = np.stack([((win - t) ** 2).sum(axis=1) for t in T], axis=1)  # (patches, K), one texton at a time
+    part = np.partition(dist, 1, axis=1)
+    assert (part[:, 1] - part[:, 0]).min() > 1e-5  # no near-ties the float32 product could flip
+    ref = np.bincount(dist.argmin(axis=1), minlength=12)
+    rep = TextonHistogram(d)
+    aug = rep._scaled_augmented()
+    for threads in (1, 2, 3):
+        np.testing.assert_array_equal(_full_counts(img, 5, aug, threads), ref)
+    expected = (ref / len(win)).astype(np.float32)
+    np.testing.assert_array_equal(rep.histogram(img), expected)
+    with one_blas_thread():  # BLAS limited: one band
+        np.testing.assert_array_equal(rep.histogram(img), expected)

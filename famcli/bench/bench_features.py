@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from famcli.bench import BenchTable, median_seconds
+from famcli.bench import BenchTable, alternating_medians, median_seconds
 from famcli.features import HsvHistogram, RawPixels, TextonDictionary, TextonHistogram, VerticalEdges
 
 __all__ = ["run"]
@@ -137,19 +137,21 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     sampled = TextonHistogram(dictionary, patches_per_image=2000)
 
     # -- full-patch histogram: famcli, per-patch loop, matmul floor --------------------------------
-    t_full = median_seconds(lambda: full.histogram(gray), repeat=repeat, warmup=2)
     n_loop = 2000 if quick else 5000
     t_loop = median_seconds(lambda: _loop_histogram(gray, dictionary.textons_, n_loop), repeat=3, warmup=1)
     t_loop_frame = t_loop / n_loop * n_all
     P = np.ascontiguousarray(win.astype(np.float32) / 255.0)
     TT = np.ascontiguousarray(dictionary.textons_.T)
-    t_floor_default = median_seconds(lambda: P @ TT, repeat=repeat, warmup=2)
-    from famcli._blas import one_blas_thread
+    from famcli._blas import blas_threads, one_blas_thread
 
+    # famcli and the floor alternate in one loop (the load drifts); at the default thread setting.
+    n_blas = blas_threads()
+    t_full, t_floor_default = alternating_medians([lambda: full.histogram(gray), lambda: P @ TT],
+                                                  repeat=repeat, warmup=2, min_time_s=0.05)
     with one_blas_thread():
-        t_floor_1 = median_seconds(lambda: P @ TT, repeat=repeat, warmup=2)
-    # The floor is the fastest this machine did the product in this run, on one thread or on all.
-    t_floor = min(t_floor_default, t_floor_1)
+        t_full_1, t_floor_1 = alternating_medians([lambda: full.histogram(gray), lambda: P @ TT],
+                                                  repeat=repeat, warmup=2, min_time_s=0.05)
+    t_floor = t_floor_default
     # check the fast path against the loop on the patches the loop saw (same assignment rule)
     labels = full.labels(gray).ravel()[:n_loop]
     ref = _loop_labels(gray, dictionary.textons_, n_loop)
@@ -159,10 +161,12 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     table.add(f"textons, all {n_all} patches / frame", f"{t_full * 1e3:.1f} ms",
               f"{t_loop_frame * 1e3:.0f} ms (Python loop per patch, timed on {n_loop} patches, scaled)",
               f"{t_loop_frame / t_full:.0f}x faster", ">= 20x", t_loop_frame / t_full >= 20)
-    table.add("textons, all patches vs matrix-product floor", f"{t_full * 1e3:.1f} ms",
-              f"{t_floor * 1e3:.1f} ms ((150416x25)·(25x50) float32 product alone; "
-              f"{t_floor_1 * 1e3:.1f} ms on 1 BLAS thread, {t_floor_default * 1e3:.1f} ms on the default threads)",
+    table.add(f"textons, all patches vs matrix-product floor, default threads ({n_blas} BLAS threads)",
+              f"{t_full * 1e3:.1f} ms",
+              f"{t_floor * 1e3:.1f} ms ((150416x25)·(25x50) float32 product alone, same threads)",
               f"{t_full / t_floor:.2f}x the floor", "<= 3x", t_full / t_floor <= 3)
+    table.add("  … both on one BLAS thread (one band of patch rows)", f"{t_full_1 * 1e3:.1f} ms",
+              f"{t_floor_1 * 1e3:.1f} ms", f"{t_full_1 / t_floor_1:.2f}x the floor", "", None)
     t_samp = median_seconds(lambda: sampled.histogram(gray, image_index=3), repeat=repeat, warmup=3, min_time_s=0.05)
     t_samp_loop = median_seconds(lambda: _loop_histogram(gray, dictionary.textons_, 2000), repeat=3, warmup=1)
     table.add("textons, 2000 sampled patches / frame", f"{1 / t_samp:.0f} frames/s ({t_samp * 1e3:.2f} ms)",

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 import famcli
-from famcli._blas import one_blas_thread
+from famcli._blas import blas_threads, one_blas_thread
 from famcli.atomic import atomic_file
 from famcli.errors import InputError, NotFittedError, ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
@@ -550,24 +550,31 @@ class TextonHistogram(Representation):
         if isinstance(images, np.ndarray):
             images = as_batch(images)
         out = np.empty((len(images), self.n_textons), dtype=np.float32)
+        threads = blas_threads()
         with one_blas_thread():
             for i, image in enumerate(images):
-                out[i] = self._histogram(image, first_index + i)
+                out[i] = self._histogram(image, first_index + i, threads)
         return out
 
     def histogram(self, image: np.ndarray, image_index: int = 0) -> np.ndarray:
-        """The normalised texton histogram (K,) float32 of one image (``image_index`` seeds its subsample)."""
-        with one_blas_thread():
-            return self._histogram(image, image_index)
+        """The normalised texton histogram (K,) float32 of one image (``image_index`` seeds its subsample).
 
-    def _histogram(self, image: np.ndarray, image_index: int) -> np.ndarray:
+        All-patch histograms of large images use as many threads as BLAS is
+        configured for (one in a worker that limits BLAS, as ``--jobs`` workers do);
+        each thread's products run on one BLAS thread.
+        """
+        threads = blas_threads()
+        with one_blas_thread():
+            return self._histogram(image, image_index, threads)
+
+    def _histogram(self, image: np.ndarray, image_index: int, n_threads: int = 1) -> np.ndarray:
         d = self.dictionary
         img = _prepare(image, d.gray)
         p = d.patch_size
         hp, wp = _patch_grid(img, p)
         n = self.patches_per_image
         if n is None or n >= hp * wp:
-            counts = _full_counts(img, p, self._scaled_augmented())
+            counts = _full_counts(img, p, self._scaled_augmented(), n_threads)
             total = hp * wp
         else:
             rng = np.random.default_rng([self.random_state, int(image_index)])
@@ -675,22 +682,26 @@ class TextonHistogram(Representation):
         return f"TextonHistogram({self.dictionary!r}, patches_per_image={self.patches_per_image})"
 
 
-def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray):
+def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray, rows: tuple[int, int] | None = None,
+                  f: np.ndarray | None = None):
     """Scores (K, n_chunk) = aug @ [patches; 1] for every p × p patch, in chunks of image rows.
 
     The patch matrix is built transposed — one row per (dy, dx[, c]) offset, a
     contiguous slice copy of the image, plus a row of ones — so each chunk's
     scores come from one float32 product. Patches are in row-major corner order.
+    ``rows`` = (first, end) limits the patch rows (default all); ``f`` is the
+    image as float32 if already converted.
     """
     d1 = aug.shape[1]
-    f = img.astype(np.float32)
+    f = img.astype(np.float32) if f is None else f
     hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
+    first, end = (0, hp) if rows is None else rows
     rows_per_chunk = max(1, _CHUNK_PATCHES // wp)
-    buf = np.empty((d1, rows_per_chunk * wp), dtype=np.float32)
+    buf = np.empty((d1, min(rows_per_chunk, max(1, end - first)) * wp), dtype=np.float32)
     buf[-1] = 1.0
     colour = img.ndim == 3
-    for r0 in range(0, hp, rows_per_chunk):
-        r1 = min(hp, r0 + rows_per_chunk)
+    for r0 in range(first, end, rows_per_chunk):
+        r1 = min(end, r0 + rows_per_chunk)
         n = (r1 - r0) * wp
         if n == buf.shape[1]:
             B = buf
@@ -711,16 +722,31 @@ def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray):
         yield aug @ B
 
 
-def _full_counts(img: np.ndarray, p: int, aug: np.ndarray) -> np.ndarray:
+def _full_counts(img: np.ndarray, p: int, aug: np.ndarray, n_threads: int = 1) -> np.ndarray:
     """Texton counts (K,) over every p × p patch of one image (scores from :func:`_chunk_scores`).
 
     Each patch's best texton is found with a column maximum and an equality
     count per texton; patches with exact ties (rare but possible, e.g.
     duplicate textons) are recounted with ``argmax``, which picks the lowest index.
+    With ``n_threads`` > 1 the image's patch rows are split into that many bands
+    counted in threads (the one-thread BLAS products and numpy's reductions
+    release the GIL); the counts are integers, so the sum is the same.
     """
+    hp, wp = img.shape[0] - p + 1, img.shape[1] - p + 1
+    bands = max(1, min(int(n_threads), hp * wp // (2 * _CHUNK_PATCHES)))
+    if bands == 1:
+        return _band_counts(img, p, aug, (0, hp), None)
+    f = img.astype(np.float32)
+    rows_per_chunk = max(1, _CHUNK_PATCHES // wp)
+    per = -(-hp // (bands * rows_per_chunk)) * rows_per_chunk  # whole chunks per band
+    jobs = [_pool(bands).submit(_band_counts, img, p, aug, (r, min(hp, r + per)), f) for r in range(0, hp, per)]
+    return sum(job.result() for job in jobs)
+
+
+def _band_counts(img: np.ndarray, p: int, aug: np.ndarray, rows: tuple[int, int], f: np.ndarray | None) -> np.ndarray:
     K = aug.shape[0]
     counts = np.zeros(K, dtype=np.int64)
-    for S in _chunk_scores(img, p, aug):
+    for S in _chunk_scores(img, p, aug, rows, f):
         best = S.max(axis=0)
         hits = S == best
         # One 1-D count per texton row is several times faster than count_nonzero(axis=1).
@@ -731,6 +757,18 @@ def _full_counts(img: np.ndarray, p: int, aug: np.ndarray) -> np.ndarray:
             c += np.bincount(S[:, tied].argmax(axis=0), minlength=K)
         counts += c
     return counts
+
+
+_POOL = None
+
+
+def _pool(n_threads: int):
+    from concurrent.futures import ThreadPoolExecutor
+
+    global _POOL
+    if _POOL is None or _POOL._max_workers < n_threads:
+        _POOL = ThreadPoolExecutor(max_workers=n_threads, thread_name_prefix="famcli-textons")
+    return _POOL
 
 
 # -- figures (thesis Fig. 5b, 5c) ------------------------------------------------
