@@ -7,6 +7,8 @@ FAMCLI := $(VENV)/bin/famcli
 STAMP := $(VENV)/.famcli-installed
 RESULTS ?= results
 QUICK ?=
+# SCALE: sizes of the benchmark's scaling section (small | default | large), e.g. make bench SCALE=small
+SCALE ?=
 # DATA: a folder holding the catalogue's panoramas, e.g. famcli's dataset cache after `make fetch-data`
 DATA ?=
 # FROM: fetch-data imports from this local copy instead of downloading
@@ -38,7 +40,7 @@ docs-timings: reproduce
 	$(PY) docs/tools/generated.py --results $(RESULTS) docs/getting-started.md docs/index.md
 
 bench: $(STAMP)
-	$(PY) -m famcli.bench --out $(RESULTS)/bench.md $(if $(DATA),--data $(DATA),)
+	$(PY) -m famcli.bench --out $(RESULTS)/bench.md $(if $(DATA),--data $(DATA),) $(if $(SCALE),--scale $(SCALE),)
 
 # Mutation testing of the science core (docs/testing.md; not in CI). mutmut mutates the files listed in
 # pyproject.toml [tool.mutmut] and runs only the tests that reach each mutant. MUTANTS narrows the run

@@ -15,7 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
-__all__ = ["median_seconds", "alternating_medians", "BenchTable", "BenchRow", "real_data"]
+__all__ = ["median_seconds", "alternating_medians", "BenchTable", "BenchRow", "real_data", "SCALE"]
+
+#: Sizes of the scaling benchmark: "small", "default" or "large" (``python -m famcli.bench --scale``).
+SCALE = "default"
 
 
 def real_data(data_dir: Path | None, pattern: str) -> list[Path]:

@@ -1,4 +1,4 @@
-"""``python -m famcli.bench [--quick] [--only NAME] [--out FILE] [--data DIR]``: run every benchmark, print one report."""
+"""``python -m famcli.bench [--quick] [--only NAME] [--out FILE] [--data DIR] [--scale S]``: run every benchmark, print one report."""
 
 from __future__ import annotations
 
@@ -32,9 +32,13 @@ def _blas() -> str:
               envvar="FAMCLI_SHARED_DATASETS",
               help="Folder holding real datasets, e.g. famcli's cache after make fetch-data (default: "
                    "$FAMCLI_SHARED_DATASETS); benchmarks that need real imagery say so without it.")
+@click.option("--scale", type=click.Choice(["small", "default", "large"]), default="default", show_default=True,
+              help="Sizes of the scaling benchmark (bench_scaling): small is a quarter, large four times the "
+                   "largest default sizes.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
-def bench(quick: bool, only: tuple[str, ...], out: Path | None, data_dir: Path | None, debug: bool) -> None:
+def bench(quick: bool, only: tuple[str, ...], out: Path | None, data_dir: Path | None, scale: str, debug: bool) -> None:
     """Run famcli's benchmarks and print one Markdown report."""
+    bench_pkg.SCALE = scale
     names = sorted(m.name for m in pkgutil.iter_modules(bench_pkg.__path__) if m.name.startswith("bench_"))
     if only:
         names = [n for n in names if n.removeprefix("bench_") in only or n in only]

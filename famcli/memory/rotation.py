@@ -18,7 +18,7 @@ panoramas are 8-bit (uint8 images, or raw pixels k/255 as famcli encodes them)
 the scanner keeps them as uint8 levels and computes the sums of absolute
 differences exactly in integers with OpenCV's SIMD L1 kernel
 (``cv2.batchDistance``, NORM_L1, int32): all w rolled views, built by one
-precomputed column-index gather into a preallocated buffer, against blocks of
+strided gather of the view's windows into a preallocated buffer, against blocks of
 stored panoramas that stay in cache, the blocks split over the CPU threads
 (OpenCV releases the GIL). Other values take a blocked numpy path in the
 scanner's dtype.
@@ -67,6 +67,21 @@ def roll_indices(height_px: int, width_px: int) -> np.ndarray:
     h, w = int(height_px), int(width_px)
     cols = (np.arange(w)[None, :] - np.arange(w)[:, None]) % w  # (k, c) → (c − k) mod w
     return (np.arange(h)[None, :, None] * w + cols[:, None, :]).reshape(w, h * w)
+
+
+def _rotations(view: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Every column rotation of ``view`` (h, w) as rows (w, h·w): row k is ``np.roll(view, k, axis=1).ravel()``.
+
+    Row k is the window ``[w − k, 2w − k)`` of the view written twice side by
+    side: one strided gather of all windows, no index array of w²·h entries.
+    """
+    h, w = view.shape
+    doubled = np.concatenate([view, view], axis=1)
+    windows = np.lib.stride_tricks.sliding_window_view(doubled, w, axis=1)  # (h, w + 1, w)
+    if out is None:
+        out = np.empty((w, h * w), dtype=view.dtype)
+    out.reshape(w, h, w)[...] = windows[:, w - np.arange(w)].transpose(1, 0, 2)
+    return out
 
 
 def _levels(A: np.ndarray, scale: float | None = None) -> tuple[np.ndarray, float] | None:
@@ -145,7 +160,6 @@ class RotationScanner:
         # int32 sums must not overflow: 255 · h · w < 2³¹ (panoramas under 8.4 megapixels).
         levels = _levels(S) if 255 * self.height * self.width < 2**31 else None
         self._levels, self._scale = (None, None) if levels is None else (np.ascontiguousarray(levels[0]), levels[1])
-        self._rolled_index = roll_indices(self.height, self.width)
         self._rolled_u8 = None  # (w, h·w) uint8 buffer, made on the first 8-bit MAD scan
         self._spec = None
 
@@ -216,7 +230,7 @@ class RotationScanner:
             self._rolled_u8 = np.empty((w, n_px), dtype=np.uint8)
             self._sad_t = np.empty((w, n), dtype=np.int32)
         R, out = self._rolled_u8, self._sad_t
-        np.take(np.ascontiguousarray(view_levels, dtype=np.uint8).reshape(-1), self._rolled_index, out=R)
+        _rotations(np.asarray(view_levels, dtype=np.uint8), out=R)
         stored = self._levels.reshape(n, n_px)
 
         def blocks(a0: int, a1: int) -> None:
@@ -240,7 +254,7 @@ class RotationScanner:
         """MAD of non-8-bit values: blocks of stored panoramas, preallocated buffers, numpy."""
         n, w = self.n_stored, self.width
         n_px = self.height * w
-        rolled = np.take(V.reshape(-1), self._rolled_index)  # (w, h·w)
+        rolled = _rotations(V)  # (w, h·w)
         flat = self.stored.reshape(n, n_px)
         out = np.empty((n, w))
         step = max(1, (1 << 18) // max(1, n_px * flat.itemsize))
