@@ -796,6 +796,14 @@ def _pool(n_threads: int):
     return _POOL
 
 
+def _forget_pool() -> None:  # a forked child has none of the parent's threads
+    global _POOL
+    _POOL = None
+
+
+os.register_at_fork(after_in_child=_forget_pool)
+
+
 # -- figures (thesis Fig. 5b, 5c) ------------------------------------------------
 #: Mosaic figure layout: textons per row, inches per texton cell, title band, dots per inch.
 MOSAIC_COLUMNS = 10

@@ -111,6 +111,14 @@ def _pool(n_threads: int) -> ThreadPoolExecutor:
     return _POOL
 
 
+def _forget_pool() -> None:  # a forked child has none of the parent's threads
+    global _POOL
+    _POOL = None
+
+
+os.register_at_fork(after_in_child=_forget_pool)
+
+
 def shift_to_heading_offset_deg(shift_px, width_px: int) -> np.ndarray:
     """Heading of the view relative to the stored panorama (deg, [−180, 180)) for a best shift."""
     deg = -np.asarray(shift_px, dtype=np.float64) * 360.0 / width_px
