@@ -79,3 +79,36 @@ def assert_user_error(result: Result, *fragments: str) -> None:
     assert result.exit_code == 1, (result.exit_code, lines[-1])
     for frag in fragments:
         assert frag in lines[-1], (frag, lines[-1])
+
+
+# -- `make mutants` (FAMCLI_MUTANTS set; docs/testing.md) ------------------------------------------
+# mutmut runs, for every mutant, each selected test that reached the mutated function, with -x. Two
+# things make that fast: whole-pipeline tests (marked `slow`) are left out — the unit, reference and
+# property tests guard the same functions in a fraction of the time — and the tests run fastest
+# first (by the durations mutmut recorded in its stats run), so a killed mutant dies at its cheapest
+# failing test instead of after an end-to-end run.
+MUTANTS = bool(os.environ.get("FAMCLI_MUTANTS"))
+
+
+def pytest_collection_modifyitems(config, items):
+    if not MUTANTS:
+        return
+    kept = [item for item in items if item.get_closest_marker("slow") is None]
+    if len(kept) < len(items):
+        config.hook.pytest_deselected(items=[item for item in items if item.get_closest_marker("slow")])
+    seconds = _recorded_seconds()
+    kept.sort(key=lambda item: seconds.get(item.nodeid, 0.0))  # stable: file order among ties
+    items[:] = kept
+
+
+_SECONDS: dict[str, float] = {}
+
+
+def _recorded_seconds() -> dict[str, float]:
+    """Each test's duration in mutmut's stats run, read once (the forked mutant runs inherit it)."""
+    stats = Path("mutmut-stats.json")  # mutmut runs the tests inside its mutants/ folder
+    if not _SECONDS and stats.exists():
+        import json
+
+        _SECONDS.update(json.loads(stats.read_text())["duration_by_test"])
+    return _SECONDS

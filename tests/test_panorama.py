@@ -99,6 +99,7 @@ def test_headings_grid():
 
 # -- extraction on every real panorama ------------------------------------------------------------
 
+@pytest.mark.slow  # every real panorama, 72 views each (make test runs it; -m 'not slow' skips it)
 def test_every_real_panorama_gives_72_views_equal_to_cut_view(shared, tmp_path):
     paths = [shared(f"polyhaven-hdri/{p.name}") for p in HDRS] + [shared(JPEG_PANO)]
     assert len(paths) == 13

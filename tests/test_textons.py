@@ -225,6 +225,7 @@ def tiny_dataset(tmp_path):
     return tmp_path / "tiny", images
 
 
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
 def test_cli_train_textons_writes_dictionary_figures_and_provenance(tmp_path, cli, tiny_dataset):
     path, images = tiny_dataset
     out = tmp_path / "out"
