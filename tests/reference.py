@@ -190,3 +190,18 @@ def local_optima(familiarity, neighbours) -> list[bool]:
     """Strict maxima: higher than every neighbour."""
     f = [float(v) for v in familiarity]
     return [all(f[i] > f[j] for j in nbrs) for i, nbrs in enumerate(neighbours)]
+
+
+# --------------------------------------------------------------------------- HSV histograms
+
+def hsv_histogram(hsv_pixels, bins: int, min_saturation: float) -> list[float]:
+    """Thesis §6-2-3 by its definition, one pixel at a time: ``hsv_pixels`` an iterable of 8-bit
+    (H, S, V); a pixel counts when S / 255 ≥ ``min_saturation``; hue bin ⌊H·B/256⌋, value bin
+    ⌊V·B/256⌋; each half divided by the number of counted pixels (all zeros when none)."""
+    hue, val, n = [0] * bins, [0] * bins, 0
+    for h, s, v in hsv_pixels:
+        if int(s) / 255 >= min_saturation - 1e-12:
+            hue[int(h) * bins // 256] += 1
+            val[int(v) * bins // 256] += 1
+            n += 1
+    return [c / n if n else 0.0 for c in hue + val]
