@@ -97,3 +97,88 @@ def test_hsv_bad_shapes_and_bounds_are_refused():
         HsvHistogram(bins=257)
     with pytest.raises(ParameterError, match="0-1 scale"):
         HsvHistogram(min_saturation=1.5)
+
+
+# -- texton mosaics and figures (thesis Fig. 5) ----------------------------------------------------
+
+def _mosaic_by_hand(textons, p, ch, cell_px, gap_px):
+    """Rows of up to ten tiles, each texton value v → rint(255·v) repeated over (cell_px // p)² pixels,
+    white (255) gaps of gap_px around every tile; built one pixel at a time."""
+    k = len(textons)
+    cols = min(k, 10)
+    rows = (k + cols - 1) // cols
+    rep = max(1, cell_px // p)
+    cell = p * rep
+    out = np.full((rows * (cell + gap_px) + gap_px, cols * (cell + gap_px) + gap_px, ch), 255, np.uint8)
+    for i in range(k):
+        t = np.asarray(textons[i], np.float64).reshape(p, p, ch)
+        y0 = gap_px + (i // cols) * (cell + gap_px)
+        x0 = gap_px + (i % cols) * (cell + gap_px)
+        for y in range(cell):
+            for x in range(cell):
+                for c in range(ch):
+                    out[y0 + y, x0 + x, c] = int(np.floor(t[y // rep, x // rep, c] * 255 + 0.5))
+    return out
+
+
+@pytest.mark.parametrize("k, p, gray, cell_px, gap_px", [(12, 2, True, 5, 1), (3, 3, False, 7, 2), (1, 5, True, 15, 2)])
+def test_texton_mosaic_equals_the_tiles_by_hand(k, p, gray, cell_px, gap_px):
+    from famcli.features.textons import TextonDictionary, texton_mosaic
+
+    ch = 1 if gray else 3
+    textons = np.random.default_rng(k).integers(0, 256, (k, p * p * ch)) / 255.0
+    d = TextonDictionary.from_textons(textons, patch_size=p, gray=gray)
+    got = texton_mosaic(d, cell_px=cell_px, gap_px=gap_px)
+    want = _mosaic_by_hand(textons, p, ch, cell_px, gap_px)
+    np.testing.assert_array_equal(got, want[..., 0] if gray else want)
+
+
+@pytest.mark.parametrize("k, size", [(1, (75, 125)), (10, (750, 125)), (11, (750, 200)), (50, (750, 425))])
+def test_mosaic_png_size_by_hand(k, size):
+    from famcli.features.textons import mosaic_shape_px
+
+    # columns min(K, 10) × 0.75 in, rows ⌈K / columns⌉ × 0.75 in + a 0.5 in title band, at 100 dpi
+    assert mosaic_shape_px(k) == size
+
+
+def _png(path):
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def test_saved_mosaic_shows_the_textons_stretched_black_to_white(tmp_path):
+    from famcli.features.textons import TextonDictionary, save_texton_mosaic
+
+    # three greyscale 1×1 textons 0.2, 0.6, 0.4: displayed stretched, 0.2 black, 0.6 white, 0.4 mid-grey
+    d = TextonDictionary.from_textons(np.array([[0.2], [0.6], [0.4]]), patch_size=1, gray=True)
+    save_texton_mosaic(d, tmp_path / "m.png")
+    img = _png(tmp_path / "m.png")[..., 0]
+    assert img.shape == (125, 225)                             # 3 columns × 75 px, 1 row × 75 + 50 px
+    band, body = img[:50], img[50:]
+    assert (band < 128).any()                                  # the title's dark text
+    # the mosaic is 53 × 19 px (15 px tiles after 2 px gaps) drawn over 225 × 75 px, aspect free
+    tile = lambda i: body[int(2 * 75 / 19) + 2: int(17 * 75 / 19) - 2,
+                          int((2 + 17 * i) * 225 / 53) + 2: int((17 + 17 * i) * 225 / 53) - 2]
+    assert tile(0).max() <= 3 and tile(1).min() >= 252 and abs(float(np.median(tile(2))) - 127.5) <= 3
+    assert body[:, :5].min() >= 252 and body[int(18.5 * 75 / 19):].min() >= 252  # white gaps
+    colour = TextonDictionary.from_textons(np.array([[0.2, 0.4, 0.6]]), patch_size=1, gray=False)
+    save_texton_mosaic(colour, tmp_path / "c.png")
+    rgb = _png(tmp_path / "c.png")[60:115, 20:55].reshape(-1, 3)
+    np.testing.assert_allclose(np.median(rgb, axis=0), [0, 127.5, 255], atol=3)  # each channel stretched 0.2..0.6
+
+
+def test_histogram_figure_returns_the_histogram_and_draws_the_image(tmp_path):
+    from famcli.features.textons import TextonDictionary, TextonHistogram, save_histogram_figure
+
+    d = TextonDictionary.from_textons(np.array([[0.0], [1.0]]), patch_size=1, gray=True)
+    rep = TextonHistogram(d)
+    image = np.zeros((8, 8), np.uint8)
+    image[:, 4:] = 255                                         # half black, half white
+    hist = save_histogram_figure(rep, image, tmp_path / "h.png")
+    np.testing.assert_allclose(hist, [0.5, 0.5])               # 1×1 patches: 32 of each texton
+    img = _png(tmp_path / "h.png")
+    assert img.shape[:2] == (350, 1000)
+    # the image panel (axes at x 2 %–38 %, y 12 %–88 %, aspect kept) shows black then white
+    row = img[175, 20:380].min(axis=1)
+    dark, light = np.flatnonzero(row < 40), np.flatnonzero(row > 215)
+    assert len(dark) > 100 and dark.max() < 200 < light.max()
