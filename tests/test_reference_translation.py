@@ -203,3 +203,52 @@ def test_translation_result_grid_and_optima_count():
     g = result.grid(np.array([1.0, 2.0, 3.0]))
     assert g.shape == (3, 2) and g[0, 0] == 1 and g[0, 1] == 2 and g[2, 1] == 3 and np.isnan(g[1]).all()
     assert result.n_optima("raw") == 2
+
+
+# -- translation_maps on a dataset: the library path of `famcli analyze translation` --------------
+
+def _places_dataset(root, points, rng):
+    import cv2
+
+    from famcli.camera import Camera
+    from famcli.dataset import Dataset, DatasetWriter
+
+    grey = []
+    with DatasetWriter(root, camera=Camera(8, 6, 90.0)) as w:
+        for k, (x, y) in enumerate(points):
+            img = rng.integers(0, 256, (6, 8, 3), dtype=np.uint8)
+            grey.append(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY).ravel() / 255.0)
+            w.add(img, sequence="grid", place=f"p{k}", x=float(x), y=float(y), heading_deg=0.0)
+    return Dataset.read(root), np.array(grey)
+
+
+@pytest.mark.parametrize("layout", ["grid", "scattered"])
+def test_translation_maps_equal_the_references(tmp_path, layout):
+    from famcli.analysis.translation import translation_maps
+    from famcli.errors import ParameterError
+    from famcli.model import ModelSpec, build_model
+
+    if layout == "grid":   # 3 × 2 nodes, 0.5 m by 0.3 m: the centre of the box is between p1 and p4
+        points = [(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (0.0, 0.3), (0.5, 0.3), (1.0, 0.3)]
+        neighbours = ref.grid_neighbour_lists([0, 1, 2, 0, 1, 2], [0, 0, 0, 1, 1, 1])
+        centre = 1
+    else:                  # a triangle around a middle place (Delaunay: every outer pair and the middle)
+        points = [(0.0, 0.0), (2.0, 0.1), (0.9, 1.7), (1.0, 0.6)]
+        neighbours = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]
+        centre = 3
+    ds, grey = _places_dataset(tmp_path / layout, points, np.random.default_rng(5))
+    model = build_model(ModelSpec("raw", "perfect", representation_params={"size": (8, 6)}))
+    res = translation_maps(ds, {"raw": model})
+    assert res.layout.is_grid == (layout == "grid") and res.reference == f"p{centre}"
+    F = ref.neg_ssd(grey, grey[centre])
+    np.testing.assert_allclose(res.familiarity["raw"], F, rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(res.optima["raw"], ref.local_optima(F, neighbours))
+    np.testing.assert_allclose(res.arrows["raw"], ref.steepest_ascent(points, F, neighbours), atol=1e-12)
+    np.testing.assert_allclose(res.points_xy, points)
+    # another reference by name: the maps against that place's view
+    other = translation_maps(ds, {"raw": model}, reference="p0")
+    np.testing.assert_allclose(other.familiarity["raw"], ref.neg_ssd(grey, grey[0]), rtol=1e-5, atol=1e-6)
+    assert other.reference == "p0" and other.familiarity["raw"][0] == 0.0
+    with pytest.raises(ParameterError, match="'p9' is not a place with a view") as err:
+        translation_maps(ds, {"raw": model}, reference="p9")
+    assert err.value.param == "reference" and "p0, p1" in str(err.value)
