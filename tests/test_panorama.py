@@ -105,6 +105,7 @@ def _block_mean(image: np.ndarray, n: int) -> np.ndarray:
     return image.astype(np.float64).reshape(h, n, w, n, -1).mean(axis=(1, 3)).reshape((h, w) + image.shape[2:])
 
 
+@pytest.mark.slow  # every real panorama, 72 views each (make test runs it; -m 'not slow' skips it)
 def test_every_real_panorama_gives_72_views_equal_to_cut_view(shared, tmp_path):
     # The default cut path is the supersampled one: each 64x36 view is the 4x4 block mean of the
     # 256x144 view cut with the same field of view (DEFAULT_SUPERSAMPLE = 4).
