@@ -380,7 +380,7 @@ def test_homing_run_to_frame_equals_trials_csv(cli, tmp_path):
     run = simulate_homing(world, route, Camera(48, 24, 90.0), [ModelSpec("raw", representation_params={"size": None})],
                           make_strategy("window"), params, rate=4.0)
     frame = run.to_frame()
-    written = pd.read_csv(out / "trials.csv")
+    written = pd.read_csv(out / "trials.csv", dtype={"failure": str})
     written["failure"] = written["failure"].fillna("")  # an empty CSV cell is the empty reason
     assert list(frame.columns) == list(written.columns)
     timing = [c for c in frame.columns if c.endswith("_ms")]  # measured times differ between runs
