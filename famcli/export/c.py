@@ -129,7 +129,7 @@ def _textons_parts(model, P: str) -> dict[str, Any]:
     rep = model.representation
     if rep.patches_per_image is not None:
         raise ParameterError("memory", f"famcli export c exports texton memories of all patches; this one samples "
-                                       f"{rep.patches_per_image} patches per view (--patches-per-image)")
+                                       f"{rep.patches_per_image} patches per view (`patches_per_image`)")
     d = rep.dictionary
     aug = rep._scaled_augmented()  # [t / 255, -|t|^2 / 2] float32: the scores Python takes the argmax of
     K, n = aug.shape[0], aug.shape[1] - 1
