@@ -90,3 +90,20 @@ def test_rotation_curves_are_minus_ssd_against_the_trained_view(three_places):
         rotation_curves(ds, {"raw": model}, step_deg=90.0, strict=True, progress_desc=None)
     with pytest.raises(DatasetError, match="no place has a complete turn"):
         rotation_curves(ds, {"raw": model}, step_deg=5.0, progress_desc=None)
+
+
+def test_rotation_curves_defaults_are_a_5_degree_grid_trained_at_180(tmp_path):
+    from famcli.analysis.rotation import rotation_curves
+    from famcli.camera import Camera
+    from famcli.dataset import Dataset, DatasetWriter
+    from famcli.model import ModelSpec, build_model
+
+    rng = np.random.default_rng(2)
+    with DatasetWriter(tmp_path / "turn", camera=Camera(4, 3, 90.0)) as w:
+        for k in range(72):
+            w.add(rng.integers(0, 256, (3, 4, 3), dtype=np.uint8), sequence="t", place="a", heading_deg=5.0 * k)
+    model = build_model(ModelSpec("raw", "perfect", representation_params={"size": (4, 3)}))
+    rc = rotation_curves(Dataset.read(tmp_path / "turn"), {"raw": model}, progress_desc=None)
+    np.testing.assert_array_equal(rc.headings_deg, np.arange(72) * 5.0)
+    assert rc.trained_heading_deg == 180.0 and rc.places[0].trained_bin == 36
+    assert rc.places[0].curves["raw"][36] == 0.0 and (rc.places[0].curves["raw"] < 0).sum() == 71

@@ -245,6 +245,8 @@ def test_translation_maps_equal_the_references(tmp_path, layout):
     np.testing.assert_array_equal(res.optima["raw"], ref.local_optima(F, neighbours))
     np.testing.assert_allclose(res.arrows["raw"], ref.steepest_ascent(points, F, neighbours), atol=1e-12)
     np.testing.assert_allclose(res.points_xy, points)
+    assert res.frames.tolist() == list(range(len(points))) and res.places == [f"p{k}" for k in range(len(points))]
+    assert res.heading_deg == 0.0 and np.all(res.headings_deg == 0.0)
     # another reference by name: the maps against that place's view
     other = translation_maps(ds, {"raw": model}, reference="p0")
     np.testing.assert_allclose(other.familiarity["raw"], ref.neg_ssd(grey, grey[0]), rtol=1e-5, atol=1e-6)
