@@ -241,6 +241,9 @@ class Dataset:
             raise DatasetError(f"{csv_path}: cannot parse CSV ({str(exc).splitlines()[0]})") from None
         frames.columns = _checked_header(csv_path, list(frames.columns))
         frames = cls._validate_table(root, frames, check_images=check_images)
+        from famcli.progress import debug
+
+        debug(f"read dataset {root}: {len(frames)} frames")
         return cls(root, meta, frames)
 
     @staticmethod

@@ -50,9 +50,24 @@ class _StderrHandler(logging.Handler):
 
 
 _handler = _StderrHandler()
-logger.addHandler(_handler)
+_app_logging = False  # use_logging() was called
+
+
+def _own_stderr() -> None:
+    """famcli's logger as this module sets it up: enabled, its own stderr handler (once), not propagated.
+
+    Called again per CLI run: a library configured after import (``logging.config.dictConfig``, as
+    Dask's ``distributed`` does on import) may have disabled the logger or changed its handlers.
+    """
+    logger.disabled = False
+    if not _app_logging:
+        if _handler not in logger.handlers:
+            logger.addHandler(_handler)
+        logger.propagate = False
+
+
+_own_stderr()
 logger.setLevel(logging.INFO)
-logger.propagate = False
 
 
 def use_logging() -> None:
@@ -61,6 +76,8 @@ def use_logging() -> None:
     ``famcli.progress.logger`` keeps its level (INFO: notes and warnings; :func:`set_verbosity` changes it);
     warnings arrive as records of level WARNING without the ``Warning:`` prefix.
     """
+    global _app_logging
+    _app_logging = True
     logger.removeHandler(_handler)
     logger.propagate = True
 
@@ -74,6 +91,7 @@ def set_quiet(quiet: bool) -> None:
 
 def set_verbosity(verbose: int) -> None:
     """``famcli -v``: 0 notes and warnings (INFO), 1 also famcli's debug lines, 2 also other libraries' (DEBUG)."""
+    _own_stderr()
     logger.setLevel(logging.DEBUG if verbose >= 1 else logging.INFO)
     if verbose >= 2:
         logging.basicConfig(level=logging.DEBUG, stream=sys.stderr, format="debug: %(name)s: %(message)s")

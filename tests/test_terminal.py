@@ -636,11 +636,13 @@ def test_doctor_reports_opencv_blas_cache_and_compiler(doctor_json):
             n += 1
     mjpg = next(c for c in cv["video_codecs"] if c["fourcc"] == "MJPG")
     assert mjpg["works"] == (n == 4) and mjpg["frames_read"] == n
-    # BLAS: threadpoolctl's libraries with their threads (numpy's among them)
-    numpy_here = {(b["filepath"], b["num_threads"], b["version"]) for b in threadpool_info()
+    # BLAS: threadpoolctl's libraries (numpy's among them) with their threads; the thread count is the
+    # doctor process's own (earlier tests, e.g. joblib's, may have limited this process's BLAS threads)
+    numpy_here = {(b["filepath"], b["version"]) for b in threadpool_info()
                   if b["user_api"] == "blas" and "numpy" in b["filepath"]}
-    reported = {(b["filepath"], b["num_threads"], b["version"]) for b in report["blas"]}
+    reported = {(b["filepath"], b["version"]) for b in report["blas"]}
     assert numpy_here and numpy_here <= reported
+    assert all(isinstance(b["num_threads"], int) and b["num_threads"] >= 1 for b in report["blas"])
     # the cache: the folder of FAMCLI_CACHE, holding exactly the dataset put there
     assert report["cache"]["folder"] == str(cache) and report["cache"]["from"] == "FAMCLI_CACHE"
     assert report["cache"]["cached"] == ["lebombo"] and report["cache"]["exists"]
