@@ -38,6 +38,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from famcli._blas import blas_threads, one_blas_thread
+from famcli._threads import thread_pool
 from famcli.atomic import atomic_file
 from famcli.errors import InputError, NotFittedError, ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
@@ -798,7 +799,7 @@ def _full_counts(img: np.ndarray, p: int, aug: np.ndarray, n_threads: int = 1) -
     f = img.astype(np.float32)
     rows_per_chunk = max(1, _CHUNK_PATCHES // wp)
     per = -(-hp // (bands * rows_per_chunk)) * rows_per_chunk  # whole chunks per band
-    jobs = [_pool(bands).submit(_band_counts, img, p, aug, (r, min(hp, r + per)), f) for r in range(0, hp, per)]
+    jobs = [thread_pool("textons", bands).submit(_band_counts, img, p, aug, (r, min(hp, r + per)), f) for r in range(0, hp, per)]
     return sum(job.result() for job in jobs)
 
 
@@ -822,26 +823,6 @@ def _band_counts(img: np.ndarray, p: int, aug: np.ndarray, rows: tuple[int, int]
             c += np.bincount((aug64 @ B[:, close].astype(np.float64)).argmax(axis=0), minlength=K)
         counts += c
     return counts
-
-
-_POOL = None
-
-
-def _pool(n_threads: int):
-    from concurrent.futures import ThreadPoolExecutor
-
-    global _POOL
-    if _POOL is None or _POOL._max_workers < n_threads:
-        _POOL = ThreadPoolExecutor(max_workers=n_threads, thread_name_prefix="famcli-textons")
-    return _POOL
-
-
-def _forget_pool() -> None:  # a forked child has none of the parent's threads
-    global _POOL
-    _POOL = None
-
-
-os.register_at_fork(after_in_child=_forget_pool)
 
 
 # -- figures (thesis Fig. 5b, 5c) ------------------------------------------------

@@ -34,13 +34,13 @@ heading relative to the stored one is ``−k·360/w`` degrees (wrapped to
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import scipy.fft
 
-from famcli.errors import InputError, ParameterError
 from famcli._blas import one_blas_thread
+from famcli._threads import thread_pool
+from famcli.errors import InputError, ParameterError
 
 __all__ = ["RotationScanner", "rotational_scan", "best_rotation", "shift_to_heading_offset_deg", "roll_indices"]
 
@@ -55,7 +55,6 @@ _MAD_BLOCK = 16
 _THREADS_ABOVE = 1 << 24
 # A float value counts as the 8-bit level q / scale when within this many levels of it.
 _LEVEL_TOL = 1e-3
-_POOL: ThreadPoolExecutor | None = None
 
 
 def roll_indices(height_px: int, width_px: int) -> np.ndarray:
@@ -102,21 +101,6 @@ def _levels(A: np.ndarray, scale: float | None = None) -> tuple[np.ndarray, floa
     if not (q.min() >= 0 and q.max() <= 255) or float(np.abs(scaled - q).max()) > _LEVEL_TOL:
         return None
     return q.astype(np.uint8), scale
-
-
-def _pool(n_threads: int) -> ThreadPoolExecutor:
-    global _POOL
-    if _POOL is None or _POOL._max_workers < n_threads:
-        _POOL = ThreadPoolExecutor(max_workers=n_threads, thread_name_prefix="famcli-mad")
-    return _POOL
-
-
-def _forget_pool() -> None:  # a forked child has none of the parent's threads
-    global _POOL
-    _POOL = None
-
-
-os.register_at_fork(after_in_child=_forget_pool)
 
 
 def shift_to_heading_offset_deg(shift_px, width_px: int) -> np.ndarray:
@@ -253,7 +237,7 @@ class RotationScanner:
             blocks(0, n)
         else:
             per = -(-n // (threads * _MAD_BLOCK)) * _MAD_BLOCK  # whole blocks per thread
-            jobs = [_pool(threads).submit(blocks, a, min(a + per, n)) for a in range(0, n, per)]
+            jobs = [thread_pool("mad", threads).submit(blocks, a, min(a + per, n)) for a in range(0, n, per)]
             for job in jobs:
                 job.result()
         return out.T.astype(np.int64)
