@@ -34,19 +34,7 @@ def median_seconds(fn: Callable[[], object], repeat: int = 7, warmup: int = 1, m
     With ``min_time_s`` each sample loops ``fn`` until that much time passed and
     reports the time per call (for sub-millisecond work).
     """
-    for _ in range(warmup):
-        fn()
-    samples = []
-    for _ in range(repeat):
-        n, t0 = 0, time.perf_counter()
-        while True:
-            fn()
-            n += 1
-            elapsed = time.perf_counter() - t0
-            if elapsed >= min_time_s:
-                break
-        samples.append(elapsed / n)
-    return statistics.median(samples)
+    return alternating_medians([fn], repeat=repeat, warmup=warmup, min_time_s=min_time_s)[0]
 
 
 def alternating_medians(fns: Sequence[Callable[[], object]], repeat: int = 5, warmup: int = 1,
