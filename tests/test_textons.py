@@ -376,3 +376,34 @@ def test_full_patch_counts_are_the_float64_argmax_on_an_image_full_of_near_ties(
     top = np.sort(scores, axis=1)
     assert (top[:, -1] - top[:, -2] <= _tie_gap(aug)).sum() > 100  # the case exercises the recount
     np.testing.assert_array_equal(_full_counts(img, 3, aug, n_threads), ref)
+
+
+def test_all_patch_counts_stay_exact_when_dictionaries_and_frame_sizes_alternate():
+    """Scratch buffers are kept per thread between frames: a larger, smaller, colour, then grey case in turn.
+
+    Each count vector equals the float64 brute-force argmin of that case alone (a stale buffer of the
+    previous case's K, d or chunk length would shift or mix the scores).
+    """
+    from famcli.features.textons import _full_counts
+
+    rng = np.random.default_rng(7)
+
+    def case(shape, n_textons, p, colour):
+        img = rng.integers(0, 256, shape, dtype=np.uint8)
+        d = p * p * (3 if colour else 1)
+        textons = rng.random((n_textons, d))
+        rep = TextonHistogram(TextonDictionary.from_textons(textons, patch_size=p, gray=not colour))
+        win = np.lib.stride_tricks.sliding_window_view(img, (p, p, 3) if colour else (p, p))
+        win = win.reshape(-1, d).astype(np.float64) / 255.0
+        dist = ((win[:, None, :] - textons[None, :, :]) ** 2).sum(axis=2)
+        part = np.partition(dist, 1, axis=1)
+        assert (part[:, 1] - part[:, 0]).min() > 1e-6  # the float32 product decides every patch
+        return img, p, rep, np.bincount(dist.argmin(axis=1), minlength=n_textons)
+
+    cases = [case((150, 120), 12, 5, False), case((23, 31, 3), 30, 3, True), case((9, 400), 5, 5, False),
+             case((150, 120), 12, 5, False)]
+    for _ in range(2):
+        for img, p, rep, ref in cases:
+            np.testing.assert_array_equal(_full_counts(img, p, rep._scaled_augmented(), 1), ref)
+            labels = rep.labels(img)
+            np.testing.assert_array_equal(np.bincount(labels.ravel(), minlength=len(ref)), ref)
