@@ -47,11 +47,13 @@ bench: $(STAMP)
 # pyproject.toml [tool.mutmut] and runs only the tests that reach each mutant. MUTANTS narrows the run
 # to some modules (mutant-name globs, e.g. MUTANTS='famcli.analysis.*'); real data must be present
 # (CI=true turns a missing dataset into a failure, never a skip that would let mutants survive).
+# OMP_NUM_THREADS=1: mutmut forks each mutant from a process that has run the tests, and a forked child
+# waits forever on the parent's OpenMP threads (scikit-learn's k-means): a false "timeout" counted as killed.
 MUTANTS ?=
 MUTANT_JOBS ?= 2
 SHARED_DATASETS ?= $(abspath $(CURDIR)/../shared/datasets)
 mutants: $(STAMP)
-	CI=true FAMCLI_MUTANTS=1 FAMCLI_SHARED_DATASETS=$(SHARED_DATASETS) $(VENV)/bin/mutmut run --max-children $(MUTANT_JOBS) $(MUTANTS) \
+	OMP_NUM_THREADS=1 CI=true FAMCLI_MUTANTS=1 FAMCLI_SHARED_DATASETS=$(SHARED_DATASETS) $(VENV)/bin/mutmut run --max-children $(MUTANT_JOBS) $(MUTANTS) \
 		> mutants.log 2>&1 || (tail -n 20 mutants.log; exit 1)
 	@printf "%-28s %7s %7s %8s %7s\n" module killed timeout survived score
 	@$(VENV)/bin/mutmut results --all true 2>/dev/null | awk -F': ' \

@@ -22,6 +22,7 @@ exact half and 1/3 given as a float is a third. A crop that keeps no column
 
 from __future__ import annotations
 
+import functools
 import math
 from fractions import Fraction
 from typing import Union
@@ -88,6 +89,12 @@ def _ceil_minus_half(a: Fraction) -> int:
     return math.ceil(a - Fraction(1, 2))
 
 
+@functools.lru_cache(maxsize=256)
+def _columns(w: int, x0: float, x1: float) -> tuple[int, int]:
+    # Cached: a homing step asks for the same few widths thousands of times, and Fraction arithmetic is slow.
+    return _ceil_minus_half(_exact(x0) * w), w - _ceil_minus_half((1 - _exact(x1)) * w)
+
+
 def bounds(width_px: int, crop, param: str = "crop") -> tuple[int, int]:
     """Columns ``[c0, c1)`` a crop keeps of an image ``width_px`` wide (see the module rule).
 
@@ -100,8 +107,7 @@ def bounds(width_px: int, crop, param: str = "crop") -> tuple[int, int]:
     w = int(width_px)
     if fr is None:
         return 0, w
-    c0 = _ceil_minus_half(_exact(fr[0]) * w)
-    c1 = w - _ceil_minus_half((1 - _exact(fr[1])) * w)
+    c0, c1 = _columns(w, fr[0], fr[1])
     if c1 <= c0:
         raise ParameterError(param, f"{param} {describe(fr)} of an image {w} pixels wide keeps no column")
     return c0, c1
