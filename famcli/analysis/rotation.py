@@ -649,7 +649,7 @@ def rotation_curves(
     curve is the familiarity of every binned view against it, for each model
     (a fresh memory of the model per place). Each frame is encoded once per
     model; places are streamed from disk one at a time (``n_jobs`` places in
-    parallel, joblib).
+    parallel worker processes, joblib).
 
     Parameters
     ----------
@@ -668,6 +668,7 @@ def rotation_curves(
         No place/heading columns, no usable place (the reasons are listed), or
         (with ``strict``) any skipped place.
     """
+    from famcli.limits import worker_count
     from famcli.progress import progress
 
     t0 = time.perf_counter()
@@ -677,15 +678,19 @@ def rotation_curves(
     jobs = [(place, bins.frame) for place, bins in usable]
     args = (models, chunk_size)
     root = dataset
-    if n_jobs == 1:
-        results = [_place_job(root, fr, trained_bin, *args) for _, fr in progress(jobs, desc=progress_desc or "", unit="place")]
+    workers = worker_count(n_jobs, len(jobs))
+    if workers == 1:
+        done = (_place_job(root, fr, trained_bin, *args) for _, fr in jobs)
     else:
         from joblib import Parallel, delayed
 
-        from famcli.limits import worker_count
-
-        # threads: the work is OpenCV/BLAS (GIL released) and nothing needs pickling
-        results = Parallel(n_jobs=worker_count(n_jobs, len(jobs)), prefer="threads")(delayed(_place_job)(root, fr, trained_bin, *args) for _, fr in jobs)
+        # processes: a place's encode is partly Python (patch copies, per-texton counts), which threads
+        # would serialise on the GIL; each worker's BLAS runs on one thread, so nothing oversubscribes.
+        # A worker is sent its place's rows of the frame table, not the whole table.
+        done = Parallel(n_jobs=workers, return_as="generator")(
+            delayed(_place_job)(type(root)(root.root, root.meta, root.frames.iloc[fr].reset_index(drop=True)),
+                                np.arange(len(fr)), trained_bin, *args) for _, fr in jobs)
+    results = list(progress(done, desc=progress_desc or "", total=len(jobs), unit="place"))
     places = [PlaceCurves(place, fr, trained_bin, res) for (place, fr), res in zip(jobs, results)]
     grid = np.arange(n) * step_deg
     return RotationCurves(
