@@ -90,6 +90,13 @@ def assert_user_error(result: Result, *fragments: str) -> None:
 # first (by the durations mutmut recorded in its stats run), so a killed mutant dies at its cheapest
 # failing test instead of after an end-to-end run.
 MUTANTS = bool(os.environ.get("FAMCLI_MUTANTS"))
+if MUTANTS:
+    # mutmut forks every mutant's run from a process that has run the tests: tqdm's monitor thread,
+    # holding tqdm's write lock at the fork, would leave the child waiting on it forever (a false
+    # "timeout", counted as killed). famcli's bars do not need it.
+    import tqdm
+
+    tqdm.tqdm.monitor_interval = 0
 
 
 def pytest_collection_modifyitems(config, items):
