@@ -4,7 +4,7 @@ Cases (480×320 frames, K = 50 textons of 5×5, medians of repeated runs in one 
 
 - full-patch texton histogram (150,416 patches) vs a per-patch Python loop (timed on a few
   thousand patches and scaled per patch) — target ≥ 20× faster — and vs the matrix-product
-  floor, the (150,416 × 25)·(25 × 50) float32 product alone — target within 3×;
+  floor, the (150,416 × 25)·(25 × 50) float32 product alone (into a kept buffer) — target within 3×;
 - texton histogram of 2000 sampled patches — target ≥ 1000 frames/s;
 - HSV histogram — target ≤ 1 ms — vs float HSV (matplotlib's rgb_to_hsv) + np.histogram;
 - raw 64×36 and edges 64×36 per frame, vs scikit-image rgb2gray + resize;
@@ -144,12 +144,18 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     TT = np.ascontiguousarray(dictionary.textons_.T)
     from famcli._blas import blas_threads, one_blas_thread
 
-    # famcli and the floor alternate in one loop (the load drifts); at the default thread setting.
+    # famcli and the floor alternate in one loop (the load drifts); at the default thread setting. The
+    # floor writes into a kept buffer: a fresh 30 MB result would time the kernel's page faults too.
     n_blas = blas_threads()
-    t_full, t_floor_default = alternating_medians([lambda: full.histogram(gray), lambda: P @ TT],
+    product = np.empty((n_all, _K), dtype=np.float32)
+
+    def floor():
+        np.matmul(P, TT, out=product)
+
+    t_full, t_floor_default = alternating_medians([lambda: full.histogram(gray), floor],
                                                   repeat=repeat, warmup=2, min_time_s=0.05)
     with one_blas_thread():
-        t_full_1, t_floor_1 = alternating_medians([lambda: full.histogram(gray), lambda: P @ TT],
+        t_full_1, t_floor_1 = alternating_medians([lambda: full.histogram(gray), floor],
                                                   repeat=repeat, warmup=2, min_time_s=0.05)
     t_floor = t_floor_default
     # check the fast path against the loop on the patches the loop saw (same assignment rule)
@@ -163,7 +169,7 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
               f"{t_loop_frame / t_full:.0f}x faster", ">= 20x", t_loop_frame / t_full >= 20)
     table.add(f"textons, all patches vs matrix-product floor, default threads ({n_blas} BLAS threads)",
               f"{t_full * 1e3:.1f} ms",
-              f"{t_floor * 1e3:.1f} ms ((150416x25)·(25x50) float32 product alone, same threads)",
+              f"{t_floor * 1e3:.1f} ms ((150416x25)·(25x50) float32 product alone, into a kept buffer, same threads)",
               f"{t_full / t_floor:.2f}x the floor", "<= 3x", t_full / t_floor <= 3)
     table.add("  … both on one BLAS thread (one band of patch rows)", f"{t_full_1 * 1e3:.1f} ms",
               f"{t_floor_1 * 1e3:.1f} ms", f"{t_full_1 / t_floor_1:.2f}x the floor", "", None)

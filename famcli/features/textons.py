@@ -811,9 +811,10 @@ def _chunk_scores(img: np.ndarray, p: int, aug: np.ndarray, rows: tuple[int, int
 def _full_counts(img: np.ndarray, p: int, aug: np.ndarray, n_threads: int = 1) -> np.ndarray:
     """Texton counts (K,) over every p × p patch of one image (labels as :func:`_best_textons` gives them).
 
-    Each patch's best texton is found with a column maximum and an equality count per texton (faster
-    than an argmax); patches whose two best float32 scores tie or lie within :func:`_tie_gap` are
-    recounted with the float64 argmax, which picks the lowest index — the labels of :func:`_best_textons`.
+    Each patch's best texton is found with a column maximum and, per texton, a count of the patches
+    whose score lies within :func:`_tie_gap` of it (faster than an argmax); patches with two such
+    candidates (a tie, or a gap float32 could get wrong) are recounted with the float64 argmax, which
+    picks the lowest index — the labels of :func:`_best_textons`.
     With ``n_threads`` > 1 the image's patch rows are split into that many bands
     counted in threads (the one-thread BLAS products and numpy's reductions
     release the GIL); the counts are integers, so the sum is the same.
@@ -833,27 +834,23 @@ def _band_counts(img: np.ndarray, p: int, aug: np.ndarray, rows: tuple[int, int]
     K = aug.shape[0]
     counts = np.zeros(K, dtype=np.int64)
     gap, aug64T = _tie_gap(aug), None
-    # Ties are found by summing each column's hits as bytes (a tenth of an int32 sum's time) when K fits.
-    tie_dtype = np.uint8 if K < 256 else np.int32
+    # Candidates per column are summed as bytes (a tenth of an int32 sum's time) when K fits.
+    count_dtype = np.uint8 if K < 256 else np.int32
     for S, B in _chunk_scores(img, p, aug, rows, f):
         n = S.shape[1]
-        first = np.max(S, axis=0, out=_scratch.take("first", (n,), np.float32))
-        hits = np.equal(S, first, out=_scratch.take("hits", (K, n), np.bool_))
+        # A texton is a candidate for a patch when its score is within the tie gap of the best one
+        # (the threshold one float32 step lower, so it is never above first − gap exactly). A patch
+        # with one candidate has its label; with more, float32 could decide it, and it is recounted.
+        threshold = np.max(S, axis=0, out=_scratch.take("threshold", (n,), np.float32))
+        threshold -= np.float32(gap)
+        np.nextafter(threshold, np.float32(-np.inf), out=threshold)
+        candidate = np.greater_equal(S, threshold, out=_scratch.take("candidate", (K, n), np.bool_))
         # One 1-D count per texton row is several times faster than count_nonzero(axis=1).
-        c = np.array([np.count_nonzero(row) for row in hits], dtype=np.int64)
-        close = None
-        if int(c.sum()) != n:  # some column has two equal maxima
-            close = hits.view(np.uint8).sum(axis=0, dtype=tie_dtype) > 1
-        if K > 1:
-            np.copyto(S, -np.inf, where=hits)  # S is scratch: its maximum is now the runner-up
-            second = np.max(S, axis=0, out=_scratch.take("second", (n,), np.float32))
-            near = np.subtract(first, second, out=second) <= gap
-            close = near if close is None else np.logical_or(close, near, out=close)
-        if close is not None:
-            close = np.flatnonzero(close)
-        if close is not None and len(close):  # float32 could decide these: recount them by the float64 argmax
+        c = np.array([np.count_nonzero(row) for row in candidate], dtype=np.int64)
+        if int(c.sum()) != n:  # some patch has two candidates
+            close = np.flatnonzero(candidate.view(np.uint8).sum(axis=0, dtype=count_dtype) > 1)
             aug64T = aug.T.astype(np.float64) if aug64T is None else aug64T
-            c -= hits[:, close].sum(axis=1)
+            c -= candidate[:, close].sum(axis=1)
             # (patches × K) scores: the argmax runs along contiguous rows (several times a column argmax's speed).
             c += np.bincount((B[:, close].T.astype(np.float64) @ aug64T).argmax(axis=1), minlength=K)
         counts += c
