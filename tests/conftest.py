@@ -91,11 +91,15 @@ def assert_user_error(result: Result, *fragments: str) -> None:
 # failing test instead of after an end-to-end run.
 MUTANTS = bool(os.environ.get("FAMCLI_MUTANTS"))
 if MUTANTS:
-    # mutmut forks every mutant's run from a process that has run the tests: tqdm's monitor thread,
-    # holding tqdm's write lock at the fork, would leave the child waiting on it forever (a false
-    # "timeout", counted as killed). famcli's bars do not need it.
+    # mutmut forks every mutant's run from one process. tqdm's default write lock is a multiprocessing
+    # semaphore shared by all those forks: a mutant killed (or forked) while holding it leaves every
+    # later bar waiting forever, a false "timeout" counted as killed. Each process gets a lock of its
+    # own, and no monitor thread that could hold it at a fork.
+    import threading
+
     import tqdm
 
+    tqdm.tqdm.set_lock(threading.RLock())
     tqdm.tqdm.monitor_interval = 0
 
 
