@@ -261,7 +261,9 @@ def test_pcg32_matches_its_published_test_vector_and_a_scalar_reference():
     state, inc = pcg32_seed(2**40 + 12345, 2**63 + 7)
     a, state = pcg32_outputs(state, inc, 5000)
     b, _ = pcg32_outputs(state, inc, 3300)
-    assert np.concatenate([a, b]).tolist() == _pcg32_reference(2**40 + 12345, 2**63 + 7, 8300)
+    # assert_array_equal: a wrong stream fails at once (pytest's diff of two 8300-item lists takes minutes)
+    np.testing.assert_array_equal(np.concatenate([a, b]), np.array(_pcg32_reference(2**40 + 12345, 2**63 + 7, 8300),
+                                                                   dtype=np.uint32))
 
 
 def test_patch_sample_is_the_first_distinct_pcg32_draws_seeded_by_the_image():
