@@ -422,3 +422,44 @@ def test_sequence_match_scores_use_their_speeds_and_radius():
                 values.append(sum(pts) / 3)
             assert seq[q, r] == pytest.approx(-min(values), abs=1e-9)
             assert np.asarray(speeds)[which[q, r]] == speeds[int(np.argmin(values))]  # an index into the speeds
+
+
+# -- issue 17, second pass: the survivors of the full mutmut run on 1a4361e ------------------------
+
+def test_local_contrast_normalise_of_a_flat_row_warns_nothing():
+    import warnings
+
+    D = np.array([[2.0, 2.0, 2.0, 2.0], [0.0, 1.0, 0.0, 1.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a flat window is 0 by definition, not 0 / 0 masked afterwards
+        got = local_contrast_normalise(D, radius=1)
+    assert got[0].tolist() == [0.0, 0.0, 0.0, 0.0]
+    np.testing.assert_allclose(got[1], _lcn_loop(D, 1)[1], rtol=1e-12)
+
+
+def test_sequence_match_scores_of_tiny_familiarities():
+    # familiarities of order 1e-12: minus them, not one minus them (1 − S would look flat to 1e-9 of its level)
+    S = 1e-12 * np.random.default_rng(3).normal(size=(3, 9))
+    seq, _ = sequence_match_scores(S, 1, speeds=[1.0], radius=2)
+    np.testing.assert_allclose(seq, -_lcn_loop(-S, 2), rtol=1e-6, atol=1e-9)
+
+
+def test_evaluate_route_reports_recall_up_to_k_10_by_default(tmp_path):
+    from famcli.analysis.route import evaluate_route
+    from famcli.camera import Camera
+    from famcli.dataset import Dataset, DatasetWriter
+    from famcli.model import ModelSpec, build_model
+
+    rng = np.random.default_rng(1)
+    images = [rng.integers(0, 256, (3, 4, 3), dtype=np.uint8) for _ in range(3)]
+    for name in ("ref", "qry"):
+        with DatasetWriter(tmp_path / name, camera=Camera(4, 3, 90.0)) as w:
+            for k, img in enumerate(images):
+                w.add(img, sequence="r", x=float(k), y=0.0)
+    ref_ds, qry_ds = Dataset.read(tmp_path / "ref"), Dataset.read(tmp_path / "qry")
+    model = build_model(ModelSpec("raw", "perfect", representation_params={"size": (4, 3)}))
+    res = evaluate_route(ref_ds, qry_ds, {"raw": model}, ground_truth_by_order(3, 3, 0), progress=False)
+    # the query is the reference again: every first match right, recall 1 at every k = 1 … 10;
+    # chance with one true frame of 3: k / 3, capped at 1
+    np.testing.assert_array_equal(res.single["raw"].recall_at_k, np.ones(10))
+    np.testing.assert_allclose(res.chance_recall_at_k, [1 / 3, 2 / 3] + [1.0] * 8)

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from famcli.angles import angle_diff_deg, wrap_deg
 from famcli.camera import Camera, PanoramaCutter, cut_view, direction_to_equirect, equirect_to_direction
 from famcli.dataset import Dataset, DatasetWriter
-from famcli.errors import DatasetError, OutputExistsError
+from famcli.errors import DatasetError, InputError, OutputExistsError
 from conftest import assert_user_error
 
 
@@ -181,3 +183,145 @@ def test_numbers_a_hair_below_a_whole_number_are_written_whole(tmp_path):
     cells = [dict(zip(header, r.split(","))) for r in rows]
     assert [c["heading_deg"] for c in cells] == ["201", "201"]
     assert [c["x"] for c in cells] == ["0.3", "1.25"]
+
+
+# -- issue 17, second pass: camera survivors of the full mutmut run on 1a4361e --------------------
+
+def test_aspect_change_words_and_threshold():
+    from famcli.camera import aspect_change
+
+    assert aspect_change((64, 48), (32, 24)) is None  # 4:3 to 4:3
+    assert aspect_change((640, 480), (128, 95)) is None  # 1.347 / 1.333: 1.05 % off, within 2 %
+    assert aspect_change((64, 48), (64, 24)) == ("resizing 64x48 frames to 64x24 changes the aspect ratio "
+                                                "(1.33 to 2.67): the frames are stretched")
+    # the tolerance is inclusive: 3:2 against 1:1 is exactly 50 % off
+    assert aspect_change((1, 1), (3, 2), tolerance=0.5) is None
+    assert aspect_change((1, 1), (3, 2), tolerance=0.49) is not None
+
+
+def test_warn_aspect_change_once_per_pair_of_shapes(caplog):
+    import logging
+
+    from famcli.camera import warn_aspect_change
+    from famcli.progress import set_quiet
+
+    set_quiet(False)  # a new run: nothing warned yet
+    with caplog.at_level(logging.WARNING, logger="famcli"):
+        warn_aspect_change((64, 48), (64, 24))
+        warn_aspect_change((64, 48), (64, 24))
+        warn_aspect_change((64, 48), (64, 16), where="frames")
+        warn_aspect_change((64, 48), (32, 24))  # no stretch: no warning
+    messages = [r.getMessage() for r in caplog.records if r.name == "famcli"]
+    assert messages == ["resizing 64x48 frames to 64x24 changes the aspect ratio (1.33 to 2.67): the frames are stretched",
+                        "frames: resizing 64x48 frames to 64x16 changes the aspect ratio (1.33 to 4): the frames are stretched"]
+    set_quiet(False)
+
+
+def test_size_keeping_aspect_keeps_at_least_one_row():
+    from famcli.camera import size_keeping_aspect
+
+    assert size_keeping_aspect((4, None), (100, 10)) == (4, 1)  # 0.4 rows round to 0: one row
+    assert size_keeping_aspect((64, None), (640, 480)) == (64, 48)
+
+
+def test_camera_accepts_one_pixel_and_refuses_its_bounds():
+    cam = Camera(1, 1, 0.5)  # one pixel, half a degree: valid
+    assert cam.focal_px == pytest.approx(0.5 / np.tan(np.radians(0.25)))
+    assert Camera(2, 2, 179.0).focal_px == pytest.approx(1.0 / np.tan(np.radians(89.5)))
+    for bad in [(0, 1, 90.0), (1, 0, 90.0), (0, 0, 90.0), (4, 4, 0.0), (4, 4, 180.0), (4, 4, 180.5)]:
+        with pytest.raises(InputError):
+            Camera(*bad)
+
+
+def _rodrigues(axis, angle):
+    """Right-handed rotation by ``angle`` (rad) about a unit ``axis``: I cos θ + sin θ [k]× + (1 − cos θ) k kᵀ."""
+    k = np.asarray(axis, dtype=float)
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) * np.cos(angle) + np.sin(angle) * kx + (1 - np.cos(angle)) * np.outer(k, k)
+
+
+def test_rotation_matrix_is_yaw_pitch_roll_about_the_body_axes():
+    from famcli.camera import rotation_matrix
+
+    h, p, r = 0.7, -0.4, 1.1
+    want = _rodrigues([0, 0, 1], h) @ _rodrigues([0, 1, 0], p) @ _rodrigues([1, 0, 0], r)
+    np.testing.assert_allclose(rotation_matrix(h, p, r), want, atol=1e-15)
+    np.testing.assert_allclose(rotation_matrix(h), _rodrigues([0, 0, 1], h), atol=1e-15)  # no pitch, no roll
+    # pitch positive nose down: forward (1, 0, 0) tips to (cos p, 0, −sin p)
+    np.testing.assert_allclose(rotation_matrix(0.0, 0.3) @ [1, 0, 0], [np.cos(0.3), 0, -np.sin(0.3)], atol=1e-15)
+
+
+def test_world_rays_of_the_top_centre_pixel():
+    from famcli.camera import world_rays
+
+    # 3 × 3 pixels at 90°: focal 1.5 px; the top-centre pixel looks along (1.5, 0, 1) in the body frame
+    cam = Camera(3, 3, 90.0)
+    up = np.array([1.5, 0.0, 1.0]) / np.sqrt(3.25)
+    np.testing.assert_allclose(world_rays(cam, 90.0)[0, 1], [0.0, up[0], up[2]], atol=1e-15)  # turned left 90°
+    # rolled 90° (right side down): up in the body is to the right, −y, in the world
+    np.testing.assert_allclose(world_rays(cam, 0.0, 0.0, 90.0)[0, 1], [up[0], -up[2], 0.0], atol=1e-15)
+
+
+def test_direction_to_equirect_in_double_precision():
+    d32 = np.array([0.3, 0.7, 0.2], dtype=np.float32)
+    x, y, z = (float(v) for v in d32)
+    col, row = direction_to_equirect(d32, 2048, 1024)
+    assert float(col) == pytest.approx((1024 - 0.5 - math.atan2(y, x) * 2048 / (2 * math.pi)) % 2048, abs=1e-9)
+    assert float(row) == pytest.approx((0.5 - math.atan2(z, math.hypot(x, y)) / math.pi) * 1024 - 0.5, abs=1e-9)
+
+
+def test_equirect_maps_default_to_heading_0_and_level():
+    from famcli.camera import equirect_maps
+
+    map_x, map_y = equirect_maps(Camera(3, 3, 90.0), 360, 180)
+    # the centre pixel looks along +x: the panorama's centre column, the horizon row
+    assert (float(map_x[1, 1]), float(map_y[1, 1])) == (179.5, 89.5)
+
+
+def test_remap_wrapped_is_bilinear_and_replicates_the_poles():
+    from famcli.camera import remap_wrapped
+
+    pano = np.array([[0.0, 100.0], [0.0, 100.0]], dtype=np.float32)
+    # halfway between columns 0 and 1: their mean; half a row above the top row: the top row itself
+    got = remap_wrapped(pano, np.array([[0.5, 0.5]], np.float32), np.array([[0.0, -0.5]], np.float32))
+    np.testing.assert_allclose(got, [[50.0, 50.0]], rtol=1e-6)
+
+
+def test_check_supersample_bounds():
+    from famcli.camera import MAX_SUPERSAMPLE, check_supersample
+
+    assert check_supersample(MAX_SUPERSAMPLE) == MAX_SUPERSAMPLE and check_supersample(2.0) == 2
+    for bad in (True, 1.5, 0, MAX_SUPERSAMPLE + 1):
+        with pytest.raises(InputError):
+            check_supersample(bad)
+
+
+def test_supersampled_camera():
+    from famcli.camera import supersampled
+
+    cam = Camera(5, 3, 60.0)
+    assert supersampled(cam, 1) == Camera(5, 3, 60.0)
+    assert supersampled(cam, 2) == Camera(10, 6, 60.0)
+    assert supersampled(cam, 3) == Camera(15, 9, 60.0)
+
+
+def test_supersampled_view_is_the_block_mean_and_pitch_tilts_it():
+    from famcli.camera import supersampled
+
+    rng = np.random.default_rng(4)
+    pano = rng.random((90, 180, 3)).astype(np.float32)
+    cam = Camera(4, 3, 60.0)
+    big = cut_view(pano, supersampled(cam, 3), 40.0)
+    blocks = big.reshape(3, 3, 4, 3, 3).mean(axis=(1, 3))  # (rows, 3, cols, 3, rgb) → the 3 × 3 block means
+    np.testing.assert_allclose(cut_view(pano, cam, 40.0, supersample=3), blocks, rtol=1e-5, atol=1e-6)
+    # a panorama whose value is its row: the centre of a 3 × 3 view pitched 30° down sees elevation −30°,
+    # row (0.5 + 30 / 180) · 180 − 0.5 = 119.5
+    rows = np.repeat(np.arange(180, dtype=np.float32)[:, None], 360, axis=1)
+    assert float(cut_view(rows, Camera(3, 3, 90.0), 0.0, pitch_deg=30.0)[1, 1]) == pytest.approx(119.5, abs=1e-3)
+
+
+def test_panorama_cutter_keeps_its_inputs():
+    pano = np.arange(8 * 16, dtype=np.float32).reshape(8, 16)
+    cutter = PanoramaCutter(pano, Camera(3, 3, 90.0), pitch_deg=10)
+    np.testing.assert_array_equal(cutter.panorama, pano)
+    assert cutter.pitch_deg == 10.0 and isinstance(cutter.pitch_deg, float)

@@ -300,3 +300,114 @@ def test_grid_and_centre_of_places_given_as_small_integers():
     g = detect_grid(pts)
     assert g.is_grid and g.ix.tolist() == [0, 1, 2, 0, 1, 2] and g.iy.tolist() == [0, 0, 0, 1, 1, 1]
     assert centre_place(pts) == 1  # box centre (150, 35): places 1 and 4 are 25 away, the first wins
+
+
+# -- issue 17, second pass: the survivors of the full mutmut run on 1a4361e ------------------------
+
+def test_local_optima_grid_border_of_a_negative_map():
+    # outside the map is nothing, not 0: the corner −1 beats its three neighbours −2, −3, −4
+    got = local_optima_grid(np.array([[-1.0, -2.0], [-3.0, -4.0]]))
+    assert got.tolist() == [[True, False], [False, False]]
+
+
+def test_neighbours_index_as_documented_when_there_are_none():
+    f = np.array([5.0, 6.0])
+    # one point: no neighbour; indices[indptr[0]:indptr[1]] is an empty index into the values
+    indptr, indices = delaunay_neighbours(np.array([[1.0, 2.0]]))
+    assert f[indices[indptr[0]:indptr[1]]].tolist() == []
+    # two cells far apart on a grid: neither has a neighbour
+    indptr, indices = grid_neighbours(np.array([0, 5]), np.array([0, 5]))
+    assert indptr.tolist() == [0, 0, 0] and f[indices].tolist() == []
+
+
+def test_collinear_neighbours_follow_the_line_not_the_input_order():
+    # on the vertical line x = 5, in the input order y = 0, 1, −1: along the line −1 (2), 0 (0), 1 (1)
+    pts = np.array([[5.0, 0.0], [5.0, 1.0], [5.0, -1.0]])
+    assert _lists(delaunay_neighbours(pts)) == [[1, 2], [0], [0]]
+
+
+def test_steepest_ascent_of_an_unsigned_integer_map():
+    # uint8 familiarity is compared as numbers: a fall from 5 to 3 is no rise (a uint8 difference wraps to 254)
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    chain = (np.array([0, 1, 3, 4]), np.array([1, 0, 2, 1]))
+    v = steepest_ascent_vectors(pts, np.array([5, 3, 9], dtype=np.uint8), chain)
+    # 0: only 1 (lower) → none; 1: 0 rises 2, 2 rises 6 → +x; 2 is the top
+    np.testing.assert_allclose(v, [[0, 0], [1, 0], [0, 0]])
+
+
+def _named_dataset(path, rows):
+    """rows = [(place, x, y, heading)]; tiny uniform frames."""
+    from famcli.camera import Camera
+    from famcli.dataset import Dataset, DatasetWriter
+
+    with DatasetWriter(path, camera=Camera(4, 3, 90.0)) as w:
+        for k, (place, x, y, h) in enumerate(rows):
+            w.add(np.full((3, 4, 3), 5 * k, np.uint8), sequence="s", x=x, y=y, z=1.0, heading_deg=h, place=place)
+    return Dataset.read(path)
+
+
+def test_translation_views_place_keys(tmp_path):
+    from famcli.analysis.translation import translation_views
+
+    # a frame with no place name is no place; a place without a position (first) is skipped, not the end
+    ds = _named_dataset(tmp_path / "a", [("nopos", np.nan, 0.0, 0.0), ("", 3.0, 3.0, 0.0),
+                                         ("a", 0.0, 0.0, 0.0), ("b", 1.0, 0.0, 0.0)])
+    places, frames, pts, _, _, missing = translation_views(ds)
+    assert places == ["a", "b"] and frames.tolist() == [2, 3] and missing == []
+    # no place names at all: places are positions to the millimetre
+    ds = _named_dataset(tmp_path / "b", [("", 0.0, 0.0, 0.0), ("", 1.25, 0.5, 0.0)])
+    assert translation_views(ds)[0] == ["x0.000_y0.000", "x1.250_y0.500"]
+
+
+def test_translation_views_heading_choice(tmp_path):
+    from famcli.analysis.translation import translation_views
+
+    # given heading 90°: place "far" (first) faces 180° and is missing; place "a" has a frame without a
+    # heading (never chosen) before its 92° frame
+    ds = _named_dataset(tmp_path / "a", [("far", 0.0, 1.0, 180.0), ("a", 0.0, 0.0, np.nan), ("a", 0.0, 0.0, 92.0),
+                                         ("b", 1.0, 0.0, 85.0)])
+    places, frames, _, heads, heading, missing = translation_views(ds, heading_deg=90.0)
+    assert places == ["a", "b"] and frames.tolist() == [2, 3] and missing == ["far"]
+    np.testing.assert_array_equal(heads, [92.0, 85.0])
+
+
+def test_translation_views_heading_spread_message_and_default_tolerance(tmp_path):
+    from famcli.analysis.translation import translation_views
+    from famcli.errors import InputError
+
+    # nine headings 20° apart: the message lists the first eight
+    ds = _named_dataset(tmp_path / "a", [(f"p{k}", float(k), 0.0, 20.0 * k) for k in range(9)])
+    with pytest.raises(InputError) as err:
+        translation_views(ds)
+    assert "frames face several headings (0, 20, 40, 60, 80, 100, 120, 140°…)" in str(err.value)
+    # the default tolerance is 10°: a spread of 10.5° is two headings
+    ds = _named_dataset(tmp_path / "b", [("a", 0.0, 0.0, 0.0), ("b", 1.0, 0.0, 10.5)])
+    with pytest.raises(InputError, match="several headings"):
+        translation_views(ds)
+
+
+@pytest.mark.parametrize("n_places, shown", [(30, ""), (31, " …")])
+def test_translation_maps_lists_thirty_places_for_an_unknown_reference(tmp_path, n_places, shown):
+    from famcli.analysis.translation import translation_maps
+    from famcli.errors import ParameterError
+    from famcli.model import ModelSpec, build_model
+
+    ds = _named_dataset(tmp_path / "a", [(f"p{k}", float(k), 0.0, 0.0) for k in range(n_places)])
+    model = build_model(ModelSpec("raw", "perfect", representation_params={"size": (4, 3)}))
+    with pytest.raises(ParameterError) as err:
+        translation_maps(ds, {"raw": model}, reference="nowhere")
+    assert f"(places: {', '.join(f'p{k}' for k in range(30))}{shown})" in str(err.value)
+
+
+def test_translation_maps_time_themselves(tmp_path):
+    import time
+
+    from famcli.analysis.translation import translation_maps
+    from famcli.model import ModelSpec, build_model
+
+    ds = _named_dataset(tmp_path / "a", [("a", 0.0, 0.0, 0.0), ("b", 1.0, 0.0, 0.0), ("c", 0.3, 0.8, 0.0)])
+    model = build_model(ModelSpec("raw", "perfect", representation_params={"size": (4, 3)}))
+    t0 = time.perf_counter()
+    res = translation_maps(ds, {"raw": model})
+    elapsed = time.perf_counter() - t0
+    assert 0.0 <= res.timings_s["maps"] <= elapsed
