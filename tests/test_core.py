@@ -199,22 +199,20 @@ def test_aspect_change_words_and_threshold():
     assert aspect_change((1, 1), (3, 2), tolerance=0.49) is not None
 
 
-def test_warn_aspect_change_once_per_pair_of_shapes(caplog):
-    import logging
-
+def test_warn_aspect_change_once_per_pair_of_shapes(monkeypatch):
+    import famcli.progress
     from famcli.camera import warn_aspect_change
-    from famcli.progress import set_quiet
 
-    set_quiet(False)  # a new run: nothing warned yet
-    with caplog.at_level(logging.WARNING, logger="famcli"):
-        warn_aspect_change((64, 48), (64, 24))
-        warn_aspect_change((64, 48), (64, 24))
-        warn_aspect_change((64, 48), (64, 16), where="frames")
-        warn_aspect_change((64, 48), (32, 24))  # no stretch: no warning
-    messages = [r.getMessage() for r in caplog.records if r.name == "famcli"]
-    assert messages == ["resizing 64x48 frames to 64x24 changes the aspect ratio (1.33 to 2.67): the frames are stretched",
-                        "frames: resizing 64x48 frames to 64x16 changes the aspect ratio (1.33 to 4): the frames are stretched"]
-    set_quiet(False)
+    said = []
+    monkeypatch.setattr(famcli.progress, "warn", said.append)  # what warn_once passes on, whatever the logging set-up
+    famcli.progress.set_quiet(False)  # a new run: nothing warned yet
+    warn_aspect_change((64, 48), (64, 24))
+    warn_aspect_change((64, 48), (64, 24))
+    warn_aspect_change((64, 48), (64, 16), where="frames")
+    warn_aspect_change((64, 48), (32, 24))  # no stretch: no warning
+    assert said == ["resizing 64x48 frames to 64x24 changes the aspect ratio (1.33 to 2.67): the frames are stretched",
+                    "frames: resizing 64x48 frames to 64x16 changes the aspect ratio (1.33 to 4): the frames are stretched"]
+    famcli.progress.set_quiet(False)
 
 
 def test_size_keeping_aspect_keeps_at_least_one_row():
