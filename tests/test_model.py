@@ -213,3 +213,183 @@ def test_every_command_builds_the_same_model_from_the_same_options(seam_data, cl
     for command, (rep, mem) in seen.items():
         assert rep == want_rep, command
         assert mem == want_mem, command
+
+
+# -- issue 17: tests that bite the surviving mutants of famcli.model ---------------------------------------
+def test_spec_normalise_one_spelling_from_either_place():
+    # given as the spec's field or inside representation_params, "zscore" reaches the representation
+    for spec in (ModelSpec("raw", normalise="zscore"), ModelSpec("raw", representation_params={"normalise": "zscore"})):
+        assert spec.normalise == "zscore" and spec.representation_params["normalise"] == "zscore"
+        assert build_model(spec).representation.get_params() == {"name": "raw", "size": [64, 36], "normalise": "zscore"}
+    # "none" is spelt None (as encoded), and the representation records no normalisation
+    spec = ModelSpec("raw", normalise="none")
+    assert spec.normalise is None and spec.representation_params["normalise"] is None
+    assert build_model(spec).representation.get_params() == {"name": "raw", "size": [64, 36]}
+
+
+def test_spec_for_frames_keeps_the_cropped_aspect_ratio():
+    # 96×54 frames, centre third: columns 32..64 (32 = ⌈96/3 − ½⌉), so 32×54 → a width of 32 keeps height 54
+    spec = ModelSpec("raw", representation_params={"size": (32, None)}, crop="centre-third")
+    assert spec.for_frames(96, 54).representation_params["size"] == (32, 54)
+    # no crop: 96×54 → width 32 gives height 18
+    assert ModelSpec("raw", representation_params={"size": (32, None)}).for_frames(96, 54).representation_params["size"] == (32, 18)
+    assert ModelSpec("raw", crop=(0.25, 0.75)).to_dict()["crop"] == [0.25, 0.75]
+    # a width-only size must be resolved before a model is built
+    with pytest.raises(ParameterError, match="resolve it first") as err:
+        build_model(ModelSpec("raw", representation_params={"size": (32, None)}))
+    assert err.value.param == "size"
+
+
+def test_spec_refusal_names_who_takes_the_parameter():
+    with pytest.raises(ParameterError, match=r"patches_per_image applies to the textons representation, not raw"):
+        ModelSpec("raw", representation_params={"patches_per_image": 10})
+    with pytest.raises(ParameterError, match=r"colour applies to no representation, not raw"):
+        ModelSpec("raw", representation_params={"colour": 1})
+    with pytest.raises(ParameterError, match=r"colour applies to no memory, not perfect"):
+        ModelSpec("raw", memory_params={"colour": 1})
+
+
+def test_frame_size_prefers_the_recorded_camera():
+    class Camera:
+        width, height = 640, 480
+
+    class Stand:
+        camera = Camera()
+
+        def read_image(self, i):
+            return np.zeros((18, 24, 3), np.uint8)
+
+    from famcli.model import frame_size
+
+    assert frame_size(Stand()) == (640, 480)
+    Stand.camera = None
+    assert frame_size(Stand()) == (24, 18)
+
+
+def test_spread_is_evenly_spaced_first_and_last():
+    from famcli.model import _spread
+
+    # linspace(0, 9, 3) = 0, 4.5, 9 → rounded half to even: 0, 4, 9
+    np.testing.assert_array_equal(_spread(10, 3), [0, 4, 9])
+    np.testing.assert_array_equal(_spread(4, 32), [0, 1, 2, 3])
+
+
+def test_model_records_its_representation_and_clones_its_memory():
+    from famcli.memory import Infomax
+
+    m = FamiliarityModel(RawPixels(size=(12, 9)), Infomax(n_novelty=7, epochs=3))
+    assert m.memory.representation == {"name": "raw", "size": [12, 9]}
+    fresh = m.new_memory()
+    assert isinstance(fresh, Infomax) and (fresh.n_novelty, fresh.epochs) == (7, 3)
+    assert fresh.representation == {"name": "raw", "size": [12, 9]}
+    spec = ModelSpec("raw", representation_params={"size": (12, 9)})
+    assert build_model(spec).spec is spec
+
+
+def test_timings_accumulate_exactly(monkeypatch, small_dataset):
+    import famcli.model as model_module
+
+    _, images = small_dataset
+    clock = iter([0.0, 1.0, 3.0, 10.0, 14.0, 15.0])
+    m = FamiliarityModel(RawPixels(size=(12, 9)), PerfectMemory()).fit(images)
+    monkeypatch.setattr(model_module.time, "perf_counter", lambda: next(clock))
+    m.score(images[:2])
+    m.score_windows(images[0], [0, 4], 12)
+    # encode: (1 − 0) + (14 − 10) = 5; score: (3 − 1) + (15 − 14) = 3; two calls
+    assert m.timings_s == {"encode": 5.0, "score": 3.0} and m.calls == 2
+    m.reset_timings()
+    assert m.timings_s == {"encode": 0.0, "score": 0.0} and m.calls == 0
+
+
+def test_encode_dataset_is_float32_and_refuses_all_zero_vectors(small_dataset):
+    path, _ = small_dataset
+    assert encode_dataset(path, _model(RawPixels(size=(12, 9)))).dtype == np.float32
+
+    class Black:
+        root = "black"
+
+        def __len__(self):
+            return 3
+
+        def iter_images(self, positions, chunk_size=256, gray=False):
+            yield positions, np.zeros((len(positions), 8, 8, 3), np.uint8)
+
+    with pytest.raises(InputError, match="every raw vector of the 3 frames of black is empty"):
+        encode_dataset(Black(), _model(RawPixels(size=(2, 2))))
+
+
+def test_select_frames_lists_at_most_20_known_names():
+    import pandas as pd
+
+    from famcli.model import select_frames
+
+    class Stand:
+        root = "ds"
+
+        def __init__(self, n_seq):
+            self.names = [f"s{i:02d}" for i in range(n_seq)]
+            self.frames = pd.DataFrame({"sequence": self.names or ["x"], "place": [""] * max(1, n_seq)})
+
+        def sequences(self):
+            return self.names
+
+        def places(self):
+            return []
+
+    def message(n_seq, column="sequence"):
+        with pytest.raises(InputError) as err:
+            select_frames(Stand(n_seq), **{column + "s": ["nope"]})
+        return str(err.value)
+
+    twenty = ", ".join(f"s{i:02d}" for i in range(20))
+    assert message(20).endswith(f"(sequences: {twenty})")
+    assert message(21).endswith(f"(sequences: {twenty} …)")
+    assert message(3).endswith("(sequences: s00, s01, s02)")
+    assert message(3, "place").endswith("(places: none)")
+
+
+def test_num_gives_json_numbers():
+    from famcli.model import _num
+
+    assert _num(3.0) == 3 and isinstance(_num(3.0), int)
+    assert _num("2.5") == 2.5 and isinstance(_num(2.5), float)
+    assert _num(float("nan")) is None and _num("x") is None and _num(None) is None
+
+
+def test_fit_dataset_records_what_it_stored(small_dataset):
+    from famcli.dataset import Dataset
+    from famcli.model import fit_dataset
+
+    path, images = small_dataset
+    ds = Dataset.read(path)
+    spec = ModelSpec("raw", representation_params={"size": (12, 9)})
+    m = fit_dataset(build_model(spec), ds, indices=[3])
+    np.testing.assert_array_equal(m.memory.vectors_, RawPixels(size=(12, 9)).encode(images[[3]]))
+    assert m.memory.metadata == {
+        "crop": None, "image_size": [24, 18], "dataset": "ds",
+        "stored_frames": {"file": [ds.frames["file"][3]], "index": [3]},
+        "model": {"representation": "raw", "representation_params": {"size": (12, 9)}, "memory": "perfect",
+                  "memory_params": {}, "crop": None, "seed": 0}}
+    # a model without a spec records none; a crop keeps 8 of 24 columns
+    m = fit_dataset(_model(RawPixels(size=None), crop="centre-third"), ds, indices=[5, 1])
+    assert m.memory.metadata["crop"] == [1 / 3, 2 / 3]
+    assert m.memory.metadata["image_size"] == [8, 18] and "model" not in m.memory.metadata
+    assert m.memory.metadata["stored_frames"]["index"] == [5, 1]
+    np.testing.assert_array_equal(m.memory.vectors_, RawPixels(size=None).encode(images[[5, 1], :, 8:16]))
+
+
+def test_load_model_takes_the_recorded_dictionary_only(tmp_path, small_dataset):
+    from famcli.model import load_model
+
+    _, images = small_dataset
+    d = TextonDictionary.from_textons(np.random.default_rng(0).random((10, 25)), patch_size=5)
+    tex = FamiliarityModel(TextonHistogram(d), PerfectMemory()).fit(images[:4])
+    tex.memory.save(tmp_path / "t.npz")
+    loaded = load_model(tmp_path / "t.npz", textons=d)
+    np.testing.assert_array_equal(loaded.score(images), PerfectMemory().fit(TextonHistogram(d).encode(images[:4]))
+                                  .score_samples(TextonHistogram(d).encode(images)))
+    raw = FamiliarityModel(RawPixels(size=(12, 9)), PerfectMemory()).fit(images[:4])
+    raw.memory.save(tmp_path / "r.npz")
+    with pytest.raises(ParameterError, match="does not apply") as err:
+        load_model(tmp_path / "r.npz", textons=d)
+    assert err.value.param == "textons"
