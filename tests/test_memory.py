@@ -466,3 +466,91 @@ def test_infomax_rotation_scores_of_more_views_than_one_block():
     shifts = [0, 1, 1000, 2047]
     ref = np.array([_roll_scores(mem, v, 1, 2048, shifts) for v in views])
     np.testing.assert_allclose(got[:, shifts], ref, rtol=1e-5)
+
+
+# -- issue 17: tests that bite the surviving mutants of famcli.memory.rotation -------------------------------
+def test_levels_accepts_8bit_values_only():
+    from famcli.memory.rotation import _levels
+
+    u8 = np.array([[0, 7, 255]], np.uint8)
+    for scale in (None, 1.0):
+        q, s = _levels(u8, scale)
+        assert q is u8 and s == 1.0
+    assert _levels(u8, 255.0) is None  # uint8 levels are not on a 0–1 scale
+    # not numbers, complex, or empty: no levels
+    assert _levels(np.array([[True, False]])) is None
+    assert _levels(np.array([[1 + 0j, 0j]])) is None
+    assert _levels(np.zeros((0, 3))) is None
+    # one value k/255: the level k on the 0–1 scale
+    q, s = _levels(np.array([[7 / 255]]))
+    assert q.tolist() == [[7]] and s == 255.0
+    # largest value 2 (> 1): a 0–255 scale, levels 0, 1, 2
+    q, s = _levels(np.array([[0.0, 1.0, 2.0]]))
+    assert q.tolist() == [[0, 1, 2]] and s == 1.0
+    # outside 0..255: no levels
+    for values in ([0.0, 300.0], [0.0, 256.0], [-1.0, 3.0]):
+        assert _levels(np.array([values])) is None
+    # exactly the tolerance (10⁻³ of a level) off is still that level
+    q, s = _levels(np.array([[0.001, 3.0]]), 1.0)
+    assert q.tolist() == [[0, 3]] and s == 1.0
+
+
+def test_heading_offset_of_unsigned_shifts():
+    # a shift of 3 of 12 columns (30° each): −90°, whatever the integer type
+    np.testing.assert_array_equal(shift_to_heading_offset_deg(np.array([3, 6], np.uint8), 12), [-90.0, -180.0])
+
+
+def test_rotation_scanner_defaults_and_8bit_limit():
+    with pytest.raises(InputError, match="no stored panoramas"):
+        RotationScanner(np.zeros((0, 4, 8)))
+    assert RotationScanner(np.zeros((1, 2, 8))).stored.dtype == np.float32  # the documented default
+    # int32 sums need 255·h·w < 2³¹ (8 421 504 pixels): 8.4 M pixels are kept as levels, 12 M are not
+    assert RotationScanner(np.zeros((1, 1000, 8400), np.uint8)).is_8bit
+    assert not RotationScanner(np.zeros((1, 1000, 12000), np.uint8)).is_8bit
+
+
+def test_ssd_scan_is_never_negative():
+    # a stored panorama scanned against itself: float32 rounding of |v|² + |s|² − 2C goes below 0 unclipped
+    stored = (np.random.default_rng(0).random((3, 8, 32)) * 0.37).astype(np.float32)
+    D = RotationScanner(stored).scan(stored[1], "ssd")
+    assert D.min() >= 0.0 and D[1, 0] < 1e-5
+
+
+def test_mad_scan_of_a_float_view_against_uint8_panoramas():
+    # uint8 stored panoramas (levels 0..255) and a view of values k/255: on the stored 0–255 scale
+    # those are not levels, so the float path compares them as they are (brute force)
+    rng = np.random.default_rng(4)
+    stored = rng.integers(0, 256, (3, 4, 10), dtype=np.uint8)
+    view = rng.integers(0, 256, (4, 10)) / 255.0
+    np.testing.assert_allclose(RotationScanner(stored, dtype=np.float64).scan(view, "mad"),
+                               _roll_loop(view, stored.astype(np.float64), "mad"), rtol=1e-12)
+
+
+def test_sad_levels_threads_when_fewer_than_two_blocks():
+    # 17 stored panoramas (1 1/16 blocks of 16) of 360×10: 22 M byte differences, split over 2 threads
+    rng = np.random.default_rng(17)
+    stored = rng.integers(0, 256, (17, 10, 360), dtype=np.uint8)
+    view = rng.integers(0, 256, (10, 360), dtype=np.uint8)
+    sad = RotationScanner(stored, n_threads=2).sad_levels(view)
+    assert sad.dtype == np.int64
+    np.testing.assert_array_equal(sad, _sad_reference(view, stored))
+
+
+def test_mad_float_scan_of_more_panoramas_than_two_blocks():
+    # 64×256 float64 panoramas: 128 KiB each, blocks of 2 within 256 KiB; 5 panoramas are 3 blocks
+    rng = np.random.default_rng(5)
+    stored = rng.random((5, 64, 256))
+    view = rng.random((64, 256))
+    D = RotationScanner(stored, dtype=np.float64).scan(view, "mad")
+    np.testing.assert_allclose(D, _roll_loop(view, stored, "mad"), rtol=1e-12)
+
+
+def test_rotational_scan_and_best_rotation_take_a_scanner_and_the_metric():
+    # view 0; stored 0 constant 2 (SSD 16, MAD 2 at every shift), stored 1 one pixel of 5 (SSD 25, MAD 1.25)
+    stored = np.array([[[2.0, 2.0, 2.0, 2.0]], [[0.0, 0.0, 0.0, 5.0]]])
+    view = np.zeros((1, 4))
+    scanner = RotationScanner(stored, dtype=np.float64)
+    np.testing.assert_allclose(rotational_scan(view, scanner, "mad"), [[2.0] * 4, [1.25] * 4])
+    assert best_rotation(view, stored, "mad")[0] == 1
+    assert best_rotation(view, stored, "ssd")[0] == 0
+    assert best_rotation(view, scanner, "ssd")[0] == 0
