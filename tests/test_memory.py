@@ -554,3 +554,63 @@ def test_rotational_scan_and_best_rotation_take_a_scanner_and_the_metric():
     assert best_rotation(view, stored, "mad")[0] == 1
     assert best_rotation(view, stored, "ssd")[0] == 0
     assert best_rotation(view, scanner, "ssd")[0] == 0
+
+
+# -- issue 17: tests that bite the surviving mutants of famcli.memory.infomax --------------------------------
+def test_infomax_single_unit_initialisation_only_removes_the_mean():
+    # M = 1: the s.d. of one sum is undefined, so the thesis's weights are the U(−0.5, 0.5) draw (seed 0,
+    # the default) minus the mean weight; the draw's own scale is kept
+    raw = np.random.default_rng(0).uniform(-0.5, 0.5, (1, 5))
+    np.testing.assert_allclose(infomax_init_weights(1, 5), raw - raw.sum() / 5, rtol=1e-12)
+    # Baddeley with one input: the centred weight is 0 and stays 0 (s.d. 0 is not divided by)
+    np.testing.assert_array_equal(infomax_init_weights(3, 1, 0, init="baddeley"), np.zeros((3, 1)))
+
+
+def test_infomax_parameter_limits():
+    assert Infomax().random_state == 0  # documented default seed
+    X = np.random.default_rng(1).random((2, 4))
+    one = Infomax(n_novelty=1, epochs=1).fit(X)  # one novelty unit is allowed
+    assert one.weights_.shape == (1, 4)
+    for lr in (0.0, -1e-3, float("inf")):
+        with pytest.raises(ParameterError) as err:
+            Infomax(learning_rate=lr).fit(X)
+        assert err.value.param == "learning_rate"
+    # constant training vectors: offset their value, scale 1 (s.d. 0 is not divided by)
+    const = Infomax(n_novelty=2, epochs=1).fit(np.full((2, 3), 3.0))
+    assert (const.offset_, const.scale_) == (3.0, 1.0)
+
+
+def test_infomax_rotation_scores_with_a_scale_of_two():
+    # vectors (0, 4) and (4, 0): mean 2, s.d. 2 — the float32 scan must divide by the scale 2 too
+    mem = Infomax(n_novelty=3, epochs=2).fit(np.array([[0.0, 4.0], [4.0, 0.0]]))
+    assert mem.scale_ == 2.0
+    views = np.array([[1.0, 3.0], [5.0, -2.0]])
+    ref = np.array([_roll_scores(mem, v, 1, 2, range(2)) for v in views])
+    np.testing.assert_allclose(mem.score_rotations(views, 2), ref, rtol=1e-5)
+
+
+def test_infomax_fft_rotation_scores_follow_the_width():
+    # 2 × 130 then 1 × 260 (both wider than the DFT-matrix limit of 64): the FFT path's cached spectra follow
+    rng = np.random.default_rng(23)
+    mem = Infomax(n_novelty=3, epochs=1).fit(rng.random((2, 260)))
+    views = rng.random((2, 260))
+    for w in (130, 260, 130):
+        h = 260 // w
+        shifts = [0, 1, w // 2, w - 1]
+        ref = np.array([_roll_scores(mem, v, h, w, shifts) for v in views])
+        np.testing.assert_allclose(mem.score_rotations(views, w)[:, shifts], ref, rtol=1e-5, err_msg=f"width {w}")
+
+
+def test_infomax_dft_rotation_scores_in_blocks_of_one_view(monkeypatch):
+    rng = np.random.default_rng(24)
+    mem = Infomax(n_novelty=4, epochs=1).fit(rng.random((2, 24)))
+    monkeypatch.setattr(infomax_module, "_DFT_BLOCK_VALUES", 8 * 4)  # w·M values: one view per block
+    views = rng.random((5, 24))
+    ref = np.array([_roll_scores(mem, v, 3, 8, range(8)) for v in views])
+    np.testing.assert_allclose(mem.score_rotations(views, 8), ref, rtol=1e-5)
+
+
+def test_infomax_from_arrays_refuses_weights_that_are_not_a_matrix():
+    arrays = {"weights": np.zeros(3), "standardization": np.array([0.0, 1.0]), "n_samples_seen": np.array(1)}
+    with pytest.raises(ValueError, match="do not match n_novelty=3"):
+        Infomax._from_arrays({"n_novelty": 3}, arrays, None)
