@@ -257,7 +257,9 @@ def test_save_load_round_trip_scores_identically(tmp_path, kind):
     other = Infomax if kind == "perfect" else PerfectMemory
     with pytest.raises(InputError, match=f"holds a {kind} memory"):
         other.load(path)
-    with pytest.raises(Exception, match="exists"):
+    from famcli.errors import OutputExistsError
+
+    with pytest.raises(OutputExistsError):
         save_memory(mem, path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
 
@@ -614,3 +616,68 @@ def test_infomax_from_arrays_refuses_weights_that_are_not_a_matrix():
     arrays = {"weights": np.zeros(3), "standardization": np.array([0.0, 1.0]), "n_samples_seen": np.array(1)}
     with pytest.raises(ValueError, match="do not match n_novelty=3"):
         Infomax._from_arrays({"n_novelty": 3}, arrays, None)
+
+
+# -- issue 17: tests that bite the surviving mutants of famcli.memory.perfect and .base ----------------------
+def test_perfect_memory_ssd_is_never_negative():
+    # 50 vectors near 100: the centred float32 product leaves |x|² + |v|² − 2x·v around −1e-5 for x = v
+    X = (np.random.default_rng(0).random((50, 40)) * 3 + 100).astype(np.float32)
+    D = PerfectMemory().fit(X).ssd(X)
+    X64 = X.astype(np.float64)
+    ref = ((X64[:, None, :] - X64[None, :, :]) ** 2).sum(axis=2)
+    assert D.min() >= 0.0
+    np.testing.assert_allclose(D, ref, atol=1e-3)
+
+
+def _rewrite_header(src, dst, **changes):
+    with np.load(src, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(bytes(arrays["header"]))
+    header.update(changes)
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    np.savez(dst, **arrays)
+    return dst
+
+
+def test_memory_basics_by_hand(tmp_path):
+    from sklearn.utils import get_tags
+
+    from famcli.memory.base import as_matrix, describe_representation, make_memory
+
+    assert PerfectMemory().metadata == {}
+    assert type(make_memory("perfect")) is PerfectMemory and type(make_memory("infomax")) is Infomax
+    tags = get_tags(PerfectMemory())
+    assert tags.requires_fit is True and tags.target_tags.required is False and tags.estimator_type is None
+    with pytest.raises(ParameterError, match="must be numeric"):
+        as_matrix(np.array([["a", "b"]]))
+    assert describe_representation({"size": [2, 2]}) == "?(size=[2, 2])"
+    # the article before the kind in the length error
+    with pytest.raises(ParameterError, match="scored by a perfect memory"):
+        PerfectMemory().fit(np.ones((2, 3))).score_samples(np.ones((1, 4)))
+    with pytest.raises(ParameterError, match="scored by an infomax memory"):
+        Infomax(n_novelty=2, epochs=1).fit(np.ones((2, 3))).score_samples(np.ones((1, 4)))
+    # one feature is a valid memory; zero features in the header are refused; a missing array is named
+    one = save_memory(PerfectMemory().fit(np.arange(3.0)[:, None]), tmp_path / "one.npz")
+    np.testing.assert_array_equal(load_memory(one).vectors_, [[0.0], [1.0], [2.0]])
+    with pytest.raises(InputError, match="n_features.*a positive whole number"):
+        load_memory(_rewrite_header(one, tmp_path / "zero.npz", n_features=0))
+    with np.load(one, allow_pickle=False) as z:
+        np.savez(tmp_path / "novec.npz", header=z["header"])
+    with pytest.raises(InputError, match="damaged perfect memory: array 'vectors' is missing"):
+        load_memory(tmp_path / "novec.npz")
+    # save does not overwrite by default
+    before = one.read_bytes()
+    from famcli.errors import OutputExistsError
+
+    with pytest.raises(OutputExistsError):
+        PerfectMemory().fit(np.ones((2, 3))).save(one)
+    assert one.read_bytes() == before
+
+
+def test_check_compatible_ignores_an_empty_record():
+    from famcli.memory.base import check_compatible
+
+    m = PerfectMemory(REP).fit(np.ones((2, 3)))
+    check_compatible(m, {})  # the views' representation unrecorded: nothing to compare
+    m.representation = {}
+    check_compatible(m, {"name": "hsv"})  # the memory's unrecorded: nothing to compare

@@ -134,6 +134,7 @@ def test_fallback_textons_recipe_is_the_same_everywhere():
     # the same images, cropped as the spec crops them, give the same dictionary
     again = fallback_textons(images[:, :, 10:20], seed=4)
     assert again.checksum() == d.checksum()
+    assert fallback_textons(images[:3, :10, :10]).random_state == 0  # the documented default seed
 
 
 # -- the same spec through every command that builds a model ---------------------------------------------
