@@ -288,12 +288,15 @@ def test_model_records_its_representation_and_clones_its_memory():
 
 
 def test_timings_accumulate_exactly(monkeypatch, small_dataset):
+    from types import SimpleNamespace
+
     import famcli.model as model_module
 
     _, images = small_dataset
     clock = iter([0.0, 1.0, 3.0, 10.0, 14.0, 15.0])
     m = FamiliarityModel(RawPixels(size=(12, 9)), PerfectMemory()).fit(images)
-    monkeypatch.setattr(model_module.time, "perf_counter", lambda: next(clock))
+    # famcli.model's own clock only (other modules keep the real one)
+    monkeypatch.setattr(model_module, "time", SimpleNamespace(perf_counter=lambda: next(clock)))
     m.score(images[:2])
     m.score_windows(images[0], [0, 4], 12)
     # encode: (1 − 0) + (14 − 10) = 5; score: (3 − 1) + (15 − 14) = 3; two calls
