@@ -257,7 +257,9 @@ def test_save_load_round_trip_scores_identically(tmp_path, kind):
     other = Infomax if kind == "perfect" else PerfectMemory
     with pytest.raises(InputError, match=f"holds a {kind} memory"):
         other.load(path)
-    with pytest.raises(Exception, match="exists"):
+    from famcli.errors import OutputExistsError
+
+    with pytest.raises(OutputExistsError):
         save_memory(mem, path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
 
@@ -466,3 +468,216 @@ def test_infomax_rotation_scores_of_more_views_than_one_block():
     shifts = [0, 1, 1000, 2047]
     ref = np.array([_roll_scores(mem, v, 1, 2048, shifts) for v in views])
     np.testing.assert_allclose(got[:, shifts], ref, rtol=1e-5)
+
+
+# -- issue 17: tests that bite the surviving mutants of famcli.memory.rotation -------------------------------
+def test_levels_accepts_8bit_values_only():
+    from famcli.memory.rotation import _levels
+
+    u8 = np.array([[0, 7, 255]], np.uint8)
+    for scale in (None, 1.0):
+        q, s = _levels(u8, scale)
+        assert q is u8 and s == 1.0
+    assert _levels(u8, 255.0) is None  # uint8 levels are not on a 0–1 scale
+    # not numbers, complex, or empty: no levels
+    assert _levels(np.array([[True, False]])) is None
+    assert _levels(np.array([[1 + 0j, 0j]])) is None
+    assert _levels(np.zeros((0, 3))) is None
+    # one value k/255: the level k on the 0–1 scale
+    q, s = _levels(np.array([[7 / 255]]))
+    assert q.tolist() == [[7]] and s == 255.0
+    # largest value 2 (> 1): a 0–255 scale, levels 0, 1, 2
+    q, s = _levels(np.array([[0.0, 1.0, 2.0]]))
+    assert q.tolist() == [[0, 1, 2]] and s == 1.0
+    # outside 0..255: no levels
+    for values in ([0.0, 300.0], [0.0, 256.0], [-1.0, 3.0]):
+        assert _levels(np.array([values])) is None
+    # exactly the tolerance (10⁻³ of a level) off is still that level
+    q, s = _levels(np.array([[0.001, 3.0]]), 1.0)
+    assert q.tolist() == [[0, 3]] and s == 1.0
+
+
+def test_heading_offset_of_unsigned_shifts():
+    # a shift of 3 of 12 columns (30° each): −90°, whatever the integer type
+    np.testing.assert_array_equal(shift_to_heading_offset_deg(np.array([3, 6], np.uint8), 12), [-90.0, -180.0])
+
+
+def test_rotation_scanner_defaults_and_8bit_limit():
+    with pytest.raises(InputError, match="no stored panoramas"):
+        RotationScanner(np.zeros((0, 4, 8)))
+    assert RotationScanner(np.zeros((1, 2, 8))).stored.dtype == np.float32  # the documented default
+    # int32 sums need 255·h·w < 2³¹ (8 421 504 pixels): 8.4 M pixels are kept as levels, 12 M are not
+    assert RotationScanner(np.zeros((1, 1000, 8400), np.uint8)).is_8bit
+    assert not RotationScanner(np.zeros((1, 1000, 12000), np.uint8)).is_8bit
+
+
+def test_ssd_scan_is_never_negative():
+    # a stored panorama scanned against itself: float32 rounding of |v|² + |s|² − 2C goes below 0 unclipped
+    stored = (np.random.default_rng(0).random((3, 8, 32)) * 0.37).astype(np.float32)
+    D = RotationScanner(stored).scan(stored[1], "ssd")
+    assert D.min() >= 0.0 and D[1, 0] < 1e-5
+
+
+def test_mad_scan_of_a_float_view_against_uint8_panoramas():
+    # uint8 stored panoramas (levels 0..255) and a view of values k/255: on the stored 0–255 scale
+    # those are not levels, so the float path compares them as they are (brute force)
+    rng = np.random.default_rng(4)
+    stored = rng.integers(0, 256, (3, 4, 10), dtype=np.uint8)
+    view = rng.integers(0, 256, (4, 10)) / 255.0
+    np.testing.assert_allclose(RotationScanner(stored, dtype=np.float64).scan(view, "mad"),
+                               _roll_loop(view, stored.astype(np.float64), "mad"), rtol=1e-12)
+
+
+def test_sad_levels_threads_when_fewer_than_two_blocks():
+    # 17 stored panoramas (1 1/16 blocks of 16) of 360×10: 22 M byte differences, split over 2 threads
+    rng = np.random.default_rng(17)
+    stored = rng.integers(0, 256, (17, 10, 360), dtype=np.uint8)
+    view = rng.integers(0, 256, (10, 360), dtype=np.uint8)
+    sad = RotationScanner(stored, n_threads=2).sad_levels(view)
+    assert sad.dtype == np.int64
+    np.testing.assert_array_equal(sad, _sad_reference(view, stored))
+
+
+def test_mad_float_scan_of_more_panoramas_than_two_blocks():
+    # 64×256 float64 panoramas: 128 KiB each, blocks of 2 within 256 KiB; 5 panoramas are 3 blocks
+    rng = np.random.default_rng(5)
+    stored = rng.random((5, 64, 256))
+    view = rng.random((64, 256))
+    D = RotationScanner(stored, dtype=np.float64).scan(view, "mad")
+    np.testing.assert_allclose(D, _roll_loop(view, stored, "mad"), rtol=1e-12)
+
+
+def test_rotational_scan_and_best_rotation_take_a_scanner_and_the_metric():
+    # view 0; stored 0 constant 2 (SSD 16, MAD 2 at every shift), stored 1 one pixel of 5 (SSD 25, MAD 1.25)
+    stored = np.array([[[2.0, 2.0, 2.0, 2.0]], [[0.0, 0.0, 0.0, 5.0]]])
+    view = np.zeros((1, 4))
+    scanner = RotationScanner(stored, dtype=np.float64)
+    np.testing.assert_allclose(rotational_scan(view, scanner, "mad"), [[2.0] * 4, [1.25] * 4])
+    assert best_rotation(view, stored, "mad")[0] == 1
+    assert best_rotation(view, stored, "ssd")[0] == 0
+    assert best_rotation(view, scanner, "ssd")[0] == 0
+
+
+# -- issue 17: tests that bite the surviving mutants of famcli.memory.infomax --------------------------------
+def test_infomax_single_unit_initialisation_only_removes_the_mean():
+    # M = 1: the s.d. of one sum is undefined, so the thesis's weights are the U(−0.5, 0.5) draw (seed 0,
+    # the default) minus the mean weight; the draw's own scale is kept
+    raw = np.random.default_rng(0).uniform(-0.5, 0.5, (1, 5))
+    np.testing.assert_allclose(infomax_init_weights(1, 5), raw - raw.sum() / 5, rtol=1e-12)
+    # Baddeley with one input: the centred weight is 0 and stays 0 (s.d. 0 is not divided by)
+    np.testing.assert_array_equal(infomax_init_weights(3, 1, 0, init="baddeley"), np.zeros((3, 1)))
+
+
+def test_infomax_parameter_limits():
+    assert Infomax().random_state == 0  # documented default seed
+    X = np.random.default_rng(1).random((2, 4))
+    one = Infomax(n_novelty=1, epochs=1).fit(X)  # one novelty unit is allowed
+    assert one.weights_.shape == (1, 4)
+    for lr in (0.0, -1e-3, float("inf")):
+        with pytest.raises(ParameterError) as err:
+            Infomax(learning_rate=lr).fit(X)
+        assert err.value.param == "learning_rate"
+    # constant training vectors: offset their value, scale 1 (s.d. 0 is not divided by)
+    const = Infomax(n_novelty=2, epochs=1).fit(np.full((2, 3), 3.0))
+    assert (const.offset_, const.scale_) == (3.0, 1.0)
+
+
+def test_infomax_rotation_scores_with_a_scale_of_two():
+    # vectors (0, 4) and (4, 0): mean 2, s.d. 2 — the float32 scan must divide by the scale 2 too
+    mem = Infomax(n_novelty=3, epochs=2).fit(np.array([[0.0, 4.0], [4.0, 0.0]]))
+    assert mem.scale_ == 2.0
+    views = np.array([[1.0, 3.0], [5.0, -2.0]])
+    ref = np.array([_roll_scores(mem, v, 1, 2, range(2)) for v in views])
+    np.testing.assert_allclose(mem.score_rotations(views, 2), ref, rtol=1e-5)
+
+
+def test_infomax_fft_rotation_scores_follow_the_width():
+    # 2 × 130 then 1 × 260 (both wider than the DFT-matrix limit of 64): the FFT path's cached spectra follow
+    rng = np.random.default_rng(23)
+    mem = Infomax(n_novelty=3, epochs=1).fit(rng.random((2, 260)))
+    views = rng.random((2, 260))
+    for w in (130, 260, 130):
+        h = 260 // w
+        shifts = [0, 1, w // 2, w - 1]
+        ref = np.array([_roll_scores(mem, v, h, w, shifts) for v in views])
+        np.testing.assert_allclose(mem.score_rotations(views, w)[:, shifts], ref, rtol=1e-5, err_msg=f"width {w}")
+
+
+def test_infomax_dft_rotation_scores_in_blocks_of_one_view(monkeypatch):
+    rng = np.random.default_rng(24)
+    mem = Infomax(n_novelty=4, epochs=1).fit(rng.random((2, 24)))
+    monkeypatch.setattr(infomax_module, "_DFT_BLOCK_VALUES", 8 * 4)  # w·M values: one view per block
+    views = rng.random((5, 24))
+    ref = np.array([_roll_scores(mem, v, 3, 8, range(8)) for v in views])
+    np.testing.assert_allclose(mem.score_rotations(views, 8), ref, rtol=1e-5)
+
+
+def test_infomax_from_arrays_refuses_weights_that_are_not_a_matrix():
+    arrays = {"weights": np.zeros(3), "standardization": np.array([0.0, 1.0]), "n_samples_seen": np.array(1)}
+    with pytest.raises(ValueError, match="do not match n_novelty=3"):
+        Infomax._from_arrays({"n_novelty": 3}, arrays, None)
+
+
+# -- issue 17: tests that bite the surviving mutants of famcli.memory.perfect and .base ----------------------
+def test_perfect_memory_ssd_is_never_negative():
+    # 50 vectors near 100: the centred float32 product leaves |x|² + |v|² − 2x·v around −1e-5 for x = v
+    X = (np.random.default_rng(0).random((50, 40)) * 3 + 100).astype(np.float32)
+    D = PerfectMemory().fit(X).ssd(X)
+    X64 = X.astype(np.float64)
+    ref = ((X64[:, None, :] - X64[None, :, :]) ** 2).sum(axis=2)
+    assert D.min() >= 0.0
+    np.testing.assert_allclose(D, ref, atol=1e-3)
+
+
+def _rewrite_header(src, dst, **changes):
+    with np.load(src, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(bytes(arrays["header"]))
+    header.update(changes)
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    np.savez(dst, **arrays)
+    return dst
+
+
+def test_memory_basics_by_hand(tmp_path):
+    from sklearn.utils import get_tags
+
+    from famcli.memory.base import as_matrix, describe_representation, make_memory
+
+    assert PerfectMemory().metadata == {}
+    assert type(make_memory("perfect")) is PerfectMemory and type(make_memory("infomax")) is Infomax
+    tags = get_tags(PerfectMemory())
+    assert tags.requires_fit is True and tags.target_tags.required is False and tags.estimator_type is None
+    with pytest.raises(ParameterError, match="must be numeric"):
+        as_matrix(np.array([["a", "b"]]))
+    assert describe_representation({"size": [2, 2]}) == "?(size=[2, 2])"
+    # the article before the kind in the length error
+    with pytest.raises(ParameterError, match="scored by a perfect memory"):
+        PerfectMemory().fit(np.ones((2, 3))).score_samples(np.ones((1, 4)))
+    with pytest.raises(ParameterError, match="scored by an infomax memory"):
+        Infomax(n_novelty=2, epochs=1).fit(np.ones((2, 3))).score_samples(np.ones((1, 4)))
+    # one feature is a valid memory; zero features in the header are refused; a missing array is named
+    one = save_memory(PerfectMemory().fit(np.arange(3.0)[:, None]), tmp_path / "one.npz")
+    np.testing.assert_array_equal(load_memory(one).vectors_, [[0.0], [1.0], [2.0]])
+    with pytest.raises(InputError, match="n_features.*a positive whole number"):
+        load_memory(_rewrite_header(one, tmp_path / "zero.npz", n_features=0))
+    with np.load(one, allow_pickle=False) as z:
+        np.savez(tmp_path / "novec.npz", header=z["header"])
+    with pytest.raises(InputError, match="damaged perfect memory: array 'vectors' is missing"):
+        load_memory(tmp_path / "novec.npz")
+    # save does not overwrite by default
+    before = one.read_bytes()
+    from famcli.errors import OutputExistsError
+
+    with pytest.raises(OutputExistsError):
+        PerfectMemory().fit(np.ones((2, 3))).save(one)
+    assert one.read_bytes() == before
+
+
+def test_check_compatible_ignores_an_empty_record():
+    from famcli.memory.base import check_compatible
+
+    m = PerfectMemory(REP).fit(np.ones((2, 3)))
+    check_compatible(m, {})  # the views' representation unrecorded: nothing to compare
+    m.representation = {}
+    check_compatible(m, {"name": "hsv"})  # the memory's unrecorded: nothing to compare
