@@ -298,6 +298,58 @@ def test_patch_sample_is_the_first_distinct_pcg32_draws_seeded_by_the_image():
                                   TextonHistogram(d).encode(img[None]))
 
 
+def test_pcg32_block_powers_computed_afresh_are_the_lcg_powers(monkeypatch):
+    # The powers and per-stream sums are cached in the module: an earlier test (or, under mutmut, the
+    # parent process a mutant is forked from) fills them, so they are emptied here and built again.
+    from famcli.features import sampling
+
+    monkeypatch.setattr(sampling, "_POWERS", None)
+    monkeypatch.setattr(sampling, "_INC_SUMS", {})
+    a, mask = 6364136223846793005, (1 << 64) - 1
+    pw, sums, a_block, s_block = sampling._powers()
+    # a^k and Σ_{j<k} a^j modulo 2^64, in Python ints, one k at a time
+    want_pw, want_sums, power, total = [], [], 1, 0
+    for _ in range(4096):
+        want_pw.append(power)
+        want_sums.append(total)
+        total = (total + power) & mask
+        power = (power * a) & mask
+    assert pw.dtype == np.uint64 and sums.dtype == np.uint64
+    assert pw.tolist() == want_pw and sums.tolist() == want_sums
+    assert (a_block, s_block) == (power, total)  # a^4096 and Σ_{j<4096} a^j: the jump of one whole block
+    # a stream over two whole blocks and a part, from the fresh caches, against the one-at-a-time reference
+    state, inc = sampling.pcg32_seed(99, 2**64 - 3)
+    got, _ = sampling.pcg32_outputs(state, inc, 2 * 4096 + 17)
+    np.testing.assert_array_equal(got, np.array(_pcg32_reference(99, 2**64 - 3, 2 * 4096 + 17), dtype=np.uint32))
+
+
+def test_frame_key_is_the_byte_sum_modulo_2_32_for_any_shape():
+    from famcli.features.sampling import frame_key
+
+    rng = np.random.default_rng(11)
+    # grey, 3 and 4 channels (OpenCV's sum), 5 channels, 1-D and 4-D (numpy's): the sum of every byte
+    for shape in [(7, 9), (7, 9, 3), (7, 9, 4), (7, 9, 5), (63,), (2, 3, 4, 5), (2, 3, 5, 2)]:
+        img = rng.integers(0, 256, shape, dtype=np.uint8)
+        assert frame_key(img) == sum(int(v) for v in img.ravel()), shape
+    # 4200 × 4200 bytes of 255 sum to 4,498,200,000 ≥ 2^32: the key wraps to 203,232,704
+    assert frame_key(np.full((4200, 4200), 255, dtype=np.uint8)) == 4200 * 4200 * 255 - 2**32 == 203_232_704
+    # wider integers are summed exactly modulo 2^32 too (2^53 + 1 is not a float64: a float sum loses the 1)
+    assert frame_key(np.array([[2**53 + 1, 2**32 + 5]], dtype=np.int64)) == 6
+
+
+def test_sample_positions_of_one_draw_and_its_bounds():
+    from famcli.features.sampling import sample_positions
+
+    # n = 1 is the first draw: floor(r0 · total / 2^32) of the stream seeded (key, seed)
+    r0 = _pcg32_reference(12345, 6, 1)[0]
+    assert sample_positions(1000, 1, 12345, 6).tolist() == [(r0 * 1000) >> 32]
+    assert sample_positions(1000, 1, 12345, 6).tolist() == _first_distinct_reference(1000, 1, 12345, 6)
+    # n must be below the number of positions (all of them means no sampling) and at least 1
+    for total, n in [(10, 10), (10, 11), (10, 0)]:
+        with pytest.raises(ValueError):
+            sample_positions(total, n, 0, 0)
+
+
 def test_sampled_texton_memories_record_their_sampler():
     from famcli.features.base import representation_from_params
 
