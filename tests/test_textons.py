@@ -407,3 +407,97 @@ def test_all_patch_counts_stay_exact_when_dictionaries_and_frame_sizes_alternate
             np.testing.assert_array_equal(_full_counts(img, p, rep._scaled_augmented(), 1), ref)
             labels = rep.labels(img)
             np.testing.assert_array_equal(np.bincount(labels.ravel(), minlength=len(ref)), ref)
+
+
+# -- surviving mutants of issue 17: numbers worked out by hand -----------------------------------------
+
+
+def test_tie_gap_is_four_n_ulps_of_the_largest_texton_term_sum():
+    from famcli.features.textons import _tie_gap
+
+    # rows [t/255..., −½‖t‖²] of binary fractions: Σ|terms| = 255·(0.5 + 0.25) + 3 = 194.25 and 255·0.375 + 0.5
+    aug = np.array([[0.5, -0.25, -3.0], [0.125, 0.25, -0.5]], dtype=np.float32)
+    assert _tie_gap(aug) == 4.0 * 3 * 2.0**-24 * 194.25
+    assert _tie_gap(np.zeros((0, 3), dtype=np.float32)) == 0.0  # no textons: no gap
+
+
+def test_best_textons_rescores_in_float64_exactly_the_columns_within_the_tie_gap():
+    from famcli.features.textons import _best_textons
+
+    # one value per patch and a row of ones; float64 scores: texton 0 → −1, texton 1 → 0 for every patch
+    aug = np.array([[0.0, -1.0], [0.0, 0.0]], dtype=np.float32)  # Σ|terms| = 1, n = 2: gap = 8·2⁻²⁴ = 2⁻²¹
+    B = np.array([[7.0, 3.0, 1.0, 2.0], [1.0, 1.0, 1.0, 1.0]], dtype=np.float32)
+    # given float32 scores: column 0 is 2⁻²¹ apart (exactly the gap: rescored, texton 1), the others are
+    # 5, 0.5 and 2 apart (kept: texton 0), column 3 with negative scores
+    S = np.array([[2.0**-21, 5.0, 10.0, -1.0], [0.0, 0.0, 9.5, -3.0]], dtype=np.float32)
+    assert _best_textons(S, B, aug).tolist() == [1, 0, 0, 0]
+
+
+def test_256_equal_textons_tie_to_the_first_in_the_all_patch_counts():
+    # 256 candidates per patch overflow a byte count: every patch is still a tie, won by texton 0
+    d = TextonDictionary.from_textons(np.full((256, 9), 0.5), patch_size=3)
+    img = np.random.default_rng(2).integers(0, 256, (12, 14), dtype=np.uint8)
+    want = np.zeros(256)
+    want[0] = 1.0
+    np.testing.assert_array_equal(TextonHistogram(d).encode(img[None])[0], want)
+
+
+def test_dictionary_defaults_unfitted_state_and_parameter_bounds():
+    from famcli.errors import ParameterError
+
+    d = TextonDictionary()
+    # the documented defaults: thesis K = 50 of 5 × 5 greyscale, 2000 patches per image, ...
+    assert d.get_params() == {"n_textons": 50, "patch_size": 5, "gray": True, "patches_per_image": 2000, "n_init": 3,
+                              "minibatch": None, "max_patches": 1_000_000, "max_iter": 300, "random_state": 0}
+    assert (d.n_patches_, d.n_images_, d.inertia_, d.n_iter_, d.algorithm_, d.textons_) == (0, 0, None, None, None, None)
+    everything = TextonDictionary(patches_per_image=None, max_patches=None)
+    assert (everything.patches_per_image, everything.max_patches) == (None, None)
+    assert TextonDictionary(patches_per_image=1).patches_per_image == 1
+    with pytest.raises(ParameterError):
+        TextonDictionary(patches_per_image=0)
+    # one sampled patch is a histogram with a single 1
+    t = TextonDictionary.from_textons(np.array([[0.0] * 4, [1.0] * 4]), patch_size=2)
+    h = TextonHistogram(t, patches_per_image=1).encode(np.zeros((1, 6, 6), dtype=np.uint8))[0]
+    assert h.tolist() == [1.0, 0.0]
+
+
+def test_from_textons_takes_patch_shaped_textons_and_checks_their_width():
+    from famcli.errors import ParameterError
+
+    rng = np.random.default_rng(8)
+    T3 = rng.random((4, 3, 3))
+    d = TextonDictionary.from_textons(T3, patch_size=3, random_state=5, n_init=2)
+    np.testing.assert_array_equal(d.textons_, T3.reshape(4, 9).astype(np.float32))
+    assert (d.random_state, d.n_init, d.algorithm_) == (5, 2, "given")
+    colour = rng.random((2, 3, 3, 3))
+    np.testing.assert_array_equal(TextonDictionary.from_textons(colour, patch_size=3, gray=False).textons_,
+                                  colour.reshape(2, 27).astype(np.float32))
+    with pytest.raises(ParameterError):
+        TextonDictionary.from_textons(rng.random((4, 8)), patch_size=3)
+    # patches given as (n, p, p) are assigned as their flat rows are; a wrong width is refused
+    P = rng.random((6, 3, 3)).astype(np.float32)
+    brute = ((P.reshape(6, 1, 9) - d.textons_[None]) ** 2).sum(-1).argmin(1)
+    assert d.transform(P).tolist() == brute.tolist()
+    with pytest.raises(ParameterError):
+        d.transform(rng.random((6, 8)))
+
+
+def test_checksum_is_sha256_of_the_sorted_meaning_json_and_the_float32_bytes():
+    import hashlib
+
+    d = TextonDictionary.from_textons(np.array([[0.25], [1.0]]), patch_size=1)
+    text = b'{"gray": true, "n_textons": 2, "patch_size": 1, "scale": "0-1"}'
+    t_bytes = struct.pack("<2f", 0.25, 1.0)
+    assert d.checksum() == hashlib.sha256(text + t_bytes).hexdigest()
+
+
+def test_new_textons_replace_the_cached_augmented_scores():
+    # one dark and one bright texton; swapping them (a new array) must swap every label and histogram bin
+    d = TextonDictionary.from_textons(np.array([[0.0] * 4, [1.0] * 4]), patch_size=2)
+    img = np.zeros((1, 5, 5), dtype=np.uint8)  # 16 dark patches
+    rep = TextonHistogram(d)
+    assert rep.encode(img)[0].tolist() == [1.0, 0.0]
+    assert d.transform(np.zeros((3, 4), dtype=np.float32)).tolist() == [0, 0, 0]
+    d.textons_ = np.array([[1.0] * 4, [0.0] * 4], dtype=np.float32)
+    assert d.transform(np.zeros((3, 4), dtype=np.float32)).tolist() == [1, 1, 1]
+    assert rep.encode(img)[0].tolist() == [0.0, 1.0]
