@@ -111,3 +111,16 @@ def test_every_caller_keeps_the_same_columns(tmp_path):
             assert starts.max() + (c1 - c0) <= width and starts.min() >= 0
             d = WindowStrategy(step_px=1).decide_image(frames[0], Camera(width, 4, 90.0), model)
             assert d.yaw_deg == 0.0  # the stored part itself is found straight ahead
+
+
+def test_an_empty_fraction_range_is_refused_and_errors_name_the_parameter():
+    # x0 = x1 keeps nothing: 0 <= x0 < x1 <= 1 is strict on the left
+    with pytest.raises(ParameterError):
+        crop.parse((0.5, 0.5))
+    # the given parameter name is what the error reports (bounds and apply pass it on)
+    with pytest.raises(ParameterError) as bad_bounds:
+        crop.bounds(100, "nonsense", param="window_crop")
+    assert bad_bounds.value.param == "window_crop"
+    with pytest.raises(ParameterError) as bad_apply:
+        crop.apply(np.zeros((1, 2, 30), dtype=np.uint8), (0.9, 0.2), param="memory_crop")
+    assert bad_apply.value.param == "memory_crop"

@@ -458,3 +458,48 @@ def test_zscore_rows_of_small_spreads():
     v = zscore_rows(np.array([[0.0, 0.5, 0.25], [0.2, 0.2, 0.8]], np.float32))
     np.testing.assert_allclose(v, [[-np.sqrt(1.5), np.sqrt(1.5), 0.0], [-1 / np.sqrt(2), -1 / np.sqrt(2), np.sqrt(2)]],
                                rtol=1e-6, atol=1e-7)
+
+
+# -- surviving mutants of issue 17 (raw, base, crop): numbers worked out by hand ------------------------
+
+
+def test_raw_resize_keeps_the_aspect_for_a_free_height_and_averages_3x3_blocks(monkeypatch):
+    from famcli.features import raw
+
+    seen = []
+    monkeypatch.setattr(raw, "warn_aspect_change", lambda *args: seen.append(args))
+    img = np.arange(6 * 12, dtype=np.uint8).reshape(1, 6, 12)
+    # width 4 of a 12 × 6 frame keeps 2:1: height round(4 · 6 / 12) = 2; each output pixel a 3 × 3 block mean
+    small = raw.resize_batch(img, (4, None))
+    blocks = img[0].reshape(2, 3, 4, 3).astype(np.float64).mean(axis=(1, 3))
+    np.testing.assert_array_equal(small[0], np.rint(blocks).astype(np.uint8))
+    assert seen == [((12, 6), (4, 2), "representation")]  # asked to warn about (12, 6) → (4, 2), which keeps 2:1
+    # RawPixels of a 3× reduction: the 3 × 3 block means / 255 (INTER_AREA; a bilinear resize takes centre pixels)
+    np.testing.assert_allclose(RawPixels(size=(4, 2)).encode(img)[0], np.rint(blocks).ravel() / 255.0, atol=1e-7)
+
+
+def test_raw_sizes_must_be_positive_and_zscore_rows_are_standardised():
+    assert RawPixels(size=(1, 1)).size == (1, 1)
+    for bad in [(0, 5), (5, 0), (-1, 3)]:
+        with pytest.raises(ParameterError):
+            RawPixels(size=bad)
+    # 2 × 2 frame of 0, 0, 0, 4 (/255): mean 1/255, population s.d. √3/255 → (−1, −1, −1, 3)/√3
+    img = np.array([[[0, 0], [0, 4]]], dtype=np.uint8)
+    np.testing.assert_allclose(RawPixels(size=(2, 2), normalise="zscore").encode(img)[0],
+                               np.array([-1.0, -1.0, -1.0, 3.0]) / np.sqrt(3.0), rtol=1e-6)
+    # a 4-channel batch is neither grey nor RGB
+    with pytest.raises(ParameterError):
+        RawPixels(size=(2, 2)).encode(np.zeros((1, 4, 4, 4), dtype=np.uint8))
+
+
+def test_register_records_the_class_and_unnamed_params_are_an_input_error(monkeypatch):
+    from famcli.features import base
+
+    monkeypatch.setattr(base, "REGISTRY", dict(base.REGISTRY))
+
+    class Probe(RawPixels):
+        name = "probe-for-register"
+
+    assert base.register(Probe) is Probe and base.REGISTRY["probe-for-register"] is Probe
+    with pytest.raises(InputError):
+        representation_from_params({"size": [4, 4]})
