@@ -501,3 +501,82 @@ def test_new_textons_replace_the_cached_augmented_scores():
     d.textons_ = np.array([[1.0] * 4, [0.0] * 4], dtype=np.float32)
     assert d.transform(np.zeros((3, 4), dtype=np.float32)).tolist() == [1, 1, 1]
     assert rep.encode(img)[0].tolist() == [0.0, 1.0]
+
+
+def test_bottom_k_keeps_exactly_the_k_smallest_keys():
+    from famcli.features.textons import _bottom_k
+
+    rng = np.random.default_rng(21)
+    for _ in range(30):
+        keys = [rng.random(n) for n in (7, 12, 5)]
+        chunks = [np.arange(len(k))[:, None] + 100 * i for i, k in enumerate(keys)]  # patch = its origin
+        all_keys = np.concatenate(keys)
+        kept_chunks, kept_keys = _bottom_k(chunks, keys, 6)
+        smallest = np.sort(np.argsort(all_keys)[:6])  # brute force, in stream order
+        np.testing.assert_array_equal(np.concatenate(kept_keys), all_keys[smallest])
+        np.testing.assert_array_equal(np.concatenate(kept_chunks), np.concatenate(chunks)[smallest])
+
+
+def test_fit_counts_bounds_and_records_what_it_used(tmp_path, monkeypatch):
+    from famcli.features import textons
+
+    rng = np.random.default_rng(13)
+    imgs = rng.integers(0, 256, (3, 6, 7), dtype=np.uint8)  # 42 one-pixel patches each
+    every = TextonDictionary(n_textons=2, patch_size=1, patches_per_image=None, max_patches=None, n_init=1).fit(imgs)
+    assert (every.n_patches_, every.n_images_, every.textons_.dtype) == (126, 3, np.float32)
+    bounded = TextonDictionary(n_textons=2, patch_size=1, patches_per_image=None, max_patches=20, n_init=1)
+    assert bounded.fit(imgs).n_patches_ == 20
+    again = TextonDictionary(n_textons=2, patch_size=1, patches_per_image=None, max_patches=20, n_init=1).fit(imgs)
+    np.testing.assert_array_equal(again.textons_, bounded.textons_)  # the 20 kept patches are seeded
+    # exactly K patches are enough: the textons are the patches; fit_patches alone saw no images
+    two = TextonDictionary(n_textons=2, patch_size=1, n_init=1).fit_patches(np.array([[0.125], [0.875]]))
+    assert sorted(two.textons_.ravel().tolist()) == [0.125, 0.875] and two.n_images_ == 0
+    # max_iter reaches k-means; KMeans up to _MINIBATCH_ABOVE patches (100,000; 50 here, for speed), MiniBatchKMeans above
+    one_step = TextonDictionary(n_textons=3, patch_size=1, n_init=1, max_iter=1).fit_patches(rng.random((300, 1)))
+    assert one_step.n_iter_ == 1
+    monkeypatch.setattr(textons, "_MINIBATCH_ABOVE", 50)
+    X = rng.random((51, 1)).astype(np.float32)
+    assert TextonDictionary(n_textons=1, patch_size=1, n_init=1, max_iter=3).fit_patches(X[:50]).algorithm_ == "KMeans"
+    mini = [TextonDictionary(n_textons=4, patch_size=1, n_init=1, max_iter=3, random_state=3).fit_patches(X) for _ in range(2)]
+    assert mini[0].algorithm_ == "MiniBatchKMeans" and mini[0].n_iter_ <= 3
+    np.testing.assert_array_equal(mini[0].textons_, mini[1].textons_)  # seeded by random_state
+    # what the fit found survives a save and load; a dictionary of given textons has 0 patches
+    back = TextonDictionary.load(one_step.save(tmp_path / "d.npz"))
+    assert (back.inertia_, back.n_iter_, back.n_patches_) == (one_step.inertia_, 1, 300)
+    given = TextonDictionary.load(TextonDictionary.from_textons(np.array([[0.5]]), patch_size=1).save(tmp_path / "g.npz"))
+    assert (given.n_patches_, given.n_images_) == (0, 0)
+
+
+def test_patches_are_channel_last_an_image_of_one_patch_counts_and_grey_is_not_colour():
+    rng = np.random.default_rng(17)
+    img = rng.integers(0, 256, (4, 5, 3), dtype=np.uint8)
+    colour = TextonDictionary(patch_size=2, gray=False, patches_per_image=None)
+    got = colour.sample_patches(img, np.random.default_rng(0))
+    want = np.array([img[y:y + 2, x:x + 2, :].ravel() for y in range(3) for x in range(4)]) / 255.0  # (dy, dx, c)
+    assert got.dtype == np.float32
+    np.testing.assert_allclose(got, want, atol=1e-7)
+    three = colour.sample_patches(img, np.random.default_rng(0), n=3)
+    assert three.dtype == np.float32 and len(three) == 3
+    assert all(any(np.allclose(row, w, atol=1e-7) for w in want) for row in three)
+    # an image exactly one patch large: one patch, all the histogram on its texton
+    d = TextonDictionary.from_textons(np.array([[0.0] * 9, [1.0] * 9]), patch_size=3)
+    assert TextonHistogram(d).encode(np.full((1, 3, 3), 250, dtype=np.uint8))[0].tolist() == [0.0, 1.0]
+    assert len(d.sample_patches(np.zeros((3, 3), dtype=np.uint8), np.random.default_rng(0), n=1)) == 1
+    # a 5 × 3 grey image (its last axis happens to be 3) is not an RGB image for colour textons
+    rgb = TextonDictionary.from_textons(np.zeros((2, 12)), patch_size=2, gray=False)
+    with pytest.raises(InputError):
+        TextonHistogram(rgb).encode([np.zeros((5, 3), dtype=np.uint8)])
+    assert rgb.header()["layout"] == "row-major (dy, dx, channel RGB)"
+    assert d.header()["layout"] == "row-major (dy, dx)"
+
+
+def test_as_many_sampled_patches_as_there_are_is_the_all_patch_histogram():
+    rng = np.random.default_rng(19)
+    d = TextonDictionary.from_textons(rng.random((5, 4)), patch_size=2)
+    img = rng.integers(0, 256, (6, 9), dtype=np.uint8)  # 5 × 8 = 40 patches; a window 4 wide has 5 × 3 = 15
+    full = TextonHistogram(d).encode(img[None])
+    np.testing.assert_array_equal(TextonHistogram(d, patches_per_image=40).encode(img[None]), full)
+    starts = np.array([0, 2, 5])
+    crops = np.stack([img[:, x:x + 4] for x in starts])
+    np.testing.assert_array_equal(TextonHistogram(d, patches_per_image=15).encode_windows(img, starts, 4),
+                                  TextonHistogram(d).encode(crops))
