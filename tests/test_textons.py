@@ -580,3 +580,16 @@ def test_as_many_sampled_patches_as_there_are_is_the_all_patch_histogram():
     crops = np.stack([img[:, x:x + 4] for x in starts])
     np.testing.assert_array_equal(TextonHistogram(d, patches_per_image=15).encode_windows(img, starts, 4),
                                   TextonHistogram(d).encode(crops))
+
+
+def test_texton_mosaic_clips_to_bytes_and_keeps_small_cells_one_pixel_per_value():
+    from famcli.features.textons import texton_mosaic
+
+    # two 2 × 2 textons beyond the 0–1 scale: clipped to 0 and 255, not wrapped
+    d = TextonDictionary.from_textons(np.array([[-0.5, 0.0, 1.0, 1.5], [0.2, 0.2, 0.2, 0.2]]), patch_size=2)
+    m = texton_mosaic(d, cell_px=1, gap_px=1)  # cell_px < p: one pixel per value (enlarged by 1)
+    assert m.dtype == np.uint8 and m.shape == (1 * (2 + 1) + 1, 2 * (2 + 1) + 1)  # 4 × 7
+    want = np.full((4, 7), 255, dtype=np.uint8)  # white gaps
+    want[1:3, 1:3] = [[0, 0], [255, 255]]
+    want[1:3, 4:6] = 51  # 0.2 · 255
+    np.testing.assert_array_equal(m, want)
