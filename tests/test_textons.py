@@ -515,6 +515,10 @@ def test_bottom_k_keeps_exactly_the_k_smallest_keys():
         smallest = np.sort(np.argsort(all_keys)[:6])  # brute force, in stream order
         np.testing.assert_array_equal(np.concatenate(kept_keys), all_keys[smallest])
         np.testing.assert_array_equal(np.concatenate(kept_chunks), np.concatenate(chunks)[smallest])
+    # one key more than k: the largest is dropped
+    kept_chunks, kept_keys = _bottom_k([np.arange(4)[:, None], np.arange(3)[:, None]], [np.array([0.5, 0.9, 0.1, 0.3]),
+                                                                                     np.array([0.2, 0.7, 0.4])], 6)
+    assert np.concatenate(kept_keys).tolist() == [0.5, 0.1, 0.3, 0.2, 0.7, 0.4]
 
 
 def test_fit_counts_bounds_and_records_what_it_used(tmp_path, monkeypatch):
@@ -593,3 +597,11 @@ def test_texton_mosaic_clips_to_bytes_and_keeps_small_cells_one_pixel_per_value(
     want[1:3, 1:3] = [[0, 0], [255, 255]]
     want[1:3, 4:6] = 51  # 0.2 · 255
     np.testing.assert_array_equal(m, want)
+
+
+def test_load_refuses_float64_textons_of_the_right_shape(tmp_path):
+    d = TextonDictionary.from_textons(np.array([[0.25, 0.5, 0.75, 1.0], [0.0, 0.0, 0.0, 0.0]]), patch_size=2)
+    wide = tmp_path / "float64.npz"
+    np.savez(wide, textons=d.textons_.astype(np.float64), header=np.array(json.dumps(d.header())))
+    with pytest.raises(InputError, match=r"float64"):
+        TextonDictionary.load(wide)
