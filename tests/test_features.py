@@ -468,7 +468,7 @@ def test_raw_resize_keeps_the_aspect_for_a_free_height_and_averages_3x3_blocks(m
 
     seen = []
     monkeypatch.setattr(raw, "warn_aspect_change", lambda *args: seen.append(args))
-    img = np.arange(6 * 12, dtype=np.uint8).reshape(1, 6, 12)
+    img = np.random.default_rng(23).integers(0, 256, (1, 6, 12), dtype=np.uint8)  # not a ramp: its centres are no means
     # width 4 of a 12 × 6 frame keeps 2:1: height round(4 · 6 / 12) = 2; each output pixel a 3 × 3 block mean
     small = raw.resize_batch(img, (4, None))
     blocks = img[0].reshape(2, 3, 4, 3).astype(np.float64).mean(axis=(1, 3))
