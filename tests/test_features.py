@@ -298,6 +298,58 @@ def test_patch_sample_is_the_first_distinct_pcg32_draws_seeded_by_the_image():
                                   TextonHistogram(d).encode(img[None]))
 
 
+def test_pcg32_block_powers_computed_afresh_are_the_lcg_powers(monkeypatch):
+    # The powers and per-stream sums are cached in the module: an earlier test (or, under mutmut, the
+    # parent process a mutant is forked from) fills them, so they are emptied here and built again.
+    from famcli.features import sampling
+
+    monkeypatch.setattr(sampling, "_POWERS", None)
+    monkeypatch.setattr(sampling, "_INC_SUMS", {})
+    a, mask = 6364136223846793005, (1 << 64) - 1
+    pw, sums, a_block, s_block = sampling._powers()
+    # a^k and Σ_{j<k} a^j modulo 2^64, in Python ints, one k at a time
+    want_pw, want_sums, power, total = [], [], 1, 0
+    for _ in range(4096):
+        want_pw.append(power)
+        want_sums.append(total)
+        total = (total + power) & mask
+        power = (power * a) & mask
+    assert pw.dtype == np.uint64 and sums.dtype == np.uint64
+    assert pw.tolist() == want_pw and sums.tolist() == want_sums
+    assert (a_block, s_block) == (power, total)  # a^4096 and Σ_{j<4096} a^j: the jump of one whole block
+    # a stream over two whole blocks and a part, from the fresh caches, against the one-at-a-time reference
+    state, inc = sampling.pcg32_seed(99, 2**64 - 3)
+    got, _ = sampling.pcg32_outputs(state, inc, 2 * 4096 + 17)
+    np.testing.assert_array_equal(got, np.array(_pcg32_reference(99, 2**64 - 3, 2 * 4096 + 17), dtype=np.uint32))
+
+
+def test_frame_key_is_the_byte_sum_modulo_2_32_for_any_shape():
+    from famcli.features.sampling import frame_key
+
+    rng = np.random.default_rng(11)
+    # grey, 3 and 4 channels (OpenCV's sum), 5 channels, 1-D and 4-D (numpy's): the sum of every byte
+    for shape in [(7, 9), (7, 9, 3), (7, 9, 4), (7, 9, 5), (63,), (2, 3, 4, 5), (2, 3, 5, 2)]:
+        img = rng.integers(0, 256, shape, dtype=np.uint8)
+        assert frame_key(img) == sum(int(v) for v in img.ravel()), shape
+    # 4200 × 4200 bytes of 255 sum to 4,498,200,000 ≥ 2^32: the key wraps to 203,232,704
+    assert frame_key(np.full((4200, 4200), 255, dtype=np.uint8)) == 4200 * 4200 * 255 - 2**32 == 203_232_704
+    # wider integers are summed exactly modulo 2^32 too (2^53 + 1 is not a float64: a float sum loses the 1)
+    assert frame_key(np.array([[2**53 + 1, 2**32 + 5]], dtype=np.int64)) == 6
+
+
+def test_sample_positions_of_one_draw_and_its_bounds():
+    from famcli.features.sampling import sample_positions
+
+    # n = 1 is the first draw: floor(r0 · total / 2^32) of the stream seeded (key, seed)
+    r0 = _pcg32_reference(12345, 6, 1)[0]
+    assert sample_positions(1000, 1, 12345, 6).tolist() == [(r0 * 1000) >> 32]
+    assert sample_positions(1000, 1, 12345, 6).tolist() == _first_distinct_reference(1000, 1, 12345, 6)
+    # n must be below the number of positions (all of them means no sampling) and at least 1
+    for total, n in [(10, 10), (10, 11), (10, 0)]:
+        with pytest.raises(ValueError):
+            sample_positions(total, n, 0, 0)
+
+
 def test_sampled_texton_memories_record_their_sampler():
     from famcli.features.base import representation_from_params
 
@@ -406,3 +458,48 @@ def test_zscore_rows_of_small_spreads():
     v = zscore_rows(np.array([[0.0, 0.5, 0.25], [0.2, 0.2, 0.8]], np.float32))
     np.testing.assert_allclose(v, [[-np.sqrt(1.5), np.sqrt(1.5), 0.0], [-1 / np.sqrt(2), -1 / np.sqrt(2), np.sqrt(2)]],
                                rtol=1e-6, atol=1e-7)
+
+
+# -- surviving mutants of issue 17 (raw, base, crop): numbers worked out by hand ------------------------
+
+
+def test_raw_resize_keeps_the_aspect_for_a_free_height_and_averages_3x3_blocks(monkeypatch):
+    from famcli.features import raw
+
+    seen = []
+    monkeypatch.setattr(raw, "warn_aspect_change", lambda *args: seen.append(args))
+    img = np.random.default_rng(23).integers(0, 256, (1, 6, 12), dtype=np.uint8)  # not a ramp: its centres are no means
+    # width 4 of a 12 × 6 frame keeps 2:1: height round(4 · 6 / 12) = 2; each output pixel a 3 × 3 block mean
+    small = raw.resize_batch(img, (4, None))
+    blocks = img[0].reshape(2, 3, 4, 3).astype(np.float64).mean(axis=(1, 3))
+    np.testing.assert_array_equal(small[0], np.rint(blocks).astype(np.uint8))
+    assert seen == [((12, 6), (4, 2), "representation")]  # asked to warn about (12, 6) → (4, 2), which keeps 2:1
+    # RawPixels of a 3× reduction: the 3 × 3 block means / 255 (INTER_AREA; a bilinear resize takes centre pixels)
+    np.testing.assert_allclose(RawPixels(size=(4, 2)).encode(img)[0], np.rint(blocks).ravel() / 255.0, atol=1e-7)
+
+
+def test_raw_sizes_must_be_positive_and_zscore_rows_are_standardised():
+    assert RawPixels(size=(1, 1)).size == (1, 1)
+    for bad in [(0, 5), (5, 0), (-1, 3)]:
+        with pytest.raises(ParameterError):
+            RawPixels(size=bad)
+    # 2 × 2 frame of 0, 0, 0, 4 (/255): mean 1/255, population s.d. √3/255 → (−1, −1, −1, 3)/√3
+    img = np.array([[[0, 0], [0, 4]]], dtype=np.uint8)
+    np.testing.assert_allclose(RawPixels(size=(2, 2), normalise="zscore").encode(img)[0],
+                               np.array([-1.0, -1.0, -1.0, 3.0]) / np.sqrt(3.0), rtol=1e-6)
+    # a 4-channel batch is neither grey nor RGB
+    with pytest.raises(ParameterError):
+        RawPixels(size=(2, 2)).encode(np.zeros((1, 4, 4, 4), dtype=np.uint8))
+
+
+def test_register_records_the_class_and_unnamed_params_are_an_input_error(monkeypatch):
+    from famcli.features import base
+
+    monkeypatch.setattr(base, "REGISTRY", dict(base.REGISTRY))
+
+    class Probe(RawPixels):
+        name = "probe-for-register"
+
+    assert base.register(Probe) is Probe and base.REGISTRY["probe-for-register"] is Probe
+    with pytest.raises(InputError):
+        representation_from_params({"size": [4, 4]})

@@ -407,3 +407,201 @@ def test_all_patch_counts_stay_exact_when_dictionaries_and_frame_sizes_alternate
             np.testing.assert_array_equal(_full_counts(img, p, rep._scaled_augmented(), 1), ref)
             labels = rep.labels(img)
             np.testing.assert_array_equal(np.bincount(labels.ravel(), minlength=len(ref)), ref)
+
+
+# -- surviving mutants of issue 17: numbers worked out by hand -----------------------------------------
+
+
+def test_tie_gap_is_four_n_ulps_of_the_largest_texton_term_sum():
+    from famcli.features.textons import _tie_gap
+
+    # rows [t/255..., −½‖t‖²] of binary fractions: Σ|terms| = 255·(0.5 + 0.25) + 3 = 194.25 and 255·0.375 + 0.5
+    aug = np.array([[0.5, -0.25, -3.0], [0.125, 0.25, -0.5]], dtype=np.float32)
+    assert _tie_gap(aug) == 4.0 * 3 * 2.0**-24 * 194.25
+    assert _tie_gap(np.zeros((0, 3), dtype=np.float32)) == 0.0  # no textons: no gap
+
+
+def test_best_textons_rescores_in_float64_exactly_the_columns_within_the_tie_gap():
+    from famcli.features.textons import _best_textons
+
+    # one value per patch and a row of ones; float64 scores: texton 0 → −1, texton 1 → 0 for every patch
+    aug = np.array([[0.0, -1.0], [0.0, 0.0]], dtype=np.float32)  # Σ|terms| = 1, n = 2: gap = 8·2⁻²⁴ = 2⁻²¹
+    B = np.array([[7.0, 3.0, 1.0, 2.0], [1.0, 1.0, 1.0, 1.0]], dtype=np.float32)
+    # given float32 scores: column 0 is 2⁻²¹ apart (exactly the gap: rescored, texton 1), the others are
+    # 5, 0.5 and 2 apart (kept: texton 0), column 3 with negative scores
+    S = np.array([[2.0**-21, 5.0, 10.0, -1.0], [0.0, 0.0, 9.5, -3.0]], dtype=np.float32)
+    assert _best_textons(S, B, aug).tolist() == [1, 0, 0, 0]
+
+
+def test_256_equal_textons_tie_to_the_first_in_the_all_patch_counts():
+    # 256 candidates per patch overflow a byte count: every patch is still a tie, won by texton 0
+    d = TextonDictionary.from_textons(np.full((256, 9), 0.5), patch_size=3)
+    img = np.random.default_rng(2).integers(0, 256, (12, 14), dtype=np.uint8)
+    want = np.zeros(256)
+    want[0] = 1.0
+    np.testing.assert_array_equal(TextonHistogram(d).encode(img[None])[0], want)
+
+
+def test_dictionary_defaults_unfitted_state_and_parameter_bounds():
+    from famcli.errors import ParameterError
+
+    d = TextonDictionary()
+    # the documented defaults: thesis K = 50 of 5 × 5 greyscale, 2000 patches per image, ...
+    assert d.get_params() == {"n_textons": 50, "patch_size": 5, "gray": True, "patches_per_image": 2000, "n_init": 3,
+                              "minibatch": None, "max_patches": 1_000_000, "max_iter": 300, "random_state": 0}
+    assert (d.n_patches_, d.n_images_, d.inertia_, d.n_iter_, d.algorithm_, d.textons_) == (0, 0, None, None, None, None)
+    everything = TextonDictionary(patches_per_image=None, max_patches=None)
+    assert (everything.patches_per_image, everything.max_patches) == (None, None)
+    assert TextonDictionary(patches_per_image=1).patches_per_image == 1
+    with pytest.raises(ParameterError):
+        TextonDictionary(patches_per_image=0)
+    # one sampled patch is a histogram with a single 1
+    t = TextonDictionary.from_textons(np.array([[0.0] * 4, [1.0] * 4]), patch_size=2)
+    h = TextonHistogram(t, patches_per_image=1).encode(np.zeros((1, 6, 6), dtype=np.uint8))[0]
+    assert h.tolist() == [1.0, 0.0]
+
+
+def test_from_textons_takes_patch_shaped_textons_and_checks_their_width():
+    from famcli.errors import ParameterError
+
+    rng = np.random.default_rng(8)
+    T3 = rng.random((4, 3, 3))
+    d = TextonDictionary.from_textons(T3, patch_size=3, random_state=5, n_init=2)
+    np.testing.assert_array_equal(d.textons_, T3.reshape(4, 9).astype(np.float32))
+    assert (d.random_state, d.n_init, d.algorithm_) == (5, 2, "given")
+    colour = rng.random((2, 3, 3, 3))
+    np.testing.assert_array_equal(TextonDictionary.from_textons(colour, patch_size=3, gray=False).textons_,
+                                  colour.reshape(2, 27).astype(np.float32))
+    with pytest.raises(ParameterError):
+        TextonDictionary.from_textons(rng.random((4, 8)), patch_size=3)
+    # patches given as (n, p, p) are assigned as their flat rows are; a wrong width is refused
+    P = rng.random((6, 3, 3)).astype(np.float32)
+    brute = ((P.reshape(6, 1, 9) - d.textons_[None]) ** 2).sum(-1).argmin(1)
+    assert d.transform(P).tolist() == brute.tolist()
+    with pytest.raises(ParameterError):
+        d.transform(rng.random((6, 8)))
+
+
+def test_checksum_is_sha256_of_the_sorted_meaning_json_and_the_float32_bytes():
+    import hashlib
+
+    d = TextonDictionary.from_textons(np.array([[0.25], [1.0]]), patch_size=1)
+    text = b'{"gray": true, "n_textons": 2, "patch_size": 1, "scale": "0-1"}'
+    t_bytes = struct.pack("<2f", 0.25, 1.0)
+    assert d.checksum() == hashlib.sha256(text + t_bytes).hexdigest()
+
+
+def test_new_textons_replace_the_cached_augmented_scores():
+    # one dark and one bright texton; swapping them (a new array) must swap every label and histogram bin
+    d = TextonDictionary.from_textons(np.array([[0.0] * 4, [1.0] * 4]), patch_size=2)
+    img = np.zeros((1, 5, 5), dtype=np.uint8)  # 16 dark patches
+    rep = TextonHistogram(d)
+    assert rep.encode(img)[0].tolist() == [1.0, 0.0]
+    assert d.transform(np.zeros((3, 4), dtype=np.float32)).tolist() == [0, 0, 0]
+    d.textons_ = np.array([[1.0] * 4, [0.0] * 4], dtype=np.float32)
+    assert d.transform(np.zeros((3, 4), dtype=np.float32)).tolist() == [1, 1, 1]
+    assert rep.encode(img)[0].tolist() == [0.0, 1.0]
+
+
+def test_bottom_k_keeps_exactly_the_k_smallest_keys():
+    from famcli.features.textons import _bottom_k
+
+    rng = np.random.default_rng(21)
+    for _ in range(30):
+        keys = [rng.random(n) for n in (7, 12, 5)]
+        chunks = [np.arange(len(k))[:, None] + 100 * i for i, k in enumerate(keys)]  # patch = its origin
+        all_keys = np.concatenate(keys)
+        kept_chunks, kept_keys = _bottom_k(chunks, keys, 6)
+        smallest = np.sort(np.argsort(all_keys)[:6])  # brute force, in stream order
+        np.testing.assert_array_equal(np.concatenate(kept_keys), all_keys[smallest])
+        np.testing.assert_array_equal(np.concatenate(kept_chunks), np.concatenate(chunks)[smallest])
+    # one key more than k: the largest is dropped
+    kept_chunks, kept_keys = _bottom_k([np.arange(4)[:, None], np.arange(3)[:, None]], [np.array([0.5, 0.9, 0.1, 0.3]),
+                                                                                     np.array([0.2, 0.7, 0.4])], 6)
+    assert np.concatenate(kept_keys).tolist() == [0.5, 0.1, 0.3, 0.2, 0.7, 0.4]
+
+
+def test_fit_counts_bounds_and_records_what_it_used(tmp_path, monkeypatch):
+    from famcli.features import textons
+
+    rng = np.random.default_rng(13)
+    imgs = rng.integers(0, 256, (3, 6, 7), dtype=np.uint8)  # 42 one-pixel patches each
+    every = TextonDictionary(n_textons=2, patch_size=1, patches_per_image=None, max_patches=None, n_init=1).fit(imgs)
+    assert (every.n_patches_, every.n_images_, every.textons_.dtype) == (126, 3, np.float32)
+    bounded = TextonDictionary(n_textons=2, patch_size=1, patches_per_image=None, max_patches=20, n_init=1)
+    assert bounded.fit(imgs).n_patches_ == 20
+    again = TextonDictionary(n_textons=2, patch_size=1, patches_per_image=None, max_patches=20, n_init=1).fit(imgs)
+    np.testing.assert_array_equal(again.textons_, bounded.textons_)  # the 20 kept patches are seeded
+    # exactly K patches are enough: the textons are the patches; fit_patches alone saw no images
+    two = TextonDictionary(n_textons=2, patch_size=1, n_init=1).fit_patches(np.array([[0.125], [0.875]]))
+    assert sorted(two.textons_.ravel().tolist()) == [0.125, 0.875] and two.n_images_ == 0
+    # max_iter reaches k-means; KMeans up to _MINIBATCH_ABOVE patches (100,000; 50 here, for speed), MiniBatchKMeans above
+    one_step = TextonDictionary(n_textons=3, patch_size=1, n_init=1, max_iter=1).fit_patches(rng.random((300, 1)))
+    assert one_step.n_iter_ == 1
+    monkeypatch.setattr(textons, "_MINIBATCH_ABOVE", 50)
+    X = rng.random((51, 1)).astype(np.float32)
+    assert TextonDictionary(n_textons=1, patch_size=1, n_init=1, max_iter=3).fit_patches(X[:50]).algorithm_ == "KMeans"
+    mini = [TextonDictionary(n_textons=4, patch_size=1, n_init=1, max_iter=3, random_state=3).fit_patches(X) for _ in range(2)]
+    assert mini[0].algorithm_ == "MiniBatchKMeans" and mini[0].n_iter_ <= 3
+    np.testing.assert_array_equal(mini[0].textons_, mini[1].textons_)  # seeded by random_state
+    # what the fit found survives a save and load; a dictionary of given textons has 0 patches
+    back = TextonDictionary.load(one_step.save(tmp_path / "d.npz"))
+    assert (back.inertia_, back.n_iter_, back.n_patches_) == (one_step.inertia_, 1, 300)
+    given = TextonDictionary.load(TextonDictionary.from_textons(np.array([[0.5]]), patch_size=1).save(tmp_path / "g.npz"))
+    assert (given.n_patches_, given.n_images_) == (0, 0)
+
+
+def test_patches_are_channel_last_an_image_of_one_patch_counts_and_grey_is_not_colour():
+    rng = np.random.default_rng(17)
+    img = rng.integers(0, 256, (4, 5, 3), dtype=np.uint8)
+    colour = TextonDictionary(patch_size=2, gray=False, patches_per_image=None)
+    got = colour.sample_patches(img, np.random.default_rng(0))
+    want = np.array([img[y:y + 2, x:x + 2, :].ravel() for y in range(3) for x in range(4)]) / 255.0  # (dy, dx, c)
+    assert got.dtype == np.float32
+    np.testing.assert_allclose(got, want, atol=1e-7)
+    three = colour.sample_patches(img, np.random.default_rng(0), n=3)
+    assert three.dtype == np.float32 and len(three) == 3
+    assert all(any(np.allclose(row, w, atol=1e-7) for w in want) for row in three)
+    # an image exactly one patch large: one patch, all the histogram on its texton
+    d = TextonDictionary.from_textons(np.array([[0.0] * 9, [1.0] * 9]), patch_size=3)
+    assert TextonHistogram(d).encode(np.full((1, 3, 3), 250, dtype=np.uint8))[0].tolist() == [0.0, 1.0]
+    assert len(d.sample_patches(np.zeros((3, 3), dtype=np.uint8), np.random.default_rng(0), n=1)) == 1
+    # a 5 × 3 grey image (its last axis happens to be 3) is not an RGB image for colour textons
+    rgb = TextonDictionary.from_textons(np.zeros((2, 12)), patch_size=2, gray=False)
+    with pytest.raises(InputError):
+        TextonHistogram(rgb).encode([np.zeros((5, 3), dtype=np.uint8)])
+    assert rgb.header()["layout"] == "row-major (dy, dx, channel RGB)"
+    assert d.header()["layout"] == "row-major (dy, dx)"
+
+
+def test_as_many_sampled_patches_as_there_are_is_the_all_patch_histogram():
+    rng = np.random.default_rng(19)
+    d = TextonDictionary.from_textons(rng.random((5, 4)), patch_size=2)
+    img = rng.integers(0, 256, (6, 9), dtype=np.uint8)  # 5 × 8 = 40 patches; a window 4 wide has 5 × 3 = 15
+    full = TextonHistogram(d).encode(img[None])
+    np.testing.assert_array_equal(TextonHistogram(d, patches_per_image=40).encode(img[None]), full)
+    starts = np.array([0, 2, 5])
+    crops = np.stack([img[:, x:x + 4] for x in starts])
+    np.testing.assert_array_equal(TextonHistogram(d, patches_per_image=15).encode_windows(img, starts, 4),
+                                  TextonHistogram(d).encode(crops))
+
+
+def test_texton_mosaic_clips_to_bytes_and_keeps_small_cells_one_pixel_per_value():
+    from famcli.features.textons import texton_mosaic
+
+    # two 2 × 2 textons beyond the 0–1 scale: clipped to 0 and 255, not wrapped
+    d = TextonDictionary.from_textons(np.array([[-0.5, 0.0, 1.0, 1.5], [0.2, 0.2, 0.2, 0.2]]), patch_size=2)
+    m = texton_mosaic(d, cell_px=1, gap_px=1)  # cell_px < p: one pixel per value (enlarged by 1)
+    assert m.dtype == np.uint8 and m.shape == (1 * (2 + 1) + 1, 2 * (2 + 1) + 1)  # 4 × 7
+    want = np.full((4, 7), 255, dtype=np.uint8)  # white gaps
+    want[1:3, 1:3] = [[0, 0], [255, 255]]
+    want[1:3, 4:6] = 51  # 0.2 · 255
+    np.testing.assert_array_equal(m, want)
+
+
+def test_load_refuses_float64_textons_of_the_right_shape(tmp_path):
+    d = TextonDictionary.from_textons(np.array([[0.25, 0.5, 0.75, 1.0], [0.0, 0.0, 0.0, 0.0]]), patch_size=2)
+    wide = tmp_path / "float64.npz"
+    np.savez(wide, textons=d.textons_.astype(np.float64), header=np.array(json.dumps(d.header())))
+    with pytest.raises(InputError, match=r"float64"):
+        TextonDictionary.load(wide)
