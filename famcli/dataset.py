@@ -354,6 +354,10 @@ class Dataset:
         """Positions of frames where ``mask`` holds."""
         return np.flatnonzero(np.asarray(mask, dtype=bool))
 
+    def subset(self, positions: Sequence[int]) -> "Dataset":
+        """The frames at ``positions`` (in that order) as a dataset of the same folder and metadata."""
+        return Dataset(self.root, self.meta, self.frames.iloc[np.asarray(positions, dtype=np.int64)].reset_index(drop=True))
+
     def summary(self) -> dict:
         """Counts, places, sequences, heading coverage per place and pose ranges (``datasets info``)."""
         f = self.frames

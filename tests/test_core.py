@@ -46,6 +46,15 @@ def test_dataset_roundtrip(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]
 
 
+def test_dataset_subset_keeps_the_chosen_frames_in_their_order(tmp_path):
+    ds = Dataset.read(_write(tmp_path))
+    sub = ds.subset([2, 0])
+    # the frames written with grey level 10·i: positions 2 and 0 are levels 20 and 0, in that order
+    assert [sub.read_image(k)[0, 0, 0] for k in range(len(sub))] == [20, 0]
+    np.testing.assert_allclose(sub.frames["heading_deg"], [180.0, 0.0])
+    assert list(sub.frames.index) == [0, 1] and sub.root == ds.root and sub.meta is ds.meta
+
+
 def test_dataset_writer_failure_leaves_nothing(tmp_path):
     with pytest.raises(RuntimeError):
         with DatasetWriter(tmp_path / "ds") as w:
