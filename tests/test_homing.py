@@ -243,10 +243,18 @@ def test_summarise_trials_by_hand():
         "trial": [0, 1, 0], "representation": ["raw", "raw", "hsv"], "memory": "perfect", "strategy": "window",
         "rate_hz": 5.0, "success": [True, False, True], "steps": [10, 20, 5],
         "final_distance_m": [0.2, 1.0, 0.1], "min_distance_m": [0.2, 0.5, 0.1], "path_length_m": [1.0, 2.0, 0.5],
-        "mean_route_distance_m": [0.1, 0.3, 0.0], "encode_ms": [1.0, 3.0, 0.5], "score_ms": [1.0, 1.0, 0.5],
-        "decide_ms": [0.0, 0.0, 0.0],
+        "mean_route_distance_m": [0.1, 0.3, 0.0], "route_flown_share": [0.9, 0.4, 1.0], "encode_ms": [1.0, 3.0, 0.5],
+        "score_ms": [1.0, 1.0, 0.5], "decide_ms": [0.0, 0.0, 0.0],
     })
     t = summarise_trials(trials).set_index("representation")
+    assert t.loc["raw", "route_flown_share"] == pytest.approx(0.65)
+    assert not any(c.startswith("within_") for c in t.columns)  # no stop radius given: no other stop rules
+    # judged by other stop rules (the run stopped at 0.2 m): within 0.5 m both raw trials (0.2, 0.5), within 0.2 m
+    # only the first; a radius below the stop radius cannot be told and is left out
+    by_radius = summarise_trials(trials, stop_radius_m=0.2, radii_m=(0.1, 0.2, 0.5)).set_index("representation")
+    assert by_radius.loc["raw", "within_0.2m_rate"] == 0.5 and by_radius.loc["raw", "within_0.5m_rate"] == 1.0
+    assert "within_0.1m_rate" not in by_radius.columns
+    assert by_radius.loc["raw", "within_0.5m_ci95_low"] == pytest.approx(2 / (2 + 1.959964 ** 2), abs=1e-6)
     assert t.loc["raw", "trials"] == 2 and t.loc["raw", "success_rate"] == 0.5
     assert t.loc["raw", "final_distance_m"] == pytest.approx(0.6)
     assert t.loc["raw", "final_distance_sd_m"] == pytest.approx(np.std([0.2, 1.0], ddof=1))

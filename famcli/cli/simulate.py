@@ -104,7 +104,11 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
 @click.option("--max-turn-rate-deg-s", type=click.FloatRange(min=0, min_open=True), default=90.0, show_default=True,
               help="Largest turn rate, degrees per second.")
 @click.option("--noise-deg", type=click.FloatRange(min=0), default=0.0, show_default=True,
-              help="Gaussian heading noise per step, s.d. in degrees (Baddeley: about 5).")
+              help="Gaussian heading noise per control step, s.d. in degrees (Baddeley: about 5): a faster loop "
+                   "gets more draws per second.")
+@click.option("--noise-deg-per-sqrt-s", type=click.FloatRange(min=0), default=0.0, show_default=True,
+              help="Gaussian heading noise per unit time, degrees per √second (σ·√Δt per step, the same drift "
+                   "at any rate); not with --noise-deg.")
 @click.option("--stop-radius-m", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True,
               help="A trial succeeds within this distance of home, metres.")
 @click.option("--max-steps", type=click.IntRange(1, None), default=None,
@@ -145,7 +149,7 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
 def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
            patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
            strategy, speed_m_s, rate, cpu_scale,
-           max_rate_hz, max_turn_rate_deg_s, noise_deg, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
+           max_rate_hz, max_turn_rate_deg_s, noise_deg, noise_deg_per_sqrt_s, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
            max_lookup_m, trials, jobs, size, hfov_deg, height_m, room_box_m, capture_height_m, window_step_px, scan_width_deg, scan_step_deg,
            route_length_m, route_spacing_m, home, route_heading_deg, turn_sigma_deg, max_pixels, figure_format, dpi,
            overwrite):
@@ -185,7 +189,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     route_tr, route_source = resolve_route(route_spec, world, route_length_m, route_spacing_m, home_xy,
                                            route_heading_deg, turn_sigma_deg, seed)
     params = HomingParams(speed_m_s=speed_m_s, rate_hz=5.0, max_turn_rate_deg_s=max_turn_rate_deg_s,
-                          noise_deg=noise_deg, stop_radius_m=stop_radius_m, max_steps=max_steps, budget_factor=budget,
+                          noise_deg=noise_deg, noise_deg_per_sqrt_s=noise_deg_per_sqrt_s, stop_radius_m=stop_radius_m, max_steps=max_steps, budget_factor=budget,
                           start_offset_m=offset, heading_offset_deg=heading_offset_deg, z_m=z,
                           max_lookup_m=max_lookup_m)
     # Before any view is rendered or learned: a route no trial can fly is an error, not "success 1, steps 0".

@@ -3,8 +3,9 @@
 The agent is a point in the horizontal plane with a heading (REP-103: x forward,
 y left, heading counter-clockwise from +x, degrees). At every control step it
 turns towards a commanded heading, limited by a maximum turn rate, receives
-Gaussian heading noise (Baddeley: σ ≈ 5° per step), then flies forward at a
-constant speed for one control period::
+Gaussian heading noise (σ per step: Baddeley's ≈ 5°, or σ_t·√Δt for a noise of
+σ_t degrees per √second, :class:`famcli.homing.trial.HomingParams`), then flies
+forward at a constant speed for one control period::
 
     Δψ   = clip(wrap(ψ_cmd − ψ), −ω_max·Δt, +ω_max·Δt)
     ψ'   = ψ + Δψ + ε,            ε ~ N(0, σ²)

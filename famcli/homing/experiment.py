@@ -176,7 +176,7 @@ def simulate_homing(
                        "stored_part_px": [c1 - c0, int(views.shape[1])]}
     trials_df = pd.DataFrame(trials)
     traj_df = pd.concat(trajectories, ignore_index=True) if trajectories else pd.DataFrame()
-    return HomingRun(route, traj_df, trials_df, summarise_trials(trials_df), rates, step_times,
+    return HomingRun(route, traj_df, trials_df, summarise_trials(trials_df, params.stop_radius_m), rates, step_times,
                      {"render_training_views": t_render, "train": t_train, "homing": t_fly}, models)
 
 

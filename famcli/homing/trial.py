@@ -33,6 +33,10 @@ __all__ = [
     "HomingParams",
     "TrialResult",
     "distance_to_polyline_m",
+    "nearest_on_polyline_m",
+    "route_flown_share",
+    "SUCCESS_RADII_M",
+    "ROUTE_CORRIDOR_M",
     "training_views",
     "run_trial",
     "run_trials",
@@ -49,10 +53,17 @@ __all__ = [
 TRAJECTORY_COLUMNS = ("trial", "representation", "memory", "strategy", "step", "t", "x", "y", "heading_deg", "familiarity")
 TRIAL_COLUMNS = (
     "trial", "seed", "representation", "memory", "strategy", "rate_hz", "success", "failure", "steps",
-    "final_distance_m", "min_distance_m", "path_length_m", "mean_route_distance_m", "max_lookup_distance_m",
+    "final_distance_m", "min_distance_m", "path_length_m", "mean_route_distance_m", "route_flown_share",
+    "max_lookup_distance_m",
     "render_ms", "encode_ms", "score_ms", "decide_ms",
 )
 
+
+#: Stop radii a homing summary reports success at (metres): a trial has reached home within r when it came
+#: that close (its closest approach); radii below the run's own stop radius cannot be told and are left out.
+SUCCESS_RADII_M = (0.5, 1.0, 2.0)
+#: A trajectory point counts towards the share of the route flown only within this distance of the route, metres.
+ROUTE_CORRIDOR_M = 2.0
 
 #: Largest step budget derived from speed, rate and route length (a typo in --speed must not hang).
 MAX_DERIVED_STEPS = 1_000_000
@@ -132,22 +143,55 @@ class TrainingRoute:
                              "distance_m": self.cumulative_m})
 
 
-def distance_to_polyline_m(px, py, rx, ry) -> np.ndarray:
-    """Distance of each point (px, py) to the polyline through (rx, ry), vectorised.
+def nearest_on_polyline_m(px, py, rx, ry) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of each point (px, py) to the polyline through (rx, ry), and where along it the nearest point lies.
 
     Parameters
     ----------
     px, py : array_like (n,)
     rx, ry : array_like (m,), m >= 2
+
+    Returns
+    -------
+    distance_m : numpy.ndarray (n,)
+        Distance to the nearest point of the polyline.
+    arc_m : numpy.ndarray (n,)
+        Distance along the polyline from (rx[0], ry[0]) to that nearest point (the first one on ties).
     """
+    rx, ry = np.asarray(rx, float), np.asarray(ry, float)
     p = np.stack([np.asarray(px, float), np.asarray(py, float)], axis=-1)[:, None, :]  # (n,1,2)
     a = np.stack([rx[:-1], ry[:-1]], axis=-1)[None]  # (1,m-1,2)
     b = np.stack([rx[1:], ry[1:]], axis=-1)[None]
     ab = b - a
-    denom = np.maximum((ab ** 2).sum(-1), 1e-300)
-    s = np.clip(((p - a) * ab).sum(-1) / denom, 0.0, 1.0)
+    seg_len2 = (ab ** 2).sum(-1)
+    s = np.clip(((p - a) * ab).sum(-1) / np.maximum(seg_len2, 1e-300), 0.0, 1.0)
     closest = a + s[..., None] * ab
-    return np.sqrt(((p - closest) ** 2).sum(-1)).min(axis=1)
+    d = np.sqrt(((p - closest) ** 2).sum(-1))  # (n, m-1)
+    k = d.argmin(axis=1)
+    rows = np.arange(d.shape[0])
+    start_m = np.concatenate([[0.0], np.cumsum(np.sqrt(seg_len2[0]))])[:-1]
+    return d[rows, k], start_m[k] + s[rows, k] * np.sqrt(seg_len2[0, k])
+
+
+def distance_to_polyline_m(px, py, rx, ry) -> np.ndarray:
+    """Distance of each point (px, py) to the polyline through (rx, ry), vectorised (m >= 2 points)."""
+    return nearest_on_polyline_m(px, py, rx, ry)[0]
+
+
+def route_flown_share(px, py, route: "TrainingRoute", corridor_m: float = ROUTE_CORRIDOR_M) -> float:
+    """How much of the route a homing flight covered, from its far end towards home: 0 (none) to 1 (all).
+
+    ``1 − s_min / L``, where L is the route's length and s_min the smallest distance from home, along the
+    route, of the route point nearest to any trajectory point that lies within ``corridor_m`` of the route (a
+    flight that left the route is not credited with the parts it only passed at a distance). 0 when no point
+    is that close. The thesis judges its Figs. 18–20 by eye ("all get about halfway"); this is that reading
+    as a number.
+    """
+    d, arc = nearest_on_polyline_m(px, py, route.x_m, route.y_m)
+    near = d <= corridor_m
+    if not near.any() or route.length_m <= 0:
+        return 0.0
+    return float(np.clip(1.0 - arc[near].min() / route.length_m, 0.0, 1.0))
 
 
 @dataclass
@@ -157,12 +201,17 @@ class HomingParams:
     ``rate_hz`` is the control rate (one view and one heading decision per
     step, ``dt = 1 / rate_hz``). The step budget is ``max_steps`` if given,
     else enough steps to fly ``budget_factor`` times the route length.
+
+    Heading noise is one of two models (at most one non-zero): ``noise_deg``, σ per control step
+    (Baddeley et al.), so a faster loop gets more draws per second; or ``noise_deg_per_sqrt_s``, a
+    heading random walk of σ·√t after t seconds whatever the rate (σ·√dt per step).
     """
 
     speed_m_s: float = 0.5
     rate_hz: float = 5.0
     max_turn_rate_deg_s: float = 90.0
     noise_deg: float = 0.0
+    noise_deg_per_sqrt_s: float = 0.0
     stop_radius_m: float = 0.5
     max_steps: int | None = None
     budget_factor: float = 2.0
@@ -170,6 +219,21 @@ class HomingParams:
     heading_offset_deg: float = 0.0
     z_m: float = 1.0
     max_lookup_m: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("noise_deg", "noise_deg_per_sqrt_s"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ParameterError(name, f"{name} must be a finite number >= 0, got {value}")
+        if self.noise_deg > 0 and self.noise_deg_per_sqrt_s > 0:
+            raise ParameterError("noise_deg_per_sqrt_s", "give one heading-noise model: noise_deg (per step) or "
+                                                         "noise_deg_per_sqrt_s (per unit time), not both")
+
+    def step_noise_deg(self) -> float:
+        """σ of the heading noise drawn once per control step, degrees."""
+        if self.noise_deg_per_sqrt_s > 0:
+            return self.noise_deg_per_sqrt_s * math.sqrt(1.0 / self.rate_hz)
+        return self.noise_deg
 
     def steps_for(self, route_length_m: float) -> int:
         """The step budget; a derived budget over :data:`MAX_DERIVED_STEPS` is refused (give ``--max-steps``)."""
@@ -289,6 +353,7 @@ def _run_trial(world, model, strategy, route, camera, params, seed, trial, label
     labels = {"representation": "", "memory": "", "strategy": strategy.name, **(labels or {})}
     rng = np.random.default_rng(seed)
     dt_s = 1.0 / params.rate_hz
+    step_noise_deg = params.step_noise_deg()
     hx, hy = route.home_m
     state = AgentState(float(route.x_m[-1] + params.start_offset_m[0]), float(route.y_m[-1] + params.start_offset_m[1]),
                        wrap_deg(float(route.view_heading_deg[-1]) + params.heading_offset_deg))
@@ -330,7 +395,7 @@ def _run_trial(world, model, strategy, route, camera, params, seed, trial, label
         decision = strategy.decide(look, camera, model)
         decide_total_s += time.perf_counter() - t0
         state = step_agent(state, state.heading_deg + decision.yaw_deg, params.speed_m_s, dt_s,
-                           params.max_turn_rate_deg_s, params.noise_deg, rng)
+                           params.max_turn_rate_deg_s, step_noise_deg, rng)
         steps += 1
         xs.append(state.x_m), ys.append(state.y_m), hs.append(state.heading_deg), ts.append(state.t_s)
         fam.append(decision.familiarity)
@@ -345,6 +410,7 @@ def _run_trial(world, model, strategy, route, camera, params, seed, trial, label
         "final_distance_m": float(dist_home[-1]), "min_distance_m": float(dist_home.min()),
         "path_length_m": float(np.hypot(np.diff(xs_a), np.diff(ys_a)).sum()),
         "mean_route_distance_m": float(distance_to_polyline_m(xs_a, ys_a, route.x_m, route.y_m).mean()),
+        "route_flown_share": route_flown_share(xs_a, ys_a, route),
         "max_lookup_distance_m": max_lookup if max_lookup_allowed is not None else np.nan,
         "render_ms": render_s * per_step_ms, "encode_ms": enc_s * per_step_ms, "score_ms": score_s * per_step_ms,
         "decide_ms": max(decide_total_s - render_s - enc_s - score_s, 0.0) * per_step_ms,
@@ -417,8 +483,26 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     return float(ci.low), float(ci.high)
 
 
-def summarise_trials(trials: pd.DataFrame) -> pd.DataFrame:
-    """Success rate (with its 95 % Wilson interval) and distances per representation × memory × strategy (table.csv)."""
+def reached_within(min_distance_m, radius_m: float, stop_radius_m: float) -> np.ndarray:
+    """Which trials came within ``radius_m`` of home (closest approach ≤ radius); NaN where that cannot be told.
+
+    A trial ends once it is within its stop radius, so whether it would have come closer is unknown: a
+    radius below ``stop_radius_m`` is told only for trials that never stopped (their closest approach is known).
+    """
+    d = np.asarray(min_distance_m, dtype=float)
+    reached = (d <= radius_m).astype(float)
+    if radius_m < stop_radius_m:
+        reached[d <= stop_radius_m] = np.nan
+    return reached
+
+
+def summarise_trials(trials: pd.DataFrame, stop_radius_m: float | None = None,
+                     radii_m: Sequence[float] = SUCCESS_RADII_M) -> pd.DataFrame:
+    """Success rate (with its 95 % Wilson interval) and distances per representation × memory × strategy (table.csv).
+
+    With ``stop_radius_m`` (the run's), also the share of trials that came within each of ``radii_m`` at
+    least as large as it (``within_{r}m`` and its Wilson interval): the same flights judged by other stop rules.
+    """
     keys = ["representation", "memory", "strategy"]
     g = trials.groupby(keys, sort=False)
     out = g.agg(
@@ -430,6 +514,7 @@ def summarise_trials(trials: pd.DataFrame) -> pd.DataFrame:
         min_distance_m=("min_distance_m", "mean"),
         path_length_m=("path_length_m", "mean"),
         mean_route_distance_m=("mean_route_distance_m", "mean"),
+        route_flown_share=("route_flown_share", "mean"),
         steps=("steps", "mean"),
         step_ms=("encode_ms", "mean"),
     ).reset_index()
@@ -437,4 +522,13 @@ def summarise_trials(trials: pd.DataFrame) -> pd.DataFrame:
     ci = [wilson_interval(int(k), int(n)) for k, n in zip(g["success"].sum().to_numpy(), out["trials"])]
     out.insert(out.columns.get_loc("success_rate") + 1, "success_ci95_low", [c[0] for c in ci])
     out.insert(out.columns.get_loc("success_rate") + 2, "success_ci95_high", [c[1] for c in ci])
+    if stop_radius_m is not None:
+        for radius in (r for r in radii_m if r >= stop_radius_m):
+            reached = pd.Series(reached_within(trials["min_distance_m"], radius, stop_radius_m), index=trials.index)
+            k = reached.groupby([trials[c] for c in keys], sort=False).sum().to_numpy()
+            name = f"within_{radius:g}m"
+            out[f"{name}_rate"] = k / out["trials"].to_numpy()
+            bounds = [wilson_interval(int(kk), int(n)) for kk, n in zip(k, out["trials"])]
+            out[f"{name}_ci95_low"] = [b[0] for b in bounds]
+            out[f"{name}_ci95_high"] = [b[1] for b in bounds]
     return out
