@@ -80,8 +80,8 @@ class CyberzooLayout:
         a note) if the grid does not fit inside the world.
     headings : int
         Frames per full turn (≥ 72 gives ≤ 5° steps, as the thesis analyses).
-    translation_grid : int
-        Still places per side (thesis: 7 × 7 = 49).
+    translation_grid : int or (int, int)
+        Still places per side (N × N), or (NX, NY) along x and y: a grid over a rectangular room.
     translation_spacing_m : float or None
         None: the translation grid covers the rotation grid's extent.
     translation_heading_deg : float
@@ -118,7 +118,7 @@ class CyberzooLayout:
     grid: int | tuple[int, int] = 5
     spacing_m: float | None = None
     headings: int = 72
-    translation_grid: int = 7
+    translation_grid: int | tuple[int, int] = 7
     translation_spacing_m: float | None = None
     translation_heading_deg: float = 0.0
     start_heading_deg: float = 0.0
@@ -136,7 +136,7 @@ class CyberzooLayout:
     def __post_init__(self) -> None:
         if min(self.grid_xy) < 1:
             raise ParameterError("grid", f"grid must be at least 1, got {min(self.grid_xy)}")
-        if self.translation_grid < 1:
+        if min(self.translation_grid_xy) < 1:
             raise ParameterError("translation_grid", f"translation_grid must be at least 1, got {self.translation_grid}")
         if self.headings < 4:
             raise ParameterError("headings", f"headings must be at least 4 (got {self.headings}); the thesis uses 72 "
@@ -163,6 +163,12 @@ class CyberzooLayout:
     def grid_xy(self) -> tuple[int, int]:
         """Rotation places along x and along y."""
         g = self.grid
+        return (int(g), int(g)) if np.ndim(g) == 0 else (int(g[0]), int(g[1]))
+
+    @property
+    def translation_grid_xy(self) -> tuple[int, int]:
+        """Translation stills along x and along y."""
+        g = self.translation_grid
         return (int(g), int(g)) if np.ndim(g) == 0 else (int(g[0]), int(g[1]))
         self.routes = tuple(self.routes)
 
@@ -397,13 +403,13 @@ def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
     else:
         spacing = float(layout.spacing_m)
         _check_grid_fits("spacing_m", n, spacing, free if nx == ny else (wx, wy))
-    tn = layout.translation_grid
+    tnx, tny = tn = layout.translation_grid_xy
     extent = (min(nx, ny) - 1) * spacing
     if layout.translation_spacing_m is None:
-        tspacing = extent / (tn - 1) if tn > 1 and extent > 0 else spacing
+        tspacing = extent / (min(tn) - 1) if min(tn) > 1 and extent > 0 else spacing
     else:
         tspacing = float(layout.translation_spacing_m)
-        _check_grid_fits("translation_spacing_m", tn, tspacing, free)
+        _check_grid_fits("translation_spacing_m", tn, tspacing, free if tnx == tny else (wx, wy))
     height = camera_height_m(world) if layout.height_m is None else float(layout.height_m)
     routes = [_route(kind, layout, centre, wx, wy, i, notes) for i, kind in enumerate(layout.routes)]
     return RecordingPlan(
@@ -479,7 +485,7 @@ def _readme(world_spec: str, layout: CyberzooLayout, plan: RecordingPlan, camera
          f"k·360/{layout.headings}; places {plan.spacing_m:g} m apart; `places.csv` (place, x, y, z, "
          "start_heading_deg); `truth.csv` (the pose of every frame)."),
         f"- `translation/`: a famcli dataset of {len(plan.translation)} stills at heading "
-        f"{layout.translation_heading_deg:g}° on a {layout.translation_grid}×{layout.translation_grid} grid "
+        f"{layout.translation_heading_deg:g}° on a {layout.translation_grid_xy[0]}×{layout.translation_grid_xy[1]} grid "
         f"{plan.translation_spacing_m:g} m apart (usable as it is).",
         f"- `routes/`: {'ROS 1 bags' if ros1 else 'ROS 2 bags'} "
         f"({', '.join(r.kind for r in plan.routes) or 'none'}), `sensor_msgs/Image` rgb8 on `/camera/image` and "

@@ -42,6 +42,8 @@ from famcli.report.tables import markdown_table
 
 __all__ = ["main", "run", "verify_results", "THESIS_TABLES", "THESIS_HOMING"]
 
+from famcli.reproduction.homing_study import THESIS_HOMING  # noqa: E402  (re-exported: the thesis's §VII outcomes)
+
 # Table III's rows as the thesis prints them, from the one copy of its numbers.
 _TABLE_III_ROWS = (("BoA average", "boa_mean_pct", "%"), ("BoA std. dev.", "boa_std_pct", "%"),
                    ("Peak ratio average", "peak_ratio_mean", ""), ("Peak ratio std. dev.", "peak_ratio_std", ""),
@@ -90,7 +92,7 @@ class Plan:
     patches_per_image: int = 2000
     homing_representations: str = "raw,textons,hsv"
     memory: str = "both"
-    noise_deg: float = 5.0
+    noise_deg_per_sqrt_s: float = 5.0  # heading noise per unit time (5° per step at 1 Hz)
     polyhaven_step_deg: float = 5.0
     # Thesis Table I/II scenes (famcli's hall and photo room after the thesis's description, §V):
     # frames 3:2 as the thesis's 480×320, textons on 240×160 frames, raw 48×32 (docs/validation.md).
@@ -106,13 +108,11 @@ class Plan:
     ablations: str = "all"  # "all", or "blur": motion blur only (QUICK)
     hall_routes: tuple[str, ...] = ("turns", "alternating", "half-circle")
     hall_route_length_m: float = 20.0
-    hall_trials: int = 10  # trials per model and route, each with its own heading noise (success rate ± Wilson CI)
-    # The thesis's closed loop (§VII): home at x = 4 m, y = 12 m, routes of ≈ 20 m; famcli's hall has its origin at
-    # its centre, and heading 270° (along −y) is the one direction a 20 m route from there stays inside it.
-    hall_home_m: tuple[float, float] = (4.0, 12.0)
-    hall_route_heading_deg: float = 270.0
+    hall_trials: int = 8  # replicated trials per model and route, each with its own heading noise (Wilson CI)
+    homing_ablations: tuple[str, ...] | str = "all"  # famcli.reproduction.homing_study's ablations to fly
+    before_trials: int = 10  # famcli 0.1's setup re-flown with its own 10 trials
+    # The thesis's closed loop (§VII): home at x = 4 m, y = 12 m, routes of ≈ 20 m (famcli.reproduction.homing_study).
     homing_rate: str = "thesis"  # --rate: the thesis's 1 / 5 / 20 Hz for textons / raw / HSV
-    homing_stop_radius_m: float = 1.0
 
 
 FULL = Plan(trials=5)
@@ -120,7 +120,7 @@ QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), rou
              render_size="128x72", patches_per_image=500, memory="both", hall_grid="3x5", hall_spacing_m=6.0,
              hall_translation_grid=3, hall_translation_spacing_m=4.0, sim_room_grid=3, sim_render_size="120x80",
              sim_patches_per_image=None, texton_train_frames=300, ablations="blur", hall_routes=("turns",),
-             hall_route_length_m=10.0, hall_trials=2)
+             hall_route_length_m=10.0, hall_trials=2, homing_ablations=("rate-5hz",), before_trials=2)
 
 
 #: The smoothing reading that reproduces the shape of the thesis's Figs. 10–12 (docs/analyze-rotation.md).
@@ -249,129 +249,48 @@ def measure_rates(homing_dir: Path) -> list[tuple[str, ...]]:
     return rows
 
 
-#: What the thesis reports for each closed-loop route (§VII and the captions of Figs. 18–20), per
-#: representation and memory, and whether it got home ("home", "not home") or is only relative ("rel").
-THESIS_HOMING = {
-    "turns": {
-        "figure": 18,
-        ("raw", "perfect"): ("not home", "diverges from the route, following its curvature (≈5 Hz)"),
-        ("textons", "perfect"): ("home", "approximately reaches home, turns a little late (≈1 Hz)"),
-        ("hsv", "perfect"): ("home", "approximately reaches home, turns too early, cuts the path (≈20 Hz)"),
-        "infomax": ("rel", "slightly worse than the perfect memory, quite similar"),
-    },
-    "alternating": {
-        "figure": 19,
-        ("raw", "perfect"): ("rel", "as Fig. 18: less well than textons and HSV"),
-        ("textons", "perfect"): ("rel", "as Fig. 18; slightly worse than HSV"),
-        ("hsv", "perfect"): ("rel", "as Fig. 18; slightly better than textons"),
-        ("textons", "infomax"): ("rel", "better than textons with a perfect memory"),
-        "infomax": ("rel", "similar to the perfect memory"),
-    },
-    "half-circle": {
-        "figure": 20,
-        "perfect": ("not home", "no method reaches home; all get about halfway"),
-        "infomax": ("not home", "no method reaches home; all get about halfway"),
-    },
-}
-
-
-def _thesis_homing(kind: str, rep: str, memory: str) -> tuple[str, str]:
-    t = THESIS_HOMING.get(kind, {})
-    return t.get((rep, memory)) or t.get(memory) or ("", "not flown in the thesis")
-
-
-def _agrees(outcome: str, rate: float, low: float, high: float) -> str:
-    """A thesis outcome (home / not home) against a success rate and its 95 % interval.
-
-    yes: the rate is on the thesis's side of 50 %; no: the whole interval is on the other side; unclear: the
-    rate is on the other side but the interval reaches the thesis's; — where the thesis only compares methods.
-    """
-    if outcome not in ("home", "not home"):
-        return "—"
-    home = outcome == "home"
-    if (rate >= 0.5) == home:
-        return "yes"
-    return "unclear" if (high >= 0.5 if home else low < 0.5) else "no"
-
-
-def _homing_rates_table(kind: str, d: Path) -> str:
-    """One route's outcome per representation × memory: success with its Wilson interval, beside the thesis."""
+def _compact_homing_table(d: Path) -> str:
+    """One homing run per representation × memory: success at each radius, closest approach, share flown."""
     import pandas as pd
 
     t = pd.read_csv(d / "table.csv")
-    trials = pd.read_csv(d / "trials.csv")
     rows = []
-    order = {"perfect": 0, "infomax": 1}
-    t = t.sort_values(["representation", "memory"], key=lambda c: c.map(order) if c.name == "memory" else
-                      c.map({"raw": 0, "textons": 1, "hsv": 2}).fillna(3))
     for r in t.itertuples():
-        g = trials[(trials.representation == r.representation) & (trials.memory == r.memory)]
-        k, n = int(g.success.sum()), int(len(g))
-        outcome, text = _thesis_homing(kind, r.representation, r.memory)
-        rows.append((r.representation, r.memory, f"{r.rate_hz:g}", f"{k}/{n} ({k / n:.0%})",
-                     f"{r.success_ci95_low:.0%}–{r.success_ci95_high:.0%}", f"{g.final_distance_m.median():.2f}",
-                     f"{g.min_distance_m.median():.2f}", text, _agrees(outcome, k / n, r.success_ci95_low,
-                                                                               r.success_ci95_high)))
-    return markdown_table(["representation", "memory", "rate [Hz]", "home (trials)", "95 % CI (Wilson)",
-                           "final distance [m], median", "closest to home [m], median",
-                           f"thesis (Fig. {THESIS_HOMING.get(kind, {}).get('figure', '—')})", "agrees?"], rows)
+        cells = [f"{getattr(r, f'within_{x:g}m_rate'):.0%} ({getattr(r, f'within_{x:g}m_ci95_low'):.0%}–"
+                 f"{getattr(r, f'within_{x:g}m_ci95_high'):.0%})" if hasattr(r, f"within_{x:g}m_rate") else "—"
+                 for x in (0.5, 1.0, 2.0)]
+        rows.append((r.representation, r.memory, f"{r.rate_hz:g}", f"{int(r.trials)}", *cells,
+                     f"{r.min_distance_m:.2f}", f"{r.route_flown_share:.0%}", f"{r.mean_route_distance_m:.2f}"))
+    return markdown_table(["representation", "memory", "rate [Hz]", "trials", "≤ 0.5 m (95 % CI)", "≤ 1 m",
+                           "≤ 2 m", "closest [m], mean", "route flown, mean", "distance to route [m], mean"], rows)
 
 
-def _infomax_note(hall_dirs: list[tuple[str, Path]]) -> str:
-    """The closing note on Infomax: this run's success counts beside the perfect memory's, and why."""
-    import pandas as pd
+def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], study=None, plan=None) -> str:
+    from famcli.reproduction.homing_study import homing_summary, homing_tables
+    from famcli.reproduction.notes import homing_setup_note
 
-    counts: dict[tuple[str, str], list[int]] = {}
-    for _, d in hall_dirs:
-        trials = pd.read_csv(d / "trials.csv")
-        for (rep, mem), g in trials.groupby(["representation", "memory"]):
-            c = counts.setdefault((rep, mem), [0, 0])
-            c[0] += int(g.success.sum())
-            c[1] += int(len(g))
-    reps = [r for r in ("raw", "textons", "hsv") if (r, "perfect") in counts and (r, "infomax") in counts]
-    parts = [f"{r} {counts[(r, 'infomax')][0]}/{counts[(r, 'infomax')][1]} against "
-             f"{counts[(r, 'perfect')][0]}/{counts[(r, 'perfect')][1]}" for r in reps]
-    return ("**Infomax beside the perfect memory.** Over the sports-hall routes above, Infomax (M = 200, 500 epochs, "
-            "η = 10⁻³, the thesis's initialisation, famcli's global input standardisation; raw pixels at 16×12) got "
-            "home in " + "; ".join(parts) + " trials (Infomax against the perfect memory, per representation). "
-            "Earlier versions of this report flew one noise-free trial per route across the hall's short axis "
-            "(home at (−9, 8), 6 m from the side wall the homing flight faces), where Infomax failed almost everywhere. "
-            "Measured in "
-            "docs/homing.md (section “Infomax that learns”, raw pixels, 5 noisy trials per route): on that axis "
-            "Infomax gets home in 0 of 15 trials against 10 of 15 for the perfect memory and 9 of 15 for a perfect "
-            "memory of the same 16×12 views — so not the resolution but the learning: at η = 10⁻³ a trained view "
-            "stands out little from views turned by 10–20° (open-loop heading error 9° against 1° for the perfect "
-            "memory); η = 10⁻² or Baddeley's per-unit initialisation (`--infomax-init baddeley`) cut that error to "
-            "2–3° and get home in 3 of 15. On the thesis's own start and axis, used here, the default Infomax homes "
-            "about as often as the perfect memory (7 of 15 against 8 of 15), the thesis's “slightly worse”; without "
-            "an input standardisation (`--infomax-standardise none`, what the thesis's text describes) only 2 of 15. "
-            "Why the cross-hall route is so much harder for Infomax than for a perfect memory is not settled by "
-            "these measurements.\n")
-
-
-def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], hall_dirs=(), plan=None) -> str:
     parts = []
-    if hall_dirs:
-        parts.append(
-            "### Sports hall: the thesis's routes at the thesis's rates\n\n"
-            f"Each model flies {plan.hall_trials} trials per route, each with its own heading noise (σ = "
-            f"{plan.noise_deg:g}° per step, Baddeley), at the thesis's control rates (`--rate {plan.homing_rate}`: "
-            "raw 5 Hz, textons 1 Hz, HSV 20 Hz), home at "
-            f"({plan.hall_home_m[0]:g}, {plan.hall_home_m[1]:g}) m as in the thesis, routes of "
-            f"{plan.hall_route_length_m:g} m along −y (famcli's hall, after the thesis's description, has its origin at "
-            "its centre: −y is the one direction such a route fits from there). A trial gets home when it comes within "
-            f"{plan.homing_stop_radius_m:g} m of it (the thesis’s runs “approximately reach the initial location”). "
-            "Success is a rate with its 95 % Wilson interval; the thesis column quotes §VII for that route. "
-            "“agrees?” sets a thesis outcome of home / not home against the rate: yes when the rate is on the "
-            "thesis's side of 50 %, no when the whole interval is on the other side, unclear when only the interval "
-            "reaches the thesis's side; — where the thesis only compares methods.\n")
-        for (label, d), kind in hall_dirs:
-            parts.append(f"#### {label}\n\n" + _homing_rates_table(kind, d))
-            for fig in _figures(d):
-                parts.append(_figure_md(report_dir, fig, _caption(fig)))
-        parts.append(_infomax_note([x for x, _ in hall_dirs]))
+    if study is not None:
+        df, setups, study_dir = study
+        results, ablations = homing_tables(df, setups)
+        parts += ["### Sports hall: the thesis's closed loop", ""] + [line + "\n" for line in homing_summary(df, setups)]
+        parts += [homing_setup_note(study_dir, setups), "",
+                  "*Per route: the thesis's words beside famcli's noise-free flight and its replicated trials*", "",
+                  results, "",
+                  "- Success at a radius is judged from the same flights (closest approach; a flight stops at "
+                  "0.5 m, so a larger radius is told by its closest approach). “agrees?” sets the thesis's home / "
+                  "not home against the replicated trials within 1 m: yes when the Wilson interval lies on the "
+                  "thesis's side of 50 %, no when it lies on the other, unclear when it holds 50 %; — where the "
+                  "thesis only compares methods. The thesis judges by eye from its figures.", "",
+                  "*Ablations on the turns route (Fig. 18), perfect memory, the replicated trials' seeds: each row "
+                  "one change; Δ is its success within 1 m minus the replicated setup's, with Newcombe's 95 % "
+                  "interval; **moves** where that interval excludes 0*", "", ablations, ""]
+        for name in ("thesis", "replicated"):
+            for fig in sorted((study_dir / name).glob("*/homing.png")):
+                parts.append(_figure_md(report_dir, fig, f"{fig.parent.name} route, {name} — mirrors thesis Figs. "
+                                                         "18–20: trained route (blue) and homing paths"))
     for label, d in homing_dirs:
-        parts.append(f"### Homing: {label}\n\n" + _read_md(d / "table.md"))
+        parts.append(f"### Homing: {label}\n\n" + homing_setup_note(d) + "\n\n" + _compact_homing_table(d))
         for fig in _figures(d):
             parts.append(_figure_md(report_dir, fig, _caption(fig)))
     return "\n".join(parts)
@@ -587,11 +506,22 @@ class _Run:
 
 
 def _cpu_seconds() -> float:
-    """CPU time of this process and of its finished worker processes (a loaded machine stretches wall time, not this)."""
+    """CPU time of this process, its finished children and its live worker processes (joblib's loky workers
+    outlive a step, so the kernel's count of reaped children alone misses them); a loaded machine stretches
+    wall time, not this."""
     import resource
 
+    import psutil
+
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+    live = 0.0
+    for child in psutil.Process().children(recursive=True):
+        try:
+            t = child.cpu_times()
+            live += t.user + t.system
+        except psutil.Error:  # it ended while being read: the kernel counts it among the reaped
+            pass
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime + live
 
 
 def _start(out: Path) -> None:
@@ -1016,40 +946,36 @@ _HALL_FIGURES = {"turns": 18, "alternating": 19, "half-circle": 20}
 
 
 def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
-    """Closed-loop homing in the sports hall, the photo room and along the recorded arena (Figs. 18–20)."""
+    """Closed-loop homing: the sports-hall study (Figs. 18–20), the photo room, and along the recorded arena."""
+    from famcli.reproduction.homing_study import StudyPlan, load_study, run_study
+
     plan, out = r.plan, r.out
     (out / "homing").mkdir()
-    hall_dirs = []
-    with r.step("simulate homing (sports hall, thesis Figs. 18–20)"):
-        for kind in plan.hall_routes:
-            d = out / "homing" / f"sports-hall-{kind}"
-            _famcli("simulate", "homing", "sports-hall", "--route", kind, "--route-length-m", plan.hall_route_length_m,
-                    f"--home={plan.hall_home_m[0]:g},{plan.hall_home_m[1]:g}", "--route-heading-deg",
-                    plan.hall_route_heading_deg, "-o", d, "--memory", "both", "--representations",
-                    plan.homing_representations, "--rate", plan.homing_rate, "--noise-deg", plan.noise_deg,
-                    "--stop-radius-m", plan.homing_stop_radius_m, "--trials", plan.hall_trials,
-                    "--textons", hall["textons"], "--jobs", 2, "--seed", 0)
-            hall_dirs.append(((f"sports hall, {kind} route ({plan.hall_route_length_m:g} m; thesis Fig. "
-                               f"{THESIS_HOMING.get(kind, {}).get('figure', '18–20')})", d), kind))
+    study_dir = out / "homing" / "sports-hall"
+    with r.step("simulate homing (sports hall, thesis Figs. 18–20, with ablations)"):
+        study = StudyPlan(trials=plan.hall_trials, ablations=plan.homing_ablations, routes=plan.hall_routes,
+                          route_length_m=plan.hall_route_length_m, before_trials=plan.before_trials)
+        setups = run_study(study_dir, study, {"scene": hall["textons"], "room": room["textons"]}, jobs=2,
+                           progress=info)
+        df = load_study(study_dir)
+        df.to_csv(study_dir / "study.csv", index=False, float_format="%.4g")
+    r.sections["homing_study"] = (df, setups, study_dir)
+    noise = ("--noise-deg-per-sqrt-s", plan.noise_deg_per_sqrt_s)
     with r.step("simulate homing (photo room)"):
         for kind in plan.routes:
             d = out / "homing" / f"photo-room-{kind}"
             _famcli("simulate", "homing", "photo-room", "--route", kind, "-o", d, "--memory", plan.memory,
                     "--representations", plan.homing_representations, "--trials", plan.trials,
-                    "--rate", plan.homing_rate, "--noise-deg", plan.noise_deg, "--textons", room["textons"],
-                    "--jobs", 2, "--seed", 0)
-            r.homing_dirs.append((f"photo room, {kind} route, heading noise σ = {plan.noise_deg:g}° (Baddeley), "
-                                  f"rates `--rate {plan.homing_rate}`", d))
+                    "--rate", plan.homing_rate, *noise, "--textons", room["textons"], "--jobs", 2, "--seed", 0)
+            r.homing_dirs.append((f"photo room, {kind} route", d))
     with r.step("simulate homing (recorded arena)"):
         d = out / "homing" / "recorded-arena-straight"
         first = plan.routes[0]
         _famcli("simulate", "homing", room["arena"], "--route", room[f"route:{first}"], "-o", d, "--memory",
                 "perfect", "--representations", plan.homing_representations, "--trials", plan.trials,
-                "--rate", plan.homing_rate, "--textons", room["textons"], "--noise-deg", plan.noise_deg, "--seed", 0)
-        r.homing_dirs.append((f"along the recorded arena (rendered → MP4 → extracted), {first} route from "
-                              f"its bag, heading noise σ = {plan.noise_deg:g}°, rates `--rate {plan.homing_rate}`", d))
+                "--rate", plan.homing_rate, "--textons", room["textons"], *noise, "--seed", 0)
+        r.homing_dirs.append((f"along the recorded arena (rendered → MP4 → extracted), {first} route from its bag", d))
     r.sections["homing"] = r.homing_dirs
-    r.sections["homing_hall"] = hall_dirs
 
 
 def _real_imagery(r: _Run, data_dir: Path, textons: Path) -> None:

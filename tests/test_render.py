@@ -494,3 +494,21 @@ def test_bad_turns_supersample_and_jobs_leave_nothing(cli, tmp_path):
     # The frame actually rendered (size × supersample) is what --max-pixels limits.
     assert_user_error(cli(*base, "--supersample", "4", "--max-pixels", "5000"), "--max-pixels")
     assert _leftovers(tmp_path, "rec") == []
+
+
+def test_rectangular_translation_grid_covers_each_axis_at_its_spacing(cli, tmp_path):
+    """--translation-grid NXxNY: NX stills along x, NY along y, one spacing, centred on the room (thesis Table II)."""
+    out = tmp_path / "rec"
+    r = cli("--quiet", "datasets", "render", "photo-room", "-o", out, "--grid", "1", "--headings", "8", "--size",
+            "32x18", "--translation-grid", "3x5", "--translation-spacing", "2", "--routes", "none", "--turns", "dataset")
+    assert r.exit_code == 0, r.stderr
+    tr = Dataset.read(out / "translation")
+    xs, ys = np.unique(tr.frames["x"].round(6)), np.unique(tr.frames["y"].round(6))
+    # the photo room is centred on (0, 0): 3 columns at −2, 0, 2 and 5 rows at −4 … 4
+    assert xs.tolist() == pytest.approx([-2, 0, 2]) and ys.tolist() == pytest.approx([-4, -2, 0, 2, 4])
+    assert len(tr) == 15
+    # a grid wider than the room along one axis is refused with the axis's free width, nothing written
+    bad = cli("datasets", "render", "photo-room", "-o", tmp_path / "bad", "--grid", "1", "--headings", "8", "--size",
+              "32x18", "--translation-grid", "3x9", "--translation-spacing", "2", "--routes", "none")
+    assert_user_error(bad, "3×9 grid", "--translation-spacing", "9.50 m free")
+    assert not (tmp_path / "bad").exists()

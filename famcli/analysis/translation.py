@@ -24,6 +24,9 @@ __all__ = [
     "TranslationResult",
     "local_optima_grid",
     "local_optima_scattered",
+    "count_local_optima",
+    "OPTIMA_DEFINITIONS",
+    "familiar_region_fraction",
     "delaunay_neighbours",
     "grid_neighbours",
     "steepest_ascent_vectors",
@@ -63,6 +66,97 @@ def local_optima_grid(familiarity_2d: np.ndarray) -> np.ndarray:
         # a NaN neighbour compares False, so it never disqualifies a cell
         is_max &= ~(nb >= f)
     return is_max
+
+
+#: The definitions of a local optimum Table II's counts are shown under (the thesis states none): name →
+#: (boundary cells counted, plateau tolerance as a fraction of the map's range).
+OPTIMA_DEFINITIONS: dict[str, tuple[bool, float]] = {
+    "strict, edges in": (True, 0.0),
+    "strict, edges out": (False, 0.0),
+    "plateau 1 %, edges in": (True, 0.01),
+    "plateau 1 %, edges out": (False, 0.01),
+}
+
+
+def count_local_optima(familiarity_2d: np.ndarray, boundary: bool = True, plateau_tolerance: float = 0.0) -> int:
+    """Number of local optima of a grid map under one definition.
+
+    With ``plateau_tolerance`` 0 this is the count of :func:`local_optima_grid` (strict maxima over the
+    8-neighbourhood). With a tolerance t > 0 a cell is a candidate when no neighbour exceeds it by more than
+    t × (max − min) of the map, and each 8-connected group of candidates counts once (a flat top is one
+    optimum, not none). ``boundary=False`` drops optima on the grid's outer ring (a map's edge is where
+    the grid ends, not where familiarity peaks).
+
+    Parameters
+    ----------
+    familiarity_2d : array (ny, nx)
+        NaN cells are never optima and are ignored as neighbours.
+    boundary : bool
+        Count optima on the outer ring of cells.
+    plateau_tolerance : float
+        Fraction of the map's range within which neighbours count as level.
+
+    Returns
+    -------
+    int
+    """
+    from scipy import ndimage
+
+    f = np.asarray(familiarity_2d, dtype=float)
+    if f.ndim != 2:
+        raise ParameterError("familiarity_2d", f"expected a 2-D map, got shape {f.shape}")
+    if not (np.isfinite(plateau_tolerance) and plateau_tolerance >= 0):
+        raise ParameterError("plateau_tolerance", f"plateau_tolerance must be ≥ 0, got {plateau_tolerance}")
+    finite = np.isfinite(f)
+    if not finite.any():
+        return 0
+    if plateau_tolerance == 0:
+        optima = local_optima_grid(f)
+    else:
+        tol = plateau_tolerance * float(np.nanmax(f) - np.nanmin(f))
+        padded = np.pad(f, 1, constant_values=np.nan)
+        ny, nx = f.shape
+        optima = finite.copy()
+        for dy, dx in _OFFSETS:
+            nb = padded[1 + dy : 1 + dy + ny, 1 + dx : 1 + dx + nx]
+            optima &= ~(nb > f + tol)
+    labels, n = ndimage.label(optima, structure=np.ones((3, 3), dtype=bool))
+    if boundary:
+        return int(n)
+    inner = np.zeros_like(optima)
+    inner[1:-1, 1:-1] = True
+    # a group reaching the outer ring is an edge optimum
+    edge_groups = set(np.unique(labels[optima & ~inner]).tolist())
+    return int(sum(1 for k in range(1, n + 1) if k not in edge_groups))
+
+
+def familiar_region_fraction(familiarity_2d: np.ndarray, level: float = 0.9) -> float:
+    """Share of a map's places at least ``level`` of the way from its least to its most familiar value.
+
+    The "region of optimal familiarity" thesis §V-B sets raw pixels' distinct peak against: 1 / n for a
+    single peak, larger when many places look nearly as familiar as the best one.
+
+    Parameters
+    ----------
+    familiarity_2d : array
+        Any shape; NaN places are left out.
+    level : float
+        In (0, 1].
+
+    Returns
+    -------
+    float
+    """
+    f = np.asarray(familiarity_2d, dtype=float)
+    f = f[np.isfinite(f)]
+    if not 0 < level <= 1:
+        raise ParameterError("level", f"level must be in (0, 1], got {level}")
+    if f.size == 0:
+        raise ParameterError("familiarity_2d", "the map has no finite values")
+    lo, hi = float(f.min()), float(f.max())
+    if hi == lo:
+        return 1.0
+    return float(np.mean((f - lo) / (hi - lo) >= level))
 
 
 def _csr_from_pairs(n: int, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

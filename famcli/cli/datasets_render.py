@@ -71,8 +71,8 @@ class _GridType(click.ParamType):
 @room_box_option
 @capture_height_option
 @start_heading_option
-@click.option("--translation-grid", type=click.IntRange(1, None), default=7, show_default=True,
-              help="Still places per side of the translation grid.")
+@click.option("--translation-grid", type=_GridType(), default="7", show_default=True,
+              help="Stills per side of the translation grid (N: N×N), or NXxNY: NX along x by NY along y.")
 @click.option("--translation-spacing", "translation_spacing_m", type=float, default=None,
               help="Metres between stills [default: the rotation grid's extent].")
 @click.option("--heading", "translation_heading_deg", type=float, default=0.0, show_default=True,
@@ -103,7 +103,7 @@ class _GridType(click.ParamType):
 @overwrite_option
 @deprecated("--route-length", "--route-length-m", "route_length_m", "datasets render")
 def render(world_spec: str, output: Path, layout: str, grid, spacing_m, headings: int, size, supersample: int, hfov_deg: float,
-           height_m, room_box_m, capture_height_m, start_heading_deg: float, translation_grid: int, translation_spacing_m,
+           height_m, room_box_m, capture_height_m, start_heading_deg: float, translation_grid, translation_spacing_m,
            translation_heading_deg: float, routes: tuple[str, ...], route_length_m: float, turns: str, fps: float, bag_format: str,
            seed: int, wobble_m: float, yaw_jitter_deg: float, exposure_drift: float, noise_sigma: float,
            motion_blur: float, jpeg_quality, max_pixels: int, figure_format: str, dpi: float, jobs: int,
