@@ -101,10 +101,13 @@ class Plan:
     texton_train_frames: int = 1200  # frames of a scene its dictionary is trained on (every n-th)
     hall_grid: str = "11x21"  # 231 places (thesis Fig. 8)
     hall_spacing_m: float = 2.9  # 3 m would stand the outer ring on the walls (docs/validation.md)
-    hall_translation_grid: int = 7
-    hall_translation_spacing_m: float = 2.0
+    # Table II's grids cover each room as the thesis's did ("matched against views from the entire room"):
+    # the places of the rotation grid, one still each.
+    hall_translation_grid: str = "11x21"
+    hall_translation_spacing_m: float = 2.9
     sim_room_grid: int = 9  # 81 places, 1 m apart (thesis Fig. 9)
-    ablation_grid: int = 3  # central places re-rendered for each ablation
+    sim_room_translation_grid: int = 9
+    ablation_grid: int = 3  # about this many places a side, spread over each scene's grid, re-rendered per ablation
     ablations: str = "all"  # "all", or "blur": motion blur only (QUICK)
     hall_routes: tuple[str, ...] = ("turns", "alternating", "half-circle")
     hall_route_length_m: float = 20.0
@@ -118,7 +121,7 @@ class Plan:
 FULL = Plan(trials=5)
 QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), route_length_m=3.0, trials=1,
              render_size="128x72", patches_per_image=500, memory="both", hall_grid="3x5", hall_spacing_m=6.0,
-             hall_translation_grid=3, hall_translation_spacing_m=4.0, sim_room_grid=3, sim_render_size="120x80",
+             hall_translation_grid="3x5", hall_translation_spacing_m=6.0, sim_room_grid=3, sim_room_translation_grid=3, sim_render_size="120x80",
              sim_patches_per_image=None, texton_train_frames=300, ablations="blur", hall_routes=("turns",),
              hall_route_length_m=10.0, hall_trials=2, homing_ablations=("rate-5hz",), before_trials=2)
 
@@ -127,7 +130,7 @@ QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), rou
 THESIS_SMOOTHING = ("--smoothing", "matlab")
 
 
-def _smoothing_paragraph(readings: dict) -> str:
+def _smoothing_paragraph(readings: dict, offsets: dict | None = None) -> str:
     """Which reading reproduces Fig. 10's rise and fall, from this run's own BoA-vs-span numbers."""
     from famcli.report import OVER_SMOOTHED_SPAN
 
@@ -147,8 +150,9 @@ def _smoothing_paragraph(readings: dict) -> str:
 
     matlab, circular = rises_and_falls("matlab"), rises_and_falls("circular")
     if matlab and not circular:
-        verdict = ("Only the span counted in samples (MATLAB's reading) rises and falls as the thesis's figures do, "
-                   "which makes the thesis's \"≈30°\" a unit slip: 30 samples of 5° are 150°.")
+        verdict = ("Only the span counted in samples (MATLAB's reading) rises and falls as the thesis's figures do. "
+                   "That suggests — an inference from the curves' shape, not something the thesis states — that its "
+                   "\"≈30\" counts samples of 5°, i.e. 150°.")
     else:
         verdict = (f"In this run the MATLAB reading {'rises and falls' if matlab else 'does not rise and fall'} for "
                    f"every representation and the circular reading {'does' if circular else 'does not'}: this run "
@@ -158,7 +162,19 @@ def _smoothing_paragraph(readings: dict) -> str:
             f"best span → at {OVER_SMOOTHED_SPAN:g}): MATLAB `smooth(y, span)`, span in samples of 5°: "
             f"{shape('matlab', ' samples')}; circular moving average, span in degrees: {shape('circular', '°')}. "
             + verdict + " The rotation tables and figures here use the MATLAB reading (`--smoothing matlab`); "
-            "docs/analyze-rotation.md has the measurements.\n")
+            "docs/analyze-rotation.md has the measurements.\n" + (_offsets_table(readings["matlab"], offsets)
+                                                                   if offsets else ""))
+
+
+def _offsets_table(boa: dict, offsets: dict) -> str:
+    """BoA beside the smoothed curve's peak offset from the trained heading, at each span (MATLAB reading)."""
+    reps = [r for r in ("raw", "textons", "hsv") if r in boa and r in offsets]
+    spans = sorted(boa[reps[0]], key=float)
+    rows = [(s, *(c for r in reps for c in (f"{boa[r][s]:.1f}", f"{offsets[r][s]:.0f}"))) for s in spans]
+    header = ["span [samples]"] + [c for r in reps for c in (f"{r} BoA [%]", f"{r} peak offset [°]")]
+    return ("\n*Sports hall, MATLAB reading: BoA of the mean over places and the median offset of each place's "
+            "smoothed peak from the trained heading; where the peak has moved, the BoA describes another heading*\n\n"
+            + markdown_table(header, rows))
 
 
 def _famcli(*args: object) -> None:
@@ -255,9 +271,9 @@ def _compact_homing_table(d: Path) -> str:
 
     t = pd.read_csv(d / "table.csv")
     rows = []
-    for r in t.itertuples():
-        cells = [f"{getattr(r, f'within_{x:g}m_rate'):.0%} ({getattr(r, f'within_{x:g}m_ci95_low'):.0%}–"
-                 f"{getattr(r, f'within_{x:g}m_ci95_high'):.0%})" if hasattr(r, f"within_{x:g}m_rate") else "—"
+    for _, r in t.iterrows():
+        cells = [f"{r[f'within_{x:g}m_rate']:.0%} ({r[f'within_{x:g}m_ci95_low']:.0%}–"
+                 f"{r[f'within_{x:g}m_ci95_high']:.0%})" if f"within_{x:g}m_rate" in r.index else "—"
                  for x in (0.5, 1.0, 2.0)]
         rows.append((r.representation, r.memory, f"{r.rate_hz:g}", f"{int(r.trials)}", *cells,
                      f"{r.min_distance_m:.2f}", f"{r.route_flown_share:.0%}", f"{r.mean_route_distance_m:.2f}"))
@@ -296,98 +312,189 @@ def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], study
     return "\n".join(parts)
 
 
+#: Thesis figure numbers of each scene's figures (Cyberzoo: Figs. 16/17; simulation: hall 8/10/13, room 9/12/14).
+_SCENE_FIGURES = {
+    "cyberzoo": {"fig16": "Fig. 16", "fig06": "Fig. 6", "fig10": "Fig. 10 (its Cyberzoo counterpart)",
+                 "fig11": "Fig. 11", "fig17": "Fig. 17"},
+    "hall": {"fig16": "Fig. 8", "fig10": "Fig. 10", "fig11": "Fig. 11", "fig17": "Fig. 13"},
+    "room": {"fig16": "Fig. 9", "fig10": "Fig. 12", "fig17": "Fig. 14"},
+}
+
+_FIGURE_WHAT = {"fig16": "mean familiarity curve, ±2σ band, example curves",
+                "fig06": "one place's curve with its BoA bounds and mean line",
+                "fig10": "BoA against smoothing span", "fig11": "curves smoothed at chosen spans",
+                "fig17": "familiarity map at one heading with steepest-ascent arrows"}
+
+
+def _scene_caption(scene: str, fig: Path) -> str:
+    key = next((k for k in _FIGURE_WHAT if fig.name.startswith(k)), None)
+    if key is None:
+        return _caption(fig)
+    thesis = _SCENE_FIGURES[scene].get(key)
+    return f"{fig.name} — {_FIGURE_WHAT[key]}" + (f" (mirrors thesis {thesis})" if thesis else "")
+
+
+#: Warnings the design expects on every run, said once here instead of at each command.
+EXPECTED_WARNINGS = (
+    ("resizing … frames to 16x12 changes the aspect ratio", "Infomax on raw pixels takes the thesis's 16×12 "
+     "(§VII) of a stored third that is taller than wide: the view is stretched, as the thesis's must have been."),
+    ("hsv: a frame keeps only … % of its pixels", "HSV counts only pixels of saturation ≥ 0.2 (the thesis's "
+     "threshold); grey walls keep few, which is what the representation measures."),
+)
+
+
+def _tally_numbers(text: str) -> tuple[int, int]:
+    """(agree, total) over every comparison table row of a report's text."""
+    rows = re.findall(r"^\|[^|\n]+\|[^|\n]+\|[^|\n]+\| (yes|no) \|$", text, flags=re.M)
+    return sum(r == "yes" for r in rows), len(rows)
+
+
+def _intro(out: Path, plan: Plan, sections: dict) -> list[str]:
+    from famcli.reproduction.notes import photo_count, read_run
+
+    rec = read_run(sections["recording"])
+    world = rec["inputs"]["world"]
+    lay = rec["parameters"]["layout"]
+    tgrid = lay["translation_grid"] if isinstance(lay["translation_grid"], list) else [lay["translation_grid"]] * 2
+    grid = lay["grid"] if isinstance(lay["grid"], list) else [lay["grid"]] * 2
+    return [
+        "Everything below was computed by `make reproduce` on this machine from the embedded photo room "
+        f"({photo_count(world)} real photographs from scikit-image's data on the walls of a "
+        f"{world['size_m'][0]:g}×{world['size_m'][1]:g}×{world['size_m'][2]:g} m room), rendered as a Cyberzoo-style "
+        f"recording ({grid[0]}×{grid[1]} rotation videos, {lay['headings']} headings each, a {tgrid[0]}×{tgrid[1]} "
+        "translation grid, routes as ROS 2 bags) and read back through `famcli extract video` and "
+        "`famcli extract bag`; and from famcli's sports hall and photo room, rendered after the thesis's description "
+        "of its SmartUAV scenes.",
+        "The thesis's Cyberzoo recordings are not public and its SmartUAV scenes are not available, so the numbers "
+        "are set beside the thesis's, not expected to equal them. The rendered arenas have no motion blur, rolling "
+        "shutter, flicker or drift (all off by default in `datasets render`) and their walls are flat boxes. Metric "
+        "definitions are in docs/method.md; every number below is read from the commands' own output files.",
+    ]
+
+
 def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float], data_dir: Path | None) -> Path:
     """Assemble REPORT.md (and REPORT.html with the figures inline)."""
+    from famcli.reproduction.conclusions import claims_table, evaluate_claims, load_evidence, tally, Verdict
+    from famcli.reproduction.homing_study import homing_summary
+    from famcli.reproduction.notes import scene_setup_note
+
     rot, trans = out / "rotation", out / "translation"
     ablations = sections.get("ablations", {})
-    lines = [
-        "# famcli — reproduction of van Dalen (2016)'s validation",
-        "",
-        "Everything below was computed by `make reproduce` on this machine from the embedded photo room "
-        "(real photographs from scikit-image's data on the walls of a 10×10×3 m room), rendered as a "
-        f"Cyberzoo-style recording ({plan.grid}×{plan.grid} rotation videos, 72 headings each, a "
-        f"{plan.translation_grid}×{plan.translation_grid} translation grid, routes as ROS 2 bags) and "
-        "read back through `famcli extract video` and `famcli extract bag`.",
-        "The thesis's Cyberzoo recordings are not public; its simulated sports hall and photo room (SmartUAV) "
-        "are not available either, so the numbers are set beside the thesis's, not expected to equal them.",
-        "",
-        "How to read the comparison: the rendered arenas have no motion blur, rolling shutter, flicker or "
-        "drift (all off by default in `datasets render`), and their walls are flat boxes; real turns on the spot "
-        "add spikes that shrink BoAs (the thesis's own explanation of Table III against Table I). The photo room "
-        "here is a grey room with nine photographs, so HSV — which only counts pixels with saturation ≥ 0.2 — "
-        "sees few of them and does worst, as in the thesis's photo room (Table I). Metric definitions are "
-        "in docs/method.md; every number below is read from the commands' own table files.",
-        "",
-        _figure_md(out, out / "arena-preview.png", "views of the rendered photo room (the embedded default arena)"),
-        _figure_md(out, out / "sports-hall-preview.png", "views of famcli's rendered sports hall (after the thesis's description of its SmartUAV hall)"),
-        "## Textons (thesis Fig. 5)",
-        "",
-        _figure_md(out, out / "textons.png", "mirrors thesis Fig. 5b: the 50 textons (5×5) trained on the arena"),
-        _figure_md(out, out / "textons-histogram.png", "mirrors thesis Fig. 5c: one frame and its texton histogram"),
+    work = out / "work"
+    body = [
         "## Rotation in the Cyberzoo layout (thesis Table III, Figs. 6, 10, 11, 16)",
         "",
         _comparison_block("III", rot, trans, "photo room in the Cyberzoo layout", _TABLE_III_OPTIMA,
-                          ablations.get("cyberzoo", []), _setup_notes("III", plan)),
+                          ablations.get("cyberzoo", []),
+                          [scene_setup_note("Table III", sections["recording"], rot, trans,
+                                            thesis="25 places on a 5×5 m grid of the Cyberzoo, 72 headings, raw "
+                                                   "64×36 (Fig. 16), translation stills 64×48 (Fig. 17).")]),
     ]
     for fig in _figures(rot):
-        lines.append(_figure_md(out, fig, _caption(fig)))
-    lines += ["## Rotation in the simulated scenes (thesis Table I, Figs. 8–12)", "",
-              "famcli's sports hall and photo room are rendered after the thesis's description of its SmartUAV "
-              "scenes (§V: a 30×60 m hall with two orange poles on its centre line; a grey 10×10 m room with "
-              "framed photographs); the SmartUAV scenes themselves are not available.", "",
-              _comparison_block("I-sports-hall", out / "sports-hall" / "rotation", None, "sports hall", None,
-                                ablations.get("sports-hall", []), _setup_notes("I-sports-hall", plan))]
+        body.append(_figure_md(out, fig, _scene_caption("cyberzoo", fig)))
+    body += ["## Rotation in the simulated scenes (thesis Table I, Figs. 8–12)", "",
+             "famcli's sports hall and photo room are rendered after the thesis's description of its SmartUAV "
+             "scenes (§V: a 30×60 m hall with two orange poles on its centre line; a grey 10×10 m room with "
+             "framed photographs); the SmartUAV scenes themselves are not available.", "",
+             _comparison_block("I-sports-hall", out / "sports-hall" / "rotation", None, "sports hall", None,
+                               ablations.get("sports-hall", []),
+                               [scene_setup_note("Table I (sports hall)", work / "sports-hall",
+                                                 out / "sports-hall" / "rotation",
+                                                 thesis="231 places (Fig. 8: 11×21, which is 3 m apart over the whole "
+                                                        "hall although the text says \"1 meter\"; 3 m would stand the "
+                                                        "outer ring on the walls, so famcli keeps it 0.5 m inside), "
+                                                        "480×320 SmartUAV frames, raw 48×32, textons on all 36,816 "
+                                                        "patches of a 240×160 frame (Fig. 5).")])]
     for fig in _figures(out / "sports-hall" / "rotation"):
-        if fig.name.startswith(("fig16", "fig10-both", "fig11")):
-            lines.append(_figure_md(out, fig, "sports hall — " + _caption(fig)))
-    lines += [_comparison_block("I-photo-room", out / "photo-room-48x32" / "rotation", None, "photo room", None,
-                                ablations.get("photo-room-48x32", []), _setup_notes("I-photo-room", plan))]
+        if fig.name.startswith(("fig16", "fig10", "fig11")):
+            body.append(_figure_md(out, fig, "sports hall — " + _scene_caption("hall", fig)))
+    if "hsv_ablation" in sections:
+        body.append(sections["hsv_ablation"])
+    body += [_comparison_block("I-photo-room", out / "photo-room-48x32" / "rotation", None, "photo room", None,
+                               ablations.get("photo-room-48x32", []),
+                               [scene_setup_note("Table I (photo room)", work / "photo-room-48x32",
+                                                 out / "photo-room-48x32" / "rotation",
+                                                 thesis="81 places 1 m apart (Fig. 9), 480×320 frames, raw 48×32.")])]
     for fig in _figures(out / "photo-room-48x32" / "rotation"):
-        if fig.name.startswith("fig16"):
-            lines.append(_figure_md(out, fig, "photo room — " + _caption(fig)))
+        if fig.name.startswith(("fig16", "fig10")):
+            body.append(_figure_md(out, fig, "photo room — " + _scene_caption("room", fig)))
     if "smoothing_readings" in sections:
-        lines += [_smoothing_paragraph(sections["smoothing_readings"])]
-    lines += ["## Translation (thesis Table II, Figs. 13, 14, 17)", "",
-              _table_ii_block(out, ablations, plan)]
-    for folder, label in ((out / "sports-hall" / "translation", "sports hall"),
-                          (out / "photo-room-48x32" / "translation", "photo room"), (trans, "photo room, Cyberzoo layout")):
+        body += [_smoothing_paragraph(sections["smoothing_readings"], sections.get("smoothing_offsets"))]
+    body += ["## Translation (thesis Table II, Figs. 13, 14, 17)", "", _table_ii_block(out, ablations, plan)]
+    for folder, scene, label in ((out / "sports-hall" / "translation", "hall", "sports hall"),
+                                 (out / "photo-room-48x32" / "translation", "room", "photo room"),
+                                 (trans, "cyberzoo", "photo room, Cyberzoo layout")):
         for fig in _figures(folder):
-            lines.append(_figure_md(out, fig, f"{label} — " + _caption(fig)))
+            body.append(_figure_md(out, fig, f"{label} — " + _scene_caption(scene, fig)))
     if "polyhaven" in sections:
         ph = sections["polyhaven"]
-        lines += ["## Real imagery: rotation at the 12 Poly Haven places", "",
-                  f"Panoramas from `{data_dir}`, cut into 72 pinhole views each by `famcli extract panorama`.", "",
-                  _comparison_block("III", ph, None, "12 Poly Haven places", None, [],
-                                    ["views 160×90 (hfov 90°) cut from still panoramas; raw 64×36, textons on all "
-                                     "patches, the photo room's dictionary"],
-                                    why_none="views cut from a still panorama: nothing was rendered to ablate")]
+        body += ["## Real imagery: rotation at the 12 Poly Haven places", "",
+                 f"Panoramas from `{data_dir}`, cut into 72 pinhole views each by `famcli extract panorama`.", "",
+                 _comparison_block("III", ph, None, "12 Poly Haven places", None, [],
+                                   ["views 160×90 (hfov 90°) cut from still panoramas; raw 64×36, textons on all "
+                                    "patches, the photo room's dictionary"],
+                                   why_none="views cut from a still panorama: nothing was rendered to ablate")]
         for fig in _figures(ph):
             if fig.name.startswith("fig16"):
-                lines.append(_figure_md(out, fig, _caption(fig)))
+                body.append(_figure_md(out, fig, _caption(fig)))
     if "panorama_room" in sections:
         pr = sections["panorama_room"]
-        lines += [f"## Real imagery: rotation in a panorama-room arena ({sections.get('panorama_room_name', '')})", "",
-                  _read_md(pr / "table.md")]
-    lines += ["## Homing (thesis §VII, Figs. 18–20)", "",
-              _homing_section(out, sections["homing"], sections.get("homing_hall", ()), plan)]
-    lines += ["## Speed of each representation: control-loop step rates on this machine", "",
-              "One control step of the window strategy: encode every window of the forward view and score it "
-              "against the memory (rendering excluded), sports hall, turns route: timed before flying "
-              "(`run.json` `step_time_s`, median of 5; the step rate is its inverse) and per step while flying "
-              "(`trials.csv`, median over trials; it carries the load of parallel trials), beside the rates the "
-              "thesis's closed loop ran at in "
-              "SmartUAV on a 2016 laptop (§VII; those include its simulator). famcli's windows share one "
-              "encoding of the image (texton labels and HSV bins once per pixel), the thesis's textons "
-              "extracted all patches of every frame.", "",
-              markdown_table(["representation", "memory", "input", "camera, stored views", "time per step",
-                              "per step while flying", "step rate", "thesis rate", "famcli / thesis"],
-                             sections["rates"])]
+        body += [f"## Real imagery: rotation in a panorama-room arena ({sections.get('panorama_room_name', '')})", "",
+                 _read_md(pr / "table.md")]
+    body += ["## Homing (thesis §VII, Figs. 18–20)", "",
+             _homing_section(out, sections["homing"], sections.get("homing_study"), plan)]
+    body += ["## Speed of each representation: control-loop step rates on this machine", "",
+             "One control step of the window strategy: encode every window of the forward view and score it "
+             "against the memory (rendering excluded), sports hall, turns route, the thesis's setup: timed before "
+             "flying (`run.json` `step_time_s`, median of 5; the step rate is its inverse) and per step while flying "
+             "(`trials.csv`, median over trials), beside the rates the thesis's closed loop ran at in SmartUAV on a "
+             "2016 laptop (§VII; those include its simulator). famcli's windows share one encoding of the image "
+             "(texton labels and HSV bins once per pixel).", "",
+             markdown_table(["representation", "memory", "input", "camera, stored views", "time per step",
+                             "per step while flying", "step rate", "thesis rate", "famcli / thesis"],
+                            sections["rates"])]
     cpu = sections.get("cpu_s", {})
-    lines += ["## Wall time", "", markdown_table(["step", "seconds", "CPU seconds"],
-                                                 [(k, f"{v:.1f}", f"{cpu.get(k, float('nan')):.1f}")
-                                                  for k, v in timings.items()])]
+    body += ["## Wall time", "",
+             "CPU seconds count this process, its finished children and its live worker processes.", "",
+             markdown_table(["step", "seconds", "CPU seconds"],
+                            [(k, f"{v:.1f}", f"{cpu.get(k, float('nan')):.1f}") for k, v in timings.items()]),
+             "", "## Warnings the design expects", "",
+             "These are printed once per command where they apply; they are not faults of the run:", ""]
+    body += [f"- `{w}`: {why}" for w, why in EXPECTED_WARNINGS]
+    body_text = "\n".join(body)
+    homing = sections.get("homing_study")
+    evidence = load_evidence(out, {"hall": sections.get("smoothing_readings", {}).get("matlab", {})},
+                             homing[0] if homing else None)
+    claims = evaluate_claims(evidence)
+    counts = tally(claims)
+    agree, total = _tally_numbers(body_text)
+    head = ["# famcli — reproduction of van Dalen (2016)'s validation", "",
+            f"**Numbers:** {agree} of {total} of the thesis's numbers agree with famcli's (each thesis value "
+            "inside famcli's 95 % interval, or a count equal). "
+            f"**Conclusions:** of {len(claims)} qualitative claims of the thesis (§§V–IX), "
+            f"{counts[Verdict.REPRODUCED]} reproduced, {counts[Verdict.NOT_REPRODUCED]} not reproduced, "
+            f"{counts[Verdict.CANNOT_TELL]} cannot tell (table below).", ""]
+    if homing:
+        head += ["**Homing:** " + " ".join(homing_summary(homing[0], homing[1])[1:]), ""]
+    head += [f"Run time {sum(timings.values()):.0f} s on this machine; the steps are timed at the end.", ""]
+    head += _intro(out, plan, sections) + [""]
+    head += ["## The thesis's conclusions, claim by claim", "",
+             "Each row: the claim as the thesis makes it, what this run measured (differences with their 95 % "
+             "intervals: bootstrap over places, Wilson or Newcombe over homing trials), and the verdict: reproduced "
+             "when the interval lies on the claim's side, not reproduced when it lies on the other, cannot tell when "
+             "it holds both or the run lacks the data (docs/validation.md has the rules).", "",
+             claims_table(claims), "",
+             _figure_md(out, out / "arena-preview.png", "views of the rendered photo room (the embedded default arena)"),
+             _figure_md(out, out / "sports-hall-preview.png",
+                        "views of famcli's rendered sports hall (after the thesis's description of its SmartUAV hall)"),
+             "## Textons (thesis Fig. 5)", "",
+             _figure_md(out, out / "textons.png", "mirrors thesis Fig. 5b: the 50 textons (5×5) trained on the arena"),
+             _figure_md(out, out / "textons-histogram.png", "mirrors thesis Fig. 5c: one frame and its texton histogram")]
     report = out / "REPORT.md"
-    report.write_text("\n".join(lines) + "\n")
+    report.write_text("\n".join(head) + "\n" + body_text + "\n")
+    (out / "conclusions.json").write_text(json.dumps(
+        [{"section": c.section, "claim": c.claim, "evidence": c.evidence, "verdict": c.verdict.value} for c in claims],
+        indent=2, ensure_ascii=False) + "\n")
     _write_html(report)
     return report
 
@@ -603,8 +710,8 @@ def _scenes(plan: Plan) -> dict[str, _Scene]:
     return {
         "hall": _Scene("sports-hall", "sports-hall", plan.hall_grid, plan.hall_spacing_m, plan.hall_translation_grid,
                        plan.hall_translation_spacing_m, "sports hall"),
-        "room": _Scene("photo-room-48x32", "photo-room", str(plan.sim_room_grid), 1.0, plan.translation_grid, None,
-                       "photo room"),
+        "room": _Scene("photo-room-48x32", "photo-room", str(plan.sim_room_grid), 1.0, plan.sim_room_translation_grid,
+                       1.0, "photo room"),
     }
 
 
@@ -652,15 +759,53 @@ def _sports_hall(r: _Run) -> dict[str, Path]:
         hall = _simulated_scene(r, _scenes(r.plan)["hall"])
         from famcli.report import write_smoothing_readings
 
+        from famcli.report import smoothed_peak_offsets_deg
+
         r.sections["smoothing_readings"] = write_smoothing_readings(
             out / "sports-hall" / "rotation", out / "sports-hall" / "rotation" / "fig10-both-readings.png")
+        spans = [float(k) for k in next(iter(r.sections["smoothing_readings"]["matlab"].values()))]
+        r.sections["smoothing_offsets"] = smoothed_peak_offsets_deg(out / "sports-hall" / "rotation", spans, "matlab")
         _ablations(r, "sports-hall", hall)
+        _hsv_ablation(r, hall)
     return hall
+
+
+def _hsv_ablation(r: _Run, hall: dict[str, Path]) -> None:
+    """The hall's HSV disagreement, one change at a time at the ablations' places (famcli.reproduction.hsv_ablation)."""
+    from famcli.reproduction.hsv_ablation import (HSV_VARIANTS, hsv_ablation_block, render_without_photographs,
+                                                  variant_metrics)
+
+    plan = r.plan
+    scene = _scenes(plan)["hall"]
+    grid, spacing = _spread_grid(scene.grid, scene.spacing_m, plan.ablation_grid)
+    info(f"HSV ablations of the sports hall at {grid} places {spacing:g} m apart")
+    main_names = _placements(hall["recording"])
+    rec = r.work / "ablations" / "sports-hall" / "no-photographs"
+    rec.parent.mkdir(parents=True, exist_ok=True)
+    size = tuple(int(v) for v in plan.sim_render_size.split("x"))
+    no_photos = render_without_photographs(rec, grid, spacing, size)
+    ab_names = {xy: name for xy, name in _placements(rec).items()}
+    places = [main_names[xy] for xy in ab_names]
+    results = variant_metrics(hall["arena"], places, {k: v[1] for k, v in HSV_VARIANTS.items()})
+    photos = variant_metrics(no_photos, list(ab_names.values()), {"no-photographs": HSV_VARIANTS["famcli"][1]})
+    results["no-photographs"] = {main_names[xy]: photos["no-photographs"][n] for xy, n in ab_names.items()}
+    meanings = {k: v[0] for k, v in HSV_VARIANTS.items()}
+    from famcli.reproduction.notes import photo_count, read_run
+
+    n_photos = photo_count(read_run(hall["recording"])["inputs"]["world"])
+    meanings["no-photographs"] = f"the hall re-rendered without famcli's {n_photos} photographs"
+    table = _per_place(r.out / "sports-hall" / "rotation")["hsv"]
+    r.sections["hsv_ablation"] = hsv_ablation_block(results, table, meanings)
+    for name, per_place in results.items():  # the "why it differs" lines under Table I use them too
+        if name != "famcli":
+            r.sections.setdefault("ablations", {}).setdefault("sports-hall", []).append(
+                {"label": f"HSV {name}", "meaning": f"HSV {meanings[name]}", "places": list(per_place),
+                 "rename": {p: p for p in per_place}, "per_place": {"hsv": per_place}, "translation": None})
 
 
 @dataclass(frozen=True)
 class _Ablation:
-    """One change to a scene, measured on its central places (or its whole translation grid)."""
+    """One change to a scene, measured on places spread over its grid (and its whole translation grid)."""
 
     name: str  # results folder
     label: str  # as the report shows it
@@ -705,7 +850,7 @@ def _placements(recording: Path) -> dict[tuple[float, float], str]:
 
 
 def _ablations(r: _Run, key: str, main: dict[str, Path]) -> None:
-    """Re-render one table's scene (``key``) with one change at its central places and analyse it as the table did.
+    """Re-render one table's scene (``key``) with one change at places spread over its grid and analyse it as the table did.
 
     Runs inside the step of the scene it ablates (so each step's time includes its ablations).
     ``r.sections["ablations"][key]`` holds, per ablation, its label, the main run's names of the
@@ -727,9 +872,10 @@ def _ablations(r: _Run, key: str, main: dict[str, Path]) -> None:
     if ablations:
         info(f"ablations of the {key} scene (why its table differs from the thesis's)")
     scene, size, rot_args, tr_args = setups[key]
-    small = _Scene(scene.key, scene.world, str(n), scene.spacing_m, scene.translation_grid,
+    grid_ab, spacing_ab = _spread_grid(scene.grid, scene.spacing_m, n)
+    small = _Scene(scene.key, scene.world, grid_ab, spacing_ab, scene.translation_grid,
                    scene.translation_spacing_m if scene.translation_spacing_m is not None else
-                   (_grid_extent(scene.grid) - 1) * scene.spacing_m / max(1, scene.translation_grid - 1),
+                   (_grid_extent(scene.grid) - 1) * scene.spacing_m / max(1, _grid_extent(scene.translation_grid) - 1),
                    scene.label, scene.turns)
     main_names = _placements(main["recording"])
     rendered: dict[tuple, tuple[Path, Path]] = {}
@@ -766,6 +912,26 @@ def _ablations(r: _Run, key: str, main: dict[str, Path]) -> None:
                              "rename": dict(zip(_placements(rec).values(), names)),
                              "rotation": folder / "rotation",
                              "translation": None if tr is None else folder / "translation"})
+
+
+def _spread_grid(grid: str, spacing_m: float, n: int) -> tuple[str, float]:
+    """An ablation grid of about n places a side spread over the whole of ``grid``, on the main run's places.
+
+    Every k-th place along each axis, with k = (places along the shorter side − 1) // (n − 1), so the
+    ablation sees the walls and the centre as the table does (a central block would see only the centre);
+    an axis whose places would fall between the main places at that step keeps fewer.
+    """
+    nx, ny = (int(v) for v in (str(grid).lower().split("x") * 2)[:2])
+    k = max(1, (min(nx, ny) - 1) // max(1, n - 1))
+
+    def count(m: int) -> int:
+        c = (m - 1) // k + 1
+        # centred on the same centre as the main grid, its places are main places when (m − 1) − (c − 1)·k is even
+        while c > 1 and ((m - 1) - (c - 1) * k) % 2:
+            c -= 1
+        return c
+
+    return f"{count(nx)}x{count(ny)}", spacing_m * k
 
 
 def _grid_extent(grid: str) -> int:
@@ -835,7 +1001,7 @@ def _legend(ablations: list[dict], why_none: str = "`make reproduce` without `QU
     if not ablations:
         return f"No ablation of this scene was run ({why_none}).\n"
     n = len(ablations[0]["places"])
-    return (f"Ablations: the {n} central places re-rendered with one change each and analysed as the table was "
+    return (f"Ablations: {n} places spread over the whole grid re-rendered with one change each and analysed as the table was "
             "(and the whole translation grid, where the change is one of rendering): "
             + "; ".join(f"{a['label']}: {a['meaning']}" for a in ablations) + ".\n")
 
@@ -852,10 +1018,12 @@ def _why_it_differs(c, kind: str, rep: str, key: str | None, stat: str | None, p
     if kind == "rotation":
         places = ablations[0]["places"]
         base = _stat(per_place, places, key, stat)
-        where = f"famcli {base:.{d}f}{c.unit} on the {len(places)} central places"
+        where = f"famcli {base:.{d}f}{c.unit} on those {len(places)} places"
         measured = []
         for ab in ablations:
-            pp = _per_place(ab["rotation"])[rep]
+            pp = (ab["per_place"] if "per_place" in ab else _per_place(ab["rotation"])).get(rep)
+            if pp is None:  # an ablation of one representation (the hall's HSV)
+                continue
             values = {ab["rename"][p]: v for p, v in pp.items()}
             measured.append((ab["label"], _stat(values, ab["places"], key, stat)))
     else:
@@ -875,71 +1043,77 @@ def _why_it_differs(c, kind: str, rep: str, key: str | None, stat: str | None, p
 _TABLE_III_OPTIMA = {r: f"{THESIS_TABLE_III[r]['local_optima']:g}" for r in ("raw", "textons", "hsv")}
 
 
-def _grid_text(grid) -> tuple[str, int]:
-    nx, ny = (int(v) for v in (str(grid).lower().split("x") * 2)[:2])
-    return f"{nx}×{ny}", nx * ny
-
-
-def _setup_notes(key: str, plan: Plan) -> list[str]:
-    """The setup under one comparison table, naming the thesis table it is compared with."""
-    w, h = (int(v) for v in plan.sim_render_size.split("x"))
-    patches = (f"all {(w - 4) * (h - 4):,} patches" if plan.sim_patches_per_image is None
-               else f"a seeded random {plan.sim_patches_per_image:,} of its {(w - 4) * (h - 4):,} patches")
-    measured = ", which the 480×320 ablation measures" if plan.ablations == "all" else ""
-    sim = (f"frames rendered at {w}×{h} (3:2, as the thesis's 480×320 SmartUAV frames; {480 / w:g}× smaller each "
-           f"way{measured}), written as MP4 and read back with `famcli extract video`; raw "
-           f"pixels 48×32 (area-averaged from the frame); textons on {patches} of the {w}×{h} frame (the thesis: all "
-           "236×156 = 36,816 patches of a 240×160 frame); HSV on the frame; MATLAB smoothing reading, BoA unsmoothed")
-    if key == "III":
-        cw, ch = (int(v) for v in plan.render_size.split("x"))
-        grid, n = _grid_text(plan.grid)
-        return [f"Table III setup: {grid} = {n} places 1 m apart (thesis: 25 places on a 5×5 m grid of the Cyberzoo); "
-                f"frames rendered at {cw}×{ch} (16:9), written as MP4 and extracted; raw pixels 64×36, textons on all "
-                f"{(cw - 4) * (ch - 4):,} patches of the frame, HSV on the frame; translation "
-                f"{plan.translation_grid}×{plan.translation_grid} stills at 64×48 (Table III's last rows)"]
-    if key == "I-sports-hall":
-        grid, n = _grid_text(plan.hall_grid)
-        return [f"Table I (sports hall) setup: {grid} = {n} places {plan.hall_spacing_m:g} m apart in the 30×60 m hall "
-                "(thesis Fig. 8: 231 places = 11×21, which is 3 m apart over the whole hall although the text says "
-                "\"1 meter\"; 3 m would stand the outer ring on the walls, so famcli keeps it 0.5 m inside); " + sim]
-    grid, n = _grid_text(plan.sim_room_grid)
-    return [f"Table I (photo room) setup: {grid} = {n} places 1 m apart in the 10×10 m room (thesis Fig. 9: 81 "
-            "places); " + sim]
-
-
 def _table_ii_block(out: Path, ablations: dict, plan: Plan) -> str:
-    """Thesis Table II (local optima of the translation maps) beside famcli's, one row per scene and representation."""
-    from famcli.report.comparison import COMPARISON_HEADER, Comparison
-    from famcli.report.tables import markdown_table
+    """Thesis Table II (local optima of the translation maps) beside famcli's, one row per scene and representation.
+
+    famcli's count is shown under each definition of a local optimum (the thesis states none) and agrees when
+    the thesis's count lies in the range those definitions give.
+    """
+    import pandas as pd
+
+    from famcli.analysis.translation import OPTIMA_DEFINITIONS
+    from famcli.reproduction.conclusions import optima_range
+    from famcli.reproduction.notes import read_run
+    from famcli.report.comparison import COMPARISON_HEADER
 
     thesis = {row[0]: dict(zip(_REPS, row[1:])) for row in THESIS_TABLES["II"]["rows"]}
-    items = []
+    rows, detail, n_agree = [], [], 0
+    notes = []
     for scene, key in (("Sports hall", "sports-hall"), ("Photo room", "photo-room-48x32")):
-        optima = json.loads((out / key / "translation" / "summary.json").read_text())["local_optima"]
+        folder = out / key / "translation"
+        counts = {rep: optima_range(pd.read_csv(folder / "map.csv"), rep) for rep in _REPS}
         for rep in _REPS:
-            items.append((Comparison(f"Local optima, {scene.lower()}, {_REP_LABELS[rep]}", thesis[scene][rep],
-                                     float(optima[rep])), key, rep))
-    hall_t, room_t = plan.hall_translation_grid, plan.translation_grid
-    room_extent = _grid_extent(str(plan.sim_room_grid)) - 1
+            c = counts[rep]
+            lo, hi = min(c.values()), max(c.values())
+            t = float(thesis[scene][rep])
+            agrees = lo <= t <= hi
+            n_agree += agrees
+            rows.append((f"Local optima, {scene.lower()}, {_REP_LABELS[rep]}", thesis[scene][rep],
+                         f"{lo}–{hi} (one map, {len(c)} definitions)" if lo != hi else f"{lo} (one map, every definition)",
+                         "yes" if agrees else "no"))
+            detail.append((scene, _REP_LABELS[rep], *(str(c[d]) for d in OPTIMA_DEFINITIONS)))
+        rec = read_run(out / "work" / key)
+        lay = {**rec["parameters"]["layout"], **{k: v for k, v in rec.get("summary", {}).items()
+                                                 if k in ("spacing_m", "translation_spacing_m")}}
+        tg = lay["translation_grid"] if isinstance(lay["translation_grid"], list) else [lay["translation_grid"]] * 2
+        notes.append(f"{scene.lower()} {tg[0]}×{tg[1]} stills {lay['translation_spacing_m']:g} m apart "
+                     f"(spanning {(tg[0] - 1) * lay['translation_spacing_m']:g}×{(tg[1] - 1) * lay['translation_spacing_m']:g} m)")
     lines = [f"*{THESIS_TABLES['II']['title']} beside famcli's sports hall and photo room*", "",
-             markdown_table(list(COMPARISON_HEADER), [c.row() for c, *_ in items]), "",
-             f"- Table II setup: stills at one heading on a {hall_t}×{hall_t} grid {plan.hall_translation_spacing_m:g} m "
-             f"apart in the hall and a {room_t}×{room_t} grid over the central {room_extent}×{room_extent} m of the "
-             "photo room, each against the view at its centre (thesis: grids over the whole room, the reference at "
-             "its centre); raw 48×32, textons and HSV as in Table I; local optima are strict maxima over the "
-             "8-neighbourhood, the global one included.",
-             f"- {sum(c.agrees for c, *_ in items)} of {len(items)} counts agree (a count from one map agrees only "
-             "when equal; there is no interval over places)."]
+             markdown_table(list(COMPARISON_HEADER), rows), "",
+             "- Table II setup (read from the renders' run.json): " + "; ".join(notes) + ", each map against the "
+             "view at its centre, at one heading; raw 48×32, textons and HSV as in Table I (thesis: grids over the "
+             "whole room, the reference at its centre).",
+             f"- {n_agree} of {len(rows)} counts agree: the thesis's count lies within famcli's range over the "
+             "definitions below (one map per scene: there is no interval over places).", "",
+             "*Local optima of each map under each definition: strict maxima over the 8-neighbourhood or maxima "
+             "within a plateau tolerance of 1 % of the map's range (a flat group counts once); optima on the grid's "
+             "outer ring counted (edges in) or not (edges out)*", "",
+             markdown_table(["scene", "representation", *OPTIMA_DEFINITIONS], detail)]
     why = []
-    for c, key, rep in items:
-        if not c.agrees:
+    for (metric, t, _, agrees), (scene, rep_label, *_) in zip(rows, detail):
+        if agrees == "no":
+            key = "sports-hall" if scene == "Sports hall" else "photo-room-48x32"
+            rep = next(r for r, l in _REP_LABELS.items() if l == rep_label)
             abl = [a for a in ablations.get(key, []) if a["translation"] is not None]
-            why.append(_why_it_differs(c, "translation", rep, None, None, {}, None, abl))
+            measured = []
+            for a in abl:
+                c = optima_range(pd.read_csv(a["translation"] / "map.csv"), rep)
+                measured.append(f"{a['label']} {min(c.values())}–{max(c.values())}")
+            why.append(f"**{metric}** (thesis {t}): " + (("with " + ", ".join(measured) + "; "
+                                                          + ("an ablation's range holds the thesis's count"
+                                                             if any(_range_holds(m, float(t)) for m in measured)
+                                                             else "unexplained: no measured ablation's range holds "
+                                                                  "the thesis's count") + ".")
+                                                         if measured else "unexplained (no ablation of this map ran)."))
     if why:
-        lines += ["", "Why they differ (each line measured in this run, on the whole translation grid):", "",
-                  _legend([a for a in ablations.get("sports-hall", []) if a["translation"] is not None])]
+        lines += ["", "Why they differ (each line measured in this run, on the whole translation grid):", ""]
         lines += [f"- {w}" for w in why]
     return "\n".join(lines) + "\n"
+
+
+def _range_holds(measured: str, value: float) -> bool:
+    lo, _, hi = measured.rpartition(" ")[2].partition("–")
+    return float(lo) <= value <= float(hi)
 
 
 _HALL_FIGURES = {"turns": 18, "alternating": 19, "half-circle": 20}
@@ -1001,7 +1175,23 @@ def _real_imagery(r: _Run, data_dir: Path, textons: Path) -> None:
         r.sections["panorama_room_name"] = name
 
 
-def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = True) -> Path:
+def plan_first_route(plan: Plan) -> str:
+    return plan.hall_routes[0]
+
+
+def _prune_work(work: Path) -> int:
+    """Delete the renders' frames, videos and bags under ``work`` (keeping run.json, tables, dictionaries); bytes freed."""
+    freed = 0
+    for path in sorted(work.rglob("*"), reverse=True):
+        if path.is_file() and (path.parent.name == "frames" or path.suffix in (".mp4", ".db3", ".bag", ".mcap")):
+            freed += path.stat().st_size
+            path.unlink()
+        elif path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+    return freed
+
+
+def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = False) -> Path:
     """Run the whole reproduction into ``out``; returns REPORT.md.
 
     Raises
@@ -1017,6 +1207,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     _start(out)
     r = _Run(out, QUICK if quick else FULL)
     room = _photo_room(r)
+    r.sections["recording"] = room["recording"]
     _photo_room_sim(r)
     hall = _sports_hall(r)
     _homing(r, room, hall)
@@ -1028,7 +1219,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
         if src.is_file():
             shutil.copyfile(src, out / dst)
     with r.step("measure representation speeds"):
-        r.sections["rates"] = measure_rates(r.sections["homing_hall"][0][0][1])
+        r.sections["rates"] = measure_rates(r.sections["homing_study"][2] / "thesis" / plan_first_route(r.plan))
     r.sections["cpu_s"] = r.cpu
     report = write_report(out, r.plan, r.sections, r.timings, data_dir)
     problems = verify_results(out)
@@ -1036,7 +1227,8 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     if problems:
         raise FamcliError("the reproduction's results failed their checks: " + "; ".join(problems))
     if not keep_work:
-        shutil.rmtree(r.work, ignore_errors=True)
+        freed = _prune_work(r.work)
+        info(f"removed the intermediate renders ({freed / 1e6:,.0f} MB; --keep-work keeps them)")
     info(f"\nwrote {report} and {report.with_suffix('.html')} in {sum(r.timings.values()):.0f} s; all checks passed")
     return report
 
@@ -1047,10 +1239,11 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
 @click.option("--quick", is_flag=True, help="The reduced form CI runs (a few minutes).")
 @click.option("--data", "data_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
               help="A folder holding the Poly Haven panoramas (adds the real-imagery tables).")
+@click.option("--keep-work", is_flag=True, help="Keep the intermediate renders (frames, videos, bags) under OUT/work.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
-def reproduce(out: Path, quick: bool, data_dir: Path | None, debug: bool) -> None:
+def reproduce(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, debug: bool) -> None:
     """The thesis's validation end to end, offline, on the embedded photo room (``make reproduce``)."""
-    run(out, quick=quick, data_dir=data_dir)
+    run(out, quick=quick, data_dir=data_dir, keep_work=keep_work)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -19,7 +19,8 @@ import pandas as pd
 from famcli.provenance import jsonable
 
 __all__ = ["write_rotation_report", "span_axis_label", "read_rotation_curves", "write_smoothing_readings",
-           "OVER_SMOOTHED_SPAN", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES"]
+           "OVER_SMOOTHED_SPAN", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES",
+           "smoothed_peak_offsets_deg"]
 
 ROTATION_FIGURES = ("fig16-mean-curves.png", "fig06-single-place.png", "fig10-boa-vs-smoothing.png",
                     "fig11-smoothed-curves.png")
@@ -84,6 +85,28 @@ def write_smoothing_readings(folder: os.PathLike | str, path: os.PathLike | str,
     save_figure(plot_boa_vs_smoothing_readings(
         spans, {span_axis_label(m, curves.step_deg): {r: [out[m][r][f"{s:g}"] for s in spans]
                                                       for r in curves.representations} for m in out}), path)
+    return out
+
+
+def smoothed_peak_offsets_deg(folder: os.PathLike | str, spans: Sequence[float], method: str = "matlab") -> dict:
+    """Median |heading of a smoothed curve's maximum − trained heading| over places, per representation and span.
+
+    Smoothing moves a curve's peak where the curve is lopsided about the trained heading; a BoA measured
+    on a curve whose peak has left the trained heading describes another heading. Reads the unsmoothed
+    curves a rotation analysis wrote (``curves.csv``). Returns ``{rep: {f"{span:g}": degrees}}``.
+    """
+    from famcli.analysis.rotation import smooth_curves
+
+    curves = read_rotation_curves(folder)
+    trained = np.array([p.trained_bin for p in curves.places])
+    out: dict[str, dict[str, float]] = {}
+    for rep in curves.representations:
+        y = curves.curve_array(rep)
+        out[rep] = {}
+        for span in spans:
+            sm = smooth_curves(y, span, curves.step_deg, method) if span else y
+            off = (np.argmax(sm, axis=1) - trained) * curves.step_deg
+            out[rep][f"{span:g}"] = float(np.median(np.abs((off + 180.0) % 360.0 - 180.0)))
     return out
 
 

@@ -54,7 +54,9 @@ def scene_setup_note(label: str, recording: Path, rotation_dir: Path, translatio
     output folders; ``thesis`` what the thesis's table used, quoted after famcli's.
     """
     render = read_run(recording)
-    cam, lay = render["parameters"]["camera"], render["parameters"]["layout"]
+    # the layout as planned (spacings resolved); the summary has what the options left to the world
+    cam, lay = render["parameters"]["camera"], {**render["parameters"]["layout"], **{
+        k: v for k, v in render.get("summary", {}).items() if k in ("spacing_m", "translation_spacing_m")}}
     world = render["inputs"]["world"]
     grid, n = _grid_words(lay["grid"])
     w, h = int(cam["width"]), int(cam["height"])
@@ -73,12 +75,14 @@ def scene_setup_note(label: str, recording: Path, rotation_dir: Path, translatio
         parts.append("textons on " + _patch_words(reps["textons"], w, h))
     if "hsv" in reps:
         hsv = reps["hsv"]
-        parts.append(f"HSV on the frame ({hsv['bins']} hue + {hsv['bins']} saturation bins, pixels of saturation "
+        parts.append(f"HSV on the frame ({hsv['bins']} hue + {hsv['bins']} value bins, pixels of saturation "
                      f"≥ {hsv['min_saturation']:g})")
     parts.append(f"smoothing reading `{rot.get('smoothing', 'circular')}`, BoA unsmoothed")
     if translation_dir is not None and (Path(translation_dir) / "run.json").is_file():
         tgrid, tn = _grid_words(lay["translation_grid"])
-        parts.append(f"translation {tgrid} = {tn} stills {lay['translation_spacing_m']:g} m apart at one heading")
+        traw = read_run(translation_dir)["parameters"]["representations"].get("raw", {}).get("size")
+        parts.append(f"translation {tgrid} = {tn} stills {lay['translation_spacing_m']:g} m apart at one heading"
+                     + (f", raw pixels {traw[0]}×{traw[1]}" if traw else ""))
     note = "; ".join(parts) + "."
     return note + (f" Thesis: {thesis}" if thesis else "")
 
@@ -134,7 +138,9 @@ def homing_setup_note(folder: Path, setups: Sequence | None = None) -> str:
              f"{h['noise_deg']:g}° per step" if h.get("noise_deg") else "none")
     trials = pd.read_csv(folder / "trials.csv")
     world = p["world"]
-    where = _world_words(world) if "size_m" in world else f"the recorded world {run['inputs']['world']}"
+    recorded = run["inputs"]["world"]
+    where = (_world_words(world) if "size_m" in world else
+             f"the recorded world {recorded.get('path', recorded) if isinstance(recorded, dict) else recorded}")
     return (f"Setup (read from run.json and route.csv): {where}; camera {p['camera']['width']}×{p['camera']['height']}; "
             f"home at ({route.x.iloc[0]:.2f}, {route.y.iloc[0]:.2f}) m, route {route.distance_m.iloc[-1]:.1f} m; rates "
             + _rates_words(run["rates_hz"])
