@@ -39,7 +39,8 @@ def test_quick_reproduce_report_is_complete(quick_results):
                 "| Local optima, photo room, raw pixels | 3 | ", "| Local optima, sports hall, textons | 5 | "):
         assert row in report, row
     # the setups under the tables name the table they describe, and the thesis's 231-vs-1 m slip
-    assert "Table I (sports hall) setup: 3×5 = 15 places" in report and "although the text says \"1 meter\"" in report
+    assert "Table I (sports hall) setup (read from this run's run.json files): 3×5 = 15 places" in report
+    assert "although the text says \"1 meter\"" in report
     assert "thesis's SmartUAV scene" not in report
     # Fig. 10 under both smoothing readings, and the paragraph that says which one rises and falls
     assert "fig10-both-readings.png" in report and "**Which smoothing reproduces Fig. 10.**" in report
@@ -96,24 +97,63 @@ def test_quick_reproduce_homing_rates_and_success_intervals(quick_results):
 
     out = quick_results
     report = (out / "REPORT.md").read_text()
-    d = out / "homing" / "sports-hall-turns"
-    trials = pd.read_csv(d / "trials.csv")
-    # the thesis's rates (§VII): raw 5 Hz, textons 1 Hz, HSV 20 Hz, for both memories
-    rates = trials.groupby("representation")["rate_hz"].unique()
-    assert {k: list(v) for k, v in rates.items()} == {"raw": [5.0], "textons": [1.0], "hsv": [20.0]}
-    run_json = json.loads((d / "run.json").read_text())
-    assert run_json["parameters"]["route"]["home_m"] == [4.0, 12.0]
+    study = out / "homing" / "sports-hall"
+    for setup in ("thesis", "replicated"):
+        d = study / setup / "turns"
+        trials = pd.read_csv(d / "trials.csv")
+        # the thesis's rates (§VII): raw 5 Hz, textons 1 Hz, HSV 20 Hz, for both memories
+        rates = trials.groupby("representation")["rate_hz"].unique()
+        assert {k: list(v) for k, v in rates.items()} == {"raw": [5.0], "textons": [1.0], "hsv": [20.0]}
+        route = pd.read_csv(d / "route.csv")
+        assert (route.x.iloc[0], route.y.iloc[0]) == (4.0, 12.0)  # the thesis's home, and the route starts there
+        setup_json = json.loads((d / "run.json").read_text())["parameters"]["setup"]
+        assert setup_json["camera_px"] == [240, 160]
+        assert setup_json["noise_deg_per_sqrt_s"] == (0.0 if setup == "thesis" else 5.0)
+    trials = pd.read_csv(study / "replicated" / "turns" / "trials.csv")
     z = 1.959964
     for (rep, mem), g in trials.groupby(["representation", "memory"]):
-        k, n = int(g.success.sum()), len(g)
-        # Wilson score interval by hand: (p + z²/2n ± z·√(p(1 − p)/n + z²/4n²)) / (1 + z²/n)
+        # success within 1 m from the closest approach, its Wilson score interval by hand:
+        # (p + z²/2n ± z·√(p(1 − p)/n + z²/4n²)) / (1 + z²/n)
+        k, n = int((g.min_distance_m <= 1.0).sum()), len(g)
         p = k / n
         centre, half = p + z * z / (2 * n), z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
         low, high = (centre - half) / (1 + z * z / n), (centre + half) / (1 + z * z / n)
-        row = f"| {rep} | {mem} | {g.rate_hz.iloc[0]:g} | {k}/{n} ({p:.0%}) | {low:.0%}–{high:.0%} |"
-        assert row in report, row
-    # the speed table: one control-loop step per model, its rate beside the thesis's
-    assert "| raw | perfect | 22×36 px |" in report and "| ≈5 Hz |" in report and "| ≈1 Hz |" in report
+        label = {"raw": "raw pixels", "textons": "textons", "hsv": "HSV"}[rep]
+        row = re.search(rf"^\| turns \(Fig. 18\) \| {label} \| {mem} \|.*$", report, flags=re.M)
+        assert row, (rep, mem)
+        cells = [c.strip() for c in row.group(0).strip("|").split("|")]
+        assert cells[6] == f"{k}/{n} ({low:.0%}–{high:.0%})", (rep, mem, cells)
+    # the speed table: one control-loop step per model (the thesis's setup), its rate beside the thesis's
+    assert "| raw | perfect | 16×32 px |" in report and "| ≈5 Hz |" in report and "| ≈1 Hz |" in report
+
+
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
+def test_quick_reproduce_first_screen_and_notes_are_true_of_the_run(quick_results):
+    out = quick_results
+    report = (out / "REPORT.md").read_text()
+    first_screen = "\n".join(report.splitlines()[:8])
+    # the tally of numbers counts the comparison rows below, and the tally of conclusions the table's verdicts
+    rows = re.findall(r"^\|[^|\n]+\|[^|\n]+\|[^|\n]+\| (yes|no) \|$", report, flags=re.M)
+    assert f"**Numbers:** {rows.count('yes')} of {len(rows)} " in first_screen
+    claims = json.loads((out / "conclusions.json").read_text())
+    verdicts = [c["verdict"] for c in claims]
+    assert (f"of {len(claims)} qualitative claims of the thesis (§§V–IX), {verdicts.count('reproduced')} reproduced, "
+            f"{verdicts.count('not reproduced')} not reproduced, {verdicts.count('cannot tell')} cannot tell") in first_screen
+    for c in claims:
+        assert f"| {c['claim']} ({c['section']}) | {c['evidence']} | {c['verdict']} |" in report
+    assert "**Homing:**" in first_screen
+    # every note names only what the run has: the photo room's photographs, its grid, the hall's routes' homes
+    rec = json.loads((out / "work" / "recording" / "run.json").read_text())
+    n_photos = rec["inputs"]["world"]["n_photos"]
+    assert f"({n_photos} real photographs" in report and "nine photographs" not in report
+    n_places = len(json.loads((out / "rotation" / "summary.json").read_text())["per_place"]["raw"])
+    assert f"Table III setup (read from this run's run.json files): 3×3 = {n_places} places" in report
+    assert "MP4" not in report.split("Table I (sports hall) setup")[1].split("\n")[0]  # its frames were a dataset
+    assert "480×320 ablation" not in report  # QUICK runs no 480×320 renders
+    route = (out / "homing" / "sports-hall" / "thesis" / "turns" / "route.csv").read_text().splitlines()[1].split(",")
+    assert f"turns: home at ({float(route[0]):.2f}, {float(route[1]):.2f}) m" in report
+    # the smoothing reading is worded as an inference where it is one
+    assert "unit slip" not in report
 
 
 @pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)

@@ -233,11 +233,13 @@ def _optima_order(ev: Evidence, section: str, claim: str, scene: str, more: Sequ
 # -- homing ---------------------------------------------------------------------------------------------
 
 
-def _homing_rows(ev: Evidence, setup: str, route: str) -> pd.DataFrame | None:
+def _homing_rows(ev: Evidence, setup: str, route: str, models: Sequence[tuple[str, str]] = ()) -> pd.DataFrame | None:
+    """The study's rows of one setup and route; None unless it has every one of ``models`` (rep, memory)."""
     if ev.homing is None or ev.homing.empty:
         return None
     rows = ev.homing[(ev.homing.setup == setup) & (ev.homing.route == route)]
-    return rows if len(rows) else None
+    have = set(zip(rows.representation, rows.memory))
+    return rows if len(rows) and all(m in have for m in models) else None
 
 
 def _k_n(rows: pd.DataFrame, rep: str, memory: str = "perfect") -> tuple[int, int, pd.Series]:
@@ -251,7 +253,7 @@ def _homes(ev: Evidence, section: str, claim: str, route: str, rep: str, home: b
     from famcli.homing.trial import wilson_interval
     from famcli.reproduction.homing_study import VERDICT_RADIUS_M
 
-    rows = _homing_rows(ev, "replicated", route)
+    rows = _homing_rows(ev, "replicated", route, [(rep, "perfect")])
     if rows is None:
         return Claim(section, claim, f"no replicated {route} homing in this run", Verdict.CANNOT_TELL)
     k, n, _ = _k_n(rows, rep)
@@ -281,9 +283,10 @@ def _better(ev: Evidence, section: str, claim: str, route: str, a: tuple[str, st
             setup_a: str = "replicated", setup_b: str = "replicated") -> Claim:
     from famcli.reproduction.homing_study import VERDICT_RADIUS_M, newcombe_interval
 
-    ra, rb = _homing_rows(ev, setup_a, route), _homing_rows(ev, setup_b, route)
+    ra, rb = _homing_rows(ev, setup_a, route, [a]), _homing_rows(ev, setup_b, route, [b])
     if ra is None or rb is None:
-        return Claim(section, claim, f"no {setup_a}/{setup_b} {route} homing in this run", Verdict.CANNOT_TELL)
+        which = " and ".join(dict.fromkeys(f"{s} {x[0]}/{x[1]}" for s, x in ((setup_a, a), (setup_b, b))))
+        return Claim(section, claim, f"no {which} homing on the {route} route in this run", Verdict.CANNOT_TELL)
     ka, na, _ = _k_n(ra, *a)
     kb, nb, _ = _k_n(rb, *b)
     lo, hi = newcombe_interval(ka, na, kb, nb)
@@ -331,19 +334,18 @@ def _none_home(ev: Evidence, section: str, claim: str) -> Claim:
 
 
 def _path_cut(ev: Evidence, section: str, claim: str) -> Claim:
-    rows = _homing_rows(ev, "replicated", "turns")
+    rows = _homing_rows(ev, "replicated", "turns", [("hsv", "perfect"), ("textons", "perfect")])
     if rows is None:
         return Claim(section, claim, "no replicated turns homing in this run", Verdict.CANNOT_TELL)
-    from famcli.reproduction.homing_study import ROUTE_LENGTH_M
-
     hsv, tex = _median(ev, "turns", "hsv", "path_length_m"), _median(ev, "turns", "textons", "path_length_m")
-    return Claim(section, claim, f"median path flown: HSV {hsv:.1f} m, textons {tex:.1f} m (route "
-                 f"{ROUTE_LENGTH_M:g} m); read as: HSV's path shorter than textons' (one median each, no interval)",
+    return Claim(section, claim, f"median path flown: HSV {hsv:.1f} m, textons {tex:.1f} m; read as: HSV's path "
+                 "shorter than textons' (one median each, no interval)",
                  Verdict.REPRODUCED if hsv < tex else Verdict.NOT_REPRODUCED)
 
 
 def _tracking(ev: Evidence, section: str, claim: str) -> Claim:
-    rows = [_homing_rows(ev, "replicated", r) for r in ("turns", "alternating")]
+    rows = [_homing_rows(ev, "replicated", r, [(x, "perfect") for x in ("raw", "textons", "hsv")])
+            for r in ("turns", "alternating")]
     if any(r is None for r in rows):
         return Claim(section, claim, "no replicated turns/alternating homing in this run", Verdict.CANNOT_TELL)
     parts, ok = [], []
@@ -357,7 +359,8 @@ def _tracking(ev: Evidence, section: str, claim: str) -> Claim:
 
 
 def _final_error(ev: Evidence, section: str, claim: str) -> Claim:
-    rows = [_homing_rows(ev, "replicated", r) for r in ("turns", "alternating")]
+    rows = [_homing_rows(ev, "replicated", r, [(x, "perfect") for x in ("raw", "textons", "hsv")])
+            for r in ("turns", "alternating")]
     if any(r is None for r in rows):
         return Claim(section, claim, "no replicated turns/alternating homing in this run", Verdict.CANNOT_TELL)
     parts, smaller = [], []

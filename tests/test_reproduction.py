@@ -1,0 +1,200 @@
+"""famcli.reproduction: verdict rules, the homing study's setups and verdicts, notes generated from run.json.
+
+Every expected value here is worked out by hand or from a published example, not read from famcli.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from famcli.reproduction.conclusions import (
+    Evidence, Verdict, evaluate_claims, order_verdict, paired_difference, similar_verdict, tally, unpaired_difference,
+)
+from famcli.reproduction.homing_study import (
+    StudyPlan, homing_summary, homing_tables, moved_by, newcombe_interval, rate_verdict, study_setups,
+)
+
+
+def test_newcombe_interval_matches_the_published_example():
+    # Newcombe (1998), Statistics in Medicine 17:873, Table II example (a): 56/70 − 48/80, method 10: 0.0524 to 0.3339
+    lo, hi = newcombe_interval(56, 70, 48, 80)
+    assert lo == pytest.approx(0.0524, abs=5e-4) and hi == pytest.approx(0.3339, abs=5e-4)
+    # identical samples: symmetric about 0
+    lo, hi = newcombe_interval(4, 8, 4, 8)
+    assert lo == pytest.approx(-hi)
+
+
+def test_order_and_similar_verdicts_by_hand():
+    assert order_verdict(0.1, 2.0) is Verdict.REPRODUCED
+    assert order_verdict(-2.0, -0.1) is Verdict.NOT_REPRODUCED
+    assert order_verdict(-0.1, 0.1) is Verdict.CANNOT_TELL
+    assert similar_verdict(-1.0, 1.0, margin=5.0) is Verdict.REPRODUCED
+    assert similar_verdict(6.0, 9.0, margin=5.0) is Verdict.NOT_REPRODUCED
+    assert similar_verdict(-1.0, 7.0, margin=5.0) is Verdict.CANNOT_TELL
+
+
+def test_differences_by_hand():
+    a = {"p1": 3.0, "p2": 5.0, "p3": 7.0, "only-a": 100.0}
+    b = {"p1": 1.0, "p2": 2.0, "p3": 3.0}
+    m, lo, hi = paired_difference(a, b)
+    assert m == pytest.approx((2 + 3 + 4) / 3)  # only the shared places
+    assert 2.0 <= lo <= m <= hi <= 4.0  # each resampled mean lies within the differences' range
+    m, lo, hi = unpaired_difference([1.0, 2.0, 3.0], [10.0, 10.0])
+    assert m == pytest.approx(-8.0) and lo == pytest.approx(-9.0) and hi == pytest.approx(-7.0)
+
+
+def _rotation(values_by_rep: dict[str, list[float]], metric: str = "boa_pct") -> dict:
+    metrics = ("boa_pct", "peak_ratio", "correlation")
+    return {rep: {f"p{i}": {m: (v if m == metric else 0.5) for m in metrics} for i, v in enumerate(vals)}
+            for rep, vals in values_by_rep.items()}
+
+
+def _claim(claims, words):
+    return next(c for c in claims if words in c.claim)
+
+
+def test_rotation_claims_follow_the_per_place_differences():
+    rng = np.random.default_rng(0)
+    hall_low_hsv = _rotation({"raw": list(30 + rng.normal(0, 1, 20)), "textons": list(31 + rng.normal(0, 1, 20)),
+                              "hsv": list(7 + rng.normal(0, 1, 20))})
+    claims = evaluate_claims(Evidence(rotation={"hall": hall_low_hsv}))
+    assert _claim(claims, "HSV's BoA far below").verdict is Verdict.REPRODUCED
+    # raw − textons ≈ −1 % with a tight interval: inside ±5 %
+    assert _claim(claims, "Sports hall: raw pixels and textons have a similar BoA").verdict is Verdict.REPRODUCED
+    hall_high_hsv = _rotation({"raw": [30.0] * 10, "textons": [31.0] * 10, "hsv": [45.0] * 10})
+    claims = evaluate_claims(Evidence(rotation={"hall": hall_high_hsv}))
+    assert _claim(claims, "HSV's BoA far below").verdict is Verdict.NOT_REPRODUCED
+    # a claim whose scene the run lacks is "cannot tell", and says why
+    real = _claim(claims, "Real imagery gives smaller BoAs")
+    assert real.verdict is Verdict.CANNOT_TELL and "DATA=" in real.evidence
+    counts = tally(claims)
+    assert sum(counts.values()) == len(claims)
+
+
+def _study(k_by_rep: dict[str, int], n: int = 8, setup: str = "replicated", route: str = "turns") -> pd.DataFrame:
+    rows = []
+    for rep, k in k_by_rep.items():
+        rows.append({"setup": setup, "route": route, "representation": rep, "memory": "perfect", "n": n,
+                     "rate_hz": 5.0, "min_distance_m": 0.4 if k else 5.0, "final_distance_m": 1.0,
+                     "route_flown_share": 0.5, "mean_route_distance_m": 0.3, "path_length_m": 20.0,
+                     "k_0.5m": k, "k_1m": k, "k_2m": k})
+    return pd.DataFrame(rows)
+
+
+def test_homing_claims_are_decided_by_wilson_intervals():
+    # textons 8/8 (interval 68–100 %): home; raw 8/8 where the thesis says raw diverges: not reproduced;
+    # HSV 4/8 (interval 22–78 %): cannot tell
+    study = _study({"raw": 8, "textons": 8, "hsv": 4})
+    claims = evaluate_claims(Evidence(homing=study))
+    assert _claim(claims, "textons approximately reach home").verdict is Verdict.REPRODUCED
+    assert _claim(claims, "raw pixels diverge").verdict is Verdict.NOT_REPRODUCED
+    assert _claim(claims, "HSV approximately reaches home").verdict is Verdict.CANNOT_TELL
+    assert "8/8 trials within 1 m" in _claim(claims, "textons approximately reach home").evidence
+
+
+def test_rate_verdict_by_hand():
+    assert rate_verdict(8, 8, "home") == "yes"      # Wilson 68–100 %
+    assert rate_verdict(0, 8, "home") == "no"       # Wilson 0–32 %
+    assert rate_verdict(4, 8, "home") == "unclear"  # 22–78 %
+    assert rate_verdict(0, 8, "not home") == "yes"
+    assert rate_verdict(8, 8, "rel") == "—"
+
+
+def test_each_ablation_is_one_change_from_the_replicated_setup():
+    setups = {s.name: s for s in study_setups(StudyPlan(trials=4))}
+    base = setups["replicated"]
+    bookkeeping = {"name", "label", "change", "memories", "routes", "trials"}
+    one_change = {"camera-64x36": {"camera_px", "raw_px"}, "noise-per-step": {"noise_deg_per_sqrt_s", "noise_deg_per_step"},
+                  "rate-5hz": {"rate"}, "textons-room": {"textons"}, "textons-fallback": {"textons"},
+                  "no-photographs": {"world_options"}, "floor-50px": {"world_options"}, "raw-16x12": {"raw_px"}}
+    for name, fields in one_change.items():
+        s = setups[name]
+        differ = {f.name for f in dataclasses.fields(s)
+                  if f.name not in bookkeeping and getattr(s, f.name) != getattr(base, f.name)}
+        assert differ == fields, name
+        assert s.trials == base.trials and s.routes == ("turns",)
+    # the thesis's runs: no noise, one flight; the replicated ones: the same with noise per unit time
+    assert setups["thesis"].noise_deg_per_sqrt_s == 0 and setups["thesis"].noise_deg_per_step == 0
+    assert setups["thesis"].trials == 1 and base.noise_deg_per_sqrt_s == 5.0
+    assert setups["thesis"].camera_px == (240, 160) and setups["thesis"].raw_px == (16, 32)  # 48×32's centre third
+    old = setups["famcli-0.1"]
+    assert (old.camera_px, old.noise_deg_per_step, old.stop_radius_m, old.trials) == ((64, 36), 5.0, 1.0, 10)
+
+
+def test_the_homing_summary_names_the_change_that_moves_a_disagreement():
+    setups = study_setups(StudyPlan(trials=8, ablations=("camera-64x36",)))
+    study = pd.concat([_study({"raw": 8, "textons": 8, "hsv": 8}),
+                       _study({"raw": 8, "textons": 7, "hsv": 0}, setup="camera-64x36")], ignore_index=True)
+    assert moved_by(study, setups, "hsv") == ["camera 64×36 (0/8)"]
+    assert moved_by(study, setups, "textons") == []  # 7/8 against 8/8: Newcombe's interval holds 0
+    text = " ".join(homing_summary(study, setups))
+    # raw pixels home 8/8 where the thesis says they diverge: the summary says famcli disagrees, and why not
+    assert "famcli disagrees with the thesis" in text and "raw pixels on the turns route (8/8 home" in text
+    results, ablations = homing_tables(study, setups)
+    assert "| camera 64×36 |" in ablations and "0/8; -100%" in ablations and "**moves**" in ablations
+
+
+def _write_run(folder, **record):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "run.json").write_text(json.dumps(record))
+
+
+def test_scene_note_says_what_the_run_json_records(tmp_path):
+    from famcli.reproduction.notes import scene_setup_note
+
+    world = {"name": "sports-hall", "size_m": [30, 60, 9], "n_photos": 7}
+    layout = {"grid": [3, 5], "spacing_m": 2.5, "headings": 72, "translation_grid": [4, 6],
+              "translation_spacing_m": None, "turns": "dataset", "supersample": 1}
+    _write_run(tmp_path / "rec", inputs={"world": world}, summary={"translation_spacing_m": 1.5},
+               parameters={"camera": {"width": 120, "height": 80}, "layout": layout})
+    _write_run(tmp_path / "rot", parameters={"smoothing": "matlab", "representations": {
+        "raw": {"size": [48, 32]}, "textons": {"patch_size": 5, "patches_per_image": None},
+        "hsv": {"bins": 25, "min_saturation": 0.2}}})
+    _write_run(tmp_path / "tr", parameters={"representations": {"raw": {"size": [64, 48]}}})
+    note = scene_setup_note("Table X", tmp_path / "rec", tmp_path / "rot", tmp_path / "tr")
+    assert "3×5 = 15 places 2.5 m apart" in note and "7 framed photographs" in note
+    assert "written directly as a dataset of frames" in note and "MP4" not in note
+    assert "all 116×76 = 8,816 5×5 patches of each 120×80 frame" in note  # (120 − 4) × (80 − 4)
+    assert "translation 4×6 = 24 stills 1.5 m apart" in note and "raw pixels 64×48" in note
+    # the same scene written as videos says so, and a sampled texton count is named as such
+    layout["turns"], layout["supersample"] = "videos", 2
+    _write_run(tmp_path / "rec", inputs={"world": world}, parameters={"camera": {"width": 120, "height": 80},
+                                                                      "layout": layout})
+    _write_run(tmp_path / "rot", parameters={"representations": {"textons": {"patch_size": 5, "patches_per_image": 500}}})
+    note = scene_setup_note("Table X", tmp_path / "rec", tmp_path / "rot")
+    assert "MP4 videos" in note and "rendered at 240×160 and area-averaged to 120×80" in note
+    assert "a seeded random 500 of the 8,816" in note and "translation" not in note
+
+
+def test_homing_note_reads_home_and_noise_from_the_run(tmp_path):
+    from famcli.reproduction.notes import homing_setup_note
+
+    d = tmp_path / "h"
+    _write_run(d, inputs={"world": "photo-room"}, rates_hz={"raw/perfect/window": 5.0, "raw/infomax/window": 5.0},
+               parameters={"world": {"name": "photo-room", "size_m": [10, 10, 3], "n_photos": 12},
+                           "camera": {"width": 64, "height": 36},
+                           "homing": {"noise_deg": 0.0, "noise_deg_per_sqrt_s": 5.0, "stop_radius_m": 0.5}})
+    pd.DataFrame({"x": [1.5, 1.5, 1.5], "y": [-2.0, -1.0, 0.0], "distance_m": [0.0, 1.0, 2.0]}).to_csv(
+        d / "route.csv", index=False)
+    pd.DataFrame({"trial": [0, 1, 2, 0]}).to_csv(d / "trials.csv", index=False)
+    note = homing_setup_note(d)
+    assert "home at (1.50, -2.00) m, route 2.0 m" in note and "5°/√s" in note and "3 trial(s)" in note
+    assert "raw pixels 5 Hz" in note and note.count("5 Hz") == 1 and "12 framed photographs" in note
+
+
+def test_smoothed_peak_offset_by_hand(tmp_path):
+    from famcli.report import smoothed_peak_offsets_deg
+
+    # 8 headings 45° apart, trained at 180° (index 4). MATLAB smooth, span 3: index 4 → (0 + 10 + 9) / 3 = 6.33,
+    # index 5 → (10 + 9 + 9) / 3 = 9.33, index 6 → 9, index 7 (an end) → 9: the peak moves one step, 45°.
+    curve = [0, 0, 0, 0, 10, 9, 9, 9]
+    rows = [{"place": "p", "representation": "raw", "heading_deg": 45.0 * i, "familiarity": v, "trained": i == 4,
+             "smoothing_span_samples": 0} for i, v in enumerate(curve)]
+    pd.DataFrame(rows).to_csv(tmp_path / "curves.csv", index=False)
+    offsets = smoothed_peak_offsets_deg(tmp_path, [0, 3], "matlab")
+    assert offsets == {"raw": {"0": 0.0, "3": 45.0}}
