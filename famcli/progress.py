@@ -1,8 +1,9 @@
 """Progress, notes and warnings on stderr, through Python's :mod:`logging` (logger ``famcli``).
 
 * :func:`progress` — a tqdm bar on stderr when stderr is a terminal. When it is not (a log file, a
-  pipe, a notebook's captured stream, CI) no bar is drawn, so no ``\\r`` redraws land in the log:
-  each finished stage writes one line instead (``rotation: 25 places in 3.2 s``).
+  pipe, a notebook's captured stream, CI) no bar is drawn, so no ``\\r`` redraws land in the log: a
+  stage writes a line every 10 s while it runs (``rotation: 120/231 places after 40 s``) and one when
+  it ends (``rotation: 25 places in 3.2 s``).
 * :func:`info` — a note (level INFO); :func:`debug` — detail shown by ``famcli -v`` (DEBUG);
   :func:`warn` / :func:`warn_once` — a ``Warning: …`` line (WARNING), printed above any bar.
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import time
 from typing import Iterable, TypeVar
 
 from tqdm import tqdm
@@ -118,12 +120,49 @@ class _NullStream:
         pass
 
 
+#: Seconds between the progress lines of an undrawn bar (a log shows a long stage is alive, without redraws).
+PROGRESS_LINE_INTERVAL_S = 10.0
+
+
+def _plural(unit: str | None, n: int) -> str:
+    unit = unit or "it"
+    return unit + "s" if n != 1 and unit != "it" and not unit.endswith("s") else unit
+
+
 class _Bar(tqdm):
-    """A tqdm bar that, where it is not drawn, says in one line what its stage did when it is closed."""
+    """A tqdm bar that, where it is not drawn, writes a line every :data:`PROGRESS_LINE_INTERVAL_S` while its
+    stage runs and says in one line what the stage did when it is closed."""
 
     def __init__(self, *args, stage_line: bool = False, **kwargs):
         self._stage_line = stage_line
+        self._last_line = time.monotonic()
         super().__init__(*args, **kwargs)
+
+    def _maybe_line(self) -> None:
+        now = time.monotonic()
+        if self._stage_line and now - self._last_line >= PROGRESS_LINE_INTERVAL_S:
+            self._last_line = now
+            d = self.format_dict
+            total = f"/{d['total']:,}" if d.get("total") else ""
+            info(f"{(self.desc or '').rstrip(': ') or 'working'}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} "
+                 f"after {d['elapsed']:.0f} s")
+
+    def update(self, n=1):
+        out = super().update(n)
+        self._maybe_line()
+        return out
+
+    def __iter__(self):
+        if not self._stage_line or self.disable:
+            yield from super().__iter__()
+            return
+        # undrawn: count each item (tqdm's own loop leaves n stale until it refreshes, which it never does here)
+        try:
+            for item in self.iterable:
+                yield item
+                self.update(1)
+        finally:
+            self.close()
 
     def close(self) -> None:
         # no stage line for a stage that stops on an exception (closed in a finally, or by close_bars)
@@ -132,10 +171,7 @@ class _Bar(tqdm):
             d = self.format_dict
             total = f"/{d['total']:,}" if d.get("total") and d["total"] != d["n"] else ""
             desc = (self.desc or "").rstrip(": ") or "done"
-            unit = d.get("unit") or "it"
-            if d["n"] != 1 and unit != "it" and not unit.endswith("s"):
-                unit += "s"
-            info(f"{desc}: {d['n']:,}{total} {unit} in {d['elapsed']:.1f} s")
+            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), d['n'])} in {d['elapsed']:.1f} s")
         super().close()
 
     def abandon(self) -> None:

@@ -171,6 +171,24 @@ def test_a_stage_with_a_total_says_how_far_it_got(monkeypatch):
     assert re.fullmatch(r"frames: 4/10 frames in \d+\.\d s\n", sys.stderr.getvalue())
 
 
+def test_a_long_stage_off_a_terminal_writes_a_line_every_interval(monkeypatch):
+    """A clock that moves 4 s per item: with a line every 10 s, the lines come at 12, 24 and 36 s, when 3, 6 and 9
+    items are done."""
+    from famcli import progress as p
+
+    clock = iter(range(0, 1000, 4))
+    monkeypatch.setattr(p.time, "monotonic", lambda: float(next(clock)))
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    p.set_quiet(False)
+    for _ in p.progress(range(10), desc="places", unit="place"):
+        pass
+    lines = sys.stderr.getvalue().splitlines()
+    assert "\r" not in sys.stderr.getvalue()
+    assert [re.sub(r"after \d+ s", "after N s", l) for l in lines[:-1]] == [
+        "places: 3/10 places after N s", "places: 6/10 places after N s", "places: 9/10 places after N s"]
+    assert re.fullmatch(r"places: 10 places in \d+\.\d s", lines[-1])
+
+
 @pytest.fixture(scope="module")
 def coarse_turns(tmp_path_factory):
     from test_rotation_step import _turns
