@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import base64
 import json
+import logging
 import re
 import shutil
 import time
@@ -334,13 +335,39 @@ def _scene_caption(scene: str, fig: Path) -> str:
     return f"{fig.name} — {_FIGURE_WHAT[key]}" + (f" (mirrors thesis {thesis})" if thesis else "")
 
 
-#: Warnings the design expects on every run, said once here instead of at each command.
+#: Warnings the design expects on every run: (pattern, as the report shows it, why). Each is printed the first
+#: time only and listed once in REPORT.md with how often it came.
 EXPECTED_WARNINGS = (
-    ("resizing … frames to 16x12 changes the aspect ratio", "Infomax on raw pixels takes the thesis's 16×12 "
-     "(§VII) of a stored third that is taller than wide: the view is stretched, as the thesis's must have been."),
-    ("hsv: a frame keeps only … % of its pixels", "HSV counts only pixels of saturation ≥ 0.2 (the thesis's "
-     "threshold); grey walls keep few, which is what the representation measures."),
+    (r"representation: resizing \d+x\d+ frames to 16x12 changes the aspect ratio",
+     "representation: resizing … frames to 16x12 changes the aspect ratio",
+     "Infomax on raw pixels takes the thesis's 16×12 (§VII) of a stored third that is taller than wide: the "
+     "view is stretched, as the thesis's must have been."),
+    (r"hsv: a frame keeps only [\d.]+ % of its pixels", "hsv: a frame keeps only … % of its pixels",
+     "HSV counts only pixels of saturation ≥ 0.2 (the thesis's threshold); grey walls and dark views keep few, "
+     "which is what the representation measures."),
 )
+
+
+class _ExpectedWarnings(logging.Filter):
+    """Lets the first of each expected warning through and counts the rest (REPORT.md lists them)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.counts = {shown: 0 for _, shown, _ in EXPECTED_WARNINGS}
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno < logging.WARNING:
+            return True
+        message = record.getMessage()
+        for pattern, shown, _ in EXPECTED_WARNINGS:
+            if re.search(pattern, message):
+                self.counts[shown] += 1
+                if self.counts[shown] == 1:
+                    record.msg = f"{message} (expected; said once, listed in REPORT.md)"
+                    record.args = ()
+                    return True
+                return False
+        return True
 
 
 def _tally_numbers(text: str) -> tuple[int, int]:
@@ -375,7 +402,7 @@ def _intro(out: Path, plan: Plan, sections: dict) -> list[str]:
 def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float], data_dir: Path | None) -> Path:
     """Assemble REPORT.md (and REPORT.html with the figures inline)."""
     from famcli.reproduction.conclusions import claims_table, evaluate_claims, load_evidence, tally, Verdict
-    from famcli.reproduction.homing_study import homing_summary
+    from famcli.reproduction.homing_study import homing_headline
     from famcli.reproduction.notes import scene_setup_note
 
     rot, trans = out / "rotation", out / "translation"
@@ -459,8 +486,10 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
              markdown_table(["step", "seconds", "CPU seconds"],
                             [(k, f"{v:.1f}", f"{cpu.get(k, float('nan')):.1f}") for k, v in timings.items()]),
              "", "## Warnings the design expects", "",
-             "These are printed once per command where they apply; they are not faults of the run:", ""]
-    body += [f"- `{w}`: {why}" for w, why in EXPECTED_WARNINGS]
+             "Each is printed the first time it comes in a run and only counted after that; none is a fault of the run:", ""]
+    counts = sections.get("warning_counts", {})
+    body += [f"- `{shown}` ({counts.get(shown, 0)} time{'s' if counts.get(shown, 0) != 1 else ''} in this run): {why}"
+             for _, shown, why in EXPECTED_WARNINGS]
     body_text = "\n".join(body)
     homing = sections.get("homing_study")
     evidence = load_evidence(out, {"hall": sections.get("smoothing_readings", {}).get("matlab", {})},
@@ -475,7 +504,8 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
             f"{counts[Verdict.REPRODUCED]} reproduced, {counts[Verdict.NOT_REPRODUCED]} not reproduced, "
             f"{counts[Verdict.CANNOT_TELL]} cannot tell (table below).", ""]
     if homing:
-        head += ["**Homing:** " + " ".join(homing_summary(homing[0], homing[1])[1:]), ""]
+        head += ["**Homing** (sports hall, the thesis's setup; section Homing): " + homing_headline(homing[0], homing[1]),
+                 ""]
     head += [f"Run time {sum(timings.values()):.0f} s on this machine; the steps are timed at the end.", ""]
     head += _intro(out, plan, sections) + [""]
     head += ["## The thesis's conclusions, claim by claim", "",
@@ -1203,8 +1233,19 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     FamcliError
         A step failed, or the results failed their checks.
     """
+    from famcli.progress import logger
+
     out = Path(out)
     _start(out)
+    expected = _ExpectedWarnings()
+    logger.addFilter(expected)
+    try:
+        return _run(out, quick, data_dir, keep_work, expected)
+    finally:
+        logger.removeFilter(expected)
+
+
+def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expected: "_ExpectedWarnings") -> Path:
     r = _Run(out, QUICK if quick else FULL)
     room = _photo_room(r)
     r.sections["recording"] = room["recording"]
@@ -1221,6 +1262,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     with r.step("measure representation speeds"):
         r.sections["rates"] = measure_rates(r.sections["homing_study"][2] / "thesis" / plan_first_route(r.plan))
     r.sections["cpu_s"] = r.cpu
+    r.sections["warning_counts"] = expected.counts
     report = write_report(out, r.plan, r.sections, r.timings, data_dir)
     problems = verify_results(out)
     (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": r.timings, "cpu_s": r.cpu}, indent=2) + "\n")

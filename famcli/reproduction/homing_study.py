@@ -36,7 +36,7 @@ import pandas as pd
 __all__ = [
     "HomingSetup", "StudyPlan", "study_setups", "fly", "run_study", "load_study", "newcombe_interval",
     "VERDICT_RADIUS_M", "THESIS_HOME_M", "REPRESENTATIONS", "THESIS_HOMING", "thesis_outcome", "rate_verdict",
-    "moved_by", "homing_summary", "homing_tables",
+    "moved_by", "homing_summary", "homing_tables", "homing_headline",
 ]
 
 #: Home of the thesis's routes (§VII: "starting at x = 4m and y = 12m, which are arbitrarily chosen").
@@ -446,3 +446,49 @@ def homing_tables(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> tuple[str,
     ablations = markdown_table(["setup", "the one change", "raw pixels ≤ 1 m; Δ (95 % CI)", "textons ≤ 1 m; Δ",
                                 "HSV ≤ 1 m; Δ"], [("replicated", "— (the reference)", *base_cells), *ab_rows])
     return results, ablations
+
+
+def homing_headline(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> str:
+    """One paragraph for the report's first screen: where famcli and the thesis agree on homing, where not, why."""
+    agree, disagree = [], []  # (rep, route, k, n, thesis outcome)
+    for route in THESIS_HOMING:
+        for rep in REPRESENTATIONS:
+            outcome, _ = thesis_outcome(route, rep, "perfect")
+            row = _row(df, "replicated", route, rep, "perfect")
+            if row is None or outcome not in ("home", "not home"):
+                continue
+            verdict = rate_verdict(_k(row), int(row.n), outcome)
+            item = (rep, route, _k(row), int(row.n), outcome)
+            if verdict == "yes":
+                agree.append(item)
+            elif verdict == "no":
+                disagree.append(item)
+
+    def words(items):
+        return ", ".join(f"{_REP_NAMES[r]} on the {k} route {kk}/{n} home (thesis: {o})" for r, k, kk, n, o in items)
+
+    n = next((s.trials for s in setups if s.name == "replicated"), 0)
+    parts = [f"perfect memory, home = within {VERDICT_RADIUS_M:g} m, {n} replicated trials per model"]
+    if agree:
+        parts.append("as the thesis: " + words(agree))
+    if disagree:
+        single = [s for s in setups if s.name not in ("thesis", "replicated", "famcli-0.1")]
+        causes = sorted({m.split(" (")[0] for r, k, *_ in disagree if k == "turns"
+                         for m in moved_by(df, single, r, k)})
+        parts.append("**not as the thesis**: " + words(disagree))
+        parts.append("no single change flown moves these toward the thesis (the ablations fly the turns route)"
+                     if not causes else "changes that move them: " + ", ".join(causes))
+    old = [s for s in setups if s.name == "famcli-0.1"]
+    if old:
+        cells = []
+        for rep in REPRESENTATIONS:
+            row = _row(df, "famcli-0.1", "turns", rep, "perfect")
+            if row is not None:
+                cells.append(f"{_REP_NAMES[rep]} {_k(row)}/{int(row.n)}")
+        single = [s for s in setups if s.name not in ("thesis", "replicated", "famcli-0.1")]
+        movers = sorted({m.split(" (")[0] for rep in REPRESENTATIONS for m in moved_by(df, single, rep)})
+        if cells:
+            parts.append("famcli 0.1's setup re-flown on the turns route: " + ", ".join(cells) + (
+                f"; of its changes, {' and '.join(movers)} alone move{'s' if len(movers) == 1 else ''} success on "
+                "that route" if movers else ""))
+    return "; ".join(parts) + "."
