@@ -499,7 +499,7 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
     agree, total = _tally_numbers(body_text)
     head = ["# famcli — reproduction of van Dalen (2016)'s validation", "",
             f"**Numbers:** {agree} of {total} of the thesis's numbers agree with famcli's (each thesis value "
-            "inside famcli's 95 % interval, or a count equal). "
+            "inside famcli's 95 % interval, or a count of local optima within famcli's range over the definitions). "
             f"**Conclusions:** of {len(claims)} qualitative claims of the thesis (§§V–IX), "
             f"{counts[Verdict.REPRODUCED]} reproduced, {counts[Verdict.NOT_REPRODUCED]} not reproduced, "
             f"{counts[Verdict.CANNOT_TELL]} cannot tell (table below).", ""]
@@ -1088,6 +1088,7 @@ def _table_ii_block(out: Path, ablations: dict, plan: Plan) -> str:
 
     thesis = {row[0]: dict(zip(_REPS, row[1:])) for row in THESIS_TABLES["II"]["rows"]}
     rows, detail, n_agree = [], [], 0
+    wide, widths = [], []
     notes = []
     for scene, key in (("Sports hall", "sports-hall"), ("Photo room", "photo-room-48x32")):
         folder = out / key / "translation"
@@ -1095,6 +1096,8 @@ def _table_ii_block(out: Path, ablations: dict, plan: Plan) -> str:
         for rep in _REPS:
             c = counts[rep]
             lo, hi = min(c.values()), max(c.values())
+            wide.append(f"{scene.lower()} {_REP_LABELS[rep]}")
+            widths.append(hi - lo)
             t = float(thesis[scene][rep])
             agrees = lo <= t <= hi
             n_agree += agrees
@@ -1114,7 +1117,10 @@ def _table_ii_block(out: Path, ablations: dict, plan: Plan) -> str:
              "view at its centre, at one heading; raw 48×32, textons and HSV as in Table I (thesis: grids over the "
              "whole room, the reference at its centre).",
              f"- {n_agree} of {len(rows)} counts agree: the thesis's count lies within famcli's range over the "
-             "definitions below (one map per scene: there is no interval over places).", "",
+             "definitions below (one map per scene: there is no interval over places)."
+             + (f" Ranges as wide as {max(w for w in widths)} ({', '.join(n for n, w in zip(wide, widths) if w > 3)}) "
+                "agree with almost any count: there the count says more about the definition than about the "
+                "representation." if any(w > 3 for w in widths) else ""), "",
              "*Local optima of each map under each definition: strict maxima over the 8-neighbourhood or maxima "
              "within a plateau tolerance of 1 % of the map's range (a flat group counts once); optima on the grid's "
              "outer ring counted (edges in) or not (edges out)*", "",

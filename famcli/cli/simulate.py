@@ -108,7 +108,7 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
                    "gets more draws per second.")
 @click.option("--noise-deg-per-sqrt-s", type=click.FloatRange(min=0), default=0.0, show_default=True,
               help="Gaussian heading noise per unit time, degrees per √second (σ·√Δt per step, the same drift "
-                   "at any rate); not with --noise-deg.")
+                   "at any rate); it and the per-step noise exclude each other.")
 @click.option("--stop-radius-m", type=click.FloatRange(min=0, min_open=True), default=0.5, show_default=True,
               help="A trial succeeds within this distance of home, metres.")
 @click.option("--max-steps", type=click.IntRange(1, None), default=None,
