@@ -1022,7 +1022,8 @@ def _comparison_block(thesis_key: str, rotation_dir: Path, translation_dir: Path
     why = [_why_it_differs(c, kind, rep, key, stat, per_place[rep], translation_dir, ablations)
            for c, kind, rep, key, stat in items if not c.agrees]
     if why:
-        lines += ["", "Why they differ (each line measured in this run):", "", _legend(ablations, why_none)]
+        lines += ["", "Why they differ (each line measured in this run; 95 % bootstrap intervals over the ablation's "
+                  "places):", "", _legend(ablations, why_none)]
         lines += [f"- {w}" for w in why]
     return "\n".join(lines) + "\n"
 
@@ -1045,17 +1046,25 @@ def _why_it_differs(c, kind: str, rep: str, key: str | None, stat: str | None, p
     d = decimals_for((c.high - c.low) / 2, value=c.value) if c.low is not None else 0
     if not ablations:
         return f"**{c.metric}** (thesis {c.thesis}): unexplained (no ablation of this scene was run)."
+    intervals: dict[str, str] = {}
     if kind == "rotation":
+        from famcli.report.comparison import bootstrap_ci
+
+        def with_ci(values: dict, names) -> tuple[float, str]:
+            v, lo, hi = bootstrap_ci([values[p][key] for p in names], stat, seed=0)
+            return v, f" ({lo:.{d}f}–{hi:.{d}f})"
+
         places = ablations[0]["places"]
-        base = _stat(per_place, places, key, stat)
-        where = f"famcli {base:.{d}f}{c.unit} on those {len(places)} places"
+        base, base_ci = with_ci(per_place, places)
+        where = f"famcli {base:.{d}f}{c.unit}{base_ci} on those {len(places)} places"
         measured = []
         for ab in ablations:
             pp = (ab["per_place"] if "per_place" in ab else _per_place(ab["rotation"])).get(rep)
             if pp is None:  # an ablation of one representation (the hall's HSV)
                 continue
             values = {ab["rename"][p]: v for p, v in pp.items()}
-            measured.append((ab["label"], _stat(values, ab["places"], key, stat)))
+            v, intervals[ab["label"]] = with_ci(values, ab["places"])
+            measured.append((ab["label"], v))
     else:
         base = c.value
         where = f"famcli's map {base:g}"
@@ -1063,7 +1072,7 @@ def _why_it_differs(c, kind: str, rep: str, key: str | None, stat: str | None, p
                                         ["local_optima"][rep])) for ab in ablations if ab["translation"] is not None]
     if not measured:
         return f"**{c.metric}** (thesis {c.thesis}): {where}; unexplained (no ablation of it was measured)."
-    parts = [f"{label} {v:.{d}f}{c.unit}" for label, v in measured]
+    parts = [f"{label} {v:.{d}f}{c.unit}{intervals.get(label, '')}" for label, v in measured]
     closing = [label for label, v in measured if abs(v - t) <= abs(base - t) / 2]
     verdict = (f"{' and '.join(closing)} close{'s' if len(closing) == 1 else ''} at least half the gap to the thesis"
                if closing else "Unexplained: no measured ablation closes half the gap")

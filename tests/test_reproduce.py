@@ -141,7 +141,7 @@ def test_quick_reproduce_first_screen_and_notes_are_true_of_the_run(quick_result
             f"{verdicts.count('not reproduced')} not reproduced, {verdicts.count('cannot tell')} cannot tell") in first_screen
     for c in claims:
         assert f"| {c['claim']} ({c['section']}) | {c['evidence']} | {c['verdict']} |" in report
-    assert "**Homing:**" in first_screen
+    assert "**Homing** (sports hall" in first_screen
     # every note names only what the run has: the photo room's photographs, its grid, the hall's routes' homes
     rec = json.loads((out / "work" / "recording" / "run.json").read_text())
     n_photos = rec["inputs"]["world"]["n_photos"]

@@ -127,7 +127,7 @@ def study_setups(plan: StudyPlan) -> list[HomingSetup]:
         replace(one, name="textons-fallback", label="fallback textons", change="the texton dictionary learned "
                 "from the route's own stored views (famcli's default without --textons)", textons="fallback"),
         replace(one, name="no-photographs", label="hall without photographs", change="the hall without the 10 "
-                "framed photographs famcli hangs on its walls (the thesis's hall shows none)",
+                "framed photographs famcli hangs on its walls (the thesis describes none)",
                 world_options=(("n_photos", 0),)),
         replace(one, name="floor-50px", label="floor 50 px/m", change="the hall's floor texture at 50 px/m "
                 "instead of 20 (finer grain under the camera)", world_options=(("floor_px_per_m", 50.0),)),

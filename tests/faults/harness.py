@@ -32,9 +32,18 @@ def famcli_env() -> dict[str, str]:
 
 
 def start(args: Iterable[str | os.PathLike], cwd: Path, preexec_fn: Callable[[], None] | None = None) -> subprocess.Popen:
-    """Start ``famcli ARGS`` (the venv's console script) with stdout/stderr captured as text."""
+    """Start ``famcli ARGS`` (the venv's console script) with stdout/stderr captured as text.
+
+    The child gets SIGINT's default disposition: a suite started in the background by a shell inherits
+    SIGINT ignored, and Python then installs no KeyboardInterrupt handler, so Ctrl-C tests would test nothing.
+    """
+    def child_setup() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if preexec_fn is not None:
+            preexec_fn()
+
     return subprocess.Popen([str(FAMCLI), *map(str, args)], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=famcli_env(), preexec_fn=preexec_fn)
+                            text=True, env=famcli_env(), preexec_fn=child_setup)
 
 
 def run(args: Iterable[str | os.PathLike], cwd: Path, preexec_fn: Callable[[], None] | None = None,
