@@ -198,3 +198,67 @@ def test_smoothed_peak_offset_by_hand(tmp_path):
     pd.DataFrame(rows).to_csv(tmp_path / "curves.csv", index=False)
     offsets = smoothed_peak_offsets_deg(tmp_path, [0, 3], "matlab")
     assert offsets == {"raw": {"0": 0.0, "3": 45.0}}
+
+
+def test_hsv_histograms_by_hand():
+    from famcli.reproduction.hsv_ablation import hsv_histograms
+
+    # a 2×2 image: one pure red pixel (hue 0, value 255, saturation 1), three grey (saturation 0)
+    img = np.full((1, 2, 2, 3), 128, np.uint8)
+    img[0, 0, 0] = (255, 0, 0)
+    h = hsv_histograms(img, bins=4)
+    # famcli's normalisation: by the one pixel selected → hue bin 0 and value bin 3 hold 1 each
+    assert h[0].tolist() == [1, 0, 0, 0, 0, 0, 0, 1]
+    # by all pixels: a quarter each
+    assert hsv_histograms(img, bins=4, by="all")[0].tolist() == [0.25, 0, 0, 0, 0, 0, 0, 0.25]
+    # the bottom row only (no saturated pixel there): an empty histogram
+    assert hsv_histograms(img, bins=4, rows=slice(1, 2))[0].tolist() == [0.0] * 8
+    # threshold 0 keeps all four: hue 0 for all (grey has hue 0); value 128 → bin 2 (three), 255 → bin 3 (one)
+    assert hsv_histograms(img, bins=4, min_saturation=0.0)[0].tolist() == [1, 0, 0, 0, 0, 0, 0.75, 0.25]
+
+
+def test_spread_grid_lands_on_the_main_places():
+    from famcli.reproduce import _spread_grid
+    from famcli.render import grid_places
+
+    for grid, spacing, n in (("11x21", 2.9, 3), ("9", 1.0, 3), ("5", 1.0, 3), ("3x5", 6.0, 3)):
+        ab_grid, ab_spacing = _spread_grid(grid, spacing, n)
+        nx, ny = (int(v) for v in (grid.split("x") * 2)[:2])
+        ax, ay = (int(v) for v in ab_grid.split("x"))
+        main = {(round(x, 6), round(y, 6)) for _, x, y in grid_places((nx, ny), spacing, (0.0, 0.0), "p")}
+        ablation = {(round(x, 6), round(y, 6)) for _, x, y in grid_places((ax, ay), ab_spacing, (0.0, 0.0), "a")}
+        assert ablation <= main, grid
+        # spread: the ablation reaches the main grid's corners, not only its centre
+        assert max(x for x, _ in ablation) == max(x for x, _ in main) and min(y for _, y in ablation) == min(
+            y for _, y in main), grid
+    assert _spread_grid("11x21", 2.9, 3) == ("3x5", pytest.approx(14.5))
+
+
+def test_prune_work_keeps_provenance_and_removes_renders(tmp_path):
+    from famcli.reproduce import _prune_work
+
+    (tmp_path / "rec" / "rotation" / "frames").mkdir(parents=True)
+    (tmp_path / "rec" / "rotation" / "frames" / "000001.png").write_bytes(b"x" * 100)
+    (tmp_path / "rec" / "rotation" / "p0000.mp4").write_bytes(b"y" * 50)
+    (tmp_path / "rec" / "run.json").write_text("{}")
+    (tmp_path / "rec" / "rotation" / "frames.csv").write_text("file\n")
+    (tmp_path / "textons.npz").write_bytes(b"z")
+    assert _prune_work(tmp_path) == 150
+    left = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
+    assert left == ["rec/rotation/frames.csv", "rec/run.json", "textons.npz"]
+    assert not (tmp_path / "rec" / "rotation" / "frames").exists()
+
+
+def test_expected_warnings_are_said_once_and_counted():
+    import logging
+
+    from famcli.reproduce import _ExpectedWarnings
+
+    f = _ExpectedWarnings()
+    make = lambda msg, level=logging.WARNING: logging.LogRecord("famcli", level, "", 0, msg, (), None)
+    first = make("representation: resizing 22x36 frames to 16x12 changes the aspect ratio (0.611 to 1.33)")
+    assert f.filter(first) and "said once" in first.getMessage()
+    assert not f.filter(make("representation: resizing 16x32 frames to 16x12 changes the aspect ratio (0.5 to 1.33)"))
+    assert f.filter(make("something unexpected"))  # any other warning goes through, every time
+    assert f.filter(make("representation: resizing 22x36 frames", logging.INFO))  # notes are not filtered
+    assert f.counts["representation: resizing … frames to 16x12 changes the aspect ratio"] == 2
