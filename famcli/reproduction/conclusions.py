@@ -421,6 +421,9 @@ def _claims() -> list[tuple[str, str, Callable[[Evidence], Claim]]]:
         False)
     add("§VII, Fig. 18", "Turns route: textons and HSV home better than raw pixels", _better_two, "turns",
         ("textons", "hsv"), "raw")
+    add("§VII, Fig. 18", "Textons turn a little late (their loop runs at ≈1 Hz)", _not_measured,
+        "famcli measures no turn timing (a lag between the route's turns and the flight's); the paths are in the "
+        "figures below")
     add("§VII, Fig. 18", "HSV turns early and cuts the path", _path_cut)
     add("§VII, Fig. 18", "Infomax slightly worse than the perfect memory, quite similar (textons)", _better, "turns",
         ("textons", "perfect"), ("textons", "infomax"))
@@ -439,6 +442,10 @@ def _claims() -> list[tuple[str, str, Callable[[Evidence], Claim]]]:
     add("§IX", "Faster texton matching would home better: textons at 5 Hz above textons at 1 Hz", _rate_effect,
         "textons", "rate-5hz", "replicated")
     return c
+
+
+def _not_measured(ev: Evidence, section: str, claim: str, why: str) -> Claim:
+    return Claim(section, claim, why, Verdict.CANNOT_TELL)
 
 
 def _better_two(ev: Evidence, section: str, claim: str, route: str, better: Sequence[str], than: str) -> Claim:
