@@ -492,8 +492,10 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
              for _, shown, why in EXPECTED_WARNINGS]
     body_text = "\n".join(body)
     homing = sections.get("homing_study")
+    from famcli.reproduction.homing_study import load_trials
+
     evidence = load_evidence(out, {"hall": sections.get("smoothing_readings", {}).get("matlab", {})},
-                             homing[0] if homing else None)
+                             homing[0] if homing else None, load_trials(homing[2]) if homing else None)
     claims = evaluate_claims(evidence)
     counts = tally(claims)
     agree, total = _tally_numbers(body_text)

@@ -262,3 +262,24 @@ def test_expected_warnings_are_said_once_and_counted():
     assert f.filter(make("something unexpected"))  # any other warning goes through, every time
     assert f.filter(make("representation: resizing 22x36 frames", logging.INFO))  # notes are not filtered
     assert f.counts["representation: resizing … frames to 16x12 changes the aspect ratio"] == 2
+
+
+def test_tracking_and_final_error_are_decided_over_flights():
+    # textons 0.1 m from the route in every flight, raw and HSV 0.5 m: textons track best on both routes;
+    # HSV ends 0.2 m from home and textons 0.4 m on the turns route: "HSV's final error sometimes smaller" holds
+    rows = []
+    for route in ("turns", "alternating"):
+        for rep, dist, final in (("raw", 0.5, 0.4), ("textons", 0.1, 0.4), ("hsv", 0.5, 0.2 if route == "turns" else 0.6)):
+            for k in range(6):
+                rows.append({"setup": "replicated", "route": route, "representation": rep, "memory": "perfect",
+                             "trial": k, "mean_route_distance_m": dist + 0.01 * k, "final_distance_m": final + 0.01 * k})
+    claims = evaluate_claims(Evidence(homing_trials=pd.DataFrame(rows)))
+    tracking = _claim(claims, "Textons track the route best")
+    assert tracking.verdict is Verdict.REPRODUCED and "turns: raw pixels − textons +0.40 m" in tracking.evidence
+    assert _claim(claims, "final error from home sometimes smaller").verdict is Verdict.REPRODUCED
+    # textons far from the route: contradicted
+    for r in rows:
+        if r["representation"] == "textons":
+            r["mean_route_distance_m"] += 1.0
+    assert _claim(evaluate_claims(Evidence(homing_trials=pd.DataFrame(rows))),
+                  "Textons track the route best").verdict is Verdict.NOT_REPRODUCED

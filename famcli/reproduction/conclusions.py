@@ -55,7 +55,8 @@ class Evidence:
     ``rotation[scene]`` is ``{rep: {place: {"boa_pct", "peak_ratio", "correlation"}}}`` (a rotation
     summary.json's ``per_place``); ``translation[scene]`` a translation ``map.csv`` as a DataFrame;
     ``smoothing[scene]`` ``{rep: {span: BoA %}}`` under the MATLAB reading; ``homing`` the rows of
-    :func:`famcli.reproduction.homing_study.load_study`; scenes are ``hall``, ``room``, ``cyberzoo`` and,
+    :func:`famcli.reproduction.homing_study.load_study` and ``homing_trials`` its flights
+    (:func:`famcli.reproduction.homing_study.load_trials`); scenes are ``hall``, ``room``, ``cyberzoo`` and,
     with real imagery, ``real``.
     """
 
@@ -63,6 +64,7 @@ class Evidence:
     translation: dict[str, pd.DataFrame] = field(default_factory=dict)
     smoothing: dict[str, dict] = field(default_factory=dict)
     homing: pd.DataFrame | None = None
+    homing_trials: pd.DataFrame | None = None  # one row per flight: setup, route and trials.csv's columns
 
 
 _REP = {"raw": "raw pixels", "textons": "textons", "hsv": "HSV"}
@@ -300,11 +302,6 @@ def _better(ev: Evidence, section: str, claim: str, route: str, a: tuple[str, st
                  order_verdict(lo, hi))
 
 
-def _median(ev: Evidence, route: str, rep: str, column: str, memory: str = "perfect") -> float:
-    rows = _homing_rows(ev, "replicated", route)
-    return float(rows[(rows.representation == rep) & (rows.memory == memory)].iloc[0][column])
-
-
 def _halfway(ev: Evidence, section: str, claim: str) -> Claim:
     rows = _homing_rows(ev, "replicated", "half-circle")
     if rows is None:
@@ -333,43 +330,44 @@ def _none_home(ev: Evidence, section: str, claim: str) -> Claim:
     return Claim(section, claim, f"within {VERDICT_RADIUS_M:g} m: " + ", ".join(parts), _all(verdicts))
 
 
-def _path_cut(ev: Evidence, section: str, claim: str) -> Claim:
-    rows = _homing_rows(ev, "replicated", "turns", [("hsv", "perfect"), ("textons", "perfect")])
-    if rows is None:
-        return Claim(section, claim, "no replicated turns homing in this run", Verdict.CANNOT_TELL)
-    hsv, tex = _median(ev, "turns", "hsv", "path_length_m"), _median(ev, "turns", "textons", "path_length_m")
-    return Claim(section, claim, f"median path flown: HSV {hsv:.1f} m, textons {tex:.1f} m; read as: HSV's path "
-                 "shorter than textons' (one median each, no interval)",
-                 Verdict.REPRODUCED if hsv < tex else Verdict.NOT_REPRODUCED)
+def _trial_values(ev: Evidence, route: str, rep: str, column: str, setup: str = "replicated",
+                  memory: str = "perfect") -> np.ndarray | None:
+    t = ev.homing_trials
+    if t is None or t.empty:
+        return None
+    g = t[(t.setup == setup) & (t.route == route) & (t.representation == rep) & (t.memory == memory)]
+    return g[column].to_numpy(dtype=float) if len(g) else None
 
 
 def _tracking(ev: Evidence, section: str, claim: str) -> Claim:
-    rows = [_homing_rows(ev, "replicated", r, [(x, "perfect") for x in ("raw", "textons", "hsv")])
-            for r in ("turns", "alternating")]
-    if any(r is None for r in rows):
-        return Claim(section, claim, "no replicated turns/alternating homing in this run", Verdict.CANNOT_TELL)
-    parts, ok = [], []
+    parts, verdicts = [], []
     for route in ("turns", "alternating"):
-        d = {rep: _median(ev, route, rep, "mean_route_distance_m") for rep in ("raw", "textons", "hsv")}
-        parts.append(f"{route}: " + ", ".join(f"{_REP[r]} {v:.2f} m" for r, v in d.items()))
-        ok.append(d["textons"] < d["raw"] and d["textons"] < d["hsv"])
-    v = Verdict.REPRODUCED if all(ok) else Verdict.NOT_REPRODUCED if not any(ok) else Verdict.CANNOT_TELL
-    return Claim(section, claim, "median mean distance to the route (perfect memory; medians, no interval): "
-                 + "; ".join(parts), v)
+        tex = _trial_values(ev, route, "textons", "mean_route_distance_m")
+        others = {r: _trial_values(ev, route, r, "mean_route_distance_m") for r in ("raw", "hsv")}
+        if tex is None or any(v is None for v in others.values()):
+            return Claim(section, claim, f"no replicated {route} flights in this run", Verdict.CANNOT_TELL)
+        for rep, v in others.items():
+            m, lo, hi = unpaired_difference(v, tex)
+            parts.append(f"{route}: {_REP[rep]} − textons {m:+.2f} m ({lo:+.2f} to {hi:+.2f})")
+            verdicts.append(order_verdict(lo, hi))
+    return Claim(section, claim, "mean distance to the route per flight (perfect memory, bootstrap over flights): "
+                 + "; ".join(parts), _all(verdicts))
 
 
 def _final_error(ev: Evidence, section: str, claim: str) -> Claim:
-    rows = [_homing_rows(ev, "replicated", r, [(x, "perfect") for x in ("raw", "textons", "hsv")])
-            for r in ("turns", "alternating")]
-    if any(r is None for r in rows):
-        return Claim(section, claim, "no replicated turns/alternating homing in this run", Verdict.CANNOT_TELL)
-    parts, smaller = [], []
+    parts, verdicts = [], []
     for route in ("turns", "alternating"):
-        h, t = _median(ev, route, "hsv", "final_distance_m"), _median(ev, route, "textons", "final_distance_m")
-        parts.append(f"{route}: HSV {h:.2f} m, textons {t:.2f} m")
-        smaller.append(h < t)
-    return Claim(section, claim, "median final distance to home (perfect memory): " + "; ".join(parts),
-                 Verdict.REPRODUCED if any(smaller) else Verdict.NOT_REPRODUCED)
+        h, t = (_trial_values(ev, route, r, "final_distance_m") for r in ("hsv", "textons"))
+        if h is None or t is None:
+            return Claim(section, claim, f"no replicated {route} flights in this run", Verdict.CANNOT_TELL)
+        m, lo, hi = unpaired_difference(t, h)
+        parts.append(f"{route}: textons − HSV {m:+.2f} m ({lo:+.2f} to {hi:+.2f})")
+        verdicts.append(order_verdict(lo, hi))
+    # "sometimes": on at least one route HSV ends nearer; contradicted only if textons end nearer on every route
+    v = (Verdict.REPRODUCED if Verdict.REPRODUCED in verdicts else
+         Verdict.NOT_REPRODUCED if all(x is Verdict.NOT_REPRODUCED for x in verdicts) else Verdict.CANNOT_TELL)
+    return Claim(section, claim, "final distance to home per flight (perfect memory, bootstrap over flights; a "
+                 "flight stops within 0.5 m, so this compares where they stopped): " + "; ".join(parts), v)
 
 
 #: The claims, in the thesis's order: (section, claim, how this run decides it).
@@ -424,7 +422,9 @@ def _claims() -> list[tuple[str, str, Callable[[Evidence], Claim]]]:
     add("§VII, Fig. 18", "Textons turn a little late (their loop runs at ≈1 Hz)", _not_measured,
         "famcli measures no turn timing (a lag between the route's turns and the flight's); the paths are in the "
         "figures below")
-    add("§VII, Fig. 18", "HSV turns early and cuts the path", _path_cut)
+    add("§VII, Fig. 18", "HSV turns early and cuts the path", _not_measured,
+        "famcli measures no corner-cutting; its path length is no proxy, since a flight's length depends on where "
+        "it crosses the stop radius")
     add("§VII, Fig. 18", "Infomax slightly worse than the perfect memory, quite similar (textons)", _better, "turns",
         ("textons", "perfect"), ("textons", "infomax"))
     add("§VII, Fig. 19", "Alternating route: raw pixels home less well than textons and HSV", _better_two,
@@ -476,12 +476,13 @@ def claims_table(claims: Sequence[Claim]) -> str:
                           [(f"{c.claim} ({c.section})", c.evidence, c.verdict.value) for c in claims])
 
 
-def load_evidence(out: Path, smoothing: Mapping[str, dict] | None = None, homing: pd.DataFrame | None = None) -> Evidence:
+def load_evidence(out: Path, smoothing: Mapping[str, dict] | None = None, homing: pd.DataFrame | None = None,
+                  homing_trials: pd.DataFrame | None = None) -> Evidence:
     """The evidence a results folder holds (the layout :mod:`famcli.reproduce` writes)."""
     import json
 
     out = Path(out)
-    ev = Evidence(smoothing=dict(smoothing or {}), homing=homing)
+    ev = Evidence(smoothing=dict(smoothing or {}), homing=homing, homing_trials=homing_trials)
     for scene, folder in (("hall", out / "sports-hall" / "rotation"), ("room", out / "photo-room-48x32" / "rotation"),
                           ("cyberzoo", out / "rotation"), ("real", out / "polyhaven-rotation")):
         if (folder / "summary.json").is_file():

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 __all__ = [
-    "HomingSetup", "StudyPlan", "study_setups", "fly", "run_study", "load_study", "newcombe_interval",
+    "HomingSetup", "StudyPlan", "study_setups", "fly", "run_study", "load_study", "load_trials", "newcombe_interval",
     "VERDICT_RADIUS_M", "THESIS_HOME_M", "REPRESENTATIONS", "THESIS_HOMING", "thesis_outcome", "rate_verdict",
     "moved_by", "homing_summary", "homing_tables", "homing_headline",
 ]
@@ -226,6 +226,17 @@ def run_study(out: Path, plan: StudyPlan, textons: Mapping[str, Path | None], jo
             fly(setup, kind, out / setup.name / kind, textons, jobs=jobs, route_length_m=plan.route_length_m,
                 figure=setup.name in ("thesis", "replicated"))
     return setups
+
+
+def load_trials(out: Path) -> pd.DataFrame:
+    """Every flight of the study: trials.csv's rows with their ``setup`` and ``route``."""
+    parts = []
+    for trials_csv in sorted(Path(out).glob("*/*/trials.csv")):
+        t = pd.read_csv(trials_csv)
+        t.insert(0, "route", trials_csv.parent.name)
+        t.insert(0, "setup", trials_csv.parent.parent.name)
+        parts.append(t)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
 
 
 def load_study(out: Path, radii_m: Sequence[float] = (0.5, 1.0, 2.0)) -> pd.DataFrame:
