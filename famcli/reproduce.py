@@ -575,6 +575,7 @@ def verify_results(out: Path) -> list[str]:
             if any(c in ("", "nan", "NaN") for c in cells[1:]):
                 problems.append(f"a table row in REPORT.md has empty cells: {row}")
     problems += _check_comparisons(text)
+    problems += _check_first_screen(text, out)
     figs = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
     if not figs:
         problems.append("REPORT.md shows no figures")
@@ -584,6 +585,24 @@ def verify_results(out: Path) -> list[str]:
             problems.append(f"figure {rel} is not a readable PNG")
         elif img.std() < 1.0 or _n_colours(img) < 8:
             problems.append(f"figure {rel} is blank")
+    return problems
+
+
+def _check_first_screen(text: str, out: Path) -> list[str]:
+    """The first screen has both tallies, and the conclusions table one row per claim with a verdict."""
+    problems = []
+    first = "\n".join(text.splitlines()[:8])
+    for word in ("**Numbers:**", "**Conclusions:**"):
+        if word not in first:
+            problems.append(f"the first screen of REPORT.md has no {word} tally")
+    claims_file = out / "conclusions.json"
+    if not claims_file.is_file():
+        return problems + ["conclusions.json is missing"]
+    claims = json.loads(claims_file.read_text())
+    verdicts = ("reproduced", "not reproduced", "cannot tell")
+    for c in claims:
+        if c["verdict"] not in verdicts or f"| {c['claim']} ({c['section']}) |" not in text:
+            problems.append(f"the conclusions table lacks the claim or its verdict: {c['claim']}")
     return problems
 
 

@@ -175,6 +175,14 @@ def test_verify_results_finds_blank_figures_and_empty_tables(quick_results, tmp_
     assert why, "the quick report has a disagreement"
     report.write_text(text.replace(why.group(0), "", 1))
     assert f"a disagreement has no line saying why (or unexplained): {why.group(1)}" in verify_results(copy)
+    # a first screen without its tallies, or a claim whose row is gone, is a problem too
+    text = report.read_text()
+    claim = json.loads((copy / "conclusions.json").read_text())[0]
+    row = next(l for l in text.splitlines() if l.startswith(f"| {claim['claim']} ("))
+    report.write_text(text.replace("**Numbers:**", "Numbers:", 1).replace(row + "\n", "", 1))
+    problems = verify_results(copy)
+    assert "the first screen of REPORT.md has no **Numbers:** tally" in problems
+    assert f"the conclusions table lacks the claim or its verdict: {claim['claim']}" in problems
 
 
 def test_reproduce_never_deletes_a_folder_it_did_not_make(tmp_path):
