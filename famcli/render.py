@@ -170,7 +170,6 @@ class CyberzooLayout:
         """Translation stills along x and along y."""
         g = self.translation_grid
         return (int(g), int(g)) if np.ndim(g) == 0 else (int(g[0]), int(g[1]))
-        self.routes = tuple(self.routes)
 
 
 @dataclass

@@ -428,8 +428,10 @@ def translation_views(dataset, heading_deg: float | None = None, heading_toleran
             continue
         if heading_deg is not None:
             h = h_all[pos]
-            d = np.abs(angle_diff_deg(np.where(np.isfinite(h), h, np.inf), heading_deg))
-            d = np.where(np.isfinite(h), d, np.inf)
+            finite = np.isfinite(h)
+            # a frame without a heading is never the nearest (no inf through the angle arithmetic)
+            d = np.full(h.shape, np.inf)
+            d[finite] = np.abs(angle_diff_deg(h[finite], heading_deg))
             j = int(np.argmin(d))
             if not d[j] <= heading_tolerance_deg:
                 missing.append(str(key))

@@ -75,13 +75,6 @@ def _floats(values: np.ndarray, per_line: int = 8) -> str:
     return "    " + ",\n    ".join(lines) if lines else "    0.0f"
 
 
-def _doubles(values: np.ndarray, per_line: int = 4) -> str:
-    flat = np.asarray(values, dtype=np.float64).ravel()
-    items = [repr(float(v)) for v in flat]
-    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
-    return "    " + ",\n    ".join(lines)
-
-
 def _crop_fractions(crop) -> tuple[int, int, int, int]:
     if crop is None:
         return 0, 1, 1, 1
