@@ -5,7 +5,7 @@ counter-clockwise from +x) looks along (cos ψ, sin ψ, 0). Image pixels are
 (row, column) with rows down and columns right; OpenCV's remap convention puts
 pixel centres at integer coordinates.
 
-Equirectangular panoramas (DESIGN §3): heading 0° at the centre column, heading
+Equirectangular panoramas (docs/architecture.md §3): heading 0° at the centre column, heading
 increasing towards smaller columns, top row straight up.
 """
 

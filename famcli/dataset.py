@@ -1,4 +1,4 @@
-"""The famcli dataset format (DESIGN §3): read, validate, write atomically, merge.
+"""The famcli dataset format (docs/architecture.md §3): read, validate, write atomically, merge.
 
 A dataset is a folder::
 

@@ -1,4 +1,4 @@
-"""The familiarity model: a representation, a crop and a memory, built in one place (DESIGN §2).
+"""The familiarity model: a representation, a crop and a memory, built in one place (docs/architecture.md §2).
 
 Every command and every analysis builds its model here, from a :class:`ModelSpec`
 through :func:`build_model`, so that ``build-memory``, ``score``, ``analyze``,
@@ -563,7 +563,7 @@ def score_rotations(model: FamiliarityModel, dataset, indices: Sequence[int] | N
     (the roll of the frame's columns that scores best) and
     ``best_heading_offset_deg`` (the frame's heading relative to the stored
     panorama, or to the heading the memory was trained facing,
-    counter-clockwise positive, in [−180, 180); DESIGN §3).
+    counter-clockwise positive, in [−180, 180); docs/architecture.md §3).
     """
     from famcli.memory.infomax import Infomax
     from famcli.memory.perfect import PerfectMemory

@@ -17,7 +17,7 @@ the same ``famcli extract`` path a user's own recording takes:
 ``OUT/rotation/truth.csv``
     The pose of every rendered frame (with realism jitter, if any).
 ``OUT/translation/``
-    A famcli dataset (DESIGN §3) of stills at one heading on a grid.
+    A famcli dataset (docs/architecture.md §3) of stills at one heading on a grid.
 ``OUT/routes/<kind>/``
     ROS 2 bags (``<kind>.bag`` for ROS 1) with ``sensor_msgs/Image`` on
     ``/camera/image`` and ``geometry_msgs/PoseStamped`` on ``/pose``.

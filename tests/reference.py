@@ -1,5 +1,5 @@
 """Independent references for every number famcli reports (issue 17): written from the thesis's
-definitions (van Dalen 2016 §IV-A, eqs. 1–5; DESIGN §5) as plain loops, sharing no code with famcli.
+definitions (van Dalen 2016 §IV-A, eqs. 1–5; docs/architecture.md §5) as plain loops, sharing no code with famcli.
 
 Tests compare famcli's outputs with these. They are deliberately naive (Python loops, float64,
 no vectorisation tricks): a bug in famcli's fast code and a bug here are unlikely to agree.
@@ -79,7 +79,7 @@ def neighbour_correlation(curve) -> float:
 
 
 def moving_average(curve, span_deg: float, step_deg: float) -> np.ndarray:
-    """famcli's circular moving average (DESIGN §5), written out sample by sample.
+    """famcli's circular moving average (docs/architecture.md §5), written out sample by sample.
 
     ``w = round(span / step)`` samples; odd ``w``: equal weights over the ``w`` samples centred
     on each heading; even ``w``: ``w + 1`` samples, the two outermost at half weight, divided by

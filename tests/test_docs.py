@@ -592,7 +592,7 @@ def help_texts() -> dict[tuple[str, ...], str]:
 
 
 def test_every_command_has_help(help_texts):
-    # the known surface of DESIGN §7 is there, and every group lists its subcommands in its help
+    # the known surface of docs/architecture.md §7 is there, and every group lists its subcommands in its help
     for path in [("extract", "video"), ("extract", "bag"), ("extract", "panorama"), ("extract", "images"),
                  ("datasets", "render"), ("datasets", "info"), ("train-textons",), ("build-memory",),
                  ("score",), ("analyze", "rotation"), ("analyze", "translation"), ("simulate", "homing"),
@@ -643,7 +643,7 @@ def test_usage_line_options_exist(page, path, synopsis, help_texts):
     assert named <= listed, f"{page}: `famcli {' '.join(path)}` --help does not list {sorted(named - listed)}"
 
 
-# these pages' synopses list every option --help lists (the shared model options grew with DESIGN §7;
+# these pages' synopses list every option --help lists (the shared model options grew with docs/architecture.md §7;
 # a synopsis that misses one hides it from the reader). A page may give a command in several forms
 # (extract bag's --list), so the options of all its synopses of that command count together.
 COMPLETE_SYNOPSES = (

@@ -327,7 +327,7 @@ def test_rotational_scan_equals_roll_loop(metric, width):
 def test_best_rotation_recovers_index_shift_and_heading_sign():
     rng = np.random.default_rng(9)
     stored = rng.random((20, 8, 90))
-    # The camera turned 20° counter-clockwise (5 columns of 4°): np.roll(stored, +5) (DESIGN §3:
+    # The camera turned 20° counter-clockwise (5 columns of 4°): np.roll(stored, +5) (docs/architecture.md §3:
     # headings grow towards smaller columns, so what was 20° left of centre is now at the centre).
     view = np.roll(stored[13], 5, axis=1) + rng.normal(0, 0.01, (8, 90))
     i, k, off = best_rotation(view, stored)

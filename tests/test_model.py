@@ -1,6 +1,6 @@
 """famcli.model: the one default policy, the spec → model seam, dataset encoding, and the same model from every command.
 
-Expected values come from the thesis's parameters (DESIGN §4, §6) and from
+Expected values come from the thesis's parameters (docs/architecture.md §4, §6) and from
 encoding the same frames by hand with the array-level representations.
 """
 

@@ -148,7 +148,7 @@ def _marked_panorama(shared, tmp_path, azimuth_deg: float, elevation_deg: float 
     """
     pano = read_panorama(shared("polyhaven-hdri/lebombo_1k.hdr")).copy()
     h, w = pano.shape[:2]
-    col = (w / 2 - 0.5) - azimuth_deg * w / 360.0  # DESIGN §3: heading 0 at the centre, increasing leftwards
+    col = (w / 2 - 0.5) - azimuth_deg * w / 360.0  # docs/architecture.md §3: heading 0 at the centre, increasing leftwards
     row = (0.5 - elevation_deg / 180.0) * h - 0.5
     c0, r0 = int(np.floor(col)), int(np.floor(row))
     pano[r0 - 3 : r0 + 5, c0 - 3 : c0 + 5] = [255, 0, 255]

@@ -240,7 +240,7 @@ def test_a_view_cut_at_theta_and_rolled_by_the_best_shift_returns_to_theta(seed,
     j = data.draw(st.integers(0, width - 1))
     theta = j * 360.0 / width
     camera = Camera(32, 24, 90.0)
-    # heading θ counter-clockwise is the panorama rolled by θ·w/360 columns (DESIGN §3)
+    # heading θ counter-clockwise is the panorama rolled by θ·w/360 columns (docs/architecture.md §3)
     turned = np.roll(pano, j, axis=1)
     np.testing.assert_allclose(cut_view(turned, camera, 0.0), cut_view(pano, camera, theta), atol=2e-3)
     np.testing.assert_allclose(PanoramaCutter(pano, camera).view(theta), cut_view(pano, camera, theta), atol=2e-3)

@@ -23,7 +23,7 @@ A, M = 100.0, 4  # amplitude (grey levels) and cycles per turn of the stripes
 def _stripes() -> np.ndarray:
     """g(azimuth) = 128 + A sin(M azimuth), the same on every row, float32 (no rounding in the cut)."""
     col = np.arange(W, dtype=np.float64)
-    azimuth = ((W / 2 - 0.5) - col) * (2 * np.pi / W)  # DESIGN §3: column → azimuth
+    azimuth = ((W / 2 - 0.5) - col) * (2 * np.pi / W)  # docs/architecture.md §3: column → azimuth
     row = 128.0 + A * np.sin(M * azimuth)
     return np.repeat(np.tile(row, (H, 1))[..., None], 3, axis=2).astype(np.float32)
 

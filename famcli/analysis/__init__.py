@@ -1,4 +1,4 @@
-"""famcli.analysis: rotation-on-the-spot and translation evaluations (thesis §IV–VI, DESIGN §5).
+"""famcli.analysis: rotation-on-the-spot and translation evaluations (thesis §IV–VI, docs/architecture.md §5).
 
 :mod:`famcli.analysis.rotation` — familiarity curves, basin of attraction, peak ratio,
 circular correlation, smoothing; :mod:`famcli.analysis.translation` — familiarity

@@ -1,4 +1,4 @@
-"""Rotation on the spot: familiarity curves and their metrics (thesis §IV, Table III; DESIGN §5).
+"""Rotation on the spot: familiarity curves and their metrics (thesis §IV, Table III; docs/architecture.md §5).
 
 A *familiarity curve* ``F`` holds the familiarity of views taken at headings on a
 regular circular grid (``F[k]`` at ``k * step_deg``) against one trained view.
@@ -642,7 +642,7 @@ def rotation_curves(
     chunk_size: int = 128,
     progress_desc: str | None = "rotation",
 ) -> RotationCurves:
-    """Familiarity curves of every rotation sequence in a dataset (DESIGN §5).
+    """Familiarity curves of every rotation sequence in a dataset (docs/architecture.md §5).
 
     For each place, headings are binned onto a regular grid (:func:`bin_headings`);
     the trained view is the frame in the bin nearest ``trained_heading_deg``; the

@@ -1,6 +1,6 @@
 """Translation at one heading: familiarity maps, local optima, steepest-ascent arrows.
 
-Thesis Figs. 13, 14, 17 and Table II (DESIGN §5): views with one fixed heading at
+Thesis Figs. 13, 14, 17 and Table II (docs/architecture.md §5): views with one fixed heading at
 places on a grid (or scattered) are compared against a reference view (the centre
 place by default). The map's local optima are strict maxima over the
 8-neighbourhood on a grid, or over Delaunay neighbours for scattered places; the

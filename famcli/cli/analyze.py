@@ -1,4 +1,4 @@
-"""``famcli analyze rotation | translation``: the thesis's rotation and translation evaluations (DESIGN §5)."""
+"""``famcli analyze rotation | translation``: the thesis's rotation and translation evaluations (docs/architecture.md §5)."""
 
 from __future__ import annotations
 

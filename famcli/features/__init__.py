@@ -1,4 +1,4 @@
-"""Image representations (DESIGN §4): raw, textons, hsv, edges — arrays in, vectors out.
+"""Image representations (docs/architecture.md §4): raw, textons, hsv, edges — arrays in, vectors out.
 
 Importing this package registers the built-in representations, so
 ``make_representation("raw", size=(64, 36))`` and friends work.

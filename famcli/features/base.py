@@ -1,4 +1,4 @@
-"""The Representation interface and its registry (DESIGN §4).
+"""The Representation interface and its registry (docs/architecture.md §4).
 
 A Representation turns a batch of images (n, h, w[, 3]) uint8 RGB into vectors
 (n, d) float32. Its parameters (``get_params()``) are recorded wherever its

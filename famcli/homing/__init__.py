@@ -1,4 +1,4 @@
-"""Closed-loop homing by scene familiarity (thesis §VII; Baddeley et al. 2012 §III; DESIGN §6).
+"""Closed-loop homing by scene familiarity (thesis §VII; Baddeley et al. 2012 §III; docs/architecture.md §6).
 
 - :mod:`famcli.homing.agent`: kinematics (rate-limited turns, heading noise, constant speed).
 - :mod:`famcli.homing.strategies`: the ``window`` (thesis) and ``scan`` (Baddeley) heading strategies.

@@ -1,4 +1,4 @@
-"""Closed-loop homing trials (thesis §VII, Baddeley et al. 2012 §III; DESIGN §6).
+"""Closed-loop homing trials (thesis §VII, Baddeley et al. 2012 §III; docs/architecture.md §6).
 
 A route is learned with the camera facing the homing direction (the thesis flies
 backwards at 0.5 m/s, camera facing home, and stores the centre third of each

@@ -1,4 +1,4 @@
-"""Familiarity memories (DESIGN §4): perfect memory and Infomax, rotation scans, .npz files — arrays only."""
+"""Familiarity memories (docs/architecture.md §4): perfect memory and Infomax, rotation scans, .npz files — arrays only."""
 
 from famcli.memory.base import (
     Memory, check_compatible, describe_representation, load_memory, make_memory, memory_kinds, save_memory,

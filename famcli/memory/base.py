@@ -1,4 +1,4 @@
-"""The Memory interface (DESIGN §4), shaped like scikit-learn's novelty detectors, and memory files.
+"""The Memory interface (docs/architecture.md §4), shaped like scikit-learn's novelty detectors, and memory files.
 
 ``fit(X)`` stores/learns a route's vectors; ``score_samples(X)`` gives familiarity,
 higher = more familiar. A memory records the parameters of the representation

@@ -23,7 +23,7 @@ stored panoramas that stay in cache, the blocks split over the CPU threads
 (OpenCV releases the GIL). Other values take a blocked numpy path in the
 scanner's dtype.
 
-Sign convention (DESIGN §3: heading 0 at the centre column, increasing towards
+Sign convention (docs/architecture.md §3: heading 0 at the centre column, increasing towards
 smaller columns): a view taken with the heading turned by θ counter-clockwise
 from the stored one equals ``np.roll(stored, θ·w/360, axis=1)``. The best
 shift ``k`` rolls the view back onto the stored panorama, so the view's

@@ -1,4 +1,4 @@
-"""famcli.report: the tables, CSV files, summaries and figures an evaluation writes (DESIGN §5).
+"""famcli.report: the tables, CSV files, summaries and figures an evaluation writes (docs/architecture.md §5).
 
 :func:`write_rotation_report` and :func:`write_translation_report` fill an output
 folder (built atomically by the caller) from the results of

@@ -3,7 +3,7 @@
 A panorama is read as RGB ``uint8``: 8-bit JPEG/PNG as they are, 16-bit PNG
 scaled to 8 bit, and Radiance ``.hdr`` (float32, linear light) tone-mapped by
 :func:`tonemap_reinhard`. Each panorama becomes one sequence of views at
-headings 0, step, 2·step, … < 360° (DESIGN §3 convention: heading 0° at the
+headings 0, step, 2·step, … < 360° (docs/architecture.md §3 convention: heading 0° at the
 panorama's centre column, heading increasing towards smaller columns), cut with
 :class:`famcli.camera.PanoramaCutter` (one remap table per camera and pitch) at
 ``supersample`` times their size and shrunk with ``INTER_AREA``.

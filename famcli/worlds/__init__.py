@@ -1,4 +1,4 @@
-"""Worlds to look into from any pose (DESIGN §6).
+"""Worlds to look into from any pose (docs/architecture.md §6).
 
 - :class:`PhotoRoom` (``photo-room``, ``sports-hall``): the embedded default, offline.
 - :class:`PanoramaRoom` (``panorama-room:NAME_OR_PATH``): a real panorama on an assumed room box.

@@ -1,4 +1,4 @@
-"""The World protocol (DESIGN §6): look into a world from any pose.
+"""The World protocol (docs/architecture.md §6): look into a world from any pose.
 
 ``view(x, y, z, heading_deg, camera, pitch_deg=0)`` returns an RGB uint8 image
 (camera.height, camera.width, 3). Positions in metres (REP-103), headings in

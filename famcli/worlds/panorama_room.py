@@ -35,7 +35,7 @@ class PanoramaRoom(BoxRoomWorld, World):
     Parameters
     ----------
     panorama : (H, W, 3) uint8 ndarray
-        Equirectangular panorama, RGB (DESIGN §3: heading 0 at the centre column,
+        Equirectangular panorama, RGB (docs/architecture.md §3: heading 0 at the centre column,
         heading increasing towards smaller columns, top row straight up).
     room_box_m : (xmin, xmax, ymin, ymax, zmin, zmax)
         The assumed room, metres, in the world frame.

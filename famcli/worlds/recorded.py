@@ -1,6 +1,6 @@
 """Homing along recorded sequences: the view is the recorded frame at the nearest place and heading.
 
-A recorded world is a dataset of rotation sequences at places (DESIGN §6), e.g.
+A recorded world is a dataset of rotation sequences at places (docs/architecture.md §6), e.g.
 the thesis's Cyberzoo grid of 25 rotation videos, extracted with ``famcli extract
 video --rotation --placements``. A place's position is the mean x, y of its
 frames. ``view(x, y, z, heading)`` picks the place nearest to (x, y) in the
