@@ -283,3 +283,21 @@ def test_tracking_and_final_error_are_decided_over_flights():
             r["mean_route_distance_m"] += 1.0
     assert _claim(evaluate_claims(Evidence(homing_trials=pd.DataFrame(rows))),
                   "Textons track the route best").verdict is Verdict.NOT_REPRODUCED
+
+
+def test_slightly_worse_needs_a_small_gap_for_every_representation():
+    def study(k_infomax):
+        rows = []
+        for rep, ki in k_infomax.items():
+            for memory, k in (("perfect", 8), ("infomax", ki)):
+                rows.append({"setup": "replicated", "route": "turns", "representation": rep, "memory": memory, "n": 8,
+                             "rate_hz": 5.0, "min_distance_m": 0.4, "final_distance_m": 0.4, "route_flown_share": 1.0,
+                             "mean_route_distance_m": 0.1, "path_length_m": 20.0, "k_0.5m": k, "k_1m": k, "k_2m": k})
+        return pd.DataFrame(rows)
+
+    # HSV's Infomax 0/8 against 8/8: Newcombe's interval of the gap (+68 % to +100 %) lies beyond ±25 %: not slight
+    claim = _claim(evaluate_claims(Evidence(homing=study({"raw": 8, "textons": 8, "hsv": 0}))), "Infomax slightly worse")
+    assert claim.verdict is Verdict.NOT_REPRODUCED
+    # equal rates: "worse" is not shown and the ±32 % interval is not inside ±25 %: cannot tell
+    claim = _claim(evaluate_claims(Evidence(homing=study({"raw": 8, "textons": 8, "hsv": 8}))), "Infomax slightly worse")
+    assert claim.verdict is Verdict.CANNOT_TELL

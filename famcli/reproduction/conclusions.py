@@ -425,8 +425,7 @@ def _claims() -> list[tuple[str, str, Callable[[Evidence], Claim]]]:
     add("§VII, Fig. 18", "HSV turns early and cuts the path", _not_measured,
         "famcli measures no corner-cutting; its path length is no proxy, since a flight's length depends on where "
         "it crosses the stop radius")
-    add("§VII, Fig. 18", "Infomax slightly worse than the perfect memory, quite similar (textons)", _better, "turns",
-        ("textons", "perfect"), ("textons", "infomax"))
+    add("§VII, Fig. 18", "Infomax slightly worse than the perfect memory, quite similar", _slightly_worse, "turns")
     add("§VII, Fig. 19", "Alternating route: raw pixels home less well than textons and HSV", _better_two,
         "alternating", ("textons", "hsv"), "raw")
     add("§VII, Fig. 19", "Alternating route: HSV slightly better than textons", _better, "alternating",
@@ -442,6 +441,29 @@ def _claims() -> list[tuple[str, str, Callable[[Evidence], Claim]]]:
     add("§IX", "Faster texton matching would home better: textons at 5 Hz above textons at 1 Hz", _rate_effect,
         "textons", "rate-5hz", "replicated")
     return c
+
+
+def _slightly_worse(ev: Evidence, section: str, claim: str, route: str, margin: float = 0.25) -> Claim:
+    """Per representation: the perfect memory homes at least as well (Newcombe interval of perfect − Infomax
+    above 0) and the gap is small (the interval inside ± ``margin``); every representation must hold both."""
+    from famcli.reproduction.homing_study import newcombe_interval
+
+    parts, verdicts = [], []
+    for rep in ("raw", "textons", "hsv"):
+        rp = _homing_rows(ev, "replicated", route, [(rep, "perfect"), (rep, "infomax")])
+        if rp is None:
+            return Claim(section, claim, f"no replicated {route} homing of both memories in this run",
+                         Verdict.CANNOT_TELL)
+        kp, n_p, _ = _k_n(rp, rep, "perfect")
+        ki, n_i, _ = _k_n(rp, rep, "infomax")
+        lo, hi = newcombe_interval(kp, n_p, ki, n_i)
+        parts.append(f"{_REP[rep]} perfect {kp}/{n_p}, Infomax {ki}/{n_i} (perfect − Infomax {kp / n_p - ki / n_i:+.0%}, "
+                     f"{lo:+.0%} to {hi:+.0%})")
+        # "worse" alone cannot be contradicted by Infomax homing as well; "slightly" is contradicted by a large gap
+        verdicts.append(_all([order_verdict(lo, hi) if lo > 0 or hi < 0 else Verdict.CANNOT_TELL,
+                              similar_verdict(lo, hi, margin)]))
+    return Claim(section, claim, f"{route} route, within 1 m: " + "; ".join(parts) + f"; slightly means inside "
+                 f"±{margin:.0%}", _all(verdicts))
 
 
 def _not_measured(ev: Evidence, section: str, claim: str, why: str) -> Claim:
