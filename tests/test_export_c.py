@@ -397,3 +397,32 @@ def test_uint8_export_chooses_the_same_windows(cli, tmp_path, cc, photo_room_fra
             frames += 1
             differ += got[str(f)]["start"] != starts[list(want.candidates_yaw_deg).index(want.yaw_deg)]
     assert differ <= 0.01 * frames, f"{differ} of {frames} frames chose another window with --uint8"
+
+
+def test_duplicate_textons_send_ties_to_the_first_in_python_and_in_c(cli, tmp_path, cc, panorama_frames):
+    """A dictionary may hold the same texton twice (features/textons.py allows it): every patch nearest to
+    it is counted at the lower index, by the library and by the exported C alike."""
+    from famcli.features.textons import TextonDictionary, TextonHistogram
+
+    train, query = panorama_frames
+    fitted = TextonDictionary(n_textons=8, patch_size=5, gray=True, patches_per_image=200, n_init=1,
+                              random_state=0).fit(train)
+    textons = fitted.textons_.copy()
+    textons[5] = textons[2]  # texton 5 is texton 2 again
+    dictionary = TextonDictionary.from_textons(textons, patch_size=5, gray=True)
+    path = dictionary.save(tmp_path / "dup-textons.npz")
+    # the library: the brute-force nearest texton in float64, first index on ties
+    from famcli.features.textons import _prepare
+
+    hist = TextonHistogram(dictionary)
+    img = query[0]
+    labels = hist.labels(img)
+    grey = _prepare(img, True).astype(np.float64) / 255.0
+    patches = np.lib.stride_tricks.sliding_window_view(grey, (5, 5)).reshape(-1, 25)
+    d2 = ((patches[:, None, :] - textons.astype(np.float64)[None]) ** 2).sum(axis=2)
+    np.testing.assert_array_equal(labels.ravel(), d2.argmin(axis=1))
+    assert (labels == 2).any() and not (labels == 5).any()
+    # the exported C chooses the same windows and computes the same histograms (texton 5's bin stays empty)
+    mem, out = _export(cli, tmp_path, train, "dup", "--representation", "textons", "--crop", "centre-third",
+                       textons=path)
+    _check_equivalent(mem, out, "dup", query, cc, tmp_path, step_px=2, textons=path)

@@ -404,3 +404,17 @@ def test_open_loop_geometry_by_hand():
     i, d = nearest_route_point(route, np.array([0.9, 2.4, 3.0]), np.array([0.2, 1.9, 0.0]))
     assert list(i) == [1, 4, 2] and d == pytest.approx([math.hypot(0.1, 0.2), math.hypot(0.4, 0.1), 1.0])
     assert route.cumulative_m[i] == pytest.approx([1.0, 4.0, 2.0])
+
+
+def test_heading_ties_go_to_the_smallest_turn_then_the_lower_yaw():
+    from famcli.homing.strategies import _best
+
+    yaw = np.array([-10.0, 10.0, 0.0, 5.0, -5.0])
+    # the highest familiarity wins outright, whatever its turn
+    assert _best(yaw, np.array([1.0, 3.0, 2.0, 2.0, 2.0])) == 1
+    # equal familiarity: the smallest turn (0° straight on)
+    assert _best(yaw, np.array([1.0, 1.0, 1.0, 1.0, 1.0])) == 2
+    # equal familiarity and equal turns (±5°): the lower yaw, −5°
+    assert _best(yaw, np.array([0.0, 0.0, -1.0, 1.0, 1.0])) == 4
+    # ±10° tied: −10°
+    assert _best(yaw, np.array([2.0, 2.0, 0.0, 0.0, 0.0])) == 0
