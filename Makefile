@@ -14,7 +14,7 @@ DATA ?=
 # FROM: fetch-data imports from this local copy instead of downloading
 FROM ?=
 
-.PHONY: install test reproduce fetch-data docs-timings bench clean mutants
+.PHONY: install test test-fast reproduce fetch-data docs-timings bench clean mutants
 
 install: $(STAMP)
 
@@ -27,6 +27,11 @@ $(STAMP): pyproject.toml constraints.txt
 
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider
+
+# The fast loop (docs/developing.md): every test file, without the whole-pipeline tests and the tests
+# tests/heavy-tests.txt lists; under a minute on 2 idle cores.
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast
 
 reproduce: $(STAMP)
 	$(PY) -m famcli.reproduce --out $(RESULTS) $(if $(QUICK),--quick,) $(if $(DATA),--data $(DATA),)

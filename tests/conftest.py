@@ -103,7 +103,29 @@ if MUTANTS:
     tqdm.tqdm.monitor_interval = 0
 
 
+# -- `make test-fast` (--fast; docs/developing.md) ----------------------------------------------------
+# The fast loop leaves out the whole-pipeline tests (`-m "not slow"`) and the tests listed in
+# tests/heavy-tests.txt: those that took 0.4 s or more in a measured run (two fault tests kept, so the
+# loop still sends a signal and writes an output over an input). Every test file keeps tests in it.
+HEAVY_TESTS = Path(__file__).with_name("heavy-tests.txt")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fast", action="store_true",
+                     help="leave out the tests listed in tests/heavy-tests.txt (make test-fast)")
+
+
+def _deselect_heavy(config, items):
+    heavy = {line.strip() for line in HEAVY_TESTS.read_text().splitlines() if line.strip()}
+    dropped = [item for item in items if item.nodeid in heavy]
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = [item for item in items if item.nodeid not in heavy]
+
+
 def pytest_collection_modifyitems(config, items):
+    if config.getoption("--fast"):
+        _deselect_heavy(config, items)
     if not MUTANTS:
         return
     kept = [item for item in items if item.get_closest_marker("slow") is None]
