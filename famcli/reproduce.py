@@ -7,13 +7,17 @@ Steps (each an ordinary famcli command, so the data takes the same path a user's
 2. extract the rotation videos (``famcli extract video --rotation --placements``) and the route
    bags (``famcli extract bag``);
 3. train textons (``famcli train-textons``);
-4. ``famcli analyze rotation`` and ``famcli analyze translation`` (thesis Table III, Figs. 16–17);
-5. ``famcli simulate homing`` on the thesis's routes (Figs. 18–20: home at (4, 12), ≈ 20 m, N noisy trials
-   per model at the thesis's rates, success rates with Wilson intervals), perfect memory and Infomax,
-   in the photo room, and along the recorded (rendered-then-extracted) arena;
+4. ``famcli analyze rotation`` and ``famcli analyze translation`` (thesis Table III, Figs. 16–17), and
+   the same for the simulated sports hall and photo room (Tables I and II), each with its ablations;
+5. the sports-hall homing study (:mod:`famcli.reproduction.homing_study`: Figs. 18–20 flown as the
+   thesis flew them, replicated with noise, ablated one change at a time), and ``famcli simulate
+   homing`` in the photo room and along the recorded (rendered-then-extracted) arena;
 6. the control-loop step rate of each model on this machine, beside the thesis's ~1 / 5 / 20 Hz;
-7. write ``results/REPORT.md`` and ``REPORT.html`` (figures inline) and check them: every table
-   has its rows, every figure is a non-blank PNG.
+7. write ``results/REPORT.md`` and ``REPORT.html`` (figures inline): the tallies and the thesis's
+   conclusions first (:mod:`famcli.reproduction.conclusions`), setup notes from each step's run.json
+   (:mod:`famcli.reproduction.notes`); and check them: every table has its rows, every claim its
+   verdict, every figure is a non-blank PNG. The renders' frames, videos and bags are removed at the
+   end unless ``--keep-work``.
 
 ``--data DIR`` (a folder holding the catalogue's panoramas, e.g. famcli's dataset cache after
 ``famcli datasets fetch polyhaven-hdri`` or ``make fetch-data``) adds the 12-place real-imagery rotation table and an indoor
@@ -282,7 +286,7 @@ def _compact_homing_table(d: Path) -> str:
                            "≤ 2 m", "closest [m], mean", "route flown, mean", "distance to route [m], mean"], rows)
 
 
-def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], study=None, plan=None) -> str:
+def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], study=None) -> str:
     from famcli.reproduction.homing_study import homing_summary, homing_tables
     from famcli.reproduction.notes import homing_setup_note
 
@@ -469,7 +473,7 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
         body += [f"## Real imagery: rotation in a panorama-room arena ({sections.get('panorama_room_name', '')})", "",
                  _read_md(pr / "table.md")]
     body += ["## Homing (thesis §VII, Figs. 18–20)", "",
-             _homing_section(out, sections["homing"], sections.get("homing_study"), plan)]
+             _homing_section(out, sections["homing"], sections.get("homing_study"))]
     body += ["## Speed of each representation: control-loop step rates on this machine", "",
              "One control step of the window strategy: encode every window of the forward view and score it "
              "against the memory (rendering excluded), sports hall, turns route, the thesis's setup: timed before "
@@ -1241,10 +1245,6 @@ def _real_imagery(r: _Run, data_dir: Path, textons: Path) -> None:
         r.sections["panorama_room_name"] = name
 
 
-def plan_first_route(plan: Plan) -> str:
-    return plan.hall_routes[0]
-
-
 def _prune_work(work: Path) -> int:
     """Delete the renders' frames, videos and bags under ``work`` (keeping run.json, tables, dictionaries); bytes freed."""
     freed = 0
@@ -1296,7 +1296,7 @@ def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expecte
         if src.is_file():
             shutil.copyfile(src, out / dst)
     with r.step("measure representation speeds"):
-        r.sections["rates"] = measure_rates(r.sections["homing_study"][2] / "thesis" / plan_first_route(r.plan))
+        r.sections["rates"] = measure_rates(r.sections["homing_study"][2] / "thesis" / r.plan.hall_routes[0])
     r.sections["cpu_s"] = r.cpu
     r.sections["warning_counts"] = expected.counts
     report = write_report(out, r.plan, r.sections, r.timings, data_dir)
