@@ -190,7 +190,7 @@ def test_fig11_shows_no_smoothing_the_best_span_and_an_over_smoothed_70():
 
 
 def test_reproduce_paragraph_names_the_reading_that_rises_and_falls():
-    from famcli.reproduce import _smoothing_paragraph
+    from famcli.reproduction.report import _smoothing_paragraph
 
     rise_fall = {"raw": {"0": 10.0, "30": 70.0, "70": 28.0}}
     rising = {"raw": {"0": 10.0, "30": 30.0, "70": 60.0}}
@@ -203,7 +203,7 @@ def test_reproduce_paragraph_names_the_reading_that_rises_and_falls():
 
 
 def test_a_sweep_still_rising_past_70_does_not_rise_and_fall():
-    from famcli.reproduce import _smoothing_paragraph
+    from famcli.reproduction.report import _smoothing_paragraph
 
     rise_fall = {"raw": {"0": 10.0, "30": 70.0, "70": 28.0, "90": 20.0}}
     best_at_90 = {"raw": {"0": 10.0, "30": 50.0, "70": 60.0, "90": 80.0}}  # falls nowhere before 90

@@ -5,8 +5,11 @@
 - :mod:`famcli.reproduction.conclusions`: every qualitative claim of thesis §§V–VIII as a row with
   famcli's evidence and a verdict decided by confidence intervals.
 - :mod:`famcli.reproduction.notes`: setup notes written from what a step's ``run.json`` records.
+- :mod:`famcli.reproduction.hsv_ablation`: the sports hall's HSV, one change at a time.
+- :mod:`famcli.reproduction.report`, :mod:`~famcli.reproduction.html`, :mod:`~famcli.reproduction.checks`:
+  REPORT.md's text, REPORT.html, and the checks a finished run passes.
 
-:mod:`famcli.reproduce` runs the steps and writes REPORT.md from these.
+:mod:`famcli.reproduce` holds the plan and runs the steps.
 """
 
 from famcli.reproduction.conclusions import Claim, Verdict, evaluate_claims, tally
