@@ -493,7 +493,7 @@ def _grid_extent(grid: str) -> int:
 
 def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
     """Closed-loop homing: the sports-hall study (Figs. 18–20), the photo room, and along the recorded arena."""
-    from famcli.reproduction.homing_study import StudyPlan, load_study, run_study
+    from famcli.reproduction.homing_study import StudyPlan, StudyResults, load_trials, run_study, summarise_study
 
     plan, out = r.plan, r.out
     (out / "homing").mkdir()
@@ -503,9 +503,10 @@ def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
                           route_length_m=plan.hall_route_length_m, before_trials=plan.before_trials)
         setups = run_study(study_dir, study, {"scene": hall["textons"], "room": room["textons"]}, jobs=2,
                            progress=info)
-        df = load_study(study_dir)
+        trials = load_trials(study_dir)
+        df = summarise_study(trials)
         df.to_csv(study_dir / "study.csv", index=False, float_format="%.4g")
-    r.sections["homing_study"] = (df, setups, study_dir)
+    r.sections["homing_study"] = StudyResults(df, tuple(setups), study_dir, trials)
     noise = ("--noise-deg-per-sqrt-s", plan.noise_deg_per_sqrt_s)
     with r.step("simulate homing (photo room)"):
         for kind in plan.routes:
@@ -598,10 +599,10 @@ def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expecte
         if src.is_file():
             shutil.copyfile(src, out / dst)
     with r.step("measure representation speeds"):
-        r.sections["rates"] = measure_rates(r.sections["homing_study"][2] / "thesis" / r.plan.hall_routes[0])
+        r.sections["rates"] = measure_rates(r.sections["homing_study"].folder / "thesis" / r.plan.hall_routes[0])
     r.sections["cpu_s"] = r.cpu
     r.sections["warning_counts"] = expected.counts
-    report = write_report(out, r.plan, r.sections, r.timings, data_dir)
+    report = write_report(out, r.sections, r.timings, data_dir)
     problems = verify_results(out)
     (out / "checks.json").write_text(json.dumps({"problems": problems, "timings_s": r.timings, "cpu_s": r.cpu}, indent=2) + "\n")
     if problems:
@@ -616,7 +617,7 @@ def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expecte
 @click.command("reproduce", context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results"), show_default=True,
               help="Results folder (replaced if an earlier reproduction made it).")
-@click.option("--quick", is_flag=True, help="The reduced form CI runs (a few minutes).")
+@click.option("--quick", is_flag=True, help="The reduced form CI runs (about a minute).")
 @click.option("--data", "data_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
               help="A folder holding the Poly Haven panoramas (adds the real-imagery tables).")
 @click.option("--keep-work", is_flag=True, help="Keep the intermediate renders (frames, videos, bags) under OUT/work.")

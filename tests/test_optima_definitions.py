@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from famcli.analysis.translation import OPTIMA_DEFINITIONS, count_local_optima, familiar_region_fraction
+from famcli.analysis.translation import count_local_optima, familiar_region_fraction
 from famcli.errors import ParameterError
 
 
@@ -44,10 +44,6 @@ def test_nan_cells_are_ignored():
     f = np.array([[np.nan, 1.0], [0.0, np.nan]])
     assert count_local_optima(f) == 1
     assert count_local_optima(np.full((2, 2), np.nan)) == 0
-
-
-def test_definitions_cover_edges_and_plateaus():
-    assert set(OPTIMA_DEFINITIONS.values()) == {(True, 0.0), (False, 0.0), (True, 0.01), (False, 0.01)}
 
 
 def test_bad_tolerance_is_a_parameter_error():

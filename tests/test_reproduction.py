@@ -132,9 +132,16 @@ def test_the_homing_summary_names_the_change_that_moves_a_disagreement():
                        _study({"raw": 8, "textons": 7, "hsv": 0}, setup="camera-64x36")], ignore_index=True)
     assert moved_by(study, setups, "hsv") == ["camera 64×36 (0/8)"]
     assert moved_by(study, setups, "textons") == []  # 7/8 against 8/8: Newcombe's interval holds 0
+    assert moved_by(study, setups, "hsv", direction=+1) == []  # it lowers HSV's success, not raises it
     text = " ".join(homing_summary(study, setups))
     # raw pixels home 8/8 where the thesis says they diverge: the summary says famcli disagrees, and why not
-    assert "famcli disagrees with the thesis" in text and "raw pixels on the turns route (8/8 home" in text
+    assert "famcli disagrees with the thesis" in text
+    assert "raw pixels on the turns route (8/8 home, the thesis: not home); no ablation flown moves it" in text
+    # a change that takes raw pixels to 0/8 moves that disagreement toward the thesis, and is named as such
+    toward = pd.concat([_study({"raw": 8, "textons": 8, "hsv": 8}),
+                        _study({"raw": 0, "textons": 8, "hsv": 8}, setup="camera-64x36")], ignore_index=True)
+    assert ("raw pixels on the turns route (8/8 home, the thesis: not home); one change that moves it toward the "
+            "thesis: camera 64×36 (0/8)") in " ".join(homing_summary(toward, setups))
     results, ablations = homing_tables(study, setups)
     assert "| camera 64×36 |" in ablations and "0/8; -100%" in ablations and "**moves**" in ablations
 

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 __all__ = [
-    "HomingSetup", "StudyPlan", "study_setups", "fly", "run_study", "load_study", "load_trials", "newcombe_interval",
+    "HomingSetup", "StudyPlan", "StudyResults", "study_setups", "fly", "run_study", "load_study", "load_trials", "summarise_study", "newcombe_interval",
     "VERDICT_RADIUS_M", "THESIS_HOME_M", "REPRESENTATIONS", "THESIS_HOMING", "thesis_outcome", "rate_verdict",
     "moved_by", "homing_summary", "homing_tables", "homing_headline",
 ]
@@ -229,18 +229,21 @@ def run_study(out: Path, plan: StudyPlan, textons: Mapping[str, Path | None], jo
 
 
 def load_trials(out: Path) -> pd.DataFrame:
-    """Every flight of the study: trials.csv's rows with their ``setup`` and ``route``."""
+    """Every flight of the study: trials.csv's rows with their ``setup``, ``route`` and the setup's ``stop_radius_m``."""
     parts = []
     for trials_csv in sorted(Path(out).glob("*/*/trials.csv")):
         t = pd.read_csv(trials_csv)
+        setup = json.loads((trials_csv.parent / "run.json").read_text())["parameters"]["setup"]
         t.insert(0, "route", trials_csv.parent.name)
         t.insert(0, "setup", trials_csv.parent.parent.name)
+        t["stop_radius_m"] = float(setup["stop_radius_m"])
         parts.append(t)
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
 
 
-def load_study(out: Path, radii_m: Sequence[float] = (0.5, 1.0, 2.0)) -> pd.DataFrame:
-    """One row per setup × route × representation × memory: success within each radius, distances, share flown.
+def summarise_study(trials: pd.DataFrame, radii_m: Sequence[float] = (0.5, 1.0, 2.0)) -> pd.DataFrame:
+    """One row per setup × route × representation × memory of :func:`load_trials`' flights: success within each
+    radius, and the medians of the distances and of the share flown.
 
     ``k_{r}m`` counts the trials whose closest approach came within r metres of home (NaN where a radius below
     a setup's stop radius cannot be told); ``n`` is the trials.
@@ -248,24 +251,31 @@ def load_study(out: Path, radii_m: Sequence[float] = (0.5, 1.0, 2.0)) -> pd.Data
     from famcli.homing.trial import reached_within
 
     rows = []
-    for run_json in sorted(Path(out).glob("*/*/run.json")):
-        folder = run_json.parent
-        meta = json.loads(run_json.read_text())["parameters"]
-        stop = float(meta["setup"]["stop_radius_m"])
-        trials = pd.read_csv(folder / "trials.csv")
-        for (rep, memory), g in trials.groupby(["representation", "memory"], sort=False):
-            row = {"setup": folder.parent.name, "route": folder.name, "representation": rep, "memory": memory,
-                   "n": int(len(g)), "rate_hz": float(g.rate_hz.iloc[0]),
-                   "min_distance_m": float(g.min_distance_m.median()),
-                   "final_distance_m": float(g.final_distance_m.median()),
-                   "route_flown_share": float(g.route_flown_share.median()),
-                   "mean_route_distance_m": float(g.mean_route_distance_m.median()),
-                   "path_length_m": float(g.path_length_m.median())}
-            for r in radii_m:
-                reached = reached_within(g.min_distance_m, r, stop)
-                row[f"k_{r:g}m"] = float(np.nansum(reached)) if not np.isnan(reached).any() else float("nan")
-            rows.append(row)
+    for (setup, route, rep, memory), g in trials.groupby(["setup", "route", "representation", "memory"], sort=False):
+        row = {"setup": setup, "route": route, "representation": rep, "memory": memory,
+               "n": int(len(g)), "rate_hz": float(g.rate_hz.iloc[0]),
+               **{c: float(g[c].median()) for c in ("min_distance_m", "final_distance_m", "route_flown_share",
+                                                     "mean_route_distance_m", "path_length_m")}}
+        for r in radii_m:
+            reached = reached_within(g.min_distance_m, r, float(g.stop_radius_m.iloc[0]))
+            row[f"k_{r:g}m"] = float(np.nansum(reached)) if not np.isnan(reached).any() else float("nan")
+        rows.append(row)
     return pd.DataFrame(rows)
+
+
+@dataclass(frozen=True)
+class StudyResults:
+    """A flown study: its summary (:func:`summarise_study`), its setups, its folder and every flight."""
+
+    table: pd.DataFrame
+    setups: tuple[HomingSetup, ...]
+    folder: Path
+    trials: pd.DataFrame
+
+
+def load_study(out: Path, radii_m: Sequence[float] = (0.5, 1.0, 2.0)) -> pd.DataFrame:
+    """:func:`summarise_study` of the flights under ``out``."""
+    return summarise_study(load_trials(out), radii_m)
 
 
 # -- the report's homing section --------------------------------------------------------------------------
@@ -345,24 +355,63 @@ def _delta_cell(row: pd.Series, base: pd.Series) -> str:
     return f"{k}/{n}; {k / n - kb / nb:+.0%} ({lo:+.0%} to {hi:+.0%}){mark}"
 
 
-def moved_by(df: pd.DataFrame, setups: Sequence[HomingSetup], rep: str, route: str = "turns") -> list[str]:
-    """Labels of the ablations whose success within 1 m differs from the replicated setup's (Newcombe CI ∌ 0)."""
+#: Setups that are not one change from the replicated one (the references, and famcli 0.1's whole setup).
+_NOT_SINGLE_CHANGES = ("thesis", "replicated", "famcli-0.1")
+
+
+def moved_by(df: pd.DataFrame, setups: Sequence[HomingSetup], rep: str, route: str = "turns",
+             direction: int = 0) -> list[str]:
+    """Labels (with k/n) of the one-change ablations whose success within 1 m differs from the replicated
+    setup's (Newcombe interval excluding 0); ``direction`` +1 / −1 keeps only those that raise / lower it."""
     base = _row(df, "replicated", route, rep, "perfect")
     moved = []
     for s in setups:
         row = _row(df, s.name, route, rep, "perfect")
-        if s.name in ("thesis", "replicated") or row is None or base is None:
+        if s.name in _NOT_SINGLE_CHANGES or row is None or base is None:
             continue
         lo, hi = newcombe_interval(_k(row), int(row.n), _k(base), int(base.n))
-        if lo > 0 or hi < 0:
+        if (lo > 0 and direction >= 0) or (hi < 0 and direction <= 0):
             moved.append(f"{s.label} ({_k(row)}/{int(row.n)})")
     return moved
 
 
+def _against_thesis(df: pd.DataFrame) -> tuple[list[tuple], list[tuple]]:
+    """(agree, disagree): (rep, route, k, n, thesis outcome) of each perfect-memory model the thesis calls home
+    or not home, by :func:`rate_verdict` on the replicated trials (an unclear verdict is in neither)."""
+    agree, disagree = [], []
+    for route in THESIS_HOMING:
+        for rep in REPRESENTATIONS:
+            outcome, _ = thesis_outcome(route, rep, "perfect")
+            row = _row(df, "replicated", route, rep, "perfect")
+            if row is None or outcome not in ("home", "not home"):
+                continue
+            verdict = rate_verdict(_k(row), int(row.n), outcome)
+            item = (rep, route, _k(row), int(row.n), outcome)
+            if verdict == "yes":
+                agree.append(item)
+            elif verdict == "no":
+                disagree.append(item)
+    return agree, disagree
+
+
+def _toward_thesis(df: pd.DataFrame, setups: Sequence[HomingSetup], item: tuple) -> list[str]:
+    """The one-change ablations that move a disagreeing model toward the thesis's outcome (turns route only)."""
+    rep, route, _, _, outcome = item
+    return moved_by(df, setups, rep, route, +1 if outcome == "home" else -1) if route == "turns" else []
+
+
+def _old_setup(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> tuple[list[str], list[str]]:
+    """famcli 0.1's setup re-flown: its "rep k/n" cells, and the one-change ablations that alone move a
+    representation's success on the turns route."""
+    cells = [f"{_REP_NAMES[rep]} {_k(row)}/{int(row.n)}" for rep in REPRESENTATIONS
+             if (row := _row(df, "famcli-0.1", "turns", rep, "perfect")) is not None]
+    movers = sorted({m.split(" (")[0] for rep in REPRESENTATIONS for m in moved_by(df, setups, rep)})
+    return cells, movers
+
+
 def homing_summary(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> list[str]:
     """The section's opening lines: the thesis's result, famcli's, and what moves one to the other."""
-    by = {s.name: s for s in setups}
-    rep_setup = by.get("replicated")
+    rep_setup = next((s for s in setups if s.name == "replicated"), None)
     lines = ["**The thesis** (§VII, one noise-free flight per model, judged by eye from Figs. 18–20): on the turns "
              "route textons and HSV approximately reach home and raw pixels diverge; on the alternating route raw "
              "pixels do less well, HSV slightly better than textons, Infomax textons better than their perfect "
@@ -385,37 +434,25 @@ def homing_summary(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> list[str]
         if parts:
             lines.append(f"**famcli, {words}**, perfect memory, home = within {VERDICT_RADIUS_M:g} m: "
                          + "; ".join(parts) + ".")
-    disagree = []
-    for route, spec in THESIS_HOMING.items():
-        for rep in REPRESENTATIONS:
-            outcome, _ = thesis_outcome(route, rep, "perfect")
-            row = _row(df, "replicated", route, rep, "perfect")
-            if row is None or rate_verdict(_k(row), int(row.n), outcome) != "no":
-                continue
-            moved = moved_by(df, setups, rep, route) if route == "turns" else []
-            cause = ("; one change that moves it: " + ", ".join(moved)) if moved else (
-                "; no ablation flown moves it" if route == "turns" else "; the ablations fly the turns route only")
-            disagree.append(f"{_REP_NAMES[rep]} on the {route} route ({_k(row)}/{int(row.n)} home, the thesis: "
-                            f"{outcome}){cause}")
-    if disagree:
-        lines.append("**famcli disagrees with the thesis** on: " + "; ".join(disagree) + ".")
-    else:
-        lines.append("**famcli agrees with the thesis** on every route and representation it names as home or not "
-                     "home (replicated trials, Wilson intervals on the thesis's side of 50 % or holding it).")
-    old = [s for s in setups if s.name == "famcli-0.1"]
-    if old:
-        cells = []
-        for rep in REPRESENTATIONS:
-            row = _row(df, "famcli-0.1", "turns", rep, "perfect")
-            if row is not None:
-                moved = moved_by(df, setups, rep)
-                alone = [m for m in moved if not m.startswith(old[0].label)]
-                cells.append(f"{_REP_NAMES[rep]} {_k(row)}/{int(row.n)}" +
-                             (f" (single changes that move it from the replicated setup: {', '.join(alone)})"
-                              if alone else ""))
-        lines.append(f"**famcli 0.1's report** ({old[0].change.split(': ', 1)[-1]}), re-flown here on the turns "
-                     "route: " + "; ".join(cells) + ". Where it contradicted the thesis, the changes listed are "
-                     "the measured causes.")
+    _, disagree = _against_thesis(df)
+    items = []
+    for item in disagree:
+        rep, route, k, n, outcome = item
+        toward = _toward_thesis(df, setups, item)
+        cause = ("; one change that moves it toward the thesis: " + ", ".join(toward)) if toward else (
+            "; no ablation flown moves it toward the thesis" if route == "turns" else
+            "; the ablations fly the turns route only")
+        items.append(f"{_REP_NAMES[rep]} on the {route} route ({k}/{n} home, the thesis: {outcome}){cause}")
+    lines.append("**famcli disagrees with the thesis** on: " + "; ".join(items) + "." if items else
+                 "**famcli agrees with the thesis** on every route and representation it names as home or not home "
+                 "(replicated trials, Wilson intervals on the thesis's side of 50 % or holding it).")
+    old = next((s for s in setups if s.name == "famcli-0.1"), None)
+    cells, movers = _old_setup(df, setups)
+    if old is not None and cells:
+        lines.append(f"**famcli 0.1's report** ({old.change.split(': ', 1)[-1]}), re-flown here on the turns route: "
+                     + ", ".join(cells) + "." + (f" Of its changes, {' and '.join(movers)} alone "
+                                                 f"move{'s' if len(movers) == 1 else ''} success on that route: the "
+                                                 "measured cause." if movers else ""))
     return lines
 
 
@@ -461,19 +498,7 @@ def homing_tables(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> tuple[str,
 
 def homing_headline(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> str:
     """One paragraph for the report's first screen: where famcli and the thesis agree on homing, where not, why."""
-    agree, disagree = [], []  # (rep, route, k, n, thesis outcome)
-    for route in THESIS_HOMING:
-        for rep in REPRESENTATIONS:
-            outcome, _ = thesis_outcome(route, rep, "perfect")
-            row = _row(df, "replicated", route, rep, "perfect")
-            if row is None or outcome not in ("home", "not home"):
-                continue
-            verdict = rate_verdict(_k(row), int(row.n), outcome)
-            item = (rep, route, _k(row), int(row.n), outcome)
-            if verdict == "yes":
-                agree.append(item)
-            elif verdict == "no":
-                disagree.append(item)
+    agree, disagree = _against_thesis(df)
 
     def words(items):
         return ", ".join(f"{_REP_NAMES[r]} on the {k} route {kk}/{n} home (thesis: {o})" for r, k, kk, n, o in items)
@@ -483,23 +508,13 @@ def homing_headline(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> str:
     if agree:
         parts.append("as the thesis: " + words(agree))
     if disagree:
-        single = [s for s in setups if s.name not in ("thesis", "replicated", "famcli-0.1")]
-        causes = sorted({m.split(" (")[0] for r, k, *_ in disagree if k == "turns"
-                         for m in moved_by(df, single, r, k)})
+        causes = sorted({m.split(" (")[0] for item in disagree for m in _toward_thesis(df, setups, item)})
         parts.append("**not as the thesis**: " + words(disagree))
         parts.append("no single change flown moves these toward the thesis (the ablations fly the turns route)"
-                     if not causes else "changes that move them: " + ", ".join(causes))
-    old = [s for s in setups if s.name == "famcli-0.1"]
-    if old:
-        cells = []
-        for rep in REPRESENTATIONS:
-            row = _row(df, "famcli-0.1", "turns", rep, "perfect")
-            if row is not None:
-                cells.append(f"{_REP_NAMES[rep]} {_k(row)}/{int(row.n)}")
-        single = [s for s in setups if s.name not in ("thesis", "replicated", "famcli-0.1")]
-        movers = sorted({m.split(" (")[0] for rep in REPRESENTATIONS for m in moved_by(df, single, rep)})
-        if cells:
-            parts.append("famcli 0.1's setup re-flown on the turns route: " + ", ".join(cells) + (
-                f"; of its changes, {' and '.join(movers)} alone move{'s' if len(movers) == 1 else ''} success on "
-                "that route" if movers else ""))
+                     if not causes else "changes that move them toward the thesis: " + ", ".join(causes))
+    cells, movers = _old_setup(df, setups)
+    if cells:
+        parts.append("famcli 0.1's setup re-flown on the turns route: " + ", ".join(cells) + (
+            f"; of its changes, {' and '.join(movers)} alone move{'s' if len(movers) == 1 else ''} success on "
+            "that route" if movers else ""))
     return "; ".join(parts) + "."

@@ -9,16 +9,11 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from famcli.analysis.rotation import THESIS_TABLE_III
 from famcli.report.tables import markdown_table
 from famcli.reproduction.html import write_html
-
-if TYPE_CHECKING:
-    from famcli.reproduce import Plan
 
 __all__ = ["THESIS_TABLES", "EXPECTED_WARNINGS", "FIGURE_CAPTIONS", "write_report", "measure_rates"]
 
@@ -200,7 +195,7 @@ def _homing_section(report_dir: Path, homing_dirs: list[tuple[str, Path]], study
 
     parts = []
     if study is not None:
-        df, setups, study_dir = study
+        df, setups, study_dir = study.table, study.setups, study.folder
         results, ablations = homing_tables(df, setups)
         parts += ["### Sports hall: the thesis's closed loop", ""] + [line + "\n" for line in homing_summary(df, setups)]
         parts += [homing_setup_note(study_dir, setups), "",
@@ -266,7 +261,7 @@ def _tally_numbers(text: str) -> tuple[int, int]:
     return sum(r == "yes" for r in rows), len(rows)
 
 
-def _intro(out: Path, plan: Plan, sections: dict) -> list[str]:
+def _intro(out: Path, sections: dict) -> list[str]:
     from famcli.reproduction.notes import photo_count, read_run
 
     rec = read_run(sections["recording"])
@@ -289,7 +284,7 @@ def _intro(out: Path, plan: Plan, sections: dict) -> list[str]:
     ]
 
 
-def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float], data_dir: Path | None) -> Path:
+def write_report(out: Path, sections: dict, timings: dict[str, float], data_dir: Path | None) -> Path:
     """Assemble REPORT.md (and REPORT.html with the figures inline)."""
     from famcli.reproduction.conclusions import claims_table, evaluate_claims, load_evidence, tally, Verdict
     from famcli.reproduction.homing_study import homing_headline
@@ -337,7 +332,7 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
             body.append(_figure_md(out, fig, "photo room — " + _scene_caption("room", fig)))
     if "smoothing_readings" in sections:
         body += [_smoothing_paragraph(sections["smoothing_readings"], sections.get("smoothing_offsets"))]
-    body += ["## Translation (thesis Table II, Figs. 13, 14, 17)", "", _table_ii_block(out, ablations, plan)]
+    body += ["## Translation (thesis Table II, Figs. 13, 14, 17)", "", _table_ii_block(out, ablations)]
     for folder, scene, label in ((out / "sports-hall" / "translation", "hall", "sports hall"),
                                  (out / "photo-room-48x32" / "translation", "room", "photo room"),
                                  (trans, "cyberzoo", "photo room, Cyberzoo layout")):
@@ -382,10 +377,8 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
              for _, shown, why in EXPECTED_WARNINGS]
     body_text = "\n".join(body)
     homing = sections.get("homing_study")
-    from famcli.reproduction.homing_study import load_trials
-
     evidence = load_evidence(out, {"hall": sections.get("smoothing_readings", {}).get("matlab", {})},
-                             homing[0] if homing else None, load_trials(homing[2]) if homing else None)
+                             homing.table if homing else None, homing.trials if homing else None)
     claims = evaluate_claims(evidence)
     counts = tally(claims)
     agree, total = _tally_numbers(body_text)
@@ -396,10 +389,10 @@ def write_report(out: Path, plan: Plan, sections: dict, timings: dict[str, float
             f"{counts[Verdict.REPRODUCED]} reproduced, {counts[Verdict.NOT_REPRODUCED]} not reproduced, "
             f"{counts[Verdict.CANNOT_TELL]} cannot tell (table below).", ""]
     if homing:
-        head += ["**Homing** (sports hall, the thesis's setup; section Homing): " + homing_headline(homing[0], homing[1]),
+        head += ["**Homing** (sports hall, the thesis's setup; section Homing): " + homing_headline(homing.table, homing.setups),
                  ""]
     head += [f"Run time {sum(timings.values()):.0f} s on this machine; the steps are timed at the end.", ""]
-    head += _intro(out, plan, sections) + [""]
+    head += _intro(out, sections) + [""]
     head += ["## The thesis's conclusions, claim by claim", "",
              "Each row: the claim as the thesis makes it, what this run measured (differences with their 95 % "
              "intervals: bootstrap over places, Wilson or Newcombe over homing trials), and the verdict: reproduced "
@@ -531,7 +524,7 @@ def _why_it_differs(c, kind: str, rep: str, key: str | None, stat: str | None, p
 _TABLE_III_OPTIMA = {r: f"{THESIS_TABLE_III[r]['local_optima']:g}" for r in ("raw", "textons", "hsv")}
 
 
-def _table_ii_block(out: Path, ablations: dict, plan: Plan) -> str:
+def _table_ii_block(out: Path, ablations: dict) -> str:
     """Thesis Table II (local optima of the translation maps) beside famcli's, one row per scene and representation.
 
     famcli's count is shown under each definition of a local optimum (the thesis states none) and agrees when
