@@ -10,6 +10,6 @@ of ant route navigation driven by scene familiarity*, PLoS Comput. Biol. 8(1),
 
 __version__ = "0.1.0"
 
-from famcli.errors import FamcliError
+from famcli.infra.errors import FamcliError
 
 __all__ = ["__version__", "FamcliError"]

@@ -17,8 +17,8 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from famcli.errors import ParameterError
-from famcli.limits import DEFAULT_SUPERSAMPLE, MAX_SUPERSAMPLE
+from famcli.infra.errors import ParameterError
+from famcli.infra.limits import DEFAULT_SUPERSAMPLE, MAX_SUPERSAMPLE
 
 __all__ = [
     "Camera",
@@ -40,7 +40,7 @@ __all__ = [
     "supersampled",
 ]
 
-# DEFAULT_SUPERSAMPLE and MAX_SUPERSAMPLE live in famcli.limits (the CLI reads them without OpenCV).
+# DEFAULT_SUPERSAMPLE and MAX_SUPERSAMPLE live in famcli.infra.limits (the CLI reads them without OpenCV).
 
 #: A resize may change the aspect ratio (width / height) by this much (relative) without a warning.
 ASPECT_TOLERANCE = 0.02
@@ -63,7 +63,7 @@ def warn_aspect_change(source_wh: tuple[int, int], target_wh: tuple[int, int], w
     """Warn (once per pair of shapes in a run) when resizing ``source_wh`` to ``target_wh`` stretches the image."""
     stretch = aspect_change(source_wh, target_wh)
     if stretch:
-        from famcli.progress import warn_once
+        from famcli.infra.progress import warn_once
 
         key = ("aspect", *(int(v) for v in source_wh), *(int(v) for v in target_wh))
         if where:

@@ -37,7 +37,7 @@ from typing import Any
 
 import yaml
 
-from famcli.errors import DatasetError, InputError, ParameterError
+from famcli.infra.errors import DatasetError, InputError, ParameterError
 
 __all__ = [
     "KINDS",
@@ -211,7 +211,7 @@ def cached_path(name_or_entry: str | dict, cache_dir: os.PathLike | str | None =
 
 
 def _sha256(path: Path) -> str:
-    from famcli.provenance import sha256_file
+    from famcli.infra.provenance import sha256_file
 
     return sha256_file(path)
 

@@ -29,10 +29,10 @@ import yaml
 
 import famcli
 from famcli.angles import wrap_deg
-from famcli.atomic import atomic_dir, check_output
+from famcli.infra.atomic import atomic_dir, check_output
 from famcli.camera import Camera
-from famcli.errors import DatasetError, InputError, ParameterError
-from famcli.provenance import command_line, jsonable
+from famcli.infra.errors import DatasetError, InputError, ParameterError
+from famcli.infra.provenance import command_line, jsonable
 
 __all__ = [
     "FRAME_COLUMNS",
@@ -241,7 +241,7 @@ class Dataset:
             raise DatasetError(f"{csv_path}: cannot parse CSV ({str(exc).splitlines()[0]})") from None
         frames.columns = _checked_header(csv_path, list(frames.columns))
         frames = cls._validate_table(root, frames, check_images=check_images)
-        from famcli.progress import debug
+        from famcli.infra.progress import debug
 
         debug(f"read dataset {root}: {len(frames)} frames")
         return cls(root, meta, frames)

@@ -33,7 +33,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.features import crop as crops
 from famcli.features.base import Representation, check_normalise, make_representation, representation_from_params, representation_names
 from famcli.memory.base import Memory, check_compatible, describe_representation, make_memory, memory_kinds
@@ -385,7 +385,7 @@ def encode_frames(dataset, frames: Sequence[int] | None, models: Mapping[str, Fa
     results); representations that seed a per-image subsample number the frames
     by their position in ``frames``, so the vectors do not depend on ``chunk_size``.
     """
-    from famcli.progress import progress
+    from famcli.infra.progress import progress
 
     if chunk_size < 1:
         raise ParameterError("chunk_size", f"chunk_size must be at least 1, got {chunk_size}")
@@ -568,7 +568,7 @@ def score_rotations(model: FamiliarityModel, dataset, indices: Sequence[int] | N
     from famcli.memory.infomax import Infomax
     from famcli.memory.perfect import PerfectMemory
     from famcli.memory.rotation import RotationScanner, shift_to_heading_offset_deg
-    from famcli.progress import progress
+    from famcli.infra.progress import progress
 
     memory = model.memory
     if not isinstance(memory, (PerfectMemory, Infomax)):

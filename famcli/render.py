@@ -44,8 +44,8 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 
 from famcli.camera import Camera
-from famcli.errors import InputError, ParameterError
-from famcli.provenance import jsonable
+from famcli.infra.errors import InputError, ParameterError
+from famcli.infra.provenance import jsonable
 from famcli.routes import ROUTE_KINDS
 from famcli.worlds.base import camera_height_m
 
@@ -581,7 +581,7 @@ def _render_rotation(folder: Path, world, camera: Camera, layout: CyberzooLayout
     import contextlib
 
     from famcli.dataset import DatasetWriter
-    from famcli.limits import worker_count
+    from famcli.infra.limits import worker_count
 
     videos = layout.turns == "videos"
     centre_i = len(plan.places) // 2
@@ -683,7 +683,7 @@ def _render_route(routes_dir: Path, r: RoutePlan, stream: int, world, camera: Ca
 def _write_record(folder: Path, world, world_spec: str, camera: Camera, layout: CyberzooLayout, realism: Realism,
                   summary: dict[str, Any], timings: dict[str, float]) -> None:
     """run.json: the world (and its source file's checksum), the camera, layout, realism and timings."""
-    from famcli.provenance import sha256_file, write_run_json
+    from famcli.infra.provenance import sha256_file, write_run_json
 
     describe = world.describe()
     inputs: dict[str, Any] = {"world_spec": world_spec, "world": describe}
@@ -736,8 +736,8 @@ def render_recording(
     dict
         Summary: counts, timings and the plan (also written to run.json).
     """
-    from famcli.atomic import atomic_dir
-    from famcli.progress import progress
+    from famcli.infra.atomic import atomic_dir
+    from famcli.infra.progress import progress
 
     layout = layout or CyberzooLayout()
     realism = realism or Realism(seed=layout.seed)

@@ -38,8 +38,8 @@ from typing import Iterator
 
 import click
 
-from famcli.errors import FamcliError, InputError, ParameterError
-from famcli.progress import info
+from famcli.infra.errors import FamcliError, InputError, ParameterError
+from famcli.infra.progress import info
 from famcli.reproduction.checks import verify_results
 from famcli.reproduction.report import EXPECTED_WARNINGS, THESIS_TABLES, _per_place, measure_rates, write_report
 
@@ -572,7 +572,7 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     FamcliError
         A step failed, or the results failed their checks.
     """
-    from famcli.progress import logger
+    from famcli.infra.progress import logger
 
     out = Path(out)
     _start(out)

@@ -27,7 +27,7 @@ about its start (lengths, turn spacing and radius by the same factor s < 1, the
 same turn angles) and then shifted. The spacing stays ``spacing_m``. What was
 done is in ``route.params["fit"]`` (``shift_m``, ``scale``). ``fit="shift"``
 never scales, ``fit="error"`` never moves: a route that does not fit raises
-:class:`~famcli.errors.InputError`.
+:class:`~famcli.infra.errors.InputError`.
 """
 
 from __future__ import annotations
@@ -41,9 +41,9 @@ import numpy as np
 import pandas as pd
 
 from famcli.angles import angle_diff_deg, wrap_deg
-from famcli.atomic import atomic_file
-from famcli.errors import InputError, ParameterError
-from famcli.provenance import jsonable
+from famcli.infra.atomic import atomic_file
+from famcli.infra.errors import InputError, ParameterError
+from famcli.infra.provenance import jsonable
 
 __all__ = ["ROUTE_KINDS", "Route", "make_route"]
 

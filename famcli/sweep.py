@@ -22,11 +22,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from famcli.atomic import atomic_dir, check_output
-from famcli.errors import FamcliError, InputError, ParameterError
-from famcli.limits import worker_count
-from famcli.progress import progress
-from famcli.provenance import write_run_json
+from famcli.infra.atomic import atomic_dir, check_output
+from famcli.infra.errors import FamcliError, InputError, ParameterError
+from famcli.infra.limits import worker_count
+from famcli.infra.progress import progress
+from famcli.infra.provenance import write_run_json
 from famcli.report.tables import markdown_table
 
 #: Runs one famcli command line (``["analyze", "rotation", DS, "-o", OUT]``); raises FamcliError on a user error.
@@ -90,7 +90,7 @@ def run_point(runner: Runner, argv: Sequence[str], out_dir: str) -> dict:
     user error: the message comes back instead. A command that wrote no
     ``table.csv`` comes back as ``{"no_table": what it wrote instead}``.
     """
-    from famcli.progress import is_quiet, set_quiet
+    from famcli.infra.progress import is_quiet, set_quiet
 
     was_quiet = is_quiet()
     t0 = time.perf_counter()
@@ -167,20 +167,12 @@ def _run_dask(runner: Runner, points: list[SweepPoint], runs_dir: Path, schedule
         client.close()
 
 
-def _command_name_length(command: Sequence[str]) -> int:
-    """How many leading words of ``command`` name the famcli (sub)command (``analyze rotation`` → 2)."""
-    import click
-
-    from famcli.cli.main import cli
-
-    group, n = cli, 0
-    ctx = click.Context(cli)
-    while isinstance(group, click.Group) and n < len(command):
-        group = group.get_command(ctx, command[n])
-        if group is None:
-            break
+def _leading_command_words(command: Sequence[str]) -> int:
+    """Without the CLI's word: the leading words that are neither options nor existing paths (at most 2)."""
+    n = 0
+    while n < min(2, len(command)) and not command[n].startswith("-") and not Path(command[n]).exists():
         n += 1
-    return n
+    return max(n, 1)
 
 
 def run_sweep(
@@ -192,6 +184,7 @@ def run_sweep(
     scheduler: str | None = None,
     overwrite: bool = False,
     dask_timeout: str | None = None,
+    command_words: int | None = None,
 ) -> Path:
     """Run ``famcli COMMAND`` at every grid point and write OUT/table.csv, table.md, runs/, run.json.
 
@@ -199,17 +192,21 @@ def run_sweep(
     (``10s``, ``1min``); default ``$FAMCLI_DASK_TIMEOUT``, else :data:`DASK_TIMEOUT`.
 
     ``runner`` runs one command line (the CLI's :func:`famcli.cli.runner.run_command`); on a Dask
-    cluster it is sent to the workers, so it must be a module-level function.
+    cluster it is sent to the workers, so it must be a module-level function. ``command_words``: how
+    many leading words of ``command`` name the famcli (sub)command (``analyze rotation`` → 2; the CLI
+    knows, from its command tree); default: the leading words that are neither options nor existing paths.
     """
     command = list(command)
     if not command:
         raise InputError("sweep needs a command after --, e.g. -- analyze rotation arena")
     if "-o" in command or "--output" in command or "--out" in command:
         raise InputError("give the sweep's -o before --; each run's output folder is chosen by the sweep")
+    if command_words is None:
+        command_words = _leading_command_words(command)
     grid = parse_grid(grid_specs)
     points = grid_points(command, grid)
     # Any argument or grid value naming an existing file or folder is an input the sweep must not replace.
-    words = [*command[_command_name_length(command):], *(v for _, values in grid for v in values)]
+    words = [*command[command_words:], *(v for _, values in grid for v in values)]
     check_output(out, overwrite, inputs=[w for w in words if not w.startswith("-") and Path(w).exists()])
     t0 = time.perf_counter()
     with atomic_dir(out, overwrite=overwrite) as tmp:
@@ -222,7 +219,7 @@ def run_sweep(
         # declared anywhere, so this checks what the command does rather than guessing from its name.
         results = run(points[:1])
         if "no_table" in results[0]:
-            name = " ".join(command[:_command_name_length(command)]) or command[0]
+            name = " ".join(command[:command_words]) or command[0]
             raise InputError(f"sweep: famcli {name} writes no table.csv (point 0 wrote {results[0]['no_table']}); "
                              "sweep a command that writes a folder with a table.csv, e.g. analyze rotation")
         results += run(points[1:]) if points[1:] else []

@@ -46,7 +46,7 @@ class Result:
 def run_cli(*args: str) -> Result:
     """Run ``famcli ARGS`` in-process through the real entry point (error handling included)."""
     from famcli.cli.main import main
-    from famcli.progress import set_quiet
+    from famcli.infra.progress import set_quiet
 
     out, err = io.StringIO(), io.StringIO()
     code = 0

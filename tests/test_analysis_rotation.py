@@ -14,7 +14,7 @@ from famcli.analysis.rotation import (
     moving_average_weights,
     peak_ratio,
 )
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 
 STEP = 5.0
 H = np.arange(72) * STEP

@@ -9,7 +9,7 @@ from famcli.analysis.route import (
     best_matches, chance_recall_at_k, ground_truth_by_order, ground_truth_by_pose, local_contrast_normalise,
     precision_recall, recall_at_k, top_matches, sequence_match_scores, sequence_scores,
 )
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 
 # -- ground truth ---------------------------------------------------------------

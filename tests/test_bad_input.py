@@ -9,7 +9,7 @@ import pytest
 
 from conftest import assert_user_error
 from famcli.dataset import Dataset, DatasetWriter
-from famcli.errors import DatasetError
+from famcli.infra.errors import DatasetError
 
 
 def _dataset(tmp_path, name="ds"):

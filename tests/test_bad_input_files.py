@@ -26,7 +26,7 @@ import pytest
 
 from famcli.camera import Camera
 from famcli.dataset import Dataset, DatasetWriter
-from famcli.errors import DatasetError, InputError, ParameterError
+from famcli.infra.errors import DatasetError, InputError, ParameterError
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -253,7 +253,7 @@ def test_tf_child_frame_selection(tmp_path, cli):
     res = cli("extract", "bag", img_bag, "-o", tmp_path / "o", "--topic", "/camera/image", "--pose-topic", "/tf")
     assert_user_error(res, "pose topic '/tf' is not in the bag", "pose topics: none")
     from famcli.sources.bag import open_bag, read_poses
-    from famcli.errors import InputError, ParameterError
+    from famcli.infra.errors import InputError, ParameterError
 
     with open_bag(path) as r:
         # The library names its own parameter; the CLI says --child-frame (tests/test_bad_input_files.py).

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from famcli import catalog
-from famcli.errors import DatasetError, InputError
+from famcli.infra.errors import DatasetError, InputError
 from conftest import assert_user_error
 
 # From ../shared/datasets/README.md (the folder's own description), not from the manifests.

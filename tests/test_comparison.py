@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.report.comparison import Comparison, bootstrap_ci, decimals_for, printed_tolerance
 
 

@@ -10,7 +10,7 @@ import pytest
 from famcli.angles import angle_diff_deg, wrap_deg
 from famcli.camera import Camera, PanoramaCutter, cut_view, direction_to_equirect, equirect_to_direction
 from famcli.dataset import Dataset, DatasetWriter
-from famcli.errors import DatasetError, InputError, OutputExistsError
+from famcli.infra.errors import DatasetError, InputError, OutputExistsError
 from conftest import assert_user_error
 
 
@@ -159,7 +159,7 @@ def test_outputs_get_the_usual_permissions(tmp_path):
     import os
     import stat
 
-    from famcli.atomic import atomic_file
+    from famcli.infra.atomic import atomic_file
 
     out = _write(tmp_path)
     mask = os.umask(0)
@@ -209,19 +209,19 @@ def test_aspect_change_words_and_threshold():
 
 
 def test_warn_aspect_change_once_per_pair_of_shapes(monkeypatch):
-    import famcli.progress
+    import famcli.infra.progress
     from famcli.camera import warn_aspect_change
 
     said = []
-    monkeypatch.setattr(famcli.progress, "warn", said.append)  # what warn_once passes on, whatever the logging set-up
-    famcli.progress.set_quiet(False)  # a new run: nothing warned yet
+    monkeypatch.setattr(famcli.infra.progress, "warn", said.append)  # what warn_once passes on, whatever the logging set-up
+    famcli.infra.progress.set_quiet(False)  # a new run: nothing warned yet
     warn_aspect_change((64, 48), (64, 24))
     warn_aspect_change((64, 48), (64, 24))
     warn_aspect_change((64, 48), (64, 16), where="frames")
     warn_aspect_change((64, 48), (32, 24))  # no stretch: no warning
     assert said == ["resizing 64x48 frames to 64x24 changes the aspect ratio (1.33 to 2.67): the frames are stretched",
                     "frames: resizing 64x48 frames to 64x16 changes the aspect ratio (1.33 to 4): the frames are stretched"]
-    famcli.progress.set_quiet(False)
+    famcli.infra.progress.set_quiet(False)
 
 
 def test_size_keeping_aspect_keeps_at_least_one_row():

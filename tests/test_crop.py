@@ -13,7 +13,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.features import crop
 
 # (x0, x1) as exact fractions; the floats passed to the code are their nearest doubles.

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-import famcli.progress
+import famcli.infra.progress
 from conftest import assert_user_error
 from famcli.camera import Camera, cut_view
 from famcli.dataset import Dataset, read_image
@@ -21,7 +21,7 @@ from famcli.sources.video import MIN_TURN_CHANGE, _thumbnail, turn_change
 @pytest.fixture(autouse=True)
 def _fresh_warnings():
     """Each test starts a fresh run: the once-per-run warnings have not been given yet."""
-    famcli.progress.set_quiet(False)
+    famcli.infra.progress.set_quiet(False)
 
 
 def _warnings(text: str) -> list[str]:
@@ -57,7 +57,7 @@ def test_hsv_warns_below_five_per_cent_kept_only(capsys):
     HsvHistogram().encode(img)
     assert "4 % of its pixels" in _warnings(capsys.readouterr().err)[0]
     # encode_windows (rotation scans) follows the same rule: columns 0-4 of 10 hold all 4 red pixels.
-    famcli.progress.set_quiet(False)  # a new run
+    famcli.infra.progress.set_quiet(False)  # a new run
     HsvHistogram().encode_windows(img[0], np.array([0]), 5)  # 4 of 50 pixels: 8 %
     assert _warnings(capsys.readouterr().err) == []
     HsvHistogram().encode_windows(img[0], np.array([5]), 5)  # 0 of 50

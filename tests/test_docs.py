@@ -714,7 +714,7 @@ def famcli_messages() -> list[str]:
 
     Errors: the first argument of every ``raise InputError/DatasetError/…(…)`` and click
     ``BadParameter``/``UsageError``, prefixed as the entry point prints them; warnings: string
-    arguments starting ``Warning:`` and the messages passed to ``famcli.progress.warn`` or the video reader's ``_warn``.
+    arguments starting ``Warning:`` and the messages passed to ``famcli.infra.progress.warn`` or the video reader's ``_warn``.
     """
     messages = []
     for path in sorted((ROOT / "famcli").rglob("*.py")):
@@ -729,12 +729,12 @@ def famcli_messages() -> list[str]:
                 elif name == "ParameterError" and len(node.exc.args) > 1:  # (param, message)
                     messages.append("Error: " + _render(node.exc.args[1]))
             elif (isinstance(node, ast.Call) and getattr(node.func, "id", "") == "warn_once" and len(node.args) > 1
-                  and isinstance(node.args[1], (ast.Constant, ast.JoinedStr))):  # famcli.progress.warn_once(key, message)
+                  and isinstance(node.args[1], (ast.Constant, ast.JoinedStr))):  # famcli.infra.progress.warn_once(key, message)
                 messages.append("Warning: " + _render(node.args[1]))
             elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], (ast.Constant, ast.JoinedStr)):
                 text = _render(node.args[0])
                 func = node.func
-                if getattr(func, "id", "") in ("_warn", "warn"):  # the video reader's and famcli.progress.warn
+                if getattr(func, "id", "") in ("_warn", "warn"):  # the video reader's and famcli.infra.progress.warn
                     messages.append("Warning: " + text)
                 elif text.startswith(("Warning: ", "Error: ")):
                     messages.append(text)
@@ -758,7 +758,7 @@ def _documented(doc: str, templates: list[str]) -> bool:
 
 def test_troubleshooting_messages_exist_in_the_code():
     templates = famcli_messages()
-    # the extraction itself: hand-checked templates from famcli/atomic.py and famcli/sources/video.py
+    # the extraction itself: hand-checked templates from famcli/infra/atomic.py and famcli/sources/video.py
     assert "Error: <target> already exists (use <overwrite> to replace it)" in templates
     assert any(t.startswith("Warning: <p>: decoded <stats['decoded']> of the <stats['announced']> frames") for t in templates)
     assert len(templates) > 250

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from famcli.errors import InputError, NotFittedError, ParameterError
+from famcli.infra.errors import InputError, NotFittedError, ParameterError
 from famcli.features import REGISTRY, TextonDictionary, make_representation, representation_from_params
 from famcli.memory import Infomax, Memory, load_memory, make_memory, memory_kinds
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.features import (
     HsvHistogram,
     RawPixels,

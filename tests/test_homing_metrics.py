@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from famcli.camera import Camera
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.homing.agent import AgentState, step_agent
 from famcli.homing.strategies import Decision
 from famcli.homing.trial import (

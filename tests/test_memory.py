@@ -11,7 +11,7 @@ import reference as ref
 from scipy import signal
 from sklearn.metrics import roc_auc_score
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.memory import (
     Infomax,
     PerfectMemory,
@@ -257,7 +257,7 @@ def test_save_load_round_trip_scores_identically(tmp_path, kind):
     other = Infomax if kind == "perfect" else PerfectMemory
     with pytest.raises(InputError, match=f"holds a {kind} memory"):
         other.load(path)
-    from famcli.errors import OutputExistsError
+    from famcli.infra.errors import OutputExistsError
 
     with pytest.raises(OutputExistsError):
         save_memory(mem, path)
@@ -667,7 +667,7 @@ def test_memory_basics_by_hand(tmp_path):
         load_memory(tmp_path / "novec.npz")
     # save does not overwrite by default
     before = one.read_bytes()
-    from famcli.errors import OutputExistsError
+    from famcli.infra.errors import OutputExistsError
 
     with pytest.raises(OutputExistsError):
         PerfectMemory().fit(np.ones((2, 3))).save(one)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import assert_user_error
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 from famcli.features import TextonDictionary
 from famcli.memory import Infomax, PerfectMemory, load_memory
 

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.features import RawPixels, TextonDictionary, TextonHistogram
 from famcli.memory import PerfectMemory
 from famcli.model import FamiliarityModel, ModelSpec, build_model, encode_dataset

@@ -11,7 +11,7 @@ import pytest
 
 from famcli.camera import Camera
 from famcli.dataset import DatasetWriter
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.features import RawPixels, VerticalEdges
 from famcli.memory.base import Memory
 from famcli.model import ModelSpec, build_model

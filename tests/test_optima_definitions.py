@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from famcli.analysis.translation import count_local_optima, familiar_region_fraction
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 
 def test_strict_counts_match_hand_count_edges_in_and_out():

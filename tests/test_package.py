@@ -107,7 +107,7 @@ def _check_dependencies(deps: dict) -> None:
 
 
 def test_run_json_records_dependency_versions(tmp_path):
-    from famcli.provenance import write_run_json
+    from famcli.infra.provenance import write_run_json
 
     run = json.loads(write_run_json(tmp_path, command="famcli test", parameters={"a": 1}).read_text())
     _check_dependencies(run["dependencies"])
@@ -158,7 +158,7 @@ def test_constraints_pin_every_dependency_within_its_declared_bound():
         assert name in pins, f"constraints.txt does not pin {req.name}"
         assert req.specifier.contains(pins[name]), f"{req.name} pinned to {pins[name]}, outside {req.specifier}"
     # Every dependency whose version run.json records is pinned.
-    from famcli.provenance import NUMERIC_DEPENDENCIES
+    from famcli.infra.provenance import NUMERIC_DEPENDENCIES
 
     for names in NUMERIC_DEPENDENCIES:
         assert any(_norm(n) in pins for n in names.split("|")), names

@@ -13,7 +13,7 @@ import yaml
 from conftest import SHARED_DATASETS, assert_user_error
 from famcli.camera import Camera, cut_view
 from famcli.dataset import Dataset
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 from famcli.sources.panorama import extract_panoramas, panorama_headings_deg, read_panorama, tonemap_reinhard
 
 HDRS = sorted((SHARED_DATASETS / "polyhaven-hdri").glob("*.hdr"))

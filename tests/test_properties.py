@@ -325,7 +325,7 @@ def _ceil_div(num: int, den: int) -> int:
 @PROFILE
 @given(width=st.integers(1, 4000), q=st.integers(1, 1000), data=st.data())
 def test_a_crop_keeps_the_columns_of_its_one_rule_at_every_width(width, q, data):
-    from famcli.errors import ParameterError
+    from famcli.infra.errors import ParameterError
     from famcli.features import crop as crop_rule
 
     p0 = data.draw(st.integers(0, q - 1))

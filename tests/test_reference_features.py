@@ -7,9 +7,9 @@ import cv2
 import numpy as np
 import pytest
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.features.hsv import HsvHistogram
-from famcli.progress import set_quiet
+from famcli.infra.progress import set_quiet
 
 import reference as ref
 

@@ -7,7 +7,7 @@ import pytest
 
 import reference as ref
 from famcli.analysis.rotation import bin_headings, check_step_deg, peak_ratio
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 
 
 def test_peak_ratio_of_small_spans():
@@ -64,7 +64,7 @@ def three_places(tmp_path):
 
 def test_rotation_curves_are_minus_ssd_against_the_trained_view(three_places):
     from famcli.analysis.rotation import rotation_curves
-    from famcli.errors import DatasetError
+    from famcli.infra.errors import DatasetError
     from famcli.model import ModelSpec, build_model
 
     ds, frames = three_places
@@ -292,7 +292,7 @@ def test_check_turns_reasons_and_bins(tmp_path):
 
 def test_check_turns_lists_five_reasons(tmp_path):
     from famcli.analysis.rotation import check_turns
-    from famcli.errors import DatasetError
+    from famcli.infra.errors import DatasetError
 
     ds = _write_turns(tmp_path / "ds", [(f"q{k}", 0.0) for k in range(6)])
     reason = "1 frame(s) with a heading: not a rotation sequence"

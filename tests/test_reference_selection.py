@@ -51,7 +51,7 @@ def test_translation_views_without_headings_take_each_places_first_frame(tmp_pat
 
 
 def test_select_frames_one_frame_unknown_names_and_an_empty_selection(grid_of_sequences, tmp_path):
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
     from famcli.model import select_frames
 
     ds = grid_of_sequences

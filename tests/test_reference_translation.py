@@ -172,7 +172,7 @@ def test_translation_views_takes_the_circular_mean_heading(tmp_path):
     ds = _tiny_dataset(tmp_path / "b", [(0, 0, 0.0), (1, 0, 10.0)])
     assert translation_views(ds)[4] == pytest.approx(5.0)
     # the spread is measured from the first view's heading: 0°, 10°, 20° spans 20° > 10°
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
 
     ds = _tiny_dataset(tmp_path / "d", [(0, 0, 10.0), (1, 0, 0.0), (2, 0, 20.0)])
     assert translation_views(ds)[4] == pytest.approx(10.0)
@@ -187,7 +187,7 @@ def test_translation_views_takes_the_circular_mean_heading(tmp_path):
 
 def test_translation_views_needs_x_and_y(tmp_path):
     from famcli.analysis.translation import translation_views
-    from famcli.errors import DatasetError
+    from famcli.infra.errors import DatasetError
 
     ds = _tiny_dataset(tmp_path / "nox", [(np.nan, 0, 0.0), (np.nan, 1, 0.0)])
     with pytest.raises(DatasetError, match="no frame has a position .*x and y filled"):
@@ -225,7 +225,7 @@ def _places_dataset(root, points, rng):
 @pytest.mark.parametrize("layout", ["grid", "scattered"])
 def test_translation_maps_equal_the_references(tmp_path, layout):
     from famcli.analysis.translation import translation_maps
-    from famcli.errors import ParameterError
+    from famcli.infra.errors import ParameterError
     from famcli.model import ModelSpec, build_model
 
     if layout == "grid":   # 3 × 2 nodes, 0.5 m by 0.3 m: the centre of the box is between p1 and p4
@@ -373,7 +373,7 @@ def test_translation_views_heading_choice(tmp_path):
 
 def test_translation_views_heading_spread_message_and_default_tolerance(tmp_path):
     from famcli.analysis.translation import translation_views
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
 
     # nine headings 20° apart: the message lists the first eight
     ds = _named_dataset(tmp_path / "a", [(f"p{k}", float(k), 0.0, 20.0 * k) for k in range(9)])
@@ -389,7 +389,7 @@ def test_translation_views_heading_spread_message_and_default_tolerance(tmp_path
 @pytest.mark.parametrize("n_places, shown", [(30, ""), (31, " …")])
 def test_translation_maps_lists_thirty_places_for_an_unknown_reference(tmp_path, n_places, shown):
     from famcli.analysis.translation import translation_maps
-    from famcli.errors import ParameterError
+    from famcli.infra.errors import ParameterError
     from famcli.model import ModelSpec, build_model
 
     ds = _named_dataset(tmp_path / "a", [(f"p{k}", float(k), 0.0, 0.0) for k in range(n_places)])

@@ -13,7 +13,7 @@ import pytest
 
 from famcli.camera import Camera, cut_view
 from famcli.dataset import Dataset
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.render import CyberzooLayout, Realism, grid_places, plan_recording, render_recording, rotation_headings_deg
 from famcli.worlds import PhotoRoom
 from conftest import assert_user_error

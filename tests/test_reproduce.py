@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 from famcli.reproduce import main, run, verify_results
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from famcli.errors import InputError, OutputExistsError
+from famcli.infra.errors import InputError, OutputExistsError
 from famcli.routes import ROUTE_KINDS, Route, make_route
 
 

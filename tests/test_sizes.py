@@ -7,7 +7,7 @@ import pytest
 
 from conftest import assert_user_error
 from famcli.dataset import DatasetWriter
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.memory.base import Memory
 from famcli.model import ModelSpec, build_model
 

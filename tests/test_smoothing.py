@@ -11,7 +11,7 @@ import pytest
 from conftest import assert_user_error, run_cli
 from famcli.analysis.rotation import (PlaceCurves, RotationCurves, basin_of_attraction, matlab_smooth,
                                       rotation_metrics, smooth_curves)
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 
 def _documented_rule(y: np.ndarray, span: int) -> np.ndarray:

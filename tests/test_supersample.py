@@ -13,8 +13,8 @@ import pytest
 
 from conftest import assert_user_error
 from famcli.camera import Camera, PanoramaCutter, cut_view, supersampled
-from famcli.errors import ParameterError
-from famcli.limits import DEFAULT_SUPERSAMPLE
+from famcli.infra.errors import ParameterError
+from famcli.infra.limits import DEFAULT_SUPERSAMPLE
 
 W, H = 2048, 1024  # panorama
 A, M = 100.0, 4  # amplitude (grey levels) and cycles per turn of the stripes

@@ -125,7 +125,7 @@ class _Terminal(io.StringIO):
 
 def _stage_run(monkeypatch, stream):
     """progress() over 3 items with stderr = ``stream``; returns what reached it."""
-    from famcli import progress as p
+    from famcli.infra import progress as p
 
     monkeypatch.setattr(sys, "stderr", stream)
     p.set_quiet(False)
@@ -147,7 +147,7 @@ def test_a_bar_on_a_terminal_redraws_and_leaves_no_stage_line(monkeypatch):
 
 
 def test_a_stage_stopped_by_an_error_writes_no_stage_line(monkeypatch):
-    from famcli import progress as p
+    from famcli.infra import progress as p
 
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     p.set_quiet(False)
@@ -162,7 +162,7 @@ def test_a_stage_stopped_by_an_error_writes_no_stage_line(monkeypatch):
 
 
 def test_a_stage_with_a_total_says_how_far_it_got(monkeypatch):
-    from famcli import progress as p
+    from famcli.infra import progress as p
 
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     p.set_quiet(False)
@@ -174,7 +174,7 @@ def test_a_stage_with_a_total_says_how_far_it_got(monkeypatch):
 def test_a_long_stage_off_a_terminal_writes_a_line_every_interval(monkeypatch):
     """A clock that moves 4 s per item: with a line every 10 s, the lines come at 12, 24 and 36 s, when 3, 6 and 9
     items are done."""
-    from famcli import progress as p
+    from famcli.infra import progress as p
 
     clock = iter(range(0, 1000, 4))
     monkeypatch.setattr(p.time, "monotonic", lambda: float(next(clock)))
@@ -245,7 +245,7 @@ def test_verbose_shows_debug_lines(coarse_turns, tmp_path):
 def test_messages_go_through_the_famcli_logger(monkeypatch):
     import logging
 
-    from famcli import progress as p
+    from famcli.infra import progress as p
 
     records = []
 
@@ -279,7 +279,7 @@ def test_messages_go_through_the_famcli_logger(monkeypatch):
 def test_use_logging_hands_the_messages_to_the_application(monkeypatch, caplog):
     import logging
 
-    from famcli import progress as p
+    from famcli.infra import progress as p
 
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     p.use_logging()
@@ -400,8 +400,8 @@ def test_a_folder_output_never_replaces_a_symbolic_link(coarse_turns, tmp_path):
 
 
 def test_atomic_file_refuses_a_link_that_appears_while_the_output_is_built(tmp_path):
-    from famcli.atomic import atomic_file
-    from famcli.errors import InputError
+    from famcli.infra.atomic import atomic_file
+    from famcli.infra.errors import InputError
 
     (tmp_path / "real").write_text("mine")
     target = tmp_path / "out.csv"

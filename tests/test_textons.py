@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import assert_user_error
-from famcli.errors import InputError, OutputExistsError
+from famcli.infra.errors import InputError, OutputExistsError
 from famcli.features import TextonDictionary, TextonHistogram, make_representation
 from famcli.features.textons import mosaic_shape_px
 
@@ -308,7 +308,7 @@ def test_cli_bad_inputs_leave_nothing(tmp_path, cli, tiny_dataset):
 
 def test_kmeans_progress_counts_iterations_and_changes_nothing(monkeypatch, capsys):
     import famcli.features.textons as textons_module
-    import famcli.progress as progress_module
+    import famcli.infra.progress as progress_module
     from famcli.features.textons import TextonDictionary
 
     bars = []
@@ -335,7 +335,7 @@ def test_kmeans_progress_counts_iterations_and_changes_nothing(monkeypatch, caps
 
 def test_all_patch_histogram_in_threads_equals_brute_force():
     """A frame large enough for two bands of patch rows: the counts equal float64 brute force exactly."""
-    from famcli._blas import one_blas_thread
+    from famcli.infra.blas import one_blas_thread
     from famcli.features.textons import _full_counts
 
     rng = np.random.default_rng(1)
@@ -443,7 +443,7 @@ def test_256_equal_textons_tie_to_the_first_in_the_all_patch_counts():
 
 
 def test_dictionary_defaults_unfitted_state_and_parameter_bounds():
-    from famcli.errors import ParameterError
+    from famcli.infra.errors import ParameterError
 
     d = TextonDictionary()
     # the documented defaults: thesis K = 50 of 5 × 5 greyscale, 2000 patches per image, ...
@@ -462,7 +462,7 @@ def test_dictionary_defaults_unfitted_state_and_parameter_bounds():
 
 
 def test_from_textons_takes_patch_shaped_textons_and_checks_their_width():
-    from famcli.errors import ParameterError
+    from famcli.infra.errors import ParameterError
 
     rng = np.random.default_rng(8)
     T3 = rng.random((4, 3, 3))

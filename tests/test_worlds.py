@@ -13,7 +13,7 @@ import pytest
 
 from famcli.camera import Camera, cut_view, equirect_to_direction
 from famcli.dataset import Dataset, DatasetWriter
-from famcli.errors import DatasetError, InputError
+from famcli.infra.errors import DatasetError, InputError
 from famcli.worlds import PanoramaRoom, PhotoRoom, RecordedWorld, load_world
 from famcli.worlds.box import ray_box_exit, ray_vertical_cylinder
 

@@ -33,7 +33,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from famcli.angles import angle_diff_deg, wrap_deg
-from famcli.errors import DatasetError, ParameterError
+from famcli.infra.errors import DatasetError, ParameterError
 
 __all__ = [
     "BoA",
@@ -668,8 +668,8 @@ def rotation_curves(
         No place/heading columns, no usable place (the reasons are listed), or
         (with ``strict``) any skipped place.
     """
-    from famcli.limits import worker_count
-    from famcli.progress import progress
+    from famcli.infra.limits import worker_count
+    from famcli.infra.progress import progress
 
     t0 = time.perf_counter()
     usable, skipped = check_turns(dataset, step_deg, strict)

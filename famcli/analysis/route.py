@@ -35,7 +35,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 
 __all__ = [
     "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "top_matches", "recall_at_k", "chance_recall_at_k",
@@ -427,7 +427,7 @@ def score_matrix(new_memory: Callable[[], Any], reference_vectors, query_vectors
     ndarray (n_queries, n_reference) float32
     """
     from famcli.memory.perfect import PerfectMemory
-    from famcli.progress import progress
+    from famcli.infra.progress import progress
 
     R = np.asarray(reference_vectors, dtype=np.float32)
     Q = np.asarray(query_vectors, dtype=np.float32)

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from famcli.angles import angle_diff_deg
-from famcli.errors import DatasetError, ParameterError
+from famcli.infra.errors import DatasetError, ParameterError
 
 __all__ = [
     "GridLayout",

@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 import famcli.bench as bench_pkg
-from famcli.progress import info
+from famcli.infra.progress import info
 
 
 def _blas() -> str:
@@ -55,7 +55,7 @@ def bench(quick: bool, only: tuple[str, ...], out: Path | None, data_dir: Path |
         click.echo(text)
         parts.append(text)
     if out:
-        from famcli.atomic import atomic_file
+        from famcli.infra.atomic import atomic_file
 
         out.parent.mkdir(parents=True, exist_ok=True)
         with atomic_file(out, overwrite=True) as tmp:

@@ -142,7 +142,7 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     t_loop_frame = t_loop / n_loop * n_all
     P = np.ascontiguousarray(win.astype(np.float32) / 255.0)
     TT = np.ascontiguousarray(dictionary.textons_.T)
-    from famcli._blas import blas_threads, one_blas_thread
+    from famcli.infra.blas import blas_threads, one_blas_thread
 
     # famcli and the floor alternate in one loop (the load drifts); at the default thread setting. The
     # floor writes into a kept buffer: a fresh 30 MB result would time the kernel's page faults too.

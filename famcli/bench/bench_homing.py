@@ -48,7 +48,7 @@ def _step_case(world, camera, rep_name, textons=None):
 
 
 def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
-    from famcli._blas import one_blas_thread
+    from famcli.infra.blas import one_blas_thread
     from famcli.camera import Camera
     from famcli.features.textons import TextonDictionary
     from famcli.worlds import PhotoRoom

@@ -16,7 +16,7 @@ import numpy as np
 
 from famcli.bench import BenchTable, alternating_medians, median_seconds
 from famcli.memory.infomax import Infomax, infomax_init_weights, infomax_update
-from famcli._blas import one_blas_thread as _one_blas_thread
+from famcli.infra.blas import one_blas_thread as _one_blas_thread
 from famcli.memory.perfect import PerfectMemory
 from famcli.memory.rotation import RotationScanner
 
@@ -228,7 +228,7 @@ def _infomax_rotation(table: BenchTable, quick: bool) -> None:
 _RSS_CHILD = r"""
 import json, resource, sys, numpy as np
 from famcli.features.raw import RawPixels
-from famcli._blas import one_blas_thread as _one_blas_thread
+from famcli.infra.blas import one_blas_thread as _one_blas_thread
 from famcli.memory.perfect import PerfectMemory
 n, chunk = int(sys.argv[1]), 256
 rep = RawPixels(size=(16, 12))

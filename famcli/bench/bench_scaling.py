@@ -141,7 +141,7 @@ for _ in range(3):
     samples.append(time.perf_counter() - t0)
 samples.sort()
 peak = status("VmHWM")
-from famcli._blas import one_blas_thread
+from famcli.infra.blas import one_blas_thread
 one = []
 with one_blas_thread():  # the same scoring with BLAS held to one thread at every size
     for _ in range(3):

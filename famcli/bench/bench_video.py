@@ -54,7 +54,7 @@ def _reference(video: Path, out: Path) -> int:
 
 
 def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
-    from famcli.progress import set_quiet
+    from famcli.infra.progress import set_quiet
     from famcli.sources.video import extract_videos
 
     n_frames = 60 if quick else 200

@@ -10,7 +10,7 @@ import click
 from famcli.cli.options import (SPEEDS, figure_options, infomax_memory_params, jobs_option, json_option, model_options,
                                 output_option, overwrite_option, smoothing_option, smoothing_spans_option, step_option,
                                 tie_tolerance_option, top_k_option)
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
 
@@ -56,7 +56,7 @@ def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, norma
     Anything that can be refused from the options and the dataset alone is
     refused before a texton dictionary is trained or a frame is encoded.
     """
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
     from famcli.dataset import Dataset
     check_output(Path(output), overwrite, inputs=[dataset_path, textons_path])  # fail before any work
     if textons_path is not None and not Path(textons_path).is_file():
@@ -74,7 +74,7 @@ def _models(names, ds, raw_size, edges_size, normalise, textons_path, patches_pe
     """One model per representation through famcli.model (the fallback dictionary learned on ``ds``)."""
     from famcli.analysis import build_models
     from famcli.model import check_normalise_applies
-    from famcli.progress import info
+    from famcli.infra.progress import info
 
     check_normalise_applies(names, normalise)
 
@@ -119,10 +119,10 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     """
     from famcli.analysis.rotation import (check_smoothing_span, check_step_deg, check_turns, infer_step_deg,
                                           rotation_curves, rotation_metrics)
-    from famcli.errors import DatasetError, ParameterError
-    from famcli.atomic import atomic_dir
-    from famcli.progress import info
-    from famcli.provenance import write_run_json
+    from famcli.infra.errors import DatasetError, ParameterError
+    from famcli.infra.atomic import atomic_dir
+    from famcli.infra.progress import info
+    from famcli.infra.provenance import write_run_json
     from famcli.report import write_rotation_report
 
     t0 = time.perf_counter()
@@ -215,9 +215,9 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
     the number of local optima (thesis Table II, Figs. 13, 14, 17).
     """
     from famcli.analysis.translation import translation_maps, translation_views
-    from famcli.atomic import atomic_dir
-    from famcli.progress import info
-    from famcli.provenance import write_run_json
+    from famcli.infra.atomic import atomic_dir
+    from famcli.infra.progress import info
+    from famcli.infra.provenance import write_run_json
     from famcli.report import write_translation_report
 
     t0 = time.perf_counter()
@@ -289,11 +289,11 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
       famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
     """
     from famcli.analysis.route import evaluate_route, route_ground_truth
-    from famcli.atomic import atomic_dir, check_output
+    from famcli.infra.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
-    from famcli.errors import ParameterError
-    from famcli.progress import info, is_quiet
-    from famcli.provenance import write_run_json
+    from famcli.infra.errors import ParameterError
+    from famcli.infra.progress import info, is_quiet
+    from famcli.infra.provenance import write_run_json
     from famcli.report.route_figures import write_route_report
 
     t0 = time.perf_counter()

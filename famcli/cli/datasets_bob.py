@@ -12,7 +12,7 @@ __all__ = ["import_bob", "export_bob", "extract_bob"]
 
 
 def _import(database: Path, output: Path, name: str | None, headings_from_positions: bool, overwrite: bool) -> None:
-    from famcli.progress import info
+    from famcli.infra.progress import info
     from famcli.sources.bob import import_bob as _do
 
     stats = _do(database, output, overwrite=overwrite, name=name, headings_from_positions=headings_from_positions)
@@ -55,7 +55,7 @@ def export_bob(dataset, output, overwrite):
     \b
     famcli datasets export-bob grid -o example_grid_again
     """
-    from famcli.progress import info
+    from famcli.infra.progress import info
     from famcli.sources.bob import export_bob as _do
 
     stats = _do(dataset, output, overwrite=overwrite)

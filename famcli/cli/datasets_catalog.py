@@ -75,7 +75,7 @@ def fetch(names: tuple[str, ...], cache_dir: Path | None, from_dir: Path | None,
     12 Poly Haven panoramas.
     """
     from famcli import catalog
-    from famcli.progress import info, is_quiet
+    from famcli.infra.progress import info, is_quiet
 
     if not names and not fetch_all:
         raise click.UsageError("name at least one dataset, or use --all", ctx=click.get_current_context())

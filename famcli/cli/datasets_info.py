@@ -78,9 +78,9 @@ def merge(datasets, output, name, overwrite):
     \b
     famcli datasets merge turns_a turns_b -o arena
     """
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
     from famcli.dataset import Dataset, merge_datasets
-    from famcli.progress import info as note
+    from famcli.infra.progress import info as note
 
     check_output(output, overwrite, inputs=datasets)
     merge_datasets(datasets, output, overwrite=overwrite, name=name)

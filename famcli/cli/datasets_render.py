@@ -116,10 +116,10 @@ def render(world_spec: str, output: Path, layout: str, grid, spacing_m, headings
     OUT/routes/<kind>/ (ROS bags with image and PoseStamped topics), OUT/README.md
     (how to extract it) and OUT/run.json.
     """
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
     from famcli.camera import Camera
-    from famcli.limits import check_frame_size
-    from famcli.progress import info
+    from famcli.infra.limits import check_frame_size
+    from famcli.infra.progress import info
     from famcli.render import CyberzooLayout, Realism, render_recording
     kinds = routes
     check_frame_size(size[0] * supersample, size[1] * supersample, max_pixels)

@@ -37,13 +37,13 @@ def c(memory: Path, output: Path, textons, name: str, uint8: bool, overwrite: bo
       cc -std=c99 -O2 route-c/route_main.c route-c/route_model.c -lm -o route-homing
     """
     import famcli
-    from famcli.atomic import check_output
-    from famcli.errors import InputError
+    from famcli.infra.atomic import check_output
+    from famcli.infra.errors import InputError
     from famcli.export import check_prefix, write_c_model
     from famcli.features import crop as crops
     from famcli.model import load_model
-    from famcli.progress import info
-    from famcli.provenance import sha256_file
+    from famcli.infra.progress import info
+    from famcli.infra.provenance import sha256_file
 
     check_prefix(name)
     check_output(output, overwrite, inputs=[memory, textons])

@@ -19,7 +19,7 @@ from famcli.cli.options import (
     size_option,
     start_option,
 )
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 
 __all__ = ["bag"]
 
@@ -75,11 +75,11 @@ def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every,
         return
     if output is None:
         raise InputError("missing option -o/--output (or use --list)")
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
 
     check_output(output, overwrite, inputs=bags)
     if size is not None and size[1] is not None:
-        from famcli.limits import check_frame_size
+        from famcli.infra.limits import check_frame_size
 
         check_frame_size(size[0], size[1], max_pixels)
     if not topic:
@@ -90,7 +90,7 @@ def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every,
     stats = src.extract_bag(bags, output, topic, pose_topic=pose_topic, child_frame=child_frame, every=every,
                             size=size, gray=gray, start_s=start_s, end_s=end_s, overwrite=overwrite,
                             image_format="jpg" if jpeg else "png")
-    from famcli.progress import info
+    from famcli.infra.progress import info
 
     info(f"wrote {stats['frames']} frames from {', '.join(stats['sequences'])} to {output} "
          f"in {time.perf_counter() - t0:.1f} s")
@@ -98,7 +98,7 @@ def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every,
 
 def _only_image_topic(src, bags) -> str:
     """The image topic of BAGS when they have exactly one (said in a note); otherwise an error listing them."""
-    from famcli.progress import info
+    from famcli.infra.progress import info
 
     topics = sorted({t.topic for path in bags for t in src.list_topics(path) if t.is_image})
     if len(topics) != 1:

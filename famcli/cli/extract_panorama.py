@@ -49,7 +49,7 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, supersample, pitch_deg
     JPEG/PNG are used as they are. The default view is 320x180 pixels with a 90° field of view,
     cut at 4x its size and shrunk by area averaging (--supersample).
     """
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
     from famcli.camera import Camera
     from famcli.sources.panorama import extract_panoramas
 

@@ -10,7 +10,7 @@ import re
 
 import click
 
-from famcli.errors import FamcliError
+from famcli.infra.errors import FamcliError
 
 __all__ = ["LazyGroup", "require_finite_floats", "map_parameter_errors"]
 

@@ -11,9 +11,9 @@ import click
 
 import famcli
 from famcli.cli.lazy import LazyGroup, map_parameter_errors, require_finite_floats
-from famcli.errors import FamcliError
+from famcli.infra.errors import FamcliError
 from famcli.cli.options import QUIET_HELP, VERBOSE_HELP
-from famcli.progress import close_bars, set_quiet, set_verbosity
+from famcli.infra.progress import close_bars, set_quiet, set_verbosity
 
 __all__ = ["cli", "main", "EXIT_USER", "EXIT_USAGE", "EXIT_INTERNAL", "report_where"]
 
@@ -129,7 +129,7 @@ def _restore_signal_handlers(previous: dict) -> None:
 
 def _environment_message(exc: OSError) -> str | None:
     """``<path>: <cause>`` for a full disk, read-only file system or missing permission, else None."""
-    from famcli.atomic import os_error_cause
+    from famcli.infra.atomic import os_error_cause
 
     cause = os_error_cause(exc)
     if cause is None:

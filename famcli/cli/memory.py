@@ -23,7 +23,7 @@ def _selection_options(fn):
 
 def _spec(representation, memory, raw_size, edges_size, normalise, textons, patches_per_image, crop, infomax_units,
           infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed):
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
     from famcli.model import ModelSpec
 
     if raw_size is not None and representation != "raw":
@@ -72,11 +72,11 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
       famcli build-memory route -o route-raw.npz --representation raw --raw-size 64x36
       famcli build-memory route -o route-im.npz --representation raw --memory infomax --crop centre-third
     """
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
     from famcli.dataset import Dataset
     from famcli.model import build_model, fit_dataset, frame_size, select_frames
-    from famcli.progress import info
-    from famcli.provenance import run_record
+    from famcli.infra.progress import info
+    from famcli.infra.provenance import run_record
 
     t0 = time.perf_counter()
     check_output(output, overwrite, inputs=[dataset, textons])
@@ -127,14 +127,14 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
       famcli score route-raw.npz arena -o scores.csv
       famcli score bob-route.npz bob-grid -o rotations.csv --rotations
     """
-    from famcli.atomic import atomic_file, check_output
+    from famcli.infra.atomic import atomic_file, check_output
     from famcli.dataset import Dataset
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
     from famcli.memory import load_memory
     import numpy as np
 
     from famcli.model import load_model, score_frames, score_rotations, select_frames
-    from famcli.progress import info
+    from famcli.infra.progress import info
 
     check_output(output, overwrite, inputs=[memory, dataset, textons], streams=True)
     if matrix_path is not None:
@@ -181,7 +181,7 @@ def _score_with_matches(model, ds, positions, top_k, want_matrix):
     import numpy as np
 
     from famcli.analysis.route import stored_score_matrix, stored_top_matches
-    from famcli.errors import InputError, ParameterError
+    from famcli.infra.errors import InputError, ParameterError
     from famcli.model import encode_dataset, score_frames
 
     mem = model.memory
@@ -215,9 +215,9 @@ def _check_views_match(mem, memory_path, ds, positions) -> None:
     (raw pixels resized to the same grid would compare different things): an
     error. Another size at the same aspect ratio is a note.
     """
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
     from famcli.features import crop as crops
-    from famcli.progress import info
+    from famcli.infra.progress import info
 
     stored = (mem.metadata or {}).get("image_size")
     if not stored or len(stored) != 2:

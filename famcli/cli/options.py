@@ -9,7 +9,7 @@ Renamed options keep their old spelling for one release as a hidden alias (:func
 that prints one line, ``Warning: --kind is deprecated; use --memory``, and then behaves as the new
 option. :data:`RENAMES` lists them.
 
-Library errors name the library's parameters (:class:`famcli.errors.ParameterError`); the CLI reports
+Library errors name the library's parameters (:class:`famcli.infra.errors.ParameterError`); the CLI reports
 them with the option that stands for the parameter (:func:`famcli.cli.lazy.option_message`): the
 option of that name, or one declaring it in its ``library_names`` (:class:`Option`).
 """
@@ -23,7 +23,7 @@ from typing import Any, Callable, Sequence
 import click
 from click.core import ParameterSource
 
-from famcli.limits import DEFAULT_SUPERSAMPLE, MAX_FRAME_PIXELS, MAX_FRAMES, MAX_SUPERSAMPLE
+from famcli.infra.limits import DEFAULT_SUPERSAMPLE, MAX_FRAME_PIXELS, MAX_FRAMES, MAX_SUPERSAMPLE
 
 __all__ = [
     "Option", "deprecated", "RENAMES",
@@ -48,7 +48,7 @@ __all__ = [
 class Option(click.Option):
     """A click option that also answers to library parameter names (``library_names``).
 
-    A :class:`~famcli.errors.ParameterError` naming one of them is reported with this option's flag.
+    A :class:`~famcli.infra.errors.ParameterError` naming one of them is reported with this option's flag.
     """
 
     def __init__(self, *args, library_names: Sequence[str] = (), **kwargs):
@@ -75,7 +75,7 @@ def deprecated(old: str, new: str, target: str, command: str, convert: Callable[
     def callback(ctx: click.Context, param: click.Parameter, value: Any) -> None:
         if ctx.get_parameter_source(param.name) not in (ParameterSource.COMMANDLINE, ParameterSource.ENVIRONMENT):
             return
-        from famcli.progress import warn
+        from famcli.infra.progress import warn
 
         warn(f"{old} is deprecated; use {new}")
         if convert is not None:
@@ -173,7 +173,7 @@ class _CropType(_ParsedType):
     name = "centre-third|full|X0,X1"
 
     def parse(self, text):
-        from famcli.errors import ParameterError
+        from famcli.infra.errors import ParameterError
         from famcli.features import crop
 
         try:
@@ -384,7 +384,7 @@ def output_option(help: str, folder: bool = True, stdout: bool = False, **kwargs
     """``-o/--output``: what the command writes (a folder, or a file with ``folder=False``).
 
     ``stdout``: the output is a single table, which ``-o -`` writes to standard output (and
-    ``/dev/stdout``, ``/dev/null`` … are written through: :func:`famcli.atomic.is_stream`). Elsewhere
+    ``/dev/stdout``, ``/dev/null`` … are written through: :func:`famcli.infra.atomic.is_stream`). Elsewhere
     ``-o -`` is refused here, before any work. Otherwise the path is not checked here: the command's
     own check names what is wrong with it (it exists, it is an input, its folder is missing).
     """
@@ -419,14 +419,14 @@ VERBOSE_HELP = "More on stderr: famcli's debug lines; given twice, also other li
 
 def _quiet_given(ctx: click.Context, param: click.Parameter, value: bool) -> None:
     if value:
-        from famcli.progress import set_quiet
+        from famcli.infra.progress import set_quiet
 
         set_quiet(True)
 
 
 def _verbose_given(ctx: click.Context, param: click.Parameter, value: int) -> None:
     if value:
-        from famcli.progress import set_verbosity
+        from famcli.infra.progress import set_verbosity
 
         set_verbosity(value)
 
@@ -470,7 +470,7 @@ seed_option = click.option("--seed", type=int, default=0, show_default=True, cls
                            library_names=("random_state",),
                            help="Random seed (texton sampling, Infomax weights, routes; runs repeat exactly).")
 
-# Caps for the rare real need (famcli/limits.py); one name in every command.
+# Caps for the rare real need (famcli/infra/limits.py); one name in every command.
 max_pixels_option = click.option("--max-pixels", type=click.IntRange(1, None), default=MAX_FRAME_PIXELS, show_default=True,
                                  help="Refuse frames of more pixels (width x height) than this.")
 max_frames_option = click.option("--max-frames", type=click.IntRange(1, None), default=MAX_FRAMES, show_default=True,
@@ -540,7 +540,7 @@ def load_world_with_room(spec: str, room_box_m=None, capture_height_m=None):
 
     They describe a panorama-room world only: given with another world they are an error naming them.
     """
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
     from famcli.worlds import load_world
 
     options = {k: v for k, v in (("room_box_m", room_box_m), ("capture_height_m", capture_height_m)) if v is not None}

@@ -51,7 +51,7 @@ def echo_table_json(table) -> None:
 def write_table_file(table, path: Path, as_json: bool = False) -> None:
     """Write ``table`` to ``path`` as CSV (``%.10g``) or, ``as_json``, a JSON list of records.
 
-    ``path`` is the temporary file of :func:`famcli.atomic.atomic_file` (``streams=True``: ``-o -``
+    ``path`` is the temporary file of :func:`famcli.infra.atomic.atomic_file` (``streams=True``: ``-o -``
     reaches standard output through it).
     """
     if as_json:

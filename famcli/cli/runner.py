@@ -10,7 +10,7 @@ from typing import Sequence
 
 import click
 
-from famcli.errors import FamcliError
+from famcli.infra.errors import FamcliError
 
 __all__ = ["CommandError", "run_command"]
 

@@ -26,7 +26,7 @@ from famcli.cli.options import (
     route_length_option,
     size_option,
 )
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 
 __all__ = ["simulate", "homing", "route"]
 
@@ -160,15 +160,15 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     """
     import time
 
-    from famcli.atomic import atomic_dir, check_output
+    from famcli.infra.atomic import atomic_dir, check_output
     from famcli.camera import Camera
     from famcli.homing.experiment import resolve_route, simulate_homing
     from famcli.homing.strategies import make_strategy
     from famcli.homing.trial import HomingParams, check_start, recorded_area_limit_m
-    from famcli.limits import VIEW_BYTES_PER_PIXEL, check_frame_size, check_memory
+    from famcli.infra.limits import VIEW_BYTES_PER_PIXEL, check_frame_size, check_memory
     from famcli.worlds.recorded import RecordedWorld
-    from famcli.progress import info
-    from famcli.provenance import write_run_json
+    from famcli.infra.progress import info
+    from famcli.infra.provenance import write_run_json
     from famcli.report.homing_figures import plot_homing_paths
     from famcli.worlds.base import camera_height_m
 
@@ -249,11 +249,11 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
     """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
     import time
 
-    from famcli.atomic import atomic_dir, check_output
+    from famcli.infra.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
     from famcli.homing.openloop import route_analysis
-    from famcli.progress import info, progress
-    from famcli.provenance import write_run_json
+    from famcli.infra.progress import info, progress
+    from famcli.infra.provenance import write_run_json
     from famcli.report.homing_figures import plot_open_loop_errors
 
     t_start = time.perf_counter()

@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import click
 
 from famcli.cli.options import jobs_option, output_option, overwrite_option
 
 __all__ = ["sweep"]
+
+
+def _command_name_length(command: Sequence[str]) -> int:
+    """How many leading words of ``command`` name the famcli (sub)command (``analyze rotation`` → 2)."""
+    root = click.get_current_context().find_root()
+    group, n = root.command, 0
+    ctx = root
+    while isinstance(group, click.Group) and n < len(command):
+        group = group.get_command(ctx, command[n])
+        if group is None:
+            break
+        n += 1
+    return n
 
 
 @click.command(context_settings={"ignore_unknown_options": True})
@@ -38,5 +52,5 @@ def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | Non
     from famcli.sweep import run_sweep
 
     run_sweep(command, params, output, run_command, jobs=jobs, scheduler=scheduler, overwrite=overwrite,
-              dask_timeout=dask_timeout)
+              dask_timeout=dask_timeout, command_words=_command_name_length(command))
     click.echo(f"wrote {output}/table.csv ({len(list(Path(output, 'runs').iterdir()))} runs)")

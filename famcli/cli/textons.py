@@ -63,12 +63,12 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
     Example:
       famcli train-textons arena -o textons.npz --n-textons 50 --patch-size 5
     """
-    from famcli.atomic import atomic_file, check_output
+    from famcli.infra.atomic import atomic_file, check_output
     from famcli.dataset import Dataset
-    from famcli.errors import InputError
+    from famcli.infra.errors import InputError
     from famcli.features.textons import TextonDictionary, TextonHistogram, save_histogram_figure, save_texton_mosaic
-    from famcli.progress import info, progress
-    from famcli.provenance import run_record
+    from famcli.infra.progress import info, progress
+    from famcli.infra.provenance import run_record
 
     paths = output_paths(output, figure_format)
     for p in paths.values():  # refuse before spending minutes on k-means

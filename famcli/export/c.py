@@ -37,7 +37,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 __all__ = ["SUPPORTED", "c_sources", "write_c_model", "check_prefix", "quantise_uint8"]
 
@@ -255,7 +255,7 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
 def write_c_model(model, out: os.PathLike | str, name: str = "famcli", provenance: Mapping[str, Any] | None = None,
                   uint8: bool = False, overwrite: bool = False) -> list[Path]:
     """Write :func:`c_sources` into the folder ``out`` (built atomically); returns the files written."""
-    from famcli.atomic import atomic_dir
+    from famcli.infra.atomic import atomic_dir
 
     sources = c_sources(model, name=name, provenance=provenance, uint8=uint8)
     with atomic_dir(out, overwrite) as tmp:

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 
 __all__ = [
     "Representation", "register", "REGISTRY", "make_representation", "representation_names", "as_batch",

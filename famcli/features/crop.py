@@ -17,7 +17,7 @@ image centre (no steering bias in homing), e.g. 22 of 64 columns with 21 on
 either side, 2 of 6, 1 of 3. Fractions are taken as exact rationals (the
 nearest with a denominator up to 10⁶), so ``0.25`` of a 10-pixel image is an
 exact half and 1/3 given as a float is a third. A crop that keeps no column
-(the centre third of a 2-pixel image) is a :class:`~famcli.errors.ParameterError`.
+(the centre third of a 2-pixel image) is a :class:`~famcli.infra.errors.ParameterError`.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from typing import Union
 
 import numpy as np
 
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 __all__ = ["Crop", "CENTRE_THIRD", "parse", "bounds", "apply", "describe"]
 

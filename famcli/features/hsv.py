@@ -34,7 +34,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
 
 __all__ = ["HsvHistogram", "saturation_threshold_u8", "MIN_KEPT_FRACTION"]
@@ -49,7 +49,7 @@ def _check_kept(n_kept: np.ndarray, n_pixels: int, min_saturation: float) -> Non
         return
     fewest = float(np.min(n_kept)) / n_pixels
     if fewest < MIN_KEPT_FRACTION:
-        from famcli.progress import warn_once
+        from famcli.infra.progress import warn_once
 
         warn_once("hsv few kept", f"hsv: a frame keeps only {100 * fewest:.3g} % of its pixels (saturation >= {min_saturation:g}; "
              f"under {100 * MIN_KEPT_FRACTION:g} %): colourless frames give empty or near-empty histograms")

@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from famcli.camera import size_keeping_aspect, warn_aspect_change
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.features.base import Representation, as_batch, check_normalise, check_uint8, register, zscore_rows
 
 __all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size"]

@@ -38,14 +38,14 @@ from typing import Any, Iterable
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from famcli._blas import blas_threads, one_blas_thread
-from famcli._threads import thread_pool
-from famcli.atomic import atomic_file
-from famcli.errors import InputError, NotFittedError, ParameterError
+from famcli.infra.blas import blas_threads, one_blas_thread
+from famcli.infra.threads import thread_pool
+from famcli.infra.atomic import atomic_file
+from famcli.infra.errors import InputError, NotFittedError, ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
 from famcli.features.raw import gray_batch
 from famcli.features.sampling import SAMPLER, frame_key, sample_positions
-from famcli.progress import is_quiet, progress
+from famcli.infra.progress import is_quiet, progress
 
 __all__ = [
     "TextonDictionary",
@@ -441,7 +441,7 @@ class TextonDictionary:
     # -- files ---------------------------------------------------------------
     def header(self) -> dict[str, Any]:
         """The JSON header stored with the textons."""
-        from famcli.npzfile import provenance_fields
+        from famcli.infra.npzfile import provenance_fields
 
         return {
             "format": DICTIONARY_FORMAT,
@@ -478,7 +478,7 @@ class TextonDictionary:
         ``.npz``, or not a famcli texton dictionary, or when its checksum does
         not match its contents.
         """
-        from famcli.npzfile import check_header, is_mapping, is_optional_mapping, read_npz
+        from famcli.infra.npzfile import check_header, is_mapping, is_optional_mapping, read_npz
 
         path = Path(path)
         header, arrays = read_npz(path, DICTIONARY_FORMAT, _FORMAT_VERSION)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from famcli.angles import angle_diff_deg, wrap_deg
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 __all__ = ["AgentState", "limit_turn_deg", "step_agent"]
 

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from famcli.camera import Camera
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.features import crop as crops
 from famcli.homing.trial import (
     HomingParams, TrainingRoute, measure_step_time_s, rate_from_step_time_hz, run_trials, summarise_trials,

@@ -150,7 +150,7 @@ def route_analysis(train_ds, test_ds=None, every: int = 2, specs=(), window_step
     InputError
         Fewer than two training frames or no test frame with a pose.
     """
-    from famcli.errors import DatasetError, InputError
+    from famcli.infra.errors import DatasetError, InputError
     from famcli.homing.experiment import shared_textons
     from famcli.model import build_model
 

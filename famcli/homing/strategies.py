@@ -25,7 +25,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from famcli.camera import Camera
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.model import FamiliarityModel
 
 __all__ = ["Decision", "WindowStrategy", "ScanStrategy", "make_strategy", "STRATEGIES"]

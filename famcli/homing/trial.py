@@ -21,10 +21,10 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
-from famcli._blas import one_blas_thread
+from famcli.infra.blas import one_blas_thread
 from famcli.angles import wrap_deg
 from famcli.camera import Camera
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.homing.agent import AgentState, step_agent
 from famcli.model import FamiliarityModel
 
@@ -425,7 +425,7 @@ def _run_trial(world, model, strategy, route, camera, params, seed, trial, label
 def run_trials(world, model, strategy, route, camera, params, n_trials: int = 1, seed: int = 0,
                jobs: int = 1, labels: dict[str, str] | None = None) -> list[TrialResult]:
     """``n_trials`` trials; trial k uses noise seed ``seed + k``; ``jobs`` processes (joblib)."""
-    from famcli.limits import worker_count
+    from famcli.infra.limits import worker_count
 
     jobs = worker_count(jobs, n_trials)
     if jobs <= 1:

@@ -31,8 +31,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from famcli.atomic import atomic_file
-from famcli.errors import InputError, NotFittedError, ParameterError
+from famcli.infra.atomic import atomic_file
+from famcli.infra.errors import InputError, NotFittedError, ParameterError
 
 __all__ = [
     "Memory", "as_matrix", "make_memory", "memory_kinds", "save_memory", "load_memory", "check_compatible",
@@ -152,8 +152,8 @@ class Memory(abc.ABC):
 
     def header(self) -> dict[str, Any]:
         """The JSON header stored with the arrays."""
-        from famcli.npzfile import provenance_fields
-        from famcli.provenance import jsonable
+        from famcli.infra.npzfile import provenance_fields
+        from famcli.infra.provenance import jsonable
 
         return {
             "format": FORMAT,
@@ -176,7 +176,7 @@ class Memory(abc.ABC):
         OutputExistsError
             ``path`` exists and not ``overwrite``.
         """
-        from famcli.npzfile import header_bytes
+        from famcli.infra.npzfile import header_bytes
 
         self.check_fitted()
         path = Path(path)
@@ -190,7 +190,7 @@ class Memory(abc.ABC):
     @classmethod
     def load(cls, path: os.PathLike | str) -> "Memory":
         """Read a memory file written by :meth:`save`; on a subclass, another kind is an :class:`InputError`."""
-        from famcli.npzfile import check_header, is_count, is_mapping, is_optional_mapping, is_string, read_npz
+        from famcli.infra.npzfile import check_header, is_count, is_mapping, is_optional_mapping, is_string, read_npz
 
         kinds = _kinds()
         header, arrays = read_npz(path, FORMAT, FORMAT_VERSION)
@@ -273,7 +273,7 @@ def check_compatible(memory: Memory, representation_params: dict | None, n_featu
     InputError
         Naming both representations (or both lengths).
     """
-    from famcli.provenance import jsonable
+    from famcli.infra.provenance import jsonable
 
     mine = jsonable(memory.representation) if memory.representation else None
     theirs = jsonable(representation_params) if representation_params else None

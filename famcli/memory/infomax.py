@@ -35,8 +35,8 @@ import numpy as np
 import scipy.fft
 from scipy.linalg import blas as _blas
 
-from famcli._blas import blas_threads_for, one_blas_thread, one_blas_thread_for_calls
-from famcli.errors import InputError, ParameterError
+from famcli.infra.blas import blas_threads_for, one_blas_thread, one_blas_thread_for_calls
+from famcli.infra.errors import InputError, ParameterError
 from famcli.memory.base import Memory, as_matrix
 
 __all__ = ["Infomax", "infomax_init_weights", "infomax_update", "INFOMAX_INITS", "MATRIX_DFT_MAX_WIDTH_PX"]
@@ -267,7 +267,7 @@ class Infomax(Memory):
         out = np.empty(len(X))
         step = max(1, (1 << 22) // max(1, self.n_novelty))
         WT = self.weights_.T
-        # Small products on one BLAS thread, as the perfect memory's (famcli/_blas.py).
+        # Small products on one BLAS thread, as the perfect memory's (famcli/infra/blas.py).
         with blas_threads_for(len(X) * self.n_features_in_ * self.n_novelty):
             for a in range(0, len(X), step):
                 H = self._standardized(X[a : a + step]) @ WT

@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from famcli._blas import SMALL_PRODUCT, one_blas_thread
-from famcli.errors import InputError
+from famcli.infra.blas import SMALL_PRODUCT, one_blas_thread
+from famcli.infra.errors import InputError
 from famcli.memory.base import Memory, as_matrix
 
 __all__ = ["PerfectMemory"]
 
-# Products below this many multiply-adds run on one BLAS thread (famcli/_blas.py).
+# Products below this many multiply-adds run on one BLAS thread (famcli/infra/blas.py).
 _SMALL_PRODUCT = SMALL_PRODUCT
 #: Stored views scored per product in :meth:`PerfectMemory.nearest` (a block stays in cache for many views).
 _STORED_BLOCK = 8192

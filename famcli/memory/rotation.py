@@ -38,9 +38,9 @@ import os
 import numpy as np
 import scipy.fft
 
-from famcli._blas import one_blas_thread
-from famcli._threads import thread_pool
-from famcli.errors import InputError, ParameterError
+from famcli.infra.blas import one_blas_thread
+from famcli.infra.threads import thread_pool
+from famcli.infra.errors import InputError, ParameterError
 
 __all__ = ["RotationScanner", "rotational_scan", "best_rotation", "shift_to_heading_offset_deg", "roll_indices"]
 

@@ -16,7 +16,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from famcli.provenance import jsonable
+from famcli.infra.provenance import jsonable
 
 __all__ = ["write_rotation_report", "span_axis_label", "read_rotation_curves", "write_smoothing_readings",
            "OVER_SMOOTHED_SPAN", "write_translation_report", "ROTATION_FIGURES", "TRANSLATION_FIGURES",

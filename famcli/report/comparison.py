@@ -25,7 +25,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 __all__ = ["bootstrap_ci", "STATISTICS", "Comparison", "printed_tolerance", "decimals_for", "comparison_rows",
            "COMPARISON_HEADER"]

@@ -174,13 +174,13 @@ def fly(setup: HomingSetup, route_kind: str, out: Path, textons: Mapping[str, Pa
 
     ``textons`` maps ``"scene"`` and ``"room"`` to dictionary files (``"fallback"`` needs none).
     """
-    from famcli.atomic import atomic_dir
+    from famcli.infra.atomic import atomic_dir
     from famcli.camera import Camera
     from famcli.features.textons import TextonDictionary
     from famcli.homing.experiment import resolve_route, simulate_homing
     from famcli.homing.strategies import make_strategy
     from famcli.homing.trial import HomingParams
-    from famcli.provenance import write_run_json
+    from famcli.infra.provenance import write_run_json
     from famcli.worlds import load_world
     from famcli.worlds.base import camera_height_m
 

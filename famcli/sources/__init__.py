@@ -7,9 +7,9 @@ import math
 import os
 from typing import Iterator
 
-from famcli.errors import InputError, ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.camera import aspect_change
-from famcli.progress import warn
+from famcli.infra.progress import warn
 
 __all__ = ["open_text_csv", "csv_header", "csv_rows", "csv_number", "aspect_change", "warn_unknown_columns",
            "check_position_m", "check_unique_stems"]

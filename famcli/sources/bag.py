@@ -43,10 +43,10 @@ from typing import Any, Iterable, Iterator, Sequence
 import cv2
 import numpy as np
 
-from famcli.errors import InputError, ParameterError
-from famcli.progress import info, progress
+from famcli.infra.errors import InputError, ParameterError
+from famcli.infra.progress import info, progress
 from famcli.camera import size_keeping_aspect, warn_aspect_change
-from famcli.provenance import sha256_file, write_run_json
+from famcli.infra.provenance import sha256_file, write_run_json
 
 __all__ = [
     "IMAGE_TYPES",

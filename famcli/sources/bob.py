@@ -42,9 +42,9 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from famcli.atomic import atomic_dir
-from famcli.errors import DatasetError, InputError
-from famcli.provenance import sha256_file, write_run_json
+from famcli.infra.atomic import atomic_dir
+from famcli.infra.errors import DatasetError, InputError
+from famcli.infra.provenance import sha256_file, write_run_json
 
 __all__ = [
     "METADATA_FILE",
@@ -243,7 +243,7 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
     """
     from famcli.dataset import DatasetWriter, resolve_image_file
 
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
 
     folder = Path(folder)
     check_output(Path(target), overwrite, inputs=[folder])
@@ -360,7 +360,7 @@ def export_bob(dataset: os.PathLike | str, target: os.PathLike | str, overwrite:
     (``image_00000.png``; ``image_+000000_+001000_+000010.png``). Frames
     without positions are an error (BoB needs X, Y, Z, Heading).
     """
-    from famcli.atomic import check_output
+    from famcli.infra.atomic import check_output
     from famcli.dataset import Dataset, resolve_image_file
 
     check_output(Path(target), overwrite, inputs=[dataset])  # before any work

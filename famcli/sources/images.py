@@ -21,12 +21,12 @@ import cv2
 
 from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.sources import warn_unknown_columns, csv_header, csv_number, csv_rows, open_text_csv
-from famcli.atomic import check_output
+from famcli.infra.atomic import check_output
 from famcli.dataset import FRAME_COLUMNS, MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, read_image, resolve_inside
-from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
-from famcli.errors import InputError
-from famcli.progress import progress, warn
-from famcli.provenance import sha256_file, write_run_json
+from famcli.infra.limits import MAX_FRAME_PIXELS, check_frame_size
+from famcli.infra.errors import InputError
+from famcli.infra.progress import progress, warn
+from famcli.infra.provenance import sha256_file, write_run_json
 
 __all__ = ["IMAGE_SUFFIXES", "natural_key", "list_images", "read_poses", "extract_images"]
 
@@ -128,7 +128,7 @@ def extract_images(
     size : (width, height) to resize to with ``cv2.INTER_AREA``.
     gray : write greyscale frames.
     image_format : ``png`` or ``jpg``.
-    max_pixels : cap on a frame's pixels (:mod:`famcli.limits`), for ``size``
+    max_pixels : cap on a frame's pixels (:mod:`famcli.infra.limits`), for ``size``
         and for every image read.
 
     Every image must lie inside ``directory`` after symlinks.

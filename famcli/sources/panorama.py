@@ -25,11 +25,11 @@ from famcli.sources import (check_position_m, check_unique_stems, csv_header, cs
                             warn_unknown_columns)
 from famcli.camera import DEFAULT_SUPERSAMPLE, Camera, PanoramaCutter, check_supersample
 from famcli.dataset import DatasetWriter
-from famcli.limits import (MAX_FRAME_PIXELS, MAX_FRAMES, VIEW_BYTES_PER_PIXEL, check_disk_space, check_frame_count,
+from famcli.infra.limits import (MAX_FRAME_PIXELS, MAX_FRAMES, VIEW_BYTES_PER_PIXEL, check_disk_space, check_frame_count,
                            check_frame_size, check_memory)
-from famcli.errors import InputError, ParameterError
-from famcli.progress import progress
-from famcli.provenance import sha256_file, write_run_json
+from famcli.infra.errors import InputError, ParameterError
+from famcli.infra.progress import progress
+from famcli.infra.provenance import sha256_file, write_run_json
 
 __all__ = [
     "PANORAMA_SUFFIXES",
@@ -290,7 +290,7 @@ def extract_panoramas(
     gray : write greyscale frames.
     image_format : ``"png"`` or ``"jpg"``.
     max_pixels, max_frames : caps on a view's pixels and on the number of views
-        (:mod:`famcli.limits`), checked with the memory and disk space needed
+        (:mod:`famcli.infra.limits`), checked with the memory and disk space needed
         before anything is read.
     supersample : each view is cut at this many times its width and height and
         shrunk with ``cv2.INTER_AREA`` (:data:`famcli.camera.DEFAULT_SUPERSAMPLE`);

@@ -39,10 +39,10 @@ import numpy as np
 from famcli.angles import wrap_deg
 from famcli.camera import Camera, size_keeping_aspect, warn_aspect_change
 from famcli.dataset import DatasetWriter
-from famcli.limits import MAX_FRAME_PIXELS, check_frame_size
-from famcli.errors import InputError, ParameterError
-from famcli.progress import progress
-from famcli.provenance import sha256_file, write_run_json
+from famcli.infra.limits import MAX_FRAME_PIXELS, check_frame_size
+from famcli.infra.errors import InputError, ParameterError
+from famcli.infra.progress import progress
+from famcli.infra.provenance import sha256_file, write_run_json
 from famcli.sources import check_position_m, check_unique_stems
 from famcli.sources.panorama import lookup_placement, read_placements
 
@@ -457,9 +457,9 @@ def read_video_placements(path: os.PathLike | str) -> dict[str, dict]:
 
 
 def _warn(message: str) -> None:
-    # A warning must reach the user even with --quiet: it says the output is incomplete (famcli.progress.warn:
+    # A warning must reach the user even with --quiet: it says the output is incomplete (famcli.infra.progress.warn:
     # the logger "famcli", above an open progress bar).
-    from famcli.progress import warn
+    from famcli.infra.progress import warn
 
     warn(message)
 
@@ -546,7 +546,7 @@ def extract_videos(
     """
     paths = [Path(p) for p in paths]
     if size is not None and size[1] is not None:
-        check_frame_size(size[0], size[1], max_pixels)  # famcli.limits: max_pixels caps a frame's pixels
+        check_frame_size(size[0], size[1], max_pixels)  # famcli.infra.limits: max_pixels caps a frame's pixels
     selection = _Selection(every, fps, start_s, end_s, gray, size, rotate_deg, flip)
     _check_arguments(paths, selection, place, at, placements, start_heading_deg, direction, hfov_deg)
     jobs = _plan(paths, rotation, start_heading_deg, place, at, placements)

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 from famcli.worlds.base import World
 from famcli.worlds.panorama_room import PanoramaRoom
 from famcli.worlds.photo_room import PhotoRoom

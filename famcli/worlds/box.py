@@ -22,7 +22,7 @@ from typing import Any, Callable, Hashable, Sequence
 import numpy as np
 
 from famcli.camera import Camera, camera_rays, rotation_matrix
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 
 __all__ = [
     "BoxRoomWorld",

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from famcli.camera import Camera
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 from famcli.worlds.base import World
 from famcli.worlds.box import BoxRoomWorld, RemapCache, as_box, check_inside, pose_rays, ray_box_exit_planar
 
@@ -44,7 +44,7 @@ class PanoramaRoom(BoxRoomWorld, World):
     capture_heading_deg : float
         World heading that the panorama's centre column looks along.
     outside : {"error", "clamp"}
-        A pose outside the box raises :class:`~famcli.errors.InputError` ("error",
+        A pose outside the box raises :class:`~famcli.infra.errors.InputError` ("error",
         default) or is moved to the nearest point inside ("clamp").
     cache_size : int
         Remap tables kept per (camera, pose), least recently used dropped.

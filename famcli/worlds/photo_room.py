@@ -31,7 +31,7 @@ import cv2
 import numpy as np
 
 from famcli.camera import Camera
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 from famcli.worlds.base import World
 from famcli.worlds.box import (
     BoxRoomWorld,

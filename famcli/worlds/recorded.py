@@ -23,7 +23,7 @@ import numpy as np
 from famcli.angles import angle_diff_deg
 from famcli.camera import Camera, warn_aspect_change
 from famcli.dataset import Dataset
-from famcli.errors import DatasetError, InputError
+from famcli.infra.errors import DatasetError, InputError
 from famcli.worlds.base import World
 
 __all__ = ["RecordedWorld"]
@@ -169,7 +169,7 @@ class RecordedWorld(World):
         return float(xy[:, 0].min()), float(xy[:, 0].max()), float(xy[:, 1].min()), float(xy[:, 1].max())
 
     def describe(self) -> dict[str, Any]:
-        from famcli.provenance import sha256_tree
+        from famcli.infra.provenance import sha256_tree
 
         return {
             "name": self.name,

@@ -15,10 +15,10 @@ import pytest
 from conftest import assert_user_error
 from harness import hashes, temporaries, write_panorama
 
-import famcli.atomic as atomic
-from famcli.atomic import atomic_dir, atomic_file, os_error_cause
-from famcli.errors import InputError, OutputError, OutputExistsError
-from famcli.limits import MAX_FRAME_PIXELS, check_frame_count, check_frame_size, worker_count
+import famcli.infra.atomic as atomic
+from famcli.infra.atomic import atomic_dir, atomic_file, os_error_cause
+from famcli.infra.errors import InputError, OutputError, OutputExistsError
+from famcli.infra.limits import MAX_FRAME_PIXELS, check_frame_count, check_frame_size, worker_count
 
 
 def _png(path: Path, value: int, size=(24, 16)) -> Path:

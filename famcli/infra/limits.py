@@ -19,7 +19,7 @@ import os
 import shutil
 from pathlib import Path
 
-from famcli.errors import ParameterError
+from famcli.infra.errors import ParameterError
 
 __all__ = [
     "MAX_FRAME_PIXELS",

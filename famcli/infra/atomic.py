@@ -14,7 +14,7 @@
 * :func:`check_output` refuses an existing output (without ``overwrite``) and an
   output that is, contains or lies inside one of the inputs.
 * A full disk, a read-only file system or a missing permission while writing
-  the output becomes an :class:`~famcli.errors.OutputError` naming the output
+  the output becomes an :class:`~famcli.infra.errors.OutputError` naming the output
   and the cause (:func:`os_error_cause`).
 """
 
@@ -35,7 +35,7 @@ try:
 except ImportError:  # not POSIX: no stale-temporary detection
     fcntl = None  # type: ignore[assignment]
 
-from famcli.errors import InputError, OutputError, OutputExistsError
+from famcli.infra.errors import InputError, OutputError, OutputExistsError
 
 __all__ = ["atomic_dir", "atomic_file", "check_output", "os_error_cause", "is_stream", "STDOUT"]
 
@@ -272,7 +272,7 @@ def _remove_stale(target: Path) -> None:
     """Remove ``.NAME.tmp-*`` / ``.NAME.old-*`` beside ``target`` that no running famcli holds."""
     if fcntl is None:
         return
-    from famcli.progress import info
+    from famcli.infra.progress import info
 
     parent = target.absolute().parent
     removed, restored = [], []
@@ -371,7 +371,7 @@ def _atomic(target: os.PathLike | str, overwrite: bool, is_dir: bool, streams: b
         with _environment_errors(target, tmp):
             yield tmp
             _replace(tmp, target, overwrite)
-        from famcli.progress import debug
+        from famcli.infra.progress import debug
 
         debug(f"wrote {target} (renamed into place from {tmp.name})")
     except BaseException:

@@ -75,7 +75,7 @@ logger.setLevel(logging.INFO)
 def use_logging() -> None:
     """Send famcli's messages to the application's logging (the root logger's handlers) instead of stderr.
 
-    ``famcli.progress.logger`` keeps its level (INFO: notes and warnings; :func:`set_verbosity` changes it);
+    ``famcli.infra.progress.logger`` keeps its level (INFO: notes and warnings; :func:`set_verbosity` changes it);
     warnings arrive as records of level WARNING without the ``Warning:`` prefix.
     """
     global _app_logging

@@ -24,7 +24,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from famcli.errors import InputError
+from famcli.infra.errors import InputError
 
 __all__ = ["FILE_KINDS", "read_npz", "check_header", "header_bytes", "provenance_fields", "is_count", "is_mapping", "is_optional_mapping",
            "is_number", "is_string"]
@@ -39,13 +39,13 @@ FILE_KINDS: dict[str, str] = {
 def provenance_fields() -> dict[str, Any]:
     """The header fields every famcli file records: ``famcli_version`` and ``dependencies``.
 
-    ``dependencies`` is :func:`famcli.provenance.dependency_versions` (numpy, OpenCV,
+    ``dependencies`` is :func:`famcli.infra.provenance.dependency_versions` (numpy, OpenCV,
     scikit-learn, … and the BLAS): a memory or dictionary trained under other versions
     can hold other numbers, and its header says which versions made it. Not checked on
     load (a file stays readable under any versions).
     """
     import famcli
-    from famcli.provenance import dependency_versions
+    from famcli.infra.provenance import dependency_versions
 
     return {"famcli_version": famcli.__version__, "dependencies": dependency_versions()}
 
