@@ -306,31 +306,59 @@ def test_cli_bad_inputs_leave_nothing(tmp_path, cli, tiny_dataset):
     assert _leftovers(out) == ["d.png"] and (out / "d.png").read_bytes() == b"mine"
 
 
-def test_kmeans_progress_counts_iterations_and_changes_nothing(monkeypatch, capsys):
+def test_kmeans_restarts_counted_and_centres_equal_scikit_learns_own_restarts(monkeypatch):
+    """One fit per restart (so a bar can count them) gives KMeans(n_init=3)'s centres bit for bit."""
+    from sklearn.cluster import KMeans
+
     import famcli.features.textons as textons_module
     import famcli.infra.progress as progress_module
     from famcli.features.textons import TextonDictionary
 
     bars = []
 
-    def recording_progress(**kw):
-        bar = progress_module.progress(**kw)
+    def recording_progress(*args, **kw):
+        bar = progress_module.progress(*args, **kw)
         bars.append(bar)
         return bar
 
     monkeypatch.setattr(textons_module, "progress", recording_progress)
+    for seed in (0, 3):
+        X = np.random.default_rng(seed).random((3000, 25)).astype(np.float32)
+        ours = TextonDictionary(n_textons=20, n_init=4, minibatch=False, random_state=seed).fit_patches(X)
+        reference = KMeans(n_clusters=20, init="k-means++", n_init=4, max_iter=300, random_state=seed).fit(X)
+        np.testing.assert_array_equal(ours.textons_, reference.cluster_centers_.astype(np.float32))
+        assert ours.inertia_ == reference.inertia_ and ours.n_iter_ == reference.n_iter_
+        assert bars[-1].n == bars[-1].total == 4  # one step per restart
+    # The case where the best restart is not the first: seed 0's restarts differ in inertia, and the kept
+    # one is the lowest of four single-restart fits drawn from one seed stream.
     X = np.random.default_rng(0).random((3000, 25)).astype(np.float32)
-    shown = TextonDictionary(n_textons=8, n_init=1).fit_patches(X)
-    # One bar step per Lloyd iteration of the single run: its count is scikit-learn's n_iter_.
-    assert len(bars) == 1 and bars[0].n == shown.n_iter_ > 1
-    assert capsys.readouterr().out == ""  # the verbose log fed the bar, none of it reached stdout
-    progress_module.set_quiet(True)
-    try:
-        quiet = TextonDictionary(n_textons=8, n_init=1).fit_patches(X)
-    finally:
-        progress_module.set_quiet(False)
-    assert len(bars) == 1  # quiet: no bar, no log asked for
-    np.testing.assert_array_equal(shown.textons_, quiet.textons_)
+    stream = np.random.RandomState(0)
+    inertias = [KMeans(n_clusters=20, n_init=1, random_state=stream).fit(X).inertia_ for _ in range(4)]
+    kept = TextonDictionary(n_textons=20, n_init=4, minibatch=False, random_state=0).fit_patches(X).inertia_
+    assert kept == min(inertias) and len(set(inertias)) == 4
+
+
+def test_minibatch_progress_is_a_clock_and_changes_nothing(monkeypatch, capsys):
+    """MiniBatchKMeans has no hook: the bar only reads the clock; the centres equal a plain fit's."""
+    from sklearn.cluster import MiniBatchKMeans
+
+    import famcli.infra.progress as progress_module
+    from famcli.features.textons import TextonDictionary
+
+    X = np.random.default_rng(1).random((5000, 25)).astype(np.float32)
+    ours = TextonDictionary(n_textons=10, n_init=3, minibatch=True).fit_patches(X)
+    reference = MiniBatchKMeans(n_clusters=10, init="k-means++", n_init=3, max_iter=300, batch_size=4096,
+                                random_state=0).fit(X)
+    np.testing.assert_array_equal(ours.textons_, reference.cluster_centers_.astype(np.float32))
+    assert capsys.readouterr().out == ""  # nothing of the fit reaches stdout
+    lines = []
+    monkeypatch.setattr(progress_module, "info", lines.append)
+    monkeypatch.setattr(progress_module, "PROGRESS_LINE_INTERVAL_S", 0.0)
+    with progress_module.running("k-means (mini-batch)", tick_s=0.01):
+        import time
+        time.sleep(0.1)
+    assert lines[-1].startswith("k-means (mini-batch): done in ") and lines[-1].endswith(" s")
+    assert any(line.startswith("k-means (mini-batch): running, ") for line in lines[:-1])
 
 
 def test_all_patch_histogram_in_threads_equals_brute_force():

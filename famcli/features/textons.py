@@ -25,12 +25,9 @@ lowest texton index, as ``argmin`` does.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import io
 import json
 import os
-import re
 import threading
 from pathlib import Path
 from typing import Any, Iterable
@@ -45,7 +42,7 @@ from famcli.infra.errors import InputError, NotFittedError, ParameterError
 from famcli.features.base import Representation, as_batch, check_uint8, register
 from famcli.features.raw import gray_batch
 from famcli.features.sampling import SAMPLER, frame_key, sample_positions
-from famcli.infra.progress import is_quiet, progress
+from famcli.infra.progress import progress, running
 
 __all__ = [
     "TextonDictionary",
@@ -66,56 +63,29 @@ _MINIBATCH_ABOVE = 100_000
 _CHUNK_PATCHES = 8192
 
 
-class _KMeansProgress(io.TextIOBase):
-    """A progress bar for a scikit-learn k-means fit, fed by its verbose log.
+def _same_clustering(labels: np.ndarray, best: np.ndarray) -> bool:
+    """Whether ``best`` is a function of ``labels`` (one partition, relabelled): scikit-learn's rule for
+    not replacing the best restart by a rounding-error twin of it."""
+    return len(np.unique(np.stack([labels, best], axis=1), axis=0)) == len(np.unique(labels))
 
-    KMeans and MiniBatchKMeans have no callback; with ``verbose=1`` they print one line per
-    iteration (``Iteration i, inertia …``; ``Minibatch step i/n: …``) from Python, which this
-    reads from stdout while ``fit`` runs. The fit computes what it would without the log, so
-    the textons are the same; when famcli is quiet, no log is asked for at all.
+
+def _lloyd_restarts(X: np.ndarray, k: int, n_init: int, max_iter: int, random_state: int):
+    """KMeans(n_init=n_init) as n_init fits of one restart each, so a bar can count restarts.
+
+    Every fit draws its k-means++ seeds from one shared RandomState, in the order scikit-learn's own
+    restart loop draws them, and the best is chosen by its rule (lower inertia, and not the same
+    clustering): the centres are those of ``KMeans(n_init=n_init, random_state=random_state)``,
+    bit for bit (a test compares them).
     """
+    from sklearn.cluster import KMeans
 
-    _STEP = re.compile(r"(?:Iteration \d+,|Minibatch step \d+/(\d+):)")
-
-    def __init__(self, estimator, n_init: int):
-        self.estimator, self.n_init = estimator, int(n_init)
-        self.bar = None
-        self.run = 0
-        self._line = ""
-        self._redirect = contextlib.redirect_stdout(self)
-
-    def __enter__(self) -> "_KMeansProgress":
-        if not is_quiet():
-            self.estimator.set_params(verbose=1)
-            self.bar = progress(desc="k-means iterations", unit="it")
-            self._redirect.__enter__()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self.bar is not None:
-            self._redirect.__exit__(*exc)
-            self.bar.close()
-            self.estimator.set_params(verbose=0)
-
-    def writable(self) -> bool:
-        return True
-
-    def write(self, text: str) -> int:
-        self._line += text
-        *lines, self._line = self._line.split("\n")
-        for line in lines:
-            self._read(line)
-        return len(text)
-
-    def _read(self, line: str) -> None:
-        if line.startswith("Initialization complete"):  # KMeans: one per restart
-            self.run += 1
-            self.bar.set_description_str(f"k-means iterations, run {self.run}/{self.n_init}")
-        step = self._STEP.match(line)
-        if step:
-            if step.group(1) and self.bar.total is None:  # MiniBatchKMeans: one run of a known number of steps
-                self.bar.total = int(step.group(1))
-            self.bar.update(1)
+    seeds = np.random.RandomState(random_state)
+    best = None
+    for _ in progress(range(n_init), desc="k-means restarts", total=n_init, unit="restart"):
+        km = KMeans(n_clusters=k, init="k-means++", n_init=1, max_iter=max_iter, random_state=seeds).fit(X)
+        if best is None or (km.inertia_ < best.inertia_ and not _same_clustering(km.labels_, best.labels_)):
+            best = km
+    return best
 
 
 def _prepare(image: np.ndarray, gray: bool) -> np.ndarray:
@@ -377,19 +347,20 @@ class TextonDictionary:
         use_minibatch = self.minibatch if self.minibatch is not None else len(X) > _MINIBATCH_ABOVE
         import warnings
 
-        from sklearn.cluster import KMeans, MiniBatchKMeans
+        from sklearn.cluster import MiniBatchKMeans
         from sklearn.exceptions import ConvergenceWarning
 
-        if use_minibatch:
-            km = MiniBatchKMeans(n_clusters=k, init="k-means++", n_init=self.n_init, max_iter=self.max_iter,
-                                 batch_size=4096, random_state=self.random_state)
-        else:
-            km = KMeans(n_clusters=k, init="k-means++", n_init=self.n_init, max_iter=self.max_iter,
-                        random_state=self.random_state)
-        with warnings.catch_warnings(), _KMeansProgress(km, self.n_init):
+        with warnings.catch_warnings():
             # Fewer distinct patches than K (flat images) leaves duplicate textons; that is legal.
             warnings.simplefilter("ignore", ConvergenceWarning)
-            km.fit(X)
+            if use_minibatch:
+                # One call with no hook (its restarts only pick an initialisation): the bar shows its time.
+                km = MiniBatchKMeans(n_clusters=k, init="k-means++", n_init=self.n_init, max_iter=self.max_iter,
+                                     batch_size=4096, random_state=self.random_state)
+                with running("k-means (mini-batch)"):
+                    km.fit(X)
+            else:
+                km = _lloyd_restarts(X, k, self.n_init, self.max_iter, self.random_state)
         self.textons_ = np.ascontiguousarray(km.cluster_centers_, dtype=np.float32)
         self.n_patches_ = int(len(X))
         self.n_images_ = 0

@@ -17,16 +17,18 @@ an application that wants famcli's messages in its own logging calls :func:`use_
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sys
+import threading
 import time
-from typing import Iterable, TypeVar
+from typing import Iterable, Iterator, TypeVar
 
 from tqdm import tqdm
 
 __all__ = ["progress", "set_quiet", "set_verbosity", "is_quiet", "info", "debug", "warn", "warn_once", "close_bars",
-           "logger", "use_logging", "bars_enabled"]
+           "logger", "use_logging", "bars_enabled", "running"]
 
 T = TypeVar("T")
 _quiet = False
@@ -133,8 +135,9 @@ class _Bar(tqdm):
     """A tqdm bar that, where it is not drawn, writes a line every :data:`PROGRESS_LINE_INTERVAL_S` while its
     stage runs and says in one line what the stage did when it is closed."""
 
-    def __init__(self, *args, stage_line: bool = False, **kwargs):
+    def __init__(self, *args, stage_line: bool = False, counts: bool = True, **kwargs):
         self._stage_line = stage_line
+        self._counts = counts  # False: a stage with nothing to count, whose lines give only its time
         self._last_line = time.monotonic()
         super().__init__(*args, **kwargs)
 
@@ -143,9 +146,12 @@ class _Bar(tqdm):
         if self._stage_line and now - self._last_line >= PROGRESS_LINE_INTERVAL_S:
             self._last_line = now
             d = self.format_dict
+            desc = (self.desc or '').rstrip(': ') or 'working'
+            if not self._counts:
+                info(f"{desc}: running, {d['elapsed']:.0f} s")
+                return
             total = f"/{d['total']:,}" if d.get("total") else ""
-            info(f"{(self.desc or '').rstrip(': ') or 'working'}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} "
-                 f"after {d['elapsed']:.0f} s")
+            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} after {d['elapsed']:.0f} s")
 
     def update(self, n=1):
         out = super().update(n)
@@ -171,7 +177,10 @@ class _Bar(tqdm):
             d = self.format_dict
             total = f"/{d['total']:,}" if d.get("total") and d["total"] != d["n"] else ""
             desc = (self.desc or "").rstrip(": ") or "done"
-            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), d['n'])} in {d['elapsed']:.1f} s")
+            if self._counts:
+                info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), d['n'])} in {d['elapsed']:.1f} s")
+            else:
+                info(f"{desc}: done in {d['elapsed']:.1f} s")
         super().close()
 
     def abandon(self) -> None:
@@ -189,6 +198,40 @@ def progress(iterable: Iterable[T] | None = None, desc: str = "", total: int | N
     # not a terminal: count without drawing (mininterval: a refresh costs nothing, but need not happen)
     return _Bar(iterable, desc=desc, total=total, unit=unit, file=_NullStream(), leave=False, mininterval=3600,
                 stage_line=True)
+
+
+@contextlib.contextmanager
+def running(desc: str, tick_s: float = 1.0) -> Iterator[None]:
+    """Progress for one long library call with nothing to count (a scikit-learn fit): its elapsed time.
+
+    On a terminal a line ``DESC: 00:12`` redrawn every ``tick_s``; elsewhere the usual line every
+    :data:`PROGRESS_LINE_INTERVAL_S` (``DESC: running, 20 s``) and ``DESC: done in 31.2 s`` at the end.
+    The call itself is left alone: a thread only reads the clock.
+    """
+    if is_quiet():
+        yield
+        return
+    drawn = bars_enabled()
+    bar = _Bar(desc=desc, total=None, file=sys.stderr if drawn else _NullStream(), leave=False,
+               bar_format="{desc}: {elapsed}", stage_line=not drawn, counts=False, mininterval=tick_s)
+    stop = threading.Event()
+
+    def tick() -> None:
+        while not stop.wait(tick_s):
+            bar.refresh() if drawn else bar._maybe_line()
+
+    ticker = threading.Thread(target=tick, name="famcli-progress", daemon=True)
+    ticker.start()
+    try:
+        yield
+    except BaseException:
+        stop.set()
+        ticker.join()
+        bar.abandon()
+        raise
+    stop.set()
+    ticker.join()
+    bar.close()
 
 
 def info(message: str) -> None:
