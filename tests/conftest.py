@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
+import click
 import pytest
+from click.testing import CliRunner, Result
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED_DATASETS = Path(os.environ.get("FAMCLI_SHARED_DATASETS", ROOT.parent / "shared" / "datasets"))
@@ -36,28 +35,29 @@ def shared():
     return _shared
 
 
-@dataclass
-class Result:
-    exit_code: int
-    stdout: str
-    stderr: str
+class _FamcliEntry(click.Command):
+    """famcli's real entry point, ``famcli.cli.main.main`` (its error handling and exit statuses included),
+    as the command click's CliRunner invokes: CliRunner gives it captured stdin/stdout/stderr, the exit
+    status from SystemExit and a separate ``stderr``."""
+
+    def main(self, args=None, prog_name=None, **extra):
+        from famcli.cli.main import main
+
+        main([str(a) for a in (args or ())])
 
 
-def run_cli(*args: str) -> Result:
+_ENTRY = _FamcliEntry("famcli")
+
+
+def run_cli(*args: str, input: str | bytes | None = None) -> Result:
     """Run ``famcli ARGS`` in-process through the real entry point (error handling included)."""
-    from famcli.cli.main import main
     from famcli.infra.progress import set_quiet
 
-    out, err = io.StringIO(), io.StringIO()
-    code = 0
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main([str(a) for a in args])
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-        finally:
-            set_quiet(False)
-    return Result(code, out.getvalue(), err.getvalue())
+    try:
+        # catch_exceptions=False: main() turns every error into an exit status; anything else is a bug in a test
+        return CliRunner().invoke(_ENTRY, [str(a) for a in args], input=input, catch_exceptions=False)
+    finally:
+        set_quiet(False)
 
 
 @pytest.fixture
