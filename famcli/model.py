@@ -302,7 +302,7 @@ class FamiliarityModel:
         self.crop = crops.parse(crop)
         self.spec = spec
         self.notes = dict(notes or {})
-        if self.memory.representation is None:
+        if not self.memory.representation:
             self.memory.representation = representation.get_params()
         self.reset_timings()
 

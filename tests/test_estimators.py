@@ -1,6 +1,7 @@
-"""Common checks over every registered representation and memory (in the spirit of scikit-learn's
-``check_estimator``): parameters round-trip, use before fit raises NotFittedError, save/load keeps
-every score, a seed makes runs repeat, and outputs have the declared dtype and shape.
+"""Common checks over every registered representation and memory: scikit-learn's own
+``check_estimator`` on every memory, and famcli's checks on top of it: parameters round-trip, use
+before fit raises NotFittedError, save/load keeps every score, a seed makes runs repeat, and outputs
+have the declared dtype and shape.
 
 The registries are walked, so a newly registered representation or memory is checked too (its
 factory below must then be given; the first test fails until it is).
@@ -174,16 +175,38 @@ def test_sklearn_clone_gives_an_unfitted_copy_with_equal_params(name):
 
 
 @pytest.mark.parametrize("name", [n for n, _ in _estimators()])
-def test_sklearn_set_params_checks_names_and_values(name):
+def test_sklearn_set_params_checks_names_and_fit_checks_values(name):
+    """scikit-learn's convention: set_params refuses unknown names only; a bad value is refused by fit."""
     est = dict(_estimators())[name]
     param = {"perfect": None, "infomax": "epochs", "textons": "n_textons"}[name]
+    train, _ = _vectors()
     if param is not None:
         assert est.set_params(**{param: 4}) is est and est.get_params()[param] == 4
-        if name == "textons":
-            with pytest.raises(ParameterError, match="n_textons"):
-                est.set_params(n_textons=0)
+        assert est.set_params(**{param: 0}).get_params()[param] == 0  # recorded as given
+        with pytest.raises(ParameterError, match=f"{param} must be at least 1"):
+            est.fit(IMAGES if name == "textons" else train)
+        est.set_params(**{param: 2.5})
+        with pytest.raises(ParameterError, match=f"{param} must be a whole number"):
+            est.fit(IMAGES if name == "textons" else train)
     with pytest.raises(ParameterError, match="no parameter 'n_clusters'"):
         est.set_params(n_clusters=3)
+
+
+@pytest.mark.parametrize("kind", list(MEMORIES))
+def test_memories_pass_scikit_learns_own_estimator_checks(kind):
+    """sklearn.utils.estimator_checks.check_estimator, all of it, on every memory: input validation in fit
+    (2-D, finite, dense, numeric, non-empty, the feature count at scoring), clone, set_params, pickling,
+    idempotent fits, no attributes set in __init__."""
+    import warnings
+
+    from sklearn.utils.estimator_checks import check_estimator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "does not inherit from BaseEstimator", SkipTestWarning for array-API
+        results = check_estimator(make_memory(kind, **MEMORIES[kind]), on_fail=None)
+    ran = [r for r in results if r["status"] != "skipped"]
+    failed = {r["check_name"]: str(r["exception"]).splitlines()[0] for r in ran if r["status"] == "failed"}
+    assert len(ran) >= 35 and failed == {}
 
 
 def test_grid_search_over_a_pipeline_picks_the_brute_force_best():

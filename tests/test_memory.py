@@ -642,14 +642,20 @@ def _rewrite_header(src, dst, **changes):
 def test_memory_basics_by_hand(tmp_path):
     from sklearn.utils import get_tags
 
-    from famcli.memory.base import as_matrix, describe_representation, make_memory
+    from famcli.memory.base import check_vectors, describe_representation, make_memory
 
     assert PerfectMemory().metadata == {}
     assert type(make_memory("perfect")) is PerfectMemory and type(make_memory("infomax")) is Infomax
     tags = get_tags(PerfectMemory())
     assert tags.requires_fit is True and tags.target_tags.required is False and tags.estimator_type is None
-    with pytest.raises(ParameterError, match="must be numeric"):
-        as_matrix(np.array([["a", "b"]]))
+    with pytest.raises(ParameterError, match="X: dtype='numeric' is not compatible with arrays of bytes/strings"):
+        check_vectors(np.array([["a", "b"]]))
+    with pytest.raises(ParameterError, match="Input X contains NaN"):
+        check_vectors(np.array([[1.0, np.nan]]))
+    with pytest.raises(ParameterError, match="Expected 2D array, got 1D array"):
+        check_vectors(np.ones(3))
+    assert check_vectors(np.ones(3), one_vector_is_a_row=True).shape == (1, 3)
+    assert check_vectors(np.array([[1, 2]], dtype=object)).dtype == np.float64  # numbers in an object array
     assert describe_representation({"size": [2, 2]}) == "?(size=[2, 2])"
     # the article before the kind in the length error
     with pytest.raises(ParameterError, match="scored by a perfect memory"):

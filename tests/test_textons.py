@@ -481,8 +481,13 @@ def test_dictionary_defaults_unfitted_state_and_parameter_bounds():
     everything = TextonDictionary(patches_per_image=None, max_patches=None)
     assert (everything.patches_per_image, everything.max_patches) == (None, None)
     assert TextonDictionary(patches_per_image=1).patches_per_image == 1
-    with pytest.raises(ParameterError):
-        TextonDictionary(patches_per_image=0)
+    bad = TextonDictionary(patches_per_image=0)  # recorded as given (scikit-learn's convention) ...
+    assert bad.patches_per_image == 0
+    for method, arg in (("fit", np.zeros((1, 8, 8), np.uint8)), ("fit_patches", np.zeros((10, 25), np.float32))):
+        with pytest.raises(ParameterError, match="patches_per_image must be at least 1, got 0"):  # ... refused by fit
+            getattr(bad, method)(arg)
+    with pytest.raises(ParameterError, match="gray must be True or False"):
+        TextonDictionary(gray="yes").fit(np.zeros((1, 8, 8), np.uint8))
     # one sampled patch is a histogram with a single 1
     t = TextonDictionary.from_textons(np.array([[0.0] * 4, [1.0] * 4]), patch_size=2)
     h = TextonHistogram(t, patches_per_image=1).encode(np.zeros((1, 6, 6), dtype=np.uint8))[0]

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 import os
 import threading
 from pathlib import Path
@@ -187,23 +188,16 @@ class TextonDictionary:
         max_iter: int = 300,
         random_state: int = 0,
     ):
-        self.n_textons = int(n_textons)
-        self.patch_size = int(patch_size)
-        self.gray = bool(gray)
-        self.patches_per_image = None if patches_per_image is None else int(patches_per_image)
-        self.n_init = int(n_init)
+        # Recorded as given; fit checks them (scikit-learn's convention: clone and set_params never fail).
+        self.n_textons = n_textons
+        self.patch_size = patch_size
+        self.gray = gray
+        self.patches_per_image = patches_per_image
+        self.n_init = n_init
         self.minibatch = minibatch
-        self.max_patches = None if max_patches is None else int(max_patches)
-        self.max_iter = int(max_iter)
-        self.random_state = int(random_state)
-        if self.n_textons < 1:
-            raise ParameterError("n_textons", f"n_textons (the number of textons) must be at least 1, got {self.n_textons}")
-        if self.patch_size < 1:
-            raise ParameterError("patch_size", f"patch_size must be at least 1 pixel, got {self.patch_size}")
-        if self.patches_per_image is not None and self.patches_per_image < 1:
-            raise ParameterError("patches_per_image", f"patches_per_image must be at least 1, got {self.patches_per_image}")
-        if self.n_init < 1:
-            raise ParameterError("n_init", f"n_init must be at least 1, got {self.n_init}")
+        self.max_patches = max_patches
+        self.max_iter = max_iter
+        self.random_state = random_state
         self.textons_: np.ndarray | None = None
         self._aug_cache: tuple[np.ndarray, np.ndarray] | None = None  # (textons_, [t, −½‖t‖²]) once computed
         self.n_patches_ = 0
@@ -212,12 +206,37 @@ class TextonDictionary:
         self.n_iter_: int | None = None
         self.algorithm_: str | None = None
 
+    def _check_params(self) -> None:
+        """The parameters' types and ranges, checked where they are used (fit, sampling), not at construction."""
+        def whole(name: str, low: int, optional: bool = False) -> None:
+            value = getattr(self, name)
+            if optional and value is None:
+                return
+            if not isinstance(value, numbers.Integral) or isinstance(value, bool):
+                raise ParameterError(name, f"{name} must be a whole number{' or None' if optional else ''}, got {value!r}")
+            if value < low:
+                raise ParameterError(name, f"{name} must be at least {low}, got {value!r}")
+
+        whole("n_textons", 1)
+        whole("patch_size", 1)
+        whole("patches_per_image", 1, optional=True)
+        whole("n_init", 1)
+        whole("max_patches", 1, optional=True)
+        whole("max_iter", 1)
+        whole("random_state", 0)
+        for name in ("gray", "minibatch"):
+            value = getattr(self, name)
+            if not (isinstance(value, (bool, np.bool_)) or (name == "minibatch" and value is None)):
+                raise ParameterError(name, f"{name} must be True or False{' or None' if name == 'minibatch' else ''}, "
+                                           f"got {value!r}")
+
     @classmethod
     def from_textons(cls, textons: np.ndarray, patch_size: int, gray: bool = True, **params: Any) -> "TextonDictionary":
         """A dictionary with given textons (K, p·p[·3]) on a 0–1 scale (e.g. from another tool)."""
         T = np.asarray(textons, dtype=np.float32)
         T = T.reshape(len(T), -1) if T.ndim > 2 else T
         obj = cls(n_textons=len(T), patch_size=patch_size, gray=gray, **params)
+        obj._check_params()
         if T.ndim != 2 or T.shape[1] != obj.n_features:
             raise ParameterError("textons", f"textons must be (K, {obj.n_features}) for {patch_size}x{patch_size} "
                              f"{'greyscale' if gray else 'colour'} patches, got {np.shape(textons)}")
@@ -252,18 +271,18 @@ class TextonDictionary:
         }
 
     def set_params(self, **params: Any) -> "TextonDictionary":
-        """Set constructor parameters (checked as the constructor checks them); returns self.
+        """Set constructor parameters; returns self.
 
-        Unknown names are a :class:`ParameterError`. The fitted textons are kept: refit to use the new values.
+        Unknown names are a :class:`ParameterError`; values are checked by ``fit``, as scikit-learn's
+        estimators do. The fitted textons are kept: refit to use the new values.
         """
         known = self.get_params()
         for name in params:
             if name not in known:
                 raise ParameterError(name, f"texton dictionaries have no parameter {name!r} "
                                            f"(parameters: {', '.join(known)})")
-        checked = type(self)(**{**known, **params})  # the constructor's checks and conversions
-        for name in params:
-            setattr(self, name, getattr(checked, name))
+        for name, value in params.items():
+            setattr(self, name, value)
         return self
 
     def __sklearn_tags__(self):
@@ -292,6 +311,7 @@ class TextonDictionary:
     # -- fitting -------------------------------------------------------------
     def sample_patches(self, image: np.ndarray, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
         """``n`` random patches (default ``patches_per_image``) of one image, (n, d) float32 on 0–1."""
+        self._check_params()
         img = _prepare(image, self.gray)
         p = self.patch_size
         hp, wp = _patch_grid(img, p)
@@ -312,6 +332,7 @@ class TextonDictionary:
         y : None
             Ignored (scikit-learn's signature).
         """
+        self._check_params()
         if isinstance(images, np.ndarray):
             images = as_batch(images)  # 2-D: one image; 3-D: greyscale batch; 4-D: colour batch
         keep = self.max_patches
@@ -340,6 +361,7 @@ class TextonDictionary:
 
     def fit_patches(self, patches: np.ndarray) -> "TextonDictionary":
         """Cluster patches (n, d) on a 0–1 scale (uint8 patches are divided by 255)."""
+        self._check_params()
         X = self._as_patch_matrix(patches)
         k = self.n_textons
         if len(X) < k:

@@ -35,7 +35,7 @@ from famcli.infra.atomic import atomic_file
 from famcli.infra.errors import InputError, NotFittedError, ParameterError
 
 __all__ = [
-    "Memory", "as_matrix", "make_memory", "memory_kinds", "save_memory", "load_memory", "check_compatible",
+    "Memory", "check_vectors", "make_memory", "memory_kinds", "save_memory", "load_memory", "check_compatible",
     "describe_representation", "FORMAT", "FORMAT_VERSION",
 ]
 
@@ -45,16 +45,30 @@ FORMAT_VERSION = 1
 _REGISTRY: dict[str, type["Memory"]] = {}
 
 
-def as_matrix(X: Any, name: str = "X") -> np.ndarray:
-    """``X`` as vectors (n, d) (a single vector becomes one row); numeric, else a :class:`ParameterError`."""
-    X = np.asarray(X)
-    if X.ndim == 1:
-        X = X[None]
-    if X.ndim != 2:
-        raise ParameterError(name, f"{name} must be vectors (n, d); got an array of shape {X.shape}")
-    if not np.issubdtype(X.dtype, np.number):
-        raise ParameterError(name, f"{name} must be numeric; got dtype {X.dtype}")
-    return X
+class _VectorTypeError(ParameterError, TypeError):
+    """X of a type no vector can be made of (a dict among the numbers, sparse data): also a TypeError, as
+    check_array raises it."""
+
+
+def check_vectors(X: Any, name: str = "X", one_vector_is_a_row: bool = False) -> np.ndarray:
+    """``X`` checked as scikit-learn estimators check their input (:func:`sklearn.utils.check_array`).
+
+    Two-dimensional (n, d), numeric (object arrays of numbers are converted), finite, dense, at least
+    one feature; no rows is left to the caller, which says why it needs some. With
+    ``one_vector_is_a_row`` a single vector (d,) is one row (scoring; ``fit`` takes matrices only, as
+    scikit-learn's do). What check_array refuses is a :class:`ParameterError` (a ValueError) with its
+    first line.
+    """
+    from scipy import sparse
+    from sklearn.utils import check_array
+
+    if one_vector_is_a_row and not sparse.issparse(X) and np.ndim(X) == 1:
+        X = np.asarray(X)[None]
+    try:
+        return check_array(X, dtype="numeric", ensure_min_samples=0, input_name=name)
+    except (TypeError, ValueError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise (_VectorTypeError if isinstance(exc, TypeError) else ParameterError)(name, f"{name}: {first}") from None
 
 
 class Memory(abc.ABC):
@@ -74,8 +88,17 @@ class Memory(abc.ABC):
             _REGISTRY[cls.kind] = cls
 
     def __init__(self, representation: dict[str, Any] | None = None):
-        self.representation = dict(representation) if representation else None
-        self.metadata: dict[str, Any] = {}
+        # Stored as given (scikit-learn: __init__ only records its parameters; fit and save check them).
+        self.representation = representation
+
+    @property
+    def metadata(self) -> dict[str, Any]:
+        """What famcli records beside the vectors (the crop, the stored frames): not a parameter, made on use."""
+        return self.__dict__.setdefault("_metadata", {})
+
+    @metadata.setter
+    def metadata(self, value: dict[str, Any]) -> None:
+        self.__dict__["_metadata"] = dict(value or {})
 
     # -- parameters ----------------------------------------------------------
     def get_params(self, deep: bool = True) -> dict[str, Any]:
@@ -89,9 +112,10 @@ class Memory(abc.ABC):
         return {name: getattr(self, name) for name in self.param_names}
 
     def set_params(self, **params: Any) -> "Memory":
-        """Set constructor parameters (unknown names are a :class:`ParameterError`); returns self."""
+        """Set constructor parameters, or the ``representation`` record (unknown names are a
+        :class:`ParameterError`; values are checked by ``fit``); returns self."""
         for name, value in params.items():
-            if name not in self.param_names:
+            if name not in self.param_names and name != "representation":
                 raise ParameterError(name, f"{self.kind} memories have no parameter {name!r} "
                                            f"(parameters: {', '.join(self.param_names) or 'none'})")
             setattr(self, name, value)
@@ -131,13 +155,15 @@ class Memory(abc.ABC):
 
     def _check_X(self, X: np.ndarray) -> np.ndarray:
         """X as a matrix of this memory's input length (the memory must be fitted)."""
-        X = as_matrix(X)
         self.check_fitted()
+        X = check_vectors(X, one_vector_is_a_row=True)
         if X.shape[1] != self.n_features_in_:
             article = "an" if self.kind[:1] in "aeiou" else "a"
-            raise ParameterError("X", f"vectors of length {X.shape[1]} cannot be scored by {article} {self.kind} memory of "
-                                      f"vectors of length {self.n_features_in_} (encode the views with the "
-                                      "memory's representation)")
+            # scikit-learn's words first (its checks look for them), then what to do about it
+            raise ParameterError("X", f"X has {X.shape[1]} features, but {type(self).__name__} is expecting "
+                                      f"{self.n_features_in_} features as input: vectors of length {X.shape[1]} cannot "
+                                      f"be scored by {article} {self.kind} memory of vectors of length "
+                                      f"{self.n_features_in_} (encode the views with the memory's representation)")
         return X
 
     # -- persistence ---------------------------------------------------------

@@ -29,6 +29,7 @@ order; ``order="cycle"`` instead loops over the whole set ``epochs`` times.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,7 @@ from scipy.linalg import blas as _blas
 
 from famcli.infra.blas import blas_threads_for, one_blas_thread, one_blas_thread_for_calls
 from famcli.infra.errors import InputError, ParameterError
-from famcli.memory.base import Memory, as_matrix
+from famcli.memory.base import Memory, check_vectors
 
 __all__ = ["Infomax", "infomax_init_weights", "infomax_update", "INFOMAX_INITS", "MATRIX_DFT_MAX_WIDTH_PX"]
 
@@ -145,10 +146,11 @@ class Infomax(Memory):
         init: str = "thesis",
     ):
         super().__init__(representation)
-        self.n_novelty = int(n_novelty)
-        self.epochs = int(epochs)
-        self.learning_rate = float(learning_rate)
-        self.standardize = bool(standardize)
+        # Recorded as given; fit checks them (scikit-learn's convention: clone and set_params never fail).
+        self.n_novelty = n_novelty
+        self.epochs = epochs
+        self.learning_rate = learning_rate
+        self.standardize = standardize
         self.order = order
         self.random_state = random_state
         self.init = init
@@ -158,6 +160,17 @@ class Infomax(Memory):
         return hasattr(self, "weights_")
 
     def _check_params(self) -> None:
+        for name in ("n_novelty", "epochs"):
+            value = getattr(self, name)
+            if not isinstance(value, numbers.Integral) or isinstance(value, bool):
+                raise ParameterError(name, f"{name} must be a whole number, got {value!r}")
+        if not isinstance(self.learning_rate, numbers.Real) or isinstance(self.learning_rate, bool):
+            raise ParameterError("learning_rate", f"learning_rate must be a positive number, got {self.learning_rate!r}")
+        if not isinstance(self.standardize, (bool, np.bool_)):
+            raise ParameterError("standardize", f"standardize must be True or False, got {self.standardize!r}")
+        if self.random_state is not None and (not isinstance(self.random_state, numbers.Integral)
+                                              or isinstance(self.random_state, bool)):
+            raise ParameterError("random_state", f"random_state must be a whole number or None, got {self.random_state!r}")
         if self.n_novelty < 1:
             raise ParameterError("n_novelty", f"n_novelty (novelty units) must be at least 1, got {self.n_novelty}")
         if self.epochs < 1:
@@ -174,12 +187,10 @@ class Infomax(Memory):
     def fit(self, X: np.ndarray, y: None = None) -> "Infomax":
         """Initialise the weights, learn the standardisation from X, train on X (route order)."""
         self._check_params()
-        X = as_matrix(X)
+        X = check_vectors(X)
         if len(X) == 0:
-            raise InputError("cannot fit an Infomax memory on no vectors (the selection is empty)")
+            raise ParameterError("X", "cannot fit an Infomax memory on no vectors (the selection is empty)")
         X = X.astype(np.float64)
-        if not np.isfinite(X).all():
-            raise InputError("the training vectors contain NaN or infinite values")
         self.n_features_in_ = X.shape[1]
         if self.standardize:
             self.offset_ = float(X.mean())

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from famcli.infra.blas import SMALL_PRODUCT, one_blas_thread
-from famcli.infra.errors import InputError
-from famcli.memory.base import Memory, as_matrix
+from famcli.infra.errors import InputError, ParameterError
+from famcli.memory.base import Memory, check_vectors
 
 __all__ = ["PerfectMemory"]
 
@@ -82,9 +82,9 @@ class PerfectMemory(Memory):
     # -- fitting -------------------------------------------------------------
     def fit(self, X: np.ndarray, y: None = None) -> "PerfectMemory":
         """Store the vectors X (n, d), replacing any stored before."""
-        X = as_matrix(X)
+        X = check_vectors(X)
         if len(X) == 0:
-            raise InputError("cannot fit a perfect memory on no vectors (the selection is empty)")
+            raise ParameterError("X", "cannot fit a perfect memory on no vectors (the selection is empty)")
         self.n_features_in_ = X.shape[1]
         # The centring vector only conditions the float32 product, so later partial_fit calls
         # keep it: appending never recomputes what is stored.
