@@ -402,7 +402,7 @@ def test_uint8_export_chooses_the_same_windows(cli, tmp_path, cc, photo_room_fra
 def test_duplicate_textons_send_ties_to_the_first_in_python_and_in_c(cli, tmp_path, cc, panorama_frames):
     """A dictionary may hold the same texton twice (features/textons.py allows it): every patch nearest to
     it is counted at the lower index, by the library and by the exported C alike."""
-    from famcli.features.textons import TextonDictionary, TextonHistogram
+    from famcli.features import TextonDictionary, TextonHistogram
 
     train, query = panorama_frames
     fitted = TextonDictionary(n_textons=8, patch_size=5, gray=True, patches_per_image=200, n_init=1,

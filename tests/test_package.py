@@ -193,7 +193,7 @@ def test_figure_formats_are_declared_once_for_the_cli_and_the_library():
 
 
 #: The public entry points whose docstrings carry an Examples section (run here as doctests).
-DOCTEST_MODULES = ("famcli.analysis.rotation", "famcli.features.base", "famcli.memory.perfect", "famcli.report.figures")
+DOCTEST_MODULES = ("famcli.analysis.curves", "famcli.features.base", "famcli.memory.perfect", "famcli.report.figures")
 
 
 @pytest.mark.parametrize("name", DOCTEST_MODULES)

@@ -123,7 +123,8 @@ def _mosaic_by_hand(textons, p, ch, cell_px, gap_px):
 
 @pytest.mark.parametrize("k, p, gray, cell_px, gap_px", [(12, 2, True, 5, 1), (3, 3, False, 7, 2), (1, 5, True, 15, 2)])
 def test_texton_mosaic_equals_the_tiles_by_hand(k, p, gray, cell_px, gap_px):
-    from famcli.features.textons import TextonDictionary, texton_mosaic
+    from famcli.features.texton_figures import texton_mosaic
+    from famcli.features.textons import TextonDictionary
 
     ch = 1 if gray else 3
     textons = np.random.default_rng(k).integers(0, 256, (k, p * p * ch)) / 255.0
@@ -135,7 +136,7 @@ def test_texton_mosaic_equals_the_tiles_by_hand(k, p, gray, cell_px, gap_px):
 
 @pytest.mark.parametrize("k, size", [(1, (75, 125)), (10, (750, 125)), (11, (750, 200)), (50, (750, 425))])
 def test_mosaic_png_size_by_hand(k, size):
-    from famcli.features.textons import mosaic_shape_px
+    from famcli.features.texton_figures import mosaic_shape_px
 
     # columns min(K, 10) × 0.75 in, rows ⌈K / columns⌉ × 0.75 in + a 0.5 in title band, at 100 dpi
     assert mosaic_shape_px(k) == size
@@ -147,7 +148,8 @@ def _png(path):
 
 
 def test_saved_mosaic_shows_the_textons_stretched_black_to_white(tmp_path):
-    from famcli.features.textons import TextonDictionary, save_texton_mosaic
+    from famcli.features.texton_figures import save_texton_mosaic
+    from famcli.features.textons import TextonDictionary
 
     # three greyscale 1×1 textons 0.2, 0.6, 0.4: displayed stretched, 0.2 black, 0.6 white, 0.4 mid-grey
     d = TextonDictionary.from_textons(np.array([[0.2], [0.6], [0.4]]), patch_size=1, gray=True)
@@ -168,7 +170,8 @@ def test_saved_mosaic_shows_the_textons_stretched_black_to_white(tmp_path):
 
 
 def test_histogram_figure_returns_the_histogram_and_draws_the_image(tmp_path):
-    from famcli.features.textons import TextonDictionary, TextonHistogram, save_histogram_figure
+    from famcli.features import TextonDictionary, TextonHistogram
+    from famcli.features.texton_figures import save_histogram_figure
 
     d = TextonDictionary.from_textons(np.array([[0.0], [1.0]]), patch_size=1, gray=True)
     rep = TextonHistogram(d)
@@ -188,7 +191,7 @@ def test_histogram_figure_returns_the_histogram_and_draws_the_image(tmp_path):
 
 def _three_level_textons(**params):
     """1 × 1 grey textons at 0, ½ and 1: pixels 0, 128 and 255 are labelled 0, 1 and 2 by hand."""
-    from famcli.features.textons import TextonDictionary, TextonHistogram
+    from famcli.features import TextonDictionary, TextonHistogram
 
     d = TextonDictionary.from_textons(np.array([[0.0], [0.5], [1.0]]), patch_size=1)
     return TextonHistogram(d, **params)
@@ -250,7 +253,7 @@ def test_hsv_window_starts_as_a_narrow_integer_type():
 
 def test_texton_parameters_without_a_seed_are_the_default_seed():
     # a memory file's representation without random_state (older files): the default seed 0
-    from famcli.features.textons import TextonHistogram
+    from famcli.features import TextonHistogram
 
     rep = _three_level_textons(patches_per_image=5)
     params = {k: v for k, v in rep.get_params().items() if k != "random_state"}

@@ -12,7 +12,7 @@ import pytest
 from conftest import assert_user_error
 from famcli.infra.errors import InputError, OutputExistsError
 from famcli.features import TextonDictionary, TextonHistogram, make_representation
-from famcli.features.textons import mosaic_shape_px
+from famcli.features.texton_figures import mosaic_shape_px
 
 POLYHAVEN = ["lebombo_1k.hdr", "empty_warehouse_01_1k.hdr", "forest_slope_1k.hdr"]
 
@@ -364,7 +364,7 @@ def test_minibatch_progress_is_a_clock_and_changes_nothing(monkeypatch, capsys):
 def test_all_patch_histogram_in_threads_equals_brute_force():
     """A frame large enough for two bands of patch rows: the counts equal float64 brute force exactly."""
     from famcli.infra.blas import one_blas_thread
-    from famcli.features.textons import _full_counts
+    from famcli.features.texton_labels import full_counts as _full_counts
 
     rng = np.random.default_rng(1)
     img = rng.integers(0, 256, (210, 190), dtype=np.uint8)  # 206 × 186 = 38,316 patches: 2 bands
@@ -390,7 +390,7 @@ def test_full_patch_counts_are_the_float64_argmax_on_an_image_full_of_near_ties(
     # Four grey levels and textons that are patches of the image: exact and near-equal best scores in
     # many patches (the float32 product cannot decide them). Every count must be the float64 argmax
     # (first on ties) of the scores [t/255, −½‖t‖²] · [patch; 1], brute force over all patches.
-    from famcli.features.textons import _full_counts, _tie_gap
+    from famcli.features.texton_labels import full_counts as _full_counts, tie_gap as _tie_gap
 
     rng = np.random.default_rng(4)
     img = (rng.integers(0, 4, (60, 70)) * 85).astype(np.uint8)
@@ -412,7 +412,7 @@ def test_all_patch_counts_stay_exact_when_dictionaries_and_frame_sizes_alternate
     Each count vector equals the float64 brute-force argmin of that case alone (a stale buffer of the
     previous case's K, d or chunk length would shift or mix the scores).
     """
-    from famcli.features.textons import _full_counts
+    from famcli.features.texton_labels import full_counts as _full_counts
 
     rng = np.random.default_rng(7)
 
@@ -441,7 +441,7 @@ def test_all_patch_counts_stay_exact_when_dictionaries_and_frame_sizes_alternate
 
 
 def test_tie_gap_is_four_n_ulps_of_the_largest_texton_term_sum():
-    from famcli.features.textons import _tie_gap
+    from famcli.features.texton_labels import tie_gap as _tie_gap
 
     # rows [t/255..., −½‖t‖²] of binary fractions: Σ|terms| = 255·(0.5 + 0.25) + 3 = 194.25 and 255·0.375 + 0.5
     aug = np.array([[0.5, -0.25, -3.0], [0.125, 0.25, -0.5]], dtype=np.float32)
@@ -450,7 +450,7 @@ def test_tie_gap_is_four_n_ulps_of_the_largest_texton_term_sum():
 
 
 def test_best_textons_rescores_in_float64_exactly_the_columns_within_the_tie_gap():
-    from famcli.features.textons import _best_textons
+    from famcli.features.texton_labels import best_textons as _best_textons
 
     # one value per patch and a row of ones; float64 scores: texton 0 → −1, texton 1 → 0 for every patch
     aug = np.array([[0.0, -1.0], [0.0, 0.0]], dtype=np.float32)  # Σ|terms| = 1, n = 2: gap = 8·2⁻²⁴ = 2⁻²¹
@@ -620,7 +620,7 @@ def test_as_many_sampled_patches_as_there_are_is_the_all_patch_histogram():
 
 
 def test_texton_mosaic_clips_to_bytes_and_keeps_small_cells_one_pixel_per_value():
-    from famcli.features.textons import texton_mosaic
+    from famcli.features.texton_figures import texton_mosaic
 
     # two 2 × 2 textons beyond the 0–1 scale: clipped to 0 and 255, not wrapped
     d = TextonDictionary.from_textons(np.array([[-0.5, 0.0, 1.0, 1.5], [0.2, 0.2, 0.2, 0.2]]), patch_size=2)

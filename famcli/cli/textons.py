@@ -66,7 +66,9 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
     from famcli.infra.atomic import atomic_file, check_output
     from famcli.dataset import Dataset
     from famcli.infra.errors import InputError
-    from famcli.features.textons import TextonDictionary, TextonHistogram, save_histogram_figure, save_texton_mosaic
+    from famcli.features.texton_figures import save_histogram_figure, save_texton_mosaic
+    from famcli.features.texton_histogram import TextonHistogram
+    from famcli.features.textons import TextonDictionary
     from famcli.infra.progress import info, progress
     from famcli.infra.provenance import run_record
 

@@ -13,7 +13,8 @@ from famcli.features.base import (
 from famcli.features.edges import VerticalEdges
 from famcli.features.hsv import HsvHistogram
 from famcli.features.raw import RawPixels
-from famcli.features.textons import TextonDictionary, TextonHistogram
+from famcli.features.texton_histogram import TextonHistogram
+from famcli.features.textons import TextonDictionary
 
 __all__ = [
     "Representation",
