@@ -98,6 +98,57 @@ def _model_params(models) -> dict:
     return {n: m.get_params() for n, m in models.items()}
 
 
+class _RotationChecks:
+    """What analyze rotation's options and the dataset's headings can refuse, before any texton training.
+
+    The spans are checked at once: with the step given, against it; the step left to be inferred, for what
+    no step allows (a MATLAB span that is not whole, a span that is not a number), since the turn's width is
+    not known yet. :meth:`check_dataset` infers the step (``step``) and checks the turns.
+    """
+
+    def __init__(self, step_deg, spans, smoothing, example_place, strict):
+        self.step_deg, self.spans, self.smoothing = step_deg, spans, smoothing
+        self.example_place, self.strict = example_place, strict
+        self.step = step_deg
+        if step_deg is None:
+            self.check_spans(1.0, n_steps=2**31)
+        else:
+            self.check_spans(step_deg)
+
+    def check_spans(self, step_deg, n_steps=None):
+        from famcli.analysis.rotation import check_smoothing_span, check_step_deg
+        from famcli.infra.errors import ParameterError
+
+        n_steps = check_step_deg(step_deg) if n_steps is None else n_steps
+        for span in self.spans:
+            try:
+                check_smoothing_span(span, n_steps, step_deg, self.smoothing)
+            except ParameterError as exc:
+                raise InputError(f"--smoothing-spans: {exc}") from None
+
+    def check_dataset(self, ds):
+        from famcli.analysis.rotation import check_turns, infer_step_deg
+        from famcli.infra.errors import DatasetError
+        from famcli.infra.progress import info
+
+        if self.example_place is not None and self.example_place not in ds.places():
+            raise InputError(f"--example-place {self.example_place!r} is not a place of {ds.root} "
+                             f"(places: {', '.join(ds.places()[:20]) or 'none'})")
+        if self.step is None:
+            self.step = infer_step_deg(ds)
+            if self.step != 5.0:
+                info(f"note: analysing at --step {self.step:g}, inferred from the spacing of the frames in the turns "
+                     f"of {ds.root}")
+            self.check_spans(self.step)
+        try:
+            check_turns(ds, self.step, self.strict)
+        except DatasetError as exc:
+            fitting = infer_step_deg(ds)
+            if self.step_deg is not None and fitting > self.step:  # a step finer than the frames: say which one fits
+                raise DatasetError(f"{exc}; the frames of its turns fit --step {fitting:g} (or leave --step out)") from None
+            raise
+
+
 @analyze.command()
 @_common
 @click.option("--trained-heading", type=float, default=180.0, show_default=True,
@@ -117,9 +168,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
 
     DATASET holds rotation sequences: frames with a place and a heading_deg.
     """
-    from famcli.analysis.rotation import (check_smoothing_span, check_step_deg, check_turns, infer_step_deg,
-                                          rotation_curves, rotation_metrics)
-    from famcli.infra.errors import DatasetError, ParameterError
+    from famcli.analysis.rotation import rotation_curves, rotation_metrics
     from famcli.infra.atomic import atomic_dir
     from famcli.infra.progress import info
     from famcli.infra.provenance import write_run_json
@@ -128,46 +177,12 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     t0 = time.perf_counter()
     spans, textons_path = smoothing_spans, textons
     memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
-    step = step_deg
-
-    def check_spans(step_deg, n_steps=None):
-        n_steps = check_step_deg(step_deg) if n_steps is None else n_steps
-        for span in spans:
-            try:
-                check_smoothing_span(span, n_steps, step_deg, smoothing)
-            except ParameterError as exc:
-                raise InputError(f"--smoothing-spans: {exc}") from None
-
-    # before the dataset is read: with the step given; or, the step inferred later, what no step allows
-    # (a MATLAB span that is not whole, a span that is not a number): the turn's width is not known yet
-    if step_deg is None:
-        check_spans(1.0, n_steps=2**31)
-    else:
-        check_spans(step_deg)
-
-    def check_dataset(ds):
-        """Everything the options and the dataset's headings can refuse, before any texton training."""
-        nonlocal step
-        if example_place is not None and example_place not in ds.places():
-            raise InputError(f"--example-place {example_place!r} is not a place of {ds.root} "
-                             f"(places: {', '.join(ds.places()[:20]) or 'none'})")
-        if step is None:
-            step = infer_step_deg(ds)
-            if step != 5.0:
-                info(f"note: analysing at --step {step:g}, inferred from the spacing of the frames in the turns of "
-                     f"{ds.root}")
-            check_spans(step)
-        try:
-            check_turns(ds, step, strict)
-        except DatasetError as exc:
-            fitting = infer_step_deg(ds)
-            if step_deg is not None and fitting > step:  # a step finer than the frames: say which one fits
-                raise DatasetError(f"{exc}; the frames of its turns fit --step {fitting:g} (or leave --step out)") from None
-            raise
+    checks = _RotationChecks(step_deg, spans, smoothing, example_place, strict)
 
     ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
                                         normalise, textons_path, patches_per_image, memory, memory_params, crop, seed,
-                                        check_dataset=check_dataset)
+                                        check_dataset=checks.check_dataset)
+    step = checks.step
     t_prep = time.perf_counter() - t0
     curves = rotation_curves(ds, models, trained_heading_deg=trained_heading, step_deg=step, strict=strict,
                              n_jobs=jobs)

@@ -286,8 +286,23 @@ def _intro(out: Path, sections: dict) -> list[str]:
 
 def write_report(out: Path, sections: dict, timings: dict[str, float], data_dir: Path | None) -> Path:
     """Assemble REPORT.md (and REPORT.html with the figures inline)."""
-    from famcli.reproduction.conclusions import claims_table, evaluate_claims, load_evidence, tally, Verdict
-    from famcli.reproduction.homing_study import homing_headline
+    body = (_simulation_sections(out, sections) + _real_imagery_sections(out, sections, data_dir)
+            + _homing_rates_and_time_sections(out, sections, timings))
+    body_text = "\n".join(body)
+    head, claims = _report_head(out, sections, timings, body_text)
+    report = out / "REPORT.md"
+    report.write_text("\n".join(head) + "\n" + body_text + "\n")
+    (out / "conclusions.json").write_text(json.dumps(
+        [{"section": c.section, "claim": c.claim, "evidence": c.evidence, "verdict": c.verdict.value} for c in claims],
+        indent=2, ensure_ascii=False) + "\n")
+    write_html(report)
+    return report
+
+
+
+
+def _simulation_sections(out: Path, sections: dict) -> list[str]:
+    """Rotation in the Cyberzoo layout and the simulated scenes, and translation (Tables III, I, II)."""
     from famcli.reproduction.notes import scene_setup_note
 
     rot, trans = out / "rotation", out / "translation"
@@ -338,6 +353,12 @@ def write_report(out: Path, sections: dict, timings: dict[str, float], data_dir:
                                  (trans, "cyberzoo", "photo room, Cyberzoo layout")):
         for fig in _figures(folder):
             body.append(_figure_md(out, fig, f"{label} — " + _scene_caption(scene, fig)))
+    return body
+
+
+def _real_imagery_sections(out: Path, sections: dict, data_dir: Path | None) -> list[str]:
+    """The Poly Haven places and the panorama-room arena, when the run had real imagery."""
+    body: list[str] = []
     if "polyhaven" in sections:
         ph = sections["polyhaven"]
         body += ["## Real imagery: rotation at the 12 Poly Haven places", "",
@@ -353,6 +374,12 @@ def write_report(out: Path, sections: dict, timings: dict[str, float], data_dir:
         pr = sections["panorama_room"]
         body += [f"## Real imagery: rotation in a panorama-room arena ({sections.get('panorama_room_name', '')})", "",
                  _read_md(pr / "table.md")]
+    return body
+
+
+def _homing_rates_and_time_sections(out: Path, sections: dict, timings: dict[str, float]) -> list[str]:
+    """Homing, the control-loop step rates, the wall time and the warnings the design expects."""
+    body: list[str] = []
     body += ["## Homing (thesis §VII, Figs. 18–20)", "",
              _homing_section(out, sections["homing"], sections.get("homing_study"))]
     body += ["## Speed of each representation: control-loop step rates on this machine", "",
@@ -375,7 +402,14 @@ def write_report(out: Path, sections: dict, timings: dict[str, float], data_dir:
     counts = sections.get("warning_counts", {})
     body += [f"- `{shown}` ({counts.get(shown, 0)} time{'s' if counts.get(shown, 0) != 1 else ''} in this run): {why}"
              for _, shown, why in EXPECTED_WARNINGS]
-    body_text = "\n".join(body)
+    return body
+
+
+def _report_head(out: Path, sections: dict, timings: dict[str, float], body_text: str) -> tuple[list[str], list]:
+    """The tallies, the homing headline, the claim-by-claim table and the figures before the body; and the claims."""
+    from famcli.reproduction.conclusions import claims_table, evaluate_claims, load_evidence, tally, Verdict
+    from famcli.reproduction.homing_study import homing_headline
+
     homing = sections.get("homing_study")
     evidence = load_evidence(out, {"hall": sections.get("smoothing_readings", {}).get("matlab", {})},
                              homing.table if homing else None, homing.trials if homing else None)
@@ -405,13 +439,7 @@ def write_report(out: Path, sections: dict, timings: dict[str, float], data_dir:
              "## Textons (thesis Fig. 5)", "",
              _figure_md(out, out / "textons.png", "mirrors thesis Fig. 5b: the 50 textons (5×5) trained on the arena"),
              _figure_md(out, out / "textons-histogram.png", "mirrors thesis Fig. 5c: one frame and its texton histogram")]
-    report = out / "REPORT.md"
-    report.write_text("\n".join(head) + "\n" + body_text + "\n")
-    (out / "conclusions.json").write_text(json.dumps(
-        [{"section": c.section, "claim": c.claim, "evidence": c.evidence, "verdict": c.verdict.value} for c in claims],
-        indent=2, ensure_ascii=False) + "\n")
-    write_html(report)
-    return report
+    return head, claims
 
 
 _ROTATION_METRICS = (("BoA average", "boa_pct", "mean", "%"), ("BoA std. dev.", "boa_pct", "std", "%"),
