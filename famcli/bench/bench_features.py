@@ -128,6 +128,22 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     repeat = 5 if quick else 9
     rgb = _frame()
     gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    n_loop, n_diff, gap = _texton_rows(table, gray, repeat, quick)
+    _hsv_raw_edges_rows(table, rgb, repeat)
+    _streaming_rows(table, quick)
+    table.notes.append(f"assignments: the fast path and the per-patch loop agree on {n_loop - n_diff} of the first "
+                       f"{n_loop} patches; the others are ties (float64 distance gap {gap:.1e}: integer pixels make "
+                       "exact ties between textons that are themselves patches)")
+    table.notes.append("frame: deterministic smoothed noise with colour blobs; textons: 50 distinct patches of it; "
+                       "BLAS threads as configured (threadpoolctl in the header)")
+    return table
+
+
+
+
+def _texton_rows(table: BenchTable, gray: np.ndarray, repeat: int, quick: bool) -> tuple[int, int, float]:
+    """Texton histograms: all patches vs a per-patch loop and the product floor; sampled patches; the sampler.
+    Returns the patches the loop checked, how many labels differed, and their float64 distance gap."""
     n_all = (_H - _P + 1) * (_W - _P + 1)
     # Textons: 50 distinct patches of the frame (timing does not depend on how they were found).
     win = sliding_window_view(gray, (_P, _P)).reshape(-1, _P * _P)
@@ -184,6 +200,11 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
                                min_time_s=0.05)
     table.add("  … of which the sampler (frame key + PCG32 draws)", f"{t_sampler * 1e3:.2f} ms", "", "", "", None)
 
+    return n_loop, len(diff), gap
+
+
+def _hsv_raw_edges_rows(table: BenchTable, rgb: np.ndarray, repeat: int) -> None:
+    """HSV, raw and edges against the libraries' straightforward ways."""
     # -- HSV -----------------------------------------------------------------------------------
     hsv = HsvHistogram()
     batch = rgb[None]
@@ -203,6 +224,9 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
               f"{t_sk * 1e3:.2f} ms (skimage rgb2gray + resize)", f"{t_sk / t_raw:.0f}x faster")
     table.add("edges 64x36 / frame (batch of 32)", f"{t_edges * 1e3:.3f} ms", "", "", "")
 
+
+def _streaming_rows(table: BenchTable, quick: bool) -> None:
+    """Peak memory while 10k and 100k frames on disk are encoded (not with --quick)."""
     # -- streaming memory ----------------------------------------------------------------------
     if not quick:
         folder = tempfile.mkdtemp(prefix="famcli-bench-rss-")
@@ -223,13 +247,6 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
             shutil.rmtree(folder, ignore_errors=True)
     else:
         table.notes.append("streaming-memory cases (10k, 100k frames) run only without --quick")
-
-    table.notes.append(f"assignments: the fast path and the per-patch loop agree on {n_loop - len(diff)} of the first "
-                       f"{n_loop} patches; the others are ties (float64 distance gap {gap:.1e}: integer pixels make "
-                       "exact ties between textons that are themselves patches)")
-    table.notes.append("frame: deterministic smoothed noise with colour blobs; textons: 50 distinct patches of it; "
-                       "BLAS threads as configured (threadpoolctl in the header)")
-    return table
 
 
 if __name__ == "__main__":
