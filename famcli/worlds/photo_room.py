@@ -33,6 +33,7 @@ import numpy as np
 from famcli.camera import Camera
 from famcli.infra.errors import InputError
 from famcli.worlds.base import World
+from famcli.worlds.room_paint import paint_ceiling, paint_floor, paint_pole, paint_wall
 from famcli.worlds.box import (
     BoxRoomWorld,
     FACE_NAMES,
@@ -64,7 +65,6 @@ PHOTO_LICENCES = {
     "coins": "no known copyright restrictions",
 }
 _WALLS = (0, 1, 2, 3)
-_ORANGE = np.array([255, 110, 10], dtype=np.float32)
 
 
 def _skimage_data_dir() -> str:
@@ -93,14 +93,6 @@ def bundled_photo(name: str) -> np.ndarray:
             return np.asarray(im.convert("RGB"), dtype=np.uint8)
     except OSError:
         raise InputError(f"photograph {name!r} is not in the installed scikit-image ({path})") from None
-
-
-def _smooth_noise(rng: np.random.Generator, h: int, w: int, cell_px: float) -> np.ndarray:
-    # Value noise: a coarse random grid, bicubically enlarged; zero mean, s.d. about 1.
-    gh, gw = max(2, int(np.ceil(h / cell_px)) + 2), max(2, int(np.ceil(w / cell_px)) + 2)
-    coarse = rng.standard_normal((gh, gw)).astype(np.float32)
-    big = cv2.resize(coarse, (int(gw * cell_px), int(gh * cell_px)), interpolation=cv2.INTER_CUBIC)
-    return big[:h, :w]
 
 
 class PhotoRoom(BoxRoomWorld, World):
@@ -292,93 +284,18 @@ class PhotoRoom(BoxRoomWorld, World):
             tile[:, 0] = tile[:, 1]
             tile[:, -1] = tile[:, -2]
 
-    # -- painting -----------------------------------------------------------------------
+    # -- painting (famcli/worlds/room_paint.py; this order fixes the random stream) --------------
     def _paint_faces(self, rng: np.random.Generator) -> None:
-        ppm = self.px_per_m
         for f in _WALLS:
-            tile = self._tile(f)
-            h, w = tile.shape[:2]
-            base = 150.0 if not self.hall else 185.0
-            g = base + 3.0 * _smooth_noise(rng, h, w, 0.6 * ppm) + 1.5 * rng.standard_normal((h, w)).astype(np.float32)
-            rgb = np.repeat(g[..., None], 3, axis=2)
-            z = self.size_m[2] - (np.arange(h) + 0.5) / ppm  # height of each row, metres
-            if self.hall:
-                tint = np.array([0.95, 0.98, 1.03], np.float32)
-                rgb *= tint
-                pad = z < 2.0  # blue safety padding on the lower walls, in 1 m panels with dark seams
-                cols_m = (np.arange(w) + 0.5) / ppm
-                seam = np.abs(cols_m - np.round(cols_m)) < 1.0 / ppm
-                panel = np.where(seam[:, None], 0.6, 1.0) * np.array([40, 70, 140], np.float32)
-                rgb[pad] = panel[None] * (1.0 + 0.02 * (g[pad] - base))[..., None]
-                band = (z > 6.0) & (z < 7.0)  # a row of windows high up
-                win = ((cols_m % 4.0) > 0.4)[None, :] & band[:, None]
-                rgb[win] = np.array([215, 228, 240], np.float32)
-            else:
-                rgb[z < 0.10] = 95.0  # skirting board
-            tile[:] = np.clip(rgb, 0, 255).astype(np.uint8)
-        ppm = self.floor_px_per_m
-        # Floor.
-        floor = self._tile(4)
-        h, w = floor.shape[:2]
-        xs = (np.arange(w) + 0.5) / ppm + self.room_box_m[0]
-        ys = self.room_box_m[3] - (np.arange(h) + 0.5) / ppm
-        if self.hall:
-            plank = (np.floor((ys + 30) / 0.12)).astype(int)  # planks 12 cm wide along x
-            shade = rng.uniform(-12, 12, plank.max() + 1)[plank]
-            wood = np.array([196, 150, 96], np.float32)[None, None] + shade[:, None, None]
-            grain = 4.0 * _smooth_noise(rng, h, w, 0.3 * ppm)[..., None]
-            rgb = np.broadcast_to(wood, (h, w, 3)) + grain
-            L, W = self.size_m[:2]
-            lw = 0.06
-            court = np.zeros((h, w), bool)
-            ax, ay = np.abs(xs)[None, :], np.abs(ys)[:, None]
-            cx, cy = L / 2 - 1.5, W / 2 - 1.5  # court boundary 1.5 m in from the walls
-            court |= (np.abs(ax - cx) < lw) & (ay <= cy)
-            court |= (np.abs(ay - cy) < lw) & (ax <= cx)
-            court |= (np.abs(ys)[:, None] < lw) & (ax <= cx)  # the centre line, y = 0
-            court |= np.abs(np.hypot(xs[None, :], ys[:, None]) - 3.0) < lw  # centre circle
-            rgb = np.where(court[..., None], np.array([240, 240, 235], np.float32), rgb)
-        else:
-            tile_m = 0.5  # carpet tiles with a real texture (scikit-image's gravel) at low contrast
-            ix = np.floor((xs - self.room_box_m[0]) / tile_m).astype(int)
-            iy = np.floor((self.room_box_m[3] - ys) / tile_m).astype(int)
-            shades = rng.uniform(-8, 8, (iy.max() + 1, ix.max() + 1))
-            base = 105.0 + shades[iy[:, None], ix[None, :]]
-            grav = self._texture("gravel", h, w)
-            g = base + 0.12 * (grav - grav.mean())
-            rgb = np.stack([g * 0.95, g * 0.92, g * 0.88], axis=-1)
-        floor[:] = np.clip(rgb, 0, 255).astype(np.uint8)
-        # Ceiling.
-        ceil = self._tile(5)
-        h, w = ceil.shape[:2]
-        xs = (np.arange(w) + 0.5) / ppm
-        ys = (np.arange(h) + 0.5) / ppm
-        g = np.full((h, w), 215.0 if not self.hall else 170.0, np.float32) + 2.0 * _smooth_noise(rng, h, w, 0.5 * ppm)
-        if self.hall:
-            lights = ((xs % 5.0) < 0.3)[None, :] & ((ys % 10.0) > 1.0)[:, None]  # strip lights along y
-            beams = ((ys % 6.0) < 0.25)[:, None] & np.ones((1, w), bool)
-            g = np.where(beams, 120.0, g)
-            g = np.where(lights, 252.0, g)
-        else:
-            grid = ((xs % 0.6) < 1.5 / ppm)[None, :] | ((ys % 0.6) < 1.5 / ppm)[:, None]  # panel grid
-            g = np.where(grid, 175.0, g)
-            lx = ((xs + 0.3) % 2.4) < 0.6
-            ly = ((ys + 0.3) % 2.4) < 1.2
-            g = np.where(lx[None, :] & ly[:, None], 250.0, g)
-        ceil[:] = np.clip(np.repeat(g[..., None], 3, axis=2), 0, 255).astype(np.uint8)
+            paint_wall(self._tile(f), self.size_m[2], self.px_per_m, self.hall, rng)
+        paint_floor(self._tile(4), self.room_box_m, self.size_m, self.floor_px_per_m, self.hall, rng)
+        paint_ceiling(self._tile(5), self.floor_px_per_m, self.hall, rng)
         self._seal_borders()
 
-    def _texture(self, name: str, h: int, w: int) -> np.ndarray:
-        path = os.path.join(_skimage_data_dir(), f"{name}.png")
-        from PIL import Image
-
-        try:
-            with Image.open(path) as im:
-                tex = np.asarray(im.convert("L"))
-        except OSError:  # texture absent from this scikit-image: plain floor
-            return np.zeros((h, w), np.float32)
-        reps = (int(np.ceil(h / tex.shape[0])), int(np.ceil(w / tex.shape[1])))
-        return np.tile(tex, reps)[:h, :w].astype(np.float32)
+    def _paint_poles(self) -> None:
+        for k, pole in enumerate(self.poles_m):
+            paint_pole(self._tile(6 + k), pole["height_m"], self.px_per_m)
+        self._seal_borders()
 
     def _photo_image(self, name: str) -> np.ndarray:
         if name in self._images:
@@ -473,19 +390,6 @@ class PhotoRoom(BoxRoomWorld, World):
             "name": p["name"], "wall": p["wall"], "centre_m": self._wall_point(wall, u, zc),
             "size_m": (float(w), float(h)), "frame_m": self.frame_m,
         })
-
-    def _paint_poles(self) -> None:
-        for k, pole in enumerate(self.poles_m):
-            tile = self._tile(6 + k)
-            h, w = tile.shape[:2]
-            az = (np.arange(w) + 0.5) / w * 2 * np.pi - np.pi
-            # Light from the +x+y+z side (baked Lambert shading), plus a dark band every metre.
-            light = 0.7 + 0.3 * np.clip(np.cos(az - np.pi / 4), 0, 1)
-            rgb = _ORANGE[None, None, :] * light[None, :, None] * np.ones((h, 1, 1), np.float32)
-            z = pole["height_m"] - (np.arange(h) + 0.5) / self.px_per_m
-            rgb[np.abs((z % 1.0) - 0.5) < 0.04] *= 0.25  # mid-metre bands; both ends stay orange
-            tile[:] = np.clip(rgb, 0, 255).astype(np.uint8)
-        self._seal_borders()
 
     # -- rendering ----------------------------------------------------------------------
     def _compute_maps(self, p: np.ndarray, heading_deg: float, pitch_deg: float, camera: Camera):
