@@ -35,6 +35,14 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from famcli.analysis.sequences import (  # re-exported: the route API as before the split
+    SEQSLAM_CONTRAST_RADIUS,
+    SEQSLAM_SPEEDS,
+    check_score_matrix,
+    local_contrast_normalise,
+    sequence_match_scores,
+    sequence_scores,
+)
 from famcli.infra.errors import InputError, ParameterError
 
 __all__ = [
@@ -45,19 +53,6 @@ __all__ = [
     "stored_score_matrix", "stored_top_matches",
 ]
 
-#: Relative speeds (reference frames per query frame) SeqSLAM searches by default (v_min 0.8 … v_max 1.2).
-SEQSLAM_SPEEDS = (0.8, 0.9, 1.0, 1.1, 1.2)
-#: Half-width, in reference frames, of SeqSLAM's local contrast window (OpenSeqSLAM's R_window = 10: ±5 frames).
-SEQSLAM_CONTRAST_RADIUS = 5
-
-
-def _matrix(scores, name: str = "scores") -> np.ndarray:
-    S = np.asarray(scores, dtype=np.float64)
-    if S.ndim != 2 or S.shape[0] == 0 or S.shape[1] == 0:
-        raise ParameterError(name, f"{name} must be a non-empty (queries, reference) matrix, got shape {S.shape}")
-    if not np.isfinite(S).all():
-        raise ParameterError(name, f"{name} contains NaN or infinite values")
-    return S
 
 
 def _truth(truth, shape: tuple[int, int]) -> np.ndarray:
@@ -119,7 +114,7 @@ def rank_references(scores) -> np.ndarray:
     -------
     ndarray (n_queries, n_reference) int64
     """
-    S = _matrix(scores)
+    S = check_score_matrix(scores)
     return np.argsort(-S, axis=1, kind="stable")
 
 
@@ -132,7 +127,7 @@ def top_matches(scores, top_k: int) -> tuple[np.ndarray, np.ndarray]:
         Ties rank the lower reference index first (:func:`rank_references`).
     score : ndarray (n_queries, min(top_k, n_reference)) float64
     """
-    S = _matrix(scores)
+    S = check_score_matrix(scores)
     if int(top_k) != top_k or top_k < 1:
         raise ParameterError("top_k", f"top_k must be a whole number ≥ 1, got {top_k}")
     index = rank_references(S)[:, : int(top_k)]
@@ -159,7 +154,7 @@ def recall_at_k(scores, ground_truth, top_k: int) -> np.ndarray:
         reference frame; NaN when no query has one. Ties rank the lower
         reference index first (:func:`rank_references`).
     """
-    S = _matrix(scores)
+    S = check_score_matrix(scores)
     T = _truth(ground_truth, S.shape)
     if int(top_k) != top_k or top_k < 1:
         raise ParameterError("top_k", f"top_k must be a whole number ≥ 1, got {top_k}")
@@ -215,7 +210,7 @@ def best_matches(scores) -> tuple[np.ndarray, np.ndarray]:
     confidence : ndarray (n_queries,) float64
         Its score.
     """
-    S = _matrix(scores)
+    S = check_score_matrix(scores)
     index = S.argmax(axis=1)
     return index, S[np.arange(len(S)), index]
 
@@ -261,7 +256,7 @@ def precision_recall(scores, ground_truth) -> PrecisionRecall:
     PrecisionRecall
         With NaN area and F1 when no query has a true frame.
     """
-    S = _matrix(scores)
+    S = check_score_matrix(scores)
     T = _truth(ground_truth, S.shape)
     index, confidence = best_matches(S)
     correct = T[np.arange(len(S)), index]
@@ -283,121 +278,6 @@ def precision_recall(scores, ground_truth) -> PrecisionRecall:
     return PrecisionRecall(threshold, precision, recall, auc, float(f1.max()), n_positive)
 
 
-def local_contrast_normalise(differences, radius: int = SEQSLAM_CONTRAST_RADIUS) -> np.ndarray:
-    """SeqSLAM's local contrast enhancement of a difference matrix, along each query's row.
-
-    Each difference ``D[q, r]`` becomes ``(D[q, r] − μ) / σ`` with μ and σ the
-    mean and sample standard deviation (n − 1, as MATLAB's ``std``) of
-    ``D[q, r − radius … r + radius]`` (clipped at the ends of the reference),
-    as OpenSeqSLAM does. A flat neighbourhood (σ = 0) gives 0.
-
-    Parameters
-    ----------
-    differences : array_like (n_queries, n_reference)
-        Lower = more alike (e.g. minus familiarity).
-    radius : int
-        Half-width of the neighbourhood in reference frames (≥ 1: 2·radius + 1 frames).
-
-    Returns
-    -------
-    ndarray (n_queries, n_reference) float64
-    """
-    D = _matrix(differences, "differences")
-    if int(radius) != radius or radius < 1:
-        raise ParameterError("radius", f"radius must be a whole number ≥ 1, got {radius}")
-    half = int(radius)
-    n = D.shape[1]
-    # Window sums from cumulative sums; values centred on the row mean keep the variance accurate.
-    Dc = D - D.mean(axis=1, keepdims=True)
-    c1 = np.concatenate([np.zeros((len(D), 1)), np.cumsum(Dc, axis=1)], axis=1)
-    c2 = np.concatenate([np.zeros((len(D), 1)), np.cumsum(Dc * Dc, axis=1)], axis=1)
-    lo = np.clip(np.arange(n) - half, 0, n)
-    hi = np.clip(np.arange(n) + half + 1, 0, n)
-    count = (hi - lo).astype(np.float64)
-    s1 = c1[:, hi] - c1[:, lo]
-    s2 = c2[:, hi] - c2[:, lo]
-    mean = s1 / count
-    with np.errstate(invalid="ignore", divide="ignore"):
-        var = np.where(count > 1, (s2 - s1 * mean) / (count - 1), 0.0)
-    sd = np.sqrt(np.clip(var, 0.0, None))
-    # Rounding leaves a flat window a σ of ~1e-8 of its level: treat that as flat.
-    flat = sd <= 1e-9 * (np.abs(D).max(axis=1, keepdims=True) + 1e-300)
-    return np.where(flat, 0.0, (Dc - mean) / np.where(flat, 1.0, sd))
-
-
-def sequence_scores(differences, length: int, speeds: Sequence[float] = SEQSLAM_SPEEDS,
-                    outside: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Score every (query, reference) pair by the best straight line through a difference matrix.
-
-    For query ``q`` and reference frame ``r`` a line of relative speed ``v``
-    (reference frames per query frame) ends at ``(q, r)`` and runs back through
-    ``(q − t, r − ⌊v·t + ½⌋)`` for t = 0 … L − 1 (Milford & Wyeth 2012: the
-    most recent query frames). Its value is the mean of the L differences along
-    it, where a point outside the matrix (before the first query, beyond either
-    end of the reference) counts as ``outside``: after
-    :func:`local_contrast_normalise`, 0 is the local mean, so a line that leaves
-    the matrix is neither excluded nor helped, and the first queries, with fewer
-    frames behind them, get proportionally less confident scores. The score is
-    minus the smallest value over the speeds, so higher = better, as for
-    familiarity.
-
-    Parameters
-    ----------
-    differences : array_like (n_queries, n_reference)
-        Lower = more alike; usually :func:`local_contrast_normalise` of minus the familiarity.
-    length : int
-        Query frames per line, L ≥ 1 (L = 1 gives minus ``differences``).
-    speeds : sequence of float
-        Relative speeds tried (negative for a traversal in the opposite direction).
-    outside : float
-        The difference a line point outside the matrix counts as.
-
-    Returns
-    -------
-    scores : ndarray (n_queries, n_reference) float64
-        Minus the best mean difference of a line ending at each pair.
-    speed_index : ndarray (n_queries, n_reference) int64
-        Position in ``speeds`` of the best line (the first one on ties).
-    """
-    D = _matrix(differences, "differences")
-    if int(length) != length or length < 1:
-        raise ParameterError("length", f"length must be a whole number ≥ 1, got {length}")
-    v_all = np.asarray(list(speeds), dtype=np.float64).ravel()
-    if len(v_all) == 0 or not np.isfinite(v_all).all():
-        raise ParameterError("speeds", f"speeds must be one or more finite numbers, got {list(speeds)}")
-    if not np.isfinite(outside):
-        raise ParameterError("outside", f"outside must be a finite number, got {outside}")
-    nq, nr = D.shape
-    L = int(length)
-    best = np.full(D.shape, np.inf)
-    which = np.zeros(D.shape, dtype=np.int64)
-    for i, v in enumerate(v_all):
-        total = np.zeros(D.shape)
-        inside = np.zeros(D.shape)
-        for t in range(min(L, nq)):
-            # The point of the line ending at (q, r) t frames back is D[q − t, r − s]: the matrix shifted by (t, s).
-            s = int(np.floor(v * t + 0.5))
-            r0, r1 = max(0, s), min(nr, nr + s)
-            if r0 < r1:
-                total[t:, r0:r1] += D[: nq - t, r0 - s : r1 - s]
-                inside[t:, r0:r1] += 1.0
-        mean = (total + float(outside) * (L - inside)) / L
-        better = mean < best
-        best[better] = mean[better]
-        which[better] = i
-    return 0.0 - best, which
-
-
-def sequence_match_scores(scores, length: int, speeds: Sequence[float] = SEQSLAM_SPEEDS,
-                          radius: int = SEQSLAM_CONTRAST_RADIUS) -> tuple[np.ndarray, np.ndarray]:
-    """SeqSLAM on a familiarity matrix: :func:`local_contrast_normalise` of minus the scores, then :func:`sequence_scores`.
-
-    Returns the sequence scores (higher = better) and the index of each pair's best speed.
-    """
-    return sequence_scores(local_contrast_normalise(0.0 - _matrix(scores), radius), length, speeds)
-
-
-#: Largest queries × reference matrix :func:`evaluate_route` computes (float32: 100 MB per representation).
 MAX_SCORE_PAIRS = 25_000_000
 
 
@@ -522,7 +402,7 @@ class RouteMetrics:
 
 def route_metrics(scores, ground_truth, top_k: int) -> RouteMetrics:
     """recall@k, the precision–recall curve and the best matches of a score matrix."""
-    S = _matrix(scores)
+    S = check_score_matrix(scores)
     T = _truth(ground_truth, S.shape)
     match, confidence = best_matches(S)
     return RouteMetrics(recall_at_k(S, T, top_k), precision_recall(S, T), match, confidence,
