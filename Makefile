@@ -48,7 +48,7 @@ docs-timings: reproduce
 bench: $(STAMP)
 	$(PY) -m famcli.bench --out $(RESULTS)/bench.md $(if $(DATA),--data $(DATA),) $(if $(SCALE),--scale $(SCALE),)
 
-# Mutation testing of the science core (docs/testing.md; not in CI). mutmut mutates the files listed in
+# Mutation testing of the science core, homing/ and export/ (docs/testing.md; not in CI). mutmut mutates the files listed in
 # pyproject.toml [tool.mutmut] and runs only the tests that reach each mutant. MUTANTS narrows the run
 # to some modules (mutant-name globs, e.g. MUTANTS='famcli.analysis.*'); real data must be present
 # (CI=true turns a missing dataset into a failure, never a skip that would let mutants survive).

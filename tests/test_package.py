@@ -203,3 +203,46 @@ def test_docstring_examples_run(name):
 
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False)
     assert result.attempted > 0 and result.failed == 0, result
+
+
+# Rooms a person can read (docs/developing.md): no function over 80 lines of code (its docstring not
+# counted) and no module over 650 lines, but for those listed here with the reason they stay whole.
+FUNCTION_CODE_LINES = 80
+MODULE_LINES = 650
+LONG_MODULES = {
+    "famcli/cli/options.py": "every option shared by two commands, defined once (one concept, one option name)",
+    "famcli/render.py": "plans and renders a recording; its split waits for the hardening issue's changes to land",
+    "famcli/sources/video.py": "video reading and extraction; its split waits for the hardening issue's changes",
+    "famcli/sources/bag.py": "bag reading and writing; its split waits for the hardening issue's changes",
+}
+LONG_FUNCTIONS = {
+    "famcli/report/route_figures.py:write_route_report": "waits for the hardening issue's change to it",
+}
+
+
+def _code_lines(node) -> int:
+    import ast
+
+    lines = node.end_lineno - node.lineno + 1
+    first = node.body[0] if node.body else None
+    if isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None), ast.Constant) \
+            and isinstance(first.value.value, str):
+        lines -= first.end_lineno - first.lineno + 1
+    return lines
+
+
+def test_modules_and_functions_stay_a_readable_size():
+    import ast
+
+    root = Path(__file__).resolve().parent.parent
+    long_modules, long_functions = {}, {}
+    for path in sorted((root / "famcli").rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        text = path.read_text()
+        if len(text.splitlines()) > MODULE_LINES:
+            long_modules[rel] = len(text.splitlines())
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and _code_lines(node) > FUNCTION_CODE_LINES:
+                long_functions[f"{rel}:{node.name}"] = _code_lines(node)
+    assert set(long_modules) <= set(LONG_MODULES), long_modules
+    assert set(long_functions) <= set(LONG_FUNCTIONS), long_functions
