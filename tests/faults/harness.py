@@ -49,7 +49,14 @@ def start(args: Iterable[str | os.PathLike], cwd: Path, preexec_fn: Callable[[],
 def run(args: Iterable[str | os.PathLike], cwd: Path, preexec_fn: Callable[[], None] | None = None,
         timeout: float = 60) -> subprocess.CompletedProcess:
     proc = start(args, cwd, preexec_fn)
-    out, err = proc.communicate(timeout=timeout)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        # A hung child must not outlive its test (one stuck under `ulimit -v` in OpenBLAS's start-up spun
+        # for 40 minutes, deaf to SIGTERM): kill it, then fail.
+        proc.kill()
+        proc.communicate()
+        raise
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
