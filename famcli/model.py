@@ -42,7 +42,8 @@ __all__ = [
     "ModelSpec", "FamiliarityModel", "build_model", "load_model", "fallback_textons", "texton_training_images",
     "representation_params", "memory_params", "frame_size", "INFOMAX_RAW_SIZE", "FRAME_SIZE", "FALLBACK_TEXTONS",
     "FALLBACK_TEXTON_IMAGES", "encode_dataset", "encode_frames", "select_frames", "fit_dataset", "score_frames",
-    "score_rotations", "SCORE_COLUMNS", "NORMALISED_REPRESENTATIONS", "check_normalise_applies",
+    "score_rotations", "SCORE_COLUMNS", "NORMALISED_REPRESENTATIONS", "check_normalise_applies", "vector_length",
+    "check_representation_size", "check_vectors_informative",
 ]
 
 #: Raw-pixel size (width, height) for Infomax: 192 inputs (thesis ch. 5).
@@ -203,6 +204,57 @@ def _spread(n: int, k: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, min(k, n)).round().astype(np.int64))
 
 
+def vector_length(representation: Representation, frame_size: Sequence[int] | None = None) -> int | None:
+    """Values per vector ``representation`` gives for frames of ``frame_size`` (width, height, after the crop).
+
+    raw: width × height of its size (of the frame without one); edges: its width; hsv: 2 × bins;
+    textons: K. None where that is not known (another representation, no size and no frame size).
+    """
+    name = representation.name
+    size = getattr(representation, "size", None) or (tuple(frame_size) if frame_size else None)
+    if name == "raw":
+        return None if size is None else int(size[0]) * int(size[1])
+    if name == "edges":
+        return None if size is None else int(size[0])
+    if name == "hsv":
+        return 2 * int(representation.bins)
+    if name == "textons":
+        return int(representation.n_textons)
+    return None
+
+
+def check_representation_size(representation: Representation, param: str = "size") -> None:
+    """Refuse a raw or edges size above the frame cap (:data:`famcli.infra.limits.MAX_FRAME_PIXELS`)."""
+    from famcli.infra.limits import MAX_FRAME_PIXELS
+
+    size = getattr(representation, "size", None)
+    if representation.name in ("raw", "edges") and size is not None and size[1] is not None \
+            and size[0] * size[1] > MAX_FRAME_PIXELS:
+        raise ParameterError(param, f"`{param}` {size[0]}x{size[1]} ({size[0] * size[1]:,} pixels per view) is "
+                                    f"above the limit of {MAX_FRAME_PIXELS:,} pixels a frame may have: choose a "
+                                    "smaller one")
+
+
+def _is_whole(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+#: What a memory's recorded representation parameters must be (a header is never trusted).
+_RECORDED_REPRESENTATION = {
+    "name": (lambda v: isinstance(v, str), "a representation name"),
+    "size": (lambda v: v is None or (isinstance(v, list) and len(v) == 2 and all(_is_whole(x) and x > 0 for x in v)),
+             "null or [width, height] in whole pixels"),
+    "bins": (lambda v: _is_whole(v) and v > 0, "a whole number of bins"),
+    "patches_per_image": (lambda v: v is None or (_is_whole(v) and v > 0), "null or a whole number of patches"),
+    "random_state": (_is_whole, "a whole number"),
+    "n_textons": (lambda v: _is_whole(v) and v > 0, "a whole number of textons"),
+    "patch_size": (lambda v: _is_whole(v) and v > 0, "a whole number of pixels"),
+    "dictionary_checksum": (lambda v: v is None or isinstance(v, str), "a checksum"),
+    "normalise": (lambda v: v is None or isinstance(v, str), "a normalisation name"),
+    "min_saturation": (lambda v: isinstance(v, (int, float)) and not isinstance(v, bool), "a number"),
+}
+
+
 def fallback_textons(images, seed: int = 0):
     """The one fallback texton dictionary: :data:`FALLBACK_TEXTONS` on at most 32 of ``images`` (evenly spread)."""
     from famcli.features.textons import TextonDictionary
@@ -244,6 +296,7 @@ def build_model(spec: ModelSpec, textons=None, training_images=None) -> "Familia
             notes["textons"] = {"dictionary": str(textons) if isinstance(textons, (str, os.PathLike)) else "given"}
         params["dictionary"] = textons
     representation = make_representation(spec.representation, **params)
+    check_representation_size(representation)
     memory = make_memory(spec.memory, representation=representation.get_params(), **memory_params(spec))
     return FamiliarityModel(representation, memory, crop=spec.crop, spec=spec, notes=notes)
 
@@ -259,6 +312,11 @@ def load_model(memory: "Memory | os.PathLike | str", textons=None, path=None) ->
         memory = Memory.load(memory)
     if not memory.representation:
         raise InputError(f"{path} does not record its representation; rebuild it with famcli build-memory")
+    from famcli.infra.npzfile import check_header
+
+    recorded = {f"representation.{k}": v for k, v in memory.representation.items()}
+    check_header(path, recorded, {f"representation.{k}": c for k, c in _RECORDED_REPRESENTATION.items()
+                                  if f"representation.{k}" in recorded})
     if textons is not None and memory.representation.get("name") != "textons":
         raise ParameterError("textons", f"{path} is a memory of {describe_representation(memory.representation)} "
                                         "vectors: a texton dictionary does not apply to it")
@@ -268,12 +326,26 @@ def load_model(memory: "Memory | os.PathLike | str", textons=None, path=None) ->
         if exc.param == "dictionary":
             raise ParameterError("textons", str(exc)) from None
         raise InputError(f"{path}: header field representation cannot be used: {exc}") from None
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{path}: header field representation cannot be used: {exc}") from None
     try:
         crop = crops.parse((memory.metadata or {}).get("crop"))
     except ParameterError as exc:
         raise InputError(f"{path}: header field metadata.crop: {exc}") from None
+    try:
+        check_representation_size(representation)
+    except ParameterError:
+        from famcli.infra.limits import MAX_FRAME_PIXELS
+
+        w, h = representation.size
+        raise InputError(f"{path} is a damaged {memory.kind} memory: header field representation.size is {w}x{h} "
+                         f"({w * h:,} pixels), above the limit of {MAX_FRAME_PIXELS:,} pixels a frame may have") from None
+    # The header's sizes must give vectors as long as the stored ones: a header that says 32x18 over
+    # vectors of 64x36 would encode views another way (and the exported C would read past its arrays).
+    want = vector_length(representation, (memory.metadata or {}).get("image_size"))
+    if want is not None and memory.is_fitted and want != memory.n_features_in_:
+        raise InputError(f"{path} is a damaged {memory.kind} memory: its header's {representation.describe()} gives "
+                         f"vectors of {want:,} values, but the stored ones have {memory.n_features_in_:,}")
     return FamiliarityModel(representation, memory, crop=crop)
 
 
@@ -377,6 +449,26 @@ def _positions(dataset, indices) -> np.ndarray:
     return positions
 
 
+def _check_vectors_memory(dataset, n_frames: int, models: Mapping[str, FamiliarityModel]) -> None:
+    """Refuse before reading a frame when the vectors of ``n_frames`` frames cannot fit in memory."""
+    from famcli.infra.limits import check_memory
+
+    camera = getattr(dataset, "camera", None)  # no frame is read for this: a size-less raw without a camera is skipped
+    total, parts = 0.0, []
+    for name, model in models.items():
+        frame = None
+        if camera is not None:
+            c0, c1 = model.crop_bounds(int(camera.width))
+            frame = (c1 - c0, int(camera.height))
+        d = vector_length(model.representation, frame)
+        if d:
+            total += 4.0 * n_frames * d  # float32
+            parts.append(f"{model.representation.describe()}: {d:,}")
+    if parts:
+        check_memory(total, f"storing the vectors of {n_frames:,} frames ({'; '.join(parts)} values each)",
+                     param="size", advice="choose a smaller size or fewer frames")
+
+
 def encode_frames(dataset, frames: Sequence[int] | None, models: Mapping[str, FamiliarityModel],
                   chunk_size: int = 256, progress_desc: str | None = None) -> dict[str, np.ndarray]:
     """Read each selected frame once and encode it with every model: name → (n, d) float32.
@@ -390,6 +482,7 @@ def encode_frames(dataset, frames: Sequence[int] | None, models: Mapping[str, Fa
     if chunk_size < 1:
         raise ParameterError("chunk_size", f"chunk_size must be at least 1, got {chunk_size}")
     positions = _positions(dataset, frames)
+    _check_vectors_memory(dataset, len(positions), models)
     out: dict[str, np.ndarray | None] = {name: None for name in models}
     done = 0
     bar = progress(total=len(positions), desc=progress_desc, unit="frame") if progress_desc else None
@@ -407,13 +500,30 @@ def encode_frames(dataset, frames: Sequence[int] | None, models: Mapping[str, Fa
         if bar is not None:
             bar.close()
     for name, vecs in out.items():
-        if vecs is not None and len(vecs) and not vecs.any():
-            # Every frame would score alike and match the first: nothing to learn or analyse.
-            raise InputError(f"every {models[name].representation.name} vector of the {len(vecs)} frames of "
-                             f"{dataset.root} is empty (all zeros): "
-                             + ("the frames have no saturated colour" if models[name].representation.name == "hsv"
-                                else "the frames carry nothing this representation sees"))
+        if vecs is not None:
+            check_vectors_informative(vecs, models[name].representation.name, f"frames of {dataset.root}")
     return out  # type: ignore[return-value]
+
+
+def check_vectors_informative(vectors: np.ndarray, representation: str, what: str) -> None:
+    """Refuse vectors that are all zeros; warn when every one is the same (every view then scores alike).
+
+    Raises :class:`InputError` "every RAW vector of the N WHAT is empty (all zeros): …" — nothing to learn
+    or analyse (every frame would match the first); the same vectors everywhere are a warning (a uniform
+    world, one image repeated): familiarity cannot tell the views apart, so a basin of attraction of 100 %
+    or a homing success says nothing.
+    """
+    if len(vectors) == 0:
+        return
+    if not vectors.any():
+        raise InputError(f"every {representation} vector of the {len(vectors)} {what} is empty (all zeros): "
+                         + ("the frames have no saturated colour" if representation == "hsv"
+                            else "the frames carry nothing this representation sees"))
+    if len(vectors) > 1 and not (vectors != vectors[0]).any():
+        from famcli.infra.progress import warn
+
+        warn(f"every {representation} vector of the {len(vectors)} {what} is the same: every view scores alike, "
+             "so the results (a basin of attraction of 100 %, a homing success) say nothing about the scene")
 
 
 def encode_dataset(dataset, model: FamiliarityModel, indices: Sequence[int] | None = None, chunk_size: int = 256,

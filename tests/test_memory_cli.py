@@ -221,7 +221,7 @@ def test_score_memory_of_other_size(arena, tmp_path, cli):
     mem = tmp_path / "m.npz"
     save_memory(PerfectMemory(representation={"name": "raw", "size": [16, 12]}).fit(np.zeros((3, 100))), mem)
     r = cli("score", mem, arena, "-o", tmp_path / "s.csv")
-    assert_user_error(r, "length 100", "length 192")
+    assert_user_error(r, "gives vectors of 192 values, but the stored ones have 100")
     _only(tmp_path, "m.npz")
 
 

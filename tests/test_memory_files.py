@@ -87,9 +87,9 @@ def test_infomax_init_and_standardisation_are_kept_in_the_header(tmp_path):
     # a file written before init was recorded is the thesis's initialisation (the one famcli had)
     old = load_memory(tamper(path, tmp_path / "old.npz", lambda h: h["params"].pop("init")))
     assert old.init == "thesis"
-    with pytest.raises(InputError, match="damaged infomax memory: params.init 'xavier'"):
+    with pytest.raises(InputError, match='header field params.init is "xavier", not one of thesis, baddeley'):
         load_memory(tamper(path, tmp_path / "init.npz", lambda h: h["params"].update(init="xavier")))
-    with pytest.raises(InputError, match="params.standardize 'yes' is not true or false"):
+    with pytest.raises(InputError, match='header field params.standardize is "yes", not true or false'):
         load_memory(tamper(path, tmp_path / "std.npz", lambda h: h["params"].update(standardize="yes")))
 
 

@@ -201,6 +201,12 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
         if isinstance(exc, OSError) and _environment_message(exc):  # the user's disk or permissions, not a bug
             _echo_error(_environment_message(exc))
             sys.exit(EXIT_USER)
+        from famcli.infra.limits import out_of_memory_message
+
+        oom = out_of_memory_message(exc)  # the user's sizes against the machine's (or job's) memory, not a bug
+        if oom is not None:
+            _echo_error(oom)
+            sys.exit(EXIT_USER)
         where = traceback.extract_tb(exc.__traceback__)[-1]
         _echo_error(f"internal error {type(exc).__name__}: {exc} (at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; "
                     "run with --debug for the traceback)")

@@ -478,19 +478,34 @@ class TextonDictionary:
         ``.npz``, or not a famcli texton dictionary, or when its checksum does
         not match its contents.
         """
-        from famcli.infra.npzfile import check_header, is_mapping, is_optional_mapping, read_npz
+        from famcli.infra.npzfile import check_header, is_count, is_mapping, is_optional_mapping, is_string, read_npz
 
         path = Path(path)
         header, arrays = read_npz(path, DICTIONARY_FORMAT, _FORMAT_VERSION)
         if "textons" not in arrays:
             raise InputError(f"{path} is a damaged texton dictionary: it holds no textons array")
         textons = arrays["textons"]
+        # The checksum is what ties a memory to its dictionary: a file without one cannot be checked (damaged).
         check_header(path, header, {"params": (is_mapping, "a mapping of dictionary parameters"),
-                                    "training": (is_optional_mapping, "a mapping (or null)")})
-        params = header["params"]
+                                    "training": (is_optional_mapping, "a mapping (or null)"),
+                                    "checksum": (is_string, "the SHA-256 of the textons (the file is damaged)")})
+        params = {k: v for k, v in header["params"].items() if k in cls().get_params()}
+        whole = (lambda v: is_count(v) and v > 0, "a whole number, at least 1")
+        optional = (lambda v: v is None or (is_count(v) and v > 0), "null or a whole number, at least 1")
+        check_header(path, {f"params.{k}": v for k, v in params.items()},
+                     {f"params.{k}": check for k, check in {
+                         "n_textons": whole, "patch_size": whole, "n_init": whole, "max_iter": whole,
+                         "random_state": (lambda v: isinstance(v, int) and not isinstance(v, bool), "a whole number"),
+                         "gray": (lambda v: isinstance(v, bool), "true or false"),
+                         "minibatch": (lambda v: v is None or isinstance(v, bool), "true, false or null"),
+                         "patches_per_image": optional, "max_patches": optional}.items() if k in params})
+        training = header.get("training") or {}
+        check_header(path, {f"training.{k}": v for k, v in training.items()},
+                     {f"training.{k}": (lambda v: v is None or is_count(v), "a whole number (or null)")
+                      for k in ("n_patches", "n_images", "n_iter") if k in training})
         try:
-            obj = cls(**{k: v for k, v in params.items() if k in cls().get_params()})
-        except (TypeError, ValueError) as exc:
+            obj = cls(**params)
+        except (TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"{path}: bad dictionary parameters ({exc})") from None
         if textons.dtype != np.float32 or textons.ndim != 2 or textons.shape != (obj.n_textons, obj.n_features):
             raise InputError(
@@ -498,16 +513,12 @@ class TextonDictionary:
                 f"({obj.n_textons} textons of {obj.n_features} float32 values)"
             )
         obj.textons_ = np.ascontiguousarray(textons)
-        training = header.get("training") or {}
-        try:
-            obj.n_patches_ = int(training.get("n_patches") or 0)
-            obj.n_images_ = int(training.get("n_images") or 0)
-        except (TypeError, ValueError):
-            raise InputError(f"{path}: header field training has non-numeric counts") from None
+        obj.n_patches_ = int(training.get("n_patches") or 0)
+        obj.n_images_ = int(training.get("n_images") or 0)
         obj.inertia_ = training.get("inertia")
         obj.n_iter_ = training.get("n_iter")
         obj.algorithm_ = training.get("algorithm")
-        if header.get("checksum") and header["checksum"] != obj.checksum():
+        if header["checksum"] != obj.checksum():
             raise InputError(f"{path}: the textons do not match the checksum in its header (the file was altered)")
         return obj
 

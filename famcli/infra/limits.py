@@ -10,14 +10,24 @@ the disk long after the command started. So commands estimate first and refuse:
 * a working set larger than the memory available now, or an output larger
   than the free space of its disk.
 
+"The memory available now" is the smallest of what the machine has free
+(``MemAvailable``), what is left of the process's address-space limit
+(``ulimit -v``, ``RLIMIT_AS``) and what is left of its cgroup's limit
+(``memory.max``): a container or a batch job gets what it was given, not what
+the host has (:func:`memory_limit`). An allocation that fails anyway
+(``MemoryError``, OpenCV's "Insufficient memory") is reported by the CLI with
+the size asked and that limit (:func:`out_of_memory_message`).
+
 The caps are parameters (``max_pixels``, ``max_frames``) for the rare real need.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
+from typing import NamedTuple
 
 from famcli.infra.errors import ParameterError
 
@@ -32,6 +42,10 @@ __all__ = [
     "check_memory",
     "check_disk_space",
     "available_memory_bytes",
+    "memory_limit",
+    "format_bytes",
+    "MemoryLimit",
+    "out_of_memory_message",
     "worker_count",
 ]
 
@@ -78,8 +92,14 @@ def check_frame_count(n_frames: int, max_frames: int = MAX_FRAMES, param: str = 
                                     f"(max_frames): choose fewer ({param}), or raise max_frames for a rare real need")
 
 
-def available_memory_bytes() -> int | None:
-    """Memory available to a new allocation now (Linux ``MemAvailable``), or None where unknown."""
+class MemoryLimit(NamedTuple):
+    """Bytes a new allocation can have now, and which limit says so (``"free memory (MemAvailable)"``, …)."""
+
+    bytes: int
+    source: str
+
+
+def _meminfo_available() -> int | None:
     try:
         with open("/proc/meminfo") as fh:
             for line in fh:
@@ -93,12 +113,126 @@ def available_memory_bytes() -> int | None:
         return None
 
 
-def check_memory(n_bytes: float, what: str, param: str = "size") -> None:
-    """Refuse work whose estimated memory ``n_bytes`` exceeds the memory available now."""
-    available = available_memory_bytes()
-    if available is not None and n_bytes > available:
-        raise ParameterError(param, f"{what} needs about {_bytes(n_bytes)} of memory, but {_bytes(available)} "
-                                    "is available: choose a smaller frame size")
+def _address_space_left() -> int | None:
+    """RLIMIT_AS (soft) minus the address space the process already uses (VmSize), or None without a limit."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, OSError, ValueError):
+        return None
+    if soft == resource.RLIM_INFINITY or soft < 0:
+        return None
+    used = 0
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmSize:"):
+                    used = int(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    return max(0, soft - used)
+
+
+def _read_int(path: Path) -> int | None:
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return None
+    return int(text) if re.fullmatch(r"\d+", text) else None  # "max": no limit
+
+
+def _cgroup_left(root: Path = Path("/sys/fs/cgroup"), proc_cgroup: Path = Path("/proc/self/cgroup")) -> int | None:
+    """The smallest ``limit − usage`` of the process's cgroup and its parents (v2 memory.max, v1 limit_in_bytes)."""
+    try:
+        lines = proc_cgroup.read_text().splitlines()
+    except OSError:
+        return None
+    left: list[int] = []
+    for line in lines:
+        hier, _, rest = line.partition(":")
+        controllers, _, rel = rest.partition(":")
+        if hier == "0" and controllers == "":  # v2: memory.max and memory.current
+            base, limit_name, usage_name = root, "memory.max", "memory.current"
+        elif "memory" in controllers.split(","):  # v1
+            base, limit_name, usage_name = root / "memory", "memory.limit_in_bytes", "memory.usage_in_bytes"
+        else:
+            continue
+        folder = base / rel.lstrip("/")
+        while True:  # a parent's limit binds its children too
+            limit = _read_int(folder / limit_name)
+            if limit is not None and limit < (1 << 60):  # v1 writes "no limit" as a page-rounded 2^63
+                left.append(max(0, limit - (_read_int(folder / usage_name) or 0)))
+            if folder == base or base not in folder.parents:
+                break
+            folder = folder.parent
+    return min(left) if left else None
+
+
+def memory_limit() -> MemoryLimit | None:
+    """The memory a new allocation can have now: the smallest of MemAvailable, RLIMIT_AS and the cgroup's limit.
+
+    Each counts what is left (the address-space limit less the address space in use, the cgroup's
+    ``memory.max`` less its ``memory.current``). None where none is known.
+    """
+    candidates = [(v, what) for v, what in ((_meminfo_available(), "free memory (MemAvailable)"),
+                                           (_address_space_left(), "the address-space limit (ulimit -v)"),
+                                           (_cgroup_left(), "the cgroup's memory limit (memory.max)"))
+                  if v is not None]
+    if not candidates:
+        return None
+    n, what = min(candidates, key=lambda c: c[0])
+    return MemoryLimit(int(n), what)
+
+
+def available_memory_bytes() -> int | None:
+    """Memory available to a new allocation now (:func:`memory_limit`), or None where unknown."""
+    limit = memory_limit()
+    return None if limit is None else limit.bytes
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes in a short human unit (``4.0 GB``)."""
+    return _bytes(n)
+
+
+def check_memory(n_bytes: float, what: str, param: str = "size", advice: str = "choose a smaller frame size") -> None:
+    """Refuse work whose estimated memory ``n_bytes`` exceeds the memory available now (:func:`memory_limit`).
+
+    Raises :class:`ParameterError` for ``param``: "WHAT needs about N of memory, but M is available
+    (LIMIT): ADVICE".
+    """
+    limit = memory_limit()
+    if limit is not None and n_bytes > limit.bytes:
+        raise ParameterError(param, f"{what} needs about {_bytes(n_bytes)} of memory, but {_bytes(limit.bytes)} "
+                                    f"is available ({limit.source}): {advice}")
+
+
+_NUMPY_ASKED = re.compile(r"Unable to allocate ([\d.]+\s*\w+) for an array with shape (\([^)]*\))")
+_OPENCV_ASKED = re.compile(r"Failed to allocate (\d+) bytes")
+
+
+def out_of_memory_message(exc: BaseException) -> str | None:
+    """The one-line message for an allocation that failed (``MemoryError``, OpenCV's out of memory), else None.
+
+    Names the size asked where the exception says it, and :func:`memory_limit`.
+    """
+    text = str(exc)
+    if isinstance(exc, MemoryError):
+        m = _NUMPY_ASKED.search(text)
+        asked = f"{m.group(1)} (an array of shape {m.group(2)})" if m else None
+    elif type(exc).__module__.startswith("cv2") and (getattr(exc, "code", None) == -4
+                                                     or "Insufficient memory" in text or "Failed to allocate" in text):
+        m = _OPENCV_ASKED.search(text)
+        asked = _bytes(int(m.group(1))) if m else None
+    else:
+        return None
+    limit = memory_limit()
+    said = f"{_bytes(limit.bytes)} is available ({limit.source})" if limit is not None else \
+        "the memory available is unknown"
+    return (f"out of memory: famcli asked for {asked or 'more memory than it could have'}, and {said}; "
+            "choose smaller sizes or fewer frames (docs/troubleshooting.md, \"Limits\")")
 
 
 def check_disk_space(n_bytes: float, folder: os.PathLike | str, what: str, param: str = "size") -> None:

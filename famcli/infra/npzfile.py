@@ -6,7 +6,12 @@ Every such file holds an array ``header`` (UTF-8 JSON, stored as uint8 bytes or 
 kind (``allow_pickle=False``) and refuses, in one line naming the file and the
 field, anything else: not a zip, no header, a header that is not a JSON
 mapping, another famcli kind ("… is a texton dictionary, not a memory"), an
-unknown ``format_version``, non-finite numbers in the stored arrays.
+unknown ``format_version``, non-finite numbers in the header or the stored arrays.
+No size in a file is trusted: before anything is loaded, each member's size
+in the zip directory must equal what its ``.npy`` header says (shape × item
+size), and together they must fit in the memory available
+(:func:`famcli.infra.limits.memory_limit`), so a small file cannot make famcli
+allocate gigabytes.
 :func:`check_header` validates the remaining fields against a small schema.
 Every header also records what made the file (:func:`provenance_fields`): famcli's
 version and the versions of the dependencies that can change its numbers.
@@ -51,8 +56,12 @@ def provenance_fields() -> dict[str, Any]:
 
 
 def header_bytes(header: Mapping[str, Any]) -> np.ndarray:
-    """A header as the uint8 array stored in the file (sorted-key JSON)."""
-    return np.frombuffer(json.dumps(header, sort_keys=True).encode("utf-8"), dtype=np.uint8)
+    """A header as the uint8 array stored in the file (sorted-key JSON; NaN and infinities as null, which
+    :func:`read_npz` would refuse as a damaged file)."""
+    from famcli.infra.provenance import jsonable
+
+    text = json.dumps(jsonable(header, nan_as_none=True), sort_keys=True, allow_nan=False)
+    return np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
 
 
 def _header_text(arr: np.ndarray) -> str:
@@ -61,6 +70,46 @@ def _header_text(arr: np.ndarray) -> str:
     if arr.dtype.kind == "U" and arr.ndim == 0:
         return str(arr[()])
     raise ValueError(f"a header array of dtype {arr.dtype}")
+
+
+def _member_sizes(path: Path, kind: str) -> int:
+    """Bytes the arrays of the .npz at ``path`` take once loaded, from the zip directory and the .npy headers.
+
+    Reads no array data. Raises :class:`InputError` for a member whose .npy header and zip size disagree.
+    """
+    total = 0
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            name = info.filename.removesuffix(".npy")
+            with zf.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+                else:
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+                offset = fh.tell()
+            if dtype.hasobject:
+                raise InputError(f"{path} is not {kind}: stored array {name!r} holds Python objects")
+            n_bytes = math.prod(shape) * dtype.itemsize
+            if offset + n_bytes != info.file_size:
+                raise InputError(f"{path} is a damaged file: stored array {name!r} says {shape} {dtype} "
+                                 f"({n_bytes:,} bytes) but holds {max(0, info.file_size - offset):,} bytes")
+            total += n_bytes
+    return total
+
+
+def _strict_json(text: str) -> Any:
+    """JSON with every number finite: NaN, Infinity and numbers beyond float (1e400) are refused (ValueError)."""
+    def constant(token: str) -> Any:
+        raise ValueError(token)
+
+    def number(token: str) -> float:
+        value = float(token)
+        if not math.isfinite(value):
+            raise ValueError(token)
+        return value
+
+    return json.loads(text, parse_constant=constant, parse_float=number)
 
 
 def read_npz(path: os.PathLike | str, fmt: str, version: int) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -79,6 +128,21 @@ def read_npz(path: os.PathLike | str, fmt: str, version: int) -> tuple[dict[str,
     if not zipfile.is_zipfile(path):
         raise InputError(f"{path} is not {kind}: not an .npz (zip) file")
     try:
+        n_bytes = _member_sizes(path, kind)
+    except InputError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, zlib.error, EOFError, KeyError, NotImplementedError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"{path} is not a readable {bare} (.npz): {reason}") from None
+    from famcli.infra.limits import memory_limit
+
+    limit = memory_limit()
+    if limit is not None and n_bytes > limit.bytes:
+        from famcli.infra.limits import format_bytes
+
+        raise InputError(f"{path}: its arrays take {format_bytes(n_bytes)} when loaded, but {format_bytes(limit.bytes)} "
+                         f"of memory is available ({limit.source})")
+    try:
         with np.load(path, allow_pickle=False) as z:
             files = set(z.files)
             if "header" not in files:
@@ -92,9 +156,12 @@ def read_npz(path: os.PathLike | str, fmt: str, version: int) -> tuple[dict[str,
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"{path} is not a readable {bare} (.npz): {reason}") from None
     try:
-        header = json.loads(text)
+        header = _strict_json(text)
     except json.JSONDecodeError:
         raise InputError(f"{path} is not {kind}: its header is not JSON") from None
+    except ValueError as exc:
+        raise InputError(f"{path} is a damaged {bare.removeprefix('famcli ')}: its header holds {exc}, "
+                         "not a finite number") from None
     if not isinstance(header, dict):
         raise InputError(f"{path} is not {kind}: its header is a JSON {type(header).__name__}, not a mapping")
     found = header.get("format")

@@ -67,6 +67,9 @@ class Memory(abc.ABC):
 
     kind: ClassVar[str] = ""
     param_names: ClassVar[tuple[str, ...]] = ()
+    #: ``param: (check, wanted)`` for the parameters a file's header gives (``npzfile.check_header``'s schema):
+    #: a header value of the wrong type is a damaged file, not a crash in the constructor.
+    param_checks: ClassVar[dict[str, tuple[Any, str]]] = {}
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -206,18 +209,64 @@ class Memory(abc.ABC):
         unknown = sorted(set(header["params"]) - set(klass.param_names))
         if unknown:
             raise InputError(f"{path}: header field params has unknown {kind} parameter(s) {', '.join(unknown)}")
+        check_header(path, {f"params.{k}": v for k, v in header["params"].items()},
+                     {f"params.{k}": check for k, check in klass.param_checks.items() if k in header["params"]})
+        _check_metadata(path, header["metadata"])
         try:
             mem = klass._from_arrays(header["params"], arrays, header["representation"])
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
             reason = f"array {exc} is missing" if isinstance(exc, KeyError) else str(exc)
             raise InputError(f"{path} is a damaged {kind} memory: {reason}") from None
+        except InputError as exc:  # the kind's own fit refused the stored arrays (no views, …)
+            raise InputError(f"{path} is a damaged {kind} memory: {exc}") from None
         if mem.n_features_in_ != header["n_features"]:
             raise InputError(f"{path} is a damaged {kind} memory: {mem.n_features_in_} features stored, "
                              f"header field n_features says {header['n_features']}")
+        frames, n_stored = header["metadata"].get("stored_frames") or {}, getattr(mem, "n_stored", None)
+        for field in ("file", "index"):
+            listed = len(frames.get(field) or [])
+            if n_stored is not None and listed not in (0, n_stored):
+                raise InputError(f"{path} is a damaged {kind} memory: header field metadata.stored_frames.{field} "
+                                 f"lists {listed} frames for {n_stored} stored views")
         mem.metadata = header["metadata"]
         if cls is not Memory and not isinstance(mem, cls):
             raise InputError(f"{path} holds a {mem.kind} memory, not a {cls.kind} one")
         return mem
+
+
+def _is_size(v: Any) -> bool:
+    from famcli.infra.limits import MAX_FRAME_PIXELS
+    from famcli.infra.npzfile import is_count
+
+    return (isinstance(v, list) and len(v) == 2 and all(is_count(x) and x > 0 for x in v)
+            and v[0] * v[1] <= MAX_FRAME_PIXELS)
+
+
+def _is_frames(v: Any) -> bool:
+    from famcli.infra.npzfile import is_number
+
+    if not isinstance(v, dict):
+        return False
+    files, index = v.get("file", []), v.get("index", [])
+    return (isinstance(files, list) and all(isinstance(f, str) for f in files) and isinstance(index, list)
+            and all(i is None or is_number(i) for i in index))
+
+
+def _check_metadata(path, metadata: dict) -> None:
+    """The metadata fields famcli reads back (``image_size``, ``stored_frames``, ``crop``) must have their types."""
+    from famcli.infra.limits import MAX_FRAME_PIXELS
+    from famcli.infra.npzfile import check_header, is_number
+
+    schema = {
+        "metadata.image_size": (_is_size, f"[width, height] in whole pixels (at most {MAX_FRAME_PIXELS:,} pixels)"),
+        "metadata.stored_frames": (_is_frames, "a mapping of file names and frame numbers"),
+        "metadata.crop": (lambda v: v is None or isinstance(v, str) or
+                          (isinstance(v, list) and len(v) == 2 and all(is_number(x) for x in v)),
+                          "null, a crop name or [x0, x1]"),
+        "metadata.dataset": (lambda v: v is None or isinstance(v, str), "a dataset name"),
+    }
+    given = {f"metadata.{k}": v for k, v in metadata.items()}
+    check_header(path, given, {k: c for k, c in schema.items() if k in given})
 
 
 def _kinds() -> dict[str, type[Memory]]:

@@ -56,6 +56,10 @@ _DFT_BLOCK_VALUES = 1 << 22
 INFOMAX_INITS = ("thesis", "baddeley")
 
 
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
 def infomax_init_weights(n_novelty: int, n_features: int, random_state: int | np.random.Generator | None = 0,
                          init: str = "thesis") -> np.ndarray:
     """Initial weights (M, N) float64 drawn from U(−0.5, 0.5), then normalised by ``init``.
@@ -78,6 +82,17 @@ def infomax_init_weights(n_novelty: int, n_features: int, random_state: int | np
     if n_novelty > 1:
         W /= s.std(ddof=1)
     return W
+
+
+def check_weights_memory(n_novelty: int, n_features: int) -> None:
+    """Refuse weights (M, N) that do not fit in the memory available (famcli.infra.limits): M units of N inputs.
+
+    Training holds the float64 weights twice (W and its Fortran-ordered working copy).
+    """
+    from famcli.infra.limits import check_memory
+
+    check_memory(2 * 8 * float(n_novelty) * float(n_features), f"an Infomax memory of {n_novelty:,} units over "
+                 f"{n_features:,} inputs", param="n_novelty", advice="choose fewer units (`n_novelty`) or shorter vectors")
 
 
 def infomax_update(W: np.ndarray, x: np.ndarray, learning_rate: float) -> np.ndarray:
@@ -132,6 +147,16 @@ class Infomax(Memory):
 
     kind = "infomax"
     param_names = ("n_novelty", "epochs", "learning_rate", "standardize", "order", "random_state", "init")
+    param_checks = {
+        "n_novelty": (lambda v: _is_int(v) and v >= 1, "a whole number of units, at least 1"),
+        "epochs": (lambda v: _is_int(v) and v >= 1, "a whole number of epochs, at least 1"),
+        "learning_rate": (lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                          and v > 0, "a positive number"),
+        "standardize": (lambda v: isinstance(v, bool), "true or false"),
+        "order": (lambda v: v in _ORDERS, f"one of {', '.join(_ORDERS)}"),
+        "random_state": (lambda v: v is None or _is_int(v), "a whole number (or null)"),
+        "init": (lambda v: v in INFOMAX_INITS, f"one of {', '.join(INFOMAX_INITS)}"),
+    }
 
     def __init__(
         self,
@@ -177,6 +202,7 @@ class Infomax(Memory):
         X = as_matrix(X)
         if len(X) == 0:
             raise InputError("cannot fit an Infomax memory on no vectors (the selection is empty)")
+        check_weights_memory(self.n_novelty, X.shape[1])
         X = X.astype(np.float64)
         if not np.isfinite(X).all():
             raise InputError("the training vectors contain NaN or infinite values")

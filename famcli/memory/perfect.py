@@ -206,6 +206,9 @@ class PerfectMemory(Memory):
 
     @classmethod
     def _from_arrays(cls, params: dict, arrays: dict[str, np.ndarray], representation) -> "PerfectMemory":
+        vectors = arrays["vectors"]
+        if vectors.ndim != 2 or len(vectors) == 0:
+            raise ValueError(f"it stores no views (vectors of shape {vectors.shape}, not (views, values))")
         mem = cls(representation=representation)
-        mem.fit(arrays["vectors"])
+        mem.fit(vectors)
         return mem
