@@ -11,6 +11,18 @@ from famcli.cli.options import output_option, overwrite_option, textons_option
 __all__ = ["export"]
 
 
+def _c_prefix(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    """--name must make C identifiers that C does not reserve: a command-line mistake (exit 2), not a data error."""
+    from famcli.export import check_prefix
+    from famcli.infra.errors import ParameterError
+
+    try:
+        return check_prefix(value)
+    except ParameterError as exc:
+        raise click.BadParameter(str(exc).removeprefix(f"name {value!r} ").replace("is not", f"{value!r} is not", 1),
+                                 ctx, param) from None
+
+
 @click.group()
 def export() -> None:
     """Export a trained model for an autopilot (docs/export-c.md)."""
@@ -20,8 +32,9 @@ def export() -> None:
 @click.argument("memory", type=click.Path(path_type=Path))
 @output_option("Folder to write NAME_model.h, NAME_model.c and NAME_main.c into (built atomically).")
 @textons_option("the one the memory was built with (a texton memory needs it)")
-@click.option("--name", "name", default="famcli", show_default=True, metavar="PREFIX",
-              help="Prefix of the files and of every public C identifier.")
+@click.option("--name", "name", default="famcli", show_default=True, metavar="PREFIX", callback=_c_prefix,
+              help="Prefix of the files and of every public C identifier: an ASCII letter, then letters, digits "
+                   "and _.")
 @click.option("--uint8", "uint8", is_flag=True,
               help="Store the memory's views (perfect) or weights (Infomax) as uint8 codes with one offset and scale "
                    "(a quarter of the bytes; the header states the scale) instead of float32.")
@@ -39,13 +52,12 @@ def c(memory: Path, output: Path, textons, name: str, uint8: bool, overwrite: bo
     import famcli
     from famcli.infra.atomic import check_output
     from famcli.infra.errors import InputError
-    from famcli.export import check_prefix, write_c_model
+    from famcli.export import write_c_model
     from famcli.features import crop as crops
     from famcli.model import load_model
     from famcli.infra.progress import info
     from famcli.infra.provenance import sha256_file
 
-    check_prefix(name)
     check_output(output, overwrite, inputs=[memory, textons])
     if not memory.is_file():
         raise InputError(f"memory not found: {memory}")

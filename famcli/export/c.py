@@ -38,6 +38,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from famcli.infra.errors import ParameterError
+from famcli.infra.limits import MAX_FRAME_PIXELS
 
 __all__ = ["SUPPORTED", "c_sources", "write_c_model", "check_prefix", "quantise_uint8"]
 
@@ -47,6 +48,9 @@ SUPPORTED = {"representation": ("raw", "textons", "hsv", "edges"), "memory": ("p
 _REPRESENTATION_IDS = {"raw": 1, "textons": 2, "hsv": 3, "edges": 4}
 _MEMORY_IDS = {"perfect": 1, "infomax": 2}
 _MAX_DENOMINATOR = 1_000_000  # as famcli.features.crop
+#: The C refuses frames above famcli's own cap (famcli.infra.limits) and wider or higher than this (int sums
+#: of a column or row of pixels, and OpenCV's own limit on an image's side, stay far from overflowing).
+MAX_FRAME_SIDE = 32767
 
 
 def _template(name: str) -> string.Template:
@@ -54,11 +58,15 @@ def _template(name: str) -> string.Template:
 
 
 def check_prefix(name: str) -> str:
-    """``name`` if it is a C identifier prefix (letters, digits, underscores; not starting with a digit)."""
-    if not name or not (name[0].isalpha() or name[0] == "_") or not all(c.isalnum() or c == "_" for c in name) \
-            or not name.isascii():
-        raise ParameterError("name", f"name {name!r} is not a C identifier prefix (letters, digits and _, "
-                                     "not starting with a digit)")
+    """``name`` if it can prefix C identifiers: an ASCII letter, then letters, digits and underscores.
+
+    Not an underscore first: the generated names (``NAME_model``, ``NAME_UP_VECTOR_LEN``) would then begin
+    with ``__`` or ``_`` and a capital, which C reserves for the implementation (C99 §7.1.3).
+    """
+    if not (isinstance(name, str) and name.isascii() and name[:1].isalpha()
+            and all(c.isalnum() or c == "_" for c in name)):
+        raise ParameterError("name", f"name {name!r} is not a C identifier prefix: an ASCII letter first, then "
+                                     "letters, digits and _ (a leading _ makes names C reserves)")
     return name
 
 
@@ -82,6 +90,17 @@ def _crop_fractions(crop) -> tuple[int, int, int, int]:
     return x0.numerator, x0.denominator, x1.numerator, x1.denominator
 
 
+def _checked_size(size) -> tuple[int, int]:
+    from famcli.infra.limits import MAX_FRAME_PIXELS
+
+    if not (isinstance(size, (list, tuple)) and len(size) == 2
+            and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v > 0 for v in size)
+            and int(size[0]) * int(size[1]) <= MAX_FRAME_PIXELS):
+        raise ParameterError("memory", f"the memory's size {size!r} is not [width, height] in whole pixels of at "
+                                       f"most {MAX_FRAME_PIXELS:,} pixels")
+    return int(size[0]), int(size[1])
+
+
 def _comment(lines: list[str]) -> str:
     return "\n".join(f" * {line}".rstrip() for line in lines)
 
@@ -93,7 +112,7 @@ def _gray_parts(model, P: str) -> dict[str, Any]:
     size = rep.get_params().get("size") or (model.memory.metadata or {}).get("image_size")
     if not size:
         raise ParameterError("memory", f"the {kind} memory records no image size; rebuild it with famcli build-memory")
-    vw, vh = (int(v) for v in size)
+    vw, vh = _checked_size(size)
     zscore = rep.normalise == "zscore"
     length = vw * vh if kind == "raw" else vw
     code = _template("area.c").substitute(P=P, P_UP=P.upper(), VW=vw, VH=vh)
@@ -107,7 +126,7 @@ def _gray_parts(model, P: str) -> dict[str, Any]:
     # gray + small + tables (2 entries per source column and row, 12 bytes each, 16 allowed) + sums + vector
     work = (f"(((size_t)(width) * (size_t)(height) + 7u) + ({vw * vh}u + 7u) + 32u * ((size_t)(width) + (size_t)(height)) "
             f"+ 16u + {8 * vw}u + 8u + {4 * length}u + 8u)")
-    return {"code": code, "vector_len": length, "work": work,
+    return {"code": code, "vector_len": length, "vector_len_expr": "VW * VH" if kind == "raw" else "VW", "work": work,
             "describe": f"{kind} {vw}x{vh}" + (" z-scored" if zscore else ""),
             "defines": [f"#define {P.upper()}_{kind.upper()}_WIDTH {vw}", f"#define {P.upper()}_{kind.upper()}_HEIGHT {vh}"]}
 
@@ -128,7 +147,8 @@ def _hsv_parts(model, P: str) -> dict[str, Any]:
     code = _template("hsv.c").substitute(P=P, P_UP=P.upper(), bins=rep.bins, s_min=saturation_threshold_u8(rep.min_saturation),
                                          min_saturation=f"{rep.min_saturation:g}", sdiv=_ints(sdiv), hdiv=_ints(hdiv))
     work = f"(((size_t)(width) + 1u) * {8 * rep.bins}u + 8u + {8 * rep.bins}u + 8u)"
-    return {"code": code, "vector_len": 2 * rep.bins, "work": work, "describe": rep.describe(),
+    return {"code": code, "vector_len": 2 * rep.bins, "vector_len_expr": "2 * BINS", "work": work,
+            "describe": rep.describe(),
             "defines": [f"#define {P.upper()}_HSV_BINS {rep.bins}"]}
 
 
@@ -156,7 +176,11 @@ def _textons_parts(model, P: str) -> dict[str, Any]:
                 f"+ {4 * K}u + 8u)")
     defines = [f"#define {P.upper()}_N_TEXTONS {K}", f"#define {P.upper()}_PATCH_SIZE {d.patch_size}",
                f"#define {P.upper()}_PATCHES_PER_WINDOW {n_sample} /* 0: all */"]
-    return {"code": code, "vector_len": K, "work": work, "describe": rep.describe(), "data_bytes": 4 * K * (n + 1),
+    if n != d.patch_size ** 2 * channels:
+        raise ParameterError("textons", f"the texton dictionary holds textons of {n} values, not the {d.patch_size}x"
+                                        f"{d.patch_size}x{channels} of its patches")
+    return {"code": code, "vector_len": K, "vector_len_expr": "N_TEXTONS", "work": work, "describe": rep.describe(),
+            "data_bytes": 4 * K * (n + 1),
             "defines": defines}
 
 
@@ -172,17 +196,24 @@ def quantise_uint8(values: np.ndarray) -> tuple[np.ndarray, float, float]:
     return q, lo, scale
 
 
+def _size_check(array: str, length: str) -> str:
+    """A C99 compile-time check (a negative array size fails) that ``array`` has ``length`` elements."""
+    return (f"typedef char {array}length_check[(sizeof {array} / sizeof {array}[0] == ({length})) ? 1 : -1];\n")
+
+
 def _array(name: str, what: str, values: np.ndarray, P: str, macro: str, uint8: bool) -> tuple[str, int, str]:
     """C data of a (rows, VECTOR_LEN) array read through ``macro(i, j)``: float32, or uint8 with a scale."""
     rows, cols = values.shape
     index = f"(size_t)(i) * {P.upper()}_VECTOR_LEN + (size_t)(j)"
+    # The array takes its length from its values; the compiler checks it against the sizes the code indexes by.
+    check = _size_check(name, f"(size_t){rows}u * {P.upper()}_VECTOR_LEN")
     if not uint8:
         return (f"/* {what}, float32, row-major ({rows} x {cols}) */\n"
-                f"static const float {name}[{rows * cols}] = {{\n{_floats(values)}\n}};\n"
+                f"static const float {name}[] = {{\n{_floats(values)}\n}};\n{check}"
                 f"#define {macro}(i, j) ((double){name}[{index}])\n"), 4 * rows * cols, "float32"
     q, lo, scale = quantise_uint8(values)
     return (f"/* {what}, quantised to uint8: value = {name}_OFFSET + {name}_SCALE * code (|error| <= scale / 2) */\n"
-            f"static const unsigned char {name}[{rows * cols}] = {{\n{_ints(q.ravel(), per_line=20)}\n}};\n"
+            f"static const unsigned char {name}[] = {{\n{_ints(q.ravel(), per_line=20)}\n}};\n{check}"
             f"static const double {name}_OFFSET = {lo!r}, {name}_SCALE = {scale!r};\n"
             f"#define {macro}(i, j) ({name}_OFFSET + {name}_SCALE * (double){name}[{index}])\n"), rows * cols, \
         f"uint8 (offset {lo:.6g}, scale {scale:.6g})"
@@ -207,6 +238,25 @@ def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
     return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": nbytes,
             "describe": f"perfect memory of {n} views, {kind}"}
+
+
+def _check_vector_len(model, vector_len: int) -> None:
+    """VECTOR_LEN (from the representation's sizes) must be the length of the vectors the memory stores.
+
+    A header whose size disagrees with its vectors would otherwise give C that reads past its arrays.
+    """
+    mem = model.memory
+    arrays = {"perfect": lambda: np.shape(mem.vectors_), "infomax": lambda: np.shape(mem.weights_)}
+    shape = arrays[mem.kind]()
+    if len(shape) != 2 or shape[1] != vector_len or mem.n_features_in_ != vector_len:
+        raise ParameterError("memory", f"the memory's {model.representation.describe()} gives vectors of "
+                                       f"{vector_len:,} values, but its stored {mem.kind} arrays are {shape} "
+                                       "(the memory file is damaged); nothing was written")
+
+
+def _size_check_expr(left: str, right: str) -> str:
+    name = left.lower() + "_check"
+    return f"typedef char {name}[(({left}) == ({right})) ? 1 : -1]; /* compile-time check */\n"
 
 
 def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None = None,
@@ -234,7 +284,10 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
     if kind not in SUPPORTED["memory"]:
         raise ParameterError("memory", f"famcli export c covers {' and '.join(SUPPORTED['memory'])} memories, not {kind}")
     r = {"raw": _gray_parts, "edges": _gray_parts, "textons": _textons_parts, "hsv": _hsv_parts}[rep](model, P)
+    _check_vector_len(model, r["vector_len"])
     m = {"perfect": _perfect_parts, "infomax": _infomax_parts}[kind](model, P, uint8=uint8)
+    # the representation's sizes give VECTOR_LEN (checked by the compiler too)
+    r["code"] += _size_check_expr(f"{P.upper()}_VECTOR_LEN", r["vector_len_expr"])
     p0, q0, p1, q1 = _crop_fractions(model.crop)
     lines = [f"{k}: {v}" for k, v in (provenance or {}).items()]
     lines += [f"model: {r['describe']}, {m['describe']}",
@@ -244,7 +297,8 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
     common = dict(P=P, P_UP=P.upper(), provenance=prov)
     header = _template("model.h").substitute(
         **common, representation_id=_REPRESENTATION_IDS[rep], representation_name=rep, memory_id=_MEMORY_IDS[kind],
-        memory_name=kind, vector_len=r["vector_len"], header_defines=defines, work_bytes_expr=r["work"])
+        memory_name=kind, vector_len=r["vector_len"], header_defines=defines, work_bytes_expr=r["work"],
+        max_frame_pixels=MAX_FRAME_PIXELS, max_frame_side=MAX_FRAME_SIDE)
     source = _template("model.c").substitute(
         **common, data=m["data"], crop_p0=p0, crop_q0=q0, crop_p1=p1, crop_q1=q1,
         representation_code=r["code"], memory_code=m["code"])

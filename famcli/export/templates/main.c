@@ -13,10 +13,21 @@
  */
 #include "${P}_model.h"
 
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+/* A whole number token in [1, max], else 0. */
+static long positive_at_most(const char *tok, long max)
+{
+    char *end;
+    long v;
+    errno = 0;
+    v = strtol(tok, &end, 10);
+    return (errno == 0 && end != tok && *end == '\0' && v >= 1 && v <= max) ? v : 0;
+}
 
 static int read_token(FILE *f, char *buf, int size)
 {
@@ -52,9 +63,18 @@ static unsigned char *read_pnm(const char *path, int *width, int *height, int *c
         return NULL;
     }
     *channels = magic[1] == '6' ? 3 : 1;
-    if (!read_token(f, tok, sizeof tok) || (*width = atoi(tok)) < 1 || !read_token(f, tok, sizeof tok) ||
-        (*height = atoi(tok)) < 1 || !read_token(f, tok, sizeof tok) || (maxval = atoi(tok)) != 255) {
+    if (!read_token(f, tok, sizeof tok) || (*width = (int)positive_at_most(tok, 1L << 30)) < 1 ||
+        !read_token(f, tok, sizeof tok) || (*height = (int)positive_at_most(tok, 1L << 30)) < 1 ||
+        !read_token(f, tok, sizeof tok) || (maxval = (int)positive_at_most(tok, 65535)) != 255) {
         fprintf(stderr, "Error: %s: needs a positive width and height and maxval 255\n", path);
+        fclose(f);
+        return NULL;
+    }
+    /* the header's size is not trusted: a frame above the model's cap is refused before any allocation */
+    if (*width > ${P_UP}_MAX_FRAME_SIDE || *height > ${P_UP}_MAX_FRAME_SIDE ||
+        (long long)*width * (long long)*height > ${P_UP}_MAX_FRAME_PIXELS) {
+        fprintf(stderr, "Error: %s: a frame of %dx%d pixels is above the limit of %ld pixels (at most %d a side)\n",
+                path, *width, *height, (long)${P_UP}_MAX_FRAME_PIXELS, ${P_UP}_MAX_FRAME_SIDE);
         fclose(f);
         return NULL;
     }
@@ -120,8 +140,8 @@ int main(int argc, char **argv)
                 printf("\n");
             }
             if (vectors) {
-                float v[${P_UP}_VECTOR_LEN];
-                err = ${P}_encode(pixels, width, height, channels, v, work);
+                float *v = (float *)malloc(${P_UP}_VECTOR_LEN * sizeof(float)); /* not on the stack: it can be long */
+                err = v == NULL ? ${P_UP}_ERR_ARGUMENT : ${P}_encode(pixels, width, height, channels, v, work);
                 if (err) {
                     fprintf(stderr, "Error: %s: encode failed (code %d)\n", argv[a], err);
                     status = 1;
@@ -130,6 +150,7 @@ int main(int argc, char **argv)
                     for (i = 0; i < ${P_UP}_VECTOR_LEN; i++) printf(" %.9g", v[i]);
                     printf(" familiarity %.17g\n", ${P}_familiarity(v));
                 }
+                free(v);
             }
         }
         free(cand);

@@ -50,12 +50,19 @@ ${representation_code}
 ${memory_code}
 /* ---- the public functions -------------------------------------------------------------------- */
 
+static int frame_too_large(int width, int height)
+{
+    return width > ${P_UP}_MAX_FRAME_SIDE || height > ${P_UP}_MAX_FRAME_SIDE ||
+           (long long)width * (long long)height > ${P_UP}_MAX_FRAME_PIXELS;
+}
+
 int ${P}_encode_window(const unsigned char *pixels, int width, int height, int channels, int x0,
                        int window_width, float *vector, void *work)
 {
     int err;
     if (pixels == NULL || vector == NULL || work == NULL) return ${P_UP}_ERR_ARGUMENT;
-    if (width < 1 || height < 1 || x0 < 0 || window_width < 1 || x0 + window_width > width) return ${P_UP}_ERR_SIZE;
+    if (width < 1 || height < 1 || x0 < 0 || window_width < 1 || x0 > width - window_width) return ${P_UP}_ERR_SIZE;
+    if (frame_too_large(width, height)) return ${P_UP}_ERR_SIZE;
     err = prepare_frame(pixels, width, height, channels, work);
     if (err) return err;
     return encode_prepared(work, width, height, x0, window_width, vector);
@@ -70,6 +77,7 @@ int ${P}_window_count(int width, int step_px)
 {
     int c0, c1, err;
     if (step_px < 1) return ${P_UP}_ERR_ARGUMENT;
+    if (width > ${P_UP}_MAX_FRAME_SIDE) return ${P_UP}_ERR_SIZE;
     err = ${P}_crop_bounds(width, &c0, &c1);
     if (err) return err;
     /* windows at c0 + k step for every k keeping them inside: k from -(c0 / step) to (width - c1) / step */
@@ -91,7 +99,7 @@ int ${P}_window_step(const unsigned char *pixels, int width, int height, int cha
     if (!(hfov_deg > 0.0 && hfov_deg < 180.0)) return ${P_UP}_ERR_ARGUMENT;
     err = ${P}_crop_bounds(width, &c0, &c1);
     if (err) return err;
-    if (height < 1) return ${P_UP}_ERR_SIZE;
+    if (height < 1 || frame_too_large(width, height)) return ${P_UP}_ERR_SIZE;
     ww = c1 - c0;
     err = prepare_frame(pixels, width, height, channels, work);
     if (err) return err;

@@ -30,11 +30,17 @@ extern "C" {
 /* Values of one encoded view. */
 #define ${P_UP}_VECTOR_LEN ${vector_len}
 ${header_defines}
+/* The largest frame the functions take (famcli's cap on a frame, famcli.infra.limits): a frame wider or
+ * higher than ${P_UP}_MAX_FRAME_SIDE or of more than ${P_UP}_MAX_FRAME_PIXELS pixels returns ${P_UP}_ERR_SIZE,
+ * so no size computed from width and height can overflow. */
+#define ${P_UP}_MAX_FRAME_PIXELS ${max_frame_pixels}L
+#define ${P_UP}_MAX_FRAME_SIDE ${max_frame_side}
+
 /* Bytes of the work buffer for frames up to width x height pixels. */
 #define ${P_UP}_WORK_BYTES(width, height) (${work_bytes_expr})
 
 /* Error codes (negative returns). */
-#define ${P_UP}_ERR_SIZE (-1)     /* a frame or window smaller than the model needs, or not positive */
+#define ${P_UP}_ERR_SIZE (-1)     /* a frame or window smaller than the model needs, not positive, or too large */
 #define ${P_UP}_ERR_CHANNELS (-2) /* channels is not 1 (grey) or 3 (RGB); HSV needs 3 */
 #define ${P_UP}_ERR_ARGUMENT (-3) /* a NULL pointer, a step below 1, or a field of view outside (0, 180) */
 

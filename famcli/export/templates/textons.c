@@ -9,12 +9,15 @@
 #define N_SAMPLE ${n_sample} /* patches sampled per window; 0: all of them */
 
 /* textons / 255, K x PATCH_LEN (row-major dy, dx[, channel]), and -|t|^2/2: famcli's scaled scores */
-static const float TEXTONS_[N_TEXTONS * PATCH_LEN] = {
+static const float TEXTONS_[] = {
 ${textons}
 };
-static const float OFFSETS_[N_TEXTONS] = {
+static const float OFFSETS_[] = {
 ${offsets}
 };
+/* compile-time checks: each array is as long as the sizes the code indexes it by */
+typedef char TEXTONS_length_check[(sizeof TEXTONS_ / sizeof TEXTONS_[0] == (size_t)N_TEXTONS * PATCH_LEN) ? 1 : -1];
+typedef char OFFSETS_length_check[(sizeof OFFSETS_ / sizeof OFFSETS_[0] == (size_t)N_TEXTONS) ? 1 : -1];
 
 /* The texton of the patch with its corner at column x, row y of img (width pixels per row). */
 static int patch_label(const unsigned char *img, int width, int x, int y)
