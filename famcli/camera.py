@@ -17,7 +17,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from famcli.infra.errors import ParameterError
+from famcli.infra.errors import InputError, ParameterError
 from famcli.infra.limits import DEFAULT_SUPERSAMPLE, MAX_SUPERSAMPLE
 
 __all__ = [
@@ -38,6 +38,8 @@ __all__ = [
     "MAX_SUPERSAMPLE",
     "check_supersample",
     "supersampled",
+    "check_remap_size",
+    "REMAP_MAX_SIDE",
 ]
 
 # DEFAULT_SUPERSAMPLE and MAX_SUPERSAMPLE live in famcli.infra.limits (the CLI reads them without OpenCV).
@@ -196,6 +198,20 @@ def equirect_maps(
     return col.astype(np.float32), row.astype(np.float32)
 
 
+#: OpenCV's remap takes images and tables of fewer than SHRT_MAX (32767) pixels a side.
+REMAP_MAX_SIDE = 32766
+
+
+def check_remap_size(width: int, height: int, what: str, pad: int = 0) -> None:
+    """Refuse an image ``what`` ("a panorama") of ``width`` × ``height`` pixels that ``cv2.remap`` cannot read once
+    ``pad`` columns are added: a side above :data:`REMAP_MAX_SIDE`. Raises :class:`InputError` before any copy.
+    """
+    if width + pad > REMAP_MAX_SIDE or height > REMAP_MAX_SIDE:
+        padded = f" ({width + pad} pixels wide once padded for lookups across its seam)" if pad else ""
+        raise InputError(f"{what} of {width}x{height} pixels{padded} is too large for OpenCV's remap, which reads "
+                         f"images of at most {REMAP_MAX_SIDE} pixels a side (SHRT_MAX): downscale it")
+
+
 def _wrap_pad(panorama: np.ndarray) -> np.ndarray:
     # One extra column (the first, repeated) so bilinear lookup across the 360° seam is exact.
     return np.concatenate([panorama, panorama[:, :1]], axis=1)
@@ -240,7 +256,9 @@ def cut_view(panorama: np.ndarray, camera: Camera, heading_deg: float, pitch_deg
     (:func:`supersampled`) and shrinks it with ``cv2.INTER_AREA`` (each pixel the mean of N×N samples).
     """
     h, w = panorama.shape[:2]
+    check_remap_size(w, h, "a panorama", pad=1)  # the seam column of _wrap_pad
     big = supersampled(camera, supersample)
+    check_remap_size(big.width, big.height, "a (supersampled) view")
     map_x, map_y = equirect_maps(big, w, h, heading_deg, pitch_deg)
     return _shrink(remap_wrapped(_wrap_pad(panorama), map_x, map_y), camera)
 
@@ -260,8 +278,10 @@ class PanoramaCutter:
         self.pitch_deg = float(pitch_deg)
         self.supersample = check_supersample(supersample)
         self._h, self._w = panorama.shape[:2]
-        self._padded = _wrap_pad(panorama)
+        check_remap_size(self._w, self._h, "a panorama", pad=1)  # the seam column of _wrap_pad
         big = supersampled(camera, self.supersample)
+        check_remap_size(big.width, big.height, "a (supersampled) view")
+        self._padded = _wrap_pad(panorama)
         self._base_x, self._map_y = equirect_maps(big, self._w, self._h, 0.0, pitch_deg)
         self._base_x = self._base_x.astype(np.float64)
 

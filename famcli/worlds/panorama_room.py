@@ -21,7 +21,8 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from famcli.camera import Camera
+from famcli.camera import Camera, check_remap_size
+from famcli.infra.limits import check_memory
 from famcli.infra.errors import InputError
 from famcli.worlds.base import World
 from famcli.worlds.box import BoxRoomWorld, RemapCache, as_box, check_inside, pose_rays, ray_box_exit_planar
@@ -89,6 +90,10 @@ class PanoramaRoom(BoxRoomWorld, World):
         w = self._w
         self._shift_px = float(np.mod(self.capture_heading_deg * w / 360.0, w))
         cols = np.arange(-1, w + int(np.ceil(self._shift_px)) + 2) % w
+        # Before the copy: remap reads no image beyond SHRT_MAX a side, and the copy can be up to twice the panorama.
+        check_remap_size(w, self._h, "a panorama", pad=len(cols) - w)
+        check_memory(float(self._h) * len(cols) * 3, f"the panorama room's padded copy of a {w}x{self._h} panorama",
+                     param="panorama", advice="downscale the panorama")
         self._padded = np.ascontiguousarray(pano[:, cols])
         self._maps = RemapCache(cache_size)
 
