@@ -185,8 +185,12 @@ def decode_image_message(msg: Any, topic: str = "", msgtype: str | None = None) 
     if int(msg.width) < 1 or int(msg.height) < 1:
         raise InputError(f"{where}an Image of {int(msg.width)}x{int(msg.height)} pixels has no pixels to extract")
     try:
-        depth, _, _, _ = to_cvtype(enc)
-        if len(msg.data) < int(msg.height) * int(msg.step) or int(msg.step) < int(msg.width):
+        depth, _, _, channels = to_cvtype(enc)
+        row = int(msg.width) * channels * depth // 8
+        if int(msg.step) < row:
+            raise InputError(f"{where}Image step (bytes per row) is {int(msg.step)}, less than a row of {msg.width} "
+                             f"{enc} pixels ({row} bytes): the message is damaged")
+        if len(msg.data) < int(msg.height) * int(msg.step):
             raise InputError(f"{where}Image data is {len(msg.data)} bytes, too short for {msg.width}x{msg.height} {enc}")
         if depth == 16:
             return _scale16_to_8(image_to_cvimage(msg, "rgb16"))
@@ -245,8 +249,11 @@ def read_poses(reader: Any, topic: str, child_frame: str | None = None) -> dict[
         kinds = ", ".join(t.replace("/msg/", "/") for t in POSE_TYPES[:4])
         raise InputError(f"pose topic {topic} has type {msgtype.replace('/msg/', '/')}, which is not a pose type ({kinds})")
     by_child: dict[str, list[tuple]] = {}
-    for conn, bag_ns, raw in reader.messages(connections=conns):
-        msg = reader.deserialize(raw, conn.msgtype)
+    for conn, bag_ns, raw in _messages(reader, conns, getattr(reader, "paths", ["the bag"])[0], topic):
+        try:
+            msg = reader.deserialize(raw, conn.msgtype)
+        except Exception as exc:
+            raise InputError(f"pose topic {topic}: cannot read a {conn.msgtype} message ({exc})") from None
         if msgtype == "geometry_msgs/msg/PoseStamped":
             items = [("", msg.header, msg.pose.position, msg.pose.orientation)]
         elif msgtype == "nav_msgs/msg/Odometry":
@@ -321,6 +328,23 @@ def interpolate_poses(poses: dict[str, np.ndarray], t_ns: np.ndarray) -> dict[st
 # -- extraction ----------------------------------------------------------------------------------------
 
 
+def _messages(reader: Any, conns: list, path: os.PathLike | str, topic: str) -> Iterator[tuple]:
+    """``reader.messages(connections=conns)``, with a damaged file (found mid-way, as rosbags reads it) an InputError."""
+    messages = reader.messages(connections=conns)
+    n = 0
+    while True:
+        try:
+            item = next(messages)
+        except StopIteration:
+            return
+        except Exception as exc:  # rosbags (and the zstd, lz4 and struct code under it) raise several types
+            detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise InputError(f"{path} is damaged: reading topic {topic} stopped after {n} message(s) "
+                             f"({type(exc).__name__}: {detail})") from None
+        n += 1
+        yield item
+
+
 def _image_connections(reader: Any, topic: str, path: Path) -> list:
     image_topics = sorted({c.topic for c in reader.connections if c.msgtype in IMAGE_TYPES})
     if not image_topics:
@@ -354,7 +378,7 @@ def iter_bag_images(
     conns = _image_connections(reader, topic, Path(path))
     first_ns: int | None = None
     k = 0
-    for conn, bag_ns, raw in reader.messages(connections=conns):
+    for conn, bag_ns, raw in _messages(reader, conns, path, topic):
         try:
             msg = reader.deserialize(raw, conn.msgtype)
         except Exception as exc:
