@@ -39,9 +39,15 @@ def _panel(ax, scores: np.ndarray, truth: np.ndarray, match: np.ndarray, correct
     shown = (scores - lo) / np.where(span > 0, span, 1.0)
     ax.imshow(shown, aspect="auto", origin="upper", cmap="viridis", interpolation="nearest",
               extent=(-0.5, n_r - 0.5, n_q - 0.5, -0.5))
-    if truth.any():
+    if truth.any() and min(n_q, n_r) >= 2:
         ax.contour(np.arange(n_r), np.arange(n_q), truth.astype(float), levels=[0.5], colors="white",
                    linewidths=0.8, linestyles="--")
+    elif truth.any():  # one query or one reference frame: no grid to contour, so each true cell is outlined
+        from matplotlib.patches import Rectangle
+
+        for q, r in zip(*np.nonzero(truth)):
+            ax.add_patch(Rectangle((r - 0.5, q - 0.5), 1.0, 1.0, fill=False, edgecolor="white", linewidth=0.8,
+                                   linestyle="--"))
     q = np.arange(n_q)
     ax.scatter(match[correct], q[correct], s=6, c="limegreen", marker="o", linewidths=0, label="right match")
     ax.scatter(match[~correct], q[~correct], s=6, c="red", marker="o", linewidths=0, label="wrong match")
