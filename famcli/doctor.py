@@ -161,6 +161,20 @@ def _compiler() -> dict[str, Any]:
     return {"found": False, "command": None, "path": None, "version": None}
 
 
+def _failed(exc: BaseException) -> dict[str, Any]:
+    detail = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return {"error": f"{type(exc).__name__}: {detail}" if detail else type(exc).__name__}
+
+
+def _section(gather) -> Any:
+    """``gather()``, or ``{"error": "…"}`` when it fails: doctor diagnoses a broken install, so it must survive one
+    (an OpenCV that cannot load its libraries, a BLAS threadpoolctl cannot inspect, an unreadable cache)."""
+    try:
+        return gather()
+    except Exception as exc:  # any import or runtime failure of the library inspected
+        return _failed(exc)
+
+
 def environment_report() -> dict[str, Any]:
     """Everything ``famcli doctor`` reports, as a JSON-ready dict.
 
@@ -171,7 +185,8 @@ def environment_report() -> dict[str, Any]:
         ``dependencies`` (name → installed version or None, for every distribution famcli requires, then
         the optional ones), ``opencv`` (version, FFmpeg, video back-ends, which codecs write and read back
         4 frames), ``blas`` (threadpoolctl's libraries and their threads), ``cache`` (the dataset cache
-        folder, which catalogue datasets it holds, ``$FAMCLI_DATASETS_PATH``), ``c_compiler``.
+        folder, which catalogue datasets it holds, ``$FAMCLI_DATASETS_PATH``), ``c_compiler``. A section
+        that cannot be gathered (OpenCV fails to import, …) is ``{"error": "ImportError: …"}``.
     """
     import famcli
 
@@ -183,10 +198,10 @@ def environment_report() -> dict[str, Any]:
                    "executable": sys.executable, "platform": platform.platform()},
         "dependencies": {name: _version(name) for name in required},
         "optional_dependencies": {name: _version(name) for name in optional},
-        "opencv": _opencv(),
-        "blas": _blas(),
-        "cache": _cache(),
-        "c_compiler": _compiler(),
+        "opencv": _section(_opencv),
+        "blas": _section(_blas),
+        "cache": _section(_cache),
+        "c_compiler": _section(_compiler),
     }
 
 
@@ -206,7 +221,23 @@ def format_report(report: dict[str, Any]) -> str:
         lines.append(f"  {name:<{width}}  {version or 'NOT INSTALLED'}")
     for name, version in report["optional_dependencies"].items():
         lines.append(f"  {name:<{width}}  {version or 'not installed'} (optional)")
-    cv = report["opencv"]
+    lines += _opencv_lines(report["opencv"])
+    lines += _blas_lines(report["blas"])
+    lines += _cache_lines(report["cache"])
+    cc = report["c_compiler"]
+    if "error" in cc:
+        lines.append(f"c compiler  cannot be checked: {cc['error']}")
+    else:
+        lines.append("c compiler  " + (f"{cc['command']} ({cc['path']}): {cc['version']}" if cc["found"]
+                                       else "none found (cc, gcc, clang)"))
+    return "\n".join(lines)
+
+
+def _opencv_lines(cv: dict[str, Any]) -> list[str]:
+    if "error" in cv:
+        return [f"opencv      CANNOT BE IMPORTED: {cv['error']} (reinstall opencv-python-headless, or install the "
+                "system libraries it names)"]
+    lines = []
     lines.append(f"opencv      {cv['version']}, FFmpeg {_yes(cv['ffmpeg'])}"
                  + (f" ({', '.join(f'{k} {v}' for k, v in cv['ffmpeg_libraries'].items())})" if cv["ffmpeg_libraries"] else ""))
     lines.append(f"  video readers  {', '.join(cv['video_backends']) or 'none'}")
@@ -216,17 +247,27 @@ def format_report(report: dict[str, Any]) -> str:
         if not c["works"] and c.get("ffmpeg_said"):
             state += f" (FFmpeg: {c['ffmpeg_said']})"
         lines.append(f"  {c['fourcc']:<4} .{c['container']:<4} {state}")
-    lines.append("blas" + ("" if report["blas"] else "        none found by threadpoolctl"))
-    for b in report["blas"]:
+    return lines
+
+
+def _blas_lines(blas: Any) -> list[str]:
+    if isinstance(blas, dict) and "error" in blas:
+        return [f"blas        cannot be inspected: {blas['error']}"]
+    lines = ["blas" + ("" if blas else "        none found by threadpoolctl")]
+    for b in blas:
         lines.append(f"  {b['internal_api']} {b['version']}, {b['num_threads']} threads ({b['threading_layer']}; "
                      f"{Path(str(b['filepath'])).name})")
-    cache = report["cache"]
+    return lines
+
+
+def _cache_lines(cache: dict[str, Any]) -> list[str]:
+    if "error" in cache:
+        return [f"cache       cannot be inspected: {cache['error']}"]
+    lines = []
     lines.append(f"cache       {cache['folder']}  ({cache['from']}; "
                  + ("exists" if cache["exists"] else "not created yet") + f", writable {_yes(cache['writable'])})")
     lines.append(f"  data      {len(cache['cached'])} of {cache['catalogue_datasets']} catalogue datasets cached"
                  + (f": {', '.join(cache['cached'])}" if cache["cached"] else " (famcli datasets fetch NAME)"))
     for folder in cache["datasets_path"]:
         lines.append(f"  FAMCLI_DATASETS_PATH {folder['folder']}" + ("" if folder["exists"] else " (missing)"))
-    cc = report["c_compiler"]
-    lines.append("c compiler  " + (f"{cc['command']} ({cc['path']}): {cc['version']}" if cc["found"] else "none found (cc, gcc, clang)"))
-    return "\n".join(lines)
+    return lines
