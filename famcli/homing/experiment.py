@@ -26,7 +26,8 @@ from famcli.homing.trial import (
 )
 from famcli.model import ModelSpec, build_model, fallback_textons
 
-__all__ = ["HomingRun", "simulate_homing", "resolve_route", "shared_textons", "THESIS_RATES_HZ", "check_rates"]
+__all__ = ["HomingRun", "simulate_homing", "resolve_route", "shared_textons", "THESIS_RATES_HZ", "check_rates",
+           "check_training_views"]
 
 #: The control rates the thesis reports for its closed-loop runs in SmartUAV (§VII, Fig. 18's text): texton
 #: matching "at approximately 1Hz" (all patches of every frame), raw pixels "approximately 5Hz", HSV
@@ -97,6 +98,22 @@ class HomingRun:
         return self.trials.copy()
 
 
+def check_training_views(vectors: np.ndarray, representation: str, n_views: int) -> None:
+    """Refuse a route whose training views are all empty (all zeros) or all the same for a representation.
+
+    As ``build-memory`` refuses all-zero vectors (:func:`famcli.model.check_vectors_informative`); here the
+    same vectors everywhere are refused too (``build-memory`` warns), since every window would score alike and the trial's outcome
+    would be the strategy's tie rule, not homing.
+    """
+    what = f"every {representation} vector of the {n_views} training views of the route"
+    tie = "so every heading would score alike and a homing \"success\" would be the tie rule's, not familiarity's"
+    if not vectors.any():
+        raise InputError(f"{what} is empty (all zeros): the world shows nothing {representation} sees "
+                         f"(build-memory refuses such vectors too), {tie}")
+    if len(vectors) > 1 and not (vectors != vectors[0]).any():
+        raise InputError(f"{what} is the same: the world looks alike from every pose, {tie}")
+
+
 def _key(spec: ModelSpec, strategy_name: str) -> str:
     return f"{spec.representation}/{spec.memory}/{strategy_name}"
 
@@ -149,12 +166,22 @@ def simulate_homing(
     textons = shared_textons(specs, views, textons, seed)
     trajectories, trials, rates, step_times, models = [], [], {}, {}, {}
     t_train = t_fly = 0.0
+    # Every spec's training vectors are checked before any trial flies: a world that shows a representation
+    # nothing would "succeed" by the window strategy's tie rule alone (straight ahead, the smallest turn).
+    encoded = []
     for spec in specs:
+        t1 = time.perf_counter()
+        model = build_model(spec, textons=textons)
+        X = model.encode(views)
+        check_training_views(X, spec.representation, len(views))
+        encoded.append((spec, model, X))
+        t_train += time.perf_counter() - t1
+    for spec, model, X in encoded:
         key = _key(spec, strategy.name)
         if progress:
             progress(f"training {spec.representation} / {spec.memory}")
         t1 = time.perf_counter()
-        model = build_model(spec, textons=textons).fit(views)
+        model.memory.fit(X)
         t2 = time.perf_counter()
         t_train += t2 - t1
         step_s = measure_step_time_s(world, model, strategy, route, camera, params.z_m)

@@ -443,6 +443,8 @@ class Infomax(Memory):
         mem.n_features_in_ = W.shape[1]
         mem.offset_, mem.scale_ = (float(v) for v in np.asarray(arrays["standardization"]).ravel()[:2])
         mem.n_samples_seen_ = int(arrays["n_samples_seen"])
+        if mem.n_samples_seen_ < 1:
+            raise ValueError(f"it has learned no views (n_samples_seen {mem.n_samples_seen_})")
         if not mem.scale_ > 0:
             raise ValueError(f"standardization scale {mem.scale_} is not positive")
         return mem

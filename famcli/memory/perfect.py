@@ -208,7 +208,7 @@ class PerfectMemory(Memory):
     def _from_arrays(cls, params: dict, arrays: dict[str, np.ndarray], representation) -> "PerfectMemory":
         vectors = arrays["vectors"]
         if vectors.ndim != 2 or len(vectors) == 0:
-            raise ValueError(f"it stores no views (vectors of shape {vectors.shape}, not (views, values))")
+            raise ValueError(f"it stores no views (its vectors array has shape {vectors.shape})")
         mem = cls(representation=representation)
         mem.fit(vectors)
         return mem
