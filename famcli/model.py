@@ -520,10 +520,12 @@ def check_vectors_informative(vectors: np.ndarray, representation: str, what: st
                          + ("the frames have no saturated colour" if representation == "hsv"
                             else "the frames carry nothing this representation sees"))
     if len(vectors) > 1 and not (vectors != vectors[0]).any():
-        from famcli.infra.progress import warn
+        from famcli.infra.progress import warn_once
 
-        warn(f"every {representation} vector of the {len(vectors)} {what} is the same: every view scores alike, "
-             "so the results (a basin of attraction of 100 %, a homing success) say nothing about the scene")
+        message = (f"every {representation} vector of the {len(vectors)} {what} is the same: familiarity cannot tell "
+                   "the views apart, so the results say nothing about the scene (a basin of attraction of 100 % "
+                   "is no recognition)")
+        warn_once(message, message)
 
 
 def encode_dataset(dataset, model: FamiliarityModel, indices: Sequence[int] | None = None, chunk_size: int = 256,

@@ -384,6 +384,15 @@ def plan_recording(world, layout: CyberzooLayout) -> RecordingPlan:
         An explicit ``spacing_m`` (or a route) that does not fit the world.
     """
     centre, wx, wy = _free_extent(world)
+    if min(wx, wy) <= 0:  # no "-0.50 × -0.50 m free": the walls are closer than the margin itself
+        xmin, xmax, ymin, ymax = (float(v) for v in world.bounds())
+        wall = min(centre[0] - xmin, xmax - centre[0], centre[1] - ymin, ymax - centre[1])
+        where = "the panorama's capture point" if world.capture_m is not None else "the middle of the world"
+        raise InputError(f"the world is too small: the recording is centred on {where} ({centre[0]:g}, "
+                         f"{centre[1]:g} m), {max(wall, 0.0):.2f} m from the nearest wall, and famcli keeps poses "
+                         f"{_MARGIN_M:g} m inside the walls; "
+                         + ("use a larger room box, or a capture point farther from its walls"
+                            if world.capture_m is not None else "use a larger world"))
     free = min(wx, wy)
     notes: list[str] = []
     nx, ny = n = layout.grid_xy

@@ -13,8 +13,12 @@ __all__ = ["info", "merge", "format_summary"]
 
 
 def _num(v, digits: int = 3) -> str:
+    """``digits`` decimals without trailing zeros; beyond a billion or below a thousandth, 4 significant digits
+    (a coordinate of 1e308 is a damaged pose, not 309 digits to read)."""
     if v is None:
         return "-"
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and v != 0 and not 1e-3 <= abs(v) < 1e9:
+        return f"{float(v):.4g}"
     return f"{v:.{digits}f}".rstrip("0").rstrip(".") if isinstance(v, float) else str(v)
 
 

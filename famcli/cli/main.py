@@ -6,6 +6,7 @@ import os
 import signal
 import sys
 import traceback
+from pathlib import Path
 
 import click
 
@@ -142,6 +143,20 @@ def _echo_error(message: str) -> None:
     click.echo(f"Error: {message}", err=True)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning a library raised (numpy's RuntimeWarning, …) as one ``Warning:`` line, without the source
+    path and code line Python prints (``famcli --debug`` keeps Python's own format)."""
+    from famcli.infra.progress import warn_once
+
+    text = str(message).strip().splitlines()[0] if str(message).strip() else category.__name__
+    key: tuple = ("python-warning", text)
+    if issubclass(category, RuntimeWarning) and ("encountered" in text or "divide" in text):
+        key = ("numpy-floating-point",)  # one cause shows up in many operations: said once
+        text = (f"a computation overflowed or gave NaN (numpy: {text}): the inputs may hold extreme values; "
+                "famcli --debug shows where")
+    warn_once(key, text)
+
+
 def _use_agg_backend() -> None:
     """The CLI only writes figures to files: matplotlib's Agg backend, chosen here (the library never chooses one)."""
     if "matplotlib" in sys.modules:
@@ -150,6 +165,35 @@ def _use_agg_backend() -> None:
         matplotlib.use("Agg")
     else:  # cheaper than importing matplotlib for a command that draws nothing
         os.environ["MPLBACKEND"] = "Agg"
+        _writable_matplotlib_dir()
+
+
+def _creatable(folder: Path) -> bool:
+    """Whether ``folder`` is, or can be made, a writable folder (as matplotlib tests it: by making it)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return folder.is_dir() and os.access(folder, os.W_OK)
+
+
+def _writable_matplotlib_dir() -> None:
+    """Give matplotlib a temporary config/cache folder when its default one cannot be written (HOME read-only):
+    otherwise it says so in two lines on every run that draws a figure. Removed when famcli exits."""
+    if os.environ.get("MPLCONFIGDIR") or not sys.platform.startswith("linux"):
+        return
+    home = Path.home()
+    defaults = [Path(os.environ.get("XDG_CONFIG_HOME") or home / ".config") / "matplotlib",
+                Path(os.environ.get("XDG_CACHE_HOME") or home / ".cache") / "matplotlib"]
+    if all(_creatable(d) for d in defaults):
+        return
+    import atexit
+    import shutil
+    import tempfile
+
+    folder = tempfile.mkdtemp(prefix="famcli-matplotlib-")
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    os.environ["MPLCONFIGDIR"] = folder
 
 
 def main(argv: list[str] | None = None, command: click.Command | None = None, prog_name: str = "famcli") -> None:
@@ -161,6 +205,11 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     debug = _wants_debug(argv, command)
     _signalled.clear()
     previous_handlers = _install_signal_handlers()
+    import warnings
+
+    previous_showwarning = warnings.showwarning
+    if not debug:
+        warnings.showwarning = _show_warning
     try:
         rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
         if isinstance(rc, int) and rc:
@@ -214,6 +263,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
                    f"command line, `famcli doctor` and the traceback that `{prog_name} --debug …` prints.", err=True)
         sys.exit(EXIT_INTERNAL)
     finally:
+        warnings.showwarning = previous_showwarning
         _restore_signal_handlers(previous_handlers)
 
 
