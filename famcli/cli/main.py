@@ -169,12 +169,18 @@ def _use_agg_backend() -> None:
 
 
 def _creatable(folder: Path) -> bool:
-    """Whether ``folder`` is, or can be made, a writable folder (as matplotlib tests it: by making it)."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return False
-    return folder.is_dir() and os.access(folder, os.W_OK)
+    """Whether ``folder`` is a writable folder or could be made as one, judged without making it (no side effect
+    on the user's home for a command that draws nothing): its nearest existing ancestor is a writable folder."""
+    for candidate in (folder, *folder.parents):
+        if candidate.exists():
+            if not candidate.is_dir():
+                return False
+            try:
+                read_only = bool(os.statvfs(candidate).f_flag & os.ST_RDONLY)  # root's os.access ignores this
+            except OSError:
+                read_only = False
+            return not read_only and os.access(candidate, os.W_OK | os.X_OK)
+    return False
 
 
 def _writable_matplotlib_dir() -> None:

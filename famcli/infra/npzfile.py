@@ -149,7 +149,7 @@ def read_npz(path: os.PathLike | str, fmt: str, version: int) -> tuple[dict[str,
                 raise InputError(f"{path} is not {kind} (an .npz without a famcli header; it holds: "
                                  f"{', '.join(sorted(files)) or 'nothing'})")
             text = _header_text(z["header"])
-            arrays = {k: np.array(z[k]) for k in sorted(files - {"header"})}
+            arrays = {k: z[k] for k in sorted(files - {"header"})}  # each a fresh array: no second copy
     except InputError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, zlib.error, EOFError, KeyError, UnicodeDecodeError) as exc:

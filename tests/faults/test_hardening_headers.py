@@ -429,7 +429,7 @@ main(["build-memory", "DS", "-o", "m.npz", "--representation", "raw"])
 @pytest.mark.parametrize("kind, words", [
     ("numpy", ["out of memory: famcli asked for 18.6 GiB (an array of shape (50000, 50000))"]),
     ("opencv", ["out of memory: famcli asked for 2.5 GB"]),
-])
+], ids=["numpy", "opencv"])
 def test_an_allocation_that_fails_is_exit_1_with_the_size_and_the_limit(case, kind, words):
     # An allocation no estimate foresaw (here: an encoder replaced by one that asks for too much) fails
     # under ulimit -v: MemoryError and OpenCV's Insufficient memory are the user's sizes, not a bug.
