@@ -85,7 +85,8 @@ def test_every_caller_keeps_the_same_columns(tmp_path):
     from famcli.cli.options import CROP
     from famcli.dataset import Dataset, DatasetWriter
     from famcli.homing.strategies import WindowStrategy
-    from famcli.model import ModelSpec, build_model, encode_dataset, fit_dataset
+    from famcli.frames import encode_dataset, fit_dataset
+    from famcli.model import ModelSpec, build_model
 
     for width in (6, 10, 31, 64, 97):
         # A ramp whose pixel value is its column: the encoded vector lists the columns kept.

@@ -14,7 +14,8 @@ import pytest
 from famcli.infra.errors import InputError, ParameterError
 from famcli.features import RawPixels, TextonDictionary, TextonHistogram
 from famcli.memory import PerfectMemory
-from famcli.model import FamiliarityModel, ModelSpec, build_model, encode_dataset
+from famcli.frames import encode_dataset
+from famcli.model import FamiliarityModel, ModelSpec, build_model
 
 
 def _model(rep, crop=None):
@@ -325,7 +326,7 @@ def test_encode_dataset_is_float32_and_refuses_all_zero_vectors(small_dataset):
 def test_select_frames_lists_at_most_20_known_names():
     import pandas as pd
 
-    from famcli.model import select_frames
+    from famcli.frames import select_frames
 
     class Stand:
         root = "ds"
@@ -353,7 +354,7 @@ def test_select_frames_lists_at_most_20_known_names():
 
 
 def test_num_gives_json_numbers():
-    from famcli.model import _num
+    from famcli.frames import _num
 
     assert _num(3.0) == 3 and isinstance(_num(3.0), int)
     assert _num("2.5") == 2.5 and isinstance(_num(2.5), float)
@@ -362,7 +363,7 @@ def test_num_gives_json_numbers():
 
 def test_fit_dataset_records_what_it_stored(small_dataset):
     from famcli.dataset import Dataset
-    from famcli.model import fit_dataset
+    from famcli.frames import fit_dataset
 
     path, images = small_dataset
     ds = Dataset.read(path)

@@ -21,7 +21,7 @@ def grid_of_sequences(tmp_path):
 
 
 def test_select_frames_by_place_sequence_and_every(grid_of_sequences):
-    from famcli.model import select_frames
+    from famcli.frames import select_frames
 
     ds = grid_of_sequences
     assert select_frames(ds).tolist() == list(range(8))
@@ -52,7 +52,7 @@ def test_translation_views_without_headings_take_each_places_first_frame(tmp_pat
 
 def test_select_frames_one_frame_unknown_names_and_an_empty_selection(grid_of_sequences, tmp_path):
     from famcli.infra.errors import InputError
-    from famcli.model import select_frames
+    from famcli.frames import select_frames
 
     ds = grid_of_sequences
     assert select_frames(ds, places=["p0"], sequences=["s0"], every=5).tolist() == [0]  # [0, 4] every 5th: one

@@ -227,7 +227,7 @@ def _usable_places(dataset, step_deg: float, min_frames: int = 2) -> tuple[list[
 def _place_job(ds, frames: np.ndarray, trained_bin: int, models: Mapping[str, Any],
                chunk_size: int) -> dict[str, np.ndarray]:
     """Encode one place's frames once per model and score them against its trained view."""
-    from famcli.model import encode_frames
+    from famcli.frames import encode_frames
 
     vectors = encode_frames(ds, frames, models, chunk_size)
     return {name: score_against(X, X[trained_bin : trained_bin + 1], models[name]) for name, X in vectors.items()}

@@ -561,7 +561,7 @@ def evaluate_route(
     result = RouteEvaluation(ground_truth=T, chance_recall_at_k=chance_recall_at_k(T, top_k),
                              sequence_length=sequence_length)
     t0 = time.perf_counter()
-    from famcli.model import encode_frames
+    from famcli.frames import encode_frames
 
     reference_vectors = encode_frames(reference, None, models, chunk_size, "encoding reference" if progress else None)
     query_vectors = encode_frames(query, None, models, chunk_size, "encoding query" if progress else None)

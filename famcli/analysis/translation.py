@@ -480,7 +480,7 @@ def translation_maps(
         ``reference`` is not a place (the message lists those that are).
     """
     from famcli.analysis.rotation import score_against
-    from famcli.model import encode_frames
+    from famcli.frames import encode_frames
 
     t0 = time.perf_counter()
     places, frames, pts, heads, heading, _missing = translation_views(dataset, heading_deg, heading_tolerance_deg)

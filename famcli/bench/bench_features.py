@@ -84,7 +84,8 @@ _RSS_CHILD = r"""
 import json, sys, time
 from famcli.dataset import Dataset
 from famcli.features import HsvHistogram
-from famcli.model import FamiliarityModel, encode_dataset
+from famcli.frames import encode_dataset
+from famcli.model import FamiliarityModel
 from famcli.memory import PerfectMemory
 
 def status(key):

@@ -134,7 +134,7 @@ def _mad(table: BenchTable, quick: bool) -> None:
                   f"{t_float / t:.0f}× the float loop, {t_int / t:.0f}× the int16 loop"
                   + (f"; {t * 1e3 / bob:.2f}× BoB's time" if bob else ""),
                   target, met(t, t_float) if met else None)
-        table.add(f"  … the same on one thread", _ms(t1), "", f"{t1 / t:.2f}× the threaded time", "", None)
+        table.add("  … the same on one thread", _ms(t1), "", f"{t1 / t:.2f}× the threaded time", "", None)
 
 def _infomax(table: BenchTable, quick: bool) -> None:
     rng = np.random.default_rng(2)

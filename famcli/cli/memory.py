@@ -74,7 +74,8 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
     """
     from famcli.infra.atomic import check_output
     from famcli.dataset import Dataset
-    from famcli.model import build_model, fit_dataset, frame_size, select_frames
+    from famcli.frames import fit_dataset, select_frames
+    from famcli.model import build_model, frame_size
     from famcli.infra.progress import info
     from famcli.infra.provenance import run_record
 
@@ -133,7 +134,8 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
     from famcli.memory import load_memory
     import numpy as np
 
-    from famcli.model import load_model, score_frames, score_rotations, select_frames
+    from famcli.frames import score_frames, score_rotations, select_frames
+    from famcli.model import load_model
     from famcli.infra.progress import info
 
     check_output(output, overwrite, inputs=[memory, dataset, textons], streams=True)
@@ -182,7 +184,7 @@ def _score_with_matches(model, ds, positions, top_k, want_matrix):
 
     from famcli.analysis.route import stored_score_matrix, stored_top_matches
     from famcli.infra.errors import InputError, ParameterError
-    from famcli.model import encode_dataset, score_frames
+    from famcli.frames import encode_dataset, score_frames
 
     mem = model.memory
     if mem.kind != "perfect":

@@ -101,7 +101,7 @@ class HomingRun:
 def check_training_views(vectors: np.ndarray, representation: str, n_views: int) -> None:
     """Refuse a route whose training views are all empty (all zeros) or all the same for a representation.
 
-    As ``build-memory`` refuses all-zero vectors (:func:`famcli.model.check_vectors_informative`); here the
+    As ``build-memory`` refuses all-zero vectors (:func:`famcli.frames.check_vectors_informative`); here the
     same vectors everywhere are refused too (``build-memory`` warns), since every window would score alike and the trial's outcome
     would be the strategy's tie rule, not homing.
     """

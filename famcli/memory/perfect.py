@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from famcli.infra.blas import SMALL_PRODUCT, one_blas_thread
-from famcli.infra.errors import InputError, ParameterError
+from famcli.infra.errors import ParameterError
 from famcli.memory.base import Memory, check_vectors
 
 __all__ = ["PerfectMemory"]

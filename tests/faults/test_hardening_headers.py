@@ -413,7 +413,7 @@ _OOM_SCRIPT = """
 import sys
 import cv2
 import numpy as np
-import famcli.model
+import famcli.frames
 from famcli.cli.main import main
 
 def allocate(*args, **kwargs):
@@ -421,7 +421,7 @@ def allocate(*args, **kwargs):
         return np.ones((50_000, 50_000))
     return cv2.resize(np.zeros((2, 2), np.uint8), (50_000, 50_000))
 
-famcli.model.encode_frames = allocate
+famcli.frames.encode_frames = allocate
 main(["build-memory", "DS", "-o", "m.npz", "--representation", "raw"])
 """
 
