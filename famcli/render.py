@@ -657,7 +657,7 @@ def _render_translation(folder: Path, world, camera: Camera, layout: CyberzooLay
 def _render_route(routes_dir: Path, r: RoutePlan, stream: int, world, camera: Camera, realism: Realism,
                   plan: RecordingPlan, ros1: bool, tick, preview: _Preview, supersample: int = 1) -> None:
     """One route as a bag (image and pose topics) and its ``<kind>_truth.csv``."""
-    from famcli.sources.bag import write_image_bag
+    from famcli.sources.bag_writer import write_image_bag
 
     rng = realism.rng(20_000 + stream)
     hd = r.heading_deg

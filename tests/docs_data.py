@@ -82,7 +82,7 @@ def _famcli(cwd: Path, *args: object) -> None:
 
 def _write_walk_bag(path: Path) -> None:
     """The odometry bag of docs/extract-bag.md, exactly as that page's Python block writes it."""
-    from famcli.sources.bag import write_image_bag
+    from famcli.sources.bag_writer import write_image_bag
 
     yy, xx = np.mgrid[0:24, 0:32]
     frames = [(0.1 * i, np.dstack([xx * 8, yy * 10, np.full_like(xx, 10 * i)]).astype(np.uint8)) for i in range(20)]

@@ -194,7 +194,7 @@ def test_poses_csv_numbers_must_be_finite(cli, tmp_path):
 
 
 def test_bag_pose_that_is_not_finite(cli, tmp_path):
-    from famcli.sources.bag import write_image_bag
+    from famcli.sources.bag_writer import write_image_bag
 
     bag = write_image_bag(tmp_path / "b", [(0.1 * k, _image(k)) for k in range(3)],
                           poses=[(0.0, 0.0, 0.0, 1.0, 0.0), (0.1, float("nan"), 0.0, 1.0, 0.0), (0.2, 1.0, 0.0, 1.0, 0.0)])
@@ -611,7 +611,7 @@ def test_unreadable_panorama_fails_before_the_first_view(cli, tmp_path, monkeypa
 
 
 def test_bag_topic_that_changes_image_size_needs_a_size(cli, tmp_path):
-    from famcli.sources.bag import write_image_bag
+    from famcli.sources.bag_writer import write_image_bag
 
     frames = [(0.0, _image(0, (16, 12))), (0.1, _image(1, (16, 12))), (0.2, _image(2, (8, 6)))]
     bag = write_image_bag(tmp_path / "b", frames)
@@ -660,7 +660,7 @@ def test_huge_start_heading_keeps_the_turn(cli, tmp_path):
 
 def test_bag_image_without_pixels(cli, tmp_path):
     # A 0x0 sensor_msgs/Image crashed OpenCV's colour conversion (an internal error) before.
-    from famcli.sources.bag import write_image_bag
+    from famcli.sources.bag_writer import write_image_bag
 
     bag = write_image_bag(tmp_path / "b", [(0.0, np.zeros((0, 0, 3), np.uint8))])
     refused(cli("extract", "bag", bag, "-o", tmp_path / "out", "--topic", "/camera/image"),

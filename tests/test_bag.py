@@ -16,8 +16,8 @@ from famcli.sources.bag import (
     interpolate_poses,
     list_topics,
     quaternion_to_euler_rad,
-    write_image_bag,
 )
+from famcli.sources.bag_writer import write_image_bag
 
 RAW = "ctu-spot-bags/raw.bag"
 QOI = "ctu-spot-bags/compressed.bag"

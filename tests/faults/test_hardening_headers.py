@@ -519,7 +519,7 @@ def _first_chunk_records(data: bytes) -> int:
 
 
 def test_corrupt_mcap_during_message_iteration_is_a_data_error(case):
-    from famcli.sources.bag import write_image_bag
+    from famcli.sources.bag_writer import write_image_bag
 
     bag = write_image_bag(case / "bag", _bag_frames(), kind="ros2-mcap")
     mcap = next(bag.glob("*.mcap"))
