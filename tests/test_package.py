@@ -211,13 +211,9 @@ FUNCTION_CODE_LINES = 80
 MODULE_LINES = 650
 LONG_MODULES = {
     "famcli/cli/options.py": "every option shared by two commands, defined once (one concept, one option name)",
-    "famcli/render.py": "plans and renders a recording; its split waits for the hardening issue's changes to land",
     "famcli/sources/video.py": "video reading and extraction; its split waits for the hardening issue's changes",
-    "famcli/sources/bag.py": "bag reading and writing; its split waits for the hardening issue's changes",
 }
-LONG_FUNCTIONS = {
-    "famcli/report/route_figures.py:write_route_report": "waits for the hardening issue's change to it",
-}
+LONG_FUNCTIONS: dict[str, str] = {}
 
 
 def _code_lines(node) -> int:

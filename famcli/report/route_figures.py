@@ -120,50 +120,11 @@ def plot_recall_at_k(recall: Mapping[str, Sequence[float]], sequence_recall: Map
     return fig
 
 
-def write_route_report(folder: os.PathLike | str, result, reference, query, memory: str,
-                       ground_truth: Mapping, sequence: Mapping | None = None,
-                       extra_summary: Mapping | None = None, figure_format: str = "png",
-                       dpi: float | None = None) -> dict[str, Path]:
-    """Write ``table.csv``, ``table.md``, ``summary.json``, ``scores-<name>.npy``, ``matches.csv`` and the figures.
-
-    Parameters
-    ----------
-    result : famcli.analysis.route.RouteEvaluation
-    reference, query : famcli.dataset.Dataset
-    memory : str
-        The memory kind (for the table title).
-    ground_truth : mapping
-        How the ground truth was made, e.g. ``{"by": "pose", "tolerance_m": 1.0}``.
-    sequence : mapping, optional
-        The sequence-matching parameters (``length``, ``speeds``, ``contrast_radius``) when it ran.
-    figure_format : {"png", "svg", "pdf"}, dpi : float, optional
-        The figures' file format and resolution.
-    """
-    import pandas as pd
-
-    from famcli.report import _write_json
-    from famcli.report.tables import write_table_csv, write_table_md
-
-    folder = Path(folder)
+def _route_summary(result, reference, query, memory: str, ground_truth: Mapping, sequence: Mapping | None,
+                   extra_summary: Mapping | None) -> dict:
+    """summary.json of a route evaluation: its inputs, ground truth and every representation's metrics."""
     names = list(result.scores)
-    top_k = len(result.chance_recall_at_k)
     n_truth = result.n_queries_with_truth
-    seq_label = f"sequences of {sequence['length']}" if sequence else ""
-    frame = result.to_frame()
-    header = list(frame.columns)
-    rows = frame.astype(object).values.tolist()
-    paths = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
-    shown = [0, 1, 4, 9] if top_k >= 10 else list(range(top_k))
-    md_header = ["representation", "matching"] + [f"R@{k + 1}" for k in shown if k < top_k] + ["PR area", "max F1"]
-    md_rows = [[r[0], r[1]] + [r[3 + k] for k in shown if k < top_k] + r[-2:] for r in rows]
-    tol = ground_truth.get("tolerance_m")
-    gt_note = (f"ground truth by pose: a reference frame within {tol:g} m" if tol is not None else
-               f"ground truth by order: reference frames within {ground_truth.get('tolerance_frames')} positions")
-    notes = [f"{len(query)} query frames of {query.name} against {len(reference)} reference frames of "
-             f"{reference.name}; {n_truth} queries have a true reference frame ({gt_note})",
-             f"queries without one: {QUERIES_WITHOUT_TRUTH}"]
-    paths["table.md"] = write_table_md(folder / "table.md", f"Route recognition ({memory} memory)", md_header,
-                                       md_rows, notes)
 
     def per(metrics: Mapping, key: str) -> dict:
         return {name: metrics[name].summary()[key] for name in names if name in metrics}
@@ -192,12 +153,14 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
         "score_files": {name: f"scores-{name}.npy" for name in names},
         **dict(extra_summary or {}),
     }
-    _write_json(folder / "summary.json", summary)
-    paths["summary.json"] = folder / "summary.json"
-    for name in names:
-        path = folder / f"scores-{name}.npy"
-        np.save(path, np.asarray(result.scores[name], dtype=np.float32))
-        paths[path.name] = path
+    return summary
+
+
+def _matches_table(result, reference, query):
+    """matches.csv: each query's best reference frame, its score and whether it is correct, per representation."""
+    import pandas as pd
+
+    names = list(result.scores)
     qf = query.frames
     table = pd.DataFrame({"query": np.arange(len(query)), "file": qf["file"].to_numpy(),
                           "true_reference_frames": result.ground_truth.sum(axis=1)})
@@ -212,6 +175,60 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
                 table[f"{name}_{prefix}correct"] = m.correct
         if name in result.sequence_speed:
             table[f"{name}_sequence_speed"] = result.sequence_speed[name]
+    return table
+
+
+def write_route_report(folder: os.PathLike | str, result, reference, query, memory: str,
+                       ground_truth: Mapping, sequence: Mapping | None = None,
+                       extra_summary: Mapping | None = None, figure_format: str = "png",
+                       dpi: float | None = None) -> dict[str, Path]:
+    """Write ``table.csv``, ``table.md``, ``summary.json``, ``scores-<name>.npy``, ``matches.csv`` and the figures.
+
+    Parameters
+    ----------
+    result : famcli.analysis.route.RouteEvaluation
+    reference, query : famcli.dataset.Dataset
+    memory : str
+        The memory kind (for the table title).
+    ground_truth : mapping
+        How the ground truth was made, e.g. ``{"by": "pose", "tolerance_m": 1.0}``.
+    sequence : mapping, optional
+        The sequence-matching parameters (``length``, ``speeds``, ``contrast_radius``) when it ran.
+    figure_format : {"png", "svg", "pdf"}, dpi : float, optional
+        The figures' file format and resolution.
+    """
+    from famcli.report import _write_json
+    from famcli.report.tables import write_table_csv, write_table_md
+
+    folder = Path(folder)
+    names = list(result.scores)
+    top_k = len(result.chance_recall_at_k)
+    n_truth = result.n_queries_with_truth
+    seq_label = f"sequences of {sequence['length']}" if sequence else ""
+    frame = result.to_frame()
+    header = list(frame.columns)
+    rows = frame.astype(object).values.tolist()
+    paths = {"table.csv": write_table_csv(folder / "table.csv", header, rows)}
+    shown = [0, 1, 4, 9] if top_k >= 10 else list(range(top_k))
+    md_header = ["representation", "matching"] + [f"R@{k + 1}" for k in shown if k < top_k] + ["PR area", "max F1"]
+    md_rows = [[r[0], r[1]] + [r[3 + k] for k in shown if k < top_k] + r[-2:] for r in rows]
+    tol = ground_truth.get("tolerance_m")
+    gt_note = (f"ground truth by pose: a reference frame within {tol:g} m" if tol is not None else
+               f"ground truth by order: reference frames within {ground_truth.get('tolerance_frames')} positions")
+    notes = [f"{len(query)} query frames of {query.name} against {len(reference)} reference frames of "
+             f"{reference.name}; {n_truth} queries have a true reference frame ({gt_note})",
+             f"queries without one: {QUERIES_WITHOUT_TRUTH}"]
+    paths["table.md"] = write_table_md(folder / "table.md", f"Route recognition ({memory} memory)", md_header,
+                                       md_rows, notes)
+
+    summary = _route_summary(result, reference, query, memory, ground_truth, sequence, extra_summary)
+    _write_json(folder / "summary.json", summary)
+    paths["summary.json"] = folder / "summary.json"
+    for name in names:
+        path = folder / f"scores-{name}.npy"
+        np.save(path, np.asarray(result.scores[name], dtype=np.float32))
+        paths[path.name] = path
+    table = _matches_table(result, reference, query)
     table.to_csv(folder / "matches.csv", index=False, float_format="%.10g")
     paths["matches.csv"] = folder / "matches.csv"
     single = {n: (result.single[n].match, result.single[n].correct) for n in names}
