@@ -321,14 +321,18 @@ def fetch(
                 raise DatasetError(f"checksum mismatch for {src}: sha256 {got}, the catalog expects {f['sha256']}; "
                                    f"nothing was imported")
             sources.append((src, f))
+    collection = cache / entry["collection"]
+    # The folders this fetch creates (outermost first), so that a failed fetch removes them again.
+    created = [p for p in reversed([collection, *collection.parents]) if not p.exists()]
     try:
-        cache.mkdir(parents=True, exist_ok=True)
-        (cache / entry["collection"]).mkdir(parents=True, exist_ok=True)
+        collection.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
+        _remove_empty(created)
         raise InputError(f"cannot create the cache folder {cache}: {exc.strerror}") from None
     # Stage everything in one temporary folder inside the cache, then rename into place:
-    # a failed or mismatched fetch leaves nothing behind.
-    staging = Path(tempfile.mkdtemp(prefix=f".fetch-{entry['name']}-", dir=cache / entry["collection"]))
+    # a failed or mismatched fetch leaves nothing behind, not even the folders it made.
+    staging = Path(tempfile.mkdtemp(prefix=f".fetch-{entry['name']}-", dir=collection))
+    done = False
     try:
         if from_dir is not None:
             for src, f in sources:
@@ -343,9 +347,21 @@ def fetch(
             shutil.rmtree(dest) if dest.is_dir() else dest.unlink()
         dest.parent.mkdir(parents=True, exist_ok=True)
         os.replace(staged, dest)
+        done = True
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+        if not done:
+            _remove_empty(created)
     return dest
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove ``folders`` (outermost first) from the innermost out, each only while it is empty."""
+    for folder in reversed(folders):
+        try:
+            folder.rmdir()
+        except OSError:  # not empty (another fetch filled it meanwhile) or already gone
+            return
 
 
 def _search_path_dirs() -> list[Path]:

@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import csv
 import datetime as _dt
+import errno
 import math
 import os
+import stat
 import warnings
 import shutil
 from pathlib import Path
@@ -32,6 +34,7 @@ from famcli.angles import wrap_deg
 from famcli.infra.atomic import atomic_dir, check_output
 from famcli.camera import Camera
 from famcli.infra.errors import DatasetError, InputError, ParameterError
+from famcli.infra.limits import MAX_FRAME_PIXELS, check_frame_size, check_memory
 from famcli.infra.provenance import command_line, jsonable
 
 __all__ = [
@@ -42,10 +45,12 @@ __all__ = [
     "Dataset",
     "DatasetWriter",
     "read_image",
+    "image_header_size",
     "write_image",
     "merge_datasets",
     "resolve_inside",
     "resolve_image_file",
+    "link_problem",
 ]
 
 FRAME_COLUMNS: tuple[str, ...] = (
@@ -61,19 +66,109 @@ CONVENTIONS = {
 }
 
 
-def read_image(path: os.PathLike | str, gray: bool = False) -> np.ndarray:
+def image_header_size(path: os.PathLike | str) -> tuple[int, int] | None:
+    """(width, height) of an image file from its header alone (Pillow's lazy open), never decoding it.
+
+    None when Pillow cannot tell (a format it does not know, a damaged header: decoding will say).
+    Raises :class:`InputError` for a header of more pixels than Pillow's own bomb limit
+    (``PIL.Image.MAX_IMAGE_PIXELS`` × 2, 178,956,970 by default), whose exact size Pillow does not give.
+    """
+    from PIL import Image
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # famcli's own cap applies below
+            with Image.open(path) as im:
+                return int(im.size[0]), int(im.size[1])
+    except Image.DecompressionBombError:
+        raise _HugeHeader(2 * (Image.MAX_IMAGE_PIXELS or 0)) from None
+    except Exception:  # not a format Pillow reads, or a damaged header: OpenCV's decode decides
+        return None
+
+
+class _HugeHeader(Exception):
+    def __init__(self, pixels: int):
+        super().__init__(pixels)
+        self.pixels = pixels
+
+
+def _check_header(path: Path, channels: int, max_pixels: int) -> tuple[int, int] | None:
+    """Refuse an image whose header asks for more pixels than ``max_pixels`` or more memory than is free.
+
+    A PNG of a few hundred kB can declare 30000x30000 pixels (2.7 GB decoded): the size is read
+    from the header, before OpenCV allocates anything.
+    """
+    try:
+        size = image_header_size(path)
+    except _HugeHeader as exc:
+        if exc.pixels and max_pixels < exc.pixels:
+            raise ParameterError("max_pixels", f"{path}: its header declares more than {exc.pixels:,} pixels, above "
+                                               f"the limit of {max_pixels:,} pixels (max_pixels): not a frame famcli "
+                                               "decodes (a damaged or hostile file?)") from None
+        return None
+    if size is None:
+        return None
+    try:
+        check_frame_size(size[0], size[1], max_pixels, param="max_pixels")
+        # decoded (BGR) and converted (RGB): two copies at once
+        check_memory(2.0 * channels * size[0] * size[1], f"decoding {path} ({size[0]}x{size[1]} pixels)",
+                     param="max_pixels")
+    except ParameterError as exc:
+        raise ParameterError(exc.param, f"{path}: {exc}") from None
+    return size
+
+
+def _out_of_memory(exc: BaseException) -> bool:
+    return isinstance(exc, MemoryError) or (isinstance(exc, cv2.error) and getattr(exc, "code", None) == cv2.Error.StsNoMem)
+
+
+def read_image(path: os.PathLike | str, gray: bool = False, max_pixels: int = MAX_FRAME_PIXELS) -> np.ndarray:
     """Read an image file as RGB uint8 (h, w, 3), or greyscale (h, w) with ``gray``.
 
-    Raises :class:`InputError` naming the file when it is missing or cannot be decoded.
+    The header's size is checked against ``max_pixels`` (:mod:`famcli.infra.limits`) and the free
+    memory before the image is decoded.
+
+    Raises :class:`InputError` naming the file when it is missing, empty, not a regular file, too
+    large or cannot be decoded (:class:`ParameterError` for ``max_pixels`` when it is too large).
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"image not found: {path}")
-    data = np.fromfile(path, dtype=np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR)
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        problem = link_problem(path)
+        raise InputError(f"image not found: {path}{f' ({problem})' if problem else ''}") from None
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise InputError(f"image {path} is a symbolic link that loops") from None
+        raise
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"image {path} is not a regular file ({_kind(info.st_mode)})")
+    if info.st_size == 0:
+        raise InputError(f"image {path} is empty (0 bytes)")
+    size = _check_header(path, 1 if gray else 3, max_pixels)
+    try:
+        data = np.fromfile(path, dtype=np.uint8)
+        img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR)
+        if img is not None and not gray:
+            img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    except (cv2.error, MemoryError) as exc:
+        if not _out_of_memory(exc):
+            raise InputError(f"cannot decode image {path}") from None
+        shown = f" ({size[0]}x{size[1]} pixels)" if size else ""
+        raise InputError(f"not enough memory to decode image {path}{shown}: free memory or raise the process's "
+                         "memory limit (ulimit -v)") from None
     if img is None:
         raise InputError(f"cannot decode image {path}")
-    return img if gray else cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    return img
+
+
+def _kind(mode: int) -> str:
+    """What a non-regular file is, in words."""
+    for test, word in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device")):
+        if test(mode):
+            return word
+    return "a special file"
 
 
 def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 95) -> None:
@@ -97,6 +192,7 @@ def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 
 
 
 def _is_inside(root: Path, rel: str) -> bool:
+    """Whether ``rel`` names a path under ``root`` as written (no ``..`` out, not absolute); links are :func:`_real`'s."""
     if not rel or os.path.isabs(rel):
         return False
     full = os.path.normpath(os.path.join(str(root), rel))
@@ -104,30 +200,114 @@ def _is_inside(root: Path, rel: str) -> bool:
     return full == root_s or full.startswith(root_s + os.sep)
 
 
-def resolve_inside(root: os.PathLike | str, rel: str) -> Path:
+def _under(real: str, root_real: str) -> bool:
+    return real == root_real or real.startswith(root_real.rstrip(os.sep) + os.sep)
+
+
+def link_problem(path: os.PathLike | str) -> str | None:
+    """Why ``path`` cannot be followed, in words (a dangling or looping symbolic link), else None."""
+    path = os.fspath(path)
+    try:
+        os.path.realpath(path, strict=True)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "a symbolic link that loops"
+        if os.path.islink(path):
+            return f"a symbolic link to {os.readlink(path)}, which does not exist"
+        return None
+    return None
+
+
+def resolve_inside(root: os.PathLike | str, rel: str, follow_symlinks: bool = False) -> Path:
     """The real path (after symlinks) of ``rel`` under ``root``; InputError if it lies outside ``root``.
 
     An importer or ``merge`` copies only files that pass this check, so an edited
     file list (``../../etc/passwd``, an absolute path) or a symlink out of the
-    folder cannot bring another file of the machine into a dataset.
+    folder cannot bring another file of the machine into a dataset. With
+    ``follow_symlinks`` (the user's explicit choice) a link may lead out of the
+    folder; the name itself must still stay inside it.
     """
-    root_real = Path(root).resolve()
     if not rel or os.path.isabs(rel):
         raise InputError(f"{root}: {rel!r} is not a path relative to the folder: refusing to read it")
-    real = (Path(root) / rel).resolve()
-    if root_real not in real.parents:
+    problem = link_problem(Path(root) / rel)
+    if problem:
+        raise InputError(f"{root}: {rel!r} is {problem}")
+    root_real = os.path.realpath(root)
+    real = os.path.realpath(os.path.join(root, rel))
+    if follow_symlinks:
+        if not _is_inside(Path(root), rel):
+            raise InputError(f"{root}: {rel!r} points outside the folder: refusing to read it")
+        return Path(real)
+    if not _under(real, root_real) or real == root_real:
         raise InputError(f"{root}: {rel!r} resolves to {real}, outside the folder: refusing to read it")
-    return real
+    return Path(real)
 
 
-def resolve_image_file(root: os.PathLike | str, rel: str) -> Path:
+def resolve_image_file(root: os.PathLike | str, rel: str, follow_symlinks: bool = False,
+                       max_pixels: int = MAX_FRAME_PIXELS) -> Path:
     """:func:`resolve_inside`, and the file must exist and decode as an image (InputError naming it)."""
-    real = resolve_inside(root, rel)
+    real = resolve_inside(root, rel, follow_symlinks=follow_symlinks)
     if not real.is_file():
         raise InputError(f"image not found: {Path(root) / rel}")
-    if cv2.imdecode(np.fromfile(real, dtype=np.uint8), cv2.IMREAD_UNCHANGED) is None:
+    if real.stat().st_size == 0:
+        raise InputError(f"image {Path(root) / rel} is empty (0 bytes)")
+    _check_header(real, 4, max_pixels)
+    try:
+        ok = cv2.imdecode(np.fromfile(real, dtype=np.uint8), cv2.IMREAD_UNCHANGED) is not None
+    except (cv2.error, MemoryError) as exc:
+        if _out_of_memory(exc):
+            raise InputError(f"not enough memory to decode image {Path(root) / rel}: free memory or raise the "
+                             "process's memory limit (ulimit -v)") from None
+        ok = False
+    if not ok:
         raise InputError(f"cannot decode image {Path(root) / rel}")
     return real
+
+
+class _Resolver:
+    """Real paths of a dataset's files, refusing any that a symbolic link takes out of the folder.
+
+    The real path of each parent folder is looked up once, so a dataset of many frames costs one
+    ``lstat`` per frame.
+    """
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.root_real = os.path.realpath(root)
+        self._parents: dict[str, str] = {}
+
+    def real(self, rel: str) -> str:
+        full = os.path.join(str(self.root), rel)
+        parent, name = os.path.split(full)
+        rparent = self._parents.get(parent)
+        if rparent is None:
+            rparent = self._parents[parent] = os.path.realpath(parent)
+        candidate = os.path.join(rparent, name)
+        try:
+            if not stat.S_ISLNK(os.lstat(candidate).st_mode):
+                return os.path.normpath(candidate)
+        except OSError:
+            return os.path.normpath(candidate)  # missing: said by the caller
+        return os.path.realpath(candidate)
+
+    def inside(self, rel: str) -> bool:
+        return _under(self.real(rel), self.root_real)
+
+
+def _dataset_file(root: Path, name: str) -> None:
+    """dataset.yaml or frames.csv of ``root``: a regular file inside the folder after symlinks (DatasetError)."""
+    path = root / name
+    if not os.path.lexists(path):
+        raise DatasetError(f"{root} is not a famcli dataset: {name} is missing")
+    problem = link_problem(path)
+    if problem:
+        raise DatasetError(f"{path} is {problem}")
+    real = os.path.realpath(path)
+    if not _under(real, os.path.realpath(root)):
+        raise DatasetError(f"{path} is a symbolic link to {real}, outside the folder: refusing to read it")
+    mode = os.stat(real).st_mode
+    if not stat.S_ISREG(mode):
+        raise DatasetError(f"{path} is not a regular file ({_kind(mode)}): refusing to read it")
 
 
 #: Largest frame ``index`` accepted (2**53 − 1: every index up to it is exact as a float too).
@@ -215,10 +395,10 @@ class Dataset:
         if not root.is_dir():
             raise DatasetError(f"dataset not found: {root} is not a folder")
         yaml_path, csv_path = root / "dataset.yaml", root / "frames.csv"
-        if not yaml_path.is_file():
-            raise DatasetError(f"{root} is not a famcli dataset: dataset.yaml is missing")
-        if not csv_path.is_file():
-            raise DatasetError(f"{root} is not a famcli dataset: frames.csv is missing")
+        # Both are checked to lie inside the folder after symlinks and to be regular files (a FIFO would hang),
+        # then read under the names the user gave (for messages).
+        _dataset_file(root, "dataset.yaml")
+        _dataset_file(root, "frames.csv")
         try:
             meta = yaml.safe_load(yaml_path.read_text(encoding="utf-8")) or {}
         except UnicodeDecodeError:
@@ -276,20 +456,33 @@ class Dataset:
                                f"(a whole number from 0 to {MAX_INDEX})")
         frames["index"] = np.where(given, np.nan_to_num(idx_num, nan=-1.0), -1.0).astype(np.int64)
         files = frames["file"].to_numpy()
+        resolver = _Resolver(root)
+        reals = []
         for i, rel in enumerate(files):
             if not rel:
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': empty")
             if not _is_inside(root, rel):
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} points outside the dataset folder")
+            real = resolver.real(rel)
+            if not _under(real, resolver.root_real):  # a frame, or frames/ itself, linked out of the folder
+                raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} resolves to {real}, outside the "
+                                   "folder (through a symbolic link): refusing to read it")
+            reals.append(real)
         # frames/a.png and frames/./a.png name one image: compare normalised paths.
         dup = pd.Series([os.path.normpath(rel) for rel in files]).duplicated()
         if dup.any():
             i = int(np.flatnonzero(dup.to_numpy())[0])
             raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {files[i]!r} is listed twice")
         if check_images:
-            missing = [i for i, rel in enumerate(files) if not (root / rel).is_file()]
+            missing = [i for i, real in enumerate(reals) if not os.path.isfile(real)]
             if missing:
                 i = missing[0]
+                problem = link_problem(root / files[i])
+                if problem:
+                    raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} is {problem}")
+                if os.path.exists(reals[i]):
+                    raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} is not a regular "
+                                       f"file ({_kind(os.stat(reals[i]).st_mode)})")
                 more = f" ({len(missing) - 1} more of the {len(files)} frames are missing too)" if len(missing) > 1 else ""
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} does not exist{more}")
         finite = frames["heading_deg"].notna()
@@ -316,12 +509,25 @@ class Dataset:
         return Camera(cam["width"], cam["height"], cam["hfov_deg"] or 90.0)
 
     def image_path(self, i: int) -> Path:
+        """Frame ``i``'s file as the dataset names it (root / file); :meth:`read_image` reads it after symlinks."""
         return self.root / self.frames["file"].iat[i]
 
     def read_image(self, i: int, gray: bool = False) -> np.ndarray:
-        """Frame ``i`` (positional) as RGB uint8, or greyscale with ``gray``."""
-        img = read_image(self.image_path(i), gray=gray)
-        return img
+        """Frame ``i`` (positional) as RGB uint8, or greyscale with ``gray``.
+
+        The file is resolved again as it is read: a link that leads out of the dataset folder
+        (made since :meth:`read`, or in a Dataset built by hand) is refused (DatasetError).
+        """
+        rel = self.frames["file"].iat[i]
+        real = os.path.realpath(os.path.join(str(self.root), rel))
+        if not _is_inside(self.root, rel) or not _under(real, os.path.realpath(self.root)):
+            raise DatasetError(f"{self.root}: frame {rel!r} resolves to {real}, outside the folder: refusing to read it")
+        try:
+            return read_image(real, gray=gray)
+        except InputError as exc:
+            # name the frame as the dataset lists it, not its real path
+            exc.args = (str(exc).replace(real, str(self.image_path(i))),)
+            raise
 
     def iter_images(
         self, indices: Sequence[int] | None = None, chunk_size: int = 256, gray: bool = False
@@ -476,11 +682,14 @@ class DatasetWriter:
         self._names.add(name)
         return name
 
-    def add(self, image: np.ndarray, stem: str | None = None, **fields: Any) -> str:
+    def add(self, image: np.ndarray, /, stem: str | None = None, *, columns: Mapping[str, Any] | None = None,
+            **fields: Any) -> str:
         """Write one frame and record its row; returns its relative file name.
 
         ``fields`` are frame columns (``sequence``, ``index``, ``t``, ``x``, …)
         and any extra columns; ``heading_deg`` is wrapped to [0, 360).
+        ``columns`` gives more of them as a mapping (after ``fields``), for names
+        a user's file chose: ``stem`` or ``columns`` would clash as keywords.
         """
         assert self.tmp is not None, "use DatasetWriter as a context manager"
         if self.meta.get("camera") is None and image is not None:
@@ -490,7 +699,7 @@ class DatasetWriter:
             stem = f"{_safe(seq) + '_' if seq else ''}{len(self.rows):06d}"
         rel = self._unique_name(_safe(stem))
         write_image(self.tmp / rel, image, self.jpeg_quality)
-        self.add_row(rel, **fields)
+        self.add_row(rel, columns={**fields, **(columns or {})})
         return rel
 
     def frame_name(self, stem: str) -> str:
@@ -499,19 +708,21 @@ class DatasetWriter:
         assert self.tmp is not None, "use DatasetWriter as a context manager"
         return self._unique_name(_safe(stem))
 
-    def add_existing(self, src: os.PathLike | str, stem: str | None = None, **fields: Any) -> str:
-        """Copy an already-encoded image file into the dataset unchanged."""
+    def add_existing(self, src: os.PathLike | str, /, stem: str | None = None, *,
+                     columns: Mapping[str, Any] | None = None, **fields: Any) -> str:
+        """Copy an already-encoded image file into the dataset unchanged (``columns`` as in :meth:`add`)."""
         assert self.tmp is not None
         src = Path(src)
         rel = self._unique_name(_safe(stem or src.stem), src.suffix.lower())
         shutil.copyfile(src, self.tmp / rel)
-        self.add_row(rel, **fields)
+        self.add_row(rel, columns={**fields, **(columns or {})})
         return rel
 
-    def add_row(self, rel: str, **fields: Any) -> None:
+    def add_row(self, rel: str, /, *, columns: Mapping[str, Any] | None = None, **fields: Any) -> None:
+        """Record the row of a frame written as ``rel`` (``columns`` as in :meth:`add`)."""
         row = {c: "" for c in FRAME_COLUMNS}
         row["file"] = rel
-        for key, value in fields.items():
+        for key, value in {**fields, **(columns or {})}.items():
             if value is None or (isinstance(value, float) and not np.isfinite(value)):
                 value = ""
             elif key == "heading_deg" and value != "":
@@ -577,6 +788,6 @@ def merge_datasets(
                 rel = row.pop("file")
                 if clash and row.get("sequence"):
                     row["sequence"] = f"{d.name}/{row['sequence']}"
-                w.add_existing(resolve_image_file(d.root, rel), stem=f"{_safe(d.name)}_{Path(rel).stem}", **row)
+                w.add_existing(resolve_image_file(d.root, rel), stem=f"{_safe(d.name)}_{Path(rel).stem}", columns=row)
             seen |= set(d.sequences())
     return Path(target)

@@ -32,7 +32,7 @@ from famcli.report.tables import markdown_table
 #: Runs one famcli command line (``["analyze", "rotation", DS, "-o", OUT]``); raises FamcliError on a user error.
 Runner = Callable[[Sequence[str]], None]
 
-__all__ = ["SweepPoint", "parse_grid", "grid_points", "run_point", "run_sweep"]
+__all__ = ["SweepPoint", "parse_grid", "grid_points", "run_point", "run_sweep", "parse_dask_timeout"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,29 @@ class SweepPoint:
 
 #: How long a sweep keeps trying to reach a Dask scheduler (``$FAMCLI_DASK_TIMEOUT`` overrides it).
 DASK_TIMEOUT = "10s"
+#: Grid names a sweep refuses: each run's output folder is the sweep's to choose.
+_OUTPUT_NAMES = ("o", "output", "out")
+
+
+def parse_dask_timeout(text: str | float) -> str | float:
+    """A Dask time (``10s``, ``500ms``, ``2m``; a bare number is seconds) checked as Dask reads it.
+
+    Returns the time in seconds (or ``text`` unchanged where Dask is not installed: no scheduler can be
+    reached then anyway). Raises :class:`ParameterError` for ``dask_timeout`` when it is not a positive,
+    finite time (``banana``, ``-5s``).
+    """
+    try:
+        from dask.utils import parse_timedelta
+    except ImportError:
+        return text
+    try:
+        seconds = float(parse_timedelta(text, default="seconds"))
+    except (KeyError, ValueError, TypeError, OverflowError):
+        raise ParameterError("dask_timeout", f"`dask_timeout` {text!r} is not a time (e.g. 10s, 500ms, 2m)") from None
+    if not (seconds > 0 and seconds < float("inf")):
+        raise ParameterError("dask_timeout", f"`dask_timeout` must be a positive time (e.g. 10s), got {text!r}")
+    return seconds
+
 
 def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:
     """Parse ``NAME=V1,V2,…`` specs into (option name, values); values keep their text.
@@ -67,6 +90,9 @@ def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:
         vals = [v.strip() for v in values.split(splitter) if v.strip()]
         if any(n == name for n, _ in grid):
             raise ParameterError("params", f"params {name} is given twice")
+        if name in _OUTPUT_NAMES:  # it would be overridden by the run's own folder, silently
+            raise ParameterError("params", f"params {spec!r}: each run's output folder is chosen by the sweep "
+                                           "(OUT/runs/NNN, inside the sweep's `output`)")
         grid.append((name, vals))
     return grid
 
@@ -146,7 +172,7 @@ def _run_dask(runner: Runner, points: list[SweepPoint], runs_dir: Path, schedule
         raise ParameterError("scheduler", "scheduler: a Dask cluster needs dask.distributed: "
                                           "pip install 'famcli[dask]'") from None
     try:
-        timeout = timeout or os.environ.get("FAMCLI_DASK_TIMEOUT") or DASK_TIMEOUT
+        timeout = parse_dask_timeout(timeout or os.environ.get("FAMCLI_DASK_TIMEOUT") or DASK_TIMEOUT)
         client = Client(scheduler, timeout=timeout)  # connection retries until then
     except (OSError, TimeoutError) as exc:
         raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
@@ -204,6 +230,8 @@ def run_sweep(
     if command_words is None:
         command_words = _leading_command_words(command)
     grid = parse_grid(grid_specs)
+    if scheduler:
+        dask_timeout = parse_dask_timeout(dask_timeout or os.environ.get("FAMCLI_DASK_TIMEOUT") or DASK_TIMEOUT)
     points = grid_points(command, grid)
     # Any argument or grid value naming an existing file or folder is an input the sweep must not replace.
     words = [*command[command_words:], *(v for _, values in grid for v in values)]

@@ -25,7 +25,7 @@ __all__ = ["bag"]
 
 
 @click.command("bag")
-@click.argument("bags", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("bags", nargs=-1, required=True, type=click.Path(path_type=Path, readable=False))
 @click.option("-o", "--output", "output", type=click.Path(path_type=Path), metavar="DIR",
               help="Dataset folder to write.")  # not output_option: optional with --list
 @click.option("--list", "list_only", is_flag=True, help="List the bag's topics, types and counts, and stop.")
@@ -101,7 +101,11 @@ def _only_image_topic(src, bags) -> str:
     from famcli.infra.progress import info
 
     topics = sorted({t.topic for path in bags for t in src.list_topics(path) if t.is_image})
+    if not topics:
+        which = "the bag has" if len(bags) == 1 else f"the {len(bags)} bags have"
+        raise InputError(f"{which} no image topics (sensor_msgs/Image or CompressedImage): nothing to extract "
+                         "(famcli extract bag --list shows the topics)")
     if len(topics) != 1:
-        raise InputError(f"missing option --topic; image topics: {', '.join(topics) or 'none'}")
+        raise InputError(f"missing option --topic; image topics: {', '.join(topics)}")
     info(f"using image topic {topics[0]}, the only one in the bag{'s' * (len(bags) > 1)}")
     return topics[0]

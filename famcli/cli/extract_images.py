@@ -6,22 +6,24 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import gray_option, jpeg_option, max_pixels_option, output_option, overwrite_option, size_option
+from famcli.cli.options import (follow_symlinks_option, gray_option, jpeg_option, max_pixels_option, output_option,
+                                overwrite_option, size_option)
 
 __all__ = ["images"]
 
 
 @click.command("images")
-@click.argument("directory", type=click.Path(path_type=Path))
+@click.argument("directory", type=click.Path(path_type=Path, readable=False))
 @output_option("Dataset folder to write.")
-@click.option("--poses", type=click.Path(path_type=Path), default=None,
+@click.option("--poses", type=click.Path(path_type=Path, readable=False), default=None,
               help="CSV joined by file name: column file + any of t, x, y, z, heading_deg, pitch_deg, roll_deg, place.")
 @size_option()
 @gray_option
 @jpeg_option
 @max_pixels_option
+@follow_symlinks_option
 @overwrite_option
-def images(directory, output, poses, size, gray, jpeg, max_pixels, overwrite):
+def images(directory, output, poses, size, gray, jpeg, max_pixels, follow_symlinks, overwrite):
     """Turn the images in DIRECTORY (png, jpg, jpeg, bmp, tif; natural order: img2 before img10) into a dataset.
 
     The sequence is the folder's name.
@@ -29,7 +31,7 @@ def images(directory, output, poses, size, gray, jpeg, max_pixels, overwrite):
     from famcli.sources.images import extract_images
 
     extract_images(directory, output, poses=poses, size=size, gray=gray, image_format="jpg" if jpeg else "png",
-                   overwrite=overwrite, max_pixels=max_pixels)
+                   overwrite=overwrite, max_pixels=max_pixels, follow_symlinks=follow_symlinks)
     _summary(output)
 
 

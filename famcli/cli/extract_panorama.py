@@ -24,7 +24,7 @@ __all__ = ["panorama"]
 
 
 @click.command("panorama")
-@click.argument("panoramas", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("panoramas", nargs=-1, required=True, type=click.Path(path_type=Path, readable=False))
 @output_option("Dataset folder to write.")
 @step_option()
 @hfov_option()
@@ -32,7 +32,7 @@ __all__ = ["panorama"]
 @supersample_option
 @click.option("--pitch", "pitch_deg", type=float, default=0.0, show_default=True, help="Camera pitch in degrees (positive looks down).")
 @at_option
-@click.option("--placements", type=click.Path(path_type=Path), default=None,
+@click.option("--placements", type=click.Path(path_type=Path, readable=False), default=None,
               help="CSV: file (or stem), place, x, y[, z, heading_deg = capture heading].")
 @click.option("--capture-heading", "capture_heading_deg", type=float, default=0.0, show_default=True,
               help="World heading the panorama's centre column faces (panoramas not in --placements).")

@@ -53,7 +53,7 @@ def _size_alias(raw_size, edges_size, representation):
 
 
 @click.command("build-memory")
-@click.argument("dataset", type=click.Path(path_type=Path))
+@click.argument("dataset", type=click.Path(path_type=Path, readable=False))
 @output_option("The memory file to write (MEMORY.npz).", folder=False)
 @model_options(many=False, crop=None, textons_role="needed for --representation textons")
 @_selection_options
@@ -102,8 +102,8 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
 
 
 @click.command("score")
-@click.argument("memory", type=click.Path(path_type=Path))
-@click.argument("dataset", type=click.Path(path_type=Path))
+@click.argument("memory", type=click.Path(path_type=Path, readable=False))
+@click.argument("dataset", type=click.Path(path_type=Path, readable=False))
 @output_option("The CSV to write (scores.csv); with --json, a JSON list of rows.", folder=False, stdout=True)
 @textons_option("the one the memory was built with (checked against its recorded checksum)")
 @_selection_options
@@ -113,7 +113,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
 @click.option("--metric", type=click.Choice(["ssd", "mad"]), default="ssd", show_default=True,
               help="With --rotations and a perfect memory: sum of squared (FFT) or mean absolute differences.")
 @top_k_option(None, "perfect memory: listed in the CSV (stored row, file, index, familiarity)")
-@click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
+@click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False, readable=False), default=None,
               help="Perfect memory: also write every frame's familiarity to every stored view (FILE.npy, "
                    "frames × stored, float32).")
 @json_option
@@ -145,6 +145,7 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
         check_output(matrix_path, overwrite, inputs=[memory, dataset, textons])
     if rotations and (top_k is not None or matrix_path is not None):
         raise InputError("--top-k and --matrix score views as they are; they do not combine with --rotations")
+    _open_for_reading(memory)
     mem = load_memory(memory)
     if not mem.representation:
         raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")
@@ -174,6 +175,14 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
                 np.save(fh, matrix)
     info(f"scored {len(table)} frames of {ds.name} against {memory} → {output}"
          + (f" (familiarity matrix {matrix.shape[0]} × {matrix.shape[1]} → {matrix_path})" if matrix is not None else ""))
+
+
+def _open_for_reading(path: Path) -> None:
+    """An existing file that cannot be opened fails here as what it is (``<path>: permission denied``, exit 1),
+    not as a damaged memory; a missing one is the loader's to report."""
+    if path.is_file():
+        with open(path, "rb"):
+            pass
 
 
 def _score_with_matches(model, ds, positions, top_k, want_matrix):

@@ -29,7 +29,8 @@ __all__ = [
     "Option", "deprecated", "RENAMES",
     "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
     "parse_size", "parse_xy",
-    "output_option", "overwrite_option", "jobs_option", "seed_option", "size_option", "every_option",
+    "output_option", "overwrite_option", "jobs_option", "seed_option", "MAX_SEED", "follow_symlinks_option",
+    "size_option", "every_option", "MAX_SPAN", "MAX_INFOMAX_UNITS", "MAX_INFOMAX_EPOCHS",
     "hfov_option", "rotate_option", "flip_option", "room_box_option", "capture_height_option", "load_world_with_room", "supersample_option", "render_supersample_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
     "route_length_option", "step_option",
     "representation_option", "representations_option", "memory_option", "raw_size_option",
@@ -242,8 +243,9 @@ class _FloatsType(_ParsedType):
     name = "X[,X…]"
 
     def __init__(self, what: str, example: str, minimum: float | None = None, metavar: str = "X[,X…]",
-                 count: int | None = None):
+                 count: int | None = None, maximum: float | None = None):
         self.what, self.example, self.minimum, self.name, self.count = what, example, minimum, metavar, count
+        self.maximum = maximum
 
     def parse(self, text):
         try:
@@ -259,6 +261,8 @@ class _FloatsType(_ParsedType):
                 raise click.BadParameter(f"{text!r}: {v} is not a finite number")
             if self.minimum is not None and v < self.minimum:
                 raise click.BadParameter(f"{text!r}: {self.what} must be >= {self.minimum:g}, got {v:g}")
+            if self.maximum is not None and v > self.maximum:
+                raise click.BadParameter(f"{text!r}: {self.what} must be <= {self.maximum:g}, got {v:g}")
         return values
 
 
@@ -370,7 +374,11 @@ XY = _XYType()
 CROP = _CropType()
 REPRESENTATION = _RepresentationType()
 REPRESENTATIONS = _RepresentationsType()
-SPANS = _FloatsType("degrees", "0,10,20", minimum=0.0, metavar="DEG[,DEG…]")
+#: Largest smoothing span: ten full turns in degrees (a circular span over 360° is refused by the
+#: analysis anyway), or every heading of a 0.1° grid in samples (MATLAB's smooth reduces a longer span
+#: to the curve's length). Above it a span is a typo (1e308), not a smoothing.
+MAX_SPAN = 3600.0
+SPANS = _FloatsType("degrees", "0,10,20", minimum=0.0, maximum=MAX_SPAN, metavar="DEG[,DEG…]")
 SPEEDS = _FloatsType("relative speeds", "0.8,1,1.2", metavar="X[,X…]")
 RATE = _RateType()
 ROOM_BOX = _FloatsType("numbers of metres", "-3,3,-2,2,-1.5,1.2", metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX", count=6)
@@ -397,7 +405,7 @@ def output_option(help: str, folder: bool = True, stdout: bool = False, **kwargs
 
     if stdout:
         help = f"{help} '-' writes it to standard output."
-    return click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path, allow_dash=stdout),
+    return click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path, allow_dash=stdout, readable=False),
                         metavar="DIR" if folder else "FILE", help=help, cls=Option,
                         **({} if stdout else {"callback": no_stdout}), **kwargs)
 
@@ -466,9 +474,18 @@ def figure_options(default_dpi: float = 100) -> Callable:
 
 jobs_option = click.option("--jobs", "-j", type=click.IntRange(1, None), default=1, show_default=True,
                            help="Parallel workers.", cls=Option, library_names=("n_jobs",))
-seed_option = click.option("--seed", type=int, default=0, show_default=True, cls=Option,
+#: Seeds are what numpy's and scikit-learn's generators take: 0 … 2**32 − 1.
+MAX_SEED = 2**32 - 1
+seed_option = click.option("--seed", type=click.IntRange(0, MAX_SEED), default=0, show_default=True, cls=Option,
                            library_names=("random_state",),
                            help="Random seed (texton sampling, Infomax weights, routes; runs repeat exactly).")
+
+#: ``--follow-symlinks``: read files that symbolic links in an input folder point to outside it. One name,
+#: one help everywhere; without it a link out of the folder is refused (docs/terminal.md, "Paths").
+follow_symlinks_option = click.option(
+    "--follow-symlinks", "follow_symlinks", is_flag=True, cls=Option,
+    help="Read files that symbolic links in the input folder point to outside it (a folder of links into a "
+         "larger collection); without it such links are refused. Recorded in run.json.")
 
 # Caps for the rare real need (famcli/infra/limits.py); one name in every command.
 max_pixels_option = click.option("--max-pixels", type=click.IntRange(1, None), default=MAX_FRAME_PIXELS, show_default=True,
@@ -636,7 +653,7 @@ normalise_option = click.option(
 
 def textons_option(role: str = "default: train one on the dataset") -> Callable:
     """``--textons DICT.npz``: a texton dictionary file (``role`` says what happens without one)."""
-    return click.option("--textons", "textons", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    return click.option("--textons", "textons", type=click.Path(dir_okay=False, path_type=Path, readable=False), default=None,
                         cls=Option, library_names=("dictionary",),
                         help=f"Texton dictionary (.npz from famcli train-textons); {role}.")
 
@@ -644,7 +661,7 @@ def textons_option(role: str = "default: train one on the dataset") -> Callable:
 n_textons_option = click.option("--n-textons", "n_textons", type=click.IntRange(1, None), default=50,
                                 show_default=True, cls=Option, help="Number of textons K (k-means clusters).")
 patches_per_image_option = click.option(
-    "--patches-per-image", "patches_per_image", type=click.IntRange(1, None), default=None, cls=Option,
+    "--patches-per-image", "patches_per_image", type=click.IntRange(1, MAX_FRAME_PIXELS), default=None, cls=Option,
     help="Textons: encode a seeded random sample of N patches per frame [default: all patches].")
 
 
@@ -653,11 +670,15 @@ def crop_option(default: str | None = None) -> Callable:
                         help="Stored part of each view: centre-third (thesis), full, or width fractions X0,X1.")
 
 
-infomax_units_option = click.option("--infomax-units", "infomax_units", type=click.IntRange(1, None), default=200,
-                                    show_default=True, cls=Option, library_names=("n_novelty", "n_units"),
+#: Infomax's caps: the thesis uses 200 units and 500 epochs; a hundred or a thousand times that is a
+#: typo (the weights alone of 10**7 units over 2304 inputs would take 184 GB; 10**20 epochs never end).
+MAX_INFOMAX_UNITS = 100_000
+MAX_INFOMAX_EPOCHS = 1_000_000
+infomax_units_option = click.option("--infomax-units", "infomax_units", type=click.IntRange(1, MAX_INFOMAX_UNITS),
+                                    default=200, show_default=True, cls=Option, library_names=("n_novelty", "n_units"),
                                     help="Infomax: novelty units M.")
-infomax_epochs_option = click.option("--infomax-epochs", "infomax_epochs", type=click.IntRange(1, None), default=500,
-                                     show_default=True, cls=Option, library_names=("epochs",),
+infomax_epochs_option = click.option("--infomax-epochs", "infomax_epochs", type=click.IntRange(1, MAX_INFOMAX_EPOCHS),
+                                     default=500, show_default=True, cls=Option, library_names=("epochs",),
                                      help="Infomax: presentations of each training vector.")
 learning_rate_option = click.option("--learning-rate", "learning_rate", type=click.FloatRange(min=0, min_open=True),
                                     default=1e-3, show_default=True, cls=Option, help="Infomax: learning rate η.")

@@ -15,7 +15,7 @@ from typing import Any
 
 import click
 
-__all__ = ["table_json", "echo_json", "echo_table_json", "write_table_file"]
+__all__ = ["table_json", "echo_json", "echo_table_json", "write_table_file", "check_stdout"]
 
 
 def _plain(value: Any) -> Any:
@@ -38,14 +38,37 @@ def table_json(table) -> str:
     return json.dumps(records, indent=2, ensure_ascii=False)
 
 
+def check_stdout() -> None:
+    """Refuse to print a result to a closed standard output (``famcli … --json >&-``): click would drop it silently.
+
+    Raises :class:`~famcli.infra.errors.OutputError`; a command calls it before its work when stdout is its output.
+    """
+    from famcli.infra.atomic import STDOUT, check_output
+
+    check_output(STDOUT, overwrite=True, streams=True)
+
+
+def _echo(text: str) -> None:
+    check_stdout()
+    try:
+        click.echo(text)
+    except BrokenPipeError:  # `| head` closed the pipe: the reader took what it wanted
+        raise
+    except OSError as exc:
+        from famcli.infra.atomic import os_error_cause
+        from famcli.infra.errors import OutputError
+
+        raise OutputError(f"cannot write standard output: {os_error_cause(exc) or exc.strerror}") from None
+
+
 def echo_json(document: Any) -> None:
-    """Print a JSON document on stdout."""
-    click.echo(json.dumps(document, indent=2, ensure_ascii=False))
+    """Print a JSON document on stdout (OutputError when stdout is closed or full)."""
+    _echo(json.dumps(document, indent=2, ensure_ascii=False))
 
 
 def echo_table_json(table) -> None:
-    """Print a DataFrame as a JSON list of records on stdout."""
-    click.echo(table_json(table))
+    """Print a DataFrame as a JSON list of records on stdout (OutputError when stdout is closed or full)."""
+    _echo(table_json(table))
 
 
 def write_table_file(table, path: Path, as_json: bool = False) -> None:

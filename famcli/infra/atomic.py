@@ -58,6 +58,29 @@ def is_stream(target: os.PathLike | str) -> bool:
     return path in (*_STDOUT_PATHS, *_STDERR_PATHS, "/dev/null") or path.startswith(("/dev/fd/", "/proc/self/fd/"))
 
 
+def _stdout_closed() -> bool:
+    """Whether standard output is closed (``famcli … -o - >&-``): Python then has no ``sys.stdout``."""
+    import sys
+
+    stream = sys.stdout
+    if stream is None:
+        return True
+    try:
+        fd = stream.fileno()
+    except (AttributeError, ValueError, OSError):  # a Python stream (a notebook's, a test's): open
+        return False
+    try:
+        os.fstat(fd)
+    except OSError:
+        return True
+    return False
+
+
+def _stream_name(target: os.PathLike | str) -> str:
+    text = os.fspath(target)
+    return "standard output" if text == STDOUT or os.path.abspath(text) in _STDOUT_PATHS else text
+
+
 def _write_through(tmp: Path, target: Path) -> None:
     """Copy the finished temporary file into the stream ``target`` (standard output, a pipe, /dev/null)."""
     import sys
@@ -65,19 +88,26 @@ def _write_through(tmp: Path, target: Path) -> None:
     data = tmp.read_bytes()
     text = os.fspath(target)
     path = os.path.abspath(text)
-    stream = sys.stdout if text == STDOUT or path in _STDOUT_PATHS else sys.stderr if path in _STDERR_PATHS else None
-    if stream is not None:
-        stream.flush()
-        buffer = getattr(stream, "buffer", None)
-        if buffer is not None:
-            buffer.write(data)
-            buffer.flush()
-        else:  # a text stream without bytes (a notebook's, a test's): the output is text (CSV, JSON)
-            stream.write(data.decode("utf-8"))
+    to_stdout = text == STDOUT or path in _STDOUT_PATHS
+    if to_stdout and _stdout_closed():
+        raise OutputError("cannot write standard output: it is closed (nothing was written)")
+    stream = sys.stdout if to_stdout else sys.stderr if path in _STDERR_PATHS else None
+    try:
+        if stream is not None:
             stream.flush()
-        return
-    with open(target, "ab") as fh:  # a pipe, /dev/null: appending is writing; never truncate what the shell opened
-        fh.write(data)
+            buffer = getattr(stream, "buffer", None)
+            if buffer is not None:
+                buffer.write(data)
+                buffer.flush()
+            else:  # a text stream without bytes (a notebook's, a test's): the output is text (CSV, JSON)
+                stream.write(data.decode("utf-8"))
+                stream.flush()
+            return
+        with open(target, "ab") as fh:  # a pipe, /dev/null: appending is writing; never truncate what the shell opened
+            fh.write(data)
+    except OSError as exc:  # a closed pipe, a full disk behind the redirection
+        cause = os_error_cause(exc) or ("the reader closed it" if isinstance(exc, BrokenPipeError) else exc.strerror)
+        raise OutputError(f"cannot write {_stream_name(target)}: {cause}") from None
 
 # Causes of an OSError that lie in the user's environment, not in famcli.
 _CAUSES = {
@@ -102,9 +132,14 @@ def os_error_cause(exc: BaseException) -> str | None:
 # -- checks ------------------------------------------------------------------------------------------
 
 
+def _real(path: os.PathLike | str) -> Path:
+    """The real path (after symlinks; a looping link stays as it is, never an exception)."""
+    return Path(os.path.realpath(path))
+
+
 def _relation(output: Path, source: Path) -> str | None:
     """How an output path stands to an input path: 'is', 'contains', 'lies inside', or None."""
-    out, src = output.resolve(), source.resolve()  # after symlinks
+    out, src = _real(output), _real(source)  # after symlinks
     if out == src or (out.exists() and src.exists() and os.path.samefile(out, src)):
         return "is"
     if out in src.parents:
@@ -112,6 +147,43 @@ def _relation(output: Path, source: Path) -> str | None:
     if src in out.parents:
         return "lies inside"
     return None
+
+
+#: How deep into an input folder :func:`_linked_inputs` looks for links: a dataset's frames/, a bag's files.
+_LINK_SCAN_DEPTH = 2
+#: At most this many entries are looked at per input folder (an input that is a whole disk stays cheap).
+_LINK_SCAN_ENTRIES = 200_000
+
+
+def _linked_inputs(folder: Path) -> list[tuple[Path, Path]]:
+    """(link, real path) of every symbolic link in ``folder`` (two levels deep) that leads out of it.
+
+    A run reading ``folder`` reads what those links point to, so an output must not replace
+    that either: ``ln -s ~/victim.png DS/frames/a.png; famcli score … DS -o ~/victim.png``.
+    """
+    root_real = _real(folder)
+    found: list[tuple[Path, Path]] = []
+    seen = 0
+    level = [folder]
+    for _depth in range(_LINK_SCAN_DEPTH):
+        below = []
+        for d in level:
+            try:
+                with os.scandir(d) as it:
+                    for entry in it:
+                        seen += 1
+                        if seen > _LINK_SCAN_ENTRIES:
+                            return found
+                        if entry.is_symlink():
+                            real = _real(entry.path)
+                            if real != root_real and root_real not in real.parents and real.exists():
+                                found.append((Path(entry.path), real))
+                        elif entry.is_dir(follow_symlinks=False):
+                            below.append(Path(entry.path))
+            except OSError:  # unreadable: the reader will say
+                continue
+        level = below
+    return found
 
 
 def check_output(target: os.PathLike | str, overwrite: bool,
@@ -124,7 +196,9 @@ def check_output(target: os.PathLike | str, overwrite: bool,
     overwrite : whether an existing ``target`` may be replaced.
     inputs : the files and folders the run reads (``None`` entries and paths
         that do not exist are skipped). The output must not be one of them,
-        contain one or lie inside one, whatever ``overwrite`` says.
+        contain one or lie inside one, whatever ``overwrite`` says — after
+        symlinks, and also for what links inside an input folder point to
+        (the files the run reads through them).
     streams : whether ``target`` may be a stream (:func:`is_stream`: ``-`` for
         standard output, ``/dev/stdout``, ``/dev/null`` …) that a single file
         is written through (``atomic_file(..., streams=True)``). Otherwise a
@@ -135,30 +209,41 @@ def check_output(target: os.PathLike | str, overwrite: bool,
     Raises
     ------
     InputError
-        The output is, contains or lies inside an input; or its folder is missing.
+        The output is, contains or lies inside an input; it is a device; or its folder is missing.
     OutputExistsError
         ``target`` exists and ``overwrite`` is false.
     OutputError
-        The output's folder is on a read-only file system or not writable.
+        The output's folder is on a read-only file system or not writable; standard output is closed.
     """
     if streams and is_stream(target):
+        if os.fspath(target) == STDOUT or os.path.abspath(os.fspath(target)) in _STDOUT_PATHS:
+            if _stdout_closed():
+                raise OutputError("cannot write standard output: it is closed")
         return  # written through, never renamed over (atomic_file)
     target = Path(target)
     for source in inputs:
-        if source is None or not Path(source).exists():
+        if source is None or not (Path(source).exists() or Path(source).is_symlink()):
             continue
-        relation = _relation(target, Path(source))
+        source = Path(source)
+        relation = _relation(target, source)
         if relation:
             raise InputError(f"the output {target} {relation} the input {source}: "
                              "write the output outside every input")
+        if source.is_dir():
+            for link, real in _linked_inputs(source):
+                relation = _relation(target, real)
+                if relation:
+                    raise InputError(f"the output {target} {relation} the input {link} (a link to {real}): "
+                                     "write the output outside every input")
     if target.is_symlink() and overwrite:
         raise InputError(f"{target} is a symbolic link (to {os.readlink(target)}); famcli replaces files and "
                          "folders, never links: give the path it points to, or remove the link")
+    if target.exists() and not (target.is_file() or target.is_dir()):
+        # before "already exists": /dev/full or a FIFO is no output at all, and --overwrite must never
+        # turn /dev/null (or a FIFO, a socket) into a regular file
+        raise InputError(f"{target} is a device or special file, not an output famcli can write or replace")
     if (target.exists() or target.is_symlink()) and not overwrite:
         raise OutputExistsError(f"{target} already exists (use `overwrite` to replace it)")
-    if target.exists() and not (target.is_file() or target.is_dir()):
-        # --overwrite must never turn /dev/null (or a FIFO, a socket) into a regular file
-        raise InputError(f"{target} is a device or special file, not an output famcli can write or replace")
     parent = target.absolute().parent
     if not parent.is_dir():
         raise InputError(f"the folder for the output {target} does not exist: {parent}")

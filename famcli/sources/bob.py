@@ -142,6 +142,12 @@ def read_bob_entries(path: os.PathLike | str) -> pd.DataFrame:
             if bad.any():
                 i = int(np.flatnonzero(bad.to_numpy())[0])
                 raise DatasetError(f"{path}: row {i + 1}, column '{col}': {values.iloc[i]!r} is not a number")
+            # 1e999 parses as inf, nan as NaN: no position or angle (written back as "unknown" otherwise)
+            infinite = ~np.isfinite(num.to_numpy(dtype=float)) & (values != "").to_numpy()
+            if infinite.any():
+                i = int(np.flatnonzero(infinite)[0])
+                raise DatasetError(f"{path}: row {i + 1}, column '{col}': {values.iloc[i]!r} is not a finite number "
+                                   "(leave the cell empty when it is unknown)")
             out[name] = num.astype(float)
         elif name in ("grid_x", "grid_y", "grid_z", "frame"):
             num = pd.to_numeric(values, errors="coerce")
@@ -289,7 +295,8 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
                 fields["frame"] = int(entries["frame"].iat[i])
             for col in extras:
                 fields[col] = entries[col].iat[i]
-            w.add_existing(resolve_image_file(folder, entries["filename"].iat[i]), stem=src.stem, **fields)
+            # columns=: an extra BoB column may be named like a parameter (stem, src)
+            w.add_existing(resolve_image_file(folder, entries["filename"].iat[i]), stem=src.stem, columns=fields)
         if res and len(res) == 2:
             w.meta["camera"] = {"width": int(res[0]), "height": int(res[1]), "hfov_deg": None}  # BoB records no field of view
         write_run_json(w.tmp, inputs={"database": {"path": str(folder),

@@ -3,7 +3,9 @@
 Images (``.png``, ``.jpg``, ``.jpeg``, ``.bmp``, ``.tif``, ``.tiff``, any case)
 directly inside the folder are taken in natural order (``img2`` before
 ``img10``), decoded (so a corrupt file is reported by name) and written as the
-dataset's frames. A poses CSV is joined by file name: its ``file`` column names
+dataset's frames. A symbolic link that leads out of the folder is refused unless
+``follow_symlinks`` is given; a dangling or looping link, or an image name that is
+not a regular file (a FIFO), is left out with a warning naming it. A poses CSV is joined by file name: its ``file`` column names
 an image in the folder, any frame column (``t``, ``x``, ``y``, ``z``,
 ``heading_deg``, ``pitch_deg``, ``roll_deg``, ``place``, ``sequence``,
 ``index``) fills that column, and any other column is kept as an extra column.
@@ -14,6 +16,7 @@ from __future__ import annotations
 import csv
 import os
 import re
+import stat
 import time
 from pathlib import Path
 
@@ -22,7 +25,8 @@ import cv2
 from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.sources import warn_unknown_columns, csv_header, csv_number, csv_rows, open_text_csv
 from famcli.infra.atomic import check_output
-from famcli.dataset import FRAME_COLUMNS, MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, read_image, resolve_inside
+from famcli.dataset import (FRAME_COLUMNS, MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, link_problem, read_image,
+                            resolve_inside)
 from famcli.infra.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.infra.errors import InputError
 from famcli.infra.progress import progress, warn
@@ -49,7 +53,22 @@ def list_images(directory: os.PathLike | str) -> list[Path]:
     directory = Path(directory)
     if not directory.is_dir():
         raise InputError(f"image folder not found: {directory}")
-    files = [p for p in directory.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES]
+    files = []
+    for p in directory.iterdir():
+        if p.suffix.lower() not in IMAGE_SUFFIXES:
+            continue
+        problem = link_problem(p)
+        if problem:  # said, not skipped silently: the user may expect that image in the dataset
+            warn(f"{p} is {problem}: left out")
+            continue
+        try:
+            mode = p.stat().st_mode
+        except OSError:
+            continue
+        if stat.S_ISREG(mode):
+            files.append(p)
+        elif not stat.S_ISDIR(mode):
+            warn(f"{p} is not a regular file (a FIFO, socket or device): left out")
     if not files:
         raise InputError(f"no images ({', '.join(s[1:] for s in IMAGE_SUFFIXES)}) in {directory}")
     return sorted(files, key=lambda p: natural_key(p.name))
@@ -115,6 +134,7 @@ def extract_images(
     overwrite: bool = False,
     name: str | None = None,
     max_pixels: int = MAX_FRAME_PIXELS,
+    follow_symlinks: bool = False,
 ) -> Path:
     """Write the images of a folder as a dataset (sequence = the folder's name).
 
@@ -129,9 +149,11 @@ def extract_images(
     gray : write greyscale frames.
     image_format : ``png`` or ``jpg``.
     max_pixels : cap on a frame's pixels (:mod:`famcli.infra.limits`), for ``size``
-        and for every image read.
+        and for every image read (from its header, before it is decoded).
+    follow_symlinks : read images that are symbolic links to files outside
+        ``directory`` (a folder of links into a larger collection); recorded in run.json.
 
-    Every image must lie inside ``directory`` after symlinks.
+    Without ``follow_symlinks`` every image must lie inside ``directory`` after symlinks.
 
     Returns
     -------
@@ -143,7 +165,7 @@ def extract_images(
         check_frame_size(size[0], size[1], max_pixels)
     files = list_images(directory)
     for path in files:
-        resolve_inside(directory, path.name)  # a symlink out of the folder is refused
+        resolve_inside(directory, path.name, follow_symlinks=follow_symlinks)  # a symlink out is refused unless followed
     table = read_poses(poses) if poses is not None else {}
     names = {p.name for p in files}
     unknown = [n for n in table if n not in names]
@@ -161,8 +183,7 @@ def extract_images(
                        description=f"images from the folder {directory.name}") as w:
         shapes: set[tuple[int, int]] = set()
         for k, path in enumerate(progress(files, desc="images", unit="image")):
-            img = read_image(path, gray=gray)
-            check_frame_size(img.shape[1], img.shape[0], max_pixels, param="directory")
+            img = read_image(path, gray=gray, max_pixels=max_pixels)  # the header's size is checked before decoding
             target = None if size is None else size_keeping_aspect(size, (img.shape[1], img.shape[0]))
             if target is not None and (img.shape[1], img.shape[0]) != target:
                 warn_aspect_change((img.shape[1], img.shape[0]), target, str(directory))
@@ -170,7 +191,7 @@ def extract_images(
                 img = cv2.resize(img, target, interpolation=cv2.INTER_AREA)
             fields = {"sequence": sequence, "index": k}
             fields.update(table.get(path.name, {}))
-            w.add(img, stem=path.stem, **fields)
+            w.add(img, stem=path.stem, columns=fields)  # a mapping: a column may be named stem, image, self …
             shapes.add(img.shape[:2])
         if len(shapes) > 1:
             warn(f"the images in {directory} differ in size ({len(shapes)} sizes); "
@@ -178,7 +199,8 @@ def extract_images(
         write_run_json(
             w.tmp,
             inputs={"images": str(directory), **({"poses": {"path": str(poses), "sha256": sha256_file(poses)}} if poses else {})},
-            parameters={"size": list(size) if size else None, "gray": gray, "image_format": image_format},
+            parameters={"size": list(size) if size else None, "gray": gray, "image_format": image_format,
+                        "max_pixels": max_pixels, "follow_symlinks": follow_symlinks},
             timings_s={"extract": time.perf_counter() - t0},
         )
     return Path(out)

@@ -675,6 +675,10 @@ def _extract_one(w: DatasetWriter, job: _VideoJob, sel: _Selection, rotation: bo
     if stats["reached_end"] and stats["announced"] and stats["decoded"] < stats["announced"]:
         _warn(f"{p}: decoded {stats['decoded']} of the {stats['announced']} frames its container "
               f"announces (truncated or corrupt file?); extracted what decodes{ffmpeg}")
+    if rotation and not stats["t_last_s"] > stats["t_first_s"]:
+        # One frame is no turn: the formula would still give it a heading (its own frame period as the span).
+        raise ParameterError("rotation", f"{p}: the selected span (0 s, one frame) is too short to label a turn: "
+                                         "`rotation` needs at least two frames in the span")
     if rotation:
         # The span's end is known only after decoding it, so headings are filled in afterwards.
         headings = _turn_headings_deg(times, stats, job.start_heading_deg, direction)
