@@ -111,7 +111,7 @@ def _check_header(path: Path, channels: int, max_pixels: int) -> tuple[int, int]
     try:
         check_frame_size(size[0], size[1], max_pixels, param="max_pixels")
         # decoded (BGR) and converted (RGB): two copies at once
-        check_memory(2.0 * channels * size[0] * size[1], f"decoding {path} ({size[0]}x{size[1]} pixels)",
+        check_memory(2.0 * channels * size[0] * size[1], f"decoding the image ({size[0]}x{size[1]} pixels)",
                      param="max_pixels")
     except ParameterError as exc:
         raise ParameterError(exc.param, f"{path}: {exc}") from None
