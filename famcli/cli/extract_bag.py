@@ -100,11 +100,12 @@ def _only_image_topic(src, bags) -> str:
     """The image topic of BAGS when they have exactly one (said in a note); otherwise an error listing them."""
     from famcli.infra.progress import info
 
-    topics = sorted({t.topic for path in bags for t in src.list_topics(path) if t.is_image})
-    if not topics:
-        which = "the bag has" if len(bags) == 1 else f"the {len(bags)} bags have"
-        raise InputError(f"{which} no image topics (sensor_msgs/Image or CompressedImage): nothing to extract "
-                         "(famcli extract bag --list shows the topics)")
+    listed = [t for path in bags for t in src.list_topics(path)]
+    topics = sorted({t.topic for t in listed if t.is_image})
+    if not topics:  # said as extract_bag says it for a --topic, not as a missing option
+        others = ", ".join(sorted({f"{t.topic} ({t.msgtype})" for t in listed})) or "none"
+        raise InputError(f"{', '.join(str(b) for b in bags)} {'has' if len(bags) == 1 else 'have'} no image topics "
+                         f"(sensor_msgs/Image or CompressedImage): nothing to extract; topics: {others}")
     if len(topics) != 1:
         raise InputError(f"missing option --topic; image topics: {', '.join(topics)}")
     info(f"using image topic {topics[0]}, the only one in the bag{'s' * (len(bags) > 1)}")
