@@ -57,9 +57,9 @@ _OUTPUT_NAMES = ("o", "output", "out")
 def parse_dask_timeout(text: str | float) -> str | float:
     """A Dask time (``10s``, ``500ms``, ``2m``; a bare number is seconds) checked as Dask reads it.
 
-    Returns the time in seconds (or ``text`` unchanged where Dask is not installed: no scheduler can be
-    reached then anyway). Raises :class:`ParameterError` for ``dask_timeout`` when it is not a positive,
-    finite time (``banana``, ``-5s``).
+    Returns ``text`` as given, once Dask has read it (unchecked where Dask is not installed: no scheduler
+    can be reached then anyway). Raises :class:`ParameterError` for ``dask_timeout`` when it is not a
+    positive, finite time (``banana``, ``-5s``; Dask writes minutes ``m``, not ``min``).
     """
     try:
         from dask.utils import parse_timedelta
@@ -71,7 +71,7 @@ def parse_dask_timeout(text: str | float) -> str | float:
         raise ParameterError("dask_timeout", f"`dask_timeout` {text!r} is not a time (e.g. 10s, 500ms, 2m)") from None
     if not (seconds > 0 and seconds < float("inf")):
         raise ParameterError("dask_timeout", f"`dask_timeout` must be a positive time (e.g. 10s), got {text!r}")
-    return seconds
+    return text
 
 
 def parse_grid(specs: Sequence[str]) -> list[tuple[str, list[str]]]:

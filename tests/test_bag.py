@@ -367,7 +367,8 @@ def test_missing_topic_option_without_image_topics(tmp_path, cli):
     # (One image topic is taken without --topic, several are listed: the two tests below.)
     bag = write_image_bag(tmp_path / "p", [], [(0.0, 0.0, 0.0, 0.0, 0.0)], image_topic=None, kind="ros2-mcap")
     res = cli("extract", "bag", bag, "-o", tmp_path / "out")
-    assert_user_error(res, "missing option --topic", "image topics: none")
+    # no --topic could help: said as the bag's content, not as a missing option (issue 26)
+    assert_user_error(res, "p has no image topics", "nothing to extract; topics: /pose")
     res = cli("extract", "bag", "--list", tmp_path / "nothing.bag")
     assert_user_error(res, "bag not found")
     assert _left(tmp_path, {"p"}) == []

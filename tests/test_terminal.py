@@ -314,7 +314,7 @@ def test_dask_timeout_reaches_the_client(monkeypatch, tmp_path):
         raise OSError("refused")
 
     monkeypatch.setattr(distributed, "Client", client)
-    for env, option, want in ((None, [], "10s"), ("3s", [], "3s"), ("3s", ["--dask-timeout", "1min"], "1min")):
+    for env, option, want in ((None, [], "10s"), ("3s", [], "3s"), ("3s", ["--dask-timeout", "2m"], "2m")):
         if env:
             monkeypatch.setenv("FAMCLI_DASK_TIMEOUT", env)
         r = run_cli("sweep", "-o", tmp_path / "s", "--scheduler", "tcp://127.0.0.1:9", *option, "--",

@@ -54,7 +54,7 @@ class _DaskTime(click.ParamType):
                    "number is seconds).")
 @overwrite_option
 @click.argument("command", nargs=-1, type=click.UNPROCESSED, required=True)
-def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, dask_timeout: float | str, overwrite: bool,
+def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, dask_timeout: str, overwrite: bool,
           command: tuple[str, ...]) -> None:
     """Run a famcli COMMAND at every point of a parameter grid and collect one table.
 
