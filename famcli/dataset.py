@@ -16,11 +16,13 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import errno
+import io
 import math
 import os
 import stat
 import warnings
 import shutil
+import struct
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping, Sequence
 
@@ -66,24 +68,35 @@ CONVENTIONS = {
 }
 
 
-def image_header_size(path: os.PathLike | str) -> tuple[int, int] | None:
-    """(width, height) of an image file from its header alone (Pillow's lazy open), never decoding it.
+def image_header_size(source: os.PathLike | str | bytes | memoryview | np.ndarray) -> tuple[int, int] | None:
+    """(width, height) of an image from its header alone (Pillow's lazy open), never decoding it.
 
-    None when Pillow cannot tell (a format it does not know, a damaged header: decoding will say).
-    Raises :class:`InputError` for a header of more pixels than Pillow's own bomb limit
+    ``source`` is a file or the file's bytes. None when Pillow cannot tell (a format it does not
+    know, a damaged header: decoding will say). Raises :class:`ParameterError` (``max_pixels``) via
+    :func:`_check_header` callers for a header of more pixels than Pillow's own bomb limit
     (``PIL.Image.MAX_IMAGE_PIXELS`` × 2, 178,956,970 by default), whose exact size Pillow does not give.
     """
     from PIL import Image
 
+    if isinstance(source, np.ndarray):
+        source = memoryview(source)
+    if isinstance(source, (bytes, memoryview)) and bytes(source[:8]) == _PNG_SIGNATURE and bytes(source[12:16]) == b"IHDR":
+        # famcli's own frames are PNGs, read by the thousand: their IHDR (always the first chunk, width and
+        # height big-endian) costs a microsecond, Pillow's open fifty; Pillow reads every other format
+        width, height = struct.unpack(">II", bytes(source[16:24]))
+        return int(width), int(height)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # famcli's own cap applies below
-            with Image.open(path) as im:
+            with Image.open(io.BytesIO(source) if isinstance(source, (bytes, memoryview)) else source) as im:
                 return int(im.size[0]), int(im.size[1])
     except Image.DecompressionBombError:
         raise _HugeHeader(2 * (Image.MAX_IMAGE_PIXELS or 0)) from None
     except Exception:  # not a format Pillow reads, or a damaged header: OpenCV's decode decides
         return None
+
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 class _HugeHeader(Exception):
@@ -92,14 +105,19 @@ class _HugeHeader(Exception):
         self.pixels = pixels
 
 
-def _check_header(path: Path, channels: int, max_pixels: int) -> tuple[int, int] | None:
+#: Below this many bytes decoded, a frame is not checked against the free memory (reading
+#: /proc/meminfo for every small frame would cost more than decoding it).
+_MEMORY_CHECK_BYTES = 64 << 20
+
+
+def _check_header(path: Path, data: np.ndarray, channels: int, max_pixels: int) -> tuple[int, int] | None:
     """Refuse an image whose header asks for more pixels than ``max_pixels`` or more memory than is free.
 
     A PNG of a few hundred kB can declare 30000x30000 pixels (2.7 GB decoded): the size is read
-    from the header, before OpenCV allocates anything.
+    from the header in ``data`` (the file's bytes), before OpenCV allocates anything.
     """
     try:
-        size = image_header_size(path)
+        size = image_header_size(data)
     except _HugeHeader as exc:
         if exc.pixels and max_pixels < exc.pixels:
             raise ParameterError("max_pixels", f"{path}: its header declares more than {exc.pixels:,} pixels, above "
@@ -110,9 +128,9 @@ def _check_header(path: Path, channels: int, max_pixels: int) -> tuple[int, int]
         return None
     try:
         check_frame_size(size[0], size[1], max_pixels, param="max_pixels")
-        # decoded (BGR) and converted (RGB): two copies at once
-        check_memory(2.0 * channels * size[0] * size[1], f"decoding the image ({size[0]}x{size[1]} pixels)",
-                     param="max_pixels")
+        needed = 2.0 * channels * size[0] * size[1]  # decoded (BGR) and converted (RGB): two copies at once
+        if needed > _MEMORY_CHECK_BYTES:
+            check_memory(needed, f"decoding the image ({size[0]}x{size[1]} pixels)", param="max_pixels")
     except ParameterError as exc:
         raise ParameterError(exc.param, f"{path}: {exc}") from None
     return size
@@ -145,9 +163,9 @@ def read_image(path: os.PathLike | str, gray: bool = False, max_pixels: int = MA
         raise InputError(f"image {path} is not a regular file ({_kind(info.st_mode)})")
     if info.st_size == 0:
         raise InputError(f"image {path} is empty (0 bytes)")
-    size = _check_header(path, 1 if gray else 3, max_pixels)
+    data = np.fromfile(path, dtype=np.uint8)
+    size = _check_header(path, data, 1 if gray else 3, max_pixels)
     try:
-        data = np.fromfile(path, dtype=np.uint8)
         img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR)
         if img is not None and not gray:
             img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
@@ -251,9 +269,10 @@ def resolve_image_file(root: os.PathLike | str, rel: str, follow_symlinks: bool 
         raise InputError(f"image not found: {Path(root) / rel}")
     if real.stat().st_size == 0:
         raise InputError(f"image {Path(root) / rel} is empty (0 bytes)")
-    _check_header(real, 4, max_pixels)
+    data = np.fromfile(real, dtype=np.uint8)
+    _check_header(real, data, 4, max_pixels)
     try:
-        ok = cv2.imdecode(np.fromfile(real, dtype=np.uint8), cv2.IMREAD_UNCHANGED) is not None
+        ok = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) is not None
     except (cv2.error, MemoryError) as exc:
         if _out_of_memory(exc):
             raise InputError(f"not enough memory to decode image {Path(root) / rel}: free memory or raise the "
@@ -519,8 +538,11 @@ class Dataset:
         (made since :meth:`read`, or in a Dataset built by hand) is refused (DatasetError).
         """
         rel = self.frames["file"].iat[i]
-        real = os.path.realpath(os.path.join(str(self.root), rel))
-        if not _is_inside(self.root, rel) or not _under(real, os.path.realpath(self.root)):
+        resolver = self.__dict__.get("_resolver")
+        if resolver is None or resolver.root != self.root:  # folders' real paths looked up once, not per frame
+            resolver = self._resolver = _Resolver(self.root)
+        real = resolver.real(rel)
+        if not _is_inside(self.root, rel) or not _under(real, resolver.root_real):
             raise DatasetError(f"{self.root}: frame {rel!r} resolves to {real}, outside the folder: refusing to read it")
         try:
             return read_image(real, gray=gray)

@@ -48,6 +48,17 @@ def _forged_png(path: Path, width: int, height: int) -> Path:
     return path
 
 
+def _forged_jpeg(path: Path, width: int, height: int) -> Path:
+    """A real 16x16 baseline JPEG whose SOF0 segment declares width x height (read by Pillow, not by famcli)."""
+    ok, buf = cv2.imencode(".jpg", np.zeros((16, 16, 3), np.uint8))
+    data = bytearray(buf.tobytes())
+    sof = data.index(b"\xff\xc0")  # marker, length (2), precision (1), height (2), width (2)
+    assert ok
+    data[sof + 5:sof + 9] = struct.pack(">HH", height, width)
+    path.write_bytes(bytes(data))
+    return path
+
+
 @pytest.fixture(scope="module")
 def base(tmp_path_factory) -> Path:
     """DS (12 views of 32x18 cut from one panorama) and m.npz (a raw perfect memory of DS), made once."""
@@ -225,17 +236,20 @@ def test_merge_refuses_a_looping_frame_link(cli, case):
 # -- D4 (images): sizes read from the header, before decoding -------------------------------------------------
 
 
-@pytest.mark.parametrize("size,words", [
-    ((10000, 10000), ["a frame of 10000x10000 pixels (100,000,000 pixels", "above the limit of 67,108,864 pixels"]),
-    ((30000, 30000), ["its header declares more than", "above the limit of 67,108,864 pixels"]),
-], ids=["above-cap", "above-pillow-limit"])
-def test_a_forged_png_header_is_refused_before_decoding(cli, case, size, words):
+@pytest.mark.parametrize("kind,size,words", [
+    ("png", (10000, 10000), ["a frame of 10000x10000 pixels (100,000,000 pixels", "above the limit of 67,108,864"]),
+    ("png", (30000, 30000), ["a frame of 30000x30000 pixels (900,000,000 pixels, 2.7 GB as RGB)",
+                             "above the limit of 67,108,864"]),
+    ("jpg", (9000, 9000), ["a frame of 9000x9000 pixels (81,000,000 pixels", "above the limit of 67,108,864"]),
+    ("jpg", (30000, 30000), ["its header declares more than 178,956,970 pixels", "above the limit of 67,108,864"]),
+], ids=["png-above-cap", "png-30000", "jpeg-above-cap", "jpeg-above-pillow-limit"])
+def test_a_forged_image_header_is_refused_before_decoding(cli, case, kind, size, words):
     folder = case / "imgs"
     folder.mkdir()
     _png(folder / "a.png")
-    _forged_png(folder / "b.png", *size)
+    (_forged_png if kind == "png" else _forged_jpeg)(folder / f"b.{kind}", *size)
     before = hashes(folder)
-    _failed(cli("extract", "images", "imgs", "-o", "ds"), 1, ["imgs/b.png: ", *words, "--max-pixels"], case,
+    _failed(cli("extract", "images", "imgs", "-o", "ds"), 1, [f"imgs/b.{kind}: ", *words, "--max-pixels"], case,
             before, [folder])
     assert not (case / "ds").exists()
 
@@ -251,7 +265,7 @@ def test_a_forged_frame_in_a_dataset_is_refused_under_a_memory_limit(case):
         resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
 
     result = run(["score", "m.npz", "DS", "-o", "out.csv"], cwd=case, preexec_fn=limit)
-    check_failure(result, 1, ["DS/frames/pano_0003.png: its header declares more than", "above the limit"], case,
+    check_failure(result, 1, ["DS/frames/pano_0003.png: a frame of 30000x30000 pixels", "above the limit"], case,
                   before, [case / "DS"])
     assert not (case / "out.csv").exists()
 
