@@ -232,12 +232,14 @@ def format_bob_number(v: float) -> str:
 
 
 def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: bool = False,
-               name: str | None = None, headings_from_positions: bool = False) -> dict:
+               name: str | None = None, headings_from_positions: bool = False, follow_symlinks: bool = False) -> dict:
     """Import a BoB database into a famcli dataset (images copied unchanged).
 
     With ``headings_from_positions`` a route's headings are recomputed from its
     positions (:func:`route_bearings_from_positions_deg`), as BoB does, instead
     of taken from the CSV; the CSV's value is kept in ``bob_heading_deg``.
+    Images that are symbolic links out of ``folder`` are refused unless
+    ``follow_symlinks`` (recorded in run.json); the copies are files either way.
 
     Raises :class:`DatasetError` when images are missing (a metadata-only
     database), naming the first missing file and the count.
@@ -296,13 +298,15 @@ def import_bob(folder: os.PathLike | str, target: os.PathLike | str, overwrite: 
             for col in extras:
                 fields[col] = entries[col].iat[i]
             # columns=: an extra BoB column may be named like a parameter (stem, src)
-            w.add_existing(resolve_image_file(folder, entries["filename"].iat[i]), stem=src.stem, columns=fields)
+            w.add_existing(resolve_image_file(folder, entries["filename"].iat[i], follow_symlinks=follow_symlinks),
+                           stem=src.stem, columns=fields)
         if res and len(res) == 2:
             w.meta["camera"] = {"width": int(res[0]), "height": int(res[1]), "hfov_deg": None}  # BoB records no field of view
         write_run_json(w.tmp, inputs={"database": {"path": str(folder),
                                                    "sha256": {n: sha256_file(folder / n) for n in (ENTRIES_FILE, METADATA_FILE)
                                                               if (folder / n).is_file()}}},
-                       parameters={"name": name, "headings_from_positions": headings_from_positions},
+                       parameters={"name": name, "headings_from_positions": headings_from_positions,
+                                   "follow_symlinks": follow_symlinks},
                        frames=len(files), type=meta["type"])
     return {"frames": len(files), "type": meta["type"], "name": db_name}
 

@@ -455,3 +455,20 @@ def test_a_failed_fetch_leaves_no_cache_folder(cli, case):
                  "--base-url", "http://127.0.0.1:9")
     _failed(result, 1, ["could not download http://127.0.0.1:9/"], case)
     assert not (case / "cache").exists()
+
+
+def test_import_bob_follows_links_out_only_when_asked(case):
+    """The library side of ``--follow-symlinks`` for BoB databases (the CLI's extract bob does not pass it yet)."""
+    from famcli.infra.errors import InputError
+    from famcli.sources.bob import import_bob
+
+    _bob(case / "db", "100")
+    shutil.move(case / "db" / "image_00001.png", case / "elsewhere.png")
+    (case / "db" / "image_00001.png").symlink_to(case / "elsewhere.png")
+    with pytest.raises(InputError, match="'image_00001.png' resolves to .*elsewhere.png, outside the folder"):
+        import_bob(case / "db", case / "ds")
+    assert not (case / "ds").exists() and temporaries(case) == []
+    import_bob(case / "db", case / "ds", follow_symlinks=True)
+    assert json.loads((case / "ds" / "run.json").read_text())["parameters"]["follow_symlinks"] is True
+    copied = case / "ds" / "frames" / "image_00001.png"
+    assert not copied.is_symlink() and copied.read_bytes() == (case / "elsewhere.png").read_bytes()
