@@ -517,9 +517,9 @@ start_heading_option = click.option("--start-heading", "start_heading_deg", type
                                     cls=Option, help="Heading of the first frame of every turn, degrees.")
 
 
-start_option = click.option("--start", "start_s", type=float, default=None,
+start_option = click.option("--start", "start_s", type=click.FloatRange(min=0), default=None, cls=Option,
                             help="Skip frames before S seconds from the first frame [default: none skipped].")
-end_option = click.option("--end", "end_s", type=float, default=None,
+end_option = click.option("--end", "end_s", type=click.FloatRange(min=0), default=None, cls=Option,
                           help="Stop at S seconds from the first frame [default: the end].")
 
 
