@@ -8,25 +8,23 @@ A dataset is a folder::
       frames/        the images (PNG by default), paths relative to the folder
 
 Images in the library are RGB ``uint8`` arrays of shape (h, w, 3), or (h, w)
-for greyscale; OpenCV's BGR order never leaves this module and ``sources/``.
+for greyscale, read and written by :mod:`famcli.imagefile` (OpenCV's BGR order
+never leaves it and ``sources/``). Every file of a dataset is read after its
+symbolic links are resolved, and only inside the folder (:mod:`famcli.infra.paths`).
 """
 
 from __future__ import annotations
 
 import csv
 import datetime as _dt
-import errno
-import io
 import math
 import os
 import stat
 import warnings
 import shutil
-import struct
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping, Sequence
 
-import cv2
 import numpy as np
 import pandas as pd
 import yaml
@@ -35,8 +33,10 @@ import famcli
 from famcli.angles import wrap_deg
 from famcli.infra.atomic import atomic_dir, check_output
 from famcli.camera import Camera
-from famcli.infra.errors import DatasetError, InputError, ParameterError
-from famcli.infra.limits import MAX_FRAME_PIXELS, check_frame_size, check_memory
+from famcli.imagefile import image_header_size, read_image, resolve_image_file, write_image
+from famcli.infra.errors import DatasetError, InputError
+from famcli.infra.paths import (RealPaths, file_kind, is_inside_as_written, is_under, link_problem,
+                                resolve_inside)
 from famcli.infra.provenance import command_line, jsonable
 
 __all__ = [
@@ -68,251 +68,6 @@ CONVENTIONS = {
 }
 
 
-def image_header_size(source: os.PathLike | str | bytes | memoryview | np.ndarray) -> tuple[int, int] | None:
-    """(width, height) of an image from its header alone (Pillow's lazy open), never decoding it.
-
-    ``source`` is a file or the file's bytes. None when Pillow cannot tell (a format it does not
-    know, a damaged header: decoding will say). Raises :class:`ParameterError` (``max_pixels``) via
-    :func:`_check_header` callers for a header of more pixels than Pillow's own bomb limit
-    (``PIL.Image.MAX_IMAGE_PIXELS`` × 2, 178,956,970 by default), whose exact size Pillow does not give.
-    """
-    from PIL import Image
-
-    if isinstance(source, np.ndarray):
-        source = memoryview(source)
-    if isinstance(source, (bytes, memoryview)) and bytes(source[:8]) == _PNG_SIGNATURE and bytes(source[12:16]) == b"IHDR":
-        # famcli's own frames are PNGs, read by the thousand: their IHDR (always the first chunk, width and
-        # height big-endian) costs a microsecond, Pillow's open fifty; Pillow reads every other format
-        width, height = struct.unpack(">II", bytes(source[16:24]))
-        return int(width), int(height)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # famcli's own cap applies below
-            with Image.open(io.BytesIO(source) if isinstance(source, (bytes, memoryview)) else source) as im:
-                return int(im.size[0]), int(im.size[1])
-    except Image.DecompressionBombError:
-        raise _HugeHeader(2 * (Image.MAX_IMAGE_PIXELS or 0)) from None
-    except Exception:  # not a format Pillow reads, or a damaged header: OpenCV's decode decides
-        return None
-
-
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-
-class _HugeHeader(Exception):
-    def __init__(self, pixels: int):
-        super().__init__(pixels)
-        self.pixels = pixels
-
-
-#: Below this many bytes decoded, a frame is not checked against the free memory (reading
-#: /proc/meminfo for every small frame would cost more than decoding it).
-_MEMORY_CHECK_BYTES = 64 << 20
-
-
-def _check_header(path: Path, data: np.ndarray, channels: int, max_pixels: int) -> tuple[int, int] | None:
-    """Refuse an image whose header asks for more pixels than ``max_pixels`` or more memory than is free.
-
-    A PNG of a few hundred kB can declare 30000x30000 pixels (2.7 GB decoded): the size is read
-    from the header in ``data`` (the file's bytes), before OpenCV allocates anything.
-    """
-    try:
-        size = image_header_size(data)
-    except _HugeHeader as exc:
-        if exc.pixels and max_pixels < exc.pixels:
-            raise ParameterError("max_pixels", f"{path}: its header declares more than {exc.pixels:,} pixels, above "
-                                               f"the limit of {max_pixels:,} pixels (max_pixels): not a frame famcli "
-                                               "decodes (a damaged or hostile file?)") from None
-        return None
-    if size is None:
-        return None
-    try:
-        check_frame_size(size[0], size[1], max_pixels, param="max_pixels")
-        needed = 2.0 * channels * size[0] * size[1]  # decoded (BGR) and converted (RGB): two copies at once
-        if needed > _MEMORY_CHECK_BYTES:
-            check_memory(needed, f"decoding the image ({size[0]}x{size[1]} pixels)", param="max_pixels")
-    except ParameterError as exc:
-        raise ParameterError(exc.param, f"{path}: {exc}") from None
-    return size
-
-
-def _out_of_memory(exc: BaseException) -> bool:
-    return isinstance(exc, MemoryError) or (isinstance(exc, cv2.error) and getattr(exc, "code", None) == cv2.Error.StsNoMem)
-
-
-def read_image(path: os.PathLike | str, gray: bool = False, max_pixels: int = MAX_FRAME_PIXELS) -> np.ndarray:
-    """Read an image file as RGB uint8 (h, w, 3), or greyscale (h, w) with ``gray``.
-
-    The header's size is checked against ``max_pixels`` (:mod:`famcli.infra.limits`) and the free
-    memory before the image is decoded.
-
-    Raises :class:`InputError` naming the file when it is missing, empty, not a regular file, too
-    large or cannot be decoded (:class:`ParameterError` for ``max_pixels`` when it is too large).
-    """
-    path = Path(path)
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        problem = link_problem(path)
-        raise InputError(f"image not found: {path}{f' ({problem})' if problem else ''}") from None
-    except OSError as exc:
-        if exc.errno == errno.ELOOP:
-            raise InputError(f"image {path} is a symbolic link that loops") from None
-        raise
-    if not stat.S_ISREG(info.st_mode):
-        raise InputError(f"image {path} is not a regular file ({_kind(info.st_mode)})")
-    if info.st_size == 0:
-        raise InputError(f"image {path} is empty (0 bytes)")
-    data = np.fromfile(path, dtype=np.uint8)
-    size = _check_header(path, data, 1 if gray else 3, max_pixels)
-    try:
-        img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR)
-        if img is not None and not gray:
-            img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-    except (cv2.error, MemoryError) as exc:
-        if not _out_of_memory(exc):
-            raise InputError(f"cannot decode image {path}") from None
-        shown = f" ({size[0]}x{size[1]} pixels)" if size else ""
-        raise InputError(f"not enough memory to decode image {path}{shown}: free memory or raise the process's "
-                         "memory limit (ulimit -v)") from None
-    if img is None:
-        raise InputError(f"cannot decode image {path}")
-    return img
-
-
-def _kind(mode: int) -> str:
-    """What a non-regular file is, in words."""
-    for test, word in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),
-                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device")):
-        if test(mode):
-            return word
-    return "a special file"
-
-
-def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 95) -> None:
-    """Write an RGB or greyscale uint8 image; the format follows the suffix (.png, .jpg)."""
-    path = Path(path)
-    img = np.asarray(image)
-    if img.dtype != np.uint8:
-        raise ParameterError("image", f"image must be uint8 to be written, got {img.dtype}")
-    if img.ndim not in (2, 3) or img.size == 0 or (img.ndim == 3 and img.shape[2] not in (3, 4)):
-        raise ParameterError("image", f"image must be (h, w) or (h, w, 3) with pixels, got "
-                                      f"{'x'.join(str(v) for v in img.shape)} for {path.name}")
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
-    suffix = path.suffix.lower()
-    params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if suffix in (".jpg", ".jpeg") else []
-    ok, buf = cv2.imencode(suffix, img, params)
-    if not ok:
-        raise InputError(f"cannot encode image as {suffix}: {path}")
-    with open(path, "wb") as fh:  # not ndarray.tofile: a short write there is an OSError without errno
-        fh.write(buf.tobytes())
-
-
-def _is_inside(root: Path, rel: str) -> bool:
-    """Whether ``rel`` names a path under ``root`` as written (no ``..`` out, not absolute); links are :func:`_real`'s."""
-    if not rel or os.path.isabs(rel):
-        return False
-    full = os.path.normpath(os.path.join(str(root), rel))
-    root_s = os.path.normpath(str(root))
-    return full == root_s or full.startswith(root_s + os.sep)
-
-
-def _under(real: str, root_real: str) -> bool:
-    return real == root_real or real.startswith(root_real.rstrip(os.sep) + os.sep)
-
-
-def link_problem(path: os.PathLike | str) -> str | None:
-    """Why ``path`` cannot be followed, in words (a dangling or looping symbolic link), else None."""
-    path = os.fspath(path)
-    try:
-        os.path.realpath(path, strict=True)
-    except OSError as exc:
-        if exc.errno == errno.ELOOP:
-            return "a symbolic link that loops"
-        if os.path.islink(path):
-            return f"a symbolic link to {os.readlink(path)}, which does not exist"
-        return None
-    return None
-
-
-def resolve_inside(root: os.PathLike | str, rel: str, follow_symlinks: bool = False) -> Path:
-    """The real path (after symlinks) of ``rel`` under ``root``; InputError if it lies outside ``root``.
-
-    An importer or ``merge`` copies only files that pass this check, so an edited
-    file list (``../../etc/passwd``, an absolute path) or a symlink out of the
-    folder cannot bring another file of the machine into a dataset. With
-    ``follow_symlinks`` (the user's explicit choice) a link may lead out of the
-    folder; the name itself must still stay inside it.
-    """
-    if not rel or os.path.isabs(rel):
-        raise InputError(f"{root}: {rel!r} is not a path relative to the folder: refusing to read it")
-    problem = link_problem(Path(root) / rel)
-    if problem:
-        raise InputError(f"{root}: {rel!r} is {problem}")
-    root_real = os.path.realpath(root)
-    real = os.path.realpath(os.path.join(root, rel))
-    if follow_symlinks:
-        if not _is_inside(Path(root), rel):
-            raise InputError(f"{root}: {rel!r} points outside the folder: refusing to read it")
-        return Path(real)
-    if not _under(real, root_real) or real == root_real:
-        raise InputError(f"{root}: {rel!r} resolves to {real}, outside the folder: refusing to read it")
-    return Path(real)
-
-
-def resolve_image_file(root: os.PathLike | str, rel: str, follow_symlinks: bool = False,
-                       max_pixels: int = MAX_FRAME_PIXELS) -> Path:
-    """:func:`resolve_inside`, and the file must exist and decode as an image (InputError naming it)."""
-    real = resolve_inside(root, rel, follow_symlinks=follow_symlinks)
-    if not real.is_file():
-        raise InputError(f"image not found: {Path(root) / rel}")
-    if real.stat().st_size == 0:
-        raise InputError(f"image {Path(root) / rel} is empty (0 bytes)")
-    data = np.fromfile(real, dtype=np.uint8)
-    _check_header(real, data, 4, max_pixels)
-    try:
-        ok = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) is not None
-    except (cv2.error, MemoryError) as exc:
-        if _out_of_memory(exc):
-            raise InputError(f"not enough memory to decode image {Path(root) / rel}: free memory or raise the "
-                             "process's memory limit (ulimit -v)") from None
-        ok = False
-    if not ok:
-        raise InputError(f"cannot decode image {Path(root) / rel}")
-    return real
-
-
-class _Resolver:
-    """Real paths of a dataset's files, refusing any that a symbolic link takes out of the folder.
-
-    The real path of each parent folder is looked up once, so a dataset of many frames costs one
-    ``lstat`` per frame.
-    """
-
-    def __init__(self, root: Path):
-        self.root = root
-        self.root_real = os.path.realpath(root)
-        self._parents: dict[str, str] = {}
-
-    def real(self, rel: str) -> str:
-        full = os.path.join(str(self.root), rel)
-        parent, name = os.path.split(full)
-        rparent = self._parents.get(parent)
-        if rparent is None:
-            rparent = self._parents[parent] = os.path.realpath(parent)
-        candidate = os.path.join(rparent, name)
-        try:
-            if not stat.S_ISLNK(os.lstat(candidate).st_mode):
-                return os.path.normpath(candidate)
-        except OSError:
-            return os.path.normpath(candidate)  # missing: said by the caller
-        return os.path.realpath(candidate)
-
-    def inside(self, rel: str) -> bool:
-        return _under(self.real(rel), self.root_real)
-
-
 def _dataset_file(root: Path, name: str) -> None:
     """dataset.yaml or frames.csv of ``root``: a regular file inside the folder after symlinks (DatasetError)."""
     path = root / name
@@ -322,11 +77,11 @@ def _dataset_file(root: Path, name: str) -> None:
     if problem:
         raise DatasetError(f"{path} is {problem}")
     real = os.path.realpath(path)
-    if not _under(real, os.path.realpath(root)):
+    if not is_under(real, os.path.realpath(root)):
         raise DatasetError(f"{path} is a symbolic link to {real}, outside the folder: refusing to read it")
     mode = os.stat(real).st_mode
     if not stat.S_ISREG(mode):
-        raise DatasetError(f"{path} is not a regular file ({_kind(mode)}): refusing to read it")
+        raise DatasetError(f"{path} is not a regular file ({file_kind(mode)}): refusing to read it")
 
 
 #: Largest frame ``index`` accepted (2**53 − 1: every index up to it is exact as a float too).
@@ -475,15 +230,15 @@ class Dataset:
                                f"(a whole number from 0 to {MAX_INDEX})")
         frames["index"] = np.where(given, np.nan_to_num(idx_num, nan=-1.0), -1.0).astype(np.int64)
         files = frames["file"].to_numpy()
-        resolver = _Resolver(root)
+        resolver = RealPaths(root)
         reals = []
         for i, rel in enumerate(files):
             if not rel:
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': empty")
-            if not _is_inside(root, rel):
+            if not is_inside_as_written(root, rel):
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} points outside the dataset folder")
             real = resolver.real(rel)
-            if not _under(real, resolver.root_real):  # a frame, or frames/ itself, linked out of the folder
+            if not is_under(real, resolver.root_real):  # a frame, or frames/ itself, linked out of the folder
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} resolves to {real}, outside the "
                                    "folder (through a symbolic link): refusing to read it")
             reals.append(real)
@@ -501,7 +256,7 @@ class Dataset:
                     raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} is {problem}")
                 if os.path.exists(reals[i]):
                     raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} is not a regular "
-                                       f"file ({_kind(os.stat(reals[i]).st_mode)})")
+                                       f"file ({file_kind(os.stat(reals[i]).st_mode)})")
                 more = f" ({len(missing) - 1} more of the {len(files)} frames are missing too)" if len(missing) > 1 else ""
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} does not exist{more}")
         finite = frames["heading_deg"].notna()
@@ -540,9 +295,9 @@ class Dataset:
         rel = self.frames["file"].iat[i]
         resolver = self.__dict__.get("_resolver")
         if resolver is None or resolver.root != self.root:  # folders' real paths looked up once, not per frame
-            resolver = self._resolver = _Resolver(self.root)
+            resolver = self._resolver = RealPaths(self.root)
         real = resolver.real(rel)
-        if not _is_inside(self.root, rel) or not _under(real, resolver.root_real):
+        if not is_inside_as_written(self.root, rel) or not is_under(real, resolver.root_real):
             raise DatasetError(f"{self.root}: frame {rel!r} resolves to {real}, outside the folder: refusing to read it")
         try:
             return read_image(real, gray=gray)

@@ -272,7 +272,7 @@ def test_a_forged_frame_in_a_dataset_is_refused_under_a_memory_limit(case):
 
 def test_running_out_of_memory_while_decoding_is_a_data_error(cli, case, monkeypatch):
     """OpenCV's "Insufficient memory" (what a ulimit -v gives it: cv2.error with code StsNoMem) is not a bug."""
-    import famcli.dataset
+    import famcli.imagefile
 
     def out_of_memory(*args, **kwargs):
         exc = cv2.error("OpenCV(5.1.0) alloc.cpp:73: error: (-4:Insufficient memory) Failed to allocate 432000000 "
@@ -280,7 +280,7 @@ def test_running_out_of_memory_while_decoding_is_a_data_error(cli, case, monkeyp
         exc.code = cv2.Error.StsNoMem
         raise exc
 
-    monkeypatch.setattr(famcli.dataset.cv2, "imdecode", out_of_memory)
+    monkeypatch.setattr(famcli.imagefile.cv2, "imdecode", out_of_memory)
     before = hashes(case / "DS")
     _failed(cli("score", "m.npz", "DS", "-o", "out.csv"), 1,
             ["not enough memory to decode image DS/frames/pano_0000.png (32x18 pixels)", "ulimit -v"], case, before,
