@@ -25,8 +25,9 @@ import cv2
 from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.sources import warn_unknown_columns, csv_header, csv_number, csv_rows, open_text_csv
 from famcli.infra.atomic import check_output
-from famcli.dataset import (FRAME_COLUMNS, MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter, link_problem, read_image,
-                            resolve_inside)
+from famcli.dataset import FRAME_COLUMNS, MAX_INDEX, NUMERIC_COLUMNS, DatasetWriter
+from famcli.imagefile import read_image
+from famcli.infra.paths import link_problem, resolve_inside
 from famcli.infra.limits import MAX_FRAME_PIXELS, check_frame_size
 from famcli.infra.errors import InputError
 from famcli.infra.progress import progress, warn
