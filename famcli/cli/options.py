@@ -30,7 +30,7 @@ __all__ = [
     "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
     "parse_size", "parse_xy",
     "output_option", "overwrite_option", "jobs_option", "seed_option", "MAX_SEED", "follow_symlinks_option",
-    "size_option", "every_option", "MAX_SPAN", "MAX_INFOMAX_UNITS", "MAX_INFOMAX_EPOCHS",
+    "size_option", "every_option", "MAX_SPAN", "MAX_INFOMAX_UNITS", "MAX_INFOMAX_EPOCHS", "MAX_ROUTE_LENGTH_M",
     "hfov_option", "rotate_option", "flip_option", "room_box_option", "capture_height_option", "load_world_with_room", "supersample_option", "render_supersample_option", "start_option", "end_option", "gray_option", "jpeg_option", "at_option", "start_heading_option", "height_option",
     "route_length_option", "step_option",
     "representation_option", "representations_option", "memory_option", "raw_size_option",
@@ -587,8 +587,14 @@ def height_option(help_default: str = "the world's camera height") -> Callable:
                         help=f"Camera height (world z), metres [default: {help_default}].")
 
 
+#: Longest route, metres: 100 km, far beyond any world famcli renders or records (1e308 is a typo that
+#: the route's sampling would try to allocate).
+MAX_ROUTE_LENGTH_M = 1e5
+
+
 def route_length_option(help_default: str) -> Callable:
-    return click.option("--route-length-m", "route_length_m", type=click.FloatRange(min=0, min_open=True),
+    return click.option("--route-length-m", "route_length_m",
+                        type=click.FloatRange(min=0, max=MAX_ROUTE_LENGTH_M, min_open=True),
                         default=None, cls=Option, library_names=("length_m",),
                         help=f"Route length, metres [default: {help_default}].")
 

@@ -345,8 +345,10 @@ def test_poses_columns_named_like_parameters_are_kept(cli, case):
     (["sweep", "-o", "sw", "--dask-timeout", "0", "--param", "step=30", "--", "analyze", "rotation", "DS"],
      ["Invalid value for '--dask-timeout'", "must be a positive time"]),
     (["extract", "video", "none.avi", "-o", "ds", "--start", "-1"], ["Invalid value for '--start'", "x>=0"]),
+    (["datasets", "render", "photo-room", "-o", "rr", "--route-length-m", "1e308"],
+     ["Invalid value for '--route-length-m'", "0<x<=100000"]),
 ], ids=["seed-negative", "seed-too-large", "spans-1e308", "epochs-1e20", "units-1e7", "timeout-banana",
-        "timeout-negative", "timeout-zero", "start-negative"])
+        "timeout-negative", "timeout-zero", "start-negative", "route-1e308"])
 def test_numbers_out_of_range_are_usage_errors(cli, case, args, words):
     before = hashes(case / "DS", case / "m.npz")
     _failed(cli(*args), 2, words, case, before, [case / "DS", case / "m.npz"])
