@@ -109,10 +109,19 @@ def read_panorama(path: os.PathLike | str, check_ratio: bool = True) -> np.ndarr
     path = Path(path)
     if not path.is_file():
         raise InputError(f"panorama not found: {path}")
+    size = panorama_size(path)
+    if size is not None:  # the header's size against the free memory, before OpenCV allocates it
+        per_pixel = 2 * 3 * (4 if path.suffix.lower() in (".hdr", ".exr") else 1)  # decoded + converted
+        check_memory(per_pixel * size[0] * size[1], f"decoding the panorama {path} ({size[0]}x{size[1]} pixels)",
+                     param="path")
     # imread, not imdecode: OpenCV decodes an HDR buffer through a temporary file, which fails on a full disk
     try:
         img = cv2.imread(os.fsdecode(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_COLOR) if path.stat().st_size else None
-    except cv2.error:
+    except (cv2.error, MemoryError) as exc:
+        if isinstance(exc, MemoryError) or getattr(exc, "code", None) == cv2.Error.StsNoMem:  # not a damaged file
+            shown = f" ({size[0]}x{size[1]} pixels)" if size else ""
+            raise InputError(f"not enough memory to decode panorama {path}{shown}: free memory or raise the "
+                             "process's memory limit (ulimit -v)") from None
         img = None
     if img is None:
         raise InputError(f"cannot read panorama {path}: not an image OpenCV can decode")
@@ -159,9 +168,19 @@ def panorama_size(path: os.PathLike | str) -> tuple[int, int] | None:
 
     from PIL import Image
 
+    from famcli.imagefile import image_header_size
+
     path = Path(path)
     if path.suffix.lower() == ".hdr":
         return _hdr_size(path)
+    with open(path, "rb") as fh:
+        head = fh.read(24)
+    try:
+        png = image_header_size(head)  # a PNG's IHDR, exactly, even beyond Pillow's bomb limit
+    except Exception:
+        png = None
+    if png is not None:
+        return png
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a decompression-bomb warning: sizes are checked elsewhere

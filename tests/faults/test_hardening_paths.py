@@ -475,3 +475,21 @@ def test_import_bob_follows_links_out_only_when_asked(case):
     assert json.loads((case / "ds" / "run.json").read_text())["parameters"]["follow_symlinks"] is True
     copied = case / "ds" / "frames" / "image_00001.png"
     assert not copied.is_symlink() and copied.read_bytes() == (case / "elsewhere.png").read_bytes()
+
+
+def test_a_panorama_too_large_for_the_memory_limit_is_not_called_undecodable(case):
+    """A 40000x20000 PNG header under a 2 GB address-space limit: out of memory, said so (was "not an image
+    OpenCV can decode"); panoramas are inputs, not frames, so the frame cap does not apply to them."""
+    import resource
+
+    _forged_png(case / "big.png", 40000, 20000)
+    before = hashes(case / "big.png")
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
+
+    result = run(["extract", "panorama", "big.png", "-o", "ds", "--size", "32x18", "--step", "90"], cwd=case,
+                 preexec_fn=limit)
+    line = check_failure(result, 1, ["big.png", "40000x20000 pixels", "memory"], case, before, [case / "big.png"])
+    assert "not an image OpenCV can decode" not in line
+    assert not (case / "ds").exists()
