@@ -52,13 +52,12 @@ def _echo(text: str) -> None:
     check_stdout()
     try:
         click.echo(text)
-    except BrokenPipeError:  # `| head` closed the pipe: the reader took what it wanted
-        raise
-    except OSError as exc:
+    except OSError as exc:  # a full disk behind the redirection, a reader that closed the pipe
         from famcli.infra.atomic import os_error_cause
         from famcli.infra.errors import OutputError
 
-        raise OutputError(f"cannot write standard output: {os_error_cause(exc) or exc.strerror}") from None
+        cause = os_error_cause(exc) or ("the reader closed it" if isinstance(exc, BrokenPipeError) else exc.strerror)
+        raise OutputError(f"cannot write standard output: {cause}") from None
 
 
 def echo_json(document: Any) -> None:
