@@ -8,7 +8,9 @@ A dataset is a folder::
       frames/        the images (PNG by default), paths relative to the folder
 
 Images in the library are RGB ``uint8`` arrays of shape (h, w, 3), or (h, w)
-for greyscale; OpenCV's BGR order never leaves this module and ``sources/``.
+for greyscale, read and written by :mod:`famcli.imagefile` (OpenCV's BGR order
+never leaves it and ``sources/``). Every file of a dataset is read after its
+symbolic links are resolved, and only inside the folder (:mod:`famcli.infra.paths`).
 """
 
 from __future__ import annotations
@@ -17,12 +19,12 @@ import csv
 import datetime as _dt
 import math
 import os
+import stat
 import warnings
 import shutil
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping, Sequence
 
-import cv2
 import numpy as np
 import pandas as pd
 import yaml
@@ -31,7 +33,10 @@ import famcli
 from famcli.angles import wrap_deg
 from famcli.infra.atomic import atomic_dir, check_output
 from famcli.camera import Camera
-from famcli.infra.errors import DatasetError, InputError, ParameterError
+from famcli.imagefile import image_header_size, read_image, resolve_image_file, write_image
+from famcli.infra.errors import DatasetError, InputError
+from famcli.infra.paths import (RealPaths, file_kind, is_inside_as_written, is_under, link_problem,
+                                resolve_inside)
 from famcli.infra.provenance import command_line, jsonable
 
 __all__ = [
@@ -42,10 +47,12 @@ __all__ = [
     "Dataset",
     "DatasetWriter",
     "read_image",
+    "image_header_size",
     "write_image",
     "merge_datasets",
     "resolve_inside",
     "resolve_image_file",
+    "link_problem",
 ]
 
 FRAME_COLUMNS: tuple[str, ...] = (
@@ -61,73 +68,20 @@ CONVENTIONS = {
 }
 
 
-def read_image(path: os.PathLike | str, gray: bool = False) -> np.ndarray:
-    """Read an image file as RGB uint8 (h, w, 3), or greyscale (h, w) with ``gray``.
-
-    Raises :class:`InputError` naming the file when it is missing or cannot be decoded.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"image not found: {path}")
-    data = np.fromfile(path, dtype=np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if gray else cv2.IMREAD_COLOR)
-    if img is None:
-        raise InputError(f"cannot decode image {path}")
-    return img if gray else cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-
-
-def write_image(path: os.PathLike | str, image: np.ndarray, jpeg_quality: int = 95) -> None:
-    """Write an RGB or greyscale uint8 image; the format follows the suffix (.png, .jpg)."""
-    path = Path(path)
-    img = np.asarray(image)
-    if img.dtype != np.uint8:
-        raise ParameterError("image", f"image must be uint8 to be written, got {img.dtype}")
-    if img.ndim not in (2, 3) or img.size == 0 or (img.ndim == 3 and img.shape[2] not in (3, 4)):
-        raise ParameterError("image", f"image must be (h, w) or (h, w, 3) with pixels, got "
-                                      f"{'x'.join(str(v) for v in img.shape)} for {path.name}")
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
-    suffix = path.suffix.lower()
-    params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if suffix in (".jpg", ".jpeg") else []
-    ok, buf = cv2.imencode(suffix, img, params)
-    if not ok:
-        raise InputError(f"cannot encode image as {suffix}: {path}")
-    with open(path, "wb") as fh:  # not ndarray.tofile: a short write there is an OSError without errno
-        fh.write(buf.tobytes())
-
-
-def _is_inside(root: Path, rel: str) -> bool:
-    if not rel or os.path.isabs(rel):
-        return False
-    full = os.path.normpath(os.path.join(str(root), rel))
-    root_s = os.path.normpath(str(root))
-    return full == root_s or full.startswith(root_s + os.sep)
-
-
-def resolve_inside(root: os.PathLike | str, rel: str) -> Path:
-    """The real path (after symlinks) of ``rel`` under ``root``; InputError if it lies outside ``root``.
-
-    An importer or ``merge`` copies only files that pass this check, so an edited
-    file list (``../../etc/passwd``, an absolute path) or a symlink out of the
-    folder cannot bring another file of the machine into a dataset.
-    """
-    root_real = Path(root).resolve()
-    if not rel or os.path.isabs(rel):
-        raise InputError(f"{root}: {rel!r} is not a path relative to the folder: refusing to read it")
-    real = (Path(root) / rel).resolve()
-    if root_real not in real.parents:
-        raise InputError(f"{root}: {rel!r} resolves to {real}, outside the folder: refusing to read it")
-    return real
-
-
-def resolve_image_file(root: os.PathLike | str, rel: str) -> Path:
-    """:func:`resolve_inside`, and the file must exist and decode as an image (InputError naming it)."""
-    real = resolve_inside(root, rel)
-    if not real.is_file():
-        raise InputError(f"image not found: {Path(root) / rel}")
-    if cv2.imdecode(np.fromfile(real, dtype=np.uint8), cv2.IMREAD_UNCHANGED) is None:
-        raise InputError(f"cannot decode image {Path(root) / rel}")
-    return real
+def _dataset_file(root: Path, name: str) -> None:
+    """dataset.yaml or frames.csv of ``root``: a regular file inside the folder after symlinks (DatasetError)."""
+    path = root / name
+    if not os.path.lexists(path):
+        raise DatasetError(f"{root} is not a famcli dataset: {name} is missing")
+    problem = link_problem(path)
+    if problem:
+        raise DatasetError(f"{path} is {problem}")
+    real = os.path.realpath(path)
+    if not is_under(real, os.path.realpath(root)):
+        raise DatasetError(f"{path} is a symbolic link to {real}, outside the folder: refusing to read it")
+    mode = os.stat(real).st_mode
+    if not stat.S_ISREG(mode):
+        raise DatasetError(f"{path} is not a regular file ({file_kind(mode)}): refusing to read it")
 
 
 #: Largest frame ``index`` accepted (2**53 − 1: every index up to it is exact as a float too).
@@ -215,10 +169,10 @@ class Dataset:
         if not root.is_dir():
             raise DatasetError(f"dataset not found: {root} is not a folder")
         yaml_path, csv_path = root / "dataset.yaml", root / "frames.csv"
-        if not yaml_path.is_file():
-            raise DatasetError(f"{root} is not a famcli dataset: dataset.yaml is missing")
-        if not csv_path.is_file():
-            raise DatasetError(f"{root} is not a famcli dataset: frames.csv is missing")
+        # Both are checked to lie inside the folder after symlinks and to be regular files (a FIFO would hang),
+        # then read under the names the user gave (for messages).
+        _dataset_file(root, "dataset.yaml")
+        _dataset_file(root, "frames.csv")
         try:
             meta = yaml.safe_load(yaml_path.read_text(encoding="utf-8")) or {}
         except UnicodeDecodeError:
@@ -276,20 +230,33 @@ class Dataset:
                                f"(a whole number from 0 to {MAX_INDEX})")
         frames["index"] = np.where(given, np.nan_to_num(idx_num, nan=-1.0), -1.0).astype(np.int64)
         files = frames["file"].to_numpy()
+        resolver = RealPaths(root)
+        reals = []
         for i, rel in enumerate(files):
             if not rel:
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': empty")
-            if not _is_inside(root, rel):
+            if not is_inside_as_written(root, rel):
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} points outside the dataset folder")
+            real = resolver.real(rel)
+            if not is_under(real, resolver.root_real):  # a frame, or frames/ itself, linked out of the folder
+                raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {rel!r} resolves to {real}, outside the "
+                                   "folder (through a symbolic link): refusing to read it")
+            reals.append(real)
         # frames/a.png and frames/./a.png name one image: compare normalised paths.
         dup = pd.Series([os.path.normpath(rel) for rel in files]).duplicated()
         if dup.any():
             i = int(np.flatnonzero(dup.to_numpy())[0])
             raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': {files[i]!r} is listed twice")
         if check_images:
-            missing = [i for i, rel in enumerate(files) if not (root / rel).is_file()]
+            missing = [i for i, real in enumerate(reals) if not os.path.isfile(real)]
             if missing:
                 i = missing[0]
+                problem = link_problem(root / files[i])
+                if problem:
+                    raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} is {problem}")
+                if os.path.exists(reals[i]):
+                    raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} is not a regular "
+                                       f"file ({file_kind(os.stat(reals[i]).st_mode)})")
                 more = f" ({len(missing) - 1} more of the {len(files)} frames are missing too)" if len(missing) > 1 else ""
                 raise DatasetError(f"{csv_name}: row {i + 1}, column 'file': image {files[i]!r} does not exist{more}")
         finite = frames["heading_deg"].notna()
@@ -316,12 +283,28 @@ class Dataset:
         return Camera(cam["width"], cam["height"], cam["hfov_deg"] or 90.0)
 
     def image_path(self, i: int) -> Path:
+        """Frame ``i``'s file as the dataset names it (root / file); :meth:`read_image` reads it after symlinks."""
         return self.root / self.frames["file"].iat[i]
 
     def read_image(self, i: int, gray: bool = False) -> np.ndarray:
-        """Frame ``i`` (positional) as RGB uint8, or greyscale with ``gray``."""
-        img = read_image(self.image_path(i), gray=gray)
-        return img
+        """Frame ``i`` (positional) as RGB uint8, or greyscale with ``gray``.
+
+        The file is resolved again as it is read: a link that leads out of the dataset folder
+        (made since :meth:`read`, or in a Dataset built by hand) is refused (DatasetError).
+        """
+        rel = self.frames["file"].iat[i]
+        resolver = self.__dict__.get("_resolver")
+        if resolver is None or resolver.root != self.root:  # folders' real paths looked up once, not per frame
+            resolver = self._resolver = RealPaths(self.root)
+        real = resolver.real(rel)
+        if not is_inside_as_written(self.root, rel) or not is_under(real, resolver.root_real):
+            raise DatasetError(f"{self.root}: frame {rel!r} resolves to {real}, outside the folder: refusing to read it")
+        try:
+            return read_image(real, gray=gray)
+        except InputError as exc:
+            # name the frame as the dataset lists it, not its real path
+            exc.args = (str(exc).replace(real, str(self.image_path(i))),)
+            raise
 
     def iter_images(
         self, indices: Sequence[int] | None = None, chunk_size: int = 256, gray: bool = False
@@ -476,11 +459,14 @@ class DatasetWriter:
         self._names.add(name)
         return name
 
-    def add(self, image: np.ndarray, stem: str | None = None, **fields: Any) -> str:
+    def add(self, image: np.ndarray, /, stem: str | None = None, *, columns: Mapping[str, Any] | None = None,
+            **fields: Any) -> str:
         """Write one frame and record its row; returns its relative file name.
 
         ``fields`` are frame columns (``sequence``, ``index``, ``t``, ``x``, …)
         and any extra columns; ``heading_deg`` is wrapped to [0, 360).
+        ``columns`` gives more of them as a mapping (after ``fields``), for names
+        a user's file chose: ``stem`` or ``columns`` would clash as keywords.
         """
         assert self.tmp is not None, "use DatasetWriter as a context manager"
         if self.meta.get("camera") is None and image is not None:
@@ -490,7 +476,7 @@ class DatasetWriter:
             stem = f"{_safe(seq) + '_' if seq else ''}{len(self.rows):06d}"
         rel = self._unique_name(_safe(stem))
         write_image(self.tmp / rel, image, self.jpeg_quality)
-        self.add_row(rel, **fields)
+        self.add_row(rel, columns={**fields, **(columns or {})})
         return rel
 
     def frame_name(self, stem: str) -> str:
@@ -499,19 +485,21 @@ class DatasetWriter:
         assert self.tmp is not None, "use DatasetWriter as a context manager"
         return self._unique_name(_safe(stem))
 
-    def add_existing(self, src: os.PathLike | str, stem: str | None = None, **fields: Any) -> str:
-        """Copy an already-encoded image file into the dataset unchanged."""
+    def add_existing(self, src: os.PathLike | str, /, stem: str | None = None, *,
+                     columns: Mapping[str, Any] | None = None, **fields: Any) -> str:
+        """Copy an already-encoded image file into the dataset unchanged (``columns`` as in :meth:`add`)."""
         assert self.tmp is not None
         src = Path(src)
         rel = self._unique_name(_safe(stem or src.stem), src.suffix.lower())
         shutil.copyfile(src, self.tmp / rel)
-        self.add_row(rel, **fields)
+        self.add_row(rel, columns={**fields, **(columns or {})})
         return rel
 
-    def add_row(self, rel: str, **fields: Any) -> None:
+    def add_row(self, rel: str, /, *, columns: Mapping[str, Any] | None = None, **fields: Any) -> None:
+        """Record the row of a frame written as ``rel`` (``columns`` as in :meth:`add`)."""
         row = {c: "" for c in FRAME_COLUMNS}
         row["file"] = rel
-        for key, value in fields.items():
+        for key, value in {**fields, **(columns or {})}.items():
             if value is None or (isinstance(value, float) and not np.isfinite(value)):
                 value = ""
             elif key == "heading_deg" and value != "":
@@ -577,6 +565,6 @@ def merge_datasets(
                 rel = row.pop("file")
                 if clash and row.get("sequence"):
                     row["sequence"] = f"{d.name}/{row['sequence']}"
-                w.add_existing(resolve_image_file(d.root, rel), stem=f"{_safe(d.name)}_{Path(rel).stem}", **row)
+                w.add_existing(resolve_image_file(d.root, rel), stem=f"{_safe(d.name)}_{Path(rel).stem}", columns=row)
             seen |= set(d.sequences())
     return Path(target)
