@@ -403,9 +403,10 @@ def test_build_memory_sizes_against_the_address_space_limit(case, args, words):
 
 def test_infomax_units_beyond_any_memory_are_refused_before_training(case):
     before = hashes(case / "DS")
+    # the most units click allows (100,000) over 1,000 × 1,000 raw inputs: 1.6 TB of float64 weights, twice
     r = cli("build-memory", "DS", "-o", "m.npz", "--representation", "raw", "--memory", "infomax", "--infomax-units",
-            "1000000000", cwd=case)
-    check_failure(r, 1, ["an Infomax memory of 1,000,000,000 units over 192 inputs needs about 3.1 TB of memory, but",
+            "100000", "--raw-size", "1000x1000", cwd=case)
+    check_failure(r, 1, ["an Infomax memory of 100,000 units over 1,000,000 inputs needs about 1.6 TB of memory, but",
                          "choose fewer units (--infomax-units)"], case, before, [case / "DS"])
 
 

@@ -443,7 +443,7 @@ def test_sweep_refuses_a_param_naming_the_output(cli, case):
 
 
 def test_a_bag_without_image_topics_says_so(cli, case):
-    from famcli.sources.bag import write_image_bag
+    from famcli.sources.bag_writer import write_image_bag
 
     bag = write_image_bag(case / "poses-only", [], [(0.0, 0.0, 0.0, 0.0, 0.0)], image_topic=None, kind="ros2-mcap")
     before = hashes(bag)
