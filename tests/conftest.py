@@ -101,6 +101,12 @@ if MUTANTS:
 
     tqdm.tqdm.set_lock(threading.RLock())
     tqdm.tqdm.monitor_interval = 0
+    # joblib's loky workers, started from a forked mutant whose parent already ran a loky pool, wait
+    # forever (seen: every `run_trials` mutant a false timeout). Threads run the same parallel code
+    # paths and give the same results, which is what the tests compare.
+    import joblib
+
+    joblib.parallel_config(backend="threading").__enter__()
 
 
 # -- `make test-fast` (--fast; docs/developing.md) ----------------------------------------------------

@@ -494,7 +494,7 @@ def test_widest_smoothing_span_is_allowed(cli, tmp_path, ds):
 
 def test_library_errors_name_library_parameters(tmp_path):
     from famcli.sources.panorama import extract_panoramas
-    from famcli.sources.video import extract_videos
+    from famcli.sources.video_extract import extract_videos
 
     video = write_video(tmp_path / "v.avi")
     with pytest.raises(ParameterError) as err:

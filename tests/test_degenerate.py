@@ -15,7 +15,7 @@ from famcli.camera import Camera, cut_view
 from famcli.dataset import Dataset, read_image
 from famcli.features import HsvHistogram, RawPixels
 from famcli.sources.panorama import read_placements
-from famcli.sources.video import MIN_TURN_CHANGE, _thumbnail, turn_change
+from famcli.sources.video_extract import MIN_TURN_CHANGE, _thumbnail, turn_change
 
 
 @pytest.fixture(autouse=True)

@@ -211,7 +211,6 @@ FUNCTION_CODE_LINES = 80
 MODULE_LINES = 650
 LONG_MODULES = {
     "famcli/cli/options.py": "every option shared by two commands, defined once (one concept, one option name)",
-    "famcli/sources/video.py": "video reading and extraction; its split waits for the hardening issue's changes",
 }
 LONG_FUNCTIONS: dict[str, str] = {}
 

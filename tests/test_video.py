@@ -11,13 +11,8 @@ import pytest
 
 from conftest import assert_user_error
 from famcli.dataset import Dataset
-from famcli.sources.video import (
-    extract_videos,
-    iter_video_frames,
-    rotation_headings_deg,
-    select_nearest_grid,
-    video_info,
-)
+from famcli.sources.video import iter_video_frames, select_nearest_grid, video_info
+from famcli.sources.video_extract import extract_videos, rotation_headings_deg
 
 BEBOP = "bebop-cyberzoo/Bebop_color_movinghand.avi"
 N_SYN, FPS_SYN, W_SYN, H_SYN = 30, 10.0, 160, 120

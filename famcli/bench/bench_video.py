@@ -3,7 +3,7 @@
 A synthetic 640×480 MJPEG AVI (moving gradient and noise, so the codec and PNG
 have real work) is written to a temporary folder. The reference decodes it with
 ``cv2.VideoCapture.read`` and writes every frame with ``cv2.imwrite`` as PNG;
-famcli runs :func:`famcli.sources.video.extract_videos` (decode, colour
+famcli runs :func:`famcli.sources.video_extract.extract_videos` (decode, colour
 conversion, PNG frames, frames.csv, dataset.yaml, run.json, atomic rename).
 Target: famcli's time ≤ 1.5 × the reference's.
 """
@@ -55,7 +55,7 @@ def _reference(video: Path, out: Path) -> int:
 
 def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     from famcli.infra.progress import set_quiet
-    from famcli.sources.video import extract_videos
+    from famcli.sources.video_extract import extract_videos
 
     n_frames = 60 if quick else 200
     repeat = 3 if quick else 5

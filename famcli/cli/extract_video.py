@@ -57,7 +57,7 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
     heading = start + d·360·(t − t_first)/(t_last − t_first + 1/fps).
     """
     from famcli.infra.atomic import check_output
-    from famcli.sources.video import extract_videos
+    from famcli.sources.video_extract import extract_videos
 
     check_output(output, overwrite, inputs=[*videos, placements])
 
