@@ -34,7 +34,8 @@ from famcli.angles import wrap_deg
 from famcli.infra.atomic import atomic_dir, check_output
 from famcli.camera import Camera
 from famcli.imagefile import image_header_size, read_image, resolve_image_file, write_image
-from famcli.infra.errors import DatasetError, InputError
+from famcli.infra.errors import DatasetError, InputError, ParameterError
+from famcli.infra.limits import MAX_COORDINATE_M, MAX_FRAME_PIXELS, check_frame_size
 from famcli.infra.paths import (RealPaths, file_kind, is_inside_as_written, is_under, link_problem,
                                 resolve_inside)
 from famcli.infra.provenance import command_line, jsonable
@@ -59,6 +60,8 @@ FRAME_COLUMNS: tuple[str, ...] = (
     "file", "sequence", "index", "t", "x", "y", "z", "heading_deg", "pitch_deg", "roll_deg", "place",
 )
 NUMERIC_COLUMNS: tuple[str, ...] = ("t", "x", "y", "z", "heading_deg", "pitch_deg", "roll_deg")
+#: Positions, metres: at most MAX_COORDINATE_M from the origin (famcli/infra/limits.py says why).
+COORDINATE_COLUMNS: tuple[str, ...] = ("x", "y", "z")
 STRING_COLUMNS: tuple[str, ...] = ("file", "sequence", "place")
 CONVENTIONS = {
     "frame": "REP-103: x forward/east, y left/north, z up, metres",
@@ -106,8 +109,9 @@ def _checked_header(csv_path: Path, parsed: list[str]) -> list[str]:
     return names
 
 
-def _validated_camera(cam: Any, yaml_path: Path) -> dict | None:
-    """dataset.yaml's ``camera`` checked once on read: whole positive width and height, hfov in (0, 180) or unknown.
+def _validated_camera(cam: Any, yaml_path: Path, max_pixels: int = MAX_FRAME_PIXELS) -> dict | None:
+    """dataset.yaml's ``camera`` checked once on read: whole positive width and height of at most ``max_pixels``
+    pixels (a header is never trusted: no frame famcli reads is larger), hfov in (0, 180) or unknown.
 
     Returns the mapping with ``width``/``height`` as int and ``hfov_deg`` as
     float or None (other keys kept), or None when the dataset records no camera.
@@ -125,6 +129,12 @@ def _validated_camera(cam: Any, yaml_path: Path) -> dict | None:
             raise DatasetError(f"{yaml_path}: camera.{key} must be a whole number of pixels of at least 1, "
                                f"got {_show(v)}")
         out[key] = int(v)
+    try:
+        check_frame_size(out["width"], out["height"], max_pixels)
+    except ParameterError:
+        w, h = out["width"], out["height"]
+        raise DatasetError(f"{yaml_path}: camera.width x camera.height is {w}x{h} ({w * h:,} pixels), above the limit "
+                           f"of {max_pixels:,} pixels a frame may have: the header is damaged") from None
     hfov = cam.get("hfov_deg")
     if hfov is None or hfov == "":
         out["hfov_deg"] = None
@@ -134,6 +144,22 @@ def _validated_camera(cam: Any, yaml_path: Path) -> dict | None:
     else:
         out["hfov_deg"] = float(hfov)
     return out
+
+
+def _cell_problem(text: str) -> str:
+    """Why a numeric cell of frames.csv is refused, quoting it as written: not a number, not a finite one, or a
+    coordinate beyond :data:`~famcli.infra.limits.MAX_COORDINATE_M`."""
+    value = float(pd.to_numeric(pd.Series([text]), errors="coerce").iloc[0])  # as the column was parsed
+    if math.isnan(value) and text.strip().lstrip("+-").lower() != "nan":
+        return f"{text!r} is not a number (leave the cell empty when it is unknown)"
+    if not math.isfinite(value):
+        return f"{text!r} is not a finite number (leave the cell empty when it is unknown)"
+    return f"{text!r} is beyond ±{MAX_COORDINATE_M:,.0f} m: {_COORDINATE_WHY}"
+
+
+#: Why a coordinate beyond MAX_COORDINATE_M is refused, and what to do (the reader's and the writer's message).
+_COORDINATE_WHY = ("nothing famcli renders, flies or draws is that large (a damaged pose, or a global frame such "
+                   "as UTM): give positions in metres in a local frame (subtract an origin)")
 
 
 def _show(v: Any) -> str:
@@ -159,11 +185,14 @@ class Dataset:
 
     # -- reading -----------------------------------------------------------------
     @classmethod
-    def read(cls, path: os.PathLike | str, check_images: bool = True) -> "Dataset":
+    def read(cls, path: os.PathLike | str, check_images: bool = True,
+             max_pixels: int = MAX_FRAME_PIXELS) -> "Dataset":
         """Open and validate a dataset folder.
 
         Raises :class:`DatasetError` naming the file, row (1-based data rows, as a
         spreadsheet shows them after the header) and column of the first problem.
+        ``max_pixels`` caps the camera's width × height in dataset.yaml (the frames'
+        own cap when they are read): an extraction given a larger cap reads back what it wrote.
         """
         root = Path(path)
         if not root.is_dir():
@@ -181,7 +210,7 @@ class Dataset:
             raise DatasetError(f"{yaml_path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         if not isinstance(meta, dict):
             raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
-        meta["camera"] = _validated_camera(meta.get("camera"), yaml_path)
+        meta["camera"] = _validated_camera(meta.get("camera"), yaml_path, max_pixels)
         try:
             # index_col=False: a row with more fields than the header is an error, not a silent shift.
             with warnings.catch_warnings():
@@ -214,10 +243,12 @@ class Dataset:
             numeric = pd.to_numeric(values.where(values != "", None), errors="coerce").astype(float)
             # nan, inf and 1e999 parse as numbers but are no position, time or angle: empty means unknown.
             bad = ~np.isfinite(numeric.to_numpy()) & (values != "").to_numpy()
+            if col in COORDINATE_COLUMNS:
+                with np.errstate(invalid="ignore"):
+                    bad |= np.abs(numeric.to_numpy()) > MAX_COORDINATE_M
             if bad.any():
                 i = int(np.flatnonzero(bad)[0])
-                raise DatasetError(f"{csv_name}: row {i + 1}, column '{col}': {values.iloc[i]!r} is not a finite "
-                                   "number (leave the cell empty when it is unknown)")
+                raise DatasetError(f"{csv_name}: row {i + 1}, column '{col}': {_cell_problem(values.iloc[i])}")
             frames[col] = numeric
         idx = frames["index"].str.strip()
         idx_num = pd.to_numeric(idx.where(idx != "", None), errors="coerce").astype(float).to_numpy()
@@ -499,7 +530,9 @@ class DatasetWriter:
         """Record the row of a frame written as ``rel`` (``columns`` as in :meth:`add`)."""
         row = {c: "" for c in FRAME_COLUMNS}
         row["file"] = rel
-        for key, value in {**fields, **(columns or {})}.items():
+        given = {**fields, **(columns or {})}
+        for key, value in given.items():
+            _check_written(key, value, rel, given.get("sequence"))
             if value is None or (isinstance(value, float) and not np.isfinite(value)):
                 value = ""
             elif key == "heading_deg" and value != "":
@@ -523,6 +556,18 @@ class DatasetWriter:
             table[col] = [_fmt(v) for v in table[col]]
         table.to_csv(self.tmp / "frames.csv", index=False)
         (self.tmp / "dataset.yaml").write_text(yaml.safe_dump(jsonable(self.meta), sort_keys=False, allow_unicode=True))
+
+
+def _check_written(key: str, value: Any, rel: str, sequence: Any) -> None:
+    """Refuse a value Dataset.read would refuse, rather than write a dataset nothing can open: an infinite number
+    (NaN is "unknown", an empty cell), a coordinate beyond MAX_COORDINATE_M."""
+    if key not in NUMERIC_COLUMNS or not isinstance(value, (int, float, np.number)) or isinstance(value, bool):
+        return
+    where = f"frame {Path(rel).name}" + (f" (sequence {sequence})" if sequence else "")
+    if math.isinf(value):
+        raise DatasetError(f"{where}: {key} = {float(value)} is not a finite number")
+    if key in COORDINATE_COLUMNS and abs(value) > MAX_COORDINATE_M:
+        raise DatasetError(f"{where}: {key} = {float(value):g} m is beyond ±{MAX_COORDINATE_M:,.0f} m: {_COORDINATE_WHY}")
 
 
 def _fmt(v: Any) -> str:

@@ -191,7 +191,9 @@ class Route:
             bad = ~np.isfinite(v)
             if bad.any():
                 i = int(np.flatnonzero(bad)[0])
-                raise InputError(f"{path}: row {i + 1}, column '{name}': {df[cols[name]].iloc[i]!r} is not a number")
+                # the cell as the user wrote it (read again as text: pandas has made "nan" np.float64(nan))
+                text = pd.read_csv(path, comment="#", dtype=str, keep_default_na=False)[cols[name]].iloc[i]
+                raise InputError(f"{path}: row {i + 1}, column '{name}': {_cell_problem(text.strip(), v[i])}")
             return v
 
         x, y = numbers(xk), numbers(yk)
@@ -207,6 +209,15 @@ class Route:
         else:
             d = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
         return cls(x, y, h, d, kind, params)
+
+
+def _cell_problem(text: str, value: float) -> str:
+    """Why a route CSV's cell (``text`` as written, parsed as ``value``) is no coordinate."""
+    if text == "":
+        return "empty (a number is needed)"
+    if np.isinf(value) or text.lstrip("+-").lower() == "nan":
+        return f"{text!r} is not a finite number"
+    return f"{text!r} is not a number"
 
 
 def _sample_polyline(

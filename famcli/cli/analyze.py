@@ -23,13 +23,21 @@ def analyze() -> None:
 _JSON = json_option
 
 
+def _stdout_first(as_json: bool) -> None:
+    """``--json`` prints the table on stdout: a closed one is refused before any work, not after the whole run."""
+    if as_json:
+        from famcli.cli.output import check_stdout
+
+        check_stdout()
+
+
 def _echo_table(output) -> None:
     """``--json``: the table the run wrote (OUTDIR/table.csv), as JSON records on stdout."""
     import pandas as pd
 
     from famcli.cli.output import echo_table_json
 
-    echo_table_json(pd.read_csv(Path(output) / "table.csv", keep_default_na=False, na_values=[""]))
+    echo_table_json(pd.read_csv(Path(output) / "table.csv", keep_default_na=False, na_values=[""]), written=output)
 
 
 def _common(f):
@@ -175,6 +183,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     from famcli.report import write_rotation_report
 
     t0 = time.perf_counter()
+    _stdout_first(as_json)
     spans, textons_path = smoothing_spans, textons
     memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
     checks = _RotationChecks(step_deg, spans, smoothing, example_place, strict)
@@ -236,6 +245,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
     from famcli.report import write_translation_report
 
     t0 = time.perf_counter()
+    _stdout_first(as_json)
     textons_path = textons
     memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
     if not 0 <= heading_tolerance <= 180:
@@ -312,6 +322,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     from famcli.report.route_figures import write_route_report
 
     t0 = time.perf_counter()
+    _stdout_first(as_json)
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
     names, textons_path = representations, textons

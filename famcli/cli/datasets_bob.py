@@ -6,16 +6,18 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import output_option, overwrite_option
+from famcli.cli.options import follow_symlinks_option, output_option, overwrite_option
 
 __all__ = ["import_bob", "export_bob", "extract_bob"]
 
 
-def _import(database: Path, output: Path, name: str | None, headings_from_positions: bool, overwrite: bool) -> None:
+def _import(database: Path, output: Path, name: str | None, headings_from_positions: bool, follow_symlinks: bool,
+            overwrite: bool) -> None:
     from famcli.infra.progress import info
     from famcli.sources.bob import import_bob as _do
 
-    stats = _do(database, output, overwrite=overwrite, name=name, headings_from_positions=headings_from_positions)
+    stats = _do(database, output, overwrite=overwrite, name=name, headings_from_positions=headings_from_positions,
+                follow_symlinks=follow_symlinks)
     info(f"imported BoB {stats['type']} database {stats['name']}: {stats['frames']} frames → {output}")
 
 
@@ -26,9 +28,10 @@ def _import_command(command_name: str, help_text: str) -> click.Command:
     @click.option("--name", default=None, help="Dataset (and sequence) name [default: the database folder's name].")
     @click.option("--headings-from-positions", is_flag=True,
                   help="Recompute route headings from positions (as BoB does) instead of the CSV's.")
+    @follow_symlinks_option
     @overwrite_option
-    def command(database, output, name, headings_from_positions, overwrite):
-        _import(database, output, name, headings_from_positions, overwrite)
+    def command(database, output, name, headings_from_positions, follow_symlinks, overwrite):
+        _import(database, output, name, headings_from_positions, follow_symlinks, overwrite)
 
     return command
 

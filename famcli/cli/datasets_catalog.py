@@ -29,6 +29,7 @@ def _size(n_bytes: int) -> str:
 def list_datasets(cache_dir: Path | None, as_json: bool) -> None:
     """List the datasets famcli knows: name, kind, licence, size, indoor, cached."""
     from famcli import catalog
+    from famcli.cli.output import echo_json, echo_text
 
     cache = cache_dir if cache_dir is not None else catalog.default_cache_dir()
     rows, records = [], []
@@ -45,17 +46,12 @@ def list_datasets(cache_dir: Path | None, as_json: bool) -> None:
                         "size_bytes": int(e.get("size_bytes", 0) or 0), "indoor": bool(e.get("indoor")),
                         "cached": cached != "no", "path": None if path is None else str(path)})
     if as_json:
-        from famcli.cli.output import echo_json
-
         echo_json(records)
         return
     head = ("name", "kind", "licence", "size", "indoor", "cached")
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
-    click.echo(fmt.format(*head).rstrip())
-    for r in rows:
-        click.echo(fmt.format(*r).rstrip())
-    click.echo(f"\ncache: {cache}")
+    echo_text("\n".join([fmt.format(*head).rstrip(), *(fmt.format(*r).rstrip() for r in rows), "", f"cache: {cache}"]))
 
 
 @click.command("fetch")
@@ -75,13 +71,15 @@ def fetch(names: tuple[str, ...], cache_dir: Path | None, from_dir: Path | None,
     12 Poly Haven panoramas.
     """
     from famcli import catalog
+    from famcli.cli.output import check_stdout, echo_text
     from famcli.infra.progress import info, is_quiet
 
     if not names and not fetch_all:
         raise click.UsageError("name at least one dataset, or use --all", ctx=click.get_current_context())
+    check_stdout()  # the paths are the result (famcli datasets fetch NAME in $(…)): never fetched for nobody
     # unknown names fail before anything is fetched
     for name in catalog.expand_names(names, fetch_all=fetch_all):
         path = catalog.fetch(name, cache_dir=cache_dir, from_dir=from_dir, base_url=base_url, force=force,
                              show_progress=not is_quiet())
         info(f"{name}: {path}")
-        click.echo(str(path))
+        echo_text(str(path), written=path)

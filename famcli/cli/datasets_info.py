@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -62,13 +61,15 @@ def info(dataset, as_json):
     famcli datasets info arena
     famcli datasets info arena --json
     """
+    from famcli.cli.output import check_stdout, echo_json, echo_text
     from famcli.dataset import Dataset
 
+    check_stdout()
     summary = Dataset.read(dataset).summary()  # a missing frame file is reported
     if as_json:
-        click.echo(json.dumps(summary, indent=2))
+        echo_json(summary)
     else:
-        click.echo(format_summary(summary))
+        echo_text(format_summary(summary))
 
 
 @click.command("merge")

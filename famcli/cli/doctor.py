@@ -19,12 +19,12 @@ def doctor(as_json: bool) -> None:
     writes 4 frames of each in a temporary folder), which BLAS numpy uses and on how many threads,
     where the dataset cache is and what it holds, whether a C compiler is on the PATH.
     """
+    from famcli.cli.output import check_stdout, echo_json, echo_text
     from famcli.doctor import environment_report, format_report
 
+    check_stdout()  # before the codec checks (they write videos)
     report = environment_report()
     if as_json:
-        from famcli.cli.output import echo_json
-
         echo_json(report)
     else:
-        click.echo(format_report(report))
+        echo_text(format_report(report))

@@ -57,8 +57,10 @@ def c(memory: Path, output: Path, textons, name: str, uint8: bool, overwrite: bo
     from famcli.model import load_model
     from famcli.infra.progress import info
     from famcli.infra.provenance import sha256_file
+    from famcli.cli.output import check_stdout, echo_text
 
     check_output(output, overwrite, inputs=[memory, textons])
+    check_stdout()  # the output's path is printed there
     if not memory.is_file():
         raise InputError(f"memory not found: {memory}")
     model = load_model(memory, textons=textons)
@@ -72,4 +74,4 @@ def c(memory: Path, output: Path, textons, name: str, uint8: bool, overwrite: bo
     }
     files = write_c_model(model, output, name=name, provenance=provenance, uint8=uint8, overwrite=overwrite)
     info(f"wrote {', '.join(p.name for p in files)} into {output} ({model.describe()})")
-    click.echo(str(output))
+    echo_text(str(output), written=output)

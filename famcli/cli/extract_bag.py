@@ -55,23 +55,18 @@ def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every,
 
     if as_json and not list_only:
         raise click.UsageError("--json goes with --list (the topics table)", ctx=click.get_current_context())
-    if list_only and as_json:
-        from famcli.cli.output import echo_json
+    from famcli.cli.output import check_stdout, echo_json, echo_text
 
+    if list_only:
+        check_stdout()
+    if list_only and as_json:
         echo_json([{"bag": str(path), "topic": t.topic, "type": t.msgtype, "count": t.count,
                     "kind": "image" if t.is_image else "pose" if t.is_pose else None}
                    for path in bags for t in src.list_topics(path)])
         return
     if list_only:
         for path in bags:
-            topics = src.list_topics(path)
-            click.echo(f"{path}")
-            width = max([len("topic")] + [len(t.topic) for t in topics])
-            twidth = max([len("type")] + [len(t.msgtype) for t in topics])
-            click.echo(f"  {'topic':<{width}}  {'type':<{twidth}}  {'count':>7}  kind")
-            for t in topics:
-                kind = "image" if t.is_image else "pose" if t.is_pose else ""
-                click.echo(f"  {t.topic:<{width}}  {t.msgtype:<{twidth}}  {t.count:>7}  {kind}".rstrip())
+            echo_text(_topics_table(path, src.list_topics(path)))
         return
     if output is None:
         raise InputError("missing option -o/--output (or use --list)")
@@ -94,6 +89,17 @@ def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every,
 
     info(f"wrote {stats['frames']} frames from {', '.join(stats['sequences'])} to {output} "
          f"in {time.perf_counter() - t0:.1f} s")
+
+
+def _topics_table(path: Path, topics) -> str:
+    """``extract bag --list``'s table of one bag: its path, then topic, type, count and kind (image or pose)."""
+    width = max([len("topic")] + [len(t.topic) for t in topics])
+    twidth = max([len("type")] + [len(t.msgtype) for t in topics])
+    lines = [f"{path}", f"  {'topic':<{width}}  {'type':<{twidth}}  {'count':>7}  kind"]
+    for t in topics:
+        kind = "image" if t.is_image else "pose" if t.is_pose else ""
+        lines.append(f"  {t.topic:<{width}}  {t.msgtype:<{twidth}}  {t.count:>7}  {kind}".rstrip())
+    return "\n".join(lines)
 
 
 def _only_image_topic(src, bags) -> str:

@@ -28,16 +28,10 @@ def images(directory, output, poses, size, gray, jpeg, max_pixels, follow_symlin
 
     The sequence is the folder's name.
     """
+    from famcli.cli.output import check_stdout, echo_dataset_summary
     from famcli.sources.images import extract_images
 
+    check_stdout()  # the summary goes to stdout: a closed one is refused before any work
     extract_images(directory, output, poses=poses, size=size, gray=gray, image_format="jpg" if jpeg else "png",
                    overwrite=overwrite, max_pixels=max_pixels, follow_symlinks=follow_symlinks)
-    _summary(output)
-
-
-def _summary(output: Path) -> None:
-    from famcli.dataset import Dataset
-
-    ds = Dataset.read(output, check_images=False)
-    n_seq, n_places = len(ds.sequences()), len(ds.places())
-    click.echo(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, {n_places} place{'s' * (n_places != 1)}")
+    echo_dataset_summary(output, max_pixels)

@@ -51,9 +51,11 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, supersample, pitch_deg
     """
     from famcli.infra.atomic import check_output
     from famcli.camera import Camera
+    from famcli.cli.output import check_stdout, echo_dataset_summary
     from famcli.sources.panorama import extract_panoramas
 
     check_output(output, overwrite, inputs=[*panoramas, placements])
+    check_stdout()
     width, height = size or (320, 180)
     camera = Camera(width, height, hfov_deg)  # a ParameterError names hfov_deg, reported as --hfov
     extract_panoramas(
@@ -62,12 +64,4 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, supersample, pitch_deg
         image_format="jpg" if jpeg else "png", overwrite=overwrite, max_pixels=max_pixels, max_frames=max_frames,
         supersample=supersample,
     )
-    _summary(output)
-
-
-def _summary(output: Path) -> None:
-    from famcli.dataset import Dataset
-
-    ds = Dataset.read(output, check_images=False)
-    n_seq, n_places = len(ds.sequences()), len(ds.places())
-    click.echo(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, {n_places} place{'s' * (n_places != 1)}")
+    echo_dataset_summary(output, max_pixels)

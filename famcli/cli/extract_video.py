@@ -57,9 +57,11 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
     heading = start + d·360·(t − t_first)/(t_last − t_first + 1/fps).
     """
     from famcli.infra.atomic import check_output
+    from famcli.cli.output import check_stdout, echo_dataset_summary
     from famcli.sources.video import extract_videos
 
     check_output(output, overwrite, inputs=[*videos, placements])
+    check_stdout()
 
     if fps is not None and every != 1:
         raise click.UsageError("give either --every or --fps, not both", ctx=click.get_current_context())
@@ -69,12 +71,4 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
         at=at, placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
         overwrite=overwrite, max_pixels=max_pixels, rotate_deg=rotate_deg, flip=flip,
     )
-    _summary(output)
-
-
-def _summary(output: Path) -> None:
-    from famcli.dataset import Dataset
-
-    ds = Dataset.read(output, check_images=False)
-    n_seq, n_places = len(ds.sequences()), len(ds.places())
-    click.echo(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, {n_places} place{'s' * (n_places != 1)}")
+    echo_dataset_summary(output, max_pixels)

@@ -223,7 +223,13 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except click.exceptions.NoArgsIsHelpError as exc:  # a bare group (famcli, famcli datasets): its help, as --help
-        click.echo(exc.ctx.get_help())
+        from famcli.cli.output import echo_text
+
+        try:
+            echo_text(exc.ctx.get_help())
+        except FamcliError as error:  # a full stdout (famcli > /dev/full): one line, not a traceback
+            _echo_error(str(error))
+            sys.exit(error.exit_code)
         sys.exit(0)
     except click.exceptions.Abort:
         _exit_if_signalled()

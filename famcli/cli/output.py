@@ -4,6 +4,10 @@ A table printed as JSON is a list of records: one object per row, with the CSV's
 numbers as numbers (whole numbers without a fraction, others to full precision) and missing values as
 ``null``.
 Any other document (``datasets info --json``) is one object, indented by 2.
+
+Everything a command prints on stdout (a table, a report, the path of what it wrote) goes through this
+module: a closed standard output is refused before the command's work (:func:`check_stdout`), and a full
+one or a closed pipe is one ``Error:`` line and exit 1 (docs/terminal.md), never a silent success.
 """
 
 from __future__ import annotations
@@ -15,7 +19,8 @@ from typing import Any
 
 import click
 
-__all__ = ["table_json", "echo_json", "echo_table_json", "write_table_file", "check_stdout"]
+__all__ = ["table_json", "echo_json", "echo_table_json", "echo_text", "echo_dataset_summary", "write_table_file",
+           "check_stdout"]
 
 
 def _plain(value: Any) -> Any:
@@ -41,14 +46,14 @@ def table_json(table) -> str:
 def check_stdout() -> None:
     """Refuse to print a result to a closed standard output (``famcli … --json >&-``): click would drop it silently.
 
-    Raises :class:`~famcli.infra.errors.OutputError`; a command calls it before its work when stdout is its output.
+    Raises :class:`~famcli.infra.errors.OutputError`; every command that prints on stdout calls it before its work.
     """
     from famcli.infra.atomic import STDOUT, check_output
 
     check_output(STDOUT, overwrite=True, streams=True)
 
 
-def _echo(text: str) -> None:
+def _echo(text: str, written: Any = None) -> None:
     check_stdout()
     try:
         click.echo(text)
@@ -57,7 +62,27 @@ def _echo(text: str) -> None:
         from famcli.infra.errors import OutputError
 
         cause = os_error_cause(exc) or ("the reader closed it" if isinstance(exc, BrokenPipeError) else exc.strerror)
-        raise OutputError(f"cannot write standard output: {cause}") from None
+        done = f" ({written} was written in full; only this report is lost)" if written is not None else ""
+        raise OutputError(f"cannot write standard output: {cause}{done}") from None
+
+
+def echo_text(text: str, written: Any = None) -> None:
+    """Print ``text`` (a table, a report, a path) on stdout (OutputError when stdout is closed or full).
+
+    ``written``: the output the command finished before printing, named in the error (it is whole).
+    """
+    _echo(text, written)
+
+
+def echo_dataset_summary(output: Path, max_pixels: int) -> None:
+    """The line every extract command prints for the dataset it wrote: ``OUT: N frames, S sequences, P places``
+    (``max_pixels``: the cap its frames were extracted under)."""
+    from famcli.dataset import Dataset
+
+    ds = Dataset.read(output, check_images=False, max_pixels=max_pixels)
+    n_seq, n_places = len(ds.sequences()), len(ds.places())
+    echo_text(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, "
+              f"{n_places} place{'s' * (n_places != 1)}", written=output)
 
 
 def echo_json(document: Any) -> None:
@@ -65,9 +90,12 @@ def echo_json(document: Any) -> None:
     _echo(json.dumps(document, indent=2, ensure_ascii=False))
 
 
-def echo_table_json(table) -> None:
-    """Print a DataFrame as a JSON list of records on stdout (OutputError when stdout is closed or full)."""
-    _echo(table_json(table))
+def echo_table_json(table, written: Any = None) -> None:
+    """Print a DataFrame as a JSON list of records on stdout (OutputError when stdout is closed or full).
+
+    ``written``: the output folder the table came from, named in the error (it is whole).
+    """
+    _echo(table_json(table), written)
 
 
 def write_table_file(table, path: Path, as_json: bool = False) -> None:

@@ -26,6 +26,7 @@ from famcli.cli.options import (
     route_length_option,
     size_option,
 )
+from famcli.cli.output import check_stdout, echo_text
 from famcli.infra.errors import InputError
 
 __all__ = ["simulate", "homing", "route"]
@@ -174,6 +175,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
 
     t_start = time.perf_counter()
     check_output(output, overwrite, inputs=[world_spec, world_spec.partition(":")[2] or None, route_spec, textons])
+    check_stdout()  # the output's path is printed there
     check_frame_size(size[0], size[1], max_pixels)
     check_memory(size[0] * size[1] * VIEW_BYTES_PER_PIXEL, "rendering a view")
     reps, textons_path, z_m = representations, textons, height_m
@@ -228,7 +230,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     for _, r in run.table.iterrows():
         info(f"{r['representation']:>8} {r['memory']:>8} {r['strategy']}: success {r['success_rate']:.0%}, "
              f"final distance {r['final_distance_m']:.2f} m at {r['rate_hz']:.3g} Hz")
-    click.echo(str(output))
+    echo_text(str(output), written=output)
 
 
 @simulate.command("route")
@@ -258,6 +260,7 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
 
     t_start = time.perf_counter()
     check_output(output, overwrite, inputs=[train, test, textons])
+    check_stdout()
     reps, textons_path = representations, textons
     for p, what in ((train, "TRAIN"), (test, "--test")):
         if p is not None and not p.is_dir():
@@ -284,4 +287,4 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
                        timings_s={"total": time.perf_counter() - t_start})
     for _, r in table.iterrows():
         info(f"{r['representation']:>8} {r['memory']:>8}: median |error| {r['median_abs_error_deg']:.1f} deg")
-    click.echo(str(output))
+    echo_text(str(output), written=output)

@@ -65,9 +65,11 @@ def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | Non
     Writes OUT/table.csv and table.md (each run's table.csv with the grid values in front),
     OUT/runs/NNN/ (every run's own outputs), summary.json and run.json.
     """
+    from famcli.cli.output import check_stdout, echo_text
     from famcli.cli.runner import run_command
     from famcli.sweep import run_sweep
 
+    check_stdout()  # the report goes there: a closed one is refused before the runs
     run_sweep(command, params, output, run_command, jobs=jobs, scheduler=scheduler, overwrite=overwrite,
               dask_timeout=dask_timeout, command_words=_command_name_length(command))
-    click.echo(f"wrote {output}/table.csv ({len(list(Path(output, 'runs').iterdir()))} runs)")
+    echo_text(f"wrote {output}/table.csv ({len(list(Path(output, 'runs').iterdir()))} runs)", written=output)

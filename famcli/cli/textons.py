@@ -71,10 +71,12 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
     from famcli.features.textons import TextonDictionary
     from famcli.infra.progress import info, progress
     from famcli.infra.provenance import run_record
+    from famcli.cli.output import check_stdout, echo_text
 
     paths = output_paths(output, figure_format)
     for p in paths.values():  # refuse before spending minutes on k-means
         check_output(p, overwrite, inputs=datasets)
+    check_stdout()  # and a closed stdout, where the report goes
     opened = [Dataset.read(d) for d in datasets]
     selections = [list(range(0, len(ds), every)) for ds in opened]
     total = sum(len(s) for s in selections)
@@ -123,5 +125,6 @@ def train_textons(datasets, output, patch_size, n_textons, patches_per_image, ev
             example={"dataset": str(example_ds.root), "file": example_ds.frames["file"].iat[example_i]},
         )
         tmp["run"].write_text(json.dumps(record, indent=2) + "\n")
-    click.echo(f"wrote {paths['npz']} ({n_textons} textons of {patch_size}x{patch_size}, checksum "
-               f"{dictionary.checksum()[:12]}), {paths['mosaic'].name}, {paths['histogram'].name}, {paths['run'].name}")
+    echo_text(f"wrote {paths['npz']} ({n_textons} textons of {patch_size}x{patch_size}, checksum "
+              f"{dictionary.checksum()[:12]}), {paths['mosaic'].name}, {paths['histogram'].name}, {paths['run'].name}",
+              written=paths["npz"])

@@ -34,6 +34,7 @@ from famcli.infra.errors import ParameterError
 __all__ = [
     "MAX_FRAME_PIXELS",
     "MAX_FRAMES",
+    "MAX_COORDINATE_M",
     "VIEW_BYTES_PER_PIXEL",
     "DEFAULT_SUPERSAMPLE",
     "MAX_SUPERSAMPLE",
@@ -51,6 +52,10 @@ __all__ = [
 
 MAX_FRAME_PIXELS = 1 << 26  # 67,108,864 pixels: 8192×8192, or a 16K×4K panorama strip
 MAX_FRAMES = 1_000_000
+#: Largest |x|, |y|, |z| of a pose, metres. famcli's scenes are arenas, rooms and routes of at most
+#: kilometres (a rendered route is at most 100 km); 1000 km is no arena but a damaged pose or a global frame
+#: (UTM northings are millions of metres), and a figure's axes over such a range overflow matplotlib.
+MAX_COORDINATE_M = 1e6
 # Peak working memory per pixel of a view cut by remap (rays, tables, image):
 # 89 bytes measured with tracemalloc for a 2000×1000 view of a panorama, rounded up.
 VIEW_BYTES_PER_PIXEL = 96

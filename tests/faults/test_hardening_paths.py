@@ -461,7 +461,7 @@ def test_a_failed_fetch_leaves_no_cache_folder(cli, case):
 
 
 def test_import_bob_follows_links_out_only_when_asked(case):
-    """The library side of ``--follow-symlinks`` for BoB databases (the CLI's extract bob does not pass it yet)."""
+    """The library side of ``--follow-symlinks`` for BoB databases (the CLI's: test_hardening_followups.py)."""
     from famcli.infra.errors import InputError
     from famcli.sources.bob import import_bob
 
