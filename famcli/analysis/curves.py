@@ -21,6 +21,7 @@ __all__ = [
     "basin_of_attraction",
     "peak_ratio",
     "circular_correlation",
+    "moving_average_size",
     "moving_average_weights",
     "circular_moving_average",
     "matlab_smooth",
@@ -232,7 +233,35 @@ def circular_correlation(familiarity: np.ndarray) -> float:
     return float(out) if out.ndim == 0 else out
 
 
-def moving_average_weights(span_deg: float, step_deg: float) -> np.ndarray:
+def _window_samples(span_deg: float, step_deg: float) -> float:
+    """``w = round(span_deg / step_deg)`` of :func:`moving_average_weights`, or ``inf`` when no int is that large."""
+    if not (math.isfinite(step_deg) and step_deg > 0):
+        raise ParameterError("step_deg", f"a heading step must be a positive number of degrees, got {step_deg:g}°")
+    if not math.isfinite(span_deg):
+        raise ParameterError("span_deg", f"{span_deg} is not a finite number of degrees")
+    if span_deg < 0:
+        raise ParameterError("span_deg", f"a smoothing span must not be negative, got {span_deg:g}°")
+    ratio = span_deg / step_deg
+    return float(round(ratio)) if ratio < 2.0**53 else math.inf  # round(inf) would raise
+
+
+def moving_average_size(span_deg: float, step_deg: float) -> float:
+    """The number of weights :func:`moving_average_weights` gives, worked out without making them.
+
+    A float: a tiny ``step_deg`` under a large span asks for astronomically many (``inf`` beyond float),
+    which a caller compares with the samples it has before anything is allocated.
+    """
+    w = _window_samples(span_deg, step_deg)
+    return 1.0 if w <= 1 else w if w % 2 else w + 1
+
+
+def _wider_than_the_turn(span_deg: float, n_samples: int, step_deg: float) -> str:
+    # past a trillion headings the digits say nothing (a step of 1e-300° makes 303 of them)
+    count = f"{n_samples}" if n_samples < 10**12 else f"{float(n_samples):.3g}"
+    return f"a span of {span_deg:g}° is wider than the full turn ({count} headings of {step_deg:g}°)"
+
+
+def moving_average_weights(span_deg: float, step_deg: float, n_samples: int | None = None) -> np.ndarray:
     """Weights of the centred moving average of ``span_deg`` on a grid of ``step_deg``.
 
     The window holds ``w = round(span_deg / step_deg)`` samples. An odd ``w`` is a
@@ -241,10 +270,21 @@ def moving_average_weights(span_deg: float, step_deg: float) -> np.ndarray:
     samples, the two end ones at half weight (total weight still ``w``), which keeps
     the span and introduces no half-step shift. ``w <= 1`` is no smoothing.
     (MATLAB's ``smooth`` instead reduces an even span by one sample.)
+
+    A window wider than ``n_samples`` (the curve's full turn) is refused, and so is one
+    that would not fit in memory, before its weights are made (:func:`moving_average_size`).
     """
-    if span_deg < 0:
-        raise ParameterError("span_deg", f"a smoothing span must not be negative, got {span_deg:g}°")
-    w = int(round(span_deg / step_deg))
+    size = moving_average_size(span_deg, step_deg)
+    if n_samples is not None:
+        if size > n_samples:
+            raise ParameterError("span_deg", _wider_than_the_turn(span_deg, n_samples, step_deg))
+    elif size > 1 << 20:  # no curve bounds the window: one that cannot fit in memory is refused, not attempted
+        from famcli.infra.limits import check_memory
+
+        check_memory(8.0 * size, f"a smoothing window of {size:.4g} weights (span {span_deg:g}° over steps of "
+                                 f"{step_deg:g}°)", param="span_deg",
+                     advice="choose a larger heading step or a smaller span")
+    w = int(_window_samples(span_deg, step_deg))
     if w <= 1:
         return np.ones(1)
     if w % 2:
@@ -270,11 +310,8 @@ def circular_moving_average(familiarity: np.ndarray, span_deg: float, step_deg: 
         The smoothed curves (same shape).
     """
     f = np.asarray(familiarity, dtype=float)
-    weights = moving_average_weights(span_deg, step_deg)
     n = f.shape[-1]
-    if weights.size > n:
-        raise ParameterError("span_deg", f"smoothing span {span_deg:g}° is wider than the full turn "
-                                         f"({n} samples of {step_deg:g}°)")
+    weights = moving_average_weights(span_deg, step_deg, n_samples=n)
     half = weights.size // 2
     out = np.zeros_like(f)
     for k, w in enumerate(weights):  # loop over the few window taps, vectorised over curves and headings
@@ -345,9 +382,8 @@ def check_smoothing_span(span: float, n_samples: int, step_deg: float, method: s
         return
     if not math.isfinite(s):
         raise ParameterError("span_deg", f"{s} is not a finite number of degrees")
-    if moving_average_weights(s, step_deg).size > n_samples:
-        raise ParameterError("span_deg", f"a span of {s:g}° is wider than the full turn "
-                                         f"({n_samples} headings of {step_deg:g}°)")
+    if moving_average_size(s, step_deg) > n_samples:  # compared before any weight is made
+        raise ParameterError("span_deg", _wider_than_the_turn(s, n_samples, step_deg))
 
 
 def smooth_curves(familiarity: np.ndarray, span: float, step_deg: float, method: str = "circular") -> np.ndarray:

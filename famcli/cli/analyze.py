@@ -7,9 +7,9 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (SPEEDS, figure_options, infomax_memory_params, jobs_option, json_option, model_options,
-                                output_option, overwrite_option, smoothing_option, smoothing_spans_option, step_option,
-                                tie_tolerance_option, top_k_option)
+from famcli.cli.options import (SPEEDS, InputPath, figure_options, infomax_memory_params, jobs_option, json_option,
+                                model_options, output_option, overwrite_option, smoothing_option, smoothing_spans_option,
+                                step_option, tie_tolerance_option, top_k_option)
 from famcli.infra.errors import InputError
 
 __all__ = ["analyze", "rotation", "translation", "route"]
@@ -47,7 +47,7 @@ def _common(f):
     f = figure_options()(f)
     f = model_options(crop=None)(f)
     f = output_option("Output folder (built atomically).")(f)
-    return click.argument("dataset", type=click.Path())(f)
+    return click.argument("dataset", type=InputPath())(f)
 
 
 def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float, infomax_init: str,
@@ -279,8 +279,8 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 # --------------------------------------------------------------------------- analyze route
 
 @analyze.command()
-@click.argument("reference", type=click.Path())
-@click.argument("query", type=click.Path())
+@click.argument("reference", type=InputPath())
+@click.argument("query", type=InputPath())
 @output_option("Output folder (built atomically).")
 @model_options(crop=None, textons_role="default: train one on REFERENCE")
 @click.option("--tolerance-m", type=click.FloatRange(0, None), default=None,

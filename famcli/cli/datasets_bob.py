@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import follow_symlinks_option, output_option, overwrite_option
+from famcli.cli.options import InputPath, follow_symlinks_option, output_option, overwrite_option
 
 __all__ = ["import_bob", "export_bob", "extract_bob"]
 
@@ -23,7 +23,7 @@ def _import(database: Path, output: Path, name: str | None, headings_from_positi
 
 def _import_command(command_name: str, help_text: str) -> click.Command:
     @click.command(command_name, help=help_text)
-    @click.argument("database", type=click.Path(path_type=Path))
+    @click.argument("database", type=InputPath())
     @output_option("Dataset folder to write.")
     @click.option("--name", default=None, help="Dataset (and sequence) name [default: the database folder's name].")
     @click.option("--headings-from-positions", is_flag=True,
@@ -49,7 +49,7 @@ extract_bob = _import_command("bob", _HELP)
 
 
 @click.command("export-bob")
-@click.argument("dataset", type=click.Path(path_type=Path))
+@click.argument("dataset", type=InputPath())
 @output_option("BoB database folder to write.")
 @overwrite_option
 def export_bob(dataset, output, overwrite):

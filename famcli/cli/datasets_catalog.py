@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import complete_catalog, json_option
+from famcli.cli.options import InputPath, complete_catalog, json_option
 
 __all__ = ["list_datasets", "fetch"]
 
@@ -57,7 +57,7 @@ def list_datasets(cache_dir: Path | None, as_json: bool) -> None:
 @click.command("fetch")
 @click.argument("names", nargs=-1, metavar="NAME...", shell_complete=complete_catalog)
 @_cache_option
-@click.option("--from", "from_dir", type=click.Path(path_type=Path), default=None,
+@click.option("--from", "from_dir", type=InputPath(), default=None,
               help="Import from a local copy: look for each file in DIR and DIR/<collection>/ (checksums verified).")
 @click.option("--base-url", default=None, envvar="FAMCLI_CATALOG_BASE_URL", show_envvar=True,
               help="Download BASE_URL/<file> instead of the catalog URL (a mirror; $FAMCLI_CATALOG_BASE_URL).")

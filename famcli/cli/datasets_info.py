@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
-from famcli.cli.options import json_option, output_option, overwrite_option
+from famcli.cli.options import InputPath, json_option, output_option, overwrite_option
 
 __all__ = ["info", "merge", "format_summary"]
 
@@ -52,7 +50,7 @@ def format_summary(s: dict) -> str:
 
 
 @click.command("info")
-@click.argument("dataset", type=click.Path(path_type=Path))
+@click.argument("dataset", type=InputPath())
 @json_option
 def info(dataset, as_json):
     """Counts, places, sequences, heading coverage per place and pose ranges of DATASET.
@@ -73,7 +71,7 @@ def info(dataset, as_json):
 
 
 @click.command("merge")
-@click.argument("datasets", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("datasets", nargs=-1, required=True, type=InputPath())
 @output_option("Dataset folder to write.")
 @click.option("--name", default=None, help="Name of the merged dataset [default: the output folder's name].")
 @overwrite_option

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import output_option, overwrite_option, textons_option
+from famcli.cli.options import InputPath, output_option, overwrite_option, textons_option
 
 __all__ = ["export"]
 
@@ -29,7 +29,7 @@ def export() -> None:
 
 
 @export.command("c")
-@click.argument("memory", type=click.Path(path_type=Path))
+@click.argument("memory", type=InputPath())
 @output_option("Folder to write NAME_model.h, NAME_model.c and NAME_main.c into (built atomically).")
 @textons_option("the one the memory was built with (a texton memory needs it)")
 @click.option("--name", "name", default="famcli", show_default=True, metavar="PREFIX", callback=_c_prefix,

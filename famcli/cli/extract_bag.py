@@ -8,9 +8,11 @@ from pathlib import Path
 import click
 
 from famcli.cli.options import (
+    InputPath,
     deprecated,
     end_option,
     every_option,
+    follow_symlinks_option,
     gray_option,
     json_option,
     jpeg_option,
@@ -25,8 +27,8 @@ __all__ = ["bag"]
 
 
 @click.command("bag")
-@click.argument("bags", nargs=-1, required=True, type=click.Path(path_type=Path, readable=False))
-@click.option("-o", "--output", "output", type=click.Path(path_type=Path), metavar="DIR",
+@click.argument("bags", nargs=-1, required=True, type=InputPath())
+@click.option("-o", "--output", "output", type=click.Path(path_type=Path, readable=False), metavar="DIR",
               help="Dataset folder to write.")  # not output_option: optional with --list
 @click.option("--list", "list_only", is_flag=True, help="List the bag's topics, types and counts, and stop.")
 @json_option
@@ -40,11 +42,12 @@ __all__ = ["bag"]
 @end_option
 @jpeg_option
 @max_pixels_option
+@follow_symlinks_option
 @overwrite_option
 @deprecated("--format", "--jpeg", "jpeg", "extract bag", convert=lambda fmt: fmt == "jpg",
             type=click.Choice(["png", "jpg"]))
 def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every, size, gray, start_s, end_s, jpeg,
-        max_pixels, overwrite):
+        max_pixels, follow_symlinks, overwrite):
     """Extract the images of TOPIC from ROS 1 .bag files or ROS 2 bag folders into a dataset.
 
     \b
@@ -62,11 +65,11 @@ def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every,
     if list_only and as_json:
         echo_json([{"bag": str(path), "topic": t.topic, "type": t.msgtype, "count": t.count,
                     "kind": "image" if t.is_image else "pose" if t.is_pose else None}
-                   for path in bags for t in src.list_topics(path)])
+                   for path in bags for t in src.list_topics(path, follow_symlinks)])
         return
     if list_only:
         for path in bags:
-            echo_text(_topics_table(path, src.list_topics(path)))
+            echo_text(_topics_table(path, src.list_topics(path, follow_symlinks)))
         return
     if output is None:
         raise InputError("missing option -o/--output (or use --list)")
@@ -78,13 +81,13 @@ def bag(bags, output, list_only, as_json, topic, pose_topic, child_frame, every,
 
         check_frame_size(size[0], size[1], max_pixels)
     if not topic:
-        topic = _only_image_topic(src, bags)
+        topic = _only_image_topic(src, bags, follow_symlinks)
     if start_s is not None and end_s is not None and end_s <= start_s:
         raise InputError(f"--end ({end_s}) must be after --start ({start_s})")
     t0 = time.perf_counter()
     stats = src.extract_bag(bags, output, topic, pose_topic=pose_topic, child_frame=child_frame, every=every,
                             size=size, gray=gray, start_s=start_s, end_s=end_s, overwrite=overwrite,
-                            image_format="jpg" if jpeg else "png")
+                            image_format="jpg" if jpeg else "png", follow_symlinks=follow_symlinks)
     from famcli.infra.progress import info
 
     info(f"wrote {stats['frames']} frames from {', '.join(stats['sequences'])} to {output} "
@@ -102,11 +105,11 @@ def _topics_table(path: Path, topics) -> str:
     return "\n".join(lines)
 
 
-def _only_image_topic(src, bags) -> str:
+def _only_image_topic(src, bags, follow_symlinks: bool) -> str:
     """The image topic of BAGS when they have exactly one (said in a note); otherwise an error listing them."""
     from famcli.infra.progress import info
 
-    listed = [t for path in bags for t in src.list_topics(path)]
+    listed = [t for path in bags for t in src.list_topics(path, follow_symlinks)]
     topics = sorted({t.topic for t in listed if t.is_image})
     if not topics:  # said as extract_bag says it for a --topic, not as a missing option
         others = ", ".join(sorted({f"{t.topic} ({t.msgtype})" for t in listed})) or "none"

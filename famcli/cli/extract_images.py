@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
-from famcli.cli.options import (follow_symlinks_option, gray_option, jpeg_option, max_pixels_option, output_option,
-                                overwrite_option, size_option)
+from famcli.cli.options import (InputPath, follow_symlinks_option, gray_option, jpeg_option, max_pixels_option,
+                                output_option, overwrite_option, size_option)
 
 __all__ = ["images"]
 
 
 @click.command("images")
-@click.argument("directory", type=click.Path(path_type=Path, readable=False))
+@click.argument("directory", type=InputPath())
 @output_option("Dataset folder to write.")
-@click.option("--poses", type=click.Path(path_type=Path, readable=False), default=None,
+@click.option("--poses", type=InputPath(), default=None,
               help="CSV joined by file name: column file + any of t, x, y, z, heading_deg, pitch_deg, roll_deg, place.")
 @size_option()
 @gray_option

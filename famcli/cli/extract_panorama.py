@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from famcli.cli.options import (
+    InputPath,
     at_option,
     gray_option,
     hfov_option,
@@ -24,7 +23,7 @@ __all__ = ["panorama"]
 
 
 @click.command("panorama")
-@click.argument("panoramas", nargs=-1, required=True, type=click.Path(path_type=Path, readable=False))
+@click.argument("panoramas", nargs=-1, required=True, type=InputPath())
 @output_option("Dataset folder to write.")
 @step_option()
 @hfov_option()
@@ -32,7 +31,7 @@ __all__ = ["panorama"]
 @supersample_option
 @click.option("--pitch", "pitch_deg", type=float, default=0.0, show_default=True, help="Camera pitch in degrees (positive looks down).")
 @at_option
-@click.option("--placements", type=click.Path(path_type=Path, readable=False), default=None,
+@click.option("--placements", type=InputPath(), default=None,
               help="CSV: file (or stem), place, x, y[, z, heading_deg = capture heading].")
 @click.option("--capture-heading", "capture_heading_deg", type=float, default=0.0, show_default=True,
               help="World heading the panorama's centre column faces (panoramas not in --placements).")

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from famcli.cli.options import (
+    InputPath,
     at_option,
     end_option,
     every_option,
@@ -27,7 +26,7 @@ __all__ = ["video"]
 
 
 @click.command("video")
-@click.argument("videos", nargs=-1, required=True, type=click.Path(path_type=Path, readable=False))
+@click.argument("videos", nargs=-1, required=True, type=InputPath())
 @output_option("Dataset folder to write.")
 @every_option
 @click.option("--fps", type=float, default=None, help="Keep the frames nearest to a 1/F grid instead of --every.")
@@ -43,7 +42,7 @@ __all__ = ["video"]
               help="Turn direction of a --rotation (ccw = turning left, heading increasing).")
 @click.option("--place", default=None, help="Place name of the (single) video; needs --at.")
 @at_option
-@click.option("--placements", type=click.Path(path_type=Path, readable=False), default=None,
+@click.option("--placements", type=InputPath(), default=None,
               help="CSV: video (file name or stem), place, x, y[, z, start_heading_deg].")
 @hfov_option(default=None)
 @jpeg_option

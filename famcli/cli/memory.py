@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (deprecated, every_option, json_option, model_options, output_option, overwrite_option,
-                                textons_option, top_k_option)
+from famcli.cli.options import (InputPath, deprecated, every_option, json_option, model_options, output_option,
+                                overwrite_option, textons_option, top_k_option)
 
 __all__ = ["build_memory", "score"]
 
@@ -53,7 +53,7 @@ def _size_alias(raw_size, edges_size, representation):
 
 
 @click.command("build-memory")
-@click.argument("dataset", type=click.Path(path_type=Path, readable=False))
+@click.argument("dataset", type=InputPath())
 @output_option("The memory file to write (MEMORY.npz).", folder=False)
 @model_options(many=False, crop=None, textons_role="needed for --representation textons")
 @_selection_options
@@ -103,8 +103,8 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
 
 
 @click.command("score")
-@click.argument("memory", type=click.Path(path_type=Path, readable=False))
-@click.argument("dataset", type=click.Path(path_type=Path, readable=False))
+@click.argument("memory", type=InputPath())
+@click.argument("dataset", type=InputPath())
 @output_option("The CSV to write (scores.csv); with --json, a JSON list of rows.", folder=False, stdout=True)
 @textons_option("the one the memory was built with (checked against its recorded checksum)")
 @_selection_options
@@ -147,7 +147,6 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
         check_output(matrix_path, overwrite, inputs=[memory, dataset, textons])
     if rotations and (top_k is not None or matrix_path is not None):
         raise InputError("--top-k and --matrix score views as they are; they do not combine with --rotations")
-    _open_for_reading(memory)
     mem = load_memory(memory)
     if not mem.representation:
         raise InputError(f"{memory} does not record its representation; rebuild it with famcli build-memory")
@@ -177,14 +176,6 @@ def score(memory, dataset, output, textons, sequences, places, every, rotations,
                 np.save(fh, matrix)
     info(f"scored {len(table)} frames of {ds.name} against {memory} → {output}"
          + (f" (familiarity matrix {matrix.shape[0]} × {matrix.shape[1]} → {matrix_path})" if matrix is not None else ""))
-
-
-def _open_for_reading(path: Path) -> None:
-    """An existing file that cannot be opened fails here as what it is (``<path>: permission denied``, exit 1),
-    not as a damaged memory; a missing one is the loader's to report."""
-    if path.is_file():
-        with open(path, "rb"):
-            pass
 
 
 def _score_with_matches(model, ds, positions, top_k, want_matrix):

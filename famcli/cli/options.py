@@ -26,7 +26,7 @@ from click.core import ParameterSource
 from famcli.infra.limits import DEFAULT_SUPERSAMPLE, MAX_FRAME_PIXELS, MAX_FRAMES, MAX_SUPERSAMPLE
 
 __all__ = [
-    "Option", "deprecated", "RENAMES",
+    "Option", "InputPath", "deprecated", "RENAMES",
     "SIZE", "XY", "CROP", "REPRESENTATION", "REPRESENTATIONS", "SPANS", "SPEEDS", "RATE", "ROUTE_KINDS_TYPE",
     "parse_size", "parse_xy",
     "output_option", "overwrite_option", "jobs_option", "seed_option", "MAX_SEED", "follow_symlinks_option",
@@ -55,6 +55,21 @@ class Option(click.Option):
     def __init__(self, *args, library_names: Sequence[str] = (), **kwargs):
         super().__init__(*args, **kwargs)
         self.library_names = tuple(library_names)
+
+
+class InputPath(click.Path):
+    """A file or folder a command reads. famcli checks that it may be read (``Error: <path>: permission denied``,
+    exit 1, as for every data file: famcli.infra.paths.check_readable), not click (a usage error, exit 2)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(path_type=Path, readable=False, **kwargs)
+
+    def convert(self, value, param, ctx):
+        from famcli.infra.paths import check_readable
+
+        path = super().convert(value, param, ctx)
+        check_readable(path)
+        return path
 
 
 #: (command, old spelling, new spelling) of every renamed option; the old ones work for one release.
@@ -659,7 +674,7 @@ normalise_option = click.option(
 
 def textons_option(role: str = "default: train one on the dataset") -> Callable:
     """``--textons DICT.npz``: a texton dictionary file (``role`` says what happens without one)."""
-    return click.option("--textons", "textons", type=click.Path(dir_okay=False, path_type=Path, readable=False), default=None,
+    return click.option("--textons", "textons", type=InputPath(dir_okay=False), default=None,
                         cls=Option, library_names=("dictionary",),
                         help=f"Texton dictionary (.npz from famcli train-textons); {role}.")
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from famcli.cli.options import (
+    InputPath,
     RATE,
     Option,
     XY,
@@ -234,8 +235,8 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
 
 
 @simulate.command("route")
-@click.argument("train", type=click.Path(path_type=Path))
-@click.option("--test", "test", type=click.Path(path_type=Path), default=None,
+@click.argument("train", type=InputPath())
+@click.option("--test", "test", type=InputPath(), default=None,
               help="A second recording of the route (default: the frames of TRAIN not stored, see --every).")
 @output_option("Output folder.")
 @click.option("--every", type=click.IntRange(2, None), default=2, show_default=True,

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (deprecated, every_option, figure_options, n_textons_option, output_option,
-                                overwrite_option, seed_option)
+from famcli.cli.options import (InputPath, deprecated, every_option, figure_options, n_textons_option,
+                                output_option, overwrite_option, seed_option)
 
 __all__ = ["train_textons", "output_paths"]
 
@@ -34,7 +34,7 @@ def output_paths(output: Path, figure_format: str = "png") -> dict[str, Path]:
 
 
 @click.command("train-textons")
-@click.argument("datasets", nargs=-1, required=True, metavar="DATASET...", type=click.Path(path_type=Path))
+@click.argument("datasets", nargs=-1, required=True, metavar="DATASET...", type=InputPath())
 @output_option("The dictionary to write (DICT.npz); DICT.png, DICT-histogram.png and DICT.run.json go beside it.",
                folder=False)
 @click.option("--patch-size", type=click.IntRange(1, None), default=5, show_default=True,

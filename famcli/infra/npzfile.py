@@ -30,6 +30,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from famcli.infra.errors import InputError
+from famcli.infra.paths import check_readable
 
 __all__ = ["FILE_KINDS", "read_npz", "check_header", "header_bytes", "provenance_fields", "is_count", "is_mapping", "is_optional_mapping",
            "is_number", "is_string"]
@@ -125,6 +126,7 @@ def read_npz(path: os.PathLike | str, fmt: str, version: int) -> tuple[dict[str,
     bare = kind.removeprefix("a ")  # "famcli memory"
     if not path.is_file():
         raise InputError(f"{bare.removeprefix('famcli ')} file not found: {path}")
+    check_readable(path)  # is_zipfile answers False for a file it may not open: "not an .npz" would be wrong
     if not zipfile.is_zipfile(path):
         raise InputError(f"{path} is not {kind}: not an .npz (zip) file")
     try:

@@ -15,7 +15,8 @@ from pathlib import Path
 
 from famcli.infra.errors import InputError
 
-__all__ = ["is_inside_as_written", "is_under", "link_problem", "file_kind", "resolve_inside", "RealPaths"]
+__all__ = ["is_inside_as_written", "is_under", "link_problem", "file_kind", "resolve_inside", "RealPaths",
+           "check_readable"]
 
 
 def is_inside_as_written(root: os.PathLike | str, rel: str) -> bool:
@@ -69,6 +70,32 @@ def resolve_inside(root: os.PathLike | str, rel: str, follow_symlinks: bool = Fa
     if not is_under(real, root_real) or real == root_real:
         raise InputError(f"{root}: {rel!r} resolves to {real}, outside the folder: refusing to read it")
     return Path(real)
+
+
+def check_readable(path: os.PathLike | str) -> None:
+    """Refuse an input that exists but may not be read, before any work: ``<path>: permission denied``.
+
+    A file must open for reading, a folder must list and be entered (``r`` and ``x``). The test is the
+    operation itself, not :func:`os.access`, which answers for the real user (root: always yes) rather
+    than for what this process may do. A missing path, a FIFO or a device is left to the reader to name
+    (opening a FIFO would wait for a writer).
+    """
+    text = os.fspath(path)
+    try:
+        mode = os.stat(text).st_mode
+    except PermissionError:  # a folder on the way may not be searched
+        raise InputError(f"{text}: permission denied") from None
+    except OSError:
+        return
+    try:
+        if stat.S_ISDIR(mode):
+            with os.scandir(text):
+                pass
+            os.stat(os.path.join(text, os.curdir))  # entering the folder needs its x bit
+        elif stat.S_ISREG(mode):
+            os.close(os.open(text, os.O_RDONLY))
+    except PermissionError:
+        raise InputError(f"{text}: permission denied") from None
 
 
 def file_kind(mode: int) -> str:

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ import cv2
 import numpy as np
 
 from famcli.infra.errors import InputError, ParameterError
+from famcli.infra.paths import file_kind, resolve_inside
 from famcli.infra.progress import info, progress
 from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.infra.provenance import sha256_file, write_run_json
@@ -95,14 +97,31 @@ def _bag_error(path: os.PathLike | str, exc: BaseException) -> InputError:
     return InputError(f"cannot read {path} as a ROS bag: {detail}")
 
 
+def _check_bag_folder(folder: Path, follow_symlinks: bool) -> None:
+    """The path policy (famcli/infra/paths.py) for the files of a ROS 2 bag folder: metadata.yaml and the
+    .db3/.mcap files rosbags reads, and every other file run.json hashes. A link out of the folder is refused
+    unless ``follow_symlinks``; a dangling or looping link is named; a FIFO or device is refused, not opened
+    (opening a FIFO waits for a writer)."""
+    for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+        with contextlib.suppress(OSError):  # a looping link raises here; resolve_inside names it
+            if entry.is_dir():  # rosbags and run.json read no sub-folder
+                continue
+        real = resolve_inside(folder, entry.name, follow_symlinks=follow_symlinks)
+        mode = os.stat(real).st_mode
+        if not stat.S_ISREG(mode):
+            raise InputError(f"{folder / entry.name} is not a regular file ({file_kind(mode)}): refusing to read it")
+
+
 @contextlib.contextmanager
-def open_bag(path: os.PathLike | str) -> Iterator[Any]:
+def open_bag(path: os.PathLike | str, follow_symlinks: bool = False) -> Iterator[Any]:
     """Open one ROS 1 or ROS 2 bag with rosbags' AnyReader (errors become :class:`InputError`).
 
     Parameters
     ----------
     path : path-like
         A ROS 1 ``.bag`` file, or a ROS 2 bag folder (``metadata.yaml`` inside).
+    follow_symlinks : read files of a ROS 2 bag folder that are symbolic links out of it
+        (refused otherwise, as every folder famcli reads: docs/terminal.md, "Paths").
     """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -116,8 +135,10 @@ def open_bag(path: os.PathLike | str) -> Iterator[Any]:
             p = p.parent
         else:
             raise InputError(f"{p} is not a ROS bag (expected a ROS 1 .bag file or a ROS 2 bag folder)")
-    if p.is_dir() and not (p / "metadata.yaml").is_file():
-        raise InputError(f"{p} is not a ROS 2 bag: metadata.yaml is missing")
+    if p.is_dir():
+        if not os.path.lexists(p / "metadata.yaml"):
+            raise InputError(f"{p} is not a ROS 2 bag: metadata.yaml is missing")
+        _check_bag_folder(p, follow_symlinks)
     try:
         reader = AnyReader([p], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
@@ -132,9 +153,10 @@ def open_bag(path: os.PathLike | str) -> Iterator[Any]:
             reader.close()
 
 
-def list_topics(path: os.PathLike | str) -> list[TopicSummary]:
-    """Topics of a bag with their message types and counts, sorted by topic name."""
-    with open_bag(path) as reader:
+def list_topics(path: os.PathLike | str, follow_symlinks: bool = False) -> list[TopicSummary]:
+    """Topics of a bag with their message types and counts, sorted by topic name (``follow_symlinks``: as
+    :func:`open_bag`)."""
+    with open_bag(path, follow_symlinks) as reader:
         counts: dict[tuple[str, str], int] = {}
         for c in reader.connections:
             key = (c.topic, c.msgtype)
@@ -418,11 +440,14 @@ def extract_bag(
     overwrite: bool = False,
     image_format: str = "png",
     name: str | None = None,
+    follow_symlinks: bool = False,
 ) -> dict:
     """Extract an image topic (with interpolated poses) from one or more bags into a dataset.
 
     Each bag is one sequence, named by the topic (``BAGNAME:TOPIC`` when several
     bags are given). Writes atomically through :class:`famcli.dataset.DatasetWriter`.
+    Files of a ROS 2 bag folder that are links out of it are read only with
+    ``follow_symlinks`` (recorded in run.json).
 
     Returns
     -------
@@ -443,7 +468,7 @@ def extract_bag(
                        image_format=image_format, extra_meta=extra_meta) as w:
         for bag in bags:
             seq = topic if len(bags) == 1 else f"{bag.stem or bag.name}:{topic}"
-            with open_bag(bag) as reader:
+            with open_bag(bag, follow_symlinks) as reader:
                 _image_connections(reader, topic, bag)  # fail on the topic before reading poses
                 poses = read_poses(reader, pose_topic, child_frame) if pose_topic else None
                 with progress(desc=f"{bag.name} {topic}", unit="frame") as bar:  # closed before an error prints
@@ -454,7 +479,7 @@ def extract_bag(
             inputs={str(b): _checksums(b) for b in bags},
             parameters={"topic": topic, "pose_topic": pose_topic, "child_frame": child_frame, "every": every,
                         "size": list(size) if size else None, "gray": gray, "start_s": start_s, "end_s": end_s,
-                        "image_format": image_format},
+                        "image_format": image_format, "follow_symlinks": follow_symlinks},
             timings_s={"extract": time.perf_counter() - t_start},
             frames=stats["frames"], clamped=stats["clamped"],
         )

@@ -343,3 +343,261 @@ def test_the_dataset_writer_refuses_an_infinite_value(case):
         with DatasetWriter(case / "ds") as w:
             w.add(np.zeros((4, 4, 3), np.uint8), stem="a", sequence="s", x=float("nan"), heading_deg=float("inf"))
     assert not (case / "ds").exists() and temporaries(case) == []
+
+
+# -- 3. unreadable inputs: exit 1 and one line, as every data file --------------------------------------------
+
+
+def _without_root_file_permissions() -> None:
+    """Drop CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH from the child's bounding set: root then meets file
+    permissions as any user does (after exec, its capabilities are the bounding set's)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    for capability in (1, 2):
+        if libc.prctl(24, capability, 0, 0, 0) != 0:  # PR_CAPBSET_DROP
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
+
+
+def _run_unreadable(args, case: Path, target: Path, mode: int = 0) -> subprocess.CompletedProcess:
+    """famcli ARGS with ``target`` chmod ``mode`` (000: unreadable), as a user who meets file permissions: root
+    with its file capabilities dropped (the tests may run as root, who reads anything)."""
+    old = target.stat().st_mode & 0o7777
+    os.chmod(target, mode)
+    try:
+        return run(args, cwd=case, preexec_fn=_without_root_file_permissions if os.geteuid() == 0 else None)
+    except subprocess.SubprocessError as exc:
+        pytest.skip(f"cannot drop root's file-permission capabilities here: {exc}")
+    finally:
+        os.chmod(target, old)
+
+
+#: name → (command line, the input made unreadable). Every input of a command is an InputPath.
+UNREADABLE = {
+    "export-c": (["export", "c", "m.npz", "-o", "out"], "m.npz"),
+    "export-c-textons": (["export", "c", "m.npz", "-o", "out", "--textons", "t.npz"], "t.npz"),
+    "score-memory": (["score", "m.npz", "DS", "-o", "out.csv"], "m.npz"),
+    "score-dataset": (["score", "m.npz", "DS", "-o", "out.csv"], "DS"),
+    "build-memory": (["build-memory", "DS", "-o", "out.npz", "--representation", "raw"], "DS"),
+    "datasets-info": (["datasets", "info", "DS"], "DS"),
+    "datasets-merge": (["datasets", "merge", "DS", "GRID", "-o", "out"], "GRID"),
+    "datasets-import-bob": (["datasets", "import-bob", "db", "-o", "out"], "db"),
+    "datasets-export-bob": (["datasets", "export-bob", "DS", "-o", "out"], "DS"),
+    "datasets-fetch-from": (["datasets", "fetch", "bob-example-route", "--from", "db", "--cache", "out"], "db"),
+    "analyze-rotation": (["analyze", "rotation", "DS", "-o", "out"], "DS"),
+    "analyze-translation": (["analyze", "translation", "GRID", "-o", "out"], "GRID"),
+    "analyze-route-query": (["analyze", "route", "RT", "GRID", "-o", "out", "--tolerance-m", "1"], "GRID"),
+    "simulate-route-train": (["simulate", "route", "RT", "-o", "out"], "RT"),
+    "simulate-route-test": (["simulate", "route", "RT", "--test", "GRID", "-o", "out"], "GRID"),
+    "train-textons": (["train-textons", "DS", "-o", "out.npz"], "DS"),
+    "extract-bag": (["extract", "bag", "bag", "-o", "out"], "bag"),
+    "extract-images": (["extract", "images", "DS/frames", "-o", "out"], "DS/frames"),
+    "extract-images-poses": (["extract", "images", "DS/frames", "-o", "out", "--poses", "poses.csv"], "poses.csv"),
+    "extract-panorama": (["extract", "panorama", "pano.png", "-o", "out"], "pano.png"),
+    "extract-panorama-placements": (["extract", "panorama", "pano.png", "-o", "out", "--placements",
+                                     "placements.csv"], "placements.csv"),
+    "extract-video": (["extract", "video", "v.avi", "-o", "out"], "v.avi"),
+    "extract-video-placements": (["extract", "video", "v.avi", "-o", "out", "--placements", "placements.csv"],
+                                 "placements.csv"),
+}
+
+
+@pytest.mark.parametrize("name", list(UNREADABLE))
+def test_an_unreadable_input_exits_1_with_one_line(case, shared, name):
+    """Was click's ``Invalid value for 'MEMORY': Path 'm.npz' is not readable`` (exit 2) where famcli says
+    ``<path>: permission denied`` (exit 1) for every other file it cannot read."""
+    args, target = UNREADABLE[name]
+    _bob(case / "db")
+    shutil.copyfile(case / "m.npz", case / "t.npz")
+    shutil.copyfile(shared("bebop-cyberzoo/Bebop_color_movinghand.avi"), case / "v.avi")
+    (case / "poses.csv").write_text("file,x,y\npano_0000.png,0,0\n")
+    (case / "placements.csv").write_text("file,place,x,y\npano.png,p,0,0\n")
+    before = hashes(case)
+    result = _run_unreadable(args, case, case / target)
+    check_failure(result, 1, [f"Error: {target}: permission denied"], case, before, [case])
+    assert not (case / "out").exists() and not (case / "out.npz").exists() and not (case / "out.csv").exists()
+
+
+@pytest.mark.parametrize("mode", [0o600, 0o300], ids=["no-x", "no-r"])
+def test_a_folder_that_cannot_be_entered_or_listed_is_unreadable(case, mode):
+    """Without x, DS/dataset.yaml looked missing ("not a famcli dataset"); without r, its frames could not be listed."""
+    before = hashes(case / "DS")
+    result = _run_unreadable(["datasets", "info", "DS"], case, case / "DS", mode)
+    line = check_failure(result, 1, ["Error: DS: permission denied"], case, before, [case / "DS"])
+    assert "missing" not in line
+
+
+def test_check_readable_leaves_missing_paths_and_fifos_to_the_reader(case):
+    from famcli.infra.paths import check_readable
+
+    os.mkfifo(case / "pipe")
+    check_readable(case / "pipe")  # returns at once: opening a FIFO would wait for a writer
+    check_readable(case / "nowhere")
+    check_readable(case / "DS")
+    check_readable(case / "m.npz")
+
+
+# -- 9. an unreadable .npz is said to be unreadable, not "not an .npz" -----------------------------------------
+
+
+def test_read_npz_says_permission_denied(case, monkeypatch):
+    """In-process (the tests may run as root, who may open anything): os.open refuses m.npz as the kernel
+    refuses it to a user without read permission. zipfile.is_zipfile answers False for a file it may not open."""
+    import errno
+
+    from famcli.infra.errors import InputError
+    from famcli.memory import load_memory
+
+    real_open = os.open
+
+    def refuse(path, flags, *args, **kwargs):
+        if os.fspath(path) == str(case / "m.npz"):
+            raise PermissionError(errno.EACCES, "Permission denied", os.fspath(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", refuse)
+    with pytest.raises(InputError) as caught:
+        load_memory(case / "m.npz")
+    assert str(caught.value) == f"{case / 'm.npz'}: permission denied"
+
+
+def test_read_npz_says_permission_denied_for_a_real_unreadable_file(case):
+    """The library, in a process that meets file permissions (root with its file capabilities dropped)."""
+    import sys
+
+    os.chmod(case / "m.npz", 0)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-c", "from famcli.memory import load_memory\ntry:\n    load_memory('m.npz')\n"
+             "except Exception as exc:\n    print(type(exc).__name__, exc)"],
+            cwd=case, capture_output=True, text=True, timeout=120,
+            preexec_fn=_without_root_file_permissions if os.geteuid() == 0 else None)
+    except subprocess.SubprocessError as exc:
+        pytest.skip(f"cannot drop root's file-permission capabilities here: {exc}")
+    finally:
+        os.chmod(case / "m.npz", 0o644)
+    assert proc.stdout.strip() == "InputError m.npz: permission denied", proc.stdout + proc.stderr
+
+
+# -- 4. a smoothing span is compared with the turn before its weights are made --------------------------------
+
+
+@pytest.mark.parametrize("span,step,words", [
+    (10.0, 1e-12, "a span of 10° is wider than the full turn (72 headings of 1e-12°)"),  # 10^13 weights: 80 TB
+    (1e308, 1e-300, "a span of 1e+308° is wider than the full turn (72 headings of 1e-300°)"),  # was OverflowError
+])
+def test_a_span_of_astronomically_many_weights_is_refused_before_allocating(span, step, words):
+    import time
+
+    from famcli.analysis.curves import check_smoothing_span, circular_moving_average, moving_average_weights
+    from famcli.infra.errors import ParameterError
+
+    curves = np.zeros((2, 72))
+    for call in (lambda: check_smoothing_span(span, 72, step), lambda: moving_average_weights(span, step, 72),
+                 lambda: circular_moving_average(curves, span, step)):
+        t0 = time.perf_counter()
+        with pytest.raises(ParameterError) as caught:
+            call()
+        assert time.perf_counter() - t0 < 0.5
+        assert caught.value.param == "span_deg" and str(caught.value) == words
+
+
+def test_weights_without_a_turn_to_bound_them_are_refused_by_the_memory_they_need():
+    from famcli.analysis.curves import moving_average_size, moving_average_weights
+    from famcli.infra.errors import ParameterError
+
+    assert moving_average_size(10.0, 1e-12) == 1e13 + 1  # even w: w + 1 weights
+    assert moving_average_size(1e308, 1e-300) == float("inf")
+    with pytest.raises(ParameterError, match=r"a smoothing window of 1e\+13 weights \(span 10° over steps of 1e-12°\) "
+                                             r"needs about 80.0 TB of memory, but .* is available"):
+        moving_average_weights(10.0, 1e-12)
+    np.testing.assert_array_equal(moving_average_weights(20.0, 5.0), [0.125, 0.25, 0.25, 0.25, 0.125])
+    for step in (0.0, -5.0, float("nan")):
+        with pytest.raises(ParameterError, match="a heading step must be a positive number of degrees"):
+            moving_average_weights(10.0, step)
+
+
+def test_analyze_rotation_refuses_a_tiny_step_under_a_wide_span(cli, case):
+    """``--step 1e-9 --smoothing-spans 360``: 3.6e11 weights were allocated (out of memory, 2.62 TiB asked)
+    before they were compared with the turn; a 303-digit count of headings for --step 1e-300."""
+    before = hashes(case / "DS")
+    _failed(cli("analyze", "rotation", "DS", "-o", "out", "--step", "1e-9", "--smoothing-spans", "360"), 1,
+            ["--smoothing-spans: a span of 360° is wider than the full turn (360000000000 headings of 1e-09°)"],
+            case, before, [case / "DS"])
+    _failed(cli("analyze", "rotation", "DS", "-o", "out", "--step", "1e-300", "--smoothing-spans", "360"), 1,
+            ["a span of 360° is wider than the full turn (3.6e+302 headings of 1e-300°)"], case, before, [case / "DS"])
+    assert not (case / "out").exists()
+
+
+# -- 5. the links-out policy inside ROS 2 bag folders ---------------------------------------------------------
+
+
+def _bag(case: Path, kind: str) -> tuple[Path, str]:
+    """A ROS 2 bag written by famcli's bag writer (3 images, poses); returns it and its storage file's name."""
+    if kind == "ros2-sqlite3":
+        bag = case / "bag"
+    else:
+        from famcli.sources.bag_writer import write_image_bag
+
+        rng = np.random.default_rng(1)
+        frames = [(0.1 * k, rng.integers(0, 256, (18, 32, 3), dtype=np.uint8)) for k in range(3)]
+        bag = write_image_bag(case / "mbag", frames, [(0.1 * k, 0.1 * k, 0.0, 0.0, 0.0) for k in range(3)], kind=kind)
+    storage = [p.name for p in bag.iterdir() if p.suffix in (".db3", ".mcap")]
+    assert len(storage) == 1
+    return bag, storage[0]
+
+
+def _move_out(bag: Path, name: str, elsewhere: Path) -> Path:
+    elsewhere.mkdir(exist_ok=True)
+    shutil.move(bag / name, elsewhere / name)
+    (bag / name).symlink_to(elsewhere / name)
+    return elsewhere / name
+
+
+@pytest.mark.parametrize("kind", ["ros2-sqlite3", "ros2-mcap"])
+@pytest.mark.parametrize("member", ["storage", "metadata.yaml"])
+def test_a_bag_file_linked_out_of_its_folder_is_read_only_with_follow_symlinks(cli, case, kind, member):
+    bag, storage = _bag(case, kind)
+    name = storage if member == "storage" else member
+    outside = _move_out(bag, name, case / "elsewhere")
+    before = hashes(bag, outside)
+    words = [f"{bag.name}: '{name}' resolves to {outside}, outside the folder: refusing to read it"]
+    for args in (["extract", "bag", bag.name, "-o", "ds"], ["extract", "bag", "--list", bag.name],
+                 ["extract", "bag", bag.name, "-o", "ds", "--topic", "/camera/image", "--pose-topic", "/pose"]):
+        _failed(cli(*args), 1, words, case, before, [bag, outside])
+    assert not (case / "ds").exists()
+    listed = cli("extract", "bag", "--list", "--json", bag.name, "--follow-symlinks")
+    assert listed.exit_code == 0, listed.stderr
+    assert {(t["topic"], t["count"]) for t in json.loads(listed.stdout)} == {("/camera/image", 3), ("/pose", 3)}
+    result = cli("-q", "extract", "bag", bag.name, "-o", "ds", "--pose-topic", "/pose", "--follow-symlinks")
+    assert result.exit_code == 0, result.stderr
+    run_json = json.loads((case / "ds" / "run.json").read_text())
+    assert run_json["parameters"]["follow_symlinks"] is True
+    assert len(list((case / "ds" / "frames").iterdir())) == 3
+    assert hashes(bag, outside) == before
+
+
+@pytest.mark.parametrize("problem,words", [
+    ("dangling", "'metadata.yaml' is a symbolic link to nowhere.yaml, which does not exist"),
+    ("loop", "'metadata.yaml' is a symbolic link that loops"),
+    ("fifo", "bag/metadata.yaml is not a regular file (a FIFO): refusing to read it"),
+])
+def test_a_broken_bag_metadata_is_named(cli, case, problem, words):
+    meta = case / "bag" / "metadata.yaml"
+    meta.unlink()
+    if problem == "fifo":
+        os.mkfifo(meta)  # rosbags would wait on it for ever
+    else:
+        meta.symlink_to("nowhere.yaml" if problem == "dangling" else "metadata.yaml")
+    line = _failed(cli("extract", "bag", "bag", "-o", "ds"), 1, [words], case)
+    assert "missing" not in line and not (case / "ds").exists()
+
+
+def test_a_link_that_stays_inside_the_bag_folder_is_fine(cli, case):
+    bag, storage = _bag(case, "ros2-sqlite3")
+    (bag / "store").mkdir()
+    shutil.move(bag / storage, bag / "store" / storage)
+    (bag / storage).symlink_to(Path("store") / storage)
+    result = cli("-q", "extract", "bag", "bag", "-o", "ds")
+    assert result.exit_code == 0, result.stderr
+    assert json.loads((case / "ds" / "run.json").read_text())["parameters"]["follow_symlinks"] is False
