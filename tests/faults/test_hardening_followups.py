@@ -174,7 +174,7 @@ def test_a_closed_stdout_is_refused_before_any_work(case, shared, name):
     before = hashes(*_inputs(case))
     result = run(["-q", *args] if args else args, cwd=case, preexec_fn=_close_stdout)
     check_failure(result, 1, ["cannot write standard output: it is closed"], case, before, _inputs(case))
-    assert not (case / "out").exists() and not (case / "out.npz").exists()
+    assert output is None or not (case / output).exists()
     assert not (case / "cache").exists()  # datasets list makes no cache folder either
 
 

@@ -637,27 +637,51 @@ def test_identical_frames_warn_that_the_basin_says_nothing(case):
                         "attraction of 100 % is no recognition)"], r.stderr
 
 
+#: Put on the child's PYTHONPATH: numpy overflows inside a command (what a recorded world with coordinates near
+#: the float limit did, before datasets refused coordinates beyond ±1e6 m: test_hardening_followups.py).
+_OVERFLOWING = """
+import numpy as np
+import famcli.dataset
+
+_summary = famcli.dataset.Dataset.summary
+
+
+def summary(self):
+    big = np.array([1.7e308, -1.7e308])
+    big * 10.0  # overflow encountered in multiply
+    np.diff(big)  # overflow encountered in reduce/subtract: another operation, the same cause
+    return _summary(self)
+
+
+famcli.dataset.Dataset.summary = summary
+"""
+
+
 def test_library_warnings_are_one_line_without_source_paths(case):
-    # A recorded world with a coordinate near the float limit: numpy overflows in several places.
     img = np.random.default_rng(0).integers(0, 256, (18, 32, 3), dtype=np.uint8)
-    ds = _dataset(case / "HUGE", img, 9, x=lambda i: [1.7e308, -1.7e308, 0, 1, 2, 0, 1, 2, 1][i],
-                  y=lambda i: [0, 0, 0, 0, 0, 1, 1, 1, 2][i], heading_deg=lambda i: 0.0, place=lambda i: f"p{i}")
+    ds = _dataset(case / "DSW", img, 3, x=lambda i: float(i), y=lambda i: 0.0, heading_deg=lambda i: 0.0)
+    hook = case / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(_OVERFLOWING)
     before = hashes(ds)
-    r = run(["simulate", "homing", "HUGE", "-o", "H", "--route", "straight", "--representations", "raw"], case)
-    check_failure(r, 1, ["is the same"], case, before, [ds])
+    r = subprocess.run([str(FAMCLI), "datasets", "info", "DSW"], cwd=case, capture_output=True, text=True, timeout=120,
+                       env={**famcli_env(), "PYTHONPATH": str(hook)})
+    assert r.returncode == 0, r.stderr
+    assert hashes(ds) == before
     assert "RuntimeWarning" not in r.stderr and ".py:" not in r.stderr, r.stderr
     numeric = [l for l in r.stderr.splitlines() if l.startswith("Warning: a computation overflowed or gave NaN (numpy: ")]
     assert len(numeric) == 1 and numeric[0].endswith("the inputs may hold extreme values; famcli --debug shows where")
 
 
 def test_extreme_ranges_print_in_a_few_digits(case):
+    """A 309-digit range in ``datasets info``; times are not capped as coordinates are (±1e6 m)."""
     img = np.random.default_rng(0).integers(0, 256, (18, 32, 3), dtype=np.uint8)
-    _dataset(case / "HUGE", img, 3, x=lambda i: [1.7e308, -1.7e308, 0.5][i], y=lambda i: 0.001 * i,
+    _dataset(case / "HUGE", img, 3, t=lambda i: [1.7e308, -1.7e308, 0.5][i], y=lambda i: 0.001 * i,
              heading_deg=lambda i: 0.0)
     r = cli("datasets", "info", "HUGE", cwd=case)
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
-    assert "  x            -1.7e+308 … 1.7e+308" in lines and "  y            0 … 0.002" in lines
+    assert "  t            -1.7e+308 … 1.7e+308" in lines and "  y            0 … 0.002" in lines
     assert max(len(l) for l in lines) < 120
 
 
