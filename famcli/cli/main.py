@@ -202,6 +202,18 @@ def _writable_matplotlib_dir() -> None:
     os.environ["MPLCONFIGDIR"] = folder
 
 
+def _printed_on_stdout(text: str | None = None) -> None:
+    """Print ``text`` through famcli/cli/output.py (or check what click printed): a closed or full stdout is one
+    ``Error:`` line and exit 1, not a silent success or a traceback (``famcli --help >&-``, ``famcli > /dev/full``)."""
+    from famcli.cli.output import check_stdout, echo_text
+
+    try:
+        echo_text(text) if text is not None else check_stdout()
+    except FamcliError as error:
+        _echo_error(str(error))
+        sys.exit(error.exit_code)
+
+
 def main(argv: list[str] | None = None, command: click.Command | None = None, prog_name: str = "famcli") -> None:
     """Run the CLI (or another click ``command``); user errors become one ``Error: …`` line and exit status 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -220,16 +232,12 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
         rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
         if isinstance(rc, int) and rc:
             sys.exit(rc)
+        if isinstance(rc, int):  # click's own exit 0 after --help, --version: printed to nowhere if stdout is closed
+            _printed_on_stdout()
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except click.exceptions.NoArgsIsHelpError as exc:  # a bare group (famcli, famcli datasets): its help, as --help
-        from famcli.cli.output import echo_text
-
-        try:
-            echo_text(exc.ctx.get_help())
-        except FamcliError as error:  # a full stdout (famcli > /dev/full): one line, not a traceback
-            _echo_error(str(error))
-            sys.exit(error.exit_code)
+        _printed_on_stdout(exc.ctx.get_help())
         sys.exit(0)
     except click.exceptions.Abort:
         _exit_if_signalled()

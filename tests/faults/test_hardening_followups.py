@@ -196,6 +196,16 @@ def test_a_full_stdout_is_an_error_after_the_output_is_whole(case, shared, name)
         assert (case / "out" / "run.json").is_file()  # the whole output: its record is written last
 
 
+@pytest.mark.parametrize("args", [["--help"], ["--version"], ["datasets", "--help"], ["analyze", "rotation", "-h"]],
+                         ids=["help", "version", "group-help", "command-help"])
+def test_help_and_version_on_a_closed_or_full_stdout(case, args):
+    """click prints them itself: to a closed stdout nothing, and famcli exited 0; a full one raised in click."""
+    check_failure(run(args, cwd=case, preexec_fn=_close_stdout), 1, ["cannot write standard output: it is closed"],
+                  case)
+    check_failure(run(args, cwd=case, preexec_fn=_full_stdout), 1, ["no space left on the device"], case)
+    assert run(args, cwd=case).returncode == 0
+
+
 def test_a_reader_that_closed_the_pipe_is_an_error(case):
     """``famcli datasets info DS --json | true``: the write fails with EPIPE; said, exit 1, no Python noise."""
     read_end, write_end = os.pipe()
