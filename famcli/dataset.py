@@ -36,7 +36,7 @@ from famcli.camera import Camera
 from famcli.imagefile import image_header_size, read_image, resolve_image_file, write_image
 from famcli.infra.errors import DatasetError, InputError, ParameterError
 from famcli.infra.limits import MAX_COORDINATE_M, MAX_FRAME_PIXELS, check_frame_size
-from famcli.infra.paths import (RealPaths, file_kind, is_inside_as_written, is_under, link_problem,
+from famcli.infra.paths import (RealPaths, check_readable, file_kind, is_inside_as_written, is_under, link_problem,
                                 resolve_inside)
 from famcli.infra.provenance import command_line, jsonable
 
@@ -197,6 +197,7 @@ class Dataset:
         root = Path(path)
         if not root.is_dir():
             raise DatasetError(f"dataset not found: {root} is not a folder")
+        check_readable(root)  # else a folder without r or x looks empty: "dataset.yaml is missing"
         yaml_path, csv_path = root / "dataset.yaml", root / "frames.csv"
         # Both are checked to lie inside the folder after symlinks and to be regular files (a FIFO would hang),
         # then read under the names the user gave (for messages).

@@ -11,7 +11,7 @@ from famcli.cli.options import InputPath, complete_catalog, json_option
 __all__ = ["list_datasets", "fetch"]
 
 _cache_option = click.option(
-    "--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None, envvar="FAMCLI_CACHE", show_envvar=True,
+    "--cache", "cache_dir", type=InputPath(file_okay=False), default=None, envvar="FAMCLI_CACHE", show_envvar=True,
     help="Cache folder (default: $FAMCLI_CACHE, else the OS cache folder for famcli).")
 
 

@@ -409,6 +409,11 @@ UNREADABLE = {
     "extract-video": (["extract", "video", "v.avi", "-o", "out"], "v.avi"),
     "extract-video-placements": (["extract", "video", "v.avi", "-o", "out", "--placements", "placements.csv"],
                                  "placements.csv"),
+    "datasets-list-cache": (["datasets", "list", "--cache", "db"], "db"),
+    # not command-line paths: a world and a route are specs, read by Dataset.read and Route.from_csv
+    "simulate-homing-world": (["simulate", "homing", "DS", "-o", "out", "--route", "straight"], "DS"),
+    "simulate-homing-route-dataset": (["simulate", "homing", "photo-room", "--route", "RT", "-o", "out"], "RT"),
+    "simulate-homing-route-csv": (["simulate", "homing", "photo-room", "--route", "r.csv", "-o", "out"], "r.csv"),
 }
 
 
@@ -422,6 +427,7 @@ def test_an_unreadable_input_exits_1_with_one_line(case, shared, name):
     shutil.copyfile(shared("bebop-cyberzoo/Bebop_color_movinghand.avi"), case / "v.avi")
     (case / "poses.csv").write_text("file,x,y\npano_0000.png,0,0\n")
     (case / "placements.csv").write_text("file,place,x,y\npano.png,p,0,0\n")
+    (case / "r.csv").write_text("x_m,y_m\n0,0\n1,0\n")
     before = hashes(case)
     result = _run_unreadable(args, case, case / target)
     check_failure(result, 1, [f"Error: {target}: permission denied"], case, before, [case])
