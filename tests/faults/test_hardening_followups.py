@@ -320,6 +320,21 @@ def test_a_coordinate_of_a_million_metres_is_accepted(cli, case):
     assert json.loads(result.stdout)["ranges"]["x"] == [0.0, 1e6]
 
 
+def test_an_empty_coordinate_is_unknown_not_refused(case):
+    """Empty is not NaN: an empty x, y, z, t or heading is "unknown" and reads as NaN; the text ``nan`` is refused."""
+    from famcli.dataset import Dataset
+    from famcli.infra.errors import DatasetError
+
+    for column in ("x", "y", "z", "t", "heading_deg"):
+        _set_cell(case / "GRID", 1, column, "")
+    frames = Dataset.read(case / "GRID").frames
+    assert frames.loc[1, ["x", "y", "z", "t", "heading_deg"]].isna().all()
+    assert frames.loc[2, ["x", "y"]].tolist() == [2.0, 0.0]
+    _set_cell(case / "GRID", 1, "z", "nan")
+    with pytest.raises(DatasetError, match="row 2, column 'z': 'nan' is not a finite number"):
+        Dataset.read(case / "GRID")
+
+
 @pytest.mark.parametrize("cells", [{1: "-1.7e308"}, {1: "1e308", 2: "-1e308"}, {1: "inf"}],
                          ids=["-1.7e308", "1e308-and-minus", "inf"])
 def test_analyze_translation_of_absurd_coordinates_is_one_error_line(cli, case, cells):
