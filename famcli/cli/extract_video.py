@@ -55,8 +55,8 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
     Decoding is sequential; times come from the container. With --rotation,
     heading = start + d·360·(t − t_first)/(t_last − t_first + 1/fps).
     """
-    from famcli.infra.atomic import check_output
     from famcli.cli.output import check_stdout, echo_dataset_summary
+    from famcli.infra.atomic import check_output
     from famcli.sources.video import extract_videos
 
     check_output(output, overwrite, inputs=[*videos, placements])
