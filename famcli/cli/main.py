@@ -208,7 +208,10 @@ def _printed_on_stdout(text: str | None = None) -> None:
     from famcli.cli.output import check_stdout, echo_text
 
     try:
-        echo_text(text) if text is not None else check_stdout()
+        if text is None:
+            check_stdout()
+        else:
+            echo_text(text)
     except FamcliError as error:
         _echo_error(str(error))
         sys.exit(error.exit_code)
