@@ -6,29 +6,32 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import output_option, overwrite_option
+from famcli.cli.options import InputPath, follow_symlinks_option, output_option, overwrite_option
 
 __all__ = ["import_bob", "export_bob", "extract_bob"]
 
 
-def _import(database: Path, output: Path, name: str | None, headings_from_positions: bool, overwrite: bool) -> None:
+def _import(database: Path, output: Path, name: str | None, headings_from_positions: bool, follow_symlinks: bool,
+            overwrite: bool) -> None:
     from famcli.infra.progress import info
     from famcli.sources.bob import import_bob as _do
 
-    stats = _do(database, output, overwrite=overwrite, name=name, headings_from_positions=headings_from_positions)
+    stats = _do(database, output, overwrite=overwrite, name=name, headings_from_positions=headings_from_positions,
+                follow_symlinks=follow_symlinks)
     info(f"imported BoB {stats['type']} database {stats['name']}: {stats['frames']} frames → {output}")
 
 
 def _import_command(command_name: str, help_text: str) -> click.Command:
     @click.command(command_name, help=help_text)
-    @click.argument("database", type=click.Path(path_type=Path))
+    @click.argument("database", type=InputPath())
     @output_option("Dataset folder to write.")
     @click.option("--name", default=None, help="Dataset (and sequence) name [default: the database folder's name].")
     @click.option("--headings-from-positions", is_flag=True,
                   help="Recompute route headings from positions (as BoB does) instead of the CSV's.")
+    @follow_symlinks_option
     @overwrite_option
-    def command(database, output, name, headings_from_positions, overwrite):
-        _import(database, output, name, headings_from_positions, overwrite)
+    def command(database, output, name, headings_from_positions, follow_symlinks, overwrite):
+        _import(database, output, name, headings_from_positions, follow_symlinks, overwrite)
 
     return command
 
@@ -46,7 +49,7 @@ extract_bob = _import_command("bob", _HELP)
 
 
 @click.command("export-bob")
-@click.argument("dataset", type=click.Path(path_type=Path))
+@click.argument("dataset", type=InputPath())
 @output_option("BoB database folder to write.")
 @overwrite_option
 def export_bob(dataset, output, overwrite):

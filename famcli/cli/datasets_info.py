@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import click
 
-from famcli.cli.options import json_option, output_option, overwrite_option
+from famcli.cli.options import InputPath, json_option, output_option, overwrite_option
 
 __all__ = ["info", "merge", "format_summary"]
 
@@ -53,7 +50,7 @@ def format_summary(s: dict) -> str:
 
 
 @click.command("info")
-@click.argument("dataset", type=click.Path(path_type=Path))
+@click.argument("dataset", type=InputPath())
 @json_option
 def info(dataset, as_json):
     """Counts, places, sequences, heading coverage per place and pose ranges of DATASET.
@@ -62,17 +59,19 @@ def info(dataset, as_json):
     famcli datasets info arena
     famcli datasets info arena --json
     """
+    from famcli.cli.output import check_stdout, echo_json, echo_text
     from famcli.dataset import Dataset
 
+    check_stdout()
     summary = Dataset.read(dataset).summary()  # a missing frame file is reported
     if as_json:
-        click.echo(json.dumps(summary, indent=2))
+        echo_json(summary)
     else:
-        click.echo(format_summary(summary))
+        echo_text(format_summary(summary))
 
 
 @click.command("merge")
-@click.argument("datasets", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("datasets", nargs=-1, required=True, type=InputPath())
 @output_option("Dataset folder to write.")
 @click.option("--name", default=None, help="Name of the merged dataset [default: the output folder's name].")
 @overwrite_option

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from famcli.cli.options import (
+    InputPath,
     at_option,
     gray_option,
     hfov_option,
@@ -24,7 +23,7 @@ __all__ = ["panorama"]
 
 
 @click.command("panorama")
-@click.argument("panoramas", nargs=-1, required=True, type=click.Path(path_type=Path, readable=False))
+@click.argument("panoramas", nargs=-1, required=True, type=InputPath())
 @output_option("Dataset folder to write.")
 @step_option()
 @hfov_option()
@@ -32,7 +31,7 @@ __all__ = ["panorama"]
 @supersample_option
 @click.option("--pitch", "pitch_deg", type=float, default=0.0, show_default=True, help="Camera pitch in degrees (positive looks down).")
 @at_option
-@click.option("--placements", type=click.Path(path_type=Path, readable=False), default=None,
+@click.option("--placements", type=InputPath(), default=None,
               help="CSV: file (or stem), place, x, y[, z, heading_deg = capture heading].")
 @click.option("--capture-heading", "capture_heading_deg", type=float, default=0.0, show_default=True,
               help="World heading the panorama's centre column faces (panoramas not in --placements).")
@@ -51,9 +50,11 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, supersample, pitch_deg
     """
     from famcli.infra.atomic import check_output
     from famcli.camera import Camera
+    from famcli.cli.output import check_stdout, echo_dataset_summary
     from famcli.sources.panorama import extract_panoramas
 
     check_output(output, overwrite, inputs=[*panoramas, placements])
+    check_stdout()
     width, height = size or (320, 180)
     camera = Camera(width, height, hfov_deg)  # a ParameterError names hfov_deg, reported as --hfov
     extract_panoramas(
@@ -62,12 +63,4 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, supersample, pitch_deg
         image_format="jpg" if jpeg else "png", overwrite=overwrite, max_pixels=max_pixels, max_frames=max_frames,
         supersample=supersample,
     )
-    _summary(output)
-
-
-def _summary(output: Path) -> None:
-    from famcli.dataset import Dataset
-
-    ds = Dataset.read(output, check_images=False)
-    n_seq, n_places = len(ds.sequences()), len(ds.places())
-    click.echo(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, {n_places} place{'s' * (n_places != 1)}")
+    echo_dataset_summary(output, max_pixels)

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from famcli.cli.options import (
+    InputPath,
     at_option,
     end_option,
     every_option,
@@ -27,7 +26,7 @@ __all__ = ["video"]
 
 
 @click.command("video")
-@click.argument("videos", nargs=-1, required=True, type=click.Path(path_type=Path, readable=False))
+@click.argument("videos", nargs=-1, required=True, type=InputPath())
 @output_option("Dataset folder to write.")
 @every_option
 @click.option("--fps", type=float, default=None, help="Keep the frames nearest to a 1/F grid instead of --every.")
@@ -43,7 +42,7 @@ __all__ = ["video"]
               help="Turn direction of a --rotation (ccw = turning left, heading increasing).")
 @click.option("--place", default=None, help="Place name of the (single) video; needs --at.")
 @at_option
-@click.option("--placements", type=click.Path(path_type=Path, readable=False), default=None,
+@click.option("--placements", type=InputPath(), default=None,
               help="CSV: video (file name or stem), place, x, y[, z, start_heading_deg].")
 @hfov_option(default=None)
 @jpeg_option
@@ -56,10 +55,12 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
     Decoding is sequential; times come from the container. With --rotation,
     heading = start + d·360·(t − t_first)/(t_last − t_first + 1/fps).
     """
+    from famcli.cli.output import check_stdout, echo_dataset_summary
     from famcli.infra.atomic import check_output
     from famcli.sources.video_extract import extract_videos
 
     check_output(output, overwrite, inputs=[*videos, placements])
+    check_stdout()
 
     if fps is not None and every != 1:
         raise click.UsageError("give either --every or --fps, not both", ctx=click.get_current_context())
@@ -69,12 +70,4 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
         at=at, placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
         overwrite=overwrite, max_pixels=max_pixels, rotate_deg=rotate_deg, flip=flip,
     )
-    _summary(output)
-
-
-def _summary(output: Path) -> None:
-    from famcli.dataset import Dataset
-
-    ds = Dataset.read(output, check_images=False)
-    n_seq, n_places = len(ds.sequences()), len(ds.places())
-    click.echo(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, {n_places} place{'s' * (n_places != 1)}")
+    echo_dataset_summary(output, max_pixels)
