@@ -158,8 +158,8 @@ def _cell_problem(text: str) -> str:
 
 
 #: Why a coordinate beyond MAX_COORDINATE_M is refused, and what to do (the reader's and the writer's message).
-_COORDINATE_WHY = ("nothing famcli renders, flies or draws is that large (a damaged pose, or a global frame such "
-                   "as UTM): give positions in metres in a local frame (subtract an origin)")
+_COORDINATE_WHY = ("no place on Earth is that far from any origin (UTM and Earth-centred coordinates stay within "
+                   "10,000 km): the pose is damaged; positions are in metres")
 
 
 def _show(v: Any) -> str:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from famcli.camera import Camera
@@ -149,3 +150,316 @@ def test_a_trial_draws_its_noise_per_unit_time():
 def test_noise_models_refuse_bad_values(kwargs):
     with pytest.raises(ParameterError):
         HomingParams(**kwargs)
+
+
+# --------------------------------------------------------------------------- strategies: the scan fan and its ties
+class TableModel:
+    """A model whose familiarity of each view is the view's first pixel (the look below writes it)."""
+
+    def score(self, views):
+        return np.asarray(views, dtype=float)[:, 0, 0, 0]
+
+
+def test_scan_fan_is_every_multiple_of_the_step_within_half_the_width():
+    from famcli.homing.strategies import ScanStrategy, make_strategy
+
+    # |k·step| <= width / 2, both ends included: 90° in 5° steps is -45 … 45 (19 headings), the documented defaults
+    np.testing.assert_array_equal(ScanStrategy().offsets_deg(), np.arange(-45.0, 46.0, 5.0))
+    np.testing.assert_array_equal(make_strategy("scan").offsets_deg(), np.arange(-45.0, 46.0, 5.0))
+    assert ScanStrategy().get_params() == {"name": "scan", "width_deg": 90.0, "step_deg": 5.0}  # run.json's record
+    assert make_strategy("scan").get_params() == ScanStrategy().get_params()
+    assert make_strategy("window").step_px == 1
+    np.testing.assert_array_equal(ScanStrategy(10.0, 5.0).offsets_deg(), [-5.0, 0.0, 5.0])
+    np.testing.assert_array_equal(ScanStrategy(14.0, 5.0).offsets_deg(), [-5.0, 0.0, 5.0])  # 7 < 10: not ±10
+    np.testing.assert_array_equal(ScanStrategy(2.0, 0.5).offsets_deg(), [-1.0, -0.5, 0.0, 0.5, 1.0])
+    np.testing.assert_array_equal(ScanStrategy(0.0, 5.0).offsets_deg(), [0.0])  # a fan of one: straight on
+    np.testing.assert_array_equal(ScanStrategy(0.5, 5.0).offsets_deg(), [0.0])
+    for bad in ({"width_deg": -1.0}, {"step_deg": 0.0}, {"step_deg": -2.0}, {"width_deg": float("nan")}):
+        with pytest.raises(ParameterError):
+            ScanStrategy(**bad)
+
+
+def test_scan_decision_reports_every_heading_it_scored():
+    from famcli.homing.strategies import ScanStrategy
+
+    # familiarity of heading offset o: -|o - 10| (the most familiar heading is 10° to the left)
+    look = lambda offsets: np.array([np.full((1, 1, 3), -abs(o - 10.0)) for o in offsets])
+    d = ScanStrategy(40.0, 5.0).decide(look, None, TableModel())
+    np.testing.assert_array_equal(d.candidates_yaw_deg, np.arange(-20.0, 21.0, 5.0))
+    np.testing.assert_array_equal(d.candidates_familiarity, [-30, -25, -20, -15, -10, -5, 0, -5, -10])
+    assert (d.yaw_deg, d.familiarity) == (10.0, 0.0)
+
+
+# --------------------------------------------------------------------------- the experiment's bookkeeping
+class PoseWorld:
+    """A world whose view changes with the pose (a grey ramp shifted by x and heading); records every pose rendered.
+
+    ``sleep_first_s`` makes the first ``views`` call (the training views) take at least that long.
+    """
+
+    is_recorded = False
+    name = "pose"
+
+    def __init__(self, sleep_first_s: float = 0.0):
+        self.calls: list[np.ndarray] = []
+        self.sleep_first_s = sleep_first_s
+
+    def bounds(self):
+        return (-100.0, 100.0, -100.0, 100.0)
+
+    def views(self, poses, camera):
+        import time
+
+        poses = np.asarray(poses, dtype=float)
+        if not self.calls and self.sleep_first_s:
+            time.sleep(self.sleep_first_s)
+        self.calls.append(poses)
+        col = np.arange(camera.width)[None, None, :]
+        shift = (10 * poses[:, 0] + poses[:, 3])[:, None, None]
+        grey = (7 * col + shift + 3 * np.arange(camera.height)[None, :, None]).astype(int) % 256
+        return np.repeat(grey[..., None], 3, axis=-1).astype(np.uint8)
+
+
+class StraightOn(Straight):
+    """Never turns; looks straight ahead (one view per decision)."""
+
+    def view_offsets_deg(self):
+        return np.array([0.0])
+
+
+def _route_2m():
+    # home (0, 0), flown outwards along +x to (2, 0); homing from (2, 0) at 0.1 m a step (0.5 m/s, 5 Hz) is
+    # within 0.45 m of home after 16 steps (0.4 m), not after 15 (0.5 m)
+    x = np.linspace(0.0, 2.0, 9)
+    return TrainingRoute.from_travel(x, np.zeros_like(x), np.zeros_like(x))
+
+
+def _specs():
+    from famcli.model import ModelSpec
+
+    return [ModelSpec("raw", "perfect", representation_params={"size": (4, 8)}, crop="centre-third"),
+            ModelSpec("raw", "infomax", representation_params={"size": (4, 8)}, crop="centre-third",
+                      memory_params={"n_novelty": 4, "epochs": 2})]
+
+
+def test_simulate_homing_keeps_every_model_and_trial():
+    from famcli.homing.experiment import simulate_homing
+
+    world, route, cam = PoseWorld(), _route_2m(), Camera(12, 8, 90.0)
+    params = HomingParams(speed_m_s=0.5, stop_radius_m=0.45, z_m=0.7)
+    run = simulate_homing(world, route, cam, _specs(), StraightOn(), params, n_trials=2, seed=5)
+    # the training views: the 9 route points at the flight's height, facing home
+    np.testing.assert_array_equal(world.calls[0], np.stack([route.x_m, route.y_m, np.full(9, 0.7),
+                                                            route.view_heading_deg], axis=1))
+    keys = ["raw/perfect/straight", "raw/infomax/straight"]
+    assert run.route is route
+    assert run.rates_hz == {k: 5.0 for k in keys}  # the default rate, 5 Hz
+    assert list(run.step_times_s) == keys and all(t > 0 for t in run.step_times_s.values())
+    t = run.trials
+    assert list(t["memory"]) == ["perfect", "perfect", "infomax", "infomax"]
+    assert list(t["representation"]) == ["raw"] * 4 and list(t["strategy"]) == ["straight"] * 4
+    assert list(t["trial"]) == [0, 1, 0, 1] and list(t["seed"]) == [5, 6, 5, 6]
+    assert list(t["steps"]) == [16] * 4 and t["success"].all()
+    tr = run.trajectories
+    assert len(tr) == 4 * 17 and list(tr.index) == list(range(4 * 17))  # one table, rows numbered once
+    assert list(tr["memory"]) == ["perfect"] * 34 + ["infomax"] * 34
+    np.testing.assert_allclose(tr["x"].iloc[:17], 2.0 - 0.1 * np.arange(17), atol=1e-12)
+    assert run.to_frame().equals(t) and run.to_frame() is not t
+    # the table: one row per model, the success rate at the stop radius and at every reported radius above it
+    tab = run.table.set_index("memory")
+    assert list(tab.index) == ["perfect", "infomax"] and list(tab["trials"]) == [2, 2]
+    for r in ("0.5", "1", "2"):
+        assert list(tab[f"within_{r}m_rate"]) == [1.0, 1.0]
+    # the stored part: the centre third of 12 columns (4) by the full height (8)
+    for k in keys:
+        assert run.models[k]["stored_part_px"] == [4, 8] and run.models[k]["stored_views"] == 9
+        assert run.models[k]["spec"]["memory"] == k.split("/")[1]
+
+
+def test_simulate_homing_defaults_one_trial_seed_0_at_5_hz():
+    from famcli.homing.experiment import simulate_homing
+
+    run = simulate_homing(PoseWorld(), _route_2m(), Camera(12, 8, 90.0), _specs()[:1], StraightOn(),
+                          HomingParams(speed_m_s=0.5, rate_hz=2.0, stop_radius_m=0.45))
+    assert len(run.trials) == 1 and run.trials["seed"].tolist() == [0] and run.trials["rate_hz"].tolist() == [5.0]
+    assert run.trials["steps"].tolist() == [16]
+
+
+def test_auto_rate_is_one_over_the_scaled_step_time_clipped(monkeypatch):
+    from famcli.homing import experiment
+
+    seen = []
+
+    def step_time(world, model, strategy, route, camera, z_m=1.0):
+        seen.append(z_m)
+        return step_s
+
+    monkeypatch.setattr(experiment, "measure_step_time_s", step_time)
+    world, route, cam, spec = PoseWorld(), _route_2m(), Camera(12, 8, 90.0), _specs()[:1]
+    params = HomingParams(speed_m_s=0.5, stop_radius_m=0.45, max_steps=2, z_m=0.3)
+    key = "raw/perfect/straight"
+
+    def rate(**kw):
+        return experiment.simulate_homing(world, route, cam, spec, StraightOn(), params, rate="auto", **kw).rates_hz[key]
+
+    step_s = 0.2
+    assert rate() == pytest.approx(5.0)  # 1 / 0.2 s
+    assert rate(cpu_scale=4.0) == pytest.approx(1.25)  # a processor 4 times slower
+    assert rate(max_rate_hz=2.0) == 2.0
+    step_s = 0.001
+    assert rate() == 20.0  # 1000 Hz, clipped at the default 20 Hz
+    step_s = 100.0
+    assert rate() == 0.1  # 0.01 Hz, clipped at 0.1 Hz
+    assert seen == [0.3] * 5  # measured at the flight's height
+    run = experiment.simulate_homing(world, route, cam, spec, StraightOn(), params, rate={"raw": 3.0})
+    assert run.rates_hz == {key: 3.0} and run.trials["rate_hz"].tolist() == [3.0]
+
+
+def test_simulate_homing_times_each_phase(monkeypatch):
+    import time
+
+    from famcli.homing import experiment
+
+    # each phase made to take at least a known time: rendering the training views 0.03 s, encoding and
+    # learning 0.03 s each per model, measuring the step time 0.1 s per model
+    def slow(f, s):
+        def wrapped(*a, **kw):
+            time.sleep(s)
+            return f(*a, **kw)
+        return wrapped
+
+    def build(spec, textons=None):
+        model = experiment.build_model.__wrapped__(spec, textons=textons)
+        model.encode = slow(model.encode, 0.03)
+        model.memory.fit = slow(model.memory.fit, 0.03)
+        return model
+
+    build.__wrapped__ = experiment.build_model
+    monkeypatch.setattr(experiment, "build_model", build)
+    monkeypatch.setattr(experiment, "measure_step_time_s", slow(lambda *a, **kw: 0.2, 0.1))
+    params = HomingParams(speed_m_s=0.5, stop_radius_m=0.45, max_steps=2, z_m=0.0)
+    t0 = time.perf_counter()
+    run = experiment.simulate_homing(PoseWorld(sleep_first_s=0.03), _route_2m(), Camera(12, 8, 90.0), _specs(),
+                                     StraightOn(), params)
+    wall = time.perf_counter() - t0
+    t = run.timings_s
+    assert set(t) == {"render_training_views", "train", "homing"}
+    assert t["render_training_views"] >= 0.03
+    assert t["train"] >= 2 * (0.03 + 0.03)  # both models' encoding and learning
+    assert t["homing"] >= 2 * 0.1  # both models' step-time measurement (and their trials)
+    assert sum(t.values()) <= wall  # three disjoint parts of the call
+
+
+def test_rates_are_positive_finite_hz_or_auto():
+    from famcli.homing.experiment import check_rates
+
+    assert check_rates("auto", ["raw", "hsv", "raw"]) == {"raw": "auto", "hsv": "auto"}
+    assert check_rates("5", ["raw"]) == {"raw": 5.0} and check_rates(0.5, ["raw"]) == {"raw": 0.5}
+    assert check_rates({"raw": "auto", "hsv": 20, "edges": 1}, ["hsv", "raw"]) == {"hsv": 20.0, "raw": "auto"}
+    for bad, words in (("fast", "rate 'fast' is not a number of Hz or 'auto'"),
+                       (0.0, "rate 0.0 must be a positive, finite number of Hz"), (-1.0, "rate -1.0 must be"),
+                       (float("inf"), "rate inf must be"), (float("nan"), "rate nan must be"),
+                       ({"raw": 0}, "rate of raw 0 must be"), ({"hsv": 5}, "rate gives no rate for raw")):
+        with pytest.raises(ParameterError) as e:
+            check_rates(bad, ["raw"])
+        assert words in str(e.value), str(e.value)
+
+
+def test_training_views_all_empty_or_all_alike_are_refused():
+    from famcli.homing.experiment import check_training_views
+    from famcli.infra.errors import InputError
+
+    same = np.ones((2, 5), np.float32)
+    with pytest.raises(InputError) as e:
+        check_training_views(same, "hsv", 2)
+    assert "every hsv vector of the 2 training views of the route is the same" in str(e.value)
+    assert "the tie rule's, not familiarity's" in str(e.value)
+    with pytest.raises(InputError) as e:
+        check_training_views(np.zeros((3, 5)), "edges", 3)
+    assert "every edges vector of the 3 training views of the route is empty (all zeros)" in str(e.value)
+    check_training_views(np.ones((1, 5)), "raw", 1)  # one view cannot be "all alike"
+    check_training_views(np.array([[1.0, 2.0], [1.0, 2.0], [1.0, 3.0]]), "raw", 3)  # the last differs
+
+
+def test_a_world_that_looks_alike_everywhere_is_refused_before_any_trial():
+    from famcli.homing.experiment import simulate_homing
+    from famcli.infra.errors import InputError
+
+    with pytest.raises(InputError) as e:
+        simulate_homing(FlatWorld(), _route_2m(), Camera(12, 8, 90.0), _specs()[:1], StraightOn(), HomingParams())
+    assert "every raw vector of the 9 training views of the route is the same" in str(e.value)
+
+
+def test_texton_models_share_the_given_dictionary_or_the_fallback_one(monkeypatch):
+    from famcli.features import crop
+    from famcli.homing import experiment
+    from famcli.model import ModelSpec, fallback_textons
+
+    images = PoseWorld().views(np.array([[0.1 * i, 0.0, 1.0, 30.0 * i] for i in range(6)]), Camera(24, 12, 90.0))
+    textons_spec = ModelSpec("textons", "perfect", crop="centre-third")
+    raw_spec = ModelSpec("raw", "perfect", representation_params={"size": (4, 8)})
+    given = object()
+    assert experiment.shared_textons([raw_spec], images) is None  # nothing needs a dictionary
+    assert experiment.shared_textons([raw_spec, textons_spec], images, textons=given) is given
+    own = experiment.shared_textons([raw_spec, textons_spec], images)  # the fallback: the stored parts, seed 0
+    np.testing.assert_array_equal(own.textons_, fallback_textons(crop.apply(images, "centre-third"), seed=0).textons_)
+    seeded = experiment.shared_textons([textons_spec], images, seed=3)
+    np.testing.assert_array_equal(seeded.textons_,
+                                  fallback_textons(crop.apply(images, "centre-third"), seed=3).textons_)
+    assert not np.array_equal(seeded.textons_, own.textons_)
+    # simulate_homing builds every texton model with that dictionary: learned from its own training views
+    used = []
+    build = experiment.build_model
+
+    def spy(spec, textons=None):
+        used.append(textons)
+        return build(spec, textons=textons)
+
+    monkeypatch.setattr(experiment, "build_model", spy)
+    world, cam = PoseWorld(), Camera(24, 12, 90.0)
+    params = HomingParams(speed_m_s=0.5, stop_radius_m=0.45, max_steps=1)
+    experiment.simulate_homing(world, _route_2m(), cam, [textons_spec], StraightOn(), params, seed=3)
+    training = world.calls[0]
+    want = fallback_textons(crop.apply(PoseWorld().views(training, cam), "centre-third"), seed=3)
+    np.testing.assert_array_equal(used[0].textons_, want.textons_)
+    experiment.simulate_homing(PoseWorld(), _route_2m(), cam, [textons_spec], StraightOn(), params, textons=seeded)
+    assert used[1] is seeded
+
+
+def test_a_generated_route_takes_the_documented_defaults():
+    from famcli.homing.experiment import resolve_route
+
+    world = PoseWorld()  # bounds x, y in [-100, 100]: home 20 % into x (-60, 0), length min(20 m, 0.6 × 200 m)
+    route, source = resolve_route("turns", world)
+    assert source["home_m"] == [-60.0, 0.0] and source["length_m"] == 20.0
+    assert (source["spacing_m"], source["heading_deg"], source["turn_sigma_deg"], source["seed"]) == (0.25, 0.0, 15.0, 0)
+    np.testing.assert_allclose(np.hypot(np.diff(route.x_m), np.diff(route.y_m)), 0.25, rtol=1e-9)
+    assert route.home_m == pytest.approx((-60.0, 0.0)) and route.y_m[1] == pytest.approx(0.0, abs=1e-12)
+    assert route.x_m[1] == pytest.approx(-59.75)  # the first step along +x (heading 0°)
+    same, _ = resolve_route("turns", world, spacing_m=0.25, heading_deg=0.0, turn_sigma_deg=15.0, seed=0)
+    np.testing.assert_array_equal(route.x_m, same.x_m) and np.testing.assert_array_equal(route.y_m, same.y_m)
+    other, _ = resolve_route("turns", world, seed=1)
+    assert not np.allclose(route.y_m, other.y_m)  # the seed draws the turns
+
+
+def test_open_loop_route_analysis_takes_the_documented_defaults(tmp_path):
+    from famcli.dataset import Dataset, DatasetWriter
+    from famcli.homing.openloop import route_analysis
+    from famcli.model import ModelSpec
+
+    cam = Camera(24, 12, 90.0)
+    world = PoseWorld()
+    root = tmp_path / "walk"
+    poses = np.array([[0.25 * i, 0.0, 1.0, 180.0] for i in range(7)])  # a walk along +x, the camera facing back
+    with DatasetWriter(root, name="walk", camera=cam) as w:
+        for (x, y, _, h), img in zip(poses, world.views(poses, cam)):
+            w.add(img, sequence="walk", x=float(x), y=float(y), heading_deg=float(h))
+    ds = Dataset.read(root)
+    errors, table, info = route_analysis(ds, specs=[ModelSpec("raw", "perfect", representation_params={"size": (4, 6)})])
+    # every 2nd frame stored, starting with the first (0, 2, 4, 6); the others (1, 3, 5) walked; windows 1 px apart
+    assert (info["train_frames"], info["test_frames"]) == (4, 3) and errors["frame"].tolist() == [1, 3, 5]
+    assert info["strategy"] == {"name": "window", "step_px": 1}
+    assert table["frames"].tolist() == [3]
+    tex = [ModelSpec("textons", "perfect", crop="centre-third")]
+    seeded = route_analysis(ds, specs=tex, seed=0)[0]
+    pd.testing.assert_frame_equal(route_analysis(ds, specs=tex)[0], seeded)  # the fallback dictionary's seed: 0

@@ -52,10 +52,10 @@ __all__ = [
 
 MAX_FRAME_PIXELS = 1 << 26  # 67,108,864 pixels: 8192×8192, or a 16K×4K panorama strip
 MAX_FRAMES = 1_000_000
-#: Largest |x|, |y|, |z| of a pose, metres. famcli's scenes are arenas, rooms and routes of at most
-#: kilometres (a rendered route is at most 100 km); 1000 km is no arena but a damaged pose or a global frame
-#: (UTM northings are millions of metres), and a figure's axes over such a range overflow matplotlib.
-MAX_COORDINATE_M = 1e6
+#: Largest |x|, |y|, |z| of a pose, metres: 100,000 km, farther than any point on Earth from any origin
+#: (UTM eastings and northings, Earth-centred coordinates: at most about 10,000 km), so a position beyond it
+#: is a damaged pose; near the float limit (1e308) a figure's axes overflow matplotlib.
+MAX_COORDINATE_M = 1e8
 # Peak working memory per pixel of a view cut by remap (rays, tables, image):
 # 89 bytes measured with tracemalloc for a 2000×1000 view of a panorama, rounded up.
 VIEW_BYTES_PER_PIXEL = 96

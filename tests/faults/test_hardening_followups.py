@@ -3,7 +3,7 @@
 ``import-bob --follow-symlinks``; a closed or full standard output for every command that prints on it;
 unreadable inputs; a smoothing span refused before its weights are allocated; the links-out policy inside
 ROS 2 bag folders; cells quoted as written; dataset.yaml's camera capped; coordinates that are not finite
-or beyond ±1e6 m; an unreadable ``.npz``.
+or beyond ±1e8 m; an unreadable ``.npz``.
 
 Every failing case goes through :func:`harness.check_failure`: the exit status, exactly one ``Error:``
 line with the expected words, no traceback, no temporary output left, every input byte-identical. Most
@@ -299,25 +299,25 @@ def test_the_camera_cap_is_the_frames_cap_given_to_read(case):
     assert Dataset.read(case / "DS").meta["camera"]["height"] == 8192
 
 
-# -- 8. coordinates that are not finite, or beyond ±1e6 m -----------------------------------------------------
+# -- 8. coordinates that are not finite, or beyond ±1e8 m -----------------------------------------------------
 
 
-@pytest.mark.parametrize("column,text", [("x", "2e6"), ("y", "-1000000.5"), ("z", "1e300"), ("x", "-1.7e308")])
-def test_a_coordinate_beyond_a_million_metres_is_refused_on_read(cli, case, column, text):
+@pytest.mark.parametrize("column,text", [("x", "2e8"), ("y", "-100000000.5"), ("z", "1e300"), ("x", "-1.7e308")])
+def test_a_coordinate_beyond_100000_km_is_refused_on_read(cli, case, column, text):
     _set_cell(case / "GRID", 1, column, text)
     before = hashes(case / "GRID")
     _failed(cli("datasets", "info", "GRID"), 1,
-            [f"GRID/frames.csv: row 2, column '{column}': '{text}' is beyond ±1,000,000 m",
-             "nothing famcli renders, flies or draws is that large", "in a local frame (subtract an origin)"],
+            [f"GRID/frames.csv: row 2, column '{column}': '{text}' is beyond ±100,000,000 m",
+             "no place on Earth is that far from any origin", "the pose is damaged"],
             case, before, [case / "GRID"])
 
 
-def test_a_coordinate_of_a_million_metres_is_accepted(cli, case):
-    _set_cell(case / "GRID", 1, "x", "1e6")
-    _set_cell(case / "GRID", 2, "y", "-1000000")
+def test_a_coordinate_of_100000_km_and_utm_positions_are_accepted(cli, case):
+    _set_cell(case / "GRID", 1, "x", "1e8")
+    _set_cell(case / "GRID", 2, "y", "-100000000")
     result = cli("datasets", "info", "GRID", "--json")
     assert result.exit_code == 0, result.stderr
-    assert json.loads(result.stdout)["ranges"]["x"] == [0.0, 1e6]
+    assert json.loads(result.stdout)["ranges"]["x"] == [0.0, 1e8]
 
 
 def test_an_empty_coordinate_is_unknown_not_refused(case):
@@ -349,12 +349,12 @@ def test_analyze_translation_of_absurd_coordinates_is_one_error_line(cli, case, 
     assert "internal error" not in line and not (case / "out").exists()
 
 
-def test_extraction_refuses_a_pose_beyond_a_million_metres(cli, case):
-    """A UTM northing (5.8e6 m) in a poses CSV: refused as the dataset is written, not left for every reader."""
-    _poses(case / "utm.csv", [(0, 0, 0), (1, 0, 5_800_000)])
+def test_extraction_refuses_a_pose_beyond_100000_km(cli, case):
+    """A damaged position (5.8e8 m) in a poses CSV: refused as the dataset is written, not left for every reader."""
+    _poses(case / "utm.csv", [(0, 0, 0), (1, 0, 580_000_000)])
     before = hashes(case / "DS", case / "utm.csv")
     _failed(cli("extract", "images", "DS/frames", "-o", "ds", "--poses", "utm.csv"), 1,
-            ["frame pano_0001.png (sequence frames): y = 5.8e+06 m is beyond ±1,000,000 m", "subtract an origin"],
+            ["frame pano_0001.png (sequence frames): y = 5.8e+08 m is beyond ±100,000,000 m", "the pose is damaged"],
             case, before, [case / "DS", case / "utm.csv"])
     assert not (case / "ds").exists()
 

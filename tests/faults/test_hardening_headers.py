@@ -638,7 +638,7 @@ def test_identical_frames_warn_that_the_basin_says_nothing(case):
 
 
 #: Put on the child's PYTHONPATH: numpy overflows inside a command (what a recorded world with coordinates near
-#: the float limit did, before datasets refused coordinates beyond ±1e6 m: test_hardening_followups.py).
+#: the float limit did, before datasets refused coordinates beyond ±1e8 m: test_hardening_followups.py).
 _OVERFLOWING = """
 import numpy as np
 import famcli.dataset
@@ -674,7 +674,7 @@ def test_library_warnings_are_one_line_without_source_paths(case):
 
 
 def test_extreme_ranges_print_in_a_few_digits(case):
-    """A 309-digit range in ``datasets info``; times are not capped as coordinates are (±1e6 m)."""
+    """A 309-digit range in ``datasets info``; times are not capped as coordinates are (±1e8 m)."""
     img = np.random.default_rng(0).integers(0, 256, (18, 32, 3), dtype=np.uint8)
     _dataset(case / "HUGE", img, 3, t=lambda i: [1.7e308, -1.7e308, 0.5][i], y=lambda i: 0.001 * i,
              heading_deg=lambda i: 0.0)
