@@ -25,8 +25,12 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
+# The whole suite on two workers (pytest-xdist; --dist loadfile keeps a file's module fixtures to one
+# worker, so each expensive recording is made once; tests/conftest.py starts the longest files first).
+# TEST_JOBS=1 runs it in one process.
+TEST_JOBS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q -p no:cacheprovider
+	$(PY) -m pytest -q -p no:cacheprovider $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
 
 # The fast loop (docs/developing.md): every test file, without the whole-pipeline tests and the tests
 # tests/heavy-tests.txt lists; under a minute on 2 idle cores.

@@ -129,10 +129,25 @@ def _deselect_heavy(config, items):
         items[:] = [item for item in items if item.nodeid not in heavy]
 
 
+# `make test` runs the files on two workers (pytest-xdist, --dist loadfile: a file's module fixtures are made
+# once). Files are handed out in collection order, so the longest start first and the short ones fill in
+# behind them (longest-first balances two workers to within seconds; measured in docs/testing.md). A file
+# not listed keeps its place after these; the order changes nothing else.
+LONGEST_FILES_FIRST = ("tests/faults/test_hardening_followups.py", "tests/test_docs.py", "tests/test_reproduce.py",
+                       "tests/faults/test_faults.py", "tests/test_sweep.py", "tests/test_render.py",
+                       "tests/test_analyze_cli.py", "tests/faults/test_hardening_headers.py")
+
+
+def _longest_first(items) -> None:
+    rank = {name: i for i, name in enumerate(LONGEST_FILES_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))  # stable within a file
+
+
 def pytest_collection_modifyitems(config, items):
     if config.getoption("--fast"):
         _deselect_heavy(config, items)
     if not MUTANTS:
+        _longest_first(items)
         return
     kept = [item for item in items if item.get_closest_marker("slow") is None]
     if len(kept) < len(items):

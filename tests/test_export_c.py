@@ -426,3 +426,197 @@ def test_duplicate_textons_send_ties_to_the_first_in_python_and_in_c(cli, tmp_pa
     mem, out = _export(cli, tmp_path, train, "dup", "--representation", "textons", "--crop", "centre-third",
                        textons=path)
     _check_equivalent(mem, out, "dup", query, cc, tmp_path, step_px=2, textons=path)
+
+
+# --------------------------------------------------------------------------- the generated text, in-process
+def _fitted(rep, memory="perfect", crop="centre-third", n=5):
+    """A model fitted on n random 24×12 RGB frames (its stored part: 8 columns)."""
+    from famcli.memory.infomax import Infomax
+    from famcli.memory.perfect import PerfectMemory
+    from famcli.model import FamiliarityModel
+
+    mem = PerfectMemory() if memory == "perfect" else Infomax(n_novelty=3, epochs=1, random_state=0)
+    frames = np.random.default_rng(5).integers(0, 256, (n, 12, 24, 3), dtype=np.uint8)
+    return FamiliarityModel(rep, mem, crop=crop).fit(frames)
+
+
+def _texts(model, **kw):
+    from famcli.export import c_sources
+
+    s = c_sources(model, name="t", **kw)
+    return s["t_model.h"], s["t_model.c"]
+
+
+def test_generated_c_describes_raw_and_edges_models():
+    from famcli.features.base import make_representation
+
+    for kind, rep_id in (("raw", 1), ("edges", 4)):
+        for normalise in ("none", "zscore"):
+            model = _fitted(make_representation(kind, size=(8, 6), normalise=normalise))
+            header, source = _texts(model)
+            length = 48 if kind == "raw" else 8
+            z = normalise == "zscore"
+            assert f"#define T_REPRESENTATION {rep_id} /* {kind} */" in header
+            assert "#define T_MEMORY 1 /* perfect */" in header and f"#define T_VECTOR_LEN {length}\n" in header
+            assert f" * model: {kind} 8x6{' z-scored' if z else ''}, perfect memory of 5 views, float32\n" in header
+            assert f" * model data: {5 * length * 4:,} bytes of static const arrays\n" in header  # 5 float32 vectors
+            assert "area-averaging resize of a window to 8x6 (OpenCV's INTER_AREA for uint8)" in source
+            if kind == "raw":
+                note = ", z-scored (mean 0, s.d. 1, in double)" if z else ""
+                assert f"/* raw pixels: the greyscale window resized to 8x6, divided by 255{note}. */" in source
+            else:
+                assert "the greyscale window resized to 8x6, its 3x3 Sobel x-derivative" in source
+                note = "z-scored (mean 0, s.d. 1, in double)" if z else "divided by their sum in float32 (all zeros without an edge)"
+                assert f" * integers), {note}. */" in source
+            assert f"/* the 5 stored views, float32, row-major (5 x {length}) */\nstatic const float STORED_[] = {{" in source
+            assert "familiarity = -min_i SSD(x, v_i) over the 5 stored views" in source
+            expr = "VW * VH" if kind == "raw" else "VW"
+            assert f"typedef char t_vector_len_check[((T_VECTOR_LEN) == ({expr})) ? 1 : -1];" in source
+
+
+def test_generated_c_describes_hsv_and_its_tables_are_opencvs():
+    import re
+
+    import cv2
+
+    from famcli.features.base import make_representation
+
+    header, source = _texts(_fitted(make_representation("hsv", bins=7, min_saturation=0.3), memory="infomax"))
+    assert "#define T_REPRESENTATION 3 /* hsv */" in header and "#define T_MEMORY 2 /* infomax */" in header
+    assert "saturation S >= 77 (min_saturation 0.3 on a 0-1 scale)" in source  # ⌈0.3 · 255⌉ = 77
+    assert "with B = 7; the hue histogram" in source and "#define BINS 7" in source
+
+    def table(name):
+        body = re.search(r"static const int %s\[256\] = \{(.*?)\};" % name, source, re.S).group(1)
+        return np.array([int(v) for v in body.replace("\n", " ").split(",")])
+
+    sdiv, hdiv = table("SDIV"), table("HDIV")
+    # OpenCV's RGB2HSV_FULL tables: index 0 holds 0 (a grey pixel), then round((255 << 12) / i), round((256 << 12) / 6i)
+    assert sdiv[0] == 0 and hdiv[0] == 0
+    # the C's integer conversion with these tables gives cv2's H, S, V for every 5th level of each channel
+    v = np.arange(0, 256, 5)
+    rgb = np.stack(np.meshgrid(v, v, v, indexing="ij"), axis=-1).reshape(-1, 1, 3).astype(np.uint8)
+    want = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV_FULL).reshape(-1, 3).astype(np.int64)
+    r, g, b = (rgb[:, 0, k].astype(np.int64) for k in range(3))
+    vmax, vmin = np.maximum(np.maximum(r, g), b), np.minimum(np.minimum(r, g), b)
+    diff = vmax - vmin
+    s = (diff * sdiv[vmax] + (1 << 11)) >> 12
+    h = np.where(vmax == r, g - b, np.where(vmax == g, b - r + 2 * diff, r - g + 4 * diff))
+    h = (h * hdiv[diff] + (1 << 11)) >> 12
+    h = np.minimum(np.where(h < 0, h + 256, h), 255)
+    np.testing.assert_array_equal(np.stack([h, s, vmax], axis=1), want)
+    # the Infomax data: its weights (3 units x 24 + 24 inputs), its standardisation in the comment
+    model = _fitted(make_representation("hsv", bins=12), memory="infomax")
+    header, source = _texts(model)
+    mem = model.memory
+    assert "/* the Infomax weights (3 units x 24 inputs), float32, row-major (3 x 24) */\nstatic const float WEIGHTS_[]" in source
+    assert f"x' = (x - {mem.offset_:.6g}) / {mem.scale_:.6g}; h = W x' over 3 novelty units" in source
+
+
+def test_generated_c_describes_texton_models_and_seeds_the_sampler_modulo_2_64():
+    from famcli.features.texton_histogram import TextonHistogram
+    from famcli.features.textons import TextonDictionary
+
+    grey = TextonDictionary.from_textons(np.random.default_rng(1).random((4, 9)), patch_size=3, gray=True)
+    header, source = _texts(_fitted(TextonHistogram(grey)))
+    assert "a 3x3 patch of the greyscale image" in source
+    assert "the patches whose corner lies in it (all patches, as the thesis), divided by their number" in source
+    # the data: 5 stored histograms of 4 bins, and the dictionary (4 textons of 9 values and an offset each)
+    assert f" * model data: {5 * 4 * 4 + 4 * 4 * (9 + 1):,} bytes of static const arrays\n" in header
+    rgb = TextonDictionary.from_textons(np.random.default_rng(2).random((6, 27)), patch_size=3, gray=False)
+    for seed, c_seed in ((5, 5), (2 ** 64 + 3, 3), (-1, 2 ** 64 - 1)):  # the sampler's initseq is the seed mod 2⁶⁴
+        header, source = _texts(_fitted(TextonHistogram(rgb, patches_per_image=20, random_state=seed)))
+        assert "a 3x3 patch of the RGB image" in source
+        assert f"20 patches sampled as famcli samples them (pcg32-first-distinct, seed {seed})" in source
+        assert f"static const uint64_t SAMPLE_SEED = {c_seed}u;" in source
+        assert f" * model data: {5 * 6 * 4 + 6 * 4 * (27 + 1):,} bytes of static const arrays\n" in header
+
+
+def test_uint8_codes_are_the_nearest_also_for_float32_values():
+    from fractions import Fraction
+
+    from famcli.export import quantise_uint8
+
+    # three float32 values (a perfect memory stores float32) whose middle code is 104.5000016: 105, not 104
+    v = np.float32([0.07236341387033463, 0.3447260856628418, 0.18397870659828186])
+    q, lo, scale = quantise_uint8(v)
+    lo_f, scale_f = Fraction(float(v.min())), (Fraction(float(v.max())) - Fraction(float(v.min())))
+    exact = [(Fraction(float(x)) - lo_f) / scale_f * 255 for x in v]
+    assert q.tolist() == [round(e) for e in exact] == [0, 255, 105]
+    assert np.abs(lo + scale * q.astype(float) - v.astype(float)).max() <= scale / 2
+
+
+def test_export_refuses_bad_sizes_and_damaged_memories():
+    from famcli.export import c_sources
+    from famcli.export.c import _checked_size
+    from famcli.features.base import make_representation
+    from famcli.infra.errors import ParameterError
+    from famcli.infra.limits import MAX_FRAME_PIXELS
+
+    assert _checked_size([1, 1]) == (1, 1) and _checked_size((np.int64(16), 12)) == (16, 12)
+    assert _checked_size([MAX_FRAME_PIXELS, 1]) == (MAX_FRAME_PIXELS, 1)  # the cap itself is allowed
+    for bad in ([0, 5], [5, 0], [-1, 5], [True, 5], [16.5, 12], [4, 4, 4], "16x12", [MAX_FRAME_PIXELS, 2],
+                [MAX_FRAME_PIXELS // 2 + 1, 2]):
+        with pytest.raises(ParameterError):
+            _checked_size(bad)
+    # a raw memory without a size in its representation takes the image size recorded in its metadata
+    model = _fitted(make_representation("raw", size=None), crop=None)
+    model.memory.metadata = {"image_size": [24, 12]}
+    header = c_sources(model, name="t")["t_model.h"]
+    assert "#define T_RAW_WIDTH 24" in header and "#define T_RAW_HEIGHT 12" in header
+    # memories whose stored arrays disagree with the representation's vector length: refused, as damaged
+    model = _fitted(make_representation("raw", size=(4, 3)))
+    model.memory.n_features_in_ = 13
+    with pytest.raises(ParameterError, match="damaged"):
+        c_sources(model)
+    for raw in (lambda r: r[:, :, None], lambda r: r.ravel()):
+        model = _fitted(make_representation("raw", size=(4, 3)))
+        model.memory._raw = raw(model.memory._raw)
+        with pytest.raises(ParameterError, match="damaged"):
+            c_sources(model)
+
+
+def test_write_c_model_defaults_float32_and_refuses_to_overwrite(tmp_path):
+    from famcli.export import write_c_model
+    from famcli.features.base import make_representation
+
+    model = _fitted(make_representation("raw", size=(4, 3)))
+    files = write_c_model(model, tmp_path / "c", name="t")
+    assert [f.name for f in files] == ["t_model.h", "t_model.c", "t_main.c"]
+    assert "static const float STORED_[]" in (tmp_path / "c" / "t_model.c").read_text()
+    with pytest.raises(Exception, match="exists"):
+        write_c_model(model, tmp_path / "c", name="t")
+    write_c_model(model, tmp_path / "c", name="t", uint8=True, overwrite=True)
+    assert "static const unsigned char STORED_[]" in (tmp_path / "c" / "t_model.c").read_text()
+
+
+def test_c_prefixes_crop_fractions_data_sizes_and_exact_weights():
+    import re
+
+    from famcli.export import c_sources, check_prefix
+    from famcli.features.base import make_representation
+    from famcli.infra.errors import ParameterError
+
+    assert [check_prefix(n) for n in ("t", "a1", "my_model", "Fly2_x")] == ["t", "a1", "my_model", "Fly2_x"]
+    for bad in ("a-b", "_a", "1a", "a b", "é", ""):
+        with pytest.raises(ParameterError):
+            check_prefix(bad)
+    # the crop as exact fractions of the width: none is [0/1, 1/1), the centre third [1/3, 2/3)
+    for crop, fractions in ((None, "0, CROP_Q0 = 1, CROP_P1 = 1, CROP_Q1 = 1"),
+                            ("centre-third", "1, CROP_Q0 = 3, CROP_P1 = 2, CROP_Q1 = 3")):
+        _, source = _texts(_fitted(make_representation("raw", size=(4, 3)), crop=crop))
+        assert f"static const long long CROP_P0 = {fractions};" in source
+    # data sizes: 5 stored views of 12 values, 4 bytes each as float32, 1 as uint8 codes
+    model = _fitted(make_representation("raw", size=(4, 3)))
+    assert " * model data: 240 bytes of static const arrays\n" in _texts(model)[0]
+    assert " * model data: 60 bytes of static const arrays\n" in _texts(model, uint8=True)[0]
+    # Infomax weights are float64; the C's float literals read back as their float32 values exactly, also for a
+    # weight whose 9-digit float64 decimal would read back as the neighbouring float32
+    model = _fitted(make_representation("raw", size=(4, 3)), memory="infomax")
+    W = np.full((3, 12), 0.25)
+    W[1, 5] = 0.13696169108152392  # float32: 0.136961699; its own 9 digits, 0.136961691, read back as 0.13696168
+    model.memory.weights_ = W
+    source = c_sources(model, name="t")["t_model.c"]
+    body = re.search(r"static const float WEIGHTS_\[\] = \{(.*?)\};", source, re.S).group(1)
+    written = np.array([np.float32(v.strip().rstrip("f")) for v in body.replace("\n", " ").split(",")])
+    np.testing.assert_array_equal(written, W.astype(np.float32).ravel())

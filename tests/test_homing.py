@@ -418,3 +418,20 @@ def test_heading_ties_go_to_the_smallest_turn_then_the_lower_yaw():
     assert _best(yaw, np.array([0.0, 0.0, -1.0, 1.0, 1.0])) == 4
     # ±10° tied: −10°
     assert _best(yaw, np.array([2.0, 2.0, 0.0, 0.0, 0.0])) == 0
+
+
+def test_turns_to_the_right_are_limited_too_and_noise_is_added():
+    assert limit_turn_deg(10.0, 300.0, 15.0) == pytest.approx(355.0)  # -70° asked, -15° allowed
+    assert limit_turn_deg(10.0, 300.0, np.inf) == pytest.approx(300.0)
+    # ψ' = ψ + Δψ + ε with ε the generator's next N(0, σ²) draw, also for σ below 1°
+    for sigma in (0.5, 4.0):
+        s = step_agent(AgentState(0.0, 0.0, 100.0), 100.0, 1.0, 1.0, noise_deg=sigma, rng=np.random.default_rng(4))
+        assert s.heading_deg == pytest.approx(100.0 + np.random.default_rng(4).normal(0.0, sigma))
+
+
+def test_window_strategy_defaults_to_every_column_and_the_forward_view():
+    from famcli.homing.strategies import make_strategy
+
+    assert WindowStrategy().step_px == 1 and WindowStrategy().get_params() == {"name": "window", "step_px": 1}
+    np.testing.assert_array_equal(WindowStrategy().view_offsets_deg(), [0.0])
+    assert make_strategy("window", window_step_px=3).step_px == 3

@@ -310,7 +310,9 @@ def test_auto_rate_is_one_over_the_scaled_step_time_clipped(monkeypatch):
     assert rate() == 20.0  # 1000 Hz, clipped at the default 20 Hz
     step_s = 100.0
     assert rate() == 0.1  # 0.01 Hz, clipped at 0.1 Hz
-    assert seen == [0.3] * 5  # measured at the flight's height
+    run = experiment.simulate_homing(world, route, cam, spec, StraightOn(), params, rate="auto")
+    assert run.step_times_s == {key: 100.0} and run.rates_hz == {key: 0.1}  # run.json's step_time_s and rates_hz
+    assert seen == [0.3] * 6  # measured at the flight's height
     run = experiment.simulate_homing(world, route, cam, spec, StraightOn(), params, rate={"raw": 3.0})
     assert run.rates_hz == {key: 3.0} and run.trials["rate_hz"].tolist() == [3.0]
 
@@ -447,8 +449,16 @@ def test_open_loop_route_analysis_takes_the_documented_defaults(tmp_path):
     from famcli.homing.openloop import route_analysis
     from famcli.model import ModelSpec
 
+    class TexturedWorld(PoseWorld):  # a random texture instead of a ramp: texton dictionaries differ by seed
+        texture = np.random.default_rng(0).integers(0, 256, (12, 256))
+
+        def views(self, poses, camera):
+            cols = ((40 * np.asarray(poses, float)[:, :1]).astype(int) + np.arange(camera.width)) % 256  # (n, w)
+            grey = np.stack([self.texture[:camera.height, c] for c in cols])
+            return np.repeat(grey[..., None], 3, axis=-1).astype(np.uint8)
+
     cam = Camera(24, 12, 90.0)
-    world = PoseWorld()
+    world = TexturedWorld()
     root = tmp_path / "walk"
     poses = np.array([[0.25 * i, 0.0, 1.0, 180.0] for i in range(7)])  # a walk along +x, the camera facing back
     with DatasetWriter(root, name="walk", camera=cam) as w:
@@ -463,3 +473,339 @@ def test_open_loop_route_analysis_takes_the_documented_defaults(tmp_path):
     tex = [ModelSpec("textons", "perfect", crop="centre-third")]
     seeded = route_analysis(ds, specs=tex, seed=0)[0]
     pd.testing.assert_frame_equal(route_analysis(ds, specs=tex)[0], seeded)  # the fallback dictionary's seed: 0
+    assert not route_analysis(ds, specs=tex, seed=1)[0]["familiarity"].equals(seeded["familiarity"])
+
+
+# --------------------------------------------------------------------------- routes: coordinates, ends, direction
+def test_a_route_is_float64_whatever_the_dtype_it_is_given():
+    from famcli.angles import wrap_deg
+    from famcli.homing.trial import training_views
+
+    # integer coordinates: the training views are still rendered at the height asked for, not a truncated one
+    world = PoseWorld()
+    r = TrainingRoute([0, 1, 2], [0, 0, 1], [0, 90, 180])
+    training_views(world, r, Camera(12, 8, 90.0), z_m=0.7)
+    np.testing.assert_array_equal(world.calls[0][:, 2], [0.7, 0.7, 0.7])
+    training_views(world, r, Camera(12, 8, 90.0))
+    np.testing.assert_array_equal(world.calls[1][:, 2], [1.0, 1.0, 1.0])  # the default height, 1 m
+    # float32 coordinates and headings: the route is their float64 values, and its length the float64 sum
+    x32, y32 = np.float32([0.0, 0.1, 0.35, 0.9]), np.float32([0.0, 0.3, 0.1, 0.7])
+    h32 = np.float32([-0.1, 10.3, 200.7, 359.95])
+    r = TrainingRoute(x32, y32, h32)
+    x, y, h = (a.astype(np.float64) for a in (x32, y32, h32))
+    assert r.length_m == np.hypot(np.diff(x), np.diff(y)).sum()
+    np.testing.assert_array_equal(r.view_heading_deg, np.mod(h, 360.0))
+    t = TrainingRoute.from_travel(x32, y32, h32)
+    np.testing.assert_array_equal(t.view_heading_deg, wrap_deg(h + 180.0))
+
+
+def test_a_route_needs_one_length_of_1d_arrays():
+    with pytest.raises(ParameterError):
+        TrainingRoute([0.0, 1.0, 2.0], [0.0, 1.0], [0.0, 0.0, 0.0])
+    with pytest.raises(ParameterError):
+        TrainingRoute(np.zeros((2, 2)), np.ones((2, 2)), np.zeros((2, 2)))
+    with pytest.raises(ParameterError):
+        TrainingRoute([0.0], [0.0], [0.0])
+
+
+def _frames(x, y, h, **extra):
+    return pd.DataFrame({"x": np.asarray(x, float), "y": np.asarray(y, float), "heading_deg": np.asarray(h, float),
+                         **extra})
+
+
+def test_home_of_a_recording_is_the_end_its_camera_faced():
+    fr = TrainingRoute.from_frames
+    # two frames make a route; a NaN in a column the route does not read keeps the frame
+    r = fr(_frames([0, 1], [0, 0], [180, 180], z=[np.nan, 1.0]))
+    assert r.home_m == (0.0, 0.0) and len(r.x_m) == 2
+    # walking +y facing +y: the camera looked where it went, so home is the last frame
+    r = fr(_frames([0, 0, 0], [0, 1, 2], [90, 90, 90]))
+    assert r.home_m == (0.0, 2.0)
+    # forward recording: every array is reversed (home first), headings with it
+    r = fr(_frames([0, 1, 2], [0, 0.5, 2], [10, 20, 30]))
+    np.testing.assert_array_equal(r.x_m, [2, 1, 0]) and np.testing.assert_array_equal(r.y_m, [2, 0.5, 0])
+    np.testing.assert_array_equal(r.view_heading_deg, [30, 20, 10])
+    # frames that never move: no direction of travel, taken as looking forward (home last)
+    assert fr(_frames([1, 1, 1], [2, 2, 2], [0, 90, 180])).view_heading_deg[0] == 180.0
+    # one step forward facing +x, one back still facing +x: mean cosine exactly 0, not "mostly forward"
+    assert fr(_frames([0, 1, 0], [0, 0, 0], [0, 0, 0])).home_m == (0.0, 0.0)
+    # turning on the spot does not count as travel: 4 still frames facing +x, then 2 steps along -x facing +x
+    r = fr(_frames([0, 0, 0, 0, 0, -1, -2], [0] * 7, [0] * 7))
+    assert r.home_m == (0.0, 0.0)
+    # nor does a jitter of 1e-9 m (the threshold itself): 4 such jitters "towards" the camera, 2 real steps away
+    r = fr(_frames([0, 1e-9, 0, 1e-9, 0, -1, -2], [0] * 7, [0, 180, 0, 180, 0, 0, 0]))
+    assert r.home_m == (0.0, 0.0)
+
+
+def test_nearest_point_of_a_segment_away_from_the_origin():
+    # the segment (2, 1) -> (6, 1); the point (3, 2) is 1 m above its point (3, 1), 1 m along it
+    d, arc = nearest_on_polyline_m([3.0], [2.0], [2.0, 6.0], [1.0, 1.0])
+    np.testing.assert_allclose(d, [1.0]) and np.testing.assert_allclose(arc, [1.0])
+    # a diagonal segment (1, 1) -> (4, 5) (5 m long): (4, 1) projects to 9/25 of it, 1.8 m along, 2.4 m off
+    d, arc = nearest_on_polyline_m([4.0], [1.0], [1.0, 4.0], [1.0, 5.0])
+    np.testing.assert_allclose(d, [2.4]) and np.testing.assert_allclose(arc, [1.8])
+
+
+def test_share_of_the_route_at_the_corridor_edge_and_on_short_routes():
+    route = _route_10m()
+    assert route_flown_share([5.0], [2.0], route) == pytest.approx(0.5)  # exactly 2 m off: inside the corridor
+    assert route_flown_share([5.0], [2.0 + 1e-9], route) == 0.0
+    one = TrainingRoute.from_travel([0.0, 1.0], [0.0, 0.0], [0.0, 0.0])  # a 1 m route
+    assert route_flown_share([0.25], [0.0], one) == pytest.approx(0.75)
+    still = TrainingRoute([0.0, 0.0], [0.0, 0.0], [0.0, 0.0])  # no length: nothing to fly
+    assert route_flown_share([0.0], [0.0], still) == 0.0
+    # a flight that never left the far end flew none of it: 0, also where the route's length and the
+    # arc length to its end round differently (here the arc is 5.6e-17 m longer)
+    x, y = [2.760163343893618, 2.974982686219806], [1.432074060367671, 1.7128878399023102]
+    r = TrainingRoute(x, y, [0.0, 0.0])
+    assert route_flown_share([x[1]], [y[1]], r) == 0.0
+
+
+def test_step_noise_and_budget_limits():
+    assert HomingParams(rate_hz=4.0, noise_deg_per_sqrt_s=0.5).step_noise_deg() == pytest.approx(0.25)
+    # 2 × 500 km at 1 m a step is 1,000,000 steps: the largest derived budget; one step more is refused
+    assert HomingParams(speed_m_s=1.0, rate_hz=1.0).steps_for(500_000.0) == 1_000_000
+    with pytest.raises(ParameterError):
+        HomingParams(speed_m_s=1.0, rate_hz=1.0).steps_for(500_000.5)
+
+
+class GridWorld(PoseWorld):
+    """A recorded world: views anywhere, answered by the nearest of its places (``lookup``)."""
+
+    is_recorded = True
+
+    def __init__(self, places):
+        super().__init__()
+        self.place_xy_m = np.asarray(places, dtype=float)
+
+    def lookup(self, x, y, heading_deg):
+        d = np.hypot(self.place_xy_m[:, 0] - x, self.place_xy_m[:, 1] - y)
+        return int(d.argmin()), float(d.min()), 0.0
+
+
+def test_recorded_area_limit_is_the_median_nearest_place_distance():
+    from famcli.homing.trial import recorded_area_limit_m
+
+    assert recorded_area_limit_m(GridWorld([[0, 0], [0.5, 0]])) == 0.5  # two places: their distance
+    assert recorded_area_limit_m(GridWorld([[3, 4]])) == 1.0  # one place: 1 m
+    # along a line at 0, 1, 4, 7, 11: nearest-place distances 1, 1, 3, 3, 4, median 3
+    assert recorded_area_limit_m(GridWorld([[0, 0], [1, 0], [4, 0], [7, 0], [11, 0]])) == 3.0
+    # (0, 0), (2, 0), (2, 3): 2, 2, 3, median 2
+    assert recorded_area_limit_m(GridWorld([[0, 0], [2, 0], [2, 3]])) == 2.0
+    assert recorded_area_limit_m(PoseWorld()) is None
+
+
+def test_the_world_bounds_include_their_edges():
+    from famcli.homing.trial import _outside
+
+    b = (0.0, 10.0, -1.0, 1.0)
+    for x, y in ((0.0, 0.0), (10.0, 0.0), (5.0, -1.0), (5.0, 1.0)):
+        assert not _outside(b, x, y), (x, y)
+    for x, y in ((-1e-9, 0.0), (10.0 + 1e-9, 0.0), (5.0, -1.0 - 1e-9), (5.0, 1.0 + 1e-9)):
+        assert _outside(b, x, y), (x, y)
+    assert not _outside(None, 1e9, 1e9)
+
+
+# --------------------------------------------------------------------------- one trial: its start, its record
+class Numbered(Straight):
+    """Never turns; reports the familiarity -k at its k-th decision."""
+
+    def __init__(self):
+        self.k = 0
+
+    def decide(self, look, camera, model):
+        look([0.0])
+        self.k += 1
+        return Decision(0.0, -float(self.k), np.zeros(1), np.zeros(1))
+
+
+def test_a_trial_starts_at_the_far_end_moved_and_turned_by_its_offsets():
+    # a route home (0, 0) -> (1, 2) -> (3, 3) whose far-end view faces 200°
+    route = TrainingRoute([0.0, 1.0, 3.0], [0.0, 2.0, 3.0], [250.0, 230.0, 200.0])
+    params = HomingParams(speed_m_s=0.5, rate_hz=2.0, stop_radius_m=0.5, max_steps=2, start_offset_m=(1.0, -2.0),
+                          heading_offset_deg=-30.0, z_m=0.0)
+    r = run_trial(FlatWorld(), _model(), Numbered(), route, Camera(12, 8, 90.0), params)
+    traj = r.trajectory
+    assert (traj["x"].iloc[0], traj["y"].iloc[0], traj["heading_deg"].iloc[0]) == (4.0, 1.0, 170.0)
+    assert traj["t"].tolist() == [0.0, 0.5, 1.0] and traj["step"].tolist() == [0, 1, 2]
+    # familiarity: none before the first decision, then each decision's own
+    assert np.isnan(traj["familiarity"].iloc[0]) and traj["familiarity"].iloc[1:].tolist() == [-1.0, -2.0]
+    assert list(traj.columns) == ["trial", "representation", "memory", "strategy", "step", "t", "x", "y",
+                                  "heading_deg", "familiarity"]
+    # a world without recorded places has no lookup distance; the trial and seed defaults are 0
+    assert np.isnan(r.row["max_lookup_distance_m"]) and (r.row["trial"], r.row["seed"]) == (0, 0)
+    labelled = run_trial(FlatWorld(), _model(), Numbered(), route, Camera(12, 8, 90.0), params, seed=4, trial=3,
+                         labels={"representation": "raw", "memory": "perfect"})
+    assert (labelled.row["trial"], labelled.row["seed"]) == (3, 4)
+    assert (labelled.row["representation"], labelled.row["memory"], labelled.row["strategy"]) == ("raw", "perfect",
+                                                                                                   "straight")
+    assert labelled.trajectory["trial"].tolist() == [3] * 3 and labelled.trajectory["memory"].tolist() == ["perfect"] * 3
+
+
+def test_the_default_seed_draws_the_noise_of_seed_0():
+    params = HomingParams(speed_m_s=0.5, rate_hz=2.0, noise_deg=3.0, max_steps=3, max_turn_rate_deg_s=np.inf, z_m=0.0)
+    traj = _fly(params).trajectory
+    rng = np.random.default_rng(0)
+    s, headings = AgentState(10.0, 0.0, 180.0), [180.0]
+    for _ in range(3):
+        s = step_agent(s, s.heading_deg, 0.5, 0.5, np.inf, 3.0, rng)
+        headings.append(s.heading_deg)
+    np.testing.assert_allclose(traj["heading_deg"], headings)
+
+
+def test_a_recorded_world_ends_a_trial_farther_than_max_lookup_from_its_places():
+    # places every metre along the route (0..10 m); the flight 0.5 m beside it, 0.25 m a step
+    world = GridWorld([[float(i), 0.0] for i in range(11)])
+    base = dict(speed_m_s=0.5, rate_hz=2.0, stop_radius_m=0.5, start_offset_m=(0.0, 0.5), z_m=0.0)
+    r = run_trial(world, _model(), Straight(), _route_10m(), Camera(12, 8, 90.0), HomingParams(max_lookup_m=0.5, **base))
+    # the start (10, 0.5) is exactly 0.5 m from a place (allowed); (9.75, 0.5) is 0.56 m from the nearest
+    assert not r.row["success"] and r.row["steps"] == 1
+    assert r.row["failure"] == "left the recorded area (0.56 m from the nearest recorded place)"
+    assert r.row["max_lookup_distance_m"] == pytest.approx(math.hypot(0.25, 0.5))
+    # without max_lookup_m the limit is the places' spacing, 1 m: never exceeded (at most 0.71 m), home reached
+    r = run_trial(world, _model(), Straight(), _route_10m(), Camera(12, 8, 90.0), HomingParams(**base))
+    assert r.row["success"] and r.row["max_lookup_distance_m"] == pytest.approx(math.hypot(0.5, 0.5))
+
+
+def test_a_trial_accounts_its_time_per_step(monkeypatch):
+    import time
+
+    from famcli.features.raw import RawPixels
+    from famcli.homing.strategies import WindowStrategy
+    from famcli.memory.perfect import PerfectMemory
+
+    pause = 0.005
+
+    def slow(f):
+        def wrapped(*a, **kw):
+            time.sleep(pause)
+            return f(*a, **kw)
+        return wrapped
+
+    class SlowWorld(PoseWorld):
+        def views(self, poses, camera):
+            time.sleep(pause)
+            return super().views(poses, camera)
+
+    class SlowWindow(WindowStrategy):
+        def decide(self, look, camera, model):  # deciding itself (beyond looking, encoding, scoring) takes a pause
+            time.sleep(pause)
+            return super().decide(look, camera, model)
+
+    cam = Camera(12, 8, 90.0)
+    model = FamiliarityModel(RawPixels(size=(4, 8)), PerfectMemory(), crop="centre-third")
+    model.fit(PoseWorld().views(np.array([[0.25 * i, 0.0, 0.0, 180.0] for i in range(5)]), cam))
+    model.representation.encode_windows = slow(model.representation.encode_windows)
+    model.memory.score_samples = slow(model.memory.score_samples)
+    for steps in (3, 1):
+        params = HomingParams(speed_m_s=0.5, rate_hz=2.0, max_steps=steps, z_m=0.0)
+        t0 = time.perf_counter()
+        row = run_trial(SlowWorld(), model, SlowWindow(), _route_10m(), cam, params).row
+        wall = time.perf_counter() - t0
+        assert row["steps"] == steps
+        # encode and score: the model's own timers, per step
+        assert row["encode_ms"] * steps / 1000 == pytest.approx(model.timings_s["encode"], rel=1e-12)
+        assert row["score_ms"] * steps / 1000 == pytest.approx(model.timings_s["score"], rel=1e-12)
+        for part in ("render_ms", "encode_ms", "score_ms", "decide_ms"):
+            assert row[part] >= 1000 * pause, part  # each part of every step took at least one pause
+        # the four parts are disjoint pieces of the trial's time
+        assert sum(row[p] for p in ("render_ms", "encode_ms", "score_ms", "decide_ms")) * steps / 1000 <= wall
+
+
+def test_trials_are_numbered_seeded_and_labelled_in_order():
+    import joblib
+
+    from famcli.homing.trial import run_trials
+
+    params = HomingParams(speed_m_s=0.5, rate_hz=2.0, noise_deg=2.0, max_steps=2, z_m=0.0)
+    labels = {"representation": "raw", "memory": "perfect"}
+    args = (FlatWorld(), _model(), Straight(), _route_10m(), Camera(12, 8, 90.0), params)
+    one = run_trials(*args)  # defaults: one trial, seed 0
+    assert [(r.row["trial"], r.row["seed"]) for r in one] == [(0, 0)]
+    with joblib.parallel_config(backend="threading"):  # the parallel path on threads: the same rows
+        for jobs in (1, 2):
+            rows = [r.row for r in run_trials(*args, n_trials=3, seed=5, jobs=jobs, labels=labels)]
+            assert [(r["trial"], r["seed"]) for r in rows] == [(0, 5), (1, 6), (2, 7)]
+            assert all((r["representation"], r["memory"], r["strategy"]) == ("raw", "perfect", "straight") for r in rows)
+
+
+class CountingFan(StraightOn):
+    """A decision that looks at a fan of 3 headings and takes 10 ms; counts its calls."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def view_offsets_deg(self):
+        return np.array([-10.0, 0.0, 25.0])
+
+    def decide(self, look, camera, model):
+        import time
+
+        self.calls += 1
+        look(self.view_offsets_deg())
+        time.sleep(0.01)
+        return Decision(0.0, 0.0, np.zeros(1), np.zeros(1))
+
+
+def test_step_time_is_measured_at_the_far_end_after_one_warm_up():
+    from famcli.homing.trial import measure_step_time_s
+
+    route = TrainingRoute([0.0, 1.0, 3.0], [0.0, 2.0, 5.0], [250.0, 230.0, 200.0])
+    world, fan = PoseWorld(), CountingFan()
+    t = measure_step_time_s(world, _model(), fan, route, Camera(12, 8, 90.0))
+    # the views of the fan at the far end (3, 5), facing 200° + each offset, at the default 1 m height
+    np.testing.assert_array_equal(world.calls[0], [[3.0, 5.0, 1.0, 190.0], [3.0, 5.0, 1.0, 200.0],
+                                                   [3.0, 5.0, 1.0, 225.0]])
+    assert len(world.calls) == 1 and fan.calls == 1 + 5  # one warm-up, five timed (the default)
+    assert 0.01 <= t < 0.5  # the median of 10 ms decisions
+    fan = CountingFan()
+    measure_step_time_s(world, _model(), fan, route, Camera(12, 8, 90.0), z_m=0.4, repeats=2)
+    assert fan.calls == 3 and world.calls[1][0, 2] == 0.4
+
+
+def test_rates_clip_and_wilson_intervals_by_hand():
+    from famcli.homing.trial import rate_from_step_time_hz, reached_within, wilson_interval
+
+    assert rate_from_step_time_hz(100.0) == 0.1  # 0.01 Hz: clipped at the default 0.1 Hz
+    assert rate_from_step_time_hz(2.0) == 0.5
+    assert wilson_interval(0, 0) == (0.0, 1.0)  # no trials: nothing known
+    # 1 of 2 at 50 % confidence: z = 0.6744897501960817, (p + z²/2n ± z·√(p(1−p)/n + z²/4n²)) / (1 + z²/n)
+    z = 0.6744897501960817
+    lo = (0.5 + z * z / 4 - z * math.sqrt(0.125 + z * z / 16)) / (1 + z * z / 2)
+    assert wilson_interval(1, 2, confidence=0.5) == pytest.approx((lo, 1 - lo), abs=1e-9)
+    # a trial whose closest approach is the stop radius itself stopped there: closer radii cannot be told
+    np.testing.assert_array_equal(reached_within([0.5, 0.6], 0.2, 0.5), [np.nan, 0.0])
+
+
+def test_summary_table_by_hand_in_its_documented_columns():
+    from famcli.homing.trial import summarise_trials
+
+    # two raw trials and one hsv trial, in a table whose index is not 0, 1, 2 (a selection of a larger one)
+    trials = pd.DataFrame({
+        "trial": [0, 1, 0], "representation": ["raw", "raw", "hsv"], "memory": "perfect", "strategy": "window",
+        "rate_hz": [5.0, 5.0, 20.0], "success": [True, False, True], "steps": [10, 20, 5],
+        "final_distance_m": [0.2, 1.0, 0.1], "min_distance_m": [0.2, 0.5, 0.1], "path_length_m": [1.0, 2.0, 0.5],
+        "mean_route_distance_m": [0.1, 0.3, 0.0], "route_flown_share": [0.9, 0.4, 1.0],
+        "encode_ms": [1.0, 3.0, 0.5], "score_ms": [1.0, 1.0, 0.5], "decide_ms": [0.5, 1.5, 0.25],
+    }, index=[7, 3, 9])
+    t = summarise_trials(trials, stop_radius_m=0.2, radii_m=(0.2, 0.5, 1.0))
+    # table.csv's columns as docs/homing.md lists them: the model, trials, success rate and its interval, rate,
+    # the distances' means (final with its s.d.), steps, step_ms; then the other stop radii
+    assert list(t.columns) == [
+        "representation", "memory", "strategy", "trials", "success_rate", "success_ci95_low", "success_ci95_high",
+        "rate_hz", "final_distance_m", "final_distance_sd_m", "min_distance_m", "path_length_m",
+        "mean_route_distance_m", "route_flown_share", "steps", "step_ms",
+        *(f"within_{r}m_{c}" for r in ("0.2", "0.5", "1") for c in ("rate", "ci95_low", "ci95_high"))]
+    t = t.set_index("representation")
+    raw, hsv = t.loc["raw"], t.loc["hsv"]
+    assert (raw["rate_hz"], raw["min_distance_m"], raw["path_length_m"], raw["steps"]) == (5.0, 0.35, 1.5, 15.0)
+    assert raw["mean_route_distance_m"] == pytest.approx(0.2) and raw["final_distance_sd_m"] == pytest.approx(0.8 / math.sqrt(2))
+    assert raw["step_ms"] == pytest.approx((1 + 3) / 2 + 1 + (0.5 + 1.5) / 2)  # encode + score + decide
+    assert (hsv["rate_hz"], hsv["final_distance_sd_m"], hsv["step_ms"]) == (20.0, 0.0, 1.25)  # one trial: s.d. 0
+    # within 0.2 m: the raw trials' closest approaches 0.2 and 0.5 give 1 of 2; within 0.5 and 1 m both
+    z2 = 1.959964 ** 2
+    half_lo = (0.5 + z2 / 4 - 1.959964 * np.sqrt(0.25 / 2 + z2 / 16)) / (1 + z2 / 2)
+    assert (raw["within_0.2m_rate"], raw["within_0.5m_rate"], raw["within_1m_rate"]) == (0.5, 1.0, 1.0)
+    assert raw["within_0.2m_ci95_high"] == pytest.approx(1 - half_lo, abs=1e-6)
+    assert (raw["within_1m_ci95_low"], raw["within_1m_ci95_high"]) == (pytest.approx(2 / (2 + z2), abs=1e-6), 1.0)
+    assert (hsv["within_0.2m_rate"], hsv["within_0.2m_ci95_high"]) == (1.0, 1.0)
