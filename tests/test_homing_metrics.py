@@ -1,5 +1,8 @@
 """Homing metrics on hand-worked flights (a straight flight home, one stopped by its budget, one that leaves
-the route) and the two heading-noise models (per step, per unit time)."""
+the route) and the two heading-noise models (per step, per unit time); then the contracts the first mutation
+run of famcli/homing/ pointed at (docs/mutants/homing.*.md): the scan fan, ``simulate_homing``'s bookkeeping
+(models, trials, rates, timings), routes from any dtype and from recordings, a trial's start, record and
+time accounting, the step-time measurement and the summary table, each checked against a hand-worked value."""
 
 from __future__ import annotations
 
@@ -528,7 +531,7 @@ def test_home_of_a_recording_is_the_end_its_camera_faced():
     # frames that never move: no direction of travel, taken as looking forward (home last)
     assert fr(_frames([1, 1, 1], [2, 2, 2], [0, 90, 180])).view_heading_deg[0] == 180.0
     # one step forward facing +x, one back still facing +x: mean cosine exactly 0, not "mostly forward"
-    assert fr(_frames([0, 1, 0], [0, 0, 0], [0, 0, 0])).home_m == (0.0, 0.0)
+    assert fr(_frames([0, 1, 0.5], [0, 0, 0], [0, 0, 0])).home_m == (0.0, 0.0)
     # turning on the spot does not count as travel: 4 still frames facing +x, then 2 steps along -x facing +x
     r = fr(_frames([0, 0, 0, 0, 0, -1, -2], [0] * 7, [0] * 7))
     assert r.home_m == (0.0, 0.0)
