@@ -7,6 +7,8 @@ FAMCLI := $(VENV)/bin/famcli
 STAMP := $(VENV)/.famcli-installed
 RESULTS ?= results
 QUICK ?=
+# TEST_JOBS: pytest workers of make test and make test-fast (1: one process)
+TEST_JOBS ?= 2
 # SCALE: sizes of the benchmark's scaling section (small | default | large), e.g. make bench SCALE=small
 SCALE ?=
 # DATA: a folder holding the catalogue's panoramas, e.g. famcli's dataset cache after `make fetch-data`
@@ -27,15 +29,14 @@ $(STAMP): pyproject.toml constraints.txt
 
 # The whole suite on two workers (pytest-xdist; --dist loadfile keeps a file's module fixtures to one
 # worker, so each expensive recording is made once; tests/conftest.py starts the longest files first).
-# TEST_JOBS=1 runs it in one process.
-TEST_JOBS ?= 2
+# TEST_JOBS=1 runs it (and test-fast) in one process.
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
 
 # The fast loop (docs/developing.md): every test file, without the whole-pipeline tests and the tests
 # tests/heavy-tests.txt lists; under a minute on 2 idle cores.
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast
+	$(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
 
 reproduce: $(STAMP)
 	$(PY) -m famcli.reproduce --out $(RESULTS) $(if $(QUICK),--quick,) $(if $(DATA),--data $(DATA),)
