@@ -141,3 +141,17 @@ def file_size_limit(n_bytes: int) -> Callable[[], None]:
 
 
 SIGNALS = {"SIGINT": (signal.SIGINT, 130), "SIGTERM": (signal.SIGTERM, 143)}
+
+
+def check_failure_of_result(result, code: int, words, folder: Path, before=None, inputs=()) -> str:
+    """:func:`check_failure` for an in-process run (conftest's CliRunner result)."""
+    done = subprocess.CompletedProcess([], result.exit_code, result.stdout, result.stderr)
+    return check_failure(done, code, words, folder, before, inputs)
+
+
+def write_halves_png(path: Path, value: int = 90, size=(32, 18)) -> Path:
+    """A small PNG, left half ``255 - value``, right half ``value``: frames that tell apart."""
+    img = np.full((size[1], size[0], 3), value, np.uint8)
+    img[:, : size[0] // 2] = 255 - value
+    assert cv2.imwrite(str(path), img)
+    return path

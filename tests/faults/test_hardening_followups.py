@@ -19,24 +19,14 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
-from harness import FAMCLI, check_failure, hashes, run, temporaries, write_panorama
+from harness import check_failure_of_result, write_halves_png, FAMCLI, check_failure, hashes, run, temporaries, write_panorama
 
 
-def _failed(result, code: int, words, folder: Path, before=None, inputs=()) -> str:
-    """check_failure for an in-process run (conftest's Result)."""
-    done = subprocess.CompletedProcess([], result.exit_code, result.stdout, result.stderr)
-    return check_failure(done, code, words, folder, before, inputs)
-
-
-def _png(path: Path, value: int = 90, size=(32, 18)) -> Path:
-    img = np.full((size[1], size[0], 3), value, np.uint8)
-    img[:, : size[0] // 2] = 255 - value
-    assert cv2.imwrite(str(path), img)
-    return path
+_failed = check_failure_of_result
+_png = write_halves_png
 
 
 def _poses(path: Path, rows) -> Path:
