@@ -25,18 +25,24 @@ $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]'
+	$(PY) -m compileall -q famcli
 	touch $(STAMP)
 
 # The whole suite on two workers (pytest-xdist; --dist loadfile keeps a file's module fixtures to one
 # worker, so each expensive recording is made once; tests/conftest.py starts the longest files first).
 # TEST_JOBS=1 runs it (and test-fast) in one process.
+# This machine sets PYTHONDONTWRITEBYTECODE, so every famcli a test starts (about 200) would compile famcli's
+# modules again and each worker would rewrite every test file's asserts (7 s of its 9 s collection): the tests
+# write bytecode (__pycache__/, ignored by git), as Python does by default.
+TEST_ENV := PYTHONDONTWRITEBYTECODE=
+
 test: $(STAMP)
-	$(PY) -m pytest -q -p no:cacheprovider $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
+	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
 
 # The fast loop (docs/developing.md): every test file, without the whole-pipeline tests and the tests
 # tests/heavy-tests.txt lists; under a minute on 2 idle cores.
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
+	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
 
 reproduce: $(STAMP)
 	$(PY) -m famcli.reproduce --out $(RESULTS) $(if $(QUICK),--quick,) $(if $(DATA),--data $(DATA),)

@@ -95,7 +95,7 @@ QUICK = Plan(grid=3, translation_grid=5, routes=("straight", "half-circle"), rou
              render_size="128x72", patches_per_image=500, memory="both", hall_grid="3x5", hall_spacing_m=6.0,
              hall_translation_grid="3x5", hall_translation_spacing_m=6.0, sim_room_grid=3, sim_room_translation_grid=3, sim_render_size="120x80",
              sim_patches_per_image=None, texton_train_frames=300, ablations="blur", hall_routes=("turns",),
-             hall_route_length_m=10.0, hall_trials=2, homing_ablations=("rate-5hz",), before_trials=2)
+             hall_route_length_m=10.0, hall_trials=1, homing_ablations=("rate-5hz",), before_trials=1)
 
 
 #: The smoothing reading that reproduces the shape of the thesis's Figs. 10–12 (docs/analyze-rotation.md).
