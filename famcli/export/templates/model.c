@@ -5,10 +5,28 @@ ${provenance}
  * Every number below comes from the model's files; every step is the one famcli's Python takes,
  * in the same arithmetic where the result could otherwise differ by a rounding (greyscale and
  * area-averaging resize as OpenCV computes them for uint8 images, float32 vectors, float64 sums).
- * Compile with the C standard library only: cc -std=c99 -O2 -c ${P}_model.c (link with -lm).
- * On targets with fused multiply-add keep -ffp-contract=off (GCC's default under -std=c99) so
- * that the resize rounds as OpenCV's does.
+ * Compile with the C standard library only: cc -O2 -c ${P}_model.c (link with -lm); any of -std=c99,
+ * gnu99, c11, gnu11, -O2, -O3, -march=native, -mcpu=cortex-a9 -mfpu=neon or aarch64 gives the same
+ * decisions, to the last bit of every familiarity.
  */
+/* Exact under every build: a fused multiply-add (which GCC forms under -std=gnu99/gnu11 on FMA
+ * targets) would round the resize and the float64 sums differently from OpenCV and from another
+ * build, so contraction is switched off here; builds that cannot promise IEEE single and double
+ * arithmetic are refused. */
+#if defined(__FAST_MATH__)
+#error "famcli's exported model needs IEEE arithmetic: compile it without -ffast-math (or -Ofast)"
+#endif
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#else
+#pragma STDC FP_CONTRACT OFF
+#endif
+#include <float.h>
+#if defined(FLT_EVAL_METHOD) && (FLT_EVAL_METHOD == 1 || FLT_EVAL_METHOD == 2)
+#error "famcli's exported model needs float and double evaluated at their own precision (x87: build with -msse2 -mfpmath=sse)"
+#endif
 #include "${P}_model.h"
 
 #include <math.h>
