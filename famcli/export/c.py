@@ -196,6 +196,10 @@ def quantise_uint8(values: np.ndarray) -> tuple[np.ndarray, float, float]:
     return q, lo, scale
 
 
+def _align8(n: int) -> int:
+    return (n + 7) // 8 * 8
+
+
 def _size_check(array: str, length: str) -> str:
     """A C99 compile-time check (a negative array size fails) that ``array`` has ``length`` elements."""
     return (f"typedef char {array}length_check[(sizeof {array} / sizeof {array}[0] == ({length})) ? 1 : -1];\n")
@@ -225,9 +229,17 @@ def _infomax_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     m, d = W.shape
     data, nbytes, kind = _array("WEIGHTS_", f"the Infomax weights ({m} units x {d} inputs)", W, P, "WEIGHT", uint8)
     data += f"static const double INFOMAX_OFFSET = {float(mem.offset_)!r}, INFOMAX_SCALE = {float(mem.scale_)!r};\n"
+    data += f"#define WEIGHTS_UINT8 {int(uint8)}\n"
+    if not uint8:  # each input's weights' L1 norm, rounded up: the error bound of the window step's float32 scores
+        l1 = np.abs(W.astype(np.float32).astype(np.float64)).sum(axis=0) * (1.0 + 1e-12)
+        data += (f"/* sum_i |W_ij| of the float32 weights, per input j (rounded up) */\n"
+                 f"static const float WEIGHTS_L1_[] = {{\n{_floats(np.nextafter(l1.astype(np.float32), np.inf))}\n}};\n"
+                 + _size_check("WEIGHTS_L1_", f"(size_t){P.upper()}_VECTOR_LEN"))
     code = _template("infomax.c").substitute(P=P, P_UP=P.upper(), n_units=m, offset=f"{mem.offset_:.6g}",
                                              scale=f"{mem.scale_:.6g}")
+    scratch = _align8(8 * d) + _align8(4 * d)  # x' in double, x' in float32
     return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_UNITS {m}"], "bytes": nbytes,
+            "scratch": scratch,
             "describe": f"Infomax of {m} units ({mem.n_samples_seen_} views learned), weights {kind}"}
 
 
@@ -235,8 +247,12 @@ def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     vectors = np.asarray(model.memory.vectors_, dtype=np.float32)
     n, d = vectors.shape
     data, nbytes, kind = _array("STORED_", f"the {n} stored views", vectors, P, "STORED", uint8)
+    data += (f"#define STORED_UINT8 {int(uint8)}\n#define STORED_TYPE {'unsigned char' if uint8 else 'float'}\n"
+             + ("#define STORED_OFFSET STORED__OFFSET\n#define STORED_SCALE STORED__SCALE\n" if uint8 else ""))
     code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
+    scratch = _align8(4 * n) + _align8(4 * d)  # the float32 SSDs, the query (in code units for uint8)
     return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": nbytes,
+            "scratch": scratch,
             "describe": f"perfect memory of {n} views, {kind}"}
 
 
@@ -297,7 +313,9 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
     common = dict(P=P, P_UP=P.upper(), provenance=prov)
     header = _template("model.h").substitute(
         **common, representation_id=_REPRESENTATION_IDS[rep], representation_name=rep, memory_id=_MEMORY_IDS[kind],
-        memory_name=kind, vector_len=r["vector_len"], header_defines=defines, work_bytes_expr=r["work"],
+        memory_name=kind, vector_len=r["vector_len"], header_defines=defines,
+        # the representation's part, every window's score and error bound, the memory's scratch
+        work_bytes_expr=f"{r['work']} + 16u * ((size_t)(width) + 1u) + {m['scratch'] + 16}u",
         max_frame_pixels=MAX_FRAME_PIXELS, max_frame_side=MAX_FRAME_SIDE)
     source = _template("model.c").substitute(
         **common, data=m["data"], crop_p0=p0, crop_q0=q0, crop_p1=p1, crop_q1=q1,

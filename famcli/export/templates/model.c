@@ -34,6 +34,11 @@ ${provenance}
 #include <string.h>
 
 #define ALIGN8(n) (((size_t)(n) + 7u) & ~(size_t)7u)
+/* float32 partial sums per inner loop: one fixed summation order that SSE/AVX and NEON vectorise */
+#define LANES 16
+/* How many roundings a term of such a sum of VECTOR_LEN products goes through at most: its product, its
+ * lane's chain, the lanes' pairwise tree, the tail's chain and the last add (for Higham's gamma_n). */
+#define SUM_DEPTH (${P_UP}_VECTOR_LEN / LANES + ${P_UP}_VECTOR_LEN % LANES + 7)
 
 static const double PI_ = 3.14159265358979323846;
 
@@ -67,6 +72,11 @@ ${representation_code}
 /* ---- the memory ------------------------------------------------------------------------------ */
 ${memory_code}
 /* ---- the public functions -------------------------------------------------------------------- */
+
+/* Work buffer after the representation's: every window's float32 familiarity and its error bound, then
+ * the memory's scratch. */
+static size_t off_windows(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)); }
+static size_t off_scratch(int w, int h) { return off_windows(w, h) + ALIGN8(2 * ((size_t)w + 1) * sizeof(double)); }
 
 static int frame_too_large(int width, int height)
 {
@@ -110,9 +120,11 @@ static double column_yaw_deg(double column, double cx, double focal_px)
 int ${P}_window_step(const unsigned char *pixels, int width, int height, int channels, double hfov_deg,
                      int step_px, ${P}_decision *decision, double *candidates, void *work)
 {
-    int c0, c1, ww, k, k_lo, k_hi, err, best = -1;
-    double focal_px, cx, yaw_stored, best_f = 0.0, best_yaw = 0.0;
+    int c0, c1, ww, k, k_lo, k_hi, n, err, best = -1;
+    double focal_px, cx, yaw_stored, best_f = 0.0, best_yaw = 0.0, best_lo = -HUGE_VAL;
+    double *scores, *errors;
     float *vector;
+    void *scratch;
     if (pixels == NULL || decision == NULL || work == NULL || step_px < 1) return ${P_UP}_ERR_ARGUMENT;
     if (!(hfov_deg > 0.0 && hfov_deg < 180.0)) return ${P_UP}_ERR_ARGUMENT;
     err = ${P}_crop_bounds(width, &c0, &c1);
@@ -122,19 +134,33 @@ int ${P}_window_step(const unsigned char *pixels, int width, int height, int cha
     err = prepare_frame(pixels, width, height, channels, work);
     if (err) return err;
     vector = work_vector(work, width, height);
+    scores = (double *)((unsigned char *)work + off_windows(width, height));
+    scratch = (unsigned char *)work + off_scratch(width, height);
     focal_px = (width / 2.0) / tan(hfov_deg * (PI_ / 180.0) / 2.0);
     cx = (width - 1) / 2.0;
     yaw_stored = column_yaw_deg(c0 + (ww - 1) / 2.0, cx, focal_px);
     k_lo = -(c0 / step_px);
     k_hi = (width - ww - c0) / step_px;
-    for (k = k_lo; k <= k_hi; k++) {
-        int start = c0 + step_px * k;
-        double f, yaw;
-        err = encode_prepared(work, width, height, start, ww, vector);
+    n = k_hi - k_lo + 1;
+    errors = scores + n;
+    /* every window scored fast, with how far its exact familiarity can be from that score */
+    for (k = 0; k < n; k++) {
+        err = encode_prepared(work, width, height, c0 + step_px * (k + k_lo), ww, vector);
         if (err) return err;
-        f = ${P}_familiarity(vector);
+        scores[k] = fast_familiarity(vector, scratch, &errors[k]);
+        if (scores[k] - errors[k] > best_lo) best_lo = scores[k] - errors[k];
+    }
+    /* the windows that can still be the most familiar, scored exactly where their score was not */
+    for (k = 0; k < n; k++) {
+        int start = c0 + step_px * (k + k_lo);
+        double f = scores[k], yaw;
+        if (f + errors[k] < best_lo) continue;
+        if (errors[k] > 0.0) {
+            err = encode_prepared(work, width, height, start, ww, vector);
+            if (err) return err;
+            f = scores[k] = exact_familiarity(vector, scratch);
+        }
         yaw = column_yaw_deg(start + (ww - 1) / 2.0, cx, focal_px) - yaw_stored;
-        if (candidates != NULL) candidates[k - k_lo] = f;
         /* the most familiar; among equals the smallest turn, then the leftmost (famcli's tie rule) */
         if (best < 0 || f > best_f || (f == best_f && (fabs(yaw) < fabs(best_yaw) ||
                                                          (fabs(yaw) == fabs(best_yaw) && yaw < best_yaw)))) {
@@ -143,9 +169,11 @@ int ${P}_window_step(const unsigned char *pixels, int width, int height, int cha
             best_yaw = yaw;
         }
     }
+    if (candidates != NULL)
+        for (k = 0; k < n; k++) candidates[k] = scores[k];
     decision->window_start = best;
     decision->window_width = ww;
-    decision->n_windows = k_hi - k_lo + 1;
+    decision->n_windows = n;
     decision->yaw_deg = best_yaw;
     decision->familiarity = best_f;
     return 0;

@@ -75,7 +75,9 @@ int ${P}_window_count(int width, int step_px);
 /* One step of the window strategy: windows as wide as the stored part, every step_px columns placed
  * symmetrically about it; the most familiar wins (ties: the smallest turn, then the leftmost).
  * hfov_deg is the camera's horizontal field of view. candidates, if not NULL, receives the
- * familiarity of every window (${P}_window_count(width, step_px) values, left to right). */
+ * familiarity of every window (${P}_window_count(width, step_px) values, left to right): exact (as
+ * ${P}_familiarity) for every window that could be the most familiar; the others as the step's
+ * float32 scoring gave them (Infomax: within about 1e-6 of their exact value, relative). */
 int ${P}_window_step(const unsigned char *pixels, int width, int height, int channels, double hfov_deg,
                      int step_px, ${P}_decision *decision, double *candidates, void *work);
 
