@@ -299,7 +299,10 @@ int main(int argc, char **argv)
         fclose(f);
         if (prepare_frame(pixels, w, h, 3, work) != 0 || encode_prepared(work, w, h, 0, ww, v) != 0) return 1;
         printf("pattern");
-        for (i = 0; i < N_SAMPLE; i++) printf(" %d", ((int *)((unsigned char *)work + off_pattern(w, h)))[i]);
+        for (i = 0; i < N_SAMPLE; i++) { /* the pattern holds each position's patch in the frame's label grid */
+            int at = ((int *)((unsigned char *)work + off_pattern(w, h)))[i], wp = w - PATCH + 1, wwp = ww - PATCH + 1;
+            printf(" %d", (at / wp) * wwp + at % wp);
+        }
         printf("\n");
         free(work);
         free(pixels);

@@ -124,7 +124,7 @@ def _gray_parts(model, P: str) -> dict[str, Any]:
                                                 normalise_note="z-scored (mean 0, s.d. 1, in double)" if zscore else
                                                 "divided by their sum in float32 (all zeros without an edge)")
     # gray + small + tables (2 entries per source column and row, 12 bytes each, 16 allowed) + sums + vector
-    work = (f"(((size_t)(width) * (size_t)(height) + 7u) + ({vw * vh}u + 7u) + 32u * ((size_t)(width) + (size_t)(height)) "
+    work = (f"(((size_t)(width) * (size_t)(height) + 7u) + ({vw * vh}u + 7u) + 24u + 32u * ((size_t)(width) + (size_t)(height)) "
             f"+ 16u + {8 * vw}u + 8u + {4 * length}u + 8u)")
     return {"code": code, "vector_len": length, "vector_len_expr": "VW * VH" if kind == "raw" else "VW", "work": work,
             "describe": f"{kind} {vw}x{vh}" + (" z-scored" if zscore else ""),
@@ -152,6 +152,12 @@ def _hsv_parts(model, P: str) -> dict[str, Any]:
             "defines": [f"#define {P.upper()}_HSV_BINS {rep.bins}"]}
 
 
+def _rounded_up_l1(rows: np.ndarray) -> np.ndarray:
+    """sum_j |r_ij| of float32 rows, in float64, as the float32 just above: an upper bound for a C error bound."""
+    l1 = np.abs(np.asarray(rows, dtype=np.float32).astype(np.float64)).sum(axis=1) * (1.0 + 1e-12)
+    return np.nextafter(l1.astype(np.float32), np.float32(np.inf))
+
+
 def _textons_parts(model, P: str) -> dict[str, Any]:
     from famcli.features.sampling import SAMPLER
 
@@ -167,7 +173,8 @@ def _textons_parts(model, P: str) -> dict[str, Any]:
     code = _template("textons.c").substitute(P=P, P_UP=P.upper(), p=d.patch_size, K=K, channels=channels,
                                              patch_kind="greyscale" if d.gray else "RGB", n_sample=n_sample,
                                              sample_note=note, random_state=seed,
-                                             textons=_floats(aug[:, :-1]), offsets=_floats(aug[:, -1]))
+                                             textons=_floats(aug[:, :-1]), offsets=_floats(aug[:, -1]),
+                                             texton_l1=_floats(_rounded_up_l1(aug[:, :-1])))
     if n_sample:  # image, a label per patch, a bit per position, the pattern, the state, the vector (+ alignment)
         work = (f"((size_t)(width) * (size_t)(height) * {channels + 4}u + ((size_t)(width) * (size_t)(height) + 7u) / 8u "
                 f"+ {4 * n_sample + 4 * K + 72}u)")
@@ -231,9 +238,8 @@ def _infomax_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     data += f"static const double INFOMAX_OFFSET = {float(mem.offset_)!r}, INFOMAX_SCALE = {float(mem.scale_)!r};\n"
     data += f"#define WEIGHTS_UINT8 {int(uint8)}\n"
     if not uint8:  # each input's weights' L1 norm, rounded up: the error bound of the window step's float32 scores
-        l1 = np.abs(W.astype(np.float32).astype(np.float64)).sum(axis=0) * (1.0 + 1e-12)
         data += (f"/* sum_i |W_ij| of the float32 weights, per input j (rounded up) */\n"
-                 f"static const float WEIGHTS_L1_[] = {{\n{_floats(np.nextafter(l1.astype(np.float32), np.inf))}\n}};\n"
+                 f"static const float WEIGHTS_L1_[] = {{\n{_floats(_rounded_up_l1(W.T))}\n}};\n"
                  + _size_check("WEIGHTS_L1_", f"(size_t){P.upper()}_VECTOR_LEN"))
     code = _template("infomax.c").substitute(P=P, P_UP=P.upper(), n_units=m, offset=f"{mem.offset_:.6g}",
                                              scale=f"{mem.scale_:.6g}")

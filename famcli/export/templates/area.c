@@ -9,9 +9,15 @@ typedef struct {
     float alpha; /* weight */
 } area_tab;
 
-/* Work buffer: the grey frame, the resized window, the two area tables, two rows of sums, a vector. */
+/* The area tables' window size and lengths: built once per frame for all its windows (all as wide). */
+typedef struct {
+    int sw, sh, nx, ny;
+} area_key;
+
+/* Work buffer: the grey frame, the resized window, the tables' key, the two area tables, two rows of sums, a vector. */
 static size_t off_small(int w, int h) { return ALIGN8((size_t)w * (size_t)h); }
-static size_t off_xtab(int w, int h) { return off_small(w, h) + ALIGN8((size_t)VW * VH); }
+static size_t off_key(int w, int h) { return off_small(w, h) + ALIGN8((size_t)VW * VH); }
+static size_t off_xtab(int w, int h) { return off_key(w, h) + ALIGN8(sizeof(area_key)); }
 static size_t off_ytab(int w, int h) { return off_xtab(w, h) + ALIGN8(2 * (size_t)w * sizeof(area_tab)); }
 static size_t off_buf(int w, int h) { return off_ytab(w, h) + ALIGN8(2 * (size_t)h * sizeof(area_tab)); }
 static size_t off_vector(int w, int h) { return off_buf(w, h) + ALIGN8(2 * (size_t)VW * sizeof(float)); }
@@ -25,6 +31,7 @@ static int prepare_frame(const unsigned char *pixels, int width, int height, int
 {
     unsigned char *gray = (unsigned char *)work;
     size_t i, n = (size_t)width * (size_t)height;
+    ((area_key *)(gray + off_key(width, height)))->sw = 0; /* no tables yet for this frame */
     if (channels == 1) {
         memcpy(gray, pixels, n);
     } else if (channels == 3) {
@@ -107,8 +114,17 @@ static void resize_area(const unsigned char *src, int stride, int sw, int sh, un
         area_tab *xtab = (area_tab *)((unsigned char *)work + off_xtab(w, h));
         area_tab *ytab = (area_tab *)((unsigned char *)work + off_ytab(w, h));
         float *buf = (float *)((unsigned char *)work + off_buf(w, h)), *sum = buf + VW;
-        int nx = area_table(sw, VW, scale_x, xtab), ny = area_table(sh, VH, scale_y, ytab);
-        int k, prev_dy = ytab[0].di;
+        area_key *key = (area_key *)((unsigned char *)work + off_key(w, h));
+        int nx, ny, k, prev_dy;
+        if (key->sw != sw || key->sh != sh) {
+            key->nx = area_table(sw, VW, scale_x, xtab);
+            key->ny = area_table(sh, VH, scale_y, ytab);
+            key->sw = sw;
+            key->sh = sh;
+        }
+        nx = key->nx;
+        ny = key->ny;
+        prev_dy = ytab[0].di;
         for (x = 0; x < VW; x++) sum[x] = 0.f;
         for (j = 0; j < ny; j++) {
             const unsigned char *s = src + (size_t)ytab[j].si * stride;

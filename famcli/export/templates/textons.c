@@ -19,22 +19,75 @@ ${offsets}
 typedef char TEXTONS_length_check[(sizeof TEXTONS_ / sizeof TEXTONS_[0] == (size_t)N_TEXTONS * PATCH_LEN) ? 1 : -1];
 typedef char OFFSETS_length_check[(sizeof OFFSETS_ / sizeof OFFSETS_[0] == (size_t)N_TEXTONS) ? 1 : -1];
 
+/* Labels are found in float32 first: every texton's score over TLANES partial sums of the patch (its
+ * pixels converted once, not once per texton); the textons whose score the float32 rounding cannot tell
+ * from the best (Higham's gamma_n over 255 sum_j |t_kj| + |offset_k|, TL1_ below) are then scored in
+ * double as before, so every label is the double argmax, first on ties. */
+#define TLANES 8
+#define TSUM_DEPTH (PATCH_LEN / TLANES + PATCH_LEN % TLANES + 6)
+
+/* sum_j |t_kj| per texton (of the scaled float32 textons, rounded up) */
+static const float TL1_[] = {
+${texton_l1}
+};
+typedef char TL1_length_check[(sizeof TL1_ / sizeof TL1_[0] == (size_t)N_TEXTONS) ? 1 : -1];
+
+static double score_exact(const unsigned char *img, int width, int x, int y, int k)
+{
+    const float *t = TEXTONS_ + (size_t)k * PATCH_LEN;
+    double s = OFFSETS_[k];
+    int j = 0, dy, dx;
+    for (dy = 0; dy < PATCH; dy++) {
+        const unsigned char *row = img + ((size_t)(y + dy) * width + x) * PATCH_CHANNELS;
+        for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++) s += (double)row[dx] * t[j++];
+    }
+    return s;
+}
+
+static float score32(const float *t, const float *patch)
+{
+    float acc[TLANES], tail = 0.0f;
+    int j, l;
+    for (l = 0; l < TLANES; l++) acc[l] = 0.0f;
+    for (j = 0; j + TLANES <= PATCH_LEN; j += TLANES)
+        for (l = 0; l < TLANES; l++) acc[l] += patch[j + l] * t[j + l];
+    for (; j < PATCH_LEN; j++) tail += patch[j] * t[j];
+    for (l = TLANES / 2; l >= 1; l /= 2)
+        for (j = 0; j < l; j++) acc[j] += acc[j + l];
+    return acc[0] + tail;
+}
+
+static double score_error(int k)
+{
+    const double u = 5.9604644775390625e-08, n = TSUM_DEPTH + 1.0; /* 2^-24; and the offset's add */
+    return 1.01 * (n * u / (1.0 - n * u)) * (255.0 * (double)TL1_[k] + fabs((double)OFFSETS_[k])) + 1e-30;
+}
+
 /* The texton of the patch with its corner at column x, row y of img (width pixels per row). */
 static int patch_label(const unsigned char *img, int width, int x, int y)
 {
-    int best = 0, k, dy, dx;
-    double best_score = 0.0;
+    float patch[PATCH_LEN], s32[N_TEXTONS];
+    int best = 0, k, dy, dx, j = 0, close = 0, first = 1;
+    double lo, best_score = 0.0;
+    for (dy = 0; dy < PATCH; dy++) {
+        const unsigned char *row = img + ((size_t)(y + dy) * width + x) * PATCH_CHANNELS;
+        for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++) patch[j++] = (float)row[dx];
+    }
     for (k = 0; k < N_TEXTONS; k++) {
-        const float *t = TEXTONS_ + (size_t)k * PATCH_LEN;
-        double s = OFFSETS_[k];
-        int j = 0;
-        for (dy = 0; dy < PATCH; dy++) {
-            const unsigned char *row = img + ((size_t)(y + dy) * width + x) * PATCH_CHANNELS;
-            for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++) s += (double)row[dx] * t[j++];
-        }
-        if (k == 0 || s > best_score) {
+        s32[k] = OFFSETS_[k] + score32(TEXTONS_ + (size_t)k * PATCH_LEN, patch);
+        if (s32[k] > s32[best]) best = k;
+    }
+    lo = (double)s32[best] - score_error(best);
+    for (k = 0; k < N_TEXTONS; k++) close += (double)s32[k] + score_error(k) >= lo;
+    if (close == 1) return best;
+    for (k = 0; k < N_TEXTONS; k++) { /* in texton order: the first of equal double scores wins */
+        double s;
+        if ((double)s32[k] + score_error(k) < lo) continue;
+        s = score_exact(img, width, x, y, k);
+        if (first || s > best_score) {
             best = k;
             best_score = s;
+            first = 0;
         }
     }
     return best;
@@ -174,13 +227,19 @@ static int prepare_frame(const unsigned char *pixels, int width, int height, int
     return 0;
 }
 
-static int label_of(void *work, int width, int height, int x, int y)
+/* The label of patch `at` of the frame's grid (row-major, width - PATCH + 1 a row), computed when first needed. */
+static int label_at(void *work, int width, int height, size_t at)
 {
     unsigned char *base = (unsigned char *)work;
     int *labels = (int *)(base + off_labels(width, height));
-    size_t at = (size_t)y * (size_t)(width - PATCH + 1) + (size_t)x;
-    if (labels[at] < 0) labels[at] = patch_label(base, width, x, y);
+    size_t wp = (size_t)(width - PATCH + 1);
+    if (labels[at] < 0) labels[at] = patch_label(base, width, (int)(at % wp), (int)(at / wp));
     return labels[at];
+}
+
+static int label_of(void *work, int width, int height, int x, int y)
+{
+    return label_at(work, width, height, (size_t)y * (size_t)(width - PATCH + 1) + (size_t)x);
 }
 
 static int encode_prepared(void *work, int width, int height, int x0, int ww, float *vector)
@@ -209,13 +268,13 @@ static int encode_prepared(void *work, int width, int height, int x0, int ww, fl
                 uint32_t pos = (uint32_t)(((uint64_t)pcg32_next(&g) * positions) >> 32);
                 if (!(bits[pos >> 3] & (1u << (pos & 7u)))) {
                     bits[pos >> 3] |= (unsigned char)(1u << (pos & 7u));
-                    pattern[drawn++] = (int)pos;
+                    /* decoded once per pattern: the position's patch in the frame's label grid, less x0 */
+                    pattern[drawn++] = (int)(pos / (uint32_t)wwp) * (width - PATCH + 1) + (int)(pos % (uint32_t)wwp);
                 }
             }
             st->pattern_ww = ww;
         }
-        for (i = 0; i < N_SAMPLE; i++)
-            counts[label_of(work, width, height, x0 + pattern[i] % wwp, pattern[i] / wwp)]++;
+        for (i = 0; i < N_SAMPLE; i++) counts[label_at(work, width, height, (size_t)(x0 + pattern[i]))]++;
         total = (double)N_SAMPLE;
     }
     for (k = 0; k < N_TEXTONS; k++) vector[k] = (float)((double)counts[k] / total);
