@@ -471,7 +471,8 @@ def test_generated_c_describes_raw_and_edges_models():
                 assert "the greyscale window resized to 8x6, its 3x3 Sobel x-derivative" in source
                 note = "z-scored (mean 0, s.d. 1, in double)" if z else "divided by their sum in float32 (all zeros without an edge)"
                 assert f" * integers), {note}. */" in source
-            assert f"/* the 5 stored views, float32, row-major (5 x {length}) */\nstatic const float STORED_[] = {{" in source
+            assert (f"/* the 5 stored views, float32, column-major (5 x {length}: value j of every row, then j + 1) */\n"
+                    f"static const float STORED_[] = {{") in source
             assert "familiarity = -min_i SSD(x, v_i) over the 5 stored views" in source
             expr = "VW * VH" if kind == "raw" else "VW"
             assert f"typedef char t_vector_len_check[((T_VECTOR_LEN) == ({expr})) ? 1 : -1];" in source
@@ -512,7 +513,8 @@ def test_generated_c_describes_hsv_and_its_tables_are_opencvs():
     model = _fitted(make_representation("hsv", bins=12), memory="infomax")
     header, source = _texts(model)
     mem = model.memory
-    assert "/* the Infomax weights (3 units x 24 inputs), float32, row-major (3 x 24) */\nstatic const float WEIGHTS_[]" in source
+    assert ("/* the Infomax weights (3 units x 24 inputs), float32, column-major (3 x 24: value j of every row, then j + 1) */"
+            "\nstatic const float WEIGHTS_[]") in source
     assert f"x' = (x - {mem.offset_:.6g}) / {mem.scale_:.6g}; h = W x' over 3 novelty units" in source
 
 
@@ -622,4 +624,4 @@ def test_c_prefixes_crop_fractions_data_sizes_and_exact_weights():
     source = c_sources(model, name="t")["t_model.c"]
     body = re.search(r"static const float WEIGHTS_\[\] = \{(.*?)\};", source, re.S).group(1)
     written = np.array([np.float32(v.strip().rstrip("f")) for v in body.replace("\n", " ").split(",")])
-    np.testing.assert_array_equal(written, W.astype(np.float32).ravel())
+    np.testing.assert_array_equal(written, W.astype(np.float32).T.ravel())  # input-major: the C's inner loop runs across units

@@ -34,41 +34,85 @@ N_VIEWS = 200
 MB = 1 << 20
 
 
-def models(pano: np.ndarray):
-    """(label, model, query frames, camera, C repeats) of the benchmark, each fitted on 200 views of the panorama."""
+def models(pano: np.ndarray, quick: bool = False):
+    """(label, model, query frames, camera, C repeats) of the benchmark, each fitted on 200 views of the panorama.
+
+    Every representation × memory at 64×36 and at the thesis's 240×160 frames (``quick``: 64×36 and the
+    240×160 raw, HSV and edges cases).
+    """
     from famcli.camera import Camera, PanoramaCutter
     from famcli.features.textons import TextonDictionary
     from famcli.model import ModelSpec, build_model
 
-    cam = Camera(64, 36, 90.0)
-    cutter = PanoramaCutter(pano, cam, supersample=4)
-    train = cutter.views(np.arange(N_VIEWS) * 360.0 / N_VIEWS)
-    query = cutter.views(np.arange(24) * 15.0 + 4.0)
     crop = "centre-third"
-    c0, c1 = 21, 43  # the centre third of 64 columns (famcli.features.crop)
-    textons = TextonDictionary(n_textons=50, patch_size=5, patches_per_image=500, n_init=1,
-                               random_state=0).fit(train[:, :, c0:c1])
-    # 2000 sampled patches need windows of more: the thesis's 240×160 frames (76×156 patches per stored third)
-    big = Camera(240, 160, 90.0)
-    big_cutter = PanoramaCutter(pano, big, supersample=2)
-    big_train = big_cutter.views(np.arange(N_VIEWS) * 360.0 / N_VIEWS)
-    big_query = big_cutter.views(np.arange(8) * 45.0 + 4.0)
+    cams = {"64×36": (Camera(64, 36, 90.0), 4, 24, 50), "240×160": (Camera(240, 160, 90.0), 2, 8, 5)}
+    frames, dictionaries = {}, {}
+    for size, (cam, supersample, n_query, _) in cams.items():
+        cutter = PanoramaCutter(pano, cam, supersample=supersample)
+        train = cutter.views(np.arange(N_VIEWS) * 360.0 / N_VIEWS)
+        frames[size] = (train, cutter.views(np.arange(n_query) * 360.0 / n_query + 4.0))
+        c0, c1 = (21, 43) if size == "64×36" else (80, 160)  # the centre third (famcli.features.crop)
+        dictionaries[size] = TextonDictionary(n_textons=50, patch_size=5, patches_per_image=500, n_init=1,
+                                              random_state=0).fit(train[:, :, c0:c1])
+    infomax = {"epochs": 50}
+    cases = [("raw", "perfect", {}), ("raw 16×12", "infomax", {"size": (16, 12)}), ("textons (all patches)", "perfect", {}),
+             ("textons (all patches)", "infomax", {}), ("textons (2000 sampled patches)", "perfect", {"patches_per_image": 2000}),
+             ("HSV", "perfect", {}), ("HSV", "infomax", {}), ("edges", "perfect", {}), ("edges", "infomax", {})]
     out = []
-    for label, spec, tex, frames in (
-        ("raw 22×36", ModelSpec("raw", crop=crop), None, (train, query, cam, 50)),
-        ("textons (all patches)", ModelSpec("textons", crop=crop), textons, (train, query, cam, 50)),
-        ("textons (2000 sampled patches, 240×160 frames)",
-         ModelSpec("textons", crop=crop, representation_params={"patches_per_image": 2000}), textons,
-         (big_train, big_query, big, 3)),
-        ("HSV", ModelSpec("hsv", crop=crop), None, (train, query, cam, 50)),
-        ("edges 22×36", ModelSpec("edges", crop=crop), None, (train, query, cam, 50)),
-        ("raw 16×12, Infomax 200 units", ModelSpec("raw", "infomax", crop=crop, memory_params={"epochs": 50}), None,
-         (train, query, cam, 50)),
-    ):
-        model = build_model(spec, textons=tex)
-        model.fit(frames[0])
-        out.append((label, model, *frames[1:]))
+    for size, (cam, _, _, repeat) in cams.items():
+        for label, memory, params in cases:
+            sampled = "sampled" in label
+            if (sampled and size == "64×36") or (quick and size == "240×160" and label.startswith("textons")):
+                continue  # 2000 samples need more than a 64×36 window's 576 patches
+            kind = label.split()[0].lower()
+            spec = ModelSpec(kind, memory, crop=crop, representation_params=params,
+                             memory_params=infomax if memory == "infomax" else {})
+            model = build_model(spec, textons=dictionaries[size] if kind == "textons" else None)
+            model.fit(frames[size][0])
+            out.append((f"{label}, {memory}, {size}", model, frames[size][1], cam, repeat))
     return out
+
+
+def _step_macs(model, cam) -> tuple[int, str]:
+    """The multiply-adds of one window step, by the rule the docs state (docs/export-c.md)."""
+    from famcli.homing.strategies import WindowStrategy
+
+    x0, x1 = model.crop_bounds(cam.width)
+    n_windows = len(WindowStrategy(1).windows(cam, (x0, x1))[0])
+    ww, h, rep, mem = x1 - x0, cam.height, model.representation, model.memory
+    d = mem.n_features_in_
+    memory = n_windows * d * (mem.n_stored if mem.kind == "perfect" else mem.n_novelty)
+    if rep.name in ("raw", "edges"):
+        encode = n_windows * ww * h  # one weight per source pixel of each window's area resize
+    elif rep.name == "textons":
+        p = rep.dictionary.patch_size
+        encode = (cam.width - p + 1) * (h - p + 1) * rep.dictionary.n_textons * p * p * (1 if rep.dictionary.gray else 3)
+    else:
+        encode = cam.width * h  # HSV: one operation per pixel, once per frame
+    return memory + encode, f"{n_windows} windows"
+
+
+def _work_bytes(header: str, width: int, height: int) -> int:
+    """The value of the header's PREFIX_WORK_BYTES(width, height)."""
+    import re
+
+    expr = next(l for l in header.splitlines() if l.startswith("#define") and "_WORK_BYTES(width, height)" in l)
+    expr = expr.split("(width, height)", 1)[1]
+    expr = re.sub(r"(\d+)u\b", r"\1", expr.replace("(size_t)", "")).replace("(width)", str(width)).replace("(height)", str(height))
+    return int(eval(expr, {"__builtins__": {}}))  # the header's own arithmetic: integers, + and *
+
+
+def float32_mac_rate(quick: bool = False) -> float:
+    """This machine's single-thread float32 multiply-add rate (MAC/s): a 256×256 by 256×256 product, one BLAS thread."""
+    from threadpoolctl import threadpool_limits
+
+    from famcli.bench import median_seconds
+
+    a = np.random.default_rng(0).random((256, 256), dtype=np.float32)
+    out = np.empty_like(a)
+    with threadpool_limits(1, user_api="blas"):
+        t = median_seconds(lambda: np.matmul(a, a, out=out), repeat=5 if quick else 15, min_time_s=0.05)
+    return 256 ** 3 / t
 
 
 def _python_step_s(strategy, model, frame, cam) -> float:
@@ -79,8 +123,8 @@ def _python_step_s(strategy, model, frame, cam) -> float:
     return (time.process_time() - t0) / 3
 
 
-def _step_s(model, frames, cam, folder: Path, cc: str, repeat: int = 50) -> tuple[float, float, int]:
-    """Median C and Python step times (s) over the frames, timed frame by frame in turn, and the C data bytes."""
+def _step_s(model, frames, cam, folder: Path, cc: str, repeat: int = 50) -> tuple[float, float, int, int]:
+    """Median C and Python step times (s) over the frames, timed frame by frame in turn; the C's data and work bytes."""
     from famcli.export import c_sources
     from famcli.homing.strategies import WindowStrategy
 
@@ -101,34 +145,40 @@ def _step_s(model, frames, cam, folder: Path, cc: str, repeat: int = 50) -> tupl
         py_times.append(_python_step_s(strategy, model, f, cam))
     data_bytes = int(next(l for l in sources[f"{name}_model.c"].splitlines() if "model data:" in l)
                      .split("model data:")[1].split("bytes")[0].replace(",", ""))
-    return statistics.median(c_times), statistics.median(py_times), data_bytes
+    work = _work_bytes(sources[f"{name}_model.h"], cam.width, cam.height)
+    return statistics.median(c_times), statistics.median(py_times), data_bytes, work
 
 
 def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     pano, origin = load_panorama(data_dir)
-    table = BenchTable(f"famcli export c: one window step, C against Python (perfect memory of {N_VIEWS} views, "
-                       f"64×36 frames of {origin})")
+    table = BenchTable(f"famcli export c: one window step, C against Python and against the floor (memories of "
+                       f"{N_VIEWS} views of {origin})")
     cc = shutil.which("cc")
     if cc is None:
         table.notes.append("no C compiler (cc) on PATH: nothing measured")
         return table
-    cases = models(pano)
+    rate = float32_mac_rate(quick)
+    cases = models(pano, quick)
     sizes: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, (label, model, query, cam, repeat) in enumerate(cases):
-            frames = query[:8] if quick else query
+            frames = query[:4] if quick else query
             folder = Path(tmp) / f"case{i}"
             folder.mkdir(exist_ok=True)
-            c_s, py_s, nbytes = _step_s(model, frames, cam, folder, cc, repeat)
-            d = model.memory.n_features_in_
-            fits = (f"{MB // (4 * d):,} views ({MB // d:,} with --uint8)" if model.memory.kind == "perfect"
-                    else "—")
-            ratio = f"{py_s / c_s:.1f}× faster" if c_s <= py_s else f"{c_s / py_s:.1f}× slower"
-            table.add(label, f"C {1e3 * c_s:.3g} ms/step", f"Python {1e3 * py_s:.3g} ms/step", ratio)
-            sizes.append(f"{label}: model data {nbytes:,} bytes (float32); 1 MB holds {fits}")
+            c_s, py_s, nbytes, work = _step_s(model, frames, cam, folder, cc, repeat)
+            macs, windows = _step_macs(model, cam)
+            floor = macs / rate
+            table.add(label, f"C {1e3 * c_s:.3g} ms/step", f"Python {1e3 * py_s:.3g} ms/step",
+                      f"C ÷ Python {c_s / py_s:.2f}; C ÷ floor {c_s / floor:.1f}; Python ÷ floor {py_s / floor:.1f}",
+                      "C ≤ Python, C ≤ 3× floor", c_s <= py_s and c_s <= 3 * floor)
+            sizes.append(f"{label}: {windows}, floor {1e3 * floor:.3g} ms ({macs:,} multiply-adds); model data "
+                         f"{nbytes:,} bytes (float32), work buffer {work:,} bytes")
     table.notes += sizes
-    table.notes.append(f"processor time per step, medians over {8 if quick else 24} frames (8 at 240×160); "
-                       f"C: cc -std=c99 -O2 (50 steps per frame; 3 at 240×160), Python: 3 steps per frame after one, "
-                       f"C and Python in turn frame by frame; "
-                       f"{os.cpu_count()} CPUs shared")
+    table.notes.append(f"floor: the step's multiply-adds at this machine's single-thread float32 rate, "
+                       f"{rate / 1e9:.1f} G multiply-adds/s (a 256×256 by 256×256 sgemm, one BLAS thread); "
+                       f"multiply-adds: windows × values × stored views (or units), plus the encoding "
+                       f"(raw, edges: windows × window pixels; textons: frame patches × K × patch values; HSV: pixels)")
+    table.notes.append(f"processor time per step, medians over {4 if quick else 24} frames (8 at 240×160); "
+                       f"C: cc -std=c99 -O2 ({cases[0][4]} steps per frame; 5 at 240×160), Python: 3 steps per frame "
+                       f"after one, C and Python in turn frame by frame; {os.cpu_count()} CPUs shared")
     return table

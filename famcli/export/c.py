@@ -48,6 +48,7 @@ SUPPORTED = {"representation": ("raw", "textons", "hsv", "edges"), "memory": ("p
 _REPRESENTATION_IDS = {"raw": 1, "textons": 2, "hsv": 3, "edges": 4}
 _MEMORY_IDS = {"perfect": 1, "infomax": 2}
 _MAX_DENOMINATOR = 1_000_000  # as famcli.features.crop
+_CHUNK = 8  # windows the C scores together (templates/model.c CHUNK)
 #: The C refuses frames above famcli's own cap (famcli.infra.limits) and wider or higher than this (int sums
 #: of a column or row of pixels, and OpenCV's own limit on an image's side, stay far from overflowing).
 MAX_FRAME_SIDE = 32767
@@ -213,13 +214,18 @@ def _size_check(array: str, length: str) -> str:
 
 
 def _array(name: str, what: str, values: np.ndarray, P: str, macro: str, uint8: bool) -> tuple[str, int, str]:
-    """C data of a (rows, VECTOR_LEN) array read through ``macro(i, j)``: float32, or uint8 with a scale."""
+    """C data of a (rows, VECTOR_LEN) array read through ``macro(i, j)``: float32, or uint8 with a scale.
+
+    Stored column-major (value j of every row, then value j + 1): the window step's inner loop runs across
+    rows (templates/perfect.c, infomax.c).
+    """
     rows, cols = values.shape
-    index = f"(size_t)(i) * {P.upper()}_VECTOR_LEN + (size_t)(j)"
+    index = f"(size_t)(j) * {rows}u + (size_t)(i)"
+    values = np.asarray(values).T
     # The array takes its length from its values; the compiler checks it against the sizes the code indexes by.
     check = _size_check(name, f"(size_t){rows}u * {P.upper()}_VECTOR_LEN")
     if not uint8:
-        return (f"/* {what}, float32, row-major ({rows} x {cols}) */\n"
+        return (f"/* {what}, float32, column-major ({rows} x {cols}: value j of every row, then j + 1) */\n"
                 f"static const float {name}[] = {{\n{_floats(values)}\n}};\n{check}"
                 f"#define {macro}(i, j) ((double){name}[{index}])\n"), 4 * rows * cols, "float32"
     q, lo, scale = quantise_uint8(values)
@@ -243,7 +249,7 @@ def _infomax_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
                  + _size_check("WEIGHTS_L1_", f"(size_t){P.upper()}_VECTOR_LEN"))
     code = _template("infomax.c").substitute(P=P, P_UP=P.upper(), n_units=m, offset=f"{mem.offset_:.6g}",
                                              scale=f"{mem.scale_:.6g}")
-    scratch = _align8(8 * d) + _align8(4 * d)  # x' in double, x' in float32
+    scratch = _align8(8 * d) + _align8(4 * _CHUNK * d)  # x' in double, a chunk's x' in float32
     return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_UNITS {m}"], "bytes": nbytes,
             "scratch": scratch,
             "describe": f"Infomax of {m} units ({mem.n_samples_seen_} views learned), weights {kind}"}
@@ -256,7 +262,7 @@ def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     data += (f"#define STORED_UINT8 {int(uint8)}\n#define STORED_TYPE {'unsigned char' if uint8 else 'float'}\n"
              + ("#define STORED_OFFSET STORED__OFFSET\n#define STORED_SCALE STORED__SCALE\n" if uint8 else ""))
     code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
-    scratch = _align8(4 * n) + _align8(4 * d)  # the float32 SSDs, the query (in code units for uint8)
+    scratch = _align8(4 * _CHUNK * n) + _align8(4 * _CHUNK * d)  # a chunk's float32 SSDs and queries (codes for uint8)
     return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": nbytes,
             "scratch": scratch,
             "describe": f"perfect memory of {n} views, {kind}"}
@@ -321,7 +327,7 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
         **common, representation_id=_REPRESENTATION_IDS[rep], representation_name=rep, memory_id=_MEMORY_IDS[kind],
         memory_name=kind, vector_len=r["vector_len"], header_defines=defines,
         # the representation's part, every window's score and error bound, the memory's scratch
-        work_bytes_expr=f"{r['work']} + 16u * ((size_t)(width) + 1u) + {m['scratch'] + 16}u",
+        work_bytes_expr=f"{r['work']} + 16u * ((size_t)(width) + 1u) + {4 * _CHUNK * r['vector_len'] + m['scratch'] + 24}u",
         max_frame_pixels=MAX_FRAME_PIXELS, max_frame_side=MAX_FRAME_SIDE)
     source = _template("model.c").substitute(
         **common, data=m["data"], crop_p0=p0, crop_q0=q0, crop_p1=p1, crop_q1=q1,

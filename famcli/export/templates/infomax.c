@@ -1,11 +1,14 @@
 /* Infomax: inputs standardised, x' = (x - ${offset}) / ${scale}; h = W x' over ${n_units} novelty units;
  * familiarity = -sum_i |h_i| (thesis eqs. 2-4), in double.
  *
- * x' is computed once per view (not once per unit: the same double values). The window step scores
- * every window in float32 first (LANES partial sums per unit, one fixed order that vectorises without
- * reassociating), with an error bound (gamma_n of the sums, the rounding of x', the weights' L1 norms);
- * the windows that bound cannot tell from the best are then scored exactly (infomax_exact). */
-#define MEMORY_SCRATCH_BYTES (ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(double)) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)))
+ * x' is computed once per view (not once per unit: the same double values). The window step scores a
+ * chunk of windows in float32 first: the weights are stored input-major (input j's weight of every unit,
+ * then input j + 1's), so the inner loop runs across units (one sequential sum per unit, which compilers
+ * vectorise on SSE/AVX and NEON without reassociating), with an error bound (gamma_n of the sums, the
+ * rounding of x', each input's weights' L1 norm); the windows that bound cannot tell from the best are
+ * then scored exactly (infomax_exact). */
+#define UNIT_BLOCK 16
+#define MEMORY_SCRATCH_BYTES (ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(double)) + ALIGN8((size_t)CHUNK * ${P_UP}_VECTOR_LEN * sizeof(float)))
 
 /* -sum_i |sum_j W_ij x'_j| in double, x' given (double, VECTOR_LEN values) */
 static double infomax_exact(const double *xs)
@@ -35,51 +38,75 @@ double ${P}_familiarity(const float *vector)
 
 #if WEIGHTS_UINT8
 /* uint8 weights: the exact double score, with x' computed once */
-static double fast_familiarity(const float *vector, void *scratch, double *error_bound)
+static void fast_familiarities(const float *X, int count, void *scratch, double *scores, double *errors)
 {
     double *xs = (double *)scratch;
-    int j;
-    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) xs[j] = ((double)vector[j] - INFOMAX_OFFSET) / INFOMAX_SCALE;
-    *error_bound = 0.0;
-    return infomax_exact(xs);
+    int c, j;
+    for (c = 0; c < count; c++) {
+        const float *x = X + (size_t)c * ${P_UP}_VECTOR_LEN;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) xs[j] = ((double)x[j] - INFOMAX_OFFSET) / INFOMAX_SCALE;
+        scores[c] = infomax_exact(xs);
+        errors[c] = 0.0;
+    }
 }
 #else
-/* sum_j w_j x_j in float32: LANES partial sums, the lanes pairwise, then the tail */
-static float dot32(const float *w, const float *x)
+/* sum_i |sum_j W_ij x_j| in float32 units, for units [i0, i0 + nb), nb <= UNIT_BLOCK: four lanes of four
+ * units for a whole block, each unit's sum in input order. */
+static double abs_units32(const float *x, int i0, int nb)
 {
-    float acc[LANES], tail = 0.0f;
+    const float *w = WEIGHTS_ + i0;
+    float h[UNIT_BLOCK];
+    double total = 0.0;
     int j, l;
-    for (l = 0; l < LANES; l++) acc[l] = 0.0f;
-    for (j = 0; j + LANES <= ${P_UP}_VECTOR_LEN; j += LANES)
-        for (l = 0; l < LANES; l++) acc[l] += w[j + l] * x[j + l];
-    for (; j < ${P_UP}_VECTOR_LEN; j++) tail += w[j] * x[j];
-    for (l = LANES / 2; l >= 1; l /= 2)
-        for (j = 0; j < l; j++) acc[j] += acc[j + l];
-    return acc[0] + tail;
+    if (nb == UNIT_BLOCK) {
+        f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, w += ${P_UP}_N_UNITS) {
+            f4 xj = f4_set(x[j]);
+            a0 = F4_ADD(a0, F4_MUL(f4_load(w), xj));
+            a1 = F4_ADD(a1, F4_MUL(f4_load(w + 4), xj));
+            a2 = F4_ADD(a2, F4_MUL(f4_load(w + 8), xj));
+            a3 = F4_ADD(a3, F4_MUL(f4_load(w + 12), xj));
+        }
+        f4_store(h, a0);
+        f4_store(h + 4, a1);
+        f4_store(h + 8, a2);
+        f4_store(h + 12, a3);
+    } else {
+        for (l = 0; l < nb; l++) h[l] = 0.0f;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, w += ${P_UP}_N_UNITS)
+            for (l = 0; l < nb; l++) h[l] += w[l] * x[j];
+    }
+    for (l = 0; l < nb; l++) total += fabs((double)h[l]);
+    return total;
 }
 
-/* The float32 familiarity, and in *error_bound how far the exact one can be from it. */
-static double fast_familiarity(const float *vector, void *scratch, double *error_bound)
+/* The float32 familiarities of `count` windows, and in errors how far the exact ones can be from them. */
+static void fast_familiarities(const float *X, int count, void *scratch, double *scores, double *errors)
 {
     float *x32 = (float *)((unsigned char *)scratch + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(double)));
     const float offset = (float)INFOMAX_OFFSET, inv = (float)(1.0 / INFOMAX_SCALE);
     const double u = 5.9604644775390625e-08; /* 2^-24 */
-    const double n = SUM_DEPTH;
-    double total = 0.0, spread = 0.0;
-    int i, j;
-    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) { /* |x'_j| and its rounding, bounded by m_j */
-        double m = (fabs((double)vector[j]) + fabs(INFOMAX_OFFSET)) / INFOMAX_SCALE;
-        x32[j] = (vector[j] - offset) * inv;
-        spread += (double)WEIGHTS_L1_[j] * m;
+    const double n = ${P_UP}_VECTOR_LEN + 1.0; /* a sequential sum and its products */
+    int c, i, j;
+    for (c = 0; c < count; c++) {
+        const float *x = X + (size_t)c * ${P_UP}_VECTOR_LEN;
+        float *xc = x32 + (size_t)c * ${P_UP}_VECTOR_LEN;
+        double total = 0.0, spread = 0.0;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) { /* |x'_j| and its rounding, bounded by m_j */
+            double m = (fabs((double)x[j]) + fabs(INFOMAX_OFFSET)) / INFOMAX_SCALE;
+            xc[j] = (x[j] - offset) * inv;
+            spread += (double)WEIGHTS_L1_[j] * m;
+        }
+        for (i = 0; i < ${P_UP}_N_UNITS; i += UNIT_BLOCK)
+            total += abs_units32(xc, i, ${P_UP}_N_UNITS - i < UNIT_BLOCK ? ${P_UP}_N_UNITS - i : UNIT_BLOCK);
+        scores[c] = 0.0 - total;
+        /* sum_i |h32_i - h_i| <= (gamma_n + 4u) sum_i sum_j |W_ij| m_j (1 % added), and the double sums' rounding */
+        errors[c] = 1.01 * (n * u / (1.0 - n * u) + 4.0 * u) * spread + 1e-300 + ${P_UP}_N_UNITS * 2.3e-16 * total;
     }
-    for (i = 0; i < ${P_UP}_N_UNITS; i++) total += fabs((double)dot32(WEIGHTS_ + (size_t)i * ${P_UP}_VECTOR_LEN, x32));
-    /* sum_i |h32_i - h_i| <= (gamma_n + 4u) sum_i sum_j |W_ij| m_j (1 % added), plus the double sums' own rounding */
-    *error_bound = 1.01 * (n * u / (1.0 - n * u) + 4.0 * u) * spread + 1e-300 + ${P_UP}_N_UNITS * 2.3e-16 * total;
-    return 0.0 - total;
 }
 #endif
 
-/* The exact familiarity of a window the float32 scores could not rank (scratch as fast_familiarity). */
+/* The exact familiarity of a window the float32 scores could not rank (scratch as fast_familiarities). */
 static double exact_familiarity(const float *vector, void *scratch)
 {
     double *xs = (double *)scratch;

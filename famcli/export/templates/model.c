@@ -35,10 +35,41 @@ ${provenance}
 
 #define ALIGN8(n) (((size_t)(n) + 7u) & ~(size_t)7u)
 /* float32 partial sums per inner loop: one fixed summation order that SSE/AVX and NEON vectorise */
-#define LANES 16
-/* How many roundings a term of such a sum of VECTOR_LEN products goes through at most: its product, its
- * lane's chain, the lanes' pairwise tree, the tail's chain and the last add (for Higham's gamma_n). */
-#define SUM_DEPTH (${P_UP}_VECTOR_LEN / LANES + ${P_UP}_VECTOR_LEN % LANES + 7)
+/* windows encoded and scored together: each block of the memory is read once per chunk */
+#define CHUNK 8
+
+/* Four float32 lanes. With GCC or clang a vector type (SSE on x86, NEON on aarch64; elementwise IEEE
+ * operations, so exactly the plain loop's results); elsewhere a struct of four the same code runs on. */
+#if defined(__GNUC__) || defined(__clang__)
+#define MAYBE_UNUSED __attribute__((unused)) /* each model uses some of these helpers */
+#else
+#define MAYBE_UNUSED
+#endif
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(FAMCLI_PLAIN_C)
+typedef float f4 __attribute__((vector_size(16)));
+static MAYBE_UNUSED f4 f4_load(const float *p) { f4 v; memcpy(&v, p, sizeof v); return v; }
+static MAYBE_UNUSED f4 f4_load_u8(const unsigned char *p) { f4 v = {(float)p[0], (float)p[1], (float)p[2], (float)p[3]}; return v; }
+static MAYBE_UNUSED f4 f4_set(float x) { f4 v = {x, x, x, x}; return v; }
+static MAYBE_UNUSED void f4_store(float *p, f4 v) { memcpy(p, &v, sizeof v); }
+#define F4_ADD(a, b) ((a) + (b))
+#define F4_SUB(a, b) ((a) - (b))
+#define F4_MUL(a, b) ((a) * (b))
+#else
+typedef struct { float v[4]; } f4;
+static MAYBE_UNUSED f4 f4_load(const float *p) { f4 r; memcpy(r.v, p, sizeof r.v); return r; }
+static MAYBE_UNUSED f4 f4_load_u8(const unsigned char *p) { f4 r; int l; for (l = 0; l < 4; l++) r.v[l] = (float)p[l]; return r; }
+static MAYBE_UNUSED f4 f4_set(float x) { f4 r; r.v[0] = r.v[1] = r.v[2] = r.v[3] = x; return r; }
+static MAYBE_UNUSED void f4_store(float *p, f4 v) { memcpy(p, v.v, sizeof v.v); }
+static MAYBE_UNUSED f4 f4_op(f4 a, f4 b, int op)
+{
+    int l;
+    for (l = 0; l < 4; l++) a.v[l] = op == 0 ? a.v[l] + b.v[l] : op == 1 ? a.v[l] - b.v[l] : a.v[l] * b.v[l];
+    return a;
+}
+#define F4_ADD(a, b) f4_op((a), (b), 0)
+#define F4_SUB(a, b) f4_op((a), (b), 1)
+#define F4_MUL(a, b) f4_op((a), (b), 2)
+#endif
 
 static const double PI_ = 3.14159265358979323846;
 
@@ -76,7 +107,8 @@ ${memory_code}
 /* Work buffer after the representation's: every window's float32 familiarity and its error bound, then
  * the memory's scratch. */
 static size_t off_windows(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)); }
-static size_t off_scratch(int w, int h) { return off_windows(w, h) + ALIGN8(2 * ((size_t)w + 1) * sizeof(double)); }
+static size_t off_chunk(int w, int h) { return off_windows(w, h) + ALIGN8(2 * ((size_t)w + 1) * sizeof(double)); }
+static size_t off_scratch(int w, int h) { return off_chunk(w, h) + ALIGN8((size_t)CHUNK * ${P_UP}_VECTOR_LEN * sizeof(float)); }
 
 static int frame_too_large(int width, int height)
 {
@@ -143,12 +175,18 @@ int ${P}_window_step(const unsigned char *pixels, int width, int height, int cha
     k_hi = (width - ww - c0) / step_px;
     n = k_hi - k_lo + 1;
     errors = scores + n;
-    /* every window scored fast, with how far its exact familiarity can be from that score */
-    for (k = 0; k < n; k++) {
-        err = encode_prepared(work, width, height, c0 + step_px * (k + k_lo), ww, vector);
-        if (err) return err;
-        scores[k] = fast_familiarity(vector, scratch, &errors[k]);
-        if (scores[k] - errors[k] > best_lo) best_lo = scores[k] - errors[k];
+    /* every window scored fast, CHUNK at a time, with how far its exact familiarity can be from that score */
+    for (k = 0; k < n; k += CHUNK) {
+        float *chunk = (float *)((unsigned char *)work + off_chunk(width, height));
+        int c, count = n - k < CHUNK ? n - k : CHUNK;
+        for (c = 0; c < count; c++) {
+            err = encode_prepared(work, width, height, c0 + step_px * (k + c + k_lo), ww,
+                                  chunk + (size_t)c * ${P_UP}_VECTOR_LEN);
+            if (err) return err;
+        }
+        fast_familiarities(chunk, count, scratch, scores + k, errors + k);
+        for (c = 0; c < count; c++)
+            if (scores[k + c] - errors[k + c] > best_lo) best_lo = scores[k + c] - errors[k + c];
     }
     /* the windows that can still be the most familiar, scored exactly where their score was not */
     for (k = 0; k < n; k++) {

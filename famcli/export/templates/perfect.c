@@ -1,11 +1,13 @@
 /* perfect memory: familiarity = -min_i SSD(x, v_i) over the ${n_stored} stored views (thesis eq. 1), in double.
  *
- * The window step ranks the views in float32 first: each SSD over LANES partial sums (one fixed order,
- * which compilers vectorise on SSE/AVX and NEON without reassociating), then the exact double SSD of
- * every view the float32 sums cannot tell from the best, by their error bound (the sums' rounding,
- * Higham's gamma_n, and the rounding of the query's codes for uint8 views): the result is the double
- * minimum the full double loop gives, to the last bit. */
-#define MEMORY_SCRATCH_BYTES (ALIGN8((size_t)${P_UP}_N_STORED * sizeof(float)) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)))
+ * The window step ranks the views in float32 first, two windows at a time against blocks of 16 views
+ * (then 4, then 1): the views are stored value-major (value j of every view, then value j + 1), so the
+ * inner loop runs across views (one sequential sum per view, in four-lane vectors on SSE and NEON, which
+ * reassociate nothing) and each block is read once per pair. Then the exact double SSD of every
+ * view the float32 sums cannot tell from the best, by their error bound (Higham's gamma_n, and the
+ * rounding of the query's codes for uint8 views): the result is the double minimum of the full double
+ * loop, to the last bit. */
+#define MEMORY_SCRATCH_BYTES (ALIGN8((size_t)CHUNK * ${P_UP}_N_STORED * sizeof(float)) + ALIGN8((size_t)CHUNK * ${P_UP}_VECTOR_LEN * sizeof(float)))
 
 /* The exact SSD of view i, in double, in index order. */
 static double ssd_exact(const float *vector, int i)
@@ -30,24 +32,83 @@ double ${P}_familiarity(const float *vector)
     return 0.0 - best;
 }
 
-/* sum_j (a_j - b_j)^2 in float32: LANES partial sums, then the lanes pairwise, then the tail. */
-static float ssd32(const float *a, const STORED_TYPE *b)
+static double exact_familiarity(const float *vector, void *scratch)
 {
-    float acc[LANES], tail = 0.0f;
-    int j, l;
-    for (l = 0; l < LANES; l++) acc[l] = 0.0f;
-    for (j = 0; j + LANES <= ${P_UP}_VECTOR_LEN; j += LANES)
-        for (l = 0; l < LANES; l++) {
-            float d = a[j + l] - (float)b[j + l];
-            acc[l] += d * d;
-        }
-    for (; j < ${P_UP}_VECTOR_LEN; j++) {
-        float d = a[j] - (float)b[j];
-        tail += d * d;
+    (void)scratch;
+    return ${P}_familiarity(vector);
+}
+
+#if STORED_UINT8
+#define STORED_F4(p) f4_load_u8(p)
+#else
+#define STORED_F4(p) f4_load(p)
+#endif
+
+/* The float32 SSDs of two queries x, y to views [i0, i0 + 16) into sx, sy: four lanes of four views,
+ * each view's sum in value order (the views' values read once for both). */
+static void ssd32_16(const float *x, const float *y, int i0, float *sx, float *sy)
+{
+    const STORED_TYPE *v = STORED_ + i0;
+    f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0, b0 = a0, b1 = a0, b2 = a0, b3 = a0;
+    int j;
+    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, v += ${P_UP}_N_STORED) {
+        f4 xj = f4_set(x[j]), yj = f4_set(y[j]), v0 = STORED_F4(v), v1 = STORED_F4(v + 4), v2 = STORED_F4(v + 8),
+           v3 = STORED_F4(v + 12), d;
+        d = F4_SUB(xj, v0); a0 = F4_ADD(a0, F4_MUL(d, d));
+        d = F4_SUB(xj, v1); a1 = F4_ADD(a1, F4_MUL(d, d));
+        d = F4_SUB(xj, v2); a2 = F4_ADD(a2, F4_MUL(d, d));
+        d = F4_SUB(xj, v3); a3 = F4_ADD(a3, F4_MUL(d, d));
+        d = F4_SUB(yj, v0); b0 = F4_ADD(b0, F4_MUL(d, d));
+        d = F4_SUB(yj, v1); b1 = F4_ADD(b1, F4_MUL(d, d));
+        d = F4_SUB(yj, v2); b2 = F4_ADD(b2, F4_MUL(d, d));
+        d = F4_SUB(yj, v3); b3 = F4_ADD(b3, F4_MUL(d, d));
     }
-    for (l = LANES / 2; l >= 1; l /= 2)
-        for (j = 0; j < l; j++) acc[j] += acc[j + l];
-    return acc[0] + tail;
+    f4_store(sx + i0, a0); f4_store(sx + i0 + 4, a1); f4_store(sx + i0 + 8, a2); f4_store(sx + i0 + 12, a3);
+    f4_store(sy + i0, b0); f4_store(sy + i0 + 4, b1); f4_store(sy + i0 + 8, b2); f4_store(sy + i0 + 12, b3);
+}
+
+/* The same for views [i0, i0 + 4). */
+static void ssd32_4(const float *x, const float *y, int i0, float *sx, float *sy)
+{
+    const STORED_TYPE *v = STORED_ + i0;
+    f4 a = f4_set(0.0f), b = a;
+    int j;
+    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, v += ${P_UP}_N_STORED) {
+        f4 w = STORED_F4(v), d = F4_SUB(f4_set(x[j]), w);
+        a = F4_ADD(a, F4_MUL(d, d));
+        d = F4_SUB(f4_set(y[j]), w);
+        b = F4_ADD(b, F4_MUL(d, d));
+    }
+    f4_store(sx + i0, a);
+    f4_store(sy + i0, b);
+}
+
+/* The same for view i alone. */
+static float ssd32_1(const float *x, int i)
+{
+    float acc = 0.0f;
+    int j;
+    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) {
+        float d = x[j] - (float)STORED_[(size_t)j * ${P_UP}_N_STORED + (size_t)i];
+        acc += d * d;
+    }
+    return acc;
+}
+
+/* The float32 SSDs of `count` queries (rows of VECTOR_LEN at q) to every view, rows of N_STORED into s32. */
+static void ssd32_all(const float *q, int count, float *s32)
+{
+    int c, i;
+    for (c = 0; c < count; c += 2) { /* in pairs; an odd last query is paired with itself */
+        const float *x = q + (size_t)c * ${P_UP}_VECTOR_LEN, *y = c + 1 < count ? x + ${P_UP}_VECTOR_LEN : x;
+        float *sx = s32 + (size_t)c * ${P_UP}_N_STORED, *sy = c + 1 < count ? sx + ${P_UP}_N_STORED : sx;
+        for (i = 0; i + 16 <= ${P_UP}_N_STORED; i += 16) ssd32_16(x, y, i, sx, sy);
+        for (; i + 4 <= ${P_UP}_N_STORED; i += 4) ssd32_4(x, y, i, sx, sy);
+        for (; i < ${P_UP}_N_STORED; i++) {
+            sx[i] = ssd32_1(x, i);
+            sy[i] = ssd32_1(y, i);
+        }
+    }
 }
 
 /* The float32 ranking's error: |ssd32 - SSD| <= G S + 2 sqrt(S) A + A^2 (+ underflow), S the SSD, A the
@@ -55,52 +116,53 @@ static float ssd32(const float *a, const STORED_TYPE *b)
 static double ranking_error(double s, double a)
 {
     const double u = 5.9604644775390625e-08; /* 2^-24 */
-    const double n = SUM_DEPTH + 2.0; /* and the difference's rounding */
+    const double n = ${P_UP}_VECTOR_LEN + 3.0;   /* a sequential sum, the difference's and the square's rounding */
     double g = n * u / (1.0 - n * u);
     return 1.01 * (g * s + 2.0 * sqrt(s) * a + a * a) + ${P_UP}_VECTOR_LEN * 1.2e-38 * 4.0;
 }
 
-/* familiarity of an encoded view (VECTOR_LEN values), exact in double; scratch: MEMORY_SCRATCH_BYTES */
-static double fast_familiarity(const float *vector, void *scratch, double *error_bound)
+/* Exact familiarities of `count` encoded windows (rows of VECTOR_LEN at X); scratch: MEMORY_SCRATCH_BYTES. */
+static void fast_familiarities(const float *X, int count, void *scratch, double *scores, double *errors)
 {
     float *s32 = (float *)scratch;
-    float *query = (float *)((unsigned char *)scratch + ALIGN8((size_t)${P_UP}_N_STORED * sizeof(float)));
-    double lo, threshold, best = HUGE_VAL, a = 0.0;
-    float min32 = HUGE_VALF;
-    int i, j;
+    float *q = (float *)((unsigned char *)scratch + ALIGN8((size_t)CHUNK * ${P_UP}_N_STORED * sizeof(float)));
+    double a[CHUNK];
+    int c, i, j;
+    for (c = 0; c < count; c++) {
+        const float *x = X + (size_t)c * ${P_UP}_VECTOR_LEN;
+        float *qc = q + (size_t)c * ${P_UP}_VECTOR_LEN;
+        a[c] = 0.0;
 #if STORED_UINT8
-    { /* the query in code units, (x - offset) / scale, once; its rounding enters the bound */
-        const float offset = (float)STORED_OFFSET, inv = (float)(1.0 / STORED_SCALE);
-        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) {
-            double m = (fabs((double)vector[j]) + fabs(STORED_OFFSET)) / STORED_SCALE;
-            query[j] = (vector[j] - offset) * inv;
-            a += m * m;
+        { /* the query in code units, (x - offset) / scale, once; its rounding enters the bound */
+            const float offset = (float)STORED_OFFSET, inv = (float)(1.0 / STORED_SCALE);
+            for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) {
+                double m = (fabs((double)x[j]) + fabs(STORED_OFFSET)) / STORED_SCALE;
+                qc[j] = (x[j] - offset) * inv;
+                a[c] += m * m;
+            }
+            a[c] = 4.0 * 5.9604644775390625e-08 * sqrt(a[c]);
         }
-        a = 4.0 * 5.9604644775390625e-08 * sqrt(a);
-    }
 #else
-    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) query[j] = vector[j];
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) qc[j] = x[j];
 #endif
-    for (i = 0; i < ${P_UP}_N_STORED; i++) {
-        s32[i] = ssd32(query, STORED_ + (size_t)i * ${P_UP}_VECTOR_LEN);
-        if (s32[i] < min32) min32 = s32[i];
     }
-    /* every view whose float32 SSD may be within its error of the smallest gets its exact SSD */
-    lo = (double)min32;
-    threshold = lo + ranking_error(lo, a);
-    for (i = 0; i < ${P_UP}_N_STORED; i++) {
-        double s = (double)s32[i];
-        if (s - ranking_error(s, a) <= threshold) {
-            double ssd = ssd_exact(vector, i);
-            if (ssd < best) best = ssd;
+    ssd32_all(q, count, s32);
+    for (c = 0; c < count; c++) {
+        const float *row = s32 + (size_t)c * ${P_UP}_N_STORED;
+        float min32 = row[0];
+        double threshold, best = HUGE_VAL;
+        for (i = 1; i < ${P_UP}_N_STORED; i++)
+            if (row[i] < min32) min32 = row[i];
+        /* every view whose float32 SSD may be within its error of the smallest gets its exact SSD */
+        threshold = (double)min32 + ranking_error((double)min32, a[c]);
+        for (i = 0; i < ${P_UP}_N_STORED; i++) {
+            double s = (double)row[i];
+            if (s - ranking_error(s, a[c]) <= threshold) {
+                double ssd = ssd_exact(X + (size_t)c * ${P_UP}_VECTOR_LEN, i);
+                if (ssd < best) best = ssd;
+            }
         }
+        scores[c] = 0.0 - best;
+        errors[c] = 0.0;
     }
-    *error_bound = 0.0;
-    return 0.0 - best;
-}
-
-static double exact_familiarity(const float *vector, void *scratch)
-{
-    (void)scratch;
-    return ${P}_familiarity(vector);
 }
