@@ -174,7 +174,7 @@ def _textons_parts(model, P: str) -> dict[str, Any]:
     code = _template("textons.c").substitute(P=P, P_UP=P.upper(), p=d.patch_size, K=K, channels=channels,
                                              patch_kind="greyscale" if d.gray else "RGB", n_sample=n_sample,
                                              sample_note=note, random_state=seed,
-                                             textons=_floats(aug[:, :-1]), offsets=_floats(aug[:, -1]),
+                                             textons=_floats(aug[:, :-1].T), offsets=_floats(aug[:, -1]),
                                              texton_l1=_floats(_rounded_up_l1(aug[:, :-1])))
     if n_sample:  # image, a label per patch, a bit per position, the pattern, the state, the vector (+ alignment)
         work = (f"((size_t)(width) * (size_t)(height) * {channels + 4}u + ((size_t)(width) * (size_t)(height) + 7u) / 8u "

@@ -8,7 +8,8 @@
 #define PATCH_LEN (PATCH * PATCH * PATCH_CHANNELS)
 #define N_SAMPLE ${n_sample} /* patches sampled per window; 0: all of them */
 
-/* textons / 255, K x PATCH_LEN (row-major dy, dx[, channel]), and -|t|^2/2: famcli's scaled scores */
+/* textons / 255, PATCH_LEN x K (value-major: value j of every texton, then j + 1; values in dy, dx[, channel]
+ * order), and -|t|^2/2: famcli's scaled scores */
 static const float TEXTONS_[] = {
 ${textons}
 };
@@ -19,12 +20,11 @@ ${offsets}
 typedef char TEXTONS_length_check[(sizeof TEXTONS_ / sizeof TEXTONS_[0] == (size_t)N_TEXTONS * PATCH_LEN) ? 1 : -1];
 typedef char OFFSETS_length_check[(sizeof OFFSETS_ / sizeof OFFSETS_[0] == (size_t)N_TEXTONS) ? 1 : -1];
 
-/* Labels are found in float32 first: every texton's score over TLANES partial sums of the patch (its
- * pixels converted once, not once per texton); the textons whose score the float32 rounding cannot tell
- * from the best (Higham's gamma_n over 255 sum_j |t_kj| + |offset_k|, TL1_ below) are then scored in
- * double as before, so every label is the double argmax, first on ties. */
-#define TLANES 8
-#define TSUM_DEPTH (PATCH_LEN / TLANES + PATCH_LEN % TLANES + 6)
+/* Labels are found in float32 first: all textons' scores of a patch at once, four textons to a vector
+ * (the textons are stored value-major: value j of every texton, then j + 1; the patch's pixels are
+ * converted once, not once per texton); the textons whose score the float32 rounding cannot tell from
+ * the best (Higham's gamma_n over 255 sum_j |t_kj| + |offset_k|, TL1_ below) are then scored in double
+ * as before, so every label is the double argmax, first on ties. */
 
 /* sum_j |t_kj| per texton (of the scaled float32 textons, rounded up) */
 static const float TL1_[] = {
@@ -34,33 +34,38 @@ typedef char TL1_length_check[(sizeof TL1_ / sizeof TL1_[0] == (size_t)N_TEXTONS
 
 static double score_exact(const unsigned char *img, int width, int x, int y, int k)
 {
-    const float *t = TEXTONS_ + (size_t)k * PATCH_LEN;
     double s = OFFSETS_[k];
     int j = 0, dy, dx;
     for (dy = 0; dy < PATCH; dy++) {
         const unsigned char *row = img + ((size_t)(y + dy) * width + x) * PATCH_CHANNELS;
-        for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++) s += (double)row[dx] * t[j++];
+        for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++, j++) s += (double)row[dx] * TEXTONS_[(size_t)j * N_TEXTONS + k];
     }
     return s;
 }
 
-static float score32(const float *t, const float *patch)
-{
-    float acc[TLANES], tail = 0.0f;
-    int j, l;
-    for (l = 0; l < TLANES; l++) acc[l] = 0.0f;
-    for (j = 0; j + TLANES <= PATCH_LEN; j += TLANES)
-        for (l = 0; l < TLANES; l++) acc[l] += patch[j + l] * t[j + l];
-    for (; j < PATCH_LEN; j++) tail += patch[j] * t[j];
-    for (l = TLANES / 2; l >= 1; l /= 2)
-        for (j = 0; j < l; j++) acc[j] += acc[j + l];
-    return acc[0] + tail;
-}
-
 static double score_error(int k)
 {
-    const double u = 5.9604644775390625e-08, n = TSUM_DEPTH + 1.0; /* 2^-24; and the offset's add */
+    const double u = 5.9604644775390625e-08, n = PATCH_LEN + 2.0; /* 2^-24; a sequential sum from the offset */
     return 1.01 * (n * u / (1.0 - n * u)) * (255.0 * (double)TL1_[k] + fabs((double)OFFSETS_[k])) + 1e-30;
+}
+
+/* Every texton's float32 score of a patch (PATCH_LEN pixel values) into s32. */
+static void scores32(const float *patch, float *s32)
+{
+    int k, j;
+    for (k = 0; k + 4 <= N_TEXTONS; k += 4) {
+        const float *t = TEXTONS_ + k;
+        f4 a = f4_load(OFFSETS_ + k);
+        for (j = 0; j < PATCH_LEN; j++, t += N_TEXTONS) a = F4_ADD(a, F4_MUL(f4_set(patch[j]), f4_load(t)));
+        f4_store(s32 + k, a);
+    }
+#if N_TEXTONS % 4
+    for (; k < N_TEXTONS; k++) {
+        float a = OFFSETS_[k];
+        for (j = 0; j < PATCH_LEN; j++) a += patch[j] * TEXTONS_[(size_t)j * N_TEXTONS + k];
+        s32[k] = a;
+    }
+#endif
 }
 
 /* The texton of the patch with its corner at column x, row y of img (width pixels per row). */
@@ -73,10 +78,9 @@ static int patch_label(const unsigned char *img, int width, int x, int y)
         const unsigned char *row = img + ((size_t)(y + dy) * width + x) * PATCH_CHANNELS;
         for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++) patch[j++] = (float)row[dx];
     }
-    for (k = 0; k < N_TEXTONS; k++) {
-        s32[k] = OFFSETS_[k] + score32(TEXTONS_ + (size_t)k * PATCH_LEN, patch);
+    scores32(patch, s32);
+    for (k = 1; k < N_TEXTONS; k++)
         if (s32[k] > s32[best]) best = k;
-    }
     lo = (double)s32[best] - score_error(best);
     for (k = 0; k < N_TEXTONS; k++) close += (double)s32[k] + score_error(k) >= lo;
     if (close == 1) return best;
