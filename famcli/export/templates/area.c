@@ -22,6 +22,16 @@ static size_t off_ytab(int w, int h) { return off_xtab(w, h) + ALIGN8(2 * (size_
 static size_t off_buf(int w, int h) { return off_ytab(w, h) + ALIGN8(2 * (size_t)h * sizeof(area_tab)); }
 static size_t off_vector(int w, int h) { return off_buf(w, h) + ALIGN8(2 * (size_t)VW * sizeof(float)); }
 
+/* The batch: every window of a step resized at once (as wide, step columns apart), [window][VH][VW], and
+ * the resize's two rows of sums across windows ([VW][window]). */
+typedef struct {
+    int first, step, n, ww; /* n = 0: no batch */
+} batch_key;
+static size_t off_bkey(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)); }
+static size_t off_bsmall(int w, int h) { return off_bkey(w, h) + ALIGN8(sizeof(batch_key)); }
+static size_t off_bbuf(int w, int h) { return off_bsmall(w, h) + ALIGN8(((size_t)w + 1) * VW * VH); }
+static size_t off_rep_end(int w, int h) { return off_bbuf(w, h) + ALIGN8(2 * ((size_t)w + 1) * VW * sizeof(float)); }
+
 static float *work_vector(void *work, int w, int h)
 {
     return (float *)((unsigned char *)work + off_vector(w, h));
@@ -32,6 +42,7 @@ static int prepare_frame(const unsigned char *pixels, int width, int height, int
     unsigned char *gray = (unsigned char *)work;
     size_t i, n = (size_t)width * (size_t)height;
     ((area_key *)(gray + off_key(width, height)))->sw = 0; /* no tables yet for this frame */
+    ((batch_key *)(gray + off_bkey(width, height)))->n = 0;  /* nor a batch of windows */
     if (channels == 1) {
         memcpy(gray, pixels, n);
     } else if (channels == 3) {
@@ -77,6 +88,20 @@ static int area_table(int ssize, int dsize, double scale, area_tab *tab)
     return k;
 }
 
+/* The x and y tables of a sw x sh window, built once per frame (the key says for which size). */
+static void area_tables(void *work, int w, int h, int sw, int sh, int *nx, int *ny)
+{
+    area_key *key = (area_key *)((unsigned char *)work + off_key(w, h));
+    if (key->sw != sw || key->sh != sh) {
+        key->nx = area_table(sw, VW, 1.0 / ((double)VW / sw), (area_tab *)((unsigned char *)work + off_xtab(w, h)));
+        key->ny = area_table(sh, VH, 1.0 / ((double)VH / sh), (area_tab *)((unsigned char *)work + off_ytab(w, h)));
+        key->sw = sw;
+        key->sh = sh;
+    }
+    *nx = key->nx;
+    *ny = key->ny;
+}
+
 static unsigned char round_u8(float v)
 {
     long r = lrintf(v); /* round half to even, as OpenCV's saturate_cast */
@@ -114,16 +139,8 @@ static void resize_area(const unsigned char *src, int stride, int sw, int sh, un
         area_tab *xtab = (area_tab *)((unsigned char *)work + off_xtab(w, h));
         area_tab *ytab = (area_tab *)((unsigned char *)work + off_ytab(w, h));
         float *buf = (float *)((unsigned char *)work + off_buf(w, h)), *sum = buf + VW;
-        area_key *key = (area_key *)((unsigned char *)work + off_key(w, h));
         int nx, ny, k, prev_dy;
-        if (key->sw != sw || key->sh != sh) {
-            key->nx = area_table(sw, VW, scale_x, xtab);
-            key->ny = area_table(sh, VH, scale_y, ytab);
-            key->sw = sw;
-            key->sh = sh;
-        }
-        nx = key->nx;
-        ny = key->ny;
+        area_tables(work, w, h, sw, sh, &nx, &ny);
         prev_dy = ytab[0].di;
         for (x = 0; x < VW; x++) sum[x] = 0.f;
         for (j = 0; j < ny; j++) {
@@ -146,3 +163,69 @@ static void resize_area(const unsigned char *src, int stride, int sw, int sh, un
     }
 }
 
+
+/* Every window of a step resized at once, where OpenCV weighs cells by overlap (the other two paths stay per
+ * window): the same operations per window in the same order as resize_area, run across the windows (four
+ * to a vector when they are a column apart), so each small image is byte for byte resize_area's. */
+static void prepare_windows(void *work, int width, int height, int first, int step, int n, int ww)
+{
+    unsigned char *base = (unsigned char *)work;
+    batch_key *key = (batch_key *)(base + off_bkey(width, height));
+    unsigned char *out = base + off_bsmall(width, height);
+    float *buf = (float *)(base + off_bbuf(width, height)), *sum = buf + (size_t)VW * n;
+    const area_tab *xtab = (const area_tab *)(base + off_xtab(width, height));
+    const area_tab *ytab = (const area_tab *)(base + off_ytab(width, height));
+    double scale_x = 1.0 / ((double)VW / ww), scale_y = 1.0 / ((double)VH / height);
+    int ix = (int)lrint(scale_x), iy = (int)lrint(scale_y), nx, ny, j, k, m, x, wi, prev_dy;
+    key->n = 0;
+    if (n < 2 || ww < VW || height < VH || (ww == VW && height == VH)) return;
+    if (fabs(scale_x - ix) < 2.220446049250313e-16 && fabs(scale_y - iy) < 2.220446049250313e-16) return;
+    area_tables(work, width, height, ww, height, &nx, &ny);
+    for (m = 0; m < VW * n; m++) sum[m] = 0.f;
+    prev_dy = ytab[0].di;
+    for (j = 0; j < ny; j++) {
+        const unsigned char *s = base + (size_t)ytab[j].si * width + first;
+        float beta = ytab[j].alpha;
+        int dy = ytab[j].di;
+        for (m = 0; m < VW * n; m++) buf[m] = 0.f;
+        for (k = 0; k < nx; k++) {
+            float alpha = xtab[k].alpha, *b = buf + (size_t)xtab[k].di * n;
+            const unsigned char *sk = s + xtab[k].si;
+            wi = 0;
+            if (step == 1) {
+                f4 a4 = f4_set(alpha);
+                for (; wi + 4 <= n; wi += 4) f4_store(b + wi, F4_ADD(f4_load(b + wi), F4_MUL(f4_load_u8(sk + wi), a4)));
+            }
+            for (; wi < n; wi++) b[wi] += (float)sk[(size_t)wi * step] * alpha;
+        }
+        if (dy != prev_dy) {
+            for (x = 0; x < VW; x++)
+                for (wi = 0; wi < n; wi++) {
+                    out[(size_t)wi * VW * VH + (size_t)prev_dy * VW + x] = round_u8(sum[(size_t)x * n + wi]);
+                    sum[(size_t)x * n + wi] = beta * buf[(size_t)x * n + wi];
+                }
+            prev_dy = dy;
+        } else {
+            for (m = 0; m < VW * n; m++) sum[m] += beta * buf[m];
+        }
+    }
+    for (x = 0; x < VW; x++)
+        for (wi = 0; wi < n; wi++) out[(size_t)wi * VW * VH + (size_t)prev_dy * VW + x] = round_u8(sum[(size_t)x * n + wi]);
+    key->first = first;
+    key->step = step;
+    key->n = n;
+    key->ww = ww;
+}
+
+/* The window at x0 resized: the batch's, or resized now into the work buffer's small image. */
+static const unsigned char *window_small(void *work, int width, int height, int x0, int ww)
+{
+    unsigned char *base = (unsigned char *)work;
+    const batch_key *key = (const batch_key *)(base + off_bkey(width, height));
+    unsigned char *small = base + off_small(width, height);
+    if (key->n > 0 && ww == key->ww && x0 >= key->first && (x0 - key->first) % key->step == 0 &&
+        (x0 - key->first) / key->step < key->n)
+        return base + off_bsmall(width, height) + (size_t)((x0 - key->first) / key->step) * VW * VH;
+    resize_area(base + x0, width, ww, height, small, work, width, height);
+    return small;
+}

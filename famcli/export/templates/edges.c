@@ -14,12 +14,11 @@ static int reflect101(int i, int n)
 
 static int encode_prepared(void *work, int width, int height, int x0, int ww, float *vector)
 {
-    const unsigned char *gray = (const unsigned char *)work;
-    unsigned char *small = (unsigned char *)work + off_small(width, height);
+    const unsigned char *small;
     int r, c;
     double total = 0.0;
     if (ww < VW || height < VH) return ${P_UP}_ERR_SIZE; /* INTER_AREA only shrinks */
-    resize_area(gray + x0, width, ww, height, small, work, width, height);
+    small = window_small(work, width, height, x0, ww);
     for (c = 0; c < VW; c++) {
         int cl = reflect101(c - 1, VW), cr = reflect101(c + 1, VW);
         double e = 0.0;

@@ -106,7 +106,7 @@ ${memory_code}
 
 /* Work buffer after the representation's: every window's float32 familiarity and its error bound, then
  * the memory's scratch. */
-static size_t off_windows(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)); }
+static size_t off_windows(int w, int h) { return off_rep_end(w, h); }
 static size_t off_chunk(int w, int h) { return off_windows(w, h) + ALIGN8(2 * ((size_t)w + 1) * sizeof(double)); }
 static size_t off_scratch(int w, int h) { return off_chunk(w, h) + ALIGN8((size_t)CHUNK * ${P_UP}_VECTOR_LEN * sizeof(float)); }
 
@@ -175,6 +175,7 @@ int ${P}_window_step(const unsigned char *pixels, int width, int height, int cha
     k_hi = (width - ww - c0) / step_px;
     n = k_hi - k_lo + 1;
     errors = scores + n;
+    prepare_windows(work, width, height, c0 + step_px * k_lo, step_px, n, ww); /* work the windows share */
     /* every window scored fast, CHUNK at a time, with how far its exact familiarity can be from that score */
     for (k = 0; k < n; k += CHUNK) {
         float *chunk = (float *)((unsigned char *)work + off_chunk(width, height));

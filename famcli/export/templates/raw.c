@@ -3,11 +3,10 @@
 
 static int encode_prepared(void *work, int width, int height, int x0, int ww, float *vector)
 {
-    const unsigned char *gray = (const unsigned char *)work;
-    unsigned char *small = (unsigned char *)work + off_small(width, height);
+    const unsigned char *small;
     int i;
     if (ww < VW || height < VH) return ${P_UP}_ERR_SIZE; /* INTER_AREA only shrinks */
-    resize_area(gray + x0, width, ww, height, small, work, width, height);
+    small = window_small(work, width, height, x0, ww);
     for (i = 0; i < VW * VH; i++) vector[i] = (float)small[i] / 255.0f;
 #if ZSCORE
     {

@@ -137,6 +137,14 @@ static float *work_vector(void *work, int w, int h)
     return (float *)((unsigned char *)work + off_vector(w, h));
 }
 
+/* The representation's end of the work buffer, and (nothing to share here) the step's windows. */
+static size_t off_rep_end(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)); }
+
+static void prepare_windows(void *work, int width, int height, int first, int step, int n, int ww)
+{
+    (void)work, (void)width, (void)height, (void)first, (void)step, (void)n, (void)ww;
+}
+
 static int prepare_frame(const unsigned char *pixels, int width, int height, int channels, void *work)
 {
     unsigned char *img = (unsigned char *)work;
@@ -211,6 +219,14 @@ static size_t off_vector(int w, int h) { return off_pattern(w, h) + ALIGN8((size
 static float *work_vector(void *work, int w, int h)
 {
     return (float *)((unsigned char *)work + off_vector(w, h));
+}
+
+/* The representation's end of the work buffer, and (nothing to share here) the step's windows. */
+static size_t off_rep_end(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)); }
+
+static void prepare_windows(void *work, int width, int height, int first, int step, int n, int ww)
+{
+    (void)work, (void)width, (void)height, (void)first, (void)step, (void)n, (void)ww;
 }
 
 static int prepare_frame(const unsigned char *pixels, int width, int height, int channels, void *work)
