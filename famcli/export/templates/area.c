@@ -30,7 +30,8 @@ typedef struct {
 static size_t off_bkey(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(float)); }
 static size_t off_bsmall(int w, int h) { return off_bkey(w, h) + ALIGN8(sizeof(batch_key)); }
 static size_t off_bbuf(int w, int h) { return off_bsmall(w, h) + ALIGN8(((size_t)w + 1) * VW * VH); }
-static size_t off_rep_end(int w, int h) { return off_bbuf(w, h) + ALIGN8(2 * ((size_t)w + 1) * VW * sizeof(float)); }
+static size_t off_bgray(int w, int h) { return off_bbuf(w, h) + ALIGN8(2 * ((size_t)w + 1) * VW * sizeof(float)); }
+static size_t off_rep_end(int w, int h) { return off_bgray(w, h) + ALIGN8((size_t)w * (size_t)h * sizeof(float)); }
 
 static float *work_vector(void *work, int w, int h)
 {
@@ -181,22 +182,27 @@ static void prepare_windows(void *work, int width, int height, int first, int st
     if (n < 2 || ww < VW || height < VH || (ww == VW && height == VH)) return;
     if (fabs(scale_x - ix) < 2.220446049250313e-16 && fabs(scale_y - iy) < 2.220446049250313e-16) return;
     area_tables(work, width, height, ww, height, &nx, &ny);
+    { /* the grey frame as float32 once (exact: 0-255), for four-pixel loads */
+        float *g = (float *)(base + off_bgray(width, height));
+        size_t i, npx = (size_t)width * (size_t)height;
+        for (i = 0; i < npx; i++) g[i] = (float)base[i];
+    }
     for (m = 0; m < VW * n; m++) sum[m] = 0.f;
     prev_dy = ytab[0].di;
     for (j = 0; j < ny; j++) {
-        const unsigned char *s = base + (size_t)ytab[j].si * width + first;
+        const float *s = (const float *)(base + off_bgray(width, height)) + (size_t)ytab[j].si * width + first;
         float beta = ytab[j].alpha;
         int dy = ytab[j].di;
         for (m = 0; m < VW * n; m++) buf[m] = 0.f;
         for (k = 0; k < nx; k++) {
             float alpha = xtab[k].alpha, *b = buf + (size_t)xtab[k].di * n;
-            const unsigned char *sk = s + xtab[k].si;
+            const float *sk = s + xtab[k].si;
             wi = 0;
             if (step == 1) {
                 f4 a4 = f4_set(alpha);
-                for (; wi + 4 <= n; wi += 4) f4_store(b + wi, F4_ADD(f4_load(b + wi), F4_MUL(f4_load_u8(sk + wi), a4)));
+                for (; wi + 4 <= n; wi += 4) f4_store(b + wi, F4_ADD(f4_load(b + wi), F4_MUL(f4_load(sk + wi), a4)));
             }
-            for (; wi < n; wi++) b[wi] += (float)sk[(size_t)wi * step] * alpha;
+            for (; wi < n; wi++) b[wi] += sk[(size_t)wi * step] * alpha;
         }
         if (dy != prev_dy) {
             for (x = 0; x < VW; x++)
@@ -206,7 +212,9 @@ static void prepare_windows(void *work, int width, int height, int first, int st
                 }
             prev_dy = dy;
         } else {
-            for (m = 0; m < VW * n; m++) sum[m] += beta * buf[m];
+            f4 b4 = f4_set(beta);
+            for (m = 0; m + 4 <= VW * n; m += 4) f4_store(sum + m, F4_ADD(f4_load(sum + m), F4_MUL(b4, f4_load(buf + m))));
+            for (; m < VW * n; m++) sum[m] += beta * buf[m];
         }
     }
     for (x = 0; x < VW; x++)
