@@ -162,6 +162,20 @@ def _rounded_up_l1(rows: np.ndarray) -> np.ndarray:
     return np.nextafter(l1.astype(np.float32), np.float32(np.inf))
 
 
+def _texton_score_errors(aug: np.ndarray) -> np.ndarray:
+    """Per texton, a bound on |float32 score − exact score| of a patch of 0–255 pixels (templates/textons.c).
+
+    The C sums ``offset + Σ_j p_j t_j`` in float32 in value order: Higham's γ_(n+2) (n values, their
+    products and the offset) of ``255 Σ_j |t_j| + |offset|``, with 1 % for this bound's own rounding.
+    """
+    n = aug.shape[1] - 1
+    u = 2.0 ** -24
+    gamma = (n + 2) * u / (1 - (n + 2) * u)
+    scale = 255.0 * _rounded_up_l1(aug[:, :-1]).astype(np.float64) + np.abs(aug[:, -1].astype(np.float64))
+    bound = 1.01 * gamma * scale + 1e-30
+    return np.nextafter(bound.astype(np.float32), np.float32(np.inf))
+
+
 def _textons_parts(model, P: str) -> dict[str, Any]:
     from famcli.features.sampling import SAMPLER
 
@@ -178,7 +192,7 @@ def _textons_parts(model, P: str) -> dict[str, Any]:
                                              patch_kind="greyscale" if d.gray else "RGB", n_sample=n_sample,
                                              sample_note=note, random_state=seed,
                                              textons=_floats(aug[:, :-1].T), offsets=_floats(aug[:, -1]),
-                                             texton_l1=_floats(_rounded_up_l1(aug[:, :-1])))
+                                             texton_error=_floats(_texton_score_errors(aug)))
     if n_sample:  # image, a label per patch, a bit per position, the pattern, the state, the vector (+ alignment)
         work = (f"((size_t)(width) * (size_t)(height) * {channels + 4}u + ((size_t)(width) * (size_t)(height) + 7u) / 8u "
                 f"+ {4 * n_sample + 4 * K + 72}u)")

@@ -23,14 +23,15 @@ typedef char OFFSETS_length_check[(sizeof OFFSETS_ / sizeof OFFSETS_[0] == (size
 /* Labels are found in float32 first: all textons' scores of a patch at once, four textons to a vector
  * (the textons are stored value-major: value j of every texton, then j + 1; the patch's pixels are
  * converted once, not once per texton); the textons whose score the float32 rounding cannot tell from
- * the best (Higham's gamma_n over 255 sum_j |t_kj| + |offset_k|, TL1_ below) are then scored in double
+ * the best (Higham's gamma_n over 255 sum_j |t_kj| + |offset_k|, TERR_ below) are then scored in double
  * as before, so every label is the double argmax, first on ties. */
 
-/* sum_j |t_kj| per texton (of the scaled float32 textons, rounded up) */
-static const float TL1_[] = {
-${texton_l1}
+/* Per texton, how far its float32 score can be from the exact one: 1.01 gamma_(PATCH_LEN + 2) (255 sum_j |t_kj| +
+ * |offset_k|) (Higham; the sum runs from the offset in value order), rounded up (famcli.export.c). */
+static const float TERR_[] = {
+${texton_error}
 };
-typedef char TL1_length_check[(sizeof TL1_ / sizeof TL1_[0] == (size_t)N_TEXTONS) ? 1 : -1];
+typedef char TERR_length_check[(sizeof TERR_ / sizeof TERR_[0] == (size_t)N_TEXTONS) ? 1 : -1];
 
 static double score_exact(const unsigned char *img, int width, int x, int y, int k)
 {
@@ -41,12 +42,6 @@ static double score_exact(const unsigned char *img, int width, int x, int y, int
         for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++, j++) s += (double)row[dx] * TEXTONS_[(size_t)j * N_TEXTONS + k];
     }
     return s;
-}
-
-static double score_error(int k)
-{
-    const double u = 5.9604644775390625e-08, n = PATCH_LEN + 2.0; /* 2^-24; a sequential sum from the offset */
-    return 1.01 * (n * u / (1.0 - n * u)) * (255.0 * (double)TL1_[k] + fabs((double)OFFSETS_[k])) + 1e-30;
 }
 
 /* Every texton's float32 score of a patch (PATCH_LEN pixel values) into s32. */
@@ -81,12 +76,12 @@ static int patch_label(const unsigned char *img, int width, int x, int y)
     scores32(patch, s32);
     for (k = 1; k < N_TEXTONS; k++)
         if (s32[k] > s32[best]) best = k;
-    lo = (double)s32[best] - score_error(best);
-    for (k = 0; k < N_TEXTONS; k++) close += (double)s32[k] + score_error(k) >= lo;
+    lo = (double)s32[best] - (double)TERR_[best];
+    for (k = 0; k < N_TEXTONS; k++) close += (double)s32[k] + (double)TERR_[k] >= lo;
     if (close == 1) return best;
     for (k = 0; k < N_TEXTONS; k++) { /* in texton order: the first of equal double scores wins */
         double s;
-        if ((double)s32[k] + score_error(k) < lo) continue;
+        if ((double)s32[k] + (double)TERR_[k] < lo) continue;
         s = score_exact(img, width, x, y, k);
         if (first || s > best_score) {
             best = k;
