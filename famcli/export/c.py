@@ -17,8 +17,9 @@ The C does what :class:`famcli.model.FamiliarityModel` and
 - **hsv**: OpenCV's integer ``COLOR_RGB2HSV_FULL`` (its division tables), the saturation threshold
   and bins of :class:`famcli.features.hsv.HsvHistogram`;
 - **perfect memory**: −min SSD over the stored vectors, in double; **Infomax**: −Σ|W x'| of the
-  standardised input, in double; the stored views / weights float32, or uint8 codes with one
-  offset and scale (``uint8=True``);
+  standardised input, in double; the stored views / weights float32 (value-major, for the window
+  step's vectorised float32 ranking, whose near-ties are rescored in double: docs/export-c.md), or
+  uint8 codes with one offset and scale (``uint8=True``);
 - **window step**: the crop's columns by the crop rule in exact rationals, windows every
   ``step_px`` columns placed symmetrically about them, yaw by the pinhole model, ties to the
   smallest turn then the leftmost.
