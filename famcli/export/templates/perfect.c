@@ -68,7 +68,7 @@ static void ssd32_16(const float *x, const float *y, int i0, float *sx, float *s
 }
 
 /* The same for views [i0, i0 + 4). */
-static void ssd32_4(const float *x, const float *y, int i0, float *sx, float *sy)
+static MAYBE_UNUSED void ssd32_4(const float *x, const float *y, int i0, float *sx, float *sy)
 {
     const STORED_TYPE *v = STORED_ + i0;
     f4 a = f4_set(0.0f), b = a;
@@ -84,7 +84,7 @@ static void ssd32_4(const float *x, const float *y, int i0, float *sx, float *sy
 }
 
 /* The same for view i alone. */
-static float ssd32_1(const float *x, int i)
+static MAYBE_UNUSED float ssd32_1(const float *x, int i)
 {
     float acc = 0.0f;
     int j;
@@ -103,11 +103,15 @@ static void ssd32_all(const float *q, int count, float *s32)
         const float *x = q + (size_t)c * ${P_UP}_VECTOR_LEN, *y = c + 1 < count ? x + ${P_UP}_VECTOR_LEN : x;
         float *sx = s32 + (size_t)c * ${P_UP}_N_STORED, *sy = c + 1 < count ? sx + ${P_UP}_N_STORED : sx;
         for (i = 0; i + 16 <= ${P_UP}_N_STORED; i += 16) ssd32_16(x, y, i, sx, sy);
+#if ${P_UP}_N_STORED % 16 >= 4 /* (the tails only where there are some: GCC warns of a loop that cannot run) */
         for (; i + 4 <= ${P_UP}_N_STORED; i += 4) ssd32_4(x, y, i, sx, sy);
+#endif
+#if ${P_UP}_N_STORED % 4
         for (; i < ${P_UP}_N_STORED; i++) {
             sx[i] = ssd32_1(x, i);
             sy[i] = ssd32_1(y, i);
         }
+#endif
     }
 }
 
