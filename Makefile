@@ -16,7 +16,7 @@ DATA ?=
 # FROM: fetch-data imports from this local copy instead of downloading
 FROM ?=
 
-.PHONY: install test test-fast reproduce fetch-data docs-timings bench clean mutants
+.PHONY: install cross-tools test test-fast reproduce fetch-data docs-timings bench clean mutants
 
 install: $(STAMP)
 
@@ -36,12 +36,34 @@ $(STAMP): pyproject.toml constraints.txt
 # write bytecode (__pycache__/, ignored by git), as Python does by default.
 TEST_ENV := PYTHONDONTWRITEBYTECODE=
 
-test: $(STAMP)
+# The cross compilers and user-mode emulators tests/test_export_builds.py builds and runs the exported C with
+# (aarch64 and armhf, Debian's packages), installed with apt-get when a tool is missing: a no-op when all four
+# are on PATH. apt-get update runs only if the install fails without it (stale or absent package lists).
+# Where nothing can be installed (no apt-get, not root and no password-less sudo) it warns and goes on: the
+# tests then skip the cross builds with the reason (under CI=true they fail). Measured in docs/developing.md.
+CROSS_TOOLS := aarch64-linux-gnu-gcc arm-linux-gnueabihf-gcc qemu-aarch64 qemu-arm
+CROSS_PACKAGES := gcc-aarch64-linux-gnu gcc-arm-linux-gnueabihf libc6-dev-arm64-cross libc6-dev-armhf-cross qemu-user
+APT_GET := $(if $(filter 0,$(shell id -u)),,sudo -n )apt-get -o DPkg::Lock::Timeout=300
+cross-tools:
+	@missing=; for t in $(CROSS_TOOLS); do command -v $$t >/dev/null 2>&1 || missing="$$missing $$t"; done; \
+	[ -z "$$missing" ] && exit 0; \
+	echo "cross-tools: missing$$missing: apt-get install $(CROSS_PACKAGES)"; \
+	if ! command -v apt-get >/dev/null 2>&1; then \
+		echo "cross-tools: warning: no apt-get here; install$$missing by hand (the cross builds are skipped without them)"; \
+		exit 0; \
+	fi; \
+	DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -q --no-install-recommends $(CROSS_PACKAGES) \
+		|| { $(APT_GET) update -q && DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -q --no-install-recommends $(CROSS_PACKAGES); } \
+		|| echo "cross-tools: warning: apt-get could not install $(CROSS_PACKAGES)"; \
+	for t in $(CROSS_TOOLS); do command -v $$t >/dev/null 2>&1 \
+		|| echo "cross-tools: warning: $$t is still not on PATH (its builds in tests/test_export_builds.py are skipped)"; done
+
+test: $(STAMP) cross-tools
 	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
 
 # The fast loop (docs/developing.md): every test file, without the whole-pipeline tests and the tests
 # tests/heavy-tests.txt lists; under a minute on 2 idle cores.
-test-fast: $(STAMP)
+test-fast: $(STAMP) cross-tools
 	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
 
 reproduce: $(STAMP)
