@@ -21,6 +21,9 @@ Convention (stated at the top of docs/commands.md):
 * a page holding ``<!-- docs-test: after OTHER.md -->`` runs OTHER.md's commands first, in the same
   folder (its example continues that page's);
 * plain ``` blocks (synopses, file contents, outputs of full-size runs) are never run.
+* a ```c block whose first line is a comment naming its file (``/* famcli_homing.c: …``) is C that
+  tests/test_export_builds.py writes to that file and compiles (docs/export-c.md's autopilot module);
+  other ```c blocks (fragments) are not compiled.
 
 Beyond the exit status, a page listed in ``PAGE_NUMBERS`` has one number of its run's output checked
 against a value worked out without famcli (grid arithmetic, tests/reference.py, numpy on the file).
