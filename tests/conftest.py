@@ -134,7 +134,7 @@ def _deselect_heavy(config, items):
 # behind them (longest-first balances two workers to within seconds; measured in docs/testing.md). A file
 # not listed keeps its place after these; the order changes nothing else.
 LONGEST_FILES_FIRST = ("tests/faults/test_hardening_followups.py", "tests/test_docs.py", "tests/test_reproduce.py",
-                       "tests/faults/test_faults.py", "tests/test_sweep.py", "tests/test_render.py",
+                       "tests/faults/test_faults.py", "tests/test_export_builds.py", "tests/test_sweep.py", "tests/test_render.py",
                        "tests/test_analyze_cli.py", "tests/faults/test_hardening_headers.py")
 
 
