@@ -9,7 +9,8 @@ flag set of ``BUILDS``: the host's ``cc -std=c99 -O2`` (the reference, whose win
 (Cortex-A9 with NEON, hard float), run under qemu-user. Every build runs the same query frames (rendered
 photo-room frames and views of a real Poly Haven panorama) in one process with ``--vectors
 --candidates``, and its stdout must be byte for byte the reference build's: every vector to 9 digits,
-every window's familiarity to 17.
+every window's familiarity to 17. Every build compiles with ``-Wall -Wextra``, and must print no warning
+(a test of its own, so that the bytes are compared whatever the compiler says).
 
 Cross binaries are linked ``-static``: qemu then runs them without the target's dynamic loader and
 libraries (no ``-L /usr/aarch64-linux-gnu``, a path that differs between distributions), and starts them
@@ -42,7 +43,9 @@ from conftest import ROOT, run_cli
 # the compiled cases' fixtures and helpers (the frames, the dataset and PPM writers) are test_export_c's
 from test_export_c import CAM, CC, _dataset, _write_ppm, cc, panorama_frames, photo_room_frames  # noqa: F401
 
-WARNINGS = ("-Wall", "-Wextra", "-Werror")
+# Every build warns as the reference build of tests/test_export_c.py does; a warning is reported by its own test
+# (test_every_build_compiles_without_warnings), so that the byte comparison runs whatever a compiler says.
+WARNINGS = ("-Wall", "-Wextra")
 A9 = ("-mcpu=cortex-a9", "-mfpu=neon", "-mfloat-abi=hard")
 X86 = platform.machine().lower() in ("x86_64", "amd64", "i686", "i386")
 # compile and run up to two at a time (the machine's two cores; the builds are independent processes)
@@ -169,8 +172,9 @@ def _in_parallel(fn, items):
         return list(pool.map(fn, items))
 
 
-def _compile(build: Build, export: Export, dest: Path, model_c: Path | None = None) -> Path:
-    """Compile an export's driver and model (or another copy of its model.c) with one build's flags."""
+def _compile(build: Build, export: Export, dest: Path, model_c: Path | None = None) -> tuple[Path, str]:
+    """Compile an export's driver and model (or another copy of its model.c) with one build's flags: the
+    program and what the compiler printed (its warnings)."""
     name = export.case.name
     dest.mkdir(parents=True, exist_ok=True)
     exe = dest / f"{name}_homing"
@@ -179,7 +183,7 @@ def _compile(build: Build, export: Export, dest: Path, model_c: Path | None = No
            str(model_c or export.folder / f"{name}_model.c"), "-lm", "-o", str(exe)]
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, f"{build.id}, {name}: {' '.join(cmd)}\n{r.stderr}"
-    return exe
+    return exe, r.stderr
 
 
 def _run(build: Build, export: Export, exe: Path, files: list[Path]) -> bytes:
@@ -191,11 +195,33 @@ def _run(build: Build, export: Export, exe: Path, files: list[Path]) -> bytes:
     return r.stdout
 
 
-def _outputs(build: Build, exports: list[Export], files: list[Path], dest: Path) -> dict[str, bytes]:
-    """Every export compiled once with the build and run on every query frame: name → stdout."""
-    exes = _in_parallel(lambda e: _compile(build, e, dest / e.case.name), exports)
-    outs = _in_parallel(lambda pair: _run(build, *pair, files), list(zip(exports, exes)))
-    return {e.case.name: out for e, out in zip(exports, outs)}
+@dataclass
+class Built:
+    stdout: dict[str, bytes]  # export name → the driver's stdout on every query frame
+    warnings: dict[str, str]  # export name → what the compiler printed, if anything
+
+
+def _build(build: Build, exports: list[Export], files: list[Path], dest: Path) -> Built:
+    """Every export compiled once with the build and run on every query frame."""
+    compiled = _in_parallel(lambda e: _compile(build, e, dest / e.case.name), exports)
+    outs = _in_parallel(lambda pair: _run(build, pair[0], pair[1][0], files), list(zip(exports, compiled)))
+    return Built({e.case.name: out for e, out in zip(exports, outs)},
+                 {e.case.name: text for e, (_, text) in zip(exports, compiled) if text.strip()})
+
+
+@pytest.fixture(scope="module")
+def built(cc, work, exports, queries):
+    """``built(build_id)``: that build's outputs, compiled and run once for the module's tests."""
+    done: dict[str, Built] = {}
+
+    def get(build_id: str) -> Built:
+        if build_id not in done:
+            build = BY_ID[build_id]
+            _require(build)
+            done[build_id] = _build(build, exports, queries[0], work / build.id)
+        return done[build_id]
+
+    return get
 
 
 def _first_difference(got: bytes, want: bytes) -> str:
@@ -221,9 +247,9 @@ def _parse(stdout: bytes) -> dict[str, dict]:
 
 
 @pytest.fixture(scope="module")
-def reference(cc, work, exports, queries) -> dict[str, bytes]:
+def reference(built) -> dict[str, bytes]:
     """The reference build's stdout for every export (host cc -std=c99 -O2)."""
-    return _outputs(REFERENCE, exports, queries[0], work / REFERENCE.id)
+    return built(REFERENCE.id).stdout
 
 
 def test_reference_build_chooses_pythons_windows(exports, queries, reference):
@@ -256,12 +282,17 @@ def test_reference_build_chooses_pythons_windows(exports, queries, reference):
 
 
 @pytest.mark.parametrize("build_id", [b.id for b in BUILDS])
-def test_every_build_gives_the_reference_bytes(build_id, work, exports, queries, reference):
-    build = BY_ID[build_id]
-    _require(build)
-    got = _outputs(build, exports, queries[0], work / build.id)
+def test_every_build_gives_the_reference_bytes(build_id, built, reference):
+    got = built(build_id).stdout
     differ = {name: _first_difference(got[name], want) for name, want in reference.items() if got[name] != want}
-    assert not differ, f"{build.id} differs from {REFERENCE.id}:\n" + "\n".join(f"{k}: {v}" for k, v in differ.items())
+    assert not differ, f"{build_id} differs from {REFERENCE.id}:\n" + "\n".join(f"{k}: {v}" for k, v in differ.items())
+
+
+@pytest.mark.parametrize("build_id", [REFERENCE.id] + [b.id for b in BUILDS])
+def test_every_build_compiles_without_warnings(build_id, built):
+    # -Wall -Wextra, and what GCC warns of by default at -O3 (e.g. -Waggressive-loop-optimizations)
+    warned = built(build_id).warnings
+    assert not warned, f"{build_id} warns:\n" + "\n".join(f"{k}:\n{v[:2000]}" for k, v in warned.items())
 
 
 GUARD = '#pragma GCC optimize("fp-contract=off")'
@@ -282,7 +313,7 @@ def test_without_the_contraction_guard_a_build_differs(build_id, work, exports, 
         copy = work / "unguarded" / build.id / f"{e.case.name}_model.c"
         copy.parent.mkdir(parents=True, exist_ok=True)
         copy.write_text(stripped)
-        got = _run(build, e, _compile(build, e, copy.parent / e.case.name, model_c=copy), queries[0])
+        got = _run(build, e, _compile(build, e, copy.parent / e.case.name, model_c=copy)[0], queries[0])
         tried.append(e.case.name)
         if got != reference[e.case.name]:
             return
@@ -305,7 +336,7 @@ def _tiny_export(folder: Path) -> Path:
 @pytest.mark.parametrize("flag", ["-ffast-math", "-Ofast"])
 def test_fast_math_is_refused_with_the_templates_message(cc, tmp_path, flag):
     model_c = _tiny_export(tmp_path / "c")
-    base = [cc, "-std=gnu99", "-O2", *WARNINGS, "-c", str(model_c), "-o", str(tmp_path / "t.o")]
+    base = [cc, "-std=gnu99", "-O2", "-c", str(model_c), "-o", str(tmp_path / "t.o")]
     ok = subprocess.run(base, capture_output=True, text=True)
     assert ok.returncode == 0, ok.stderr  # the same file, the same flags, without the fast-math one: it builds
     r = subprocess.run([*base, flag], capture_output=True, text=True)
@@ -395,7 +426,7 @@ def test_the_documented_autopilot_module_sets_the_drivers_heading(cc, work, expo
     for name, text in blocks.items():
         (folder / name).write_text(text)
     (folder / "stub.c").write_text(STUB_IMPLEMENTATION)
-    build = [cc, "-std=gnu99", "-O2", *WARNINGS, "-I", "turn-c"]
+    build = [cc, "-std=gnu99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", "turn-c"]
     r = subprocess.run([*build, "famcli_homing.c", "stub.c", "turn-c/turn_model.c", "-lm", "-o", "module"], cwd=folder,
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
