@@ -193,7 +193,8 @@ def _textons_parts(model, P: str) -> dict[str, Any]:
                                              patch_kind="greyscale" if d.gray else "RGB", n_sample=n_sample,
                                              sample_note=note, random_state=seed,
                                              textons=_floats(aug[:, :-1].T), offsets=_floats(aug[:, -1]),
-                                             texton_error=_floats(_texton_score_errors(aug)))
+                                             texton_error=_floats(_texton_score_errors(aug)),
+                                             texton_error_max=repr(float(_texton_score_errors(aug).max())))
     if n_sample:  # image, a label per patch, a bit per position, the pattern, the state, the vector (+ alignment)
         work = (f"((size_t)(width) * (size_t)(height) * {channels + 4}u + ((size_t)(width) * (size_t)(height) + 7u) / 8u "
                 f"+ {4 * n_sample + 4 * K + 72}u)")

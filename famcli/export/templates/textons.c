@@ -32,6 +32,7 @@ static const float TERR_[] = {
 ${texton_error}
 };
 typedef char TERR_length_check[(sizeof TERR_ / sizeof TERR_[0] == (size_t)N_TEXTONS) ? 1 : -1];
+static const double TERR_MAX = ${texton_error_max}; /* the largest of TERR_ */
 
 static double score_exact(const unsigned char *img, int width, int x, int y, int k)
 {
@@ -44,44 +45,99 @@ static double score_exact(const unsigned char *img, int width, int x, int y, int
     return s;
 }
 
-/* Every texton's float32 score of a patch (PATCH_LEN pixel values) into s32. */
-static void scores32(const float *patch, float *s32)
+/* Textons [k, k + 24) scored in six independent four-lane sums (enough chains to keep the adds busy). */
+static MAYBE_UNUSED void score24(const f4 *patch, int k, float *s32)
 {
-    int k, j;
-    for (k = 0; k + 4 <= N_TEXTONS; k += 4) {
-        const float *t = TEXTONS_ + k;
-        f4 a = f4_load(OFFSETS_ + k);
-        for (j = 0; j < PATCH_LEN; j++, t += N_TEXTONS) a = F4_ADD(a, F4_MUL(f4_set(patch[j]), f4_load(t)));
-        f4_store(s32 + k, a);
+    const float *t = TEXTONS_ + k;
+    f4 a0 = f4_load(OFFSETS_ + k), a1 = f4_load(OFFSETS_ + k + 4), a2 = f4_load(OFFSETS_ + k + 8),
+       a3 = f4_load(OFFSETS_ + k + 12), a4 = f4_load(OFFSETS_ + k + 16), a5 = f4_load(OFFSETS_ + k + 20);
+    int j;
+    for (j = 0; j < PATCH_LEN; j++, t += N_TEXTONS) {
+        f4 p = patch[j];
+        a0 = F4_ADD(a0, F4_MUL(p, f4_load(t)));
+        a1 = F4_ADD(a1, F4_MUL(p, f4_load(t + 4)));
+        a2 = F4_ADD(a2, F4_MUL(p, f4_load(t + 8)));
+        a3 = F4_ADD(a3, F4_MUL(p, f4_load(t + 12)));
+        a4 = F4_ADD(a4, F4_MUL(p, f4_load(t + 16)));
+        a5 = F4_ADD(a5, F4_MUL(p, f4_load(t + 20)));
     }
-#if N_TEXTONS % 4
+    f4_store(s32 + k, a0); f4_store(s32 + k + 4, a1); f4_store(s32 + k + 8, a2);
+    f4_store(s32 + k + 12, a3); f4_store(s32 + k + 16, a4); f4_store(s32 + k + 20, a5);
+}
+
+/* Textons [k, k + 8) in two sums, and [k, k + 4) in one. */
+static MAYBE_UNUSED void score8(const f4 *patch, int k, float *s32)
+{
+    const float *t = TEXTONS_ + k;
+    f4 a0 = f4_load(OFFSETS_ + k), a1 = f4_load(OFFSETS_ + k + 4);
+    int j;
+    for (j = 0; j < PATCH_LEN; j++, t += N_TEXTONS) {
+        a0 = F4_ADD(a0, F4_MUL(patch[j], f4_load(t)));
+        a1 = F4_ADD(a1, F4_MUL(patch[j], f4_load(t + 4)));
+    }
+    f4_store(s32 + k, a0);
+    f4_store(s32 + k + 4, a1);
+}
+
+static MAYBE_UNUSED void score4(const f4 *patch, int k, float *s32)
+{
+    const float *t = TEXTONS_ + k;
+    f4 a0 = f4_load(OFFSETS_ + k);
+    int j;
+    for (j = 0; j < PATCH_LEN; j++, t += N_TEXTONS) a0 = F4_ADD(a0, F4_MUL(patch[j], f4_load(t)));
+    f4_store(s32 + k, a0);
+}
+
+/* Every texton's float32 score of a patch (PATCH_LEN pixel values, each broadcast to four lanes) into s32.
+ * The last textons (K not a multiple of 4) are scored as the last four: the ones scored twice get the
+ * same value both times, the same operations in the same order. */
+static void scores32(const f4 *patch, const float *patch1, float *s32)
+{
+    int k = 0, j;
+#if N_TEXTONS >= 4
+    for (; k + 24 <= N_TEXTONS; k += 24) score24(patch, k, s32);
+    for (; k + 8 <= N_TEXTONS; k += 8) score8(patch, k, s32);
+    for (; k + 4 <= N_TEXTONS; k += 4) score4(patch, k, s32);
+    if (k < N_TEXTONS) score4(patch, N_TEXTONS - 4, s32);
+    (void)patch1;
+    (void)j;
+#else
     for (; k < N_TEXTONS; k++) {
         float a = OFFSETS_[k];
-        for (j = 0; j < PATCH_LEN; j++) a += patch[j] * TEXTONS_[(size_t)j * N_TEXTONS + k];
+        for (j = 0; j < PATCH_LEN; j++) a += patch1[j] * TEXTONS_[(size_t)j * N_TEXTONS + k];
         s32[k] = a;
     }
+    (void)patch;
 #endif
 }
 
 /* The texton of the patch with its corner at column x, row y of img (width pixels per row). */
 static int patch_label(const unsigned char *img, int width, int x, int y)
 {
-    float patch[PATCH_LEN], s32[N_TEXTONS];
+    f4 patch[PATCH_LEN];
+    float patch1[PATCH_LEN], s32[N_TEXTONS], floor32;
     int best = 0, k, dy, dx, j = 0, close = 0, first = 1;
     double lo, best_score = 0.0;
     for (dy = 0; dy < PATCH; dy++) {
         const unsigned char *row = img + ((size_t)(y + dy) * width + x) * PATCH_CHANNELS;
-        for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++) patch[j++] = (float)row[dx];
+        for (dx = 0; dx < PATCH * PATCH_CHANNELS; dx++, j++) {
+            patch1[j] = (float)row[dx];
+            patch[j] = f4_set(patch1[j]);
+        }
     }
-    scores32(patch, s32);
+    scores32(patch, patch1, s32);
     for (k = 1; k < N_TEXTONS; k++)
         if (s32[k] > s32[best]) best = k;
+    /* any texton within reach of the best: s32 + its error >= the best's score - its error; no texton's
+     * error exceeds TERR_MAX, so a float32 pre-test against a threshold rounded down finds them all */
     lo = (double)s32[best] - (double)TERR_[best];
-    for (k = 0; k < N_TEXTONS; k++) close += (double)s32[k] + (double)TERR_[k] >= lo;
+    floor32 = (float)(lo - TERR_MAX);
+    if ((double)floor32 > lo - TERR_MAX) floor32 = nextafterf(floor32, -HUGE_VALF);
+    for (k = 0; k < N_TEXTONS; k++) close += s32[k] >= floor32;
     if (close == 1) return best;
     for (k = 0; k < N_TEXTONS; k++) { /* in texton order: the first of equal double scores wins */
         double s;
-        if ((double)s32[k] + (double)TERR_[k] < lo) continue;
+        if (s32[k] < floor32 || (double)s32[k] + (double)TERR_[k] < lo) continue;
         s = score_exact(img, width, x, y, k);
         if (first || s > best_score) {
             best = k;
