@@ -62,15 +62,16 @@ class Build:
 
 
 REFERENCE = Build("host-c99-O2", "cc", ("-std=c99", "-O2"))
+# Every flag of the set autopilots use at least once. Not built (to keep make test within its minutes): gnu99 -O2
+# on baseline x86-64, which has no fused multiply-add to contract into (the reference's code), and armhf -O3, whose
+# only difference from -O2 is the vectoriser, which keeps IEEE float code off NEON there.
 BUILDS = [
-    Build("host-gnu99-O2", "cc", ("-std=gnu99", "-O2")),
     Build("host-gnu11-O3", "cc", ("-std=gnu11", "-O3")),
     Build("host-gnu99-O3-native", "cc", ("-std=gnu99", "-O3", "-march=native")),
     Build("host-gnu11-O2-fma-avx2", "cc", ("-std=gnu11", "-O2", "-mfma", "-mavx2"), x86_only=True),
     Build("aarch64-gnu99-O2", "aarch64-linux-gnu-gcc", ("-std=gnu99", "-O2", "-static"), ("qemu-aarch64",)),
     Build("aarch64-gnu11-O3", "aarch64-linux-gnu-gcc", ("-std=gnu11", "-O3", "-static"), ("qemu-aarch64",)),
     Build("armhf-gnu99-O2", "arm-linux-gnueabihf-gcc", ("-std=gnu99", "-O2", *A9, "-static"), ("qemu-arm",)),
-    Build("armhf-gnu99-O3", "arm-linux-gnueabihf-gcc", ("-std=gnu99", "-O3", *A9, "-static"), ("qemu-arm",)),
 ]
 BY_ID = {b.id: b for b in [REFERENCE, *BUILDS]}
 

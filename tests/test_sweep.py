@@ -60,8 +60,10 @@ def test_sweep_local_equals_single_runs_and_dask(cli, small_rotation, tmp_path):
 
     import distributed  # a declared test dependency (the test extra): missing is a failure, not a skip
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True,
-                                  dashboard_address=None) as cluster:
+    # threads, not processes: the sweep still reaches the scheduler over TCP and its tasks and results are
+    # pickled, without two more Python processes importing famcli (6 s of the suite)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
         remote = tmp_path / "dask"
         r = cli("--quiet", "sweep", "-o", remote, "--param", "raw-size=16x12,32x18", "--scheduler",
                 cluster.scheduler_address, "--", *command)

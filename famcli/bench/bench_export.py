@@ -1,16 +1,16 @@
-"""``famcli export c``: one window-strategy step in the exported C against the same step in Python.
+"""``famcli export c``: one window-strategy step in the exported C, against Python and against the floor.
 
-A perfect memory of 200 views (the stored third of 64×36 views of ``lebombo_1k.hdr`` every 1.8°,
-when the real-data folder is present, else a seeded random panorama) per representation — raw
-(22×36, the default size of the stored third), textons (K = 50, 5×5, all patches; and 2000 sampled
-patches of 240×160 views, the thesis's frame, since a 64×36 window has only 576), HSV (25 + 25
-bins) and edges (22 columns) — and an Infomax raw model (16×12, 200 units); each decides the heading
-of 24 query frames (8 at 240×160).
-Python: :meth:`famcli.homing.strategies.WindowStrategy.decide_image` (what ``simulate homing``
-runs); C: ``PREFIX_window_step`` of the export, compiled with ``cc -std=c99 -O2`` and timed by the
-reference driver (``--repeat``), C and Python in turn on each frame. Both are processor time per step
-(medians over the frames).
-Model bytes are those of the exported arrays (float32; ``--uint8`` a quarter).
+Memories of 200 views (64×36 and the thesis's 240×160 views of ``lebombo_1k.hdr`` every 1.8°, when the
+real-data folder is present, else a seeded random panorama), every representation × memory at both
+frame sizes: raw at famcli's default size with a perfect memory, raw 16×12 with Infomax (200 units),
+and textons (K = 50, 5×5, all patches), HSV (25 + 25 bins) and edges with each memory; textons of
+2000 sampled patches (perfect) at 240×160 only, since a 64×36 window has only 576.
+Python: :meth:`famcli.homing.strategies.WindowStrategy.decide_image` (what ``simulate homing`` runs); C:
+``PREFIX_window_step`` of the export, compiled with ``cc -std=c99 -O2`` and timed by the reference
+driver (``--repeat``), C and Python in turn on each frame; processor time per step, medians over the
+frames. The floor is the step's multiply-adds (:func:`_step_macs`) at this machine's single-thread
+float32 rate (:func:`float32_mac_rate`), measured in the same run. Model bytes are those of the exported
+arrays (float32; ``--uint8`` a quarter); the work buffer's bytes are the header's ``PREFIX_WORK_BYTES``.
 """
 
 from __future__ import annotations
