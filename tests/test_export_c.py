@@ -625,3 +625,30 @@ def test_c_prefixes_crop_fractions_data_sizes_and_exact_weights():
     body = re.search(r"static const float WEIGHTS_\[\] = \{(.*?)\};", source, re.S).group(1)
     written = np.array([np.float32(v.strip().rstrip("f")) for v in body.replace("\n", " ").split(",")])
     np.testing.assert_array_equal(written, W.astype(np.float32).T.ravel())  # input-major: the C's inner loop runs across units
+
+
+def test_heading_ties_go_to_the_smallest_turn_then_the_lower_yaw_in_python_and_in_c(cli, tmp_path, cc):
+    """Columns striped with period 6: the stored third (columns 21-42 of 64) matches the query exactly 3 columns
+    to either side, at yaws of exactly +θ and -θ, and not straight on; farther exact matches turn more. Both
+    pick the smallest turn, then the lower yaw: the window 3 columns to the right (start 24, yaw < 0)."""
+    from famcli.homing.strategies import WindowStrategy
+    from famcli.model import load_model
+
+    stripes = np.array([0, 40, 80, 120, 160, 200], dtype=np.uint8)
+    c0, s = 21, 3
+    train = np.zeros((1, 36, 64, 3), dtype=np.uint8)
+    train[0, :, :, :] = stripes[(np.arange(64) - c0) % 6][None, :, None]
+    query = np.zeros((1, 36, 64, 3), dtype=np.uint8)
+    query[0, :, :, :] = stripes[(np.arange(64) - (c0 - s)) % 6][None, :, None]
+    mem, out = _export(cli, tmp_path, train, "tie", "--representation", "raw", "--crop", "centre-third")
+    model = load_model(mem)
+    want = WindowStrategy(1).decide_image(query[0], CAM, model)
+    starts, yaws = WindowStrategy(1).windows(CAM, model.crop_bounds(CAM.width))
+    f = np.asarray(want.candidates_familiarity)
+    assert f[list(starts).index(c0 - s)] == f[list(starts).index(c0 + s)] == 0.0 > f[list(starts).index(c0)]
+    assert yaws[list(starts).index(c0 - s)] == -yaws[list(starts).index(c0 + s)] > 0
+    assert want.yaw_deg == yaws[list(starts).index(c0 + s)]
+    exe = _compile(out, "tie", cc)
+    got = _run(exe, [_write_ppm(tmp_path / "tie.ppm", query[0])])
+    assert got[str(tmp_path / "tie.ppm")]["start"] == c0 + s
+    assert got[str(tmp_path / "tie.ppm")]["yaw_deg"] == pytest.approx(want.yaw_deg, abs=1e-12)
