@@ -159,6 +159,22 @@ static void fast_familiarities(const float *X, int count, void *scratch, double 
             if (row[i] < min32) min32 = row[i];
         /* every view whose float32 SSD may be within its error of the smallest gets its exact SSD */
         threshold = (double)min32 + ranking_error((double)min32, a[c]);
+#if !STORED_UINT8
+        { /* float32 views: the error is linear in s, so "s - error(s) <= threshold" is s <= limit (taken a
+           * little larger, a superset, for the division's rounding) */
+            const double u = 5.9604644775390625e-08, n = ${P_UP}_VECTOR_LEN + 3.0;
+            double limit = (threshold + ${P_UP}_VECTOR_LEN * 1.2e-38 * 4.0) / (1.0 - 1.01 * (n * u / (1.0 - n * u)));
+            limit *= 1.0 + 1e-12;
+            for (i = 0; i < ${P_UP}_N_STORED; i++)
+                if ((double)row[i] <= limit) {
+                    double ssd = ssd_exact(X + (size_t)c * ${P_UP}_VECTOR_LEN, i);
+                    if (ssd < best) best = ssd;
+                }
+            scores[c] = 0.0 - best;
+            errors[c] = 0.0;
+            continue;
+        }
+#endif
         for (i = 0; i < ${P_UP}_N_STORED; i++) {
             double s = (double)row[i];
             if (s - ranking_error(s, a[c]) <= threshold) {
