@@ -115,8 +115,8 @@ static void scores32(const f4 *patch, const float *patch1, float *s32)
 static int patch_label(const unsigned char *img, int width, int x, int y)
 {
     f4 patch[PATCH_LEN];
-    float patch1[PATCH_LEN], s32[N_TEXTONS], floor32;
-    int best = 0, k, dy, dx, j = 0, close = 0, first = 1;
+    float patch1[PATCH_LEN], s32[N_TEXTONS], floor32, top, second;
+    int best = 0, k, dy, dx, j = 0, first = 1;
     double lo, best_score = 0.0;
     for (dy = 0; dy < PATCH; dy++) {
         const unsigned char *row = img + ((size_t)(y + dy) * width + x) * PATCH_CHANNELS;
@@ -126,15 +126,23 @@ static int patch_label(const unsigned char *img, int width, int x, int y)
         }
     }
     scores32(patch, patch1, s32);
-    for (k = 1; k < N_TEXTONS; k++)
-        if (s32[k] > s32[best]) best = k;
+    top = s32[0];
+    second = -HUGE_VALF;
+    for (k = 1; k < N_TEXTONS; k++) { /* the best (the first on equal scores) and the runner-up, in one pass */
+        if (s32[k] > top) {
+            second = top;
+            top = s32[k];
+            best = k;
+        } else if (s32[k] > second) {
+            second = s32[k];
+        }
+    }
     /* any texton within reach of the best: s32 + its error >= the best's score - its error; no texton's
      * error exceeds TERR_MAX, so a float32 pre-test against a threshold rounded down finds them all */
     lo = (double)s32[best] - (double)TERR_[best];
     floor32 = (float)(lo - TERR_MAX);
     if ((double)floor32 > lo - TERR_MAX) floor32 = nextafterf(floor32, -HUGE_VALF);
-    for (k = 0; k < N_TEXTONS; k++) close += s32[k] >= floor32;
-    if (close == 1) return best;
+    if (second < floor32) return best; /* no other texton within reach */
     for (k = 0; k < N_TEXTONS; k++) { /* in texton order: the first of equal double scores wins */
         double s;
         if (s32[k] < floor32 || (double)s32[k] + (double)TERR_[k] < lo) continue;
