@@ -34,7 +34,6 @@ ${provenance}
 #include <string.h>
 
 #define ALIGN8(n) (((size_t)(n) + 7u) & ~(size_t)7u)
-/* float32 partial sums per inner loop: one fixed summation order that SSE/AVX and NEON vectorise */
 /* windows encoded and scored together: each block of the memory is read once per chunk */
 #define CHUNK 8
 
