@@ -26,9 +26,6 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]'
 	$(PY) -m compileall -q famcli
-	@# the tests' assert-rewritten bytecode too (pytest's own cache, kept beside each test file; 8 s here), so that
-	@# the first make test on a fresh clone does not rewrite every test file in each worker
-	PYTHONDONTWRITEBYTECODE= $(PY) -m pytest -q -p no:cacheprovider --collect-only > /dev/null
 	touch $(STAMP)
 
 # The whole suite on two workers (pytest-xdist; --dist loadfile keeps a file's module fixtures to one
