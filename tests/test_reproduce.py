@@ -110,6 +110,9 @@ def test_quick_reproduce_homing_rates_and_success_intervals(quick_results):
         assert setup_json["camera_px"] == [240, 160]
         assert setup_json["noise_deg_per_sqrt_s"] == (0.0 if setup == "thesis" else 5.0)
     trials = pd.read_csv(study / "replicated" / "turns" / "trials.csv")
+    # QUICK flies one replicated trial per model, and the report's words count them as they were flown
+    assert set(trials.groupby(["representation", "memory"]).size()) == {1}
+    assert "1 replicated trial per model" in report and not re.search(r"(?<![/\d])1 (replicated )?trials\b", report)
     z = 1.959964
     for (rep, mem), g in trials.groupby(["representation", "memory"]):
         # success within 1 m from the closest approach, its Wilson score interval by hand:

@@ -104,13 +104,12 @@ def _work_bytes(header: str, width: int, height: int) -> int:
 
 def float32_mac_rate(quick: bool = False) -> float:
     """This machine's single-thread float32 multiply-add rate (MAC/s): a 256×256 by 256×256 product, one BLAS thread."""
-    from threadpoolctl import threadpool_limits
-
     from famcli.bench import median_seconds
+    from famcli.infra.blas import one_blas_thread
 
     a = np.random.default_rng(0).random((256, 256), dtype=np.float32)
     out = np.empty_like(a)
-    with threadpool_limits(1, user_api="blas"):
+    with one_blas_thread():
         t = median_seconds(lambda: np.matmul(a, a, out=out), repeat=5 if quick else 15, min_time_s=0.05)
     return 256 ** 3 / t
 

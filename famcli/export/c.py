@@ -281,7 +281,7 @@ def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     data += (f"#define STORED_UINT8 {int(uint8)}\n#define STORED_TYPE {'unsigned char' if uint8 else 'float'}\n"
              + ("#define STORED_OFFSET STORED__OFFSET\n#define STORED_SCALE STORED__SCALE\n" if uint8 else ""))
     code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
-    scratch = _align8(4 * _CHUNK * n) + _align8(4 * _CHUNK * d)  # a chunk's float32 SSDs and queries (codes for uint8)
+    scratch = _align8(4 * _CHUNK * n) + _align8(4 * _CHUNK * d) * uint8  # a chunk's float32 SSDs (and queries as codes)
     return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": nbytes,
             "scratch": scratch,
             "describe": f"perfect memory of {n} views, {kind}"}

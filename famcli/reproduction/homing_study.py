@@ -108,7 +108,7 @@ class StudyPlan:
 def study_setups(plan: StudyPlan) -> list[HomingSetup]:
     """The thesis's runs, their replication with noise, and the one-change ablations (module docstring)."""
     thesis = HomingSetup("thesis", "as the thesis flew it (no noise, one flight)", routes=plan.routes)
-    rep = replace(thesis, name="replicated", label=f"replicated: {plan.trials} trials, heading noise 5°/√s",
+    rep = replace(thesis, name="replicated", label=f"replicated: {plan.trials} trial{'s' * (plan.trials != 1)}, heading noise 5°/√s",
                   noise_deg_per_sqrt_s=5.0, trials=plan.trials)
     setups = [thesis, rep]
     one = replace(rep, memories=("perfect",), routes=("turns",))
@@ -417,7 +417,7 @@ def homing_summary(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> list[str]
              "pixels do less well, HSV slightly better than textons, Infomax textons better than their perfect "
              "memory; on the half circle no method reaches home, all get about halfway."]
     for name, words in (("thesis", "as the thesis flew it (no noise, one flight)"),
-                        ("replicated", f"replicated ({rep_setup.trials if rep_setup else '?'} trials per model, heading "
+                        ("replicated", f"replicated ({rep_setup.trials if rep_setup else '?'} trial{'s' * (not rep_setup or rep_setup.trials != 1)} per model, heading "
                                        f"noise {rep_setup.noise_text() if rep_setup else '?'})")):
         parts = []
         for route in (s for s in THESIS_HOMING if (df.route == s).any()):
@@ -504,7 +504,7 @@ def homing_headline(df: pd.DataFrame, setups: Sequence[HomingSetup]) -> str:
         return ", ".join(f"{_REP_NAMES[r]} on the {k} route {kk}/{n} home (thesis: {o})" for r, k, kk, n, o in items)
 
     n = next((s.trials for s in setups if s.name == "replicated"), 0)
-    parts = [f"perfect memory, home = within {VERDICT_RADIUS_M:g} m, {n} replicated trials per model"]
+    parts = [f"perfect memory, home = within {VERDICT_RADIUS_M:g} m, {n} replicated trial{'s' * (n != 1)} per model"]
     if agree:
         parts.append("as the thesis: " + words(agree))
     if disagree:

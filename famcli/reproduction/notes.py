@@ -127,7 +127,7 @@ def homing_setup_note(folder: Path, setups: Sequence | None = None) -> str:
         replicated = next((s for s in setups if s.name == "replicated"), None)
         if thesis is not None and replicated is not None:
             words.append(f"heading noise: none in the noise-free flights, {replicated.noise_text()} in the "
-                         f"{replicated.trials} replicated trials per model")
+                         f"{replicated.trials} replicated trial{'s' * (replicated.trials != 1)} per model")
         words.append(f"a flight stops within {p['homing']['stop_radius_m']:g} m of home")
         return "; ".join(words) + "."
     run = read_run(folder)

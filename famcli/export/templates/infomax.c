@@ -1,14 +1,14 @@
 /* Infomax: inputs standardised, x' = (x - ${offset}) / ${scale}; h = W x' over ${n_units} novelty units;
  * familiarity = -sum_i |h_i| (thesis eqs. 2-4), in double.
  *
- * x' is computed once per view (not once per unit: the same double values). The window step scores a
+ * The window step computes x' once per window (not once per unit: the same double values; the public
+ * familiarity below, which has no work buffer, divides inline). It scores a
  * chunk of windows in float32 first: the weights are stored input-major (input j's weight of every unit,
  * then input j + 1's), so the inner loop runs across units (one sequential sum per unit, which compilers
  * vectorise on SSE/AVX and NEON without reassociating), with an error bound (gamma_n of the sums, the
  * rounding of x', each input's weights' L1 norm); the windows that bound cannot tell from the best are
  * then scored exactly (infomax_exact). */
 #define UNIT_BLOCK 16
-#define MEMORY_SCRATCH_BYTES (ALIGN8((size_t)${P_UP}_VECTOR_LEN * sizeof(double)) + ALIGN8((size_t)CHUNK * ${P_UP}_VECTOR_LEN * sizeof(float)))
 
 /* -sum_i |sum_j W_ij x'_j| in double, x' given (double, VECTOR_LEN values) */
 static double infomax_exact(const double *xs)

@@ -7,7 +7,6 @@
  * view the float32 sums cannot tell from the best, by their error bound (Higham's gamma_n, and the
  * rounding of the query's codes for uint8 views): the result is the double minimum of the full double
  * loop, to the last bit. */
-#define MEMORY_SCRATCH_BYTES (ALIGN8((size_t)CHUNK * ${P_UP}_N_STORED * sizeof(float)) + ALIGN8((size_t)CHUNK * ${P_UP}_VECTOR_LEN * sizeof(float)))
 
 /* The exact SSD of view i, in double, in index order. */
 static double ssd_exact(const float *vector, int i)
@@ -125,31 +124,32 @@ static double ranking_error(double s, double a)
     return 1.01 * (g * s + 2.0 * sqrt(s) * a + a * a) + ${P_UP}_VECTOR_LEN * 1.2e-38 * 4.0;
 }
 
-/* Exact familiarities of `count` encoded windows (rows of VECTOR_LEN at X); scratch: MEMORY_SCRATCH_BYTES. */
+/* Exact familiarities of `count` encoded windows (rows of VECTOR_LEN at X); scratch: the memory's part of the
+ * work buffer (its size: famcli/export/c.py). */
 static void fast_familiarities(const float *X, int count, void *scratch, double *scores, double *errors)
 {
     float *s32 = (float *)scratch;
+    int c, i;
+#if STORED_UINT8
+    /* the queries in code units, (x - offset) / scale, once; their rounding (a) enters the bound */
     float *q = (float *)((unsigned char *)scratch + ALIGN8((size_t)CHUNK * ${P_UP}_N_STORED * sizeof(float)));
+    const float offset = (float)STORED_OFFSET, inv = (float)(1.0 / STORED_SCALE);
     double a[CHUNK];
-    int c, i, j;
+    int j;
     for (c = 0; c < count; c++) {
         const float *x = X + (size_t)c * ${P_UP}_VECTOR_LEN;
         float *qc = q + (size_t)c * ${P_UP}_VECTOR_LEN;
         a[c] = 0.0;
-#if STORED_UINT8
-        { /* the query in code units, (x - offset) / scale, once; its rounding enters the bound */
-            const float offset = (float)STORED_OFFSET, inv = (float)(1.0 / STORED_SCALE);
-            for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) {
-                double m = (fabs((double)x[j]) + fabs(STORED_OFFSET)) / STORED_SCALE;
-                qc[j] = (x[j] - offset) * inv;
-                a[c] += m * m;
-            }
-            a[c] = 4.0 * 5.9604644775390625e-08 * sqrt(a[c]);
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) {
+            double m = (fabs((double)x[j]) + fabs(STORED_OFFSET)) / STORED_SCALE;
+            qc[j] = (x[j] - offset) * inv;
+            a[c] += m * m;
         }
-#else
-        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) qc[j] = x[j];
-#endif
+        a[c] = 4.0 * 5.9604644775390625e-08 * sqrt(a[c]);
     }
+#else
+    const float *q = X; /* float32 views: the queries as they are (a = 0) */
+#endif
     ssd32_all(q, count, s32);
     for (c = 0; c < count; c++) {
         const float *row = s32 + (size_t)c * ${P_UP}_N_STORED;
@@ -158,29 +158,26 @@ static void fast_familiarities(const float *X, int count, void *scratch, double 
         for (i = 1; i < ${P_UP}_N_STORED; i++)
             if (row[i] < min32) min32 = row[i];
         /* every view whose float32 SSD may be within its error of the smallest gets its exact SSD */
+#if STORED_UINT8
         threshold = (double)min32 + ranking_error((double)min32, a[c]);
-#if !STORED_UINT8
-        { /* float32 views: the error is linear in s, so "s - error(s) <= threshold" is s <= limit (taken a
-           * little larger, a superset, for the division's rounding) */
+#else
+        { /* the error is linear in s here, so "s - error(s) <= threshold" is s <= threshold / (1 - 1.01 g)
+           * (taken a little larger, a superset, for the division's rounding) */
             const double u = 5.9604644775390625e-08, n = ${P_UP}_VECTOR_LEN + 3.0;
-            double limit = (threshold + ${P_UP}_VECTOR_LEN * 1.2e-38 * 4.0) / (1.0 - 1.01 * (n * u / (1.0 - n * u)));
-            limit *= 1.0 + 1e-12;
-            for (i = 0; i < ${P_UP}_N_STORED; i++)
-                if ((double)row[i] <= limit) {
-                    double ssd = ssd_exact(X + (size_t)c * ${P_UP}_VECTOR_LEN, i);
-                    if (ssd < best) best = ssd;
-                }
-            scores[c] = 0.0 - best;
-            errors[c] = 0.0;
-            continue;
+            threshold = (double)min32 + ranking_error((double)min32, 0.0);
+            threshold = (threshold + ${P_UP}_VECTOR_LEN * 1.2e-38 * 4.0) / (1.0 - 1.01 * (n * u / (1.0 - n * u)));
+            threshold *= 1.0 + 1e-12;
         }
 #endif
         for (i = 0; i < ${P_UP}_N_STORED; i++) {
-            double s = (double)row[i];
-            if (s - ranking_error(s, a[c]) <= threshold) {
-                double ssd = ssd_exact(X + (size_t)c * ${P_UP}_VECTOR_LEN, i);
-                if (ssd < best) best = ssd;
-            }
+            double ssd;
+#if STORED_UINT8
+            if ((double)row[i] - ranking_error((double)row[i], a[c]) > threshold) continue;
+#else
+            if ((double)row[i] > threshold) continue;
+#endif
+            ssd = ssd_exact(X + (size_t)c * ${P_UP}_VECTOR_LEN, i);
+            if (ssd < best) best = ssd;
         }
         scores[c] = 0.0 - best;
         errors[c] = 0.0;
