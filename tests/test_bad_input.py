@@ -85,3 +85,16 @@ def test_corrupt_bob_metadata(cli, shared, tmp_path):
     out = tmp_path / "out"
     assert_user_error(cli("datasets", "import-bob", db, "-o", out), "database_metadata.yaml", "not a valid BoB metadata file")
     assert not out.exists()
+
+
+def test_bench_only_an_unknown_benchmark_is_one_error_line():
+    from click.testing import CliRunner
+
+    from famcli.bench.__main__ import bench
+
+    r = CliRunner().invoke(bench, ["--only", "export", "--only", "nosuch"])
+    assert r.exit_code == 2
+    lines = [l for l in r.output.splitlines() if l.startswith("Error:")]
+    assert lines == ["Error: Invalid value for '--only': no benchmark 'nosuch'; the benchmarks are analysis, export, "
+                     "features, homing, memory, panorama, render, scaling, video, worlds"]
+    assert "Traceback" not in r.output and "running" not in r.output  # refused before any benchmark ran

@@ -652,3 +652,21 @@ def test_heading_ties_go_to_the_smallest_turn_then_the_lower_yaw_in_python_and_i
     got = _run(exe, [_write_ppm(tmp_path / "tie.ppm", query[0])])
     assert got[str(tmp_path / "tie.ppm")]["start"] == c0 + s
     assert got[str(tmp_path / "tie.ppm")]["yaw_deg"] == pytest.approx(want.yaw_deg, abs=1e-12)
+
+
+def test_the_benchmarks_work_bytes_are_the_headers_own(tmp_path, cc):
+    """bench_export reads PREFIX_WORK_BYTES(w, h) from the header's text: the C compiler's value of it."""
+    from famcli.bench.bench_export import _work_bytes
+    from famcli.export import c_sources
+    from famcli.features.base import make_representation
+
+    for rep in (make_representation("raw", size=(4, 3)), make_representation("hsv")):
+        sources = c_sources(_fitted(rep), name="t")
+        (tmp_path / "t_model.h").write_text(sources["t_model.h"])
+        (tmp_path / "w.c").write_text('#include <stdio.h>\n#include "t_model.h"\n'
+                                      'int main(void) { printf("%lu %lu", (unsigned long)T_WORK_BYTES(64, 36), '
+                                      '(unsigned long)T_WORK_BYTES(240, 160)); return 0; }\n')
+        subprocess.run([cc, "-std=c99", "w.c", "-o", "w"], cwd=tmp_path, check=True)
+        printed = subprocess.run([str(tmp_path / "w")], capture_output=True, text=True, check=True).stdout.split()
+        assert [int(v) for v in printed] == [_work_bytes(sources["t_model.h"], 64, 36),
+                                             _work_bytes(sources["t_model.h"], 240, 160)], rep.name

@@ -41,6 +41,11 @@ def bench(quick: bool, only: tuple[str, ...], out: Path | None, data_dir: Path |
     bench_pkg.SCALE = scale
     names = sorted(m.name for m in pkgutil.iter_modules(bench_pkg.__path__) if m.name.startswith("bench_"))
     if only:
+        known = {n.removeprefix("bench_") for n in names}
+        unknown = [o for o in only if o.removeprefix("bench_") not in known]
+        if unknown:
+            raise click.BadParameter(f"no benchmark {', '.join(map(repr, unknown))}; the benchmarks are "
+                                     f"{', '.join(sorted(known))}", param_hint="'--only'")
         names = [n for n in names if n.removeprefix("bench_") in only or n in only]
     parts = [
         "# famcli benchmarks",

@@ -45,7 +45,8 @@ def c(memory: Path, output: Path, textons, name: str, uint8: bool, overwrite: bo
     \b
     The C encodes a frame as the memory's representation does, scores it as the memory does,
     and takes one step of the window strategy (famcli simulate homing --strategy window):
-    the same windows, familiarities and heading as Python.
+    the same windows, familiarities and heading as Python, under any C standard and
+    optimisation (gnu99, -O3, -march=native, aarch64, Cortex-A9: docs/export-c.md).
       famcli export c route-raw.npz -o route-c --name route
       cc -std=c99 -O2 route-c/route_main.c route-c/route_model.c -lm -o route-homing
     """
