@@ -687,3 +687,48 @@ def test_check_compatible_ignores_an_empty_record():
     check_compatible(m, {})  # the views' representation unrecorded: nothing to compare
     m.representation = {}
     check_compatible(m, {"name": "hsv"})  # the memory's unrecorded: nothing to compare
+
+
+@pytest.mark.parametrize("X", [
+    np.arange(6.0).reshape(2, 3), np.arange(6, dtype=np.float32).reshape(3, 2), np.arange(6).reshape(2, 3),
+    np.arange(6, dtype=np.uint8).reshape(6, 1), np.zeros((0, 4)), np.arange(12.0).reshape(3, 4)[:, ::2],
+    np.array([[1e308, 1e308]]),  # finite values whose sum overflows
+], ids=["f64", "f32", "int", "u8-one-feature", "no-rows", "strided", "sum-overflows"])
+def test_check_vectors_returns_what_check_array_returns(X):
+    """The fast path (no scikit-learn import) gives check_array's own answer: the same values, dtype and shape."""
+    from sklearn.utils import check_array
+
+    from famcli.memory.base import check_vectors
+
+    with np.errstate(over="ignore"):
+        want = check_array(X, dtype="numeric", ensure_min_samples=0)
+    got = check_vectors(X)
+    assert got.dtype == want.dtype and got.shape == want.shape
+    np.testing.assert_array_equal(got, want)
+    assert check_vectors(X[0], one_vector_is_a_row=True).shape == (1, X.shape[1]) if len(X) else True
+
+
+@pytest.mark.parametrize("X, words", [
+    (np.array([[1.0, np.inf]]), "Input X contains infinity"), (np.array([[np.nan]], np.float32), "contains NaN"),
+    (np.zeros((2, 0)), "0 feature"), (np.zeros((1, 2, 2)), "Found array with dim 3"),
+    (np.array([[1 + 2j]]), "Complex data not supported"),
+], ids=["inf", "nan-f32", "no-features", "3-d", "complex"])
+def test_check_vectors_refuses_what_check_array_refuses(X, words):
+    from famcli.memory.base import check_vectors
+
+    with pytest.raises(ParameterError, match=words):
+        check_vectors(X)
+
+
+def test_scoring_imports_neither_scikit_learn_nor_scipy(tmp_path):
+    """Every command scores memories: that costs no scikit-learn or scipy import (1.2 s at each start)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from famcli.memory import PerfectMemory\n"
+            "X = np.random.default_rng(0).random((5, 8))\n"
+            "PerfectMemory().fit(X).score_samples(X[0])\n"
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'sklearn', 'scipy'}))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -59,6 +59,15 @@ def check_vectors(X: Any, name: str = "X", one_vector_is_a_row: bool = False) ->
     scikit-learn's do). What check_array refuses is a :class:`ParameterError` (a ValueError) with its
     first line.
     """
+    if type(X) is np.ndarray and X.dtype.kind in "fiu":
+        # The common case without importing scikit-learn and scipy.sparse (about 1 s at every command's start):
+        # what check_array returns for a 1- or 2-D numeric array with finite values is the array itself. A sum
+        # that overflows, or a shape it refuses, is left to check_array, which decides and says why.
+        rows = X[None] if one_vector_is_a_row and X.ndim == 1 else X
+        if rows.ndim == 2 and rows.shape[1] >= 1:
+            with np.errstate(over="ignore"):
+                if X.dtype.kind != "f" or np.isfinite(rows.sum()):
+                    return rows
     from scipy import sparse
     from sklearn.utils import check_array
 

@@ -33,8 +33,6 @@ import numbers
 from typing import Any
 
 import numpy as np
-import scipy.fft
-from scipy.linalg import blas as _blas
 
 from famcli.infra.blas import blas_threads_for, one_blas_thread, one_blas_thread_for_calls
 from famcli.infra.errors import InputError, ParameterError
@@ -244,6 +242,7 @@ class Infomax(Memory):
         return (np.asarray(X, dtype=np.float64) - self.offset_) / self.scale_
 
     def _train(self, Xs: np.ndarray) -> None:
+        from scipy.linalg import blas as _blas  # here, not at import: scipy costs every command 0.2 s
         Xs = np.ascontiguousarray(Xs, dtype=np.float64)
         M = self.n_novelty
         a = self.learning_rate / M
@@ -367,6 +366,7 @@ class Infomax(Memory):
         return Xs
 
     def _scan_fft(self, X: np.ndarray, h: int, w: int) -> np.ndarray:
+        import scipy.fft
         M = self.n_novelty
 
         def spectra():  # the weights' row spectra (f, h, M)
@@ -398,6 +398,7 @@ class Infomax(Memory):
         transforms of unit impulses), so the sign and scaling conventions are
         the FFT path's.
         """
+        import scipy.fft
         M, f = self.n_novelty, w // 2 + 1
 
         def operators():

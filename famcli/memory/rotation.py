@@ -36,7 +36,6 @@ from __future__ import annotations
 import os
 
 import numpy as np
-import scipy.fft
 
 from famcli.infra.blas import one_blas_thread
 from famcli.infra.threads import thread_pool
@@ -166,6 +165,8 @@ class RotationScanner:
         if self._spec is None:
             ctype = np.result_type(self.dtype, np.complex64)
             # Spectra laid out (frequency, stored, row): one batched matrix-vector product per frequency.
+            import scipy.fft  # on use: scipy costs every command's start 0.2 s
+
             spec = scipy.fft.rfft(self.stored, axis=2)
             self._spec = np.ascontiguousarray(spec.transpose(2, 0, 1), dtype=ctype)
             self._sq_norms = np.einsum("nij,nij->n", self.stored, self.stored, dtype=np.float64)
@@ -190,6 +191,8 @@ class RotationScanner:
             if levels is not None:
                 return self.sad_levels(levels[0]) / (self._scale * self.height * self.width)
             return self._scan_mad_float(V.astype(self.dtype, copy=False))
+        import scipy.fft
+
         V = V.astype(self.dtype, copy=False)
         spec, sq_norms = self._spectra()
         Vf = np.conj(scipy.fft.rfft(V, axis=1)).T[:, :, None]  # (f, h, 1)
