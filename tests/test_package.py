@@ -174,15 +174,37 @@ def test_constraints_match_this_environment_and_make_install_uses_them():
     install = [line for line in makefile.splitlines() if "pip install" in line and "-e '.[test]'" in line]
     assert install and all("-c constraints.txt" in line for line in install)
     assert re.search(r"^\$\(STAMP\):.*\bconstraints\.txt\b", makefile, re.M)
-@pytest.mark.parametrize("module", ["famcli.report.figures", "famcli.report.route_figures",
-                                    "famcli.report.homing_figures", "famcli.render", "famcli.report"])
-def test_importing_the_library_leaves_the_matplotlib_backend_alone(module):
-    """Item 7: a notebook's backend survives importing famcli's figure modules (run in a fresh interpreter)."""
-    code = ("import matplotlib; matplotlib.use('svg'); import importlib; "
-            f"importlib.import_module({module!r}); print(matplotlib.get_backend())")
+FIGURE_MODULES = ["famcli.report.figures", "famcli.report.route_figures", "famcli.report.homing_figures",
+                  "famcli.render", "famcli.report"]
+
+
+def test_importing_the_library_leaves_the_matplotlib_backend_alone():
+    """Item 7: a notebook's backend survives importing each of famcli's figure modules (one fresh interpreter,
+    the backend read after every import)."""
+    code = ("import matplotlib, importlib; matplotlib.use('svg')\n"
+            f"for m in {FIGURE_MODULES!r}:\n"
+            "    importlib.import_module(m); print(m, matplotlib.get_backend())\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "svg"
+    assert out.stdout.split() == [w for m in FIGURE_MODULES for w in (m, "svg")]
+
+
+def test_a_figure_is_pyplots_only_where_pyplot_is_in_use(tmp_path):
+    """Without pyplot (the CLI) a plot is a bare Figure and pyplot is never imported; once a script or notebook
+    has imported pyplot, a plot is one of pyplot's figures (it shows, and save_figure closes it)."""
+    code = ("import sys, numpy as np, matplotlib; matplotlib.use('Agg')\n"
+            "from famcli.report.figures import plot_mean_curves, save_figure\n"
+            "curves = {'raw': np.random.default_rng(0).random((3, 12))}\n"
+            "fig = plot_mean_curves(np.arange(0, 360, 30), curves)\n"
+            "print(fig.canvas.manager is None, 'matplotlib.pyplot' in sys.modules)\n"
+            "import matplotlib.pyplot as plt\n"
+            "fig = plot_mean_curves(np.arange(0, 360, 30), curves)\n"
+            "print(fig.number in plt.get_fignums(), end=' ')\n"
+            "save_figure(fig, sys.argv[1]); print(fig.number in plt.get_fignums())\n")
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "f.png")], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "False", "True", "False"]
 
 
 def test_figure_formats_are_declared_once_for_the_cli_and_the_library():

@@ -1,10 +1,12 @@
 """Figures in the style of the thesis (matplotlib).
 
 Every ``plot_*`` function draws into axes a caller gives (``ax=``: one Axes, or one per
-panel) or, without them, into a new pyplot figure, and returns the
-:class:`~matplotlib.figure.Figure`: in a notebook the figure shows inline, on the
-notebook's own backend (importing this module never changes the backend; the CLI sets
-Agg for itself). :func:`save_figure` writes a figure to PNG, SVG or PDF (by the path's
+panel) or, without them, into a new figure, and returns the
+:class:`~matplotlib.figure.Figure`. Where pyplot is in use (imported, as in a notebook
+or a script that calls ``plt.show()``) the new figure is a pyplot figure and shows on
+pyplot's backend; otherwise it is a bare ``Figure`` that only writes files (the CLI's
+case: importing pyplot costs every command 0.4 s). Importing this module never changes
+the backend. :func:`save_figure` writes a figure to PNG, SVG or PDF (by the path's
 suffix or ``figure_format``) and closes it; the report writers use it.
 
 - :func:`plot_mean_curves` — Figs. 8, 9, 16: average curve (blue), ±2σ (red dashed),
@@ -21,6 +23,7 @@ suffix or ``figure_format``) and closes it; the report writers use it.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -61,20 +64,23 @@ def figure_name(name: str, figure_format: str = "png") -> str:
 
 def save_figure(fig, path: os.PathLike | str, dpi: float | None = None, figure_format: str | None = None) -> Path:
     """Write ``fig`` to ``path`` (format from ``figure_format`` or the suffix; ``dpi`` default :data:`DPI`) and close it."""
-    import matplotlib.pyplot as plt
-
     path = Path(path)
     fig.savefig(path, dpi=DPI if dpi is None else dpi, format=figure_format or path.suffix.lstrip(".") or "png")
-    plt.close(fig)
+    if "matplotlib.pyplot" in sys.modules:  # a bare Figure has nothing to close; pyplot's would stay open
+        sys.modules["matplotlib.pyplot"].close(fig)
     return path
 
 
 def _panels(ax, nrows: int, ncols: int, figsize: tuple[float, float], **kwargs):
-    """(figure, 2-D array of axes): the caller's ``ax`` (one Axes, or one per panel) or a new pyplot figure."""
+    """(figure, 2-D array of axes): the caller's ``ax`` (one Axes, or one per panel) or a new figure, pyplot's
+    when pyplot is in use and a bare one otherwise (the module docstring says why)."""
     if ax is None:
-        import matplotlib.pyplot as plt
+        if "matplotlib.pyplot" in sys.modules:
+            return sys.modules["matplotlib.pyplot"].subplots(nrows, ncols, figsize=figsize, squeeze=False, **kwargs)
+        from matplotlib.figure import Figure
 
-        return plt.subplots(nrows, ncols, figsize=figsize, squeeze=False, **kwargs)
+        fig = Figure(figsize=figsize)
+        return fig, fig.subplots(nrows, ncols, squeeze=False, **kwargs)
     axes = np.asarray(ax, dtype=object).reshape(-1)
     if axes.size != nrows * ncols:
         raise ValueError(f"ax: this figure draws {nrows * ncols} panel(s), got {axes.size} axes")
