@@ -59,12 +59,12 @@ cross-tools:
 		|| echo "cross-tools: warning: $$t is still not on PATH (its builds in tests/test_export_builds.py are skipped)"; done
 
 test: $(STAMP) cross-tools
-	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
+	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder,)
 
 # The fast loop (docs/developing.md): every test file, without the whole-pipeline tests and the tests
 # tests/heavy-tests.txt lists; under a minute on 2 idle cores.
 test-fast: $(STAMP) cross-tools
-	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile,)
+	$(TEST_ENV) $(PY) -m pytest -q -p no:cacheprovider -m "not slow" --fast $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder,)
 
 reproduce: $(STAMP)
 	$(PY) -m famcli.reproduce --out $(RESULTS) $(if $(QUICK),--quick,) $(if $(DATA),--data $(DATA),)

@@ -130,12 +130,16 @@ def _deselect_heavy(config, items):
 
 
 # `make test` runs the files on two workers (pytest-xdist, --dist loadfile: a file's module fixtures are made
-# once). Files are handed out in collection order, so the longest start first and the short ones fill in
-# behind them (longest-first balances two workers to within seconds; measured in docs/testing.md). A file
-# not listed keeps its place after these; the order changes nothing else.
-LONGEST_FILES_FIRST = ("tests/faults/test_hardening_followups.py", "tests/test_docs.py", "tests/test_reproduce.py",
-                       "tests/faults/test_faults.py", "tests/test_export_builds.py", "tests/test_sweep.py", "tests/test_render.py",
-                       "tests/test_analyze_cli.py", "tests/faults/test_hardening_headers.py")
+# once). With --no-loadscope-reorder (the Makefile's: xdist otherwise hands out the files with the most tests
+# first, which left one worker 29 s behind the other) files are handed out in collection order, so the longest
+# start first and the short ones fill in behind them (measured in docs/testing.md). A file not listed keeps its
+# place after these; the order changes nothing else.
+LONGEST_FILES_FIRST = (  # longest first, as measured on 2026-12-25
+    "tests/faults/test_hardening_followups.py", "tests/test_docs.py", "tests/test_export_builds.py",
+    "tests/test_reproduce.py", "tests/faults/test_faults.py", "tests/test_export_c.py", "tests/test_analyze_cli.py",
+    "tests/test_render.py", "tests/test_sweep.py", "tests/faults/test_hardening_headers.py", "tests/test_package.py",
+    "tests/test_simulate_cli.py", "tests/test_panorama.py", "tests/test_bad_input_files.py",
+    "tests/test_analyze_route_cli.py", "tests/test_properties.py")
 
 
 def _longest_first(items) -> None:
