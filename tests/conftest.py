@@ -111,8 +111,9 @@ if MUTANTS:
 
 # -- `make test-fast` (--fast; docs/developing.md) ----------------------------------------------------
 # The fast loop leaves out the whole-pipeline tests (`-m "not slow"`) and the tests listed in
-# tests/heavy-tests.txt: those that took 0.4 s or more in a measured run (two fault tests kept, so the
-# loop still sends a signal and writes an output over an input). Every test file keeps tests in it.
+# tests/heavy-tests.txt: those that took 0.4 s or more in a measured run, and those of 0.75 s or more in a second
+# one (two fault tests kept, so the loop still sends a signal and writes an output over an input). Every test
+# file keeps tests in it.
 HEAVY_TESTS = Path(__file__).with_name("heavy-tests.txt")
 
 
@@ -147,7 +148,13 @@ def _longest_first(items) -> None:
     items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))  # stable within a file
 
 
+#: Every collected test (before -k, -m and --fast leave any out) → whether it is marked slow: the fast loop's
+#: own test (tests/test_package.py) reads it. conftest's hook runs before pytest's deselection.
+COLLECTED: dict[str, bool] = {}
+
+
 def pytest_collection_modifyitems(config, items):
+    COLLECTED.update({item.nodeid: item.get_closest_marker("slow") is not None for item in items})
     if config.getoption("--fast"):
         _deselect_heavy(config, items)
     if not MUTANTS:

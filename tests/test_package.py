@@ -263,3 +263,18 @@ def test_modules_and_functions_stay_a_readable_size():
                 long_functions[f"{rel}:{node.name}"] = _code_lines(node)
     assert set(long_modules) <= set(LONG_MODULES), long_modules
     assert set(long_functions) <= set(LONG_FUNCTIONS), long_functions
+
+
+def test_the_fast_loops_list_names_real_tests_and_leaves_every_file_some():
+    """tests/heavy-tests.txt names only tests that exist, and the fast loop (neither slow nor listed) keeps tests
+    of every test file."""
+    from conftest import COLLECTED, HEAVY_TESTS
+
+    files = {nodeid.split("::")[0] for nodeid in COLLECTED}
+    on_disk = {p.relative_to(ROOT).as_posix() for p in (ROOT / "tests").rglob("test_*.py")}
+    if files != on_disk:
+        pytest.skip("checked when every test file is collected (make test, make test-fast)")
+    heavy = {line.strip() for line in HEAVY_TESTS.read_text().splitlines() if line.strip()}
+    assert heavy <= set(COLLECTED), f"not tests any more: {sorted(heavy - set(COLLECTED))[:5]}"
+    fast = {nodeid for nodeid, slow in COLLECTED.items() if not slow and nodeid not in heavy}
+    assert {nodeid.split("::")[0] for nodeid in fast} == on_disk
