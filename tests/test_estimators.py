@@ -30,6 +30,7 @@ REPRESENTATIONS = {
 MEMORIES = {
     "perfect": dict(),
     "infomax": dict(n_novelty=7, epochs=3, random_state=1),
+    "mb": dict(n_kcs=50, inputs_per_kc=1, active_fraction=0.1, random_state=1),
 }
 
 
@@ -178,7 +179,7 @@ def test_sklearn_clone_gives_an_unfitted_copy_with_equal_params(name):
 def test_sklearn_set_params_checks_names_and_fit_checks_values(name):
     """scikit-learn's convention: set_params refuses unknown names only; a bad value is refused by fit."""
     est = dict(_estimators())[name]
-    param = {"perfect": None, "infomax": "epochs", "textons": "n_textons"}[name]
+    param = {"perfect": None, "infomax": "epochs", "mb": "n_kcs", "textons": "n_textons"}[name]
     train, _ = _vectors()
     if param is not None:
         assert est.set_params(**{param: 4}) is est and est.get_params()[param] == 4

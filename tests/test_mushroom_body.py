@@ -1,0 +1,183 @@
+"""The mushroom-body memory (famcli/memory/mushroom_body.py) against a hand-worked network and a plain reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from famcli.infra.errors import InputError, ParameterError
+from famcli.memory import MushroomBody, load_memory, save_memory
+
+#: The hand-worked network: 3 KCs over 4 inputs, KC0 = x0 + x1, KC1 = x1 + x2, KC2 = x2 + x3.
+HAND_WIRING = np.array([[0, 1], [1, 2], [2, 3]], dtype=np.int32)
+
+
+@pytest.fixture
+def hand_wired(monkeypatch):
+    monkeypatch.setattr(MushroomBody, "_wire", lambda self, n: HAND_WIRING.copy())
+
+    def make(**params):
+        return MushroomBody(n_kcs=3, inputs_per_kc=2, active_fraction=1 / 3, **params)
+
+    return make
+
+
+def test_hand_worked_top_k(hand_wired):
+    # training view t = [3, 1, 0, 0]: a = [4, 1, 0], KC0 fires (k = 1), so w = [0, 1, 1]
+    mb = hand_wired(coding="top-k").fit(np.array([[3.0, 1, 0, 0]]))
+    np.testing.assert_array_equal(mb.weights_, [0, 1, 1])
+    queries = np.array([
+        [0.0, 0, 2, 1],  # a = [0, 2, 3]: KC2 fires, o = w2 = 1
+        [2.0, 2, 0, 0],  # a = [4, 2, 0]: KC0 fires, o = 0
+        [0.0, 1, 0, 1],  # a = [1, 1, 1]: a three-way tie goes to the lowest KC, KC0: o = 0
+        [0.0, 0, 1, 1],  # a = [0, 1, 2]: KC2, o = 1
+    ])
+    np.testing.assert_array_equal(mb.score_samples(queries), [-1, 0, 0, -1])
+
+
+def test_hand_worked_threshold(hand_wired):
+    # t's activations [4, 1, 0]; N = 3, m = round(3 / 3) = 1: θ is the value below the largest, 1
+    mb = hand_wired(coding="threshold").fit(np.array([[3.0, 1, 0, 0]]))
+    assert mb.threshold_ == 1.0
+    np.testing.assert_array_equal(mb.weights_, [0, 1, 1])
+    # [0, 2, 3] > 1: KC1 and KC2, o = 2; [4, 2, 0]: KC0 and KC1, o = 1; [1, 1, 1]: none, o = 0
+    np.testing.assert_array_equal(mb.score_samples(np.array([[0.0, 0, 2, 1], [2.0, 2, 0, 0], [0.0, 1, 0, 1]])),
+                                  [-2, -1, 0])
+
+
+def test_hand_worked_depression_and_partial_fit(hand_wired):
+    # depression 0.5: each training view halves the weights of the KCs it activates (top-1 here)
+    mb = hand_wired(coding="top-k", depression=0.5).fit(np.array([[3.0, 1, 0, 0], [2.0, 2, 0, 0]]))
+    np.testing.assert_array_equal(mb.weights_, [0.25, 1, 1])  # KC0 twice
+    mb.partial_fit(np.array([[0.0, 0, 1, 1]]))  # KC2 once more
+    np.testing.assert_array_equal(mb.weights_, [0.25, 1, 0.5])
+    assert mb.n_samples_seen_ == 3
+    np.testing.assert_array_equal(mb.score_samples(np.array([[1.0, 0, 0, 0], [0.0, 0, 0, 9]])), [-0.25, -0.5])
+
+
+def _reference_familiarity(mb: MushroomBody, train: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """The model written out plainly: a dense 0/1 connectivity matrix, a full sort for θ, a stable sort for the
+    top k, and one weight update per training view in order."""
+    n_kcs, d = mb.n_kcs, train.shape[1]
+    C = np.zeros((n_kcs, d))
+    for k, inputs in enumerate(mb.wiring_):
+        C[k, inputs] = 1.0
+    k_active = max(1, round(mb.active_fraction * n_kcs))
+
+    def active(A):
+        if mb.coding == "threshold":
+            return A > theta
+        rows = np.zeros(A.shape, dtype=bool)
+        for i, a in enumerate(A):
+            order = np.lexsort((np.arange(n_kcs), -a))  # largest first, ties to the lower KC index
+            rows[i, order[:k_active]] = True
+        return rows
+
+    theta = np.nan
+    if mb.coding == "threshold":
+        values = np.sort((train @ C.T).ravel())
+        m = max(1, round(mb.active_fraction * values.size))
+        theta = values[values.size - m - 1]
+    w = np.ones(n_kcs)
+    for view in train:
+        w[active((view @ C.T)[None])[0]] *= 1 - mb.depression
+    return -(active(queries @ C.T) @ w)
+
+
+@pytest.mark.parametrize("coding", ["threshold", "top-k"])
+@pytest.mark.parametrize("depression", [1.0, 0.3])
+def test_equals_a_plain_reference_on_random_views(coding, depression):
+    # pixel levels: every sum is exact in any order, so the activations, θ and the codes must be equal
+    rng = np.random.default_rng(7)
+    train = rng.integers(0, 256, (12, 60)).astype(np.float64)
+    queries = np.concatenate([train[:3], rng.integers(0, 256, (9, 60)).astype(np.float64)])
+    mb = MushroomBody(n_kcs=700, inputs_per_kc=6, active_fraction=0.05, coding=coding, depression=depression,
+                      random_state=3).fit(train)
+    got, want = mb.score_samples(queries), _reference_familiarity(mb, train, queries)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+    if depression == 1:  # a trained view's active KCs are all silenced: familiarity 0, the most there is
+        assert (got[:3] == 0).all() and (got[3:] < 0).all()
+
+
+def test_threshold_from_blocks_equals_the_full_sort(monkeypatch):
+    # the threshold keeps only the m + 1 largest activations across blocks; tiny blocks must give the full sort's
+    import famcli.memory.mushroom_body as mbmod
+
+    rng = np.random.default_rng(1)
+    X = rng.random((40, 30))
+    whole = MushroomBody(n_kcs=90, inputs_per_kc=4, active_fraction=0.07).fit(X)
+    monkeypatch.setattr(mbmod, "_BLOCK_VALUES", 200)  # two views a block
+    blocked = MushroomBody(n_kcs=90, inputs_per_kc=4, active_fraction=0.07).fit(X)
+    values = np.sort(mbmod.kc_activations(X, whole.wiring_).ravel())
+    m = round(0.07 * values.size)
+    assert whole.threshold_ == blocked.threshold_ == values[values.size - m - 1]
+    assert ((mbmod.kc_activations(X, whole.wiring_) > whole.threshold_).sum() == m)  # no ties in random data
+    np.testing.assert_array_equal(whole.weights_, blocked.weights_)
+
+
+def test_the_wiring_is_distinct_in_range_seeded_and_uniform():
+    X = np.zeros((1, 360))
+    mb = MushroomBody(random_state=5).fit(X)
+    W = mb.wiring_
+    assert W.shape == (20000, 10) and W.dtype == np.int32
+    assert (np.diff(W, axis=1) > 0).all() and W.min() >= 0 and W.max() < 360  # ascending, so distinct
+    np.testing.assert_array_equal(MushroomBody(random_state=5).fit(X).wiring_, W)
+    assert (MushroomBody(random_state=6).fit(X).wiring_ != W).any()
+    uses = np.bincount(W.ravel(), minlength=360)  # 200,000 draws over 360 inputs: 555.6 each on average
+    chi2 = ((uses - uses.mean()) ** 2 / uses.mean()).sum()
+    assert chi2 < 360 + 5 * np.sqrt(2 * 360)  # χ² with 359 degrees of freedom, five s.d. above its mean
+
+
+def test_rotation_scan_equals_scoring_each_rolled_view():
+    rng = np.random.default_rng(2)
+    h, w = 4, 9
+    train = rng.random((5, h * w))
+    mb = MushroomBody(n_kcs=300, inputs_per_kc=5, active_fraction=0.05, coding="top-k").fit(train)
+    F = mb.score_rotations(train[:3], w)
+    want = [[mb.score_samples(np.roll(v.reshape(h, w), k, axis=1).ravel())[0] for k in range(w)] for v in train[:3]]
+    np.testing.assert_array_equal(F, want)
+    assert (F[:, 0] == F.max(axis=1)).all()  # each trained view is most familiar unrotated
+    with pytest.raises(ParameterError, match="width_px 7 does not divide the 36 values"):
+        mb.score_rotations(train[:1], 7)
+
+
+def test_file_round_trip_and_damaged_files(tmp_path):
+    rng = np.random.default_rng(4)
+    X = rng.random((6, 40))
+    mb = MushroomBody(n_kcs=200, inputs_per_kc=3, active_fraction=0.05, depression=0.5, random_state=9).fit(X)
+    path = save_memory(mb, tmp_path / "mb.npz")
+    again = load_memory(path)
+    assert type(again) is MushroomBody and again.get_params() == mb.get_params()
+    np.testing.assert_array_equal(again.score_samples(X), mb.score_samples(X))
+    assert again.threshold_ == mb.threshold_
+
+    def rewritten(name, **arrays):
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        data.update(arrays)
+        np.savez(tmp_path / name, **data)
+        return tmp_path / name
+
+    bad_wiring = mb.wiring_.copy()
+    bad_wiring[0, 0] = 40
+    with pytest.raises(InputError, match="damaged mb memory: the wiring names inputs outside the 40 values"):
+        load_memory(rewritten("w.npz", wiring=bad_wiring))
+    with pytest.raises(InputError, match=r"damaged mb memory: weights of shape \(200,\) are not 200 numbers in"):
+        load_memory(rewritten("g.npz", weights=np.full(200, 2.0)))
+    with pytest.raises(InputError, match="stored array 'threshold' holds NaN or infinite values"):
+        load_memory(rewritten("t.npz", threshold=np.array(np.nan)))
+    with pytest.raises(InputError, match="damaged mb memory: wiring of shape \\(200, 2\\)"):
+        load_memory(rewritten("s.npz", wiring=mb.wiring_[:, :2]))
+
+
+@pytest.mark.parametrize("params, words", [
+    (dict(n_kcs=0), "n_kcs must be at least 1"),
+    (dict(inputs_per_kc=2.5), "inputs_per_kc must be a whole number"),
+    (dict(active_fraction=0.0), r"active_fraction must be a fraction in \(0, 1\]"),
+    (dict(depression=1.5), r"depression must be a fraction in \(0, 1\]"),
+    (dict(coding="k-winners"), "unknown sparse coding 'k-winners' \\(known: threshold, top-k\\)"),
+    (dict(inputs_per_kc=41), "inputs_per_kc 41 is more than the 40 values of a vector: choose at most 40"),
+])
+def test_bad_parameters_are_refused_by_fit(params, words):
+    with pytest.raises(ParameterError, match=words):
+        MushroomBody(**params).fit(np.ones((2, 40)))
