@@ -39,13 +39,15 @@ from famcli.memory.base import Memory, describe_representation, make_memory, mem
 
 __all__ = [
     "ModelSpec", "FamiliarityModel", "build_model", "load_model", "fallback_textons", "texton_training_images",
-    "representation_params", "memory_params", "frame_size", "INFOMAX_RAW_SIZE", "FRAME_SIZE", "FALLBACK_TEXTONS",
+    "representation_params", "memory_params", "frame_size", "INFOMAX_RAW_SIZE", "MB_RAW_SIZE", "FRAME_SIZE", "FALLBACK_TEXTONS",
     "FALLBACK_TEXTON_IMAGES", "NORMALISED_REPRESENTATIONS", "check_normalise_applies", "vector_length",
     "check_representation_size",
 ]
 
 #: Raw-pixel size (width, height) for Infomax: 192 inputs (thesis ch. 5).
 INFOMAX_RAW_SIZE = (16, 12)
+#: Raw-pixel size (width, height) for the mushroom body: its 360 projection neurons (Ardin et al. 2016).
+MB_RAW_SIZE = (36, 10)
 #: Raw-pixel and edge size (width, height) of a whole frame otherwise (thesis Cyberzoo rotation).
 FRAME_SIZE = (64, 36)
 #: The fallback texton dictionary's parameters (K = 50, 5×5, thesis; sampling kept to seconds).
@@ -60,7 +62,7 @@ _REPRESENTATION_PARAMS = {
     "hsv": ("bins", "min_saturation"),
     "textons": ("patches_per_image",),
 }
-_SEEDED_MEMORIES = ("infomax",)
+_SEEDED_MEMORIES = ("infomax", "mb")
 #: The representations ``normalise`` applies to (texton and HSV histograms are counts, not intensities).
 NORMALISED_REPRESENTATIONS = tuple(n for n, ps in _REPRESENTATION_PARAMS.items() if "normalise" in ps)
 
@@ -82,7 +84,7 @@ class ModelSpec:
     representation : str
         A registered representation (``raw``, ``textons``, ``hsv``, ``edges``).
     memory : str
-        A memory kind (``perfect``, ``infomax``).
+        A memory kind (``perfect``, ``infomax``, ``mb``).
     representation_params : mapping
         Parameters of the representation beyond the defaults (e.g. ``size``,
         ``patches_per_image``); the texton dictionary is given to :func:`build_model`.
@@ -163,8 +165,8 @@ def representation_params(spec: ModelSpec) -> dict[str, Any]:
 
 
 def _default_size(spec: ModelSpec) -> tuple[int, int]:
-    if spec.representation == "raw" and spec.memory == "infomax":
-        return INFOMAX_RAW_SIZE
+    if spec.representation == "raw" and spec.memory in ("infomax", "mb"):
+        return INFOMAX_RAW_SIZE if spec.memory == "infomax" else MB_RAW_SIZE
     c0, c1 = crops.bounds(FRAME_SIZE[0], spec.crop)
     return (c1 - c0, FRAME_SIZE[1])
 

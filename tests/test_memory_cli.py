@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import cv2
 import numpy as np
 import pandas as pd
@@ -280,3 +282,58 @@ def test_old_option_spellings_build_the_same_memory(arena, tmp_path, cli):
     assert load_memory(edges).representation["size"] == [32, 18]
     assert_user_error(cli("build-memory", arena, "-o", tmp_path / "x.npz", "--representation", "edges",
                           "--raw-size", "32x18"), "--raw-size applies to --representation raw")
+
+
+def test_mushroom_body_memory_on_real_panoramas(arena, tmp_path, cli):
+    """build-memory --memory mb records the options and the paper's raw size; with depression 1 every trained
+    view silences the output (familiarity 0, the most there is) and the other place's views do not."""
+    from famcli.memory import MushroomBody
+
+    frames = pd.read_csv(arena / "frames.csv", keep_default_na=False)
+    place = frames["place"].iloc[0]
+    out = tmp_path / "mb.npz"
+    r = cli("--quiet", "build-memory", arena, "-o", out, "--representation", "raw", "--memory", "mb", "--place", place,
+            "--mb-kcs", "4000", "--mb-inputs-per-kc", "8", "--mb-active-fraction", "0.02", "--mb-coding", "top-k",
+            "--seed", "3")
+    assert r.exit_code == 0, r.stderr
+    mem = load_memory(out)
+    assert isinstance(mem, MushroomBody) and mem.representation["size"] == [36, 10]
+    assert mem.get_params() == {"n_kcs": 4000, "inputs_per_kc": 8, "active_fraction": 0.02, "coding": "top-k",
+                                "depression": 1.0, "random_state": 3}
+    assert mem.n_samples_seen_ == (frames["place"] == place).sum() == 18  # 360° every 20°
+    r = cli("--quiet", "score", out, arena, "-o", tmp_path / "scores.csv")
+    assert r.exit_code == 0, r.stderr
+    scores = pd.read_csv(tmp_path / "scores.csv", keep_default_na=False)
+    trained = scores["place"] == place
+    assert (scores.loc[trained, "familiarity"] == 0).all()
+    assert (scores.loc[~trained, "familiarity"] < 0).all()
+    # the same vectors, encoded independently (grey, INTER_AREA to 36x10, /255), score the same to float32 rounding
+    ind = mem.score_samples(_gray_vectors(arena, scores["file"], size=(36, 10)).astype(np.float32))
+    assert (ind[trained.to_numpy()] == 0).all() and np.corrcoef(ind, scores["familiarity"])[0, 1] > 0.99
+
+
+def test_mushroom_body_rotation_scan_peaks_at_the_trained_heading(arena, tmp_path, cli):
+    out = tmp_path / "rot"
+    r = cli("--quiet", "analyze", "rotation", arena, "-o", out, "--representations", "raw", "--memory", "mb",
+            "--mb-kcs", "3000", "--step", "20")
+    assert r.exit_code == 0, r.stderr
+    curves = pd.read_csv(out / "curves.csv", keep_default_na=False)
+    curves = curves[curves["smoothing_span_deg"] == 0]
+    for _, curve in curves.groupby("place"):
+        # the trained view silences the output: familiarity 0, the most there is. Under the threshold coding set
+        # from that one view, views that reach the threshold less often are as quiet (docs/memories.md says why).
+        assert curve.loc[curve["trained"], "familiarity"].tolist() == [0.0] == [curve["familiarity"].max()]
+        assert curve["familiarity"].min() < 0
+    run = json.loads((out / "run.json").read_text())
+    assert json.dumps(run).count('"n_kcs": 3000') >= 1
+
+
+def test_mushroom_body_export_is_refused_with_the_reason(arena, tmp_path, cli):
+    mem = tmp_path / "mb.npz"
+    assert cli("--quiet", "build-memory", arena, "-o", mem, "--representation", "raw", "--memory", "mb",
+               "--mb-kcs", "500").exit_code == 0
+    before = mem.read_bytes()
+    r = cli("export", "c", mem, "-o", tmp_path / "c")
+    assert_user_error(r, "famcli export c covers perfect and infomax memories, not mb:",
+                      "not written yet; score and simulate it in Python")
+    assert not (tmp_path / "c").exists() and mem.read_bytes() == before

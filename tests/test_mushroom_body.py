@@ -141,15 +141,22 @@ def test_rotation_scan_equals_scoring_each_rolled_view():
         mb.score_rotations(train[:1], 7)
 
 
-def test_file_round_trip_and_damaged_files(tmp_path):
-    rng = np.random.default_rng(4)
-    X = rng.random((6, 40))
-    mb = MushroomBody(n_kcs=200, inputs_per_kc=3, active_fraction=0.05, depression=0.5, random_state=9).fit(X)
-    path = save_memory(mb, tmp_path / "mb.npz")
-    again = load_memory(path)
+@pytest.mark.parametrize("coding", ["threshold", "top-k"])
+def test_file_round_trip(tmp_path, coding):
+    X = np.random.default_rng(4).random((6, 40))
+    mb = MushroomBody(n_kcs=200, inputs_per_kc=3, active_fraction=0.05, coding=coding, depression=0.5,
+                      random_state=9).fit(X)
+    again = load_memory(save_memory(mb, tmp_path / "mb.npz"))
     assert type(again) is MushroomBody and again.get_params() == mb.get_params()
     np.testing.assert_array_equal(again.score_samples(X), mb.score_samples(X))
-    assert again.threshold_ == mb.threshold_
+    np.testing.assert_array_equal(again.weights_, mb.weights_)
+    assert again.threshold_ == mb.threshold_ if coding == "threshold" else np.isnan(again.threshold_)
+
+
+def test_damaged_files_are_refused(tmp_path):
+    X = np.random.default_rng(4).random((6, 40))
+    mb = MushroomBody(n_kcs=200, inputs_per_kc=3, active_fraction=0.05, depression=0.5, random_state=9).fit(X)
+    path = save_memory(mb, tmp_path / "mb.npz")
 
     def rewritten(name, **arrays):
         with np.load(path, allow_pickle=False) as z:
@@ -168,6 +175,10 @@ def test_file_round_trip_and_damaged_files(tmp_path):
         load_memory(rewritten("t.npz", threshold=np.array(np.nan)))
     with pytest.raises(InputError, match="damaged mb memory: wiring of shape \\(200, 2\\)"):
         load_memory(rewritten("s.npz", wiring=mb.wiring_[:, :2]))
+    with np.load(path, allow_pickle=False) as z:
+        np.savez(tmp_path / "nothr.npz", **{k: z[k] for k in z.files if k != "threshold"})
+    with pytest.raises(InputError, match="damaged mb memory: array 'threshold' is missing"):
+        load_memory(tmp_path / "nothr.npz")
 
 
 @pytest.mark.parametrize("params, words", [

@@ -409,3 +409,16 @@ def test_homing_run_to_frame_equals_trials_csv(cli, tmp_path):
     timing = [c for c in frame.columns if c.endswith("_ms")]  # measured times differ between runs
     pd.testing.assert_frame_equal(frame.drop(columns=timing), written.drop(columns=timing), check_dtype=False, rtol=1e-5)
     assert frame.loc[0, "path_length_m"] == pytest.approx(frame.loc[0, "steps"] * 0.5 / 4.0)
+
+
+def test_homing_with_the_mushroom_body(cli, tmp_path):
+    """--memory mb flies with the mushroom body; its parameters are in run.json and its name in every trial row."""
+    out = tmp_path / "mb"
+    r = cli("--quiet", "simulate", "homing", "photo-room", "--route", "straight", "-o", out, "--route-length-m", "1",
+            "--home=-2,0", "--representations", "raw", "--size", "48x24", "--max-steps", "3", "--trials", "2",
+            "--memory", "mb", "--mb-kcs", "2000", "--mb-coding", "top-k")
+    assert r.exit_code == 0, r.stderr
+    trials = pd.read_csv(out / "trials.csv")
+    assert trials["memory"].tolist() == ["mb", "mb"] and (trials["steps"] >= 1).all()
+    text = (out / "run.json").read_text()
+    assert '"n_kcs": 2000' in text and '"coding": "top-k"' in text

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from famcli.cli.options import (SPEEDS, InputPath, figure_options, infomax_memory_params, jobs_option, json_option,
-                                model_options, output_option, overwrite_option, smoothing_option, smoothing_spans_option,
+                                memory_params_for, model_options, output_option, overwrite_option, smoothing_option, smoothing_spans_option,
                                 step_option, tie_tolerance_option, top_k_option)
 from famcli.infra.errors import InputError
 
@@ -51,10 +51,9 @@ def _common(f):
 
 
 def _memory_params(memory: str, infomax_units: int, infomax_epochs: int, learning_rate: float, infomax_init: str,
-                   infomax_standardise: bool) -> dict:
-    if memory != "infomax":
-        return {}
-    return infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
+                   infomax_standardise: bool, mb_params: dict) -> dict:
+    infomax = infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
+    return memory_params_for(memory, infomax, mb_params)
 
 
 def _prepare(dataset_path, output, overwrite, names, raw_size, edges_size, normalise, textons_path,
@@ -169,7 +168,7 @@ class _RotationChecks:
 @click.option("--strict", is_flag=True, help="Fail on a place that has to be skipped (gaps, < 360°).")
 @jobs_option
 def rotation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-             patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+             patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
              figure_format, dpi, overwrite, trained_heading,
              step_deg, smoothing, smoothing_spans, tie_tolerance, example_place, strict, jobs, as_json):
     """Familiarity of every heading against the trained view, per place (thesis Table III, Fig. 16).
@@ -185,7 +184,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
     t0 = time.perf_counter()
     _stdout_first(as_json)
     spans, textons_path = smoothing_spans, textons
-    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params)
     checks = _RotationChecks(step_deg, spans, smoothing, example_place, strict)
 
     ds, names, models, notes = _prepare(dataset, output, overwrite, representations, raw_size, edges_size,
@@ -230,7 +229,7 @@ def rotation(dataset, output, representations, memory, crop, raw_size, edges_siz
               help="Largest difference [deg] between a view's heading and --heading.")
 @click.option("--reference", default=None, help="Place of the reference view (default: the centre place).")
 def translation(dataset, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-                patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise,
+                patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params,
                 seed, figure_format, dpi, overwrite, as_json, heading,
                 heading_tolerance, reference):
     """Familiarity of views at one heading over a grid (or scattered places) against a reference view.
@@ -247,7 +246,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
     t0 = time.perf_counter()
     _stdout_first(as_json)
     textons_path = textons
-    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
+    memory_params = _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params)
     if not 0 <= heading_tolerance <= 180:
         raise InputError(f"--heading-tolerance must be in [0, 180] degrees, got {heading_tolerance:g}")
     # The views (places, heading) are chosen before any texton training or encoding, so a bad choice fails first.
@@ -298,7 +297,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 @overwrite_option
 @_JSON
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
           tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, figure_format, dpi, overwrite,
           as_json):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
@@ -341,7 +340,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         info(f"note: by order, query frame i matches reference frame i ± {tolerance_frames}, but REFERENCE has "
              f"{len(ref_ds)} frames and QUERY {len(query_ds)}")
     models, notes = _models(names, ref_ds, raw_size, edges_size, normalise, textons_path, patches_per_image, memory,
-                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise), crop, seed)
+                            _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params), crop, seed)
     t_prep = time.perf_counter() - t0
     n_without = int((~truth.any(axis=1)).sum())
     if n_without == len(query_ds):

@@ -22,7 +22,7 @@ def _selection_options(fn):
 
 
 def _spec(representation, memory, raw_size, edges_size, normalise, textons, patches_per_image, crop, infomax_units,
-          infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed):
+          infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed):
     from famcli.infra.errors import InputError
     from famcli.model import ModelSpec
 
@@ -35,13 +35,13 @@ def _spec(representation, memory, raw_size, edges_size, normalise, textons, patc
     if textons is None and representation == "textons":
         raise InputError("the textons representation needs a texton dictionary: pass --textons DICT.npz "
                          "(made by famcli train-textons)")
-    from famcli.cli.options import infomax_memory_params
+    from famcli.cli.options import infomax_memory_params, memory_params_for
 
-    infomax = (infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
-               if memory == "infomax" else {})
+    infomax = infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
+    params = memory_params_for(memory, infomax, mb_params)
     size = raw_size if representation == "raw" else edges_size
     return ModelSpec(representation, memory, representation_params={"size": size, "patches_per_image": patches_per_image},
-                     memory_params=infomax, crop=crop, seed=seed, normalise=normalise)
+                     memory_params=params, crop=crop, seed=seed, normalise=normalise)
 
 
 def _size_alias(raw_size, edges_size, representation):
@@ -63,7 +63,7 @@ def _size_alias(raw_size, edges_size, representation):
 @deprecated("--epochs", "--infomax-epochs", "infomax_epochs", "build-memory")
 @deprecated("--size", "--raw-size", "raw_size", "build-memory")
 def build_memory(dataset, output, representation, memory, raw_size, edges_size, normalise, textons, patches_per_image,
-                 crop, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, sequences, places,
+                 crop, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, sequences, places,
                  every, seed, overwrite):
     """Encode the frames of DATASET and store them in a familiarity memory (MEMORY.npz).
 
@@ -84,7 +84,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
     kind = memory
     raw_size, edges_size = _size_alias(raw_size, edges_size, representation)
     spec = _spec(representation, memory, raw_size, edges_size, normalise, textons, patches_per_image, crop, infomax_units,
-                 infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed)
+                 infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed)
     ds = Dataset.read(dataset)
     positions = select_frames(ds, sequences, places, every)
     model = build_model(spec.for_frames(*frame_size(ds)), textons=textons)
@@ -97,7 +97,7 @@ def build_memory(dataset, output, representation, memory, raw_size, edges_size, 
         timings_s={"total": time.perf_counter() - t0},
     )
     mem.save(output, overwrite=overwrite)
-    article = "an Infomax" if kind == "infomax" else "a perfect"
+    article = {"infomax": "an Infomax", "mb": "a mushroom-body"}.get(kind, "a perfect")
     info(f"stored {len(positions)} frames of {ds.name} as {article} memory of {rep.describe()} "
          f"({mem.n_features_in_} values per view) in {output}")
 

@@ -16,6 +16,7 @@ option of that name, or one declaring it in its ``library_names`` (:class:`Optio
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -36,7 +37,7 @@ __all__ = [
     "representation_option", "representations_option", "memory_option", "raw_size_option",
     "edges_size_option", "textons_option", "n_textons_option", "patches_per_image_option", "crop_option",
     "infomax_units_option", "infomax_epochs_option", "learning_rate_option", "infomax_options", "model_options", "normalise_option",
-    "infomax_init_option", "infomax_standardise_option", "infomax_memory_params",
+    "infomax_init_option", "infomax_standardise_option", "infomax_memory_params", "mb_options", "memory_params_for",
     "max_pixels_option", "max_frames_option", "top_k_option", "MEMORIES", "REPRESENTATION_NAMES",
     "smoothing_option", "smoothing_spans_option", "tie_tolerance_option",
     "run_options", "add_run_options", "QUIET_HELP", "VERBOSE_HELP", "json_option",
@@ -398,7 +399,7 @@ SPEEDS = _FloatsType("relative speeds", "0.8,1,1.2", metavar="X[,X…]")
 RATE = _RateType()
 ROOM_BOX = _FloatsType("numbers of metres", "-3,3,-2,2,-1.5,1.2", metavar="XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX", count=6)
 ROUTE_KINDS_TYPE = _RouteKindsType()
-MEMORIES = ("perfect", "infomax")
+MEMORIES = ("perfect", "infomax", "mb")
 
 # -- general options -----------------------------------------------------------------------------------
 
@@ -651,15 +652,16 @@ def memory_option(both: bool = False) -> Callable:
     choices = MEMORIES + (("both",) if both else ())
     return click.option("--memory", "memory", type=click.Choice(choices), default="perfect", show_default=True,
                         cls=Option,
-                        help="Familiarity memory: perfect (every view stored, −SSD, thesis eq. 1) or infomax "
-                             "(thesis eqs. 2–4)" + ("; both runs each." if both else "."))
+                        help="Familiarity memory: perfect (every view stored, −SSD, thesis eq. 1), infomax "
+                             "(thesis eqs. 2–4) or mb (the mushroom body of Ardin et al. 2016)"
+                             + ("; both runs perfect and infomax." if both else "."))
 
 
 # The defaults are famcli.model's policy (INFOMAX_RAW_SIZE, FRAME_SIZE and the crop rule).
 raw_size_option = click.option(
     "--raw-size", "raw_size", type=RESIZE, default=None, cls=Option, library_names=("size",),
     help="Raw pixels: resize each view to WxH, or to width W keeping its aspect ratio (Wx) [default: 16x12 with "
-         "Infomax, else 64x36 (cropped: its columns of it)].")
+         "Infomax, 36x10 with mb (Ardin et al. 2016), else 64x36 (cropped: its columns of it)].")
 edges_size_option = click.option(
     "--edges-size", "edges_size", type=RESIZE, default=None, cls=Option,
     help="Edges: resize each view to WxH, or to width W keeping its aspect ratio (Wx) [default: 64x36 (cropped: its "
@@ -736,6 +738,52 @@ def infomax_memory_params(infomax_units: int, infomax_epochs: int, learning_rate
             "init": infomax_init, "standardize": bool(infomax_standardise)}
 
 
+#: The mushroom body's caps: 20,000 KCs in the paper; a thousand times that is a typo (its wiring alone of 10
+#: inputs each would take 800 MB).
+MAX_MB_KCS = 2_000_000
+_MB_OPTIONS = {  # CLI name → library name
+    "mb_kcs": "n_kcs", "mb_inputs_per_kc": "inputs_per_kc", "mb_active_fraction": "active_fraction",
+    "mb_coding": "coding", "mb_depression": "depression",
+}
+
+
+def mb_options(f: Callable) -> Callable:
+    """``--mb-kcs``, ``--mb-inputs-per-kc``, ``--mb-active-fraction``, ``--mb-coding`` and ``--mb-depression``,
+    which reach the command as one ``mb_params`` mapping of the library's names (famcli.memory.MushroomBody)."""
+    @functools.wraps(f)
+    def run(*args, **kwargs):
+        kwargs["mb_params"] = {library: kwargs.pop(cli) for cli, library in _MB_OPTIONS.items()}
+        return f(*args, **kwargs)
+
+    fraction = click.FloatRange(0, 1, min_open=True)
+    for option in reversed([
+        click.option("--mb-kcs", "mb_kcs", type=click.IntRange(1, MAX_MB_KCS), default=20000, show_default=True,
+                     cls=Option, library_names=("n_kcs",), help="mb: Kenyon cells (Ardin et al. 2016: 20,000)."),
+        click.option("--mb-inputs-per-kc", "mb_inputs_per_kc", type=click.IntRange(1, None), default=10,
+                     show_default=True, cls=Option, library_names=("inputs_per_kc",),
+                     help="mb: inputs each Kenyon cell sums, drawn at random from --seed (the paper: 10)."),
+        click.option("--mb-active-fraction", "mb_active_fraction", type=fraction, default=0.01, show_default=True,
+                     cls=Option, library_names=("active_fraction",),
+                     help="mb: the fraction of Kenyon cells a view activates (the paper: about 1 %)."),
+        click.option("--mb-coding", "mb_coding", type=click.Choice(["threshold", "top-k"]), default="threshold",
+                     show_default=True, cls=Option, library_names=("coding",),
+                     help="mb: sparse coding: threshold (the paper's: one threshold, set at training for "
+                          "--mb-active-fraction of the training activations) or top-k (each view's most active "
+                          "Kenyon cells)."),
+        click.option("--mb-depression", "mb_depression", type=fraction, default=1.0, show_default=True,
+                     cls=Option, library_names=("depression",),
+                     help="mb: the fraction by which a training view lowers the output weights of the Kenyon "
+                          "cells it activates (1: to 0, the paper's one-shot learning)."),
+    ]):
+        run = option(run)
+    return run
+
+
+def memory_params_for(memory: str, infomax_params: dict[str, Any], mb_params: dict[str, Any]) -> dict[str, Any]:
+    """The library parameters of the memory ``memory`` from the commands' Infomax and mb options."""
+    return {"infomax": infomax_params, "mb": mb_params}.get(memory, {})
+
+
 _NO_CROP = object()
 
 
@@ -763,7 +811,7 @@ def model_options(many: bool = True, both: bool = False, crop: Any = _NO_CROP, e
     if edges:
         options.append(edges_size_option)
     options.append(normalise_option)
-    options += [textons_option(textons_role), patches_per_image_option, infomax_options, seed_option]
+    options += [textons_option(textons_role), patches_per_image_option, infomax_options, mb_options, seed_option]
 
     def decorate(f: Callable) -> Callable:
         for option in reversed(options):

@@ -19,6 +19,7 @@ from famcli.cli.options import (
     infomax_memory_params,
     jobs_option,
     max_pixels_option,
+    memory_params_for,
     model_options,
     output_option,
     overwrite_option,
@@ -71,7 +72,7 @@ def _model_options(command: str):
 
 
 def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-           learning_rate, infomax_init, infomax_standardise, crop, seed, frame_wh):
+           learning_rate, infomax_init, infomax_standardise, mb_params, crop, seed, frame_wh):
     """One spec per memory and representation; ``frame_wh`` gives a width-only size its height (the views' aspect)."""
     from famcli.model import ModelSpec, check_normalise_applies
 
@@ -79,7 +80,7 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
     per_rep = {"raw": {"size": raw_size, "normalise": normalise}, "edges": {"size": edges_size, "normalise": normalise},
                "textons": {"patches_per_image": patches_per_image}}
     infomax = infomax_memory_params(infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise)
-    return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=infomax if m == "infomax" else {},
+    return [ModelSpec(r, m, representation_params=per_rep.get(r, {}), memory_params=memory_params_for(m, infomax, mb_params),
                       crop=crop, seed=seed).for_frames(*frame_wh) for m in _memories(memory) for r in reps]
 
 
@@ -149,7 +150,7 @@ def _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, inf
 @overwrite_option
 @deprecated("--z", "--height", "height_m", "simulate homing")
 def homing(world_spec, route_spec, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
-           patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+           patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
            strategy, speed_m_s, rate, cpu_scale,
            max_rate_hz, max_turn_rate_deg_s, noise_deg, noise_deg_per_sqrt_s, stop_radius_m, max_steps, budget, start_offset, heading_offset_deg,
            max_lookup_m, trials, jobs, size, hfov_deg, height_m, room_box_m, capture_height_m, window_step_px, scan_width_deg, scan_step_deg,
@@ -203,7 +204,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
     strat = make_strategy(strategy, window_step_px=window_step_px, scan_width_deg=scan_width_deg,
                           scan_step_deg=scan_step_deg)
     specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-                   learning_rate, infomax_init, infomax_standardise, crop, seed, (camera.width, camera.height))
+                   learning_rate, infomax_init, infomax_standardise, mb_params, crop, seed, (camera.width, camera.height))
     run = simulate_homing(world, route_tr, camera, specs, strat, params, rate=rate, cpu_scale=cpu_scale,
                           max_rate_hz=max_rate_hz, n_trials=trials, seed=seed, jobs=jobs, textons=textons, progress=info)
     with atomic_dir(output, overwrite) as tmp:
@@ -247,7 +248,7 @@ def homing(world_spec, route_spec, output, representations, memory, crop, raw_si
 @figure_options(110)
 @overwrite_option
 def route(train, test, output, every, representations, memory, crop, raw_size, edges_size, normalise, textons,
-          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, seed,
+          patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
           window_step_px, figure_format, dpi, overwrite):
     """Open loop: heading error along a recorded traversal of a trained route (window strategy)."""
     import time
@@ -272,7 +273,7 @@ def route(train, test, output, every, representations, memory, crop, raw_size, e
     from famcli.model import frame_size
 
     specs = _specs(reps, memory, raw_size, edges_size, normalise, patches_per_image, infomax_units, infomax_epochs,
-                   learning_rate, infomax_init, infomax_standardise, crop, seed, frame_size(train_ds))
+                   learning_rate, infomax_init, infomax_standardise, mb_params, crop, seed, frame_size(train_ds))
     errors, table, details = route_analysis(
         train_ds, test_ds, every=every, specs=specs, window_step_px=window_step_px, textons=textons,
         seed=seed, progress=lambda it, desc, total: progress(it, desc=desc, total=total))

@@ -48,6 +48,11 @@ _TEMPLATES = Path(__file__).with_name("templates")
 SUPPORTED = {"representation": ("raw", "textons", "hsv", "edges"), "memory": ("perfect", "infomax")}
 _REPRESENTATION_IDS = {"raw": 1, "textons": 2, "hsv": 3, "edges": 4}
 _MEMORY_IDS = {"perfect": 1, "infomax": 2}
+#: Why a memory kind has no export (the one Error: line says it).
+_NOT_EXPORTED = {
+    "mb": "its C template (the Kenyon-cell wiring as index arrays, a top-k or threshold code per window) is not "
+          "written yet; score and simulate it in Python",
+}
 _MAX_DENOMINATOR = 1_000_000  # as famcli.features.crop
 _CHUNK = 8  # windows the C scores together (templates/model.c CHUNK)
 #: The C refuses frames above famcli's own cap (famcli.infra.limits) and wider or higher than this (int sums
@@ -329,7 +334,9 @@ def c_sources(model, name: str = "famcli", provenance: Mapping[str, Any] | None 
         raise ParameterError("representation", f"famcli export c covers the {', '.join(SUPPORTED['representation'])} "
                                                f"representation{'s' * (len(SUPPORTED['representation']) > 1)}, not {rep}")
     if kind not in SUPPORTED["memory"]:
-        raise ParameterError("memory", f"famcli export c covers {' and '.join(SUPPORTED['memory'])} memories, not {kind}")
+        why = _NOT_EXPORTED.get(kind, "no C template is written for it")
+        raise ParameterError("memory", f"famcli export c covers {' and '.join(SUPPORTED['memory'])} memories, not "
+                                       f"{kind}: {why}")
     r = {"raw": _gray_parts, "edges": _gray_parts, "textons": _textons_parts, "hsv": _hsv_parts}[rep](model, P)
     _check_vector_len(model, r["vector_len"])
     m = {"perfect": _perfect_parts, "infomax": _infomax_parts}[kind](model, P, uint8=uint8)

@@ -127,7 +127,7 @@ class MushroomBody(Memory):
     >>> X = np.random.default_rng(0).random((2, 360))
     >>> mb = MushroomBody(coding="top-k").fit(X[:1])
     >>> mb.score_samples(X).tolist()
-    [-0.0, -197.0]
+    [0.0, -197.0]
     """
 
     kind = "mb"
@@ -265,7 +265,8 @@ class MushroomBody(Memory):
         out = np.empty(len(X))
         blocks, step = self._blocks(len(X))
         for a in blocks:
-            out[a : a + step] = -(self._active(X[a : a + step]) @ self.weights_)
+            # 0 − o, not −o: a silent output is familiarity 0, not −0 (which a CSV would print as "-0")
+            out[a : a + step] = np.subtract(0.0, self._active(X[a : a + step]) @ self.weights_)
         return out
 
     def score_rotations(self, X: np.ndarray, width_px: int) -> np.ndarray:
@@ -291,8 +292,11 @@ class MushroomBody(Memory):
 
     # -- persistence ---------------------------------------------------------
     def _arrays(self) -> dict[str, np.ndarray]:
-        return {"wiring": self.wiring_, "weights": self.weights_, "threshold": np.array(self.threshold_),
-                "n_features": np.array(self.n_features_in_), "n_samples_seen": np.array(self.n_samples_seen_)}
+        arrays = {"wiring": self.wiring_, "weights": self.weights_, "n_features": np.array(self.n_features_in_),
+                  "n_samples_seen": np.array(self.n_samples_seen_)}
+        if self.coding == "threshold":  # top-k has no threshold (and a file holds no NaN)
+            arrays["threshold"] = np.array(self.threshold_)
+        return arrays
 
     @classmethod
     def _from_arrays(cls, params: dict, arrays: dict[str, np.ndarray], representation) -> "MushroomBody":
@@ -309,9 +313,7 @@ class MushroomBody(Memory):
             raise ValueError(f"weights of shape {weights.shape} are not {mem.n_kcs} numbers in [0, 1]")
         mem.wiring_ = wiring.astype(np.int32)
         mem.weights_ = weights.astype(np.float64)
-        mem.threshold_ = float(arrays["threshold"])
-        if mem.coding == "threshold" and not np.isfinite(mem.threshold_):
-            raise ValueError(f"threshold {mem.threshold_} is not a finite number")
+        mem.threshold_ = float(arrays["threshold"]) if mem.coding == "threshold" else float("nan")
         mem.n_features_in_ = n_features
         mem.n_samples_seen_ = int(arrays["n_samples_seen"])
         if mem.n_samples_seen_ < 1:
