@@ -192,3 +192,12 @@ def test_damaged_files_are_refused(tmp_path):
 def test_bad_parameters_are_refused_by_fit(params, words):
     with pytest.raises(ParameterError, match=words):
         MushroomBody(**params).fit(np.ones((2, 40)))
+
+
+def test_top_k_ties_go_to_the_lower_kc_index():
+    from famcli.memory.mushroom_body import sparse_code
+
+    A = np.array([[1.0, 3, 3, 3, 0], [5.0, 3, 3, 3, 0], [1.0, 2, 3, 4, 5], [2.0, 2, 2, 2, 2]])
+    got = sparse_code(A, "top-k", 2, np.nan)
+    np.testing.assert_array_equal(got, [[0, 1, 1, 0, 0], [1, 1, 0, 0, 0], [0, 0, 0, 1, 1], [1, 1, 0, 0, 0]])
+    np.testing.assert_array_equal(sparse_code(A, "threshold", 2, 2.5), A > 2.5)

@@ -150,11 +150,11 @@ def test_same_option_same_type_and_help_in_every_command():
     assert not problems, "\n".join(problems)
 
 
-def test_memory_choices_share_the_two_memories():
+def test_memory_choices_share_the_three_memories():
     for path in ("build-memory", "analyze rotation", "analyze translation", "analyze route", "simulate homing",
                  "simulate route"):
         choices = set(_visible_options(LEAVES[path])["--memory"].type.choices)
-        assert {"perfect", "infomax"} <= choices <= {"perfect", "infomax", "both"}, path
+        assert {"perfect", "infomax", "mb"} <= choices <= {"perfect", "infomax", "mb", "both"}, path
 
 
 MODEL_OPTIONS = {"--memory", "--crop", "--raw-size", "--edges-size", "--textons", "--patches-per-image",

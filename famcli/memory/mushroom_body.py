@@ -39,7 +39,7 @@ import numpy as np
 from famcli.infra.errors import ParameterError
 from famcli.memory.base import Memory, check_vectors
 
-__all__ = ["MushroomBody", "MB_CODINGS", "kc_activations", "sparse_code"]
+__all__ = ["MushroomBody", "MB_CODINGS", "kc_activations", "kc_matrix", "sparse_code"]
 
 #: The sparse codings :class:`MushroomBody` knows (module docstring).
 MB_CODINGS = ("threshold", "top-k")
@@ -56,17 +56,25 @@ def _is_real(v: Any) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) and np.isfinite(v)
 
 
-def kc_activations(X: np.ndarray, wiring: np.ndarray) -> np.ndarray:
+def kc_matrix(wiring: np.ndarray, n_features: int):
+    """The wiring as a sparse (n_kcs, n_features) 0/1 matrix (scipy CSR): row k holds KC k's inputs."""
+    from scipy import sparse
+
+    n_kcs, per = wiring.shape
+    return sparse.csr_matrix((np.ones(wiring.size), wiring.ravel(), np.arange(0, wiring.size + 1, per)),
+                             shape=(n_kcs, n_features))
+
+
+def kc_activations(X: np.ndarray, wiring: np.ndarray, matrix=None) -> np.ndarray:
     """KC inputs ``A[i, k] = Σ_j X[i, wiring[k, j]]`` (n, n_kcs) float64, summed over j in order.
 
-    One gather per input slot (``inputs_per_kc`` passes over an (n, n_kcs) array), not an
-    (n, n_kcs, inputs_per_kc) temporary.
+    One sparse product (the wiring's :func:`kc_matrix`, or ``matrix`` if given) with the views as columns:
+    scipy adds each KC's inputs in the wiring's order, so the sums are a loop over j's, bit for bit, at
+    about a third of the time of one gather per input slot (famcli/bench/bench_memory.py).
     """
-    X = np.asarray(X, dtype=np.float64)
-    A = X[:, wiring[:, 0]]
-    for j in range(1, wiring.shape[1]):
-        A += X[:, wiring[:, j]]
-    return A
+    if matrix is None:
+        matrix = kc_matrix(wiring, np.shape(X)[1])
+    return (matrix @ np.ascontiguousarray(np.asarray(X, dtype=np.float64).T)).T
 
 
 def sparse_code(A: np.ndarray, coding: str, n_active: int, threshold: float) -> np.ndarray:
@@ -80,11 +88,16 @@ def sparse_code(A: np.ndarray, coding: str, n_active: int, threshold: float) -> 
     n_kcs = A.shape[1]
     if n_active >= n_kcs:
         return np.ones(A.shape, dtype=bool)
+    A = np.ascontiguousarray(A)  # rows in memory order: the partition runs along them
     kth = np.partition(A, n_kcs - n_active, axis=1)[:, n_kcs - n_active][:, None]  # each row's k-th largest
-    above = A > kth
-    ties = A == kth
-    room = n_active - above.sum(axis=1, keepdims=True)
-    return above | (ties & (np.cumsum(ties, axis=1) <= room))
+    active = A >= kth
+    over = np.flatnonzero(active.sum(axis=1) > n_active)  # rows whose ties at the k-th value do not all fit
+    if len(over):
+        rows = A[over]
+        ties = rows == kth[over]
+        room = n_active - (rows > kth[over]).sum(axis=1, keepdims=True)
+        active[over] = (rows > kth[over]) | (ties & (np.cumsum(ties, axis=1) <= room))
+    return active
 
 
 class MushroomBody(Memory):
@@ -198,8 +211,18 @@ class MushroomBody(Memory):
         step = max(1, _BLOCK_VALUES // self.n_kcs)
         return range(0, n, step), step
 
+    def _kc_matrix(self):
+        """:func:`kc_matrix` of the wiring, made once per wiring (fit and load replace the wiring)."""
+        cache = getattr(self, "_matrix_cache", None)
+        if cache is None or cache[0] is not self.wiring_:
+            cache = self._matrix_cache = (self.wiring_, kc_matrix(self.wiring_, self.n_features_in_))
+        return cache[1]
+
+    def _activations(self, X: np.ndarray) -> np.ndarray:
+        return kc_activations(X, self.wiring_, self._kc_matrix())
+
     def _active(self, X: np.ndarray) -> np.ndarray:
-        return sparse_code(kc_activations(X, self.wiring_), self.coding, self.n_active, self.threshold_)
+        return sparse_code(self._activations(X), self.coding, self.n_active, self.threshold_)
 
     # -- fitting -------------------------------------------------------------
     def fit(self, X: np.ndarray, y: None = None) -> "MushroomBody":
@@ -230,7 +253,7 @@ class MushroomBody(Memory):
         kept = np.empty(0)
         blocks, step = self._blocks(len(X))
         for a in blocks:
-            values = np.concatenate([kept, kc_activations(X[a : a + step], self.wiring_).ravel()])
+            values = np.concatenate([kept, self._activations(X[a : a + step]).ravel()])
             if values.size > m + 1:
                 values = np.partition(values, values.size - m - 1)[values.size - m - 1 :]
             kept = values
@@ -238,7 +261,7 @@ class MushroomBody(Memory):
 
     def _activation_min(self, X: np.ndarray) -> float:
         blocks, step = self._blocks(len(X))
-        return min(float(kc_activations(X[a : a + step], self.wiring_).min()) for a in blocks)
+        return min(float(self._activations(X[a : a + step]).min()) for a in blocks)
 
     def partial_fit(self, X: np.ndarray, y: None = None) -> "MushroomBody":
         """Learn X as well, with the wiring and threshold kept (fits if unfitted)."""
