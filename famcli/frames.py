@@ -222,7 +222,7 @@ def score_frames(model: FamiliarityModel, dataset, indices: Sequence[int] | None
     ``vectors``: the selected frames already encoded by :func:`encode_dataset`
     (not encoded again).
     """
-    from famcli.memory.perfect import PerfectMemory
+    from famcli.memory.perfect import scores_by_stored_views
 
     memory = model.memory
     positions = _positions(dataset, indices)
@@ -232,7 +232,7 @@ def score_frames(model: FamiliarityModel, dataset, indices: Sequence[int] | None
         raise ParameterError("vectors", f"vectors has {len(X)} rows for {len(positions)} selected frames")
     check_compatible(memory, None, X.shape[1])
     table = _table(dataset, positions)
-    if isinstance(memory, PerfectMemory):
+    if scores_by_stored_views(memory):
         rows, score = memory.nearest(X)
         table["familiarity"] = score
         table["nearest_stored"] = rows
@@ -250,21 +250,23 @@ def score_rotations(model: FamiliarityModel, dataset, indices: Sequence[int] | N
     Needs a memory of ``raw`` vectors stored without a crop (full 360°
     panoramas). A perfect memory gives the columns of :func:`score_frames`
     (familiarity = minus the smallest difference over stored panoramas and
-    rotations); an Infomax memory gives the highest familiarity over the
-    rotations (eq. 2; ``metric`` does not apply). Both add ``best_shift_px``
+    rotations); another memory with ``score_rotations`` (Infomax, the mushroom
+    body, a plugin's) gives the highest familiarity over the rotations
+    (``metric`` does not apply). Both add ``best_shift_px``
     (the roll of the frame's columns that scores best) and
     ``best_heading_offset_deg`` (the frame's heading relative to the stored
     panorama, or to the heading the memory was trained facing,
     counter-clockwise positive, in [−180, 180); docs/architecture.md §3).
     """
-    from famcli.memory.infomax import Infomax
-    from famcli.memory.perfect import PerfectMemory
+    from famcli.memory.perfect import scores_by_stored_views
     from famcli.memory.rotation import RotationScanner, shift_to_heading_offset_deg
     from famcli.infra.progress import progress
 
     memory = model.memory
-    if not isinstance(memory, (PerfectMemory, Infomax)):
-        raise ParameterError("memory", f"rotation scans need a perfect or Infomax memory (this one is {memory.kind})")
+    by_stored = scores_by_stored_views(memory)  # the perfect memory's scan: the stored view, and any metric
+    if not by_stored and not callable(getattr(memory, "score_rotations", None)):
+        raise ParameterError("memory", f"rotation scans need a memory with score_rotations (perfect, Infomax, mb); "
+                                       f"this one is {memory.kind}")
     params = memory.representation or {}
     if params.get("name") != "raw":
         raise ParameterError("representation", f"rotation scans compare raw pixels; the memory holds "
@@ -282,7 +284,7 @@ def score_rotations(model: FamiliarityModel, dataset, indices: Sequence[int] | N
     positions = _positions(dataset, indices)
     X = encode_dataset(dataset, model, indices=positions, chunk_size=chunk_size)
     check_compatible(memory, None, X.shape[1])
-    if isinstance(memory, Infomax):
+    if not by_stored:
         F = np.empty((len(X), w))
         step = max(1, chunk_size)
         blocks = range(0, len(X), step)

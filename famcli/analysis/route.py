@@ -306,13 +306,13 @@ def score_matrix(new_memory: Callable[[], Any], reference_vectors, query_vectors
     -------
     ndarray (n_queries, n_reference) float32
     """
-    from famcli.memory.perfect import PerfectMemory
+    from famcli.memory.perfect import scores_by_stored_views
     from famcli.infra.progress import progress
 
     R = np.asarray(reference_vectors, dtype=np.float32)
     Q = np.asarray(query_vectors, dtype=np.float32)
     memory = new_memory()
-    if isinstance(memory, PerfectMemory):
+    if scores_by_stored_views(memory):
         return (0.0 - memory.fit(R).ssd(Q)).astype(np.float32)
     shared = memory.get_params().get("standardize", False)
     if shared:
@@ -339,9 +339,9 @@ def stored_score_matrix(memory, vectors) -> np.ndarray:
         (``memory``) for any other memory: an Infomax network gives one
         familiarity per view, not one per stored view.
     """
-    from famcli.memory.perfect import PerfectMemory
+    from famcli.memory.perfect import scores_by_stored_views
 
-    if not isinstance(memory, PerfectMemory):
+    if not scores_by_stored_views(memory):
         raise ParameterError("memory", f"a familiarity per stored view needs a perfect memory; this one is "
                                        f"{getattr(memory, 'kind', type(memory).__name__)}, which gives one "
                                        "familiarity per view")

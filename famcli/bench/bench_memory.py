@@ -225,6 +225,48 @@ def _infomax_rotation(table: BenchTable, quick: bool) -> None:
                        "time (time.process_time) of the same call, which other jobs on the machine affect less.")
 
 
+def _mb(table: BenchTable, quick: bool) -> None:
+    """The mushroom body (paper defaults: 20,000 KCs of 10 inputs, 1 % active) against Infomax (M = 200) on the
+    same inputs, and against a plain reference (a dense 0/1 connectivity matrix, one product, a stable sort)."""
+    from famcli.memory.mushroom_body import MushroomBody
+
+    for w, h in ((36, 10), (16, 12)):
+        rng = np.random.default_rng(5)
+        d = w * h
+        train, step = rng.random((60, d)).astype(np.float32), rng.random((43, d)).astype(np.float32)
+        im = Infomax(n_novelty=200, epochs=2).fit(train)
+        for coding in ("threshold", "top-k"):
+            mb = MushroomBody(coding=coding).fit(train)
+            dense = np.zeros((mb.n_kcs, d))
+            np.put_along_axis(dense, mb.wiring_.astype(np.intp), 1.0, axis=1)
+
+            def reference(mb=mb, dense=dense, coding=coding):  # the model as written, on the 43 views
+                A = step.astype(np.float64) @ dense.T
+                if coding == "threshold":
+                    on = A > mb.threshold_
+                else:
+                    order = np.argsort(-A, axis=1, kind="stable")[:, : mb.n_active]
+                    on = np.zeros(A.shape, dtype=bool)
+                    np.put_along_axis(on, order, True, axis=1)
+                return -(on @ mb.weights_)
+
+            assert np.array_equal(reference(), mb.score_samples(step))
+            views = step[:10]
+            t_mb, t_im, t_ref, s_mb, s_im = alternating_medians(
+                [lambda: mb.score_samples(step), lambda: im.score_samples(step), reference,
+                 lambda: mb.score_rotations(views, w), lambda: im.score_rotations(views, w)],
+                repeat=3 if quick else 7, min_time_s=0.05)
+            table.add(f"mb ({coding}) window step: 43 views of {w}×{h}, 20,000 KCs", _ms(t_mb),
+                      f"Infomax M=200 {_ms(t_im)}; the plain reference {_ms(t_ref)}",
+                      f"{t_mb / t_im:.0f}× Infomax, {t_ref / t_mb:.1f}× faster than the reference",
+                      "≤ Infomax", t_mb <= t_im)
+            table.add(f"mb ({coding}) rotation scan: 10 views × {w} rotations", _ms(s_mb),
+                      f"Infomax M=200 {_ms(s_im)}", f"{s_mb / s_im:.0f}× Infomax", "≤ Infomax", s_mb <= s_im)
+    table.notes.append("mb against Infomax: a view costs the mushroom body 200,000 additions (20,000 KCs × 10 inputs) "
+                       "and a selection over 20,000 activations, Infomax 200 × N multiply-adds in BLAS; a rotation "
+                       "scan repeats the mushroom body's work per rotation, where Infomax's is one FFT product.")
+
+
 _RSS_CHILD = r"""
 import json, resource, sys, numpy as np
 from famcli.features.raw import RawPixels
@@ -279,6 +321,7 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     _rotation(table, quick)
     _infomax(table, quick)
     _infomax_rotation(table, quick)
+    _mb(table, quick)
     _rss(table, quick)
     table.notes.append(f"1-minute load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end "
                        f"({os.cpu_count()} CPUs): other work on the machine slows every column alike.")

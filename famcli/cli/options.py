@@ -647,10 +647,29 @@ def representations_option(default: str = "raw,textons,hsv") -> Callable:
                         show_default=True, cls=Option, help=_REPRESENTATIONS_HELP)
 
 
+class _MemoryChoice(click.Choice):
+    """The memory kinds famcli knows when a value is parsed: the built-ins and the plugins (famcli.infra.plugins)."""
+
+    def __init__(self, both: bool):
+        self._both = both
+        super().__init__(MEMORIES)
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        from famcli.memory.base import memory_kinds
+
+        built_in = [m for m in MEMORIES if m in memory_kinds()]
+        return (*built_in, *sorted(set(memory_kinds()) - set(MEMORIES)), *(("both",) if self._both else ()))
+
+    @choices.setter
+    def choices(self, value) -> None:  # click.Choice's __init__ sets it; the registry decides
+        pass
+
+
 def memory_option(both: bool = False) -> Callable:
-    """``--memory``: perfect memory or Infomax (``both``: run each, where a command compares them)."""
-    choices = MEMORIES + (("both",) if both else ())
-    return click.option("--memory", "memory", type=click.Choice(choices), default="perfect", show_default=True,
+    """``--memory``: perfect memory, Infomax, the mushroom body or a plugin's memory (``both``: run perfect and
+    Infomax, where a command compares them)."""
+    return click.option("--memory", "memory", type=_MemoryChoice(both), default="perfect", show_default=True,
                         cls=Option,
                         help="Familiarity memory: perfect (every view stored, −SSD, thesis eq. 1), infomax "
                              "(thesis eqs. 2–4) or mb (the mushroom body of Ardin et al. 2016)"

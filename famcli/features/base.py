@@ -140,15 +140,21 @@ class Representation(abc.ABC):
         return self.name
 
 
-def representation_names() -> list[str]:
-    from famcli import features  # noqa: F401  (importing registers the built-ins)
+def _load_registry() -> None:
+    """The built-ins (importing famcli.features registers them) and the plugins of ``famcli.representations``."""
+    from famcli import features  # noqa: F401
+    from famcli.infra.plugins import REPRESENTATIONS, check_plugin_class, load_plugins
 
+    load_plugins(REPRESENTATIONS, lambda name, obj: check_plugin_class(name, obj, Representation, "name", REGISTRY))
+
+
+def representation_names() -> list[str]:
+    _load_registry()
     return sorted(REGISTRY)
 
 
 def _lookup(name: str) -> type[Representation]:
-    from famcli import features  # noqa: F401  (importing registers the built-ins)
-
+    _load_registry()
     if name not in REGISTRY:
         raise ParameterError("representation",
                              f"unknown representation {name!r} (known: {', '.join(sorted(REGISTRY))})")

@@ -96,7 +96,9 @@ class Memory(abc.ABC):
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if cls.kind:
+        # famcli's own kinds register as they are defined; another package's through its entry point
+        # (famcli.infra.plugins), which checks its interface and that its name is free.
+        if cls.kind and cls.__module__.startswith("famcli."):
             _REGISTRY[cls.kind] = cls
 
     def __init__(self, representation: dict[str, Any] | None = None):
@@ -305,8 +307,11 @@ def _check_metadata(path, metadata: dict) -> None:
 
 
 def _kinds() -> dict[str, type[Memory]]:
-    import famcli.memory  # noqa: F401  (importing the package registers the built-in kinds)
+    """The built-in kinds (importing famcli.memory registers them) and the plugins of ``famcli.memories``."""
+    import famcli.memory  # noqa: F401
+    from famcli.infra.plugins import MEMORIES, check_plugin_class, load_plugins
 
+    load_plugins(MEMORIES, lambda name, obj: check_plugin_class(name, obj, Memory, "kind", _REGISTRY))
     return dict(_REGISTRY)
 
 

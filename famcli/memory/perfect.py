@@ -19,7 +19,7 @@ from famcli.infra.blas import SMALL_PRODUCT, one_blas_thread
 from famcli.infra.errors import ParameterError
 from famcli.memory.base import Memory, check_vectors
 
-__all__ = ["PerfectMemory"]
+__all__ = ["PerfectMemory", "scores_by_stored_views"]
 
 # Products below this many multiply-adds run on one BLAS thread (famcli/infra/blas.py).
 _SMALL_PRODUCT = SMALL_PRODUCT
@@ -27,6 +27,13 @@ _SMALL_PRODUCT = SMALL_PRODUCT
 _STORED_BLOCK = 8192
 # Chunk the queries so that one chunk's (n_query x n_stored) distance block stays ~32 MB.
 _BLOCK_ELEMENTS = 1 << 23
+
+
+def scores_by_stored_views(memory) -> bool:
+    """Whether ``memory`` scores as the perfect memory does, −SSD to its nearest stored view, so that the
+    stored view and the SSD to every stored view mean something (a subclass that scores otherwise, as a
+    plugin may, is scored through its own ``score_samples``)."""
+    return isinstance(memory, PerfectMemory) and type(memory).score_samples is PerfectMemory.score_samples
 
 
 class PerfectMemory(Memory):
