@@ -786,9 +786,9 @@ def mb_options(f: Callable) -> Callable:
                      help="mb: the fraction of Kenyon cells a view activates (the paper: about 1 %)."),
         click.option("--mb-coding", "mb_coding", type=click.Choice(["threshold", "top-k"]), default="threshold",
                      show_default=True, cls=Option, library_names=("coding",),
-                     help="mb: sparse coding: threshold (the paper's: one threshold, set at training for "
-                          "--mb-active-fraction of the training activations) or top-k (each view's most active "
-                          "Kenyon cells)."),
+                     help="mb: sparse coding: threshold (the paper's: one threshold, set at training so that the "
+                          "active fraction of the training activations exceed it) or top-k (each view's most "
+                          "active Kenyon cells)."),
         click.option("--mb-depression", "mb_depression", type=fraction, default=1.0, show_default=True,
                      cls=Option, library_names=("depression",),
                      help="mb: the fraction by which a training view lowers the output weights of the Kenyon "
