@@ -41,6 +41,7 @@ import click
 from famcli.infra.errors import FamcliError, InputError, ParameterError
 from famcli.infra.progress import info
 from famcli.reproduction.checks import verify_results
+from famcli.reproduction.memories_study import run_memories
 from famcli.reproduction.report import EXPECTED_WARNINGS, THESIS_TABLES, _per_place, measure_rates, write_report
 
 __all__ = ["main", "run", "verify_results", "THESIS_TABLES", "THESIS_HOMING"]
@@ -588,6 +589,8 @@ def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expecte
     r = _Run(out, QUICK if quick else FULL)
     room = _photo_room(r)
     r.sections["recording"] = room["recording"]
+    with r.step("memories: the mushroom body beside perfect memory and Infomax"):
+        r.sections["memories"] = run_memories(_famcli, out, room["arena"], room["recording"] / "translation")
     _photo_room_sim(r)
     hall = _sports_hall(r)
     _homing(r, room, hall)

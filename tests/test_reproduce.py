@@ -232,3 +232,33 @@ def test_readme_commands_are_makefile_targets():
         assert cmd in targets, f"README mentions make {cmd}, which the Makefile lacks"
     dry = subprocess.run(["make", "-n", "reproduce", "QUICK=1"], cwd=ROOT, capture_output=True, text=True)
     assert dry.returncode == 0 and "famcli.reproduce" in dry.stdout and "--quick" in dry.stdout
+
+
+@pytest.mark.slow  # a whole pipeline (make test runs it; -m 'not slow' skips it)
+def test_quick_reproduce_sets_the_mushroom_body_beside_the_thesiss_memories(quick_results):
+    """REPORT.md's section beyond the thesis: one row per memory, each BoA average the mean of its run's places
+    (places.csv) with a bootstrap interval around it, and the words made from those numbers."""
+    out = quick_results
+    report = (out / "REPORT.md").read_text()
+    section = report.split("## Beyond the thesis: the mushroom body beside perfect memory and Infomax", 1)[1]
+    section = section.split("\n## ", 1)[0]
+    folders = {"perfect memory": "perfect", "Infomax (M = 200, 500 epochs)": "infomax",
+               "mushroom body, threshold (the paper's)": "mb-threshold", "mushroom body, top-k": "mb-top-k"}
+    boas, intervals = {}, {}
+    for label, key in folders.items():
+        places = list(csv.DictReader(open(out / "memories" / f"rotation-{key}" / "places.csv")))
+        assert len(places) == 9  # QUICK's 3×3 grid
+        run_json = json.loads((out / "memories" / f"rotation-{key}" / "run.json").read_text())
+        assert '"size": [36, 10]' in json.dumps(run_json)  # one input for every memory
+        boas[label] = sum(float(p["boa_pct"]) for p in places) / len(places)
+        row = next(line for line in section.splitlines() if line.startswith(f"| {label} |"))
+        cell = row.split("|")[3].strip()
+        value, low, high = (float(v) for v in re.match(r"([\d.]+) \[([\d.]+), ([\d.]+)\]", cell).groups())
+        assert value == pytest.approx(boas[label], abs=0.05) and low <= value <= high
+        intervals[label] = (low, high)
+    p_low, p_high = intervals["perfect memory"]
+    for label in ("mushroom body, threshold (the paper's)", "mushroom body, top-k"):
+        low, high = intervals[label]
+        apart = "do not overlap" if high < p_low or low > p_high else "overlap, so these places do not tell them apart"
+        assert (f"{label}: BoA average {boas[label]:.1f} %, " in section
+                and f"the perfect memory's {boas['perfect memory']:.1f} % (the intervals {apart})" in section)

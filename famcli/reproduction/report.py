@@ -353,6 +353,10 @@ def _simulation_sections(out: Path, sections: dict) -> list[str]:
                                  (trans, "cyberzoo", "photo room, Cyberzoo layout")):
         for fig in _figures(folder):
             body.append(_figure_md(out, fig, f"{label} — " + _scene_caption(scene, fig)))
+    if "memories" in sections:
+        from famcli.reproduction.memories_study import memories_section
+
+        body += memories_section(sections["memories"])
     return body
 
 
