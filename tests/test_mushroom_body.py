@@ -201,3 +201,18 @@ def test_top_k_ties_go_to_the_lower_kc_index():
     got = sparse_code(A, "top-k", 2, np.nan)
     np.testing.assert_array_equal(got, [[0, 1, 1, 0, 0], [1, 1, 0, 0, 0], [0, 0, 0, 1, 1], [1, 1, 0, 0, 0]])
     np.testing.assert_array_equal(sparse_code(A, "threshold", 2, 2.5), A > 2.5)
+
+
+def test_the_homing_figure_has_a_panel_per_memory_flown():
+    """The thesis's memories first, then the mushroom body, then a plugin's (by name): one titled panel each."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import pandas as pd
+
+    from famcli.report.homing_figures import plot_homing_paths
+
+    rows = [dict(trial=0, strategy="window", representation="raw", memory=m, x=float(k), y=0.0)
+            for m in ("zz-plugin", "mb", "perfect") for k in range(3)]
+    fig = plot_homing_paths([0.0, 1.0], [0.0, 0.0], pd.DataFrame(rows))
+    assert [ax.get_title() for ax in fig.axes] == ["perfect memory", "mushroom body", "zz-plugin"]

@@ -46,7 +46,8 @@ def plot_homing_paths(
 
     from famcli.report.figures import _panels, save_figure
 
-    memories = [m for m in ("perfect", "infomax") if m in set(trajectories["memory"])] or sorted(set(trajectories["memory"]))
+    flown = set(trajectories["memory"])  # one panel each: the thesis's two memories first, then mb and plugins'
+    memories = [m for m in ("perfect", "infomax", "mb") if m in flown] + sorted(flown - {"perfect", "infomax", "mb"})
     reps = list(dict.fromkeys(trajectories["representation"]))
     fig, axes = _panels(ax, 1, len(memories), (4.6 * len(memories), 4.4), sharex=True, sharey=True)
     rx, ry = np.asarray(route_x_m, float), np.asarray(route_y_m, float)
@@ -67,7 +68,7 @@ def plot_homing_paths(
         if bounds is not None:
             xmin, xmax, ymin, ymax = bounds
             ax.add_patch(mpatches.Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, color="0.5", lw=1))
-        ax.set_title({"perfect": "perfect memory", "infomax": "Infomax"}.get(mem, mem))
+        ax.set_title({"perfect": "perfect memory", "infomax": "Infomax", "mb": "mushroom body"}.get(mem, mem))
         ax.set_xlabel("x (m)")
         ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
