@@ -90,7 +90,10 @@ bench: $(STAMP)
 MUTANTS ?=
 MUTANT_JOBS ?= 2
 SHARED_DATASETS ?= $(abspath $(CURDIR)/../shared/datasets)
+# mutants/ is made afresh: mutmut re-copies changed Python files only, so a kept copy would test the old C
+# templates (famcli/export/templates) against new code.
 mutants: $(STAMP)
+	rm -rf mutants
 	OMP_NUM_THREADS=1 CI=true FAMCLI_MUTANTS=1 FAMCLI_SHARED_DATASETS=$(SHARED_DATASETS) $(VENV)/bin/mutmut run --max-children $(MUTANT_JOBS) $(MUTANTS) \
 		> mutants.log 2>&1 || (tail -n 20 mutants.log; exit 1)
 	@printf "%-28s %7s %7s %8s %7s\n" module killed timeout survived score

@@ -337,3 +337,16 @@ def test_mushroom_body_export_is_refused_with_the_reason(arena, tmp_path, cli):
     assert_user_error(r, "famcli export c covers perfect and infomax memories, not mb:",
                       "not written yet; score and simulate it in Python")
     assert not (tmp_path / "c").exists() and mem.read_bytes() == before
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--mb-inputs-per-kc", "400"], ["--mb-inputs-per-kc 400 is more than the 360 values of a vector",
+                                     "choose at most 360"]),
+    (["--mb-active-fraction", "0"], ["Invalid value for '--mb-active-fraction'"]),
+    (["--mb-depression", "1.5"], ["Invalid value for '--mb-depression'"]),
+    (["--mb-coding", "winners"], ["Invalid value for '--mb-coding'"]),
+], ids=["inputs-over-length", "fraction-zero", "depression-over-one", "coding-unknown"])
+def test_mushroom_body_bad_options(arena, tmp_path, cli, args, words):
+    r = cli("build-memory", arena, "-o", tmp_path / "mb.npz", "--representation", "raw", "--memory", "mb", *args)
+    assert_user_error(r, *words)
+    assert not (tmp_path / "mb.npz").exists()
