@@ -99,17 +99,19 @@ def test_equals_a_plain_reference_on_random_views(coding, depression):
         assert (got[:3] == 0).all() and (got[3:] < 0).all()
 
 
-def test_threshold_from_blocks_equals_the_full_sort(monkeypatch):
+@pytest.mark.parametrize("n_kcs, fraction", [(90, 0.07), (100, 0.05)], ids=["m-over-blocks", "m-one-block"])
+def test_threshold_from_blocks_equals_the_full_sort(monkeypatch, n_kcs, fraction):
     # the threshold keeps only the m + 1 largest activations across blocks; tiny blocks must give the full sort's
+    # (the second case: m = 200, exactly one block of two views of 100 KCs)
     import famcli.memory.mushroom_body as mbmod
 
     rng = np.random.default_rng(1)
     X = rng.random((40, 30))
-    whole = MushroomBody(n_kcs=90, inputs_per_kc=4, active_fraction=0.07).fit(X)
-    monkeypatch.setattr(mbmod, "_BLOCK_VALUES", 200)  # two views a block
-    blocked = MushroomBody(n_kcs=90, inputs_per_kc=4, active_fraction=0.07).fit(X)
+    whole = MushroomBody(n_kcs=n_kcs, inputs_per_kc=4, active_fraction=fraction).fit(X)
+    monkeypatch.setattr(mbmod, "_BLOCK_VALUES", 200)  # two views a block (90 KCs: two views too)
+    blocked = MushroomBody(n_kcs=n_kcs, inputs_per_kc=4, active_fraction=fraction).fit(X)
     values = np.sort(mbmod.kc_activations(X, whole.wiring_).ravel())
-    m = round(0.07 * values.size)
+    m = round(fraction * values.size)
     assert whole.threshold_ == blocked.threshold_ == values[values.size - m - 1]
     assert ((mbmod.kc_activations(X, whole.wiring_) > whole.threshold_).sum() == m)  # no ties in random data
     np.testing.assert_array_equal(whole.weights_, blocked.weights_)
@@ -148,6 +150,7 @@ def test_file_round_trip(tmp_path, coding):
                       random_state=9).fit(X)
     again = load_memory(save_memory(mb, tmp_path / "mb.npz"))
     assert type(again) is MushroomBody and again.get_params() == mb.get_params()
+    assert again.wiring_.dtype == np.int32 and again.representation is None
     np.testing.assert_array_equal(again.score_samples(X), mb.score_samples(X))
     np.testing.assert_array_equal(again.weights_, mb.weights_)
     assert again.threshold_ == mb.threshold_ if coding == "threshold" else np.isnan(again.threshold_)
@@ -188,6 +191,8 @@ def test_damaged_files_are_refused(tmp_path):
     (dict(depression=1.5), r"depression must be a fraction in \(0, 1\]"),
     (dict(coding="k-winners"), "unknown sparse coding 'k-winners' \\(known: threshold, top-k\\)"),
     (dict(inputs_per_kc=41), "inputs_per_kc 41 is more than the 40 values of a vector: choose at most 40"),
+    (dict(random_state=1.5), "random_state must be a whole number or None, got 1.5"),
+    (dict(active_fraction=True), r"active_fraction must be a fraction in \(0, 1\], got True"),
 ])
 def test_bad_parameters_are_refused_by_fit(params, words):
     with pytest.raises(ParameterError, match=words):
@@ -216,3 +221,87 @@ def test_the_homing_figure_has_a_panel_per_memory_flown():
             for m in ("zz-plugin", "mb", "perfect") for k in range(3)]
     fig = plot_homing_paths([0.0, 1.0], [0.0, 0.0], pd.DataFrame(rows))
     assert [ax.get_title() for ax in fig.axes] == ["perfect memory", "mushroom body", "zz-plugin"]
+
+
+def test_a_one_view_memory_with_every_input_wired_round_trips(tmp_path):
+    """The edge cases a file may hold: one learned view, KCs that sum every input, a representation record."""
+    X = np.random.default_rng(8).random((1, 4))
+    mb = MushroomBody(n_kcs=5, inputs_per_kc=4, active_fraction=0.4, coding="top-k",
+                      representation={"name": "raw", "size": [2, 2]}).fit(X)
+    again = load_memory(save_memory(mb, tmp_path / "one.npz"))
+    assert again.representation == {"name": "raw", "size": [2, 2]} and again.n_samples_seen_ == 1
+    np.testing.assert_array_equal(again.score_samples(X), [0.0])
+    assert np.isnan(mb.threshold_)  # top-k has no threshold
+
+
+@pytest.mark.parametrize("arrays, words", [
+    (lambda mb: {"wiring": np.where(mb.wiring_ == mb.wiring_[0, 0], -1, mb.wiring_)}, "names inputs outside"),
+    (lambda mb: {"weights": np.full(199, 0.5)}, r"weights of shape \(199,\) are not 200 numbers"),
+    (lambda mb: {"weights": np.full(200, -0.5)}, r"weights of shape \(200,\) are not 200 numbers in \[0, 1\]"),
+], ids=["negative-input", "weights-short", "weights-negative"])
+def test_more_damaged_files_are_refused(tmp_path, arrays, words):
+    X = np.random.default_rng(4).random((6, 40))
+    mb = MushroomBody(n_kcs=200, inputs_per_kc=3, active_fraction=0.05).fit(X)
+    path = save_memory(mb, tmp_path / "mb.npz")
+    with np.load(path, allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files}
+    np.savez(tmp_path / "bad.npz", **{**data, **arrays(mb)})
+    with pytest.raises(InputError, match=words):
+        load_memory(tmp_path / "bad.npz")
+
+
+def test_the_memory_estimate_is_the_wiring_the_weights_and_four_blocks(monkeypatch):
+    """fit refuses a mushroom body whose estimate (int32 wiring, float64 weights, four float64 blocks of
+    activations) exceeds the memory available, and builds one that fits exactly."""
+    import famcli.infra.limits as limits
+    import famcli.memory.mushroom_body as mbmod
+
+    n_kcs, per = 3000, 7
+    need = 4 * n_kcs * per + 8 * n_kcs + 4 * 8 * max(mbmod._BLOCK_VALUES, n_kcs)
+    X = np.random.default_rng(0).random((3, 50))
+    monkeypatch.setattr(limits, "memory_limit", lambda: limits.MemoryLimit(need, "the test's limit"))
+    assert MushroomBody(n_kcs=n_kcs, inputs_per_kc=per).fit(X).wiring_.shape == (n_kcs, per)
+    monkeypatch.setattr(limits, "memory_limit", lambda: limits.MemoryLimit(need - 1, "the test's limit"))
+    with pytest.raises(ParameterError, match="a mushroom body of 3,000 Kenyon cells needs about .*the test's limit"
+                                             r"\): choose fewer KCs") as info:
+        MushroomBody(n_kcs=n_kcs, inputs_per_kc=per).fit(X)
+    assert info.value.param == "n_kcs"
+
+
+def test_a_new_wiring_is_not_scored_with_the_old_ones_matrix():
+    rng = np.random.default_rng(3)
+    mb = MushroomBody(n_kcs=300, inputs_per_kc=4, active_fraction=0.05, random_state=1)
+    a, b = rng.random((4, 30)), rng.random((4, 30))
+    mb.fit(a).score_samples(b)  # makes the matrix of the first wiring
+    mb.set_params(random_state=2).fit(a)  # another wiring
+    np.testing.assert_array_equal(mb.score_samples(b), MushroomBody(n_kcs=300, inputs_per_kc=4, active_fraction=0.05,
+                                                                    random_state=2).fit(a).score_samples(b))
+
+
+def test_kc_sums_are_float64_whatever_the_input():
+    from famcli.memory.mushroom_body import kc_activations, kc_matrix
+
+    X = np.array([[2.0 ** 24, 1.0, 0.0]], dtype=np.float32)  # 2^24 + 1 has no float32
+    wiring = np.array([[0, 1]], dtype=np.int32)  # the last input is wired to no KC: the matrix is still 1 × 3
+    assert kc_matrix(wiring, 3).shape == (1, 3)
+    assert kc_activations(X, wiring).tolist() == [[2.0 ** 24 + 1]]
+
+
+def test_every_kc_fires_at_fraction_one_and_width_one_scans_are_views(tmp_path):
+    X = np.random.default_rng(5).random((3, 6))
+    mb = MushroomBody(n_kcs=40, inputs_per_kc=2, active_fraction=1.0).fit(X[:1])  # threshold below every sum
+    np.testing.assert_array_equal(mb.weights_, np.zeros(40))
+    mb = MushroomBody(n_kcs=40, inputs_per_kc=2, active_fraction=0.1, coding="top-k").fit(X[:1])
+    np.testing.assert_array_equal(mb.score_rotations(X, 1)[:, 0], mb.score_samples(X))
+
+
+def test_rotation_scans_in_blocks_of_one_view(monkeypatch):
+    import famcli.memory.mushroom_body as mbmod
+
+    rng = np.random.default_rng(2)
+    train = rng.random((5, 36))
+    mb = MushroomBody(n_kcs=300, inputs_per_kc=5, active_fraction=0.05, coding="top-k").fit(train)
+    monkeypatch.setattr(mbmod, "_BLOCK_VALUES", 300 * 9)  # one view a block
+    blocked = mb.score_rotations(train, 9)
+    want = [[mb.score_samples(np.roll(v.reshape(4, 9), k, axis=1).ravel())[0] for k in range(9)] for v in train]
+    np.testing.assert_array_equal(blocked, want)
