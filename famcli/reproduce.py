@@ -226,6 +226,8 @@ def _photo_room(r: _Run) -> dict[str, Path]:
                 "--raw-size", "64x48")
         # Table III's ablations (rotation and translation) run here, after both of its analyses.
         _ablations(r, "cyberzoo", {"recording": rec, "textons": textons})
+    with r.step("memories: the mushroom body beside perfect memory and Infomax"):
+        r.sections["memories"] = run_memories(_famcli, out, arena, rec / "translation")
     return {"recording": rec, "arena": arena, "textons": textons, **{f"route:{k}": v for k, v in routes.items()}}
 
 
@@ -589,8 +591,6 @@ def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expecte
     r = _Run(out, QUICK if quick else FULL)
     room = _photo_room(r)
     r.sections["recording"] = room["recording"]
-    with r.step("memories: the mushroom body beside perfect memory and Infomax"):
-        r.sections["memories"] = run_memories(_famcli, out, room["arena"], room["recording"] / "translation")
     _photo_room_sim(r)
     hall = _sports_hall(r)
     _homing(r, room, hall)
