@@ -23,9 +23,23 @@ def _blas() -> str:
                      for i in threadpool_info() if i.get("user_api") == "blas") or "not detected"
 
 
+def _benchmarks() -> list[str]:
+    return sorted(m.name for m in pkgutil.iter_modules(bench_pkg.__path__) if m.name.startswith("bench_"))
+
+
+def _check_only(ctx: click.Context, param: click.Parameter, only: tuple[str, ...]) -> tuple[str, ...]:
+    """Refuse a name that is no benchmark (click names the option in its error)."""
+    known = {n.removeprefix("bench_") for n in _benchmarks()}
+    unknown = [o for o in only if o.removeprefix("bench_") not in known]
+    if unknown:
+        raise click.BadParameter(f"no benchmark {', '.join(map(repr, unknown))}; the benchmarks are "
+                                 f"{', '.join(sorted(known))}")
+    return only
+
+
 @click.command("bench", context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--quick", is_flag=True, help="Fewer repeats and smaller cases.")
-@click.option("--only", multiple=True, metavar="NAME", help="Run only bench_NAME (repeatable).")
+@click.option("--only", multiple=True, metavar="NAME", callback=_check_only, help="Run only bench_NAME (repeatable).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the report to this Markdown file.")
 @click.option("--data", "data_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
@@ -39,13 +53,8 @@ def _blas() -> str:
 def bench(quick: bool, only: tuple[str, ...], out: Path | None, data_dir: Path | None, scale: str, debug: bool) -> None:
     """Run famcli's benchmarks and print one Markdown report."""
     bench_pkg.SCALE = scale
-    names = sorted(m.name for m in pkgutil.iter_modules(bench_pkg.__path__) if m.name.startswith("bench_"))
+    names = _benchmarks()
     if only:
-        known = {n.removeprefix("bench_") for n in names}
-        unknown = [o for o in only if o.removeprefix("bench_") not in known]
-        if unknown:
-            raise click.BadParameter(f"no benchmark {', '.join(map(repr, unknown))}; the benchmarks are "
-                                     f"{', '.join(sorted(known))}", param_hint="'--only'")
         names = [n for n in names if n.removeprefix("bench_") in only or n in only]
     parts = [
         "# famcli benchmarks",
