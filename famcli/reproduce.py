@@ -41,7 +41,7 @@ import click
 from famcli.infra.errors import FamcliError, InputError, ParameterError
 from famcli.infra.progress import info
 from famcli.reproduction.checks import verify_results
-from famcli.reproduction.memories_study import run_memories
+from famcli.reproduction.memories_study import fly_memories_homing, run_memories
 from famcli.reproduction.report import EXPECTED_WARNINGS, THESIS_TABLES, _per_place, measure_rates, write_report
 
 __all__ = ["main", "run", "verify_results", "THESIS_TABLES", "THESIS_HOMING"]
@@ -510,6 +510,8 @@ def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
         df = summarise_study(trials)
         df.to_csv(study_dir / "study.csv", index=False, float_format="%.4g")
     r.sections["homing_study"] = StudyResults(df, tuple(setups), study_dir, trials)
+    with r.step("memories: the mushroom body homing (sports hall, the replicated setup)"):
+        r.sections["memories_homing"] = fly_memories_homing(out, study, jobs=2, progress=info)
     noise = ("--noise-deg-per-sqrt-s", plan.noise_deg_per_sqrt_s)
     with r.step("simulate homing (photo room)"):
         for kind in plan.routes:

@@ -262,3 +262,19 @@ def test_quick_reproduce_sets_the_mushroom_body_beside_the_thesiss_memories(quic
         apart = "do not overlap" if high < p_low or low > p_high else "overlap, so these places do not tell them apart"
         assert (f"{label}: BoA average {boas[label]:.1f} %, " in section
                 and f"the perfect memory's {boas['perfect memory']:.1f} % (the intervals {apart})" in section)
+    # Homing: the mushroom body's flights (memories/homing) beside the replicated raw-pixel flights of the study,
+    # each "home" counted here from trials.csv (closest approach within 1 m).
+    for route_dir in sorted((out / "memories" / "homing" / "mb-threshold").iterdir()):
+        for memory, trials_csv, label in (
+                ("mb", route_dir / "trials.csv", "mushroom body, threshold (raw 16×32)"),
+                ("perfect", out / "homing" / "sports-hall" / "replicated" / route_dir.name / "trials.csv",
+                 "perfect memory (raw 16×32)")):
+            flights = [t for t in csv.DictReader(open(trials_csv)) if t["representation"] == "raw"
+                       and t["memory"] == memory]
+            home = sum(float(t["min_distance_m"]) <= 1.0 for t in flights)
+            assert f"| {route_dir.name} | {label} | {home}/{len(flights)} |" in section
+        run_json = json.loads((route_dir / "run.json").read_text())
+        assert run_json["parameters"]["setup"]["memory_params"] == {"coding": "threshold"}
+        model = run_json["parameters"]["models"]["raw/mb/window"]
+        assert model["memory"]["coding"] == "threshold" and model["representation"]["size"] == [16, 32]
+    assert "The mushroom body: on the turns route " in section

@@ -308,3 +308,35 @@ def test_slightly_worse_needs_a_small_gap_for_every_representation():
     # equal rates: "worse" is not shown and the ±32 % interval is not inside ±25 %: cannot tell
     claim = _claim(evaluate_claims(Evidence(homing=study({"raw": 8, "textons": 8, "hsv": 8}))), "Infomax slightly worse")
     assert claim.verdict is Verdict.CANNOT_TELL
+
+
+def test_mushroom_body_homing_rows_by_hand(tmp_path):
+    """Home = closest approach within 1 m; the mushroom body's flights pair with the replicated raw perfect memory's
+    (the study's textons and ablation rows are left out), with Wilson's interval and Newcombe's difference."""
+    from famcli.reproduction.homing_study import newcombe_interval
+    from famcli.reproduction.memories_study import homing_rows
+
+    route_dir = tmp_path / "mb-threshold" / "turns"
+    route_dir.mkdir(parents=True)
+    pd.DataFrame({"representation": "raw", "memory": "mb", "min_distance_m": [0.4, 0.9, 1.2, 3.0],
+                  "route_flown_share": [1.0, 0.9, 0.8, 0.2]}).to_csv(route_dir / "trials.csv", index=False)
+    (route_dir / "run.json").write_text(json.dumps({"parameters": {"setup": {"stop_radius_m": 0.5}}}))
+    study = pd.DataFrame({
+        "setup": ["replicated"] * 5 + ["replicated", "rate-5hz"],
+        "route": "turns",
+        "representation": ["raw"] * 4 + ["raw", "textons", "raw"],
+        "memory": ["perfect"] * 4 + ["infomax", "perfect", "perfect"],
+        "min_distance_m": [0.3, 0.45, 2.0, 5.0, 0.2, 0.1, 0.1],  # 2 of 4 perfect home; textons and rate-5hz ignored
+        "route_flown_share": [1.0, 1.0, 0.5, 0.1, 1.0, 1.0, 1.0],
+        "stop_radius_m": 0.5,
+    })
+    rows = {r["memory"]: r for r in homing_rows(tmp_path, study)}
+    assert [(m, rows[m]["k"], rows[m]["n"]) for m in rows] == [("perfect", 2, 4), ("infomax", 1, 1), ("mb", 2, 4)]
+    assert rows["mb"]["min_distance_m"] == pytest.approx((0.9 + 1.2) / 2)
+    assert rows["perfect"]["flown_share"] == pytest.approx(0.75)
+    # Wilson for 2 of 4 at 95 %: centre (2 + z²/2)/(4 + z²), half width z·√(4·½·½ + z²/4)/(4 + z²)
+    z = 1.959963984540054
+    centre, half = (2 + z * z / 2) / (4 + z * z), z * np.sqrt(1 + z * z / 4) / (4 + z * z)
+    assert rows["mb"]["interval"] == pytest.approx((centre - half, centre + half))
+    d, interval = rows["mb"]["minus_perfect"]
+    assert d == 0 and interval == pytest.approx(newcombe_interval(2, 4, 2, 4))

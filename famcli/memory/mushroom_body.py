@@ -46,6 +46,8 @@ MB_CODINGS = ("threshold", "top-k")
 
 #: KC activations (views × KCs, float64) computed at once (32 MB).
 _BLOCK_VALUES = 1 << 22
+#: KCs per block of a threshold-coded score: a block's activations for a few hundred views stay in the cache.
+_SCORE_BLOCK_KCS = 1024
 
 
 def _is_int(v: Any) -> bool:
@@ -218,6 +220,30 @@ class MushroomBody(Memory):
             cache = self._matrix_cache = (self.wiring_, kc_matrix(self.wiring_, self.n_features_in_))
         return cache[1]
 
+    def _live_blocks(self) -> list:
+        """The threshold score's wiring: (CSR rows, weights) of the KCs whose weight is above 0, in blocks of
+        ``_SCORE_BLOCK_KCS``. A KC of weight 0 adds nothing to the output, so it is not summed at all (after one-shot
+        learning of a route, most of the KCs); made again when the wiring or the weights change."""
+        cache = getattr(self, "_live_cache", None)
+        if (cache is None or cache[0] is not self.wiring_ or cache[1].shape != self.weights_.shape
+                or not np.array_equal(cache[1], self.weights_)):
+            live = np.flatnonzero(self.weights_ > 0)
+            matrix, weights = self._kc_matrix()[live], self.weights_[live]
+            blocks = [(matrix[a : a + _SCORE_BLOCK_KCS], weights[a : a + _SCORE_BLOCK_KCS])
+                      for a in range(0, len(live), _SCORE_BLOCK_KCS)]
+            cache = self._live_cache = (self.wiring_, self.weights_.copy(), blocks)
+        return cache[2]
+
+    def _output(self, X: np.ndarray) -> np.ndarray:
+        """The output neuron's input o (n,) for the views X."""
+        if self.coding != "threshold":
+            return self._active(X) @ self.weights_
+        XT = np.ascontiguousarray(np.asarray(X, dtype=np.float64).T)
+        out = np.zeros(len(X))
+        for matrix, weights in self._live_blocks():
+            out += weights @ ((matrix @ XT) > self.threshold_)
+        return out
+
     def _activations(self, X: np.ndarray) -> np.ndarray:
         return kc_activations(X, self.wiring_, self._kc_matrix())
 
@@ -289,7 +315,7 @@ class MushroomBody(Memory):
         blocks, step = self._blocks(len(X))
         for a in blocks:
             # 0 − o, not −o: a silent output is familiarity 0, not −0 (which a CSV would print as "-0")
-            out[a : a + step] = np.subtract(0.0, self._active(X[a : a + step]) @ self.weights_)
+            out[a : a + step] = np.subtract(0.0, self._output(X[a : a + step]))
         return out
 
     def score_rotations(self, X: np.ndarray, width_px: int) -> np.ndarray:

@@ -54,7 +54,8 @@ class HomingSetup:
     """One way of flying the thesis's closed loop; every field a choice the thesis makes or leaves open.
 
     Sizes are (width, height) in pixels. ``raw_px`` is the perfect memory's raw size of the stored third of
-    the view (the thesis's 48×32 frame gives 16×32); ``infomax_raw_px`` the Infomax network's (§VII: 16×12).
+    the view (the thesis's 48×32 frame gives 16×32); ``infomax_raw_px`` the Infomax network's (§VII: 16×12). A
+    mushroom body (``mb``, beyond the thesis) sees the perfect memory's input, so the two compare on equal views.
     ``rate`` maps representation → Hz. ``textons`` is ``"scene"`` (the hall's own dictionary), ``"room"``
     (the photo room's) or ``"fallback"`` (learned from the route's stored views). ``world_options`` go to
     :func:`famcli.worlds.load_world`.
@@ -75,6 +76,8 @@ class HomingSetup:
     memories: tuple[str, ...] = ("perfect", "infomax")
     routes: tuple[str, ...] = ("turns", "alternating", "half-circle")
     trials: int = 1
+    representations: tuple[str, ...] = REPRESENTATIONS
+    memory_params: tuple[tuple[str, object], ...] = ()  # constructor parameters of every memory flown
 
     def noise_text(self) -> str:
         if self.noise_deg_per_step:
@@ -91,6 +94,7 @@ class HomingSetup:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
         d["rate"] = dict(self.rate)
         d["world_options"] = dict(self.world_options)
+        d["memory_params"] = dict(self.memory_params)
         return json.loads(json.dumps(d, default=list))
 
 
@@ -157,13 +161,14 @@ def _specs(setup: HomingSetup):
 
     specs = []
     for memory in setup.memories:
-        for rep in REPRESENTATIONS:
+        for rep in setup.representations:
             params = {}
             if rep == "raw":
-                params["size"] = tuple(setup.raw_px if memory == "perfect" else setup.infomax_raw_px)
+                params["size"] = tuple(setup.infomax_raw_px if memory == "infomax" else setup.raw_px)
             if rep == "textons":
                 params["patches_per_image"] = None  # all patches of the frame (the thesis)
-            specs.append(ModelSpec(rep, memory, representation_params=params, crop="centre-third", seed=0))
+            specs.append(ModelSpec(rep, memory, representation_params=params, memory_params=dict(setup.memory_params),
+                                   crop="centre-third", seed=0))
     return specs
 
 

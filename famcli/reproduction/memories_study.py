@@ -7,6 +7,13 @@ input (raw pixels at the mushroom body's 36 × 10, so the memories, not the inpu
 own tables are left as they are. Rotation metrics carry 95 % percentile-bootstrap intervals over the
 places (famcli.report.comparison.bootstrap_ci); the translation analysis has one map, so its local
 optima are a count.
+
+Homing: the mushroom body flies the sports-hall study's replicated setup (famcli.reproduction.homing_study: same
+routes, trials, seeds and heading noise) on raw pixels, the paper's projection neurons, at the perfect memory's
+16×32 third, so that its flights pair with the perfect memory's. It flies the paper's threshold coding only:
+the top-k step costs about four times as much (docs/memories.md). Success is within
+:data:`~famcli.reproduction.homing_study.VERDICT_RADIUS_M` of home with a Wilson interval; the differences from
+the perfect memory carry Newcombe's interval.
 """
 
 from __future__ import annotations
@@ -15,9 +22,11 @@ import json
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 import pandas as pd
 
-__all__ = ["MEMORY_SETUPS", "RAW_SIZE", "run_memories", "memories_section"]
+__all__ = ["MEMORY_SETUPS", "RAW_SIZE", "HOMING_SETUP_NAME", "run_memories", "fly_memories_homing", "homing_rows",
+           "memories_section"]
 
 #: label → (the memory, its extra options): the thesis's two memories and the mushroom body's two codings.
 MEMORY_SETUPS = {
@@ -28,6 +37,10 @@ MEMORY_SETUPS = {
 }
 #: One input for every memory: the mushroom body's 360 projection neurons (Ardin et al. 2016).
 RAW_SIZE = "36x10"
+
+
+#: The folder (setup name) of the mushroom body's homing flights.
+HOMING_SETUP_NAME = "mb-threshold"
 
 
 def _key(label: str) -> str:
@@ -44,6 +57,87 @@ def run_memories(famcli: Callable[..., None], out: Path, arena: Path, translatio
         famcli("analyze", "rotation", arena, "-o", folder / f"rotation-{_key(label)}", *common, "--jobs", 2)
         famcli("analyze", "translation", translation, "-o", folder / f"translation-{_key(label)}", *common)
     return folder
+
+
+def fly_memories_homing(out: Path, plan, jobs: int = 2, progress: Callable[[str], None] | None = None) -> Path:
+    """Fly the mushroom body on the homing study's replicated setup (``plan``: a
+    :class:`~famcli.reproduction.homing_study.StudyPlan`); the folder holding ``<setup>/<route>/trials.csv``."""
+    from dataclasses import replace
+
+    from famcli.reproduction.homing_study import fly, study_setups
+
+    replicated = next(s for s in study_setups(plan) if s.name == "replicated")
+    setup = replace(replicated, name=HOMING_SETUP_NAME, label=f"mushroom body (threshold), {replicated.label}",
+                    memories=("mb",), representations=("raw",), memory_params=(("coding", "threshold"),))
+    folder = out / "memories" / "homing"
+    for route in setup.routes:
+        if progress:
+            progress(f"memories: the mushroom body homing, {route} route ({setup.trials} trial(s))")
+        fly(setup, route, folder / setup.name / route, {}, jobs=jobs, route_length_m=plan.route_length_m)
+    return folder
+
+
+def homing_rows(folder: Path, study_trials: pd.DataFrame) -> list[dict]:
+    """Per route and memory, raw pixels: trials home within the verdict radius (k of n, Wilson interval), the
+    median closest approach, and for the mushroom body the difference from the perfect memory (Newcombe)."""
+    from famcli.homing.trial import reached_within, wilson_interval
+    from famcli.reproduction.homing_study import VERDICT_RADIUS_M, load_trials, newcombe_interval
+
+    flights = pd.concat([study_trials[(study_trials.setup == "replicated") & (study_trials.representation == "raw")],
+                         load_trials(folder)], ignore_index=True)
+    rows = []
+    for route in dict.fromkeys(flights.route):
+        by_memory = {}
+        for memory in ("perfect", "infomax", "mb"):
+            g = flights[(flights.route == route) & (flights.memory == memory)]
+            if not len(g):
+                continue
+            k = int(np.nansum(reached_within(g.min_distance_m, VERDICT_RADIUS_M, float(g.stop_radius_m.iloc[0]))))
+            by_memory[memory] = row = {"route": route, "memory": memory, "k": k, "n": int(len(g)),
+                                       "interval": wilson_interval(k, len(g)),
+                                       "min_distance_m": float(g.min_distance_m.median()),
+                                       "flown_share": float(g.route_flown_share.median())}
+            if memory == "mb" and "perfect" in by_memory:
+                p = by_memory["perfect"]
+                row["minus_perfect"] = (k / len(g) - p["k"] / p["n"], newcombe_interval(k, len(g), p["k"], p["n"]))
+            rows.append(row)
+    return rows
+
+
+_HOMING_LABELS = {"perfect": "perfect memory (raw 16×32)", "infomax": "Infomax (raw 16×12)",
+                  "mb": "mushroom body, threshold (raw 16×32)"}
+
+
+def _homing_lines(folder: Path, study_trials: pd.DataFrame) -> list[str]:
+    from famcli.report.tables import markdown_table
+    from famcli.reproduction.homing_study import VERDICT_RADIUS_M
+
+    rows = homing_rows(folder, study_trials)
+    table = markdown_table(
+        ["route", "memory", f"home within {VERDICT_RADIUS_M:g} m", "95 % interval", "median closest approach [m]",
+         "median share of the route flown"],
+        [(r["route"], _HOMING_LABELS[r["memory"]], f"{r['k']}/{r['n']}",
+          f"{100 * r['interval'][0]:.0f}–{100 * r['interval'][1]:.0f} %", f"{r['min_distance_m']:.2f}",
+          f"{r['flown_share']:.2f}") for r in rows])
+    words = []
+    for r in rows:
+        if "minus_perfect" in r:
+            d, (low, high) = r["minus_perfect"]
+            verdict = ("home more often than the perfect memory" if low > 0 else
+                       "home less often than the perfect memory" if high < 0 else
+                       "the interval includes 0: these trials do not tell the two apart")
+            words.append(f"on the {r['route']} route {r['k']}/{r['n']} home, {100 * d:+.0f} points "
+                         f"[{100 * low:+.0f}, {100 * high:+.0f}] from the perfect memory ({verdict})")
+    n = rows[0]["n"] if rows else 0
+    return [
+        "Homing: the mushroom body flies the sports hall's replicated setup below (the same routes, "
+        f"{n} trial{'s' * (n != 1)} per route with the same seeds and heading noise, the window rule), on raw "
+        "pixels at the perfect memory's 16×32 third, with the paper's threshold coding; perfect memory and Infomax "
+        "are the replicated raw-pixel flights of that study. Intervals are Wilson's; the difference from the "
+        "perfect memory carries Newcombe's interval.", "",
+        table, "",
+        ("The mushroom body: " + "; ".join(words) + ".") if words else "", "",
+    ]
 
 
 def _interval(values, digits: int) -> str:
@@ -68,8 +162,10 @@ def memories_rows(folder: Path) -> list[dict]:
     return rows
 
 
-def memories_section(folder: Path) -> list[str]:
-    """REPORT.md's section: the table, and what the mushroom body changes, in words made from its numbers."""
+def memories_section(folder: Path, homing: Path | None = None, study_trials: pd.DataFrame | None = None) -> list[str]:
+    """REPORT.md's section: the tables (rotation and translation; homing when ``homing`` holds the mushroom body's
+    flights and ``study_trials`` the homing study's), and what the mushroom body changes, in words made from its
+    numbers."""
     from famcli.report.tables import markdown_table
 
     rows = memories_rows(folder)
@@ -97,10 +193,11 @@ def memories_section(folder: Path) -> list[str]:
         "0; docs/memories.md). Here all of them run on the Cyberzoo setup above — the rotation analysis at every "
         f"place and the translation grid — on one input, raw pixels at {RAW_SIZE.replace('x', '×')} (the mushroom "
         "body's 360 inputs), so that only the memories differ. Intervals are 95 % percentile bootstraps over the "
-        "places; the translation analysis has one map per memory. Homing with the mushroom body is not flown in "
-        "this report yet.", "",
+        "places; the translation analysis has one map per memory.", "",
         table, "",
         "What it changes: " + "; ".join(words) + ". Under the threshold coding (the paper's), a view that reaches "
         "the one threshold less often than the trained view activates fewer Kenyon cells and scores as quiet: "
         "docs/memories.md says why famcli keeps it and offers top-k.", "",
+        *(_homing_lines(homing, study_trials) if homing is not None and study_trials is not None else
+          ["Homing with the mushroom body was not flown in this run.", ""]),
     ]

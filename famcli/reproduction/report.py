@@ -356,7 +356,9 @@ def _simulation_sections(out: Path, sections: dict) -> list[str]:
     if "memories" in sections:
         from famcli.reproduction.memories_study import memories_section
 
-        body += memories_section(sections["memories"])
+        study = sections.get("homing_study")
+        body += memories_section(sections["memories"], sections.get("memories_homing"),
+                                 study.trials if study is not None else None)
     return body
 
 
