@@ -11,7 +11,7 @@ optima are a count.
 Homing: the mushroom body flies the sports-hall study's replicated setup (famcli.reproduction.homing_study: same
 routes, trials, seeds and heading noise) on raw pixels, the paper's projection neurons, at the perfect memory's
 16×32 third, so that its flights pair with the perfect memory's. It flies the paper's threshold coding only:
-the top-k step costs about four times as much (docs/memories.md). Success is within
+a top-k step costs several times as much (docs/memories.md). Success is within
 :data:`~famcli.reproduction.homing_study.VERDICT_RADIUS_M` of home with a Wilson interval; the differences from
 the perfect memory carry Newcombe's interval.
 """
@@ -81,12 +81,13 @@ def homing_rows(folder: Path, study_trials: pd.DataFrame) -> list[dict]:
     """Per route and memory, raw pixels: trials home within the verdict radius (k of n, Wilson interval), the
     median closest approach, and for the mushroom body the difference from the perfect memory (Newcombe)."""
     from famcli.homing.trial import reached_within, wilson_interval
-    from famcli.reproduction.homing_study import VERDICT_RADIUS_M, load_trials, newcombe_interval
+    from famcli.reproduction.homing_study import THESIS_HOMING, VERDICT_RADIUS_M, load_trials, newcombe_interval
 
     flights = pd.concat([study_trials[(study_trials.setup == "replicated") & (study_trials.representation == "raw")],
                          load_trials(folder)], ignore_index=True)
     rows = []
-    for route in dict.fromkeys(flights.route):
+    routes = list(dict.fromkeys(flights.route))
+    for route in sorted(routes, key=lambda r: list(THESIS_HOMING).index(r) if r in THESIS_HOMING else len(routes)):
         by_memory = {}
         for memory in ("perfect", "infomax", "mb"):
             g = flights[(flights.route == route) & (flights.memory == memory)]
