@@ -130,6 +130,25 @@ def test_the_wiring_is_distinct_in_range_seeded_and_uniform():
     assert chi2 < 360 + 5 * np.sqrt(2 * 360)  # χ² with 359 degrees of freedom, five s.d. above its mean
 
 
+@pytest.mark.parametrize("n, k", [(5, 2), (4, 3), (6, 1)])
+def test_every_set_of_inputs_is_equally_likely(n, k):
+    """Not only each input: each of the C(n, k) sets is drawn equally often (χ² over the sets), and k = n
+    wires every input."""
+    from itertools import combinations
+
+    from famcli.memory.mushroom_body import draw_wiring
+
+    W = draw_wiring(60000, k, n, np.random.default_rng(11))
+    sets = list(combinations(range(n), k))
+    counts = np.array([np.all(W == s, axis=1).sum() for s in sets])
+    assert counts.sum() == len(W)  # every row is one of the sets: distinct and ascending
+    expected = len(W) / len(sets)
+    chi2 = ((counts - expected) ** 2 / expected).sum()
+    dof = len(sets) - 1
+    assert chi2 < dof + 5 * np.sqrt(2 * dof)
+    np.testing.assert_array_equal(draw_wiring(3, n, n, np.random.default_rng(0)), np.tile(np.arange(n), (3, 1)))
+
+
 def test_rotation_scan_equals_scoring_each_rolled_view():
     rng = np.random.default_rng(2)
     h, w = 4, 9

@@ -39,7 +39,7 @@ import numpy as np
 from famcli.infra.errors import ParameterError
 from famcli.memory.base import Memory, check_vectors
 
-__all__ = ["MushroomBody", "MB_CODINGS", "kc_activations", "kc_matrix", "sparse_code"]
+__all__ = ["MushroomBody", "MB_CODINGS", "draw_wiring", "kc_activations", "kc_matrix", "sparse_code"]
 
 #: The sparse codings :class:`MushroomBody` knows (module docstring).
 MB_CODINGS = ("threshold", "top-k")
@@ -102,6 +102,22 @@ def sparse_code(A: np.ndarray, coding: str, n_active: int, threshold: float) -> 
     return active
 
 
+def draw_wiring(n_kcs: int, inputs_per_kc: int, n_features: int, rng: np.random.Generator) -> np.ndarray:
+    """Each of ``n_kcs`` rows a uniformly random set of ``inputs_per_kc`` distinct inputs of ``n_features``, ascending
+    (int32).
+
+    Floyd's algorithm (Bentley & Floyd, "A sample of brilliance", CACM 30(9), 1987), one step for every KC at once:
+    for j = n − k, …, n − 1 draw t in [0, j] and take t, or j if t is taken already. Every k-subset is equally
+    likely, k draws per KC whatever n is; numpy has no batched draw without repetition.
+    """
+    chosen = np.empty((n_kcs, inputs_per_kc), dtype=np.int64)
+    for i, j in enumerate(range(n_features - inputs_per_kc, n_features)):
+        t = rng.integers(0, j + 1, size=n_kcs)
+        taken = (chosen[:, :i] == t[:, None]).any(axis=1)
+        chosen[:, i] = np.where(taken, j, t)
+    return np.sort(chosen, axis=1).astype(np.int32)
+
+
 class MushroomBody(Memory):
     """Mushroom-body (MB) familiarity memory, rate-based, after Ardin et al. 2016 (module docstring).
 
@@ -142,7 +158,7 @@ class MushroomBody(Memory):
     >>> X = np.random.default_rng(0).random((2, 360))
     >>> mb = MushroomBody(coding="top-k").fit(X[:1])
     >>> mb.score_samples(X).tolist()
-    [0.0, -197.0]
+    [0.0, -200.0]
     """
 
     kind = "mb"
@@ -203,11 +219,7 @@ class MushroomBody(Memory):
         # the wiring and weights, and a block of activations with its codes and the threshold's candidates
         check_memory(4.0 * self.n_kcs * self.inputs_per_kc + 8.0 * self.n_kcs + 4 * 8.0 * max(_BLOCK_VALUES, self.n_kcs),
                      f"a mushroom body of {self.n_kcs:,} Kenyon cells", param="n_kcs", advice="choose fewer KCs")
-        rng = np.random.default_rng(self.random_state)
-        wiring = np.empty((self.n_kcs, self.inputs_per_kc), dtype=np.int32)
-        for k in range(self.n_kcs):  # numpy draws k of n without repetition in O(k) for small k
-            wiring[k] = np.sort(rng.choice(n_features, self.inputs_per_kc, replace=False))
-        return wiring
+        return draw_wiring(self.n_kcs, self.inputs_per_kc, n_features, np.random.default_rng(self.random_state))
 
     def _blocks(self, n: int):
         step = max(1, _BLOCK_VALUES // self.n_kcs)
