@@ -141,6 +141,7 @@ class _Run:
 
     out: Path
     plan: Plan
+    jobs: int = 2  # worker processes of each parallel command
     timings: dict[str, float] = field(default_factory=dict)
     cpu: dict[str, float] = field(default_factory=dict)  # CPU seconds of each step (this process and its workers)
     sections: dict = field(default_factory=dict)
@@ -206,7 +207,7 @@ def _photo_room(r: _Run) -> dict[str, Path]:
     with r.step("render photo room (Cyberzoo layout)"):
         _famcli("datasets", "render", "photo-room", "-o", rec, "--layout", "cyberzoo", "--grid", plan.grid,
                 "--translation-grid", plan.translation_grid, "--routes", ",".join(plan.routes),
-                "--route-length-m", plan.route_length_m, "--size", plan.render_size, "--seed", 0, "--jobs", 2)
+                "--route-length-m", plan.route_length_m, "--size", plan.render_size, "--seed", 0, "--jobs", r.jobs)
     with r.step("extract rotation videos"):
         _extract_rotation(rec, arena)
     routes = {}
@@ -220,14 +221,14 @@ def _photo_room(r: _Run) -> dict[str, Path]:
     with r.step("train textons"):
         _famcli("train-textons", arena, "-o", textons, "--seed", 0, "--patches-per-image", plan.patches_per_image)
     with r.step("analyze rotation"):
-        _famcli("analyze", "rotation", *THESIS_SMOOTHING, arena, "-o", out / "rotation", "--textons", textons, "--jobs", 2)
+        _famcli("analyze", "rotation", *THESIS_SMOOTHING, arena, "-o", out / "rotation", "--textons", textons, "--jobs", r.jobs)
     with r.step("analyze translation"):
         _famcli("analyze", "translation", rec / "translation", "-o", out / "translation", "--textons", textons,
                 "--raw-size", "64x48")
         # Table III's ablations (rotation and translation) run here, after both of its analyses.
         _ablations(r, "cyberzoo", {"recording": rec, "textons": textons})
     with r.step("memories: the mushroom body beside perfect memory and Infomax"):
-        r.sections["memories"] = run_memories(_famcli, out, arena, rec / "translation")
+        r.sections["memories"] = run_memories(_famcli, out, arena, rec / "translation", jobs=r.jobs)
     return {"recording": rec, "arena": arena, "textons": textons, **{f"route:{k}": v for k, v in routes.items()}}
 
 
@@ -246,10 +247,10 @@ class _Scene:
     # the Cyberzoo scene's turns are videos, extracted as a real camera's are.
     turns: str = "dataset"
 
-    def render_args(self, size: str, turns: str | None = None, supersample: int = 1) -> list:
+    def render_args(self, size: str, turns: str | None = None, supersample: int = 1, jobs: int = 2) -> list:
         args = ["--layout", "cyberzoo", "--grid", self.grid, "--spacing", self.spacing_m, "--translation-grid",
                 self.translation_grid, "--routes", "none", "--size", size, "--seed", 0, "--turns", turns or self.turns,
-                "--jobs", 2]
+                "--jobs", jobs]
         if supersample > 1:
             args += ["--supersample", supersample]
         if self.translation_spacing_m is not None:
@@ -282,14 +283,14 @@ def _simulated_scene(r: _Run, scene: _Scene) -> dict[str, Path]:
     plan, work, out = r.plan, r.work, r.out
     rec, textons = work / scene.key, work / f"textons-{scene.key}.npz"
     arena = rec / "rotation"  # `--turns dataset`: the turns are a dataset already
-    _famcli("datasets", "render", scene.world, "-o", rec, *scene.render_args(plan.sim_render_size))
+    _famcli("datasets", "render", scene.world, "-o", rec, *scene.render_args(plan.sim_render_size, jobs=r.jobs))
     (out / scene.key).mkdir()
     n_frames = sum(1 for _ in open(arena / "frames.csv")) - 1
     # Each environment gets its own dictionary, as the thesis trained textons on its scenes.
     _famcli("train-textons", arena, "-o", textons, "--seed", 0, "--patches-per-image", plan.patches_per_image,
             "--every", _train_every(n_frames, plan.texton_train_frames))
     _famcli("analyze", "rotation", *THESIS_SMOOTHING, arena, "-o", out / scene.key / "rotation", "--textons", textons,
-            *_sim_analysis_args(plan), "--jobs", 2)
+            *_sim_analysis_args(plan), "--jobs", r.jobs)
     _famcli("analyze", "translation", rec / "translation", "-o", out / scene.key / "translation",
             "--textons", textons, *_sim_analysis_args(plan))
     return {"recording": rec, "arena": arena, "textons": textons}
@@ -334,7 +335,7 @@ def _hsv_ablation(r: _Run, hall: dict[str, Path]) -> None:
     rec = r.work / "ablations" / "sports-hall" / "no-photographs"
     rec.parent.mkdir(parents=True, exist_ok=True)
     size = tuple(int(v) for v in plan.sim_render_size.split("x"))
-    no_photos = render_without_photographs(rec, grid, spacing, size)
+    no_photos = render_without_photographs(rec, grid, spacing, size, jobs=r.jobs)
     ab_names = {xy: name for xy, name in _placements(rec).items()}
     places = [main_names[xy] for xy in ab_names]
     results = variant_metrics(hall["arena"], places, {k: v[1] for k, v in HSV_VARIANTS.items()})
@@ -437,7 +438,7 @@ def _ablations(r: _Run, key: str, main: dict[str, Path]) -> None:
         render_key = (ab.render, ab.turns, ab.supersample)
         if render_key not in rendered:
             rec, arena = base / f"{ab.name}-recording", base / f"{ab.name}-arena"
-            _famcli("datasets", "render", scene.world, "-o", rec, *small.render_args(size, ab.turns, ab.supersample),
+            _famcli("datasets", "render", scene.world, "-o", rec, *small.render_args(size, ab.turns, ab.supersample, jobs=r.jobs),
                     *ab.render)
             if (ab.turns or scene.turns) == "videos":
                 _famcli("extract", "video", *sorted((rec / "rotation").glob("*.mp4")), "-o", arena, "--rotation",
@@ -452,7 +453,7 @@ def _ablations(r: _Run, key: str, main: dict[str, Path]) -> None:
         folder.mkdir(parents=True)
         args = [a for a in rot_args] if not ab.all_patches else ["--raw-size", "48x32"]
         _famcli("analyze", "rotation", arena, "-o", folder / "rotation", "--textons", main["textons"],
-                *args, "--jobs", 2)
+                *args, "--jobs", r.jobs)
         if tr is not None:
             _famcli("analyze", "translation", tr, "-o", folder / "translation", "--textons", main["textons"],
                     *(rot_args or tr_args))
@@ -504,21 +505,21 @@ def _homing(r: _Run, room: dict[str, Path], hall: dict[str, Path]) -> None:
     with r.step("simulate homing (sports hall, thesis Figs. 18–20, with ablations)"):
         study = StudyPlan(trials=plan.hall_trials, ablations=plan.homing_ablations, routes=plan.hall_routes,
                           route_length_m=plan.hall_route_length_m, before_trials=plan.before_trials)
-        setups = run_study(study_dir, study, {"scene": hall["textons"], "room": room["textons"]}, jobs=2,
+        setups = run_study(study_dir, study, {"scene": hall["textons"], "room": room["textons"]}, jobs=r.jobs,
                            progress=info)
         trials = load_trials(study_dir)
         df = summarise_study(trials)
         df.to_csv(study_dir / "study.csv", index=False, float_format="%.4g")
     r.sections["homing_study"] = StudyResults(df, tuple(setups), study_dir, trials)
     with r.step("memories: the mushroom body homing (sports hall, the replicated setup)"):
-        r.sections["memories_homing"] = fly_memories_homing(out, study, jobs=2, progress=info)
+        r.sections["memories_homing"] = fly_memories_homing(out, study, jobs=r.jobs, progress=info)
     noise = ("--noise-deg-per-sqrt-s", plan.noise_deg_per_sqrt_s)
     with r.step("simulate homing (photo room)"):
         for kind in plan.routes:
             d = out / "homing" / f"photo-room-{kind}"
             _famcli("simulate", "homing", "photo-room", "--route", kind, "-o", d, "--memory", plan.memory,
                     "--representations", plan.homing_representations, "--trials", plan.trials,
-                    "--rate", plan.homing_rate, *noise, "--textons", room["textons"], "--jobs", 2, "--seed", 0)
+                    "--rate", plan.homing_rate, *noise, "--textons", room["textons"], "--jobs", r.jobs, "--seed", 0)
             r.homing_dirs.append((f"photo room, {kind} route", d))
     with r.step("simulate homing (recorded arena)"):
         d = out / "homing" / "recorded-arena-straight"
@@ -539,16 +540,16 @@ def _real_imagery(r: _Run, data_dir: Path, textons: Path) -> None:
             raise InputError(f"no Poly Haven panoramas (*_1k.hdr) under {data_dir}")
         ph = work / "polyhaven"
         _famcli("extract", "panorama", *panos, "-o", ph, "--size", "160x90", "--step", plan.polyhaven_step_deg)
-        _famcli("analyze", "rotation", *THESIS_SMOOTHING, ph, "-o", out / "polyhaven-rotation", "--textons", textons, "--jobs", 2)
+        _famcli("analyze", "rotation", *THESIS_SMOOTHING, ph, "-o", out / "polyhaven-rotation", "--textons", textons, "--jobs", r.jobs)
         r.sections["polyhaven"] = out / "polyhaven-rotation"
     with r.step("real imagery: panorama-room arena"):
         name = "empty_warehouse_01"
         pano = next((p for p in panos if p.name.startswith(name)), panos[0])
         prec, parena = work / "panorama-room", work / "panorama-arena"
         _famcli("datasets", "render", f"panorama-room:{pano}", "-o", prec, "--layout", "cyberzoo",
-                "--grid", plan.grid, "--translation-grid", 3, "--routes", "none", "--size", plan.render_size, "--jobs", 2)
+                "--grid", plan.grid, "--translation-grid", 3, "--routes", "none", "--size", plan.render_size, "--jobs", r.jobs)
         _extract_rotation(prec, parena)
-        _famcli("analyze", "rotation", *THESIS_SMOOTHING, parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", 2)
+        _famcli("analyze", "rotation", *THESIS_SMOOTHING, parena, "-o", out / "panorama-room-rotation", "--textons", textons, "--jobs", r.jobs)
         r.sections["panorama_room"] = out / "panorama-room-rotation"
         r.sections["panorama_room_name"] = name
 
@@ -565,8 +566,9 @@ def _prune_work(work: Path) -> int:
     return freed
 
 
-def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = False) -> Path:
-    """Run the whole reproduction into ``out``; returns REPORT.md.
+def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work: bool = False, n_jobs: int = 2) -> Path:
+    """Run the whole reproduction into ``out``; returns REPORT.md. ``n_jobs`` worker processes run each parallel
+    step (the results do not depend on it).
 
     Raises
     ------
@@ -584,13 +586,14 @@ def run(out: Path, quick: bool = False, data_dir: Path | None = None, keep_work:
     expected = _ExpectedWarnings()
     logger.addFilter(expected)
     try:
-        return _run(out, quick, data_dir, keep_work, expected)
+        return _run(out, quick, data_dir, keep_work, expected, n_jobs)
     finally:
         logger.removeFilter(expected)
 
 
-def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expected: "_ExpectedWarnings") -> Path:
-    r = _Run(out, QUICK if quick else FULL)
+def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expected: "_ExpectedWarnings",
+         n_jobs: int = 2) -> Path:
+    r = _Run(out, QUICK if quick else FULL, jobs=n_jobs)
     room = _photo_room(r)
     r.sections["recording"] = room["recording"]
     _photo_room_sim(r)
@@ -626,10 +629,12 @@ def _run(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, expecte
 @click.option("--data", "data_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
               help="A folder holding the Poly Haven panoramas (adds the real-imagery tables).")
 @click.option("--keep-work", is_flag=True, help="Keep the intermediate renders (frames, videos, bags) under OUT/work.")
+@click.option("--jobs", "-j", "n_jobs", type=click.IntRange(1, None), default=2, show_default=True,
+              help="Parallel workers of each step (the results do not depend on them).")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
-def reproduce(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, debug: bool) -> None:
+def reproduce(out: Path, quick: bool, data_dir: Path | None, keep_work: bool, n_jobs: int, debug: bool) -> None:
     """The thesis's validation end to end, offline, on the embedded photo room (``make reproduce``)."""
-    run(out, quick=quick, data_dir=data_dir, keep_work=keep_work)
+    run(out, quick=quick, data_dir=data_dir, keep_work=keep_work, n_jobs=n_jobs)
 
 
 def main(argv: list[str] | None = None) -> None:

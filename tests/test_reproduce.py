@@ -204,13 +204,23 @@ def test_reproduce_command_line_errors_are_one_line(tmp_path, capsys):
     precious.mkdir()
     (precious / "flight.bag").write_text("keep me")
     for argv, expected, code in ((["--out", str(precious), "--quick"], "is not a famcli results folder", 1),
-                                 (["--out", str(tmp_path / "r"), "--data", str(tmp_path / "missing")], "'--data'", 2)):
+                                 (["--out", str(tmp_path / "r"), "--data", str(tmp_path / "missing")], "'--data'", 2),
+                                 (["--out", str(tmp_path / "r"), "--jobs", "0"], "'--jobs'", 2)):
         with pytest.raises(SystemExit) as exc:
             main(argv)
         assert exc.value.code == code
         lines = capsys.readouterr().err.strip().splitlines()
         assert lines[-1].startswith("Error: ") and expected in lines[-1], lines
     assert (precious / "flight.bag").read_text() == "keep me" and not (tmp_path / "r").exists()
+
+
+def test_reproduce_passes_its_jobs_to_run(tmp_path, monkeypatch):
+    import famcli.reproduce as reproduce_module
+
+    seen = {}
+    monkeypatch.setattr(reproduce_module, "run", lambda out, **kw: seen.update(kw))
+    main(["--out", str(tmp_path / "r"), "--quick", "--jobs", "3"])
+    assert seen == {"quick": True, "data_dir": None, "keep_work": False, "n_jobs": 3}
 
 
 def test_readme_commands_are_makefile_targets():

@@ -154,7 +154,7 @@ def _closing(gaps: Mapping[str, list]) -> str:
 
 
 def render_without_photographs(out: Path, grid: str, spacing_m: float, size: tuple[int, int],
-                               headings: int = 72) -> Path:
+                               headings: int = 72, jobs: int = 2) -> Path:
     """The hall's places re-rendered with no photographs (a dataset of turns, as Table I's); returns its rotation folder."""
     from famcli.camera import Camera
     from famcli.render import CyberzooLayout, render_recording
@@ -164,5 +164,5 @@ def render_without_photographs(out: Path, grid: str, spacing_m: float, size: tup
     layout = CyberzooLayout(grid=(nx, ny), spacing_m=spacing_m, headings=headings, translation_grid=1, routes=(),
                             turns="dataset", seed=0)
     render_recording(load_world("sports-hall", n_photos=0), out, Camera(size[0], size[1], 90.0), layout,
-                     world_spec="sports-hall (n_photos=0)", show_progress=False, n_jobs=2)
+                     world_spec="sports-hall (n_photos=0)", show_progress=False, n_jobs=jobs)
     return out / "rotation"

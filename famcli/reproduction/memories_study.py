@@ -48,13 +48,13 @@ def _key(label: str) -> str:
     return "-".join([memory, *extra[1::2]])
 
 
-def run_memories(famcli: Callable[..., None], out: Path, arena: Path, translation: Path) -> Path:
+def run_memories(famcli: Callable[..., None], out: Path, arena: Path, translation: Path, jobs: int = 2) -> Path:
     """Run the rotation and translation analyses with every memory of :data:`MEMORY_SETUPS`; their folder."""
     folder = out / "memories"
     folder.mkdir(exist_ok=True)
     for label, (memory, extra) in MEMORY_SETUPS.items():
         common = ("--representations", "raw", "--raw-size", RAW_SIZE, "--memory", memory, *extra)
-        famcli("analyze", "rotation", arena, "-o", folder / f"rotation-{_key(label)}", *common, "--jobs", 2)
+        famcli("analyze", "rotation", arena, "-o", folder / f"rotation-{_key(label)}", *common, "--jobs", jobs)
         famcli("analyze", "translation", translation, "-o", folder / f"translation-{_key(label)}", *common)
     return folder
 
