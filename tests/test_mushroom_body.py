@@ -324,3 +324,43 @@ def test_rotation_scans_in_blocks_of_one_view(monkeypatch):
     blocked = mb.score_rotations(train, 9)
     want = [[mb.score_samples(np.roll(v.reshape(4, 9), k, axis=1).ravel())[0] for k in range(9)] for v in train]
     np.testing.assert_array_equal(blocked, want)
+
+
+def test_threshold_scores_in_blocks_of_kcs_equal_the_reference(monkeypatch):
+    import famcli.memory.mushroom_body as mb_module
+
+    monkeypatch.setattr(mb_module, "_SCORE_BLOCK_KCS", 7)  # 700 KCs: a hundred blocks, the last one short
+    rng = np.random.default_rng(8)
+    train = rng.integers(0, 256, (6, 40)).astype(np.float64)
+    queries = np.concatenate([train[:2], rng.integers(0, 256, (7, 40)).astype(np.float64)])
+    mb = MushroomBody(n_kcs=700, inputs_per_kc=5, active_fraction=0.05, depression=0.4, random_state=2).fit(train)
+    assert (mb.weights_ > 0).sum() > 7 * 2  # several blocks of KCs still count
+    np.testing.assert_allclose(mb.score_samples(queries), _reference_familiarity(mb, train, queries), rtol=1e-12)
+
+
+def test_threshold_scores_follow_the_weights_and_the_wiring():
+    """The live KCs' blocks are made again after partial_fit (weights changed in place) and after a refit
+    with another wiring whose weights are equal to the old ones."""
+    rng = np.random.default_rng(4)
+    train = rng.random((4, 20))
+    queries = rng.random((5, 20))
+    params = dict(n_kcs=300, inputs_per_kc=4, active_fraction=0.05)
+    mb = MushroomBody(**params).fit(train[:2])
+    before = mb.score_samples(queries)
+    mb.partial_fit(train[2:])
+    fresh = MushroomBody(**params).fit(train[:2]).partial_fit(train[2:])
+    np.testing.assert_array_equal(mb.score_samples(queries), fresh.score_samples(queries))
+    assert (mb.score_samples(queries) != before).any()  # the second half of the route did silence more KCs
+
+    # Trained on black views no KC fires (θ = 0): every weight stays 1, whatever the wiring. A sparse query
+    # then fires the KCs wired to one of its lit pixels, which depends on the wiring.
+    black = np.zeros((2, 20))
+    sparse_queries = queries * (rng.random(queries.shape) < 0.15)
+    mb = MushroomBody(**params, random_state=0).fit(black)
+    first = mb.score_samples(sparse_queries)
+    mb.random_state = 1
+    mb.fit(black)
+    assert (mb.weights_ == 1).all()
+    want = MushroomBody(**params, random_state=1).fit(black).score_samples(sparse_queries)
+    np.testing.assert_array_equal(mb.score_samples(sparse_queries), want)
+    assert (want != first).any()
