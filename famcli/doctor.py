@@ -120,6 +120,15 @@ def _blas() -> list[dict[str, Any]]:
             for info in threadpool_info()]
 
 
+def _threads() -> dict[str, Any]:
+    from famcli.infra.threads import thread_report
+
+    import cv2  # noqa: F401  (load OpenCV, so that its pool and its BLAS are reported)
+    import numpy  # noqa: F401
+
+    return thread_report()
+
+
 def _cache() -> dict[str, Any]:
     from famcli import catalog
 
@@ -184,7 +193,8 @@ def environment_report() -> dict[str, Any]:
         ``famcli`` (version, location), ``python`` (version, implementation, executable, platform),
         ``dependencies`` (name → installed version or None, for every distribution famcli requires, then
         the optional ones), ``opencv`` (version, FFmpeg, video back-ends, which codecs write and read back
-        4 frames), ``blas`` (threadpoolctl's libraries and their threads), ``cache`` (the dataset cache
+        4 frames), ``blas`` (threadpoolctl's libraries and their threads), ``threads`` (the thread policy and every pool's
+        threads, :func:`famcli.infra.threads.thread_report`), ``cache`` (the dataset cache
         folder, which catalogue datasets it holds, ``$FAMCLI_DATASETS_PATH``), ``c_compiler``. A section
         that cannot be gathered (OpenCV fails to import, …) is ``{"error": "ImportError: …"}``.
     """
@@ -200,6 +210,7 @@ def environment_report() -> dict[str, Any]:
         "optional_dependencies": {name: _version(name) for name in optional},
         "opencv": _section(_opencv),
         "blas": _section(_blas),
+        "threads": _section(_threads),
         "cache": _section(_cache),
         "c_compiler": _section(_compiler),
     }
@@ -223,6 +234,7 @@ def format_report(report: dict[str, Any]) -> str:
         lines.append(f"  {name:<{width}}  {version or 'not installed'} (optional)")
     lines += _opencv_lines(report["opencv"])
     lines += _blas_lines(report["blas"])
+    lines += _threads_lines(report["threads"])
     lines += _cache_lines(report["cache"])
     cc = report["c_compiler"]
     if "error" in cc:
@@ -258,6 +270,18 @@ def _blas_lines(blas: Any) -> list[str]:
         lines.append(f"  {b['internal_api']} {b['version']}, {b['num_threads']} threads ({b['threading_layer']}; "
                      f"{Path(str(b['filepath'])).name})")
     return lines
+
+
+def _threads_lines(threads: dict[str, Any]) -> list[str]:
+    if "error" in threads:
+        return [f"threads     cannot be inspected: {threads['error']}"]
+    policy = threads["policy"]
+    head = (f"threads     {policy['threads']} for every pool ({policy['source']})" if policy["threads"] is not None
+            else f"threads     {policy['source']}")
+    pools = [f"{lib['internal_api']} {lib['num_threads']} ({lib['file']})" for lib in threads["libraries"] or []]
+    if threads["opencv"] is not None:
+        pools.append(f"opencv {threads['opencv']}")
+    return [head + f"; {threads['cpus']} CPUs", "  " + ", ".join(pools)]
 
 
 def _cache_lines(cache: dict[str, Any]) -> list[str]:

@@ -251,7 +251,10 @@ def _render_rotation(folder: Path, world, camera: Camera, layout: CyberzooLayout
         if jobs > 1:
             from joblib import Parallel, delayed
 
-            done = Parallel(n_jobs=jobs, return_as="generator")(delayed(_render_turns)(t, *args) for t in tasks)
+            from famcli.infra.threads import parallel_threads
+
+            with parallel_threads(jobs):
+                done = Parallel(n_jobs=jobs, return_as="generator")(delayed(_render_turns)(t, *args) for t in tasks)
         else:
             done = (_render_turns(t, *args) for t in tasks)
         for task, turns in zip(tasks, done):

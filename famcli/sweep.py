@@ -152,11 +152,16 @@ def _what_was_written(out: Path) -> str:
 def _run_local(runner: Runner, points: list[SweepPoint], runs_dir: Path, jobs: int) -> list[dict]:
     from joblib import Parallel, delayed
 
+    from famcli.infra.threads import parallel_threads
+
     calls = (delayed(run_point)(runner, list(p.argv), str(runs_dir / f"{p.number:03d}")) for p in points)
     bar = progress(total=len(points), desc="sweep", unit="run")
     results = []
+    workers = worker_count(jobs, len(points))
     try:
-        for res in Parallel(n_jobs=worker_count(jobs, len(points)), return_as="generator")(calls):
+        with parallel_threads(workers):
+            done = Parallel(n_jobs=workers, return_as="generator")(calls)
+        for res in done:
             results.append(res)
             bar.update(1)
     finally:

@@ -368,8 +368,11 @@ def rotation_curves(
         # processes: a place's encode is partly Python (patch copies, per-texton counts), which threads
         # would serialise on the GIL; each worker's BLAS runs on one thread, so nothing oversubscribes.
         # A worker is sent its place's rows of the frame table, not the whole table.
-        done = Parallel(n_jobs=workers, return_as="generator")(
-            delayed(_place_job)(root.subset(fr), np.arange(len(fr)), trained_bin, *args) for _, fr in jobs)
+        from famcli.infra.threads import parallel_threads
+
+        with parallel_threads(workers):
+            done = Parallel(n_jobs=workers, return_as="generator")(
+                delayed(_place_job)(root.subset(fr), np.arange(len(fr)), trained_bin, *args) for _, fr in jobs)
     results = list(progress(done, desc=progress_desc or "", total=len(jobs), unit="place"))
     places = [PlaceCurves(place, fr, trained_bin, res) for (place, fr), res in zip(jobs, results)]
     grid = np.arange(n) * step_deg

@@ -12,7 +12,7 @@ import click
 
 import famcli
 from famcli.cli.lazy import LazyGroup, map_parameter_errors, require_finite_floats
-from famcli.infra.errors import FamcliError
+from famcli.infra.errors import FamcliError, InputError
 from famcli.cli.options import QUIET_HELP, VERBOSE_HELP
 from famcli.infra.progress import close_bars, set_quiet, set_verbosity
 
@@ -57,8 +57,11 @@ _COMMANDS = {
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 @click.option("--quiet", "-q", is_flag=True, envvar="FAMCLI_QUIET", show_envvar=True, help=QUIET_HELP)
 @click.option("--verbose", "-v", count=True, help=VERBOSE_HELP)
+@click.option("--threads", type=click.IntRange(1, None), default=None,
+              help="Threads of every pool (BLAS, OpenMP, OpenCV, famcli's; --jobs workers share them). "
+                   "Default: $FAMCLI_THREADS, else each pool's own (docs/performance.md).")
 @click.pass_context
-def cli(ctx: click.Context, debug: bool, quiet: bool, verbose: int) -> None:
+def cli(ctx: click.Context, debug: bool, quiet: bool, verbose: int, threads: int | None) -> None:
     """Scene-familiarity visual homing on real imagery (van Dalen 2016; Baddeley et al. 2012).
 
     \b
@@ -71,6 +74,22 @@ def cli(ctx: click.Context, debug: bool, quiet: bool, verbose: int) -> None:
     ctx.obj["debug"] = debug
     set_quiet(quiet)
     set_verbosity(verbose)
+    if threads is not None:
+        from famcli.infra.threads import set_threads
+
+        set_threads(threads, "--threads")
+
+
+def _threads_from_environment() -> None:
+    """The thread policy of ``$FAMCLI_THREADS``, read once per process (a worker of ``--jobs`` keeps its share)."""
+    from famcli.infra.threads import THREADS_ENV, set_threads
+
+    value = os.environ.get(THREADS_ENV, "").strip()
+    if not value:
+        return
+    if not (value.isdigit() and int(value) >= 1):
+        raise InputError(f"${THREADS_ENV} must be a whole number of threads, at least 1, got {value!r}")
+    set_threads(int(value), f"${THREADS_ENV}")
 
 
 def _wants_debug(argv: list[str], command: click.Command) -> bool:
@@ -232,6 +251,7 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     if not debug:
         warnings.showwarning = _show_warning
     try:
+        _threads_from_environment()
         rc = command.main(args=argv, prog_name=prog_name, standalone_mode=False)
         if isinstance(rc, int) and rc:
             sys.exit(rc)

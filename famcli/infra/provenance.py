@@ -118,6 +118,12 @@ def dependency_versions() -> dict[str, Any]:
     return out
 
 
+def _threads() -> dict[str, Any]:
+    from famcli.infra.threads import thread_report
+
+    return thread_report()
+
+
 def run_record(
     command: str | None = None,
     inputs: Mapping[str, Any] | None = None,
@@ -139,6 +145,7 @@ def run_record(
         "python": platform.python_version(),
         "platform": platform.platform(),
         "dependencies": dependency_versions(),
+        "threads": _threads(),
         "inputs": inputs_out,
         "parameters": jsonable(dict(parameters or {})),
         "timings_s": jsonable(dict(timings_s or {})),
