@@ -415,7 +415,7 @@ class FamiliarityModel:
     def score_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
         """Familiarity of the windows ``image[:, x0:x0 + width_px]`` for every x0 in ``starts`` (no crop).
 
-        Uses the representation's ``encode_windows`` (shared-work fast paths for textons and HSV).
+        Uses the representation's ``encode_windows`` (shared-work fast paths for textons, HSV and raw pixels).
         """
         t0 = time.perf_counter()
         X = self.representation.encode_windows(np.asarray(image), np.asarray(starts, dtype=np.int64), int(width_px))

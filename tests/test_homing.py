@@ -325,6 +325,24 @@ def test_hsv_windows_equal_encoding_each_crop(photo_room):
     assert not rep.encode_windows(grey, starts, 22).any()
 
 
+@pytest.mark.parametrize("size, normalise", [((16, 32), "none"), ((16, 12), "none"), ((16, 12), "zscore"),
+                                             ((40, 20), "none"), ((80, 160), "none"), ((22, 30), "none")])
+def test_raw_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, normalise):
+    """A shared resize per column remainder (a window 80 px wide to 16 wide: 5 columns a cell) gives the crops'
+    own INTER_AREA pixels, whole or fractional rows a cell; 80 → 22 is no whole number of columns a cell and
+    encodes each crop. Steps of 1 and 3 columns, RGB and grey, a rendered view and noise."""
+    from famcli.features.base import make_representation
+
+    rep = make_representation("raw", size=size, normalise=normalise)
+    cam = Camera(240, 160, 90.0)
+    noise = (np.random.default_rng(3).random((160, 240, 3)) * 256).astype(np.uint8)
+    for img in (photo_room.view(0.5, -0.3, 1.0, 40.0, cam), noise, noise[..., 0]):
+        for step in (1, 3):
+            starts, _ = WindowStrategy(step_px=step).windows(cam, crop.bounds(240, "centre-third"))
+            crops = np.stack([img[:, x0:x0 + 80] for x0 in starts])
+            assert rep.encode_windows(img, starts, 80).tobytes() == rep.encode(crops).tobytes()
+
+
 def test_texton_windows_subsample_only_their_own_patches(small_textons):
     from famcli.features.base import make_representation
 

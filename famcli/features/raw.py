@@ -105,6 +105,41 @@ class RawPixels(Representation):
         out /= np.float32(255.0)
         return zscore_rows(out) if self.normalise == "zscore" else out
 
+    def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
+        """Vectors (n, d) of the windows ``image[:, x0:x0 + width_px]`` for x0 in ``starts``, equal to ``encode``
+        of the crops, byte for byte.
+
+        When the window's width is a whole multiple k of the output width, every output pixel of a window is the
+        INTER_AREA cell of k columns that starts at x0 + k·i. The windows whose x0 leave the same remainder
+        modulo k share their cells, so one resize of the whole frame per remainder (at most k) makes the cells
+        of every window: the same OpenCV arithmetic on the same pixels, with the same row weights. Other widths
+        encode each crop.
+        """
+        image = np.asarray(image)
+        starts = np.asarray(starts, dtype=np.int64)
+        if self.size is None or image.ndim not in (2, 3) or len(starts) == 0:
+            return super().encode_windows(image, starts, width_px)
+        gray = gray_batch(image[None])[0]
+        height, width = gray.shape
+        w_out, h_out = size_keeping_aspect(self.size, (width_px, height))
+        k = width_px // w_out if w_out <= width_px else 0
+        if k == 0 or k * w_out != width_px or starts.min() < 0 or starts.max() + width_px > width:
+            return super().encode_windows(image, starts, width_px)
+        if (h_out, w_out) != (height, width_px):
+            warn_aspect_change((width_px, height), (w_out, h_out), "representation")
+        small = np.empty((len(starts), h_out, w_out), dtype=np.uint8)
+        remainder = starts % k
+        for r in np.unique(remainder):
+            cells = (width - r) // k
+            frame = gray[:, r : r + cells * k]
+            if (h_out, cells) != frame.shape:
+                frame = cv2.resize(frame, (cells, h_out), interpolation=cv2.INTER_AREA)
+            these = np.flatnonzero(remainder == r)
+            small[these] = np.moveaxis(frame[:, ((starts[these] - r) // k)[:, None] + np.arange(w_out)], 1, 0)
+        out = small.reshape(len(small), -1).astype(np.float32)
+        out /= np.float32(255.0)
+        return zscore_rows(out) if self.normalise == "zscore" else out
+
     def get_params(self) -> dict[str, Any]:
         # "normalise" is recorded only when set, so memories built before it existed still match.
         params = {"name": self.name, "size": None if self.size is None else list(self.size)}
