@@ -103,3 +103,21 @@ def test_set_threads_refuses_what_is_not_a_count():
     for bad in (0, -2, 1.5, True, "2"):
         with pytest.raises(ParameterError, match="whole number of at least 1"):
             threads.set_threads(bad)
+
+
+def test_pools_loaded_before_the_policy_are_limited_too():
+    """numpy's and OpenCV's BLAS and OpenCV's pool loaded first (as a notebook would), then set_threads(1):
+    threadpoolctl and cv2.setNumThreads limit them in place; a library loaded after (scipy's BLAS) reads the
+    variables."""
+    code = ("import cv2, numpy; from famcli.infra.threads import set_threads, thread_report; "
+            "before = [l['num_threads'] for l in thread_report()['libraries']] + [cv2.getNumThreads()]; "
+            "set_threads(1); import scipy.linalg, json; "
+            "print(json.dumps([before, thread_report()]))")
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS") and k != "OPENCV_FOR_THREADS_NUM"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    before, after = json.loads(r.stdout)
+    assert max(before) == len(os.sched_getaffinity(0))  # each pool's default: every CPU
+    assert after["policy"] == {"threads": 1, "source": "set_threads"}
+    assert len(after["libraries"]) > len(before) - 1  # scipy's own OpenBLAS build, loaded after the call
+    assert _pools(after) == [1] * (len(after["libraries"]) + 1)
