@@ -343,6 +343,29 @@ def test_raw_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, nor
             assert rep.encode_windows(img, starts, 80).tobytes() == rep.encode(crops).tobytes()
 
 
+@pytest.mark.parametrize("size, normalise", [((16, 12), "none"), ((40, 20), "none"), ((16, 32), "zscore"),
+                                             ((80, 160), "none"), ((2, 12), "none"), ((1, 12), "none"),
+                                             ((22, 30), "none")])
+def test_edge_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, normalise):
+    """The frame's shared cells and one Sobel derivative per remainder give every window's column profile:
+    inner columns the frame's, the first and last 0 (the crop's reflected border), and the same sums."""
+    from famcli.features.base import make_representation
+
+    rep = make_representation("edges", size=size, normalise=normalise)
+    cam = Camera(240, 160, 90.0)
+    noise = (np.random.default_rng(4).random((160, 240, 3)) * 256).astype(np.uint8)
+    for img in (photo_room.view(-1.0, 0.8, 1.0, 130.0, cam), noise):
+        for step in (1, 3):
+            starts, _ = WindowStrategy(step_px=step).windows(cam, crop.bounds(240, "centre-third"))
+            crops = np.stack([img[:, x0:x0 + 80] for x0 in starts])
+            got, want = rep.encode_windows(img, starts, 80), rep.encode(crops)
+            assert got.tobytes() == want.tobytes()
+    if size[0] > 2:
+        assert want[:, 1:-1].any()  # the windows have edges: the profiles are not all zeros
+    else:
+        assert not want.any()  # one or two columns: every column is a border
+
+
 def test_texton_windows_subsample_only_their_own_patches(small_textons):
     from famcli.features.base import make_representation
 

@@ -47,9 +47,9 @@ def _step_case(world, camera, rep_name, textons=None):
     return model, strategy, image, crops, yaw
 
 
-def _raw_window_encode(table: BenchTable, hall, repeat: int) -> None:
-    """The window encode of raw pixels at the thesis's camera (issue 28): one resize per column remainder
-    against resizing every crop (the base class's path, famcli before)."""
+def _window_encode(table: BenchTable, hall, repeat: int) -> None:
+    """The window encode of raw pixels and vertical edges at the thesis's camera (issue 28): one resize (and one
+    Sobel pass) per column remainder against encoding every crop (the base class's path, famcli before)."""
     from famcli.camera import Camera
     from famcli.features.base import Representation, make_representation
     from famcli.features.crop import bounds
@@ -59,13 +59,13 @@ def _raw_window_encode(table: BenchTable, hall, repeat: int) -> None:
     image = hall.view(0.3, -2.0, 1.0, 30.0, cam_th)
     x0, x1 = bounds(240, "centre-third")
     starts, _ = WindowStrategy().windows(cam_th, (x0, x1))
-    for size in ((16, 32), (16, 12)):
-        rep = make_representation("raw", size=size)
+    for name, size in (("raw", (16, 32)), ("raw", (16, 12)), ("edges", (16, 12)), ("edges", (80, 36))):
+        rep = make_representation(name, size=size)
         shared = lambda rep=rep: rep.encode_windows(image, starts, x1 - x0)
         each = lambda rep=rep: Representation.encode_windows(rep, image, starts, x1 - x0)
         assert shared().tobytes() == each().tobytes()
         t_s, t_e = (median_seconds(f, repeat=repeat, min_time_s=0.05) for f in (shared, each))
-        table.add(f"window encode: raw {size[0]}×{size[1]}, {len(starts)} windows of a 240×160 frame "
+        table.add(f"window encode: {name} {size[0]}×{size[1]}, {len(starts)} windows of a 240×160 frame "
                   "(one resize per column remainder)", f"{t_s * 1e3:.2f} ms",
                   f"{t_e * 1e3:.2f} ms (resize every window crop, famcli before)", f"{t_e / t_s:.1f}× faster",
                   "≥ 5× (issue 28)", t_e / t_s >= 5)
@@ -119,7 +119,7 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
         t_r = median_seconds(ref, repeat=3 if quick else 5, min_time_s=0.05)
         table.add("one step: window, HSV histograms, 64×36 camera, perfect memory of 200 views",
                   f"{t_f * 1e3:.2f} ms", f"{t_r * 1e3:.1f} ms (encode every window crop)", f"{t_r / t_f:.1f}×")
-        _raw_window_encode(table, hall, repeat)
+        _window_encode(table, hall, repeat)
     # --- whole simulation: 20 m route, 10 trials per representation ----------------------------
     from famcli.homing.experiment import simulate_homing
     from famcli.model import ModelSpec

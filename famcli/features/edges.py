@@ -27,9 +27,16 @@ import cv2
 import numpy as np
 
 from famcli.features.base import Representation, check_normalise, register, zscore_rows
-from famcli.features.raw import check_size, gray_batch, resize_batch
+from famcli.features.raw import check_size, gray_batch, resize_batch, shared_window_cells
 
 __all__ = ["VerticalEdges"]
+
+
+def _column_sums(gray: np.ndarray) -> np.ndarray:
+    """Σ_r |Gx[r, c]| of one greyscale image (float64 sums of the float32 derivatives, in row order)."""
+    gx = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3)
+    np.abs(gx, out=gx)
+    return gx.sum(axis=0, dtype=np.float64)
 
 
 @register
@@ -56,9 +63,29 @@ class VerticalEdges(Representation):
         n, _, w = small.shape
         out = np.empty((n, w), dtype=np.float32)
         for i, img in enumerate(small):  # one OpenCV call per image
-            gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3)
-            np.abs(gx, out=gx)
-            out[i] = gx.sum(axis=0, dtype=np.float64)
+            out[i] = _column_sums(img)
+        return self._normalised(out)
+
+    def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
+        """Vectors (n, w) of the windows ``image[:, x0:x0 + width_px]``, equal to ``encode`` of the crops.
+
+        The windows' cells come from a few resizes of the whole frame (:func:`famcli.features.raw.shared_window_cells`),
+        and so does the Sobel derivative: on uint8 pixels every Gx is an exact integer, whatever image it is
+        computed in, so a window's inner columns are the frame's; its first and last columns see a reflected
+        neighbourhood and are 0. The column sums add the same float32 values in the same row order. Other
+        widths encode each crop.
+        """
+        cells = shared_window_cells(image, starts, width_px, self.size)
+        if cells is None:
+            return super().encode_windows(image, starts, width_px)
+        w = cells.window_shape[1]
+        out = np.empty((len(starts), w), dtype=np.float32)
+        for frame, these, first in cells:
+            out[these] = _column_sums(frame)[first[:, None] + np.arange(w)]
+        out[:, [0, -1]] = 0.0
+        return self._normalised(out)
+
+    def _normalised(self, out: np.ndarray) -> np.ndarray:
         if self.normalise == "zscore":
             return zscore_rows(out)
         total = out.sum(axis=1, keepdims=True)

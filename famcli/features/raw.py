@@ -24,7 +24,7 @@ from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.infra.errors import ParameterError
 from famcli.features.base import Representation, as_batch, check_normalise, check_uint8, register, zscore_rows
 
-__all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size"]
+__all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size", "shared_window_cells", "SharedWindowCells"]
 
 
 def gray_batch(images) -> np.ndarray:
@@ -78,6 +78,55 @@ def check_size(size, param: str = "size") -> tuple[int, int] | None:
     return w, h
 
 
+class SharedWindowCells:
+    """The INTER_AREA cells of every window of a frame, one resize per column remainder (:func:`shared_window_cells`).
+
+    Iterating gives ``(frame, windows, first)`` per remainder: the frame's columns from the remainder on, resized
+    to whole cells (h_out × cells, uint8), the indices of the windows with that remainder, and each one's first
+    cell; a window's cells are ``frame[:, first:first + w_out]``. ``window_shape`` is (h_out, w_out).
+    """
+
+    def __init__(self, gray: np.ndarray, starts: np.ndarray, k: int, window_shape: tuple[int, int]):
+        self.gray, self.starts, self.k, self.window_shape = gray, starts, k, window_shape
+
+    def __iter__(self):
+        h_out = self.window_shape[0]
+        remainder = self.starts % self.k
+        for r in np.unique(remainder):
+            n_cells = (self.gray.shape[1] - r) // self.k
+            frame = self.gray[:, r : r + n_cells * self.k]
+            if frame.shape != (h_out, n_cells):
+                frame = cv2.resize(frame, (n_cells, h_out), interpolation=cv2.INTER_AREA)
+            these = np.flatnonzero(remainder == r)
+            yield frame, these, (self.starts[these] - r) // self.k
+
+
+def shared_window_cells(image: np.ndarray, starts: np.ndarray, width_px: int,
+                        size: tuple[int, int] | None) -> SharedWindowCells | None:
+    """The resized windows of a homing step from a few resizes of the whole frame, or None where that does not apply.
+
+    When a window's width is a whole multiple k of the output width, every output pixel of a window is the
+    INTER_AREA cell of k columns that starts at x0 + k·i. The windows whose x0 leave the same remainder modulo k
+    share their cells, so one resize of the whole frame per remainder (at most k) makes the cells of every
+    window: the same OpenCV arithmetic on the same pixels, with the same row weights, so each window's pixels are
+    those of ``cv2.resize`` of its crop, byte for byte (tests/test_homing.py). None for other widths, no size,
+    or windows outside the frame.
+    """
+    image = np.asarray(image)
+    starts = np.asarray(starts, dtype=np.int64)
+    if size is None or image.ndim not in (2, 3) or len(starts) == 0:
+        return None
+    gray = gray_batch(image[None])[0]
+    height, width = gray.shape
+    w_out, h_out = size_keeping_aspect(size, (width_px, height))
+    k = width_px // w_out if 0 < w_out <= width_px else 0
+    if k == 0 or k * w_out != width_px or starts.min() < 0 or starts.max() + width_px > width:
+        return None
+    if (h_out, w_out) != (height, width_px):
+        warn_aspect_change((width_px, height), (w_out, h_out), "representation")
+    return SharedWindowCells(gray, starts, k, (h_out, w_out))
+
+
 @register
 class RawPixels(Representation):
     """Greyscale pixels resized to ``size`` = (width, height) with INTER_AREA, divided by 255.
@@ -107,35 +156,13 @@ class RawPixels(Representation):
 
     def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
         """Vectors (n, d) of the windows ``image[:, x0:x0 + width_px]`` for x0 in ``starts``, equal to ``encode``
-        of the crops, byte for byte.
-
-        When the window's width is a whole multiple k of the output width, every output pixel of a window is the
-        INTER_AREA cell of k columns that starts at x0 + k·i. The windows whose x0 leave the same remainder
-        modulo k share their cells, so one resize of the whole frame per remainder (at most k) makes the cells
-        of every window: the same OpenCV arithmetic on the same pixels, with the same row weights. Other widths
-        encode each crop.
-        """
-        image = np.asarray(image)
-        starts = np.asarray(starts, dtype=np.int64)
-        if self.size is None or image.ndim not in (2, 3) or len(starts) == 0:
+        of the crops, byte for byte (:func:`shared_window_cells`; other widths encode each crop)."""
+        cells = shared_window_cells(image, starts, width_px, self.size)
+        if cells is None:
             return super().encode_windows(image, starts, width_px)
-        gray = gray_batch(image[None])[0]
-        height, width = gray.shape
-        w_out, h_out = size_keeping_aspect(self.size, (width_px, height))
-        k = width_px // w_out if w_out <= width_px else 0
-        if k == 0 or k * w_out != width_px or starts.min() < 0 or starts.max() + width_px > width:
-            return super().encode_windows(image, starts, width_px)
-        if (h_out, w_out) != (height, width_px):
-            warn_aspect_change((width_px, height), (w_out, h_out), "representation")
-        small = np.empty((len(starts), h_out, w_out), dtype=np.uint8)
-        remainder = starts % k
-        for r in np.unique(remainder):
-            cells = (width - r) // k
-            frame = gray[:, r : r + cells * k]
-            if (h_out, cells) != frame.shape:
-                frame = cv2.resize(frame, (cells, h_out), interpolation=cv2.INTER_AREA)
-            these = np.flatnonzero(remainder == r)
-            small[these] = np.moveaxis(frame[:, ((starts[these] - r) // k)[:, None] + np.arange(w_out)], 1, 0)
+        small = np.empty((len(starts), *cells.window_shape), dtype=np.uint8)
+        for frame, these, first in cells:
+            small[these] = np.moveaxis(frame[:, first[:, None] + np.arange(cells.window_shape[1])], 1, 0)
         out = small.reshape(len(small), -1).astype(np.float32)
         out /= np.float32(255.0)
         return zscore_rows(out) if self.normalise == "zscore" else out
