@@ -67,7 +67,7 @@ def _window_encode(table: BenchTable, hall, repeat: int) -> None:
         t_s, t_e = (median_seconds(f, repeat=repeat, min_time_s=0.05) for f in (shared, each))
         table.add(f"window encode: {name} {size[0]}×{size[1]}, {len(starts)} windows of a 240×160 frame "
                   "(one resize per column remainder)", f"{t_s * 1e3:.2f} ms",
-                  f"{t_e * 1e3:.2f} ms (resize every window crop, famcli before)", f"{t_e / t_s:.1f}× faster",
+                  f"{t_e * 1e3:.2f} ms (encode every window crop, famcli before)", f"{t_e / t_s:.1f}× faster",
                   "≥ 5× (issue 28)", t_e / t_s >= 5)
 
 
