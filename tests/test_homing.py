@@ -326,11 +326,12 @@ def test_hsv_windows_equal_encoding_each_crop(photo_room):
 
 
 @pytest.mark.parametrize("size, normalise", [((16, 32), "none"), ((16, 12), "none"), ((16, 12), "zscore"),
-                                             ((40, 20), "none"), ((80, 160), "none"), ((22, 30), "none")])
+                                             ((40, 20), "none"), ((80, 160), "none"), ((64, 36), "none"),
+                                             ((32, 20), "zscore"), ((22, 30), "none")])
 def test_raw_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, normalise):
-    """A shared resize per column remainder (a window 80 px wide to 16 wide: 5 columns a cell) gives the crops'
-    own INTER_AREA pixels, whole or fractional rows a cell; 80 → 22 is no whole number of columns a cell and
-    encodes each crop. Steps of 1 and 3 columns, RGB and grey, a rendered view and noise."""
+    """A shared resize per column remainder gives the crops' own INTER_AREA pixels: 80 px windows to 16 (5 columns
+    a cell), to 64 (1.25: every 5 columns hold 4 cells) and to 32 (2.5), whole or fractional rows a cell; 80 → 22
+    (40/11, not exact in binary) encodes each crop. Steps of 1 and 3 columns, RGB and grey, a view and noise."""
     from famcli.features.base import make_representation
 
     rep = make_representation("raw", size=size, normalise=normalise)
@@ -344,8 +345,8 @@ def test_raw_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, nor
 
 
 @pytest.mark.parametrize("size, normalise", [((16, 12), "none"), ((40, 20), "none"), ((16, 32), "zscore"),
-                                             ((80, 160), "none"), ((2, 12), "none"), ((1, 12), "none"),
-                                             ((22, 30), "none")])
+                                             ((80, 160), "none"), ((64, 36), "none"), ((2, 12), "none"),
+                                             ((1, 12), "none"), ((22, 30), "none")])
 def test_edge_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, normalise):
     """The frame's shared cells and one Sobel derivative per remainder give every window's column profile:
     inner columns the frame's, the first and last 0 (the crop's reflected border), and the same sums."""
@@ -364,6 +365,19 @@ def test_edge_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, no
         assert want[:, 1:-1].any()  # the windows have edges: the profiles are not all zeros
     else:
         assert not want.any()  # one or two columns: every column is a border
+
+
+def test_shared_windows_apply_where_the_column_scale_is_exact():
+    from famcli.features.raw import shared_window_cells
+
+    frame = np.zeros((160, 240), np.uint8)
+    starts = np.arange(0, 161, 7)
+    period = {size: (c.period_px, c.period_cells) if (c := shared_window_cells(frame, starts, 80, size)) else None
+              for size in ((16, 12), (64, 36), (32, 20), (80, 160), (22, 30), (48, 30), (96, 36), (16, 200))}
+    assert period == {(16, 12): (5, 1), (64, 36): (5, 4), (32, 20): (5, 2), (80, 160): (1, 1), (22, 30): None,
+                      (48, 30): None,  # 80/48 = 5/3
+                      (96, 36): None, (16, 200): None}  # enlargements are OpenCV's other interpolation
+    assert shared_window_cells(frame, np.array([161]), 80, (16, 12)) is None  # a window past the frame's edge
 
 
 def test_texton_windows_subsample_only_their_own_patches(small_textons):

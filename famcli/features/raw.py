@@ -82,36 +82,49 @@ class SharedWindowCells:
     """The INTER_AREA cells of every window of a frame, one resize per column remainder (:func:`shared_window_cells`).
 
     Iterating gives ``(frame, windows, first)`` per remainder: the frame's columns from the remainder on, resized
-    to whole cells (h_out × cells, uint8), the indices of the windows with that remainder, and each one's first
-    cell; a window's cells are ``frame[:, first:first + w_out]``. ``window_shape`` is (h_out, w_out).
+    (h_out × cells, uint8), the indices of the windows with that remainder, and each one's first output column;
+    a window's pixels are ``frame[:, first:first + w_out]``. ``window_shape`` is (h_out, w_out).
     """
 
-    def __init__(self, gray: np.ndarray, starts: np.ndarray, k: int, window_shape: tuple[int, int]):
-        self.gray, self.starts, self.k, self.window_shape = gray, starts, k, window_shape
+    def __init__(self, gray: np.ndarray, starts: np.ndarray, period: tuple[int, int], window_shape: tuple[int, int]):
+        self.gray, self.starts, self.window_shape = gray, starts, window_shape
+        self.period_px, self.period_cells = period
 
     def __iter__(self):
         h_out = self.window_shape[0]
-        remainder = self.starts % self.k
+        p, q = self.period_px, self.period_cells
+        remainder = self.starts % p
         for r in np.unique(remainder):
-            n_cells = (self.gray.shape[1] - r) // self.k
-            frame = self.gray[:, r : r + n_cells * self.k]
-            if frame.shape != (h_out, n_cells):
-                frame = cv2.resize(frame, (n_cells, h_out), interpolation=cv2.INTER_AREA)
+            n = (self.gray.shape[1] - r) // p
+            frame = self.gray[:, r : r + n * p]
+            if frame.shape != (h_out, n * q):
+                frame = cv2.resize(frame, (n * q, h_out), interpolation=cv2.INTER_AREA)
             these = np.flatnonzero(remainder == r)
-            yield frame, these, (self.starts[these] - r) // self.k
+            yield frame, these, (self.starts[these] - r) // p * q
+
+
+def _dyadic_scale(width_px: int, w_out: int) -> bool:
+    """Whether OpenCV's column scale for ``width_px`` → ``w_out`` (1 / (w_out / width_px), in double) is exactly
+    width_px / w_out with at most 20 binary places, so that every cell edge it computes, dx · scale, is exact."""
+    scale = 1.0 / (w_out / width_px)
+    return scale * w_out == width_px and (scale * 2**20).is_integer()
 
 
 def shared_window_cells(image: np.ndarray, starts: np.ndarray, width_px: int,
                         size: tuple[int, int] | None) -> SharedWindowCells | None:
     """The resized windows of a homing step from a few resizes of the whole frame, or None where that does not apply.
 
-    When a window's width is a whole multiple k of the output width, every output pixel of a window is the
-    INTER_AREA cell of k columns that starts at x0 + k·i. The windows whose x0 leave the same remainder modulo k
-    share their cells, so one resize of the whole frame per remainder (at most k) makes the cells of every
-    window: the same OpenCV arithmetic on the same pixels, with the same row weights, so each window's pixels are
-    those of ``cv2.resize`` of its crop, byte for byte (tests/test_homing.py). None for other widths, no size,
-    or windows outside the frame.
+    INTER_AREA gives each output column of a window the columns from x0 + i·s to x0 + (i + 1)·s, s = width_px /
+    w_out, with weights set by where those edges fall. When s is exact in binary (5, 1.25, 1.375 …: see
+    :func:`_dyadic_scale`), windows whose x0 differ by p = width_px / gcd(width_px, w_out) columns see the same
+    edges, p columns holding q = w_out / gcd output columns: one resize of the whole frame per remainder of x0
+    modulo p (at most p) holds every window's columns, computed by the same OpenCV arithmetic from the same
+    pixels and weights, so each window's pixels are those of ``cv2.resize`` of its crop, byte for byte
+    (tests/test_homing.py). The rows are the same for every window. None for other scales, no size, an
+    enlargement, or windows outside the frame.
     """
+    from math import gcd
+
     image = np.asarray(image)
     starts = np.asarray(starts, dtype=np.int64)
     if size is None or image.ndim not in (2, 3) or len(starts) == 0:
@@ -119,12 +132,13 @@ def shared_window_cells(image: np.ndarray, starts: np.ndarray, width_px: int,
     gray = gray_batch(image[None])[0]
     height, width = gray.shape
     w_out, h_out = size_keeping_aspect(size, (width_px, height))
-    k = width_px // w_out if 0 < w_out <= width_px else 0
-    if k == 0 or k * w_out != width_px or starts.min() < 0 or starts.max() + width_px > width:
+    if (not 0 < w_out <= width_px or not 0 < h_out <= height or not _dyadic_scale(width_px, w_out)
+            or starts.min() < 0 or starts.max() + width_px > width):
         return None
     if (h_out, w_out) != (height, width_px):
         warn_aspect_change((width_px, height), (w_out, h_out), "representation")
-    return SharedWindowCells(gray, starts, k, (h_out, w_out))
+    g = gcd(width_px, w_out)
+    return SharedWindowCells(gray, starts, (width_px // g, w_out // g), (h_out, w_out))
 
 
 @register
