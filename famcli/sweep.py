@@ -32,7 +32,7 @@ from famcli.report.tables import markdown_table
 #: Runs one famcli command line (``["analyze", "rotation", DS, "-o", OUT]``); raises FamcliError on a user error.
 Runner = Callable[[Sequence[str]], None]
 
-__all__ = ["SweepPoint", "parse_grid", "grid_points", "run_point", "run_sweep", "parse_dask_timeout"]
+__all__ = ["SweepPoint", "parse_grid", "grid_points", "run_point", "run_sweep", "parse_dask_timeout", "dask_client"]
 
 
 @dataclass(frozen=True)
@@ -169,18 +169,30 @@ def _run_local(runner: Runner, points: list[SweepPoint], runs_dir: Path, jobs: i
     return results
 
 
-def _run_dask(runner: Runner, points: list[SweepPoint], runs_dir: Path, scheduler: str,
-              timeout: str | None = None) -> list[dict]:
+def dask_client(scheduler: str, timeout: str | None = None):
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, trying for ``timeout`` (default
+    ``$FAMCLI_DASK_TIMEOUT`` or :data:`DASK_TIMEOUT`).
+
+    Raises :class:`ParameterError` (``scheduler``) without dask.distributed, :class:`InputError` when the
+    scheduler cannot be reached in time.
+    """
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise ParameterError("scheduler", "scheduler: a Dask cluster needs dask.distributed: "
                                           "pip install 'famcli[dask]'") from None
     try:
         timeout = parse_dask_timeout(timeout or os.environ.get("FAMCLI_DASK_TIMEOUT") or DASK_TIMEOUT)
-        client = Client(scheduler, timeout=timeout)  # connection retries until then
+        return Client(scheduler, timeout=timeout)  # connection retries until then
     except (OSError, TimeoutError) as exc:
         raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+
+
+def _run_dask(runner: Runner, points: list[SweepPoint], runs_dir: Path, scheduler: str,
+              timeout: str | None = None) -> list[dict]:
+    client = dask_client(scheduler, timeout)
+    from distributed import as_completed
+
     try:
         futures = [client.submit(run_point, runner, list(p.argv), str(runs_dir / f"{p.number:03d}"), key=f"famcli-sweep-{os.getpid()}-{p.number}", pure=False)
                    for p in points]

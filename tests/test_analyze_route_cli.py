@@ -60,9 +60,10 @@ def _summary(out: Path) -> dict:
 def test_identical_traversals_are_recognised_perfectly(traversals, tmp_path):
     out = tmp_path / "out"
     r = _run(traversals, "ref", "same", out, "--tolerance-m", "0.05", "--representations", "raw,hsv",
-             "--sequence-length", "5", "--top-k", "3")
+             "--sequence-length", "5", "--top-k", "3", "--matrix")
     assert r.exit_code == 0, r.stderr
     s = _summary(out)
+    assert s["score_files"] == {"raw": "scores-raw.npy", "hsv": "scores-hsv.npy"}
     assert s["recall_at_k"] == {"raw": [1.0, 1.0, 1.0], "hsv": [1.0, 1.0, 1.0]}
     assert s["sequence"]["recall_at_k"]["raw"] == [1.0, 1.0, 1.0]
     assert s["pr_auc"]["raw"] == 1.0 and s["f1_max"]["raw"] == 1.0
@@ -130,7 +131,13 @@ def test_queries_beyond_the_reference_are_left_out_of_recall(traversals, tmp_pat
 
     m = pd.read_csv(out / "matches.csv")
     assert list(m.columns) == ["query", "file", "true_reference_frames", "raw_match", "raw_match_file", "raw_score",
-                               "raw_correct"]
+                               "raw_correct", "raw_best_true_score", "raw_best_false_score"]
+    # the best score at a true frame is the match (the frame itself); a query with none has no such score
+    np.testing.assert_array_equal(m["raw_best_true_score"][:31], m["raw_score"][:31])
+    assert m["raw_best_true_score"][31:].isna().all()
+    # the best false score is the best match of a query with no true frame, and below the true one elsewhere
+    np.testing.assert_array_equal(m["raw_best_false_score"][31:], m["raw_score"][31:])
+    assert (m["raw_best_false_score"][:31] < m["raw_best_true_score"][:31]).all()
     assert m["true_reference_frames"].tolist() == [1] * 31 + [0] * 10
     assert m["raw_match"][:31].tolist() == list(range(31)) and m["raw_correct"][:31].all()
     assert not m["raw_correct"][31:].any()

@@ -49,7 +49,8 @@ __all__ = [
     "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "top_matches", "recall_at_k", "chance_recall_at_k",
     "best_matches", "PrecisionRecall", "precision_recall", "local_contrast_normalise", "sequence_scores",
     "SEQSLAM_SPEEDS", "SEQSLAM_CONTRAST_RADIUS", "sequence_match_scores", "score_matrix", "RouteMetrics",
-    "route_metrics", "route_ground_truth", "RouteEvaluation", "evaluate_route", "MAX_SCORE_PAIRS",
+    "route_metrics", "route_ground_truth", "route_truth", "RouteEvaluation", "evaluate_route", "metrics_from_reduction",
+    "precision_recall_of_matches", "chance_recall_from_counts", "default_memory_limit_bytes",
     "stored_score_matrix", "stored_top_matches",
 ]
 
@@ -184,10 +185,15 @@ def chance_recall_at_k(ground_truth, top_k: int) -> np.ndarray:
     T = np.asarray(ground_truth, dtype=bool)
     if T.ndim != 2:
         raise ParameterError("ground_truth", f"ground_truth must be a (queries, reference) matrix, got {T.shape}")
+    return chance_recall_from_counts(T.sum(axis=1), T.shape[1], top_k)
+
+
+def chance_recall_from_counts(counts, n_reference: int, top_k: int) -> np.ndarray:
+    """:func:`chance_recall_at_k` from each query's number of true reference frames (of ``n_reference``)."""
     if int(top_k) != top_k or top_k < 1:
         raise ParameterError("top_k", f"top_k must be a whole number ≥ 1, got {top_k}")
-    n = T.shape[1]
-    g = T.sum(axis=1)
+    n = int(n_reference)
+    g = np.asarray(counts)
     g = g[g > 0].astype(np.float64)
     if len(g) == 0:
         return np.full(int(top_k), np.nan)
@@ -259,8 +265,28 @@ def precision_recall(scores, ground_truth) -> PrecisionRecall:
     S = check_score_matrix(scores)
     T = _truth(ground_truth, S.shape)
     index, confidence = best_matches(S)
-    correct = T[np.arange(len(S)), index]
-    n_positive = int(T.any(axis=1).sum())
+    return precision_recall_of_matches(confidence, T[np.arange(len(S)), index], int(T.any(axis=1).sum()))
+
+
+def precision_recall_of_matches(confidence, correct, n_positive: int) -> PrecisionRecall:
+    """Precision–recall of one match per query, from each match's confidence and whether it is right.
+
+    Parameters
+    ----------
+    confidence : array_like (n_queries,) float
+        The best match's score.
+    correct : array_like (n_queries,) bool
+        Whether it is a true reference frame.
+    n_positive : int
+        Queries with a true reference frame (recall's denominator).
+
+    Returns
+    -------
+    PrecisionRecall
+        As :func:`precision_recall`, which it computes once the matches are known.
+    """
+    confidence = np.asarray(confidence, dtype=np.float64)
+    correct = np.asarray(correct, dtype=bool)
     order = np.argsort(-confidence, kind="stable")
     conf, hit = confidence[order], correct[order]
     tp = np.cumsum(hit)
@@ -276,9 +302,6 @@ def precision_recall(scores, ground_truth) -> PrecisionRecall:
     with np.errstate(invalid="ignore", divide="ignore"):
         f1 = np.where(tp > 0, 2 * precision * recall / (precision + recall), 0.0)
     return PrecisionRecall(threshold, precision, recall, auc, float(f1.max()), n_positive)
-
-
-MAX_SCORE_PAIRS = 25_000_000
 
 
 def score_matrix(new_memory: Callable[[], Any], reference_vectors, query_vectors,
@@ -419,9 +442,8 @@ def _positions_m(dataset, role: str) -> np.ndarray:
     return xy
 
 
-def route_ground_truth(reference, query, tolerance_m: float | None = None,
-                       tolerance_frames: int | None = None) -> np.ndarray:
-    """The true reference frames of each query frame, by pose or by order (exactly one tolerance).
+def route_truth(reference, query, tolerance_m: float | None = None, tolerance_frames: int | None = None):
+    """The true reference frames of each query frame, by pose or by order (exactly one tolerance), sparse.
 
     Parameters
     ----------
@@ -434,13 +456,38 @@ def route_ground_truth(reference, query, tolerance_m: float | None = None,
 
     Returns
     -------
-    ndarray (len(query), len(reference)) bool
+    famcli.analysis.route_blocks.SparseTruth
+        Memory in proportion to the true pairs, not to queries × reference.
     """
+    from famcli.analysis.route_blocks import SparseTruth
+
     if (tolerance_m is None) == (tolerance_frames is None):
         raise ParameterError("tolerance_m", "give exactly one of tolerance_m (by pose) and tolerance_frames (by order)")
     if tolerance_m is not None:
-        return ground_truth_by_pose(_positions_m(query, "query"), _positions_m(reference, "reference"), tolerance_m)
-    return ground_truth_by_order(len(query), len(reference), tolerance_frames)
+        return SparseTruth.by_pose(_positions_m(query, "query"), _positions_m(reference, "reference"), tolerance_m)
+    return SparseTruth.by_order(len(query), len(reference), tolerance_frames)
+
+
+def route_ground_truth(reference, query, tolerance_m: float | None = None,
+                       tolerance_frames: int | None = None) -> np.ndarray:
+    """:func:`route_truth` as a dense (len(query), len(reference)) bool matrix (small traversals)."""
+    return route_truth(reference, query, tolerance_m, tolerance_frames).dense()
+
+
+def metrics_from_reduction(reduction, has_truth: np.ndarray, top_k: int) -> RouteMetrics:
+    """recall@k, the PR curve and the matches from each query's top-k (:class:`~famcli.analysis.route_blocks.QueryReduction`).
+
+    The same numbers as :func:`route_metrics` of the whole matrix: recall@k needs only the rank of
+    each query's best-ranked true frame when it is among the top k, and the PR curve each best match.
+    """
+    first_hit = reduction.first_hit
+    k = np.arange(1, int(top_k) + 1)
+    recall = ((first_hit[has_truth][None, :] < k[:, None]).mean(axis=1) if has_truth.any()
+              else np.full(int(top_k), np.nan))
+    match, confidence = reduction.top_index[:, 0], reduction.top_score[:, 0]
+    correct = first_hit == 0
+    pr = precision_recall_of_matches(confidence, correct, int(has_truth.sum()))
+    return RouteMetrics(recall, pr, match, confidence, correct)
 
 
 @dataclass
@@ -449,37 +496,52 @@ class RouteEvaluation:
 
     Attributes
     ----------
-    ground_truth : ndarray (n_queries, n_reference) bool
-    scores : dict name → ndarray (n_queries, n_reference) float32
-        Familiarity of each query frame to each reference frame.
+    ground_truth : famcli.analysis.route_blocks.SparseTruth
+        Each query's true reference frames.
+    names : list of str
+        The representations, in the order evaluated.
     single : dict name → RouteMetrics
         Single-frame matching.
     sequence : dict name → RouteMetrics
         After SeqSLAM sequence matching (empty without ``sequence_length``).
-    sequence_scores : dict name → ndarray (n_queries, n_reference) float32
-        The sequence scores (:func:`sequence_match_scores`).
+    reductions, sequence_reductions : dict name → QueryReduction
+        Each query's top-k reference frames, their scores, the rank of the first true one, and the
+        best true and false scores (single frames; after sequence matching).
     sequence_speed : dict name → ndarray (n_queries,) float64
         The relative speed of each query's chosen line.
+    thumbnails, sequence_thumbnails : dict name → ScoreThumbnail
+        The score matrices in bins of frames, for the figure.
+    matrix_files : dict name → Path
+        The memory-mapped ``.npy`` score matrices, when ``matrix_dir`` was given.
     chance_recall_at_k : ndarray (top_k,)
         Expected recall@k of random rankings (:func:`chance_recall_at_k`).
     timings_s : dict
+        Seconds per stage: ``encode``, ``memories`` (fitting), ``score`` (the blocks: scores, selection,
+        sequence search), ``evaluate`` (all of it).
     sequence_length : int or None
         The SeqSLAM sequence length, when sequence matching ran.
+    block_rows : int
+        Query rows scored at once.
     """
 
-    ground_truth: np.ndarray
-    scores: dict[str, np.ndarray] = field(default_factory=dict)
+    ground_truth: Any
+    names: list[str] = field(default_factory=list)
     single: dict[str, RouteMetrics] = field(default_factory=dict)
     sequence: dict[str, RouteMetrics] = field(default_factory=dict)
-    sequence_scores: dict[str, np.ndarray] = field(default_factory=dict)
+    reductions: dict[str, Any] = field(default_factory=dict)
+    sequence_reductions: dict[str, Any] = field(default_factory=dict)
     sequence_speed: dict[str, np.ndarray] = field(default_factory=dict)
+    thumbnails: dict[str, Any] = field(default_factory=dict)
+    sequence_thumbnails: dict[str, Any] = field(default_factory=dict)
+    matrix_files: dict[str, Any] = field(default_factory=dict)
     chance_recall_at_k: np.ndarray | None = None
     timings_s: dict[str, float] = field(default_factory=dict)
     sequence_length: int | None = None
+    block_rows: int = 0
 
     @property
     def n_queries_with_truth(self) -> int:
-        return int(self.ground_truth.any(axis=1).sum())
+        return int((self.ground_truth.counts() > 0).sum())
 
     def to_frame(self):
         """recall@k, PR area and maximum F1 as a tidy :class:`pandas.DataFrame` (the rows of ``table.csv``).
@@ -499,7 +561,7 @@ class RouteEvaluation:
         seq_label = f"sequences of {self.sequence_length}" if self.sequence_length else ""
         n_truth = self.n_queries_with_truth
         rows = []
-        for name in self.scores:
+        for name in self.names:
             for label, metrics in (("single", self.single), (seq_label, self.sequence)):
                 if name in metrics:
                     m = metrics[name]
@@ -510,19 +572,40 @@ class RouteEvaluation:
         return pd.DataFrame(rows, columns=["representation", "matching", "n_queries", *recall, "pr_auc", "f1_max"])
 
 
+#: Share of the memory available at the start that :func:`evaluate_route` plans to use by default.
+DEFAULT_MEMORY_FRACTION = 0.5
+
+
+def default_memory_limit_bytes() -> int:
+    """:data:`DEFAULT_MEMORY_FRACTION` of the memory available now (8 GiB where it cannot be known)."""
+    from famcli.infra.limits import available_memory_bytes
+
+    available = available_memory_bytes()
+    return int(DEFAULT_MEMORY_FRACTION * (available if available else 8 << 30))
+
+
 def evaluate_route(
     reference,
     query,
     models: Mapping[str, Any],
-    ground_truth: np.ndarray,
+    ground_truth,
     top_k: int = 10,
     sequence_length: int | None = None,
     speeds: Sequence[float] = SEQSLAM_SPEEDS,
     contrast_radius: int = SEQSLAM_CONTRAST_RADIUS,
     chunk_size: int = 256,
     progress: bool = True,
+    memory_limit_bytes: int | None = None,
+    matrix_dir=None,
+    scheduler: str | None = None,
+    block_rows: int | None = None,
+    dask_timeout: str | None = None,
 ) -> RouteEvaluation:
     """Does a memory of the reference traversal recognise where each query frame is?
+
+    The queries are scored in blocks of rows (:mod:`famcli.analysis.route_blocks`): memory is set by
+    ``memory_limit_bytes``, not by the number of frames, and the results equal those of the whole
+    score matrix (:func:`score_matrix`, :func:`route_metrics`, :func:`sequence_match_scores`).
 
     Parameters
     ----------
@@ -530,7 +613,7 @@ def evaluate_route(
         Two traversals of one route, frames in route order.
     models : mapping name → famcli.model.FamiliarityModel
         Unfitted; their memories are made with ``new_memory`` (see :func:`score_matrix`).
-    ground_truth : ndarray (len(query), len(reference)) bool
+    ground_truth : SparseTruth or ndarray (len(query), len(reference)) bool
         From :func:`route_ground_truth`.
     top_k : int
         recall@k for k = 1 … top_k.
@@ -538,43 +621,25 @@ def evaluate_route(
         With a length L, SeqSLAM sequence matching as well (:func:`sequence_match_scores`).
     speeds, contrast_radius
         SeqSLAM's relative speeds and contrast half-width.
+    memory_limit_bytes : int, optional
+        The working memory to plan for (default :func:`default_memory_limit_bytes`).
+    matrix_dir : path, optional
+        Write each representation's whole score matrix there, as the memory-mapped float32 file
+        ``scores-<name>.npy``.
+    scheduler : str, optional
+        A Dask scheduler's address: the query blocks are scored on its workers (the same bytes).
+    block_rows : int, optional
+        Query rows per block (default: as many as the memory limit allows, at most 256).
+    dask_timeout : str, optional
+        With ``scheduler``: how long to keep trying to reach it (:func:`famcli.sweep.dask_client`).
 
     Raises
     ------
     InputError
-        An empty traversal, or a score matrix larger than :data:`MAX_SCORE_PAIRS`.
+        An empty traversal, or a memory limit too small for one row of scores.
     """
-    import time
+    from famcli.analysis import route_run
 
-    for role, ds in (("reference", reference), ("query", query)):
-        if len(ds) == 0:
-            raise InputError(f"the {role} {ds.root} has no frames")
-    pairs = len(query) * len(reference)
-    if pairs > MAX_SCORE_PAIRS:
-        raise InputError(f"{len(query)} query × {len(reference)} reference frames = {pairs:,} scores per "
-                         f"representation, above the cap of {MAX_SCORE_PAIRS:,}: use fewer frames")
-    T = _truth(ground_truth, (len(query), len(reference)))
-    if sequence_length is not None:
-        sequence_scores(np.zeros((1, 1)), sequence_length, speeds)  # check the parameters before any work
-        local_contrast_normalise(np.zeros((1, 1)), contrast_radius)
-    v_all = np.asarray(list(speeds), dtype=np.float64)
-    result = RouteEvaluation(ground_truth=T, chance_recall_at_k=chance_recall_at_k(T, top_k),
-                             sequence_length=sequence_length)
-    t0 = time.perf_counter()
-    from famcli.frames import encode_frames
-
-    reference_vectors = encode_frames(reference, None, models, chunk_size, "encoding reference" if progress else None)
-    query_vectors = encode_frames(query, None, models, chunk_size, "encoding query" if progress else None)
-    for name, model in models.items():
-        S = score_matrix(model.new_memory, reference_vectors[name], query_vectors[name],
-                         progress_desc=f"{name}: one memory per reference frame" if progress else None)
-        result.scores[name] = S
-        result.single[name] = route_metrics(S, T, top_k)
-        if sequence_length is not None:
-            seq, which = sequence_match_scores(S, sequence_length, speeds, contrast_radius)
-            metrics = route_metrics(seq, T, top_k)
-            result.sequence[name] = metrics
-            result.sequence_scores[name] = seq.astype(np.float32)
-            result.sequence_speed[name] = v_all[which[np.arange(len(seq)), metrics.match]]
-    result.timings_s["evaluate"] = time.perf_counter() - t0
-    return result
+    return route_run.evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds,
+                              contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler,
+                              block_rows, dask_timeout)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from famcli.cli.options import (SPEEDS, InputPath, figure_options, infomax_memory_params, jobs_option, json_option,
+from famcli.cli.options import (BYTE_SIZE, SPEEDS, InputPath, dask_options, figure_options, infomax_memory_params, jobs_option, json_option,
                                 memory_params_for, model_options, output_option, overwrite_option, smoothing_option, smoothing_spans_option,
                                 step_option, tie_tolerance_option, top_k_option)
 from famcli.infra.errors import InputError
@@ -293,13 +293,21 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
               help="Sequence matching: relative speeds tried (reference frames per query frame).")
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
+@click.option("--memory-limit", "memory_limit", type=BYTE_SIZE, default=None, metavar="SIZE",
+              help="Working memory to plan for (e.g. 2GB, 512MiB): queries are scored in blocks that fit "
+                   "[default: half the memory available at the start].")
+@click.option("--matrix", "write_matrix", is_flag=True,
+              help="Also write each representation's whole score matrix, scores-<representation>.npy (float32, "
+                   "written block by block as a memory map: queries × reference × 4 bytes on disk).")
+@dask_options("Score the query blocks on an existing Dask cluster (e.g. tcp://10.0.0.5:8786); the same results.")
+@click.option("--no-figures", "no_figures", is_flag=True, help="Write no figures (tables, matches and run.json only).")
 @figure_options()
 @overwrite_option
 @_JSON
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
           patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
-          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, figure_format, dpi, overwrite,
-          as_json):
+          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, memory_limit, write_matrix,
+          scheduler, dask_timeout, no_figures, figure_format, dpi, overwrite, as_json):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -312,7 +320,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     Example:
       famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
     """
-    from famcli.analysis.route import evaluate_route, route_ground_truth
+    from famcli.analysis.route import evaluate_route, route_truth
     from famcli.infra.atomic import atomic_dir, check_output
     from famcli.dataset import Dataset
     from famcli.infra.errors import ParameterError
@@ -324,6 +332,8 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     _stdout_first(as_json)
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
+    if write_matrix and scheduler:
+        raise InputError("--matrix writes the score matrices on this machine; leave out --scheduler to write them")
     names, textons_path = representations, textons
     check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
     if textons_path is not None and not Path(textons_path).is_file():
@@ -333,7 +343,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         if len(ds) == 0:
             raise InputError(f"{role} {ds.root} has no frames")
     try:
-        truth = route_ground_truth(ref_ds, query_ds, tolerance_m=tolerance_m, tolerance_frames=tolerance_frames)
+        truth = route_truth(ref_ds, query_ds, tolerance_m=tolerance_m, tolerance_frames=tolerance_frames)
     except ParameterError as exc:
         raise InputError(f"--tolerance-m: {exc}; use --tolerance-frames N") from None
     if tolerance_frames is not None and len(ref_ds) != len(query_ds):
@@ -342,30 +352,37 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     models, notes = _models(names, ref_ds, raw_size, edges_size, normalise, textons_path, patches_per_image, memory,
                             _memory_params(memory, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params), crop, seed)
     t_prep = time.perf_counter() - t0
-    n_without = int((~truth.any(axis=1)).sum())
+    n_without = int((truth.counts() == 0).sum())
     if n_without == len(query_ds):
         raise InputError("no query frame has a reference frame within the tolerance: nothing to recognise "
                          "(check the tolerance, or that the traversals cover one route)")
     if n_without:
         info(f"note: {n_without} of {len(query_ds)} query frames have no reference frame within the tolerance; "
              "they are left out of recall@k")
-    result = evaluate_route(ref_ds, query_ds, models, truth, top_k=top_k, sequence_length=sequence_length,
-                            speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet())
     ground_truth = ({"by": "pose", "tolerance_m": tolerance_m} if tolerance_m is not None
                     else {"by": "order", "tolerance_frames": tolerance_frames})
     sequence = (None if sequence_length is None else
                 {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
     with atomic_dir(output, overwrite=overwrite) as tmp:
+        result = evaluate_route(ref_ds, query_ds, models, truth, top_k=top_k, sequence_length=sequence_length,
+                                speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet(),
+                                memory_limit_bytes=memory_limit, matrix_dir=tmp if write_matrix else None,
+                                scheduler=scheduler, dask_timeout=dask_timeout)
+        t_report = time.perf_counter()
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
-                           figure_format=figure_format, dpi=dpi, extra_summary={"representation_params": _rep_params(models), "notes": notes})
+                           figure_format=figure_format, dpi=dpi, figures=not no_figures,
+                           extra_summary={"representation_params": _rep_params(models), "notes": notes})
+        timings = {"prepare": t_prep, **result.timings_s, "report": time.perf_counter() - t_report}
         write_run_json(
             tmp,
             inputs={"reference": ref_ds.root, "query": query_ds.root,
                     **({"textons": textons_path} if textons_path else {})},
             parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
                         "ground_truth": ground_truth, "top_k": top_k,
-                        "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image},
-            timings_s={"prepare": t_prep, **result.timings_s, "total": time.perf_counter() - t0},
+                        "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image,
+                        "memory_limit_bytes": memory_limit, "block_rows": result.block_rows,
+                        "matrix": write_matrix, "scheduler": scheduler, "figures": not no_figures},
+            timings_s={**timings, "total": time.perf_counter() - t0},
             notes=notes,
         )
     parts = []

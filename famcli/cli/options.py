@@ -473,6 +473,58 @@ def add_run_options(command: click.Command) -> click.Command:
     return command
 
 
+class _DaskTime(click.ParamType):
+    """A Dask time, checked when the command line is parsed (``banana`` and ``-5s`` are usage errors)."""
+
+    name = "TIME"
+
+    def convert(self, value, param, ctx):
+        from famcli.infra.errors import ParameterError
+        from famcli.sweep import parse_dask_timeout
+
+        try:
+            return parse_dask_timeout(value)
+        except ParameterError as exc:
+            self.fail(str(exc).replace("`dask_timeout` ", ""), param, ctx)
+
+
+def dask_options(scheduler_help: str) -> Callable:
+    """``--scheduler ADDRESS`` and ``--dask-timeout TIME``: work on an existing Dask cluster (sweep, analyze route)."""
+    def apply(f):
+        f = click.option("--dask-timeout", type=_DaskTime(), default="10s", show_default=True,
+                         envvar="FAMCLI_DASK_TIMEOUT", show_envvar=True, metavar="TIME",
+                         help="With --scheduler: how long to keep trying to reach it (Dask's times: 10s, 500ms, "
+                              "2m; a bare number is seconds).")(f)
+        return click.option("--scheduler", default=None, metavar="ADDRESS", help=scheduler_help)(f)
+    return apply
+
+
+_BYTE_UNITS = {"": 1, "B": 1, "K": 1e3, "KB": 1e3, "M": 1e6, "MB": 1e6, "G": 1e9, "GB": 1e9, "T": 1e12, "TB": 1e12,
+               "KIB": 2**10, "MIB": 2**20, "GIB": 2**30, "TIB": 2**40}
+
+
+class _ByteSize(click.ParamType):
+    """An amount of memory: ``2GB``, ``512MiB``, ``1.5G``, or a bare number of bytes (at least 1 MB)."""
+
+    name = "SIZE"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, int):
+            return value
+        import re
+
+        m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*", str(value))
+        unit = m.group(2).upper() if m else ""
+        if not m or unit not in _BYTE_UNITS:
+            self.fail(f"{value!r} is not an amount of memory (e.g. 2GB, 512MiB)", param, ctx)
+        n = float(m.group(1)) * _BYTE_UNITS[unit]
+        if not (math.isfinite(n) and n >= 1e6):
+            self.fail(f"{value!r} is less than 1 MB", param, ctx)
+        return int(n)
+
+
+BYTE_SIZE = _ByteSize()
+
 #: The file formats of figures (famcli.report.figures.FIGURE_FORMATS; a test keeps the two equal).
 FIGURE_FORMATS = ("png", "svg", "pdf")
 

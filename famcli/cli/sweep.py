@@ -7,7 +7,7 @@ from typing import Sequence
 
 import click
 
-from famcli.cli.options import jobs_option, output_option, overwrite_option
+from famcli.cli.options import dask_options, jobs_option, output_option, overwrite_option
 
 __all__ = ["sweep"]
 
@@ -25,33 +25,13 @@ def _command_name_length(command: Sequence[str]) -> int:
     return n
 
 
-class _DaskTime(click.ParamType):
-    """A Dask time, checked when the command line is parsed (``banana`` and ``-5s`` are usage errors)."""
-
-    name = "TIME"
-
-    def convert(self, value, param, ctx):
-        from famcli.infra.errors import ParameterError
-        from famcli.sweep import parse_dask_timeout
-
-        try:
-            return parse_dask_timeout(value)
-        except ParameterError as exc:
-            self.fail(str(exc).replace("`dask_timeout` ", ""), param, ctx)
-
-
 @click.command(context_settings={"ignore_unknown_options": True})
 @output_option("Output folder of the sweep.")
 @click.option("--param", "params", multiple=True, metavar="NAME=V1,V2,…",
               help="An option of the command and its values (repeatable; the grid is their product). "
                    "Use ';' between values that contain commas.")
 @jobs_option
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local processes.")
-@click.option("--dask-timeout", type=_DaskTime(), default="10s", show_default=True, envvar="FAMCLI_DASK_TIMEOUT",
-              show_envvar=True, metavar="TIME",
-              help="With --scheduler: how long to keep trying to reach it (Dask's times: 10s, 500ms, 2m; a bare "
-                   "number is seconds).")
+@dask_options("Run on an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local processes.")
 @overwrite_option
 @click.argument("command", nargs=-1, type=click.UNPROCESSED, required=True)
 def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, dask_timeout: str, overwrite: bool,

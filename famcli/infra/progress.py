@@ -128,7 +128,9 @@ PROGRESS_LINE_INTERVAL_S = 10.0
 
 def _plural(unit: str | None, n: int) -> str:
     unit = unit or "it"
-    return unit + "s" if n != 1 and unit != "it" and not unit.endswith("s") else unit
+    if n == 1 or unit == "it" or unit.endswith("s"):
+        return unit
+    return unit[:-1] + "ies" if unit.endswith("y") and unit[-2:-1] not in "aeiou" else unit + "s"
 
 
 class _Bar(tqdm):
@@ -151,7 +153,10 @@ class _Bar(tqdm):
                 info(f"{desc}: running, {d['elapsed']:.0f} s")
                 return
             total = f"/{d['total']:,}" if d.get("total") else ""
-            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} after {d['elapsed']:.0f} s")
+            left = ""
+            if d.get("total") and 0 < d["n"] < d["total"]:
+                left = f", about {d['elapsed'] * (d['total'] - d['n']) / d['n']:.0f} s left"
+            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} after {d['elapsed']:.0f} s{left}")
 
     def update(self, n=1):
         out = super().update(n)

@@ -31,44 +31,60 @@ QUERIES_WITHOUT_TRUTH = ("left out of recall@k and of the PR curve's recall; its
 ROUTE_FIGURES = ("fig-score-matrix.png", "fig-recall-at-k.png")
 
 
-def _panel(ax, scores: np.ndarray, truth: np.ndarray, match: np.ndarray, correct: np.ndarray, title: str) -> None:
-    n_q, n_r = scores.shape
-    # Each row scaled to 0..1: familiarity's scale differs between queries, the ranking within a row is what counts.
-    lo = scores.min(axis=1, keepdims=True)
-    span = scores.max(axis=1, keepdims=True) - lo
-    shown = (scores - lo) / np.where(span > 0, span, 1.0)
+def _thumbnail(scores, truth):
+    """A score matrix (or a :class:`ScoreThumbnail` already filled) and its truth, at the thumbnail's bins."""
+    from famcli.analysis.route_blocks import ScoreThumbnail, SparseTruth
+
+    if isinstance(scores, ScoreThumbnail):
+        thumb = scores
+    else:
+        S = np.asarray(scores, dtype=np.float64)
+        thumb = ScoreThumbnail(*S.shape)
+        thumb.add(0, S)
+    sparse = truth if isinstance(truth, SparseTruth) else SparseTruth.from_dense(truth)
+    return thumb, thumb.image(), thumb.truth(sparse)
+
+
+def _panel(ax, thumb, shown: np.ndarray, truth: np.ndarray, match: np.ndarray, correct: np.ndarray,
+           title: str) -> None:
+    n_q, n_r = thumb.n_queries, thumb.n_reference
+    # Each row scaled to 0..1 (familiarity's scale differs between queries, the ranking within a row is what
+    # counts); a long traversal is shown in bins of frames, each the mean of its scaled scores.
     ax.imshow(shown, aspect="auto", origin="upper", cmap="viridis", interpolation="nearest",
               extent=(-0.5, n_r - 0.5, n_q - 0.5, -0.5))
-    if truth.any() and min(n_q, n_r) >= 2:
-        ax.contour(np.arange(n_r), np.arange(n_q), truth.astype(float), levels=[0.5], colors="white",
-                   linewidths=0.8, linestyles="--")
-    elif truth.any():  # one query or one reference frame: no grid to contour, so each true cell is outlined
+    rows, cols = shown.shape
+    if truth.any() and min(rows, cols) >= 2:
+        x = (np.arange(cols) + 0.5) * thumb.col_bin - 0.5
+        y = (np.arange(rows) + 0.5) * thumb.row_bin - 0.5
+        ax.contour(x, y, truth.astype(float), levels=[0.5], colors="white", linewidths=0.8, linestyles="--")
+    elif truth.any():  # one row or one column of bins: no grid to contour, so each true bin is outlined
         from matplotlib.patches import Rectangle
 
         for q, r in zip(*np.nonzero(truth)):
-            ax.add_patch(Rectangle((r - 0.5, q - 0.5), 1.0, 1.0, fill=False, edgecolor="white", linewidth=0.8,
-                                   linestyle="--"))
+            ax.add_patch(Rectangle((r * thumb.col_bin - 0.5, q * thumb.row_bin - 0.5), thumb.col_bin,
+                                   thumb.row_bin, fill=False, edgecolor="white", linewidth=0.8, linestyle="--"))
     q = np.arange(n_q)
     ax.scatter(match[correct], q[correct], s=6, c="limegreen", marker="o", linewidths=0, label="right match")
     ax.scatter(match[~correct], q[~correct], s=6, c="red", marker="o", linewidths=0, label="wrong match")
     ax.set_xlim(-0.5, n_r - 0.5)
     ax.set_ylim(n_q - 0.5, -0.5)
-    ax.set_title(title, fontsize=9)
+    binned = f" (bins of {thumb.row_bin}×{thumb.col_bin} frames)" if thumb.row_bin * thumb.col_bin > 1 else ""
+    ax.set_title(title + binned, fontsize=9)
     ax.set_xlabel("reference frame")
     ax.set_ylabel("query frame")
 
 
-def plot_score_matrices(scores: Mapping[str, np.ndarray], truth: np.ndarray,
-                        matches: Mapping[str, tuple[np.ndarray, np.ndarray]],
-                        sequence_scores: Mapping[str, np.ndarray] | None = None,
+def plot_score_matrices(scores: Mapping, truth, matches: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                        sequence_scores: Mapping | None = None,
                         sequence_matches: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
                         sequence_label: str = "sequence", ax=None):
     """Score matrices with the ground-truth band (white dashed outline) and each query's match.
 
     Parameters
     ----------
-    scores : name → (n_queries, n_reference) familiarity
-    truth : (n_queries, n_reference) bool
+    scores : name → (n_queries, n_reference) familiarity, or its ScoreThumbnail
+        A matrix longer than :data:`~famcli.analysis.route_blocks.THUMBNAIL_CELLS` a side is shown in bins.
+    truth : (n_queries, n_reference) bool, or a SparseTruth
     matches : name → (match index per query, whether it is right)
     sequence_scores, sequence_matches : optional second row, the same for sequence matching
     ax : Axes or sequence of Axes, optional
@@ -82,9 +98,9 @@ def plot_score_matrices(scores: Mapping[str, np.ndarray], truth: np.ndarray,
     rows = 2 if sequence_scores else 1
     fig, axes = _panels(ax, rows, len(names), (3.6 * len(names) + 0.4, 3.4 * rows + 0.4))
     for j, name in enumerate(names):
-        _panel(axes[0, j], np.asarray(scores[name], dtype=float), truth, *matches[name], f"{_label(name)}: single frames")
+        _panel(axes[0, j], *_thumbnail(scores[name], truth), *matches[name], f"{_label(name)}: single frames")
         if rows == 2:
-            _panel(axes[1, j], np.asarray(sequence_scores[name], dtype=float), truth, *sequence_matches[name],
+            _panel(axes[1, j], *_thumbnail(sequence_scores[name], truth), *sequence_matches[name],
                    f"{_label(name)}: {sequence_label}")
     axes[0, 0].legend(loc="lower left", fontsize=7, markerscale=2)
     fig.suptitle("Familiarity of query to reference frames (each row scaled to 0–1; band: ground truth)", fontsize=9)
@@ -123,7 +139,7 @@ def plot_recall_at_k(recall: Mapping[str, Sequence[float]], sequence_recall: Map
 def _route_summary(result, reference, query, memory: str, ground_truth: Mapping, sequence: Mapping | None,
                    extra_summary: Mapping | None) -> dict:
     """summary.json of a route evaluation: its inputs, ground truth and every representation's metrics."""
-    names = list(result.scores)
+    names = list(result.names)
     n_truth = result.n_queries_with_truth
 
     def per(metrics: Mapping, key: str) -> dict:
@@ -150,7 +166,8 @@ def _route_summary(result, reference, query, memory: str, ground_truth: Mapping,
             "pr_auc": per(result.sequence, "pr_auc"),
             "f1_max": per(result.sequence, "f1_max"),
         },
-        "score_files": {name: f"scores-{name}.npy" for name in names},
+        "score_files": {name: Path(path).name for name, path in result.matrix_files.items()},
+        "block_rows": result.block_rows,
         **dict(extra_summary or {}),
     }
     return summary
@@ -160,10 +177,10 @@ def _matches_table(result, reference, query):
     """matches.csv: each query's best reference frame, its score and whether it is correct, per representation."""
     import pandas as pd
 
-    names = list(result.scores)
+    names = list(result.names)
     qf = query.frames
     table = pd.DataFrame({"query": np.arange(len(query)), "file": qf["file"].to_numpy(),
-                          "true_reference_frames": result.ground_truth.sum(axis=1)})
+                          "true_reference_frames": result.ground_truth.counts()})
     rf = reference.frames["file"].to_numpy()
     for name in names:
         for prefix, metrics in (("", result.single), ("sequence_", result.sequence)):
@@ -175,14 +192,22 @@ def _matches_table(result, reference, query):
                 table[f"{name}_{prefix}correct"] = m.correct
         if name in result.sequence_speed:
             table[f"{name}_sequence_speed"] = result.sequence_speed[name]
+    for name in names:  # after the matches, so that the columns above keep their places
+        for prefix, reductions in (("", result.reductions), ("sequence_", result.sequence_reductions)):
+            if name in reductions:
+                table[f"{name}_{prefix}best_true_score"] = reductions[name].best_true
+                table[f"{name}_{prefix}best_false_score"] = reductions[name].best_false
     return table
 
 
 def write_route_report(folder: os.PathLike | str, result, reference, query, memory: str,
                        ground_truth: Mapping, sequence: Mapping | None = None,
                        extra_summary: Mapping | None = None, figure_format: str = "png",
-                       dpi: float | None = None) -> dict[str, Path]:
-    """Write ``table.csv``, ``table.md``, ``summary.json``, ``scores-<name>.npy``, ``matches.csv`` and the figures.
+                       dpi: float | None = None, figures: bool = True) -> dict[str, Path]:
+    """Write ``table.csv``, ``table.md``, ``summary.json``, ``matches.csv`` and the figures (``figures=False``: none).
+
+    The score matrices ``scores-<name>.npy`` are in the folder already when the evaluation wrote them
+    (``evaluate_route(matrix_dir=…)``); their names go into ``summary.json``.
 
     Parameters
     ----------
@@ -201,7 +226,7 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
     from famcli.report.tables import write_table_csv, write_table_md
 
     folder = Path(folder)
-    names = list(result.scores)
+    names = list(result.names)
     top_k = len(result.chance_recall_at_k)
     n_truth = result.n_queries_with_truth
     seq_label = f"sequences of {sequence['length']}" if sequence else ""
@@ -224,10 +249,8 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
     summary = _route_summary(result, reference, query, memory, ground_truth, sequence, extra_summary)
     _write_json(folder / "summary.json", summary)
     paths["summary.json"] = folder / "summary.json"
-    for name in names:
-        path = folder / f"scores-{name}.npy"
-        np.save(path, np.asarray(result.scores[name], dtype=np.float32))
-        paths[path.name] = path
+    for path in result.matrix_files.values():
+        paths[Path(path).name] = Path(path)
     table = _matches_table(result, reference, query)
     table.to_csv(folder / "matches.csv", index=False, float_format="%.10g")
     paths["matches.csv"] = folder / "matches.csv"
@@ -235,7 +258,9 @@ def write_route_report(folder: os.PathLike | str, result, reference, query, memo
     seq_matches = None
     if result.sequence:
         seq_matches = {n: (result.sequence[n].match, result.sequence[n].correct) for n in names}
-    figs = (plot_score_matrices(result.scores, result.ground_truth, single, result.sequence_scores or None,
+    if not figures:
+        return paths
+    figs = (plot_score_matrices(result.thumbnails, result.ground_truth, single, result.sequence_thumbnails or None,
                                 seq_matches, seq_label),
             plot_recall_at_k({n: result.single[n].recall_at_k for n in names},
                              {n: result.sequence[n].recall_at_k for n in result.sequence},

@@ -1,0 +1,182 @@
+"""The run behind :func:`famcli.analysis.route.evaluate_route`: encode, fit, score in blocks, measure.
+
+Both traversals are encoded once; each model's memory is fitted on the reference
+(:class:`~famcli.analysis.route_blocks.QueryScorer`); the queries are scored in blocks, here or on
+the workers of a Dask cluster (ranges of whole blocks, so the bytes are the same); the reductions
+become recall@k, the PR curve and the matches (:func:`~famcli.analysis.route.metrics_from_reduction`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from famcli.analysis.route_blocks import (QueryReduction, QueryScorer, ScoreThumbnail, SequenceSearch, SparseTruth,
+                                          _Sink, block_rows_for, reduce_queries)
+from famcli.infra.errors import InputError, ParameterError
+
+__all__ = ["evaluate", "query_ranges"]
+
+#: Ranges a Dask run cuts the queries into, per worker (a slow worker then holds up a quarter of its share).
+RANGES_PER_WORKER = 4
+
+
+def _check(reference, query, truth, top_k, sequence_length, speeds, contrast_radius) -> SparseTruth:
+    from famcli.analysis.sequences import local_contrast_normalise, sequence_scores
+
+    for role, ds in (("reference", reference), ("query", query)):
+        if len(ds) == 0:
+            raise InputError(f"the {role} {ds.root} has no frames")
+    if int(top_k) != top_k or top_k < 1:
+        raise ParameterError("top_k", f"top_k must be a whole number ≥ 1, got {top_k}")
+    if not isinstance(truth, SparseTruth):
+        T = np.asarray(truth, dtype=bool)
+        if T.shape != (len(query), len(reference)):
+            raise ParameterError("ground_truth", f"ground_truth has shape {T.shape}, the scores "
+                                                 f"{(len(query), len(reference))}")
+        truth = SparseTruth.from_dense(T)
+    elif truth.shape != (len(query), len(reference)):
+        raise ParameterError("ground_truth", f"ground_truth has shape {truth.shape}, the scores "
+                                             f"{(len(query), len(reference))}")
+    if sequence_length is not None:
+        sequence_scores(np.zeros((1, 1)), sequence_length, speeds)  # check the parameters before any work
+        local_contrast_normalise(np.zeros((1, 1)), contrast_radius)
+    return truth
+
+
+def query_ranges(n_queries: int, unit: int, n_ranges: int) -> list[tuple[int, int]]:
+    """``n_queries`` cut into about ``n_ranges`` ranges whose starts are multiples of ``unit``."""
+    units = -(-n_queries // unit)
+    per = max(1, -(-units // max(1, n_ranges)))
+    return [(a * unit, min(n_queries, (a + per) * unit)) for a in range(0, units, per)]
+
+
+def _range_task(scorer, truth, q0, q1, top_k, search, block_rows, thumbnail_shape):
+    """One Dask task: a range of queries, reduced, with its share of the figure's thumbnails."""
+    sink = _Sink(thumbnail=ScoreThumbnail(*thumbnail_shape),
+                 sequence_thumbnail=ScoreThumbnail(*thumbnail_shape) if search else None)
+    single, sequence = reduce_queries(scorer, truth, q0, q1, top_k, search, block_rows, sink)
+    seq_thumb = None if search is None else (sink.sequence_thumbnail.sum, sink.sequence_thumbnail.rows)
+    return single, sequence, (sink.thumbnail.sum, sink.thumbnail.rows), seq_thumb
+
+
+def _on_dask(client, scorer, truth, top_k, search, block_rows, sink: _Sink, bar):
+    from distributed import as_completed
+
+    thumb = sink.thumbnail
+    unit = int(np.lcm(block_rows, thumb.row_bin))  # a range holds whole blocks and whole thumbnail bins
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    ranges = query_ranges(scorer.n_queries, unit, RANGES_PER_WORKER * n_workers)
+    scorer_f, truth_f = client.scatter([scorer, truth], broadcast=True)
+    shape = (thumb.n_queries, thumb.n_reference)
+    futures = [client.submit(_range_task, scorer_f, truth_f, q0, q1, top_k, search, block_rows, shape, pure=False)
+               for q0, q1 in ranges]
+    where = {f.key: r for f, r in zip(futures, ranges)}
+    parts: dict[int, tuple] = {}
+    for fut in as_completed(futures):
+        single, sequence, (t_sum, t_rows), seq_thumb = fut.result()
+        q0, q1 = where[fut.key]
+        parts[q0] = (single, sequence)
+        # each bin's rows are in one range: adding a range's sums to zeros keeps the bytes of one run
+        thumb.sum += t_sum
+        thumb.rows += t_rows
+        if seq_thumb is not None:
+            sink.sequence_thumbnail.sum += seq_thumb[0]
+            sink.sequence_thumbnail.rows += seq_thumb[1]
+        bar.update(q1 - q0)
+    order = sorted(parts)
+    single = QueryReduction.concatenate([parts[q][0] for q in order])
+    sequence = QueryReduction.concatenate([parts[q][1] for q in order]) if search else None
+    return single, sequence
+
+
+def _matrix_file(matrix_dir, name: str, shape: tuple[int, int]) -> np.ndarray:
+    from numpy.lib.format import open_memmap
+
+    from famcli.infra.limits import check_disk_space
+
+    path = Path(matrix_dir) / f"scores-{name}.npy"
+    check_disk_space(4.0 * shape[0] * shape[1], matrix_dir, f"the {name} score matrix ({shape[0]:,} × {shape[1]:,})",
+                     param="matrix_dir")
+    return open_memmap(path, mode="w+", dtype=np.float32, shape=shape)
+
+
+def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_rows, matrix_dir, client, progress):
+    from famcli.infra.progress import progress as bar_of
+
+    ref, qry = vectors
+    scorer = QueryScorer(model.new_memory, ref, qry,
+                         progress_desc=f"{name}: one memory per reference frame" if progress else None)
+    rows = block_rows or block_rows_for(len(ref), limit, fixed + scorer.fixed_bytes(), f"{name}: scoring")
+    sink = _Sink(thumbnail=ScoreThumbnail(len(qry), len(ref)),
+                 sequence_thumbnail=ScoreThumbnail(len(qry), len(ref)) if search else None)
+    if matrix_dir is not None:
+        sink.matrix = _matrix_file(matrix_dir, name, (len(qry), len(ref)))
+    bar = bar_of(total=len(qry), desc=f"{name}: scoring queries" if progress else None, unit="query")
+    try:
+        if client is not None:
+            single, sequence = _on_dask(client, scorer, truth, top_k, search, rows, sink, bar)
+        else:
+            sink.on_rows = bar.update
+            single, sequence = reduce_queries(scorer, truth, 0, len(qry), top_k, search, rows, sink)
+    finally:
+        bar.close()
+    if sink.matrix is not None:
+        sink.matrix.flush()
+    return single, sequence, sink, rows
+
+
+def evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds, contrast_radius, chunk_size,
+             progress, memory_limit_bytes, matrix_dir, scheduler, block_rows, dask_timeout=None):
+    """:func:`famcli.analysis.route.evaluate_route` (its parameters, in its order)."""
+    from famcli.analysis.route import (RouteEvaluation, chance_recall_from_counts, default_memory_limit_bytes,
+                                       metrics_from_reduction)
+    from famcli.frames import encode_frames
+
+    truth = _check(reference, query, ground_truth, top_k, sequence_length, speeds, contrast_radius)
+    if matrix_dir is not None and scheduler:
+        raise ParameterError("matrix_dir", "the score matrix is written on this machine: it cannot be written "
+                                           "when the blocks are scored on a Dask cluster")
+    search = (None if sequence_length is None else
+              SequenceSearch(int(sequence_length), tuple(float(v) for v in speeds), int(contrast_radius)))
+    limit = int(memory_limit_bytes) if memory_limit_bytes else default_memory_limit_bytes()
+    result = RouteEvaluation(ground_truth=truth, names=list(models), sequence_length=sequence_length,
+                             chance_recall_at_k=chance_recall_from_counts(truth.counts(), len(reference), top_k))
+    t0 = time.perf_counter()
+    ref_vectors = encode_frames(reference, None, models, chunk_size, "encoding reference" if progress else None)
+    qry_vectors = encode_frames(query, None, models, chunk_size, "encoding query" if progress else None)
+    result.timings_s["encode"] = time.perf_counter() - t0
+    fixed = sum(v.nbytes for v in (*ref_vectors.values(), *qry_vectors.values()))
+    has_truth = truth.counts() > 0
+    v_all = np.asarray(list(speeds), dtype=np.float64)
+    client = None
+    if scheduler:
+        from famcli.sweep import dask_client
+
+        client = dask_client(scheduler, dask_timeout)
+    t1 = time.perf_counter()
+    try:
+        for name, model in models.items():
+            single, sequence, sink, rows = _score_one(name, model, (ref_vectors[name], qry_vectors[name]), truth,
+                                                      top_k, search, limit, fixed, block_rows, matrix_dir, client,
+                                                      progress)
+            result.block_rows = rows
+            result.reductions[name] = single
+            result.single[name] = metrics_from_reduction(single, has_truth, top_k)
+            result.thumbnails[name] = sink.thumbnail
+            if matrix_dir is not None:
+                result.matrix_files[name] = Path(matrix_dir) / f"scores-{name}.npy"
+                del sink.matrix  # the memory map closes: the file is complete
+            if sequence is not None:
+                result.sequence_reductions[name] = sequence
+                result.sequence[name] = metrics_from_reduction(sequence, has_truth, top_k)
+                result.sequence_speed[name] = v_all[sequence.speed_index]
+                result.sequence_thumbnails[name] = sink.sequence_thumbnail
+    finally:
+        if client is not None:
+            client.close()
+    result.timings_s["score"] = time.perf_counter() - t1
+    result.timings_s["evaluate"] = time.perf_counter() - t0
+    return result
