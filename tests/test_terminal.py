@@ -173,7 +173,7 @@ def test_a_stage_with_a_total_says_how_far_it_got(monkeypatch):
 
 def test_a_long_stage_off_a_terminal_writes_a_line_every_interval(monkeypatch):
     """A clock that moves 4 s per item: with a line every 10 s, the lines come at 12, 24 and 36 s, when 3, 6 and 9
-    items are done."""
+    items are done, each with the time left at the rate so far (also where stderr is not a terminal)."""
     from famcli.infra import progress as p
 
     clock = iter(range(0, 1000, 4))
@@ -184,8 +184,10 @@ def test_a_long_stage_off_a_terminal_writes_a_line_every_interval(monkeypatch):
         pass
     lines = sys.stderr.getvalue().splitlines()
     assert "\r" not in sys.stderr.getvalue()
-    assert [re.sub(r"after \d+ s", "after N s", l) for l in lines[:-1]] == [
-        "places: 3/10 places after N s", "places: 6/10 places after N s", "places: 9/10 places after N s"]
+    # 4 s an item: after 3 items (12 s) the 7 left take 28 s
+    assert lines[:-1] == ["places: 3/10 places after 12 s, about 28 s left",
+                          "places: 6/10 places after 24 s, about 16 s left",
+                          "places: 9/10 places after 36 s, about 4 s left"]
     assert re.fullmatch(r"places: 10 places in \d+\.\d s", lines[-1])
 
 

@@ -11,11 +11,13 @@ per query frame, so the queries are scored a block of rows at a time and each bl
 - with sequence matching, the same after SeqSLAM, computed on the block's rows and the L − 1 query
   rows before it: the band a line of L query frames ending in the block runs through.
 
-Every row is computed by itself (the same operations whatever block it is in), so any partition of
-the queries gives the same bytes: the blocks of one machine, the ranges handed to a Dask cluster's
-workers, and the whole matrix at once (:func:`famcli.analysis.route.evaluate_route`'s result is
-tested against the matrix's). The ground truth is sparse (:class:`SparseTruth`): a query's true
-reference frames, not a queries × reference matrix of booleans.
+Blocks start at multiples of ``block_rows`` from query 0, wherever a run starts: a range of
+queries handed to a Dask cluster's worker scores the same blocks as one run here, and rescoring the
+block before its start for the band, so the bytes are the same. Another block size changes the
+scores' last bits (BLAS sums a product in an order that depends on the block's shape: about 1e-7
+of a score) and so, rarely, the order of two nearly equal scores. Everything after the products is
+row by row. The ground truth is sparse (:class:`SparseTruth`): a query's true reference frames,
+not a queries × reference matrix of booleans.
 """
 
 from __future__ import annotations
@@ -31,9 +33,10 @@ from famcli.infra.errors import InputError, ParameterError
 __all__ = ["SparseTruth", "SequenceSearch", "QueryScorer", "QueryReduction", "top_k_rows", "reduce_queries",
            "block_rows_for", "BYTES_PER_BLOCK_CELL", "MAX_BLOCK_ROWS"]
 
-#: Working memory per cell of a block (queries × reference), bytes: the float32 scores, the float64
-#: SSD they come from, the sequence search's float32 band, sums and choices, the selection's indices.
-BYTES_PER_BLOCK_CELL = 48
+#: Working memory per cell of a block (queries × reference), bytes, counted from the arrays alive at the
+#: peak: the float32 scores and the float64 SSD they come from (and its copy), the contrast step's four
+#: float64 arrays, the sequence search's float32 band and choices, the selection's int64 indices.
+BYTES_PER_BLOCK_CELL = 80
 #: Most query rows in one block: past a few hundred rows the products run no faster, and a smaller
 #: block keeps the sequence search's arrays in the processor's cache.
 MAX_BLOCK_ROWS = 256
@@ -321,7 +324,8 @@ def reduce_queries(scorer: QueryScorer, truth: SparseTruth, q0: int, q1: int, to
     """Reduce queries ``q0 … q1 − 1``, a block of rows at a time, to what the outputs need.
 
     With a sequence search, the L − 1 query rows before ``q0`` are scored as well (the lines ending
-    at ``q0`` run through them), and then carried from block to block.
+    at ``q0`` run through them), and then carried from block to block. ``q0`` is a multiple of
+    ``block_rows``: the blocks are those of a run from query 0, whatever range is asked for.
 
     Returns
     -------
@@ -330,13 +334,18 @@ def reduce_queries(scorer: QueryScorer, truth: SparseTruth, q0: int, q1: int, to
     """
     if block_rows < 1:
         raise ParameterError("block_rows", f"block_rows must be at least 1, got {block_rows}")
+    if q0 % block_rows:
+        raise ParameterError("q0", f"a range starts at a multiple of block_rows ({block_rows}), not at {q0}")
     k = min(int(top_k), scorer.n_reference)
     single = QueryReduction.empty(q1 - q0, k, False)
     sequence = QueryReduction.empty(q1 - q0, k, True) if search else None
     band = None  # contrast-normalised rows before the block, at most L − 1
-    if search is not None and q0 > 0:
+    if search is not None and q0 > 0 and search.length > 1:
+        # the blocks before q0 that hold the band's rows, scored whole as a run from query 0 scores them
         a = max(0, q0 - (search.length - 1))
-        band = contrast_normalise32(scorer.rows(a, q0), search.radius)
+        start = a - a % block_rows
+        before = [scorer.rows(b0, min(q0, b0 + block_rows)) for b0 in range(start, q0, block_rows)]
+        band = contrast_normalise32(np.concatenate(before), search.radius)[a - start:]
     for b0 in range(q0, q1, block_rows):
         b1 = min(q1, b0 + block_rows)
         S = scorer.rows(b0, b1)

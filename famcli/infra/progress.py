@@ -140,7 +140,7 @@ class _Bar(tqdm):
     def __init__(self, *args, stage_line: bool = False, counts: bool = True, **kwargs):
         self._stage_line = stage_line
         self._counts = counts  # False: a stage with nothing to count, whose lines give only its time
-        self._last_line = time.monotonic()
+        self._last_line = self._started = time.monotonic()
         super().__init__(*args, **kwargs)
 
     def _maybe_line(self) -> None:
@@ -153,10 +153,11 @@ class _Bar(tqdm):
                 info(f"{desc}: running, {d['elapsed']:.0f} s")
                 return
             total = f"/{d['total']:,}" if d.get("total") else ""
+            elapsed = now - self._started
             left = ""
-            if d.get("total") and 0 < d["n"] < d["total"]:
-                left = f", about {d['elapsed'] * (d['total'] - d['n']) / d['n']:.0f} s left"
-            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} after {d['elapsed']:.0f} s{left}")
+            if d.get("total") and 0 < d["n"] < d["total"]:  # the rate so far, for what is left
+                left = f", about {elapsed * (d['total'] - d['n']) / d['n']:.0f} s left"
+            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} after {elapsed:.0f} s{left}")
 
     def update(self, n=1):
         out = super().update(n)

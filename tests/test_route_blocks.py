@@ -1,0 +1,265 @@
+"""Route recognition in blocks of queries (issue 30): the same results as the whole score matrix, in bounded memory.
+
+The references are the whole-matrix functions of famcli.analysis.route and .sequences (float64, one
+matrix), themselves checked against hand-worked cases and loops in test_analysis_route.py.
+"""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from conftest import assert_user_error, run_cli
+from famcli.analysis.route import (ground_truth_by_order, ground_truth_by_pose, precision_recall, rank_references,
+                                   route_metrics, score_matrix, sequence_match_scores)
+from famcli.analysis.route_blocks import (QueryScorer, ScoreThumbnail, SequenceSearch, SparseTruth, _Sink,
+                                          reduce_queries, top_k_rows)
+from famcli.analysis.route_run import query_ranges
+from famcli.analysis.seqslam32 import contrast_normalise32, line_search32
+from famcli.analysis.sequences import local_contrast_normalise, sequence_scores
+from famcli.memory.infomax import Infomax
+from famcli.memory.perfect import PerfectMemory
+
+
+@pytest.mark.parametrize("k", [1, 3, 11, 12, 15])
+def test_top_k_rows_is_a_stable_sort_prefix_with_many_ties(k):
+    S = np.random.default_rng(0).integers(0, 4, size=(50, 12)).astype(np.float32)  # ties everywhere
+    index, value = top_k_rows(S, k)
+    expected = rank_references(S)[:, : min(k, 12)]
+    np.testing.assert_array_equal(index, expected)
+    np.testing.assert_array_equal(value, np.take_along_axis(S, expected, axis=1))
+
+
+def test_sparse_truth_by_pose_equals_the_dense_test_at_the_boundary():
+    # a 0.1 m grid and a tolerance of exactly 0.1 and 0.3: pairs at the tolerance decided by one formula
+    g = np.arange(0, 1.0, 0.1)
+    R = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    Q = R[::3] + np.random.default_rng(1).normal(0, 1e-3, size=R[::3].shape) * (np.arange(len(R[::3])) % 2)[:, None]
+    for tol in (0.0, 0.1, 0.3, 5.0):
+        truth = SparseTruth.by_pose(Q, R, tol)
+        np.testing.assert_array_equal(truth.dense(), ground_truth_by_pose(Q, R, tol))
+    assert SparseTruth.by_pose(Q, R, 0.1).counts().max() == 5  # a grid point and its four neighbours
+
+
+@pytest.mark.parametrize("shape,tol", [((20, 20), 0), ((20, 13), 2), ((5, 30), 40)])
+def test_sparse_truth_by_order_and_from_dense(shape, tol):
+    dense = ground_truth_by_order(*shape, tol)
+    truth = SparseTruth.by_order(*shape, tol)
+    np.testing.assert_array_equal(truth.dense(), dense)
+    np.testing.assert_array_equal(truth.rows(3, 5), dense[3:5])
+    again = SparseTruth.from_dense(dense)
+    np.testing.assert_array_equal(again.indptr, truth.indptr)
+    np.testing.assert_array_equal(again.indices, truth.indices)
+
+
+def test_contrast_normalise32_equals_the_reference_with_flat_windows():
+    rng = np.random.default_rng(2)
+    S = (rng.normal(size=(30, 80)) * 10 - 500).astype(np.float32)
+    S[3, 10:40] = -7.0  # flat windows inside a row, and one flat row
+    S[4] = -3.0
+    for radius in (1, 5, 50):
+        reference = local_contrast_normalise(0.0 - S.astype(np.float64), radius)
+        mine = contrast_normalise32(S, radius)
+        assert mine.dtype == np.float32
+        np.testing.assert_allclose(mine, reference, rtol=1e-6, atol=1e-6)
+        assert (mine[4] == 0).all()
+        if 10 + radius < 40 - radius:  # windows wholly inside the flat run
+            assert (mine[3, 10 + radius : 40 - radius] == 0).all()
+
+
+@pytest.mark.parametrize("speeds,length", [((0.8, 0.9, 1.0, 1.1, 1.2), 10), ((-1.0, 1.0, 2.5), 4), ((1.0,), 60)])
+def test_line_search32_equals_the_reference_and_any_band(speeds, length):
+    D = np.random.default_rng(3).normal(size=(40, 70))
+    reference, which_ref = sequence_scores(D, length, speeds)
+    mine, which = line_search32(D.astype(np.float32), 0, 40, length, speeds)
+    np.testing.assert_allclose(mine, reference, rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(which, which_ref)
+    # the rows of queries 25 … 39 from a band that starts L − 1 rows before them: the same bytes
+    a = max(0, 25 - (length - 1))
+    band, band_which = line_search32(D[a:].astype(np.float32), a, 15, length, speeds)
+    np.testing.assert_array_equal(band, mine[25:])
+    np.testing.assert_array_equal(band_which, which[25:])
+
+
+def test_line_search32_refuses_a_band_too_short():
+    with pytest.raises(ValueError, match="fewer than L"):
+        line_search32(np.zeros((5, 9), np.float32), 10, 3, 4, (1.0,))
+
+
+def _traversals(n_ref=90, n_q=70, d=24, seed=4):
+    """A reference route and a noisy query along it (query q near reference 1.2 q), float32 vectors."""
+    rng = np.random.default_rng(seed)
+    R = np.cumsum(rng.normal(size=(n_ref, d)), axis=0).astype(np.float32)
+    pos = np.minimum((np.arange(n_q) * 1.2).round().astype(int), n_ref - 1)
+    Q = (R[pos] + rng.normal(0, 2.0, size=(n_q, d))).astype(np.float32)
+    truth = np.abs(np.arange(n_ref)[None, :] - pos[:, None]) <= 2
+    truth[-3:] = False  # three queries with no true frame
+    return R, Q, truth
+
+
+@pytest.mark.parametrize("memory", [PerfectMemory, lambda: Infomax(n_novelty=6, epochs=3, random_state=0)],
+                         ids=["perfect", "infomax"])
+def test_blocks_equal_the_whole_matrix(memory):
+    R, Q, truth = _traversals()
+    S = score_matrix(memory, R, Q)
+    sparse = SparseTruth.from_dense(truth)
+    scorer = QueryScorer(memory, R, Q)
+    search = SequenceSearch(8, (0.8, 1.0, 1.2, 1.4), 5)
+    runs = [reduce_queries(scorer, sparse, 0, len(Q), 10, search, block_rows=b) for b in (1, 7, 256)]
+    for single, sequence in runs[:2]:  # other block sizes: BLAS's last bits differ, the matches do not
+        for got, want in ((single, runs[2][0]), (sequence, runs[2][1])):
+            for name in ("top_index", "first_hit"):
+                np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+            for name in ("top_score", "best_true", "best_false"):
+                np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-5)
+    # one block of every query is the whole matrix's product: exactly the whole matrix's numbers
+    single, sequence = runs[2]
+    # single frames: the whole matrix's ranking, recall@k, matches and PR curve
+    np.testing.assert_array_equal(single.top_index, rank_references(S)[:, :10])
+    metrics = route_metrics(S, truth, 10)
+    has = truth.any(axis=1)
+    recall = [(single.first_hit[has] < k).mean() for k in range(1, 11)]
+    np.testing.assert_array_equal(recall, metrics.recall_at_k)
+    np.testing.assert_array_equal(single.top_score[:, 0], metrics.confidence)
+    np.testing.assert_array_equal(single.best_true[has], np.where(truth, S, -np.inf).max(axis=1)[has])
+    np.testing.assert_array_equal(single.best_false, np.where(truth, -np.inf, S).max(axis=1))
+    assert np.isnan(single.best_true[~has]).all()
+    # sequences: the float64 reference on the whole matrix gives the same matches and recall
+    seq, which = sequence_match_scores(S, 8, search.speeds, 5)
+    seq_metrics = route_metrics(seq, truth, 10)
+    np.testing.assert_array_equal(sequence.top_index[:, 0], seq_metrics.match)
+    np.testing.assert_allclose(sequence.top_score[:, 0], seq_metrics.confidence, rtol=1e-5)
+    np.testing.assert_array_equal([(sequence.first_hit[has] < k).mean() for k in range(1, 11)],
+                                  seq_metrics.recall_at_k)
+    np.testing.assert_array_equal(sequence.speed_index, which[np.arange(len(Q)), seq_metrics.match])
+    pr = precision_recall(S, truth)
+    from famcli.analysis.route import metrics_from_reduction
+
+    mine = metrics_from_reduction(single, has, 10).precision_recall
+    np.testing.assert_array_equal(mine.precision, pr.precision)
+    assert mine.auc == pr.auc and mine.f1_max == pr.f1_max
+
+
+def test_ranges_from_any_start_equal_one_run():
+    """Ranges of whole blocks (as Dask's workers get them) recompute the band before their start: the same bytes."""
+    R, Q, truth = _traversals(seed=5)
+    scorer = QueryScorer(PerfectMemory, R, Q)
+    sparse = SparseTruth.from_dense(truth)
+    search = SequenceSearch(12, (0.9, 1.0, 1.2), 3)
+    whole = reduce_queries(scorer, sparse, 0, len(Q), 5, search, block_rows=8)
+    ranges = query_ranges(len(Q), 8, 4)
+    assert ranges[0][0] == 0 and ranges[-1][1] == len(Q) and all(a % 8 == 0 for a, _ in ranges)
+    parts = [reduce_queries(scorer, sparse, a, b, 5, search, block_rows=8) for a, b in ranges]
+    for j in (0, 1):
+        np.testing.assert_array_equal(np.concatenate([p[j].top_index for p in parts]), whole[j].top_index)
+        np.testing.assert_array_equal(np.concatenate([p[j].top_score for p in parts]), whole[j].top_score)
+
+
+def test_matrix_and_thumbnail_sinks():
+    R, Q, truth = _traversals(n_ref=50, n_q=45, seed=6)
+    scorer = QueryScorer(PerfectMemory, R, Q)
+    matrix = np.zeros((45, 50), np.float32)
+    sink = _Sink(matrix=matrix, thumbnail=ScoreThumbnail(45, 50, cells=10))
+    reduce_queries(scorer, SparseTruth.from_dense(truth), 0, 45, 3, None, block_rows=4, sink=sink)
+    # the matrix is the blocks' scores; and those are −SSD, here in float64 directly
+    S = np.concatenate([scorer.rows(a, min(45, a + 4)) for a in range(0, 45, 4)])
+    np.testing.assert_array_equal(matrix, S)
+    direct = -((Q[:, None, :].astype(np.float64) - R[None, :, :]) ** 2).sum(axis=2)
+    np.testing.assert_allclose(matrix, direct, rtol=1e-5, atol=1e-3)
+    # bins of 5 × 5 frames: each the mean of its rows scaled to 0 … 1
+    S = S.astype(np.float64)
+    scaled = (S - S.min(axis=1, keepdims=True)) / np.ptp(S, axis=1, keepdims=True)
+    expected = scaled.reshape(9, 5, 10, 5).mean(axis=(1, 3))
+    np.testing.assert_allclose(sink.thumbnail.image(), expected, rtol=1e-12)
+    np.testing.assert_array_equal(sink.thumbnail.truth(SparseTruth.from_dense(truth)),
+                                  truth.reshape(9, 5, 10, 5).any(axis=(1, 3)))
+
+
+def test_peak_memory_follows_the_block_not_the_matrix():
+    n = 1500
+    rng = np.random.default_rng(7)
+    R = rng.normal(size=(n, 16)).astype(np.float32)
+    Q = (R + rng.normal(0, 0.1, size=R.shape)).astype(np.float32)
+    scorer = QueryScorer(PerfectMemory, R, Q)
+    truth = SparseTruth.by_order(n, n, 1)
+    search = SequenceSearch(10, (0.9, 1.0, 1.1), 5)
+    tracemalloc.start()
+    try:
+        single, _ = reduce_queries(scorer, truth, 0, n, 5, search, block_rows=16)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    matrix_bytes = n * n * 4  # 9 MB: the float32 matrix alone
+    assert peak < 0.5 * matrix_bytes, peak
+    assert (single.first_hit == 0).mean() > 0.95  # and it still recognises the route
+
+
+def test_cli_any_memory_limit_gives_the_same_files(tmp_path):
+    """Blocks of a few rows (a 1 MB limit) and of every row write the same tables and matches."""
+    from famcli.camera import Camera
+    from famcli.dataset import DatasetWriter
+
+    rng = np.random.default_rng(8)
+    n = 600
+    base = rng.integers(0, 256, (n, 6, 8, 3)).astype(np.float64)
+    for name, noise in (("ref", 0.0), ("qry", 20.0)):
+        with DatasetWriter(tmp_path / name, camera=Camera(8, 6, 90.0)) as w:
+            for k in range(n):
+                img = np.clip(base[k] + rng.normal(0, noise, base[k].shape), 0, 255).astype(np.uint8) if noise else \
+                    base[k].astype(np.uint8)
+                w.add(img, sequence="r", x=0.1 * k, y=0.0)
+    runs = {}
+    for label, extra in (("small", ["--memory-limit", "0.05MB"]), ("tiny", ["--memory-limit", "1MB"]),
+                         ("default", [])):
+        out = tmp_path / label
+        r = run_cli("--quiet", "analyze", "route", tmp_path / "ref", tmp_path / "qry", "-o", out, "--tolerance-m",
+                    "0.15", "--representations", "raw", "--raw-size", "8x6", "--sequence-length", "5",
+                    "--no-figures", *extra)
+        runs[label] = (r, out)
+    assert_user_error(runs["small"][0], "memory-limit", "less than 1 MB")
+    for label in ("tiny", "default"):
+        assert runs[label][0].exit_code == 0, runs[label][0].stderr
+        assert not list(runs[label][1].glob("fig-*"))
+    import json
+
+    blocks = {l: json.loads((runs[l][1] / "run.json").read_text())["parameters"]["block_rows"] for l in ("tiny", "default")}
+    # 1 MB: 0.2 MB of vectors and memory, then 80 bytes a score: about 17 rows of 600 scores
+    assert blocks["default"] == 256 and 5 < blocks["tiny"] < 30, blocks
+    import pandas as pd
+
+    tiny, default = (pd.read_csv(runs[l][1] / "table.csv") for l in ("tiny", "default"))
+    pd.testing.assert_frame_equal(tiny, default, rtol=1e-6)
+    tiny, default = (pd.read_csv(runs[l][1] / "matches.csv") for l in ("tiny", "default"))
+    assert list(tiny.columns) == list(default.columns)
+    for column in tiny.columns:  # the same matches; the scores to BLAS's last bits (blocks of ~17 and 256 rows)
+        if column.endswith("score") and "sequence" in column:
+            # z-scores: a score's last bits (1e-7 of an SSD of ~1e5) over a local s.d. of ~1e2
+            np.testing.assert_allclose(tiny[column], default[column], rtol=0, atol=1e-3)
+        elif column.endswith("score"):  # −SSD as ‖q‖² + ‖r‖² − 2q·r: a small SSD keeps fewer of float32's digits
+            np.testing.assert_allclose(tiny[column], default[column], rtol=1e-4)
+        else:
+            assert tiny[column].tolist() == default[column].tolist(), column
+
+
+def test_memory_limit_below_one_row_is_one_error_line(tmp_path):
+    from famcli.camera import Camera
+    from famcli.dataset import DatasetWriter
+
+    rng = np.random.default_rng(9)
+    for name in ("ref", "qry"):
+        with DatasetWriter(tmp_path / name, camera=Camera(320, 240, 90.0)) as w:
+            for k in range(8):
+                w.add(rng.integers(0, 256, (240, 320, 3), dtype=np.uint8), sequence="r", x=float(k), y=0.0)
+    out = tmp_path / "out"
+    r = run_cli("analyze", "route", tmp_path / "ref", tmp_path / "qry", "-o", out, "--tolerance-frames", "0",
+                "--representations", "raw", "--raw-size", "320x240", "--memory-limit", "1MB")
+    assert_user_error(r, "memory limit of 1.0 MB", "raise the memory limit")
+    assert not out.exists() and not list(tmp_path.glob(".*tmp*"))
+    r = run_cli("analyze", "route", tmp_path / "ref", tmp_path / "qry", "-o", out, "--tolerance-frames", "0",
+                "--matrix", "--scheduler", "tcp://127.0.0.1:1")
+    assert_user_error(r, "--matrix", "--scheduler")
+    r = run_cli("analyze", "route", tmp_path / "ref", tmp_path / "qry", "-o", out, "--tolerance-frames", "0",
+                "--memory-limit", "lots")
+    assert_user_error(r, "not an amount of memory")
