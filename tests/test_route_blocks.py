@@ -263,3 +263,37 @@ def test_memory_limit_below_one_row_is_one_error_line(tmp_path):
     r = run_cli("analyze", "route", tmp_path / "ref", tmp_path / "qry", "-o", out, "--tolerance-frames", "0",
                 "--memory-limit", "lots")
     assert_user_error(r, "not an amount of memory")
+
+
+def test_dask_cluster_gives_the_local_bytes(tmp_path):
+    """Issue 30: ``--scheduler`` on a real LocalCluster of 2 workers writes the local run's tables and matches."""
+    distributed = pytest.importorskip("distributed")
+    from famcli.camera import Camera
+    from famcli.dataset import DatasetWriter
+
+    rng = np.random.default_rng(10)
+    n = 300
+    base = rng.integers(0, 256, (n, 6, 8, 3)).astype(np.float64)
+    for name, noise in (("ref", 0.0), ("qry", 25.0)):
+        with DatasetWriter(tmp_path / name, camera=Camera(8, 6, 90.0)) as w:
+            for k in range(n):
+                w.add(np.clip(base[k] + rng.normal(0, noise, base[k].shape), 0, 255).astype(np.uint8), sequence="r",
+                      x=0.1 * k, y=0.0)
+    # 2 MB: blocks of some 60 rows, so each of the 2 workers scores several ranges of whole blocks
+    common = ["analyze", "route", tmp_path / "ref", tmp_path / "qry", "--tolerance-m", "0.15", "--representations",
+              "raw,hsv", "--raw-size", "8x6", "--sequence-length", "6", "--memory-limit", "2MB", "--top-k", "4"]
+    local = run_cli("--quiet", *common, "-o", tmp_path / "local")
+    assert local.exit_code == 0, local.stderr
+    # threads, not processes (as test_sweep): tasks and results still cross TCP, pickled
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        remote = run_cli("--quiet", *common, "-o", tmp_path / "dask", "--scheduler", cluster.scheduler_address)
+        assert remote.exit_code == 0, remote.stderr
+    import json
+
+    block_rows = json.loads((tmp_path / "dask" / "run.json").read_text())["parameters"]["block_rows"]
+    assert 10 < block_rows < n // 2, block_rows  # two ranges at least: both workers score
+    for name in ("table.csv", "table.md", "matches.csv"):
+        assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "local" / name).read_bytes(), name
+    assert json.loads((tmp_path / "dask" / "summary.json").read_text()) == \
+        json.loads((tmp_path / "local" / "summary.json").read_text())
