@@ -96,5 +96,5 @@ def test_bench_only_an_unknown_benchmark_is_one_error_line():
     assert r.exit_code == 2
     lines = [l for l in r.output.splitlines() if l.startswith("Error:")]
     assert lines == ["Error: Invalid value for '--only': no benchmark 'nosuch'; the benchmarks are analysis, export, "
-                     "features, floor, homing, memory, panorama, render, scaling, video, worlds"]
+                     "features, floor, homing, memory, panorama, render, route, scaling, video, worlds"]
     assert "Traceback" not in r.output and "running" not in r.output  # refused before any benchmark ran

@@ -278,3 +278,10 @@ def test_the_fast_loops_list_names_real_tests_and_leaves_every_file_some():
     assert heavy <= set(COLLECTED), f"not tests any more: {sorted(heavy - set(COLLECTED))[:5]}"
     fast = {nodeid for nodeid, slow in COLLECTED.items() if not slow and nodeid not in heavy}
     assert {nodeid.split("::")[0] for nodeid in fast} == on_disk
+
+
+def test_dask_timeout_default_is_declared_once_for_the_cli_and_the_library():
+    from famcli.cli.options import DASK_TIMEOUT_DEFAULT
+    from famcli.sweep import DASK_TIMEOUT
+
+    assert DASK_TIMEOUT_DEFAULT == DASK_TIMEOUT == "10s"

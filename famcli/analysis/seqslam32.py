@@ -69,6 +69,40 @@ def contrast_normalise32(scores: np.ndarray, radius: int) -> np.ndarray:
     return D.astype(np.float32)
 
 
+def _threads() -> int:
+    """Threads for the line search: OpenCV's (which famcli's thread policy sets), at most the CPUs."""
+    import os
+
+    import cv2
+
+    return max(1, min(cv2.getNumThreads(), os.cpu_count() or 1))
+
+
+def _search_rows(X: np.ndarray, off: int, r0: int, r1: int, shifts, best: np.ndarray, which: np.ndarray,
+                 step: int) -> None:
+    """New rows ``r0 … r1 − 1``: every speed's line sums, a tile of ``step`` rows at a time, the best kept."""
+    n_r = X.shape[1]
+    total = np.empty((min(step, r1 - r0), n_r), dtype=np.float32)
+    better = np.empty(total.shape, dtype=bool)
+    for i0 in range(r0, r1, step):
+        i1 = min(r1, i0 + step)
+        tot, bet = total[: i1 - i0], better[: i1 - i0]
+        for k, s_of_t in enumerate(shifts):
+            np.copyto(tot, X[off + i0 : off + i1])  # t = 0: every line starts at its own cell (shift 0)
+            for t, s in enumerate(s_of_t[1:], start=1):
+                # target rows i (band row off + i) with a query t frames back inside the band
+                lo = max(i0, t - off)
+                c0, c1 = max(0, s), min(n_r, n_r + s)
+                if lo < i1 and c0 < c1:
+                    tot[lo - i0 :, c0:c1] += X[off + lo - t : off + i1 - t, c0 - s : c1 - s]
+            if k == 0:
+                best[i0:i1] = tot
+            else:
+                np.less(tot, best[i0:i1], out=bet)
+                np.copyto(best[i0:i1], tot, where=bet)
+                which[i0:i1][bet] = k
+
+
 def line_search32(rows: np.ndarray, first: int, n_new: int, length: int,
                   speeds: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """Sequence scores of the last ``n_new`` rows of a band of contrast-normalised rows.
@@ -95,27 +129,17 @@ def line_search32(rows: np.ndarray, first: int, n_new: int, length: int,
     best = np.empty((n_new, n_r), dtype=np.float32)
     which = np.zeros((n_new, n_r), dtype=np.int8 if len(v_all) < 128 else np.int16)
     step = max(1, _LINE_TILE_BYTES // (4 * max(1, n_r)))
-    total = np.empty((min(step, n_new), n_r), dtype=np.float32)
-    better = np.empty(total.shape, dtype=bool)
-    for i0 in range(0, n_new, step):
-        i1 = min(n_new, i0 + step)
-        tot, bet = total[: i1 - i0], better[: i1 - i0]
-        for k, s_of_t in enumerate(shifts):
-            tot.fill(0.0)
-            for t, s in enumerate(s_of_t):
-                # target rows i (band row off + i) with a query t frames back inside the band
-                lo = max(i0, t - off)
-                if lo >= i1:
-                    continue
-                c0, c1 = max(0, s), min(n_r, n_r + s)
-                if c0 >= c1:
-                    continue
-                tot[lo - i0 :, c0:c1] += X[off + lo - t : off + i1 - t, c0 - s : c1 - s]
-            if k == 0:
-                best[i0:i1] = tot
-            else:
-                np.less(tot, best[i0:i1], out=bet)
-                np.copyto(best[i0:i1], tot, where=bet)
-                which[i0:i1][bet] = k
+    tiles = -(-n_new // step)
+    threads = max(1, min(_threads(), tiles))
+    if threads == 1:
+        _search_rows(X, off, 0, n_new, shifts, best, which, step)
+    else:  # numpy's adds release the GIL; each thread owns whole tiles of rows
+        from famcli.infra.threads import thread_pool
+
+        per = -(-tiles // threads) * step
+        jobs = [thread_pool("seqslam", threads).submit(_search_rows, X, off, a, min(n_new, a + per), shifts, best,
+                                                       which, step) for a in range(0, n_new, per)]
+        for job in jobs:
+            job.result()
     best /= np.float32(-length)  # −(sum / L), as the reference's minus the mean
     return best, which

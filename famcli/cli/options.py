@@ -473,12 +473,18 @@ def add_run_options(command: click.Command) -> click.Command:
     return command
 
 
+#: ``--dask-timeout``'s default (famcli.sweep.DASK_TIMEOUT; a test keeps the two equal).
+DASK_TIMEOUT_DEFAULT = "10s"
+
+
 class _DaskTime(click.ParamType):
     """A Dask time, checked when the command line is parsed (``banana`` and ``-5s`` are usage errors)."""
 
     name = "TIME"
 
     def convert(self, value, param, ctx):
+        if value == DASK_TIMEOUT_DEFAULT:  # the default needs no check (nor Dask imported, 0.1 s of every run)
+            return value
         from famcli.infra.errors import ParameterError
         from famcli.sweep import parse_dask_timeout
 
@@ -491,7 +497,7 @@ class _DaskTime(click.ParamType):
 def dask_options(scheduler_help: str) -> Callable:
     """``--scheduler ADDRESS`` and ``--dask-timeout TIME``: work on an existing Dask cluster (sweep, analyze route)."""
     def apply(f):
-        f = click.option("--dask-timeout", type=_DaskTime(), default="10s", show_default=True,
+        f = click.option("--dask-timeout", type=_DaskTime(), default=DASK_TIMEOUT_DEFAULT, show_default=True,
                          envvar="FAMCLI_DASK_TIMEOUT", show_envvar=True, metavar="TIME",
                          help="With --scheduler: how long to keep trying to reach it (Dask's times: 10s, 500ms, "
                               "2m; a bare number is seconds).")(f)
