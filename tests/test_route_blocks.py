@@ -297,3 +297,21 @@ def test_dask_cluster_gives_the_local_bytes(tmp_path):
         assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "local" / name).read_bytes(), name
     assert json.loads((tmp_path / "dask" / "summary.json").read_text()) == \
         json.loads((tmp_path / "local" / "summary.json").read_text())
+
+
+def test_per_frame_memories_above_the_limit_are_refused_after_one_fit():
+    from famcli.infra.errors import InputError
+
+    R, Q, _ = _traversals(n_ref=200, n_q=10, d=64, seed=11)
+    made = []
+
+    def infomax():
+        made.append(1)
+        return Infomax(n_novelty=64, epochs=1, random_state=0)
+
+    # each network holds a 64 × 64 float weight matrix (and its state): 200 of them are more than 1 MB
+    with pytest.raises(InputError, match="200 memories of .* above the memory limit of 1.0 MB"):
+        QueryScorer(infomax, R, Q, memory_limit_bytes=1_000_000)
+    assert len(made) == 2  # the check's memory and the first frame's: no more fitted before the refusal
+    scorer = QueryScorer(infomax, R, Q, memory_limit_bytes=10**9)
+    assert len(scorer.per_frame) == 200

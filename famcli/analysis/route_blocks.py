@@ -155,7 +155,7 @@ class QueryScorer:
     """
 
     def __init__(self, new_memory: Callable[[], Any], reference_vectors, query_vectors,
-                 progress_desc: str | None = None):
+                 progress_desc: str | None = None, memory_limit_bytes: int | None = None):
         from famcli.memory.perfect import scores_by_stored_views
 
         self.R = np.asarray(reference_vectors, dtype=np.float32)
@@ -172,20 +172,39 @@ class QueryScorer:
             # Infomax's own rule (one mean and one s.d. over all values), over the whole reference traversal.
             self.offset, sd = float(self.R.mean(dtype=np.float64)), float(self.R.std(dtype=np.float64))
             self.scale = sd if sd > 0 else 1.0
-        self.per_frame = self._fit_each(new_memory, progress_desc)
+        self.per_frame = self._fit_each(new_memory, progress_desc, memory_limit_bytes)
 
-    def _fit_each(self, new_memory, progress_desc) -> list:
+    def _fit_each(self, new_memory, progress_desc, memory_limit_bytes) -> list:
         from famcli.infra.progress import progress
 
         R = (self.R - self.offset) / self.scale if self.shared else self.R
-        frames = range(len(R))
         fitted = []
-        for r in progress(frames, desc=progress_desc, unit="frame") if progress_desc else frames:
-            mem = new_memory()
-            if self.shared:
-                mem.set_params(standardize=False)
-            fitted.append(mem.fit(R[r : r + 1]))
+        bar = progress(total=len(R), desc=progress_desc, unit="frame") if progress_desc else None
+        try:
+            for r in range(len(R)):
+                mem = new_memory()
+                if self.shared:
+                    mem.set_params(standardize=False)
+                fitted.append(mem.fit(R[r : r + 1]))
+                if r == 0 and memory_limit_bytes is not None:
+                    self._check_room(_array_bytes(fitted[0]), int(memory_limit_bytes))
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
         return fitted
+
+    def _check_room(self, per_memory: int, limit: int) -> None:
+        """Refuse, after the first fit, memories that would not fit in the limit all together."""
+        from famcli.infra.limits import format_bytes
+
+        need = per_memory * self.n_reference + self.R.nbytes + self.Q.nbytes
+        if need > limit:
+            raise InputError(f"one memory per reference frame: {self.n_reference:,} memories of "
+                             f"{format_bytes(per_memory)} need {format_bytes(need)}, above the memory limit of "
+                             f"{format_bytes(limit)}: raise the memory limit, use fewer reference frames, or a "
+                             "perfect memory (one for the whole traversal)")
 
     @property
     def n_queries(self) -> int:
@@ -210,9 +229,14 @@ class QueryScorer:
     def fixed_bytes(self) -> int:
         """Memory the scorer holds whatever the block: the vectors and the fitted memories."""
         total = self.R.nbytes + self.Q.nbytes
-        mems = [self.memory] if self.memory is not None else (self.per_frame[:1] if self.per_frame else [])
-        per = sum(v.nbytes for m in mems for v in vars(m).values() if isinstance(v, np.ndarray))
-        return total + per * (1 if self.memory is not None else len(self.per_frame or ()))
+        if self.memory is not None:
+            return total + _array_bytes(self.memory)
+        return total + _array_bytes(self.per_frame[0]) * len(self.per_frame) if self.per_frame else total
+
+
+def _array_bytes(memory) -> int:
+    """Bytes of a fitted memory's arrays (its attributes that are numpy arrays)."""
+    return sum(v.nbytes for v in vars(memory).values() if isinstance(v, np.ndarray))
 
 
 def top_k_rows(scores: np.ndarray, top_k: int) -> tuple[np.ndarray, np.ndarray]:

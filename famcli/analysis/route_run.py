@@ -92,6 +92,16 @@ def _on_dask(client, scorer, truth, top_k, search, block_rows, sink: _Sink, bar)
     return single, sequence
 
 
+class _NoBar:
+    """A progress bar that shows nothing (``progress=False``)."""
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 def _matrix_file(matrix_dir, name: str, shape: tuple[int, int]) -> np.ndarray:
     from numpy.lib.format import open_memmap
 
@@ -107,14 +117,14 @@ def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_r
     from famcli.infra.progress import progress as bar_of
 
     ref, qry = vectors
-    scorer = QueryScorer(model.new_memory, ref, qry,
+    scorer = QueryScorer(model.new_memory, ref, qry, memory_limit_bytes=limit - (fixed - ref.nbytes - qry.nbytes),
                          progress_desc=f"{name}: one memory per reference frame" if progress else None)
     rows = block_rows or block_rows_for(len(ref), limit, fixed + scorer.fixed_bytes(), f"{name}: scoring")
     sink = _Sink(thumbnail=ScoreThumbnail(len(qry), len(ref)),
                  sequence_thumbnail=ScoreThumbnail(len(qry), len(ref)) if search else None)
     if matrix_dir is not None:
         sink.matrix = _matrix_file(matrix_dir, name, (len(qry), len(ref)))
-    bar = bar_of(total=len(qry), desc=f"{name}: scoring queries" if progress else None, unit="query")
+    bar = bar_of(total=len(qry), desc=f"{name}: scoring queries", unit="query") if progress else _NoBar()
     try:
         if client is not None:
             single, sequence = _on_dask(client, scorer, truth, top_k, search, rows, sink, bar)

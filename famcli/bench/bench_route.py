@@ -8,7 +8,7 @@ itself, so some true matches are far apart in time. Writing them is not timed.
 - **Growth:** ``famcli analyze route`` (the command, in a fresh process; raw 64×32, perfect memory,
   ground truth within 5 cm, sequences of 30 over 11 speeds 0.8 … 1.2, ``--no-figures``) at N × N
   frames. Time per query, and per query and 1,000 reference frames (the work of a query grows with
-  the reference: every pair is scored); peak RSS from ``wait4``; recall@1 against the whole-matrix
+  the reference: every pair is scored); peak RSS (the command's VmHWM at exit); recall@1 against the whole-matrix
   path (famcli's float64 reference functions on the same vectors) where that fits.
 - **Stages at 3,576 × 3,576** (the C++ peer's sample size): the blocked path (its run.json stages)
   against the whole-matrix path of famcli 0.1 run in this process on the same vectors: the score
@@ -21,7 +21,6 @@ runs 500 and 2,000 frames; default 1k, 5k and 20k; large adds 35k.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -76,19 +75,33 @@ def write_traversals(folder: Path, n: int, seed: int = 0) -> tuple[Path, Path]:
     return out[0], out[1]
 
 
+# The command's own peak: /proc/self/status's VmHWM, written at exit. (wait4's ru_maxrss would not do:
+# Linux carries a process's peak across exec, so a child forked from this process, which holds the
+# whole-matrix reference's arrays, would report this process's peak.)
+_PEAK_WRAPPER = """
+import atexit, sys
+def _peak(path=sys.argv[1]):
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            open(path, "w").write(line.split()[1])
+atexit.register(_peak)
+from famcli.cli.main import main
+main(sys.argv[2:])
+"""
+
+
 def _cli(ref: Path, qry: Path, out: Path, *extra: str) -> tuple[float, int, dict]:
     """Wall time, peak RSS (bytes) and run.json of one ``famcli analyze route`` in a fresh process."""
-    argv = [sys.executable, "-m", "famcli", "--quiet", "analyze", "route", str(ref), str(qry), "-o", str(out),
-            "--overwrite", "--tolerance-m", str(TOLERANCE_M), "--representations", "raw", "--raw-size", "64x32",
-            "--sequence-length", str(SEQUENCE_LENGTH), "--speeds", SPEEDS, *extra]
+    peak_file = out.with_name(out.name + ".peak")
+    argv = [sys.executable, "-c", _PEAK_WRAPPER, str(peak_file), "--quiet", "analyze", "route", str(ref), str(qry),
+            "-o", str(out), "--overwrite", "--tolerance-m", str(TOLERANCE_M), "--representations", "raw",
+            "--raw-size", "64x32", "--sequence-length", str(SEQUENCE_LENGTH), "--speeds", SPEEDS, *extra]
     t0 = time.perf_counter()
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
+    proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
-    err = proc.stderr.read().decode() if proc.stderr else ""
-    if status != 0:
-        raise RuntimeError(f"analyze route failed: {err.strip().splitlines()[-1:] if err else status}")
-    return wall, usage.ru_maxrss * 1024, json.loads((out / "run.json").read_text())
+    if proc.returncode != 0:
+        raise RuntimeError(f"analyze route failed: {proc.stderr.strip().splitlines()[-1:] or proc.returncode}")
+    return wall, int(peak_file.read_text()) * 1024, json.loads((out / "run.json").read_text())
 
 
 def _whole_matrix(ref: Path, qry: Path) -> dict[str, float]:
@@ -178,7 +191,8 @@ def run(quick: bool = False, data_dir=None) -> BenchTable:
         "Traversals rendered in the photo room along a self-crossing Lissajous path, 64×32 frames 2 cm apart; the "
         "query half a frame on, 10 cm lower, ±20 % exposure drift, noise σ = 6; ground truth within 5 cm.",
         f"Every command: raw 64×32, perfect memory, sequences of {SEQUENCE_LENGTH} over the 11 speeds {SPEEDS}.",
-        "Peak RSS: wait4's ru_maxrss of the command's process (Python, numpy, OpenCV and the encoded frames included).",
+        "Peak RSS: the command's VmHWM (/proc/self/status) at its exit: Python, numpy, OpenCV, the encoded frames "
+        "and the memory included.",
         "Time per query per 1k references: the scoring stage (products, contrast, sequence search, top-k) over "
         "N² / 1000; every query is scored against every reference frame, so per query alone it grows with N.",
     ]
