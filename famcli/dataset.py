@@ -324,7 +324,8 @@ class Dataset:
         The file is resolved again as it is read: a link that leads out of the dataset folder
         (made since :meth:`read`, or in a Dataset built by hand) is refused (DatasetError).
         """
-        rel = self.frames["file"].iat[i]
+        frames = self.frames
+        rel = frames.iat[i, frames.columns.get_loc("file")]
         resolver = self.__dict__.get("_resolver")
         if resolver is None or resolver.root != self.root:  # folders' real paths looked up once, not per frame
             resolver = self._resolver = RealPaths(self.root)

@@ -600,6 +600,7 @@ def evaluate_route(
     scheduler: str | None = None,
     block_rows: int | None = None,
     dask_timeout: str | None = None,
+    thumbnails: bool = True,
 ) -> RouteEvaluation:
     """Does a memory of the reference traversal recognise where each query frame is?
 
@@ -632,6 +633,8 @@ def evaluate_route(
         Query rows per block (default: as many as the memory limit allows, at most 256).
     dask_timeout : str, optional
         With ``scheduler``: how long to keep trying to reach it (:func:`famcli.sweep.dask_client`).
+    thumbnails : bool
+        Keep the score matrices in bins of frames for a figure (``RouteEvaluation.thumbnails``).
 
     Raises
     ------
@@ -642,4 +645,4 @@ def evaluate_route(
 
     return route_run.evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds,
                               contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler,
-                              block_rows, dask_timeout)
+                              block_rows, dask_timeout, thumbnails)

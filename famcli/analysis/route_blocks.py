@@ -126,10 +126,12 @@ class SparseTruth:
         if not (np.isfinite(Q).all() and np.isfinite(R).all()):
             raise ParameterError("positions", "every frame needs a finite position x, y")
         reach = tolerance_m * (1 + 1e-9) + 1e-12
-        candidates = cKDTree(R).query_ball_point(Q, reach, return_sorted=True) if len(R) else [[]] * len(Q)
-        counts = np.fromiter((len(c) for c in candidates), dtype=np.int64, count=len(Q))
-        cols = np.fromiter((r for c in candidates for r in c), dtype=np.int64, count=int(counts.sum()))
-        rows = np.repeat(np.arange(len(Q)), counts)
+        if len(Q) and len(R):
+            pairs = cKDTree(Q).sparse_distance_matrix(cKDTree(R), reach, output_type="ndarray")
+            order = np.lexsort((pairs["j"], pairs["i"]))
+            rows, cols = pairs["i"][order].astype(np.int64), pairs["j"][order].astype(np.int64)
+        else:
+            rows = cols = np.zeros(0, dtype=np.int64)
         d2 = ((Q[rows] - R[cols]) ** 2).sum(axis=1)
         keep = d2 <= tolerance_m * tolerance_m
         indptr = np.zeros(len(Q) + 1, dtype=np.int64)

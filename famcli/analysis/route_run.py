@@ -54,37 +54,38 @@ def query_ranges(n_queries: int, unit: int, n_ranges: int) -> list[tuple[int, in
 
 
 def _range_task(scorer, truth, q0, q1, top_k, search, block_rows, thumbnail_shape):
-    """One Dask task: a range of queries, reduced, with its share of the figure's thumbnails."""
-    sink = _Sink(thumbnail=ScoreThumbnail(*thumbnail_shape),
-                 sequence_thumbnail=ScoreThumbnail(*thumbnail_shape) if search else None)
+    """One Dask task: a range of queries, reduced, with its share of the figure's thumbnails (if any)."""
+    sink = _Sink()
+    if thumbnail_shape is not None:
+        sink.thumbnail = ScoreThumbnail(*thumbnail_shape)
+        sink.sequence_thumbnail = ScoreThumbnail(*thumbnail_shape) if search else None
     single, sequence = reduce_queries(scorer, truth, q0, q1, top_k, search, block_rows, sink)
-    seq_thumb = None if search is None else (sink.sequence_thumbnail.sum, sink.sequence_thumbnail.rows)
-    return single, sequence, (sink.thumbnail.sum, sink.thumbnail.rows), seq_thumb
+    thumbs = [(t.sum, t.rows) if t is not None else None for t in (sink.thumbnail, sink.sequence_thumbnail)]
+    return single, sequence, thumbs
 
 
 def _on_dask(client, scorer, truth, top_k, search, block_rows, sink: _Sink, bar):
     from distributed import as_completed
 
     thumb = sink.thumbnail
-    unit = int(np.lcm(block_rows, thumb.row_bin))  # a range holds whole blocks and whole thumbnail bins
+    unit = int(np.lcm(block_rows, thumb.row_bin)) if thumb else block_rows  # whole blocks, whole thumbnail bins
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     ranges = query_ranges(scorer.n_queries, unit, RANGES_PER_WORKER * n_workers)
     scorer_f, truth_f = client.scatter([scorer, truth], broadcast=True)
-    shape = (thumb.n_queries, thumb.n_reference)
+    shape = (thumb.n_queries, thumb.n_reference) if thumb else None
     futures = [client.submit(_range_task, scorer_f, truth_f, q0, q1, top_k, search, block_rows, shape, pure=False)
                for q0, q1 in ranges]
     where = {f.key: r for f, r in zip(futures, ranges)}
     parts: dict[int, tuple] = {}
     for fut in as_completed(futures):
-        single, sequence, (t_sum, t_rows), seq_thumb = fut.result()
+        single, sequence, thumbs = fut.result()
         q0, q1 = where[fut.key]
         parts[q0] = (single, sequence)
         # each bin's rows are in one range: adding a range's sums to zeros keeps the bytes of one run
-        thumb.sum += t_sum
-        thumb.rows += t_rows
-        if seq_thumb is not None:
-            sink.sequence_thumbnail.sum += seq_thumb[0]
-            sink.sequence_thumbnail.rows += seq_thumb[1]
+        for mine, theirs in zip((sink.thumbnail, sink.sequence_thumbnail), thumbs):
+            if mine is not None and theirs is not None:
+                mine.sum += theirs[0]
+                mine.rows += theirs[1]
         bar.update(q1 - q0)
     order = sorted(parts)
     single = QueryReduction.concatenate([parts[q][0] for q in order])
@@ -113,15 +114,18 @@ def _matrix_file(matrix_dir, name: str, shape: tuple[int, int]) -> np.ndarray:
     return open_memmap(path, mode="w+", dtype=np.float32, shape=shape)
 
 
-def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_rows, matrix_dir, client, progress):
+def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_rows, matrix_dir, client, progress,
+               thumbnails):
     from famcli.infra.progress import progress as bar_of
 
     ref, qry = vectors
     scorer = QueryScorer(model.new_memory, ref, qry, memory_limit_bytes=limit - (fixed - ref.nbytes - qry.nbytes),
                          progress_desc=f"{name}: one memory per reference frame" if progress else None)
     rows = block_rows or block_rows_for(len(ref), limit, fixed + scorer.fixed_bytes(), f"{name}: scoring")
-    sink = _Sink(thumbnail=ScoreThumbnail(len(qry), len(ref)),
-                 sequence_thumbnail=ScoreThumbnail(len(qry), len(ref)) if search else None)
+    sink = _Sink()
+    if thumbnails:
+        sink.thumbnail = ScoreThumbnail(len(qry), len(ref))
+        sink.sequence_thumbnail = ScoreThumbnail(len(qry), len(ref)) if search else None
     if matrix_dir is not None:
         sink.matrix = _matrix_file(matrix_dir, name, (len(qry), len(ref)))
     bar = bar_of(total=len(qry), desc=f"{name}: scoring queries", unit="query") if progress else _NoBar()
@@ -139,7 +143,7 @@ def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_r
 
 
 def evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds, contrast_radius, chunk_size,
-             progress, memory_limit_bytes, matrix_dir, scheduler, block_rows, dask_timeout=None):
+             progress, memory_limit_bytes, matrix_dir, scheduler, block_rows, dask_timeout=None, thumbnails=True):
     """:func:`famcli.analysis.route.evaluate_route` (its parameters, in its order)."""
     from famcli.analysis.route import (RouteEvaluation, chance_recall_from_counts, default_memory_limit_bytes,
                                        metrics_from_reduction)
@@ -171,11 +175,12 @@ def evaluate(reference, query, models, ground_truth, top_k, sequence_length, spe
         for name, model in models.items():
             single, sequence, sink, rows = _score_one(name, model, (ref_vectors[name], qry_vectors[name]), truth,
                                                       top_k, search, limit, fixed, block_rows, matrix_dir, client,
-                                                      progress)
+                                                      progress, thumbnails)
             result.block_rows = rows
             result.reductions[name] = single
             result.single[name] = metrics_from_reduction(single, has_truth, top_k)
-            result.thumbnails[name] = sink.thumbnail
+            if sink.thumbnail is not None:
+                result.thumbnails[name] = sink.thumbnail
             if matrix_dir is not None:
                 result.matrix_files[name] = Path(matrix_dir) / f"scores-{name}.npy"
                 del sink.matrix  # the memory map closes: the file is complete
@@ -183,7 +188,8 @@ def evaluate(reference, query, models, ground_truth, top_k, sequence_length, spe
                 result.sequence_reductions[name] = sequence
                 result.sequence[name] = metrics_from_reduction(sequence, has_truth, top_k)
                 result.sequence_speed[name] = v_all[sequence.speed_index]
-                result.sequence_thumbnails[name] = sink.sequence_thumbnail
+                if sink.sequence_thumbnail is not None:
+                    result.sequence_thumbnails[name] = sink.sequence_thumbnail
     finally:
         if client is not None:
             client.close()

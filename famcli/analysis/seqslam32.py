@@ -69,15 +69,6 @@ def contrast_normalise32(scores: np.ndarray, radius: int) -> np.ndarray:
     return D.astype(np.float32)
 
 
-def _threads() -> int:
-    """Threads for the line search: OpenCV's (which famcli's thread policy sets), at most the CPUs."""
-    import os
-
-    import cv2
-
-    return max(1, min(cv2.getNumThreads(), os.cpu_count() or 1))
-
-
 def _search_rows(X: np.ndarray, off: int, r0: int, r1: int, shifts, best: np.ndarray, which: np.ndarray,
                  step: int) -> None:
     """New rows ``r0 … r1 − 1``: every speed's line sums, a tile of ``step`` rows at a time, the best kept."""
@@ -130,12 +121,12 @@ def line_search32(rows: np.ndarray, first: int, n_new: int, length: int,
     which = np.zeros((n_new, n_r), dtype=np.int8 if len(v_all) < 128 else np.int16)
     step = max(1, _LINE_TILE_BYTES // (4 * max(1, n_r)))
     tiles = -(-n_new // step)
-    threads = max(1, min(_threads(), tiles))
+    from famcli.infra.threads import pool_threads, thread_pool
+
+    threads = max(1, min(pool_threads(), tiles))
     if threads == 1:
         _search_rows(X, off, 0, n_new, shifts, best, which, step)
     else:  # numpy's adds release the GIL; each thread owns whole tiles of rows
-        from famcli.infra.threads import thread_pool
-
         per = -(-tiles // threads) * step
         jobs = [thread_pool("seqslam", threads).submit(_search_rows, X, off, a, min(n_new, a + per), shifts, best,
                                                        which, step) for a in range(0, n_new, per)]

@@ -367,7 +367,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         result = evaluate_route(ref_ds, query_ds, models, truth, top_k=top_k, sequence_length=sequence_length,
                                 speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet(),
                                 memory_limit_bytes=memory_limit, matrix_dir=tmp if write_matrix else None,
-                                scheduler=scheduler, dask_timeout=dask_timeout)
+                                scheduler=scheduler, dask_timeout=dask_timeout, thumbnails=not no_figures)
         t_report = time.perf_counter()
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
                            figure_format=figure_format, dpi=dpi, figures=not no_figures,

@@ -18,7 +18,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-__all__ = ["thread_pool", "set_threads", "thread_policy", "worker_threads", "parallel_threads", "thread_report",
+__all__ = ["thread_pool", "pool_threads", "set_threads", "thread_policy", "worker_threads", "parallel_threads", "thread_report",
            "available_cpus", "THREADS_ENV"]
 
 #: The environment variable of the thread policy.
@@ -96,6 +96,12 @@ def thread_report() -> dict[str, Any]:
         report["libraries"] = None
     report["opencv"] = sys.modules["cv2"].getNumThreads() if "cv2" in sys.modules else None
     return report
+
+
+def pool_threads() -> int:
+    """Threads for one of famcli's own pools now: the policy's number, else the CPUs this process may run on."""
+    n = _POLICY.get("threads")
+    return max(1, min(int(n), available_cpus()) if n is not None else available_cpus())
 
 
 def thread_pool(name: str, n_threads: int) -> ThreadPoolExecutor:
