@@ -318,12 +318,8 @@ class Dataset:
         """Frame ``i``'s file as the dataset names it (root / file); :meth:`read_image` reads it after symlinks."""
         return self.root / self.frames["file"].iat[i]
 
-    def read_image(self, i: int, gray: bool = False) -> np.ndarray:
-        """Frame ``i`` (positional) as RGB uint8, or greyscale with ``gray``.
-
-        The file is resolved again as it is read: a link that leads out of the dataset folder
-        (made since :meth:`read`, or in a Dataset built by hand) is refused (DatasetError).
-        """
+    def frame_file(self, i: int) -> str:
+        """Frame ``i``'s real path (after symlinks), refused (DatasetError) when it leads out of the folder."""
         frames = self.frames
         rel = frames.iat[i, frames.columns.get_loc("file")]
         resolver = self.__dict__.get("_resolver")
@@ -332,6 +328,15 @@ class Dataset:
         real = resolver.real(rel)
         if not is_inside_as_written(self.root, rel) or not is_under(real, resolver.root_real):
             raise DatasetError(f"{self.root}: frame {rel!r} resolves to {real}, outside the folder: refusing to read it")
+        return real
+
+    def read_image(self, i: int, gray: bool = False) -> np.ndarray:
+        """Frame ``i`` (positional) as RGB uint8, or greyscale with ``gray``.
+
+        The file is resolved again as it is read: a link that leads out of the dataset folder
+        (made since :meth:`read`, or in a Dataset built by hand) is refused (DatasetError).
+        """
+        real = self.frame_file(i)
         try:
             return read_image(real, gray=gray)
         except InputError as exc:

@@ -315,3 +315,87 @@ def test_per_frame_memories_above_the_limit_are_refused_after_one_fit():
     assert len(made) == 2  # the check's memory and the first frame's: no more fitted before the refusal
     scorer = QueryScorer(infomax, R, Q, memory_limit_bytes=10**9)
     assert len(scorer.per_frame) == 200
+
+
+def _small_traversals(tmp_path, n=40):
+    from famcli.camera import Camera
+    from famcli.dataset import DatasetWriter
+
+    rng = np.random.default_rng(12)
+    base = rng.integers(0, 256, (n, 6, 8, 3)).astype(np.float64)
+    for name, noise in (("ref", 0.0), ("qry", 20.0)):
+        with DatasetWriter(tmp_path / name, camera=Camera(8, 6, 90.0)) as w:
+            for k in range(n):
+                w.add(np.clip(base[k] + rng.normal(0, noise, base[k].shape), 0, 255).astype(np.uint8), sequence="r",
+                      x=0.1 * k, y=0.0)
+    return tmp_path / "ref", tmp_path / "qry"
+
+
+def test_encoding_cache_skips_the_second_encoding(tmp_path, monkeypatch):
+    """Issue 30, part 2: a second run with another memory and tolerance takes the vectors from the cache."""
+    import famcli.frames
+
+    ref, qry = _small_traversals(tmp_path)
+    cache = tmp_path / "cache"
+    args = ["--quiet", "analyze", "route", ref, qry, "--representations", "raw,hsv", "--raw-size", "8x6",
+            "--no-figures", "--cache", cache]
+    first = run_cli(*args, "-o", tmp_path / "a", "--tolerance-m", "0.15")
+    assert first.exit_code == 0, first.stderr
+    assert len(list((cache / "vectors").glob("*.npy"))) == 4  # two datasets × two representations
+
+    def no_encoding(*a, **k):
+        raise AssertionError("encoded again")
+
+    monkeypatch.setattr(famcli.frames, "encode_frames", no_encoding)
+    second = run_cli(*args, "-o", tmp_path / "b", "--tolerance-frames", "1", "--memory", "infomax")
+    assert second.exit_code == 0, second.stderr
+    import json
+
+    run = json.loads((tmp_path / "b" / "run.json").read_text())
+    assert run["parameters"]["cache"]["used"] == {"reference": ["raw", "hsv"], "query": ["raw", "hsv"]}
+    # a run without the cache gives the same numbers as the one from it
+    monkeypatch.undo()
+    plain = run_cli("--quiet", "analyze", "route", ref, qry, "--representations", "raw,hsv", "--raw-size", "8x6",
+                    "--no-figures", "-o", tmp_path / "c", "--tolerance-frames", "1", "--memory", "infomax")
+    assert plain.exit_code == 0, plain.stderr
+    assert (tmp_path / "b" / "table.csv").read_bytes() == (tmp_path / "c" / "table.csv").read_bytes()
+
+
+def test_encoding_cache_key_follows_the_content_and_the_encoding(tmp_path):
+    from famcli.dataset import Dataset
+    from famcli.encoding_cache import dataset_digest, encode_cached
+    from famcli.model import ModelSpec, build_model
+
+    ref, _ = _small_traversals(tmp_path)
+    ds = Dataset.read(ref)
+    models = {"raw": build_model(ModelSpec("raw", "perfect", representation_params={"size": (8, 6)}))}
+    vectors, cached = encode_cached(ds, models, tmp_path / "cache")
+    assert cached == []
+    again, cached = encode_cached(ds, models, tmp_path / "cache")
+    assert cached == ["raw"] and np.array_equal(again["raw"], vectors["raw"])
+    other = {"raw": build_model(ModelSpec("raw", "perfect", representation_params={"size": (4, 3)}))}
+    assert encode_cached(ds, other, tmp_path / "cache")[1] == []  # another size: another entry
+    # a frame rewritten with other pixels (its size kept) is another dataset
+    before = dataset_digest(ds)
+    frame = ref / ds.frames["file"].iat[3]
+    data = bytearray(frame.read_bytes())
+    import cv2
+
+    img = cv2.imread(str(frame))
+    cv2.imwrite(str(frame), 255 - img)
+    assert dataset_digest(Dataset.read(ref)) != before
+    fresh, cached = encode_cached(Dataset.read(ref), models, tmp_path / "cache")
+    assert cached == [] and not np.array_equal(fresh["raw"][3], vectors["raw"][3])
+    frame.write_bytes(bytes(data))
+    # a damaged entry is encoded again, not read
+    for entry in (tmp_path / "cache" / "vectors").glob("*.npy"):
+        entry.write_bytes(b"not an array")
+    assert encode_cached(Dataset.read(ref), models, tmp_path / "cache")[1] == []
+
+
+def test_cache_inside_an_input_is_refused(tmp_path):
+    ref, qry = _small_traversals(tmp_path, n=10)
+    before = sorted(p.name for p in ref.iterdir())
+    r = run_cli("analyze", "route", ref, qry, "-o", tmp_path / "out", "--tolerance-frames", "0", "--cache", ref / "c")
+    assert_user_error(r, "--cache", "inside REFERENCE", "write into an input")
+    assert sorted(p.name for p in ref.iterdir()) == before and not (tmp_path / "out").exists()

@@ -522,6 +522,8 @@ class RouteEvaluation:
         The SeqSLAM sequence length, when sequence matching ran.
     block_rows : int
         Query rows scored at once.
+    cached : dict role → list of str
+        With a cache: the models whose ``reference`` and ``query`` vectors came from it.
     """
 
     ground_truth: Any
@@ -538,6 +540,7 @@ class RouteEvaluation:
     timings_s: dict[str, float] = field(default_factory=dict)
     sequence_length: int | None = None
     block_rows: int = 0
+    cached: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def n_queries_with_truth(self) -> int:
@@ -601,6 +604,7 @@ def evaluate_route(
     block_rows: int | None = None,
     dask_timeout: str | None = None,
     thumbnails: bool = True,
+    cache_dir=None,
 ) -> RouteEvaluation:
     """Does a memory of the reference traversal recognise where each query frame is?
 
@@ -635,6 +639,9 @@ def evaluate_route(
         With ``scheduler``: how long to keep trying to reach it (:func:`famcli.sweep.dask_client`).
     thumbnails : bool
         Keep the score matrices in bins of frames for a figure (``RouteEvaluation.thumbnails``).
+    cache_dir : path, optional
+        Keep the encoded frames in ``cache_dir/vectors`` and take them from there when the dataset
+        and the encoding are the same (:func:`famcli.encoding_cache.encode_cached`).
 
     Raises
     ------
@@ -645,4 +652,4 @@ def evaluate_route(
 
     return route_run.evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds,
                               contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler,
-                              block_rows, dask_timeout, thumbnails)
+                              block_rows, dask_timeout, thumbnails, cache_dir)

@@ -143,7 +143,8 @@ def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_r
 
 
 def evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds, contrast_radius, chunk_size,
-             progress, memory_limit_bytes, matrix_dir, scheduler, block_rows, dask_timeout=None, thumbnails=True):
+             progress, memory_limit_bytes, matrix_dir, scheduler, block_rows, dask_timeout=None, thumbnails=True,
+             cache_dir=None):
     """:func:`famcli.analysis.route.evaluate_route` (its parameters, in its order)."""
     from famcli.analysis.route import (RouteEvaluation, chance_recall_from_counts, default_memory_limit_bytes,
                                        metrics_from_reduction)
@@ -159,8 +160,16 @@ def evaluate(reference, query, models, ground_truth, top_k, sequence_length, spe
     result = RouteEvaluation(ground_truth=truth, names=list(models), sequence_length=sequence_length,
                              chance_recall_at_k=chance_recall_from_counts(truth.counts(), len(reference), top_k))
     t0 = time.perf_counter()
-    ref_vectors = encode_frames(reference, None, models, chunk_size, "encoding reference" if progress else None)
-    qry_vectors = encode_frames(query, None, models, chunk_size, "encoding query" if progress else None)
+    if cache_dir is not None:
+        from famcli.encoding_cache import encode_cached
+
+        ref_vectors, result.cached["reference"] = encode_cached(reference, models, cache_dir, chunk_size,
+                                                                "encoding reference" if progress else None)
+        qry_vectors, result.cached["query"] = encode_cached(query, models, cache_dir, chunk_size,
+                                                            "encoding query" if progress else None)
+    else:
+        ref_vectors = encode_frames(reference, None, models, chunk_size, "encoding reference" if progress else None)
+        qry_vectors = encode_frames(query, None, models, chunk_size, "encoding query" if progress else None)
     result.timings_s["encode"] = time.perf_counter() - t0
     fixed = sum(v.nbytes for v in (*ref_vectors.values(), *qry_vectors.values()))
     has_truth = truth.counts() > 0

@@ -300,6 +300,11 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
               help="Also write each representation's whole score matrix, scores-<representation>.npy (float32, "
                    "written block by block as a memory map: queries × reference × 4 bytes on disk).")
 @dask_options("Score the query blocks on an existing Dask cluster (e.g. tcp://10.0.0.5:8786); the same results.")
+@click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              envvar="FAMCLI_CACHE", show_envvar=True,
+              help="Keep the encoded frames in DIR/vectors, keyed by each dataset's content and the encoding: a "
+                   "second run with other memories, tolerances or sequences does not encode again [default: "
+                   "$FAMCLI_CACHE; without either, nothing is kept].")
 @click.option("--no-figures", "no_figures", is_flag=True, help="Write no figures (tables, matches and run.json only).")
 @figure_options()
 @overwrite_option
@@ -307,7 +312,7 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
           patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
           tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, memory_limit, write_matrix,
-          scheduler, dask_timeout, no_figures, figure_format, dpi, overwrite, as_json):
+          scheduler, dask_timeout, cache_dir, no_figures, figure_format, dpi, overwrite, as_json):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
     \b
@@ -336,6 +341,9 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         raise InputError("--matrix writes the score matrices on this machine; leave out --scheduler to write them")
     names, textons_path = representations, textons
     check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
+    for role, folder in (("REFERENCE", reference), ("QUERY", query)):
+        if cache_dir is not None and Path(cache_dir).resolve().is_relative_to(Path(folder).resolve()):
+            raise InputError(f"--cache {cache_dir} is inside {role} {folder}: the cache would write into an input")
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
     ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
@@ -367,7 +375,11 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
         result = evaluate_route(ref_ds, query_ds, models, truth, top_k=top_k, sequence_length=sequence_length,
                                 speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet(),
                                 memory_limit_bytes=memory_limit, matrix_dir=tmp if write_matrix else None,
-                                scheduler=scheduler, dask_timeout=dask_timeout, thumbnails=not no_figures)
+                                scheduler=scheduler, dask_timeout=dask_timeout, thumbnails=not no_figures,
+                                cache_dir=cache_dir)
+        for role, names_cached in result.cached.items():
+            if names_cached:
+                info(f"{role}: encoded frames from the cache ({', '.join(names_cached)})")
         t_report = time.perf_counter()
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
                            figure_format=figure_format, dpi=dpi, figures=not no_figures,
@@ -381,7 +393,8 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
                         "ground_truth": ground_truth, "top_k": top_k,
                         "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image,
                         "memory_limit_bytes": memory_limit, "block_rows": result.block_rows,
-                        "matrix": write_matrix, "scheduler": scheduler, "figures": not no_figures},
+                        "matrix": write_matrix, "scheduler": scheduler, "figures": not no_figures,
+                        "cache": None if cache_dir is None else {"folder": str(cache_dir), "used": result.cached}},
             timings_s={**timings, "total": time.perf_counter() - t0},
             notes=notes,
         )
