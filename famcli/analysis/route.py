@@ -45,6 +45,8 @@ from famcli.analysis.sequences import (  # re-exported: the route API as before 
 )
 from famcli.infra.errors import InputError, ParameterError
 
+from famcli.analysis.route_blocks import DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes  # re-exported
+
 __all__ = [
     "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "top_matches", "recall_at_k", "chance_recall_at_k",
     "best_matches", "PrecisionRecall", "precision_recall", "local_contrast_normalise", "sequence_scores",
@@ -575,18 +577,6 @@ class RouteEvaluation:
         return pd.DataFrame(rows, columns=["representation", "matching", "n_queries", *recall, "pr_auc", "f1_max"])
 
 
-#: Share of the memory available at the start that :func:`evaluate_route` plans to use by default.
-DEFAULT_MEMORY_FRACTION = 0.5
-
-
-def default_memory_limit_bytes() -> int:
-    """:data:`DEFAULT_MEMORY_FRACTION` of the memory available now (8 GiB where it cannot be known)."""
-    from famcli.infra.limits import available_memory_bytes
-
-    available = available_memory_bytes()
-    return int(DEFAULT_MEMORY_FRACTION * (available if available else 8 << 30))
-
-
 def evaluate_route(
     reference,
     query,
@@ -650,6 +640,11 @@ def evaluate_route(
     """
     from famcli.analysis import route_run
 
-    return route_run.evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds,
+    def new_result(truth) -> RouteEvaluation:
+        return RouteEvaluation(ground_truth=truth, names=list(models), sequence_length=sequence_length,
+                               chance_recall_at_k=chance_recall_from_counts(truth.counts(), truth.n_reference, top_k))
+
+    return route_run.evaluate(new_result, metrics_from_reduction, reference, query, models, ground_truth, top_k,
+                              sequence_length, speeds,
                               contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler,
                               block_rows, dask_timeout, thumbnails, cache_dir)

@@ -31,7 +31,8 @@ from famcli.analysis.seqslam32 import contrast_normalise32, line_search32
 from famcli.infra.errors import InputError, ParameterError
 
 __all__ = ["SparseTruth", "SequenceSearch", "QueryScorer", "QueryReduction", "top_k_rows", "reduce_queries",
-           "block_rows_for", "BYTES_PER_BLOCK_CELL", "MAX_BLOCK_ROWS"]
+           "block_rows_for", "BYTES_PER_BLOCK_CELL", "MAX_BLOCK_ROWS", "default_memory_limit_bytes",
+           "DEFAULT_MEMORY_FRACTION", "ScoreThumbnail", "THUMBNAIL_CELLS"]
 
 #: Working memory per cell of a block (queries × reference), bytes, counted from the arrays alive at the
 #: peak: the float32 scores and the float64 SSD they come from (and its copy), the contrast step's four
@@ -393,6 +394,18 @@ def reduce_queries(scorer: QueryScorer, truth: SparseTruth, q0: int, q1: int, to
         if sink is not None and sink.on_rows is not None:
             sink.on_rows(b1 - b0)
     return single, sequence
+
+
+#: Share of the memory available at the start that :func:`evaluate_route` plans to use by default.
+DEFAULT_MEMORY_FRACTION = 0.5
+
+
+def default_memory_limit_bytes() -> int:
+    """:data:`DEFAULT_MEMORY_FRACTION` of the memory available now (8 GiB where it cannot be known)."""
+    from famcli.infra.limits import available_memory_bytes
+
+    available = available_memory_bytes()
+    return int(DEFAULT_MEMORY_FRACTION * (available if available else 8 << 30))
 
 
 def block_rows_for(n_reference: int, memory_bytes: int, fixed_bytes: int, what: str) -> int:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from famcli.analysis.route_blocks import (QueryReduction, QueryScorer, ScoreThumbnail, SequenceSearch, SparseTruth,
-                                          _Sink, block_rows_for, reduce_queries)
+                                          _Sink, block_rows_for, default_memory_limit_bytes, reduce_queries)
 from famcli.infra.errors import InputError, ParameterError
 
 __all__ = ["evaluate", "query_ranges"]
@@ -142,12 +142,15 @@ def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_r
     return single, sequence, sink, rows
 
 
-def evaluate(reference, query, models, ground_truth, top_k, sequence_length, speeds, contrast_radius, chunk_size,
-             progress, memory_limit_bytes, matrix_dir, scheduler, block_rows, dask_timeout=None, thumbnails=True,
-             cache_dir=None):
-    """:func:`famcli.analysis.route.evaluate_route` (its parameters, in its order)."""
-    from famcli.analysis.route import (RouteEvaluation, chance_recall_from_counts, default_memory_limit_bytes,
-                                       metrics_from_reduction)
+def evaluate(new_result, metrics_from_reduction, reference, query, models, ground_truth, top_k, sequence_length,
+             speeds, contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler, block_rows,
+             dask_timeout=None, thumbnails=True, cache_dir=None):
+    """:func:`famcli.analysis.route.evaluate_route` (its parameters, in its order), given the two functions of
+    :mod:`famcli.analysis.route` it fills its result with (passed in: that module imports this one).
+
+    ``new_result(truth)`` makes the empty ``RouteEvaluation``; ``metrics_from_reduction`` is
+    :func:`famcli.analysis.route.metrics_from_reduction`.
+    """
     from famcli.frames import encode_frames
 
     truth = _check(reference, query, ground_truth, top_k, sequence_length, speeds, contrast_radius)
@@ -157,8 +160,7 @@ def evaluate(reference, query, models, ground_truth, top_k, sequence_length, spe
     search = (None if sequence_length is None else
               SequenceSearch(int(sequence_length), tuple(float(v) for v in speeds), int(contrast_radius)))
     limit = int(memory_limit_bytes) if memory_limit_bytes else default_memory_limit_bytes()
-    result = RouteEvaluation(ground_truth=truth, names=list(models), sequence_length=sequence_length,
-                             chance_recall_at_k=chance_recall_from_counts(truth.counts(), len(reference), top_k))
+    result = new_result(truth)
     t0 = time.perf_counter()
     if cache_dir is not None:
         from famcli.encoding_cache import encode_cached

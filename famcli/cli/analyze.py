@@ -277,6 +277,23 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 
 # --------------------------------------------------------------------------- analyze route
 
+def _check_route_options(reference, query, output, overwrite, textons_path, tolerance_m, tolerance_frames,
+                         write_matrix, scheduler, cache_dir) -> None:
+    """What ``analyze route`` refuses before reading a frame."""
+    from famcli.infra.atomic import check_output
+
+    if (tolerance_m is None) == (tolerance_frames is None):
+        raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
+    if write_matrix and scheduler:
+        raise InputError("--matrix writes the score matrices on this machine; leave out --scheduler to write them")
+    check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
+    for role, folder in (("REFERENCE", reference), ("QUERY", query)):
+        if cache_dir is not None and Path(cache_dir).resolve().is_relative_to(Path(folder).resolve()):
+            raise InputError(f"--cache {cache_dir} is inside {role} {folder}: the cache would write into an input")
+    if textons_path is not None and not Path(textons_path).is_file():
+        raise InputError(f"--textons: dictionary not found: {textons_path}")
+
+
 @analyze.command()
 @click.argument("reference", type=InputPath())
 @click.argument("query", type=InputPath())
@@ -326,7 +343,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
       famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
     """
     from famcli.analysis.route import evaluate_route, route_truth
-    from famcli.infra.atomic import atomic_dir, check_output
+    from famcli.infra.atomic import atomic_dir
     from famcli.dataset import Dataset
     from famcli.infra.errors import ParameterError
     from famcli.infra.progress import info, is_quiet
@@ -335,17 +352,9 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
 
     t0 = time.perf_counter()
     _stdout_first(as_json)
-    if (tolerance_m is None) == (tolerance_frames is None):
-        raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
-    if write_matrix and scheduler:
-        raise InputError("--matrix writes the score matrices on this machine; leave out --scheduler to write them")
     names, textons_path = representations, textons
-    check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
-    for role, folder in (("REFERENCE", reference), ("QUERY", query)):
-        if cache_dir is not None and Path(cache_dir).resolve().is_relative_to(Path(folder).resolve()):
-            raise InputError(f"--cache {cache_dir} is inside {role} {folder}: the cache would write into an input")
-    if textons_path is not None and not Path(textons_path).is_file():
-        raise InputError(f"--textons: dictionary not found: {textons_path}")
+    _check_route_options(reference, query, output, overwrite, textons_path, tolerance_m, tolerance_frames,
+                         write_matrix, scheduler, cache_dir)
     ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
     for role, ds in (("REFERENCE", ref_ds), ("QUERY", query_ds)):
         if len(ds) == 0:
