@@ -399,3 +399,100 @@ def test_cache_inside_an_input_is_refused(tmp_path):
     r = run_cli("analyze", "route", ref, qry, "-o", tmp_path / "out", "--tolerance-frames", "0", "--cache", ref / "c")
     assert_user_error(r, "--cache", "inside REFERENCE", "write into an input")
     assert sorted(p.name for p in ref.iterdir()) == before and not (tmp_path / "out").exists()
+
+
+def test_sum_of_absolute_differences_on_levels_and_on_floats():
+    """--difference sad: −Σ|q − r|, exact integers over 255 for raw pixels, float32 sums otherwise; any block."""
+    rng = np.random.default_rng(13)
+    R = (rng.integers(0, 256, (300, 40)) / 255).astype(np.float32)  # raw pixels as encoded: levels / 255
+    Q = (rng.integers(0, 256, (30, 40)) / 255).astype(np.float32)
+    scorer = QueryScorer(PerfectMemory, R, Q, difference="sad")
+    assert scorer.levels is not None
+    direct = -np.abs(Q[:, None, :].astype(np.float64) - R[None, :, :].astype(np.float64)).sum(axis=2)
+    np.testing.assert_allclose(scorer.rows(0, 30), direct, rtol=1e-7, atol=0)
+    np.testing.assert_array_equal(np.concatenate([scorer.rows(a, a + 7) for a in range(0, 28, 7)] + [scorer.rows(28, 30)]),
+                                  scorer.rows(0, 30))
+    Rf, Qf = R + np.float32(1e-3), Q  # not levels: summed in float32
+    floats = QueryScorer(PerfectMemory, Rf, Qf, difference="sad")
+    assert floats.levels is None
+    direct = -np.abs(Qf[:, None, :].astype(np.float64) - Rf[None, :, :].astype(np.float64)).sum(axis=2)
+    np.testing.assert_allclose(floats.rows(0, 30), direct, rtol=1e-5)
+    from famcli.infra.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="perfect memory's score"):
+        QueryScorer(lambda: Infomax(n_novelty=4, epochs=1), R, Q, difference="sad")
+
+
+def test_cli_difference_sad_and_its_refusal(tmp_path):
+    ref, qry = _small_traversals(tmp_path)
+    out = tmp_path / "sad"
+    r = run_cli("--quiet", "analyze", "route", ref, qry, "-o", out, "--tolerance-m", "0.15", "--representations", "raw",
+                "--raw-size", "8x6", "--difference", "sad", "--no-figures", "--matrix")
+    assert r.exit_code == 0, r.stderr
+    from famcli.dataset import Dataset
+    from famcli.features.base import make_representation
+
+    enc = make_representation("raw", size=(8, 6))
+    X = [enc.encode(np.stack([d.read_image(i) for i in range(len(d))])).astype(np.float64)
+         for d in (Dataset.read(ref), Dataset.read(qry))]
+    direct = -np.abs(X[1][:, None, :] - X[0][None, :, :]).sum(axis=2)
+    np.testing.assert_allclose(np.load(out / "scores-raw.npy"), direct, rtol=1e-6)
+    r = run_cli("analyze", "route", ref, qry, "-o", tmp_path / "no", "--tolerance-m", "0.15", "--memory", "infomax",
+                "--difference", "sad")
+    assert_user_error(r, "--difference sad", "--memory infomax")
+    assert not (tmp_path / "no").exists()
+
+
+def test_raw_clahe_is_opencvs_clahe_of_the_resized_frame():
+    import cv2
+
+    from famcli.features.base import make_representation
+
+    rng = np.random.default_rng(14)
+    # a dim, low-contrast scene: levels 100 … 130 with a gradient
+    frames = (100 + 30 * np.linspace(0, 1, 96)[None, None, :, None] * rng.random((3, 48, 1, 1))
+              + rng.normal(0, 2, (3, 48, 96, 3))).clip(0, 255).astype(np.uint8)
+    rep = make_representation("raw", size=(32, 16), normalise="clahe")
+    got = rep.encode(frames)
+    for k, frame in enumerate(frames):
+        grey = cv2.resize(cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY), (32, 16), interpolation=cv2.INTER_AREA)
+        want = cv2.createCLAHE(clipLimit=2.0, tileGridSize=(8, 8)).apply(grey).reshape(-1) / 255
+        np.testing.assert_allclose(got[k], want, rtol=0, atol=1e-7)
+        assert np.ptp(got[k]) > np.ptp(grey) / 255  # the contrast is stretched
+    flat = np.full((1, 48, 96, 3), 77, dtype=np.uint8)
+    assert np.ptp(rep.encode(flat)) == 0  # nothing to equalise in a flat frame
+    # windows share the resize and stay the crops' encoding, byte for byte
+    wide = rng.integers(0, 256, (36, 200, 3), dtype=np.uint8)
+    starts = np.arange(0, 200 - 64 + 1, 4)
+    np.testing.assert_array_equal(rep.encode_windows(wide, starts, 64),
+                                  rep.encode(np.stack([wide[:, s : s + 64] for s in starts])))
+
+
+def test_clahe_is_refused_where_it_does_not_apply(tmp_path):
+    from famcli.features.base import make_representation
+    from famcli.infra.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="clahe equalises raw pixels"):
+        make_representation("edges", size=(32, 16), normalise="clahe")
+    ref, qry = _small_traversals(tmp_path, n=10)
+    r = run_cli("analyze", "route", ref, qry, "-o", tmp_path / "out", "--tolerance-frames", "0",
+                "--representations", "raw,edges", "--normalise", "clahe")
+    assert_user_error(r, "clahe")
+    ok = run_cli("--quiet", "analyze", "route", ref, qry, "-o", tmp_path / "ok", "--tolerance-frames", "0",
+                 "--representations", "raw", "--raw-size", "8x6", "--normalise", "clahe", "--no-figures")
+    assert ok.exit_code == 0, ok.stderr
+    import json
+
+    run = json.loads((tmp_path / "ok" / "run.json").read_text())
+    assert run["parameters"]["representations"]["raw"]["normalise"] == "clahe"
+
+
+def test_export_c_refuses_a_clahe_memory(tmp_path):
+    ref, _ = _small_traversals(tmp_path, n=10)
+    mem = tmp_path / "clahe.npz"
+    r = run_cli("--quiet", "build-memory", ref, "-o", mem, "--representation", "raw", "--raw-size", "8x6",
+                "--normalise", "clahe")
+    assert r.exit_code == 0, r.stderr
+    r = run_cli("export", "c", mem, "-o", tmp_path / "c")
+    assert_user_error(r, "no CLAHE")
+    assert not (tmp_path / "c").exists()

@@ -595,6 +595,7 @@ def evaluate_route(
     dask_timeout: str | None = None,
     thumbnails: bool = True,
     cache_dir=None,
+    difference: str = "ssd",
 ) -> RouteEvaluation:
     """Does a memory of the reference traversal recognise where each query frame is?
 
@@ -632,6 +633,9 @@ def evaluate_route(
     cache_dir : path, optional
         Keep the encoded frames in ``cache_dir/vectors`` and take them from there when the dataset
         and the encoding are the same (:func:`famcli.encoding_cache.encode_cached`).
+    difference : {"ssd", "sad"}
+        A perfect memory's familiarity is minus the sum of squared differences (thesis eq. 1) or, as
+        SeqSLAM's, of absolute differences.
 
     Raises
     ------
@@ -647,4 +651,4 @@ def evaluate_route(
     return route_run.evaluate(new_result, metrics_from_reduction, reference, query, models, ground_truth, top_k,
                               sequence_length, speeds,
                               contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler,
-                              block_rows, dask_timeout, thumbnails, cache_dir)
+                              block_rows, dask_timeout, thumbnails, cache_dir, difference)

@@ -32,7 +32,7 @@ from famcli.infra.errors import InputError, ParameterError
 
 __all__ = ["SparseTruth", "SequenceSearch", "QueryScorer", "QueryReduction", "top_k_rows", "reduce_queries",
            "block_rows_for", "BYTES_PER_BLOCK_CELL", "MAX_BLOCK_ROWS", "default_memory_limit_bytes",
-           "DEFAULT_MEMORY_FRACTION", "ScoreThumbnail", "THUMBNAIL_CELLS"]
+           "DEFAULT_MEMORY_FRACTION", "ScoreThumbnail", "THUMBNAIL_CELLS", "DIFFERENCES"]
 
 #: Working memory per cell of a block (queries × reference), bytes, counted from the arrays alive at the
 #: peak: the float32 scores and the float64 SSD they come from (and its copy), the contrast step's four
@@ -152,19 +152,31 @@ class SequenceSearch:
 class QueryScorer:
     """Rows of the score matrix, ``scores[q0:q1, :]`` float32, as :func:`famcli.analysis.route.score_matrix` gives them.
 
-    A perfect memory is fitted once on every reference vector and gives −SSD. Any other memory
+    A perfect memory is fitted once on every reference vector and gives −SSD (``difference="sad"``:
+    −Σ|q − r|, SeqSLAM's difference). Any other memory
     is fitted on each reference vector alone, as ``score_matrix`` does, and those memories are
     kept (their bytes are :attr:`nbytes`) so that each block of queries only scores.
     """
 
     def __init__(self, new_memory: Callable[[], Any], reference_vectors, query_vectors,
-                 progress_desc: str | None = None, memory_limit_bytes: int | None = None):
+                 progress_desc: str | None = None, memory_limit_bytes: int | None = None, difference: str = "ssd"):
         from famcli.memory.perfect import scores_by_stored_views
 
         self.R = np.asarray(reference_vectors, dtype=np.float32)
         self.Q = np.asarray(query_vectors, dtype=np.float32)
         memory = new_memory()
         self.per_frame: list | None = None
+        self.difference = difference
+        self.levels: tuple[np.ndarray, np.ndarray] | None = None
+        if difference not in DIFFERENCES:
+            raise ParameterError("difference", f"difference must be one of {', '.join(DIFFERENCES)}, got {difference!r}")
+        if difference == "sad" and not scores_by_stored_views(memory):
+            raise ParameterError("difference", f"a sum of absolute differences is a perfect memory's score; this "
+                                               f"memory is {getattr(memory, 'kind', type(memory).__name__)}")
+        if difference == "sad":
+            self.memory = None
+            self.levels = _as_levels(self.R, self.Q)
+            return
         if scores_by_stored_views(memory):
             self.memory = memory.fit(self.R)
             return
@@ -220,6 +232,8 @@ class QueryScorer:
     def rows(self, q0: int, q1: int) -> np.ndarray:
         """Scores of queries ``q0 … q1 − 1`` against every reference frame, (q1 − q0, n_reference) float32."""
         Q = self.Q[q0:q1]
+        if self.difference == "sad":
+            return _minus_sad(Q, self.R, self.levels, q0, q1)
         if self.memory is not None:
             return (0.0 - self.memory.ssd(Q)).astype(np.float32)
         if self.shared:
@@ -231,10 +245,51 @@ class QueryScorer:
 
     def fixed_bytes(self) -> int:
         """Memory the scorer holds whatever the block: the vectors and the fitted memories."""
-        total = self.R.nbytes + self.Q.nbytes
+        total = self.R.nbytes + self.Q.nbytes + sum(a.nbytes for a in self.levels or ())
         if self.memory is not None:
             return total + _array_bytes(self.memory)
         return total + _array_bytes(self.per_frame[0]) * len(self.per_frame) if self.per_frame else total
+
+
+#: What a perfect memory's familiarity is minus: the sum of squared differences (the thesis's eq. 1) or of
+#: absolute differences (SeqSLAM's).
+DIFFERENCES = ("ssd", "sad")
+#: Reference rows per call of OpenCV's batchDistance (its Python binding sorts each row's K distances).
+_SAD_BLOCK = 256
+
+
+def _as_levels(R: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Both traversals as 8-bit levels when every value is a level / 255 (raw pixels as encoded), else None."""
+    levels = []
+    for X in (R, Q):
+        k = np.rint(X * np.float32(255.0))
+        if not (np.all((k >= 0) & (k <= 255)) and np.array_equal(k / np.float32(255.0), X)):
+            return None
+        levels.append(k.astype(np.uint8))
+    return levels[0], levels[1]
+
+
+def _minus_sad(Q: np.ndarray, R: np.ndarray, levels, q0: int, q1: int) -> np.ndarray:
+    """−Σ|q − r| of queries ``q0 … q1 − 1`` against every reference vector, float32.
+
+    On 8-bit levels the sums are exact integers (OpenCV's batchDistance, SIMD), then divided by 255;
+    other vectors are summed in float32 by the same function. Each pair is summed alone: any block
+    gives the same bytes.
+    """
+    import cv2
+
+    if levels is not None:
+        A, B, dtype = levels[1][q0:q1], levels[0], cv2.CV_32S
+    else:
+        A, B, dtype = Q, R, cv2.CV_32F
+    out = np.empty((len(A), len(B)), dtype=np.float64 if levels is not None else np.float32)
+    for a in range(0, len(B), _SAD_BLOCK):
+        block = B[a : a + _SAD_BLOCK]
+        dist, order = cv2.batchDistance(A, block, dtype, normType=cv2.NORM_L1, K=len(block))
+        np.put_along_axis(out[:, a : a + len(block)], order, dist, axis=1)
+    if levels is not None:
+        out /= 255.0
+    return (0.0 - out).astype(np.float32)
 
 
 def _array_bytes(memory) -> int:

@@ -115,11 +115,12 @@ def _matrix_file(matrix_dir, name: str, shape: tuple[int, int]) -> np.ndarray:
 
 
 def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_rows, matrix_dir, client, progress,
-               thumbnails):
+               thumbnails, difference):
     from famcli.infra.progress import progress as bar_of
 
     ref, qry = vectors
     scorer = QueryScorer(model.new_memory, ref, qry, memory_limit_bytes=limit - (fixed - ref.nbytes - qry.nbytes),
+                         difference=difference,
                          progress_desc=f"{name}: one memory per reference frame" if progress else None)
     rows = block_rows or block_rows_for(len(ref), limit, fixed + scorer.fixed_bytes(), f"{name}: scoring")
     sink = _Sink()
@@ -144,7 +145,7 @@ def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_r
 
 def evaluate(new_result, metrics_from_reduction, reference, query, models, ground_truth, top_k, sequence_length,
              speeds, contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler, block_rows,
-             dask_timeout=None, thumbnails=True, cache_dir=None):
+             dask_timeout=None, thumbnails=True, cache_dir=None, difference="ssd"):
     """:func:`famcli.analysis.route.evaluate_route` (its parameters, in its order), given the two functions of
     :mod:`famcli.analysis.route` it fills its result with (passed in: that module imports this one).
 
@@ -186,7 +187,7 @@ def evaluate(new_result, metrics_from_reduction, reference, query, models, groun
         for name, model in models.items():
             single, sequence, sink, rows = _score_one(name, model, (ref_vectors[name], qry_vectors[name]), truth,
                                                       top_k, search, limit, fixed, block_rows, matrix_dir, client,
-                                                      progress, thumbnails)
+                                                      progress, thumbnails, difference)
             result.block_rows = rows
             result.reductions[name] = single
             result.single[name] = metrics_from_reduction(single, has_truth, top_k)

@@ -278,10 +278,12 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 # --------------------------------------------------------------------------- analyze route
 
 def _check_route_options(reference, query, output, overwrite, textons_path, tolerance_m, tolerance_frames,
-                         write_matrix, scheduler, cache_dir) -> None:
+                         write_matrix, scheduler, cache_dir, difference, memory) -> None:
     """What ``analyze route`` refuses before reading a frame."""
     from famcli.infra.atomic import check_output
 
+    if difference == "sad" and memory != "perfect":
+        raise InputError(f"--difference sad is a perfect memory's score; --memory {memory} has its own")
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
     if write_matrix and scheduler:
@@ -310,6 +312,9 @@ def _check_route_options(reference, query, output, overwrite, textons_path, tole
               help="Sequence matching: relative speeds tried (reference frames per query frame).")
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
+@click.option("--difference", type=click.Choice(["ssd", "sad"]), default="ssd", show_default=True,
+              help="Perfect memory: familiarity is minus the sum of squared differences (the thesis's eq. 1) or of "
+                   "absolute differences (SeqSLAM's).")
 @click.option("--memory-limit", "memory_limit", type=BYTE_SIZE, default=None, metavar="SIZE",
               help="Working memory to plan for (e.g. 2GB, 512MiB): queries are scored in blocks that fit "
                    "[default: half the memory available at the start].")
@@ -328,7 +333,8 @@ def _check_route_options(reference, query, output, overwrite, textons_path, tole
 @_JSON
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
           patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
-          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, memory_limit, write_matrix,
+          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, difference, memory_limit,
+          write_matrix,
           scheduler, dask_timeout, cache_dir, no_figures, figure_format, dpi, overwrite, as_json):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
@@ -354,7 +360,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     _stdout_first(as_json)
     names, textons_path = representations, textons
     _check_route_options(reference, query, output, overwrite, textons_path, tolerance_m, tolerance_frames,
-                         write_matrix, scheduler, cache_dir)
+                         write_matrix, scheduler, cache_dir, difference, memory)
     ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
     for role, ds in (("REFERENCE", ref_ds), ("QUERY", query_ds)):
         if len(ds) == 0:
@@ -385,7 +391,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
                                 speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet(),
                                 memory_limit_bytes=memory_limit, matrix_dir=tmp if write_matrix else None,
                                 scheduler=scheduler, dask_timeout=dask_timeout, thumbnails=not no_figures,
-                                cache_dir=cache_dir)
+                                cache_dir=cache_dir, difference=difference)
         for role, names_cached in result.cached.items():
             if names_cached:
                 info(f"{role}: encoded frames from the cache ({', '.join(names_cached)})")
@@ -401,7 +407,7 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
             parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
                         "ground_truth": ground_truth, "top_k": top_k,
                         "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image,
-                        "memory_limit_bytes": memory_limit, "block_rows": result.block_rows,
+                        "difference": difference, "memory_limit_bytes": memory_limit, "block_rows": result.block_rows,
                         "matrix": write_matrix, "scheduler": scheduler, "figures": not no_figures,
                         "cache": None if cache_dir is None else {"folder": str(cache_dir), "used": result.cached}},
             timings_s={**timings, "total": time.perf_counter() - t0},

@@ -746,9 +746,11 @@ edges_size_option = click.option(
 
 
 normalise_option = click.option(
-    "--normalise", "normalise", type=click.Choice(["none", "zscore"]), default="none", show_default=True, cls=Option,
+    "--normalise", "normalise", type=click.Choice(["none", "zscore", "clahe"]), default="none", show_default=True,
+    cls=Option,
     help="Raw and edges: per-image normalisation of each vector after resize and crop; zscore subtracts the mean and "
-         "divides by the s.d. (invariant to brightness a*I+b; a constant image gives zeros). Recorded in the memory.")
+         "divides by the s.d. (invariant to brightness a*I+b; a constant image gives zeros); clahe (raw only) "
+         "equalises the resized image by CLAHE (clip limit 2, 8x8 tiles). Recorded in the memory.")
 
 
 def textons_option(role: str = "default: train one on the dataset") -> Callable:

@@ -120,6 +120,8 @@ def _gray_parts(model, P: str) -> dict[str, Any]:
     if not size:
         raise ParameterError("memory", f"the {kind} memory records no image size; rebuild it with famcli build-memory")
     vw, vh = _checked_size(size)
+    if rep.normalise == "clahe":
+        raise ParameterError("memory", "the exported C has no CLAHE: export a memory built without normalise clahe")
     zscore = rep.normalise == "zscore"
     length = vw * vh if kind == "raw" else vw
     code = _template("area.c").substitute(P=P, P_UP=P.upper(), VW=vw, VH=vh)

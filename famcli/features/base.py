@@ -23,7 +23,7 @@ from famcli.infra.errors import InputError, ParameterError
 
 __all__ = [
     "Representation", "register", "REGISTRY", "make_representation", "representation_names", "as_batch",
-    "representation_from_params", "window_batch", "NORMALISATIONS", "check_normalise", "zscore_rows",
+    "representation_from_params", "window_batch", "NORMALISATIONS", "check_normalise", "zscore_rows", "clahe_batch",
 ]
 
 REGISTRY: dict[str, type["Representation"]] = {}
@@ -66,8 +66,12 @@ def window_batch(image: np.ndarray, starts: np.ndarray, width_px: int) -> np.nda
     return np.ascontiguousarray(win)
 
 
-#: Per-image normalisations of the raw and edges vectors: ``none`` (as encoded), ``zscore``.
-NORMALISATIONS = ("none", "zscore")
+#: Per-image normalisations of the raw and edges vectors: ``none`` (as encoded), ``zscore``; and, for raw
+#: pixels only, ``clahe`` (:func:`clahe_batch`, the contrast enhancement of SeqSLAM's C++ front ends).
+NORMALISATIONS = ("none", "zscore", "clahe")
+#: CLAHE's clip limit and tile grid (OpenCV's usual 2.0 and 8×8 tiles).
+CLAHE_CLIP_LIMIT = 2.0
+CLAHE_TILES = (8, 8)
 
 
 def check_normalise(normalise) -> str:
@@ -76,6 +80,29 @@ def check_normalise(normalise) -> str:
     if value not in NORMALISATIONS:
         raise ParameterError("normalise", f"normalise must be one of {', '.join(NORMALISATIONS)}, got {normalise!r}")
     return value
+
+
+def clahe_batch(images: np.ndarray) -> np.ndarray:
+    """Contrast-limited adaptive histogram equalisation of each 8-bit greyscale image (OpenCV's CLAHE).
+
+    Parameters
+    ----------
+    images : array (n, h, w) uint8
+        Greyscale images, e.g. frames after the resize of the raw representation.
+
+    Returns
+    -------
+    array (n, h, w) uint8
+        Each image equalised over :data:`CLAHE_TILES` tiles with the clip limit :data:`CLAHE_CLIP_LIMIT`
+        (bilinear between tiles): a local contrast that does not depend on the scene's brightness.
+    """
+    import cv2
+
+    clahe = cv2.createCLAHE(clipLimit=CLAHE_CLIP_LIMIT, tileGridSize=CLAHE_TILES)
+    out = np.empty_like(images)
+    for k, image in enumerate(images):
+        out[k] = clahe.apply(np.ascontiguousarray(image))
+    return out
 
 
 def zscore_rows(vectors: np.ndarray) -> np.ndarray:

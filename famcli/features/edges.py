@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from famcli.features.base import Representation, check_normalise, register, zscore_rows
+from famcli.infra.errors import ParameterError
 from famcli.features.raw import check_size, gray_batch, resize_batch, shared_window_cells
 
 __all__ = ["VerticalEdges"]
@@ -57,6 +58,9 @@ class VerticalEdges(Representation):
     def __init__(self, size: tuple[int, int] | None = (64, 36), normalise: str = "none"):
         self.size = check_size(size)
         self.normalise = check_normalise(normalise)
+        if self.normalise == "clahe":
+            raise ParameterError("normalise", "normalise clahe equalises raw pixels; an edge profile takes none or "
+                                              "zscore")
 
     def encode(self, images, first_index: int = 0) -> np.ndarray:
         small = resize_batch(gray_batch(images), self.size)

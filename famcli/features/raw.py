@@ -22,7 +22,8 @@ import numpy as np
 
 from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.infra.errors import ParameterError
-from famcli.features.base import Representation, as_batch, check_normalise, check_uint8, register, zscore_rows
+from famcli.features.base import (Representation, as_batch, check_normalise, check_uint8, clahe_batch, register,
+                                  zscore_rows)
 
 __all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size", "shared_window_cells", "SharedWindowCells"]
 
@@ -149,8 +150,9 @@ class RawPixels(Representation):
     ----------
     size : (int, int) or None
         Output (width, height) in pixels; None keeps the frame size.
-    normalise : {"none", "zscore"}
-        ``zscore``: each vector minus its mean, divided by its s.d. (a constant image gives zeros).
+    normalise : {"none", "zscore", "clahe"}
+        ``zscore``: each vector minus its mean, divided by its s.d. (a constant image gives zeros);
+        ``clahe``: the resized 8-bit image equalised by CLAHE first (:func:`famcli.features.base.clahe_batch`).
 
     ``encode`` returns (n, width·height) float32 in [0, 1] (z-scored: mean 0,
     s.d. 1), rows of the image concatenated (row-major).
@@ -164,6 +166,8 @@ class RawPixels(Representation):
 
     def encode(self, images, first_index: int = 0) -> np.ndarray:
         small = resize_batch(gray_batch(images), self.size)
+        if self.normalise == "clahe":
+            small = clahe_batch(small)
         out = small.reshape(len(small), -1).astype(np.float32)
         out /= np.float32(255.0)
         return zscore_rows(out) if self.normalise == "zscore" else out
@@ -177,6 +181,8 @@ class RawPixels(Representation):
         small = np.empty((len(starts), *cells.window_shape), dtype=np.uint8)
         for frame, these, first in cells:
             small[these] = np.moveaxis(frame[:, first[:, None] + np.arange(cells.window_shape[1])], 1, 0)
+        if self.normalise == "clahe":
+            small = clahe_batch(small)
         out = small.reshape(len(small), -1).astype(np.float32)
         out /= np.float32(255.0)
         return zscore_rows(out) if self.normalise == "zscore" else out
