@@ -60,10 +60,10 @@ def _summary(out: Path) -> dict:
 def test_identical_traversals_are_recognised_perfectly(traversals, tmp_path):
     out = tmp_path / "out"
     r = _run(traversals, "ref", "same", out, "--tolerance-m", "0.05", "--representations", "raw,hsv",
-             "--sequence-length", "5", "--top-k", "3", "--matrix")
+             "--sequence-length", "5", "--top-k", "3", "--matrix", tmp_path / "scores.npy")
     assert r.exit_code == 0, r.stderr
     s = _summary(out)
-    assert s["score_files"] == {"raw": "scores-raw.npy", "hsv": "scores-hsv.npy"}
+    assert s["score_files"] == {"raw": "scores-raw.npy", "hsv": "scores-hsv.npy"}  # FILE-<representation>.npy
     assert s["recall_at_k"] == {"raw": [1.0, 1.0, 1.0], "hsv": [1.0, 1.0, 1.0]}
     assert s["sequence"]["recall_at_k"]["raw"] == [1.0, 1.0, 1.0]
     assert s["pr_auc"]["raw"] == 1.0 and s["f1_max"]["raw"] == 1.0
@@ -71,8 +71,9 @@ def test_identical_traversals_are_recognised_perfectly(traversals, tmp_path):
     # every query frame is 0.1 m from its neighbours: within 0.05 m only itself, so chance is k/n
     np.testing.assert_allclose(s["chance_recall_at_k"], np.arange(1, 4) / N_FRAMES)
     assert sorted(p.name for p in out.iterdir()) == [
-        "fig-recall-at-k.png", "fig-score-matrix.png", "matches.csv", "run.json", "scores-hsv.npy",
-        "scores-raw.npy", "summary.json", "table.csv", "table.md"]
+        "fig-recall-at-k.png", "fig-score-matrix.png", "matches.csv", "run.json", "summary.json", "table.csv",
+        "table.md"]
+    assert sorted(p.name for p in tmp_path.glob("scores*")) == ["scores-hsv.npy", "scores-raw.npy"]
     # scores: −SSD of the 64×36 grey vectors, computed here directly
     from famcli.features.base import make_representation
 
@@ -80,7 +81,7 @@ def test_identical_traversals_are_recognised_perfectly(traversals, tmp_path):
     X = make_representation("raw", size=(64, 36)).encode(np.stack([ds.read_image(i) for i in range(len(ds))]))
     X = X.astype(np.float64)
     expected = -((X[:, None, :] - X[None, :, :]) ** 2).sum(axis=2)
-    scores = np.load(out / "scores-raw.npy")
+    scores = np.load(tmp_path / "scores-raw.npy")
     assert scores.dtype == np.float32 and scores.shape == (N_FRAMES, N_FRAMES)
     np.testing.assert_allclose(scores, expected, rtol=1e-4, atol=1e-3)
     run = json.loads((out / "run.json").read_text())

@@ -114,6 +114,10 @@ PER_COMMAND = {
     "--place": "extract video labels a video's place; build-memory and score select frames by place",
     "--gray": "train-textons' --gray/--color is the patches' colour, not the frames written",
     "--color": "the other half of train-textons' --gray/--color",
+    "--cache": "datasets fetch/list keep downloads there (the OS cache by default); analyze route keeps encoded frames "
+               "there only when given one",
+    "--matrix": "score's matrix is frames × stored views; analyze route's queries × reference frames",
+    "--metric": "score applies it to rotation scans; analyze route to every query and reference pair",
 }
 
 

@@ -258,7 +258,7 @@ def test_memory_limit_below_one_row_is_one_error_line(tmp_path):
     assert_user_error(r, "memory limit of 1.0 MB", "raise the memory limit")
     assert not out.exists() and not list(tmp_path.glob(".*tmp*"))
     r = run_cli("analyze", "route", tmp_path / "ref", tmp_path / "qry", "-o", out, "--tolerance-frames", "0",
-                "--matrix", "--scheduler", "tcp://127.0.0.1:1")
+                "--matrix", tmp_path / "m.npy", "--scheduler", "tcp://127.0.0.1:1")
     assert_user_error(r, "--matrix", "--scheduler")
     r = run_cli("analyze", "route", tmp_path / "ref", tmp_path / "qry", "-o", out, "--tolerance-frames", "0",
                 "--memory-limit", "lots")
@@ -401,33 +401,33 @@ def test_cache_inside_an_input_is_refused(tmp_path):
     assert sorted(p.name for p in ref.iterdir()) == before and not (tmp_path / "out").exists()
 
 
-def test_sum_of_absolute_differences_on_levels_and_on_floats():
-    """--difference sad: −Σ|q − r|, exact integers over 255 for raw pixels, float32 sums otherwise; any block."""
+def test_mean_absolute_difference_on_levels_and_on_floats():
+    """--metric mad: −Σ|q − r| / d, exact integer sums over 255 d for raw pixels, float32 sums otherwise; any block."""
     rng = np.random.default_rng(13)
     R = (rng.integers(0, 256, (300, 40)) / 255).astype(np.float32)  # raw pixels as encoded: levels / 255
     Q = (rng.integers(0, 256, (30, 40)) / 255).astype(np.float32)
-    scorer = QueryScorer(PerfectMemory, R, Q, difference="sad")
+    scorer = QueryScorer(PerfectMemory, R, Q, metric="mad")
     assert scorer.levels is not None
-    direct = -np.abs(Q[:, None, :].astype(np.float64) - R[None, :, :].astype(np.float64)).sum(axis=2)
+    direct = -np.abs(Q[:, None, :].astype(np.float64) - R[None, :, :].astype(np.float64)).mean(axis=2)
     np.testing.assert_allclose(scorer.rows(0, 30), direct, rtol=1e-7, atol=0)
     np.testing.assert_array_equal(np.concatenate([scorer.rows(a, a + 7) for a in range(0, 28, 7)] + [scorer.rows(28, 30)]),
                                   scorer.rows(0, 30))
     Rf, Qf = R + np.float32(1e-3), Q  # not levels: summed in float32
-    floats = QueryScorer(PerfectMemory, Rf, Qf, difference="sad")
+    floats = QueryScorer(PerfectMemory, Rf, Qf, metric="mad")
     assert floats.levels is None
-    direct = -np.abs(Qf[:, None, :].astype(np.float64) - Rf[None, :, :].astype(np.float64)).sum(axis=2)
+    direct = -np.abs(Qf[:, None, :].astype(np.float64) - Rf[None, :, :].astype(np.float64)).mean(axis=2)
     np.testing.assert_allclose(floats.rows(0, 30), direct, rtol=1e-5)
     from famcli.infra.errors import ParameterError
 
     with pytest.raises(ParameterError, match="perfect memory's score"):
-        QueryScorer(lambda: Infomax(n_novelty=4, epochs=1), R, Q, difference="sad")
+        QueryScorer(lambda: Infomax(n_novelty=4, epochs=1), R, Q, metric="mad")
 
 
-def test_cli_difference_sad_and_its_refusal(tmp_path):
+def test_cli_metric_mad_and_its_refusal(tmp_path):
     ref, qry = _small_traversals(tmp_path)
     out = tmp_path / "sad"
     r = run_cli("--quiet", "analyze", "route", ref, qry, "-o", out, "--tolerance-m", "0.15", "--representations", "raw",
-                "--raw-size", "8x6", "--difference", "sad", "--no-figures", "--matrix")
+                "--raw-size", "8x6", "--metric", "mad", "--no-figures", "--matrix", tmp_path / "mad.npy")
     assert r.exit_code == 0, r.stderr
     from famcli.dataset import Dataset
     from famcli.features.base import make_representation
@@ -435,11 +435,11 @@ def test_cli_difference_sad_and_its_refusal(tmp_path):
     enc = make_representation("raw", size=(8, 6))
     X = [enc.encode(np.stack([d.read_image(i) for i in range(len(d))])).astype(np.float64)
          for d in (Dataset.read(ref), Dataset.read(qry))]
-    direct = -np.abs(X[1][:, None, :] - X[0][None, :, :]).sum(axis=2)
-    np.testing.assert_allclose(np.load(out / "scores-raw.npy"), direct, rtol=1e-6)
+    direct = -np.abs(X[1][:, None, :] - X[0][None, :, :]).mean(axis=2)
+    np.testing.assert_allclose(np.load(tmp_path / "mad.npy"), direct, rtol=1e-6)
     r = run_cli("analyze", "route", ref, qry, "-o", tmp_path / "no", "--tolerance-m", "0.15", "--memory", "infomax",
-                "--difference", "sad")
-    assert_user_error(r, "--difference sad", "--memory infomax")
+                "--metric", "mad")
+    assert_user_error(r, "--metric mad", "--memory infomax")
     assert not (tmp_path / "no").exists()
 
 

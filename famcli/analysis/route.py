@@ -514,7 +514,7 @@ class RouteEvaluation:
     thumbnails, sequence_thumbnails : dict name → ScoreThumbnail
         The score matrices in bins of frames, for the figure.
     matrix_files : dict name → Path
-        The memory-mapped ``.npy`` score matrices, when ``matrix_dir`` was given.
+        The memory-mapped ``.npy`` score matrices written (``matrix_paths``).
     chance_recall_at_k : ndarray (top_k,)
         Expected recall@k of random rankings (:func:`chance_recall_at_k`).
     timings_s : dict
@@ -589,13 +589,13 @@ def evaluate_route(
     chunk_size: int = 256,
     progress: bool = True,
     memory_limit_bytes: int | None = None,
-    matrix_dir=None,
+    matrix_paths: Mapping[str, Any] | None = None,
     scheduler: str | None = None,
     block_rows: int | None = None,
     dask_timeout: str | None = None,
     thumbnails: bool = True,
     cache_dir=None,
-    difference: str = "ssd",
+    metric: str = "ssd",
 ) -> RouteEvaluation:
     """Does a memory of the reference traversal recognise where each query frame is?
 
@@ -619,9 +619,9 @@ def evaluate_route(
         SeqSLAM's relative speeds and contrast half-width.
     memory_limit_bytes : int, optional
         The working memory to plan for (default :func:`default_memory_limit_bytes`).
-    matrix_dir : path, optional
-        Write each representation's whole score matrix there, as the memory-mapped float32 file
-        ``scores-<name>.npy``.
+    matrix_paths : mapping name → path, optional
+        Write these representations' whole score matrices to these files, as memory-mapped float32
+        ``.npy`` (queries × reference), block by block.
     scheduler : str, optional
         A Dask scheduler's address: the query blocks are scored on its workers (the same bytes).
     block_rows : int, optional
@@ -633,9 +633,9 @@ def evaluate_route(
     cache_dir : path, optional
         Keep the encoded frames in ``cache_dir/vectors`` and take them from there when the dataset
         and the encoding are the same (:func:`famcli.encoding_cache.encode_cached`).
-    difference : {"ssd", "sad"}
-        A perfect memory's familiarity is minus the sum of squared differences (thesis eq. 1) or, as
-        SeqSLAM's, of absolute differences.
+    metric : {"ssd", "mad"}
+        A perfect memory's familiarity is minus the sum of squared differences (thesis eq. 1) or minus
+        the mean absolute difference (SeqSLAM's sum of absolute differences, over the vector's length).
 
     Raises
     ------
@@ -650,5 +650,5 @@ def evaluate_route(
 
     return route_run.evaluate(new_result, metrics_from_reduction, reference, query, models, ground_truth, top_k,
                               sequence_length, speeds,
-                              contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler,
-                              block_rows, dask_timeout, thumbnails, cache_dir, difference)
+                              contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_paths, scheduler,
+                              block_rows, dask_timeout, thumbnails, cache_dir, metric)

@@ -32,7 +32,7 @@ from famcli.infra.errors import InputError, ParameterError
 
 __all__ = ["SparseTruth", "SequenceSearch", "QueryScorer", "QueryReduction", "top_k_rows", "reduce_queries",
            "block_rows_for", "BYTES_PER_BLOCK_CELL", "MAX_BLOCK_ROWS", "default_memory_limit_bytes",
-           "DEFAULT_MEMORY_FRACTION", "ScoreThumbnail", "THUMBNAIL_CELLS", "DIFFERENCES"]
+           "DEFAULT_MEMORY_FRACTION", "ScoreThumbnail", "THUMBNAIL_CELLS", "METRICS"]
 
 #: Working memory per cell of a block (queries × reference), bytes, counted from the arrays alive at the
 #: peak: the float32 scores and the float64 SSD they come from (and its copy), the contrast step's four
@@ -152,28 +152,28 @@ class SequenceSearch:
 class QueryScorer:
     """Rows of the score matrix, ``scores[q0:q1, :]`` float32, as :func:`famcli.analysis.route.score_matrix` gives them.
 
-    A perfect memory is fitted once on every reference vector and gives −SSD (``difference="sad"``:
-    −Σ|q − r|, SeqSLAM's difference). Any other memory
+    A perfect memory is fitted once on every reference vector and gives −SSD (``metric="mad"``:
+    minus the mean absolute difference, SeqSLAM's sum of absolute differences over the length). Any other memory
     is fitted on each reference vector alone, as ``score_matrix`` does, and those memories are
     kept (their bytes are :attr:`nbytes`) so that each block of queries only scores.
     """
 
     def __init__(self, new_memory: Callable[[], Any], reference_vectors, query_vectors,
-                 progress_desc: str | None = None, memory_limit_bytes: int | None = None, difference: str = "ssd"):
+                 progress_desc: str | None = None, memory_limit_bytes: int | None = None, metric: str = "ssd"):
         from famcli.memory.perfect import scores_by_stored_views
 
         self.R = np.asarray(reference_vectors, dtype=np.float32)
         self.Q = np.asarray(query_vectors, dtype=np.float32)
         memory = new_memory()
         self.per_frame: list | None = None
-        self.difference = difference
+        self.metric = metric
         self.levels: tuple[np.ndarray, np.ndarray] | None = None
-        if difference not in DIFFERENCES:
-            raise ParameterError("difference", f"difference must be one of {', '.join(DIFFERENCES)}, got {difference!r}")
-        if difference == "sad" and not scores_by_stored_views(memory):
-            raise ParameterError("difference", f"a sum of absolute differences is a perfect memory's score; this "
-                                               f"memory is {getattr(memory, 'kind', type(memory).__name__)}")
-        if difference == "sad":
+        if metric not in METRICS:
+            raise ParameterError("metric", f"metric must be one of {', '.join(METRICS)}, got {metric!r}")
+        if metric == "mad" and not scores_by_stored_views(memory):
+            raise ParameterError("metric", f"a mean absolute difference is a perfect memory's score; this "
+                                           f"memory is {getattr(memory, 'kind', type(memory).__name__)}")
+        if metric == "mad":
             self.memory = None
             self.levels = _as_levels(self.R, self.Q)
             return
@@ -232,8 +232,8 @@ class QueryScorer:
     def rows(self, q0: int, q1: int) -> np.ndarray:
         """Scores of queries ``q0 … q1 − 1`` against every reference frame, (q1 − q0, n_reference) float32."""
         Q = self.Q[q0:q1]
-        if self.difference == "sad":
-            return _minus_sad(Q, self.R, self.levels, q0, q1)
+        if self.metric == "mad":
+            return _minus_mad(Q, self.R, self.levels, q0, q1)
         if self.memory is not None:
             return (0.0 - self.memory.ssd(Q)).astype(np.float32)
         if self.shared:
@@ -251,9 +251,9 @@ class QueryScorer:
         return total + _array_bytes(self.per_frame[0]) * len(self.per_frame) if self.per_frame else total
 
 
-#: What a perfect memory's familiarity is minus: the sum of squared differences (the thesis's eq. 1) or of
-#: absolute differences (SeqSLAM's).
-DIFFERENCES = ("ssd", "sad")
+#: What a perfect memory's familiarity is minus: the sum of squared differences (the thesis's eq. 1) or the
+#: mean absolute difference (SeqSLAM's sum of absolute differences over the vector's length: the same ranking).
+METRICS = ("ssd", "mad")
 #: Reference rows per call of OpenCV's batchDistance (its Python binding sorts each row's K distances).
 _SAD_BLOCK = 256
 
@@ -269,10 +269,10 @@ def _as_levels(R: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | 
     return levels[0], levels[1]
 
 
-def _minus_sad(Q: np.ndarray, R: np.ndarray, levels, q0: int, q1: int) -> np.ndarray:
-    """−Σ|q − r| of queries ``q0 … q1 − 1`` against every reference vector, float32.
+def _minus_mad(Q: np.ndarray, R: np.ndarray, levels, q0: int, q1: int) -> np.ndarray:
+    """−Σ|q − r| / d of queries ``q0 … q1 − 1`` against every reference vector (d values each), float32.
 
-    On 8-bit levels the sums are exact integers (OpenCV's batchDistance, SIMD), then divided by 255;
+    On 8-bit levels the sums are exact integers (OpenCV's batchDistance, SIMD), then divided by 255 d;
     other vectors are summed in float32 by the same function. Each pair is summed alone: any block
     gives the same bytes.
     """
@@ -282,13 +282,12 @@ def _minus_sad(Q: np.ndarray, R: np.ndarray, levels, q0: int, q1: int) -> np.nda
         A, B, dtype = levels[1][q0:q1], levels[0], cv2.CV_32S
     else:
         A, B, dtype = Q, R, cv2.CV_32F
-    out = np.empty((len(A), len(B)), dtype=np.float64 if levels is not None else np.float32)
+    out = np.empty((len(A), len(B)), dtype=np.float64)
     for a in range(0, len(B), _SAD_BLOCK):
         block = B[a : a + _SAD_BLOCK]
         dist, order = cv2.batchDistance(A, block, dtype, normType=cv2.NORM_L1, K=len(block))
         np.put_along_axis(out[:, a : a + len(block)], order, dist, axis=1)
-    if levels is not None:
-        out /= 255.0
+    out /= (255.0 if levels is not None else 1.0) * R.shape[1]
     return (0.0 - out).astype(np.float32)
 
 

@@ -71,14 +71,22 @@ def _on_dask(client, scorer, truth, top_k, search, block_rows, sink: _Sink, bar)
     unit = int(np.lcm(block_rows, thumb.row_bin)) if thumb else block_rows  # whole blocks, whole thumbnail bins
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     ranges = query_ranges(scorer.n_queries, unit, RANGES_PER_WORKER * n_workers)
-    scorer_f, truth_f = client.scatter([scorer, truth], broadcast=True)
+    # hash=False: a key of its own per call (the same truth scattered for the next representation while this
+    # one's is released would share its key and be lost)
+    scorer_f, truth_f = client.scatter([scorer, truth], broadcast=True, hash=False)
     shape = (thumb.n_queries, thumb.n_reference) if thumb else None
     futures = [client.submit(_range_task, scorer_f, truth_f, q0, q1, top_k, search, block_rows, shape, pure=False)
                for q0, q1 in ranges]
     where = {f.key: r for f, r in zip(futures, ranges)}
     parts: dict[int, tuple] = {}
     for fut in as_completed(futures):
-        single, sequence, thumbs = fut.result()
+        try:
+            single, sequence, thumbs = fut.result()
+        except Exception as exc:  # noqa: BLE001 — the cluster's own failures (a worker lost, a task cancelled)
+            if type(exc).__module__.split(".")[0] not in ("distributed", "asyncio", "concurrent"):
+                raise
+            raise InputError(f"the Dask cluster lost the scoring of queries {where[fut.key][0]:,}–"
+                             f"{where[fut.key][1] - 1:,}: {type(exc).__name__}: {exc}") from None
         q0, q1 = where[fut.key]
         parts[q0] = (single, sequence)
         # each bin's rows are in one range: adding a range's sums to zeros keeps the bytes of one run
@@ -103,32 +111,31 @@ class _NoBar:
         pass
 
 
-def _matrix_file(matrix_dir, name: str, shape: tuple[int, int]) -> np.ndarray:
+def _matrix_file(path, name: str, shape: tuple[int, int]) -> np.ndarray:
     from numpy.lib.format import open_memmap
 
     from famcli.infra.limits import check_disk_space
 
-    path = Path(matrix_dir) / f"scores-{name}.npy"
-    check_disk_space(4.0 * shape[0] * shape[1], matrix_dir, f"the {name} score matrix ({shape[0]:,} × {shape[1]:,})",
-                     param="matrix_dir")
+    check_disk_space(4.0 * shape[0] * shape[1], Path(path).parent,
+                     f"the {name} score matrix ({shape[0]:,} × {shape[1]:,})", param="matrix_paths")
     return open_memmap(path, mode="w+", dtype=np.float32, shape=shape)
 
 
-def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_rows, matrix_dir, client, progress,
-               thumbnails, difference):
+def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_rows, matrix_path, client, progress,
+               thumbnails, metric):
     from famcli.infra.progress import progress as bar_of
 
     ref, qry = vectors
     scorer = QueryScorer(model.new_memory, ref, qry, memory_limit_bytes=limit - (fixed - ref.nbytes - qry.nbytes),
-                         difference=difference,
+                         metric=metric,
                          progress_desc=f"{name}: one memory per reference frame" if progress else None)
     rows = block_rows or block_rows_for(len(ref), limit, fixed + scorer.fixed_bytes(), f"{name}: scoring")
     sink = _Sink()
     if thumbnails:
         sink.thumbnail = ScoreThumbnail(len(qry), len(ref))
         sink.sequence_thumbnail = ScoreThumbnail(len(qry), len(ref)) if search else None
-    if matrix_dir is not None:
-        sink.matrix = _matrix_file(matrix_dir, name, (len(qry), len(ref)))
+    if matrix_path is not None:
+        sink.matrix = _matrix_file(matrix_path, name, (len(qry), len(ref)))
     bar = bar_of(total=len(qry), desc=f"{name}: scoring queries", unit="query") if progress else _NoBar()
     try:
         if client is not None:
@@ -144,8 +151,8 @@ def _score_one(name, model, vectors, truth, top_k, search, limit, fixed, block_r
 
 
 def evaluate(new_result, metrics_from_reduction, reference, query, models, ground_truth, top_k, sequence_length,
-             speeds, contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_dir, scheduler, block_rows,
-             dask_timeout=None, thumbnails=True, cache_dir=None, difference="ssd"):
+             speeds, contrast_radius, chunk_size, progress, memory_limit_bytes, matrix_paths, scheduler, block_rows,
+             dask_timeout=None, thumbnails=True, cache_dir=None, metric="ssd"):
     """:func:`famcli.analysis.route.evaluate_route` (its parameters, in its order), given the two functions of
     :mod:`famcli.analysis.route` it fills its result with (passed in: that module imports this one).
 
@@ -155,8 +162,8 @@ def evaluate(new_result, metrics_from_reduction, reference, query, models, groun
     from famcli.frames import encode_frames
 
     truth = _check(reference, query, ground_truth, top_k, sequence_length, speeds, contrast_radius)
-    if matrix_dir is not None and scheduler:
-        raise ParameterError("matrix_dir", "the score matrix is written on this machine: it cannot be written "
+    if matrix_paths and scheduler:
+        raise ParameterError("matrix_paths", "the score matrix is written on this machine: it cannot be written "
                                            "when the blocks are scored on a Dask cluster")
     search = (None if sequence_length is None else
               SequenceSearch(int(sequence_length), tuple(float(v) for v in speeds), int(contrast_radius)))
@@ -186,15 +193,16 @@ def evaluate(new_result, metrics_from_reduction, reference, query, models, groun
     try:
         for name, model in models.items():
             single, sequence, sink, rows = _score_one(name, model, (ref_vectors[name], qry_vectors[name]), truth,
-                                                      top_k, search, limit, fixed, block_rows, matrix_dir, client,
-                                                      progress, thumbnails, difference)
+                                                      top_k, search, limit, fixed, block_rows,
+                                                      (matrix_paths or {}).get(name), client,
+                                                      progress, thumbnails, metric)
             result.block_rows = rows
             result.reductions[name] = single
             result.single[name] = metrics_from_reduction(single, has_truth, top_k)
             if sink.thumbnail is not None:
                 result.thumbnails[name] = sink.thumbnail
-            if matrix_dir is not None:
-                result.matrix_files[name] = Path(matrix_dir) / f"scores-{name}.npy"
+            if sink.matrix is not None:
+                result.matrix_files[name] = Path(matrix_paths[name])
                 del sink.matrix  # the memory map closes: the file is complete
             if sequence is not None:
                 result.sequence_reductions[name] = sequence

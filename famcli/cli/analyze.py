@@ -278,22 +278,31 @@ def translation(dataset, output, representations, memory, crop, raw_size, edges_
 # --------------------------------------------------------------------------- analyze route
 
 def _check_route_options(reference, query, output, overwrite, textons_path, tolerance_m, tolerance_frames,
-                         write_matrix, scheduler, cache_dir, difference, memory) -> None:
-    """What ``analyze route`` refuses before reading a frame."""
+                         matrix_path, scheduler, cache_dir, metric, memory, names) -> dict:
+    """What ``analyze route`` refuses before reading a frame; returns the matrix files to write, per representation."""
     from famcli.infra.atomic import check_output
 
-    if difference == "sad" and memory != "perfect":
-        raise InputError(f"--difference sad is a perfect memory's score; --memory {memory} has its own")
+    if metric == "mad" and memory != "perfect":
+        raise InputError(f"--metric mad is a perfect memory's score; --memory {memory} has its own")
     if (tolerance_m is None) == (tolerance_frames is None):
         raise InputError("give one of --tolerance-m D (ground truth by pose) and --tolerance-frames N (by order)")
-    if write_matrix and scheduler:
+    if matrix_path is not None and scheduler:
         raise InputError("--matrix writes the score matrices on this machine; leave out --scheduler to write them")
     check_output(Path(output), overwrite, inputs=[reference, query, textons_path])
+    matrices = {}
+    if matrix_path is not None:
+        if Path(matrix_path).suffix != ".npy":
+            raise InputError(f"--matrix {matrix_path}: the file name must end in .npy (numpy adds it otherwise)")
+        matrices = ({names[0]: Path(matrix_path)} if len(names) == 1 else
+                    {n: Path(matrix_path).with_name(f"{Path(matrix_path).stem}-{n}.npy") for n in names})
+        for target in matrices.values():
+            check_output(target, overwrite, inputs=[reference, query, textons_path])
     for role, folder in (("REFERENCE", reference), ("QUERY", query)):
         if cache_dir is not None and Path(cache_dir).resolve().is_relative_to(Path(folder).resolve()):
             raise InputError(f"--cache {cache_dir} is inside {role} {folder}: the cache would write into an input")
     if textons_path is not None and not Path(textons_path).is_file():
         raise InputError(f"--textons: dictionary not found: {textons_path}")
+    return matrices
 
 
 @analyze.command()
@@ -312,16 +321,17 @@ def _check_route_options(reference, query, output, overwrite, textons_path, tole
               help="Sequence matching: relative speeds tried (reference frames per query frame).")
 @click.option("--contrast-radius", type=click.IntRange(1, None), default=5, show_default=True,
               help="Sequence matching: half-width [reference frames] of SeqSLAM's local contrast normalisation.")
-@click.option("--difference", type=click.Choice(["ssd", "sad"]), default="ssd", show_default=True,
-              help="Perfect memory: familiarity is minus the sum of squared differences (the thesis's eq. 1) or of "
-                   "absolute differences (SeqSLAM's).")
+@click.option("--metric", type=click.Choice(["ssd", "mad"]), default="ssd", show_default=True,
+              help="Perfect memory: familiarity is minus the sum of squared differences (the thesis's eq. 1) or minus "
+                   "the mean absolute difference (SeqSLAM's sum of absolute differences, over the vector's length).")
 @click.option("--memory-limit", "memory_limit", type=BYTE_SIZE, default=None, metavar="SIZE",
               help="Working memory to plan for (e.g. 2GB, 512MiB): queries are scored in blocks that fit "
                    "[default: half the memory available at the start].")
-@click.option("--matrix", "write_matrix", is_flag=True,
-              help="Also write each representation's whole score matrix, scores-<representation>.npy (float32, "
-                   "written block by block as a memory map: queries × reference × 4 bytes on disk).")
-@dask_options("Score the query blocks on an existing Dask cluster (e.g. tcp://10.0.0.5:8786); the same results.")
+@click.option("--matrix", "matrix_path", type=click.Path(path_type=Path, dir_okay=False, readable=False), default=None,
+              help="Also write every query frame's familiarity to every reference frame (FILE.npy, queries × "
+                   "reference, float32, block by block as a memory map); with several representations, "
+                   "FILE-<representation>.npy each.")
+@dask_options
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
               envvar="FAMCLI_CACHE", show_envvar=True,
               help="Keep the encoded frames in DIR/vectors, keyed by each dataset's content and the encoding: a "
@@ -333,8 +343,8 @@ def _check_route_options(reference, query, output, overwrite, textons_path, tole
 @_JSON
 def route(reference, query, output, representations, memory, crop, raw_size, edges_size, normalise, textons,
           patches_per_image, infomax_units, infomax_epochs, learning_rate, infomax_init, infomax_standardise, mb_params, seed,
-          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, difference, memory_limit,
-          write_matrix,
+          tolerance_m, tolerance_frames, top_k, sequence_length, speeds, contrast_radius, metric, memory_limit,
+          matrix_path,
           scheduler, dask_timeout, cache_dir, no_figures, figure_format, dpi, overwrite, as_json):
     """Does the memory of one traversal (REFERENCE) recognise where each frame of another (QUERY) is?
 
@@ -348,8 +358,10 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     Example:
       famcli analyze route summer winter -o recognition --tolerance-frames 2 --sequence-length 10
     """
+    import contextlib
+
     from famcli.analysis.route import evaluate_route, route_truth
-    from famcli.infra.atomic import atomic_dir
+    from famcli.infra.atomic import atomic_dir, atomic_file
     from famcli.dataset import Dataset
     from famcli.infra.errors import ParameterError
     from famcli.infra.progress import info, is_quiet
@@ -359,8 +371,8 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
     t0 = time.perf_counter()
     _stdout_first(as_json)
     names, textons_path = representations, textons
-    _check_route_options(reference, query, output, overwrite, textons_path, tolerance_m, tolerance_frames,
-                         write_matrix, scheduler, cache_dir, difference, memory)
+    matrices = _check_route_options(reference, query, output, overwrite, textons_path, tolerance_m, tolerance_frames,
+                                    matrix_path, scheduler, cache_dir, metric, memory, names)
     ref_ds, query_ds = Dataset.read(reference), Dataset.read(query)
     for role, ds in (("REFERENCE", ref_ds), ("QUERY", query_ds)):
         if len(ds) == 0:
@@ -386,15 +398,17 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
                     else {"by": "order", "tolerance_frames": tolerance_frames})
     sequence = (None if sequence_length is None else
                 {"length": sequence_length, "speeds": speeds, "contrast_radius": contrast_radius})
-    with atomic_dir(output, overwrite=overwrite) as tmp:
+    with contextlib.ExitStack() as written, atomic_dir(output, overwrite=overwrite) as tmp:
+        temps = {n: written.enter_context(atomic_file(p, overwrite=overwrite)) for n, p in matrices.items()}
         result = evaluate_route(ref_ds, query_ds, models, truth, top_k=top_k, sequence_length=sequence_length,
                                 speeds=speeds, contrast_radius=contrast_radius, progress=not is_quiet(),
-                                memory_limit_bytes=memory_limit, matrix_dir=tmp if write_matrix else None,
+                                memory_limit_bytes=memory_limit, matrix_paths=temps or None,
                                 scheduler=scheduler, dask_timeout=dask_timeout, thumbnails=not no_figures,
-                                cache_dir=cache_dir, difference=difference)
+                                cache_dir=cache_dir, metric=metric)
         for role, names_cached in result.cached.items():
             if names_cached:
                 info(f"{role}: encoded frames from the cache ({', '.join(names_cached)})")
+        result.matrix_files = dict(matrices)  # their names once written: the temporary files are renamed to them
         t_report = time.perf_counter()
         write_route_report(tmp, result, ref_ds, query_ds, memory=memory, ground_truth=ground_truth, sequence=sequence,
                            figure_format=figure_format, dpi=dpi, figures=not no_figures,
@@ -407,8 +421,8 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
             parameters={"representations": _rep_params(models), "memory": memory, "models": _model_params(models),
                         "ground_truth": ground_truth, "top_k": top_k,
                         "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image,
-                        "difference": difference, "memory_limit_bytes": memory_limit, "block_rows": result.block_rows,
-                        "matrix": write_matrix, "scheduler": scheduler, "figures": not no_figures,
+                        "metric": metric, "memory_limit_bytes": memory_limit, "block_rows": result.block_rows,
+                        "matrix": {n: str(p) for n, p in matrices.items()} or None, "scheduler": scheduler, "figures": not no_figures,
                         "cache": None if cache_dir is None else {"folder": str(cache_dir), "used": result.cached}},
             timings_s={**timings, "total": time.perf_counter() - t0},
             notes=notes,

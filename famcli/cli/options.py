@@ -494,15 +494,14 @@ class _DaskTime(click.ParamType):
             self.fail(str(exc).replace("`dask_timeout` ", ""), param, ctx)
 
 
-def dask_options(scheduler_help: str) -> Callable:
+def dask_options(f: Callable) -> Callable:
     """``--scheduler ADDRESS`` and ``--dask-timeout TIME``: work on an existing Dask cluster (sweep, analyze route)."""
-    def apply(f):
-        f = click.option("--dask-timeout", type=_DaskTime(), default=DASK_TIMEOUT_DEFAULT, show_default=True,
-                         envvar="FAMCLI_DASK_TIMEOUT", show_envvar=True, metavar="TIME",
-                         help="With --scheduler: how long to keep trying to reach it (Dask's times: 10s, 500ms, "
-                              "2m; a bare number is seconds).")(f)
-        return click.option("--scheduler", default=None, metavar="ADDRESS", help=scheduler_help)(f)
-    return apply
+    f = click.option("--dask-timeout", type=_DaskTime(), default=DASK_TIMEOUT_DEFAULT, show_default=True,
+                     envvar="FAMCLI_DASK_TIMEOUT", show_envvar=True, metavar="TIME",
+                     help="With --scheduler: how long to keep trying to reach it (Dask's times: 10s, 500ms, "
+                          "2m; a bare number is seconds).")(f)
+    return click.option("--scheduler", default=None, metavar="ADDRESS",
+                        help="Run on an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of on this machine.")(f)
 
 
 _BYTE_UNITS = {"": 1, "B": 1, "K": 1e3, "KB": 1e3, "M": 1e6, "MB": 1e6, "G": 1e9, "GB": 1e9, "T": 1e12, "TB": 1e12,

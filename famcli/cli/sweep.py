@@ -31,7 +31,7 @@ def _command_name_length(command: Sequence[str]) -> int:
               help="An option of the command and its values (repeatable; the grid is their product). "
                    "Use ';' between values that contain commas.")
 @jobs_option
-@dask_options("Run on an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local processes.")
+@dask_options
 @overwrite_option
 @click.argument("command", nargs=-1, type=click.UNPROCESSED, required=True)
 def sweep(output: Path, params: tuple[str, ...], jobs: int, scheduler: str | None, dask_timeout: str, overwrite: bool,
