@@ -45,7 +45,8 @@ from famcli.analysis.sequences import (  # re-exported: the route API as before 
 )
 from famcli.infra.errors import InputError, ParameterError
 
-from famcli.analysis.route_blocks import DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes  # re-exported
+from famcli.analysis.route_blocks import (DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes,  # re-exported
+                                          route_truth)
 
 __all__ = [
     "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "top_matches", "recall_at_k", "chance_recall_at_k",
@@ -432,42 +433,6 @@ def route_metrics(scores, ground_truth, top_k: int) -> RouteMetrics:
     match, confidence = best_matches(S)
     return RouteMetrics(recall_at_k(S, T, top_k), precision_recall(S, T), match, confidence,
                         T[np.arange(len(S)), match])
-
-
-def _positions_m(dataset, role: str) -> np.ndarray:
-    xy = dataset.frames[["x", "y"]].to_numpy(dtype=np.float64)
-    missing = ~np.isfinite(xy).all(axis=1)
-    if missing.any():
-        raise ParameterError("tolerance_m", f"ground truth by pose needs x and y for every frame; {missing.sum()} of "
-                                            f"{len(xy)} frames of the {role} {dataset.root} have none "
-                                            "(match by order instead)")
-    return xy
-
-
-def route_truth(reference, query, tolerance_m: float | None = None, tolerance_frames: int | None = None):
-    """The true reference frames of each query frame, by pose or by order (exactly one tolerance), sparse.
-
-    Parameters
-    ----------
-    reference, query : famcli.dataset.Dataset
-        Two traversals, frames in route order (the order of their frames.csv).
-    tolerance_m : float, optional
-        By pose: reference frames within this horizontal distance (:func:`ground_truth_by_pose`).
-    tolerance_frames : int, optional
-        By order: reference frames within this many positions (:func:`ground_truth_by_order`).
-
-    Returns
-    -------
-    famcli.analysis.route_blocks.SparseTruth
-        Memory in proportion to the true pairs, not to queries × reference.
-    """
-    from famcli.analysis.route_blocks import SparseTruth
-
-    if (tolerance_m is None) == (tolerance_frames is None):
-        raise ParameterError("tolerance_m", "give exactly one of tolerance_m (by pose) and tolerance_frames (by order)")
-    if tolerance_m is not None:
-        return SparseTruth.by_pose(_positions_m(query, "query"), _positions_m(reference, "reference"), tolerance_m)
-    return SparseTruth.by_order(len(query), len(reference), tolerance_frames)
 
 
 def route_ground_truth(reference, query, tolerance_m: float | None = None,

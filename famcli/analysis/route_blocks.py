@@ -32,7 +32,7 @@ from famcli.infra.errors import InputError, ParameterError
 
 __all__ = ["SparseTruth", "SequenceSearch", "QueryScorer", "QueryReduction", "top_k_rows", "reduce_queries",
            "block_rows_for", "BYTES_PER_BLOCK_CELL", "MAX_BLOCK_ROWS", "default_memory_limit_bytes",
-           "DEFAULT_MEMORY_FRACTION", "ScoreThumbnail", "THUMBNAIL_CELLS", "METRICS"]
+           "DEFAULT_MEMORY_FRACTION", "ScoreThumbnail", "THUMBNAIL_CELLS", "METRICS", "route_truth"]
 
 #: Working memory per cell of a block (queries × reference), bytes, counted from the arrays alive at the
 #: peak: the float32 scores and the float64 SSD they come from (and its copy), the contrast step's four
@@ -138,6 +138,40 @@ class SparseTruth:
         indptr = np.zeros(len(Q) + 1, dtype=np.int64)
         np.cumsum(np.bincount(rows[keep], minlength=len(Q)), out=indptr[1:])
         return cls(indptr, cols[keep], len(R))
+
+
+def _positions_m(dataset, role: str) -> np.ndarray:
+    xy = dataset.frames[["x", "y"]].to_numpy(dtype=np.float64)
+    missing = ~np.isfinite(xy).all(axis=1)
+    if missing.any():
+        raise ParameterError("tolerance_m", f"ground truth by pose needs x and y for every frame; {missing.sum()} of "
+                                            f"{len(xy)} frames of the {role} {dataset.root} have none "
+                                            "(match by order instead)")
+    return xy
+
+
+def route_truth(reference, query, tolerance_m: float | None = None, tolerance_frames: int | None = None):
+    """The true reference frames of each query frame, by pose or by order (exactly one tolerance), sparse.
+
+    Parameters
+    ----------
+    reference, query : famcli.dataset.Dataset
+        Two traversals, frames in route order (the order of their frames.csv).
+    tolerance_m : float, optional
+        By pose: reference frames within this horizontal distance (:func:`famcli.analysis.route.ground_truth_by_pose`).
+    tolerance_frames : int, optional
+        By order: reference frames within this many positions (:func:`famcli.analysis.route.ground_truth_by_order`).
+
+    Returns
+    -------
+    famcli.analysis.route_blocks.SparseTruth
+        Memory in proportion to the true pairs, not to queries × reference.
+    """
+    if (tolerance_m is None) == (tolerance_frames is None):
+        raise ParameterError("tolerance_m", "give exactly one of tolerance_m (by pose) and tolerance_frames (by order)")
+    if tolerance_m is not None:
+        return SparseTruth.by_pose(_positions_m(query, "query"), _positions_m(reference, "reference"), tolerance_m)
+    return SparseTruth.by_order(len(query), len(reference), tolerance_frames)
 
 
 @dataclass(frozen=True)

@@ -422,18 +422,26 @@ def route(reference, query, output, representations, memory, crop, raw_size, edg
                         "ground_truth": ground_truth, "top_k": top_k,
                         "sequence": sequence, "seed": seed, "patches_per_image": patches_per_image,
                         "metric": metric, "memory_limit_bytes": memory_limit, "block_rows": result.block_rows,
-                        "matrix": {n: str(p) for n, p in matrices.items()} or None, "scheduler": scheduler, "figures": not no_figures,
+                        "matrix": {n: str(p) for n, p in matrices.items()} or None, "scheduler": scheduler,
+                        "figures": not no_figures,
                         "cache": None if cache_dir is None else {"folder": str(cache_dir), "used": result.cached}},
             timings_s={**timings, "total": time.perf_counter() - t0},
             notes=notes,
         )
+    _route_done(result, names, len(ref_ds), output)
+    if as_json:
+        _echo_table(output)
+
+
+def _route_done(result, names, n_reference: int, output) -> None:
+    """The line ``analyze route`` ends with: the queries, and each representation's recall@1."""
+    from famcli.infra.progress import info
+
     parts = []
     for n in names:
         text = f"{n} {result.single[n].recall_at_k[0]:.2f}"
         if n in result.sequence:
             text += f" (sequences {result.sequence[n].recall_at_k[0]:.2f})"
         parts.append(text)
-    info(f"{result.n_queries_with_truth} queries against {len(ref_ds)} reference frames; recall@1 "
+    info(f"{result.n_queries_with_truth} queries against {n_reference} reference frames; recall@1 "
          + ", ".join(parts) + f" → {output}")
-    if as_json:
-        _echo_table(output)
