@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from harness import (SIGNALS, check_failure, file_size_limit, hashes, run, signal_mid_run, start, temporaries,
-                     write_panorama)
+                     wait_for, write_panorama)
 
 # 1440 views of 320x180: several seconds of writing, so a signal lands mid-run
 LONG_EXTRACT = ["--step", "0.25", "--size", "320x180"]
@@ -347,3 +347,38 @@ def test_output_over_an_input(case, command, words):
     result = run(command, cwd=case)
     check_failure(result, 1, words, case, before, inputs(case))
     check_failure(result, 1, words, case / "DS", before, inputs(case))
+
+
+@pytest.fixture(scope="module")
+def long_route(tmp_path_factory) -> Path:
+    """REF and QRY, two 1,500-frame traversals of 32×24 frames: a route run of several seconds."""
+    from famcli.camera import Camera
+    from famcli.dataset import DatasetWriter
+
+    root = tmp_path_factory.mktemp("route-faults")
+    rng = np.random.default_rng(0)
+    for name in ("REF", "QRY"):
+        with DatasetWriter(root / name, camera=Camera(32, 24, 90.0)) as w:
+            for k in range(1500):
+                w.add(rng.integers(0, 256, (24, 32, 3), dtype=np.uint8), sequence="r", x=0.1 * k, y=0.0)
+    return root
+
+
+@pytest.mark.parametrize("name", list(SIGNALS))
+def test_signal_mid_route_removes_the_matrix_and_the_output(long_route, tmp_path, name):
+    """Issue 30: a signal while analyze route scores leaves neither the output folder nor the --matrix file."""
+    signum, code = SIGNALS[name]
+    for d in ("REF", "QRY"):
+        shutil.copytree(long_route / d, tmp_path / d)
+    before = hashes(tmp_path / "REF", tmp_path / "QRY")
+    speeds = ",".join(f"{v:.2f}" for v in np.linspace(0.5, 1.5, 51))
+    proc = start(["analyze", "route", "REF", "QRY", "-o", "OUT", "--tolerance-frames", "1", "--representations", "raw",
+                  "--raw-size", "32x24", "--sequence-length", "100", "--speeds", speeds, "--matrix", "m.npy",
+                  "--no-figures"], tmp_path)
+    # the matrix's temporary file is empty until scoring begins: then it is mapped at its full size
+    wait_for(lambda: any(p.name.startswith(".m.npy.tmp-") and p.stat().st_size > 0 for p in tmp_path.iterdir()), proc)
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    result = subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+    check_failure(result, code, ["aborted"], tmp_path, before, [tmp_path / "REF", tmp_path / "QRY"])
+    assert not (tmp_path / "OUT").exists() and not (tmp_path / "m.npy").exists()
