@@ -140,7 +140,7 @@ LONGEST_FILES_FIRST = (  # longest first, as measured on 2026-12-25
     "tests/test_reproduce.py", "tests/faults/test_faults.py", "tests/test_export_c.py", "tests/test_analyze_cli.py",
     "tests/test_render.py", "tests/test_sweep.py", "tests/faults/test_hardening_headers.py", "tests/test_package.py",
     "tests/test_simulate_cli.py", "tests/test_panorama.py", "tests/test_bad_input_files.py",
-    "tests/test_analyze_route_cli.py", "tests/test_properties.py")
+    "tests/test_route_blocks.py", "tests/test_analyze_route_cli.py", "tests/test_properties.py")
 
 
 def _longest_first(items) -> None:
