@@ -103,7 +103,9 @@ def plot_score_matrices(scores: Mapping, truth, matches: Mapping[str, tuple[np.n
             _panel(axes[1, j], *_thumbnail(sequence_scores[name], truth), *sequence_matches[name],
                    f"{_label(name)}: {sequence_label}")
     axes[0, 0].legend(loc="lower left", fontsize=7, markerscale=2)
-    fig.suptitle("Familiarity of query to reference frames (each row scaled to 0–1; band: ground truth)", fontsize=9)
+    # one column of panels is narrow: the title then takes two lines rather than being cut at the figure's edges
+    sep = "\n" if len(names) == 1 else " "
+    fig.suptitle(f"Familiarity of query to reference frames{sep}(each row scaled to 0–1; band: ground truth)", fontsize=9)
     fig.tight_layout()
     return fig
 
