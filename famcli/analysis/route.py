@@ -43,17 +43,16 @@ from famcli.analysis.sequences import (  # re-exported: the route API as before 
     sequence_match_scores,
     sequence_scores,
 )
-from famcli.infra.errors import InputError, ParameterError
-
-from famcli.analysis.route_blocks import (DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes,  # re-exported
-                                          route_truth)
+from famcli.analysis.route_blocks import (DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes,
+                                          route_truth)  # re-exported: the route API
+from famcli.infra.errors import ParameterError
 
 __all__ = [
     "ground_truth_by_pose", "ground_truth_by_order", "rank_references", "top_matches", "recall_at_k", "chance_recall_at_k",
     "best_matches", "PrecisionRecall", "precision_recall", "local_contrast_normalise", "sequence_scores",
     "SEQSLAM_SPEEDS", "SEQSLAM_CONTRAST_RADIUS", "sequence_match_scores", "score_matrix", "RouteMetrics",
     "route_metrics", "route_ground_truth", "route_truth", "RouteEvaluation", "evaluate_route", "metrics_from_reduction",
-    "precision_recall_of_matches", "chance_recall_from_counts", "default_memory_limit_bytes",
+    "precision_recall_of_matches", "chance_recall_from_counts", "default_memory_limit_bytes", "DEFAULT_MEMORY_FRACTION",
     "stored_score_matrix", "stored_top_matches",
 ]
 
