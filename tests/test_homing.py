@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pandas as pd
 import pytest
@@ -331,7 +332,7 @@ def test_hsv_windows_equal_encoding_each_crop(photo_room):
 def test_raw_windows_are_the_crops_encodings_byte_for_byte(photo_room, size, normalise):
     """A shared resize per column remainder gives the crops' own INTER_AREA pixels: 80 px windows to 16 (5 columns
     a cell), to 64 (1.25: every 5 columns hold 4 cells) and to 32 (2.5), whole or fractional rows a cell; 80 → 22
-    (40/11, not exact in binary) encodes each crop. Steps of 1 and 3 columns, RGB and grey, a view and noise."""
+    (40/11, not exact in binary) from the batched overlap resize. Steps of 1 and 3 columns, RGB and grey, a view and noise."""
     from famcli.features.base import make_representation
 
     rep = make_representation("raw", size=size, normalise=normalise)
@@ -378,6 +379,48 @@ def test_shared_windows_apply_where_the_column_scale_is_exact():
                       (48, 30): None,  # 80/48 = 5/3
                       (96, 36): None, (16, 200): None}  # enlargements are OpenCV's other interpolation
     assert shared_window_cells(frame, np.array([161]), 80, (16, 12)) is None  # a window past the frame's edge
+
+
+def test_batched_area_resize_is_opencvs_resize_of_each_crop():
+    """Every window shrunk in one batch equals cv2.resize(crop, INTER_AREA) byte for byte: random frames, window
+    widths, output sizes (fractional factors either way, one whole), even and uneven starts, flat frames."""
+    from famcli.features.area import area_resize_windows
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(120):
+        height, width = int(rng.integers(4, 120)), int(rng.integers(8, 200))
+        width_px = int(rng.integers(2, width + 1))
+        size = (int(rng.integers(1, width_px + 1)), int(rng.integers(1, height + 1)))
+        frame = rng.integers(0, 256, (height, width), dtype=np.uint8)
+        if rng.random() < 0.2:
+            frame[:] = rng.integers(0, 256)
+        starts = np.arange(0, width - width_px + 1, int(rng.integers(1, 4)))
+        if rng.random() < 0.3:
+            starts = np.sort(rng.choice(width - width_px + 1, min(5, width - width_px + 1), replace=False))
+        got = area_resize_windows(frame, starts, width_px, size)
+        if got is None:  # OpenCV's other paths: whole factors both ways (or a copy)
+            assert (width_px / size[0]).is_integer() and (height / size[1]).is_integer()
+            continue
+        want = np.stack([cv2.resize(frame[:, x0:x0 + width_px], size, interpolation=cv2.INTER_AREA)
+                         .reshape(size[1], size[0]) for x0 in starts])
+        assert got.tobytes() == want.tobytes()
+        checked += 1
+    assert checked > 100
+    assert area_resize_windows(np.zeros((10, 20), np.uint8), np.arange(3), 8, (10, 5)) is None  # an enlargement
+
+
+def test_batched_sobel_column_sums_are_opencvs():
+    """|Gx| column sums of a stack in integers equal cv2.Sobel's per image, down to one row and one column."""
+    from famcli.features.edges import _column_sums, _column_sums_batch
+
+    rng = np.random.default_rng(12)
+    for h in (1, 2, 3, 36):
+        for w in (1, 2, 3, 22):
+            small = rng.integers(0, 256, (3, h, w), dtype=np.uint8)
+            want = np.stack([_column_sums(img) for img in small]).astype(np.float32)
+            assert _column_sums_batch(small).tobytes() == want.tobytes()
+    assert _column_sums_batch(np.tile(np.array([0, 0, 255, 255], np.uint8), (1, 2, 1))).tolist() == [[0, 2040, 2040, 0]]
 
 
 def test_texton_windows_subsample_only_their_own_patches(small_textons):

@@ -28,7 +28,7 @@ import numpy as np
 
 from famcli.features.base import Representation, check_normalise, register, zscore_rows
 from famcli.infra.errors import ParameterError
-from famcli.features.raw import check_size, gray_batch, resize_batch, shared_window_cells
+from famcli.features.raw import check_size, gray_batch, resize_batch, resized_windows, shared_window_cells
 
 __all__ = ["VerticalEdges"]
 
@@ -38,6 +38,28 @@ def _column_sums(gray: np.ndarray) -> np.ndarray:
     gx = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3)
     np.abs(gx, out=gx)
     return gx.sum(axis=0, dtype=np.float64)
+
+
+def _column_sums_batch(small: np.ndarray) -> np.ndarray:
+    """Σ_r |Gx[r, c]| of a stack of greyscale images (n, h, w), as float32: :func:`_column_sums` of each.
+
+    Gx of uint8 pixels is an integer (|Gx| ≤ 1020) and so is every column sum (below 2²⁴ for h < 16,448), so
+    integer arithmetic gives the float sums exactly. The border is OpenCV's BORDER_REFLECT_101: the first and
+    last columns' Gx is 0, and the rows above the first and below the last are the second and the last but one.
+    """
+    n, h, w = small.shape
+    out = np.zeros((n, w), dtype=np.float32)
+    if w < 3:
+        return out
+    g = small.astype(np.int32)
+    d = g[:, :, 2:] - g[:, :, :-2]  # the x-difference [-1 0 1] of the inner columns
+    if h > 1:
+        d = np.pad(d, ((0, 0), (1, 1), (0, 0)), mode="reflect")  # numpy's "reflect" is REFLECT_101
+        gx = d[:, :-2] + 2 * d[:, 1:-1] + d[:, 2:]  # the smoothing [1 2 1] down the rows
+    else:
+        gx = 4 * d  # one row: both neighbours are the row itself
+    out[:, 1:-1] = np.abs(gx).sum(axis=1)
+    return out
 
 
 @register
@@ -77,11 +99,15 @@ class VerticalEdges(Representation):
         and so does the Sobel derivative: on uint8 pixels every Gx is an exact integer, whatever image it is
         computed in, so a window's inner columns are the frame's; its first and last columns see a reflected
         neighbourhood and are 0. The column sums add the same float32 values in the same row order. Other
-        widths encode each crop.
+        widths resize all windows in one batch (:func:`famcli.features.raw.resized_windows`) and differentiate
+        them together in integers (:func:`_column_sums_batch`); where no batch applies, each crop is encoded.
         """
         cells = shared_window_cells(image, starts, width_px, self.size)
         if cells is None:
-            return super().encode_windows(image, starts, width_px)
+            small = resized_windows(image, starts, width_px, self.size)
+            if small is None:
+                return super().encode_windows(image, starts, width_px)
+            return self._normalised(_column_sums_batch(small))
         w = cells.window_shape[1]
         out = np.empty((len(starts), w), dtype=np.float32)
         for frame, these, first in cells:

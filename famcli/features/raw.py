@@ -15,6 +15,7 @@ to a brightness change a·I + b (a > 0). Thesis sizes: 48×32 (simulation), 64×
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import cv2
@@ -22,10 +23,12 @@ import numpy as np
 
 from famcli.camera import size_keeping_aspect, warn_aspect_change
 from famcli.infra.errors import ParameterError
+from famcli.features.area import area_resize_windows
 from famcli.features.base import (Representation, as_batch, check_normalise, check_uint8, clahe_batch, register,
                                   zscore_rows)
 
-__all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size", "shared_window_cells", "SharedWindowCells"]
+__all__ = ["RawPixels", "gray_batch", "resize_batch", "check_size", "shared_window_cells", "SharedWindowCells",
+           "resized_windows"]
 
 
 def gray_batch(images) -> np.ndarray:
@@ -111,6 +114,23 @@ def _dyadic_scale(width_px: int, w_out: int) -> bool:
     return scale * w_out == width_px and (scale * 2**20).is_integer()
 
 
+def _window_geometry(image: np.ndarray, starts: np.ndarray, width_px: int, size: tuple[int, int] | None):
+    """(grey frame, starts, (w_out, h_out)) of a step's windows shrunk to ``size``, or None for no size, an
+    enlargement or windows outside the frame (a resize that changes the aspect ratio warns, as ``encode`` does)."""
+    image = np.asarray(image)
+    starts = np.asarray(starts, dtype=np.int64)
+    if size is None or image.ndim not in (2, 3) or len(starts) == 0:
+        return None
+    gray = gray_batch(image[None])[0]
+    height, width = gray.shape
+    w_out, h_out = size_keeping_aspect(size, (width_px, height))
+    if not 0 < w_out <= width_px or not 0 < h_out <= height or starts.min() < 0 or starts.max() + width_px > width:
+        return None
+    if (h_out, w_out) != (height, width_px):
+        warn_aspect_change((width_px, height), (w_out, h_out), "representation")
+    return gray, starts, (w_out, h_out)
+
+
 def shared_window_cells(image: np.ndarray, starts: np.ndarray, width_px: int,
                         size: tuple[int, int] | None) -> SharedWindowCells | None:
     """The resized windows of a homing step from a few resizes of the whole frame, or None where that does not apply.
@@ -124,22 +144,31 @@ def shared_window_cells(image: np.ndarray, starts: np.ndarray, width_px: int,
     (tests/test_homing.py). The rows are the same for every window. None for other scales, no size, an
     enlargement, or windows outside the frame.
     """
-    from math import gcd
+    return _shared_cells(_window_geometry(image, starts, width_px, size), width_px)
 
-    image = np.asarray(image)
-    starts = np.asarray(starts, dtype=np.int64)
-    if size is None or image.ndim not in (2, 3) or len(starts) == 0:
+
+def _shared_cells(geometry, width_px: int) -> SharedWindowCells | None:
+    if geometry is None or not _dyadic_scale(width_px, geometry[2][0]):
         return None
-    gray = gray_batch(image[None])[0]
-    height, width = gray.shape
-    w_out, h_out = size_keeping_aspect(size, (width_px, height))
-    if (not 0 < w_out <= width_px or not 0 < h_out <= height or not _dyadic_scale(width_px, w_out)
-            or starts.min() < 0 or starts.max() + width_px > width):
-        return None
-    if (h_out, w_out) != (height, width_px):
-        warn_aspect_change((width_px, height), (w_out, h_out), "representation")
-    g = gcd(width_px, w_out)
+    gray, starts, (w_out, h_out) = geometry
+    g = math.gcd(width_px, w_out)
     return SharedWindowCells(gray, starts, (width_px // g, w_out // g), (h_out, w_out))
+
+
+def resized_windows(image: np.ndarray, starts: np.ndarray, width_px: int,
+                    size: tuple[int, int] | None) -> np.ndarray | None:
+    """Every window ``image[:, x0:x0 + width_px]`` (x0 in ``starts``) in greyscale, resized to ``size`` with
+    INTER_AREA: (n, h_out, w_out) uint8, byte for byte ``resize_batch`` of the crops. From a few resizes of the
+    whole frame where the column scale is exact in binary (:func:`shared_window_cells`), else from one
+    batched overlap resize (:func:`famcli.features.area.area_resize_windows`); None where neither applies."""
+    geometry = _window_geometry(image, starts, width_px, size)
+    cells = _shared_cells(geometry, width_px)
+    if cells is not None:
+        small = np.empty((len(cells.starts), *cells.window_shape), dtype=np.uint8)
+        for frame, these, first in cells:
+            small[these] = np.moveaxis(frame[:, first[:, None] + np.arange(cells.window_shape[1])], 1, 0)
+        return small
+    return None if geometry is None else area_resize_windows(geometry[0], geometry[1], width_px, geometry[2])
 
 
 @register
@@ -174,13 +203,10 @@ class RawPixels(Representation):
 
     def encode_windows(self, image: np.ndarray, starts: np.ndarray, width_px: int) -> np.ndarray:
         """Vectors (n, d) of the windows ``image[:, x0:x0 + width_px]`` for x0 in ``starts``, equal to ``encode``
-        of the crops, byte for byte (:func:`shared_window_cells`; other widths encode each crop)."""
-        cells = shared_window_cells(image, starts, width_px, self.size)
-        if cells is None:
+        of the crops, byte for byte (:func:`resized_windows`; where it does not apply, each crop is encoded)."""
+        small = resized_windows(image, starts, width_px, self.size)
+        if small is None:
             return super().encode_windows(image, starts, width_px)
-        small = np.empty((len(starts), *cells.window_shape), dtype=np.uint8)
-        for frame, these, first in cells:
-            small[these] = np.moveaxis(frame[:, first[:, None] + np.arange(cells.window_shape[1])], 1, 0)
         if self.normalise == "clahe":
             small = clahe_batch(small)
         out = small.reshape(len(small), -1).astype(np.float32)
