@@ -49,24 +49,29 @@ def _step_case(world, camera, rep_name, textons=None):
 
 def _window_encode(table: BenchTable, hall, repeat: int) -> None:
     """The window encode of raw pixels and vertical edges at the thesis's camera (issue 28): one resize (and one
-    Sobel pass) per column remainder against encoding every crop (the base class's path, famcli before)."""
+    Sobel pass) per column remainder where the column scale is exact in binary, else one batched overlap resize
+    (80 → 22 columns, the export's models), against encoding every crop (the base class's path, famcli before)."""
     from famcli.camera import Camera
     from famcli.features.base import Representation, make_representation
     from famcli.features.crop import bounds
+    from famcli.features.raw import shared_window_cells
     from famcli.homing.strategies import WindowStrategy
 
     cam_th = Camera(240, 160, 90.0)
     image = hall.view(0.3, -2.0, 1.0, 30.0, cam_th)
     x0, x1 = bounds(240, "centre-third")
     starts, _ = WindowStrategy().windows(cam_th, (x0, x1))
-    for name, size in (("raw", (16, 32)), ("raw", (16, 12)), ("edges", (16, 12)), ("edges", (80, 36))):
+    for name, size in (("raw", (16, 32)), ("raw", (16, 12)), ("raw", (22, 36)), ("edges", (16, 12)), ("edges", (80, 36)),
+                       ("edges", (22, 36))):
         rep = make_representation(name, size=size)
         shared = lambda rep=rep: rep.encode_windows(image, starts, x1 - x0)
         each = lambda rep=rep: Representation.encode_windows(rep, image, starts, x1 - x0)
         assert shared().tobytes() == each().tobytes()
         t_s, t_e = (median_seconds(f, repeat=repeat, min_time_s=0.05) for f in (shared, each))
+        per_remainder = shared_window_cells(image, starts, x1 - x0, size) is not None
+        how = "one resize per column remainder" if per_remainder else "one batched overlap resize"
         table.add(f"window encode: {name} {size[0]}×{size[1]}, {len(starts)} windows of a 240×160 frame "
-                  "(one resize per column remainder)", f"{t_s * 1e3:.2f} ms",
+                  f"({how})", f"{t_s * 1e3:.2f} ms",
                   f"{t_e * 1e3:.2f} ms (encode every window crop, famcli before)", f"{t_e / t_s:.1f}× faster",
                   "≥ 5× (issue 28)", t_e / t_s >= 5)
 

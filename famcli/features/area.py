@@ -13,6 +13,7 @@ library resizes many overlapping crops of one image in one call.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -20,6 +21,7 @@ import numpy as np
 __all__ = ["area_table", "area_resize_windows"]
 
 
+@functools.lru_cache(maxsize=64)
 def area_table(size_in: int, size_out: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """OpenCV's table of source cells per output cell (``computeResizeAreaTab``) for ``size_in`` → ``size_out``.
 
@@ -29,6 +31,7 @@ def area_table(size_in: int, size_out: int) -> tuple[np.ndarray, np.ndarray, np.
         Entry k adds input pixel ``in_index[k]`` to output pixel ``out_index[k]`` ...
     weight : ndarray of float32
         ... with this weight; entries run in OpenCV's order (output pixel by output pixel, left to right).
+        Read-only: the tables are kept for the next frame of the same sizes.
     """
     scale = 1.0 / (size_out / size_in)  # as OpenCV computes it: the inverse of the output-to-input ratio
     rows: list[tuple[int, int, float]] = []
@@ -44,7 +47,16 @@ def area_table(size_in: int, size_out: int) -> tuple[np.ndarray, np.ndarray, np.
         if f2 - s2 > 1e-3:
             rows.append((d, s2, min(min(f2 - s2, 1.0), cell) / cell))
     out_index, in_index, weight = (np.array(v) for v in zip(*rows))
-    return out_index.astype(np.int64), in_index.astype(np.int64), weight.astype(np.float32)
+    tables = out_index.astype(np.int64), in_index.astype(np.int64), weight.astype(np.float32)
+    for t in tables:
+        t.flags.writeable = False
+    return tables
+
+
+@functools.lru_cache(maxsize=64)
+def _rows_by_term(size_in: int, size_out: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`area_table` of the rows as (terms, size_out) input index and weight (:func:`_terms_by_output`)."""
+    return _terms_by_output(*area_table(size_in, size_out), size_out)
 
 
 def _terms_by_output(out_index: np.ndarray, in_index: np.ndarray, weight: np.ndarray, size_out: int):
@@ -97,12 +109,13 @@ def area_resize_windows(gray: np.ndarray, starts: np.ndarray, width_px: int,
     term = np.empty((height, len(starts)), dtype=np.float32)
     for c, s, a in zip(*area_table(width_px, w_out)):
         src = frame[:, starts[0] + s: starts[-1] + s + 1: step[0]] if even else frame[:, starts + s]
-        np.multiply(src, a, out=term)
-        rows[c] += term
+        rows[c] += np.multiply(src, a, out=term)
     # The vertical pass: each output row adds beta · row over its source rows, in the table's order.
-    index, beta = _terms_by_output(*area_table(height, h_out), h_out)
+    index, beta = _rows_by_term(height, h_out)
     total = np.zeros((w_out, h_out, len(starts)), dtype=np.float32)
+    taken = np.empty_like(total)
     for t in range(len(index)):
-        total += beta[t][None, :, None] * rows[:, index[t], :]
+        np.take(rows, index[t], axis=1, out=taken)
+        total += np.multiply(taken, beta[t][None, :, None], out=taken)
     out = np.rint(total, out=total)  # half to even, as OpenCV's saturate_cast
     return np.clip(out, 0, 255).astype(np.uint8).transpose(2, 1, 0)
