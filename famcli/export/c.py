@@ -134,10 +134,10 @@ def _gray_parts(model, P: str) -> dict[str, Any]:
                                                 "divided by their sum in float32 (all zeros without an edge)")
     # gray + small + tables (2 entries per source column and row, 12 bytes each, 16 allowed) + sums + vector
     # + the batch of a step's windows (templates/area.c prepare_windows): their small images, two rows of sums, the
-    # frame in float32
+    # frame in float32 (or a resized strip), a strip's x table
     work = (f"(((size_t)(width) * (size_t)(height) + 7u) + ({vw * vh}u + 7u) + 24u + 32u * ((size_t)(width) + (size_t)(height)) "
             f"+ 16u + {8 * vw}u + 8u + {4 * length}u + 8u + 24u + ((size_t)(width) + 1u) * {vw * vh + 8 * vw}u + 16u "
-            f"+ 4u * (size_t)(width) * (size_t)(height) + 8u)")
+            f"+ 4u * (size_t)(width) * (size_t)(height) + 8u + 32u * (size_t)(width) + 8u)")
     return {"code": code, "vector_len": length, "vector_len_expr": "VW * VH" if kind == "raw" else "VW", "work": work,
             "describe": f"{kind} {vw}x{vh}" + (" z-scored" if zscore else ""),
             "defines": [f"#define {P.upper()}_{kind.upper()}_WIDTH {vw}", f"#define {P.upper()}_{kind.upper()}_HEIGHT {vh}"]}

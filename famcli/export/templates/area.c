@@ -31,7 +31,10 @@ static size_t off_bkey(int w, int h) { return off_vector(w, h) + ALIGN8((size_t)
 static size_t off_bsmall(int w, int h) { return off_bkey(w, h) + ALIGN8(sizeof(batch_key)); }
 static size_t off_bbuf(int w, int h) { return off_bsmall(w, h) + ALIGN8(((size_t)w + 1) * VW * VH); }
 static size_t off_bgray(int w, int h) { return off_bbuf(w, h) + ALIGN8(2 * ((size_t)w + 1) * VW * sizeof(float)); }
-static size_t off_rep_end(int w, int h) { return off_bgray(w, h) + ALIGN8((size_t)w * (size_t)h * sizeof(float)); }
+/* Where the column scale is exact in binary, the frame's strips resized once (prepare_windows): a strip's x table
+ * (its rows of sums use the batch's, its pixels the float frame's place). */
+static size_t off_sxtab(int w, int h) { return off_bgray(w, h) + ALIGN8((size_t)w * (size_t)h * sizeof(float)); }
+static size_t off_rep_end(int w, int h) { return off_sxtab(w, h) + ALIGN8(2 * (size_t)w * sizeof(area_tab)); }
 
 static float *work_vector(void *work, int w, int h)
 {
@@ -109,78 +112,128 @@ static unsigned char round_u8(float v)
     return (unsigned char)(r < 0 ? 0 : (r > 255 ? 255 : r));
 }
 
-/* cv2.resize(src, (VW, VH), interpolation=cv2.INTER_AREA) of a sw x sh uint8 window (row stride
- * `stride`), sw >= VW and sh >= VH: a whole 2x2 factor sums and rounds half up, other whole
- * factors average in float, others weigh cells by their overlap (OpenCV's three paths). */
-static void resize_area(const unsigned char *src, int stride, int sw, int sh, unsigned char *dst, void *work,
-                        int w, int h)
+/* cv2.resize(src, (dw, VH), interpolation=cv2.INTER_AREA) of a sw x sh uint8 image (row stride `stride`),
+ * sw >= dw and sh >= VH: a whole 2x2 factor sums and rounds half up, other whole factors average in float,
+ * others weigh cells by their overlap (OpenCV's three paths), by the tables xtab (sw -> dw) and ytab
+ * (sh -> VH) with two rows of dw sums in buf. */
+static void resize_area_to(const unsigned char *src, int stride, int sw, int sh, unsigned char *dst, int dw,
+                           const area_tab *xtab, int nx, const area_tab *ytab, int ny, float *buf)
 {
-    double scale_x = 1.0 / ((double)VW / sw), scale_y = 1.0 / ((double)VH / sh);
+    double scale_x = 1.0 / ((double)dw / sw), scale_y = 1.0 / ((double)VH / sh);
     int ix = (int)lrint(scale_x), iy = (int)lrint(scale_y), x, y, i, j;
-    if (sw == VW && sh == VH) {
-        for (y = 0; y < VH; y++) memcpy(dst + (size_t)y * VW, src + (size_t)y * stride, VW);
+    if (sw == dw && sh == VH) {
+        for (y = 0; y < VH; y++) memcpy(dst + (size_t)y * dw, src + (size_t)y * stride, (size_t)dw);
         return;
     }
     if (fabs(scale_x - ix) < 2.220446049250313e-16 && fabs(scale_y - iy) < 2.220446049250313e-16) {
         int area = ix * iy;
         float inv_area = 1.f / (float)area;
         for (y = 0; y < VH; y++) {
-            for (x = 0; x < VW; x++) {
+            for (x = 0; x < dw; x++) {
                 const unsigned char *s = src + (size_t)y * iy * stride + (size_t)x * ix;
                 int sum = 0;
                 for (j = 0; j < iy; j++)
                     for (i = 0; i < ix; i++) sum += s[(size_t)j * stride + i];
-                dst[(size_t)y * VW + x] = (ix == 2 && iy == 2) ? (unsigned char)((sum + 2) >> 2)
+                dst[(size_t)y * dw + x] = (ix == 2 && iy == 2) ? (unsigned char)((sum + 2) >> 2)
                                                                : round_u8((float)sum * inv_area);
             }
         }
         return;
     }
     {
-        area_tab *xtab = (area_tab *)((unsigned char *)work + off_xtab(w, h));
-        area_tab *ytab = (area_tab *)((unsigned char *)work + off_ytab(w, h));
-        float *buf = (float *)((unsigned char *)work + off_buf(w, h)), *sum = buf + VW;
-        int nx, ny, k, prev_dy;
-        area_tables(work, w, h, sw, sh, &nx, &ny);
-        prev_dy = ytab[0].di;
-        for (x = 0; x < VW; x++) sum[x] = 0.f;
+        float *sum = buf + dw;
+        int k, prev_dy = ytab[0].di;
+        for (x = 0; x < dw; x++) sum[x] = 0.f;
         for (j = 0; j < ny; j++) {
             const unsigned char *s = src + (size_t)ytab[j].si * stride;
             float beta = ytab[j].alpha;
             int dy = ytab[j].di;
-            for (x = 0; x < VW; x++) buf[x] = 0.f;
+            for (x = 0; x < dw; x++) buf[x] = 0.f;
             for (k = 0; k < nx; k++) buf[xtab[k].di] += (float)s[xtab[k].si] * xtab[k].alpha;
             if (dy != prev_dy) {
-                for (x = 0; x < VW; x++) {
-                    dst[(size_t)prev_dy * VW + x] = round_u8(sum[x]);
+                for (x = 0; x < dw; x++) {
+                    dst[(size_t)prev_dy * dw + x] = round_u8(sum[x]);
                     sum[x] = beta * buf[x];
                 }
                 prev_dy = dy;
             } else {
-                for (x = 0; x < VW; x++) sum[x] += beta * buf[x];
+                for (x = 0; x < dw; x++) sum[x] += beta * buf[x];
             }
         }
-        for (x = 0; x < VW; x++) dst[(size_t)prev_dy * VW + x] = round_u8(sum[x]);
+        for (x = 0; x < dw; x++) dst[(size_t)prev_dy * dw + x] = round_u8(sum[x]);
     }
 }
 
+/* One window (sw x sh) resized to VW x VH, with the frame's cached tables. */
+static void resize_area(const unsigned char *src, int stride, int sw, int sh, unsigned char *dst, void *work,
+                        int w, int h)
+{
+    int nx, ny;
+    area_tables(work, w, h, sw, sh, &nx, &ny);
+    resize_area_to(src, stride, sw, sh, dst, VW, (const area_tab *)((unsigned char *)work + off_xtab(w, h)), nx,
+                   (const area_tab *)((unsigned char *)work + off_ytab(w, h)), ny,
+                   (float *)((unsigned char *)work + off_buf(w, h)));
+}
 
-/* Every window of a step resized at once, where OpenCV weighs cells by overlap (the other two paths stay per
- * window): the same operations per window in the same order as resize_area, run across the windows (four
- * to a vector when they are a column apart), so each small image is byte for byte resize_area's. */
-static void prepare_windows(void *work, int width, int height, int first, int step, int n, int ww)
+/* Whether OpenCV's column scale of a ww-wide window, 1 / (VW / ww) in double, is ww / VW exactly with at most
+ * 20 binary places: then every cell edge it computes is exact (famcli.features.raw._dyadic_scale). */
+static int dyadic_scale(int ww)
+{
+    double scale = 1.0 / ((double)VW / ww), scaled = scale * 1048576.0;
+    return scale * VW == (double)ww && scaled == floor(scaled);
+}
+
+static int gcd_int(int a, int b)
+{
+    while (b) {
+        int t = a % b;
+        a = b;
+        b = t;
+    }
+    return a;
+}
+
+/* Where the column scale is exact in binary, windows whose starts differ by p = ww / gcd(ww, VW) columns see
+ * the same cell edges, p columns holding q = VW / gcd cells: one resize of the frame's columns from r on
+ * (a strip of whole periods) gives every window starting at r modulo p, byte for byte its own resize, as
+ * famcli.features.raw.shared_window_cells does. */
+static void prepare_strips(void *work, int width, int height, int first, int step, int n, int ww)
 {
     unsigned char *base = (unsigned char *)work;
-    batch_key *key = (batch_key *)(base + off_bkey(width, height));
+    unsigned char *out = base + off_bsmall(width, height), *strip = base + off_bgray(width, height);
+    area_tab *sxtab = (area_tab *)(base + off_sxtab(width, height));
+    float *buf = (float *)(base + off_bbuf(width, height));
+    int g = gcd_int(ww, VW), p = ww / g, q = VW / g, r, k, y, nx, ny;
+    area_tables(work, width, height, ww, height, &nx, &ny); /* the rows' table: the same for every strip */
+    for (r = 0; r < p; r++) {
+        int periods = (width - r) / p, sw = periods * p, dw = periods * q, found = 0;
+        for (k = 0; k < n && !found; k++) found = (first + step * k) % p == r;
+        if (!found) continue;
+        nx = area_table(sw, dw, 1.0 / ((double)dw / sw), sxtab);
+        resize_area_to(base + r, width, sw, height, strip, dw, sxtab, nx,
+                       (const area_tab *)(base + off_ytab(width, height)), ny, buf);
+        for (k = 0; k < n; k++) {
+            int x0 = first + step * k, cell;
+            if (x0 % p != r) continue;
+            cell = (x0 - r) / p * q;
+            for (y = 0; y < VH; y++)
+                memcpy(out + (size_t)k * VW * VH + (size_t)y * VW, strip + (size_t)y * dw + cell, VW);
+        }
+    }
+}
+
+/* Every window of a step resized at once where OpenCV weighs cells by overlap and the column scale is not exact
+ * in binary: the same operations per window in the same order as resize_area, run across the windows (four
+ * to a vector when they are a column apart), so each small image is byte for byte resize_area's
+ * (famcli.features.area.area_resize_windows runs the same batch). */
+static void prepare_overlaps(void *work, int width, int height, int first, int step, int n, int ww)
+{
+    unsigned char *base = (unsigned char *)work;
     unsigned char *out = base + off_bsmall(width, height);
     float *buf = (float *)(base + off_bbuf(width, height)), *sum = buf + (size_t)VW * n;
     const area_tab *xtab = (const area_tab *)(base + off_xtab(width, height));
     const area_tab *ytab = (const area_tab *)(base + off_ytab(width, height));
-    double scale_x = 1.0 / ((double)VW / ww), scale_y = 1.0 / ((double)VH / height);
-    int ix = (int)lrint(scale_x), iy = (int)lrint(scale_y), nx, ny, j, k, m, x, wi, prev_dy;
-    key->n = 0;
-    if (n < 2 || ww < VW || height < VH || (ww == VW && height == VH)) return;
-    if (fabs(scale_x - ix) < 2.220446049250313e-16 && fabs(scale_y - iy) < 2.220446049250313e-16) return;
+    int nx, ny, j, k, m, x, wi, prev_dy;
     area_tables(work, width, height, ww, height, &nx, &ny);
     { /* the grey frame as float32 once (exact: 0-255), for four-pixel loads */
         float *g = (float *)(base + off_bgray(width, height));
@@ -219,6 +272,23 @@ static void prepare_windows(void *work, int width, int height, int first, int st
     }
     for (x = 0; x < VW; x++)
         for (wi = 0; wi < n; wi++) out[(size_t)wi * VW * VH + (size_t)prev_dy * VW + x] = round_u8(sum[(size_t)x * n + wi]);
+}
+
+/* Every window of a step resized at once (the strips where the column scale is exact in binary, else the
+ * overlap batch; whole factors without an exact scale stay per window), into the batch's small images. */
+static void prepare_windows(void *work, int width, int height, int first, int step, int n, int ww)
+{
+    batch_key *key = (batch_key *)((unsigned char *)work + off_bkey(width, height));
+    double scale_x = 1.0 / ((double)VW / ww), scale_y = 1.0 / ((double)VH / height);
+    int ix = (int)lrint(scale_x), iy = (int)lrint(scale_y);
+    key->n = 0;
+    if (n < 2 || ww < VW || height < VH || (ww == VW && height == VH)) return;
+    if (dyadic_scale(ww)) {
+        prepare_strips(work, width, height, first, step, n, ww);
+    } else {
+        if (fabs(scale_x - ix) < 2.220446049250313e-16 && fabs(scale_y - iy) < 2.220446049250313e-16) return;
+        prepare_overlaps(work, width, height, first, step, n, ww);
+    }
     key->first = first;
     key->step = step;
     key->n = n;

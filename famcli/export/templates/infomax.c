@@ -80,6 +80,49 @@ static double abs_units32(const float *x, int i0, int nb)
     return total;
 }
 
+/* abs_units32 of two windows at once: each weight is loaded once for both (the same sums, in the same order). */
+static void abs_units32_pair(const float *xa, const float *xb, int i0, int nb, double *ta, double *tb)
+{
+    const float *w = WEIGHTS_ + i0;
+    float ha[UNIT_BLOCK], hb[UNIT_BLOCK];
+    int j, l;
+    if (nb == UNIT_BLOCK) {
+        f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0, b0 = a0, b1 = a0, b2 = a0, b3 = a0;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, w += ${P_UP}_N_UNITS) {
+            f4 w0 = f4_load(w), w1 = f4_load(w + 4), w2 = f4_load(w + 8), w3 = f4_load(w + 12);
+            f4 xj = f4_set(xa[j]), yj = f4_set(xb[j]);
+            a0 = F4_ADD(a0, F4_MUL(w0, xj));
+            a1 = F4_ADD(a1, F4_MUL(w1, xj));
+            a2 = F4_ADD(a2, F4_MUL(w2, xj));
+            a3 = F4_ADD(a3, F4_MUL(w3, xj));
+            b0 = F4_ADD(b0, F4_MUL(w0, yj));
+            b1 = F4_ADD(b1, F4_MUL(w1, yj));
+            b2 = F4_ADD(b2, F4_MUL(w2, yj));
+            b3 = F4_ADD(b3, F4_MUL(w3, yj));
+        }
+        f4_store(ha, a0);
+        f4_store(ha + 4, a1);
+        f4_store(ha + 8, a2);
+        f4_store(ha + 12, a3);
+        f4_store(hb, b0);
+        f4_store(hb + 4, b1);
+        f4_store(hb + 8, b2);
+        f4_store(hb + 12, b3);
+    } else {
+        for (l = 0; l < nb; l++) ha[l] = hb[l] = 0.0f;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, w += ${P_UP}_N_UNITS)
+            for (l = 0; l < nb; l++) {
+                ha[l] += w[l] * xa[j];
+                hb[l] += w[l] * xb[j];
+            }
+    }
+    *ta = *tb = 0.0;
+    for (l = 0; l < nb; l++) {
+        *ta += fabs((double)ha[l]);
+        *tb += fabs((double)hb[l]);
+    }
+}
+
 /* The float32 familiarities of `count` windows, and in errors how far the exact ones can be from them. */
 static void fast_familiarities(const float *X, int count, void *scratch, double *scores, double *errors)
 {
@@ -88,17 +131,34 @@ static void fast_familiarities(const float *X, int count, void *scratch, double 
     const double u = 5.9604644775390625e-08; /* 2^-24 */
     const double n = ${P_UP}_VECTOR_LEN + 1.0; /* a sequential sum and its products */
     int c, i, j;
-    for (c = 0; c < count; c++) {
+    for (c = 0; c < count; c++) { /* x' of every window, and its error bound */
         const float *x = X + (size_t)c * ${P_UP}_VECTOR_LEN;
         float *xc = x32 + (size_t)c * ${P_UP}_VECTOR_LEN;
-        double total = 0.0, spread = 0.0;
+        double spread = 0.0;
         for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) { /* |x'_j| and its rounding, bounded by m_j */
             double m = (fabs((double)x[j]) + fabs(INFOMAX_OFFSET)) / INFOMAX_SCALE;
             xc[j] = (x[j] - offset) * inv;
             spread += (double)WEIGHTS_L1_[j] * m;
         }
-        for (i = 0; i < ${P_UP}_N_UNITS; i += UNIT_BLOCK)
-            total += abs_units32(xc, i, ${P_UP}_N_UNITS - i < UNIT_BLOCK ? ${P_UP}_N_UNITS - i : UNIT_BLOCK);
+        errors[c] = spread;
+        scores[c] = 0.0;
+    }
+    for (c = 0; c < count; c += 2) { /* two windows to a pass over the weights */
+        const float *xa = x32 + (size_t)c * ${P_UP}_VECTOR_LEN;
+        for (i = 0; i < ${P_UP}_N_UNITS; i += UNIT_BLOCK) {
+            int nb = ${P_UP}_N_UNITS - i < UNIT_BLOCK ? ${P_UP}_N_UNITS - i : UNIT_BLOCK;
+            double ta, tb;
+            if (c + 1 < count) {
+                abs_units32_pair(xa, xa + ${P_UP}_VECTOR_LEN, i, nb, &ta, &tb);
+                scores[c + 1] += tb;
+            } else {
+                ta = abs_units32(xa, i, nb);
+            }
+            scores[c] += ta;
+        }
+    }
+    for (c = 0; c < count; c++) {
+        double total = scores[c], spread = errors[c];
         scores[c] = 0.0 - total;
         /* sum_i |h32_i - h_i| <= (gamma_n + 4u) sum_i sum_j |W_ij| m_j (1 % added), and the double sums' rounding */
         errors[c] = 1.01 * (n * u / (1.0 - n * u) + 4.0 * u) * spread + 1e-300 + ${P_UP}_N_UNITS * 2.3e-16 * total;
