@@ -407,7 +407,15 @@ def test_batched_area_resize_is_opencvs_resize_of_each_crop():
         assert got.tobytes() == want.tobytes()
         checked += 1
     assert checked > 100
-    assert area_resize_windows(np.zeros((10, 20), np.uint8), np.arange(3), 8, (10, 5)) is None  # an enlargement
+    frame = rng.integers(0, 256, (6, 20), dtype=np.uint8)
+    for width_px, size, batched in (((8, (4, 3), False)), (9, (3, 2), False),  # whole factors both ways
+                                    (8, (4, 4), True), (8, (3, 3), True),  # whole one way only: the overlap path
+                                    (8, (10, 3), False), (8, (0, 3), False), (8, (4, 0), False)):  # no shrinking
+        got = area_resize_windows(frame, np.arange(3), width_px, size)
+        assert (got is not None) == batched, (width_px, size)
+        if batched:
+            want = [cv2.resize(frame[:, x0:x0 + width_px], size, interpolation=cv2.INTER_AREA) for x0 in range(3)]
+            assert got.tobytes() == np.stack(want).tobytes()
 
 
 def test_batched_sobel_column_sums_are_opencvs():

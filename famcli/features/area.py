@@ -96,10 +96,11 @@ def area_resize_windows(gray: np.ndarray, starts: np.ndarray, width_px: int,
     """
     w_out, h_out = size
     height = gray.shape[0]
-    scale_x, scale_y = 1.0 / (w_out / width_px), 1.0 / (h_out / height)
-    whole = abs(scale_x - round(scale_x)) < np.finfo(float).eps and abs(scale_y - round(scale_y)) < np.finfo(float).eps
-    if not (0 < w_out <= width_px and 0 < h_out <= height) or whole or len(starts) == 0:
+    if not (0 < w_out <= width_px and 0 < h_out <= height) or len(starts) == 0:
         return None
+    scale_x, scale_y = 1.0 / (w_out / width_px), 1.0 / (h_out / height)  # OpenCV's, in double
+    if abs(scale_x - round(scale_x)) < np.finfo(float).eps and abs(scale_y - round(scale_y)) < np.finfo(float).eps:
+        return None  # whole factors both ways: OpenCV sums blocks instead
     frame = gray.astype(np.float32)
     starts = np.asarray(starts, dtype=np.int64)
     step = np.diff(starts)
