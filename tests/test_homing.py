@@ -381,6 +381,41 @@ def test_shared_windows_apply_where_the_column_scale_is_exact():
     assert shared_window_cells(frame, np.array([161]), 80, (16, 12)) is None  # a window past the frame's edge
 
 
+def test_resized_windows_are_the_crops_resized_or_none(monkeypatch):
+    """resized_windows equals cv2's greyscale + INTER_AREA of each crop on both of its paths (strips, overlap),
+    for colour and grey frames, one window, windows touching the edge, a one-pixel size and a height kept by
+    aspect; None (the caller resizes each crop) for no size, an enlargement, no windows, a window past the edge
+    or an image that is not one frame. A stretched window warns once with where it came from."""
+    import famcli.infra.progress
+    from famcli.camera import aspect_change
+    from famcli.features.raw import resized_windows
+
+    said = []
+    monkeypatch.setattr(famcli.infra.progress, "warn", said.append)
+    monkeypatch.setattr(famcli.infra.progress, "_warned", set())
+    rng = np.random.default_rng(13)
+    colour = rng.integers(0, 256, (30, 50, 3), dtype=np.uint8)
+    for image in (colour, cv2.cvtColor(colour, cv2.COLOR_RGB2GRAY)):
+        grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+        for starts, width_px, size in ((np.arange(0, 31, 3), 20, (8, 12)),  # 20/8 = 2.5: strips
+                                       (np.arange(0, 31, 2), 20, (7, 11)),  # overlap weights
+                                       (np.array([5]), 20, (6, 9)), (np.array([0, 30]), 20, (1, 1)),
+                                       (np.array([2, 29]), 21, (7, None))):
+            got = resized_windows(image, starts, width_px, size)
+            out = (size[0], size[1] or round(size[0] * 30 / width_px))
+            want = np.stack([cv2.resize(grey[:, x0:x0 + width_px], out, interpolation=cv2.INTER_AREA)
+                             .reshape(out[1], out[0]) for x0 in starts])
+            assert got is not None and got.dtype == np.uint8 and got.tobytes() == want.tobytes(), (starts, size)
+    stretched = [aspect_change((20, 30), s) for s in ((8, 12), (7, 11), (6, 9), (1, 1))]
+    assert stretched[0] is None and stretched[3]  # 8x12 keeps 20x30's shape, 1x1 does not
+    assert said == ["representation: " + s for s in stretched if s]  # once per shape, not once per frame
+    for image, starts, width_px, size in ((colour, np.arange(3), 20, None), (colour, np.arange(3), 20, (24, 30)),
+                                          (colour, np.array([], int), 20, (8, 12)), (colour, np.array([31]), 20, (8, 12)),
+                                          (colour, np.array([-1]), 20, (8, 12)), (colour, np.arange(3), 20, (0, 12)),
+                                          (colour, np.arange(3), 20, (8, 0)), (colour[None], np.arange(3), 20, (8, 12))):
+        assert resized_windows(image, starts, width_px, size) is None, (image.shape, starts, size)
+
+
 def test_batched_area_resize_is_opencvs_resize_of_each_crop():
     """Every window shrunk in one batch equals cv2.resize(crop, INTER_AREA) byte for byte: random frames, window
     widths, output sizes (fractional factors either way, one whole), even and uneven starts, flat frames."""
@@ -409,13 +444,14 @@ def test_batched_area_resize_is_opencvs_resize_of_each_crop():
     assert checked > 100
     frame = rng.integers(0, 256, (6, 20), dtype=np.uint8)
     for width_px, size, batched in (((8, (4, 3), False)), (9, (3, 2), False),  # whole factors both ways
-                                    (8, (4, 4), True), (8, (3, 3), True),  # whole one way only: the overlap path
+                                    (8, (4, 4), True), (8, (3, 3), True), (5, (2, 3), True),  # whole one way only
                                     (8, (10, 3), False), (8, (0, 3), False), (8, (4, 0), False)):  # no shrinking
-        got = area_resize_windows(frame, np.arange(3), width_px, size)
-        assert (got is not None) == batched, (width_px, size)
-        if batched:
-            want = [cv2.resize(frame[:, x0:x0 + width_px], size, interpolation=cv2.INTER_AREA) for x0 in range(3)]
-            assert got.tobytes() == np.stack(want).tobytes()
+        for starts in (np.arange(3), np.array([2, 2, 5]), np.array([4, 4, 4])):  # windows twice: no even step
+            got = area_resize_windows(frame, starts, width_px, size)
+            assert (got is not None) == batched, (width_px, size)
+            if batched:
+                want = [cv2.resize(frame[:, x0:x0 + width_px], size, interpolation=cv2.INTER_AREA) for x0 in starts]
+                assert got.tobytes() == np.stack(want).tobytes()
 
 
 def test_batched_sobel_column_sums_are_opencvs():

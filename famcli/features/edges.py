@@ -47,17 +47,15 @@ def _column_sums_batch(small: np.ndarray) -> np.ndarray:
     integer arithmetic gives the float sums exactly. The border is OpenCV's BORDER_REFLECT_101: the first and
     last columns' Gx is 0, and the rows above the first and below the last are the second and the last but one.
     """
-    n, h, w = small.shape
+    n, _, w = small.shape
     out = np.zeros((n, w), dtype=np.float32)
     if w < 3:
         return out
     g = small.astype(np.int32)
     d = g[:, :, 2:] - g[:, :, :-2]  # the x-difference [-1 0 1] of the inner columns
-    if h > 1:
-        d = np.pad(d, ((0, 0), (1, 1), (0, 0)), mode="reflect")  # numpy's "reflect" is REFLECT_101
-        gx = d[:, :-2] + 2 * d[:, 1:-1] + d[:, 2:]  # the smoothing [1 2 1] down the rows
-    else:
-        gx = 4 * d  # one row: both neighbours are the row itself
+    # numpy's "reflect" is REFLECT_101, and of one row it makes three copies, as OpenCV does
+    d = np.pad(d, ((0, 0), (1, 1), (0, 0)), mode="reflect")
+    gx = d[:, :-2] + 2 * d[:, 1:-1] + d[:, 2:]  # the smoothing [1 2 1] down the rows
     out[:, 1:-1] = np.abs(gx).sum(axis=1)
     return out
 
