@@ -21,7 +21,9 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def quick_results(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce") / "results"
-    run(out, quick=True)
+    # one process: the suite's two workers already fill both cores, and worker processes would add their
+    # start-up (7 CPU-seconds of 64, measured) for nothing; the results do not depend on it (run's docstring)
+    run(out, quick=True, n_jobs=1)
     return out
 
 
