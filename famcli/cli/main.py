@@ -130,6 +130,20 @@ def _exit_if_signalled() -> None:
         sys.exit(128 + _signalled[0])
 
 
+def _quiet_after_a_signal(previous_hook):
+    """A ``threading.excepthook`` that drops what pools' threads raise while a signal tears them down.
+
+    On SIGTERM/SIGINT the main thread unwinds and joblib's worker pool shuts down under its own manager thread,
+    which can fail mid-hand-off (loky: ``KeyError`` of a work item already cancelled) and print a traceback
+    after the one ``Error: aborted`` line. Only then is it dropped; a thread that fails in a run no signal
+    stopped is a bug and keeps Python's report.
+    """
+    def hook(args) -> None:
+        if not _signalled:
+            previous_hook(args)
+    return hook
+
+
 def _install_signal_handlers() -> dict:
     """SIGTERM raises _Terminated, SIGINT KeyboardInterrupt (unless ignored); returns the handlers replaced."""
     previous = {}
@@ -245,7 +259,12 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     debug = _wants_debug(argv, command)
     _signalled.clear()
     previous_handlers = _install_signal_handlers()
+    import threading
     import warnings
+
+    previous_thread_hook = threading.excepthook
+    if not debug:
+        threading.excepthook = _quiet_after_a_signal(previous_thread_hook)
 
     previous_showwarning = warnings.showwarning
     if not debug:
@@ -308,6 +327,8 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
     finally:
         warnings.showwarning = previous_showwarning
         _restore_signal_handlers(previous_handlers)
+        if not _signalled:  # after a signal the pool's threads may still fail while the process exits
+            threading.excepthook = previous_thread_hook
 
 
 if __name__ == "__main__":

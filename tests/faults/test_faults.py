@@ -110,6 +110,45 @@ def test_sigterm_stops_a_parallel_sweep_and_its_workers(case):
                 and Path(f"/proc/{w}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"], "workers outlived the sweep"
 
 
+# A command whose pool thread fails while the main thread runs, as loky's manager thread did once in CI after
+# the SIGTERM above (KeyError of a cancelled work item, printed after "Error: aborted"): with SIG set, the
+# command signals itself first, so the thread fails during the abort.
+_THREAD_FAILS = """
+import os, signal, sys, threading, click
+from famcli.cli.main import main
+
+@click.command()
+def cmd():
+    fail = threading.Event()
+    def pool():
+        fail.wait()
+        raise KeyError(1)
+    thread = threading.Thread(target=pool, name="ExecutorManagerThread")
+    thread.start()
+    try:
+        if os.environ.get("SIG"):
+            os.kill(os.getpid(), signal.SIGTERM)
+            threading.Event().wait(5)
+    finally:
+        fail.set()
+        thread.join()
+
+main([], command=cmd)
+"""
+
+
+@pytest.mark.parametrize("signalled", [True, False], ids=["after-sigterm", "no-signal"])
+def test_a_pool_thread_failing_during_an_abort_prints_no_traceback(signalled):
+    import sys
+
+    env = {**os.environ, "SIG": "1" if signalled else ""}
+    proc = subprocess.run([sys.executable, "-c", _THREAD_FAILS], capture_output=True, text=True, env=env, timeout=60)
+    if signalled:
+        assert (proc.returncode, proc.stderr) == (143, "Error: aborted\n")
+    else:  # a thread that fails in a run no signal stopped is a bug: Python's report stays
+        assert proc.returncode == 0 and "Traceback" in proc.stderr and "KeyError: 1" in proc.stderr
+
+
 def test_killed_run_leaves_a_temporary_that_the_next_run_removes(case):
     before = hashes(*inputs(case))
     result = signal_mid_run(["extract", "panorama", "pano.png", "-o", "X", *LONG_EXTRACT], case, "X", signal.SIGKILL)
