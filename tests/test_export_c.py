@@ -402,6 +402,82 @@ def test_uint8_export_chooses_the_same_windows(cli, tmp_path, cc, photo_room_fra
     assert differ <= 0.01 * frames, f"{differ} of {frames} frames chose another window with --uint8"
 
 
+# Each window's familiarity from the window step (ranked in float32, then exact for the views it cannot rule
+# out) against PREFIX_familiarity of PREFIX_encode_window, the full double loop over every stored view.
+_FULL_LOOP_DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "NAME_model.h"
+int main(int argc, char **argv)
+{
+    int w, h, maxval, a, n, i, ch;
+    char kind;
+    FILE *f = fopen(argv[1], "rb");
+    unsigned char *px;
+    NAME_decision d;
+    void *work;
+    double *cand;
+    float *v = malloc(UPPER_VECTOR_LEN * sizeof(float));
+    if (f == NULL || fscanf(f, "P%c %d %d %d", &kind, &w, &h, &maxval) != 4 || fgetc(f) == EOF) return 2;
+    ch = kind == '6' ? 3 : 1;
+    px = malloc((size_t)w * h * ch);
+    if (fread(px, 1, (size_t)w * h * ch, f) != (size_t)w * h * ch) return 2;
+    work = malloc(UPPER_WORK_BYTES(w, h));
+    n = NAME_window_count(w, 1);
+    cand = malloc((size_t)n * sizeof(double));
+    if (NAME_window_step(px, w, h, ch, 90.0, 1, &d, cand, work)) return 3;
+    for (i = 0; i < n; i++) printf("%.17g ", cand[i]);
+    printf("\n");
+    for (a = 2; a < argc; a++) {
+        if (NAME_encode_window(px, w, h, ch, atoi(argv[a]), d.window_width, v, work)) return 4;
+        printf("%.17g ", NAME_familiarity(v));
+    }
+    printf("\n");
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("uint8", [False, True], ids=["float32", "uint8"])
+def test_window_step_familiarities_are_the_full_double_loops(cli, tmp_path, cc, panorama_frames, uint8):
+    """Every window's familiarity from the window step equals the full double loop's, to the last bit: on real
+    frames, and on a memory of near ties (the query itself, shifted and with ±1 grey levels on a few pixels), whose
+    SSDs differ far less than the float32 ranking can resolve, so the exact recheck alone decides."""
+    from famcli.homing.strategies import WindowStrategy
+    from famcli.model import load_model
+
+    train, query = panorama_frames
+    rng = np.random.default_rng(21)
+    bright = rng.integers(200, 256, (CAM.height, CAM.width, 3)).astype(np.int16)  # |x|² ≈ 640 for 792 values
+    near = []
+    for k in range(40):  # views a grey level or two from a bright frame at a few pixels, at various shifts
+        img = np.roll(bright, int(rng.integers(-2, 3)), axis=1)
+        ys, xs = rng.integers(0, CAM.height, 3), rng.integers(0, CAM.width, 3)
+        img[ys, xs] -= rng.integers(1, 3, (3, 1))
+        near.append(img.astype(np.uint8))
+    query = np.concatenate([bright.astype(np.uint8)[None], query])
+    # SSDs a few (1/255)² apart beside float32 steps of |x|²·2⁻²⁴ ≈ 4·10⁻⁵: the ranking cannot order them
+    for name, stored, size in (("pf", train, "16x12"), ("nt", np.stack(near), "22x36")):
+        name += "u" if uint8 else ""
+        ds = _dataset(tmp_path / f"{name}-route", stored)
+        mem, out = tmp_path / f"{name}.npz", tmp_path / f"{name}-c"
+        assert cli("--quiet", "build-memory", ds, "-o", mem, "--representation", "raw", "--raw-size", size,
+                   "--crop", "centre-third").exit_code == 0
+        r = cli("--quiet", "export", "c", mem, "-o", out, "--name", name, *(["--uint8"] if uint8 else []))
+        assert r.exit_code == 0, r.stderr
+        (out / "full.c").write_text(_FULL_LOOP_DRIVER.replace("NAME", name).replace("UPPER", name.upper()))
+        build = subprocess.run([cc, *CFLAGS, "full.c", f"{name}_model.c", "-lm", "-o", "full"], cwd=out,
+                               capture_output=True, text=True)
+        assert build.returncode == 0, build.stderr
+        starts, _ = WindowStrategy(1).windows(CAM, load_model(mem).crop_bounds(CAM.width))
+        for i, img in enumerate(query):
+            f = _write_ppm(tmp_path / f"{name}-q{i}.ppm", img)
+            run = subprocess.run([str(out / "full"), str(f), *map(str, starts)], capture_output=True, text=True)
+            assert run.returncode == 0, run.stderr
+            step, full = (line.split() for line in run.stdout.splitlines())
+            assert len(step) == len(full) == len(starts) and step == full, (name, i)
+
+
 def test_duplicate_textons_send_ties_to_the_first_in_python_and_in_c(cli, tmp_path, cc, panorama_frames):
     """A dictionary may hold the same texton twice (features/textons.py allows it): every patch nearest to
     it is counted at the lower index, by the library and by the exported C alike."""
@@ -462,7 +538,8 @@ def test_generated_c_describes_raw_and_edges_models():
             assert f"#define T_REPRESENTATION {rep_id} /* {kind} */" in header
             assert "#define T_MEMORY 1 /* perfect */" in header and f"#define T_VECTOR_LEN {length}\n" in header
             assert f" * model: {kind} 8x6{' z-scored' if z else ''}, perfect memory of 5 views, float32\n" in header
-            assert f" * model data: {5 * length * 4:,} bytes of static const arrays\n" in header  # 5 float32 vectors
+            # 5 float32 vectors, each one's |v|² and the largest |v|² and |v| in double (the window step's ranking)
+            assert f" * model data: {5 * length * 4 + 5 * 8 + 16:,} bytes of static const arrays\n" in header
             assert "area-averaging resize of a window to 8x6 (OpenCV's INTER_AREA for uint8)" in source
             if kind == "raw":
                 note = ", z-scored (mean 0, s.d. 1, in double)" if z else ""
@@ -526,15 +603,16 @@ def test_generated_c_describes_texton_models_and_seeds_the_sampler_modulo_2_64()
     header, source = _texts(_fitted(TextonHistogram(grey)))
     assert "a 3x3 patch of the greyscale image" in source
     assert "the patches whose corner lies in it (all patches, as the thesis), divided by their number" in source
-    # the data: 5 stored histograms of 4 bins, and the dictionary (4 textons of 9 values and an offset each)
-    assert f" * model data: {5 * 4 * 4 + 4 * 4 * (9 + 1):,} bytes of static const arrays\n" in header
+    # the data: 5 stored histograms of 4 bins with their |v|² (and the largest |v|² and |v|), the dictionary
+    # (4 textons of 9 values and an offset each)
+    assert f" * model data: {5 * 4 * 4 + 5 * 8 + 16 + 4 * 4 * (9 + 1):,} bytes of static const arrays\n" in header
     rgb = TextonDictionary.from_textons(np.random.default_rng(2).random((6, 27)), patch_size=3, gray=False)
     for seed, c_seed in ((5, 5), (2 ** 64 + 3, 3), (-1, 2 ** 64 - 1)):  # the sampler's initseq is the seed mod 2⁶⁴
         header, source = _texts(_fitted(TextonHistogram(rgb, patches_per_image=20, random_state=seed)))
         assert "a 3x3 patch of the RGB image" in source
         assert f"20 patches sampled as famcli samples them (pcg32-first-distinct, seed {seed})" in source
         assert f"static const uint64_t SAMPLE_SEED = {c_seed}u;" in source
-        assert f" * model data: {5 * 6 * 4 + 6 * 4 * (27 + 1):,} bytes of static const arrays\n" in header
+        assert f" * model data: {5 * 6 * 4 + 5 * 8 + 16 + 6 * 4 * (27 + 1):,} bytes of static const arrays\n" in header
 
 
 def test_uint8_codes_are_the_nearest_also_for_float32_values():
@@ -611,9 +689,10 @@ def test_c_prefixes_crop_fractions_data_sizes_and_exact_weights():
                             ("centre-third", "1, CROP_Q0 = 3, CROP_P1 = 2, CROP_Q1 = 3")):
         _, source = _texts(_fitted(make_representation("raw", size=(4, 3)), crop=crop))
         assert f"static const long long CROP_P0 = {fractions};" in source
-    # data sizes: 5 stored views of 12 values, 4 bytes each as float32, 1 as uint8 codes
+    # data sizes: 5 stored views of 12 values, 4 bytes each as float32 (with |v|² a view and the largest |v|² and
+    # |v|, in double), 1 as uint8 codes
     model = _fitted(make_representation("raw", size=(4, 3)))
-    assert " * model data: 240 bytes of static const arrays\n" in _texts(model)[0]
+    assert " * model data: 296 bytes of static const arrays\n" in _texts(model)[0]
     assert " * model data: 60 bytes of static const arrays\n" in _texts(model, uint8=True)[0]
     # Infomax weights are float64; the C's float literals read back as their float32 values exactly, also for a
     # weight whose 9-digit float64 decimal would read back as the neighbouring float32

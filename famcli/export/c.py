@@ -90,6 +90,12 @@ def _floats(values: np.ndarray, per_line: int = 8) -> str:
     return "    " + ",\n    ".join(lines) if lines else "    0.0f"
 
 
+def _doubles(values: np.ndarray, per_line: int = 4) -> str:
+    """float64 values as C literals that read back exactly (Python's shortest round-trip repr)."""
+    items = [repr(float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
+    return "    " + ",\n    ".join(", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line))
+
+
 def _crop_fractions(crop) -> tuple[int, int, int, int]:
     if crop is None:
         return 0, 1, 1, 1
@@ -287,6 +293,14 @@ def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     data, nbytes, kind = _array("STORED_", f"the {n} stored views", vectors, P, "STORED", uint8)
     data += (f"#define STORED_UINT8 {int(uint8)}\n#define STORED_TYPE {'unsigned char' if uint8 else 'float'}\n"
              + ("#define STORED_OFFSET STORED__OFFSET\n#define STORED_SCALE STORED__SCALE\n" if uint8 else ""))
+    if not uint8:  # the window step ranks views by |v|² − 2 x·v (templates/perfect.c)
+        norm2 = np.square(vectors.astype(np.float64)).sum(axis=1)  # squares of float32 are exact in float64
+        data += (f"/* |v_i|^2 of each stored view in double, and the largest |v|^2 and |v| (rounded up: the ranking's "
+                 f"error bound) */\nstatic const double STORED_NORM2_[] = {{\n{_doubles(norm2)}\n}};\n"
+                 + _size_check("STORED_NORM2_", f"(size_t){n}u")
+                 + f"static const double STORED_NORM2_MAX = {float(norm2.max() * (1 + 1e-15))!r}, "
+                 f"STORED_NORM_MAX = {float(np.sqrt(norm2.max()) * (1 + 1e-15))!r};\n")
+        nbytes += 8 * n + 16
     code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
     scratch = _align8(4 * _CHUNK * n) + _align8(4 * _CHUNK * d) * uint8  # a chunk's float32 SSDs (and queries as codes)
     return {"data": data, "code": code, "defines": [f"#define {P.upper()}_N_STORED {n}"], "bytes": nbytes,

@@ -3,9 +3,11 @@
  * The window step ranks the views in float32 first, two windows at a time against blocks of 16 views
  * (then 4, then 1): the views are stored value-major (value j of every view, then value j + 1), so the
  * inner loop runs across views (one sequential sum per view, in four-lane vectors on SSE and NEON, which
- * reassociate nothing) and each block is read once per pair. Then the exact double SSD of every
- * view the float32 sums cannot tell from the best, by their error bound (Higham's gamma_n, and the
- * rounding of the query's codes for uint8 views): the result is the double minimum of the full double
+ * reassociate nothing) and each block is read once per pair. float32 views are ranked by
+ * |x|^2 - 2 x.v + |v|^2 (a multiply and an add per value, not a subtraction, a multiply and an add;
+ * |v|^2 in double from the model), uint8 views by the SSD of the query's codes. Then the exact double SSD
+ * of every view the float32 sums cannot tell from the best, by their error bound (Higham's gamma_n, and
+ * the rounding of the query's codes for uint8 views): the result is the double minimum of the full double
  * loop, to the last bit. */
 
 /* The exact SSD of view i, in double, in index order. */
@@ -43,6 +45,7 @@ static double exact_familiarity(const float *vector, void *scratch)
 #define STORED_F4(p) f4_load(p)
 #endif
 
+#if STORED_UINT8
 /* The float32 SSDs of two queries x, y to views [i0, i0 + 16) into sx, sy: four lanes of four views,
  * each view's sum in value order (the views' values read once for both). */
 static void ssd32_16(const float *x, const float *y, int i0, float *sx, float *sy)
@@ -113,7 +116,93 @@ static void ssd32_all(const float *q, int count, float *s32)
 #endif
     }
 }
+#else
+/* The float32 dot products of two queries x, y with views [i0, i0 + 16) into sx, sy: four lanes of four
+ * views, each view's sum in value order (the views' values read once for both). */
+static void dot32_16(const float *x, const float *y, int i0, float *sx, float *sy)
+{
+    const float *v = STORED_ + i0;
+    f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0, b0 = a0, b1 = a0, b2 = a0, b3 = a0;
+    int j;
+    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, v += ${P_UP}_N_STORED) {
+        f4 xj = f4_set(x[j]), yj = f4_set(y[j]), v0 = f4_load(v), v1 = f4_load(v + 4), v2 = f4_load(v + 8),
+           v3 = f4_load(v + 12);
+        a0 = F4_ADD(a0, F4_MUL(xj, v0));
+        a1 = F4_ADD(a1, F4_MUL(xj, v1));
+        a2 = F4_ADD(a2, F4_MUL(xj, v2));
+        a3 = F4_ADD(a3, F4_MUL(xj, v3));
+        b0 = F4_ADD(b0, F4_MUL(yj, v0));
+        b1 = F4_ADD(b1, F4_MUL(yj, v1));
+        b2 = F4_ADD(b2, F4_MUL(yj, v2));
+        b3 = F4_ADD(b3, F4_MUL(yj, v3));
+    }
+    f4_store(sx + i0, a0); f4_store(sx + i0 + 4, a1); f4_store(sx + i0 + 8, a2); f4_store(sx + i0 + 12, a3);
+    f4_store(sy + i0, b0); f4_store(sy + i0 + 4, b1); f4_store(sy + i0 + 8, b2); f4_store(sy + i0 + 12, b3);
+}
 
+/* The same for views [i0, i0 + 4). */
+static MAYBE_UNUSED void dot32_4(const float *x, const float *y, int i0, float *sx, float *sy)
+{
+    const float *v = STORED_ + i0;
+    f4 a = f4_set(0.0f), b = a;
+    int j;
+    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, v += ${P_UP}_N_STORED) {
+        f4 w = f4_load(v);
+        a = F4_ADD(a, F4_MUL(f4_set(x[j]), w));
+        b = F4_ADD(b, F4_MUL(f4_set(y[j]), w));
+    }
+    f4_store(sx + i0, a);
+    f4_store(sy + i0, b);
+}
+
+/* The same for view i alone. */
+static MAYBE_UNUSED float dot32_1(const float *x, int i)
+{
+    float acc = 0.0f;
+    int j;
+    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) acc += x[j] * STORED_[(size_t)j * ${P_UP}_N_STORED + (size_t)i];
+    return acc;
+}
+
+/* The float32 dot products of `count` queries (rows of VECTOR_LEN at q) with every view, rows of N_STORED
+ * into s32. */
+static void dot32_all(const float *q, int count, float *s32)
+{
+    int c, i;
+    for (c = 0; c < count; c += 2) { /* in pairs; an odd last query is paired with itself */
+        const float *x = q + (size_t)c * ${P_UP}_VECTOR_LEN, *y = c + 1 < count ? x + ${P_UP}_VECTOR_LEN : x;
+        float *sx = s32 + (size_t)c * ${P_UP}_N_STORED, *sy = c + 1 < count ? sx + ${P_UP}_N_STORED : sx;
+        for (i = 0; i + 16 <= ${P_UP}_N_STORED; i += 16) dot32_16(x, y, i, sx, sy);
+#if ${P_UP}_N_STORED % 16 >= 4
+        for (; i + 4 <= ${P_UP}_N_STORED; i += 4) dot32_4(x, y, i, sx, sy);
+#endif
+#if ${P_UP}_N_STORED % 4
+        for (; i < ${P_UP}_N_STORED; i++) {
+            sx[i] = dot32_1(x, i);
+            sy[i] = dot32_1(y, i);
+        }
+#endif
+    }
+}
+
+/* A bound E on |(|v_i|^2 - 2 x.v_i) - (SSD_i - |x|^2)| for every view i, with |x|^2 = nx (the exact loop's SSD,
+ * x.v_i the float32 dot product): the float32 sum of n products is within gamma_n sum_j |x_j v_j| <=
+ * gamma_n |x| |v_i| of x.v_i (Cauchy-Schwarz), twice that in the SSD; the double terms (|x|^2 summed in order,
+ * |v|^2, the two operations and the exact loop's own rounding) within (n + 8) 2^-52 (|x|^2 + |v|^2 + 2 |x.v|);
+ * products below float32's normal range add at most 2^-126 each. One bound for all views, from the largest
+ * |v| (STORED_NORM_MAX, rounded up): views are ranked by |v_i|^2 - 2 x.v_i, and every view within 2E of the
+ * smallest gets its exact SSD. */
+static double ranking_slack(double nx)
+{
+    const double u = 5.9604644775390625e-08, n = ${P_UP}_VECTOR_LEN; /* 2^-24 */
+    const double g = n * u / (1.0 - n * u), rx = sqrt(nx);
+    return 1.01 * (2.0 * g * rx * STORED_NORM_MAX + 2.0 * n * 1.2e-38)
+           + (n + 8.0) * 2.220446049250313e-16 * (nx + STORED_NORM2_MAX + 2.01 * rx * STORED_NORM_MAX);
+}
+
+#endif
+
+#if STORED_UINT8
 /* The float32 ranking's error: |ssd32 - SSD| <= G S + 2 sqrt(S) A + A^2 (+ underflow), S the SSD, A the
  * 2-norm of the query codes' own rounding (0 for float32 views); 1 % added for the bound's own rounding. */
 static double ranking_error(double s, double a)
@@ -123,6 +212,7 @@ static double ranking_error(double s, double a)
     double g = n * u / (1.0 - n * u);
     return 1.01 * (g * s + 2.0 * sqrt(s) * a + a * a) + ${P_UP}_VECTOR_LEN * 1.2e-38 * 4.0;
 }
+#endif
 
 /* Exact familiarities of `count` encoded windows (rows of VECTOR_LEN at X); scratch: the memory's part of the
  * work buffer (its size: famcli/export/c.py). */
@@ -147,9 +237,6 @@ static void fast_familiarities(const float *X, int count, void *scratch, double 
         }
         a[c] = 4.0 * 5.9604644775390625e-08 * sqrt(a[c]);
     }
-#else
-    const float *q = X; /* float32 views: the queries as they are (a = 0) */
-#endif
     ssd32_all(q, count, s32);
     for (c = 0; c < count; c++) {
         const float *row = s32 + (size_t)c * ${P_UP}_N_STORED;
@@ -158,27 +245,32 @@ static void fast_familiarities(const float *X, int count, void *scratch, double 
         for (i = 1; i < ${P_UP}_N_STORED; i++)
             if (row[i] < min32) min32 = row[i];
         /* every view whose float32 SSD may be within its error of the smallest gets its exact SSD */
-#if STORED_UINT8
         threshold = (double)min32 + ranking_error((double)min32, a[c]);
-#else
-        { /* the error is linear in s here, so "s - error(s) <= threshold" is s <= threshold / (1 - 1.01 g)
-           * (taken a little larger, a superset, for the division's rounding) */
-            const double u = 5.9604644775390625e-08, n = ${P_UP}_VECTOR_LEN + 3.0;
-            threshold = (double)min32 + ranking_error((double)min32, 0.0);
-            threshold = (threshold + ${P_UP}_VECTOR_LEN * 1.2e-38 * 4.0) / (1.0 - 1.01 * (n * u / (1.0 - n * u)));
-            threshold *= 1.0 + 1e-12;
-        }
-#endif
         for (i = 0; i < ${P_UP}_N_STORED; i++) {
             double ssd;
-#if STORED_UINT8
             if ((double)row[i] - ranking_error((double)row[i], a[c]) > threshold) continue;
-#else
-            if ((double)row[i] > threshold) continue;
-#endif
             ssd = ssd_exact(X + (size_t)c * ${P_UP}_VECTOR_LEN, i);
             if (ssd < best) best = ssd;
         }
+#else
+    dot32_all(X, count, s32);
+    for (c = 0; c < count; c++) {
+        const float *x = X + (size_t)c * ${P_UP}_VECTOR_LEN, *row = s32 + (size_t)c * ${P_UP}_N_STORED;
+        double nx = 0.0, least = HUGE_VAL, best = HUGE_VAL, limit;
+        int j;
+        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++) nx += (double)x[j] * (double)x[j];
+        for (i = 0; i < ${P_UP}_N_STORED; i++) {
+            double t = STORED_NORM2_[i] - 2.0 * (double)row[i];
+            if (fabsf(row[i]) <= FLT_MAX && t < least) least = t;
+        }
+        limit = least + 2.0 * ranking_slack(nx);
+        for (i = 0; i < ${P_UP}_N_STORED; i++) { /* a view that is not finite, or within 2E: its exact SSD */
+            double ssd;
+            if (STORED_NORM2_[i] - 2.0 * (double)row[i] > limit && fabsf(row[i]) <= FLT_MAX) continue;
+            ssd = ssd_exact(x, i);
+            if (ssd < best) best = ssd;
+        }
+#endif
         scores[c] = 0.0 - best;
         errors[c] = 0.0;
     }
