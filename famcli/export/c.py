@@ -295,11 +295,12 @@ def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
              + ("#define STORED_OFFSET STORED__OFFSET\n#define STORED_SCALE STORED__SCALE\n" if uint8 else ""))
     if not uint8:  # the window step ranks views by |v|² − 2 x·v (templates/perfect.c)
         norm2 = np.square(vectors.astype(np.float64)).sum(axis=1)  # squares of float32 are exact in float64
-        data += (f"/* |v_i|^2 of each stored view in double, and the largest |v|^2 and |v| (rounded up: the ranking's "
-                 f"error bound) */\nstatic const double STORED_NORM2_[] = {{\n{_doubles(norm2)}\n}};\n"
+        # the largest |v|² and |v| enter only the error bound, whose 1 % margin covers their rounding
+        data += (f"/* |v_i|^2 of each stored view in double, and the largest |v|^2 and |v| (the ranking's error "
+                 f"bound) */\nstatic const double STORED_NORM2_[] = {{\n{_doubles(norm2)}\n}};\n"
                  + _size_check("STORED_NORM2_", f"(size_t){n}u")
-                 + f"static const double STORED_NORM2_MAX = {float(norm2.max() * (1 + 1e-15))!r}, "
-                 f"STORED_NORM_MAX = {float(np.sqrt(norm2.max()) * (1 + 1e-15))!r};\n")
+                 + f"static const double STORED_NORM2_MAX = {float(norm2.max())!r}, "
+                 f"STORED_NORM_MAX = {float(np.sqrt(norm2.max()))!r};\n")
         nbytes += 8 * n + 16
     code = _template("perfect.c").substitute(P=P, P_UP=P.upper(), n_stored=n)
     scratch = _align8(4 * _CHUNK * n) + _align8(4 * _CHUNK * d) * uint8  # a chunk's float32 SSDs (and queries as codes)

@@ -190,8 +190,8 @@ static void dot32_all(const float *q, int count, float *s32)
  * gamma_n |x| |v_i| of x.v_i (Cauchy-Schwarz), twice that in the SSD; the double terms (|x|^2 summed in order,
  * |v|^2, the two operations and the exact loop's own rounding) within (n + 8) 2^-52 (|x|^2 + |v|^2 + 2 |x.v|);
  * products below float32's normal range add at most 2^-126 each. One bound for all views, from the largest
- * |v| (STORED_NORM_MAX, rounded up): views are ranked by |v_i|^2 - 2 x.v_i, and every view within 2E of the
- * smallest gets its exact SSD. */
+ * |v| (STORED_NORM_MAX; the 1 % covers its rounding): views are ranked by |v_i|^2 - 2 x.v_i, and every view
+ * within 2E of the smallest gets its exact SSD. */
 static double ranking_slack(double nx)
 {
     const double u = 5.9604644775390625e-08, n = ${P_UP}_VECTOR_LEN; /* 2^-24 */
