@@ -114,6 +114,13 @@ def float32_mac_rate(quick: bool = False) -> float:
     return 256 ** 3 / t
 
 
+def rate_note(rates: list[float]) -> str:
+    """How each case's floor rate was chosen: the larger of the measurements just before and just after it."""
+    return (f"measured before the first case and after each, {min(rates) / 1e9:.1f}–{max(rates) / 1e9:.1f} G "
+            "multiply-adds/s in this run; each case's floor takes the larger of the two measurements beside it, "
+            "because this shared machine's speed moves between runs and within one")
+
+
 def _python_step_s(strategy, model, frame, cam) -> float:
     strategy.decide_image(frame, cam, model)  # warm-up (caches)
     t0 = time.process_time()
@@ -156,25 +163,28 @@ def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
     if cc is None:
         table.notes.append("no C compiler (cc) on PATH: nothing measured")
         return table
-    rate = float32_mac_rate(quick)
+    rates = [float32_mac_rate(quick)]
     cases = models(pano, quick)
-    sizes: list[str] = []
+    measured = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, (label, model, query, cam, repeat) in enumerate(cases):
             frames = query[:4] if quick else query
             folder = Path(tmp) / f"case{i}"
             folder.mkdir(exist_ok=True)
-            c_s, py_s, nbytes, work = _step_s(model, frames, cam, folder, cc, repeat)
-            macs, windows = _step_macs(model, cam)
-            floor = macs / rate
-            table.add(label, f"C {1e3 * c_s:.3g} ms/step", f"Python {1e3 * py_s:.3g} ms/step",
-                      f"C ÷ Python {c_s / py_s:.2f}; C ÷ floor {c_s / floor:.1f}; Python ÷ floor {py_s / floor:.1f}",
-                      "C ≤ Python, C ≤ 3× floor", c_s <= py_s and c_s <= 3 * floor)
-            sizes.append(f"{label}: {windows}, floor {1e3 * floor:.3g} ms ({macs:,} multiply-adds); model data "
-                         f"{nbytes:,} bytes (float32), work buffer {work:,} bytes")
+            measured.append((label, model, cam, *_step_s(model, frames, cam, folder, cc, repeat)))
+            rates.append(float32_mac_rate(quick=True))
+    sizes: list[str] = []
+    for i, (label, model, cam, c_s, py_s, nbytes, work) in enumerate(measured):
+        macs, windows = _step_macs(model, cam)
+        floor = macs / max(rates[i], rates[i + 1])  # the rate measured beside this case
+        table.add(label, f"C {1e3 * c_s:.3g} ms/step", f"Python {1e3 * py_s:.3g} ms/step",
+                  f"C ÷ Python {c_s / py_s:.2f}; C ÷ floor {c_s / floor:.1f}; Python ÷ floor {py_s / floor:.1f}",
+                  "C ≤ Python, C ≤ 3× floor", c_s <= py_s and c_s <= 3 * floor)
+        sizes.append(f"{label}: {windows}, floor {1e3 * floor:.3g} ms ({macs:,} multiply-adds); model data "
+                     f"{nbytes:,} bytes (float32), work buffer {work:,} bytes")
     table.notes += sizes
-    table.notes.append(f"floor: the step's multiply-adds at this machine's single-thread float32 rate, "
-                       f"{rate / 1e9:.1f} G multiply-adds/s (a 256×256 by 256×256 sgemm, one BLAS thread); "
+    table.notes.append(f"floor: the step's multiply-adds at this machine's single-thread float32 rate (a 256×256 by "
+                       f"256×256 sgemm, one BLAS thread; {rate_note(rates)}); "
                        f"multiply-adds: windows × values × stored views (or units), plus the encoding "
                        f"(raw, edges: windows × window pixels; textons: frame patches × K × patch values; HSV: pixels)")
     table.notes.append(f"processor time per step, medians over {4 if quick else 24} frames (8 at 240×160); "

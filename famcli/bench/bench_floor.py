@@ -54,26 +54,28 @@ def _per_frame_s(strategy, model, frames, cam, repeat: int) -> tuple[float, floa
 
 
 def run(quick: bool = False, data_dir: Path | None = None) -> BenchTable:
-    from famcli.bench.bench_export import _step_macs, float32_mac_rate, models
+    from famcli.bench.bench_export import _step_macs, float32_mac_rate, models, rate_note
     from famcli.bench.bench_panorama import load_panorama
     from famcli.homing.strategies import WindowStrategy
 
     pano, origin = load_panorama(data_dir)
-    rate = float32_mac_rate(quick)
+    rates = [float32_mac_rate(quick)]
     table = BenchTable(f"Python window step against its floor, 1 and 2 threads (memories of 200 views of {origin})")
     strategy = WindowStrategy(1)
+    measured = []
     for label, model, query, cam, _ in models(pano, quick):
         frames = query[:4] if quick else query
-
-        t1, t2 = _per_frame_s(strategy, model, frames, cam, repeat=3 if quick else 7)
+        measured.append((label, model, cam, *_per_frame_s(strategy, model, frames, cam, repeat=3 if quick else 7)))
+        rates.append(float32_mac_rate(quick=True))
+    for i, (label, model, cam, t1, t2) in enumerate(measured):
         macs, windows = _step_macs(model, cam)
-        floor = macs / rate
+        floor = macs / max(rates[i], rates[i + 1])  # the rate measured beside this case
         table.add(f"{label} ({windows})", f"{1e3 * t1:.3g} ms on 1 thread, {1e3 * t2:.3g} ms on 2",
                   f"floor {1e3 * floor:.3g} ms ({macs:,} multiply-adds)",
                   f"{t1 / floor:.1f}× the floor; 2 threads {t2 / t1:.2f}× 1 thread",
                   "≤ 3× floor, 2 threads ≤ 1", t1 <= 3 * floor and t2 <= t1)
-    table.notes.append(f"floor: the step's multiply-adds at this machine's single-thread float32 rate, "
-                       f"{rate / 1e9:.1f} G multiply-adds/s (a 256×256 by 256×256 sgemm, one BLAS thread); "
+    table.notes.append(f"floor: the step's multiply-adds at this machine's single-thread float32 rate (a 256×256 by "
+                       f"256×256 sgemm, one BLAS thread; {rate_note(rates)}); "
                        "multiply-adds as in famcli export c's benchmark (windows × values × stored views or units, "
                        "plus the encoding: raw and edges windows × window pixels, textons frame patches × K × patch "
                        "values, HSV pixels). Wall time per frame, medians of alternating runs over "
