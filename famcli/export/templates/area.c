@@ -226,6 +226,24 @@ static void prepare_strips(void *work, int width, int height, int first, int ste
  * in binary: the same operations per window in the same order as resize_area, run across the windows (four
  * to a vector when they are a column apart), so each small image is byte for byte resize_area's
  * (famcli.features.area.area_resize_windows runs the same batch). */
+/* The horizontal pass of one source row s for n windows `step` columns apart: buf[x * n + w], output column x
+ * of window w, sums its cells' pixel * alpha in the table's order (OpenCV's), four windows to a vector. */
+static void horizontal_sums(const float *s, const area_tab *xtab, int nx, int step, int n, float *buf)
+{
+    int k, m, wi;
+    for (m = 0; m < VW * n; m++) buf[m] = 0.f;
+    for (k = 0; k < nx; k++) {
+        float alpha = xtab[k].alpha, *b = buf + (size_t)xtab[k].di * n;
+        const float *sk = s + xtab[k].si;
+        wi = 0;
+        if (step == 1) {
+            f4 a4 = f4_set(alpha);
+            for (; wi + 4 <= n; wi += 4) f4_store(b + wi, F4_ADD(f4_load(b + wi), F4_MUL(f4_load(sk + wi), a4)));
+        }
+        for (; wi < n; wi++) b[wi] += sk[(size_t)wi * step] * alpha;
+    }
+}
+
 static void prepare_overlaps(void *work, int width, int height, int first, int step, int n, int ww)
 {
     unsigned char *base = (unsigned char *)work;
@@ -233,7 +251,7 @@ static void prepare_overlaps(void *work, int width, int height, int first, int s
     float *buf = (float *)(base + off_bbuf(width, height)), *sum = buf + (size_t)VW * n;
     const area_tab *xtab = (const area_tab *)(base + off_xtab(width, height));
     const area_tab *ytab = (const area_tab *)(base + off_ytab(width, height));
-    int nx, ny, j, k, m, x, wi, prev_dy;
+    int nx, ny, j, m, x, wi, prev_dy;
     area_tables(work, width, height, ww, height, &nx, &ny);
     { /* the grey frame as float32 once (exact: 0-255), for four-pixel loads */
         float *g = (float *)(base + off_bgray(width, height));
@@ -246,17 +264,8 @@ static void prepare_overlaps(void *work, int width, int height, int first, int s
         const float *s = (const float *)(base + off_bgray(width, height)) + (size_t)ytab[j].si * width + first;
         float beta = ytab[j].alpha;
         int dy = ytab[j].di;
-        for (m = 0; m < VW * n; m++) buf[m] = 0.f;
-        for (k = 0; k < nx; k++) {
-            float alpha = xtab[k].alpha, *b = buf + (size_t)xtab[k].di * n;
-            const float *sk = s + xtab[k].si;
-            wi = 0;
-            if (step == 1) {
-                f4 a4 = f4_set(alpha);
-                for (; wi + 4 <= n; wi += 4) f4_store(b + wi, F4_ADD(f4_load(b + wi), F4_MUL(f4_load(sk + wi), a4)));
-            }
-            for (; wi < n; wi++) b[wi] += sk[(size_t)wi * step] * alpha;
-        }
+        if (j == 0 || ytab[j].si != ytab[j - 1].si) /* a row that straddles two output rows: its sums kept */
+            horizontal_sums(s, xtab, nx, step, n, buf);
         if (dy != prev_dy) {
             for (x = 0; x < VW; x++)
                 for (wi = 0; wi < n; wi++) {
