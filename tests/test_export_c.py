@@ -244,20 +244,24 @@ def test_hsv_and_infomax(cli, tmp_path, cc, request, frames, args):
     _check_equivalent(mem, out, "m", query, cc, tmp_path)
 
 
-@pytest.mark.parametrize("gray,memory", [(True, "perfect"), (False, "infomax")], ids=["grey-perfect", "rgb-infomax"])
-def test_textons_all_patches(cli, tmp_path, cc, panorama_frames, gray, memory):
-    # K = 12 textons of 5x5 patches (grey, the thesis's; or RGB), every patch of each window counted
+@pytest.mark.parametrize("gray,memory,k", [(True, "perfect", 12), (False, "infomax", 12), (True, "perfect", 50),
+                                           (False, "perfect", 29)],
+                         ids=["grey-perfect", "rgb-infomax", "grey-perfect-k50", "rgb-perfect-k29"])
+def test_textons_all_patches(cli, tmp_path, cc, panorama_frames, gray, memory, k):
+    # K textons of 5x5 patches (grey, the thesis's; or RGB), every patch of each window counted. The C scores
+    # textons in blocks (templates/textons.c): K = 12 takes blocks of 8 and 4; the default 50 two blocks of 24
+    # and a last 4 that overlaps them; 29 a block of 24, a block of 4 and an overlapping last 4.
     from famcli.features.textons import TextonDictionary
 
     train, query = panorama_frames
     dictionary = tmp_path / "textons.npz"
-    TextonDictionary(n_textons=12, patch_size=5, gray=gray, patches_per_image=200, n_init=1,
+    TextonDictionary(n_textons=k, patch_size=5, gray=gray, patches_per_image=200, n_init=1,
                      random_state=0).fit(train).save(dictionary)
     args = ("--representation", "textons", "--memory", memory, "--crop", "centre-third")
     if memory == "infomax":
         args += ("--infomax-units", "40", "--infomax-epochs", "30")
     mem, out = _export(cli, tmp_path, train, "tex", *args, textons=dictionary)
-    assert "#define TEX_N_TEXTONS 12" in (out / "tex_model.h").read_text()
+    assert f"#define TEX_N_TEXTONS {k}" in (out / "tex_model.h").read_text()
     _check_equivalent(mem, out, "tex", query, cc, tmp_path, step_px=2, textons=dictionary)
 
 
