@@ -198,18 +198,7 @@ def test_peak_memory_follows_the_block_not_the_matrix():
 
 def test_cli_any_memory_limit_gives_the_same_files(tmp_path):
     """Blocks of a few rows (a 1 MB limit) and of every row write the same tables and matches."""
-    from famcli.camera import Camera
-    from famcli.dataset import DatasetWriter
-
-    rng = np.random.default_rng(8)
-    n = 600
-    base = rng.integers(0, 256, (n, 6, 8, 3)).astype(np.float64)
-    for name, noise in (("ref", 0.0), ("qry", 20.0)):
-        with DatasetWriter(tmp_path / name, camera=Camera(8, 6, 90.0)) as w:
-            for k in range(n):
-                img = np.clip(base[k] + rng.normal(0, noise, base[k].shape), 0, 255).astype(np.uint8) if noise else \
-                    base[k].astype(np.uint8)
-                w.add(img, sequence="r", x=0.1 * k, y=0.0)
+    _small_traversals(tmp_path, n=600, seed=8)
     runs = {}
     for label, extra in (("small", ["--memory-limit", "0.05MB"]), ("tiny", ["--memory-limit", "1MB"]),
                          ("default", [])):
@@ -268,17 +257,8 @@ def test_memory_limit_below_one_row_is_one_error_line(tmp_path):
 def test_dask_cluster_gives_the_local_bytes(tmp_path):
     """Issue 30: ``--scheduler`` on a real LocalCluster of 2 workers writes the local run's tables and matches."""
     distributed = pytest.importorskip("distributed")
-    from famcli.camera import Camera
-    from famcli.dataset import DatasetWriter
-
-    rng = np.random.default_rng(10)
     n = 300
-    base = rng.integers(0, 256, (n, 6, 8, 3)).astype(np.float64)
-    for name, noise in (("ref", 0.0), ("qry", 25.0)):
-        with DatasetWriter(tmp_path / name, camera=Camera(8, 6, 90.0)) as w:
-            for k in range(n):
-                w.add(np.clip(base[k] + rng.normal(0, noise, base[k].shape), 0, 255).astype(np.uint8), sequence="r",
-                      x=0.1 * k, y=0.0)
+    _small_traversals(tmp_path, n=n, noise=25.0, seed=10)
     # 2 MB: blocks of some 60 rows, so each of the 2 workers scores several ranges of whole blocks
     common = ["analyze", "route", tmp_path / "ref", tmp_path / "qry", "--tolerance-m", "0.15", "--representations",
               "raw,hsv", "--raw-size", "8x6", "--sequence-length", "6", "--memory-limit", "2MB", "--top-k", "4"]
@@ -317,16 +297,17 @@ def test_per_frame_memories_above_the_limit_are_refused_after_one_fit():
     assert len(scorer.per_frame) == 200
 
 
-def _small_traversals(tmp_path, n=40):
+def _small_traversals(tmp_path, n=40, noise=20.0, seed=12):
+    """Two traversals of n random 8×6 frames 0.1 m apart: "ref", and "qry" the same frames with Gaussian noise."""
     from famcli.camera import Camera
     from famcli.dataset import DatasetWriter
 
-    rng = np.random.default_rng(12)
+    rng = np.random.default_rng(seed)
     base = rng.integers(0, 256, (n, 6, 8, 3)).astype(np.float64)
-    for name, noise in (("ref", 0.0), ("qry", 20.0)):
+    for name, sd in (("ref", 0.0), ("qry", noise)):
         with DatasetWriter(tmp_path / name, camera=Camera(8, 6, 90.0)) as w:
             for k in range(n):
-                w.add(np.clip(base[k] + rng.normal(0, noise, base[k].shape), 0, 255).astype(np.uint8), sequence="r",
+                w.add(np.clip(base[k] + rng.normal(0, sd, base[k].shape), 0, 255).astype(np.uint8), sequence="r",
                       x=0.1 * k, y=0.0)
     return tmp_path / "ref", tmp_path / "qry"
 

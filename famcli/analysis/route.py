@@ -45,6 +45,7 @@ from famcli.analysis.sequences import (  # re-exported: the route API as before 
 )
 from famcli.analysis.route_blocks import (DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes,
                                           route_truth)  # re-exported: the route API
+from famcli.analysis.route_blocks import checked_positions
 from famcli.infra.errors import ParameterError
 
 __all__ = [
@@ -83,13 +84,7 @@ def ground_truth_by_pose(query_xy_m, reference_xy_m, tolerance_m: float) -> np.n
         ``truth[q, r] = ‖p_q − p_r‖ ≤ tolerance_m``. Heights are not compared: a
         traversal flown higher is the same route.
     """
-    tolerance_m = float(tolerance_m)
-    if not (np.isfinite(tolerance_m) and tolerance_m >= 0):
-        raise ParameterError("tolerance_m", f"tolerance_m must be a distance ≥ 0, got {tolerance_m}")
-    Q = np.asarray(query_xy_m, dtype=np.float64).reshape(-1, 2)
-    R = np.asarray(reference_xy_m, dtype=np.float64).reshape(-1, 2)
-    if not (np.isfinite(Q).all() and np.isfinite(R).all()):
-        raise ParameterError("positions", "every frame needs a finite position x, y")
+    Q, R, tolerance_m = checked_positions(query_xy_m, reference_xy_m, tolerance_m)
     d2 = ((Q[:, None, :] - R[None, :, :]) ** 2).sum(axis=2)
     return d2 <= tolerance_m * tolerance_m
 

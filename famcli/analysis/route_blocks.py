@@ -43,6 +43,19 @@ BYTES_PER_BLOCK_CELL = 80
 MAX_BLOCK_ROWS = 256
 
 
+def checked_positions(query_xy_m, reference_xy_m, tolerance_m: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Query and reference positions as (n, 2) float64 arrays and the tolerance as a float, refused (ParameterError)
+    when the tolerance is not a distance ≥ 0 or a position is not finite: the checks of every ground truth by pose."""
+    tolerance_m = float(tolerance_m)
+    if not (np.isfinite(tolerance_m) and tolerance_m >= 0):
+        raise ParameterError("tolerance_m", f"tolerance_m must be a distance ≥ 0, got {tolerance_m}")
+    Q = np.asarray(query_xy_m, dtype=np.float64).reshape(-1, 2)
+    R = np.asarray(reference_xy_m, dtype=np.float64).reshape(-1, 2)
+    if not (np.isfinite(Q).all() and np.isfinite(R).all()):
+        raise ParameterError("positions", "every frame needs a finite position x, y")
+    return Q, R, tolerance_m
+
+
 @dataclass(frozen=True)
 class SparseTruth:
     """Which reference frames are right for each query frame, row by row (compressed sparse rows).
@@ -119,13 +132,7 @@ class SparseTruth:
         """
         from scipy.spatial import cKDTree
 
-        tolerance_m = float(tolerance_m)
-        if not (np.isfinite(tolerance_m) and tolerance_m >= 0):
-            raise ParameterError("tolerance_m", f"tolerance_m must be a distance ≥ 0, got {tolerance_m}")
-        Q = np.asarray(query_xy_m, dtype=np.float64).reshape(-1, 2)
-        R = np.asarray(reference_xy_m, dtype=np.float64).reshape(-1, 2)
-        if not (np.isfinite(Q).all() and np.isfinite(R).all()):
-            raise ParameterError("positions", "every frame needs a finite position x, y")
+        Q, R, tolerance_m = checked_positions(query_xy_m, reference_xy_m, tolerance_m)
         reach = tolerance_m * (1 + 1e-9) + 1e-12
         if len(Q) and len(R):
             pairs = cKDTree(Q).sparse_distance_matrix(cKDTree(R), reach, output_type="ndarray")
