@@ -291,7 +291,7 @@ def _perfect_parts(model, P: str, uint8: bool = False) -> dict[str, Any]:
     vectors = np.asarray(model.memory.vectors_, dtype=np.float32)
     n, d = vectors.shape
     data, nbytes, kind = _array("STORED_", f"the {n} stored views", vectors, P, "STORED", uint8)
-    data += (f"#define STORED_UINT8 {int(uint8)}\n#define STORED_TYPE {'unsigned char' if uint8 else 'float'}\n"
+    data += (f"#define STORED_UINT8 {int(uint8)}\n"
              + ("#define STORED_OFFSET STORED__OFFSET\n#define STORED_SCALE STORED__SCALE\n" if uint8 else ""))
     if not uint8:  # the window step ranks views by |v|² − 2 x·v (templates/perfect.c)
         norm2 = np.square(vectors.astype(np.float64)).sum(axis=1)  # squares of float32 are exact in float64

@@ -87,27 +87,7 @@ static void abs_units32_pair(const float *xa, const float *xb, int i0, int nb, d
     float ha[UNIT_BLOCK], hb[UNIT_BLOCK];
     int j, l;
     if (nb == UNIT_BLOCK) {
-        f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0, b0 = a0, b1 = a0, b2 = a0, b3 = a0;
-        for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, w += ${P_UP}_N_UNITS) {
-            f4 w0 = f4_load(w), w1 = f4_load(w + 4), w2 = f4_load(w + 8), w3 = f4_load(w + 12);
-            f4 xj = f4_set(xa[j]), yj = f4_set(xb[j]);
-            a0 = F4_ADD(a0, F4_MUL(w0, xj));
-            a1 = F4_ADD(a1, F4_MUL(w1, xj));
-            a2 = F4_ADD(a2, F4_MUL(w2, xj));
-            a3 = F4_ADD(a3, F4_MUL(w3, xj));
-            b0 = F4_ADD(b0, F4_MUL(w0, yj));
-            b1 = F4_ADD(b1, F4_MUL(w1, yj));
-            b2 = F4_ADD(b2, F4_MUL(w2, yj));
-            b3 = F4_ADD(b3, F4_MUL(w3, yj));
-        }
-        f4_store(ha, a0);
-        f4_store(ha + 4, a1);
-        f4_store(ha + 8, a2);
-        f4_store(ha + 12, a3);
-        f4_store(hb, b0);
-        f4_store(hb + 4, b1);
-        f4_store(hb + 8, b2);
-        f4_store(hb + 12, b3);
+        dot16_pair(w, ${P_UP}_N_UNITS, ${P_UP}_VECTOR_LEN, xa, xb, ha, hb); /* (w x = x w: the same products) */
     } else {
         for (l = 0; l < nb; l++) ha[l] = hb[l] = 0.0f;
         for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, w += ${P_UP}_N_UNITS)

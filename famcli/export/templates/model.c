@@ -70,6 +70,30 @@ static MAYBE_UNUSED f4 f4_op(f4 a, f4 b, int op)
 #define F4_MUL(a, b) f4_op((a), (b), 2)
 #endif
 
+/* Sixteen float32 dot products of two vectors x, y (len values) with columns [0, 16) of a value-major array
+ * (value j of every column at m + j * stride): four lanes of four columns, each sum in value order, and every
+ * value of m read once for both vectors. The perfect memory's ranking and the Infomax units share it. */
+static MAYBE_UNUSED void dot16_pair(const float *m, size_t stride, int len, const float *x, const float *y,
+                                    float *sx, float *sy)
+{
+    f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0, b0 = a0, b1 = a0, b2 = a0, b3 = a0;
+    int j;
+    for (j = 0; j < len; j++, m += stride) {
+        f4 xj = f4_set(x[j]), yj = f4_set(y[j]), v0 = f4_load(m), v1 = f4_load(m + 4), v2 = f4_load(m + 8),
+           v3 = f4_load(m + 12);
+        a0 = F4_ADD(a0, F4_MUL(xj, v0));
+        a1 = F4_ADD(a1, F4_MUL(xj, v1));
+        a2 = F4_ADD(a2, F4_MUL(xj, v2));
+        a3 = F4_ADD(a3, F4_MUL(xj, v3));
+        b0 = F4_ADD(b0, F4_MUL(yj, v0));
+        b1 = F4_ADD(b1, F4_MUL(yj, v1));
+        b2 = F4_ADD(b2, F4_MUL(yj, v2));
+        b3 = F4_ADD(b3, F4_MUL(yj, v3));
+    }
+    f4_store(sx, a0); f4_store(sx + 4, a1); f4_store(sx + 8, a2); f4_store(sx + 12, a3);
+    f4_store(sy, b0); f4_store(sy + 4, b1); f4_store(sy + 8, b2); f4_store(sy + 12, b3);
+}
+
 static const double PI_ = 3.14159265358979323846;
 
 /* ---- the model's data ----------------------------------------------------------------------- */

@@ -40,22 +40,16 @@ static double exact_familiarity(const float *vector, void *scratch)
 }
 
 #if STORED_UINT8
-#define STORED_F4(p) f4_load_u8(p)
-#else
-#define STORED_F4(p) f4_load(p)
-#endif
-
-#if STORED_UINT8
 /* The float32 SSDs of two queries x, y to views [i0, i0 + 16) into sx, sy: four lanes of four views,
  * each view's sum in value order (the views' values read once for both). */
 static void ssd32_16(const float *x, const float *y, int i0, float *sx, float *sy)
 {
-    const STORED_TYPE *v = STORED_ + i0;
+    const unsigned char *v = STORED_ + i0;
     f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0, b0 = a0, b1 = a0, b2 = a0, b3 = a0;
     int j;
     for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, v += ${P_UP}_N_STORED) {
-        f4 xj = f4_set(x[j]), yj = f4_set(y[j]), v0 = STORED_F4(v), v1 = STORED_F4(v + 4), v2 = STORED_F4(v + 8),
-           v3 = STORED_F4(v + 12), d;
+        f4 xj = f4_set(x[j]), yj = f4_set(y[j]), v0 = f4_load_u8(v), v1 = f4_load_u8(v + 4), v2 = f4_load_u8(v + 8),
+           v3 = f4_load_u8(v + 12), d;
         d = F4_SUB(xj, v0); a0 = F4_ADD(a0, F4_MUL(d, d));
         d = F4_SUB(xj, v1); a1 = F4_ADD(a1, F4_MUL(d, d));
         d = F4_SUB(xj, v2); a2 = F4_ADD(a2, F4_MUL(d, d));
@@ -72,11 +66,11 @@ static void ssd32_16(const float *x, const float *y, int i0, float *sx, float *s
 /* The same for views [i0, i0 + 4). */
 static MAYBE_UNUSED void ssd32_4(const float *x, const float *y, int i0, float *sx, float *sy)
 {
-    const STORED_TYPE *v = STORED_ + i0;
+    const unsigned char *v = STORED_ + i0;
     f4 a = f4_set(0.0f), b = a;
     int j;
     for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, v += ${P_UP}_N_STORED) {
-        f4 w = STORED_F4(v), d = F4_SUB(f4_set(x[j]), w);
+        f4 w = f4_load_u8(v), d = F4_SUB(f4_set(x[j]), w);
         a = F4_ADD(a, F4_MUL(d, d));
         d = F4_SUB(f4_set(y[j]), w);
         b = F4_ADD(b, F4_MUL(d, d));
@@ -97,47 +91,15 @@ static MAYBE_UNUSED float ssd32_1(const float *x, int i)
     return acc;
 }
 
-/* The float32 SSDs of `count` queries (rows of VECTOR_LEN at q) to every view, rows of N_STORED into s32. */
-static void ssd32_all(const float *q, int count, float *s32)
-{
-    int c, i;
-    for (c = 0; c < count; c += 2) { /* in pairs; an odd last query is paired with itself */
-        const float *x = q + (size_t)c * ${P_UP}_VECTOR_LEN, *y = c + 1 < count ? x + ${P_UP}_VECTOR_LEN : x;
-        float *sx = s32 + (size_t)c * ${P_UP}_N_STORED, *sy = c + 1 < count ? sx + ${P_UP}_N_STORED : sx;
-        for (i = 0; i + 16 <= ${P_UP}_N_STORED; i += 16) ssd32_16(x, y, i, sx, sy);
-#if ${P_UP}_N_STORED % 16 >= 4 /* (the tails only where there are some: GCC warns of a loop that cannot run) */
-        for (; i + 4 <= ${P_UP}_N_STORED; i += 4) ssd32_4(x, y, i, sx, sy);
-#endif
-#if ${P_UP}_N_STORED % 4
-        for (; i < ${P_UP}_N_STORED; i++) {
-            sx[i] = ssd32_1(x, i);
-            sy[i] = ssd32_1(y, i);
-        }
-#endif
-    }
-}
+#define RANK32_16 ssd32_16
+#define RANK32_4 ssd32_4
+#define RANK32_1 ssd32_1
 #else
-/* The float32 dot products of two queries x, y with views [i0, i0 + 16) into sx, sy: four lanes of four
- * views, each view's sum in value order (the views' values read once for both). */
+/* The float32 dot products of two queries x, y with views [i0, i0 + 16) into sx, sy (each view's sum in value
+ * order, the views' values read once for both). */
 static void dot32_16(const float *x, const float *y, int i0, float *sx, float *sy)
 {
-    const float *v = STORED_ + i0;
-    f4 a0 = f4_set(0.0f), a1 = a0, a2 = a0, a3 = a0, b0 = a0, b1 = a0, b2 = a0, b3 = a0;
-    int j;
-    for (j = 0; j < ${P_UP}_VECTOR_LEN; j++, v += ${P_UP}_N_STORED) {
-        f4 xj = f4_set(x[j]), yj = f4_set(y[j]), v0 = f4_load(v), v1 = f4_load(v + 4), v2 = f4_load(v + 8),
-           v3 = f4_load(v + 12);
-        a0 = F4_ADD(a0, F4_MUL(xj, v0));
-        a1 = F4_ADD(a1, F4_MUL(xj, v1));
-        a2 = F4_ADD(a2, F4_MUL(xj, v2));
-        a3 = F4_ADD(a3, F4_MUL(xj, v3));
-        b0 = F4_ADD(b0, F4_MUL(yj, v0));
-        b1 = F4_ADD(b1, F4_MUL(yj, v1));
-        b2 = F4_ADD(b2, F4_MUL(yj, v2));
-        b3 = F4_ADD(b3, F4_MUL(yj, v3));
-    }
-    f4_store(sx + i0, a0); f4_store(sx + i0 + 4, a1); f4_store(sx + i0 + 8, a2); f4_store(sx + i0 + 12, a3);
-    f4_store(sy + i0, b0); f4_store(sy + i0 + 4, b1); f4_store(sy + i0 + 8, b2); f4_store(sy + i0 + 12, b3);
+    dot16_pair(STORED_ + i0, ${P_UP}_N_STORED, ${P_UP}_VECTOR_LEN, x, y, sx + i0, sy + i0);
 }
 
 /* The same for views [i0, i0 + 4). */
@@ -164,26 +126,9 @@ static MAYBE_UNUSED float dot32_1(const float *x, int i)
     return acc;
 }
 
-/* The float32 dot products of `count` queries (rows of VECTOR_LEN at q) with every view, rows of N_STORED
- * into s32. */
-static void dot32_all(const float *q, int count, float *s32)
-{
-    int c, i;
-    for (c = 0; c < count; c += 2) { /* in pairs; an odd last query is paired with itself */
-        const float *x = q + (size_t)c * ${P_UP}_VECTOR_LEN, *y = c + 1 < count ? x + ${P_UP}_VECTOR_LEN : x;
-        float *sx = s32 + (size_t)c * ${P_UP}_N_STORED, *sy = c + 1 < count ? sx + ${P_UP}_N_STORED : sx;
-        for (i = 0; i + 16 <= ${P_UP}_N_STORED; i += 16) dot32_16(x, y, i, sx, sy);
-#if ${P_UP}_N_STORED % 16 >= 4
-        for (; i + 4 <= ${P_UP}_N_STORED; i += 4) dot32_4(x, y, i, sx, sy);
-#endif
-#if ${P_UP}_N_STORED % 4
-        for (; i < ${P_UP}_N_STORED; i++) {
-            sx[i] = dot32_1(x, i);
-            sy[i] = dot32_1(y, i);
-        }
-#endif
-    }
-}
+#define RANK32_16 dot32_16
+#define RANK32_4 dot32_4
+#define RANK32_1 dot32_1
 
 /* A bound E on |(|v_i|^2 - 2 x.v_i) - (SSD_i - |x|^2)| for every view i, with |x|^2 = nx (the exact loop's SSD,
  * x.v_i the float32 dot product): the float32 sum of n products is within gamma_n sum_j |x_j v_j| <=
@@ -202,9 +147,30 @@ static double ranking_slack(double nx)
 
 #endif
 
+/* The float32 ranking sums of `count` queries (rows of VECTOR_LEN at q) with every view, rows of N_STORED into
+ * s32: SSDs of the query codes for uint8 views, dot products for float32 views. */
+static void rank32_all(const float *q, int count, float *s32)
+{
+    int c, i;
+    for (c = 0; c < count; c += 2) { /* in pairs; an odd last query is paired with itself */
+        const float *x = q + (size_t)c * ${P_UP}_VECTOR_LEN, *y = c + 1 < count ? x + ${P_UP}_VECTOR_LEN : x;
+        float *sx = s32 + (size_t)c * ${P_UP}_N_STORED, *sy = c + 1 < count ? sx + ${P_UP}_N_STORED : sx;
+        for (i = 0; i + 16 <= ${P_UP}_N_STORED; i += 16) RANK32_16(x, y, i, sx, sy);
+#if ${P_UP}_N_STORED % 16 >= 4 /* (the tails only where there are some: GCC warns of a loop that cannot run) */
+        for (; i + 4 <= ${P_UP}_N_STORED; i += 4) RANK32_4(x, y, i, sx, sy);
+#endif
+#if ${P_UP}_N_STORED % 4
+        for (; i < ${P_UP}_N_STORED; i++) {
+            sx[i] = RANK32_1(x, i);
+            sy[i] = RANK32_1(y, i);
+        }
+#endif
+    }
+}
+
 #if STORED_UINT8
-/* The float32 ranking's error: |ssd32 - SSD| <= G S + 2 sqrt(S) A + A^2 (+ underflow), S the SSD, A the
- * 2-norm of the query codes' own rounding (0 for float32 views); 1 % added for the bound's own rounding. */
+/* The float32 ranking's error for uint8 views: |ssd32 - SSD| <= G S + 2 sqrt(S) A + A^2 (+ underflow), S the
+ * SSD, A the 2-norm of the query codes' own rounding; 1 % added for the bound's own rounding. */
 static double ranking_error(double s, double a)
 {
     const double u = 5.9604644775390625e-08; /* 2^-24 */
@@ -237,7 +203,7 @@ static void fast_familiarities(const float *X, int count, void *scratch, double 
         }
         a[c] = 4.0 * 5.9604644775390625e-08 * sqrt(a[c]);
     }
-    ssd32_all(q, count, s32);
+    rank32_all(q, count, s32);
     for (c = 0; c < count; c++) {
         const float *row = s32 + (size_t)c * ${P_UP}_N_STORED;
         float min32 = row[0];
@@ -253,7 +219,7 @@ static void fast_familiarities(const float *X, int count, void *scratch, double 
             if (ssd < best) best = ssd;
         }
 #else
-    dot32_all(X, count, s32);
+    rank32_all(X, count, s32);
     for (c = 0; c < count; c++) {
         const float *x = X + (size_t)c * ${P_UP}_VECTOR_LEN, *row = s32 + (size_t)c * ${P_UP}_N_STORED;
         double nx = 0.0, least = HUGE_VAL, best = HUGE_VAL, limit;
