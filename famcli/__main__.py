@@ -1,3 +1,3 @@
-from famcli.cli.main import main
+from famcli.cli.main import run_as_program
 
-main()
+run_as_program()

@@ -178,6 +178,34 @@ FIGURE_MODULES = ["famcli.report.figures", "famcli.report.route_figures", "famcl
                   "famcli.render", "famcli.report"]
 
 
+def test_the_programs_exit_without_the_last_garbage_collection():
+    # The famcli script and python -m famcli run main through run_as_program, which freezes the collector on
+    # the way out: garbage in a reference cycle is then left to the operating system (its __del__ never runs),
+    # while a plain exit collects it. Whatever way the entry ends (return, sys.exit, an exception), and the exit
+    # status is the entry's.
+    entry_points = metadata.entry_points(group="console_scripts", name="famcli")
+    assert [e.value for e in entry_points] == ["famcli.cli.main:run_as_program"]
+    assert "run_as_program()" in (ROOT / "famcli" / "__main__.py").read_text()
+    program = textwrap.dedent("""
+        import sys
+        from famcli.cli.main import run_as_program
+        class Cycle:
+            def __del__(self):
+                print("collected", flush=True)
+        def entry():
+            c = Cycle(); c.me = c; del c
+            if sys.argv[2] == "exit": sys.exit(3)
+            if sys.argv[2] == "raise": raise RuntimeError("boom")
+        if sys.argv[1] == "program": run_as_program(entry)
+        else: entry()
+    """)
+    for how, status in (("return", 0), ("exit", 3), ("raise", 1)):
+        plain = subprocess.run([sys.executable, "-c", program, "plain", how], capture_output=True, text=True)
+        frozen = subprocess.run([sys.executable, "-c", program, "program", how], capture_output=True, text=True)
+        assert (plain.returncode, frozen.returncode) == (status, status), (plain.stderr, frozen.stderr)
+        assert plain.stdout == "collected\n" and frozen.stdout == "", (how, plain.stdout, frozen.stdout)
+
+
 def test_importing_the_library_leaves_the_matplotlib_backend_alone():
     """Item 7: a notebook's backend survives importing each of famcli's figure modules (one fresh interpreter,
     the backend read after every import)."""

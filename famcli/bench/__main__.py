@@ -84,4 +84,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from famcli.cli.main import run_as_program
+
+    run_as_program(main)

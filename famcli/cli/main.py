@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 
 import click
@@ -331,5 +333,17 @@ def main(argv: list[str] | None = None, command: click.Command | None = None, pr
             threading.excepthook = previous_thread_hook
 
 
+def run_as_program(entry: Callable[[], None] = main) -> None:
+    """Run ``entry`` (:func:`main` by default) as a process's whole program: the ``famcli`` script and the
+    modules' ``python -m``. The same run, then an exit without the interpreter's last garbage collection."""
+    try:
+        entry()
+    finally:
+        # At exit CPython collects every tracked object of numpy, pandas, matplotlib and OpenCV: 0.2-0.3 s of a
+        # short command (measured). Frozen, they are skipped; the outputs are already whole and closed, and the
+        # atexit handlers (temporary folders, worker pools) still run. Not in main: tests call it in-process.
+        gc.freeze()
+
+
 if __name__ == "__main__":
-    main()
+    run_as_program()
