@@ -23,10 +23,9 @@ import stat
 import warnings
 import shutil
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
-import pandas as pd
 import yaml
 
 import famcli
@@ -40,21 +39,12 @@ from famcli.infra.paths import (RealPaths, check_readable, file_kind, is_inside_
                                 resolve_inside)
 from famcli.infra.provenance import command_line, jsonable
 
-__all__ = [
-    "FRAME_COLUMNS",
-    "MAX_INDEX",
-    "NUMERIC_COLUMNS",
-    "CONVENTIONS",
-    "Dataset",
-    "DatasetWriter",
-    "read_image",
-    "image_header_size",
-    "write_image",
-    "merge_datasets",
-    "resolve_inside",
-    "resolve_image_file",
-    "link_problem",
-]
+if TYPE_CHECKING:  # pandas is imported where a table is read: writing a dataset (every extraction) needs none
+    import pandas as pd
+
+__all__ = ["FRAME_COLUMNS", "MAX_INDEX", "NUMERIC_COLUMNS", "CONVENTIONS", "Dataset", "DatasetWriter", "frame_counts",
+           "read_image", "image_header_size", "write_image", "merge_datasets", "resolve_inside", "resolve_image_file",
+           "link_problem"]
 
 FRAME_COLUMNS: tuple[str, ...] = (
     "file", "sequence", "index", "t", "x", "y", "z", "heading_deg", "pitch_deg", "roll_deg", "place",
@@ -149,6 +139,8 @@ def _validated_camera(cam: Any, yaml_path: Path, max_pixels: int = MAX_FRAME_PIX
 def _cell_problem(text: str) -> str:
     """Why a numeric cell of frames.csv is refused, quoting it as written: not a number, not a finite one, or a
     coordinate beyond :data:`~famcli.infra.limits.MAX_COORDINATE_M`."""
+    import pandas as pd
+
     value = float(pd.to_numeric(pd.Series([text]), errors="coerce").iloc[0])  # as the column was parsed
     if math.isnan(value) and text.strip().lstrip("+-").lower() != "nan":
         return f"{text!r} is not a number (leave the cell empty when it is unknown)"
@@ -212,6 +204,8 @@ class Dataset:
         if not isinstance(meta, dict):
             raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
         meta["camera"] = _validated_camera(meta.get("camera"), yaml_path, max_pixels)
+        import pandas as pd
+
         try:
             # index_col=False: a row with more fields than the header is an error, not a silent shift.
             with warnings.catch_warnings():
@@ -232,6 +226,8 @@ class Dataset:
 
     @staticmethod
     def _validate_table(root: Path, frames: pd.DataFrame, check_images: bool) -> pd.DataFrame:
+        import pandas as pd
+
         csv_name = root / "frames.csv"
         missing = [c for c in FRAME_COLUMNS if c not in frames.columns]
         if missing:
@@ -558,11 +554,21 @@ class DatasetWriter:
             for k in r:
                 if k not in FRAME_COLUMNS and k not in extras:
                     extras.append(k)
-        table = pd.DataFrame(self.rows, columns=list(FRAME_COLUMNS) + extras)
-        for col in NUMERIC_COLUMNS:
-            table[col] = [_fmt(v) for v in table[col]]
-        table.to_csv(self.tmp / "frames.csv", index=False)
+        header = list(FRAME_COLUMNS) + extras
+        with open(self.tmp / "frames.csv", "w", encoding="utf-8", newline="") as f:
+            out = csv.writer(f, lineterminator="\n")  # the dialect pandas' to_csv writes, which Dataset.read reads
+            out.writerow(header)
+            for r in self.rows:
+                out.writerow([_fmt(r.get(c, "")) if c in NUMERIC_COLUMNS else _text(r.get(c, "")) for c in header])
         (self.tmp / "dataset.yaml").write_text(yaml.safe_dump(jsonable(self.meta), sort_keys=False, allow_unicode=True))
+
+
+def frame_counts(path: os.PathLike | str) -> tuple[int, int, int]:
+    """(frames, sequences, places) of a dataset's frames.csv, read as text: what an extraction reports of what it
+    wrote, without pandas (:meth:`Dataset.read` validates; the writer writes nothing that it would refuse)."""
+    with open(Path(path) / "frames.csv", encoding="utf-8-sig", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return len(rows), len({r["sequence"] for r in rows if r["sequence"]}), len({r["place"] for r in rows if r["place"]})
 
 
 def _check_written(key: str, value: Any, rel: str, sequence: Any) -> None:
@@ -587,6 +593,20 @@ def _fmt(v: Any) -> str:
     if f == int(f) and abs(f) < 1e15:
         return str(int(f))
     return repr(f)
+
+
+def _text(v: Any) -> str:
+    """A text cell as written: a string as it is, a number as Python prints it (NumPy's as Python's), nothing
+    for unknown (None, NaN)."""
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):  # str: the shortest digits that read back (NumPy's repr names its type)
+        return str(v) if np.isfinite(v) else ""
+    return str(v)
 
 
 def _safe(stem: str) -> str:

@@ -97,3 +97,43 @@ def test_info_and_merge_bad_input(tmp_path, cli):
     res = cli("datasets", "merge", a, a, "-o", tmp_path / "plain")
     assert_user_error(res, "already exists", "--overwrite")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "plain"] and not any((tmp_path / "plain").iterdir())
+
+
+def test_written_frame_table_is_what_pandas_writes_and_reads_back(tmp_path):
+    # DatasetWriter writes frames.csv with the csv module (an extraction then needs no pandas); the reference is
+    # the table pandas wrote before: the same rows through DataFrame.to_csv, the numeric columns as _fmt gives
+    # them. Cells that need quoting (commas, quotes, line breaks), unicode, NumPy and Python numbers, booleans
+    # and extra columns in every row.
+    import pandas as pd
+
+    from famcli.dataset import NUMERIC_COLUMNS, _fmt
+
+    texts = ["plain", "a,b", 'say "hi"', "two\nlines", "é ü 東京", " padded ", ""]
+    with DatasetWriter(tmp_path / "ds", camera=Camera(4, 3, 60.0)) as w:
+        for k, text in enumerate(texts):
+            w.add(np.full((3, 4, 3), k, np.uint8), sequence=f"s{k % 2}", t=0.1 * k, x=np.float64(1 / 3) * k,
+                  y=np.float32(0.5) * k, heading_deg=370.0 - 45.5 * k, place=text,
+                  columns={"note": text, "count": np.int64(k), "ok": k % 2 == 0, "ratio": 0.1 * k,
+                           "gain": np.float32(0.1) * (k + 1)})
+        rows = [dict(r) for r in w.rows]
+    want = pd.DataFrame(rows, columns=list(rows[0]))
+    for col in NUMERIC_COLUMNS:
+        want[col] = [_fmt(v) for v in want[col]]
+    assert (tmp_path / "ds" / "frames.csv").read_text(encoding="utf-8") == want.to_csv(index=False)
+    back = Dataset.read(tmp_path / "ds").frames
+    assert list(back["place"]) == texts and list(back["note"]) == texts
+    assert list(back["count"]) == [str(k) for k in range(len(texts))]
+    assert list(back["gain"]) == [str(np.float32(0.1) * (k + 1)) for k in range(len(texts))]
+    np.testing.assert_array_equal(back["heading_deg"], [(370.0 - 45.5 * k) % 360 for k in range(len(texts))])
+
+
+def test_written_frame_table_leaves_unknown_and_missing_extra_cells_empty(tmp_path):
+    # Worked by hand: an extra column a frame lacks, None and NaN are empty cells; a whole number stays whole
+    # (pandas made a column with a gap float: "3.0").
+    with DatasetWriter(tmp_path / "ds", camera=Camera(4, 3, 60.0)) as w:
+        w.add(np.zeros((3, 4, 3), np.uint8), sequence="s", columns={"lap": 3, "tag": None})
+        w.add(np.zeros((3, 4, 3), np.uint8), sequence="s", columns={"tag": float("nan"), "speed": np.float64(np.nan)})
+    lines = (tmp_path / "ds" / "frames.csv").read_text(encoding="utf-8").splitlines()
+    assert lines == ["file,sequence,index,t,x,y,z,heading_deg,pitch_deg,roll_deg,place,lap,tag,speed",
+                     "frames/s_000000.png,s,0,,,,,,,,,3,,",
+                     "frames/s_000001.png,s,1,,,,,,,,,,,"]

@@ -32,4 +32,4 @@ def images(directory, output, poses, size, gray, jpeg, max_pixels, follow_symlin
     check_stdout()  # the summary goes to stdout: a closed one is refused before any work
     extract_images(directory, output, poses=poses, size=size, gray=gray, image_format="jpg" if jpeg else "png",
                    overwrite=overwrite, max_pixels=max_pixels, follow_symlinks=follow_symlinks)
-    echo_dataset_summary(output, max_pixels)
+    echo_dataset_summary(output)

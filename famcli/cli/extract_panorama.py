@@ -63,4 +63,4 @@ def panorama(panoramas, output, step_deg, hfov_deg, size, supersample, pitch_deg
         image_format="jpg" if jpeg else "png", overwrite=overwrite, max_pixels=max_pixels, max_frames=max_frames,
         supersample=supersample,
     )
-    echo_dataset_summary(output, max_pixels)
+    echo_dataset_summary(output)

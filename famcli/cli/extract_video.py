@@ -70,4 +70,4 @@ def video(videos, output, every, fps, start_s, end_s, size, rotate_deg, flip, gr
         at=at, placements=placements, hfov_deg=hfov_deg, image_format="jpg" if jpeg else "png",
         overwrite=overwrite, max_pixels=max_pixels, rotate_deg=rotate_deg, flip=flip,
     )
-    echo_dataset_summary(output, max_pixels)
+    echo_dataset_summary(output)

@@ -74,14 +74,12 @@ def echo_text(text: str, written: Any = None) -> None:
     _echo(text, written)
 
 
-def echo_dataset_summary(output: Path, max_pixels: int) -> None:
-    """The line every extract command prints for the dataset it wrote: ``OUT: N frames, S sequences, P places``
-    (``max_pixels``: the cap its frames were extracted under)."""
-    from famcli.dataset import Dataset
+def echo_dataset_summary(output: Path) -> None:
+    """The line every extract command prints for the dataset it wrote: ``OUT: N frames, S sequences, P places``."""
+    from famcli.dataset import frame_counts
 
-    ds = Dataset.read(output, check_images=False, max_pixels=max_pixels)
-    n_seq, n_places = len(ds.sequences()), len(ds.places())
-    echo_text(f"{output}: {len(ds)} frames, {n_seq} sequence{'s' * (n_seq != 1)}, "
+    n_frames, n_seq, n_places = frame_counts(output)
+    echo_text(f"{output}: {n_frames} frames, {n_seq} sequence{'s' * (n_seq != 1)}, "
               f"{n_places} place{'s' * (n_places != 1)}", written=output)
 
 
