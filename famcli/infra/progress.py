@@ -23,9 +23,11 @@ import os
 import sys
 import threading
 import time
-from typing import Iterable, Iterator, TypeVar
+from functools import cache
+from typing import TYPE_CHECKING, Iterable, Iterator, TypeVar
 
-from tqdm import tqdm
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 __all__ = ["progress", "set_quiet", "set_verbosity", "is_quiet", "info", "debug", "warn", "warn_once", "close_bars",
            "logger", "use_logging", "bars_enabled", "running"]
@@ -48,7 +50,10 @@ class _StderrHandler(logging.Handler):
                 message = f"Warning: {message}"
             elif record.levelno < logging.INFO:
                 message = f"debug: {message}"
-            tqdm.write(message, file=sys.stderr)  # above any progress bar, not through it
+            if "tqdm" in sys.modules:  # above any progress bar, not through it
+                sys.modules["tqdm"].tqdm.write(message, file=sys.stderr)
+            else:  # no bar was ever made (tqdm is imported with the first)
+                print(message, file=sys.stderr)
         except Exception:  # pragma: no cover - as logging.StreamHandler
             self.handleError(record)
 
@@ -133,76 +138,84 @@ def _plural(unit: str | None, n: int) -> str:
     return unit[:-1] + "ies" if unit.endswith("y") and unit[-2:-1] not in "aeiou" else unit + "s"
 
 
-class _Bar(tqdm):
-    """A tqdm bar that, where it is not drawn, writes a line every :data:`PROGRESS_LINE_INTERVAL_S` while its
-    stage runs and says in one line what the stage did when it is closed."""
+@cache
+def _bar_class() -> type:
+    """The progress bar class, made on the first bar: tqdm's import (60 ms, most of it importlib.metadata)
+    is then paid only by a command that shows progress, not by ``famcli --help`` or a tab completion."""
+    from tqdm import tqdm
 
-    def __init__(self, *args, stage_line: bool = False, counts: bool = True, **kwargs):
-        self._stage_line = stage_line
-        self._counts = counts  # False: a stage with nothing to count, whose lines give only its time
-        self._last_line = self._started = time.monotonic()
-        super().__init__(*args, **kwargs)
+    class _Bar(tqdm):
+        """A tqdm bar that, where it is not drawn, writes a line every :data:`PROGRESS_LINE_INTERVAL_S` while its
+        stage runs and says in one line what the stage did when it is closed."""
 
-    def _maybe_line(self) -> None:
-        now = time.monotonic()
-        if self._stage_line and now - self._last_line >= PROGRESS_LINE_INTERVAL_S:
-            self._last_line = now
-            d = self.format_dict
-            desc = (self.desc or '').rstrip(': ') or 'working'
-            if not self._counts:
-                info(f"{desc}: running, {d['elapsed']:.0f} s")
+        def __init__(self, *args, stage_line: bool = False, counts: bool = True, **kwargs):
+            self._stage_line = stage_line
+            self._counts = counts  # False: a stage with nothing to count, whose lines give only its time
+            self._last_line = self._started = time.monotonic()
+            super().__init__(*args, **kwargs)
+
+        def _maybe_line(self) -> None:
+            now = time.monotonic()
+            if self._stage_line and now - self._last_line >= PROGRESS_LINE_INTERVAL_S:
+                self._last_line = now
+                d = self.format_dict
+                desc = (self.desc or '').rstrip(': ') or 'working'
+                if not self._counts:
+                    info(f"{desc}: running, {d['elapsed']:.0f} s")
+                    return
+                total = f"/{d['total']:,}" if d.get("total") else ""
+                elapsed = now - self._started
+                left = ""
+                if d.get("total") and 0 < d["n"] < d["total"]:  # the rate so far, for what is left
+                    left = f", about {elapsed * (d['total'] - d['n']) / d['n']:.0f} s left"
+                info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} after {elapsed:.0f} s{left}")
+
+        def update(self, n=1):
+            out = super().update(n)
+            self._maybe_line()
+            return out
+
+        def __iter__(self):
+            if not self._stage_line or self.disable:
+                yield from super().__iter__()
                 return
-            total = f"/{d['total']:,}" if d.get("total") else ""
-            elapsed = now - self._started
-            left = ""
-            if d.get("total") and 0 < d["n"] < d["total"]:  # the rate so far, for what is left
-                left = f", about {elapsed * (d['total'] - d['n']) / d['n']:.0f} s left"
-            info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), 2)} after {elapsed:.0f} s{left}")
+            # undrawn: count each item (tqdm's own loop leaves n stale until it refreshes, which it never does here)
+            try:
+                for item in self.iterable:
+                    yield item
+                    self.update(1)
+            finally:
+                self.close()
 
-    def update(self, n=1):
-        out = super().update(n)
-        self._maybe_line()
-        return out
+        def close(self) -> None:
+            # no stage line for a stage that stops on an exception (closed in a finally, or by close_bars)
+            if getattr(self, "_stage_line", False) and not self.disable and sys.exc_info()[0] is None:
+                self._stage_line = False
+                d = self.format_dict
+                total = f"/{d['total']:,}" if d.get("total") and d["total"] != d["n"] else ""
+                desc = (self.desc or "").rstrip(": ") or "done"
+                if self._counts:
+                    info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), d['n'])} in {d['elapsed']:.1f} s")
+                else:
+                    info(f"{desc}: done in {d['elapsed']:.1f} s")
+            super().close()
 
-    def __iter__(self):
-        if not self._stage_line or self.disable:
-            yield from super().__iter__()
-            return
-        # undrawn: count each item (tqdm's own loop leaves n stale until it refreshes, which it never does here)
-        try:
-            for item in self.iterable:
-                yield item
-                self.update(1)
-        finally:
+        def abandon(self) -> None:
+            """Close without a stage line (the stage stopped on an error)."""
+            self._stage_line = False
             self.close()
 
-    def close(self) -> None:
-        # no stage line for a stage that stops on an exception (closed in a finally, or by close_bars)
-        if getattr(self, "_stage_line", False) and not self.disable and sys.exc_info()[0] is None:
-            self._stage_line = False
-            d = self.format_dict
-            total = f"/{d['total']:,}" if d.get("total") and d["total"] != d["n"] else ""
-            desc = (self.desc or "").rstrip(": ") or "done"
-            if self._counts:
-                info(f"{desc}: {d['n']:,}{total} {_plural(d.get('unit'), d['n'])} in {d['elapsed']:.1f} s")
-            else:
-                info(f"{desc}: done in {d['elapsed']:.1f} s")
-        super().close()
-
-    def abandon(self) -> None:
-        """Close without a stage line (the stage stopped on an error)."""
-        self._stage_line = False
-        self.close()
+    return _Bar
 
 
 def progress(iterable: Iterable[T] | None = None, desc: str = "", total: int | None = None, unit: str = "it") -> tqdm:
     """A tqdm bar on stderr: drawn on a terminal, one line when its stage ends elsewhere, nothing when quiet."""
     if is_quiet():
-        return _Bar(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, disable=True, leave=False)
+        return _bar_class()(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, disable=True, leave=False)
     if bars_enabled():
-        return _Bar(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, leave=False, dynamic_ncols=True)
+        return _bar_class()(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, leave=False, dynamic_ncols=True)
     # not a terminal: count without drawing (mininterval: a refresh costs nothing, but need not happen)
-    return _Bar(iterable, desc=desc, total=total, unit=unit, file=_NullStream(), leave=False, mininterval=3600,
+    return _bar_class()(iterable, desc=desc, total=total, unit=unit, file=_NullStream(), leave=False, mininterval=3600,
                 stage_line=True)
 
 
@@ -218,7 +231,7 @@ def running(desc: str, tick_s: float = 1.0) -> Iterator[None]:
         yield
         return
     drawn = bars_enabled()
-    bar = _Bar(desc=desc, total=None, file=sys.stderr if drawn else _NullStream(), leave=False,
+    bar = _bar_class()(desc=desc, total=None, file=sys.stderr if drawn else _NullStream(), leave=False,
                bar_format="{desc}: {elapsed}", stage_line=not drawn, counts=False, mininterval=tick_s)
     stop = threading.Event()
 
@@ -265,8 +278,10 @@ def warn_once(key, message: str) -> None:
 
 def close_bars() -> None:
     """Close every open progress bar (without its stage line), so that a message after it starts a line of its own."""
-    for bar in list(getattr(tqdm, "_instances", ())):
-        if isinstance(bar, _Bar):
+    if "tqdm" not in sys.modules:  # no bar was ever made
+        return
+    for bar in list(getattr(sys.modules["tqdm"].tqdm, "_instances", ())):
+        if isinstance(bar, _bar_class()):
             bar.abandon()
         else:
             bar.close()
