@@ -38,6 +38,7 @@ import os
 import re
 import shlex
 import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -277,11 +278,13 @@ def _expand(text: str, cwd: Path, env: dict[str, str]) -> str | None:
 def _run(text: str, cwd: Path, env: dict[str, str]) -> tuple[int, str, str]:
     """Run one command line: (exit status, stdout, stderr).
 
-    A plain ``famcli …`` line (no pipes, redirections …; ``$(famcli …)`` and ``$NAME`` are expanded
-    first) runs in-process through the real entry point, as conftest's ``cli`` does, which saves a
+    A plain ``famcli …`` line (no pipes, redirections …; continued over lines or not; ``$(famcli …)`` and
+    ``$NAME`` are expanded first) runs in-process through the real entry point, as conftest's ``cli`` does, which saves a
     Python start-up per command; its globs are expanded as bash would. So does ``printf %s WORDS``
     (how the runner evaluates ``export NAME=VALUE``). Anything else runs with bash.
     """
+    if "'" not in text and '"' not in text:  # a continued line, as bash reads it: each backslash-newline dropped
+        text = text.replace("\\\n", "")
     expanded = _expand(text, cwd, env) if "$" in text else text
     if expanded is not None and expanded.startswith("printf %s "):
         return 0, " ".join(expanded.split()[2:]), ""
@@ -1004,3 +1007,19 @@ def test_runner_expands_famcli_substitutions_and_variables(tmp_path):
     assert _expand("famcli x $(dirname $A)", tmp_path, env) is None  # another program: bash
     assert _expand('famcli x "$A"', tmp_path, env) is None  # quotes: bash
     assert _run("printf %s $A", tmp_path, env) == (0, "one two", "")
+
+
+def test_runner_runs_a_continued_famcli_line_in_process_as_bash_reads_it(tmp_path, monkeypatch):
+    env = {**os.environ, "FAMCLI_QUIET": "1", "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    line = "famcli datasets \\\n    list --json"
+    by_bash = subprocess.run(["bash", "-c", line], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert by_bash.returncode == 0 and json.loads(by_bash.stdout), by_bash.stderr
+
+    def no_shell(*args, **kwargs):
+        raise AssertionError(f"ran a process: {args}")
+
+    monkeypatch.setattr(subprocess, "run", no_shell)
+    assert _run(line, tmp_path, env) == (0, by_bash.stdout, "")
+    quoted = "famcli datasets \\\n    list --json 'x'"  # in quotes a backslash-newline may be text: bash decides
+    with pytest.raises(AssertionError, match="ran a process"):
+        _run(quoted, tmp_path, env)
