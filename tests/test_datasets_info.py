@@ -137,3 +137,23 @@ def test_written_frame_table_leaves_unknown_and_missing_extra_cells_empty(tmp_pa
     assert lines == ["file,sequence,index,t,x,y,z,heading_deg,pitch_deg,roll_deg,place,lap,tag,speed",
                      "frames/s_000000.png,s,0,,,,,,,,,3,,",
                      "frames/s_000001.png,s,1,,,,,,,,,,,"]
+
+
+def test_the_extraction_summary_counts_what_the_dataset_reads_back(tmp_path, capsys):
+    # echo_dataset_summary (every extract command's last line) counts frames.csv as text; the reference is
+    # Dataset.read's own count (pandas), on frames with empty, repeated and quoted sequence and place names.
+    from famcli.cli.output import echo_dataset_summary
+    from famcli.dataset import frame_counts
+
+    labels = [("a,1", "P"), ("a,1", ""), ("", "Q"), ("b", "P"), ("b", 'say "q"'), ("", "")]
+    with DatasetWriter(tmp_path / "ds", camera=Camera(4, 3, 60.0)) as w:
+        for k, (seq, place) in enumerate(labels):
+            w.add(np.full((3, 4, 3), k, np.uint8), sequence=seq, place=place)
+    ds = Dataset.read(tmp_path / "ds")
+    assert frame_counts(tmp_path / "ds") == (len(ds), len(ds.sequences()), len(ds.places())) == (6, 2, 3)
+    echo_dataset_summary(tmp_path / "ds")
+    assert capsys.readouterr().out == f"{tmp_path / 'ds'}: 6 frames, 2 sequences, 3 places\n"
+    with DatasetWriter(tmp_path / "one", camera=Camera(4, 3, 60.0)) as w:
+        w.add(np.zeros((3, 4, 3), np.uint8), sequence="s")
+    echo_dataset_summary(tmp_path / "one")
+    assert capsys.readouterr().out == f"{tmp_path / 'one'}: 1 frame, 1 sequence, 0 places\n"

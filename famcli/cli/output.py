@@ -79,7 +79,7 @@ def echo_dataset_summary(output: Path) -> None:
     from famcli.dataset import frame_counts
 
     n_frames, n_seq, n_places = frame_counts(output)
-    echo_text(f"{output}: {n_frames} frames, {n_seq} sequence{'s' * (n_seq != 1)}, "
+    echo_text(f"{output}: {n_frames} frame{'s' * (n_frames != 1)}, {n_seq} sequence{'s' * (n_seq != 1)}, "
               f"{n_places} place{'s' * (n_places != 1)}", written=output)
 
 
