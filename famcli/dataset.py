@@ -559,7 +559,8 @@ class DatasetWriter:
             out = csv.writer(f, lineterminator="\n")  # the dialect pandas' to_csv writes, which Dataset.read reads
             out.writerow(header)
             for r in self.rows:
-                out.writerow([_fmt(r.get(c, "")) if c in NUMERIC_COLUMNS else _text(r.get(c, "")) for c in header])
+                out.writerow([_fmt(r.get(c, "")) if c in NUMERIC_COLUMNS else _text(r.get(c, ""))
+                              for c in header])
         (self.tmp / "dataset.yaml").write_text(yaml.safe_dump(jsonable(self.meta), sort_keys=False, allow_unicode=True))
 
 
@@ -568,7 +569,8 @@ def frame_counts(path: os.PathLike | str) -> tuple[int, int, int]:
     wrote, without pandas (:meth:`Dataset.read` validates; the writer writes nothing that it would refuse)."""
     with open(Path(path) / "frames.csv", encoding="utf-8-sig", newline="") as f:
         rows = list(csv.DictReader(f))
-    return len(rows), len({r["sequence"] for r in rows if r["sequence"]}), len({r["place"] for r in rows if r["place"]})
+    sequences, places = ({r[column] for r in rows if r[column]} for column in ("sequence", "place"))
+    return len(rows), len(sequences), len(places)
 
 
 def _check_written(key: str, value: Any, rel: str, sequence: Any) -> None:

@@ -339,9 +339,10 @@ def run_as_program(entry: Callable[[], None] = main) -> None:
     try:
         entry()
     finally:
-        # At exit CPython collects every tracked object of numpy, pandas, matplotlib and OpenCV: up to 0.19 s
-        # of a short command (analyze rotation, docs/testing.md). Frozen, they are skipped; the outputs are already whole and closed, and the
-        # atexit handlers (temporary folders, worker pools) still run. Not in main: tests call it in-process.
+        # At exit CPython collects every tracked object of numpy, pandas, matplotlib and OpenCV: up to 0.19 s of
+        # a short command (analyze rotation, docs/testing.md). Frozen, they are skipped; the outputs are already
+        # whole and closed, and the atexit handlers (temporary folders, worker pools) still run. Not in main:
+        # tests call it in-process.
         gc.freeze()
 
 

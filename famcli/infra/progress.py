@@ -210,13 +210,14 @@ def _bar_class() -> type:
 
 def progress(iterable: Iterable[T] | None = None, desc: str = "", total: int | None = None, unit: str = "it") -> tqdm:
     """A tqdm bar on stderr: drawn on a terminal, one line when its stage ends elsewhere, nothing when quiet."""
+    bar = _bar_class()
     if is_quiet():
-        return _bar_class()(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, disable=True, leave=False)
+        return bar(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, disable=True, leave=False)
     if bars_enabled():
-        return _bar_class()(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, leave=False, dynamic_ncols=True)
+        return bar(iterable, desc=desc, total=total, unit=unit, file=sys.stderr, leave=False, dynamic_ncols=True)
     # not a terminal: count without drawing (mininterval: a refresh costs nothing, but need not happen)
-    return _bar_class()(iterable, desc=desc, total=total, unit=unit, file=_NullStream(), leave=False, mininterval=3600,
-                stage_line=True)
+    return bar(iterable, desc=desc, total=total, unit=unit, file=_NullStream(), leave=False, mininterval=3600,
+               stage_line=True)
 
 
 @contextlib.contextmanager
