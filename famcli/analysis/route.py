@@ -43,9 +43,9 @@ from famcli.analysis.sequences import (  # re-exported: the route API as before 
     sequence_match_scores,
     sequence_scores,
 )
-from famcli.analysis.route_blocks import (DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes,
-                                          route_truth)  # re-exported: the route API
-from famcli.analysis.route_blocks import checked_positions
+# DEFAULT_MEMORY_FRACTION, default_memory_limit_bytes and route_truth are re-exported: the route API
+from famcli.analysis.route_blocks import (DEFAULT_MEMORY_FRACTION, checked_positions, default_memory_limit_bytes,
+                                          route_truth)
 from famcli.infra.errors import ParameterError
 
 __all__ = [

@@ -82,18 +82,20 @@ def _c_float(text: str) -> str:
     return (text if any(c in text for c in ".e") else text + ".0") + "f"
 
 
+def _initialiser(items: list[str], per_line: int) -> str:
+    """C array initialiser items, ``per_line`` to an indented line."""
+    return "    " + ",\n    ".join(", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line))
+
+
 def _floats(values: np.ndarray, per_line: int = 8) -> str:
     """float32 values as C literals that read back exactly (9 significant digits)."""
-    flat = np.asarray(values, dtype=np.float32).ravel()
-    items = [_c_float(f"{float(v):.9g}") for v in flat]
-    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
-    return "    " + ",\n    ".join(lines) if lines else "    0.0f"
+    items = [_c_float(f"{float(v):.9g}") for v in np.asarray(values, dtype=np.float32).ravel()]
+    return _initialiser(items, per_line) if items else "    0.0f"
 
 
 def _doubles(values: np.ndarray, per_line: int = 4) -> str:
     """float64 values as C literals that read back exactly (Python's shortest round-trip repr)."""
-    items = [repr(float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
-    return "    " + ",\n    ".join(", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line))
+    return _initialiser([repr(float(v)) for v in np.asarray(values, dtype=np.float64).ravel()], per_line)
 
 
 def _crop_fractions(crop) -> tuple[int, int, int, int]:
@@ -150,8 +152,7 @@ def _gray_parts(model, P: str) -> dict[str, Any]:
 
 
 def _ints(values, per_line: int = 12) -> str:
-    items = [str(int(v)) for v in values]
-    return "    " + ",\n    ".join(", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line))
+    return _initialiser([str(int(v)) for v in values], per_line)
 
 
 def _hsv_parts(model, P: str) -> dict[str, Any]:
