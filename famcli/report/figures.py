@@ -127,6 +127,8 @@ def plot_mean_curves(headings_deg: np.ndarray, curves: Mapping[str, np.ndarray],
     True
     >>> fig.axes[0].get_title()
     'Raw pixels (3 places)'
+    >>> plot_mean_curves(headings, {"raw": curves["raw"][:1]}, ax=Figure().subplots()).axes[0].get_title()
+    'Raw pixels (1 place)'
     """
     reps = list(curves)
     fig, axes = _panels(ax, len(reps), 1, (7, 2.4 * len(reps)), sharex=True)
@@ -144,7 +146,8 @@ def plot_mean_curves(headings_deg: np.ndarray, curves: Mapping[str, np.ndarray],
         if trained_heading_deg is not None:
             ax.axvline(trained_heading_deg, color="k", lw=0.5, alpha=0.5)
         ax.set_ylabel("familiarity (scaled)")
-        ax.set_title(f"{_label(rep)} ({len(curves[rep])} places)", fontsize=10)
+        n = len(curves[rep])
+        ax.set_title(f"{_label(rep)} ({n} place{'s' * (n != 1)})", fontsize=10)
         _heading_axis(ax)
     axes[0, 0].legend(fontsize=7, loc="lower left", ncol=3)
     if title:
